@@ -1,0 +1,49 @@
+# drivetrain: 13-DOF drivetrain vibration with gear faults, as a C service.
+# Targets and their edges (dependencies point inward):
+#   dtcore   (core/)   model, solvers, spectra, modal  -> libm, FFTW3, LAPACKE
+#   dtapi    (api/)    JSON <-> core structs (cJSON)   -> dtcore
+#   dtrender (render/) arrays -> PNG (OSMesa, FreeType, libpng)
+#   drivetrain (server/) CLI + HTTP daemon, SQLite, queue -> all of the above
+cmake_minimum_required(VERSION 3.18)
+project(drivetrain VERSION 0.1.0 LANGUAGES C)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(DT_WERROR "Treat warnings as errors" OFF)
+option(DT_SANITIZE "Sanitizers to build with (e.g. address,undefined or thread)" "")
+option(DT_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+
+add_compile_options(-Wall -Wextra -Wshadow -Wconversion)
+if(DT_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(DT_SANITIZE)
+  add_compile_options(-fsanitize=${DT_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${DT_SANITIZE})
+endif()
+add_compile_definitions(_POSIX_C_SOURCE=200809L)
+
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
+pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd)
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+pkg_check_modules(FREETYPE REQUIRED IMPORTED_TARGET freetype2)
+pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
+
+enable_testing()
+
+add_subdirectory(core)
+add_subdirectory(api)
+add_subdirectory(render)
+add_subdirectory(server)
+add_subdirectory(tests)

@@ -1,0 +1,76 @@
+/* api: the JSON face of the core (cJSON). Request bodies -> dt_job with strict validation,
+ * every error by JSON path; core results -> the JSON objects of ../shared/API.md; a fast
+ * number formatter for the large arrays (signals, spectra) that cJSON prints too slowly.
+ * Knows nothing of HTTP or SQL; the CLI and the server both use it. */
+#ifndef API_H
+#define API_H
+#include "dt_params.h"
+#include "dt_sim.h"
+#include "dt_spectrum.h"
+#include "dt_modal.h"
+#include <cjson/cJSON.h>
+#include <stddef.h>
+
+enum { API_MAX_ERRORS = 64, API_MAX_DEPTH = 16 };
+
+typedef struct { char path[128]; char message[200]; } api_error;
+typedef struct {
+    int status;        /* 0 ok, 400 malformed JSON / unknown field / wrong type, 422 bad value */
+    char detail[256];  /* one-line summary, e.g. "malformed JSON at byte 17: ..." */
+    size_t n;          /* errors listed (each bad field once, by JSON path) */
+    api_error items[API_MAX_ERRORS];
+} api_errors;
+
+typedef struct {
+    dt_scenario scenario;
+    dt_job job;        /* params with the scenario applied and overrides on top */
+    char label[256];
+} api_request;
+
+/* Parses a POST /v1/jobs body (also the CLI's JOB.json). Returns 0, 400 or 422 (also in
+ * errs->status); on error errs lists every bad field. Thread-safe (no cJSON global error). */
+int api_request_parse(const char *body, size_t len, api_request *out, api_errors *errs);
+/* Parses a POST /v1/modal body {"params": {...}} (scenario allowed) into p. Same returns. */
+int api_modal_request_parse(const char *body, size_t len, dt_params *p, api_errors *errs);
+
+/* The complete canonical input a run used: {"scenario","params":{every parameter},
+ * "solver":{...},"output":{...},"label"}. Re-submitting it reproduces the run.
+ * Returns new memory (cJSON_Delete). */
+cJSON *api_request_to_json(const api_request *r);
+
+/* Summary of a finished run: kinematics, solver figures, drift, per-signal indicators.
+ * Returns new memory (cJSON_Delete). */
+cJSON *api_summary_json(const api_request *r, const dt_result *res);
+
+/* RFC 9457 problem body; errs may be NULL. Returns new memory (free()). */
+char *api_problem_json(int status, const char *title, const char *detail, const api_errors *errs);
+
+/* What the server knows of a job, for the job object of GET /v1/jobs/{id}. */
+typedef struct {
+    const char *id, *state, *label, *error;        /* error may be NULL */
+    double progress;
+    const char *created_at, *started_at, *finished_at; /* RFC 3339 UTC or NULL */
+} api_job_meta;
+/* The job object; input and summary are borrowed (duplicated in), either may be NULL.
+ * Returns new memory (cJSON_Delete). */
+cJSON *api_job_json(const api_job_meta *meta, const cJSON *input, const cJSON *summary);
+
+/* GET /v1/model and POST /v1/modal answers. Return new memory (cJSON_Delete). */
+cJSON *api_model_json(void);
+cJSON *api_modal_json(const dt_mode *modes, size_t n_osc, size_t n_real);
+
+/* A spectrum object (API.md) as text: amp holds nbins amplitudes at k*df (already in the
+ * requested scale), only bins in [fmin, fmax] are written; peaks as given.
+ * Returns new memory (free()); *len receives its length. */
+char *api_spectrum_json(const char *name, const char *unit, dt_window w, int db, double df,
+                        const float *amp, size_t nbins, double fmin, double fmax,
+                        const dt_peak *peaks, size_t npeaks, size_t *len);
+
+/* Fast shortest-enough text of a float (round-trips as float: 9 significant digits at most,
+ * no trailing zeros, "0" for 0, JSON-safe: never nan/inf, which become "null").
+ * Writes at most 16 bytes plus NUL into buf; returns the length. */
+int api_fmt_float(char *buf, float v);
+/* Same for a double with 15 significant digits at most (for times and frequencies). */
+int api_fmt_double(char *buf, double v);
+
+#endif

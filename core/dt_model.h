@@ -1,0 +1,44 @@
+/* The 13-DOF drivetrain model of MODEL.md, evaluated: matrices, mesh stiffness with both
+ * defects, friction, external torques, the static initial state and the right-hand side.
+ * A dt_model is a plain value built from dt_params (no allocation). The state is
+ * y = [q (13), q' (13)]. Exposed for the simulator, the modal analysis and the tests. */
+#ifndef DT_MODEL_H
+#define DT_MODEL_H
+#include "dt_params.h"
+
+enum { DT_NDOF = 13, DT_NSTATE = 26 };
+enum { DT_X1, DT_Y1, DT_X2, DT_Y2, DT_X3, DT_Y3, DT_TH1, DT_TH2, DT_TH3, DT_TH4, DT_TH12,
+       DT_TH21, DT_THD };
+
+typedef struct {
+    dt_params p;
+    double m[DT_NDOF];             /* diagonal of M */
+    double K[DT_NDOF][DT_NDOF];    /* constant stiffness (bearings + shafts) */
+    double L[DT_NDOF];             /* line of action, eq. 3.8 */
+    double C[DT_NDOF][DT_NDOF];    /* lambda*M + eta*(K + kbar L^T L) */
+    double Rb12, Rb21, kbar, Cbr, Td, vstar, PAR, lat_force;
+    double fp, fm, Tm, we_fire;    /* Hz, Hz, s, rad/s of the firing harmonic */
+    double dmg_start, dmg_len;     /* damage window offset in a pinion turn, and its length */
+    int local_on, profile_on, nh;
+} dt_model;
+
+/* Builds the model; p must have passed dt_params_check. */
+void dt_model_init(dt_model *m, const dt_params *p);
+
+double dt_model_mesh_stiffness(const dt_model *m, double t); /* k(t), right-continuous */
+double dt_model_profile_error(const dt_model *m, double t);  /* e(t) */
+double dt_model_profile_error_rate(const dt_model *m, double t); /* e'(t) */
+double dt_model_engine_torque(const dt_model *m, double t);  /* Te(t) */
+double dt_model_friction(const dt_model *m, double v);       /* Tf(v) */
+double dt_model_friction_slope(const dt_model *m, double v); /* dTf/dv */
+/* First jump time of k(t) strictly after t (beyond a rounding margin). */
+double dt_model_next_break(const dt_model *m, double t);
+
+/* The loaded static state of section 6. */
+void dt_model_initial_state(const dt_model *m, double y[DT_NSTATE]);
+/* y' = f(t, y). */
+void dt_model_rhs(const dt_model *m, double t, const double *y, double *dy);
+/* External and friction forces F(t, q') of section 3. */
+void dt_model_forces(const dt_model *m, double t, const double *qd, double F[DT_NDOF]);
+
+#endif

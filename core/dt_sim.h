@@ -1,0 +1,107 @@
+/* A simulation job and its result: the core's entry point for the CLI and the workers.
+ *
+ * dt_simulate builds the model of MODEL.md from the parameters, integrates it with the chosen
+ * solver from the loaded static state, and keeps every signal of section 6 sampled on the
+ * record [discard, duration). It does no I/O and holds no global state; it is safe to run in
+ * several threads at once on different jobs. */
+#ifndef DT_SIM_H
+#define DT_SIM_H
+#include "dt_params.h"
+#include "dt_status.h"
+#include <stdatomic.h>
+
+typedef enum { DT_METHOD_ROSENBROCK = 0, DT_METHOD_RK4 = 1 } dt_method;
+const char *dt_method_name(dt_method m);
+int dt_method_parse(const char *name); /* -1 when unknown */
+
+typedef struct {
+    dt_method method; /* default: rosenbrock (stiff, adaptive) */
+    double rtol;      /* rosenbrock relative tolerance, default 1e-5 */
+    double atol;      /* absolute tolerance as a fraction of each component's scale, default 1e-5 */
+    double step;      /* rk4 fixed step in s; 0 = largest stable step chosen from the eigenvalues */
+    double max_steps; /* step cap; the run fails with DT_ESTEPCAP past it */
+} dt_solver_opts;
+
+typedef struct {
+    double duration;    /* s simulated, default 1.5 */
+    double discard;     /* s dropped at the start, default 0.5 */
+    double sample_rate; /* Hz kept, default 20000 */
+} dt_output_opts;
+
+typedef struct {
+    dt_params params;
+    dt_solver_opts solver;
+    dt_output_opts output;
+} dt_job;
+
+/* Defaults of every member, scenario healthy. */
+void dt_job_default(dt_job *job);
+/* Table-like checks of solver and output options (paths "solver.rtol", "output.discard", ...)
+ * plus dt_params_check of the parameters (paths "params.gear.Z12", ...). Returns the count. */
+int dt_job_check(const dt_job *job, dt_issue_fn issue, void *ctx);
+/* Samples the record will hold. */
+size_t dt_job_nsamples(const dt_job *job);
+
+/* Signals of MODEL.md section 6, in this fixed order. */
+enum {
+    DT_SIG_DOF = 0,        /* 13 positions: x1 .. thetad */
+    DT_SIG_VEL = 13,       /* 13 velocities: x1_dot .. */
+    DT_SIG_ACC = 26,       /* 13 accelerations: x1_ddot .. */
+    DT_SIG_DTE = 39,
+    DT_SIG_MESH_DEFLECTION,
+    DT_SIG_MESH_STIFFNESS,
+    DT_SIG_MESH_FORCE,
+    DT_SIG_PROFILE_ERROR,
+    DT_SIG_ENGINE_TORQUE,
+    DT_SIG_CLUTCH_TORQUE2,
+    DT_SIG_CLUTCH_TORQUE3,
+    DT_SIG_SLIP2,
+    DT_SIG_SLIP3,
+    DT_SIG_FTX,
+    DT_SIG_FTY,
+    DT_NSIGNALS
+};
+typedef struct { const char *name, *unit, *description; } dt_signal_info;
+/* The signal table (DT_NSIGNALS entries). Borrowed, static. */
+const dt_signal_info *dt_signal_table(void);
+/* Index of a signal name, or -1. */
+int dt_signal_find(const char *name);
+
+typedef struct {
+    long steps, rejected, rhs_evals, jac_evals;
+    double wall_seconds;
+    dt_method method;
+    double step_used; /* rk4: the fixed step; rosenbrock: mean accepted step */
+} dt_solver_stats;
+
+typedef struct {
+    size_t n;           /* samples per signal */
+    double t0, fs;      /* time of sample 0 and sample rate */
+    double *data;       /* DT_NSIGNALS * n doubles, signal s at data + s*n */
+    dt_solver_stats stats;
+    double drift_torque; /* mean torque imbalance (N*m) at the load side; 0 when balanced */
+} dt_result;
+
+static inline const double *dt_result_signal(const dt_result *r, int s) {
+    return r->data + (size_t)s * r->n;
+}
+/* Frees a result; NULL is a no-op. */
+void dt_result_free(dt_result *r);
+
+/* Called now and then (at least every 50 ms of work) with the fraction done; a nonzero return
+ * cancels the run. */
+typedef int (*dt_progress_fn)(double fraction, void *ctx);
+
+typedef struct {
+    dt_progress_fn progress; /* may be NULL */
+    void *ctx;
+    const atomic_int *cancel; /* may be NULL; nonzero cancels within one check */
+    size_t max_samples;       /* 0 = no limit; larger records fail with DT_ETOOLARGE */
+} dt_run_hooks;
+
+/* Runs a job. On DT_OK *out receives new memory (free with dt_result_free); otherwise *out
+ * is NULL and err holds the reason. hooks may be NULL. */
+int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, char *err,
+                size_t errlen);
+
+#endif

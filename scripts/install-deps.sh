@@ -1,0 +1,19 @@
+#!/bin/sh
+# Installs every Debian 12 package drivetrain needs to build, run and test.
+# Idempotent: packages already present are skipped by apt-get. Run as root.
+set -eu
+PKGS="build-essential cmake pkg-config git curl ca-certificates
+      libmicrohttpd-dev libcjson-dev libsqlite3-dev sqlite3
+      libfftw3-dev liblapacke-dev liblapack-dev libblas-dev
+      libosmesa6-dev libpng-dev libfreetype-dev fonts-dejavu-core
+      libcurl4-openssl-dev clang libclang-rt-14-dev"
+if [ "${WITH_BROWSER:-0}" = 1 ]; then PKGS="$PKGS chromium"; fi
+missing=""
+for p in $PKGS; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "ok installed" || missing="$missing $p"
+done
+if [ -n "$missing" ]; then
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends $missing
+fi

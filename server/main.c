@@ -1,0 +1,34 @@
+/* drivetrain: one binary, subcommands dispatched here. */
+#include "commands.h"
+#include <stdio.h>
+#include <string.h>
+
+static const struct {
+    const char *name;
+    int (*fn)(int, char **);
+    const char *help;
+} commands[] = {
+    {"run", cmd_run, "run JOB.json|- --out DIR [--scenario NAME]   simulate, write signals and spectra"},
+    {"modal", cmd_modal, "modal [JOB.json] [--json]                     damped natural frequencies"},
+    {"serve", cmd_serve, "serve [--listen ADDR:PORT] [--db PATH] ...    the HTTP service"},
+    {"plot", cmd_plot, "plot DIR SIGNAL --out FILE.png [...]           render a PNG from a run folder"},
+};
+
+static void usage(FILE *f) {
+    fprintf(f, "usage: drivetrain COMMAND [ARGS]\n\ncommands:\n");
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        fprintf(f, "  %s\n", commands[i].help);
+    fprintf(f, "\n'drivetrain COMMAND --help' tells more.\n");
+}
+
+int main(int argc, char **argv) {
+    if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
+        usage(argc < 2 ? stderr : stdout);
+        return argc < 2 ? 2 : 0;
+    }
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        if (!strcmp(argv[1], commands[i].name)) return commands[i].fn(argc - 1, argv + 1);
+    fprintf(stderr, "drivetrain: unknown command '%s'\n", argv[1]);
+    usage(stderr);
+    return 2;
+}
