@@ -22,6 +22,9 @@ typedef struct {
     int (*lsolve)(double *x, const double *b, void *ctx);
     /* Optional: first breakpoint strictly after t (INFINITY when none). */
     double (*next_break)(double t, void *ctx);
+    /* Optional: called before integrating the smooth piece (ta, tb) between breakpoints, so the
+     * system can freeze what is constant there (rhs is then only called inside [ta, tb]). */
+    void (*segment)(double ta, double tb, void *ctx);
     void *ctx;
     const double *scale; /* optional per-component scale for the error norm (else |y|) */
 } dt_ode;

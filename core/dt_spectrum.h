@@ -34,7 +34,7 @@ typedef struct {
 
 /* Local maxima of amp (bins of width df) in [fmin, fmax], highest first, at most max of them,
  * each at least min_rel * the highest. Each gets a kinematic label when within tol of one
- * (tol = max(1.5 df, 0.5 % of f)). Returns the count written. */
+ * (tol = max(1.5 df, 0.3 fp)). Returns the count written. */
 size_t dt_spectrum_peaks(const double *amp, size_t nbins, double df, double fmin, double fmax,
                          const dt_kinematics *kin, double min_rel, dt_peak *out, size_t max);
 
@@ -45,7 +45,8 @@ int dt_kinematic_label(double f, double tol, const dt_kinematics *kin, char *buf
 double dt_spectrum_line(const double *amp, size_t nbins, double df, double f);
 
 typedef struct { double mean, rms, peak, crest, kurtosis; } dt_indicators;
-/* rms and kurtosis of the mean-removed record; peak = max |x - mean|; crest = peak/rms. */
+/* rms and kurtosis (m4/m2^2, 3 for a Gaussian) of the mean-removed record;
+ * peak = max |x - mean|; crest = peak/rms. */
 void dt_indicators_of(const double *x, size_t n, dt_indicators *out);
 
 #endif

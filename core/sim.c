@@ -1,0 +1,419 @@
+/* dt_simulate: the model as a client of the generic integrators.
+ *
+ * The model supplies the (I - g J) solves in its own structure: with y = [q, v] and
+ * J = [[0, I], [-M^-1 Kt, -M^-1 Ct]] (Kt = K + k L^T L on the current piece, Ct = C plus the
+ * friction slopes), the 26x26 system reduces to the 13x13 symmetric positive definite
+ * S = M + g Ct + g^2 Kt, factored by Cholesky once per step. The recorder interpolates each
+ * accepted step (cubic Hermite) onto the sample grid and evaluates every signal there. */
+#include "dt_sim.h"
+#include "dt_internal.h"
+#include "dt_modal.h"
+#include "dt_model.h"
+#include "dt_ode.h"
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+double dt_wall_seconds(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+const char *dt_method_name(dt_method m) {
+    return m == DT_METHOD_RK4 ? "rk4" : "rosenbrock";
+}
+
+int dt_method_parse(const char *name) {
+    if (!strcmp(name, "rosenbrock")) return DT_METHOD_ROSENBROCK;
+    if (!strcmp(name, "rk4")) return DT_METHOD_RK4;
+    return -1;
+}
+
+void dt_job_default(dt_job *job) {
+    memset(job, 0, sizeof *job);
+    dt_params_default(&job->params);
+    job->solver.method = DT_METHOD_ROSENBROCK;
+    job->solver.rtol = 1e-5;
+    job->solver.atol = 1e-5;
+    job->solver.step = 0;
+    job->solver.max_steps = 2e9;
+    job->output.duration = 1.5;
+    job->output.discard = 0.5;
+    job->output.sample_rate = 20000;
+}
+
+typedef struct {
+    dt_issue_fn issue;
+    void *ctx;
+} prefix_ctx;
+
+static void prefixed(const char *path, const char *message, void *vctx) {
+    prefix_ctx *pc = vctx;
+    char full[160];
+    strcpy(full, "params.");
+    strncat(full, path, sizeof full - 8);
+    if (pc->issue) pc->issue(full, message, pc->ctx);
+}
+
+static int check_range(double v, double lo, double hi, int lo_open, const char *path,
+                       dt_issue_fn issue, void *ctx) {
+    if (isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi) return 0;
+    if (issue) {
+        char msg[160];
+        snprintf(msg, sizeof msg, "%.6g is out of range: must be in %c%g, %g]", v,
+                 lo_open ? '(' : '[', lo, hi);
+        issue(path, msg, ctx);
+    }
+    return 1;
+}
+
+int dt_job_check(const dt_job *job, dt_issue_fn issue, void *ctx) {
+    int bad = 0;
+    const dt_output_opts *o = &job->output;
+    const dt_solver_opts *s = &job->solver;
+    bad += check_range(o->duration, 0, 100, 1, "output.duration", issue, ctx);
+    bad += check_range(o->sample_rate, 100, 1e6, 0, "output.sample_rate", issue, ctx);
+    if (check_range(o->discard, 0, 100, 0, "output.discard", issue, ctx)) bad++;
+    else if (isfinite(o->duration) && o->discard >= o->duration) {
+        if (issue) issue("output.discard", "must be less than output.duration", ctx);
+        bad++;
+    }
+    if (!bad && dt_job_nsamples(job) < 2) {
+        if (issue) issue("output.duration", "the kept record has fewer than 2 samples", ctx);
+        bad++;
+    }
+    if (s->method != DT_METHOD_ROSENBROCK && s->method != DT_METHOD_RK4) {
+        if (issue) issue("solver.method", "must be rosenbrock or rk4", ctx);
+        bad++;
+    }
+    bad += check_range(s->rtol, 1e-12, 0.1, 0, "solver.rtol", issue, ctx);
+    bad += check_range(s->atol, 1e-14, 1, 0, "solver.atol", issue, ctx);
+    bad += check_range(s->step, 0, 1e-3, 0, "solver.step", issue, ctx);
+    bad += check_range(s->max_steps, 1, 1e12, 0, "solver.max_steps", issue, ctx);
+    prefix_ctx pc = {issue, ctx};
+    bad += dt_params_check(&job->params, prefixed, &pc);
+    return bad;
+}
+
+size_t dt_job_nsamples(const dt_job *job) {
+    double n = floor((job->output.duration - job->output.discard) * job->output.sample_rate +
+                     1e-6);
+    return n > 0 ? (size_t)n : 0;
+}
+
+static const dt_signal_info signals[DT_NSIGNALS] = {
+    {"x1", "m", "block 1 translation x"},
+    {"y1", "m", "block 1 translation y"},
+    {"x2", "m", "block 2 translation x"},
+    {"y2", "m", "block 2 translation y"},
+    {"x3", "m", "block 3 translation x"},
+    {"y3", "m", "block 3 translation y"},
+    {"theta1", "rad", "flywheel and cover"},
+    {"theta2", "rad", "pressure plate"},
+    {"theta3", "rad", "friction disc"},
+    {"theta4", "rad", "clutch hub"},
+    {"theta12", "rad", "pinion 12"},
+    {"theta21", "rad", "wheel 21"},
+    {"thetad", "rad", "brake disc"},
+    {"x1_dot", "m/s", NULL}, {"y1_dot", "m/s", NULL}, {"x2_dot", "m/s", NULL},
+    {"y2_dot", "m/s", NULL}, {"x3_dot", "m/s", NULL}, {"y3_dot", "m/s", NULL},
+    {"theta1_dot", "rad/s", NULL}, {"theta2_dot", "rad/s", NULL},
+    {"theta3_dot", "rad/s", NULL}, {"theta4_dot", "rad/s", NULL},
+    {"theta12_dot", "rad/s", NULL}, {"theta21_dot", "rad/s", NULL},
+    {"thetad_dot", "rad/s", NULL},
+    {"x1_ddot", "m/s^2", NULL}, {"y1_ddot", "m/s^2", NULL}, {"x2_ddot", "m/s^2", NULL},
+    {"y2_ddot", "m/s^2", NULL}, {"x3_ddot", "m/s^2", NULL}, {"y3_ddot", "m/s^2", NULL},
+    {"theta1_ddot", "rad/s^2", NULL}, {"theta2_ddot", "rad/s^2", NULL},
+    {"theta3_ddot", "rad/s^2", NULL}, {"theta4_ddot", "rad/s^2", NULL},
+    {"theta12_ddot", "rad/s^2", NULL}, {"theta21_ddot", "rad/s^2", NULL},
+    {"thetad_ddot", "rad/s^2", NULL},
+    {"dte", "rad", "dynamic transmission error theta12 + (Z21/Z12) theta21"},
+    {"mesh_deflection", "m", "tooth deflection along the line of action minus profile error"},
+    {"mesh_stiffness", "N/m", "time-varying mesh stiffness k(t)"},
+    {"mesh_force", "N", "mesh force k(t) (L q - e)"},
+    {"profile_error", "m", "profile error e(t)"},
+    {"engine_torque", "N*m", "engine torque Te(t)"},
+    {"clutch_torque2", "N*m", "friction torque pressure plate / friction disc Tf(slip2)"},
+    {"clutch_torque3", "N*m", "friction torque flywheel / friction disc Tf(slip3)"},
+    {"slip2", "rad/s", "slip theta2' - theta3'"},
+    {"slip3", "rad/s", "slip theta1' - theta3'"},
+    {"ftx", "N", "tangential clutch force x on block 1"},
+    {"fty", "N", "tangential clutch force y on block 1"},
+};
+
+const dt_signal_info *dt_signal_table(void) {
+    return signals;
+}
+
+int dt_signal_find(const char *name) {
+    for (int i = 0; i < DT_NSIGNALS; i++)
+        if (!strcmp(signals[i].name, name)) return i;
+    return -1;
+}
+
+void dt_result_free(dt_result *r) {
+    if (!r) return;
+    free(r->data);
+    free(r);
+}
+
+/* ---- the ODE system of the model ---- */
+
+typedef struct {
+    dt_model m;
+    double k;                     /* mesh stiffness on the current piece */
+    double g;                     /* gamma*h of the factored matrix */
+    double S[DT_NDOF][DT_NDOF];   /* Cholesky factor (lower) of M + g Ct + g^2 Kt */
+    double scale[DT_NSTATE];
+} sys_ctx;
+
+static int sys_rhs(double t, const double *y, double *dy, void *vctx) {
+    sys_ctx *c = vctx;
+    dt_model_rhs_k(&c->m, t, y, dy, c->k);
+    return 0;
+}
+
+static int sys_dfdt(double t, const double *y, const double *f, double *ft, void *vctx) {
+    (void)y, (void)f;
+    sys_ctx *c = vctx;
+    const dt_model *m = &c->m;
+    const double de = c->k * dt_model_profile_error_rate(m, t);
+    for (int i = 0; i < DT_NDOF; i++) {
+        ft[i] = 0;
+        ft[DT_NDOF + i] = de * m->L[i] / m->m[i];
+    }
+    ft[DT_NDOF + DT_TH1] += -m->p.engine.Tpm * m->we_fire *
+                            sin(m->we_fire * t + m->p.engine.phase) / m->m[DT_TH1];
+    return 0;
+}
+
+static void add_pair(double S[DT_NDOF][DT_NDOF], int i, int j, double c) {
+    S[i][i] += c;
+    S[j][j] += c;
+    S[i][j] -= c;
+    S[j][i] -= c;
+}
+
+static int sys_lsetup(double t, const double *y, double g, void *vctx) {
+    (void)t;
+    sys_ctx *c = vctx;
+    const dt_model *m = &c->m;
+    const double *v = y + DT_NDOF;
+    double (*S)[DT_NDOF] = c->S;
+    const double g2 = g * g;
+    for (int i = 0; i < DT_NDOF; i++)
+        for (int j = 0; j <= i; j++) {
+            double s = g * m->C[i][j] + g2 * (m->K[i][j] + c->k * m->L[i] * m->L[j]);
+            if (i == j) s += m->m[i];
+            S[i][j] = S[j][i] = s;
+        }
+    const double vl = m->p.clutch.v_lat;
+    const double tx = tanh((v[DT_X1] - v[DT_X2]) / vl), ty = tanh((v[DT_Y1] - v[DT_Y2]) / vl);
+    add_pair(S, DT_X1, DT_X2, g * m->lat_force / vl * (1 - tx * tx));
+    add_pair(S, DT_Y1, DT_Y2, g * m->lat_force / vl * (1 - ty * ty));
+    add_pair(S, DT_TH2, DT_TH3, g * dt_model_friction_slope(m, v[DT_TH2] - v[DT_TH3]));
+    add_pair(S, DT_TH1, DT_TH3, g * dt_model_friction_slope(m, v[DT_TH1] - v[DT_TH3]));
+    /* Cholesky, lower triangle in place */
+    for (int j = 0; j < DT_NDOF; j++) {
+        double d = S[j][j];
+        for (int k = 0; k < j; k++) d -= S[j][k] * S[j][k];
+        if (!(d > 0)) return -1;
+        d = sqrt(d);
+        S[j][j] = d;
+        for (int i = j + 1; i < DT_NDOF; i++) {
+            double s = S[i][j];
+            for (int k = 0; k < j; k++) s -= S[i][k] * S[j][k];
+            S[i][j] = s / d;
+        }
+    }
+    c->g = g;
+    return 0;
+}
+
+static int sys_lsolve(double *x, const double *b, void *vctx) {
+    sys_ctx *c = vctx;
+    const dt_model *m = &c->m;
+    const double g = c->g;
+    double b1[DT_NDOF], kb[DT_NDOF], r[DT_NDOF];
+    memcpy(b1, b, sizeof b1);
+    dt_model_apply_K(m, b1, kb);
+    double lb = 0;
+    for (int i = 0; i < DT_NDOF; i++) lb += m->L[i] * b1[i];
+    for (int i = 0; i < DT_NDOF; i++)
+        r[i] = m->m[i] * b[DT_NDOF + i] - g * (kb[i] + c->k * m->L[i] * lb);
+    for (int i = 0; i < DT_NDOF; i++) { /* forward: L z = r */
+        double s = r[i];
+        for (int k = 0; k < i; k++) s -= c->S[i][k] * r[k];
+        r[i] = s / c->S[i][i];
+    }
+    for (int i = DT_NDOF; i-- > 0;) { /* backward: L^T x2 = z */
+        double s = r[i];
+        for (int k = i + 1; k < DT_NDOF; k++) s -= c->S[k][i] * r[k];
+        r[i] = s / c->S[i][i];
+    }
+    for (int i = 0; i < DT_NDOF; i++) {
+        x[DT_NDOF + i] = r[i];
+        x[i] = b1[i] + g * r[i];
+    }
+    return 0;
+}
+
+static double sys_next_break(double t, void *vctx) {
+    return dt_model_next_break(&((sys_ctx *)vctx)->m, t);
+}
+
+static void sys_segment(double ta, double tb, void *vctx) {
+    sys_ctx *c = vctx;
+    c->k = dt_model_mesh_stiffness(&c->m, 0.5 * (ta + tb));
+}
+
+/* ---- recording ---- */
+
+typedef struct {
+    const dt_model *m;
+    dt_result *res;
+    size_t next;
+    double t_first, fs;
+    const dt_run_hooks *hooks;
+    double duration;
+} recorder;
+
+static void record_sample(recorder *rec, size_t i, double t, const double *y) {
+    const dt_model *m = rec->m;
+    const size_t n = rec->res->n;
+    double *d = rec->res->data;
+    double dy[DT_NSTATE], F[DT_NDOF];
+    const double k = dt_model_mesh_stiffness(m, t);
+    dt_model_rhs_k(m, t, y, dy, k);
+    for (int j = 0; j < DT_NSTATE; j++) d[(size_t)j * n + i] = y[j];
+    for (int j = 0; j < DT_NDOF; j++) d[(size_t)(DT_SIG_ACC + j) * n + i] = dy[DT_NDOF + j];
+    const double *q = y, *v = y + DT_NDOF;
+    double lq = 0;
+    for (int j = 0; j < DT_NDOF; j++) lq += m->L[j] * q[j];
+    const double e = dt_model_profile_error(m, t);
+    dt_model_forces(m, t, v, F);
+    const double s2 = v[DT_TH2] - v[DT_TH3], s3 = v[DT_TH1] - v[DT_TH3];
+    d[(size_t)DT_SIG_DTE * n + i] = q[DT_TH12] + m->p.gear.Z21 / m->p.gear.Z12 * q[DT_TH21];
+    d[(size_t)DT_SIG_MESH_DEFLECTION * n + i] = lq - e;
+    d[(size_t)DT_SIG_MESH_STIFFNESS * n + i] = k;
+    d[(size_t)DT_SIG_MESH_FORCE * n + i] = k * (lq - e);
+    d[(size_t)DT_SIG_PROFILE_ERROR * n + i] = e;
+    d[(size_t)DT_SIG_ENGINE_TORQUE * n + i] = dt_model_engine_torque(m, t);
+    d[(size_t)DT_SIG_CLUTCH_TORQUE2 * n + i] = dt_model_friction(m, s2);
+    d[(size_t)DT_SIG_CLUTCH_TORQUE3 * n + i] = dt_model_friction(m, s3);
+    d[(size_t)DT_SIG_SLIP2 * n + i] = s2;
+    d[(size_t)DT_SIG_SLIP3 * n + i] = s3;
+    d[(size_t)DT_SIG_FTX * n + i] = F[DT_X1];
+    d[(size_t)DT_SIG_FTY * n + i] = F[DT_Y1];
+}
+
+static double sample_time(const recorder *rec, size_t i) {
+    return rec->t_first + (double)i / rec->fs;
+}
+
+static int observe(double t0, const double *y0, const double *f0, double t1, const double *y1,
+                   const double *f1, void *vctx) {
+    recorder *rec = vctx;
+    double ys[DT_NSTATE];
+    const double tol = 1e-12 * fmax(1.0, t1);
+    while (rec->next < rec->res->n) {
+        const double ts = sample_time(rec, rec->next);
+        if (ts > t1 + tol) break;
+        if (ts >= t0 - tol) {
+            dt_hermite(DT_NSTATE, t0, y0, f0, t1, y1, f1, ts, ys);
+            record_sample(rec, rec->next, ts, ys);
+        }
+        rec->next++;
+    }
+    return 0;
+}
+
+static int progress_t(double t, void *vctx) {
+    recorder *rec = vctx;
+    if (rec->hooks && rec->hooks->progress)
+        return rec->hooks->progress(fmin(1.0, t / rec->duration), rec->hooks->ctx);
+    return 0;
+}
+
+int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, char *err,
+                size_t errlen) {
+    *out = NULL;
+    if (dt_job_check(job, NULL, NULL))
+        return dt_seterr(err, errlen, DT_EINVAL, "invalid job (see dt_job_check)");
+    const size_t n = dt_job_nsamples(job);
+    if (hooks && hooks->max_samples && n > hooks->max_samples)
+        return dt_seterr(err, errlen, DT_ETOOLARGE, "%zu samples exceed the limit of %zu", n,
+                         hooks->max_samples);
+    sys_ctx *c = calloc(1, sizeof *c);
+    dt_result *res = calloc(1, sizeof *res);
+    if (res) res->data = malloc((size_t)DT_NSIGNALS * n * sizeof(double));
+    if (!c || !res || !res->data) {
+        free(c);
+        dt_result_free(res);
+        return dt_seterr(err, errlen, DT_ENOMEM, "out of memory for %zu samples", n);
+    }
+    const double t_start = dt_wall_seconds();
+    dt_model_init(&c->m, &job->params);
+    res->n = n;
+    res->t0 = job->output.discard;
+    res->fs = job->output.sample_rate;
+    res->drift_torque =
+        c->m.Td + c->m.Cbr - job->params.engine.Tp * c->m.Rb21 / c->m.Rb12;
+
+    double y[DT_NSTATE];
+    dt_model_initial_state(&c->m, y);
+    /* error weights: one scale per kind of component, from the static state */
+    double sx = 0, sth = 0;
+    for (int i = 0; i < 6; i++) sx = fmax(sx, fabs(y[i]));
+    for (int i = 6; i < DT_NDOF; i++) sth = fmax(sth, fabs(y[i]));
+    if (!(sx > 0)) sx = 1e-6;
+    if (!(sth > 0)) sth = 1e-4;
+    const double wref = 2 * M_PI * c->m.fm;
+    for (int i = 0; i < DT_NDOF; i++) {
+        c->scale[i] = i < 6 ? sx : sth;
+        c->scale[DT_NDOF + i] = wref * c->scale[i];
+    }
+
+    dt_ode sys = {DT_NSTATE, sys_rhs, sys_dfdt, sys_lsetup, sys_lsolve, sys_next_break,
+                  sys_segment, c, c->scale};
+    recorder rec = {&c->m, res, 0, job->output.discard, job->output.sample_rate, hooks,
+                    job->output.duration};
+    dt_ode_opts opt = {0};
+    opt.method = job->solver.method == DT_METHOD_RK4 ? 1 : 0;
+    opt.rtol = job->solver.rtol;
+    opt.atol = job->solver.atol;
+    opt.max_steps = job->solver.max_steps;
+    opt.cancel = hooks ? hooks->cancel : NULL;
+    opt.progress = progress_t;
+    opt.progress_ctx = &rec;
+    if (opt.method == 1) {
+        opt.h = job->solver.step > 0 ? job->solver.step
+                                     : 2.5 / dt_modal_spectral_radius(&job->params);
+        if (!(opt.h > 0) || !isfinite(opt.h)) opt.h = 1e-8;
+    } else {
+        opt.hmax = 1.0 / job->output.sample_rate;
+    }
+    if (rec.t_first == 0) record_sample(&rec, rec.next++, 0, y);
+    dt_ode_stats st;
+    int rc = dt_ode_solve(&sys, 0, job->output.duration, y, &opt, observe, &rec, &st, err,
+                          errlen);
+    if (rc == DT_OK && rec.next < n)
+        rc = dt_seterr(err, errlen, DT_ESOLVER, "only %zu of %zu samples recorded", rec.next, n);
+    res->stats.steps = st.steps;
+    res->stats.rejected = st.rejected;
+    res->stats.rhs_evals = st.rhs_evals;
+    res->stats.jac_evals = st.jac_evals;
+    res->stats.method = job->solver.method;
+    res->stats.step_used = opt.method == 1 ? opt.h : job->output.duration / (double)(st.steps ? st.steps : 1);
+    res->stats.wall_seconds = dt_wall_seconds() - t_start;
+    free(c);
+    if (rc != DT_OK) {
+        dt_result_free(res);
+        return rc;
+    }
+    *out = res;
+    return DT_OK;
+}

@@ -1,0 +1,214 @@
+/* Spectra of MODEL.md section 6 with FFTW (r2c, new-array execute on the plan's own
+ * buffers), peak picking with kinematic labels, and indicators. */
+#include "dt_spectrum.h"
+#include <fftw3.h>
+#include "dt_internal.h"
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct dt_spectrum_plan {
+    size_t n;
+    fftw_plan plan;
+    double *in;
+    fftw_complex *out;
+    double *win[3]; /* windows made on first use */
+    double wsum[3];
+};
+
+static const char *const window_names[] = {"hann", "rect", "flattop"};
+
+const char *dt_window_name(dt_window w) {
+    return (unsigned)w < 3 ? window_names[w] : "unknown";
+}
+
+int dt_window_parse(const char *name) {
+    for (int i = 0; i < 3; i++)
+        if (!strcmp(name, window_names[i])) return i;
+    return -1;
+}
+
+dt_spectrum_plan *dt_spectrum_plan_new(size_t n) {
+    if (n < 1 || n > (size_t)1 << 30) return NULL;
+    dt_spectrum_plan *p = calloc(1, sizeof *p);
+    if (!p) return NULL;
+    p->n = n;
+    p->in = fftw_malloc(n * sizeof(double));
+    p->out = fftw_malloc((n / 2 + 1) * sizeof(fftw_complex));
+    if (p->in && p->out)
+        p->plan = fftw_plan_dft_r2c_1d((int)n, p->in, p->out, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
+    if (!p->plan) {
+        dt_spectrum_plan_free(p);
+        return NULL;
+    }
+    return p;
+}
+
+void dt_spectrum_plan_free(dt_spectrum_plan *p) {
+    if (!p) return;
+    if (p->plan) fftw_destroy_plan(p->plan);
+    fftw_free(p->in);
+    fftw_free(p->out);
+    for (int i = 0; i < 3; i++) free(p->win[i]);
+    free(p);
+}
+
+/* Periodic (DFT-even) windows; flat top with the coefficients of ISO 18431-2 / MATLAB. */
+static const double *window(dt_spectrum_plan *p, dt_window w) {
+    if (p->win[w]) return p->win[w];
+    const size_t n = p->n;
+    double *x = malloc(n * sizeof *x);
+    if (!x) return NULL;
+    double sum = 0;
+    for (size_t i = 0; i < n; i++) {
+        const double a = 2 * M_PI * (double)i / (double)n;
+        double v = 1;
+        if (w == DT_WIN_HANN) v = 0.5 - 0.5 * cos(a);
+        else if (w == DT_WIN_FLATTOP)
+            v = 0.21557895 - 0.41663158 * cos(a) + 0.277263158 * cos(2 * a) -
+                0.083578947 * cos(3 * a) + 0.006947368 * cos(4 * a);
+        x[i] = v;
+        sum += v;
+    }
+    p->win[w] = x;
+    p->wsum[w] = sum;
+    return x;
+}
+
+void dt_spectrum_exec(dt_spectrum_plan *p, const double *x, dt_window w, double *amp) {
+    const size_t n = p->n, nb = n / 2 + 1;
+    const double *win = window(p, w);
+    if (!win) {
+        for (size_t k = 0; k < nb; k++) amp[k] = NAN;
+        return;
+    }
+    double mean = 0;
+    for (size_t i = 0; i < n; i++) mean += x[i];
+    mean /= (double)n;
+    for (size_t i = 0; i < n; i++) p->in[i] = (x[i] - mean) * win[i];
+    fftw_execute_dft_r2c(p->plan, p->in, p->out);
+    const double s = p->wsum[w];
+    for (size_t k = 0; k < nb; k++) {
+        const double mag = hypot(p->out[k][0], p->out[k][1]);
+        const int edge = (k == 0) || (n % 2 == 0 && k == n / 2);
+        amp[k] = (edge ? 1 : 2) * mag / s;
+    }
+}
+
+double dt_db(double a) {
+    return a > 0 ? fmax(20 * log10(a), -400) : -400;
+}
+
+int dt_kinematic_label(double f, double tol, const dt_kinematics *kin, char *buf, size_t len) {
+    double best = tol;
+    char lab[32] = "";
+    char cand[32];
+    /* candidates in order of preference; the nearest within tol wins, ties keep the first */
+#define TRY(freq, ...)                                                                     \
+    do {                                                                                   \
+        double d_ = fabs(f - (freq));                                                      \
+        if (d_ < best - 1e-12) {                                                           \
+            best = d_;                                                                     \
+            snprintf(cand, sizeof cand, __VA_ARGS__);                                      \
+            memcpy(lab, cand, sizeof lab);                                                 \
+        }                                                                                  \
+    } while (0)
+    for (int h = 1; h <= 8; h++) {
+        if (h == 1) TRY(kin->fm, "fm");
+        else TRY(h * kin->fm, "%dfm", h);
+    }
+    for (int h = 1; h <= 8; h++) {
+        if (h == 1) TRY(kin->fe, "fe");
+        else TRY(h * kin->fe, "%dfe", h);
+    }
+    TRY(kin->fp, "fp");
+    TRY(kin->fw, "fw");
+    for (int h = 1; h <= 8; h++)
+        for (int j = 1; j <= 10; j++)
+            for (int sgn = 1; sgn >= -1; sgn -= 2) {
+                const double fc = h * kin->fm + sgn * j * kin->fp;
+                char hs[8] = "", js[8] = "";
+                if (h > 1) snprintf(hs, sizeof hs, "%d", h);
+                if (j > 1) snprintf(js, sizeof js, "%d", j);
+                TRY(fc, "%sfm%c%sfp", hs, sgn > 0 ? '+' : '-', js);
+            }
+#undef TRY
+    snprintf(buf, len, "%s", lab);
+    return lab[0] != 0;
+}
+
+typedef struct { size_t k; double a; } cand;
+
+static int by_amp_desc(const void *x, const void *y) {
+    const cand *a = x, *b = y;
+    return a->a < b->a ? 1 : a->a > b->a ? -1 : (a->k > b->k) - (a->k < b->k);
+}
+
+size_t dt_spectrum_peaks(const double *amp, size_t nbins, double df, double f_lo, double f_hi,
+                         const dt_kinematics *kin, double min_rel, dt_peak *out, size_t max) {
+    if (nbins < 3 || max == 0) return 0;
+    size_t k0 = f_lo > 0 ? (size_t)ceil(f_lo / df) : 1;
+    size_t k1 = f_hi / df < (double)(nbins - 2) ? (size_t)floor(f_hi / df) : nbins - 2;
+    if (k0 < 1) k0 = 1;
+    if (k1 < k0) return 0;
+    double top = 0;
+    for (size_t k = k0; k <= k1; k++) top = fmax(top, amp[k]);
+    if (!(top > 0)) return 0;
+    cand *c = malloc((k1 - k0 + 1) * sizeof *c);
+    if (!c) return 0;
+    size_t nc = 0;
+    for (size_t k = k0; k <= k1; k++)
+        if (amp[k] > amp[k - 1] && amp[k] >= amp[k + 1] && amp[k] >= min_rel * top)
+            c[nc++] = (cand){k, amp[k]};
+    qsort(c, nc, sizeof *c, by_amp_desc);
+    size_t n = nc < max ? nc : max;
+    for (size_t i = 0; i < n; i++) {
+        /* refine the frequency by the parabola through the three bins around the maximum */
+        const size_t k = c[i].k;
+        const double a = amp[k - 1], b = amp[k], g = amp[k + 1];
+        const double den = a - 2 * b + g;
+        const double shift = den != 0 ? 0.5 * (a - g) / den : 0;
+        out[i].freq = ((double)k + (fabs(shift) <= 0.5 ? shift : 0)) * df;
+        out[i].amplitude = b;
+        out[i].label[0] = 0;
+        if (kin) {
+            const double tol = fmax(1.5 * df, 0.3 * kin->fp);
+            dt_kinematic_label(out[i].freq, tol, kin, out[i].label, sizeof out[i].label);
+        }
+    }
+    free(c);
+    return n;
+}
+
+double dt_spectrum_line(const double *amp, size_t nbins, double df, double f) {
+    const double kf = f / df;
+    if (kf < 0 || kf > (double)(nbins - 1)) return 0;
+    const size_t k = (size_t)llround(kf);
+    double a = amp[k];
+    if (k > 0) a = fmax(a, amp[k - 1]);
+    if (k + 1 < nbins) a = fmax(a, amp[k + 1]);
+    return a;
+}
+
+void dt_indicators_of(const double *x, size_t n, dt_indicators *o) {
+    memset(o, 0, sizeof *o);
+    if (n == 0) return;
+    double mean = 0;
+    for (size_t i = 0; i < n; i++) mean += x[i];
+    mean /= (double)n;
+    double m2 = 0, m4 = 0, peak = 0;
+    for (size_t i = 0; i < n; i++) {
+        const double d = x[i] - mean, d2 = d * d;
+        m2 += d2;
+        m4 += d2 * d2;
+        peak = fmax(peak, fabs(d));
+    }
+    m2 /= (double)n;
+    m4 /= (double)n;
+    o->mean = mean;
+    o->rms = sqrt(m2);
+    o->peak = peak;
+    o->crest = o->rms > 0 ? peak / o->rms : 0;
+    o->kurtosis = m2 > 0 ? m4 / (m2 * m2) : 0;
+}
