@@ -3,3 +3,5 @@ add_library(dtcore STATIC
   status.c params.c model.c ode.c sim.c spectrum.c modal.c)
 target_include_directories(dtcore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dtcore PUBLIC m PkgConfig::FFTW3 PkgConfig::LAPACKE)
+# errno from libm is never read here; without it sqrt and friends inline.
+target_compile_options(dtcore PRIVATE -fno-math-errno)

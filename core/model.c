@@ -104,20 +104,32 @@ double dt_model_next_break(const dt_model *m, double t) {
     return next;
 }
 
+/* sin(i w) and cos(i w), i = 1..n, by the Chebyshev recurrence from one sin and one cos. */
+static void harmonics(double w, int n, double *sum_sin, double *sum_icos) {
+    const double s1 = sin(w), c1 = cos(w);
+    double sp = 0, s = s1, cp = 1, c = c1, ss = 0, sc = 0;
+    for (int i = 1; i <= n; i++) {
+        ss += s;
+        sc += i * c;
+        const double sn = 2 * c1 * s - sp, cn = 2 * c1 * c - cp;
+        sp = s, s = sn, cp = c, c = cn;
+    }
+    *sum_sin = ss;
+    *sum_icos = sc;
+}
+
 double dt_model_profile_error(const dt_model *m, double t) {
     if (!m->profile_on) return 0;
-    double s = 1;
-    const double w = 2 * M_PI * m->fm * t;
-    for (int i = 1; i <= m->nh; i++) s += sin(i * w);
-    return m->p.defects.profile.e12 * s;
+    double ss, sc;
+    harmonics(2 * M_PI * m->fm * t, m->nh, &ss, &sc);
+    return m->p.defects.profile.e12 * (1 + ss);
 }
 
 double dt_model_profile_error_rate(const dt_model *m, double t) {
     if (!m->profile_on) return 0;
-    double s = 0;
-    const double w0 = 2 * M_PI * m->fm, w = w0 * t;
-    for (int i = 1; i <= m->nh; i++) s += i * w0 * cos(i * w);
-    return m->p.defects.profile.e12 * s;
+    double ss, sc;
+    harmonics(2 * M_PI * m->fm * t, m->nh, &ss, &sc);
+    return m->p.defects.profile.e12 * 2 * M_PI * m->fm * sc;
 }
 
 double dt_model_engine_torque(const dt_model *m, double t) {

@@ -261,12 +261,15 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
     const double rtol = r->opt->rtol, atol = r->opt->atol;
     const double hmax = r->opt->hmax > 0 ? r->opt->hmax : (t1 - t0);
     double h = r->opt->h > 0 ? r->opt->h : 1e-6 * (t1 - t0);
-    double t = t0;
+    double t = t0, h_first = 0, h_acc = 0, err_acc = 1;
     int rc;
     while (t < t1) {
         const double tb = piece_end(sys, t, t1);
         if (sys->segment) sys->segment(t, tb, sys->ctx);
         if ((rc = eval(r, t, y, w->f0))) return rc;
+        /* a jump restarts the transient: begin the piece no bolder than the last one began */
+        if (h_first > 0 && h > h_first) h = h_first;
+        int first = 1;
         int reject_streak = 0, last_rejected = 0;
         while (t < tb) {
             if ((rc = poll(r, t))) return rc;
@@ -288,6 +291,9 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
                 for (size_t j = 0; j < n; j++) w->ft[j] = (w->ft[j] - w->f0[j]) / dt;
             }
             /* stages: K_i = g * (I - gJ)^-1 [ f(Y_i) + sum C_ij/h K_j + h gamma_i f_t ] */
+            double ch[6][5];
+            for (int s = 1; s < 6; s++)
+                for (int q = 0; q < s; q++) ch[s][q] = R_C[s][q] / h;
             for (int s = 0; s < 6; s++) {
                 double *ks = w->k[s];
                 const double *fs = w->f0;
@@ -300,9 +306,10 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
                     if ((rc = eval(r, t + R_ALPHA[s] * h, w->ytmp, w->f1))) return rc;
                     fs = w->f1;
                 }
+                const double hg = h * R_GAMMA_I[s];
                 for (size_t j = 0; j < n; j++) {
-                    double acc = fs[j] + h * R_GAMMA_I[s] * w->ft[j];
-                    for (int q = 0; q < s; q++) acc += R_C[s][q] / h * w->k[q][j];
+                    double acc = fs[j] + hg * w->ft[j];
+                    for (int q = 0; q < s; q++) acc += ch[s][q] * w->k[q][j];
                     ks[j] = g * acc;
                 }
                 ros_solve(r, w, ks);
@@ -318,20 +325,22 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
                 errsum += e * e;
             }
             const double err = sqrt(errsum / (double)n);
-            double fac;
+            /* step control: Gustafsson's predictive controller, as in Hairer's rodas */
+            double fac = isfinite(err) ? fmin(5.0, fmax(1.0 / 6, pow(err, 0.25) / 0.9)) : 5.0;
             if (!(err <= 1) || !all_finite(n, w->y1)) {
                 r->st->rejected++;
                 reject_streak++;
                 last_rejected = 1;
-                fac = isfinite(err) ? fmax(0.2, 0.9 * pow(err, -0.25)) : 0.2;
                 if (reject_streak > 50)
                     return dt_seterr(r->err, r->errlen, all_finite(n, w->y1) ? DT_ESOLVER
                                                                              : DT_ENONFINITE,
                                      "50 rejected steps in a row at t = %.9g s", t);
-                h *= fac;
+                h /= fac;
                 continue;
             }
             reject_streak = 0;
+            if (first) h_first = h;
+            first = 0;
             const double tn = (h == left) ? tb : t + h;
             if ((rc = eval(r, tn, w->y1, w->f1))) return rc;
             r->st->steps++;
@@ -340,10 +349,17 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
             memcpy(y, w->y1, n * sizeof *y);
             memcpy(w->f0, w->f1, n * sizeof *y);
             t = tn;
-            fac = err > 0 ? 0.9 * pow(err, -0.25) : 6;
-            fac = fmin(last_rejected ? 1.0 : 6.0, fmax(0.2, fac));
+            if (h_acc > 0) {
+                double fg = h_acc / h * pow(err * err / err_acc, 0.25) / 0.9;
+                fg = fmin(5.0, fmax(1.0 / 6, fg));
+                fac = fmax(fac, fg);
+            }
+            h_acc = h;
+            err_acc = fmax(1e-2, err);
+            double hnew = h / fac;
+            if (last_rejected && hnew > h) hnew = h;
             last_rejected = 0;
-            h *= fac;
+            h = hnew;
         }
     }
     return DT_OK;

@@ -3,7 +3,7 @@
  * The model supplies the (I - g J) solves in its own structure: with y = [q, v] and
  * J = [[0, I], [-M^-1 Kt, -M^-1 Ct]] (Kt = K + k L^T L on the current piece, Ct = C plus the
  * friction slopes), the 26x26 system reduces to the 13x13 symmetric positive definite
- * S = M + g Ct + g^2 Kt, factored by Cholesky once per step. The recorder interpolates each
+ * S = M + g Ct + g^2 Kt, inverted (by Cholesky) once per step. The recorder interpolates each
  * accepted step (cubic Hermite) onto the sample grid and evaluates every signal there. */
 #include "dt_sim.h"
 #include "dt_internal.h"
@@ -36,8 +36,8 @@ void dt_job_default(dt_job *job) {
     memset(job, 0, sizeof *job);
     dt_params_default(&job->params);
     job->solver.method = DT_METHOD_ROSENBROCK;
-    job->solver.rtol = 1e-5;
-    job->solver.atol = 1e-5;
+    job->solver.rtol = 1e-4;
+    job->solver.atol = 1e-4;
     job->solver.step = 0;
     job->solver.max_steps = 2e9;
     job->output.duration = 1.5;
@@ -166,7 +166,8 @@ typedef struct {
     dt_model m;
     double k;                     /* mesh stiffness on the current piece */
     double g;                     /* gamma*h of the factored matrix */
-    double S[DT_NDOF][DT_NDOF];   /* Cholesky factor (lower) of M + g Ct + g^2 Kt */
+    double S[DT_NDOF][DT_NDOF];    /* M + g Ct + g^2 Kt, then its Cholesky factor */
+    double Sinv[DT_NDOF][DT_NDOF]; /* its inverse */
     double scale[DT_NSTATE];
 } sys_ctx;
 
@@ -216,7 +217,8 @@ static int sys_lsetup(double t, const double *y, double g, void *vctx) {
     add_pair(S, DT_Y1, DT_Y2, g * m->lat_force / vl * (1 - ty * ty));
     add_pair(S, DT_TH2, DT_TH3, g * dt_model_friction_slope(m, v[DT_TH2] - v[DT_TH3]));
     add_pair(S, DT_TH1, DT_TH3, g * dt_model_friction_slope(m, v[DT_TH1] - v[DT_TH3]));
-    /* Cholesky, lower triangle in place */
+    /* Cholesky S = G G^T (lower, in place), then the explicit inverse S^-1 = G^-T G^-1, so
+     * that each of the six solves per step is one dense symmetric matrix-vector product */
     for (int j = 0; j < DT_NDOF; j++) {
         double d = S[j][j];
         for (int k = 0; k < j; k++) d -= S[j][k] * S[j][k];
@@ -229,6 +231,21 @@ static int sys_lsetup(double t, const double *y, double g, void *vctx) {
             S[i][j] = s / d;
         }
     }
+    double Gi[DT_NDOF][DT_NDOF] = {{0}}; /* G^-1, lower */
+    for (int j = 0; j < DT_NDOF; j++) {
+        Gi[j][j] = 1 / S[j][j];
+        for (int i = j + 1; i < DT_NDOF; i++) {
+            double s = 0;
+            for (int k = j; k < i; k++) s -= S[i][k] * Gi[k][j];
+            Gi[i][j] = s / S[i][i];
+        }
+    }
+    for (int i = 0; i < DT_NDOF; i++)
+        for (int j = 0; j <= i; j++) {
+            double s = 0;
+            for (int k = i; k < DT_NDOF; k++) s += Gi[k][i] * Gi[k][j];
+            c->Sinv[i][j] = c->Sinv[j][i] = s;
+        }
     c->g = g;
     return 0;
 }
@@ -244,19 +261,15 @@ static int sys_lsolve(double *x, const double *b, void *vctx) {
     for (int i = 0; i < DT_NDOF; i++) lb += m->L[i] * b1[i];
     for (int i = 0; i < DT_NDOF; i++)
         r[i] = m->m[i] * b[DT_NDOF + i] - g * (kb[i] + c->k * m->L[i] * lb);
-    for (int i = 0; i < DT_NDOF; i++) { /* forward: L z = r */
-        double s = r[i];
-        for (int k = 0; k < i; k++) s -= c->S[i][k] * r[k];
-        r[i] = s / c->S[i][i];
-    }
-    for (int i = DT_NDOF; i-- > 0;) { /* backward: L^T x2 = z */
-        double s = r[i];
-        for (int k = i + 1; k < DT_NDOF; k++) s -= c->S[k][i] * r[k];
-        r[i] = s / c->S[i][i];
+    double x2[DT_NDOF];
+    for (int i = 0; i < DT_NDOF; i++) {
+        double s = 0;
+        for (int k = 0; k < DT_NDOF; k++) s += c->Sinv[i][k] * r[k];
+        x2[i] = s;
     }
     for (int i = 0; i < DT_NDOF; i++) {
-        x[DT_NDOF + i] = r[i];
-        x[i] = b1[i] + g * r[i];
+        x[DT_NDOF + i] = x2[i];
+        x[i] = b1[i] + g * x2[i];
     }
     return 0;
 }
