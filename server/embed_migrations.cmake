@@ -1,0 +1,20 @@
+# Generates a C file embedding migrations/NNNN_name.sql, in name order, as
+#   const struct srv_migration srv_migrations[]; const int srv_nmigrations;
+# Run as: cmake -DSRC=<migrations dir> -DOUT=<file.c> -P embed_migrations.cmake
+file(GLOB files RELATIVE ${SRC} ${SRC}/[0-9][0-9][0-9][0-9]_*.sql)
+list(SORT files)
+set(body "/* Generated from migrations/ by server/embed_migrations.cmake. Do not edit. */\n")
+string(APPEND body "#include \"migrations.h\"\n")
+set(table "")
+set(i 0)
+foreach(f ${files})
+  file(READ ${SRC}/${f} hex HEX)
+  string(REGEX REPLACE "([0-9a-f][0-9a-f])" "0x\\1," hex "${hex}")
+  string(APPEND body "static const char m${i}[] = {${hex}0x00};\n")
+  string(APPEND table "    {\"${f}\", m${i}},\n")
+  math(EXPR i "${i} + 1")
+endforeach()
+string(APPEND body "const struct srv_migration srv_migrations[] = {\n${table}    {0, 0}};\n")
+string(APPEND body "const int srv_nmigrations = ${i};\n")
+file(WRITE ${OUT}.tmp "${body}")
+execute_process(COMMAND ${CMAKE_COMMAND} -E copy_if_different ${OUT}.tmp ${OUT})

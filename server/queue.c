@@ -1,0 +1,263 @@
+/* queue: bounded FIFO + worker threads. Design in queue.h.
+ *
+ * One mutex guards the waiting list, the reservations, the slots' busy/id/progress and the
+ * stopping flag; one condition wakes workers (work or stop), another wakes srv_queue_stop
+ * when a worker goes idle. A worker takes the head, marks its slot busy under the lock, then
+ * runs the job outside it; cancel of a waiting job unlinks it under the same lock, so a job
+ * is either waiting, or in exactly one slot, never both. */
+#include "queue.h"
+#include "util.h"
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+typedef struct {
+    struct srv_queue *q;
+    int index;
+} worker_arg;
+
+typedef struct node {
+    struct node *prev, *next;
+    char id[40];
+} node;
+
+struct srv_queue {
+    srv_store *st;
+    srv_queue_opts o;
+    pthread_mutex_t lock;
+    pthread_cond_t work, idle;
+    node *head, *tail;
+    size_t depth, reserved;
+    int stopping, started;
+    pthread_t *threads;
+    srv_slot *slots;
+    worker_arg *args;
+};
+
+
+srv_queue *srv_queue_new(srv_store *st, const srv_queue_opts *o) {
+    srv_queue *q = calloc(1, sizeof *q);
+    if (!q) return NULL;
+    q->st = st;
+    q->o = *o;
+    if (q->o.workers < 1) q->o.workers = 1;
+    if (q->o.capacity < 1) q->o.capacity = 1;
+    pthread_mutex_init(&q->lock, NULL);
+    pthread_cond_init(&q->work, NULL);
+    pthread_cond_init(&q->idle, NULL);
+    q->threads = calloc((size_t)q->o.workers, sizeof *q->threads);
+    q->slots = calloc((size_t)q->o.workers, sizeof *q->slots);
+    if (!q->threads || !q->slots) {
+        srv_queue_free(q);
+        return NULL;
+    }
+    for (int i = 0; i < q->o.workers; i++) {
+        atomic_init(&q->slots[i].cancel, 0);
+        atomic_init(&q->slots[i].reason, SRV_STOP_NONE);
+    }
+    return q;
+}
+
+static void *worker_main(void *arg) {
+    worker_arg *a = arg;
+    srv_queue *q = a->q;
+    srv_slot *slot = &q->slots[a->index];
+    for (;;) {
+        pthread_mutex_lock(&q->lock);
+        while (!q->stopping && !q->head) pthread_cond_wait(&q->work, &q->lock);
+        if (q->stopping) {
+            pthread_mutex_unlock(&q->lock);
+            break;
+        }
+        node *n = q->head;
+        q->head = n->next;
+        if (q->head)
+            q->head->prev = NULL;
+        else
+            q->tail = NULL;
+        q->depth--;
+        memcpy(slot->id, n->id, sizeof slot->id);
+        slot->busy = 1;
+        slot->progress = 0;
+        atomic_store(&slot->cancel, 0);
+        atomic_store(&slot->reason, SRV_STOP_NONE);
+        pthread_mutex_unlock(&q->lock);
+        free(n);
+
+        srv_run_job(q, slot);
+
+        pthread_mutex_lock(&q->lock);
+        slot->busy = 0;
+        slot->id[0] = 0;
+        pthread_cond_broadcast(&q->idle);
+        pthread_mutex_unlock(&q->lock);
+    }
+    return NULL;
+}
+
+int srv_queue_start(srv_queue *q) {
+    worker_arg *args = q->args = calloc((size_t)q->o.workers, sizeof *args);
+    if (!args) return -1;
+    for (int i = 0; i < q->o.workers; i++) {
+        args[i].q = q;
+        args[i].index = i;
+        if (pthread_create(&q->threads[i], NULL, worker_main, &args[i]) != 0) {
+            fprintf(stderr, "queue: cannot start worker %d\n", i);
+            q->o.workers = i; /* join only those that started */
+            return -1;
+        }
+    }
+    q->started = 1;
+    return 0;
+}
+
+int srv_queue_reserve(srv_queue *q) {
+    int ok;
+    pthread_mutex_lock(&q->lock);
+    ok = !q->stopping && q->depth + q->reserved < q->o.capacity;
+    if (ok) q->reserved++;
+    pthread_mutex_unlock(&q->lock);
+    return ok ? 0 : -1;
+}
+
+void srv_queue_unreserve(srv_queue *q) {
+    pthread_mutex_lock(&q->lock);
+    if (q->reserved) q->reserved--;
+    pthread_mutex_unlock(&q->lock);
+}
+
+void srv_queue_push(srv_queue *q, const char *id, int reserved) {
+    node *n = calloc(1, sizeof *n);
+    pthread_mutex_lock(&q->lock);
+    if (reserved && q->reserved) q->reserved--;
+    if (n) {
+        snprintf(n->id, sizeof n->id, "%s", id);
+        n->prev = q->tail;
+        if (q->tail)
+            q->tail->next = n;
+        else
+            q->head = n;
+        q->tail = n;
+        q->depth++;
+        pthread_cond_signal(&q->work);
+    }
+    pthread_mutex_unlock(&q->lock);
+    /* Without memory the job stays queued in the store and runs after the next start. */
+    if (!n) fprintf(stderr, "queue: out of memory, job %s waits for a restart\n", id);
+}
+
+int srv_queue_cancel(srv_queue *q, const char *id) {
+    int ret = 0;
+    pthread_mutex_lock(&q->lock);
+    for (node *n = q->head; n; n = n->next) {
+        if (strcmp(n->id, id)) continue;
+        if (n->prev)
+            n->prev->next = n->next;
+        else
+            q->head = n->next;
+        if (n->next)
+            n->next->prev = n->prev;
+        else
+            q->tail = n->prev;
+        q->depth--;
+        free(n);
+        ret = 1;
+        break;
+    }
+    for (int i = 0; !ret && i < q->o.workers; i++) {
+        srv_slot *s = &q->slots[i];
+        if (s->busy && !strcmp(s->id, id)) {
+            atomic_store(&s->reason, SRV_STOP_USER);
+            atomic_store(&s->cancel, 1);
+            ret = 2;
+        }
+    }
+    pthread_mutex_unlock(&q->lock);
+    return ret;
+}
+
+int srv_queue_progress(srv_queue *q, const char *id, double *p) {
+    int ret = 0;
+    pthread_mutex_lock(&q->lock);
+    for (int i = 0; i < q->o.workers; i++) {
+        if (q->slots[i].busy && !strcmp(q->slots[i].id, id)) {
+            *p = q->slots[i].progress;
+            ret = 1;
+            break;
+        }
+    }
+    pthread_mutex_unlock(&q->lock);
+    return ret;
+}
+
+void srv_queue_set_progress(srv_queue *q, srv_slot *slot, double p) {
+    pthread_mutex_lock(&q->lock);
+    slot->progress = p;
+    pthread_mutex_unlock(&q->lock);
+}
+
+void srv_queue_get_stats(srv_queue *q, srv_queue_stats *s) {
+    pthread_mutex_lock(&q->lock);
+    s->depth = q->depth;
+    s->capacity = q->o.capacity;
+    s->workers = q->o.workers;
+    s->busy = 0;
+    for (int i = 0; i < q->o.workers; i++) s->busy += q->slots[i].busy;
+    pthread_mutex_unlock(&q->lock);
+}
+
+static int busy_count(srv_queue *q) {
+    int n = 0;
+    for (int i = 0; i < q->o.workers; i++) n += q->slots[i].busy;
+    return n;
+}
+
+void srv_queue_stop(srv_queue *q, double grace) {
+    if (!q->started) return;
+    pthread_mutex_lock(&q->lock);
+    q->stopping = 1;
+    pthread_cond_broadcast(&q->work);
+    double until = srv_monotonic() + (grace > 0 ? grace : 0);
+    while (busy_count(q) > 0) {
+        double left = until - srv_monotonic();
+        if (left <= 0) break;
+        struct timespec ts;
+        clock_gettime(CLOCK_REALTIME, &ts);
+        double wait = left < 0.1 ? left : 0.1;
+        ts.tv_nsec += (long)(wait * 1e9);
+        ts.tv_sec += ts.tv_nsec / 1000000000L;
+        ts.tv_nsec %= 1000000000L;
+        pthread_cond_timedwait(&q->idle, &q->lock, &ts);
+    }
+    for (int i = 0; i < q->o.workers; i++) {
+        srv_slot *s = &q->slots[i];
+        if (!s->busy) continue;
+        fprintf(stderr, "queue: grace period over, job %s goes back to queued\n", s->id);
+        atomic_store(&s->reason, SRV_STOP_SHUTDOWN);
+        atomic_store(&s->cancel, 1);
+    }
+    pthread_mutex_unlock(&q->lock);
+    for (int i = 0; i < q->o.workers; i++) pthread_join(q->threads[i], NULL);
+    q->started = 0;
+}
+
+void srv_queue_free(srv_queue *q) {
+    if (!q) return;
+    if (q->started) srv_queue_stop(q, 0);
+    for (node *n = q->head, *next; n; n = next) {
+        next = n->next;
+        free(n);
+    }
+    pthread_mutex_destroy(&q->lock);
+    pthread_cond_destroy(&q->work);
+    pthread_cond_destroy(&q->idle);
+    free(q->threads);
+    free(q->slots);
+    free(q->args);
+    free(q);
+}
+
+srv_store *srv_queue_store(srv_queue *q) { return q->st; }
+const srv_queue_opts *srv_queue_options(srv_queue *q) { return &q->o; }

@@ -1,0 +1,67 @@
+/* queue: the bounded FIFO of accepted jobs and the worker threads that run them.
+ *
+ * Threads: N workers (srv_queue_start). HTTP threads push ids, cancel, and read progress;
+ * they never simulate. The queue orders jobs by acceptance (recovered jobs first, oldest
+ * first, then new ones). It holds only ids: the store is the truth, so a worker claims a job
+ * in the store (queued -> running) before running it, and a job cancelled or deleted while it
+ * waited is skipped. Shutdown: srv_queue_stop lets running jobs finish within a grace
+ * period, then raises their cancel flags; those go back to queued in the store. */
+#ifndef SRV_QUEUE_H
+#define SRV_QUEUE_H
+#include "store.h"
+#include <stdatomic.h>
+#include <stddef.h>
+
+typedef struct srv_queue srv_queue;
+
+typedef struct {
+    int workers;              /* worker threads (>= 1) */
+    size_t capacity;          /* waiting jobs before srv_queue_reserve says full */
+    double job_timeout;       /* wall seconds a run may take; 0 = none */
+    size_t max_samples;       /* per-signal record limit handed to dt_simulate */
+    double progress_interval; /* s between progress writes to the store */
+} srv_queue_opts;
+
+typedef struct { size_t depth, capacity; int workers, busy; } srv_queue_stats;
+
+/* Why a running job's cancel flag went up. */
+enum { SRV_STOP_NONE = 0, SRV_STOP_USER, SRV_STOP_SHUTDOWN, SRV_STOP_TIMEOUT };
+
+/* One worker's current job. progress is under the queue lock; cancel/reason are atomics. */
+typedef struct {
+    char id[40];
+    int busy;
+    double progress;
+    atomic_int cancel;
+    atomic_int reason;
+} srv_slot;
+
+/* Returns new memory (srv_queue_free); no thread runs until srv_queue_start. st borrowed. */
+srv_queue *srv_queue_new(srv_store *st, const srv_queue_opts *o);
+/* Starts the workers; 0 or -1. */
+int srv_queue_start(srv_queue *q);
+/* Reserves room for one new job: 0, or -1 when the queue is full or stopping. */
+int srv_queue_reserve(srv_queue *q);
+void srv_queue_unreserve(srv_queue *q);
+/* Appends a job id; reserved: it consumes a reservation (else capacity is not checked, for
+ * jobs recovered at start-up). */
+void srv_queue_push(srv_queue *q, const char *id, int reserved);
+/* Cancels a job the queue knows: 1 removed from the waiting list, 2 running (its flag
+ * raised), 0 unknown to the queue. */
+int srv_queue_cancel(srv_queue *q, const char *id);
+/* The live progress of a running job: 1 and *p, or 0. */
+int srv_queue_progress(srv_queue *q, const char *id, double *p);
+void srv_queue_get_stats(srv_queue *q, srv_queue_stats *s);
+/* Stops taking jobs, waits up to grace seconds for running ones, cancels the rest (back to
+ * queued), joins the workers. */
+void srv_queue_stop(srv_queue *q, double grace);
+void srv_queue_free(srv_queue *q);
+
+/* For the worker code (worker.c). */
+srv_store *srv_queue_store(srv_queue *q);
+const srv_queue_opts *srv_queue_options(srv_queue *q);
+void srv_queue_set_progress(srv_queue *q, srv_slot *slot, double p);
+/* Runs the job in slot (claimed from the store here); called by a worker thread. */
+void srv_run_job(srv_queue *q, srv_slot *slot);
+
+#endif

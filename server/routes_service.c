@@ -1,0 +1,101 @@
+/* routes_service: /v1/model, /v1/modal, /v1/openapi.json, /healthz, /metrics.
+ * /v1/model's text is built once (pthread_once) and copied per answer; POST /v1/modal is an
+ * eigenvalue problem of size 26 (LAPACK, about a millisecond), done on the HTTP thread as
+ * API.md asks ("synchronously"); it is not a simulation. */
+#include "api.h"
+#include "dt_modal.h"
+#include "metrics.h"
+#include "routes.h"
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+
+extern const char srv_openapi_json[];
+extern const unsigned long srv_openapi_json_len;
+
+static pthread_once_t model_once = PTHREAD_ONCE_INIT;
+static char *model_text;
+
+static void build_model(void) {
+    cJSON *j = api_model_json();
+    model_text = j ? cJSON_PrintUnformatted(j) : NULL;
+    cJSON_Delete(j);
+}
+
+static char *dup_bytes(const char *p, size_t n) {
+    char *d = malloc(n + 1);
+    if (d) {
+        memcpy(d, p, n);
+        d[n] = 0;
+    }
+    return d;
+}
+
+void route_model(srv_req *r, srv_resp *resp) {
+    (void)r;
+    pthread_once(&model_once, build_model);
+    char *t = model_text ? strdup(model_text) : NULL;
+    if (!t) {
+        srv_resp_problem(resp, 500, "could not describe the model", NULL, NULL);
+        return;
+    }
+    srv_resp_text(resp, 200, "application/json", t, strlen(t));
+}
+
+void route_modal(srv_req *r, srv_resp *resp) {
+    api_errors *errs = calloc(1, sizeof *errs);
+    dt_params *p = malloc(sizeof *p);
+    if (!errs || !p) {
+        free(errs);
+        free(p);
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        return;
+    }
+    if (api_modal_request_parse(r->body, r->body_len, p, errs) != 0) {
+        char *text = api_problem_json(errs->status,
+                                      errs->status == 400 ? "Bad Request"
+                                                          : "Unprocessable Content",
+                                      errs->detail, errs);
+        if (text)
+            srv_resp_text(resp, errs->status, "application/problem+json", text, strlen(text));
+        else
+            srv_resp_problem(resp, 500, "out of memory", NULL, NULL);
+    } else {
+        dt_mode modes[26];
+        size_t n_osc = 0, n_real = 0;
+        char err[256] = "";
+        if (dt_modal(p, modes, &n_osc, &n_real, err, sizeof err) != DT_OK)
+            srv_resp_problem(resp, 422, err[0] ? err : "modal analysis failed", "params",
+                             "no modal solution");
+        else
+            srv_resp_json(resp, 200, api_modal_json(modes, n_osc, n_real));
+    }
+    free(errs);
+    free(p);
+}
+
+void route_openapi(srv_req *r, srv_resp *resp) {
+    (void)r;
+    char *t = dup_bytes(srv_openapi_json, srv_openapi_json_len);
+    if (!t) {
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        return;
+    }
+    srv_resp_text(resp, 200, "application/json", t, srv_openapi_json_len);
+}
+
+void route_healthz(srv_req *r, srv_resp *resp) {
+    (void)r;
+    char *t = strdup("{\"status\":\"ok\"}");
+    srv_resp_text(resp, 200, "application/json", t, t ? strlen(t) : 0);
+}
+
+void route_metrics(srv_req *r, srv_resp *resp) {
+    size_t len = 0;
+    char *t = srv_metrics_text(r->ctx->store, r->ctx->queue, &len);
+    if (!t) {
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        return;
+    }
+    srv_resp_text(resp, 200, "text/plain; version=0.0.4; charset=utf-8", t, len);
+}

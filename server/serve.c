@@ -1,0 +1,282 @@
+/* serve: `drivetrain serve`, the HTTP daemon. Configuration, start-up order, signals.
+ *
+ * Threads: the main thread only waits for SIGTERM/SIGINT (sigwait; the signals are blocked
+ * in every thread, so no handler runs anywhere); MHD's pool threads answer HTTP (http.c);
+ * N worker threads run jobs (queue.c).
+ * Start: open + migrate the store -> every interrupted job back to queued, all queued jobs
+ * into the queue oldest first -> workers -> listen (so /healthz answers only when both are up)
+ * -> "listening on HOST:PORT" on stderr.
+ * Stop (SIGTERM/SIGINT): stop the HTTP daemon (no new requests; those in flight finish) ->
+ * let running jobs finish within --grace seconds, then cancel them back to queued -> close
+ * the store -> exit 0. A second signal during the grace period is not needed: the grace is
+ * bounded. */
+#include "commands.h"
+#include "http.h"
+#include "queue.h"
+#include "store.h"
+#include <errno.h>
+#include <limits.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+typedef struct {
+    char listen[256];
+    char db[1024];
+    char token_file[1024];
+    int workers, http_threads;
+    long queue_size;
+    double grace, job_timeout, max_duration;
+    long max_samples;
+} config;
+
+static void usage(FILE *f) {
+    fprintf(f,
+            "usage: drivetrain serve [options]\n"
+            "\n"
+            "The HTTP service of ../shared/API.md. Every option can also come from the\n"
+            "environment variable named after it; a flag wins over the variable.\n"
+            "\n"
+            "  --listen HOST:PORT   DRIVETRAIN_LISTEN       address (127.0.0.1:8080; port 0 picks\n"
+            "                                               a free one, printed on stderr)\n"
+            "  --db PATH            DRIVETRAIN_DB           SQLite file (./var/drivetrain.db)\n"
+            "  --workers N          DRIVETRAIN_WORKERS      simulation threads (number of cores)\n"
+            "  --token-file PATH    DRIVETRAIN_TOKEN_FILE   require Authorization: Bearer <the\n"
+            "                                               file's first line> (not /healthz)\n"
+            "  --grace SECONDS      DRIVETRAIN_GRACE        on SIGTERM, time running jobs get to\n"
+            "                                               finish before going back to queued (10)\n"
+            "  --queue-size N       DRIVETRAIN_QUEUE_SIZE   waiting jobs before 503 (1000)\n"
+            "  --http-threads N     DRIVETRAIN_HTTP_THREADS HTTP thread pool (4)\n"
+            "  --job-timeout S      DRIVETRAIN_JOB_TIMEOUT  wall seconds per run, then failed (300)\n"
+            "  --max-duration S     DRIVETRAIN_MAX_DURATION simulated seconds per job (30)\n"
+            "  --max-samples N      DRIVETRAIN_MAX_SAMPLES  kept samples per signal (600000)\n"
+            "\n"
+            "Logs one line per request and per job transition on stderr.\n");
+}
+
+static int parse_long(const char *s, long lo, long hi, long *out) {
+    char *end;
+    errno = 0;
+    long v = strtol(s, &end, 10);
+    if (!*s || *end || errno || v < lo || v > hi) return -1;
+    *out = v;
+    return 0;
+}
+
+static int parse_double(const char *s, double lo, double hi, double *out) {
+    char *end;
+    double v = strtod(s, &end);
+    if (!*s || *end || !(v >= lo && v <= hi)) return -1;
+    *out = v;
+    return 0;
+}
+
+/* Sets one option by name from text. 0 ok, -1 bad value. */
+static int set_option(config *c, const char *name, const char *v) {
+    long l;
+    if (!strcmp(name, "listen")) return snprintf(c->listen, sizeof c->listen, "%s", v) > 0 ? 0 : -1;
+    if (!strcmp(name, "db")) return snprintf(c->db, sizeof c->db, "%s", v) > 0 ? 0 : -1;
+    if (!strcmp(name, "token-file"))
+        return snprintf(c->token_file, sizeof c->token_file, "%s", v) >= 0 ? 0 : -1;
+    if (!strcmp(name, "workers")) {
+        if (parse_long(v, 1, 256, &l)) return -1;
+        c->workers = (int)l;
+        return 0;
+    }
+    if (!strcmp(name, "http-threads")) {
+        if (parse_long(v, 1, 64, &l)) return -1;
+        c->http_threads = (int)l;
+        return 0;
+    }
+    if (!strcmp(name, "queue-size")) return parse_long(v, 1, 1000000, &c->queue_size);
+    if (!strcmp(name, "max-samples")) return parse_long(v, 1, 100000000, &c->max_samples);
+    if (!strcmp(name, "grace")) return parse_double(v, 0, 86400, &c->grace);
+    if (!strcmp(name, "job-timeout")) return parse_double(v, 0, 1e6, &c->job_timeout);
+    if (!strcmp(name, "max-duration")) return parse_double(v, 0, 1e6, &c->max_duration);
+    return -2;
+}
+
+static const char *const option_names[] = {"listen",      "db",          "workers",
+                                           "token-file",  "grace",       "queue-size",
+                                           "http-threads", "job-timeout", "max-duration",
+                                           "max-samples"};
+
+static int configure(config *c, int argc, char **argv) {
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    *c = (config){.listen = "127.0.0.1:8080",
+                  .db = "./var/drivetrain.db",
+                  .workers = cores > 0 ? (int)cores : 1,
+                  .http_threads = 4,
+                  .queue_size = 1000,
+                  .grace = 10,
+                  .job_timeout = 300,
+                  .max_duration = 30,
+                  .max_samples = 600000};
+    for (size_t i = 0; i < sizeof option_names / sizeof option_names[0]; i++) {
+        char env[64] = "DRIVETRAIN_";
+        size_t k = strlen(env);
+        for (const char *p = option_names[i]; *p && k < sizeof env - 1; p++)
+            env[k++] = *p == '-' ? '_' : (char)(*p >= 'a' && *p <= 'z' ? *p - 32 : *p);
+        env[k] = 0;
+        const char *v = getenv(env);
+        if (v && *v && set_option(c, option_names[i], v)) {
+            fprintf(stderr, "drivetrain serve: bad value '%s' in %s\n", v, env);
+            return 2;
+        }
+    }
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+            usage(stdout);
+            return 1;
+        }
+        if (strncmp(argv[i], "--", 2)) {
+            fprintf(stderr, "drivetrain serve: unexpected argument '%s'\n", argv[i]);
+            return 2;
+        }
+        char name[64];
+        const char *eq = strchr(argv[i], '='), *v;
+        if (eq) {
+            snprintf(name, sizeof name, "%.*s", (int)(eq - argv[i] - 2), argv[i] + 2);
+            v = eq + 1;
+        } else {
+            snprintf(name, sizeof name, "%s", argv[i] + 2);
+            if (i + 1 >= argc) {
+                fprintf(stderr, "drivetrain serve: --%s needs a value\n", name);
+                return 2;
+            }
+            v = argv[++i];
+        }
+        int rc = set_option(c, name, v);
+        if (rc == -2) {
+            fprintf(stderr, "drivetrain serve: unknown option --%s\n", name);
+            usage(stderr);
+            return 2;
+        }
+        if (rc) {
+            fprintf(stderr, "drivetrain serve: bad value '%s' for --%s\n", v, name);
+            return 2;
+        }
+    }
+    return 0;
+}
+
+/* "HOST:PORT", "[v6]:PORT" or ":PORT". */
+static int split_listen(const char *s, char *host, size_t hlen, int *port) {
+    const char *colon = strrchr(s, ':');
+    if (!colon) return -1;
+    long p;
+    if (parse_long(colon + 1, 0, 65535, &p)) return -1;
+    const char *h = s;
+    size_t n = (size_t)(colon - s);
+    if (n >= 2 && h[0] == '[' && h[n - 1] == ']') {
+        h++;
+        n -= 2;
+    }
+    if (n == 0) {
+        h = "0.0.0.0";
+        n = strlen(h);
+    }
+    if (n >= hlen) return -1;
+    memcpy(host, h, n);
+    host[n] = 0;
+    *port = (int)p;
+    return 0;
+}
+
+static char *read_token(const char *path) {
+    FILE *f = fopen(path, "r");
+    if (!f) return NULL;
+    char buf[4096];
+    size_t n = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[n] = 0;
+    buf[strcspn(buf, "\r\n")] = 0;
+    size_t len = strlen(buf);
+    while (len && (buf[len - 1] == ' ' || buf[len - 1] == '\t')) buf[--len] = 0;
+    return len ? strdup(buf) : NULL;
+}
+
+static void push_recovered(const char *id, void *ctx) { srv_queue_push(ctx, id, 0); }
+
+int cmd_serve(int argc, char **argv) {
+    config c;
+    int rc = configure(&c, argc, argv);
+    if (rc) return rc == 1 ? 0 : rc;
+    char host[256];
+    int port;
+    if (split_listen(c.listen, host, sizeof host, &port)) {
+        fprintf(stderr, "drivetrain serve: --listen wants HOST:PORT, got '%s'\n", c.listen);
+        return 2;
+    }
+    char *token = NULL;
+    if (c.token_file[0]) {
+        token = read_token(c.token_file);
+        if (!token) {
+            fprintf(stderr, "drivetrain serve: cannot read a token from %s\n", c.token_file);
+            return 2;
+        }
+    }
+
+    /* Block the stop signals (and SIGPIPE) before any thread exists, so every thread
+     * inherits the mask and only sigwait below sees them. */
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGTERM);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGPIPE);
+    pthread_sigmask(SIG_BLOCK, &set, NULL);
+
+    char err[512] = "";
+    srv_store *st = srv_store_open(c.db, c.workers + c.http_threads + 2, err, sizeof err);
+    if (!st) {
+        fprintf(stderr, "drivetrain serve: %s\n", err);
+        free(token);
+        return 1;
+    }
+    srv_queue_opts qo = {c.workers, (size_t)c.queue_size, c.job_timeout, (size_t)c.max_samples,
+                         0.5};
+    srv_queue *q = srv_queue_new(st, &qo);
+    int n = q ? srv_store_recover(st, push_recovered, q) : -1;
+    if (n < 0 || srv_queue_start(q)) {
+        fprintf(stderr, "drivetrain serve: cannot start the queue\n");
+        srv_queue_free(q);
+        srv_store_close(st);
+        free(token);
+        return 1;
+    }
+    if (n > 0) fprintf(stderr, "queue: %d job(s) recovered from the store\n", n);
+    srv_ctx ctx = {st, q, {(size_t)c.max_samples, c.max_duration, c.job_timeout, token}};
+    int bound = 0;
+    srv_http *h = srv_http_start(&ctx, host, port, c.http_threads, &bound, err, sizeof err);
+    if (!h) {
+        fprintf(stderr, "drivetrain serve: %s\n", err);
+        srv_queue_stop(q, 0);
+        srv_queue_free(q);
+        srv_store_close(st);
+        free(token);
+        return 1;
+    }
+    fprintf(stderr, "drivetrain serve: %d worker(s), db %s%s\n", c.workers, c.db,
+            token ? ", token required" : "");
+    fprintf(stderr, "listening on %s:%d\n", host, bound);
+    fflush(stderr);
+
+    int sig = 0;
+    sigset_t stop;
+    sigemptyset(&stop);
+    sigaddset(&stop, SIGTERM);
+    sigaddset(&stop, SIGINT);
+    while (sigwait(&stop, &sig) != 0) {
+    }
+    fprintf(stderr, "drivetrain serve: %s, stopping (grace %g s)\n",
+            sig == SIGTERM ? "SIGTERM" : "SIGINT", c.grace);
+    srv_http_stop(h);
+    srv_queue_stop(q, c.grace);
+    srv_queue_free(q);
+    srv_store_close(st);
+    free(token);
+    fprintf(stderr, "drivetrain serve: stopped\n");
+    return 0;
+}

@@ -1,0 +1,11 @@
+/* spectra: amplitude spectra for the server's threads. FFTW's planner is not thread-safe, so
+ * plan creation and destruction go through one mutex here; execution runs outside it on the
+ * caller's own plan. */
+#ifndef SRV_SPECTRA_H
+#define SRV_SPECTRA_H
+#include "dt_spectrum.h"
+#include <stddef.h>
+
+/* amp (n/2+1) = linear amplitude spectrum of x (n samples) with window w. 0 or -1. */
+int srv_spectrum(const double *x, size_t n, dt_window w, double *amp);
+#endif

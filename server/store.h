@@ -1,0 +1,86 @@
+/* store: jobs and their results in one SQLite file (WAL).
+ *
+ * A small pool of connections, one taken per call: readers run concurrently (WAL), writes
+ * are serialised in-process by one mutex so they never spin on SQLITE_BUSY (busy_timeout
+ * stays as the backstop for other processes, e.g. the sqlite3 shell). The schema comes from
+ * the embedded migrations/ files, applied in order in one transaction at open, the version in
+ * PRAGMA user_version. synchronous=NORMAL: a commit survives a crash of this process (kill -9),
+ * which is what "never lost" asks; only an OS crash could lose the last commits.
+ * Results: per signal, the kept record and its Hann linear spectrum as float32 little-endian
+ * blobs. All functions are thread-safe. */
+#ifndef SRV_STORE_H
+#define SRV_STORE_H
+#include <stddef.h>
+
+typedef struct srv_store srv_store;
+
+enum { SRV_OK = 0, SRV_NOTFOUND, SRV_CONFLICT, SRV_EXISTS, SRV_DBERR };
+enum { SRV_KIND_SIGNAL = 0, SRV_KIND_SPECTRUM = 1 };
+enum { SRV_NSTATES = 5 };
+extern const char *const srv_state_names[SRV_NSTATES]; /* queued running succeeded failed cancelled */
+
+/* Opens (creating the file and its folder) and migrates; nconns connections in the pool.
+ * Returns new memory (srv_store_close) or NULL with err filled. */
+srv_store *srv_store_open(const char *path, int nconns, char *err, size_t errlen);
+/* Closes every connection; NULL is a no-op. No call may be in flight. */
+void srv_store_close(srv_store *st);
+
+typedef struct {
+    long long seq;
+    char id[40], state[16];
+    double progress;
+    char *label, *input, *error, *summary; /* owned; error/summary may be NULL */
+    char *request; size_t request_len;     /* owned; only when asked for */
+    char created_at[32], started_at[32], finished_at[32]; /* "" when unset */
+    long long n_samples;
+    double t0, fs, run_seconds;
+} srv_job_row;
+/* Frees the members of a row (not the row). */
+void srv_job_row_clear(srv_job_row *r);
+
+/* Inserts a queued job (id, label, created_at, request, input set in r). With a key:
+ * an existing job with that key and the same input -> SRV_EXISTS and its id in existing_id;
+ * with another input -> SRV_CONFLICT. */
+int srv_store_insert(srv_store *st, const srv_job_row *r, const char *idem_key,
+                     char existing_id[40]);
+/* Only the key lookup of srv_store_insert: SRV_EXISTS / SRV_CONFLICT as there, SRV_NOTFOUND
+ * when no job has the key (nothing inserted). */
+int srv_store_insert_existing_only(srv_store *st, const char *idem_key, const char *input,
+                                   char existing_id[40]);
+/* One job; with_request also loads the request body. SRV_OK or SRV_NOTFOUND. */
+int srv_store_get(srv_store *st, const char *id, int with_request, srv_job_row *out);
+/* Up to limit jobs, newest first, with seq < before (0: from the newest), of one state
+ * (NULL: all). Returns the count written to rows (capacity limit), or -1. */
+int srv_store_list(srv_store *st, const char *state, long long before, int limit,
+                   srv_job_row *rows);
+/* queued -> running (attempts+1, progress 0); returns 1, or 0 when it is no longer queued. */
+int srv_store_claim(srv_store *st, const char *id, const char *started_at, char **request,
+                    size_t *request_len);
+void srv_store_progress(srv_store *st, const char *id, double progress);
+/* running -> succeeded with the summary and results: nsig signals of n samples, then nsig
+ * spectra of nbins; both float arrays signal-major. Returns 1, 0 when not running, -1. */
+int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
+                      const char *summary, double run_seconds, long long n, double t0,
+                      double fs, int nsig, const float *signals, size_t nbins,
+                      const float *spectra);
+/* running -> failed/cancelled with error text (may be NULL). Returns 1 or 0. */
+int srv_store_end(srv_store *st, const char *id, const char *state, const char *error,
+                  const char *finished_at, double run_seconds);
+/* queued -> cancelled. Returns 1, or 0 when it was not queued. */
+int srv_store_cancel_queued(srv_store *st, const char *id, const char *finished_at);
+/* running -> queued (progress 0, started_at cleared). Returns 1 or 0. */
+int srv_store_requeue(srv_store *st, const char *id);
+/* Removes a job and its results. Returns 1, or 0 when there was none. */
+int srv_store_delete(srv_store *st, const char *id);
+/* Start-up: every running job back to queued; then calls fn for each queued job, oldest
+ * first. Returns the number of queued jobs, or -1. */
+int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void *ctx);
+/* One stored blob as floats. Returns new memory (free()) in *out, count in *n; SRV_OK or
+ * SRV_NOTFOUND. */
+int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **out, size_t *n);
+/* Jobs per state, in srv_state_names order. 0 or -1. */
+int srv_store_counts(srv_store *st, long long counts[SRV_NSTATES]);
+/* Bytes of stored results of one job (blobs only). */
+long long srv_store_result_bytes(srv_store *st, long long seq);
+
+#endif

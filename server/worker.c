@@ -1,0 +1,161 @@
+/* worker: what one worker thread does with one job (called from queue.c).
+ *
+ * claim (queued -> running in the store) -> parse the stored request -> dt_simulate with a
+ * progress callback (live progress in the slot, in the store every progress_interval s, the
+ * wall-time limit) and the slot's cancel flag -> float32 records and Hann spectra -> one
+ * transaction with the summary and the blobs. A cancel by request ends the job cancelled; a
+ * cancel by shutdown puts it back to queued, so the next start runs it again from scratch
+ * (a run is deterministic: same request, same results). */
+#include "api.h"
+#include "metrics.h"
+#include "queue.h"
+#include "spectra.h"
+#include "util.h"
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct {
+    srv_queue *q;
+    srv_slot *slot;
+    double start, last_store, timeout, interval;
+} run_ctx;
+
+static int on_progress(double fraction, void *ctx) {
+    run_ctx *c = ctx;
+    double now = srv_monotonic();
+    srv_queue_set_progress(c->q, c->slot, fraction);
+    if (now - c->last_store >= c->interval) {
+        c->last_store = now;
+        srv_store_progress(srv_queue_store(c->q), c->slot->id, fraction);
+    }
+    if (c->timeout > 0 && now - c->start > c->timeout) {
+        int none = SRV_STOP_NONE;
+        atomic_compare_exchange_strong(&c->slot->reason, &none, SRV_STOP_TIMEOUT);
+        atomic_store(&c->slot->cancel, 1);
+        return 1;
+    }
+    return atomic_load(&c->slot->cancel);
+}
+
+static void transition(const char *id, const char *from, const char *to, double secs,
+                       const char *why) {
+    if (why)
+        fprintf(stderr, "job %s %s -> %s (%.3f s): %s\n", id, from, to, secs, why);
+    else
+        fprintf(stderr, "job %s %s -> %s (%.3f s)\n", id, from, to, secs);
+}
+
+static void fail(srv_store *st, const char *id, const char *msg, double secs) {
+    char now[32];
+    srv_now_rfc3339(now);
+    if (srv_store_end(st, id, "failed", msg, now, secs) == 1) {
+        transition(id, "running", "failed", secs, msg);
+        srv_metrics_job("failed", secs);
+    }
+}
+
+/* Signals and their Hann spectra as float32, stored in one transaction. */
+static int store_results(srv_store *st, const char *id, const api_request *req,
+                         const dt_result *res, double secs) {
+    size_t n = res->n, nb = dt_spectrum_bins(n);
+    float *sig = malloc((size_t)DT_NSIGNALS * n * sizeof(float));
+    float *spec = malloc((size_t)DT_NSIGNALS * nb * sizeof(float));
+    double *amp = malloc(nb * sizeof(double));
+    int ret = -1;
+    if (!sig || !spec || !amp) goto done;
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        const double *x = dt_result_signal(res, s);
+        for (size_t i = 0; i < n; i++) sig[(size_t)s * n + i] = (float)x[i];
+        if (srv_spectrum(x, n, DT_WIN_HANN, amp)) goto done;
+        for (size_t k = 0; k < nb; k++) spec[(size_t)s * nb + k] = (float)amp[k];
+    }
+    cJSON *sum = api_summary_json(req, res);
+    char *text = sum ? cJSON_PrintUnformatted(sum) : NULL;
+    cJSON_Delete(sum);
+    if (!text) goto done;
+    char now[32];
+    srv_now_rfc3339(now);
+    ret = srv_store_succeed(st, id, now, text, secs, (long long)n, res->t0, res->fs,
+                            DT_NSIGNALS, sig, nb, spec);
+    free(text);
+done:
+    free(sig);
+    free(spec);
+    free(amp);
+    return ret;
+}
+
+void srv_run_job(srv_queue *q, srv_slot *slot) {
+    srv_store *st = srv_queue_store(q);
+    const srv_queue_opts *o = srv_queue_options(q);
+    const char *id = slot->id;
+    char started[32];
+    srv_now_rfc3339(started);
+    char *request = NULL;
+    size_t request_len = 0;
+    if (!srv_store_claim(st, id, started, &request, &request_len)) {
+        fprintf(stderr, "job %s skipped (no longer queued)\n", id);
+        return;
+    }
+    fprintf(stderr, "job %s queued -> running\n", id);
+    double t0 = srv_monotonic();
+
+    api_request *req = malloc(sizeof *req);
+    api_errors *errs = malloc(sizeof *errs);
+    if (!req || !errs) {
+        fail(st, id, "out of memory", 0);
+        goto out;
+    }
+    if (api_request_parse(request, request_len, req, errs) != 0) {
+        char msg[400];
+        snprintf(msg, sizeof msg, "stored request no longer valid: %s", errs->detail);
+        fail(st, id, msg, 0);
+        goto out;
+    }
+    run_ctx ctx = {q, slot, t0, t0, o->job_timeout, o->progress_interval};
+    dt_run_hooks hooks = {on_progress, &ctx, &slot->cancel, o->max_samples};
+    dt_result *res = NULL;
+    char err[256] = "";
+    int rc = dt_simulate(&req->job, &hooks, &res, err, sizeof err);
+    double secs = srv_monotonic() - t0;
+    char now[32];
+    srv_now_rfc3339(now);
+    if (rc == DT_ECANCELLED) {
+        int why = atomic_load(&slot->reason);
+        if (why == SRV_STOP_SHUTDOWN) {
+            if (srv_store_requeue(st, id) == 1)
+                transition(id, "running", "queued", secs, "server shutting down");
+        } else if (why == SRV_STOP_TIMEOUT) {
+            char msg[160];
+            snprintf(msg, sizeof msg,
+                     "the run exceeded this server's wall-time limit of %g s per job",
+                     o->job_timeout);
+            fail(st, id, msg, secs);
+        } else if (srv_store_end(st, id, "cancelled", "cancelled by request", now, secs) ==
+                   1) {
+            transition(id, "running", "cancelled", secs, NULL);
+            srv_metrics_job("cancelled", secs);
+        }
+    } else if (rc != DT_OK) {
+        char msg[400];
+        snprintf(msg, sizeof msg, "%s: %s", dt_strerror(rc), err);
+        fail(st, id, msg, secs);
+    } else {
+        int s = store_results(st, id, req, res, secs);
+        secs = srv_monotonic() - t0;
+        if (s == 1) {
+            transition(id, "running", "succeeded", secs, NULL);
+            srv_metrics_job("succeeded", secs);
+        } else if (s == 0) {
+            fprintf(stderr, "job %s finished but was cancelled or deleted meanwhile\n", id);
+        } else {
+            fail(st, id, "could not store the results", secs);
+        }
+    }
+    dt_result_free(res);
+out:
+    free(req);
+    free(errs);
+    free(request);
+}
