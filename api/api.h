@@ -17,7 +17,9 @@ typedef struct { char path[128]; char message[200]; } api_error;
 typedef struct {
     int status;        /* 0 ok, 400 malformed JSON / unknown field / wrong type, 422 bad value */
     char detail[256];  /* one-line summary, e.g. "malformed JSON at byte 17: ..." */
-    size_t n;          /* errors listed (each bad field once, by JSON path) */
+    long offset;       /* byte offset of a malformed-JSON (or bad UTF-8, too deep) error, else -1 */
+    size_t n;          /* errors listed (each bad field once, by JSON path; "" = the whole body) */
+    size_t dropped;    /* further errors not listed (past API_MAX_ERRORS) */
     api_error items[API_MAX_ERRORS];
 } api_errors;
 
@@ -28,7 +30,11 @@ typedef struct {
 } api_request;
 
 /* Parses a POST /v1/jobs body (also the CLI's JOB.json). Returns 0, 400 or 422 (also in
- * errs->status); on error errs lists every bad field. Thread-safe (no cJSON global error). */
+ * errs->status); on error errs lists every bad field. 400 when any error is structural
+ * (malformed JSON, bad UTF-8, nesting > API_MAX_DEPTH, non-object, unknown or duplicate
+ * member, wrong type, NaN-like string); 422 when all are bad values (range, integer, tooth
+ * >= Z12, unknown scenario or method, label > 255 bytes). Thread-safe: cJSON's end pointer
+ * gives the error offset, never cJSON_GetErrorPtr. */
 int api_request_parse(const char *body, size_t len, api_request *out, api_errors *errs);
 /* Parses a POST /v1/modal body {"params": {...}} (scenario allowed) into p. Same returns. */
 int api_modal_request_parse(const char *body, size_t len, dt_params *p, api_errors *errs);
@@ -66,11 +72,37 @@ char *api_spectrum_json(const char *name, const char *unit, dt_window w, int db,
                         const float *amp, size_t nbins, double fmin, double fmax,
                         const dt_peak *peaks, size_t npeaks, size_t *len);
 
-/* Fast shortest-enough text of a float (round-trips as float: 9 significant digits at most,
- * no trailing zeros, "0" for 0, JSON-safe: never nan/inf, which become "null").
- * Writes at most 16 bytes plus NUL into buf; returns the length. */
+/* Peaks listed in a spectrum object: at most this many, each >= API_PEAK_MIN_REL * highest. */
+enum { API_SPECTRUM_PEAKS = 20 };
+#define API_PEAK_MIN_REL 1e-3
+
+/* The one way to make a spectrum object from stored float32 linear amplitudes (what the CLI
+ * writes and the server serves, byte for byte): bins k at k*fs/n of a record of n samples
+ * (nbins = n/2+1), peaks picked on the float values (widened) in [fmin, fmax] with kinematic
+ * labels from kin, amplitudes (and peak amplitudes) in dB when db (each as float(dt_db(a))).
+ * Returns new memory (free()); *len receives its length; NULL when out of memory. */
+char *api_spectrum_text(const char *name, const char *unit, dt_window w, int db, double fs,
+                        size_t n, const float *amp_linear, double fmin, double fmax,
+                        const dt_kinematics *kin, size_t *len);
+
+/* Signal samples [from, to) every step (to clipped to n, step >= 1) as text.
+ * CSV: header "t,NAME", rows "t,value"; JSON: {"name","unit","t0","dt","t":[...],"values":[...]}
+ * with dt = step/fs. t_k = t0 + k/fs (api_fmt_double), values as float (api_fmt_float).
+ * Return new memory (free()); *len receives the length; NULL when out of memory. */
+char *api_signal_csv(const char *name, double t0, double fs, const float *x, size_t n,
+                     size_t from, size_t to, size_t step, size_t *len);
+char *api_signal_json(const char *name, const char *unit, double t0, double fs, const float *x,
+                      size_t n, size_t from, size_t to, size_t step, size_t *len);
+
+/* Buffer size that holds any api_fmt_float / api_fmt_double text and its NUL. */
+enum { API_FMT_BUF = 32 };
+/* Fast shortest-enough text of a float (round-trips as float: strtof(text) == v; the fewest
+ * significant digits, 9 at most, no trailing zeros, "0" for +-0, JSON-safe: nan/inf become
+ * "null"). Fixed notation for exponents -5..8, else "1.5e-7". Writes at most 16 bytes plus
+ * NUL into buf; returns the length. ~40 ns. */
 int api_fmt_float(char *buf, float v);
-/* Same for a double with 15 significant digits at most (for times and frequencies). */
+/* Same for a double with 15 significant digits at most (for times and frequencies; fixed for
+ * exponents -5..14). Writes at most 24 bytes plus NUL. */
 int api_fmt_double(char *buf, double v);
 
 #endif

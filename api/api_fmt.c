@@ -1,0 +1,230 @@
+/* Fast decimal text of floats and doubles for the big arrays (signals, spectra).
+ *
+ * Float: the float's rounding interval (halfway to each neighbour) is computed exactly in
+ * double, then scaled by a power of ten so the value has nine digits before the point. A
+ * float's interval is then at least 6 units wide, so it always holds an integer; among the
+ * integers inside it (with a 1e-15 relative safety margin against the scaling's rounding)
+ * we take the one with the most trailing zeros, nearest to the value. Any decimal strictly
+ * inside the interval reads back (strtof, round-to-nearest) as the same float, so the text
+ * round-trips, with the fewest digits in that grid (at most 9).
+ * Double: 15 significant digits, rounded, trailing zeros dropped (not a round-trip format:
+ * it is for times and frequencies, which are short decimals).
+ * Layout as %g would choose: fixed for decimal exponents -5..8 (-5..14 for doubles), else
+ * d.ddde[-]XX. No locale, no allocation, no global state. */
+#include "api.h"
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define P10_MIN (-80)
+#define P10_MAX 80
+/* 10^k for k in [-80, 80] at index k + 80; the compiler rounds each literal correctly. */
+static const double p10_tab[] = {
+    1e-80, 1e-79, 1e-78, 1e-77, 1e-76, 1e-75, 1e-74, 1e-73, 1e-72, 1e-71,
+    1e-70, 1e-69, 1e-68, 1e-67, 1e-66, 1e-65, 1e-64, 1e-63, 1e-62, 1e-61,
+    1e-60, 1e-59, 1e-58, 1e-57, 1e-56, 1e-55, 1e-54, 1e-53, 1e-52, 1e-51,
+    1e-50, 1e-49, 1e-48, 1e-47, 1e-46, 1e-45, 1e-44, 1e-43, 1e-42, 1e-41,
+    1e-40, 1e-39, 1e-38, 1e-37, 1e-36, 1e-35, 1e-34, 1e-33, 1e-32, 1e-31,
+    1e-30, 1e-29, 1e-28, 1e-27, 1e-26, 1e-25, 1e-24, 1e-23, 1e-22, 1e-21,
+    1e-20, 1e-19, 1e-18, 1e-17, 1e-16, 1e-15, 1e-14, 1e-13, 1e-12, 1e-11,
+    1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1,
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9,
+    1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19,
+    1e20, 1e21, 1e22, 1e23, 1e24, 1e25, 1e26, 1e27, 1e28, 1e29,
+    1e30, 1e31, 1e32, 1e33, 1e34, 1e35, 1e36, 1e37, 1e38, 1e39,
+    1e40, 1e41, 1e42, 1e43, 1e44, 1e45, 1e46, 1e47, 1e48, 1e49,
+    1e50, 1e51, 1e52, 1e53, 1e54, 1e55, 1e56, 1e57, 1e58, 1e59,
+    1e60, 1e61, 1e62, 1e63, 1e64, 1e65, 1e66, 1e67, 1e68, 1e69,
+    1e70, 1e71, 1e72, 1e73, 1e74, 1e75, 1e76, 1e77, 1e78, 1e79,
+    1e80,
+};
+
+static inline double p10(int k) { return p10_tab[k + 80]; }
+
+static const char digits2[201] =
+    "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+    "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+    "8081828384858687888990919293949596979899";
+
+/* Decimal exponent of a > 0 (finite, normal double): floor(log10(a)). */
+static inline int dec_exp(double a) {
+    uint64_t bits;
+    memcpy(&bits, &a, sizeof bits);
+    int e2 = (int)((bits >> 52) & 0x7ff) - 1023;
+    int e = (e2 * 1233) >> 12; /* floor(e2 * log10(2)), possibly one low */
+    if (e + 1 <= P10_MAX && a >= p10(e + 1)) e++;
+    return e;
+}
+
+/* Writes sign, the digits of D (no trailing zeros) whose first digit has decimal exponent E. */
+static int layout(char *buf, int neg, uint64_t D, int E, int fixed_max) {
+    char dg[24];
+    int nd = 0;
+    char *end = dg + sizeof dg, *q = end;
+    while (D >= 100) {
+        unsigned r = (unsigned)(D % 100);
+        D /= 100;
+        q -= 2;
+        memcpy(q, digits2 + 2 * r, 2);
+    }
+    if (D >= 10) {
+        q -= 2;
+        memcpy(q, digits2 + 2 * D, 2);
+    } else {
+        *--q = (char)('0' + D);
+    }
+    nd = (int)(end - q);
+    char *o = buf;
+    if (neg) *o++ = '-';
+    if (E >= -5 && E <= fixed_max) {
+        if (E < 0) {
+            *o++ = '0';
+            *o++ = '.';
+            for (int i = 0; i < -E - 1; i++) *o++ = '0';
+            memcpy(o, q, (size_t)nd);
+            o += nd;
+        } else if (nd <= E + 1) {
+            memcpy(o, q, (size_t)nd);
+            o += nd;
+            for (int i = nd; i < E + 1; i++) *o++ = '0';
+        } else {
+            memcpy(o, q, (size_t)(E + 1));
+            o += E + 1;
+            *o++ = '.';
+            memcpy(o, q + E + 1, (size_t)(nd - E - 1));
+            o += nd - E - 1;
+        }
+    } else {
+        *o++ = q[0];
+        if (nd > 1) {
+            *o++ = '.';
+            memcpy(o, q + 1, (size_t)(nd - 1));
+            o += nd - 1;
+        }
+        *o++ = 'e';
+        int x = E;
+        if (x < 0) {
+            *o++ = '-';
+            x = -x;
+        }
+        if (x >= 100) {
+            *o++ = (char)('0' + x / 100);
+            x %= 100;
+            memcpy(o, digits2 + 2 * x, 2);
+            o += 2;
+        } else if (x >= 10) {
+            memcpy(o, digits2 + 2 * x, 2);
+            o += 2;
+        } else {
+            *o++ = (char)('0' + x);
+        }
+    }
+    *o = '\0';
+    return (int)(o - buf);
+}
+
+int api_fmt_float(char *buf, float v) {
+    uint32_t u;
+    memcpy(&u, &v, sizeof u);
+    int neg = (int)(u >> 31);
+    u &= 0x7fffffffu;
+    if (u >= 0x7f800000u) { /* inf, nan */
+        memcpy(buf, "null", 5);
+        return 4;
+    }
+    if (u == 0) {
+        buf[0] = '0';
+        buf[1] = '\0';
+        return 1;
+    }
+    float fa, fp, fn;
+    uint32_t up = u - 1, un = u + 1;
+    memcpy(&fa, &u, sizeof fa);
+    memcpy(&fp, &up, sizeof fp);
+    memcpy(&fn, &un, sizeof fn);
+    double a = (double)fa, lo = ((double)fp + a) * 0.5;
+    double hi = un >= 0x7f800000u ? a + (a - (double)fp) * 0.5 : ((double)fn + a) * 0.5;
+
+    int e = dec_exp(a);
+    int s = 8 - e; /* scale: a*10^s has 9 digits before the point */
+    double sc = p10(s);
+    double as = a * sc, ls = lo * sc, hs = hi * sc;
+    double lt = ls + ls * 1e-15, ht = hs - hs * 1e-15; /* surely inside beyond these */
+    double lw = ls - ls * 1e-15, hw = hs + hs * 1e-15; /* surely outside beyond these */
+
+    double best = floor(as + 0.5); /* 9 digits: always well inside (interval >= 6 units) */
+    int k = 0;
+    for (int kk = 1; kk <= 10; kk++) {
+        double p = p10_tab[kk + 80], ip = p10_tab[80 - kk]; /* ip ~ 1/p; checks are direct */
+        int found = 0;
+        double c = floor(as * ip + 0.5) * p; /* the nearest multiple of p first */
+        for (int i = 0; i < 3; i++) {
+            if (c > lt && c < ht) {
+                found = 1;
+            } else if (c >= lw && c <= hw) {
+                /* at the edge of the interval (a round-half-even tie, or scaling error):
+                 * settle it by reading the text back. Rare. */
+                char tmp[API_FMT_BUF];
+                uint64_t Dc = (uint64_t)(c * ip + 0.5);
+                int ndc = 1;
+                for (uint64_t t = Dc; t >= 10; t /= 10) ndc++;
+                layout(tmp, 0, Dc, ndc - 1 + kk - s, 8);
+                found = strtof(tmp, NULL) == fa;
+            }
+            if (found) {
+                best = c;
+                break;
+            }
+            if (i == 0) { /* then the lowest multiple at or above the interval's edge */
+                c = ceil(lw * ip) * p;
+                if (c < lw) c += p;
+            } else {
+                c += p;
+            }
+        }
+        if (!found) break;
+        k = kk;
+    }
+    uint64_t D = (uint64_t)(best * p10_tab[80 - k] + 0.5);
+    int nd = 1;
+    for (uint64_t t = D; t >= 10; t /= 10) nd++;
+    return layout(buf, neg, D, nd - 1 + k - s, 8);
+}
+
+int api_fmt_double(char *buf, double v) {
+    if (!isfinite(v)) {
+        memcpy(buf, "null", 5);
+        return 4;
+    }
+    if (v == 0) {
+        buf[0] = '0';
+        buf[1] = '\0';
+        return 1;
+    }
+    int neg = v < 0;
+    double a = fabs(v);
+    if (a < 1e-60 || a > 1e60) {
+        char tmp[40];
+        int n = snprintf(tmp, sizeof tmp, "%.15g", v);
+        memcpy(buf, tmp, (size_t)n + 1);
+        return n;
+    }
+    int e = dec_exp(a);
+    int s = 14 - e;
+    double as = s <= P10_MAX ? a * p10(s) : a * 1e40 * p10(s - 40);
+    uint64_t m = (uint64_t)(as + 0.5);
+    if (m >= 1000000000000000ull) { /* rounded up to 10^15 */
+        m /= 10;
+        s--;
+    }
+    int k = 0;
+    while (m % 10 == 0) {
+        m /= 10;
+        k++;
+    }
+    int nd = 1;
+    for (uint64_t t = m; t >= 10; t /= 10) nd++;
+    return layout(buf, neg, m, nd - 1 + k - s, 14);
+}

@@ -1,0 +1,10 @@
+# test_api: request parsing and validation, canonical JSON, result JSON, fast formatter.
+# test_cli: drivetrain run / modal end to end (bad input writes nothing; a short job's files).
+add_executable(test_api test_api.c)
+target_include_directories(test_api PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_api PRIVATE dtapi)
+add_test(NAME test_api COMMAND test_api)
+set_tests_properties(test_api PROPERTIES LABELS api TIMEOUT 300)
+
+add_test(NAME test_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARGET_FILE:drivetrain>)
+set_tests_properties(test_cli PROPERTIES LABELS api TIMEOUT 300)
