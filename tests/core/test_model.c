@@ -1,0 +1,162 @@
+/* The model against closed forms: MODEL.md's derived values, the mesh stiffness of Fig. 4/6,
+ * the static initial state (an equilibrium), validation, and the modes of section 7. */
+#include "dt_internal.h"
+#include "dt_modal.h"
+#include "dt_model.h"
+#include "dt_sim.h"
+#include "test.h"
+#include <math.h>
+#include <string.h>
+
+typedef struct { int n; char paths[16][64]; } issues;
+static void collect(const char *path, const char *msg, void *ctx) {
+    issues *is = ctx;
+    (void)msg;
+    if (is->n < 16) snprintf(is->paths[is->n], 64, "%s", path);
+    is->n++;
+}
+static int has(const issues *is, const char *path) {
+    for (int i = 0; i < is->n && i < 16; i++)
+        if (!strcmp(is->paths[i], path)) return 1;
+    return 0;
+}
+
+int main(void) {
+    dt_params p;
+    dt_params_default(&p);
+    CHECK_EQ_INT(dt_params_check(&p, NULL, NULL), 0);
+    /* closed forms of the issue */
+    CHECK_REL(dt_base_radius12(&p), 0.056382, 1e-5);
+    CHECK_REL(dt_base_radius21(&p), 0.084572, 1e-5);
+    CHECK_REL(dt_mean_mesh_stiffness(&p), 4.25e8, 1e-12);
+    CHECK_REL(dt_brake_torque(&p), 95.504, 1e-5);
+    CHECK_REL(dt_load_torque(&p), 354.496, 2e-6);
+    CHECK_REL(dt_steady_slip(&p), 0.006966, 1e-4);
+    CHECK_REL(2 * dt_clutch_torque(&p, dt_steady_slip(&p)), p.engine.Tp, 1e-9);
+    dt_kinematics k;
+    dt_kinematics_of(&p, &k);
+    CHECK_REL(k.fp, 40.0 / 3, 1e-12);
+    CHECK_REL(k.fm, 400, 1e-12);
+    CHECK_REL(k.fe, 80.0 / 3, 1e-12);
+    CHECK_REL(k.fw, 80.0 / 9, 1e-12);
+    /* friction opposes slip and is odd */
+    CHECK(dt_clutch_torque(&p, 0.1) > 0 && dt_clutch_torque(&p, -0.1) == -dt_clutch_torque(&p, 0.1));
+
+    /* mesh stiffness, healthy: 2ks for (ec-1) of each period, ks after; mean = kbar */
+    dt_model m;
+    dt_model_init(&m, &p);
+    const double Tm = 1.0 / 400, ks = p.gear.ks;
+    CHECK_REL(dt_model_mesh_stiffness(&m, 0.1 * Tm), 2 * ks, 1e-15);
+    CHECK_REL(dt_model_mesh_stiffness(&m, 0.69 * Tm), 2 * ks, 1e-15);
+    CHECK_REL(dt_model_mesh_stiffness(&m, 0.71 * Tm), ks, 1e-15);
+    CHECK_REL(dt_model_mesh_stiffness(&m, 7 * Tm), 2 * ks, 1e-15); /* right-continuous */
+    double sum = 0;
+    const int N = 300000; /* 100 periods, midpoint rule: exact up to the jump cells */
+    for (int i = 0; i < N; i++) sum += dt_model_mesh_stiffness(&m, (i + 0.5) * 100 * Tm / N);
+    CHECK_REL(sum / N, dt_mean_mesh_stiffness(&p), 1e-4);
+    /* breakpoints: 2 per period, strictly increasing, and k is constant between them */
+    double t = 0;
+    int jumps = 0, constant = 1;
+    while ((t = dt_model_next_break(&m, t)) < 100 * Tm) {
+        double tn = dt_model_next_break(&m, t);
+        double k1 = dt_model_mesh_stiffness(&m, t + 1e-3 * (tn - t));
+        double k2 = dt_model_mesh_stiffness(&m, tn - 1e-3 * (tn - t));
+        if (k1 != k2) constant = 0;
+        jumps++;
+    }
+    CHECK_EQ_INT(jumps, 200 - 1);
+    CHECK(constant);
+
+    /* local damage on tooth 3: k loses depth*ks during width*ec*Tm from (n*Z12 + 3)*Tm */
+    dt_params pl;
+    dt_params_scenario(&pl, DT_LOCAL);
+    pl.defects.local.tooth = 3;
+    pl.defects.local.width = 0.5;
+    dt_model_init(&m, &pl);
+    const double t_in = (30 + 3) * Tm, win = 0.5 * 1.7 * Tm, dk = 0.3 * ks;
+    CHECK_REL(dt_model_mesh_stiffness(&m, t_in + 0.1 * Tm), 2 * ks - dk, 1e-15);
+    CHECK_REL(dt_model_mesh_stiffness(&m, t_in + 0.8 * Tm), ks - dk, 1e-15);
+    CHECK_REL(dt_model_mesh_stiffness(&m, t_in + 0.9 * Tm), ks, 1e-15); /* window over */
+    CHECK_REL(dt_model_mesh_stiffness(&m, t_in - 0.1 * Tm), ks, 1e-15);
+    CHECK_REL(dt_model_next_break(&m, t_in + 0.1 * Tm), t_in + 0.7 * Tm, 1e-12);
+    CHECK_REL(dt_model_next_break(&m, t_in + 0.75 * Tm), t_in + win, 1e-12);
+    CHECK_REL(dt_model_mesh_stiffness(&m, t_in + 30 * Tm + 0.2 * Tm), 2 * ks - dk, 1e-15);
+    /* one pinion turn holds Z12 healthy periods and one damage window */
+    double mean_turn = 0;
+    for (int i = 0; i < N; i++) mean_turn += dt_model_mesh_stiffness(&m, (i + 0.5) * 30 * Tm / N);
+    CHECK_REL(mean_turn / N, 1.7 * ks - dk * win / (30 * Tm), 1e-4);
+
+    /* profile error, eq. 4.2: e = e12 (1 + sum sin(2 pi i fm t)) */
+    dt_params pp;
+    dt_params_scenario(&pp, DT_PROFILE);
+    dt_model_init(&m, &pp);
+    const double tt = 0.0123;
+    double want = 1;
+    for (int i = 1; i <= 3; i++) want += sin(2 * M_PI * i * 400 * tt);
+    CHECK_REL(dt_model_profile_error(&m, tt), 50e-6 * want, 1e-12);
+    const double de = (dt_model_profile_error(&m, tt + 1e-8) - dt_model_profile_error(&m, tt - 1e-8)) / 2e-8;
+    CHECK_REL(dt_model_profile_error_rate(&m, tt), de, 1e-6);
+
+    /* the static state is an equilibrium: with k = kbar, no firing harmonic and no defects,
+     * every acceleration vanishes (up to the tiny damping of the micro-slip drift) */
+    dt_params ps;
+    dt_params_default(&ps);
+    ps.engine.Tpm = 0;
+    ps.gear.contact_ratio = 1.0; /* k = ks always */
+    ps.gear.ks = 4.25e8;         /* = the default kbar */
+    dt_model_init(&m, &ps);
+    double y[DT_NSTATE], dy[DT_NSTATE];
+    dt_model_initial_state(&m, y);
+    dt_model_rhs(&m, 0, y, dy);
+    for (int i = 0; i < DT_NDOF; i++) {
+        /* residual torque allowed: damping of the drift, lambda*I*v* + eta*k12 terms */
+        const double allow = (ps.damping.lambda * m.m[i] * m.vstar + 1e-6) / m.m[i];
+        CHECK_MSG(fabs(dy[DT_NDOF + i]) <= allow, "dof %d: acceleration %.3g", i, dy[DT_NDOF + i]);
+    }
+    CHECK_REL(y[DT_NDOF + DT_TH1], 0.006966, 1e-4);
+
+    /* validation names every bad path */
+    issues is = {0};
+    dt_params bad;
+    dt_params_scenario(&bad, DT_LOCAL);
+    bad.masses.mb1 = -1;
+    bad.gear.contact_ratio = 2.0;
+    bad.clutch.mu_s = NAN;
+    bad.gear.Z21 = 44.5;
+    CHECK_EQ_INT(dt_params_check(&bad, collect, &is), 4);
+    CHECK(has(&is, "masses.mb1") && has(&is, "gear.contact_ratio") && has(&is, "clutch.mu_s") &&
+          has(&is, "gear.Z21"));
+    memset(&is, 0, sizeof is);
+    dt_params_scenario(&bad, DT_LOCAL);
+    bad.defects.local.tooth = 30;
+    CHECK_EQ_INT(dt_params_check(&bad, collect, &is), 1);
+    CHECK(has(&is, "defects.local.tooth"));
+    memset(&is, 0, sizeof is);
+    dt_params_scenario(&bad, DT_HEALTHY);
+    bad.clutch.P = 1e4; /* cannot hold Tp */
+    CHECK_EQ_INT(dt_params_check(&bad, collect, &is), 1);
+    CHECK(has(&is, "engine.Tp"));
+    dt_job job;
+    dt_job_default(&job);
+    job.output.discard = 2;
+    job.solver.rtol = 0;
+    memset(&is, 0, sizeof is);
+    CHECK_EQ_INT(dt_job_check(&job, collect, &is), 2);
+    CHECK(has(&is, "output.discard") && has(&is, "solver.rtol"));
+
+    /* modes of MODEL.md section 7 within 0.5 % */
+    dt_mode modes[26];
+    size_t no, nr;
+    char err[128];
+    CHECK(dt_modal(&p, modes, &no, &nr, err, sizeof err) == DT_OK);
+    const double expect[] = {219, 503, 546, 866, 1179, 1202, 4474, 8457};
+    CHECK_EQ_INT(no, 8);
+    for (size_t i = 0; i < 8 && i < no; i++) CHECK_REL(modes[i].freq_hz, expect[i], 5e-3);
+    for (size_t i = 1; i < 6 && i < no; i++) /* 1-4 % damping on the 200-1200 Hz modes */
+        CHECK_MSG(modes[i].damping_ratio > 0.01 && modes[i].damping_ratio < 0.04, "zeta %.4f",
+                  modes[i].damping_ratio);
+    /* the stiff real eigenvalues of section 8 */
+    CHECK_REL(-modes[no + nr - 1].re, 5.7e7, 0.02);
+    CHECK_REL(dt_modal_spectral_radius(&p), 5.7e7, 0.02);
+    return test_summary("test_model");
+}
