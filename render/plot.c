@@ -163,6 +163,13 @@ static double nice_ceil(double raw) {
 
 static double nice_next(double step) { return nice_ceil(step * 1.01); }
 
+/* Largest 1-2-5 x 10^k below step. */
+static double nice_prev(double step) {
+    double e = pow(10.0, floor(log10(step) + 1e-9));
+    double m = step / e;
+    return m > 5.5 ? 5 * e : m > 2.5 ? 2 * e : m > 1.5 ? e : 0.5 * e;
+}
+
 static const char *SUPER[10] = {"\xE2\x81\xB0", "\xC2\xB9", "\xC2\xB2", "\xC2\xB3",
                                 "\xE2\x81\xB4", "\xE2\x81\xB5", "\xE2\x81\xB6", "\xE2\x81\xB7",
                                 "\xE2\x81\xB8", "\xE2\x81\xB9"};
@@ -252,6 +259,15 @@ static int data_y_extent(const series_data *sd, size_t ns, double x0, double x1,
     return any;
 }
 
+/* Are there dB-converted zeros (the floor) within x0..x1? */
+static int any_floor(const series_data *sd, size_t ns, double x0, double x1) {
+    for (size_t s = 0; s < ns; s++)
+        for (size_t i = 0; i < sd[s].n; i++)
+            if (sd[s].y[i] <= DB_FLOOR_VALUE && sd[s].x[i] >= x0 && sd[s].x[i] <= x1)
+                return 1;
+    return 0;
+}
+
 /* ---- layout */
 static void line_metrics(layout *L, int px, int *asc, int *desc) {
     rt_font_metrics(L->f, px, asc, desc);
@@ -280,8 +296,13 @@ static void do_layout(layout *L, const render_spec *sp, int band_rows) {
     /* y ticks: about one per 4 font heights */
     int ytarget = imax(2, ph / (L->base * 4));
     axis *ay = &L->ay;
-    axis_ticks(ay, L->f, L->fs_tick, nice_ceil((ay->hi - ay->lo) / ytarget),
-               sp->scale != RENDER_SCALE_DB);
+    double ystep = nice_ceil((ay->hi - ay->lo) / ytarget);
+    axis_ticks(ay, L->f, L->fs_tick, ystep, sp->scale != RENDER_SCALE_DB);
+    /* small plots: at least three labels while they stay apart */
+    while (ay->nt < 3 && nice_prev(ystep) / (ay->hi - ay->lo) * ph >= 1.3 * L->fs_tick) {
+        ystep = nice_prev(ystep);
+        axis_ticks(ay, L->f, L->fs_tick, ystep, sp->scale != RENDER_SCALE_DB);
+    }
     L->left = L->pad + line_h(L, L->fs_lab) + L->pad / 2 + ay->maxw + L->ticklen + 4;
 
     /* x ticks: widen the step until labels are well apart; keep the last label inside */
@@ -564,8 +585,10 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
             if (y0 < y1 - range)
                 y0 = y1 - range;
         }
+        if (is_db && any_floor(sd, ns, x0, x1)) /* zeros in the data: show the floor */
+            y0 = y1 - (sp->db_range > 0 ? sp->db_range : 120.0);
         if (y1 - y0 <= fmax(fabs(y1), 1e-300) * 1e-9) {
-            double h = y0 == 0 ? 1.0 : fabs(y0) * 0.1;
+            double h = is_db ? 5.0 : y0 == 0 ? 1.0 : fabs(y0) * 0.1;
             y0 -= h;
             y1 += h;
         } else {
