@@ -16,7 +16,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(DT_WERROR "Treat warnings as errors" OFF)
-option(DT_SANITIZE "Sanitizers to build with (e.g. address,undefined or thread)" "")
+set(DT_SANITIZE "" CACHE STRING "Sanitizers to build with (e.g. address,undefined or thread)")
 option(DT_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 
 add_compile_options(-Wall -Wextra -Wshadow -Wconversion)
@@ -47,3 +47,4 @@ add_subdirectory(api)
 add_subdirectory(render)
 add_subdirectory(server)
 add_subdirectory(tests)
+add_subdirectory(bench)

@@ -6,7 +6,7 @@ PKGS="build-essential cmake pkg-config git curl ca-certificates
       libmicrohttpd-dev libcjson-dev libsqlite3-dev sqlite3
       libfftw3-dev liblapacke-dev liblapack-dev libblas-dev
       libosmesa6-dev libpng-dev libfreetype-dev fonts-dejavu-core
-      libcurl4-openssl-dev clang libclang-rt-14-dev"
+      libcurl4-openssl-dev clang libclang-rt-14-dev bc"
 if [ "${WITH_BROWSER:-0}" = 1 ]; then PKGS="$PKGS chromium"; fi
 missing=""
 for p in $PKGS; do

@@ -6,4 +6,5 @@ int cmd_run(int argc, char **argv);
 int cmd_modal(int argc, char **argv);
 int cmd_serve(int argc, char **argv);
 int cmd_plot(int argc, char **argv);
+int cmd_params(int argc, char **argv);
 #endif

@@ -11,6 +11,7 @@ static const struct {
     {"run", cmd_run, "run JOB.json|- --out DIR [--scenario NAME]   simulate, write signals and spectra"},
     {"modal", cmd_modal, "modal [JOB.json] [--json]                     damped natural frequencies"},
     {"serve", cmd_serve, "serve [--listen ADDR:PORT] [--db PATH] ...    the HTTP service"},
+    {"params", cmd_params, "params                                        the parameter table (Markdown)"},
     {"plot", cmd_plot, "plot DIR SIGNAL --out FILE.png [...]           render a PNG from a run folder"},
 };
 

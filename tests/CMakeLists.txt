@@ -4,3 +4,7 @@ foreach(sub core api render server)
     add_subdirectory(${sub})
   endif()
 endforeach()
+
+add_test(NAME readme_params COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/readme_params.sh
+         $<TARGET_FILE:drivetrain> ${PROJECT_SOURCE_DIR}/README.md)
+set_tests_properties(readme_params PROPERTIES LABELS api)

@@ -1,0 +1,27 @@
+#!/bin/sh
+# Benchmarks in Release: the core solvers side by side (bench/core_bench.c) and a whole
+# `drivetrain run --scenario local` writing all its files (best and median of 7).
+# Usage: bench/run.sh [--quick]
+set -eu
+cd "$(dirname "$0")/.."
+./scripts/install-deps.sh
+cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build/release -j "$(nproc)" >/dev/null
+echo "== core solvers, default job of each scenario"
+build/release/bench/core_bench "$@"
+if [ -x build/release/server/drivetrain ]; then
+  echo "== drivetrain run --scenario local (all files written), 7 runs"
+  out=$(mktemp -d)
+  for i in 1 2 3 4 5 6 7; do
+    rm -rf "$out/run"
+    s=$(date +%s.%N)
+    build/release/server/drivetrain run --scenario local --out "$out/run" >/dev/null 2>&1
+    e=$(date +%s.%N)
+    echo "$e - $s" | bc -l
+  done | sort -n | awk '{a[NR]=$1} END {printf "best %.3f s, median %.3f s\n", a[1], a[4]}'
+  echo "files: $(find "$out/run" -type f | wc -l), $(du -sh "$out/run" | cut -f1)"
+  rm -rf "$out"
+fi
+for b in render_bench load_bench; do
+  if [ -x "build/release/bench/$b" ] || [ -x "build/release/render/$b" ]; then :; fi
+done
