@@ -69,6 +69,9 @@ void route_signals_list(srv_req *r, srv_resp *resp) {
     const dt_signal_info *tab = dt_signal_table();
     cJSON *root = cJSON_CreateObject();
     cJSON_AddStringToObject(root, "job", row.id);
+    /* Bytes of the stored blobs (records + Hann spectra): what a job costs in the store. */
+    cJSON_AddNumberToObject(root, "stored_bytes",
+                            (double)srv_store_result_bytes(r->ctx->store, row.seq));
     cJSON *arr = cJSON_AddArrayToObject(root, "signals");
     char link[160];
     for (int s = 0; s < DT_NSIGNALS; s++) {

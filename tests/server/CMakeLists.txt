@@ -1,0 +1,12 @@
+# API tests of `drivetrain serve`: the real daemon over real HTTP (libcurl). Label "server".
+# BASE_URL/TOKEN in the environment point them at a running server instead (black box);
+# SERVER_RESTART is the command that kill -9s and restarts it for the crash-recovery step.
+pkg_check_modules(CURL REQUIRED IMPORTED_TARGET libcurl)
+add_executable(test_server test_server.c)
+target_include_directories(test_server PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_server PRIVATE PkgConfig::CURL PkgConfig::CJSON Threads::Threads m)
+target_compile_definitions(test_server PRIVATE DT_BIN="$<TARGET_FILE:drivetrain>"
+  _DEFAULT_SOURCE)
+add_dependencies(test_server drivetrain)
+add_test(NAME server_api COMMAND test_server)
+set_tests_properties(server_api PROPERTIES LABELS server TIMEOUT 900)
