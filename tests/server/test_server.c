@@ -19,6 +19,7 @@
 #include <fcntl.h>
 #include <pthread.h>
 #include <signal.h>
+#include <stdatomic.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
@@ -930,7 +931,7 @@ static void *client_main(void *arg) {
     return NULL;
 }
 
-static volatile int load_running;
+static atomic_int load_running;
 
 static void *health_main(void *arg) {
     double *worst = arg;
