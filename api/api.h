@@ -94,15 +94,16 @@ char *api_signal_csv(const char *name, double t0, double fs, const float *x, siz
 char *api_signal_json(const char *name, const char *unit, double t0, double fs, const float *x,
                       size_t n, size_t from, size_t to, size_t step, size_t *len);
 
-/* Buffer size that holds any api_fmt_float / api_fmt_double text and its NUL. */
-enum { API_FMT_BUF = 32 };
+/* Room api_fmt_float / api_fmt_double need at buf: they copy in fixed blocks and may overwrite
+ * bytes past the returned length (never past buf + API_FMT_BUF). */
+enum { API_FMT_BUF = 48 };
 /* Fast shortest-enough text of a float (round-trips as float: strtof(text) == v; the fewest
  * significant digits, 9 at most, no trailing zeros, "0" for +-0, JSON-safe: nan/inf become
- * "null"). Fixed notation for exponents -5..8, else "1.5e-7". Writes at most 16 bytes plus
- * NUL into buf; returns the length. ~40 ns. */
+ * "null"). Fixed notation for exponents -5..8, else "1.5e-7". The text is at most 16 bytes
+ * plus NUL; buf needs API_FMT_BUF bytes of room. Returns the length. ~40 ns. */
 int api_fmt_float(char *buf, float v);
 /* Same for a double with 15 significant digits at most (for times and frequencies; fixed for
- * exponents -5..14). Writes at most 24 bytes plus NUL. */
+ * exponents -5..14). The text is at most 24 bytes plus NUL; buf needs API_FMT_BUF bytes. */
 int api_fmt_double(char *buf, double v);
 
 #endif

@@ -43,6 +43,14 @@ static const double p10_tab[] = {
 
 static inline double p10(int k) { return p10_tab[k + 80]; }
 
+/* floor and ceil for 0 <= x < 2^63 by truncation: no libm call (baseline x86-64 has no
+ * roundsd). */
+static inline double floor_pos(double x) { return (double)(int64_t)x; }
+static inline double ceil_pos(double x) {
+    double t = (double)(int64_t)x;
+    return t < x ? t + 1 : t;
+}
+
 static const char digits2[201] =
     "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
     "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
@@ -58,50 +66,56 @@ static inline int dec_exp(double a) {
     return e;
 }
 
-/* Writes sign, the digits of D (no trailing zeros) whose first digit has decimal exponent E. */
-static int layout(char *buf, int neg, uint64_t D, int E, int fixed_max) {
-    char dg[24];
-    int nd = 0;
-    char *end = dg + sizeof dg, *q = end;
+static inline int ndigits(uint64_t D) {
+    int nd = 1;
+    while (D >= 10000) D /= 10000, nd += 4;
+    while (D >= 10) D /= 10, nd++;
+    return nd;
+}
+
+/* Writes sign, the nd digits of D (no trailing zeros) whose first digit has decimal exponent
+ * E. Copies in fixed 16-byte blocks (inlined moves, no memcpy calls), so it may scribble up to
+ * API_FMT_BUF bytes past buf; the text ends at the returned length. */
+static int layout(char *buf, int neg, uint64_t D, int nd, int E, int fixed_max) {
+    char dg[40];
+    char *q = dg + 16, *p = q + nd; /* digits right-aligned to end at q + nd */
     while (D >= 100) {
         unsigned r = (unsigned)(D % 100);
         D /= 100;
-        q -= 2;
-        memcpy(q, digits2 + 2 * r, 2);
+        p -= 2;
+        memcpy(p, digits2 + 2 * r, 2);
     }
-    if (D >= 10) {
-        q -= 2;
-        memcpy(q, digits2 + 2 * D, 2);
-    } else {
-        *--q = (char)('0' + D);
-    }
-    nd = (int)(end - q);
+    if (D >= 10) memcpy(p - 2, digits2 + 2 * D, 2);
+    else p[-1] = (char)('0' + D);
     char *o = buf;
-    if (neg) *o++ = '-';
+    *o = '-';
+    o += neg;
     if (E >= -5 && E <= fixed_max) {
         if (E < 0) {
-            *o++ = '0';
-            *o++ = '.';
-            for (int i = 0; i < -E - 1; i++) *o++ = '0';
-            memcpy(o, q, (size_t)nd);
+            memcpy(o, "0.00000000000000", 16);
+            o += 1 - E;
+            memcpy(o, q, 16);
+            if (nd > 16) memcpy(o + 16, q + 16, 8);
             o += nd;
         } else if (nd <= E + 1) {
-            memcpy(o, q, (size_t)nd);
-            o += nd;
-            for (int i = nd; i < E + 1; i++) *o++ = '0';
+            memcpy(o, q, 16);
+            memcpy(o + nd, "0000000000000000", 16);
+            o += E + 1;
         } else {
-            memcpy(o, q, (size_t)(E + 1));
+            memcpy(o, q, 16);
             o += E + 1;
             *o++ = '.';
-            memcpy(o, q + E + 1, (size_t)(nd - E - 1));
+            memcpy(o, q + E + 1, 16);
             o += nd - E - 1;
         }
     } else {
-        *o++ = q[0];
+        o[0] = q[0];
         if (nd > 1) {
-            *o++ = '.';
-            memcpy(o, q + 1, (size_t)(nd - 1));
-            o += nd - 1;
+            o[1] = '.';
+            memcpy(o + 2, q + 1, 16);
+            o += nd + 1;
+        } else {
+            o += 1;
         }
         *o++ = 'e';
         int x = E;
@@ -154,12 +168,13 @@ int api_fmt_float(char *buf, float v) {
     double lt = ls + ls * 1e-15, ht = hs - hs * 1e-15; /* surely inside beyond these */
     double lw = ls - ls * 1e-15, hw = hs + hs * 1e-15; /* surely outside beyond these */
 
-    double best = floor(as + 0.5); /* 9 digits: always well inside (interval >= 6 units) */
+    int asym = (u & 0x7fffffu) == 0 && u > 0x7fffffu;
+    double best = floor_pos(as + 0.5); /* 9 digits: always well inside (interval >= 6 units) */
     int k = 0;
     for (int kk = 1; kk <= 10; kk++) {
         double p = p10_tab[kk + 80], ip = p10_tab[80 - kk]; /* ip ~ 1/p; checks are direct */
         int found = 0;
-        double c = floor(as * ip + 0.5) * p; /* the nearest multiple of p first */
+        double c = floor_pos(as * ip + 0.5) * p; /* the nearest multiple of p first */
         for (int i = 0; i < 3; i++) {
             if (c > lt && c < ht) {
                 found = 1;
@@ -168,17 +183,20 @@ int api_fmt_float(char *buf, float v) {
                  * settle it by reading the text back. Rare. */
                 char tmp[API_FMT_BUF];
                 uint64_t Dc = (uint64_t)(c * ip + 0.5);
-                int ndc = 1;
-                for (uint64_t t = Dc; t >= 10; t /= 10) ndc++;
-                layout(tmp, 0, Dc, ndc - 1 + kk - s, 8);
+                int ndc = ndigits(Dc);
+                layout(tmp, 0, Dc, ndc, ndc - 1 + kk - s, 8);
                 found = strtof(tmp, NULL) == fa;
             }
             if (found) {
                 best = c;
                 break;
             }
-            if (i == 0) { /* then the lowest multiple at or above the interval's edge */
-                c = ceil(lw * ip) * p;
+            /* The interval is symmetric about the value unless the float is a power of two
+             * (its lower neighbour is closer): then the nearest multiple failing means every
+             * multiple fails. Otherwise try the lowest multiple inside, and the next. */
+            if (!asym) break;
+            if (i == 0) {
+                c = ceil_pos(lw * ip) * p;
                 if (c < lw) c += p;
             } else {
                 c += p;
@@ -188,9 +206,8 @@ int api_fmt_float(char *buf, float v) {
         k = kk;
     }
     uint64_t D = (uint64_t)(best * p10_tab[80 - k] + 0.5);
-    int nd = 1;
-    for (uint64_t t = D; t >= 10; t /= 10) nd++;
-    return layout(buf, neg, D, nd - 1 + k - s, 8);
+    int nd = ndigits(D);
+    return layout(buf, neg, D, nd, nd - 1 + k - s, 8);
 }
 
 int api_fmt_double(char *buf, double v) {
@@ -205,6 +222,16 @@ int api_fmt_double(char *buf, double v) {
     }
     int neg = v < 0;
     double a = fabs(v);
+    if (a < 1e15 && a == (double)(uint64_t)a) { /* integers (frequencies k*df): exact digits */
+        uint64_t m = (uint64_t)a;
+        int k = 0;
+        while (m % 10 == 0) {
+            m /= 10;
+            k++;
+        }
+        int nd = ndigits(m);
+        return layout(buf, neg, m, nd, nd - 1 + k, 14);
+    }
     if (a < 1e-60 || a > 1e60) {
         char tmp[40];
         int n = snprintf(tmp, sizeof tmp, "%.15g", v);
@@ -224,7 +251,6 @@ int api_fmt_double(char *buf, double v) {
         m /= 10;
         k++;
     }
-    int nd = 1;
-    for (uint64_t t = m; t >= 10; t /= 10) nd++;
-    return layout(buf, neg, m, nd - 1 + k - s, 14);
+    int nd = ndigits(m);
+    return layout(buf, neg, m, nd, nd - 1 + k - s, 14);
 }

@@ -6,5 +6,6 @@ target_link_libraries(test_api PRIVATE dtapi)
 add_test(NAME test_api COMMAND test_api)
 set_tests_properties(test_api PROPERTIES LABELS api TIMEOUT 300)
 
-add_test(NAME test_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARGET_FILE:drivetrain>)
+add_test(NAME test_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARGET_FILE:drivetrain>
+  $<TARGET_FILE:test_api>)
 set_tests_properties(test_cli PROPERTIES LABELS api TIMEOUT 300)

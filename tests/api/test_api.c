@@ -758,7 +758,33 @@ static void test_objects(void) {
     free(res.data);
 }
 
-int main(void) {
+/* test_api --json-check FILE MEMBER: prints the array size (or the string, or the number) of a
+ * top-level member of a JSON file; exit 1 when the file does not parse. test_cli.sh uses it,
+ * so the shell test needs no JSON tool. */
+static int json_check(const char *path, const char *member) {
+    FILE *f = fopen(path, "rb");
+    if (!f) return 1;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *buf = malloc((size_t)n + 1);
+    size_t got = fread(buf, 1, (size_t)n, f);
+    fclose(f);
+    const char *end = NULL;
+    cJSON *j = cJSON_ParseWithLengthOpts(buf, got, &end, 0);
+    free(buf);
+    if (!j) return 1;
+    cJSON *m = cJSON_GetObjectItemCaseSensitive(j, member);
+    if (cJSON_IsArray(m)) printf("%d\n", cJSON_GetArraySize(m));
+    else if (cJSON_IsString(m)) printf("%s\n", m->valuestring);
+    else if (cJSON_IsNumber(m)) printf("%.17g\n", m->valuedouble);
+    else printf("%s\n", m ? "other" : "absent");
+    cJSON_Delete(j);
+    return 0;
+}
+
+int main(int argc, char **argv) {
+    if (argc == 4 && !strcmp(argv[1], "--json-check")) return json_check(argv[2], argv[3]);
     test_malformed();
     test_depth();
     test_unknown_and_types();

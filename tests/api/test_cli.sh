@@ -1,0 +1,121 @@
+#!/bin/sh
+# test_cli: drivetrain run / modal end to end.
+#   bad input -> exit 2, every bad field by JSON path on stderr, nothing written;
+#   a short job -> job.json, 51 signals/NAME.csv (header t,NAME, one row per sample) and
+#   51 spectra/NAME.json (parsed back by test_api --json-check); re-running replaces a previous
+#   run folder; a foreign non-empty folder is refused; modal prints modes.
+# usage: test_cli.sh DRIVETRAIN TEST_API
+set -u
+DT=$1
+JC=$2
+W=$(mktemp -d "${TMPDIR:-/tmp}/test_cli.XXXXXX")
+trap 'rm -rf "$W"' EXIT
+fails=0
+checks=0
+ok() { checks=$((checks + 1)); }
+bad() { checks=$((checks + 1)); fails=$((fails + 1)); echo "test_cli: FAIL: $*" >&2; }
+expect() { # expect WHAT GOT WANT
+  if [ "$2" = "$3" ]; then ok; else bad "$1: got '$2', want '$3'"; fi
+}
+nothing_written() {
+  if [ -e "$W/out" ] || ls "$W" | grep -q '^out\.'; then bad "$1: something was written"; else ok; fi
+}
+
+# --- bad input: several bad fields at once, each listed by path --------------------------
+cat > "$W/bad.json" <<'J'
+{"scenario": "local", "params": {"engine": {"Tpp": 250}, "masses": {"mb1": -1}},
+ "output": {"discard": 9}}
+J
+"$DT" run "$W/bad.json" --out "$W/out" 2> "$W/err"
+expect "bad job exit" $? 2
+grep -q 'params.engine.Tpp' "$W/err" && ok || bad "unknown field not listed"
+grep -q 'params.masses.mb1' "$W/err" && ok || bad "out-of-range field not listed"
+grep -q 'output.discard' "$W/err" && ok || bad "output.discard not listed"
+nothing_written "bad job"
+
+# range errors only (422), tooth >= Z12, non-integer Z12
+echo '{"scenario":"local","params":{"gear":{"Z12":30.5},"defects":{"local":{"tooth":40}}}}' > "$W/bad2.json"
+"$DT" run "$W/bad2.json" --out "$W/out" 2> "$W/err"
+expect "422 job exit" $? 2
+grep -q 'params.gear.Z12' "$W/err" && ok || bad "Z12 not listed"
+grep -q 'params.defects.local.tooth' "$W/err" && ok || bad "tooth not listed"
+nothing_written "422 job"
+
+# malformed JSON on stdin, with the byte offset (cJSON points at the second comma or just after)
+printf '{"scenario": "local",, }' | "$DT" run - --out "$W/out" 2> "$W/err"
+expect "malformed exit" $? 2
+grep -q 'byte 2[12]' "$W/err" && ok || bad "malformed: no byte offset: $(cat "$W/err")"
+nothing_written "malformed"
+
+# NaN-like string, bad scenario name, usage errors
+echo '{"params":{"gear":{"ks":"NaN"}}}' | "$DT" run - --out "$W/out" 2> "$W/err"
+expect "NaN string exit" $? 2
+grep -q 'params.gear.ks' "$W/err" && ok || bad "NaN path not listed"
+"$DT" run --scenario broken --out "$W/out" 2> "$W/err"
+expect "bad scenario exit" $? 2
+grep -q 'scenario' "$W/err" && ok || bad "scenario not listed"
+"$DT" run --scenario local 2> /dev/null
+expect "no --out exit" $? 2
+"$DT" run "$W/missing.json" --out "$W/out" 2> /dev/null
+expect "missing file exit" $? 2
+nothing_written "usage errors"
+"$DT" run --help > "$W/help"
+expect "help exit" $? 0
+grep -q -- '--out' "$W/help" && ok || bad "help text"
+
+# --- a short job ----------------------------------------------------------------------------
+cat > "$W/job.json" <<'J'
+{"scenario": "local", "output": {"duration": 0.3, "discard": 0.1, "sample_rate": 10000},
+ "label": "short local"}
+J
+"$DT" run "$W/job.json" --out "$W/out" --quiet 2> "$W/err"
+rc=$?
+expect "short job exit" $rc 0
+if [ $rc -eq 0 ]; then
+  expect "job.json state" "$("$JC" --json-check "$W/out/job.json" state)" succeeded
+  expect "job.json label" "$("$JC" --json-check "$W/out/job.json" label)" "short local"
+  expect "job.json id" "$("$JC" --json-check "$W/out/job.json" id | wc -c)" 33
+  expect "signal files" "$(ls "$W/out/signals" | grep -c '\.csv$')" 51
+  expect "spectrum files" "$(ls "$W/out/spectra" | grep -c '\.json$')" 51
+  # 2000 samples = (0.3 - 0.1) s * 10 kHz; 1001 bins
+  for s in dte y2_dot thetad ftx mesh_stiffness x1 theta12_ddot slip3; do
+    f="$W/out/signals/$s.csv"
+    expect "$s.csv header" "$(head -n 1 "$f")" "t,$s"
+    expect "$s.csv rows" "$(wc -l < "$f" | tr -d ' ')" 2001
+    expect "$s.csv first t" "$(sed -n 2p "$f" | cut -d, -f1)" 0.1
+    expect "$s.csv last t" "$(tail -n 1 "$f" | cut -d, -f1)" 0.2999
+    j="$W/out/spectra/$s.json"
+    expect "$s.json name" "$("$JC" --json-check "$j" name)" "$s"
+    expect "$s.json window" "$("$JC" --json-check "$j" window)" hann
+    expect "$s.json freq" "$("$JC" --json-check "$j" freq)" 1001
+    expect "$s.json amplitude" "$("$JC" --json-check "$j" amplitude)" 1001
+    expect "$s.json df" "$("$JC" --json-check "$j" df)" 5
+  done
+  # every row of every CSV has two fields
+  awk -F, 'FNR > 1 && NF != 2 { bad = 1 } END { exit bad }' "$W"/out/signals/*.csv && ok || bad "CSV rows"
+  # re-running into a previous run folder replaces it
+  "$DT" run --scenario healthy --out "$W/out" --quiet 2> "$W/err" < /dev/null &&
+    [ "$("$JC" --json-check "$W/out/job.json" state)" = succeeded ] &&
+    grep -q '"scenario":	"healthy"' "$W/out/job.json" && ok || bad "re-run into a run folder"
+  [ -z "$(ls "$W" | grep '^out\.')" ] && ok || bad "leftover temporary folders: $(ls "$W")"
+fi
+
+# a foreign non-empty folder is refused, untouched
+mkdir -p "$W/foreign" && echo keep > "$W/foreign/file"
+"$DT" run --scenario healthy --out "$W/foreign" 2> /dev/null
+expect "foreign folder exit" $? 2
+expect "foreign folder kept" "$(ls "$W/foreign")" file
+
+# --- modal ----------------------------------------------------------------------------------
+"$DT" modal > "$W/modal.txt" 2> "$W/err"
+expect "modal exit" $? 0
+grep -q 'freq_hz' "$W/modal.txt" && ok || bad "modal table header"
+"$DT" modal --json > "$W/modal.json" 2> "$W/err"
+expect "modal --json exit" $? 0
+n=$("$JC" --json-check "$W/modal.json" modes)
+[ "${n:-0}" -ge 8 ] 2> /dev/null && ok || bad "modal --json modes: $n"
+"$DT" modal "$W/bad.json" > /dev/null 2> "$W/err"
+expect "modal bad job exit" $? 2
+
+echo "test_cli: $checks checks, $fails failed"
+[ $fails -eq 0 ]

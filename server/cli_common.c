@@ -1,0 +1,124 @@
+/* See cli_common.h. */
+#include "cli_common.h"
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/random.h>
+#include <time.h>
+#include <unistd.h>
+
+char *cli_read_file(const char *prog, const char *path, size_t *len) {
+    int fd = strcmp(path, "-") ? open(path, O_RDONLY | O_CLOEXEC) : 0;
+    if (fd < 0) {
+        fprintf(stderr, "%s: cannot open %s: %s\n", prog, path, strerror(errno));
+        return NULL;
+    }
+    size_t cap = 65536, n = 0;
+    char *buf = malloc(cap);
+    for (;;) {
+        if (!buf) break;
+        if (n + 1 >= cap) {
+            char *nb = realloc(buf, cap *= 2);
+            if (!nb) {
+                free(buf);
+                buf = NULL;
+                break;
+            }
+            buf = nb;
+        }
+        ssize_t r = read(fd, buf + n, cap - n - 1);
+        if (r < 0 && errno == EINTR) continue;
+        if (r < 0) {
+            fprintf(stderr, "%s: cannot read %s: %s\n", prog, path, strerror(errno));
+            free(buf);
+            buf = NULL;
+            break;
+        }
+        if (r == 0) break;
+        n += (size_t)r;
+    }
+    if (fd) close(fd);
+    if (!buf) return NULL;
+    buf[n] = '\0';
+    *len = n;
+    return buf;
+}
+
+char *cli_job_text(const char *prog, const char *path, const char *scenario, size_t *len) {
+    if (path && !scenario) return cli_read_file(prog, path, len);
+    if (!path) {
+        cJSON *o = cJSON_CreateObject();
+        if (scenario) cJSON_AddStringToObject(o, "scenario", scenario);
+        char *t = cJSON_PrintUnformatted(o);
+        cJSON_Delete(o);
+        if (t) *len = strlen(t);
+        return t;
+    }
+    size_t n;
+    char *file = cli_read_file(prog, path, &n);
+    if (!file) return NULL;
+    const char *end = NULL;
+    cJSON *root = cJSON_ParseWithLengthOpts(file, n, &end, 0);
+    if (!cJSON_IsObject(root)) { /* keep the text: the parser reports what is wrong */
+        cJSON_Delete(root);
+        *len = n;
+        return file;
+    }
+    /* Only the members' order changes; numbers are re-printed by cJSON (15-17 digits). */
+    cJSON_DeleteItemFromObjectCaseSensitive(root, "scenario");
+    cJSON_AddStringToObject(root, "scenario", scenario);
+    char *t = cJSON_PrintUnformatted(root);
+    cJSON_Delete(root);
+    free(file);
+    if (t) *len = strlen(t);
+    return t;
+}
+
+void cli_print_errors(const char *prog, const api_errors *errs) {
+    fprintf(stderr, "%s: invalid job (%d): %s\n", prog, errs->status, errs->detail);
+    for (size_t i = 0; i < errs->n; i++)
+        fprintf(stderr, "  %s: %s\n", errs->items[i].path[0] ? errs->items[i].path : "(body)",
+                errs->items[i].message);
+    if (errs->dropped) fprintf(stderr, "  ... and %zu more\n", errs->dropped);
+}
+
+void cli_new_id(char *buf) {
+    unsigned char r[16];
+    size_t got = 0;
+    while (got < sizeof r) {
+        ssize_t k = getrandom(r + got, sizeof r - got, 0);
+        if (k <= 0) break;
+        got += (size_t)k;
+    }
+    if (got < sizeof r) { /* no entropy source: time and pid, still unique enough locally */
+        struct timespec ts;
+        clock_gettime(CLOCK_REALTIME, &ts);
+        unsigned long long x = (unsigned long long)ts.tv_nsec ^ ((unsigned long long)ts.tv_sec << 30) ^
+                               ((unsigned long long)getpid() << 12);
+        for (size_t i = 0; i < sizeof r; i++) r[i] = (unsigned char)(x >> (8 * (i % 8)) ^ i * 131u);
+    }
+    static const char hex[] = "0123456789abcdef";
+    for (size_t i = 0; i < sizeof r; i++) {
+        buf[2 * i] = hex[r[i] >> 4];
+        buf[2 * i + 1] = hex[r[i] & 15];
+    }
+    buf[32] = '\0';
+}
+
+void cli_now_rfc3339(char *buf, size_t len) {
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    struct tm tm;
+    gmtime_r(&ts.tv_sec, &tm);
+    char base[24];
+    strftime(base, sizeof base, "%Y-%m-%dT%H:%M:%S", &tm);
+    snprintf(buf, len, "%s.%03dZ", base, (int)(ts.tv_nsec / 1000000));
+}
+
+double cli_seconds(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}

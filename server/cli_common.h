@@ -1,0 +1,29 @@
+/* Helpers shared by the CLI subcommands run and modal: reading the job text, reporting
+ * validation errors, ids and timestamps. */
+#ifndef CLI_COMMON_H
+#define CLI_COMMON_H
+#include "api.h"
+#include <stddef.h>
+
+/* Reads a whole file ("-" = standard input). Returns new memory (free()), NUL-terminated,
+ * *len its length; NULL with a message on stderr on failure. */
+char *cli_read_file(const char *prog, const char *path, size_t *len);
+
+/* The job text from a JOB.json path (may be NULL) and a --scenario name (may be NULL):
+ * the file, or {"scenario": NAME}, or "{}". Both given: the file with its scenario replaced
+ * (done on the parsed tree; a file that is not a JSON object is kept as is, so the parser
+ * reports it). Returns new memory (free()) or NULL with a message on stderr. */
+char *cli_job_text(const char *prog, const char *path, const char *scenario, size_t *len);
+
+/* Prints every error of errs as "PROG: invalid job (STATUS): PATH: MESSAGE" lines. */
+void cli_print_errors(const char *prog, const api_errors *errs);
+
+/* A fresh random job id: 32 lowercase hex digits (128 bits from getrandom). buf >= 33. */
+void cli_new_id(char *buf);
+
+/* The current time in RFC 3339 UTC with milliseconds ("2026-01-01T12:00:00.123Z"). buf >= 32. */
+void cli_now_rfc3339(char *buf, size_t len);
+
+/* Seconds on a monotonic clock. */
+double cli_seconds(void);
+#endif
