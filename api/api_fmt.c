@@ -77,7 +77,7 @@ static inline int ndigits(uint64_t D) {
  * E. Copies in fixed 16-byte blocks (inlined moves, no memcpy calls), so it may scribble up to
  * API_FMT_BUF bytes past buf; the text ends at the returned length. */
 static int layout(char *buf, int neg, uint64_t D, int nd, int E, int fixed_max) {
-    char dg[40];
+    char dg[64]; /* digits at [16, 16+nd); 16-byte copies may read up to dg + 16 + 15 + 16 */
     char *q = dg + 16, *p = q + nd; /* digits right-aligned to end at q + nd */
     while (D >= 100) {
         unsigned r = (unsigned)(D % 100);
