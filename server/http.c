@@ -47,6 +47,7 @@ static const route routes[] = {
     {"GET", "/v1/openapi.json", route_openapi},
     {"GET", "/healthz", route_healthz},
     {"GET", "/metrics", route_metrics},
+    /* render issue: {"GET", "/v1/jobs/{}/plots/{}", route_plot}, {"GET", "/", route_index} */
 };
 
 enum { MAX_DISCARD = 16 << 20 };
@@ -179,18 +180,22 @@ static void dispatch(srv_req *r, srv_resp *resp) {
     if (len > 1 && pbuf[len - 1] == '/') pbuf[len - 1] = 0;
     int nseg = split(pbuf, seg, 12);
     const char *method = strcmp(r->method, "HEAD") ? r->method : "GET";
-    int path_known = 0;
+    char allow[64] = "";
     for (size_t i = 0; nseg >= 0 && i < sizeof routes / sizeof routes[0]; i++) {
         srv_req probe = *r;
         if (!match(routes[i].pattern, seg, nseg, &probe)) continue;
-        path_known = 1;
-        if (strcmp(routes[i].method, method)) continue;
+        if (strcmp(routes[i].method, method)) {
+            size_t l = strlen(allow);
+            snprintf(allow + l, sizeof allow - l, "%s%s", l ? ", " : "", routes[i].method);
+            continue;
+        }
         memcpy(r->params, probe.params, sizeof r->params);
         routes[i].fn(r, resp);
         return;
     }
-    if (path_known) {
+    if (allow[0]) {
         srv_resp_problem(resp, 405, "method not allowed on this resource", NULL, NULL);
+        snprintf(resp->allow, sizeof resp->allow, "%s", allow);
         return;
     }
     srv_resp_problem(resp, 404, "no such resource", NULL, NULL);
@@ -214,6 +219,7 @@ static enum MHD_Result send_resp(struct MHD_Connection *conn, conn_state *cs,
         MHD_add_response_header(mr, "Retry-After", ra);
     }
     if (resp->status == 401) MHD_add_response_header(mr, "WWW-Authenticate", "Bearer");
+    if (resp->allow[0]) MHD_add_response_header(mr, "Allow", resp->allow);
     MHD_add_response_header(mr, "Cache-Control", "no-store");
     enum MHD_Result ret = MHD_queue_response(conn, (unsigned)resp->status, mr);
     MHD_destroy_response(mr);

@@ -42,7 +42,7 @@ typedef struct {
     size_t len;
     char location[160];
     int retry_after;          /* seconds, 0 = no header */
-    const char *allow;        /* static, for 405 */
+    char allow[64];           /* Allow header of a 405 */
 } srv_resp;
 
 /* A query argument or NULL. Borrowed from MHD, valid during the request. */

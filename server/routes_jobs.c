@@ -249,9 +249,7 @@ void route_jobs_list(srv_req *r, srv_resp *resp) {
         char t[40];
         make_token(rows[limit - 1].seq, t);
         cJSON_AddStringToObject(root, "next_page_token", t);
-    } else {
-        cJSON_AddNullToObject(root, "next_page_token");
-    }
+    } /* no next_page_token: the last page (API.md) */
     for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);
     free(rows);
     srv_resp_json(resp, 200, root);

@@ -15,7 +15,9 @@
 #include "queue.h"
 #include "store.h"
 #include <errno.h>
+#include <fcntl.h>
 #include <limits.h>
+#include <sys/file.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -198,6 +200,21 @@ static char *read_token(const char *path) {
     return len ? strdup(buf) : NULL;
 }
 
+/* One daemon per database: two would both re-run the recovered jobs. A flock on a file beside
+ * the database (not on the database itself: closing any descriptor of it would drop SQLite's
+ * POSIX locks) held for the life of the process; the kernel drops it on kill -9. */
+static int lock_db(const char *db) {
+    char path[1100];
+    snprintf(path, sizeof path, "%s.serve-lock", db);
+    int fd = open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) return -1;
+    if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+        close(fd);
+        return -2;
+    }
+    return fd;
+}
+
 static void push_recovered(const char *id, void *ctx) { srv_queue_push(ctx, id, 0); }
 
 int cmd_serve(int argc, char **argv) {
@@ -232,6 +249,15 @@ int cmd_serve(int argc, char **argv) {
     srv_store *st = srv_store_open(c.db, c.workers + c.http_threads + 2, err, sizeof err);
     if (!st) {
         fprintf(stderr, "drivetrain serve: %s\n", err);
+        free(token);
+        return 1;
+    }
+    int lockfd = lock_db(c.db);
+    if (lockfd < 0) {
+        fprintf(stderr, "drivetrain serve: %s\n",
+                lockfd == -2 ? "another drivetrain serve uses this database"
+                             : "cannot create the lock file beside the database");
+        srv_store_close(st);
         free(token);
         return 1;
     }
@@ -276,6 +302,7 @@ int cmd_serve(int argc, char **argv) {
     srv_queue_stop(q, c.grace);
     srv_queue_free(q);
     srv_store_close(st);
+    close(lockfd);
     free(token);
     fprintf(stderr, "drivetrain serve: stopped\n");
     return 0;

@@ -383,6 +383,17 @@ static void test_service(void) {
     http(&q, &r);
     check_problem(&r, 405, NULL, "wrong method");
     resp_free(&r);
+
+    if (self_mode) { /* one daemon per database */
+        char url[256], log2[600];
+        snprintf(log2, sizeof log2, "%s/second.log", tmpdir);
+        pid_t pid = start_daemon(db_path, log2, NULL, url, sizeof url);
+        CHECK_MSG(pid < 0, "a second daemon started on the same database");
+        if (pid > 0) {
+            kill(pid, SIGKILL);
+            waitpid(pid, NULL, 0);
+        }
+    }
 }
 
 static void test_auth(void) {
