@@ -36,6 +36,12 @@ typedef struct {
  * >= Z12, unknown scenario or method, label > 255 bytes). Thread-safe: cJSON's end pointer
  * gives the error offset, never cJSON_GetErrorPtr. */
 int api_request_parse(const char *body, size_t len, api_request *out, api_errors *errs);
+/* cJSON_ParseWithLengthOpts behind one lock (cJSON writes a global error record on every
+ * parse, a data race between threads otherwise; use this, not cJSON_Parse*, in threads).
+ * *end (may be NULL) receives cJSON's end pointer: after the value on success, near the error
+ * on failure. Trailing data after the value is not checked. Returns new memory (cJSON_Delete). */
+cJSON *api_json_parse(const char *text, size_t len, const char **end);
+
 /* Parses a POST /v1/modal body {"params": {...}} (scenario allowed) into p. Same returns. */
 int api_modal_request_parse(const char *body, size_t len, dt_params *p, api_errors *errs);
 

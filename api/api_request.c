@@ -15,6 +15,7 @@
  * off. Off defects keep their default values, so parse(to_json(x)) == x. */
 #include "api.h"
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -113,11 +114,25 @@ static int prescan(const unsigned char *s, size_t len, api_errors *e) {
     return 0;
 }
 
+/* cJSON_ParseWithLengthOpts writes cJSON's global error record on every call (it resets it
+ * first, then sets it on failure): harmless, but a data race between threads. One lock around
+ * the parse makes that write ordered; parsing a request body takes microseconds. */
+static pthread_mutex_t parse_lock = PTHREAD_MUTEX_INITIALIZER;
+
+cJSON *api_json_parse(const char *text, size_t len, const char **end) {
+    const char *e = NULL;
+    pthread_mutex_lock(&parse_lock);
+    cJSON *root = cJSON_ParseWithLengthOpts(text, len, &e, 0);
+    pthread_mutex_unlock(&parse_lock);
+    if (end) *end = e;
+    return root;
+}
+
 /* Pass 2. Returns the tree (cJSON_Delete) or NULL with a 400 in e. */
 static cJSON *parse_json(const char *body, size_t len, api_errors *e) {
     if (prescan((const unsigned char *)body, len, e)) return NULL;
     const char *end = NULL;
-    cJSON *root = cJSON_ParseWithLengthOpts(body, len, &end, 0);
+    cJSON *root = api_json_parse(body, len, &end);
     size_t off;
     const char *why = "syntax error";
     if (root) {

@@ -60,7 +60,7 @@ char *cli_job_text(const char *prog, const char *path, const char *scenario, siz
     char *file = cli_read_file(prog, path, &n);
     if (!file) return NULL;
     const char *end = NULL;
-    cJSON *root = cJSON_ParseWithLengthOpts(file, n, &end, 0);
+    cJSON *root = api_json_parse(file, n, &end);
     if (!cJSON_IsObject(root)) { /* keep the text: the parser reports what is wrong */
         cJSON_Delete(root);
         *len = n;

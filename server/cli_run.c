@@ -232,7 +232,7 @@ static int write_results(const char *dir, const api_request *req, const dt_resul
         toff[k + 1] = toff[k] + (size_t)api_fmt_double(tcol + toff[k], res->t0 + (double)k / res->fs);
     w.tcol = tcol;
     w.toff = toff;
-    char p[4200];
+    char p[4400]; /* dir is at most 4200 bytes */
     snprintf(p, sizeof p, "%s/signals", dir);
     if (mkdir(p, 0755) || (w.sig_fd = open(p, O_RDONLY | O_DIRECTORY | O_CLOEXEC)) < 0) {
         fprintf(stderr, "%s: cannot create %s: %s\n", PROG, p, strerror(errno));

@@ -8,6 +8,7 @@
 #include "api.h"
 #include "test.h"
 #include <float.h>
+#include <pthread.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -758,6 +759,46 @@ static void test_objects(void) {
     free(res.data);
 }
 
+/* Several threads parse good and bad bodies at once: each gets its own answer (no shared
+ * error state; run under TSan by the server's TSan build too). */
+typedef struct { int id, bad; } par_ctx;
+static void *par_main(void *arg) {
+    par_ctx *c = arg;
+    static const char *bodies[] = {
+        "{\"scenario\": \"local\", \"params\": {\"engine\": {\"Tp\": 250}}}",
+        "{\"scenario\" \"x\"}",
+        "{\"params\": {\"gear\": {\"Z12\": 30.5}}}",
+        "{\"params\": {\"engine\": {\"Tpp\": 1}}}",
+    };
+    static const int want[] = {0, 400, 422, 400};
+    api_request *r = malloc(sizeof *r);
+    api_errors *e = malloc(sizeof *e);
+    for (int i = 0; i < 2000; i++) {
+        int b = (i + c->id) % 4;
+        int st = api_request_parse(bodies[b], strlen(bodies[b]), r, e);
+        if (st != want[b] || (b == 1 && e->offset != 12) || (b == 0 && r->job.params.engine.Tp != 250))
+            c->bad++;
+    }
+    free(r);
+    free(e);
+    return NULL;
+}
+
+static void test_parallel(void) {
+    pthread_t th[4];
+    par_ctx ctx[4];
+    for (int i = 0; i < 4; i++) {
+        ctx[i] = (par_ctx){i, 0};
+        pthread_create(&th[i], NULL, par_main, &ctx[i]);
+    }
+    int bad = 0;
+    for (int i = 0; i < 4; i++) {
+        pthread_join(th[i], NULL);
+        bad += ctx[i].bad;
+    }
+    CHECK_EQ_INT(bad, 0);
+}
+
 /* test_api --json-check FILE MEMBER: prints the array size (or the string, or the number) of a
  * top-level member of a JSON file; exit 1 when the file does not parse. test_cli.sh uses it,
  * so the shell test needs no JSON tool. */
@@ -771,7 +812,7 @@ static int json_check(const char *path, const char *member) {
     size_t got = fread(buf, 1, (size_t)n, f);
     fclose(f);
     const char *end = NULL;
-    cJSON *j = cJSON_ParseWithLengthOpts(buf, got, &end, 0);
+    cJSON *j = api_json_parse(buf, got, &end);
     free(buf);
     if (!j) return 1;
     cJSON *m = cJSON_GetObjectItemCaseSensitive(j, member);
@@ -797,5 +838,6 @@ int main(int argc, char **argv) {
     test_spectrum_json();
     test_signal_text();
     test_objects();
+    test_parallel();
     return test_summary("test_api");
 }
