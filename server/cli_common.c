@@ -2,6 +2,7 @@
 #include "cli_common.h"
 #include <errno.h>
 #include <fcntl.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -46,6 +47,26 @@ char *cli_read_file(const char *prog, const char *path, size_t *len) {
     return buf;
 }
 
+/* Turns every number of the tree into raw text that reads back exactly (cJSON's printer only
+ * round-trips within an epsilon). */
+static void exact_numbers(cJSON *item) {
+    for (cJSON *c = item ? item->child : NULL; c; c = c->next) {
+        if (cJSON_IsNumber(c) && isfinite(c->valuedouble)) {
+            char b[40];
+            for (int prec = 15; prec <= 17; prec++) {
+                snprintf(b, sizeof b, "%.*g", prec, c->valuedouble);
+                if (strtod(b, NULL) == c->valuedouble) break;
+            }
+            char *raw = strdup(b);
+            if (!raw) continue;
+            c->type = cJSON_Raw;
+            c->valuestring = raw;
+        } else {
+            exact_numbers(c);
+        }
+    }
+}
+
 char *cli_job_text(const char *prog, const char *path, const char *scenario, size_t *len) {
     if (path && !scenario) return cli_read_file(prog, path, len);
     if (!path) {
@@ -66,7 +87,8 @@ char *cli_job_text(const char *prog, const char *path, const char *scenario, siz
         *len = n;
         return file;
     }
-    /* Only the members' order changes; numbers are re-printed by cJSON (15-17 digits). */
+    /* Only the scenario member changes; numbers keep their exact value (exact_numbers). */
+    exact_numbers(root);
     cJSON_DeleteItemFromObjectCaseSensitive(root, "scenario");
     cJSON_AddStringToObject(root, "scenario", scenario);
     char *t = cJSON_PrintUnformatted(root);

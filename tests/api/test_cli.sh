@@ -100,6 +100,13 @@ if [ $rc -eq 0 ]; then
   [ -z "$(ls "$W" | grep '^out\.')" ] && ok || bad "leftover temporary folders: $(ls "$W")"
 fi
 
+# --scenario with a file replaces the file's scenario and keeps every number exact
+printf '{"scenario":"healthy","params":{"engine":{"Tp":300.00000000000006}},"output":{"duration":0.15,"discard":0.1}}' > "$W/exact.json"
+"$DT" run "$W/exact.json" --scenario local --out "$W/exact" --quiet 2> "$W/err"
+expect "scenario + file exit" $? 0
+grep -q '"scenario":	"local"' "$W/exact/job.json" 2> /dev/null && ok || bad "--scenario did not replace the file's"
+grep -q '"Tp":	300.00000000000006' "$W/exact/job.json" 2> /dev/null && ok || bad "number not kept exact"
+
 # a foreign non-empty folder is refused, untouched
 mkdir -p "$W/foreign" && echo keep > "$W/foreign/file"
 "$DT" run --scenario healthy --out "$W/foreign" 2> /dev/null
