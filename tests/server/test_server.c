@@ -1105,10 +1105,14 @@ static void test_limits_daemon(void) {
     waitpid(pid, &status, 0);
     CHECK_MSG(WIFEXITED(status) && WEXITSTATUS(status) == 0, "exit status %d", status);
     CHECK_MSG(now_s() - t0 < 5, "SIGTERM took %.2f s", now_s() - t0);
-    const char *extra2[] = {"--workers", "1", "--job-timeout", "60", NULL};
+    /* Configuration from the environment (issue 5): DRIVETRAIN_WORKERS. */
+    const char *extra2[] = {"--job-timeout", "60", NULL};
+    setenv("DRIVETRAIN_WORKERS", "3", 1);
     pid = start_daemon(db, log, extra2, url, sizeof url);
+    unsetenv("DRIVETRAIN_WORKERS");
     CHECK(pid > 0);
     snprintf(base_url, sizeof base_url, "%s", url);
+    CHECK_EQ_INT(worker_count(), 3);
     CHECK_MSG(wait_final(c, 120, st) == 0 && !strcmp(st, "succeeded"), "after SIGTERM: %s", st);
     if (pid > 0) {
         kill(pid, SIGTERM);
