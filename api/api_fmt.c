@@ -168,6 +168,29 @@ int api_fmt_float(char *buf, float v) {
     double lt = ls + ls * 1e-15, ht = hs - hs * 1e-15; /* surely inside beyond these */
     double lw = ls - ls * 1e-15, hw = hs + hs * 1e-15; /* surely outside beyond these */
 
+    /* Fast path: the integers surely inside are [L, H] (L <= H: the interval is >= 6 units).
+     * Strip common decimal digits off L-1 and H while a multiple of the next power of ten
+     * still lies in [L, H]; then take the multiple nearest the value. When the loose bounds
+     * take in another integer (an exact tie at the edge, or scaling error within the margin),
+     * the careful loop below settles it. */
+    uint64_t L = (uint64_t)lt + 1, H = (uint64_t)ht;
+    if ((double)H == ht) H--;
+    uint64_t Lw = (uint64_t)lw + ((double)(uint64_t)lw < lw), Hw = (uint64_t)hw;
+    if (Lw == L && Hw == H) {
+        uint64_t qlo = L - 1, qhi = H;
+        int k = 0;
+        while (qhi / 10 > qlo / 10) {
+            qhi /= 10;
+            qlo /= 10;
+            k++;
+        }
+        uint64_t D = (uint64_t)(as * p10_tab[80 - k] + 0.5);
+        if (D <= qlo) D = qlo + 1;
+        if (D > qhi) D = qhi;
+        int nd = ndigits(D);
+        return layout(buf, neg, D, nd, nd - 1 + k - s, 8);
+    }
+
     int asym = (u & 0x7fffffu) == 0 && u > 0x7fffffu;
     double best = floor_pos(as + 0.5); /* 9 digits: always well inside (interval >= 6 units) */
     int k = 0;
