@@ -83,7 +83,9 @@ enum { API_SPECTRUM_PEAKS = 20 };
 #define API_PEAK_MIN_REL 1e-3
 
 /* The one way to make a spectrum object from stored float32 linear amplitudes (what the CLI
- * writes and the server serves, byte for byte): bins k at k*fs/n of a record of n samples
+ * writes and the server serves, byte for byte). amp_linear[k] = (float) of dt_spectrum_exec's
+ * double amplitude on the double record (Hann for the stored spectra); bins k at k*fs/n of a
+ * record of n samples
  * (nbins = n/2+1), peaks picked on the float values (widened) in [fmin, fmax] with kinematic
  * labels from kin, amplitudes (and peak amplitudes) in dB when db (each as float(dt_db(a))).
  * Returns new memory (free()); *len receives its length; NULL when out of memory. */
@@ -92,7 +94,7 @@ char *api_spectrum_text(const char *name, const char *unit, dt_window w, int db,
                         const dt_kinematics *kin, size_t *len);
 
 /* Signal samples [from, to) every step (to clipped to n, step >= 1) as text.
- * CSV: header "t,NAME", rows "t,value"; JSON: {"name","unit","t0","dt","t":[...],"values":[...]}
+ * CSV: header "t,NAME", rows "t,value"; JSON: {"name","unit","t0","dt","n","t":[...],"values":[...]}
  * with dt = step/fs. t_k = t0 + k/fs (api_fmt_double), values as float (api_fmt_float).
  * Return new memory (free()); *len receives the length; NULL when out of memory. */
 char *api_signal_csv(const char *name, double t0, double fs, const float *x, size_t n,
@@ -106,7 +108,7 @@ enum { API_FMT_BUF = 48 };
 /* Fast shortest-enough text of a float (round-trips as float: strtof(text) == v; the fewest
  * significant digits, 9 at most, no trailing zeros, "0" for +-0, JSON-safe: nan/inf become
  * "null"). Fixed notation for exponents -5..8, else "1.5e-7". The text is at most 16 bytes
- * plus NUL; buf needs API_FMT_BUF bytes of room. Returns the length. ~40 ns. */
+ * plus NUL; buf needs API_FMT_BUF bytes of room. Returns the length. ~30-50 ns here. */
 int api_fmt_float(char *buf, float v);
 /* Same for a double with 15 significant digits at most (for times and frequencies; fixed for
  * exponents -5..14). The text is at most 24 bytes plus NUL; buf needs API_FMT_BUF bytes. */
