@@ -8,6 +8,8 @@
  *   next calls: body chunks, appended while under the limit; past it (chunked uploads) they
  *             are counted and dropped, and the connection is cut after 16 MiB of them.
  *   last call: route and answer (413 if the limit was passed).
+ * Memory: bodies buffered at once are capped in total (MAX_INFLIGHT, then 503), connections
+ * by MHD (256, 128 per client IP, 30 s idle timeout), headers by MHD's per-connection pool.
  * Handlers never block on a simulation: they talk to the store and the queue only. */
 #include "http.h"
 #include "api.h"
@@ -17,6 +19,7 @@
 #include <arpa/inet.h>
 #include <microhttpd.h>
 #include <netdb.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -50,13 +53,19 @@ static const route routes[] = {
     /* render issue: {"GET", "/v1/jobs/{}/plots/{}", route_plot}, {"GET", "/", route_index} */
 };
 
-enum { MAX_DISCARD = 16 << 20 };
+/* MAX_DISCARD: bytes of an over-limit chunked body dropped before the connection is cut.
+ * MAX_INFLIGHT: body bytes buffered over all connections at once; past it new bodies get 503,
+ * so many parallel uploads cannot take more memory than this. */
+enum { MAX_DISCARD = 16 << 20, MAX_INFLIGHT = 64 << 20 };
+static atomic_size_t inflight_bytes;
 
 typedef struct {
     double t0;
     srv_buf body;
     size_t seen;
     int too_large;
+    int overloaded;
+    size_t held; /* bytes counted in inflight_bytes */
     int answered;
 } conn_state;
 
@@ -277,8 +286,16 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
             cs->too_large = 1;
             srv_buf_free(&cs->body);
             if (cs->seen > MAX_DISCARD) return MHD_NO;
-        } else {
-            srv_buf_put(&cs->body, upload_data, *upload_data_size);
+        } else if (!cs->overloaded) {
+            size_t n = *upload_data_size;
+            if (atomic_fetch_add(&inflight_bytes, n) + n > MAX_INFLIGHT) {
+                atomic_fetch_sub(&inflight_bytes, n);
+                cs->overloaded = 1;
+                srv_buf_free(&cs->body);
+            } else {
+                cs->held += n;
+                srv_buf_put(&cs->body, upload_data, n);
+            }
         }
         *upload_data_size = 0;
         return MHD_YES;
@@ -287,6 +304,12 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
         char d[96];
         snprintf(d, sizeof d, "request body over the limit of %d bytes", SRV_MAX_BODY);
         srv_resp_problem(&resp, 413, d, NULL, NULL);
+        return send_resp(conn, cs, method, url, &resp);
+    }
+    if (cs->overloaded) {
+        srv_resp_problem(&resp, 503, "too many request bodies in flight; retry later", NULL,
+                         NULL);
+        resp.retry_after = 1;
         return send_resp(conn, cs, method, url, &resp);
     }
     if (cs->body.oom) {
@@ -313,6 +336,7 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **con_cls,
     (void)toe;
     conn_state *cs = *con_cls;
     if (!cs) return;
+    if (cs->held) atomic_fetch_sub(&inflight_bytes, cs->held);
     srv_buf_free(&cs->body);
     free(cs);
     *con_cls = NULL;
@@ -352,8 +376,8 @@ srv_http *srv_http_start(srv_ctx *ctx, const char *host, int port, int threads,
                             MHD_OPTION_THREAD_POOL_SIZE, (unsigned)threads,
                             MHD_OPTION_NOTIFY_COMPLETED, on_completed, h,
                             MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30,
-                            MHD_OPTION_CONNECTION_LIMIT, (unsigned)512,
-                            MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)256,
+                            MHD_OPTION_CONNECTION_LIMIT, (unsigned)256,
+                            MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)128,
                             MHD_OPTION_LISTEN_BACKLOG_SIZE, (unsigned)128,
                             MHD_OPTION_END);
     freeaddrinfo(ai);
