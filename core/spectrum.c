@@ -100,42 +100,39 @@ double dt_db(double a) {
     return a > 0 ? fmax(20 * log10(a), -400) : -400;
 }
 
+/* Kinds of kinematic line, in order of preference: a tie keeps the earlier one. */
+enum { L_NONE, L_FM, L_FE, L_FP, L_FW, L_SIDE };
+
 int dt_kinematic_label(double f, double tol, const dt_kinematics *kin, char *buf, size_t len) {
     double best = tol;
-    char lab[32] = "";
-    char cand[32];
-    /* candidates in order of preference; the nearest within tol wins, ties keep the first */
-#define TRY(freq, ...)                                                                     \
+    int kind = L_NONE, bh = 0, bj = 0, bs = 0;
+#define TRY(freq, k_, h_, j_, s_)                                                          \
     do {                                                                                   \
         double d_ = fabs(f - (freq));                                                      \
-        if (d_ < best - 1e-12) {                                                           \
-            best = d_;                                                                     \
-            snprintf(cand, sizeof cand, __VA_ARGS__);                                      \
-            memcpy(lab, cand, sizeof lab);                                                 \
-        }                                                                                  \
+        if (d_ < best - 1e-12) best = d_, kind = (k_), bh = (h_), bj = (j_), bs = (s_);    \
     } while (0)
-    for (int h = 1; h <= 8; h++) {
-        if (h == 1) TRY(kin->fm, "fm");
-        else TRY(h * kin->fm, "%dfm", h);
-    }
-    for (int h = 1; h <= 8; h++) {
-        if (h == 1) TRY(kin->fe, "fe");
-        else TRY(h * kin->fe, "%dfe", h);
-    }
-    TRY(kin->fp, "fp");
-    TRY(kin->fw, "fw");
+    for (int h = 1; h <= 8; h++) TRY(h * kin->fm, L_FM, h, 0, 0);
+    for (int h = 1; h <= 8; h++) TRY(h * kin->fe, L_FE, h, 0, 0);
+    TRY(kin->fp, L_FP, 1, 0, 0);
+    TRY(kin->fw, L_FW, 1, 0, 0);
     for (int h = 1; h <= 8; h++)
-        for (int j = 1; j <= 10; j++)
-            for (int sgn = 1; sgn >= -1; sgn -= 2) {
-                const double fc = h * kin->fm + sgn * j * kin->fp;
-                char hs[8] = "", js[8] = "";
-                if (h > 1) snprintf(hs, sizeof hs, "%d", h);
-                if (j > 1) snprintf(js, sizeof js, "%d", j);
-                TRY(fc, "%sfm%c%sfp", hs, sgn > 0 ? '+' : '-', js);
-            }
+        for (int j = 1; j <= 10; j++) {
+            TRY(h * kin->fm + j * kin->fp, L_SIDE, h, j, 1);
+            TRY(h * kin->fm - j * kin->fp, L_SIDE, h, j, -1);
+        }
 #undef TRY
-    snprintf(buf, len, "%s", lab);
-    return lab[0] != 0;
+    char hs[8] = "", js[8] = "";
+    if (bh > 1) snprintf(hs, sizeof hs, "%d", bh);
+    if (bj > 1) snprintf(js, sizeof js, "%d", bj);
+    switch (kind) {
+    case L_FM: snprintf(buf, len, "%sfm", hs); break;
+    case L_FE: snprintf(buf, len, "%sfe", hs); break;
+    case L_FP: snprintf(buf, len, "fp"); break;
+    case L_FW: snprintf(buf, len, "fw"); break;
+    case L_SIDE: snprintf(buf, len, "%sfm%c%sfp", hs, bs > 0 ? '+' : '-', js); break;
+    default: snprintf(buf, len, "%s", ""); break;
+    }
+    return kind != L_NONE;
 }
 
 typedef struct { size_t k; double a; } cand;
