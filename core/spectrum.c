@@ -121,7 +121,7 @@ int dt_kinematic_label(double f, double tol, const dt_kinematics *kin, char *buf
             TRY(h * kin->fm - j * kin->fp, L_SIDE, h, j, -1);
         }
 #undef TRY
-    char hs[8] = "", js[8] = "";
+    char hs[12] = "", js[12] = "";
     if (bh > 1) snprintf(hs, sizeof hs, "%d", bh);
     if (bj > 1) snprintf(js, sizeof js, "%d", bj);
     switch (kind) {
