@@ -6,6 +6,19 @@
 
 static pthread_mutex_t plan_lock = PTHREAD_MUTEX_INITIALIZER;
 
+dt_spectrum_plan *srv_spectrum_plan_new(size_t n) {
+    pthread_mutex_lock(&plan_lock);
+    dt_spectrum_plan *p = dt_spectrum_plan_new(n);
+    pthread_mutex_unlock(&plan_lock);
+    return p;
+}
+
+void srv_spectrum_plan_free(dt_spectrum_plan *p) {
+    pthread_mutex_lock(&plan_lock);
+    dt_spectrum_plan_free(p);
+    pthread_mutex_unlock(&plan_lock);
+}
+
 int srv_spectrum(const double *x, size_t n, dt_window w, double *amp) {
     if (n < 1) return -1;
     pthread_mutex_lock(&plan_lock);

@@ -6,6 +6,9 @@
 #include "dt_spectrum.h"
 #include <stddef.h>
 
+/* dt_spectrum_plan_new / _free under the planner mutex. */
+dt_spectrum_plan *srv_spectrum_plan_new(size_t n);
+void srv_spectrum_plan_free(dt_spectrum_plan *p);
 /* amp (n/2+1) = linear amplitude spectrum of x (n samples) with window w. 0 or -1. */
 int srv_spectrum(const double *x, size_t n, dt_window w, double *amp);
 #endif

@@ -62,12 +62,13 @@ static int store_results(srv_store *st, const char *id, const api_request *req,
     float *sig = malloc((size_t)DT_NSIGNALS * n * sizeof(float));
     float *spec = malloc((size_t)DT_NSIGNALS * nb * sizeof(float));
     double *amp = malloc(nb * sizeof(double));
+    dt_spectrum_plan *plan = srv_spectrum_plan_new(n); /* one plan for the 51 signals */
     int ret = -1;
-    if (!sig || !spec || !amp) goto done;
+    if (!sig || !spec || !amp || !plan) goto done;
     for (int s = 0; s < DT_NSIGNALS; s++) {
         const double *x = dt_result_signal(res, s);
         for (size_t i = 0; i < n; i++) sig[(size_t)s * n + i] = (float)x[i];
-        if (srv_spectrum(x, n, DT_WIN_HANN, amp)) goto done;
+        dt_spectrum_exec(plan, x, DT_WIN_HANN, amp);
         for (size_t k = 0; k < nb; k++) spec[(size_t)s * nb + k] = (float)amp[k];
     }
     cJSON *sum = api_summary_json(req, res);
@@ -80,6 +81,7 @@ static int store_results(srv_store *st, const char *id, const api_request *req,
                             DT_NSIGNALS, sig, nb, spec);
     free(text);
 done:
+    if (plan) srv_spectrum_plan_free(plan);
     free(sig);
     free(spec);
     free(amp);
