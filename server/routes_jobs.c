@@ -17,7 +17,7 @@ enum { LIST_DEFAULT = 20, LIST_MAX = 100, KEY_MAX = 200 };
 
 static cJSON *parse_stored(const char *text) {
     if (!text) return NULL;
-    return cJSON_ParseWithLengthOpts(text, strlen(text), NULL, 0);
+    return api_json_parse(text, strlen(text), NULL); /* cJSON parse is not thread-safe */
 }
 
 cJSON *route_job_object(srv_ctx *ctx, const srv_job_row *row) {

@@ -241,8 +241,14 @@ static long post(const char *path, const char *body, const char *idem, resp *out
     return out->status;
 }
 
+/* cJSON's parser writes a global error record: one parse at a time across client threads. */
+static pthread_mutex_t parse_lock = PTHREAD_MUTEX_INITIALIZER;
 static cJSON *json_of(const resp *r) {
-    return r->body ? cJSON_ParseWithLength(r->body, r->len) : NULL;
+    if (!r->body) return NULL;
+    pthread_mutex_lock(&parse_lock);
+    cJSON *j = cJSON_ParseWithLength(r->body, r->len);
+    pthread_mutex_unlock(&parse_lock);
+    return j;
 }
 
 static const char *jstr(const cJSON *o, const char *k) {
