@@ -4,7 +4,7 @@
 # core, api and render tests, and with ThreadSanitizer for the server tests.
 set -eu
 cd "$(dirname "$0")/.."
-WITH_BROWSER=1 ./scripts/install-deps.sh
+./scripts/install-deps.sh
 JOBS=$(nproc)
 export CTEST_OUTPUT_ON_FAILURE=1
 
