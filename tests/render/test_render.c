@@ -15,6 +15,13 @@
 #include "render.h"
 #include "test.h"
 
+#if defined(__SANITIZE_ADDRESS__)
+#include <sanitizer/lsan_interface.h>
+#define LEAK_CHECK_NOW() __lsan_do_leak_check()
+#else
+#define LEAK_CHECK_NOW() ((void)0)
+#endif
+
 static const double PI = 3.14159265358979323846;
 
 typedef struct {
@@ -654,5 +661,10 @@ int main(void) {
     test_cache_threads();
     test_lifecycle();
     render_shutdown();
+    /* Leak check now, after render_shutdown() and before libOSMesa's own atexit teardown: at
+     * this point everything Mesa still holds is reachable from its globals, and everything of
+     * ours must be freed. (Checked at exit instead, LSan would report Mesa's state; see
+     * tests/lsan.supp.) */
+    LEAK_CHECK_NOW();
     return test_summary("test_render");
 }
