@@ -2,7 +2,7 @@
  * 10 001-bin dB spectrum comparison with kinematic markers, at 1200x600: the first call
  * (cold: thread start, OSMesa context, font, shader compilation) and the median of warm calls.
  * With --out DIR it also writes the two PNGs there for a look.
- * Usage: render_bench [--out DIR] [--reps N] */
+ * Usage: render_bench [--out DIR] [--reps N] [--size W H] */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -48,12 +48,16 @@ static double render_once(const render_spec *s, const char *path) {
 
 int main(int argc, char **argv) {
     const char *out = NULL;
-    int reps = 20;
+    int reps = 20, width = 0, height = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--out") && i + 1 < argc)
             out = argv[++i];
         else if (!strcmp(argv[i], "--reps") && i + 1 < argc)
             reps = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--size") && i + 2 < argc) {
+            width = atoi(argv[++i]);
+            height = atoi(argv[++i]);
+        }
     }
     if (reps < 1)
         reps = 1;
@@ -73,7 +77,9 @@ int main(int argc, char **argv) {
                         .kind = RENDER_KIND_TIME,
                         .y_title = "y2_dot [m/s]",
                         .series = &ts,
-                        .nseries = 1};
+                        .nseries = 1,
+                        .width = width,
+                        .height = height};
 
     /* spectrum comparison: 0..5000 Hz at df = 0.5 Hz, lines at fm harmonics, sidebands */
     double *f = malloc(NF * sizeof *f), *ah = malloc(NF * sizeof *ah), *ad = malloc(NF * sizeof *ad);
@@ -115,7 +121,9 @@ int main(int argc, char **argv) {
                         .x_from = 0,
                         .x_to = 1400,
                         .markers = mk,
-                        .nmarkers = sizeof mk / sizeof mk[0]};
+                        .nmarkers = sizeof mk / sizeof mk[0],
+                        .width = width,
+                        .height = height};
 
     char p1[512], p2[512];
     if (out) {

@@ -698,8 +698,10 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
     glScissor(L.left, H - L.bottom, pw, ph);
     glEnable(GL_LINE_SMOOTH);
     glHint(GL_LINE_SMOOTH_HINT, GL_NICEST);
-    glLineWidth(1.5f);
-    glPointSize(4.0f);
+    /* 1.5 px at the default size, thicker on large images */
+    float lw = (float)(1.5 * fmax(1.0, L.base / 13.0));
+    glLineWidth(lw);
+    glPointSize(lw + 2.5f);
     glEnableClientState(GL_VERTEX_ARRAY);
     for (size_t s = 0; s < ns; s++) {
         gl_rgb(sd[s].color, 1.0);

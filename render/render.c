@@ -89,7 +89,12 @@ static void worker_setup(worker *wk) {
         wk->init_st = RENDER_EFONT;
         return;
     }
+    /* One context creation at a time: the first one initialises Mesa's screen and LLVM's
+     * global state, which ThreadSanitizer shows racing when two threads do it at once. */
+    static pthread_mutex_t create_mu = PTHREAD_MUTEX_INITIALIZER;
+    pthread_mutex_lock(&create_mu);
     wk->ctx = OSMesaCreateContextExt(OSMESA_RGBA, 0, 0, 0, NULL);
+    pthread_mutex_unlock(&create_mu);
     if (!wk->ctx) {
         wk->init_st = RENDER_EGL;
         snprintf(wk->init_err, sizeof wk->init_err, "OSMesaCreateContextExt failed");
