@@ -171,9 +171,9 @@ int dt_params_check(const dt_params *p, dt_issue_fn issue, void *ctx) {
             why = "must be an integer";
         if (why) {
             if (!strcmp(why, "out of range"))
-                snprintf(msg, sizeof msg, "%.6g is out of range: must be in %c%g, %g%c %s", v,
+                snprintf(msg, sizeof msg, "%.6g is out of range: must be in %c%g, %g%c%s%s", v,
                          t->min_open ? '(' : '[', t->min, t->max, t->max_open ? ')' : ']',
-                         t->unit);
+                         strcmp(t->unit, "-") ? " " : "", strcmp(t->unit, "-") ? t->unit : "");
             else
                 snprintf(msg, sizeof msg, "%s (got %.6g)", why, v);
             report(issue, ctx, t->path, msg);
