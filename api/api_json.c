@@ -244,6 +244,14 @@ static char *put_lit(char *o, const char *s) {
     return o + n;
 }
 
+/* The opening {"name":...,"unit":... of a signal or spectrum object. */
+static char *put_head(char *o, const char *name, const char *unit) {
+    o = put_lit(o, "{\"name\":");
+    o = put_jstr(o, name ? name : "");
+    o = put_lit(o, ",\"unit\":");
+    return put_jstr(o, unit ? unit : "");
+}
+
 static size_t jstr_cap(const char *s) { return 6 * strlen(s ? s : "") + 2; }
 
 char *api_spectrum_json(const char *name, const char *unit, dt_window w, int db, double df,
@@ -262,10 +270,7 @@ char *api_spectrum_json(const char *name, const char *unit, dt_window w, int db,
                  npeaks * (3 * API_FMT_BUF + sizeof peaks[0].label * 6 + 64);
     char *buf = malloc(cap), *o = buf;
     if (!buf) return NULL;
-    o = put_lit(o, "{\"name\":");
-    o = put_jstr(o, name ? name : "");
-    o = put_lit(o, ",\"unit\":");
-    o = put_jstr(o, unit ? unit : "");
+    o = put_head(o, name, unit);
     o = put_lit(o, ",\"window\":");
     o = put_jstr(o, dt_window_name(w));
     o = put_lit(o, db ? ",\"scale\":\"db\",\"df\":" : ",\"scale\":\"linear\",\"df\":");
@@ -362,10 +367,7 @@ char *api_signal_json(const char *name, const char *unit, double t0, double fs, 
     size_t cap = 256 + jstr_cap(name) + jstr_cap(unit) + rows * (2 * API_FMT_BUF + 2);
     char *buf = malloc(cap), *o = buf;
     if (!buf) return NULL;
-    o = put_lit(o, "{\"name\":");
-    o = put_jstr(o, name ? name : "");
-    o = put_lit(o, ",\"unit\":");
-    o = put_jstr(o, unit ? unit : "");
+    o = put_head(o, name, unit);
     o = put_lit(o, ",\"t0\":");
     o += api_fmt_double(o, t0 + (double)from / fs);
     o = put_lit(o, ",\"dt\":");

@@ -144,3 +144,27 @@ double cli_seconds(void) {
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
+
+int cli_load_request(const char *prog, const char *path, const char *scenario,
+                     api_request **out) {
+    *out = NULL;
+    size_t len;
+    char *text = cli_job_text(prog, path, scenario, &len);
+    if (!text) return path && strcmp(path, "-") ? 2 : 1;
+    api_request *req = malloc(sizeof *req);
+    api_errors *errs = malloc(sizeof *errs);
+    int st = 1;
+    if (!req || !errs) fprintf(stderr, "%s: out of memory\n", prog);
+    else if (api_request_parse(text, len, req, errs)) {
+        cli_print_errors(prog, errs);
+        st = 2;
+    } else {
+        *out = req;
+        req = NULL;
+        st = 0;
+    }
+    free(text);
+    free(req);
+    free(errs);
+    return st;
+}

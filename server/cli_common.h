@@ -15,6 +15,12 @@ char *cli_read_file(const char *prog, const char *path, size_t *len);
  * reports it). Returns new memory (free()) or NULL with a message on stderr. */
 char *cli_job_text(const char *prog, const char *path, const char *scenario, size_t *len);
 
+/* Reads and parses the job (cli_job_text, then api_request_parse). Returns 0 with *out new
+ * memory (free()); 2 for an unreadable JOB.json or an invalid job (every error printed);
+ * 1 for a failure to read standard input or out of memory. */
+int cli_load_request(const char *prog, const char *path, const char *scenario,
+                     api_request **out);
+
 /* Prints every error of errs as "PROG: invalid job (STATUS): PATH: MESSAGE" lines. */
 void cli_print_errors(const char *prog, const api_errors *errs);
 

@@ -41,31 +41,14 @@ int cmd_modal(int argc, char **argv) {
             return 2;
         }
     }
-    size_t len;
-    char *text = cli_job_text(PROG, job_path, scenario, &len);
-    if (!text) return 2;
-    api_request *req = malloc(sizeof *req);
-    api_errors *errs = malloc(sizeof *errs);
-    if (!req || !errs) {
-        free(text);
-        free(req);
-        free(errs);
-        return 1;
-    }
-    int st = api_request_parse(text, len, req, errs);
-    free(text);
-    if (st) {
-        cli_print_errors(PROG, errs);
-        free(req);
-        free(errs);
-        return 2;
-    }
+    api_request *req;
+    int st = cli_load_request(PROG, job_path, scenario, &req);
+    if (st) return st;
     dt_mode modes[26];
     size_t n_osc = 0, n_real = 0;
     char err[256];
     int rc = dt_modal(&req->job.params, modes, &n_osc, &n_real, err, sizeof err);
     free(req);
-    free(errs);
     if (rc != DT_OK) {
         fprintf(stderr, "%s: %s: %s\n", PROG, dt_strerror(rc), err);
         return 1;

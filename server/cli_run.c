@@ -322,24 +322,9 @@ int cmd_run(int argc, char **argv) {
 
     char created_at[40], started_at[40], finished_at[40];
     cli_now_rfc3339(created_at, sizeof created_at);
-    size_t len;
-    char *text = cli_job_text(PROG, job_path, scenario, &len);
-    if (!text) return job_path && strcmp(job_path, "-") ? 2 : 1;
-    api_request *req = malloc(sizeof *req);
-    api_errors *errs = malloc(sizeof *errs);
-    if (!req || !errs) {
-        fprintf(stderr, "%s: out of memory\n", PROG);
-        return 1;
-    }
-    int st = api_request_parse(text, len, req, errs);
-    free(text);
-    if (st) {
-        cli_print_errors(PROG, errs);
-        free(req);
-        free(errs);
-        return 2;
-    }
-    free(errs);
+    api_request *req;
+    int st = cli_load_request(PROG, job_path, scenario, &req);
+    if (st) return st;
 
     /* DIR without trailing slashes */
     char dir[4096];
