@@ -50,7 +50,8 @@ static const route routes[] = {
     {"GET", "/v1/openapi.json", route_openapi},
     {"GET", "/healthz", route_healthz},
     {"GET", "/metrics", route_metrics},
-    /* render issue: {"GET", "/v1/jobs/{}/plots/{}", route_plot}, {"GET", "/", route_index} */
+    /* plots: {"GET", "/v1/jobs/{}/plots/{}", route_plot}, */
+    /* web page: {"GET", "/", route_index}, */
 };
 
 /* MAX_DISCARD: bytes of an over-limit chunked body dropped before the connection is cut.
