@@ -27,6 +27,15 @@ if(DT_SANITIZE)
   add_compile_options(-fsanitize=${DT_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${DT_SANITIZE})
 endif()
+if(DT_FUZZ)
+  # libFuzzer (tests/fuzz): coverage for every target, ASan + UBSan, clang only.
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "DT_FUZZ needs clang (CC=clang)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 add_compile_definitions(_POSIX_C_SOURCE=200809L)
 
 find_package(PkgConfig REQUIRED)
