@@ -28,24 +28,44 @@ static void errs_init(api_errors *e) {
     e->offset = -1;
 }
 
+/* Drops, in place, the bytes of any incomplete UTF-8 sequence. The body is valid UTF-8 (pass
+ * 1), but a path or message copied into a fixed buffer, or a "%.40s" of a member's value, can
+ * end inside a multi-byte character; the problem+json answer must stay valid UTF-8. */
+static void utf8_scrub(char *s) {
+    unsigned char *r = (unsigned char *)s, *w = r;
+    while (*r) {
+        size_t k = *r < 0x80 ? 0 : *r >= 0xf0 ? 3 : *r >= 0xe0 ? 2 : *r >= 0xc0 ? 1 : 4;
+        size_t j = 1;
+        while (k < 4 && j <= k && (r[j] & 0xc0) == 0x80) j++;
+        if (k < 4 && j == k + 1)
+            for (size_t i = 0; i <= k; i++) *w++ = *r++;
+        else r += j; /* a lead byte without its continuation bytes, or a stray one */
+    }
+    *w = 0;
+}
+
 /* Adds one error (first report of a path wins). */
 static void add_err(api_errors *e, int cls, const char *path, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
 static void add_err(api_errors *e, int cls, const char *path, const char *fmt, ...) {
     if (cls == CLS_400) e->status = 400;
     else if (e->status != 400) e->status = 422;
+    char p[sizeof e->items[0].path];
+    snprintf(p, sizeof p, "%s", path);
+    utf8_scrub(p);
     for (size_t i = 0; i < e->n; i++)
-        if (!strncmp(e->items[i].path, path, sizeof e->items[i].path - 1)) return;
+        if (!strcmp(e->items[i].path, p)) return;
     if (e->n >= API_MAX_ERRORS) {
         e->dropped++;
         return;
     }
     api_error *it = &e->items[e->n++];
-    snprintf(it->path, sizeof it->path, "%s", path);
+    memcpy(it->path, p, sizeof p);
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(it->message, sizeof it->message, fmt, ap);
     va_end(ap);
+    utf8_scrub(it->message);
 }
 
 static void finish_detail(api_errors *e) {
@@ -55,6 +75,7 @@ static void finish_detail(api_errors *e) {
                  e->items[0].message);
     else
         snprintf(e->detail, sizeof e->detail, "%zu invalid fields", e->n + e->dropped);
+    utf8_scrub(e->detail);
 }
 
 /* Pass 1: UTF-8, control characters in strings, depth. Returns 0 or sets a 400. */
