@@ -20,7 +20,21 @@ add_custom_command(OUTPUT ${DT_OPENAPI_C}
   DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json ${CMAKE_CURRENT_SOURCE_DIR}/embed_file.cmake
   COMMENT "Embedding openapi.json")
 
-add_library(dtserver STATIC ${DT_SERVER_SOURCES} ${DT_MIGRATIONS_C} ${DT_OPENAPI_C})
+# The web page served at / (routes_web.c): server/web/NAME.EXT -> symbol srv_web_NAME_EXT.
+set(DT_WEB_C "")
+foreach(f index.html app.js style.css)
+  string(MAKE_C_IDENTIFIER "srv_web_${f}" sym)
+  set(out ${CMAKE_CURRENT_BINARY_DIR}/${sym}.c)
+  add_custom_command(OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/web/${f} -DOUT=${out}
+            -DNAME=${sym} -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_file.cmake
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/web/${f} ${CMAKE_CURRENT_SOURCE_DIR}/embed_file.cmake
+    COMMENT "Embedding web/${f}")
+  list(APPEND DT_WEB_C ${out})
+endforeach()
+
+add_library(dtserver STATIC ${DT_SERVER_SOURCES} ${DT_MIGRATIONS_C} ${DT_OPENAPI_C}
+  ${DT_WEB_C})
 target_include_directories(dtserver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dtserver PUBLIC dtapi dtrender PkgConfig::MHD PkgConfig::SQLITE3
   Threads::Threads)

@@ -50,8 +50,10 @@ static const route routes[] = {
     {"GET", "/v1/openapi.json", route_openapi},
     {"GET", "/healthz", route_healthz},
     {"GET", "/metrics", route_metrics},
-    /* plots: {"GET", "/v1/jobs/{}/plots/{}", route_plot}, */
-    /* web page: {"GET", "/", route_index}, */
+    {"GET", "/v1/jobs/{}/plots/{}", route_plot},
+    {"GET", "/", route_index},
+    {"GET", "/app.js", route_web_asset},
+    {"GET", "/style.css", route_web_asset},
 };
 
 /* MAX_DISCARD: bytes of an over-limit chunked body dropped before the connection is cut.
@@ -230,7 +232,12 @@ static enum MHD_Result send_resp(struct MHD_Connection *conn, conn_state *cs,
     }
     if (resp->status == 401) MHD_add_response_header(mr, "WWW-Authenticate", "Bearer");
     if (resp->allow[0]) MHD_add_response_header(mr, "Allow", resp->allow);
-    MHD_add_response_header(mr, "Cache-Control", "no-store");
+    MHD_add_response_header(mr, "Cache-Control",
+                            resp->cache_control ? resp->cache_control : "no-store");
+    if (resp->csp) {
+        MHD_add_response_header(mr, "Content-Security-Policy", resp->csp);
+        MHD_add_response_header(mr, "X-Content-Type-Options", "nosniff");
+    }
     enum MHD_Result ret = MHD_queue_response(conn, (unsigned)resp->status, mr);
     MHD_destroy_response(mr);
     cs->answered = 1;
@@ -254,7 +261,9 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
         cs->t0 = srv_monotonic();
         *con_cls = cs;
         const char *token = h->ctx->limits.token;
-        if (token && strcmp(url, "/healthz")) {
+        /* Open without a token: /healthz, and the web page and its assets (they hold no
+         * data; a browser navigation cannot send the header, the page's own fetches do). */
+        if (token && strcmp(url, "/healthz") && !srv_web_public(url)) {
             const char *auth =
                 MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Authorization");
             if (!token_ok(auth, token)) {

@@ -43,6 +43,8 @@ typedef struct {
     char location[160];
     int retry_after;          /* seconds, 0 = no header */
     char allow[64];           /* Allow header of a 405 */
+    const char *cache_control; /* static; NULL: "no-store" */
+    const char *csp;           /* static Content-Security-Policy (plus nosniff); NULL: none */
 } srv_resp;
 
 /* A query argument or NULL. Borrowed from MHD, valid during the request. */

@@ -1,5 +1,5 @@
 /* The request handlers, by file: routes_jobs.c (jobs), routes_results.c (signals, spectra),
- * routes_service.c (model, modal, openapi, healthz, metrics). */
+ * routes_service.c (model, modal, openapi, healthz, metrics), routes_web.c (the web page). */
 #ifndef SRV_ROUTES_H
 #define SRV_ROUTES_H
 #include "http.h"
@@ -13,6 +13,7 @@ void route_job_cancel(srv_req *r, srv_resp *resp);
 void route_signals_list(srv_req *r, srv_resp *resp);
 void route_signal_get(srv_req *r, srv_resp *resp);
 void route_spectrum_get(srv_req *r, srv_resp *resp);
+void route_plot(srv_req *r, srv_resp *resp);
 
 void route_model(srv_req *r, srv_resp *resp);
 void route_modal(srv_req *r, srv_resp *resp);
@@ -25,4 +26,15 @@ void route_metrics(srv_req *r, srv_resp *resp);
 int route_load_job(srv_req *r, srv_resp *resp, const char *id, int with_request,
                    srv_job_row *row);
 cJSON *route_job_object(srv_ctx *ctx, const srv_job_row *row);
+/* The row of job id when it has succeeded, or an answer in resp (404, or 409 while it has
+ * not); and a signal's table index, or -1 with a 404 in resp. */
+int route_load_done(srv_req *r, srv_resp *resp, const char *id, int with_request,
+                    srv_job_row *row);
+int route_find_signal(srv_resp *resp, const char *name);
+
+/* routes_web.c: the web page (GET /) and its assets (/app.js, /style.css), embedded from
+ * server/web/. srv_web_public: 1 when url is one of them (served without a token). */
+void route_index(srv_req *r, srv_resp *resp);
+void route_web_asset(srv_req *r, srv_resp *resp);
+int srv_web_public(const char *url);
 #endif

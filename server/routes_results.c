@@ -6,6 +6,7 @@
  * the same functions `drivetrain run` writes its files with, so the default spectrum JSON is
  * byte-identical to the CLI's. */
 #include "api.h"
+#include "plots.h"
 #include "routes.h"
 #include "spectra.h"
 #include "util.h"
@@ -14,9 +15,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* The row of a succeeded job, or an answer in resp (404, or 409 while not succeeded). */
-static int load_done(srv_req *r, srv_resp *resp, int with_request, srv_job_row *row) {
-    if (route_load_job(r, resp, r->params[0], with_request, row)) return -1;
+int route_load_done(srv_req *r, srv_resp *resp, const char *id, int with_request,
+                    srv_job_row *row) {
+    if (route_load_job(r, resp, id, with_request, row)) return -1;
     if (strcmp(row->state, "succeeded") || row->n_samples <= 0) {
         char d[160];
         snprintf(d, sizeof d, "job %s is %s: results exist only once it has succeeded",
@@ -28,7 +29,7 @@ static int load_done(srv_req *r, srv_resp *resp, int with_request, srv_job_row *
     return 0;
 }
 
-static int find_signal(srv_resp *resp, const char *name) {
+int route_find_signal(srv_resp *resp, const char *name) {
     int s = dt_signal_find(name);
     if (s < 0) {
         char d[200];
@@ -65,7 +66,7 @@ static int query_format(srv_req *r, srv_resp *resp) {
 
 void route_signals_list(srv_req *r, srv_resp *resp) {
     srv_job_row row;
-    if (load_done(r, resp, 0, &row)) return;
+    if (route_load_done(r, resp, r->params[0], 0, &row)) return;
     const dt_signal_info *tab = dt_signal_table();
     cJSON *root = cJSON_CreateObject();
     cJSON_AddStringToObject(root, "job", row.id);
@@ -92,7 +93,7 @@ void route_signals_list(srv_req *r, srv_resp *resp) {
 }
 
 void route_signal_get(srv_req *r, srv_resp *resp) {
-    int s = find_signal(resp, r->params[1]);
+    int s = route_find_signal(resp, r->params[1]);
     if (s < 0) return;
     double from = 0, to = 0;
     int has_from, has_to, csv;
@@ -116,7 +117,7 @@ void route_signal_get(srv_req *r, srv_resp *resp) {
     }
     if ((csv = query_format(r, resp)) < 0) return;
     srv_job_row row;
-    if (load_done(r, resp, 0, &row)) return;
+    if (route_load_done(r, resp, r->params[0], 0, &row)) return;
     float *x = NULL;
     size_t n = 0;
     if (srv_store_blob(r->ctx->store, row.seq, s, SRV_KIND_SIGNAL, &x, &n) != SRV_OK ||
@@ -126,17 +127,8 @@ void route_signal_get(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 500, "stored record missing or damaged", NULL, NULL);
         return;
     }
-    /* Samples with t in [from, to]: k from ceil((from-t0)*fs) to floor((to-t0)*fs). */
-    size_t k0 = 0, k1 = n;
-    if (has_from) {
-        double a = ceil((from - row.t0) * row.fs - 1e-6);
-        k0 = a <= 0 ? 0 : a >= (double)n ? n : (size_t)a;
-    }
-    if (has_to) {
-        double b = floor((to - row.t0) * row.fs + 1e-6) + 1;
-        k1 = b <= 0 ? 0 : b >= (double)n ? n : (size_t)b;
-    }
-    if (k1 < k0) k1 = k0;
+    size_t k0, k1;
+    srv_sample_range(row.t0, row.fs, n, has_from, from, has_to, to, &k0, &k1);
     const dt_signal_info *info = &dt_signal_table()[s];
     size_t len = 0;
     char *text = csv ? api_signal_csv(info->name, row.t0, row.fs, x, n, k0, k1, step, &len)
@@ -169,7 +161,7 @@ static char *spectrum_csv(const char *name, int db, double df, const float *amp,
 }
 
 void route_spectrum_get(srv_req *r, srv_resp *resp) {
-    int s = find_signal(resp, r->params[1]);
+    int s = route_find_signal(resp, r->params[1]);
     if (s < 0) return;
     dt_window w = DT_WIN_HANN;
     const char *ws = srv_query(r, "window");
@@ -203,7 +195,7 @@ void route_spectrum_get(srv_req *r, srv_resp *resp) {
     }
     if ((csv = query_format(r, resp)) < 0) return;
     srv_job_row row;
-    if (load_done(r, resp, 1, &row)) return;
+    if (route_load_done(r, resp, r->params[0], 1, &row)) return;
     size_t n = (size_t)row.n_samples, nb = dt_spectrum_bins(n);
     float *amp = NULL;
     size_t got = 0;

@@ -1,20 +1,25 @@
 /* API tests of `drivetrain serve`, over real HTTP (libcurl), no mocks.
  *
  * Two modes:
- *  - self (default): starts the real daemon on 127.0.0.1:0 with a fresh database in a temp
- *    folder and a token file, reads the port from its "listening on" line, and stops it with
- *    SIGTERM at the end (exit status 0 expected; its log is scanned for sanitizer reports).
+ *  - self (default): starts the real daemon the way the container does, through
+ *    docker/entrypoint.sh (DT_ENTRYPOINT) with DRIVETRAIN_BIN naming the binary, configured
+ *    by DRIVETRAIN_LISTEN=127.0.0.1:0, DRIVETRAIN_DB (a fresh database in a temp folder),
+ *    DRIVETRAIN_WORKERS and DRIVETRAIN_TOKEN_FILE; reads the port from its "listening on"
+ *    line, and stops it with SIGTERM at the end (exit status 0 expected; its log is scanned
+ *    for sanitizer reports). The script exec's the binary, so the child is the daemon itself.
  *  - black box: BASE_URL (and TOKEN, if the server wants one) name a running server. Steps
  *    that kill and restart the server run through the SERVER_RESTART command (it must kill
  *    the server hard, start it on the same database and return once it listens); without it
  *    they are skipped. Steps that need a second, specially configured daemon (queue full,
- *    wall-time limit, SIGTERM) run in self mode only.
+ *    wall-time limit, SIGTERM/SIGINT and the grace, flags over variables) run in self mode
+ *    only.
  * DT_BIN (compile definition, overridable by the env var DRIVETRAIN_BIN) is the binary used
  * for `drivetrain run` (the byte-identical spectrum check) and for self mode.
  * Run one step: test_server NAME (names in main). */
 #include "test.h"
 #include <cjson/cJSON.h>
 #include <curl/curl.h>
+#include <png.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <pthread.h>
@@ -32,6 +37,10 @@
 #ifndef DT_BIN
 #define DT_BIN "drivetrain"
 #endif
+#ifndef DT_ENTRYPOINT
+#define DT_ENTRYPOINT "docker/entrypoint.sh"
+#endif
+extern char **environ;
 
 /* ---- harness ------------------------------------------------------------------------- */
 
@@ -63,20 +72,33 @@ static void sleep_s(double s) {
     nanosleep(&ts, NULL);
 }
 
-/* Starts the daemon (self mode) with extra args; fills *port_out. Returns the pid. */
-static pid_t start_daemon(const char *db, const char *log, const char *const *extra,
-                          char *url_out, size_t url_len) {
+/* Starts the daemon (self mode) through docker/entrypoint.sh: DRIVETRAIN_BIN, LISTEN
+ * (127.0.0.1:0) and DB set here, env ("NAME=value", NULL-terminated, may be NULL) on top, no
+ * other DRIVETRAIN_* inherited; extra args go to `drivetrain serve`. Fills url_out from the
+ * "listening on" line. Returns the pid (the daemon's own: the script exec's it) or -1. */
+static pid_t start_daemon(const char *db, const char *log, const char *const *env,
+                          const char *const *extra, char *url_out, size_t url_len) {
     struct stat sb;
     off_t start = stat(log, &sb) == 0 ? sb.st_size : 0;
+    /* argv and envp are built before fork: the child only dup2s and execs. */
+    static char e_bin[1100], e_db[1100], e_listen[] = "DRIVETRAIN_LISTEN=127.0.0.1:0";
+    snprintf(e_bin, sizeof e_bin, "DRIVETRAIN_BIN=%s", bin);
+    snprintf(e_db, sizeof e_db, "DRIVETRAIN_DB=%s", db);
+    const char *envp[512] = {e_bin, e_db, e_listen};
+    int ne = 3;
+    for (int i = 0; env && env[i] && ne < 500; i++) envp[ne++] = env[i];
+    for (char **p = environ; *p && ne < 510; p++)
+        if (strncmp(*p, "DRIVETRAIN_", 11)) envp[ne++] = *p;
+    envp[ne] = NULL;
+    const char *argv[32] = {"/bin/sh", DT_ENTRYPOINT};
+    int k = 2;
+    for (int i = 0; extra && extra[i] && k < 30; i++) argv[k++] = extra[i];
+    argv[k] = NULL;
     pid_t pid = fork();
     if (pid == 0) {
         int fd = open(log, O_WRONLY | O_CREAT | O_APPEND, 0644);
         if (fd >= 0) dup2(fd, 2);
-        const char *argv[32] = {bin, "serve", "--listen", "127.0.0.1:0", "--db", db};
-        int k = 6;
-        for (int i = 0; extra && extra[i] && k < 30; i++) argv[k++] = extra[i];
-        argv[k] = NULL;
-        execv(bin, (char *const *)argv);
+        execve(argv[0], (char *const *)argv, (char *const *)envp);
         _exit(127);
     }
     /* Wait for "listening on 127.0.0.1:PORT" after the log's previous end. */
@@ -108,11 +130,14 @@ static pid_t start_daemon(const char *db, const char *log, const char *const *ex
     return -1;
 }
 
-static const char *main_extra[] = {"--workers", "2", "--grace", "1", "--token-file", NULL, NULL};
+/* The main daemon is configured by the environment alone (the container's way). */
+static char main_token_env[600];
+static const char *main_env[] = {"DRIVETRAIN_WORKERS=2", "DRIVETRAIN_GRACE=1", main_token_env,
+                                 NULL};
 
 static int start_main_daemon(void) {
-    main_extra[5] = token_path;
-    daemon_pid = start_daemon(db_path, log_path, main_extra, base_url, sizeof base_url);
+    snprintf(main_token_env, sizeof main_token_env, "DRIVETRAIN_TOKEN_FILE=%s", token_path);
+    daemon_pid = start_daemon(db_path, log_path, main_env, NULL, base_url, sizeof base_url);
     return daemon_pid > 0 ? 0 : -1;
 }
 
@@ -393,7 +418,7 @@ static void test_service(void) {
     if (self_mode) { /* one daemon per database */
         char url[256], log2[600];
         snprintf(log2, sizeof log2, "%s/second.log", tmpdir);
-        pid_t pid = start_daemon(db_path, log2, NULL, url, sizeof url);
+        pid_t pid = start_daemon(db_path, log2, NULL, NULL, url, sizeof url);
         CHECK_MSG(pid < 0, "a second daemon started on the same database");
         if (pid > 0) {
             kill(pid, SIGKILL);
@@ -594,6 +619,164 @@ static void test_default_job(void) {
               cmp);
     free(file);
     resp_free(&r);
+}
+
+/* ---- plots: PNG over HTTP, decoded; the CLI draws the same bytes ---------------------- */
+
+/* Decodes a PNG: RGBA pixels (new memory) and size, or NULL. */
+static unsigned char *png_rgba(const resp *r, int *w, int *h) {
+    png_image im;
+    memset(&im, 0, sizeof im);
+    im.version = PNG_IMAGE_VERSION;
+    if (!png_image_begin_read_from_memory(&im, r->body, r->len)) return NULL;
+    im.format = PNG_FORMAT_RGBA;
+    unsigned char *px = malloc(PNG_IMAGE_SIZE(im));
+    if (!px || !png_image_finish_read(&im, NULL, px, 0, NULL)) {
+        free(px);
+        png_image_free(&im);
+        return NULL;
+    }
+    *w = (int)im.width;
+    *h = (int)im.height;
+    return px;
+}
+
+/* Pixels within 40 per channel of the paper's blue (0,70,220) and red (220,30,30). */
+static void count_colours(const unsigned char *px, int w, int h, long *blue, long *red) {
+    *blue = *red = 0;
+    for (long i = 0; i < (long)w * h; i++) {
+        const unsigned char *p = px + 4 * i;
+        if (abs(p[0] - 0) < 40 && abs(p[1] - 70) < 40 && abs(p[2] - 220) < 40) (*blue)++;
+        if (abs(p[0] - 220) < 40 && abs(p[1] - 30) < 40 && abs(p[2] - 30) < 40) (*red)++;
+    }
+}
+
+/* GETs a plot; checks 200, image/png and the decoded size; blue/red pixel counts out. */
+static void get_plot(const char *path, int want_w, int want_h, long *blue, long *red,
+                     resp *keep) {
+    resp r;
+    CHECK_MSG(get(path, &r) == 200, "%s: %ld %.200s", path, r.status, r.body ? r.body : "");
+    CHECK_MSG(!strcmp(r.ctype, "image/png"), "%s: content type %s", path, r.ctype);
+    int w = 0, h = 0;
+    unsigned char *px = r.status == 200 ? png_rgba(&r, &w, &h) : NULL;
+    CHECK_MSG(px && w == want_w && h == want_h, "%s: decoded %dx%d, want %dx%d", path, w, h,
+              want_w, want_h);
+    *blue = *red = 0;
+    if (px) count_colours(px, w, h, blue, red);
+    free(px);
+    if (keep) *keep = r;
+    else resp_free(&r);
+}
+
+static const char *PLOT_LOCAL = "{\"scenario\":\"local\",\"label\":\"plot local\","
+                                "\"output\":{\"duration\":0.45,\"discard\":0.15}}";
+static const char *PLOT_HEALTHY = "{\"scenario\":\"healthy\",\"label\":\"plot healthy\","
+                                  "\"output\":{\"duration\":0.45,\"discard\":0.15}}";
+
+/* The file drivetrain plot writes for the run of body, or NULL. */
+static char *cli_plot(const char *body, const char *tag, const char *args, size_t *len) {
+    char dir[600], jobfile[700], out[700], cmd[4096];
+    snprintf(dir, sizeof dir, "%s/plot-%s", tmpdir, tag);
+    snprintf(jobfile, sizeof jobfile, "%s/plot-%s.json", tmpdir, tag);
+    snprintf(out, sizeof out, "%s/plot-%s.png", tmpdir, tag);
+    FILE *f = fopen(jobfile, "w");
+    if (!f) return NULL;
+    fputs(body, f);
+    fclose(f);
+    snprintf(cmd, sizeof cmd,
+             "rm -rf '%s' && '%s' run '%s' --out '%s' --quiet && '%s' plot '%s' %s --out '%s'",
+             dir, bin, jobfile, dir, bin, dir, args, out);
+    int rc = system(cmd);
+    CHECK_MSG(rc == 0, "%s failed (%d)", cmd, rc);
+    return rc == 0 ? read_file(out, len) : NULL;
+}
+
+static void test_plots(void) {
+    char loc[64], hea[64], st[16], path[512];
+    CHECK(submit(PLOT_LOCAL, loc) == 0);
+    CHECK(submit(PLOT_HEALTHY, hea) == 0);
+    CHECK_MSG(wait_final(loc, 120, st) == 0 && !strcmp(st, "succeeded"), "local: %s", st);
+    CHECK_MSG(wait_final(hea, 120, st) == 0 && !strcmp(st, "succeeded"), "healthy: %s", st);
+    long blue, red;
+
+    /* Colours of the paper: a damaged gear in red, a healthy one in blue, both with compare. */
+    snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?kind=spectrum", loc);
+    resp spec;
+    get_plot(path, 1200, 600, &blue, &red, &spec);
+    CHECK_MSG(red > 500 && blue < 50, "local spectrum: %ld red, %ld blue pixels", red, blue);
+    snprintf(path, sizeof path, "/v1/jobs/%s/plots/y2_dot.png?kind=time&width=800&height=400",
+             hea);
+    get_plot(path, 800, 400, &blue, &red, NULL);
+    CHECK_MSG(blue > 500 && red < 50, "healthy time: %ld blue, %ld red pixels", blue, red);
+    snprintf(path, sizeof path,
+             "/v1/jobs/%s/plots/dte.png?kind=spectrum&compare=%s&scale=db&fmin=200&fmax=600",
+             loc, hea);
+    get_plot(path, 1200, 600, &blue, &red, NULL);
+    CHECK_MSG(blue > 500 && red > 500, "comparison: %ld blue, %ld red pixels", blue, red);
+    snprintf(path, sizeof path,
+             "/v1/jobs/%s/plots/theta12_dot.png?compare=%s&from=0.2&to=0.3&width=300&height=200",
+             hea, loc);
+    get_plot(path, 300, 200, &blue, &red, NULL);
+    CHECK_MSG(blue > 50 && red > 50, "small comparison: %ld blue, %ld red pixels", blue, red);
+
+    /* Asked twice (the second from the cache): the same bytes. */
+    resp again;
+    snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?kind=spectrum", loc);
+    CHECK_EQ_INT(get(path, &again), 200);
+    CHECK(again.len == spec.len && spec.body && !memcmp(again.body, spec.body, spec.len));
+    resp_free(&again);
+
+    /* Bad requests name what is wrong. */
+    resp r;
+    struct {
+        const char *query;
+        long status;
+        const char *path;
+    } bad[] = {
+        {"kind=bode", 400, "kind"},          {"scale=log", 400, "scale"},
+        {"width=50", 400, "width"},          {"height=9000", 400, "height"},
+        {"from=abc", 400, "from"},           {"from=0.3&to=0.2", 400, "to"},
+        {"kind=time&fmin=10", 400, "fmin"},  {"kind=spectrum&from=0.1", 400, "from"},
+        {"kind=spectrum&fmax=-1", 400, "fmax"},
+        {"compare=0123456789abcdef0123456789abcdef", 404, "compare"},
+        {"from=5&to=6", 422, "from"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?%s", loc, bad[i].query);
+        get(path, &r);
+        check_problem(&r, bad[i].status, bad[i].path, bad[i].query);
+        resp_free(&r);
+    }
+    snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte", loc);
+    get(path, &r);
+    check_problem(&r, 404, "name", "plot without .png");
+    resp_free(&r);
+    snprintf(path, sizeof path, "/v1/jobs/%s/plots/nosuch.png", loc);
+    get(path, &r);
+    check_problem(&r, 404, "name", "unknown signal");
+    resp_free(&r);
+
+    /* drivetrain plot on a run folder of the same job draws the same PNG, byte for byte. */
+    if (access(bin, X_OK) == 0) {
+        size_t len = 0;
+        char *file = cli_plot(PLOT_LOCAL, "local", "dte --kind spectrum", &len);
+        CHECK_MSG(file && len == spec.len && !memcmp(file, spec.body, len),
+                  "drivetrain plot dte spectrum differs from the server's (%zu vs %zu bytes)",
+                  len, spec.len);
+        free(file);
+        snprintf(path, sizeof path, "/v1/jobs/%s/plots/y2_dot.png?from=0.2&to=0.35&scale=db",
+                 loc);
+        CHECK_EQ_INT(get(path, &r), 200);
+        file = cli_plot(PLOT_LOCAL, "local2", "y2_dot --from 0.2 --to 0.35 --scale db", &len);
+        CHECK_MSG(file && len == r.len && !memcmp(file, r.body, len),
+                  "drivetrain plot y2_dot time differs from the server's (%zu vs %zu bytes)",
+                  len, r.len);
+        free(file);
+        resp_free(&r);
+    } else {
+        printf("plots: CLI comparison skipped (no %s)\n", bin);
+    }
+    resp_free(&spec);
 }
 
 static void test_idempotency(void) {
@@ -1052,7 +1235,9 @@ static void test_crash_recovery(void) {
     resp_free(&b);
 }
 
-/* A second daemon of its own: queue of 1, one worker, 1.5 s wall-time limit. */
+/* A second daemon of its own: queue of 1, one worker (the flag wins over DRIVETRAIN_WORKERS),
+ * 1.5 s wall-time limit; then SIGTERM with grace 0 (the job goes back to queued and finishes
+ * after the next start) and SIGINT with a long grace (the job finishes before the exit). */
 static void test_limits_daemon(void) {
     if (!self_mode) {
         printf("limits: skipped (black box)\n");
@@ -1063,7 +1248,8 @@ static void test_limits_daemon(void) {
     snprintf(log, sizeof log, "%s/limits.log", tmpdir);
     const char *extra[] = {"--workers", "1", "--queue-size", "1", "--job-timeout", "1.5",
                            "--grace", "0", NULL};
-    pid_t pid = start_daemon(db, log, extra, url, sizeof url);
+    const char *env1[] = {"DRIVETRAIN_WORKERS=4", NULL};
+    pid_t pid = start_daemon(db, log, env1, extra, url, sizeof url);
     CHECK(pid > 0);
     if (pid <= 0) return;
     char saved[256];
@@ -1072,6 +1258,7 @@ static void test_limits_daemon(void) {
     snprintf(saved_tok, sizeof saved_tok, "%s", token);
     snprintf(base_url, sizeof base_url, "%s", url);
     token[0] = 0;
+    CHECK_MSG(worker_count() == 1, "--workers 1 over DRIVETRAIN_WORKERS=4: %d", worker_count());
 
     char a[64], b[64];
     CHECK(submit("{\"output\":{\"duration\":29,\"discard\":28.9},\"label\":\"timeout\"}", a) == 0);
@@ -1111,20 +1298,34 @@ static void test_limits_daemon(void) {
     waitpid(pid, &status, 0);
     CHECK_MSG(WIFEXITED(status) && WEXITSTATUS(status) == 0, "exit status %d", status);
     CHECK_MSG(now_s() - t0 < 5, "SIGTERM took %.2f s", now_s() - t0);
-    /* Configuration from the environment (issue 5): DRIVETRAIN_WORKERS. */
+    /* Configuration from the environment: DRIVETRAIN_WORKERS (and DRIVETRAIN_GRACE). */
+    const char *env2[] = {"DRIVETRAIN_WORKERS=3", "DRIVETRAIN_GRACE=300", NULL};
     const char *extra2[] = {"--job-timeout", "60", NULL};
-    setenv("DRIVETRAIN_WORKERS", "3", 1);
-    pid = start_daemon(db, log, extra2, url, sizeof url);
-    unsetenv("DRIVETRAIN_WORKERS");
+    pid = start_daemon(db, log, env2, extra2, url, sizeof url);
     CHECK(pid > 0);
+    if (pid <= 0) goto out;
     snprintf(base_url, sizeof base_url, "%s", url);
     CHECK_EQ_INT(worker_count(), 3);
     CHECK_MSG(wait_final(c, 120, st) == 0 && !strcmp(st, "succeeded"), "after SIGTERM: %s", st);
-    if (pid > 0) {
-        kill(pid, SIGTERM);
-        waitpid(pid, &status, 0);
-        CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0);
-    }
+
+    /* SIGINT stops like SIGTERM; within the grace the running job finishes: right after the
+     * next start it is already succeeded (a rerun could not be done yet). */
+    char d[64];
+    CHECK(submit("{\"output\":{\"duration\":10,\"discard\":9.9},\"label\":\"sigint\"}", d) == 0);
+    CHECK(wait_state(d, "running", 30) == 0);
+    kill(pid, SIGINT);
+    waitpid(pid, &status, 0);
+    CHECK_MSG(WIFEXITED(status) && WEXITSTATUS(status) == 0, "SIGINT: exit status %d", status);
+    pid = start_daemon(db, log, NULL, extra2, url, sizeof url);
+    CHECK(pid > 0);
+    if (pid <= 0) goto out;
+    snprintf(base_url, sizeof base_url, "%s", url);
+    CHECK_MSG(job_state(d, st, NULL) == 0 && !strcmp(st, "succeeded"),
+              "job running at SIGINT, right after the restart: %s", st);
+    kill(pid, SIGTERM);
+    waitpid(pid, &status, 0);
+    CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+out:
     snprintf(base_url, sizeof base_url, "%s", saved);
     snprintf(token, sizeof token, "%s", saved_tok);
 }
@@ -1182,7 +1383,8 @@ int main(int argc, char **argv) {
     } tests[] = {
         {"service", test_service},     {"auth", test_auth},
         {"bad_input", test_bad_input}, {"scenarios", test_scenarios},
-        {"default_job", test_default_job}, {"idempotency", test_idempotency},
+        {"default_job", test_default_job}, {"plots", test_plots},
+        {"idempotency", test_idempotency},
         {"paging", test_paging_and_filter}, {"cancel", test_cancel_and_delete},
         {"concurrent", test_concurrent}, {"crash", test_crash_recovery},
         {"limits", test_limits_daemon}, {"metrics", test_metrics},

@@ -1,0 +1,505 @@
+/* drivetrain web page: plain JS, no framework, no build step, no network but this origin.
+ *
+ * Data flow: every request goes through api(), which adds "Authorization: Bearer <token>"
+ * when the token field (kept in sessionStorage) is filled, and turns a 401 into a banner.
+ * Plot images and downloads are fetched the same way and shown through blob: URLs, with or
+ * without a token (one code path; the CSP allows img-src blob:).
+ *
+ * - The form is built from GET /v1/model (units, defaults, ranges); an empty field is left
+ *   out of the request, so the server's default applies. Values go to the server as typed
+ *   (numbers as numbers, anything else as a string), so validation lives in one place: the
+ *   422/400 problem's errors[{path, message}] are shown next to the field with that path.
+ * - The job list polls GET /v1/jobs every second while a job is queued or running, every
+ *   5 s otherwise. The selected job is kept in the URL hash.
+ * - A succeeded job shows five plots (/v1/jobs/{id}/plots/NAME.png) with the options of
+ *   API.md (compare, scale, fmin/fmax, from/to) and links to its JSON and CSV.
+ * State lives in the one object `S`; render functions rebuild their part of the DOM. */
+'use strict';
+
+const S = {
+  model: null,
+  jobs: [],
+  selected: location.hash.slice(1) || null,
+  shown: null,      /* "id state" of the detail on screen, to rebuild only on change */
+  plotGen: 0,       /* bumps on every plot reload; stale fetches are dropped */
+  blobs: [],        /* object URLs of the plots on screen, revoked on reload */
+  timer: 0,
+};
+
+/* The form's main parameters: request paths, as the server names them in errors. */
+const FIELDS = [
+  ['Operating point', [
+    ['params.engine.speed_rpm', 'Engine speed'],
+    ['params.engine.Tp', 'Engine torque, mean'],
+    ['params.engine.Tpm', 'Engine torque, firing amplitude'],
+    ['params.load.Td', 'Load torque at the brake disc'],
+    ['params.brake.N', 'Brake pad normal force'],
+  ]],
+  ['Defects', [
+    ['params.defects.local.depth', 'Local damage depth'],
+    ['params.defects.local.tooth', 'Damaged tooth'],
+    ['params.defects.profile.e12', 'Profile error amplitude'],
+  ]],
+  ['Output', [
+    ['output.duration', 'Simulated duration'],
+    ['output.discard', 'Discarded transient'],
+  ]],
+];
+
+/* The plots of a succeeded job: [signal, kind, caption]. */
+const PLOTS = [
+  ['dte', 'spectrum', 'Dynamic transmission error, spectrum'],
+  ['y2_dot', 'time', 'Pinion block vertical velocity y2_dot, time'],
+  ['theta12_dot', 'time', 'Pinion angular velocity theta12_dot, time'],
+  ['ftx', 'spectrum', 'Tangential mesh force ftx, spectrum'],
+  ['thetad', 'spectrum', 'Brake disc angle thetad, spectrum'],
+];
+
+const $ = (id) => document.getElementById(id);
+
+/* el('div', {class: 'x', onclick: f}, child, 'text', ...): a new element. */
+function el(tag, attrs, ...kids) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs || {})) {
+    if (v === undefined || v === null || v === false) continue;
+    if (k.startsWith('on')) e.addEventListener(k.slice(2), v);
+    else if (k === 'text') e.textContent = v;
+    else e.setAttribute(k, v === true ? '' : v);
+  }
+  for (const c of kids.flat()) if (c !== null && c !== undefined) e.append(c);
+  return e;
+}
+
+/* ---- API ---- */
+
+function token() { return sessionStorage.getItem('drivetrain-token') || ''; }
+
+function banner(msg) {
+  const b = $('banner');
+  b.hidden = !msg;
+  b.textContent = msg || '';
+}
+
+/* fetch with the token; 401 shows the banner. Resolves to the Response. */
+async function api(path, opts = {}) {
+  const headers = Object.assign({}, opts.headers);
+  if (token()) headers.Authorization = 'Bearer ' + token();
+  const r = await fetch(path, Object.assign({}, opts, { headers }));
+  if (r.status === 401) {
+    banner(token() ? '401 Unauthorized: the server refused this token. Check the API token field.'
+                   : '401 Unauthorized: this server needs a token. Enter it in the API token field.');
+    $('token').classList.add('invalid');
+  } else if (r.ok) {
+    $('token').classList.remove('invalid');
+    banner('');
+  }
+  return r;
+}
+
+/* The JSON of a response, or null when it has none. */
+async function body(r) {
+  try { return await r.json(); } catch (e) { return null; }
+}
+
+/* A one-line description of a failed response (problem+json's detail). */
+async function problemText(r) {
+  const p = await body(r);
+  return r.status + ' ' + ((p && (p.detail || p.title)) || r.statusText);
+}
+
+/* ---- numbers ---- */
+
+function fmt(v, digits = 4) {
+  if (typeof v !== 'number' || !isFinite(v)) return String(v);
+  if (v === 0) return '0';
+  const a = Math.abs(v);
+  if (a >= 1e5 || a < 1e-3) return v.toExponential(digits - 1).replace(/\.?0+e/, 'e');
+  return String(+v.toPrecision(digits));
+}
+
+function range(p) {
+  if (p.min === undefined && p.max === undefined) return '';
+  return (p.min_open ? '(' : '[') + fmt(p.min) + ', ' + fmt(p.max) + (p.max_open ? ')' : ']');
+}
+
+/* ---- the form ---- */
+
+function fieldInfo(path) {
+  const m = S.model;
+  if (path.startsWith('output.')) {
+    const k = path.slice(7);
+    return { unit: 's', default: m.output[k], description: '' };
+  }
+  const p = m.parameters.find((q) => 'params.' + q.path === path);
+  return p ? Object.assign({}, p, { range: range(p) }) : { unit: '', default: '' };
+}
+
+function buildForm() {
+  const sel = $('f-scenario');
+  for (const s of S.model.scenarios)
+    sel.append(el('option', { value: s.name, text: s.name }));
+  sel.value = 'local';
+  const hint = () => {
+    const s = S.model.scenarios.find((q) => q.name === sel.value);
+    $('f-scenario-hint').textContent =
+      s && s.defects.length ? 'defects: ' + s.defects.join(', ') : 'no defects';
+  };
+  sel.addEventListener('change', hint);
+  hint();
+  const box = $('fields');
+  for (const [group, fields] of FIELDS) {
+    const fs = el('fieldset', {}, el('legend', { text: group }));
+    for (const [path, label] of fields) {
+      const info = fieldInfo(path);
+      const id = 'f-' + path.replace(/\./g, '-');
+      fs.append(el('div', { class: 'row' },
+        el('label', { for: id, title: info.description || '' }, label),
+        el('span', { class: 'input' },
+          el('input', { id, type: 'text', inputmode: 'decimal', 'data-path': path,
+                        placeholder: fmt(info.default), autocomplete: 'off' }),
+          el('span', { class: 'unit', text: info.unit === '-' ? '' : info.unit })),
+        el('span', { class: 'hint', text: info.range ? 'range ' + info.range : '' }),
+        el('span', { class: 'err', 'data-err': path })));
+    }
+    box.append(fs);
+  }
+  $('job-form').addEventListener('submit', submit);
+}
+
+/* Sets obj.a.b.c = v for path "a.b.c". */
+function setPath(obj, path, v) {
+  const keys = path.split('.');
+  let o = obj;
+  for (const k of keys.slice(0, -1)) o = o[k] = o[k] || {};
+  o[keys[keys.length - 1]] = v;
+}
+
+function clearErrors() {
+  for (const e of document.querySelectorAll('#job-form .err')) e.textContent = '';
+  for (const e of document.querySelectorAll('#job-form .invalid')) e.classList.remove('invalid');
+  $('form-error').hidden = true;
+}
+
+/* Shows each {path, message} by the field of that path; the rest in the general box. */
+function showErrors(problem, status) {
+  const general = [];
+  for (const e of (problem && problem.errors) || []) {
+    const slot = document.querySelector('#job-form [data-err="' + CSS.escape(e.path) + '"]');
+    if (slot) {
+      slot.textContent = e.message;
+      const input = slot.parentElement.querySelector('input, select');
+      if (input) input.classList.add('invalid');
+    } else {
+      general.push((e.path ? e.path + ': ' : '') + e.message);
+    }
+  }
+  const marked = ((problem && problem.errors) || []).length - general.length;
+  const head = status + ' ' + (marked > 0
+    ? ((problem.title || 'error') + ': see the ' + (marked > 1 ? marked + ' fields' : 'field') + ' marked above')
+    : ((problem && (problem.detail || problem.title)) || 'error'));
+  const g = $('form-error');
+  g.replaceChildren(el('div', { text: head }), ...general.map((t) => el('div', { text: t })));
+  g.hidden = false;
+}
+
+async function submit(ev) {
+  ev.preventDefault();
+  clearErrors();
+  const req = { scenario: $('f-scenario').value };
+  const label = $('f-label').value.trim();
+  if (label) req.label = label;
+  for (const input of document.querySelectorAll('#fields input')) {
+    const v = input.value.trim();
+    if (!v) continue;
+    const num = /^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$/.test(v);
+    setPath(req, input.dataset.path, num ? Number(v) : v);
+  }
+  $('submit').disabled = true;
+  try {
+    const r = await api('/v1/jobs', { method: 'POST', body: JSON.stringify(req),
+                                      headers: { 'Content-Type': 'application/json' } });
+    const j = await body(r);
+    if (r.status === 202 || r.status === 200) {
+      select(j.id);
+      await poll(); /* and poll every second while it runs */
+    } else {
+      showErrors(j, r.status);
+    }
+  } catch (e) {
+    showErrors({ detail: 'the server did not answer (' + e.message + ')' }, 'network');
+  } finally {
+    $('submit').disabled = false;
+  }
+}
+
+/* ---- the job list ---- */
+
+function describe(j) {
+  const p = (j.input && j.input.params) || {};
+  const rpm = p.engine && p.engine.speed_rpm;
+  return (j.label || (j.input ? j.input.scenario : '')) + (rpm ? ' \u00b7 ' + fmt(rpm) + ' rpm' : '');
+}
+
+function shortTime(t) {
+  return t ? t.slice(11, 19) : '';
+}
+
+function progressBar(j) {
+  const pct = j.state === 'succeeded' ? 100 : Math.round((j.progress || 0) * 100);
+  return el('span', { class: 'bar ' + j.state, title: pct + ' %' },
+    el('span', { 'data-pct': pct }));
+}
+
+/* Widths are set from JS (style attributes would need 'unsafe-inline' in the CSP). */
+function applyBars(root) {
+  for (const s of root.querySelectorAll('[data-pct]')) s.style.width = s.dataset.pct + '%';
+}
+
+function renderJobs() {
+  const ul = $('jobs');
+  ul.replaceChildren(...S.jobs.map((j) => el('li', {},
+    el('button', { type: 'button', class: 'job' + (j.id === S.selected ? ' selected' : ''),
+                   'data-id': j.id, 'data-state': j.state, onclick: () => select(j.id) },
+      el('span', { class: 'name', text: describe(j) }),
+      el('span', { class: 'meta' },
+        el('span', { class: 'state ' + j.state, text: j.state }),
+        progressBar(j),
+        el('span', { class: 'time', text: shortTime(j.created_at) }))))));
+  applyBars(ul);
+  $('jobs-count').textContent = S.jobs.length ? '(' + S.jobs.length + ')' : '';
+}
+
+async function refreshJobs() {
+  const r = await api('/v1/jobs?limit=50');
+  if (!r.ok) return;
+  S.jobs = (await body(r)).jobs || [];
+  renderJobs();
+  renderDetail();
+}
+
+function busy() {
+  return S.jobs.some((j) => j.state === 'queued' || j.state === 'running');
+}
+
+async function poll() {
+  clearTimeout(S.timer);
+  try { await refreshJobs(); } catch (e) { banner('The server does not answer (' + e.message + '); retrying.'); }
+  S.timer = setTimeout(poll, busy() ? 1000 : 5000);
+}
+
+function select(id) {
+  S.selected = id;
+  history.replaceState(null, '', id ? '#' + id : location.pathname);
+  renderJobs();
+  renderDetail();
+}
+
+/* ---- the selected job ---- */
+
+async function jobAction(method, path) {
+  const r = await api(path, { method });
+  if (!r.ok && r.status !== 401) alert(await problemText(r));
+  if (method === 'DELETE' && r.ok) select(null);
+  poll();
+}
+
+function renderDetail() {
+  const d = $('detail');
+  const j = S.jobs.find((q) => q.id === S.selected);
+  const key = j ? j.id + ' ' + j.state : '';
+  if (j && key === S.shown && j.state !== 'running' && j.state !== 'queued') {
+    refreshCompare(j);
+    return;
+  }
+  if (j && key === S.shown) { /* running: update the bar only */
+    const bar = d.querySelector('.head .bar > span');
+    if (bar) bar.style.width = Math.round(j.progress * 100) + '%';
+    return;
+  }
+  S.shown = key;
+  if (!j) {
+    d.replaceChildren(el('p', { class: 'muted placeholder',
+      text: S.selected ? 'Job ' + S.selected + ' is not in the list.' : 'Select a job to see its results.' }));
+    return;
+  }
+  const actions = el('span', { class: 'actions' });
+  if (j.state === 'queued' || j.state === 'running')
+    actions.append(el('button', { type: 'button', class: 'small',
+      onclick: () => jobAction('POST', '/v1/jobs/' + j.id + '/cancel') }, 'Cancel'));
+  else
+    actions.append(el('button', { type: 'button', class: 'small danger',
+      onclick: () => confirm('Delete this job and its results?') &&
+        jobAction('DELETE', '/v1/jobs/' + j.id) }, 'Delete'));
+  const parts = [el('div', { class: 'head' },
+    el('h2', {}, describe(j), ' ', el('span', { class: 'state ' + j.state, text: j.state })),
+    actions,
+    el('div', { class: 'ids' }, el('code', { text: j.id }),
+       ' created ' + (j.created_at || '') + (j.finished_at ? ', finished ' + j.finished_at : '')),
+    (j.state === 'running' || j.state === 'queued') ? progressBar(j) : null)];
+  if (j.error) parts.push(el('p', { class: 'err general', text: 'error: ' + JSON.stringify(j.error) }));
+  if (j.state === 'succeeded') parts.push(summary(j), plotControls(j),
+    el('div', { id: 'plots', class: 'plots' }), downloads(j));
+  d.replaceChildren(...parts);
+  applyBars(d);
+  if (j.state === 'succeeded') { refreshCompare(j); loadPlots(j); }
+}
+
+function summary(j) {
+  const s = j.summary || {}, k = s.kinematics || {}, sol = s.solver || {};
+  const facts = [['fp', k.fp, 'Hz'], ['fm', k.fm, 'Hz'], ['fe', k.fe, 'Hz'], ['fw', k.fw, 'Hz'],
+    ['method', sol.method, ''], ['steps', sol.steps, ''], ['rhs evals', sol.rhs_evals, ''],
+    ['wall', sol.wall_seconds, 's'], ['samples', s.samples, ''], ['rate', s.sample_rate, 'Hz']];
+  const unit = (n) => (S.model.signals.find((q) => q.name === n) || {}).unit || '';
+  const ind = s.indicators || {};
+  return el('div', { class: 'summary' },
+    el('dl', { class: 'facts' }, facts.map(([n, v, u]) =>
+      el('div', {}, el('dt', { text: n }), el('dd', { text: (typeof v === 'number' ? fmt(v) : v) + (u ? ' ' + u : '') })))),
+    el('table', { class: 'ind' },
+      el('thead', {}, el('tr', {}, ['signal', 'unit', 'rms', 'peak', 'crest', 'kurtosis'].map((h) => el('th', { text: h })))),
+      el('tbody', {}, PLOTS.map(([n]) => ind[n] && el('tr', {},
+        el('td', {}, el('code', { text: n })), el('td', { text: unit(n) }),
+        ['rms', 'peak', 'crest', 'kurtosis'].map((m) => el('td', { class: 'num', text: fmt(ind[n][m]) })))))));
+}
+
+function plotControls(j) {
+  const opt = (id, label, input) => el('label', { for: id }, label, input);
+  const num = (id, ph) => el('input', { id, type: 'text', inputmode: 'decimal', placeholder: ph,
+                                        class: 'short', onchange: () => loadPlots(j) });
+  return el('div', { class: 'controls' },
+    opt('p-compare', 'Compare with', el('select', { id: 'p-compare', onchange: () => loadPlots(j) },
+      el('option', { value: '', text: '(none)' }))),
+    opt('p-scale', 'Spectrum scale', el('select', { id: 'p-scale', onchange: () => loadPlots(j) },
+      el('option', { value: 'linear', text: 'linear' }), el('option', { value: 'db', text: 'dB' }))),
+    opt('p-fmin', 'f from', num('p-fmin', '0')), opt('p-fmax', 'to', num('p-fmax', 'auto')),
+    el('span', { class: 'unit' }, 'Hz'),
+    opt('p-from', 'Time from', num('p-from', 'start')), opt('p-to', 'to', num('p-to', 'end')),
+    el('span', { class: 'unit' }, 's'));
+}
+
+/* Keeps the compare select's options equal to the other succeeded jobs. */
+function refreshCompare(j) {
+  const sel = $('p-compare');
+  if (!sel) return;
+  const others = S.jobs.filter((q) => q.state === 'succeeded' && q.id !== j.id);
+  const want = others.map((q) => q.id).join(' ');
+  if (sel.dataset.ids === want) return;
+  sel.dataset.ids = want;
+  const cur = sel.value;
+  sel.replaceChildren(el('option', { value: '', text: '(none)' }),
+    ...others.map((q) => el('option', { value: q.id, text: describe(q) + ' \u00b7 ' + q.id.slice(0, 6) })));
+  sel.value = others.some((q) => q.id === cur) ? cur : '';
+}
+
+function plotURL(j, name, kind, width, wide) {
+  const height = Math.max(150, Math.round(width * (wide ? 0.36 : 0.55)));
+  const q = new URLSearchParams({ kind, width, height });
+  const v = (id) => ($(id) && $(id).value.trim()) || '';
+  if (v('p-compare')) q.set('compare', v('p-compare'));
+  if (kind === 'spectrum') {
+    q.set('scale', v('p-scale') || 'linear');
+    if (v('p-fmin')) q.set('fmin', v('p-fmin'));
+    if (v('p-fmax')) q.set('fmax', v('p-fmax'));
+  } else {
+    if (v('p-from')) q.set('from', v('p-from'));
+    if (v('p-to')) q.set('to', v('p-to'));
+  }
+  return '/v1/jobs/' + j.id + '/plots/' + name + '.png?' + q;
+}
+
+async function loadPlots(j) {
+  const gen = ++S.plotGen;
+  for (const u of S.blobs) URL.revokeObjectURL(u);
+  S.blobs = [];
+  const box = $('plots');
+  box.replaceChildren(...PLOTS.map(([name, kind, caption], i) =>
+    el('figure', { class: 'plot' + (i === 0 ? ' wide' : ''), 'data-state': 'loading' },
+      el('figcaption', { text: caption }),
+      el('div', { class: 'frame' }, el('img', { alt: name + ' ' + kind + ' plot', 'data-name': name })))));
+  await Promise.all([...box.children].map(async (fig, i) => {
+    const [name, kind] = PLOTS[i];
+    const img = fig.querySelector('img');
+    const dpr = window.devicePixelRatio || 1;
+    const frame = fig.querySelector('.frame');
+    const width = Math.max(200, Math.min(4000, Math.round(frame.clientWidth * dpr)));
+    try {
+      const r = await api(plotURL(j, name, kind, width, i === 0));
+      if (gen !== S.plotGen) return;
+      if (!r.ok) throw new Error(await problemText(r));
+      const url = URL.createObjectURL(await r.blob());
+      S.blobs.push(url);
+      img.src = url;
+      await img.decode();
+      fig.dataset.state = 'loaded';
+    } catch (e) {
+      if (gen !== S.plotGen) return;
+      fig.dataset.state = 'error';
+      frame.append(el('p', { class: 'err', text: 'plot unavailable: ' + e.message }));
+    }
+  }));
+}
+
+/* Links to the data. Clicking fetches with the token and saves the answer under a file name. */
+function downloads(j) {
+  const base = '/v1/jobs/' + j.id;
+  const link = (href, text, file) => el('a', { href, 'data-file': file, onclick: download }, text);
+  return el('div', { class: 'downloads' },
+    el('h3', {}, 'Data ', el('span', { class: 'muted', text: '(fetched with the API token, saved as files)' })),
+    el('p', {}, link(base, 'job JSON', 'job-' + j.id + '.json'), ' \u00b7 ',
+       link(base + '/signals', 'signal list JSON', 'signals-' + j.id + '.json')),
+    el('table', { class: 'dl' }, el('tbody', {}, PLOTS.map(([n]) => el('tr', {},
+      el('td', {}, el('code', { text: n })),
+      el('td', {}, link(base + '/signals/' + n + '?format=csv', 'signal CSV', n + '.csv')),
+      el('td', {}, link(base + '/signals/' + n, 'signal JSON', n + '.json')),
+      el('td', {}, link(base + '/spectra/' + n, 'spectrum JSON', n + '-spectrum.json')),
+      el('td', {}, link(base + '/spectra/' + n + '?format=csv', 'spectrum CSV', n + '-spectrum.csv')))))));
+}
+
+async function download(ev) {
+  if (ev.button !== 0 || ev.ctrlKey || ev.metaKey || ev.shiftKey) return;
+  ev.preventDefault();
+  const a = ev.currentTarget;
+  const r = await api(a.getAttribute('href'));
+  if (!r.ok) { if (r.status !== 401) alert(await problemText(r)); return; }
+  const url = URL.createObjectURL(await r.blob());
+  const tmp = el('a', { href: url, download: a.dataset.file });
+  document.body.append(tmp);
+  tmp.click();
+  tmp.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 60000);
+}
+
+/* ---- start ---- */
+
+async function start() {
+  const t = $('token');
+  t.value = token();
+  t.addEventListener('change', () => {
+    sessionStorage.setItem('drivetrain-token', t.value.trim());
+    boot();
+  });
+  window.addEventListener('hashchange', () => select(location.hash.slice(1) || null));
+  let timer = 0;
+  window.addEventListener('resize', () => {
+    clearTimeout(timer);
+    const j = S.jobs.find((q) => q.id === S.selected);
+    if (j && j.state === 'succeeded') timer = setTimeout(() => loadPlots(j), 400);
+  });
+  await boot();
+}
+
+/* Loads the model (once it succeeds) and starts polling. */
+async function boot() {
+  if (!S.model) {
+    let r;
+    try { r = await api('/v1/model'); } catch (e) {
+      banner('The server does not answer (' + e.message + '). Reload the page to retry.');
+      return;
+    }
+    if (!r.ok) { if (r.status !== 401) banner('GET /v1/model: ' + await problemText(r)); return; }
+    S.model = await body(r);
+    buildForm();
+  }
+  poll();
+}
+
+start();

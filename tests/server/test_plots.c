@@ -1,0 +1,168 @@
+/* Unit tests of server/plots.c (what a plot shows), against values known independently:
+ * the kinematic frequencies of MODEL.md (fm = Z12 n/60, fp = n/60, fe = cylinders/2 n/60),
+ * sample positions t = t0 + k/fs, the paper's colour convention, and the option rules. */
+#include "plots.h"
+#include "dt_sim.h"
+#include "test.h"
+#include <stdlib.h>
+#include <string.h>
+
+static int has_marker(const srv_plot *p, const char *label, double f) {
+    for (size_t i = 0; i < p->spec.nmarkers; i++)
+        if (!strcmp(p->markers[i].label, label) && fabs(p->markers[i].x - f) < 1e-9 * f)
+            return 1;
+    return 0;
+}
+
+static int same_rgb(render_rgb a, render_rgb b) { return a.r == b.r && a.g == b.g && a.b == b.b; }
+
+static void test_options(void) {
+    srv_plot_opts o;
+    srv_plot_opts_default(&o);
+    char err[200];
+    const char *bad = NULL;
+    CHECK(o.kind == RENDER_KIND_TIME && o.width == 1200 && o.height == 600);
+    CHECK(srv_plot_opt_set(&o, "kind", "spectrum", err, sizeof err) == 0);
+    CHECK(o.kind == RENDER_KIND_SPECTRUM);
+    CHECK(srv_plot_opt_set(&o, "kind", "bode", err, sizeof err) == -1 && strstr(err, "kind"));
+    CHECK(srv_plot_opt_set(&o, "scale", "log", err, sizeof err) == -1 && strstr(err, "scale"));
+    CHECK(srv_plot_opt_set(&o, "width", "199", err, sizeof err) == -1 && strstr(err, "200"));
+    CHECK(srv_plot_opt_set(&o, "width", "4000", err, sizeof err) == 0 && o.width == 4000);
+    CHECK(srv_plot_opt_set(&o, "height", "12.5", err, sizeof err) == -1);
+    CHECK(srv_plot_opt_set(&o, "fmin", "nan", err, sizeof err) == -1 && strstr(err, "finite"));
+    CHECK(srv_plot_opt_set(&o, "colour", "red", err, sizeof err) == -1 && strstr(err, "colour"));
+    CHECK(srv_plot_opt_set(&o, "from", "0.1", err, sizeof err) == 0);
+    CHECK(srv_plot_opts_check(&o, &bad, err, sizeof err) == -1 && !strcmp(bad, "from"));
+    srv_plot_opts_default(&o);
+    srv_plot_opt_set(&o, "fmax", "100", err, sizeof err);
+    CHECK(srv_plot_opts_check(&o, &bad, err, sizeof err) == -1 && !strcmp(bad, "fmax"));
+    srv_plot_opt_set(&o, "kind", "spectrum", err, sizeof err);
+    CHECK(srv_plot_opts_check(&o, &bad, err, sizeof err) == 0);
+    srv_plot_opt_set(&o, "fmin", "100", err, sizeof err);
+    CHECK(srv_plot_opts_check(&o, &bad, err, sizeof err) == -1 && !strcmp(bad, "fmax"));
+    srv_plot_opts_default(&o);
+    srv_plot_opt_set(&o, "from", "0.3", err, sizeof err);
+    srv_plot_opt_set(&o, "to", "0.3", err, sizeof err);
+    CHECK(srv_plot_opts_check(&o, &bad, err, sizeof err) == -1 && !strcmp(bad, "to"));
+
+    /* Equal options give equal keys; any difference changes the key. */
+    srv_plot_opts a, b;
+    srv_plot_opts_default(&a);
+    srv_plot_opts_default(&b);
+    char ka[200], kb[200];
+    srv_plot_opts_key(&a, ka, sizeof ka);
+    srv_plot_opts_key(&b, kb, sizeof kb);
+    CHECK(!strcmp(ka, kb));
+    srv_plot_opt_set(&b, "to", "1.5", err, sizeof err);
+    srv_plot_opts_key(&b, kb, sizeof kb);
+    CHECK(strcmp(ka, kb) != 0);
+}
+
+/* A default-parameter job of 20 000 samples at 20 kHz from t0 = 0.5 s. */
+static void make_job(srv_plot_job *j, float *x, float *amp, const char *label, int defective) {
+    dt_params p;
+    dt_params_scenario(&p, defective ? DT_LOCAL : DT_HEALTHY);
+    memset(j, 0, sizeof *j);
+    j->id = defective ? "dddddddd0000" : "hhhhhhhh0000";
+    j->label = label;
+    j->defective = srv_plot_defective(&p);
+    j->signal = x;
+    j->n = 20000;
+    j->t0 = 0.5;
+    j->fs = 20000;
+    j->amp = amp;
+    j->nbins = 10001;
+    j->df = 1.0;
+    dt_kinematics_of(&p, &j->kin);
+}
+
+static void test_spectrum_markers(float *x, float *amp) {
+    srv_plot_job j;
+    make_job(&j, x, amp, "local", 1);
+    const double n = 800, fm = 30 * n / 60, fp = n / 60, fe = 4.0 / 2 * n / 60;
+    srv_plot_opts o;
+    srv_plot_opts_default(&o);
+    o.kind = RENDER_KIND_SPECTRUM;
+    srv_plot p;
+    char err[200];
+    CHECK(srv_plot_build(&p, &o, dt_signal_find("dte"), &j, 1, err, sizeof err) == 0);
+    /* default band 0 .. 5 fm, one bin beyond each edge */
+    CHECK(p.spec.has_x_range && p.spec.x_from == 0 && fabs(p.spec.x_to - 5 * fm) < 1e-9);
+    CHECK_EQ_INT(p.series[0].n, 2002);
+    CHECK(p.series[0].x[400] == 400.0 && p.series[0].y[400] == (double)amp[400]);
+    CHECK(has_marker(&p, "fm", fm) && has_marker(&p, "2fm", 2 * fm) &&
+          has_marker(&p, "5fm", 5 * fm) && has_marker(&p, "fp", fp) && has_marker(&p, "fe", fe));
+    /* fp spans ~7 px at 1200 px over 2000 Hz: no sideband markers */
+    CHECK(!has_marker(&p, "fm+fp", fm + fp));
+    CHECK(same_rgb(p.series[0].color, RENDER_RED));
+    CHECK(strstr(p.y_title, "rad") && strstr(p.title, "spectrum"));
+    srv_plot_free(&p);
+
+    /* A narrow band: the sidebands fm +- j fp are marked. */
+    o.has_fmin = o.has_fmax = 1;
+    o.fmin = 350;
+    o.fmax = 450;
+    o.scale = RENDER_SCALE_DB;
+    CHECK(srv_plot_build(&p, &o, dt_signal_find("dte"), &j, 1, err, sizeof err) == 0);
+    CHECK(has_marker(&p, "fm-fp", fm - fp) && has_marker(&p, "fm+3fp", fm + 3 * fp) &&
+          has_marker(&p, "fm-2fp", fm - 2 * fp));
+    CHECK(!has_marker(&p, "2fm", 2 * fm) && !has_marker(&p, "fe", fe));
+    CHECK(p.spec.scale == RENDER_SCALE_DB && strstr(p.y_title, "dB"));
+    srv_plot_free(&p);
+
+    /* A low sample rate: the band stops at Nyquist. */
+    j.fs = 600;
+    j.n = 600;
+    j.nbins = 301;
+    o.has_fmin = o.has_fmax = 0;
+    CHECK(srv_plot_build(&p, &o, dt_signal_find("dte"), &j, 1, err, sizeof err) == 0);
+    CHECK(fabs(p.spec.x_to - 300) < 1e-9);
+    srv_plot_free(&p);
+}
+
+static void test_time_and_compare(float *x, float *amp) {
+    srv_plot_job j[2];
+    make_job(&j[0], x, amp, "same", 0);
+    make_job(&j[1], x, amp, "same", 1);
+    srv_plot_opts o;
+    srv_plot_opts_default(&o);
+    o.has_from = o.has_to = 1;
+    o.from = 0.6;
+    o.to = 0.7;
+    srv_plot p;
+    char err[200];
+    CHECK(srv_plot_build(&p, &o, dt_signal_find("y2_dot"), j, 2, err, sizeof err) == 0);
+    /* t = 0.5 + k/20000 in [0.6, 0.7]: k = 2000 .. 4000 */
+    CHECK_EQ_INT(p.series[0].n, 2001);
+    CHECK(fabs(p.series[0].x[0] - 0.6) < 1e-12 && p.series[0].y[0] == (double)x[2000]);
+    CHECK(p.spec.has_x_range && p.spec.x_from == 0.6 && p.spec.x_to == 0.7);
+    CHECK(p.spec.nmarkers == 0);
+    /* healthy asked, defective compared: blue then red; equal labels told apart by id */
+    CHECK(same_rgb(p.series[0].color, RENDER_BLUE) && same_rgb(p.series[1].color, RENDER_RED));
+    CHECK(strcmp(p.legend[0], p.legend[1]) != 0 && strstr(p.legend[0], "hhhhhhhh"));
+    CHECK(strstr(p.title, "velocity") && strstr(p.y_title, "m/s"));
+    srv_plot_free(&p);
+    /* defective asked, healthy compared: still the healthy one blue */
+    srv_plot_job k[2] = {j[1], j[0]};
+    CHECK(srv_plot_build(&p, &o, dt_signal_find("y2_dot"), k, 2, err, sizeof err) == 0);
+    CHECK(same_rgb(p.series[0].color, RENDER_RED) && same_rgb(p.series[1].color, RENDER_BLUE));
+    srv_plot_free(&p);
+    /* a window with no samples is an error that names the range */
+    o.from = 5;
+    o.to = 6;
+    CHECK(srv_plot_build(&p, &o, dt_signal_find("y2_dot"), j, 1, err, sizeof err) == -1 &&
+          strstr(err, "no samples"));
+    srv_plot_free(&p);
+}
+
+int main(void) {
+    float *x = malloc(20000 * sizeof *x), *amp = malloc(10001 * sizeof *amp);
+    for (int k = 0; k < 20000; k++) x[k] = (float)sin(0.01 * k);
+    for (int k = 0; k < 10001; k++) amp[k] = (float)(1.0 / (1 + k));
+    test_options();
+    test_spectrum_markers(x, amp);
+    test_time_and_compare(x, amp);
+    free(x);
+    free(amp);
+    return test_summary("test_plots");
+}
