@@ -5,9 +5,18 @@
 pkg_check_modules(CURL REQUIRED IMPORTED_TARGET libcurl)
 add_executable(test_server test_server.c)
 target_include_directories(test_server PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(test_server PRIVATE PkgConfig::CURL PkgConfig::CJSON Threads::Threads m)
+target_link_libraries(test_server PRIVATE PkgConfig::CURL PkgConfig::CJSON PkgConfig::PNG
+  Threads::Threads m)
 target_compile_definitions(test_server PRIVATE DT_BIN="$<TARGET_FILE:drivetrain>"
   DT_ENTRYPOINT="${PROJECT_SOURCE_DIR}/docker/entrypoint.sh" _DEFAULT_SOURCE)
 add_dependencies(test_server drivetrain)
 add_test(NAME server_api COMMAND test_server)
 set_tests_properties(server_api PROPERTIES LABELS server TIMEOUT 900)
+
+# Unit tests of the plot builder (server/plots.c); no daemon, no rendering. Label "api" so
+# they also run under ASan + UBSan.
+add_executable(test_plots test_plots.c)
+target_include_directories(test_plots PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_plots PRIVATE dtserver m)
+add_test(NAME plots COMMAND test_plots)
+set_tests_properties(plots PROPERTIES LABELS api)

@@ -19,6 +19,7 @@
 #include "test.h"
 #include <cjson/cJSON.h>
 #include <curl/curl.h>
+#include <png.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <pthread.h>
@@ -618,6 +619,164 @@ static void test_default_job(void) {
               cmp);
     free(file);
     resp_free(&r);
+}
+
+/* ---- plots: PNG over HTTP, decoded; the CLI draws the same bytes ---------------------- */
+
+/* Decodes a PNG: RGBA pixels (new memory) and size, or NULL. */
+static unsigned char *png_rgba(const resp *r, int *w, int *h) {
+    png_image im;
+    memset(&im, 0, sizeof im);
+    im.version = PNG_IMAGE_VERSION;
+    if (!png_image_begin_read_from_memory(&im, r->body, r->len)) return NULL;
+    im.format = PNG_FORMAT_RGBA;
+    unsigned char *px = malloc(PNG_IMAGE_SIZE(im));
+    if (!px || !png_image_finish_read(&im, NULL, px, 0, NULL)) {
+        free(px);
+        png_image_free(&im);
+        return NULL;
+    }
+    *w = (int)im.width;
+    *h = (int)im.height;
+    return px;
+}
+
+/* Pixels within 40 per channel of the paper's blue (0,70,220) and red (220,30,30). */
+static void count_colours(const unsigned char *px, int w, int h, long *blue, long *red) {
+    *blue = *red = 0;
+    for (long i = 0; i < (long)w * h; i++) {
+        const unsigned char *p = px + 4 * i;
+        if (abs(p[0] - 0) < 40 && abs(p[1] - 70) < 40 && abs(p[2] - 220) < 40) (*blue)++;
+        if (abs(p[0] - 220) < 40 && abs(p[1] - 30) < 40 && abs(p[2] - 30) < 40) (*red)++;
+    }
+}
+
+/* GETs a plot; checks 200, image/png and the decoded size; blue/red pixel counts out. */
+static void get_plot(const char *path, int want_w, int want_h, long *blue, long *red,
+                     resp *keep) {
+    resp r;
+    CHECK_MSG(get(path, &r) == 200, "%s: %ld %.200s", path, r.status, r.body ? r.body : "");
+    CHECK_MSG(!strcmp(r.ctype, "image/png"), "%s: content type %s", path, r.ctype);
+    int w = 0, h = 0;
+    unsigned char *px = r.status == 200 ? png_rgba(&r, &w, &h) : NULL;
+    CHECK_MSG(px && w == want_w && h == want_h, "%s: decoded %dx%d, want %dx%d", path, w, h,
+              want_w, want_h);
+    *blue = *red = 0;
+    if (px) count_colours(px, w, h, blue, red);
+    free(px);
+    if (keep) *keep = r;
+    else resp_free(&r);
+}
+
+static const char *PLOT_LOCAL = "{\"scenario\":\"local\",\"label\":\"plot local\","
+                                "\"output\":{\"duration\":0.45,\"discard\":0.15}}";
+static const char *PLOT_HEALTHY = "{\"scenario\":\"healthy\",\"label\":\"plot healthy\","
+                                  "\"output\":{\"duration\":0.45,\"discard\":0.15}}";
+
+/* The file drivetrain plot writes for the run of body, or NULL. */
+static char *cli_plot(const char *body, const char *tag, const char *args, size_t *len) {
+    char dir[600], jobfile[700], out[700], cmd[4096];
+    snprintf(dir, sizeof dir, "%s/plot-%s", tmpdir, tag);
+    snprintf(jobfile, sizeof jobfile, "%s/plot-%s.json", tmpdir, tag);
+    snprintf(out, sizeof out, "%s/plot-%s.png", tmpdir, tag);
+    FILE *f = fopen(jobfile, "w");
+    if (!f) return NULL;
+    fputs(body, f);
+    fclose(f);
+    snprintf(cmd, sizeof cmd,
+             "rm -rf '%s' && '%s' run '%s' --out '%s' --quiet && '%s' plot '%s' %s --out '%s'",
+             dir, bin, jobfile, dir, bin, dir, args, out);
+    int rc = system(cmd);
+    CHECK_MSG(rc == 0, "%s failed (%d)", cmd, rc);
+    return rc == 0 ? read_file(out, len) : NULL;
+}
+
+static void test_plots(void) {
+    char loc[64], hea[64], st[16], path[512];
+    CHECK(submit(PLOT_LOCAL, loc) == 0);
+    CHECK(submit(PLOT_HEALTHY, hea) == 0);
+    CHECK_MSG(wait_final(loc, 120, st) == 0 && !strcmp(st, "succeeded"), "local: %s", st);
+    CHECK_MSG(wait_final(hea, 120, st) == 0 && !strcmp(st, "succeeded"), "healthy: %s", st);
+    long blue, red;
+
+    /* Colours of the paper: a damaged gear in red, a healthy one in blue, both with compare. */
+    snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?kind=spectrum", loc);
+    resp spec;
+    get_plot(path, 1200, 600, &blue, &red, &spec);
+    CHECK_MSG(red > 500 && blue < 50, "local spectrum: %ld red, %ld blue pixels", red, blue);
+    snprintf(path, sizeof path, "/v1/jobs/%s/plots/y2_dot.png?kind=time&width=800&height=400",
+             hea);
+    get_plot(path, 800, 400, &blue, &red, NULL);
+    CHECK_MSG(blue > 500 && red < 50, "healthy time: %ld blue, %ld red pixels", blue, red);
+    snprintf(path, sizeof path,
+             "/v1/jobs/%s/plots/dte.png?kind=spectrum&compare=%s&scale=db&fmin=200&fmax=600",
+             loc, hea);
+    get_plot(path, 1200, 600, &blue, &red, NULL);
+    CHECK_MSG(blue > 500 && red > 500, "comparison: %ld blue, %ld red pixels", blue, red);
+    snprintf(path, sizeof path,
+             "/v1/jobs/%s/plots/theta12_dot.png?compare=%s&from=0.2&to=0.3&width=300&height=200",
+             hea, loc);
+    get_plot(path, 300, 200, &blue, &red, NULL);
+    CHECK_MSG(blue > 50 && red > 50, "small comparison: %ld blue, %ld red pixels", blue, red);
+
+    /* Asked twice (the second from the cache): the same bytes. */
+    resp again;
+    snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?kind=spectrum", loc);
+    CHECK_EQ_INT(get(path, &again), 200);
+    CHECK(again.len == spec.len && spec.body && !memcmp(again.body, spec.body, spec.len));
+    resp_free(&again);
+
+    /* Bad requests name what is wrong. */
+    resp r;
+    struct {
+        const char *query;
+        long status;
+        const char *path;
+    } bad[] = {
+        {"kind=bode", 400, "kind"},          {"scale=log", 400, "scale"},
+        {"width=50", 400, "width"},          {"height=9000", 400, "height"},
+        {"from=abc", 400, "from"},           {"from=0.3&to=0.2", 400, "to"},
+        {"kind=time&fmin=10", 400, "fmin"},  {"kind=spectrum&from=0.1", 400, "from"},
+        {"kind=spectrum&fmax=-1", 400, "fmax"},
+        {"compare=0123456789abcdef0123456789abcdef", 404, "compare"},
+        {"from=5&to=6", 422, "from"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?%s", loc, bad[i].query);
+        get(path, &r);
+        check_problem(&r, bad[i].status, bad[i].path, bad[i].query);
+        resp_free(&r);
+    }
+    snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte", loc);
+    get(path, &r);
+    check_problem(&r, 404, "name", "plot without .png");
+    resp_free(&r);
+    snprintf(path, sizeof path, "/v1/jobs/%s/plots/nosuch.png", loc);
+    get(path, &r);
+    check_problem(&r, 404, "name", "unknown signal");
+    resp_free(&r);
+
+    /* drivetrain plot on a run folder of the same job draws the same PNG, byte for byte. */
+    if (access(bin, X_OK) == 0) {
+        size_t len = 0;
+        char *file = cli_plot(PLOT_LOCAL, "local", "dte --kind spectrum", &len);
+        CHECK_MSG(file && len == spec.len && !memcmp(file, spec.body, len),
+                  "drivetrain plot dte spectrum differs from the server's (%zu vs %zu bytes)",
+                  len, spec.len);
+        free(file);
+        snprintf(path, sizeof path, "/v1/jobs/%s/plots/y2_dot.png?from=0.2&to=0.35&scale=db",
+                 loc);
+        CHECK_EQ_INT(get(path, &r), 200);
+        file = cli_plot(PLOT_LOCAL, "local2", "y2_dot --from 0.2 --to 0.35 --scale db", &len);
+        CHECK_MSG(file && len == r.len && !memcmp(file, r.body, len),
+                  "drivetrain plot y2_dot time differs from the server's (%zu vs %zu bytes)",
+                  len, r.len);
+        free(file);
+        resp_free(&r);
+    } else {
+        printf("plots: CLI comparison skipped (no %s)\n", bin);
+    }
+    resp_free(&spec);
 }
 
 static void test_idempotency(void) {
@@ -1224,7 +1383,8 @@ int main(int argc, char **argv) {
     } tests[] = {
         {"service", test_service},     {"auth", test_auth},
         {"bad_input", test_bad_input}, {"scenarios", test_scenarios},
-        {"default_job", test_default_job}, {"idempotency", test_idempotency},
+        {"default_job", test_default_job}, {"plots", test_plots},
+        {"idempotency", test_idempotency},
         {"paging", test_paging_and_filter}, {"cancel", test_cancel_and_delete},
         {"concurrent", test_concurrent}, {"crash", test_crash_recovery},
         {"limits", test_limits_daemon}, {"metrics", test_metrics},
