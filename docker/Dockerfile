@@ -1,0 +1,54 @@
+# syntax=docker/dockerfile:1
+# The drivetrain service image. Build from the repository's top folder:
+#   docker build -f docker/Dockerfile -t drivetrain .      (or: docker compose -f docker/compose.yml build)
+#
+# Two stages on the same base:
+#  - build: the -dev packages (scripts/install-deps.sh, the list the test command uses, so
+#    the image builds with exactly what is tested), then a Release build of `drivetrain`.
+#  - runtime: only the shared libraries the binary loads (Debian 12 package names), the
+#    DejaVu font the plots use, curl for the health check; the binary and
+#    docker/entrypoint.sh; a non-root user; the database on a volume.
+# The base is Debian 12 because it still ships libosmesa6 (OSMesa was removed in Mesa 25.1).
+# It is pinned by tag only: the image digest could not be looked up on the machine this was
+# written on (no registry access). To pin fully, replace both FROM lines with
+# debian:12-slim@sha256:<digest> (docker buildx imagetools inspect debian:12-slim).
+ARG DEBIAN_IMAGE=debian:12-slim
+
+FROM ${DEBIAN_IMAGE} AS build
+WORKDIR /src
+COPY scripts/install-deps.sh scripts/install-deps.sh
+RUN ./scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
+COPY . .
+RUN cmake -S . -B /build -DCMAKE_BUILD_TYPE=Release \
+ && cmake --build /build -j "$(nproc)" --target drivetrain \
+ && /build/server/drivetrain serve --help >/dev/null
+
+FROM ${DEBIAN_IMAGE} AS runtime
+RUN apt-get update \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+      libmicrohttpd12 libcjson1 libsqlite3-0 libfftw3-double3 liblapacke \
+      libosmesa6 libpng16-16 libfreetype6 fonts-dejavu-core curl \
+ && rm -rf /var/lib/apt/lists/*
+RUN groupadd --system --gid 10001 drivetrain \
+ && useradd --system --uid 10001 --gid drivetrain --home-dir /var/lib/drivetrain \
+      --no-create-home --shell /usr/sbin/nologin drivetrain \
+ && install -d -o drivetrain -g drivetrain -m 0750 /var/lib/drivetrain
+COPY --from=build /build/server/drivetrain /usr/local/bin/drivetrain
+COPY docker/entrypoint.sh /usr/local/bin/drivetrain-entrypoint
+# Inside the container only: compose publishes the port on the host's loopback.
+ENV DRIVETRAIN_LISTEN=0.0.0.0:8080 \
+    DRIVETRAIN_DB=/var/lib/drivetrain/drivetrain.db \
+    DRIVETRAIN_BIN=/usr/local/bin/drivetrain
+USER drivetrain:drivetrain
+WORKDIR /var/lib/drivetrain
+# A new named volume starts as a copy of this folder, owned by drivetrain.
+VOLUME ["/var/lib/drivetrain"]
+EXPOSE 8080
+# /healthz answers 200 once the store is open and the workers run (no token needed). The
+# port follows DRIVETRAIN_LISTEN.
+HEALTHCHECK --interval=5s --timeout=3s --start-period=10s --retries=3 \
+  CMD curl -fsS -o /dev/null "http://127.0.0.1:${DRIVETRAIN_LISTEN##*:}/healthz" || exit 1
+# The server stops on SIGTERM: no new requests, running jobs get DRIVETRAIN_GRACE seconds,
+# the rest go back to queued, the database is closed, exit 0.
+STOPSIGNAL SIGTERM
+ENTRYPOINT ["/usr/local/bin/drivetrain-entrypoint"]
