@@ -1,6 +1,7 @@
 #!/bin/sh
 # Benchmarks in Release: the core solvers side by side (bench/core_bench.c) and a whole
-# `drivetrain run --scenario local` writing all its files (best and median of 7).
+# `drivetrain run --scenario local` writing all its files (best and median of 7), then the
+# plot benchmark (bench/plots.sh).
 # Usage: bench/run.sh [--quick]
 set -eu
 cd "$(dirname "$0")/.."
@@ -22,6 +23,5 @@ if [ -x build/release/server/drivetrain ]; then
   echo "files: $(find "$out/run" -type f | wc -l), $(du -sh "$out/run" | cut -f1)"
   rm -rf "$out"
 fi
-for b in render_bench load_bench; do
-  if [ -x "build/release/bench/$b" ] || [ -x "build/release/render/$b" ]; then :; fi
-done
+echo "== plots of stored jobs over HTTP"
+./bench/plots.sh

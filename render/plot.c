@@ -113,6 +113,18 @@ static void vb_free(vbuf *b) {
     free(b->run);
 }
 
+/* Copies s (NULL: "") into dst of cap bytes, cut at a character boundary when too long, so
+ * a long UTF-8 label never ends in half a character. */
+static void copy_utf8(char *dst, size_t cap, const char *s) {
+    size_t n = s ? strlen(s) : 0;
+    if (n >= cap) {
+        n = cap - 1;
+        while (n > 0 && ((unsigned char)s[n] & 0xC0) == 0x80) n--;
+    }
+    if (n) memcpy(dst, s, n);
+    dst[n] = 0;
+}
+
 static text_item *text_add(text_list *l, int px, int x, int y, int rot, render_rgb c,
                            const char *s) {
     if (l->n == l->cap) {
@@ -129,13 +141,13 @@ static text_item *text_add(text_list *l, int px, int x, int y, int rot, render_r
     t->px = px;
     t->rot = rot;
     t->c = c;
-    snprintf(t->s, sizeof t->s, "%s", s ? s : "");
+    copy_utf8(t->s, sizeof t->s, s);
     return t;
 }
 
 /* Shortens s (UTF-8) into out with a trailing ellipsis until it fits maxw pixels. */
 static void fit_text(rt_font *f, int px, const char *s, int maxw, char *out, size_t outlen) {
-    snprintf(out, outlen, "%s", s ? s : "");
+    copy_utf8(out, outlen, s);
     if (rt_text_width(f, px, out) <= maxw)
         return;
     size_t n = strlen(out);
@@ -146,7 +158,7 @@ static void fit_text(rt_font *f, int px, const char *s, int maxw, char *out, siz
         char tmp[300];
         snprintf(tmp, sizeof tmp, "%.*s\xE2\x80\xA6", (int)n, out);
         if (rt_text_width(f, px, tmp) <= maxw || n == 0) {
-            snprintf(out, outlen, "%s", tmp);
+            copy_utf8(out, outlen, tmp);
             return;
         }
     }

@@ -13,6 +13,7 @@
 #include "commands.h"
 #include "http.h"
 #include "queue.h"
+#include "render.h"
 #include "store.h"
 #include <errno.h>
 #include <fcntl.h>
@@ -261,6 +262,10 @@ int cmd_serve(int argc, char **argv) {
         free(token);
         return 1;
     }
+    /* The render threads (one OSMesa context each) start now, not on the first plot
+     * request, so that request does not pay for their set-up. */
+    if (render_init(NULL, err, sizeof err) != RENDER_OK)
+        fprintf(stderr, "drivetrain serve: plots unavailable: %s\n", err);
     srv_queue_opts qo = {c.workers, (size_t)c.queue_size, c.job_timeout, (size_t)c.max_samples,
                          0.5};
     srv_queue *q = srv_queue_new(st, &qo);
@@ -299,6 +304,7 @@ int cmd_serve(int argc, char **argv) {
     fprintf(stderr, "drivetrain serve: %s, stopping (grace %g s)\n",
             sig == SIGTERM ? "SIGTERM" : "SIGINT", c.grace);
     srv_http_stop(h);
+    render_shutdown();
     srv_queue_stop(q, c.grace);
     srv_queue_free(q);
     srv_store_close(st);
