@@ -30,28 +30,28 @@ const S = {
 const FIELDS = [
   ['Operating point', [
     ['params.engine.speed_rpm', 'Engine speed'],
-    ['params.engine.Tp', 'Engine torque, mean'],
-    ['params.engine.Tpm', 'Engine torque, firing amplitude'],
-    ['params.load.Td', 'Load torque at the brake disc'],
-    ['params.brake.N', 'Brake pad normal force'],
+    ['params.engine.Tp', 'Engine torque Tp'],
+    ['params.engine.Tpm', 'Firing amplitude Tpm'],
+    ['params.load.Td', 'Load torque Td'],
+    ['params.brake.N', 'Brake pad force N'],
   ]],
   ['Defects', [
-    ['params.defects.local.depth', 'Local damage depth'],
+    ['params.defects.local.depth', 'Damage depth'],
     ['params.defects.local.tooth', 'Damaged tooth'],
-    ['params.defects.profile.e12', 'Profile error amplitude'],
+    ['params.defects.profile.e12', 'Profile error e12'],
   ]],
   ['Output', [
-    ['output.duration', 'Simulated duration'],
+    ['output.duration', 'Duration'],
     ['output.discard', 'Discarded transient'],
   ]],
 ];
 
 /* The plots of a succeeded job: [signal, kind, caption]. */
 const PLOTS = [
-  ['dte', 'spectrum', 'Dynamic transmission error, spectrum'],
-  ['y2_dot', 'time', 'Pinion block vertical velocity y2_dot, time'],
+  ['dte', 'spectrum', 'Dynamic transmission error dte, spectrum'],
+  ['y2_dot', 'time', 'Block 2 (pinion) velocity y2_dot, time'],
   ['theta12_dot', 'time', 'Pinion angular velocity theta12_dot, time'],
-  ['ftx', 'spectrum', 'Tangential mesh force ftx, spectrum'],
+  ['ftx', 'spectrum', 'Tangential clutch force ftx, spectrum'],
   ['thetad', 'spectrum', 'Brake disc angle thetad, spectrum'],
 ];
 
@@ -113,7 +113,7 @@ function fmt(v, digits = 4) {
   if (typeof v !== 'number' || !isFinite(v)) return String(v);
   if (v === 0) return '0';
   const a = Math.abs(v);
-  if (a >= 1e5 || a < 1e-3) return v.toExponential(digits - 1).replace(/\.?0+e/, 'e');
+  if (a >= 1e5 || a < 1e-3) return v.toExponential(digits - 1).replace(/\.?0+e/, 'e').replace('e+', 'e');
   return String(+v.toPrecision(digits));
 }
 
@@ -158,7 +158,7 @@ function buildForm() {
           el('input', { id, type: 'text', inputmode: 'decimal', 'data-path': path,
                         placeholder: fmt(info.default), autocomplete: 'off' }),
           el('span', { class: 'unit', text: info.unit === '-' ? '' : info.unit })),
-        el('span', { class: 'hint', text: info.range ? 'range ' + info.range : '' }),
+        el('span', { class: 'hint', title: 'valid range', text: info.range || '' }),
         el('span', { class: 'err', 'data-err': path })));
     }
     box.append(fs);
@@ -312,8 +312,9 @@ function renderDetail() {
     return;
   }
   if (j && key === S.shown) { /* running: update the bar only */
-    const bar = d.querySelector('.head .bar > span');
+    const bar = d.querySelector('.head .bar > span'), txt = $('run-text');
     if (bar) bar.style.width = Math.round(j.progress * 100) + '%';
+    if (txt) txt.textContent = runText(j);
     return;
   }
   S.shown = key;
@@ -336,12 +337,32 @@ function renderDetail() {
     el('div', { class: 'ids' }, el('code', { text: j.id }),
        ' created ' + (j.created_at || '') + (j.finished_at ? ', finished ' + j.finished_at : '')),
     (j.state === 'running' || j.state === 'queued') ? progressBar(j) : null)];
-  if (j.error) parts.push(el('p', { class: 'err general', text: 'error: ' + JSON.stringify(j.error) }));
+  parts.push(el('p', { class: 'input-line', text: inputLine(j) }));
+  if (j.state === 'queued') parts.push(el('p', { class: 'muted', text: 'Waiting for a worker.' }));
+  if (j.state === 'running') parts.push(el('p', { class: 'muted', id: 'run-text', text: runText(j) }));
+  if (j.error) parts.push(el('p', { class: 'err general', text: 'error: ' + (typeof j.error === 'string' ? j.error : JSON.stringify(j.error)) }));
   if (j.state === 'succeeded') parts.push(summary(j), plotControls(j),
     el('div', { id: 'plots', class: 'plots' }), downloads(j));
   d.replaceChildren(...parts);
   applyBars(d);
   if (j.state === 'succeeded') { refreshCompare(j); loadPlots(j); }
+}
+
+function runText(j) {
+  return 'Running: ' + Math.round(j.progress * 100) + ' %. The plots appear when it has finished.';
+}
+
+/* The main inputs of a job in one line, from its canonical input. */
+function inputLine(j) {
+  const i = j.input || {}, p = i.params || {}, e = p.engine || {}, d = p.defects || {};
+  const o = i.output || {}, u = (path) => fieldInfo('params.' + path).unit;
+  const parts = ['scenario ' + i.scenario, fmt(e.speed_rpm) + ' rpm',
+    'Tp ' + fmt(e.Tp) + ' ' + u('engine.Tp'), 'Tpm ' + fmt(e.Tpm) + ' ' + u('engine.Tpm'),
+    'Td ' + (p.load ? fmt(p.load.Td) : '?')];
+  if (d.local) parts.push('damage: tooth ' + d.local.tooth + ', depth ' + fmt(d.local.depth));
+  if (d.profile) parts.push('profile error ' + fmt(d.profile.e12) + ' m');
+  parts.push(fmt(o.duration) + ' s simulated, first ' + fmt(o.discard) + ' s discarded');
+  return parts.join(' \u00b7 ');
 }
 
 function summary(j) {

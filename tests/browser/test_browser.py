@@ -68,7 +68,7 @@ def wait(fn, timeout, what, every=0.1):
             v = fn()
             if v:
                 return v
-        except WebDriverError as e:
+        except (WebDriverError, OSError) as e:  # OSError: not listening yet
             last = e
         time.sleep(every)
     raise AssertionError(f"timed out after {timeout} s waiting for {what}"
