@@ -12,6 +12,12 @@ target_compile_definitions(test_server PRIVATE DT_BIN="$<TARGET_FILE:drivetrain>
 add_dependencies(test_server drivetrain)
 add_test(NAME server_api COMMAND test_server)
 set_tests_properties(server_api PROPERTIES LABELS server TIMEOUT 900)
+# The same suite black-box (BASE_URL/TOKEN/SERVER_RESTART) against a server started natively
+# through docker/entrypoint.sh: docker/test.sh's path without Docker. Label "blackbox", so
+# it runs in the ordinary build only (not again under TSan).
+add_test(NAME server_api_blackbox COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/blackbox.sh
+         $<TARGET_FILE:drivetrain> $<TARGET_FILE:test_server>)
+set_tests_properties(server_api_blackbox PROPERTIES LABELS blackbox TIMEOUT 900)
 
 # Unit tests of the plot builder (server/plots.c); no daemon, no rendering. Label "api" so
 # they also run under ASan + UBSan.

@@ -1,0 +1,60 @@
+#!/bin/sh
+# The API suite in black-box mode against a natively started server: the path docker/test.sh
+# takes against the container (BASE_URL, TOKEN, SERVER_RESTART), with the container's start
+# script (docker/entrypoint.sh) and its variables, minus Docker. So the black-box mode and
+# the restart hook are exercised on every machine, not only where there is an engine.
+#   blackbox.sh DRIVETRAIN_BINARY TEST_SERVER_BINARY [STEP]
+# The server starts on 127.0.0.1:0; its port is read from its log and kept for the restarts
+# (SERVER_RESTART: kill -9, start again on the same database and port, wait for /healthz).
+set -eu
+bin=$1 suite=$2
+top=$(cd "$(dirname "$0")/../.." && pwd)
+work=$(mktemp -d /tmp/dt-blackbox-XXXXXX)
+echo "tok-blackbox-$$" >"$work/token"
+cat >"$work/start.sh" <<EOS
+#!/bin/sh
+# Starts the server through docker/entrypoint.sh; waits until it listens and /healthz is 200.
+set -eu
+: >'$work/log.new'
+DRIVETRAIN_BIN='$bin' DRIVETRAIN_LISTEN="127.0.0.1:\${1:-0}" DRIVETRAIN_DB='$work/var/test.db' \\
+DRIVETRAIN_TOKEN_FILE='$work/token' DRIVETRAIN_WORKERS=2 DRIVETRAIN_GRACE=1 \\
+  /bin/sh '$top/docker/entrypoint.sh' >/dev/null 2>'$work/log.new' &
+echo \$! >'$work/pid'
+i=0
+until port=\$(sed -n 's/^listening on 127.0.0.1:\([0-9]*\)\$/\1/p' '$work/log.new') && [ -n "\$port" ] &&
+      curl -fs -o /dev/null "http://127.0.0.1:\$port/healthz"; do
+  i=\$((i + 1))
+  if [ \$i -gt 1200 ] || ! kill -0 "\$(cat '$work/pid')" 2>/dev/null; then
+    cat '$work/log.new' >&2; exit 1
+  fi
+  sleep 0.05
+done
+cat '$work/log.new' >>'$work/log'
+echo "\$port" >'$work/port'
+EOS
+cat >"$work/restart.sh" <<EOS
+#!/bin/sh
+set -eu
+pid=\$(cat '$work/pid')
+kill -9 "\$pid"
+while kill -0 "\$pid" 2>/dev/null; do sleep 0.05; done
+exec /bin/sh '$work/start.sh' "\$(cat '$work/port')"
+EOS
+# Whatever happens, no server is left running.
+trap 'kill -9 "$(cat "$work/pid" 2>/dev/null)" 2>/dev/null || true' EXIT
+/bin/sh "$work/start.sh"
+status=0
+BASE_URL="http://127.0.0.1:$(cat "$work/port")" TOKEN="$(cat "$work/token")" \
+SERVER_RESTART="/bin/sh $work/restart.sh" DRIVETRAIN_BIN="$bin" "$suite" ${3:+"$3"} || status=1
+pid=$(cat "$work/pid")
+kill -TERM "$pid"
+code=0
+# Not our child (started by start.sh): poll until it is gone, then read the log.
+i=0
+while kill -0 "$pid" 2>/dev/null && [ $i -lt 600 ]; do i=$((i + 1)); sleep 0.05; done
+if ! grep -q "drivetrain serve: stopped" "$work/log.new"; then
+  echo "blackbox.sh: the server did not stop cleanly on SIGTERM" >&2; code=1
+fi
+if [ $status = 0 ] && [ $code = 0 ]; then rm -rf "$work"; else
+  echo "blackbox.sh: FAILED; logs in $work" >&2; exit 1
+fi
