@@ -10,6 +10,8 @@ own chromedriver, then, as a user would:
      selects it and checks the five plot images (naturalWidth/Height > 0);
   4. submits a `healthy` job, selects the first job again, picks the healthy one in
      "Compare with", and checks the five images again (and that they asked for compare=);
+     downloads a CSV through its link (fetched with the token); finds no console error but
+     the expected 401s (so no CSP violation, no script error);
   5. saves a full-page screenshot (path printed).
 Every exit path (success, failure, SIGTERM/SIGINT) ends the browser session, chromedriver's
 process group (chromium with it) and the daemon; PR_SET_PDEATHSIG covers a SIGKILL of this
@@ -107,6 +109,7 @@ class Browser:
     def start(self, chromium, user_data_dir):
         caps = {"capabilities": {"alwaysMatch": {
             "browserName": "chrome", "pageLoadStrategy": "normal",
+            "goog:loggingPrefs": {"browser": "ALL"},
             "goog:chromeOptions": {"binary": chromium,
                                    "args": FLAGS + [f"--user-data-dir={user_data_dir}"]}}}}
         v = self.call("POST", "/session", caps, timeout=90)
@@ -120,6 +123,11 @@ class Browser:
             except Exception:
                 pass
             self.session = None
+
+    def console_errors(self):
+        """SEVERE console entries since the last call (chromedriver's log extension)."""
+        logs = self.s("POST", "/se/log", {"type": "browser"})
+        return [e["message"] for e in logs if e.get("level") == "SEVERE"]
 
     def js(self, script, *args):
         return self.s("POST", "/execute/sync", {"script": script, "args": list(args)})
@@ -269,6 +277,21 @@ def run(args, tmp, procs):
     check_plots(b, want_compare=False)
     b.select("#p-compare", second)
     check_plots(b, want_compare=True)
+
+    # a data link: fetched with the token (blob download), answered 200
+    url = b.js("return document.querySelector('.downloads a[href$=\"/spectra/dte?format=csv\"]')"
+               ".href;")
+    b.click('.downloads a[href$="/spectra/dte?format=csv"]')
+    st = wait(lambda: b.js("const e = performance.getEntriesByName(arguments[0]);"
+                           "return e.length && e[e.length - 1].responseStatus;", url), 20,
+              "the spectrum CSV download")
+    assert st == 200, f"GET {url} answered {st}"
+
+    # expected console errors: the 401s before the token was entered and the 422 of the bad
+    # speed, nothing else (a CSP violation or a script error would show here)
+    errs = [m for m in b.console_errors()
+            if not re.search(r"status of 401|/v1/jobs - .*status of 422|favicon\.ico", m)]
+    assert not errs, "console errors: " + "; ".join(errs)
 
     # 5. the screenshot, whole page: grow the window until the viewport holds the document
     for _ in range(3):
