@@ -16,6 +16,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+#if defined(__SANITIZE_ADDRESS__)
+#include <sanitizer/lsan_interface.h>
+#endif
 
 static const char *PROG = "drivetrain plot";
 
@@ -263,5 +266,10 @@ int cmd_plot(int argc, char **argv) {
     render_shutdown();
     for (int i = 0; i < 2; i++) free(rd[i].data);
     free(rd);
+#if defined(__SANITIZE_ADDRESS__)
+    /* Under ASan: check for leaks now, before libOSMesa's atexit teardown makes Mesa's own
+     * state unreachable (see tests/lsan.supp). */
+    __lsan_do_leak_check();
+#endif
     return st;
 }

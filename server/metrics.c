@@ -5,6 +5,7 @@
  * state are counted in the store at scrape time (the store is the truth, also across
  * restarts); queue depth and busy workers come from the queue. */
 #include "metrics.h"
+#include "render.h"
 #include "queue.h"
 #include "store.h"
 #include "util.h"
@@ -117,5 +118,20 @@ char *srv_metrics_text(struct srv_store *st, struct srv_queue *q, size_t *len) {
         long n = atomic_load_explicit(&http_by_status[s], memory_order_relaxed);
         if (n) srv_buf_printf(&b, "drivetrain_http_requests_total{code=\"%d\"} %ld\n", s, n);
     }
+    size_t entries = 0, bytes = 0;
+    unsigned long hits = 0, misses = 0;
+    render_cache_stats(&entries, &bytes, &hits, &misses);
+    srv_buf_printf(&b,
+                   "# HELP drivetrain_plot_cache_entries PNGs in the plot cache.\n"
+                   "# TYPE drivetrain_plot_cache_entries gauge\n"
+                   "drivetrain_plot_cache_entries %zu\n"
+                   "# HELP drivetrain_plot_cache_bytes Bytes of PNGs in the plot cache.\n"
+                   "# TYPE drivetrain_plot_cache_bytes gauge\n"
+                   "drivetrain_plot_cache_bytes %zu\n"
+                   "# HELP drivetrain_plot_cache_lookups_total Plot cache lookups by result.\n"
+                   "# TYPE drivetrain_plot_cache_lookups_total counter\n"
+                   "drivetrain_plot_cache_lookups_total{result=\"hit\"} %lu\n"
+                   "drivetrain_plot_cache_lookups_total{result=\"miss\"} %lu\n",
+                   entries, bytes, hits, misses);
     return srv_buf_take(&b, len);
 }

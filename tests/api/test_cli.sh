@@ -1,9 +1,10 @@
 #!/bin/sh
-# test_cli: drivetrain run / modal end to end.
+# test_cli: drivetrain run / modal / plot end to end.
 #   bad input -> exit 2, every bad field by JSON path on stderr, nothing written;
 #   a short job -> job.json, 51 signals/NAME.csv (header t,NAME, one row per sample) and
 #   51 spectra/NAME.json (parsed back by test_api --json-check); re-running replaces a previous
-#   run folder; a foreign non-empty folder is refused; modal prints modes.
+#   run folder; a foreign non-empty folder is refused; modal prints modes; plot draws a PNG of
+#   the asked size from the run folder and names a bad option.
 # usage: test_cli.sh DRIVETRAIN TEST_API
 set -u
 DT=$1
@@ -93,6 +94,29 @@ if [ $rc -eq 0 ]; then
   done
   # every row of every CSV has two fields
   awk -F, 'FNR > 1 && NF != 2 { bad = 1 } END { exit bad }' "$W"/out/signals/*.csv && ok || bad "CSV rows"
+  # --- drivetrain plot on the run folder: a PNG of the asked size; bad options exit 2 ----
+  png_size() { od -An -tu1 -j16 -N8 "$1" | awk '{print $3*256+$4 "x" $7*256+$8}'; }
+  "$DT" plot "$W/out" dte --kind spectrum --out "$W/dte.png" 2> "$W/err"
+  expect "plot exit" $? 0
+  expect "plot PNG signature" "$(od -An -tx1 -N8 "$W/dte.png" | tr -d ' ')" 89504e470d0a1a0a
+  expect "plot default size" "$(png_size "$W/dte.png")" 1200x600
+  "$DT" plot "$W/out" y2_dot --from 0.15 --to 0.2 --width 640 --height 300 --out "$W/y2.png" 2> "$W/err"
+  expect "plot time window exit" $? 0
+  expect "plot asked size" "$(png_size "$W/y2.png")" 640x300
+  for args in "dte --kind bode:kind" "dte --fmin 5:fmin" "dte --kind spectrum --to 1:to" \
+              "dte --width 20:width" "nosuch:nosuch" "dte --from 5 --to 6:no samples"; do
+    a=${args%%:*}; want=${args#*:}
+    # shellcheck disable=SC2086
+    "$DT" plot "$W/out" $a --out "$W/bad.png" 2> "$W/err"
+    expect "plot $a exit" $? 2
+    grep -q -- "$want" "$W/err" && ok || bad "plot $a: message does not name $want: $(cat "$W/err")"
+  done
+  "$DT" plot "$W/missing" dte --out "$W/bad.png" 2> /dev/null
+  expect "plot missing folder exit" $? 2
+  "$DT" plot "$W/out" dte 2> /dev/null
+  expect "plot without --out exit" $? 2
+  [ ! -e "$W/bad.png" ] && ok || bad "a failed plot wrote its file"
+  [ -z "$(ls "$W" | grep 'png\.tmp')" ] && ok || bad "leftover temporary PNG"
   # re-running into a previous run folder replaces it
   "$DT" run --scenario healthy --out "$W/out" --quiet 2> "$W/err" < /dev/null &&
     [ "$("$JC" --json-check "$W/out/job.json" state)" = succeeded ] &&

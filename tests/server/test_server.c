@@ -1184,7 +1184,8 @@ static void test_metrics(void) {
                           "drivetrain_job_run_seconds_bucket{state=\"succeeded\",le=\"+Inf\"}",
                           "drivetrain_http_requests_total{code=\"200\"}",
                           "drivetrain_http_requests_total{code=\"404\"}",
-                          "# TYPE drivetrain_job_run_seconds histogram"};
+                          "# TYPE drivetrain_job_run_seconds histogram",
+                          "drivetrain_plot_cache_lookups_total{result=\"hit\"}"};
     for (size_t i = 0; i < sizeof want / sizeof want[0]; i++)
         CHECK_MSG(r.body && strstr(r.body, want[i]), "metrics lack %s", want[i]);
     resp_free(&r);
