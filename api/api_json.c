@@ -173,7 +173,9 @@ cJSON *api_model_json(void) {
         cJSON *o = cJSON_CreateObject();
         cJSON_AddStringToObject(o, "name", sig[i].name);
         cJSON_AddStringToObject(o, "unit", sig[i].unit);
-        if (sig[i].description) cJSON_AddStringToObject(o, "description", sig[i].description);
+        char what[160];
+        dt_signal_describe(i, what, sizeof what);
+        cJSON_AddStringToObject(o, "description", what);
         cJSON_AddItemToArray(sg, o);
     }
     dt_job def;

@@ -66,6 +66,9 @@ typedef struct { const char *name, *unit, *description; } dt_signal_info;
 const dt_signal_info *dt_signal_table(void);
 /* Index of a signal name, or -1. */
 int dt_signal_find(const char *name);
+/* One line describing signal s into buf: its table text, or for a velocity or acceleration
+ * (no text of its own) "velocity of the ..." from the coordinate it derives from. */
+void dt_signal_describe(int s, char *buf, size_t len);
 
 typedef struct {
     long steps, rejected, rhs_evals, jac_evals;

@@ -154,6 +154,27 @@ int dt_signal_find(const char *name) {
     return -1;
 }
 
+void dt_signal_describe(int s, char *buf, size_t len) {
+    if (!len) return;
+    buf[0] = 0;
+    if (s < 0 || s >= DT_NSIGNALS) return;
+    const dt_signal_info *info = &signals[s];
+    if (info->description) {
+        snprintf(buf, len, "%s", info->description);
+        return;
+    }
+    const char *dd = strstr(info->name, "_ddot"), *d = strstr(info->name, "_dot");
+    const char *end = dd ? dd : d;
+    char base[32];
+    snprintf(base, sizeof base, "%.*s", end ? (int)(end - info->name) : 0, info->name);
+    int b = end ? dt_signal_find(base) : -1;
+    if (b >= 0 && signals[b].description)
+        snprintf(buf, len, "%s of the %s", dd ? "acceleration" : "velocity",
+                 signals[b].description);
+    else
+        snprintf(buf, len, "%s", info->name);
+}
+
 void dt_result_free(dt_result *r) {
     if (!r) return;
     free(r->data);

@@ -174,25 +174,6 @@ static void add_markers(srv_plot *p, const dt_kinematics *k, double x0, double x
     p->spec.nmarkers = m;
 }
 
-/* The title's description of a signal: its table text, or for a velocity or acceleration
- * (no text of its own) the text of the coordinate it derives from. */
-static void describe(const dt_signal_info *info, char *buf, size_t len) {
-    if (info->description) {
-        snprintf(buf, len, "%s", info->description);
-        return;
-    }
-    const char *suffix = strstr(info->name, "_ddot") ? "_ddot" : "_dot";
-    const char *end = strstr(info->name, suffix);
-    char base[32];
-    snprintf(base, sizeof base, "%.*s", end ? (int)(end - info->name) : 0, info->name);
-    int s = end ? dt_signal_find(base) : -1;
-    const char *what = !strcmp(suffix, "_ddot") ? "acceleration" : "velocity";
-    if (s >= 0 && dt_signal_table()[s].description)
-        snprintf(buf, len, "%s of the %s", what, dt_signal_table()[s].description);
-    else
-        snprintf(buf, len, "%s", info->name);
-}
-
 int srv_plot_build(srv_plot *p, const srv_plot_opts *o, int signal, const srv_plot_job *jobs,
                    int njobs, char *err, size_t errlen) {
     memset(p, 0, sizeof *p);
@@ -288,8 +269,8 @@ int srv_plot_build(srv_plot *p, const srv_plot_opts *o, int signal, const srv_pl
     s->series = p->series;
     s->nseries = (size_t)njobs;
 
-    char what[120];
-    describe(info, what, sizeof what);
+    char what[160];
+    dt_signal_describe(signal, what, sizeof what);
     snprintf(p->title, sizeof p->title, "%s: %s%s", info->name, what,
              spectrum ? ", amplitude spectrum (Hann)" : "");
     s->title = p->title;
