@@ -22,6 +22,11 @@
 #include <string.h>
 
 enum { CLS_400 = 400, CLS_422 = 422 };
+/* Members one object may have. The largest valid object has 8 (256 leaves room for a list
+ * of mistakes to be reported one by one); the bound keeps the
+ * duplicate check (each member against its earlier siblings) from turning a 1 MiB body of
+ * 100 000 members into seconds of work. */
+enum { MAX_MEMBERS = 256 };
 
 static void errs_init(api_errors *e) {
     memset(e, 0, sizeof *e);
@@ -189,6 +194,17 @@ static void join(char *out, size_t cap, const char *prefix, const char *key) {
     else snprintf(out, cap, "%s", key);
 }
 
+/* 1 (with one error at path) when obj has more than MAX_MEMBERS members. */
+static int too_many_members(api_errors *e, const cJSON *obj, const char *path) {
+    size_t n = 0;
+    for (const cJSON *c = obj->child; c; c = c->next)
+        if (++n > MAX_MEMBERS) {
+            add_err(e, CLS_400, path, "more than %d members", MAX_MEMBERS);
+            return 1;
+        }
+    return 0;
+}
+
 /* Reports duplicate members of obj (cJSON keeps them all); returns 1 when c repeats an
  * earlier sibling's key. */
 static int is_duplicate(const cJSON *obj, const cJSON *c) {
@@ -259,6 +275,9 @@ static void walk_switch(api_errors *e, dt_params *p, const cJSON *v, const char 
 }
 
 static void walk_params(api_errors *e, dt_params *p, const cJSON *obj, const char *tprefix) {
+    char gpath[200];
+    snprintf(gpath, sizeof gpath, tprefix[0] ? "params.%s" : "params", tprefix);
+    if (too_many_members(e, obj, gpath)) return;
     for (const cJSON *c = obj->child; c; c = c->next) {
         char tpath[192], jpath[200];
         join(tpath, sizeof tpath, tprefix, c->string ? c->string : "");
@@ -310,6 +329,7 @@ static void walk_opts(api_errors *e, const cJSON *obj, const char *prefix, void 
         add_err(e, CLS_400, prefix, "expected an object, got %s", type_name(obj));
         return;
     }
+    if (too_many_members(e, obj, prefix)) return;
     for (const cJSON *c = obj->child; c; c = c->next) {
         char jpath[200];
         join(jpath, sizeof jpath, prefix, c->string ? c->string : "");
@@ -361,6 +381,7 @@ static void walk_top(api_errors *e, const cJSON *root, api_request *r, int modal
         add_err(e, CLS_400, "", "the body must be a JSON object, got %s", type_name(root));
         return;
     }
+    if (too_many_members(e, root, "")) return;
     const cJSON *sc = NULL;
     for (const cJSON *c = root->child; c; c = c->next)
         if (c->string && !strcmp(c->string, "scenario") && !sc) sc = c;

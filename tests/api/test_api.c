@@ -103,6 +103,20 @@ static void test_depth(void) {
     free(deep);
 }
 
+/* prefix + 100 000 members "Tp": 1 + suffix is one 400 naming path. */
+static void test_many_members(const char *prefix, const char *suffix, const char *path) {
+    const size_t n = 100000;
+    size_t cap = strlen(prefix) + strlen(suffix) + n * 10 + 1, len = 0;
+    char *body = malloc(cap);
+    if (!body) return;
+    len += (size_t)snprintf(body, cap, "%s", prefix);
+    for (size_t i = 0; i < n; i++) len += (size_t)snprintf(body + len, cap - len, "%s\"Tp\": 1", i ? "," : "");
+    snprintf(body + len, cap - len, "%s", suffix);
+    EXPECT_ERR(body, 400, path);
+    CHECK(errs.n == 1 && strstr(errs.items[0].message, "members"));
+    free(body);
+}
+
 static void test_unknown_and_types(void) {
     EXPECT_ERR("{\"params\": {\"engine\": {\"Tpp\": 250}}}", 400, "params.engine.Tpp");
     CHECK(errs.n == 1);
@@ -140,6 +154,11 @@ static void test_unknown_and_types(void) {
     /* duplicates */
     EXPECT_ERR("{\"label\": \"a\", \"label\": \"b\"}", 400, "label");
     EXPECT_ERR("{\"params\": {\"engine\": {\"Tp\": 1, \"Tp\": 2}}}", 400, "params.engine.Tp");
+    /* an object of 100 000 members (1.2 MB): one error naming the object, not 100 000
+     * duplicate checks against every earlier sibling */
+    test_many_members("{\"params\": {\"engine\": {", "}}}", "params.engine");
+    test_many_members("{\"output\": {", "}}", "output");
+    test_many_members("{", "}", "");
 }
 
 static void test_values(void) {
