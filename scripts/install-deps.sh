@@ -7,7 +7,7 @@ PKGS="build-essential cmake pkg-config git curl ca-certificates
       libfftw3-dev liblapacke-dev liblapack-dev libblas-dev
       libosmesa6-dev libpng-dev libfreetype-dev fonts-dejavu-core
       libcurl4-openssl-dev clang libclang-rt-14-dev bc"
-if [ "${WITH_BROWSER:-0}" = 1 ]; then PKGS="$PKGS chromium"; fi
+if [ "${WITH_BROWSER:-0}" = 1 ]; then PKGS="$PKGS chromium chromium-driver python3"; fi
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "ok installed" || missing="$missing $p"

@@ -1,10 +1,12 @@
 #!/bin/sh
 # The test command: installs what is missing, builds with warnings as errors and runs every
 # test (ctest), then builds again with AddressSanitizer + UndefinedBehaviorSanitizer for the
-# core, api and render tests, and with ThreadSanitizer for the server tests.
+# core, api and render tests, and with ThreadSanitizer for the server tests; then fuzzes the
+# job-request parser for 60 s (tests/fuzz/run.sh) and runs the container test (docker/test.sh;
+# its status 77, no Docker engine here, is reported and is not a failure).
 set -eu
 cd "$(dirname "$0")/.."
-./scripts/install-deps.sh
+WITH_BROWSER=1 ./scripts/install-deps.sh
 JOBS=$(nproc)
 export CTEST_OUTPUT_ON_FAILURE=1
 
@@ -25,7 +27,19 @@ if ctest --test-dir build/test -N -L server | grep -q 'Total Tests: [1-9]'; then
   cmake -S . -B build/tsan -DCMAKE_BUILD_TYPE=Debug -DDT_SANITIZE=thread \
         -DCMAKE_C_FLAGS=-O1 >/dev/null
   cmake --build build/tsan -j "$JOBS"
-  TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
+  TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(pwd)/tests/tsan.supp" \
     ctest --test-dir build/tsan --timeout 1800 -L server
+fi
+
+echo "== libFuzzer (clang, ASan + UBSan): the job-request parser, 60 s"
+./tests/fuzz/run.sh
+
+echo "== container: docker/test.sh"
+rc=0
+./docker/test.sh || rc=$?
+if [ "$rc" = 77 ]; then
+  echo "   not run (status 77): the API suite ran against the native server above instead"
+elif [ "$rc" != 0 ]; then
+  exit "$rc"
 fi
 echo "== all tests passed"

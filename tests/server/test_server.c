@@ -313,10 +313,14 @@ static int job_state(const char *id, char state[16], double *progress) {
         snprintf(state, 16, "%s", s);
         if (progress) *progress = jnum(j, "progress");
     }
+    long status = r.status;
     cJSON_Delete(j);
     resp_free(&r);
-    return ok ? 0 : -1;
+    return ok ? 0 : status <= 0 ? -2 : -1;
 }
+
+/* The waits give up once the server has not answered at all for this long (it died). */
+static const double UNREACHABLE_S = 10;
 
 static int is_final(const char *s) {
     return !strcmp(s, "succeeded") || !strcmp(s, "failed") || !strcmp(s, "cancelled");
@@ -324,21 +328,30 @@ static int is_final(const char *s) {
 
 /* Polls until the job is final (or timeout s); its final state into state. */
 static int wait_final(const char *id, double timeout, char state[16]) {
-    double until = now_s() + timeout;
+    double until = now_s() + timeout, answered = now_s();
     state[0] = 0;
     while (now_s() < until) {
-        if (job_state(id, state, NULL) == 0 && is_final(state)) return 0;
+        int rc = job_state(id, state, NULL);
+        if (rc == 0 && is_final(state)) return 0;
+        if (rc != -2) answered = now_s();
+        else if (now_s() - answered > UNREACHABLE_S) {
+            snprintf(state, 16, "unreachable");
+            return -1;
+        }
         sleep_s(0.05);
     }
     return -1;
 }
 
 static int wait_state(const char *id, const char *want, double timeout) {
-    double until = now_s() + timeout;
+    double until = now_s() + timeout, answered = now_s();
     char st[16] = "";
     while (now_s() < until) {
-        if (job_state(id, st, NULL) == 0 && !strcmp(st, want)) return 0;
+        int rc = job_state(id, st, NULL);
+        if (rc == 0 && !strcmp(st, want)) return 0;
         if (is_final(st)) return -1;
+        if (rc != -2) answered = now_s();
+        else if (now_s() - answered > UNREACHABLE_S) return -1;
         sleep_s(0.02);
     }
     return -1;
