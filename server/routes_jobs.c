@@ -200,6 +200,12 @@ void route_jobs_list(srv_req *r, srv_resp *resp) {
     const char *state = srv_query(r, "state");
     const char *lim = srv_query(r, "limit");
     const char *tok = srv_query(r, "page_token");
+    const char *view = srv_query(r, "view");
+    int brief = view && !strcmp(view, "brief");
+    if (view && !brief && strcmp(view, "full")) {
+        srv_resp_problem(resp, 400, "view must be full or brief", "view", "unknown view");
+        return;
+    }
     if (state) {
         int ok = 0;
         for (int i = 0; i < SRV_NSTATES; i++) ok |= !strcmp(state, srv_state_names[i]);
@@ -244,7 +250,13 @@ void route_jobs_list(srv_req *r, srv_resp *resp) {
     cJSON *root = cJSON_CreateObject();
     cJSON *arr = cJSON_AddArrayToObject(root, "jobs");
     int shown = n > limit ? limit : n;
-    for (int i = 0; i < shown; i++) cJSON_AddItemToArray(arr, route_job_object(r->ctx, &rows[i]));
+    for (int i = 0; i < shown; i++) {
+        cJSON *j = route_job_object(r->ctx, &rows[i]);
+        /* brief: without the per-signal indicators (~8 KB of a job's ~10 KB), for pollers */
+        cJSON *sum = brief ? cJSON_GetObjectItemCaseSensitive(j, "summary") : NULL;
+        if (cJSON_IsObject(sum)) cJSON_DeleteItemFromObjectCaseSensitive(sum, "indicators");
+        cJSON_AddItemToArray(arr, j);
+    }
     if (n > limit) {
         char t[40];
         make_token(rows[limit - 1].seq, t);

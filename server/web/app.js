@@ -9,8 +9,9 @@
  *   out of the request, so the server's default applies. Values go to the server as typed
  *   (numbers as numbers, anything else as a string), so validation lives in one place: the
  *   422/400 problem's errors[{path, message}] are shown next to the field with that path.
- * - The job list polls GET /v1/jobs every second while a job is queued or running, every
- *   5 s otherwise. The selected job is kept in the URL hash.
+ * - The job list polls GET /v1/jobs?view=brief (no per-signal indicators: ~1/4 of the bytes)
+ *   every second while a job is queued or running, every 5 s otherwise. The selected job is
+ *   kept in the URL hash; its indicators come from its full object, fetched once.
  * - A succeeded job shows five plots (/v1/jobs/{id}/plots/NAME.png) with the options of
  *   API.md (compare, scale, fmin/fmax, from/to) and links to its JSON and CSV.
  * State lives in the one object `S`; render functions rebuild their part of the DOM. */
@@ -23,6 +24,7 @@ const S = {
   shown: null,      /* "id state" of the detail on screen, to rebuild only on change */
   plotGen: 0,       /* bumps on every plot reload; stale fetches are dropped */
   blobs: [],        /* object URLs of the plots on screen, revoked on reload */
+  full: {},         /* id -> full job object of a succeeded job (results never change) */
   timer: 0,
 };
 
@@ -270,7 +272,7 @@ function renderJobs() {
 }
 
 async function refreshJobs() {
-  const r = await api('/v1/jobs?limit=50');
+  const r = await api('/v1/jobs?limit=50&view=brief');
   if (!r.ok) return;
   S.jobs = (await body(r)).jobs || [];
   renderJobs();
@@ -371,15 +373,30 @@ function summary(j) {
     ['method', sol.method, ''], ['steps', sol.steps, ''], ['rhs evals', sol.rhs_evals, ''],
     ['wall', sol.wall_seconds, 's'], ['samples', s.samples, ''], ['rate', s.sample_rate, 'Hz']];
   const unit = (n) => (S.model.signals.find((q) => q.name === n) || {}).unit || '';
-  const ind = s.indicators || {};
+  const rows = (ind) => PLOTS.map(([n]) => ind[n] && el('tr', {},
+    el('td', {}, el('code', { text: n })), el('td', { text: unit(n) }),
+    ['rms', 'peak', 'crest', 'kurtosis'].map((m) => el('td', { class: 'num', text: fmt(ind[n][m]) }))));
+  const tbody = el('tbody', {});
+  fullJob(j.id).then((f) => {
+    const ind = f && f.summary && f.summary.indicators;
+    if (ind) tbody.replaceChildren(...rows(ind).filter(Boolean));
+  });
   return el('div', { class: 'summary' },
     el('dl', { class: 'facts' }, facts.map(([n, v, u]) =>
       el('div', {}, el('dt', { text: n }), el('dd', { text: (typeof v === 'number' ? fmt(v) : v) + (u ? ' ' + u : '') })))),
     el('table', { class: 'ind' },
       el('thead', {}, el('tr', {}, ['signal', 'unit', 'rms', 'peak', 'crest', 'kurtosis'].map((h) => el('th', { text: h })))),
-      el('tbody', {}, PLOTS.map(([n]) => ind[n] && el('tr', {},
-        el('td', {}, el('code', { text: n })), el('td', { text: unit(n) }),
-        ['rms', 'peak', 'crest', 'kurtosis'].map((m) => el('td', { class: 'num', text: fmt(ind[n][m]) })))))));
+      tbody));
+}
+
+/* The full job object (with the indicators the brief list leaves out), fetched once. */
+async function fullJob(id) {
+  if (!S.full[id]) {
+    const r = await api('/v1/jobs/' + id);
+    if (!r.ok) return null;
+    S.full[id] = await body(r);
+  }
+  return S.full[id];
 }
 
 function plotControls(j) {

@@ -175,6 +175,13 @@ def check_plots(b, want_compare):
     for u in plots:
         assert ("compare=" in u) == want_compare, f"plot request {u}: compare expected {want_compare}"
     log("plots ok: " + ", ".join(f"{i['name']} {i['w']}x{i['h']}" for i in imgs))
+    # The indicators table (from the job's full object; the polled list is view=brief):
+    # one row per plotted signal, each with four finite numbers.
+    def indicators():
+        rows = b.js("return [...document.querySelectorAll('table.ind tbody tr')]"
+                    ".map(r => [...r.querySelectorAll('td.num')].map(c => c.textContent));")
+        return len(rows) == 5 and all(len(r) == 4 and all(c.strip() for c in r) for r in rows) and rows
+    wait(indicators, 20, "the indicators table of five signals")
 
 
 def job_ids(b, state):

@@ -396,8 +396,9 @@ static void test_service(void) {
     const cJSON *paths = cJSON_GetObjectItemCaseSensitive(j, "paths");
     const char *want[] = {"/v1/jobs", "/v1/jobs/{id}", "/v1/jobs/{id}/cancel",
                           "/v1/jobs/{id}/signals", "/v1/jobs/{id}/signals/{name}",
-                          "/v1/jobs/{id}/spectra/{name}", "/v1/model", "/v1/modal",
-                          "/v1/openapi.json", "/healthz", "/metrics"};
+                          "/v1/jobs/{id}/spectra/{name}", "/v1/jobs/{id}/plots/{name}",
+                          "/v1/model", "/v1/modal", "/v1/openapi.json", "/healthz",
+                          "/metrics", "/"};
     for (size_t i = 0; i < sizeof want / sizeof want[0]; i++)
         CHECK_MSG(cJSON_GetObjectItemCaseSensitive(paths, want[i]), "openapi lacks %s", want[i]);
     cJSON_Delete(j);
@@ -882,7 +883,26 @@ static void test_paging_and_filter(void) {
         for (int i = 0; i < N; i++) mine += jstr(e, "id") && !strcmp(jstr(e, "id"), ids[i]);
     }
     CHECK_EQ_INT(mine, N);
+    size_t full_len = r.len;
     cJSON_Delete(j);
+    resp_free(&r);
+    /* view=brief: the same jobs, the summary without the per-signal indicators */
+    CHECK_EQ_INT(get("/v1/jobs?state=succeeded&limit=100&view=brief", &r), 200);
+    j = json_of(&r);
+    mine = 0;
+    cJSON_ArrayForEach(e, cJSON_GetObjectItemCaseSensitive(j, "jobs")) {
+        const cJSON *sum = cJSON_GetObjectItemCaseSensitive(e, "summary");
+        CHECK(cJSON_GetObjectItemCaseSensitive(sum, "kinematics") &&
+              !cJSON_GetObjectItemCaseSensitive(sum, "indicators") &&
+              cJSON_GetObjectItemCaseSensitive(e, "input"));
+        for (int i = 0; i < N; i++) mine += jstr(e, "id") && !strcmp(jstr(e, "id"), ids[i]);
+    }
+    CHECK_EQ_INT(mine, N);
+    CHECK_MSG(r.len * 3 < full_len, "brief list %zu bytes, full %zu", r.len, full_len);
+    cJSON_Delete(j);
+    resp_free(&r);
+    get("/v1/jobs?view=short", &r);
+    check_problem(&r, 400, "view", "bad view");
     resp_free(&r);
     CHECK_EQ_INT(get("/v1/jobs?state=cancelled&limit=100", &r), 200);
     j = json_of(&r);
