@@ -22,7 +22,7 @@ add_custom_command(OUTPUT ${DT_OPENAPI_C}
 
 # The web page served at / (routes_web.c): server/web/NAME.EXT -> symbol srv_web_NAME_EXT.
 set(DT_WEB_C "")
-foreach(f index.html app.js style.css)
+foreach(f index.html app.js style.css favicon.svg)
   string(MAKE_C_IDENTIFIER "srv_web_${f}" sym)
   set(out ${CMAKE_CURRENT_BINARY_DIR}/${sym}.c)
   add_custom_command(OUTPUT ${out}

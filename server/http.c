@@ -54,6 +54,7 @@ static const route routes[] = {
     {"GET", "/", route_index},
     {"GET", "/app.js", route_web_asset},
     {"GET", "/style.css", route_web_asset},
+    {"GET", "/favicon.svg", route_web_asset},
 };
 
 /* MAX_DISCARD: bytes of an over-limit chunked body dropped before the connection is cut.

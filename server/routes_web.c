@@ -1,4 +1,4 @@
-/* routes_web: GET / (the web page) and its two assets, /app.js and /style.css.
+/* routes_web: GET / (the web page) and its assets, /app.js, /style.css and /favicon.svg.
  *
  * The files live in server/web/ and are embedded into the binary at build time
  * (server/embed_file.cmake), so the daemon serves them with no source tree and no network.
@@ -14,8 +14,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-extern const char srv_web_index_html[], srv_web_app_js[], srv_web_style_css[];
-extern const unsigned long srv_web_index_html_len, srv_web_app_js_len, srv_web_style_css_len;
+extern const char srv_web_index_html[], srv_web_app_js[], srv_web_style_css[],
+    srv_web_favicon_svg[];
+extern const unsigned long srv_web_index_html_len, srv_web_app_js_len, srv_web_style_css_len,
+    srv_web_favicon_svg_len;
 
 static const char web_csp[] = "default-src 'self'; img-src 'self' blob:; object-src 'none'; "
                               "base-uri 'none'; form-action 'none'; frame-ancestors 'none'";
@@ -30,6 +32,7 @@ static const web_file web_files[] = {
     {"/", "text/html; charset=utf-8", srv_web_index_html, &srv_web_index_html_len},
     {"/app.js", "text/javascript; charset=utf-8", srv_web_app_js, &srv_web_app_js_len},
     {"/style.css", "text/css; charset=utf-8", srv_web_style_css, &srv_web_style_css_len},
+    {"/favicon.svg", "image/svg+xml", srv_web_favicon_svg, &srv_web_favicon_svg_len},
 };
 enum { N_WEB_FILES = sizeof web_files / sizeof web_files[0] };
 

@@ -297,7 +297,7 @@ def run(args, tmp, procs):
     # expected console errors: the 401s before the token was entered and the 422 of the bad
     # speed, nothing else (a CSP violation or a script error would show here)
     errs = [m for m in b.console_errors()
-            if not re.search(r"status of 401|/v1/jobs - .*status of 422|favicon\.ico", m)]
+            if not re.search(r"status of 401|/v1/jobs - .*status of 422", m)]
     assert not errs, "console errors: " + "; ".join(errs)
 
     # 5. the screenshot, whole page: grow the window until the viewport holds the document
