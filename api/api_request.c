@@ -22,10 +22,9 @@
 #include <string.h>
 
 enum { CLS_400 = 400, CLS_422 = 422 };
-/* Members one object may have. The largest valid object has 8 (256 leaves room for a list
- * of mistakes to be reported one by one); the bound keeps the
- * duplicate check (each member against its earlier siblings) from turning a 1 MiB body of
- * 100 000 members into seconds of work. */
+/* Members one object may have. The largest valid object has 8, and 256 leaves room for a
+ * list of mistakes reported one by one; the bound keeps the duplicate check (each member
+ * against its earlier siblings) from turning a 1 MiB body of 100 000 members into seconds. */
 enum { MAX_MEMBERS = 256 };
 
 static void errs_init(api_errors *e) {
