@@ -42,7 +42,8 @@ static void usage(FILE *f) {
             "  spectra/NAME.json   Hann amplitude spectrum with labelled peaks\n"
             "for every signal. --scenario NAME (healthy, local, profile, both) alone runs that\n"
             "scenario's defaults; with JOB.json it replaces the file's scenario.\n"
-            "DIR must not exist, be empty, or hold a previous run (which is replaced).\n"
+            "DIR must not exist (its missing parent folders are made), be empty, or hold a\n"
+            "previous run (which is replaced).\n"
             "Exit status: 0 done, 1 simulation or I/O failure, 2 bad usage or invalid job\n"
             "(every bad field listed by JSON path on standard error; nothing written).\n");
 }
@@ -75,6 +76,20 @@ static out_state classify(const char *dir) {
         if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) empty = 0;
     closedir(d);
     return empty ? OUT_EMPTY : OUT_OTHER;
+}
+
+/* Makes the missing parent folders of path, as mkdir -p would. 0 or -1 (errno set). */
+static int make_parents(const char *path) {
+    char p[4096];
+    snprintf(p, sizeof p, "%s", path);
+    for (char *c = p + 1; *c; c++) {
+        if (*c != '/') continue;
+        *c = '\0';
+        int bad = mkdir(p, 0755) && errno != EEXIST;
+        *c = '/';
+        if (bad) return -1;
+    }
+    return 0;
 }
 
 /* Moves tmp to dir (replacing an empty dir or a previous run). 0 or -1 with a message. */
@@ -333,6 +348,13 @@ int cmd_run(int argc, char **argv) {
     out_state os = classify(dir);
     if (os == OUT_OTHER) {
         fprintf(stderr, "%s: %s exists and is not an empty folder or a previous run\n", PROG, dir);
+        free(req);
+        return 2;
+    }
+    /* Missing parent folders are made now, before the run (a valid job only). */
+    if (os == OUT_ABSENT && make_parents(dir)) {
+        fprintf(stderr, "%s: cannot create the folders above %s: %s\n", PROG, dir,
+                strerror(errno));
         free(req);
         return 2;
     }

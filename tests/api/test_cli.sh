@@ -131,6 +131,11 @@ expect "scenario + file exit" $? 0
 grep -q '"scenario":	"local"' "$W/exact/job.json" 2> /dev/null && ok || bad "--scenario did not replace the file's"
 grep -q '"Tp":	300.00000000000006' "$W/exact/job.json" 2> /dev/null && ok || bad "number not kept exact"
 
+# missing parent folders of DIR are made (as mkdir -p)
+"$DT" run --scenario healthy --out "$W/deep/er/run" --quiet < /dev/null 2> "$W/err"
+expect "nested DIR exit" $? 0
+[ -f "$W/deep/er/run/job.json" ] && ok || bad "nested DIR: no job.json: $(cat "$W/err")"
+
 # a foreign non-empty folder is refused, untouched
 mkdir -p "$W/foreign" && echo keep > "$W/foreign/file"
 "$DT" run --scenario healthy --out "$W/foreign" 2> /dev/null
