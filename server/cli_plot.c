@@ -246,9 +246,10 @@ int cmd_plot(int argc, char **argv) {
     int st = load_run(dir, name, o.kind, &rd[0], &pj[0]);
     if (!st && cmp) st = load_run(cmp, name, o.kind, &rd[1], &pj[1]);
     srv_plot plot = {0};
-    if (!st && srv_plot_build(&plot, &o, sig, pj, nj, err, sizeof err)) {
+    int built = st ? 0 : srv_plot_build(&plot, &o, sig, pj, nj, err, sizeof err);
+    if (built) {
         fprintf(stderr, "%s: %s\n", PROG, err);
-        st = 2;
+        st = built == -2 ? 1 : 2;
     }
     if (!st) {
         unsigned char *png = NULL;

@@ -236,7 +236,7 @@ int srv_plot_build(srv_plot *p, const srv_plot_opts *o, int signal, const srv_pl
         p->xy[i][1] = y;
         if (!x || !y) {
             snprintf(err, errlen, "out of memory");
-            return -1;
+            return -2;
         }
         for (size_t k = 0; k < n; k++) {
             if (spectrum) {

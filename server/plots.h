@@ -64,8 +64,8 @@ typedef struct {
 } srv_plot;
 
 /* Builds the plot of signal (dt_signal_table index) for njobs (1, or 2 with compare: jobs[0]
- * is the job asked for, jobs[1] the one compared with). 0, or -1 (out of memory, or no data
- * in the asked range) with a message. Free with srv_plot_free, also after a failure. */
+ * is the job asked for, jobs[1] the one compared with). 0; -1 when the asked range holds no
+ * data, -2 out of memory, each with a message. Free with srv_plot_free, also after a failure. */
 int srv_plot_build(srv_plot *p, const srv_plot_opts *o, int signal, const srv_plot_job *jobs,
                    int njobs, char *err, size_t errlen);
 void srv_plot_free(srv_plot *p);

@@ -130,9 +130,11 @@ void route_plot(srv_req *r, srv_resp *resp) {
     for (int i = 0; i < nj; i++)
         if (side_load(r, resp, sig, o.kind, &sd[i], &pj[i])) goto out;
     srv_plot plot;
-    if (srv_plot_build(&plot, &o, sig, pj, nj, err, sizeof err)) {
+    int built = srv_plot_build(&plot, &o, sig, pj, nj, err, sizeof err);
+    if (built) {
         srv_plot_free(&plot);
-        srv_resp_problem(resp, 422, err, o.kind == RENDER_KIND_TIME ? "from" : "fmin", err);
+        if (built == -2) srv_resp_problem(resp, 503, err, NULL, NULL);
+        else srv_resp_problem(resp, 422, err, o.kind == RENDER_KIND_TIME ? "from" : "fmin", err);
         goto out;
     }
     render_status st = render_plot(&plot.spec, &png, &len, err, sizeof err);
