@@ -6,8 +6,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/random.h>
-#include <time.h>
 #include <unistd.h>
 
 char *cli_read_file(const char *prog, const char *path, size_t *len) {
@@ -104,45 +102,6 @@ void cli_print_errors(const char *prog, const api_errors *errs) {
         fprintf(stderr, "  %s: %s\n", errs->items[i].path[0] ? errs->items[i].path : "(body)",
                 errs->items[i].message);
     if (errs->dropped) fprintf(stderr, "  ... and %zu more\n", errs->dropped);
-}
-
-void cli_new_id(char *buf) {
-    unsigned char r[16];
-    size_t got = 0;
-    while (got < sizeof r) {
-        ssize_t k = getrandom(r + got, sizeof r - got, 0);
-        if (k <= 0) break;
-        got += (size_t)k;
-    }
-    if (got < sizeof r) { /* no entropy source: time and pid, still unique enough locally */
-        struct timespec ts;
-        clock_gettime(CLOCK_REALTIME, &ts);
-        unsigned long long x = (unsigned long long)ts.tv_nsec ^ ((unsigned long long)ts.tv_sec << 30) ^
-                               ((unsigned long long)getpid() << 12);
-        for (size_t i = 0; i < sizeof r; i++) r[i] = (unsigned char)(x >> (8 * (i % 8)) ^ i * 131u);
-    }
-    static const char hex[] = "0123456789abcdef";
-    for (size_t i = 0; i < sizeof r; i++) {
-        buf[2 * i] = hex[r[i] >> 4];
-        buf[2 * i + 1] = hex[r[i] & 15];
-    }
-    buf[32] = '\0';
-}
-
-void cli_now_rfc3339(char *buf, size_t len) {
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    struct tm tm;
-    gmtime_r(&ts.tv_sec, &tm);
-    char base[24];
-    strftime(base, sizeof base, "%Y-%m-%dT%H:%M:%S", &tm);
-    snprintf(buf, len, "%s.%03dZ", base, (int)(ts.tv_nsec / 1000000));
-}
-
-double cli_seconds(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
 int cli_load_request(const char *prog, const char *path, const char *scenario,

@@ -1,5 +1,5 @@
-/* Helpers shared by the CLI subcommands run and modal: reading the job text, reporting
- * validation errors, ids and timestamps. */
+/* Helpers shared by the CLI subcommands run and modal: reading the job text and reporting
+ * validation errors. (Ids, timestamps and clocks are the server's, util.h.) */
 #ifndef CLI_COMMON_H
 #define CLI_COMMON_H
 #include "api.h"
@@ -24,12 +24,4 @@ int cli_load_request(const char *prog, const char *path, const char *scenario,
 /* Prints every error of errs as "PROG: invalid job (STATUS): PATH: MESSAGE" lines. */
 void cli_print_errors(const char *prog, const api_errors *errs);
 
-/* A fresh random job id: 32 lowercase hex digits (128 bits from getrandom). buf >= 33. */
-void cli_new_id(char *buf);
-
-/* The current time in RFC 3339 UTC with milliseconds ("2026-01-01T12:00:00.123Z"). buf >= 32. */
-void cli_now_rfc3339(char *buf, size_t len);
-
-/* Seconds on a monotonic clock. */
-double cli_seconds(void);
 #endif

@@ -17,6 +17,7 @@
 #define _XOPEN_SOURCE 700 /* nftw */
 #include "cli_common.h"
 #include "commands.h"
+#include "util.h"
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
@@ -289,7 +290,7 @@ typedef struct {
 
 static int on_progress(double fraction, void *vctx) {
     progress_ctx *pc = vctx;
-    double now = cli_seconds();
+    double now = srv_monotonic();
     if (pc->show && now - pc->last > 0.1) {
         fprintf(stderr, "\r%s: simulating %3.0f%%", PROG, 100 * fraction);
         pc->last = now;
@@ -336,7 +337,7 @@ int cmd_run(int argc, char **argv) {
     if (!out || !out[0] || (!job_path && !scenario)) goto bad_usage;
 
     char created_at[40], started_at[40], finished_at[40];
-    cli_now_rfc3339(created_at, sizeof created_at);
+    srv_now_rfc3339(created_at);
     api_request *req;
     int st = cli_load_request(PROG, job_path, scenario, &req);
     if (st) return st;
@@ -363,10 +364,10 @@ int cmd_run(int argc, char **argv) {
     dt_run_hooks hooks = {on_progress, &pc, NULL, 0};
     dt_result *res = NULL;
     char err[512];
-    cli_now_rfc3339(started_at, sizeof started_at);
-    double t_sim = cli_seconds();
+    srv_now_rfc3339(started_at);
+    double t_sim = srv_monotonic();
     int rc = dt_simulate(&req->job, &hooks, &res, err, sizeof err);
-    t_sim = cli_seconds() - t_sim;
+    t_sim = srv_monotonic() - t_sim;
     if (pc.show) fprintf(stderr, "\r%*s\r", 40, "");
     if (rc != DT_OK) {
         fprintf(stderr, "%s: simulation failed (%s): %s\n", PROG, dt_strerror(rc), err);
@@ -374,7 +375,7 @@ int cmd_run(int argc, char **argv) {
         return 1;
     }
 
-    double t_write = cli_seconds();
+    double t_write = srv_monotonic();
     int status = 1;
     char tmp[4200];
     snprintf(tmp, sizeof tmp, "%s.tmp-XXXXXX", dir);
@@ -389,8 +390,8 @@ int cmd_run(int argc, char **argv) {
     input = api_request_to_json(req);
     summary = api_summary_json(req, res);
     char id[40];
-    cli_new_id(id);
-    cli_now_rfc3339(finished_at, sizeof finished_at);
+    srv_new_id(id);
+    srv_now_rfc3339(finished_at);
     api_job_meta meta = {.id = id, .state = "succeeded", .label = req->label, .error = NULL,
                          .progress = 1, .created_at = created_at, .started_at = started_at,
                          .finished_at = finished_at};
@@ -411,7 +412,7 @@ int cmd_run(int argc, char **argv) {
     close(dfd);
     if (install(tmp, dir)) goto fail;
     status = 0;
-    t_write = cli_seconds() - t_write;
+    t_write = srv_monotonic() - t_write;
     if (!quiet)
         fprintf(stderr,
                 "%s: wrote %s (%d signals and spectra, %zu samples): simulate %.3f s, write %.3f s\n",

@@ -6,6 +6,7 @@
 #include <string.h>
 #include <sys/random.h>
 #include <time.h>
+#include <unistd.h>
 
 double srv_monotonic(void) {
     struct timespec ts;
@@ -27,10 +28,24 @@ void srv_new_id(char buf[40]) {
     unsigned char r[16];
     size_t got = 0;
     while (got < sizeof r) {
-        ssize_t n = getrandom(r + got, sizeof r - got, 0);
-        if (n > 0) got += (size_t)n;
+        ssize_t k = getrandom(r + got, sizeof r - got, 0);
+        if (k <= 0) break;
+        got += (size_t)k;
     }
-    for (size_t i = 0; i < sizeof r; i++) snprintf(buf + 2 * i, 3, "%02x", r[i]);
+    if (got < sizeof r) { /* no entropy source: time and pid, still unique enough locally */
+        struct timespec ts;
+        clock_gettime(CLOCK_REALTIME, &ts);
+        unsigned long long x = (unsigned long long)ts.tv_nsec ^
+                               ((unsigned long long)ts.tv_sec << 30) ^
+                               ((unsigned long long)getpid() << 12);
+        for (size_t i = 0; i < sizeof r; i++) r[i] = (unsigned char)(x >> (8 * (i % 8)) ^ i * 131u);
+    }
+    static const char hex[] = "0123456789abcdef";
+    for (size_t i = 0; i < sizeof r; i++) {
+        buf[2 * i] = hex[r[i] >> 4];
+        buf[2 * i + 1] = hex[r[i] & 15];
+    }
+    buf[32] = '\0';
 }
 
 int srv_id_valid(const char *s) {

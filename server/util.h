@@ -7,7 +7,8 @@
 double srv_monotonic(void);
 /* Now, as "YYYY-MM-DDTHH:MM:SS.mmmZ" (UTC) into buf (>= 32 bytes). */
 void srv_now_rfc3339(char buf[32]);
-/* A new random job id: 32 lowercase hex digits (128 bits from getrandom). */
+/* A new random job id: 32 lowercase hex digits (128 bits from getrandom; time and pid if it
+ * fails). Shared by the daemon and `drivetrain run`. */
 void srv_new_id(char buf[40]);
 /* 1 when s is a well-formed job id (so bad ids never reach SQL as odd text). */
 int srv_id_valid(const char *s);
