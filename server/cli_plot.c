@@ -40,7 +40,7 @@ static void usage(FILE *f) {
 /* One run folder, loaded for a plot. */
 typedef struct {
     api_request req;
-    char id[64], legend[260];
+    char id[64];
     long long n;
     double t0, fs;
     float *data;
@@ -83,8 +83,6 @@ static int load_job(const char *dir, run_dir *rd) {
         fprintf(stderr, "%s: %s is not the job.json of a drivetrain run folder\n", PROG, path);
         return 2;
     }
-    const char *label = rd->req.label[0] ? rd->req.label : dt_scenario_name(rd->req.scenario);
-    snprintf(rd->legend, sizeof rd->legend, "%s", label);
     return 0;
 }
 
@@ -161,18 +159,7 @@ static int load_run(const char *dir, const char *name, render_kind kind, run_dir
     if (!st) st = kind == RENDER_KIND_SPECTRUM ? load_spectrum(dir, name, rd)
                                                : load_signal(dir, name, rd);
     if (st) return st;
-    memset(pj, 0, sizeof *pj);
-    pj->id = rd->id;
-    pj->label = rd->legend;
-    pj->defective = srv_plot_defective(&rd->req.job.params);
-    pj->n = (size_t)rd->n;
-    pj->t0 = rd->t0;
-    pj->fs = rd->fs;
-    pj->nbins = dt_spectrum_bins(pj->n);
-    pj->df = rd->fs / (double)rd->n;
-    if (kind == RENDER_KIND_SPECTRUM) pj->amp = rd->data;
-    else pj->signal = rd->data;
-    dt_kinematics_of(&rd->req.job.params, &pj->kin);
+    srv_plot_job_set(pj, rd->id, &rd->req, (size_t)rd->n, rd->t0, rd->fs, kind, rd->data);
     return 0;
 }
 

@@ -1,6 +1,7 @@
 /* plots: see plots.h. */
 #include "plots.h"
 #include "dt_sim.h"
+#include "dt_spectrum.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -134,6 +135,22 @@ void srv_sample_range(double t0, double fs, size_t n, int has_from, double from,
 int srv_plot_defective(const dt_params *p) {
     return (p->defects.local_on && p->defects.local.depth > 0) ||
            (p->defects.profile_on && p->defects.profile.e12 > 0);
+}
+
+void srv_plot_job_set(srv_plot_job *pj, const char *id, const api_request *req, size_t n,
+                      double t0, double fs, render_kind kind, const float *data) {
+    memset(pj, 0, sizeof *pj);
+    pj->id = id;
+    pj->label = req->label[0] ? req->label : dt_scenario_name(req->scenario);
+    pj->defective = srv_plot_defective(&req->job.params);
+    pj->n = n;
+    pj->t0 = t0;
+    pj->fs = fs;
+    pj->nbins = dt_spectrum_bins(n);
+    pj->df = fs / (double)n;
+    if (kind == RENDER_KIND_SPECTRUM) pj->amp = data;
+    else pj->signal = data;
+    dt_kinematics_of(&req->job.params, &pj->kin);
 }
 
 /* Kinematic markers in [x0, x1]: fp, fe, k*fm, and fm +- j*fp (j = 1..3) around each

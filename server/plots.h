@@ -9,6 +9,7 @@
  * k*fm and, when there is room, the fm +- j*fp sidebands). Rendering is the caller's. */
 #ifndef SRV_PLOTS_H
 #define SRV_PLOTS_H
+#include "api.h"
 #include "dt_params.h"
 #include "render.h"
 #include <stddef.h>
@@ -54,6 +55,12 @@ typedef struct {
 
 /* 1 when the parameters switch a defect on (drawn red), 0 for a healthy gear (blue). */
 int srv_plot_defective(const dt_params *p);
+
+/* Fills pj for one job: id, the request (legend: its label, or its scenario when it has
+ * none; colour; kinematics), the record's n samples at t0 + k/fs, and data, which is the
+ * record (kind time) or its nbins Hann amplitudes (kind spectrum). All borrowed. */
+void srv_plot_job_set(srv_plot_job *pj, const char *id, const api_request *req, size_t n,
+                      double t0, double fs, render_kind kind, const float *data);
 
 typedef struct {
     render_spec spec; /* ready for render_plot */

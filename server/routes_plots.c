@@ -20,7 +20,6 @@ typedef struct {
     srv_job_row row;
     api_request req;
     float *data;
-    char legend[260];
 } side;
 
 static void side_clear(side *sd) {
@@ -45,20 +44,7 @@ static int side_load(srv_req *r, srv_resp *resp, int sig, render_kind kind, side
                          NULL);
         return -1;
     }
-    const char *label = sd->req.label[0] ? sd->req.label : dt_scenario_name(sd->req.scenario);
-    snprintf(sd->legend, sizeof sd->legend, "%s", label);
-    memset(pj, 0, sizeof *pj);
-    pj->id = sd->row.id;
-    pj->label = sd->legend;
-    pj->defective = srv_plot_defective(&sd->req.job.params);
-    pj->n = n;
-    pj->t0 = sd->row.t0;
-    pj->fs = sd->row.fs;
-    pj->nbins = nb;
-    pj->df = sd->row.fs / (double)n;
-    if (spectrum) pj->amp = sd->data;
-    else pj->signal = sd->data;
-    dt_kinematics_of(&sd->req.job.params, &pj->kin);
+    srv_plot_job_set(pj, sd->row.id, &sd->req, n, sd->row.t0, sd->row.fs, kind, sd->data);
     return 0;
 }
 
