@@ -743,32 +743,26 @@ static void test_plots(void) {
     /* Bad requests name what is wrong. */
     resp r;
     struct {
-        const char *query;
+        const char *file; /* after /v1/jobs/{id}/plots/ */
         long status;
         const char *path;
     } bad[] = {
-        {"kind=bode", 400, "kind"},          {"scale=log", 400, "scale"},
-        {"width=50", 400, "width"},          {"height=9000", 400, "height"},
-        {"from=abc", 400, "from"},           {"from=0.3&to=0.2", 400, "to"},
-        {"kind=time&fmin=10", 400, "fmin"},  {"kind=spectrum&from=0.1", 400, "from"},
-        {"kind=spectrum&fmax=-1", 400, "fmax"},
-        {"compare=0123456789abcdef0123456789abcdef", 404, "compare"},
-        {"from=5&to=6", 422, "from"},
+        {"dte.png?kind=bode", 400, "kind"},         {"dte.png?scale=log", 400, "scale"},
+        {"dte.png?width=50", 400, "width"},         {"dte.png?height=9000", 400, "height"},
+        {"dte.png?from=abc", 400, "from"},          {"dte.png?from=0.3&to=0.2", 400, "to"},
+        {"dte.png?kind=time&fmin=10", 400, "fmin"}, {"dte.png?kind=spectrum&from=0.1", 400, "from"},
+        {"dte.png?kind=spectrum&fmax=-1", 400, "fmax"},
+        {"dte.png?compare=0123456789abcdef0123456789abcdef", 404, "compare"},
+        {"dte.png?from=5&to=6", 422, "from"},
+        {"dte", 404, "name"},                       /* not a .png */
+        {"nosuch.png", 404, "name"},                /* unknown signal */
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
-        snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?%s", loc, bad[i].query);
+        snprintf(path, sizeof path, "/v1/jobs/%s/plots/%s", loc, bad[i].file);
         get(path, &r);
-        check_problem(&r, bad[i].status, bad[i].path, bad[i].query);
+        check_problem(&r, bad[i].status, bad[i].path, bad[i].file);
         resp_free(&r);
     }
-    snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte", loc);
-    get(path, &r);
-    check_problem(&r, 404, "name", "plot without .png");
-    resp_free(&r);
-    snprintf(path, sizeof path, "/v1/jobs/%s/plots/nosuch.png", loc);
-    get(path, &r);
-    check_problem(&r, 404, "name", "unknown signal");
-    resp_free(&r);
 
     /* drivetrain plot on a run folder of the same job draws the same PNG, byte for byte. */
     if (access(bin, X_OK) == 0) {
