@@ -73,17 +73,27 @@ static int imax(int a, int b) { return a > b ? a : b; }
 static int imin(int a, int b) { return a < b ? a : b; }
 
 /* ---- small growable buffers */
+
+/* Room for one more item in array p of *cap items of `size` bytes, n of them in use: p
+ * itself, or p moved to twice the room (`first` items at the start), *cap updated. NULL when
+ * out of memory (p unchanged and still owned by the caller). */
+static void *grow(void *p, size_t *cap, size_t n, size_t size, size_t first) {
+    if (n < *cap)
+        return p;
+    size_t c = *cap ? 2 * *cap : first;
+    void *q = realloc(p, c * size);
+    if (q)
+        *cap = c;
+    return q;
+}
+
 static void vb_add(vbuf *b, double x, double y) {
-    if (b->n == b->cap) {
-        size_t cap = b->cap ? 2 * b->cap : 1024;
-        float *n = realloc(b->v, cap * 2 * sizeof *n);
-        if (!n) {
-            b->oom = 1;
-            return;
-        }
-        b->v = n;
-        b->cap = cap;
+    float *v = grow(b->v, &b->cap, b->n, 2 * sizeof *v, 1024);
+    if (!v) {
+        b->oom = 1;
+        return;
     }
+    b->v = v;
     b->v[2 * b->n] = (float)x;
     b->v[2 * b->n + 1] = (float)y;
     b->n++;
@@ -92,16 +102,12 @@ static void vb_add(vbuf *b, double x, double y) {
 static void vb_break(vbuf *b) {
     if (b->n == b->run_start)
         return;
-    if (b->nrun == b->caprun) {
-        size_t cap = b->caprun ? 2 * b->caprun : 16;
-        size_t *n = realloc(b->run, cap * 2 * sizeof *n);
-        if (!n) {
-            b->oom = 1;
-            return;
-        }
-        b->run = n;
-        b->caprun = cap;
+    size_t *run = grow(b->run, &b->caprun, b->nrun, 2 * sizeof *run, 16);
+    if (!run) {
+        b->oom = 1;
+        return;
     }
+    b->run = run;
     b->run[2 * b->nrun] = b->run_start;
     b->run[2 * b->nrun + 1] = b->n - b->run_start;
     b->nrun++;
@@ -127,14 +133,10 @@ static void copy_utf8(char *dst, size_t cap, const char *s) {
 
 static text_item *text_add(text_list *l, int px, int x, int y, int rot, render_rgb c,
                            const char *s) {
-    if (l->n == l->cap) {
-        size_t cap = l->cap ? 2 * l->cap : 64;
-        text_item *n = realloc(l->v, cap * sizeof *n);
-        if (!n)
-            return NULL;
-        l->v = n;
-        l->cap = cap;
-    }
+    text_item *v = grow(l->v, &l->cap, l->n, sizeof *v, 64);
+    if (!v)
+        return NULL;
+    l->v = v;
     text_item *t = &l->v[l->n++];
     t->x = x;
     t->y = y;
