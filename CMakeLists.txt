@@ -4,6 +4,8 @@
 #   dtapi    (api/)    JSON <-> core structs (cJSON)   -> dtcore
 #   dtrender (render/) arrays -> PNG (OSMesa, FreeType, libpng)
 #   drivetrain (server/) CLI + HTTP daemon, SQLite, queue -> all of the above
+#                        (server/CMakeLists.txt lists its rooms: util, store, results,
+#                        queue, http, cli)
 cmake_minimum_required(VERSION 3.18)
 project(drivetrain VERSION 0.1.0 LANGUAGES C)
 

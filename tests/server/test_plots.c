@@ -1,4 +1,4 @@
-/* Unit tests of server/plots.c (what a plot shows), against values known independently:
+/* Unit tests of server/results/plots.c (what a plot shows), against values known independently:
  * the kinematic frequencies of MODEL.md (fm = Z12 n/60, fp = n/60, fe = cylinders/2 n/60),
  * sample positions t = t0 + k/fs, the paper's colour convention, and the option rules. */
 #include "plots.h"

@@ -1,7 +1,7 @@
 /* routes_web: GET / (the web page) and its assets, /app.js, /style.css and /favicon.svg.
  *
- * The files live in server/web/ and are embedded into the binary at build time
- * (server/embed_file.cmake), so the daemon serves them with no source tree and no network.
+ * The files live in server/http/web/ and are embedded into the binary at build time
+ * (server/http/embed_file.cmake), so the daemon serves them with no source tree and no network.
  * They hold no data: every number the page shows comes from the /v1 API, fetched by app.js
  * with the bearer token the user typed. So the page and its assets are public (http.c lets
  * srv_web_public() paths through the token check, like /healthz).

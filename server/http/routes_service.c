@@ -5,6 +5,7 @@
 #include "api.h"
 #include "dt_modal.h"
 #include "metrics.h"
+#include "render.h"
 #include "routes.h"
 #include <pthread.h>
 #include <stdlib.h>
@@ -90,9 +91,55 @@ void route_healthz(srv_req *r, srv_resp *resp) {
     srv_resp_text(resp, 200, "application/json", t, t ? strlen(t) : 0);
 }
 
+/* The exposition text of GET /metrics: the store's jobs by state, the queue's gauges, the
+ * process's counters (metrics.c) and the plot cache. Returns new memory, length in *len. */
+static char *metrics_text(srv_store *st, srv_queue *q, size_t *len) {
+    srv_buf b = {0};
+    long long counts[SRV_NSTATES];
+    int ok = srv_store_counts(st, counts) == 0;
+    srv_buf_puts(&b, "# HELP drivetrain_jobs Jobs in the store by state.\n"
+                     "# TYPE drivetrain_jobs gauge\n");
+    for (int i = 0; i < SRV_NSTATES; i++)
+        srv_buf_printf(&b, "drivetrain_jobs{state=\"%s\"} %lld\n", srv_state_names[i],
+                       ok ? counts[i] : 0);
+    srv_queue_stats qs;
+    srv_queue_get_stats(q, &qs);
+    srv_buf_printf(&b,
+                   "# HELP drivetrain_queue_depth Jobs waiting for a worker.\n"
+                   "# TYPE drivetrain_queue_depth gauge\n"
+                   "drivetrain_queue_depth %zu\n"
+                   "# HELP drivetrain_queue_capacity Waiting jobs accepted before 503.\n"
+                   "# TYPE drivetrain_queue_capacity gauge\n"
+                   "drivetrain_queue_capacity %zu\n"
+                   "# HELP drivetrain_workers Worker threads.\n"
+                   "# TYPE drivetrain_workers gauge\n"
+                   "drivetrain_workers %d\n"
+                   "# HELP drivetrain_workers_busy Workers running a job.\n"
+                   "# TYPE drivetrain_workers_busy gauge\n"
+                   "drivetrain_workers_busy %d\n",
+                   qs.depth, qs.capacity, qs.workers, qs.busy);
+    srv_metrics_put(&b);
+    size_t entries = 0, bytes = 0;
+    unsigned long hits = 0, misses = 0;
+    render_cache_stats(&entries, &bytes, &hits, &misses);
+    srv_buf_printf(&b,
+                   "# HELP drivetrain_plot_cache_entries PNGs in the plot cache.\n"
+                   "# TYPE drivetrain_plot_cache_entries gauge\n"
+                   "drivetrain_plot_cache_entries %zu\n"
+                   "# HELP drivetrain_plot_cache_bytes Bytes of PNGs in the plot cache.\n"
+                   "# TYPE drivetrain_plot_cache_bytes gauge\n"
+                   "drivetrain_plot_cache_bytes %zu\n"
+                   "# HELP drivetrain_plot_cache_lookups_total Plot cache lookups by result.\n"
+                   "# TYPE drivetrain_plot_cache_lookups_total counter\n"
+                   "drivetrain_plot_cache_lookups_total{result=\"hit\"} %lu\n"
+                   "drivetrain_plot_cache_lookups_total{result=\"miss\"} %lu\n",
+                   entries, bytes, hits, misses);
+    return srv_buf_take(&b, len);
+}
+
 void route_metrics(srv_req *r, srv_resp *resp) {
     size_t len = 0;
-    char *t = srv_metrics_text(r->ctx->store, r->ctx->queue, &len);
+    char *t = metrics_text(r->ctx->store, r->ctx->queue, &len);
     if (!t) {
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         return;

@@ -2,14 +2,13 @@
  * the text of GET /metrics. Counters are atomics or under one mutex: safe from any thread. */
 #ifndef SRV_METRICS_H
 #define SRV_METRICS_H
-#include <stddef.h>
-struct srv_store;
-struct srv_queue;
+#include "util.h"
 
 /* One answered HTTP request. */
 void srv_metrics_http(int status, double seconds);
 /* One job that left running, with its final state name and run time. */
 void srv_metrics_job(const char *state, double seconds);
-/* The exposition text. Returns new memory (free()), length in *len. */
-char *srv_metrics_text(struct srv_store *st, struct srv_queue *q, size_t *len);
+/* Appends these counters in the Prometheus text format (the job run-time and HTTP latency
+ * histograms, requests by status). GET /metrics adds the store's and queue's gauges. */
+void srv_metrics_put(srv_buf *b);
 #endif

@@ -33,7 +33,7 @@ int route_load_done(srv_req *r, srv_resp *resp, const char *id, int with_request
 int route_find_signal(srv_resp *resp, const char *name);
 
 /* routes_web.c: the web page (GET /) and its assets (/app.js, /style.css, /favicon.svg),
- * embedded from server/web/. srv_web_public: 1 when url is one of them (no token needed). */
+ * embedded from server/http/web/. srv_web_public: 1 when url is one of them (no token needed). */
 void route_index(srv_req *r, srv_resp *resp);
 void route_web_asset(srv_req *r, srv_resp *resp);
 int srv_web_public(const char *url);

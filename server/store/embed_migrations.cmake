@@ -3,7 +3,7 @@
 # Run as: cmake -DSRC=<migrations dir> -DOUT=<file.c> -P embed_migrations.cmake
 file(GLOB files RELATIVE ${SRC} ${SRC}/[0-9][0-9][0-9][0-9]_*.sql)
 list(SORT files)
-set(body "/* Generated from migrations/ by server/embed_migrations.cmake. Do not edit. */\n")
+set(body "/* Generated from migrations/ by server/store/embed_migrations.cmake. Do not edit. */\n")
 string(APPEND body "#include \"migrations.h\"\n")
 set(table "")
 set(i 0)
