@@ -111,11 +111,17 @@ int dt_kinematic_label(double f, double tol, const dt_kinematics *kin, char *buf
         double d_ = fabs(f - (freq));                                                      \
         if (d_ < best - 1e-12) best = d_, kind = (k_), bh = (h_), bj = (j_), bs = (s_);    \
     } while (0)
-    for (int h = 1; h <= 8; h++) TRY(h * kin->fm, L_FM, h, 0, 0);
+    /* every mesh harmonic that can be near f (not only the first eight), with its sidebands */
+    int hmax = 8;
+    if (kin->fm > 0 && isfinite(f)) {
+        const double hf = ceil((f + tol + 10 * kin->fp) / kin->fm);
+        hmax = hf < 1 ? 1 : hf > 100000 ? 100000 : (int)hf;
+    }
+    for (int h = 1; h <= hmax; h++) TRY(h * kin->fm, L_FM, h, 0, 0);
     for (int h = 1; h <= 8; h++) TRY(h * kin->fe, L_FE, h, 0, 0);
     TRY(kin->fp, L_FP, 1, 0, 0);
     TRY(kin->fw, L_FW, 1, 0, 0);
-    for (int h = 1; h <= 8; h++)
+    for (int h = 1; h <= hmax; h++)
         for (int j = 1; j <= 10; j++) {
             TRY(h * kin->fm + j * kin->fp, L_SIDE, h, j, 1);
             TRY(h * kin->fm - j * kin->fp, L_SIDE, h, j, -1);

@@ -1,0 +1,430 @@
+/* Diagnostics of ../shared/DIAGNOSTICS.md on FFTW.
+ *
+ * Every filtered TSA signal is one pass of the same shape: the TSA's DFT S (computed once),
+ * a mask of the bins m and N-m to keep, one inverse DFT, the real part. The envelope spectrum
+ * keeps the positive-frequency bins of the band, doubled (an analytic signal), so |z| is the
+ * envelope. Noise: xoshiro256** seeded through splitmix64, Box-Muller with both deviates, so
+ * a seed gives the same bytes on every run. */
+#include "dt_diag.h"
+#include "dt_internal.h"
+#include <fftw3.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+const char *dt_shaft_name(int shaft) {
+    return shaft == DT_SHAFT_WHEEL ? "wheel" : shaft == DT_SHAFT_PINION ? "pinion" : "unknown";
+}
+
+int dt_shaft_parse(const char *name) {
+    if (!strcmp(name, "pinion")) return DT_SHAFT_PINION;
+    if (!strcmp(name, "wheel")) return DT_SHAFT_WHEEL;
+    return -1;
+}
+
+long dt_tsa_revolutions(double f, double t0, double fs, size_t n, long *first) {
+    const double tol = 1e-9, t1 = t0 + (double)n / fs;
+    const long r0 = (long)ceil((t0 - tol) * f);
+    const long r1 = (long)floor((t1 + tol) * f) - 1; /* last r with (r+1)/f <= t1 + tol */
+    if (first) *first = r0;
+    return r1 - r0 + 1;
+}
+
+size_t dt_tsa_points(double f, double fs) {
+    return (size_t)llround(fs / f);
+}
+
+struct dt_diag_plan {
+    size_t n;
+    fftw_complex *a, *b;
+    fftw_plan fwd, bwd;
+};
+
+dt_diag_plan *dt_diag_plan_new(size_t n) {
+    if (n < 1 || n > (size_t)1 << 28) return NULL;
+    dt_diag_plan *p = calloc(1, sizeof *p);
+    if (!p) return NULL;
+    p->n = n;
+    p->a = fftw_malloc(n * sizeof(fftw_complex));
+    p->b = fftw_malloc(n * sizeof(fftw_complex));
+    if (p->a && p->b) {
+        p->fwd = fftw_plan_dft_1d((int)n, p->a, p->b, FFTW_FORWARD, FFTW_ESTIMATE);
+        p->bwd = fftw_plan_dft_1d((int)n, p->a, p->b, FFTW_BACKWARD, FFTW_ESTIMATE);
+    }
+    if (!p->fwd || !p->bwd) {
+        dt_diag_plan_free(p);
+        return NULL;
+    }
+    return p;
+}
+
+void dt_diag_plan_free(dt_diag_plan *p) {
+    if (!p) return;
+    if (p->fwd) fftw_destroy_plan(p->fwd);
+    if (p->bwd) fftw_destroy_plan(p->bwd);
+    fftw_free(p->a);
+    fftw_free(p->b);
+    free(p);
+}
+
+size_t dt_diag_plan_size(const dt_diag_plan *p) {
+    return p->n;
+}
+
+/* p->b = DFT(x) of real x */
+static void dft_real(dt_diag_plan *p, const double *x) {
+    for (size_t i = 0; i < p->n; i++) p->a[i][0] = x[i], p->a[i][1] = 0;
+    fftw_execute(p->fwd);
+}
+
+/* out = Re(IDFT(S masked)), S in spec (n complex), keep[m] for m = 0..n/2 applies to m and n-m */
+static void filtered(dt_diag_plan *p, const fftw_complex *spec, const unsigned char *keep,
+                     double *out) {
+    const size_t n = p->n;
+    for (size_t m = 0; m < n; m++) {
+        const size_t mm = m <= n / 2 ? m : n - m;
+        const int k = keep[mm];
+        p->a[m][0] = k ? spec[m][0] : 0;
+        p->a[m][1] = k ? spec[m][1] : 0;
+    }
+    fftw_execute(p->bwd);
+    for (size_t i = 0; i < n; i++) out[i] = p->b[i][0] / (double)n;
+}
+
+/* sums of (v - vbar)^2, ^4, ^6, ^8 */
+static void moments(const double *v, size_t n, double m[4]) {
+    double mean = 0;
+    for (size_t i = 0; i < n; i++) mean += v[i];
+    mean /= (double)n;
+    m[0] = m[1] = m[2] = m[3] = 0;
+    for (size_t i = 0; i < n; i++) {
+        const double x = v[i] - mean, x2 = x * x, x4 = x2 * x2;
+        m[0] += x2;
+        m[1] += x4;
+        m[2] += x4 * x2;
+        m[3] += x4 * x4;
+    }
+}
+
+static double ratio(double num, double den) {
+    return den > 0 && isfinite(num) ? num / den : NAN;
+}
+
+static double rms_of(const double *v, size_t n) {
+    double s = 0;
+    for (size_t i = 0; i < n; i++) s += v[i] * v[i];
+    return sqrt(s / (double)n);
+}
+
+int dt_tsa_analyse(dt_diag_plan *p, const double *s, int Z, double fe_order, long revolutions,
+                   double *g_out, double *e_out, double *d_out, double *amp_out,
+                   dt_tsa_indicators *o) {
+    memset(o, 0, sizeof *o);
+    const size_t N = p->n;
+    o->revolutions = revolutions;
+    o->points = N;
+    o->tooth = -1;
+    if (N < 8 || Z < 1) {
+        snprintf(o->reason, sizeof o->reason, "%zu points per revolution are too few", N);
+        return -1;
+    }
+    const size_t half = N / 2;
+    fftw_complex *S = fftw_malloc(N * sizeof *S);
+    double *amp = malloc((half + 1) * sizeof *amp);
+    double *buf = malloc(4 * N * sizeof *buf);
+    unsigned char *keep = calloc(half + 1, 1);
+    if (!S || !amp || !buf || !keep) {
+        fftw_free(S), free(amp), free(buf), free(keep);
+        snprintf(o->reason, sizeof o->reason, "out of memory");
+        return -1;
+    }
+    double *g = buf, *e = buf + N, *d = buf + 2 * N, *env = buf + 3 * N;
+    dft_real(p, s);
+    memcpy(S, p->b, N * sizeof *S);
+    amp[0] = hypot(S[0][0], S[0][1]) / (double)N;
+    for (size_t m = 1; m <= half; m++) amp[m] = 2 * hypot(S[m][0], S[m][1]) / (double)N;
+
+    const size_t H = (half >= 1 ? half - 1 : 0) / (size_t)Z; /* floor((N/2 - 1)/Z) */
+    /* regular: mesh orders h*Z (and firing order when whole and not a mesh order) */
+    for (size_t h = 1; h <= H; h++) keep[h * (size_t)Z] = 1;
+    const double fo = round(fe_order);
+    if (isfinite(fe_order) && fo >= 1 && fabs(fe_order - fo) < 1e-9 * fmax(1, fo) &&
+        fo <= (double)half - 1 && (size_t)fo % (size_t)Z != 0)
+        keep[(size_t)fo] = 1;
+    filtered(p, S, keep, g);
+    /* residual: everything but DC and the regular orders */
+    for (size_t m = 0; m <= half; m++) keep[m] = !keep[m];
+    keep[0] = 0;
+    filtered(p, S, keep, e);
+    /* difference: the residual without the first-order sidebands h*Z +- 1 */
+    for (size_t h = 1; h <= H; h++) {
+        const size_t c = h * (size_t)Z;
+        if (c - 1 >= 1 && c - 1 <= half - 1) keep[c - 1] = 0;
+        if (c + 1 <= half - 1) keep[c + 1] = 0;
+    }
+    filtered(p, S, keep, d);
+    /* nb4's envelope: z = IDFT(2 S[m]) over m = max(1, Z-6) .. Z+6, one-sided */
+    {
+        const size_t lo = Z > 7 ? (size_t)Z - 6 : 1;
+        size_t hi = (size_t)Z + 6;
+        if (hi > half) hi = half;
+        for (size_t m = 0; m < N; m++) p->a[m][0] = p->a[m][1] = 0;
+        for (size_t m = lo; m <= hi; m++) {
+            p->a[m][0] = 2 * S[m][0];
+            p->a[m][1] = 2 * S[m][1];
+        }
+        fftw_execute(p->bwd);
+        for (size_t i = 0; i < N; i++) env[i] = hypot(p->b[i][0], p->b[i][1]) / (double)N;
+    }
+
+    double smax = -INFINITY, smin = INFINITY;
+    for (size_t i = 0; i < N; i++) smax = fmax(smax, s[i]), smin = fmin(smin, s[i]);
+    double mesh = 0;
+    for (size_t h = 1; h <= H; h++) mesh += amp[h * (size_t)Z];
+    const double Nd = (double)N;
+    double md[4], me[4], mz[4];
+    moments(d, N, md);
+    moments(e, N, me);
+    moments(env, N, mz);
+    o->fm0 = ratio(smax - smin, mesh);
+    o->fm4 = ratio(Nd * md[1], md[0] * md[0]);
+    o->m6a = ratio(Nd * Nd * md[2], md[0] * md[0] * md[0]);
+    o->m8a = ratio(Nd * Nd * Nd * md[3], md[0] * md[0] * md[0] * md[0]);
+    o->na4 = ratio(Nd * me[1], me[0] * me[0]);
+    o->nb4 = ratio(Nd * mz[1], mz[0] * mz[0]);
+    o->er = ratio(rms_of(d, N), rms_of(g, N));
+    o->res_m2 = me[0];
+    o->res_m4 = me[1];
+    if ((size_t)Z <= half) {
+        double side = 0;
+        for (int j = 1; j <= 6; j++) {
+            if ((size_t)(Z + j) <= half) side += amp[Z + j];
+            if (Z - j >= 1) side += amp[Z - j];
+        }
+        o->ser = ratio(side, amp[Z]);
+    } else {
+        o->ser = NAN;
+    }
+    size_t kstar = 0;
+    double dmax = -1;
+    for (size_t k = 0; k < N; k++)
+        if (fabs(d[k]) > dmax) dmax = fabs(d[k]), kstar = k;
+    o->peak_angle_deg = 360.0 * (double)kstar / Nd;
+    o->tooth = (int)((kstar * (size_t)Z / N) % (size_t)Z);
+    o->ok = 1;
+
+    if (g_out) memcpy(g_out, g, N * sizeof *g);
+    if (e_out) memcpy(e_out, e, N * sizeof *e);
+    if (d_out) memcpy(d_out, d, N * sizeof *d);
+    if (amp_out) memcpy(amp_out, amp, (half + 1) * sizeof *amp);
+    fftw_free(S), free(amp), free(buf), free(keep);
+    return 0;
+}
+
+double dt_na4_star(const dt_tsa_indicators *job, const dt_tsa_indicators *base) {
+    if (!job->ok || !base->ok || job->points != base->points) return NAN;
+    return ratio((double)job->points * job->res_m4, base->res_m2 * base->res_m2);
+}
+
+long dt_tsa_of_record(const double *x, size_t n, double t0, double fs, double f, double *s) {
+    long r0;
+    const long R = dt_tsa_revolutions(f, t0, fs, n, &r0);
+    const size_t N = dt_tsa_points(f, fs);
+    if (R < 2 || N < 1) return R;
+    for (size_t k = 0; k < N; k++) s[k] = 0;
+    for (long r = r0; r < r0 + R; r++)
+        for (size_t k = 0; k < N; k++) {
+            const double t = ((double)r + (double)k / (double)N) / f;
+            const double u = (t - t0) * fs;
+            double i0 = floor(u + 1e-6);
+            if (i0 < 0) i0 = 0;
+            double w = u - i0;
+            if (fabs(w) < 1e-6) w = 0;
+            size_t i = (size_t)i0;
+            if (i >= n - 1) i = n - 1, w = 0;
+            s[k] += w == 0 ? x[i] : (1 - w) * x[i] + w * x[i + 1];
+        }
+    for (size_t k = 0; k < N; k++) s[k] /= (double)R;
+    return R;
+}
+
+void dt_envelope_band(const dt_kinematics *kin, double fs, double *f1, double *f2) {
+    *f1 = fmax(kin->fm - 6.5 * kin->fp, 0);
+    *f2 = fmin(kin->fm + 6.5 * kin->fp, fs / 2);
+}
+
+int dt_envelope_spectrum(dt_diag_plan *p, const double *x, double fs, double f1, double f2,
+                         double *amp) {
+    const size_t n = p->n, half = n / 2;
+    const double df = fs / (double)n;
+    double mean = 0;
+    for (size_t i = 0; i < n; i++) mean += x[i];
+    mean /= (double)n;
+    for (size_t i = 0; i < n; i++) p->a[i][0] = x[i] - mean, p->a[i][1] = 0;
+    fftw_execute(p->fwd);
+    size_t kept = 0;
+    for (size_t k = 0; k < n; k++) {
+        const double fk = (double)k * df;
+        const int in = k >= 1 && k <= half && fk >= f1 && fk <= f2 && fk > 0 && fk < fs / 2;
+        p->a[k][0] = in ? 2 * p->b[k][0] : 0;
+        p->a[k][1] = in ? 2 * p->b[k][1] : 0;
+        kept += (size_t)in;
+    }
+    if (!kept) return -1;
+    fftw_execute(p->bwd);
+    double *E = malloc(n * sizeof *E);
+    if (!E) return -1;
+    double emean = 0;
+    for (size_t i = 0; i < n; i++) {
+        E[i] = hypot(p->b[i][0], p->b[i][1]) / (double)n;
+        emean += E[i];
+    }
+    emean /= (double)n;
+    double wsum = 0;
+    for (size_t i = 0; i < n; i++) {
+        const double w = 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)n);
+        wsum += w;
+        p->a[i][0] = w * (E[i] - emean);
+        p->a[i][1] = 0;
+    }
+    free(E);
+    fftw_execute(p->fwd);
+    for (size_t k = 0; k <= half; k++) amp[k] = 2 * hypot(p->b[k][0], p->b[k][1]) / wsum;
+    return 0;
+}
+
+void dt_record_indicators_of(const double *x, size_t n, dt_record_indicators *o) {
+    memset(o, 0, sizeof *o);
+    if (n == 0) return;
+    double mean = 0, mx = -INFINITY, mn = INFINITY;
+    for (size_t i = 0; i < n; i++) {
+        mean += x[i];
+        mx = fmax(mx, x[i]);
+        mn = fmin(mn, x[i]);
+    }
+    mean /= (double)n;
+    double m2 = 0, m3 = 0, m4 = 0, peak = 0;
+    for (size_t i = 0; i < n; i++) {
+        const double d = x[i] - mean, d2 = d * d;
+        m2 += d2;
+        m3 += d2 * d;
+        m4 += d2 * d2;
+        peak = fmax(peak, fabs(d));
+    }
+    m2 /= (double)n, m3 /= (double)n, m4 /= (double)n;
+    o->mean = mean;
+    o->rms = sqrt(m2);
+    o->peak = peak;
+    o->p2p = mx - mn;
+    o->crest = o->rms > 0 ? peak / o->rms : 0;
+    o->kurtosis = m2 > 0 ? m4 / (m2 * m2) : 0;
+    o->skewness = m2 > 0 ? m3 / (m2 * sqrt(m2)) : 0;
+}
+
+void dt_mesh_label(int h, int j, char *buf, size_t len) {
+    char hs[12] = "", js[12] = "";
+    if (h > 1) snprintf(hs, sizeof hs, "%d", h);
+    const int aj = j < 0 ? -j : j;
+    if (aj > 1) snprintf(js, sizeof js, "%d", aj);
+    if (h == 0) {
+        snprintf(buf, len, "%sfp", js);
+        return;
+    }
+    if (j == 0) snprintf(buf, len, "%sfm", hs);
+    else snprintf(buf, len, "%sfm%c%sfp", hs, j > 0 ? '+' : '-', js);
+}
+
+size_t dt_line_table(const double *amp, size_t N, int Z, double f, dt_line *out, size_t max) {
+    const size_t half = N / 2;
+    if (Z < 1 || half < 1) return 0;
+    const size_t H = (half - 1) / (size_t)Z;
+    size_t cnt = 0;
+    for (size_t h = 1; h <= H; h++)
+        for (int j = -6; j <= 6; j++) {
+            const long m = (long)(h * (size_t)Z) + j;
+            if (m < 1 || m > (long)half - 1) continue;
+            if (cnt < max) {
+                dt_line *l = &out[cnt];
+                dt_mesh_label((int)h, j, l->label, sizeof l->label);
+                l->order = (int)m;
+                l->freq = (double)m * f;
+                l->amplitude = amp[m];
+            }
+            cnt++;
+        }
+    return cnt;
+}
+
+static uint64_t splitmix64(uint64_t *x) {
+    uint64_t z = (*x += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+void dt_rng_seed(dt_rng *r, uint64_t seed, uint64_t stream) {
+    uint64_t x = seed ^ (stream * 0xd1b54a32d192ed03ull);
+    x = splitmix64(&x) ^ stream;
+    for (int i = 0; i < 4; i++) r->s[i] = splitmix64(&x);
+    r->have = 0;
+    r->spare = 0;
+}
+
+static inline uint64_t rotl(uint64_t x, int k) {
+    return (x << k) | (x >> (64 - k));
+}
+
+uint64_t dt_rng_next(dt_rng *r) {
+    uint64_t *s = r->s;
+    const uint64_t out = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
+    s[2] ^= s[0];
+    s[3] ^= s[1];
+    s[1] ^= s[2];
+    s[0] ^= s[3];
+    s[2] ^= t;
+    s[3] = rotl(s[3], 45);
+    return out;
+}
+
+double dt_rng_gauss(dt_rng *r) {
+    if (r->have) {
+        r->have = 0;
+        return r->spare;
+    }
+    const double u1 = ((double)(dt_rng_next(r) >> 11) + 1.0) * 0x1p-53; /* (0, 1] */
+    const double u2 = (double)(dt_rng_next(r) >> 11) * 0x1p-53;         /* [0, 1) */
+    const double rad = sqrt(-2 * log(u1)), a = 2 * M_PI * u2;
+    r->spare = rad * sin(a);
+    r->have = 1;
+    return rad * cos(a);
+}
+
+double dt_noise_sigma(const double *x, size_t n, double snr_db) {
+    if (n == 0) return 0;
+    double mean = 0, m2 = 0;
+    for (size_t i = 0; i < n; i++) mean += x[i];
+    mean /= (double)n;
+    for (size_t i = 0; i < n; i++) m2 += (x[i] - mean) * (x[i] - mean);
+    return sqrt(m2 / (double)n) * pow(10, -snr_db / 20);
+}
+
+double dt_change_db(double vj, double vb) {
+    if (!(isfinite(vj) && isfinite(vb) && vj > 0 && vb > 0)) return NAN;
+    return 20 * log10(vj / vb);
+}
+
+static int by_change(const void *pa, const void *pb) {
+    const dt_rank_entry *a = pa, *b = pb;
+    const int na = isnan(a->change_db), nb = isnan(b->change_db);
+    if (na != nb) return na - nb;
+    if (!na && a->change_db != b->change_db) return a->change_db < b->change_db ? 1 : -1;
+    if (a->signal != b->signal) return a->signal - b->signal;
+    if (a->shaft != b->shaft) return a->shaft - b->shaft;
+    if (a->indicator != b->indicator) return a->indicator - b->indicator;
+    return a->job - b->job;
+}
+
+void dt_rank_sort(dt_rank_entry *e, size_t n) {
+    qsort(e, n, sizeof *e, by_change);
+}
