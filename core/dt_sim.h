@@ -9,6 +9,7 @@
 #include "dt_params.h"
 #include "dt_status.h"
 #include <stdatomic.h>
+#include <stdint.h>
 
 typedef enum { DT_METHOD_ROSENBROCK = 0, DT_METHOD_RK4 = 1 } dt_method;
 const char *dt_method_name(dt_method m);
@@ -22,10 +23,19 @@ typedef struct {
     double max_steps; /* step cap; the run fails with DT_ESTEPCAP past it */
 } dt_solver_opts;
 
+/* Measurement noise of DIAGNOSTICS.md 6 (output.noise). */
+typedef struct {
+    int on;           /* 0: records are the noise-free solution */
+    double snr_db;    /* sigma = rms(x - mean) * 10^(-snr_db/20), per signal */
+    double seed;      /* integer in [0, 2^53] */
+    uint64_t signals; /* bit s: add noise to signal s; 0 = every signal */
+} dt_noise_opts;
+
 typedef struct {
     double duration;    /* s simulated, default 1.5 */
     double discard;     /* s dropped at the start, default 0.5 */
     double sample_rate; /* Hz kept, default 20000 */
+    dt_noise_opts noise;
 } dt_output_opts;
 
 typedef struct {
@@ -77,16 +87,33 @@ typedef struct {
     double step_used; /* rk4: the fixed step; rosenbrock: mean accepted step */
 } dt_solver_stats;
 
+/* The time-synchronous average of every signal for one shaft (DIAGNOSTICS.md 2), sampled
+ * from the integrator's dense output at the exact shaft angles during the run. */
+typedef struct {
+    double f;          /* shaft frequency, Hz */
+    int Z;             /* its teeth */
+    size_t points;     /* N per revolution */
+    long revolutions;  /* R averaged; < 2: absent (data NULL, reason says why) */
+    double *data;      /* DT_NSIGNALS * points: signal s at data + s*points */
+    double min_duration; /* output.duration that would give 2 revolutions at this discard */
+    char reason[160];
+} dt_tsa_set;
+
 typedef struct {
     size_t n;           /* samples per signal */
     double t0, fs;      /* time of sample 0 and sample rate */
     double *data;       /* DT_NSIGNALS * n doubles, signal s at data + s*n */
     dt_solver_stats stats;
     double drift_torque; /* mean torque imbalance (N*m) at the load side; 0 when balanced */
+    dt_tsa_set tsa[2];   /* pinion (Z12, fp), wheel (Z21, fw) */
 } dt_result;
 
 static inline const double *dt_result_signal(const dt_result *r, int s) {
     return r->data + (size_t)s * r->n;
+}
+static inline const double *dt_result_tsa(const dt_result *r, int shaft, int s) {
+    const dt_tsa_set *t = &r->tsa[shaft];
+    return t->data ? t->data + (size_t)s * t->points : NULL;
 }
 /* Frees a result; NULL is a no-op. */
 void dt_result_free(dt_result *r);

@@ -10,6 +10,7 @@
 #include "dt_modal.h"
 #include "dt_model.h"
 #include "dt_ode.h"
+#include "dt_tsa_internal.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -88,6 +89,16 @@ int dt_job_check(const dt_job *job, dt_issue_fn issue, void *ctx) {
     if (s->method != DT_METHOD_ROSENBROCK && s->method != DT_METHOD_RK4) {
         if (issue) issue("solver.method", "must be rosenbrock or rk4", ctx);
         bad++;
+    }
+    if (o->noise.on) {
+        bad += check_range(o->noise.snr_db, -100, 300, 0, "output.noise.snr_db", issue, ctx);
+        if (check_range(o->noise.seed, 0, 9007199254740992.0, 0, "output.noise.seed", issue,
+                        ctx))
+            bad++;
+        else if (o->noise.seed != floor(o->noise.seed)) {
+            if (issue) issue("output.noise.seed", "must be an integer", ctx);
+            bad++;
+        }
     }
     bad += check_range(s->rtol, 1e-12, 0.1, 0, "solver.rtol", issue, ctx);
     bad += check_range(s->atol, 1e-14, 1, 0, "solver.atol", issue, ctx);
@@ -178,6 +189,8 @@ void dt_signal_describe(int s, char *buf, size_t len) {
 void dt_result_free(dt_result *r) {
     if (!r) return;
     free(r->data);
+    free(r->tsa[0].data);
+    free(r->tsa[1].data);
     free(r);
 }
 
@@ -313,35 +326,42 @@ typedef struct {
     double t_first, fs;
     const dt_run_hooks *hooks;
     double duration;
+    dt_tsa_acc *tsa; /* TSA points off the sample grid (tsa.c) */
 } recorder;
 
-static void record_sample(recorder *rec, size_t i, double t, const double *y) {
-    const dt_model *m = rec->m;
-    const size_t n = rec->res->n;
-    double *d = rec->res->data;
+/* Every signal of MODEL.md 6 at (t, y), in the signal table's order. */
+static void signals_at(double t, const double *y, double *out, void *vctx) {
+    const dt_model *m = vctx;
     double dy[DT_NSTATE], F[DT_NDOF];
     const double k = dt_model_mesh_stiffness(m, t);
     dt_model_rhs_k(m, t, y, dy, k);
-    for (int j = 0; j < DT_NSTATE; j++) d[(size_t)j * n + i] = y[j];
-    for (int j = 0; j < DT_NDOF; j++) d[(size_t)(DT_SIG_ACC + j) * n + i] = dy[DT_NDOF + j];
+    for (int j = 0; j < DT_NSTATE; j++) out[j] = y[j];
+    for (int j = 0; j < DT_NDOF; j++) out[DT_SIG_ACC + j] = dy[DT_NDOF + j];
     const double *q = y, *v = y + DT_NDOF;
     double lq = 0;
     for (int j = 0; j < DT_NDOF; j++) lq += m->L[j] * q[j];
     const double e = dt_model_profile_error(m, t);
     dt_model_forces(m, t, v, F);
     const double s2 = v[DT_TH2] - v[DT_TH3], s3 = v[DT_TH1] - v[DT_TH3];
-    d[(size_t)DT_SIG_DTE * n + i] = q[DT_TH12] + m->p.gear.Z21 / m->p.gear.Z12 * q[DT_TH21];
-    d[(size_t)DT_SIG_MESH_DEFLECTION * n + i] = lq - e;
-    d[(size_t)DT_SIG_MESH_STIFFNESS * n + i] = k;
-    d[(size_t)DT_SIG_MESH_FORCE * n + i] = k * (lq - e);
-    d[(size_t)DT_SIG_PROFILE_ERROR * n + i] = e;
-    d[(size_t)DT_SIG_ENGINE_TORQUE * n + i] = dt_model_engine_torque(m, t);
-    d[(size_t)DT_SIG_CLUTCH_TORQUE2 * n + i] = dt_model_friction(m, s2);
-    d[(size_t)DT_SIG_CLUTCH_TORQUE3 * n + i] = dt_model_friction(m, s3);
-    d[(size_t)DT_SIG_SLIP2 * n + i] = s2;
-    d[(size_t)DT_SIG_SLIP3 * n + i] = s3;
-    d[(size_t)DT_SIG_FTX * n + i] = F[DT_X1];
-    d[(size_t)DT_SIG_FTY * n + i] = F[DT_Y1];
+    out[DT_SIG_DTE] = q[DT_TH12] + m->p.gear.Z21 / m->p.gear.Z12 * q[DT_TH21];
+    out[DT_SIG_MESH_DEFLECTION] = lq - e;
+    out[DT_SIG_MESH_STIFFNESS] = k;
+    out[DT_SIG_MESH_FORCE] = k * (lq - e);
+    out[DT_SIG_PROFILE_ERROR] = e;
+    out[DT_SIG_ENGINE_TORQUE] = dt_model_engine_torque(m, t);
+    out[DT_SIG_CLUTCH_TORQUE2] = dt_model_friction(m, s2);
+    out[DT_SIG_CLUTCH_TORQUE3] = dt_model_friction(m, s3);
+    out[DT_SIG_SLIP2] = s2;
+    out[DT_SIG_SLIP3] = s3;
+    out[DT_SIG_FTX] = F[DT_X1];
+    out[DT_SIG_FTY] = F[DT_Y1];
+}
+
+static void record_sample(recorder *rec, size_t i, double t, const double *y) {
+    const size_t n = rec->res->n;
+    double *d = rec->res->data, sig[DT_NSIGNALS];
+    signals_at(t, y, sig, (void *)rec->m);
+    for (int j = 0; j < DT_NSIGNALS; j++) d[(size_t)j * n + i] = sig[j];
 }
 
 static double sample_time(const recorder *rec, size_t i) {
@@ -362,6 +382,7 @@ static int observe(double t0, const double *y0, const double *f0, double t1, con
         }
         rec->next++;
     }
+    if (rec->tsa) dt_tsa_acc_observe(rec->tsa, t0, y0, f0, t1, y1, f1, signals_at, (void *)rec->m);
     return 0;
 }
 
@@ -414,7 +435,13 @@ int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, c
     dt_ode sys = {DT_NSTATE, sys_rhs, sys_dfdt, sys_lsetup, sys_lsolve, sys_next_break,
                   sys_segment, c, c->scale};
     recorder rec = {&c->m, res, 0, job->output.discard, job->output.sample_rate, hooks,
-                    job->output.duration};
+                    job->output.duration, NULL};
+    rec.tsa = dt_tsa_acc_new(&job->params, res->t0, res->fs, n);
+    if (!rec.tsa) {
+        free(c);
+        dt_result_free(res);
+        return dt_seterr(err, errlen, DT_ENOMEM, "out of memory for the TSA");
+    }
     dt_ode_opts opt = {0};
     opt.method = job->solver.method == DT_METHOD_RK4 ? 1 : 0;
     opt.rtol = job->solver.rtol;
@@ -442,6 +469,9 @@ int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, c
     res->stats.jac_evals = st.jac_evals;
     res->stats.method = job->solver.method;
     res->stats.step_used = opt.method == 1 ? opt.h : job->output.duration / (double)(st.steps ? st.steps : 1);
+    if (rc == DT_OK && dt_tsa_acc_finish(rec.tsa, res, &job->output.noise) != 0)
+        rc = dt_seterr(err, errlen, DT_ESOLVER, "the run missed TSA points");
+    dt_tsa_acc_free(rec.tsa);
     res->stats.wall_seconds = dt_wall_seconds() - t_start;
     free(c);
     if (rc != DT_OK) {

@@ -1,0 +1,161 @@
+/* TSA accumulation during a run, and measurement noise (DIAGNOSTICS.md 2 and 6).
+ *
+ * Per shaft a cursor walks the TSA points t_{r,k} = (r + k/N)/f of the whole revolutions in
+ * the record, in time order. The integrator's observer hands each accepted step [t0, t1] with
+ * its end states and slopes; every point inside is evaluated from the cubic Hermite dense
+ * output (the same interpolant that fills the record) and added to the sums. A point that is
+ * a record sample (the case where fs/f is whole) is not evaluated twice: the finish step adds
+ * the record's own value, after the record's noise is in, so such a point carries that
+ * sample's noise exactly. Other points get noise of their own from a separate stream.
+ * Streams: record noise of signal s is stream s; own noise of signal s on shaft h is stream
+ * 64 + 64 h + s; each is drawn in time order, so a seed gives the same bytes every run. */
+#include "dt_tsa_internal.h"
+#include "dt_diag.h"
+#include "dt_ode.h"
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct {
+    double f;
+    int Z;
+    size_t N;
+    long r0, R;
+    size_t p, total; /* next point, R*N */
+    double *sum;     /* DT_NSIGNALS * N */
+    double min_duration;
+} shaft_acc;
+
+struct dt_tsa_acc {
+    double t0, fs;
+    size_t n;
+    shaft_acc sh[2];
+};
+
+static double point_time(const shaft_acc *a, size_t p) {
+    const long r = a->r0 + (long)(p / a->N);
+    return ((double)r + (double)(p % a->N) / (double)a->N) / a->f;
+}
+
+/* The record sample index a time falls on, or -1. */
+static long record_index(const dt_tsa_acc *acc, double t) {
+    const double u = (t - acc->t0) * acc->fs, ui = round(u);
+    if (fabs(u - ui) > 1e-7 * fmax(1, fabs(u)) || ui < 0 || ui >= (double)acc->n) return -1;
+    return (long)ui;
+}
+
+dt_tsa_acc *dt_tsa_acc_new(const dt_params *p, double t0, double fs, size_t n) {
+    dt_tsa_acc *acc = calloc(1, sizeof *acc);
+    if (!acc) return NULL;
+    acc->t0 = t0;
+    acc->fs = fs;
+    acc->n = n;
+    dt_kinematics kin;
+    dt_kinematics_of(p, &kin);
+    const double f[2] = {kin.fp, kin.fw};
+    const int Z[2] = {(int)p->gear.Z12, (int)p->gear.Z21};
+    for (int h = 0; h < 2; h++) {
+        shaft_acc *a = &acc->sh[h];
+        a->f = f[h];
+        a->Z = Z[h];
+        a->N = dt_tsa_points(f[h], fs);
+        a->R = dt_tsa_revolutions(f[h], t0, fs, n, &a->r0);
+        a->min_duration = ((double)a->r0 + 2) / f[h] + 1e-9;
+        if (a->R < 2 || a->N < 8) {
+            a->R = a->R < 0 ? 0 : a->R;
+            continue;
+        }
+        a->total = (size_t)a->R * a->N;
+        a->sum = calloc((size_t)DT_NSIGNALS * a->N, sizeof *a->sum);
+        if (!a->sum) {
+            dt_tsa_acc_free(acc);
+            return NULL;
+        }
+    }
+    return acc;
+}
+
+void dt_tsa_acc_free(dt_tsa_acc *acc) {
+    if (!acc) return;
+    for (int h = 0; h < 2; h++) free(acc->sh[h].sum);
+    free(acc);
+}
+
+void dt_tsa_acc_observe(dt_tsa_acc *acc, double t0, const double *y0, const double *f0,
+                        double t1, const double *y1, const double *f1, dt_signals_fn fn,
+                        void *ctx) {
+    const double tol = 1e-12 * fmax(1.0, t1);
+    double ys[DT_NSTATE], sig[DT_NSIGNALS];
+    for (int h = 0; h < 2; h++) {
+        shaft_acc *a = &acc->sh[h];
+        if (!a->sum) continue;
+        while (a->p < a->total) {
+            const double t = point_time(a, a->p);
+            if (t > t1 + tol) break;
+            if (record_index(acc, t) < 0) {
+                dt_hermite(DT_NSTATE, t0, y0, f0, t1, y1, f1, t, ys);
+                fn(t, ys, sig, ctx);
+                const size_t k = a->p % a->N;
+                for (int s = 0; s < DT_NSIGNALS; s++) a->sum[(size_t)s * a->N + k] += sig[s];
+            }
+            a->p++;
+        }
+    }
+}
+
+static int noisy(const dt_noise_opts *nz, int s) {
+    return nz && nz->on && (nz->signals == 0 || (nz->signals >> s) & 1u);
+}
+
+int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) {
+    const size_t n = res->n;
+    double sigma[DT_NSIGNALS] = {0};
+    const uint64_t seed = nz && nz->on ? (uint64_t)nz->seed : 0;
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        if (!noisy(nz, s)) continue;
+        double *x = res->data + (size_t)s * n;
+        sigma[s] = dt_noise_sigma(x, n, nz->snr_db);
+        dt_rng rng;
+        dt_rng_seed(&rng, seed, (uint64_t)s);
+        for (size_t i = 0; i < n; i++) x[i] += sigma[s] * dt_rng_gauss(&rng);
+    }
+    for (int h = 0; h < 2; h++) {
+        shaft_acc *a = &acc->sh[h];
+        dt_tsa_set *out = &res->tsa[h];
+        memset(out, 0, sizeof *out);
+        out->f = a->f;
+        out->Z = a->Z;
+        out->points = a->N;
+        out->revolutions = a->R;
+        out->min_duration = a->min_duration;
+        if (!a->sum) {
+            snprintf(out->reason, sizeof out->reason,
+                     "the record holds %ld whole %s revolution%s, at least 2 are needed: "
+                     "output.duration must be at least %.6g s at this discard",
+                     a->R, dt_shaft_name(h), a->R == 1 ? "" : "s", a->min_duration);
+            continue;
+        }
+        if (a->p != a->total) return -1; /* the run did not reach every point */
+        const size_t N = a->N;
+        for (size_t p = 0; p < a->total; p++) {
+            const long i = record_index(acc, point_time(a, p));
+            if (i < 0) continue;
+            const size_t k = p % N;
+            for (int s = 0; s < DT_NSIGNALS; s++)
+                a->sum[(size_t)s * N + k] += res->data[(size_t)s * n + (size_t)i];
+        }
+        for (int s = 0; s < DT_NSIGNALS; s++) {
+            if (!noisy(nz, s)) continue;
+            dt_rng rng;
+            dt_rng_seed(&rng, seed, 64 + 64 * (uint64_t)h + (uint64_t)s);
+            for (size_t p = 0; p < a->total; p++)
+                if (record_index(acc, point_time(a, p)) < 0)
+                    a->sum[(size_t)s * N + p % N] += sigma[s] * dt_rng_gauss(&rng);
+        }
+        for (size_t j = 0; j < (size_t)DT_NSIGNALS * N; j++) a->sum[j] /= (double)a->R;
+        out->data = a->sum;
+        a->sum = NULL;
+    }
+    return 0;
+}
