@@ -8,6 +8,7 @@
 #include "dt_sim.h"
 #include "dt_spectrum.h"
 #include "dt_modal.h"
+#include "dt_diag.h"
 #include <cjson/cJSON.h>
 #include <stddef.h>
 
@@ -113,5 +114,39 @@ int api_fmt_float(char *buf, float v);
 /* Same for a double with 15 significant digits at most (for times and frequencies; fixed for
  * exponents -5..14). The text is at most 24 bytes plus NUL; buf needs API_FMT_BUF bytes. */
 int api_fmt_double(char *buf, double v);
+
+/* ---- diagnostics (api_diag.c; DIAGNOSTICS.md, API.md section Diagnostics) ---- */
+
+/* Indicators that enter a comparison (each positive by definition): record ones, then TSA
+ * ones (per shaft; na4_star last, from the baseline's residual). */
+enum { API_NRECORD_IND = 6, API_NTSA_IND = 9 };
+extern const char *const api_record_indicators[API_NRECORD_IND];
+extern const char *const api_tsa_indicators[API_NTSA_IND];
+
+/* {"revolutions","points","fm0",...,"peak_angle_deg","tooth"} (nulls and "reason" when the
+ * TSA is absent). Returns new memory (cJSON_Delete). */
+cJSON *api_tsa_indicators_json(const dt_tsa_indicators *t);
+/* Adds p2p, skewness, env_fp and the "pinion"/"wheel" TSA indicators of every signal into
+ * summary.indicators (diag: DT_NSIGNALS entries). */
+void api_summary_add_diag(cJSON *summary, const dt_signal_diag *diag);
+/* Every signal's diagnostics (dt_diag_signal with these plans: p_rec of res->n points,
+ * p_tsa[h] of res->tsa[h].points or NULL) added to the summary. 0, or -1 out of memory. */
+int api_summary_diagnose(cJSON *summary, const api_request *r, const dt_result *res,
+                         dt_diag_plan *p_rec, dt_diag_plan *const p_tsa[DT_NSHAFTS]);
+/* The /tsa object (csv = 0) or CSV "angle_deg,tsa,residual,difference" of one signal and
+ * shaft. Returns new memory (free()), *len its length; NULL when out of memory. */
+char *api_tsa_text(const char *name, const char *unit, int shaft, long revolutions, size_t N,
+                   const float *tsa, const float *residual, const float *difference,
+                   const dt_tsa_indicators *ind, int csv, size_t *len);
+/* The /lines object. Returns new memory (cJSON_Delete). */
+cJSON *api_lines_json(const char *name, const char *unit, const dt_line *lines, size_t n);
+/* 1 when two summaries have the same kinematics (fp, fw, fm, fe) and sample rate. */
+int api_compare_kinematics_match(const cJSON *a, const cJSON *b);
+/* GET /v1/compare's object from the summaries of the base and of njobs jobs; *_star: the
+ * na4_star values [signal * DT_NSHAFTS + shaft] (NaN when absent; the arrays may be NULL).
+ * The ranking holds the top highest changes. Returns new memory (cJSON_Delete). */
+cJSON *api_compare_json(const char *base_id, const cJSON *base, const double *base_star,
+                        const char *const *ids, const cJSON *const *jobs,
+                        const double *const *stars, size_t njobs, size_t top);
 
 #endif

@@ -322,6 +322,59 @@ typedef struct {
     int integer;
 } opt_field;
 
+/* output.noise (DIAGNOSTICS.md 6): {"snr_db" (required), "seed" (default 0), "signals"
+ * (names; default every signal)} switches noise on; null leaves it off. */
+static void walk_noise(api_errors *e, const cJSON *v, dt_noise_opts *nz) {
+    const char *prefix = "output.noise";
+    memset(nz, 0, sizeof *nz);
+    if (cJSON_IsNull(v)) return;
+    if (!cJSON_IsObject(v)) {
+        add_err(e, CLS_400, prefix, "expected an object or null, got %s", type_name(v));
+        return;
+    }
+    if (too_many_members(e, v, prefix)) return;
+    nz->on = 1;
+    int have_snr = 0;
+    for (const cJSON *c = v->child; c; c = c->next) {
+        char jpath[200];
+        join(jpath, sizeof jpath, prefix, c->string ? c->string : "");
+        double x;
+        if (is_duplicate(v, c)) {
+            add_err(e, CLS_400, jpath, "duplicate member");
+        } else if (c->string && !strcmp(c->string, "snr_db")) {
+            have_snr = 1;
+            if (get_number(e, jpath, c, 0, &x)) nz->snr_db = x;
+            else nz->snr_db = 20; /* reported; keep dt_job_check from a second report */
+        } else if (c->string && !strcmp(c->string, "seed")) {
+            if (get_number(e, jpath, c, 1, &x)) nz->seed = x;
+        } else if (c->string && !strcmp(c->string, "signals")) {
+            if (!cJSON_IsArray(c)) {
+                wrong_type(e, jpath, "an array of signal names", c);
+                continue;
+            }
+            int i = 0;
+            for (const cJSON *it = c->child; it; it = it->next, i++) {
+                char ipath[220];
+                snprintf(ipath, sizeof ipath, "%s[%d]", jpath, i);
+                if (!cJSON_IsString(it)) {
+                    wrong_type(e, ipath, "a signal name", it);
+                    continue;
+                }
+                int s = dt_signal_find(it->valuestring);
+                if (s < 0) add_err(e, CLS_422, ipath, "unknown signal \"%.40s\"", it->valuestring);
+                else nz->signals |= 1ull << s;
+            }
+            if (i == 0) add_err(e, CLS_422, jpath, "names no signal (omit it for every signal)");
+        } else {
+            add_err(e, CLS_400, jpath, "unknown member");
+        }
+    }
+    if (!have_snr) {
+        add_err(e, CLS_422, "output.noise.snr_db", "required when output.noise is given");
+        nz->snr_db = 20;
+    }
+}
+
 static void walk_opts(api_errors *e, const cJSON *obj, const char *prefix, void *opts,
                       const opt_field *fields, size_t nfields, dt_solver_opts *solver) {
     if (!cJSON_IsObject(obj)) {
@@ -344,6 +397,10 @@ static void walk_opts(api_errors *e, const cJSON *obj, const char *prefix, void 
                 if (m < 0) add_err(e, CLS_422, jpath, "unknown method \"%.40s\" (rosenbrock or rk4)", c->valuestring);
                 else solver->method = (dt_method)m;
             }
+            continue;
+        }
+        if (!solver && c->string && !strcmp(c->string, "noise") && !strcmp(prefix, "output")) {
+            walk_noise(e, c, &((dt_output_opts *)opts)->noise);
             continue;
         }
         const opt_field *f = NULL;
@@ -536,6 +593,18 @@ cJSON *api_request_to_json(const api_request *r) {
     add_exact(o, "duration", r->job.output.duration);
     add_exact(o, "discard", r->job.output.discard);
     add_exact(o, "sample_rate", r->job.output.sample_rate);
+    const dt_noise_opts *nz = &r->job.output.noise;
+    if (nz->on) {
+        cJSON *no = cJSON_AddObjectToObject(o, "noise");
+        add_exact(no, "snr_db", nz->snr_db);
+        add_exact(no, "seed", nz->seed);
+        if (nz->signals) {
+            cJSON *arr = cJSON_AddArrayToObject(no, "signals");
+            for (int si = 0; si < DT_NSIGNALS; si++)
+                if ((nz->signals >> si) & 1u)
+                    cJSON_AddItemToArray(arr, cJSON_CreateString(dt_signal_table()[si].name));
+        }
+    }
     cJSON_AddStringToObject(root, "label", r->label);
     return root;
 }

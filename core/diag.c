@@ -428,3 +428,44 @@ static int by_change(const void *pa, const void *pb) {
 void dt_rank_sort(dt_rank_entry *e, size_t n) {
     qsort(e, n, sizeof *e, by_change);
 }
+
+double dt_tsa_fe_order(const dt_result *res, const dt_kinematics *kin, int shaft) {
+    return res->tsa[shaft].f > 0 ? kin->fe / res->tsa[shaft].f : NAN;
+}
+
+void dt_diag_signal(const dt_result *res, const dt_kinematics *kin, int s, dt_diag_plan *p_rec,
+                    dt_diag_plan *const p_tsa[DT_NSHAFTS], dt_signal_diag *out) {
+    memset(out, 0, sizeof *out);
+    const double *x = dt_result_signal(res, s);
+    dt_record_indicators_of(x, res->n, &out->rec);
+    out->env_fp = NAN;
+    if (p_rec && p_rec->n == res->n) {
+        double f1, f2, *amp = malloc((res->n / 2 + 1) * sizeof *amp);
+        dt_envelope_band(kin, res->fs, &f1, &f2);
+        if (amp && dt_envelope_spectrum(p_rec, x, res->fs, f1, f2, amp) == 0) {
+            /* the largest amplitude within one bin of fp */
+            const double df = res->fs / (double)res->n, kf = kin->fp / df;
+            const size_t nb = res->n / 2 + 1, k = (size_t)llround(kf);
+            double a = k < nb ? amp[k] : 0;
+            if (k > 0 && k - 1 < nb) a = fmax(a, amp[k - 1]);
+            if (k + 1 < nb) a = fmax(a, amp[k + 1]);
+            out->env_fp = a;
+        }
+        free(amp);
+    }
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        const dt_tsa_set *t = &res->tsa[h];
+        dt_tsa_indicators *o = &out->tsa[h];
+        if (!t->data || !p_tsa || !p_tsa[h] || p_tsa[h]->n != t->points) {
+            memset(o, 0, sizeof *o);
+            o->revolutions = t->revolutions;
+            o->points = t->points;
+            o->tooth = -1;
+            snprintf(o->reason, sizeof o->reason, "%s",
+                     t->reason[0] ? t->reason : "no TSA for this shaft");
+            continue;
+        }
+        dt_tsa_analyse(p_tsa[h], dt_result_tsa(res, h, s), t->Z, dt_tsa_fe_order(res, kin, h),
+                       t->revolutions, NULL, NULL, NULL, NULL, o);
+    }
+}

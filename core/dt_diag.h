@@ -10,6 +10,7 @@
 #ifndef DT_DIAG_H
 #define DT_DIAG_H
 #include "dt_params.h"
+#include "dt_sim.h"
 #include <stddef.h>
 #include <stdint.h>
 
@@ -101,5 +102,20 @@ typedef struct {
 } dt_rank_entry;
 /* Sorts by change_db, highest first (NaN last; ties by signal, shaft, indicator, job). */
 void dt_rank_sort(dt_rank_entry *e, size_t n);
+
+/* Every diagnostic of one signal of a run: record indicators, env_fp (DIAGNOSTICS.md 5) and
+ * the TSA indicators of both shafts. */
+typedef struct {
+    dt_record_indicators rec;
+    double env_fp; /* NaN when the envelope band holds no bin */
+    dt_tsa_indicators tsa[DT_NSHAFTS];
+} dt_signal_diag;
+/* Fills out for signal s of res. p_rec: a plan of res->n points (NULL: env_fp NaN);
+ * p_tsa[h]: a plan of res->tsa[h].points (NULL, or the TSA absent: tsa[h].ok = 0 with the
+ * reason). */
+void dt_diag_signal(const dt_result *res, const dt_kinematics *kin, int s, dt_diag_plan *p_rec,
+                    dt_diag_plan *const p_tsa[DT_NSHAFTS], dt_signal_diag *out);
+/* The firing order fe/f of a shaft's TSA. */
+double dt_tsa_fe_order(const dt_result *res, const dt_kinematics *kin, int shaft);
 
 #endif

@@ -16,6 +16,7 @@
  * and its buffers, formats one file into one buffer and writes it with one write(2). */
 #define _XOPEN_SOURCE 700 /* nftw */
 #include "cli_common.h"
+#include "cli_tsa.h"
 #include "commands.h"
 #include "util.h"
 #include <dirent.h>
@@ -41,6 +42,7 @@ static void usage(FILE *f) {
             "  job.json            the job object as GET /v1/jobs/{id} serves it\n"
             "  signals/NAME.csv    header t,NAME; one row per kept sample\n"
             "  spectra/NAME.json   Hann amplitude spectrum with labelled peaks\n"
+            "  tsa/SHAFT.csv       time-synchronous average of every signal (pinion, wheel)\n"
             "for every signal. --scenario NAME (healthy, local, profile, both) alone runs that\n"
             "scenario's defaults; with JOB.json it replaces the file's scenario.\n"
             "DIR must not exist (its missing parent folders are made), be empty, or hold a\n"
@@ -387,8 +389,16 @@ int cmd_run(int argc, char **argv) {
     }
     chmod(tmp, 0755);
     if (write_results(tmp, req, res, nthreads)) goto fail;
+    if (cli_write_tsa(tmp, res, err, sizeof err)) {
+        fprintf(stderr, "%s: %s\n", PROG, err);
+        goto fail;
+    }
     input = api_request_to_json(req);
     summary = api_summary_json(req, res);
+    if (summary && cli_summary_diagnose(summary, req, res)) {
+        cJSON_Delete(summary);
+        summary = NULL;
+    }
     char id[40];
     srv_new_id(id);
     srv_now_rfc3339(finished_at);

@@ -2,8 +2,8 @@
  *
  * claim (queued -> running in the store) -> parse the stored request -> dt_simulate with a
  * progress callback (live progress in the slot, in the store every progress_interval s, the
- * wall-time limit) and the slot's cancel flag -> float32 records and Hann spectra -> one
- * transaction with the summary and the blobs. A cancel by request ends the job cancelled; a
+ * wall-time limit) and the slot's cancel flag -> float32 records, Hann spectra and TSA,
+ * diagnostics into the summary -> one transaction with the summary and the blobs. A cancel by request ends the job cancelled; a
  * cancel by shutdown puts it back to queued, so the next start runs it again from scratch
  * (a run is deterministic: same request, same results). */
 #include "api.h"
@@ -55,7 +55,8 @@ static void fail(srv_store *st, const char *id, const char *msg, double secs) {
     }
 }
 
-/* Signals and their Hann spectra as float32, stored in one transaction. */
+/* Signals, their Hann spectra and their TSA per shaft as float32, and the summary with the
+ * diagnostics (DIAGNOSTICS.md 4, 5), stored in one transaction. */
 static int store_results(srv_store *st, const char *id, const api_request *req,
                          const dt_result *res, double secs) {
     size_t n = res->n, nb = dt_spectrum_bins(n);
@@ -63,8 +64,20 @@ static int store_results(srv_store *st, const char *id, const api_request *req,
     float *spec = malloc((size_t)DT_NSIGNALS * nb * sizeof(float));
     double *amp = malloc(nb * sizeof(double));
     dt_spectrum_plan *plan = srv_spectrum_plan_new(n); /* one plan for the 51 signals */
+    dt_diag_plan *p_rec = srv_diag_plan_new(n), *p_tsa[2] = {NULL, NULL};
+    float *tsa[2] = {NULL, NULL};
+    srv_tsa_blobs blobs[2] = {{0, 0, NULL}, {0, 0, NULL}};
     int ret = -1;
-    if (!sig || !spec || !amp || !plan) goto done;
+    if (!sig || !spec || !amp || !plan || !p_rec) goto done;
+    for (int h = 0; h < 2; h++) {
+        const dt_tsa_set *t = &res->tsa[h];
+        if (!t->data) continue;
+        p_tsa[h] = srv_diag_plan_new(t->points);
+        tsa[h] = malloc((size_t)DT_NSIGNALS * t->points * sizeof(float));
+        if (!p_tsa[h] || !tsa[h]) goto done;
+        for (size_t i = 0; i < (size_t)DT_NSIGNALS * t->points; i++) tsa[h][i] = (float)t->data[i];
+        blobs[h] = (srv_tsa_blobs){t->revolutions, t->points, tsa[h]};
+    }
     for (int s = 0; s < DT_NSIGNALS; s++) {
         const double *x = dt_result_signal(res, s);
         for (size_t i = 0; i < n; i++) sig[(size_t)s * n + i] = (float)x[i];
@@ -72,16 +85,25 @@ static int store_results(srv_store *st, const char *id, const api_request *req,
         for (size_t k = 0; k < nb; k++) spec[(size_t)s * nb + k] = (float)amp[k];
     }
     cJSON *sum = api_summary_json(req, res);
+    if (sum && api_summary_diagnose(sum, req, res, p_rec, p_tsa) != 0) {
+        cJSON_Delete(sum);
+        sum = NULL;
+    }
     char *text = sum ? cJSON_PrintUnformatted(sum) : NULL;
     cJSON_Delete(sum);
     if (!text) goto done;
     char now[32];
     srv_now_rfc3339(now);
     ret = srv_store_succeed(st, id, now, text, secs, (long long)n, res->t0, res->fs,
-                            DT_NSIGNALS, sig, nb, spec);
+                            DT_NSIGNALS, sig, nb, spec, blobs);
     free(text);
 done:
     if (plan) srv_spectrum_plan_free(plan);
+    if (p_rec) srv_diag_plan_free(p_rec);
+    for (int h = 0; h < 2; h++) {
+        if (p_tsa[h]) srv_diag_plan_free(p_tsa[h]);
+        free(tsa[h]);
+    }
     free(sig);
     free(spec);
     free(amp);

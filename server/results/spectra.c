@@ -31,3 +31,16 @@ int srv_spectrum(const double *x, size_t n, dt_window w, double *amp) {
     pthread_mutex_unlock(&plan_lock);
     return 0;
 }
+
+dt_diag_plan *srv_diag_plan_new(size_t n) {
+    pthread_mutex_lock(&plan_lock);
+    dt_diag_plan *p = dt_diag_plan_new(n);
+    pthread_mutex_unlock(&plan_lock);
+    return p;
+}
+
+void srv_diag_plan_free(dt_diag_plan *p) {
+    pthread_mutex_lock(&plan_lock);
+    dt_diag_plan_free(p);
+    pthread_mutex_unlock(&plan_lock);
+}

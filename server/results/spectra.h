@@ -3,6 +3,7 @@
  * caller's own plan. */
 #ifndef SRV_SPECTRA_H
 #define SRV_SPECTRA_H
+#include "dt_diag.h"
 #include "dt_spectrum.h"
 #include <stddef.h>
 
@@ -11,4 +12,7 @@ dt_spectrum_plan *srv_spectrum_plan_new(size_t n);
 void srv_spectrum_plan_free(dt_spectrum_plan *p);
 /* amp (n/2+1) = linear amplitude spectrum of x (n samples) with window w. 0 or -1. */
 int srv_spectrum(const double *x, size_t n, dt_window w, double *amp);
+/* dt_diag_plan_new / _free (diagnostics transforms) under the same mutex. */
+dt_diag_plan *srv_diag_plan_new(size_t n);
+void srv_diag_plan_free(dt_diag_plan *p);
 #endif

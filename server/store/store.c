@@ -430,7 +430,7 @@ static const void *le_floats(const float *v, size_t n, float **tmp) {
 int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
                       const char *summary, double run_seconds, long long n, double t0,
                       double fs, int nsig, const float *signals, size_t nbins,
-                      const float *spectra) {
+                      const float *spectra, const srv_tsa_blobs tsa[2]) {
     sqlite3 *db = w_begin(st, 1);
     if (!db) return -1;
     sqlite3_stmt *s = NULL;
@@ -476,6 +476,32 @@ int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
             if (rc != SQLITE_DONE) goto done;
         }
     }
+    sqlite3_finalize(s);
+    s = NULL;
+    if (tsa && sqlite3_prepare_v2(db,
+                                  "INSERT OR REPLACE INTO tsa (job_seq, signal, shaft, "
+                                  "revolutions, points, data) VALUES ((SELECT seq FROM jobs "
+                                  "WHERE id = ?), ?, ?, ?, ?, ?)",
+                                  -1, &s, NULL) != SQLITE_OK)
+        goto done;
+    for (int h = 0; tsa && h < 2; h++) {
+        if (!tsa[h].data) continue;
+        const size_t len = tsa[h].points;
+        for (int i = 0; i < nsig; i++) {
+            float *tmp;
+            const void *bytes = le_floats(tsa[h].data + (size_t)i * len, len, &tmp);
+            sqlite3_reset(s);
+            sqlite3_bind_text(s, 1, id, -1, SQLITE_TRANSIENT);
+            sqlite3_bind_int(s, 2, i);
+            sqlite3_bind_int(s, 3, h);
+            sqlite3_bind_int64(s, 4, tsa[h].revolutions);
+            sqlite3_bind_int64(s, 5, (sqlite3_int64)len);
+            sqlite3_bind_blob(s, 6, bytes, (int)(len * sizeof(float)), SQLITE_TRANSIENT);
+            int rc = sqlite3_step(s);
+            free(tmp);
+            if (rc != SQLITE_DONE) goto done;
+        }
+    }
     ret = 1;
 done:
     if (ret < 0) log_db(db, "succeed");
@@ -515,6 +541,14 @@ int srv_store_delete(srv_store *st, const char *id) {
     if (sqlite3_prepare_v2(db,
                            "DELETE FROM results WHERE job_seq = (SELECT seq FROM jobs WHERE "
                            "id = ?)",
+                           -1, &s, NULL) != SQLITE_OK)
+        goto done;
+    sqlite3_bind_text(s, 1, id, -1, SQLITE_TRANSIENT);
+    if (sqlite3_step(s) != SQLITE_DONE) goto done;
+    sqlite3_finalize(s);
+    s = NULL;
+    if (sqlite3_prepare_v2(db,
+                           "DELETE FROM tsa WHERE job_seq = (SELECT seq FROM jobs WHERE id = ?)",
                            -1, &s, NULL) != SQLITE_OK)
         goto done;
     sqlite3_bind_text(s, 1, id, -1, SQLITE_TRANSIENT);
@@ -591,6 +625,53 @@ int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **o
         }
     }
     if (ret == SRV_DBERR) log_db(db, "blob");
+    sqlite3_finalize(s);
+    conn_put(st, db);
+    return ret;
+}
+
+/* floats of a little-endian float32 blob. Returns new memory, NULL when out of memory. */
+static float *blob_floats(const unsigned char *b, size_t cnt) {
+    float *v = malloc(cnt ? cnt * sizeof(float) : 1);
+    if (!v) return NULL;
+    for (size_t i = 0; i < cnt; i++) {
+        uint32_t u = (uint32_t)b[4 * i] | (uint32_t)b[4 * i + 1] << 8 |
+                     (uint32_t)b[4 * i + 2] << 16 | (uint32_t)b[4 * i + 3] << 24;
+        memcpy(&v[i], &u, 4);
+    }
+    return v;
+}
+
+int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **out, size_t *n,
+                  long *revolutions) {
+    sqlite3 *db = conn_get(st);
+    sqlite3_stmt *s = NULL;
+    int ret = SRV_DBERR;
+    *out = NULL;
+    *n = 0;
+    *revolutions = 0;
+    if (sqlite3_prepare_v2(db,
+                           "SELECT data, revolutions FROM tsa WHERE job_seq = ? AND signal = ? "
+                           "AND shaft = ?",
+                           -1, &s, NULL) == SQLITE_OK) {
+        sqlite3_bind_int64(s, 1, seq);
+        sqlite3_bind_int(s, 2, signal);
+        sqlite3_bind_int(s, 3, shaft);
+        int rc = sqlite3_step(s);
+        if (rc == SQLITE_ROW) {
+            size_t cnt = (size_t)sqlite3_column_bytes(s, 0) / sizeof(float);
+            float *v = blob_floats(sqlite3_column_blob(s, 0), cnt);
+            if (v) {
+                *out = v;
+                *n = cnt;
+                *revolutions = (long)sqlite3_column_int64(s, 1);
+                ret = SRV_OK;
+            }
+        } else if (rc == SQLITE_DONE) {
+            ret = SRV_NOTFOUND;
+        }
+    }
+    if (ret == SRV_DBERR) log_db(db, "tsa");
     sqlite3_finalize(s);
     conn_put(st, db);
     return ret;

@@ -7,7 +7,7 @@
  * PRAGMA user_version. synchronous=NORMAL: a commit survives a crash of this process (kill -9),
  * which is what "never lost" asks; only an OS crash could lose the last commits.
  * Results: per signal, the kept record and its Hann linear spectrum as float32 little-endian
- * blobs. All functions are thread-safe. */
+ * blobs, and per signal and shaft its TSA (table tsa, migration 0002). All functions are thread-safe. */
 #ifndef SRV_STORE_H
 #define SRV_STORE_H
 #include <stddef.h>
@@ -59,10 +59,16 @@ int srv_store_claim(srv_store *st, const char *id, const char *started_at, char 
 void srv_store_progress(srv_store *st, const char *id, double progress);
 /* running -> succeeded with the summary and results: nsig signals of n samples, then nsig
  * spectra of nbins; both float arrays signal-major. Returns 1, 0 when not running, -1. */
+/* The TSA of the nsig signals for one shaft: nsig * points floats, signal-major. */
+typedef struct {
+    long revolutions;
+    size_t points;
+    const float *data; /* NULL: no TSA for this shaft (record too short) */
+} srv_tsa_blobs;
 int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
                       const char *summary, double run_seconds, long long n, double t0,
                       double fs, int nsig, const float *signals, size_t nbins,
-                      const float *spectra);
+                      const float *spectra, const srv_tsa_blobs tsa[2]);
 /* running -> failed/cancelled with error text (may be NULL). Returns 1 or 0. */
 int srv_store_end(srv_store *st, const char *id, const char *state, const char *error,
                   const char *finished_at, double run_seconds);
@@ -78,6 +84,10 @@ int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void
 /* One stored blob as floats. Returns new memory (free()) in *out, count in *n; SRV_OK or
  * SRV_NOTFOUND. */
 int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **out, size_t *n);
+/* The stored TSA of one signal and shaft (0 pinion, 1 wheel): new memory (free()) in *out,
+ * count in *n, turns averaged in *revolutions; SRV_OK or SRV_NOTFOUND. */
+int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **out, size_t *n,
+                  long *revolutions);
 /* Jobs per state, in srv_state_names order. 0 or -1. */
 int srv_store_counts(srv_store *st, long long counts[SRV_NSTATES]);
 /* Bytes of stored results of one job (blobs only). */

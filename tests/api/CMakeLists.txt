@@ -9,3 +9,10 @@ set_tests_properties(test_api PROPERTIES LABELS api TIMEOUT 300)
 add_test(NAME test_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARGET_FILE:drivetrain>
   $<TARGET_FILE:test_api>)
 set_tests_properties(test_cli PROPERTIES LABELS api TIMEOUT 300)
+
+# test_api_diag: output.noise parsing, the comparison and ranking JSON.
+add_executable(test_api_diag test_api_diag.c)
+target_include_directories(test_api_diag PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_api_diag PRIVATE dtapi)
+add_test(NAME test_api_diag COMMAND test_api_diag)
+set_tests_properties(test_api_diag PROPERTIES LABELS api)

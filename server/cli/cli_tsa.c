@@ -1,0 +1,134 @@
+/* The TSA files of a run folder: tsa/pinion.csv and tsa/wheel.csv, header
+ * "angle_deg,x1,y1,...,fty" (every signal, table order), one row per TSA point, values as
+ * float32 text (api_fmt_float) like the records; the revolutions averaged are in job.json
+ * (summary.indicators.{signal}.{shaft}.revolutions). A shaft whose record held fewer than two
+ * turns has no file. drivetrain run writes them; diagnose and plot read them. */
+#include "cli_tsa.h"
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+int cli_write_tsa(const char *dir, const dt_result *res, char *err, size_t errlen) {
+    char path[4300];
+    snprintf(path, sizeof path, "%s/tsa", dir);
+    if (mkdir(path, 0755) != 0 && errno != EEXIST) {
+        snprintf(err, errlen, "cannot create %s: %s", path, strerror(errno));
+        return -1;
+    }
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        const dt_tsa_set *t = &res->tsa[h];
+        if (!t->data) continue;
+        const size_t N = t->points;
+        const size_t cap = 64 + (size_t)DT_NSIGNALS * 24 + N * ((size_t)DT_NSIGNALS + 1) * 18;
+        char *buf = malloc(cap + API_FMT_BUF), *o = buf;
+        if (!buf) {
+            snprintf(err, errlen, "out of memory");
+            return -1;
+        }
+        o += sprintf(o, "angle_deg");
+        for (int s = 0; s < DT_NSIGNALS; s++) o += sprintf(o, ",%s", dt_signal_table()[s].name);
+        *o++ = '\n';
+        for (size_t k = 0; k < N; k++) {
+            o += api_fmt_double(o, 360.0 * (double)k / (double)N);
+            for (int s = 0; s < DT_NSIGNALS; s++) {
+                *o++ = ',';
+                o += api_fmt_float(o, (float)t->data[(size_t)s * N + k]);
+            }
+            *o++ = '\n';
+        }
+        snprintf(path, sizeof path, "%s/tsa/%s.csv", dir, dt_shaft_name(h));
+        FILE *f = fopen(path, "wb");
+        int bad = !f || fwrite(buf, 1, (size_t)(o - buf), f) != (size_t)(o - buf);
+        if (f && fclose(f) != 0) bad = 1;
+        free(buf);
+        if (bad) {
+            snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
+            return -1;
+        }
+    }
+    return 0;
+}
+
+int cli_read_tsa(const char *dir, int shaft, float **data, size_t *points, char *err,
+                 size_t errlen) {
+    char path[4300];
+    snprintf(path, sizeof path, "%s/tsa/%s.csv", dir, dt_shaft_name(shaft));
+    *data = NULL;
+    *points = 0;
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        snprintf(err, errlen, "%s: %s (a run folder of drivetrain run holds tsa/ when its "
+                 "record covers two turns of the shaft)", path, strerror(errno));
+        return 1;
+    }
+    size_t cap = 4096, n = 0;
+    float *v = NULL;
+    char *line = NULL;
+    size_t lcap = 0;
+    ssize_t len;
+    int row = -1, ret = 0;
+    while ((len = getline(&line, &lcap, f)) > 0) {
+        row++;
+        if (row == 0) continue; /* header */
+        if (!v || n + DT_NSIGNALS > cap * DT_NSIGNALS) {
+            cap *= 2;
+            float *nv = realloc(v, cap * DT_NSIGNALS * sizeof *nv);
+            if (!nv) {
+                ret = -1;
+                snprintf(err, errlen, "out of memory");
+                break;
+            }
+            v = nv;
+        }
+        char *p = line, *end;
+        strtod(p, &end); /* angle */
+        int s = 0;
+        for (; s < DT_NSIGNALS && *end == ','; s++) {
+            p = end + 1;
+            v[n++] = strtof(p, &end);
+            if (end == p) break;
+        }
+        if (s != DT_NSIGNALS) {
+            snprintf(err, errlen, "%s: line %d is not angle_deg and %d values", path, row + 1,
+                     DT_NSIGNALS);
+            ret = -1;
+            break;
+        }
+    }
+    free(line);
+    fclose(f);
+    if (ret) {
+        free(v);
+        return ret;
+    }
+    const size_t N = n / DT_NSIGNALS;
+    if (N < 8) {
+        free(v);
+        snprintf(err, errlen, "%s: %zu rows, too few", path, N);
+        return -1;
+    }
+    /* rows are points: transpose to signal-major */
+    float *t = malloc(n * sizeof *t);
+    if (!t) {
+        free(v);
+        snprintf(err, errlen, "out of memory");
+        return -1;
+    }
+    for (size_t k = 0; k < N; k++)
+        for (int s = 0; s < DT_NSIGNALS; s++) t[(size_t)s * N + k] = v[k * DT_NSIGNALS + (size_t)s];
+    free(v);
+    *data = t;
+    *points = N;
+    return 0;
+}
+
+int cli_summary_diagnose(cJSON *summary, const api_request *req, const dt_result *res) {
+    dt_diag_plan *p_rec = dt_diag_plan_new(res->n), *p_tsa[2] = {NULL, NULL};
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        if (res->tsa[h].data) p_tsa[h] = dt_diag_plan_new(res->tsa[h].points);
+    int rc = p_rec ? api_summary_diagnose(summary, req, res, p_rec, p_tsa) : -1;
+    dt_diag_plan_free(p_rec);
+    for (int h = 0; h < DT_NSHAFTS; h++) dt_diag_plan_free(p_tsa[h]);
+    return rc;
+}

@@ -1,0 +1,17 @@
+/* The TSA files of a run folder (tsa/pinion.csv, tsa/wheel.csv): see cli_tsa.c. */
+#ifndef CLI_TSA_H
+#define CLI_TSA_H
+#include "api.h"
+#include <stddef.h>
+#include <sys/stat.h>
+
+/* Writes DIR/tsa/{pinion,wheel}.csv from res (a shaft without TSA: no file). 0, or -1 with
+ * err filled. */
+int cli_write_tsa(const char *dir, const dt_result *res, char *err, size_t errlen);
+/* Reads DIR/tsa/SHAFT.csv: *data new memory (free()), DT_NSIGNALS * *points floats,
+ * signal-major. 0; 1 when the file is missing; -1 when it is malformed (err says why). */
+int cli_read_tsa(const char *dir, int shaft, float **data, size_t *points, char *err,
+                 size_t errlen);
+/* api_summary_diagnose with plans made here (single-threaded callers). 0 or -1. */
+int cli_summary_diagnose(cJSON *summary, const api_request *req, const dt_result *res);
+#endif
