@@ -608,3 +608,19 @@ cJSON *api_request_to_json(const api_request *r) {
     cJSON_AddStringToObject(root, "label", r->label);
     return root;
 }
+
+/* The pieces of this parser that api/study.c shares (api_internal.h). */
+void api_errs_init(api_errors *e) { errs_init(e); }
+void api_errs_finish(api_errors *e) { finish_detail(e); }
+cJSON *api_body_parse(const char *body, size_t len, api_errors *e) {
+    return parse_json(body ? body : "", body ? len : 0, e);
+}
+const char *api_type_name(const cJSON *v) { return type_name(v); }
+void api_err_add(api_errors *e, int status, const char *path, const char *fmt, ...) {
+    char msg[sizeof e->items[0].message];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    add_err(e, status == 400 ? CLS_400 : CLS_422, path, "%s", msg);
+}

@@ -16,3 +16,10 @@ target_include_directories(test_api_diag PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_api_diag PRIVATE dtapi)
 add_test(NAME test_api_diag COMMAND test_api_diag)
 set_tests_properties(test_api_diag PROPERTIES LABELS api)
+
+# test_study: study bodies -> designs (api_study.c).
+add_executable(test_study test_study.c)
+target_include_directories(test_study PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_study PRIVATE dtapi)
+add_test(NAME test_study COMMAND test_study)
+set_tests_properties(test_study PROPERTIES LABELS api TIMEOUT 300)

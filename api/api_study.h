@@ -1,0 +1,63 @@
+/* api_study: a study body (POST /v1/studies, `drivetrain study`) -> a validated design whose
+ * jobs are produced one at a time by index, so a study of 100 000 jobs is never held as
+ * 100 000 job bodies in memory.
+ *
+ * A study is a base job, up to API_STUDY_MAX_FACTORS factors (a job path and its values, or a
+ * range), a design (grid: the full factorial, first factor slowest; random: a Latin hypercube
+ * of n samples, each factor's range cut into n strata with one sample in each, log-uniform for
+ * "log" spacing), replicates (every point repeated with output.noise.seed = 1..k) and a
+ * baseline (default: the base with both defects off) run once per replicate seed.
+ * Every job a study makes goes through api_request_parse, the one validation path of jobs;
+ * parsing the study checks every factor value against it (errors named factors[i].values[j],
+ * factors[i].from, ...) and then every point of the design, before anything runs. */
+#ifndef API_STUDY_H
+#define API_STUDY_H
+#include "api.h"
+#include <stddef.h>
+#include <stdint.h>
+
+enum { API_STUDY_MAX_FACTORS = 8, API_STUDY_MAX_VALUES = 10000, API_STUDY_MAX_REPLICATES = 1000 };
+/* The default limit on the jobs one study may expand into (serve --max-study-jobs). */
+enum { API_STUDY_DEFAULT_MAX_JOBS = 100000 };
+
+typedef struct api_study api_study;
+
+/* Parses and validates a study body. Returns 0 with *out (free with api_study_free), or 400
+ * (malformed JSON, unknown member, wrong type) / 422 (bad value: unknown path, out of range,
+ * too many jobs, ...) with every error by JSON path in errs (also errs->status). max_jobs
+ * bounds points x replicates + baseline jobs. */
+int api_study_parse(const char *body, size_t len, size_t max_jobs, api_study **out,
+                    api_errors *errs);
+void api_study_free(api_study *s);
+
+/* Design points, replicates per point, and jobs (points x replicates, baseline excluded). */
+size_t api_study_points(const api_study *s);
+size_t api_study_replicates(const api_study *s);
+size_t api_study_jobs(const api_study *s);
+size_t api_study_nfactors(const api_study *s);
+/* The job path of factor i ("params.defects.local.depth"). Borrowed. */
+const char *api_study_factor_path(const api_study *s, size_t i);
+/* 1 when factor i takes numbers (every factor but "scenario"). */
+int api_study_factor_numeric(const api_study *s, size_t i);
+/* Value of factor i at point p: a new cJSON number or string (cJSON_Delete). */
+cJSON *api_study_value(const api_study *s, size_t p, size_t i);
+/* Numeric value of factor i at point p (NaN for a string factor). */
+double api_study_value_number(const api_study *s, size_t p, size_t i);
+
+/* The body of job j (0 <= j < api_study_jobs): point j / replicates, replicate j % replicates
+ * (noise seed replicate + 1 when there are replicates). Returns new memory (cJSON_Delete),
+ * NULL when out of memory. It passes api_request_parse (checked by api_study_parse). */
+cJSON *api_study_job_body(const api_study *s, size_t j);
+/* The baseline body for replicate r (0 <= r < replicates). Returns new memory. */
+cJSON *api_study_baseline_body(const api_study *s, size_t r);
+
+/* keep.signals: the signals whose whole records a study job stores, as a bit set over the
+ * signal table (0: none). */
+uint64_t api_study_keep_signals(const api_study *s);
+/* The study's label ("" when none). Borrowed. */
+const char *api_study_label(const api_study *s);
+/* The canonical study input (every default written out), for GET /v1/studies/{id}.input.
+ * Returns new memory (cJSON_Delete). */
+cJSON *api_study_to_json(const api_study *s);
+
+#endif

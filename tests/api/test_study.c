@@ -1,0 +1,297 @@
+/* Study bodies (api_study.c): the expansion against what a grid and a Latin hypercube are by
+ * definition (every combination exactly once; one sample per stratum of every factor), the
+ * same seed giving the same design, every job passing the job parser, and each bad input
+ * named by its path. */
+#include "api_study.h"
+#include "test.h"
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static api_study *parse(const char *body, size_t max_jobs, api_errors *e) {
+    api_study *s = NULL;
+    api_study_parse(body, strlen(body), max_jobs, &s, e);
+    return s;
+}
+
+static double num_at(const cJSON *root, const char *a, const char *b, const char *c,
+                     const char *d) {
+    const cJSON *o = cJSON_GetObjectItemCaseSensitive(root, a);
+    if (b) o = cJSON_GetObjectItemCaseSensitive(o, b);
+    if (c) o = cJSON_GetObjectItemCaseSensitive(o, c);
+    if (d) o = cJSON_GetObjectItemCaseSensitive(o, d);
+    return cJSON_IsNumber(o) ? o->valuedouble : NAN;
+}
+
+/* Has errs an error at path whose message contains text? */
+static int has_error(const api_errors *e, const char *path, const char *text) {
+    for (size_t i = 0; i < e->n; i++)
+        if (!strcmp(e->items[i].path, path) && (!text || strstr(e->items[i].message, text)))
+            return 1;
+    for (size_t i = 0; i < e->n; i++)
+        fprintf(stderr, "  (have %s: %s)\n", e->items[i].path, e->items[i].message);
+    return 0;
+}
+
+static int job_valid(const cJSON *body) {
+    char *t = cJSON_PrintUnformatted(body);
+    api_request r;
+    api_errors e;
+    int st = api_request_parse(t, strlen(t), &r, &e);
+    free(t);
+    return st == 0;
+}
+
+static void test_grid(void) {
+    api_errors e;
+    api_study *s = parse(
+        "{\"base\":{\"scenario\":\"local\",\"output\":{\"duration\":0.3,\"discard\":0.1}},"
+        "\"factors\":[{\"path\":\"params.defects.local.depth\",\"from\":0,\"to\":0.5,\"count\":3},"
+        "{\"path\":\"params.engine.speed_rpm\",\"values\":[600,1200,1800,3000]}]}",
+        1000, &e);
+    CHECK_MSG(s, "status %d: %s", e.status, e.detail);
+    if (!s) return;
+    CHECK_EQ_INT(api_study_points(s), 12);
+    CHECK_EQ_INT(api_study_jobs(s), 12);
+    const double depths[3] = {0, 0.25, 0.5}, speeds[4] = {600, 1200, 1800, 3000};
+    int seen[3][4] = {{0}};
+    for (size_t j = 0; j < 12; j++) {
+        cJSON *b = api_study_job_body(s, j);
+        CHECK(b && job_valid(b));
+        double d = num_at(b, "params", "defects", "local", "depth");
+        double v = num_at(b, "params", "engine", "speed_rpm", NULL);
+        int di = -1, vi = -1;
+        for (int k = 0; k < 3; k++)
+            if (fabs(d - depths[k]) < 1e-15) di = k;
+        for (int k = 0; k < 4; k++)
+            if (v == speeds[k]) vi = k;
+        CHECK_MSG(di >= 0 && vi >= 0, "job %zu: depth %g speed %g", j, d, v);
+        if (di >= 0 && vi >= 0) seen[di][vi]++;
+        /* the base is kept: the scenario and the output */
+        CHECK(num_at(b, "output", "duration", NULL, NULL) == 0.3);
+        cJSON_Delete(b);
+    }
+    for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 4; b++) CHECK_EQ_INT(seen[a][b], 1);
+    /* first factor slowest */
+    CHECK(api_study_value_number(s, 0, 0) == 0 && api_study_value_number(s, 3, 0) == 0);
+    CHECK(api_study_value_number(s, 4, 0) == 0.25 && api_study_value_number(s, 1, 1) == 1200);
+    /* the baseline: the base with the defects off */
+    cJSON *bl = api_study_baseline_body(s, 0);
+    const cJSON *loc = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(bl, "params"),
+                                         "defects"),
+        "local");
+    CHECK(cJSON_IsNull(loc));
+    CHECK(job_valid(bl));
+    cJSON_Delete(bl);
+    api_study_free(s);
+}
+
+static void test_log_and_integer(void) {
+    api_errors e;
+    api_study *s = parse("{\"factors\":[{\"path\":\"solver.rtol\",\"from\":1e-6,\"to\":1e-4,"
+                         "\"count\":3,\"spacing\":\"log\"},"
+                         "{\"path\":\"params.defects.local.tooth\",\"values\":[0,5,11]}],"
+                         "\"base\":{\"scenario\":\"local\"}}",
+                         1000, &e);
+    CHECK_MSG(s, "status %d: %s", e.status, e.detail);
+    if (!s) return;
+    CHECK_REL(api_study_value_number(s, 0, 0), 1e-6, 1e-12);
+    CHECK_REL(api_study_value_number(s, 3, 0), 1e-5, 1e-12);
+    CHECK_REL(api_study_value_number(s, 6, 0), 1e-4, 1e-12);
+    CHECK(api_study_value_number(s, 2, 1) == 11);
+    api_study_free(s);
+}
+
+/* One sample in each of the n strata of every factor; log spacing: strata of the log. */
+static void check_strata(const api_study *s, size_t i, double from, double to, int lg) {
+    size_t n = api_study_points(s);
+    int *hit = calloc(n, sizeof *hit);
+    for (size_t p = 0; p < n; p++) {
+        double x = api_study_value_number(s, p, i);
+        double u = lg ? (log(x) - log(from)) / (log(to) - log(from)) : (x - from) / (to - from);
+        long k = (long)floor(u * (double)n);
+        CHECK_MSG(k >= 0 && k < (long)n, "factor %zu point %zu: %g outside", i, p, x);
+        if (k >= 0 && k < (long)n) hit[k]++;
+    }
+    for (size_t k = 0; k < n; k++) CHECK_MSG(hit[k] == 1, "factor %zu stratum %zu: %d", i, k, hit[k]);
+    free(hit);
+}
+
+static void test_lhs(void) {
+    const char *body =
+        "{\"base\":{\"scenario\":\"local\"},\"design\":{\"kind\":\"random\",\"samples\":50,"
+        "\"seed\":7},\"factors\":["
+        "{\"path\":\"params.defects.local.depth\",\"from\":0.05,\"to\":0.5},"
+        "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000,\"spacing\":\"log\"},"
+        "{\"path\":\"params.engine.Tp\",\"from\":100,\"to\":300}]}";
+    api_errors e;
+    api_study *a = parse(body, 1000, &e), *b = parse(body, 1000, &e);
+    CHECK_MSG(a && b, "status %d: %s", e.status, e.detail);
+    if (!a || !b) return;
+    CHECK_EQ_INT(api_study_points(a), 50);
+    check_strata(a, 0, 0.05, 0.5, 0);
+    check_strata(a, 1, 600, 3000, 1);
+    check_strata(a, 2, 100, 300, 0);
+    int same = 1;
+    for (size_t p = 0; p < 50; p++)
+        for (size_t i = 0; i < 3; i++)
+            same &= api_study_value_number(a, p, i) == api_study_value_number(b, p, i);
+    CHECK(same);
+    /* another seed, another design; the factors are not in lockstep */
+    api_study *c = parse("{\"base\":{\"scenario\":\"local\"},\"design\":{\"kind\":\"random\","
+                         "\"samples\":50,\"seed\":8},\"factors\":[{\"path\":"
+                         "\"params.defects.local.depth\",\"from\":0.05,\"to\":0.5}]}",
+                         1000, &e);
+    CHECK(c);
+    if (c) {
+        int differ = 0;
+        for (size_t p = 0; p < 50; p++)
+            differ |= api_study_value_number(a, p, 0) != api_study_value_number(c, p, 0);
+        CHECK(differ);
+    }
+    double r = 0; /* rank correlation of factors 0 and 2 stays small for independent perms */
+    for (size_t p = 0; p < 50; p++)
+        r += (api_study_value_number(a, p, 0) - 0.275) * (api_study_value_number(a, p, 2) - 200);
+    CHECK(fabs(r) < 50 * 0.225 * 100 * 0.9);
+    api_study_free(a);
+    api_study_free(b);
+    api_study_free(c);
+}
+
+static void test_replicates(void) {
+    api_errors e;
+    api_study *s = parse("{\"base\":{\"scenario\":\"local\",\"output\":{\"noise\":{\"snr_db\":20}}},"
+                         "\"factors\":[{\"path\":\"params.defects.local.depth\",\"values\":[0.1,0.2]}],"
+                         "\"replicates\":3}",
+                         1000, &e);
+    CHECK_MSG(s, "status %d: %s", e.status, e.detail);
+    if (!s) return;
+    CHECK_EQ_INT(api_study_jobs(s), 6);
+    for (size_t j = 0; j < 6; j++) {
+        cJSON *b = api_study_job_body(s, j);
+        CHECK(num_at(b, "output", "noise", "seed", NULL) == (double)(j % 3 + 1));
+        CHECK(num_at(b, "params", "defects", "local", "depth") == (j < 3 ? 0.1 : 0.2));
+        CHECK(job_valid(b));
+        cJSON_Delete(b);
+    }
+    cJSON *bl = api_study_baseline_body(s, 2);
+    CHECK(num_at(bl, "output", "noise", "seed", NULL) == 3);
+    cJSON_Delete(bl);
+    api_study_free(s);
+}
+
+static void test_bad_input(void) {
+    static const struct { const char *body; int status; const char *path, *text; } cases[] = {
+        {"{\"factors\":[{\"path\":\"params.engine.rpm\",\"values\":[1]}]}", 422,
+         "factors[0].path", "no job parameter"},
+        {"{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"values\":[1200,-5]}]}", 422,
+         "factors[0].values[1]", NULL},
+        {"{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"values\":[1200,\"x\"]}]}", 400,
+         "factors[0].values[1]", "expected a number"},
+        {"{\"factors\":[{\"path\":\"params.gear.Z12\",\"values\":[20.5]}]}", 422,
+         "factors[0].values[0]", "integer"},
+        {"{\"base\":{\"scenario\":\"local\",\"params\":{\"defects\":{\"local\":{\"tooth\":15}}}},"
+         "\"factors\":[{\"path\":\"params.gear.Z12\",\"values\":[20,10]}]}",
+         422, "factors[0].values[1]", "with this value, params.defects.local.tooth"},
+        {"{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000}]}", 422,
+         "factors[0].count", "missing"},
+        {"{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"from\":0,\"to\":3000,\"count\":3,"
+         "\"spacing\":\"log\"}]}",
+         422, "factors[0]", "log spacing"},
+        {"{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000,"
+         "\"count\":3,\"spacing\":\"cubic\"}]}",
+         422, "factors[0].spacing", NULL},
+        {"{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000,"
+         "\"count\":100},{\"path\":\"params.engine.Tp\",\"from\":100,\"to\":300,\"count\":100}]}",
+         422, "factors", "more than 1000 jobs"},
+        {"{\"design\":{\"kind\":\"random\",\"samples\":5000},\"factors\":[{\"path\":"
+         "\"params.engine.Tp\",\"from\":100,\"to\":300}]}",
+         422, "design.samples", NULL},
+        {"{\"design\":{\"kind\":\"random\"},\"factors\":[]}", 422, "design.samples", "missing"},
+        {"{\"design\":{\"kind\":\"sobol\"}}", 422, "design.kind", NULL},
+        {"{\"replicates\":3}", 422, "replicates", "noise"},
+        {"{\"replicates\":0}", 422, "replicates", NULL},
+        {"{\"keep\":{\"signals\":[\"dte\",\"DTE\"]}}", 422, "keep.signals[1]", "no signal"},
+        {"{\"base\":{\"params\":{\"engine\":{\"speed\":1}}}}", 400, "base.params.engine.speed",
+         "unknown member"},
+        {"{\"factor\":[]}", 400, "factor", "unknown member"},
+        {"{\"factors\":[{\"path\":\"scenario\",\"values\":[\"local\",\"broken\"]}]}", 422,
+         "factors[0].values[1]", "unknown scenario"},
+        {"{\"factors\":[{\"path\":\"scenario\",\"from\":1,\"to\":2,\"count\":2}]}", 422,
+         "factors[0]", "values, not a range"},
+        {"{\"factors\":[{\"path\":\"params.engine.Tp\",\"values\":[100]},"
+         "{\"path\":\"params.engine.Tp\",\"values\":[200]}]}",
+         422, "factors[1].path", "already varies"},
+        {"[1]", 400, "", "object"},
+        {"{\"factors\":[{\"path\":\"params.engine.Tp\",\"values\":[1e999]}]}", 422,
+         "factors[0].values[0]", "finite"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        api_errors e;
+        api_study *s = parse(cases[i].body, 1000, &e);
+        CHECK_MSG(!s && e.status == cases[i].status, "case %zu: status %d, want %d", i,
+                  e.status, cases[i].status);
+        CHECK_MSG(has_error(&e, cases[i].path, cases[i].text), "case %zu: no error at '%s'", i,
+                  cases[i].path);
+        api_study_free(s);
+    }
+}
+
+/* What only a combination breaks: found at its point, and in a design too big to check point
+ * by point, at a corner. */
+static void test_combinations(void) {
+    api_errors e;
+    api_study *s = parse("{\"base\":{\"scenario\":\"local\"},\"factors\":["
+                         "{\"path\":\"params.defects.local.tooth\",\"values\":[0,15]},"
+                         "{\"path\":\"params.gear.Z12\",\"values\":[20,10]}]}",
+                         1000, &e);
+    CHECK(!s && e.status == 422);
+    CHECK(has_error(&e, "factors (point 3)", "params.defects.local.tooth"));
+    api_study_free(s);
+    s = parse("{\"base\":{\"scenario\":\"local\"},\"factors\":["
+              "{\"path\":\"params.defects.local.tooth\",\"from\":0,\"to\":15,\"count\":16},"
+              "{\"path\":\"params.gear.Z12\",\"from\":10,\"to\":30,\"count\":21},"
+              "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000,\"count\":10}]}",
+              100000, &e);
+    CHECK(!s && e.status == 422);
+    CHECK(has_error(&e, "factors (corner 4 of the design)", "params.defects.local.tooth"));
+    api_study_free(s);
+}
+
+static void test_round_trip(void) {
+    api_errors e;
+    api_study *s = parse("{\"label\":\"depth sweep\",\"keep\":{\"signals\":[\"dte\"]},"
+                         "\"factors\":[{\"path\":\"params.defects.local.depth\",\"from\":0,"
+                         "\"to\":0.5,\"count\":6}],\"base\":{\"scenario\":\"local\"}}",
+                         1000, &e);
+    CHECK(s);
+    if (!s) return;
+    CHECK(api_study_keep_signals(s) == (uint64_t)1 << dt_signal_find("dte"));
+    cJSON *j = api_study_to_json(s);
+    char *t = cJSON_PrintUnformatted(j);
+    api_study *s2 = parse(t, 1000, &e);
+    CHECK_MSG(s2, "the canonical input does not parse: %s", e.detail);
+    if (s2) {
+        CHECK_EQ_INT(api_study_points(s2), 6);
+        for (size_t p = 0; p < 6; p++)
+            CHECK(api_study_value_number(s, p, 0) == api_study_value_number(s2, p, 0));
+        CHECK(!strcmp(api_study_label(s2), "depth sweep"));
+    }
+    free(t);
+    cJSON_Delete(j);
+    api_study_free(s);
+    api_study_free(s2);
+}
+
+int main(void) {
+    test_grid();
+    test_log_and_integer();
+    test_lhs();
+    test_replicates();
+    test_bad_input();
+    test_combinations();
+    test_round_trip();
+    return test_summary("test_study");
+}
