@@ -1,6 +1,6 @@
 # dtcore: pure C, no I/O, no threads, no globals. Links libm, FFTW3 and LAPACKE only.
 add_library(dtcore STATIC
-  status.c params.c model.c ode.c sim.c spectrum.c modal.c diag.c tsa.c)
+  status.c params.c model.c ode.c sim.c spectrum.c modal.c diag.c tsa.c stats.c)
 target_include_directories(dtcore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dtcore PUBLIC m PkgConfig::FFTW3 PkgConfig::LAPACKE)
 # errno from libm is never read here; without it sqrt and friends inline.
