@@ -1,5 +1,6 @@
 /* The request handlers, by file: routes_jobs.c (jobs), routes_results.c (signals, spectra),
- * routes_service.c (model, modal, openapi, healthz, metrics), routes_web.c (the web page). */
+ * routes_service.c (model, modal, openapi, healthz, metrics), routes_web.c (the web page),
+ * routes_diag.c (diagnostics: TSA, lines, envelope and order spectra and plots, compare). */
 #ifndef SRV_ROUTES_H
 #define SRV_ROUTES_H
 #include "http.h"
@@ -14,6 +15,14 @@ void route_signals_list(srv_req *r, srv_resp *resp);
 void route_signal_get(srv_req *r, srv_resp *resp);
 void route_spectrum_get(srv_req *r, srv_resp *resp);
 void route_plot(srv_req *r, srv_resp *resp);
+
+/* routes_diag.c: /tsa, /lines, /v1/compare; spectra ?kind=envelope|order and plots
+ * ?kind=tsa|envelope|order, which route_spectrum_get and route_plot hand over. */
+void route_tsa_get(srv_req *r, srv_resp *resp);
+void route_lines_get(srv_req *r, srv_resp *resp);
+void route_compare(srv_req *r, srv_resp *resp);
+void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind);
+void route_plot_diag(srv_req *r, srv_resp *resp, int sig, const char *name);
 
 void route_model(srv_req *r, srv_resp *resp);
 void route_modal(srv_req *r, srv_resp *resp);

@@ -10,6 +10,7 @@
  * its own threads; the HTTP thread only waits. */
 #include "api.h"
 #include "plots.h"
+#include "plots_diag.h"
 #include "routes.h"
 #include <stdio.h>
 #include <stdlib.h>
@@ -60,6 +61,11 @@ void route_plot(srv_req *r, srv_resp *resp) {
     snprintf(name, sizeof name, "%.*s", (int)(fl - 4), file);
     int sig = route_find_signal(resp, name);
     if (sig < 0) return;
+    const char *kind = srv_query(r, "kind");
+    if (kind && srv_dplot_kind_parse(kind) >= 0) {
+        route_plot_diag(r, resp, sig, name); /* tsa, envelope, order (routes_diag.c) */
+        return;
+    }
 
     srv_plot_opts o;
     srv_plot_opts_default(&o);

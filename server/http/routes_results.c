@@ -161,6 +161,11 @@ static char *spectrum_csv(const char *name, int db, double df, const float *amp,
 }
 
 void route_spectrum_get(srv_req *r, srv_resp *resp) {
+    const char *kind = srv_query(r, "kind");
+    if (kind && strcmp(kind, "amplitude")) {
+        route_spectrum_diag(r, resp, kind); /* envelope, order (routes_diag.c) */
+        return;
+    }
     int s = route_find_signal(resp, r->params[1]);
     if (s < 0) return;
     dt_window w = DT_WIN_HANN;

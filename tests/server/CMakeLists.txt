@@ -26,3 +26,13 @@ target_include_directories(test_plots PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_plots PRIVATE dtresults m)
 add_test(NAME plots COMMAND test_plots)
 set_tests_properties(plots PROPERTIES LABELS api)
+
+# The diagnostics routes (issue 12) over real HTTP: its own daemon and database. Label "server".
+add_executable(test_diag_http test_diag_http.c)
+target_include_directories(test_diag_http PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_diag_http PRIVATE PkgConfig::CURL PkgConfig::CJSON m)
+target_compile_definitions(test_diag_http PRIVATE DT_BIN="$<TARGET_FILE:drivetrain>"
+  _DEFAULT_SOURCE)
+add_dependencies(test_diag_http drivetrain)
+add_test(NAME server_diag COMMAND test_diag_http)
+set_tests_properties(server_diag PROPERTIES LABELS server TIMEOUT 600)
