@@ -188,16 +188,27 @@ static int split_listen(const char *s, char *host, size_t hlen, int *port) {
     return 0;
 }
 
-static char *read_token(const char *path) {
+/* The first line of the token file, trailing blanks cut. NULL with *why set when the file
+ * cannot be opened or read (strerror) or holds no token ("it is empty"). */
+static char *read_token(const char *path, const char **why) {
     FILE *f = fopen(path, "r");
-    if (!f) return NULL;
+    if (!f) {
+        *why = strerror(errno);
+        return NULL;
+    }
     char buf[4096];
     size_t n = fread(buf, 1, sizeof buf - 1, f);
+    int rerr = ferror(f) ? errno : 0;
     fclose(f);
+    if (rerr) {
+        *why = strerror(rerr);
+        return NULL;
+    }
     buf[n] = 0;
     buf[strcspn(buf, "\r\n")] = 0;
     size_t len = strlen(buf);
     while (len && (buf[len - 1] == ' ' || buf[len - 1] == '\t')) buf[--len] = 0;
+    *why = "its first line is empty";
     return len ? strdup(buf) : NULL;
 }
 
@@ -230,9 +241,11 @@ int cmd_serve(int argc, char **argv) {
     }
     char *token = NULL;
     if (c.token_file[0]) {
-        token = read_token(c.token_file);
+        const char *why = "";
+        token = read_token(c.token_file, &why);
         if (!token) {
-            fprintf(stderr, "drivetrain serve: cannot read a token from %s\n", c.token_file);
+            fprintf(stderr, "drivetrain serve: cannot read a token from %s (DRIVETRAIN_TOKEN_FILE"
+                            " or --token-file): %s\n", c.token_file, why);
             return 2;
         }
     }

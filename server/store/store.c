@@ -15,6 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 const char *const srv_state_names[SRV_NSTATES] = {"queued", "running", "succeeded", "failed",
                                                   "cancelled"};
@@ -107,6 +108,24 @@ static int migrate(sqlite3 *db, char *err, size_t errlen) {
     return 0;
 }
 
+/* SQLite's "unable to open database file" does not say why. The usual reasons, for the
+ * message: the folder (a volume) or the file is not writable by this user. */
+static void open_failure_reason(const char *path, char *out, size_t len) {
+    out[0] = 0;
+    char dir[512];
+    const char *slash = strrchr(path, '/');
+    if (!slash) snprintf(dir, sizeof dir, ".");
+    else if (slash == path) snprintf(dir, sizeof dir, "/");
+    else snprintf(dir, sizeof dir, "%.*s", (int)(slash - path) < 511 ? (int)(slash - path) : 511, path);
+    if (access(path, F_OK) == 0) {
+        if (access(path, R_OK | W_OK) != 0)
+            snprintf(out, len, " (the file is not writable: %s)", strerror(errno));
+        return;
+    }
+    if (access(dir, W_OK | X_OK) != 0)
+        snprintf(out, len, " (its folder %s is not writable: %s)", dir, strerror(errno));
+}
+
 srv_store *srv_store_open(const char *path, int nconns, char *err, size_t errlen) {
     if (nconns < 2) nconns = 2;
     if (make_parent_dirs(path)) {
@@ -128,8 +147,10 @@ srv_store *srv_store_open(const char *path, int nconns, char *err, size_t errlen
                                      SQLITE_OPEN_NOMUTEX,
                                  NULL);
         if (rc != SQLITE_OK) {
-            snprintf(err, errlen, "cannot open %s: %s", path,
-                     db ? sqlite3_errmsg(db) : sqlite3_errstr(rc));
+            char why[600];
+            open_failure_reason(path, why, sizeof why);
+            snprintf(err, errlen, "cannot open %s: %s%s", path,
+                     db ? sqlite3_errmsg(db) : sqlite3_errstr(rc), why);
             sqlite3_close(db);
             goto fail;
         }
