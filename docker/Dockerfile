@@ -1,4 +1,3 @@
-# syntax=docker/dockerfile:1
 # The drivetrain service image. Build from the repository's top folder:
 #   docker build -f docker/Dockerfile -t drivetrain .      (or: docker compose -f docker/compose.yml build)
 #
@@ -19,9 +18,10 @@ WORKDIR /src
 COPY scripts/install-deps.sh scripts/install-deps.sh
 RUN ./scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
-RUN cmake -S . -B /build -DCMAKE_BUILD_TYPE=Release \
+# Executables in /build/bin, wherever their sources live.
+RUN cmake -S . -B /build -DCMAKE_BUILD_TYPE=Release -DCMAKE_RUNTIME_OUTPUT_DIRECTORY=/build/bin \
  && cmake --build /build -j "$(nproc)" --target drivetrain \
- && /build/server/drivetrain serve --help >/dev/null
+ && /build/bin/drivetrain serve --help >/dev/null
 
 FROM ${DEBIAN_IMAGE} AS runtime
 RUN apt-get update \
@@ -33,7 +33,7 @@ RUN groupadd --system --gid 10001 drivetrain \
  && useradd --system --uid 10001 --gid drivetrain --home-dir /var/lib/drivetrain \
       --no-create-home --shell /usr/sbin/nologin drivetrain \
  && install -d -o drivetrain -g drivetrain -m 0750 /var/lib/drivetrain
-COPY --from=build /build/server/drivetrain /usr/local/bin/drivetrain
+COPY --from=build /build/bin/drivetrain /usr/local/bin/drivetrain
 COPY docker/entrypoint.sh /usr/local/bin/drivetrain-entrypoint
 # Inside the container only: compose publishes the port on the host's loopback.
 ENV DRIVETRAIN_LISTEN=0.0.0.0:8080 \

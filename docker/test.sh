@@ -1,83 +1,423 @@
 #!/bin/sh
-# The container test: builds the image, starts it with compose on a fresh volume, runs the
-# whole API suite (tests/server/test_server, black-box mode) against it, checks that the
-# server runs as non-root and stops cleanly (exit 0) on `docker compose stop`, and tears
-# everything down, volume included, whatever happens.
+# The container test, part of the test command (scripts/test.sh). It builds the image and
+# runs it the way docker/compose.yml describes, then checks it from the host through the
+# port published on 127.0.0.1 only:
+#  - docker/compose.yml parses, and what it names (image, port, volume, secret, grace) agrees
+#    with the image (EXPOSE, VOLUME, DRIVETRAIN_LISTEN/DB) and with the variables it documents;
+#  - the health status reaches `healthy`; the server's process is not root;
+#  - the whole black-box API suite (tests/server/test_server with BASE_URL, TOKEN and a
+#    SERVER_RESTART that kill -9s the container and starts it again: no accepted job lost);
+#  - `docker stop` with a job running exits 0 (within the grace: no SIGKILL) and says
+#    "stopped"; a NEW container on the same volume (an upgrade) serves every earlier job and
+#    result unchanged and finishes the interrupted job;
+#  - a container whose token file is missing or unreadable, or whose volume is unwritable
+#    (root-owned, or read-only with a database in it), exits non-zero saying which and why.
 #
-# Exit status: 0 passed; 1 failed; 77 not run because this machine has no Docker engine (or
-# no compose v2 plugin). The test command (scripts/test.sh) prints the 77 case and goes on.
+# What it needs, and gets where it can (as root, Debian's apt): the docker.io package and a
+# running engine (dockerd is started in the background if none answers, no systemd, and
+# stopped at the end); a Debian 12 base image. Without a registry, the base is made locally,
+# once per machine: debootstrap --variant=minbase bookworm from the mirror apt already uses,
+# imported as drivetrain-base:bookworm and reused by later runs. DEBIAN_IMAGE=debian:12-slim
+# (or any Debian 12 image) uses that instead. Compose v2 (`docker compose`) runs the
+# container where it is installed; elsewhere (Debian 12 packages only compose 1.29) plain
+# `docker run` does, with the arguments docker/testlib.py derives from compose.yml.
 #
-# The suite is the native build of the same sources (build/docker-native, Release, like the
-# image), so its byte-for-byte comparisons with `drivetrain run` compare like with like.
-# SERVER_RESTART kill -9s the container (SIGKILL to its init, so the server dies without
-# closing the database) and brings it up again on the same volume, waiting for /healthz.
-# Variables: DRIVETRAIN_PORT (18080), the host port on 127.0.0.1; DRIVETRAIN_WORKERS (2).
+# Exit status: 0 passed; 1 failed; 77 not run because no Docker engine can be started on this
+# machine (the reason is printed). Only one run at a time per machine (a lock in /tmp).
+# Variables: DRIVETRAIN_PORT (18080), the host port on 127.0.0.1; DRIVETRAIN_WORKERS (2);
+# DRIVETRAIN_GRACE (2: the server's grace on stop, kept short here); DEBIAN_IMAGE (above);
+# DOCKER_BUILDKIT (0: the legacy builder, which needs nothing from a registry).
+# Everything it creates is removed at the end, whatever happens, except the base and the
+# image (and the build cache), so a second run skips debootstrap and builds from cache.
 set -eu
 cd "$(dirname "$0")/.."
 top=$(pwd)
-if ! docker info >/dev/null 2>&1; then
-  echo "docker/test.sh: no Docker engine on this machine: container test not run"
-  exit 77
-fi
-if ! docker compose version >/dev/null 2>&1; then
-  echo "docker/test.sh: no 'docker compose' (v2 plugin) on this machine: container test not run"
-  exit 77
-fi
+PORT=${DRIVETRAIN_PORT:-18080}
+WORKERS=${DRIVETRAIN_WORKERS:-2}
+GRACE=${DRIVETRAIN_GRACE:-2}
+BASE_TAG=drivetrain-base:bookworm
+project=drivetrain-test
+label=drivetrain.test=1             # on every container and volume this script creates
+T0=$(date +%s.%N)
 
-echo "== docker/test.sh: native test client (build/docker-native, Release)"
-cmake -S . -B build/docker-native -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build build/docker-native -j "$(nproc)" --target drivetrain test_server >/dev/null
+say() { echo "== docker/test.sh: $*"; }
+not_run() { echo "docker/test.sh: $*: container test not run (77)"; exit 77; }
+since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
+status=0
+fail() { echo "FAIL: $*"; status=1; }
+timings=""
+timing() { timings="$timings
+   $1: $2"; }
+
+# Packages from Debian's archive, installed only when missing.
+apt_install() {
+  missing=""
+  for p in "$@"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "ok installed" || missing="$missing $p"
+  done
+  [ -n "$missing" ] || return 0
+  [ "$(id -u)" = 0 ] || { echo "docker/test.sh: need$missing (run as root to install)"; return 1; }
+  say "apt-get install$missing"
+  export DEBIAN_FRONTEND=noninteractive
+  # shellcheck disable=SC2086
+  apt-get install -y -qq --no-install-recommends $missing >/dev/null 2>&1 ||
+    { apt-get update -qq && apt-get install -y -qq --no-install-recommends $missing; }
+}
+
+# One run at a time: they would share the port, the names and the engine.
+exec 9>/tmp/drivetrain-docker-test.lock
+if ! flock -n 9; then say "waiting for another docker/test.sh to finish"; flock 9; fi
 
 work=$(mktemp -d /tmp/dt-docker-test-XXXXXX)
-od -An -tx1 -N24 /dev/urandom | tr -d ' \n' >"$work/token"
-chmod 0644 "$work/token"          # the container's user (uid 10001) reads the secret
-export DRIVETRAIN_TOKEN_SECRET="$work/token"
-export DRIVETRAIN_PORT="${DRIVETRAIN_PORT:-18080}"
-export DRIVETRAIN_WORKERS="${DRIVETRAIN_WORKERS:-2}"
-project=drivetrain-test
-compose() { docker compose -p "$project" -f "$top/docker/compose.yml" "$@"; }
+dockerd_pid=""
+dockerd_pidfile=/run/drivetrain-test-dockerd.pid   # a dockerd this script started
+compose_v2=0
+remove_ours() {
+  if [ "$compose_v2" = 1 ]; then
+    docker compose -p "$project" -f "$top/docker/compose.yml" down -v --remove-orphans \
+      >/dev/null 2>&1 || true
+  fi
+  ids=$(docker ps -aq --filter "label=$label" 2>/dev/null) || ids=""
+  # shellcheck disable=SC2086
+  [ -z "$ids" ] || docker rm -f $ids >/dev/null 2>&1 || true
+  ids=$(docker volume ls -q --filter "label=$label" 2>/dev/null) || ids=""
+  # shellcheck disable=SC2086
+  [ -z "$ids" ] || docker volume rm -f $ids >/dev/null 2>&1 || true
+}
 cleanup() {
-  compose down -v --remove-orphans >/dev/null 2>&1 || true
+  rc=$?
+  trap - EXIT INT TERM HUP
+  if [ -n "$dockerd_pid" ] || docker info >/dev/null 2>&1; then remove_ours; fi
+  if [ -n "$dockerd_pid" ]; then
+    kill -TERM "$dockerd_pid" 2>/dev/null || true
+    i=0
+    while kill -0 "$dockerd_pid" 2>/dev/null && [ $i -lt 300 ]; do i=$((i + 1)); sleep 0.1; done
+    kill -KILL "$dockerd_pid" 2>/dev/null || true
+    rm -f "$dockerd_pidfile"
+  fi
   rm -rf "$work"
+  exit "$rc"
 }
 trap cleanup EXIT
-trap 'exit 1' INT TERM
+trap 'exit 130' INT
+trap 'exit 143' TERM
+trap 'exit 129' HUP
 
+# ---- the engine --------------------------------------------------------------------------
+if ! command -v dockerd >/dev/null 2>&1 || ! command -v docker >/dev/null 2>&1; then
+  if ! docker info >/dev/null 2>&1; then
+    apt_install docker.io || not_run "no Docker engine, and the docker.io package could not be installed"
+  fi
+fi
+if [ -s "$dockerd_pidfile" ] && [ "$(cat "/proc/$(cat "$dockerd_pidfile")/comm" 2>/dev/null)" = dockerd ]; then
+  dockerd_pid=$(cat "$dockerd_pidfile")        # left by an interrupted run: stop it at the end
+fi
+if ! docker info >/dev/null 2>&1; then
+  [ "$(id -u)" = 0 ] || not_run "no Docker engine answers, and only root can start dockerd"
+  say "starting dockerd in the background (no engine answered)"
+  t=$(date +%s.%N)
+  setsid dockerd >"$work/dockerd.log" 2>&1 &
+  dockerd_pid=$!
+  echo "$dockerd_pid" >"$dockerd_pidfile"
+  i=0
+  until docker info >/dev/null 2>&1; do
+    i=$((i + 1))
+    if ! kill -0 "$dockerd_pid" 2>/dev/null || [ $i -gt 600 ]; then
+      tail -n 15 "$work/dockerd.log"
+      kill -KILL "$dockerd_pid" 2>/dev/null || true
+      dockerd_pid=""
+      rm -f "$dockerd_pidfile"
+      not_run "dockerd did not start ($(tail -n 1 "$work/dockerd.log" | cut -c1-200))"
+    fi
+    sleep 0.1
+  done
+  timing "dockerd start" "$(since "$t") s"
+fi
+if docker compose version >/dev/null 2>&1; then compose_v2=1; fi
+remove_ours                       # whatever an interrupted run left behind
+echo "   engine $(docker version -f '{{.Server.Version}}'), client $(docker version -f '{{.Client.Version}}'), $([ $compose_v2 = 1 ] && echo "compose v2" || echo "no compose v2: plain docker run")"
+
+# ---- docker/compose.yml ------------------------------------------------------------------
+PY=python3
+if ! python3 -c 'import yaml' 2>/dev/null; then
+  apt_install python3-yaml || { echo "FAIL: python3-yaml (to read docker/compose.yml) is missing"; exit 1; }
+  PY=/usr/bin/python3
+fi
+od -An -tx1 -N24 /dev/urandom | tr -d ' \n' >"$work/token"
+chmod 0644 "$work/token"          # the container's user (uid 10001) reads the secret
+TOKEN=$(cat "$work/token")
+say "docker/compose.yml"
+mkdir "$work/defaults"            # first as a user gets it: none of its variables set
+env -u DRIVETRAIN_PORT -u DRIVETRAIN_TOKEN_SECRET -u DRIVETRAIN_WORKERS -u DRIVETRAIN_GRACE \
+  "$PY" docker/testlib.py compose docker/compose.yml drivetrain drivetrain "$work/defaults"
+export DRIVETRAIN_TOKEN_SECRET="$work/token" DRIVETRAIN_PORT="$PORT" \
+       DRIVETRAIN_WORKERS="$WORKERS" DRIVETRAIN_GRACE="$GRACE"
+"$PY" docker/testlib.py compose docker/compose.yml "$project" drivetrain "$work"
+(
+  # shellcheck disable=SC1091
+  . "$work/defaults/compose.env"
+  bad=0
+  [ "$C_HOST_IP:$C_HOST_PORT" = 127.0.0.1:8080 ] || { echo "FAIL: default port $C_HOST_IP:$C_HOST_PORT, not 127.0.0.1:8080"; bad=1; }
+  [ "$C_SECRET_FILE" = "$top/docker/secrets/drivetrain_token" ] || { echo "FAIL: default secret $C_SECRET_FILE"; bad=1; }
+  [ "$C_STOP_GRACE" -gt "$C_ENV_DRIVETRAIN_GRACE" ] ||
+    { echo "FAIL: stop_grace_period ${C_STOP_GRACE}s does not exceed DRIVETRAIN_GRACE ${C_ENV_DRIVETRAIN_GRACE}s"; bad=1; }
+  exit $bad
+) || status=1
+# shellcheck disable=SC1091
+. "$work/compose.env"
+[ "$C_HOST_IP" = 127.0.0.1 ] || fail "compose.yml publishes on $C_HOST_IP, not 127.0.0.1 only"
+[ "$C_HOST_PORT" = "$PORT" ] || fail "compose.yml's port ignores DRIVETRAIN_PORT ($C_HOST_PORT)"
+[ "$C_SECRET_FILE" = "$work/token" ] || fail "compose.yml's secret ignores DRIVETRAIN_TOKEN_SECRET"
+[ "$C_ENV_DRIVETRAIN_TOKEN_FILE" = "$C_SECRET_TARGET" ] ||
+  fail "DRIVETRAIN_TOKEN_FILE=$C_ENV_DRIVETRAIN_TOKEN_FILE is not the secret's path $C_SECRET_TARGET"
+[ "$C_DOCKERFILE" = "$top/docker/Dockerfile" ] || fail "compose.yml builds $C_DOCKERFILE"
+echo "   image $C_IMAGE, 127.0.0.1:$C_HOST_PORT -> $C_PORT, volume $C_VOLUME_KEY -> $C_VOLUME_TARGET, secret $C_SECRET -> $C_SECRET_TARGET, grace ${C_STOP_GRACE}s"
+cname="$project-$C_SERVICE-1"     # compose v2's name for the service's container
+compose() { docker compose -p "$project" -f "$top/docker/compose.yml" "$@"; }
+
+# ---- the base and the image -------------------------------------------------------------
+# The mirror apt already uses (the first bookworm source; one-line and deb822 formats), and
+# its security source if it has one.
+apt_sources() {
+  for f in /etc/apt/sources.list /etc/apt/sources.list.d/*.list; do
+    [ -f "$f" ] && sed -e 's/#.*//' -e 's/\[[^]]*\]//' "$f" | awk '$1 == "deb" { print $2, $3 }'
+  done
+  for f in /etc/apt/sources.list.d/*.sources; do
+    [ -f "$f" ] && awk 'BEGIN { RS = ""; FS = "\n" }
+      { t = u = s = ""; on = 1
+        for (i = 1; i <= NF; i++) {
+          l = $i; sub(/#.*/, "", l)
+          if (l ~ /^Types:/) t = l
+          if (l ~ /^URIs:/) { sub(/^URIs:[ \t]*/, "", l); u = l }
+          if (l ~ /^Suites:/) { sub(/^Suites:[ \t]*/, "", l); s = l }
+          if (l ~ /^Enabled:[ \t]*no/) on = 0
+        }
+        if (on && t ~ /[ \t]deb([ \t]|$)/) {
+          nu = split(u, us, /[ \t]+/); ns = split(s, ss, /[ \t]+/)
+          for (a = 1; a <= nu; a++) for (b = 1; b <= ns; b++) if (us[a] != "" && ss[b] != "") print us[a], ss[b]
+        } }' "$f"
+  done
+}
+make_base() {
+  apt_install debootstrap || { echo "FAIL: debootstrap is missing"; exit 1; }
+  mirror=$(apt_sources | awk '$2 == "bookworm" { print $1; exit }')
+  security=$(apt_sources | awk '$2 == "bookworm-security" { print $1; exit }')
+  : "${mirror:=http://deb.debian.org/debian}"
+  say "base $BASE_TAG: debootstrap --variant=minbase bookworm from $mirror"
+  t=$(date +%s.%N)
+  root="$work/rootfs"
+  if ! debootstrap --variant=minbase bookworm "$root" "$mirror" >"$work/debootstrap.log" 2>&1; then
+    tail -n 20 "$work/debootstrap.log"; echo "FAIL: debootstrap"; exit 1
+  fi
+  # As Debian's own slim images: no docs, man pages or translations, no package cache.
+  cat >"$root/etc/dpkg/dpkg.cfg.d/docker-slim" <<'EOS'
+path-exclude /usr/share/doc/*
+path-include /usr/share/doc/*/copyright
+path-exclude /usr/share/groff/*
+path-exclude /usr/share/info/*
+path-exclude /usr/share/linda/*
+path-exclude /usr/share/lintian/overrides/*
+path-exclude /usr/share/locale/*
+path-include /usr/share/locale/locale.alias
+path-exclude /usr/share/man/*
+EOS
+  echo 'Acquire::Languages "none";' >"$root/etc/apt/apt.conf.d/docker-no-languages"
+  # The host's apt settings for this archive (snapshot mirrors: no Valid-Until check).
+  apt-config dump 2>/dev/null | grep -E '^Acquire::(Check-Valid-Until|Check-Date|https?::Proxy) ' \
+    >"$root/etc/apt/apt.conf.d/90host" || true
+  find "$root/usr/share/doc" -mindepth 2 ! -name copyright ! -type d -delete 2>/dev/null || true
+  rm -rf "$root/usr/share/man/"* "$root/usr/share/info/"* "$root/usr/share/groff/"* \
+         "$root/var/cache/apt/archives/"*.deb "$root/var/cache/apt/"*.bin "$root/var/lib/apt/lists/"* \
+         "$root/var/log/"*.log "$root/etc/resolv.conf"
+  find "$root/usr/share/locale" -mindepth 1 -maxdepth 1 ! -name locale.alias -exec rm -rf {} + 2>/dev/null || true
+  {
+    echo "deb $mirror bookworm main"
+    echo "deb $mirror bookworm-updates main"
+    [ -z "$security" ] || echo "deb $security bookworm-security main"
+  } >"$root/etc/apt/sources.list"
+  tar -C "$root" -c . | docker import -c 'CMD ["bash"]' -m "debootstrap --variant=minbase bookworm $mirror" - "$BASE_TAG" >/dev/null
+  rm -rf "$root"
+  timing "base (debootstrap + import)" "$(since "$t") s"
+}
+if [ -n "${DEBIAN_IMAGE:-}" ]; then
+  base=$DEBIAN_IMAGE
+  timing "base" "$base (DEBIAN_IMAGE)"
+elif docker image inspect "$BASE_TAG" >/dev/null 2>&1; then
+  base=$BASE_TAG
+  timing "base" "$BASE_TAG reused (made $(docker image inspect -f '{{.Created}}' "$BASE_TAG" | cut -c1-16))"
+else
+  make_base
+  base=$BASE_TAG
+fi
+
+say "image $C_IMAGE (docker build on $base)"
+t=$(date +%s.%N)
+if ! DOCKER_BUILDKIT=${DOCKER_BUILDKIT:-0} docker build --build-arg DEBIAN_IMAGE="$base" \
+       -f "$C_DOCKERFILE" -t "$C_IMAGE" "$C_CONTEXT" >"$work/build.log" 2>&1; then
+  tail -n 40 "$work/build.log"; echo "FAIL: docker build"; exit 1
+fi
+steps=$(grep -c '^Step ' "$work/build.log" || true)
+cached=$(grep -c 'Using cache' "$work/build.log" || true)
+size=$(docker image inspect -f '{{.Size}}' "$C_IMAGE")
+timing "image build" "$(since "$t") s ($cached of $steps steps from cache), $((size / 1000000)) MB"
+echo "   $((size / 1000000)) MB, $cached of $steps steps from cache"
+# The compose file and the image agree on the port, the volume and the database's place.
+expose=$(docker image inspect -f '{{range $p, $v := .Config.ExposedPorts}}{{$p}} {{end}}' "$C_IMAGE")
+vols=$(docker image inspect -f '{{range $p, $v := .Config.Volumes}}{{$p}} {{end}}' "$C_IMAGE")
+ienv=$(docker image inspect -f '{{range .Config.Env}}{{println .}}{{end}}' "$C_IMAGE")
+case " $expose" in *" $C_PORT/tcp "*) ;; *) fail "the image exposes $expose, compose.yml publishes $C_PORT" ;; esac
+case " $vols" in *" $C_VOLUME_TARGET "*) ;; *) fail "the image's volumes are $vols, compose.yml mounts $C_VOLUME_TARGET" ;; esac
+echo "$ienv" | grep -qx "DRIVETRAIN_LISTEN=.*:$C_PORT" || fail "the image's DRIVETRAIN_LISTEN is not port $C_PORT"
+echo "$ienv" | grep -qx "DRIVETRAIN_DB=$C_VOLUME_TARGET/.*" || fail "the image's DRIVETRAIN_DB is not on $C_VOLUME_TARGET"
+
+# ---- the native test client --------------------------------------------------------------
+# A Release build of the same sources, like the image, so the suite's byte-for-byte
+# comparisons with `drivetrain run` compare like with like. Executables in one known folder
+# whatever the source layout.
+say "native test client (build/docker-native, Release)"
+t=$(date +%s.%N)
+nbin="$top/build/docker-native/bin"
+cmake -S . -B build/docker-native -DCMAKE_BUILD_TYPE=Release -DCMAKE_RUNTIME_OUTPUT_DIRECTORY="$nbin" >/dev/null
+cmake --build build/docker-native -j "$(nproc)" --target drivetrain test_server >/dev/null
+[ -x "$nbin/drivetrain" ] && [ -x "$nbin/test_server" ] || { echo "FAIL: no $nbin/drivetrain or test_server"; exit 1; }
+timing "native client build" "$(since "$t") s"
+
+# ---- the container -----------------------------------------------------------------------
+URL="http://127.0.0.1:$PORT"
+up() {   # creates and starts the service's container on the volume
+  if [ "$compose_v2" = 1 ]; then
+    compose up -d --no-build "$@" >/dev/null
+  else
+    docker volume inspect "$C_VOLUME" >/dev/null 2>&1 ||
+      docker volume create --label "$label" "$C_VOLUME" >/dev/null
+    "$work/run.sh" "$cname" --label "$label" >/dev/null
+  fi
+}
+cid() { if [ "$compose_v2" = 1 ]; then compose ps -q "$C_SERVICE"; else docker inspect -f '{{.Id}}' "$cname"; fi; }
+wait_healthy() {   # CONTAINER: until its health check passes; 1 if it exits or 120 s pass
+  i=0
+  while :; do
+    s=$(docker inspect -f '{{.State.Status}} {{if .State.Health}}{{.State.Health.Status}}{{end}}' "$1")
+    case $s in
+      "running healthy") return 0 ;;
+      exited*|dead*) echo "   container exited: $s"; docker logs --tail 30 "$1"; return 1 ;;
+    esac
+    i=$((i + 1))
+    [ $i -lt 1200 ] || { echo "   not healthy after 120 s: $s"; docker logs --tail 30 "$1"; return 1; }
+    sleep 0.1
+  done
+}
+# SERVER_RESTART for the suite: kill -9 (SIGKILL to the container's init: the server dies
+# without closing the database), start the same container again, wait for /healthz.
 cat >"$work/restart.sh" <<EOS
 #!/bin/sh
-# SERVER_RESTART for the API suite: kill -9, then up again on the same volume.
 set -eu
-export DRIVETRAIN_TOKEN_SECRET='$DRIVETRAIN_TOKEN_SECRET' DRIVETRAIN_PORT='$DRIVETRAIN_PORT' \
-       DRIVETRAIN_WORKERS='$DRIVETRAIN_WORKERS'
-docker compose -p '$project' -f '$top/docker/compose.yml' kill -s SIGKILL drivetrain
-docker compose -p '$project' -f '$top/docker/compose.yml' up -d --wait drivetrain
+c=\$(docker ps -aq --filter name='^$cname\$')
+[ -n "\$c" ] || c=\$(docker ps -aq --filter label=com.docker.compose.project='$project')
+docker kill -s KILL "\$c" >/dev/null
+i=0
+while [ "\$(docker inspect -f '{{.State.Running}}' "\$c")" = true ]; do
+  i=\$((i + 1)); [ \$i -lt 300 ] || { echo "restart.sh: still running after kill -9" >&2; exit 1; }
+  sleep 0.1
+done
+docker start "\$c" >/dev/null
+i=0
+until curl -fs -o /dev/null '$URL/healthz'; do
+  i=\$((i + 1)); [ \$i -lt 1200 ] || { echo "restart.sh: no /healthz 120 s after the restart" >&2; exit 1; }
+  sleep 0.1
+done
 EOS
 chmod +x "$work/restart.sh"
 
-echo "== docker/test.sh: image and container"
-compose build
-compose down -v --remove-orphans >/dev/null 2>&1 || true   # a fresh volume
-compose up -d --wait
+say "container on a new volume"
+t=$(date +%s.%N)
+up
+c1=$(cid)
+if ! wait_healthy "$c1"; then echo "FAIL: the container never became healthy"; exit 1; fi
+timing "run to healthy (new volume)" "$(since "$t") s"
+echo "   healthy after $(since "$t") s"
+# The server's own process (host view: no user namespace here), not just the image's USER.
+uids=$(docker top "$c1" -eo pid,uid,comm | awk '$3 == "drivetrain" { print $2 }')
+if [ -z "$uids" ]; then fail "no drivetrain process in the container"
+elif echo "$uids" | grep -qx 0; then fail "the server runs as root"
+else echo "   server process uid $uids"; fi
 
-status=0
-uid=$(compose exec -T drivetrain id -u)
-if [ "$uid" = 0 ]; then echo "FAIL: the server runs as root"; status=1; fi
+say "API suite against $URL (SERVER_RESTART: kill -9, start again)"
+t=$(date +%s.%N)
+BASE_URL="$URL" TOKEN="$TOKEN" SERVER_RESTART="$work/restart.sh" DRIVETRAIN_BIN="$nbin/drivetrain" \
+  "$nbin/test_server" || fail "the API suite against the container"
+timing "API suite against the container" "$(since "$t") s"
 
-echo "== docker/test.sh: API suite against http://127.0.0.1:$DRIVETRAIN_PORT"
-BASE_URL="http://127.0.0.1:$DRIVETRAIN_PORT" TOKEN="$(cat "$work/token")" \
-SERVER_RESTART="$work/restart.sh" DRIVETRAIN_BIN="$top/build/docker-native/server/drivetrain" \
-  build/docker-native/tests/server/test_server || status=1
+say "docker stop with a job running, then a new container on the same volume (upgrade)"
+"$PY" docker/testlib.py idle "$URL" "$TOKEN" 300 || fail "jobs left running after the suite"
+"$PY" docker/testlib.py snapshot "$URL" "$TOKEN" "$work/before.json" || fail "snapshot of the jobs"
+job=$("$PY" docker/testlib.py submit "$URL" "$TOKEN" \
+  '{"scenario":"local","output":{"duration":10,"discard":9.8},"label":"docker-test-stop"}')
+i=0
+until [ "$("$PY" docker/testlib.py state "$URL" "$TOKEN" "$job")" = running ]; do
+  i=$((i + 1)); [ $i -lt 300 ] || { fail "job $job never ran"; break; }; sleep 0.2
+done
+t=$(date +%s.%N)
+if [ "$compose_v2" = 1 ]; then compose stop "$C_SERVICE" >/dev/null; else docker stop "$cname" >/dev/null; fi
+code=$(docker inspect -f '{{.State.ExitCode}}' "$c1")
+echo "   docker stop: exit status $code after $(since "$t") s (server grace ${GRACE}s, docker's ${C_STOP_GRACE}s)"
+[ "$code" = 0 ] || fail "exit status $code after docker stop (137: killed at the end of the grace)"
+docker logs "$c1" 2>&1 | grep -q "drivetrain serve: stopped" || fail "no 'drivetrain serve: stopped' in the log"
+t=$(date +%s.%N)
+if [ "$compose_v2" = 1 ]; then up --force-recreate; else docker rm "$cname" >/dev/null; up; fi
+c2=$(cid)
+[ "$c2" != "$c1" ] || fail "compose did not make a new container"
+wait_healthy "$c2" || { echo "FAIL: the new container never became healthy"; exit 1; }
+timing "run to healthy (existing volume)" "$(since "$t") s"
+"$PY" docker/testlib.py idle "$URL" "$TOKEN" 300 || fail "the interrupted job did not finish"
+st=$("$PY" docker/testlib.py state "$URL" "$TOKEN" "$job") || st=gone
+[ "$st" = succeeded ] || fail "the job running at docker stop is $st in the new container"
+"$PY" docker/testlib.py snapshot "$URL" "$TOKEN" "$work/after.json" >/dev/null || fail "snapshot after the upgrade"
+"$PY" docker/testlib.py compare "$work/before.json" "$work/after.json" || status=1
+docker stop "$c2" >/dev/null
+code=$(docker inspect -f '{{.State.ExitCode}}' "$c2")
+[ "$code" = 0 ] || fail "the new container's exit status is $code after docker stop"
+if [ "$compose_v2" = 1 ]; then compose rm -f "$C_SERVICE" >/dev/null; else docker rm "$cname" >/dev/null; fi
 
-echo "== docker/test.sh: graceful stop"
-cid=$(compose ps -q drivetrain)
-compose stop drivetrain
-code=$(docker inspect -f '{{.State.ExitCode}}' "$cid")
-if [ "$code" != 0 ]; then echo "FAIL: exit status $code after docker compose stop"; status=1; fi
-if ! compose logs drivetrain 2>&1 | grep -q "drivetrain serve: stopped"; then
-  echo "FAIL: no clean stop in the container's log"; status=1
-fi
-if [ "$status" = 0 ]; then echo "docker/test.sh: passed"; else
-  compose logs --tail 50 drivetrain || true
-  echo "docker/test.sh: FAILED"
-fi
+# ---- bad configurations: exit non-zero at once, saying what is wrong ------------------------
+# A container of its own each (no restart), the published port free again.
+bad_start() {   # WHAT EXPECTED-TEXT [DT_* assignments...]: the log must contain the text
+  what=$1 want=$2; shift 2
+  n="$project-bad-$(echo "$what" | tr -c 'a-z0-9\n' '-')"
+  if ! env "$@" "$work/run.sh" "$n" --label "$label" --restart no >/dev/null; then
+    fail "$what: docker run failed"; return
+  fi
+  i=0
+  while [ "$(docker inspect -f '{{.State.Running}}' "$n")" = true ]; do
+    i=$((i + 1))
+    [ $i -lt 600 ] || { fail "$what: still running after 60 s"; docker rm -f "$n" >/dev/null; return; }
+    sleep 0.1
+  done
+  code=$(docker inspect -f '{{.State.ExitCode}}' "$n")
+  log=$(docker logs "$n" 2>&1 | tail -n 3)
+  echo "   $what: exit $code: $log"
+  [ "$code" != 0 ] || fail "$what: exit status 0"
+  case $log in *"$want"*) ;; *) fail "$what: the log does not say '$want'" ;; esac
+  docker rm -f "$n" >/dev/null
+}
+say "bad configurations"
+bad_start "missing token file" "$C_SECRET_TARGET (DRIVETRAIN_TOKEN_FILE or --token-file): No such file" \
+  DT_SECRET_FILE=
+cp "$work/token" "$work/token-0600"
+chmod 0600 "$work/token-0600"     # root's: uid 10001 cannot read it
+bad_start "unreadable token file" "$C_SECRET_TARGET (DRIVETRAIN_TOKEN_FILE or --token-file): Permission denied" \
+  DT_SECRET_FILE="$work/token-0600"
+# A volume that is not empty (so Docker does not copy the image's folder and its owner into
+# it) and belongs to root: the server's user cannot create the database in it.
+docker volume create --label "$label" "${project}_rootowned" >/dev/null
+docker run --rm --label "$label" -u 0 --entrypoint sh -v "${project}_rootowned:/v" "$C_IMAGE" \
+  -c 'touch /v/.keep && chown 0:0 /v && chmod 0755 /v'
+bad_start "root-owned volume" "its folder $C_VOLUME_TARGET is not writable: Permission denied" \
+  DT_VOLUME="${project}_rootowned"
+# The suite's volume, database included, mounted read-only.
+bad_start "read-only volume" "not writable: Read-only file system" DT_VOLUME="$C_VOLUME" DT_VOLUME_MODE=ro
+
+timing "container part in all" "$(since "$T0") s"
+echo "== docker/test.sh: times$timings"
+if [ "$status" = 0 ]; then echo "docker/test.sh: passed"; else echo "docker/test.sh: FAILED"; fi
 exit "$status"

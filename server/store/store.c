@@ -109,7 +109,8 @@ static int migrate(sqlite3 *db, char *err, size_t errlen) {
 }
 
 /* SQLite's "unable to open database file" does not say why. The usual reasons, for the
- * message: the folder (a volume) or the file is not writable by this user. */
+ * message: the file or its folder (a volume: root's, or read-only) is not writable by this
+ * user. Empty when neither is the case. */
 static void open_failure_reason(const char *path, char *out, size_t len) {
     out[0] = 0;
     char dir[512];
@@ -117,11 +118,11 @@ static void open_failure_reason(const char *path, char *out, size_t len) {
     if (!slash) snprintf(dir, sizeof dir, ".");
     else if (slash == path) snprintf(dir, sizeof dir, "/");
     else snprintf(dir, sizeof dir, "%.*s", (int)(slash - path) < 511 ? (int)(slash - path) : 511, path);
-    if (access(path, F_OK) == 0) {
-        if (access(path, R_OK | W_OK) != 0)
-            snprintf(out, len, " (the file is not writable: %s)", strerror(errno));
+    if (access(path, F_OK) == 0 && access(path, R_OK | W_OK) != 0) {
+        snprintf(out, len, " (the file is not writable: %s)", strerror(errno));
         return;
     }
+    /* The folder too: SQLite makes its -wal and -shm files beside the database. */
     if (access(dir, W_OK | X_OK) != 0)
         snprintf(out, len, " (its folder %s is not writable: %s)", dir, strerror(errno));
 }
@@ -160,7 +161,9 @@ srv_store *srv_store_open(const char *path, int nconns, char *err, size_t errlen
         if (exec_sql(db, "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; "
                          "PRAGMA foreign_keys=ON",
                      e, sizeof e)) {
-            snprintf(err, errlen, "%s: %s", path, e);
+            char why[600];
+            open_failure_reason(path, why, sizeof why);
+            snprintf(err, errlen, "%s: %s%s", path, e, why);
             goto fail;
         }
         if (i == 0 && migrate(db, err, errlen)) goto fail;
