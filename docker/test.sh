@@ -114,6 +114,16 @@ if [ -s "$dockerd_pidfile" ] && [ "$(cat "/proc/$(cat "$dockerd_pidfile")/comm" 
 fi
 if ! docker info >/dev/null 2>&1; then
   [ "$(id -u)" = 0 ] || not_run "no Docker engine answers, and only root can start dockerd"
+  # A dockerd that is still stopping (it stops answering before it removes its pid file).
+  old=$(cat /var/run/docker.pid 2>/dev/null) || old=""
+  i=0
+  while [ -n "$old" ] && kill -0 "$old" 2>/dev/null && ! docker info >/dev/null 2>&1; do
+    i=$((i + 1))
+    [ $i -lt 300 ] || not_run "dockerd (pid $old) runs but does not answer 'docker info'"
+    sleep 0.1
+  done
+fi
+if ! docker info >/dev/null 2>&1; then
   say "starting dockerd in the background (no engine answered)"
   t=$(date +%s.%N)
   setsid dockerd >"$work/dockerd.log" 2>&1 &
@@ -251,11 +261,24 @@ else
 fi
 
 say "image $C_IMAGE (docker build on $base)"
+# The build stage is tagged too (BUILD_TAG), so that the images a new build replaces can be
+# removed: on a machine that runs this often, old ones would pile up. Their layers that the
+# new build reuses (the packages) stay.
+BUILD_TAG=drivetrain-build:cache
+old_ids=$(docker image inspect -f '{{.Id}}' "$C_IMAGE" "$BUILD_TAG" 2>/dev/null) || true
 t=$(date +%s.%N)
-if ! DOCKER_BUILDKIT=${DOCKER_BUILDKIT:-0} docker build --build-arg DEBIAN_IMAGE="$base" \
-       -f "$C_DOCKERFILE" -t "$C_IMAGE" "$C_CONTEXT" >"$work/build.log" 2>&1; then
-  tail -n 40 "$work/build.log"; echo "FAIL: docker build"; exit 1
-fi
+for target in "build-stage --target build -t $BUILD_TAG" "build -t $C_IMAGE"; do
+  log="$work/${target%% *}.log"
+  # shellcheck disable=SC2086
+  if ! DOCKER_BUILDKIT=${DOCKER_BUILDKIT:-0} docker build --build-arg DEBIAN_IMAGE="$base" \
+         -f "$C_DOCKERFILE" ${target#* } "$C_CONTEXT" >"$log" 2>&1; then
+    tail -n 40 "$log"; echo "FAIL: docker build"; exit 1
+  fi
+done
+new_ids=$(docker image inspect -f '{{.Id}}' "$C_IMAGE" "$BUILD_TAG")
+for id in $old_ids; do
+  case $new_ids in *"$id"*) ;; *) docker rmi "$id" >/dev/null 2>&1 || true ;; esac
+done
 steps=$(grep -c '^Step ' "$work/build.log" || true)
 cached=$(grep -c 'Using cache' "$work/build.log" || true)
 size=$(docker image inspect -f '{{.Size}}' "$C_IMAGE")

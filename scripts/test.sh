@@ -2,8 +2,10 @@
 # The test command: installs what is missing, builds with warnings as errors and runs every
 # test (ctest), then builds again with AddressSanitizer + UndefinedBehaviorSanitizer for the
 # core, api and render tests, and with ThreadSanitizer for the server tests; then fuzzes the
-# job-request parser for 60 s (tests/fuzz/run.sh) and runs the container test (docker/test.sh;
-# its status 77, no Docker engine here, is reported and is not a failure).
+# job-request parser for 60 s (tests/fuzz/run.sh) and runs the container test (docker/test.sh:
+# it installs docker.io and starts dockerd where they are missing, and makes its Debian base
+# locally; its status 77, only where no Docker engine can be started, is reported with the
+# reason and is not a failure).
 set -eu
 cd "$(dirname "$0")/.."
 WITH_BROWSER=1 ./scripts/install-deps.sh
@@ -38,7 +40,7 @@ echo "== container: docker/test.sh"
 rc=0
 ./docker/test.sh || rc=$?
 if [ "$rc" = 77 ]; then
-  echo "   not run (status 77): the API suite ran against the native server above instead"
+  echo "   not run (status 77, reason above): the API suite ran against the native server instead"
 elif [ "$rc" != 0 ]; then
   exit "$rc"
 fi

@@ -1437,11 +1437,12 @@ int main(int argc, char **argv) {
         snprintf(lim_log, sizeof lim_log, "%s/limits.log", tmpdir);
         CHECK_MSG(!log_has_sanitizer_report(log_path), "sanitizer report in %s", log_path);
         CHECK_MSG(!log_has_sanitizer_report(lim_log), "sanitizer report in %s", lim_log);
-        if (!test_failures && !getenv("KEEP_TMP")) {
-            char cmd[600];
-            snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
-            if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", tmpdir);
-        }
+    }
+    /* Black-box mode uses it too (the CLI's outputs). */
+    if (!test_failures && !getenv("KEEP_TMP")) {
+        char cmd[600];
+        snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
+        if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", tmpdir);
     }
     curl_global_cleanup();
     return test_summary("test_server");
