@@ -13,6 +13,7 @@ static const struct {
     {"serve", cmd_serve, "serve [--listen ADDR:PORT] [--db PATH] ...    the HTTP service"},
     {"params", cmd_params, "params                                        the parameter table (Markdown)"},
     {"plot", cmd_plot, "plot DIR SIGNAL --out FILE.png [...]           render a PNG from a run folder"},
+    {"diagnose", cmd_diagnose, "diagnose DIR [--compare BASE_DIR] [--json]   TSA indicators, ranking"},
 };
 
 static void usage(FILE *f) {

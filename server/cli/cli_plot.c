@@ -10,6 +10,7 @@
 #include "cli_common.h"
 #include "commands.h"
 #include "plots.h"
+#include "plots_diag.h"
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -25,6 +26,7 @@ static const char *PROG = "drivetrain plot";
 static void usage(FILE *f) {
     fprintf(f,
             "usage: drivetrain plot DIR SIGNAL --out FILE.png [--kind time|spectrum]\n"
+            "       (--kind tsa|envelope|order: see drivetrain plot DIR SIGNAL --out F --kind tsa)\n"
             "           [--compare DIR2] [--from S] [--to S] [--fmin HZ] [--fmax HZ]\n"
             "           [--scale linear|db] [--width PX] [--height PX]\n"
             "\n"
@@ -179,6 +181,9 @@ static int write_png(const char *out, const unsigned char *png, size_t len) {
 }
 
 int cmd_plot(int argc, char **argv) {
+    for (int i = 1; i + 1 < argc; i++) /* the diagnostics kinds: cli_diagnose.c */
+        if (!strcmp(argv[i], "--kind") && srv_dplot_kind_parse(argv[i + 1]) >= 0)
+            return cmd_plot_diag(argc, argv);
     const char *dir = NULL, *name = NULL, *out = NULL, *cmp = NULL;
     srv_plot_opts o;
     srv_plot_opts_default(&o);

@@ -23,3 +23,8 @@ target_include_directories(test_study PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_study PRIVATE dtapi)
 add_test(NAME test_study COMMAND test_study)
 set_tests_properties(test_study PROPERTIES LABELS api TIMEOUT 300)
+
+# test_cli_diag: drivetrain run's TSA files, drivetrain diagnose, plot --kind tsa|envelope|order.
+add_test(NAME test_cli_diag COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_diag.sh
+  $<TARGET_FILE:drivetrain>)
+set_tests_properties(test_cli_diag PROPERTIES LABELS api TIMEOUT 300)

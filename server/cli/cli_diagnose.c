@@ -1,0 +1,456 @@
+/* drivetrain diagnose DIR [--compare BASE_DIR] [--shaft pinion|wheel] [--json]
+ * drivetrain plot DIR SIGNAL --out FILE.png --kind tsa|envelope|order [...]
+ *
+ * Both read `drivetrain run` folders: job.json (request, record shape, summary with the record
+ * indicators), tsa/SHAFT.csv (the TSA of every signal, float32 text, what the server stores)
+ * and, for the envelope plot, signals/NAME.csv. diagnose recomputes the TSA indicators from
+ * the TSA files (with a baseline also na4_star, whose denominator is the baseline's residual)
+ * and prints the indicator table, or with --compare the ranking of DIAGNOSTICS.md 7 (the
+ * object of GET /v1/compare with --json). plot --kind tsa|envelope|order builds the same
+ * plot as GET /v1/jobs/{id}/plots/NAME.png?kind=... through plots_diag.c. */
+#include "cli_common.h"
+#include "cli_tsa.h"
+#include "commands.h"
+#include "plots_diag.h"
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+#if defined(__SANITIZE_ADDRESS__)
+#include <sanitizer/lsan_interface.h>
+#endif
+
+/* One run folder. */
+typedef struct {
+    api_request req;
+    cJSON *job;            /* job.json */
+    const cJSON *summary;  /* borrowed from job */
+    char id[64];
+    size_t n;
+    double t0, fs;
+    float *tsa[DT_NSHAFTS]; /* DT_NSIGNALS * points, signal-major; NULL: no file */
+    size_t points[DT_NSHAFTS];
+    long revolutions[DT_NSHAFTS];
+} run_dir;
+
+static void run_dir_clear(run_dir *rd) {
+    cJSON_Delete(rd->job);
+    for (int h = 0; h < DT_NSHAFTS; h++) free(rd->tsa[h]);
+    memset(rd, 0, sizeof *rd);
+}
+
+static double num(const cJSON *o, const char *name) {
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, name);
+    return cJSON_IsNumber(v) ? v->valuedouble : NAN;
+}
+
+/* job.json and the TSA files. 0, or 2 with a message. */
+static int load_dir(const char *prog, const char *dir, run_dir *rd, int want_tsa) {
+    memset(rd, 0, sizeof *rd);
+    char path[4200];
+    snprintf(path, sizeof path, "%s/job.json", dir);
+    size_t len;
+    char *text = cli_read_file(prog, path, &len);
+    if (!text) return 2;
+    rd->job = api_json_parse(text, len, NULL);
+    free(text);
+    const cJSON *input = cJSON_GetObjectItemCaseSensitive(rd->job, "input");
+    rd->summary = cJSON_GetObjectItemCaseSensitive(rd->job, "summary");
+    const cJSON *id = cJSON_GetObjectItemCaseSensitive(rd->job, "id");
+    char *itext = cJSON_IsObject(input) ? cJSON_PrintUnformatted(input) : NULL;
+    api_errors *errs = malloc(sizeof *errs);
+    int ok = itext && errs && cJSON_IsObject(rd->summary) &&
+             api_request_parse(itext, strlen(itext), &rd->req, errs) == 0;
+    free(itext);
+    free(errs);
+    const double n = ok ? num(rd->summary, "samples") : NAN;
+    rd->fs = ok ? num(rd->summary, "sample_rate") : NAN;
+    rd->t0 = ok ? num(rd->summary, "t0") : NAN;
+    ok = ok && n >= 1 && n == floor(n) && rd->fs > 0 && isfinite(rd->t0);
+    if (!ok) {
+        fprintf(stderr, "%s: %s is not the job.json of a drivetrain run folder\n", prog, path);
+        run_dir_clear(rd);
+        return 2;
+    }
+    rd->n = (size_t)n;
+    snprintf(rd->id, sizeof rd->id, "%s", cJSON_IsString(id) ? id->valuestring : dir);
+    if (!want_tsa) return 0;
+    const cJSON *dte = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(rd->summary, "indicators"), "dte");
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        char err[4400];
+        int rc = cli_read_tsa(dir, h, &rd->tsa[h], &rd->points[h], err, sizeof err);
+        if (rc < 0) {
+            fprintf(stderr, "%s: %s\n", prog, err);
+            run_dir_clear(rd);
+            return 2;
+        }
+        rd->revolutions[h] =
+            (long)num(cJSON_GetObjectItemCaseSensitive(dte, dt_shaft_name(h)), "revolutions");
+    }
+    return 0;
+}
+
+static int shaft_teeth(const run_dir *rd, int h) {
+    return (int)(h == DT_SHAFT_WHEEL ? rd->req.job.params.gear.Z21 : rd->req.job.params.gear.Z12);
+}
+
+static double fe_order(const run_dir *rd, int h) {
+    dt_kinematics k;
+    dt_kinematics_of(&rd->req.job.params, &k);
+    return k.fe / (h == DT_SHAFT_WHEEL ? k.fw : k.fp);
+}
+
+/* TSA indicators of every signal and shaft from the files: ind[s * 2 + h] (ok = 0 when the
+ * shaft has no file). 0, or 1 out of memory. */
+static int analyse_dir(const run_dir *rd, dt_tsa_indicators *ind) {
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        const size_t N = rd->points[h];
+        dt_diag_plan *p = rd->tsa[h] ? dt_diag_plan_new(N) : NULL;
+        double *s = rd->tsa[h] ? malloc(N * sizeof *s) : NULL;
+        if (rd->tsa[h] && (!p || !s)) {
+            dt_diag_plan_free(p);
+            free(s);
+            return 1;
+        }
+        for (int sg = 0; sg < DT_NSIGNALS; sg++) {
+            dt_tsa_indicators *o = &ind[sg * DT_NSHAFTS + h];
+            memset(o, 0, sizeof *o);
+            if (!rd->tsa[h]) {
+                snprintf(o->reason, sizeof o->reason, "no tsa/%s.csv (record shorter than two turns)",
+                         dt_shaft_name(h));
+                continue;
+            }
+            for (size_t k = 0; k < N; k++) s[k] = (double)rd->tsa[h][(size_t)sg * N + k];
+            dt_tsa_analyse(p, s, shaft_teeth(rd, h), fe_order(rd, h), rd->revolutions[h], NULL,
+                           NULL, NULL, NULL, o);
+        }
+        dt_diag_plan_free(p);
+        free(s);
+    }
+    return 0;
+}
+
+static void diag_usage(FILE *f) {
+    fprintf(f,
+            "usage: drivetrain diagnose DIR [--compare BASE_DIR] [--shaft pinion|wheel] [--json]\n"
+            "\n"
+            "Condition indicators of a drivetrain run folder (DIAGNOSTICS.md): per signal the\n"
+            "record's rms, kurtosis, crest factor and env_fp, and from its time-synchronous\n"
+            "average on the shaft (default pinion) fm0, fm4, m6a, na4, nb4, er, ser and the\n"
+            "tooth pitch holding the peak. With --compare BASE_DIR (a healthy run), the\n"
+            "ranking of every (signal, indicator) by its change against the baseline in dB,\n"
+            "highest first. --json prints the objects of the API (GET /v1/compare with a\n"
+            "baseline). Exit status: 0 done, 1 failure, 2 bad usage or input.\n");
+}
+
+static void print_value(double v, int width) {
+    if (isfinite(v)) printf(" %*.4g", width, v);
+    else printf(" %*s", width, "-");
+}
+
+int cmd_diagnose(int argc, char **argv) {
+    const char *prog = "drivetrain diagnose";
+    const char *dir = NULL, *base = NULL;
+    int shaft = DT_SHAFT_PINION, json = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            diag_usage(stdout);
+            return 0;
+        } else if (!strcmp(a, "--json")) {
+            json = 1;
+        } else if (!strcmp(a, "--compare") || !strcmp(a, "--shaft")) {
+            if (i + 1 >= argc) {
+                fprintf(stderr, "%s: %s needs a value\n", prog, a);
+                return 2;
+            }
+            const char *v = argv[++i];
+            if (a[2] == 'c') base = v;
+            else if ((shaft = dt_shaft_parse(v)) < 0) {
+                fprintf(stderr, "%s: --shaft must be pinion or wheel, not '%s'\n", prog, v);
+                return 2;
+            }
+        } else if (a[0] == '-') {
+            fprintf(stderr, "%s: unknown option %s\n", prog, a);
+            diag_usage(stderr);
+            return 2;
+        } else if (!dir) {
+            dir = a;
+        } else {
+            diag_usage(stderr);
+            return 2;
+        }
+    }
+    if (!dir) {
+        diag_usage(stderr);
+        return 2;
+    }
+    run_dir *rd = calloc(2, sizeof *rd);
+    dt_tsa_indicators *ind = malloc(2 * DT_NSIGNALS * DT_NSHAFTS * sizeof *ind);
+    if (!rd || !ind) {
+        free(rd), free(ind);
+        return 1;
+    }
+    const size_t per = DT_NSIGNALS * DT_NSHAFTS;
+    int st = load_dir(prog, dir, &rd[0], 1);
+    if (!st && base) st = load_dir(prog, base, &rd[1], 1);
+    if (!st && base && !api_compare_kinematics_match(rd[0].summary, rd[1].summary)) {
+        fprintf(stderr, "%s: %s and %s have other kinematics or sample rates: not comparable\n",
+                prog, dir, base);
+        st = 2;
+    }
+    if (!st && (analyse_dir(&rd[0], ind) || (base && analyse_dir(&rd[1], ind + per)))) st = 1;
+    if (st) goto out;
+    const cJSON *sind = cJSON_GetObjectItemCaseSensitive(rd[0].summary, "indicators");
+    if (!base) {
+        if (json) {
+            cJSON *root = cJSON_CreateObject();
+            for (int s = 0; s < DT_NSIGNALS; s++) {
+                const char *nm = dt_signal_table()[s].name;
+                cJSON *o = cJSON_Duplicate(cJSON_GetObjectItemCaseSensitive(sind, nm), 1);
+                if (!o) o = cJSON_CreateObject();
+                for (int h = 0; h < DT_NSHAFTS; h++) {
+                    cJSON_DeleteItemFromObjectCaseSensitive(o, dt_shaft_name(h));
+                    cJSON_AddItemToObject(o, dt_shaft_name(h),
+                                          api_tsa_indicators_json(&ind[s * DT_NSHAFTS + h]));
+                }
+                cJSON_AddItemToObject(root, nm, o);
+            }
+            char *t = cJSON_Print(root);
+            if (t) puts(t);
+            free(t);
+            cJSON_Delete(root);
+            goto out;
+        }
+        printf("%s: %s TSA over %ld turns, %zu points per turn\n", rd[0].id,
+               dt_shaft_name(shaft), rd[0].revolutions[shaft], rd[0].points[shaft]);
+        printf("%-16s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s %6s\n", "signal", "rms",
+               "kurtosis", "crest", "env_fp", "fm0", "fm4", "m6a", "na4", "nb4", "er", "tooth");
+        for (int s = 0; s < DT_NSIGNALS; s++) {
+            const char *nm = dt_signal_table()[s].name;
+            const cJSON *o = cJSON_GetObjectItemCaseSensitive(sind, nm);
+            const dt_tsa_indicators *t = &ind[s * DT_NSHAFTS + shaft];
+            printf("%-16s", nm);
+            print_value(num(o, "rms"), 10);
+            print_value(num(o, "kurtosis"), 10);
+            print_value(num(o, "crest"), 10);
+            print_value(num(o, "env_fp"), 10);
+            const double v[] = {t->fm0, t->fm4, t->m6a, t->na4, t->nb4, t->er};
+            for (int k = 0; k < 6; k++) print_value(t->ok ? v[k] : NAN, 10);
+            if (t->ok) printf(" %6d\n", t->tooth);
+            else printf(" %6s\n", "-");
+        }
+        if (!rd[0].tsa[shaft]) printf("(no TSA: %s)\n", ind[shaft].reason);
+        goto out;
+    }
+    {
+        double *stars = malloc(2 * per * sizeof *stars);
+        if (!stars) {
+            st = 1;
+            goto out;
+        }
+        for (size_t k = 0; k < per; k++) {
+            stars[k] = dt_na4_star(&ind[k], &ind[per + k]);           /* job over base */
+            stars[per + k] = dt_na4_star(&ind[per + k], &ind[per + k]); /* base over itself */
+        }
+        const char *ids[1] = {rd[0].id};
+        const cJSON *sums[1] = {rd[0].summary};
+        const double *sp[1] = {stars};
+        cJSON *c = api_compare_json(rd[1].id, rd[1].summary, stars + per, ids, sums, sp, 1,
+                                    json ? 100000 : 20);
+        free(stars);
+        if (!c) {
+            st = 1;
+            goto out;
+        }
+        if (json) {
+            char *t = cJSON_Print(c);
+            if (t) puts(t);
+            free(t);
+        } else {
+            printf("%s against the baseline %s: the 20 largest changes\n", rd[0].id, rd[1].id);
+            printf("%4s  %-16s %-7s %-10s %12s %12s %10s\n", "rank", "signal", "shaft",
+                   "indicator", "base", "value", "change dB");
+            int r = 0;
+            const cJSON *e;
+            cJSON_ArrayForEach(e, cJSON_GetObjectItemCaseSensitive(c, "ranking")) {
+                const char *sg = cJSON_GetObjectItemCaseSensitive(e, "signal")->valuestring;
+                const cJSON *shj = cJSON_GetObjectItemCaseSensitive(e, "shaft");
+                const char *in = cJSON_GetObjectItemCaseSensitive(e, "indicator")->valuestring;
+                char key[48];
+                if (cJSON_IsString(shj)) snprintf(key, sizeof key, "%s.%s", shj->valuestring, in);
+                else snprintf(key, sizeof key, "%s", in);
+                const cJSON *io = cJSON_GetObjectItemCaseSensitive(
+                    cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(c, "signals"), sg),
+                    key);
+                const cJSON *vals = cJSON_GetObjectItemCaseSensitive(io, "values");
+                printf("%4d  %-16s %-7s %-10s", ++r, sg, cJSON_IsString(shj) ? shj->valuestring : "-",
+                       in);
+                print_value(num(io, "base"), 12);
+                print_value(cJSON_IsNumber(cJSON_GetArrayItem(vals, 0))
+                                ? cJSON_GetArrayItem(vals, 0)->valuedouble
+                                : NAN,
+                            12);
+                printf(" %+10.2f\n", num(e, "change_db"));
+            }
+        }
+        cJSON_Delete(c);
+    }
+out:
+    run_dir_clear(&rd[0]);
+    run_dir_clear(&rd[1]);
+    free(rd);
+    free(ind);
+    return st;
+}
+
+/* ---- drivetrain plot --kind tsa|envelope|order ---- */
+
+/* The record of one signal (signals/NAME.csv, "t,NAME" then n rows). Returns new memory or
+ * NULL with a message. */
+static float *load_record(const char *prog, const char *dir, const char *name, size_t n) {
+    char path[4200];
+    snprintf(path, sizeof path, "%s/signals/%s.csv", dir, name);
+    size_t len;
+    char *text = cli_read_file(prog, path, &len);
+    if (!text) return NULL;
+    float *x = malloc(n * sizeof *x);
+    size_t k = 0;
+    const char *p = strchr(text, '\n');
+    while (x && p && *++p && k < n) {
+        const char *comma = strchr(p, ',');
+        char *end;
+        if (!comma) break;
+        x[k] = strtof(comma + 1, &end);
+        if (end == comma + 1 || (*end != '\n' && *end)) break;
+        k++;
+        p = *end ? end : NULL;
+    }
+    free(text);
+    if (!x || k != n) {
+        fprintf(stderr, "%s: %s: expected %zu samples, read %zu\n", prog, path, n, k);
+        free(x);
+        return NULL;
+    }
+    return x;
+}
+
+int cmd_plot_diag(int argc, char **argv) {
+    const char *prog = "drivetrain plot";
+    const char *dir = NULL, *name = NULL, *out = NULL, *cmp = NULL;
+    srv_dplot_opts o;
+    srv_dplot_opts_default(&o);
+    char err[300];
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (a[0] == '-' && a[1] == '-') {
+            if (i + 1 >= argc) {
+                fprintf(stderr, "%s: %s needs a value\n", prog, a);
+                return 2;
+            }
+            const char *v = argv[++i];
+            if (!strcmp(a, "--out")) out = v;
+            else if (!strcmp(a, "--compare")) cmp = v;
+            else if (srv_dplot_opt_set(&o, a + 2, v, err, sizeof err)) {
+                fprintf(stderr, "%s: --%s: %s\n", prog, a + 2, err);
+                return 2;
+            }
+        } else if (!dir) {
+            dir = a;
+        } else if (!name) {
+            name = a;
+        } else {
+            fprintf(stderr, "%s: unexpected argument '%s'\n", prog, a);
+            return 2;
+        }
+    }
+    if (!dir || !name || !out) {
+        fprintf(stderr, "usage: drivetrain plot DIR SIGNAL --out FILE.png --kind tsa|envelope|order\n"
+                        "           [--view tsa|residual|difference] [--shaft pinion|wheel]\n"
+                        "           [--band F1,F2] [--compare DIR2] [--scale linear|db]\n"
+                        "           [--width PX] [--height PX]\n");
+        return 2;
+    }
+    int sig = dt_signal_find(name);
+    if (sig < 0) {
+        fprintf(stderr, "%s: no signal named '%s' (drivetrain run --help lists them)\n", prog,
+                name);
+        return 2;
+    }
+    run_dir *rd = calloc(2, sizeof *rd);
+    float *rec[2] = {NULL, NULL};
+    if (!rd) return 1;
+    const int nj = cmp ? 2 : 1;
+    srv_dplot_job pj[2];
+    int st = 0;
+    for (int i = 0; i < nj && !st; i++) {
+        const char *d = i ? cmp : dir;
+        st = load_dir(prog, d, &rd[i], o.kind != SRV_DPLOT_ENVELOPE);
+        if (st) break;
+        srv_dplot_job_set(&pj[i], rd[i].id, &rd[i].req, o.shaft, rd[i].fs);
+        if (o.kind == SRV_DPLOT_ENVELOPE) {
+            rec[i] = load_record(prog, d, name, rd[i].n);
+            if (!rec[i]) {
+                st = 2;
+                break;
+            }
+            pj[i].signal = rec[i];
+            pj[i].n = rd[i].n;
+        } else {
+            if (!rd[i].tsa[o.shaft]) {
+                fprintf(stderr, "%s: %s has no tsa/%s.csv: its record holds fewer than two turns "
+                                "of the %s\n", prog, d, dt_shaft_name(o.shaft), dt_shaft_name(o.shaft));
+                st = 2;
+                break;
+            }
+            pj[i].tsa = rd[i].tsa[o.shaft] + (size_t)sig * rd[i].points[o.shaft];
+            pj[i].points = rd[i].points[o.shaft];
+            pj[i].revolutions = rd[i].revolutions[o.shaft];
+        }
+    }
+    srv_dplot plot;
+    memset(&plot, 0, sizeof plot);
+    if (!st) {
+        int built = srv_dplot_build(&plot, &o, sig, pj, nj, err, sizeof err);
+        if (built) {
+            fprintf(stderr, "%s: %s\n", prog, err);
+            st = built == -2 ? 1 : 2;
+        }
+    }
+    if (!st) {
+        unsigned char *png = NULL;
+        size_t len = 0;
+        render_status rs = render_plot(&plot.spec, &png, &len, err, sizeof err);
+        if (rs != RENDER_OK) {
+            fprintf(stderr, "%s: rendering failed: %s: %s\n", prog, render_strerror(rs), err);
+            st = 1;
+        } else {
+            char tmp[4200];
+            snprintf(tmp, sizeof tmp, "%s.tmp-%ld", out, (long)getpid());
+            FILE *f = fopen(tmp, "wb");
+            int ok = f && fwrite(png, 1, len, f) == len;
+            if (f && fclose(f)) ok = 0;
+            if (ok && rename(tmp, out)) ok = 0;
+            if (!ok) {
+                fprintf(stderr, "%s: cannot write %s: %s\n", prog, out, strerror(errno));
+                unlink(tmp);
+                st = 1;
+            }
+        }
+        render_free(png);
+    }
+    srv_dplot_free(&plot);
+    render_shutdown();
+    for (int i = 0; i < 2; i++) {
+        free(rec[i]);
+        run_dir_clear(&rd[i]);
+    }
+    free(rd);
+#if defined(__SANITIZE_ADDRESS__)
+    __lsan_do_leak_check();
+#endif
+    return st;
+}
