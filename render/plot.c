@@ -6,14 +6,18 @@
  * column (the min and the max of the samples falling in it, in time order) so a 30 000-sample
  * record costs ~2 400 vertices and one-sample impulses stay visible; (4) GL 1.x draws grid,
  * markers, curves (smoothed 1.5 px lines, scissored to the plot area), frame, ticks and legend
- * box; (5) after glFinish the text is blended in by text.c.
+ * box; (5) the frame is read back (glReadPixels) and the text is blended in by text.c.
  *
  * Coordinates: everything is laid out in top-down pixels (0,0 = top-left); glOrtho flips so
- * GL uses the same numbers, while the memory stays bottom-up as OSMesa writes it. Alpha writes
- * are masked so the frame stays opaque under blending.
+ * GL uses the same numbers, while the memory stays bottom-up as glReadPixels writes it. Alpha
+ * writes are masked so the frame stays opaque under blending.
+ *
+ * GL state: every plot sets all the state it uses, and clears any error flag a failed plot
+ * may have left, so one bad request cannot spoil the next on the same render thread.
  */
 #include <GL/gl.h>
 #include <math.h>
+#include <stdatomic.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -528,6 +532,10 @@ static void draw_runs(const vbuf *b) {
     }
 }
 
+static atomic_int fail_next;
+
+void rp_fail_next_draw(void) { atomic_store(&fail_next, 1); }
+
 render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned char *rgba,
                       char *err, size_t errlen) {
     render_status st = RENDER_OK;
@@ -612,6 +620,13 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
         }
     }
 
+    if (!isfinite(x1 - x0) || !isfinite(y1 - y0)) { /* data spanning beyond a double */
+        rt_seterr(err, errlen, "the data's %s range is too wide to draw",
+                  isfinite(x1 - x0) ? "y" : "x");
+        st = RENDER_EINVAL;
+        goto out;
+    }
+
     /* (2) layout */
     layout L;
     memset(&L, 0, sizeof L);
@@ -658,7 +673,15 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
         any_data |= vb[s].n > 0;
     }
 
-    /* (4) GL */
+    if (pw < 1 || ph < 1) { /* a layout gone wrong must not reach GL (glScissor < 0) */
+        rt_seterr(err, errlen, "no room for the plot area in %dx%d", W, H);
+        st = RENDER_EINVAL;
+        goto out;
+    }
+
+    /* (4) GL. An error flag left set by anything before must not fail this plot. */
+    for (int i = 0; i < 16 && glGetError() != GL_NO_ERROR; i++) {
+    }
     glViewport(0, 0, W, H);
     glMatrixMode(GL_PROJECTION);
     glLoadIdentity();
@@ -666,10 +689,12 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
     glMatrixMode(GL_MODELVIEW);
     glLoadIdentity();
     glDisable(GL_DEPTH_TEST);
-    glDisable(GL_SCISSOR_TEST);
+    glEnable(GL_SCISSOR_TEST); /* the framebuffer may be larger: clear only the W x H corner */
+    glScissor(0, 0, W, H);
     glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
     glClearColor(1, 1, 1, 1);
     glClear(GL_COLOR_BUFFER_BIT);
+    glDisable(GL_SCISSOR_TEST);
     glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_FALSE);
     glEnable(GL_BLEND);
     glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
@@ -744,7 +769,7 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
     }
     glEnd();
 
-    /* (5) text items, collected now, blended after glFinish */
+    /* (5) text items, collected now, blended after the read-back */
     int asc, desc;
     line_metrics(&L, L.fs_tick, &asc, &desc);
     for (int i = 0; i < L.ax.nt; i++) {
@@ -891,7 +916,16 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
         glLineWidth(1.0f);
     }
 
-    glFinish();
+    /* The frame is read back from the bound framebuffer (bottom row first, as rgba is laid
+     * out); glReadPixels waits for the drawing to finish. */
+    if (atomic_exchange(&fail_next, 0)) { /* GL_INVALID_VALUE, left set as a failure would */
+        glScissor(0, 0, -1, -1);
+        rt_seterr(err, errlen, "GL error injected for a test");
+        st = RENDER_EGL;
+        goto out;
+    }
+    glPixelStorei(GL_PACK_ALIGNMENT, 4);
+    glReadPixels(0, 0, W, H, GL_RGBA, GL_UNSIGNED_BYTE, rgba);
     if (glGetError() != GL_NO_ERROR) {
         rt_seterr(err, errlen, "OpenGL reported an error while drawing");
         st = RENDER_EGL;

@@ -1,8 +1,24 @@
 /* render.c: the render thread pool and the public entry points.
  *
  * Threads: N render threads (render_config.threads; default min(cores, 4)), each owning an
- * OSMesa RGBA context, its colour buffer, a PNG scratch buffer and an rt_font (FreeType face +
- * glyph cache). Nothing GL or FreeType is ever touched by another thread.
+ * OSMesa RGBA context, a framebuffer object, a frame buffer for the read-back, a PNG scratch
+ * buffer and an rt_font (FreeType face + glyph cache). Nothing GL or FreeType is ever touched
+ * by another thread.
+ *
+ * Sizes: Mesa 22's OSMesa keeps a drawable for every width x height a context was ever bound
+ * to, in a process-wide list it never frees, and hands the same drawable to every context of
+ * that size (so two threads drawing one size at once would share its pixels). So each context
+ * is bound once, to a stub buffer of a size no other thread uses ((1 + thread index) x 1), and
+ * plots are drawn into a framebuffer object: its colour renderbuffer only grows (to the
+ * largest plot the thread has drawn, rounded up to SIZE_STEP, at most RENDER_*_MAX) and each
+ * plot uses its bottom-left w x h corner (viewport, scissored clear, glReadPixels of that
+ * corner). The read-back frame grows the same way. Re-specifying the renderbuffer for every
+ * new size would free and allocate tens of MB per request, which glibc's arenas do not give
+ * back (RSS grew to ~1 GB over 1000 random sizes); grown-only buffers are allocated a few
+ * times per thread. Bound per render thread: renderbuffer + frame <= 2 x 4000 x 3000 x 4 B
+ * (96 MB), the PNG scratch the largest PNG seen; tests/server/test_http.c measures it.
+ * Errors: a plot that ends in a GL error (or any RENDER_EGL) makes its thread destroy its
+ * context and build a new one before the next request, so no GL state outlives a failure.
  *
  * Queue: render_plot() validates the spec in the caller's thread, then appends a request (on
  * the caller's stack: the caller blocks until it is done, so the spec stays borrowed) to one
@@ -14,6 +30,7 @@
  * threads finish what is queued, destroy their contexts and exit; it joins them, frees the
  * font bytes and clears the PNG cache. Requests arriving while stopping get RENDER_ESHUTDOWN.
  */
+#define GL_GLEXT_PROTOTYPES 1
 #include <GL/osmesa.h>
 #include <math.h>
 #include <png.h>
@@ -27,7 +44,7 @@
 
 #define DEFAULT_FONT "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"
 #define MAX_THREADS 16
-#define KEEP_BUFFER_BYTES (16u << 20) /* larger frames are freed after use */
+#define SIZE_STEP 256 /* renderbuffer and frame sizes are rounded up to multiples of this */
 
 typedef struct req {
     const render_spec *spec;
@@ -44,7 +61,11 @@ typedef struct req {
 
 typedef struct {
     pthread_t th;
+    int index; /* 0..nw-1: the stub size */
     OSMesaContext ctx;
+    unsigned char stub[4 * MAX_THREADS]; /* the context's own drawable, (1 + index) x 1 */
+    GLuint fbo, rb;
+    int rb_w, rb_h; /* the renderbuffer's current size; 0: none */
     rt_font *font;
     unsigned char *frame;
     size_t frame_cap;
@@ -83,12 +104,10 @@ const char *render_strerror(render_status st) {
 void render_free(unsigned char *png) { free(png); }
 
 /* ---- per-thread work */
-static void worker_setup(worker *wk) {
-    wk->font = rt_font_open(G.font_data, G.font_len, wk->init_err, sizeof wk->init_err);
-    if (!wk->font) {
-        wk->init_st = RENDER_EFONT;
-        return;
-    }
+
+/* Creates the context, binds it to the thread's stub and makes the framebuffer object (no
+ * storage yet). RENDER_OK or RENDER_EGL with a message in wk->init_err. */
+static render_status gl_open(worker *wk) {
     /* One context creation at a time: the first one initialises Mesa's screen and LLVM's
      * global state, which ThreadSanitizer shows racing when two threads do it at once. */
     static pthread_mutex_t create_mu = PTHREAD_MUTEX_INITIALIZER;
@@ -96,10 +115,97 @@ static void worker_setup(worker *wk) {
     wk->ctx = OSMesaCreateContextExt(OSMESA_RGBA, 0, 0, 0, NULL);
     pthread_mutex_unlock(&create_mu);
     if (!wk->ctx) {
-        wk->init_st = RENDER_EGL;
         snprintf(wk->init_err, sizeof wk->init_err, "OSMesaCreateContextExt failed");
+        return RENDER_EGL;
+    }
+    if (!OSMesaMakeCurrent(wk->ctx, wk->stub, GL_UNSIGNED_BYTE, 1 + wk->index, 1)) {
+        snprintf(wk->init_err, sizeof wk->init_err, "OSMesaMakeCurrent failed");
+        return RENDER_EGL;
+    }
+    glGenFramebuffers(1, &wk->fbo);
+    glGenRenderbuffers(1, &wk->rb);
+    glBindFramebuffer(GL_FRAMEBUFFER, wk->fbo);
+    glBindRenderbuffer(GL_RENDERBUFFER, wk->rb);
+    wk->rb_w = wk->rb_h = 0;
+    if (glGetError() != GL_NO_ERROR || !wk->fbo || !wk->rb) {
+        snprintf(wk->init_err, sizeof wk->init_err, "cannot make a framebuffer object");
+        return RENDER_EGL;
+    }
+    return RENDER_OK;
+}
+
+static void gl_close(worker *wk) {
+    if (!wk->ctx)
+        return;
+    if (wk->fbo)
+        glDeleteFramebuffers(1, &wk->fbo);
+    if (wk->rb)
+        glDeleteRenderbuffers(1, &wk->rb);
+    wk->fbo = wk->rb = 0;
+    wk->rb_w = wk->rb_h = 0;
+    OSMesaMakeCurrent(NULL, NULL, 0, 0, 0);
+    OSMesaDestroyContext(wk->ctx);
+    wk->ctx = NULL;
+}
+
+static int round_up(int v, int max) {
+    int r = (v + SIZE_STEP - 1) / SIZE_STEP * SIZE_STEP;
+    return r < max ? r : max;
+}
+
+/* Makes the renderbuffer at least w x h (grown only; its old storage is freed) and checks
+ * the framebuffer is complete. */
+static render_status gl_size(worker *wk, int w, int h, char *err, size_t errlen) {
+    if (wk->rb_w >= w && wk->rb_h >= h)
+        return RENDER_OK;
+    int nw = round_up(w > wk->rb_w ? w : wk->rb_w, RENDER_WIDTH_MAX);
+    int nh = round_up(h > wk->rb_h ? h : wk->rb_h, RENDER_HEIGHT_MAX);
+    wk->rb_w = wk->rb_h = 0;
+    for (int i = 0; i < 16 && glGetError() != GL_NO_ERROR; i++) {
+    }
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, nw, nh);
+    GLenum e = glGetError();
+    if (e != GL_NO_ERROR) {
+        rt_seterr(err, errlen, "no %dx%d renderbuffer (GL error 0x%x)", nw, nh, (unsigned)e);
+        return e == GL_OUT_OF_MEMORY ? RENDER_ENOMEM : RENDER_EGL;
+    }
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, wk->rb);
+    glDrawBuffer(GL_COLOR_ATTACHMENT0);
+    glReadBuffer(GL_COLOR_ATTACHMENT0);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE ||
+        glGetError() != GL_NO_ERROR) {
+        rt_seterr(err, errlen, "the %dx%d framebuffer is incomplete", nw, nh);
+        return RENDER_EGL;
+    }
+    wk->rb_w = nw;
+    wk->rb_h = nh;
+    return RENDER_OK;
+}
+
+/* Room for a w x h frame (4 bytes a pixel) in wk->frame, grown like the renderbuffer. */
+static int frame_room(worker *wk, int w, int h) {
+    size_t need = (size_t)w * (size_t)h * 4;
+    if (wk->frame_cap >= need)
+        return 0;
+    size_t cap = (size_t)round_up(w, RENDER_WIDTH_MAX) * (size_t)round_up(h, RENDER_HEIGHT_MAX) * 4;
+    if (cap < wk->frame_cap)
+        cap = wk->frame_cap;
+    if (cap < need)
+        cap = need;
+    free(wk->frame);
+    wk->frame = malloc(cap);
+    wk->frame_cap = wk->frame ? cap : 0;
+    return wk->frame ? 0 : -1;
+}
+
+static void worker_setup(worker *wk) {
+    wk->font = rt_font_open(G.font_data, G.font_len, wk->init_err, sizeof wk->init_err);
+    if (!wk->font) {
+        wk->init_st = RENDER_EFONT;
         return;
     }
+    if ((wk->init_st = gl_open(wk)) != RENDER_OK)
+        return;
     /* Warm-up: llvmpipe compiles a shader variant per GL state on first use (~20-30 ms
      * each), so draw one small plot using every state a real plot uses (grid, dashed
      * markers, smooth lines, points, legend box) before taking requests. */
@@ -109,9 +215,8 @@ static void worker_setup(worker *wk) {
     static const render_spec spec = {.title = "w", .series = &ws, .nseries = 1,
                                      .markers = &wm, .nmarkers = 1};
     const int w = RENDER_WIDTH_MIN, h = RENDER_HEIGHT_MIN;
-    wk->frame_cap = (size_t)w * (size_t)h * 4;
-    wk->frame = malloc(wk->frame_cap);
-    if (!wk->frame || !OSMesaMakeCurrent(wk->ctx, wk->frame, GL_UNSIGNED_BYTE, w, h) ||
+    if (frame_room(wk, w, h) ||
+        gl_size(wk, w, h, wk->init_err, sizeof wk->init_err) != RENDER_OK ||
         rp_draw(wk->font, &spec, w, h, wk->frame, wk->init_err, sizeof wk->init_err) !=
             RENDER_OK) {
         wk->init_st = RENDER_EGL;
@@ -121,11 +226,7 @@ static void worker_setup(worker *wk) {
 }
 
 static void worker_teardown(worker *wk) {
-    if (wk->ctx) {
-        OSMesaMakeCurrent(NULL, NULL, 0, 0, 0);
-        OSMesaDestroyContext(wk->ctx);
-        wk->ctx = NULL;
-    }
+    gl_close(wk);
     rt_font_close(wk->font);
     wk->font = NULL;
     free(wk->frame);
@@ -150,33 +251,34 @@ static render_status encode_png(worker *wk, int w, int h, req *r) {
         fr[3 * i + 1] = fr[4 * i + 1];
         fr[3 * i + 2] = fr[4 * i + 2];
     }
-    size_t cap = PNG_IMAGE_PNG_SIZE_MAX(img);
-    if (wk->pngbuf_cap < cap) {
+    /* The scratch grows to the largest PNG seen (plots compress to a few hundred kB), not
+     * to the worst case of the frame size: a first try that does not fit says how much. */
+    for (int attempt = 0; attempt < 3; attempt++) { /* none yet, too small, measured */
+        png_alloc_size_t len = wk->pngbuf_cap;
+        if (wk->pngbuf && png_image_write_to_memory(&img, wk->pngbuf, &len, 0, wk->frame,
+                                                    -(png_int_32)(w * 3), NULL)) {
+            r->png = malloc(len);
+            if (!r->png)
+                return RENDER_ENOMEM;
+            memcpy(r->png, wk->pngbuf, len);
+            r->len = len;
+            return RENDER_OK;
+        }
+        if (wk->pngbuf && len <= wk->pngbuf_cap) { /* not for want of room */
+            rt_seterr(r->err, r->errlen, "libpng: %s", img.message);
+            png_image_free(&img);
+            return RENDER_EPNG;
+        }
+        png_image_free(&img);
+        size_t cap = wk->pngbuf ? (size_t)len + (size_t)len / 8 : 1u << 20;
         free(wk->pngbuf);
         wk->pngbuf = malloc(cap);
         wk->pngbuf_cap = wk->pngbuf ? cap : 0;
         if (!wk->pngbuf)
             return RENDER_ENOMEM;
     }
-    png_alloc_size_t len = cap;
-    /* OSMesa's frame is bottom-up: a negative row stride writes it upright */
-    if (!png_image_write_to_memory(&img, wk->pngbuf, &len, 0, wk->frame, -(png_int_32)(w * 3),
-                                   NULL)) {
-        rt_seterr(r->err, r->errlen, "libpng: %s", img.message);
-        png_image_free(&img);
-        return RENDER_EPNG;
-    }
-    r->png = malloc(len);
-    if (!r->png)
-        return RENDER_ENOMEM;
-    memcpy(r->png, wk->pngbuf, len);
-    r->len = len;
-    if (wk->pngbuf_cap > KEEP_BUFFER_BYTES) {
-        free(wk->pngbuf);
-        wk->pngbuf = NULL;
-        wk->pngbuf_cap = 0;
-    }
-    return RENDER_OK;
+    rt_seterr(r->err, r->errlen, "libpng: the PNG did not fit its measured size");
+    return RENDER_EPNG;
 }
 
 static render_status do_render(worker *wk, req *r) {
@@ -184,32 +286,26 @@ static render_status do_render(worker *wk, req *r) {
         rt_seterr(r->err, r->errlen, "%s", wk->init_err);
         return wk->init_st;
     }
-    size_t need = (size_t)r->w * (size_t)r->h * 4;
-    if (wk->frame_cap < need) {
-        free(wk->frame);
-        wk->frame = malloc(need);
-        wk->frame_cap = wk->frame ? need : 0;
-        if (!wk->frame) {
-            rt_seterr(r->err, r->errlen, "out of memory for a %dx%d frame", r->w, r->h);
-            return RENDER_ENOMEM;
+    if (!wk->ctx) { /* the last plot failed in GL: a new context first */
+        if (gl_open(wk) != RENDER_OK) {
+            rt_seterr(r->err, r->errlen, "%s", wk->init_err);
+            gl_close(wk);
+            return RENDER_EGL;
         }
     }
-    if (!OSMesaMakeCurrent(wk->ctx, wk->frame, GL_UNSIGNED_BYTE, r->w, r->h)) {
-        rt_seterr(r->err, r->errlen, "OSMesaMakeCurrent failed");
-        return RENDER_EGL;
+    if (frame_room(wk, r->w, r->h)) {
+        rt_seterr(r->err, r->errlen, "out of memory for a %dx%d frame", r->w, r->h);
+        return RENDER_ENOMEM;
     }
-    OSMesaPixelStore(OSMESA_Y_UP, 1);
-    render_status st = rp_draw(wk->font, r->spec, r->w, r->h, wk->frame, r->err, r->errlen);
+    render_status st = gl_size(wk, r->w, r->h, r->err, r->errlen);
+    if (st == RENDER_OK)
+        st = rp_draw(wk->font, r->spec, r->w, r->h, wk->frame, r->err, r->errlen);
     if (st == RENDER_OK)
         st = encode_png(wk, r->w, r->h, r);
-    if (st == RENDER_ENOMEM)
+    if (st == RENDER_ENOMEM && r->err && r->errlen && !r->err[0])
         rt_seterr(r->err, r->errlen, "out of memory");
-    if (wk->frame_cap > KEEP_BUFFER_BYTES) {
-        OSMesaMakeCurrent(NULL, NULL, 0, 0, 0);
-        free(wk->frame);
-        wk->frame = NULL;
-        wk->frame_cap = 0;
-    }
+    if (st == RENDER_EGL)
+        gl_close(wk); /* rebuilt on the next request */
     return st;
 }
 
@@ -296,6 +392,7 @@ static render_status start_locked(const render_config *cfg, char *err, size_t er
     G.nw = 0;
     G.nready = 0;
     for (int i = 0; i < n; i++) {
+        G.w[i].index = i;
         if (pthread_create(&G.w[i].th, NULL, worker_main, &G.w[i]) != 0)
             break;
         G.nw++;
@@ -373,7 +470,10 @@ void render_shutdown(void) {
 }
 
 /* ---- validation */
-static int bad_range(double a, double b) { return !isfinite(a) || !isfinite(b) || !(a < b); }
+/* A range is drawable when both ends and its span are finite and it is increasing. */
+static int bad_range(double a, double b) {
+    return !isfinite(a) || !isfinite(b) || !(a < b) || !isfinite(b - a);
+}
 
 static render_status validate(const render_spec *s, int *w, int *h, char *err, size_t errlen) {
     *w = s->width ? s->width : RENDER_DEFAULT_WIDTH;
@@ -407,12 +507,12 @@ static render_status validate(const render_spec *s, int *w, int *h, char *err, s
             return RENDER_EINVAL;
         }
     if (s->has_x_range && bad_range(s->x_from, s->x_to)) {
-        rt_seterr(err, errlen, "x range %g..%g is not finite and increasing", s->x_from,
+        rt_seterr(err, errlen, "x range %g..%g is not finite and increasing (span included)", s->x_from,
                   s->x_to);
         return RENDER_EINVAL;
     }
     if (s->has_y_range && bad_range(s->y_min, s->y_max)) {
-        rt_seterr(err, errlen, "y range %g..%g is not finite and increasing", s->y_min,
+        rt_seterr(err, errlen, "y range %g..%g is not finite and increasing (span included)", s->y_min,
                   s->y_max);
         return RENDER_EINVAL;
     }

@@ -27,10 +27,15 @@ void rt_text_draw(rt_font *f, int px, const char *s, unsigned char *rgba, int w,
                   int y, render_rgb rgb, int rotate);
 
 /* ---- plot.c */
-/* Draws spec (validated, width/height resolved to w, h) with GL into the current context,
- * whose colour buffer is rgba (w x h, bottom-up), calls glFinish, then blends the text. */
+/* Draws spec (validated, width/height resolved to w, h) with GL into the framebuffer bound in
+ * the current context (at least w x h), reads its w x h corner into rgba (bottom row first),
+ * then blends the text into rgba. */
 render_status rp_draw(rt_font *f, const render_spec *spec, int w, int h, unsigned char *rgba,
                       char *err, size_t errlen);
+
+/* For tests: the next rp_draw (on any thread) fails with RENDER_EGL and leaves a GL error
+ * flag set, as a draw gone wrong in GL would, so its render thread's recovery is checked. */
+void rp_fail_next_draw(void);
 
 /* ---- cache.c */
 void rc_cache_free_all(void);

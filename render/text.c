@@ -4,7 +4,7 @@
  * not be shared between threads) over font bytes loaded once and shared read-only. Glyphs are
  * rendered to 8-bit coverage (light hinting) on first use and cached per pixel size: an array
  * for ASCII and a small list for the rest (Greek letters, superscripts, the ellipsis). Text is
- * drawn after glFinish() by alpha-blending the coverage into the RGBA frame on the CPU, which
+ * drawn after the frame is read back, by alpha-blending the coverage into it on the CPU, which
  * keeps glyph edges exact and allows the rotated y-axis title without textures.
  */
 #include <ft2build.h>

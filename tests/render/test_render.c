@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "render.h"
+#include "render_internal.h"
 #include "test.h"
 
 #if defined(__SANITIZE_ADDRESS__)
@@ -449,6 +450,11 @@ static void test_invalid(void) {
         {"nseries", "series", {.series = &s, .nseries = RENDER_MAX_SERIES + 1}},
         {"markers", "markers", {.series = &s, .nseries = 1, .nmarkers = 3}},
         {"kind", "kind", {.series = &s, .nseries = 1, .kind = (render_kind)7}},
+        /* both ends finite, the span not: a double cannot hold 2e308 */
+        {"xspan", "x range", {.series = &s, .nseries = 1, .has_x_range = 1, .x_from = -1e308,
+                              .x_to = 1e308}},
+        {"yspan", "y range", {.series = &s, .nseries = 1, .has_y_range = 1, .y_min = -1e308,
+                              .y_max = 1e308}},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         err[0] = 0;
@@ -626,6 +632,54 @@ static void test_cache_threads(void) {
     render_cache_clear();
 }
 
+/* One render thread, so every plot below is drawn by the same thread: its output must not
+ * depend on what it drew before. A plot after a larger one (the thread's framebuffer has
+ * grown: the plot uses its corner) and after a failed one (a GL error: the thread builds a
+ * new context; a layout refusal: nothing reaches GL) gives the bytes of its first render. */
+static void test_thread_state(void) {
+    render_shutdown();
+    char err[256];
+    render_config one = {1, NULL};
+    CHECK(render_init(&one, err, sizeof err) == RENDER_OK);
+    render_series s = {gx, gsin, NS, "sine", RENDER_BLUE};
+    render_spec small = {.title = "small", .series = &s, .nseries = 1, .width = 333,
+                         .height = 217};
+    render_spec large = {.title = "large", .series = &s, .nseries = 1,
+                         .width = RENDER_WIDTH_MAX, .height = RENDER_HEIGHT_MAX};
+    /* finite and increasing, but no tick layout fits it: refused inside the render thread */
+    render_spec tiny = {.series = &s, .nseries = 1, .has_x_range = 1, .x_from = 4.9e-324,
+                        .x_to = 1e-323};
+    unsigned char *ref = NULL, *png = NULL;
+    size_t ref_len = 0, len = 0;
+    CHECK(render_plot(&small, &ref, &ref_len, err, sizeof err) == RENDER_OK);
+    struct {
+        const char *what;
+        const render_spec *before;
+        render_status st;
+        int inject;
+    } steps[] = {
+        {"after a larger plot", &large, RENDER_OK, 0},
+        {"after a GL error", &small, RENDER_EGL, 1},
+        {"after a refused layout", &tiny, RENDER_EINVAL, 0},
+    };
+    for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
+        if (steps[i].inject)
+            rp_fail_next_draw();
+        err[0] = 0;
+        render_status st = render_plot(steps[i].before, &png, &len, err, sizeof err);
+        CHECK_MSG(st == steps[i].st, "%s: the plot before gave %d (%s), expected %d",
+                  steps[i].what, (int)st, err, (int)steps[i].st);
+        render_free(png);
+        st = render_plot(&small, &png, &len, err, sizeof err);
+        CHECK_MSG(st == RENDER_OK, "%s: %s", steps[i].what, err);
+        CHECK_MSG(st == RENDER_OK && len == ref_len && memcmp(png, ref, len) == 0,
+                  "%s: the plot differs from its first render", steps[i].what);
+        render_free(png);
+    }
+    render_free(ref);
+    render_shutdown();
+}
+
 /* Shutdown, restart with explicit config, bad font path. */
 static void test_lifecycle(void) {
     render_shutdown();
@@ -659,6 +713,7 @@ int main(void) {
     test_concurrent();
     test_cache();
     test_cache_threads();
+    test_thread_state();
     test_lifecycle();
     render_shutdown();
     /* Leak check now, after render_shutdown() and before libOSMesa's own atexit teardown: at
