@@ -151,7 +151,8 @@ static int by_amp_desc(const void *x, const void *y) {
 size_t dt_spectrum_peaks(const double *amp, size_t nbins, double df, double f_lo, double f_hi,
                          const dt_kinematics *kin, double min_rel, dt_peak *out, size_t max) {
     if (nbins < 3 || max == 0) return 0;
-    size_t k0 = f_lo > 0 ? (size_t)ceil(f_lo / df) : 1;
+    /* bin numbers from frequencies only below nbins: (size_t) of a larger double is UB */
+    size_t k0 = !(f_lo > 0) ? 1 : f_lo / df < (double)nbins ? (size_t)ceil(f_lo / df) : nbins;
     size_t k1 = f_hi / df < (double)(nbins - 2) ? (size_t)floor(f_hi / df) : nbins - 2;
     if (k0 < 1) k0 = 1;
     if (k1 < k0) return 0;

@@ -2,7 +2,7 @@
 # folder sees libmicrohttpd and SQLite. Targets and their edges (dependencies point inward):
 #   dtsrvutil (util/)    ids, clocks, text buffers, the process's counters
 #   dtstore   (store/)   jobs and results in SQLite, migrations      -> dtsrvutil, SQLite
-#   dtresults (results/) signals/spectra/plots of a job's results    -> dtapi, dtrender
+#   dtresults (results/) signals/spectra/plots of a job's results    -> dtapi, dtrender, dtsrvutil
 #   dtqueue   (queue/)   the job queue and the worker threads        -> dtstore, dtresults
 #   dthttp    (http/)    libmicrohttpd, the routes, the web page     -> dtqueue, dtresults
 #   dtcli     (cli/)     run, modal, params, plot, serve             -> all of the above

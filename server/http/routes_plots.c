@@ -131,10 +131,18 @@ void route_plot(srv_req *r, srv_resp *resp) {
     }
     render_status st = render_plot(&plot.spec, &png, &len, err, sizeof err);
     srv_plot_free(&plot);
+    if (st == RENDER_EINVAL) { /* the options passed our checks but not the renderer's */
+        char d[300];
+        snprintf(d, sizeof d, "cannot draw this plot: %s", err);
+        srv_resp_problem(resp, 422, d, o.kind == RENDER_KIND_TIME ? "from" : "fmin", err);
+        goto out;
+    }
     if (st != RENDER_OK) {
         char d[300];
         snprintf(d, sizeof d, "rendering failed: %s: %s", render_strerror(st), err);
-        srv_resp_problem(resp, st == RENDER_ESHUTDOWN ? 503 : 500, d, NULL, NULL);
+        int busy = st == RENDER_ESHUTDOWN || st == RENDER_ENOMEM;
+        srv_resp_problem(resp, busy ? 503 : 500, d, NULL, NULL);
+        if (busy) resp->retry_after = 1;
         goto out;
     }
     render_cache_put(key, png, len); /* a copy; failure only means no caching */

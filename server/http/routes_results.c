@@ -202,6 +202,10 @@ void route_spectrum_get(srv_req *r, srv_resp *resp) {
     srv_job_row row;
     if (route_load_done(r, resp, r->params[0], 1, &row)) return;
     size_t n = (size_t)row.n_samples, nb = dt_spectrum_bins(n);
+    /* Frequencies past the sample rate select the same (no) bins as the rate itself; clamped,
+     * fmin/df and fmax/df stay far inside size_t wherever they are turned into bin numbers. */
+    if (fmin > row.fs) fmin = row.fs;
+    if (fmax > row.fs) fmax = row.fs;
     float *amp = NULL;
     size_t got = 0;
     int ok;

@@ -2,4 +2,4 @@
 # (FFTW planner under one mutex) and the plot builder (render/).
 add_library(dtresults STATIC plots.c plots_diag.c spectra.c)
 target_include_directories(dtresults PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dtresults PUBLIC dtapi dtrender Threads::Threads)
+target_link_libraries(dtresults PUBLIC dtapi dtrender dtsrvutil Threads::Threads)

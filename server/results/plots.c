@@ -2,6 +2,7 @@
 #include "plots.h"
 #include "dt_sim.h"
 #include "dt_spectrum.h"
+#include "util.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -20,22 +21,18 @@ void srv_plot_opts_default(srv_plot_opts *o) {
 
 static int set_number(const char *name, const char *v, double *out, int *has, char *err,
                       size_t errlen) {
-    char *end;
-    double d = strtod(v, &end);
-    if (!*v || *end || !isfinite(d)) {
-        snprintf(err, errlen, "%s must be a finite number, not '%.40s'", name, v);
+    if (srv_parse_number(v, out)) {
+        snprintf(err, errlen, "%s must be a finite decimal number, not '%.40s'", name, v);
         return -1;
     }
-    *out = d;
     *has = 1;
     return 0;
 }
 
 static int set_pixels(const char *name, const char *v, int lo, int hi, int *out, char *err,
                       size_t errlen) {
-    char *end;
-    long d = strtol(v, &end, 10);
-    if (!*v || *end || d < lo || d > hi) {
+    long d;
+    if (srv_parse_whole(v, lo, hi, &d)) {
         snprintf(err, errlen, "%s must be a whole number of pixels from %d to %d, not '%.40s'",
                  name, lo, hi, v);
         return -1;
@@ -225,6 +222,11 @@ int srv_plot_build(srv_plot *p, const srv_plot_opts *o, int signal, const srv_pl
         x0 = o->has_from ? o->from : lo;
         x1 = o->has_to ? o->to : hi;
         s->has_x_range = x1 > x0;
+    }
+    if (s->has_x_range && !isfinite(x1 - x0)) { /* e.g. from=-1e308&to=1e308 */
+        snprintf(err, errlen, "the range %g to %g %s is wider than a number can hold; ask for "
+                 "a narrower one", x0, x1, spectrum ? "Hz" : "s");
+        return -1;
     }
     s->x_from = x0;
     s->x_to = x1;

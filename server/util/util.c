@@ -1,5 +1,6 @@
 /* Small helpers of the server; see util.h. */
 #include "util.h"
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -113,4 +114,110 @@ char *srv_buf_take(srv_buf *b, size_t *len) {
 void srv_buf_free(srv_buf *b) {
     free(b->p);
     memset(b, 0, sizeof *b);
+}
+
+/* ---- log lines */
+
+/* Length of the well-formed UTF-8 character at s (n bytes left) that is not a C1 control
+ * (U+0080..U+009F: some terminals act on them), or 0. */
+static size_t utf8_ok(const unsigned char *s, size_t n) {
+    size_t len = s[0] >= 0xF0 ? 4 : s[0] >= 0xE0 ? 3 : s[0] >= 0xC2 ? 2 : 0;
+    if (!len || len > n || s[0] > 0xF4) return 0;
+    for (size_t i = 1; i < len; i++)
+        if ((s[i] & 0xC0) != 0x80) return 0;
+    if (len == 2 && s[0] == 0xC2 && s[1] < 0xA0) return 0;     /* C1 */
+    if (len == 3 && s[0] == 0xE0 && s[1] < 0xA0) return 0;     /* overlong */
+    if (len == 3 && s[0] == 0xED && s[1] >= 0xA0) return 0;    /* surrogate */
+    if (len == 4 && s[0] == 0xF0 && s[1] < 0x90) return 0;     /* overlong */
+    if (len == 4 && s[0] == 0xF4 && s[1] >= 0x90) return 0;    /* past U+10FFFF */
+    return len;
+}
+
+size_t srv_log_escape(char *out, size_t cap, const char *in, size_t n) {
+    static const char hex[] = "0123456789abcdef";
+    const unsigned char *s = (const unsigned char *)in;
+    size_t o = 0;
+    for (size_t i = 0; i < n;) {
+        size_t u = s[i] >= 0x80 ? utf8_ok(s + i, n - i) : 0;
+        if (u) {
+            if (o + u >= cap) break;
+            memcpy(out + o, s + i, u);
+            o += u;
+            i += u;
+            continue;
+        }
+        if (s[i] >= 0x20 && s[i] < 0x7f && s[i] != '\\') {
+            if (o + 1 >= cap) break;
+            out[o++] = (char)s[i++];
+            continue;
+        }
+        if (o + 4 >= cap) break;
+        out[o++] = '\\';
+        out[o++] = 'x';
+        out[o++] = hex[s[i] >> 4];
+        out[o++] = hex[s[i] & 15];
+        i++;
+    }
+    if (cap) out[o] = 0;
+    return o;
+}
+
+void srv_log(const char *fmt, ...) {
+    char raw[2048], line[4 * sizeof raw + 2];
+    va_list ap;
+    va_start(ap, fmt);
+    int k = vsnprintf(raw, sizeof raw, fmt, ap);
+    va_end(ap);
+    if (k < 0) return;
+    size_t n = (size_t)k < sizeof raw ? (size_t)k : sizeof raw - 1;
+    size_t o = srv_log_escape(line, sizeof line - 1, raw, n);
+    line[o++] = '\n';
+    /* one write(2) per line: lines of several threads never interleave */
+    for (size_t done = 0; done < o;) {
+        ssize_t w = write(2, line + done, o - done);
+        if (w <= 0) break;
+        done += (size_t)w;
+    }
+}
+
+/* ---- query values */
+
+int srv_parse_whole(const char *s, long lo, long hi, long *out) {
+    if (!s || !*s) return -1;
+    long v = 0;
+    for (const char *p = s; *p; p++) {
+        if (*p < '0' || *p > '9') return -1;
+        if (v > (hi - (*p - '0')) / 10) return -1; /* past hi (and so past LONG_MAX) */
+        v = v * 10 + (*p - '0');
+    }
+    if (v < lo) return -1;
+    *out = v;
+    return 0;
+}
+
+int srv_parse_number(const char *s, double *out) {
+    if (!s) return -1;
+    const char *p = s;
+    if (*p == '-') p++;
+    size_t digits = strspn(p, "0123456789");
+    p += digits;
+    if (*p == '.') {
+        size_t frac = strspn(p + 1, "0123456789");
+        digits += frac;
+        p += 1 + frac;
+    }
+    if (!digits) return -1;
+    if (*p == 'e' || *p == 'E') {
+        p++;
+        if (*p == '+' || *p == '-') p++;
+        size_t ed = strspn(p, "0123456789");
+        if (!ed) return -1;
+        p += ed;
+    }
+    if (*p) return -1;
+    char *end;
+    double d = strtod(s, &end); /* the syntax above is a subset of strtod's */
+    if (*end || !isfinite(d)) return -1;
+    *out = d;
+    return 0;
 }

@@ -22,4 +22,19 @@ void srv_buf_printf(srv_buf *b, const char *fmt, ...) __attribute__((format(prin
 char *srv_buf_take(srv_buf *b, size_t *len);
 void srv_buf_free(srv_buf *b);
 
+/* Log lines (stderr). srv_log formats one line (no newline in fmt), escapes every control
+ * byte (C0, DEL, UTF-8-encoded C1), backslash and byte that is not well-formed UTF-8 as \xHH,
+ * so nothing a client sent can start a line or reach the terminal as a control, and writes
+ * it with its newline in one write(2) (at most ~2 kB of text; longer is cut). */
+void srv_log(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+/* The escaping of srv_log: in[0..n) into out (cap bytes, NUL-terminated); returns the length.
+ * Stops early (whole escapes only) when out is full. */
+size_t srv_log_escape(char *out, size_t cap, const char *in, size_t n);
+
+/* Query and option values, strictly: srv_parse_whole takes decimal digits only (no sign,
+ * space or leading '+'), lo..hi; srv_parse_number a finite decimal number [-]digits[.digits]
+ * [e[+-]digits] (no hex, inf, nan, space or '+'). 0, or -1 leaving *out alone. */
+int srv_parse_whole(const char *s, long lo, long hi, long *out);
+int srv_parse_number(const char *s, double *out);
+
 #endif

@@ -31,6 +31,17 @@ static void test_options(void) {
     CHECK(srv_plot_opt_set(&o, "height", "12.5", err, sizeof err) == -1);
     CHECK(srv_plot_opt_set(&o, "fmin", "nan", err, sizeof err) == -1 && strstr(err, "finite"));
     CHECK(srv_plot_opt_set(&o, "colour", "red", err, sizeof err) == -1 && strstr(err, "colour"));
+    /* strict text: what strtod/strtol would also take (sign, space, hex, inf) is refused */
+    const char *not_numbers[] = {"+5", " 5", "5 ", "0x1p-1", "inf", "1e400", "", "1e", ".", "-"};
+    for (size_t i = 0; i < sizeof not_numbers / sizeof not_numbers[0]; i++) {
+        CHECK_MSG(srv_plot_opt_set(&o, "from", not_numbers[i], err, sizeof err) == -1 &&
+                      strstr(err, "from"), "from='%s' taken", not_numbers[i]);
+        CHECK_MSG(srv_plot_opt_set(&o, "width", not_numbers[i], err, sizeof err) == -1,
+                  "width='%s' taken", not_numbers[i]);
+    }
+    CHECK(srv_plot_opt_set(&o, "width", "+500", err, sizeof err) == -1);
+    CHECK(srv_plot_opt_set(&o, "width", "99999999999999999999", err, sizeof err) == -1);
+    CHECK(srv_plot_opt_set(&o, "from", "-.5e-1", err, sizeof err) == 0 && o.from == -0.05);
     CHECK(srv_plot_opt_set(&o, "from", "0.1", err, sizeof err) == 0);
     CHECK(srv_plot_opts_check(&o, &bad, err, sizeof err) == -1 && !strcmp(bad, "from"));
     srv_plot_opts_default(&o);
@@ -152,6 +163,12 @@ static void test_time_and_compare(float *x, float *amp) {
     o.to = 6;
     CHECK(srv_plot_build(&p, &o, dt_signal_find("y2_dot"), j, 1, err, sizeof err) == -1 &&
           strstr(err, "no samples"));
+    srv_plot_free(&p);
+    /* finite ends whose span a double cannot hold: refused, never handed to the renderer */
+    o.from = -1e308;
+    o.to = 1e308;
+    CHECK(srv_plot_build(&p, &o, dt_signal_find("y2_dot"), j, 1, err, sizeof err) == -1 &&
+          strstr(err, "wider"));
     srv_plot_free(&p);
 }
 
