@@ -184,6 +184,37 @@ def check_plots(b, want_compare):
     wait(indicators, 20, "the indicators table of five signals")
 
 
+def check_diag(b, want_compare):
+    """The diagnostics section: the dte TSA plot loaded (with compare= when a job is chosen),
+    the TSA indicators of the five signals, and with a comparison the ranking, sorted."""
+    def plot():
+        st = b.js("const f = document.getElementById('tsa-plot'); return f && f.dataset.state;")
+        if st == "error":
+            raise AssertionError("TSA plot failed: " + b.js(
+                "return document.querySelector('#tsa-plot .err').textContent;"))
+        return st == "loaded" and b.js("return document.querySelector('#tsa-plot img').naturalWidth;")
+    wait(plot, 60, "the TSA plot")
+    urls = b.js("return performance.getEntriesByType('resource').map(e => e.name)"
+                ".filter(n => n.includes('kind=tsa')).slice(-1);")
+    assert urls and ("compare=" in urls[0]) == want_compare, f"TSA plot request {urls}"
+
+    def rows():
+        r = b.js("return [...document.querySelectorAll('table.tsaind tbody tr')]"
+                 ".map(r => [...r.querySelectorAll('td.num')].map(c => c.textContent));")
+        return len(r) == 5 and all(len(x) == 7 and all(c.strip() for c in x) for x in r) and r
+    wait(rows, 20, "the TSA indicators of five signals")
+    if want_compare:
+        def ranking():
+            r = b.js("return [...document.querySelectorAll('table.ranking tbody tr')]"
+                     ".map(r => parseFloat(r.lastElementChild.textContent));")
+            return len(r) > 0 and r
+        ranked = wait(ranking, 30, "the ranking table")
+        assert ranked == sorted(ranked, reverse=True), f"ranking not sorted: {ranked}"
+        log(f"diagnostics ok: ranking of {len(ranked)}, top change {ranked[0]:+.1f} dB")
+    else:
+        log("diagnostics ok: TSA plot and indicators")
+
+
 def job_ids(b, state):
     return b.js("return [...document.querySelectorAll('#jobs .job')]"
                 ".filter(e => e.dataset.state === arguments[0]).map(e => e.dataset.id);", state)
@@ -272,6 +303,7 @@ def run(args, tmp, procs):
     log(f"job {first} succeeded")
     b.click(f"#jobs .job[data-id='{first}']")
     check_plots(b, want_compare=False)
+    check_diag(b, want_compare=False)
 
     # 4. a healthy job, then the local one against it
     submit(b, "healthy", "healthy", fast)
@@ -284,6 +316,7 @@ def run(args, tmp, procs):
     check_plots(b, want_compare=False)
     b.select("#p-compare", second)
     check_plots(b, want_compare=True)
+    check_diag(b, want_compare=True)
 
     # a data link: fetched with the token (blob download), answered 200
     url = b.js("return document.querySelector('.downloads a[href$=\"/spectra/dte?format=csv\"]')"

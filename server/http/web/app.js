@@ -13,7 +13,8 @@
  *   every second while a job is queued or running, every 5 s otherwise. The selected job is
  *   kept in the URL hash; its indicators come from its full object, fetched once.
  * - A succeeded job shows five plots (/v1/jobs/{id}/plots/NAME.png) with the options of
- *   API.md (compare, scale, fmin/fmax, from/to) and links to its JSON and CSV.
+ *   API.md (compare, scale, fmin/fmax, from/to) and links to its JSON and CSV; below, the
+ *   dte TSA plot, the TSA indicators and, with a comparison job, the ranking of /v1/compare.
  * State lives in the one object `S`; render functions rebuild their part of the DOM. */
 'use strict';
 
@@ -24,6 +25,8 @@ const S = {
   shown: null,      /* "id state" of the detail on screen, to rebuild only on change */
   plotGen: 0,       /* bumps on every plot reload; stale fetches are dropped */
   blobs: [],        /* object URLs of the plots on screen, revoked on reload */
+  diagGen: 0,       /* the same for the TSA plot and the ranking */
+  diagBlob: null,
   full: {},         /* id -> full job object of a succeeded job (results never change) */
   timer: 0,
 };
@@ -344,7 +347,7 @@ function renderDetail() {
   if (j.state === 'running') parts.push(el('p', { class: 'muted', id: 'run-text', text: runText(j) }));
   if (j.error) parts.push(el('p', { class: 'err general', text: 'error: ' + (typeof j.error === 'string' ? j.error : JSON.stringify(j.error)) }));
   if (j.state === 'succeeded') parts.push(summary(j), plotControls(j),
-    el('div', { id: 'plots', class: 'plots' }), downloads(j));
+    el('div', { id: 'plots', class: 'plots' }), diagSection(j), downloads(j));
   d.replaceChildren(...parts);
   applyBars(d);
   if (j.state === 'succeeded') { refreshCompare(j); loadPlots(j); }
@@ -445,6 +448,7 @@ function plotURL(j, name, kind, width, wide) {
 }
 
 async function loadPlots(j) {
+  loadDiag(j);
   const gen = ++S.plotGen;
   for (const u of S.blobs) URL.revokeObjectURL(u);
   S.blobs = [];
@@ -474,6 +478,82 @@ async function loadPlots(j) {
       frame.append(el('p', { class: 'err', text: 'plot unavailable: ' + e.message }));
     }
   }));
+}
+
+/* ---- diagnostics (DIAGNOSTICS.md): the TSA plot of dte, the TSA indicators of the plotted
+ * signals (pinion shaft) beside the record ones, and with a comparison job chosen the ranking
+ * of GET /v1/compare (the chosen job as the baseline). ---- */
+
+const TSA_IND = ['fm0', 'fm4', 'na4', 'nb4', 'er', 'ser', 'tooth'];
+
+function diagSection(j) {
+  const tbody = el('tbody', { id: 'tsa-ind' });
+  fullJob(j.id).then((f) => {
+    const ind = f && f.summary && f.summary.indicators;
+    if (!ind) return;
+    tbody.replaceChildren(...PLOTS.map(([n]) => {
+      const p = (ind[n] || {}).pinion || {};
+      return el('tr', {}, el('td', {}, el('code', { text: n })),
+        TSA_IND.map((m) => el('td', { class: 'num', text: p[m] === null || p[m] === undefined ? '\u2013' : fmt(p[m]) })));
+    }));
+  });
+  return el('div', { class: 'diag', id: 'diag' },
+    el('h3', {}, 'Diagnostics ', el('span', { class: 'muted', text: '(time-synchronous average of the pinion)' })),
+    el('div', { class: 'controls' },
+      el('label', { for: 'd-view' }, 'TSA view', el('select', { id: 'd-view', onchange: () => loadDiag(j) },
+        ['difference', 'residual', 'tsa'].map((v) => el('option', { value: v, text: v }))))),
+    el('figure', { class: 'plot wide', id: 'tsa-plot', 'data-state': 'loading' },
+      el('figcaption', { text: 'dte, pinion TSA against the angle; a marker per tooth pitch' }),
+      el('div', { class: 'frame' }, el('img', { alt: 'dte TSA plot' }))),
+    el('div', { class: 'summary' },
+      el('table', { class: 'tsaind' },
+        el('thead', {}, el('tr', {}, ['signal', ...TSA_IND].map((h) => el('th', { text: h })))), tbody),
+      el('div', { id: 'ranking' })));
+}
+
+async function loadDiag(j) {
+  const fig = $('tsa-plot');
+  if (!fig) return;
+  const gen = ++S.diagGen;
+  const frame = fig.querySelector('.frame'), img = fig.querySelector('img');
+  frame.querySelectorAll('.err').forEach((e) => e.remove());
+  const cmp = ($('p-compare') && $('p-compare').value) || '';
+  const width = Math.max(200, Math.min(4000, Math.round(frame.clientWidth * (window.devicePixelRatio || 1))));
+  const q = new URLSearchParams({ kind: 'tsa', view: ($('d-view') && $('d-view').value) || 'difference',
+    width, height: Math.max(150, Math.round(width * 0.36)) });
+  if (cmp) q.set('compare', cmp);
+  fig.dataset.state = 'loading';
+  try {
+    const r = await api('/v1/jobs/' + j.id + '/plots/dte.png?' + q);
+    if (gen !== S.diagGen) return;
+    if (!r.ok) throw new Error(await problemText(r));
+    if (S.diagBlob) URL.revokeObjectURL(S.diagBlob);
+    S.diagBlob = URL.createObjectURL(await r.blob());
+    img.src = S.diagBlob;
+    await img.decode();
+    fig.dataset.state = 'loaded';
+  } catch (e) {
+    if (gen !== S.diagGen) return;
+    fig.dataset.state = 'error';
+    frame.append(el('p', { class: 'err', text: 'TSA plot unavailable: ' + e.message }));
+  }
+  const box = $('ranking');
+  if (!box) return;
+  if (!cmp) {
+    box.replaceChildren(el('p', { class: 'muted', text: 'Choose a job to compare with (a healthy one) to rank the indicators by their change.' }));
+    return;
+  }
+  const r = await api('/v1/compare?' + new URLSearchParams({ base: cmp, with: j.id, top: 12 }));
+  if (gen !== S.diagGen) return;
+  if (!r.ok) { box.replaceChildren(el('p', { class: 'err', text: 'ranking unavailable: ' + await problemText(r) })); return; }
+  const c = await body(r);
+  box.replaceChildren(el('table', { class: 'ranking' },
+    el('thead', {}, el('tr', {}, ['#', 'signal', 'shaft', 'indicator', 'change dB'].map((h) => el('th', { text: h })))),
+    el('tbody', {}, (c.ranking || []).map((e, i) => el('tr', {},
+      el('td', { class: 'num', text: String(i + 1) }), el('td', {}, el('code', { text: e.signal })),
+      el('td', { text: e.shaft || '\u2013' }), el('td', { text: e.indicator }),
+      el('td', { class: 'num', text: (e.change_db >= 0 ? '+' : '') + e.change_db.toFixed(1) }))))),
+    el('p', { class: 'muted', text: 'Against ' + cmp.slice(0, 6) + ' as the baseline: 20 log10 of the ratio.' }));
 }
 
 /* Links to the data. Clicking fetches with the token and saves the answer under a file name. */
