@@ -3,8 +3,8 @@
  * Threads: the main thread only waits for SIGTERM/SIGINT (sigwait; the signals are blocked
  * in every thread, so no handler runs anywhere); MHD's pool threads answer HTTP (http.c);
  * N worker threads run jobs (queue.c).
- * Start: open + migrate the store -> every interrupted job back to queued, all queued jobs
- * into the queue oldest first -> workers -> listen (so /healthz answers only when both are up)
+ * Start: open + migrate the store -> every interrupted job back to queued, all queued single
+ * jobs into the queue oldest first (study jobs stay in the store; the workers claim them) -> workers -> listen (so /healthz answers only when both are up)
  * -> "listening on HOST:PORT" on stderr.
  * Stop (SIGTERM/SIGINT): stop the HTTP daemon (no new requests; those in flight finish) ->
  * let running jobs finish within --grace seconds, then cancel them back to queued -> close
@@ -33,6 +33,7 @@ typedef struct {
     long queue_size;
     double grace, job_timeout, max_duration;
     long max_samples;
+    long max_study_jobs;
 } config;
 
 static void usage(FILE *f) {
@@ -55,6 +56,8 @@ static void usage(FILE *f) {
             "  --job-timeout S      DRIVETRAIN_JOB_TIMEOUT  wall seconds per run, then failed (300)\n"
             "  --max-duration S     DRIVETRAIN_MAX_DURATION simulated seconds per job (30)\n"
             "  --max-samples N      DRIVETRAIN_MAX_SAMPLES  kept samples per signal (600000)\n"
+            "  --max-study-jobs N   DRIVETRAIN_MAX_STUDY_JOBS jobs one study may expand into\n"
+            "                                               (100000)\n"
             "\n"
             "Logs one line per request and per job transition on stderr.\n");
 }
@@ -95,6 +98,7 @@ static int set_option(config *c, const char *name, const char *v) {
     }
     if (!strcmp(name, "queue-size")) return parse_long(v, 1, 1000000, &c->queue_size);
     if (!strcmp(name, "max-samples")) return parse_long(v, 1, 100000000, &c->max_samples);
+    if (!strcmp(name, "max-study-jobs")) return parse_long(v, 1, 10000000, &c->max_study_jobs);
     if (!strcmp(name, "grace")) return parse_double(v, 0, 86400, &c->grace);
     if (!strcmp(name, "job-timeout")) return parse_double(v, 0, 1e6, &c->job_timeout);
     if (!strcmp(name, "max-duration")) return parse_double(v, 0, 1e6, &c->max_duration);
@@ -104,7 +108,7 @@ static int set_option(config *c, const char *name, const char *v) {
 static const char *const option_names[] = {"listen",      "db",          "workers",
                                            "token-file",  "grace",       "queue-size",
                                            "http-threads", "job-timeout", "max-duration",
-                                           "max-samples"};
+                                           "max-samples", "max-study-jobs"};
 
 static int configure(config *c, int argc, char **argv) {
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
@@ -116,7 +120,8 @@ static int configure(config *c, int argc, char **argv) {
                   .grace = 10,
                   .job_timeout = 300,
                   .max_duration = 30,
-                  .max_samples = 600000};
+                  .max_samples = 600000,
+                  .max_study_jobs = 100000};
     for (size_t i = 0; i < sizeof option_names / sizeof option_names[0]; i++) {
         char env[64] = "DRIVETRAIN_";
         size_t k = strlen(env);
@@ -291,7 +296,8 @@ int cmd_serve(int argc, char **argv) {
         return 1;
     }
     if (n > 0) fprintf(stderr, "queue: %d job(s) recovered from the store\n", n);
-    srv_ctx ctx = {st, q, {(size_t)c.max_samples, c.max_duration, c.job_timeout, token}};
+    srv_ctx ctx = {st, q, {(size_t)c.max_samples, c.max_duration, c.job_timeout, token,
+                           (size_t)c.max_study_jobs}};
     int bound = 0;
     srv_http *h = srv_http_start(&ctx, host, port, c.http_threads, &bound, err, sizeof err);
     if (!h) {

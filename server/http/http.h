@@ -16,6 +16,7 @@ typedef struct {
     double max_duration;   /* simulated seconds limit (422 above) */
     double job_timeout;    /* wall seconds per run, reported in /v1/model limits */
     const char *token;     /* NULL: no auth */
+    size_t max_study_jobs; /* jobs one study may expand into (0: API_STUDY_DEFAULT_MAX_JOBS) */
 } srv_limits;
 
 typedef struct {

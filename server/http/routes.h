@@ -41,6 +41,21 @@ int route_load_done(srv_req *r, srv_resp *resp, const char *id, int with_request
                     srv_job_row *row);
 int route_find_signal(srv_resp *resp, const char *name);
 
+/* routes_studies.c: the studies of API.md. */
+void route_studies_create(srv_req *r, srv_resp *resp);
+void route_studies_list(srv_req *r, srv_resp *resp);
+void route_study_get(srv_req *r, srv_resp *resp);
+void route_study_cancel(srv_req *r, srv_resp *resp);
+void route_study_delete(srv_req *r, srv_resp *resp);
+void route_study_table(srv_req *r, srv_resp *resp);
+void route_study_ranking(srv_req *r, srv_resp *resp);
+void route_study_plot(srv_req *r, srv_resp *resp);
+/* A study job's "study" member ({"id","index"|"baseline","href"}; NULL for a single job)
+ * and its canonical input in *input (new memory, or NULL), regenerated from its study. */
+cJSON *route_study_member(srv_ctx *ctx, const srv_job_row *row, cJSON **input);
+/* A study job's request body, made from its study by index. Returns new memory (free()). */
+char *route_study_job_request(srv_ctx *ctx, const srv_job_row *row);
+
 /* routes_web.c: the web page (GET /) and its assets (/app.js, /style.css, /favicon.svg),
  * embedded from server/http/web/. srv_web_public: 1 when url is one of them (no token needed). */
 void route_index(srv_req *r, srv_resp *resp);

@@ -33,10 +33,14 @@ cJSON *route_job_object(srv_ctx *ctx, const srv_job_row *row) {
     m.created_at = row->created_at[0] ? row->created_at : NULL;
     m.started_at = row->started_at[0] ? row->started_at : NULL;
     m.finished_at = row->finished_at[0] ? row->finished_at : NULL;
-    cJSON *input = parse_stored(row->input), *summary = parse_stored(row->summary);
+    cJSON *input = NULL, *summary = parse_stored(row->summary);
+    cJSON *study = route_study_member(ctx, row, &input); /* a study job: input from there */
+    if (!study) input = parse_stored(row->input);
     cJSON *j = api_job_json(&m, input, summary);
     cJSON_Delete(input);
     cJSON_Delete(summary);
+    if (study && j) cJSON_AddItemToObject(j, "study", study);
+    else cJSON_Delete(study);
     return j;
 }
 
@@ -45,6 +49,11 @@ int route_load_job(srv_req *r, srv_resp *resp, const char *id, int with_request,
     memset(row, 0, sizeof *row);
     int rc = srv_id_valid(id) ? srv_store_get(r->ctx->store, id, with_request, row)
                               : SRV_NOTFOUND;
+    if (rc == SRV_OK && with_request && row->study_seq && row->request_len == 0) {
+        free(row->request); /* a study job: its body is made from its study */
+        row->request = route_study_job_request(r->ctx, row);
+        row->request_len = row->request ? strlen(row->request) : 0;
+    }
     if (rc == SRV_OK) return 0;
     if (rc == SRV_NOTFOUND) {
         char d[200];

@@ -34,6 +34,10 @@ struct srv_queue {
     pthread_t *threads;
     srv_slot *slots;
     worker_arg *args;
+    srv_studies *studies;
+    int study_pending;       /* the store may hold queued study jobs */
+    unsigned long study_gen; /* bumped by srv_queue_studies_changed */
+    long long last_study;    /* round robin: the study served last */
 };
 
 
@@ -49,7 +53,9 @@ srv_queue *srv_queue_new(srv_store *st, const srv_queue_opts *o) {
     pthread_cond_init(&q->idle, NULL);
     q->threads = calloc((size_t)q->o.workers, sizeof *q->threads);
     q->slots = calloc((size_t)q->o.workers, sizeof *q->slots);
-    if (!q->threads || !q->slots) {
+    q->studies = srv_studies_new(st);
+    q->study_pending = 1; /* study jobs recovered at start-up wait in the store */
+    if (!q->threads || !q->slots || !q->studies) {
         srv_queue_free(q);
         return NULL;
     }
@@ -66,11 +72,44 @@ static void *worker_main(void *arg) {
     srv_slot *slot = &q->slots[a->index];
     for (;;) {
         pthread_mutex_lock(&q->lock);
-        while (!q->stopping && !q->head) pthread_cond_wait(&q->work, &q->lock);
+        while (!q->stopping && !q->head && !q->study_pending)
+            pthread_cond_wait(&q->work, &q->lock);
         if (q->stopping) {
             pthread_mutex_unlock(&q->lock);
             break;
         }
+        if (!q->head) { /* no single job waits: the next study job from the store */
+            unsigned long gen = q->study_gen;
+            long long after = q->last_study, sseq = 0, index = 0;
+            pthread_mutex_unlock(&q->lock);
+            char id[40], started[32];
+            srv_now_rfc3339(started);
+            int c = srv_store_claim_next(q->st, after, started, id, &sseq, &index);
+            pthread_mutex_lock(&q->lock);
+            if (c != 1) {
+                /* None (or a store error): sleep until the next study, unless one was
+                 * posted while we looked. */
+                if (gen == q->study_gen) q->study_pending = 0;
+                pthread_mutex_unlock(&q->lock);
+                if (c < 0) {
+                    struct timespec ts = {1, 0};
+                    nanosleep(&ts, NULL);
+                }
+                continue;
+            }
+            q->last_study = sseq;
+            snprintf(slot->id, sizeof slot->id, "%s", id);
+            memcpy(slot->started, started, sizeof started);
+            slot->claimed = 1;
+            slot->study_seq = sseq;
+            slot->study_index = index;
+            slot->busy = 1;
+            slot->progress = 0;
+            atomic_store(&slot->cancel, 0);
+            atomic_store(&slot->reason, q->stopping ? SRV_STOP_SHUTDOWN : SRV_STOP_NONE);
+            if (q->stopping) atomic_store(&slot->cancel, 1); /* back to queued at once */
+            pthread_mutex_unlock(&q->lock);
+        } else {
         node *n = q->head;
         q->head = n->next;
         if (q->head)
@@ -83,8 +122,11 @@ static void *worker_main(void *arg) {
         slot->progress = 0;
         atomic_store(&slot->cancel, 0);
         atomic_store(&slot->reason, SRV_STOP_NONE);
+        slot->claimed = 0;
+        slot->study_seq = slot->study_index = 0;
         pthread_mutex_unlock(&q->lock);
         free(n);
+        }
 
         srv_run_job(q, slot);
 
@@ -178,6 +220,31 @@ int srv_queue_cancel(srv_queue *q, const char *id) {
     return ret;
 }
 
+int srv_queue_cancel_study(srv_queue *q, long long seq) {
+    int n = 0;
+    pthread_mutex_lock(&q->lock);
+    for (int i = 0; i < q->o.workers; i++) {
+        srv_slot *s = &q->slots[i];
+        if (s->busy && s->claimed && s->study_seq == seq) {
+            atomic_store(&s->reason, SRV_STOP_USER);
+            atomic_store(&s->cancel, 1);
+            n++;
+        }
+    }
+    pthread_mutex_unlock(&q->lock);
+    return n;
+}
+
+void srv_queue_studies_changed(srv_queue *q) {
+    pthread_mutex_lock(&q->lock);
+    q->study_gen++;
+    q->study_pending = 1;
+    pthread_cond_broadcast(&q->work);
+    pthread_mutex_unlock(&q->lock);
+}
+
+srv_studies *srv_queue_studies(srv_queue *q) { return q->studies; }
+
 int srv_queue_progress(srv_queue *q, const char *id, double *p) {
     int ret = 0;
     pthread_mutex_lock(&q->lock);
@@ -253,6 +320,7 @@ void srv_queue_free(srv_queue *q) {
     pthread_mutex_destroy(&q->lock);
     pthread_cond_destroy(&q->work);
     pthread_cond_destroy(&q->idle);
+    srv_studies_free(q->studies);
     free(q->threads);
     free(q->slots);
     free(q->args);

@@ -5,9 +5,14 @@
  * first, then new ones). It holds only ids: the store is the truth, so a worker claims a job
  * in the store (queued -> running) before running it, and a job cancelled or deleted while it
  * waited is skipped. Shutdown: srv_queue_stop lets running jobs finish within a grace
- * period, then raises their cancel flags; those go back to queued in the store. */
+ * period, then raises their cancel flags; those go back to queued in the store.
+ * Study jobs never enter the in-memory FIFO (its capacity is single jobs' back-pressure):
+ * they wait in the store, and an idle worker with no single job waiting claims the next one
+ * there (srv_store_claim_next, round robin between studies). srv_queue_studies_changed
+ * wakes the workers when a study is posted; they sleep again once the store has none. */
 #ifndef SRV_QUEUE_H
 #define SRV_QUEUE_H
+#include "api_study.h"
 #include "store.h"
 #include <stdatomic.h>
 #include <stddef.h>
@@ -31,6 +36,9 @@ enum { SRV_STOP_NONE = 0, SRV_STOP_USER, SRV_STOP_SHUTDOWN, SRV_STOP_TIMEOUT };
 typedef struct {
     char id[40];
     int busy;
+    int claimed;                   /* a study job, already claimed in the store */
+    long long study_seq, study_index;
+    char started[32];
     double progress;
     atomic_int cancel;
     atomic_int reason;
@@ -49,6 +57,10 @@ void srv_queue_push(srv_queue *q, const char *id, int reserved);
 /* Cancels a job the queue knows: 1 removed from the waiting list, 2 running (its flag
  * raised), 0 unknown to the queue. */
 int srv_queue_cancel(srv_queue *q, const char *id);
+/* Raises the cancel flag of every running job of study seq. Returns how many. */
+int srv_queue_cancel_study(srv_queue *q, long long seq);
+/* A study was posted (or its jobs requeued): idle workers look in the store again. */
+void srv_queue_studies_changed(srv_queue *q);
 /* The live progress of a running job: 1 and *p, or 0. */
 int srv_queue_progress(srv_queue *q, const char *id, double *p);
 void srv_queue_get_stats(srv_queue *q, srv_queue_stats *s);
@@ -56,6 +68,21 @@ void srv_queue_get_stats(srv_queue *q, srv_queue_stats *s);
  * queued), joins the workers. */
 void srv_queue_stop(srv_queue *q, double grace);
 void srv_queue_free(srv_queue *q);
+
+/* Parsed studies by seq (study_cache.c), shared by workers and routes. */
+typedef struct srv_studies srv_studies;
+srv_studies *srv_studies_new(srv_store *st);
+void srv_studies_free(srv_studies *c);
+/* The study of seq, loaded from the store on a miss; NULL when it is gone. Borrowed until
+ * srv_studies_release. */
+const api_study *srv_studies_acquire(srv_studies *c, long long seq);
+void srv_studies_release(srv_studies *c, const api_study *s);
+/* Drops a deleted study's entry (when nobody holds it). */
+void srv_studies_forget(srv_studies *c, long long seq);
+/* The body of a study job by its study_index (j >= 0, or -1-r for the baseline's replicate
+ * r). Returns new memory (cJSON_Delete) or NULL. */
+cJSON *srv_study_body(const api_study *s, long long index);
+srv_studies *srv_queue_studies(srv_queue *q);
 
 /* For the worker code (worker.c). */
 srv_store *srv_queue_store(srv_queue *q);

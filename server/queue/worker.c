@@ -5,7 +5,12 @@
  * wall-time limit) and the slot's cancel flag -> float32 records, Hann spectra and TSA,
  * diagnostics into the summary -> one transaction with the summary and the blobs. A cancel by request ends the job cancelled; a
  * cancel by shutdown puts it back to queued, so the next start runs it again from scratch
- * (a run is deterministic: same request, same results). */
+ * (a run is deterministic: same request, same results).
+ * A study job comes claimed (queue.c took it from the store); its body is made from its
+ * study by index, and only the study's keep.signals go into the results. Before running,
+ * every job computes its physics key (SHA-256 of its canonical input without the label) and
+ * asks the store for a succeeded job with that key that stored what this one needs: then it
+ * shares those results instead of running (drivetrain_jobs_reused_total). */
 #include "api.h"
 #include "metrics.h"
 #include "queue.h"
@@ -58,7 +63,7 @@ static void fail(srv_store *st, const char *id, const char *msg, double secs) {
 /* Signals, their Hann spectra and their TSA per shaft as float32, and the summary with the
  * diagnostics (DIAGNOSTICS.md 4, 5), stored in one transaction. */
 static int store_results(srv_store *st, const char *id, const api_request *req,
-                         const dt_result *res, double secs) {
+                         const dt_result *res, double secs, unsigned long long keep) {
     size_t n = res->n, nb = dt_spectrum_bins(n);
     float *sig = malloc((size_t)DT_NSIGNALS * n * sizeof(float));
     float *spec = malloc((size_t)DT_NSIGNALS * nb * sizeof(float));
@@ -79,6 +84,7 @@ static int store_results(srv_store *st, const char *id, const api_request *req,
         blobs[h] = (srv_tsa_blobs){t->revolutions, t->points, tsa[h]};
     }
     for (int s = 0; s < DT_NSIGNALS; s++) {
+        if (!(keep >> s & 1)) continue; /* not stored: no record, no spectrum */
         const double *x = dt_result_signal(res, s);
         for (size_t i = 0; i < n; i++) sig[(size_t)s * n + i] = (float)x[i];
         dt_spectrum_exec(plan, x, DT_WIN_HANN, amp);
@@ -94,8 +100,8 @@ static int store_results(srv_store *st, const char *id, const api_request *req,
     if (!text) goto done;
     char now[32];
     srv_now_rfc3339(now);
-    ret = srv_store_succeed(st, id, now, text, secs, (long long)n, res->t0, res->fs,
-                            DT_NSIGNALS, sig, nb, spec, blobs);
+    ret = srv_store_succeed_keep(st, id, now, text, secs, (long long)n, res->t0, res->fs,
+                                 DT_NSIGNALS, sig, nb, spec, blobs, keep);
     free(text);
 done:
     if (plan) srv_spectrum_plan_free(plan);
@@ -110,6 +116,20 @@ done:
     return ret;
 }
 
+/* The physics key of a job: SHA-256 of its canonical input without the label (what the
+ * results depend on: parameters, solver, output, noise). 0 or -1 (out of memory). */
+static int physics_key(const api_request *req, char out[65]) {
+    cJSON *canon = api_request_to_json(req);
+    if (!canon) return -1;
+    cJSON_DeleteItemFromObjectCaseSensitive(canon, "label");
+    char *text = cJSON_PrintUnformatted(canon);
+    cJSON_Delete(canon);
+    if (!text) return -1;
+    srv_sha256_hex(text, strlen(text), out);
+    free(text);
+    return 0;
+}
+
 void srv_run_job(srv_queue *q, srv_slot *slot) {
     srv_store *st = srv_queue_store(q);
     const srv_queue_opts *o = srv_queue_options(q);
@@ -118,12 +138,37 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
     srv_now_rfc3339(started);
     char *request = NULL;
     size_t request_len = 0;
-    if (!srv_store_claim(st, id, started, &request, &request_len)) {
-        fprintf(stderr, "job %s skipped (no longer queued)\n", id);
-        return;
-    }
-    fprintf(stderr, "job %s queued -> running\n", id);
+    unsigned long long keep = SRV_KEEP_ALL;
     double t0 = srv_monotonic();
+    if (!slot->claimed) {
+        if (!srv_store_claim(st, id, started, &request, &request_len)) {
+            fprintf(stderr, "job %s skipped (no longer queued)\n", id);
+            return;
+        }
+        fprintf(stderr, "job %s queued -> running\n", id);
+    } else {
+        fprintf(stderr, "job %s queued -> running (study job %lld)\n", id, slot->study_index);
+        /* Cancelled between the claim and the slot: the cancel did not see this slot. */
+        if (srv_store_study_cancelled(st, slot->study_seq)) {
+            char now[32];
+            srv_now_rfc3339(now);
+            if (srv_store_end(st, id, "cancelled", "study cancelled", now, 0) == 1)
+                transition(id, "running", "cancelled", 0, "study cancelled");
+            return;
+        }
+        srv_studies *cache = srv_queue_studies(q);
+        const api_study *study = srv_studies_acquire(cache, slot->study_seq);
+        cJSON *body = study ? srv_study_body(study, slot->study_index) : NULL;
+        if (study) keep = api_study_keep_signals(study);
+        srv_studies_release(cache, study);
+        request = body ? cJSON_PrintUnformatted(body) : NULL;
+        cJSON_Delete(body);
+        if (!request) {
+            fail(st, id, study ? "out of memory" : "its study is gone", 0);
+            return;
+        }
+        request_len = strlen(request);
+    }
 
     api_request *req = malloc(sizeof *req);
     api_errors *errs = malloc(sizeof *errs);
@@ -137,6 +182,23 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
         fail(st, id, msg, 0);
         goto out;
     }
+    {
+        char physics[65], now[32], src[40] = "";
+        if (physics_key(req, physics) != 0) {
+            fail(st, id, "out of memory", 0);
+            goto out;
+        }
+        srv_now_rfc3339(now);
+        int ru = srv_store_reuse(st, id, physics, keep, now, src);
+        if (ru == 1) {
+            char why[80];
+            snprintf(why, sizeof why, "results of job %s reused", src);
+            transition(id, "running", "succeeded", srv_monotonic() - t0, why);
+            srv_metrics_reused();
+            goto out;
+        }
+    }
+    srv_metrics_simulation();
     run_ctx ctx = {q, slot, t0, t0, o->job_timeout, o->progress_interval};
     dt_run_hooks hooks = {on_progress, &ctx, &slot->cancel, o->max_samples};
     dt_result *res = NULL;
@@ -166,7 +228,7 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
         snprintf(msg, sizeof msg, "%s: %s", dt_strerror(rc), err);
         fail(st, id, msg, secs);
     } else {
-        int s = store_results(st, id, req, res, secs);
+        int s = store_results(st, id, req, res, secs, keep);
         secs = srv_monotonic() - t0;
         if (s == 1) {
             transition(id, "running", "succeeded", secs, NULL);

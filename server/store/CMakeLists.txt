@@ -7,6 +7,6 @@ add_custom_command(OUTPUT ${DT_MIGRATIONS_C}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_migrations.cmake
   DEPENDS ${DT_MIGRATION_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/embed_migrations.cmake
   COMMENT "Embedding SQL migrations")
-add_library(dtstore STATIC store.c ${DT_MIGRATIONS_C})
+add_library(dtstore STATIC store.c store_studies.c ${DT_MIGRATIONS_C})
 target_include_directories(dtstore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dtstore PUBLIC dtsrvutil PkgConfig::SQLITE3 Threads::Threads)

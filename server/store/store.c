@@ -6,6 +6,7 @@
  * connections. */
 #include "store.h"
 #include "migrations.h"
+#include "store_internal.h"
 #include <errno.h>
 #include <stdarg.h>
 #include <pthread.h>
@@ -209,7 +210,8 @@ static void col_copy(sqlite3_stmt *s, int i, char *buf, size_t len) {
 
 #define JOB_COLS                                                                            \
     "seq, id, state, progress, label, input, error, summary, created_at, started_at, "     \
-    "finished_at, n_samples, t0, fs, run_seconds"
+    "finished_at, n_samples, t0, fs, run_seconds, study_seq, study_index, reused_from, "     \
+    "(SELECT id FROM studies WHERE studies.seq = jobs.study_seq)"
 
 static void read_row(sqlite3_stmt *s, srv_job_row *r) {
     memset(r, 0, sizeof *r);
@@ -228,6 +230,10 @@ static void read_row(sqlite3_stmt *s, srv_job_row *r) {
     r->t0 = sqlite3_column_double(s, 12);
     r->fs = sqlite3_column_double(s, 13);
     r->run_seconds = sqlite3_column_double(s, 14);
+    r->study_seq = sqlite3_column_int64(s, 15);
+    r->study_index = sqlite3_column_int64(s, 16);
+    r->reused_from = sqlite3_column_int64(s, 17);
+    col_copy(s, 18, r->study_id, sizeof r->study_id);
     if (!r->label) r->label = strdup("");
     if (!r->input) r->input = strdup("{}");
 }
@@ -338,10 +344,10 @@ int srv_store_get(srv_store *st, const char *id, int with_request, srv_job_row *
         if (rc == SQLITE_ROW) {
             read_row(s, out);
             if (with_request) {
-                int n = sqlite3_column_bytes(s, 15);
+                int n = sqlite3_column_bytes(s, 19);
                 out->request = malloc((size_t)n + 1);
                 if (out->request) {
-                    if (n) memcpy(out->request, sqlite3_column_blob(s, 15), (size_t)n);
+                    if (n) memcpy(out->request, sqlite3_column_blob(s, 19), (size_t)n);
                     out->request[n] = 0;
                     out->request_len = (size_t)n;
                 }
@@ -455,6 +461,15 @@ int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
                       const char *summary, double run_seconds, long long n, double t0,
                       double fs, int nsig, const float *signals, size_t nbins,
                       const float *spectra, const srv_tsa_blobs tsa[2]) {
+    return srv_store_succeed_keep(st, id, finished_at, summary, run_seconds, n, t0, fs, nsig,
+                                  signals, nbins, spectra, tsa, SRV_KEEP_ALL);
+}
+
+int srv_store_succeed_keep(srv_store *st, const char *id, const char *finished_at,
+                           const char *summary, double run_seconds, long long n, double t0,
+                           double fs, int nsig, const float *signals, size_t nbins,
+                           const float *spectra, const srv_tsa_blobs tsa[2],
+                           unsigned long long keep) {
     sqlite3 *db = w_begin(st, 1);
     if (!db) return -1;
     sqlite3_stmt *s = NULL;
@@ -462,7 +477,7 @@ int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
     if (sqlite3_prepare_v2(db,
                            "UPDATE jobs SET state = 'succeeded', progress = 1, finished_at = ?, "
                            "summary = ?, run_seconds = ?, n_samples = ?, t0 = ?, fs = ?, "
-                           "error = NULL WHERE id = ? AND state = 'running'",
+                           "error = NULL, keep = ? WHERE id = ? AND state = 'running'",
                            -1, &s, NULL) != SQLITE_OK)
         goto done;
     sqlite3_bind_text(s, 1, finished_at, -1, SQLITE_TRANSIENT);
@@ -471,7 +486,11 @@ int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
     sqlite3_bind_int64(s, 4, n);
     sqlite3_bind_double(s, 5, t0);
     sqlite3_bind_double(s, 6, fs);
-    sqlite3_bind_text(s, 7, id, -1, SQLITE_TRANSIENT);
+    if (keep == SRV_KEEP_ALL)
+        sqlite3_bind_null(s, 7);
+    else
+        sqlite3_bind_int64(s, 7, (sqlite3_int64)keep);
+    sqlite3_bind_text(s, 8, id, -1, SQLITE_TRANSIENT);
     if (sqlite3_step(s) != SQLITE_DONE) goto done;
     if (sqlite3_changes(db) != 1) {
         ret = 0; /* cancelled or deleted meanwhile: drop the results */
@@ -488,6 +507,7 @@ int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
         size_t len = kind ? nbins : (size_t)n;
         const float *base = kind ? spectra : signals;
         for (int i = 0; i < nsig; i++) {
+            if (!(keep >> i & 1)) continue;
             float *tmp;
             const void *bytes = le_floats(base + (size_t)i * len, len, &tmp);
             sqlite3_reset(s);
@@ -512,6 +532,7 @@ int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
         if (!tsa[h].data) continue;
         const size_t len = tsa[h].points;
         for (int i = 0; i < nsig; i++) {
+            if (!(keep >> i & 1)) continue;
             float *tmp;
             const void *bytes = le_floats(tsa[h].data + (size_t)i * len, len, &tmp);
             sqlite3_reset(s);
@@ -560,8 +581,9 @@ int srv_store_delete(srv_store *st, const char *id) {
     sqlite3 *db = w_begin(st, 1);
     if (!db) return -1;
     int ret = -1;
-    /* Explicit delete of the results too, in case foreign_keys were ever off. */
     sqlite3_stmt *s = NULL;
+    if (srv_store_handover_(db, "SELECT seq FROM jobs WHERE id = ?1", id) != 0) goto done;
+    /* Explicit delete of the results too, in case foreign_keys were ever off. */
     if (sqlite3_prepare_v2(db,
                            "DELETE FROM results WHERE job_seq = (SELECT seq FROM jobs WHERE "
                            "id = ?)",
@@ -598,11 +620,20 @@ int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void
                       "");
     if (back < 0) return -1;
     if (back > 0) fprintf(stderr, "store: %d interrupted job(s) back to queued\n", back);
+    /* A study cancelled while its job ran: that job ends cancelled, not queued again. */
+    if (w_exec(st,
+               "UPDATE jobs SET state = 'cancelled', error = 'study cancelled' WHERE "
+               "state = 'queued' AND study_seq IN (SELECT seq FROM studies WHERE cancelled)",
+               "") < 0)
+        return -1;
     sqlite3 *db = conn_get(st);
     sqlite3_stmt *s = NULL;
     int n = -1;
-    if (sqlite3_prepare_v2(db, "SELECT id FROM jobs WHERE state = 'queued' ORDER BY seq", -1,
-                           &s, NULL) == SQLITE_OK) {
+    /* Study jobs stay in the store: the workers claim them from there (srv_store_claim_next). */
+    if (sqlite3_prepare_v2(db,
+                           "SELECT id FROM jobs WHERE state = 'queued' AND study_seq IS NULL "
+                           "ORDER BY seq",
+                           -1, &s, NULL) == SQLITE_OK) {
         n = 0;
         while (sqlite3_step(s) == SQLITE_ROW) {
             fn((const char *)sqlite3_column_text(s, 0), ctx);
@@ -614,6 +645,9 @@ int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void
     return n;
 }
 
+/* The seq whose rows in results/tsa hold job ?'s results: its own, or the job it reuses. */
+#define RESULT_SEQ "(SELECT coalesce(reused_from, seq) FROM jobs WHERE seq = ?)"
+
 int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **out,
                    size_t *n) {
     sqlite3 *db = conn_get(st);
@@ -622,8 +656,8 @@ int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **o
     *out = NULL;
     *n = 0;
     if (sqlite3_prepare_v2(db,
-                           "SELECT data FROM results WHERE job_seq = ? AND signal = ? AND "
-                           "kind = ?",
+                           "SELECT data FROM results WHERE job_seq = " RESULT_SEQ " AND "
+                           "signal = ? AND kind = ?",
                            -1, &s, NULL) == SQLITE_OK) {
         sqlite3_bind_int64(s, 1, seq);
         sqlite3_bind_int(s, 2, signal);
@@ -675,8 +709,8 @@ int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **o
     *n = 0;
     *revolutions = 0;
     if (sqlite3_prepare_v2(db,
-                           "SELECT data, revolutions FROM tsa WHERE job_seq = ? AND signal = ? "
-                           "AND shaft = ?",
+                           "SELECT data, revolutions FROM tsa WHERE job_seq = " RESULT_SEQ
+                           " AND signal = ? AND shaft = ?",
                            -1, &s, NULL) == SQLITE_OK) {
         sqlite3_bind_int64(s, 1, seq);
         sqlite3_bind_int(s, 2, signal);
@@ -725,7 +759,7 @@ long long srv_store_result_bytes(srv_store *st, long long seq) {
     sqlite3 *db = conn_get(st);
     sqlite3_stmt *s = NULL;
     long long total = -1;
-    if (sqlite3_prepare_v2(db, "SELECT sum(length(data)) FROM results WHERE job_seq = ?", -1,
+    if (sqlite3_prepare_v2(db, "SELECT sum(length(data)) FROM results WHERE job_seq = " RESULT_SEQ, -1,
                            &s, NULL) == SQLITE_OK) {
         sqlite3_bind_int64(s, 1, seq);
         if (sqlite3_step(s) == SQLITE_ROW) total = sqlite3_column_int64(s, 0);
@@ -734,3 +768,14 @@ long long srv_store_result_bytes(srv_store *st, long long seq) {
     conn_put(st, db);
     return total;
 }
+
+/* ---- for store_studies.c (store_internal.h) ---- */
+sqlite3 *srv_store_conn_get_(srv_store *st) { return conn_get(st); }
+void srv_store_conn_put_(srv_store *st, sqlite3 *db) { conn_put(st, db); }
+sqlite3 *srv_store_w_begin_(srv_store *st, int transaction) { return w_begin(st, transaction); }
+void srv_store_w_end_(srv_store *st, sqlite3 *db, int transaction, int commit) {
+    w_end(st, db, transaction, commit);
+}
+void srv_store_log_db_(sqlite3 *db, const char *what) { log_db(db, what); }
+void srv_store_read_row_(sqlite3_stmt *s, srv_job_row *r) { read_row(s, r); }
+const char *const srv_store_job_cols_ = JOB_COLS;

@@ -34,6 +34,10 @@ typedef struct {
     char created_at[32], started_at[32], finished_at[32]; /* "" when unset */
     long long n_samples;
     double t0, fs, run_seconds;
+    long long study_seq;   /* 0: a single job */
+    long long study_index; /* job j of its study, or -1-r: replicate r of the baseline */
+    long long reused_from; /* 0, or the seq of the job whose results this one shares */
+    char study_id[40];     /* "" for a single job */
 } srv_job_row;
 /* Frees the members of a row (not the row). */
 void srv_job_row_clear(srv_job_row *r);
@@ -69,6 +73,14 @@ int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
                       const char *summary, double run_seconds, long long n, double t0,
                       double fs, int nsig, const float *signals, size_t nbins,
                       const float *spectra, const srv_tsa_blobs tsa[2]);
+/* The same, storing only the signals whose bit is set in keep (record, spectrum, TSA);
+ * SRV_KEEP_ALL (what srv_store_succeed passes) stores every one. */
+#define SRV_KEEP_ALL (~0ULL)
+int srv_store_succeed_keep(srv_store *st, const char *id, const char *finished_at,
+                           const char *summary, double run_seconds, long long n, double t0,
+                           double fs, int nsig, const float *signals, size_t nbins,
+                           const float *spectra, const srv_tsa_blobs tsa[2],
+                           unsigned long long keep);
 /* running -> failed/cancelled with error text (may be NULL). Returns 1 or 0. */
 int srv_store_end(srv_store *st, const char *id, const char *state, const char *error,
                   const char *finished_at, double run_seconds);
@@ -78,8 +90,9 @@ int srv_store_cancel_queued(srv_store *st, const char *id, const char *finished_
 int srv_store_requeue(srv_store *st, const char *id);
 /* Removes a job and its results. Returns 1, or 0 when there was none. */
 int srv_store_delete(srv_store *st, const char *id);
-/* Start-up: every running job back to queued; then calls fn for each queued job, oldest
- * first. Returns the number of queued jobs, or -1. */
+/* Start-up: every running job back to queued (those of a cancelled study to cancelled); then
+ * calls fn for each queued single job, oldest first (study jobs stay in the store, claimed
+ * by srv_store_claim_next). Returns the number of queued single jobs, or -1. */
 int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void *ctx);
 /* One stored blob as floats. Returns new memory (free()) in *out, count in *n; SRV_OK or
  * SRV_NOTFOUND. */
@@ -92,5 +105,67 @@ int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **o
 int srv_store_counts(srv_store *st, long long counts[SRV_NSTATES]);
 /* Bytes of stored results of one job (blobs only). */
 long long srv_store_result_bytes(srv_store *st, long long seq);
+
+/* ---- studies (store_studies.c; migration 0003) ---- */
+typedef struct {
+    long long seq;
+    char id[40];
+    char *label, *input; /* owned */
+    char created_at[32];
+    long long njobs;
+    unsigned long long keep;
+    int cancelled;
+} srv_study_row;
+void srv_study_row_clear(srv_study_row *r);
+
+/* Inserts the study (id, label, created_at, input, keep set in r) and its jobs, all queued,
+ * in one transaction: njobs design jobs (study_index 0..njobs-1) and nbase baseline jobs
+ * (study_index -1..-nbase). Returns SRV_OK or SRV_DBERR (nothing inserted). */
+int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njobs,
+                           long long nbase);
+/* One study by public id or by seq (id NULL). SRV_OK or SRV_NOTFOUND. */
+int srv_store_study_get(srv_store *st, const char *id, long long seq, srv_study_row *out);
+/* Up to limit studies, newest first, with seq < before (0: from the newest). Count or -1. */
+int srv_store_study_list(srv_store *st, long long before, int limit, srv_study_row *rows);
+typedef struct {
+    long long counts[SRV_NSTATES];           /* jobs per state, srv_state_names order */
+    char first_started[32], last_finished[32]; /* "" when none */
+    double run_seconds;                       /* summed over finished jobs */
+} srv_study_progress;
+int srv_store_study_progress(srv_store *st, long long seq, srv_study_progress *p);
+/* Marks the study cancelled and its queued jobs cancelled, in one transaction. Returns the
+ * number of jobs cancelled, or -1. */
+int srv_store_study_cancel(srv_store *st, long long seq, const char *finished_at);
+/* 1 when the study was cancelled (or is gone), 0 otherwise. */
+int srv_store_study_cancelled(srv_store *st, long long seq);
+/* Removes the study, its jobs and their results (results other jobs reuse are handed over
+ * to them). Returns 1, 0 when there was none, -1. */
+int srv_store_study_delete(srv_store *st, long long seq);
+/* The next queued study job, round robin between studies: the first queued job of the
+ * first study with seq > after (wrapping to the first study), claimed (queued -> running,
+ * attempts+1) in the same transaction. Returns 1 with id, *study_seq, *index; 0 none; -1. */
+int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
+                         char id[40], long long *study_seq, long long *index);
+/* A study's jobs, baseline first, then by study_index: seq, id, state, index, and the
+ * summary when with_summary and succeeded. Returns new memory (srv_study_jobs_free) or NULL
+ * (*n = count). */
+typedef struct {
+    long long seq, index;
+    char id[40], state[16];
+    char *summary;
+} srv_study_job;
+srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summary,
+                                    size_t *n);
+void srv_study_jobs_free(srv_study_job *j, size_t n);
+
+/* Reuse (a result is computed once): a running job with physics key `physics` that needs
+ * the signals in need (SRV_KEEP_ALL: every one). When a succeeded job with the same key ran
+ * itself and stored at least those signals, this one succeeds at once sharing its results
+ * (summary copied, reused_from = its seq): returns 1 and its id in source_id. Otherwise the
+ * key is recorded on the job and 0 is returned. -1 on a store error. */
+int srv_store_reuse(srv_store *st, const char *id, const char *physics,
+                    unsigned long long need, const char *finished_at, char source_id[40]);
+/* Bytes of the database (page_count x page_size). */
+long long srv_store_db_bytes(srv_store *st);
 
 #endif

@@ -15,6 +15,10 @@
 #include <string.h>
 
 static atomic_long http_by_status[600];
+static atomic_long simulations, reused;
+
+void srv_metrics_simulation(void) { atomic_fetch_add_explicit(&simulations, 1, memory_order_relaxed); }
+void srv_metrics_reused(void) { atomic_fetch_add_explicit(&reused, 1, memory_order_relaxed); }
 
 typedef struct {
     const double *bounds;
@@ -89,6 +93,14 @@ void srv_metrics_put(srv_buf *b) {
                     "# TYPE drivetrain_http_request_duration_seconds histogram\n");
     histo_print(b, "drivetrain_http_request_duration_seconds", "", &http_h);
     pthread_mutex_unlock(&hlock);
+    srv_buf_printf(b, "# HELP drivetrain_simulations_total Simulations run by this process.\n"
+                      "# TYPE drivetrain_simulations_total counter\n"
+                      "drivetrain_simulations_total %ld\n"
+                      "# HELP drivetrain_jobs_reused_total Jobs that shared the stored results "
+                      "of an identical job instead of running.\n"
+                      "# TYPE drivetrain_jobs_reused_total counter\n"
+                      "drivetrain_jobs_reused_total %ld\n",
+                   atomic_load(&simulations), atomic_load(&reused));
     srv_buf_puts(b, "# HELP drivetrain_http_requests_total HTTP requests answered, by "
                     "status.\n# TYPE drivetrain_http_requests_total counter\n");
     for (int s = 100; s < 600; s++) {

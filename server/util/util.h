@@ -10,6 +10,8 @@ void srv_now_rfc3339(char buf[32]);
 /* A new random job id: 32 lowercase hex digits (128 bits from getrandom; time and pid if it
  * fails). Shared by the daemon and `drivetrain run`. */
 void srv_new_id(char buf[40]);
+/* SHA-256 of len bytes as 64 lowercase hex digits and a NUL (sha256.c). */
+void srv_sha256_hex(const void *data, size_t len, char out[65]);
 /* 1 when s is a well-formed job id (so bad ids never reach SQL as odd text). */
 int srv_id_valid(const char *s);
 

@@ -1,0 +1,641 @@
+/* Study table and ranking (design in api_study_data.h). */
+#include "api_study_data.h"
+#include "dt_stats.h"
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char *const table_record[] = {"mean", "rms",      "peak",     "p2p",
+                                           "crest", "kurtosis", "skewness", "env_fp"};
+static const char *const table_tsa[] = {"fm0", "fm4", "m6a", "m8a", "na4",
+                                        "nb4", "er",  "ser", "peak_angle_deg", "tooth"};
+enum { NTABLE_REC = 8, NTABLE_TSA = 10, RANK_TSA = API_NTSA_IND - 1 /* not na4_star */ };
+
+typedef struct {
+    int signal, shaft;
+    const char *name; /* static */
+} column;
+
+typedef struct {
+    char id[40], state[16];
+    long long index;
+} row;
+
+struct api_study_data {
+    const api_study *s;
+    column *col;
+    size_t ncol;
+    row *rows;
+    double *v; /* nrows x ncol */
+    size_t nrows, cap;
+    int sorted;
+};
+
+/* ---- column selection ---- */
+
+static int find_signal(const char *name, size_t len) {
+    const dt_signal_info *t = dt_signal_table();
+    for (int i = 0; i < DT_NSIGNALS; i++)
+        if (strlen(t[i].name) == len && !strncmp(t[i].name, name, len)) return i;
+    return -1;
+}
+
+/* Index of name (len bytes) in list, or -1. */
+static int find_name(const char *const *list, size_t n, const char *name, size_t len) {
+    for (size_t i = 0; i < n; i++)
+        if (strlen(list[i]) == len && !strncmp(list[i], name, len)) return (int)i;
+    return -1;
+}
+
+/* One indicator token: "rms", "fm4" (both shafts), "pinion.fm4". Adds its (shaft, name)
+ * pairs to want[]. 0, or -1 unknown. */
+static int parse_indicator(const char *tok, size_t len, int ranking, int *nw, int wshaft[],
+                           const char *wname[]) {
+    const char *const *rec = ranking ? api_record_indicators : table_record;
+    const char *const *tsa = ranking ? api_tsa_indicators : table_tsa;
+    size_t nrec = ranking ? API_NRECORD_IND : NTABLE_REC, ntsa = ranking ? RANK_TSA : NTABLE_TSA;
+    int shaft = -2; /* -2: either */
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        size_t l = strlen(dt_shaft_name(h));
+        if (len > l + 1 && !strncmp(tok, dt_shaft_name(h), l) && tok[l] == '.') {
+            shaft = h;
+            tok += l + 1;
+            len -= l + 1;
+        }
+    }
+    int r = shaft == -2 ? find_name(rec, nrec, tok, len) : -1;
+    if (r >= 0) {
+        wshaft[*nw] = -1;
+        wname[(*nw)++] = rec[r];
+        return 0;
+    }
+    int t = find_name(tsa, ntsa, tok, len);
+    if (t < 0) return -1;
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        if (shaft == -2 || shaft == h) {
+            wshaft[*nw] = h;
+            wname[(*nw)++] = tsa[t];
+        }
+    return 0;
+}
+
+api_study_data *api_study_data_new(const api_study *s, const char *signals,
+                                   const char *indicators, int ranking, char *err,
+                                   size_t errlen, int *oom) {
+    *oom = 0;
+    int sig[DT_NSIGNALS], nsig = 0;
+    if (signals && *signals) {
+        for (const char *p = signals; *p;) {
+            size_t l = strcspn(p, ",");
+            int k = find_signal(p, l);
+            if (k < 0) {
+                snprintf(err, errlen, "signals: unknown signal '%.*s'", (int)(l > 60 ? 60 : l), p);
+                return NULL;
+            }
+            int dup = 0;
+            for (int i = 0; i < nsig; i++) dup |= sig[i] == k;
+            if (!dup) sig[nsig++] = k;
+            p += l;
+            if (*p == ',') p++;
+        }
+    } else {
+        for (int i = 0; i < DT_NSIGNALS; i++) sig[nsig++] = i;
+    }
+    enum { MAXW = 2 * (NTABLE_REC + 2 * NTABLE_TSA) };
+    int wshaft[MAXW], nw = 0;
+    const char *wname[MAXW];
+    if (indicators && *indicators) {
+        for (const char *p = indicators; *p;) {
+            size_t l = strcspn(p, ",");
+            if (nw + 2 > MAXW || parse_indicator(p, l, ranking, &nw, wshaft, wname) != 0) {
+                snprintf(err, errlen, "indicators: unknown %sindicator '%.*s'",
+                         ranking ? "ranking " : "", (int)(l > 60 ? 60 : l), p);
+                return NULL;
+            }
+            p += l;
+            if (*p == ',') p++;
+        }
+    } else {
+        size_t nrec = ranking ? API_NRECORD_IND : NTABLE_REC;
+        size_t ntsa = ranking ? RANK_TSA : NTABLE_TSA;
+        for (size_t i = 0; i < nrec; i++) {
+            wshaft[nw] = -1;
+            wname[nw++] = ranking ? api_record_indicators[i] : table_record[i];
+        }
+        for (int h = 0; h < DT_NSHAFTS; h++)
+            for (size_t i = 0; i < ntsa; i++) {
+                wshaft[nw] = h;
+                wname[nw++] = ranking ? api_tsa_indicators[i] : table_tsa[i];
+            }
+    }
+    api_study_data *d = calloc(1, sizeof *d);
+    if (d) d->col = malloc((size_t)(nsig * nw) * sizeof *d->col);
+    if (!d || !d->col) {
+        free(d);
+        *oom = 1;
+        return NULL;
+    }
+    d->s = s;
+    for (int i = 0; i < nsig; i++)
+        for (int k = 0; k < nw; k++) {
+            int dup = 0;
+            for (size_t c = 0; c < d->ncol; c++)
+                dup |= d->col[c].signal == sig[i] && d->col[c].shaft == wshaft[k] &&
+                       d->col[c].name == wname[k];
+            if (!dup) d->col[d->ncol++] = (column){sig[i], wshaft[k], wname[k]};
+        }
+    return d;
+}
+
+void api_study_data_free(api_study_data *d) {
+    if (!d) return;
+    free(d->col);
+    free(d->rows);
+    free(d->v);
+    free(d);
+}
+
+size_t api_study_data_columns(const api_study_data *d) { return d->ncol; }
+
+int api_study_data_add(api_study_data *d, const char *id, const char *state, long long index,
+                       const cJSON *summary) {
+    if (d->nrows == d->cap) {
+        size_t cap = d->cap ? d->cap * 2 : 64;
+        row *nr = realloc(d->rows, cap * sizeof *nr);
+        if (!nr) return -1;
+        d->rows = nr;
+        double *nv = realloc(d->v, cap * (d->ncol ? d->ncol : 1) * sizeof *nv);
+        if (!nv) return -1;
+        d->v = nv;
+        d->cap = cap;
+    }
+    row *r = &d->rows[d->nrows];
+    snprintf(r->id, sizeof r->id, "%s", id);
+    snprintf(r->state, sizeof r->state, "%s", state);
+    r->index = index;
+    double *v = d->v + d->nrows * d->ncol;
+    const cJSON *ind = cJSON_GetObjectItemCaseSensitive(summary, "indicators");
+    const dt_signal_info *tab = dt_signal_table();
+    int last_sig = -1, last_shaft = -3;
+    const cJSON *so = NULL, *ho = NULL;
+    for (size_t c = 0; c < d->ncol; c++) {
+        const column *k = &d->col[c];
+        if (k->signal != last_sig) {
+            so = ind ? cJSON_GetObjectItemCaseSensitive(ind, tab[k->signal].name) : NULL;
+            last_sig = k->signal;
+            last_shaft = -3;
+        }
+        if (k->shaft != last_shaft) {
+            ho = k->shaft < 0 ? so : cJSON_GetObjectItemCaseSensitive(so, dt_shaft_name(k->shaft));
+            last_shaft = k->shaft;
+        }
+        const cJSON *x = ho ? cJSON_GetObjectItemCaseSensitive(ho, k->name) : NULL;
+        v[c] = cJSON_IsNumber(x) ? x->valuedouble : NAN;
+    }
+    d->nrows++;
+    d->sorted = 0;
+    return 0;
+}
+
+/* ---- order: baseline first (replicate 0, 1, ...), then the design by index ---- */
+
+static int row_key_cmp(long long a, long long b) {
+    int ba = a < 0, bb = b < 0;
+    if (ba != bb) return ba ? -1 : 1;
+    long long ka = ba ? -a : a, kb = bb ? -b : b;
+    return ka < kb ? -1 : ka > kb;
+}
+
+static void sort_rows(api_study_data *d) {
+    if (d->sorted) return;
+    /* insertion by index into a permutation, then apply (rows arrive nearly sorted) */
+    size_t n = d->nrows;
+    for (size_t i = 1; i < n; i++) {
+        if (row_key_cmp(d->rows[i - 1].index, d->rows[i].index) <= 0) continue;
+        /* out of order: a full sort with a permutation */
+        size_t *perm = malloc(n * sizeof *perm);
+        row *nr = malloc(n * sizeof *nr);
+        double *nv = malloc(n * (d->ncol ? d->ncol : 1) * sizeof *nv);
+        if (!perm || !nr || !nv) {
+            free(perm), free(nr), free(nv);
+            return; /* unsorted: still correct, only in arrival order */
+        }
+        for (size_t k = 0; k < n; k++) perm[k] = k;
+        for (size_t a = 1; a < n; a++) { /* shell-free insertion on indices */
+            size_t x = perm[a], b = a;
+            while (b > 0 && row_key_cmp(d->rows[perm[b - 1]].index, d->rows[x].index) > 0) {
+                perm[b] = perm[b - 1];
+                b--;
+            }
+            perm[b] = x;
+        }
+        for (size_t k = 0; k < n; k++) {
+            nr[k] = d->rows[perm[k]];
+            memcpy(nv + k * d->ncol, d->v + perm[k] * d->ncol, d->ncol * sizeof *nv);
+        }
+        free(d->rows), free(d->v), free(perm);
+        d->rows = nr;
+        d->v = nv;
+        d->cap = n;
+        break;
+    }
+    d->sorted = 1;
+}
+
+/* ---- table ---- */
+
+static void column_name(const column *k, char *buf, size_t len) {
+    const char *sig = dt_signal_table()[k->signal].name;
+    if (k->shaft < 0)
+        snprintf(buf, len, "%s.%s", sig, k->name);
+    else
+        snprintf(buf, len, "%s.%s.%s", sig, dt_shaft_name(k->shaft), k->name);
+}
+
+typedef struct {
+    char *p;
+    size_t len, cap;
+    int oom;
+} buf;
+
+static void put(buf *b, const char *s, size_t n) {
+    if (b->oom) return;
+    if (b->len + n + 1 > b->cap) {
+        size_t cap = b->cap ? b->cap : 4096;
+        while (b->len + n + 1 > cap) cap *= 2;
+        char *np = realloc(b->p, cap);
+        if (!np) {
+            b->oom = 1;
+            return;
+        }
+        b->p = np;
+        b->cap = cap;
+    }
+    memcpy(b->p + b->len, s, n);
+    b->len += n;
+    b->p[b->len] = 0;
+}
+
+static void puts_(buf *b, const char *s) { put(b, s, strlen(s)); }
+
+static void put_num(buf *b, double v, int json) {
+    if (!isfinite(v)) {
+        if (json) puts_(b, "null");
+        return;
+    }
+    char t[API_FMT_BUF];
+    int n = api_fmt_double(t, v);
+    put(b, t, (size_t)n);
+}
+
+/* A string cell: CSV quoted when it holds a comma, quote or line break; JSON escaped. */
+static void put_str(buf *b, const char *s, int json) {
+    if (json) {
+        char *e = NULL;
+        cJSON *j = cJSON_CreateString(s);
+        if (j) e = cJSON_PrintUnformatted(j);
+        cJSON_Delete(j);
+        if (!e) {
+            b->oom = 1;
+            return;
+        }
+        puts_(b, e);
+        free(e);
+        return;
+    }
+    if (!strpbrk(s, ",\"\r\n")) {
+        puts_(b, s);
+        return;
+    }
+    put(b, "\"", 1);
+    for (const char *p = s; *p; p++) {
+        if (*p == '"') put(b, "\"", 1);
+        put(b, p, 1);
+    }
+    put(b, "\"", 1);
+}
+
+/* Factor i's value at row r (a design job): number or string into the buffer. */
+static void put_factor(buf *b, const api_study_data *d, const row *r, size_t i, int json) {
+    if (r->index < 0) {
+        if (json) puts_(b, "null");
+        return;
+    }
+    size_t p = (size_t)r->index / api_study_replicates(d->s);
+    if (api_study_factor_numeric(d->s, i)) {
+        put_num(b, api_study_value_number(d->s, p, i), json);
+        return;
+    }
+    cJSON *v = api_study_value(d->s, p, i);
+    put_str(b, cJSON_IsString(v) ? v->valuestring : "", json);
+    cJSON_Delete(v);
+}
+
+static char *table(api_study_data *d, int json, size_t *len) {
+    sort_rows(d);
+    buf b = {0};
+    const size_t nf = api_study_nfactors(d->s), reps = api_study_replicates(d->s);
+    char name[160];
+    puts_(&b, json ? "{\"columns\":[\"job\",\"state\",\"baseline\",\"replicate\""
+                   : "job,state,baseline,replicate");
+    for (size_t i = 0; i < nf; i++) {
+        put(&b, ",", 1);
+        put_str(&b, api_study_factor_path(d->s, i), json);
+    }
+    for (size_t c = 0; c < d->ncol; c++) {
+        column_name(&d->col[c], name, sizeof name);
+        put(&b, ",", 1);
+        put_str(&b, name, json);
+    }
+    if (json) {
+        puts_(&b, "],\"index\":[");
+        for (size_t r = 0; r < d->nrows; r++) {
+            char t[32];
+            snprintf(t, sizeof t, "%s%zu", r ? "," : "", r);
+            puts_(&b, t);
+        }
+        puts_(&b, "],\"data\":[");
+    } else {
+        puts_(&b, "\r\n");
+    }
+    for (size_t r = 0; r < d->nrows && !b.oom; r++) {
+        const row *w = &d->rows[r];
+        if (json) puts_(&b, r ? ",[" : "[");
+        put_str(&b, w->id, json);
+        put(&b, ",", 1);
+        put_str(&b, w->state, json);
+        puts_(&b, w->index < 0 ? ",1," : ",0,");
+        long long rep = w->index < 0 ? -1 - w->index : w->index % (long long)reps;
+        if (reps > 1)
+            put_num(&b, (double)(rep + 1), json);
+        else if (json)
+            puts_(&b, "null");
+        for (size_t i = 0; i < nf; i++) {
+            put(&b, ",", 1);
+            put_factor(&b, d, w, i, json);
+        }
+        const double *v = d->v + r * d->ncol;
+        for (size_t c = 0; c < d->ncol; c++) {
+            put(&b, ",", 1);
+            put_num(&b, v[c], json);
+        }
+        puts_(&b, json ? "]" : "\r\n");
+    }
+    if (json) puts_(&b, "]}");
+    if (b.oom) {
+        free(b.p);
+        return NULL;
+    }
+    if (!b.p) puts_(&b, "");
+    *len = b.len;
+    return b.p;
+}
+
+char *api_study_data_csv(const api_study_data *d, size_t *len) {
+    return table((api_study_data *)d, 0, len);
+}
+char *api_study_data_json(const api_study_data *d, size_t *len) {
+    return table((api_study_data *)d, 1, len);
+}
+
+/* ---- ranking ---- */
+
+typedef struct {
+    size_t col;
+    double auc, detects_from, max_db;
+} rank_entry;
+
+static int nan_last_desc(double a, double b) {
+    int na = isnan(a), nb = isnan(b);
+    if (na || nb) return na - nb;
+    return a > b ? -1 : a < b;
+}
+
+static int rank_cmp(const void *pa, const void *pb) {
+    const rank_entry *a = pa, *b = pb;
+    int c = nan_last_desc(a->auc, b->auc);
+    if (c) return c;
+    int na = isnan(a->detects_from), nb = isnan(b->detects_from);
+    if (na != nb) return na - nb;
+    if (!na && a->detects_from != b->detects_from) return a->detects_from < b->detects_from ? -1 : 1;
+    c = nan_last_desc(a->max_db, b->max_db);
+    if (c) return c;
+    return a->col < b->col ? -1 : a->col > b->col; /* columns are in signal, shaft, name order */
+}
+
+static double mean_finite(const double *v, size_t n, size_t stride) {
+    double s = 0;
+    size_t k = 0;
+    for (size_t i = 0; i < n; i++)
+        if (isfinite(v[i * stride])) s += v[i * stride], k++;
+    return k ? s / (double)k : NAN;
+}
+
+static cJSON *num_or_null(double v) { return isfinite(v) ? cJSON_CreateNumber(v) : cJSON_CreateNull(); }
+
+cJSON *api_study_data_ranking(const api_study_data *dc, const char *study_id, size_t top) {
+    api_study_data *d = (api_study_data *)dc;
+    sort_rows(d);
+    const api_study *s = d->s;
+    const size_t np = api_study_points(s), reps = api_study_replicates(s);
+    const size_t nf = api_study_nfactors(s), nc = d->ncol, nr = d->nrows;
+    /* Rows by role: baseline rows, and the row of each design job (or none). */
+    size_t nb = 0;
+    size_t *job_row = malloc((np * reps + 1) * sizeof *job_row);
+    size_t *base_row = malloc((nr + 1) * sizeof *base_row);
+    double *x = malloc((nr + 1) * sizeof *x), *y = malloc((nr + 1) * sizeof *y);
+    double *neg = malloc((nr + 1) * sizeof *neg), *pos = malloc((nr + 1) * sizeof *pos);
+    double *db = malloc((np + 1) * sizeof *db), *first = malloc((np + 1) * sizeof *first);
+    double *pv = malloc((np * reps + 1) * sizeof *pv);
+    rank_entry *e = malloc((nc + 1) * sizeof *e);
+    cJSON *root = cJSON_CreateObject();
+    if (!job_row || !base_row || !x || !y || !neg || !pos || !db || !first || !pv || !e ||
+        !root)
+        goto oom;
+    for (size_t j = 0; j < np * reps; j++) job_row[j] = SIZE_MAX;
+    for (size_t r = 0; r < nr; r++) {
+        long long i = d->rows[r].index;
+        if (i < 0)
+            base_row[nb++] = r;
+        else if ((size_t)i < np * reps)
+            job_row[i] = r;
+    }
+    for (size_t p = 0; p < np; p++)
+        first[p] = nf && api_study_factor_numeric(s, 0) ? api_study_value_number(s, p, 0) : NAN;
+    for (size_t c = 0; c < nc; c++) {
+        double vb = 0;
+        size_t kb = 0;
+        for (size_t i = 0; i < nb; i++) {
+            double v = d->v[base_row[i] * nc + c];
+            if (isfinite(v)) vb += v, kb++, neg[kb - 1] = v;
+        }
+        vb = kb ? vb / (double)kb : NAN;
+        double mx = NAN;
+        for (size_t p = 0; p < np; p++) {
+            for (size_t r = 0; r < reps; r++) {
+                size_t w = job_row[p * reps + r];
+                pv[r] = w == SIZE_MAX ? NAN : d->v[w * nc + c];
+            }
+            db[p] = dt_change_db(mean_finite(pv, reps, 1), vb);
+            if (isfinite(db[p]) && !(db[p] <= mx)) mx = db[p];
+        }
+        size_t npos = 0;
+        for (size_t j = 0; j < np * reps; j++)
+            if (job_row[j] != SIZE_MAX) pos[npos++] = d->v[job_row[j] * nc + c];
+        e[c] = (rank_entry){c, reps >= 2 ? dt_roc_auc(neg, kb, pos, npos) : NAN,
+                            dt_first_at_least(first, db, np, 3.0), mx};
+    }
+    qsort(e, nc, sizeof *e, rank_cmp);
+    cJSON_AddStringToObject(root, "study", study_id ? study_id : "");
+    cJSON_AddNumberToObject(root, "points", (double)np);
+    cJSON_AddNumberToObject(root, "replicates", (double)reps);
+    cJSON *fa = cJSON_AddArrayToObject(root, "factors");
+    for (size_t i = 0; i < nf; i++)
+        cJSON_AddItemToArray(fa, cJSON_CreateString(api_study_factor_path(s, i)));
+    cJSON *xa = cJSON_AddArrayToObject(root, "x");
+    for (size_t p = 0; p < np && xa; p++) {
+        if (nf && api_study_factor_numeric(s, 0)) {
+            cJSON_AddItemToArray(xa, num_or_null(first[p]));
+        } else {
+            cJSON *v = nf ? api_study_value(s, p, 0) : NULL;
+            cJSON_AddItemToArray(xa, v ? v : cJSON_CreateNull());
+        }
+    }
+    cJSON_AddStringToObject(root, "sort", "auc desc, detects_from asc, max_change_db desc "
+                                          "(absent values last)");
+    cJSON *ra = cJSON_AddArrayToObject(root, "ranking");
+    size_t shown = top && top < nc ? top : nc;
+    for (size_t k = 0; k < shown && ra; k++) {
+        const size_t c = e[k].col;
+        const column *col = &d->col[c];
+        cJSON *o = cJSON_CreateObject();
+        if (!o) goto oom;
+        cJSON_AddItemToArray(ra, o);
+        cJSON_AddStringToObject(o, "signal", dt_signal_table()[col->signal].name);
+        if (col->shaft >= 0)
+            cJSON_AddStringToObject(o, "shaft", dt_shaft_name(col->shaft));
+        else
+            cJSON_AddNullToObject(o, "shaft");
+        cJSON_AddStringToObject(o, "indicator", col->name);
+        double vb = 0;
+        size_t kb = 0;
+        for (size_t i = 0; i < nb; i++) {
+            double v = d->v[base_row[i] * nc + c];
+            if (isfinite(v)) vb += v, kb++;
+        }
+        vb = kb ? vb / (double)kb : NAN;
+        cJSON_AddItemToObject(o, "baseline", num_or_null(vb));
+        cJSON *da = cJSON_AddArrayToObject(o, "change_db");
+        for (size_t p = 0; p < np && da; p++) {
+            for (size_t r = 0; r < reps; r++) {
+                size_t w = job_row[p * reps + r];
+                pv[r] = w == SIZE_MAX ? NAN : d->v[w * nc + c];
+            }
+            cJSON_AddItemToArray(da, num_or_null(dt_change_db(mean_finite(pv, reps, 1), vb)));
+        }
+        cJSON *sp = cJSON_AddObjectToObject(o, "spearman");
+        for (size_t i = 0; i < nf && sp; i++) {
+            if (!api_study_factor_numeric(s, i)) continue;
+            size_t n = 0;
+            for (size_t j = 0; j < np * reps; j++) {
+                if (job_row[j] == SIZE_MAX) continue;
+                x[n] = api_study_value_number(s, j / reps, i);
+                y[n++] = d->v[job_row[j] * nc + c];
+            }
+            cJSON_AddItemToObject(sp, api_study_factor_path(s, i), num_or_null(dt_spearman(x, y, n)));
+        }
+        cJSON_AddItemToObject(o, "auc", num_or_null(e[k].auc));
+        cJSON_AddItemToObject(o, "detects_from", num_or_null(e[k].detects_from));
+        cJSON_AddItemToObject(o, "max_change_db", num_or_null(e[k].max_db));
+    }
+    goto done;
+oom:
+    cJSON_Delete(root);
+    root = NULL;
+done:
+    free(job_row), free(base_row), free(x), free(y), free(neg), free(pos), free(db);
+    free(first), free(pv), free(e);
+    return root;
+}
+
+/* ---- curves ---- */
+
+int api_study_factor_index(const api_study *s, const char *path) {
+    for (size_t i = 0; i < api_study_nfactors(s); i++)
+        if (!strcmp(api_study_factor_path(s, i), path)) return (int)i;
+    return -1;
+}
+
+/* The text of factor i at point p (number or string). */
+static void level_text(const api_study *s, size_t p, size_t i, char out[64]) {
+    if (api_study_factor_numeric(s, i)) {
+        char t[API_FMT_BUF];
+        api_fmt_double(t, api_study_value_number(s, p, i));
+        snprintf(out, 64, "%s", t);
+        return;
+    }
+    cJSON *v = api_study_value(s, p, i);
+    snprintf(out, 64, "%s", cJSON_IsString(v) ? v->valuestring : "");
+    cJSON_Delete(v);
+}
+
+int api_study_data_curves(const api_study_data *d, const char *colname, int xf, int group,
+                          size_t max_curves, size_t npoints_max, double *xs, double *ys,
+                          size_t *npts, char (*labels)[64], double *baseline) {
+    size_t c = SIZE_MAX;
+    char name[160];
+    for (size_t k = 0; k < d->ncol && c == SIZE_MAX; k++) {
+        column_name(&d->col[k], name, sizeof name);
+        if (!strcmp(name, colname)) c = k;
+    }
+    if (c == SIZE_MAX) return -1;
+    const api_study *s = d->s;
+    const size_t reps = api_study_replicates(s), nc = d->ncol;
+    double bsum = 0;
+    size_t bn = 0;
+    size_t ncur = 0;
+    /* per curve and x: sum and count; curves found in row order */
+    double *cnt = calloc(max_curves * npoints_max + 1, sizeof *cnt);
+    if (!cnt) return 0;
+    for (size_t r = 0; r < d->nrows; r++) {
+        const row *w = &d->rows[r];
+        double v = d->v[r * nc + c];
+        if (!isfinite(v)) continue;
+        if (w->index < 0) {
+            bsum += v, bn++;
+            continue;
+        }
+        size_t p = (size_t)w->index / reps;
+        char lev[64] = "";
+        if (group >= 0) level_text(s, p, (size_t)group, lev);
+        size_t g = 0;
+        while (g < ncur && strcmp(labels[g], lev)) g++;
+        if (g == ncur) {
+            if (ncur == max_curves) continue;
+            snprintf(labels[ncur], 64, "%s", lev);
+            npts[ncur++] = 0;
+        }
+        double xv = api_study_value_number(s, p, (size_t)xf);
+        double *gx = xs + g * npoints_max, *gy = ys + g * npoints_max, *gc = cnt + g * npoints_max;
+        size_t k = 0;
+        while (k < npts[g] && gx[k] < xv) k++;
+        if (k < npts[g] && gx[k] == xv) {
+            gy[k] += v;
+            gc[k] += 1;
+            continue;
+        }
+        if (npts[g] == npoints_max) continue;
+        memmove(gx + k + 1, gx + k, (npts[g] - k) * sizeof *gx);
+        memmove(gy + k + 1, gy + k, (npts[g] - k) * sizeof *gy);
+        memmove(gc + k + 1, gc + k, (npts[g] - k) * sizeof *gc);
+        gx[k] = xv, gy[k] = v, gc[k] = 1;
+        npts[g]++;
+    }
+    for (size_t g = 0; g < ncur; g++)
+        for (size_t k = 0; k < npts[g]; k++) ys[g * npoints_max + k] /= cnt[g * npoints_max + k];
+    free(cnt);
+    *baseline = bn ? bsum / (double)bn : NAN;
+    return (int)ncur;
+}

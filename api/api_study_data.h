@@ -1,0 +1,64 @@
+/* api_study_data: a study's results as a table and a ranking (API.md, Studies), the same
+ * code for GET /v1/studies/{id}/table|ranking|plots and `drivetrain study`, so both give
+ * the same numbers for the same study.
+ *
+ * The caller feeds the study's jobs one at a time (id, state, study index, summary), the
+ * baseline's replicates and the design's jobs in any order; each summary is read once into
+ * a matrix of the chosen columns (double per job and column) and can be freed at once, so
+ * no parsed summaries pile up. Columns are (signal, shaft, indicator): shaft -1 a record
+ * indicator (summary.indicators.SIGNAL.NAME, column "SIGNAL.NAME"), 0/1 a TSA one
+ * (summary.indicators.SIGNAL.pinion.NAME, column "SIGNAL.pinion.NAME").
+ *
+ * Ranking, per column: the baseline value vb (mean over its replicates), per design point
+ * the mean over its replicates vp and change_db = 20 log10(vp / vb); Spearman's rho of the
+ * jobs' values with each numeric factor; the ROC AUC separating the baseline's replicates
+ * from the design's jobs (only with replicates >= 2); detects_from = the smallest value of
+ * the first factor at a point with change_db >= 3 dB; max_change_db. Sorted by the best
+ * detector: AUC (highest first; absent last), then detects_from (smallest first; absent
+ * last), then max_change_db (highest first), then signal, shaft, indicator. */
+#ifndef API_STUDY_DATA_H
+#define API_STUDY_DATA_H
+#include "api_study.h"
+
+typedef struct api_study_data api_study_data;
+
+/* Column sets: signals and indicators as comma-separated names (NULL or "": the default:
+ * every signal; every record and TSA indicator for a table, the positive ones of
+ * DIAGNOSTICS.md 7 for a ranking). An indicator name "fm4" means both shafts,
+ * "pinion.fm4" one. ranking: 1 restricts to the indicators a ranking compares.
+ * Returns new memory (api_study_data_free) or NULL with err naming the bad name ("signals:
+ * unknown signal 'x'"); *oom set when out of memory. */
+api_study_data *api_study_data_new(const api_study *s, const char *signals,
+                                   const char *indicators, int ranking, char *err,
+                                   size_t errlen, int *oom);
+void api_study_data_free(api_study_data *d);
+/* Columns chosen. */
+size_t api_study_data_columns(const api_study_data *d);
+/* Adds one job: index >= 0 job j of the design, -1-r the baseline's replicate r; summary
+ * (borrowed, may be NULL: no values) its summary object. 0, or -1 out of memory. */
+int api_study_data_add(api_study_data *d, const char *id, const char *state, long long index,
+                       const cJSON *summary);
+/* The table, one row per job (baseline first, then by index): columns job, state,
+ * baseline (1/0), replicate (noise seed, or empty), each factor path, each indicator
+ * column. CSV (RFC 4180; empty cell = no value) or pandas' "split" JSON ({"columns",
+ * "index", "data"}: pandas.read_json(url, orient="split")). Returns new memory (free()),
+ * *len its length; NULL when out of memory. */
+char *api_study_data_csv(const api_study_data *d, size_t *len);
+char *api_study_data_json(const api_study_data *d, size_t *len);
+/* The ranking object: {"study","points","replicates","factors","x","sort","ranking":[...]}
+ * with the top entries (0: all). Returns new memory (cJSON_Delete), NULL out of memory. */
+cJSON *api_study_data_ranking(const api_study_data *d, const char *study_id, size_t top);
+
+/* Plot data of one column against factor x (index), one curve per level of factor group
+ * (-1: one curve): for each curve the distinct x values in increasing order and the mean
+ * of the column over the jobs there. Returns the number of curves written (at most
+ * max_curves; their points into xs/ys at curve * npoints_max, counts in npts, level text
+ * in labels[curve][64]); *baseline the baseline's mean (NaN when none). -1 when the column
+ * is not one of d's. */
+int api_study_data_curves(const api_study_data *d, const char *column, int x, int group,
+                          size_t max_curves, size_t npoints_max, double *xs, double *ys,
+                          size_t *npts, char (*labels)[64], double *baseline);
+/* The index of the factor with this path, or -1. */
+int api_study_factor_index(const api_study *s, const char *path);
+
+#endif

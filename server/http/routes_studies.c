@@ -1,0 +1,496 @@
+/* routes_studies: POST/GET /v1/studies, GET/DELETE /v1/studies/{id}, cancel, table,
+ * ranking and plots (API.md, Studies).
+ *
+ * Create: api_study_parse validates everything (400/422 by JSON path, the job limit
+ * --max-study-jobs), this server's per-job limits are checked on the base, the baseline and
+ * the design's first and last job, then the study and all its job rows go into the store in
+ * one transaction and the workers are told (they claim study jobs from the store, never
+ * through the in-memory queue). The study object is computed from its jobs' states at each
+ * GET (counts by state, progress, an estimate of the time left from the rate so far).
+ * Table, ranking and plots read the summaries of the study's jobs once per request into
+ * api_study_data (the code `drivetrain study` uses too). */
+#define _DEFAULT_SOURCE /* timegm */
+#include "api.h"
+#include "api_study_data.h"
+#include "render.h"
+#include "routes.h"
+#include "util.h"
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+enum { LIST_DEFAULT = 20, LIST_MAX = 100, TOP_DEFAULT = 20 };
+/* Bound on the cells one table or ranking request reads (jobs x columns, 8 bytes each). */
+static const double MAX_CELLS = 60e6;
+
+static void problem_from_errors(srv_resp *resp, const api_errors *e) {
+    char *text = api_problem_json(e->status, e->status == 400 ? "Bad Request"
+                                                               : "Unprocessable Content",
+                                  e->detail, e);
+    if (!text) {
+        srv_resp_problem(resp, 500, "out of memory", NULL, NULL);
+        return;
+    }
+    srv_resp_text(resp, e->status, "application/problem+json", text, strlen(text));
+}
+
+/* "YYYY-MM-DDTHH:MM:SS.mmmZ" -> seconds since the epoch (NaN when malformed). */
+static double rfc3339_seconds(const char *t) {
+    struct tm tm = {0};
+    int ms = 0;
+    if (sscanf(t, "%d-%d-%dT%d:%d:%d.%dZ", &tm.tm_year, &tm.tm_mon, &tm.tm_mday, &tm.tm_hour,
+               &tm.tm_min, &tm.tm_sec, &ms) < 6)
+        return NAN;
+    tm.tm_year -= 1900;
+    tm.tm_mon -= 1;
+    return (double)timegm(&tm) + ms / 1000.0;
+}
+
+static cJSON *study_object(srv_ctx *ctx, const srv_study_row *st) {
+    srv_study_progress p;
+    if (srv_store_study_progress(ctx->store, st->seq, &p) != 0) return NULL;
+    long long total = 0, done = 0;
+    for (int i = 0; i < SRV_NSTATES; i++) total += p.counts[i];
+    done = p.counts[2] + p.counts[3] + p.counts[4];
+    const long long waiting = p.counts[0] + p.counts[1];
+    const char *state;
+    if (st->cancelled)
+        state = waiting ? "running" : "cancelled"; /* running ones stop within a second */
+    else if (!waiting)
+        state = p.counts[2] == total ? "succeeded" : "failed";
+    else
+        state = p.counts[1] || done ? "running" : "queued";
+    if (st->cancelled && !waiting) state = "cancelled";
+    cJSON *o = cJSON_CreateObject();
+    if (!o) return NULL;
+    cJSON_AddStringToObject(o, "id", st->id);
+    cJSON_AddStringToObject(o, "state", state);
+    cJSON_AddStringToObject(o, "label", st->label ? st->label : "");
+    cJSON_AddStringToObject(o, "created_at", st->created_at);
+    if (!waiting && p.last_finished[0])
+        cJSON_AddStringToObject(o, "finished_at", p.last_finished);
+    else
+        cJSON_AddNullToObject(o, "finished_at");
+    cJSON *input = api_json_parse(st->input, strlen(st->input), NULL);
+    cJSON_AddItemToObject(o, "input", input ? input : cJSON_CreateNull());
+    cJSON *jobs = cJSON_AddObjectToObject(o, "jobs");
+    cJSON_AddNumberToObject(jobs, "total", (double)total);
+    for (int i = 0; i < SRV_NSTATES; i++)
+        cJSON_AddNumberToObject(jobs, srv_state_names[i], (double)p.counts[i]);
+    cJSON_AddNumberToObject(o, "progress", total ? (double)done / (double)total : 1.0);
+    /* Time left: the rate since the first job started, over the jobs still to run. */
+    double eta = NAN;
+    if (!waiting) {
+        eta = 0;
+    } else if (done > 0 && p.first_started[0]) {
+        char now[32];
+        srv_now_rfc3339(now);
+        double el = rfc3339_seconds(now) - rfc3339_seconds(p.first_started);
+        if (el > 0) eta = el / (double)done * (double)waiting;
+    }
+    if (isfinite(eta))
+        cJSON_AddNumberToObject(o, "eta_seconds", eta);
+    else
+        cJSON_AddNullToObject(o, "eta_seconds");
+    cJSON *l = cJSON_AddObjectToObject(o, "links");
+    char u[160];
+    const char *names[] = {"self", "table", "ranking", "cancel"};
+    const char *tails[] = {"", "/table", "/ranking", "/cancel"};
+    for (int i = 0; i < 4; i++) {
+        snprintf(u, sizeof u, "/v1/studies/%s%s", st->id, tails[i]);
+        cJSON_AddStringToObject(l, names[i], u);
+    }
+    return o;
+}
+
+/* The stored study {id} (404 problem in resp when absent). 0 or -1. */
+static int load_study(srv_req *r, srv_resp *resp, srv_study_row *row) {
+    const char *id = r->params[0];
+    memset(row, 0, sizeof *row);
+    int rc = srv_id_valid(id) ? srv_store_study_get(r->ctx->store, id, 0, row) : SRV_NOTFOUND;
+    if (rc == SRV_OK) return 0;
+    if (rc == SRV_NOTFOUND) {
+        char d[200];
+        snprintf(d, sizeof d, "no study with id '%.64s'", id);
+        srv_resp_problem(resp, 404, d, "id", "unknown study");
+    } else {
+        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
+    }
+    return -1;
+}
+
+static void add_error(api_errors *e, const char *path, const char *msg) {
+    if (e->n >= API_MAX_ERRORS) return;
+    snprintf(e->items[e->n].path, sizeof e->items[0].path, "%s", path);
+    snprintf(e->items[e->n].message, sizeof e->items[0].message, "%s", msg);
+    e->n++;
+}
+
+/* This server's per-job limits on one job of the study (duration, samples). */
+static int check_job_limits(const srv_limits *lim, cJSON *body, const char *what,
+                            api_errors *e) {
+    char *text = body ? cJSON_PrintUnformatted(body) : NULL;
+    cJSON_Delete(body);
+    if (!text) return -1;
+    api_request *req = malloc(sizeof *req);
+    api_errors *je = malloc(sizeof *je);
+    int bad = 0;
+    if (req && je && api_request_parse(text, strlen(text), req, je) == 0) {
+        char msg[200];
+        if (lim->max_duration > 0 && req->job.output.duration > lim->max_duration) {
+            snprintf(msg, sizeof msg, "%s: %g s exceeds this server's limit of %g s simulated "
+                     "per job (max_duration)", what, req->job.output.duration, lim->max_duration);
+            add_error(e, "base.output.duration", msg);
+            bad = 1;
+        }
+        size_t n = dt_job_nsamples(&req->job);
+        if (!bad && lim->max_samples > 0 && n > lim->max_samples) {
+            snprintf(msg, sizeof msg, "%s: %zu samples per signal, over this server's limit of "
+                     "%zu (max_samples)", what, n, lim->max_samples);
+            add_error(e, "base.output.sample_rate", msg);
+            bad = 1;
+        }
+    }
+    free(text);
+    free(req);
+    free(je);
+    return bad;
+}
+
+void route_studies_create(srv_req *r, srv_resp *resp) {
+    srv_ctx *ctx = r->ctx;
+    api_errors *errs = calloc(1, sizeof *errs);
+    api_study *s = NULL;
+    char *input = NULL;
+    if (!errs) {
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        return;
+    }
+    size_t max_jobs = ctx->limits.max_study_jobs ? ctx->limits.max_study_jobs
+                                                 : API_STUDY_DEFAULT_MAX_JOBS;
+    if (api_study_parse(r->body, r->body_len, max_jobs, &s, errs) != 0) {
+        problem_from_errors(resp, errs);
+        goto out;
+    }
+    const size_t nj = api_study_jobs(s), nb = api_study_replicates(s);
+    int bad = check_job_limits(&ctx->limits, api_study_job_body(s, 0), "the first job", errs);
+    if (bad == 0 && nj > 1)
+        bad = check_job_limits(&ctx->limits, api_study_job_body(s, nj - 1), "the last job", errs);
+    if (bad == 0)
+        bad = check_job_limits(&ctx->limits, api_study_baseline_body(s, 0), "the baseline", errs);
+    if (bad) {
+        if (bad < 0) {
+            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        } else {
+            errs->status = 422;
+            snprintf(errs->detail, sizeof errs->detail,
+                     "the study's jobs are larger than this server allows");
+            problem_from_errors(resp, errs);
+        }
+        goto out;
+    }
+    cJSON *canon = api_study_to_json(s);
+    input = canon ? cJSON_PrintUnformatted(canon) : NULL;
+    cJSON_Delete(canon);
+    if (!input) {
+        srv_resp_problem(resp, 500, "could not write the canonical input", NULL, NULL);
+        goto out;
+    }
+    srv_study_row row = {0};
+    srv_new_id(row.id);
+    srv_now_rfc3339(row.created_at);
+    row.label = (char *)api_study_label(s);
+    row.input = input;
+    row.keep = api_study_keep_signals(s);
+    double t0 = srv_monotonic();
+    if (srv_store_study_insert(ctx->store, &row, (long long)nj, (long long)nb) != SRV_OK) {
+        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
+        goto out;
+    }
+    fprintf(stderr, "study %s accepted: %zu jobs + %zu baseline (%.0f ms)\n", row.id, nj, nb,
+            (srv_monotonic() - t0) * 1e3);
+    srv_queue_studies_changed(ctx->queue);
+    srv_study_row got;
+    if (srv_store_study_get(ctx->store, row.id, 0, &got) != SRV_OK) {
+        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
+        goto out;
+    }
+    cJSON *o = study_object(ctx, &got);
+    srv_study_row_clear(&got);
+    if (!o) {
+        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
+        goto out;
+    }
+    srv_resp_json(resp, 202, o);
+    snprintf(resp->location, sizeof resp->location, "/v1/studies/%s", row.id);
+out:
+    api_study_free(s);
+    free(input);
+    free(errs);
+}
+
+static const unsigned long long TOKEN_MASK = 0x57ed1e5c0ffee123ULL;
+
+void route_studies_list(srv_req *r, srv_resp *resp) {
+    const char *lim = srv_query(r, "limit"), *tok = srv_query(r, "page_token");
+    int limit = LIST_DEFAULT;
+    if (lim) {
+        char *end;
+        long v = strtol(lim, &end, 10);
+        if (!*lim || *end || v < 1 || v > LIST_MAX) {
+            srv_resp_problem(resp, 400, "limit must be an integer from 1 to 100", "limit",
+                             "out of range");
+            return;
+        }
+        limit = (int)v;
+    }
+    long long before = 0;
+    if (tok && *tok) {
+        char *end;
+        unsigned long long v = tok[0] == 's' && strlen(tok) == 17 ? strtoull(tok + 1, &end, 16) : 0;
+        before = v ? (long long)(v ^ TOKEN_MASK) : -1;
+        if (!v || *end || before <= 0) {
+            srv_resp_problem(resp, 400, "page_token is not one this server gave", "page_token",
+                             "invalid token");
+            return;
+        }
+    }
+    srv_study_row *rows = calloc((size_t)limit + 1, sizeof *rows);
+    if (!rows) {
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        return;
+    }
+    int n = srv_store_study_list(r->ctx->store, before, limit + 1, rows);
+    if (n < 0) {
+        free(rows);
+        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
+        return;
+    }
+    cJSON *root = cJSON_CreateObject();
+    cJSON *arr = cJSON_AddArrayToObject(root, "studies");
+    int shown = n > limit ? limit : n;
+    for (int i = 0; i < shown; i++) {
+        cJSON *o = study_object(r->ctx, &rows[i]);
+        if (o) cJSON_AddItemToArray(arr, o);
+    }
+    if (n > limit) {
+        char t[40];
+        snprintf(t, sizeof t, "s%016llx", (unsigned long long)rows[limit - 1].seq ^ TOKEN_MASK);
+        cJSON_AddStringToObject(root, "next_page_token", t);
+    }
+    for (int i = 0; i < n; i++) srv_study_row_clear(&rows[i]);
+    free(rows);
+    srv_resp_json(resp, 200, root);
+}
+
+void route_study_get(srv_req *r, srv_resp *resp) {
+    srv_study_row row;
+    if (load_study(r, resp, &row)) return;
+    cJSON *o = study_object(r->ctx, &row);
+    srv_study_row_clear(&row);
+    if (o)
+        srv_resp_json(resp, 200, o);
+    else
+        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
+}
+
+void route_study_cancel(srv_req *r, srv_resp *resp) {
+    srv_study_row row;
+    if (load_study(r, resp, &row)) return;
+    char now[32];
+    srv_now_rfc3339(now);
+    /* Store first (flag + queued jobs), then the running ones' flags: a worker that claimed
+     * a job just before sees the flag when it starts (worker.c). */
+    int n = srv_store_study_cancel(r->ctx->store, row.seq, now);
+    int running = n >= 0 ? srv_queue_cancel_study(r->ctx->queue, row.seq) : 0;
+    if (n < 0) {
+        srv_study_row_clear(&row);
+        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
+        return;
+    }
+    fprintf(stderr, "study %s cancelled: %d queued job(s), %d running\n", row.id, n, running);
+    row.cancelled = 1;
+    cJSON *o = study_object(r->ctx, &row);
+    srv_study_row_clear(&row);
+    if (o)
+        srv_resp_json(resp, 202, o);
+    else
+        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
+}
+
+void route_study_delete(srv_req *r, srv_resp *resp) {
+    srv_study_row row;
+    if (load_study(r, resp, &row)) return;
+    char now[32];
+    srv_now_rfc3339(now);
+    srv_store_study_cancel(r->ctx->store, row.seq, now);
+    srv_queue_cancel_study(r->ctx->queue, row.seq); /* running ones stop; results dropped */
+    int rc = srv_store_study_delete(r->ctx->store, row.seq);
+    srv_studies_forget(srv_queue_studies(r->ctx->queue), row.seq);
+    fprintf(stderr, "study %s deleted\n", row.id);
+    srv_study_row_clear(&row);
+    if (rc < 0) {
+        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
+        return;
+    }
+    srv_resp_text(resp, 204, NULL, NULL, 0);
+}
+
+/* The study's data for the chosen columns, every job read once. NULL with resp set. */
+static api_study_data *load_data(srv_req *r, srv_resp *resp, const srv_study_row *row,
+                                 const api_study *s, const char *signals,
+                                 const char *indicators, int ranking) {
+    char err[200];
+    int oom = 0;
+    api_study_data *d = api_study_data_new(s, signals, indicators, ranking, err, sizeof err, &oom);
+    if (!d) {
+        if (oom)
+            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        else
+            srv_resp_problem(resp, 400, err, strncmp(err, "signals", 7) ? "indicators" : "signals",
+                             err);
+        return NULL;
+    }
+    if ((double)row->njobs * (double)api_study_data_columns(d) > MAX_CELLS) {
+        api_study_data_free(d);
+        srv_resp_problem(resp, 422,
+                         "the study is too large for one answer with these columns: choose "
+                         "fewer signals= or indicators=",
+                         "signals", "too many cells");
+        return NULL;
+    }
+    size_t n = 0;
+    srv_study_job *jobs = srv_store_study_jobs(r->ctx->store, row->seq, 1, &n);
+    if (!jobs) {
+        api_study_data_free(d);
+        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
+        return NULL;
+    }
+    int ok = 1;
+    for (size_t i = 0; i < n && ok; i++) {
+        cJSON *sum = jobs[i].summary
+                         ? api_json_parse(jobs[i].summary, strlen(jobs[i].summary), NULL)
+                         : NULL;
+        free(jobs[i].summary);
+        jobs[i].summary = NULL;
+        ok = api_study_data_add(d, jobs[i].id, jobs[i].state, jobs[i].index, sum) == 0;
+        cJSON_Delete(sum);
+    }
+    srv_study_jobs_free(jobs, n);
+    if (!ok) {
+        api_study_data_free(d);
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        return NULL;
+    }
+    return d;
+}
+
+/* The study {id} parsed (borrowed from the cache until release). NULL with resp set. */
+static const api_study *acquire(srv_req *r, srv_resp *resp, srv_study_row *row) {
+    if (load_study(r, resp, row)) return NULL;
+    const api_study *s = srv_studies_acquire(srv_queue_studies(r->ctx->queue), row->seq);
+    if (!s) {
+        srv_study_row_clear(row);
+        srv_resp_problem(resp, 500, "the stored study no longer parses", NULL, NULL);
+    }
+    return s;
+}
+
+void route_study_table(srv_req *r, srv_resp *resp) {
+    const char *format = srv_query(r, "format");
+    int json = format && !strcmp(format, "json");
+    if (format && !json && strcmp(format, "csv")) {
+        srv_resp_problem(resp, 400, "format must be csv or json", "format", "unknown format");
+        return;
+    }
+    srv_study_row row;
+    const api_study *s = acquire(r, resp, &row);
+    if (!s) return;
+    api_study_data *d = load_data(r, resp, &row, s, srv_query(r, "signals"),
+                                  srv_query(r, "indicators"), 0);
+    if (d) {
+        size_t len = 0;
+        char *text = json ? api_study_data_json(d, &len) : api_study_data_csv(d, &len);
+        if (text)
+            srv_resp_text(resp, 200, json ? "application/json" : "text/csv; charset=utf-8",
+                          text, len);
+        else
+            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        api_study_data_free(d);
+    }
+    srv_studies_release(srv_queue_studies(r->ctx->queue), s);
+    srv_study_row_clear(&row);
+}
+
+void route_study_ranking(srv_req *r, srv_resp *resp) {
+    const char *t = srv_query(r, "top");
+    size_t top = TOP_DEFAULT;
+    if (t) {
+        char *end;
+        long v = strtol(t, &end, 10);
+        if (!*t || *end || v < 1 || v > 100000) {
+            srv_resp_problem(resp, 400, "top must be an integer from 1 to 100000", "top",
+                             "out of range");
+            return;
+        }
+        top = (size_t)v;
+    }
+    srv_study_row row;
+    const api_study *s = acquire(r, resp, &row);
+    if (!s) return;
+    api_study_data *d = load_data(r, resp, &row, s, srv_query(r, "signals"),
+                                  srv_query(r, "indicators"), 1);
+    if (d) {
+        cJSON *o = api_study_data_ranking(d, row.id, top);
+        if (o)
+            srv_resp_json(resp, 200, o);
+        else
+            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        api_study_data_free(d);
+    }
+    srv_studies_release(srv_queue_studies(r->ctx->queue), s);
+    srv_study_row_clear(&row);
+}
+
+char *route_study_job_request(srv_ctx *ctx, const srv_job_row *row) {
+    srv_studies *cache = srv_queue_studies(ctx->queue);
+    const api_study *s = srv_studies_acquire(cache, row->study_seq);
+    cJSON *body = s ? srv_study_body(s, row->study_index) : NULL;
+    srv_studies_release(cache, s);
+    char *text = body ? cJSON_PrintUnformatted(body) : NULL;
+    cJSON_Delete(body);
+    return text;
+}
+
+cJSON *route_study_member(srv_ctx *ctx, const srv_job_row *row, cJSON **input) {
+    *input = NULL;
+    if (!row->study_seq) return NULL;
+    cJSON *m = cJSON_CreateObject();
+    if (!m) return NULL;
+    cJSON_AddStringToObject(m, "id", row->study_id);
+    if (row->study_index >= 0)
+        cJSON_AddNumberToObject(m, "index", (double)row->study_index);
+    else
+        cJSON_AddNumberToObject(m, "baseline", (double)(-1 - row->study_index));
+    char u[120];
+    snprintf(u, sizeof u, "/v1/studies/%s", row->study_id);
+    cJSON_AddStringToObject(m, "href", u);
+    /* The job's canonical input, regenerated from its study (rows do not store it). */
+    char *text = route_study_job_request(ctx, row);
+    api_request *req = text ? malloc(sizeof *req) : NULL;
+    api_errors *errs = req ? malloc(sizeof *errs) : NULL;
+    if (errs && api_request_parse(text, strlen(text), req, errs) == 0)
+        *input = api_request_to_json(req);
+    free(text);
+    free(req);
+    free(errs);
+    return m;
+}
+
+void route_study_plot(srv_req *r, srv_resp *resp) {
+    srv_resp_problem(resp, 501, "study plots are not implemented yet", NULL, NULL);
+    (void)r;
+}

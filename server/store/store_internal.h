@@ -1,0 +1,20 @@
+/* store_internal: what store.c shares with store_studies.c (connection pool, the one-writer
+ * lock, row reading). Not for other modules. */
+#ifndef SRV_STORE_INTERNAL_H
+#define SRV_STORE_INTERNAL_H
+#include "store.h"
+#include <sqlite3.h>
+
+sqlite3 *srv_store_conn_get_(srv_store *st);
+void srv_store_conn_put_(srv_store *st, sqlite3 *db);
+/* wlock + a connection (+ BEGIN IMMEDIATE when transaction); NULL when BEGIN failed. */
+sqlite3 *srv_store_w_begin_(srv_store *st, int transaction);
+void srv_store_w_end_(srv_store *st, sqlite3 *db, int transaction, int commit);
+void srv_store_log_db_(sqlite3 *db, const char *what);
+void srv_store_read_row_(sqlite3_stmt *s, srv_job_row *r);
+extern const char *const srv_store_job_cols_;
+/* Inside a write transaction on db: for each job of `select_sql` (one text parameter ?1:
+ * the jobs about to be deleted) whose results other jobs outside that set reuse, moves its
+ * results and TSA rows to the first such job and points the others at it. 0 or -1. */
+int srv_store_handover_(sqlite3 *db, const char *select_sql, const char *param);
+#endif
