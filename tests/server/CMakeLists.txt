@@ -36,3 +36,12 @@ target_compile_definitions(test_diag_http PRIVATE DT_BIN="$<TARGET_FILE:drivetra
 add_dependencies(test_diag_http drivetrain)
 add_test(NAME server_diag COMMAND test_diag_http)
 set_tests_properties(server_diag PROPERTIES LABELS server TIMEOUT 600)
+# Studies over HTTP (own daemon, own database): expansion, physics of a depth and a speed
+# sweep, reuse counted, fairness and cancel, bad input, kill -9 mid-study. Label "server".
+add_executable(test_studies test_studies.c)
+target_include_directories(test_studies PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_studies PRIVATE PkgConfig::CURL PkgConfig::CJSON PkgConfig::SQLITE3 m)
+target_compile_definitions(test_studies PRIVATE DT_BIN="$<TARGET_FILE:drivetrain>" _DEFAULT_SOURCE)
+add_dependencies(test_studies drivetrain)
+add_test(NAME server_studies COMMAND test_studies)
+set_tests_properties(server_studies PROPERTIES LABELS server TIMEOUT 900)

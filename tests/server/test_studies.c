@@ -1,0 +1,654 @@
+/* Studies over real HTTP (API.md, Studies): the real daemon on a fresh database, libcurl.
+ *
+ * Jobs are short (duration 0.3 s, discard 0.1, 10 kHz: two pinion turns for the TSA at the
+ * default 800 rpm; or shorter where only counts matter) so the suite also runs under TSan.
+ * Known answers: the grid's size is the product of the factors' levels times the
+ * replicates plus the baseline; a local damage makes fm4/na4/ser of dte grow with its depth
+ * (DIAGNOSTICS.md 4); the mesh line of a speed sweep is at Z12*rpm/60 (MODEL.md); a study job
+ * is an ordinary job (the same input alone gives the same indicators); the second identical
+ * study runs no simulation (drivetrain_simulations_total); after kill -9 every job of a study
+ * is in the store exactly once and succeeded (attempts counted, read with SQLite).
+ * Run one step: test_studies NAME. */
+#include "test.h"
+#include <cjson/cJSON.h>
+#include <curl/curl.h>
+#include <sqlite3.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#ifndef DT_BIN
+#define DT_BIN "drivetrain"
+#endif
+
+static char base_url[256], tmpdir[256], db_path[512], log_path[512];
+static pid_t daemon_pid = -1;
+
+static double now_s(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+static void sleep_s(double s) {
+    struct timespec ts = {(time_t)s, (long)((s - (double)(time_t)s) * 1e9)};
+    nanosleep(&ts, NULL);
+}
+
+/* Starts `drivetrain serve` on db (extra flags appended); base_url from its log. */
+static pid_t start_daemon(const char *extra) {
+    struct stat sb;
+    off_t start = stat(log_path, &sb) == 0 ? sb.st_size : 0;
+    pid_t pid = fork();
+    if (pid == 0) {
+        int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND, 0644);
+        if (fd >= 0) dup2(fd, 2);
+        const char *argv[16] = {DT_BIN, "serve", "--listen", "127.0.0.1:0", "--db", db_path,
+                                "--workers", "2", "--grace", "1"};
+        int k = 10;
+        if (extra) {
+            argv[k++] = "--max-study-jobs";
+            argv[k++] = extra;
+        }
+        argv[k] = NULL;
+        execv(DT_BIN, (char *const *)argv);
+        _exit(127);
+    }
+    double until = now_s() + 60;
+    while (now_s() < until) {
+        FILE *f = fopen(log_path, "r");
+        if (f) {
+            fseeko(f, start, SEEK_SET);
+            char line[512];
+            while (fgets(line, sizeof line, f)) {
+                int port;
+                if (sscanf(line, "listening on 127.0.0.1:%d", &port) == 1) {
+                    fclose(f);
+                    snprintf(base_url, sizeof base_url, "http://127.0.0.1:%d", port);
+                    return pid;
+                }
+            }
+            fclose(f);
+        }
+        if (waitpid(pid, NULL, WNOHANG) == pid) return -1;
+        sleep_s(0.02);
+    }
+    kill(pid, SIGKILL);
+    waitpid(pid, NULL, 0);
+    return -1;
+}
+
+static void stop_daemon(void) {
+    if (daemon_pid <= 0) return;
+    kill(daemon_pid, SIGTERM);
+    int st = 0;
+    waitpid(daemon_pid, &st, 0);
+    CHECK_MSG(WIFEXITED(st) && WEXITSTATUS(st) == 0, "daemon exit status %d", st);
+    daemon_pid = -1;
+}
+
+/* ---- HTTP ---- */
+
+typedef struct {
+    long status;
+    char *body;
+    size_t len;
+    char location[256];
+} resp;
+
+static size_t on_body(char *p, size_t sz, size_t n, void *ud) {
+    resp *r = ud;
+    char *b = realloc(r->body, r->len + sz * n + 1);
+    if (!b) return 0;
+    memcpy(b + r->len, p, sz * n);
+    r->body = b;
+    r->len += sz * n;
+    b[r->len] = 0;
+    return sz * n;
+}
+
+static size_t on_header(char *p, size_t sz, size_t n, void *ud) {
+    resp *r = ud;
+    if (sz * n > 10 && !strncasecmp(p, "Location: ", 10))
+        snprintf(r->location, sizeof r->location, "%.*s", (int)strcspn(p + 10, "\r\n"), p + 10);
+    return sz * n;
+}
+
+static long http(const char *method, const char *path, const char *body, resp *out) {
+    memset(out, 0, sizeof *out);
+    CURL *c = curl_easy_init();
+    char url[1024];
+    snprintf(url, sizeof url, "%s%s", base_url, path);
+    curl_easy_setopt(c, CURLOPT_URL, url);
+    curl_easy_setopt(c, CURLOPT_CUSTOMREQUEST, method);
+    curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, on_body);
+    curl_easy_setopt(c, CURLOPT_WRITEDATA, out);
+    curl_easy_setopt(c, CURLOPT_HEADERFUNCTION, on_header);
+    curl_easy_setopt(c, CURLOPT_HEADERDATA, out);
+    curl_easy_setopt(c, CURLOPT_TIMEOUT, 120L);
+    curl_easy_setopt(c, CURLOPT_NOSIGNAL, 1L);
+    struct curl_slist *h = NULL;
+    if (body) {
+        h = curl_slist_append(h, "Content-Type: application/json");
+        h = curl_slist_append(h, "Expect:");
+        curl_easy_setopt(c, CURLOPT_POSTFIELDS, body);
+        curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, (curl_off_t)strlen(body));
+    }
+    curl_easy_setopt(c, CURLOPT_HTTPHEADER, h);
+    if (curl_easy_perform(c) != CURLE_OK) out->status = -1;
+    else curl_easy_getinfo(c, CURLINFO_RESPONSE_CODE, &out->status);
+    curl_slist_free_all(h);
+    curl_easy_cleanup(c);
+    return out->status;
+}
+
+static cJSON *get_json(const char *path, long *status) {
+    resp r;
+    long st = http("GET", path, NULL, &r);
+    if (status) *status = st;
+    cJSON *j = r.body ? cJSON_Parse(r.body) : NULL;
+    free(r.body);
+    return j;
+}
+
+static double jnum(const cJSON *o, const char *k) {
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, k);
+    return cJSON_IsNumber(v) ? v->valuedouble : NAN;
+}
+
+static const char *jstr(const cJSON *o, const char *k) {
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, k);
+    return cJSON_IsString(v) ? v->valuestring : "";
+}
+
+/* POST /v1/studies: 202 and the id, or -1 (status in *st). */
+static int post_study(const char *body, char id[64], long *st) {
+    resp r;
+    long s = http("POST", "/v1/studies", body, &r);
+    if (st) *st = s;
+    cJSON *j = r.body ? cJSON_Parse(r.body) : NULL;
+    int ok = s == 202 && *jstr(j, "id");
+    if (ok) snprintf(id, 64, "%s", jstr(j, "id"));
+    else if (!st) fprintf(stderr, "post study -> %ld %s\n", s, r.body ? r.body : "");
+    if (ok) CHECK_MSG(strstr(r.location, id) != NULL, "Location %s", r.location);
+    cJSON_Delete(j);
+    free(r.body);
+    return ok ? 0 : -1;
+}
+
+/* The study object (new memory) or NULL. */
+static cJSON *study(const char *id) {
+    char p[160];
+    snprintf(p, sizeof p, "/v1/studies/%s", id);
+    return get_json(p, NULL);
+}
+
+static double jobs_count(const cJSON *s, const char *state) {
+    return jnum(cJSON_GetObjectItemCaseSensitive(s, "jobs"), state);
+}
+
+/* Waits until no job of the study is queued or running; returns its final object. */
+static cJSON *wait_study(const char *id, double timeout) {
+    double until = now_s() + timeout;
+    for (;;) {
+        cJSON *s = study(id);
+        if (s && jobs_count(s, "queued") == 0 && jobs_count(s, "running") == 0) return s;
+        if (now_s() > until) {
+            fprintf(stderr, "study %s not done: %s\n", id, s ? cJSON_PrintUnformatted(s) : "?");
+            return s;
+        }
+        cJSON_Delete(s);
+        sleep_s(0.2);
+    }
+}
+
+/* drivetrain_simulations_total from /metrics. */
+static double simulations(void) {
+    resp r;
+    http("GET", "/metrics", NULL, &r);
+    const char *p = r.body ? strstr(r.body, "\ndrivetrain_simulations_total ") : NULL;
+    double v = p ? atof(p + 30) : NAN;
+    free(r.body);
+    return v;
+}
+
+/* The ranking entry (signal, shaft or NULL, indicator) of a ranking object. */
+static const cJSON *rank_entry(const cJSON *rk, const char *sig, const char *shaft,
+                               const char *ind) {
+    const cJSON *e;
+    cJSON_ArrayForEach(e, cJSON_GetObjectItemCaseSensitive(rk, "ranking")) {
+        const cJSON *sh = cJSON_GetObjectItemCaseSensitive(e, "shaft");
+        int shaft_ok = shaft ? cJSON_IsString(sh) && !strcmp(sh->valuestring, shaft)
+                             : cJSON_IsNull(sh);
+        if (!strcmp(jstr(e, "signal"), sig) && shaft_ok && !strcmp(jstr(e, "indicator"), ind))
+            return e;
+    }
+    return NULL;
+}
+
+#define SHORT "\"output\": {\"duration\": 0.3, \"discard\": 0.1, \"sample_rate\": 10000}"
+#define TINY "\"output\": {\"duration\": 0.04, \"discard\": 0.01, \"sample_rate\": 4000}"
+#define TINY_NOISE "\"output\": {\"duration\": 0.04, \"discard\": 0.01, \"sample_rate\": 4000, \"noise\": {\"snr_db\": 30}}"
+
+/* ---- steps ---- */
+
+static void test_expansion(void) {
+    /* 3 x 4 grid, 2 replicates: 24 jobs + 2 baseline replicates. Cancelled at once. */
+    const char *body =
+        "{\"base\": {\"scenario\": \"local\", " TINY_NOISE "},"
+        " \"factors\": [{\"path\": \"params.defects.local.depth\", \"values\": [0.1, 0.2, 0.3]},"
+        "  {\"path\": \"params.engine.speed_rpm\", \"from\": 600, \"to\": 1200, \"count\": 4}],"
+        " \"replicates\": 2, \"label\": \"grid\"}";
+    char id[64];
+    if (post_study(body, id, NULL)) {
+        CHECK(0);
+        return;
+    }
+    cJSON *s = study(id);
+    CHECK_EQ_INT(jobs_count(s, "total"), 26);
+    CHECK(!strcmp(jstr(s, "label"), "grid"));
+    cJSON_Delete(s);
+    char p[200];
+    snprintf(p, sizeof p, "/v1/studies/%s/cancel", id);
+    resp r;
+    CHECK_EQ_INT(http("POST", p, "", &r), 202);
+    free(r.body);
+    s = study(id);
+    CHECK_EQ_INT(jobs_count(s, "queued"), 0); /* queued ones at once */
+    cJSON_Delete(s);
+    s = wait_study(id, 30);
+    CHECK(!strcmp(jstr(s, "state"), "cancelled"));
+    cJSON_Delete(s);
+    /* Every job is an ordinary job with a study member. */
+    snprintf(p, sizeof p, "/v1/studies/%s/table?format=json&signals=dte&indicators=rms", id);
+    cJSON *t = get_json(p, NULL);
+    cJSON *data = cJSON_GetObjectItemCaseSensitive(t, "data");
+    CHECK_EQ_INT(cJSON_GetArraySize(data), 26);
+    const cJSON *row = cJSON_GetArrayItem(data, 5);
+    char job[64] = "";
+    if (cJSON_IsArray(row)) snprintf(job, sizeof job, "%s", cJSON_GetArrayItem(row, 0)->valuestring);
+    cJSON_Delete(t);
+    snprintf(p, sizeof p, "/v1/jobs/%s", job);
+    cJSON *j = get_json(p, NULL);
+    const cJSON *m = cJSON_GetObjectItemCaseSensitive(j, "study");
+    CHECK(!strcmp(jstr(m, "id"), id));
+    CHECK_EQ_INT(jnum(m, "index"), 3); /* rows: 2 baseline, then jobs 0.. */
+    /* job 3 = point 1 (depth 0.1, 800 rpm), replicate 1 -> seed 2 */
+    const cJSON *in = cJSON_GetObjectItemCaseSensitive(j, "input");
+    const cJSON *par = cJSON_GetObjectItemCaseSensitive(in, "params");
+    CHECK_REL(jnum(cJSON_GetObjectItemCaseSensitive(par, "engine"), "speed_rpm"), 800, 1e-12);
+    const cJSON *noise = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(in, "output"), "noise");
+    CHECK_EQ_INT(jnum(noise, "seed"), 2);
+    cJSON_Delete(j);
+    /* Delete: the study and its jobs are gone. */
+    snprintf(p, sizeof p, "/v1/studies/%s", id);
+    CHECK_EQ_INT(http("DELETE", p, NULL, &r), 204);
+    free(r.body);
+    long st;
+    cJSON_Delete(get_json(p, &st));
+    CHECK_EQ_INT(st, 404);
+    snprintf(p, sizeof p, "/v1/jobs/%s", job);
+    cJSON_Delete(get_json(p, &st));
+    CHECK_EQ_INT(st, 404);
+}
+
+static void test_depth(void) {
+    const char *body =
+        "{\"base\": {\"scenario\": \"local\", " SHORT "},"
+        " \"factors\": [{\"path\": \"params.defects.local.depth\", \"from\": 0, \"to\": 0.5,"
+        " \"count\": 6}], \"label\": \"depth\"}";
+    char id[64];
+    if (post_study(body, id, NULL)) {
+        CHECK(0);
+        return;
+    }
+    cJSON *s = wait_study(id, 600);
+    CHECK(!strcmp(jstr(s, "state"), "succeeded"));
+    CHECK_EQ_INT(jobs_count(s, "succeeded"), 7);
+    CHECK_REL(jnum(s, "progress"), 1, 0);
+    cJSON_Delete(s);
+    char p[256];
+    snprintf(p, sizeof p, "/v1/studies/%s/ranking?signals=dte&top=1000", id);
+    cJSON *rk = get_json(p, NULL);
+    const char *inds[] = {"fm4", "na4", "ser"};
+    double best_from = INFINITY;
+    for (int i = 0; i < 3; i++) {
+        const cJSON *e = rank_entry(rk, "dte", "pinion", inds[i]);
+        CHECK_MSG(e != NULL, "no ranking entry dte.pinion.%s", inds[i]);
+        if (!e) continue;
+        double rho = jnum(cJSON_GetObjectItemCaseSensitive(e, "spearman"),
+                          "params.defects.local.depth");
+        CHECK_MSG(rho >= 0.9, "dte.pinion.%s: spearman %g", inds[i], rho);
+        double from = jnum(e, "detects_from");
+        if (from < best_from) best_from = from;
+        const cJSON *db = cJSON_GetObjectItemCaseSensitive(e, "change_db");
+        CHECK_EQ_INT(cJSON_GetArraySize(db), 6);
+    }
+    CHECK_MSG(best_from <= 0.2, "detects_from %g", best_from);
+    cJSON_Delete(rk);
+
+    /* A study job is an ordinary job: its input alone gives the same indicators. */
+    snprintf(p, sizeof p, "/v1/studies/%s/table?format=json&signals=dte&indicators=pinion.fm4,pinion.na4,pinion.ser", id);
+    cJSON *t = get_json(p, NULL);
+    const cJSON *row = cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(t, "data"), 4);
+    char job[64] = "";
+    if (cJSON_IsArray(row)) snprintf(job, sizeof job, "%s", cJSON_GetArrayItem(row, 0)->valuestring);
+    snprintf(p, sizeof p, "/v1/jobs/%s", job);
+    cJSON *j = get_json(p, NULL);
+    char *input = cJSON_PrintUnformatted(cJSON_GetObjectItemCaseSensitive(j, "input"));
+    double before = simulations();
+    resp r;
+    CHECK_EQ_INT(http("POST", "/v1/jobs", input, &r), 202);
+    cJSON *single = r.body ? cJSON_Parse(r.body) : NULL;
+    char sid[64];
+    snprintf(sid, sizeof sid, "%s", jstr(single, "id"));
+    cJSON_Delete(single);
+    free(r.body);
+    free(input);
+    snprintf(p, sizeof p, "/v1/jobs/%s", sid);
+    cJSON *sj = NULL;
+    for (double until = now_s() + 300; now_s() < until; sleep_s(0.2)) {
+        cJSON_Delete(sj);
+        sj = get_json(p, NULL);
+        if (!strcmp(jstr(sj, "state"), "succeeded") || !strcmp(jstr(sj, "state"), "failed")) break;
+    }
+    CHECK(!strcmp(jstr(sj, "state"), "succeeded"));
+    /* it ran (a study job keeps no records, so a single job cannot share its results) */
+    CHECK_REL(simulations(), before + 1, 0);
+    const char *names[] = {"fm4", "na4", "ser"};
+    for (int i = 0; i < 3; i++) {
+        const cJSON *a = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(
+            cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(
+                cJSON_GetObjectItemCaseSensitive(j, "summary"), "indicators"), "dte"), "pinion"),
+            names[i]);
+        const cJSON *b = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(
+            cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(
+                cJSON_GetObjectItemCaseSensitive(sj, "summary"), "indicators"), "dte"), "pinion"),
+            names[i]);
+        CHECK_MSG(cJSON_IsNumber(a) && cJSON_IsNumber(b) && a->valuedouble == b->valuedouble,
+                  "dte.pinion.%s: study %g alone %g", names[i], cJSON_IsNumber(a) ? a->valuedouble : NAN,
+                  cJSON_IsNumber(b) ? b->valuedouble : NAN);
+        /* and the table holds the same number (written with 15 significant digits) */
+        const cJSON *cell = cJSON_GetArrayItem(row, 5 + i);
+        CHECK(cJSON_IsNumber(cell) && cJSON_IsNumber(a));
+        if (cJSON_IsNumber(cell) && cJSON_IsNumber(a)) CHECK_REL(cell->valuedouble, a->valuedouble, 1e-14);
+    }
+    cJSON_Delete(sj);
+    cJSON_Delete(j);
+    cJSON_Delete(t);
+
+    /* The same study again: nothing new is simulated; same table. */
+    before = simulations();
+    char id2[64];
+    if (post_study(body, id2, NULL) == 0) {
+        cJSON *s2 = wait_study(id2, 120);
+        CHECK(!strcmp(jstr(s2, "state"), "succeeded"));
+        cJSON_Delete(s2);
+        CHECK_REL(simulations(), before, 0);
+        snprintf(p, sizeof p, "/v1/studies/%s/ranking?signals=dte&top=5", id);
+        cJSON *a = get_json(p, NULL);
+        snprintf(p, sizeof p, "/v1/studies/%s/ranking?signals=dte&top=5", id2);
+        cJSON *b = get_json(p, NULL);
+        cJSON_DeleteItemFromObject(a, "study");
+        cJSON_DeleteItemFromObject(b, "study");
+        CHECK(cJSON_Compare(a, b, 1));
+        cJSON_Delete(a);
+        cJSON_Delete(b);
+    } else {
+        CHECK(0);
+    }
+    /* CSV: header then one line per job */
+    snprintf(p, sizeof p, "/v1/studies/%s/table?signals=dte&indicators=pinion.fm4", id);
+    resp c;
+    CHECK_EQ_INT(http("GET", p, NULL, &c), 200);
+    CHECK(c.body && !strncmp(c.body, "job,state,baseline,replicate,params.defects.local.depth,"
+                                     "dte.pinion.fm4\r\n", 72));
+    int lines = 0;
+    for (const char *q = c.body; q && (q = strchr(q, '\n')); q++) lines++;
+    CHECK_EQ_INT(lines, 8);
+    free(c.body);
+}
+
+static void test_speed(void) {
+    /* Mesh line at Z12 * rpm / 60 (Z12 = 30) in the kept dte spectrum of each job. */
+    const char *body =
+        "{\"base\": {\"scenario\": \"healthy\", " SHORT "},"
+        " \"factors\": [{\"path\": \"params.engine.speed_rpm\", \"values\": [800, 1200, 1600]}],"
+        " \"keep\": {\"signals\": [\"dte\"]}}";
+    char id[64];
+    if (post_study(body, id, NULL)) {
+        CHECK(0);
+        return;
+    }
+    cJSON_Delete(wait_study(id, 600));
+    char p[256];
+    snprintf(p, sizeof p, "/v1/studies/%s/table?format=json&signals=dte&indicators=rms", id);
+    cJSON *t = get_json(p, NULL);
+    const cJSON *row;
+    int k = 0;
+    cJSON_ArrayForEach(row, cJSON_GetObjectItemCaseSensitive(t, "data")) {
+        if (k++ == 0) continue; /* the baseline */
+        const char *job = cJSON_GetArrayItem(row, 0)->valuestring;
+        double rpm = cJSON_GetArrayItem(row, 4)->valuedouble;
+        snprintf(p, sizeof p, "/v1/jobs/%s/spectra/dte", job);
+        long st;
+        cJSON *sp = get_json(p, &st);
+        CHECK_EQ_INT(st, 200);
+        double fm = 30 * rpm / 60, got = NAN; /* Z12 = 30 (MODEL.md 5) */
+        const cJSON *pk;
+        cJSON_ArrayForEach(pk, cJSON_GetObjectItemCaseSensitive(sp, "peaks"))
+            if (!strcmp(jstr(pk, "label"), "fm")) got = jnum(pk, "freq");
+        double df = jnum(sp, "df");
+        CHECK_MSG(fabs(got - fm) <= df, "rpm %g: fm line at %g, want %g (df %g)", rpm, got, fm, df);
+        cJSON_Delete(sp);
+        /* a signal that was not kept has no record */
+        snprintf(p, sizeof p, "/v1/jobs/%s/signals/ddte", job);
+        cJSON_Delete(get_json(p, &st));
+        CHECK_MSG(st == 404, "not kept: %ld", st);
+    }
+    CHECK_EQ_INT(k, 4);
+    cJSON_Delete(t);
+}
+
+static void test_fair_and_cancel(void) {
+    /* A single job submitted while a study waits runs before the study is done. */
+    const char *body =
+        "{\"base\": {\"scenario\": \"local\", " TINY "},"
+        " \"factors\": [{\"path\": \"params.defects.local.depth\", \"from\": 0.01, \"to\": 0.5,"
+        " \"count\": 250}]}";
+    char id[64];
+    if (post_study(body, id, NULL)) {
+        CHECK(0);
+        return;
+    }
+    resp r;
+    CHECK_EQ_INT(http("POST", "/v1/jobs", "{\"scenario\": \"healthy\", " TINY "}", &r), 202);
+    cJSON *j = r.body ? cJSON_Parse(r.body) : NULL;
+    char p[160];
+    snprintf(p, sizeof p, "/v1/jobs/%s", jstr(j, "id"));
+    cJSON_Delete(j);
+    free(r.body);
+    for (double until = now_s() + 120; now_s() < until; sleep_s(0.05)) {
+        cJSON *x = get_json(p, NULL);
+        int done = !strcmp(jstr(x, "state"), "succeeded");
+        cJSON_Delete(x);
+        if (done) break;
+    }
+    cJSON *s = study(id);
+    CHECK_MSG(jobs_count(s, "queued") > 0, "the study finished before the single job");
+    cJSON_Delete(s);
+    snprintf(p, sizeof p, "/v1/studies/%s/cancel", id);
+    CHECK_EQ_INT(http("POST", p, "", &r), 202);
+    free(r.body);
+    s = wait_study(id, 30);
+    CHECK(!strcmp(jstr(s, "state"), "cancelled"));
+    CHECK(jobs_count(s, "cancelled") > 0);
+    cJSON_Delete(s);
+}
+
+static void test_bad_input(void) {
+    struct {
+        const char *body;
+        long status;
+        const char *path;
+    } cases[] = {
+        {"{\"factors\": [{\"path\": \"params.nope\", \"values\": [1]}]}", 422, "factors[0].path"},
+        {"{\"factors\": [{\"path\": \"params.defects.local.depth\", \"values\": [0.1, -3]}]}", 422,
+         "factors[0].values[1]"},
+        {"{\"factors\": [{\"path\": \"params.defects.local.depth\", \"from\": 0, \"to\": 0.5}],"
+         " \"design\": {\"kind\": \"random\", \"samples\": 0}}", 422, "design.samples"},
+        {"{\"factors\": 3}", 400, "factors"},
+        {"{\"bogus\": 1}", 400, "bogus"},
+        /* 20 x 20 = 400 jobs over this daemon's limit of 300: refused whole */
+        {"{\"factors\": [{\"path\": \"params.defects.local.depth\", \"from\": 0, \"to\": 0.5,"
+         " \"count\": 20}, {\"path\": \"params.engine.speed_rpm\", \"from\": 600, \"to\": 900,"
+         " \"count\": 20}]}", 422, NULL},
+    };
+    cJSON *before = get_json("/v1/studies?limit=100", NULL);
+    int n0 = cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(before, "studies"));
+    cJSON_Delete(before);
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        resp r;
+        long st = http("POST", "/v1/studies", cases[i].body, &r);
+        CHECK_MSG(st == cases[i].status, "case %zu: %ld %s", i, st, r.body ? r.body : "");
+        if (cases[i].path) {
+            char want[160];
+            snprintf(want, sizeof want, "\"path\":\"%s\"", cases[i].path);
+            CHECK_MSG(r.body && strstr(r.body, want), "case %zu: %s not in %s", i, want,
+                      r.body ? r.body : "");
+        }
+        free(r.body);
+    }
+    cJSON *after = get_json("/v1/studies?limit=100", NULL);
+    CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(after, "studies")), n0);
+    cJSON_Delete(after);
+    /* Bad query parameters name the parameter. */
+    char id[64];
+    if (post_study("{\"base\": {" TINY "}, \"factors\": [{\"path\": \"params.engine.speed_rpm\","
+                   " \"values\": [700]}]}", id, NULL) == 0) {
+        struct { const char *q; long status; const char *path; } qs[] = {
+            {"table?format=xml", 400, "format"},
+            {"table?signals=nope", 400, "signals"},
+            {"table?indicators=fm5", 400, "indicators"},
+            {"ranking?top=0", 400, "top"},
+            {"ranking?indicators=tooth", 400, "indicators"},
+        };
+        for (size_t i = 0; i < sizeof qs / sizeof qs[0]; i++) {
+            char p[200];
+            snprintf(p, sizeof p, "/v1/studies/%s/%s", id, qs[i].q);
+            resp r;
+            long st = http("GET", p, NULL, &r);
+            char want[100];
+            snprintf(want, sizeof want, "\"path\":\"%s\"", qs[i].path);
+            CHECK_MSG(st == qs[i].status && r.body && strstr(r.body, want), "%s: %ld %s", qs[i].q,
+                      st, r.body ? r.body : "");
+            free(r.body);
+        }
+        cJSON_Delete(wait_study(id, 120));
+    }
+    long st;
+    cJSON_Delete(get_json("/v1/studies/0123456789abcdef0123456789abcdef", &st));
+    CHECK_EQ_INT(st, 404);
+    cJSON_Delete(get_json("/v1/studies?page_token=zz", &st));
+    CHECK_EQ_INT(st, 400);
+}
+
+static void test_crash(void) {
+    /* 200 jobs + the baseline; kill -9 mid-way; after the restart all succeed, each once. */
+    const char *body =
+        "{\"base\": {\"scenario\": \"local\", " TINY "},"
+        " \"factors\": [{\"path\": \"params.defects.local.depth\", \"from\": 0.002, \"to\": 0.4,"
+        " \"count\": 200}]}";
+    char id[64];
+    if (post_study(body, id, NULL)) {
+        CHECK(0);
+        return;
+    }
+    for (double until = now_s() + 300; now_s() < until; sleep_s(0.05)) {
+        cJSON *s = study(id);
+        double done = jobs_count(s, "succeeded");
+        cJSON_Delete(s);
+        if (done >= 60) break;
+    }
+    kill(daemon_pid, SIGKILL);
+    waitpid(daemon_pid, NULL, 0);
+    daemon_pid = start_daemon("300");
+    CHECK(daemon_pid > 0);
+    if (daemon_pid <= 0) return;
+    cJSON *s = wait_study(id, 900);
+    CHECK(!strcmp(jstr(s, "state"), "succeeded"));
+    CHECK_EQ_INT(jobs_count(s, "succeeded"), 201);
+    CHECK_EQ_INT(jobs_count(s, "total"), 201);
+    cJSON_Delete(s);
+    sqlite3 *db = NULL;
+    CHECK(sqlite3_open_v2(db_path, &db, SQLITE_OPEN_READONLY, NULL) == SQLITE_OK);
+    sqlite3_stmt *q = NULL;
+    CHECK(sqlite3_prepare_v2(db,
+                             "SELECT count(*), count(DISTINCT study_index), sum(state = "
+                             "'succeeded'), sum(attempts), max(attempts), min(attempts) FROM "
+                             "jobs WHERE study_seq = (SELECT seq FROM studies WHERE id = ?)",
+                             -1, &q, NULL) == SQLITE_OK);
+    sqlite3_bind_text(q, 1, id, -1, SQLITE_STATIC);
+    if (sqlite3_step(q) == SQLITE_ROW) {
+        CHECK_EQ_INT(sqlite3_column_int(q, 0), 201);
+        CHECK_EQ_INT(sqlite3_column_int(q, 1), 201);
+        CHECK_EQ_INT(sqlite3_column_int(q, 2), 201);
+        int sum = sqlite3_column_int(q, 3);
+        /* the interrupted ones (at most one per worker) started twice */
+        CHECK_MSG(sum >= 201 && sum <= 203, "attempts %d", sum);
+        CHECK(sqlite3_column_int(q, 4) <= 2);
+        CHECK_EQ_INT(sqlite3_column_int(q, 5), 1);
+    } else {
+        CHECK(0);
+    }
+    sqlite3_finalize(q);
+    sqlite3_close(db);
+}
+
+int main(int argc, char **argv) {
+    const char *only = argc > 1 ? argv[1] : NULL;
+    snprintf(tmpdir, sizeof tmpdir, "/tmp/dt_studies_XXXXXX");
+    if (!mkdtemp(tmpdir)) return 1;
+    snprintf(db_path, sizeof db_path, "%s/db.sqlite", tmpdir);
+    snprintf(log_path, sizeof log_path, "%s/serve.log", tmpdir);
+    curl_global_init(CURL_GLOBAL_DEFAULT);
+    daemon_pid = start_daemon("300");
+    if (daemon_pid <= 0) {
+        fprintf(stderr, "daemon did not start; log %s\n", log_path);
+        return 1;
+    }
+    struct { const char *name; void (*fn)(void); } steps[] = {
+        {"expansion", test_expansion}, {"bad_input", test_bad_input},
+        {"depth", test_depth},         {"speed", test_speed},
+        {"fair", test_fair_and_cancel}, {"crash", test_crash},
+    };
+    for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
+        if (only && strcmp(only, steps[i].name)) continue;
+        fprintf(stderr, "== %s\n", steps[i].name);
+        steps[i].fn();
+    }
+    stop_daemon();
+    /* sanitizer reports in the daemon's log fail the test */
+    FILE *f = fopen(log_path, "r");
+    char line[1024];
+    while (f && fgets(line, sizeof line, f))
+        CHECK_MSG(!strstr(line, "Sanitizer") && !strstr(line, "runtime error"), "%s", line);
+    if (f) fclose(f);
+    curl_global_cleanup();
+    int rc = test_summary("test_studies");
+    if (!rc) {
+        char cmd[600];
+        snprintf(cmd, sizeof cmd, "rm -rf %s", tmpdir);
+        if (system(cmd)) {
+        }
+    } else {
+        fprintf(stderr, "daemon log: %s\n", log_path);
+    }
+    return rc;
+}
