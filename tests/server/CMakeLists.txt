@@ -36,6 +36,7 @@ target_compile_definitions(test_diag_http PRIVATE DT_BIN="$<TARGET_FILE:drivetra
 add_dependencies(test_diag_http drivetrain)
 add_test(NAME server_diag COMMAND test_diag_http)
 set_tests_properties(server_diag PROPERTIES LABELS server TIMEOUT 600)
+
 # Studies over HTTP (own daemon, own database): expansion, physics of a depth and a speed
 # sweep, reuse counted, fairness and cancel, bad input, kill -9 mid-study. Label "server".
 add_executable(test_studies test_studies.c)
