@@ -33,10 +33,22 @@ typedef struct {
 /* Parses a POST /v1/jobs body (also the CLI's JOB.json). Returns 0, 400 or 422 (also in
  * errs->status); on error errs lists every bad field. 400 when any error is structural
  * (malformed JSON, bad UTF-8, nesting > API_MAX_DEPTH, non-object, unknown or duplicate
- * member, wrong type, NaN-like string); 422 when all are bad values (range, integer, tooth
+ * member, wrong type, NaN-like string; bytes other than space, tab, LF, CR between tokens,
+ * numbers such as 01200 or 1200., \u0000 in a string: each 400 at the JSON path where it
+ * is, with its byte offset); 422 when all are bad values (range, integer, tooth
  * >= Z12, unknown scenario or method, label > 255 bytes). Thread-safe: cJSON's end pointer
  * gives the error offset, never cJSON_GetErrorPtr. */
 int api_request_parse(const char *body, size_t len, api_request *out, api_errors *errs);
+/* How a body is read besides the POST /v1/jobs rules (the CLI's ways in; NULL = none). */
+typedef struct {
+    const char *scenario; /* not NULL: replaces the body's "scenario" member (--scenario) */
+    int job_object;       /* 1: a job object (with "input" and "state", as GET /v1/jobs/{id}
+                           * serves and drivetrain run writes) stands for its input; error
+                           * paths then start with "input." */
+} api_parse_opts;
+/* api_request_parse with opts: one validation for every way a job comes in. */
+int api_request_parse_opts(const char *body, size_t len, const api_parse_opts *opts,
+                           api_request *out, api_errors *errs);
 /* cJSON_ParseWithLengthOpts behind one lock (cJSON writes a global error record on every
  * parse, a data race between threads otherwise; use this, not cJSON_Parse*, in threads).
  * *end (may be NULL) receives cJSON's end pointer: after the value on success, near the error
@@ -51,9 +63,16 @@ int api_modal_request_parse(const char *body, size_t len, dt_params *p, api_erro
  * Returns new memory (cJSON_Delete). */
 cJSON *api_request_to_json(const api_request *r);
 
-/* Summary of a finished run: kinematics, solver figures, drift, per-signal indicators.
+/* Summary of a finished run: kinematics, solver figures, drift, per-signal indicators, and
+ * "warnings" (an array of texts, empty when none: the aliasing warning below).
  * Returns new memory (cJSON_Delete). */
 cJSON *api_summary_json(const api_request *r, const dt_result *res);
+
+/* The aliasing warning of a job: when a kinematic line of interest (fm, 2fm, 3fm, and the
+ * sidebands fm +- j*fp, j <= 3) lies at or above the Nyquist frequency sample_rate/2 it folds
+ * back into the spectrum. Returns 1 with a one-line text in buf (naming the lines and a
+ * sample rate that holds them all), 0 (buf "") otherwise. */
+int api_aliasing_warning(const dt_job *job, char *buf, size_t len);
 
 /* RFC 9457 problem body; errs may be NULL. Returns new memory (free()). */
 char *api_problem_json(int status, const char *title, const char *detail, const api_errors *errs);

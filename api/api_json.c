@@ -9,6 +9,34 @@
 #include <stdlib.h>
 #include <string.h>
 
+int api_aliasing_warning(const dt_job *job, char *buf, size_t len) {
+    dt_kinematics k;
+    dt_kinematics_of(&job->params, &k);
+    double fs = job->output.sample_rate, ny = fs / 2;
+    buf[0] = '\0';
+    /* the highest line of interest: 3fm, or fm + 3fp when fp is more than fm (few teeth) */
+    double top = fmax(3 * k.fm, k.fm + 3 * k.fp);
+    if (!(top >= ny) || !isfinite(top)) return 0;
+    char lines[160] = "";
+    size_t o = 0;
+    int nl = 0;
+    for (int h = 1; h <= 3; h++)
+        if (h * k.fm >= ny && ++nl)
+            o += (size_t)snprintf(lines + o, sizeof lines - o, "%s%s = %.6g Hz", o ? ", " : "",
+                                  h == 1 ? "fm" : h == 2 ? "2fm" : "3fm", h * k.fm);
+    if (k.fm + 3 * k.fp >= ny && o < sizeof lines && ++nl)
+        snprintf(lines + o, sizeof lines - o, "%sfm + 3fp = %.6g Hz", o ? ", " : "",
+                 k.fm + 3 * k.fp);
+    /* a rate above twice the top line, rounded up to whole kHz */
+    double need = floor(2 * top / 1000 + 1) * 1000;
+    snprintf(buf, len,
+             "aliasing: %s %s at or above the Nyquist frequency %.6g Hz (output.sample_rate %.6g Hz) "
+             "and %s back into the spectrum; output.sample_rate %.0f Hz or more holds fm's "
+             "harmonics up to 3fm and its sidebands up to fm + 3fp",
+             lines, nl > 1 ? "are" : "is", ny, fs, nl > 1 ? "fold" : "folds", need);
+    return 1;
+}
+
 cJSON *api_summary_json(const api_request *r, const dt_result *res) {
     cJSON *root = cJSON_CreateObject();
     if (!root) return NULL;
@@ -33,6 +61,9 @@ cJSON *api_summary_json(const api_request *r, const dt_result *res) {
     cJSON_AddNumberToObject(root, "sample_rate", res->fs);
     cJSON_AddNumberToObject(root, "t0", res->t0);
     cJSON_AddNumberToObject(root, "drift_torque", res->drift_torque);
+    cJSON *warn = cJSON_AddArrayToObject(root, "warnings");
+    char w[600];
+    if (api_aliasing_warning(&r->job, w, sizeof w)) cJSON_AddItemToArray(warn, cJSON_CreateString(w));
     cJSON *ind = cJSON_AddObjectToObject(root, "indicators");
     const dt_signal_info *sig = dt_signal_table();
     for (int i = 0; i < DT_NSIGNALS; i++) {

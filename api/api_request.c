@@ -1,8 +1,11 @@
 /* Job requests: JSON body -> api_request (strict, every error by JSON path), and back.
  *
  * Parsing runs in three passes so that one answer lists every problem:
- *  1. a byte scan before cJSON: UTF-8 validity, raw control characters inside strings, and
- *     the nesting depth (bounded by API_MAX_DEPTH, so cJSON's recursion stays shallow);
+ *  1. a byte scan before cJSON, which tracks the JSON path it is at: UTF-8 validity, raw
+ *     control characters and \u0000 inside strings, RFC 8259 whitespace (space, tab, LF, CR:
+ *     cJSON skips every byte <= 0x20) and number syntax (no 01200, 1200., -, 1e) outside
+ *     them, and the nesting depth (bounded by API_MAX_DEPTH, so cJSON's recursion stays
+ *     shallow);
  *  2. cJSON_ParseWithLengthOpts, whose end pointer gives the offset of a syntax error (never
  *     cJSON_GetErrorPtr, a global), then a check that nothing but whitespace follows;
  *  3. a walk of the tree against the parameter table: the scenario first (it sets the
@@ -82,9 +85,85 @@ static void finish_detail(api_errors *e) {
     utf8_scrub(e->detail);
 }
 
-/* Pass 1: UTF-8, control characters in strings, depth. Returns 0 or sets a 400. */
+/* Pass 1 keeps track of where it is, to name the JSON path of a bad byte: one frame per open
+ * object or array (at most API_MAX_DEPTH), with the raw text of the object's current key or
+ * the array's index. */
+typedef struct {
+    char obj;          /* 1 object, 0 array */
+    char expect_key;   /* object: the next string is a key */
+    size_t key, klen;  /* the current key's raw bytes in the body */
+    long index;        /* array: the current element */
+} scan_frame;
+
+static void scan_path(const unsigned char *s, const scan_frame *st, int depth, char *out,
+                      size_t cap) {
+    size_t o = 0;
+    out[0] = '\0';
+    for (int d = 0; d < depth && o + 1 < cap; d++) {
+        int w;
+        if (st[d].obj && st[d].klen)
+            w = snprintf(out + o, cap - o, "%s%.*s", o ? "." : "", (int)(st[d].klen > 60 ? 60 : st[d].klen),
+                         (const char *)s + st[d].key);
+        else if (!st[d].obj)
+            w = snprintf(out + o, cap - o, "[%ld]", st[d].index);
+        else
+            w = 0;
+        if (w < 0) break;
+        o += (size_t)w;
+        if (o >= cap) o = cap - 1;
+    }
+}
+
+/* Length of an RFC 8259 number at s (at most n bytes): -?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)?
+ * and why not, as text, when the maximal run of number characters is not one. */
+static size_t scan_number(const unsigned char *s, size_t n, const char **why) {
+    size_t run = 0;
+    while (run < n && (strchr("0123456789+-.eE", s[run]) && s[run])) run++;
+    size_t i = 0;
+    *why = NULL;
+    if (i < run && s[i] == '-') i++;
+    if (i >= run || s[i] < '0' || s[i] > '9') {
+        *why = "a number needs a digit after its sign";
+        return run;
+    }
+    if (s[i] == '0') {
+        i++;
+        if (i < run && s[i] >= '0' && s[i] <= '9') {
+            *why = "a leading zero";
+            return run;
+        }
+    } else {
+        while (i < run && s[i] >= '0' && s[i] <= '9') i++;
+    }
+    if (i < run && s[i] == '.') {
+        i++;
+        if (i >= run || s[i] < '0' || s[i] > '9') {
+            *why = "no digit after the decimal point";
+            return run;
+        }
+        while (i < run && s[i] >= '0' && s[i] <= '9') i++;
+    }
+    if (i < run && (s[i] == 'e' || s[i] == 'E')) {
+        i++;
+        if (i < run && (s[i] == '+' || s[i] == '-')) i++;
+        if (i >= run || s[i] < '0' || s[i] > '9') {
+            *why = "no digit in the exponent";
+            return run;
+        }
+        while (i < run && s[i] >= '0' && s[i] <= '9') i++;
+    }
+    if (i != run) *why = "not one number";
+    return run;
+}
+
+/* Pass 1: UTF-8, control characters in strings and \u0000, RFC 8259 whitespace and number
+ * syntax outside strings (cJSON takes every byte <= 0x20 as whitespace and reads 01200 and
+ * 1200.), depth. Returns 0 or sets a 400 at the JSON path where it happened. */
 static int prescan(const unsigned char *s, size_t len, api_errors *e) {
     int depth = 0, in_str = 0;
+    scan_frame st[API_MAX_DEPTH];
+    char path[128], what[120];
+    size_t at = 0;
     for (size_t i = 0; i < len; i++) {
         unsigned c = s[i];
         if (c >= 0x80) {
@@ -103,40 +182,88 @@ static int prescan(const unsigned char *s, size_t len, api_errors *e) {
             if ((need == 2 && (cp < 0x800 || (cp >= 0xd800 && cp <= 0xdfff))) ||
                 (need == 3 && (cp < 0x10000 || cp > 0x10ffff)))
                 goto bad_utf8;
+            if (!in_str) {
+                snprintf(what, sizeof what, "a byte outside a string that is not JSON");
+                at = i;
+                goto bad_json;
+            }
             i += need;
             continue;
         bad_utf8:
             e->offset = (long)i;
             snprintf(e->detail, sizeof e->detail, "invalid UTF-8 at byte %zu", i);
-            add_err(e, CLS_400, "", "invalid UTF-8 at byte %zu", i);
+            scan_path(s, st, depth, path, sizeof path);
+            add_err(e, CLS_400, path, "invalid UTF-8 at byte %zu", i);
             return -1;
         }
         if (in_str) {
-            if (c == '\\') i++;
-            else if (c == '"') in_str = 0;
-            else if (c < 0x20) {
-                e->offset = (long)i;
-                snprintf(e->detail, sizeof e->detail,
-                         "malformed JSON at byte %zu: control character in a string", i);
-                add_err(e, CLS_400, "", "control character in a string at byte %zu", i);
-                return -1;
+            if (c == '\\') {
+                if (i + 5 < len && s[i + 1] == 'u' && !memcmp(s + i + 2, "0000", 4)) {
+                    snprintf(what, sizeof what, "\\u0000 (NUL) in a string");
+                    at = i;
+                    goto bad_json;
+                }
+                i++;
+            } else if (c == '"') {
+                in_str = 0;
+                if (depth && st[depth - 1].obj && st[depth - 1].expect_key) {
+                    st[depth - 1].klen = i - st[depth - 1].key;
+                    st[depth - 1].expect_key = 0;
+                }
+            } else if (c < 0x20) {
+                snprintf(what, sizeof what, "control character 0x%02x in a string", c);
+                at = i;
+                goto bad_json;
             }
         } else if (c == '"') {
             in_str = 1;
+            if (depth && st[depth - 1].obj && st[depth - 1].expect_key) {
+                st[depth - 1].key = i + 1;
+                st[depth - 1].klen = 0;
+            }
         } else if (c == '{' || c == '[') {
-            if (++depth > API_MAX_DEPTH) {
+            if (depth >= API_MAX_DEPTH) {
                 e->offset = (long)i;
                 snprintf(e->detail, sizeof e->detail,
                          "JSON nested deeper than %d levels at byte %zu", API_MAX_DEPTH, i);
-                add_err(e, CLS_400, "", "nesting deeper than %d levels at byte %zu",
+                scan_path(s, st, depth, path, sizeof path);
+                add_err(e, CLS_400, path, "nesting deeper than %d levels at byte %zu",
                         API_MAX_DEPTH, i);
                 return -1;
             }
+            st[depth] = (scan_frame){c == '{', c == '{', 0, 0, 0};
+            depth++;
         } else if (c == '}' || c == ']') {
-            depth--;
+            if (depth) depth--;
+        } else if (c == ',') {
+            if (depth && st[depth - 1].obj) st[depth - 1].expect_key = 1;
+            else if (depth) st[depth - 1].index++;
+        } else if (c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == ':') {
+            /* RFC 8259 whitespace; a colon ends the key (done at its closing quote) */
+        } else if (c == '-' || (c >= '0' && c <= '9')) {
+            const char *why;
+            size_t n = scan_number(s + i, len - i, &why);
+            if (why) {
+                snprintf(what, sizeof what, "%.*s is not a JSON number (%s)", (int)(n > 40 ? 40 : n),
+                         (const char *)s + i, why);
+                at = i;
+                goto bad_json;
+            }
+            i += n - 1;
+        } else if (c < 0x20 || c == 0x7f) {
+            snprintf(what, sizeof what, "byte 0x%02x is not JSON whitespace (space, tab, LF, CR)", c);
+            at = i;
+            goto bad_json;
         }
+        /* anything else (letters of true/false/null, stray bytes) is left to cJSON */
     }
     return 0;
+bad_json:
+    e->offset = (long)at;
+    snprintf(e->detail, sizeof e->detail, "malformed JSON at byte %zu: %s", at, what);
+    scan_path(s, st, depth, path, sizeof path);
+    add_err(e, CLS_400, path, "malformed JSON at byte %zu: %s", at, what);
+    return -1;
 }
 
 /* cJSON_ParseWithLengthOpts writes cJSON's global error record on every call (it resets it
@@ -432,7 +559,8 @@ static void issue_cb(const char *path, const char *message, void *ctx) {
 }
 
 /* Passes 3: the tree into r (modal: only scenario and params allowed). */
-static void walk_top(api_errors *e, const cJSON *root, api_request *r, int modal) {
+static void walk_top(api_errors *e, const cJSON *root, api_request *r, int modal,
+                     const char *scenario) {
     if (!cJSON_IsObject(root)) {
         add_err(e, CLS_400, "", "the body must be a JSON object, got %s", type_name(root));
         return;
@@ -441,7 +569,16 @@ static void walk_top(api_errors *e, const cJSON *root, api_request *r, int modal
     const cJSON *sc = NULL;
     for (const cJSON *c = root->child; c; c = c->next)
         if (c->string && !strcmp(c->string, "scenario") && !sc) sc = c;
-    if (sc) {
+    if (scenario) {
+        int s = dt_scenario_parse(scenario);
+        if (s < 0)
+            add_err(e, CLS_422, "scenario",
+                    "unknown scenario \"%.40s\" (healthy, local, profile or both)", scenario);
+        else {
+            r->scenario = (dt_scenario)s;
+            dt_params_scenario(&r->job.params, r->scenario);
+        }
+    } else if (sc) {
         if (!cJSON_IsString(sc)) {
             wrong_type(e, "scenario", "a string", sc);
         } else {
@@ -460,7 +597,7 @@ static void walk_top(api_errors *e, const cJSON *root, api_request *r, int modal
         if (is_duplicate(root, c)) {
             add_err(e, CLS_400, k, "duplicate member");
         } else if (!strcmp(k, "scenario")) {
-            /* done above */
+            /* done above (or replaced by the caller's) */
         } else if (!strcmp(k, "params")) {
             if (!cJSON_IsObject(c)) add_err(e, CLS_400, "params", "expected an object, got %s", type_name(c));
             else walk_params(e, &r->job.params, c, "");
@@ -484,7 +621,26 @@ static void walk_top(api_errors *e, const cJSON *root, api_request *r, int modal
     if (!r->job.params.defects.profile_on) reset_group(&r->job.params, "defects.profile");
 }
 
-int api_request_parse(const char *body, size_t len, api_request *out, api_errors *errs) {
+/* A job object (GET /v1/jobs/{id}, the job.json of drivetrain run): an object with an
+ * "input" object and a "state" string. */
+static const cJSON *job_object_input(const cJSON *root) {
+    const cJSON *in = cJSON_GetObjectItemCaseSensitive(root, "input");
+    const cJSON *state = cJSON_GetObjectItemCaseSensitive(root, "state");
+    return cJSON_IsObject(in) && cJSON_IsString(state) ? in : NULL;
+}
+
+/* Puts prefix before every error path from index from on. */
+static void prefix_paths(api_errors *e, size_t from, const char *prefix) {
+    for (size_t i = from; i < e->n; i++) {
+        char p[sizeof e->items[0].path];
+        snprintf(p, sizeof p, "%s%s%s", prefix, e->items[i].path[0] ? "." : "", e->items[i].path);
+        utf8_scrub(p);
+        memcpy(e->items[i].path, p, sizeof p);
+    }
+}
+
+int api_request_parse_opts(const char *body, size_t len, const api_parse_opts *opts,
+                           api_request *out, api_errors *errs) {
     api_errors local;
     if (!errs) errs = &local;
     errs_init(errs);
@@ -493,12 +649,18 @@ int api_request_parse(const char *body, size_t len, api_request *out, api_errors
     out->scenario = DT_HEALTHY;
     cJSON *root = parse_json(body ? body : "", body ? len : 0, errs);
     if (root) {
-        walk_top(errs, root, out, 0);
+        const cJSON *in = opts && opts->job_object ? job_object_input(root) : NULL;
+        walk_top(errs, in ? in : root, out, 0, opts ? opts->scenario : NULL);
         cJSON_Delete(root);
         dt_job_check(&out->job, issue_cb, errs);
+        if (in) prefix_paths(errs, 0, "input");
     }
     finish_detail(errs);
     return errs->status;
+}
+
+int api_request_parse(const char *body, size_t len, api_request *out, api_errors *errs) {
+    return api_request_parse_opts(body, len, NULL, out, errs);
 }
 
 static void prefix_issue_cb(const char *path, const char *message, void *ctx) {
@@ -516,7 +678,7 @@ int api_modal_request_parse(const char *body, size_t len, dt_params *p, api_erro
     dt_job_default(&r.job);
     cJSON *root = parse_json(body ? body : "", body ? len : 0, errs);
     if (root) {
-        walk_top(errs, root, &r, 1);
+        walk_top(errs, root, &r, 1, NULL);
         cJSON_Delete(root);
         /* dt_params_check reports paths relative to params; make them full JSON paths. */
         dt_params_check(&r.job.params, prefix_issue_cb, errs);

@@ -61,16 +61,133 @@ static void test_malformed(void) {
     CHECK_EQ_INT(api_request_parse(nul, sizeof nul - 1, &req, &errs), 400);
     CHECK_EQ_INT(errs.offset, 11);
     /* invalid UTF-8: lone continuation byte, overlong, surrogate */
-    EXPECT_ERR("{\"label\": \"a\x80\"}", 400, "");
+    EXPECT_ERR("{\"label\": \"a\x80\"}", 400, "label");
     CHECK_EQ_INT(errs.offset, 12);
-    EXPECT_ERR("{\"label\": \"\xc0\xaf\"}", 400, "");
-    EXPECT_ERR("{\"label\": \"\xed\xa0\x80\"}", 400, "");
+    EXPECT_ERR("{\"label\": \"\xc0\xaf\"}", 400, "label");
+    EXPECT_ERR("{\"label\": \"\xed\xa0\x80\"}", 400, "label");
     CHECK_EQ_INT(parse("{\"label\": \"caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\x98\x80\"}"), 0);
     CHECK(!strcmp(req.label, "caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\x98\x80"));
     /* non-object top level */
     EXPECT_ERR("[1, 2]", 400, "");
     EXPECT_ERR("\"local\"", 400, "");
     EXPECT_ERR("null", 400, "");
+}
+
+/* RFC 8259 strictness cJSON lacks: only space, tab, LF, CR between tokens; number syntax;
+ * no \u0000 in a string. Each a 400 at the JSON path where it is, with its byte offset. */
+static void test_strict_json(void) {
+    static const unsigned char bytes[] = {0x00, 0x07, 0x0b, 0x0c, 0x1b, 0x01, 0x1f, 0x7f};
+    for (size_t i = 0; i < sizeof bytes; i++) {
+        char body[64];
+        /* {"params":{"engine":{"speed_rpm":<b>1200}}}: the byte at offset 33 */
+        int n = snprintf(body, sizeof body, "{\"params\":{\"engine\":{\"speed_rpm\":X1200}}}");
+        body[33] = (char)bytes[i];
+        CHECK_EQ_INT(api_request_parse(body, (size_t)n, &req, &errs), 400);
+        CHECK_EQ_INT(errs.offset, 33);
+        CHECK_MSG(has_path("params.engine.speed_rpm"), "byte 0x%02x: path", bytes[i]);
+        if (!has_path("params.engine.speed_rpm")) dump_errs();
+        /* before the value and after it */
+        char lead[8] = {(char)bytes[i], '{', '}'}, trail[8] = {'{', '}', (char)bytes[i]};
+        CHECK_EQ_INT(api_request_parse(lead, 3, &req, &errs), 400);
+        CHECK_EQ_INT(errs.offset, 0);
+        CHECK_EQ_INT(api_request_parse(trail, 3, &req, &errs), 400);
+        CHECK_EQ_INT(errs.offset, 2);
+        /* the modal parser shares the scan */
+        dt_params p;
+        CHECK_EQ_INT(api_modal_request_parse(body, (size_t)n, &p, &errs), 400);
+    }
+    /* the four whitespace bytes are fine anywhere between tokens */
+    CHECK_EQ_INT(parse(" \t\r\n{ \t\r\n\"params\" \t\r\n: {\"engine\":{\"speed_rpm\"\r\n:\t1200 }}\n}\r\n"), 0);
+    CHECK(req.job.params.engine.speed_rpm == 1200);
+    /* numbers: the grammar -?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)? */
+    static const struct { const char *num, *why; } badnum[] = {
+        {"01200", "leading zero"}, {"00", "leading zero"}, {"-01", "leading zero"},
+        {"1200.", "decimal point"}, {"1.e3", "decimal point"}, {"-", "digit after its sign"},
+        {"1e", "exponent"}, {"1e+", "exponent"}, {"1.5e-", "exponent"}, {"1-2", "not one number"},
+        {"1.2.3", "not one number"}, {"--1", "digit after its sign"},
+    };
+    for (size_t i = 0; i < sizeof badnum / sizeof badnum[0]; i++) {
+        char body[96];
+        snprintf(body, sizeof body, "{\"params\": {\"engine\": {\"speed_rpm\": %s}}}", badnum[i].num);
+        EXPECT_ERR(body, 400, "params.engine.speed_rpm");
+        CHECK_EQ_INT(errs.offset, 36);
+        CHECK_MSG(errs.n && strstr(errs.items[0].message, badnum[i].why), "%s: message %s",
+                  badnum[i].num, errs.n ? errs.items[0].message : "");
+    }
+    static const char *const goodnum[] = {"1200", "1200.0", "1.2e3", "1.2E+3", "12000e-1", "0.12e4"};
+    for (size_t i = 0; i < sizeof goodnum / sizeof goodnum[0]; i++) {
+        char body[96];
+        snprintf(body, sizeof body, "{\"params\": {\"engine\": {\"speed_rpm\": %s}}}", goodnum[i]);
+        CHECK_MSG(parse(body) == 0 && req.job.params.engine.speed_rpm == 1200, "%s", goodnum[i]);
+    }
+    CHECK_EQ_INT(parse("{\"params\": {\"load\": {\"Td\": -0}}}"), 0);
+    CHECK_EQ_INT(parse("{\"params\": {\"load\": {\"Td\": 0}}}"), 0);
+    /* a number in an array element is named by its index */
+    EXPECT_ERR("{\"label\": [1, 02]}", 400, "label[1]");
+    /* \u0000 cuts a C string: refused; an escaped backslash before u0000 text is fine */
+    EXPECT_ERR("{\"label\": \"ab\\u0000cd\"}", 400, "label");
+    CHECK_EQ_INT(errs.offset, 13);
+    CHECK(strstr(errs.detail, "\\u0000") != NULL);
+    CHECK_EQ_INT(parse("{\"label\": \"ab\\\\u0000cd\"}"), 0);
+    CHECK(!strcmp(req.label, "ab\\u0000cd"));
+    CHECK_EQ_INT(parse("{\"label\": \"a\\u0001b\"}"), 0);
+    CHECK(req.label[1] == 1 && strlen(req.label) == 3);
+    /* a key with a control character names the object it is in */
+    EXPECT_ERR("{\"params\": {\"eng\x01ine\": {}}}", 400, "params");
+}
+
+/* api_request_parse_opts: a replaced scenario goes through the same validation as the body
+ * (1e309 is not turned into null); a job object stands for its input. */
+static void test_parse_opts(void) {
+    const char *inf = "{\"scenario\":\"healthy\",\"params\":{\"defects\":{\"local\":1e309}}}";
+    api_parse_opts po = {"local", 0};
+    CHECK_EQ_INT(api_request_parse(inf, strlen(inf), &req, &errs), 400);
+    CHECK(has_path("params.defects.local"));
+    CHECK_EQ_INT(api_request_parse_opts(inf, strlen(inf), &po, &req, &errs), 400);
+    CHECK(has_path("params.defects.local"));
+    const char *h = "{\"scenario\":\"healthy\",\"params\":{\"engine\":{\"Tp\":300.00000000000006}}}";
+    CHECK_EQ_INT(api_request_parse_opts(h, strlen(h), &po, &req, &errs), 0);
+    CHECK(req.scenario == DT_LOCAL && req.job.params.defects.local_on);
+    CHECK(req.job.params.engine.Tp == 300.00000000000006);
+    /* the file's own scenario member, even a bad one, is replaced */
+    const char *bs = "{\"scenario\":\"nosuch\"}";
+    CHECK_EQ_INT(api_request_parse_opts(bs, strlen(bs), &po, &req, &errs), 0);
+    po.scenario = "broken";
+    CHECK_EQ_INT(api_request_parse_opts("{}", 2, &po, &req, &errs), 422);
+    CHECK(has_path("scenario"));
+    /* a job object */
+    const char *job = "{\"id\":\"x\",\"state\":\"succeeded\",\"progress\":1,\"input\":{\"scenario\":"
+                      "\"local\",\"params\":{\"gear\":{\"Z12\":30.5}},\"label\":\"L\"},\"summary\":{},"
+                      "\"links\":{}}";
+    api_parse_opts jo = {NULL, 1};
+    CHECK_EQ_INT(api_request_parse_opts(job, strlen(job), &jo, &req, &errs), 422);
+    CHECK(has_path("input.params.gear.Z12") && errs.n == 1);
+    CHECK_EQ_INT(api_request_parse(job, strlen(job), &req, &errs), 400); /* the server's way */
+    CHECK(has_path("input") && has_path("state"));
+    const char *okjob = "{\"id\":\"x\",\"state\":\"succeeded\",\"input\":{\"scenario\":\"profile\","
+                        "\"label\":\"L\"},\"summary\":null}";
+    CHECK_EQ_INT(api_request_parse_opts(okjob, strlen(okjob), &jo, &req, &errs), 0);
+    CHECK(req.scenario == DT_PROFILE && !strcmp(req.label, "L"));
+}
+
+/* The aliasing warning: fm = Z12 * rpm / 60; lines fm, 2fm, 3fm at or above fs/2 fold. */
+static void test_aliasing(void) {
+    char w[600];
+    dt_job j;
+    dt_job_default(&j);
+    CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 0); /* 800 rpm: 3fm = 1200 Hz */
+    CHECK(w[0] == '\0');
+    j.params.engine.speed_rpm = 10000; /* fm = 30 * 10000 / 60 = 5000 Hz */
+    j.params.gear.Z12 = 30;
+    j.output.sample_rate = 20000;      /* Nyquist 10 kHz = 2fm */
+    CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 1);
+    CHECK_MSG(strstr(w, "2fm = 10000 Hz") && strstr(w, "3fm = 15000 Hz") && !strstr(w, " fm = ") &&
+                  strstr(w, "31000 Hz"), "%s", w);
+    j.output.sample_rate = 30000; /* 3fm = 15 kHz = Nyquist: still folds */
+    CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 1);
+    CHECK_MSG(!strstr(w, "2fm") && strstr(w, "3fm = 15000 Hz"), "%s", w);
+    j.output.sample_rate = 31000; /* the rate the warning names holds them */
+    CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 0);
 }
 
 static void test_depth(void) {
@@ -82,7 +199,8 @@ static void test_depth(void) {
     for (int i = 0; i < d; i++) body[o++] = ']';
     body[o++] = '}';
     body[o] = '\0';
-    EXPECT_ERR(body, 400, "");
+    /* named by the JSON path of the array that goes one level too deep */
+    EXPECT_ERR(body, 400, "label[0][0][0][0][0][0][0][0][0][0][0][0][0][0][0]");
     CHECK_EQ_INT(errs.offset, 9 + d - 1);
     CHECK(strstr(errs.detail, "nested") != NULL);
     /* exactly API_MAX_DEPTH levels is not a depth error (but a wrong type for label) */
@@ -846,6 +964,9 @@ static int json_check(const char *path, const char *member) {
 int main(int argc, char **argv) {
     if (argc == 4 && !strcmp(argv[1], "--json-check")) return json_check(argv[2], argv[3]);
     test_malformed();
+    test_strict_json();
+    test_parse_opts();
+    test_aliasing();
     test_depth();
     test_unknown_and_types();
     test_values();

@@ -10,6 +10,8 @@
  * given, inside the body; every path, message and the detail valid UTF-8 (they go into the
  * problem+json answer), and the problem body (api_problem_json) parses as JSON and lists as
  * many errors as errs. POST /v1/modal's parser gets the same bytes and the same error checks.
+ * Accepted bodies are also strict RFC 8259 (whitespace, leading zeros, a point without
+ * digits, \u0000), by a scan of this file's own.
  * The UTF-8 check here is written independently of api_request.c's prescan. */
 #include "check_request.h"
 #include "api.h"
@@ -88,6 +90,35 @@ static char *canonical(const api_request *r) {
     return s;
 }
 
+/* RFC 8259 outside strings, checked by a plain scan of its own: only space, tab, LF, CR as
+ * whitespace; no number with a leading zero (0 then a digit) or a point without a digit after
+ * it; and no \u0000 escape inside a string. NULL or what is wrong. */
+static const char *strict_json(const unsigned char *s, size_t n) {
+    int in_str = 0;
+    for (size_t i = 0; i < n; i++) {
+        unsigned c = s[i];
+        if (in_str) {
+            if (c == '\\') {
+                if (i + 5 < n && s[i + 1] == 'u' && !memcmp(s + i + 2, "0000", 4))
+                    return "accepted \\u0000 in a string";
+                i++;
+            } else if (c == '"') {
+                in_str = 0;
+            }
+            continue;
+        }
+        if (c == '"') in_str = 1;
+        else if (c < 0x20 && c != ' ' && c != '\t' && c != '\n' && c != '\r')
+            return "accepted a control byte outside a string";
+        else if (c == '0' && i + 1 < n && s[i + 1] >= '0' && s[i + 1] <= '9' &&
+                 (i == 0 || !strchr("0123456789.eE+-", s[i - 1]) || !s[i - 1]))
+            return "accepted a number with a leading zero";
+        else if (c == '.' && (i + 1 >= n || s[i + 1] < '0' || s[i + 1] > '9'))
+            return "accepted a number without a digit after its point";
+    }
+    return NULL;
+}
+
 static const char *check_accepted(const api_request *r, const api_errors *e) {
     if (e->status != 0 || e->n != 0 || e->dropped != 0) return "accepted with errors listed";
     if (dt_job_check(&r->job, NULL, NULL) != 0) return "accepted a job dt_job_check refuses";
@@ -133,6 +164,7 @@ const char *fuzz_check_request(const unsigned char *data, size_t size) {
     if (size) memcpy(body, data, size);
     int rc = api_request_parse(body, size, r, e);
     why = rc == 0 ? check_accepted(r, e) : check_errors(rc, e, size);
+    if (!why && rc == 0) why = strict_json(data, size);
     if (why) goto out;
     dt_params p;
     rc = api_modal_request_parse(body, size, &p, e);
