@@ -196,9 +196,9 @@ int dt_params_check(const dt_params *p, dt_issue_fn issue, void *ctx) {
     double cap = 2 * par * friction_sup(p);
     if (p->engine.Tp >= cap) {
         snprintf(msg, sizeof msg,
-                 "the clutch cannot transmit Tp = %g N*m: its two faces hold at most %.6g N*m "
-                 "(raise clutch.P, A, R or mu)",
-                 p->engine.Tp, cap);
+                 "Tp = %.9g N*m %s the %.9g N*m the clutch's two faces can hold (2 P A R mu): "
+                 "it would slip; lower engine.Tp below that or raise clutch.P, A, R or mu",
+                 p->engine.Tp, p->engine.Tp == cap ? "equals" : "is more than", cap);
         report(issue, ctx, "engine.Tp", msg);
         bad++;
     }
