@@ -1,5 +1,6 @@
 /* drivetrain: one binary, subcommands dispatched here. */
 #include "commands.h"
+#include <errno.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -12,7 +13,7 @@ static const struct {
     {"modal", cmd_modal, "modal [JOB.json] [--json]                     damped natural frequencies"},
     {"serve", cmd_serve, "serve [--listen ADDR:PORT] [--db PATH] ...    the HTTP service"},
     {"params", cmd_params, "params                                        the parameter table (Markdown)"},
-    {"plot", cmd_plot, "plot DIR SIGNAL --out FILE.png [...]           render a PNG from a run folder"},
+    {"plot", cmd_plot, "plot DIR SIGNAL --out FILE.png|- [...]         render a PNG from a run folder"},
     {"diagnose", cmd_diagnose, "diagnose DIR [--compare BASE_DIR] [--json]   TSA indicators, ranking"},
 };
 
@@ -29,7 +30,18 @@ int main(int argc, char **argv) {
         return argc < 2 ? 2 : 0;
     }
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
-        if (!strcmp(argv[1], commands[i].name)) return commands[i].fn(argc - 1, argv + 1);
+        if (!strcmp(argv[1], commands[i].name)) {
+            int st = commands[i].fn(argc - 1, argv + 1);
+            /* What a command printed must have reached standard output (a full disk, a closed
+             * pipe): a write error is a failure (1), never exit 0. */
+            errno = 0;
+            if (fflush(stdout) || ferror(stdout)) {
+                fprintf(stderr, "drivetrain %s: cannot write standard output: %s\n", argv[1],
+                        errno ? strerror(errno) : "write error");
+                if (!st) st = 1;
+            }
+            return st;
+        }
     fprintf(stderr, "drivetrain: unknown command '%s'\n", argv[1]);
     usage(stderr);
     return 2;

@@ -1,15 +1,20 @@
 /* See cli_common.h. */
+#define _GNU_SOURCE /* renameat2 */
 #include "cli_common.h"
 #include <errno.h>
 #include <fcntl.h>
-#include <math.h>
+#include <limits.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <sys/random.h>
 #include <unistd.h>
 
-char *cli_read_file(const char *prog, const char *path, size_t *len) {
+char *cli_read_file(const char *prog, const char *path, size_t max, size_t *len) {
     int fd = strcmp(path, "-") ? open(path, O_RDONLY | O_CLOEXEC) : 0;
+    const char *name = strcmp(path, "-") ? path : "standard input";
     if (fd < 0) {
         fprintf(stderr, "%s: cannot open %s: %s\n", prog, path, strerror(errno));
         return NULL;
@@ -17,20 +22,29 @@ char *cli_read_file(const char *prog, const char *path, size_t *len) {
     size_t cap = 65536, n = 0;
     char *buf = malloc(cap);
     for (;;) {
-        if (!buf) break;
+        if (!buf) {
+            fprintf(stderr, "%s: out of memory reading %s\n", prog, name);
+            break;
+        }
+        if (max && n > max) {
+            fprintf(stderr, "%s: %s is larger than %zu bytes (%zu KiB), the limit for a job\n",
+                    prog, name, max, max / 1024);
+            free(buf);
+            buf = NULL;
+            break;
+        }
         if (n + 1 >= cap) {
             char *nb = realloc(buf, cap *= 2);
-            if (!nb) {
-                free(buf);
-                buf = NULL;
-                break;
-            }
+            if (!nb) free(buf);
             buf = nb;
+            continue;
         }
-        ssize_t r = read(fd, buf + n, cap - n - 1);
+        size_t want = cap - n - 1;
+        if (max && want > max + 1 - n) want = max + 1 - n; /* one byte past max tells */
+        ssize_t r = read(fd, buf + n, want);
         if (r < 0 && errno == EINTR) continue;
         if (r < 0) {
-            fprintf(stderr, "%s: cannot read %s: %s\n", prog, path, strerror(errno));
+            fprintf(stderr, "%s: cannot read %s: %s\n", prog, name, strerror(errno));
             free(buf);
             buf = NULL;
             break;
@@ -45,57 +59,6 @@ char *cli_read_file(const char *prog, const char *path, size_t *len) {
     return buf;
 }
 
-/* Turns every number of the tree into raw text that reads back exactly (cJSON's printer only
- * round-trips within an epsilon). */
-static void exact_numbers(cJSON *item) {
-    for (cJSON *c = item ? item->child : NULL; c; c = c->next) {
-        if (cJSON_IsNumber(c) && isfinite(c->valuedouble)) {
-            char b[40];
-            for (int prec = 15; prec <= 17; prec++) {
-                snprintf(b, sizeof b, "%.*g", prec, c->valuedouble);
-                if (strtod(b, NULL) == c->valuedouble) break;
-            }
-            char *raw = strdup(b);
-            if (!raw) continue;
-            c->type = cJSON_Raw;
-            c->valuestring = raw;
-        } else {
-            exact_numbers(c);
-        }
-    }
-}
-
-char *cli_job_text(const char *prog, const char *path, const char *scenario, size_t *len) {
-    if (path && !scenario) return cli_read_file(prog, path, len);
-    if (!path) {
-        cJSON *o = cJSON_CreateObject();
-        if (scenario) cJSON_AddStringToObject(o, "scenario", scenario);
-        char *t = cJSON_PrintUnformatted(o);
-        cJSON_Delete(o);
-        if (t) *len = strlen(t);
-        return t;
-    }
-    size_t n;
-    char *file = cli_read_file(prog, path, &n);
-    if (!file) return NULL;
-    const char *end = NULL;
-    cJSON *root = api_json_parse(file, n, &end);
-    if (!cJSON_IsObject(root)) { /* keep the text: the parser reports what is wrong */
-        cJSON_Delete(root);
-        *len = n;
-        return file;
-    }
-    /* Only the scenario member changes; numbers keep their exact value (exact_numbers). */
-    exact_numbers(root);
-    cJSON_DeleteItemFromObjectCaseSensitive(root, "scenario");
-    cJSON_AddStringToObject(root, "scenario", scenario);
-    char *t = cJSON_PrintUnformatted(root);
-    cJSON_Delete(root);
-    free(file);
-    if (t) *len = strlen(t);
-    return t;
-}
-
 void cli_print_errors(const char *prog, const api_errors *errs) {
     fprintf(stderr, "%s: invalid job (%d): %s\n", prog, errs->status, errs->detail);
     for (size_t i = 0; i < errs->n; i++)
@@ -107,14 +70,15 @@ void cli_print_errors(const char *prog, const api_errors *errs) {
 int cli_load_request(const char *prog, const char *path, const char *scenario,
                      api_request **out) {
     *out = NULL;
-    size_t len;
-    char *text = cli_job_text(prog, path, scenario, &len);
+    size_t len = 2;
+    char *text = path ? cli_read_file(prog, path, CLI_MAX_JOB, &len) : strdup("{}");
     if (!text) return path && strcmp(path, "-") ? 2 : 1;
     api_request *req = malloc(sizeof *req);
     api_errors *errs = malloc(sizeof *errs);
+    api_parse_opts po = {scenario, 1};
     int st = 1;
     if (!req || !errs) fprintf(stderr, "%s: out of memory\n", prog);
-    else if (api_request_parse(text, len, req, errs)) {
+    else if (api_request_parse_opts(text, len, &po, req, errs)) {
         cli_print_errors(prog, errs);
         st = 2;
     } else {
@@ -127,3 +91,342 @@ int cli_load_request(const char *prog, const char *path, const char *scenario,
     free(errs);
     return st;
 }
+
+int cli_opt(int argc, char **argv, int *i, const char *prog, const char *name, const char *s,
+            const char **val) {
+    const char *a = argv[*i];
+    size_t l = strlen(name);
+    if (!strncmp(a, "--", 2) && !strncmp(a + 2, name, l) && a[2 + l] == '=') {
+        *val = a + 3 + l;
+        return 1;
+    }
+    if ((!strncmp(a, "--", 2) && !strcmp(a + 2, name)) || (s && !strcmp(a, s))) {
+        if (*i + 1 >= argc) {
+            fprintf(stderr, "%s: %s needs a value\n", prog, a);
+            return -1;
+        }
+        *val = argv[++*i];
+        return 1;
+    }
+    return 0;
+}
+
+void cli_print_signals(FILE *f) {
+    const dt_signal_info *sig = dt_signal_table();
+    size_t col = 0;
+    for (int i = 0; i < DT_NSIGNALS; i++) {
+        size_t l = strlen(sig[i].name);
+        if (col && col + 1 + l > 88) {
+            fputc('\n', f);
+            col = 0;
+        }
+        col += (size_t)fprintf(f, "%s%s", col ? " " : "  ", sig[i].name);
+    }
+    fputc('\n', f);
+}
+
+void cli_guard_begin(cli_guard *g) {
+    static const int sigs[] = {SIGINT, SIGTERM, SIGHUP};
+    sigemptyset(&g->set);
+    for (size_t i = 0; i < sizeof sigs / sizeof sigs[0]; i++) {
+        struct sigaction sa;
+        /* an ignored signal (nohup) stays ignored: it must not stop the write */
+        if (!sigaction(sigs[i], NULL, &sa) && sa.sa_handler == SIG_DFL) sigaddset(&g->set, sigs[i]);
+    }
+    pthread_sigmask(SIG_BLOCK, &g->set, &g->old);
+}
+
+int cli_interrupted(const cli_guard *g) {
+    sigset_t p;
+    if (sigpending(&p)) return 0;
+    for (int s = 1; s < 32; s++)
+        if (sigismember(&g->set, s) == 1 && sigismember(&p, s) == 1) return s;
+    return 0;
+}
+
+void cli_guard_end(cli_guard *g) { pthread_sigmask(SIG_SETMASK, &g->old, NULL); }
+
+void cli_random_name(const char *prefix, char *name, size_t cap) {
+    static const char abc[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
+    unsigned char rnd[6];
+    if (getrandom(rnd, sizeof rnd, 0) != (ssize_t)sizeof rnd) {
+        unsigned long x = (unsigned long)getpid() * 2654435761u ^ (unsigned long)rand();
+        for (size_t i = 0; i < sizeof rnd; i++, x >>= 5) rnd[i] = (unsigned char)(x ^ (unsigned)rand());
+    }
+    int l = snprintf(name, cap, "%s", prefix);
+    if (l < 0) l = 0;
+    for (size_t i = 0; i < sizeof rnd && (size_t)l + 1 < cap; i++) name[l++] = abc[rnd[i] % 62];
+    name[(size_t)l < cap ? (size_t)l : cap - 1] = '\0';
+}
+
+/* ---- the CSV of a signal ------------------------------------------------------------------ */
+
+/* One CSV field of [p, end): spaces around it and a pair of double quotes dropped. */
+static void csv_field(const char **p, const char *end, const char **f, size_t *fl) {
+    const char *a = *p, *b;
+    while (a < end && (*a == ' ' || *a == '\t')) a++;
+    b = a;
+    if (b < end && *b == '"') {
+        a = ++b;
+        while (b < end && *b != '"') b++;
+        *f = a;
+        *fl = (size_t)(b - a);
+        if (b < end) b++;
+        while (b < end && *b != ',') b++;
+    } else {
+        while (b < end && *b != ',') b++;
+        const char *e = b;
+        while (e > a && (e[-1] == ' ' || e[-1] == '\t')) e--;
+        *f = a;
+        *fl = (size_t)(e - a);
+    }
+    *p = b < end ? b + 1 : b;
+}
+
+/* A float field: strtof of its whole text (the float the text was written from). */
+static int field_float(const char *f, size_t fl, float *out) {
+    char b[64];
+    if (!fl || fl >= sizeof b) return -1;
+    memcpy(b, f, fl);
+    b[fl] = '\0';
+    char *end;
+    *out = strtof(b, &end);
+    return *end ? -1 : 0;
+}
+
+float *cli_read_record(const char *prog, const char *dir, const char *name, size_t n, int *st) {
+    char path[PATH_MAX + 120];
+    snprintf(path, sizeof path, "%s/signals/%s.csv", dir, name);
+    size_t len;
+    char *text = cli_read_file(prog, path, 0, &len);
+    *st = 2;
+    if (!text) return NULL;
+    size_t k = 0, line = 0;
+    float *data = malloc((n ? n : 1) * sizeof *data);
+    const char *p = text, *end = text + len, *why = NULL;
+    while (data && p < end && !why) {
+        const char *nl = memchr(p, '\n', (size_t)(end - p));
+        const char *le = nl ? nl : end;
+        if (le > p && le[-1] == '\r') le--;
+        line++;
+        const char *q = p, *f1, *f2;
+        size_t l1, l2;
+        p = nl ? nl + 1 : end;
+        if (le == q) { /* a blank line: only at the end */
+            while (p < end && (*p == '\r' || *p == '\n')) p++;
+            if (p < end) why = "a blank line";
+            break;
+        }
+        csv_field(&q, le, &f1, &l1);
+        csv_field(&q, le, &f2, &l2);
+        if (q < le || (q == le && le > f2 + l2 && le[-1] == ',')) {
+            why = "more than two fields";
+        } else if (line == 1) {
+            if (l1 != 1 || *f1 != 't' || l2 != strlen(name) || memcmp(f2, name, l2)) why = "a header other than t,NAME";
+        } else {
+            float t, v;
+            if (field_float(f1, l1, &t) || field_float(f2, l2, &v)) why = "a field that is not a number";
+            else if (k < n) data[k++] = v;
+            else why = "more rows than summary.samples";
+        }
+    }
+    free(text);
+    if (!data) {
+        fprintf(stderr, "%s: out of memory\n", prog);
+        *st = 1;
+        return NULL;
+    }
+    if (why || k != n) {
+        if (why) fprintf(stderr, "%s: %s: line %zu: %s\n", prog, path, line, why);
+        else fprintf(stderr, "%s: %s: expected %zu samples (summary.samples of job.json), read %zu\n",
+                     prog, path, n, k);
+        free(data);
+        return NULL;
+    }
+    *st = 0;
+    return data;
+}
+
+/* ---- the PNG of drivetrain plot ---------------------------------------------------------- */
+
+int cli_png_plan(const char *prog, const char *out, cli_png_target *pp) {
+    memset(pp, 0, sizeof *pp);
+    if (!strcmp(out, "-")) {
+        if (isatty(1)) {
+            fprintf(stderr, "%s: --out -: standard output is a terminal; redirect it to a file "
+                    "or a pipe\n", prog);
+            return 2;
+        }
+        pp->way = CLI_PNG_STDOUT;
+        return 0;
+    }
+    size_t ol = strlen(out);
+    if (!ol || ol >= PATH_MAX || out[ol - 1] == '/') {
+        fprintf(stderr, "%s: --out %s: %s\n", prog, out,
+                ol >= PATH_MAX ? "the path is too long" : !ol ? "empty" : "names a folder, not a file");
+        return 2;
+    }
+    const char *sl = strrchr(out, '/');
+    const char *base = sl ? sl + 1 : out;
+    if (strlen(base) > NAME_MAX) {
+        fprintf(stderr, "%s: --out: the file name is %zu bytes long; a name has at most %d\n",
+                prog, strlen(base), NAME_MAX);
+        return 2;
+    }
+    snprintf(pp->base, sizeof pp->base, "%s", base);
+    if (!sl) snprintf(pp->dir, sizeof pp->dir, ".");
+    else if (sl == out) snprintf(pp->dir, sizeof pp->dir, "/");
+    else snprintf(pp->dir, sizeof pp->dir, "%.*s", (int)(sl - out), out);
+    struct stat st;
+    if (lstat(out, &st)) {
+        int err = errno;
+        struct stat ds;
+        if (err != ENOENT) {
+            fprintf(stderr, "%s: cannot use %s: %s\n", prog, out, strerror(err));
+            return 2;
+        }
+        if (stat(pp->dir, &ds) || !S_ISDIR(ds.st_mode)) {
+            fprintf(stderr, "%s: cannot create %s: %s: %s\n", prog, out, pp->dir,
+                    errno && !S_ISDIR(ds.st_mode) ? strerror(errno) : "not a folder");
+            return 2;
+        }
+        if (access(pp->dir, W_OK | X_OK)) {
+            fprintf(stderr, "%s: cannot create %s: cannot write into %s: %s\n", prog, out,
+                    pp->dir, strerror(errno));
+            return 2;
+        }
+        pp->way = CLI_PNG_NEW;
+        return 0;
+    }
+    if (S_ISLNK(st.st_mode)) {
+        char target[PATH_MAX];
+        ssize_t tl = readlink(out, target, sizeof target - 1);
+        target[tl > 0 ? tl : 0] = '\0';
+        if (stat(out, &st)) {
+            fprintf(stderr, "%s: %s is a symbolic link to %s, which is missing: nothing was "
+                    "written\n", prog, out, target);
+            return 2;
+        }
+        pp->follow = 1;
+    }
+    if (S_ISDIR(st.st_mode)) {
+        fprintf(stderr, "%s: %s is a folder: give --out a file name\n", prog, out);
+        return 2;
+    }
+    if (!S_ISREG(st.st_mode) && !S_ISCHR(st.st_mode) && !S_ISBLK(st.st_mode) &&
+        !S_ISFIFO(st.st_mode)) {
+        fprintf(stderr, "%s: %s is neither a file nor a device: nothing was written\n", prog, out);
+        return 2;
+    }
+    if (access(out, W_OK)) {
+        fprintf(stderr, "%s: cannot write %s: %s\n", prog, out, strerror(errno));
+        return 2;
+    }
+    pp->st = st;
+    pp->way = S_ISREG(st.st_mode) && !pp->follow && st.st_nlink == 1 &&
+                      !access(pp->dir, W_OK | X_OK)
+                  ? CLI_PNG_REPLACE
+                  : CLI_PNG_IN_PLACE;
+    return 0;
+}
+
+static int write_fd(int fd, const unsigned char *buf, size_t len) {
+    size_t off = 0;
+    while (off < len) {
+        ssize_t w = write(fd, buf + off, len - off);
+        if (w < 0 && errno == EINTR) continue;
+        if (w <= 0) {
+            if (w == 0) errno = EIO;
+            return -1;
+        }
+        off += (size_t)w;
+    }
+    return 0;
+}
+
+int cli_png_write(const char *prog, const char *out, cli_png_target *pp, const unsigned char *png,
+                  size_t len) {
+    if (pp->way == CLI_PNG_STDOUT) {
+        if (write_fd(1, png, len)) {
+            fprintf(stderr, "%s: cannot write standard output: %s\n", prog, strerror(errno));
+            return 1;
+        }
+        return 0;
+    }
+    cli_guard g;
+    cli_guard_begin(&g);
+    int rc = 1, pfd = -1, fd = -1;
+    char tmp[64] = "";
+    if (pp->way == CLI_PNG_NEW || pp->way == CLI_PNG_REPLACE) {
+        pfd = open(pp->dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+        for (int tries = 0; pfd >= 0 && fd < 0 && tries < 100; tries++) {
+            cli_random_name(".drivetrain-plot-", tmp, sizeof tmp);
+            fd = openat(pfd, tmp, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
+            if (fd < 0 && errno != EEXIST) break;
+        }
+        if (fd < 0) {
+            fprintf(stderr, "%s: cannot create a file in %s: %s\n", prog, pp->dir, strerror(errno));
+            tmp[0] = '\0';
+            goto out;
+        }
+        if (pp->way == CLI_PNG_REPLACE) { /* the new file takes the old one's mode and owner */
+            int own = pp->st.st_uid == geteuid() && pp->st.st_gid == getegid();
+            if (!own && fchown(fd, pp->st.st_uid, pp->st.st_gid)) {
+                /* not ours to give away: write into the file itself instead */
+                close(fd);
+                fd = -1;
+                unlinkat(pfd, tmp, 0);
+                tmp[0] = '\0';
+                pp->way = CLI_PNG_IN_PLACE;
+            } else {
+                fchmod(fd, pp->st.st_mode & 07777);
+            }
+        }
+    }
+    if (pp->way == CLI_PNG_IN_PLACE) {
+        int fl = O_WRONLY | O_CLOEXEC | (pp->follow ? 0 : O_NOFOLLOW) |
+                 (S_ISREG(pp->st.st_mode) ? O_TRUNC : 0);
+        fd = open(out, fl);
+        if (fd < 0) {
+            fprintf(stderr, "%s: cannot open %s: %s\n", prog, out, strerror(errno));
+            goto out;
+        }
+    }
+    if (write_fd(fd, png, len)) {
+        fprintf(stderr, "%s: cannot write %s: %s\n", prog, out, strerror(errno));
+        goto out;
+    }
+    int cl = close(fd);
+    fd = -1;
+    if (cl) {
+        fprintf(stderr, "%s: cannot write %s: %s\n", prog, out, strerror(errno));
+        goto out;
+    }
+    if (tmp[0] && cli_interrupted(&g)) goto out;
+    if (tmp[0]) {
+        int r = renameat2(pfd, tmp, pfd, pp->base, pp->way == CLI_PNG_NEW ? RENAME_NOREPLACE : 0);
+        if (r && pp->way == CLI_PNG_NEW && (errno == EINVAL || errno == ENOSYS)) {
+            struct stat st;
+            if (fstatat(pfd, pp->base, &st, AT_SYMLINK_NOFOLLOW)) r = renameat(pfd, tmp, pfd, pp->base);
+            else errno = EEXIST;
+        }
+        if (r) {
+            fprintf(stderr, "%s: cannot %s %s: %s\n", prog,
+                    errno == EEXIST ? "create (it appeared meanwhile and was left as it is)" : "rename the new file to",
+                    out, strerror(errno));
+            goto out;
+        }
+        tmp[0] = '\0';
+    }
+    rc = 0;
+out:
+    if (fd >= 0) close(fd);
+    if (tmp[0] && unlinkat(pfd, tmp, 0))
+        fprintf(stderr, "%s: could not remove the temporary %s/%s: %s\n", prog, pp->dir, tmp,
+                strerror(errno));
+    if (pfd >= 0) close(pfd);
+    if (rc && cli_interrupted(&g)) fprintf(stderr, "%s: interrupted: %s was not written\n", prog, out);
+    cli_guard_end(&g);
+    return rc;
+}
+

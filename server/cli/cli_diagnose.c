@@ -52,18 +52,17 @@ static int load_dir(const char *prog, const char *dir, run_dir *rd, int want_tsa
     char path[4200];
     snprintf(path, sizeof path, "%s/job.json", dir);
     size_t len;
-    char *text = cli_read_file(prog, path, &len);
+    char *text = cli_read_file(prog, path, CLI_MAX_JOB, &len);
     if (!text) return 2;
     rd->job = api_json_parse(text, len, NULL);
-    free(text);
-    const cJSON *input = cJSON_GetObjectItemCaseSensitive(rd->job, "input");
     rd->summary = cJSON_GetObjectItemCaseSensitive(rd->job, "summary");
     const cJSON *id = cJSON_GetObjectItemCaseSensitive(rd->job, "id");
-    char *itext = cJSON_IsObject(input) ? cJSON_PrintUnformatted(input) : NULL;
     api_errors *errs = malloc(sizeof *errs);
-    int ok = itext && errs && cJSON_IsObject(rd->summary) &&
-             api_request_parse(itext, strlen(itext), &rd->req, errs) == 0;
-    free(itext);
+    api_parse_opts po = {NULL, 1}; /* as run reads a job: the job object's input */
+    int ok = errs && cJSON_IsObject(rd->summary) &&
+             cJSON_IsObject(cJSON_GetObjectItemCaseSensitive(rd->job, "input")) &&
+             api_request_parse_opts(text, len, &po, &rd->req, errs) == 0;
+    free(text);
     free(errs);
     const double n = ok ? num(rd->summary, "samples") : NAN;
     rd->fs = ok ? num(rd->summary, "sample_rate") : NAN;
@@ -309,33 +308,10 @@ out:
 
 /* ---- drivetrain plot --kind tsa|envelope|order ---- */
 
-/* The record of one signal (signals/NAME.csv, "t,NAME" then n rows). Returns new memory or
- * NULL with a message. */
+/* The record of one signal: cli_read_record. Returns new memory or NULL with a message. */
 static float *load_record(const char *prog, const char *dir, const char *name, size_t n) {
-    char path[4200];
-    snprintf(path, sizeof path, "%s/signals/%s.csv", dir, name);
-    size_t len;
-    char *text = cli_read_file(prog, path, &len);
-    if (!text) return NULL;
-    float *x = malloc(n * sizeof *x);
-    size_t k = 0;
-    const char *p = strchr(text, '\n');
-    while (x && p && *++p && k < n) {
-        const char *comma = strchr(p, ',');
-        char *end;
-        if (!comma) break;
-        x[k] = strtof(comma + 1, &end);
-        if (end == comma + 1 || (*end != '\n' && *end)) break;
-        k++;
-        p = *end ? end : NULL;
-    }
-    free(text);
-    if (!x || k != n) {
-        fprintf(stderr, "%s: %s: expected %zu samples, read %zu\n", prog, path, n, k);
-        free(x);
-        return NULL;
-    }
-    return x;
+    int st;
+    return cli_read_record(prog, dir, name, n, &st);
 }
 
 int cmd_plot_diag(int argc, char **argv) {
@@ -376,10 +352,12 @@ int cmd_plot_diag(int argc, char **argv) {
     }
     int sig = dt_signal_find(name);
     if (sig < 0) {
-        fprintf(stderr, "%s: no signal named '%s' (drivetrain run --help lists them)\n", prog,
+        fprintf(stderr, "%s: no signal named '%s' (drivetrain plot --help lists them)\n", prog,
                 name);
         return 2;
     }
+    cli_png_target pt;
+    if (cli_png_plan(prog, out, &pt)) return 2;
     run_dir *rd = calloc(2, sizeof *rd);
     float *rec[2] = {NULL, NULL};
     if (!rd) return 1;
@@ -428,17 +406,7 @@ int cmd_plot_diag(int argc, char **argv) {
             fprintf(stderr, "%s: rendering failed: %s: %s\n", prog, render_strerror(rs), err);
             st = 1;
         } else {
-            char tmp[4200];
-            snprintf(tmp, sizeof tmp, "%s.tmp-%ld", out, (long)getpid());
-            FILE *f = fopen(tmp, "wb");
-            int ok = f && fwrite(png, 1, len, f) == len;
-            if (f && fclose(f)) ok = 0;
-            if (ok && rename(tmp, out)) ok = 0;
-            if (!ok) {
-                fprintf(stderr, "%s: cannot write %s: %s\n", prog, out, strerror(errno));
-                unlink(tmp);
-                st = 1;
-            }
+            st = cli_png_write(prog, out, &pt, png, len);
         }
         render_free(png);
     }

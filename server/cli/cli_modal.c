@@ -1,6 +1,7 @@
 /* drivetrain modal [JOB.json|-] [--scenario NAME] [--json]: the damped natural frequencies
  * and damping ratios of MODEL.md section 7 for a job's parameters (defaults without a file).
- * The file has the job shape (as for run); only its params (and scenario) matter here. */
+ * The file has the job shape (as for run, read the same way: cli_load_request); only its params
+ * (and scenario) matter here. Standard output is checked by main(): a write error exits 1. */
 #include "cli_common.h"
 #include "commands.h"
 #include <stdio.h>
@@ -15,21 +16,23 @@ static void usage(FILE *f) {
                "Prints the modes of the model linearised about rest (mean mesh stiffness, clutch\n"
                "friction as viscous couplings): damped natural frequency in Hz and damping ratio,\n"
                "then the real eigenvalues. --json prints the POST /v1/modal answer instead.\n"
+               "JOB.json has the job shape (as for run; a run's job.json stands for its input,\n"
+               "at most 1 MiB); --scenario NAME replaces its scenario.\n"
                "Exit status: 0 done, 1 failure, 2 bad usage or invalid job.\n");
 }
 
 int cmd_modal(int argc, char **argv) {
     const char *job_path = NULL, *scenario = NULL;
     int json = 0;
-    for (int i = 1; i < argc; i++) {
+    for (int i = 1, r; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             usage(stdout);
             return 0;
         } else if (!strcmp(a, "--json")) {
             json = 1;
-        } else if (!strcmp(a, "--scenario") && i + 1 < argc) {
-            scenario = argv[++i];
+        } else if ((r = cli_opt(argc, argv, &i, PROG, "scenario", NULL, &scenario))) {
+            if (r < 0) return 2;
         } else if (a[0] == '-' && a[1]) {
             fprintf(stderr, "%s: unknown option %s\n", PROG, a);
             usage(stderr);

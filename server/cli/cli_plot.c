@@ -1,21 +1,42 @@
-/* drivetrain plot DIR SIGNAL --out FILE.png [--kind ...] [--compare DIR2] [plot options]:
+/* drivetrain plot DIR SIGNAL --out FILE.png|- [--kind ...] [--compare DIR2] [plot options]:
  * the PNG that GET /v1/jobs/{id}/plots/SIGNAL.png serves, from `drivetrain run` folders.
  *
  * A run folder holds the same float32 values the server stores, as shortest round-trip text:
  * signals/NAME.csv (the record) and spectra/NAME.json (the Hann linear amplitudes). They are
- * read back with strtof, which gives the stored floats bit for bit, and go through the same
- * builder (plots.c) and renderer, so the file equals the server's PNG of the same job.
- * job.json gives the request (parameters: kinematics, healthy or defective; label), the
- * record's t0, sample rate and length. The PNG is written to FILE.tmp-* and renamed. */
+ * read back with real parsers (the CSV by rows and fields, CRLF or LF, fields optionally
+ * quoted; the JSON validated whole by cJSON, then walked for its "amplitude" member, whose
+ * number texts go through strtof: the stored floats bit for bit, whatever the spacing), and
+ * go through the same builder (plots.c) and renderer, so the file equals the server's PNG of
+ * the same job. job.json gives the request (parameters: kinematics, healthy or defective;
+ * label), the record's t0, sample rate and length; it is read as run reads a job
+ * (cli_load_request's path: api_request_parse_opts, a job object standing for its input).
+ *
+ * --out is looked at before anything is loaded or rendered, and written as follows:
+ *   "-"                                 standard output (refused when it is a terminal);
+ *   a new name                          a temporary .drivetrain-plot-XXXXXX (O_EXCL,
+ *                                       O_NOFOLLOW) in its folder, renamed to it without
+ *                                       replacing anything (RENAME_NOREPLACE);
+ *   a plain file (one link, its folder  the same temporary with the file's mode (and owner,
+ *   writable)                           when it can be given) renamed over it: all or nothing;
+ *   another file: a symbolic link to a  written in place (O_TRUNC for a file), never renamed
+ *   file or device, a hard-linked file, over, so the link, the device, the other names stay;
+ *   a device, a FIFO
+ *   a folder, a dangling link, a socket refused (exit 2), untouched.
+ * SIGINT/SIGTERM/SIGHUP are held while the file is written and let through once the
+ * temporary is renamed or removed. */
+#define _GNU_SOURCE /* renameat2 */
 #include "cli_common.h"
 #include "commands.h"
 #include "plots.h"
 #include "plots_diag.h"
 #include <errno.h>
+#include <fcntl.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #if defined(__SANITIZE_ADDRESS__)
 #include <sanitizer/lsan_interface.h>
@@ -25,7 +46,7 @@ static const char *PROG = "drivetrain plot";
 
 static void usage(FILE *f) {
     fprintf(f,
-            "usage: drivetrain plot DIR SIGNAL --out FILE.png [--kind time|spectrum]\n"
+            "usage: drivetrain plot DIR SIGNAL --out FILE.png|- [--kind time|spectrum]\n"
             "       (--kind tsa|envelope|order: see drivetrain plot DIR SIGNAL --out F --kind tsa)\n"
             "           [--compare DIR2] [--from S] [--to S] [--fmin HZ] [--fmax HZ]\n"
             "           [--scale linear|db] [--width PX] [--height PX]\n"
@@ -36,13 +57,19 @@ static void usage(FILE *f) {
             "spectrum against Hz with the kinematic lines marked (default 0 .. min(Nyquist,\n"
             "5 fm)). --compare DIR2 overlays a second run (healthy blue, defective red).\n"
             "Width 200..4000, height 150..3000 pixels (default 1200 x 600).\n"
-            "Exit status: 0 done, 1 failure, 2 bad usage or input.\n");
+            "--out - writes standard output; an existing file is replaced whole, a symbolic\n"
+            "link, hard-linked file or device is written in place; a folder is refused.\n"
+            "Options: -o FILE = --out FILE; --name=VALUE = --name VALUE.\n"
+            "Exit status: 0 done, 1 failure, 2 bad usage or input.\n"
+            "Signals:\n");
+    cli_print_signals(f);
 }
 
 /* One run folder, loaded for a plot. */
 typedef struct {
     api_request req;
     char id[64];
+    char what[PATH_MAX + 16]; /* "run folder DIR", for messages */
     long long n;
     double t0, fs;
     float *data;
@@ -56,21 +83,26 @@ static double num_member(const cJSON *o, const char *name) {
 
 /* job.json: id, request, record shape. 0 or 2 (message printed). */
 static int load_job(const char *dir, run_dir *rd) {
-    char path[4200];
+    char path[PATH_MAX + 16];
     snprintf(path, sizeof path, "%s/job.json", dir);
+    struct stat st;
+    if (stat(dir, &st) || !S_ISDIR(st.st_mode)) {
+        fprintf(stderr, "%s: %s: %s\n", PROG, dir, errno && !S_ISDIR(st.st_mode) ? strerror(errno)
+                                                                               : "not a folder");
+        return 2;
+    }
     size_t len;
-    char *text = cli_read_file(PROG, path, &len);
+    char *text = cli_read_file(PROG, path, CLI_MAX_JOB, &len);
     if (!text) return 2;
+    api_errors *errs = malloc(sizeof *errs);
+    api_parse_opts po = {NULL, 1};
     cJSON *j = api_json_parse(text, len, NULL);
-    free(text);
-    const cJSON *input = j ? cJSON_GetObjectItemCaseSensitive(j, "input") : NULL;
     const cJSON *sum = j ? cJSON_GetObjectItemCaseSensitive(j, "summary") : NULL;
     const cJSON *id = j ? cJSON_GetObjectItemCaseSensitive(j, "id") : NULL;
-    char *itext = cJSON_IsObject(input) ? cJSON_PrintUnformatted(input) : NULL;
-    api_errors *errs = malloc(sizeof *errs);
-    int ok = itext && errs && cJSON_IsObject(sum) &&
-             api_request_parse(itext, strlen(itext), &rd->req, errs) == 0;
-    free(itext);
+    int ok = errs && cJSON_IsObject(sum) && cJSON_IsObject(cJSON_GetObjectItemCaseSensitive(j, "input")) &&
+             api_request_parse_opts(text, len, &po, &rd->req, errs) == 0;
+    free(text);
+    if (!ok && errs && errs->status) cli_print_errors(PROG, errs);
     free(errs);
     if (ok) {
         snprintf(rd->id, sizeof rd->id, "%s", cJSON_IsString(id) ? id->valuestring : "");
@@ -82,73 +114,95 @@ static int load_job(const char *dir, run_dir *rd) {
     }
     cJSON_Delete(j);
     if (!ok) {
-        fprintf(stderr, "%s: %s is not the job.json of a drivetrain run folder\n", PROG, path);
+        fprintf(stderr, "%s: %s is not the job.json of a drivetrain run folder (its input, "
+                "summary.samples, sample_rate and t0 are needed)\n", PROG, path);
         return 2;
     }
     return 0;
 }
 
-/* A comma-separated list of numbers from p, as floats (strtof: the float the text was
- * written from). Stores up to cap in out, counts all in *n; returns where it stopped. */
-static const char *scan_floats(const char *p, float *out, size_t cap, size_t *n) {
-    *n = 0;
-    for (;;) {
-        while (*p == ' ' || *p == '\n' || *p == '\r' || *p == '\t') p++;
-        char *end;
-        float v = strtof(p, &end);
-        if (end == p) return p;
-        if (*n < cap) out[*n] = v;
-        (*n)++;
-        p = end;
-        while (*p == ' ') p++;
-        if (*p != ',') return p;
-        p++;
+/* ---- the JSON of a spectrum --------------------------------------------------------------- */
+
+/* A walk over JSON text cJSON has already accepted. */
+static const char *j_ws(const char *p) {
+    while (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r') p++;
+    return p;
+}
+static const char *j_string_end(const char *p) { /* p at the opening quote */
+    for (p++; *p && *p != '"'; p++)
+        if (*p == '\\' && p[1]) p++;
+    return *p ? p + 1 : p;
+}
+static const char *j_skip(const char *p) {
+    p = j_ws(p);
+    if (*p == '"') return j_string_end(p);
+    if (*p == '{' || *p == '[') {
+        int depth = 0;
+        while (*p) {
+            if (*p == '"') {
+                p = j_string_end(p);
+                continue;
+            }
+            if (*p == '{' || *p == '[') depth++;
+            else if ((*p == '}' || *p == ']') && --depth == 0) return p + 1;
+            p++;
+        }
+        return p;
     }
+    while (*p && !strchr(",]} \t\r\n", *p)) p++;
+    return p;
 }
 
-/* The record of signal name (signals/NAME.csv, "t,NAME" then n rows "t,value"). 0 or 2. */
-static int load_signal(const char *dir, const char *name, run_dir *rd) {
-    char path[4200];
-    snprintf(path, sizeof path, "%s/signals/%s.csv", dir, name);
-    size_t len;
-    char *text = cli_read_file(PROG, path, &len);
-    if (!text) return 2;
-    size_t n = (size_t)rd->n, k = 0;
-    rd->data = malloc(n * sizeof *rd->data);
-    const char *p = strchr(text, '\n');
-    while (rd->data && p && *++p && k < n) {
-        const char *comma = strchr(p, ',');
-        char *end;
-        if (!comma) break;
-        rd->data[k] = strtof(comma + 1, &end);
-        if (end == comma + 1 || (*end != '\n' && *end)) break;
-        k++;
-        p = *end ? end : NULL;
-    }
-    free(text);
-    if (!rd->data || k != n) {
-        fprintf(stderr, "%s: %s: expected %lld samples, read %zu\n", PROG, path, rd->n, k);
-        return 2;
-    }
-    rd->ndata = n;
-    return 0;
-}
-
-/* The Hann linear amplitudes of signal name ("amplitude":[...] of spectra/NAME.json). */
+/* The Hann linear amplitudes of signal name (the top-level "amplitude" array of
+ * spectra/NAME.json). 0 or 2. */
 static int load_spectrum(const char *dir, const char *name, run_dir *rd) {
-    char path[4200];
+    char path[PATH_MAX + 120];
     snprintf(path, sizeof path, "%s/spectra/%s.json", dir, name);
     size_t len;
-    char *text = cli_read_file(PROG, path, &len);
+    char *text = cli_read_file(PROG, path, 0, &len);
     if (!text) return 2;
     size_t nb = dt_spectrum_bins((size_t)rd->n), got = 0;
     rd->data = malloc(nb * sizeof *rd->data);
-    const char *a = strstr(text, "\"amplitude\":[");
-    const char *end = a && rd->data ? scan_floats(a + 13, rd->data, nb, &got) : NULL;
-    int ok = end && *end == ']' && got == nb;
+    cJSON *j = api_json_parse(text, len, NULL);
+    int ok = rd->data && cJSON_IsArray(cJSON_GetObjectItemCaseSensitive(j, "amplitude"));
+    cJSON_Delete(j);
+    const char *p = j_ws(text);
+    if (ok && *p == '{') {
+        ok = 0;
+        p = j_ws(p + 1);
+        while (*p == '"') {
+            const char *k = p + 1, *ke = j_string_end(p);
+            int amp = ke - k == 10 && !memcmp(k, "amplitude\"", 10);
+            p = j_ws(ke);
+            if (*p != ':') break;
+            p = j_ws(p + 1);
+            if (amp && *p == '[') {
+                p = j_ws(p + 1);
+                ok = 1;
+                while (*p && *p != ']') {
+                    char *e;
+                    float v = strtof(p, &e);
+                    if (e == p) {
+                        ok = 0;
+                        break;
+                    }
+                    if (got < nb) rd->data[got] = v;
+                    got++;
+                    p = j_ws(e);
+                    if (*p == ',') p = j_ws(p + 1);
+                }
+                break;
+            }
+            p = j_ws(j_skip(p));
+            if (*p == ',') p = j_ws(p + 1);
+        }
+    } else {
+        ok = 0;
+    }
     free(text);
-    if (!ok) {
-        fprintf(stderr, "%s: %s: expected an amplitude array of %zu bins\n", PROG, path, nb);
+    if (!ok || got != nb) {
+        fprintf(stderr, "%s: %s: expected a JSON object with an amplitude array of %zu bins\n",
+                PROG, path, nb);
         return 2;
     }
     rd->ndata = nb;
@@ -158,65 +212,96 @@ static int load_spectrum(const char *dir, const char *name, run_dir *rd) {
 static int load_run(const char *dir, const char *name, render_kind kind, run_dir *rd,
                     srv_plot_job *pj) {
     int st = load_job(dir, rd);
-    if (!st) st = kind == RENDER_KIND_SPECTRUM ? load_spectrum(dir, name, rd)
-                                               : load_signal(dir, name, rd);
+    if (!st && kind == RENDER_KIND_SPECTRUM) {
+        st = load_spectrum(dir, name, rd);
+    } else if (!st) {
+        rd->data = cli_read_record(PROG, dir, name, (size_t)rd->n, &st);
+        rd->ndata = (size_t)rd->n;
+    }
     if (st) return st;
     srv_plot_job_set(pj, rd->id, &rd->req, (size_t)rd->n, rd->t0, rd->fs, kind, rd->data);
+    snprintf(rd->what, sizeof rd->what, "run folder %s", dir);
+    pj->what = rd->what;
     return 0;
 }
 
-static int write_png(const char *out, const unsigned char *png, size_t len) {
-    char tmp[4200];
-    snprintf(tmp, sizeof tmp, "%s.tmp-%ld", out, (long)getpid());
-    FILE *f = fopen(tmp, "wb");
-    int ok = f && fwrite(png, 1, len, f) == len;
-    if (f && fclose(f)) ok = 0;
-    if (ok && rename(tmp, out)) ok = 0;
-    if (!ok) {
-        fprintf(stderr, "%s: cannot write %s: %s\n", PROG, out, strerror(errno));
-        unlink(tmp);
-        return 1;
+/* The diagnostics kinds (tsa, envelope, order: cli_diagnose.c), with the option spellings of
+ * this command (-o, --name=value) turned into its "--name value". */
+static int plot_diag(int argc, char **argv) {
+    char **av = calloc(2 * (size_t)argc + 1, sizeof *av), **own = calloc((size_t)argc + 1, sizeof *own);
+    int n = 0, st = 1;
+    if (!av || !own) goto out;
+    for (int i = 0; i < argc; i++) {
+        const char *a = argv[i], *eq = strchr(a, '=');
+        if (i && !strcmp(a, "-o")) {
+            av[n++] = (char *)"--out";
+        } else if (i && !strncmp(a, "--", 2) && eq) {
+            own[i] = strndup(a, (size_t)(eq - a));
+            if (!own[i]) goto out;
+            av[n++] = own[i];
+            av[n++] = (char *)eq + 1;
+        } else {
+            av[n++] = argv[i];
+        }
     }
-    return 0;
+    st = cmd_plot_diag(n, av);
+out:
+    for (int i = 0; own && i < argc; i++) free(own[i]);
+    free(own);
+    free(av);
+    return st;
 }
 
 int cmd_plot(int argc, char **argv) {
-    for (int i = 1; i + 1 < argc; i++) /* the diagnostics kinds: cli_diagnose.c */
-        if (!strcmp(argv[i], "--kind") && srv_dplot_kind_parse(argv[i + 1]) >= 0)
-            return cmd_plot_diag(argc, argv);
+    for (int i = 1; i < argc; i++) { /* the diagnostics kinds: cli_diagnose.c */
+        const char *k = !strcmp(argv[i], "--kind") && i + 1 < argc ? argv[i + 1]
+                        : !strncmp(argv[i], "--kind=", 7)          ? argv[i] + 7
+                                                                   : NULL;
+        if (k && srv_dplot_kind_parse(k) >= 0) return plot_diag(argc, argv);
+    }
     const char *dir = NULL, *name = NULL, *out = NULL, *cmp = NULL;
     srv_plot_opts o;
     srv_plot_opts_default(&o);
     char err[300];
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
+    for (int i = 1, r; i < argc; i++) {
+        const char *a = argv[i], *v;
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             usage(stdout);
             return 0;
         }
-        if (a[0] == '-' && a[1] == '-') {
-            if (i + 1 >= argc) {
-                fprintf(stderr, "%s: %s needs a value\n", PROG, a);
-                return 2;
-            }
-            const char *v = argv[++i];
-            if (!strcmp(a, "--out")) out = v;
-            else if (!strcmp(a, "--compare")) cmp = v;
-            else if (srv_plot_opt_set(&o, a + 2, v, err, sizeof err)) {
+        if ((r = cli_opt(argc, argv, &i, PROG, "out", "-o", &out)) ||
+            (r = cli_opt(argc, argv, &i, PROG, "compare", NULL, &cmp))) {
+            if (r < 0) return 2;
+            continue;
+        }
+        int known = 0;
+        for (const char *const *n = srv_plot_opt_names; *n && !known; n++) {
+            if ((r = cli_opt(argc, argv, &i, PROG, *n, NULL, &v)) < 0) return 2;
+            if (r && srv_plot_opt_set(&o, *n, v, err, sizeof err)) {
                 fprintf(stderr, "%s: %s\n", PROG, err);
-                usage(stderr);
                 return 2;
             }
+            known = r;
+        }
+        if (known) continue;
+        if (a[0] == '-' && a[1]) {
+            fprintf(stderr, "%s: unknown option %s\n", PROG, a);
+            usage(stderr);
+            return 2;
         } else if (!dir) {
             dir = a;
         } else if (!name) {
             name = a;
         } else {
+            fprintf(stderr, "%s: unexpected argument '%s'\n", PROG, a);
             usage(stderr);
             return 2;
         }
     }
     if (!dir || !name || !out) {
+        fprintf(stderr, "%s: %s\n", PROG, !dir ? "DIR, SIGNAL and --out FILE are needed"
+                                           : !name ? "SIGNAL and --out FILE are needed"
+                                                   : "--out FILE (or -) is needed");
         usage(stderr);
         return 2;
     }
@@ -227,10 +312,12 @@ int cmd_plot(int argc, char **argv) {
     }
     int sig = dt_signal_find(name);
     if (sig < 0) {
-        fprintf(stderr, "%s: no signal named '%s' (drivetrain run --help lists them)\n", PROG,
+        fprintf(stderr, "%s: no signal named '%s' (drivetrain plot --help lists them)\n", PROG,
                 name);
         return 2;
     }
+    cli_png_target pp;
+    if (cli_png_plan(PROG, out, &pp)) return 2;
     run_dir *rd = calloc(2, sizeof *rd);
     if (!rd) return 1;
     srv_plot_job pj[2];
@@ -251,7 +338,7 @@ int cmd_plot(int argc, char **argv) {
             fprintf(stderr, "%s: rendering failed: %s: %s\n", PROG, render_strerror(rs), err);
             st = 1;
         } else {
-            st = write_png(out, png, len);
+            st = cli_png_write(PROG, out, &pp, png, len);
         }
         render_free(png);
     }

@@ -1,9 +1,31 @@
 /* drivetrain run JOB.json|- --out DIR [--scenario NAME]: one simulation, its files on disk.
  *
- * Order: parse and validate (bad input: exit 2, nothing touched), check DIR is free or a
- * previous run folder (exit 2 otherwise), simulate, then write everything into a fresh
- * DIR.tmp-XXXXXX next to DIR and rename it into place at the end, so a failed or interrupted
- * run leaves no half-written DIR (a previous run folder is swapped out and removed after).
+ * Order: read and validate the job (bad input: exit 2, nothing touched); look at DIR and say
+ * now, before simulating, anything that stands in the way (exit 2, nothing touched);
+ * simulate; write; put in place.
+ *
+ * What DIR may be (nothing else is touched, ever):
+ *  - missing: its missing parents are made (after the simulation), the run is written into a
+ *    fresh .drivetrain-run-XXXXXX beside it and renamed to DIR (never over anything that
+ *    appeared meanwhile); on failure the temporary folder and the parents made are removed;
+ *  - an empty folder (a mount point, a folder the user may write under a parent they may
+ *    not): written in place, so its mode, owner and group stay; on failure emptied again;
+ *  - a previous run: a folder holding the marker .drivetrain-run (first line MARKER_LINE),
+ *    which run writes last, and besides it only what run writes (job.json, signals/NAME.csv,
+ *    spectra/NAME.json of known signals, tsa/pinion.csv, tsa/wheel.csv), all plain files
+ *    and folders. It is replaced: the
+ *    new run is built beside it and exchanged with it in one rename (RENAME_EXCHANGE), then
+ *    the old one is removed; where DIR cannot be renamed (a mount point, a parent the user
+ *    cannot write) the old run's files are removed and the new ones written in place.
+ * Anything else (a file, a folder with other files, no marker) is refused with what was found.
+ * Names are checked up front (a path of PATH_MAX bytes or more, a name over NAME_MAX); files
+ * are created with O_EXCL | O_NOFOLLOW relative to an open folder, temporaries with random
+ * names in DIR's parent (fixed length, whatever DIR's name).
+ *
+ * Signals: in the write phase SIGINT, SIGTERM and SIGHUP (those at their default action) are
+ * blocked; the writers look for a pending one between files, the partial output is removed,
+ * and the signal is then let through (status 128 + signal). Whatever could not be removed is
+ * named, with exit 1.
  *
  * Files: signals/NAME.csv ("t,NAME", one row per kept sample), spectra/NAME.json (the API
  * spectrum object: Hann, linear, whole band, labelled peaks, via api_spectrum_text on the
@@ -14,7 +36,7 @@
  * Threads: the writers are T threads (default 2) taking signals from an atomic counter; each
  * owns its FFTW plan (created and freed under one mutex: FFTW's planner is not thread-safe)
  * and its buffers, formats one file into one buffer and writes it with one write(2). */
-#define _XOPEN_SOURCE 700 /* nftw */
+#define _GNU_SOURCE /* renameat2, statx */
 #include "cli_common.h"
 #include "cli_tsa.h"
 #include "commands.h"
@@ -22,7 +44,7 @@
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
-#include <ftw.h>
+#include <limits.h>
 #include <pthread.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -33,101 +55,428 @@
 
 static const char *PROG = "drivetrain run";
 
+#define MARKER ".drivetrain-run"
+#define MARKER_LINE "drivetrain run folder, format 1"
+#define MARKER_TEXT                                                                            \
+    MARKER_LINE "\n"                                                                           \
+    "This folder was written by drivetrain run. Another run with --out here replaces it\n"    \
+    "whole, as long as it holds nothing but what drivetrain run writes.\n"
+#define TMP_PREFIX ".drivetrain-run-"
+
 static void usage(FILE *f) {
     fprintf(f,
             "usage: drivetrain run JOB.json|- --out DIR [--scenario NAME] [--threads N] [--quiet]\n"
             "\n"
             "Simulates one job (the body of POST /v1/jobs: scenario, params, solver, output,\n"
-            "label; '-' reads standard input) and writes into DIR:\n"
+            "label; at most 1 MiB; '-' reads standard input; a run's own job.json stands for\n"
+            "its input) and writes into DIR:\n"
             "  job.json            the job object as GET /v1/jobs/{id} serves it\n"
             "  signals/NAME.csv    header t,NAME; one row per kept sample\n"
             "  spectra/NAME.json   Hann amplitude spectrum with labelled peaks\n"
             "  tsa/SHAFT.csv       time-synchronous average of every signal (pinion, wheel)\n"
+            "  " MARKER "      the marker of a run folder\n"
             "for every signal. --scenario NAME (healthy, local, profile, both) alone runs that\n"
             "scenario's defaults; with JOB.json it replaces the file's scenario.\n"
-            "DIR must not exist (its missing parent folders are made), be empty, or hold a\n"
-            "previous run (which is replaced).\n"
-            "Exit status: 0 done, 1 simulation or I/O failure, 2 bad usage or invalid job\n"
-            "(every bad field listed by JSON path on standard error; nothing written).\n");
+            "DIR must not exist (its missing parent folders are made), be an empty folder\n"
+            "(written in place), or be a previous run: a folder with the marker and nothing but\n"
+            "what drivetrain run writes (replaced). Anything else is refused, untouched.\n"
+            "A job whose kinematic lines (fm, 2fm, 3fm, fm +- 3fp) reach the Nyquist frequency\n"
+            "gets a warning on standard error and in its summary.\n"
+            "Options: -o DIR = --out DIR; --name=VALUE = --name VALUE; --threads 1..16 writers.\n"
+            "Exit status: 0 done, 1 simulation or I/O failure, 2 bad usage, invalid job or an\n"
+            "unusable DIR (every bad field listed by JSON path on standard error; nothing\n"
+            "written); killed by SIGINT/SIGTERM/SIGHUP: nothing of the run is left.\n"
+            "Signals (SIGNAL names for drivetrain plot):\n");
+    cli_print_signals(f);
 }
 
-/* ---- the output folder ------------------------------------------------------------------- */
+/* ---- removing what this run made -------------------------------------------------------- */
 
-static int rm_entry(const char *path, const struct stat *sb, int flag, struct FTW *ftw) {
-    (void)sb;
-    (void)flag;
-    (void)ftw;
-    return remove(path);
+typedef struct {
+    size_t failed;
+    char first[PATH_MAX + 160];
+} rm_report;
+
+static void rm_note(rm_report *r, const char *shown, int err) {
+    if (!r->failed++) snprintf(r->first, sizeof r->first, "%s: %s", shown, strerror(err));
 }
 
-static void rm_tree(const char *path) { nftw(path, rm_entry, 16, FTW_DEPTH | FTW_PHYS); }
-
-typedef enum { OUT_ABSENT, OUT_EMPTY, OUT_RUN, OUT_OTHER } out_state;
-
-static out_state classify(const char *dir) {
+/* Removes name in dfd, a whole tree when it is a folder (links are removed, never followed).
+ * shown names it in the report. */
+static void rm_at(int dfd, const char *name, const char *shown, rm_report *r) {
     struct stat st;
-    if (lstat(dir, &st)) return errno == ENOENT ? OUT_ABSENT : OUT_OTHER;
-    if (!S_ISDIR(st.st_mode)) return OUT_OTHER;
-    char p[4200];
-    snprintf(p, sizeof p, "%s/job.json", dir);
-    if (!access(p, F_OK)) return OUT_RUN;
-    DIR *d = opendir(dir);
-    if (!d) return OUT_OTHER;
-    struct dirent *e;
-    int empty = 1;
-    while (empty && (e = readdir(d)))
-        if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) empty = 0;
-    closedir(d);
-    return empty ? OUT_EMPTY : OUT_OTHER;
+    if (fstatat(dfd, name, &st, AT_SYMLINK_NOFOLLOW)) {
+        if (errno != ENOENT) rm_note(r, shown, errno);
+        return;
+    }
+    if (S_ISDIR(st.st_mode)) {
+        int fd = openat(dfd, name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+        DIR *d = fd >= 0 ? fdopendir(fd) : NULL;
+        if (!d) {
+            rm_note(r, shown, errno);
+            if (fd >= 0) close(fd);
+            return;
+        }
+        struct dirent *e;
+        while ((e = readdir(d))) {
+            if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
+            char sub[PATH_MAX + 300];
+            snprintf(sub, sizeof sub, "%s/%s", shown, e->d_name);
+            rm_at(dirfd(d), e->d_name, sub, r);
+        }
+        closedir(d);
+        if (unlinkat(dfd, name, AT_REMOVEDIR)) rm_note(r, shown, errno);
+    } else if (unlinkat(dfd, name, 0)) {
+        rm_note(r, shown, errno);
+    }
 }
 
-/* Makes the missing parent folders of path, as mkdir -p would. 0 or -1 (errno set). */
-static int make_parents(const char *path) {
-    char p[4096];
-    snprintf(p, sizeof p, "%s", path);
-    for (char *c = p + 1; *c; c++) {
-        if (*c != '/') continue;
-        *c = '\0';
-        int bad = mkdir(p, 0755) && errno != EEXIST;
-        *c = '/';
-        if (bad) return -1;
+/* Removes what run writes from the folder dfd (shown as dir): the marker first, so that a
+ * half-removed run is never taken for a whole one. */
+static void rm_run_files(int dfd, const char *dir, rm_report *r) {
+    static const char *const names[] = {MARKER, "job.json", "signals", "spectra", "tsa"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        char shown[PATH_MAX + 20];
+        snprintf(shown, sizeof shown, "%s/%s", dir, names[i]);
+        rm_at(dfd, names[i], shown, r);
+    }
+}
+
+/* mkdtemp relative to a folder: prefix + 6 random letters, mode 0700. 0 or -1 (errno). */
+static int mkdtemp_at(int pfd, const char *prefix, char *name, size_t cap) {
+    for (int tries = 0; tries < 100; tries++) {
+        cli_random_name(prefix, name, cap);
+        if (!mkdirat(pfd, name, 0700)) return 0;
+        if (errno != EEXIST) return -1;
+    }
+    return -1;
+}
+
+/* ---- what --out names --------------------------------------------------------------------- */
+
+typedef enum { OUT_ABSENT, OUT_EMPTY, OUT_RUN } out_kind;
+
+typedef struct {
+    out_kind kind;
+    char dir[PATH_MAX];    /* the folder (a symbolic link to a folder: the folder) */
+    char parent[PATH_MAX]; /* its parent */
+    char base[NAME_MAX + 1];
+    int swap;       /* OUT_RUN: build aside and exchange (else replace in place) */
+    struct stat st; /* OUT_EMPTY, OUT_RUN: the folder's */
+} out_plan;
+
+static const char *const WHAT_TO_DO =
+    "Nothing was touched: give --out a new folder, an empty one, or a previous run's.";
+
+/* parent of path into out ("." or "/" at the top). */
+static void parent_of(const char *path, char *out, size_t cap) {
+    snprintf(out, cap, "%s", path);
+    char *sl = strrchr(out, '/');
+    if (!sl) snprintf(out, cap, ".");
+    else if (sl == out) out[1] = '\0';
+    else {
+        *sl = '\0';
+        for (size_t l = strlen(out); l > 1 && out[l - 1] == '/'; l--) out[l - 1] = '\0';
+    }
+}
+
+/* Why DIR (missing or unreachable, lstat said err) cannot be made: the nearest ancestor that
+ * exists must be a folder we may search and write. 0, or 2 with a message. */
+static int check_makeable(const char *dir, int err) {
+    char p[PATH_MAX], q[PATH_MAX];
+    snprintf(p, sizeof p, "%s", dir);
+    if (err != ENOENT && err != ENOTDIR && err != EACCES) {
+        fprintf(stderr, "%s: cannot use %s: %s. %s\n", PROG, dir, strerror(err), WHAT_TO_DO);
+        return 2;
+    }
+    struct stat st;
+    for (;;) {
+        parent_of(p, q, sizeof q);
+        memcpy(p, q, sizeof p);
+        if (!stat(p, &st)) break;
+        if ((errno != ENOENT && errno != ENOTDIR && errno != EACCES) || !strcmp(p, ".") ||
+            !strcmp(p, "/")) {
+            fprintf(stderr, "%s: cannot make %s: %s: %s\n", PROG, dir, p, strerror(errno));
+            return 2;
+        }
+    }
+    if (!S_ISDIR(st.st_mode)) {
+        fprintf(stderr, "%s: cannot make %s: %s is a file, not a folder\n", PROG, dir, p);
+        return 2;
+    }
+    if (access(p, X_OK)) {
+        fprintf(stderr, "%s: cannot make %s: cannot look into %s: %s\n", PROG, dir, p,
+                strerror(errno));
+        return 2;
+    }
+    if (err == ENOENT || err == ENOTDIR) {
+        if (access(p, W_OK)) {
+            fprintf(stderr, "%s: cannot make %s: cannot create folders in %s: %s\n", PROG, dir,
+                    p, strerror(errno));
+            return 2;
+        }
+        return 0;
+    }
+    fprintf(stderr, "%s: cannot use %s: %s\n", PROG, dir, strerror(err));
+    return 2;
+}
+
+/* Does entry name (in dfd) belong to a run folder? Sets *marker for a valid marker. */
+static int run_entry(int dfd, const char *name, int *marker, char *foreign, size_t cap,
+                     size_t *nforeign);
+
+static int is_tsa_file(const char *name) {
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        char b[64];
+        snprintf(b, sizeof b, "%s.csv", dt_shaft_name(h));
+        if (!strcmp(name, b)) return 1;
     }
     return 0;
 }
 
-/* Moves tmp to dir (replacing an empty dir or a previous run). 0 or -1 with a message. */
-static int install(const char *tmp, const char *dir) {
-    out_state s = classify(dir);
-    if (s == OUT_EMPTY && rmdir(dir)) s = OUT_OTHER;
-    if (s == OUT_ABSENT || s == OUT_EMPTY) {
-        if (!rename(tmp, dir)) return 0;
-        fprintf(stderr, "%s: cannot rename %s to %s: %s\n", PROG, tmp, dir, strerror(errno));
-        return -1;
-    }
-    if (s == OUT_RUN) {
-        char old[4200];
-        snprintf(old, sizeof old, "%s.old-XXXXXX", dir);
-        if (!mkdtemp(old) || rename(dir, old)) {
-            fprintf(stderr, "%s: cannot move the previous %s aside: %s\n", PROG, dir, strerror(errno));
-            return -1;
-        }
-        if (rename(tmp, dir)) {
-            fprintf(stderr, "%s: cannot rename %s to %s: %s\n", PROG, tmp, dir, strerror(errno));
-            rename(old, dir);
-            return -1;
-        }
-        rm_tree(old);
-        return 0;
-    }
-    fprintf(stderr, "%s: %s exists and is not an empty folder or a previous run\n", PROG, dir);
-    return -1;
+static int is_signal_file(const char *name, const char *ext) {
+    const char *dot = strrchr(name, '.');
+    if (!dot || strcmp(dot, ext)) return 0;
+    char base[96];
+    size_t l = (size_t)(dot - name);
+    if (l >= sizeof base) return 0;
+    memcpy(base, name, l);
+    base[l] = '\0';
+    return dt_signal_find(base) >= 0;
 }
 
+static void note_foreign(const char *what, char *foreign, size_t cap, size_t *n) {
+    if (!(*n)++) snprintf(foreign, cap, "%s", what);
+}
+
+/* Looks at the entries of folder dfd: *nentries, whether the marker is there, and the first
+ * entry (of *nforeign) run does not write. -1 with errno when it cannot be read. */
+static int scan_folder(int dfd, size_t *nentries, int *marker, char *foreign, size_t cap,
+                       size_t *nforeign) {
+    int fd = dup(dfd);
+    DIR *d = fd >= 0 ? fdopendir(fd) : NULL;
+    if (!d) {
+        if (fd >= 0) close(fd);
+        return -1;
+    }
+    *nentries = 0;
+    struct dirent *e;
+    errno = 0;
+    while ((e = readdir(d))) {
+        if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
+        (*nentries)++;
+        run_entry(dfd, e->d_name, marker, foreign, cap, nforeign);
+    }
+    int rc = errno ? -1 : 0;
+    closedir(d);
+    return rc;
+}
+
+static int run_entry(int dfd, const char *name, int *marker, char *foreign, size_t cap,
+                     size_t *nforeign) {
+    struct stat st;
+    if (fstatat(dfd, name, &st, AT_SYMLINK_NOFOLLOW)) {
+        note_foreign(name, foreign, cap, nforeign);
+        return 0;
+    }
+    if (!strcmp(name, MARKER) && S_ISREG(st.st_mode)) {
+        char line[64] = "";
+        int fd = openat(dfd, name, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+        ssize_t r = fd >= 0 ? read(fd, line, sizeof line - 1) : -1;
+        if (fd >= 0) close(fd);
+        size_t ml = strlen(MARKER_LINE);
+        if (r >= (ssize_t)ml + 1 && !memcmp(line, MARKER_LINE "\n", ml + 1)) {
+            *marker = 1;
+            return 1;
+        }
+        note_foreign(name, foreign, cap, nforeign);
+        return 0;
+    }
+    if (!strcmp(name, "job.json") && S_ISREG(st.st_mode)) return 1;
+    int sigs = !strcmp(name, "signals"), specs = !strcmp(name, "spectra"), tsa = !strcmp(name, "tsa");
+    if ((sigs || specs || tsa) && S_ISDIR(st.st_mode)) {
+        int fd = openat(dfd, name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+        DIR *d = fd >= 0 ? fdopendir(fd) : NULL;
+        if (!d) {
+            if (fd >= 0) close(fd);
+            note_foreign(name, foreign, cap, nforeign);
+            return 0;
+        }
+        struct dirent *e;
+        while ((e = readdir(d))) {
+            if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
+            struct stat fs;
+            if (fstatat(dirfd(d), e->d_name, &fs, AT_SYMLINK_NOFOLLOW) || !S_ISREG(fs.st_mode) ||
+                !(tsa ? is_tsa_file(e->d_name) : is_signal_file(e->d_name, sigs ? ".csv" : ".json"))) {
+                char what[NAME_MAX + 16];
+                snprintf(what, sizeof what, "%.8s/%s", name, e->d_name);
+                note_foreign(what, foreign, cap, nforeign);
+            }
+        }
+        closedir(d);
+        return 1;
+    }
+    note_foreign(name, foreign, cap, nforeign);
+    return 0;
+}
+
+/* Is the folder a mount point (it cannot be renamed)? */
+static int is_mount_point(const char *dir, const struct stat *st, const char *parent) {
+    struct stat ps;
+    if (!stat(parent, &ps) && ps.st_dev != st->st_dev) return 1;
+#ifdef STATX_ATTR_MOUNT_ROOT
+    struct statx sx;
+    if (!statx(AT_FDCWD, dir, AT_SYMLINK_NOFOLLOW, 0, &sx) &&
+        (sx.stx_attributes_mask & STATX_ATTR_MOUNT_ROOT) &&
+        (sx.stx_attributes & STATX_ATTR_MOUNT_ROOT))
+        return 1;
+#endif
+    return 0;
+}
+
+/* Looks at --out and says what stands in the way. 0 with pl filled, or 2 with a message. */
+static int plan_out(const char *out, out_plan *pl) {
+    memset(pl, 0, sizeof *pl);
+    size_t ol = strlen(out);
+    if (ol >= PATH_MAX) {
+        fprintf(stderr, "%s: the --out path is %zu bytes long; a path has at most %d. %s\n",
+                PROG, ol, PATH_MAX - 1, WHAT_TO_DO);
+        return 2;
+    }
+    for (const char *c = out; *c;) {
+        size_t l = strcspn(c, "/");
+        if (l > NAME_MAX) {
+            fprintf(stderr, "%s: a name in the --out path is %zu bytes long (\"%.40s...\"); "
+                    "a name has at most %d. %s\n", PROG, l, c, NAME_MAX, WHAT_TO_DO);
+            return 2;
+        }
+        c += l;
+        while (*c == '/') c++;
+    }
+    snprintf(pl->dir, sizeof pl->dir, "%s", out);
+    for (size_t l = strlen(pl->dir); l > 1 && pl->dir[l - 1] == '/'; l--) pl->dir[l - 1] = '\0';
+    struct stat st;
+    int absent = 0;
+    if (lstat(pl->dir, &st)) {
+        int err = errno;
+        if (check_makeable(pl->dir, err)) return 2;
+        absent = 1;
+    } else if (S_ISLNK(st.st_mode)) {
+        char target[PATH_MAX];
+        ssize_t tl = readlink(pl->dir, target, sizeof target - 1);
+        target[tl > 0 ? tl : 0] = '\0';
+        if (stat(pl->dir, &st) || !S_ISDIR(st.st_mode)) {
+            fprintf(stderr, "%s: %s is a symbolic link to %s, which is %s. %s\n", PROG, pl->dir,
+                    target, errno == ENOENT ? "missing" : "not a folder", WHAT_TO_DO);
+            return 2;
+        }
+        char real[PATH_MAX];
+        if (!realpath(pl->dir, real)) {
+            fprintf(stderr, "%s: cannot follow %s: %s\n", PROG, pl->dir, strerror(errno));
+            return 2;
+        }
+        return plan_out(real, pl); /* the folder it names, as if given */
+    } else if (!S_ISDIR(st.st_mode)) {
+        fprintf(stderr, "%s: %s exists and is a file, not a folder. %s\n", PROG, pl->dir,
+                WHAT_TO_DO);
+        return 2;
+    }
+    parent_of(pl->dir, pl->parent, sizeof pl->parent);
+    const char *b = strrchr(pl->dir, '/');
+    snprintf(pl->base, sizeof pl->base, "%s", b && b[1] ? b + 1 : pl->dir);
+    pl->kind = OUT_ABSENT;
+    if (absent) return 0;
+    pl->st = st;
+    int dfd = open(pl->dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    size_t n = 0, nforeign = 0;
+    int marker = 0;
+    char foreign[NAME_MAX + 16] = "";
+    if (dfd < 0 || scan_folder(dfd, &n, &marker, foreign, sizeof foreign, &nforeign)) {
+        fprintf(stderr, "%s: cannot read the folder %s: %s. %s\n", PROG, pl->dir,
+                strerror(errno), WHAT_TO_DO);
+        if (dfd >= 0) close(dfd);
+        return 2;
+    }
+    close(dfd);
+    if (n == 0) {
+        if (access(pl->dir, W_OK | X_OK)) {
+            fprintf(stderr, "%s: cannot write into %s: %s\n", PROG, pl->dir, strerror(errno));
+            return 2;
+        }
+        pl->kind = OUT_EMPTY;
+        return 0;
+    }
+    if (!marker || nforeign) {
+        char more[64] = "";
+        if (nforeign > 1) snprintf(more, sizeof more, " and %zu more", nforeign - 1);
+        if (!marker)
+            fprintf(stderr,
+                    "%s: %s is not empty and is not a previous run (it has no %s, the marker "
+                    "drivetrain run writes): it holds '%s'%s. %s\n",
+                    PROG, pl->dir, MARKER, nforeign ? foreign : "job.json", more, WHAT_TO_DO);
+        else
+            fprintf(stderr,
+                    "%s: %s holds a previous run and also '%s'%s, which drivetrain run did not "
+                    "write. Nothing was touched: move that away or give --out another folder.\n",
+                    PROG, pl->dir, foreign, more);
+        return 2;
+    }
+    /* A previous run: everything in it must be removable by us, checked now. */
+    static const char *const subs[] = {"", "/signals", "/spectra", "/tsa"};
+    for (size_t i = 0; i < 4; i++) {
+        char p[PATH_MAX + 16];
+        snprintf(p, sizeof p, "%s%s", pl->dir, subs[i]);
+        if (access(p, F_OK)) continue;
+        if (access(p, W_OK | X_OK)) {
+            fprintf(stderr, "%s: cannot replace the previous run in %s: cannot remove files "
+                    "from %s: %s. Nothing was touched.\n", PROG, pl->dir, p, strerror(errno));
+            return 2;
+        }
+    }
+    pl->kind = OUT_RUN;
+    pl->swap = strcmp(pl->base, ".") && strcmp(pl->base, "..") &&
+               !is_mount_point(pl->dir, &st, pl->parent) && !access(pl->parent, W_OK | X_OK);
+    return 0;
+}
+
+/* Makes the missing parent folders of path, as mkdir -p would, remembering them (made[i]
+ * the length of the i-th prefix made, at most cap). 0 or -1 with a message. */
+static int make_parents(const char *path, size_t *made, size_t cap, size_t *nmade) {
+    char p[PATH_MAX];
+    snprintf(p, sizeof p, "%s", path);
+    *nmade = 0;
+    for (char *c = p + 1; *c; c++) {
+        if (*c != '/' || c[-1] == '/') continue;
+        *c = '\0';
+        int rc = mkdir(p, 0777);
+        if (!rc && *nmade < cap) made[(*nmade)++] = (size_t)(c - p);
+        int err = errno;
+        *c = '/';
+        if (rc && err != EEXIST) {
+            *c = '\0';
+            fprintf(stderr, "%s: cannot create %s: %s\n", PROG, p, strerror(err));
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Removes the parent folders make_parents made, deepest first (only while empty). */
+static void unmake_parents(const char *path, const size_t *made, size_t nmade, rm_report *r) {
+    char p[PATH_MAX];
+    for (size_t i = nmade; i-- > 0;) {
+        snprintf(p, sizeof p, "%.*s", (int)made[i], path);
+        if (rmdir(p)) rm_note(r, p, errno);
+    }
+}
+
+/* Creates name in dirfd (never over an existing entry) holding buf. 0, or -1 with a message
+ * in err naming where/name. */
 static int write_all(int dirfd, const char *name, const char *buf, size_t len, char *err,
-                     size_t errlen) {
-    int fd = openat(dirfd, name, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+                     size_t errlen, const char *where) {
+    int fd = openat(dirfd, name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
     if (fd < 0) {
-        snprintf(err, errlen, "cannot create %s: %s", name, strerror(errno));
+        snprintf(err, errlen, "cannot create %s%s: %s", where, name, strerror(errno));
         return -1;
     }
     size_t off = 0;
@@ -135,14 +484,14 @@ static int write_all(int dirfd, const char *name, const char *buf, size_t len, c
         ssize_t w = write(fd, buf + off, len - off);
         if (w < 0 && errno == EINTR) continue;
         if (w <= 0) {
-            snprintf(err, errlen, "cannot write %s: %s", name, strerror(errno));
+            snprintf(err, errlen, "cannot write %s%s: %s", where, name, strerror(errno));
             close(fd);
             return -1;
         }
         off += (size_t)w;
     }
     if (close(fd)) {
-        snprintf(err, errlen, "cannot write %s: %s", name, strerror(errno));
+        snprintf(err, errlen, "cannot write %s%s: %s", where, name, strerror(errno));
         return -1;
     }
     return 0;
@@ -157,6 +506,7 @@ typedef struct {
     const size_t *toff; /* n+1 offsets into tcol */
     int sig_fd, spec_fd;
     atomic_int next, failed;
+    const cli_guard *guard; /* a pending SIGINT/SIGTERM/SIGHUP stops the writers */
     pthread_mutex_t lock; /* FFTW planner and err */
     char err[512];
 } writer;
@@ -188,6 +538,10 @@ static void *writer_main(void *arg) {
     for (;;) {
         int s = atomic_fetch_add(&w->next, 1);
         if (s >= DT_NSIGNALS || atomic_load(&w->failed)) break;
+        if (cli_interrupted(w->guard)) {
+            writer_fail(w, "interrupted");
+            break;
+        }
         const double *x = dt_result_signal(res, s);
         char name[96];
         char *o = csv;
@@ -201,7 +555,7 @@ static void *writer_main(void *arg) {
             *o++ = '\n';
         }
         snprintf(name, sizeof name, "%s.csv", sig[s].name);
-        if (write_all(w->sig_fd, name, csv, (size_t)(o - csv), err, sizeof err)) {
+        if (write_all(w->sig_fd, name, csv, (size_t)(o - csv), err, sizeof err, "signals/")) {
             writer_fail(w, err);
             break;
         }
@@ -211,7 +565,7 @@ static void *writer_main(void *arg) {
         char *txt = api_spectrum_text(sig[s].name, sig[s].unit, DT_WIN_HANN, 0, res->fs, n, ampf, 0,
                                       res->fs / 2, &w->kin, &len);
         snprintf(name, sizeof name, "%s.json", sig[s].name);
-        int bad = !txt || write_all(w->spec_fd, name, txt, len, err, sizeof err);
+        int bad = !txt || write_all(w->spec_fd, name, txt, len, err, sizeof err, "spectra/");
         free(txt);
         if (bad) {
             writer_fail(w, txt ? err : "out of memory");
@@ -228,14 +582,16 @@ done:
     return NULL;
 }
 
-/* Writes signals/ and spectra/ into dir with nthreads writers. 0 or -1 with a message. */
-static int write_results(const char *dir, const api_request *req, const dt_result *res,
-                         int nthreads) {
+/* Writes signals/ and spectra/ into the folder dfd with nthreads writers. 0 or -1 with a
+ * message; stops early (-1, *interrupted set) on a pending signal of guard. */
+static int write_results(int dfd, const char *shown, const api_request *req, const dt_result *res,
+                         int nthreads, const cli_guard *guard) {
     const size_t n = res->n;
     int rc = -1;
     writer w;
     memset(&w, 0, sizeof w);
     w.res = res;
+    w.guard = guard;
     w.sig_fd = w.spec_fd = -1;
     dt_kinematics_of(&req->job.params, &w.kin);
     pthread_mutex_init(&w.lock, NULL);
@@ -250,15 +606,14 @@ static int write_results(const char *dir, const api_request *req, const dt_resul
         toff[k + 1] = toff[k] + (size_t)api_fmt_double(tcol + toff[k], res->t0 + (double)k / res->fs);
     w.tcol = tcol;
     w.toff = toff;
-    char p[4400]; /* dir is at most 4200 bytes */
-    snprintf(p, sizeof p, "%s/signals", dir);
-    if (mkdir(p, 0755) || (w.sig_fd = open(p, O_RDONLY | O_DIRECTORY | O_CLOEXEC)) < 0) {
-        fprintf(stderr, "%s: cannot create %s: %s\n", PROG, p, strerror(errno));
+    if (mkdirat(dfd, "signals", 0777) ||
+        (w.sig_fd = openat(dfd, "signals", O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC)) < 0) {
+        fprintf(stderr, "%s: cannot create %s/signals: %s\n", PROG, shown, strerror(errno));
         goto out;
     }
-    snprintf(p, sizeof p, "%s/spectra", dir);
-    if (mkdir(p, 0755) || (w.spec_fd = open(p, O_RDONLY | O_DIRECTORY | O_CLOEXEC)) < 0) {
-        fprintf(stderr, "%s: cannot create %s: %s\n", PROG, p, strerror(errno));
+    if (mkdirat(dfd, "spectra", 0777) ||
+        (w.spec_fd = openat(dfd, "spectra", O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC)) < 0) {
+        fprintf(stderr, "%s: cannot create %s/spectra: %s\n", PROG, shown, strerror(errno));
         goto out;
     }
     pthread_t th[16];
@@ -270,7 +625,7 @@ static int write_results(const char *dir, const api_request *req, const dt_resul
     writer_main(&w); /* this thread is one of the writers */
     for (int i = 0; i < started; i++) pthread_join(th[i], NULL);
     if (atomic_load(&w.failed)) {
-        fprintf(stderr, "%s: %s\n", PROG, w.err);
+        if (strcmp(w.err, "interrupted")) fprintf(stderr, "%s: %s/%s\n", PROG, shown, w.err);
         goto out;
     }
     rc = 0;
@@ -300,30 +655,206 @@ static int on_progress(double fraction, void *vctx) {
     return 0;
 }
 
+/* job.json and the marker into dfd. 0 or -1 with a message. */
+static int write_job(int dfd, const char *shown, const api_request *req, const dt_result *res,
+                     const char *created_at, const char *started_at) {
+    char finished_at[40], id[40], err[512];
+    cJSON *input = api_request_to_json(req), *summary = api_summary_json(req, res), *job = NULL;
+    if (summary && cli_summary_diagnose(summary, req, res)) {
+        cJSON_Delete(summary);
+        summary = NULL;
+    }
+    srv_new_id(id);
+    srv_now_rfc3339(finished_at);
+    api_job_meta meta = {.id = id, .state = "succeeded", .label = req->label, .error = NULL,
+                         .progress = 1, .created_at = created_at, .started_at = started_at,
+                         .finished_at = finished_at};
+    job = input && summary ? api_job_json(&meta, input, summary) : NULL;
+    char *jtxt = job ? cJSON_Print(job) : NULL;
+    int rc = -1;
+    if (!jtxt) {
+        fprintf(stderr, "%s: out of memory\n", PROG);
+    } else {
+        size_t jl = strlen(jtxt);
+        jtxt[jl] = '\n'; /* cJSON_Print leaves room only for its NUL: write jl bytes + newline */
+        if (write_all(dfd, "job.json", jtxt, jl + 1, err, sizeof err, "") ||
+            write_all(dfd, MARKER, MARKER_TEXT, strlen(MARKER_TEXT), err, sizeof err, ""))
+            fprintf(stderr, "%s: %s/%s\n", PROG, shown, err);
+        else
+            rc = 0;
+    }
+    free(jtxt);
+    cJSON_Delete(job);
+    cJSON_Delete(input);
+    cJSON_Delete(summary);
+    return rc;
+}
+
+/* Renames tmp (in pfd) onto base: RENAME_NOREPLACE for a new DIR, RENAME_EXCHANGE with a
+ * previous run (which then sits at tmp). Kernels or file systems without renameat2: plain
+ * renames, moving the previous run aside to a second temporary name (*old). 0 or -1 (errno). */
+static int put_in_place(int pfd, const char *tmp, const char *base, int exchange, char *old,
+                        size_t oldcap) {
+    old[0] = '\0';
+    if (!renameat2(pfd, tmp, pfd, base, exchange ? RENAME_EXCHANGE : RENAME_NOREPLACE)) return 0;
+    if (errno != EINVAL && errno != ENOSYS && errno != ENOTSUP) return -1;
+    if (!exchange) {
+        struct stat st;
+        if (!fstatat(pfd, base, &st, AT_SYMLINK_NOFOLLOW)) {
+            errno = EEXIST;
+            return -1;
+        }
+        return renameat(pfd, tmp, pfd, base);
+    }
+    if (mkdtemp_at(pfd, TMP_PREFIX "old-", old, oldcap)) return -1;
+    if (renameat(pfd, base, pfd, old)) { /* over the empty folder just made */
+        int e = errno;
+        unlinkat(pfd, old, AT_REMOVEDIR);
+        old[0] = '\0';
+        errno = e;
+        return -1;
+    }
+    if (renameat(pfd, tmp, pfd, base)) {
+        int e = errno;
+        renameat(pfd, old, pfd, base);
+        old[0] = '\0';
+        errno = e;
+        return -1;
+    }
+    return 0;
+}
+
+static const char *sig_name(int s) {
+    return s == SIGINT ? "SIGINT" : s == SIGTERM ? "SIGTERM" : s == SIGHUP ? "SIGHUP" : "a signal";
+}
+
+/* The write phase: everything from making DIR's parents to putting the run in place, with
+ * the signals guarded. Returns the exit status (0, 1). */
+static int write_phase(const out_plan *pl, const api_request *req, const dt_result *res,
+                       int nthreads, const char *created_at, const char *started_at) {
+    cli_guard g;
+    cli_guard_begin(&g);
+    rm_report rr = {0, ""};
+    size_t made[PATH_MAX / 2], nmade = 0;
+    int pfd = -1, tfd = -1, status = 1, placed = 0;
+    char tmp[64] = "", old[64] = "";
+    const char *dir = pl->dir;
+    mode_t um = umask(0);
+    umask(um);
+    if (pl->kind == OUT_ABSENT &&
+        make_parents(dir, made, sizeof made / sizeof made[0], &nmade))
+        goto fail;
+    if (pl->kind == OUT_ABSENT || (pl->kind == OUT_RUN && pl->swap)) {
+        pfd = open(pl->parent, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+        if (pfd < 0 || mkdtemp_at(pfd, TMP_PREFIX, tmp, sizeof tmp)) {
+            fprintf(stderr, "%s: cannot create a folder in %s: %s\n", PROG, pl->parent,
+                    strerror(errno));
+            tmp[0] = '\0';
+            goto fail;
+        }
+        tfd = openat(pfd, tmp, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+        if (tfd >= 0 && pl->kind == OUT_RUN) { /* the new run keeps the old folder's mode */
+            if (fchown(tfd, pl->st.st_uid, pl->st.st_gid)) { /* not ours to give: keep ours */
+            }
+            fchmod(tfd, pl->st.st_mode & 07777);
+        } else if (tfd >= 0) {
+            fchmod(tfd, 0777 & ~um);
+        }
+    } else {
+        tfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+        if (tfd >= 0 && pl->kind == OUT_RUN) {
+            rm_run_files(tfd, dir, &rr);
+            if (rr.failed) {
+                fprintf(stderr, "%s: cannot remove the previous run in %s: %s\n", PROG, dir,
+                        rr.first);
+                close(tfd);
+                cli_guard_end(&g);
+                return 1;
+            }
+        }
+    }
+    if (tfd < 0) {
+        fprintf(stderr, "%s: cannot open %s: %s\n", PROG, dir, strerror(errno));
+        goto fail;
+    }
+    if (write_results(tfd, dir, req, res, nthreads, &g)) goto fail;
+    char terr[PATH_MAX + 200];
+    if (!cli_interrupted(&g) && cli_write_tsa(tfd, dir, res, terr, sizeof terr)) {
+        fprintf(stderr, "%s: %s\n", PROG, terr);
+        goto fail;
+    }
+    if (cli_interrupted(&g) || write_job(tfd, dir, req, res, created_at, started_at)) goto fail;
+    if (cli_interrupted(&g)) goto fail;
+    if (tmp[0]) {
+        if (put_in_place(pfd, tmp, pl->base, pl->kind == OUT_RUN, old, sizeof old)) {
+            if (errno == EEXIST || errno == ENOTEMPTY)
+                fprintf(stderr, "%s: %s appeared while this run was simulated; it was left "
+                        "as it is\n", PROG, dir);
+            else
+                fprintf(stderr, "%s: cannot rename the new run to %s: %s\n", PROG, dir,
+                        strerror(errno));
+            goto fail;
+        }
+        placed = 1;
+        if (pl->kind == OUT_RUN) { /* the previous run is now at tmp (or old) */
+            char shown[PATH_MAX + 80];
+            const char *at = old[0] ? old : tmp;
+            snprintf(shown, sizeof shown, "%s/%s", pl->parent, at);
+            rm_at(pfd, at, shown, &rr);
+            if (rr.failed) {
+                fprintf(stderr, "%s: the new run is in %s, but the previous one, moved to %s, "
+                        "could not be removed whole (%zu left): %s\n", PROG, dir, shown,
+                        rr.failed, rr.first);
+                goto done;
+            }
+        }
+    }
+    status = 0;
+    goto done;
+fail:
+    if (!placed) {
+        if (tmp[0] && pfd >= 0) {
+            char shown[PATH_MAX + 80];
+            snprintf(shown, sizeof shown, "%s/%s", pl->parent, tmp);
+            rm_at(pfd, tmp, shown, &rr);
+        } else if (tfd >= 0) {
+            rm_run_files(tfd, dir, &rr);
+        }
+        if (pfd >= 0) close(pfd);
+        pfd = -1;
+        unmake_parents(dir, made, nmade, &rr);
+    }
+    if (rr.failed)
+        fprintf(stderr, "%s: could not remove what this run wrote (%zu left): %s\n", PROG,
+                rr.failed, rr.first);
+done:
+    if (tfd >= 0) close(tfd);
+    if (pfd >= 0) close(pfd);
+    int sig = cli_interrupted(&g);
+    if (sig && status) {
+        fprintf(stderr, "%s: interrupted by %s while writing %s: %s\n", PROG, sig_name(sig), dir,
+                rr.failed ? "see above for what is left" : "nothing of this run was kept");
+        cli_guard_end(&g); /* the pending signal ends the process now */
+        return 1;
+    }
+    cli_guard_end(&g);
+    return status;
+}
+
 int cmd_run(int argc, char **argv) {
-    const char *job_path = NULL, *out = NULL, *scenario = NULL;
+    const char *job_path = NULL, *out = NULL, *scenario = NULL, *threads = NULL;
     int quiet = 0, nthreads = 2;
     long np = sysconf(_SC_NPROCESSORS_ONLN);
     if (np >= 1 && np < nthreads) nthreads = (int)np;
-    for (int i = 1; i < argc; i++) {
+    for (int i = 1, r; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
             usage(stdout);
             return 0;
-        } else if (!strcmp(a, "--out") || !strcmp(a, "-o")) {
-            if (++i >= argc) goto bad_usage;
-            out = argv[i];
-        } else if (!strncmp(a, "--out=", 6)) {
-            out = a + 6;
-        } else if (!strcmp(a, "--scenario")) {
-            if (++i >= argc) goto bad_usage;
-            scenario = argv[i];
-        } else if (!strncmp(a, "--scenario=", 11)) {
-            scenario = a + 11;
-        } else if (!strcmp(a, "--threads")) {
-            if (++i >= argc) goto bad_usage;
-            nthreads = atoi(argv[i]);
-            if (nthreads < 1 || nthreads > 16) goto bad_usage;
+        } else if ((r = cli_opt(argc, argv, &i, PROG, "out", "-o", &out)) ||
+                   (r = cli_opt(argc, argv, &i, PROG, "scenario", NULL, &scenario)) ||
+                   (r = cli_opt(argc, argv, &i, PROG, "threads", NULL, &threads))) {
+            if (r < 0) goto bad_usage;
         } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
             quiet = 1;
         } else if (a[0] == '-' && a[1]) {
@@ -336,31 +867,40 @@ int cmd_run(int argc, char **argv) {
             goto bad_usage;
         }
     }
-    if (!out || !out[0] || (!job_path && !scenario)) goto bad_usage;
+    if (threads) {
+        char *end;
+        long t = strtol(threads, &end, 10);
+        if (!*threads || *end || t < 1 || t > 16) {
+            fprintf(stderr, "%s: --threads must be a whole number from 1 to 16, not '%s'\n", PROG,
+                    threads);
+            return 2;
+        }
+        nthreads = (int)t;
+    }
+    if (!out || !out[0]) {
+        fprintf(stderr, "%s: --out DIR is needed\n", PROG);
+        goto bad_usage;
+    }
+    if (!job_path && !scenario) {
+        fprintf(stderr, "%s: give JOB.json, '-' or --scenario NAME\n", PROG);
+        goto bad_usage;
+    }
 
-    char created_at[40], started_at[40], finished_at[40];
+    char created_at[40], started_at[40];
     srv_now_rfc3339(created_at);
     api_request *req;
     int st = cli_load_request(PROG, job_path, scenario, &req);
     if (st) return st;
-
-    /* DIR without trailing slashes */
-    char dir[4096];
-    snprintf(dir, sizeof dir, "%s", out);
-    for (size_t l = strlen(dir); l > 1 && dir[l - 1] == '/'; l--) dir[l - 1] = '\0';
-    out_state os = classify(dir);
-    if (os == OUT_OTHER) {
-        fprintf(stderr, "%s: %s exists and is not an empty folder or a previous run\n", PROG, dir);
+    out_plan *pl = malloc(sizeof *pl);
+    if (!pl || plan_out(out, pl)) {
+        if (!pl) fprintf(stderr, "%s: out of memory\n", PROG);
+        free(pl);
         free(req);
-        return 2;
+        return pl ? 2 : 1;
     }
-    /* Missing parent folders are made now, before the run (a valid job only). */
-    if (os == OUT_ABSENT && make_parents(dir)) {
-        fprintf(stderr, "%s: cannot create the folders above %s: %s\n", PROG, dir,
-                strerror(errno));
-        free(req);
-        return 2;
-    }
+    char warn[600];
+    if (api_aliasing_warning(&req->job, warn, sizeof warn))
+        fprintf(stderr, "%s: warning: %s\n", PROG, warn);
 
     progress_ctx pc = {!quiet && isatty(2), 0};
     dt_run_hooks hooks = {on_progress, &pc, NULL, 0};
@@ -373,69 +913,19 @@ int cmd_run(int argc, char **argv) {
     if (pc.show) fprintf(stderr, "\r%*s\r", 40, "");
     if (rc != DT_OK) {
         fprintf(stderr, "%s: simulation failed (%s): %s\n", PROG, dt_strerror(rc), err);
+        free(pl);
         free(req);
         return 1;
     }
-
     double t_write = srv_monotonic();
-    int status = 1;
-    char tmp[4200];
-    snprintf(tmp, sizeof tmp, "%s.tmp-XXXXXX", dir);
-    cJSON *input = NULL, *summary = NULL, *job = NULL;
-    char *jtxt = NULL;
-    if (!mkdtemp(tmp)) {
-        fprintf(stderr, "%s: cannot create %s: %s\n", PROG, tmp, strerror(errno));
-        goto done;
-    }
-    chmod(tmp, 0755);
-    if (write_results(tmp, req, res, nthreads)) goto fail;
-    if (cli_write_tsa(tmp, res, err, sizeof err)) {
-        fprintf(stderr, "%s: %s\n", PROG, err);
-        goto fail;
-    }
-    input = api_request_to_json(req);
-    summary = api_summary_json(req, res);
-    if (summary && cli_summary_diagnose(summary, req, res)) {
-        cJSON_Delete(summary);
-        summary = NULL;
-    }
-    char id[40];
-    srv_new_id(id);
-    srv_now_rfc3339(finished_at);
-    api_job_meta meta = {.id = id, .state = "succeeded", .label = req->label, .error = NULL,
-                         .progress = 1, .created_at = created_at, .started_at = started_at,
-                         .finished_at = finished_at};
-    job = input && summary ? api_job_json(&meta, input, summary) : NULL;
-    jtxt = job ? cJSON_Print(job) : NULL;
-    if (!jtxt) {
-        fprintf(stderr, "%s: out of memory\n", PROG);
-        goto fail;
-    }
-    size_t jl = strlen(jtxt);
-    jtxt[jl] = '\n'; /* cJSON_Print leaves room only for its NUL: write jl bytes + newline */
-    int dfd = open(tmp, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-    if (dfd < 0 || write_all(dfd, "job.json", jtxt, jl + 1, err, sizeof err)) {
-        fprintf(stderr, "%s: %s\n", PROG, dfd < 0 ? strerror(errno) : err);
-        if (dfd >= 0) close(dfd);
-        goto fail;
-    }
-    close(dfd);
-    if (install(tmp, dir)) goto fail;
-    status = 0;
+    int status = write_phase(pl, req, res, nthreads, created_at, started_at);
     t_write = srv_monotonic() - t_write;
-    if (!quiet)
+    if (!status && !quiet)
         fprintf(stderr,
                 "%s: wrote %s (%d signals and spectra, %zu samples): simulate %.3f s, write %.3f s\n",
-                PROG, dir, DT_NSIGNALS, res->n, t_sim, t_write);
-    goto done;
-fail:
-    rm_tree(tmp);
-done:
-    free(jtxt);
-    cJSON_Delete(job);
-    cJSON_Delete(input);
-    cJSON_Delete(summary);
+                PROG, pl->dir, DT_NSIGNALS, res->n, t_sim, t_write);
     dt_result_free(res);
+    free(pl);
     free(req);
     return status;
 

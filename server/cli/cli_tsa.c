@@ -5,15 +5,36 @@
  * turns has no file. drivetrain run writes them; diagnose and plot read them. */
 #include "cli_tsa.h"
 #include <errno.h>
+#include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
-int cli_write_tsa(const char *dir, const dt_result *res, char *err, size_t errlen) {
-    char path[4300];
-    snprintf(path, sizeof path, "%s/tsa", dir);
-    if (mkdir(path, 0755) != 0 && errno != EEXIST) {
-        snprintf(err, errlen, "cannot create %s: %s", path, strerror(errno));
+/* Writes buf into a new name of dfd (O_EXCL, O_NOFOLLOW: never over or through anything). */
+static int put_file(int dfd, const char *name, const char *buf, size_t len) {
+    int fd = openat(dfd, name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
+    if (fd < 0) return -1;
+    size_t off = 0;
+    while (off < len) {
+        ssize_t w = write(fd, buf + off, len - off);
+        if (w < 0 && errno == EINTR) continue;
+        if (w <= 0) {
+            int e = w < 0 ? errno : EIO;
+            close(fd);
+            errno = e;
+            return -1;
+        }
+        off += (size_t)w;
+    }
+    return close(fd);
+}
+
+int cli_write_tsa(int dfd, const char *shown, const dt_result *res, char *err, size_t errlen) {
+    int tfd = -1;
+    if (mkdirat(dfd, "tsa", 0777) != 0 ||
+        (tfd = openat(dfd, "tsa", O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC)) < 0) {
+        snprintf(err, errlen, "cannot create %s/tsa: %s", shown, strerror(errno));
         return -1;
     }
     for (int h = 0; h < DT_NSHAFTS; h++) {
@@ -24,6 +45,7 @@ int cli_write_tsa(const char *dir, const dt_result *res, char *err, size_t errle
         char *buf = malloc(cap + API_FMT_BUF), *o = buf;
         if (!buf) {
             snprintf(err, errlen, "out of memory");
+            close(tfd);
             return -1;
         }
         o += sprintf(o, "angle_deg");
@@ -37,16 +59,17 @@ int cli_write_tsa(const char *dir, const dt_result *res, char *err, size_t errle
             }
             *o++ = '\n';
         }
-        snprintf(path, sizeof path, "%s/tsa/%s.csv", dir, dt_shaft_name(h));
-        FILE *f = fopen(path, "wb");
-        int bad = !f || fwrite(buf, 1, (size_t)(o - buf), f) != (size_t)(o - buf);
-        if (f && fclose(f) != 0) bad = 1;
+        char name[64];
+        snprintf(name, sizeof name, "%s.csv", dt_shaft_name(h));
+        int bad = put_file(tfd, name, buf, (size_t)(o - buf));
         free(buf);
         if (bad) {
-            snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
+            snprintf(err, errlen, "cannot write %s/tsa/%s: %s", shown, name, strerror(errno));
+            close(tfd);
             return -1;
         }
     }
+    close(tfd);
     return 0;
 }
 

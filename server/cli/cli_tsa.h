@@ -5,9 +5,9 @@
 #include <stddef.h>
 #include <sys/stat.h>
 
-/* Writes DIR/tsa/{pinion,wheel}.csv from res (a shaft without TSA: no file). 0, or -1 with
- * err filled. */
-int cli_write_tsa(const char *dir, const dt_result *res, char *err, size_t errlen);
+/* Writes tsa/{pinion,wheel}.csv into the folder dfd from res (a shaft without TSA: no file),
+ * new files only (O_EXCL, O_NOFOLLOW). 0, or -1 with err filled (naming shown/tsa/...). */
+int cli_write_tsa(int dfd, const char *shown, const dt_result *res, char *err, size_t errlen);
 /* Reads DIR/tsa/SHAFT.csv: *data new memory (free()), DT_NSIGNALS * *points floats,
  * signal-major. 0; 1 when the file is missing; -1 when it is malformed (err says why). */
 int cli_read_tsa(const char *dir, int shaft, float **data, size_t *points, char *err,

@@ -245,7 +245,8 @@ int srv_plot_build(srv_plot *p, const srv_plot_opts *o, int signal, const srv_pl
                              &k1);
         }
         if (k1 <= k0) {
-            snprintf(err, errlen, "job %s has no %s between %g and %g %s", j->id ? j->id : "",
+            snprintf(err, errlen, "%s%s has no %s between %g and %g %s", j->what ? "" : "job ",
+                     j->what ? j->what : j->id ? j->id : "",
                      spectrum ? "spectrum bins" : "samples", x0, x1, spectrum ? "Hz" : "s");
             return -1;
         }

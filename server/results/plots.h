@@ -42,6 +42,7 @@ void srv_sample_range(double t0, double fs, size_t n, int has_from, double from,
 /* One job's side of a plot; every pointer is borrowed. */
 typedef struct {
     const char *id;    /* job id, to tell two jobs apart in a legend */
+    const char *what;  /* how messages name it ("run folder out/local"); NULL: "job ID" */
     const char *label; /* legend text: the job's label, or its scenario when it has none */
     int defective;     /* a local damage or a profile error is switched on */
     const float *signal; /* kind time: the record, n samples at t = t0 + k/fs */

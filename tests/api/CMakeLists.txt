@@ -28,3 +28,9 @@ set_tests_properties(test_study PROPERTIES LABELS api TIMEOUT 300)
 add_test(NAME test_cli_diag COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_diag.sh
   $<TARGET_FILE:drivetrain>)
 set_tests_properties(test_cli_diag PROPERTIES LABELS api TIMEOUT 300)
+
+# test_cli_safety: run and plot never harm what they did not write (issue 10), as root and as
+# uid 65534, devices and mounts in a private mount namespace.
+add_test(NAME test_cli_safety COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_safety.sh
+  $<TARGET_FILE:drivetrain> $<TARGET_FILE:test_api>)
+set_tests_properties(test_cli_safety PROPERTIES LABELS api TIMEOUT 600)
