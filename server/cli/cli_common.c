@@ -4,7 +4,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
-#include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -30,8 +30,9 @@ char *cli_read_file(const char *prog, const char *path, size_t max, size_t *len)
             fprintf(stderr, "%s: %s is larger than %zu bytes (%zu KiB), the limit for a job\n",
                     prog, name, max, max / 1024);
             free(buf);
-            buf = NULL;
-            break;
+            if (fd) close(fd);
+            errno = EFBIG;
+            return NULL;
         }
         if (n + 1 >= cap) {
             char *nb = realloc(buf, cap *= 2);
@@ -72,7 +73,7 @@ int cli_load_request(const char *prog, const char *path, const char *scenario,
     *out = NULL;
     size_t len = 2;
     char *text = path ? cli_read_file(prog, path, CLI_MAX_JOB, &len) : strdup("{}");
-    if (!text) return path && strcmp(path, "-") ? 2 : 1;
+    if (!text) return (path && strcmp(path, "-")) || errno == EFBIG ? 2 : 1;
     api_request *req = malloc(sizeof *req);
     api_errors *errs = malloc(sizeof *errs);
     api_parse_opts po = {scenario, 1};
@@ -125,26 +126,40 @@ void cli_print_signals(FILE *f) {
     fputc('\n', f);
 }
 
+static const int guard_sigs[3] = {SIGINT, SIGTERM, SIGHUP};
+static atomic_int guard_got;
+
+static void guard_handler(int sig) {
+    int zero = 0;
+    atomic_compare_exchange_strong(&guard_got, &zero, sig); /* the first one counts */
+}
+
 void cli_guard_begin(cli_guard *g) {
-    static const int sigs[] = {SIGINT, SIGTERM, SIGHUP};
-    sigemptyset(&g->set);
-    for (size_t i = 0; i < sizeof sigs / sizeof sigs[0]; i++) {
+    atomic_store(&guard_got, 0);
+    for (int i = 0; i < 3; i++) {
+        g->caught[i] = 0;
+        if (sigaction(guard_sigs[i], NULL, &g->old[i]) || g->old[i].sa_handler != SIG_DFL)
+            continue;
         struct sigaction sa;
-        /* an ignored signal (nohup) stays ignored: it must not stop the write */
-        if (!sigaction(sigs[i], NULL, &sa) && sa.sa_handler == SIG_DFL) sigaddset(&g->set, sigs[i]);
+        memset(&sa, 0, sizeof sa);
+        sa.sa_handler = guard_handler;
+        sa.sa_flags = SA_RESTART;
+        sigemptyset(&sa.sa_mask);
+        g->caught[i] = !sigaction(guard_sigs[i], &sa, NULL);
     }
-    pthread_sigmask(SIG_BLOCK, &g->set, &g->old);
 }
 
 int cli_interrupted(const cli_guard *g) {
-    sigset_t p;
-    if (sigpending(&p)) return 0;
-    for (int s = 1; s < 32; s++)
-        if (sigismember(&g->set, s) == 1 && sigismember(&p, s) == 1) return s;
-    return 0;
+    (void)g;
+    return atomic_load(&guard_got);
 }
 
-void cli_guard_end(cli_guard *g) { pthread_sigmask(SIG_SETMASK, &g->old, NULL); }
+void cli_guard_end(cli_guard *g) {
+    for (int i = 0; i < 3; i++)
+        if (g->caught[i]) sigaction(guard_sigs[i], &g->old[i], NULL);
+    int sig = atomic_load(&guard_got);
+    if (sig) raise(sig);
+}
 
 void cli_random_name(const char *prefix, char *name, size_t cap) {
     static const char abc[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";

@@ -68,15 +68,18 @@ int cli_png_plan(const char *prog, const char *out, cli_png_target *t);
 int cli_png_write(const char *prog, const char *out, cli_png_target *t, const unsigned char *png,
                   size_t len);
 
-/* The write phase's guard against SIGINT, SIGTERM and SIGHUP: those at their default action
- * are blocked (in this thread and the threads it starts) so that a write can be undone;
- * cli_interrupted() tells whether one is pending; cli_guard_end() unblocks them, and a
- * pending one then ends the process as it would have (status 128 + signal). */
+/* The write phase's guard against SIGINT, SIGTERM and SIGHUP. Those at their default action
+ * are caught (a handler notes the signal; any thread may take it: libraries start their own
+ * threads, so blocking in one thread is not enough) so that a write can be undone;
+ * cli_interrupted() tells whether one came; cli_guard_end() puts the old actions back and, when
+ * one came, raises it again, so the process ends as it would have (status 128 + signal). An
+ * ignored signal (nohup) stays ignored. One guard at a time. */
 typedef struct {
-    sigset_t set, old;
+    struct sigaction old[3];
+    int caught[3];
 } cli_guard;
 void cli_guard_begin(cli_guard *g);
-int cli_interrupted(const cli_guard *g); /* the pending signal number, or 0 */
+int cli_interrupted(const cli_guard *g); /* the signal number that came, or 0 */
 void cli_guard_end(cli_guard *g);
 
 #endif

@@ -506,9 +506,10 @@ typedef struct {
     const size_t *toff; /* n+1 offsets into tcol */
     int sig_fd, spec_fd;
     atomic_int next, failed;
-    const cli_guard *guard; /* a pending SIGINT/SIGTERM/SIGHUP stops the writers */
+    const cli_guard *guard; /* a SIGINT/SIGTERM/SIGHUP that came stops the writers */
+    char sig_where[PATH_MAX + 16], spec_where[PATH_MAX + 16]; /* "DIR/signals/", for messages */
     pthread_mutex_t lock; /* FFTW planner and err */
-    char err[512];
+    char err[PATH_MAX + 200];
 } writer;
 
 static void writer_fail(writer *w, const char *msg) {
@@ -530,7 +531,7 @@ static void *writer_main(void *arg) {
     char *csv = malloc(cap);
     double *amp = malloc(nb * sizeof *amp);
     float *ampf = malloc(nb * sizeof *ampf);
-    char err[400];
+    char err[PATH_MAX + 200];
     if (!plan || !csv || !amp || !ampf) {
         writer_fail(w, "out of memory");
         goto done;
@@ -555,7 +556,7 @@ static void *writer_main(void *arg) {
             *o++ = '\n';
         }
         snprintf(name, sizeof name, "%s.csv", sig[s].name);
-        if (write_all(w->sig_fd, name, csv, (size_t)(o - csv), err, sizeof err, "signals/")) {
+        if (write_all(w->sig_fd, name, csv, (size_t)(o - csv), err, sizeof err, w->sig_where)) {
             writer_fail(w, err);
             break;
         }
@@ -565,7 +566,7 @@ static void *writer_main(void *arg) {
         char *txt = api_spectrum_text(sig[s].name, sig[s].unit, DT_WIN_HANN, 0, res->fs, n, ampf, 0,
                                       res->fs / 2, &w->kin, &len);
         snprintf(name, sizeof name, "%s.json", sig[s].name);
-        int bad = !txt || write_all(w->spec_fd, name, txt, len, err, sizeof err, "spectra/");
+        int bad = !txt || write_all(w->spec_fd, name, txt, len, err, sizeof err, w->spec_where);
         free(txt);
         if (bad) {
             writer_fail(w, txt ? err : "out of memory");
@@ -592,6 +593,8 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
     memset(&w, 0, sizeof w);
     w.res = res;
     w.guard = guard;
+    snprintf(w.sig_where, sizeof w.sig_where, "%s/signals/", shown);
+    snprintf(w.spec_where, sizeof w.spec_where, "%s/spectra/", shown);
     w.sig_fd = w.spec_fd = -1;
     dt_kinematics_of(&req->job.params, &w.kin);
     pthread_mutex_init(&w.lock, NULL);
@@ -625,7 +628,7 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
     writer_main(&w); /* this thread is one of the writers */
     for (int i = 0; i < started; i++) pthread_join(th[i], NULL);
     if (atomic_load(&w.failed)) {
-        if (strcmp(w.err, "interrupted")) fprintf(stderr, "%s: %s/%s\n", PROG, shown, w.err);
+        if (strcmp(w.err, "interrupted")) fprintf(stderr, "%s: %s\n", PROG, w.err);
         goto out;
     }
     rc = 0;
@@ -658,7 +661,8 @@ static int on_progress(double fraction, void *vctx) {
 /* job.json and the marker into dfd. 0 or -1 with a message. */
 static int write_job(int dfd, const char *shown, const api_request *req, const dt_result *res,
                      const char *created_at, const char *started_at) {
-    char finished_at[40], id[40], err[512];
+    char finished_at[40], id[40], err[PATH_MAX + 200], where[PATH_MAX + 2];
+    snprintf(where, sizeof where, "%s/", shown);
     cJSON *input = api_request_to_json(req), *summary = api_summary_json(req, res), *job = NULL;
     if (summary && cli_summary_diagnose(summary, req, res)) {
         cJSON_Delete(summary);
@@ -677,9 +681,9 @@ static int write_job(int dfd, const char *shown, const api_request *req, const d
     } else {
         size_t jl = strlen(jtxt);
         jtxt[jl] = '\n'; /* cJSON_Print leaves room only for its NUL: write jl bytes + newline */
-        if (write_all(dfd, "job.json", jtxt, jl + 1, err, sizeof err, "") ||
-            write_all(dfd, MARKER, MARKER_TEXT, strlen(MARKER_TEXT), err, sizeof err, ""))
-            fprintf(stderr, "%s: %s/%s\n", PROG, shown, err);
+        if (write_all(dfd, "job.json", jtxt, jl + 1, err, sizeof err, where) ||
+            write_all(dfd, MARKER, MARKER_TEXT, strlen(MARKER_TEXT), err, sizeof err, where))
+            fprintf(stderr, "%s: %s\n", PROG, err);
         else
             rc = 0;
     }
