@@ -2,6 +2,7 @@
  * The table is the single source of names, units, defaults and ranges. */
 #include "dt_params.h"
 #include "dt_internal.h"
+#include "dt_modal.h"
 #include <math.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -202,6 +203,7 @@ int dt_params_check(const dt_params *p, dt_issue_fn issue, void *ctx) {
         report(issue, ctx, "engine.Tp", msg);
         bad++;
     }
+    if (!bad) bad += dt_modal_conditioning(p, issue, ctx);
     return bad;
 }
 
