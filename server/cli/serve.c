@@ -29,6 +29,7 @@ typedef struct {
     char listen[256];
     char db[1024];
     char token_file[1024];
+    char allow_hosts[1024]; /* comma-separated; --allow-hosts adds to it */
     int workers, http_threads;
     long queue_size;
     double grace, job_timeout, max_duration;
@@ -58,8 +59,13 @@ static void usage(FILE *f) {
             "  --max-samples N      DRIVETRAIN_MAX_SAMPLES  kept samples per signal (600000)\n"
             "  --max-study-jobs N   DRIVETRAIN_MAX_STUDY_JOBS jobs one study may expand into\n"
             "                                               (100000)\n"
+            "  --allow-hosts NAMES  DRIVETRAIN_ALLOW_HOSTS  more names the Host header may carry,\n"
+            "                                               comma-separated (repeatable)\n"
             "\n"
-            "Logs one line per request and per job transition on stderr.\n");
+            "Requests whose Host header is not localhost, an IP address, the --listen host or\n"
+            "one of --allow-hosts get 421 (a web page reaching the service through a DNS name it\n"
+            "controls, DNS rebinding); state-changing requests from another site's Origin get 403.\n"
+            "Logs one line per request and per job transition on stderr (control bytes escaped).\n");
 }
 
 static int parse_long(const char *s, long lo, long hi, long *out) {
@@ -96,6 +102,12 @@ static int set_option(config *c, const char *name, const char *v) {
         c->http_threads = (int)l;
         return 0;
     }
+    if (!strcmp(name, "allow-hosts")) {
+        size_t used = strlen(c->allow_hosts);
+        int k = snprintf(c->allow_hosts + used, sizeof c->allow_hosts - used, "%s%s",
+                         used ? "," : "", v);
+        return k > 0 && (size_t)k < sizeof c->allow_hosts - used ? 0 : -1;
+    }
     if (!strcmp(name, "queue-size")) return parse_long(v, 1, 1000000, &c->queue_size);
     if (!strcmp(name, "max-samples")) return parse_long(v, 1, 100000000, &c->max_samples);
     if (!strcmp(name, "max-study-jobs")) return parse_long(v, 1, 10000000, &c->max_study_jobs);
@@ -108,7 +120,7 @@ static int set_option(config *c, const char *name, const char *v) {
 static const char *const option_names[] = {"listen",      "db",          "workers",
                                            "token-file",  "grace",       "queue-size",
                                            "http-threads", "job-timeout", "max-duration",
-                                           "max-samples", "max-study-jobs"};
+                                           "max-samples", "max-study-jobs", "allow-hosts"};
 
 static int configure(config *c, int argc, char **argv) {
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
@@ -210,6 +222,10 @@ static char *read_token(const char *path, const char **why) {
         return NULL;
     }
     buf[n] = 0;
+    if (n == sizeof buf - 1 && strcspn(buf, "\r\n") == n) { /* never cut a token */
+        *why = "its first line is longer than 4095 bytes";
+        return NULL;
+    }
     buf[strcspn(buf, "\r\n")] = 0;
     size_t len = strlen(buf);
     while (len && (buf[len - 1] == ' ' || buf[len - 1] == '\t')) buf[--len] = 0;
@@ -297,7 +313,7 @@ int cmd_serve(int argc, char **argv) {
     }
     if (n > 0) fprintf(stderr, "queue: %d job(s) recovered from the store\n", n);
     srv_ctx ctx = {st, q, {(size_t)c.max_samples, c.max_duration, c.job_timeout, token,
-                           (size_t)c.max_study_jobs}};
+                           (size_t)c.max_study_jobs, c.allow_hosts[0] ? c.allow_hosts : NULL}};
     int bound = 0;
     srv_http *h = srv_http_start(&ctx, host, port, c.http_threads, &bound, err, sizeof err);
     if (!h) {

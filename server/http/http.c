@@ -3,16 +3,24 @@
  * Threads: MHD's thread pool (MHD_USE_INTERNAL_POLLING_THREAD + MHD_OPTION_THREAD_POOL_SIZE,
  * epoll where available); each connection is served by one pool thread, which calls the
  * access handler below several times per request:
- *   1st call: headers only. Auth (401) and Content-Length > 1 MiB (413) are answered here,
- *             before a byte of the body is read.
+ *   URI log callback: the request target exactly as sent (before MHD decodes it) is kept in
+ *             the request's state, which MHD then hands to the access handler.
+ *   1st call: headers only. The checks of guard.h in their order (framing 400/501, Host 421,
+ *             target 400, Origin 403, token 401, Content-Length > 1 MiB 413, Content-Type
+ *             415) are answered here, before a byte of the body is read.
  *   next calls: body chunks, appended while under the limit; past it (chunked uploads) they
  *             are counted and dropped, and the connection is cut after 16 MiB of them.
  *   last call: route and answer (413 if the limit was passed).
+ * Routing uses the target's decoded segments and query (guard.c), never MHD's decoded URL,
+ * in which %2F would act as '/' and %00 would cut the text.
  * Memory: bodies buffered at once are capped in total (MAX_INFLIGHT, then 503), connections
  * by MHD (256, 128 per client IP, 30 s idle timeout), headers by MHD's per-connection pool.
- * Handlers never block on a simulation: they talk to the store and the queue only. */
+ * Handlers never block on a simulation: they talk to the store and the queue only.
+ * What MHD answers itself, before any of this runs (HTML, not problem+json), is listed in the
+ * README (a malformed Content-Length, a line too long, an HTTP version other than 1.0/1.1). */
 #include "http.h"
 #include "api.h"
+#include "guard.h"
 #include "metrics.h"
 #include "routes.h"
 #include "util.h"
@@ -23,11 +31,13 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/socket.h>
 
 struct srv_http {
     struct MHD_Daemon *d;
     srv_ctx *ctx;
+    char listen_host[256]; /* the --listen host: a name the Host header may carry */
 };
 
 typedef void (*handler_fn)(srv_req *, srv_resp *);
@@ -76,6 +86,9 @@ static atomic_size_t inflight_bytes;
 
 typedef struct {
     double t0;
+    char *raw;      /* the request target as sent (URI log callback) */
+    srv_target tg;  /* parsed on the first call */
+    int started;    /* the first call has run */
     srv_buf body;
     size_t seen;
     int too_large;
@@ -85,7 +98,7 @@ typedef struct {
 } conn_state;
 
 const char *srv_query(const srv_req *r, const char *name) {
-    return MHD_lookup_connection_value(r->conn, MHD_GET_ARGUMENT_KIND, name);
+    return r->target ? srv_target_query(r->target, name) : NULL;
 }
 
 const char *srv_header(const srv_req *r, const char *name) {
@@ -116,9 +129,13 @@ static const char *status_title(int status) {
     case 401: return "Unauthorized";
     case 404: return "Not Found";
     case 405: return "Method Not Allowed";
+    case 403: return "Forbidden";
     case 409: return "Conflict";
     case 413: return "Content Too Large";
+    case 415: return "Unsupported Media Type";
+    case 421: return "Misdirected Request";
     case 422: return "Unprocessable Content";
+    case 501: return "Not Implemented";
     case 503: return "Service Unavailable";
     default: return status >= 500 ? "Internal Server Error" : "Error";
     }
@@ -149,18 +166,7 @@ void srv_resp_problem(srv_resp *resp, int status, const char *detail, const char
     srv_resp_text(resp, status, "application/problem+json", text, text ? strlen(text) : 0);
 }
 
-/* Constant-time in the length of the presented value. */
-static int token_ok(const char *header, const char *token) {
-    static const char prefix[] = "Bearer ";
-    if (!header || strncmp(header, prefix, sizeof prefix - 1)) return 0;
-    const char *got = header + sizeof prefix - 1;
-    size_t gl = strlen(got), tl = strlen(token);
-    unsigned diff = (unsigned)(gl != tl);
-    for (size_t i = 0; i < gl; i++) diff |= (unsigned char)got[i] ^ (unsigned char)token[i % (tl ? tl : 1)];
-    return diff == 0 && tl > 0;
-}
-
-/* Splits path into segments (in place in buf); returns count or -1 if too many. */
+/* Splits a route pattern into segments (in place in buf); returns count or -1 if too many. */
 static int split(char *buf, char **seg, int max) {
     int n = 0;
     char *p = buf;
@@ -176,7 +182,7 @@ static int split(char *buf, char **seg, int max) {
     return n;
 }
 
-static int match(const char *pattern, char **seg, int nseg, srv_req *r) {
+static int match(const char *pattern, char *const *seg, int nseg, srv_req *r) {
     char pbuf[128], *pseg[12];
     snprintf(pbuf, sizeof pbuf, "%s", pattern);
     int np = split(pbuf, pseg, 12);
@@ -194,15 +200,8 @@ static int match(const char *pattern, char **seg, int nseg, srv_req *r) {
 }
 
 static void dispatch(srv_req *r, srv_resp *resp) {
-    char pbuf[1024], *seg[12];
-    size_t len = strlen(r->path);
-    if (len >= sizeof pbuf) {
-        srv_resp_problem(resp, 404, "no such resource", NULL, NULL);
-        return;
-    }
-    memcpy(pbuf, r->path, len + 1);
-    if (len > 1 && pbuf[len - 1] == '/') pbuf[len - 1] = 0;
-    int nseg = split(pbuf, seg, 12);
+    char *const *seg = r->target->seg;
+    int nseg = r->target->nseg;
     const char *method = strcmp(r->method, "HEAD") ? r->method : "GET";
     char allow[64] = "";
     for (size_t i = 0; nseg >= 0 && i < sizeof routes / sizeof routes[0]; i++) {
@@ -255,47 +254,97 @@ static enum MHD_Result send_resp(struct MHD_Connection *conn, conn_state *cs,
     cs->answered = 1;
     double secs = srv_monotonic() - cs->t0;
     srv_metrics_http(resp->status, secs);
-    fprintf(stderr, "http %s %s %d %.1fms\n", method, url, resp->status, secs * 1e3);
+    srv_log("http %s %s %d %.1fms", method, url, resp->status, secs * 1e3);
     return ret;
+}
+
+/* Counts the framing headers over every header line (duplicates included). */
+static enum MHD_Result count_header(void *cls, enum MHD_ValueKind kind, const char *key,
+                                    const char *value) {
+    (void)kind;
+    srv_framing *f = cls;
+    if (!strcasecmp(key, "Content-Length")) f->n_content_length++;
+    if (!strcasecmp(key, "Host")) f->n_host++;
+    if (!strcasecmp(key, "Transfer-Encoding") && f->n_transfer_encoding++ == 0)
+        f->transfer_encoding = value;
+    return MHD_YES;
+}
+
+/* The checks of guard.h on the headers, in order; 0, or an answer in resp. */
+static int first_checks(srv_http *h, struct MHD_Connection *conn, conn_state *cs,
+                        const char *method, const char *version, srv_resp *resp) {
+    char d[300];
+    srv_framing f = {0};
+    MHD_get_connection_values(conn, MHD_HEADER_KIND, count_header, &f);
+    int st = srv_framing_check(&f, strcmp(version, "HTTP/1.0") != 0, d, sizeof d);
+    if (st) {
+        srv_resp_problem(resp, st, d, NULL, NULL);
+        return st;
+    }
+    const char *host = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Host");
+    if (host && !srv_host_allowed(host, h->listen_host, h->ctx->limits.allow_hosts)) {
+        snprintf(d, sizeof d, "this server does not answer to the name '%.100s' (Host); "
+                 "loopback names, addresses and the names of --allow-hosts only", host);
+        srv_resp_problem(resp, 421, d, "Host", "not a name of this server");
+        return 421;
+    }
+    const char *param = NULL;
+    st = srv_target_parse(cs->raw, &cs->tg, d, sizeof d, &param);
+    if (st) {
+        srv_resp_problem(resp, st, d, param ? param : "path", d);
+        return st;
+    }
+    const char *origin = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Origin");
+    if (srv_origin_foreign(method, origin, host)) {
+        snprintf(d, sizeof d, "a %.10s from the origin '%.100s' (another site) is refused: "
+                 "only this service's own pages may change its state", method, origin);
+        srv_resp_problem(resp, 403, d, "Origin", "not this service's origin");
+        return 403;
+    }
+    const char *token = h->ctx->limits.token;
+    /* Open without a token: /healthz, and the web page and its assets (they hold no data; a
+     * browser navigation cannot send the header, the page's own fetches do). */
+    if (token && strcmp(cs->tg.path, "/healthz") && !srv_web_public(cs->tg.path)) {
+        const char *auth = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Authorization");
+        if (srv_auth_check(auth, token, d, sizeof d)) {
+            srv_resp_problem(resp, 401, d, NULL, NULL);
+            return 401;
+        }
+    }
+    const char *cl = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Content-Length");
+    unsigned long long len = cl ? strtoull(cl, NULL, 10) : 0; /* MHD checked its syntax */
+    if (len > SRV_MAX_BODY) {
+        snprintf(d, sizeof d, "request body over the limit of %d bytes", SRV_MAX_BODY);
+        srv_resp_problem(resp, 413, d, NULL, NULL);
+        return 413;
+    }
+    const char *ct = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Content-Type");
+    if ((len > 0 || f.n_transfer_encoding) && !srv_json_content_type(ct)) {
+        snprintf(d, sizeof d, "a request body must be application/json (charset=utf-8 or "
+                 "none), not %s%.80s%s", ct ? "'" : "", ct ? ct : "none", ct ? "'" : "");
+        srv_resp_problem(resp, 415, d, "Content-Type", "not application/json");
+        return 415;
+    }
+    return 0;
 }
 
 static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const char *url,
                                   const char *method, const char *version,
                                   const char *upload_data, size_t *upload_data_size,
                                   void **con_cls) {
-    (void)version;
     srv_http *h = cls;
     conn_state *cs = *con_cls;
     srv_resp resp = {0};
-    if (!cs) {
-        cs = calloc(1, sizeof *cs);
-        if (!cs) return MHD_NO;
-        cs->t0 = srv_monotonic();
-        *con_cls = cs;
-        const char *token = h->ctx->limits.token;
-        /* Open without a token: /healthz, and the web page and its assets (they hold no
-         * data; a browser navigation cannot send the header, the page's own fetches do). */
-        if (token && strcmp(url, "/healthz") && !srv_web_public(url)) {
-            const char *auth =
-                MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Authorization");
-            if (!token_ok(auth, token)) {
-                srv_resp_problem(&resp, 401,
-                                 auth ? "wrong token" : "missing Authorization: Bearer token",
-                                 NULL, NULL);
-                return send_resp(conn, cs, method, url, &resp);
-            }
-        }
-        const char *cl = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Content-Length");
-        if (cl) {
-            char *end;
-            unsigned long long v = strtoull(cl, &end, 10);
-            if (v > SRV_MAX_BODY) {
-                char d[96];
-                snprintf(d, sizeof d, "request body over the limit of %d bytes", SRV_MAX_BODY);
-                srv_resp_problem(&resp, 413, d, NULL, NULL);
-                return send_resp(conn, cs, method, url, &resp);
-            }
-        }
+    if (!cs || !cs->raw) { /* the URI log callback ran out of memory */
+        srv_resp_problem(&resp, 503, "out of memory", NULL, NULL);
+        resp.retry_after = 1;
+        if (!cs && !(cs = *con_cls = calloc(1, sizeof *cs))) return MHD_NO;
+        return send_resp(conn, cs, method, url, &resp);
+    }
+    if (!cs->started) {
+        cs->started = 1;
+        if (first_checks(h, conn, cs, method, version, &resp))
+            return send_resp(conn, cs, method, cs->raw, &resp);
         return MHD_YES;
     }
     if (cs->answered) { /* an early answer is queued: drop whatever body still arrives */
@@ -326,29 +375,42 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
         char d[96];
         snprintf(d, sizeof d, "request body over the limit of %d bytes", SRV_MAX_BODY);
         srv_resp_problem(&resp, 413, d, NULL, NULL);
-        return send_resp(conn, cs, method, url, &resp);
+        return send_resp(conn, cs, method, cs->raw, &resp);
     }
     if (cs->overloaded) {
         srv_resp_problem(&resp, 503, "too many request bodies in flight; retry later", NULL,
                          NULL);
         resp.retry_after = 1;
-        return send_resp(conn, cs, method, url, &resp);
+        return send_resp(conn, cs, method, cs->raw, &resp);
     }
     if (cs->body.oom) {
         srv_resp_problem(&resp, 503, "out of memory reading the body", NULL, NULL);
         resp.retry_after = 1;
-        return send_resp(conn, cs, method, url, &resp);
+        return send_resp(conn, cs, method, cs->raw, &resp);
     }
     srv_req r = {0};
     r.conn = conn;
     r.method = method;
-    r.path = url;
+    r.path = cs->tg.path;
+    r.target = &cs->tg;
     r.body = cs->body.p ? cs->body.p : "";
     r.body_len = cs->body.len;
     r.ctx = h->ctx;
     dispatch(&r, &resp);
     if (!resp.status) srv_resp_problem(&resp, 500, "handler gave no answer", NULL, NULL);
-    return send_resp(conn, cs, method, url, &resp);
+    return send_resp(conn, cs, method, cs->raw, &resp);
+}
+
+/* Called with the request line's target before MHD decodes it: the request's state starts
+ * here (MHD passes the return value to the access handler as *con_cls). */
+static void *on_uri(void *cls, const char *uri, struct MHD_Connection *conn) {
+    (void)cls;
+    (void)conn;
+    conn_state *cs = calloc(1, sizeof *cs);
+    if (!cs) return NULL;
+    cs->t0 = srv_monotonic();
+    cs->raw = strdup(uri ? uri : "");
+    return cs;
 }
 
 static void on_completed(void *cls, struct MHD_Connection *conn, void **con_cls,
@@ -360,14 +422,18 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **con_cls,
     if (!cs) return;
     if (cs->held) atomic_fetch_sub(&inflight_bytes, cs->held);
     srv_buf_free(&cs->body);
+    srv_target_free(&cs->tg);
+    free(cs->raw);
     free(cs);
     *con_cls = NULL;
 }
 
 static void on_mhd_log(void *cls, const char *fmt, va_list ap) {
     (void)cls;
-    fputs("mhd: ", stderr);
-    vfprintf(stderr, fmt, ap);
+    char line[1024];
+    vsnprintf(line, sizeof line, fmt, ap);
+    line[strcspn(line, "\n")] = 0; /* MHD ends its messages with a newline */
+    srv_log("mhd: %s", line);
 }
 
 srv_http *srv_http_start(srv_ctx *ctx, const char *host, int port, int threads,
@@ -389,6 +455,7 @@ srv_http *srv_http_start(srv_ctx *ctx, const char *host, int port, int threads,
         return NULL;
     }
     h->ctx = ctx;
+    snprintf(h->listen_host, sizeof h->listen_host, "%s", host);
     unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_ERROR_LOG | MHD_USE_AUTO;
     if (ai->ai_family == AF_INET6) flags |= MHD_USE_IPv6;
     if (threads < 1) threads = 1;
@@ -397,6 +464,7 @@ srv_http *srv_http_start(srv_ctx *ctx, const char *host, int port, int threads,
                             MHD_OPTION_SOCK_ADDR, ai->ai_addr,
                             MHD_OPTION_THREAD_POOL_SIZE, (unsigned)threads,
                             MHD_OPTION_NOTIFY_COMPLETED, on_completed, h,
+                            MHD_OPTION_URI_LOG_CALLBACK, on_uri, h,
                             MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30,
                             MHD_OPTION_CONNECTION_LIMIT, (unsigned)256,
                             MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)128,

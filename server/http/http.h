@@ -10,6 +10,7 @@
 #include <cjson/cJSON.h>
 #include <stddef.h>
 struct MHD_Connection;
+struct srv_target;
 
 typedef struct {
     size_t max_samples;    /* per-signal record limit (422 above) */
@@ -17,6 +18,8 @@ typedef struct {
     double job_timeout;    /* wall seconds per run, reported in /v1/model limits */
     const char *token;     /* NULL: no auth */
     size_t max_study_jobs; /* jobs one study may expand into (0: API_STUDY_DEFAULT_MAX_JOBS) */
+    const char *allow_hosts; /* comma-separated Host names accepted besides loopback names,
+                                addresses and the listen host (guard.h); NULL: none */
 } srv_limits;
 
 typedef struct {
@@ -29,7 +32,8 @@ enum { SRV_MAX_BODY = 1 << 20, SRV_MAX_PARAMS = 4 };
 
 typedef struct {
     struct MHD_Connection *conn;
-    const char *method, *path;
+    const char *method, *path; /* path: decoded, one trailing '/' dropped (guard.h) */
+    const struct srv_target *target; /* segments and query of the request target */
     char params[SRV_MAX_PARAMS][128]; /* the {} segments of the route, in order */
     const char *body;
     size_t body_len;

@@ -160,7 +160,7 @@ void route_jobs_create(srv_req *r, srv_resp *resp) {
     }
     if (rc != SRV_OK && reserved) srv_queue_unreserve(ctx->queue);
     if (rc == SRV_OK) {
-        fprintf(stderr, "job %s accepted (queued)\n", row.id);
+        srv_log("job %s accepted (queued)", row.id);
         srv_queue_push(ctx->queue, row.id, 1);
     }
     const char *id = rc == SRV_OK ? row.id : existing;
@@ -197,7 +197,7 @@ static void make_token(long long seq, char buf[40]) {
 }
 
 static long long parse_token(const char *t) {
-    if (t[0] != 'p' || strlen(t) != 17) return -1;
+    if (t[0] != 'p' || strlen(t) != 17 || strspn(t + 1, "0123456789abcdef") != 16) return -1;
     char *end;
     unsigned long long v = strtoull(t + 1, &end, 16);
     if (*end) return -1;
@@ -227,9 +227,8 @@ void route_jobs_list(srv_req *r, srv_resp *resp) {
     }
     int limit = LIST_DEFAULT;
     if (lim) {
-        char *end;
-        long v = strtol(lim, &end, 10);
-        if (!*lim || *end || v < 1 || v > LIST_MAX) {
+        long v;
+        if (srv_parse_whole(lim, 1, LIST_MAX, &v)) {
             srv_resp_problem(resp, 400, "limit must be an integer from 1 to 100", "limit",
                              "out of range");
             return;
@@ -298,7 +297,7 @@ void route_job_delete(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 404, "no such job", "id", "unknown job");
         return;
     }
-    fprintf(stderr, "job %s deleted\n", id);
+    srv_log("job %s deleted", id);
     srv_resp_text(resp, 204, NULL, NULL, 0);
 }
 
@@ -322,11 +321,21 @@ void route_job_cancel(srv_req *r, srv_resp *resp) {
      * it meanwhile fails to claim it). Running: the worker sees the flag within one progress
      * check and records the cancel. */
     int q = srv_queue_cancel(ctx->queue, id);
-    if (q != 2 && srv_store_cancel_queued(ctx->store, id, now) == 1)
-        fprintf(stderr, "job %s queued -> cancelled\n", id);
-    else if (q != 2)
-        srv_queue_cancel(ctx->queue, id); /* it started between the two: flag it */
+    if (q != 2 && q != 3 && srv_store_cancel_queued(ctx->store, id, now) == 1)
+        srv_log("job %s queued -> cancelled", id);
+    else if (q != 2 && q != 3)
+        q = srv_queue_cancel(ctx->queue, id); /* it started between the two: flag it */
     if (route_load_job(r, resp, id, 0, &row)) return;
+    /* Past cancelling: the run is over and its results are being stored (or already are). */
+    if (q == 3 || !strcmp(row.state, "succeeded") || !strcmp(row.state, "failed")) {
+        char d[200];
+        snprintf(d, sizeof d, "job %.64s is past cancelling: its run %s", id,
+                 !strcmp(row.state, "failed") ? "failed meanwhile"
+                                              : "is over and its results are stored");
+        srv_job_row_clear(&row);
+        srv_resp_problem(resp, 409, d, "state", "past cancelling");
+        return;
+    }
     srv_resp_json(resp, 202, route_job_object(ctx, &row));
     srv_job_row_clear(&row);
 }

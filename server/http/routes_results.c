@@ -43,15 +43,12 @@ int route_find_signal(srv_resp *resp, const char *name) {
 static int query_number(srv_req *r, srv_resp *resp, const char *name, double *out) {
     const char *v = srv_query(r, name);
     if (!v) return 0;
-    char *end;
-    double d = strtod(v, &end);
-    if (!*v || *end || !isfinite(d)) {
+    if (srv_parse_number(v, out)) {
         char msg[120];
-        snprintf(msg, sizeof msg, "%s must be a finite number", name);
-        srv_resp_problem(resp, 400, msg, name, "not a finite number");
+        snprintf(msg, sizeof msg, "%s must be a finite decimal number", name);
+        srv_resp_problem(resp, 400, msg, name, "not a finite decimal number");
         return -1;
     }
-    *out = d;
     return 1;
 }
 
@@ -106,9 +103,8 @@ void route_signal_get(srv_req *r, srv_resp *resp) {
     size_t step = 1;
     const char *st = srv_query(r, "step");
     if (st) {
-        char *end;
-        long v = strtol(st, &end, 10);
-        if (!*st || *end || v < 1 || v > 100000000L) {
+        long v;
+        if (srv_parse_whole(st, 1, 100000000L, &v)) {
             srv_resp_problem(resp, 400, "step must be a positive integer (samples)", "step",
                              "not a positive integer");
             return;

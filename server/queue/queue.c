@@ -119,6 +119,7 @@ static void *worker_main(void *arg) {
         q->depth--;
         memcpy(slot->id, n->id, sizeof slot->id);
         slot->busy = 1;
+        slot->storing = 0;
         slot->progress = 0;
         atomic_store(&slot->cancel, 0);
         atomic_store(&slot->reason, SRV_STOP_NONE);
@@ -132,6 +133,7 @@ static void *worker_main(void *arg) {
 
         pthread_mutex_lock(&q->lock);
         slot->busy = 0;
+        slot->storing = 0;
         slot->id[0] = 0;
         pthread_cond_broadcast(&q->idle);
         pthread_mutex_unlock(&q->lock);
@@ -146,7 +148,7 @@ int srv_queue_start(srv_queue *q) {
         args[i].q = q;
         args[i].index = i;
         if (pthread_create(&q->threads[i], NULL, worker_main, &args[i]) != 0) {
-            fprintf(stderr, "queue: cannot start worker %d\n", i);
+            srv_log("queue: cannot start worker %d", i);
             q->o.workers = i; /* join only those that started */
             return -1;
         }
@@ -187,7 +189,7 @@ void srv_queue_push(srv_queue *q, const char *id, int reserved) {
     }
     pthread_mutex_unlock(&q->lock);
     /* Without memory the job stays queued in the store and runs after the next start. */
-    if (!n) fprintf(stderr, "queue: out of memory, job %s waits for a restart\n", id);
+    if (!n) srv_log("queue: out of memory, job %s waits for a restart", id);
 }
 
 int srv_queue_cancel(srv_queue *q, const char *id) {
@@ -211,6 +213,10 @@ int srv_queue_cancel(srv_queue *q, const char *id) {
     for (int i = 0; !ret && i < q->o.workers; i++) {
         srv_slot *s = &q->slots[i];
         if (s->busy && !strcmp(s->id, id)) {
+            if (s->storing) {
+                ret = 3;
+                break;
+            }
             atomic_store(&s->reason, SRV_STOP_USER);
             atomic_store(&s->cancel, 1);
             ret = 2;
@@ -244,6 +250,14 @@ void srv_queue_studies_changed(srv_queue *q) {
 }
 
 srv_studies *srv_queue_studies(srv_queue *q) { return q->studies; }
+
+int srv_queue_begin_store(srv_queue *q, srv_slot *slot) {
+    pthread_mutex_lock(&q->lock);
+    int cancelled = atomic_load(&slot->cancel) && atomic_load(&slot->reason) == SRV_STOP_USER;
+    if (!cancelled) slot->storing = 1;
+    pthread_mutex_unlock(&q->lock);
+    return !cancelled;
+}
 
 int srv_queue_progress(srv_queue *q, const char *id, double *p) {
     int ret = 0;
@@ -301,7 +315,7 @@ void srv_queue_stop(srv_queue *q, double grace) {
     for (int i = 0; i < q->o.workers; i++) {
         srv_slot *s = &q->slots[i];
         if (!s->busy) continue;
-        fprintf(stderr, "queue: grace period over, job %s goes back to queued\n", s->id);
+        srv_log("queue: grace period over, job %s goes back to queued", s->id);
         atomic_store(&s->reason, SRV_STOP_SHUTDOWN);
         atomic_store(&s->cancel, 1);
     }

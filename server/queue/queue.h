@@ -39,6 +39,7 @@ typedef struct {
     int claimed;                   /* a study job, already claimed in the store */
     long long study_seq, study_index;
     char started[32];
+    int storing; /* the run is over and its results are being stored: past cancelling */
     double progress;
     atomic_int cancel;
     atomic_int reason;
@@ -55,7 +56,8 @@ void srv_queue_unreserve(srv_queue *q);
  * jobs recovered at start-up). */
 void srv_queue_push(srv_queue *q, const char *id, int reserved);
 /* Cancels a job the queue knows: 1 removed from the waiting list, 2 running (its flag
- * raised), 0 unknown to the queue. */
+ * raised: it ends cancelled), 3 running but past cancelling (its results are being stored:
+ * it ends succeeded), 0 unknown to the queue. */
 int srv_queue_cancel(srv_queue *q, const char *id);
 /* Raises the cancel flag of every running job of study seq. Returns how many. */
 int srv_queue_cancel_study(srv_queue *q, long long seq);
@@ -88,6 +90,9 @@ srv_studies *srv_queue_studies(srv_queue *q);
 srv_store *srv_queue_store(srv_queue *q);
 const srv_queue_opts *srv_queue_options(srv_queue *q);
 void srv_queue_set_progress(srv_queue *q, srv_slot *slot, double p);
+/* The run in slot is over: 1, and from now on a cancel answers 3 (past cancelling); or 0 when
+ * a cancel by request came first (the job must end cancelled). */
+int srv_queue_begin_store(srv_queue *q, srv_slot *slot);
 /* Runs the job in slot (claimed from the store here); called by a worker thread. */
 void srv_run_job(srv_queue *q, srv_slot *slot);
 

@@ -46,9 +46,9 @@ static int on_progress(double fraction, void *ctx) {
 static void transition(const char *id, const char *from, const char *to, double secs,
                        const char *why) {
     if (why)
-        fprintf(stderr, "job %s %s -> %s (%.3f s): %s\n", id, from, to, secs, why);
+        srv_log("job %s %s -> %s (%.3f s): %s", id, from, to, secs, why);
     else
-        fprintf(stderr, "job %s %s -> %s (%.3f s)\n", id, from, to, secs);
+        srv_log("job %s %s -> %s (%.3f s)", id, from, to, secs);
 }
 
 static void fail(srv_store *st, const char *id, const char *msg, double secs) {
@@ -142,12 +142,12 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
     double t0 = srv_monotonic();
     if (!slot->claimed) {
         if (!srv_store_claim(st, id, started, &request, &request_len)) {
-            fprintf(stderr, "job %s skipped (no longer queued)\n", id);
+            srv_log("job %s skipped (no longer queued)", id);
             return;
         }
-        fprintf(stderr, "job %s queued -> running\n", id);
+        srv_log("job %s queued -> running", id);
     } else {
-        fprintf(stderr, "job %s queued -> running (study job %lld)\n", id, slot->study_index);
+        srv_log("job %s queued -> running (study job %lld)", id, slot->study_index);
         /* Cancelled between the claim and the slot: the cancel did not see this slot. */
         if (srv_store_study_cancelled(st, slot->study_seq)) {
             char now[32];
@@ -207,6 +207,9 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
     double secs = srv_monotonic() - t0;
     char now[32];
     srv_now_rfc3339(now);
+    /* A cancel between the last progress check and here still wins; after begin_store the
+     * job is past cancelling (a cancel answers 409) and ends succeeded. */
+    if (rc == DT_OK && !srv_queue_begin_store(q, slot)) rc = DT_ECANCELLED;
     if (rc == DT_ECANCELLED) {
         int why = atomic_load(&slot->reason);
         if (why == SRV_STOP_SHUTDOWN) {
@@ -234,7 +237,7 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
             transition(id, "running", "succeeded", secs, NULL);
             srv_metrics_job("succeeded", secs);
         } else if (s == 0) {
-            fprintf(stderr, "job %s finished but was cancelled or deleted meanwhile\n", id);
+            srv_log("job %s finished but was cancelled or deleted meanwhile", id);
         } else {
             fail(st, id, "could not store the results", secs);
         }

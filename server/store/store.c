@@ -7,6 +7,7 @@
 #include "store.h"
 #include "migrations.h"
 #include "store_internal.h"
+#include "util.h"
 #include <errno.h>
 #include <stdarg.h>
 #include <pthread.h>
@@ -45,7 +46,7 @@ static void conn_put(srv_store *st, sqlite3 *db) {
 }
 
 static void log_db(sqlite3 *db, const char *what) {
-    fprintf(stderr, "store: %s: %s\n", what, sqlite3_errmsg(db));
+    srv_log("store: %s: %s", what, sqlite3_errmsg(db));
 }
 
 /* Creates the parent folder of path (one level, then recursively). */
@@ -97,7 +98,7 @@ static int migrate(sqlite3 *db, char *err, size_t errlen) {
             snprintf(err, errlen, "migration %s: %s", srv_migrations[i].name, e);
             return -1;
         }
-        fprintf(stderr, "store: applied migration %s\n", srv_migrations[i].name);
+        srv_log("store: applied migration %s", srv_migrations[i].name);
     }
     char sql[64];
     snprintf(sql, sizeof sql, "PRAGMA user_version = %d", srv_nmigrations);
@@ -619,7 +620,7 @@ int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void
                       "WHERE state = 'running'",
                       "");
     if (back < 0) return -1;
-    if (back > 0) fprintf(stderr, "store: %d interrupted job(s) back to queued\n", back);
+    if (back > 0) srv_log("store: %d interrupted job(s) back to queued", back);
     /* A study cancelled while its job ran: that job ends cancelled, not queued again. */
     if (w_exec(st,
                "UPDATE jobs SET state = 'cancelled', error = 'study cancelled' WHERE "
