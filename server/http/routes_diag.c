@@ -541,9 +541,8 @@ void route_compare(srv_req *r, srv_resp *resp) {
     }
     size_t top = 20;
     if (tops) {
-        char *end;
-        long v = strtol(tops, &end, 10);
-        if (!*tops || *end || v < 1 || v > MAX_TOP) {
+        long v;
+        if (srv_parse_whole(tops, 1, MAX_TOP, &v)) {
             srv_resp_problem(resp, 400, "top must be a whole number from 1 to 100000", "top",
                              "not a positive integer");
             return;

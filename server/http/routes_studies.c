@@ -210,7 +210,7 @@ void route_studies_create(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
         goto out;
     }
-    fprintf(stderr, "study %s accepted: %zu jobs + %zu baseline (%.0f ms)\n", row.id, nj, nb,
+    srv_log("study %s accepted: %zu jobs + %zu baseline (%.0f ms)", row.id, nj, nb,
             (srv_monotonic() - t0) * 1e3);
     srv_queue_studies_changed(ctx->queue);
     srv_study_row got;
@@ -238,9 +238,8 @@ void route_studies_list(srv_req *r, srv_resp *resp) {
     const char *lim = srv_query(r, "limit"), *tok = srv_query(r, "page_token");
     int limit = LIST_DEFAULT;
     if (lim) {
-        char *end;
-        long v = strtol(lim, &end, 10);
-        if (!*lim || *end || v < 1 || v > LIST_MAX) {
+        long v;
+        if (srv_parse_whole(lim, 1, LIST_MAX, &v)) {
             srv_resp_problem(resp, 400, "limit must be an integer from 1 to 100", "limit",
                              "out of range");
             return;
@@ -250,7 +249,10 @@ void route_studies_list(srv_req *r, srv_resp *resp) {
     long long before = 0;
     if (tok && *tok) {
         char *end;
-        unsigned long long v = tok[0] == 's' && strlen(tok) == 17 ? strtoull(tok + 1, &end, 16) : 0;
+        unsigned long long v = tok[0] == 's' && strlen(tok) == 17 &&
+                                       strspn(tok + 1, "0123456789abcdef") == 16
+                                   ? strtoull(tok + 1, &end, 16)
+                                   : 0;
         before = v ? (long long)(v ^ TOKEN_MASK) : -1;
         if (!v || *end || before <= 0) {
             srv_resp_problem(resp, 400, "page_token is not one this server gave", "page_token",
@@ -311,7 +313,7 @@ void route_study_cancel(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
         return;
     }
-    fprintf(stderr, "study %s cancelled: %d queued job(s), %d running\n", row.id, n, running);
+    srv_log("study %s cancelled: %d queued job(s), %d running", row.id, n, running);
     row.cancelled = 1;
     cJSON *o = study_object(r->ctx, &row);
     srv_study_row_clear(&row);
@@ -330,7 +332,7 @@ void route_study_delete(srv_req *r, srv_resp *resp) {
     srv_queue_cancel_study(r->ctx->queue, row.seq); /* running ones stop; results dropped */
     int rc = srv_store_study_delete(r->ctx->store, row.seq);
     srv_studies_forget(srv_queue_studies(r->ctx->queue), row.seq);
-    fprintf(stderr, "study %s deleted\n", row.id);
+    srv_log("study %s deleted", row.id);
     srv_study_row_clear(&row);
     if (rc < 0) {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
@@ -429,9 +431,8 @@ void route_study_ranking(srv_req *r, srv_resp *resp) {
     const char *t = srv_query(r, "top");
     size_t top = TOP_DEFAULT;
     if (t) {
-        char *end;
-        long v = strtol(t, &end, 10);
-        if (!*t || *end || v < 1 || v > 100000) {
+        long v;
+        if (srv_parse_whole(t, 1, 100000, &v)) {
             srv_resp_problem(resp, 400, "top must be an integer from 1 to 100000", "top",
                              "out of range");
             return;

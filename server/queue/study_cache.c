@@ -6,6 +6,7 @@
  * count; eviction takes the least recently used entry nobody holds. api_study is read-only
  * after parsing, so several threads may use one entry at once. */
 #include "queue.h"
+#include "util.h"
 #include <pthread.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -49,7 +50,7 @@ static api_study *load(srv_store *st, long long seq) {
     api_errors *errs = malloc(sizeof *errs);
     api_study *s = NULL;
     if (errs && api_study_parse(row.input, strlen(row.input), SIZE_MAX, &s, errs) != 0) {
-        fprintf(stderr, "study %s: stored input no longer parses: %s\n", row.id, errs->detail);
+        srv_log("study %s: stored input no longer parses: %s", row.id, errs->detail);
         s = NULL;
     }
     free(errs);

@@ -3,6 +3,7 @@
  * planner mutex (spectra.c). */
 #include "plots_diag.h"
 #include "plots.h"
+#include "util.h"
 #include "spectra.h"
 #include <math.h>
 #include <stdio.h>
@@ -32,12 +33,13 @@ void srv_dplot_opts_default(srv_dplot_opts *o) {
 
 int srv_band_parse(const char *v, double fs, double *f1, double *f2, char *err,
                    size_t errlen) {
-    char *end;
-    double a = strtod(v, &end);
-    if (end == v || *end != ',') goto bad;
-    const char *q = end + 1;
-    double b = strtod(q, &end);
-    if (end == q || *end || !isfinite(a) || !isfinite(b)) goto bad;
+    const char *comma = strchr(v, ',');
+    char first[64];
+    double a, b;
+    if (!comma || (size_t)(comma - v) >= sizeof first) goto bad;
+    memcpy(first, v, (size_t)(comma - v));
+    first[comma - v] = 0;
+    if (srv_parse_number(first, &a) || srv_parse_number(comma + 1, &b)) goto bad;
     if (!(a < b)) {
         snprintf(err, errlen, "band %g,%g is %s: F1 must be below F2", a, b,
                  a == b ? "empty" : "reversed");
@@ -102,9 +104,8 @@ int srv_dplot_opt_set(srv_dplot_opts *o, const char *name, const char *v, char *
     if (!strcmp(name, "width") || !strcmp(name, "height")) {
         const int lo = name[0] == 'w' ? RENDER_WIDTH_MIN : RENDER_HEIGHT_MIN;
         const int hi = name[0] == 'w' ? RENDER_WIDTH_MAX : RENDER_HEIGHT_MAX;
-        char *end;
-        long d = strtol(v, &end, 10);
-        if (!*v || *end || d < lo || d > hi) {
+        long d;
+        if (srv_parse_whole(v, lo, hi, &d)) {
             snprintf(err, errlen, "%s must be a whole number of pixels from %d to %d, not '%.40s'",
                      name, lo, hi, v);
             return -1;
