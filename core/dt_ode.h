@@ -17,7 +17,8 @@ typedef struct {
     int (*rhs)(double t, const double *y, double *dy, void *ctx);
     /* Optional: ft = df/dt at (t, y); finite difference when NULL. */
     int (*dfdt)(double t, const double *y, const double *f, double *ft, void *ctx);
-    /* Optional pair: factor (I - g*J(t, y)), then solve (I - g*J) x = b (x may alias b). */
+    /* Optional pair: factor (I - g*J(t, y)), then solve (I - g*J) x = b (x may alias b).
+     * A nonzero lsetup means "not factorable at this g": the step is cut and retried. */
     int (*lsetup)(double t, const double *y, double g, void *ctx);
     int (*lsolve)(double *x, const double *b, void *ctx);
     /* Optional: first breakpoint strictly after t (INFINITY when none). */
@@ -27,6 +28,10 @@ typedef struct {
     void (*segment)(double ta, double tb, void *ctx);
     void *ctx;
     const double *scale; /* optional per-component scale for the error norm (else |y|) */
+    /* Optional: the error norm of a step's local error estimate e (<= 1 accepts the step),
+     * given both ends y0, y1. When NULL: the RMS of e_i / (atol*scale_i + rtol*max|y0,y1|). */
+    double (*error_norm)(const double *e, const double *y0, const double *y1, double rtol,
+                         double atol, void *ctx);
 } dt_ode;
 
 typedef struct {
@@ -54,5 +59,8 @@ int dt_ode_solve(const dt_ode *sys, double t0, double t1, double *y, const dt_od
 /* Cubic Hermite value at t in [t0, t1] of component data (y0, f0, y1, f1) into out (n). */
 void dt_hermite(size_t n, double t0, const double *y0, const double *f0, double t1,
                 const double *y1, const double *f1, double t, double *out);
+/* Its time derivative at t (f0 and f1 at the ends, a quadratic between) into out (n). */
+void dt_hermite_deriv(size_t n, double t0, const double *y0, const double *f0, double t1,
+                      const double *y1, const double *f1, double t, double *out);
 
 #endif

@@ -46,6 +46,19 @@ void dt_hermite(size_t n, double t0, const double *y0, const double *f0, double 
         out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i];
 }
 
+void dt_hermite_deriv(size_t n, double t0, const double *y0, const double *f0, double t1,
+                      const double *y1, const double *f1, double t, double *out) {
+    const double h = t1 - t0;
+    if (!(h > 0)) {
+        memcpy(out, f0, n * sizeof *out);
+        return;
+    }
+    const double s = (t - t0) / h, s2 = s * s;
+    const double d00 = (6 * s2 - 6 * s) / h, d10 = 3 * s2 - 4 * s + 1, d11 = 3 * s2 - 2 * s;
+    for (size_t i = 0; i < n; i++)
+        out[i] = d00 * (y0[i] - y1[i]) + d10 * f0[i] + d11 * f1[i];
+}
+
 static int all_finite(size_t n, const double *y) {
     for (size_t i = 0; i < n; i++)
         if (!isfinite(y[i])) return 0;
@@ -235,18 +248,16 @@ static int solve_rk4(run *r, double t0, double t1, double *y, work *w, dt_ode_ob
 
 /* ---- RODAS4 ---- */
 
+/* Factors (I - gJ) at (t, y). Returns DT_OK, ROS_RETRY when the matrix could not be factored
+ * at this step size (the caller cuts the step and tries again), or a failure status. */
+enum { ROS_RETRY = -1 };
 static int ros_setup(run *r, work *w, double t, const double *y, const double *f, double g) {
     const dt_ode *sys = r->sys;
     r->st->jac_evals++;
-    if (sys->lsetup) {
-        int rc = sys->lsetup(t, y, g, sys->ctx);
-        return rc ? dt_seterr(r->err, r->errlen, DT_ESOLVER, "linear setup failed at t = %.6g", t)
-                  : DT_OK;
-    }
+    if (sys->lsetup) return sys->lsetup(t, y, g, sys->ctx) ? ROS_RETRY : DT_OK;
     int rc = fd_jacobian(sys, t, y, f, w, &r->st->rhs_evals);
     if (rc) return dt_seterr(r->err, r->errlen, rc, "Jacobian failed at t = %.6g s", t);
-    if (lu_factor(w, g)) return dt_seterr(r->err, r->errlen, DT_ESOLVER, "singular matrix");
-    return DT_OK;
+    return lu_factor(w, g) ? ROS_RETRY : DT_OK;
 }
 
 static void ros_solve(run *r, work *w, double *x) {
@@ -271,17 +282,31 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
         if (h_first > 0 && h > h_first) h = h_first;
         int first = 1;
         int reject_streak = 0, last_rejected = 0;
+        const char *why = "";
         while (t < tb) {
             if ((rc = poll(r, t))) return rc;
             if (h > hmax) h = hmax;
             const double left = tb - t;
             if (h >= left * (1 - 1e-10)) h = left;
             else if (2 * h > left) h = 0.5 * left;
-            if (h < 1e-14 * fmax(1.0, fabs(t)))
+            /* the one way a valid problem fails: the step shrinks to rounding level */
+            const double floor_h = 1e-14 * fmax(1.0, fabs(t));
+            if (h < floor_h)
                 return dt_seterr(r->err, r->errlen, DT_ESOLVER,
-                                 "step size collapsed to %.3g s at t = %.9g s", h, t);
+                                 "step size collapsed below its floor (%.3g s) at t = %.9g s "
+                                 "after %d rejected steps in a row (last: %s)",
+                                 floor_h, t, reject_streak, why);
             const double g = R_GAMMA * h;
-            if ((rc = ros_setup(r, w, t, y, w->f0, g))) return rc;
+            rc = ros_setup(r, w, t, y, w->f0, g);
+            if (rc == ROS_RETRY) { /* (I - gJ) not factorable at this h: a smaller one is */
+                r->st->rejected++;
+                reject_streak++;
+                last_rejected = 1;
+                why = "the stage matrix could not be factored";
+                h *= 0.25;
+                continue;
+            }
+            if (rc) return rc;
             if (sys->dfdt) {
                 if ((rc = sys->dfdt(t, y, w->f0, w->ft, sys->ctx)))
                     return dt_seterr(r->err, r->errlen, rc, "df/dt failed");
@@ -315,27 +340,31 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
                 ros_solve(r, w, ks);
             }
             /* y1 = Y6 + K6 (stiffly accurate); error estimate K6 */
-            double errsum = 0;
             /* ytmp holds Y6 = y0 + sum A6j K_j, the last stage's argument */
             for (size_t j = 0; j < n; j++) w->y1[j] = w->ytmp[j] + w->k[5][j];
-            for (size_t j = 0; j < n; j++) {
-                const double sc = atol * (sys->scale ? sys->scale[j] : 1.0) +
-                                  rtol * fmax(fabs(y[j]), fabs(w->y1[j]));
-                const double e = w->k[5][j] / sc;
-                errsum += e * e;
+            double err;
+            if (sys->error_norm) {
+                err = sys->error_norm(w->k[5], y, w->y1, rtol, atol, sys->ctx);
+            } else {
+                double errsum = 0;
+                for (size_t j = 0; j < n; j++) {
+                    const double sc = atol * (sys->scale ? sys->scale[j] : 1.0) +
+                                      rtol * fmax(fabs(y[j]), fabs(w->y1[j]));
+                    const double e = w->k[5][j] / sc;
+                    errsum += e * e;
+                }
+                err = sqrt(errsum / (double)n);
             }
-            const double err = sqrt(errsum / (double)n);
             /* step control: Gustafsson's predictive controller, as in Hairer's rodas */
             double fac = isfinite(err) ? fmin(5.0, fmax(1.0 / 6, pow(err, 0.25) / 0.9)) : 5.0;
             if (!(err <= 1) || !all_finite(n, w->y1)) {
                 r->st->rejected++;
                 reject_streak++;
                 last_rejected = 1;
-                if (reject_streak > 50)
-                    return dt_seterr(r->err, r->errlen, all_finite(n, w->y1) ? DT_ESOLVER
-                                                                             : DT_ENONFINITE,
-                                     "50 rejected steps in a row at t = %.9g s", t);
-                h /= fac;
+                why = all_finite(n, w->y1) ? "error test failed" : "non-finite stage values";
+                /* err > 1 gives fac >= 1/0.9; past a few rejections shrink at least 2x, so
+                 * a hopeless step reaches the floor in a bounded number of tries */
+                h /= reject_streak > 3 ? fmax(fac, 2.0) : fac;
                 continue;
             }
             reject_streak = 0;

@@ -1,11 +1,13 @@
 /* The generic integrators against closed forms: a damped oscillator (RK4 converges at
  * order 4; RODAS4's error falls with its tolerance), a piecewise-constant forcing whose
- * jumps must be landed on, and the cancel, step-cap and non-finite exits. */
+ * jumps must be landed on, a linear solve refused on large steps (cut and retried), and the
+ * cancel, step-cap, collapsed-step and non-finite exits. */
 #include "dt_ode.h"
 #include "dt_status.h"
 #include "test.h"
 #include <math.h>
 #include <stdatomic.h>
+#include <string.h>
 
 static const double W = 2 * 3.141592653589793 * 5, ZETA = 0.05;
 
@@ -58,6 +60,29 @@ static void jump_segment(double ta, double tb, void *ctx) {
     ((seg_ctx *)ctx)->a = jump_rhs_a(0.5 * (ta + tb));
 }
 
+/* The oscillator with a linear solve that cannot be factored above g = gmax (as the model's
+ * S = M + gC + g^2 K stops being positive definite on too large a step where friction has a
+ * negative slope): the solver must cut the step and go on, and fail only when no step can. */
+typedef struct { double gmax; long refused; double g; } lin_ctx;
+static int osc_lsetup(double t, const double *y, double g, void *vctx) {
+    (void)t, (void)y;
+    lin_ctx *c = vctx;
+    if (g > c->gmax) {
+        c->refused++;
+        return -1;
+    }
+    c->g = g;
+    return 0;
+}
+static int osc_lsolve(double *x, const double *b, void *vctx) { /* (I - gJ) x = b, exactly */
+    const double g = ((lin_ctx *)vctx)->g;
+    const double a11 = 1, a12 = -g, a21 = g * W * W, a22 = 1 + g * 2 * ZETA * W;
+    const double det = a11 * a22 - a12 * a21, b0 = b[0], b1 = b[1];
+    x[0] = (a22 * b0 - a12 * b1) / det;
+    x[1] = (a11 * b1 - a21 * b0) / det;
+    return 0;
+}
+
 static int cancel_after(double t, void *ctx) {
     (void)t;
     return ++*(int *)ctx >= 3;
@@ -77,6 +102,30 @@ int main(void) {
     CHECK_MSG(r6 < r4 && r8 < r6, "errors %.3g %.3g %.3g", r4, r6, r8);
     CHECK_MSG(r4 < 1e-3 && r8 < 1e-7, "errors %.3g %.3g", r4, r8);
     CHECK(s4 < s6 && s6 < s8);
+
+    /* a refused factorisation cuts the step (the answer stays right); a system no step can
+     * factor fails once the step falls below its floor, saying so */
+    {
+        lin_ctx c = {1e-4, 0, 0};
+        dt_ode sys = {.n = 2, .rhs = osc, .lsetup = osc_lsetup, .lsolve = osc_lsolve, .ctx = &c};
+        dt_ode_opts o = {.method = 0, .rtol = 1e-6, .atol = 1e-6, .h = 0.1, .max_steps = 1e7};
+        double y[2] = {1, 0};
+        dt_ode_stats st;
+        char err[256];
+        int rc = dt_ode_solve(&sys, 0, 1, y, &o, NULL, NULL, &st, err, sizeof err);
+        CHECK_MSG(rc == DT_OK, "%s", err);
+        CHECK_MSG(c.refused > 0 && st.rejected >= c.refused, "refused %ld rejected %ld",
+                  c.refused, st.rejected);
+        CHECK_MSG(fabs(y[0] - osc_exact(1)) < 1e-4, "y(1) = %.9g, exact %.9g", y[0],
+                  osc_exact(1));
+        lin_ctx never = {0, 0, 0};
+        sys.ctx = &never;
+        double y2[2] = {1, 0};
+        rc = dt_ode_solve(&sys, 0, 1, y2, &o, NULL, NULL, &st, err, sizeof err);
+        CHECK_EQ_INT(rc, DT_ESOLVER);
+        CHECK_MSG(strstr(err, "collapsed below its floor") && strstr(err, "could not be factored"),
+                  "message: %s", err);
+    }
 
     /* breakpoints: both methods integrate the piecewise forcing exactly */
     for (int method = 0; method <= 1; method++) {
