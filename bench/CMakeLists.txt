@@ -1,3 +1,17 @@
 # Benchmarks (not tests): built with the project, run by bench/run.sh in Release.
 add_executable(core_bench core_bench.c)
 target_link_libraries(core_bench PRIVATE dtcore)
+
+# The CVODE peer (bench/solver_bench.c) needs SUNDIALS (Debian: libsundials-dev); without it
+# the benchmark is skipped and everything else builds.
+find_path(SUNDIALS_CVODE_INCLUDE cvode/cvode.h)
+find_library(SUNDIALS_CVODE_LIB sundials_cvode)
+find_library(SUNDIALS_NVECSERIAL_LIB sundials_nvecserial)
+if(SUNDIALS_CVODE_INCLUDE AND SUNDIALS_CVODE_LIB AND SUNDIALS_NVECSERIAL_LIB)
+  add_executable(solver_bench solver_bench.c)
+  target_include_directories(solver_bench PRIVATE ${SUNDIALS_CVODE_INCLUDE})
+  target_link_libraries(solver_bench PRIVATE dtcore ${SUNDIALS_CVODE_LIB}
+                        ${SUNDIALS_NVECSERIAL_LIB})
+else()
+  message(STATUS "SUNDIALS CVODE not found: bench/solver_bench (the CVODE peer) is not built")
+endif()

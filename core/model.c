@@ -136,38 +136,52 @@ double dt_model_engine_torque(const dt_model *m, double t) {
     return m->p.engine.Tp + m->p.engine.Tpm * cos(m->we_fire * t + m->p.engine.phase);
 }
 
+/* tanh through expm1 (about half of libm's tanh here), exactly +-1 where it rounds there;
+ * the friction laws call it four times per right-hand side. */
+static double tanh_fast(double x) {
+    const double a = fabs(x);
+    if (a > 19.1) return copysign(1.0, x); /* 1 - tanh(19.1) < 2^-54 */
+    const double e = expm1(-2 * a);
+    return copysign(-e / (2 + e), x);
+}
+
 double dt_model_friction(const dt_model *m, double v) {
     const dt_params *p = &m->p;
     return m->PAR * (p->clutch.mu_d + (p->clutch.mu_s - p->clutch.mu_d) *
                                           exp(-p->clutch.epsilon * fabs(v))) *
-           tanh(p->clutch.sigma * v);
+           tanh_fast(p->clutch.sigma * v);
 }
 
 double dt_model_friction_slope(const dt_model *m, double v) {
     const dt_params *p = &m->p;
     const double ex = exp(-p->clutch.epsilon * fabs(v));
-    const double th = tanh(p->clutch.sigma * v);
+    const double th = tanh_fast(p->clutch.sigma * v);
     const double g = p->clutch.mu_d + (p->clutch.mu_s - p->clutch.mu_d) * ex;
     const double dg = -(p->clutch.mu_s - p->clutch.mu_d) * p->clutch.epsilon * ex *
                       (v >= 0 ? 1.0 : -1.0);
     return m->PAR * (dg * th + g * p->clutch.sigma * (1 - th * th));
 }
 
-void dt_model_forces(const dt_model *m, double t, const double *qd, double F[DT_NDOF]) {
+/* F with the engine torque te given. */
+static void forces_te(const dt_model *m, double te, const double *qd, double F[DT_NDOF]) {
     const double d2 = qd[DT_TH2] - qd[DT_TH3], d3 = qd[DT_TH1] - qd[DT_TH3];
     const double tf2 = dt_model_friction(m, d2), tf3 = dt_model_friction(m, d3);
     const double vl = m->p.clutch.v_lat;
-    const double ftx = -m->lat_force * tanh((qd[DT_X1] - qd[DT_X2]) / vl);
-    const double fty = -m->lat_force * tanh((qd[DT_Y1] - qd[DT_Y2]) / vl);
+    const double ftx = -m->lat_force * tanh_fast((qd[DT_X1] - qd[DT_X2]) / vl);
+    const double fty = -m->lat_force * tanh_fast((qd[DT_Y1] - qd[DT_Y2]) / vl);
     memset(F, 0, DT_NDOF * sizeof F[0]);
     F[DT_X1] = ftx;
     F[DT_Y1] = fty;
     F[DT_X2] = -ftx;
     F[DT_Y2] = -fty;
-    F[DT_TH1] = dt_model_engine_torque(m, t) - tf3;
+    F[DT_TH1] = te - tf3;
     F[DT_TH2] = -tf2;
     F[DT_TH3] = tf2 + tf3;
     F[DT_THD] = m->Td + m->Cbr;
+}
+
+void dt_model_forces(const dt_model *m, double t, const double *qd, double F[DT_NDOF]) {
+    forces_te(m, dt_model_engine_torque(m, t), qd, F);
 }
 
 /* out = K x for the sparse constant stiffness (bearings diagonal + four torsional springs). */
@@ -193,13 +207,14 @@ static double dot13(const double *a, const double *b) {
     return s;
 }
 
-void dt_model_rhs_k(const dt_model *m, double t, const double *y, double *dy, double k) {
+void dt_model_rhs_te(const dt_model *m, const double *y, double *dy, double k, double te,
+                     double e) {
     const double *q = y, *v = y + DT_NDOF;
     double F[DT_NDOF], Kq[DT_NDOF], Kv[DT_NDOF];
-    dt_model_forces(m, t, v, F);
+    forces_te(m, te, v, F);
     dt_model_apply_K(m, q, Kq);
     dt_model_apply_K(m, v, Kv);
-    const double fm = k * (dot13(m->L, q) - dt_model_profile_error(m, t));
+    const double fm = k * (dot13(m->L, q) - e);
     const double lv = m->p.damping.eta * m->kbar * dot13(m->L, v);
     const double lam = m->p.damping.lambda, eta = m->p.damping.eta;
     for (int i = 0; i < DT_NDOF; i++) {
@@ -207,6 +222,10 @@ void dt_model_rhs_k(const dt_model *m, double t, const double *y, double *dy, do
         dy[i] = v[i];
         dy[DT_NDOF + i] = (F[i] - cv - Kq[i] - fm * m->L[i]) / m->m[i];
     }
+}
+
+void dt_model_rhs_k(const dt_model *m, double t, const double *y, double *dy, double k) {
+    dt_model_rhs_te(m, y, dy, k, dt_model_engine_torque(m, t), dt_model_profile_error(m, t));
 }
 
 void dt_model_rhs(const dt_model *m, double t, const double *y, double *dy) {
@@ -236,4 +255,99 @@ void dt_model_initial_state(const dt_model *m, double y[DT_NSTATE]) {
     y[DT_TH1] = y[DT_TH2] + dt_model_friction(m, m->vstar) / p->shafts.k12;
     y[DT_NDOF + DT_TH1] = m->vstar;
     y[DT_NDOF + DT_TH2] = m->vstar;
+}
+
+/* ---- the stage matrix S = a M + b K + c L^T L + g (friction pairs), in its structure ---- */
+
+static const int MESH[6] = {DT_X2, DT_Y2, DT_X3, DT_Y3, DT_TH12, DT_TH21};
+
+int dt_model_stage_factor(const dt_model *m, double g, double k, const double *v,
+                          dt_stage_lu *f) {
+    const dt_params *p = &m->p;
+    const double lam = p->damping.lambda, eta = p->damping.eta;
+    const double a = 1 + g * lam, b = g * eta + g * g, c = g * eta * m->kbar + g * g * k;
+    const double vl = p->clutch.v_lat;
+    const double tx = tanh((v[DT_X1] - v[DT_X2]) / vl), ty = tanh((v[DT_Y1] - v[DT_Y2]) / vl);
+    const double cx = g * m->lat_force / vl * (1 - tx * tx);
+    const double cy = g * m->lat_force / vl * (1 - ty * ty);
+    const double s2 = g * dt_model_friction_slope(m, v[DT_TH2] - v[DT_TH3]);
+    const double s3 = g * dt_model_friction_slope(m, v[DT_TH1] - v[DT_TH3]);
+    double d[DT_NDOF];
+    for (int i = 0; i < 6; i++) d[i] = a * m->m[i] + b * m->K[i][i];
+    d[DT_X1] += cx, d[DT_X2] += cx, d[DT_Y1] += cy, d[DT_Y2] += cy;
+    const double k12 = b * p->shafts.k12, K1 = b * p->shafts.K1, K2 = b * p->shafts.K2,
+                 K3 = b * p->shafts.K3;
+    d[DT_TH1] = a * m->m[DT_TH1] + k12 + s3;
+    d[DT_TH2] = a * m->m[DT_TH2] + k12 + s2;
+    d[DT_TH3] = a * m->m[DT_TH3] + K1 + s2 + s3;
+    d[DT_TH4] = a * m->m[DT_TH4] + K1 + K2;
+    d[DT_TH12] = a * m->m[DT_TH12] + K2;
+    d[DT_TH21] = a * m->m[DT_TH21] + K3;
+    d[DT_THD] = a * m->m[DT_THD] + K3;
+    /* LDL^T by elimination order x1, y1, thetad, theta1, theta2, theta3, theta4: each has one
+     * parent left (theta1 two), so the Schur updates stay on the diagonal (and theta2-theta3) */
+#define ELIM(i, parent, off)                                                               \
+    do {                                                                                   \
+        if (!(d[i] > 0)) return -1;                                                        \
+        f->piv[i] = 1 / d[i];                                                              \
+        f->l[i] = (off) * f->piv[i];                                                       \
+        d[parent] -= f->l[i] * (off);                                                      \
+    } while (0)
+    ELIM(DT_X1, DT_X2, -cx);
+    ELIM(DT_Y1, DT_Y2, -cy);
+    ELIM(DT_THD, DT_TH21, -K3);
+    if (!(d[DT_TH1] > 0)) return -1;
+    f->piv[DT_TH1] = 1 / d[DT_TH1];
+    f->l[DT_TH1] = -k12 * f->piv[DT_TH1]; /* onto theta2 */
+    f->l13 = -s3 * f->piv[DT_TH1];        /* onto theta3 */
+    d[DT_TH2] -= f->l[DT_TH1] * -k12;
+    d[DT_TH3] -= f->l13 * -s3;
+    const double o23 = -s2 - f->l[DT_TH1] * -s3; /* S_23 after theta1 */
+    ELIM(DT_TH2, DT_TH3, o23);
+    ELIM(DT_TH3, DT_TH4, -K1);
+    ELIM(DT_TH4, DT_TH12, -K2);
+#undef ELIM
+    /* the mesh block: diag(d) + c L L^T, by Sherman-Morrison */
+    double lu = 0;
+    for (int j = 0; j < 6; j++) {
+        const int i = MESH[j];
+        if (!(d[i] > 0)) return -1;
+        f->piv[i] = 1 / d[i];
+        f->lb[j] = m->L[i];
+        f->u[j] = m->L[i] * f->piv[i];
+        lu += m->L[i] * f->u[j];
+    }
+    f->c_beta = c / (1 + c * lu);
+    for (int i = 0; i < DT_NDOF; i++)
+        if (!isfinite(f->piv[i])) return -1;
+    return 0;
+}
+
+void dt_model_stage_solve(const dt_stage_lu *f, const double *r, double *x) {
+    double y[DT_NDOF];
+    memcpy(y, r, sizeof y);
+    /* forward: L y = r */
+    y[DT_X2] -= f->l[DT_X1] * y[DT_X1];
+    y[DT_Y2] -= f->l[DT_Y1] * y[DT_Y1];
+    y[DT_TH21] -= f->l[DT_THD] * y[DT_THD];
+    y[DT_TH2] -= f->l[DT_TH1] * y[DT_TH1];
+    y[DT_TH3] -= f->l13 * y[DT_TH1];
+    y[DT_TH3] -= f->l[DT_TH2] * y[DT_TH2];
+    y[DT_TH4] -= f->l[DT_TH3] * y[DT_TH3];
+    y[DT_TH12] -= f->l[DT_TH4] * y[DT_TH4];
+    /* the mesh block: z = D^-1 y - c_beta (L . D^-1 y) D^-1 L */
+    double ly = 0;
+    for (int j = 0; j < 6; j++) ly += f->lb[j] * f->piv[MESH[j]] * y[MESH[j]];
+    for (int j = 0; j < 6; j++) {
+        const int i = MESH[j];
+        x[i] = f->piv[i] * y[i] - f->c_beta * ly * f->u[j];
+    }
+    /* backward: D L^T x = y */
+    x[DT_TH4] = f->piv[DT_TH4] * y[DT_TH4] - f->l[DT_TH4] * x[DT_TH12];
+    x[DT_TH3] = f->piv[DT_TH3] * y[DT_TH3] - f->l[DT_TH3] * x[DT_TH4];
+    x[DT_TH2] = f->piv[DT_TH2] * y[DT_TH2] - f->l[DT_TH2] * x[DT_TH3];
+    x[DT_TH1] = f->piv[DT_TH1] * y[DT_TH1] - f->l[DT_TH1] * x[DT_TH2] - f->l13 * x[DT_TH3];
+    x[DT_THD] = f->piv[DT_THD] * y[DT_THD] - f->l[DT_THD] * x[DT_TH21];
+    x[DT_X1] = f->piv[DT_X1] * y[DT_X1] - f->l[DT_X1] * x[DT_X2];
+    x[DT_Y1] = f->piv[DT_Y1] * y[DT_Y1] - f->l[DT_Y1] * x[DT_Y2];
 }

@@ -248,6 +248,41 @@ static int solve_rk4(run *r, double t0, double t1, double *y, work *w, dt_ode_ob
 
 /* ---- RODAS4 ---- */
 
+/* out = b0 x0 + b1 x1 + sum_{q<m} c_q k_q, m <= 5, out distinct from every input: one pass
+ * over j per term count, so each case is a single loop the compiler vectorises. */
+static void lin_comb(size_t n, double *restrict out, double b0, const double *restrict x0,
+                     double b1, const double *restrict x1, const double *c,
+                     double *const k[6], int m) {
+    const double *restrict k0 = k[0], *restrict k1 = k[1], *restrict k2 = k[2];
+    const double *restrict k3 = k[3], *restrict k4 = k[4];
+    switch (m) {
+    case 0:
+        for (size_t j = 0; j < n; j++) out[j] = b0 * x0[j] + b1 * x1[j];
+        break;
+    case 1:
+        for (size_t j = 0; j < n; j++) out[j] = b0 * x0[j] + b1 * x1[j] + c[0] * k0[j];
+        break;
+    case 2:
+        for (size_t j = 0; j < n; j++)
+            out[j] = b0 * x0[j] + b1 * x1[j] + c[0] * k0[j] + c[1] * k1[j];
+        break;
+    case 3:
+        for (size_t j = 0; j < n; j++)
+            out[j] = b0 * x0[j] + b1 * x1[j] + c[0] * k0[j] + c[1] * k1[j] + c[2] * k2[j];
+        break;
+    case 4:
+        for (size_t j = 0; j < n; j++)
+            out[j] = b0 * x0[j] + b1 * x1[j] + c[0] * k0[j] + c[1] * k1[j] + c[2] * k2[j] +
+                     c[3] * k3[j];
+        break;
+    default:
+        for (size_t j = 0; j < n; j++)
+            out[j] = b0 * x0[j] + b1 * x1[j] + c[0] * k0[j] + c[1] * k1[j] + c[2] * k2[j] +
+                     c[3] * k3[j] + c[4] * k4[j];
+        break;
+    }
+}
+
 /* Factors (I - gJ) at (t, y). Returns DT_OK, ROS_RETRY when the matrix could not be factored
  * at this step size (the caller cuts the step and tries again), or a failure status. */
 enum { ROS_RETRY = -1 };
@@ -316,28 +351,21 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
                 for (size_t j = 0; j < n; j++) w->ft[j] = (w->ft[j] - w->f0[j]) / dt;
             }
             /* stages: K_i = g * (I - gJ)^-1 [ f(Y_i) + sum C_ij/h K_j + h gamma_i f_t ] */
-            double ch[6][5];
-            for (int s = 1; s < 6; s++)
-                for (int q = 0; q < s; q++) ch[s][q] = R_C[s][q] / h;
             for (int s = 0; s < 6; s++) {
-                double *ks = w->k[s];
                 const double *fs = w->f0;
+                if (s == 5) { /* A_6j = A_5j plus 1 on K_5, alpha_6 = alpha_5: Y6 = Y5 + K5 */
+                    for (size_t j = 0; j < n; j++) w->ytmp[j] += w->k[4][j];
+                } else if (s > 0) {
+                    lin_comb(n, w->ytmp, 1, y, 0, y, R_A[s], w->k, s);
+                }
                 if (s > 0) {
-                    for (size_t j = 0; j < n; j++) {
-                        double acc = y[j];
-                        for (int q = 0; q < s; q++) acc += R_A[s][q] * w->k[q][j];
-                        w->ytmp[j] = acc;
-                    }
                     if ((rc = eval(r, t + R_ALPHA[s] * h, w->ytmp, w->f1))) return rc;
                     fs = w->f1;
                 }
-                const double hg = h * R_GAMMA_I[s];
-                for (size_t j = 0; j < n; j++) {
-                    double acc = fs[j] + hg * w->ft[j];
-                    for (int q = 0; q < s; q++) acc += ch[s][q] * w->k[q][j];
-                    ks[j] = g * acc;
-                }
-                ros_solve(r, w, ks);
+                double c[5];
+                for (int q = 0; q < s; q++) c[q] = g * R_C[s][q] / h;
+                lin_comb(n, w->k[s], g, fs, g * h * R_GAMMA_I[s], w->ft, c, w->k, s);
+                ros_solve(r, w, w->k[s]);
             }
             /* y1 = Y6 + K6 (stiffly accurate); error estimate K6 */
             /* ytmp holds Y6 = y0 + sum A6j K_j, the last stage's argument */

@@ -3,8 +3,10 @@
  * The model supplies the (I - g J) solves in its own structure: with y = [q, v] and
  * J = [[0, I], [-M^-1 Kt, -M^-1 Ct]] (Kt = K + k L^T L on the current piece, Ct = C plus the
  * friction slopes), the 26x26 system reduces to the 13x13 symmetric positive definite
- * S = M + g Ct + g^2 Kt, inverted (by Cholesky) once per step. The recorder interpolates each
- * accepted step (cubic Hermite) onto the sample grid and evaluates every signal there. */
+ * S = M + g Ct + g^2 Kt, factored once per step in the model's structure (dt_stage_lu: a
+ * tree elimination onto the mesh coordinates and Sherman-Morrison for the mesh's rank-one
+ * term). The recorder interpolates each accepted step (cubic Hermite) onto the sample grid
+ * and evaluates every signal there, the accelerations as the interpolant's derivative. */
 #include "dt_sim.h"
 #include "dt_internal.h"
 #include "dt_modal.h"
@@ -37,8 +39,8 @@ void dt_job_default(dt_job *job) {
     memset(job, 0, sizeof *job);
     dt_params_default(&job->params);
     job->solver.method = DT_METHOD_ROSENBROCK;
-    job->solver.rtol = 1e-4;
-    job->solver.atol = 1e-4;
+    job->solver.rtol = 2e-5;
+    job->solver.atol = 2e-5;
     job->solver.step = 0;
     job->solver.max_steps = 2e9;
     job->output.duration = 1.5;
@@ -196,18 +198,30 @@ void dt_result_free(dt_result *r) {
 
 /* ---- the ODE system of the model ---- */
 
+/* Error scale of the clutch slips, in units of the width 1/sigma of the friction law: the
+ * loaded micro-slip is 0.35/sigma (tanh(sigma v*) = 1/3 at the defaults), and 0.03/sigma at
+ * the default tolerance keeps every line of slip2, clutch_torque2 and theta3_ddot within
+ * 0.1 % (bench/solver_bench; 0.1/sigma leaves them at ~1 %). */
+#define SLIP_SCALE 0.03
+
 typedef struct {
     dt_model m;
     double k;                     /* mesh stiffness on the current piece */
     double g;                     /* gamma*h of the factored matrix */
-    double S[DT_NDOF][DT_NDOF];    /* M + g Ct + g^2 Kt, then its Cholesky factor */
-    double Sinv[DT_NDOF][DT_NDOF]; /* its inverse */
+    dt_stage_lu lu;                /* S = M + g Ct + g^2 Kt, factored */
     double scale[DT_NSTATE];
+    double slip_scale;             /* error scale of the clutch slips, rad/s */
+    double t_cached, te, e;        /* Te(t) and e(t) at the last time f was evaluated */
 } sys_ctx;
 
 static int sys_rhs(double t, const double *y, double *dy, void *vctx) {
     sys_ctx *c = vctx;
-    dt_model_rhs_k(&c->m, t, y, dy, c->k);
+    if (t != c->t_cached) { /* a step evaluates f at 4 distinct times over 6 calls */
+        c->t_cached = t;
+        c->te = dt_model_engine_torque(&c->m, t);
+        c->e = dt_model_profile_error(&c->m, t);
+    }
+    dt_model_rhs_te(&c->m, y, dy, c->k, c->te, c->e);
     return 0;
 }
 
@@ -225,63 +239,11 @@ static int sys_dfdt(double t, const double *y, const double *f, double *ft, void
     return 0;
 }
 
-static void add_pair(double S[DT_NDOF][DT_NDOF], int i, int j, double c) {
-    S[i][i] += c;
-    S[j][j] += c;
-    S[i][j] -= c;
-    S[j][i] -= c;
-}
-
 static int sys_lsetup(double t, const double *y, double g, void *vctx) {
     (void)t;
     sys_ctx *c = vctx;
-    const dt_model *m = &c->m;
-    const double *v = y + DT_NDOF;
-    double (*S)[DT_NDOF] = c->S;
-    const double g2 = g * g;
-    for (int i = 0; i < DT_NDOF; i++)
-        for (int j = 0; j <= i; j++) {
-            double s = g * m->C[i][j] + g2 * (m->K[i][j] + c->k * m->L[i] * m->L[j]);
-            if (i == j) s += m->m[i];
-            S[i][j] = S[j][i] = s;
-        }
-    const double vl = m->p.clutch.v_lat;
-    const double tx = tanh((v[DT_X1] - v[DT_X2]) / vl), ty = tanh((v[DT_Y1] - v[DT_Y2]) / vl);
-    add_pair(S, DT_X1, DT_X2, g * m->lat_force / vl * (1 - tx * tx));
-    add_pair(S, DT_Y1, DT_Y2, g * m->lat_force / vl * (1 - ty * ty));
-    add_pair(S, DT_TH2, DT_TH3, g * dt_model_friction_slope(m, v[DT_TH2] - v[DT_TH3]));
-    add_pair(S, DT_TH1, DT_TH3, g * dt_model_friction_slope(m, v[DT_TH1] - v[DT_TH3]));
-    /* Cholesky S = G G^T (lower, in place), then the explicit inverse S^-1 = G^-T G^-1, so
-     * that each of the six solves per step is one dense symmetric matrix-vector product */
-    for (int j = 0; j < DT_NDOF; j++) {
-        double d = S[j][j];
-        for (int k = 0; k < j; k++) d -= S[j][k] * S[j][k];
-        if (!(d > 0)) return -1;
-        d = sqrt(d);
-        S[j][j] = d;
-        for (int i = j + 1; i < DT_NDOF; i++) {
-            double s = S[i][j];
-            for (int k = 0; k < j; k++) s -= S[i][k] * S[j][k];
-            S[i][j] = s / d;
-        }
-    }
-    double Gi[DT_NDOF][DT_NDOF] = {{0}}; /* G^-1, lower */
-    for (int j = 0; j < DT_NDOF; j++) {
-        Gi[j][j] = 1 / S[j][j];
-        for (int i = j + 1; i < DT_NDOF; i++) {
-            double s = 0;
-            for (int k = j; k < i; k++) s -= S[i][k] * Gi[k][j];
-            Gi[i][j] = s / S[i][i];
-        }
-    }
-    for (int i = 0; i < DT_NDOF; i++)
-        for (int j = 0; j <= i; j++) {
-            double s = 0;
-            for (int k = i; k < DT_NDOF; k++) s += Gi[k][i] * Gi[k][j];
-            c->Sinv[i][j] = c->Sinv[j][i] = s;
-        }
     c->g = g;
-    return 0;
+    return dt_model_stage_factor(&c->m, g, c->k, y + DT_NDOF, &c->lu);
 }
 
 static int sys_lsolve(double *x, const double *b, void *vctx) {
@@ -296,16 +258,33 @@ static int sys_lsolve(double *x, const double *b, void *vctx) {
     for (int i = 0; i < DT_NDOF; i++)
         r[i] = m->m[i] * b[DT_NDOF + i] - g * (kb[i] + c->k * m->L[i] * lb);
     double x2[DT_NDOF];
-    for (int i = 0; i < DT_NDOF; i++) {
-        double s = 0;
-        for (int k = 0; k < DT_NDOF; k++) s += c->Sinv[i][k] * r[k];
-        x2[i] = s;
-    }
+    dt_model_stage_solve(&c->lu, r, x2);
     for (int i = 0; i < DT_NDOF; i++) {
         x[DT_NDOF + i] = x2[i];
         x[i] = b1[i] + g * x2[i];
     }
     return 0;
+}
+
+/* The error norm: the RMS over the 26 state components (weights atol*scale_i + rtol*|y_i|)
+ * and the two clutch slips d2 = theta2' - theta3', d3 = theta1' - theta3' (weight
+ * atol*slip_scale). A slip is a small difference of two large velocities and the friction
+ * torque a steep function of it, so the velocity weights alone let the slips, the clutch
+ * torques and the disc's acceleration wander (lines off by tens of percent at rtol 1e-5).
+ * The lateral slips need no term of their own: their friction saturates (|x1' - x2'| is
+ * mostly far above v_lat) and a term costs steps at every sign change for nothing seen. */
+static double sys_error_norm(const double *e, const double *y0, const double *y1, double rtol,
+                             double atol, void *vctx) {
+    const sys_ctx *c = vctx;
+    double sum = 0;
+    for (int j = 0; j < DT_NSTATE; j++) {
+        const double r = e[j] / (atol * c->scale[j] + rtol * fmax(fabs(y0[j]), fabs(y1[j])));
+        sum += r * r;
+    }
+    const double *ev = e + DT_NDOF, ws = 1 / (atol * c->slip_scale);
+    const double r2 = (ev[DT_TH2] - ev[DT_TH3]) * ws, r3 = (ev[DT_TH1] - ev[DT_TH3]) * ws;
+    sum += r2 * r2 + r3 * r3;
+    return sqrt(sum / (DT_NSTATE + 2));
 }
 
 static double sys_next_break(double t, void *vctx) {
@@ -327,16 +306,34 @@ typedef struct {
     const dt_run_hooks *hooks;
     double duration;
     dt_tsa_acc *tsa; /* TSA points off the sample grid (tsa.c) */
+    const struct step_ends *step; /* the step being observed, or NULL */
 } recorder;
 
-/* Every signal of MODEL.md 6 at (t, y), in the signal table's order. */
+/* The accepted step being observed: inside it, the accelerations are the derivative of
+ * the velocities' Hermite interpolant, not f at the interpolated state, where the stiff
+ * friction slopes (~1e7 1/s) would amplify the interpolation error of the slips into the
+ * disc's acceleration. y0 == NULL before the first step (f is exact there). */
+typedef struct step_ends {
+    double t0, t1;
+    const double *y0, *f0, *y1, *f1;
+} step_ends;
+
+/* Every signal of MODEL.md 6 at (t, y), in the signal table's order; ctx is the recorder. */
 static void signals_at(double t, const double *y, double *out, void *vctx) {
-    const dt_model *m = vctx;
-    double dy[DT_NSTATE], F[DT_NDOF];
+    const recorder *rec = vctx;
+    const dt_model *m = rec->m;
+    const step_ends *st = rec->step;
+    double F[DT_NDOF];
     const double k = dt_model_mesh_stiffness(m, t);
-    dt_model_rhs_k(m, t, y, dy, k);
     for (int j = 0; j < DT_NSTATE; j++) out[j] = y[j];
-    for (int j = 0; j < DT_NDOF; j++) out[DT_SIG_ACC + j] = dy[DT_NDOF + j];
+    if (st && st->y0) {
+        dt_hermite_deriv(DT_NDOF, st->t0, st->y0 + DT_NDOF, st->f0 + DT_NDOF, st->t1,
+                         st->y1 + DT_NDOF, st->f1 + DT_NDOF, t, out + DT_SIG_ACC);
+    } else {
+        double dy[DT_NSTATE];
+        dt_model_rhs_k(m, t, y, dy, k);
+        for (int j = 0; j < DT_NDOF; j++) out[DT_SIG_ACC + j] = dy[DT_NDOF + j];
+    }
     const double *q = y, *v = y + DT_NDOF;
     double lq = 0;
     for (int j = 0; j < DT_NDOF; j++) lq += m->L[j] * q[j];
@@ -360,7 +357,7 @@ static void signals_at(double t, const double *y, double *out, void *vctx) {
 static void record_sample(recorder *rec, size_t i, double t, const double *y) {
     const size_t n = rec->res->n;
     double *d = rec->res->data, sig[DT_NSIGNALS];
-    signals_at(t, y, sig, (void *)rec->m);
+    signals_at(t, y, sig, rec);
     for (int j = 0; j < DT_NSIGNALS; j++) d[(size_t)j * n + i] = sig[j];
 }
 
@@ -371,6 +368,8 @@ static double sample_time(const recorder *rec, size_t i) {
 static int observe(double t0, const double *y0, const double *f0, double t1, const double *y1,
                    const double *f1, void *vctx) {
     recorder *rec = vctx;
+    const step_ends st = {t0, t1, y0, f0, y1, f1};
+    rec->step = &st;
     double ys[DT_NSTATE];
     const double tol = 1e-12 * fmax(1.0, t1);
     while (rec->next < rec->res->n) {
@@ -382,7 +381,8 @@ static int observe(double t0, const double *y0, const double *f0, double t1, con
         }
         rec->next++;
     }
-    if (rec->tsa) dt_tsa_acc_observe(rec->tsa, t0, y0, f0, t1, y1, f1, signals_at, (void *)rec->m);
+    if (rec->tsa) dt_tsa_acc_observe(rec->tsa, t0, y0, f0, t1, y1, f1, signals_at, rec);
+    rec->step = NULL;
     return 0;
 }
 
@@ -391,6 +391,33 @@ static int progress_t(double t, void *vctx) {
     if (rec->hooks && rec->hooks->progress)
         return rec->hooks->progress(fmin(1.0, t / rec->duration), rec->hooks->ctx);
     return 0;
+}
+
+/* Appends to a solver failure the likely cause, the fastest of the model's stiff couplings
+ * (clutch faces on the friction disc, lateral friction on block 1, the mesh), and what to try. */
+static void explain_failure(const dt_model *m, char *err, size_t errlen) {
+    if (!err || !errlen) return;
+    const dt_params *p = &m->p;
+    const double clutch = p->clutch.mu_s * p->clutch.sigma * m->PAR * 2 / p->inertias.I3;
+    const double lateral = m->lat_force / p->clutch.v_lat * (1 / p->masses.mb1 + 1 / p->masses.mb2);
+    const double mesh = sqrt(2 * p->gear.ks * m->Rb12 * m->Rb12 / p->inertias.I12);
+    const size_t used = strlen(err);
+    if (clutch >= lateral && clutch >= mesh)
+        snprintf(err + used, errlen - used,
+                 "; the likely cause is a very stiff clutch law (clutch.sigma = %g s/rad: the "
+                 "friction disc's time scale is %.2g s); try a smaller clutch.sigma, a tighter "
+                 "solver.rtol and solver.atol (e.g. 1e-6), or a higher output.sample_rate",
+                 p->clutch.sigma, 1 / clutch);
+    else if (lateral >= mesh)
+        snprintf(err + used, errlen - used,
+                 "; the likely cause is a very sharp lateral clutch friction (clutch.v_lat = %g "
+                 "m/s: time scale %.2g s); try a larger clutch.v_lat or a tighter solver.rtol "
+                 "and solver.atol (e.g. 1e-6)", p->clutch.v_lat, 1 / lateral);
+    else
+        snprintf(err + used, errlen - used,
+                 "; the likely cause is a very stiff mesh (gear.ks = %g N/m: period %.2g s); "
+                 "try a tighter solver.rtol and solver.atol or a higher output.sample_rate",
+                 p->gear.ks, 2 * M_PI / mesh);
 }
 
 int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, char *err,
@@ -432,10 +459,12 @@ int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, c
         c->scale[DT_NDOF + i] = wref * c->scale[i];
     }
 
+    c->slip_scale = SLIP_SCALE / job->params.clutch.sigma;
+    c->t_cached = NAN;
     dt_ode sys = {DT_NSTATE, sys_rhs, sys_dfdt, sys_lsetup, sys_lsolve, sys_next_break,
-                  sys_segment, c, c->scale};
+                  sys_segment, c, c->scale, sys_error_norm};
     recorder rec = {&c->m, res, 0, job->output.discard, job->output.sample_rate, hooks,
-                    job->output.duration, NULL};
+                    job->output.duration, NULL, NULL};
     rec.tsa = dt_tsa_acc_new(&job->params, res->t0, res->fs, n);
     if (!rec.tsa) {
         free(c);
@@ -463,6 +492,7 @@ int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, c
                           errlen);
     if (rc == DT_OK && rec.next < n)
         rc = dt_seterr(err, errlen, DT_ESOLVER, "only %zu of %zu samples recorded", rec.next, n);
+    if (rc == DT_ESOLVER) explain_failure(&c->m, err, errlen);
     res->stats.steps = st.steps;
     res->stats.rejected = st.rejected;
     res->stats.rhs_evals = st.rhs_evals;

@@ -1,5 +1,6 @@
 /* The model against closed forms: MODEL.md's derived values, the mesh stiffness of Fig. 4/6,
- * the static initial state (an equilibrium), validation, and the modes of section 7. */
+ * the static initial state (an equilibrium), validation, the modes of section 7, and the
+ * structured stage factorisation against a dense solve of the same matrix. */
 #include "dt_internal.h"
 #include "dt_modal.h"
 #include "dt_model.h"
@@ -21,7 +22,121 @@ static int has(const issues *is, const char *path) {
     return 0;
 }
 
+/* S = M + g Ct + g^2 (K + k L^T L), written out densely from MODEL.md: Ct = C plus the
+ * friction slopes (lateral x1-x2, y1-y2; clutch theta2-theta3, theta1-theta3) at v. */
+static void dense_stage(const dt_model *m, double g, double k, const double *v,
+                        double S[DT_NDOF][DT_NDOF]) {
+    double Ct[DT_NDOF][DT_NDOF];
+    memcpy(Ct, m->C, sizeof Ct);
+    const double vl = m->p.clutch.v_lat;
+    const double pairs[4][3] = {
+        {DT_X1, DT_X2, m->lat_force / vl / pow(cosh((v[DT_X1] - v[DT_X2]) / vl), 2)},
+        {DT_Y1, DT_Y2, m->lat_force / vl / pow(cosh((v[DT_Y1] - v[DT_Y2]) / vl), 2)},
+        {DT_TH2, DT_TH3, dt_model_friction_slope(m, v[DT_TH2] - v[DT_TH3])},
+        {DT_TH1, DT_TH3, dt_model_friction_slope(m, v[DT_TH1] - v[DT_TH3])}};
+    for (int q = 0; q < 4; q++) {
+        const int i = (int)pairs[q][0], j = (int)pairs[q][1];
+        Ct[i][i] += pairs[q][2], Ct[j][j] += pairs[q][2];
+        Ct[i][j] -= pairs[q][2], Ct[j][i] -= pairs[q][2];
+    }
+    for (int i = 0; i < DT_NDOF; i++)
+        for (int j = 0; j < DT_NDOF; j++)
+            S[i][j] = (i == j ? m->m[i] : 0) + g * Ct[i][j] +
+                      g * g * (m->K[i][j] + k * m->L[i] * m->L[j]);
+}
+
+/* Gaussian elimination with partial pivoting: x = A^-1 b (A destroyed). */
+static void dense_solve(double A[DT_NDOF][DT_NDOF], double *b, double *x) {
+    for (int c = 0; c < DT_NDOF; c++) {
+        int p = c;
+        for (int r = c + 1; r < DT_NDOF; r++)
+            if (fabs(A[r][c]) > fabs(A[p][c])) p = r;
+        for (int j = 0; j < DT_NDOF; j++) {
+            double t = A[c][j];
+            A[c][j] = A[p][j], A[p][j] = t;
+        }
+        double t = b[c];
+        b[c] = b[p], b[p] = t;
+        for (int r = c + 1; r < DT_NDOF; r++) {
+            const double l = A[r][c] / A[c][c];
+            for (int j = c; j < DT_NDOF; j++) A[r][j] -= l * A[c][j];
+            b[r] -= l * b[c];
+        }
+    }
+    for (int c = DT_NDOF - 1; c >= 0; c--) {
+        double s = b[c];
+        for (int j = c + 1; j < DT_NDOF; j++) s -= A[c][j] * x[j];
+        x[c] = s / A[c][c];
+    }
+}
+
+/* 1 when the dense Cholesky of A succeeds (A symmetric positive definite). A destroyed. */
+static int cholesky_ok(double A[DT_NDOF][DT_NDOF]) {
+    for (int j = 0; j < DT_NDOF; j++) {
+        double d = A[j][j];
+        for (int k = 0; k < j; k++) d -= A[j][k] * A[j][k];
+        if (!(d > 0)) return 0;
+        d = sqrt(d);
+        A[j][j] = d;
+        for (int i = j + 1; i < DT_NDOF; i++) {
+            double s = A[i][j];
+            for (int k = 0; k < j; k++) s -= A[i][k] * A[j][k];
+            A[i][j] = s / d;
+        }
+    }
+    return 1;
+}
+
+/* The structured stage factorisation solves what the dense S solves, for step weights from
+ * the stiffest to beyond the largest step, both mesh stiffnesses, sticking and sliding
+ * clutch faces and lateral slips; and refuses a matrix that is not positive definite. */
+static void stage_matrix(void) {
+    dt_params p;
+    dt_params_scenario(&p, DT_BOTH);
+    dt_model m;
+    dt_model_init(&m, &p);
+    const double gs[] = {1e-9, 1e-7, 1e-6, 1e-5, 2.5e-5};
+    const double vs[3][4] = {{0, 0, 0, 0}, {1e-3, -2e-4, 0.004, 0.009}, {0.3, -0.02, 2, -1.5}};
+    unsigned seed = 12345;
+    double worst = 0;
+    for (int gi = 0; gi < 5; gi++)
+        for (int vi = 0; vi < 3; vi++)
+            for (int ki = 1; ki <= 2; ki++) {
+                double v[DT_NDOF] = {0}, r[DT_NDOF], x[DT_NDOF], xd[DT_NDOF], S[DT_NDOF][DT_NDOF];
+                v[DT_X1] = vs[vi][0], v[DT_Y1] = vs[vi][1];
+                v[DT_TH1] = m.vstar + vs[vi][2], v[DT_TH2] = m.vstar + vs[vi][3];
+                for (int i = 0; i < DT_NDOF; i++) {
+                    seed = seed * 1103515245u + 12345u;
+                    r[i] = (double)(seed >> 8) / (double)(1u << 24) - 0.5;
+                }
+                dt_stage_lu f;
+                const double k = ki * p.gear.ks;
+                CHECK_EQ_INT(dt_model_stage_factor(&m, gs[gi], k, v, &f), 0);
+                dt_model_stage_solve(&f, r, x);
+                dense_stage(&m, gs[gi], k, v, S);
+                double rb[DT_NDOF], num = 0, den = 0;
+                memcpy(rb, r, sizeof rb);
+                dense_solve(S, rb, xd);
+                for (int i = 0; i < DT_NDOF; i++) num += (x[i] - xd[i]) * (x[i] - xd[i]), den += xd[i] * xd[i];
+                worst = fmax(worst, sqrt(num / den));
+            }
+    CHECK_MSG(worst < 1e-10, "structured vs dense solve: relative difference %.3g", worst);
+    /* sliding both faces fast: the friction slope is negative (mu falls with slip); on a
+     * large enough step S is no longer positive definite and the factorisation says so */
+    double v[DT_NDOF] = {0};
+    v[DT_TH1] = 0.5, v[DT_TH2] = -0.5;
+    dt_stage_lu f;
+    double S[DT_NDOF][DT_NDOF];
+    CHECK_EQ_INT(dt_model_stage_factor(&m, 1e-7, p.gear.ks, v, &f), 0);
+    dense_stage(&m, 1e-7, p.gear.ks, v, S);
+    CHECK(cholesky_ok(S));
+    CHECK_EQ_INT(dt_model_stage_factor(&m, 1e-3, p.gear.ks, v, &f), -1);
+    dense_stage(&m, 1e-3, p.gear.ks, v, S);
+    CHECK(!cholesky_ok(S));
+}
+
 int main(void) {
+    stage_matrix();
     dt_params p;
     dt_params_default(&p);
     CHECK_EQ_INT(dt_params_check(&p, NULL, NULL), 0);
