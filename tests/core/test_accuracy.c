@@ -1,8 +1,9 @@
 /* Accuracy of the default solver against a converged reference: classical RK4 at 2e-8 s
- * (under half its stability limit of ~4.4e-8 s, error O(h^4) negligible) on a short
- * horizon (0.12 s, 0.1 s kept, df = 10 Hz). The default run must agree within 1e-3
- * relative L2 on the kept dte record (mean removed: the stricter measure) and within 1 %
- * on the lines fe, fm, 2fm, 3fm of its spectrum. One scenario per invocation. */
+ * (under half its stability limit of ~4.4e-8 s, error O(h^4) negligible; another method, so
+ * no shared error) on a short horizon (0.12 s, 0.1 s kept, df = 10 Hz). The default run must
+ * agree within 1e-3 relative L2 on the kept dte record (mean removed: the stricter measure),
+ * within 1 % on the lines fe, fm, 2fm, 3fm of its spectrum, and within 0.1 % on every
+ * labelled line of every signal (issue 15). One scenario per invocation. */
 #include "dt_sim.h"
 #include "dt_spectrum.h"
 #include "test.h"
@@ -58,6 +59,31 @@ int main(int argc, char **argv) {
         CHECK_MSG(fabs(la - lb) <= 0.01 * lb, "line %.2f Hz: %.6g vs reference %.6g", lines[i],
                   la, lb);
     }
+    /* every labelled line of every signal (the peaks a spectrum object lists: the 20
+     * highest local maxima at least 1e-3 of the highest, with a kinematic label) within
+     * 0.1 % of the reference's amplitude there */
+    dt_params par;
+    dt_params_scenario(&par, (dt_scenario)sc);
+    dt_kinematics kin;
+    dt_kinematics_of(&par, &kin);
+    double worst = 0, worst_f = 0;
+    int worst_s = -1;
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        dt_spectrum_exec(p, dt_result_signal(ref, s), DT_WIN_HANN, sb);
+        dt_spectrum_exec(p, dt_result_signal(def, s), DT_WIN_HANN, sa);
+        dt_peak pk[20];
+        const size_t np = dt_spectrum_peaks(sb, nb, df, 0, ref->fs / 2, &kin, 1e-3, pk, 20);
+        for (size_t i = 0; i < np; i++) {
+            if (!pk[i].label[0]) continue;
+            const double lb = dt_spectrum_line(sb, nb, df, pk[i].freq);
+            const double e = fabs(dt_spectrum_line(sa, nb, df, pk[i].freq) - lb) / lb;
+            if (e > worst) worst = e, worst_f = pk[i].freq, worst_s = s;
+        }
+    }
+    printf("%s: worst labelled line %.4f %% (%s at %.1f Hz)\n", argv[1] ? argv[1] : "healthy",
+           100 * worst, worst_s >= 0 ? dt_signal_table()[worst_s].name : "-", worst_f);
+    CHECK_MSG(worst <= 1e-3, "%s line at %.1f Hz off by %.4f %%",
+              worst_s >= 0 ? dt_signal_table()[worst_s].name : "-", worst_f, 100 * worst);
     free(sa), free(sb);
     dt_spectrum_plan_free(p);
     dt_result_free(ref), dt_result_free(def);
