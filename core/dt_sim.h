@@ -17,8 +17,8 @@ int dt_method_parse(const char *name); /* -1 when unknown */
 
 typedef struct {
     dt_method method; /* default: rosenbrock (stiff, adaptive) */
-    double rtol;      /* rosenbrock relative tolerance, default 2e-5 */
-    double atol;      /* absolute tolerance as a fraction of each component's scale, default 2e-5 */
+    double rtol;      /* rosenbrock relative tolerance, default 1e-5 */
+    double atol;      /* absolute tolerance as a fraction of each component's scale, default 1e-5 */
     double step;      /* rk4 fixed step in s; 0 = largest stable step chosen from the eigenvalues */
     double max_steps; /* step cap; the run fails with DT_ESTEPCAP past it */
 } dt_solver_opts;

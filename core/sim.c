@@ -39,8 +39,8 @@ void dt_job_default(dt_job *job) {
     memset(job, 0, sizeof *job);
     dt_params_default(&job->params);
     job->solver.method = DT_METHOD_ROSENBROCK;
-    job->solver.rtol = 2e-5;
-    job->solver.atol = 2e-5;
+    job->solver.rtol = 1e-5;
+    job->solver.atol = 1e-5;
     job->solver.step = 0;
     job->solver.max_steps = 2e9;
     job->output.duration = 1.5;
