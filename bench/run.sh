@@ -1,15 +1,21 @@
 #!/bin/sh
-# Benchmarks in Release: the core solvers side by side (bench/core_bench.c) and a whole
-# `drivetrain run --scenario local` writing all its files (best and median of 7), then the
-# plot benchmark (bench/plots.sh).
+# Benchmarks in Release: the core solvers side by side (bench/core_bench.c), the default
+# solver against CVODE judged by a converged reference (bench/solver_bench.c, when SUNDIALS
+# is installed: WITH_BENCH=1 install-deps), a whole `drivetrain run --scenario local`
+# writing all its files (best and median of 7), then the plot benchmark (bench/plots.sh).
 # Usage: bench/run.sh [--quick]
 set -eu
 cd "$(dirname "$0")/.."
-./scripts/install-deps.sh
+WITH_BENCH=1 ./scripts/install-deps.sh
 cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build/release -j "$(nproc)" >/dev/null
 echo "== core solvers, default job of each scenario"
 build/release/bench/core_bench "$@"
+if [ -x build/release/bench/solver_bench ]; then
+  echo "== default solver and CVODE against a converged reference (all signals' labelled lines)"
+  build/release/bench/solver_bench "$@" --no-ref-check --cvode-tol 1e-7 --cvode-tol 1e-8 \
+    --cvode-tol 1e-9
+fi
 if [ -x build/release/server/drivetrain ]; then
   echo "== drivetrain run --scenario local (all files written), 7 runs"
   out=$(mktemp -d)

@@ -16,9 +16,10 @@
  * window, whole band) that carries a kinematic label (fm, 2fm, fe, fm-3fp, ...).
  *
  * Usage: solver_bench [--quick] [--scenario NAME] [--tol T]... [--cvode-tol T]... [--verbose]
- *                     [--no-ref-check]
+ *                     [--no-ref-check] [--time-only]
  *   --quick: 0.3 s simulated, 0.2 s kept; --verbose: every signal's worst line;
- *   --no-ref-check: skip the 1e-9 run that bounds the reference's own error. */
+ *   --no-ref-check: skip the 1e-9 run that bounds the reference's own error;
+ *   --time-only: the default solver and CVODE only, no reference (for callgrind). */
 #include "dt_internal.h"
 #include "dt_model.h"
 #include "dt_sim.h"
@@ -266,12 +267,13 @@ static void row(dt_scenario sc, const dt_job *job, const char *solver, double to
 
 int main(int argc, char **argv) {
     double duration = 1.5, discard = 0.5;
-    int only = -1, ntol = 0, ncv = 0, check_ref = 1;
+    int only = -1, ntol = 0, ncv = 0, check_ref = 1, time_only = 0;
     double tols[8], cvtols[8];
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--quick")) duration = 0.3, discard = 0.1;
         else if (!strcmp(argv[i], "--verbose")) verbose = 1;
         else if (!strcmp(argv[i], "--no-ref-check")) check_ref = 0;
+        else if (!strcmp(argv[i], "--time-only")) time_only = 1;
         else if (!strcmp(argv[i], "--scenario") && i + 1 < argc)
             only = dt_scenario_parse(argv[++i]);
         else if (!strcmp(argv[i], "--tol") && i + 1 < argc && ntol < 8)
@@ -280,7 +282,7 @@ int main(int argc, char **argv) {
             cvtols[ncv++] = atof(argv[++i]);
         else {
             fprintf(stderr, "usage: solver_bench [--quick] [--scenario NAME] [--tol T]... "
-                            "[--cvode-tol T]... [--verbose] [--no-ref-check]\n");
+                            "[--cvode-tol T]... [--verbose] [--no-ref-check] [--time-only]\n");
             return 2;
         }
     }
@@ -295,9 +297,22 @@ int main(int argc, char **argv) {
         job.output.duration = duration;
         job.output.discard = discard;
         const double def_tol = job.solver.rtol;
-        outcome ref, ref9, o;
+        outcome ref = {0}, ref9, o;
         dt_job rj = job;
         rj.solver.rtol = rj.solver.atol = 1e-10;
+        if (time_only) { /* no reference, no comparison: for instruction counts */
+            if (run_ours(&job, &o)) return 1;
+            printf("%-8s %-10s %8.0e %8.3f %10ld\n", dt_scenario_name(sc), "default", def_tol,
+                   o.wall, o.steps);
+            dt_result_free(o.r);
+            for (int i = 0; i < ncv; i++) {
+                if (run_cvode(&job, cvtols[i], cvtols[i], &o)) return 1;
+                printf("%-8s %-10s %8.0e %8.3f %10ld\n", dt_scenario_name(sc), "cvode-bdf",
+                       cvtols[i], o.wall, o.steps);
+                dt_result_free(o.r);
+            }
+            continue;
+        }
         if (run_ours(&rj, &ref)) return 1;
         rj.solver.rtol = rj.solver.atol = 1e-9;
         ref9.r = NULL;

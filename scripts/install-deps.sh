@@ -8,6 +8,8 @@ PKGS="build-essential cmake pkg-config git curl ca-certificates
       libosmesa6-dev libpng-dev libfreetype-dev fonts-dejavu-core
       libcurl4-openssl-dev clang libclang-rt-14-dev bc"
 if [ "${WITH_BROWSER:-0}" = 1 ]; then PKGS="$PKGS chromium chromium-driver python3"; fi
+# bench/solver_bench (the CVODE peer) only; the build skips it without SUNDIALS
+if [ "${WITH_BENCH:-0}" = 1 ]; then PKGS="$PKGS libsundials-dev"; fi
 missing=""
 for p in $PKGS; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "ok installed" || missing="$missing $p"
