@@ -40,10 +40,17 @@ static char *dup_text(sqlite3_stmt *s, int i) {
     return strdup(t ? (const char *)t : "");
 }
 
+/* Page cache of a connection while it writes a whole study (KiB, negative = KiB in SQLite):
+ * 100 000 rows touch ~6 indexes, one of them (id) at random places; with the default 2 MB
+ * the pages thrash. Set back to the default afterwards. */
+#define BIG_CACHE "PRAGMA cache_size = -131072"
+#define SMALL_CACHE "PRAGMA cache_size = -2000"
+
 int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njobs,
                            long long nbase) {
     sqlite3 *db = w_begin(st, 1);
     if (!db) return SRV_DBERR;
+    sqlite3_exec(db, BIG_CACHE, NULL, NULL, NULL);
     int ok = 0;
     sqlite3_stmt *s = NULL;
     if (sqlite3_prepare_v2(db,
@@ -66,10 +73,14 @@ int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njob
                            "study_seq, study_index) VALUES (?, 'queued', ?, ?, x'', '', ?, ?)",
                            -1, &s, NULL) != SQLITE_OK)
         goto done;
+    /* Job ids: one random 80-bit prefix per study and the row's number in 48 bits, so the
+     * rows go into the id index in order (random ids cost a random b-tree descent each). */
+    char prefix[40];
+    srv_new_id(prefix);
     /* The baseline first: it is what every comparison needs. */
     for (long long k = -nbase; k < njobs; k++) {
         char id[40];
-        srv_new_id(id);
+        snprintf(id, sizeof id, "%.20s%012llx", prefix, (unsigned long long)(k + nbase));
         sqlite3_reset(s);
         sqlite3_bind_text(s, 1, id, -1, SQLITE_TRANSIENT);
         sqlite3_bind_text(s, 2, r->label ? r->label : "", -1, SQLITE_STATIC);
@@ -80,9 +91,14 @@ int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njob
     }
     ok = 1;
 done:
-    if (!ok) log_db(db, "study insert");
     sqlite3_finalize(s);
-    w_end(st, db, 1, ok);
+    if (ok && sqlite3_exec(db, "COMMIT", NULL, NULL, NULL) != SQLITE_OK) ok = 0;
+    if (!ok) {
+        log_db(db, "study insert");
+        sqlite3_exec(db, "ROLLBACK", NULL, NULL, NULL);
+    }
+    sqlite3_exec(db, SMALL_CACHE, NULL, NULL, NULL);
+    w_end(st, db, 0, ok); /* the transaction is over: only the lock and the connection */
     return ok ? SRV_OK : SRV_DBERR;
 }
 

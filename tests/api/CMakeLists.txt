@@ -34,3 +34,10 @@ set_tests_properties(test_cli_diag PROPERTIES LABELS api TIMEOUT 300)
 add_test(NAME test_cli_safety COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_safety.sh
   $<TARGET_FILE:drivetrain> $<TARGET_FILE:test_api>)
 set_tests_properties(test_cli_safety PROPERTIES LABELS api TIMEOUT 600)
+
+# test_study_data: a study's table, ranking and curves (api_study_data.c) on made-up summaries.
+add_executable(test_study_data test_study_data.c)
+target_include_directories(test_study_data PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_study_data PRIVATE dtapi m)
+add_test(NAME test_study_data COMMAND test_study_data)
+set_tests_properties(test_study_data PROPERTIES LABELS api)

@@ -46,3 +46,10 @@ target_compile_definitions(test_studies PRIVATE DT_BIN="$<TARGET_FILE:drivetrain
 add_dependencies(test_studies drivetrain)
 add_test(NAME server_studies COMMAND test_studies)
 set_tests_properties(server_studies PROPERTIES LABELS server TIMEOUT 900)
+
+# SHA-256 of the physics key (server/util/sha256.c); label "api" (also under ASan + UBSan).
+add_executable(test_sha256 test_sha256.c)
+target_include_directories(test_sha256 PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_sha256 PRIVATE dtsrvutil)
+add_test(NAME sha256 COMMAND test_sha256)
+set_tests_properties(sha256 PROPERTIES LABELS api)

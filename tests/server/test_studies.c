@@ -559,6 +559,73 @@ static void test_bad_input(void) {
     CHECK_EQ_INT(st, 400);
 }
 
+/* Submits a single job and waits until it is final; its id into id. 0 when succeeded. */
+static int run_single(const char *body, char id[64]) {
+    resp r;
+    if (http("POST", "/v1/jobs", body, &r) != 202) {
+        free(r.body);
+        return -1;
+    }
+    cJSON *j = r.body ? cJSON_Parse(r.body) : NULL;
+    snprintf(id, 64, "%s", jstr(j, "id"));
+    cJSON_Delete(j);
+    free(r.body);
+    char p[160];
+    snprintf(p, sizeof p, "/v1/jobs/%s", id);
+    for (double until = now_s() + 300; now_s() < until; sleep_s(0.1)) {
+        cJSON *x = get_json(p, NULL);
+        const char *st = jstr(x, "state");
+        int done = !strcmp(st, "succeeded") ? 0 : !strcmp(st, "failed") || !strcmp(st, "cancelled") ? -1 : 1;
+        cJSON_Delete(x);
+        if (done <= 0) return done;
+    }
+    return -1;
+}
+
+static void test_reuse(void) {
+    /* The same physics under another label runs no simulation and serves the same record;
+     * deleting the job that ran hands its results to the one that reused them. */
+    char a[64], b[64];
+    CHECK(run_single("{\"scenario\": \"local\", \"label\": \"first\", " SHORT "}", a) == 0);
+    double before = simulations();
+    CHECK(run_single("{\"label\": \"second\", \"scenario\": \"local\", " SHORT "}", b) == 0);
+    CHECK_REL(simulations(), before, 0);
+    char p[200];
+    resp ra, rb;
+    snprintf(p, sizeof p, "/v1/jobs/%s/signals/dte?format=csv", a);
+    CHECK_EQ_INT(http("GET", p, NULL, &ra), 200);
+    snprintf(p, sizeof p, "/v1/jobs/%s/signals/dte?format=csv", b);
+    CHECK_EQ_INT(http("GET", p, NULL, &rb), 200);
+    CHECK(ra.body && rb.body && ra.len == rb.len && !memcmp(ra.body, rb.body, ra.len));
+    snprintf(p, sizeof p, "/v1/jobs/%s", a);
+    resp d;
+    CHECK_EQ_INT(http("DELETE", p, NULL, &d), 204);
+    free(d.body);
+    snprintf(p, sizeof p, "/v1/jobs/%s/signals/dte?format=csv", b);
+    resp rc;
+    CHECK_EQ_INT(http("GET", p, NULL, &rc), 200);
+    CHECK(ra.body && rc.body && ra.len == rc.len && !memcmp(ra.body, rc.body, ra.len));
+    snprintf(p, sizeof p, "/v1/jobs/%s/tsa/dte", b);
+    resp rt;
+    long tst = http("GET", p, NULL, &rt);
+    CHECK_MSG(tst == 200, "tsa after handover: %ld", tst);
+    free(rt.body);
+    free(ra.body), free(rb.body), free(rc.body);
+    /* A study point equal to that job reuses it too (it kept every signal). */
+    before = simulations();
+    char id[64];
+    if (post_study("{\"base\": {\"scenario\": \"local\", " SHORT "}, \"factors\": [{\"path\":"
+                   " \"scenario\", \"values\": [\"local\"]}], \"baseline\": {\"scenario\": "
+                   "\"local\", " SHORT "}}", id, NULL) == 0) {
+        cJSON *s = wait_study(id, 120);
+        CHECK_EQ_INT(jobs_count(s, "succeeded"), 2);
+        cJSON_Delete(s);
+        CHECK_REL(simulations(), before, 0);
+    } else {
+        CHECK(0);
+    }
+}
+
 static void test_crash(void) {
     /* 200 jobs + the baseline; kill -9 mid-way; after the restart all succeed, each once. */
     const char *body =
@@ -626,7 +693,8 @@ int main(int argc, char **argv) {
     struct { const char *name; void (*fn)(void); } steps[] = {
         {"expansion", test_expansion}, {"bad_input", test_bad_input},
         {"depth", test_depth},         {"speed", test_speed},
-        {"fair", test_fair_and_cancel}, {"crash", test_crash},
+        {"fair", test_fair_and_cancel}, {"reuse", test_reuse},
+        {"crash", test_crash},
     };
     for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
         if (only && strcmp(only, steps[i].name)) continue;
