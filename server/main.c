@@ -14,6 +14,7 @@ static const struct {
     {"serve", cmd_serve, "serve [--listen ADDR:PORT] [--db PATH] ...    the HTTP service"},
     {"params", cmd_params, "params                                        the parameter table (Markdown)"},
     {"plot", cmd_plot, "plot DIR SIGNAL --out FILE.png|- [...]         render a PNG from a run folder"},
+    {"study", cmd_study, "study STUDY.json --out DIR [--threads N]       a study: table, ranking, plots"},
     {"diagnose", cmd_diagnose, "diagnose DIR [--compare BASE_DIR] [--json]   TSA indicators, ranking"},
 };
 

@@ -14,6 +14,7 @@
 #include "api_study_data.h"
 #include "render.h"
 #include "routes.h"
+#include "study_plot.h"
 #include "util.h"
 #include <math.h>
 #include <stdint.h>
@@ -491,7 +492,102 @@ cJSON *route_study_member(srv_ctx *ctx, const srv_job_row *row, cJSON **input) {
     return m;
 }
 
+/* A whole number in [lo, hi] from a query value; 1 ok, 0 absent, -1 bad (400 in resp). */
+static int query_int(srv_req *r, srv_resp *resp, const char *name, long lo, long hi, int *out) {
+    const char *v = srv_query(r, name);
+    if (!v) return 0;
+    char *end;
+    long x = strtol(v, &end, 10);
+    if (!*v || *end || x < lo || x > hi) {
+        char d[120];
+        snprintf(d, sizeof d, "%s must be a whole number from %ld to %ld", name, lo, hi);
+        srv_resp_problem(resp, 400, d, name, "out of range");
+        return -1;
+    }
+    *out = (int)x;
+    return 1;
+}
+
 void route_study_plot(srv_req *r, srv_resp *resp) {
-    srv_resp_problem(resp, 501, "study plots are not implemented yet", NULL, NULL);
-    (void)r;
+    const char *sig = r->params[1], *file = r->params[2];
+    size_t fl = strlen(file);
+    if (fl <= 4 || strcmp(file + fl - 4, ".png")) {
+        srv_resp_problem(resp, 404, "study plots are PNG files: "
+                         "/v1/studies/{id}/plots/{signal}/{indicator}.png", "indicator",
+                         "not a .png name");
+        return;
+    }
+    if (route_find_signal(resp, sig) < 0) return;
+    char ind[128];
+    snprintf(ind, sizeof ind, "%.*s", (int)(fl - 4), file);
+    int width = 0, height = 0;
+    if (query_int(r, resp, "width", RENDER_WIDTH_MIN, RENDER_WIDTH_MAX, &width) < 0 ||
+        query_int(r, resp, "height", RENDER_HEIGHT_MIN, RENDER_HEIGHT_MAX, &height) < 0)
+        return;
+    srv_study_row row;
+    const api_study *s = acquire(r, resp, &row);
+    if (!s) return;
+    const char *xq = srv_query(r, "x"), *gq = srv_query(r, "group");
+    int x = xq ? api_study_factor_index(s, xq) : 0;
+    int group = gq ? (*gq ? api_study_factor_index(s, gq) : -1)
+                   : (api_study_nfactors(s) > 1 ? 1 : -1);
+    api_study_data *d = NULL;
+    char err[200] = "";
+    if (!api_study_nfactors(s) || x < 0 || !api_study_factor_numeric(s, (size_t)x)) {
+        srv_resp_problem(resp, 400, "x must name a numeric factor of the study", "x",
+                         "not a numeric factor");
+        goto out;
+    }
+    if ((gq && *gq && group < 0) || group == x) {
+        srv_resp_problem(resp, 400, "group must name another factor of the study (or be empty)",
+                         "group", "not another factor");
+        goto out;
+    }
+    /* a TSA indicator without its shaft is the pinion's */
+    char colind[160];
+    snprintf(colind, sizeof colind, "%s", ind);
+    int oom = 0;
+    d = api_study_data_new(s, sig, colind, 0, err, sizeof err, &oom);
+    if (d && api_study_data_columns(d) > 1) {
+        api_study_data_free(d);
+        snprintf(colind, sizeof colind, "pinion.%s", ind);
+        d = api_study_data_new(s, sig, colind, 0, err, sizeof err, &oom);
+    }
+    if (!d) {
+        if (oom)
+            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        else
+            srv_resp_problem(resp, 404, "no such indicator (fm4, pinion.fm4, wheel.na4, rms, ...)",
+                             "indicator", "unknown indicator");
+        goto out;
+    }
+    api_study_data_free(d);
+    d = load_data(r, resp, &row, s, sig, colind, 0);
+    if (!d) goto out;
+    char column[300];
+    snprintf(column, sizeof column, "%s.%s", sig, colind);
+    unsigned char *png = NULL;
+    size_t len = 0;
+    render_status rs = srv_study_plot(d, s, column, x, group, width, height, &png, &len, err,
+                                      sizeof err);
+    if (rs == RENDER_OK) {
+        char *body = malloc(len ? len : 1);
+        if (body) {
+            memcpy(body, png, len);
+            srv_resp_text(resp, 200, "image/png", body, len);
+        } else {
+            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        }
+        render_free(png);
+    } else if (rs == RENDER_EINVAL) {
+        srv_resp_problem(resp, 422, err, "x", err);
+    } else if (rs == RENDER_ENOMEM) {
+        srv_resp_problem(resp, 503, "out of memory while rendering", NULL, NULL);
+    } else {
+        srv_resp_problem(resp, 500, err[0] ? err : render_strerror(rs), NULL, NULL);
+    }
+out:
+    api_study_data_free(d);
+    srv_studies_release(srv_queue_studies(r->ctx->queue), s);
+    srv_study_row_clear(&row);
 }

@@ -403,6 +403,59 @@ static void test_depth(void) {
     } else {
         CHECK(0);
     }
+    /* drivetrain study: the same ranking without the daemon */
+    {
+        char f[700], cmd[2000], outdir[300];
+        snprintf(f, sizeof f, "%s/depth.json", tmpdir);
+        snprintf(outdir, sizeof outdir, "%s/depth-cli", tmpdir);
+        FILE *fp = fopen(f, "w");
+        if (fp) {
+            fputs(body, fp);
+            fclose(fp);
+        }
+        snprintf(cmd, sizeof cmd, "%s study %s --out %s --threads 2 --quiet", DT_BIN, f, outdir);
+        CHECK_EQ_INT(system(cmd), 0);
+        snprintf(f, sizeof f, "%s/ranking.json", outdir);
+        fp = fopen(f, "r");
+        static char text[8 << 20];
+        size_t n = fp ? fread(text, 1, sizeof text - 1, fp) : 0;
+        if (fp) fclose(fp);
+        text[n] = 0;
+        cJSON *cli = cJSON_Parse(text);
+        snprintf(p, sizeof p, "/v1/studies/%s/ranking?top=100000", id);
+        cJSON *svc = get_json(p, NULL);
+        CHECK(cli && svc);
+        cJSON_DeleteItemFromObject(cli, "study");
+        cJSON_DeleteItemFromObject(svc, "study");
+        CHECK_MSG(cJSON_Compare(cli, svc, 1), "drivetrain study's ranking differs from the service's");
+        cJSON_Delete(cli);
+        cJSON_Delete(svc);
+        snprintf(f, sizeof f, "%s/plots", outdir);
+        struct stat sb;
+        CHECK(stat(f, &sb) == 0 && S_ISDIR(sb.st_mode));
+    }
+    /* The plot: a PNG; bad parameters name themselves. */
+    {
+        snprintf(p, sizeof p, "/v1/studies/%s/plots/dte/pinion.fm4.png", id);
+        resp pr;
+        CHECK_EQ_INT(http("GET", p, NULL, &pr), 200);
+        CHECK(pr.len > 8 && !memcmp(pr.body, "\x89PNG", 4));
+        free(pr.body);
+        const char *bad[][2] = {{"plots/dte/pinion.fm4.png?x=nope", "x"},
+                                {"plots/dte/pinion.fm4.png?group=nope", "group"},
+                                {"plots/dte/fm5.png", "indicator"},
+                                {"plots/nope/fm4.png", "name"},
+                                {"plots/dte/fm4.png?width=5", "width"}};
+        for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+            snprintf(p, sizeof p, "/v1/studies/%s/%s", id, bad[i][0]);
+            long st = http("GET", p, NULL, &pr);
+            char want[80];
+            snprintf(want, sizeof want, "\"path\":\"%s\"", bad[i][1]);
+            CHECK_MSG(st >= 400 && st < 500 && pr.body && strstr(pr.body, want), "%s: %ld %s",
+                      bad[i][0], st, pr.body ? pr.body : "");
+            free(pr.body);
+        }
+    }
     /* CSV: header then one line per job */
     snprintf(p, sizeof p, "/v1/studies/%s/table?signals=dte&indicators=pinion.fm4", id);
     resp c;
