@@ -205,7 +205,7 @@ int cmd_study(int argc, char **argv) {
         return 2;
     }
     size_t len = 0;
-    char *text = cli_read_file(PROG, file, &len);
+    char *text = cli_read_file(PROG, file, 1 << 20, &len); /* the service's body limit */
     if (!text) return 2;
     api_errors *errs = malloc(sizeof *errs);
     api_study *s = NULL;

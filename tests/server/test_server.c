@@ -1339,7 +1339,8 @@ static void test_limits_daemon(void) {
     /* SIGINT stops like SIGTERM; within the grace the running job finishes: right after the
      * next start it is already succeeded (a rerun could not be done yet). */
     char d[64];
-    CHECK(submit("{\"output\":{\"duration\":10,\"discard\":9.9},\"label\":\"sigint\"}", d) == 0);
+    /* (another discard than c's: the same physics would reuse c's results and never run) */
+    CHECK(submit("{\"output\":{\"duration\":10,\"discard\":9.89},\"label\":\"sigint\"}", d) == 0);
     CHECK(wait_state(d, "running", 30) == 0);
     kill(pid, SIGINT);
     waitpid(pid, &status, 0);
