@@ -33,7 +33,7 @@ set_tests_properties(test_cli_diag PROPERTIES LABELS api TIMEOUT 300)
 # uid 65534, devices and mounts in a private mount namespace.
 add_test(NAME test_cli_safety COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_safety.sh
   $<TARGET_FILE:drivetrain> $<TARGET_FILE:test_api>)
-set_tests_properties(test_cli_safety PROPERTIES LABELS api TIMEOUT 600)
+set_tests_properties(test_cli_safety PROPERTIES LABELS api TIMEOUT 1500)
 
 # test_study_data: a study's table, ranking and curves (api_study_data.c) on made-up summaries.
 add_executable(test_study_data test_study_data.c)

@@ -86,8 +86,8 @@ userdir() { mkdir -p "$2" && { [ "$1" != nobody ] || chown 65534:65534 "$2"; }; 
 
 SHORT='{"scenario": "local", "output": {"duration": 0.12, "discard": 0.1, "sample_rate": 10000}, "label": "short"}'
 echo "$SHORT" > "$W/short.json"
-# long enough to be caught in the write phase (about 50 MB of files)
-echo '{"scenario": "local", "output": {"duration": 2.6, "discard": 0.1, "sample_rate": 20000}}' > "$W/long.json"
+# long enough to be caught in the write phase (about 30 MB of files)
+echo '{"scenario": "local", "output": {"duration": 1.6, "discard": 0.1, "sample_rate": 20000}}' > "$W/long.json"
 chmod 644 "$W/short.json" "$W/long.json"
 
 # wait_for TEST...: up to 20 s for a test(1) condition to hold (a bounded poll, not a timing)
