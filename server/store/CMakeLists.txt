@@ -9,4 +9,4 @@ add_custom_command(OUTPUT ${DT_MIGRATIONS_C}
   COMMENT "Embedding SQL migrations")
 add_library(dtstore STATIC store.c store_studies.c ${DT_MIGRATIONS_C})
 target_include_directories(dtstore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dtstore PUBLIC dtsrvutil PkgConfig::SQLITE3 Threads::Threads)
+target_link_libraries(dtstore PUBLIC dtsrvutil PkgConfig::SQLITE3 PkgConfig::ZLIB Threads::Threads)

@@ -223,7 +223,7 @@ static void read_row(sqlite3_stmt *s, srv_job_row *r) {
     r->label = col_dup(s, 4);
     r->input = col_dup(s, 5);
     r->error = col_dup(s, 6);
-    r->summary = col_dup(s, 7);
+    r->summary = srv_store_col_summary_(s, 7);
     col_copy(s, 8, r->created_at, sizeof r->created_at);
     col_copy(s, 9, r->started_at, sizeof r->started_at);
     col_copy(s, 10, r->finished_at, sizeof r->finished_at);
@@ -482,7 +482,7 @@ int srv_store_succeed_keep(srv_store *st, const char *id, const char *finished_a
                            -1, &s, NULL) != SQLITE_OK)
         goto done;
     sqlite3_bind_text(s, 1, finished_at, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(s, 2, summary, -1, SQLITE_TRANSIENT);
+    srv_store_bind_summary_(s, 2, summary);
     sqlite3_bind_double(s, 3, run_seconds);
     sqlite3_bind_int64(s, 4, n);
     sqlite3_bind_double(s, 5, t0);

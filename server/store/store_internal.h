@@ -17,4 +17,10 @@ extern const char *const srv_store_job_cols_;
  * the jobs about to be deleted) whose results other jobs outside that set reuse, moves its
  * results and TSA rows to the first such job and points the others at it. 0 or -1. */
 int srv_store_handover_(sqlite3 *db, const char *select_sql, const char *param);
+/* A job's summary JSON in the summary column: deflated (zlib) as a BLOB of 4 bytes of its
+ * length (little-endian) and the stream, ~4x smaller than the text (41 kB -> 10 kB with
+ * every signal's diagnostics); a TEXT value (rows written before) is read as it is.
+ * bind: SQLITE_OK or an error code. col: new memory (free()), NULL when NULL or damaged. */
+int srv_store_bind_summary_(sqlite3_stmt *s, int i, const char *summary);
+char *srv_store_col_summary_(sqlite3_stmt *s, int i);
 #endif

@@ -17,6 +17,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <zlib.h>
 
 #define conn_get srv_store_conn_get_
 #define conn_put srv_store_conn_put_
@@ -406,8 +407,7 @@ srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summa
             copy_text(s, 1, j->id, sizeof j->id);
             copy_text(s, 2, j->state, sizeof j->state);
             j->index = sqlite3_column_int64(s, 3);
-            const unsigned char *t = sqlite3_column_text(s, 4);
-            j->summary = t ? strdup((const char *)t) : NULL;
+            j->summary = srv_store_col_summary_(s, 4);
         }
         ok = rc == SQLITE_DONE;
     }
@@ -495,4 +495,38 @@ long long srv_store_db_bytes(srv_store *st) {
     sqlite3_finalize(s);
     conn_put(st, db);
     return b;
+}
+
+int srv_store_bind_summary_(sqlite3_stmt *s, int i, const char *summary) {
+    if (!summary) return sqlite3_bind_null(s, i);
+    size_t n = strlen(summary);
+    uLongf cap = compressBound((uLong)n);
+    unsigned char *z = malloc(cap + 4);
+    if (!z || n > 0xffffffffu || compress2(z + 4, &cap, (const Bytef *)summary, (uLong)n, 6) != Z_OK) {
+        free(z);
+        return sqlite3_bind_text(s, i, summary, -1, SQLITE_TRANSIENT); /* stored as text */
+    }
+    for (int k = 0; k < 4; k++) z[k] = (unsigned char)(n >> (8 * k));
+    return sqlite3_bind_blob(s, i, z, (int)(cap + 4), free);
+}
+
+char *srv_store_col_summary_(sqlite3_stmt *s, int i) {
+    int type = sqlite3_column_type(s, i);
+    if (type == SQLITE_NULL) return NULL;
+    if (type != SQLITE_BLOB) {
+        const unsigned char *t = sqlite3_column_text(s, i);
+        return t ? strdup((const char *)t) : NULL;
+    }
+    const unsigned char *z = sqlite3_column_blob(s, i);
+    size_t zl = (size_t)sqlite3_column_bytes(s, i);
+    if (zl < 4) return NULL;
+    uLongf n = (uLongf)z[0] | (uLongf)z[1] << 8 | (uLongf)z[2] << 16 | (uLongf)z[3] << 24;
+    char *out = malloc((size_t)n + 1);
+    uLongf got = n;
+    if (!out || uncompress((Bytef *)out, &got, z + 4, (uLong)(zl - 4)) != Z_OK || got != n) {
+        free(out);
+        return NULL;
+    }
+    out[n] = 0;
+    return out;
 }
