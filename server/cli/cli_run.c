@@ -761,8 +761,10 @@ static int write_phase(const out_plan *pl, const api_request *req, const dt_resu
             if (fchown(tfd, pl->st.st_uid, pl->st.st_gid)) { /* not ours to give: keep ours */
             }
             fchmod(tfd, pl->st.st_mode & 07777);
-        } else if (tfd >= 0) {
-            fchmod(tfd, 0777 & ~um);
+        } else if (tfd >= 0) { /* as mkdir would have made it (a setgid parent's bit kept) */
+            struct stat ts;
+            mode_t keep = !fstat(tfd, &ts) ? ts.st_mode & S_ISGID : 0;
+            fchmod(tfd, keep | (0777 & ~um));
         }
     } else {
         tfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
@@ -831,6 +833,9 @@ fail:
     if (rr.failed)
         fprintf(stderr, "%s: could not remove what this run wrote (%zu left): %s\n", PROG,
                 rr.failed, rr.first);
+    if (pl->kind == OUT_RUN && !pl->swap)
+        fprintf(stderr, "%s: the previous run in %s had been removed to make room (it could "
+                "not be renamed aside)\n", PROG, dir);
 done:
     if (tfd >= 0) close(tfd);
     if (pfd >= 0) close(pfd);

@@ -198,6 +198,14 @@ for U in $USERS; do
   expect "$U: empty folder keeps mode, owner, group, inode" "$(stat -c '%a %u %g %i' "$T/empty")" "$st_before"
   [ -f "$T/empty/job.json" ] && ok || bad "$U: empty folder: no job.json: $(cat "$E")"
   expect "$U: empty folder's files take its group" "$(stat -c %g "$T/empty/job.json")" "$(stat -c %g "$T/empty")"
+  # a new folder under a setgid parent gets the parent's group and setgid bit, as mkdir gives
+  userdir "$U" "$T/sgid"
+  chmod 2770 "$T/sgid"
+  [ $ROOT = 1 ] && [ "$U" = root ] && chgrp 100 "$T/sgid"
+  R run "$T/short.json" --out "$T/sgid/new" --quiet 2> "$E"
+  expect "$U: new folder under a setgid parent exit" $? 0
+  expect "$U: new folder under a setgid parent: group" "$(stat -c %g "$T/sgid/new")" "$(stat -c %g "$T/sgid")"
+  expect "$U: new folder under a setgid parent: setgid" "$(stat -c %A "$T/sgid/new" | cut -c7)" s
   no_debris "$U: empty folder" "$T"
 
   # ---- the real cause, before simulating; long names ---------------------------------------
