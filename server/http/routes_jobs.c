@@ -140,6 +140,14 @@ void route_jobs_create(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 500, "could not write the canonical input", NULL, NULL);
         goto out;
     }
+    if (srv_store_full(ctx->store)) {
+        srv_resp_problem(resp, 507,
+                         "the server's storage is full: no new job is accepted until there is "
+                         "space again (accepted jobs are kept and finish then)",
+                         NULL, NULL);
+        resp->retry_after = 30;
+        goto out;
+    }
     srv_job_row row = {0};
     srv_new_id(row.id);
     srv_now_rfc3339(row.created_at);
@@ -179,6 +187,10 @@ void route_jobs_create(srv_req *r, srv_resp *resp) {
     } else if (rc == SRV_NOTFOUND) {
         srv_resp_problem(resp, 503, "the job queue is full; retry later", NULL, NULL);
         resp->retry_after = 5;
+    } else if (srv_store_full(ctx->store)) {
+        srv_resp_problem(resp, 507, "the server's storage is full: the job was not accepted",
+                         NULL, NULL);
+        resp->retry_after = 30;
     } else {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
     }

@@ -86,7 +86,14 @@ void route_openapi(srv_req *r, srv_resp *resp) {
 }
 
 void route_healthz(srv_req *r, srv_resp *resp) {
-    (void)r;
+    if (srv_store_full(r->ctx->store)) {
+        srv_resp_problem(resp, 503,
+                         "storage full: the database cannot take writes; new jobs get 507 "
+                         "until there is space again",
+                         NULL, NULL);
+        resp->retry_after = 30;
+        return;
+    }
     char *t = strdup("{\"status\":\"ok\"}");
     srv_resp_text(resp, 200, "application/json", t, t ? strlen(t) : 0);
 }

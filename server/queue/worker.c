@@ -19,6 +19,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 typedef struct {
     srv_queue *q;
@@ -63,7 +64,8 @@ static void fail(srv_store *st, const char *id, const char *msg, double secs) {
 /* Signals, their Hann spectra and their TSA per shaft as float32, and the summary with the
  * diagnostics (DIAGNOSTICS.md 4, 5), stored in one transaction. */
 static int store_results(srv_store *st, const char *id, const api_request *req,
-                         const dt_result *res, double secs, unsigned long long keep) {
+                         const dt_result *res, double secs, unsigned long long keep,
+                         atomic_int *cancel) {
     size_t n = res->n, nb = dt_spectrum_bins(n);
     float *sig = malloc((size_t)DT_NSIGNALS * n * sizeof(float));
     float *spec = malloc((size_t)DT_NSIGNALS * nb * sizeof(float));
@@ -102,6 +104,20 @@ static int store_results(srv_store *st, const char *id, const api_request *req,
     srv_now_rfc3339(now);
     ret = srv_store_succeed_keep(st, id, now, text, secs, (long long)n, res->t0, res->fs,
                                  DT_NSIGNALS, sig, nb, spec, blobs, keep);
+    /* No space: keep the results and try again every second until they go in, or until the
+     * job is cancelled or the server stops (then it stays running in the store, and the
+     * next start runs it again). Nothing accepted is lost to a full disk. */
+    if (ret < 0 && srv_store_full(st)) {
+        srv_log("job %s: no space to store the results; holding them and retrying", id);
+        while (ret < 0 && !atomic_load(cancel)) {
+            struct timespec ts = {1, 0};
+            nanosleep(&ts, NULL);
+            srv_now_rfc3339(now);
+            ret = srv_store_succeed_keep(st, id, now, text, secs, (long long)n, res->t0,
+                                         res->fs, DT_NSIGNALS, sig, nb, spec, blobs, keep);
+        }
+        if (ret < 0) ret = -2; /* stopped while waiting for space */
+    }
     free(text);
 done:
     if (plan) srv_spectrum_plan_free(plan);
@@ -141,7 +157,17 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
     unsigned long long keep = SRV_KEEP_ALL;
     double t0 = srv_monotonic();
     if (!slot->claimed) {
-        if (!srv_store_claim(st, id, started, &request, &request_len)) {
+        int claimed = srv_store_claim(st, id, started, &request, &request_len);
+        if (claimed < 0) {
+            /* The store could not take the claim (no space, say): the job stays queued
+             * there; back to the waiting list, and this worker pauses a second. */
+            srv_log("job %s: the store could not start it; it stays queued", id);
+            srv_queue_push(q, id, 0);
+            struct timespec ts = {1, 0};
+            nanosleep(&ts, NULL);
+            return;
+        }
+        if (!claimed) {
             srv_log("job %s skipped (no longer queued)", id);
             return;
         }
@@ -231,13 +257,22 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
         snprintf(msg, sizeof msg, "%s: %s", dt_strerror(rc), err);
         fail(st, id, msg, secs);
     } else {
-        int s = store_results(st, id, req, res, secs, keep);
+        int s = store_results(st, id, req, res, secs, keep, &slot->cancel);
         secs = srv_monotonic() - t0;
         if (s == 1) {
             transition(id, "running", "succeeded", secs, NULL);
             srv_metrics_job("succeeded", secs);
         } else if (s == 0) {
             srv_log("job %s finished but was cancelled or deleted meanwhile", id);
+        } else if (s == -2) {
+            if (atomic_load(&slot->reason) == SRV_STOP_SHUTDOWN) {
+                srv_log("job %s: left running for the next start (no space to store "
+                                "its results)", id);
+            } else if (srv_store_end(st, id, "cancelled", "cancelled by request", now, secs) ==
+                       1) {
+                transition(id, "running", "cancelled", secs, NULL);
+                srv_metrics_job("cancelled", secs);
+            }
         } else {
             fail(st, id, "could not store the results", secs);
         }

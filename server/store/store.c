@@ -9,6 +9,8 @@
 #include "store_internal.h"
 #include "util.h"
 #include <errno.h>
+#include <stdatomic.h>
+#include <sys/statvfs.h>
 #include <stdarg.h>
 #include <pthread.h>
 #include <sqlite3.h>
@@ -28,7 +30,14 @@ struct srv_store {
     pthread_mutex_t wlock; /* one writer at a time */
     int nconns, nfree;
     sqlite3 **conns, **free_list;
+    atomic_int full;  /* a write failed for lack of space; cleared by a write that went in,
+                         or when the folder has SRV_STORE_SPACE_BACK bytes free again */
+    char folder[1024]; /* of the database file, for statvfs */
 };
+
+/* Set by log_db when a write of this thread failed, and whether for lack of space; read by
+ * w_end, which owns the store's full flag. */
+static _Thread_local int tl_failed, tl_failed_full;
 
 static sqlite3 *conn_get(srv_store *st) {
     pthread_mutex_lock(&st->lock);
@@ -46,7 +55,12 @@ static void conn_put(srv_store *st, sqlite3 *db) {
 }
 
 static void log_db(sqlite3 *db, const char *what) {
-    srv_log("store: %s: %s", what, sqlite3_errmsg(db));
+    int ec = sqlite3_errcode(db), sys = sqlite3_system_errno(db);
+    tl_failed = 1;
+    int full = ec == SQLITE_FULL || sys == ENOSPC || sys == EDQUOT;
+    tl_failed_full |= full;
+    srv_log("store: %s: %s%s", what, sqlite3_errmsg(db),
+            full ? " (no space left for the database)" : "");
 }
 
 /* Creates the parent folder of path (one level, then recursively). */
@@ -137,6 +151,11 @@ srv_store *srv_store_open(const char *path, int nconns, char *err, size_t errlen
     }
     srv_store *st = calloc(1, sizeof *st);
     if (!st) return NULL;
+    atomic_init(&st->full, 0);
+    snprintf(st->folder, sizeof st->folder, "%s", path);
+    char *slash = strrchr(st->folder, '/');
+    if (slash && slash != st->folder) *slash = 0;
+    else snprintf(st->folder, sizeof st->folder, "%s", slash ? "/" : ".");
     pthread_mutex_init(&st->lock, NULL);
     pthread_mutex_init(&st->wlock, NULL);
     pthread_cond_init(&st->freed, NULL);
@@ -250,6 +269,7 @@ static void bind_text_or_null(sqlite3_stmt *s, int i, const char *t) {
 static sqlite3 *w_begin(srv_store *st, int transaction) {
     pthread_mutex_lock(&st->wlock);
     sqlite3 *db = conn_get(st);
+    tl_failed = tl_failed_full = 0;
     if (transaction && sqlite3_exec(db, "BEGIN IMMEDIATE", NULL, NULL, NULL) != SQLITE_OK) {
         log_db(db, "begin");
         conn_put(st, db);
@@ -260,14 +280,37 @@ static sqlite3 *w_begin(srv_store *st, int transaction) {
 }
 
 static void w_end(srv_store *st, sqlite3 *db, int transaction, int commit) {
-    if (transaction) {
+    /* SQLite rolls a transaction back by itself on some errors (SQLITE_FULL among them). */
+    if (transaction && !(!commit && sqlite3_get_autocommit(db))) {
         if (sqlite3_exec(db, commit ? "COMMIT" : "ROLLBACK", NULL, NULL, NULL) != SQLITE_OK) {
             log_db(db, commit ? "commit" : "rollback");
             if (commit) sqlite3_exec(db, "ROLLBACK", NULL, NULL, NULL);
         }
     }
+    /* The storage state: a write that failed for space sets it, one that went in clears it. */
+    if (tl_failed_full) {
+        if (!atomic_exchange(&st->full, 1))
+            srv_log("store: storage full: new jobs are refused (507) until there is space "
+                    "again; finished results are kept and retried");
+    } else if (commit && !tl_failed && atomic_exchange(&st->full, 0)) {
+        srv_log("store: storage writable again");
+    }
     conn_put(st, db);
     pthread_mutex_unlock(&st->wlock);
+}
+
+int srv_store_full(srv_store *st) {
+    if (!atomic_load(&st->full)) return 0;
+    struct statvfs v;
+    if (statvfs(st->folder, &v) != 0) return 1;
+    double free_bytes = (double)v.f_bavail * (double)v.f_frsize;
+    double tenth = 0.1 * (double)v.f_blocks * (double)v.f_frsize;
+    if (free_bytes >= (tenth < SRV_STORE_SPACE_BACK ? tenth : SRV_STORE_SPACE_BACK)) {
+        if (atomic_exchange(&st->full, 0))
+            srv_log("store: storage has space again");
+        return 0;
+    }
+    return 1;
 }
 
 int srv_store_insert(srv_store *st, const srv_job_row *r, const char *idem_key,
@@ -425,9 +468,15 @@ int srv_store_claim(srv_store *st, const char *id, const char *started_at, char 
                     "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "
                     "attempts = attempts + 1 WHERE id = ? AND state = 'queued'",
                     "ss", started_at, id);
+    if (ch < 0) return -1;
     if (ch != 1) return 0;
     srv_job_row r;
-    if (srv_store_get(st, id, 1, &r) != SRV_OK) return 0;
+    int rc = srv_store_get(st, id, 1, &r);
+    if (rc == SRV_NOTFOUND) return 0;
+    if (rc != SRV_OK) {
+        srv_store_requeue(st, id);
+        return -1;
+    }
     *request = r.request;
     *request_len = r.request_len;
     r.request = NULL;

@@ -57,7 +57,8 @@ int srv_store_get(srv_store *st, const char *id, int with_request, srv_job_row *
  * (NULL: all). Returns the count written to rows (capacity limit), or -1. */
 int srv_store_list(srv_store *st, const char *state, long long before, int limit,
                    srv_job_row *rows);
-/* queued -> running (attempts+1, progress 0); returns 1, or 0 when it is no longer queued. */
+/* queued -> running (attempts+1, progress 0); returns 1, 0 when it is no longer queued, -1
+ * when the store failed (the job stays queued: try again later). */
 int srv_store_claim(srv_store *st, const char *id, const char *started_at, char **request,
                     size_t *request_len);
 void srv_store_progress(srv_store *st, const char *id, double progress);
@@ -101,6 +102,12 @@ int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **o
  * count in *n, turns averaged in *revolutions; SRV_OK or SRV_NOTFOUND. */
 int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **out, size_t *n,
                   long *revolutions);
+/* Storage faults: 1 while the database cannot take writes for lack of space (a write failed
+ * with SQLITE_FULL / ENOSPC / EDQUOT, and the database's folder has less than
+ * SRV_STORE_SPACE_BACK bytes, or a tenth of its file system, free); a write that goes in,
+ * or that much free space, clears it. The daemon answers 507 to new jobs and 503 on /healthz meanwhile. */
+#define SRV_STORE_SPACE_BACK (64.0 * 1024 * 1024)
+int srv_store_full(srv_store *st);
 /* Jobs per state, in srv_state_names order. 0 or -1. */
 int srv_store_counts(srv_store *st, long long counts[SRV_NSTATES]);
 /* Bytes of stored results of one job (blobs only). */

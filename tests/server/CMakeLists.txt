@@ -53,3 +53,8 @@ target_include_directories(test_sha256 PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_sha256 PRIVATE dtsrvutil)
 add_test(NAME sha256 COMMAND test_sha256)
 set_tests_properties(sha256 PROPERTIES LABELS api)
+
+# Storage faults: the database on a small tmpfs filled up (private mount namespace; root).
+add_test(NAME server_diskfull COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_diskfull.sh
+         $<TARGET_FILE:drivetrain>)
+set_tests_properties(server_diskfull PROPERTIES LABELS server TIMEOUT 300 SKIP_RETURN_CODE 77)
