@@ -260,6 +260,18 @@ int cmd_serve(int argc, char **argv) {
         fprintf(stderr, "drivetrain serve: --listen wants HOST:PORT, got '%s'\n", c.listen);
         return 2;
     }
+    /* A URL is never taken for a file path (it would become folders named after it). */
+    const char *scheme_end = strstr(c.db, "://");
+    if (scheme_end) {
+        int pg = !strncmp(c.db, "postgresql://", 13) || !strncmp(c.db, "postgres://", 11);
+        fprintf(stderr,
+                "drivetrain serve: --db (DRIVETRAIN_DB) '%.*s://...' is a URL; %s this build "
+                "keeps its store in an SQLite file: give its path (default "
+                "./var/drivetrain.db)\n",
+                (int)(scheme_end - c.db > 20 ? 20 : scheme_end - c.db), c.db,
+                pg ? "PostgreSQL is not supported yet:" : "no store speaks that scheme;");
+        return 2;
+    }
     char *token = NULL;
     if (c.token_file[0]) {
         const char *why = "";

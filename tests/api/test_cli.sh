@@ -153,5 +153,15 @@ n=$("$JC" --json-check "$W/modal.json" modes)
 "$DT" modal "$W/bad.json" > /dev/null 2> "$W/err"
 expect "modal bad job exit" $? 2
 
+# --- serve: a --db that is a URL is refused, never made into folders ------------------------
+(cd "$W" && "$DT" serve --db 'postgresql://u:p@db.example/drivetrain' --listen 127.0.0.1:0 \
+   > /dev/null 2> "$W/err")
+expect "serve --db postgresql:// exit" $? 2
+grep -q "PostgreSQL is not supported yet" "$W/err" && ok || bad "postgresql URL: $(cat "$W/err")"
+(cd "$W" && DRIVETRAIN_DB='mysql://x/y' "$DT" serve --listen 127.0.0.1:0 > /dev/null 2> "$W/err")
+expect "serve DRIVETRAIN_DB=mysql:// exit" $? 2
+grep -q "no store speaks that scheme" "$W/err" && ok || bad "mysql URL: $(cat "$W/err")"
+[ ! -e "$W/postgresql:" ] && [ ! -e "$W/mysql:" ] && ok || bad "a URL became folders"
+
 echo "test_cli: $checks checks, $fails failed"
 [ $fails -eq 0 ]
