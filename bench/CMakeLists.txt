@@ -1,6 +1,8 @@
 # Benchmarks (not tests): built with the project, run by bench/run.sh in Release.
 add_executable(core_bench core_bench.c)
 target_link_libraries(core_bench PRIVATE dtcore)
+add_executable(diag_bench diag_bench.c)
+target_link_libraries(diag_bench PRIVATE dtcore)
 
 # The CVODE peer (bench/solver_bench.c) needs SUNDIALS (Debian: libsundials-dev); without it
 # the benchmark is skipped and everything else builds.

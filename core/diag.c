@@ -37,8 +37,12 @@ size_t dt_tsa_points(double f, double fs) {
 
 struct dt_diag_plan {
     size_t n;
-    fftw_complex *a, *b;
-    fftw_plan fwd, bwd;
+    fftw_complex *a, *b; /* complex in/out of the inverse DFT, n */
+    double *r;           /* real, n */
+    fftw_complex *c;     /* half spectrum, n/2 + 1 */
+    fftw_plan bwd, r2c, c2r;
+    double *hann;        /* periodic Hann window, made on first use */
+    double hann_sum;
 };
 
 dt_diag_plan *dt_diag_plan_new(size_t n) {
@@ -48,11 +52,15 @@ dt_diag_plan *dt_diag_plan_new(size_t n) {
     p->n = n;
     p->a = fftw_malloc(n * sizeof(fftw_complex));
     p->b = fftw_malloc(n * sizeof(fftw_complex));
-    if (p->a && p->b) {
-        p->fwd = fftw_plan_dft_1d((int)n, p->a, p->b, FFTW_FORWARD, FFTW_ESTIMATE);
-        p->bwd = fftw_plan_dft_1d((int)n, p->a, p->b, FFTW_BACKWARD, FFTW_ESTIMATE);
+    p->r = fftw_malloc(n * sizeof(double));
+    p->c = fftw_malloc((n / 2 + 1) * sizeof(fftw_complex));
+    if (p->a && p->b && p->r && p->c) {
+        const int ni = (int)n;
+        p->bwd = fftw_plan_dft_1d(ni, p->a, p->b, FFTW_BACKWARD, FFTW_ESTIMATE);
+        p->r2c = fftw_plan_dft_r2c_1d(ni, p->r, p->c, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
+        p->c2r = fftw_plan_dft_c2r_1d(ni, p->c, p->r, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
     }
-    if (!p->fwd || !p->bwd) {
+    if (!p->bwd || !p->r2c || !p->c2r) {
         dt_diag_plan_free(p);
         return NULL;
     }
@@ -61,10 +69,14 @@ dt_diag_plan *dt_diag_plan_new(size_t n) {
 
 void dt_diag_plan_free(dt_diag_plan *p) {
     if (!p) return;
-    if (p->fwd) fftw_destroy_plan(p->fwd);
     if (p->bwd) fftw_destroy_plan(p->bwd);
+    if (p->r2c) fftw_destroy_plan(p->r2c);
+    if (p->c2r) fftw_destroy_plan(p->c2r);
     fftw_free(p->a);
     fftw_free(p->b);
+    fftw_free(p->r);
+    fftw_free(p->c);
+    free(p->hann);
     free(p);
 }
 
@@ -72,24 +84,40 @@ size_t dt_diag_plan_size(const dt_diag_plan *p) {
     return p->n;
 }
 
-/* p->b = DFT(x) of real x */
-static void dft_real(dt_diag_plan *p, const double *x) {
-    for (size_t i = 0; i < p->n; i++) p->a[i][0] = x[i], p->a[i][1] = 0;
-    fftw_execute(p->fwd);
+static const double *hann(dt_diag_plan *p) {
+    if (p->hann) return p->hann;
+    double *w = malloc(p->n * sizeof *w);
+    if (!w) return NULL;
+    double sum = 0;
+    for (size_t i = 0; i < p->n; i++) {
+        w[i] = 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)p->n);
+        sum += w[i];
+    }
+    p->hann = w;
+    p->hann_sum = sum;
+    return w;
 }
 
-/* out = Re(IDFT(S masked)), S in spec (n complex), keep[m] for m = 0..n/2 applies to m and n-m */
+static inline double cabs2(const fftw_complex z) {
+    return sqrt(z[0] * z[0] + z[1] * z[1]);
+}
+
+/* p->c = the half spectrum (m = 0..n/2) of real x */
+static void dft_real(dt_diag_plan *p, const double *x) {
+    memcpy(p->r, x, p->n * sizeof *x);
+    fftw_execute(p->r2c);
+}
+
+/* out = IDFT(S masked) (real: the mask keeps m and n-m together), S the half spectrum */
 static void filtered(dt_diag_plan *p, const fftw_complex *spec, const unsigned char *keep,
                      double *out) {
     const size_t n = p->n;
-    for (size_t m = 0; m < n; m++) {
-        const size_t mm = m <= n / 2 ? m : n - m;
-        const int k = keep[mm];
-        p->a[m][0] = k ? spec[m][0] : 0;
-        p->a[m][1] = k ? spec[m][1] : 0;
+    for (size_t m = 0; m <= n / 2; m++) {
+        p->c[m][0] = keep[m] ? spec[m][0] : 0;
+        p->c[m][1] = keep[m] ? spec[m][1] : 0;
     }
-    fftw_execute(p->bwd);
-    for (size_t i = 0; i < n; i++) out[i] = p->b[i][0] / (double)n;
+    fftw_execute(p->c2r);
+    for (size_t i = 0; i < n; i++) out[i] = p->r[i] / (double)n;
 }
 
 /* sums of (v - vbar)^2, ^4, ^6, ^8 */
@@ -130,7 +158,7 @@ int dt_tsa_analyse(dt_diag_plan *p, const double *s, int Z, double fe_order, lon
         return -1;
     }
     const size_t half = N / 2;
-    fftw_complex *S = fftw_malloc(N * sizeof *S);
+    fftw_complex *S = fftw_malloc((N / 2 + 1) * sizeof *S);
     double *amp = malloc((half + 1) * sizeof *amp);
     double *buf = malloc(4 * N * sizeof *buf);
     unsigned char *keep = calloc(half + 1, 1);
@@ -141,9 +169,9 @@ int dt_tsa_analyse(dt_diag_plan *p, const double *s, int Z, double fe_order, lon
     }
     double *g = buf, *e = buf + N, *d = buf + 2 * N, *env = buf + 3 * N;
     dft_real(p, s);
-    memcpy(S, p->b, N * sizeof *S);
-    amp[0] = hypot(S[0][0], S[0][1]) / (double)N;
-    for (size_t m = 1; m <= half; m++) amp[m] = 2 * hypot(S[m][0], S[m][1]) / (double)N;
+    memcpy(S, p->c, (half + 1) * sizeof *S);
+    amp[0] = cabs2(S[0]) / (double)N;
+    for (size_t m = 1; m <= half; m++) amp[m] = 2 * cabs2(S[m]) / (double)N;
 
     const size_t H = (half >= 1 ? half - 1 : 0) / (size_t)Z; /* floor((N/2 - 1)/Z) */
     /* regular: mesh orders h*Z (and firing order when whole and not a mesh order) */
@@ -175,7 +203,7 @@ int dt_tsa_analyse(dt_diag_plan *p, const double *s, int Z, double fe_order, lon
             p->a[m][1] = 2 * S[m][1];
         }
         fftw_execute(p->bwd);
-        for (size_t i = 0; i < N; i++) env[i] = hypot(p->b[i][0], p->b[i][1]) / (double)N;
+        for (size_t i = 0; i < N; i++) env[i] = cabs2(p->b[i]) / (double)N;
     }
 
     double smax = -INFINITY, smin = INFINITY;
@@ -258,50 +286,49 @@ int dt_envelope_spectrum(dt_diag_plan *p, const double *x, double fs, double f1,
                          double *amp) {
     const size_t n = p->n, half = n / 2;
     const double df = fs / (double)n;
-    double mean = 0;
-    for (size_t i = 0; i < n; i++) mean += x[i];
-    mean /= (double)n;
-    for (size_t i = 0; i < n; i++) p->a[i][0] = x[i] - mean, p->a[i][1] = 0;
-    fftw_execute(p->fwd);
-    size_t kept = 0;
-    for (size_t k = 0; k < n; k++) {
-        const double fk = (double)k * df;
-        const int in = k >= 1 && k <= half && fk >= f1 && fk <= f2 && fk > 0 && fk < fs / 2;
-        p->a[k][0] = in ? 2 * p->b[k][0] : 0;
-        p->a[k][1] = in ? 2 * p->b[k][1] : 0;
-        kept += (size_t)in;
+    const double *w = hann(p);
+    if (!w || n < 4) return -1;
+    /* X = DFT(x): the mean only moves bin 0, which no band holds, so it is not removed */
+    memcpy(p->r, x, n * sizeof *x);
+    fftw_execute(p->r2c);
+    /* the analytic signal of the band: positive-frequency bins inside it, doubled */
+    size_t k1 = (size_t)ceil(fmax(f1, 0) / df), k2 = (size_t)floor(f2 / df);
+    if (k1 < 1) k1 = 1;
+    while (k1 <= k2 && (double)k1 * df < f1) k1++;
+    while (k2 >= k1 && (double)k2 * df > f2) k2--;
+    if (k2 > half) k2 = half;
+    while (k2 >= k1 && !((double)k2 * df < fs / 2)) k2--;
+    if (k2 < k1) return -1;
+    memset(p->a, 0, n * sizeof *p->a);
+    for (size_t k = k1; k <= k2; k++) {
+        p->a[k][0] = 2 * p->c[k][0];
+        p->a[k][1] = 2 * p->c[k][1];
     }
-    if (!kept) return -1;
     fftw_execute(p->bwd);
-    double *E = malloc(n * sizeof *E);
-    if (!E) return -1;
-    double emean = 0;
+    /* E = |z|; DFT(w (E - Ebar)) = DFT(w E) - Ebar DFT(w), and the periodic Hann window's DFT
+     * is n/2 at bin 0 and -n/4 at bins +-1, zero elsewhere: one pass over E, then two bins */
+    double esum = 0;
     for (size_t i = 0; i < n; i++) {
-        E[i] = hypot(p->b[i][0], p->b[i][1]) / (double)n;
-        emean += E[i];
+        const double e = cabs2(p->b[i]) / (double)n;
+        esum += e;
+        p->r[i] = w[i] * e;
     }
-    emean /= (double)n;
-    double wsum = 0;
-    for (size_t i = 0; i < n; i++) {
-        const double w = 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)n);
-        wsum += w;
-        p->a[i][0] = w * (E[i] - emean);
-        p->a[i][1] = 0;
-    }
-    free(E);
-    fftw_execute(p->fwd);
-    for (size_t k = 0; k <= half; k++) amp[k] = 2 * hypot(p->b[k][0], p->b[k][1]) / wsum;
+    fftw_execute(p->r2c);
+    const double ebar = esum / (double)n;
+    p->c[0][0] -= ebar * p->hann_sum;
+    p->c[1][0] -= ebar * (-0.25 * (double)n);
+    for (size_t k = 0; k <= half; k++) amp[k] = 2 * cabs2(p->c[k]) / p->hann_sum;
     return 0;
 }
 
 void dt_record_indicators_of(const double *x, size_t n, dt_record_indicators *o) {
     memset(o, 0, sizeof *o);
     if (n == 0) return;
-    double mean = 0, mx = -INFINITY, mn = INFINITY;
+    double mean = 0, mx = x[0], mn = x[0];
     for (size_t i = 0; i < n; i++) {
         mean += x[i];
-        mx = fmax(mx, x[i]);
-        mn = fmin(mn, x[i]);
+        mx = x[i] > mx ? x[i] : mx;
+        mn = x[i] < mn ? x[i] : mn;
     }
     mean /= (double)n;
     double m2 = 0, m3 = 0, m4 = 0, peak = 0;
@@ -310,7 +337,8 @@ void dt_record_indicators_of(const double *x, size_t n, dt_record_indicators *o)
         m2 += d2;
         m3 += d2 * d;
         m4 += d2 * d2;
-        peak = fmax(peak, fabs(d));
+        const double a = fabs(d);
+        peak = a > peak ? a : peak;
     }
     m2 /= (double)n, m3 /= (double)n, m4 /= (double)n;
     o->mean = mean;

@@ -8,8 +8,9 @@
 typedef void (*dt_signals_fn)(double t, const double *y, double *sig, void *ctx);
 
 typedef struct dt_tsa_acc dt_tsa_acc;
-/* For a record of n samples from t0 at fs. Returns new memory (dt_tsa_acc_free) or NULL. */
-dt_tsa_acc *dt_tsa_acc_new(const dt_params *p, double t0, double fs, size_t n);
+/* For a record of n samples from t0 at fs (tsa 0: no TSA, only the noise of finish).
+ * Returns new memory (dt_tsa_acc_free) or NULL. */
+dt_tsa_acc *dt_tsa_acc_new(const dt_params *p, double t0, double fs, size_t n, int tsa);
 void dt_tsa_acc_free(dt_tsa_acc *acc);
 /* One accepted step [t0, t1] (states and slopes at both ends): adds the TSA points inside
  * that are not record samples, evaluated through fn on the Hermite interpolant. */

@@ -465,7 +465,7 @@ int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, c
                   sys_segment, c, c->scale, sys_error_norm};
     recorder rec = {&c->m, res, 0, job->output.discard, job->output.sample_rate, hooks,
                     job->output.duration, NULL, NULL};
-    rec.tsa = dt_tsa_acc_new(&job->params, res->t0, res->fs, n);
+    rec.tsa = dt_tsa_acc_new(&job->params, res->t0, res->fs, n, !job->output.skip_tsa);
     if (!rec.tsa) {
         free(c);
         dt_result_free(res);

@@ -25,6 +25,7 @@ typedef struct {
     size_t p, total; /* next point, R*N */
     double *sum;     /* DT_NSIGNALS * N */
     double min_duration;
+    int skipped;     /* the caller asked for no TSA */
 } shaft_acc;
 
 struct dt_tsa_acc {
@@ -45,7 +46,7 @@ static long record_index(const dt_tsa_acc *acc, double t) {
     return (long)ui;
 }
 
-dt_tsa_acc *dt_tsa_acc_new(const dt_params *p, double t0, double fs, size_t n) {
+dt_tsa_acc *dt_tsa_acc_new(const dt_params *p, double t0, double fs, size_t n, int tsa) {
     dt_tsa_acc *acc = calloc(1, sizeof *acc);
     if (!acc) return NULL;
     acc->t0 = t0;
@@ -62,6 +63,11 @@ dt_tsa_acc *dt_tsa_acc_new(const dt_params *p, double t0, double fs, size_t n) {
         a->N = dt_tsa_points(f[h], fs);
         a->R = dt_tsa_revolutions(f[h], t0, fs, n, &a->r0);
         a->min_duration = ((double)a->r0 + 2) / f[h] + 1e-9;
+        if (!tsa) {
+            a->R = 0;
+            a->skipped = 1;
+            continue;
+        }
         if (a->R < 2 || a->N < 8) {
             a->R = a->R < 0 ? 0 : a->R;
             continue;
@@ -129,6 +135,10 @@ int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) 
         out->points = a->N;
         out->revolutions = a->R;
         out->min_duration = a->min_duration;
+        if (!a->sum && a->skipped) {
+            snprintf(out->reason, sizeof out->reason, "not computed (skip_tsa)");
+            continue;
+        }
         if (!a->sum) {
             snprintf(out->reason, sizeof out->reason,
                      "the record holds %ld whole %s revolution%s, at least 2 are needed: "

@@ -12,7 +12,9 @@ dt_spectrum_plan *srv_spectrum_plan_new(size_t n);
 void srv_spectrum_plan_free(dt_spectrum_plan *p);
 /* amp (n/2+1) = linear amplitude spectrum of x (n samples) with window w. 0 or -1. */
 int srv_spectrum(const double *x, size_t n, dt_window w, double *amp);
-/* dt_diag_plan_new / _free (diagnostics transforms) under the same mutex. */
+/* A diagnostics plan of n points (from a small pool of idle ones, else dt_diag_plan_new
+ * under the same mutex), and its return to the pool. Each plan is used by one thread at a
+ * time, between these two calls. */
 dt_diag_plan *srv_diag_plan_new(size_t n);
 void srv_diag_plan_free(dt_diag_plan *p);
 #endif
