@@ -29,5 +29,9 @@ if [ -x build/release/server/drivetrain ]; then
   echo "files: $(find "$out/run" -type f | wc -l), $(du -sh "$out/run" | cut -f1)"
   rm -rf "$out"
 fi
+echo "== diagnostics: a job with and without them (CPU seconds)"
+build/release/bench/diag_bench "$@"
 echo "== plots of stored jobs over HTTP"
 ./bench/plots.sh
+echo "== diagnostics over HTTP"
+./bench/diag_http.sh

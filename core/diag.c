@@ -250,6 +250,47 @@ int dt_tsa_analyse(dt_diag_plan *p, const double *s, int Z, double fe_order, lon
     return 0;
 }
 
+int dt_tsa_residual_sums(dt_diag_plan *p, const double *s, int Z, double fe_order,
+                         long revolutions, dt_tsa_indicators *o) {
+    memset(o, 0, sizeof *o);
+    const size_t N = p->n, half = N / 2;
+    o->revolutions = revolutions;
+    o->points = N;
+    o->tooth = -1;
+    if (N < 8 || Z < 1) return -1;
+    unsigned char *keep = malloc(half + 1);
+    double *e = malloc(N * sizeof *e);
+    if (!keep || !e) {
+        free(keep), free(e);
+        return -1;
+    }
+    /* the residual's mask of dt_tsa_analyse: all but DC, the mesh orders and a whole firing
+     * order */
+    memset(keep, 1, half + 1);
+    keep[0] = 0;
+    const size_t H = (half >= 1 ? half - 1 : 0) / (size_t)Z;
+    for (size_t h = 1; h <= H; h++) keep[h * (size_t)Z] = 0;
+    const double fo = round(fe_order);
+    if (isfinite(fe_order) && fo >= 1 && fabs(fe_order - fo) < 1e-9 * fmax(1, fo) &&
+        fo <= (double)half - 1 && (size_t)fo % (size_t)Z != 0)
+        keep[(size_t)fo] = 0;
+    dft_real(p, s);
+    fftw_complex *S = fftw_malloc((half + 1) * sizeof *S);
+    if (!S) {
+        free(keep), free(e);
+        return -1;
+    }
+    memcpy(S, p->c, (half + 1) * sizeof *S);
+    filtered(p, S, keep, e);
+    double m[4];
+    moments(e, N, m);
+    o->res_m2 = m[0];
+    o->res_m4 = m[1];
+    o->ok = 1;
+    fftw_free(S), free(keep), free(e);
+    return 0;
+}
+
 double dt_na4_star(const dt_tsa_indicators *job, const dt_tsa_indicators *base) {
     if (!job->ok || !base->ok || job->points != base->points) return NAN;
     return ratio((double)job->points * job->res_m4, base->res_m2 * base->res_m2);

@@ -48,6 +48,10 @@ typedef struct {
  * NULL) the order amplitudes a_m = 2|S[m]|/N (a_0 = |S[0]|/N). Returns 0, -1 on bad sizes. */
 int dt_tsa_analyse(dt_diag_plan *p, const double *s, int Z, double fe_order, long revolutions,
                    double *g, double *e, double *d, double *amp, dt_tsa_indicators *out);
+/* Only the residual's sums of dt_tsa_analyse (res_m2, res_m4; ok, points, revolutions set):
+ * what na4_star needs, at a third of the cost. */
+int dt_tsa_residual_sums(dt_diag_plan *p, const double *s, int Z, double fe_order,
+                         long revolutions, dt_tsa_indicators *out);
 /* na4_star: na4 with the denominator from a baseline's residual (DIAGNOSTICS.md 4). */
 double dt_na4_star(const dt_tsa_indicators *job, const dt_tsa_indicators *base);
 

@@ -148,22 +148,25 @@ int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) 
         }
         if (a->p != a->total) return -1; /* the run did not reach every point */
         const size_t N = a->N;
-        for (size_t p = 0; p < a->total; p++) {
-            const long i = record_index(acc, point_time(a, p));
-            if (i < 0) continue;
-            const size_t k = p % N;
-            for (int s = 0; s < DT_NSIGNALS; s++)
-                a->sum[(size_t)s * N + k] += res->data[(size_t)s * n + (size_t)i];
+        long *idx = malloc(a->total * sizeof *idx); /* the record sample of each point, or -1 */
+        if (!idx) return -1;
+        for (size_t p = 0; p < a->total; p++) idx[p] = record_index(acc, point_time(a, p));
+        for (int s = 0; s < DT_NSIGNALS; s++) { /* signal by signal: both arrays in order */
+            const double *x = res->data + (size_t)s * n;
+            double *sum = a->sum + (size_t)s * N;
+            for (size_t p = 0, k = 0; p < a->total; p++, k = k + 1 == N ? 0 : k + 1)
+                if (idx[p] >= 0) sum[k] += x[idx[p]];
         }
         for (int s = 0; s < DT_NSIGNALS; s++) {
             if (!noisy(nz, s)) continue;
             dt_rng rng;
             dt_rng_seed(&rng, seed, 64 + 64 * (uint64_t)h + (uint64_t)s);
-            for (size_t p = 0; p < a->total; p++)
-                if (record_index(acc, point_time(a, p)) < 0)
-                    a->sum[(size_t)s * N + p % N] += sigma[s] * dt_rng_gauss(&rng);
+            for (size_t p = 0, k = 0; p < a->total; p++, k = k + 1 == N ? 0 : k + 1)
+                if (idx[p] < 0) a->sum[(size_t)s * N + k] += sigma[s] * dt_rng_gauss(&rng);
         }
-        for (size_t j = 0; j < (size_t)DT_NSIGNALS * N; j++) a->sum[j] /= (double)a->R;
+        free(idx);
+        const double inv = 1.0 / (double)a->R;
+        for (size_t j = 0; j < (size_t)DT_NSIGNALS * N; j++) a->sum[j] *= inv;
         out->data = a->sum;
         a->sum = NULL;
     }

@@ -489,40 +489,49 @@ out:
 /* ---- compare ---- */
 
 /* na4_star of every signal and shaft of job j against base (NaN where a TSA is missing):
- * star[s * 2 + h]. With j == base it is the base's na4 over itself. 0, or -1 (resp). */
+ * star[s * 2 + h]. With base NULL it is the job's na4 over itself (the base's own value).
+ * The TSA rows come in one query; only the residual is computed (dt_tsa_residual_sums). */
+typedef struct {
+    const djob *j;
+    dt_diag_plan *plan[DT_NSHAFTS];
+    dt_tsa_indicators *mine;
+    int oom;
+} star_ctx;
+
+static void star_row(int s, int h, long R, const float *f, size_t N, void *vctx) {
+    star_ctx *c = vctx;
+    if (s < 0 || s >= DT_NSIGNALS || h < 0 || h >= DT_NSHAFTS || N < 8) return;
+    if (c->plan[h] && dt_diag_plan_size(c->plan[h]) != N) {
+        srv_diag_plan_free(c->plan[h]);
+        c->plan[h] = NULL;
+    }
+    if (!c->plan[h]) c->plan[h] = srv_diag_plan_new(N);
+    double *d = malloc(N * sizeof *d);
+    if (!c->plan[h] || !d) {
+        free(d);
+        c->oom = 1;
+        return;
+    }
+    for (size_t k = 0; k < N; k++) d[k] = (double)f[k];
+    dt_tsa_residual_sums(c->plan[h], d, shaft_teeth(c->j, h), fe_order(c->j, h), R,
+                         &c->mine[s * DT_NSHAFTS + h]);
+    free(d);
+}
+
 static int na4_stars(srv_req *r, srv_resp *resp, const djob *j, const dt_tsa_indicators *base,
                      dt_tsa_indicators *mine, double *star) {
-    for (int h = 0; h < DT_NSHAFTS; h++) {
-        dt_diag_plan *p = NULL;
-        size_t pn = 0;
-        for (int s = 0; s < DT_NSIGNALS; s++) {
-            float *f = NULL;
-            size_t N = 0;
-            long R = 0;
-            dt_tsa_indicators *ind = &mine[s * DT_NSHAFTS + h];
-            memset(ind, 0, sizeof *ind);
-            star[s * DT_NSHAFTS + h] = NAN;
-            if (srv_store_tsa(r->ctx->store, j->row.seq, s, h, &f, &N, &R) != SRV_OK) continue;
-            if (!p || pn != N) {
-                if (p) srv_diag_plan_free(p);
-                p = srv_diag_plan_new(N);
-                pn = N;
-            }
-            double *d = malloc(N * sizeof *d);
-            if (!p || !d) {
-                free(f), free(d);
-                if (p) srv_diag_plan_free(p);
-                srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
-                return -1;
-            }
-            for (size_t k = 0; k < N; k++) d[k] = (double)f[k];
-            dt_tsa_analyse(p, d, shaft_teeth(j, h), fe_order(j, h), R, NULL, NULL, NULL, NULL,
-                           ind);
-            free(f), free(d);
-            star[s * DT_NSHAFTS + h] = dt_na4_star(ind, base ? &base[s * DT_NSHAFTS + h] : ind);
-        }
-        if (p) srv_diag_plan_free(p);
+    memset(mine, 0, DT_NSIGNALS * DT_NSHAFTS * sizeof *mine);
+    star_ctx c = {j, {NULL, NULL}, mine, 0};
+    int rows = srv_store_tsa_each(r->ctx->store, j->row.seq, star_row, &c);
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        if (c.plan[h]) srv_diag_plan_free(c.plan[h]);
+    if (rows < 0 || c.oom) {
+        srv_resp_problem(resp, c.oom ? 503 : 500,
+                         c.oom ? "out of memory" : "stored TSA unreadable", NULL, NULL);
+        return -1;
     }
+    for (int k = 0; k < DT_NSIGNALS * DT_NSHAFTS; k++)
+        star[k] = dt_na4_star(&mine[k], base ? &base[k] : &mine[k]);
     return 0;
 }
 

@@ -785,6 +785,39 @@ int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **o
     return ret;
 }
 
+int srv_store_tsa_each(srv_store *st, long long seq,
+                       void (*fn)(int signal, int shaft, long revolutions, const float *v,
+                                  size_t n, void *ctx),
+                       void *ctx) {
+    sqlite3 *db = conn_get(st);
+    sqlite3_stmt *s = NULL;
+    int rows = -1;
+    if (sqlite3_prepare_v2(db,
+                           "SELECT signal, shaft, revolutions, data FROM tsa WHERE job_seq = ?",
+                           -1, &s, NULL) == SQLITE_OK) {
+        sqlite3_bind_int64(s, 1, seq);
+        rows = 0;
+        int rc;
+        while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
+            size_t cnt = (size_t)sqlite3_column_bytes(s, 3) / sizeof(float);
+            float *v = blob_floats(sqlite3_column_blob(s, 3), cnt);
+            if (!v) {
+                rows = -1;
+                break;
+            }
+            fn(sqlite3_column_int(s, 0), sqlite3_column_int(s, 1),
+               (long)sqlite3_column_int64(s, 2), v, cnt, ctx);
+            free(v);
+            rows++;
+        }
+        if (rc != SQLITE_DONE && rc != SQLITE_ROW) rows = -1;
+    }
+    if (rows < 0) log_db(db, "tsa_each");
+    sqlite3_finalize(s);
+    conn_put(st, db);
+    return rows;
+}
+
 int srv_store_counts(srv_store *st, long long counts[SRV_NSTATES]) {
     memset(counts, 0, SRV_NSTATES * sizeof counts[0]);
     sqlite3 *db = conn_get(st);

@@ -108,6 +108,12 @@ int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **o
  * or that much free space, clears it. The daemon answers 507 to new jobs and 503 on /healthz meanwhile. */
 #define SRV_STORE_SPACE_BACK (64.0 * 1024 * 1024)
 int srv_store_full(srv_store *st);
+/* Every stored TSA of a job in one query: fn(signal, shaft, revolutions, floats, count, ctx)
+ * for each (the floats are borrowed for the call). Returns the rows seen, or -1. */
+int srv_store_tsa_each(srv_store *st, long long seq,
+                       void (*fn)(int signal, int shaft, long revolutions, const float *v,
+                                  size_t n, void *ctx),
+                       void *ctx);
 /* Jobs per state, in srv_state_names order. 0 or -1. */
 int srv_store_counts(srv_store *st, long long counts[SRV_NSTATES]);
 /* Bytes of stored results of one job (blobs only). */

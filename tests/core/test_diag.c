@@ -46,6 +46,19 @@ int main(void) {
     CHECK(dt_tsa_analyse(p, s, Z, 2.5, 13, g, e, d, amp, &ind) == 0);
     CHECK_REL(sqrt(ind.res_m2 / N), C / sqrt(2), 1e-9);
 
+    /* the residual sums alone equal dt_tsa_analyse's; na4_star over itself is na4 */
+    {
+        for (size_t k = 0; k < N; k++)
+            s[k] = cos(Z * theta(k)) + 0.2 * cos(2 * theta(k)) + 0.05 * sin(7 * theta(k)) +
+                   (k == 200 ? 0.5 : 0);
+        dt_tsa_indicators full, light;
+        CHECK(dt_tsa_analyse(p, s, Z, 2, 5, NULL, NULL, NULL, NULL, &full) == 0);
+        CHECK(dt_tsa_residual_sums(p, s, Z, 2, 5, &light) == 0);
+        CHECK_REL(light.res_m2, full.res_m2, 1e-12);
+        CHECK_REL(light.res_m4, full.res_m4, 1e-12);
+        CHECK_REL(dt_na4_star(&full, &light), full.na4, 1e-12);
+    }
+
     /* an impulse once per turn at k0: peak angle 360 k0/N, tooth floor(k0 Z/N) */
     const size_t k0s[] = {0, 20, 370, 749, 1001, 1499};
     for (size_t i = 0; i < sizeof k0s / sizeof *k0s; i++) {
