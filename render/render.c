@@ -10,13 +10,15 @@
  * that size (so two threads drawing one size at once would share its pixels). So each context
  * is bound once, to a stub buffer of a size no other thread uses ((1 + thread index) x 1), and
  * plots are drawn into a framebuffer object: its colour renderbuffer only grows (to the
- * largest plot the thread has drawn, rounded up to SIZE_STEP, at most RENDER_*_MAX) and each
+ * largest plot the thread has drawn, each side rounded up to 256, 512, 1024, 2048 or
+ * RENDER_*_MAX) and each
  * plot uses its bottom-left w x h corner (viewport, scissored clear, glReadPixels of that
  * corner). The read-back frame grows the same way. Re-specifying the renderbuffer for every
  * new size would free and allocate tens of MB per request, which glibc's arenas do not give
  * back (RSS grew to ~1 GB over 1000 random sizes); grown-only buffers are allocated a few
  * times per thread. Bound per render thread: renderbuffer + frame <= 2 x 4000 x 3000 x 4 B
  * (96 MB), the PNG scratch the largest PNG seen; tests/server/test_http.c measures it.
+ *
  * Errors: a plot that ends in a GL error (or any RENDER_EGL) makes its thread destroy its
  * context and build a new one before the next request, so no GL state outlives a failure.
  *
@@ -44,7 +46,6 @@
 
 #define DEFAULT_FONT "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"
 #define MAX_THREADS 16
-#define SIZE_STEP 256 /* renderbuffer and frame sizes are rounded up to multiples of this */
 
 typedef struct req {
     const render_spec *spec;
@@ -148,8 +149,11 @@ static void gl_close(worker *wk) {
     wk->ctx = NULL;
 }
 
+/* The next size step of a dimension: 256, 512, 1024, 2048, then max. Few steps mean few
+ * large reallocations over a thread's life (each freed one may stay in glibc's arenas). */
 static int round_up(int v, int max) {
-    int r = (v + SIZE_STEP - 1) / SIZE_STEP * SIZE_STEP;
+    int r = 256;
+    while (r < v && r < max) r *= 2;
     return r < max ? r : max;
 }
 

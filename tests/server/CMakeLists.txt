@@ -58,3 +58,14 @@ set_tests_properties(sha256 PROPERTIES LABELS api)
 add_test(NAME server_diskfull COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_diskfull.sh
          $<TARGET_FILE:drivetrain>)
 set_tests_properties(server_diskfull PROPERTIES LABELS server TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# HTTP hardening (issue 11) over a raw socket: framing, Host/Origin/Content-Type, the request
+# target, auth schemes, log escaping, plots after render failures, RSS over random plot sizes
+# (fewer under TSan), ill-conditioned modal, cancel past the run. Own daemons. Label "server".
+add_executable(test_http test_http.c)
+target_include_directories(test_http PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_http PRIVATE PkgConfig::CJSON PkgConfig::PNG m)
+target_compile_definitions(test_http PRIVATE DT_BIN="$<TARGET_FILE:drivetrain>" _DEFAULT_SOURCE)
+add_dependencies(test_http drivetrain)
+add_test(NAME server_http COMMAND test_http)
+set_tests_properties(server_http PROPERTIES LABELS server TIMEOUT 900)
