@@ -496,9 +496,8 @@ cJSON *route_study_member(srv_ctx *ctx, const srv_job_row *row, cJSON **input) {
 static int query_int(srv_req *r, srv_resp *resp, const char *name, long lo, long hi, int *out) {
     const char *v = srv_query(r, name);
     if (!v) return 0;
-    char *end;
-    long x = strtol(v, &end, 10);
-    if (!*v || *end || x < lo || x > hi) {
+    long x;
+    if (srv_parse_whole(v, lo, hi, &x)) {
         char d[120];
         snprintf(d, sizeof d, "%s must be a whole number from %ld to %ld", name, lo, hi);
         srv_resp_problem(resp, 400, d, name, "out of range");
