@@ -5,7 +5,7 @@ set -eu
 PKGS="build-essential cmake pkg-config git curl ca-certificates
       libmicrohttpd-dev libcjson-dev libsqlite3-dev sqlite3
       libfftw3-dev liblapacke-dev liblapack-dev libblas-dev
-      libosmesa6-dev libpng-dev libfreetype-dev fonts-dejavu-core
+      libosmesa6-dev libpng-dev libfreetype-dev fonts-dejavu-core zlib1g-dev
       libcurl4-openssl-dev clang libclang-rt-14-dev bc"
 if [ "${WITH_BROWSER:-0}" = 1 ]; then PKGS="$PKGS chromium chromium-driver python3"; fi
 # bench/solver_bench (the CVODE peer) only; the build skips it without SUNDIALS
