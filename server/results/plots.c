@@ -175,9 +175,9 @@ static void add_markers(srv_plot *p, const dt_kinematics *k, double x0, double x
     if (k->fp * px_per_hz >= 14) {
         for (int h = 1; h * k->fm - k->fp <= x1 && h <= 40; h++)
             for (int j = 1; j <= 3; j++) {
-                char hs[8] = "";
+                char hs[4] = "";
                 if (h > 1) snprintf(hs, sizeof hs, "%d", h);
-                char js[8] = "";
+                char js[4] = "";
                 if (j > 1) snprintf(js, sizeof js, "%d", j);
                 MARK(h * k->fm - j * k->fp, "%sfm-%sfp", hs, js);
                 MARK(h * k->fm + j * k->fp, "%sfm+%sfp", hs, js);
