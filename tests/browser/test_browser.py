@@ -12,7 +12,8 @@ own chromedriver, then, as a user would:
      "Compare with", and checks the five images again (and that they asked for compare=);
      downloads a CSV through its link (fetched with the token); finds no console error but
      the expected 401s (so no CSP violation, no script error);
-  5. saves a full-page screenshot (path printed).
+  5. runs a study through its form (depth in 3 steps) and finds its ranking, plot and CSV;
+  6. saves a full-page screenshot (path printed).
 Every exit path (success, failure, SIGTERM/SIGINT) ends the browser session, chromedriver's
 process group (chromium with it) and the daemon; PR_SET_PDEATHSIG covers a SIGKILL of this
 process.
@@ -326,6 +327,24 @@ def run(args, tmp, procs):
                            "return e.length && e[e.length - 1].responseStatus;", url), 20,
               "the spectrum CSV download")
     assert st == 200, f"GET {url} answered {st}"
+
+    # a study through its form: depth 0..0.5 in 3 steps on the local scenario; its progress,
+    # the ranking table, the plot of the best detector and the table CSV link (200)
+    b.type("#s-f0-count", "3")
+    b.click("#study-submit")
+    wait(lambda: b.js("const h = document.getElementById('study-head');"
+                      "return h && h.textContent.endsWith('succeeded');"), 180, "the study to succeed")
+    nrank = wait(lambda: b.js("return document.querySelectorAll('#study-ranking tbody tr').length;"),
+                 30, "the study ranking")
+    wait(lambda: b.js("const i = document.getElementById('study-plot');"
+                      "return i && i.complete && i.naturalWidth > 0;"), 60, "the study plot")
+    curl_ = b.js("return document.getElementById('study-csv').href;")
+    b.click("#study-csv")
+    st = wait(lambda: b.js("const e = performance.getEntriesByName(arguments[0]);"
+                           "return e.length && e[e.length - 1].responseStatus;", curl_), 20,
+              "the study CSV download")
+    assert st == 200, f"GET {curl_} answered {st}"
+    log(f"study ok: ranking of {nrank}, plot and CSV")
 
     # expected console errors: the 401s before the token was entered and the 422 of the bad
     # speed, nothing else (a CSP violation or a script error would show here)

@@ -586,6 +586,142 @@ async function download(ev) {
   setTimeout(() => URL.revokeObjectURL(url), 60000);
 }
 
+/* ---- studies: a form (base scenario, up to three factors, design, replicates, noise), the
+ * study's progress, its ranking (top 10), the plot of the best detector and the CSV link ---- */
+
+const STUDY = { id: null, timer: 0, blob: null };
+
+function buildStudyForm() {
+  const sel = $('s-scenario');
+  for (const s of S.model.scenarios) sel.append(el('option', { value: s.name, text: s.name }));
+  sel.value = 'local';
+  const dl = $('s-paths');
+  dl.append(el('option', { value: 'scenario' }));
+  for (const p of S.model.parameters || []) dl.append(el('option', { value: 'params.' + p.path }));
+  dl.append(el('option', { value: 'output.noise.snr_db' }));
+  const box = $('s-factors');
+  const first = [['params.defects.local.depth', '0', '0.5', '6'], ['', '', '', ''], ['', '', '', '']];
+  first.forEach(([path, from, to, count], i) => {
+    const f = (k, ph, v) => el('input', { id: 's-f' + i + '-' + k, type: 'text', placeholder: ph,
+                                          value: v || null, autocomplete: 'off',
+                                          list: k === 'path' ? 's-paths' : null });
+    box.append(el('div', { class: 'factor' },
+      el('label', { for: 's-f' + i + '-path', text: 'Factor ' + (i + 1) }),
+      f('path', i ? 'optional: a job path' : 'job path', path),
+      el('div', { class: 'nums' }, f('from', 'from', from), f('to', 'to', to), f('count', 'count', count)),
+      f('values', 'or values: a, b, c', ''),
+      el('span', { class: 'err', 'data-serr': 'factors[' + i + ']' })));
+  });
+  $('study-form').addEventListener('submit', submitStudy);
+}
+
+function studyBody() {
+  const v = (id) => $(id).value.trim();
+  const num = (t) => (t === '' ? undefined : (isNaN(Number(t)) ? t : Number(t)));
+  const base = { scenario: v('s-scenario') };
+  if (v('s-snr') !== '') base.output = { noise: { snr_db: num(v('s-snr')) } };
+  const factors = [];
+  for (let i = 0; i < 3; i++) {
+    const path = v('s-f' + i + '-path');
+    if (!path) continue;
+    const vals = v('s-f' + i + '-values');
+    if (vals) factors.push({ path, values: vals.split(',').map((t) => num(t.trim())) });
+    else factors.push({ path, from: num(v('s-f' + i + '-from')), to: num(v('s-f' + i + '-to')),
+                        count: num(v('s-f' + i + '-count')) });
+  }
+  const body = { base, factors, design: { kind: v('s-design') } };
+  if (v('s-design') === 'random') body.design.samples = num(v('s-samples') || '20');
+  if (v('s-replicates') !== '') body.replicates = num(v('s-replicates'));
+  return body;
+}
+
+async function submitStudy(ev) {
+  ev.preventDefault();
+  for (const e of document.querySelectorAll('[data-serr]')) e.textContent = '';
+  const ge = $('study-error');
+  ge.hidden = true;
+  const r = await api('/v1/studies', { method: 'POST', headers: { 'Content-Type': 'application/json' },
+                                         body: JSON.stringify(studyBody()) });
+  const b = await body(r);
+  if (r.status !== 202) {
+    const lines = [];
+    for (const e of (b && b.errors) || []) {
+      const m = /^(factors\[\d+\]|design|replicates|base)/.exec(e.path || '');
+      const slot = m && document.querySelector('[data-serr="' + m[1] + '"]');
+      if (slot) slot.textContent = e.path + ': ' + e.message;
+      else lines.push((e.path ? e.path + ': ' : '') + e.message);
+    }
+    if (lines.length || !(b && b.errors && b.errors.length)) {
+      ge.textContent = r.status + ' ' + ((b && b.detail) || r.statusText) + (lines.length ? ': ' + lines.join('; ') : '');
+      ge.hidden = false;
+    }
+    return;
+  }
+  STUDY.id = b.id;
+  showStudy(b);
+  pollStudy();
+}
+
+async function pollStudy() {
+  clearTimeout(STUDY.timer);
+  if (!STUDY.id) return;
+  const r = await api('/v1/studies/' + STUDY.id);
+  if (!r.ok) return;
+  const st = await body(r);
+  const done = st.jobs.queued === 0 && st.jobs.running === 0;
+  showStudy(st);
+  if (done) loadStudyResults(st);
+  else STUDY.timer = setTimeout(pollStudy, 1000);
+}
+
+function showStudy(st) {
+  const v = $('study-view');
+  v.hidden = false;
+  let head = $('study-head');
+  if (!head) {
+    v.replaceChildren(el('h2', { id: 'study-head' }), el('p', { id: 'study-progress' }),
+      el('div', { id: 'study-results' }));
+    head = $('study-head');
+  }
+  head.textContent = 'Study ' + st.id.slice(0, 8) + ' \u2014 ' + st.state;
+  const j = st.jobs;
+  $('study-progress').textContent = j.succeeded + ' succeeded, ' + j.failed + ' failed, ' +
+    j.cancelled + ' cancelled, ' + j.running + ' running, ' + j.queued + ' queued of ' + j.total +
+    ' (' + Math.round(st.progress * 100) + ' %' +
+    (st.eta_seconds ? ', about ' + Math.ceil(st.eta_seconds) + ' s left' : '') + ')';
+}
+
+async function loadStudyResults(st) {
+  const box = $('study-results');
+  const r = await api('/v1/studies/' + st.id + '/ranking?top=10');
+  if (!r.ok) { box.textContent = 'ranking unavailable: ' + await problemText(r); return; }
+  const rk = await body(r);
+  const f0 = rk.factors[0];
+  const link = el('a', { href: '/v1/studies/' + st.id + '/table', 'data-file': 'study-' + st.id + '.csv',
+                         onclick: download, id: 'study-csv' }, 'table CSV');
+  const rows = rk.ranking.map((e) => el('tr', {},
+    el('td', { text: e.signal }), el('td', { text: e.shaft || '' }), el('td', { text: e.indicator }),
+    el('td', { text: fmt(e.max_change_db, 3) }), el('td', { text: f0 ? fmt(e.spearman[f0], 3) : '' }),
+    el('td', { text: e.auc === null ? '' : fmt(e.auc, 3) }),
+    el('td', { text: e.detects_from === null ? '' : fmt(e.detects_from, 3) })));
+  const img = el('img', { id: 'study-plot', alt: 'study plot' });
+  box.replaceChildren(
+    el('p', {}, link, ' \u00b7 sorted by ', el('span', { class: 'muted', text: rk.sort })),
+    el('table', { id: 'study-ranking' },
+      el('thead', {}, el('tr', {}, ['signal', 'shaft', 'indicator', 'max change dB',
+        'Spearman (' + (f0 || '') + ')', 'AUC', 'detects from'].map((t) => el('th', { text: t })))),
+      el('tbody', {}, rows)),
+    el('figure', { class: 'plot' }, img));
+  const best = rk.ranking[0];
+  if (!best || !f0) return;
+  const ind = (best.shaft ? best.shaft + '.' : '') + best.indicator;
+  const pr = await api('/v1/studies/' + st.id + '/plots/' + best.signal + '/' + ind + '.png?width=900&height=450');
+  if (!pr.ok) { img.replaceWith(el('p', { class: 'err', text: 'plot unavailable: ' + await problemText(pr) })); return; }
+  if (STUDY.blob) URL.revokeObjectURL(STUDY.blob);
+  STUDY.blob = URL.createObjectURL(await pr.blob());
+  img.src = STUDY.blob;
+}
+
 /* ---- start ---- */
 
 async function start() {
@@ -616,6 +752,7 @@ async function boot() {
     if (!r.ok) { if (r.status !== 401) banner('GET /v1/model: ' + await problemText(r)); return; }
     S.model = await body(r);
     buildForm();
+    buildStudyForm();
   }
   poll();
 }
