@@ -143,7 +143,9 @@ int main(void) {
           strstr(err, "signals") && strstr(err, "nope"));
     CHECK(api_study_data_new(s, NULL, "tooth", 1, err, sizeof err, &oom) == NULL &&
           strstr(err, "indicators"));
-    CHECK(api_study_data_new(s, NULL, "wheel.fm4", 0, err, sizeof err, &oom) != NULL);
+    d = api_study_data_new(s, NULL, "wheel.fm4", 0, err, sizeof err, &oom);
+    CHECK(d != NULL);
+    api_study_data_free(d);
     api_study_free(s);
     return test_summary("test_study_data");
 }
