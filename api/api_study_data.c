@@ -16,6 +16,7 @@ enum { NTABLE_REC = 8, NTABLE_TSA = 10, RANK_TSA = API_NTSA_IND - 1 /* not na4_s
 typedef struct {
     int signal, shaft;
     const char *name; /* static */
+    int layout;       /* its place in api_indicator_vector */
 } column;
 
 typedef struct {
@@ -81,6 +82,34 @@ static int parse_indicator(const char *tok, size_t len, int ranking, int *nw, in
     return 0;
 }
 
+/* Place of (signal, shaft, name) in the indicator vector (names from the table lists). */
+static int layout_of(int signal, int shaft, const char *name) {
+    int k = shaft < 0 ? find_name(table_record, NTABLE_REC, name, strlen(name))
+                      : find_name(table_tsa, NTABLE_TSA, name, strlen(name));
+    if (k < 0) return -1;
+    return signal * API_IND_PER_SIGNAL + (shaft < 0 ? k : NTABLE_REC + shaft * NTABLE_TSA + k);
+}
+
+void api_indicator_vector(const cJSON *summary, double *v) {
+    const cJSON *ind = cJSON_GetObjectItemCaseSensitive(summary, "indicators");
+    const dt_signal_info *tab = dt_signal_table();
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        double *o = v + s * API_IND_PER_SIGNAL;
+        const cJSON *so = ind ? cJSON_GetObjectItemCaseSensitive(ind, tab[s].name) : NULL;
+        for (int k = 0; k < NTABLE_REC; k++) {
+            const cJSON *x = so ? cJSON_GetObjectItemCaseSensitive(so, table_record[k]) : NULL;
+            o[k] = cJSON_IsNumber(x) ? x->valuedouble : NAN;
+        }
+        for (int h = 0; h < DT_NSHAFTS; h++) {
+            const cJSON *ho = so ? cJSON_GetObjectItemCaseSensitive(so, dt_shaft_name(h)) : NULL;
+            for (int k = 0; k < NTABLE_TSA; k++) {
+                const cJSON *x = ho ? cJSON_GetObjectItemCaseSensitive(ho, table_tsa[k]) : NULL;
+                o[NTABLE_REC + h * NTABLE_TSA + k] = cJSON_IsNumber(x) ? x->valuedouble : NAN;
+            }
+        }
+    }
+}
+
 api_study_data *api_study_data_new(const api_study *s, const char *signals,
                                    const char *indicators, int ranking, char *err,
                                    size_t errlen, int *oom) {
@@ -144,7 +173,8 @@ api_study_data *api_study_data_new(const api_study *s, const char *signals,
             for (size_t c = 0; c < d->ncol; c++)
                 dup |= d->col[c].signal == sig[i] && d->col[c].shaft == wshaft[k] &&
                        d->col[c].name == wname[k];
-            if (!dup) d->col[d->ncol++] = (column){sig[i], wshaft[k], wname[k]};
+            if (!dup) d->col[d->ncol++] = (column){sig[i], wshaft[k], wname[k],
+                                                   layout_of(sig[i], wshaft[k], wname[k])};
         }
     return d;
 }
@@ -159,8 +189,8 @@ void api_study_data_free(api_study_data *d) {
 
 size_t api_study_data_columns(const api_study_data *d) { return d->ncol; }
 
-int api_study_data_add(api_study_data *d, const char *id, const char *state, long long index,
-                       const cJSON *summary) {
+int api_study_data_add_vector(api_study_data *d, const char *id, const char *state,
+                              long long index, const double *vec) {
     if (d->nrows == d->cap) {
         size_t cap = d->cap ? d->cap * 2 : 64;
         row *nr = realloc(d->rows, cap * sizeof *nr);
@@ -176,27 +206,22 @@ int api_study_data_add(api_study_data *d, const char *id, const char *state, lon
     snprintf(r->state, sizeof r->state, "%s", state);
     r->index = index;
     double *v = d->v + d->nrows * d->ncol;
-    const cJSON *ind = cJSON_GetObjectItemCaseSensitive(summary, "indicators");
-    const dt_signal_info *tab = dt_signal_table();
-    int last_sig = -1, last_shaft = -3;
-    const cJSON *so = NULL, *ho = NULL;
-    for (size_t c = 0; c < d->ncol; c++) {
-        const column *k = &d->col[c];
-        if (k->signal != last_sig) {
-            so = ind ? cJSON_GetObjectItemCaseSensitive(ind, tab[k->signal].name) : NULL;
-            last_sig = k->signal;
-            last_shaft = -3;
-        }
-        if (k->shaft != last_shaft) {
-            ho = k->shaft < 0 ? so : cJSON_GetObjectItemCaseSensitive(so, dt_shaft_name(k->shaft));
-            last_shaft = k->shaft;
-        }
-        const cJSON *x = ho ? cJSON_GetObjectItemCaseSensitive(ho, k->name) : NULL;
-        v[c] = cJSON_IsNumber(x) ? x->valuedouble : NAN;
-    }
+    for (size_t c = 0; c < d->ncol; c++)
+        v[c] = vec && d->col[c].layout >= 0 ? vec[d->col[c].layout] : NAN;
     d->nrows++;
     d->sorted = 0;
     return 0;
+}
+
+int api_study_data_add(api_study_data *d, const char *id, const char *state, long long index,
+                       const cJSON *summary) {
+    if (!summary) return api_study_data_add_vector(d, id, state, index, NULL);
+    double *vec = malloc(API_IND_VECTOR * sizeof *vec);
+    if (!vec) return -1;
+    api_indicator_vector(summary, vec);
+    int rc = api_study_data_add_vector(d, id, state, index, vec);
+    free(vec);
+    return rc;
 }
 
 /* ---- order: baseline first (replicate 0, 1, ...), then the design by index ---- */

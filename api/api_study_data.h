@@ -34,6 +34,16 @@ api_study_data *api_study_data_new(const api_study *s, const char *signals,
 void api_study_data_free(api_study_data *d);
 /* Columns chosen. */
 size_t api_study_data_columns(const api_study_data *d);
+/* Every indicator of a summary in one fixed layout (the store keeps it as a blob): for signal
+ * s at s * API_IND_PER_SIGNAL, the record indicators mean rms peak p2p crest kurtosis
+ * skewness env_fp, then per shaft (pinion, wheel) fm0 fm4 m6a m8a na4 nb4 er ser
+ * peak_angle_deg tooth; NaN where absent. v holds API_IND_VECTOR doubles. */
+enum { API_IND_PER_SIGNAL = 28, API_IND_VECTOR = DT_NSIGNALS * API_IND_PER_SIGNAL };
+void api_indicator_vector(const cJSON *summary, double *v);
+/* api_study_data_add with the job's indicator vector (NULL: no values) instead of its
+ * summary: the same numbers, without reading JSON. 0, or -1 out of memory. */
+int api_study_data_add_vector(api_study_data *d, const char *id, const char *state,
+                              long long index, const double *v);
 /* Adds one job: index >= 0 job j of the design, -1-r the baseline's replicate r; summary
  * (borrowed, may be NULL: no values) its summary object. 0, or -1 out of memory. */
 int api_study_data_add(api_study_data *d, const char *id, const char *state, long long index,

@@ -374,7 +374,12 @@ static api_study_data *load_data(srv_req *r, srv_resp *resp, const srv_study_row
     }
     int ok = 1;
     for (size_t i = 0; i < n && ok; i++) {
-        cJSON *sum = jobs[i].summary
+        if (jobs[i].ind && jobs[i].nind == API_IND_VECTOR) { /* the compact vector */
+            ok = api_study_data_add_vector(d, jobs[i].id, jobs[i].state, jobs[i].index,
+                                           jobs[i].ind) == 0;
+            continue;
+        }
+        cJSON *sum = jobs[i].summary /* rows stored before migration 0004 */
                          ? api_json_parse(jobs[i].summary, strlen(jobs[i].summary), NULL)
                          : NULL;
         free(jobs[i].summary);

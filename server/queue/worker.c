@@ -12,6 +12,7 @@
  * asks the store for a succeeded job with that key that stored what this one needs: then it
  * shares those results instead of running (drivetrain_jobs_reused_total). */
 #include "api.h"
+#include "api_study_data.h"
 #include "metrics.h"
 #include "queue.h"
 #include "spectra.h"
@@ -99,11 +100,21 @@ static int store_results(srv_store *st, const char *id, const api_request *req,
     }
     char *text = sum ? cJSON_PrintUnformatted(sum) : NULL;
     cJSON_Delete(sum);
-    if (!text) goto done;
+    /* The indicator vector for studies' tables, from the summary as stored (cJSON prints 15
+     * digits when they come within an ulp, so the text is what every reader sees). */
+    cJSON *back = text ? api_json_parse(text, strlen(text), NULL) : NULL;
+    double *ind = back ? malloc(API_IND_VECTOR * sizeof *ind) : NULL;
+    if (ind) api_indicator_vector(back, ind);
+    cJSON_Delete(back);
+    if (!text) {
+        free(ind);
+        goto done;
+    }
     char now[32];
     srv_now_rfc3339(now);
     ret = srv_store_succeed_keep(st, id, now, text, secs, (long long)n, res->t0, res->fs,
-                                 DT_NSIGNALS, sig, nb, spec, blobs, keep);
+                                 DT_NSIGNALS, sig, nb, spec, blobs, keep, ind,
+                                 ind ? (size_t)API_IND_VECTOR : 0);
     /* No space: keep the results and try again every second until they go in, or until the
      * job is cancelled or the server stops (then it stays running in the store, and the
      * next start runs it again). Nothing accepted is lost to a full disk. */
@@ -114,11 +125,13 @@ static int store_results(srv_store *st, const char *id, const api_request *req,
             nanosleep(&ts, NULL);
             srv_now_rfc3339(now);
             ret = srv_store_succeed_keep(st, id, now, text, secs, (long long)n, res->t0,
-                                         res->fs, DT_NSIGNALS, sig, nb, spec, blobs, keep);
+                                         res->fs, DT_NSIGNALS, sig, nb, spec, blobs, keep, ind,
+                                         ind ? (size_t)API_IND_VECTOR : 0);
         }
         if (ret < 0) ret = -2; /* stopped while waiting for space */
     }
     free(text);
+    free(ind);
 done:
     if (plan) srv_spectrum_plan_free(plan);
     if (p_rec) srv_diag_plan_free(p_rec);

@@ -512,14 +512,14 @@ int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
                       double fs, int nsig, const float *signals, size_t nbins,
                       const float *spectra, const srv_tsa_blobs tsa[2]) {
     return srv_store_succeed_keep(st, id, finished_at, summary, run_seconds, n, t0, fs, nsig,
-                                  signals, nbins, spectra, tsa, SRV_KEEP_ALL);
+                                  signals, nbins, spectra, tsa, SRV_KEEP_ALL, NULL, 0);
 }
 
 int srv_store_succeed_keep(srv_store *st, const char *id, const char *finished_at,
                            const char *summary, double run_seconds, long long n, double t0,
                            double fs, int nsig, const float *signals, size_t nbins,
                            const float *spectra, const srv_tsa_blobs tsa[2],
-                           unsigned long long keep) {
+                           unsigned long long keep, const double *ind, size_t nind) {
     sqlite3 *db = w_begin(st, 1);
     if (!db) return -1;
     sqlite3_stmt *s = NULL;
@@ -527,7 +527,8 @@ int srv_store_succeed_keep(srv_store *st, const char *id, const char *finished_a
     if (sqlite3_prepare_v2(db,
                            "UPDATE jobs SET state = 'succeeded', progress = 1, finished_at = ?, "
                            "summary = ?, run_seconds = ?, n_samples = ?, t0 = ?, fs = ?, "
-                           "error = NULL, keep = ? WHERE id = ? AND state = 'running'",
+                           "error = NULL, keep = ?, indicators = ? WHERE id = ? AND "
+                           "state = 'running'",
                            -1, &s, NULL) != SQLITE_OK)
         goto done;
     sqlite3_bind_text(s, 1, finished_at, -1, SQLITE_TRANSIENT);
@@ -540,7 +541,8 @@ int srv_store_succeed_keep(srv_store *st, const char *id, const char *finished_a
         sqlite3_bind_null(s, 7);
     else
         sqlite3_bind_int64(s, 7, (sqlite3_int64)keep);
-    sqlite3_bind_text(s, 8, id, -1, SQLITE_TRANSIENT);
+    srv_store_bind_doubles_(s, 8, ind, nind);
+    sqlite3_bind_text(s, 9, id, -1, SQLITE_TRANSIENT);
     if (sqlite3_step(s) != SQLITE_DONE) goto done;
     if (sqlite3_changes(db) != 1) {
         ret = 0; /* cancelled or deleted meanwhile: drop the results */

@@ -77,11 +77,13 @@ int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
 /* The same, storing only the signals whose bit is set in keep (record, spectrum, TSA);
  * SRV_KEEP_ALL (what srv_store_succeed passes) stores every one. */
 #define SRV_KEEP_ALL (~0ULL)
+/* ind: nind doubles, the job's indicator vector (api_indicator_vector; NULL: none), kept
+ * as a float64 little-endian blob for studies' tables. */
 int srv_store_succeed_keep(srv_store *st, const char *id, const char *finished_at,
                            const char *summary, double run_seconds, long long n, double t0,
                            double fs, int nsig, const float *signals, size_t nbins,
                            const float *spectra, const srv_tsa_blobs tsa[2],
-                           unsigned long long keep);
+                           unsigned long long keep, const double *ind, size_t nind);
 /* running -> failed/cancelled with error text (may be NULL). Returns 1 or 0. */
 int srv_store_end(srv_store *st, const char *id, const char *state, const char *error,
                   const char *finished_at, double run_seconds);
@@ -159,13 +161,15 @@ int srv_store_study_delete(srv_store *st, long long seq);
  * attempts+1) in the same transaction. Returns 1 with id, *study_seq, *index; 0 none; -1. */
 int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
                          char id[40], long long *study_seq, long long *index);
-/* A study's jobs, baseline first, then by study_index: seq, id, state, index, and the
- * summary when with_summary and succeeded. Returns new memory (srv_study_jobs_free) or NULL
+/* A study's jobs, baseline first, then by study_index: seq, id, state, index, and when
+ * with_summary and succeeded its indicator vector, or its summary for rows without one. Returns new memory (srv_study_jobs_free) or NULL
  * (*n = count). */
 typedef struct {
     long long seq, index;
     char id[40], state[16];
-    char *summary;
+    char *summary; /* NULL when ind is given */
+    double *ind;   /* the indicator vector (nind doubles) when stored, else NULL */
+    size_t nind;
 } srv_study_job;
 srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summary,
                                     size_t *n);

@@ -23,4 +23,8 @@ int srv_store_handover_(sqlite3 *db, const char *select_sql, const char *param);
  * bind: SQLITE_OK or an error code. col: new memory (free()), NULL when NULL or damaged. */
 int srv_store_bind_summary_(sqlite3_stmt *s, int i, const char *summary);
 char *srv_store_col_summary_(sqlite3_stmt *s, int i);
+/* n doubles as a float64 little-endian blob (NULL or n = 0: NULL); and back: new memory
+ * (free()) with *n, NULL when the column is NULL or not a whole number of doubles. */
+int srv_store_bind_doubles_(sqlite3_stmt *s, int i, const double *v, size_t n);
+double *srv_store_col_doubles_(sqlite3_stmt *s, int i, size_t *n);
 #endif

@@ -389,8 +389,9 @@ srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summa
     /* Baseline (negative index, -1 first is replicate 0) then the design in order. */
     if (sqlite3_prepare_v2(db,
                            "SELECT seq, id, state, study_index, CASE WHEN ?2 AND state = "
-                           "'succeeded' THEN summary END FROM jobs WHERE study_seq = ?1 "
-                           "ORDER BY study_index >= 0, abs(study_index)",
+                           "'succeeded' AND indicators IS NULL THEN summary END, CASE WHEN ?2 "
+                           "AND state = 'succeeded' THEN indicators END FROM jobs WHERE "
+                           "study_seq = ?1 ORDER BY study_index >= 0, abs(study_index)",
                            -1, &s, NULL) == SQLITE_OK) {
         sqlite3_bind_int64(s, 1, seq);
         sqlite3_bind_int(s, 2, with_summary);
@@ -408,6 +409,7 @@ srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summa
             copy_text(s, 2, j->state, sizeof j->state);
             j->index = sqlite3_column_int64(s, 3);
             j->summary = srv_store_col_summary_(s, 4);
+            j->ind = srv_store_col_doubles_(s, 5, &j->nind);
         }
         ok = rc == SQLITE_DONE;
     }
@@ -425,7 +427,10 @@ srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summa
 
 void srv_study_jobs_free(srv_study_job *j, size_t n) {
     if (!j) return;
-    for (size_t i = 0; i < n; i++) free(j[i].summary);
+    for (size_t i = 0; i < n; i++) {
+        free(j[i].summary);
+        free(j[i].ind);
+    }
     free(j);
 }
 
@@ -458,9 +463,10 @@ int srv_store_reuse(srv_store *st, const char *id, const char *physics,
     if (src) {
         if (sqlite3_prepare_v2(db,
                                "UPDATE jobs SET (state, progress, finished_at, summary, "
-                               "run_seconds, n_samples, t0, fs, keep, error) = (SELECT "
-                               "'succeeded', 1, ?1, summary, 0, n_samples, t0, fs, keep, NULL "
-                               "FROM jobs WHERE seq = ?2), reused_from = ?2, physics = ?3 "
+                               "run_seconds, n_samples, t0, fs, keep, error, indicators) = "
+                               "(SELECT 'succeeded', 1, ?1, summary, 0, n_samples, t0, fs, keep, "
+                               "NULL, indicators FROM jobs WHERE seq = ?2), reused_from = ?2, "
+                               "physics = ?3 "
                                "WHERE id = ?4 AND state = 'running'",
                                -1, &s, NULL) != SQLITE_OK)
             goto done;
@@ -529,4 +535,33 @@ char *srv_store_col_summary_(sqlite3_stmt *s, int i) {
     }
     out[n] = 0;
     return out;
+}
+
+int srv_store_bind_doubles_(sqlite3_stmt *s, int i, const double *v, size_t n) {
+    if (!v || !n) return sqlite3_bind_null(s, i);
+    unsigned char *b = malloc(n * 8);
+    if (!b) return sqlite3_bind_null(s, i);
+    for (size_t k = 0; k < n; k++) {
+        uint64_t u;
+        memcpy(&u, &v[k], 8);
+        for (int j = 0; j < 8; j++) b[8 * k + (size_t)j] = (unsigned char)(u >> (8 * j));
+    }
+    return sqlite3_bind_blob(s, i, b, (int)(n * 8), free);
+}
+
+double *srv_store_col_doubles_(sqlite3_stmt *s, int i, size_t *n) {
+    *n = 0;
+    if (sqlite3_column_type(s, i) != SQLITE_BLOB) return NULL;
+    size_t bytes = (size_t)sqlite3_column_bytes(s, i);
+    const unsigned char *b = sqlite3_column_blob(s, i);
+    if (!bytes || bytes % 8) return NULL;
+    double *v = malloc(bytes);
+    if (!v) return NULL;
+    for (size_t k = 0; k < bytes / 8; k++) {
+        uint64_t u = 0;
+        for (int j = 0; j < 8; j++) u |= (uint64_t)b[8 * k + (size_t)j] << (8 * j);
+        memcpy(&v[k], &u, 8);
+    }
+    *n = bytes / 8;
+    return v;
 }
