@@ -19,7 +19,8 @@
  *                     [--no-ref-check] [--time-only]
  *   --quick: 0.3 s simulated, 0.2 s kept; --verbose: every signal's worst line;
  *   --no-ref-check: skip the 1e-9 run that bounds the reference's own error;
- *   --time-only: the default solver and CVODE only, no reference (for callgrind). */
+ *   --time-only: the default solver and CVODE only, no reference (for callgrind);
+ *   --cvode-tol 0: no CVODE run (default: 1e-7, 1e-8, 1e-9). */
 #include "dt_internal.h"
 #include "dt_model.h"
 #include "dt_sim.h"
@@ -286,7 +287,8 @@ int main(int argc, char **argv) {
             return 2;
         }
     }
-    if (ncv == 0) cvtols[ncv++] = 1e-5, cvtols[ncv++] = 5e-6, cvtols[ncv++] = 2e-6;
+    if (ncv == 0) cvtols[ncv++] = 1e-7, cvtols[ncv++] = 1e-8, cvtols[ncv++] = 1e-9;
+    if (cvtols[0] == 0) ncv = 0; /* --cvode-tol 0: no CVODE runs */
     printf("%-8s %-10s %8s %8s %10s %12s  %s\n", "scenario", "solver", "tol", "wall s", "steps",
            "worst line", "where");
     for (int sc = 0; sc < DT_NSCENARIOS; sc++) {

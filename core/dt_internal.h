@@ -11,9 +11,10 @@
 void dt_model_apply_K(const dt_model *m, const double *x, double *out);
 /* y' = f(t, y) with the mesh stiffness k given (frozen on a smooth piece). */
 void dt_model_rhs_k(const dt_model *m, double t, const double *y, double *dy, double k);
-/* The same with the time-only terms given: engine torque te = Te(t), profile error e = e(t). */
+/* The same with the time-only terms given: engine torque te = Te(t), profile error e = e(t);
+ * F_out (may be NULL) receives the forces F(t, q') of the evaluation. */
 void dt_model_rhs_te(const dt_model *m, const double *y, double *dy, double k, double te,
-                     double e);
+                     double e, double *F_out);
 /* The stage matrix of a stiff step, S = M + g Ct + g^2 Kt (Kt = K + k L^T L, Ct = C plus the
  * friction slopes at the velocities v), factored in the model's own structure: the leaves
  * x1, y1, thetad and the chain theta1..theta4 eliminate onto the diagonal of the six mesh

@@ -13,6 +13,7 @@ enum { DT_X1, DT_Y1, DT_X2, DT_Y2, DT_X3, DT_Y3, DT_TH1, DT_TH2, DT_TH3, DT_TH4,
 typedef struct {
     dt_params p;
     double m[DT_NDOF];             /* diagonal of M */
+    double inv_m[DT_NDOF], L_m[DT_NDOF]; /* 1/m_i and L_i/m_i, for the right-hand side */
     double K[DT_NDOF][DT_NDOF];    /* constant stiffness (bearings + shafts) */
     double L[DT_NDOF];             /* line of action, eq. 3.8 */
     double C[DT_NDOF][DT_NDOF];    /* lambda*M + eta*(K + kbar L^T L) */

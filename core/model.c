@@ -38,6 +38,7 @@ void dt_model_init(dt_model *m, const dt_params *p) {
                                   p->inertias.I4,  p->inertias.I12, p->inertias.I21,
                                   p->inertias.Id};
     memcpy(m->m, mass, sizeof mass);
+    for (int i = 0; i < DT_NDOF; i++) m->inv_m[i] = 1 / mass[i];
 
     const double kb[6] = {p->bearings.kx1, p->bearings.ky1, p->bearings.kx2,
                           p->bearings.ky2, p->bearings.kx3, p->bearings.ky3};
@@ -56,6 +57,7 @@ void dt_model_init(dt_model *m, const dt_params *p) {
     const double L[DT_NDOF] = {0, 0, sin(a), cos(a), -sin(a), -cos(a), 0, 0, 0, 0,
                                m->Rb12, m->Rb21, 0};
     memcpy(m->L, L, sizeof L);
+    for (int i = 0; i < DT_NDOF; i++) m->L_m[i] = L[i] / mass[i];
     for (int i = 0; i < DT_NDOF; i++)
         for (int j = 0; j < DT_NDOF; j++)
             m->C[i][j] = p->damping.eta * (m->K[i][j] + m->kbar * L[i] * L[j]) +
@@ -201,31 +203,30 @@ void dt_model_apply_K(const dt_model *m, const double *x, double *out) {
     out[DT_THD] = -s3;
 }
 
-static double dot13(const double *a, const double *b) {
-    double s = 0;
-    for (int i = 0; i < DT_NDOF; i++) s += a[i] * b[i];
-    return s;
-}
-
 void dt_model_rhs_te(const dt_model *m, const double *y, double *dy, double k, double te,
-                     double e) {
+                     double e, double *F_out) {
+    /* M a = F - K (q + eta v) - (k (L q - e) + eta kbar L v) L - lambda M v */
     const double *q = y, *v = y + DT_NDOF;
-    double F[DT_NDOF], Kq[DT_NDOF], Kv[DT_NDOF];
-    forces_te(m, te, v, F);
-    dt_model_apply_K(m, q, Kq);
-    dt_model_apply_K(m, v, Kv);
-    const double fm = k * (dot13(m->L, q) - e);
-    const double lv = m->p.damping.eta * m->kbar * dot13(m->L, v);
     const double lam = m->p.damping.lambda, eta = m->p.damping.eta;
+    double Fl[DT_NDOF], w[DT_NDOF], Kw[DT_NDOF], lq = 0, lv = 0;
+    double *F = F_out ? F_out : Fl;
+    forces_te(m, te, v, F);
     for (int i = 0; i < DT_NDOF; i++) {
-        const double cv = lam * m->m[i] * v[i] + eta * Kv[i] + lv * m->L[i];
+        w[i] = q[i] + eta * v[i];
+        lq += m->L[i] * q[i];
+        lv += m->L[i] * v[i];
+    }
+    dt_model_apply_K(m, w, Kw);
+    const double fl = k * (lq - e) + eta * m->kbar * lv;
+    for (int i = 0; i < DT_NDOF; i++) {
         dy[i] = v[i];
-        dy[DT_NDOF + i] = (F[i] - cv - Kq[i] - fm * m->L[i]) / m->m[i];
+        dy[DT_NDOF + i] = (F[i] - Kw[i]) * m->inv_m[i] - fl * m->L_m[i] - lam * v[i];
     }
 }
 
 void dt_model_rhs_k(const dt_model *m, double t, const double *y, double *dy, double k) {
-    dt_model_rhs_te(m, y, dy, k, dt_model_engine_torque(m, t), dt_model_profile_error(m, t));
+    dt_model_rhs_te(m, y, dy, k, dt_model_engine_torque(m, t), dt_model_profile_error(m, t),
+                    NULL);
 }
 
 void dt_model_rhs(const dt_model *m, double t, const double *y, double *dy) {

@@ -221,7 +221,7 @@ static int sys_rhs(double t, const double *y, double *dy, void *vctx) {
         c->te = dt_model_engine_torque(&c->m, t);
         c->e = dt_model_profile_error(&c->m, t);
     }
-    dt_model_rhs_te(&c->m, y, dy, c->k, c->te, c->e);
+    dt_model_rhs_te(&c->m, y, dy, c->k, c->te, c->e, NULL);
     return 0;
 }
 
@@ -307,12 +307,15 @@ typedef struct {
     double duration;
     dt_tsa_acc *tsa; /* TSA points off the sample grid (tsa.c) */
     const struct step_ends *step; /* the step being observed, or NULL */
+    unsigned char acc_interp[DT_NDOF]; /* acceleration from the interpolant's derivative */
 } recorder;
 
-/* The accepted step being observed: inside it, the accelerations are the derivative of
- * the velocities' Hermite interpolant, not f at the interpolated state, where the stiff
- * friction slopes (~1e7 1/s) would amplify the interpolation error of the slips into the
- * disc's acceleration. y0 == NULL before the first step (f is exact there). */
+/* The accepted step being observed. Inside it, the acceleration of a coordinate under a
+ * steep friction law (acc_interp) is the derivative of its velocity's Hermite interpolant:
+ * f at the interpolated state would multiply the interpolation error of a slip by the
+ * friction slope over the mass (up to ~3e7 1/s, the friction disc). The others are f at the
+ * interpolated state, one order more accurate than the derivative where nothing amplifies.
+ * y0 == NULL before the first step (f is exact there). */
 typedef struct step_ends {
     double t0, t1;
     const double *y0, *f0, *y1, *f1;
@@ -326,27 +329,28 @@ static void signals_at(double t, const double *y, double *out, void *vctx) {
     double F[DT_NDOF];
     const double k = dt_model_mesh_stiffness(m, t);
     for (int j = 0; j < DT_NSTATE; j++) out[j] = y[j];
+    double dy[DT_NSTATE];
+    const double te = dt_model_engine_torque(m, t), e = dt_model_profile_error(m, t);
+    dt_model_rhs_te(m, y, dy, k, te, e, F); /* the forces once, for f and the signals */
+    for (int j = 0; j < DT_NDOF; j++) out[DT_SIG_ACC + j] = dy[DT_NDOF + j];
     if (st && st->y0) {
+        double a[DT_NDOF];
         dt_hermite_deriv(DT_NDOF, st->t0, st->y0 + DT_NDOF, st->f0 + DT_NDOF, st->t1,
-                         st->y1 + DT_NDOF, st->f1 + DT_NDOF, t, out + DT_SIG_ACC);
-    } else {
-        double dy[DT_NSTATE];
-        dt_model_rhs_k(m, t, y, dy, k);
-        for (int j = 0; j < DT_NDOF; j++) out[DT_SIG_ACC + j] = dy[DT_NDOF + j];
+                         st->y1 + DT_NDOF, st->f1 + DT_NDOF, t, a);
+        for (int j = 0; j < DT_NDOF; j++)
+            if (rec->acc_interp[j]) out[DT_SIG_ACC + j] = a[j];
     }
     const double *q = y, *v = y + DT_NDOF;
     double lq = 0;
     for (int j = 0; j < DT_NDOF; j++) lq += m->L[j] * q[j];
-    const double e = dt_model_profile_error(m, t);
-    dt_model_forces(m, t, v, F);
     const double s2 = v[DT_TH2] - v[DT_TH3], s3 = v[DT_TH1] - v[DT_TH3];
     out[DT_SIG_DTE] = q[DT_TH12] + m->p.gear.Z21 / m->p.gear.Z12 * q[DT_TH21];
     out[DT_SIG_MESH_DEFLECTION] = lq - e;
     out[DT_SIG_MESH_STIFFNESS] = k;
     out[DT_SIG_MESH_FORCE] = k * (lq - e);
     out[DT_SIG_PROFILE_ERROR] = e;
-    out[DT_SIG_ENGINE_TORQUE] = dt_model_engine_torque(m, t);
-    out[DT_SIG_CLUTCH_TORQUE2] = dt_model_friction(m, s2);
+    out[DT_SIG_ENGINE_TORQUE] = te;
+    out[DT_SIG_CLUTCH_TORQUE2] = -F[DT_TH2]; /* F[theta2] = -Tf(d2), exactly */
     out[DT_SIG_CLUTCH_TORQUE3] = dt_model_friction(m, s3);
     out[DT_SIG_SLIP2] = s2;
     out[DT_SIG_SLIP3] = s3;
@@ -464,7 +468,19 @@ int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, c
     dt_ode sys = {DT_NSTATE, sys_rhs, sys_dfdt, sys_lsetup, sys_lsolve, sys_next_break,
                   sys_segment, c, c->scale, sys_error_norm};
     recorder rec = {&c->m, res, 0, job->output.discard, job->output.sample_rate, hooks,
-                    job->output.duration, NULL, NULL};
+                    job->output.duration, NULL, NULL, {0}};
+    /* friction rate (largest slope / mass) of each coordinate, against the sample rate */
+    {
+        const dt_params *p = &job->params;
+        const double lat = c->m.lat_force / p->clutch.v_lat;
+        const double cl = p->clutch.mu_s * p->clutch.sigma * c->m.PAR;
+        const double rate[7][2] = {{DT_X1, lat / p->masses.mb1},  {DT_Y1, lat / p->masses.mb1},
+                                   {DT_X2, lat / p->masses.mb2},  {DT_Y2, lat / p->masses.mb2},
+                                   {DT_TH1, cl / p->inertias.I1}, {DT_TH2, cl / p->inertias.I2},
+                                   {DT_TH3, 2 * cl / p->inertias.I3}};
+        for (int j = 0; j < 7; j++)
+            rec.acc_interp[(int)rate[j][0]] = rate[j][1] > 2 * M_PI * job->output.sample_rate;
+    }
     rec.tsa = dt_tsa_acc_new(&job->params, res->t0, res->fs, n, !job->output.skip_tsa);
     if (!rec.tsa) {
         free(c);
