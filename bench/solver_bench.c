@@ -10,7 +10,9 @@
  *     as the default solver does), the same error weights (atol * scale_i + rtol * |y_i|),
  *     its own dense output (CVode in CV_NORMAL mode at each sample time, stop time at each
  *     jump), every signal recorded the same way as dt_simulate does,
- * and prints wall time, steps, and the worst line error over every signal: the relative
+ * and prints CPU time (this thread's: on a shared machine it does not count the time other
+ * processes hold the core, as wall time does), wall time, steps, and the worst line error
+ * over every signal: the relative
  * difference from the reference's amplitude at each of the reference's labelled peaks (the
  * spectrum object's peaks: the 20 highest local maxima at least 1e-3 of the highest, Hann
  * window, whole band) that carries a kinematic label (fm, 2fm, fe, fm-3fp, ...).
@@ -33,9 +35,10 @@
 #include <string.h>
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
+#include <time.h>
 
 typedef struct {
-    double wall;
+    double wall, cpu;
     long steps;
     dt_result *r;
 } outcome;
@@ -112,8 +115,14 @@ static void record(const dt_model *m, double t, const double *y, const double *d
     d[(size_t)DT_SIG_FTY * n + i] = F[DT_Y1];
 }
 
+static double cpu_seconds(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 static int run_cvode(const dt_job *job, double rtol, double atol, outcome *o) {
-    const double t_start = dt_wall_seconds();
+    const double t_start = dt_wall_seconds(), c_start = cpu_seconds();
     cv_ctx c;
     dt_model_init(&c.m, &job->params);
     const size_t n = dt_job_nsamples(job);
@@ -197,6 +206,7 @@ static int run_cvode(const dt_job *job, double rtol, double atol, outcome *o) {
         return -1;
     }
     o->wall = dt_wall_seconds() - t_start;
+    o->cpu = cpu_seconds() - c_start;
     o->steps = steps;
     o->r = res;
     return 0;
@@ -204,10 +214,12 @@ static int run_cvode(const dt_job *job, double rtol, double atol, outcome *o) {
 
 static int run_ours(const dt_job *job, outcome *o) {
     char err[512];
+    const double c_start = cpu_seconds();
     if (dt_simulate(job, NULL, &o->r, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);
         return -1;
     }
+    o->cpu = cpu_seconds() - c_start;
     o->wall = o->r->stats.wall_seconds;
     o->steps = o->r->stats.steps;
     return 0;
@@ -260,8 +272,8 @@ static line_err compare(const dt_job *job, const dt_result *ref, const dt_result
 static void row(dt_scenario sc, const dt_job *job, const char *solver, double tol, const outcome *o,
                 const dt_result *ref) {
     line_err le = compare(job, ref, o->r);
-    printf("%-8s %-10s %8.0e %8.3f %10ld %10.4f %%  %s @ %.1f Hz\n",
-           dt_scenario_name(sc), solver, tol, o->wall, o->steps,
+    printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld %10.4f %%  %s @ %.1f Hz\n",
+           dt_scenario_name(sc), solver, tol, o->cpu, o->wall, o->steps,
            100 * le.worst, le.signal >= 0 ? dt_signal_table()[le.signal].name : "-", le.freq);
     fflush(stdout);
 }
@@ -289,7 +301,8 @@ int main(int argc, char **argv) {
     }
     if (ncv == 0) cvtols[ncv++] = 1e-7, cvtols[ncv++] = 1e-8, cvtols[ncv++] = 1e-9;
     if (cvtols[0] == 0) ncv = 0; /* --cvode-tol 0: no CVODE runs */
-    printf("%-8s %-10s %8s %8s %10s %12s  %s\n", "scenario", "solver", "tol", "wall s", "steps",
+    printf("%-8s %-10s %8s %8s %8s %10s %12s  %s\n", "scenario", "solver", "tol", "cpu s",
+           "wall s", "steps",
            "worst line", "where");
     for (int sc = 0; sc < DT_NSCENARIOS; sc++) {
         if (only >= 0 && sc != only) continue;
@@ -304,13 +317,13 @@ int main(int argc, char **argv) {
         rj.solver.rtol = rj.solver.atol = 1e-10;
         if (time_only) { /* no reference, no comparison: for instruction counts */
             if (run_ours(&job, &o)) return 1;
-            printf("%-8s %-10s %8.0e %8.3f %10ld\n", dt_scenario_name(sc), "default", def_tol,
-                   o.wall, o.steps);
+            printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld\n", dt_scenario_name(sc), "default",
+                   def_tol, o.cpu, o.wall, o.steps);
             dt_result_free(o.r);
             for (int i = 0; i < ncv; i++) {
                 if (run_cvode(&job, cvtols[i], cvtols[i], &o)) return 1;
-                printf("%-8s %-10s %8.0e %8.3f %10ld\n", dt_scenario_name(sc), "cvode-bdf",
-                       cvtols[i], o.wall, o.steps);
+                printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld\n", dt_scenario_name(sc),
+                       "cvode-bdf", cvtols[i], o.cpu, o.wall, o.steps);
                 dt_result_free(o.r);
             }
             continue;

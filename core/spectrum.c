@@ -90,7 +90,10 @@ void dt_spectrum_exec(dt_spectrum_plan *p, const double *x, dt_window w, double 
     fftw_execute_dft_r2c(p->plan, p->in, p->out);
     const double s = p->wsum[w];
     for (size_t k = 0; k < nb; k++) {
-        const double mag = hypot(p->out[k][0], p->out[k][1]);
+        /* sqrt of the sum of squares, not hypot (5x the cost here): a bin's square cannot
+         * overflow below 1e154, and one under 1e-154 is noise far below any line */
+        const double re = p->out[k][0], im = p->out[k][1];
+        const double mag = sqrt(re * re + im * im);
         const int edge = (k == 0) || (n % 2 == 0 && k == n / 2);
         amp[k] = (edge ? 1 : 2) * mag / s;
     }
