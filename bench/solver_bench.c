@@ -9,7 +9,10 @@
  *     restarted at every jump of k(t) (CVodeReInit; the mesh stiffness frozen on each piece,
  *     as the default solver does), the same error weights (atol * scale_i + rtol * |y_i|),
  *     its own dense output (CVode in CV_NORMAL mode at each sample time, stop time at each
- *     jump), every signal recorded the same way as dt_simulate does,
+ *     jump), every signal recorded the same way as dt_simulate does (the acceleration of a
+ *     coordinate under a steep friction law is the interpolant's derivative, CVodeGetDky,
+ *     the others f at the interpolated state with k(t) right-continuous; a sample on a jump
+ *     ends the piece before it),
  * and prints CPU time (this thread's: on a shared machine it does not count the time other
  * processes hold the core, as wall time does), wall time, steps, and the worst line error
  * over every signal: the relative
@@ -162,6 +165,18 @@ static int run_cvode(const dt_job *job, double rtol, double atol, outcome *o) {
     rc = rc ? rc : CVodeSetMaxNumSteps(mem, 100000000L);
     size_t next = 0;
     long steps = 0;
+    /* dt_simulate's rule: friction rate (largest slope / mass) above 2 pi fs */
+    unsigned char interp[DT_NDOF] = {0};
+    {
+        const dt_params *p = &job->params;
+        const double lat = c.m.lat_force / p->clutch.v_lat;
+        const double cl = p->clutch.mu_s * p->clutch.sigma * c.m.PAR, w = 2 * M_PI * res->fs;
+        interp[DT_X1] = interp[DT_Y1] = lat / p->masses.mb1 > w;
+        interp[DT_X2] = interp[DT_Y2] = lat / p->masses.mb2 > w;
+        interp[DT_TH1] = cl / p->inertias.I1 > w;
+        interp[DT_TH2] = cl / p->inertias.I2 > w;
+        interp[DT_TH3] = 2 * cl / p->inertias.I3 > w;
+    }
     if (res->t0 == 0) {
         dt_model_rhs_k(&c.m, 0, yv, dv, c.k);
         record(&c.m, 0, yv, dv, res, next++);
@@ -180,7 +195,13 @@ static int run_cvode(const dt_job *job, double rtol, double atol, outcome *o) {
                 if (f < 0) rc = f;
             }
             if (!rc) {
-                if (CVodeGetDky(mem, tret, 1, dky)) dt_model_rhs_k(&c.m, tret, yv, dv, c.k);
+                /* the accelerations as dt_simulate takes them: the interpolant's derivative
+                 * for a coordinate under a steep friction law, else f at (ts, y) */
+                double f[DT_NSTATE];
+                dt_model_rhs_k(&c.m, ts, yv, f, dt_model_mesh_stiffness(&c.m, ts));
+                const int have = CVodeGetDky(mem, tret, 1, dky) == 0;
+                for (int j = 0; j < DT_NDOF; j++)
+                    if (!have || !interp[j]) dv[DT_NDOF + j] = f[DT_NDOF + j];
                 record(&c.m, ts, yv, dv, res, next++);
             }
         }
