@@ -64,8 +64,9 @@ int srv_target_parse(const char *raw, srv_target *t, char *err, size_t errlen,
             return 400;
         }
     }
-    /* every decoded piece is at most its raw length plus a NUL; the joined path once more */
-    t->buf = malloc(3 * n + 16);
+    /* every decoded piece is at most its raw length plus a NUL (a query pair two), the joined
+     * path once more: 4n covers the worst case with room */
+    t->buf = malloc(4 * n + 16);
     if (!t->buf) {
         snprintf(err, errlen, "out of memory");
         return 503;

@@ -335,6 +335,10 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     srv_http *h = cls;
     conn_state *cs = *con_cls;
     srv_resp resp = {0};
+    if (cs && cs->answered) { /* an early answer is queued: drop whatever body still arrives */
+        *upload_data_size = 0;
+        return MHD_YES;
+    }
     if (!cs || !cs->raw) { /* the URI log callback ran out of memory */
         srv_resp_problem(&resp, 503, "out of memory", NULL, NULL);
         resp.retry_after = 1;
@@ -345,10 +349,6 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
         cs->started = 1;
         if (first_checks(h, conn, cs, method, version, &resp))
             return send_resp(conn, cs, method, cs->raw, &resp);
-        return MHD_YES;
-    }
-    if (cs->answered) { /* an early answer is queued: drop whatever body still arrives */
-        *upload_data_size = 0;
         return MHD_YES;
     }
     if (*upload_data_size) {
