@@ -207,13 +207,13 @@ static void axis_ticks(axis *a, rt_font *f, int px, double step, int allow_exp) 
     a->step = step;
     a->exp10 = 0;
     double m = fmax(fabs(a->lo), fabs(a->hi));
-    if (allow_exp && m > 0 && (m >= 1e5 || m < 1e-2))
+    if (allow_exp && m > 0 && isfinite(m) && (m >= 1e5 || m < 1e-2))
         a->exp10 = 3 * (int)floor(log10(m) / 3.0);
     double scale = pow(10.0, -a->exp10);
     double sstep = step * scale;
-    a->decimals = imax(0, -(int)floor(log10(sstep) + 1e-9));
-    if (a->decimals > 12)
-        a->decimals = 12;
+    /* Clamped as a double first: a zero, tiny or non-finite step must not reach (int). */
+    double dec = sstep > 0 && isfinite(sstep) ? -floor(log10(sstep) + 1e-9) : 0;
+    a->decimals = dec < 0 ? 0 : dec > 12 ? 12 : (int)dec;
     double k0 = ceil(a->lo / step - 1e-9), k1 = floor(a->hi / step + 1e-9);
     a->nt = 0;
     a->maxw = 0;
@@ -341,9 +341,10 @@ static void do_layout(layout *L, const render_spec *sp, int band_rows) {
             break;
         double xl = L->left + (ax->t[ax->nt - 1] - ax->lo) / (ax->hi - ax->lo) * pw;
         int half = rt_text_width(L->f, L->fs_tick, ax->lab[ax->nt - 1]) / 2;
-        int need = (int)ceil(xl + half + L->pad) - L->W;
-        if (need <= 0)
+        double overhang = ceil(xl + half + L->pad) - L->W; /* NaN for a degenerate axis */
+        if (!(overhang > 0))
             break;
+        int need = overhang < L->W ? (int)overhang : L->W;
         rmargin += need;
     }
 }
@@ -610,7 +611,7 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
         if (is_db && any_floor(sd, ns, x0, x1)) /* zeros in the data: show the floor */
             y0 = y1 - (sp->db_range > 0 ? sp->db_range : 120.0);
         if (y1 - y0 <= fmax(fabs(y1), 1e-300) * 1e-9) {
-            double h = is_db ? 5.0 : y0 == 0 ? 1.0 : fabs(y0) * 0.1;
+            double h = is_db ? 5.0 : y0 == 0 ? 1.0 : fmax(fabs(y0) * 0.1, 1e-290);
             y0 -= h;
             y1 += h;
         } else {
@@ -623,6 +624,16 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
     if (!isfinite(x1 - x0) || !isfinite(y1 - y0)) { /* data spanning beyond a double */
         rt_seterr(err, errlen, "the data's %s range is too wide to draw",
                   isfinite(x1 - x0) ? "y" : "x");
+        st = RENDER_EINVAL;
+        goto out;
+    }
+    /* A range no tick labels can tell apart (denormal, or below 1e-12 of its magnitude). */
+    const double xr = x1 - x0, yr = y1 - y0;
+    if (!(xr >= 1e-300 && xr >= 1e-12 * fmax(fabs(x0), fabs(x1))) ||
+        !(yr >= 1e-300 && yr >= 1e-12 * fmax(fabs(y0), fabs(y1)))) {
+        int bad_x = !(xr >= 1e-300 && xr >= 1e-12 * fmax(fabs(x0), fabs(x1)));
+        rt_seterr(err, errlen, "the %s range [%g, %g] is too narrow to draw", bad_x ? "x" : "y",
+                  bad_x ? x0 : y0, bad_x ? x1 : y1);
         st = RENDER_EINVAL;
         goto out;
     }
