@@ -18,7 +18,9 @@
 #include "spectra.h"
 #include "study_plot.h"
 #include "util.h"
+#include <dirent.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -130,18 +132,53 @@ static void *worker(void *arg) {
     return NULL;
 }
 
+/* A new file in the study's own folder: created exclusively, never through a link, so
+ * nothing that was there is ever overwritten. */
 static int write_file(const char *dir, const char *name, const void *data, size_t len) {
     char path[4200];
     snprintf(path, sizeof path, "%s/%s", dir, name);
-    FILE *f = fopen(path, "wb");
-    if (!f) {
-        fprintf(stderr, "%s: cannot write %s: %s\n", PROG, path, strerror(errno));
+    int fd = open(path, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (fd < 0) {
+        fprintf(stderr, "%s: cannot create %s: %s\n", PROG, path, strerror(errno));
         return -1;
     }
-    int ok = fwrite(data, 1, len, f) == len;
-    ok = fclose(f) == 0 && ok;
-    if (!ok) fprintf(stderr, "%s: cannot write %s\n", PROG, path);
+    const char *p = data;
+    size_t left = len;
+    while (left > 0) {
+        ssize_t k = write(fd, p, left);
+        if (k < 0 && errno == EINTR) continue;
+        if (k <= 0) break;
+        p += k;
+        left -= (size_t)k;
+    }
+    int ok = left == 0;
+    ok = close(fd) == 0 && ok;
+    if (!ok) fprintf(stderr, "%s: cannot write %s: %s\n", PROG, path, strerror(errno));
     return ok ? 0 : -1;
+}
+
+/* --out must be a new folder or an empty one (not a link): 0, or 2 with a message. */
+static int check_out(const char *out) {
+    struct stat st;
+    if (lstat(out, &st) != 0) {
+        if (errno == ENOENT) return 0;
+        fprintf(stderr, "%s: cannot use %s: %s\n", PROG, out, strerror(errno));
+        return 2;
+    }
+    DIR *d = S_ISDIR(st.st_mode) ? opendir(out) : NULL;
+    int empty = d != NULL;
+    for (struct dirent *e; d && (e = readdir(d));)
+        if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) empty = 0;
+    if (d) closedir(d);
+    if (empty) return 0;
+    fprintf(stderr,
+            "%s: %s %s: a study writes only into a new or an empty folder, and nothing was "
+            "touched; give another --out\n",
+            PROG, out,
+            S_ISLNK(st.st_mode)  ? "is a symbolic link"
+            : S_ISDIR(st.st_mode) ? "is a folder that is not empty"
+                                  : "exists and is not a folder");
+    return 2;
 }
 
 static int make_dirs(const char *path) {
@@ -204,6 +241,7 @@ int cmd_study(int argc, char **argv) {
         usage(stderr);
         return 2;
     }
+    if (check_out(out)) return 2;
     size_t len = 0;
     char *text = cli_read_file(PROG, file, 1 << 20, &len); /* the service's body limit */
     if (!text) return 2;
@@ -325,10 +363,13 @@ int cmd_study(int argc, char **argv) {
     if (ok && api_study_nfactors(s) && api_study_factor_numeric(s, 0)) {
         char pdir[4200];
         snprintf(pdir, sizeof pdir, "%s/plots", out);
-        make_dirs(pdir);
+        if (mkdir(pdir, 0775) != 0) {
+            fprintf(stderr, "%s: cannot create %s: %s\n", PROG, pdir, strerror(errno));
+            ok = 0;
+        }
         const cJSON *e;
         cJSON_ArrayForEach(e, cJSON_GetObjectItemCaseSensitive(ranking, "ranking")) {
-            if (plotted == 5) break;
+            if (plotted == 5 || !ok) break;
             const cJSON *sh = cJSON_GetObjectItemCaseSensitive(e, "shaft");
             const char *sig = cJSON_GetObjectItemCaseSensitive(e, "signal")->valuestring;
             const char *ind = cJSON_GetObjectItemCaseSensitive(e, "indicator")->valuestring;

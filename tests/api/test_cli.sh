@@ -153,6 +153,17 @@ n=$("$JC" --json-check "$W/modal.json" modes)
 "$DT" modal "$W/bad.json" > /dev/null 2> "$W/err"
 expect "modal bad job exit" $? 2
 
+# --- study: writes only into a new or an empty folder, never through a link ---------------
+printf '{"factors":[{"path":"params.defects.local.depth","values":[0,0.3]}]}' > "$W/study.json"
+mkdir -p "$W/sfull" && echo mine > "$W/sfull/notes.txt" && ln -s sfull "$W/slink"
+"$DT" study "$W/study.json" --out "$W/sfull" 2> "$W/err"
+expect "study into a non-empty folder exit" $? 2
+grep -q "not empty" "$W/err" && ok || bad "study non-empty folder: $(cat "$W/err")"
+expect "study: the user's file kept" "$(ls "$W/sfull"):$(cat "$W/sfull/notes.txt")" "notes.txt:mine"
+"$DT" study "$W/study.json" --out "$W/slink" 2> "$W/err"
+expect "study through a symbolic link exit" $? 2
+grep -q "symbolic link" "$W/err" && ok || bad "study link: $(cat "$W/err")"
+
 # --- serve: a --db that is a URL is refused, never made into folders ------------------------
 (cd "$W" && "$DT" serve --db 'postgresql://u:p@db.example/drivetrain' --listen 127.0.0.1:0 \
    > /dev/null 2> "$W/err")
