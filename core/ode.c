@@ -322,10 +322,24 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
             if ((rc = poll(r, t))) return rc;
             if (h > hmax) h = hmax;
             const double left = tb - t;
+            const double floor_h = 1e-14 * fmax(1.0, fabs(t));
+            if (left < floor_h) {
+                /* A sliver: the piece ends within rounding of where the last step landed (a
+                 * jump that falls on the end time, say). One explicit Euler step crosses it,
+                 * its error below rounding too, so the observer still sees [t, tb]. */
+                for (size_t j = 0; j < n; j++) w->y1[j] = y[j] + left * w->f0[j];
+                if ((rc = eval(r, tb, w->y1, w->f1))) return rc;
+                r->st->steps++;
+                if (obs && (rc = obs(t, y, w->f0, tb, w->y1, w->f1, octx)))
+                    return dt_seterr(r->err, r->errlen, rc, "observer stopped at t = %.6g s", tb);
+                memcpy(y, w->y1, n * sizeof *y);
+                memcpy(w->f0, w->f1, n * sizeof *y);
+                t = tb;
+                break;
+            }
             if (h >= left * (1 - 1e-10)) h = left;
             else if (2 * h > left) h = 0.5 * left;
             /* the one way a valid problem fails: the step shrinks to rounding level */
-            const double floor_h = 1e-14 * fmax(1.0, fabs(t));
             if (h < floor_h)
                 return dt_seterr(r->err, r->errlen, DT_ESOLVER,
                                  "step size collapsed below its floor (%.3g s) at t = %.9g s "

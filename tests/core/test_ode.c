@@ -141,6 +141,21 @@ int main(void) {
                   y[0]);
     }
 
+    /* a breakpoint within rounding of the end (a mesh jump on the end time): the sliver
+     * after it is crossed, not taken for a collapsed step */
+    {
+        seg_ctx c = {0};
+        dt_ode sys = {.n = 1, .rhs = jump_rhs, .next_break = jump_next, .segment = jump_segment,
+                      .ctx = &c};
+        dt_ode_opts o = {.method = 0, .rtol = 1e-6, .atol = 1e-6, .max_steps = 1e6};
+        const double t1 = nextafter(0.7, 1) + 4e-16; /* 0.7 + a few ulps */
+        double y[1] = {0};
+        char err[256] = "";
+        int rc = dt_ode_solve(&sys, 0, t1, y, &o, NULL, NULL, NULL, err, sizeof err);
+        CHECK_MSG(rc == DT_OK, "end a sliver past a jump: %s", err);
+        CHECK_MSG(fabs(y[0] - (0.3 - 0.8)) < 1e-12, "y(0.7+) = %.15g", y[0]);
+    }
+
     /* cancel flag, progress cancel, step cap, non-finite state */
     {
         dt_ode sys = {.n = 2, .rhs = osc};

@@ -30,7 +30,25 @@ static void run(double sigma, double duration, double discard) {
     dt_result_free(r);
 }
 
+/* A job whose end time falls on a mesh-stiffness jump (local scenario, 1000 rpm, 0.3 s: a
+ * whole number of mesh periods) once failed with "step size collapsed" at its very end. */
+static void end_on_a_jump(void) {
+    dt_job job;
+    dt_job_default(&job);
+    dt_params_scenario(&job.params, DT_LOCAL);
+    job.params.engine.speed_rpm = 1000;
+    job.output.duration = 0.3;
+    job.output.discard = 0.1;
+    job.output.sample_rate = 10000;
+    dt_result *r = NULL;
+    char err[512];
+    int rc = dt_simulate(&job, NULL, &r, err, sizeof err);
+    CHECK_MSG(rc == DT_OK, "1000 rpm, end on a jump: %s", err);
+    dt_result_free(r);
+}
+
 int main(void) {
+    end_on_a_jump();
     run(1e5, 0.6, 0.5); /* the job of the issue, exactly */
     const double sweep[] = {1e3, 1e4, 3e4, 1e5};
     for (int i = 0; i < 4; i++) run(sweep[i], 0.1, 0.05);
