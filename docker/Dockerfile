@@ -3,7 +3,8 @@
 #
 # Two stages on the same base:
 #  - build: the -dev packages (scripts/install-deps.sh, the list the test command uses, so
-#    the image builds with exactly what is tested), then a Release build of `drivetrain`.
+#    the image builds with exactly what is tested, less the test-only tools: BUILD_ONLY=1),
+#    then a Release build of `drivetrain`.
 #  - runtime: only the shared libraries the binary loads (Debian 12 package names), the
 #    DejaVu font the plots use, curl for the health check; the binary and
 #    docker/entrypoint.sh; a non-root user; the database on a volume.
@@ -16,7 +17,7 @@ ARG DEBIAN_IMAGE=debian:12-slim
 FROM ${DEBIAN_IMAGE} AS build
 WORKDIR /src
 COPY scripts/install-deps.sh scripts/install-deps.sh
-RUN ./scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
+RUN BUILD_ONLY=1 ./scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
 # Executables in /build/bin, wherever their sources live.
 RUN cmake -S . -B /build -DCMAKE_BUILD_TYPE=Release -DCMAKE_RUNTIME_OUTPUT_DIRECTORY=/build/bin \

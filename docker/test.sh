@@ -59,9 +59,11 @@ apt_install() {
   [ "$(id -u)" = 0 ] || { echo "docker/test.sh: need$missing (run as root to install)"; return 1; }
   say "apt-get install$missing"
   export DEBIAN_FRONTEND=noninteractive
+  ta=$(date +%s.%N)
   # shellcheck disable=SC2086
   apt-get install -y -qq --no-install-recommends $missing >/dev/null 2>&1 ||
-    { apt-get update -qq && apt-get install -y -qq --no-install-recommends $missing; }
+    { apt-get update -qq && apt-get install -y -qq --no-install-recommends $missing >/dev/null; }
+  timing "apt-get install$missing" "$(since "$ta") s"
 }
 
 # One run at a time: they would share the port, the names and the engine.
@@ -279,11 +281,10 @@ new_ids=$(docker image inspect -f '{{.Id}}' "$C_IMAGE" "$BUILD_TAG")
 for id in $old_ids; do
   case $new_ids in *"$id"*) ;; *) docker rmi "$id" >/dev/null 2>&1 || true ;; esac
 done
-steps=$(grep -c '^Step ' "$work/build.log" || true)
-cached=$(grep -c 'Using cache' "$work/build.log" || true)
+ran=$(cat "$work/build-stage.log" "$work/build.log" | grep -c -e '---> Running in' || true)
 size=$(docker image inspect -f '{{.Size}}' "$C_IMAGE")
-timing "image build" "$(since "$t") s ($cached of $steps steps from cache), $((size / 1000000)) MB"
-echo "   $((size / 1000000)) MB, $cached of $steps steps from cache"
+timing "image build" "$(since "$t") s ($ran steps run, the rest from cache), $((size / 1000000)) MB"
+echo "   $((size / 1000000)) MB, $ran steps run, the rest from cache"
 # The compose file and the image agree on the port, the volume and the database's place.
 expose=$(docker image inspect -f '{{range $p, $v := .Config.ExposedPorts}}{{$p}} {{end}}' "$C_IMAGE")
 vols=$(docker image inspect -f '{{range $p, $v := .Config.Volumes}}{{$p}} {{end}}' "$C_IMAGE")
@@ -374,11 +375,20 @@ timing "API suite against the container" "$(since "$t") s"
 say "docker stop with a job running, then a new container on the same volume (upgrade)"
 "$PY" docker/testlib.py idle "$URL" "$TOKEN" 300 || fail "jobs left running after the suite"
 "$PY" docker/testlib.py snapshot "$URL" "$TOKEN" "$work/before.json" || fail "snapshot of the jobs"
+# A job of some seconds (20 s simulated; 30 s fails in the solver at its end, reported),
+# seen running before the stop (curl: quicker than starting python on a loaded machine).
 job=$("$PY" docker/testlib.py submit "$URL" "$TOKEN" \
-  '{"scenario":"local","output":{"duration":10,"discard":9.8},"label":"docker-test-stop"}')
+  '{"scenario":"local","output":{"duration":20,"discard":19.8},"label":"docker-test-stop"}')
 i=0
-until [ "$("$PY" docker/testlib.py state "$URL" "$TOKEN" "$job")" = running ]; do
-  i=$((i + 1)); [ $i -lt 300 ] || { fail "job $job never ran"; break; }; sleep 0.2
+while :; do
+  st=$(curl -fs -H "Authorization: Bearer $TOKEN" "$URL/v1/jobs/$job" |
+       grep -o '"state":"[a-z]*"' | head -n 1 | cut -d'"' -f4) || st=""
+  case $st in
+    running) break ;;
+    succeeded|failed|cancelled) fail "job $job was $st before it was seen running"; break ;;
+  esac
+  i=$((i + 1)); [ $i -lt 1200 ] || { fail "job $job did not start within 120 s ($st)"; break; }
+  sleep 0.1
 done
 t=$(date +%s.%N)
 if [ "$compose_v2" = 1 ]; then compose stop "$C_SERVICE" >/dev/null; else docker stop "$cname" >/dev/null; fi

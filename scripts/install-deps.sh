@@ -1,6 +1,7 @@
 #!/bin/sh
 # Installs every Debian 12 package drivetrain needs to build, run and test.
 # Idempotent: packages already present are skipped by apt-get. Run as root.
+# WITH_BROWSER=1 adds the browser test's; BUILD_ONLY=1 leaves out what only tests use.
 set -eu
 PKGS="build-essential cmake pkg-config git curl ca-certificates
       libmicrohttpd-dev libcjson-dev libsqlite3-dev sqlite3
@@ -8,6 +9,13 @@ PKGS="build-essential cmake pkg-config git curl ca-certificates
       libosmesa6-dev libpng-dev libfreetype-dev fonts-dejavu-core zlib1g-dev
       libcurl4-openssl-dev clang libclang-rt-14-dev bc"
 if [ "${WITH_BROWSER:-0}" = 1 ]; then PKGS="$PKGS chromium chromium-driver python3"; fi
+# BUILD_ONLY=1 (docker/Dockerfile's build stage): only what building needs, without the test
+# and fuzzing tools (clang and its runtime are ~0.5 GB of the image build's downloads).
+if [ "${BUILD_ONLY:-0}" = 1 ]; then
+  PKGS=$(for p in $PKGS; do
+    case $p in clang|libclang-rt-*|bc|sqlite3|git|chromium*|python3) ;; *) echo "$p" ;; esac
+  done)
+fi
 # bench/solver_bench (the CVODE peer) only; the build skips it without SUNDIALS
 if [ "${WITH_BENCH:-0}" = 1 ]; then PKGS="$PKGS libsundials-dev"; fi
 missing=""
