@@ -375,7 +375,7 @@ timing "API suite against the container" "$(since "$t") s"
 say "docker stop with a job running, then a new container on the same volume (upgrade)"
 "$PY" docker/testlib.py idle "$URL" "$TOKEN" 300 || fail "jobs left running after the suite"
 "$PY" docker/testlib.py snapshot "$URL" "$TOKEN" "$work/before.json" || fail "snapshot of the jobs"
-# A job of some seconds (20 s simulated; 30 s fails in the solver at its end, reported),
+# A job of some seconds (20 s simulated),
 # seen running before the stop (curl: quicker than starting python on a loaded machine).
 job=$("$PY" docker/testlib.py submit "$URL" "$TOKEN" \
   '{"scenario":"local","output":{"duration":20,"discard":19.8},"label":"docker-test-stop"}')
