@@ -671,6 +671,12 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
     }
     int pw = L.right - L.left, ph = L.bottom - L.top;
 
+    if (pw < 1 || ph < 1) { /* a layout gone wrong must not reach GL (glScissor < 0) */
+        rt_seterr(err, errlen, "no room for the plot area in %dx%d", W, H);
+        st = RENDER_EINVAL;
+        goto out;
+    }
+
     /* (3) curves */
     xform T = {x0, pw / (x1 - x0), y0, ph / (y1 - y0), L.bottom, L.left, L.top - 4.0 * ph,
                L.bottom + 4.0 * ph};
@@ -682,12 +688,6 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
             goto out;
         }
         any_data |= vb[s].n > 0;
-    }
-
-    if (pw < 1 || ph < 1) { /* a layout gone wrong must not reach GL (glScissor < 0) */
-        rt_seterr(err, errlen, "no room for the plot area in %dx%d", W, H);
-        st = RENDER_EINVAL;
-        goto out;
     }
 
     /* (4) GL. An error flag left set by anything before must not fail this plot. */
