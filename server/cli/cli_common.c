@@ -445,3 +445,20 @@ out:
     return rc;
 }
 
+
+int cli_png_render(const char *prog, const char *out, cli_png_target *t,
+                   const render_spec *spec) {
+    unsigned char *png = NULL;
+    size_t len = 0;
+    char err[300];
+    render_status rs = render_plot(spec, &png, &len, err, sizeof err);
+    int st;
+    if (rs != RENDER_OK) {
+        fprintf(stderr, "%s: rendering failed: %s: %s\n", prog, render_strerror(rs), err);
+        st = 1;
+    } else {
+        st = cli_png_write(prog, out, t, png, len);
+    }
+    render_free(png);
+    return st;
+}

@@ -4,6 +4,7 @@
 #ifndef CLI_COMMON_H
 #define CLI_COMMON_H
 #include "api.h"
+#include "render.h"
 #include <limits.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -67,6 +68,10 @@ int cli_png_plan(const char *prog, const char *out, cli_png_target *t);
  * ever left. */
 int cli_png_write(const char *prog, const char *out, cli_png_target *t, const unsigned char *png,
                   size_t len);
+/* Renders spec (render/) and writes the PNG as t says (cli_png_write). 0, or 1 with a
+ * message. */
+int cli_png_render(const char *prog, const char *out, cli_png_target *t,
+                   const render_spec *spec);
 
 /* The write phase's guard against SIGINT, SIGTERM and SIGHUP. Those at their default action
  * are caught (a handler notes the signal; any thread may take it: libraries start their own

@@ -398,18 +398,7 @@ int cmd_plot_diag(int argc, char **argv) {
             st = built == -2 ? 1 : 2;
         }
     }
-    if (!st) {
-        unsigned char *png = NULL;
-        size_t len = 0;
-        render_status rs = render_plot(&plot.spec, &png, &len, err, sizeof err);
-        if (rs != RENDER_OK) {
-            fprintf(stderr, "%s: rendering failed: %s: %s\n", prog, render_strerror(rs), err);
-            st = 1;
-        } else {
-            st = cli_png_write(prog, out, &pt, png, len);
-        }
-        render_free(png);
-    }
+    if (!st) st = cli_png_render(prog, out, &pt, &plot.spec);
     srv_dplot_free(&plot);
     render_shutdown();
     for (int i = 0; i < 2; i++) {

@@ -330,18 +330,7 @@ int cmd_plot(int argc, char **argv) {
         fprintf(stderr, "%s: %s\n", PROG, err);
         st = built == -2 ? 1 : 2;
     }
-    if (!st) {
-        unsigned char *png = NULL;
-        size_t len = 0;
-        render_status rs = render_plot(&plot.spec, &png, &len, err, sizeof err);
-        if (rs != RENDER_OK) {
-            fprintf(stderr, "%s: rendering failed: %s: %s\n", PROG, render_strerror(rs), err);
-            st = 1;
-        } else {
-            st = cli_png_write(PROG, out, &pp, png, len);
-        }
-        render_free(png);
-    }
+    if (!st) st = cli_png_render(PROG, out, &pp, &plot.spec);
     srv_plot_free(&plot);
     render_shutdown();
     for (int i = 0; i < 2; i++) free(rd[i].data);
