@@ -41,6 +41,14 @@ int route_load_done(srv_req *r, srv_resp *resp, const char *id, int with_request
                     srv_job_row *row);
 int route_find_signal(srv_resp *resp, const char *name);
 
+/* Paging of the list routes (jobs, studies): ?limit= (1..100, default 20) and ?page_token=,
+ * the letter prefix + the seq of the last row of the previous page in hex, XOR-masked so
+ * clients treat it as opaque. route_paging: 0 with *limit and *before (0: from the newest),
+ * or -1 with a 400 naming the parameter in resp. route_page_token: the token after seq. */
+int route_paging(srv_req *r, srv_resp *resp, char prefix, unsigned long long mask, int *limit,
+                 long long *before);
+void route_page_token(char prefix, unsigned long long mask, long long seq, char buf[40]);
+
 /* routes_studies.c: the studies of API.md. */
 void route_studies_create(srv_req *r, srv_resp *resp);
 void route_studies_list(srv_req *r, srv_resp *resp);

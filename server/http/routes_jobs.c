@@ -200,27 +200,49 @@ out:
     free(errs);
 }
 
-/* page_token: "p" + the seq of the last job of the previous page, in hex, XOR-masked so
- * clients treat it as opaque. */
 static const unsigned long long TOKEN_MASK = 0x5eedc0ffee15bad5ULL;
 
-static void make_token(long long seq, char buf[40]) {
-    snprintf(buf, 40, "p%016llx", (unsigned long long)seq ^ TOKEN_MASK);
+void route_page_token(char prefix, unsigned long long mask, long long seq, char buf[40]) {
+    snprintf(buf, 40, "%c%016llx", prefix, (unsigned long long)seq ^ mask);
 }
 
-static long long parse_token(const char *t) {
-    if (t[0] != 'p' || strlen(t) != 17 || strspn(t + 1, "0123456789abcdef") != 16) return -1;
+/* The seq in a token of ours, or -1. */
+static long long parse_token(const char *t, char prefix, unsigned long long mask) {
+    if (t[0] != prefix || strlen(t) != 17 || strspn(t + 1, "0123456789abcdef") != 16) return -1;
     char *end;
     unsigned long long v = strtoull(t + 1, &end, 16);
     if (*end) return -1;
-    long long seq = (long long)(v ^ TOKEN_MASK);
+    long long seq = (long long)(v ^ mask);
     return seq > 0 ? seq : -1;
+}
+
+int route_paging(srv_req *r, srv_resp *resp, char prefix, unsigned long long mask, int *limit,
+                 long long *before) {
+    const char *lim = srv_query(r, "limit"), *tok = srv_query(r, "page_token");
+    *limit = LIST_DEFAULT;
+    *before = 0;
+    if (lim) {
+        long v;
+        if (srv_parse_whole(lim, 1, LIST_MAX, &v)) {
+            srv_resp_problem(resp, 400, "limit must be an integer from 1 to 100", "limit",
+                             "out of range");
+            return -1;
+        }
+        *limit = (int)v;
+    }
+    if (tok && *tok) {
+        *before = parse_token(tok, prefix, mask);
+        if (*before < 0) {
+            srv_resp_problem(resp, 400, "page_token is not one this server gave", "page_token",
+                             "invalid token");
+            return -1;
+        }
+    }
+    return 0;
 }
 
 void route_jobs_list(srv_req *r, srv_resp *resp) {
     const char *state = srv_query(r, "state");
-    const char *lim = srv_query(r, "limit");
-    const char *tok = srv_query(r, "page_token");
     const char *view = srv_query(r, "view");
     int brief = view && !strcmp(view, "brief");
     if (view && !brief && strcmp(view, "full")) {
@@ -237,25 +259,9 @@ void route_jobs_list(srv_req *r, srv_resp *resp) {
             return;
         }
     }
-    int limit = LIST_DEFAULT;
-    if (lim) {
-        long v;
-        if (srv_parse_whole(lim, 1, LIST_MAX, &v)) {
-            srv_resp_problem(resp, 400, "limit must be an integer from 1 to 100", "limit",
-                             "out of range");
-            return;
-        }
-        limit = (int)v;
-    }
-    long long before = 0;
-    if (tok && *tok) {
-        before = parse_token(tok);
-        if (before < 0) {
-            srv_resp_problem(resp, 400, "page_token is not one this server gave", "page_token",
-                             "invalid token");
-            return;
-        }
-    }
+    int limit;
+    long long before;
+    if (route_paging(r, resp, 'p', TOKEN_MASK, &limit, &before)) return;
     srv_job_row *rows = calloc((size_t)limit + 1, sizeof *rows);
     if (!rows) {
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
@@ -279,7 +285,7 @@ void route_jobs_list(srv_req *r, srv_resp *resp) {
     }
     if (n > limit) {
         char t[40];
-        make_token(rows[limit - 1].seq, t);
+        route_page_token('p', TOKEN_MASK, rows[limit - 1].seq, t);
         cJSON_AddStringToObject(root, "next_page_token", t);
     } /* no next_page_token: the last page (API.md) */
     for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);

@@ -23,7 +23,7 @@
 #include <string.h>
 #include <time.h>
 
-enum { LIST_DEFAULT = 20, LIST_MAX = 100, TOP_DEFAULT = 20 };
+enum { TOP_DEFAULT = 20 };
 /* Bound on the cells one table or ranking request reads (jobs x columns, 8 bytes each). */
 static const double MAX_CELLS = 60e6;
 
@@ -236,31 +236,9 @@ out:
 static const unsigned long long TOKEN_MASK = 0x57ed1e5c0ffee123ULL;
 
 void route_studies_list(srv_req *r, srv_resp *resp) {
-    const char *lim = srv_query(r, "limit"), *tok = srv_query(r, "page_token");
-    int limit = LIST_DEFAULT;
-    if (lim) {
-        long v;
-        if (srv_parse_whole(lim, 1, LIST_MAX, &v)) {
-            srv_resp_problem(resp, 400, "limit must be an integer from 1 to 100", "limit",
-                             "out of range");
-            return;
-        }
-        limit = (int)v;
-    }
-    long long before = 0;
-    if (tok && *tok) {
-        char *end;
-        unsigned long long v = tok[0] == 's' && strlen(tok) == 17 &&
-                                       strspn(tok + 1, "0123456789abcdef") == 16
-                                   ? strtoull(tok + 1, &end, 16)
-                                   : 0;
-        before = v ? (long long)(v ^ TOKEN_MASK) : -1;
-        if (!v || *end || before <= 0) {
-            srv_resp_problem(resp, 400, "page_token is not one this server gave", "page_token",
-                             "invalid token");
-            return;
-        }
-    }
+    int limit;
+    long long before;
+    if (route_paging(r, resp, 's', TOKEN_MASK, &limit, &before)) return;
     srv_study_row *rows = calloc((size_t)limit + 1, sizeof *rows);
     if (!rows) {
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
@@ -281,7 +259,7 @@ void route_studies_list(srv_req *r, srv_resp *resp) {
     }
     if (n > limit) {
         char t[40];
-        snprintf(t, sizeof t, "s%016llx", (unsigned long long)rows[limit - 1].seq ^ TOKEN_MASK);
+        route_page_token('s', TOKEN_MASK, rows[limit - 1].seq, t);
         cJSON_AddStringToObject(root, "next_page_token", t);
     }
     for (int i = 0; i < n; i++) srv_study_row_clear(&rows[i]);
