@@ -700,6 +700,18 @@ int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void
 /* The seq whose rows in results/tsa hold job ?'s results: its own, or the job it reuses. */
 #define RESULT_SEQ "(SELECT coalesce(reused_from, seq) FROM jobs WHERE seq = ?)"
 
+/* floats of a little-endian float32 blob. Returns new memory, NULL when out of memory. */
+static float *blob_floats(const unsigned char *b, size_t cnt) {
+    float *v = malloc(cnt ? cnt * sizeof(float) : 1);
+    if (!v) return NULL;
+    for (size_t i = 0; i < cnt; i++) {
+        uint32_t u = (uint32_t)b[4 * i] | (uint32_t)b[4 * i + 1] << 8 |
+                     (uint32_t)b[4 * i + 2] << 16 | (uint32_t)b[4 * i + 3] << 24;
+        memcpy(&v[i], &u, 4);
+    }
+    return v;
+}
+
 int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **out,
                    size_t *n) {
     sqlite3 *db = conn_get(st);
@@ -716,16 +728,9 @@ int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **o
         sqlite3_bind_int(s, 3, kind);
         int rc = sqlite3_step(s);
         if (rc == SQLITE_ROW) {
-            size_t bytes = (size_t)sqlite3_column_bytes(s, 0);
-            size_t cnt = bytes / sizeof(float);
-            float *v = malloc(cnt ? cnt * sizeof(float) : 1);
+            size_t cnt = (size_t)sqlite3_column_bytes(s, 0) / sizeof(float);
+            float *v = blob_floats(sqlite3_column_blob(s, 0), cnt);
             if (v) {
-                const unsigned char *b = sqlite3_column_blob(s, 0);
-                for (size_t i = 0; i < cnt; i++) {
-                    uint32_t u = (uint32_t)b[4 * i] | (uint32_t)b[4 * i + 1] << 8 |
-                                 (uint32_t)b[4 * i + 2] << 16 | (uint32_t)b[4 * i + 3] << 24;
-                    memcpy(&v[i], &u, 4);
-                }
                 *out = v;
                 *n = cnt;
                 ret = SRV_OK;
@@ -738,18 +743,6 @@ int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **o
     sqlite3_finalize(s);
     conn_put(st, db);
     return ret;
-}
-
-/* floats of a little-endian float32 blob. Returns new memory, NULL when out of memory. */
-static float *blob_floats(const unsigned char *b, size_t cnt) {
-    float *v = malloc(cnt ? cnt * sizeof(float) : 1);
-    if (!v) return NULL;
-    for (size_t i = 0; i < cnt; i++) {
-        uint32_t u = (uint32_t)b[4 * i] | (uint32_t)b[4 * i + 1] << 8 |
-                     (uint32_t)b[4 * i + 2] << 16 | (uint32_t)b[4 * i + 3] << 24;
-        memcpy(&v[i], &u, 4);
-    }
-    return v;
 }
 
 int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **out, size_t *n,
