@@ -185,4 +185,52 @@ int srv_store_reuse(srv_store *st, const char *id, const char *physics,
 /* Bytes of the database (page_count x page_size). */
 long long srv_store_db_bytes(srv_store *st);
 
+/* ---- several nodes on one database (store_nodes.c; issue 14) ----
+ * Every claim is a lease: the job's row names the node and an expiry on the database's
+ * clock (lease_until, ms). The node's heartbeat renews the leases of its running jobs; a
+ * node that stops renewing loses them to srv_store_rescue. Every write about a running job
+ * (progress, succeed, end, requeue, reuse) holds only while the claim is still this one
+ * (node and claim number, the job's attempts when it was claimed), so a late finisher
+ * loses cleanly. SQLite has one node, PostgreSQL any number. */
+typedef struct {
+    char id[40];          /* unique per process start: host-pid-random */
+    char host[128];
+    char started_at[32];
+    int workers;
+    double lease;         /* seconds a claim lasts unrenewed (default 30) */
+} srv_node_info;
+/* 1 when several nodes may share this store (PostgreSQL): jobs queued by other nodes are
+ * claimed from the store, not from this process's memory. */
+int srv_store_shared(srv_store *st);
+/* Registers this node (a row of nodes) and makes every later claim carry its lease. 0/-1. */
+int srv_store_node_register(srv_store *st, const srv_node_info *n);
+/* Heartbeat: renews the lease of every running job of this node, sets the node's
+ * heartbeat_at, busy and jobs_done, and calls cancelled(id) for each running job of this
+ * node whose cancel was asked (on any node). 0 or -1 (store unavailable). */
+int srv_store_heartbeat(srv_store *st, int busy, long long jobs_done,
+                        void (*cancelled)(const char *id, void *ctx), void *ctx);
+/* Running jobs whose lease lapsed go back to queued (those of a cancelled study to
+ * cancelled; past SRV_MAX_ATTEMPTS claims to failed, with the reason). Count or -1. */
+#define SRV_MAX_ATTEMPTS 5
+int srv_store_rescue(srv_store *st);
+/* A clean stop: the node's row says so (heartbeat_at stays). */
+int srv_store_node_leave(srv_store *st);
+typedef struct {
+    char id[40], host[128], started_at[32], heartbeat_at[32];
+    int workers, busy, alive; /* alive: heartbeat within a lease and not left */
+    long long jobs_done;
+} srv_node_row;
+/* Nodes seen in the last day, newest heartbeat first. Count or -1. */
+int srv_store_nodes(srv_store *st, srv_node_row *rows, int cap);
+/* Asks whichever node runs the job to cancel it (its heartbeat sees it within a second).
+ * 1 when it is running, 0 when not. */
+int srv_store_request_cancel(srv_store *st, const char *id);
+/* The oldest queued single job (any node's), claimed with a lease; 1 with its id, request
+ * and claim, 0 none, -1 store error. */
+int srv_store_claim_queued(srv_store *st, const char *started_at, char id[40],
+                           char **request, size_t *request_len, long long *claim);
+/* 1 while the database cannot be reached (the last call failed with SRV_DB_FAIL_GONE and no
+ * reconnect has worked since); the daemon answers 503 with Retry-After meanwhile. */
+int srv_store_unavailable(srv_store *st);
+
 #endif
