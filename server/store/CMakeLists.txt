@@ -1,12 +1,39 @@
-# dtstore: jobs and results in one SQLite file. SQL text stays in this folder.
-# migrations/*.sql embedded into the binary (the container needs no source tree).
-file(GLOB DT_MIGRATION_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/migrations/*.sql)
-set(DT_MIGRATIONS_C ${CMAKE_CURRENT_BINARY_DIR}/migrations_embedded.c)
-add_custom_command(OUTPUT ${DT_MIGRATIONS_C}
-  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR}/migrations -DOUT=${DT_MIGRATIONS_C}
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_migrations.cmake
-  DEPENDS ${DT_MIGRATION_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/embed_migrations.cmake
-  COMMENT "Embedding SQL migrations")
-add_library(dtstore STATIC store.c store_studies.c ${DT_MIGRATIONS_C})
+# dtstore: jobs and results in SQLite (one machine) or PostgreSQL (several nodes).
+# SQL text stays in this folder. The store's logic (store*.c) speaks db.h; db.c dispatches
+# to the drivers (db_engine.h): db_sqlite.c always, db_pg.c when libpq is found (DT_HAVE_PG;
+# without it srv_db_open refuses a postgresql:// URL with a message saying so).
+# migrations/{sqlite,postgresql}/*.sql embedded into the binary (the container needs no
+# source tree).
+set(DT_MIGRATIONS_C "")
+foreach(engine sqlite postgresql)
+  if(engine STREQUAL "sqlite")
+    set(name srv_migrations_sqlite)
+  else()
+    set(name srv_migrations_pg)
+  endif()
+  file(GLOB files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/migrations/${engine}/*.sql)
+  set(out ${CMAKE_CURRENT_BINARY_DIR}/migrations_${engine}.c)
+  add_custom_command(OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR}/migrations/${engine} -DNAME=${name}
+            -DOUT=${out} -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_migrations.cmake
+    DEPENDS ${files} ${CMAKE_CURRENT_SOURCE_DIR}/embed_migrations.cmake
+    COMMENT "Embedding ${engine} migrations")
+  list(APPEND DT_MIGRATIONS_C ${out})
+endforeach()
+
+option(DT_POSTGRESQL "Build the PostgreSQL driver when libpq is found" ON)
+set(DT_STORE_SOURCES store.c store_studies.c db.c db_sqlite.c)
+if(DT_POSTGRESQL AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/db_pg.c)
+  pkg_check_modules(LIBPQ IMPORTED_TARGET libpq)
+endif()
+add_library(dtstore STATIC ${DT_STORE_SOURCES} ${DT_MIGRATIONS_C})
 target_include_directories(dtstore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dtstore PUBLIC dtsrvutil PkgConfig::SQLITE3 PkgConfig::ZLIB Threads::Threads)
+if(LIBPQ_FOUND)
+  target_sources(dtstore PRIVATE db_pg.c)
+  target_compile_definitions(dtstore PRIVATE DT_HAVE_PG)
+  target_link_libraries(dtstore PUBLIC PkgConfig::LIBPQ)
+  message(STATUS "dtstore: PostgreSQL driver (libpq ${LIBPQ_VERSION})")
+else()
+  message(STATUS "dtstore: no PostgreSQL driver (DT_POSTGRESQL=${DT_POSTGRESQL}, libpq or db_pg.c missing)")
+endif()

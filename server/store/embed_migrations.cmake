@@ -1,9 +1,9 @@
-# Generates a C file embedding migrations/NNNN_name.sql, in name order, as
-#   const struct srv_migration srv_migrations[]; const int srv_nmigrations;
-# Run as: cmake -DSRC=<migrations dir> -DOUT=<file.c> -P embed_migrations.cmake
+# Generates a C file embedding <SRC>/NNNN_name.sql, in name order, as
+#   const srv_db_migration <NAME>[]; const int <NAME>_n;
+# Run as: cmake -DSRC=<migrations dir> -DNAME=<C name> -DOUT=<file.c> -P embed_migrations.cmake
 file(GLOB files RELATIVE ${SRC} ${SRC}/[0-9][0-9][0-9][0-9]_*.sql)
 list(SORT files)
-set(body "/* Generated from migrations/ by server/store/embed_migrations.cmake. Do not edit. */\n")
+set(body "/* Generated from ${SRC} by server/store/embed_migrations.cmake. Do not edit. */\n")
 string(APPEND body "#include \"migrations.h\"\n")
 set(table "")
 set(i 0)
@@ -14,7 +14,7 @@ foreach(f ${files})
   string(APPEND table "    {\"${f}\", m${i}},\n")
   math(EXPR i "${i} + 1")
 endforeach()
-string(APPEND body "const struct srv_migration srv_migrations[] = {\n${table}    {0, 0}};\n")
-string(APPEND body "const int srv_nmigrations = ${i};\n")
+string(APPEND body "const srv_db_migration ${NAME}[] = {\n${table}    {0, 0}};\n")
+string(APPEND body "const int ${NAME}_n = ${i};\n")
 file(WRITE ${OUT}.tmp "${body}")
 execute_process(COMMAND ${CMAKE_COMMAND} -E copy_if_different ${OUT}.tmp ${OUT})

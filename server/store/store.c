@@ -100,22 +100,22 @@ static int migrate(sqlite3 *db, char *err, size_t errlen) {
         sqlite3_step(s) == SQLITE_ROW)
         version = sqlite3_column_int(s, 0);
     sqlite3_finalize(s);
-    if (version < 0 || version > srv_nmigrations) {
+    if (version < 0 || version > srv_migrations_sqlite_n) {
         exec_sql(db, "ROLLBACK", e, sizeof e);
         snprintf(err, errlen, "database schema version %d is not one this binary knows (%d)",
-                 version, srv_nmigrations);
+                 version, srv_migrations_sqlite_n);
         return -1;
     }
-    for (int i = version; i < srv_nmigrations; i++) {
-        if (exec_sql(db, srv_migrations[i].sql, e, sizeof e)) {
+    for (int i = version; i < srv_migrations_sqlite_n; i++) {
+        if (exec_sql(db, srv_migrations_sqlite[i].sql, e, sizeof e)) {
             exec_sql(db, "ROLLBACK", e + 128, sizeof e - 128);
-            snprintf(err, errlen, "migration %s: %s", srv_migrations[i].name, e);
+            snprintf(err, errlen, "migration %s: %s", srv_migrations_sqlite[i].name, e);
             return -1;
         }
-        srv_log("store: applied migration %s", srv_migrations[i].name);
+        srv_log("store: applied migration %s", srv_migrations_sqlite[i].name);
     }
     char sql[64];
-    snprintf(sql, sizeof sql, "PRAGMA user_version = %d", srv_nmigrations);
+    snprintf(sql, sizeof sql, "PRAGMA user_version = %d", srv_migrations_sqlite_n);
     if (exec_sql(db, sql, e, sizeof e) || exec_sql(db, "COMMIT", e, sizeof e)) {
         exec_sql(db, "ROLLBACK", e + 128, sizeof e - 128);
         snprintf(err, errlen, "migrations: %s", e);
