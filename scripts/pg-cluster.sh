@@ -37,7 +37,9 @@ running() {
   [ -f "$dir/cluster" ] || return 1
   run=$(cat "$dir/cluster")
   [ -d "$run/data" ] || return 1
-  as_pg "$PG_BIN/pg_ctl" -D "$run/data" status >/dev/null 2>&1
+  # pg_isready rather than pg_ctl status: a killed postmaster left unreaped (a zombie)
+  # still passes kill -0.
+  "$PG_BIN/pg_isready" -q -h "$run" -p "$PG_PORT" >/dev/null 2>&1
 }
 url_of() { echo "postgresql://drivetrain:drivetrain@/drivetrain?host=$1&port=$PG_PORT"; }
 stop_cluster() {
