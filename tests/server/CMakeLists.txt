@@ -69,3 +69,39 @@ target_compile_definitions(test_http PRIVATE DT_BIN="$<TARGET_FILE:drivetrain>" 
 add_dependencies(test_http drivetrain)
 add_test(NAME server_http COMMAND test_http)
 set_tests_properties(server_http PROPERTIES LABELS server TIMEOUT 900)
+
+# PostgreSQL (issue 14): one throwaway cluster for the whole ctest run (scripts/pg-cluster.sh:
+# Debian's postgresql-15 as the postgres user, unix socket only), started and stopped by a
+# fixture; the tests that use it run through `pg-cluster.sh exec`, which sets
+# DRIVETRAIN_TEST_PG to its URL (each test makes a database of its own there). Without libpq
+# (no db_pg.c in dtstore) or without the server binaries they run their SQLite half only.
+get_target_property(DT_STORE_SOURCES dtstore SOURCES)
+string(FIND "${DT_STORE_SOURCES}" "db_pg.c" DT_STORE_HAS_PG)
+set(DT_PG_BIN /usr/lib/postgresql/15/bin)
+set(DT_PG_CLUSTER ${CMAKE_CURRENT_BINARY_DIR}/pg-cluster)
+set(DT_PG_SH ${PROJECT_SOURCE_DIR}/scripts/pg-cluster.sh)
+if(DT_STORE_HAS_PG GREATER -1 AND EXISTS ${DT_PG_BIN}/initdb)
+  set(DT_PG_TESTS ON)
+  add_test(NAME pg_cluster_start COMMAND sh ${DT_PG_SH} start ${DT_PG_CLUSTER})
+  add_test(NAME pg_cluster_stop COMMAND sh ${DT_PG_SH} stop ${DT_PG_CLUSTER})
+  set_tests_properties(pg_cluster_start PROPERTIES FIXTURES_SETUP pg LABELS "server;blackbox"
+                       TIMEOUT 120)
+  set_tests_properties(pg_cluster_stop PROPERTIES FIXTURES_CLEANUP pg LABELS "server;blackbox"
+                       TIMEOUT 120)
+  set(DT_PG_EXEC sh ${DT_PG_SH} exec ${DT_PG_CLUSTER})
+else()
+  set(DT_PG_TESTS OFF)
+  set(DT_PG_EXEC "")
+  message(STATUS "tests: no PostgreSQL half (libpq or ${DT_PG_BIN}/initdb missing)")
+endif()
+
+# db.h's two drivers (server/store/db_sqlite.c, db_pg.c) against documented behaviour.
+add_executable(test_db test_db.c)
+target_include_directories(test_db PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_db PRIVATE dtstore m)
+target_compile_definitions(test_db PRIVATE _DEFAULT_SOURCE)
+add_test(NAME server_db COMMAND ${DT_PG_EXEC} $<TARGET_FILE:test_db>)
+set_tests_properties(server_db PROPERTIES LABELS server TIMEOUT 300)
+if(DT_PG_TESTS)
+  set_tests_properties(server_db PROPERTIES FIXTURES_REQUIRED pg)
+endif()
