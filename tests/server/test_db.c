@@ -422,6 +422,8 @@ static void url_with_db(char *out, size_t len, const char *url, const char *name
     snprintf(out, len, "%s%sdbname=%s", url, strchr(url, '?') ? "&" : "?", name);
 }
 
+static char pg_dbname[64]; /* the test's own database */
+
 static void pg_only(const char *url) {
     srv_db *a = open_or_die(url), *b = open_or_die(url);
     CHECK(srv_db_kind(a) == SRV_DB_PG);
@@ -445,6 +447,28 @@ static void pg_only(const char *url) {
               "after the reconnect: %s", srv_db_errmsg(a));
     srv_stmt_free(s);
     CHECK(one_int(a, "SELECT pg_backend_pid()") != pid);
+    /* while the server refuses new connections alive says 0; once it takes them, 1 */
+    exec_ok(b, "SELECT 1"); /* b's own connection stays */
+    char lim[200];
+    snprintf(lim, sizeof lim, "ALTER DATABASE %s CONNECTION LIMIT 0", pg_dbname);
+    exec_ok(b, lim);
+    pid = one_int(a, "SELECT pg_backend_pid()");
+    s = srv_db_prepare(b, "SELECT pg_terminate_backend(CAST(? AS INTEGER), 10000)");
+    if (s) {
+        srv_stmt_int(s, 1, pid);
+        CHECK(srv_stmt_step(s) == SRV_DB_ROW);
+    }
+    srv_stmt_free(s);
+    CHECK(srv_db_exec(a, "SELECT 1") == -1 && srv_db_failure(a) == SRV_DB_FAIL_GONE);
+    usleep(1100000); /* past the last reset's second */
+    CHECK(srv_db_alive(a) == 0);
+    CHECK_MSG(strstr(srv_db_errmsg(a), "too many connections") != NULL, "%s", srv_db_errmsg(a));
+    CHECK(srv_db_alive(a) == 0);
+    snprintf(lim, sizeof lim, "ALTER DATABASE %s CONNECTION LIMIT -1", pg_dbname);
+    exec_ok(b, lim);
+    usleep(1100000);
+    CHECK(srv_db_alive(a) == 1);
+    CHECK_EQ_INT(one_int(a, "SELECT 7"), 7);
 
     /* a concurrent update under REPEATABLE READ: RETRY */
     exec_ok(a, "CREATE TABLE rr (id INTEGER PRIMARY KEY, v INTEGER)");
@@ -574,6 +598,7 @@ int main(void) {
     /* A database of its own, so that nothing else on the cluster is touched. */
     char name[64], own[1200], sql[200];
     snprintf(name, sizeof name, "dt_test_db_%ld", (long)getpid());
+    snprintf(pg_dbname, sizeof pg_dbname, "%s", name);
     srv_db *admin = open_or_die(url);
     snprintf(sql, sizeof sql, "DROP DATABASE IF EXISTS %s", name);
     exec_ok(admin, sql);
