@@ -25,7 +25,8 @@ die() { echo "pg-cluster.sh: $*" >&2; exit 1; }
 
 if [ "$(id -u)" = 0 ]; then
   pguser=postgres
-  id "$pguser" >/dev/null 2>&1 || die "running as root needs a 'postgres' user (apt-get install postgresql-15)"
+  id "$pguser" >/dev/null 2>&1 ||
+    die "running as root needs a 'postgres' user (apt-get install postgresql-15)"
   as_pg() { runuser -u "$pguser" -- "$@"; }
 else
   pguser=$(id -un)

@@ -29,9 +29,20 @@
 
 /* pg_type OIDs (catalog/pg_type_d.h, fixed since forever). */
 enum {
-    OID_BOOL = 16, OID_BYTEA = 17, OID_CHAR = 18, OID_NAME = 19, OID_INT8 = 20,
-    OID_INT2 = 21, OID_INT4 = 23, OID_TEXT = 25, OID_OID = 26, OID_FLOAT4 = 700,
-    OID_FLOAT8 = 701, OID_UNKNOWN = 705, OID_BPCHAR = 1042, OID_VARCHAR = 1043,
+    OID_BOOL = 16,
+    OID_BYTEA = 17,
+    OID_CHAR = 18,
+    OID_NAME = 19,
+    OID_INT8 = 20,
+    OID_INT2 = 21,
+    OID_INT4 = 23,
+    OID_TEXT = 25,
+    OID_OID = 26,
+    OID_FLOAT4 = 700,
+    OID_FLOAT8 = 701,
+    OID_UNKNOWN = 705,
+    OID_BPCHAR = 1042,
+    OID_VARCHAR = 1043,
     OID_VOID = 2278
 };
 /* The advisory lock of migrations ("drvtrain" in ASCII): the same on every node. */
@@ -65,8 +76,12 @@ typedef struct {
     char (*scratch)[40]; /* per column: numbers read as text */
 } pg_stmt;
 
-static pg_db *DB(srv_db *d) { return (pg_db *)d; }
-static pg_stmt *ST(srv_stmt *s) { return (pg_stmt *)s; }
+static pg_db *DB(srv_db *d) {
+    return (pg_db *)d;
+}
+static pg_stmt *ST(srv_stmt *s) {
+    return (pg_stmt *)s;
+}
 
 static long long mono_ms(void) {
     struct timespec ts;
@@ -82,7 +97,8 @@ static void one_line(char *out, size_t len, const char *msg) {
     for (const char *p = msg ? msg : ""; *p && o + 3 < len; p++) {
         char c = *p == '\t' ? ' ' : *p;
         if (c == '\n') {
-            while (p[1] == '\n' || p[1] == ' ' || p[1] == '\t') p++;
+            while (p[1] == '\n' || p[1] == ' ' || p[1] == '\t')
+                p++;
             if (p[1] == 0) break;
             out[o++] = ';';
             out[o++] = ' ';
@@ -92,7 +108,8 @@ static void one_line(char *out, size_t len, const char *msg) {
             out[o++] = c;
         }
     }
-    while (o > 0 && (out[o - 1] == ' ' || out[o - 1] == ';')) o--;
+    while (o > 0 && (out[o - 1] == ' ' || out[o - 1] == ';'))
+        o--;
     out[o] = 0;
 }
 
@@ -168,15 +185,16 @@ static void quiet_notices(void *arg, const char *msg) {
 /* ---- placeholders ---- */
 
 static int ident_char(char c) {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-           c == '_' || c == '$' || (unsigned char)c >= 0x80;
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+           c == '$' || (unsigned char)c >= 0x80;
 }
 
 /* The end of the dollar quote's opening tag at p ("$$" or "$tag$"), or NULL. */
 static const char *dollar_tag_end(const char *p) {
     const char *q = p + 1;
     if (*q >= '0' && *q <= '9') return NULL; /* $1: a parameter */
-    while (*q && *q != '$' && ident_char(*q)) q++;
+    while (*q && *q != '$' && ident_char(*q))
+        q++;
     return *q == '$' ? q + 1 : NULL;
 }
 
@@ -184,7 +202,8 @@ static const char *dollar_tag_end(const char *p) {
  * the largest number; NULL with err filled for ?0 or a number past 65535. */
 static char *rewrite_placeholders(const char *sql, int *nparams, char *err, size_t errlen) {
     size_t n = strlen(sql), q = 0;
-    for (size_t i = 0; i < n; i++) q += sql[i] == '?';
+    for (size_t i = 0; i < n; i++)
+        q += sql[i] == '?';
     char *out = malloc(n + q * 6 + 1);
     if (!out) {
         snprintf(err, errlen, "out of memory");
@@ -215,7 +234,8 @@ static char *rewrite_placeholders(const char *sql, int *nparams, char *err, size
                 }
             }
         } else if (*p == '-' && p[1] == '-') {
-            while (*p && *p != '\n') p++;
+            while (*p && *p != '\n')
+                p++;
         } else if (*p == '/' && p[1] == '*') { /* nested, as PostgreSQL's */
             int depth = 0;
             while (*p) {
@@ -233,7 +253,8 @@ static char *rewrite_placeholders(const char *sql, int *nparams, char *err, size
             const char *tag_end = dollar_tag_end(p);
             size_t tlen = (size_t)(tag_end - p);
             const char *close = tag_end;
-            while (*close && strncmp(close, p, tlen) != 0) close++;
+            while (*close && strncmp(close, p, tlen) != 0)
+                close++;
             p = *close ? close + tlen : close;
         } else if (*p == '?') {
             long v;
@@ -278,15 +299,20 @@ static void pg_close(srv_db *db) {
     free(db);
 }
 
-static int pg_exec(srv_db *db, const char *sql) { return run_simple(DB(db), sql); }
-static int pg_begin(srv_db *db) { return run_simple(DB(db), "BEGIN"); }
-static int pg_commit(srv_db *db) { return run_simple(DB(db), "COMMIT"); }
+static int pg_exec(srv_db *db, const char *sql) {
+    return run_simple(DB(db), sql);
+}
+static int pg_begin(srv_db *db) {
+    return run_simple(DB(db), "BEGIN");
+}
+static int pg_commit(srv_db *db) {
+    return run_simple(DB(db), "COMMIT");
+}
 
 /* Keeps the failure that made the caller roll back (the store reads it afterwards). */
 static void pg_rollback(srv_db *db) {
     pg_db *d = DB(db);
-    if (PQstatus(d->conn) != CONNECTION_OK || PQtransactionStatus(d->conn) == PQTRANS_IDLE)
-        return;
+    if (PQstatus(d->conn) != CONNECTION_OK || PQtransactionStatus(d->conn) == PQTRANS_IDLE) return;
     PQclear(PQexec(d->conn, "ROLLBACK"));
 }
 
@@ -331,7 +357,8 @@ static void pg_stmt_free(srv_stmt *st) {
     pg_stmt *s = ST(st);
     if (!s) return;
     clear_result(s);
-    for (int i = 0; i < s->nparams; i++) free(s->params[i].data);
+    for (int i = 0; i < s->nparams; i++)
+        free(s->params[i].data);
     free(s->params);
     free(s->sql);
     free(s);
@@ -357,7 +384,9 @@ static pg_param *param(pg_stmt *s, int i) {
     return p;
 }
 
-static void pg_bind_null(srv_stmt *st, int i) { param(ST(st), i); }
+static void pg_bind_null(srv_stmt *st, int i) {
+    param(ST(st), i);
+}
 
 static void pg_bind_text(srv_stmt *st, int i, const char *t) {
     pg_param *p = param(ST(st), i);
@@ -410,9 +439,21 @@ static void pg_bind_blob(srv_stmt *st, int i, const void *data, size_t n) {
 
 static int known_type(Oid t) {
     switch (t) {
-    case OID_BOOL: case OID_BYTEA: case OID_CHAR: case OID_NAME: case OID_INT8: case OID_INT2:
-    case OID_INT4: case OID_TEXT: case OID_OID: case OID_FLOAT4: case OID_FLOAT8:
-    case OID_UNKNOWN: case OID_BPCHAR: case OID_VARCHAR: case OID_VOID:
+    case OID_BOOL:
+    case OID_BYTEA:
+    case OID_CHAR:
+    case OID_NAME:
+    case OID_INT8:
+    case OID_INT2:
+    case OID_INT4:
+    case OID_TEXT:
+    case OID_OID:
+    case OID_FLOAT4:
+    case OID_FLOAT8:
+    case OID_UNKNOWN:
+    case OID_BPCHAR:
+    case OID_VARCHAR:
+    case OID_VOID:
         return 1;
     default:
         return 0;
@@ -428,8 +469,8 @@ static int run_stmt(pg_stmt *s) {
         else if (s->bad_index == -2)
             snprintf(m, sizeof m, "a blob parameter over 1 GB");
         else
-            snprintf(m, sizeof m, "parameter %d bound, but the statement has %d",
-                     s->bad_index, s->nparams);
+            snprintf(m, sizeof m, "parameter %d bound, but the statement has %d", s->bad_index,
+                     s->nparams);
         note_own(d, SRV_DB_FAIL_OTHER, m);
         return SRV_DB_ERR;
     }
@@ -490,7 +531,9 @@ static int pg_step(srv_stmt *st) {
     return s->row < s->nrows ? SRV_DB_ROW : SRV_DB_DONE;
 }
 
-static long long pg_changes(srv_stmt *st) { return ST(st)->changes; }
+static long long pg_changes(srv_stmt *st) {
+    return ST(st)->changes;
+}
 
 /* The raw value of column i of the current row, or NULL (no row, out of range, NULL). */
 static const char *raw(pg_stmt *s, int i, int *len, Oid *type) {
@@ -504,24 +547,39 @@ static const char *raw(pg_stmt *s, int i, int *len, Oid *type) {
 
 static uint64_t be(const char *p, int n) {
     uint64_t v = 0;
-    for (int k = 0; k < n; k++) v = v << 8 | (unsigned char)p[k];
+    for (int k = 0; k < n; k++)
+        v = v << 8 | (unsigned char)p[k];
     return v;
 }
 
 static int is_texty(Oid t) {
-    return t == OID_TEXT || t == OID_VARCHAR || t == OID_NAME || t == OID_BPCHAR ||
-           t == OID_CHAR || t == OID_UNKNOWN || t == OID_BYTEA;
+    return t == OID_TEXT || t == OID_VARCHAR || t == OID_NAME || t == OID_BPCHAR || t == OID_CHAR ||
+           t == OID_UNKNOWN || t == OID_BYTEA;
 }
 
 /* A number column's value: 1 with *iv (integers) or *dv (floats) set. */
 static int number(const char *v, int len, Oid t, long long *iv, double *dv, int *is_float) {
     *is_float = 0;
     switch (t) {
-    case OID_BOOL: *iv = len >= 1 && v[0] != 0; return 1;
-    case OID_INT2: if (len != 2) return 0; *iv = (int16_t)(uint16_t)be(v, 2); return 1;
-    case OID_INT4: if (len != 4) return 0; *iv = (int32_t)(uint32_t)be(v, 4); return 1;
-    case OID_OID: if (len != 4) return 0; *iv = (long long)(uint32_t)be(v, 4); return 1;
-    case OID_INT8: if (len != 8) return 0; *iv = (long long)be(v, 8); return 1;
+    case OID_BOOL:
+        *iv = len >= 1 && v[0] != 0;
+        return 1;
+    case OID_INT2:
+        if (len != 2) return 0;
+        *iv = (int16_t)(uint16_t)be(v, 2);
+        return 1;
+    case OID_INT4:
+        if (len != 4) return 0;
+        *iv = (int32_t)(uint32_t)be(v, 4);
+        return 1;
+    case OID_OID:
+        if (len != 4) return 0;
+        *iv = (long long)(uint32_t)be(v, 4);
+        return 1;
+    case OID_INT8:
+        if (len != 8) return 0;
+        *iv = (long long)be(v, 8);
+        return 1;
     case OID_FLOAT4: {
         if (len != 4) return 0;
         uint32_t b = (uint32_t)be(v, 4);
@@ -538,7 +596,8 @@ static int number(const char *v, int len, Oid t, long long *iv, double *dv, int 
         *is_float = 1;
         return 1;
     }
-    default: return 0;
+    default:
+        return 0;
     }
 }
 
@@ -611,8 +670,12 @@ static const void *pg_col_blob(srv_stmt *st, int i, size_t *n) {
     return txt;
 }
 
-static const char *pg_errmsg(srv_db *db) { return DB(db)->err; }
-static int pg_failure(srv_db *db) { return DB(db)->fail; }
+static const char *pg_errmsg(srv_db *db) {
+    return DB(db)->err;
+}
+static int pg_failure(srv_db *db) {
+    return DB(db)->fail;
+}
 
 static int pg_alive(srv_db *db) {
     pg_db *d = DB(db);
@@ -646,17 +709,15 @@ static long long query_int(pg_db *d, const char *sql, int *rows) {
     return v;
 }
 
-static int pg_migrate(srv_db *db, const srv_db_migration *files, int n, char *err,
-                      size_t errlen) {
+static int pg_migrate(srv_db *db, const srv_db_migration *files, int n, char *err, size_t errlen) {
     pg_db *d = DB(db);
     int rows = 0;
     long long version;
     char sql[128];
     if (run_simple(d, "BEGIN") != 0) goto db_fail;
-    if (query_int(d, "SELECT 0 FROM (SELECT pg_advisory_xact_lock(" MIGRATE_LOCK ")) l",
-                  NULL) < 0 ||
-        run_simple(d, "CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL)") !=
-            0)
+    if (query_int(d, "SELECT 0 FROM (SELECT pg_advisory_xact_lock(" MIGRATE_LOCK ")) l", NULL) <
+            0 ||
+        run_simple(d, "CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL)") != 0)
         goto db_fail;
     version = query_int(d, "SELECT version FROM schema_version", &rows);
     if (version < 0) goto db_fail;
@@ -696,11 +757,11 @@ static long long pg_bytes(srv_db *db) {
 }
 
 static const struct srv_db_ops pg_ops = {
-    pg_close,     pg_exec,       pg_begin,     pg_commit,     pg_rollback,  pg_prepare,
-    pg_stmt_free, pg_stmt_reset, pg_bind_text, pg_bind_int,   pg_bind_double,
-    pg_bind_blob, pg_bind_null,  pg_step,      pg_changes,    pg_is_null,   pg_col_int,
-    pg_col_double, pg_col_text,  pg_col_blob,  pg_errmsg,     pg_failure,   pg_alive,
-    pg_now_ms,    pg_migrate,    pg_bytes,
+    pg_close,     pg_exec,       pg_begin,     pg_commit,   pg_rollback,    pg_prepare,
+    pg_stmt_free, pg_stmt_reset, pg_bind_text, pg_bind_int, pg_bind_double, pg_bind_blob,
+    pg_bind_null, pg_step,       pg_changes,   pg_is_null,  pg_col_int,     pg_col_double,
+    pg_col_text,  pg_col_blob,   pg_errmsg,    pg_failure,  pg_alive,       pg_now_ms,
+    pg_migrate,   pg_bytes,
 };
 
 srv_db *srv_db_pg_open_(const char *url, char *err, size_t errlen) {
@@ -724,11 +785,16 @@ srv_db *srv_db_pg_open_(const char *url, char *err, size_t errlen) {
     }
     PQconninfoFree(opts);
     /* Defaults first: the URL's own values (expanded from dbname) override them. */
-    const char *keys[] = {"connect_timeout",   "keepalives",         "keepalives_idle",
-                          "keepalives_interval", "keepalives_count", "application_name",
-                          "dbname",            "client_encoding",    NULL};
-    const char *vals[] = {CONNECT_TIMEOUT, "1",   "30",   "10",   "3",
-                          "drivetrain",    url,   "UTF8", NULL};
+    const char *keys[] = {"connect_timeout",
+                          "keepalives",
+                          "keepalives_idle",
+                          "keepalives_interval",
+                          "keepalives_count",
+                          "application_name",
+                          "dbname",
+                          "client_encoding",
+                          NULL};
+    const char *vals[] = {CONNECT_TIMEOUT, "1", "30", "10", "3", "drivetrain", url, "UTF8", NULL};
     d->conn = PQconnectdbParams(keys, vals, 1);
     if (!d->conn || PQstatus(d->conn) != CONNECTION_OK) {
         char why[768];

@@ -6,17 +6,34 @@
 #   blackbox.sh DRIVETRAIN_BINARY TEST_SERVER_BINARY [STEP]
 # The server starts on 127.0.0.1:0; its port is read from its log and kept for the restarts
 # (SERVER_RESTART: kill -9, start again on the same database and port, wait for /healthz).
+# DT_BLACKBOX_DB=postgresql: the server's database is a fresh one on the PostgreSQL cluster
+# of DRIVETRAIN_TEST_PG (pg-cluster.sh exec sets it), dropped at the end; else an SQLite file.
 set -eu
 bin=$1 suite=$2
 top=$(cd "$(dirname "$0")/../.." && pwd)
 work=$(mktemp -d /tmp/dt-blackbox-XXXXXX)
+db=$work/var/test.db
+pgdb=
+if [ "${DT_BLACKBOX_DB:-sqlite}" = postgresql ]; then
+  if [ -z "${DRIVETRAIN_TEST_PG:-}" ]; then
+    echo "blackbox.sh: DT_BLACKBOX_DB=postgresql needs DRIVETRAIN_TEST_PG" >&2; exit 1
+  fi
+  pgdb=dt_blackbox_$$
+  psql "$DRIVETRAIN_TEST_PG" -qAt -v ON_ERROR_STOP=1 -c "DROP DATABASE IF EXISTS $pgdb" \
+    -c "CREATE DATABASE $pgdb" >/dev/null
+  case $DRIVETRAIN_TEST_PG in
+    *\?*) db="$DRIVETRAIN_TEST_PG&dbname=$pgdb" ;;
+    *) db="$DRIVETRAIN_TEST_PG?dbname=$pgdb" ;;
+  esac
+  echo "blackbox.sh: the server's database is $pgdb on $DRIVETRAIN_TEST_PG" | sed 's/:[^:@/]*@/@/'
+fi
 echo "tok-blackbox-$$" >"$work/token"
 cat >"$work/start.sh" <<EOS
 #!/bin/sh
 # Starts the server through docker/entrypoint.sh; waits until it listens and /healthz is 200.
 set -eu
 : >'$work/log.new'
-DRIVETRAIN_BIN='$bin' DRIVETRAIN_LISTEN="127.0.0.1:\${1:-0}" DRIVETRAIN_DB='$work/var/test.db' \\
+DRIVETRAIN_BIN='$bin' DRIVETRAIN_LISTEN="127.0.0.1:\${1:-0}" DRIVETRAIN_DB='$db' \\
 DRIVETRAIN_TOKEN_FILE='$work/token' DRIVETRAIN_WORKERS=2 DRIVETRAIN_GRACE=1 \\
   /bin/sh '$top/docker/entrypoint.sh' >/dev/null 2>'$work/log.new' &
 echo \$! >'$work/pid'
@@ -55,6 +72,12 @@ while kill -0 "$pid" 2>/dev/null && [ $i -lt 600 ]; do i=$((i + 1)); sleep 0.05;
 if ! grep -q "drivetrain serve: stopped" "$work/log.new"; then
   echo "blackbox.sh: the server did not stop cleanly on SIGTERM" >&2; code=1
 fi
-if [ $status = 0 ] && [ $code = 0 ]; then rm -rf "$work"; else
+if [ $status = 0 ] && [ $code = 0 ]; then
+  rm -rf "$work"
+  if [ -n "$pgdb" ]; then
+    psql "$DRIVETRAIN_TEST_PG" -qAt -c "DROP DATABASE IF EXISTS $pgdb WITH (FORCE)" \
+      >/dev/null || true
+  fi
+else
   echo "blackbox.sh: FAILED; logs in $work" >&2; exit 1
 fi

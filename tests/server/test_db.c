@@ -82,7 +82,8 @@ static void test_placeholders(srv_db *db) {
     CHECK_MSG(srv_stmt_step(s) == SRV_DB_DONE, "[%s] insert: %s", engine, srv_db_errmsg(db));
     CHECK_EQ_INT(srv_stmt_changes(s), 1);
     srv_stmt_free(s);
-    s = srv_db_prepare(db, "SELECT \"a?b\", \"c\"\"?\", '?' /* ? '?' */ FROM ph WHERE \"c\"\"?\" = ?");
+    s = srv_db_prepare(db,
+                       "SELECT \"a?b\", \"c\"\"?\", '?' /* ? '?' */ FROM ph WHERE \"c\"\"?\" = ?");
     CHECK_MSG(s != NULL, "[%s] prepare: %s", engine, srv_db_errmsg(db));
     if (!s) return;
     srv_stmt_text(s, 1, "x?");
@@ -100,17 +101,23 @@ static void test_values(srv_db *db) {
     exec_ok(db, "CREATE TABLE v (k INTEGER PRIMARY KEY, i BIGINT, d DOUBLE PRECISION, t TEXT, "
                 "b BYTEA)");
     /* (BYTEA on SQLite: NUMERIC affinity, which stores a blob as it is.) */
-    const long long ints[] = {INT64_MIN, INT64_MIN + 1, -1, 0, 1, INT64_MAX - 1, INT64_MAX,
-                              (long long)1 << 53, ((long long)1 << 53) + 1};
-    uint64_t bits[] = {0x3fb999999999999aULL /* 0.1 */, 0x3fd5555555555555ULL /* 1/3 */,
+    const long long ints[] = {
+        INT64_MIN,          INT64_MIN + 1,           -1, 0, 1, INT64_MAX - 1, INT64_MAX,
+        (long long)1 << 53, ((long long)1 << 53) + 1};
+    uint64_t bits[] = {0x3fb999999999999aULL /* 0.1 */,
+                       0x3fd5555555555555ULL /* 1/3 */,
                        0x0000000000000001ULL /* the smallest denormal */,
-                       0x0010000000000000ULL /* DBL_MIN */, 0x7fefffffffffffffULL /* DBL_MAX */,
-                       0x400921fb54442d18ULL /* pi */, 0xbff0000000000001ULL,
-                       0x7ff0000000000000ULL /* inf */, 0xfff0000000000000ULL /* -inf */,
+                       0x0010000000000000ULL /* DBL_MIN */,
+                       0x7fefffffffffffffULL /* DBL_MAX */,
+                       0x400921fb54442d18ULL /* pi */,
+                       0xbff0000000000001ULL,
+                       0x7ff0000000000000ULL /* inf */,
+                       0xfff0000000000000ULL /* -inf */,
                        0x3ff0000000000001ULL /* 1 + ulp */};
     const int nints = (int)(sizeof ints / sizeof ints[0]), nd = (int)(sizeof bits / sizeof bits[0]);
-    const char *text = "it's \"quoted\"; -- ? ?1 $1 \\ back\\slash \xc3\xb1 \xe6\x97\xa5\xe6\x9c\xac "
-                       "\xf0\x9f\x8e\x89 end";
+    const char *text =
+        "it's \"quoted\"; -- ? ?1 $1 \\ back\\slash \xc3\xb1 \xe6\x97\xa5\xe6\x9c\xac "
+        "\xf0\x9f\x8e\x89 end";
     srv_stmt *s = srv_db_prepare(db, "INSERT INTO v (k, i, d, t) VALUES (?, ?, ?, ?)");
     CHECK_MSG(s != NULL, "[%s] prepare: %s", engine, srv_db_errmsg(db));
     if (!s) return;
@@ -118,7 +125,10 @@ static void test_values(srv_db *db) {
     for (int k = 0; k < n; k++) {
         srv_stmt_reset(s);
         srv_stmt_int(s, 1, k);
-        if (k < nints) srv_stmt_int(s, 2, ints[k]); else srv_stmt_null(s, 2);
+        if (k < nints)
+            srv_stmt_int(s, 2, ints[k]);
+        else
+            srv_stmt_null(s, 2);
         if (k < nd) {
             double d;
             memcpy(&d, &bits[k], 8);
@@ -137,8 +147,8 @@ static void test_values(srv_db *db) {
     while (s && srv_stmt_step(s) == SRV_DB_ROW) {
         CHECK_EQ_INT(srv_stmt_col_int(s, 0), k);
         if (k < nints) {
-            CHECK_MSG(srv_stmt_col_int(s, 1) == ints[k], "[%s] int %d: %lld, want %lld", engine,
-                      k, srv_stmt_col_int(s, 1), ints[k]);
+            CHECK_MSG(srv_stmt_col_int(s, 1) == ints[k], "[%s] int %d: %lld, want %lld", engine, k,
+                      srv_stmt_col_int(s, 1), ints[k]);
             char want[32];
             snprintf(want, sizeof want, "%lld", ints[k]);
             const char *t = srv_stmt_col_text(s, 1);
@@ -183,7 +193,8 @@ static void test_values(srv_db *db) {
     srv_stmt_free(s);
     s = srv_db_prepare(db, "SELECT i, d, t, b FROM v WHERE k = 100");
     if (s && srv_stmt_step(s) == SRV_DB_ROW) {
-        for (int i = 0; i < 4; i++) CHECK(srv_stmt_is_null(s, i));
+        for (int i = 0; i < 4; i++)
+            CHECK(srv_stmt_is_null(s, i));
         size_t bn = 3;
         CHECK(srv_stmt_col_blob(s, 3, &bn) == NULL && bn == 0);
     } else {
@@ -242,8 +253,7 @@ static void test_changes_returning_tx(srv_db *db) {
         srv_stmt_reset(s);
         srv_stmt_int(s, 1, i);
         srv_stmt_int(s, 2, 100 + i);
-        CHECK_MSG(srv_stmt_step(s) == SRV_DB_ROW, "[%s] returning: %s", engine,
-                  srv_db_errmsg(db));
+        CHECK_MSG(srv_stmt_step(s) == SRV_DB_ROW, "[%s] returning: %s", engine, srv_db_errmsg(db));
         CHECK_EQ_INT(srv_stmt_col_int(s, 0), i);
         CHECK_EQ_INT(srv_stmt_col_int(s, 1), 2 * (100 + i));
         CHECK(srv_stmt_step(s) == SRV_DB_DONE);
@@ -311,8 +321,8 @@ static void test_clock_size(srv_db *db) {
     struct timespec ts;
     clock_gettime(CLOCK_REALTIME, &ts);
     long long here = (long long)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
-    CHECK_MSG(llabs(ms - here) < 60000, "[%s] database clock %lld ms, this machine's %lld",
-              engine, ms, here);
+    CHECK_MSG(llabs(ms - here) < 60000, "[%s] database clock %lld ms, this machine's %lld", engine,
+              ms, here);
     CHECK_MSG(srv_db_bytes(db) > 0, "[%s] bytes %lld", engine, srv_db_bytes(db));
 }
 
@@ -564,8 +574,7 @@ static void pg_open_errors(const char *url) {
     CHECK(db == NULL);
     srv_db_close(db);
     printf("[postgresql] no server: %s\n", err);
-    CHECK_MSG(strstr(err, "cannot connect to PostgreSQL at /nonexistent-dir:") == err, "%s",
-              err);
+    CHECK_MSG(strstr(err, "cannot connect to PostgreSQL at /nonexistent-dir:") == err, "%s", err);
     CHECK_MSG(strstr(err, "Wr0ngSecret") == NULL, "%s", err);
     snprintf(bad, sizeof bad, "postgresql://u:Wr0ngSecret@/x?host=/nonexistent-dir&nosuch=1");
     err[0] = 0;
