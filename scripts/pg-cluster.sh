@@ -13,7 +13,9 @@
 # The URL names the role `drivetrain` (password `drivetrain`, scram-sha-256, owner of the
 # database `drivetrain`, CREATEDB); the superuser connects by peer authentication only.
 # Environment: PG_BIN (default /usr/lib/postgresql/15/bin), PG_PORT (5432),
-# PG_TMP (/tmp, where the cluster's folder goes), PG_EXTRA_CONF (lines for postgresql.conf).
+# PG_TMP (/tmp, where the cluster's folder goes), PG_EXTRA_CONF (lines for postgresql.conf),
+# PG_LISTEN (a loopback address such as 127.0.0.1: TCP there too, on PG_PORT, which the
+# caller picks free; the URL then names host:port, and the socket stays).
 set -eu
 PG_BIN=${PG_BIN:-/usr/lib/postgresql/15/bin}
 PG_PORT=${PG_PORT:-5432}
@@ -38,11 +40,19 @@ running() {
   [ -f "$dir/cluster" ] || return 1
   run=$(cat "$dir/cluster")
   [ -d "$run/data" ] || return 1
+  PG_PORT=$(cat "$dir/port" 2>/dev/null || echo "$PG_PORT")
   # pg_isready rather than pg_ctl status: a killed postmaster left unreaped (a zombie)
   # still passes kill -0.
   "$PG_BIN/pg_isready" -q -h "$run" -p "$PG_PORT" >/dev/null 2>&1
 }
-url_of() { echo "postgresql://drivetrain:drivetrain@/drivetrain?host=$1&port=$PG_PORT"; }
+url_of() {
+  listen=$(cat "$dir/listen" 2>/dev/null || true)
+  if [ -n "$listen" ]; then
+    echo "postgresql://drivetrain:drivetrain@$listen/drivetrain"
+  else
+    echo "postgresql://drivetrain:drivetrain@/drivetrain?host=$1&port=$PG_PORT"
+  fi
+}
 stop_cluster() {
   if [ -f "$dir/cluster" ]; then
     run=$(cat "$dir/cluster")
@@ -68,6 +78,13 @@ start)
   dir=$(cd "$dir" && pwd)
   run=$(mktemp -d "${PG_TMP:-/tmp}/dt-pg-XXXXXX")
   echo "$run" >"$dir/cluster"
+  echo "$PG_PORT" >"$dir/port"
+  rm -f "$dir/listen"
+  case ${PG_LISTEN:-} in
+    '') ;;
+    127.*|::1|localhost) echo "${PG_LISTEN}:$PG_PORT" >"$dir/listen" ;;
+    *) die "PG_LISTEN=$PG_LISTEN: only a loopback address" ;;
+  esac
   chown "$pguser" "$run"
   chmod 700 "$run"
   echo drivetrain >"$run/pw"
@@ -81,9 +98,11 @@ start)
   cat >"$run/data/pg_hba.conf" <<EOF
 local all postgres peer
 local all all scram-sha-256
+host all drivetrain 127.0.0.1/32 scram-sha-256
+host all drivetrain ::1/128 scram-sha-256
 EOF
   cat >>"$run/data/postgresql.conf" <<EOF
-listen_addresses = ''
+listen_addresses = '${PG_LISTEN:-}'
 unix_socket_directories = '$run'
 port = $PG_PORT
 fsync = off

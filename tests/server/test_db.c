@@ -576,6 +576,15 @@ static void pg_open_errors(const char *url) {
     printf("[postgresql] no server: %s\n", err);
     CHECK_MSG(strstr(err, "cannot connect to PostgreSQL at /nonexistent-dir:") == err, "%s", err);
     CHECK_MSG(strstr(err, "Wr0ngSecret") == NULL, "%s", err);
+    /* TCP: nothing listens on loopback port 1 */
+    snprintf(bad, sizeof bad, "postgresql://u:Wr0ngSecret@127.0.0.1:1/x");
+    err[0] = 0;
+    db = srv_db_open(bad, err, sizeof err);
+    CHECK(db == NULL);
+    srv_db_close(db);
+    printf("[postgresql] closed port: %s\n", err);
+    CHECK_MSG(strstr(err, "cannot connect to PostgreSQL at 127.0.0.1:1/x: ") == err, "%s", err);
+    CHECK_MSG(strstr(err, "refused") != NULL && strstr(err, "Wr0ngSecret") == NULL, "%s", err);
     snprintf(bad, sizeof bad, "postgresql://u:Wr0ngSecret@/x?host=/nonexistent-dir&nosuch=1");
     err[0] = 0;
     db = srv_db_open(bad, err, sizeof err);
