@@ -6,6 +6,9 @@
 ALTER TABLE jobs ADD COLUMN node TEXT;
 ALTER TABLE jobs ADD COLUMN lease_until INTEGER;
 ALTER TABLE jobs ADD COLUMN cancel_requested INTEGER NOT NULL DEFAULT 0;
+-- The queue of single jobs, oldest first (srv_store_claim_queued), without walking past the
+-- queued jobs of studies that jobs_state_seq holds in between.
+CREATE INDEX jobs_single_queue ON jobs (seq) WHERE state = 'queued' AND study_seq IS NULL;
 
 -- One row per node start (id: host-pid-random). heartbeat_at (RFC 3339) is for people,
 -- heartbeat_ms (database clock) for the alive test; left_at is set by a clean stop.

@@ -84,7 +84,8 @@ static void *worker_main(void *arg) {
             pthread_mutex_unlock(&q->lock);
             char id[40], started[32];
             srv_now_rfc3339(started);
-            int c = srv_store_claim_next(q->st, after, started, id, &sseq, &index);
+            long long claim = 0;
+            int c = srv_store_claim_next(q->st, after, started, id, &sseq, &index, &claim);
             pthread_mutex_lock(&q->lock);
             if (c != 1) {
                 /* None (or a store error): sleep until the next study, unless one was
@@ -103,6 +104,7 @@ static void *worker_main(void *arg) {
             slot->claimed = 1;
             slot->study_seq = sseq;
             slot->study_index = index;
+            slot->claim = claim;
             slot->busy = 1;
             slot->progress = 0;
             atomic_store(&slot->cancel, 0);

@@ -38,6 +38,7 @@ typedef struct {
     int busy;
     int claimed;                   /* a study job, already claimed in the store */
     long long study_seq, study_index;
+    long long claim;               /* the store's claim number (srv_store_claim*) */
     char started[32];
     int storing; /* the run is over and its results are being stored: past cancelling */
     double progress;

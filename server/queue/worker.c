@@ -34,7 +34,7 @@ static int on_progress(double fraction, void *ctx) {
     srv_queue_set_progress(c->q, c->slot, fraction);
     if (now - c->last_store >= c->interval) {
         c->last_store = now;
-        srv_store_progress(srv_queue_store(c->q), c->slot->id, fraction);
+        srv_store_progress(srv_queue_store(c->q), c->slot->id, c->slot->claim, fraction);
     }
     if (c->timeout > 0 && now - c->start > c->timeout) {
         int none = SRV_STOP_NONE;
@@ -53,10 +53,11 @@ static void transition(const char *id, const char *from, const char *to, double 
         srv_log("job %s %s -> %s (%.3f s)", id, from, to, secs);
 }
 
-static void fail(srv_store *st, const char *id, const char *msg, double secs) {
+static void fail(srv_store *st, const char *id, long long claim, const char *msg,
+                 double secs) {
     char now[32];
     srv_now_rfc3339(now);
-    if (srv_store_end(st, id, "failed", msg, now, secs) == 1) {
+    if (srv_store_end(st, id, claim, "failed", msg, now, secs) == 1) {
         transition(id, "running", "failed", secs, msg);
         srv_metrics_job("failed", secs);
     }
@@ -64,7 +65,8 @@ static void fail(srv_store *st, const char *id, const char *msg, double secs) {
 
 /* Signals, their Hann spectra and their TSA per shaft as float32, and the summary with the
  * diagnostics (DIAGNOSTICS.md 4, 5), stored in one transaction. */
-static int store_results(srv_store *st, const char *id, const api_request *req,
+static int store_results(srv_store *st, const char *id, long long claim,
+                         const api_request *req,
                          const dt_result *res, double secs, unsigned long long keep,
                          atomic_int *cancel) {
     size_t n = res->n, nb = dt_spectrum_bins(n);
@@ -112,7 +114,7 @@ static int store_results(srv_store *st, const char *id, const api_request *req,
     }
     char now[32];
     srv_now_rfc3339(now);
-    ret = srv_store_succeed_keep(st, id, now, text, secs, (long long)n, res->t0, res->fs,
+    ret = srv_store_succeed_keep(st, id, claim, now, text, secs, (long long)n, res->t0, res->fs,
                                  DT_NSIGNALS, sig, nb, spec, blobs, keep, ind,
                                  ind ? (size_t)API_IND_VECTOR : 0);
     /* No space: keep the results and try again every second until they go in, or until the
@@ -124,7 +126,7 @@ static int store_results(srv_store *st, const char *id, const api_request *req,
             struct timespec ts = {1, 0};
             nanosleep(&ts, NULL);
             srv_now_rfc3339(now);
-            ret = srv_store_succeed_keep(st, id, now, text, secs, (long long)n, res->t0,
+            ret = srv_store_succeed_keep(st, id, claim, now, text, secs, (long long)n, res->t0,
                                          res->fs, DT_NSIGNALS, sig, nb, spec, blobs, keep, ind,
                                          ind ? (size_t)API_IND_VECTOR : 0);
         }
@@ -170,7 +172,7 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
     unsigned long long keep = SRV_KEEP_ALL;
     double t0 = srv_monotonic();
     if (!slot->claimed) {
-        int claimed = srv_store_claim(st, id, started, &request, &request_len);
+        int claimed = srv_store_claim(st, id, started, &request, &request_len, &slot->claim);
         if (claimed < 0) {
             /* The store could not take the claim (no space, say): the job stays queued
              * there; back to the waiting list, and this worker pauses a second. */
@@ -191,7 +193,7 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
         if (srv_store_study_cancelled(st, slot->study_seq)) {
             char now[32];
             srv_now_rfc3339(now);
-            if (srv_store_end(st, id, "cancelled", "study cancelled", now, 0) == 1)
+            if (srv_store_end(st, id, slot->claim, "cancelled", "study cancelled", now, 0) == 1)
                 transition(id, "running", "cancelled", 0, "study cancelled");
             return;
         }
@@ -203,7 +205,7 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
         request = body ? cJSON_PrintUnformatted(body) : NULL;
         cJSON_Delete(body);
         if (!request) {
-            fail(st, id, study ? "out of memory" : "its study is gone", 0);
+            fail(st, id, slot->claim, study ? "out of memory" : "its study is gone", 0);
             return;
         }
         request_len = strlen(request);
@@ -212,23 +214,23 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
     api_request *req = malloc(sizeof *req);
     api_errors *errs = malloc(sizeof *errs);
     if (!req || !errs) {
-        fail(st, id, "out of memory", 0);
+        fail(st, id, slot->claim, "out of memory", 0);
         goto out;
     }
     if (api_request_parse(request, request_len, req, errs) != 0) {
         char msg[400];
         snprintf(msg, sizeof msg, "stored request no longer valid: %s", errs->detail);
-        fail(st, id, msg, 0);
+        fail(st, id, slot->claim, msg, 0);
         goto out;
     }
     {
         char physics[65], now[32], src[40] = "";
         if (physics_key(req, physics) != 0) {
-            fail(st, id, "out of memory", 0);
+            fail(st, id, slot->claim, "out of memory", 0);
             goto out;
         }
         srv_now_rfc3339(now);
-        int ru = srv_store_reuse(st, id, physics, keep, now, src);
+        int ru = srv_store_reuse(st, id, slot->claim, physics, keep, now, src);
         if (ru == 1) {
             char why[80];
             snprintf(why, sizeof why, "results of job %s reused", src);
@@ -252,15 +254,15 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
     if (rc == DT_ECANCELLED) {
         int why = atomic_load(&slot->reason);
         if (why == SRV_STOP_SHUTDOWN) {
-            if (srv_store_requeue(st, id) == 1)
+            if (srv_store_requeue(st, id, slot->claim) == 1)
                 transition(id, "running", "queued", secs, "server shutting down");
         } else if (why == SRV_STOP_TIMEOUT) {
             char msg[160];
             snprintf(msg, sizeof msg,
                      "the run exceeded this server's wall-time limit of %g s per job",
                      o->job_timeout);
-            fail(st, id, msg, secs);
-        } else if (srv_store_end(st, id, "cancelled", "cancelled by request", now, secs) ==
+            fail(st, id, slot->claim, msg, secs);
+        } else if (srv_store_end(st, id, slot->claim, "cancelled", "cancelled by request", now, secs) ==
                    1) {
             transition(id, "running", "cancelled", secs, NULL);
             srv_metrics_job("cancelled", secs);
@@ -268,9 +270,9 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
     } else if (rc != DT_OK) {
         char msg[400];
         snprintf(msg, sizeof msg, "%s: %s", dt_strerror(rc), err);
-        fail(st, id, msg, secs);
+        fail(st, id, slot->claim, msg, secs);
     } else {
-        int s = store_results(st, id, req, res, secs, keep, &slot->cancel);
+        int s = store_results(st, id, slot->claim, req, res, secs, keep, &slot->cancel);
         secs = srv_monotonic() - t0;
         if (s == 1) {
             transition(id, "running", "succeeded", secs, NULL);
@@ -281,13 +283,13 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
             if (atomic_load(&slot->reason) == SRV_STOP_SHUTDOWN) {
                 srv_log("job %s: left running for the next start (no space to store "
                                 "its results)", id);
-            } else if (srv_store_end(st, id, "cancelled", "cancelled by request", now, secs) ==
+            } else if (srv_store_end(st, id, slot->claim, "cancelled", "cancelled by request", now, secs) ==
                        1) {
                 transition(id, "running", "cancelled", secs, NULL);
                 srv_metrics_job("cancelled", secs);
             }
         } else {
-            fail(st, id, "could not store the results", secs);
+            fail(st, id, slot->claim, "could not store the results", secs);
         }
     }
     dt_result_free(res);

@@ -1,193 +1,265 @@
-/* store: SQLite persistence of jobs and results. Design in store.h.
+/* store: persistence of jobs and results, SQLite or PostgreSQL through db.h. Design in
+ * store.h.
  *
  * Threads: any. A call takes a connection from the pool (blocking while all are busy) and
- * gives it back before returning; a write also holds wlock for its whole transaction, so
- * there is at most one writer in this process and SQLite never answers BUSY between our own
- * connections. */
-#include "store.h"
+ * gives it back before returning. On SQLite a write also holds wlock for its whole
+ * transaction, so there is at most one writer in this process and SQLite never answers BUSY
+ * between our own connections; PostgreSQL takes concurrent writers (row locks).
+ * The SQL is the subset both engines speak: ON CONFLICT instead of INSERT OR REPLACE,
+ * RETURNING instead of last_insert_rowid, coalesce(sum()) instead of total(), integer flags
+ * compared with <> 0, every statement's parameters numbered 1..n and all bound.
+ * Every write about a running job is guarded by its claim: WHERE id = ? AND state =
+ * 'running' AND node = ? AND attempts = ?, so a node whose lease lapsed loses cleanly.
+ * Unreachable database (PostgreSQL): a call on a lost connection fails at once (-1 /
+ * SRV_DBERR) and srv_store_unavailable says so; the connection is tried again (reconnect)
+ * at most once a second; the first call that works clears the flag. */
+#include "db.h"
 #include "migrations.h"
 #include "store_internal.h"
 #include "util.h"
 #include <errno.h>
-#include <stdatomic.h>
-#include <sys/statvfs.h>
 #include <stdarg.h>
-#include <pthread.h>
-#include <sqlite3.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
+#include <sys/statvfs.h>
 
 const char *const srv_state_names[SRV_NSTATES] = {"queued", "running", "succeeded", "failed",
                                                   "cancelled"};
 
-struct srv_store {
-    pthread_mutex_t lock; /* guards the free list */
-    pthread_cond_t freed;
-    pthread_mutex_t wlock; /* one writer at a time */
-    int nconns, nfree;
-    sqlite3 **conns, **free_list;
-    atomic_int full;  /* a write failed for lack of space; cleared by a write that went in,
-                         or when the folder has SRV_STORE_SPACE_BACK bytes free again */
-    char folder[1024]; /* of the database file, for statvfs */
-};
-
-/* Set by log_db when a write of this thread failed, and whether for lack of space; read by
- * w_end, which owns the store's full flag. */
+/* Set by log_db when a call of this thread failed, and whether for lack of space; read by
+ * w_end (which owns the store's full flag) and r_end (the unavailable flag). */
 static _Thread_local int tl_failed, tl_failed_full;
 
-static sqlite3 *conn_get(srv_store *st) {
+static int conn_index(srv_store *st, srv_db *db) {
+    for (int i = 0; i < st->nconns; i++)
+        if (st->conns[i] == db) return i;
+    return 0;
+}
+
+static srv_db *conn_get(srv_store *st) {
     pthread_mutex_lock(&st->lock);
     while (st->nfree == 0) pthread_cond_wait(&st->freed, &st->lock);
-    sqlite3 *db = st->free_list[--st->nfree];
+    srv_db *db = st->free_list[--st->nfree];
     pthread_mutex_unlock(&st->lock);
     return db;
 }
 
-static void conn_put(srv_store *st, sqlite3 *db) {
+static void conn_put(srv_store *st, srv_db *db) {
     pthread_mutex_lock(&st->lock);
     st->free_list[st->nfree++] = db;
     pthread_cond_signal(&st->freed);
     pthread_mutex_unlock(&st->lock);
 }
 
-static void log_db(sqlite3 *db, const char *what) {
-    int ec = sqlite3_errcode(db), sys = sqlite3_system_errno(db);
+/* A pooled connection that can be used now, or NULL (the database is unreachable). A lost
+ * connection is tried again at most once a second. */
+static srv_db *conn_usable(srv_store *st) {
+    srv_db *db = conn_get(st);
+    tl_failed = tl_failed_full = 0;
+    if (st->kind != SRV_DB_PG) return db;
+    int i = conn_index(st, db);
+    double now = srv_monotonic();
+    pthread_mutex_lock(&st->lock);
+    int throttled = st->bad[i] && now - st->last_try[i] < 1.0;
+    if (st->bad[i] && !throttled) st->last_try[i] = now;
+    pthread_mutex_unlock(&st->lock);
+    if (!throttled && srv_db_alive(db)) {
+        pthread_mutex_lock(&st->lock);
+        st->bad[i] = 0;
+        pthread_mutex_unlock(&st->lock);
+        return db;
+    }
+    pthread_mutex_lock(&st->lock);
+    if (!st->bad[i]) st->last_try[i] = now;
+    st->bad[i] = 1;
+    pthread_mutex_unlock(&st->lock);
+    if (!atomic_exchange(&st->unavailable, 1))
+        srv_log("store: database %s unavailable; retrying", srv_db_where(db));
     tl_failed = 1;
-    int full = ec == SQLITE_FULL || sys == ENOSPC || sys == EDQUOT;
+    conn_put(st, db);
+    return NULL;
+}
+
+static void note_success(srv_store *st) {
+    if (!tl_failed && atomic_load(&st->unavailable) && atomic_exchange(&st->unavailable, 0))
+        srv_log("store: database reachable again");
+}
+
+static void log_db(srv_store *st, srv_db *db, const char *what) {
+    int f = srv_db_failure(db);
+    tl_failed = 1;
+    int full = f == SRV_DB_FAIL_FULL;
     tl_failed_full |= full;
-    srv_log("store: %s: %s%s", what, sqlite3_errmsg(db),
+    if (f == SRV_DB_FAIL_GONE) {
+        int i = conn_index(st, db);
+        pthread_mutex_lock(&st->lock);
+        st->bad[i] = 1;
+        st->last_try[i] = srv_monotonic();
+        pthread_mutex_unlock(&st->lock);
+        if (!atomic_exchange(&st->unavailable, 1))
+            srv_log("store: database %s unavailable (%s: %s); retrying", srv_db_where(db),
+                    what, srv_db_errmsg(db));
+        return;
+    }
+    srv_log("store: %s: %s%s", what, srv_db_errmsg(db),
             full ? " (no space left for the database)" : "");
 }
 
-/* Creates the parent folder of path (one level, then recursively). */
-static int make_parent_dirs(const char *path) {
-    char buf[1024];
-    size_t len = strlen(path);
-    if (len >= sizeof buf) return -1;
-    memcpy(buf, path, len + 1);
-    for (char *p = buf + 1; *p; p++) {
-        if (*p != '/') continue;
-        *p = 0;
-        if (mkdir(buf, 0775) != 0 && errno != EEXIST) return -1;
-        *p = '/';
-    }
-    return 0;
+static srv_db *r_begin(srv_store *st) { return conn_usable(st); }
+
+static void r_end(srv_store *st, srv_db *db) {
+    note_success(st);
+    conn_put(st, db);
 }
 
-static int exec_sql(sqlite3 *db, const char *sql, char *err, size_t errlen) {
-    char *msg = NULL;
-    if (sqlite3_exec(db, sql, NULL, NULL, &msg) != SQLITE_OK) {
-        snprintf(err, errlen, "%s", msg ? msg : sqlite3_errmsg(db));
-        sqlite3_free(msg);
-        return -1;
+/* Write helpers: (SQLite: wlock) + a connection (+ BEGIN), and back. */
+static srv_db *w_begin(srv_store *st, int transaction) {
+    if (st->kind == SRV_DB_SQLITE) pthread_mutex_lock(&st->wlock);
+    srv_db *db = conn_usable(st);
+    if (db && transaction && srv_db_begin(db) != 0) {
+        log_db(st, db, "begin");
+        conn_put(st, db);
+        db = NULL;
     }
-    return 0;
+    if (!db && st->kind == SRV_DB_SQLITE) pthread_mutex_unlock(&st->wlock);
+    return db;
 }
 
-static int migrate(sqlite3 *db, char *err, size_t errlen) {
-    char e[256];
-    if (exec_sql(db, "BEGIN IMMEDIATE", e, sizeof e)) {
-        snprintf(err, errlen, "migrations: %s", e);
-        return -1;
-    }
-    sqlite3_stmt *s = NULL;
-    int version = -1;
-    if (sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &s, NULL) == SQLITE_OK &&
-        sqlite3_step(s) == SQLITE_ROW)
-        version = sqlite3_column_int(s, 0);
-    sqlite3_finalize(s);
-    if (version < 0 || version > srv_migrations_sqlite_n) {
-        exec_sql(db, "ROLLBACK", e, sizeof e);
-        snprintf(err, errlen, "database schema version %d is not one this binary knows (%d)",
-                 version, srv_migrations_sqlite_n);
-        return -1;
-    }
-    for (int i = version; i < srv_migrations_sqlite_n; i++) {
-        if (exec_sql(db, srv_migrations_sqlite[i].sql, e, sizeof e)) {
-            exec_sql(db, "ROLLBACK", e + 128, sizeof e - 128);
-            snprintf(err, errlen, "migration %s: %s", srv_migrations_sqlite[i].name, e);
-            return -1;
+static void w_end(srv_store *st, srv_db *db, int transaction, int commit) {
+    if (transaction) {
+        if (commit) {
+            if (srv_db_commit(db) != 0) {
+                log_db(st, db, "commit");
+                srv_db_rollback(db);
+            }
+        } else {
+            srv_db_rollback(db);
         }
-        srv_log("store: applied migration %s", srv_migrations_sqlite[i].name);
     }
-    char sql[64];
-    snprintf(sql, sizeof sql, "PRAGMA user_version = %d", srv_migrations_sqlite_n);
-    if (exec_sql(db, sql, e, sizeof e) || exec_sql(db, "COMMIT", e, sizeof e)) {
-        exec_sql(db, "ROLLBACK", e + 128, sizeof e - 128);
-        snprintf(err, errlen, "migrations: %s", e);
-        return -1;
+    /* The storage state: a write that failed for space sets it, one that went in clears it. */
+    if (tl_failed_full) {
+        if (!atomic_exchange(&st->full, 1))
+            srv_log("store: storage full: new jobs are refused (507) until there is space "
+                    "again; finished results are kept and retried");
+    } else if (commit && !tl_failed && atomic_exchange(&st->full, 0)) {
+        srv_log("store: storage writable again");
     }
-    return 0;
+    note_success(st);
+    conn_put(st, db);
+    if (st->kind == SRV_DB_SQLITE) pthread_mutex_unlock(&st->wlock);
 }
 
-/* SQLite's "unable to open database file" does not say why. The usual reasons, for the
- * message: the file or its folder (a volume: root's, or read-only) is not writable by this
- * user. Empty when neither is the case. */
-static void open_failure_reason(const char *path, char *out, size_t len) {
-    out[0] = 0;
-    char dir[512];
-    const char *slash = strrchr(path, '/');
-    if (!slash) snprintf(dir, sizeof dir, ".");
-    else if (slash == path) snprintf(dir, sizeof dir, "/");
-    else snprintf(dir, sizeof dir, "%.*s", (int)(slash - path) < 511 ? (int)(slash - path) : 511, path);
-    if (access(path, F_OK) == 0 && access(path, R_OK | W_OK) != 0) {
-        snprintf(out, len, " (the file is not writable: %s)", strerror(errno));
-        return;
+srv_stmt *srv_store_q_(srv_db *db, const char *sql, const char *types, ...) {
+    srv_stmt *s = srv_db_prepare(db, sql);
+    if (!s) return NULL;
+    va_list ap;
+    va_start(ap, types);
+    for (int i = 0; types[i]; i++) {
+        switch (types[i]) {
+        case 's': srv_stmt_text(s, i + 1, va_arg(ap, const char *)); break;
+        case 'i': srv_stmt_int(s, i + 1, va_arg(ap, long long)); break;
+        case 'd': srv_stmt_double(s, i + 1, va_arg(ap, double)); break;
+        case 'z': srv_store_bind_summary_(s, i + 1, va_arg(ap, const char *)); break;
+        case 'b': {
+            const void *p = va_arg(ap, const void *);
+            size_t n = va_arg(ap, size_t);
+            srv_stmt_blob(s, i + 1, p, n);
+            break;
+        }
+        default: srv_stmt_null(s, i + 1); break;
+        }
     }
-    /* The folder too: SQLite makes its -wal and -shm files beside the database. */
-    if (access(dir, W_OK | X_OK) != 0)
-        snprintf(out, len, " (its folder %s is not writable: %s)", dir, strerror(errno));
+    va_end(ap);
+    return s;
+}
+
+long long srv_store_run_(srv_stmt *s) {
+    if (!s) return -1;
+    int rc;
+    while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+    long long n = rc == SRV_DB_DONE ? srv_stmt_changes(s) : -1;
+    srv_stmt_free(s);
+    return n;
+}
+
+/* Runs one parameterised write statement on its own (types as srv_store_q_). Returns
+ * changes or -1. */
+static long long vw_exec(srv_store *st, const char *what, const char *sql, const char *types,
+                         va_list ap) {
+    srv_db *db = w_begin(st, 0);
+    if (!db) return -1;
+    srv_stmt *s = srv_db_prepare(db, sql);
+    long long ret = -1;
+    if (s) {
+        for (int i = 0; types[i]; i++) {
+            if (types[i] == 's') srv_stmt_text(s, i + 1, va_arg(ap, const char *));
+            else if (types[i] == 'd') srv_stmt_double(s, i + 1, va_arg(ap, double));
+            else srv_stmt_int(s, i + 1, va_arg(ap, long long));
+        }
+        ret = srv_store_run_(s);
+    }
+    if (ret < 0) log_db(st, db, what);
+    w_end(st, db, 0, ret >= 0);
+    return ret;
+}
+
+long long srv_store_w_exec_(srv_store *st, const char *what, const char *sql,
+                            const char *types, ...) {
+    va_list ap;
+    va_start(ap, types);
+    long long r = vw_exec(st, what, sql, types, ap);
+    va_end(ap);
+    return r;
+}
+
+static int w_exec(srv_store *st, const char *what, const char *sql, const char *types, ...) {
+    va_list ap;
+    va_start(ap, types);
+    long long r = vw_exec(st, what, sql, types, ap);
+    va_end(ap);
+    return r < 0 ? -1 : (int)r;
 }
 
 srv_store *srv_store_open(const char *path, int nconns, char *err, size_t errlen) {
     if (nconns < 2) nconns = 2;
-    if (make_parent_dirs(path)) {
-        snprintf(err, errlen, "cannot create the folder of %s: %s", path, strerror(errno));
+    srv_store *st = calloc(1, sizeof *st);
+    if (!st) {
+        snprintf(err, errlen, "out of memory");
         return NULL;
     }
-    srv_store *st = calloc(1, sizeof *st);
-    if (!st) return NULL;
     atomic_init(&st->full, 0);
-    snprintf(st->folder, sizeof st->folder, "%s", path);
-    char *slash = strrchr(st->folder, '/');
-    if (slash && slash != st->folder) *slash = 0;
-    else snprintf(st->folder, sizeof st->folder, "%s", slash ? "/" : ".");
+    atomic_init(&st->unavailable, 0);
+    snprintf(st->node, sizeof st->node, "local");
+    st->lease_ms = 30000;
     pthread_mutex_init(&st->lock, NULL);
     pthread_mutex_init(&st->wlock, NULL);
     pthread_cond_init(&st->freed, NULL);
     st->conns = calloc((size_t)nconns, sizeof *st->conns);
     st->free_list = calloc((size_t)nconns, sizeof *st->free_list);
-    if (!st->conns || !st->free_list) goto fail;
+    st->bad = calloc((size_t)nconns, sizeof *st->bad);
+    st->last_try = calloc((size_t)nconns, sizeof *st->last_try);
+    if (!st->conns || !st->free_list || !st->bad || !st->last_try) {
+        snprintf(err, errlen, "out of memory");
+        goto fail;
+    }
     for (int i = 0; i < nconns; i++) {
-        sqlite3 *db = NULL;
-        int rc = sqlite3_open_v2(path, &db,
-                                 SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE |
-                                     SQLITE_OPEN_NOMUTEX,
-                                 NULL);
-        if (rc != SQLITE_OK) {
-            char why[600];
-            open_failure_reason(path, why, sizeof why);
-            snprintf(err, errlen, "cannot open %s: %s%s", path,
-                     db ? sqlite3_errmsg(db) : sqlite3_errstr(rc), why);
-            sqlite3_close(db);
-            goto fail;
-        }
+        srv_db *db = srv_db_open(path, err, errlen);
+        if (!db) goto fail;
         st->conns[st->nconns++] = db;
-        sqlite3_busy_timeout(db, 10000);
-        char e[256];
-        if (exec_sql(db, "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; "
-                         "PRAGMA foreign_keys=ON",
-                     e, sizeof e)) {
-            char why[600];
-            open_failure_reason(path, why, sizeof why);
-            snprintf(err, errlen, "%s: %s%s", path, e, why);
-            goto fail;
+        if (i > 0) continue;
+        st->kind = srv_db_kind(db);
+        if (st->kind == SRV_DB_SQLITE) {
+            snprintf(st->folder, sizeof st->folder, "%s", path);
+            char *slash = strrchr(st->folder, '/');
+            if (slash && slash != st->folder) *slash = 0;
+            else snprintf(st->folder, sizeof st->folder, "%s", slash ? "/" : ".");
         }
-        if (i == 0 && migrate(db, err, errlen)) goto fail;
+        const srv_db_migration *m =
+            st->kind == SRV_DB_PG ? srv_migrations_pg : srv_migrations_sqlite;
+        int n = st->kind == SRV_DB_PG ? srv_migrations_pg_n : srv_migrations_sqlite_n;
+        if (srv_db_migrate(db, m, n, err, errlen)) goto fail;
     }
     memcpy(st->free_list, st->conns, (size_t)st->nconns * sizeof *st->conns);
     st->nfree = st->nconns;
@@ -199,13 +271,26 @@ fail:
 
 void srv_store_close(srv_store *st) {
     if (!st) return;
-    for (int i = 0; i < st->nconns; i++) sqlite3_close(st->conns[i]);
+    for (int i = 0; i < st->nconns; i++) srv_db_close(st->conns[i]);
     free(st->conns);
     free(st->free_list);
+    free(st->bad);
+    free(st->last_try);
     pthread_mutex_destroy(&st->lock);
     pthread_mutex_destroy(&st->wlock);
     pthread_cond_destroy(&st->freed);
     free(st);
+}
+
+int srv_store_shared(srv_store *st) { return st->kind == SRV_DB_PG; }
+int srv_store_unavailable(srv_store *st) { return atomic_load(&st->unavailable); }
+
+const char *srv_store_skip_locked_(const srv_store *st) {
+    return st->kind == SRV_DB_PG ? " FOR UPDATE SKIP LOCKED" : "";
+}
+
+void srv_store_lease_sql_(srv_store *st, srv_db *db, char *buf, size_t len) {
+    snprintf(buf, len, "(%s + %lld)", srv_db_now_ms(db), st->lease_ms);
 }
 
 void srv_job_row_clear(srv_job_row *r) {
@@ -217,15 +302,14 @@ void srv_job_row_clear(srv_job_row *r) {
     memset(r, 0, sizeof *r);
 }
 
-static char *col_dup(sqlite3_stmt *s, int i) {
-    const unsigned char *t = sqlite3_column_text(s, i);
-    if (!t) return NULL;
-    return strdup((const char *)t);
+static char *col_dup(srv_stmt *s, int i) {
+    const char *t = srv_stmt_col_text(s, i);
+    return t ? strdup(t) : NULL;
 }
 
-static void col_copy(sqlite3_stmt *s, int i, char *buf, size_t len) {
-    const unsigned char *t = sqlite3_column_text(s, i);
-    snprintf(buf, len, "%s", t ? (const char *)t : "");
+static void col_copy(srv_stmt *s, int i, char *buf, size_t len) {
+    const char *t = srv_stmt_col_text(s, i);
+    snprintf(buf, len, "%s", t ? t : "");
 }
 
 #define JOB_COLS                                                                            \
@@ -233,12 +317,12 @@ static void col_copy(sqlite3_stmt *s, int i, char *buf, size_t len) {
     "finished_at, n_samples, t0, fs, run_seconds, study_seq, study_index, reused_from, "     \
     "(SELECT id FROM studies WHERE studies.seq = jobs.study_seq)"
 
-static void read_row(sqlite3_stmt *s, srv_job_row *r) {
+static void read_row(srv_stmt *s, srv_job_row *r) {
     memset(r, 0, sizeof *r);
-    r->seq = sqlite3_column_int64(s, 0);
+    r->seq = srv_stmt_col_int(s, 0);
     col_copy(s, 1, r->id, sizeof r->id);
     col_copy(s, 2, r->state, sizeof r->state);
-    r->progress = sqlite3_column_double(s, 3);
+    r->progress = srv_stmt_col_double(s, 3);
     r->label = col_dup(s, 4);
     r->input = col_dup(s, 5);
     r->error = col_dup(s, 6);
@@ -246,61 +330,21 @@ static void read_row(sqlite3_stmt *s, srv_job_row *r) {
     col_copy(s, 8, r->created_at, sizeof r->created_at);
     col_copy(s, 9, r->started_at, sizeof r->started_at);
     col_copy(s, 10, r->finished_at, sizeof r->finished_at);
-    r->n_samples = sqlite3_column_int64(s, 11);
-    r->t0 = sqlite3_column_double(s, 12);
-    r->fs = sqlite3_column_double(s, 13);
-    r->run_seconds = sqlite3_column_double(s, 14);
-    r->study_seq = sqlite3_column_int64(s, 15);
-    r->study_index = sqlite3_column_int64(s, 16);
-    r->reused_from = sqlite3_column_int64(s, 17);
+    r->n_samples = srv_stmt_col_int(s, 11);
+    r->t0 = srv_stmt_col_double(s, 12);
+    r->fs = srv_stmt_col_double(s, 13);
+    r->run_seconds = srv_stmt_col_double(s, 14);
+    r->study_seq = srv_stmt_col_int(s, 15);
+    r->study_index = srv_stmt_col_int(s, 16);
+    r->reused_from = srv_stmt_col_int(s, 17);
     col_copy(s, 18, r->study_id, sizeof r->study_id);
     if (!r->label) r->label = strdup("");
     if (!r->input) r->input = strdup("{}");
 }
 
-static void bind_text_or_null(sqlite3_stmt *s, int i, const char *t) {
-    if (t && *t)
-        sqlite3_bind_text(s, i, t, -1, SQLITE_TRANSIENT);
-    else
-        sqlite3_bind_null(s, i);
-}
-
-/* Write helpers: wlock + a connection (+ BEGIN IMMEDIATE), and back. */
-static sqlite3 *w_begin(srv_store *st, int transaction) {
-    pthread_mutex_lock(&st->wlock);
-    sqlite3 *db = conn_get(st);
-    tl_failed = tl_failed_full = 0;
-    if (transaction && sqlite3_exec(db, "BEGIN IMMEDIATE", NULL, NULL, NULL) != SQLITE_OK) {
-        log_db(db, "begin");
-        conn_put(st, db);
-        pthread_mutex_unlock(&st->wlock);
-        return NULL;
-    }
-    return db;
-}
-
-static void w_end(srv_store *st, sqlite3 *db, int transaction, int commit) {
-    /* SQLite rolls a transaction back by itself on some errors (SQLITE_FULL among them). */
-    if (transaction && !(!commit && sqlite3_get_autocommit(db))) {
-        if (sqlite3_exec(db, commit ? "COMMIT" : "ROLLBACK", NULL, NULL, NULL) != SQLITE_OK) {
-            log_db(db, commit ? "commit" : "rollback");
-            if (commit) sqlite3_exec(db, "ROLLBACK", NULL, NULL, NULL);
-        }
-    }
-    /* The storage state: a write that failed for space sets it, one that went in clears it. */
-    if (tl_failed_full) {
-        if (!atomic_exchange(&st->full, 1))
-            srv_log("store: storage full: new jobs are refused (507) until there is space "
-                    "again; finished results are kept and retried");
-    } else if (commit && !tl_failed && atomic_exchange(&st->full, 0)) {
-        srv_log("store: storage writable again");
-    }
-    conn_put(st, db);
-    pthread_mutex_unlock(&st->wlock);
-}
-
 int srv_store_full(srv_store *st) {
     if (!atomic_load(&st->full)) return 0;
+    if (st->kind != SRV_DB_SQLITE) return 1; /* cleared by the next write that goes in */
     struct statvfs v;
     if (statvfs(st->folder, &v) != 0) return 1;
     double free_bytes = (double)v.f_bavail * (double)v.f_frsize;
@@ -313,180 +357,178 @@ int srv_store_full(srv_store *st) {
     return 1;
 }
 
+/* The key lookup of an insert on db: SRV_EXISTS / SRV_CONFLICT / SRV_NOTFOUND, or SRV_DBERR
+ * (not logged). */
+static int key_lookup(srv_db *db, const char *idem_key, const char *input,
+                      char existing_id[40]) {
+    srv_stmt *s = srv_store_q_(db, "SELECT id, input FROM jobs WHERE idem_key = ?", "s",
+                               idem_key);
+    if (!s) return SRV_DBERR;
+    int ret = SRV_DBERR;
+    int rc = srv_stmt_step(s);
+    if (rc == SRV_DB_ROW) {
+        const char *in = srv_stmt_col_text(s, 1);
+        col_copy(s, 0, existing_id, 40);
+        ret = (in && !strcmp(in, input)) ? SRV_EXISTS : SRV_CONFLICT;
+    } else if (rc == SRV_DB_DONE) {
+        ret = SRV_NOTFOUND;
+    }
+    srv_stmt_free(s);
+    return ret;
+}
+
 int srv_store_insert(srv_store *st, const srv_job_row *r, const char *idem_key,
                      char existing_id[40]) {
-    sqlite3 *db = w_begin(st, 1);
+    srv_db *db = w_begin(st, 1);
     if (!db) return SRV_DBERR;
     int ret = SRV_DBERR;
-    sqlite3_stmt *s = NULL;
-    if (idem_key && *idem_key) {
-        if (sqlite3_prepare_v2(db, "SELECT id, input FROM jobs WHERE idem_key = ?", -1, &s,
-                               NULL) != SQLITE_OK)
-            goto done;
-        sqlite3_bind_text(s, 1, idem_key, -1, SQLITE_TRANSIENT);
-        int rc = sqlite3_step(s);
-        if (rc == SQLITE_ROW) {
-            const char *in = (const char *)sqlite3_column_text(s, 1);
-            snprintf(existing_id, 40, "%s", (const char *)sqlite3_column_text(s, 0));
-            ret = (in && !strcmp(in, r->input)) ? SRV_EXISTS : SRV_CONFLICT;
-            goto done;
-        }
-        if (rc != SQLITE_DONE) goto done;
-        sqlite3_finalize(s);
-        s = NULL;
+    int keyed = idem_key && *idem_key;
+    if (keyed) {
+        ret = key_lookup(db, idem_key, r->input, existing_id);
+        if (ret != SRV_NOTFOUND) goto done;
+        ret = SRV_DBERR;
     }
-    if (sqlite3_prepare_v2(db,
-                           "INSERT INTO jobs (id, state, label, created_at, request, input, "
-                           "idem_key) VALUES (?, 'queued', ?, ?, ?, ?, ?)",
-                           -1, &s, NULL) != SQLITE_OK)
-        goto done;
-    sqlite3_bind_text(s, 1, r->id, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(s, 2, r->label ? r->label : "", -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(s, 3, r->created_at, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_blob(s, 4, r->request ? r->request : "", (int)r->request_len,
-                      SQLITE_TRANSIENT);
-    sqlite3_bind_text(s, 5, r->input, -1, SQLITE_TRANSIENT);
-    bind_text_or_null(s, 6, idem_key);
-    if (sqlite3_step(s) == SQLITE_DONE) ret = SRV_OK;
+    /* Another node may insert the same key between the lookup and here: the insert then
+     * does nothing (ON CONFLICT waits for that transaction) and the key answers. */
+    srv_stmt *s = srv_store_q_(db,
+                               "INSERT INTO jobs (id, state, label, created_at, request, "
+                               "input, idem_key) VALUES (?, 'queued', ?, ?, ?, ?, ?) "
+                               "ON CONFLICT (idem_key) DO NOTHING",
+                               "sssbss", r->id, r->label ? r->label : "", r->created_at,
+                               r->request ? (const void *)r->request : (const void *)"",
+                               r->request_len, r->input, keyed ? idem_key : NULL);
+    long long ch = srv_store_run_(s);
+    if (ch == 1) ret = SRV_OK;
+    else if (ch == 0 && keyed) ret = key_lookup(db, idem_key, r->input, existing_id);
+    if (ret == SRV_NOTFOUND) ret = SRV_DBERR;
 done:
-    if (ret == SRV_DBERR) log_db(db, "insert");
-    sqlite3_finalize(s);
+    if (ret == SRV_DBERR) log_db(st, db, "insert");
     w_end(st, db, 1, ret == SRV_OK);
     return ret;
 }
 
 int srv_store_insert_existing_only(srv_store *st, const char *idem_key, const char *input,
                                    char existing_id[40]) {
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
-    int ret = SRV_DBERR;
-    if (sqlite3_prepare_v2(db, "SELECT id, input FROM jobs WHERE idem_key = ?", -1, &s, NULL) ==
-        SQLITE_OK) {
-        sqlite3_bind_text(s, 1, idem_key, -1, SQLITE_TRANSIENT);
-        int rc = sqlite3_step(s);
-        if (rc == SQLITE_ROW) {
-            const char *in = (const char *)sqlite3_column_text(s, 1);
-            snprintf(existing_id, 40, "%s", (const char *)sqlite3_column_text(s, 0));
-            ret = (in && !strcmp(in, input)) ? SRV_EXISTS : SRV_CONFLICT;
-        } else if (rc == SQLITE_DONE) {
-            ret = SRV_NOTFOUND;
-        }
-    }
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    srv_db *db = r_begin(st);
+    if (!db) return SRV_DBERR;
+    int ret = key_lookup(db, idem_key, input, existing_id);
+    if (ret == SRV_DBERR) log_db(st, db, "insert lookup");
+    r_end(st, db);
     return ret;
 }
 
 int srv_store_get(srv_store *st, const char *id, int with_request, srv_job_row *out) {
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
+    srv_db *db = r_begin(st);
+    if (!db) return SRV_DBERR;
     int ret = SRV_DBERR;
-    if (sqlite3_prepare_v2(db, "SELECT " JOB_COLS ", request FROM jobs WHERE id = ?", -1, &s,
-                           NULL) == SQLITE_OK) {
-        sqlite3_bind_text(s, 1, id, -1, SQLITE_TRANSIENT);
-        int rc = sqlite3_step(s);
-        if (rc == SQLITE_ROW) {
+    srv_stmt *s = srv_store_q_(db, "SELECT " JOB_COLS ", request FROM jobs WHERE id = ?", "s",
+                               id);
+    if (s) {
+        int rc = srv_stmt_step(s);
+        if (rc == SRV_DB_ROW) {
             read_row(s, out);
             if (with_request) {
-                int n = sqlite3_column_bytes(s, 19);
-                out->request = malloc((size_t)n + 1);
+                size_t n = 0;
+                const void *b = srv_stmt_col_blob(s, 19, &n);
+                out->request = malloc(n + 1);
                 if (out->request) {
-                    if (n) memcpy(out->request, sqlite3_column_blob(s, 19), (size_t)n);
+                    if (n) memcpy(out->request, b, n);
                     out->request[n] = 0;
-                    out->request_len = (size_t)n;
+                    out->request_len = n;
                 }
             }
             ret = SRV_OK;
-        } else if (rc == SQLITE_DONE) {
+        } else if (rc == SRV_DB_DONE) {
             ret = SRV_NOTFOUND;
         }
     }
-    if (ret == SRV_DBERR) log_db(db, "get");
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    if (ret == SRV_DBERR) log_db(st, db, "get");
+    srv_stmt_free(s);
+    r_end(st, db);
     return ret;
 }
 
 int srv_store_list(srv_store *st, const char *state, long long before, int limit,
                    srv_job_row *rows) {
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
+    srv_db *db = r_begin(st);
+    if (!db) return -1;
     int n = -1;
-    const char *sql = state ? "SELECT " JOB_COLS " FROM jobs WHERE seq < ? AND state = ? "
-                              "ORDER BY seq DESC LIMIT ?"
-                            : "SELECT " JOB_COLS " FROM jobs WHERE seq < ? "
-                              "ORDER BY seq DESC LIMIT ?";
-    if (sqlite3_prepare_v2(db, sql, -1, &s, NULL) == SQLITE_OK) {
-        int k = 1;
-        sqlite3_bind_int64(s, k++, before > 0 ? before : INT64_MAX);
-        if (state) sqlite3_bind_text(s, k++, state, -1, SQLITE_TRANSIENT);
-        sqlite3_bind_int(s, k, limit);
+    long long b = before > 0 ? before : INT64_MAX;
+    srv_stmt *s = state ? srv_store_q_(db,
+                                       "SELECT " JOB_COLS " FROM jobs WHERE seq < ? AND "
+                                       "state = ? ORDER BY seq DESC LIMIT ?",
+                                       "isi", b, state, (long long)limit)
+                        : srv_store_q_(db,
+                                       "SELECT " JOB_COLS " FROM jobs WHERE seq < ? "
+                                       "ORDER BY seq DESC LIMIT ?",
+                                       "ii", b, (long long)limit);
+    if (s) {
         n = 0;
-        int rc;
-        while (n < limit && (rc = sqlite3_step(s)) == SQLITE_ROW) read_row(s, &rows[n++]);
+        int rc = SRV_DB_DONE;
+        while (n < limit && (rc = srv_stmt_step(s)) == SRV_DB_ROW) read_row(s, &rows[n++]);
+        if (rc == SRV_DB_ERR) {
+            for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);
+            n = -1;
+        }
     }
-    if (n < 0) log_db(db, "list");
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    if (n < 0) log_db(st, db, "list");
+    srv_stmt_free(s);
+    r_end(st, db);
     return n;
 }
 
-/* Runs one parameterised write statement; binds: 's' text (NULL -> NULL), 'd' double,
- * 'i' int64. Returns changes or -1. */
-static int w_exec(srv_store *st, const char *sql, const char *types, ...) {
-    sqlite3 *db = w_begin(st, 0);
-    sqlite3_stmt *s = NULL;
+/* The claim of a queued job by id, with this node's lease; the request comes back from the
+ * same statement. */
+int srv_store_claim(srv_store *st, const char *id, const char *started_at, char **request,
+                    size_t *request_len, long long *claim) {
+    *claim = 0;
+    srv_db *db = w_begin(st, 0);
+    if (!db) return -1;
+    char lease[160], sql[600];
+    srv_store_lease_sql_(st, db, lease, sizeof lease);
+    snprintf(sql, sizeof sql,
+             "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "
+             "attempts = attempts + 1, node = ?, lease_until = %s, cancel_requested = 0 "
+             "WHERE id = ? AND state = 'queued' RETURNING attempts, request",
+             lease);
     int ret = -1;
-    if (sqlite3_prepare_v2(db, sql, -1, &s, NULL) == SQLITE_OK) {
-        va_list ap;
-        va_start(ap, types);
-        for (int i = 0; types[i]; i++) {
-            if (types[i] == 's') {
-                const char *t = va_arg(ap, const char *);
-                if (t)
-                    sqlite3_bind_text(s, i + 1, t, -1, SQLITE_TRANSIENT);
-                else
-                    sqlite3_bind_null(s, i + 1);
-            } else if (types[i] == 'd') {
-                sqlite3_bind_double(s, i + 1, va_arg(ap, double));
-            } else {
-                sqlite3_bind_int64(s, i + 1, va_arg(ap, long long));
+    srv_stmt *s = srv_store_q_(db, sql, "sss", started_at, st->node, id);
+    if (s) {
+        int rc = srv_stmt_step(s);
+        if (rc == SRV_DB_ROW) {
+            size_t n = 0;
+            const void *b = srv_stmt_col_blob(s, 1, &n);
+            *claim = srv_stmt_col_int(s, 0);
+            *request = malloc(n + 1);
+            if (*request) {
+                if (n) memcpy(*request, b, n);
+                (*request)[n] = 0;
+                *request_len = n;
             }
+            while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+            ret = rc == SRV_DB_DONE ? 1 : -1;
+            if (ret < 0 || !*request) {
+                free(*request);
+                *request = NULL;
+                ret = -1;
+            }
+        } else if (rc == SRV_DB_DONE) {
+            ret = 0;
         }
-        va_end(ap);
-        if (sqlite3_step(s) == SQLITE_DONE) ret = sqlite3_changes(db);
     }
-    if (ret < 0) log_db(db, sql);
-    sqlite3_finalize(s);
-    w_end(st, db, 0, 1);
+    if (ret < 0) log_db(st, db, "claim");
+    srv_stmt_free(s);
+    w_end(st, db, 0, ret >= 0);
+    /* Out of memory after the claim went in: give it back. */
+    if (ret < 0 && *claim > 0) srv_store_requeue(st, id, *claim);
     return ret;
 }
 
-int srv_store_claim(srv_store *st, const char *id, const char *started_at, char **request,
-                    size_t *request_len) {
-    int ch = w_exec(st,
-                    "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "
-                    "attempts = attempts + 1 WHERE id = ? AND state = 'queued'",
-                    "ss", started_at, id);
-    if (ch < 0) return -1;
-    if (ch != 1) return 0;
-    srv_job_row r;
-    int rc = srv_store_get(st, id, 1, &r);
-    if (rc == SRV_NOTFOUND) return 0;
-    if (rc != SRV_OK) {
-        srv_store_requeue(st, id);
-        return -1;
-    }
-    *request = r.request;
-    *request_len = r.request_len;
-    r.request = NULL;
-    srv_job_row_clear(&r);
-    return 1;
-}
+#define GUARD "id = ? AND state = 'running' AND node = ? AND attempts = ?"
 
-void srv_store_progress(srv_store *st, const char *id, double progress) {
-    w_exec(st, "UPDATE jobs SET progress = ? WHERE id = ? AND state = 'running'", "ds",
-           progress, id);
+int srv_store_progress(srv_store *st, const char *id, long long claim, double progress) {
+    return w_exec(st, "progress", "UPDATE jobs SET progress = ? WHERE " GUARD, "dssi",
+                  progress, id, st->node, claim);
 }
 
 /* float32 little-endian bytes of n floats (a copy on big-endian hosts). */
@@ -507,54 +549,56 @@ static const void *le_floats(const float *v, size_t n, float **tmp) {
 #endif
 }
 
-int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
+int srv_store_succeed(srv_store *st, const char *id, long long claim, const char *finished_at,
                       const char *summary, double run_seconds, long long n, double t0,
                       double fs, int nsig, const float *signals, size_t nbins,
                       const float *spectra, const srv_tsa_blobs tsa[2]) {
-    return srv_store_succeed_keep(st, id, finished_at, summary, run_seconds, n, t0, fs, nsig,
-                                  signals, nbins, spectra, tsa, SRV_KEEP_ALL, NULL, 0);
+    return srv_store_succeed_keep(st, id, claim, finished_at, summary, run_seconds, n, t0, fs,
+                                  nsig, signals, nbins, spectra, tsa, SRV_KEEP_ALL, NULL, 0);
 }
 
-int srv_store_succeed_keep(srv_store *st, const char *id, const char *finished_at,
-                           const char *summary, double run_seconds, long long n, double t0,
-                           double fs, int nsig, const float *signals, size_t nbins,
-                           const float *spectra, const srv_tsa_blobs tsa[2],
+int srv_store_succeed_keep(srv_store *st, const char *id, long long claim,
+                           const char *finished_at, const char *summary, double run_seconds,
+                           long long n, double t0, double fs, int nsig, const float *signals,
+                           size_t nbins, const float *spectra, const srv_tsa_blobs tsa[2],
                            unsigned long long keep, const double *ind, size_t nind) {
-    sqlite3 *db = w_begin(st, 1);
+    srv_db *db = w_begin(st, 1);
     if (!db) return -1;
-    sqlite3_stmt *s = NULL;
     int ret = -1;
-    if (sqlite3_prepare_v2(db,
-                           "UPDATE jobs SET state = 'succeeded', progress = 1, finished_at = ?, "
-                           "summary = ?, run_seconds = ?, n_samples = ?, t0 = ?, fs = ?, "
-                           "error = NULL, keep = ?, indicators = ? WHERE id = ? AND "
-                           "state = 'running'",
-                           -1, &s, NULL) != SQLITE_OK)
-        goto done;
-    sqlite3_bind_text(s, 1, finished_at, -1, SQLITE_TRANSIENT);
+    long long seq = 0;
+    srv_stmt *s = srv_db_prepare(db,
+                                 "UPDATE jobs SET state = 'succeeded', progress = 1, "
+                                 "finished_at = ?, summary = ?, run_seconds = ?, n_samples = ?, "
+                                 "t0 = ?, fs = ?, error = NULL, keep = ?, indicators = ?, "
+                                 "lease_until = NULL WHERE " GUARD " RETURNING seq");
+    if (!s) goto done;
+    srv_stmt_text(s, 1, finished_at);
     srv_store_bind_summary_(s, 2, summary);
-    sqlite3_bind_double(s, 3, run_seconds);
-    sqlite3_bind_int64(s, 4, n);
-    sqlite3_bind_double(s, 5, t0);
-    sqlite3_bind_double(s, 6, fs);
-    if (keep == SRV_KEEP_ALL)
-        sqlite3_bind_null(s, 7);
-    else
-        sqlite3_bind_int64(s, 7, (sqlite3_int64)keep);
+    srv_stmt_double(s, 3, run_seconds);
+    srv_stmt_int(s, 4, n);
+    srv_stmt_double(s, 5, t0);
+    srv_stmt_double(s, 6, fs);
+    if (keep == SRV_KEEP_ALL) srv_stmt_null(s, 7);
+    else srv_stmt_int(s, 7, (long long)keep);
     srv_store_bind_doubles_(s, 8, ind, nind);
-    sqlite3_bind_text(s, 9, id, -1, SQLITE_TRANSIENT);
-    if (sqlite3_step(s) != SQLITE_DONE) goto done;
-    if (sqlite3_changes(db) != 1) {
-        ret = 0; /* cancelled or deleted meanwhile: drop the results */
+    srv_stmt_text(s, 9, id);
+    srv_stmt_text(s, 10, st->node);
+    srv_stmt_int(s, 11, claim);
+    int rc = srv_stmt_step(s);
+    if (rc == SRV_DB_ROW) {
+        seq = srv_stmt_col_int(s, 0);
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+    }
+    if (rc != SRV_DB_DONE) goto done;
+    if (seq == 0) {
+        ret = 0; /* cancelled, deleted, or claimed elsewhere meanwhile: drop the results */
         goto done;
     }
-    sqlite3_finalize(s);
-    s = NULL;
-    if (sqlite3_prepare_v2(db,
-                           "INSERT OR REPLACE INTO results (job_seq, signal, kind, data) "
-                           "VALUES ((SELECT seq FROM jobs WHERE id = ?), ?, ?, ?)",
-                           -1, &s, NULL) != SQLITE_OK)
-        goto done;
+    srv_stmt_free(s);
+    s = srv_db_prepare(db, "INSERT INTO results (job_seq, signal, kind, data) VALUES "
+                           "(?, ?, ?, ?) ON CONFLICT (job_seq, signal, kind) DO UPDATE SET "
+                           "data = excluded.data");
+    if (!s) goto done;
     for (int kind = 0; kind < 2; kind++) {
         size_t len = kind ? nbins : (size_t)n;
         const float *base = kind ? spectra : signals;
@@ -562,24 +606,25 @@ int srv_store_succeed_keep(srv_store *st, const char *id, const char *finished_a
             if (!(keep >> i & 1)) continue;
             float *tmp;
             const void *bytes = le_floats(base + (size_t)i * len, len, &tmp);
-            sqlite3_reset(s);
-            sqlite3_bind_text(s, 1, id, -1, SQLITE_TRANSIENT);
-            sqlite3_bind_int(s, 2, i);
-            sqlite3_bind_int(s, 3, kind);
-            sqlite3_bind_blob(s, 4, bytes, (int)(len * sizeof(float)), SQLITE_TRANSIENT);
-            int rc = sqlite3_step(s);
+            srv_stmt_reset(s);
+            srv_stmt_int(s, 1, seq);
+            srv_stmt_int(s, 2, i);
+            srv_stmt_int(s, 3, kind);
+            srv_stmt_blob(s, 4, bytes, len * sizeof(float));
+            rc = srv_stmt_step(s);
             free(tmp);
-            if (rc != SQLITE_DONE) goto done;
+            if (rc != SRV_DB_DONE) goto done;
         }
     }
-    sqlite3_finalize(s);
+    srv_stmt_free(s);
     s = NULL;
-    if (tsa && sqlite3_prepare_v2(db,
-                                  "INSERT OR REPLACE INTO tsa (job_seq, signal, shaft, "
-                                  "revolutions, points, data) VALUES ((SELECT seq FROM jobs "
-                                  "WHERE id = ?), ?, ?, ?, ?, ?)",
-                                  -1, &s, NULL) != SQLITE_OK)
-        goto done;
+    if (tsa) {
+        s = srv_db_prepare(db, "INSERT INTO tsa (job_seq, signal, shaft, revolutions, points, "
+                               "data) VALUES (?, ?, ?, ?, ?, ?) ON CONFLICT (job_seq, signal, "
+                               "shaft) DO UPDATE SET revolutions = excluded.revolutions, "
+                               "points = excluded.points, data = excluded.data");
+        if (!s) goto done;
+    }
     for (int h = 0; tsa && h < 2; h++) {
         if (!tsa[h].data) continue;
         const size_t len = tsa[h].points;
@@ -587,113 +632,118 @@ int srv_store_succeed_keep(srv_store *st, const char *id, const char *finished_a
             if (!(keep >> i & 1)) continue;
             float *tmp;
             const void *bytes = le_floats(tsa[h].data + (size_t)i * len, len, &tmp);
-            sqlite3_reset(s);
-            sqlite3_bind_text(s, 1, id, -1, SQLITE_TRANSIENT);
-            sqlite3_bind_int(s, 2, i);
-            sqlite3_bind_int(s, 3, h);
-            sqlite3_bind_int64(s, 4, tsa[h].revolutions);
-            sqlite3_bind_int64(s, 5, (sqlite3_int64)len);
-            sqlite3_bind_blob(s, 6, bytes, (int)(len * sizeof(float)), SQLITE_TRANSIENT);
-            int rc = sqlite3_step(s);
+            srv_stmt_reset(s);
+            srv_stmt_int(s, 1, seq);
+            srv_stmt_int(s, 2, i);
+            srv_stmt_int(s, 3, h);
+            srv_stmt_int(s, 4, tsa[h].revolutions);
+            srv_stmt_int(s, 5, (long long)len);
+            srv_stmt_blob(s, 6, bytes, len * sizeof(float));
+            rc = srv_stmt_step(s);
             free(tmp);
-            if (rc != SQLITE_DONE) goto done;
+            if (rc != SRV_DB_DONE) goto done;
         }
     }
     ret = 1;
 done:
-    if (ret < 0) log_db(db, "succeed");
-    sqlite3_finalize(s);
+    if (ret < 0) log_db(st, db, "succeed");
+    srv_stmt_free(s);
     w_end(st, db, 1, ret == 1);
     return ret;
 }
 
-int srv_store_end(srv_store *st, const char *id, const char *state, const char *error,
-                  const char *finished_at, double run_seconds) {
-    return w_exec(st,
-                  "UPDATE jobs SET state = ?, error = ?, finished_at = ?, run_seconds = ? "
-                  "WHERE id = ? AND state = 'running'",
-                  "sssds", state, error, finished_at, run_seconds, id);
+int srv_store_end(srv_store *st, const char *id, long long claim, const char *state,
+                  const char *error, const char *finished_at, double run_seconds) {
+    return w_exec(st, "end",
+                  "UPDATE jobs SET state = ?, error = ?, finished_at = ?, run_seconds = ?, "
+                  "lease_until = NULL WHERE " GUARD,
+                  "sssdssi", state, error, finished_at, run_seconds, id, st->node, claim);
 }
 
 int srv_store_cancel_queued(srv_store *st, const char *id, const char *finished_at) {
-    return w_exec(st,
+    return w_exec(st, "cancel",
                   "UPDATE jobs SET state = 'cancelled', finished_at = ?, "
                   "error = 'cancelled before it started' WHERE id = ? AND state = 'queued'",
                   "ss", finished_at, id);
 }
 
-int srv_store_requeue(srv_store *st, const char *id) {
-    return w_exec(st,
-                  "UPDATE jobs SET state = 'queued', progress = 0, started_at = NULL "
-                  "WHERE id = ? AND state = 'running'",
-                  "s", id);
+int srv_store_requeue(srv_store *st, const char *id, long long claim) {
+    return w_exec(st, "requeue",
+                  "UPDATE jobs SET state = 'queued', progress = 0, started_at = NULL, "
+                  "node = NULL, lease_until = NULL WHERE " GUARD,
+                  "ssi", id, st->node, claim);
 }
 
 int srv_store_delete(srv_store *st, const char *id) {
-    sqlite3 *db = w_begin(st, 1);
+    srv_db *db = w_begin(st, 1);
     if (!db) return -1;
     int ret = -1;
-    sqlite3_stmt *s = NULL;
-    if (srv_store_handover_(db, "SELECT seq FROM jobs WHERE id = ?1", id) != 0) goto done;
-    /* Explicit delete of the results too, in case foreign_keys were ever off. */
-    if (sqlite3_prepare_v2(db,
-                           "DELETE FROM results WHERE job_seq = (SELECT seq FROM jobs WHERE "
-                           "id = ?)",
-                           -1, &s, NULL) != SQLITE_OK)
+    if (srv_store_handover_(st, db, "SELECT seq FROM jobs WHERE id = ?1", id, 0) != 0)
         goto done;
-    sqlite3_bind_text(s, 1, id, -1, SQLITE_TRANSIENT);
-    if (sqlite3_step(s) != SQLITE_DONE) goto done;
-    sqlite3_finalize(s);
-    s = NULL;
-    if (sqlite3_prepare_v2(db,
-                           "DELETE FROM tsa WHERE job_seq = (SELECT seq FROM jobs WHERE id = ?)",
-                           -1, &s, NULL) != SQLITE_OK)
+    /* Explicit delete of the results too, in case foreign keys were ever off. */
+    if (srv_store_run_(srv_store_q_(db,
+                                    "DELETE FROM results WHERE job_seq = (SELECT seq FROM "
+                                    "jobs WHERE id = ?)",
+                                    "s", id)) < 0 ||
+        srv_store_run_(srv_store_q_(db,
+                                    "DELETE FROM tsa WHERE job_seq = (SELECT seq FROM jobs "
+                                    "WHERE id = ?)",
+                                    "s", id)) < 0)
         goto done;
-    sqlite3_bind_text(s, 1, id, -1, SQLITE_TRANSIENT);
-    if (sqlite3_step(s) != SQLITE_DONE) goto done;
-    sqlite3_finalize(s);
-    s = NULL;
-    if (sqlite3_prepare_v2(db, "DELETE FROM jobs WHERE id = ?", -1, &s, NULL) != SQLITE_OK)
-        goto done;
-    sqlite3_bind_text(s, 1, id, -1, SQLITE_TRANSIENT);
-    if (sqlite3_step(s) != SQLITE_DONE) goto done;
-    ret = sqlite3_changes(db);
+    long long ch = srv_store_run_(srv_store_q_(db, "DELETE FROM jobs WHERE id = ?", "s", id));
+    if (ch >= 0) ret = ch > 0;
 done:
-    if (ret < 0) log_db(db, "delete");
-    sqlite3_finalize(s);
+    if (ret < 0) log_db(st, db, "delete");
     w_end(st, db, 1, ret >= 0);
     return ret;
 }
 
 int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void *ctx) {
-    int back = w_exec(st,
-                      "UPDATE jobs SET state = 'queued', progress = 0, started_at = NULL "
-                      "WHERE state = 'running'",
+    if (st->kind == SRV_DB_PG) {
+        /* Shared: other nodes' running jobs are theirs; only lapsed leases come back. */
+        return srv_store_rescue(st) < 0 ? -1 : 0;
+    }
+    /* One node: whatever ran when it stopped was interrupted. A cancel asked meanwhile (or
+     * a study cancelled) wins over running it again. */
+    char now[32];
+    srv_now_rfc3339(now);
+    if (w_exec(st, "recover",
+               "UPDATE jobs SET state = 'cancelled', error = 'cancelled by request', "
+               "finished_at = ?, node = NULL, lease_until = NULL WHERE state = 'running' AND "
+               "cancel_requested <> 0",
+               "s", now) < 0)
+        return -1;
+    int back = w_exec(st, "recover",
+                      "UPDATE jobs SET state = 'queued', progress = 0, started_at = NULL, "
+                      "node = NULL, lease_until = NULL WHERE state = 'running'",
                       "");
     if (back < 0) return -1;
     if (back > 0) srv_log("store: %d interrupted job(s) back to queued", back);
     /* A study cancelled while its job ran: that job ends cancelled, not queued again. */
-    if (w_exec(st,
+    if (w_exec(st, "recover",
                "UPDATE jobs SET state = 'cancelled', error = 'study cancelled' WHERE "
-               "state = 'queued' AND study_seq IN (SELECT seq FROM studies WHERE cancelled)",
+               "state = 'queued' AND study_seq IN (SELECT seq FROM studies WHERE "
+               "cancelled <> 0)",
                "") < 0)
         return -1;
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
+    srv_db *db = r_begin(st);
+    if (!db) return -1;
     int n = -1;
     /* Study jobs stay in the store: the workers claim them from there (srv_store_claim_next). */
-    if (sqlite3_prepare_v2(db,
-                           "SELECT id FROM jobs WHERE state = 'queued' AND study_seq IS NULL "
-                           "ORDER BY seq",
-                           -1, &s, NULL) == SQLITE_OK) {
+    srv_stmt *s = srv_db_prepare(db, "SELECT id FROM jobs WHERE state = 'queued' AND "
+                                     "study_seq IS NULL ORDER BY seq");
+    if (s) {
         n = 0;
-        while (sqlite3_step(s) == SQLITE_ROW) {
-            fn((const char *)sqlite3_column_text(s, 0), ctx);
+        int rc;
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
+            fn(srv_stmt_col_text(s, 0), ctx);
             n++;
         }
+        if (rc != SRV_DB_DONE) n = -1;
     }
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    if (n < 0) log_db(st, db, "recover");
+    srv_stmt_free(s);
+    r_end(st, db);
     return n;
 }
 
@@ -712,71 +762,54 @@ static float *blob_floats(const unsigned char *b, size_t cnt) {
     return v;
 }
 
-int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **out,
-                   size_t *n) {
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
-    int ret = SRV_DBERR;
+/* One float blob (and an integer beside it) of a query with parameters (seq, a, b). */
+static int read_floats(srv_store *st, const char *what, const char *sql, long long seq,
+                       int a, int b, float **out, size_t *n, long long *extra) {
     *out = NULL;
     *n = 0;
-    if (sqlite3_prepare_v2(db,
-                           "SELECT data FROM results WHERE job_seq = " RESULT_SEQ " AND "
-                           "signal = ? AND kind = ?",
-                           -1, &s, NULL) == SQLITE_OK) {
-        sqlite3_bind_int64(s, 1, seq);
-        sqlite3_bind_int(s, 2, signal);
-        sqlite3_bind_int(s, 3, kind);
-        int rc = sqlite3_step(s);
-        if (rc == SQLITE_ROW) {
-            size_t cnt = (size_t)sqlite3_column_bytes(s, 0) / sizeof(float);
-            float *v = blob_floats(sqlite3_column_blob(s, 0), cnt);
+    srv_db *db = r_begin(st);
+    if (!db) return SRV_DBERR;
+    int ret = SRV_DBERR;
+    srv_stmt *s = srv_store_q_(db, sql, "iii", seq, (long long)a, (long long)b);
+    if (s) {
+        int rc = srv_stmt_step(s);
+        if (rc == SRV_DB_ROW) {
+            size_t bytes = 0;
+            const unsigned char *p = srv_stmt_col_blob(s, 0, &bytes);
+            size_t cnt = bytes / sizeof(float);
+            float *v = blob_floats(p, cnt);
             if (v) {
                 *out = v;
                 *n = cnt;
+                if (extra) *extra = srv_stmt_col_int(s, 1);
                 ret = SRV_OK;
             }
-        } else if (rc == SQLITE_DONE) {
+        } else if (rc == SRV_DB_DONE) {
             ret = SRV_NOTFOUND;
         }
     }
-    if (ret == SRV_DBERR) log_db(db, "blob");
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    if (ret == SRV_DBERR) log_db(st, db, what);
+    srv_stmt_free(s);
+    r_end(st, db);
     return ret;
+}
+
+int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **out,
+                   size_t *n) {
+    return read_floats(st, "blob",
+                       "SELECT data FROM results WHERE job_seq = " RESULT_SEQ " AND "
+                       "signal = ? AND kind = ?",
+                       seq, signal, kind, out, n, NULL);
 }
 
 int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **out, size_t *n,
                   long *revolutions) {
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
-    int ret = SRV_DBERR;
-    *out = NULL;
-    *n = 0;
-    *revolutions = 0;
-    if (sqlite3_prepare_v2(db,
-                           "SELECT data, revolutions FROM tsa WHERE job_seq = " RESULT_SEQ
-                           " AND signal = ? AND shaft = ?",
-                           -1, &s, NULL) == SQLITE_OK) {
-        sqlite3_bind_int64(s, 1, seq);
-        sqlite3_bind_int(s, 2, signal);
-        sqlite3_bind_int(s, 3, shaft);
-        int rc = sqlite3_step(s);
-        if (rc == SQLITE_ROW) {
-            size_t cnt = (size_t)sqlite3_column_bytes(s, 0) / sizeof(float);
-            float *v = blob_floats(sqlite3_column_blob(s, 0), cnt);
-            if (v) {
-                *out = v;
-                *n = cnt;
-                *revolutions = (long)sqlite3_column_int64(s, 1);
-                ret = SRV_OK;
-            }
-        } else if (rc == SQLITE_DONE) {
-            ret = SRV_NOTFOUND;
-        }
-    }
-    if (ret == SRV_DBERR) log_db(db, "tsa");
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    long long rev = 0;
+    int ret = read_floats(st, "tsa",
+                          "SELECT data, revolutions FROM tsa WHERE job_seq = " RESULT_SEQ
+                          " AND signal = ? AND shaft = ?",
+                          seq, signal, shaft, out, n, &rev);
+    *revolutions = (long)rev;
     return ret;
 }
 
@@ -784,76 +817,90 @@ int srv_store_tsa_each(srv_store *st, long long seq,
                        void (*fn)(int signal, int shaft, long revolutions, const float *v,
                                   size_t n, void *ctx),
                        void *ctx) {
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
+    srv_db *db = r_begin(st);
+    if (!db) return -1;
     int rows = -1;
-    if (sqlite3_prepare_v2(db,
-                           "SELECT signal, shaft, revolutions, data FROM tsa WHERE job_seq = ?",
-                           -1, &s, NULL) == SQLITE_OK) {
-        sqlite3_bind_int64(s, 1, seq);
+    srv_stmt *s = srv_store_q_(db,
+                               "SELECT signal, shaft, revolutions, data FROM tsa WHERE "
+                               "job_seq = ?",
+                               "i", seq);
+    if (s) {
         rows = 0;
         int rc;
-        while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
-            size_t cnt = (size_t)sqlite3_column_bytes(s, 3) / sizeof(float);
-            float *v = blob_floats(sqlite3_column_blob(s, 3), cnt);
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
+            size_t bytes = 0;
+            const unsigned char *p = srv_stmt_col_blob(s, 3, &bytes);
+            size_t cnt = bytes / sizeof(float);
+            float *v = blob_floats(p, cnt);
             if (!v) {
                 rows = -1;
                 break;
             }
-            fn(sqlite3_column_int(s, 0), sqlite3_column_int(s, 1),
-               (long)sqlite3_column_int64(s, 2), v, cnt, ctx);
+            fn((int)srv_stmt_col_int(s, 0), (int)srv_stmt_col_int(s, 1),
+               (long)srv_stmt_col_int(s, 2), v, cnt, ctx);
             free(v);
             rows++;
         }
-        if (rc != SQLITE_DONE && rc != SQLITE_ROW) rows = -1;
+        if (rc == SRV_DB_ERR) rows = -1;
     }
-    if (rows < 0) log_db(db, "tsa_each");
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    if (rows < 0) log_db(st, db, "tsa_each");
+    srv_stmt_free(s);
+    r_end(st, db);
     return rows;
 }
 
 int srv_store_counts(srv_store *st, long long counts[SRV_NSTATES]) {
     memset(counts, 0, SRV_NSTATES * sizeof counts[0]);
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
+    srv_db *db = r_begin(st);
+    if (!db) return -1;
     int ret = -1;
-    if (sqlite3_prepare_v2(db, "SELECT state, count(*) FROM jobs GROUP BY state", -1, &s,
-                           NULL) == SQLITE_OK) {
-        while (sqlite3_step(s) == SQLITE_ROW) {
-            const char *name = (const char *)sqlite3_column_text(s, 0);
+    srv_stmt *s = srv_db_prepare(db, "SELECT state, count(*) FROM jobs GROUP BY state");
+    if (s) {
+        int rc;
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
+            const char *name = srv_stmt_col_text(s, 0);
             for (int i = 0; i < SRV_NSTATES; i++)
                 if (name && !strcmp(name, srv_state_names[i]))
-                    counts[i] = sqlite3_column_int64(s, 1);
+                    counts[i] = srv_stmt_col_int(s, 1);
         }
-        ret = 0;
+        if (rc == SRV_DB_DONE) ret = 0;
     }
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    if (ret < 0) log_db(st, db, "counts");
+    srv_stmt_free(s);
+    r_end(st, db);
     return ret;
 }
 
 long long srv_store_result_bytes(srv_store *st, long long seq) {
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
+    srv_db *db = r_begin(st);
+    if (!db) return -1;
     long long total = -1;
-    if (sqlite3_prepare_v2(db, "SELECT sum(length(data)) FROM results WHERE job_seq = " RESULT_SEQ, -1,
-                           &s, NULL) == SQLITE_OK) {
-        sqlite3_bind_int64(s, 1, seq);
-        if (sqlite3_step(s) == SQLITE_ROW) total = sqlite3_column_int64(s, 0);
-    }
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    srv_stmt *s = srv_store_q_(db,
+                               "SELECT CAST(sum(length(data)) AS BIGINT) FROM results WHERE "
+                               "job_seq = " RESULT_SEQ,
+                               "i", seq);
+    if (s && srv_stmt_step(s) == SRV_DB_ROW) total = srv_stmt_col_int(s, 0);
+    if (total < 0) log_db(st, db, "result bytes");
+    srv_stmt_free(s);
+    r_end(st, db);
     return total;
 }
 
-/* ---- for store_studies.c (store_internal.h) ---- */
-sqlite3 *srv_store_conn_get_(srv_store *st) { return conn_get(st); }
-void srv_store_conn_put_(srv_store *st, sqlite3 *db) { conn_put(st, db); }
-sqlite3 *srv_store_w_begin_(srv_store *st, int transaction) { return w_begin(st, transaction); }
-void srv_store_w_end_(srv_store *st, sqlite3 *db, int transaction, int commit) {
+long long srv_store_db_bytes(srv_store *st) {
+    srv_db *db = r_begin(st);
+    if (!db) return -1;
+    long long b = srv_db_bytes(db);
+    r_end(st, db);
+    return b;
+}
+
+/* ---- for store_studies.c and store_nodes.c (store_internal.h) ---- */
+srv_db *srv_store_r_begin_(srv_store *st) { return r_begin(st); }
+void srv_store_r_end_(srv_store *st, srv_db *db) { r_end(st, db); }
+srv_db *srv_store_w_begin_(srv_store *st, int transaction) { return w_begin(st, transaction); }
+void srv_store_w_end_(srv_store *st, srv_db *db, int transaction, int commit) {
     w_end(st, db, transaction, commit);
 }
-void srv_store_log_db_(sqlite3 *db, const char *what) { log_db(db, what); }
-void srv_store_read_row_(sqlite3_stmt *s, srv_job_row *r) { read_row(s, r); }
+void srv_store_log_db_(srv_store *st, srv_db *db, const char *what) { log_db(st, db, what); }
+void srv_store_read_row_(srv_stmt *s, srv_job_row *r) { read_row(s, r); }
 const char *const srv_store_job_cols_ = JOB_COLS;

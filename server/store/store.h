@@ -1,11 +1,14 @@
-/* store: jobs and their results in one SQLite file (WAL).
+/* store: jobs and their results in one SQLite file (WAL), or in PostgreSQL shared by
+ * several nodes (issue 14), through db.h.
  *
- * A small pool of connections, one taken per call: readers run concurrently (WAL), writes
+ * A small pool of connections, one taken per call: readers run concurrently, SQLite writes
  * are serialised in-process by one mutex so they never spin on SQLITE_BUSY (busy_timeout
- * stays as the backstop for other processes, e.g. the sqlite3 shell). The schema comes from
- * the embedded migrations/ files, applied in order in one transaction at open, the version in
- * PRAGMA user_version. synchronous=NORMAL: a commit survives a crash of this process (kill -9),
- * which is what "never lost" asks; only an OS crash could lose the last commits.
+ * stays as the backstop for other processes, e.g. the sqlite3 shell); PostgreSQL writes run
+ * concurrently (row locks; claims skip locked rows). The schema comes from the embedded
+ * migrations/sqlite or migrations/postgresql files, applied in order in one transaction at
+ * open under the database's lock. SQLite synchronous=NORMAL: a commit survives a crash of
+ * this process (kill -9), which is what "never lost" asks; only an OS crash could lose the
+ * last commits.
  * Results: per signal, the kept record and its Hann linear spectrum as float32 little-endian
  * blobs, and per signal and shaft its TSA (table tsa, migration 0002). All functions are thread-safe. */
 #ifndef SRV_STORE_H
@@ -19,8 +22,9 @@ enum { SRV_KIND_SIGNAL = 0, SRV_KIND_SPECTRUM = 1 };
 enum { SRV_NSTATES = 5 };
 extern const char *const srv_state_names[SRV_NSTATES]; /* queued running succeeded failed cancelled */
 
-/* Opens (creating the file and its folder) and migrates; nconns connections in the pool.
- * Returns new memory (srv_store_close) or NULL with err filled. */
+/* Opens (an SQLite path: creating the file and its folder; or a postgresql:// URL, see
+ * srv_db_open) and migrates; nconns connections in the pool. Returns new memory
+ * (srv_store_close) or NULL with err filled. */
 srv_store *srv_store_open(const char *path, int nconns, char *err, size_t errlen);
 /* Closes every connection; NULL is a no-op. No call may be in flight. */
 void srv_store_close(srv_store *st);
@@ -57,20 +61,25 @@ int srv_store_get(srv_store *st, const char *id, int with_request, srv_job_row *
  * (NULL: all). Returns the count written to rows (capacity limit), or -1. */
 int srv_store_list(srv_store *st, const char *state, long long before, int limit,
                    srv_job_row *rows);
-/* queued -> running (attempts+1, progress 0); returns 1, 0 when it is no longer queued, -1
- * when the store failed (the job stays queued: try again later). */
+/* queued -> running (attempts+1, progress 0, this node's lease); returns 1 with the claim
+ * (the new attempts) in *claim, 0 when it is no longer queued, -1 when the store failed (the
+ * job stays queued: try again later). Every later write about the running job passes that
+ * claim and holds only while the job is still running under it on this node. */
 int srv_store_claim(srv_store *st, const char *id, const char *started_at, char **request,
-                    size_t *request_len);
-void srv_store_progress(srv_store *st, const char *id, double progress);
+                    size_t *request_len, long long *claim);
+/* 1 written, 0 the claim is lost, -1 store error. */
+int srv_store_progress(srv_store *st, const char *id, long long claim, double progress);
 /* running -> succeeded with the summary and results: nsig signals of n samples, then nsig
- * spectra of nbins; both float arrays signal-major. Returns 1, 0 when not running, -1. */
+ * spectra of nbins; both float arrays signal-major. Returns 1, 0 when not running under
+ * this claim (cancelled, deleted, or claimed by another node after the lease lapsed: the
+ * results are dropped), -1. */
 /* The TSA of the nsig signals for one shaft: nsig * points floats, signal-major. */
 typedef struct {
     long revolutions;
     size_t points;
     const float *data; /* NULL: no TSA for this shaft (record too short) */
 } srv_tsa_blobs;
-int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
+int srv_store_succeed(srv_store *st, const char *id, long long claim, const char *finished_at,
                       const char *summary, double run_seconds, long long n, double t0,
                       double fs, int nsig, const float *signals, size_t nbins,
                       const float *spectra, const srv_tsa_blobs tsa[2]);
@@ -79,23 +88,28 @@ int srv_store_succeed(srv_store *st, const char *id, const char *finished_at,
 #define SRV_KEEP_ALL (~0ULL)
 /* ind: nind doubles, the job's indicator vector (api_indicator_vector; NULL: none), kept
  * as a float64 little-endian blob for studies' tables. */
-int srv_store_succeed_keep(srv_store *st, const char *id, const char *finished_at,
+int srv_store_succeed_keep(srv_store *st, const char *id, long long claim,
+                           const char *finished_at,
                            const char *summary, double run_seconds, long long n, double t0,
                            double fs, int nsig, const float *signals, size_t nbins,
                            const float *spectra, const srv_tsa_blobs tsa[2],
                            unsigned long long keep, const double *ind, size_t nind);
-/* running -> failed/cancelled with error text (may be NULL). Returns 1 or 0. */
-int srv_store_end(srv_store *st, const char *id, const char *state, const char *error,
-                  const char *finished_at, double run_seconds);
+/* running -> failed/cancelled with error text (may be NULL). Returns 1, 0 (not running
+ * under this claim), -1. */
+int srv_store_end(srv_store *st, const char *id, long long claim, const char *state,
+                  const char *error, const char *finished_at, double run_seconds);
 /* queued -> cancelled. Returns 1, or 0 when it was not queued. */
 int srv_store_cancel_queued(srv_store *st, const char *id, const char *finished_at);
-/* running -> queued (progress 0, started_at cleared). Returns 1 or 0. */
-int srv_store_requeue(srv_store *st, const char *id);
+/* running -> queued (progress 0, started_at, node and lease cleared). Returns 1, 0 (not
+ * running under this claim), -1. */
+int srv_store_requeue(srv_store *st, const char *id, long long claim);
 /* Removes a job and its results. Returns 1, or 0 when there was none. */
 int srv_store_delete(srv_store *st, const char *id);
-/* Start-up: every running job back to queued (those of a cancelled study to cancelled); then
- * calls fn for each queued single job, oldest first (study jobs stay in the store, claimed
- * by srv_store_claim_next). Returns the number of queued single jobs, or -1. */
+/* Start-up. SQLite (one node): every running job back to queued (those of a cancelled study
+ * or with a cancel asked to cancelled); then calls fn for each queued single job, oldest
+ * first (study jobs stay in the store, claimed by srv_store_claim_next). Returns the number
+ * of queued single jobs, or -1. PostgreSQL (shared): only srv_store_rescue (lapsed leases);
+ * fn is called for nothing (the workers claim from the store); returns 0 or -1. */
 int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void *ctx);
 /* One stored blob as floats. Returns new memory (free()) in *out, count in *n; SRV_OK or
  * SRV_NOTFOUND. */
@@ -160,7 +174,8 @@ int srv_store_study_delete(srv_store *st, long long seq);
  * first study with seq > after (wrapping to the first study), claimed (queued -> running,
  * attempts+1) in the same transaction. Returns 1 with id, *study_seq, *index; 0 none; -1. */
 int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
-                         char id[40], long long *study_seq, long long *index);
+                         char id[40], long long *study_seq, long long *index,
+                         long long *claim);
 /* A study's jobs, baseline first, then by study_index: seq, id, state, index, and when
  * with_summary and succeeded its indicator vector, or its summary for rows without one. Returns new memory (srv_study_jobs_free) or NULL
  * (*n = count). */
@@ -180,9 +195,9 @@ void srv_study_jobs_free(srv_study_job *j, size_t n);
  * itself and stored at least those signals, this one succeeds at once sharing its results
  * (summary copied, reused_from = its seq): returns 1 and its id in source_id. Otherwise the
  * key is recorded on the job and 0 is returned. -1 on a store error. */
-int srv_store_reuse(srv_store *st, const char *id, const char *physics,
+int srv_store_reuse(srv_store *st, const char *id, long long claim, const char *physics,
                     unsigned long long need, const char *finished_at, char source_id[40]);
-/* Bytes of the database (page_count x page_size). */
+/* Bytes of the database (SQLite page_count x page_size; PostgreSQL pg_database_size). */
 long long srv_store_db_bytes(srv_store *st);
 
 /* ---- several nodes on one database (store_nodes.c; issue 14) ----

@@ -1,30 +1,75 @@
-/* store_internal: what store.c shares with store_studies.c (connection pool, the one-writer
- * lock, row reading). Not for other modules. */
+/* store_internal: what store.c shares with store_studies.c and store_nodes.c (the store's
+ * struct, the connection pool, the one-writer lock of SQLite, statement helpers, the
+ * summary and indicator codecs). Not for other modules. */
 #ifndef SRV_STORE_INTERNAL_H
 #define SRV_STORE_INTERNAL_H
+#include "db.h"
 #include "store.h"
-#include <sqlite3.h>
+#include <pthread.h>
+#include <stdatomic.h>
 
-sqlite3 *srv_store_conn_get_(srv_store *st);
-void srv_store_conn_put_(srv_store *st, sqlite3 *db);
-/* wlock + a connection (+ BEGIN IMMEDIATE when transaction); NULL when BEGIN failed. */
-sqlite3 *srv_store_w_begin_(srv_store *st, int transaction);
-void srv_store_w_end_(srv_store *st, sqlite3 *db, int transaction, int commit);
-void srv_store_log_db_(sqlite3 *db, const char *what);
-void srv_store_read_row_(sqlite3_stmt *s, srv_job_row *r);
+struct srv_store {
+    int kind;              /* SRV_DB_SQLITE or SRV_DB_PG */
+    pthread_mutex_t lock;  /* guards the free list */
+    pthread_cond_t freed;
+    pthread_mutex_t wlock; /* SQLite: one writer at a time (PostgreSQL: none needed) */
+    int nconns, nfree;
+    srv_db **conns, **free_list;
+    /* per connection (index in conns): lost (SRV_DB_FAIL_GONE) and when we last tried it */
+    int *bad;
+    double *last_try;
+    atomic_int full;        /* a write failed for lack of space; cleared by a write that went
+                               in, or (SQLite) when the folder has room again */
+    atomic_int unavailable; /* the database could not be reached on the last call */
+    char folder[1024];      /* SQLite: of the database file, for statvfs */
+    /* This node: "local" and 30 s until srv_store_node_register (store_nodes.c). */
+    char node[40];
+    long long lease_ms;
+    int registered;
+};
+
+/* A connection for reads: NULL when the database cannot be reached (logged). */
+srv_db *srv_store_r_begin_(srv_store *st);
+void srv_store_r_end_(srv_store *st, srv_db *db);
+/* A connection for writes (SQLite: under wlock) and with transaction a BEGIN; NULL when that
+ * failed. w_end commits (commit) or rolls back, keeps the full flag, releases. */
+srv_db *srv_store_w_begin_(srv_store *st, int transaction);
+void srv_store_w_end_(srv_store *st, srv_db *db, int transaction, int commit);
+/* Logs the connection's last failure and notes it for w_end/r_end (full, unavailable). */
+void srv_store_log_db_(srv_store *st, srv_db *db, const char *what);
+
+/* Prepares sql on db and binds its parameters in order by types: 's' text (NULL: NULL),
+ * 'i' long long, 'd' double, 'b' blob (const void *, size_t), 'z' summary (const char *,
+ * deflated, NULL: NULL), 'n' NULL. NULL on failure (not logged). */
+srv_stmt *srv_store_q_(srv_db *db, const char *sql, const char *types, ...);
+/* Steps a statement without result rows to its end: changes, or -1. Frees it. */
+long long srv_store_run_(srv_stmt *s);
+/* One whole write statement on its own connection (w_begin/w_end without a transaction):
+ * changes, or -1 (logged as what). */
+long long srv_store_w_exec_(srv_store *st, const char *what, const char *sql,
+                            const char *types, ...);
+
+void srv_store_read_row_(srv_stmt *s, srv_job_row *r);
 extern const char *const srv_store_job_cols_;
-/* Inside a write transaction on db: for each job of `select_sql` (one text parameter ?1:
- * the jobs about to be deleted) whose results other jobs outside that set reuse, moves its
- * results and TSA rows to the first such job and points the others at it. 0 or -1. */
-int srv_store_handover_(sqlite3 *db, const char *select_sql, const char *param);
+/* " FOR UPDATE SKIP LOCKED" on PostgreSQL (claims by several nodes), "" on SQLite. */
+const char *srv_store_skip_locked_(const srv_store *st);
+/* The SQL of "lease_until" for a claim now: now_ms + this node's lease (a literal). */
+void srv_store_lease_sql_(srv_store *st, srv_db *db, char *buf, size_t len);
+
+/* Inside a write transaction on db: for each job of `select_sql` (one parameter ?1: text
+ * when text is not NULL, else num; the jobs about to be deleted) whose results other jobs
+ * outside that set reuse, moves its results and TSA rows to the first such job and points
+ * the others at it. 0 or -1. */
+int srv_store_handover_(srv_store *st, srv_db *db, const char *select_sql, const char *text,
+                        long long num);
 /* A job's summary JSON in the summary column: deflated (zlib) as a BLOB of 4 bytes of its
  * length (little-endian) and the stream, ~4x smaller than the text (41 kB -> 10 kB with
- * every signal's diagnostics); a TEXT value (rows written before) is read as it is.
- * bind: SQLITE_OK or an error code. col: new memory (free()), NULL when NULL or damaged. */
-int srv_store_bind_summary_(sqlite3_stmt *s, int i, const char *summary);
-char *srv_store_col_summary_(sqlite3_stmt *s, int i);
+ * every signal's diagnostics); a TEXT value (SQLite rows written before) is read as it is.
+ * col: new memory (free()), NULL when NULL or damaged. */
+void srv_store_bind_summary_(srv_stmt *s, int i, const char *summary);
+char *srv_store_col_summary_(srv_stmt *s, int i);
 /* n doubles as a float64 little-endian blob (NULL or n = 0: NULL); and back: new memory
  * (free()) with *n, NULL when the column is NULL or not a whole number of doubles. */
-int srv_store_bind_doubles_(sqlite3_stmt *s, int i, const double *v, size_t n);
-double *srv_store_col_doubles_(sqlite3_stmt *s, int i, size_t *n);
+void srv_store_bind_doubles_(srv_stmt *s, int i, const double *v, size_t n);
+double *srv_store_col_doubles_(srv_stmt *s, int i, size_t *n);
 #endif

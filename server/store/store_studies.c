@@ -1,12 +1,15 @@
-/* store_studies: studies in SQLite (migration 0003). Design in store.h.
+/* store_studies: studies (migration 0003), on either engine through db.h. Design in
+ * store.h.
  *
  * A study is one row of studies plus one small row of jobs per job (study_seq, study_index;
  * request and input empty: the worker regenerates a job's body from the study's input by
- * index). POST inserts them all in one transaction with one prepared statement, so 100 000
- * rows take well under a second and a study is either wholly accepted or not at all.
- * The queue of study jobs is the jobs table itself: srv_store_claim_next picks and claims
- * the next queued job under the writer lock, round robin between studies by study_seq
- * (index jobs_queue (state, study_seq, seq) makes each pick an index range scan).
+ * index). POST inserts them all in one transaction with one prepared statement reset per
+ * row, so 100 000 rows take about a second on SQLite and a study is either wholly accepted
+ * or not at all. The queue of study jobs is the jobs table itself: srv_store_claim_next
+ * picks and claims the next queued job in one UPDATE ... WHERE seq = (SELECT ... LIMIT 1),
+ * round robin between studies by study_seq (index jobs_queue (state, study_seq, seq) makes
+ * each pick an index range scan); on PostgreSQL the pick skips rows other nodes are
+ * claiming (FOR UPDATE SKIP LOCKED).
  * Reuse: jobs carry a physics key (SHA-256 of the canonical input without the label); a
  * job whose key matches a succeeded job that ran itself and kept what it needs shares its
  * stored results (reused_from) instead of running. Blob reads resolve reused_from
@@ -19,11 +22,13 @@
 #include <string.h>
 #include <zlib.h>
 
-#define conn_get srv_store_conn_get_
-#define conn_put srv_store_conn_put_
+#define r_begin srv_store_r_begin_
+#define r_end srv_store_r_end_
 #define w_begin srv_store_w_begin_
 #define w_end srv_store_w_end_
 #define log_db srv_store_log_db_
+#define q srv_store_q_
+#define run srv_store_run_
 
 void srv_study_row_clear(srv_study_row *r) {
     free(r->label);
@@ -31,49 +36,43 @@ void srv_study_row_clear(srv_study_row *r) {
     memset(r, 0, sizeof *r);
 }
 
-static void copy_text(sqlite3_stmt *s, int i, char *buf, size_t len) {
-    const unsigned char *t = sqlite3_column_text(s, i);
-    snprintf(buf, len, "%s", t ? (const char *)t : "");
+static void copy_text(srv_stmt *s, int i, char *buf, size_t len) {
+    const char *t = srv_stmt_col_text(s, i);
+    snprintf(buf, len, "%s", t ? t : "");
 }
 
-static char *dup_text(sqlite3_stmt *s, int i) {
-    const unsigned char *t = sqlite3_column_text(s, i);
-    return strdup(t ? (const char *)t : "");
+static char *dup_text(srv_stmt *s, int i) {
+    const char *t = srv_stmt_col_text(s, i);
+    return strdup(t ? t : "");
 }
 
-/* Page cache of a connection while it writes a whole study (KiB, negative = KiB in SQLite):
- * 100 000 rows touch ~6 indexes, one of them (id) at random places; with the default 2 MB
- * the pages thrash. Set back to the default afterwards. */
+/* SQLite's page cache of a connection while it writes a whole study (KiB, negative = KiB in
+ * SQLite): 100 000 rows touch ~6 indexes, one of them (id) at random places; with the
+ * default 2 MB the pages thrash. Set back to the default afterwards. */
 #define BIG_CACHE "PRAGMA cache_size = -131072"
 #define SMALL_CACHE "PRAGMA cache_size = -2000"
 
 int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njobs,
                            long long nbase) {
-    sqlite3 *db = w_begin(st, 1);
+    srv_db *db = w_begin(st, 0);
     if (!db) return SRV_DBERR;
-    sqlite3_exec(db, BIG_CACHE, NULL, NULL, NULL);
-    int ok = 0;
-    sqlite3_stmt *s = NULL;
-    if (sqlite3_prepare_v2(db,
-                           "INSERT INTO studies (id, label, created_at, input, njobs, keep) "
-                           "VALUES (?, ?, ?, ?, ?, ?)",
-                           -1, &s, NULL) != SQLITE_OK)
-        goto done;
-    sqlite3_bind_text(s, 1, r->id, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(s, 2, r->label ? r->label : "", -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(s, 3, r->created_at, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(s, 4, r->input, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(s, 5, njobs + nbase);
-    sqlite3_bind_int64(s, 6, (sqlite3_int64)r->keep);
-    if (sqlite3_step(s) != SQLITE_DONE) goto done;
-    sqlite3_int64 sseq = sqlite3_last_insert_rowid(db);
-    sqlite3_finalize(s);
-    s = NULL;
-    if (sqlite3_prepare_v2(db,
-                           "INSERT INTO jobs (id, state, label, created_at, request, input, "
-                           "study_seq, study_index) VALUES (?, 'queued', ?, ?, x'', '', ?, ?)",
-                           -1, &s, NULL) != SQLITE_OK)
-        goto done;
+    int sqlite = srv_db_kind(db) == SRV_DB_SQLITE;
+    if (sqlite) srv_db_exec(db, BIG_CACHE);
+    int ok = 0, began = srv_db_begin(db) == 0;
+    srv_stmt *s = NULL;
+    if (!began) goto done;
+    const char *label = r->label ? r->label : "";
+    s = q(db,
+          "INSERT INTO studies (id, label, created_at, input, njobs, keep) VALUES "
+          "(?, ?, ?, ?, ?, ?) RETURNING seq",
+          "ssssii", r->id, label, r->created_at, r->input, njobs + nbase, (long long)r->keep);
+    if (!s || srv_stmt_step(s) != SRV_DB_ROW) goto done;
+    long long sseq = srv_stmt_col_int(s, 0);
+    if (srv_stmt_step(s) != SRV_DB_DONE) goto done;
+    srv_stmt_free(s);
+    s = srv_db_prepare(db, "INSERT INTO jobs (id, state, label, created_at, request, input, "
+                           "study_seq, study_index) VALUES (?, 'queued', ?, ?, ?, '', ?, ?)");
+    if (!s) goto done;
     /* Job ids: one random 80-bit prefix per study and the row's number in 48 bits, so the
      * rows go into the id index in order (random ids cost a random b-tree descent each). */
     char prefix[40];
@@ -82,136 +81,140 @@ int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njob
     for (long long k = -nbase; k < njobs; k++) {
         char id[40];
         snprintf(id, sizeof id, "%.20s%012llx", prefix, (unsigned long long)(k + nbase));
-        sqlite3_reset(s);
-        sqlite3_bind_text(s, 1, id, -1, SQLITE_TRANSIENT);
-        sqlite3_bind_text(s, 2, r->label ? r->label : "", -1, SQLITE_STATIC);
-        sqlite3_bind_text(s, 3, r->created_at, -1, SQLITE_STATIC);
-        sqlite3_bind_int64(s, 4, sseq);
-        sqlite3_bind_int64(s, 5, k); /* baseline replicate r: k = -1-r */
-        if (sqlite3_step(s) != SQLITE_DONE) goto done;
+        srv_stmt_reset(s);
+        srv_stmt_text(s, 1, id);
+        srv_stmt_text(s, 2, label);
+        srv_stmt_text(s, 3, r->created_at);
+        srv_stmt_blob(s, 4, "", 0);
+        srv_stmt_int(s, 5, sseq);
+        srv_stmt_int(s, 6, k); /* baseline replicate r: k = -1-r */
+        if (srv_stmt_step(s) != SRV_DB_DONE) goto done;
     }
     ok = 1;
 done:
-    sqlite3_finalize(s);
-    if (ok && sqlite3_exec(db, "COMMIT", NULL, NULL, NULL) != SQLITE_OK) ok = 0;
+    srv_stmt_free(s);
+    if (ok && srv_db_commit(db) != 0) ok = 0;
     if (!ok) {
-        log_db(db, "study insert");
-        sqlite3_exec(db, "ROLLBACK", NULL, NULL, NULL);
+        log_db(st, db, "study insert");
+        if (began) srv_db_rollback(db);
     }
-    sqlite3_exec(db, SMALL_CACHE, NULL, NULL, NULL);
+    if (sqlite) srv_db_exec(db, SMALL_CACHE);
     w_end(st, db, 0, ok); /* the transaction is over: only the lock and the connection */
     return ok ? SRV_OK : SRV_DBERR;
 }
 
 #define STUDY_COLS "seq, id, label, created_at, input, njobs, keep, cancelled"
 
-static void read_study(sqlite3_stmt *s, srv_study_row *r) {
+static void read_study(srv_stmt *s, srv_study_row *r) {
     memset(r, 0, sizeof *r);
-    r->seq = sqlite3_column_int64(s, 0);
+    r->seq = srv_stmt_col_int(s, 0);
     copy_text(s, 1, r->id, sizeof r->id);
     r->label = dup_text(s, 2);
     copy_text(s, 3, r->created_at, sizeof r->created_at);
     r->input = dup_text(s, 4);
-    r->njobs = sqlite3_column_int64(s, 5);
-    r->keep = (unsigned long long)sqlite3_column_int64(s, 6);
-    r->cancelled = sqlite3_column_int(s, 7);
+    r->njobs = srv_stmt_col_int(s, 5);
+    r->keep = (unsigned long long)srv_stmt_col_int(s, 6);
+    r->cancelled = srv_stmt_col_int(s, 7) != 0;
 }
 
 int srv_store_study_get(srv_store *st, const char *id, long long seq, srv_study_row *out) {
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
+    srv_db *db = r_begin(st);
+    if (!db) return SRV_DBERR;
     int ret = SRV_DBERR;
-    const char *sql = id ? "SELECT " STUDY_COLS " FROM studies WHERE id = ?"
-                         : "SELECT " STUDY_COLS " FROM studies WHERE seq = ?";
-    if (sqlite3_prepare_v2(db, sql, -1, &s, NULL) == SQLITE_OK) {
-        if (id)
-            sqlite3_bind_text(s, 1, id, -1, SQLITE_TRANSIENT);
-        else
-            sqlite3_bind_int64(s, 1, seq);
-        int rc = sqlite3_step(s);
-        if (rc == SQLITE_ROW) {
+    srv_stmt *s = id ? q(db, "SELECT " STUDY_COLS " FROM studies WHERE id = ?", "s", id)
+                     : q(db, "SELECT " STUDY_COLS " FROM studies WHERE seq = ?", "i", seq);
+    if (s) {
+        int rc = srv_stmt_step(s);
+        if (rc == SRV_DB_ROW) {
             read_study(s, out);
             ret = SRV_OK;
-        } else if (rc == SQLITE_DONE) {
+        } else if (rc == SRV_DB_DONE) {
             ret = SRV_NOTFOUND;
         }
     }
-    if (ret == SRV_DBERR) log_db(db, "study get");
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    if (ret == SRV_DBERR) log_db(st, db, "study get");
+    srv_stmt_free(s);
+    r_end(st, db);
     return ret;
 }
 
 int srv_store_study_list(srv_store *st, long long before, int limit, srv_study_row *rows) {
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
+    srv_db *db = r_begin(st);
+    if (!db) return -1;
     int n = -1;
-    if (sqlite3_prepare_v2(db,
-                           "SELECT " STUDY_COLS " FROM studies WHERE seq < ? ORDER BY seq DESC "
-                           "LIMIT ?",
-                           -1, &s, NULL) == SQLITE_OK) {
-        sqlite3_bind_int64(s, 1, before > 0 ? before : INT64_MAX);
-        sqlite3_bind_int(s, 2, limit);
+    srv_stmt *s = q(db,
+                    "SELECT " STUDY_COLS " FROM studies WHERE seq < ? ORDER BY seq DESC "
+                    "LIMIT ?",
+                    "ii", before > 0 ? before : INT64_MAX, (long long)limit);
+    if (s) {
         n = 0;
-        while (n < limit && sqlite3_step(s) == SQLITE_ROW) read_study(s, &rows[n++]);
+        int rc = SRV_DB_DONE;
+        while (n < limit && (rc = srv_stmt_step(s)) == SRV_DB_ROW) read_study(s, &rows[n++]);
+        if (rc == SRV_DB_ERR) {
+            for (int i = 0; i < n; i++) srv_study_row_clear(&rows[i]);
+            n = -1;
+        }
     }
-    if (n < 0) log_db(db, "study list");
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    if (n < 0) log_db(st, db, "study list");
+    srv_stmt_free(s);
+    r_end(st, db);
     return n;
 }
 
 int srv_store_study_progress(srv_store *st, long long seq, srv_study_progress *p) {
     memset(p, 0, sizeof *p);
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
+    srv_db *db = r_begin(st);
+    if (!db) return -1;
     int ret = -1;
-    if (sqlite3_prepare_v2(db,
-                           "SELECT state, count(*), min(started_at), max(finished_at), "
-                           "total(run_seconds) FROM jobs WHERE study_seq = ? GROUP BY state",
-                           -1, &s, NULL) == SQLITE_OK) {
-        sqlite3_bind_int64(s, 1, seq);
-        ret = 0;
-        while (sqlite3_step(s) == SQLITE_ROW) {
-            const char *name = (const char *)sqlite3_column_text(s, 0);
+    srv_stmt *s = q(db,
+                    "SELECT state, count(*), min(started_at), max(finished_at), "
+                    "coalesce(sum(run_seconds), 0) FROM jobs WHERE study_seq = ? GROUP BY "
+                    "state",
+                    "i", seq);
+    if (s) {
+        int rc;
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
+            const char *name = srv_stmt_col_text(s, 0);
+            int running = name && !strcmp(name, "running");
             for (int i = 0; i < SRV_NSTATES; i++)
                 if (name && !strcmp(name, srv_state_names[i]))
-                    p->counts[i] = sqlite3_column_int64(s, 1);
+                    p->counts[i] = srv_stmt_col_int(s, 1);
             char a[32], b[32];
             copy_text(s, 2, a, sizeof a);
             copy_text(s, 3, b, sizeof b);
             if (a[0] && (!p->first_started[0] || strcmp(a, p->first_started) < 0))
                 memcpy(p->first_started, a, sizeof a);
             if (b[0] && strcmp(b, p->last_finished) > 0) memcpy(p->last_finished, b, sizeof b);
-            if (name && strcmp(name, "running")) p->run_seconds += sqlite3_column_double(s, 4);
+            if (name && !running) p->run_seconds += srv_stmt_col_double(s, 4);
         }
+        if (rc == SRV_DB_DONE) ret = 0;
     }
-    if (ret < 0) log_db(db, "study progress");
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    if (ret < 0) log_db(st, db, "study progress");
+    srv_stmt_free(s);
+    r_end(st, db);
     return ret;
 }
 
-/* One statement with one int64 parameter on db; changes or -1. */
-static int exec1(sqlite3 *db, const char *sql, long long v, const char *t) {
-    sqlite3_stmt *s = NULL;
-    int ret = -1;
-    if (sqlite3_prepare_v2(db, sql, -1, &s, NULL) == SQLITE_OK) {
-        sqlite3_bind_int64(s, 1, v);
-        if (t) sqlite3_bind_text(s, 2, t, -1, SQLITE_TRANSIENT);
-        if (sqlite3_step(s) == SQLITE_DONE) ret = sqlite3_changes(db);
-    }
-    if (ret < 0) log_db(db, sql);
-    sqlite3_finalize(s);
-    return ret;
+/* One statement with an int64 parameter ?1 and, when t is not NULL, a text ?2; changes or
+ * -1 (logged). */
+static int exec1(srv_store *st, srv_db *db, const char *sql, long long v, const char *t) {
+    long long ret = run(t ? q(db, sql, "is", v, t) : q(db, sql, "i", v));
+    if (ret < 0) log_db(st, db, sql);
+    return ret < 0 ? -1 : (int)ret;
 }
 
 int srv_store_study_cancel(srv_store *st, long long seq, const char *finished_at) {
-    sqlite3 *db = w_begin(st, 1);
+    srv_db *db = w_begin(st, 1);
     if (!db) return -1;
-    int n = exec1(db, "UPDATE studies SET cancelled = 1 WHERE seq = ?", seq, NULL);
+    int n = exec1(st, db, "UPDATE studies SET cancelled = 1 WHERE seq = ?", seq, NULL);
+    /* Its running jobs on other nodes: their owners' heartbeats see it. */
     if (n >= 0)
-        n = exec1(db,
+        n = exec1(st, db,
+                  "UPDATE jobs SET cancel_requested = 1 WHERE study_seq = ? AND "
+                  "state = 'running'",
+                  seq, NULL);
+    if (n >= 0)
+        n = exec1(st, db,
                   "UPDATE jobs SET state = 'cancelled', finished_at = ?2, "
                   "error = 'cancelled before it started' WHERE study_seq = ?1 AND "
                   "state = 'queued'",
@@ -221,98 +224,83 @@ int srv_store_study_cancel(srv_store *st, long long seq, const char *finished_at
 }
 
 int srv_store_study_cancelled(srv_store *st, long long seq) {
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
+    srv_db *db = r_begin(st);
+    if (!db) return 0; /* unknown: the job runs, its end decides */
     int ret = 1;
-    if (sqlite3_prepare_v2(db, "SELECT cancelled FROM studies WHERE seq = ?", -1, &s, NULL) ==
-        SQLITE_OK) {
-        sqlite3_bind_int64(s, 1, seq);
-        if (sqlite3_step(s) == SQLITE_ROW) ret = sqlite3_column_int(s, 0) != 0;
+    srv_stmt *s = q(db, "SELECT cancelled FROM studies WHERE seq = ?", "i", seq);
+    int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
+    if (rc == SRV_DB_ROW) ret = srv_stmt_col_int(s, 0) != 0;
+    else if (rc == SRV_DB_ERR) {
+        log_db(st, db, "study cancelled");
+        ret = 0;
     }
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    srv_stmt_free(s);
+    r_end(st, db);
     return ret;
 }
 
-int srv_store_handover_(sqlite3 *db, const char *select_sql, const char *param) {
-    if (sqlite3_exec(db,
-                     "CREATE TEMP TABLE IF NOT EXISTS gone (seq INTEGER PRIMARY KEY); "
-                     "DELETE FROM temp.gone",
-                     NULL, NULL, NULL) != SQLITE_OK) {
-        log_db(db, "handover");
+int srv_store_handover_(srv_store *st, srv_db *db, const char *select_sql, const char *text,
+                        long long num) {
+    if (srv_db_exec(db, "CREATE TEMP TABLE IF NOT EXISTS gone (seq BIGINT PRIMARY KEY); "
+                        "DELETE FROM gone") != 0) {
+        log_db(st, db, "handover");
         return -1;
     }
     char sql[512];
-    snprintf(sql, sizeof sql, "INSERT OR IGNORE INTO temp.gone %s", select_sql);
-    sqlite3_stmt *s = NULL, *pairs = NULL;
+    snprintf(sql, sizeof sql, "INSERT INTO gone (seq) %s", select_sql);
+    srv_stmt *s = NULL, *pairs = NULL;
     int ret = -1;
-    if (sqlite3_prepare_v2(db, sql, -1, &s, NULL) != SQLITE_OK) goto done;
-    sqlite3_bind_text(s, 1, param, -1, SQLITE_TRANSIENT);
-    if (sqlite3_step(s) != SQLITE_DONE) goto done;
-    sqlite3_finalize(s);
-    s = NULL;
-    if (sqlite3_prepare_v2(db,
-                           "SELECT g.seq, (SELECT min(j.seq) FROM jobs j WHERE j.reused_from = "
-                           "g.seq AND j.seq NOT IN (SELECT seq FROM temp.gone)) AS heir FROM "
-                           "temp.gone g WHERE heir IS NOT NULL",
-                           -1, &pairs, NULL) != SQLITE_OK)
-        goto done;
+    if (run(text ? q(db, sql, "s", text) : q(db, sql, "i", num)) < 0) goto done;
+    pairs = srv_db_prepare(db,
+                           "SELECT seq, heir FROM (SELECT g.seq AS seq, (SELECT min(j.seq) "
+                           "FROM jobs j WHERE j.reused_from = g.seq AND j.seq NOT IN (SELECT "
+                           "seq FROM gone)) AS heir FROM gone g) AS p WHERE heir IS NOT NULL");
+    if (!pairs) goto done;
     static const char *const moves[] = {
         "UPDATE results SET job_seq = ?2 WHERE job_seq = ?1",
         "UPDATE tsa SET job_seq = ?2 WHERE job_seq = ?1",
         "UPDATE jobs SET reused_from = NULL, keep = (SELECT keep FROM jobs WHERE seq = ?1) "
         "WHERE seq = ?2",
-        "UPDATE jobs SET reused_from = ?2 WHERE reused_from = ?1 AND seq != ?2 AND seq NOT IN "
-        "(SELECT seq FROM temp.gone)",
+        "UPDATE jobs SET reused_from = ?2 WHERE reused_from = ?1 AND seq <> ?2 AND seq NOT IN "
+        "(SELECT seq FROM gone)",
     };
     /* Collect the pairs first: the moves change what the pair query reads. */
     long long (*pv)[2] = NULL;
     size_t np = 0, cap = 0;
     int rc;
-    while ((rc = sqlite3_step(pairs)) == SQLITE_ROW) {
+    while ((rc = srv_stmt_step(pairs)) == SRV_DB_ROW) {
         if (np == cap) {
             cap = cap ? cap * 2 : 16;
             void *nv = realloc(pv, cap * sizeof *pv);
             if (!nv) break;
             pv = nv;
         }
-        pv[np][0] = sqlite3_column_int64(pairs, 0);
-        pv[np][1] = sqlite3_column_int64(pairs, 1);
+        pv[np][0] = srv_stmt_col_int(pairs, 0);
+        pv[np][1] = srv_stmt_col_int(pairs, 1);
         np++;
     }
-    if (rc != SQLITE_DONE) {
+    if (rc != SRV_DB_DONE) {
         free(pv);
         goto done;
     }
     ret = 0;
     for (size_t i = 0; i < np && ret == 0; i++)
-        for (size_t m = 0; m < sizeof moves / sizeof moves[0] && ret == 0; m++) {
-            sqlite3_finalize(s);
-            s = NULL;
-            if (sqlite3_prepare_v2(db, moves[m], -1, &s, NULL) != SQLITE_OK) {
-                ret = -1;
-                break;
-            }
-            sqlite3_bind_int64(s, 1, pv[i][0]);
-            sqlite3_bind_int64(s, 2, pv[i][1]);
-            if (sqlite3_step(s) != SQLITE_DONE) ret = -1;
-        }
+        for (size_t m = 0; m < sizeof moves / sizeof moves[0] && ret == 0; m++)
+            if (run(q(db, moves[m], "ii", pv[i][0], pv[i][1])) < 0) ret = -1;
     free(pv);
 done:
-    if (ret < 0) log_db(db, "handover");
-    sqlite3_finalize(s);
-    sqlite3_finalize(pairs);
+    if (ret < 0) log_db(st, db, "handover");
+    srv_stmt_free(s);
+    srv_stmt_free(pairs);
     return ret;
 }
 
 int srv_store_study_delete(srv_store *st, long long seq) {
-    sqlite3 *db = w_begin(st, 1);
+    srv_db *db = w_begin(st, 1);
     if (!db) return -1;
-    char p[32];
-    snprintf(p, sizeof p, "%lld", seq);
     int ret = -1;
-    if (srv_store_handover_(db, "SELECT seq FROM jobs WHERE study_seq = CAST(?1 AS INTEGER)",
-                            p) != 0)
+    if (srv_store_handover_(st, db, "SELECT seq FROM jobs WHERE study_seq = ?1", NULL, seq) !=
+        0)
         goto done;
     static const char *const dels[] = {
         "DELETE FROM results WHERE job_seq IN (SELECT seq FROM jobs WHERE study_seq = ?)",
@@ -320,83 +308,69 @@ int srv_store_study_delete(srv_store *st, long long seq) {
         "DELETE FROM jobs WHERE study_seq = ?",
     };
     for (size_t i = 0; i < sizeof dels / sizeof dels[0]; i++)
-        if (exec1(db, dels[i], seq, NULL) < 0) goto done;
-    ret = exec1(db, "DELETE FROM studies WHERE seq = ?", seq, NULL);
+        if (exec1(st, db, dels[i], seq, NULL) < 0) goto done;
+    ret = exec1(st, db, "DELETE FROM studies WHERE seq = ?", seq, NULL);
+    if (ret > 1) ret = 1;
 done:
     w_end(st, db, 1, ret >= 0);
     return ret;
 }
 
 int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
-                         char id[40], long long *study_seq, long long *index) {
-    sqlite3 *db = w_begin(st, 1);
+                         char id[40], long long *study_seq, long long *index,
+                         long long *claim) {
+    srv_db *db = w_begin(st, 0);
     if (!db) return -1;
-    sqlite3_stmt *s = NULL;
-    int ret = -1;
-    long long seq = 0;
-    for (int pass = 0; pass < 2 && seq == 0; pass++) {
-        sqlite3_finalize(s);
-        s = NULL;
-        /* The first queued job of the next study after `after` (pass 0), else of the
-         * first study (pass 1): each an index range scan of jobs_queue. */
-        if (sqlite3_prepare_v2(db,
-                               "SELECT seq, id, study_seq, study_index FROM jobs WHERE "
-                               "state = 'queued' AND study_seq > ? ORDER BY study_seq, seq "
-                               "LIMIT 1",
-                               -1, &s, NULL) != SQLITE_OK)
-            goto done;
-        sqlite3_bind_int64(s, 1, pass == 0 ? after : 0);
-        int rc = sqlite3_step(s);
-        if (rc == SQLITE_ROW) {
-            seq = sqlite3_column_int64(s, 0);
-            copy_text(s, 1, id, 40);
-            *study_seq = sqlite3_column_int64(s, 2);
-            *index = sqlite3_column_int64(s, 3);
-        } else if (rc != SQLITE_DONE) {
-            goto done;
+    char lease[160], sql[1024];
+    srv_store_lease_sql_(st, db, lease, sizeof lease);
+    /* The first queued job of the next study after `after` (pass 0), else of the first
+     * study (pass 1), claimed in the same statement: each pick an index range scan of
+     * jobs_queue. */
+    snprintf(sql, sizeof sql,
+             "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "
+             "attempts = attempts + 1, node = ?, lease_until = %s, cancel_requested = 0 "
+             "WHERE seq = (SELECT seq FROM jobs WHERE state = 'queued' AND study_seq > ? "
+             "ORDER BY study_seq, seq LIMIT 1%s) AND state = 'queued' "
+             "RETURNING id, study_seq, study_index, attempts",
+             lease, srv_store_skip_locked_(st));
+    int ret = 0;
+    for (int pass = 0; pass < 2 && ret == 0; pass++) {
+        srv_stmt *s = q(db, sql, "ssi", started_at, st->node, pass == 0 ? after : 0LL);
+        int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
+        if (rc == SRV_DB_ROW) {
+            copy_text(s, 0, id, 40);
+            *study_seq = srv_stmt_col_int(s, 1);
+            *index = srv_stmt_col_int(s, 2);
+            *claim = srv_stmt_col_int(s, 3);
+            while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+            ret = 1;
         }
+        if (rc == SRV_DB_ERR) ret = -1;
+        srv_stmt_free(s);
     }
-    sqlite3_finalize(s);
-    s = NULL;
-    if (seq == 0) {
-        ret = 0;
-        goto done;
-    }
-    if (sqlite3_prepare_v2(db,
-                           "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "
-                           "attempts = attempts + 1 WHERE seq = ? AND state = 'queued'",
-                           -1, &s, NULL) != SQLITE_OK)
-        goto done;
-    sqlite3_bind_text(s, 1, started_at, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(s, 2, seq);
-    if (sqlite3_step(s) != SQLITE_DONE) goto done;
-    ret = sqlite3_changes(db) == 1;
-done:
-    if (ret < 0) log_db(db, "claim next");
-    sqlite3_finalize(s);
-    w_end(st, db, 1, ret >= 0);
+    if (ret < 0) log_db(st, db, "claim next");
+    w_end(st, db, 0, ret >= 0);
     return ret;
 }
 
 srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summary,
                                     size_t *n) {
     *n = 0;
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
+    srv_db *db = r_begin(st);
+    if (!db) return NULL;
     srv_study_job *v = NULL;
     size_t cap = 0, k = 0;
     int ok = 0;
     /* Baseline (negative index, -1 first is replicate 0) then the design in order. */
-    if (sqlite3_prepare_v2(db,
-                           "SELECT seq, id, state, study_index, CASE WHEN ?2 AND state = "
-                           "'succeeded' AND indicators IS NULL THEN summary END, CASE WHEN ?2 "
-                           "AND state = 'succeeded' THEN indicators END FROM jobs WHERE "
-                           "study_seq = ?1 ORDER BY study_index >= 0, abs(study_index)",
-                           -1, &s, NULL) == SQLITE_OK) {
-        sqlite3_bind_int64(s, 1, seq);
-        sqlite3_bind_int(s, 2, with_summary);
+    srv_stmt *s = q(db,
+                    "SELECT seq, id, state, study_index, CASE WHEN ?2 <> 0 AND state = "
+                    "'succeeded' AND indicators IS NULL THEN summary END, CASE WHEN ?2 <> 0 "
+                    "AND state = 'succeeded' THEN indicators END FROM jobs WHERE "
+                    "study_seq = ?1 ORDER BY study_index >= 0, abs(study_index)",
+                    "ii", seq, (long long)with_summary);
+    if (s) {
         int rc;
-        while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
             if (k == cap) {
                 cap = cap ? cap * 2 : 256;
                 void *nv = realloc(v, cap * sizeof *v);
@@ -404,18 +378,18 @@ srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summa
                 v = nv;
             }
             srv_study_job *j = &v[k++];
-            j->seq = sqlite3_column_int64(s, 0);
+            j->seq = srv_stmt_col_int(s, 0);
             copy_text(s, 1, j->id, sizeof j->id);
             copy_text(s, 2, j->state, sizeof j->state);
-            j->index = sqlite3_column_int64(s, 3);
+            j->index = srv_stmt_col_int(s, 3);
             j->summary = srv_store_col_summary_(s, 4);
             j->ind = srv_store_col_doubles_(s, 5, &j->nind);
         }
-        ok = rc == SQLITE_DONE;
+        ok = rc == SRV_DB_DONE;
     }
-    if (!ok) log_db(db, "study jobs");
-    sqlite3_finalize(s);
-    conn_put(st, db);
+    if (!ok) log_db(st, db, "study jobs");
+    srv_stmt_free(s);
+    r_end(st, db);
     if (!ok) {
         srv_study_jobs_free(v, k);
         return NULL;
@@ -434,98 +408,83 @@ void srv_study_jobs_free(srv_study_job *j, size_t n) {
     free(j);
 }
 
-int srv_store_reuse(srv_store *st, const char *id, const char *physics,
+int srv_store_reuse(srv_store *st, const char *id, long long claim, const char *physics,
                     unsigned long long need, const char *finished_at, char source_id[40]) {
-    sqlite3 *db = w_begin(st, 1);
+    srv_db *db = w_begin(st, 1);
     if (!db) return -1;
-    sqlite3_stmt *s = NULL;
     int ret = -1;
     long long src = 0;
     /* keep NULL: the job stored every signal. */
-    if (sqlite3_prepare_v2(db,
-                           "SELECT seq, id FROM jobs WHERE physics = ?1 AND state = 'succeeded' "
-                           "AND reused_from IS NULL AND id != ?3 AND (keep IS NULL OR "
-                           "(?2 != -1 AND (keep & ?2) = ?2)) ORDER BY seq LIMIT 1",
-                           -1, &s, NULL) != SQLITE_OK)
-        goto done;
-    sqlite3_bind_text(s, 1, physics, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int64(s, 2, (sqlite3_int64)need);
-    sqlite3_bind_text(s, 3, id, -1, SQLITE_TRANSIENT);
-    int rc = sqlite3_step(s);
-    if (rc == SQLITE_ROW) {
-        src = sqlite3_column_int64(s, 0);
+    srv_stmt *s = q(db,
+                    "SELECT seq, id FROM jobs WHERE physics = ?1 AND state = 'succeeded' "
+                    "AND reused_from IS NULL AND id <> ?3 AND (keep IS NULL OR "
+                    "(?2 <> -1 AND (keep & ?2) = ?2)) ORDER BY seq LIMIT 1",
+                    "sis", physics, (long long)need, id);
+    int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
+    if (rc == SRV_DB_ROW) {
+        src = srv_stmt_col_int(s, 0);
         copy_text(s, 1, source_id, 40);
-    } else if (rc != SQLITE_DONE) {
+    } else if (rc != SRV_DB_DONE) {
         goto done;
     }
-    sqlite3_finalize(s);
+    srv_stmt_free(s);
     s = NULL;
-    if (src) {
-        if (sqlite3_prepare_v2(db,
-                               "UPDATE jobs SET (state, progress, finished_at, summary, "
-                               "run_seconds, n_samples, t0, fs, keep, error, indicators) = "
-                               "(SELECT 'succeeded', 1, ?1, summary, 0, n_samples, t0, fs, keep, "
-                               "NULL, indicators FROM jobs WHERE seq = ?2), reused_from = ?2, "
-                               "physics = ?3 "
-                               "WHERE id = ?4 AND state = 'running'",
-                               -1, &s, NULL) != SQLITE_OK)
-            goto done;
-        sqlite3_bind_text(s, 1, finished_at, -1, SQLITE_TRANSIENT);
-        sqlite3_bind_int64(s, 2, src);
-    } else {
-        if (sqlite3_prepare_v2(db, "UPDATE jobs SET physics = ?3 WHERE id = ?4", -1, &s,
-                               NULL) != SQLITE_OK)
-            goto done;
-    }
-    sqlite3_bind_text(s, 3, physics, -1, SQLITE_TRANSIENT);
-    sqlite3_bind_text(s, 4, id, -1, SQLITE_TRANSIENT);
-    if (sqlite3_step(s) != SQLITE_DONE) goto done;
-    ret = src && sqlite3_changes(db) == 1 ? 1 : 0;
+    long long ch;
+    if (src)
+        ch = run(q(db,
+                   "UPDATE jobs SET (state, progress, finished_at, summary, run_seconds, "
+                   "n_samples, t0, fs, keep, error, indicators) = (SELECT 'succeeded', 1, ?1, "
+                   "summary, 0, n_samples, t0, fs, keep, NULL, indicators FROM jobs WHERE "
+                   "seq = ?2), reused_from = ?2, physics = ?3, lease_until = NULL "
+                   "WHERE id = ?4 AND state = 'running' AND node = ?5 AND attempts = ?6",
+                   "sisssi", finished_at, src, physics, id, st->node, claim));
+    else
+        ch = run(q(db,
+                   "UPDATE jobs SET physics = ?1 WHERE id = ?2 AND state = 'running' AND "
+                   "node = ?3 AND attempts = ?4",
+                   "sssi", physics, id, st->node, claim));
+    if (ch < 0) goto done;
+    ret = src && ch == 1 ? 1 : 0;
 done:
-    if (ret < 0) log_db(db, "reuse");
-    sqlite3_finalize(s);
+    if (ret < 0) log_db(st, db, "reuse");
+    srv_stmt_free(s);
     w_end(st, db, 1, ret >= 0);
     return ret;
 }
 
-long long srv_store_db_bytes(srv_store *st) {
-    sqlite3 *db = conn_get(st);
-    sqlite3_stmt *s = NULL;
-    long long b = -1;
-    if (sqlite3_prepare_v2(db,
-                           "SELECT page_count * page_size FROM pragma_page_count(), "
-                           "pragma_page_size()",
-                           -1, &s, NULL) == SQLITE_OK &&
-        sqlite3_step(s) == SQLITE_ROW)
-        b = sqlite3_column_int64(s, 0);
-    sqlite3_finalize(s);
-    conn_put(st, db);
-    return b;
-}
-
-int srv_store_bind_summary_(sqlite3_stmt *s, int i, const char *summary) {
-    if (!summary) return sqlite3_bind_null(s, i);
+void srv_store_bind_summary_(srv_stmt *s, int i, const char *summary) {
+    if (!summary) {
+        srv_stmt_null(s, i);
+        return;
+    }
     size_t n = strlen(summary);
     uLongf cap = compressBound((uLong)n);
     unsigned char *z = malloc(cap + 4);
-    if (!z || n > 0xffffffffu || compress2(z + 4, &cap, (const Bytef *)summary, (uLong)n, 6) != Z_OK) {
+    if (!z || n > 0xffffffffu ||
+        compress2(z + 4, &cap, (const Bytef *)summary, (uLong)n, 6) != Z_OK) {
         free(z);
-        return sqlite3_bind_text(s, i, summary, -1, SQLITE_TRANSIENT); /* stored as text */
+        srv_stmt_blob(s, i, summary, n); /* stored as it is (read back as text) */
+        return;
     }
     for (int k = 0; k < 4; k++) z[k] = (unsigned char)(n >> (8 * k));
-    return sqlite3_bind_blob(s, i, z, (int)(cap + 4), free);
+    srv_stmt_blob(s, i, z, cap + 4);
+    free(z);
 }
 
-char *srv_store_col_summary_(sqlite3_stmt *s, int i) {
-    int type = sqlite3_column_type(s, i);
-    if (type == SQLITE_NULL) return NULL;
-    if (type != SQLITE_BLOB) {
-        const unsigned char *t = sqlite3_column_text(s, i);
-        return t ? strdup((const char *)t) : NULL;
+char *srv_store_col_summary_(srv_stmt *s, int i) {
+    if (srv_stmt_is_null(s, i)) return NULL;
+    size_t zl = 0;
+    const unsigned char *z = srv_stmt_col_blob(s, i, &zl);
+    /* Deflated: 4 bytes of length, then a zlib header (CM 8, header a multiple of 31). JSON
+     * text (SQLite rows written before) begins {" and a key: never such a header. */
+    int deflated = z && zl >= 6 && (z[4] & 0x0f) == 8 && ((z[4] << 8) | z[5]) % 31 == 0;
+    if (!deflated) {
+        char *t = malloc(zl + 1);
+        if (!t) return NULL;
+        if (zl) memcpy(t, z, zl);
+        t[zl] = 0;
+        return t;
     }
-    const unsigned char *z = sqlite3_column_blob(s, i);
-    size_t zl = (size_t)sqlite3_column_bytes(s, i);
-    if (zl < 4) return NULL;
     uLongf n = (uLongf)z[0] | (uLongf)z[1] << 8 | (uLongf)z[2] << 16 | (uLongf)z[3] << 24;
     char *out = malloc((size_t)n + 1);
     uLongf got = n;
@@ -537,24 +496,27 @@ char *srv_store_col_summary_(sqlite3_stmt *s, int i) {
     return out;
 }
 
-int srv_store_bind_doubles_(sqlite3_stmt *s, int i, const double *v, size_t n) {
-    if (!v || !n) return sqlite3_bind_null(s, i);
-    unsigned char *b = malloc(n * 8);
-    if (!b) return sqlite3_bind_null(s, i);
+void srv_store_bind_doubles_(srv_stmt *s, int i, const double *v, size_t n) {
+    unsigned char *b = v && n ? malloc(n * 8) : NULL;
+    if (!b) {
+        srv_stmt_null(s, i);
+        return;
+    }
     for (size_t k = 0; k < n; k++) {
         uint64_t u;
         memcpy(&u, &v[k], 8);
         for (int j = 0; j < 8; j++) b[8 * k + (size_t)j] = (unsigned char)(u >> (8 * j));
     }
-    return sqlite3_bind_blob(s, i, b, (int)(n * 8), free);
+    srv_stmt_blob(s, i, b, n * 8);
+    free(b);
 }
 
-double *srv_store_col_doubles_(sqlite3_stmt *s, int i, size_t *n) {
+double *srv_store_col_doubles_(srv_stmt *s, int i, size_t *n) {
     *n = 0;
-    if (sqlite3_column_type(s, i) != SQLITE_BLOB) return NULL;
-    size_t bytes = (size_t)sqlite3_column_bytes(s, i);
-    const unsigned char *b = sqlite3_column_blob(s, i);
-    if (!bytes || bytes % 8) return NULL;
+    if (srv_stmt_is_null(s, i)) return NULL;
+    size_t bytes = 0;
+    const unsigned char *b = srv_stmt_col_blob(s, i, &bytes);
+    if (!b || !bytes || bytes % 8) return NULL;
     double *v = malloc(bytes);
     if (!v) return NULL;
     for (size_t k = 0; k < bytes / 8; k++) {

@@ -1,0 +1,248 @@
+/* store_nodes: several nodes on one database (issue 14; migration sqlite/0005, the nodes
+ * table and jobs.node/lease_until/cancel_requested). Design in store.h.
+ *
+ * A claim names its node and a lease on the database's clock (srv_db_now_ms, so that the
+ * machines' clocks need not agree); the owner's heartbeat renews the leases of all its
+ * running jobs in one UPDATE and reads back the cancels asked for them on other nodes.
+ * srv_store_rescue gives lapsed leases back to the queue (or ends them when a cancel was
+ * asked, their study was cancelled, or they were claimed SRV_MAX_ATTEMPTS times); any node
+ * may run it, and two running it at once only wait for each other's row locks.
+ * Without srv_store_node_register (CLI tools, tests) claims carry node "local" and 30 s. */
+#include "store_internal.h"
+#include "util.h"
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define r_begin srv_store_r_begin_
+#define r_end srv_store_r_end_
+#define w_begin srv_store_w_begin_
+#define w_end srv_store_w_end_
+#define log_db srv_store_log_db_
+#define q srv_store_q_
+#define run srv_store_run_
+
+int srv_store_node_register(srv_store *st, const srv_node_info *n) {
+    if (!n->id[0] || n->lease <= 0) return -1;
+    snprintf(st->node, sizeof st->node, "%s", n->id);
+    st->lease_ms = (long long)(n->lease * 1000.0 + 0.5);
+    if (st->lease_ms < 1) st->lease_ms = 1;
+    st->registered = 1;
+    srv_db *db = w_begin(st, 0);
+    if (!db) return -1;
+    char now[32], sql[700];
+    srv_now_rfc3339(now);
+    snprintf(sql, sizeof sql,
+             "INSERT INTO nodes (id, host, started_at, heartbeat_at, heartbeat_ms, workers, "
+             "busy, jobs_done, lease_ms, left_at) VALUES (?, ?, ?, ?, %s, ?, 0, 0, ?, NULL) "
+             "ON CONFLICT (id) DO UPDATE SET host = excluded.host, started_at = "
+             "excluded.started_at, heartbeat_at = excluded.heartbeat_at, heartbeat_ms = "
+             "excluded.heartbeat_ms, workers = excluded.workers, busy = 0, lease_ms = "
+             "excluded.lease_ms, left_at = NULL",
+             srv_db_now_ms(db));
+    long long ch = run(q(db, sql, "ssssii", n->id, n->host, n->started_at[0] ? n->started_at : now,
+                         now, (long long)n->workers, st->lease_ms));
+    if (ch < 0) log_db(st, db, "node register");
+    w_end(st, db, 0, ch >= 0);
+    return ch < 0 ? -1 : 0;
+}
+
+int srv_store_heartbeat(srv_store *st, int busy, long long jobs_done,
+                        void (*cancelled)(const char *id, void *ctx), void *ctx) {
+    srv_db *db = w_begin(st, 1);
+    if (!db) return -1;
+    char lease[160], sql[600], now[32];
+    srv_store_lease_sql_(st, db, lease, sizeof lease);
+    srv_now_rfc3339(now);
+    snprintf(sql, sizeof sql,
+             "UPDATE jobs SET lease_until = %s WHERE state = 'running' AND node = ?", lease);
+    int ok = run(q(db, sql, "s", st->node)) >= 0;
+    if (ok && st->registered) {
+        snprintf(sql, sizeof sql,
+                 "UPDATE nodes SET heartbeat_at = ?, heartbeat_ms = %s, busy = ?, "
+                 "jobs_done = ? WHERE id = ?",
+                 srv_db_now_ms(db));
+        ok = run(q(db, sql, "siis", now, (long long)busy, jobs_done, st->node)) >= 0;
+    }
+    /* The cancels asked for this node's jobs (on any node). */
+    char (*ids)[40] = NULL;
+    size_t nids = 0, cap = 0;
+    srv_stmt *s = ok ? q(db,
+                         "SELECT id FROM jobs WHERE state = 'running' AND node = ? AND "
+                         "cancel_requested <> 0",
+                         "s", st->node)
+                     : NULL;
+    if (ok) {
+        int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
+        for (; rc == SRV_DB_ROW; rc = srv_stmt_step(s)) {
+            if (nids == cap) {
+                cap = cap ? 2 * cap : 8;
+                void *nv = realloc(ids, cap * sizeof *ids);
+                if (!nv) break;
+                ids = nv;
+            }
+            const char *t = srv_stmt_col_text(s, 0);
+            snprintf(ids[nids++], 40, "%s", t ? t : "");
+        }
+        if (rc == SRV_DB_ERR) ok = 0;
+    }
+    srv_stmt_free(s);
+    if (!ok) log_db(st, db, "heartbeat");
+    w_end(st, db, 1, ok);
+    if (ok && cancelled)
+        for (size_t i = 0; i < nids; i++) cancelled(ids[i], ctx);
+    free(ids);
+    return ok ? 0 : -1;
+}
+
+int srv_store_rescue(srv_store *st) {
+    srv_db *db = w_begin(st, 1);
+    if (!db) return -1;
+    char now[32], lapsed[200], sql[900], reason[200];
+    srv_now_rfc3339(now);
+    snprintf(lapsed, sizeof lapsed, "state = 'running' AND lease_until < %s",
+             srv_db_now_ms(db));
+    snprintf(reason, sizeof reason,
+             "claimed %d times and its node stopped renewing the claim each time; not tried "
+             "again",
+             SRV_MAX_ATTEMPTS);
+#define ENDED "finished_at = ?, node = NULL, lease_until = NULL"
+    struct {
+        const char *fmt;
+        int with_reason;
+    } steps[] = {
+        {"UPDATE jobs SET state = 'cancelled', error = 'cancelled by request', " ENDED
+         " WHERE %s AND cancel_requested <> 0",
+         0},
+        {"UPDATE jobs SET state = 'cancelled', error = 'study cancelled', " ENDED
+         " WHERE %s AND study_seq IN (SELECT seq FROM studies WHERE cancelled <> 0)",
+         0},
+        {"UPDATE jobs SET state = 'failed', error = ?, " ENDED " WHERE %s AND attempts >= "
+         "%d",
+         1},
+        {"UPDATE jobs SET state = 'queued', progress = 0, started_at = NULL, node = NULL, "
+         "lease_until = NULL WHERE %s",
+         -1},
+    };
+#undef ENDED
+    long long total = 0;
+    int ok = 1;
+    for (size_t i = 0; i < sizeof steps / sizeof steps[0] && ok; i++) {
+        snprintf(sql, sizeof sql, steps[i].fmt, lapsed, SRV_MAX_ATTEMPTS);
+        long long ch = steps[i].with_reason > 0 ? run(q(db, sql, "ss", reason, now))
+                       : steps[i].with_reason == 0 ? run(q(db, sql, "s", now))
+                                                   : run(q(db, sql, ""));
+        if (ch < 0) ok = 0;
+        else total += ch;
+    }
+    if (!ok) log_db(st, db, "rescue");
+    w_end(st, db, 1, ok);
+    if (!ok) return -1;
+    if (total > 0) srv_log("store: %lld job(s) whose lease lapsed taken back", total);
+    return (int)total;
+}
+
+int srv_store_node_leave(srv_store *st) {
+    if (!st->registered) return 0;
+    char now[32];
+    srv_now_rfc3339(now);
+    long long ch = srv_store_w_exec_(st, "node leave",
+                                     "UPDATE nodes SET left_at = ?, busy = 0 WHERE id = ?",
+                                     "ss", now, st->node);
+    return ch < 0 ? -1 : 0;
+}
+
+int srv_store_nodes(srv_store *st, srv_node_row *rows, int cap) {
+    srv_db *db = r_begin(st);
+    if (!db) return -1;
+    char sql[700];
+    const char *now = srv_db_now_ms(db);
+    snprintf(sql, sizeof sql,
+             "SELECT id, host, started_at, heartbeat_at, workers, busy, jobs_done, CASE WHEN "
+             "left_at IS NULL AND heartbeat_ms >= %s - lease_ms THEN 1 ELSE 0 END FROM nodes "
+             "WHERE heartbeat_ms >= %s - 86400000 ORDER BY heartbeat_ms DESC, id LIMIT ?",
+             now, now);
+    srv_stmt *s = q(db, sql, "i", (long long)cap);
+    int n = -1;
+    if (s) {
+        n = 0;
+        int rc = SRV_DB_DONE;
+        while (n < cap && (rc = srv_stmt_step(s)) == SRV_DB_ROW) {
+            srv_node_row *r = &rows[n++];
+            memset(r, 0, sizeof *r);
+            const char *t;
+            t = srv_stmt_col_text(s, 0);
+            snprintf(r->id, sizeof r->id, "%s", t ? t : "");
+            t = srv_stmt_col_text(s, 1);
+            snprintf(r->host, sizeof r->host, "%s", t ? t : "");
+            t = srv_stmt_col_text(s, 2);
+            snprintf(r->started_at, sizeof r->started_at, "%s", t ? t : "");
+            t = srv_stmt_col_text(s, 3);
+            snprintf(r->heartbeat_at, sizeof r->heartbeat_at, "%s", t ? t : "");
+            r->workers = (int)srv_stmt_col_int(s, 4);
+            r->busy = (int)srv_stmt_col_int(s, 5);
+            r->jobs_done = srv_stmt_col_int(s, 6);
+            r->alive = srv_stmt_col_int(s, 7) != 0;
+        }
+        if (rc == SRV_DB_ERR) n = -1;
+    }
+    if (n < 0) log_db(st, db, "nodes");
+    srv_stmt_free(s);
+    r_end(st, db);
+    return n;
+}
+
+int srv_store_request_cancel(srv_store *st, const char *id) {
+    long long ch = srv_store_w_exec_(st, "request cancel",
+                                     "UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND "
+                                     "state = 'running'",
+                                     "s", id);
+    return ch < 0 ? -1 : ch > 0;
+}
+
+int srv_store_claim_queued(srv_store *st, const char *started_at, char id[40],
+                           char **request, size_t *request_len, long long *claim) {
+    *request = NULL;
+    *request_len = 0;
+    *claim = 0;
+    srv_db *db = w_begin(st, 0);
+    if (!db) return -1;
+    char lease[160], sql[1000];
+    srv_store_lease_sql_(st, db, lease, sizeof lease);
+    /* Index jobs_single_queue holds exactly the rows of the pick, oldest first. */
+    snprintf(sql, sizeof sql,
+             "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "
+             "attempts = attempts + 1, node = ?, lease_until = %s, cancel_requested = 0 "
+             "WHERE seq = (SELECT seq FROM jobs WHERE state = 'queued' AND study_seq IS NULL "
+             "ORDER BY seq LIMIT 1%s) AND state = 'queued' RETURNING id, request, attempts",
+             lease, srv_store_skip_locked_(st));
+    srv_stmt *s = q(db, sql, "ss", started_at, st->node);
+    int ret = -1;
+    int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
+    if (rc == SRV_DB_ROW) {
+        const char *t = srv_stmt_col_text(s, 0);
+        snprintf(id, 40, "%s", t ? t : "");
+        size_t n = 0;
+        const void *b = srv_stmt_col_blob(s, 1, &n);
+        *claim = srv_stmt_col_int(s, 2);
+        *request = malloc(n + 1);
+        if (*request) {
+            if (n) memcpy(*request, b, n);
+            (*request)[n] = 0;
+            *request_len = n;
+        }
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+        ret = rc == SRV_DB_DONE && *request ? 1 : -1;
+    } else if (rc == SRV_DB_DONE) {
+        ret = 0;
+    }
+    if (ret < 0 && rc == SRV_DB_ERR) log_db(st, db, "claim queued");
+    srv_stmt_free(s);
+    w_end(st, db, 0, ret >= 0);
+    if (ret < 0 && *claim > 0) { /* out of memory after the claim went in: give it back */
+        free(*request);
+        *request = NULL;
+        srv_store_requeue(st, id, *claim);
+    }
+    return ret;
+}
