@@ -105,3 +105,16 @@ set_tests_properties(server_db PROPERTIES LABELS server TIMEOUT 300)
 if(DT_PG_TESTS)
   set_tests_properties(server_db PROPERTIES FIXTURES_REQUIRED pg)
 endif()
+
+# The store suite (server/store) on both engines, plain C on dtstore: claims exactly once
+# under racing threads and nodes, leases, late finishers, cancels across nodes, studies,
+# reuse and hand-over. The PostgreSQL half on the fixture's cluster (DRIVETRAIN_TEST_PG).
+add_executable(test_store test_store.c)
+target_include_directories(test_store PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_store PRIVATE dtstore Threads::Threads m)
+target_compile_definitions(test_store PRIVATE _DEFAULT_SOURCE)
+add_test(NAME server_store COMMAND ${DT_PG_EXEC} $<TARGET_FILE:test_store>)
+set_tests_properties(server_store PROPERTIES LABELS server TIMEOUT 300)
+if(DT_PG_TESTS)
+  set_tests_properties(server_store PROPERTIES FIXTURES_REQUIRED pg)
+endif()

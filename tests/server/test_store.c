@@ -1,0 +1,656 @@
+/* The store suite (server/store: store.c, store_studies.c, store_nodes.c) against its
+ * documented behaviour (store.h, PG_DESIGN of issue 14), plain C on libdtstore, no HTTP:
+ * insert/get/list and paging, idempotency keys (same input EXISTS, another CONFLICT, two
+ * nodes racing on one key: one job), claims exactly once under 8 threads on two nodes
+ * racing on the same jobs (claim by id and claim of the oldest queued), a lapsed lease
+ * rescued and claimed by the other node, the late finisher losing (a stale claim writes
+ * nothing, the winner's results stay), a cancel asked on one node seen by the owner's
+ * heartbeat, studies claimed round robin, reuse of stored results, their hand-over when the
+ * source is deleted, SRV_MAX_ATTEMPTS lapsed claims -> failed with the reason, nodes and
+ * their leave. "Nodes" are srv_store handles with their own node ids on one database.
+ * The SQLite half always runs (a file in a fresh folder); the PostgreSQL half when
+ * DRIVETRAIN_TEST_PG is a libpq URL (scripts/pg-cluster.sh; the ctest fixture sets it), on
+ * a database of its own that it drops at the end. Leases of 0.1-0.3 s are waited out with
+ * sleeps of twice that; nothing asserts on time. */
+#include "db.h"
+#include "store.h"
+#include "test.h"
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+static const char *engine = "";
+static const char *T = "2026-12-15T10:00:00.000Z";
+
+static void sleep_s(double s) {
+    struct timespec ts = {(time_t)s, (long)((s - (double)(time_t)s) * 1e9)};
+    nanosleep(&ts, NULL);
+}
+
+static srv_store *open_node(const char *where, const char *node, double lease) {
+    char err[1024];
+    srv_store *st = srv_store_open(where, 4, err, sizeof err);
+    if (!st) {
+        fprintf(stderr, "[%s] cannot open the store: %s\n", engine, err);
+        exit(1);
+    }
+    if (node) {
+        srv_node_info n;
+        memset(&n, 0, sizeof n);
+        snprintf(n.id, sizeof n.id, "%s", node);
+        snprintf(n.host, sizeof n.host, "host-%s", node);
+        snprintf(n.started_at, sizeof n.started_at, "%s", T);
+        n.workers = 2;
+        n.lease = lease;
+        CHECK(srv_store_node_register(st, &n) == 0);
+    }
+    return st;
+}
+
+static int insert(srv_store *st, const char *id, const char *input, const char *key,
+                  char existing[40]) {
+    srv_job_row r;
+    memset(&r, 0, sizeof r);
+    snprintf(r.id, sizeof r.id, "%s", id);
+    snprintf(r.created_at, sizeof r.created_at, "%s", T);
+    r.label = (char *)"label of this job";
+    r.input = (char *)input;
+    static char req[] = "{\"body\":1}\0tail";
+    r.request = req;
+    r.request_len = sizeof req - 1; /* with the NUL inside: bytes, not text */
+    char dummy[40];
+    return srv_store_insert(st, &r, key, existing ? existing : dummy);
+}
+
+static char *state_of(srv_store *st, const char *id, char out[16]) {
+    srv_job_row r;
+    out[0] = 0;
+    if (srv_store_get(st, id, 0, &r) == SRV_OK) {
+        snprintf(out, 16, "%s", r.state);
+        srv_job_row_clear(&r);
+    }
+    return out;
+}
+
+/* Results of a tiny job: 2 signals of 4 samples and their 3-bin spectra, all tagged. */
+enum { NS = 2, NN = 4, NB = 3 };
+static void results_of(float tag, float sig[NS * NN], float spec[NS * NB]) {
+    for (int i = 0; i < NS * NN; i++) sig[i] = tag + (float)i;
+    for (int i = 0; i < NS * NB; i++) spec[i] = -tag - (float)i;
+}
+static int succeed(srv_store *st, const char *id, long long claim, float tag,
+                   unsigned long long keep) {
+    float sig[NS * NN], spec[NS * NB];
+    results_of(tag, sig, spec);
+    char summary[64];
+    snprintf(summary, sizeof summary, "{\"tag\":%g}", (double)tag);
+    float tsa0[NS * 2] = {tag, tag, tag, tag};
+    srv_tsa_blobs tsa[2] = {{3, 2, tsa0}, {0, 0, NULL}};
+    return srv_store_succeed_keep(st, id, claim, T, summary, 1.5, NN, 0.0, 1000.0, NS, sig,
+                                  NB, spec, tsa, keep, NULL, 0);
+}
+/* 1 when job id's stored signal 0 and summary carry tag. */
+static int has_results(srv_store *st, const char *id, float tag) {
+    srv_job_row r;
+    if (srv_store_get(st, id, 0, &r) != SRV_OK) return 0;
+    float *v = NULL;
+    size_t n = 0;
+    int ok = srv_store_blob(st, r.seq, 0, SRV_KIND_SIGNAL, &v, &n) == SRV_OK && n == NN;
+    for (size_t i = 0; ok && i < n; i++) ok = v[i] == tag + (float)i;
+    free(v);
+    char want[64];
+    snprintf(want, sizeof want, "{\"tag\":%g}", (double)tag);
+    ok = ok && r.summary && !strcmp(r.summary, want);
+    srv_job_row_clear(&r);
+    return ok;
+}
+
+static void basics(srv_store *st) {
+    char id[40];
+    for (int i = 0; i < 5; i++) {
+        snprintf(id, sizeof id, "basic%d", i);
+        CHECK(insert(st, id, "{\"i\":1}", NULL, NULL) == SRV_OK);
+    }
+    CHECK(insert(st, "basic0", "{}", NULL, NULL) == SRV_DBERR); /* ids are unique */
+    srv_job_row r;
+    CHECK(srv_store_get(st, "basic2", 1, &r) == SRV_OK);
+    CHECK(!strcmp(r.state, "queued") && !strcmp(r.label, "label of this job"));
+    CHECK(!strcmp(r.input, "{\"i\":1}") && !strcmp(r.created_at, T) && !r.started_at[0]);
+    CHECK(r.request_len == 15 && !memcmp(r.request, "{\"body\":1}\0tail", 15));
+    CHECK(r.study_seq == 0 && r.reused_from == 0 && r.progress == 0 && !r.summary);
+    srv_job_row_clear(&r);
+    CHECK(srv_store_get(st, "nosuch", 0, &r) == SRV_NOTFOUND);
+    /* paging, newest first */
+    srv_job_row rows[8];
+    int n = srv_store_list(st, NULL, 0, 2, rows);
+    CHECK_EQ_INT(n, 2);
+    if (n == 2) {
+        CHECK(!strcmp(rows[0].id, "basic4") && !strcmp(rows[1].id, "basic3"));
+        long long before = rows[1].seq;
+        for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);
+        n = srv_store_list(st, NULL, before, 2, rows);
+        CHECK(n == 2 && !strcmp(rows[0].id, "basic2") && !strcmp(rows[1].id, "basic1"));
+        before = n == 2 ? rows[1].seq : 0;
+        for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);
+        n = srv_store_list(st, NULL, before, 2, rows);
+        CHECK(n == 1 && !strcmp(rows[0].id, "basic0"));
+        before = n == 1 ? rows[0].seq : 0;
+        for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);
+        CHECK_EQ_INT(srv_store_list(st, NULL, before, 2, rows), 0);
+    }
+    CHECK_EQ_INT(srv_store_list(st, "running", 0, 8, rows), 0);
+    n = srv_store_list(st, "queued", 0, 8, rows);
+    CHECK_EQ_INT(n, 5);
+    for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);
+    long long counts[SRV_NSTATES];
+    CHECK(srv_store_counts(st, counts) == 0 && counts[0] == 5 && counts[1] == 0);
+    /* claim, progress, end; a cancelled queued job; delete */
+    char *req = NULL;
+    size_t len = 0;
+    long long claim = 0;
+    CHECK(srv_store_claim(st, "basic0", T, &req, &len, &claim) == 1);
+    CHECK(claim == 1 && len == 15 && req && !memcmp(req, "{\"body\":1}\0tail", 15));
+    free(req);
+    req = NULL;
+    CHECK(srv_store_claim(st, "basic0", T, &req, &len, &claim) == 0);
+    CHECK(srv_store_progress(st, "basic0", 1, 0.25) == 1);
+    CHECK(srv_store_progress(st, "basic0", 2, 0.5) == 0); /* not this claim */
+    CHECK(srv_store_get(st, "basic0", 0, &r) == SRV_OK);
+    CHECK(!strcmp(r.state, "running") && r.progress == 0.25 && !strcmp(r.started_at, T));
+    srv_job_row_clear(&r);
+    CHECK(srv_store_end(st, "basic0", 1, "failed", "it broke", T, 2.0) == 1);
+    CHECK(srv_store_end(st, "basic0", 1, "failed", "again", T, 2.0) == 0);
+    CHECK(srv_store_get(st, "basic0", 0, &r) == SRV_OK);
+    CHECK(!strcmp(r.state, "failed") && r.error && !strcmp(r.error, "it broke"));
+    srv_job_row_clear(&r);
+    CHECK(srv_store_cancel_queued(st, "basic1", T) == 1);
+    CHECK(srv_store_cancel_queued(st, "basic1", T) == 0);
+    CHECK(srv_store_delete(st, "basic4") == 1);
+    CHECK(srv_store_delete(st, "basic4") == 0);
+    CHECK(srv_store_counts(st, counts) == 0 && counts[0] == 2 && counts[3] == 1 &&
+          counts[4] == 1);
+    CHECK(srv_store_db_bytes(st) > 0);
+    CHECK(!srv_store_full(st) && !srv_store_unavailable(st));
+}
+
+typedef struct {
+    srv_store *st;
+    int rc;
+    char existing[40];
+    char id[40];
+} key_arg;
+static void *key_thread(void *p) {
+    key_arg *a = p;
+    a->rc = insert(a->st, a->id, "{\"same\":1}", "race-key", a->existing);
+    return NULL;
+}
+
+static void idempotency(srv_store *a, srv_store *b) {
+    char ex[40] = "";
+    CHECK(insert(a, "idem1", "{\"x\":1}", "key-1", ex) == SRV_OK);
+    CHECK(insert(a, "idem2", "{\"x\":1}", "key-1", ex) == SRV_EXISTS && !strcmp(ex, "idem1"));
+    ex[0] = 0;
+    CHECK(insert(b, "idem3", "{\"x\":2}", "key-1", ex) == SRV_CONFLICT && !strcmp(ex, "idem1"));
+    srv_job_row r;
+    CHECK(srv_store_get(a, "idem2", 0, &r) == SRV_NOTFOUND);
+    CHECK(srv_store_get(a, "idem3", 0, &r) == SRV_NOTFOUND);
+    CHECK(srv_store_insert_existing_only(b, "key-1", "{\"x\":1}", ex) == SRV_EXISTS);
+    CHECK(srv_store_insert_existing_only(b, "key-1", "{\"x\":3}", ex) == SRV_CONFLICT);
+    CHECK(srv_store_insert_existing_only(b, "key-none", "{}", ex) == SRV_NOTFOUND);
+    /* 8 threads on two nodes insert one key at once: one job, the rest EXISTS naming it */
+    enum { K = 8 };
+    pthread_t th[K];
+    key_arg args[K];
+    for (int i = 0; i < K; i++) {
+        memset(&args[i], 0, sizeof args[i]);
+        args[i].st = i % 2 ? b : a;
+        snprintf(args[i].id, sizeof args[i].id, "keyrace%d", i);
+        pthread_create(&th[i], NULL, key_thread, &args[i]);
+    }
+    int ok = 0, exists = 0;
+    for (int i = 0; i < K; i++) pthread_join(th[i], NULL);
+    const char *winner = NULL;
+    for (int i = 0; i < K; i++)
+        if (args[i].rc == SRV_OK) {
+            ok++;
+            winner = args[i].id;
+        }
+    for (int i = 0; i < K; i++)
+        if (args[i].rc == SRV_EXISTS && winner && !strcmp(args[i].existing, winner)) exists++;
+    CHECK_MSG(ok == 1 && exists == K - 1, "[%s] %d inserted, %d EXISTS naming it", engine, ok,
+              exists);
+}
+
+/* ---- claims racing ---- */
+enum { RACE_JOBS = 120, RACE_THREADS = 8 };
+typedef struct {
+    srv_store *st;
+    int by_id; /* srv_store_claim on every id in order, else srv_store_claim_queued */
+    int claimed[RACE_JOBS];
+    int errors, bad_claim;
+    char others[8][40]; /* queued jobs of earlier sections, claimed too */
+    int nothers;
+} race_arg;
+static void *race_thread(void *p) {
+    race_arg *a = p;
+    if (a->by_id) {
+        for (int i = 0; i < RACE_JOBS; i++) {
+            char id[40], *req = NULL;
+            size_t len;
+            long long claim = 0;
+            snprintf(id, sizeof id, "byid%03d", i);
+            int rc = srv_store_claim(a->st, id, T, &req, &len, &claim);
+            free(req);
+            if (rc < 0) a->errors++;
+            if (rc == 1) {
+                a->claimed[i]++;
+                if (claim != 1) a->bad_claim++;
+            }
+        }
+        return NULL;
+    }
+    for (;;) {
+        char id[40], *req = NULL;
+        size_t len;
+        long long claim = 0;
+        int rc = srv_store_claim_queued(a->st, T, id, &req, &len, &claim);
+        free(req);
+        if (rc < 0) {
+            a->errors++;
+            if (a->errors > 50) break;
+            continue;
+        }
+        if (rc == 0) break;
+        int i = atoi(id + 4);
+        if (!strncmp(id, "race", 4) && i >= 0 && i < RACE_JOBS) a->claimed[i]++;
+        else if (a->nothers < 8) snprintf(a->others[a->nothers++], 40, "%s", id);
+        else a->bad_claim++;
+        if (claim != 1) a->bad_claim++;
+    }
+    return NULL;
+}
+
+static void claims_race(srv_store *a, srv_store *b, int by_id) {
+    long long before[SRV_NSTATES];
+    CHECK(srv_store_counts(a, before) == 0);
+    for (int i = 0; i < RACE_JOBS; i++) {
+        char id[40];
+        snprintf(id, sizeof id, by_id ? "byid%03d" : "race%03d", i);
+        CHECK(insert(a, id, "{}", NULL, NULL) == SRV_OK);
+    }
+    pthread_t th[RACE_THREADS];
+    static race_arg args[RACE_THREADS];
+    for (int t = 0; t < RACE_THREADS; t++) {
+        memset(&args[t], 0, sizeof args[t]);
+        args[t].st = t % 2 ? b : a;
+        args[t].by_id = by_id;
+        pthread_create(&th[t], NULL, race_thread, &args[t]);
+    }
+    for (int t = 0; t < RACE_THREADS; t++) pthread_join(th[t], NULL);
+    int once = 0, errors = 0, bad = 0, per_node[2] = {0, 0}, others = 0;
+    for (int i = 0; i < RACE_JOBS; i++) {
+        int c = 0;
+        for (int t = 0; t < RACE_THREADS; t++) {
+            c += args[t].claimed[i];
+            per_node[t % 2] += args[t].claimed[i];
+        }
+        once += c == 1;
+    }
+    for (int t = 0; t < RACE_THREADS; t++) {
+        errors += args[t].errors;
+        bad += args[t].bad_claim;
+        others += args[t].nothers;
+        for (int k = 0; k < args[t].nothers; k++) /* ended by their claimer's node */
+            CHECK(srv_store_end(t % 2 ? b : a, args[t].others[k], 1, "cancelled", NULL, T,
+                                0) == 1);
+    }
+    /* the queued jobs of earlier sections were claimed once too (claim_queued) */
+    CHECK_MSG(by_id || others == before[0], "[%s] %d other jobs claimed of %lld queued",
+              engine, others, before[0]);
+    CHECK_MSG(once == RACE_JOBS && errors == 0 && bad == 0,
+              "[%s] %s: %d of %d jobs claimed exactly once, %d store errors, %d bad claims",
+              engine, by_id ? "by id" : "oldest queued", once, RACE_JOBS, errors, bad);
+    printf("[%s] claims %s: %d jobs, node A %d, node B %d, each exactly once\n", engine,
+           by_id ? "by id" : "of the oldest queued", RACE_JOBS, per_node[0], per_node[1]);
+    /* all running now, on the node that claimed them */
+    long long counts[SRV_NSTATES];
+    CHECK(srv_store_counts(a, counts) == 0 && counts[1] >= RACE_JOBS);
+    for (int i = 0; i < RACE_JOBS; i++) {
+        char id[40];
+        snprintf(id, sizeof id, by_id ? "byid%03d" : "race%03d", i);
+        int t = 0;
+        while (t < RACE_THREADS && !args[t].claimed[i]) t++;
+        if (t == RACE_THREADS) continue;
+        /* only the claimer's node can end it */
+        srv_store *owner = t % 2 ? b : a, *other = t % 2 ? a : b;
+        CHECK(srv_store_end(other, id, 1, "cancelled", NULL, T, 0) == 0);
+        CHECK(srv_store_end(owner, id, 1, "cancelled", NULL, T, 0) == 1);
+    }
+}
+
+typedef struct {
+    char ids[16][40];
+    int n;
+} seen_ids;
+static void on_cancel(const char *id, void *ctx) {
+    seen_ids *s = ctx;
+    if (s->n < 16) snprintf(s->ids[s->n++], 40, "%s", id);
+}
+
+/* A (lease 0.3 s) loses its claim to B (lease 30 s) once the lease lapses. */
+static void leases(srv_store *a, srv_store *b) {
+    char *req = NULL;
+    size_t len;
+    long long cb = 0, ca = 0;
+    CHECK(insert(a, "lease1", "{}", NULL, NULL) == SRV_OK);
+    CHECK(insert(a, "lease2", "{}", NULL, NULL) == SRV_OK);
+    CHECK(srv_store_claim(b, "lease1", T, &req, &len, &cb) == 1 && cb == 1);
+    free(req);
+    CHECK_EQ_INT(srv_store_rescue(a), 0); /* B's lease holds */
+    CHECK(srv_store_claim(a, "lease2", T, &req, &len, &ca) == 1 && ca == 1);
+    free(req);
+    /* A's heartbeat keeps it past its lease */
+    for (int i = 0; i < 4; i++) {
+        sleep_s(0.1);
+        CHECK(srv_store_heartbeat(a, 1, 0, NULL, NULL) == 0);
+    }
+    CHECK_EQ_INT(srv_store_rescue(b), 0);
+    sleep_s(0.6); /* no heartbeat: A's lease lapses */
+    CHECK_EQ_INT(srv_store_rescue(b), 1);
+    char s[16];
+    CHECK(!strcmp(state_of(a, "lease2", s), "queued"));
+    long long cb2 = 0;
+    CHECK(srv_store_claim(b, "lease2", T, &req, &len, &cb2) == 1 && cb2 == 2);
+    free(req);
+    /* A is late: nothing it writes about lease2 holds */
+    CHECK(srv_store_progress(a, "lease2", ca, 0.9) == 0);
+    CHECK(srv_store_heartbeat(a, 1, 0, NULL, NULL) == 0); /* renews nothing of B's */
+    CHECK(succeed(b, "lease2", cb2, 7.0f, SRV_KEEP_ALL) == 1);
+    CHECK(succeed(a, "lease2", ca, 3.0f, SRV_KEEP_ALL) == 0);
+    CHECK(srv_store_end(a, "lease2", ca, "failed", "late", T, 1) == 0);
+    CHECK(srv_store_requeue(a, "lease2", ca) == 0);
+    CHECK(!strcmp(state_of(a, "lease2", s), "succeeded"));
+    CHECK_MSG(has_results(a, "lease2", 7.0f), "[%s] the winner's results are not kept", engine);
+    /* the other order: the late one tries first while the winner still runs */
+    CHECK(insert(a, "lease3", "{}", NULL, NULL) == SRV_OK);
+    CHECK(srv_store_claim(a, "lease3", T, &req, &len, &ca) == 1);
+    free(req);
+    sleep_s(0.6);
+    CHECK_EQ_INT(srv_store_rescue(a), 1);
+    CHECK(srv_store_claim(b, "lease3", T, &req, &len, &cb2) == 1 && cb2 == 2);
+    free(req);
+    CHECK(succeed(a, "lease3", ca, 3.0f, SRV_KEEP_ALL) == 0);
+    CHECK(!strcmp(state_of(a, "lease3", s), "running"));
+    CHECK(succeed(b, "lease3", cb2, 8.0f, SRV_KEEP_ALL) == 1);
+    CHECK(has_results(b, "lease3", 8.0f));
+    /* a cancel asked on A for B's running job: B's heartbeat says so, A's does not */
+    seen_ids sa = {.n = 0}, sb = {.n = 0};
+    CHECK_EQ_INT(srv_store_request_cancel(a, "lease1"), 1);
+    CHECK_EQ_INT(srv_store_request_cancel(a, "lease2"), 0); /* not running */
+    CHECK(srv_store_heartbeat(a, 0, 0, on_cancel, &sa) == 0);
+    CHECK(srv_store_heartbeat(b, 1, 2, on_cancel, &sb) == 0);
+    CHECK_EQ_INT(sa.n, 0);
+    CHECK(sb.n == 1 && !strcmp(sb.ids[0], "lease1"));
+    CHECK(srv_store_end(b, "lease1", cb, "cancelled", "cancelled by request", T, 0) == 1);
+    /* nodes */
+    srv_node_row rows[8];
+    int n = srv_store_nodes(a, rows, 8);
+    int alive_a = -1, alive_b = -1;
+    for (int i = 0; i < n; i++) {
+        if (!strcmp(rows[i].id, "nodeA")) alive_a = rows[i].alive;
+        if (!strcmp(rows[i].id, "nodeB")) {
+            alive_b = rows[i].alive;
+            CHECK(rows[i].busy == 1 && rows[i].jobs_done == 2 && rows[i].workers == 2);
+            CHECK(!strcmp(rows[i].host, "host-nodeB") && !strcmp(rows[i].started_at, T));
+        }
+    }
+    CHECK_MSG(alive_b == 1, "[%s] node B alive %d", engine, alive_b);
+    CHECK(alive_a >= 0);
+    CHECK(srv_store_node_leave(b) == 0);
+    n = srv_store_nodes(a, rows, 8);
+    for (int i = 0; i < n; i++)
+        if (!strcmp(rows[i].id, "nodeB")) alive_b = rows[i].alive;
+    CHECK_EQ_INT(alive_b, 0);
+}
+
+/* A node that keeps dying with the job: SRV_MAX_ATTEMPTS lapsed claims, then failed. */
+static void attempts_limit(srv_store *c) {
+    CHECK(insert(c, "doomed", "{}", NULL, NULL) == SRV_OK);
+    char s[16];
+    for (int k = 1; k <= SRV_MAX_ATTEMPTS; k++) {
+        char *req = NULL;
+        size_t len;
+        long long claim = 0;
+        CHECK(srv_store_claim(c, "doomed", T, &req, &len, &claim) == 1 && claim == k);
+        free(req);
+        sleep_s(0.2); /* lease 0.1 s */
+        CHECK_EQ_INT(srv_store_rescue(c), 1);
+        state_of(c, "doomed", s);
+        CHECK_MSG(!strcmp(s, k < SRV_MAX_ATTEMPTS ? "queued" : "failed"), "[%s] after %d: %s",
+                  engine, k, s);
+    }
+    srv_job_row r;
+    CHECK(srv_store_get(c, "doomed", 0, &r) == SRV_OK);
+    CHECK_MSG(r.error && strstr(r.error, "claimed 5 times"), "[%s] reason: %s", engine,
+              r.error ? r.error : "(none)");
+    srv_job_row_clear(&r);
+}
+
+static long long study(srv_store *st, const char *id, long long njobs, long long nbase) {
+    srv_study_row r;
+    memset(&r, 0, sizeof r);
+    snprintf(r.id, sizeof r.id, "%s", id);
+    snprintf(r.created_at, sizeof r.created_at, "%s", T);
+    r.label = (char *)"a study";
+    r.input = (char *)"{\"study\":1}";
+    r.keep = 3;
+    CHECK(srv_store_study_insert(st, &r, njobs, nbase) == SRV_OK);
+    srv_study_row g;
+    if (srv_store_study_get(st, id, 0, &g) != SRV_OK) return 0;
+    CHECK(g.njobs == njobs + nbase && g.keep == 3 && !g.cancelled && !strcmp(g.label, "a study"));
+    long long seq = g.seq;
+    srv_study_row_clear(&g);
+    return seq;
+}
+
+static void studies_and_reuse(srv_store *a, srv_store *b) {
+    long long s1 = study(a, "study1", 3, 1), s2 = study(a, "study2", 2, 0);
+    CHECK(s1 > 0 && s2 > s1);
+    /* round robin: the next study after the last one served, wrapping */
+    struct {
+        long long seq, index;
+    } want[] = {{s1, -1}, {s2, 0}, {s1, 0}, {s2, 1}, {s1, 1}, {s1, 2}};
+    long long after = 0;
+    char ids[6][40];
+    long long claims[6];
+    for (int k = 0; k < 6; k++) {
+        long long sseq = 0, index = 0;
+        int rc = srv_store_claim_next(k % 2 ? b : a, after, T, ids[k], &sseq, &index,
+                                      &claims[k]);
+        CHECK_MSG(rc == 1 && sseq == want[k].seq && index == want[k].index,
+                  "[%s] pick %d: rc %d study %lld index %lld, want %lld %lld", engine, k, rc,
+                  sseq, index, want[k].seq, want[k].index);
+        after = sseq;
+    }
+    long long sseq, index, claim;
+    char id[40];
+    CHECK(srv_store_claim_next(a, after, T, id, &sseq, &index, &claim) == 0);
+    srv_study_progress p;
+    CHECK(srv_store_study_progress(a, s1, &p) == 0 && p.counts[1] == 4 && p.counts[0] == 0);
+    size_t nj = 0;
+    srv_study_job *jobs = srv_store_study_jobs(a, s1, 0, &nj);
+    CHECK(jobs && nj == 4);
+    if (jobs && nj == 4)
+        CHECK(jobs[0].index == -1 && jobs[1].index == 0 && jobs[2].index == 1 &&
+              jobs[3].index == 2 && !strcmp(jobs[0].id, ids[0]));
+    srv_study_jobs_free(jobs, nj);
+
+    /* reuse: the first job with a physics key runs; the next one shares its results */
+    char src[40] = "";
+    srv_store *own0 = a, *own1 = b; /* pick 0 by A, pick 1 by B */
+    CHECK(srv_store_reuse(own0, ids[0], claims[0], "phys-1", SRV_KEEP_ALL, T, src) == 0);
+    CHECK(succeed(own0, ids[0], claims[0], 5.0f, SRV_KEEP_ALL) == 1);
+    CHECK(srv_store_reuse(own0, ids[1], claims[1], "phys-1", SRV_KEEP_ALL, T, src) == 0);
+    CHECK(srv_store_reuse(own1, ids[1], claims[1] + 1, "phys-1", SRV_KEEP_ALL, T, src) == 0);
+    char st[16];
+    CHECK(!strcmp(state_of(a, ids[1], st), "running")); /* wrong claims wrote nothing */
+    CHECK(srv_store_reuse(own1, ids[1], claims[1], "phys-1", SRV_KEEP_ALL, T, src) == 1 &&
+          !strcmp(src, ids[0]));
+    srv_job_row r0, r1;
+    CHECK(srv_store_get(a, ids[0], 0, &r0) == SRV_OK && srv_store_get(a, ids[1], 0, &r1) ==
+                                                           SRV_OK);
+    CHECK(!strcmp(r1.state, "succeeded") && r1.reused_from == r0.seq);
+    CHECK(has_results(a, ids[1], 5.0f));
+    CHECK_EQ_INT(srv_store_result_bytes(a, r1.seq), srv_store_result_bytes(a, r0.seq));
+    CHECK(srv_store_result_bytes(a, r0.seq) == (long long)(NS * (NN + NB) * sizeof(float)));
+    /* a source that kept signal 0 only serves jobs that need only that */
+    CHECK(srv_store_reuse(own0, ids[2], claims[2], "phys-2", SRV_KEEP_ALL, T, src) == 0);
+    CHECK(succeed(own0, ids[2], claims[2], 6.0f, 1) == 1);
+    CHECK(srv_store_reuse(own1, ids[3], claims[3], "phys-2", 3, T, src) == 0);
+    CHECK(srv_store_reuse(own1, ids[3], claims[3], "phys-2", 1, T, src) == 1 &&
+          !strcmp(src, ids[2]));
+    /* a single job reusing study1's job: deleting the study hands the results over */
+    CHECK(insert(a, "heir", "{}", NULL, NULL) == SRV_OK);
+    char *req = NULL;
+    size_t len;
+    long long ch = 0;
+    CHECK(srv_store_claim(b, "heir", T, &req, &len, &ch) == 1);
+    free(req);
+    CHECK(srv_store_reuse(b, "heir", ch, "phys-1", SRV_KEEP_ALL, T, src) == 1 &&
+          !strcmp(src, ids[0]));
+    /* study cancel: queued ones cancelled, running ones asked (the owner's heartbeat) */
+    CHECK_EQ_INT(srv_store_study_cancel(a, s1, T), 0); /* none queued */
+    CHECK(srv_store_study_cancelled(a, s1) == 1 && srv_store_study_cancelled(a, s2) == 0);
+    seen_ids sa = {.n = 0};
+    CHECK(srv_store_heartbeat(a, 2, 0, on_cancel, &sa) == 0);
+    /* A runs study1's index 1 and 2 (picks 4 and 5 are A's: k % 2 == 0) */
+    /* A runs study1's index 1 (pick 4); index 2 (pick 5) is B's */
+    CHECK(sa.n == 1 && !strcmp(sa.ids[0], ids[4]));
+    srv_job_row_clear(&r0);
+    srv_job_row_clear(&r1);
+    /* deleting study1 (ids[0], the source): its results go to the first job reusing them,
+     * ids[1] of study2, and "heir" points there */
+    CHECK_EQ_INT(srv_store_study_delete(a, s1), 1);
+    CHECK_EQ_INT(srv_store_study_delete(a, s1), 0);
+    CHECK(srv_store_get(a, ids[0], 0, &r0) == SRV_NOTFOUND);
+    CHECK(srv_store_get(a, ids[1], 0, &r1) == SRV_OK && r1.reused_from == 0);
+    CHECK(srv_store_get(a, "heir", 0, &r0) == SRV_OK && r0.reused_from == r1.seq);
+    CHECK_MSG(has_results(a, ids[1], 5.0f) && has_results(a, "heir", 5.0f),
+              "[%s] results not handed over", engine);
+    CHECK(has_results(a, ids[3], 6.0f)); /* ids[2]'s, handed to its reuser */
+    srv_job_row_clear(&r0);
+    srv_job_row_clear(&r1);
+    /* a new job reuses the new owner; deleting study2 hands them to "heir" */
+    CHECK(insert(a, "heir2", "{}", NULL, NULL) == SRV_OK);
+    CHECK(srv_store_claim(a, "heir2", T, &req, &len, &ch) == 1);
+    free(req);
+    CHECK(srv_store_reuse(a, "heir2", ch, "phys-1", SRV_KEEP_ALL, T, src) == 1 &&
+          !strcmp(src, ids[1]));
+    CHECK_EQ_INT(srv_store_study_delete(a, s2), 1);
+    CHECK(srv_store_get(a, "heir", 0, &r0) == SRV_OK && r0.reused_from == 0);
+    CHECK(srv_store_get(a, "heir2", 0, &r1) == SRV_OK && r1.reused_from == r0.seq);
+    CHECK(has_results(a, "heir", 5.0f) && has_results(a, "heir2", 5.0f));
+    srv_job_row_clear(&r0);
+    srv_job_row_clear(&r1);
+    /* a single job deleted: its reuser keeps the results */
+    CHECK_EQ_INT(srv_store_delete(a, "heir"), 1);
+    CHECK(srv_store_get(a, "heir2", 0, &r1) == SRV_OK && r1.reused_from == 0);
+    srv_job_row_clear(&r1);
+    CHECK(has_results(a, "heir2", 5.0f));
+}
+
+static void count_recovered(const char *id, void *ctx) {
+    (void)id;
+    (*(int *)ctx)++;
+}
+
+static void suite(const char *where) {
+    srv_store *a = open_node(where, "nodeA", 0.3), *b = open_node(where, "nodeB", 30);
+    CHECK(srv_store_shared(a) == !strcmp(engine, "postgresql"));
+    basics(a);
+    idempotency(a, b);
+    claims_race(a, b, 0);
+    claims_race(a, b, 1);
+    leases(a, b);
+    studies_and_reuse(a, b);
+    srv_store *c = open_node(where, "nodeC", 0.1);
+    attempts_limit(c);
+    srv_store_close(c);
+    /* restart: SQLite (one node) takes every running job back and hands the queued single
+     * jobs to fn; PostgreSQL only rescues lapsed leases and hands out nothing */
+    char *req = NULL;
+    size_t len;
+    long long claim;
+    CHECK(insert(a, "restart", "{}", NULL, NULL) == SRV_OK);
+    CHECK(srv_store_claim(b, "restart", T, &req, &len, &claim) == 1);
+    free(req);
+    srv_store_close(a);
+    srv_store_close(b);
+    a = open_node(where, NULL, 0);
+    int n = 0, rc = srv_store_recover(a, count_recovered, &n);
+    char s[16];
+    if (!srv_store_shared(a)) {
+        /* the only queued single job is "restart" (the others were claimed and ended) */
+        CHECK_MSG(rc == 1 && n == 1, "[%s] recover %d, fn %d", engine, rc, n);
+        CHECK(!strcmp(state_of(a, "restart", s), "queued"));
+    } else {
+        CHECK(rc == 0 && n == 0);
+        CHECK(!strcmp(state_of(a, "restart", s), "running")); /* B's lease (30 s) holds */
+    }
+    srv_store_close(a);
+    printf("[%s] store suite done\n", engine);
+}
+
+/* url with dbname=name added as a query parameter. */
+static void url_with_db(char *out, size_t len, const char *url, const char *name) {
+    snprintf(out, len, "%s%sdbname=%s", url, strchr(url, '?') ? "&" : "?", name);
+}
+
+static int admin_exec(srv_db *db, const char *sql) {
+    if (srv_db_exec(db, sql) == 0) return 0;
+    fprintf(stderr, "[postgresql] %s: %s\n", sql, srv_db_errmsg(db));
+    test_failures++;
+    return -1;
+}
+
+int main(void) {
+    char dir[] = "/tmp/dt-test-store-XXXXXX", path[256];
+    if (!mkdtemp(dir)) {
+        perror("mkdtemp");
+        return 1;
+    }
+    snprintf(path, sizeof path, "%s/sub/store.db", dir);
+    engine = "sqlite";
+    suite(path);
+    char cmd[300];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
+
+    const char *url = getenv("DRIVETRAIN_TEST_PG");
+    if (!url || !*url) {
+        printf("DRIVETRAIN_TEST_PG is not set: the PostgreSQL half is skipped "
+               "(scripts/pg-cluster.sh start DIR prints a URL for it)\n");
+        return test_summary("test_store");
+    }
+    engine = "postgresql";
+    /* A database of its own, so that nothing else on the cluster is touched. */
+    char err[1024], name[64], own[1200], sql[200];
+    srv_db *admin = srv_db_open(url, err, sizeof err);
+    if (!admin) {
+        fprintf(stderr, "[postgresql] cannot connect: %s\n", err);
+        return 1;
+    }
+    snprintf(name, sizeof name, "dt_test_store_%ld", (long)getpid());
+    snprintf(sql, sizeof sql, "DROP DATABASE IF EXISTS %s", name);
+    admin_exec(admin, sql);
+    snprintf(sql, sizeof sql, "CREATE DATABASE %s", name);
+    if (admin_exec(admin, sql) != 0) return test_summary("test_store");
+    url_with_db(own, sizeof own, url, name);
+    suite(own);
+    snprintf(sql, sizeof sql, "DROP DATABASE %s WITH (FORCE)", name);
+    admin_exec(admin, sql);
+    srv_db_close(admin);
+    return test_summary("test_store");
+}
