@@ -69,6 +69,10 @@ typedef struct {
     char *sql; /* rewritten to $N */
     int nparams;
     pg_param *params;
+    /* PQexecParams' arrays, one slot per parameter, filled at each run */
+    Oid *types;
+    const char **values;
+    int *lengths, *formats;
     int bad_index; /* a binding out of range (reported by the next step) */
     PGresult *res;
     int row, nrows, ncols; /* row -1: not run yet */
@@ -316,6 +320,8 @@ static void pg_rollback(srv_db *db) {
     PQclear(PQexec(d->conn, "ROLLBACK"));
 }
 
+static void pg_stmt_free(srv_stmt *st);
+
 static srv_stmt *pg_prepare(srv_db *db, const char *sql) {
     pg_db *d = DB(db);
     pg_stmt *s = calloc(1, sizeof *s);
@@ -332,11 +338,15 @@ static srv_stmt *pg_prepare(srv_db *db, const char *sql) {
         return NULL;
     }
     if (s->nparams) {
-        s->params = calloc((size_t)s->nparams, sizeof *s->params);
-        if (!s->params) {
+        size_t n = (size_t)s->nparams;
+        s->params = calloc(n, sizeof *s->params);
+        s->types = calloc(n, sizeof *s->types);
+        s->values = calloc(n, sizeof *s->values);
+        s->lengths = calloc(n, sizeof *s->lengths);
+        s->formats = calloc(n, sizeof *s->formats);
+        if (!s->params || !s->types || !s->values || !s->lengths || !s->formats) {
             note_own(d, SRV_DB_FAIL_OTHER, "out of memory");
-            free(s->sql);
-            free(s);
+            pg_stmt_free(&s->base);
             return NULL;
         }
     }
@@ -357,9 +367,13 @@ static void pg_stmt_free(srv_stmt *st) {
     pg_stmt *s = ST(st);
     if (!s) return;
     clear_result(s);
-    for (int i = 0; i < s->nparams; i++)
+    for (int i = 0; s->params && i < s->nparams; i++)
         free(s->params[i].data);
     free(s->params);
+    free(s->types);
+    free(s->values);
+    free(s->lengths);
+    free(s->formats);
     free(s->sql);
     free(s);
 }
@@ -368,6 +382,7 @@ static void pg_stmt_reset(srv_stmt *st) {
     pg_stmt *s = ST(st);
     clear_result(s);
     s->changes = 0;
+    s->bad_index = 0; /* the bindings that follow are judged afresh */
 }
 
 /* The parameter i (from 1) emptied for a new value, or NULL (out of range: noted). */
@@ -475,18 +490,14 @@ static int run_stmt(pg_stmt *s) {
         return SRV_DB_ERR;
     }
     int n = s->nparams;
-    Oid types[n ? n : 1];
-    const char *values[n ? n : 1];
-    int lengths[n ? n : 1], formats[n ? n : 1];
     for (int i = 0; i < n; i++) {
         pg_param *p = &s->params[i];
-        types[i] = (Oid)p->kind;
-        values[i] = p->kind == 0 ? NULL : p->data ? p->data : p->num;
-        lengths[i] = p->len;
-        formats[i] = p->kind == OID_BYTEA;
+        s->types[i] = (Oid)p->kind;
+        s->values[i] = p->kind == 0 ? NULL : p->data ? p->data : p->num;
+        s->lengths[i] = p->len;
+        s->formats[i] = p->kind == OID_BYTEA;
     }
-    PGresult *r = PQexecParams(d->conn, s->sql, n, n ? types : NULL, n ? values : NULL,
-                               n ? lengths : NULL, n ? formats : NULL, 1);
+    PGresult *r = PQexecParams(d->conn, s->sql, n, s->types, s->values, s->lengths, s->formats, 1);
     ExecStatusType rs = r ? PQresultStatus(r) : PGRES_FATAL_ERROR;
     if (rs != PGRES_COMMAND_OK && rs != PGRES_TUPLES_OK) {
         note_failure(d, r);
