@@ -3,9 +3,9 @@
  *
  * A study is one row of studies plus one small row of jobs per job (study_seq, study_index;
  * request and input empty: the worker regenerates a job's body from the study's input by
- * index). POST inserts them all in one transaction with one prepared statement reset per
- * row, so 100 000 rows take about a second on SQLite and a study is either wholly accepted
- * or not at all. The queue of study jobs is the jobs table itself: srv_store_claim_next
+ * index). POST inserts them all in one transaction, BATCH rows per statement run (one
+ * prepared statement reset per batch), so 100 000 rows take about a second on SQLite and a
+ * few on PostgreSQL, and a study is either wholly accepted or not at all. The queue of study jobs is the jobs table itself: srv_store_claim_next
  * picks and claims the next queued job in one UPDATE ... WHERE seq = (SELECT ... LIMIT 1),
  * round robin between studies by study_seq (index jobs_queue (state, study_seq, seq) makes
  * each pick an index range scan); on PostgreSQL the pick skips rows other nodes are
@@ -52,6 +52,23 @@ static char *dup_text(srv_stmt *s, int i) {
 #define BIG_CACHE "PRAGMA cache_size = -131072"
 #define SMALL_CACHE "PRAGMA cache_size = -2000"
 
+/* Rows of study jobs per INSERT statement (2 parameters each, after 4 shared). */
+#define BATCH 256
+
+/* The INSERT of `rows` study jobs. New memory, NULL when out of memory. */
+static char *batch_sql(int rows) {
+    static const char head[] = "INSERT INTO jobs (id, state, label, created_at, request, "
+                               "input, study_seq, study_index) VALUES ";
+    size_t cap = sizeof head + (size_t)rows * 64, len = sizeof head - 1;
+    char *sql = malloc(cap);
+    if (!sql) return NULL;
+    memcpy(sql, head, len);
+    for (int j = 0; j < rows; j++)
+        len += (size_t)snprintf(sql + len, cap - len, "%s(?%d, 'queued', ?1, ?2, ?3, '', ?4, ?%d)",
+                                j ? ", " : "", 5 + 2 * j, 6 + 2 * j);
+    return sql;
+}
+
 int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njobs,
                            long long nbase) {
     srv_db *db = w_begin(st, 0);
@@ -70,26 +87,44 @@ int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njob
     long long sseq = srv_stmt_col_int(s, 0);
     if (srv_stmt_step(s) != SRV_DB_DONE) goto done;
     srv_stmt_free(s);
-    s = srv_db_prepare(db, "INSERT INTO jobs (id, state, label, created_at, request, input, "
-                           "study_seq, study_index) VALUES (?, 'queued', ?, ?, ?, '', ?, ?)");
-    if (!s) goto done;
+    s = NULL;
     /* Job ids: one random 80-bit prefix per study and the row's number in 48 bits, so the
      * rows go into the id index in order (random ids cost a random b-tree descent each). */
     char prefix[40];
     srv_new_id(prefix);
-    /* The baseline first: it is what every comparison needs. */
-    for (long long k = -nbase; k < njobs; k++) {
-        char id[40];
-        snprintf(id, sizeof id, "%.20s%012llx", prefix, (unsigned long long)(k + nbase));
+    /* The baseline first: it is what every comparison needs. Rows go BATCH to a statement
+     * (the constants bound once as ?1-?4, each row's id and index after them): one round
+     * trip per BATCH rows on PostgreSQL, and fewer statement runs on SQLite. */
+    long long total = njobs + nbase, done_rows = 0;
+    int prepared_rows = 0;
+    char *sql = NULL;
+    while (done_rows < total) {
+        int rows = total - done_rows < BATCH ? (int)(total - done_rows) : BATCH;
+        if (rows != prepared_rows) {
+            srv_stmt_free(s);
+            s = NULL;
+            free(sql);
+            sql = batch_sql(rows);
+            if (!sql || !(s = srv_db_prepare(db, sql))) break;
+            prepared_rows = rows;
+        }
         srv_stmt_reset(s);
-        srv_stmt_text(s, 1, id);
-        srv_stmt_text(s, 2, label);
-        srv_stmt_text(s, 3, r->created_at);
-        srv_stmt_blob(s, 4, "", 0);
-        srv_stmt_int(s, 5, sseq);
-        srv_stmt_int(s, 6, k); /* baseline replicate r: k = -1-r */
-        if (srv_stmt_step(s) != SRV_DB_DONE) goto done;
+        srv_stmt_text(s, 1, label);
+        srv_stmt_text(s, 2, r->created_at);
+        srv_stmt_blob(s, 3, "", 0);
+        srv_stmt_int(s, 4, sseq);
+        for (int j = 0; j < rows; j++) {
+            long long k = done_rows + j - nbase; /* baseline replicate r: k = -1-r */
+            char id[40];
+            snprintf(id, sizeof id, "%.20s%012llx", prefix, (unsigned long long)(k + nbase));
+            srv_stmt_text(s, 5 + 2 * j, id);
+            srv_stmt_int(s, 6 + 2 * j, k);
+        }
+        if (srv_stmt_step(s) != SRV_DB_DONE) break;
+        done_rows += rows;
     }
+    free(sql);
+    if (done_rows < total) goto done;
     ok = 1;
 done:
     srv_stmt_free(s);

@@ -5,7 +5,7 @@
  * racing on the same jobs (claim by id and claim of the oldest queued), a lapsed lease
  * rescued and claimed by the other node, the late finisher losing (a stale claim writes
  * nothing, the winner's results stay), a cancel asked on one node seen by the owner's
- * heartbeat, studies claimed round robin, reuse of stored results, their hand-over when the
+ * heartbeat, a study of several insert batches, studies claimed round robin, reuse of stored results, their hand-over when the
  * source is deleted, SRV_MAX_ATTEMPTS lapsed claims -> failed with the reason, nodes and
  * their leave. "Nodes" are srv_store handles with their own node ids on one database.
  * The SQLite half always runs (a file in a fresh folder); the PostgreSQL half when
@@ -455,6 +455,25 @@ static long long study(srv_store *st, const char *id, long long njobs, long long
     return seq;
 }
 
+/* A study of several insert batches and a partial one: every job there, once, in order. */
+static void big_study(srv_store *a) {
+    long long seq = study(a, "bigstudy", 600, 2);
+    size_t n = 0;
+    srv_study_job *j = srv_store_study_jobs(a, seq, 0, &n);
+    CHECK_EQ_INT(n, 602);
+    int in_order = j != NULL, distinct = 1;
+    for (size_t i = 0; j && i < n; i++) {
+        long long want = i < 2 ? -1 - (long long)i : (long long)i - 2;
+        in_order &= j[i].index == want && !strcmp(j[i].state, "queued");
+        if (i && !strcmp(j[i].id, j[i - 1].id)) distinct = 0;
+    }
+    CHECK(in_order && distinct);
+    srv_study_jobs_free(j, n);
+    srv_study_progress p;
+    CHECK(srv_store_study_progress(a, seq, &p) == 0 && p.counts[0] == 602);
+    CHECK_EQ_INT(srv_store_study_delete(a, seq), 1);
+}
+
 static void studies_and_reuse(srv_store *a, srv_store *b) {
     long long s1 = study(a, "study1", 3, 1), s2 = study(a, "study2", 2, 0);
     CHECK(s1 > 0 && s2 > s1);
@@ -574,6 +593,7 @@ static void suite(const char *where) {
     claims_race(a, b, 0);
     claims_race(a, b, 1);
     leases(a, b);
+    big_study(a);
     studies_and_reuse(a, b);
     srv_store *c = open_node(where, "nodeC", 0.1);
     attempts_limit(c);
