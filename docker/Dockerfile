@@ -5,9 +5,10 @@
 #  - build: the -dev packages (scripts/install-deps.sh, the list the test command uses, so
 #    the image builds with exactly what is tested, less the test-only tools: BUILD_ONLY=1),
 #    then a Release build of `drivetrain`.
-#  - runtime: only the shared libraries the binary loads (Debian 12 package names), the
-#    DejaVu font the plots use, curl for the health check; the binary and
-#    docker/entrypoint.sh; a non-root user; the database on a volume.
+#  - runtime: only the shared libraries the binary loads (Debian 12 package names; libpq5
+#    for --db postgresql://, docker/compose.cluster.yml), the DejaVu font the plots use,
+#    curl for the health check; the binary and docker/entrypoint.sh; a non-root user; the
+#    database on a volume.
 # The base is Debian 12 because it still ships libosmesa6 (OSMesa was removed in Mesa 25.1).
 # It is pinned by tag only: the image digest could not be looked up on the machine this was
 # written on (no registry access). To pin fully, replace both FROM lines with
@@ -27,7 +28,7 @@ RUN cmake -S . -B /build -DCMAKE_BUILD_TYPE=Release -DCMAKE_RUNTIME_OUTPUT_DIREC
 FROM ${DEBIAN_IMAGE} AS runtime
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      libmicrohttpd12 libcjson1 libsqlite3-0 libfftw3-double3 liblapacke \
+      libmicrohttpd12 libcjson1 libsqlite3-0 libpq5 libfftw3-double3 liblapacke \
       libosmesa6 libpng16-16 libfreetype6 fonts-dejavu-core curl \
  && rm -rf /var/lib/apt/lists/*
 RUN groupadd --system --gid 10001 drivetrain \

@@ -11,7 +11,17 @@
 #    "stopped"; a NEW container on the same volume (an upgrade) serves every earlier job and
 #    result unchanged and finishes the interrupted job;
 #  - a container whose token file is missing or unreadable, or whose volume is unwritable
-#    (root-owned, or read-only with a database in it), exits non-zero saying which and why.
+#    (root-owned, or read-only with a database in it), exits non-zero saying which and why;
+#  - the cluster, docker/compose.cluster.yml: PostgreSQL (its image built from the same base
+#    with Debian's postgresql-15, docker/postgres/) and two nodes of the image above on the
+#    project's network. The file parses and names what the test expects (ports on 127.0.0.1
+#    only, no password in a URL, the same service image); PostgreSQL initdb's its volume and
+#    does not run as root; /v1/nodes shows both nodes; the whole API suite against node1
+#    while node2 takes jobs too (SERVER_RESTART kill -9s node1 and starts it again) and
+#    node2 ran some of them; a study with node2 SIGKILLed in the middle: every job of it
+#    succeeds, those node2 held are claimed once more and the rest once (the store's
+#    attempts, read with psql in the postgres container), and /v1/nodes then shows node2
+#    not alive.
 #
 # What it needs, and gets where it can (as root, Debian's apt): the docker.io package and a
 # running engine (dockerd is started in the background if none answers, no systemd, and
@@ -24,7 +34,9 @@
 #
 # Exit status: 0 passed; 1 failed; 77 not run because no Docker engine can be started on this
 # machine (the reason is printed). Only one run at a time per machine (a lock in /tmp).
-# Variables: DRIVETRAIN_PORT (18080), the host port on 127.0.0.1; DRIVETRAIN_WORKERS (2);
+# Variables: DRIVETRAIN_PORT (18080), the host port on 127.0.0.1 (the cluster's nodes: the
+# next two); DRIVETRAIN_WORKERS (2, also per node); DRIVETRAIN_CLUSTER_LEASE (5: the nodes'
+# lease in seconds, short so that node2's jobs come back soon);
 # DRIVETRAIN_GRACE (2: the server's grace on stop, kept short here); DEBIAN_IMAGE (above);
 # DOCKER_BUILDKIT (0: the legacy builder, which needs nothing from a registry).
 # Everything it creates is removed at the end, whatever happens, except the base and the
@@ -37,6 +49,7 @@ WORKERS=${DRIVETRAIN_WORKERS:-2}
 GRACE=${DRIVETRAIN_GRACE:-2}
 BASE_TAG=drivetrain-base:bookworm
 project=drivetrain-test
+cproject=drivetrain-test-cluster    # docker/compose.cluster.yml's
 label=drivetrain.test=1             # on every container and volume this script creates
 T0=$(date +%s.%N)
 
@@ -78,13 +91,19 @@ remove_ours() {
   if [ "$compose_v2" = 1 ]; then
     docker compose -p "$project" -f "$top/docker/compose.yml" down -v --remove-orphans \
       >/dev/null 2>&1 || true
+    docker compose -p "$cproject" -f "$top/docker/compose.cluster.yml" down -v --remove-orphans \
+      >/dev/null 2>&1 || true
   fi
+  # -v: also the anonymous volumes (the nodes' /var/lib/drivetrain)
   ids=$(docker ps -aq --filter "label=$label" 2>/dev/null) || ids=""
   # shellcheck disable=SC2086
-  [ -z "$ids" ] || docker rm -f $ids >/dev/null 2>&1 || true
+  [ -z "$ids" ] || docker rm -f -v $ids >/dev/null 2>&1 || true
   ids=$(docker volume ls -q --filter "label=$label" 2>/dev/null) || ids=""
   # shellcheck disable=SC2086
   [ -z "$ids" ] || docker volume rm -f $ids >/dev/null 2>&1 || true
+  ids=$(docker network ls -q --filter "label=$label" 2>/dev/null) || ids=""
+  # shellcheck disable=SC2086
+  [ -z "$ids" ] || docker network rm $ids >/dev/null 2>&1 || true
 }
 cleanup() {
   rc=$?
@@ -324,7 +343,7 @@ wait_healthy() {   # CONTAINER: until its health check passes; 1 if it exits or 
     s=$(docker inspect -f '{{.State.Status}} {{if .State.Health}}{{.State.Health.Status}}{{end}}' "$1")
     case $s in
       "running healthy") return 0 ;;
-      exited*|dead*) echo "   container exited: $s"; docker logs --tail 30 "$1"; return 1 ;;
+      exited*|dead*|restarting*) echo "   container exited: $s"; docker logs --tail 30 "$1"; return 1 ;;
     esac
     i=$((i + 1))
     [ $i -lt 1200 ] || { echo "   not healthy after 120 s: $s"; docker logs --tail 30 "$1"; return 1; }
@@ -449,6 +468,195 @@ bad_start "root-owned volume" "its folder $C_VOLUME_TARGET is not writable: Perm
   DT_VOLUME="${project}_rootowned"
 # The suite's volume, database included, mounted read-only.
 bad_start "read-only volume" "not writable: Read-only file system" DT_VOLUME="$C_VOLUME" DT_VOLUME_MODE=ro
+
+# ---- the cluster: docker/compose.cluster.yml ----------------------------------------------
+# PostgreSQL (its image from the same base) and two nodes of the service image above. The
+# API suite runs against node1 while node2 takes jobs too; then a study, node2 killed with
+# SIGKILL in the middle of it: every job of the study succeeds, the ones node2 held run
+# once more elsewhere after their lease (DRIVETRAIN_LEASE, short here), none twice.
+say "docker/compose.cluster.yml"
+tc=$(date +%s.%N)
+od -An -tx1 -N18 /dev/urandom | tr -d ' \n' >"$work/pgpw"
+chmod 0644 "$work/pgpw"           # read by postgres (its uid) and drivetrain (10001)
+mkdir "$work/cluster" "$work/cluster-defaults"
+env -u DRIVETRAIN_TOKEN_SECRET -u DRIVETRAIN_PG_SECRET -u DRIVETRAIN_WORKERS -u DRIVETRAIN_GRACE \
+    -u DRIVETRAIN_LEASE -u DRIVETRAIN_NODE1_PORT -u DRIVETRAIN_NODE2_PORT \
+  "$PY" docker/testlib.py cluster docker/compose.cluster.yml drivetrain-cluster "$work/cluster-defaults" ||
+  { echo "FAIL: docker/compose.cluster.yml"; exit 1; }
+(
+  # shellcheck disable=SC1091
+  . "$work/cluster-defaults/cluster.env"
+  bad=0
+  [ "$CL_SERVICES" = "postgres node1 node2" ] || { echo "FAIL: services (start order) $CL_SERVICES"; bad=1; }
+  [ "$CL_NODE1_HOST_IP:$CL_NODE1_HOST_PORT $CL_NODE2_HOST_IP:$CL_NODE2_HOST_PORT" = \
+    "127.0.0.1:8081 127.0.0.1:8082" ] ||
+    { echo "FAIL: default node ports $CL_NODE1_HOST_IP:$CL_NODE1_HOST_PORT $CL_NODE2_HOST_IP:$CL_NODE2_HOST_PORT"; bad=1; }
+  [ -z "${CL_POSTGRES_HOST_PORT:-}" ] || { echo "FAIL: PostgreSQL is published on $CL_POSTGRES_HOST_PORT"; bad=1; }
+  [ "$CL_SECRET_DRIVETRAIN_TOKEN_FILE $CL_SECRET_POSTGRES_PASSWORD_FILE" = \
+    "$top/docker/secrets/drivetrain_token $top/docker/secrets/postgres_password" ] ||
+    { echo "FAIL: default secrets $CL_SECRET_DRIVETRAIN_TOKEN_FILE $CL_SECRET_POSTGRES_PASSWORD_FILE"; bad=1; }
+  [ "$CL_NODE1_ENV_DRIVETRAIN_LEASE" = 30 ] || { echo "FAIL: default lease $CL_NODE1_ENV_DRIVETRAIN_LEASE"; bad=1; }
+  for n in NODE1 NODE2; do
+    eval "g=\$CL_${n}_STOP_GRACE e=\$CL_${n}_ENV_DRIVETRAIN_GRACE"
+    [ "$g" -gt "$e" ] || { echo "FAIL: $n: stop_grace_period ${g}s does not exceed DRIVETRAIN_GRACE ${e}s"; bad=1; }
+  done
+  exit $bad
+) || status=1
+CLEASE=${DRIVETRAIN_CLUSTER_LEASE:-5}
+PORT1=$((PORT + 1)) PORT2=$((PORT + 2))
+DRIVETRAIN_NODE1_PORT=$PORT1 DRIVETRAIN_NODE2_PORT=$PORT2 DRIVETRAIN_PG_SECRET="$work/pgpw" \
+DRIVETRAIN_LEASE=$CLEASE \
+  "$PY" docker/testlib.py cluster docker/compose.cluster.yml "$cproject" "$work/cluster" ||
+  { echo "FAIL: docker/compose.cluster.yml"; exit 1; }
+# shellcheck disable=SC1091
+. "$work/cluster/cluster.env"
+[ "$CL_NODE1_IMAGE $CL_NODE2_IMAGE" = "$C_IMAGE $C_IMAGE" ] ||
+  fail "the nodes run $CL_NODE1_IMAGE and $CL_NODE2_IMAGE, not compose.yml's $C_IMAGE (built above)"
+[ "$CL_NODE1_DOCKERFILE" = "$C_DOCKERFILE" ] || fail "node1 builds $CL_NODE1_DOCKERFILE, not $C_DOCKERFILE"
+[ "$CL_NODE1_HOST_PORT $CL_NODE2_HOST_PORT" = "$PORT1 $PORT2" ] ||
+  fail "the node ports ignore DRIVETRAIN_NODE1_PORT/NODE2_PORT ($CL_NODE1_HOST_PORT $CL_NODE2_HOST_PORT)"
+[ "$CL_SECRET_POSTGRES_PASSWORD_FILE" = "$work/pgpw" ] || fail "the password secret ignores DRIVETRAIN_PG_SECRET"
+[ "$CL_NODE1_ENV_DRIVETRAIN_LEASE $CL_NODE2_ENV_DRIVETRAIN_LEASE" = "$CLEASE $CLEASE" ] ||
+  fail "the lease ignores DRIVETRAIN_LEASE"
+for db in "$CL_NODE1_ENV_DRIVETRAIN_DB" "$CL_NODE2_ENV_DRIVETRAIN_DB"; do
+  case $db in
+    postgresql://*:*@*) fail "a node's DRIVETRAIN_DB carries a password: $db" ;;
+    "postgresql://$CL_POSTGRES_ENV_POSTGRES_USER@postgres:5432/$CL_POSTGRES_ENV_POSTGRES_DB") ;;
+    *) fail "a node's DRIVETRAIN_DB $db is not the postgres service's role and database" ;;
+  esac
+done
+echo "   $CL_SERVICES; node1 127.0.0.1:$PORT1, node2 127.0.0.1:$PORT2 -> $CL_NODE1_PORT; lease ${CLEASE}s (test)"
+
+say "image $CL_POSTGRES_IMAGE (docker build on $base)"
+t=$(date +%s.%N)
+old_ids=$(docker image inspect -f '{{.Id}}' "$CL_POSTGRES_IMAGE" 2>/dev/null) || true
+if ! DOCKER_BUILDKIT=${DOCKER_BUILDKIT:-0} docker build --build-arg DEBIAN_IMAGE="$base" \
+       -t "$CL_POSTGRES_IMAGE" -f "$CL_POSTGRES_DOCKERFILE" "$CL_POSTGRES_CONTEXT" >"$work/pg-build.log" 2>&1; then
+  tail -n 40 "$work/pg-build.log"; echo "FAIL: docker build of $CL_POSTGRES_IMAGE"; exit 1
+fi
+new_id=$(docker image inspect -f '{{.Id}}' "$CL_POSTGRES_IMAGE")
+[ -z "$old_ids" ] || [ "$old_ids" = "$new_id" ] || docker rmi "$old_ids" >/dev/null 2>&1 || true
+ran=$(grep -c -e '---> Running in' "$work/pg-build.log" || true)
+size=$(docker image inspect -f '{{.Size}}' "$CL_POSTGRES_IMAGE")
+timing "postgres image build" "$(since "$t") s ($ran steps run), $((size / 1000000)) MB"
+echo "   $((size / 1000000)) MB, $ran steps run, the rest from cache"
+
+say "cluster up: $CL_SERVICES"
+t=$(date +%s.%N)
+ccompose() { docker compose -p "$cproject" -f "$top/docker/compose.cluster.yml" "$@"; }
+cluster_ok=1
+if [ "$compose_v2" = 1 ]; then
+  DRIVETRAIN_NODE1_PORT=$PORT1 DRIVETRAIN_NODE2_PORT=$PORT2 DRIVETRAIN_PG_SECRET="$work/pgpw" \
+  DRIVETRAIN_LEASE=$CLEASE ccompose up -d --no-build --wait >/dev/null || cluster_ok=0
+else
+  docker network create --label "$label" "$CL_NETWORK" >/dev/null
+  for v in $CL_VOLUMES; do docker volume create --label "$label" "$v" >/dev/null; done
+  for svc in $CL_SERVICES; do
+    V=$(echo "$svc" | tr 'a-z' 'A-Z')
+    eval "deps=\$CL_${V}_WAIT_HEALTHY"
+    for d in $deps; do
+      eval "dc=\$CL_$(echo "$d" | tr 'a-z' 'A-Z')_CONTAINER"
+      wait_healthy "$dc" || { cluster_ok=0; break 2; }
+    done
+    "$work/cluster/run-$svc.sh" --label "$label" >/dev/null || { cluster_ok=0; break; }
+  done
+fi
+for c in "$CL_POSTGRES_CONTAINER" "$CL_NODE1_CONTAINER" "$CL_NODE2_CONTAINER"; do
+  [ "$cluster_ok" = 1 ] || break
+  wait_healthy "$c" || cluster_ok=0
+done
+[ "$cluster_ok" = 1 ] || { echo "FAIL: the cluster did not come up"; exit 1; }
+timing "cluster up (PostgreSQL initdb, two nodes) to healthy" "$(since "$t") s"
+echo "   healthy after $(since "$t") s"
+URL1="http://127.0.0.1:$PORT1" URL2="http://127.0.0.1:$PORT2"
+psql_c() { docker exec "$CL_POSTGRES_CONTAINER" psql -X -q -At -v ON_ERROR_STOP=1 -d "$CL_POSTGRES_ENV_POSTGRES_DB" -c "$1"; }
+uids=$(docker top "$CL_POSTGRES_CONTAINER" -eo pid,uid,comm | awk '$3 == "postgres" { print $2 }' | sort -u)
+if [ -z "$uids" ]; then fail "no postgres process in $CL_POSTGRES_CONTAINER"
+elif echo "$uids" | grep -qx 0; then fail "PostgreSQL runs as root"
+else echo "   PostgreSQL process uid $uids"; fi
+# The node ids are the server's own (host-pid-random; host = the container's hostname).
+h1=$(docker inspect -f '{{.Config.Hostname}}' "$CL_NODE1_CONTAINER")
+h2=$(docker inspect -f '{{.Config.Hostname}}' "$CL_NODE2_CONTAINER")
+node_of() {   # HOSTNAME: the id of the live node on that host (as node1 sees /v1/nodes)
+  "$PY" docker/testlib.py nodes "$URL1" "$TOKEN" | awk -v h="$1" '$2 == h && $3 == "alive" { print $1; exit }'
+}
+n1=$(node_of "$h1") n2=$(node_of "$h2")
+echo "   /v1/nodes on node1:"; "$PY" docker/testlib.py nodes "$URL1" "$TOKEN" | sed 's/^/     /'
+[ -n "$n1" ] && [ -n "$n2" ] || fail "/v1/nodes does not show both nodes alive (hosts $h1, $h2)"
+[ "$("$PY" docker/testlib.py nodes "$URL2" "$TOKEN" | awk '$3 == "alive"' | wc -l)" -ge 2 ] ||
+  fail "/v1/nodes on node2 does not show both nodes alive"
+
+# SERVER_RESTART for the suite: node1 killed (-9) and started again; node2 goes on.
+cat >"$work/cluster-restart.sh" <<EOS
+#!/bin/sh
+set -eu
+docker kill -s KILL '$CL_NODE1_CONTAINER' >/dev/null
+i=0
+while [ "\$(docker inspect -f '{{.State.Running}}' '$CL_NODE1_CONTAINER')" = true ]; do
+  i=\$((i + 1)); [ \$i -lt 300 ] || { echo "cluster-restart.sh: still running after kill -9" >&2; exit 1; }
+  sleep 0.1
+done
+docker start '$CL_NODE1_CONTAINER' >/dev/null
+i=0
+until curl -fs -o /dev/null '$URL1/healthz'; do
+  i=\$((i + 1)); [ \$i -lt 1200 ] || { echo "cluster-restart.sh: no /healthz 120 s after the restart" >&2; exit 1; }
+  sleep 0.1
+done
+EOS
+chmod +x "$work/cluster-restart.sh"
+say "API suite against node1 ($URL1) while node2 takes jobs too (SERVER_RESTART: node1 kill -9, start again)"
+t=$(date +%s.%N)
+BASE_URL="$URL1" TOKEN="$TOKEN" SERVER_RESTART="$work/cluster-restart.sh" DRIVETRAIN_BIN="$nbin/drivetrain" \
+  "$nbin/test_server" || fail "the API suite against node1 of the cluster"
+timing "API suite against node1 of the cluster" "$(since "$t") s"
+"$PY" docker/testlib.py idle "$URL1" "$TOKEN" 300 || fail "jobs left running after the suite (cluster)"
+byn=$(psql_c "SELECT coalesce(node, '-') || ' ' || count(*) FROM jobs GROUP BY node ORDER BY node") ||
+  fail "psql in the postgres container"
+echo "   jobs by the node that ran them last:"; echo "$byn" | sed 's/^/     /'
+echo "$byn" | grep -q "^$n2 [1-9]" || fail "node2 ($n2) ran none of the suite's jobs"
+
+say "a study, node2 killed (SIGKILL) in the middle of it"
+# 24 points of ~1 s of CPU each, a baseline; jobs summaries only.
+sid=$("$PY" docker/testlib.py post "$URL1" "$TOKEN" /v1/studies \
+  '{"base":{"scenario":"local","output":{"duration":3,"discard":0.5}},
+    "factors":[{"path":"params.defects.local.depth","from":0.01,"to":0.4,"count":24}],
+    "label":"docker-cluster-kill"}') || fail "POST /v1/studies"
+sseq=$(psql_c "SELECT seq FROM studies WHERE id = '$sid'")
+i=0
+until [ "$(psql_c "SELECT count(*) FROM jobs WHERE study_seq = $sseq AND state = 'running' AND node = '$n2'")" -gt 0 ]; do
+  i=$((i + 1)); [ $i -lt 600 ] || { fail "node2 ran no job of the study within 60 s"; break; }
+  sleep 0.1
+done
+docker kill -s KILL "$CL_NODE2_CONTAINER" >/dev/null
+tk=$(date +%s.%N)
+# What node2 held when it died: its running claims, until their leases lapse.
+held=$(psql_c "SELECT id FROM jobs WHERE study_seq = $sseq AND state = 'running' AND node = '$n2' ORDER BY id")
+echo "   node2 killed holding $(echo "$held" | grep -c . || true) job(s) of the study"
+res=$("$PY" docker/testlib.py study-wait "$URL1" "$TOKEN" "$sid" 300) || res="?"
+echo "   study $sid: $res (state total succeeded failed cancelled), $(since "$tk") s after the kill"
+set -- $res
+[ "${1:-}" = succeeded ] && [ "${2:-0}" -gt 0 ] && [ "${2:-}" = "${3:-}" ] ||
+  fail "the study after node2's death: $res"
+# Exactly once: claims counted in the store. Every job succeeded; those node2 held were
+# claimed twice (node2, then another node), every other once.
+twice=$(psql_c "SELECT id FROM jobs WHERE study_seq = $sseq AND attempts = 2 ORDER BY id")
+other=$(psql_c "SELECT count(*) FROM jobs WHERE study_seq = $sseq AND (state <> 'succeeded' OR attempts NOT IN (1, 2))")
+[ "$twice" = "$held" ] || fail "jobs claimed twice: [$twice], node2 held [$held]"
+[ "$other" = 0 ] || fail "$other job(s) of the study not succeeded or claimed other than once (twice if node2 held them)"
+for j in $held; do
+  [ "$(psql_c "SELECT node FROM jobs WHERE id = '$j'")" != "$n2" ] || fail "job $j, held by node2, still names it"
+done
+# node2's heartbeat stopped: after a lease it is listed, not alive; node1 is.
+i=0
+while "$PY" docker/testlib.py nodes "$URL1" "$TOKEN" | awk -v n="$n2" '$1 == n && $3 == "alive"' | grep -q .; do
+  i=$((i + 1)); [ $i -lt 300 ] || { fail "node2 still alive in /v1/nodes 30 s after its death"; break; }
+  sleep 0.1
+done
+st=$("$PY" docker/testlib.py nodes "$URL1" "$TOKEN")
+echo "   /v1/nodes after:"; echo "$st" | sed 's/^/     /'
+echo "$st" | awk -v n="$n2" '$1 == n && $3 == "dead"' | grep -q . || fail "/v1/nodes does not list node2 ($n2) as not alive"
+echo "$st" | awk -v h="$h1" '$2 == h && $3 == "alive"' | grep -q . || fail "/v1/nodes: no live node on node1's host $h1"
+timing "cluster part in all" "$(since "$tc") s"
 
 timing "container part in all" "$(since "$T0") s"
 echo "== docker/test.sh: times$timings"

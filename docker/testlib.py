@@ -9,6 +9,12 @@
       service. So the test runs the container exactly as the compose file describes it where
       compose v2 is absent, and a key the translation does not know fails the test (naming
       it) instead of being dropped silently.
+  testlib.py cluster FILE PROJECT OUTDIR
+      The same for a file of several services (docker/compose.cluster.yml; also anchors,
+      merge keys, x- extension fields, depends_on, several secrets, no or one port): the
+      project's network PROJECT_default, on which each service is reachable by its name,
+      OUTDIR/run-SERVICE.sh for each and OUTDIR/cluster.env (CL_SERVICES in start order,
+      CL_<SERVICE>_IMAGE/CONTAINER/HOST_PORT/ENV_<VAR>/WAIT_HEALTHY..., CL_VOLUMES).
   testlib.py snapshot BASE_URL TOKEN OUT.json
       Every job (GET /v1/jobs, all pages) and, for each succeeded job, its signal list and a
       SHA-256 of the first and last signal's samples (CSV): what a later container must still serve.
@@ -18,6 +24,11 @@
   testlib.py submit BASE_URL TOKEN BODY      prints the new job's id
   testlib.py state BASE_URL TOKEN ID         prints the job's state
   testlib.py idle BASE_URL TOKEN SECONDS     waits until no job is queued or running
+  testlib.py post BASE_URL TOKEN PATH BODY   POSTs BODY, prints the new object's id
+  testlib.py nodes BASE_URL TOKEN            /v1/nodes: id host alive|dead busy jobs_done workers
+  testlib.py study-wait BASE_URL TOKEN ID SECONDS
+                                             waits until the study is final (or SECONDS pass);
+                                             prints state total succeeded failed cancelled
 """
 import hashlib
 import json
@@ -78,7 +89,9 @@ def check_keys(d, allowed, where):
                 "(docker/testlib.py compose); add it there" % (where, k))
 
 
-def compose(path, project, service, outdir):
+def load(path):
+    """The compose file as a dict, YAML anchors and merge keys (<<) resolved, variables
+    substituted; and its folder (relative paths are against it)."""
     import yaml  # python3-yaml
 
     try:
@@ -88,8 +101,18 @@ def compose(path, project, service, outdir):
         die("%s: %s" % (path, e))
     if not isinstance(doc, dict):
         die("%s: not a mapping" % path)
-    doc = interpolate(doc, path)
-    here = os.path.dirname(os.path.abspath(path))
+    return interpolate(doc, path), os.path.dirname(os.path.abspath(path))
+
+
+def environment(s):
+    env = s.get("environment") or {}
+    if isinstance(env, list):
+        env = dict(e.split("=", 1) if "=" in e else (e, os.environ.get(e, "")) for e in env)
+    return {k: "" if v is None else str(v) for k, v in env.items()}
+
+
+def compose(path, project, service, outdir):
+    doc, here = load(path)
     check_keys(doc, ("name", "services", "volumes", "secrets"), path)
     svcs = doc.get("services") or {}
     if service not in svcs:
@@ -120,12 +143,9 @@ def compose(path, project, service, outdir):
         die(w + ".ports[0]: '%s' is not HOST_IP:HOST_PORT:PORT" % ports[0])
     out["C_HOST_IP"], out["C_HOST_PORT"], out["C_PORT"] = m.group(1), m.group(2), m.group(3)
     args += ["-p", "%s:%s:%s" % m.group(1, 2, 3)]
-    env = s.get("environment") or {}
-    if isinstance(env, list):
-        env = dict(e.split("=", 1) if "=" in e else (e, os.environ.get(e, "")) for e in env)
-    for k, v in env.items():
-        args += ["-e", "%s=%s" % (k, "" if v is None else v)]
-        out["C_ENV_" + k] = "" if v is None else str(v)
+    for k, v in environment(s).items():
+        args += ["-e", "%s=%s" % (k, v)]
+        out["C_ENV_" + k] = v
     vols = s.get("volumes") or []
     if len(vols) != 1 or not isinstance(vols[0], str) or vols[0].count(":") != 1:
         die(w + ".volumes: the test expects one named volume NAME:PATH")
@@ -173,6 +193,131 @@ exec docker run -d --name "$name" %(args)s -v "$vol:%(vtarget)s${DT_VOLUME_MODE:
        "sec": q(out["C_SECRET_FILE"]), "sectarget": out["C_SECRET_TARGET"],
        "args": " ".join(q(a) for a in args), "vtarget": q(vtarget), "image": q(out["C_IMAGE"])})
     os.chmod(os.path.join(outdir, "run.sh"), 0o755)
+
+
+def cluster(path, project, outdir):
+    """Every service of a compose file of several (docker/compose.cluster.yml) as `docker run`
+    on the project's own network, each reachable from the others by its service name, as
+    compose v2 would run them: OUTDIR/run-SERVICE.sh for each and OUTDIR/cluster.env."""
+    doc, here = load(path)
+    check_keys([k for k in doc if not str(k).startswith("x-")],
+               ("name", "services", "volumes", "secrets"), path)
+    svcs = doc.get("services") or {}
+    if not svcs:
+        die(path + ": no services")
+    top_vols = doc.get("volumes") or {}
+    top_secs = doc.get("secrets") or {}
+    net = project + "_default"
+    out = {"CL_PROJECT": project, "CL_NETWORK": net}
+    q = shlex.quote
+
+    def var(name):
+        return re.sub(r"[^A-Za-z0-9]", "_", name).upper()
+
+    # Start order: every service after those it depends on.
+    order, seen = [], set()
+
+    def visit(name, chain):
+        if name in seen:
+            return
+        if name in chain:
+            die("%s: services.%s: depends_on makes a cycle (%s)" % (path, name, " -> ".join(chain + [name])))
+        if name not in svcs:
+            die("%s: services.%s: depends on an unknown service" % (path, chain[-1]))
+        deps = svcs[name].get("depends_on") or []
+        for d in (deps if isinstance(deps, list) else list(deps)):
+            visit(d, chain + [name])
+        seen.add(name)
+        order.append(name)
+
+    for name in svcs:
+        visit(name, [])
+    out["CL_SERVICES"] = " ".join(order)
+    vols_used = set()
+    for name in order:
+        s = svcs[name]
+        w = "%s: services.%s" % (path, name)
+        V = "CL_" + var(name) + "_"
+        check_keys(s, ("build", "image", "init", "restart", "ports", "environment", "secrets",
+                       "volumes", "stop_signal", "stop_grace_period", "depends_on"), w)
+        if "image" not in s:
+            die(w + ".image: missing (the test builds and runs that tag)")
+        cname = "%s-%s-1" % (project, name)       # compose v2's container name
+        out[V + "IMAGE"], out[V + "CONTAINER"] = s["image"], cname
+        b = s.get("build")
+        if b is not None:
+            if isinstance(b, str):
+                b = {"context": b}
+            check_keys(b, ("context", "dockerfile"), w + ".build")
+            out[V + "CONTEXT"] = os.path.normpath(os.path.join(here, b.get("context", ".")))
+            out[V + "DOCKERFILE"] = os.path.join(out[V + "CONTEXT"], b.get("dockerfile", "Dockerfile"))
+        args = ["--label", "com.docker.compose.project=" + project,
+                "--label", "com.docker.compose.service=" + name,
+                "--network", net, "--network-alias", name]
+        if s.get("init"):
+            args.append("--init")
+        if s.get("restart"):
+            args += ["--restart", s["restart"]]
+        ports = s.get("ports") or []
+        if len(ports) > 1:
+            die(w + ".ports: the test expects at most one published port")
+        for i, p in enumerate(ports):
+            m = re.fullmatch(r"(\d+\.\d+\.\d+\.\d+):(\d+):(\d+)(/tcp)?", str(p))
+            if not m:
+                die("%s.ports[%d]: '%s' is not HOST_IP:HOST_PORT:PORT" % (w, i, p))
+            out[V + "HOST_IP"], out[V + "HOST_PORT"], out[V + "PORT"] = m.group(1, 2, 3)
+            args += ["-p", "%s:%s:%s" % m.group(1, 2, 3)]
+        for k, v in environment(s).items():
+            args += ["-e", "%s=%s" % (k, v)]
+            out[V + "ENV_" + var(k)] = v
+        for i, v in enumerate(s.get("volumes") or []):
+            if not isinstance(v, str) or v.count(":") != 1:
+                die("%s.volumes[%d]: the test expects a named volume NAME:PATH" % (w, i))
+            vname, vtarget = v.split(":")
+            if vname not in top_vols:
+                die("%s.volumes[%d]: '%s' is not a top-level named volume" % (w, i, vname))
+            vols_used.add("%s_%s" % (project, vname))
+            args += ["-v", "%s_%s:%s" % (project, vname, vtarget)]
+            out[V + "VOLUME"], out[V + "VOLUME_TARGET"] = "%s_%s" % (project, vname), vtarget
+        for i, sname in enumerate(s.get("secrets") or []):
+            if not isinstance(sname, str):
+                die("%s.secrets[%d]: the test expects the short form (a name)" % (w, i))
+            t = top_secs.get(sname)
+            if not t or "file" not in t:
+                die("%s: secrets.%s: missing or not a file secret" % (path, sname))
+            src = os.path.normpath(os.path.join(here, t["file"]))
+            out["CL_SECRET_" + var(sname) + "_FILE"] = src
+            args += ["--mount", "type=bind,src=%s,dst=/run/secrets/%s,readonly" % (src, sname)]
+        deps = s.get("depends_on") or []
+        if isinstance(deps, dict):
+            for d, c in deps.items():
+                cond = (c or {}).get("condition", "service_started")
+                if cond not in ("service_started", "service_healthy"):
+                    die("%s.depends_on.%s.condition: '%s' not handled" % (w, d, cond))
+            healthy = [d for d, c in deps.items() if (c or {}).get("condition") == "service_healthy"]
+        else:
+            healthy = []
+        out[V + "DEPENDS"] = " ".join(deps if isinstance(deps, list) else list(deps))
+        out[V + "WAIT_HEALTHY"] = " ".join(healthy)
+        if s.get("stop_signal"):
+            args += ["--stop-signal", s["stop_signal"]]
+        grace = duration_s(s.get("stop_grace_period", "10s"), w + ".stop_grace_period")
+        out[V + "STOP_GRACE"] = str(grace)
+        args += ["--stop-timeout", str(grace)]
+        with open(os.path.join(outdir, "run-%s.sh" % name), "w") as f:
+            f.write("""#!/bin/sh
+# `docker run -d` of service %(svc)s as %(file)s describes it (docker/testlib.py cluster),
+# on network %(net)s (made first). More docker run options may follow (they come last).
+set -eu
+exec docker run -d --name %(cname)s %(args)s "$@" %(image)s
+""" % {"svc": name, "file": path, "net": net, "cname": q(cname),
+                    "args": " ".join(q(a) for a in args), "image": q(s["image"])})
+        os.chmod(os.path.join(outdir, "run-%s.sh" % name), 0o755)
+    out["CL_VOLUMES"] = " ".join(sorted(vols_used))
+    with open(os.path.join(outdir, "cluster.env"), "w") as f:
+        f.write("# from %s (docker/testlib.py cluster)\n" % path)
+        for k, v in out.items():
+            f.write("%s=%s\n" % (k, q(str(v))))
 
 
 # ---- the API, for snapshots -----------------------------------------------------------
@@ -250,6 +395,39 @@ def submit(base, token, body):
         die("POST /v1/jobs: %s" % e)
 
 
+def post(base, token, path, body):
+    """POST a JSON body; prints the new object's id (a job's, a study's)."""
+    rq = urllib.request.Request(base + path, data=body.encode(), method="POST",
+                                headers={"Authorization": "Bearer " + token,
+                                         "Content-Type": "application/json"})
+    try:
+        with urllib.request.urlopen(rq, timeout=60) as r:
+            print(json.loads(r.read())["id"])
+    except (urllib.error.HTTPError, OSError) as e:
+        die("POST %s: %s" % (path, e))
+
+
+def nodes(base, token):
+    """GET /v1/nodes as lines: id host alive busy jobs_done workers."""
+    for n in get(base, token, "/v1/nodes")["nodes"]:
+        print(n["id"], n["host"], "alive" if n.get("alive") else "dead", n["busy"],
+              n["jobs_done"], n["workers"])
+
+
+def study_wait(base, token, sid, timeout):
+    """Waits until the study is final; prints its state and job counts
+    (state total succeeded failed cancelled)."""
+    import time
+    until = time.monotonic() + float(timeout)
+    while True:
+        st = get(base, token, "/v1/studies/" + sid)
+        if st["state"] in FINAL or time.monotonic() > until:
+            j = st["jobs"]
+            print(st["state"], j["total"], j["succeeded"], j["failed"], j["cancelled"])
+            return
+        time.sleep(0.5)
+
+
 def idle(base, token, timeout):
     import time
     until = time.monotonic() + float(timeout)
@@ -266,12 +444,20 @@ def idle(base, token, timeout):
 def main(argv):
     if len(argv) == 6 and argv[1] == "compose":
         compose(*argv[2:])
+    elif len(argv) == 5 and argv[1] == "cluster":
+        cluster(*argv[2:])
     elif len(argv) == 5 and argv[1] == "snapshot":
         snapshot(*argv[2:])
     elif len(argv) == 4 and argv[1] == "compare":
         compare(*argv[2:])
     elif len(argv) == 5 and argv[1] == "submit":
         submit(*argv[2:])
+    elif len(argv) == 6 and argv[1] == "post":
+        post(*argv[2:])
+    elif len(argv) == 4 and argv[1] == "nodes":
+        nodes(*argv[2:])
+    elif len(argv) == 6 and argv[1] == "study-wait":
+        study_wait(*argv[2:])
     elif len(argv) == 5 and argv[1] == "idle":
         idle(*argv[2:])
     elif len(argv) == 5 and argv[1] == "state":

@@ -1,5 +1,5 @@
 # One ctest executable per module (tests mirror the modules). Each subfolder adds its own.
-foreach(sub core api render server fuzz browser)
+foreach(sub core api render server cluster fuzz browser)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
   endif()

@@ -1,0 +1,19 @@
+# Several native `drivetrain serve` nodes on one PostgreSQL (issue 14), no Docker: each test
+# starts its own throwaway cluster (scripts/pg-cluster.sh) and its own nodes, and stops them.
+# Label "cluster" (run by the test command's ctest; not under the sanitizers). They need the
+# PostgreSQL driver (dtstore built with db_pg.c) and Debian's postgresql-15; without either
+# they are not added, with a message. One at a time (a resource lock): each runs 2-3 nodes
+# on the 2 cores.
+get_target_property(DT_CLUSTER_STORE_SOURCES dtstore SOURCES)
+string(FIND "${DT_CLUSTER_STORE_SOURCES}" "db_pg.c" DT_CLUSTER_HAS_PG)
+if(DT_CLUSTER_HAS_PG GREATER -1 AND EXISTS /usr/lib/postgresql/15/bin/initdb)
+  foreach(t exactly_once failover db_restart across_nodes)
+    add_test(NAME cluster_${t} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/${t}.sh
+             $<TARGET_FILE:drivetrain>)
+    set_tests_properties(cluster_${t} PROPERTIES LABELS cluster TIMEOUT 900
+                         SKIP_RETURN_CODE 77 RESOURCE_LOCK dt_cluster_nodes)
+  endforeach()
+else()
+  message(STATUS "tests/cluster: not added (no PostgreSQL driver in dtstore, or no "
+                 "/usr/lib/postgresql/15/bin/initdb)")
+endif()

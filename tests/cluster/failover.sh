@@ -1,0 +1,89 @@
+#!/bin/sh
+# Failover (issue 14): a node killed with SIGKILL in the middle of a job loses nothing. Two
+# nodes (one worker each, --lease 3) on one PostgreSQL; the job is seen running on one of
+# them (the store's jobs.node), that node is killed -9; the job's lease lapses, the other
+# node claims it again (attempts 2) and it succeeds; its results are those of a single-node
+# run of the same body on SQLite (the reference: the same deterministic run through the
+# other backend): every signal's samples byte for byte (CSV), the summary equal as JSON
+# values but for the solver's wall seconds. Printed: the seconds from the kill to the
+# success (the lease plus one run of the job). Then the same with the killed node started
+# again at once under the same --node-id (what a supervisor with fixed ids does): the job
+# must not stay stuck on the id's earlier claim.
+#   failover.sh DRIVETRAIN_BINARY
+. "$(dirname "$0")/lib.sh"
+LEASE=3
+BODY='{"scenario":"local","output":{"duration":6,"discard":5.5},"label":"failover"}'
+
+say "reference: the job on a single node (SQLite)"
+"$BIN" serve --listen 127.0.0.1:0 --db "$work/ref/ref.db" --workers 1 >/dev/null 2>"$work/ref.log" &
+echo $! >"$work/ref.pid"
+nodes="ref"
+i=0
+until p=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$work/ref.log") && [ -n "$p" ]; do
+  i=$((i + 1)); [ $i -lt 600 ] || { cat "$work/ref.log"; echo "FAIL: the reference server did not start"; exit 1; }
+  sleep 0.05
+done
+echo "$p" >"$work/ref.port"
+REF=$(node_url ref)
+http POST "$REF/v1/jobs" "$BODY"
+[ "$code" = 202 ] || { echo "FAIL: reference POST: $code $body"; exit 1; }
+ref_id=$(jq_ "$body" "j->>'id'")
+state_is() { http GET "$1/v1/jobs/$2"; [ "$code" = 200 ] && [ "$(jq_ "$body" "j->>'state'")" = "$3" ]; }
+wait_for 300 "the reference job succeeded" state_is "$REF" "$ref_id" succeeded || exit 1
+http GET "$REF/v1/jobs/$ref_id"
+ref_job=$body
+http GET "$REF/v1/jobs/$ref_id/signals"
+signals=$(jq_ "$body" "(SELECT string_agg(s->>'name', ' ') FROM json_array_elements(j->'signals') s)")
+for s in $signals; do
+  curl -fsS "$REF/v1/jobs/$ref_id/signals/$s?format=csv" | sha256sum | cut -c1-64
+done >"$work/ref.sums"
+echo "   reference $ref_id: $(echo "$signals" | wc -w) signals"
+node_stop ref
+nodes=""
+
+pg_up
+same_results() {   # URL ID: the job's results are the reference's
+  ok=0
+  http GET "$1/v1/jobs/$2"
+  eq=$(psql "$PGURL" -X -q -At -v a="$ref_job" -v b="$body" -c \
+    "SELECT ((:'a'::jsonb -> 'summary') #- '{solver,wall_seconds}') = ((:'b'::jsonb -> 'summary') #- '{solver,wall_seconds}')")
+  [ "$eq" = t ] || { fail "job $2: summary differs from the single-node run's"; ok=1; }
+  for s in $signals; do
+    curl -fsS "$1/v1/jobs/$2/signals/$s?format=csv" | sha256sum | cut -c1-64
+  done >"$work/got.sums"
+  cmp -s "$work/ref.sums" "$work/got.sums" ||
+    { fail "job $2: signal samples differ from the single-node run's ($(diff "$work/ref.sums" "$work/got.sums" | grep -c '^>') of $(echo "$signals" | wc -w))"; ok=1; }
+  return $ok
+}
+running_on() { r=$(q "SELECT node FROM jobs WHERE id = '$1' AND state = 'running'"); [ -n "$r" ]; }
+
+for phase in other same-id; do
+  say "phase $phase: kill -9 of the node running the job"
+  node_start a --workers 1 --lease $LEASE
+  node_start b --workers 1 --lease $LEASE
+  http POST "$(node_url a)/v1/jobs" "$BODY"
+  [ "$code" = 202 ] || { fail "POST: $code $body"; break; }
+  id=$(jq_ "$body" "j->>'id'")
+  wait_for 120 "job $id running" running_on "$id" || break
+  victim=$r
+  case $victim in a) other=b ;; *) other=a ;; esac
+  node_kill9 "$victim"
+  tk=$(now)
+  echo "   job $id was running on node $victim: killed"
+  if [ "$phase" = same-id ]; then
+    node_start "$victim" --workers 1 --lease $LEASE   # the same id, a new process
+    echo "   node $victim started again under the same id"
+  fi
+  wait_for $((LEASE + 60)) "job $id succeeded after node $victim's death" state_is "$(node_url "$other")" "$id" succeeded
+  dt=$(since "$tk")
+  echo "   succeeded $dt s after the kill (lease ${LEASE} s), attempts $(q "SELECT attempts FROM jobs WHERE id = '$id'"), on node $(q "SELECT node FROM jobs WHERE id = '$id'")"
+  [ "$(q "SELECT attempts FROM jobs WHERE id = '$id'")" = 2 ] ||
+    fail "job $id: attempts $(q "SELECT attempts FROM jobs WHERE id = '$id'"), not 2 (the dead node's claim, then one more)"
+  if [ "$phase" = other ]; then
+    [ "$(q "SELECT node FROM jobs WHERE id = '$id'")" = "$other" ] || fail "job $id did not finish on node $other"
+  fi
+  same_results "$(node_url "$other")" "$id" || true
+  for n in a b; do node_stop "$n"; done
+  q "DELETE FROM jobs" >/dev/null
+done
+finish

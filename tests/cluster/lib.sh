@@ -1,0 +1,135 @@
+# Sourced by the cluster tests (tests/cluster/*.sh, ctest label "cluster"): several native
+# `drivetrain serve` processes on one throwaway PostgreSQL 15 (scripts/pg-cluster.sh, as it
+# documents: Debian's postgresql-15 as the postgres user, unix socket only). No Docker.
+#   . tests/cluster/lib.sh DRIVETRAIN_BINARY
+# Sets $work (a fresh folder, removed at the end unless a check failed) and the EXIT trap:
+# every node this test started is killed (by its pid) and the cluster stopped, whatever
+# happens. Truth comes from the store (psql on the jobs table) and from the API; JSON is read
+# by PostgreSQL itself (json_* functions through psql), so nothing but sh, curl and psql.
+#   pg_up                      starts the cluster; sets $PGURL (the role drivetrain's URL)
+#   node_start NAME [FLAGS]    a node on 127.0.0.1:0, --db $PGURL --node-id NAME (flags
+#                              after: --lease, --workers, ...); sets NAME's port and url
+#   node_url NAME, node_pid NAME, node_kill9 NAME, node_stop NAME (SIGTERM, waits)
+#   q SQL                      one psql query on the database drivetrain, unaligned output
+#   jq_ JSON EXPR              EXPR (SQL over the json value j) evaluated by PostgreSQL
+#   http METHOD URL [BODY] [HEADER...]   sets $code, $body, $headers (curl)
+#   wait_for SECONDS WHAT CMD...         until CMD succeeds; fails the test naming WHAT
+#   check COND-STATUS MESSAGE / fail MESSAGE   count a failure (the test goes on)
+#   finish                     exit status and the summary line
+# Bound: the waits' limits are generous hang guards on a loaded 2-core machine, never the
+# property checked; what a test measures (seconds to failover, to cancel) it prints.
+set -eu
+BIN=$1
+top=$(cd "$(dirname "$0")/../.." && pwd)
+PGSH="$top/scripts/pg-cluster.sh"
+NAME=$(basename "$0" .sh)
+work=$(mktemp -d "/tmp/dt-$NAME-XXXXXX")
+chmod 755 "$work"
+failures=0
+nodes=""
+say() { echo "== $NAME: $*"; }
+fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
+skip() { echo "$NAME: skipped: $*"; rm -rf "$work"; trap - EXIT; exit 77; }
+now() { date +%s.%N; }
+since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.2f", b - a }'; }
+
+cleanup() {
+  rc=$?
+  trap - EXIT INT TERM
+  for n in $nodes; do
+    p=$(cat "$work/$n.pid" 2>/dev/null) || continue
+    kill -9 "$p" 2>/dev/null || true
+  done
+  [ ! -d "$work/pg" ] || sh "$PGSH" stop "$work/pg" >/dev/null 2>&1 || true
+  if [ "$rc" = 0 ] && [ "$failures" = 0 ] && [ -z "${KEEP_TMP:-}" ]; then rm -rf "$work"
+  elif [ "$rc" != 77 ]; then echo "$NAME: logs in $work"; fi
+  exit "$rc"
+}
+trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
+
+# ---- PostgreSQL ----------------------------------------------------------------------------
+[ -x /usr/lib/postgresql/15/bin/initdb ] || skip "no PostgreSQL 15 (/usr/lib/postgresql/15/bin/initdb)"
+command -v psql >/dev/null 2>&1 || skip "no psql"
+pg_up() {
+  PGURL=$(sh "$PGSH" start "$work/pg") || { echo "FAIL: scripts/pg-cluster.sh start"; exit 1; }
+  # The cluster's own folder (pg-cluster.sh keeps it in DIR/cluster): its data and socket.
+  PGRUN=$(cat "$work/pg/cluster")
+}
+# The server process of the cluster, as its owner (root: the postgres user).
+pg_ctl_() {
+  if [ "$(id -u)" = 0 ]; then runuser -u postgres -- /usr/lib/postgresql/15/bin/pg_ctl "$@"
+  else /usr/lib/postgresql/15/bin/pg_ctl "$@"; fi
+}
+q() { psql "$PGURL" -X -q -At -v ON_ERROR_STOP=1 -c "$1"; }
+# jq_ JSON EXPR: EXPR is SQL over j (the JSON value), e.g. "j->>'state'".
+jq_() { psql "$PGURL" -X -q -At -v ON_ERROR_STOP=1 -v j="$1" -c "SELECT $2 FROM (SELECT :'j'::json AS j) x"; }
+
+# ---- nodes ---------------------------------------------------------------------------------
+node_start() {   # NAME [serve flags...]
+  n=$1; shift
+  : >"$work/$n.log"
+  "$BIN" serve --listen 127.0.0.1:0 --db "$PGURL" --node-id "$n" "$@" >/dev/null 2>>"$work/$n.log" &
+  echo $! >"$work/$n.pid"
+  case " $nodes " in *" $n "*) ;; *) nodes="$nodes $n" ;; esac
+  i=0
+  until p=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$work/$n.log" | tail -n 1) &&
+        [ -n "$p" ] && curl -fs -o /dev/null "http://127.0.0.1:$p/healthz"; do
+    i=$((i + 1))
+    if [ $i -gt 600 ] || ! kill -0 "$(cat "$work/$n.pid")" 2>/dev/null; then
+      tail -n 20 "$work/$n.log"; echo "FAIL: node $n did not start"; exit 1
+    fi
+    sleep 0.05
+  done
+  echo "$p" >"$work/$n.port"
+}
+node_url() { echo "http://127.0.0.1:$(cat "$work/$1.port")"; }
+node_pid() { cat "$work/$1.pid"; }
+node_kill9() {
+  p=$(node_pid "$1")
+  kill -9 "$p"
+  wait "$p" 2>/dev/null || true
+}
+node_stop() {
+  p=$(node_pid "$1")
+  kill -TERM "$p" 2>/dev/null || return 0
+  c=0
+  wait "$p" || c=$?
+  [ "$c" = 0 ] || fail "node $1 exited $c on SIGTERM"
+}
+
+# ---- HTTP ----------------------------------------------------------------------------------
+http() {   # METHOD URL [BODY] [HEADER...]
+  m=$1 u=$2; shift 2
+  b=""
+  if [ $# -gt 0 ]; then b=$1; shift; fi
+  set -- -s -S -X "$m" -D "$work/.h" -o "$work/.b" -w '%{http_code}' "$@"
+  if [ -n "$b" ]; then set -- "$@" -H 'Content-Type: application/json' --data-binary "$b"; fi
+  code=$(curl "$@" "$u") || code=000
+  body=$(cat "$work/.b" 2>/dev/null || true)
+  headers=$(tr -d '\r' <"$work/.h" 2>/dev/null || true)
+  rm -f "$work/.b" "$work/.h"
+}
+header() { echo "$headers" | sed -n "s/^$1: *//Ip" | tail -n 1; }
+
+wait_for() {   # SECONDS WHAT CMD...: 0 when CMD succeeded in time, else 1 (and a failure)
+  lim=$1 what=$2; shift 2
+  t0w=$(now)
+  while ! "$@"; do
+    if [ "$(awk -v a="$t0w" -v b="$(now)" -v l="$lim" 'BEGIN { print (b - a > l) }')" = 1 ]; then
+      fail "$what: not within ${lim} s"; return 1
+    fi
+    sleep 0.05
+  done
+}
+
+finish() {
+  if [ "$failures" = 0 ]; then echo "$NAME: passed"; exit 0; fi
+  echo "$NAME: $failures failure(s)"; exit 1
+}
+
+# The binary must speak PostgreSQL (a build without libpq refuses the URL at once).
+if "$BIN" serve --help 2>&1 | grep -q 'postgresql'; then :; else
+  skip "this drivetrain was built without the PostgreSQL driver (serve --help names no postgresql://)"
+fi
