@@ -474,6 +474,7 @@ bad_start "read-only volume" "not writable: Read-only file system" DT_VOLUME="$C
 # API suite runs against node1 while node2 takes jobs too; then a study, node2 killed with
 # SIGKILL in the middle of it: every job of the study succeeds, the ones node2 held run
 # once more elsewhere after their lease (DRIVETRAIN_LEASE, short here), none twice.
+cluster_part() {
 say "docker/compose.cluster.yml"
 tc=$(date +%s.%N)
 od -An -tx1 -N18 /dev/urandom | tr -d ' \n' >"$work/pgpw"
@@ -657,6 +658,14 @@ echo "   /v1/nodes after:"; echo "$st" | sed 's/^/     /'
 echo "$st" | awk -v n="$n2" '$1 == n && $3 == "dead"' | grep -q . || fail "/v1/nodes does not list node2 ($n2) as not alive"
 echo "$st" | awk -v h="$h1" '$2 == h && $3 == "alive"' | grep -q . || fail "/v1/nodes: no live node on node1's host $h1"
 timing "cluster part in all" "$(since "$tc") s"
+}
+if docker run --rm --entrypoint /usr/local/bin/drivetrain "$C_IMAGE" serve --help 2>&1 | grep -q 'postgresql://'; then
+  cluster_part
+else
+  # A build without the PostgreSQL driver (no libpq at build time, DT_POSTGRESQL=OFF): the
+  # nodes could not start; said, not failed (tests/cluster skip the same way).
+  say "cluster part not run: the image's drivetrain serve has no PostgreSQL backend (serve --help names no postgresql://)"
+fi
 
 timing "container part in all" "$(since "$T0") s"
 echo "== docker/test.sh: times$timings"

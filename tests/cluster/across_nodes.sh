@@ -108,8 +108,7 @@ if wait_for 60 "the long job on node $n1" busy_on; then
   grep -q "job $r2 running -> succeeded.*reused" "$work/$o.log" || fail "node $o's log does not say job $r2 reused results"
   http GET "$A/v1/jobs/$r1"; s1=$body
   http GET "$B/v1/jobs/$r2"; s2=$body
-  eq=$(psql "$PGURL" -X -q -At -v a="$s1" -v b="$s2" -c "SELECT (:'a'::jsonb -> 'summary') = (:'b'::jsonb -> 'summary')")
-  [ "$eq" = t ] || fail "the reused job's summary differs from its source's"
+  same_json "$s1" "$s2" '{summary}' || fail "the reused job's summary differs from its source's"
   echo "   job $r2 on node $o reused job $r1's results (node $n1)"
   http POST "$A/v1/jobs/$lid/cancel"
 fi

@@ -45,9 +45,7 @@ pg_up
 same_results() {   # URL ID: the job's results are the reference's
   ok=0
   http GET "$1/v1/jobs/$2"
-  eq=$(psql "$PGURL" -X -q -At -v a="$ref_job" -v b="$body" -c \
-    "SELECT ((:'a'::jsonb -> 'summary') #- '{solver,wall_seconds}') = ((:'b'::jsonb -> 'summary') #- '{solver,wall_seconds}')")
-  [ "$eq" = t ] || { fail "job $2: summary differs from the single-node run's"; ok=1; }
+  same_json "$ref_job" "$body" '{summary}' || { fail "job $2: summary differs from the single-node run's"; ok=1; }
   for s in $signals; do
     curl -fsS "$1/v1/jobs/$2/signals/$s?format=csv" | sha256sum | cut -c1-64
   done >"$work/got.sums"

@@ -12,6 +12,7 @@
 #   node_url NAME, node_pid NAME, node_kill9 NAME, node_stop NAME (SIGTERM, waits)
 #   q SQL                      one psql query on the database drivetrain, unaligned output
 #   jq_ JSON EXPR              EXPR (SQL over the json value j) evaluated by PostgreSQL
+#   same_json A B PATH         two JSON texts equal at PATH, but for solver.wall_seconds
 #   http METHOD URL [BODY] [HEADER...]   sets $code, $body, $headers (curl)
 #   wait_for SECONDS WHAT CMD...         until CMD succeeds; fails the test naming WHAT
 #   check COND-STATUS MESSAGE / fail MESSAGE   count a failure (the test goes on)
@@ -64,7 +65,14 @@ pg_ctl_() {
 }
 q() { psql "$PGURL" -X -q -At -v ON_ERROR_STOP=1 -c "$1"; }
 # jq_ JSON EXPR: EXPR is SQL over j (the JSON value), e.g. "j->>'state'".
-jq_() { psql "$PGURL" -X -q -At -v ON_ERROR_STOP=1 -v j="$1" -c "SELECT $2 FROM (SELECT :'j'::json AS j) x"; }
+# (psql interpolates :'j' in what it reads, not in -c.)
+jq_() { echo "SELECT $2 FROM (SELECT :'j'::json AS j) x;" | psql "$PGURL" -X -q -At -v ON_ERROR_STOP=1 -v j="$1"; }
+# same_json A B PATH: the two JSON texts' values at PATH (a jsonb path, e.g. {summary}) are
+# equal, with the solver's wall seconds left out (the one figure a rerun changes).
+same_json() {
+  echo "SELECT ((:'a'::jsonb #> :'p') #- '{solver,wall_seconds}') = ((:'b'::jsonb #> :'p') #- '{solver,wall_seconds}');" |
+    psql "$PGURL" -X -q -At -v ON_ERROR_STOP=1 -v a="$1" -v b="$2" -v p="$3" | grep -qx t
+}
 
 # ---- nodes ---------------------------------------------------------------------------------
 node_start() {   # NAME [serve flags...]
@@ -131,5 +139,5 @@ finish() {
 
 # The binary must speak PostgreSQL (a build without libpq refuses the URL at once).
 if "$BIN" serve --help 2>&1 | grep -q 'postgresql'; then :; else
-  skip "this drivetrain was built without the PostgreSQL driver (serve --help names no postgresql://)"
+  skip "this drivetrain serve takes no postgresql:// --db (its --help names none)"
 fi
