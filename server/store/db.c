@@ -32,8 +32,8 @@ void srv_db_url_redact_(const char *url, char *out, size_t len) {
         if ((*p == '?' || *p == '&') && has_prefix(p + 1, "password=")) {
             out[o++] = *p;
             p += 1 + strlen("password=");
-            const char *stars = "***";
-            for (const char *q = stars; *q && o + 1 < len; q++) out[o++] = *q;
+            const char *shown = "password=***";
+            for (const char *q = shown; *q && o + 1 < len; q++) out[o++] = *q;
             while (*p && *p != '&' && *p != '#') p++;
             continue;
         }
