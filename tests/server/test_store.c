@@ -80,8 +80,9 @@ static void results_of(float tag, float sig[NS * NN], float spec[NS * NB]) {
     for (int i = 0; i < NS * NN; i++) sig[i] = tag + (float)i;
     for (int i = 0; i < NS * NB; i++) spec[i] = -tag - (float)i;
 }
-static int succeed(srv_store *st, const char *id, long long claim, float tag,
-                   unsigned long long keep) {
+static const double IND[3] = {1.5, -2.25, 1e-300};
+static int succeed_ind(srv_store *st, const char *id, long long claim, float tag,
+                       unsigned long long keep, const double *ind, size_t nind) {
     float sig[NS * NN], spec[NS * NB];
     results_of(tag, sig, spec);
     char summary[64];
@@ -89,7 +90,19 @@ static int succeed(srv_store *st, const char *id, long long claim, float tag,
     float tsa0[NS * 2] = {tag, tag, tag, tag};
     srv_tsa_blobs tsa[2] = {{3, 2, tsa0}, {0, 0, NULL}};
     return srv_store_succeed_keep(st, id, claim, T, summary, 1.5, NN, 0.0, 1000.0, NS, sig,
-                                  NB, spec, tsa, keep, NULL, 0);
+                                  NB, spec, tsa, keep, ind, nind);
+}
+static int succeed(srv_store *st, const char *id, long long claim, float tag,
+                   unsigned long long keep) {
+    return succeed_ind(st, id, claim, tag, keep, NULL, 0);
+}
+static void tsa_count(int signal, int shaft, long revolutions, const float *v, size_t n,
+                      void *ctx) {
+    int *c = ctx;
+    if (signal >= 0 && signal < NS && shaft == 0 && revolutions == 3 && n == 2 && v[0] == v[1])
+        (*c)++;
+    else
+        *c = -1000;
 }
 /* 1 when job id's stored signal 0 and summary carry tag. */
 static int has_results(srv_store *st, const char *id, float tag) {
@@ -526,7 +539,42 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
     CHECK(srv_store_result_bytes(a, r0.seq) == (long long)(NS * (NN + NB) * sizeof(float)));
     /* a source that kept signal 0 only serves jobs that need only that */
     CHECK(srv_store_reuse(own0, ids[2], claims[2], "phys-2", SRV_KEEP_ALL, T, src) == 0);
-    CHECK(succeed(own0, ids[2], claims[2], 6.0f, 1) == 1);
+    CHECK(succeed_ind(own0, ids[2], claims[2], 6.0f, 1, IND, 3) == 1);
+    /* TSA rows (shaft 0 only; signal 1 not kept), the table's inputs per job */
+    CHECK(srv_store_get(a, ids[2], 0, &r0) == SRV_OK);
+    float *tv = NULL;
+    size_t tn = 0;
+    long rev = 0;
+    CHECK(srv_store_tsa(a, r0.seq, 0, 0, &tv, &tn, &rev) == SRV_OK && tn == 2 && rev == 3 &&
+          tv[0] == 6.0f);
+    free(tv);
+    CHECK(srv_store_tsa(a, r0.seq, 1, 0, &tv, &tn, &rev) == SRV_NOTFOUND);
+    CHECK(srv_store_tsa(a, r0.seq, 0, 1, &tv, &tn, &rev) == SRV_NOTFOUND);
+    CHECK(srv_store_blob(a, r0.seq, 1, SRV_KIND_SPECTRUM, &tv, &tn) == SRV_NOTFOUND);
+    CHECK(srv_store_blob(a, r0.seq, 0, SRV_KIND_SPECTRUM, &tv, &tn) == SRV_OK && tn == NB &&
+          tv[0] == -6.0f && tv[2] == -8.0f);
+    free(tv);
+    int tc = 0;
+    CHECK(srv_store_tsa_each(a, r0.seq, tsa_count, &tc) == 1 && tc == 1);
+    srv_job_row_clear(&r0);
+    CHECK(srv_store_get(a, ids[0], 0, &r0) == SRV_OK);
+    tc = 0;
+    CHECK(srv_store_tsa_each(a, r0.seq, tsa_count, &tc) == NS && tc == NS);
+    srv_job_row_clear(&r0);
+    /* the table's rows: indicators when stored, else the summary */
+    size_t nj1 = 0;
+    srv_study_job *sj = srv_store_study_jobs(a, s1, 1, &nj1);
+    CHECK(sj && nj1 == 4);
+    if (sj && nj1 == 4) {
+        CHECK(sj[0].summary && !strcmp(sj[0].summary, "{\"tag\":5}") && !sj[0].ind);
+        CHECK(!sj[1].summary && sj[1].nind == 3 && sj[1].ind[0] == IND[0] &&
+              sj[1].ind[1] == IND[1] && sj[1].ind[2] == IND[2]);
+        CHECK(!sj[2].summary && !sj[2].ind); /* running */
+    }
+    srv_study_jobs_free(sj, nj1);
+    srv_study_progress sp;
+    CHECK(srv_store_study_progress(a, s1, &sp) == 0 && sp.counts[2] == 2 && sp.counts[1] == 2 &&
+          sp.run_seconds == 3.0 && !strcmp(sp.last_finished, T) && !strcmp(sp.first_started, T));
     CHECK(srv_store_reuse(own1, ids[3], claims[3], "phys-2", 3, T, src) == 0);
     CHECK(srv_store_reuse(own1, ids[3], claims[3], "phys-2", 1, T, src) == 1 &&
           !strcmp(src, ids[2]));
