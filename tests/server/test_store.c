@@ -7,7 +7,8 @@
  * nothing, the winner's results stay), a cancel asked on one node seen by the owner's
  * heartbeat, a study of several insert batches, studies claimed round robin, reuse of stored results, their hand-over when the
  * source is deleted, SRV_MAX_ATTEMPTS lapsed claims -> failed with the reason, nodes and
- * their leave. "Nodes" are srv_store handles with their own node ids on one database.
+ * their leave; on PostgreSQL also lost connections (unavailable, then reconnected by
+ * itself, nothing lost). "Nodes" are srv_store handles with their own node ids on one database.
  * The SQLite half always runs (a file in a fresh folder); the PostgreSQL half when
  * DRIVETRAIN_TEST_PG is a libpq URL (scripts/pg-cluster.sh; the ctest fixture sets it), on
  * a database of its own that it drops at the end. Leases of 0.1-0.3 s are waited out with
@@ -671,6 +672,46 @@ static void suite(const char *where) {
     printf("[%s] store suite done\n", engine);
 }
 
+/* PostgreSQL: every connection of the store's database killed (a server restart as the
+ * store sees it): calls fail (-1) and srv_store_unavailable says so, nothing blocks; the
+ * store reconnects by itself (at most once a second per connection) and nothing is lost. */
+static void pg_outage(const char *own, srv_db *admin, const char *dbname) {
+    srv_store *st = open_node(own, "nodeP", 30);
+    long long before[SRV_NSTATES], after[SRV_NSTATES];
+    CHECK(srv_store_counts(st, before) == 0);
+    char sql[300];
+    snprintf(sql, sizeof sql,
+             "SELECT count(pg_terminate_backend(pid, 10000)) FROM pg_stat_activity WHERE "
+             "datname = '%s'",
+             dbname);
+    srv_stmt *s = srv_db_prepare(admin, sql);
+    CHECK_MSG(s && srv_stmt_step(s) == SRV_DB_ROW && srv_stmt_col_int(s, 0) >= 4, "%s",
+              srv_db_errmsg(admin));
+    srv_stmt_free(s);
+    int failed = 0, unavailable_seen = 0, back = 0;
+    for (int i = 0; i < 100 && !back; i++) { /* up to ~20 s */
+        if (srv_store_counts(st, after) == 0) {
+            back = 1;
+        } else {
+            failed++;
+            unavailable_seen |= srv_store_unavailable(st);
+            sleep_s(0.2);
+        }
+    }
+    printf("[postgresql] connections killed: %d calls failed, then back\n", failed);
+    CHECK(failed >= 1 && unavailable_seen && back);
+    /* every connection of the pool works again (each reconnects on its next use) */
+    int ok = 0;
+    for (int i = 0; i < 100 && ok < 8; i++) {
+        if (srv_store_counts(st, after) == 0) ok++;
+        else sleep_s(0.2);
+    }
+    CHECK(ok == 8 && !srv_store_unavailable(st));
+    CHECK(!memcmp(before, after, sizeof before));
+    CHECK(insert(st, "after-outage", "{}", NULL, NULL) == SRV_OK);
+    srv_store_close(st);
+}
+
 /* url with dbname=name added as a query parameter. */
 static void url_with_db(char *out, size_t len, const char *url, const char *name) {
     snprintf(out, len, "%s%sdbname=%s", url, strchr(url, '?') ? "&" : "?", name);
@@ -717,6 +758,7 @@ int main(void) {
     if (admin_exec(admin, sql) != 0) return test_summary("test_store");
     url_with_db(own, sizeof own, url, name);
     suite(own);
+    pg_outage(own, admin, name);
     snprintf(sql, sizeof sql, "DROP DATABASE %s WITH (FORCE)", name);
     admin_exec(admin, sql);
     srv_db_close(admin);
