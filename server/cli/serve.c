@@ -12,9 +12,11 @@
  * bounded. */
 #include "commands.h"
 #include "http.h"
+#include "keeper.h"
 #include "queue.h"
 #include "render.h"
 #include "store.h"
+#include "util.h"
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
@@ -35,6 +37,8 @@ typedef struct {
     double grace, job_timeout, max_duration;
     long max_samples;
     long max_study_jobs;
+    double lease;
+    char node_id[40];
 } config;
 
 static void usage(FILE *f) {
@@ -46,7 +50,15 @@ static void usage(FILE *f) {
             "\n"
             "  --listen HOST:PORT   DRIVETRAIN_LISTEN       address (127.0.0.1:8080; port 0 picks\n"
             "                                               a free one, printed on stderr)\n"
-            "  --db PATH            DRIVETRAIN_DB           SQLite file (./var/drivetrain.db)\n"
+            "  --db PATH|URL        DRIVETRAIN_DB           SQLite file (./var/drivetrain.db), or\n"
+            "                                               postgresql://user@host:port/db: a\n"
+            "                                               PostgreSQL database that several nodes\n"
+            "                                               (serve processes) share\n"
+            "  --lease SECONDS      DRIVETRAIN_LEASE        how long a node's claim on a job lasts\n"
+            "                                               without its heartbeat before another\n"
+            "                                               node takes the job over (30)\n"
+            "  --node-id ID         DRIVETRAIN_NODE_ID      this node's name in /v1/nodes\n"
+            "                                               (HOST-PID-RANDOM)\n"
             "  --workers N          DRIVETRAIN_WORKERS      simulation threads (number of cores)\n"
             "  --token-file PATH    DRIVETRAIN_TOKEN_FILE   require Authorization: Bearer <the\n"
             "                                               file's first line> (not /healthz)\n"
@@ -112,6 +124,16 @@ static int set_option(config *c, const char *name, const char *v) {
     if (!strcmp(name, "max-samples")) return parse_long(v, 1, 100000000, &c->max_samples);
     if (!strcmp(name, "max-study-jobs")) return parse_long(v, 1, 10000000, &c->max_study_jobs);
     if (!strcmp(name, "grace")) return parse_double(v, 0, 86400, &c->grace);
+    if (!strcmp(name, "lease")) return parse_double(v, 1, 3600, &c->lease);
+    if (!strcmp(name, "node-id")) {
+        size_t n = strlen(v);
+        if (n == 0 || n >= sizeof c->node_id || strspn(v, "abcdefghijklmnopqrstuvwxyz"
+                                                          "ABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                                          "0123456789._-") != n)
+            return -1;
+        memcpy(c->node_id, v, n + 1);
+        return 0;
+    }
     if (!strcmp(name, "job-timeout")) return parse_double(v, 0, 1e6, &c->job_timeout);
     if (!strcmp(name, "max-duration")) return parse_double(v, 0, 1e6, &c->max_duration);
     return -2;
@@ -120,7 +142,8 @@ static int set_option(config *c, const char *name, const char *v) {
 static const char *const option_names[] = {"listen",      "db",          "workers",
                                            "token-file",  "grace",       "queue-size",
                                            "http-threads", "job-timeout", "max-duration",
-                                           "max-samples", "max-study-jobs", "allow-hosts"};
+                                           "max-samples", "max-study-jobs", "allow-hosts",
+                                           "lease",       "node-id"};
 
 static int configure(config *c, int argc, char **argv) {
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
@@ -133,7 +156,8 @@ static int configure(config *c, int argc, char **argv) {
                   .job_timeout = 300,
                   .max_duration = 30,
                   .max_samples = 600000,
-                  .max_study_jobs = 100000};
+                  .max_study_jobs = 100000,
+                  .lease = 30};
     for (size_t i = 0; i < sizeof option_names / sizeof option_names[0]; i++) {
         char env[64] = "DRIVETRAIN_";
         size_t k = strlen(env);
@@ -250,6 +274,23 @@ static int lock_db(const char *db) {
 
 static void push_recovered(const char *id, void *ctx) { srv_queue_push(ctx, id, 0); }
 
+/* --node-id, or HOST-PID-RANDOM (unique per start: a restarted node is a new node, and the
+ * leases of its previous life lapse like a dead node's). */
+static void node_identity(const config *c, srv_node_info *n) {
+    char host[128] = "localhost";
+    if (gethostname(host, sizeof host) != 0) snprintf(host, sizeof host, "localhost");
+    host[sizeof host - 1] = 0;
+    snprintf(n->host, sizeof n->host, "%s", host);
+    if (c->node_id[0]) {
+        snprintf(n->id, sizeof n->id, "%s", c->node_id);
+    } else {
+        char rnd[40];
+        srv_new_id(rnd); /* random hex */
+        snprintf(n->id, sizeof n->id, "%.20s-%d-%.6s", host, (int)getpid(), rnd);
+    }
+    srv_now_rfc3339(n->started_at);
+}
+
 int cmd_serve(int argc, char **argv) {
     config c;
     int rc = configure(&c, argc, argv);
@@ -262,14 +303,13 @@ int cmd_serve(int argc, char **argv) {
     }
     /* A URL is never taken for a file path (it would become folders named after it). */
     const char *scheme_end = strstr(c.db, "://");
-    if (scheme_end) {
-        int pg = !strncmp(c.db, "postgresql://", 13) || !strncmp(c.db, "postgres://", 11);
+    int pg = !strncmp(c.db, "postgresql://", 13) || !strncmp(c.db, "postgres://", 11);
+    if (scheme_end && !pg) {
         fprintf(stderr,
-                "drivetrain serve: --db (DRIVETRAIN_DB) '%.*s://...' is a URL; %s this build "
-                "keeps its store in an SQLite file: give its path (default "
+                "drivetrain serve: --db (DRIVETRAIN_DB) '%.*s://...' is a URL of a scheme no "
+                "store speaks: give postgresql://... or the path of an SQLite file (default "
                 "./var/drivetrain.db)\n",
-                (int)(scheme_end - c.db > 20 ? 20 : scheme_end - c.db), c.db,
-                pg ? "PostgreSQL is not supported yet:" : "no store speaks that scheme;");
+                (int)(scheme_end - c.db > 20 ? 20 : scheme_end - c.db), c.db);
         return 2;
     }
     char *token = NULL;
@@ -299,7 +339,8 @@ int cmd_serve(int argc, char **argv) {
         free(token);
         return 1;
     }
-    int lockfd = lock_db(c.db);
+    /* SQLite: one daemon per file. PostgreSQL: any number of nodes, the database arbitrates. */
+    int lockfd = srv_store_shared(st) ? INT_MAX : lock_db(c.db);
     if (lockfd < 0) {
         fprintf(stderr, "drivetrain serve: %s\n",
                 lockfd == -2 ? "another drivetrain serve uses this database"
@@ -314,6 +355,14 @@ int cmd_serve(int argc, char **argv) {
         fprintf(stderr, "drivetrain serve: plots unavailable: %s\n", err);
     srv_queue_opts qo = {c.workers, (size_t)c.queue_size, c.job_timeout, (size_t)c.max_samples,
                          0.5};
+    srv_node_info node = {.workers = c.workers, .lease = c.lease};
+    node_identity(&c, &node);
+    if (srv_store_node_register(st, &node) != 0) {
+        fprintf(stderr, "drivetrain serve: cannot register node %s in the store\n", node.id);
+        srv_store_close(st);
+        free(token);
+        return 1;
+    }
     srv_queue *q = srv_queue_new(st, &qo);
     int n = q ? srv_store_recover(st, push_recovered, q) : -1;
     if (n < 0 || srv_queue_start(q)) {
@@ -324,20 +373,32 @@ int cmd_serve(int argc, char **argv) {
         return 1;
     }
     if (n > 0) fprintf(stderr, "queue: %d job(s) recovered from the store\n", n);
-    srv_ctx ctx = {st, q, {(size_t)c.max_samples, c.max_duration, c.job_timeout, token,
-                           (size_t)c.max_study_jobs, c.allow_hosts[0] ? c.allow_hosts : NULL}};
-    int bound = 0;
-    srv_http *h = srv_http_start(&ctx, host, port, c.http_threads, &bound, err, sizeof err);
-    if (!h) {
-        fprintf(stderr, "drivetrain serve: %s\n", err);
+    srv_keeper *keeper = srv_keeper_start(q, st, c.lease);
+    if (!keeper) {
+        fprintf(stderr, "drivetrain serve: cannot start the node's heartbeat\n");
         srv_queue_stop(q, 0);
         srv_queue_free(q);
         srv_store_close(st);
         free(token);
         return 1;
     }
-    fprintf(stderr, "drivetrain serve: %d worker(s), db %s%s\n", c.workers, c.db,
-            token ? ", token required" : "");
+    srv_ctx ctx = {st, q, {(size_t)c.max_samples, c.max_duration, c.job_timeout, token,
+                           (size_t)c.max_study_jobs, c.allow_hosts[0] ? c.allow_hosts : NULL},
+                   node.id};
+    int bound = 0;
+    srv_http *h = srv_http_start(&ctx, host, port, c.http_threads, &bound, err, sizeof err);
+    if (!h) {
+        fprintf(stderr, "drivetrain serve: %s\n", err);
+        srv_queue_stop(q, 0);
+        srv_keeper_stop(keeper);
+        srv_store_node_leave(st);
+        srv_queue_free(q);
+        srv_store_close(st);
+        free(token);
+        return 1;
+    }
+    fprintf(stderr, "drivetrain serve: node %s, %d worker(s), db %s%s\n", node.id, c.workers,
+            srv_store_where(st), token ? ", token required" : "");
     fprintf(stderr, "listening on %s:%d\n", host, bound);
     fflush(stderr);
 
@@ -353,9 +414,11 @@ int cmd_serve(int argc, char **argv) {
     srv_http_stop(h);
     render_shutdown();
     srv_queue_stop(q, c.grace);
+    srv_keeper_stop(keeper); /* after the workers: leases renewed through the grace period */
+    srv_store_node_leave(st);
     srv_queue_free(q);
     srv_store_close(st);
-    close(lockfd);
+    if (lockfd != INT_MAX) close(lockfd);
     free(token);
     fprintf(stderr, "drivetrain serve: stopped\n");
     return 0;

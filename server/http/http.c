@@ -60,6 +60,7 @@ static const route routes[] = {
     {"GET", "/v1/openapi.json", route_openapi},
     {"GET", "/healthz", route_healthz},
     {"GET", "/metrics", route_metrics},
+    {"GET", "/v1/nodes", route_nodes},
     {"GET", "/v1/jobs/{}/plots/{}", route_plot},
     {"GET", "/v1/jobs/{}/tsa/{}", route_tsa_get},
     {"GET", "/v1/jobs/{}/lines/{}", route_lines_get},
@@ -398,6 +399,14 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     r.ctx = h->ctx;
     dispatch(&r, &resp);
     if (!resp.status) srv_resp_problem(&resp, 500, "handler gave no answer", NULL, NULL);
+    /* The database went away under the handler (PostgreSQL restarting, the network): every
+     * "store failed" of any route is then a 503 the client retries, never a 500. */
+    if (resp.status >= 500 && resp.status != 503 && resp.status != 507 &&
+        srv_store_unavailable(h->ctx->store)) {
+        srv_resp_problem(&resp, 503, "the database is unavailable; retry shortly (this node "
+                                     "reconnects by itself)", NULL, NULL);
+        resp.retry_after = 1;
+    }
     return send_resp(conn, cs, method, cs->raw, &resp);
 }
 

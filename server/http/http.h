@@ -26,6 +26,7 @@ typedef struct {
     srv_store *store;
     srv_queue *queue;
     srv_limits limits;
+    const char *node_id; /* this process's node (srv_node_info.id), for /v1/nodes' "self" */
 } srv_ctx;
 
 enum { SRV_MAX_BODY = 1 << 20, SRV_MAX_PARAMS = 4 };

@@ -1,5 +1,5 @@
 /* The request handlers, by file: routes_jobs.c (jobs), routes_results.c (signals, spectra),
- * routes_service.c (model, modal, openapi, healthz, metrics), routes_web.c (the web page),
+ * routes_service.c (model, modal, openapi, healthz, metrics, nodes), routes_web.c (the web page),
  * routes_diag.c (diagnostics: TSA, lines, envelope and order spectra and plots, compare). */
 #ifndef SRV_ROUTES_H
 #define SRV_ROUTES_H
@@ -29,6 +29,8 @@ void route_modal(srv_req *r, srv_resp *resp);
 void route_openapi(srv_req *r, srv_resp *resp);
 void route_healthz(srv_req *r, srv_resp *resp);
 void route_metrics(srv_req *r, srv_resp *resp);
+/* GET /v1/nodes: the nodes sharing this store (API.md, Several nodes). */
+void route_nodes(srv_req *r, srv_resp *resp);
 
 /* Shared by the job routes: the stored row of {id} (404 problem in resp when absent), and
  * the job object of a row (live progress overlaid). */

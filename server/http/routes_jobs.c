@@ -336,13 +336,17 @@ void route_job_cancel(srv_req *r, srv_resp *resp) {
     char now[32];
     srv_now_rfc3339(now);
     /* Queued: off the waiting list and cancelled in the store at once (a worker that popped
-     * it meanwhile fails to claim it). Running: the worker sees the flag within one progress
-     * check and records the cancel. */
+     * it meanwhile fails to claim it). Running here: the worker sees the flag within one
+     * progress check and records the cancel; running elsewhere: the store carries it. */
     int q = srv_queue_cancel(ctx->queue, id);
     if (q != 2 && q != 3 && srv_store_cancel_queued(ctx->store, id, now) == 1)
         srv_log("job %s queued -> cancelled", id);
     else if (q != 2 && q != 3)
         q = srv_queue_cancel(ctx->queue, id); /* it started between the two: flag it */
+    /* Running on another node (a shared store): that node's heartbeat sees the request
+     * within half a second and stops it there. */
+    if (q != 2 && q != 3 && srv_store_request_cancel(ctx->store, id) == 1)
+        srv_log("job %s: cancel asked of the node running it", id);
     if (route_load_job(r, resp, id, 0, &row)) return;
     /* Past cancelling: the run is over and its results are being stored (or already are). */
     if (q == 3 || !strcmp(row.state, "succeeded") || !strcmp(row.state, "failed")) {

@@ -1,4 +1,4 @@
-/* routes_service: /v1/model, /v1/modal, /v1/openapi.json, /healthz, /metrics.
+/* routes_service: /v1/model, /v1/modal, /v1/openapi.json, /healthz, /metrics, /v1/nodes.
  * /v1/model's text is built once (pthread_once) and copied per answer; POST /v1/modal is an
  * eigenvalue problem of size 26 (LAPACK, about a millisecond), done on the HTTP thread as
  * API.md asks ("synchronously"); it is not a simulation. */
@@ -86,7 +86,20 @@ void route_openapi(srv_req *r, srv_resp *resp) {
 }
 
 void route_healthz(srv_req *r, srv_resp *resp) {
-    if (srv_store_full(r->ctx->store)) {
+    srv_store *st = r->ctx->store;
+    /* A node whose database is gone is not healthy (a balancer should send elsewhere). The
+     * flag is fresh (the node's heartbeat touches the database twice a second); while it is
+     * up, one query confirms it, so the first probe after the database is back says ok. */
+    long long counts[SRV_NSTATES];
+    if (srv_store_unavailable(st) && srv_store_counts(st, counts) != 0) {
+        srv_resp_problem(resp, 503,
+                         "database unavailable: this node reconnects by itself; requests "
+                         "that need the store get 503 meanwhile",
+                         NULL, NULL);
+        resp->retry_after = 1;
+        return;
+    }
+    if (srv_store_full(st)) {
         srv_resp_problem(resp, 503,
                          "storage full: the database cannot take writes; new jobs get 507 "
                          "until there is space again",
@@ -100,8 +113,13 @@ void route_healthz(srv_req *r, srv_resp *resp) {
 
 /* The exposition text of GET /metrics: the store's jobs by state, the queue's gauges, the
  * process's counters (metrics.c) and the plot cache. Returns new memory, length in *len. */
-static char *metrics_text(srv_store *st, srv_queue *q, size_t *len) {
+static char *metrics_text(srv_store *st, srv_queue *q, const char *node, size_t *len) {
     srv_buf b = {0};
+    /* Per node: each serve process answers for itself; a scraper tells them apart by this
+     * label (the jobs gauges are the shared store's, the same on every node). */
+    srv_buf_printf(&b, "# HELP drivetrain_node_info The node answering (its id).\n"
+                       "# TYPE drivetrain_node_info gauge\n"
+                       "drivetrain_node_info{node=\"%s\"} 1\n", node ? node : "");
     long long counts[SRV_NSTATES];
     int ok = srv_store_counts(st, counts) == 0;
     srv_buf_puts(&b, "# HELP drivetrain_jobs Jobs in the store by state.\n"
@@ -146,10 +164,42 @@ static char *metrics_text(srv_store *st, srv_queue *q, size_t *len) {
 
 void route_metrics(srv_req *r, srv_resp *resp) {
     size_t len = 0;
-    char *t = metrics_text(r->ctx->store, r->ctx->queue, &len);
+    char *t = metrics_text(r->ctx->store, r->ctx->queue, r->ctx->node_id, &len);
     if (!t) {
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         return;
     }
     srv_resp_text(resp, 200, "text/plain; version=0.0.4; charset=utf-8", t, len);
+}
+
+void route_nodes(srv_req *r, srv_resp *resp) {
+    enum { CAP = 256 };
+    srv_node_row *rows = calloc(CAP, sizeof *rows);
+    if (!rows) {
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        return;
+    }
+    int n = srv_store_nodes(r->ctx->store, rows, CAP);
+    if (n < 0) {
+        free(rows);
+        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
+        return;
+    }
+    cJSON *o = cJSON_CreateObject(), *arr = cJSON_AddArrayToObject(o, "nodes");
+    for (int i = 0; i < n; i++) {
+        const srv_node_row *x = &rows[i];
+        cJSON *e = cJSON_CreateObject();
+        cJSON_AddStringToObject(e, "id", x->id);
+        cJSON_AddStringToObject(e, "host", x->host);
+        cJSON_AddStringToObject(e, "started_at", x->started_at);
+        cJSON_AddStringToObject(e, "heartbeat_at", x->heartbeat_at);
+        cJSON_AddNumberToObject(e, "workers", x->workers);
+        cJSON_AddNumberToObject(e, "busy", x->busy);
+        cJSON_AddNumberToObject(e, "jobs_done", (double)x->jobs_done);
+        cJSON_AddBoolToObject(e, "alive", x->alive);
+        cJSON_AddBoolToObject(e, "self", r->ctx->node_id && !strcmp(x->id, r->ctx->node_id));
+        cJSON_AddItemToArray(arr, e);
+    }
+    free(rows);
+    srv_resp_json(resp, 200, o);
 }

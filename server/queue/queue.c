@@ -38,6 +38,8 @@ struct srv_queue {
     int study_pending;       /* the store may hold queued study jobs */
     unsigned long study_gen; /* bumped by srv_queue_studies_changed */
     long long last_study;    /* round robin: the study served last */
+    int shared;              /* srv_store_shared: other nodes queue jobs in the store too */
+    long long jobs_done;     /* jobs this node's workers brought to an end */
 };
 
 
@@ -55,6 +57,7 @@ srv_queue *srv_queue_new(srv_store *st, const srv_queue_opts *o) {
     q->slots = calloc((size_t)q->o.workers, sizeof *q->slots);
     q->studies = srv_studies_new(st);
     q->study_pending = 1; /* study jobs recovered at start-up wait in the store */
+    q->shared = srv_store_shared(st);
     if (!q->threads || !q->slots || !q->studies) {
         srv_queue_free(q);
         return NULL;
@@ -78,18 +81,25 @@ static void *worker_main(void *arg) {
             pthread_mutex_unlock(&q->lock);
             break;
         }
-        if (!q->head) { /* no single job waits: the next study job from the store */
+        if (!q->head) { /* no single job waits here: the next one from the store */
             unsigned long gen = q->study_gen;
-            long long after = q->last_study, sseq = 0, index = 0;
+            long long after = q->last_study, sseq = 0, index = 0, claim = 0;
             pthread_mutex_unlock(&q->lock);
             char id[40], started[32];
+            char *request = NULL;
+            size_t request_len = 0;
             srv_now_rfc3339(started);
-            long long claim = 0;
-            int c = srv_store_claim_next(q->st, after, started, id, &sseq, &index, &claim);
+            int c = 0;
+            /* A shared store: single jobs other nodes accepted (or rescued from a dead
+             * node) come before study jobs, as they do here. */
+            if (q->shared)
+                c = srv_store_claim_queued(q->st, started, id, &request, &request_len, &claim);
+            if (c == 0)
+                c = srv_store_claim_next(q->st, after, started, id, &sseq, &index, &claim);
             pthread_mutex_lock(&q->lock);
             if (c != 1) {
-                /* None (or a store error): sleep until the next study, unless one was
-                 * posted while we looked. */
+                /* None (or a store error): sleep until the next study (or the keeper's
+                 * next tick, shared), unless one was posted while we looked. */
                 if (gen == q->study_gen) q->study_pending = 0;
                 pthread_mutex_unlock(&q->lock);
                 if (c < 0) {
@@ -98,13 +108,15 @@ static void *worker_main(void *arg) {
                 }
                 continue;
             }
-            q->last_study = sseq;
+            if (sseq) q->last_study = sseq;
             snprintf(slot->id, sizeof slot->id, "%s", id);
             memcpy(slot->started, started, sizeof started);
             slot->claimed = 1;
+            slot->claim = claim;
+            slot->request = request;
+            slot->request_len = request_len;
             slot->study_seq = sseq;
             slot->study_index = index;
-            slot->claim = claim;
             slot->busy = 1;
             slot->progress = 0;
             atomic_store(&slot->cancel, 0);
@@ -126,14 +138,18 @@ static void *worker_main(void *arg) {
         atomic_store(&slot->cancel, 0);
         atomic_store(&slot->reason, SRV_STOP_NONE);
         slot->claimed = 0;
+        slot->claim = 0;
+        slot->request = NULL;
+        slot->request_len = 0;
         slot->study_seq = slot->study_index = 0;
         pthread_mutex_unlock(&q->lock);
         free(n);
         }
 
-        srv_run_job(q, slot);
+        int ran = srv_run_job(q, slot);
 
         pthread_mutex_lock(&q->lock);
+        if (ran) q->jobs_done++;
         slot->busy = 0;
         slot->storing = 0;
         slot->id[0] = 0;
@@ -288,6 +304,7 @@ void srv_queue_get_stats(srv_queue *q, srv_queue_stats *s) {
     s->workers = q->o.workers;
     s->busy = 0;
     for (int i = 0; i < q->o.workers; i++) s->busy += q->slots[i].busy;
+    s->done = q->jobs_done;
     pthread_mutex_unlock(&q->lock);
 }
 

@@ -9,7 +9,11 @@
  * Study jobs never enter the in-memory FIFO (its capacity is single jobs' back-pressure):
  * they wait in the store, and an idle worker with no single job waiting claims the next one
  * there (srv_store_claim_next, round robin between studies). srv_queue_studies_changed
- * wakes the workers when a study is posted; they sleep again once the store has none. */
+ * wakes the workers when a study is posted; they sleep again once the store has none.
+ * A shared store (PostgreSQL, several nodes): the FIFO holds the jobs accepted here, a fast
+ * path; idle workers also claim single jobs queued by any node from the store, woken every
+ * 0.25 s by the keeper (keeper.c). A job in this FIFO that another node claimed first is
+ * skipped, as a cancelled one is: the store's claim decides. */
 #ifndef SRV_QUEUE_H
 #define SRV_QUEUE_H
 #include "api_study.h"
@@ -27,7 +31,11 @@ typedef struct {
     double progress_interval; /* s between progress writes to the store */
 } srv_queue_opts;
 
-typedef struct { size_t depth, capacity; int workers, busy; } srv_queue_stats;
+typedef struct {
+    size_t depth, capacity;
+    int workers, busy;
+    long long done; /* jobs this node's workers brought to an end (for /v1/nodes) */
+} srv_queue_stats;
 
 /* Why a running job's cancel flag went up. */
 enum { SRV_STOP_NONE = 0, SRV_STOP_USER, SRV_STOP_SHUTDOWN, SRV_STOP_TIMEOUT };
@@ -36,9 +44,12 @@ enum { SRV_STOP_NONE = 0, SRV_STOP_USER, SRV_STOP_SHUTDOWN, SRV_STOP_TIMEOUT };
 typedef struct {
     char id[40];
     int busy;
-    int claimed;                   /* a study job, already claimed in the store */
+    int claimed;                   /* taken from the store (a study job, or on a shared
+                                      store a single job): already claimed there */
+    long long claim;               /* the claim number (store.h): guards every write */
+    char *request;                 /* a claimed single job's body (owned by the run) */
+    size_t request_len;
     long long study_seq, study_index;
-    long long claim;               /* the store's claim number (srv_store_claim*) */
     char started[32];
     int storing; /* the run is over and its results are being stored: past cancelling */
     double progress;
@@ -94,7 +105,9 @@ void srv_queue_set_progress(srv_queue *q, srv_slot *slot, double p);
 /* The run in slot is over: 1, and from now on a cancel answers 3 (past cancelling); or 0 when
  * a cancel by request came first (the job must end cancelled). */
 int srv_queue_begin_store(srv_queue *q, srv_slot *slot);
-/* Runs the job in slot (claimed from the store here); called by a worker thread. */
-void srv_run_job(srv_queue *q, srv_slot *slot);
+/* Runs the job in slot (claimed from the store here unless slot->claimed); called by a
+ * worker thread. Returns 1 when the job reached an end state here, 0 when it was skipped
+ * or went back to queued. */
+int srv_run_job(srv_queue *q, srv_slot *slot);
 
 #endif

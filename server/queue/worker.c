@@ -65,8 +65,7 @@ static void fail(srv_store *st, const char *id, long long claim, const char *msg
 
 /* Signals, their Hann spectra and their TSA per shaft as float32, and the summary with the
  * diagnostics (DIAGNOSTICS.md 4, 5), stored in one transaction. */
-static int store_results(srv_store *st, const char *id, long long claim,
-                         const api_request *req,
+static int store_results(srv_store *st, const char *id, long long claim, const api_request *req,
                          const dt_result *res, double secs, unsigned long long keep,
                          atomic_int *cancel) {
     size_t n = res->n, nb = dt_spectrum_bins(n);
@@ -114,21 +113,24 @@ static int store_results(srv_store *st, const char *id, long long claim,
     }
     char now[32];
     srv_now_rfc3339(now);
-    ret = srv_store_succeed_keep(st, id, claim, now, text, secs, (long long)n, res->t0, res->fs,
-                                 DT_NSIGNALS, sig, nb, spec, blobs, keep, ind,
+    ret = srv_store_succeed_keep(st, id, claim, now, text, secs, (long long)n, res->t0,
+                                 res->fs, DT_NSIGNALS, sig, nb, spec, blobs, keep, ind,
                                  ind ? (size_t)API_IND_VECTOR : 0);
-    /* No space: keep the results and try again every second until they go in, or until the
-     * job is cancelled or the server stops (then it stays running in the store, and the
-     * next start runs it again). Nothing accepted is lost to a full disk. */
-    if (ret < 0 && srv_store_full(st)) {
-        srv_log("job %s: no space to store the results; holding them and retrying", id);
+    /* No space, or the database away: keep the results and try again every second until
+     * they go in, or until the job is cancelled or the server stops (then it stays running
+     * in the store: the next start, or on a shared store another node once the lease
+     * lapses, runs it again). Nothing accepted is lost to a full disk or a lost database. */
+    if (ret < 0 && (srv_store_full(st) || srv_store_unavailable(st))) {
+        srv_log("job %s: %s; holding them and retrying", id,
+                srv_store_full(st) ? "no space to store the results"
+                                   : "the database is unavailable to store the results");
         while (ret < 0 && !atomic_load(cancel)) {
             struct timespec ts = {1, 0};
             nanosleep(&ts, NULL);
             srv_now_rfc3339(now);
-            ret = srv_store_succeed_keep(st, id, claim, now, text, secs, (long long)n, res->t0,
-                                         res->fs, DT_NSIGNALS, sig, nb, spec, blobs, keep, ind,
-                                         ind ? (size_t)API_IND_VECTOR : 0);
+            ret = srv_store_succeed_keep(st, id, claim, now, text, secs, (long long)n,
+                                         res->t0, res->fs, DT_NSIGNALS, sig, nb, spec, blobs,
+                                         keep, ind, ind ? (size_t)API_IND_VECTOR : 0);
         }
         if (ret < 0) ret = -2; /* stopped while waiting for space */
     }
@@ -161,7 +163,7 @@ static int physics_key(const api_request *req, char out[65]) {
     return 0;
 }
 
-void srv_run_job(srv_queue *q, srv_slot *slot) {
+int srv_run_job(srv_queue *q, srv_slot *slot) {
     srv_store *st = srv_queue_store(q);
     const srv_queue_opts *o = srv_queue_options(q);
     const char *id = slot->id;
@@ -171,6 +173,7 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
     size_t request_len = 0;
     unsigned long long keep = SRV_KEEP_ALL;
     double t0 = srv_monotonic();
+    int ended = 1; /* the job reached an end state here (for jobs_done) */
     if (!slot->claimed) {
         int claimed = srv_store_claim(st, id, started, &request, &request_len, &slot->claim);
         if (claimed < 0) {
@@ -180,13 +183,19 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
             srv_queue_push(q, id, 0);
             struct timespec ts = {1, 0};
             nanosleep(&ts, NULL);
-            return;
+            return 0;
         }
         if (!claimed) {
-            srv_log("job %s skipped (no longer queued)", id);
-            return;
+            srv_log("job %s skipped (no longer queued: cancelled, deleted, or taken by "
+                    "another node)", id);
+            return 0;
         }
         srv_log("job %s queued -> running", id);
+    } else if (!slot->study_seq) { /* a single job claimed from a shared store */
+        request = slot->request;
+        request_len = slot->request_len;
+        slot->request = NULL;
+        srv_log("job %s queued -> running (from the shared store)", id);
     } else {
         srv_log("job %s queued -> running (study job %lld)", id, slot->study_index);
         /* Cancelled between the claim and the slot: the cancel did not see this slot. */
@@ -195,7 +204,7 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
             srv_now_rfc3339(now);
             if (srv_store_end(st, id, slot->claim, "cancelled", "study cancelled", now, 0) == 1)
                 transition(id, "running", "cancelled", 0, "study cancelled");
-            return;
+            return 1;
         }
         srv_studies *cache = srv_queue_studies(q);
         const api_study *study = srv_studies_acquire(cache, slot->study_seq);
@@ -206,7 +215,7 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
         cJSON_Delete(body);
         if (!request) {
             fail(st, id, slot->claim, study ? "out of memory" : "its study is gone", 0);
-            return;
+            return 1;
         }
         request_len = strlen(request);
     }
@@ -256,14 +265,15 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
         if (why == SRV_STOP_SHUTDOWN) {
             if (srv_store_requeue(st, id, slot->claim) == 1)
                 transition(id, "running", "queued", secs, "server shutting down");
+            ended = 0;
         } else if (why == SRV_STOP_TIMEOUT) {
             char msg[160];
             snprintf(msg, sizeof msg,
                      "the run exceeded this server's wall-time limit of %g s per job",
                      o->job_timeout);
             fail(st, id, slot->claim, msg, secs);
-        } else if (srv_store_end(st, id, slot->claim, "cancelled", "cancelled by request", now, secs) ==
-                   1) {
+        } else if (srv_store_end(st, id, slot->claim, "cancelled", "cancelled by request", now,
+                                 secs) == 1) {
             transition(id, "running", "cancelled", secs, NULL);
             srv_metrics_job("cancelled", secs);
         }
@@ -278,13 +288,16 @@ void srv_run_job(srv_queue *q, srv_slot *slot) {
             transition(id, "running", "succeeded", secs, NULL);
             srv_metrics_job("succeeded", secs);
         } else if (s == 0) {
-            srv_log("job %s finished but was cancelled or deleted meanwhile", id);
+            srv_log("job %s finished but was cancelled or deleted meanwhile, or its claim "
+                    "lapsed and another node has it: results dropped", id);
+            ended = 0;
         } else if (s == -2) {
             if (atomic_load(&slot->reason) == SRV_STOP_SHUTDOWN) {
-                srv_log("job %s: left running for the next start (no space to store "
-                                "its results)", id);
-            } else if (srv_store_end(st, id, slot->claim, "cancelled", "cancelled by request", now, secs) ==
-                       1) {
+                srv_log("job %s: left running for the next start (its results could not "
+                        "be stored)", id);
+                ended = 0;
+            } else if (srv_store_end(st, id, slot->claim, "cancelled", "cancelled by request",
+                                     now, secs) == 1) {
                 transition(id, "running", "cancelled", secs, NULL);
                 srv_metrics_job("cancelled", secs);
             }
@@ -297,4 +310,5 @@ out:
     free(req);
     free(errs);
     free(request);
+    return ended;
 }

@@ -31,6 +31,12 @@ const char *const srv_state_names[SRV_NSTATES] = {"queued", "running", "succeede
 /* Set by log_db when a call of this thread failed, and whether for lack of space; read by
  * w_end (which owns the store's full flag) and r_end (the unavailable flag). */
 static _Thread_local int tl_failed, tl_failed_full;
+/* Set by srv_store_w_small_ for the next w_end of this thread: a bookkeeping write (the
+ * heartbeat) that fits in a page the database already has is no sign that results fit, so
+ * going in it leaves the full flag as it is. */
+static _Thread_local int tl_small;
+
+void srv_store_w_small_(void) { tl_small = 1; }
 
 static int conn_index(srv_store *st, srv_db *db) {
     for (int i = 0; i < st->nconns; i++)
@@ -140,12 +146,14 @@ static void w_end(srv_store *st, srv_db *db, int transaction, int commit) {
     }
     /* The storage state: a write that failed for space sets it, one that went in clears it. */
     if (tl_failed_full) {
+        atomic_store(&st->full_at, (long long)(srv_monotonic() * 1e3));
         if (!atomic_exchange(&st->full, 1))
             srv_log("store: storage full: new jobs are refused (507) until there is space "
                     "again; finished results are kept and retried");
-    } else if (commit && !tl_failed && atomic_exchange(&st->full, 0)) {
+    } else if (commit && !tl_failed && !tl_small && atomic_exchange(&st->full, 0)) {
         srv_log("store: storage writable again");
     }
+    tl_small = 0;
     note_success(st);
     conn_put(st, db);
     if (st->kind == SRV_DB_SQLITE) pthread_mutex_unlock(&st->wlock);
@@ -230,6 +238,7 @@ srv_store *srv_store_open(const char *path, int nconns, char *err, size_t errlen
         return NULL;
     }
     atomic_init(&st->full, 0);
+    atomic_init(&st->full_at, 0);
     atomic_init(&st->unavailable, 0);
     snprintf(st->node, sizeof st->node, "local");
     st->lease_ms = 30000;
@@ -284,6 +293,9 @@ void srv_store_close(srv_store *st) {
 
 int srv_store_shared(srv_store *st) { return st->kind == SRV_DB_PG; }
 int srv_store_unavailable(srv_store *st) { return atomic_load(&st->unavailable); }
+const char *srv_store_where(srv_store *st) {
+    return st->nconns ? srv_db_where(st->conns[0]) : "";
+}
 
 const char *srv_store_skip_locked_(const srv_store *st) {
     return st->kind == SRV_DB_PG ? " FOR UPDATE SKIP LOCKED" : "";
@@ -344,7 +356,18 @@ static void read_row(srv_stmt *s, srv_job_row *r) {
 
 int srv_store_full(srv_store *st) {
     if (!atomic_load(&st->full)) return 0;
-    if (st->kind != SRV_DB_SQLITE) return 1; /* cleared by the next write that goes in */
+    if (st->kind != SRV_DB_SQLITE) {
+        /* The server's free space is not ours to see: cleared by the next write of results
+         * that goes in (held results are retried every second), or, when nothing is held,
+         * tentatively after SRV_STORE_FULL_RETRY s without a write failing for space (the
+         * next job whose results do not fit sets it again; nothing is lost either way). */
+        long long since = (long long)(srv_monotonic() * 1e3) - atomic_load(&st->full_at);
+        if (since < (long long)(SRV_STORE_FULL_RETRY * 1e3)) return 1;
+        if (atomic_exchange(&st->full, 0))
+            srv_log("store: no write failed for space for %g s; taking jobs again",
+                    SRV_STORE_FULL_RETRY);
+        return 0;
+    }
     struct statvfs v;
     if (statvfs(st->folder, &v) != 0) return 1;
     double free_bytes = (double)v.f_bavail * (double)v.f_frsize;

@@ -123,6 +123,9 @@ int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **o
  * SRV_STORE_SPACE_BACK bytes, or a tenth of its file system, free); a write that goes in,
  * or that much free space, clears it. The daemon answers 507 to new jobs and 503 on /healthz meanwhile. */
 #define SRV_STORE_SPACE_BACK (64.0 * 1024 * 1024)
+/* PostgreSQL (whose free space a node cannot see): the flag also drops after this many
+ * seconds without a write failing for space, and the next one that fails raises it again. */
+#define SRV_STORE_FULL_RETRY 30.0
 int srv_store_full(srv_store *st);
 /* Every stored TSA of a job in one query: fn(signal, shaft, revolutions, floats, count, ctx)
  * for each (the floats are borrowed for the call). Returns the rows seen, or -1. */
@@ -244,6 +247,8 @@ int srv_store_request_cancel(srv_store *st, const char *id);
  * and claim, 0 none, -1 store error. */
 int srv_store_claim_queued(srv_store *st, const char *started_at, char id[40],
                            char **request, size_t *request_len, long long *claim);
+/* The database's path or URL without any password (srv_db_where), for logs. */
+const char *srv_store_where(srv_store *st);
 /* 1 while the database cannot be reached (the last call failed with SRV_DB_FAIL_GONE and no
  * reconnect has worked since); the daemon answers 503 with Retry-After meanwhile. */
 int srv_store_unavailable(srv_store *st);

@@ -20,6 +20,7 @@ struct srv_store {
     double *last_try;
     atomic_int full;        /* a write failed for lack of space; cleared by a write that went
                                in, or (SQLite) when the folder has room again */
+    atomic_llong full_at;   /* srv_monotonic() ms of the last write that failed for space */
     atomic_int unavailable; /* the database could not be reached on the last call */
     char folder[1024];      /* SQLite: of the database file, for statvfs */
     /* This node: "local" and 30 s until srv_store_node_register (store_nodes.c). */
@@ -28,6 +29,8 @@ struct srv_store {
     int registered;
 };
 
+/* The next w_end of this thread ends a small bookkeeping write (store.c, tl_small). */
+void srv_store_w_small_(void);
 /* A connection for reads: NULL when the database cannot be reached (logged). */
 srv_db *srv_store_r_begin_(srv_store *st);
 void srv_store_r_end_(srv_store *st, srv_db *db);

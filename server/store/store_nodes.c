@@ -88,6 +88,7 @@ int srv_store_heartbeat(srv_store *st, int busy, long long jobs_done,
     }
     srv_stmt_free(s);
     if (!ok) log_db(st, db, "heartbeat");
+    srv_store_w_small_();
     w_end(st, db, 1, ok);
     if (ok && cancelled)
         for (size_t i = 0; i < nids; i++) cancelled(ids[i], ctx);

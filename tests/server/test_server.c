@@ -398,9 +398,32 @@ static void test_service(void) {
                           "/v1/jobs/{id}/signals", "/v1/jobs/{id}/signals/{name}",
                           "/v1/jobs/{id}/spectra/{name}", "/v1/jobs/{id}/plots/{name}",
                           "/v1/model", "/v1/modal", "/v1/openapi.json", "/healthz",
-                          "/metrics", "/"};
+                          "/metrics", "/v1/nodes", "/"};
     for (size_t i = 0; i < sizeof want / sizeof want[0]; i++)
         CHECK_MSG(cJSON_GetObjectItemCaseSensitive(paths, want[i]), "openapi lacks %s", want[i]);
+    cJSON_Delete(j);
+    resp_free(&r);
+
+    /* /v1/nodes (API.md, Several nodes): the node answering is listed, alive, with the
+     * fields the contract names; on a shared store other nodes may be listed too. */
+    CHECK_EQ_INT(get("/v1/nodes", &r), 200);
+    j = json_of(&r);
+    const cJSON *nodes = cJSON_GetObjectItemCaseSensitive(j, "nodes"), *nd;
+    int selves = 0;
+    CHECK(cJSON_GetArraySize(nodes) >= 1);
+    cJSON_ArrayForEach(nd, nodes) {
+        CHECK(jstr(nd, "id") && jstr(nd, "host") && jstr(nd, "started_at") &&
+              jstr(nd, "heartbeat_at"));
+        CHECK(cJSON_IsNumber(cJSON_GetObjectItemCaseSensitive(nd, "workers")) &&
+              cJSON_IsNumber(cJSON_GetObjectItemCaseSensitive(nd, "busy")) &&
+              cJSON_IsNumber(cJSON_GetObjectItemCaseSensitive(nd, "jobs_done")));
+        if (cJSON_IsTrue(cJSON_GetObjectItemCaseSensitive(nd, "self"))) {
+            selves++;
+            CHECK(cJSON_IsTrue(cJSON_GetObjectItemCaseSensitive(nd, "alive")));
+            CHECK(jnum(nd, "workers") >= 1);
+        }
+    }
+    CHECK_EQ_INT(selves, 1);
     cJSON_Delete(j);
     resp_free(&r);
 
