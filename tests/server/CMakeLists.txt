@@ -118,3 +118,19 @@ set_tests_properties(server_store PROPERTIES LABELS server TIMEOUT 300)
 if(DT_PG_TESTS)
   set_tests_properties(server_store PROPERTIES FIXTURES_REQUIRED pg)
 endif()
+
+# The API suite black-box (blackbox.sh) against a server whose database is a fresh one on
+# the run's PostgreSQL cluster (DT_BLACKBOX_DB=postgresql). Label "blackbox", as the SQLite run.
+if(DT_PG_TESTS)
+  add_test(NAME server_api_blackbox_pg
+           COMMAND ${DT_PG_EXEC} sh ${CMAKE_CURRENT_SOURCE_DIR}/blackbox.sh
+                   $<TARGET_FILE:drivetrain> $<TARGET_FILE:test_server>)
+  set_tests_properties(server_api_blackbox_pg PROPERTIES LABELS blackbox TIMEOUT 900
+                       FIXTURES_REQUIRED pg ENVIRONMENT DT_BLACKBOX_DB=postgresql)
+endif()
+
+# Storage faults on PostgreSQL: a tablespace on a small tmpfs filled through the server (its
+# own cluster, in a private mount namespace; root). Skipped (77) where that cannot be had.
+add_test(NAME server_diskfull_pg COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_diskfull_pg.sh
+         $<TARGET_FILE:drivetrain>)
+set_tests_properties(server_diskfull_pg PROPERTIES LABELS server TIMEOUT 300 SKIP_RETURN_CODE 77)
