@@ -99,13 +99,13 @@ r=$(post "$JOB")
 first=$(job_id)
 wait_for "job $first" 60 state_is "$first" succeeded
 accepted=$first
-# The tmpfs filled but for about 1 MiB (a few jobs' results): the jobs that follow fill it.
+# The tmpfs filled but for 512 KiB (some jobs' results): the jobs that follow fill it.
 dd if=/dev/zero of="$work/ts/filler" bs=64k 2>/dev/null || true
 size=$(stat -c %s "$work/ts/filler")
-truncate -s $((size - 1048576)) "$work/ts/filler"
+truncate -s $((size - 524288)) "$work/ts/filler"
 held=
 n=0
-while [ $n -lt 40 ]; do
+while [ $n -lt 100 ]; do
   n=$((n + 1))
   r=$(post "$JOB")
   case ${r%% *} in
@@ -117,7 +117,7 @@ while [ $n -lt 40 ]; do
   [ "$(state_of "$j")" = failed ] && fail "job $j failed while the storage filled"
   if health_is 503; then held=$j; break; fi
 done
-[ -n "$held" ] || fail "40 jobs did not fill the tablespace (or no fault was reported)"
+[ -n "$held" ] || fail "100 jobs did not fill the tablespace (or no fault was reported)"
 echo "the tablespace filled at job $n ($(df -k "$work/ts" | awk 'NR == 2 { print $4 }') KiB free)"
 curl -s "$base/healthz" | grep -q 'storage full' || fail "/healthz does not say why"
 r=$(post "$JOB")
