@@ -345,9 +345,15 @@ void route_job_cancel(srv_req *r, srv_resp *resp) {
         q = srv_queue_cancel(ctx->queue, id); /* it started between the two: flag it */
     /* Running on another node (a shared store): that node's heartbeat sees the request
      * within half a second and stops it there. */
-    if (q != 2 && q != 3 && srv_store_request_cancel(ctx->store, id) == 1)
-        srv_log("job %s: cancel asked of the node running it", id);
+    int asked = -1;
+    if (q != 2 && q != 3) {
+        asked = srv_store_request_cancel(ctx->store, id);
+        if (asked == 1) srv_log("job %s: cancel asked of the node running it", id);
+    }
     if (route_load_job(r, resp, id, 0, &row)) return;
+    /* Running elsewhere, and the store refused the request: that run is over (progress 1,
+     * srv_store_past_cancelling) and its results are going in. */
+    if (asked == 0 && !strcmp(row.state, "running")) q = 3;
     /* Past cancelling: the run is over and its results are being stored (or already are). */
     if (q == 3 || !strcmp(row.state, "succeeded") || !strcmp(row.state, "failed")) {
         char d[200];

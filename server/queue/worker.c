@@ -259,6 +259,13 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
     srv_now_rfc3339(now);
     /* A cancel between the last progress check and here still wins; after begin_store the
      * job is past cancelling (a cancel answers 409) and ends succeeded. */
+    /* The same line in the store first, for a cancel asked on another node (or before this
+     * slot was visible): that update and srv_store_request_cancel take the same row, so the
+     * store decides which came first. */
+    if (rc == DT_OK && srv_store_past_cancelling(st, id, slot->claim) == 0) {
+        atomic_store(&slot->reason, SRV_STOP_USER);
+        rc = DT_ECANCELLED;
+    }
     if (rc == DT_OK && !srv_queue_begin_store(q, slot)) rc = DT_ECANCELLED;
     if (rc == DT_ECANCELLED) {
         int why = atomic_load(&slot->reason);

@@ -32,8 +32,9 @@ const char *const srv_state_names[SRV_NSTATES] = {"queued", "running", "succeede
  * w_end (which owns the store's full flag) and r_end (the unavailable flag). */
 static _Thread_local int tl_failed, tl_failed_full;
 /* Set by srv_store_w_small_ for the next w_end of this thread: a bookkeeping write (the
- * heartbeat) that fits in a page the database already has is no sign that results fit, so
- * going in it leaves the full flag as it is. */
+ * heartbeat) says nothing of the space results need, either way: going in, it is no sign
+ * that they fit, and failing it need not refuse jobs (an insert that fails does that
+ * itself), so it leaves the full flag as it is. */
 static _Thread_local int tl_small;
 
 void srv_store_w_small_(void) { tl_small = 1; }
@@ -145,7 +146,7 @@ static void w_end(srv_store *st, srv_db *db, int transaction, int commit) {
         }
     }
     /* The storage state: a write that failed for space sets it, one that went in clears it. */
-    if (tl_failed_full) {
+    if (tl_failed_full && !tl_small) {
         atomic_store(&st->full_at, (long long)(srv_monotonic() * 1e3));
         if (!atomic_exchange(&st->full, 1))
             srv_log("store: storage full: new jobs are refused (507) until there is space "
@@ -552,6 +553,12 @@ int srv_store_claim(srv_store *st, const char *id, const char *started_at, char 
 int srv_store_progress(srv_store *st, const char *id, long long claim, double progress) {
     return w_exec(st, "progress", "UPDATE jobs SET progress = ? WHERE " GUARD, "dssi",
                   progress, id, st->node, claim);
+}
+
+int srv_store_past_cancelling(srv_store *st, const char *id, long long claim) {
+    return w_exec(st, "past cancelling",
+                  "UPDATE jobs SET progress = 1 WHERE " GUARD " AND cancel_requested = 0",
+                  "ssi", id, st->node, claim);
 }
 
 /* float32 little-endian bytes of n floats (a copy on big-endian hosts). */

@@ -241,8 +241,13 @@ typedef struct {
 /* Nodes seen in the last day, newest heartbeat first. Count or -1. */
 int srv_store_nodes(srv_store *st, srv_node_row *rows, int cap);
 /* Asks whichever node runs the job to cancel it (its heartbeat sees it within a second).
- * 1 when it is running, 0 when not. */
+ * 1 when it is running and not past cancelling, 0 when not (-1 store error). */
 int srv_store_request_cancel(srv_store *st, const char *id);
+/* The run of a claimed job is over and its results are about to be stored: from now on
+ * srv_store_request_cancel answers 0 (progress = 1 marks it). 1, or 0 when a cancel was
+ * asked first (the job must end cancelled), -1 store error. The two updates take the same
+ * row, so exactly one of them wins, on any number of nodes. */
+int srv_store_past_cancelling(srv_store *st, const char *id, long long claim);
 /* The oldest queued single job (any node's), claimed with a lease; 1 with its id, request
  * and claim, 0 none, -1 store error. */
 int srv_store_claim_queued(srv_store *st, const char *started_at, char id[40],

@@ -196,7 +196,7 @@ int srv_store_nodes(srv_store *st, srv_node_row *rows, int cap) {
 int srv_store_request_cancel(srv_store *st, const char *id) {
     long long ch = srv_store_w_exec_(st, "request cancel",
                                      "UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND "
-                                     "state = 'running'",
+                                     "state = 'running' AND progress < 1",
                                      "s", id);
     return ch < 0 ? -1 : ch > 0;
 }
