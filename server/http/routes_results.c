@@ -71,8 +71,17 @@ void route_signals_list(srv_req *r, srv_resp *resp) {
     cJSON_AddNumberToObject(root, "stored_bytes",
                             (double)srv_store_result_bytes(r->ctx->store, row.seq));
     cJSON *arr = cJSON_AddArrayToObject(root, "signals");
+    /* A study job keeps only its study's keep.signals: list those, not what would 404. */
+    unsigned long long keep = SRV_KEEP_ALL;
+    srv_study_row study;
+    if (row.study_seq &&
+        srv_store_study_get(r->ctx->store, NULL, row.study_seq, &study) == SRV_OK) {
+        keep = study.keep;
+        srv_study_row_clear(&study);
+    }
     char link[160];
     for (int s = 0; s < DT_NSIGNALS; s++) {
+        if (!(keep >> s & 1)) continue;
         cJSON *o = cJSON_CreateObject();
         cJSON_AddStringToObject(o, "name", tab[s].name);
         cJSON_AddStringToObject(o, "unit", tab[s].unit);

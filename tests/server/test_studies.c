@@ -504,6 +504,19 @@ static void test_speed(void) {
         snprintf(p, sizeof p, "/v1/jobs/%s/signals/ddte", job);
         cJSON_Delete(get_json(p, &st));
         CHECK_MSG(st == 404, "not kept: %ld", st);
+        /* and the job's list of signals names only the kept ones, each of which answers */
+        snprintf(p, sizeof p, "/v1/jobs/%s/signals", job);
+        cJSON *list = get_json(p, &st);
+        CHECK_EQ_INT(st, 200);
+        const cJSON *sig;
+        int listed = 0, dte = 0;
+        cJSON_ArrayForEach(sig, cJSON_GetObjectItemCaseSensitive(list, "signals")) {
+            listed++;
+            dte += !strcmp(jstr(sig, "name"), "dte");
+        }
+        CHECK_MSG(listed == 1 && dte == 1, "listed %d signals (dte %d), kept only dte", listed,
+                  dte);
+        cJSON_Delete(list);
     }
     CHECK_EQ_INT(k, 4);
     cJSON_Delete(t);
