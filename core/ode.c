@@ -307,20 +307,30 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
     const double rtol = r->opt->rtol, atol = r->opt->atol;
     const double hmax = r->opt->hmax > 0 ? r->opt->hmax : (t1 - t0);
     double h = r->opt->h > 0 ? r->opt->h : 1e-6 * (t1 - t0);
-    double t = t0, h_first = 0, h_acc = 0, err_acc = 1;
+    double t = t0, h_acc = 0, err_acc = 1, h_first = 0;
     int rc;
     while (t < t1) {
         const double tb = piece_end(sys, t, t1);
         if (sys->segment) sys->segment(t, tb, sys->ctx);
         if ((rc = eval(r, t, y, w->f0))) return rc;
-        /* a jump restarts the transient: begin the piece no bolder than the last one began */
+        /* A jump restarts the step control. The fast modes it excites (a clutch slip relaxes
+         * in ~2e-8 s) make the first step's error almost independent of its size down to a
+         * few of their time constants, so the piece begins with h_first, learnt from the
+         * pieces before: the first step of each piece moves it by its own error (at most 2x
+         * either way, as the controller's rule would), so it settles near the largest first
+         * step that passes. The predictive controller forgets the last piece's step and error
+         * (its ratio across the jump cut the next step 5x for nothing), and the step the
+         * controller proposed before the piece's last step was cut to land on the jump is
+         * the bound the piece grows back to. */
         if (h_first > 0 && h > h_first) h = h_first;
+        h_acc = 0;
         int first = 1;
         int reject_streak = 0, last_rejected = 0;
         const char *why = "";
         while (t < tb) {
             if ((rc = poll(r, t))) return rc;
             if (h > hmax) h = hmax;
+            const double h_prop = h; /* the controller's step, before landing on tb */
             const double left = tb - t;
             const double floor_h = 1e-14 * fmax(1.0, fabs(t));
             if (left < floor_h) {
@@ -410,7 +420,7 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
                 continue;
             }
             reject_streak = 0;
-            if (first) h_first = h;
+            if (first) h_first = h * fmin(2.0, fmax(0.5, 1 / fac));
             first = 0;
             const double tn = (h == left) ? tb : t + h;
             if ((rc = eval(r, tn, w->y1, w->f1))) return rc;
@@ -430,6 +440,8 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
             double hnew = h / fac;
             if (last_rejected && hnew > h) hnew = h;
             last_rejected = 0;
+            /* a step cut short to land on the jump says little about the next piece's */
+            if (t >= tb && h < h_prop && hnew < h_prop) hnew = h_prop;
             h = hnew;
         }
     }
