@@ -123,6 +123,18 @@ void dt_result_free(dt_result *r);
  * cancels the run. */
 typedef int (*dt_progress_fn)(double fraction, void *ctx);
 
+/* Told how far the record is final, in the simulating thread (so a caller may turn the
+ * first samples into output on another thread while the run goes on). res is the record
+ * being filled (n, t0, fs, data valid until dt_simulate returns); samples [0, ready) of every
+ * signal are final. Calls: ready = 0 once, right after the record is allocated (nothing in it
+ * yet); then growing ready every DT_SAMPLES_BATCH samples or so; ready = n at the end of a
+ * run that succeeds (before dt_simulate returns it). With output.noise on, the record's noise
+ * is added at the end, so the only call with ready > 0 is that last one. On a failure the
+ * last call has res = NULL, just before the record is freed: it must return only once
+ * nothing reads the record any more. */
+typedef void (*dt_samples_fn)(const dt_result *res, size_t ready, void *ctx);
+enum { DT_SAMPLES_BATCH = 1024 };
+
 typedef struct {
     dt_progress_fn progress; /* may be NULL */
     void *ctx;
@@ -134,5 +146,9 @@ typedef struct {
  * is NULL and err holds the reason. hooks may be NULL. */
 int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, char *err,
                 size_t errlen);
+/* dt_simulate that also tells samples(res, ready, sctx) how far the record is final (see
+ * dt_samples_fn); samples may be NULL. */
+int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn samples,
+                     void *sctx, dt_result **out, char *err, size_t errlen);
 
 #endif

@@ -307,6 +307,10 @@ typedef struct {
     double duration;
     dt_tsa_acc *tsa; /* TSA points off the sample grid (tsa.c) */
     const struct step_ends *step; /* the step being observed, or NULL */
+    size_t told;                  /* samples reported final (to samples) */
+    int tell;                     /* report as the record fills (no noise to add at the end) */
+    dt_samples_fn samples;        /* or NULL */
+    void *sctx;
     unsigned char acc_interp[DT_NDOF]; /* acceleration from the interpolant's derivative */
 } recorder;
 
@@ -387,6 +391,10 @@ static int observe(double t0, const double *y0, const double *f0, double t1, con
     }
     if (rec->tsa) dt_tsa_acc_observe(rec->tsa, t0, y0, f0, t1, y1, f1, signals_at, rec);
     rec->step = NULL;
+    if (rec->tell && rec->next >= rec->told + DT_SAMPLES_BATCH) {
+        rec->told = rec->next;
+        rec->samples(rec->res, rec->told, rec->sctx);
+    }
     return 0;
 }
 
@@ -426,6 +434,11 @@ static void explain_failure(const dt_model *m, char *err, size_t errlen) {
 
 int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, char *err,
                 size_t errlen) {
+    return dt_simulate_told(job, hooks, NULL, NULL, out, err, errlen);
+}
+
+int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn samples,
+                     void *sctx, dt_result **out, char *err, size_t errlen) {
     *out = NULL;
     if (dt_job_check(job, NULL, NULL))
         return dt_seterr(err, errlen, DT_EINVAL, "invalid job (see dt_job_check)");
@@ -468,7 +481,9 @@ int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, c
     dt_ode sys = {DT_NSTATE, sys_rhs, sys_dfdt, sys_lsetup, sys_lsolve, sys_next_break,
                   sys_segment, c, c->scale, sys_error_norm};
     recorder rec = {&c->m, res, 0, job->output.discard, job->output.sample_rate, hooks,
-                    job->output.duration, NULL, NULL, {0}};
+                    job->output.duration, NULL, NULL, 0, 0, samples, sctx, {0}};
+    const int tell = samples != NULL;
+    rec.tell = tell && !job->output.noise.on;
     /* friction rate (largest slope / mass) of each coordinate, against the sample rate */
     {
         const dt_params *p = &job->params;
@@ -482,7 +497,9 @@ int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, c
             rec.acc_interp[(int)rate[j][0]] = rate[j][1] > 2 * M_PI * job->output.sample_rate;
     }
     rec.tsa = dt_tsa_acc_new(&job->params, res->t0, res->fs, n, !job->output.skip_tsa);
+    if (tell) samples(res, 0, sctx);
     if (!rec.tsa) {
+        if (tell) samples(NULL, 0, sctx);
         free(c);
         dt_result_free(res);
         return dt_seterr(err, errlen, DT_ENOMEM, "out of memory for the TSA");
@@ -520,6 +537,7 @@ int dt_simulate(const dt_job *job, const dt_run_hooks *hooks, dt_result **out, c
     dt_tsa_acc_free(rec.tsa);
     res->stats.wall_seconds = dt_wall_seconds() - t_start;
     free(c);
+    if (tell) samples(rc == DT_OK ? res : NULL, rc == DT_OK ? n : 0, sctx);
     if (rc != DT_OK) {
         dt_result_free(res);
         return rc;

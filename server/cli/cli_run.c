@@ -47,9 +47,11 @@
 #include <limits.h>
 #include <pthread.h>
 #include <stdatomic.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -497,20 +499,222 @@ static int write_all(int dirfd, const char *name, const char *buf, size_t len, c
     return 0;
 }
 
+/* ---- the CSVs, formatted while the simulation runs --------------------------------------- */
+
+/* The streamer thread turns the record into the 51 CSV texts as dt_simulate_told reports
+ * samples final, so the formatting (most of the write phase's CPU) overlaps the simulation
+ * on the second core; the files are still written only after the simulation (nothing is
+ * created while it runs, so a failed or interrupted simulation touches nothing). It starts
+ * by prefaulting the record and its own buffers (the record stays untouched while the run
+ * integrates its discarded lead-in), which takes ~2000 page faults off the simulating
+ * thread. The texts are byte for byte what the writers would make. */
+typedef struct {
+    pthread_mutex_t mu;
+    pthread_cond_t cv;
+    const dt_result *res; /* the record being filled (from the first report) */
+    size_t ready;         /* samples final in it */
+    int gone;             /* the record is about to be freed: read nothing more */
+    int busy;             /* the streamer is reading the record */
+    int quit;             /* the run has ended: format what is final, then stop */
+    int failed;           /* out of memory: the writers format everything */
+    size_t done;          /* rows formatted (the streamer's) */
+    size_t n;
+    char *tcol;           /* every t value's text, back to back */
+    size_t *toff;         /* n+1 offsets into tcol */
+    char *arena;          /* the 51 texts, back to back (huge pages) */
+    size_t arena_len;
+    char *csv[DT_NSIGNALS];
+    size_t len[DT_NSIGNALS];
+} streamer;
+
+/* The t column t0 + k/fs, each value's text back to back with offsets. 0 or -1 (memory). */
+static int make_tcol(double t0, double fs, size_t n, char **tcol, size_t **toff) {
+    *tcol = malloc(n * API_FMT_BUF + 1);
+    *toff = malloc((n + 1) * sizeof **toff);
+    if (!*tcol || !*toff) {
+        free(*tcol);
+        free(*toff);
+        *tcol = NULL;
+        *toff = NULL;
+        return -1;
+    }
+    (*toff)[0] = 0;
+    for (size_t k = 0; k < n; k++)
+        (*toff)[k + 1] = (*toff)[k] + (size_t)api_fmt_double(*tcol + (*toff)[k], t0 + (double)k / fs);
+    return 0;
+}
+
+/* Room for one signal's CSV: header, then per row its t text, ',', a value (at most 16
+ * bytes) and '\n', and the API_FMT_BUF bytes the formatter may scribble past the end. */
+static size_t csv_cap(const size_t *toff, size_t n) {
+    return 64 + toff[n] + n * 18 + API_FMT_BUF;
+}
+
+/* Memory for large buffers that are filled once: anonymous, 2 MiB aligned and advised for
+ * transparent huge pages. A first touch of a 4 KiB page costs ~14 us on this (virtual)
+ * machine, so the 26 MB of a run's CSV texts would cost ~90 ms of CPU in page faults; in
+ * 2 MiB pages they cost ~3 ms. NULL when out of memory; free with big_free(p, len). */
+enum { HUGE_SZ = 2 << 20 };
+static char *big_alloc(size_t len) {
+    const size_t span = len + HUGE_SZ;
+    char *m = mmap(NULL, span, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (m == MAP_FAILED) return NULL;
+    char *a = (char *)(((uintptr_t)m + HUGE_SZ - 1) & ~((uintptr_t)HUGE_SZ - 1));
+    if (a > m) munmap(m, (size_t)(a - m)); /* keep [a, a + len) only */
+    const size_t keep = (len + 4095) & ~(size_t)4095;
+    if ((size_t)(m + span - a) > keep) munmap(a + keep, (size_t)(m + span - a) - keep);
+#ifdef MADV_HUGEPAGE
+    madvise(a, keep, MADV_HUGEPAGE);
+#endif
+    return a;
+}
+
+static void big_free(char *p, size_t len) {
+    if (p) munmap(p, (len + 4095) & ~(size_t)4095);
+}
+
+/* The same advice for the 2 MiB pages inside someone else's large allocation (the record
+ * dt_simulate fills), before its first touch. */
+static void advise_huge(const void *p, size_t len) {
+#ifdef MADV_HUGEPAGE
+    const uintptr_t a = ((uintptr_t)p + HUGE_SZ - 1) & ~((uintptr_t)HUGE_SZ - 1);
+    const uintptr_t e = ((uintptr_t)p + len) & ~((uintptr_t)HUGE_SZ - 1);
+    if (e > a) madvise((void *)a, e - a, MADV_HUGEPAGE);
+#else
+    (void)p, (void)len;
+#endif
+}
+
+/* Appends rows [from, to) of signal s (values x) to out. Returns the new end. */
+static char *csv_rows(char *o, const char *tcol, const size_t *toff, const double *x,
+                      size_t from, size_t to) {
+    for (size_t k = from; k < to; k++) {
+        size_t tl = toff[k + 1] - toff[k];
+        memcpy(o, tcol + toff[k], tl);
+        o += tl;
+        *o++ = ',';
+        o += api_fmt_float(o, (float)x[k]);
+        *o++ = '\n';
+    }
+    return o;
+}
+
+/* Faults in the pages of [p, p + len) ahead of their first write (best effort). */
+static void prefault(const void *p, size_t len) {
+#ifdef MADV_POPULATE_WRITE
+    const uintptr_t pg = (uintptr_t)sysconf(_SC_PAGESIZE);
+    const uintptr_t a = (uintptr_t)p & ~(pg - 1), e = (uintptr_t)p + len;
+    if (len) madvise((void *)a, e - a, MADV_POPULATE_WRITE);
+#else
+    (void)p, (void)len;
+#endif
+}
+
+static int stream_prepare(streamer *st, const dt_result *res) {
+    const dt_signal_info *sig = dt_signal_table();
+    st->n = res->n;
+    prefault(res->data, (size_t)DT_NSIGNALS * res->n * sizeof *res->data);
+    if (make_tcol(res->t0, res->fs, res->n, &st->tcol, &st->toff)) return -1;
+    const size_t cap = csv_cap(st->toff, st->n);
+    st->arena_len = (size_t)DT_NSIGNALS * cap;
+    if (!(st->arena = big_alloc(st->arena_len))) return -1;
+    prefault(st->arena, st->arena_len);
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        st->csv[s] = st->arena + (size_t)s * cap;
+        st->len[s] = (size_t)snprintf(st->csv[s], 64, "t,%s\n", sig[s].name);
+    }
+    return 0;
+}
+
+static void *stream_main(void *arg) {
+    streamer *st = arg;
+    int prepared = 0;
+    pthread_mutex_lock(&st->mu);
+    for (;;) {
+        while (!st->gone && !st->quit && !(st->res && (!prepared || st->ready > st->done)))
+            pthread_cond_wait(&st->cv, &st->mu);
+        if (st->gone || st->failed || !st->res) break;
+        const dt_result *res = st->res;
+        const size_t from = st->done, to = st->ready;
+        if (prepared && to == from) break; /* quit, and everything final is formatted */
+        st->busy = 1;
+        pthread_mutex_unlock(&st->mu);
+        int bad = 0;
+        if (!prepared) {
+            bad = stream_prepare(st, res);
+            prepared = 1;
+        } else {
+            for (int s = 0; s < DT_NSIGNALS; s++) {
+                char *o = st->csv[s] + st->len[s];
+                st->len[s] = (size_t)(csv_rows(o, st->tcol, st->toff, dt_result_signal(res, s),
+                                               from, to) - st->csv[s]);
+            }
+        }
+        pthread_mutex_lock(&st->mu);
+        if (bad) st->failed = 1;
+        else if (to > from) st->done = to;
+        st->busy = 0;
+        pthread_cond_broadcast(&st->cv);
+    }
+    pthread_mutex_unlock(&st->mu);
+    return NULL;
+}
+
+/* dt_samples_fn: runs in the simulating thread. */
+static void on_samples(const dt_result *res, size_t ready, void *ctx) {
+    streamer *st = ctx;
+    pthread_mutex_lock(&st->mu);
+    if (!res) {
+        st->gone = 1;
+        pthread_cond_broadcast(&st->cv);
+        while (st->busy) pthread_cond_wait(&st->cv, &st->mu);
+    } else {
+        if (!st->res) advise_huge(res->data, (size_t)DT_NSIGNALS * res->n * sizeof *res->data);
+        st->res = res;
+        st->ready = ready;
+        pthread_cond_broadcast(&st->cv);
+    }
+    pthread_mutex_unlock(&st->mu);
+}
+
+static void stream_free(streamer *st) {
+    big_free(st->arena, st->arena_len);
+    st->arena = NULL;
+    free(st->tcol);
+    free(st->toff);
+}
+
 /* ---- the writer threads ------------------------------------------------------------------- */
+
+/* The write phase's tasks, taken from an atomic counter by nthreads writers: first the job's
+ * summary with its diagnostics (the largest single task), then the TSA files, then per signal
+ * its CSV and its spectrum. job.json and the marker are written after them all. The FFTW
+ * plans (its planner is not thread-safe) are all made before the threads start and freed
+ * after they end. */
+enum { TASK_SUMMARY, TASK_TSA, TASK_SIGNALS };
 
 typedef struct {
     const dt_result *res;
+    const api_request *req;
     dt_kinematics kin;
     const char *tcol;   /* every t value's text, back to back */
     const size_t *toff; /* n+1 offsets into tcol */
-    int sig_fd, spec_fd;
+    streamer *st;       /* the CSVs made during the simulation, or NULL */
+    int dfd, sig_fd, spec_fd;
+    const char *shown;  /* DIR, for messages */
     atomic_int next, failed;
     const cli_guard *guard; /* a SIGINT/SIGTERM/SIGHUP that came stops the writers */
     char sig_where[PATH_MAX + 16], spec_where[PATH_MAX + 16]; /* "DIR/signals/", for messages */
-    pthread_mutex_t lock; /* FFTW planner and err */
+    dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS]; /* the summary's diagnostics */
+    cJSON *summary;       /* TASK_SUMMARY's result */
+    pthread_mutex_t lock; /* err */
     char err[PATH_MAX + 200];
 } writer;
+
+typedef struct {
+    writer *w;
+    dt_spectrum_plan *plan; /* this writer's */
+} writer_arg;
 
 static void writer_fail(writer *w, const char *msg) {
     pthread_mutex_lock(&w->lock);
@@ -519,44 +723,63 @@ static void writer_fail(writer *w, const char *msg) {
     pthread_mutex_unlock(&w->lock);
 }
 
+/* The summary (api_summary_json) with its diagnostics, into w->summary. 0 or -1. */
+static int task_summary(writer *w) {
+    cJSON *sum = api_summary_json(w->req, w->res);
+    if (!sum || api_summary_diagnose(sum, w->req, w->res, w->p_rec, w->p_tsa)) {
+        cJSON_Delete(sum);
+        writer_fail(w, "out of memory");
+        return -1;
+    }
+    w->summary = sum;
+    return 0;
+}
+
 static void *writer_main(void *arg) {
-    writer *w = arg;
+    writer *w = ((writer_arg *)arg)->w;
+    dt_spectrum_plan *plan = ((writer_arg *)arg)->plan;
     const dt_result *res = w->res;
     const size_t n = res->n, nb = dt_spectrum_bins(n);
     const dt_signal_info *sig = dt_signal_table();
-    pthread_mutex_lock(&w->lock);
-    dt_spectrum_plan *plan = dt_spectrum_plan_new(n);
-    pthread_mutex_unlock(&w->lock);
-    size_t cap = 64 + 64 + w->toff[n] + n * (API_FMT_BUF + 2);
-    char *csv = malloc(cap);
+    char *csv = w->st ? NULL : malloc(csv_cap(w->toff, n));
     double *amp = malloc(nb * sizeof *amp);
     float *ampf = malloc(nb * sizeof *ampf);
     char err[PATH_MAX + 200];
-    if (!plan || !csv || !amp || !ampf) {
+    if (!plan || (!csv && !w->st) || !amp || !ampf) {
         writer_fail(w, "out of memory");
         goto done;
     }
     for (;;) {
-        int s = atomic_fetch_add(&w->next, 1);
-        if (s >= DT_NSIGNALS || atomic_load(&w->failed)) break;
+        const int task = atomic_fetch_add(&w->next, 1);
+        if (task >= TASK_SIGNALS + DT_NSIGNALS || atomic_load(&w->failed)) break;
         if (cli_interrupted(w->guard)) {
             writer_fail(w, "interrupted");
             break;
         }
+        if (task == TASK_SUMMARY) {
+            if (task_summary(w)) break;
+            continue;
+        }
+        if (task == TASK_TSA) {
+            if (cli_write_tsa(w->dfd, w->shown, res, err, sizeof err)) {
+                writer_fail(w, err);
+                break;
+            }
+            continue;
+        }
+        const int s = task - TASK_SIGNALS;
         const double *x = dt_result_signal(res, s);
         char name[96];
-        char *o = csv;
-        o += snprintf(o, 64, "t,%s\n", sig[s].name);
-        for (size_t k = 0; k < n; k++) {
-            size_t tl = w->toff[k + 1] - w->toff[k];
-            memcpy(o, w->tcol + w->toff[k], tl);
-            o += tl;
-            *o++ = ',';
-            o += api_fmt_float(o, (float)x[k]);
-            *o++ = '\n';
+        const char *text = w->st ? w->st->csv[s] : csv;
+        size_t tlen;
+        if (w->st) {
+            tlen = w->st->len[s];
+        } else {
+            char *o = csv + snprintf(csv, 64, "t,%s\n", sig[s].name);
+            tlen = (size_t)(csv_rows(o, w->tcol, w->toff, x, 0, n) - csv);
         }
         snprintf(name, sizeof name, "%s.csv", sig[s].name);
-        if (write_all(w->sig_fd, name, csv, (size_t)(o - csv), err, sizeof err, w->sig_where)) {
+        if (write_all(w->sig_fd, name, text, tlen, err, sizeof err, w->sig_where)) {
             writer_fail(w, err);
             break;
         }
@@ -574,41 +797,53 @@ static void *writer_main(void *arg) {
         }
     }
 done:
-    pthread_mutex_lock(&w->lock);
-    dt_spectrum_plan_free(plan);
-    pthread_mutex_unlock(&w->lock);
     free(csv);
     free(amp);
     free(ampf);
     return NULL;
 }
 
-/* Writes signals/ and spectra/ into the folder dfd with nthreads writers. 0 or -1 with a
- * message; stops early (-1, *interrupted set) on a pending signal of guard. */
+/* Writes signals/, spectra/ and tsa/ into the folder dfd with nthreads writers, and makes the
+ * job's summary (*summary, new; the caller deletes it). 0 or -1 with a message; stops early
+ * (-1) on a pending signal of guard. */
 static int write_results(int dfd, const char *shown, const api_request *req, const dt_result *res,
-                         int nthreads, const cli_guard *guard) {
+                         int nthreads, const cli_guard *guard, streamer *st, cJSON **summary) {
     const size_t n = res->n;
     int rc = -1;
+    *summary = NULL;
     writer w;
     memset(&w, 0, sizeof w);
     w.res = res;
+    w.req = req;
     w.guard = guard;
+    w.dfd = dfd;
+    w.shown = shown;
     snprintf(w.sig_where, sizeof w.sig_where, "%s/signals/", shown);
     snprintf(w.spec_where, sizeof w.spec_where, "%s/spectra/", shown);
     w.sig_fd = w.spec_fd = -1;
     dt_kinematics_of(&req->job.params, &w.kin);
     pthread_mutex_init(&w.lock, NULL);
-    char *tcol = malloc(n * API_FMT_BUF + 1);
-    size_t *toff = malloc((n + 1) * sizeof *toff);
-    if (!tcol || !toff) {
+    char *tcol = NULL;
+    size_t *toff = NULL;
+    writer_arg args[16];
+    int nplans = 0;
+    if (st && (st->failed || st->done != n || !st->toff)) st = NULL; /* format them here */
+    w.st = st;
+    if (st) {
+        w.tcol = st->tcol;
+        w.toff = st->toff;
+    } else if (make_tcol(res->t0, res->fs, n, &tcol, &toff)) {
         fprintf(stderr, "%s: out of memory\n", PROG);
         goto out;
+    } else {
+        w.tcol = tcol;
+        w.toff = toff;
     }
-    toff[0] = 0;
-    for (size_t k = 0; k < n; k++)
-        toff[k + 1] = toff[k] + (size_t)api_fmt_double(tcol + toff[k], res->t0 + (double)k / res->fs);
-    w.tcol = tcol;
-    w.toff = toff;
+    w.p_rec = dt_diag_plan_new(n);
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        if (res->tsa[h].data) w.p_tsa[h] = dt_diag_plan_new(res->tsa[h].points);
+    for (; nplans < nthreads; nplans++)
+        args[nplans] = (writer_arg){&w, dt_spectrum_plan_new(n)};
     if (mkdirat(dfd, "signals", 0777) ||
         (w.sig_fd = openat(dfd, "signals", O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC)) < 0) {
         fprintf(stderr, "%s: cannot create %s/signals: %s\n", PROG, shown, strerror(errno));
@@ -619,22 +854,32 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
         fprintf(stderr, "%s: cannot create %s/spectra: %s\n", PROG, shown, strerror(errno));
         goto out;
     }
+    if (!w.p_rec) {
+        fprintf(stderr, "%s: out of memory\n", PROG);
+        goto out;
+    }
     pthread_t th[16];
     int started = 0;
     for (int i = 1; i < nthreads; i++) {
-        if (pthread_create(&th[started], NULL, writer_main, &w)) break;
+        if (pthread_create(&th[started], NULL, writer_main, &args[i])) break;
         started++;
     }
-    writer_main(&w); /* this thread is one of the writers */
+    writer_main(&args[0]); /* this thread is one of the writers */
     for (int i = 0; i < started; i++) pthread_join(th[i], NULL);
     if (atomic_load(&w.failed)) {
         if (strcmp(w.err, "interrupted")) fprintf(stderr, "%s: %s\n", PROG, w.err);
         goto out;
     }
+    *summary = w.summary;
+    w.summary = NULL;
     rc = 0;
 out:
     if (w.sig_fd >= 0) close(w.sig_fd);
     if (w.spec_fd >= 0) close(w.spec_fd);
+    for (int i = 0; i < nplans; i++) dt_spectrum_plan_free(args[i].plan);
+    dt_diag_plan_free(w.p_rec);
+    for (int h = 0; h < DT_NSHAFTS; h++) dt_diag_plan_free(w.p_tsa[h]);
+    cJSON_Delete(w.summary);
     pthread_mutex_destroy(&w.lock);
     free(tcol);
     free(toff);
@@ -659,15 +904,11 @@ static int on_progress(double fraction, void *vctx) {
 }
 
 /* job.json and the marker into dfd. 0 or -1 with a message. */
-static int write_job(int dfd, const char *shown, const api_request *req, const dt_result *res,
+static int write_job(int dfd, const char *shown, const api_request *req, cJSON *summary,
                      const char *created_at, const char *started_at) {
     char finished_at[40], id[40], err[PATH_MAX + 200], where[PATH_MAX + 2];
     snprintf(where, sizeof where, "%s/", shown);
-    cJSON *input = api_request_to_json(req), *summary = api_summary_json(req, res), *job = NULL;
-    if (summary && cli_summary_diagnose(summary, req, res)) {
-        cJSON_Delete(summary);
-        summary = NULL;
-    }
+    cJSON *input = api_request_to_json(req), *job = NULL;
     srv_new_id(id);
     srv_now_rfc3339(finished_at);
     api_job_meta meta = {.id = id, .state = "succeeded", .label = req->label, .error = NULL,
@@ -735,7 +976,8 @@ static const char *sig_name(int s) {
 /* The write phase: everything from making DIR's parents to putting the run in place, with
  * the signals guarded. Returns the exit status (0, 1). */
 static int write_phase(const out_plan *pl, const api_request *req, const dt_result *res,
-                       int nthreads, const char *created_at, const char *started_at) {
+                       int nthreads, const char *created_at, const char *started_at,
+                       streamer *st) {
     cli_guard g;
     cli_guard_begin(&g);
     rm_report rr = {0, ""};
@@ -783,13 +1025,10 @@ static int write_phase(const out_plan *pl, const api_request *req, const dt_resu
         fprintf(stderr, "%s: cannot open %s: %s\n", PROG, dir, strerror(errno));
         goto fail;
     }
-    if (write_results(tfd, dir, req, res, nthreads, &g)) goto fail;
-    char terr[PATH_MAX + 200];
-    if (!cli_interrupted(&g) && cli_write_tsa(tfd, dir, res, terr, sizeof terr)) {
-        fprintf(stderr, "%s: %s\n", PROG, terr);
+    cJSON *summary;
+    if (write_results(tfd, dir, req, res, nthreads, &g, st, &summary)) goto fail;
+    if (cli_interrupted(&g) || write_job(tfd, dir, req, summary, created_at, started_at))
         goto fail;
-    }
-    if (cli_interrupted(&g) || write_job(tfd, dir, req, res, created_at, started_at)) goto fail;
     if (cli_interrupted(&g)) goto fail;
     if (tmp[0]) {
         if (put_in_place(pfd, tmp, pl->base, pl->kind == OUT_RUN, old, sizeof old)) {
@@ -916,19 +1155,39 @@ int cmd_run(int argc, char **argv) {
     dt_result *res = NULL;
     char err[512];
     srv_now_rfc3339(started_at);
+    /* with two writers or more, one of them formats the CSVs during the simulation */
+    streamer sm;
+    memset(&sm, 0, sizeof sm);
+    pthread_mutex_init(&sm.mu, NULL);
+    pthread_cond_init(&sm.cv, NULL);
+    pthread_t sth;
+    const int streaming = nthreads >= 2 && !pthread_create(&sth, NULL, stream_main, &sm);
     double t_sim = srv_monotonic();
-    int rc = dt_simulate(&req->job, &hooks, &res, err, sizeof err);
+    int rc = dt_simulate_told(&req->job, &hooks, streaming ? on_samples : NULL, &sm, &res, err,
+                              sizeof err);
     t_sim = srv_monotonic() - t_sim;
+    if (streaming) {
+        pthread_mutex_lock(&sm.mu);
+        sm.quit = 1;
+        pthread_cond_broadcast(&sm.cv);
+        pthread_mutex_unlock(&sm.mu);
+        pthread_join(sth, NULL);
+    }
     if (pc.show) fprintf(stderr, "\r%*s\r", 40, "");
     if (rc != DT_OK) {
         fprintf(stderr, "%s: simulation failed (%s): %s\n", PROG, dt_strerror(rc), err);
+        stream_free(&sm);
         free(pl);
         free(req);
         return 1;
     }
     double t_write = srv_monotonic();
-    int status = write_phase(pl, req, res, nthreads, created_at, started_at);
+    int status = write_phase(pl, req, res, nthreads, created_at, started_at,
+                             streaming ? &sm : NULL);
     t_write = srv_monotonic() - t_write;
+    stream_free(&sm);
+    pthread_mutex_destroy(&sm.mu);
+    pthread_cond_destroy(&sm.cv);
     if (!status && !quiet)
         fprintf(stderr,
                 "%s: wrote %s (%d signals and spectra, %zu samples): simulate %.3f s, write %.3f s\n",
