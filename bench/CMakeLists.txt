@@ -14,6 +14,9 @@ if(SUNDIALS_CVODE_INCLUDE AND SUNDIALS_CVODE_LIB AND SUNDIALS_NVECSERIAL_LIB)
   target_include_directories(solver_bench PRIVATE ${SUNDIALS_CVODE_INCLUDE})
   target_link_libraries(solver_bench PRIVATE dtcore ${SUNDIALS_CVODE_LIB}
                         ${SUNDIALS_NVECSERIAL_LIB})
+  # the whole `drivetrain run` it times beside the two solvers
+  target_compile_definitions(solver_bench PRIVATE DT_DRIVETRAIN_BIN="$<TARGET_FILE:drivetrain>")
+  add_dependencies(solver_bench drivetrain)
 else()
   message(STATUS "SUNDIALS CVODE not found: bench/solver_bench (the CVODE peer) is not built")
 endif()

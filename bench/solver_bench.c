@@ -20,18 +20,35 @@
  * spectrum object's peaks: the 20 highest local maxima at least 1e-3 of the highest, Hann
  * window, whole band) that carries a kinematic label (fm, 2fm, fe, fm-3fp, ...).
  *
+ * Then, per scenario, the whole `drivetrain run --scenario NAME` (a fresh process writing
+ * all its files into a new folder: start, simulation, CSVs, spectra, TSA, job.json), timed
+ * --reps times (wall, and the process's CPU: user + system of all its threads), and a last
+ * table side by side: CVODE at the loosest of its tolerances whose worst line is within
+ * 0.1 % (equal accuracy: the default solver's lines are within 0.1 % by test_accuracy) against
+ * the default solver's simulation and against the whole run, as ratios. Times are medians of
+ * --reps runs (the CVODE run at that tolerance too).
+ *
  * Usage: solver_bench [--quick] [--scenario NAME] [--tol T]... [--cvode-tol T]... [--verbose]
- *                     [--no-ref-check] [--time-only]
+ *                     [--no-ref-check] [--time-only] [--reps N] [--run PATH | --no-run]
  *   --quick: 0.3 s simulated, 0.2 s kept; --verbose: every signal's worst line;
  *   --no-ref-check: skip the 1e-9 run that bounds the reference's own error;
  *   --time-only: the default solver and CVODE only, no reference (for callgrind);
- *   --cvode-tol 0: no CVODE run (default: 1e-7, 1e-8, 1e-9). */
+ *   --cvode-tol 0: no CVODE run (default: 1e-7, 1e-8, 1e-9);
+ *   --reps N: timed repetitions for the medians (default 5);
+ *   --run PATH: the drivetrain binary (default: the one built beside this benchmark);
+ *   --no-run: no whole runs (nor the last table). */
+#define _GNU_SOURCE /* nftw's FTW_PHYS, wait4 */
 #include "dt_internal.h"
 #include "dt_model.h"
 #include "dt_sim.h"
 #include "dt_spectrum.h"
 #include <cvode/cvode.h>
+#include <ftw.h>
 #include <math.h>
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <nvector/nvector_serial.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -246,6 +263,66 @@ static int run_ours(const dt_job *job, outcome *o) {
     return 0;
 }
 
+/* ---- the whole drivetrain run ---- */
+
+#ifndef DT_DRIVETRAIN_BIN
+#define DT_DRIVETRAIN_BIN "drivetrain"
+#endif
+extern char **environ;
+
+static int rm_entry(const char *path, const struct stat *sb, int flag, struct FTW *ftw) {
+    (void)sb, (void)flag, (void)ftw;
+    return remove(path);
+}
+
+static int cmp_double(const void *a, const void *b) {
+    const double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double median(double *v, int n) {
+    qsort(v, (size_t)n, sizeof *v, cmp_double);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/* One `drivetrain run --scenario NAME --out DIR --quiet` into a new folder: wall and CPU
+ * (user + system of the process and its threads). 0, or -1 when it fails. */
+static int whole_run(const char *bin, const char *scenario, const char *dir, double *wall,
+                     double *cpu) {
+    char *argv[] = {(char *)bin, "run", "--scenario", (char *)scenario, "--out", (char *)dir,
+                    "--quiet", NULL};
+    const double t0 = dt_wall_seconds();
+    pid_t pid;
+    if (posix_spawn(&pid, bin, NULL, NULL, argv, environ)) return -1;
+    int status;
+    struct rusage ru;
+    if (wait4(pid, &status, 0, &ru) != pid) return -1;
+    *wall = dt_wall_seconds() - t0;
+    *cpu = (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
+           (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
+    nftw(dir, rm_entry, 16, FTW_DEPTH | FTW_PHYS);
+    return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? 0 : -1;
+}
+
+/* Median wall and CPU of reps whole runs. 0 or -1. */
+static int whole_runs(const char *bin, const char *scenario, int reps, double *wall,
+                      double *cpu) {
+    char tmp[] = "/tmp/solver_bench-XXXXXX", dir[64];
+    if (!mkdtemp(tmp)) return -1;
+    snprintf(dir, sizeof dir, "%s/run", tmp);
+    double w[64], c[64];
+    int rc = 0;
+    for (int i = 0; i < reps && !rc; i++) rc = whole_run(bin, scenario, dir, &w[i], &c[i]);
+    rmdir(tmp);
+    if (rc) {
+        fprintf(stderr, "%s run --scenario %s failed\n", bin, scenario);
+        return -1;
+    }
+    *wall = median(w, reps);
+    *cpu = median(c, reps);
+    return 0;
+}
+
 /* ---- line errors ---- */
 
 typedef struct {
@@ -290,18 +367,28 @@ static line_err compare(const dt_job *job, const dt_result *ref, const dt_result
     return le;
 }
 
-static void row(dt_scenario sc, const dt_job *job, const char *solver, double tol, const outcome *o,
-                const dt_result *ref) {
+static double row(dt_scenario sc, const dt_job *job, const char *solver, double tol,
+                  const outcome *o, const dt_result *ref) {
     line_err le = compare(job, ref, o->r);
     printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld %10.4f %%  %s @ %.1f Hz\n",
            dt_scenario_name(sc), solver, tol, o->cpu, o->wall, o->steps,
            100 * le.worst, le.signal >= 0 ? dt_signal_table()[le.signal].name : "-", le.freq);
     fflush(stdout);
+    return le.worst;
 }
+
+/* The last table's row of a scenario. */
+typedef struct {
+    int have;
+    double ours_cpu, ours_err, cv_tol, cv_cpu, cv_err, run_wall, run_cpu;
+} summary_row;
 
 int main(int argc, char **argv) {
     double duration = 1.5, discard = 0.5;
-    int only = -1, ntol = 0, ncv = 0, check_ref = 1, time_only = 0;
+    int only = -1, ntol = 0, ncv = 0, check_ref = 1, time_only = 0, reps = 5, whole = 1;
+    const char *bin = DT_DRIVETRAIN_BIN;
+    summary_row sum[DT_NSCENARIOS];
+    memset(sum, 0, sizeof sum);
     double tols[8], cvtols[8];
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--quick")) duration = 0.3, discard = 0.1;
@@ -314,11 +401,22 @@ int main(int argc, char **argv) {
             tols[ntol++] = atof(argv[++i]);
         else if (!strcmp(argv[i], "--cvode-tol") && i + 1 < argc && ncv < 8)
             cvtols[ncv++] = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--reps") && i + 1 < argc)
+            reps = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--run") && i + 1 < argc)
+            bin = argv[++i];
+        else if (!strcmp(argv[i], "--no-run"))
+            whole = 0;
         else {
             fprintf(stderr, "usage: solver_bench [--quick] [--scenario NAME] [--tol T]... "
-                            "[--cvode-tol T]... [--verbose] [--no-ref-check] [--time-only]\n");
+                            "[--cvode-tol T]... [--verbose] [--no-ref-check] [--time-only] "
+                            "[--reps N] [--run PATH | --no-run]\n");
             return 2;
         }
+    }
+    if (reps < 1 || reps > 64) {
+        fprintf(stderr, "solver_bench: --reps must be 1..64\n");
+        return 2;
     }
     if (ncv == 0) cvtols[ncv++] = 1e-7, cvtols[ncv++] = 1e-8, cvtols[ncv++] = 1e-9;
     if (cvtols[0] == 0) ncv = 0; /* --cvode-tol 0: no CVODE runs */
@@ -356,8 +454,20 @@ int main(int argc, char **argv) {
         if (ref9.r) row((dt_scenario)sc, &job, "reference", 1e-10, &ref, ref9.r); /* its line difference from 1e-9 */
         dt_result_free(ref9.r);
         if (run_ours(&job, &o)) return 1;
-        row((dt_scenario)sc, &job, "default", def_tol, &o, ref.r);
+        summary_row *sr = &sum[sc];
+        sr->ours_err = row((dt_scenario)sc, &job, "default", def_tol, &o, ref.r);
         dt_result_free(o.r);
+        { /* the median of reps simulations */
+            double c[64];
+            c[0] = o.cpu;
+            for (int i = 1; i < reps; i++) {
+                outcome oi;
+                if (run_ours(&job, &oi)) return 1;
+                c[i] = oi.cpu;
+                dt_result_free(oi.r);
+            }
+            sr->ours_cpu = median(c, reps);
+        }
         for (int i = 0; i < ntol; i++) {
             dt_job tj = job;
             tj.solver.rtol = tj.solver.atol = tols[i];
@@ -367,10 +477,51 @@ int main(int argc, char **argv) {
         }
         for (int i = 0; i < ncv; i++) {
             if (run_cvode(&job, cvtols[i], cvtols[i], &o)) return 1;
-            row((dt_scenario)sc, &job, "cvode-bdf", cvtols[i], &o, ref.r);
+            const double e = row((dt_scenario)sc, &job, "cvode-bdf", cvtols[i], &o, ref.r);
             dt_result_free(o.r);
+            if (!sr->have && e <= 1e-3) { /* the loosest tolerance at equal accuracy */
+                double c[64];
+                c[0] = o.cpu;
+                for (int k = 1; k < reps; k++) {
+                    outcome ok;
+                    if (run_cvode(&job, cvtols[i], cvtols[i], &ok)) return 1;
+                    c[k] = ok.cpu;
+                    dt_result_free(ok.r);
+                }
+                *sr = (summary_row){1, sr->ours_cpu, sr->ours_err, cvtols[i], median(c, reps), e,
+                                    0, 0};
+            }
         }
         dt_result_free(ref.r);
+        if (whole && duration == 1.5 &&
+            whole_runs(bin, dt_scenario_name((dt_scenario)sc), reps, &sr->run_wall, &sr->run_cpu))
+            return 1;
+    }
+    if (!time_only) {
+        printf("\nAt equal accuracy (CVODE at its loosest tolerance above with every line within "
+               "0.1 %%), medians of %d:\n", reps);
+        printf("%-8s %9s %9s %9s %8s %8s %9s %9s %9s %9s\n", "scenario", "cvode tol",
+               "cvode s", "ours s", "sim x", "worst %", "run wall", "run cpu", "x wall",
+               "x cpu");
+        for (int sc = 0; sc < DT_NSCENARIOS; sc++) {
+            const summary_row *r = &sum[sc];
+            if (only >= 0 && sc != only) continue;
+            if (!r->have) {
+                printf("%-8s   (no CVODE tolerance reached 0.1 %%: add a tighter --cvode-tol)\n",
+                       dt_scenario_name((dt_scenario)sc));
+                continue;
+            }
+            printf("%-8s %9.0e %9.3f %9.3f %7.1fx %8.4f", dt_scenario_name((dt_scenario)sc),
+                   r->cv_tol, r->cv_cpu, r->ours_cpu, r->cv_cpu / r->ours_cpu, 100 * r->ours_err);
+            if (r->run_wall > 0)
+                printf(" %9.3f %9.3f %8.1fx %8.1fx\n", r->run_wall, r->run_cpu,
+                       r->cv_cpu / r->run_wall, r->cv_cpu / r->run_cpu);
+            else
+                printf("  (no whole run)\n");
+        }
+        printf("cvode s, ours s: CPU seconds of the simulation alone; run wall / run cpu: the "
+               "whole drivetrain run\n(a new process writing all its files), wall and CPU "
+               "(all threads); x: CVODE's simulation over each.\n");
     }
     return 0;
 }

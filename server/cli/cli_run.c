@@ -45,6 +45,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
+#include <malloc.h>
 #include <pthread.h>
 #include <stdatomic.h>
 #include <stdint.h>
@@ -501,13 +502,19 @@ static int write_all(int dirfd, const char *name, const char *buf, size_t len, c
 
 /* ---- the CSVs, formatted while the simulation runs --------------------------------------- */
 
-/* The streamer thread turns the record into the 51 CSV texts as dt_simulate_told reports
- * samples final, so the formatting (most of the write phase's CPU) overlaps the simulation
- * on the second core; the files are still written only after the simulation (nothing is
- * created while it runs, so a failed or interrupted simulation touches nothing). It starts
- * by prefaulting the record and its own buffers (the record stays untouched while the run
- * integrates its discarded lead-in), which takes ~2000 page faults off the simulating
- * thread. The texts are byte for byte what the writers would make. */
+/* The streamer thread turns the record into the 51 CSV files as dt_simulate_told reports
+ * samples final, so their formatting and writing (most of the write phase's CPU) overlap
+ * the simulation on the second core. Nothing visible is created while the simulation runs:
+ * the files are unnamed (O_TMPFILE) in a folder on the file system DIR will be on (DIR, its
+ * parent, or the nearest existing ancestor when DIR's parents are still to be made), written
+ * a chunk at a time from one small buffer, and linked under their names in the write phase
+ * (a failed or killed run leaves nothing: an unnamed file vanishes with its last
+ * descriptor). Where O_TMPFILE is refused (a file system without it), the texts are kept in
+ * memory instead, in 2 MiB pages, and written by the writers. It starts by prefaulting the
+ * record (untouched while the run integrates its discarded lead-in), which takes its ~2000
+ * page faults off the simulating thread. Whatever goes wrong here (memory, a write), the
+ * writers make the CSVs themselves as if there had been no streamer, and report the error.
+ * The bytes are the writers' own. */
 typedef struct {
     pthread_mutex_t mu;
     pthread_cond_t cv;
@@ -516,15 +523,24 @@ typedef struct {
     int gone;             /* the record is about to be freed: read nothing more */
     int busy;             /* the streamer is reading the record */
     int quit;             /* the run has ended: format what is final, then stop */
-    int failed;           /* out of memory: the writers format everything */
+    int failed;           /* out of memory or a write failed: the writers do it all */
     size_t done;          /* rows formatted (the streamer's) */
     size_t n;
+    int tmp_dirfd;        /* where the unnamed files go (-1: texts in memory) */
     char *tcol;           /* every t value's text, back to back */
     size_t *toff;         /* n+1 offsets into tcol */
-    char *arena;          /* the 51 texts, back to back (huge pages) */
+    int fd[DT_NSIGNALS];  /* the unnamed files (file mode), else -1 */
+    char *chunk;          /* file mode: one chunk's text */
+    size_t chunk_cap;
+    char *arena;          /* memory mode: the 51 texts, back to back (huge pages) */
     size_t arena_len;
     char *csv[DT_NSIGNALS];
     size_t len[DT_NSIGNALS];
+    /* the write phase's FFTW plans for the record, made here while the simulation runs (the
+     * planner is not thread-safe: while it runs, nothing else plans) */
+    int nplans;                      /* the writers' spectrum plans to make */
+    dt_spectrum_plan *plan[16];
+    dt_diag_plan *p_rec;
 } streamer;
 
 /* The t column t0 + k/fs, each value's text back to back with offsets. 0 or -1 (memory). */
@@ -550,10 +566,24 @@ static size_t csv_cap(const size_t *toff, size_t n) {
     return 64 + toff[n] + n * 18 + API_FMT_BUF;
 }
 
+/* Appends rows [from, to) of signal s (values x) to out. Returns the new end. */
+static char *csv_rows(char *o, const char *tcol, const size_t *toff, const double *x,
+                      size_t from, size_t to) {
+    for (size_t k = from; k < to; k++) {
+        size_t tl = toff[k + 1] - toff[k];
+        memcpy(o, tcol + toff[k], tl);
+        o += tl;
+        *o++ = ',';
+        o += api_fmt_float(o, (float)x[k]);
+        *o++ = '\n';
+    }
+    return o;
+}
+
 /* Memory for large buffers that are filled once: anonymous, 2 MiB aligned and advised for
  * transparent huge pages. A first touch of a 4 KiB page costs ~14 us on this (virtual)
- * machine, so the 26 MB of a run's CSV texts would cost ~90 ms of CPU in page faults; in
- * 2 MiB pages they cost ~3 ms. NULL when out of memory; free with big_free(p, len). */
+ * machine, so 21 MB of CSV texts would cost ~75 ms of CPU in page faults; in 2 MiB pages a
+ * few ms. NULL when out of memory; free with big_free(p, len). */
 enum { HUGE_SZ = 2 << 20 };
 static char *big_alloc(size_t len) {
     const size_t span = len + HUGE_SZ;
@@ -585,20 +615,6 @@ static void advise_huge(const void *p, size_t len) {
 #endif
 }
 
-/* Appends rows [from, to) of signal s (values x) to out. Returns the new end. */
-static char *csv_rows(char *o, const char *tcol, const size_t *toff, const double *x,
-                      size_t from, size_t to) {
-    for (size_t k = from; k < to; k++) {
-        size_t tl = toff[k + 1] - toff[k];
-        memcpy(o, tcol + toff[k], tl);
-        o += tl;
-        *o++ = ',';
-        o += api_fmt_float(o, (float)x[k]);
-        *o++ = '\n';
-    }
-    return o;
-}
-
 /* Faults in the pages of [p, p + len) ahead of their first write (best effort). */
 static void prefault(const void *p, size_t len) {
 #ifdef MADV_POPULATE_WRITE
@@ -610,11 +626,51 @@ static void prefault(const void *p, size_t len) {
 #endif
 }
 
+/* Writes all of buf to fd. 0 or -1 (errno). */
+static int write_fd(int fd, const char *buf, size_t len) {
+    while (len) {
+        ssize_t w = write(fd, buf, len);
+        if (w < 0 && errno == EINTR) continue;
+        if (w <= 0) return -1;
+        buf += w;
+        len -= (size_t)w;
+    }
+    return 0;
+}
+
+enum { CHUNK_ROWS = 2048 };
+
 static int stream_prepare(streamer *st, const dt_result *res) {
     const dt_signal_info *sig = dt_signal_table();
     st->n = res->n;
     prefault(res->data, (size_t)DT_NSIGNALS * res->n * sizeof *res->data);
+    for (int i = 0; i < st->nplans; i++)
+        if (!(st->plan[i] = dt_spectrum_plan_new(st->n))) return -1;
+    if (!(st->p_rec = dt_diag_plan_new(st->n))) return -1;
     if (make_tcol(res->t0, res->fs, res->n, &st->tcol, &st->toff)) return -1;
+#ifdef O_TMPFILE
+    if (st->tmp_dirfd >= 0) {
+        size_t tmax = 0; /* the longest t text */
+        for (size_t k = 0; k < st->n; k++)
+            if (st->toff[k + 1] - st->toff[k] > tmax) tmax = st->toff[k + 1] - st->toff[k];
+        st->chunk_cap = 64 + CHUNK_ROWS * (tmax + 18) + API_FMT_BUF;
+        st->chunk = malloc(st->chunk_cap);
+        int s = 0;
+        for (; st->chunk && s < DT_NSIGNALS; s++) {
+            st->fd[s] = openat(st->tmp_dirfd, ".", O_TMPFILE | O_RDWR | O_CLOEXEC, 0666);
+            if (st->fd[s] < 0) break;
+            const int hl = snprintf(st->chunk, 64, "t,%s\n", sig[s].name);
+            if (write_fd(st->fd[s], st->chunk, (size_t)hl)) return -1;
+        }
+        if (s == DT_NSIGNALS) return 0;
+        for (int i = 0; i < s; i++) { /* not here: keep the texts in memory */
+            close(st->fd[i]);
+            st->fd[i] = -1;
+        }
+        free(st->chunk);
+        st->chunk = NULL;
+    }
+#endif
     const size_t cap = csv_cap(st->toff, st->n);
     st->arena_len = (size_t)DT_NSIGNALS * cap;
     if (!(st->arena = big_alloc(st->arena_len))) return -1;
@@ -622,6 +678,24 @@ static int stream_prepare(streamer *st, const dt_result *res) {
     for (int s = 0; s < DT_NSIGNALS; s++) {
         st->csv[s] = st->arena + (size_t)s * cap;
         st->len[s] = (size_t)snprintf(st->csv[s], 64, "t,%s\n", sig[s].name);
+    }
+    return 0;
+}
+
+/* Rows [from, to) of every signal, into the files or the texts. 0 or -1. */
+static int stream_rows(streamer *st, const dt_result *res, size_t from, size_t to) {
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        const double *x = dt_result_signal(res, s);
+        if (st->arena) {
+            char *o = st->csv[s] + st->len[s];
+            st->len[s] = (size_t)(csv_rows(o, st->tcol, st->toff, x, from, to) - st->csv[s]);
+            continue;
+        }
+        for (size_t a = from; a < to; a += CHUNK_ROWS) {
+            const size_t b = to - a > CHUNK_ROWS ? a + CHUNK_ROWS : to;
+            char *e = csv_rows(st->chunk, st->tcol, st->toff, x, a, b);
+            if (write_fd(st->fd[s], st->chunk, (size_t)(e - st->chunk))) return -1;
+        }
     }
     return 0;
 }
@@ -639,16 +713,12 @@ static void *stream_main(void *arg) {
         if (prepared && to == from) break; /* quit, and everything final is formatted */
         st->busy = 1;
         pthread_mutex_unlock(&st->mu);
-        int bad = 0;
+        int bad;
         if (!prepared) {
             bad = stream_prepare(st, res);
             prepared = 1;
         } else {
-            for (int s = 0; s < DT_NSIGNALS; s++) {
-                char *o = st->csv[s] + st->len[s];
-                st->len[s] = (size_t)(csv_rows(o, st->tcol, st->toff, dt_result_signal(res, s),
-                                               from, to) - st->csv[s]);
-            }
+            bad = stream_rows(st, res, from, to);
         }
         pthread_mutex_lock(&st->mu);
         if (bad) st->failed = 1;
@@ -677,11 +747,64 @@ static void on_samples(const dt_result *res, size_t ready, void *ctx) {
     pthread_mutex_unlock(&st->mu);
 }
 
+static void stream_init(streamer *st, int tmp_dirfd, int nplans) {
+    memset(st, 0, sizeof *st);
+    pthread_mutex_init(&st->mu, NULL);
+    pthread_cond_init(&st->cv, NULL);
+    st->tmp_dirfd = tmp_dirfd;
+    st->nplans = nplans;
+    for (int s = 0; s < DT_NSIGNALS; s++) st->fd[s] = -1;
+}
+
 static void stream_free(streamer *st) {
     big_free(st->arena, st->arena_len);
     st->arena = NULL;
+    for (int s = 0; s < DT_NSIGNALS; s++)
+        if (st->fd[s] >= 0) close(st->fd[s]);
+    if (st->tmp_dirfd >= 0) close(st->tmp_dirfd);
+    free(st->chunk);
     free(st->tcol);
     free(st->toff);
+    for (int i = 0; i < st->nplans; i++) dt_spectrum_plan_free(st->plan[i]);
+    dt_diag_plan_free(st->p_rec);
+    pthread_mutex_destroy(&st->mu);
+    pthread_cond_destroy(&st->cv);
+}
+
+/* Names the unnamed file fd as name in dirfd (never over an existing entry). Through
+ * /proc/self/fd; without /proc, a copy. 0, or -1 with err filled. */
+static int link_tmpfile(int fd, int dirfd, const char *name, char *err, size_t errlen,
+                        const char *where) {
+    char path[64];
+    snprintf(path, sizeof path, "/proc/self/fd/%d", fd);
+    if (!linkat(AT_FDCWD, path, dirfd, name, AT_SYMLINK_FOLLOW)) return 0;
+    if (errno == EEXIST) {
+        snprintf(err, errlen, "cannot create %s%s: %s", where, name, strerror(errno));
+        return -1;
+    }
+    int out = openat(dirfd, name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
+    if (out < 0) {
+        snprintf(err, errlen, "cannot create %s%s: %s", where, name, strerror(errno));
+        return -1;
+    }
+    char buf[1 << 16];
+    off_t off = 0;
+    for (;;) {
+        ssize_t r = pread(fd, buf, sizeof buf, off);
+        if (r < 0 && errno == EINTR) continue;
+        if (r < 0 || (r > 0 && write_fd(out, buf, (size_t)r))) {
+            snprintf(err, errlen, "cannot write %s%s: %s", where, name, strerror(errno));
+            close(out);
+            return -1;
+        }
+        if (r == 0) break;
+        off += r;
+    }
+    if (close(out)) {
+        snprintf(err, errlen, "cannot write %s%s: %s", where, name, strerror(errno));
+        return -1;
+    }
+    return 0;
 }
 
 /* ---- the writer threads ------------------------------------------------------------------- */
@@ -770,16 +893,19 @@ static void *writer_main(void *arg) {
         const int s = task - TASK_SIGNALS;
         const double *x = dt_result_signal(res, s);
         char name[96];
-        const char *text = w->st ? w->st->csv[s] : csv;
-        size_t tlen;
-        if (w->st) {
-            tlen = w->st->len[s];
+        snprintf(name, sizeof name, "%s.csv", sig[s].name);
+        int werr;
+        if (w->st && w->st->fd[s] >= 0) {
+            werr = link_tmpfile(w->st->fd[s], w->sig_fd, name, err, sizeof err, w->sig_where);
+        } else if (w->st) {
+            werr = write_all(w->sig_fd, name, w->st->csv[s], w->st->len[s], err, sizeof err,
+                             w->sig_where);
         } else {
             char *o = csv + snprintf(csv, 64, "t,%s\n", sig[s].name);
-            tlen = (size_t)(csv_rows(o, w->tcol, w->toff, x, 0, n) - csv);
+            const size_t tlen = (size_t)(csv_rows(o, w->tcol, w->toff, x, 0, n) - csv);
+            werr = write_all(w->sig_fd, name, csv, tlen, err, sizeof err, w->sig_where);
         }
-        snprintf(name, sizeof name, "%s.csv", sig[s].name);
-        if (write_all(w->sig_fd, name, text, tlen, err, sizeof err, w->sig_where)) {
+        if (werr) {
             writer_fail(w, err);
             break;
         }
@@ -839,11 +965,20 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
         w.tcol = tcol;
         w.toff = toff;
     }
-    w.p_rec = dt_diag_plan_new(n);
+    if (st && st->p_rec && st->nplans == nthreads) { /* the streamer made them meanwhile */
+        w.p_rec = st->p_rec;
+        st->p_rec = NULL;
+        for (; nplans < nthreads; nplans++) {
+            args[nplans] = (writer_arg){&w, st->plan[nplans]};
+            st->plan[nplans] = NULL;
+        }
+    } else {
+        w.p_rec = dt_diag_plan_new(n);
+        for (; nplans < nthreads; nplans++)
+            args[nplans] = (writer_arg){&w, dt_spectrum_plan_new(n)};
+    }
     for (int h = 0; h < DT_NSHAFTS; h++)
         if (res->tsa[h].data) w.p_tsa[h] = dt_diag_plan_new(res->tsa[h].points);
-    for (; nplans < nthreads; nplans++)
-        args[nplans] = (writer_arg){&w, dt_spectrum_plan_new(n)};
     if (mkdirat(dfd, "signals", 0777) ||
         (w.sig_fd = openat(dfd, "signals", O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC)) < 0) {
         fprintf(stderr, "%s: cannot create %s/signals: %s\n", PROG, shown, strerror(errno));
@@ -1089,7 +1224,31 @@ done:
     return status;
 }
 
+/* The folder for the streamer's unnamed files: on the file system (and mount) where the
+ * run's files will be. A new DIR is made in its nearest existing ancestor; a previous run
+ * is replaced by one built in DIR's parent (swap) or in DIR itself. An open folder, or -1. */
+static int open_tmp_home(const out_plan *pl) {
+    char p[PATH_MAX], q[PATH_MAX];
+    if (pl->kind == OUT_EMPTY || (pl->kind == OUT_RUN && !pl->swap))
+        snprintf(p, sizeof p, "%s", pl->dir);
+    else
+        snprintf(p, sizeof p, "%s", pl->parent);
+    for (;;) {
+        int fd = open(p, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+        if (fd >= 0 || pl->kind != OUT_ABSENT || errno != ENOENT || !strcmp(p, ".") ||
+            !strcmp(p, "/"))
+            return fd;
+        parent_of(p, q, sizeof q);
+        memcpy(p, q, sizeof p);
+    }
+}
+
 int cmd_run(int argc, char **argv) {
+    /* Freed memory stays in the process for the next allocation instead of going back to
+     * the kernel (large blocks were mmap'd and unmapped each time): every fresh page costs a
+     * fault, ~14 us here, and the write phase allocates and frees ~50 spectrum texts. */
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
     const char *job_path = NULL, *out = NULL, *scenario = NULL, *threads = NULL;
     int quiet = 0, nthreads = 2;
     long np = sysconf(_SC_NPROCESSORS_ONLN);
@@ -1157,9 +1316,7 @@ int cmd_run(int argc, char **argv) {
     srv_now_rfc3339(started_at);
     /* with two writers or more, one of them formats the CSVs during the simulation */
     streamer sm;
-    memset(&sm, 0, sizeof sm);
-    pthread_mutex_init(&sm.mu, NULL);
-    pthread_cond_init(&sm.cv, NULL);
+    stream_init(&sm, nthreads >= 2 ? open_tmp_home(pl) : -1, nthreads);
     pthread_t sth;
     const int streaming = nthreads >= 2 && !pthread_create(&sth, NULL, stream_main, &sm);
     double t_sim = srv_monotonic();
@@ -1186,8 +1343,6 @@ int cmd_run(int argc, char **argv) {
                              streaming ? &sm : NULL);
     t_write = srv_monotonic() - t_write;
     stream_free(&sm);
-    pthread_mutex_destroy(&sm.mu);
-    pthread_cond_destroy(&sm.cv);
     if (!status && !quiet)
         fprintf(stderr,
                 "%s: wrote %s (%d signals and spectra, %zu samples): simulate %.3f s, write %.3f s\n",
