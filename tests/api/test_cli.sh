@@ -174,5 +174,23 @@ expect "serve DRIVETRAIN_DB=mysql:// exit" $? 2
 grep -q "no store speaks that scheme" "$W/err" && ok || bad "mysql URL: $(cat "$W/err")"
 [ ! -e "$W/postgresql:" ] && [ ! -e "$W/mysql:" ] && ok || bad "a URL became folders"
 
+# --- the CSVs made during the simulation (streamer, unnamed files linked in) equal the ones
+# the writers make after it (--threads 1: no streamer), byte for byte; also with noise on
+# (the record changes at its end, so nothing may be formatted early) and on a record too short
+# for one batch of the streamer's reports
+for job in '{"output":{"duration":0.25,"discard":0.05}}' \
+           '{"output":{"duration":0.25,"discard":0.05,"noise":{"snr_db":20,"seed":3}}}' \
+           '{"output":{"duration":0.03,"discard":0.01}}'; do
+  echo "$job" > "$W/stream.json"
+  "$DT" run "$W/stream.json" --threads 1 --out "$W/s1" --quiet 2> "$W/err" &&
+    "$DT" run "$W/stream.json" --threads 2 --out "$W/s2" --quiet 2>> "$W/err"
+  expect "streamed run exit ($job)" $? 0
+  diff -r -x job.json "$W/s1" "$W/s2" > "$W/diff" 2>&1 && ok ||
+    bad "streamed CSVs differ from the writers' ($job): $(head -3 "$W/diff")"
+  expect "streamed CSVs ($job)" "$(ls "$W/s2/signals" | wc -l)" 51
+  rm -rf "$W/s1" "$W/s2"
+done
+ls -a "$W" | grep -q '^\.drivetrain-run-' && bad "a temporary folder was left" || ok
+
 echo "test_cli: $checks checks, $fails failed"
 [ $fails -eq 0 ]

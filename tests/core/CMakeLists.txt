@@ -1,7 +1,7 @@
 # Core tests: each checks the code against answers known independently (closed forms,
 # conservation of energy, the paper's findings, a converged RK4 reference).
 foreach(t test_ode test_model test_spectrum test_physics test_energy test_diag test_diag_sim
-          test_stats test_stiff)
+          test_stats test_stiff test_told)
   add_executable(${t} ${t}.c)
   target_link_libraries(${t} PRIVATE dtcore)
   target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
