@@ -713,16 +713,17 @@ static void *stream_main(void *arg) {
         if (prepared && to == from) break; /* quit, and everything final is formatted */
         st->busy = 1;
         pthread_mutex_unlock(&st->mu);
-        int bad;
-        if (!prepared) {
+        int bad, rows = 0;
+        if (!prepared) { /* rows come on the next round (ready may have grown meanwhile) */
             bad = stream_prepare(st, res);
             prepared = 1;
         } else {
             bad = stream_rows(st, res, from, to);
+            rows = 1;
         }
         pthread_mutex_lock(&st->mu);
         if (bad) st->failed = 1;
-        else if (to > from) st->done = to;
+        else if (rows) st->done = to;
         st->busy = 0;
         pthread_cond_broadcast(&st->cv);
     }
