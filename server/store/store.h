@@ -220,7 +220,9 @@ typedef struct {
 /* 1 when several nodes may share this store (PostgreSQL): jobs queued by other nodes are
  * claimed from the store, not from this process's memory. */
 int srv_store_shared(srv_store *st);
-/* Registers this node (a row of nodes) and makes every later claim carry its lease. 0/-1. */
+/* Registers this node (a row of nodes) and makes every later claim carry its id and lease
+ * (until then: "local", 30 s). Call it before the workers start: the id and the lease are
+ * read without a lock. 0/-1. */
 int srv_store_node_register(srv_store *st, const srv_node_info *n);
 /* Heartbeat: renews the lease of every running job of this node, sets the node's
  * heartbeat_at, busy and jobs_done, and calls cancelled(id) for each running job of this
