@@ -68,7 +68,8 @@ static const char *PROG = "drivetrain run";
 
 static void usage(FILE *f) {
     fprintf(f,
-            "usage: drivetrain run JOB.json|- --out DIR [--scenario NAME] [--threads N] [--quiet]\n"
+            "usage: drivetrain run JOB.json|- --out DIR [--scenario NAME] [--signals NAMES]\n"
+            "                      [--threads N] [--quiet]\n"
             "\n"
             "Simulates one job (the body of POST /v1/jobs: scenario, params, solver, output,\n"
             "label; at most 1 MiB; '-' reads standard input; a run's own job.json stands for\n"
@@ -78,7 +79,8 @@ static void usage(FILE *f) {
             "  spectra/NAME.json   Hann amplitude spectrum with labelled peaks\n"
             "  tsa/SHAFT.csv       time-synchronous average of every signal (pinion, wheel)\n"
             "  " MARKER "      the marker of a run folder\n"
-            "for every signal. --scenario NAME (healthy, local, profile, both) alone runs that\n"
+            "for every signal (--signals NAME,NAME,...: for those only; tsa/ and job.json still\n"
+            "cover every signal). --scenario NAME (healthy, local, profile, both) alone runs that\n"
             "scenario's defaults; with JOB.json it replaces the file's scenario.\n"
             "DIR must not exist (its missing parent folders are made), be an empty folder\n"
             "(written in place), or be a previous run: a folder with the marker and nothing but\n"
@@ -538,6 +540,7 @@ typedef struct {
     size_t len[DT_NSIGNALS];
     /* the write phase's FFTW plans for the record, made here while the simulation runs (the
      * planner is not thread-safe: while it runs, nothing else plans) */
+    uint64_t keep;                   /* bit s: signal s is written (--signals) */
     int nplans;                      /* the writers' spectrum plans to make */
     dt_spectrum_plan *plan[16];
     dt_diag_plan *p_rec;
@@ -657,6 +660,7 @@ static int stream_prepare(streamer *st, const dt_result *res) {
         st->chunk = malloc(st->chunk_cap);
         int s = 0;
         for (; st->chunk && s < DT_NSIGNALS; s++) {
+            if (!(st->keep >> s & 1)) continue;
             st->fd[s] = openat(st->tmp_dirfd, ".", O_TMPFILE | O_RDWR | O_CLOEXEC, 0666);
             if (st->fd[s] < 0) break;
             const int hl = snprintf(st->chunk, 64, "t,%s\n", sig[s].name);
@@ -664,7 +668,7 @@ static int stream_prepare(streamer *st, const dt_result *res) {
         }
         if (s == DT_NSIGNALS) return 0;
         for (int i = 0; i < s; i++) { /* not here: keep the texts in memory */
-            close(st->fd[i]);
+            if (st->fd[i] >= 0) close(st->fd[i]);
             st->fd[i] = -1;
         }
         free(st->chunk);
@@ -672,11 +676,14 @@ static int stream_prepare(streamer *st, const dt_result *res) {
     }
 #endif
     const size_t cap = csv_cap(st->toff, st->n);
-    st->arena_len = (size_t)DT_NSIGNALS * cap;
+    size_t nkeep = 0;
+    for (int s = 0; s < DT_NSIGNALS; s++) nkeep += st->keep >> s & 1;
+    st->arena_len = nkeep * cap;
     if (!(st->arena = big_alloc(st->arena_len))) return -1;
     prefault(st->arena, st->arena_len);
-    for (int s = 0; s < DT_NSIGNALS; s++) {
-        st->csv[s] = st->arena + (size_t)s * cap;
+    for (int s = 0, i = 0; s < DT_NSIGNALS; s++) {
+        if (!(st->keep >> s & 1)) continue;
+        st->csv[s] = st->arena + (size_t)i++ * cap;
         st->len[s] = (size_t)snprintf(st->csv[s], 64, "t,%s\n", sig[s].name);
     }
     return 0;
@@ -685,6 +692,7 @@ static int stream_prepare(streamer *st, const dt_result *res) {
 /* Rows [from, to) of every signal, into the files or the texts. 0 or -1. */
 static int stream_rows(streamer *st, const dt_result *res, size_t from, size_t to) {
     for (int s = 0; s < DT_NSIGNALS; s++) {
+        if (!(st->keep >> s & 1)) continue;
         const double *x = dt_result_signal(res, s);
         if (st->arena) {
             char *o = st->csv[s] + st->len[s];
@@ -748,8 +756,9 @@ static void on_samples(const dt_result *res, size_t ready, void *ctx) {
     pthread_mutex_unlock(&st->mu);
 }
 
-static void stream_init(streamer *st, int tmp_dirfd, int nplans) {
+static void stream_init(streamer *st, int tmp_dirfd, int nplans, uint64_t keep) {
     memset(st, 0, sizeof *st);
+    st->keep = keep;
     pthread_mutex_init(&st->mu, NULL);
     pthread_cond_init(&st->cv, NULL);
     st->tmp_dirfd = tmp_dirfd;
@@ -831,6 +840,7 @@ typedef struct {
     char sig_where[PATH_MAX + 16], spec_where[PATH_MAX + 16]; /* "DIR/signals/", for messages */
     dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS]; /* the summary's diagnostics */
     cJSON *summary;       /* TASK_SUMMARY's result */
+    uint64_t keep;        /* bit s: signal s is written (--signals) */
     pthread_mutex_t lock; /* err */
     char err[PATH_MAX + 200];
 } writer;
@@ -892,6 +902,7 @@ static void *writer_main(void *arg) {
             continue;
         }
         const int s = task - TASK_SIGNALS;
+        if (!(w->keep >> s & 1)) continue;
         const double *x = dt_result_signal(res, s);
         char name[96];
         snprintf(name, sizeof name, "%s.csv", sig[s].name);
@@ -934,7 +945,8 @@ done:
  * job's summary (*summary, new; the caller deletes it). 0 or -1 with a message; stops early
  * (-1) on a pending signal of guard. */
 static int write_results(int dfd, const char *shown, const api_request *req, const dt_result *res,
-                         int nthreads, const cli_guard *guard, streamer *st, cJSON **summary) {
+                         int nthreads, uint64_t keep, const cli_guard *guard, streamer *st,
+                         cJSON **summary) {
     const size_t n = res->n;
     int rc = -1;
     *summary = NULL;
@@ -942,6 +954,7 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
     memset(&w, 0, sizeof w);
     w.res = res;
     w.req = req;
+    w.keep = keep;
     w.guard = guard;
     w.dfd = dfd;
     w.shown = shown;
@@ -1112,8 +1125,8 @@ static const char *sig_name(int s) {
 /* The write phase: everything from making DIR's parents to putting the run in place, with
  * the signals guarded. Returns the exit status (0, 1). */
 static int write_phase(const out_plan *pl, const api_request *req, const dt_result *res,
-                       int nthreads, const char *created_at, const char *started_at,
-                       streamer *st) {
+                       int nthreads, uint64_t keep, const char *created_at,
+                       const char *started_at, streamer *st) {
     cli_guard g;
     cli_guard_begin(&g);
     rm_report rr = {0, ""};
@@ -1141,8 +1154,8 @@ static int write_phase(const out_plan *pl, const api_request *req, const dt_resu
             fchmod(tfd, pl->st.st_mode & 07777);
         } else if (tfd >= 0) { /* as mkdir would have made it (a setgid parent's bit kept) */
             struct stat ts;
-            mode_t keep = !fstat(tfd, &ts) ? ts.st_mode & S_ISGID : 0;
-            fchmod(tfd, keep | (0777 & ~um));
+            mode_t gid_bit = !fstat(tfd, &ts) ? ts.st_mode & S_ISGID : 0;
+            fchmod(tfd, gid_bit | (0777 & ~um));
         }
     } else {
         tfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
@@ -1162,7 +1175,7 @@ static int write_phase(const out_plan *pl, const api_request *req, const dt_resu
         goto fail;
     }
     cJSON *summary;
-    if (write_results(tfd, dir, req, res, nthreads, &g, st, &summary)) goto fail;
+    if (write_results(tfd, dir, req, res, nthreads, keep, &g, st, &summary)) goto fail;
     if (cli_interrupted(&g) || write_job(tfd, dir, req, summary, created_at, started_at))
         goto fail;
     if (cli_interrupted(&g)) goto fail;
@@ -1225,6 +1238,35 @@ done:
     return status;
 }
 
+/* --signals NAME,NAME,...: the signals whose CSV and spectrum are written (at least one;
+ * each a signal of the table). 0 with *keep set, or 2 with a message naming what is wrong. */
+static int parse_signals(const char *list, uint64_t *keep) {
+    uint64_t k = 0;
+    for (const char *c = list;;) {
+        const size_t l = strcspn(c, ",");
+        char name[96];
+        if (l == 0 || l >= sizeof name) {
+            fprintf(stderr, "%s: --signals '%s': %s; give signal names separated by commas "
+                    "(drivetrain run --help lists them)\n", PROG, list,
+                    l ? "a name is too long" : "an empty name");
+            return 2;
+        }
+        memcpy(name, c, l);
+        name[l] = '\0';
+        const int s = dt_signal_find(name);
+        if (s < 0) {
+            fprintf(stderr, "%s: --signals: unknown signal '%s' (drivetrain run --help lists "
+                    "them)\n", PROG, name);
+            return 2;
+        }
+        k |= (uint64_t)1 << s;
+        if (!c[l]) break;
+        c += l + 1;
+    }
+    *keep = k;
+    return 0;
+}
+
 /* The folder for the streamer's unnamed files: on the file system (and mount) where the
  * run's files will be. A new DIR is made in its nearest existing ancestor; a previous run
  * is replaced by one built in DIR's parent (swap) or in DIR itself. An open folder, or -1. */
@@ -1251,6 +1293,7 @@ int cmd_run(int argc, char **argv) {
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
     mallopt(M_TRIM_THRESHOLD, 256 << 20);
     const char *job_path = NULL, *out = NULL, *scenario = NULL, *threads = NULL;
+    const char *signals = NULL;
     int quiet = 0, nthreads = 2;
     long np = sysconf(_SC_NPROCESSORS_ONLN);
     if (np >= 1 && np < nthreads) nthreads = (int)np;
@@ -1261,7 +1304,8 @@ int cmd_run(int argc, char **argv) {
             return 0;
         } else if ((r = cli_opt(argc, argv, &i, PROG, "out", "-o", &out)) ||
                    (r = cli_opt(argc, argv, &i, PROG, "scenario", NULL, &scenario)) ||
-                   (r = cli_opt(argc, argv, &i, PROG, "threads", NULL, &threads))) {
+                   (r = cli_opt(argc, argv, &i, PROG, "threads", NULL, &threads)) ||
+                   (r = cli_opt(argc, argv, &i, PROG, "signals", NULL, &signals))) {
             if (r < 0) goto bad_usage;
         } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
             quiet = 1;
@@ -1285,6 +1329,8 @@ int cmd_run(int argc, char **argv) {
         }
         nthreads = (int)t;
     }
+    uint64_t keep = ((uint64_t)1 << DT_NSIGNALS) - 1;
+    if (signals && parse_signals(signals, &keep)) return 2;
     if (!out || !out[0]) {
         fprintf(stderr, "%s: --out DIR is needed\n", PROG);
         goto bad_usage;
@@ -1317,7 +1363,7 @@ int cmd_run(int argc, char **argv) {
     srv_now_rfc3339(started_at);
     /* with two writers or more, one of them formats the CSVs during the simulation */
     streamer sm;
-    stream_init(&sm, nthreads >= 2 ? open_tmp_home(pl) : -1, nthreads);
+    stream_init(&sm, nthreads >= 2 ? open_tmp_home(pl) : -1, nthreads, keep);
     pthread_t sth;
     const int streaming = nthreads >= 2 && !pthread_create(&sth, NULL, stream_main, &sm);
     double t_sim = srv_monotonic();
@@ -1340,14 +1386,14 @@ int cmd_run(int argc, char **argv) {
         return 1;
     }
     double t_write = srv_monotonic();
-    int status = write_phase(pl, req, res, nthreads, created_at, started_at,
+    int status = write_phase(pl, req, res, nthreads, keep, created_at, started_at,
                              streaming ? &sm : NULL);
     t_write = srv_monotonic() - t_write;
     stream_free(&sm);
     if (!status && !quiet)
         fprintf(stderr,
                 "%s: wrote %s (%d signals and spectra, %zu samples): simulate %.3f s, write %.3f s\n",
-                PROG, pl->dir, DT_NSIGNALS, res->n, t_sim, t_write);
+                PROG, pl->dir, __builtin_popcountll(keep), res->n, t_sim, t_write);
     dt_result_free(res);
     free(pl);
     free(req);

@@ -192,5 +192,34 @@ for job in '{"output":{"duration":0.25,"discard":0.05}}' \
 done
 ls -a "$W" | grep -q '^\.drivetrain-run-' && bad "a temporary folder was left" || ok
 
+# --- --signals: only those CSVs and spectra, the same bytes as a whole run's; a bad list is
+# refused before anything runs, naming what is wrong
+echo '{"output":{"duration":0.25,"discard":0.05}}' > "$W/sel.json"
+"$DT" run "$W/sel.json" --out "$W/all" --quiet 2> "$W/err"
+expect "whole run exit" $? 0
+for t in 1 2; do
+  "$DT" run "$W/sel.json" --signals dte,theta3_ddot --threads $t --out "$W/sel" --quiet 2> "$W/err"
+  expect "--signals exit (threads $t)" $? 0
+  expect "--signals CSVs (threads $t)" "$(ls "$W/sel/signals" | tr '\n' ' ')" "dte.csv theta3_ddot.csv "
+  expect "--signals spectra (threads $t)" "$(ls "$W/sel/spectra" | tr '\n' ' ')" "dte.json theta3_ddot.json "
+  for f in signals/dte.csv signals/theta3_ddot.csv spectra/dte.json spectra/theta3_ddot.json \
+           tsa/pinion.csv; do
+    cmp -s "$W/all/$f" "$W/sel/$f" && ok || bad "--signals: $f differs from the whole run's"
+  done
+  rm -rf "$W/sel"
+done
+"$DT" run "$W/sel.json" --signals dte,nope --out "$W/refused" 2> "$W/err"
+expect "--signals unknown exit" $? 2
+grep -q "unknown signal 'nope'" "$W/err" && ok || bad "--signals unknown: $(cat "$W/err")"
+"$DT" run "$W/sel.json" --signals 'dte,' --out "$W/refused" 2> "$W/err"
+expect "--signals empty name exit" $? 2
+grep -q "an empty name" "$W/err" && ok || bad "--signals empty name: $(cat "$W/err")"
+[ ! -e "$W/refused" ] && ok || bad "--signals refused: something was written"
+# a run of a few signals is a previous run: a whole run replaces it
+"$DT" run "$W/sel.json" --signals ftx --out "$W/all" --quiet 2> "$W/err"
+expect "--signals over a previous run exit" $? 0
+expect "--signals replaced the run" "$(ls "$W/all/signals")" "ftx.csv"
+rm -rf "$W/all"
+
 echo "test_cli: $checks checks, $fails failed"
 [ $fails -eq 0 ]
