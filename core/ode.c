@@ -408,7 +408,8 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
                 err = sqrt(errsum / (double)n);
             }
             /* step control: Gustafsson's predictive controller, as in Hairer's rodas */
-            double fac = isfinite(err) ? fmin(5.0, fmax(1.0 / 6, pow(err, 0.25) / 0.9)) : 5.0;
+            /* x^(1/4) as two square roots (a libm pow was ~3 % of a run) */
+            double fac = isfinite(err) ? fmin(5.0, fmax(1.0 / 6, sqrt(sqrt(err)) / 0.9)) : 5.0;
             if (!(err <= 1) || !all_finite(n, w->y1)) {
                 r->st->rejected++;
                 reject_streak++;
@@ -431,7 +432,7 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
             memcpy(w->f0, w->f1, n * sizeof *y);
             t = tn;
             if (h_acc > 0) {
-                double fg = h_acc / h * pow(err * err / err_acc, 0.25) / 0.9;
+                double fg = h_acc / h * sqrt(sqrt(err * err / err_acc)) / 0.9;
                 fg = fmin(5.0, fmax(1.0 / 6, fg));
                 fac = fmax(fac, fg);
             }

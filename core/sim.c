@@ -210,6 +210,7 @@ typedef struct {
     double g;                     /* gamma*h of the factored matrix */
     dt_stage_lu lu;                /* S = M + g Ct + g^2 Kt, factored */
     double scale[DT_NSTATE];
+    double ascale[DT_NSTATE];      /* atol * scale */
     double slip_scale;             /* error scale of the clutch slips, rad/s */
     double t_cached, te, e;        /* Te(t) and e(t) at the last time f was evaluated */
 } sys_ctx;
@@ -276,9 +277,11 @@ static int sys_lsolve(double *x, const double *b, void *vctx) {
 static double sys_error_norm(const double *e, const double *y0, const double *y1, double rtol,
                              double atol, void *vctx) {
     const sys_ctx *c = vctx;
+    (void)atol; /* atol * scale_j is c->ascale[j] (the run's one atol) */
     double sum = 0;
     for (int j = 0; j < DT_NSTATE; j++) {
-        const double r = e[j] / (atol * c->scale[j] + rtol * fmax(fabs(y0[j]), fabs(y1[j])));
+        const double a = fabs(y0[j]), b = fabs(y1[j]);
+        const double r = e[j] / (c->ascale[j] + rtol * (a > b ? a : b));
         sum += r * r;
     }
     const double *ev = e + DT_NDOF, ws = 1 / (atol * c->slip_scale);
@@ -476,6 +479,7 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
         c->scale[DT_NDOF + i] = wref * c->scale[i];
     }
 
+    for (int i = 0; i < DT_NSTATE; i++) c->ascale[i] = job->solver.atol * c->scale[i];
     c->slip_scale = SLIP_SCALE / job->params.clutch.sigma;
     c->t_cached = NAN;
     dt_ode sys = {DT_NSTATE, sys_rhs, sys_dfdt, sys_lsetup, sys_lsolve, sys_next_break,

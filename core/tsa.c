@@ -149,14 +149,34 @@ int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) 
         if (a->p != a->total) return -1; /* the run did not reach every point */
         const size_t N = a->N;
         long *idx = malloc(a->total * sizeof *idx); /* the record sample of each point, or -1 */
-        if (!idx) return -1;
-        for (size_t p = 0; p < a->total; p++) idx[p] = record_index(acc, point_time(a, p));
+        /* the points that are record samples, in point order: their angle k and sample i
+         * (a third of the points at the defaults; the sums below add in the same order) */
+        size_t *on_k = malloc(a->total * sizeof *on_k), *on_i = malloc(a->total * sizeof *on_i);
+        if (!idx || !on_k || !on_i) {
+            free(idx), free(on_k), free(on_i);
+            return -1;
+        }
+        size_t m = 0;
+        long r = a->r0; /* point_time(a, p) and record_index, without a division per point */
+        for (size_t p = 0, k = 0; p < a->total; p++) {
+            const double t = ((double)r + (double)k / (double)N) / a->f;
+            const double u = (t - acc->t0) * acc->fs;
+            const double ui = u > -0.5 ? (double)(long)(u + 0.5) : -1; /* round(u) for u >= 0 */
+            const double d = u - ui;
+            idx[p] = (d > 1e-7 * fmax(1, fabs(u)) || -d > 1e-7 * fmax(1, fabs(u)) || ui < 0 ||
+                      ui >= (double)acc->n)
+                         ? -1
+                         : (long)ui;
+            if (idx[p] >= 0) on_k[m] = k, on_i[m++] = (size_t)idx[p];
+            if (++k == N) k = 0, r++;
+        }
         for (int s = 0; s < DT_NSIGNALS; s++) { /* signal by signal: both arrays in order */
             const double *x = res->data + (size_t)s * n;
             double *sum = a->sum + (size_t)s * N;
-            for (size_t p = 0, k = 0; p < a->total; p++, k = k + 1 == N ? 0 : k + 1)
-                if (idx[p] >= 0) sum[k] += x[idx[p]];
+            for (size_t j = 0; j < m; j++) sum[on_k[j]] += x[on_i[j]];
         }
+        free(on_k);
+        free(on_i);
         for (int s = 0; s < DT_NSIGNALS; s++) {
             if (!noisy(nz, s)) continue;
             dt_rng rng;
