@@ -288,6 +288,18 @@ static char *put_head(char *o, const char *name, const char *unit) {
 
 static size_t jstr_cap(const char *s) { return 6 * strlen(s ? s : "") + 2; }
 
+/* The decimal digits of v (what api_fmt_double writes for a whole number below 1e15). */
+static char *put_u64(char *o, uint64_t v) {
+    char t[24];
+    char *e = t + sizeof t, *p = e;
+    do {
+        *--p = (char)('0' + v % 10);
+        v /= 10;
+    } while (v);
+    memcpy(o, p, (size_t)(e - p));
+    return o + (e - p);
+}
+
 char *api_spectrum_json(const char *name, const char *unit, dt_window w, int db, double df,
                         const float *amp, size_t nbins, double fmin, double fmax,
                         const dt_peak *peaks, size_t npeaks, size_t *len) {
@@ -310,9 +322,13 @@ char *api_spectrum_json(const char *name, const char *unit, dt_window w, int db,
     o = put_lit(o, db ? ",\"scale\":\"db\",\"df\":" : ",\"scale\":\"linear\",\"df\":");
     o += api_fmt_double(o, df);
     o = put_lit(o, ",\"freq\":[");
+    /* whole-number bins (df whole: fs a multiple of n) as plain digits, the same text as
+     * api_fmt_double's for a whole number under 1e15, several times faster */
+    const int whole = df >= 1 && df == floor(df) && (double)k1 * df < 1e15;
     for (size_t k = k0; k < k1; k++) {
         if (k > k0) *o++ = ',';
-        o += api_fmt_double(o, (double)k * df);
+        if (whole) o = put_u64(o, (uint64_t)((double)k * df));
+        else o += api_fmt_double(o, (double)k * df);
     }
     o = put_lit(o, "],\"amplitude\":[");
     for (size_t k = k0; k < k1; k++) {

@@ -693,6 +693,41 @@ static void test_spectrum_json(void) {
     size_t len;
     char *txt = api_spectrum_text("dte", "rad", DT_WIN_HANN, 0, fs, n, amp, 0, fs / 2, &kin, &len);
     CHECK(txt && strlen(txt) == len);
+    { /* the freq array (whole-number bins) is api_fmt_double's text of each k*df */
+        char *want = malloc(nb * API_FMT_BUF + 16), *o = want;
+        o += sprintf(o, "\"freq\":[");
+        for (size_t k = 0; k < nb; k++) {
+            if (k) *o++ = ',';
+            o += api_fmt_double(o, (double)k * df);
+        }
+        *o++ = ']';
+        *o = '\0';
+        CHECK_MSG(txt && strstr(txt, want), "freq array differs from api_fmt_double's text");
+        free(want);
+    }
+    { /* and so for a fractional df (fs/n = 0.75 Hz) and a large whole one (fs/n = 1e6 Hz) */
+        const double cases[2][2] = {{3000, 4000}, {4e9, 4000}}; /* fs, n */
+        for (int c = 0; c < 2; c++) {
+            const size_t cn = (size_t)cases[c][1], cnb = dt_spectrum_bins(cn);
+            const double cdf = cases[c][0] / cases[c][1];
+            float *ca = calloc(cnb, sizeof *ca);
+            size_t cl;
+            char *ct = api_spectrum_text("x", "m", DT_WIN_HANN, 0, cases[c][0], cn, ca, 0,
+                                         cases[c][0] / 2, &kin, &cl);
+            char *want = malloc(cnb * API_FMT_BUF + 16), *o = want;
+            o += sprintf(o, "\"freq\":[");
+            for (size_t k = 0; k < cnb; k++) {
+                if (k) *o++ = ',';
+                o += api_fmt_double(o, (double)k * cdf);
+            }
+            *o++ = ']';
+            *o = '\0';
+            CHECK_MSG(ct && strstr(ct, want), "freq array (df %g) differs", cdf);
+            free(want);
+            free(ct);
+            free(ca);
+        }
+    }
     cJSON *j = cJSON_ParseWithLength(txt, len);
     CHECK(j != NULL);
     if (j) {
