@@ -5,6 +5,8 @@
 # space ran out must not fail: its results are held and retried; meanwhile /healthz answers
 # 503 and new jobs 507 (problem+json); once space is back (a filler file on the tmpfs
 # removed) every accepted job succeeds, exactly once, and /healthz is 200 again.
+# DT_DISKFULL_LEASE: the server's --lease (default 3600: no rescue of lapsed leases runs
+# during the test; 3: one every second, beside the fault).
 # The tmpfs lives in a private mount namespace (unshare -m) and the cluster is started inside
 # it (scripts/pg-cluster.sh), so the machine's own mounts are never touched; needs root
 # (mount, the postgres user) and Debian's postgresql-15 — elsewhere skipped (77) with why.
@@ -56,7 +58,9 @@ sql() { psql "$db" -qAt -c "$1"; }
 
 start() {
   : >"$work/log"
-  "$bin" serve --listen 127.0.0.1:0 --db "$db" --workers 1 --grace 1 2>>"$work/log" &
+  "$bin" serve --listen 127.0.0.1:0 --db "$db" --workers 1 --grace 1 \
+    --lease "${DT_DISKFULL_LEASE:-3600}" \
+    2>>"$work/log" &
   pid=$!
   i=0
   until port=$(sed -n 's/^listening on 127.0.0.1:\([0-9]*\)$/\1/p' "$work/log") &&
@@ -90,27 +94,35 @@ ended_or_full() {
   [ "$s" = succeeded ] || [ "$s" = failed ] || [ "$(health)" = 503 ]
 }
 JOB='{"scenario":"local","output":{"duration":0.5,"discard":0.1}}'
+# Job n of the filling: its own physics (a duration of its own), so that its results are
+# stored, not reused from an identical job's.
+job_n() { printf '{"scenario":"local","output":{"duration":0.%03d,"discard":0.1}}' $((500 + $1)); }
 
 start
 wait_for "/healthz" 10 health_is 200
 # One job with room to spare: how much room a job's results take here.
+used_kib() { df -k "$work/ts" | awk 'NR == 2 { print $3 }'; }
+used0=$(used_kib)
 r=$(post "$JOB")
 [ "${r%% *}" = 202 ] || fail "the first job: $r ($(cat "$work/out"))"
 first=$(job_id)
 wait_for "job $first" 60 state_is "$first" succeeded
 accepted=$first
-# The tmpfs filled but for 512 KiB (some jobs' results): the jobs that follow fill it.
+job_kib=$(($(used_kib) - used0))
+echo "one job's row and results: $job_kib KiB in the tablespace"
+# The tmpfs filled but for room for about two and a half such jobs: the jobs that follow
+# fill it.
 dd if=/dev/zero of="$work/ts/filler" bs=64k 2>/dev/null || true
 size=$(stat -c %s "$work/ts/filler")
-truncate -s $((size - 524288)) "$work/ts/filler"
+truncate -s $((size - job_kib * 1024 * 5 / 2)) "$work/ts/filler"
 held=
 n=0
 while [ $n -lt 100 ]; do
   n=$((n + 1))
-  r=$(post "$JOB")
+  r=$(post "$(job_n $n)")
   case ${r%% *} in
     202) j=$(job_id); accepted="$accepted $j" ;;
-    507) break ;;
+    507) held=$j; break ;; # the fault, seen by the insert: the job before holds its results
     *) fail "job $n while filling: $r ($(cat "$work/out"))" ;;
   esac
   wait_for "job $j to end or the storage to fill" 60 ended_or_full "$j"
@@ -118,6 +130,8 @@ while [ $n -lt 100 ]; do
   if health_is 503; then held=$j; break; fi
 done
 [ -n "$held" ] || fail "100 jobs did not fill the tablespace (or no fault was reported)"
+[ "$(state_of "$held")" = succeeded ] && fail "job $held succeeded: the fault came before it"
+wait_for "/healthz 503" 10 health_is 503
 echo "the tablespace filled at job $n ($(df -k "$work/ts" | awk 'NR == 2 { print $4 }') KiB free)"
 curl -s "$base/healthz" | grep -q 'storage full' || fail "/healthz does not say why"
 r=$(post "$JOB")
@@ -126,12 +140,23 @@ case "$r" in *application/problem+json*) ;; *) fail "507 is not problem+json: $r
 grep -q 'storage is full' "$work/out" || fail "the 507 does not say why: $(cat "$work/out")"
 s=$(state_of "$held")
 [ "$s" = running ] || [ "$s" = queued ] || fail "job $held is $s while its results wait"
-grep -q "job $held: no space to store the results; holding them" "$work/log" ||
-  fail "the log does not say the results are held"
-sleep 2 # a few retries while still full: nothing changes
-health_is 503 || fail "/healthz left 503 while the storage is still full"
+# (the flag is up a moment before the worker logs why)
+held_logged() { grep -q "job $held: no space to store the results; holding them" "$work/log"; }
+wait_for "the log to say the results of $held are held" 10 held_logged
+# Three seconds still full: held results retried every second, the heartbeat's writes
+# (and with a short lease the rescue of lapsed leases, every lease/3 s) go in beside the
+# point: the fault stays reported throughout and new jobs still get 507.
+i=0
+while [ $i -lt 30 ]; do
+  health_is 503 ||
+    fail "/healthz $(health) while the storage is still full ($(grep -c 'writable again' \
+          "$work/log") 'storage writable again' in the log)"
+  i=$((i + 1)); sleep 0.1
+done
 s=$(state_of "$held")
 [ "$s" = running ] || [ "$s" = queued ] || fail "job $held is $s after retries while full"
+r=$(post "$JOB")
+[ "${r%% *}" = 507 ] || fail "a new job after 3 s still full: $r, want 507"
 
 rm -f "$work/ts/filler"
 for j in $accepted; do
