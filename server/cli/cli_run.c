@@ -543,7 +543,8 @@ typedef struct {
     uint64_t keep;                   /* bit s: signal s is written (--signals) */
     int nplans;                      /* the writers' spectrum plans to make */
     dt_spectrum_plan *plan[16];
-    dt_diag_plan *p_rec;
+    dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS]; /* the TSA's: its points per turn, foreseen */
+    double f_shaft[DT_NSHAFTS];              /* the shafts' rotation frequencies */
 } streamer;
 
 /* The t column t0 + k/fs, each value's text back to back with offsets. 0 or -1 (memory). */
@@ -650,6 +651,12 @@ static int stream_prepare(streamer *st, const dt_result *res) {
     for (int i = 0; i < st->nplans; i++)
         if (!(st->plan[i] = dt_spectrum_plan_new(st->n))) return -1;
     if (!(st->p_rec = dt_diag_plan_new(st->n))) return -1;
+    for (int h = 0; h < DT_NSHAFTS; h++) { /* as dt_simulate's TSA will size them */
+        long r0;
+        const size_t N = dt_tsa_points(st->f_shaft[h], res->fs);
+        if (dt_tsa_revolutions(st->f_shaft[h], res->t0, res->fs, res->n, &r0) >= 2 && N >= 8)
+            st->p_tsa[h] = dt_diag_plan_new(N);
+    }
     if (make_tcol(res->t0, res->fs, res->n, &st->tcol, &st->toff)) return -1;
 #ifdef O_TMPFILE
     if (st->tmp_dirfd >= 0) {
@@ -756,8 +763,13 @@ static void on_samples(const dt_result *res, size_t ready, void *ctx) {
     pthread_mutex_unlock(&st->mu);
 }
 
-static void stream_init(streamer *st, int tmp_dirfd, int nplans, uint64_t keep) {
+static void stream_init(streamer *st, int tmp_dirfd, int nplans, uint64_t keep,
+                        const dt_params *p) {
     memset(st, 0, sizeof *st);
+    dt_kinematics kin;
+    dt_kinematics_of(p, &kin);
+    st->f_shaft[DT_SHAFT_PINION] = kin.fp;
+    st->f_shaft[DT_SHAFT_WHEEL] = kin.fw;
     st->keep = keep;
     pthread_mutex_init(&st->mu, NULL);
     pthread_cond_init(&st->cv, NULL);
@@ -777,6 +789,7 @@ static void stream_free(streamer *st) {
     free(st->toff);
     for (int i = 0; i < st->nplans; i++) dt_spectrum_plan_free(st->plan[i]);
     dt_diag_plan_free(st->p_rec);
+    for (int h = 0; h < DT_NSHAFTS; h++) dt_diag_plan_free(st->p_tsa[h]);
     pthread_mutex_destroy(&st->mu);
     pthread_cond_destroy(&st->cv);
 }
@@ -991,8 +1004,15 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
         for (; nplans < nthreads; nplans++)
             args[nplans] = (writer_arg){&w, dt_spectrum_plan_new(n)};
     }
-    for (int h = 0; h < DT_NSHAFTS; h++)
-        if (res->tsa[h].data) w.p_tsa[h] = dt_diag_plan_new(res->tsa[h].points);
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        if (!res->tsa[h].data) continue;
+        if (st && st->p_tsa[h] && dt_diag_plan_size(st->p_tsa[h]) == res->tsa[h].points) {
+            w.p_tsa[h] = st->p_tsa[h]; /* foreseen right */
+            st->p_tsa[h] = NULL;
+        } else {
+            w.p_tsa[h] = dt_diag_plan_new(res->tsa[h].points);
+        }
+    }
     if (mkdirat(dfd, "signals", 0777) ||
         (w.sig_fd = openat(dfd, "signals", O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC)) < 0) {
         fprintf(stderr, "%s: cannot create %s/signals: %s\n", PROG, shown, strerror(errno));
@@ -1363,7 +1383,7 @@ int cmd_run(int argc, char **argv) {
     srv_now_rfc3339(started_at);
     /* with two writers or more, one of them formats the CSVs during the simulation */
     streamer sm;
-    stream_init(&sm, nthreads >= 2 ? open_tmp_home(pl) : -1, nthreads, keep);
+    stream_init(&sm, nthreads >= 2 ? open_tmp_home(pl) : -1, nthreads, keep, &req->job.params);
     pthread_t sth;
     const int streaming = nthreads >= 2 && !pthread_create(&sth, NULL, stream_main, &sm);
     double t_sim = srv_monotonic();
