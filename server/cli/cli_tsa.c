@@ -11,23 +11,19 @@
 #include <string.h>
 #include <unistd.h>
 
-/* Writes buf into a new name of dfd (O_EXCL, O_NOFOLLOW: never over or through anything). */
-static int put_file(int dfd, const char *name, const char *buf, size_t len) {
-    int fd = openat(dfd, name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
-    if (fd < 0) return -1;
+/* Writes all of buf to fd. 0, or -1 with errno. */
+static int write_fd_all(int fd, const char *buf, size_t len) {
     size_t off = 0;
     while (off < len) {
         ssize_t w = write(fd, buf + off, len - off);
         if (w < 0 && errno == EINTR) continue;
         if (w <= 0) {
-            int e = w < 0 ? errno : EIO;
-            close(fd);
-            errno = e;
+            if (w == 0) errno = EIO;
             return -1;
         }
         off += (size_t)w;
     }
-    return close(fd);
+    return 0;
 }
 
 int cli_write_tsa(int dfd, const char *shown, const dt_result *res, char *err, size_t errlen) {
@@ -41,30 +37,44 @@ int cli_write_tsa(int dfd, const char *shown, const dt_result *res, char *err, s
         const dt_tsa_set *t = &res->tsa[h];
         if (!t->data) continue;
         const size_t N = t->points;
-        const size_t cap = 64 + (size_t)DT_NSIGNALS * 24 + N * ((size_t)DT_NSIGNALS + 1) * 18;
+        /* written a block of rows at a time from one small buffer: a whole file's buffer
+         * (~2 MB) would cost a page fault per 4 KiB, dearer here than formatting it */
+        enum { ROWS = 256 };
+        const size_t row_cap = ((size_t)DT_NSIGNALS + 1) * 18;
+        const size_t cap = 64 + (size_t)DT_NSIGNALS * 24 + ROWS * row_cap;
         char *buf = malloc(cap + API_FMT_BUF), *o = buf;
-        if (!buf) {
-            snprintf(err, errlen, "out of memory");
+        char name[64];
+        snprintf(name, sizeof name, "%s.csv", dt_shaft_name(h));
+        int fd = buf ? openat(tfd, name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC,
+                              0666)
+                     : -1;
+        if (!buf || fd < 0) {
+            if (buf) snprintf(err, errlen, "cannot create %s/tsa/%s: %s", shown, name, strerror(errno));
+            else snprintf(err, errlen, "out of memory");
+            free(buf);
             close(tfd);
             return -1;
         }
         o += sprintf(o, "angle_deg");
         for (int s = 0; s < DT_NSIGNALS; s++) o += sprintf(o, ",%s", dt_signal_table()[s].name);
         *o++ = '\n';
-        for (size_t k = 0; k < N; k++) {
+        int bad = 0, e = 0;
+        for (size_t k = 0; k < N && !bad; k++) {
             o += api_fmt_double(o, 360.0 * (double)k / (double)N);
             for (int s = 0; s < DT_NSIGNALS; s++) {
                 *o++ = ',';
                 o += api_fmt_float(o, (float)t->data[(size_t)s * N + k]);
             }
             *o++ = '\n';
+            if ((size_t)(o - buf) > cap - row_cap || k + 1 == N) {
+                if (write_fd_all(fd, buf, (size_t)(o - buf))) bad = 1, e = errno;
+                o = buf;
+            }
         }
-        char name[64];
-        snprintf(name, sizeof name, "%s.csv", dt_shaft_name(h));
-        int bad = put_file(tfd, name, buf, (size_t)(o - buf));
+        if (close(fd) && !bad) bad = 1, e = errno;
         free(buf);
         if (bad) {
-            snprintf(err, errlen, "cannot write %s/tsa/%s: %s", shown, name, strerror(errno));
+            snprintf(err, errlen, "cannot write %s/tsa/%s: %s", shown, name, strerror(e));
             close(tfd);
             return -1;
         }
