@@ -79,7 +79,7 @@ submit() {
       "data = \"$(echo "$pre$i}}}" | sed 's/"/\\"/g')\"" 'output = "/dev/null"' 'write-out = "%{http_code}\n"' >>"$work/cfg"
     i=$((i + 1))
   done
-  curl -s -Z --parallel-max 8 -K "$work/cfg" >"$work/codes" || true
+  curl -s --no-progress-meter -Z --parallel-max 8 -K "$work/cfg" >"$work/codes" || true
   bad=$(grep -cvx 202 "$work/codes" || true)
   [ "$bad" = 0 ] || echo "   ($bad POSTs not 202: $(sort "$work/codes" | uniq -c | tr -s ' \n' ' '))"
 }

@@ -1,15 +1,16 @@
 #!/bin/sh
 # What crosses nodes (issue 14), two nodes on one PostgreSQL, one worker each:
-#  - /v1/nodes on either node lists both, alive, with their workers; a node running a job
-#    shows busy 1 (its heartbeat, every 0.5 s), and jobs_done counts what it finished;
+#  - /v1/nodes on either node lists both, alive, with their workers, host, started_at and
+#    heartbeat_at; a node running a job shows busy 1 (its heartbeat, every 0.5 s), 0 after;
 #  - cancel across nodes: a long job running on one node, cancelled through the other,
 #    ends cancelled (API.md: a running job within a fraction of a second; here the
 #    runner hears of it through its heartbeat) and is not run again; printed: the seconds
 #    from the cancel's 202 to the state cancelled;
 #  - idempotency across nodes: the same Idempotency-Key and body on A then B gives the same
 #    job (202, then 200); with another body 409; two at once, one to each node, give one job;
-#  - result reuse across nodes: a job with the physics of one already run on the other
-#    node succeeds sharing its results (the same summary) without running.
+#  - jobs_done of each node in /v1/nodes is the number of jobs the store says it finished;
+#  - result reuse across nodes: a job with the physics of one run on node a, submitted with
+#    only node b up, succeeds on b sharing a's results (reused_from, the same summary).
 #   across_nodes.sh DRIVETRAIN_BINARY
 . "$(dirname "$0")/lib.sh"
 pg_up
@@ -74,44 +75,19 @@ http POST "$B/v1/jobs" '{"output":{"duration":0.06,"discard":0},"label":"idem-ac
 for r in 1 2 3 4 5; do
   K="across-$$-race-$r"
   Jr="{\"output\":{\"duration\":0.05,\"discard\":0,\"noise\":{\"snr_db\":20,\"seed\":$r}},\"label\":\"idem-race\"}"
+  cpids=""
   for n in a b; do
     curl -s -o "$work/race.$n" -w '%{http_code}' -H 'Content-Type: application/json' \
       -H "Idempotency-Key: $K" --data-binary "$Jr" "$(url_of $n)/v1/jobs" >"$work/race.$n.code" &
+    cpids="$cpids $!"
   done
-  wait
+  for p in $cpids; do wait "$p" || true; done   # the curls (a bare wait would wait for the nodes)
   ia=$(jq_ "$(cat "$work/race.a")" "j->>'id'") ib=$(jq_ "$(cat "$work/race.b")" "j->>'id'")
   codes="$(cat "$work/race.a.code") $(cat "$work/race.b.code")"
   case $codes in "202 200"|"200 202") ;; *) fail "key $K sent to both at once: $codes" ;; esac
   [ "$ia" = "$ib" ] && [ -n "$ia" ] || fail "key $K sent to both at once: ids $ia and $ib"
   [ "$(q "SELECT count(*) FROM jobs WHERE idem_key = '$K'")" = 1 ] || fail "key $K: $(q "SELECT count(*) FROM jobs WHERE idem_key = '$K'") jobs"
 done
-
-say "result reuse across nodes"
-R='{"scenario":"profile","output":{"duration":1,"discard":0.5},"label":"reuse-1"}'
-http POST "$A/v1/jobs" "$R"
-r1=$(jq_ "$body" "j->>'id'")
-wait_for 120 "job $r1 succeeded" state_is "$A" "$r1" succeeded || true
-n1=$(q "SELECT node FROM jobs WHERE id = '$r1'")
-case $n1 in a) o=b ;; *) o=a ;; esac
-# The same physics (another label), submitted to the other node while the one that ran the
-# first is kept busy, so that the other node claims it.
-http POST "$(url_of "$n1")/v1/jobs" "$LONG"
-lid=$(jq_ "$body" "j->>'id'")
-busy_on() { [ "$(q "SELECT count(*) FROM jobs WHERE id = '$lid' AND state = 'running' AND node = '$n1'")" = 1 ]; }
-if wait_for 60 "the long job on node $n1" busy_on; then
-  http POST "$(url_of "$o")/v1/jobs" '{"scenario":"profile","output":{"duration":1,"discard":0.5},"label":"reuse-2"}'
-  r2=$(jq_ "$body" "j->>'id'")
-  wait_for 120 "job $r2 succeeded" state_is "$B" "$r2" succeeded || true
-  [ "$(q "SELECT node FROM jobs WHERE id = '$r2'")" = "$o" ] || fail "job $r2 ran on node $(q "SELECT node FROM jobs WHERE id = '$r2'"), not $o"
-  [ "$(q "SELECT reused_from FROM jobs WHERE id = '$r2'")" = "$(q "SELECT seq FROM jobs WHERE id = '$r1'")" ] ||
-    fail "job $r2 (node $o) did not reuse job $r1's results (node $n1): reused_from '$(q "SELECT reused_from FROM jobs WHERE id = '$r2'")'"
-  grep -q "job $r2 running -> succeeded.*reused" "$work/$o.log" || fail "node $o's log does not say job $r2 reused results"
-  http GET "$A/v1/jobs/$r1"; s1=$body
-  http GET "$B/v1/jobs/$r2"; s2=$body
-  same_json "$s1" "$s2" '{summary}' || fail "the reused job's summary differs from its source's"
-  echo "   job $r2 on node $o reused job $r1's results (node $n1)"
-  http POST "$A/v1/jobs/$lid/cancel"
-fi
 
 say "jobs_done per node against the store"
 none_left() { [ "$(q "SELECT count(*) FROM jobs WHERE state IN ('queued', 'running')")" = 0 ]; }
@@ -123,5 +99,28 @@ for n in a b; do
   echo "   node $n: jobs_done $d, finished by it in the store $fin"
   [ "$d" = "$fin" ] || fail "node $n: jobs_done $d, the store has $fin jobs finished by it"
 done
-for n in a b; do node_stop $n; done
+say "result reuse across nodes"
+# The first run on node a alone, the same physics (another label) then on node b alone:
+# b must share a's results instead of running.
+node_stop b
+R='{"scenario":"profile","output":{"duration":1,"discard":0.5},"label":"reuse-1"}'
+http POST "$A/v1/jobs" "$R"
+r1=$(jq_ "$body" "j->>'id'")
+wait_for 120 "job $r1 succeeded" state_is "$A" "$r1" succeeded || true
+node_start b --workers 1 --lease 5
+node_stop a
+B=$(node_url b)
+http POST "$B/v1/jobs" '{"scenario":"profile","output":{"duration":1,"discard":0.5},"label":"reuse-2"}'
+r2=$(jq_ "$body" "j->>'id'")
+wait_for 120 "job $r2 succeeded" state_is "$B" "$r2" succeeded || true
+[ "$(q "SELECT node FROM jobs WHERE id = '$r1'") $(q "SELECT node FROM jobs WHERE id = '$r2'")" = "a b" ] ||
+  fail "jobs $r1 and $r2 ran on nodes $(q "SELECT node FROM jobs WHERE id IN ('$r1', '$r2') ORDER BY seq" | tr '\n' ' '), not a then b"
+[ "$(q "SELECT reused_from FROM jobs WHERE id = '$r2'")" = "$(q "SELECT seq FROM jobs WHERE id = '$r1'")" ] ||
+  fail "job $r2 (node b) did not reuse job $r1's results (node a): reused_from '$(q "SELECT reused_from FROM jobs WHERE id = '$r2'")'"
+grep -q "job $r2 running -> succeeded.*reused" "$work/b.log" || fail "node b's log does not say job $r2 reused results"
+http GET "$B/v1/jobs/$r1"; s1=$body
+http GET "$B/v1/jobs/$r2"; s2=$body
+same_json "$s1" "$s2" '{summary}' || fail "the reused job's summary differs from its source's"
+echo "   job $r2 on node b reused job $r1's results (node a)"
+node_stop b
 finish

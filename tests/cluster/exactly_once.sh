@@ -29,7 +29,7 @@ while [ $i -le "$N" ]; do
   i=$((i + 1))
 done
 t0=$(now)
-curl -s -Z --parallel-max 8 -K "$cfg" >"$work/codes" || true
+curl -s --no-progress-meter -Z --parallel-max 8 -K "$cfg" >"$work/codes" || true
 echo "   submitted in $(since "$t0") s: $(sort "$work/codes" | uniq -c | tr -s ' \n' ' ')"
 [ "$(grep -cx 202 "$work/codes")" = "$N" ] || fail "not every POST answered 202: $(sort "$work/codes" | uniq -c | tr -s ' \n' ' ')"
 

@@ -6,13 +6,17 @@
 # run of the same body on SQLite (the reference: the same deterministic run through the
 # other backend): every signal's samples byte for byte (CSV), the summary equal as JSON
 # values but for the solver's wall seconds. Printed: the seconds from the kill to the
-# success (the lease plus one run of the job). Then the same with the killed node started
-# again at once under the same --node-id (what a supervisor with fixed ids does): the job
-# must not stay stuck on the id's earlier claim.
-#   failover.sh DRIVETRAIN_BINARY
+# success (the lease plus one run of the job).
+# With same-id, the killed node is started again at once under the same --node-id (what a
+# supervisor with fixed ids, such as compose with DRIVETRAIN_NODE_ID, does): the job must
+# not stay stuck on the id's earlier claim (the new process renewing a lease it does not run).
+#   failover.sh DRIVETRAIN_BINARY [other|same-id]
 . "$(dirname "$0")/lib.sh"
+PHASE=${2:-other}
+case $PHASE in other|same-id) ;; *) echo "failover.sh: other or same-id, not '$PHASE'"; exit 2 ;; esac
 LEASE=3
 BODY='{"scenario":"local","output":{"duration":6,"discard":5.5},"label":"failover"}'
+pg_up                                  # (its psql reads the JSON, also the reference's)
 
 say "reference: the job on a single node (SQLite)"
 "$BIN" serve --listen 127.0.0.1:0 --db "$work/ref/ref.db" --workers 1 >/dev/null 2>"$work/ref.log" &
@@ -41,7 +45,6 @@ echo "   reference $ref_id: $(echo "$signals" | wc -w) signals"
 node_stop ref
 nodes=""
 
-pg_up
 same_results() {   # URL ID: the job's results are the reference's
   ok=0
   http GET "$1/v1/jobs/$2"
@@ -55,8 +58,8 @@ same_results() {   # URL ID: the job's results are the reference's
 }
 running_on() { r=$(q "SELECT node FROM jobs WHERE id = '$1' AND state = 'running'"); [ -n "$r" ]; }
 
-for phase in other same-id; do
-  say "phase $phase: kill -9 of the node running the job"
+for phase in $PHASE; do
+  say "$phase: kill -9 of the node running the job"
   node_start a --workers 1 --lease $LEASE
   node_start b --workers 1 --lease $LEASE
   http POST "$(node_url a)/v1/jobs" "$BODY"

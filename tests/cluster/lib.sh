@@ -17,6 +17,7 @@
 #   wait_for SECONDS WHAT CMD...         until CMD succeeds; fails the test naming WHAT
 #   check COND-STATUS MESSAGE / fail MESSAGE   count a failure (the test goes on)
 #   finish                     exit status and the summary line
+# The helpers' own variables start with _ (sh has no locals: a caller's $n or $u stays its).
 # Bound: the waits' limits are generous hang guards on a loaded 2-core machine, never the
 # property checked; what a test measures (seconds to failover, to cancel) it prints.
 set -eu
@@ -37,9 +38,9 @@ since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.2f", b - a }'; 
 cleanup() {
   rc=$?
   trap - EXIT INT TERM
-  for n in $nodes; do
-    p=$(cat "$work/$n.pid" 2>/dev/null) || continue
-    kill -9 "$p" 2>/dev/null || true
+  for _n in $nodes; do
+    _p=$(cat "$work/$_n.pid" 2>/dev/null) || continue
+    kill -9 "$_p" 2>/dev/null || true
   done
   [ ! -d "$work/pg" ] || sh "$PGSH" stop "$work/pg" >/dev/null 2>&1 || true
   if [ "$rc" = 0 ] && [ "$failures" = 0 ] && [ -z "${KEEP_TMP:-}" ]; then rm -rf "$work"
@@ -76,45 +77,45 @@ same_json() {
 
 # ---- nodes ---------------------------------------------------------------------------------
 node_start() {   # NAME [serve flags...]
-  n=$1; shift
-  : >"$work/$n.log"
-  "$BIN" serve --listen 127.0.0.1:0 --db "$PGURL" --node-id "$n" "$@" >/dev/null 2>>"$work/$n.log" &
-  echo $! >"$work/$n.pid"
-  case " $nodes " in *" $n "*) ;; *) nodes="$nodes $n" ;; esac
-  i=0
-  until p=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$work/$n.log" | tail -n 1) &&
-        [ -n "$p" ] && curl -fs -o /dev/null "http://127.0.0.1:$p/healthz"; do
-    i=$((i + 1))
-    if [ $i -gt 600 ] || ! kill -0 "$(cat "$work/$n.pid")" 2>/dev/null; then
-      tail -n 20 "$work/$n.log"; echo "FAIL: node $n did not start"; exit 1
+  _n=$1; shift
+  : >"$work/$_n.log"
+  "$BIN" serve --listen 127.0.0.1:0 --db "$PGURL" --node-id "$_n" "$@" >/dev/null 2>>"$work/$_n.log" &
+  echo $! >"$work/$_n.pid"
+  case " $nodes " in *" $_n "*) ;; *) nodes="$nodes $_n" ;; esac
+  _i=0
+  until _p=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$work/$_n.log" | tail -n 1) &&
+        [ -n "$_p" ] && curl -fs -o /dev/null "http://127.0.0.1:$_p/healthz"; do
+    _i=$((_i + 1))
+    if [ $_i -gt 600 ] || ! kill -0 "$(cat "$work/$_n.pid")" 2>/dev/null; then
+      tail -n 20 "$work/$_n.log"; echo "FAIL: node $_n did not start"; exit 1
     fi
     sleep 0.05
   done
-  echo "$p" >"$work/$n.port"
+  echo "$_p" >"$work/$_n.port"
 }
 node_url() { echo "http://127.0.0.1:$(cat "$work/$1.port")"; }
 node_pid() { cat "$work/$1.pid"; }
 node_kill9() {
-  p=$(node_pid "$1")
-  kill -9 "$p"
-  wait "$p" 2>/dev/null || true
+  _p=$(node_pid "$1")
+  kill -9 "$_p"
+  wait "$_p" 2>/dev/null || true
 }
 node_stop() {
-  p=$(node_pid "$1")
-  kill -TERM "$p" 2>/dev/null || return 0
-  c=0
-  wait "$p" || c=$?
-  [ "$c" = 0 ] || fail "node $1 exited $c on SIGTERM"
+  _p=$(node_pid "$1")
+  kill -TERM "$_p" 2>/dev/null || return 0
+  _c=0
+  wait "$_p" || _c=$?
+  [ "$_c" = 0 ] || fail "node $1 exited $_c on SIGTERM"
 }
 
 # ---- HTTP ----------------------------------------------------------------------------------
 http() {   # METHOD URL [BODY] [HEADER...]
-  m=$1 u=$2; shift 2
-  b=""
-  if [ $# -gt 0 ]; then b=$1; shift; fi
-  set -- -s -S -X "$m" -D "$work/.h" -o "$work/.b" -w '%{http_code}' "$@"
-  if [ -n "$b" ]; then set -- "$@" -H 'Content-Type: application/json' --data-binary "$b"; fi
-  code=$(curl "$@" "$u") || code=000
+  _m=$1 _u=$2; shift 2
+  _b=""
+  if [ $# -gt 0 ]; then _b=$1; shift; fi
+  set -- -s -S -X "$_m" -D "$work/.h" -o "$work/.b" -w '%{http_code}' "$@"
+  if [ -n "$_b" ]; then set -- "$@" -H 'Content-Type: application/json' --data-binary "$_b"; fi
+  code=$(curl "$@" "$_u") || code=000
   body=$(cat "$work/.b" 2>/dev/null || true)
   headers=$(tr -d '\r' <"$work/.h" 2>/dev/null || true)
   rm -f "$work/.b" "$work/.h"
@@ -122,11 +123,11 @@ http() {   # METHOD URL [BODY] [HEADER...]
 header() { echo "$headers" | sed -n "s/^$1: *//Ip" | tail -n 1; }
 
 wait_for() {   # SECONDS WHAT CMD...: 0 when CMD succeeded in time, else 1 (and a failure)
-  lim=$1 what=$2; shift 2
-  t0w=$(now)
+  _lim=$1 _what=$2; shift 2
+  _t0w=$(now)
   while ! "$@"; do
-    if [ "$(awk -v a="$t0w" -v b="$(now)" -v l="$lim" 'BEGIN { print (b - a > l) }')" = 1 ]; then
-      fail "$what: not within ${lim} s"; return 1
+    if [ "$(awk -v a="$_t0w" -v b="$(now)" -v l="$_lim" 'BEGIN { print (b - a > l) }')" = 1 ]; then
+      fail "$_what: not within ${_lim} s"; return 1
     fi
     sleep 0.05
   done
