@@ -46,6 +46,10 @@ x-node-env: &node-env
   DRIVETRAIN_WORKERS: "${DRIVETRAIN_WORKERS:-}"
   DRIVETRAIN_LEASE: "${DRIVETRAIN_LEASE:-30}"
   DRIVETRAIN_GRACE: "${DRIVETRAIN_GRACE:-20}"
+  # No DRIVETRAIN_NODE_ID: each start of a node is a new node (HOST-PID-RANDOM, the host
+  # being the container's), so that the claims of a killed one lapse however fast it comes
+  # back. (A fixed id reused by a restarted node currently keeps renewing its dead
+  # predecessor's leases: tests/cluster's cluster_failover_same_id.)
 
 services:
   postgres:
@@ -68,16 +72,12 @@ services:
     <<: *node
     ports:
       - "127.0.0.1:${DRIVETRAIN_NODE1_PORT:-8081}:8080"
-    environment:
-      <<: *node-env
-      DRIVETRAIN_NODE_ID: node1
+    environment: *node-env
   node2:
     <<: *node
     ports:
       - "127.0.0.1:${DRIVETRAIN_NODE2_PORT:-8082}:8080"
-    environment:
-      <<: *node-env
-      DRIVETRAIN_NODE_ID: node2
+    environment: *node-env
 
 volumes:
   postgres-data:

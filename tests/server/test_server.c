@@ -952,12 +952,31 @@ static int worker_count(void) {
     return n > 0 ? n : 2;
 }
 
+/* The workers that may take this suite's jobs: on a shared store (several nodes, API.md
+ * Several nodes) those of every live node in /v1/nodes, so that "all workers busy" means
+ * all of them; one node's otherwise. */
+static int all_workers(void) {
+    resp r;
+    int n = 0;
+    if (get("/v1/nodes", &r) == 200) {
+        cJSON *j = json_of(&r);
+        const cJSON *nd;
+        cJSON_ArrayForEach(nd, cJSON_GetObjectItemCaseSensitive(j, "nodes")) {
+            if (cJSON_IsTrue(cJSON_GetObjectItemCaseSensitive(nd, "alive")))
+                n += (int)jnum(nd, "workers");
+        }
+        cJSON_Delete(j);
+    }
+    resp_free(&r);
+    return n > 0 ? n : worker_count();
+}
+
 /* A job that runs for a while (long simulated duration, few samples kept). */
 static const char *LONG_BODY = "{\"scenario\":\"healthy\",\"output\":{\"duration\":25,"
                                "\"discard\":24.9},\"label\":\"long\"}";
 
 static void test_cancel_and_delete(void) {
-    int w = worker_count();
+    int w = all_workers();
     char blockers[64][64], queued[64];
     if (w > 64) w = 64;
     for (int i = 0; i < w; i++) CHECK(submit(LONG_BODY, blockers[i]) == 0);
@@ -1247,7 +1266,7 @@ static void test_crash_recovery(void) {
         printf("crash recovery: skipped (black box without SERVER_RESTART)\n");
         return;
     }
-    int w = worker_count();
+    int w = all_workers();
     enum { EXTRA = 4 };
     char ids[64 + EXTRA][64];
     int n = 0;
