@@ -28,23 +28,36 @@ int srv_store_node_register(srv_store *st, const srv_node_info *n) {
     st->lease_ms = (long long)(n->lease * 1000.0 + 0.5);
     if (st->lease_ms < 1) st->lease_ms = 1;
     st->registered = 1;
-    srv_db *db = w_begin(st, 0);
+    srv_db *db = w_begin(st, 1);
     if (!db) return -1;
     char now[32], sql[700];
     srv_now_rfc3339(now);
-    snprintf(sql, sizeof sql,
-             "INSERT INTO nodes (id, host, started_at, heartbeat_at, heartbeat_ms, workers, "
-             "busy, jobs_done, lease_ms, left_at) VALUES (?, ?, ?, ?, %s, ?, 0, 0, ?, NULL) "
-             "ON CONFLICT (id) DO UPDATE SET host = excluded.host, started_at = "
-             "excluded.started_at, heartbeat_at = excluded.heartbeat_at, heartbeat_ms = "
-             "excluded.heartbeat_ms, workers = excluded.workers, busy = 0, lease_ms = "
-             "excluded.lease_ms, left_at = NULL",
-             srv_db_now_ms(db));
-    long long ch = run(q(db, sql, "ssssii", n->id, n->host, n->started_at[0] ? n->started_at : now,
-                         now, (long long)n->workers, st->lease_ms));
+    /* A node restarted under its --node-id: the jobs its previous life claimed are not
+     * running in this process, and this heartbeat would renew their leases for ever. Their
+     * leases lapse now, and the rescue below takes them back. */
+    long long ch = run(q(db,
+                         "UPDATE jobs SET lease_until = 0 WHERE state = 'running' AND node = ?",
+                         "s", n->id));
+    if (ch > 0)
+        srv_log("store: node %s restarted: %lld job(s) of its previous run back to the rescue",
+                n->id, ch);
+    if (ch >= 0) {
+        snprintf(sql, sizeof sql,
+                 "INSERT INTO nodes (id, host, started_at, heartbeat_at, heartbeat_ms, workers, "
+                 "busy, jobs_done, lease_ms, left_at) VALUES (?, ?, ?, ?, %s, ?, 0, 0, ?, NULL) "
+                 "ON CONFLICT (id) DO UPDATE SET host = excluded.host, started_at = "
+                 "excluded.started_at, heartbeat_at = excluded.heartbeat_at, heartbeat_ms = "
+                 "excluded.heartbeat_ms, workers = excluded.workers, busy = 0, lease_ms = "
+                 "excluded.lease_ms, left_at = NULL",
+                 srv_db_now_ms(db));
+        ch = run(q(db, sql, "ssssii", n->id, n->host, n->started_at[0] ? n->started_at : now,
+                   now, (long long)n->workers, st->lease_ms));
+    }
     if (ch < 0) log_db(st, db, "node register");
-    w_end(st, db, 0, ch >= 0);
-    return ch < 0 ? -1 : 0;
+    w_end(st, db, 1, ch >= 0);
+    if (ch < 0) return -1;
+    /* ...before this node's first heartbeat would renew them. */
+    return srv_store_rescue(st) < 0 ? -1 : 0;
 }
 
 int srv_store_heartbeat(srv_store *st, int busy, long long jobs_done,

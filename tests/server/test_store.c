@@ -23,6 +23,7 @@
 #include <unistd.h>
 
 static const char *engine = "";
+static const char *where_of_test = ""; /* the database of the suite running (suite()) */
 static const char *T = "2026-12-15T10:00:00.000Z";
 
 static void sleep_s(double s) {
@@ -427,6 +428,19 @@ static void leases(srv_store *a, srv_store *b) {
     for (int i = 0; i < n; i++)
         if (!strcmp(rows[i].id, "nodeB")) alive_b = rows[i].alive;
     CHECK_EQ_INT(alive_b, 0);
+    /* B killed and started again under its id (--node-id): its new heartbeat must not keep
+     * the old run's job alive; registering hands that job to the rescue at once. */
+    CHECK(insert(a, "lease4", "{}", NULL, NULL) == SRV_OK);
+    CHECK(srv_store_claim(b, "lease4", T, &req, &len, &cb) == 1);
+    free(req);
+    srv_store *b2 = open_node(where_of_test, "nodeB", 30);
+    CHECK(srv_store_heartbeat(b2, 0, 0, NULL, NULL) == 0);
+    CHECK(!strcmp(state_of(a, "lease4", s), "queued"));
+    CHECK(srv_store_claim(a, "lease4", T, &req, &len, &ca) == 1 && ca == 2);
+    free(req);
+    CHECK(srv_store_end(b, "lease4", cb, "failed", "late", T, 1) == 0); /* the old run */
+    CHECK(srv_store_delete(a, "lease4") == 1);
+    srv_store_close(b2);
 }
 
 /* A node that keeps dying with the job: SRV_MAX_ATTEMPTS lapsed claims, then failed. */
@@ -635,6 +649,7 @@ static void count_recovered(const char *id, void *ctx) {
 }
 
 static void suite(const char *where) {
+    where_of_test = where;
     srv_store *a = open_node(where, "nodeA", 0.3), *b = open_node(where, "nodeB", 30);
     CHECK(srv_store_shared(a) == !strcmp(engine, "postgresql"));
     basics(a);
