@@ -117,8 +117,8 @@ int srv_store_rescue(srv_store *st) {
     snprintf(lapsed, sizeof lapsed, "state = 'running' AND lease_until < %s",
              srv_db_now_ms(db));
     snprintf(reason, sizeof reason,
-             "claimed %d times and its node stopped renewing the claim each time; not tried "
-             "again",
+             "claimed %d times without finishing (the last time its node stopped renewing the "
+             "claim: it died or lost the database); not tried again",
              SRV_MAX_ATTEMPTS);
 #define ENDED "finished_at = ?, node = NULL, lease_until = NULL"
     struct {
