@@ -32,7 +32,7 @@ const char *const srv_state_names[SRV_NSTATES] = {"queued", "running", "succeede
  * w_end (which owns the store's full flag) and r_end (the unavailable flag). */
 static _Thread_local int tl_failed, tl_failed_full;
 /* Set by srv_store_w_small_ for the next w_end of this thread: a bookkeeping write (the
- * heartbeat) says nothing of the space results need, either way: going in, it is no sign
+ * heartbeat, the rescue, claims, progress, cancel and node markers) says nothing of the space results need, either way: going in, it is no sign
  * that they fit, and failing it need not refuse jobs (an insert that fails does that
  * itself), so it leaves the full flag as it is. */
 static _Thread_local int tl_small;
@@ -195,8 +195,8 @@ long long srv_store_run_(srv_stmt *s) {
 
 /* Runs one parameterised write statement on its own (types as srv_store_q_). Returns
  * changes or -1. */
-static long long vw_exec(srv_store *st, const char *what, const char *sql, const char *types,
-                         va_list ap) {
+static long long vw_exec(srv_store *st, int small, const char *what, const char *sql,
+                         const char *types, va_list ap) {
     srv_db *db = w_begin(st, 0);
     if (!db) return -1;
     srv_stmt *s = srv_db_prepare(db, sql);
@@ -210,6 +210,7 @@ static long long vw_exec(srv_store *st, const char *what, const char *sql, const
         ret = srv_store_run_(s);
     }
     if (ret < 0) log_db(st, db, what);
+    if (small) tl_small = 1;
     w_end(st, db, 0, ret >= 0);
     return ret;
 }
@@ -218,7 +219,7 @@ long long srv_store_w_exec_(srv_store *st, const char *what, const char *sql,
                             const char *types, ...) {
     va_list ap;
     va_start(ap, types);
-    long long r = vw_exec(st, what, sql, types, ap);
+    long long r = vw_exec(st, 1, what, sql, types, ap);
     va_end(ap);
     return r;
 }
@@ -226,7 +227,16 @@ long long srv_store_w_exec_(srv_store *st, const char *what, const char *sql,
 static int w_exec(srv_store *st, const char *what, const char *sql, const char *types, ...) {
     va_list ap;
     va_start(ap, types);
-    long long r = vw_exec(st, what, sql, types, ap);
+    long long r = vw_exec(st, 0, what, sql, types, ap);
+    va_end(ap);
+    return r < 0 ? -1 : (int)r;
+}
+
+/* The same for bookkeeping writes (progress, markers): they leave the full flag as it is. */
+static int w_exec_small(srv_store *st, const char *what, const char *sql, const char *types, ...) {
+    va_list ap;
+    va_start(ap, types);
+    long long r = vw_exec(st, 1, what, sql, types, ap);
     va_end(ap);
     return r < 0 ? -1 : (int)r;
 }
@@ -542,6 +552,7 @@ int srv_store_claim(srv_store *st, const char *id, const char *started_at, char 
     }
     if (ret < 0) log_db(st, db, "claim");
     srv_stmt_free(s);
+    tl_small = 1; /* bookkeeping: says nothing of the space results need */
     w_end(st, db, 0, ret >= 0);
     /* Out of memory after the claim went in: give it back. */
     if (ret < 0 && *claim > 0) srv_store_requeue(st, id, *claim);
@@ -551,12 +562,12 @@ int srv_store_claim(srv_store *st, const char *id, const char *started_at, char 
 #define GUARD "id = ? AND state = 'running' AND node = ? AND attempts = ?"
 
 int srv_store_progress(srv_store *st, const char *id, long long claim, double progress) {
-    return w_exec(st, "progress", "UPDATE jobs SET progress = ? WHERE " GUARD, "dssi",
+    return w_exec_small(st, "progress", "UPDATE jobs SET progress = ? WHERE " GUARD, "dssi",
                   progress, id, st->node, claim);
 }
 
 int srv_store_past_cancelling(srv_store *st, const char *id, long long claim) {
-    return w_exec(st, "past cancelling",
+    return w_exec_small(st, "past cancelling",
                   "UPDATE jobs SET progress = 1 WHERE " GUARD " AND cancel_requested = 0",
                   "ssi", id, st->node, claim);
 }

@@ -54,6 +54,7 @@ int srv_store_node_register(srv_store *st, const srv_node_info *n) {
                    now, (long long)n->workers, st->lease_ms));
     }
     if (ch < 0) log_db(st, db, "node register");
+    srv_store_w_small_();
     w_end(st, db, 1, ch >= 0);
     if (ch < 0) return -1;
     /* ...before this node's first heartbeat would renew them. */
@@ -150,6 +151,7 @@ int srv_store_rescue(srv_store *st) {
         else total += ch;
     }
     if (!ok) log_db(st, db, "rescue");
+    srv_store_w_small_(); /* runs every second: no sign of the space results need */
     w_end(st, db, 1, ok);
     if (!ok) return -1;
     if (total > 0) srv_log("store: %lld job(s) whose lease lapsed taken back", total);
@@ -252,6 +254,7 @@ int srv_store_claim_queued(srv_store *st, const char *started_at, char id[40],
     }
     if (ret < 0 && rc == SRV_DB_ERR) log_db(st, db, "claim queued");
     srv_stmt_free(s);
+    srv_store_w_small_();
     w_end(st, db, 0, ret >= 0);
     if (ret < 0 && *claim > 0) { /* out of memory after the claim went in: give it back */
         free(*request);

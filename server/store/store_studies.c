@@ -384,6 +384,7 @@ int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
         srv_stmt_free(s);
     }
     if (ret < 0) log_db(st, db, "claim next");
+    srv_store_w_small_(); /* bookkeeping: says nothing of the space results need */
     w_end(st, db, 0, ret >= 0);
     return ret;
 }

@@ -135,11 +135,9 @@ add_test(NAME server_diskfull_pg COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_dis
          $<TARGET_FILE:drivetrain>)
 set_tests_properties(server_diskfull_pg PROPERTIES LABELS server TIMEOUT 300 SKIP_RETURN_CODE 77)
 # The same with --lease 3: the keeper's rescue of lapsed leases runs every second while the
-# storage is full. Disabled: srv_store_rescue (store_nodes.c) commits as a write of results
-# would, so w_end clears the full flag ("storage writable again") each second while held
-# results still fail (/healthz 200 at 24 of 30 polls, a new job 202); enable once the rescue
-# counts as a bookkeeping write (srv_store_w_small_, as the heartbeat).
+# storage is full, and (a bookkeeping write, like the heartbeat and the claims) must leave
+# the full flag as it is.
 add_test(NAME server_diskfull_pg_rescue
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_diskfull_pg.sh $<TARGET_FILE:drivetrain>)
 set_tests_properties(server_diskfull_pg_rescue PROPERTIES LABELS server TIMEOUT 300
-                     SKIP_RETURN_CODE 77 ENVIRONMENT DT_DISKFULL_LEASE=3 DISABLED TRUE)
+                     SKIP_RETURN_CODE 77 ENVIRONMENT DT_DISKFULL_LEASE=3)
