@@ -13,15 +13,13 @@ if(DT_CLUSTER_HAS_PG GREATER -1 AND EXISTS /usr/lib/postgresql/15/bin/initdb)
     set_tests_properties(cluster_${t} PROPERTIES LABELS cluster TIMEOUT 900
                          SKIP_RETURN_CODE 77 RESOURCE_LOCK dt_cluster_nodes)
   endforeach()
-  # A node killed and started again at once under the same --node-id: the job it held must
-  # not stay running forever (the new process renews the leases of its id's running jobs,
-  # also those of its dead predecessor; found 2026-12-15, reported to the lead). Disabled
-  # until the store or serve handles it; run it with ctest -R cluster_failover_same_id
-  # after removing DISABLED.
+  # A node killed and started again at once under the same --node-id: the job it held goes
+  # back to the queue when the new process registers (its heartbeat would otherwise renew the
+  # dead predecessor's leases for ever; found 2026-12-15 by this test).
   add_test(NAME cluster_failover_same_id COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/failover.sh
            $<TARGET_FILE:drivetrain> same-id)
   set_tests_properties(cluster_failover_same_id PROPERTIES LABELS cluster TIMEOUT 900
-                       SKIP_RETURN_CODE 77 RESOURCE_LOCK dt_cluster_nodes DISABLED TRUE)
+                       SKIP_RETURN_CODE 77 RESOURCE_LOCK dt_cluster_nodes)
 else()
   message(STATUS "tests/cluster: not added (no PostgreSQL driver in dtstore, or no "
                  "/usr/lib/postgresql/15/bin/initdb)")
