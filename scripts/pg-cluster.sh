@@ -87,6 +87,7 @@ start)
   esac
   chown "$pguser" "$run"
   chmod 700 "$run"
+  cd "$run" # the postgres user may not enter the caller's folder
   echo drivetrain >"$run/pw"
   chown "$pguser" "$run/pw"
   if ! as_pg "$PG_BIN/initdb" -D "$run/data" -U postgres --auth-local=peer --auth-host=reject \
