@@ -304,9 +304,10 @@ static int whole_run(const char *bin, const char *scenario, const char *dir, dou
     return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? 0 : -1;
 }
 
-/* Median wall and CPU of reps whole runs. 0 or -1. */
+/* Median wall and CPU of reps whole runs, and the least wall (the least disturbed run on a
+ * shared machine). 0 or -1. */
 static int whole_runs(const char *bin, const char *scenario, int reps, double *wall,
-                      double *cpu) {
+                      double *wall_min, double *cpu) {
     char tmp[] = "/tmp/solver_bench-XXXXXX", dir[64];
     if (!mkdtemp(tmp)) return -1;
     snprintf(dir, sizeof dir, "%s/run", tmp);
@@ -318,7 +319,8 @@ static int whole_runs(const char *bin, const char *scenario, int reps, double *w
         fprintf(stderr, "%s run --scenario %s failed\n", bin, scenario);
         return -1;
     }
-    *wall = median(w, reps);
+    *wall = median(w, reps); /* sorts w */
+    *wall_min = w[0];
     *cpu = median(c, reps);
     return 0;
 }
@@ -380,7 +382,7 @@ static double row(dt_scenario sc, const dt_job *job, const char *solver, double 
 /* The last table's row of a scenario. */
 typedef struct {
     int have;
-    double ours_cpu, ours_err, cv_tol, cv_cpu, cv_err, run_wall, run_cpu;
+    double ours_cpu, ours_err, cv_tol, cv_cpu, cv_err, run_wall, run_cpu, run_wall_min;
 } summary_row;
 
 int main(int argc, char **argv) {
@@ -489,20 +491,21 @@ int main(int argc, char **argv) {
                     dt_result_free(ok.r);
                 }
                 *sr = (summary_row){1, sr->ours_cpu, sr->ours_err, cvtols[i], median(c, reps), e,
-                                    0, 0};
+                                    0, 0, 0};
             }
         }
         dt_result_free(ref.r);
         if (whole && duration == 1.5 &&
-            whole_runs(bin, dt_scenario_name((dt_scenario)sc), reps, &sr->run_wall, &sr->run_cpu))
+            whole_runs(bin, dt_scenario_name((dt_scenario)sc), reps, &sr->run_wall,
+                       &sr->run_wall_min, &sr->run_cpu))
             return 1;
     }
     if (!time_only) {
         printf("\nAt equal accuracy (CVODE at its loosest tolerance above with every line within "
                "0.1 %%), medians of %d:\n", reps);
-        printf("%-8s %9s %9s %9s %8s %8s %9s %9s %9s %9s\n", "scenario", "cvode tol",
+        printf("%-8s %9s %9s %9s %8s %8s %9s %9s %9s %9s %9s\n", "scenario", "cvode tol",
                "cvode s", "ours s", "sim x", "worst %", "run wall", "run cpu", "x wall",
-               "x cpu");
+               "x cpu", "x wallmin");
         for (int sc = 0; sc < DT_NSCENARIOS; sc++) {
             const summary_row *r = &sum[sc];
             if (only >= 0 && sc != only) continue;
@@ -514,14 +517,16 @@ int main(int argc, char **argv) {
             printf("%-8s %9.0e %9.3f %9.3f %7.1fx %8.4f", dt_scenario_name((dt_scenario)sc),
                    r->cv_tol, r->cv_cpu, r->ours_cpu, r->cv_cpu / r->ours_cpu, 100 * r->ours_err);
             if (r->run_wall > 0)
-                printf(" %9.3f %9.3f %8.1fx %8.1fx\n", r->run_wall, r->run_cpu,
-                       r->cv_cpu / r->run_wall, r->cv_cpu / r->run_cpu);
+                printf(" %9.3f %9.3f %8.1fx %8.1fx %8.1fx\n", r->run_wall, r->run_cpu,
+                       r->cv_cpu / r->run_wall, r->cv_cpu / r->run_cpu,
+                       r->cv_cpu / r->run_wall_min);
             else
                 printf("  (no whole run)\n");
         }
         printf("cvode s, ours s: CPU seconds of the simulation alone; run wall / run cpu: the "
                "whole drivetrain run\n(a new process writing all its files), wall and CPU "
-               "(all threads); x: CVODE's simulation over each.\n");
+               "(all threads); x: CVODE's simulation over each;\nx wallmin: over the least "
+               "wall time of the runs (the least disturbed on a shared machine).\n");
     }
     return 0;
 }
