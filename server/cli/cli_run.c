@@ -854,6 +854,7 @@ typedef struct {
     dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS]; /* the summary's diagnostics */
     cJSON *summary;       /* TASK_SUMMARY's result */
     uint64_t keep;        /* bit s: signal s is written (--signals) */
+    gid_t sig_gid;        /* signals/'s group when it is setgid, else -1 */
     pthread_mutex_t lock; /* err */
     char err[PATH_MAX + 200];
 } writer;
@@ -921,6 +922,10 @@ static void *writer_main(void *arg) {
         snprintf(name, sizeof name, "%s.csv", sig[s].name);
         int werr;
         if (w->st && w->st->fd[s] >= 0) {
+            /* made outside signals/: take the group a file made in it would have */
+            if (w->sig_gid != (gid_t)-1 && fchown(w->st->fd[s], (uid_t)-1, w->sig_gid)) {
+                /* not ours to give: keep ours */
+            }
             werr = link_tmpfile(w->st->fd[s], w->sig_fd, name, err, sizeof err, w->sig_where);
         } else if (w->st) {
             werr = write_all(w->sig_fd, name, w->st->csv[s], w->st->len[s], err, sizeof err,
@@ -1018,6 +1023,8 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
         fprintf(stderr, "%s: cannot create %s/signals: %s\n", PROG, shown, strerror(errno));
         goto out;
     }
+    struct stat sst;
+    w.sig_gid = !fstat(w.sig_fd, &sst) && (sst.st_mode & S_ISGID) ? sst.st_gid : (gid_t)-1;
     if (mkdirat(dfd, "spectra", 0777) ||
         (w.spec_fd = openat(dfd, "spectra", O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC)) < 0) {
         fprintf(stderr, "%s: cannot create %s/spectra: %s\n", PROG, shown, strerror(errno));
