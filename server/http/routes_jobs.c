@@ -133,6 +133,16 @@ void route_jobs_create(srv_req *r, srv_resp *resp) {
                          "Idempotency-Key", "bad length");
         goto out;
     }
+    /* Printable ASCII only (a structured-field string): a key is compared byte for byte on
+     * every node, and PostgreSQL refuses text that is not UTF-8. */
+    for (const char *c = key; c && *c; c++) {
+        if ((unsigned char)*c < 0x20 || (unsigned char)*c > 0x7e) {
+            srv_resp_problem(resp, 400,
+                             "Idempotency-Key must be printable ASCII (bytes 0x20 to 0x7e)",
+                             "Idempotency-Key", "not printable ASCII");
+            goto out;
+        }
+    }
     cJSON *canon = api_request_to_json(req);
     input = canon ? cJSON_PrintUnformatted(canon) : NULL;
     cJSON_Delete(canon);

@@ -164,14 +164,17 @@ expect "study: the user's file kept" "$(ls "$W/sfull"):$(cat "$W/sfull/notes.txt
 expect "study through a symbolic link exit" $? 2
 grep -q "symbolic link" "$W/err" && ok || bad "study link: $(cat "$W/err")"
 
-# --- serve: a --db that is a URL is refused, never made into folders ------------------------
-(cd "$W" && "$DT" serve --db 'postgresql://u:p@db.example/drivetrain' --listen 127.0.0.1:0 \
-   > /dev/null 2> "$W/err")
-expect "serve --db postgresql:// exit" $? 2
-grep -q "PostgreSQL is not supported yet" "$W/err" && ok || bad "postgresql URL: $(cat "$W/err")"
+# --- serve: a --db URL is a database, never made into folders ------------------------------
+# PostgreSQL that is not there: exit 1 naming where, without the password.
+(cd "$W" && "$DT" serve --db 'postgresql://u:secretpw@127.0.0.1:1/drivetrain' \
+   --listen 127.0.0.1:0 > /dev/null 2> "$W/err")
+expect "serve --db postgresql:// (nothing listening) exit" $? 1
+grep -q "cannot connect to PostgreSQL at 127.0.0.1:1/drivetrain" "$W/err" && ok ||
+  bad "postgresql URL: $(cat "$W/err")"
+grep -q secretpw "$W/err" && bad "the password is in the message: $(cat "$W/err")" || ok
 (cd "$W" && DRIVETRAIN_DB='mysql://x/y' "$DT" serve --listen 127.0.0.1:0 > /dev/null 2> "$W/err")
 expect "serve DRIVETRAIN_DB=mysql:// exit" $? 2
-grep -q "no store speaks that scheme" "$W/err" && ok || bad "mysql URL: $(cat "$W/err")"
+grep -q "scheme no store speaks" "$W/err" && ok || bad "mysql URL: $(cat "$W/err")"
 [ ! -e "$W/postgresql:" ] && [ ! -e "$W/mysql:" ] && ok || bad "a URL became folders"
 
 # --- the CSVs made during the simulation (streamer, unnamed files linked in) equal the ones

@@ -826,6 +826,12 @@ static void test_idempotency(void) {
     CHECK(!strcmp(a.location, b.location));
     post("/v1/jobs", body2, key, &c);
     check_problem(&c, 409, "Idempotency-Key", "same key, other body");
+    /* A key that is not printable ASCII is refused before any store sees it (PostgreSQL
+     * would refuse a byte that is not UTF-8 as a store error). */
+    resp e;
+    post("/v1/jobs", body, "idem-\xff\xfe", &e);
+    check_problem(&e, 400, "Idempotency-Key", "a key of bytes 0xff 0xfe");
+    resp_free(&e);
     /* Whitespace does not make another body: the canonical input is compared. */
     char spaced[300];
     snprintf(spaced, sizeof spaced, "  %s\n", body);
