@@ -40,7 +40,8 @@
 # DRIVETRAIN_GRACE (2: the server's grace on stop, kept short here); DEBIAN_IMAGE (above);
 # DOCKER_BUILDKIT (0: the legacy builder, which needs nothing from a registry).
 # Everything it creates is removed at the end, whatever happens, except the base and the
-# image (and the build cache), so a second run skips debootstrap and builds from cache.
+# images (the service's, PostgreSQL's) and the build cache, so a second run skips
+# debootstrap and builds from cache.
 set -eu
 cd "$(dirname "$0")/.."
 top=$(pwd)
