@@ -46,10 +46,9 @@ x-node-env: &node-env
   DRIVETRAIN_WORKERS: "${DRIVETRAIN_WORKERS:-}"
   DRIVETRAIN_LEASE: "${DRIVETRAIN_LEASE:-30}"
   DRIVETRAIN_GRACE: "${DRIVETRAIN_GRACE:-20}"
-  # No DRIVETRAIN_NODE_ID: each start of a node is a new node (HOST-PID-RANDOM, the host
-  # being the container's), so that the claims of a killed one lapse however fast it comes
-  # back. (A fixed id reused by a restarted node currently keeps renewing its dead
-  # predecessor's leases: tests/cluster's cluster_failover_same_id.)
+  # No DRIVETRAIN_NODE_ID: each start of a node is a new node in /v1/nodes (HOST-PID-RANDOM,
+  # the host being the container's). A fixed id works too: a node restarted under it gives
+  # up its earlier life's claims at once (tests/cluster's cluster_failover_same_id).
 
 services:
   postgres:
