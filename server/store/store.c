@@ -67,9 +67,24 @@ static srv_db *conn_usable(srv_store *st) {
     tl_failed = tl_failed_full = 0;
     if (st->kind != SRV_DB_PG) return db;
     int i = conn_index(st, db);
+    unsigned gen = atomic_load(&st->gone_gen);
+    pthread_mutex_lock(&st->lock);
+    int stale = !st->bad[i] && st->seen_gen[i] != gen;
+    st->seen_gen[i] = gen;
+    pthread_mutex_unlock(&st->lock);
+    /* The database went away since this connection last worked (a restart, say): probe it,
+     * and when the probe fails reconnect now rather than fail the caller's statement. */
+    if (stale && srv_db_exec(db, "SELECT 1") != 0) {
+        pthread_mutex_lock(&st->lock);
+        st->bad[i] = 1;
+        st->last_try[i] = 0;
+        pthread_mutex_unlock(&st->lock);
+    }
     double now = srv_monotonic();
     pthread_mutex_lock(&st->lock);
-    int throttled = st->bad[i] && now - st->last_try[i] < 1.0;
+    /* A lost connection is retried at most once a second while the database is away; once
+     * another connection has reached it, at once. */
+    int throttled = st->bad[i] && atomic_load(&st->unavailable) && now - st->last_try[i] < 1.0;
     if (st->bad[i] && !throttled) st->last_try[i] = now;
     pthread_mutex_unlock(&st->lock);
     if (!throttled && srv_db_alive(db)) {
@@ -101,8 +116,10 @@ static void log_db(srv_store *st, srv_db *db, const char *what) {
     tl_failed_full |= full;
     if (f == SRV_DB_FAIL_GONE) {
         int i = conn_index(st, db);
+        unsigned gen = atomic_fetch_add(&st->gone_gen, 1) + 1;
         pthread_mutex_lock(&st->lock);
         st->bad[i] = 1;
+        st->seen_gen[i] = gen;
         st->last_try[i] = srv_monotonic();
         pthread_mutex_unlock(&st->lock);
         if (!atomic_exchange(&st->unavailable, 1))
@@ -250,6 +267,7 @@ srv_store *srv_store_open(const char *path, int nconns, char *err, size_t errlen
     }
     atomic_init(&st->full, 0);
     atomic_init(&st->full_at, 0);
+    atomic_init(&st->gone_gen, 0);
     atomic_init(&st->unavailable, 0);
     snprintf(st->node, sizeof st->node, "local");
     st->lease_ms = 30000;
@@ -260,7 +278,8 @@ srv_store *srv_store_open(const char *path, int nconns, char *err, size_t errlen
     st->free_list = calloc((size_t)nconns, sizeof *st->free_list);
     st->bad = calloc((size_t)nconns, sizeof *st->bad);
     st->last_try = calloc((size_t)nconns, sizeof *st->last_try);
-    if (!st->conns || !st->free_list || !st->bad || !st->last_try) {
+    st->seen_gen = calloc((size_t)nconns, sizeof *st->seen_gen);
+    if (!st->conns || !st->free_list || !st->bad || !st->last_try || !st->seen_gen) {
         snprintf(err, errlen, "out of memory");
         goto fail;
     }
@@ -296,6 +315,7 @@ void srv_store_close(srv_store *st) {
     free(st->free_list);
     free(st->bad);
     free(st->last_try);
+    free(st->seen_gen);
     pthread_mutex_destroy(&st->lock);
     pthread_mutex_destroy(&st->wlock);
     pthread_cond_destroy(&st->freed);

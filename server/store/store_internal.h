@@ -18,6 +18,11 @@ struct srv_store {
     /* per connection (index in conns): lost (SRV_DB_FAIL_GONE) and when we last tried it */
     int *bad;
     double *last_try;
+    /* Outages seen (a statement failed with SRV_DB_FAIL_GONE), and per connection the count
+     * it was last checked at: an idle connection from before an outage looks fine to libpq
+     * until used, so it is probed once (SELECT 1) before its next use. */
+    atomic_uint gone_gen;
+    unsigned *seen_gen;
     atomic_int full;        /* a write failed for lack of space; cleared by a write that went
                                in, or (SQLite) when the folder has room again */
     atomic_llong full_at;   /* srv_monotonic() ms of the last write that failed for space */
