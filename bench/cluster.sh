@@ -7,7 +7,8 @@
 #     for 2 nodes on 2 cores; 3 nodes have no third core), then TINY single jobs of ~5 ms
 #     with their whole records (the store dominates: what the database costs per job).
 #     Rate = jobs / (last finished_at - first started_at), from the store; CPU seconds of
-#     the node processes per job beside it (the fair figure on a shared machine).
+#     the node processes per job beside it (the fair figure on a shared machine); what the
+#     database saw per job: WAL bytes and commits (pg_stat_database).
 #  2. claim latency: one job at a time, started_at - created_at (the store's clock, ms),
 #     median / 90th percentile / max: posted to an idle node (it claims from its own
 #     memory), posted to a busy node (the other, idle node claims it from the store on its
@@ -109,6 +110,7 @@ for kind in cpu tiny; do
     ports=""
     for n in $(echo a b c | cut -d' ' -f1-$k); do start_node "$n$k$kind" "$(db_url "$db")"; eval "ports=\"\$ports \$port_$n$k$kind\""; done
     c0=0; for n in $(echo a b c | cut -d' ' -f1-$k); do eval "c0=\$((c0 + \$(cpu \$pid_$n$k$kind)))"; done
+    lsn0=$(q "$db" "SELECT pg_current_wal_lsn()")
     if [ $kind = cpu ]; then
       m=$JOBS
       eval "p1=\$port_a$k$kind"
@@ -130,7 +132,11 @@ for kind in cpu tiny; do
       "$(awk -v a="$c0" -v b="$c1" -v h="$hz" -v n="$ok" 'BEGIN { print (b - a) / h / n }')"
     [ "$ok" = "$m" ] || echo "   ($((m - ok)) of $m jobs did not succeed)"
     q "$db" "SELECT node || ' ' || count(*) FROM jobs GROUP BY node ORDER BY node" | tr '\n' ' ' | sed 's/^/     by node: /'; echo
+    wal=$(q "$db" "SELECT pg_wal_lsn_diff(pg_current_wal_lsn(), '$lsn0')")
     for n in $(echo a b c | cut -d' ' -f1-$k); do stop_node "$n$k$kind"; done
+    sleep 0.6                      # the nodes' backends report their counters as they exit
+    xc=$(q "$db" "SELECT xact_commit FROM pg_stat_database WHERE datname = '$db'")
+    echo "     the database per job: $(awk -v w="$wal" -v n="$ok" 'BEGIN { printf "%.1f kB of WAL", w / n / 1000 }'), $(awk -v x="$xc" -v n="$ok" 'BEGIN { printf "%.1f", x / n }') commits (all of the run's: claims, progress, results, heartbeats, the bench's own polls)"
   done
   eval "r1=\$rate_${kind}_1 r2=\$rate_${kind}_2 r3=\$rate_${kind}_3"
   echo "   $kind: 2 nodes / 1 = $(awk -v a="$r1" -v b="$r2" 'BEGIN { printf "%.2f", b / a }')x, 3 nodes / 1 = $(awk -v a="$r1" -v b="$r3" 'BEGIN { printf "%.2f", b / a }')x"
