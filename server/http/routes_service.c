@@ -194,7 +194,7 @@ void route_nodes(srv_req *r, srv_resp *resp) {
         cJSON_AddStringToObject(e, "started_at", x->started_at);
         cJSON_AddStringToObject(e, "heartbeat_at", x->heartbeat_at);
         cJSON_AddNumberToObject(e, "workers", x->workers);
-        cJSON_AddNumberToObject(e, "busy", x->busy);
+        cJSON_AddNumberToObject(e, "busy", x->alive ? x->busy : 0); /* a dead node runs nothing */
         cJSON_AddNumberToObject(e, "jobs_done", (double)x->jobs_done);
         cJSON_AddBoolToObject(e, "alive", x->alive);
         cJSON_AddBoolToObject(e, "self", r->ctx->node_id && !strcmp(x->id, r->ctx->node_id));
