@@ -2,13 +2,16 @@
  *
  * Threads: the main thread only waits for SIGTERM/SIGINT (sigwait; the signals are blocked
  * in every thread, so no handler runs anywhere); MHD's pool threads answer HTTP (http.c);
- * N worker threads run jobs (queue.c).
- * Start: open + migrate the store -> every interrupted job back to queued, all queued single
- * jobs into the queue oldest first (study jobs stay in the store; the workers claim them) -> workers -> listen (so /healthz answers only when both are up)
- * -> "listening on HOST:PORT" on stderr.
+ * N worker threads run jobs (queue.c); one keeper thread is the node's heartbeat (keeper.c).
+ * Start: open + migrate the store (an SQLite file, or PostgreSQL shared with other nodes) ->
+ * register this node (its claims' lease) -> SQLite: every interrupted job back to queued, all
+ * queued single jobs into the queue oldest first; PostgreSQL: only lapsed leases rescued, the
+ * workers claim from the store (study jobs always stay in the store) -> workers -> keeper ->
+ * listen (so /healthz answers only when all are up) -> "listening on HOST:PORT" on stderr.
  * Stop (SIGTERM/SIGINT): stop the HTTP daemon (no new requests; those in flight finish) ->
- * let running jobs finish within --grace seconds, then cancel them back to queued -> close
- * the store -> exit 0. A second signal during the grace period is not needed: the grace is
+ * let running jobs finish within --grace seconds, then cancel them back to queued -> stop
+ * the keeper (leases renewed through the grace) -> the node's row says it left -> close the
+ * store -> exit 0. A second signal during the grace period is not needed: the grace is
  * bounded. */
 #include "commands.h"
 #include "http.h"

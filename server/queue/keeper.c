@@ -5,9 +5,9 @@
  *   - shared store, idle workers: wake them to look in the store (jobs queued by other
  *     nodes, jobs rescued from a dead node); so a job waits at most a tick for a node;
  *   - every second tick (SQLite: every eighth): srv_store_heartbeat renews the leases of
- *     this node's running jobs,
- *     publishes busy/jobs_done for /v1/nodes, and hands back the jobs whose cancel was asked
- *     on another node, which are cancelled here like a local cancel;
+ *     this node's running jobs, publishes busy/jobs_done for /v1/nodes, and hands back the
+ *     jobs whose cancel was asked on another node, which are cancelled here like a local
+ *     cancel;
  *   - every lease/3 s (at least 1 s), shared store only: srv_store_rescue puts the jobs of
  *     nodes that stopped renewing back to queued.
  * A failing heartbeat (the database away) is retried on the next tick; the store reconnects
