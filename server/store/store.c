@@ -531,52 +531,59 @@ int srv_store_list(srv_store *st, const char *state, long long before, int limit
     return n;
 }
 
+int srv_store_claim_one_(srv_store *st, const char *where, const char *id,
+                         const char *started_at, char id_out[40], char **request,
+                         size_t *request_len, long long *claim, const char *what) {
+    *request = NULL;
+    *request_len = 0;
+    *claim = 0;
+    srv_db *db = w_begin(st, 0);
+    if (!db) return -1;
+    char lease[160], sql[1200];
+    srv_store_lease_sql_(st, db, lease, sizeof lease);
+    snprintf(sql, sizeof sql, SRV_CLAIM_SET "WHERE %s RETURNING id, request, attempts", lease,
+             where);
+    srv_stmt *s = id ? srv_store_q_(db, sql, "sss", started_at, st->node, id)
+                     : srv_store_q_(db, sql, "ss", started_at, st->node);
+    int ret = -1;
+    int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
+    if (rc == SRV_DB_ROW) {
+        const char *t = srv_stmt_col_text(s, 0);
+        snprintf(id_out, 40, "%s", t ? t : "");
+        size_t n = 0;
+        const void *b = srv_stmt_col_blob(s, 1, &n);
+        *claim = srv_stmt_col_int(s, 2);
+        *request = malloc(n + 1);
+        if (*request) {
+            if (n) memcpy(*request, b, n);
+            (*request)[n] = 0;
+            *request_len = n;
+        }
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+        ret = rc == SRV_DB_DONE && *request ? 1 : -1;
+    } else if (rc == SRV_DB_DONE) {
+        ret = 0;
+    }
+    if (rc == SRV_DB_ERR) log_db(st, db, what);
+    srv_stmt_free(s);
+    tl_small = 1; /* bookkeeping: says nothing of the space results need */
+    w_end(st, db, 0, ret >= 0);
+    if (ret < 0 && *claim > 0) { /* out of memory after the claim went in: give it back */
+        free(*request);
+        *request = NULL;
+        *request_len = 0;
+        srv_store_requeue(st, id_out, *claim);
+    }
+    return ret;
+}
+
 /* The claim of a queued job by id, with this node's lease; the request comes back from the
  * same statement. */
 int srv_store_claim(srv_store *st, const char *id, const char *started_at, char **request,
                     size_t *request_len, long long *claim) {
-    *claim = 0;
-    srv_db *db = w_begin(st, 0);
-    if (!db) return -1;
-    char lease[160], sql[600];
-    srv_store_lease_sql_(st, db, lease, sizeof lease);
-    snprintf(sql, sizeof sql,
-             "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "
-             "attempts = attempts + 1, node = ?, lease_until = %s, cancel_requested = 0 "
-             "WHERE id = ? AND state = 'queued' RETURNING attempts, request",
-             lease);
-    int ret = -1;
-    srv_stmt *s = srv_store_q_(db, sql, "sss", started_at, st->node, id);
-    if (s) {
-        int rc = srv_stmt_step(s);
-        if (rc == SRV_DB_ROW) {
-            size_t n = 0;
-            const void *b = srv_stmt_col_blob(s, 1, &n);
-            *claim = srv_stmt_col_int(s, 0);
-            *request = malloc(n + 1);
-            if (*request) {
-                if (n) memcpy(*request, b, n);
-                (*request)[n] = 0;
-                *request_len = n;
-            }
-            while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
-            ret = rc == SRV_DB_DONE ? 1 : -1;
-            if (ret < 0 || !*request) {
-                free(*request);
-                *request = NULL;
-                ret = -1;
-            }
-        } else if (rc == SRV_DB_DONE) {
-            ret = 0;
-        }
-    }
-    if (ret < 0) log_db(st, db, "claim");
-    srv_stmt_free(s);
-    tl_small = 1; /* bookkeeping: says nothing of the space results need */
-    w_end(st, db, 0, ret >= 0);
-    /* Out of memory after the claim went in: give it back. */
-    if (ret < 0 && *claim > 0) srv_store_requeue(st, id, *claim);
-    return ret;
+    char got[40];
+    return srv_store_claim_one_(st, "id = ? AND state = 'queued'", id, started_at, got,
+                                request, request_len, claim, "claim");
 }
 
 #define GUARD "id = ? AND state = 'running' AND node = ? AND attempts = ?"

@@ -61,6 +61,18 @@ void srv_store_read_row_(srv_stmt *s, srv_job_row *r);
 extern const char *const srv_store_job_cols_;
 /* " FOR UPDATE SKIP LOCKED" on PostgreSQL (claims by several nodes), "" on SQLite. */
 const char *srv_store_skip_locked_(const srv_store *st);
+/* What every claim sets (queued -> running with this node's lease): the statement's format
+ * takes the lease expression (srv_store_lease_sql_) for its %s, and started_at and the node
+ * as its first two parameters. */
+#define SRV_CLAIM_SET                                                                       \
+    "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "                     \
+    "attempts = attempts + 1, node = ?, lease_until = %s, cancel_requested = 0 "
+/* Claims the one queued job `where` picks (SQL after WHERE; with id, one `?` bound to it)
+ * and hands back its id, request and claim number. 1, 0 none, -1 store error or out of
+ * memory (a claim that went in is given back). what: for the log. */
+int srv_store_claim_one_(srv_store *st, const char *where, const char *id,
+                         const char *started_at, char id_out[40], char **request,
+                         size_t *request_len, long long *claim, const char *what);
 /* The SQL of "lease_until" for a claim now: now_ms + this node's lease (a literal). */
 void srv_store_lease_sql_(srv_store *st, srv_db *db, char *buf, size_t len);
 

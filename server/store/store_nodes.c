@@ -218,48 +218,12 @@ int srv_store_request_cancel(srv_store *st, const char *id) {
 
 int srv_store_claim_queued(srv_store *st, const char *started_at, char id[40],
                            char **request, size_t *request_len, long long *claim) {
-    *request = NULL;
-    *request_len = 0;
-    *claim = 0;
-    srv_db *db = w_begin(st, 0);
-    if (!db) return -1;
-    char lease[160], sql[1000];
-    srv_store_lease_sql_(st, db, lease, sizeof lease);
     /* Index jobs_single_queue holds exactly the rows of the pick, oldest first. */
-    snprintf(sql, sizeof sql,
-             "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "
-             "attempts = attempts + 1, node = ?, lease_until = %s, cancel_requested = 0 "
-             "WHERE seq = (SELECT seq FROM jobs WHERE state = 'queued' AND study_seq IS NULL "
-             "ORDER BY seq LIMIT 1%s) AND state = 'queued' RETURNING id, request, attempts",
-             lease, srv_store_skip_locked_(st));
-    srv_stmt *s = q(db, sql, "ss", started_at, st->node);
-    int ret = -1;
-    int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
-    if (rc == SRV_DB_ROW) {
-        const char *t = srv_stmt_col_text(s, 0);
-        snprintf(id, 40, "%s", t ? t : "");
-        size_t n = 0;
-        const void *b = srv_stmt_col_blob(s, 1, &n);
-        *claim = srv_stmt_col_int(s, 2);
-        *request = malloc(n + 1);
-        if (*request) {
-            if (n) memcpy(*request, b, n);
-            (*request)[n] = 0;
-            *request_len = n;
-        }
-        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
-        ret = rc == SRV_DB_DONE && *request ? 1 : -1;
-    } else if (rc == SRV_DB_DONE) {
-        ret = 0;
-    }
-    if (ret < 0 && rc == SRV_DB_ERR) log_db(st, db, "claim queued");
-    srv_stmt_free(s);
-    srv_store_w_small_();
-    w_end(st, db, 0, ret >= 0);
-    if (ret < 0 && *claim > 0) { /* out of memory after the claim went in: give it back */
-        free(*request);
-        *request = NULL;
-        srv_store_requeue(st, id, *claim);
-    }
-    return ret;
+    char where[300];
+    snprintf(where, sizeof where,
+             "seq = (SELECT seq FROM jobs WHERE state = 'queued' AND study_seq IS NULL "
+             "ORDER BY seq LIMIT 1%s) AND state = 'queued'",
+             srv_store_skip_locked_(st));
+    return srv_store_claim_one_(st, where, NULL, started_at, id, request, request_len, claim,
+                                "claim queued");
 }

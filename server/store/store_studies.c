@@ -362,8 +362,7 @@ int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
      * study (pass 1), claimed in the same statement: each pick an index range scan of
      * jobs_queue. */
     snprintf(sql, sizeof sql,
-             "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "
-             "attempts = attempts + 1, node = ?, lease_until = %s, cancel_requested = 0 "
+             SRV_CLAIM_SET
              "WHERE seq = (SELECT seq FROM jobs WHERE state = 'queued' AND study_seq > ? "
              "ORDER BY study_seq, seq LIMIT 1%s) AND state = 'queued' "
              "RETURNING id, study_seq, study_index, attempts",
