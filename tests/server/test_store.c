@@ -413,7 +413,7 @@ static void leases(srv_store *a, srv_store *b) {
     srv_node_row rows[8];
     int n = srv_store_nodes(a, rows, 8);
     int alive_a = -1, alive_b = -1;
-    for (int i = 0; i < n; i++) {
+    for (int i = 0; i < n && i < 8; i++) { /* the bound again: gcc -O3 cannot see n <= 8 */
         if (!strcmp(rows[i].id, "nodeA")) alive_a = rows[i].alive;
         if (!strcmp(rows[i].id, "nodeB")) {
             alive_b = rows[i].alive;
@@ -425,7 +425,7 @@ static void leases(srv_store *a, srv_store *b) {
     CHECK(alive_a >= 0);
     CHECK(srv_store_node_leave(b) == 0);
     n = srv_store_nodes(a, rows, 8);
-    for (int i = 0; i < n; i++)
+    for (int i = 0; i < n && i < 8; i++)
         if (!strcmp(rows[i].id, "nodeB")) alive_b = rows[i].alive;
     CHECK_EQ_INT(alive_b, 0);
     /* B killed and started again under its id (--node-id): its new heartbeat must not keep
