@@ -1,8 +1,8 @@
 # drivetrain: 13-DOF drivetrain vibration with gear faults, as a C service.
 # Targets and their edges (dependencies point inward):
-#   dtcore   (core/)   model, solvers, spectra, modal  -> libm, FFTW3, LAPACKE
+#   dtcore   (core/)   model, solvers, spectra, modal  -> libm, FFTW3, LAPACKE (dlopen)
 #   dtapi    (api/)    JSON <-> core structs (cJSON)   -> dtcore
-#   dtrender (render/) arrays -> PNG (OSMesa, FreeType, libpng)
+#   dtrender (render/) arrays -> PNG (OSMesa (dlopen), FreeType, libpng)
 #   drivetrain (server/) CLI + HTTP daemon, SQLite, queue -> all of the above
 #                        (server/CMakeLists.txt lists its rooms: util, store, results,
 #                        queue, http, cli)
@@ -51,6 +51,30 @@ pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 pkg_check_modules(FREETYPE REQUIRED IMPORTED_TARGET freetype2)
 pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
+
+# dt_soname(VAR DEFAULT LIBS DIRS): VAR := the SONAME of the shared library pkg-config names
+# (LIBS in DIRS), read with objdump -p; DEFAULT where it cannot be read; a -DVAR=... given to
+# CMake wins. For the libraries the binary does not link but loads on first use by dlopen
+# (render/gl_lazy.c, core/lapacke_lazy.c, server/store/pq_lazy.c, server/http/mhd_lazy.c):
+# linked, their dependency trees (LLVM; OpenSSL, Kerberos, LDAP; GnuTLS; gfortran) cost every
+# drivetrain command their loading and relocation before main.
+function(dt_soname var default libs dirs)
+  if(DEFINED CACHE{${var}})
+    return()
+  endif()
+  set(soname ${default})
+  find_library(${var}_LIB NAMES ${libs} HINTS ${dirs})
+  find_program(DT_OBJDUMP objdump)
+  if(${var}_LIB AND DT_OBJDUMP)
+    execute_process(COMMAND ${DT_OBJDUMP} -p ${${var}_LIB} OUTPUT_VARIABLE dump ERROR_QUIET)
+    string(REGEX MATCH "SONAME +([^ \n]+)" m "${dump}")
+    if(CMAKE_MATCH_1)
+      set(soname ${CMAKE_MATCH_1})
+    endif()
+  endif()
+  set(${var} ${soname} PARENT_SCOPE)
+  message(STATUS "${var}: ${soname} (loaded on first use)")
+endfunction()
 
 enable_testing()
 

@@ -1,12 +1,14 @@
 /* Modal analysis of MODEL.md section 7: the 26x26 state matrix
  * A = [[0, I], [-M^-1 Kbar, -M^-1 (C + Cf)]] linearised about rest with the mean mesh
  * stiffness, Cf the clutch faces as viscous couplings mu_s*sigma*P*A*R and the lateral
- * friction as mu_d*P*A/v_lat; eigenvalues by LAPACK dgeev. */
+ * friction as mu_d*P*A/v_lat; eigenvalues by LAPACK dgeev (LAPACKE loaded on first use:
+ * lapacke_lazy.c; when it cannot be, dt_modal fails with DT_ESOLVER and the loader's reason). */
 #include "dt_modal.h"
 #include "dt_model.h"
 #include "dt_status.h"
 #include <lapacke.h>
 #include "dt_internal.h"
+#include "lapacke_lazy.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -19,7 +21,10 @@ static void couple(double C[DT_NDOF][DT_NDOF], int i, int j, double c) {
     C[j][i] -= c;
 }
 
-static int eigenvalues(const dt_params *p, double wr[DT_NSTATE], double wi[DT_NSTATE]) {
+/* 0, or -1 with err (may be NULL) saying why. */
+static int eigenvalues(const dt_params *p, double wr[DT_NSTATE], double wi[DT_NSTATE],
+                       char *err, size_t errlen) {
+    if (dt_lapacke_load(err, errlen)) return -1;
     dt_model m;
     dt_model_init(&m, p);
     double C[DT_NDOF][DT_NDOF];
@@ -32,7 +37,10 @@ static int eigenvalues(const dt_params *p, double wr[DT_NSTATE], double wi[DT_NS
     couple(C, DT_Y1, DT_Y2, cl);
     enum { N = DT_NSTATE };
     double *A = calloc(N * N, sizeof(double)); /* row major */
-    if (!A) return -1;
+    if (!A) {
+        if (err && errlen) snprintf(err, errlen, "out of memory for the state matrix");
+        return -1;
+    }
     for (int i = 0; i < DT_NDOF; i++) {
         A[i * N + DT_NDOF + i] = 1;
         for (int j = 0; j < DT_NDOF; j++) {
@@ -43,7 +51,9 @@ static int eigenvalues(const dt_params *p, double wr[DT_NSTATE], double wi[DT_NS
     }
     lapack_int info = LAPACKE_dgeev(LAPACK_ROW_MAJOR, 'N', 'N', N, A, N, wr, wi, NULL, 1, NULL, 1);
     free(A);
-    return info == 0 ? 0 : -1;
+    if (info == 0) return 0;
+    if (err && errlen) snprintf(err, errlen, "LAPACK dgeev failed on the state matrix");
+    return -1;
 }
 
 static int by_freq(const void *a, const void *b) {
@@ -57,8 +67,9 @@ int dt_modal(const dt_params *p, dt_mode modes[26], size_t *n_osc, size_t *n_rea
              size_t errlen) {
     double wr[DT_NSTATE], wi[DT_NSTATE];
     *n_osc = *n_real = 0;
-    if (eigenvalues(p, wr, wi))
-        return dt_seterr(err, errlen, DT_ESOLVER, "LAPACK dgeev failed on the state matrix");
+    char why[512];
+    if (eigenvalues(p, wr, wi, why, sizeof why))
+        return dt_seterr(err, errlen, DT_ESOLVER, "%s", why);
     dt_mode osc[DT_NSTATE], real[DT_NSTATE];
     size_t no = 0, nr = 0;
     for (int i = 0; i < DT_NSTATE; i++) {
@@ -122,7 +133,7 @@ int dt_modal_conditioning(const dt_params *p, dt_issue_fn issue, void *ctx) {
 
 double dt_modal_spectral_radius(const dt_params *p) {
     double wr[DT_NSTATE], wi[DT_NSTATE], r = 0;
-    if (eigenvalues(p, wr, wi)) return NAN;
+    if (eigenvalues(p, wr, wi, NULL, 0)) return NAN;
     for (int i = 0; i < DT_NSTATE; i++) r = fmax(r, hypot(wr[i], wi[i]));
     return r;
 }

@@ -5,15 +5,7 @@ target_include_directories(dtrender PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # OSMesa is not linked: gl_lazy.c loads it on the first GL call (it brings LLVM, whose loading
 # cost every drivetrain command ~70 ms at start). Its headers only, and its soname for dlopen.
 target_include_directories(dtrender PRIVATE ${OSMESA_INCLUDE_DIRS})
-find_library(DT_OSMESA_LIB NAMES ${OSMESA_LIBRARIES} HINTS ${OSMESA_LIBRARY_DIRS})
-set(DT_OSMESA_SONAME libOSMesa.so.8)
-if(DT_OSMESA_LIB)
-  execute_process(COMMAND objdump -p ${DT_OSMESA_LIB} OUTPUT_VARIABLE _osm ERROR_QUIET)
-  string(REGEX MATCH "SONAME +([^ \n]+)" _m "${_osm}")
-  if(CMAKE_MATCH_1)
-    set(DT_OSMESA_SONAME ${CMAKE_MATCH_1})
-  endif()
-endif()
+dt_soname(DT_OSMESA_SONAME libOSMesa.so.8 "${OSMESA_LIBRARIES}" "${OSMESA_LIBRARY_DIRS}")
 set_source_files_properties(gl_lazy.c PROPERTIES
   COMPILE_DEFINITIONS DT_OSMESA_SONAME="${DT_OSMESA_SONAME}")
 target_link_libraries(dtrender PUBLIC PkgConfig::PNG PkgConfig::FREETYPE Threads::Threads m

@@ -23,5 +23,12 @@ endforeach()
 file(GLOB DT_HTTP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c)
 add_library(dthttp STATIC ${DT_HTTP_SOURCES} ${DT_OPENAPI_C} ${DT_WEB_C})
 target_include_directories(dthttp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# libmicrohttpd is not linked: mhd_lazy.c loads it when the daemon starts (GnuTLS and the rest
+# behind it cost every drivetrain command ~5 ms at start). Its header only, and its soname.
+target_include_directories(dthttp PRIVATE ${MHD_INCLUDE_DIRS})
+target_compile_options(dthttp PRIVATE ${MHD_CFLAGS_OTHER})
+dt_soname(DT_MHD_SONAME libmicrohttpd.so.12 "${MHD_LIBRARIES}" "${MHD_LIBRARY_DIRS}")
+set_source_files_properties(mhd_lazy.c PROPERTIES
+  COMPILE_DEFINITIONS DT_MHD_SONAME="${DT_MHD_SONAME}")
 target_link_libraries(dthttp PUBLIC dtqueue dtstore dtresults dtapi dtrender dtsrvutil
-  PkgConfig::MHD Threads::Threads)
+  Threads::Threads ${CMAKE_DL_LIBS})

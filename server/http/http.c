@@ -1,4 +1,5 @@
 /* http: libmicrohttpd glue, routing, auth, body limits, request log. See http.h.
+ * libmicrohttpd is loaded when the daemon starts (mhd_lazy.c); without it the start fails.
  *
  * Threads: MHD's thread pool (MHD_USE_INTERNAL_POLLING_THREAD + MHD_OPTION_THREAD_POOL_SIZE,
  * epoll where available); each connection is served by one pool thread, which calls the
@@ -22,6 +23,7 @@
 #include "api.h"
 #include "guard.h"
 #include "metrics.h"
+#include "mhd_lazy.h"
 #include "routes.h"
 #include "util.h"
 #include <arpa/inet.h>
@@ -447,6 +449,7 @@ static void on_mhd_log(void *cls, const char *fmt, va_list ap) {
 
 srv_http *srv_http_start(srv_ctx *ctx, const char *host, int port, int threads,
                          int *bound_port, char *err, size_t errlen) {
+    if (srv_mhd_load(err, errlen)) return NULL;
     struct addrinfo hints = {0}, *ai = NULL;
     hints.ai_family = AF_UNSPEC;
     hints.ai_socktype = SOCK_STREAM;

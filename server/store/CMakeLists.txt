@@ -1,7 +1,7 @@
 # dtstore: jobs and results in SQLite (one machine) or PostgreSQL (several nodes).
 # SQL text stays in this folder. The store's logic (store*.c) speaks db.h; db.c dispatches
-# to the drivers (db_engine.h): db_sqlite.c always, db_pg.c when libpq is found (DT_HAVE_PG;
-# without it srv_db_open refuses a postgresql:// URL with a message saying so).
+# to the drivers (db_engine.h): db_sqlite.c always, db_pg.c when libpq's header is found
+# (DT_HAVE_PG; without it srv_db_open refuses a postgresql:// URL with a message saying so).
 # migrations/{sqlite,postgresql}/*.sql embedded into the binary (the container needs no
 # source tree).
 set(DT_MIGRATIONS_C "")
@@ -29,11 +29,19 @@ endif()
 add_library(dtstore STATIC ${DT_STORE_SOURCES} ${DT_MIGRATIONS_C})
 target_include_directories(dtstore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dtstore PUBLIC dtsrvutil PkgConfig::SQLITE3 PkgConfig::ZLIB Threads::Threads)
+# libpq is not linked: pq_lazy.c loads it on the first PostgreSQL open (OpenSSL, Kerberos,
+# LDAP and SASL behind it cost every drivetrain command ~13 ms at start). Its header only, and
+# its soname for dlopen.
 if(LIBPQ_FOUND)
-  target_sources(dtstore PRIVATE db_pg.c)
+  target_sources(dtstore PRIVATE db_pg.c pq_lazy.c)
   target_compile_definitions(dtstore PRIVATE DT_HAVE_PG)
-  target_link_libraries(dtstore PUBLIC PkgConfig::LIBPQ)
-  message(STATUS "dtstore: PostgreSQL driver (libpq ${LIBPQ_VERSION})")
+  target_include_directories(dtstore PRIVATE ${LIBPQ_INCLUDE_DIRS})
+  target_compile_options(dtstore PRIVATE ${LIBPQ_CFLAGS_OTHER})
+  dt_soname(DT_PQ_SONAME libpq.so.5 "${LIBPQ_LIBRARIES}" "${LIBPQ_LIBRARY_DIRS}")
+  set_source_files_properties(pq_lazy.c PROPERTIES
+    COMPILE_DEFINITIONS DT_PQ_SONAME="${DT_PQ_SONAME}")
+  target_link_libraries(dtstore PUBLIC ${CMAKE_DL_LIBS})
+  message(STATUS "dtstore: PostgreSQL driver (libpq ${LIBPQ_VERSION}, loaded on first use)")
 else()
   message(STATUS "dtstore: no PostgreSQL driver (DT_POSTGRESQL=${DT_POSTGRESQL}, libpq or db_pg.c missing)")
 endif()

@@ -1,4 +1,5 @@
 /* db_pg: db.h on one PostgreSQL connection through libpq (several nodes on one database).
+ * libpq is loaded on the first open (pq_lazy.c); when it cannot be, the open fails saying so.
  *
  * Statements are not prepared on the server: each step-to-run is one PQexecParams (parse,
  * plan and run in one round trip, nothing to re-prepare after a reconnect). The SQL's `?`
@@ -19,6 +20,7 @@
  * client_encoding UTF8 always; notices (IF NOT EXISTS, ROLLBACK outside a transaction) are
  * dropped. One connection is used by one thread at a time (the store pools them). */
 #include "db_engine.h"
+#include "pq_lazy.h"
 #include <libpq-fe.h>
 #include <math.h>
 #include <stdint.h>
@@ -784,6 +786,12 @@ srv_db *srv_db_pg_open_(const char *url, char *err, size_t errlen) {
     d->base.ops = &pg_ops;
     d->base.kind = SRV_DB_PG;
     srv_db_url_redact_(url, d->base.where, sizeof d->base.where);
+    char why_load[512];
+    if (srv_pq_load(why_load, sizeof why_load)) {
+        snprintf(err, errlen, "%s: %s", d->base.where, why_load);
+        free(d);
+        return NULL;
+    }
     char *perr = NULL;
     PQconninfoOption *opts = PQconninfoParse(url, &perr);
     if (!opts) {
