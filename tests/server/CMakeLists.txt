@@ -141,3 +141,24 @@ add_test(NAME server_diskfull_pg_rescue
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_diskfull_pg.sh $<TARGET_FILE:drivetrain>)
 set_tests_properties(server_diskfull_pg_rescue PROPERTIES LABELS server TIMEOUT 300
                      SKIP_RETURN_CODE 77 ENVIRONMENT DT_DISKFULL_LEASE=3)
+
+# The libraries loaded on first use (libpq, libmicrohttpd, LAPACKE, OSMesa): drivetrain links
+# none of them, and drivetrain_nolibs (main.c and the four loaders, built here with sonames
+# that exist nowhere, and dtcli: the archive's own loaders are never pulled in, every symbol
+# of theirs being defined already) shows what a machine without them gets: `run` works, the
+# commands that need one exit 1 naming it with dlerror()'s reason. Label "server".
+add_executable(drivetrain_nolibs ${PROJECT_SOURCE_DIR}/server/main.c
+  ${PROJECT_SOURCE_DIR}/core/lapacke_lazy.c ${PROJECT_SOURCE_DIR}/render/gl_lazy.c
+  ${PROJECT_SOURCE_DIR}/server/http/mhd_lazy.c)
+target_compile_definitions(drivetrain_nolibs PRIVATE
+  DT_LAPACKE_SONAME="libdt-missing-lapacke.so.3" DT_OSMESA_SONAME="libdt-missing-osmesa.so.8"
+  DT_MHD_SONAME="libdt-missing-microhttpd.so.12" DT_PQ_SONAME="libdt-missing-pq.so.5")
+target_include_directories(drivetrain_nolibs PRIVATE ${LAPACKE_INCLUDE_DIRS}
+  ${OSMESA_INCLUDE_DIRS} ${MHD_INCLUDE_DIRS} ${LIBPQ_INCLUDE_DIRS})
+if(DT_STORE_HAS_PG GREATER -1)
+  target_sources(drivetrain_nolibs PRIVATE ${PROJECT_SOURCE_DIR}/server/store/pq_lazy.c)
+endif()
+target_link_libraries(drivetrain_nolibs PRIVATE dtcli)
+add_test(NAME server_lazy_libs COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_lazy_libs.sh
+         $<TARGET_FILE:drivetrain> $<TARGET_FILE:drivetrain_nolibs>)
+set_tests_properties(server_lazy_libs PROPERTIES LABELS server TIMEOUT 300)
