@@ -32,6 +32,22 @@ double dt_model_profile_error_rate(const dt_model *m, double t); /* e'(t) */
 double dt_model_engine_torque(const dt_model *m, double t);  /* Te(t) */
 double dt_model_friction(const dt_model *m, double v);       /* Tf(v) */
 double dt_model_friction_slope(const dt_model *m, double v); /* dTf/dv */
+/* The time terms Te(t), e(t) and their rates through cached phasors: cos and sin of the firing
+ * and mesh angles are taken from libm at a base time and rotated from there by the small angle
+ * to t (a Taylor series, exact to rounding for |angle| <= 0.05 rad); a farther t becomes the new
+ * base. Within a couple of ulps of the dt_model_* functions above, at a fraction of their cost
+ * (a step asks for them at five nearby times). One clock per thread. */
+typedef struct {
+    double w, phi, tb, cb, sb; /* angle w t + phi; cos and sin at the base time tb */
+    int valid;
+} dt_phasor;
+typedef struct {
+    dt_phasor engine, mesh;
+} dt_model_clock;
+void dt_model_clock_init(const dt_model *m, dt_model_clock *c);
+/* Any output pointer may be NULL. */
+void dt_model_time_terms(const dt_model *m, dt_model_clock *c, double t, double *te, double *e,
+                         double *te_rate, double *e_rate);
 /* First jump time of k(t) strictly after t (beyond a rounding margin). */
 double dt_model_next_break(const dt_model *m, double t);
 
