@@ -15,5 +15,7 @@ target_link_libraries(dtcore PUBLIC m PkgConfig::FFTW3 Threads::Threads ${CMAKE_
 # errno from libm is never read here; without it sqrt and friends inline. GCC's -O2 only
 # vectorises loops of a known trip count; the integrator's stage loops run over n = 26 known
 # at run time, and the dynamic cost model vectorises them (with an epilogue) where -O2 is on.
-target_compile_options(dtcore PRIVATE -fno-math-errno
+# -ffp-contract=off: no multiply-add fused behind our back (with -march flags that have FMA),
+# so the vector clones (dt_vector.h) and every build give a run the same bits.
+target_compile_options(dtcore PRIVATE -fno-math-errno -ffp-contract=off
                        $<$<C_COMPILER_ID:GNU>:-fvect-cost-model=dynamic>)

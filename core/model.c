@@ -3,7 +3,9 @@
  * The right-hand side takes the mesh stiffness as an argument so that an integrator can
  * freeze it on each smooth piece between the jumps of k(t). */
 #include "dt_model.h"
+#include "dt_fastexp.h"
 #include "dt_internal.h"
+#include "dt_vector.h"
 #include <math.h>
 #include <string.h>
 
@@ -191,27 +193,31 @@ void dt_model_time_terms(const dt_model *m, dt_model_clock *c, double t, double 
     }
 }
 
-/* tanh through exp: exactly +-1 where it rounds there, else (1 - e)/(1 + e) with e = exp(-2|x|),
- * within a few 1e-16 of tanh absolutely (near 0 its relative error grows; the force's absolute
- * error does not), at about two thirds of expm1's cost (the friction laws call it four times
- * per right-hand side). */
-static double tanh_fast(double x) {
+/* tanh through exp: exactly +-1 where it rounds there, else (1 - e)/(1 + e) with e = exp(-2|x|)
+ * (dt_fastexp.h), within a few 1e-16 of tanh absolutely (near 0 its relative error grows; the
+ * force's absolute error does not), at a third of libm's expm1 (the friction laws call it four
+ * times per right-hand side). */
+static inline double tanh_fast(double x) {
     const double a = fabs(x);
     if (a > 19.1) return copysign(1.0, x); /* 1 - tanh(19.1) < 2^-54 */
-    const double e = exp(-2 * a);
+    const double e = dt_exp_nonpos(-2 * a);
     return copysign((1 - e) / (1 + e), x);
 }
 
-double dt_model_friction(const dt_model *m, double v) {
+static inline double friction(const dt_model *m, double v) {
     const dt_params *p = &m->p;
     return m->PAR * (p->clutch.mu_d + (p->clutch.mu_s - p->clutch.mu_d) *
-                                          exp(-p->clutch.epsilon * fabs(v))) *
+                                          dt_exp_nonpos(-p->clutch.epsilon * fabs(v))) *
            tanh_fast(p->clutch.sigma * v);
+}
+
+double dt_model_friction(const dt_model *m, double v) {
+    return friction(m, v);
 }
 
 double dt_model_friction_slope(const dt_model *m, double v) {
     const dt_params *p = &m->p;
-    const double ex = exp(-p->clutch.epsilon * fabs(v));
+    const double ex = dt_exp_nonpos(-p->clutch.epsilon * fabs(v));
     const double th = tanh_fast(p->clutch.sigma * v);
     const double g = p->clutch.mu_d + (p->clutch.mu_s - p->clutch.mu_d) * ex;
     const double dg = -(p->clutch.mu_s - p->clutch.mu_d) * p->clutch.epsilon * ex *
@@ -222,7 +228,7 @@ double dt_model_friction_slope(const dt_model *m, double v) {
 /* F with the engine torque te given. */
 static void forces_te(const dt_model *m, double te, const double *qd, double F[DT_NDOF]) {
     const double d2 = qd[DT_TH2] - qd[DT_TH3], d3 = qd[DT_TH1] - qd[DT_TH3];
-    const double tf2 = dt_model_friction(m, d2), tf3 = dt_model_friction(m, d3);
+    const double tf2 = friction(m, d2), tf3 = friction(m, d3);
     const double vl = m->p.clutch.v_lat;
     const double ftx = -m->lat_force * tanh_fast((qd[DT_X1] - qd[DT_X2]) / vl);
     const double fty = -m->lat_force * tanh_fast((qd[DT_Y1] - qd[DT_Y2]) / vl);
@@ -258,6 +264,7 @@ void dt_model_apply_K(const dt_model *m, const double *x, double *out) {
     out[DT_THD] = -s3;
 }
 
+DT_VECTOR_CLONES
 void dt_model_rhs_te(const dt_model *m, const double *y, double *dy, double k, double te,
                      double e, double *F_out) {
     /* M a = F - K (q + eta v) - (k (L q - e) + eta kbar L v) L - lambda M v */

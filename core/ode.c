@@ -9,6 +9,7 @@
  * G = I/(h gamma) - J; y1 = y0 + sum M_i K_i; error = K_6. */
 #include "dt_ode.h"
 #include "dt_status.h"
+#include "dt_vector.h"
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -250,6 +251,7 @@ static int solve_rk4(run *r, double t0, double t1, double *y, work *w, dt_ode_ob
 
 /* out = b0 x0 + b1 x1 + sum_{q<m} c_q k_q, m <= 5, out distinct from every input: one pass
  * over j per term count, so each case is a single loop the compiler vectorises. */
+DT_VECTOR_CLONES
 static void lin_comb(size_t n, double *restrict out, double b0, const double *restrict x0,
                      double b1, const double *restrict x1, const double *c,
                      double *const k[6], int m) {
@@ -300,6 +302,7 @@ static void ros_solve(run *r, work *w, double *x) {
     else lu_solve(w, x);
 }
 
+DT_VECTOR_CLONES
 static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
                             dt_ode_observer obs, void *octx) {
     const dt_ode *sys = r->sys;

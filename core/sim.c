@@ -9,6 +9,7 @@
  * and evaluates every signal there, the accelerations as the interpolant's derivative. */
 #include "dt_sim.h"
 #include "dt_internal.h"
+#include "dt_vector.h"
 #include "dt_modal.h"
 #include "dt_model.h"
 #include "dt_ode.h"
@@ -249,6 +250,7 @@ static int sys_lsetup(double t, const double *y, double g, void *vctx) {
     return dt_model_stage_factor(&c->m, g, c->k, y + DT_NDOF, &c->lu);
 }
 
+DT_VECTOR_CLONES
 static int sys_lsolve(double *x, const double *b, void *vctx) {
     sys_ctx *c = vctx;
     const dt_model *m = &c->m;

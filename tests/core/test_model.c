@@ -1,6 +1,8 @@
 /* The model against closed forms: MODEL.md's derived values, the mesh stiffness of Fig. 4/6,
  * the static initial state (an equilibrium), validation, the modes of section 7, and the
- * structured stage factorisation against a dense solve of the same matrix. */
+ * structured stage factorisation against a dense solve of the same matrix; the fast exp of the
+ * friction laws against libm's, and the clock's Te(t), e(t) and rates against the closed forms. */
+#include "dt_fastexp.h"
 #include "dt_internal.h"
 #include "dt_modal.h"
 #include "dt_model.h"
@@ -135,7 +137,65 @@ static void stage_matrix(void) {
     CHECK(!cholesky_ok(S));
 }
 
+/* dt_exp_nonpos within 2 ulps of libm's exp over [-700, 0] (a million points, dense near 0
+ * where the friction laws live), exact at 0, NaN kept, and the clamp below -700. */
+static void fast_exp(void) {
+    uint64_t st = 0x9e3779b97f4a7c15ull;
+    double worst = 0, at = 0;
+    for (int i = 0; i < 1000000; i++) {
+        st ^= st << 13, st ^= st >> 7, st ^= st << 17;
+        const double u = (double)(st >> 11) / 9007199254740992.0;
+        const double x = i % 2 ? -700 * u * u : -40 * u;
+        const double a = dt_exp_nonpos(x), b = exp(x);
+        const double ulps = fabs(a - b) / (nextafter(b, INFINITY) - b);
+        if (ulps > worst) worst = ulps, at = x;
+    }
+    CHECK_MSG(worst <= 2, "dt_exp_nonpos is %.2f ulps off exp at x = %.17g", worst, at);
+    CHECK(dt_exp_nonpos(0) == 1 && dt_exp_nonpos(-0.0) == 1);
+    CHECK(dt_exp_nonpos(-1e-300) == 1);
+    CHECK(isnan(dt_exp_nonpos(NAN)));
+    CHECK(dt_exp_nonpos(-800) > 0 && dt_exp_nonpos(-800) == dt_exp_nonpos(-700));
+}
+
+/* dt_model_time_terms (rotated phasors) against dt_model_engine_torque / profile_error and
+ * the derivatives of the closed forms, at times near and far from each other and backwards. */
+static void time_terms(void) {
+    dt_params p;
+    dt_params_default(&p);
+    dt_params_scenario(&p, DT_PROFILE);
+    p.engine.phase = 0.3;
+    dt_model m;
+    dt_model_init(&m, &p);
+    dt_model_clock c;
+    dt_model_clock_init(&m, &c);
+    double worst_te = 0, worst_e = 0, worst_rate = 0, t = 0;
+    uint64_t st = 12345;
+    for (int i = 0; i < 200000; i++) {
+        st ^= st << 13, st ^= st >> 7, st ^= st << 17;
+        const double u = (double)(st >> 11) / 9007199254740992.0;
+        t = i % 97 == 0 ? 1.5 * u : t + (u - 0.3) * 4e-5; /* mostly small steps, some jumps */
+        if (t < 0) t = -t;
+        double te, e, te_rate, e_rate;
+        dt_model_time_terms(&m, &c, t, &te, &e, &te_rate, &e_rate);
+        const double te_ref = dt_model_engine_torque(&m, t), e_ref = dt_model_profile_error(&m, t);
+        const double a = m.we_fire * t + p.engine.phase;
+        const double te_rate_ref = -p.engine.Tpm * m.we_fire * sin(a);
+        worst_te = fmax(worst_te, fabs(te - te_ref) / p.engine.Tpm);
+        worst_e = fmax(worst_e, fabs(e - e_ref) / p.defects.profile.e12);
+        worst_rate = fmax(worst_rate, fabs(te_rate - te_rate_ref) / (p.engine.Tpm * m.we_fire));
+        worst_rate = fmax(worst_rate, fabs(e_rate - dt_model_profile_error_rate(&m, t)) /
+                                          (p.defects.profile.e12 * 2 * M_PI * m.fm * 10));
+    }
+    /* both sides carry the rounding of the angle w t itself (an ulp of 2 pi fm t ~ 3770 rad
+     * at t = 1.5 s is 4.5e-13 rad), harmonic i of e times i: 1e-11 is a few of those */
+    CHECK_MSG(worst_te < 1e-11, "Te off by %.3g of its amplitude", worst_te);
+    CHECK_MSG(worst_e < 1e-11, "e off by %.3g of e12", worst_e);
+    CHECK_MSG(worst_rate < 1e-11, "a rate off by %.3g of its scale", worst_rate);
+}
+
 int main(void) {
+    fast_exp();
+    time_terms();
     stage_matrix();
     dt_params p;
     dt_params_default(&p);
