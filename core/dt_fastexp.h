@@ -49,26 +49,59 @@ static const double dt_exp2_j128[128] = {
     0x1.f50765b6e4540p+0, 0x1.f7bfdad9cbe14p+0, 0x1.fa7c1819e90d8p+0, 0x1.fd3c22b8f71f1p+0,
 };
 
+/* The integer parts of the reduction are exact 64-bit arithmetic: kd + shift holds
+ * 0x4338000000000000 + k in its bits (|k| < 2^51), and 2^e with e = (k - j)/128 enters the
+ * table entry's exponent field as (k - j) << 45, modulo 2^64 like any two's complement sum. */
+#define DT_EXP_SHIFT 0x1.8p52
+#define DT_EXP_SHIFT_BITS 0x4338000000000000ull
+
 static inline double dt_exp_nonpos(double x) {
     if (x != x) return x;
     if (x < -700) x = -700;
-    const double shift = 0x1.8p52; /* adding it rounds to an integer held in the low bits */
-    double kd = x * 0x1.71547652b82fep+7 + shift; /* x * 128/ln2 */
+    double kd = x * 0x1.71547652b82fep+7 + DT_EXP_SHIFT; /* x * 128/ln2, rounded */
     uint64_t kb;
     memcpy(&kb, &kd, sizeof kb);
-    kd -= shift;
+    kd -= DT_EXP_SHIFT;
     const double r = (x - kd * 0x1.62e42fefa0000p-8) - kd * 0x1.cf79abc9e3b3ap-47;
-    const int64_t k = (int64_t)(int32_t)(uint32_t)kb; /* |k| < 2^17 */
-    const int64_t j = k & 127, e = (k - j) / 128;
+    const uint64_t k = kb - DT_EXP_SHIFT_BITS, j = k & 127;
     uint64_t tb;
     memcpy(&tb, &dt_exp2_j128[j], sizeof tb);
-    tb += (uint64_t)e << 52; /* times 2^e: e >= -1010, the result stays normal */
+    tb += (k - j) << 45;
     double t;
     memcpy(&t, &tb, sizeof t);
     const double r2 = r * r;
-    const double p = r + r2 * (0.5 + r * (1.0 / 6)) +
-                     r2 * r2 * (1.0 / 24 + r * (1.0 / 120));
+    const double p = r + r2 * (0.5 + r * (1.0 / 6)) + r2 * r2 * (1.0 / 24 + r * (1.0 / 120));
     return t + t * p;
 }
+
+/* Four at once, in GCC's vector extension (SSE2 pairs or one AVX2 register): the same
+ * operations in the same order, so each lane has dt_exp_nonpos's bits. */
+#if defined(__GNUC__)
+#define DT_EXP4 1
+typedef double dt_v4d __attribute__((vector_size(32)));
+typedef uint64_t dt_v4u __attribute__((vector_size(32)));
+typedef int64_t dt_v4i __attribute__((vector_size(32)));
+
+/* out[i] = dt_exp_nonpos(in[i]), i < 4 (arrays, not vector values: no vector crosses a call,
+ * whatever the target's ABI). */
+static inline void dt_exp_nonpos4(const double in[4], double out[4]) {
+    dt_v4d x;
+    memcpy(&x, in, sizeof x);
+    const dt_v4d lo = {-700, -700, -700, -700};
+    const dt_v4i below = x < lo;                         /* false for NaN: it stays NaN */
+    x = (dt_v4d)(((dt_v4u)x & ~(dt_v4u)below) | ((dt_v4u)lo & (dt_v4u)below));
+    dt_v4d kd = x * 0x1.71547652b82fep+7 + DT_EXP_SHIFT;
+    const dt_v4u kb = (dt_v4u)kd;
+    kd -= DT_EXP_SHIFT;
+    const dt_v4d r = (x - kd * 0x1.62e42fefa0000p-8) - kd * 0x1.cf79abc9e3b3ap-47;
+    const dt_v4u k = kb - DT_EXP_SHIFT_BITS, j = k & 127;
+    dt_v4d t = {dt_exp2_j128[j[0]], dt_exp2_j128[j[1]], dt_exp2_j128[j[2]], dt_exp2_j128[j[3]]};
+    t = (dt_v4d)((dt_v4u)t + ((k - j) << 45));
+    const dt_v4d r2 = r * r;
+    const dt_v4d p = r + r2 * (0.5 + r * (1.0 / 6)) + r2 * r2 * (1.0 / 24 + r * (1.0 / 120));
+    const dt_v4d y = t + t * p;
+    memcpy(out, &y, sizeof y);
+}
+#endif
 
 #endif

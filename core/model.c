@@ -226,12 +226,35 @@ double dt_model_friction_slope(const dt_model *m, double v) {
 }
 
 /* F with the engine torque te given. */
+/* F with the engine torque te given. The six exponentials of the friction laws (two tanh and
+ * two Stribeck terms of the clutch faces, two tanh of the lateral friction) in one short loop
+ * the compiler vectorises; the same formulas, so the same bits, as friction() and tanh_fast()
+ * (for |x| > 19.1 (1 - e)/(1 + e) rounds to exactly 1, as tanh_fast returns). */
+DT_VECTOR_CLONES
 static void forces_te(const dt_model *m, double te, const double *qd, double F[DT_NDOF]) {
+    const dt_params *p = &m->p;
     const double d2 = qd[DT_TH2] - qd[DT_TH3], d3 = qd[DT_TH1] - qd[DT_TH3];
-    const double tf2 = friction(m, d2), tf3 = friction(m, d3);
-    const double vl = m->p.clutch.v_lat;
-    const double ftx = -m->lat_force * tanh_fast((qd[DT_X1] - qd[DT_X2]) / vl);
-    const double fty = -m->lat_force * tanh_fast((qd[DT_Y1] - qd[DT_Y2]) / vl);
+    const double vl = p->clutch.v_lat, sg = p->clutch.sigma, eps = p->clutch.epsilon;
+    const double u[4] = {sg * d2, sg * d3, (qd[DT_X1] - qd[DT_X2]) / vl,
+                         (qd[DT_Y1] - qd[DT_Y2]) / vl};
+    double e[8];
+#ifdef DT_EXP4
+    const double xa[4] = {-2 * fabs(u[0]), -2 * fabs(u[1]), -2 * fabs(u[2]), -2 * fabs(u[3])};
+    const double xb[4] = {-eps * fabs(d2), -eps * fabs(d3), 0, 0};
+    dt_exp_nonpos4(xa, e);
+    dt_exp_nonpos4(xb, e + 4);
+#else
+    const double x[6] = {-2 * fabs(u[0]), -2 * fabs(u[1]), -2 * fabs(u[2]), -2 * fabs(u[3]),
+                         -eps * fabs(d2), -eps * fabs(d3)};
+    for (int i = 0; i < 6; i++) e[i] = dt_exp_nonpos(x[i]);
+#endif
+    double th[4];
+    for (int i = 0; i < 4; i++) th[i] = copysign((1 - e[i]) / (1 + e[i]), u[i]);
+    const double dmu = p->clutch.mu_s - p->clutch.mu_d;
+    const double tf2 = m->PAR * (p->clutch.mu_d + dmu * e[4]) * th[0];
+    const double tf3 = m->PAR * (p->clutch.mu_d + dmu * e[5]) * th[1];
+    const double ftx = -m->lat_force * th[2];
+    const double fty = -m->lat_force * th[3];
     memset(F, 0, DT_NDOF * sizeof F[0]);
     F[DT_X1] = ftx;
     F[DT_Y1] = fty;
