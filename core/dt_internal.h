@@ -7,6 +7,33 @@
 #define M_PI 3.14159265358979323846
 #endif
 
+/* L . x. L is nonzero on the six mesh coordinates only (in this order), so this is the sum over
+ * all thirteen bit for bit (the others add exact zeros) for any finite x. */
+static inline double dt_dot_L(const dt_model *m, const double *x) {
+    return ((((m->L[DT_X2] * x[DT_X2] + m->L[DT_Y2] * x[DT_Y2]) + m->L[DT_X3] * x[DT_X3]) +
+             m->L[DT_Y3] * x[DT_Y3]) +
+            m->L[DT_TH12] * x[DT_TH12]) +
+           m->L[DT_TH21] * x[DT_TH21];
+}
+
+/* out = K x for the sparse constant stiffness (bearings diagonal + four torsional springs),
+ * inline for the right-hand side and the stage solves. */
+static inline void dt_apply_K(const dt_model *m, const double *x, double *out) {
+    for (int i = 0; i < 6; i++) out[i] = m->K[i][i] * x[i];
+    const dt_params *p = &m->p;
+    const double s12 = p->shafts.k12 * (x[DT_TH1] - x[DT_TH2]);
+    const double s1 = p->shafts.K1 * (x[DT_TH3] - x[DT_TH4]);
+    const double s2 = p->shafts.K2 * (x[DT_TH4] - x[DT_TH12]);
+    const double s3 = p->shafts.K3 * (x[DT_TH21] - x[DT_THD]);
+    out[DT_TH1] = s12;
+    out[DT_TH2] = -s12;
+    out[DT_TH3] = s1;
+    out[DT_TH4] = s2 - s1;
+    out[DT_TH12] = -s2;
+    out[DT_TH21] = s3;
+    out[DT_THD] = -s3;
+}
+
 /* out = K x, K the constant sparse stiffness. */
 void dt_model_apply_K(const dt_model *m, const double *x, double *out);
 /* y' = f(t, y) with the mesh stiffness k given (frozen on a smooth piece). */

@@ -270,21 +270,8 @@ void dt_model_forces(const dt_model *m, double t, const double *qd, double F[DT_
     forces_te(m, dt_model_engine_torque(m, t), qd, F);
 }
 
-/* out = K x for the sparse constant stiffness (bearings diagonal + four torsional springs). */
 void dt_model_apply_K(const dt_model *m, const double *x, double *out) {
-    for (int i = 0; i < 6; i++) out[i] = m->K[i][i] * x[i];
-    const dt_params *p = &m->p;
-    const double s12 = p->shafts.k12 * (x[DT_TH1] - x[DT_TH2]);
-    const double s1 = p->shafts.K1 * (x[DT_TH3] - x[DT_TH4]);
-    const double s2 = p->shafts.K2 * (x[DT_TH4] - x[DT_TH12]);
-    const double s3 = p->shafts.K3 * (x[DT_TH21] - x[DT_THD]);
-    out[DT_TH1] = s12;
-    out[DT_TH2] = -s12;
-    out[DT_TH3] = s1;
-    out[DT_TH4] = s2 - s1;
-    out[DT_TH12] = -s2;
-    out[DT_TH21] = s3;
-    out[DT_THD] = -s3;
+    dt_apply_K(m, x, out);
 }
 
 DT_VECTOR_CLONES
@@ -293,15 +280,12 @@ void dt_model_rhs_te(const dt_model *m, const double *y, double *dy, double k, d
     /* M a = F - K (q + eta v) - (k (L q - e) + eta kbar L v) L - lambda M v */
     const double *q = y, *v = y + DT_NDOF;
     const double lam = m->p.damping.lambda, eta = m->p.damping.eta;
-    double Fl[DT_NDOF], w[DT_NDOF], Kw[DT_NDOF], lq = 0, lv = 0;
+    double Fl[DT_NDOF], w[DT_NDOF], Kw[DT_NDOF];
     double *F = F_out ? F_out : Fl;
     forces_te(m, te, v, F);
-    for (int i = 0; i < DT_NDOF; i++) {
-        w[i] = q[i] + eta * v[i];
-        lq += m->L[i] * q[i];
-        lv += m->L[i] * v[i];
-    }
-    dt_model_apply_K(m, w, Kw);
+    for (int i = 0; i < DT_NDOF; i++) w[i] = q[i] + eta * v[i];
+    const double lq = dt_dot_L(m, q), lv = dt_dot_L(m, v);
+    dt_apply_K(m, w, Kw);
     const double fl = k * (lq - e) + eta * m->kbar * lv;
     for (int i = 0; i < DT_NDOF; i++) {
         dy[i] = v[i];

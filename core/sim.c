@@ -257,9 +257,8 @@ static int sys_lsolve(double *x, const double *b, void *vctx) {
     const double g = c->g;
     double b1[DT_NDOF], kb[DT_NDOF], r[DT_NDOF];
     memcpy(b1, b, sizeof b1);
-    dt_model_apply_K(m, b1, kb);
-    double lb = 0;
-    for (int i = 0; i < DT_NDOF; i++) lb += m->L[i] * b1[i];
+    dt_apply_K(m, b1, kb);
+    const double lb = dt_dot_L(m, b1);
     for (int i = 0; i < DT_NDOF; i++)
         r[i] = m->m[i] * b[DT_NDOF + i] - g * (kb[i] + c->k * m->L[i] * lb);
     double x2[DT_NDOF];
