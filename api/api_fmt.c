@@ -10,7 +10,12 @@
  * Double: 15 significant digits, rounded, trailing zeros dropped (not a round-trip format:
  * it is for times and frequencies, which are short decimals).
  * Layout as %g would choose: fixed for decimal exponents -5..8 (-5..14 for doubles), else
- * d.ddde[-]XX. No locale, no allocation, no global state. */
+ * d.ddde[-]XX. No locale, no allocation, no global state.
+ * Speed (issue 15: it is most of the write phase's CPU): the float's common path is written
+ * for few instructions and no data-dependent branches (k <= 2 digits stripped by two tests,
+ * the nine digits from one fixed-point product, the text from block copies at computed
+ * offsets); it decides exactly as the loop it replaced (same doubles, same bounds), which
+ * bench/write_bench checks byte for byte on all 2^32 floats (--exhaustive). */
 #include "api.h"
 #include <math.h>
 #include <stdint.h>
@@ -50,6 +55,9 @@ static inline double ceil_pos(double x) {
     double t = (double)(int64_t)x;
     return t < x ? t + 1 : t;
 }
+
+static const int64_t p10u[10] = {1,      10,      100,      1000,      10000,
+                                  100000, 1000000, 10000000, 100000000, 1000000000};
 
 static const char digits2[201] =
     "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
@@ -139,58 +147,64 @@ static int layout(char *buf, int neg, uint64_t D, int nd, int E, int fixed_max) 
     return (int)(o - buf);
 }
 
-int api_fmt_float(char *buf, float v) {
-    uint32_t u;
-    memcpy(&u, &v, sizeof u);
-    int neg = (int)(u >> 31);
-    u &= 0x7fffffffu;
-    if (u >= 0x7f800000u) { /* inf, nan */
-        memcpy(buf, "null", 5);
-        return 4;
+/* The nd digits (1..9) of D < 10^9, no trailing zeros, whose first digit has decimal
+ * exponent E, as layout() writes them with fixed_max 8: the float path, written without
+ * branches on the digits (a mispredicted branch costs more than the work here). The nine
+ * digits of D (zero-padded) come from one fixed-point product, two digits per multiply and
+ * table load, into a staging area with zeros on both sides; fixed and exponent forms are
+ * then put together from 16-byte block copies at computed offsets. May scribble up to
+ * API_FMT_BUF bytes past buf. */
+static int layout9(char *buf, int neg, uint32_t D, int nd, int E) {
+    char z[48]; /* z[0..8) '0', D's nine digits at z[8..17), then '0' */
+    memset(z, '0', sizeof z);
+    /* D / 10^8 as a 7.57 fixed-point number (the multiplier is 2^57 / 10^8 rounded up:
+     * exact for every D < 10^9, checked exhaustively); each * 100 brings up two digits */
+    const uint64_t M57 = (1ull << 57) - 1;
+    uint64_t t = (uint64_t)D * 1441151881u;
+    z[8] = (char)('0' + (t >> 57));
+    t = (t & M57) * 100;
+    memcpy(z + 9, digits2 + 2 * (t >> 57), 2);
+    t = (t & M57) * 100;
+    memcpy(z + 11, digits2 + 2 * (t >> 57), 2);
+    t = (t & M57) * 100;
+    memcpy(z + 13, digits2 + 2 * (t >> 57), 2);
+    t = (t & M57) * 100;
+    memcpy(z + 15, digits2 + 2 * (t >> 57), 2);
+    const char *q = z + 17 - nd; /* the nd digits, zeros on either side */
+    char *o = buf;
+    *o = '-';
+    o += neg;
+    if (E >= -5 && E <= 8) {
+        /* P digits before the point (none: "0"), then nd - P after it (zeros first when P
+         * is negative; nothing when the digits end before the point) */
+        const int P = E + 1, ip = P > 0 ? P : 1, frac = nd - P;
+        memcpy(o, q - (P <= 0), 16);
+        o += ip;
+        *o = '.';
+        memcpy(o + 1, q + P, 16);
+        o += frac > 0 ? frac + 1 : 0;
+    } else {
+        o[0] = q[0];
+        o[1] = '.';
+        memcpy(o + 2, q + 1, 16);
+        o += nd > 1 ? nd + 1 : 1;
+        *o++ = 'e';
+        const unsigned x = (unsigned)(E < 0 ? -E : E); /* 6..45 */
+        *o = '-';
+        o += E < 0;
+        memcpy(o, digits2 + 2 * x + (x < 10), 2);
+        o += 1 + (x >= 10);
     }
-    if (u == 0) {
-        buf[0] = '0';
-        buf[1] = '\0';
-        return 1;
-    }
-    float fa, fp, fn;
-    uint32_t up = u - 1, un = u + 1;
-    memcpy(&fa, &u, sizeof fa);
-    memcpy(&fp, &up, sizeof fp);
-    memcpy(&fn, &un, sizeof fn);
-    double a = (double)fa, lo = ((double)fp + a) * 0.5;
-    double hi = un >= 0x7f800000u ? a + (a - (double)fp) * 0.5 : ((double)fn + a) * 0.5;
+    *o = '\0';
+    return (int)(o - buf);
+}
 
-    int e = dec_exp(a);
-    int s = 8 - e; /* scale: a*10^s has 9 digits before the point */
-    double sc = p10(s);
-    double as = a * sc, ls = lo * sc, hs = hi * sc;
-    double lt = ls + ls * 1e-15, ht = hs - hs * 1e-15; /* surely inside beyond these */
-    double lw = ls - ls * 1e-15, hw = hs + hs * 1e-15; /* surely outside beyond these */
-
-    /* Fast path: the integers surely inside are [L, H] (L <= H: the interval is >= 6 units).
-     * Strip common decimal digits off L-1 and H while a multiple of the next power of ten
-     * still lies in [L, H]; then take the multiple nearest the value. When the loose bounds
-     * take in another integer (an exact tie at the edge, or scaling error within the margin),
-     * the careful loop below settles it. */
-    uint64_t L = (uint64_t)lt + 1, H = (uint64_t)ht;
-    if ((double)H == ht) H--;
-    uint64_t Lw = (uint64_t)lw + ((double)(uint64_t)lw < lw), Hw = (uint64_t)hw;
-    if (Lw == L && Hw == H) {
-        uint64_t qlo = L - 1, qhi = H;
-        int k = 0;
-        while (qhi / 10 > qlo / 10) {
-            qhi /= 10;
-            qlo /= 10;
-            k++;
-        }
-        uint64_t D = (uint64_t)(as * p10_tab[80 - k] + 0.5);
-        if (D <= qlo) D = qlo + 1;
-        if (D > qhi) D = qhi;
-        int nd = ndigits(D);
-        return layout(buf, neg, D, nd, nd - 1 + k - s, 8);
-    }
-
+/* api_fmt_float's careful loop, for the values whose scaled interval has an integer within
+ * the margin of an end: for each power of ten p from 10 up, is a multiple of p inside
+ * (strictly, or read back by strtof when at the edge)? Kept out of line: it is rare. */
+static __attribute__((noinline)) int fmt_float_careful(char *buf, int neg, uint32_t u, float fa,
+                                                       int s, double as, double lt, double ht,
+                                                       double lw, double hw) {
     int asym = (u & 0x7fffffu) == 0 && u > 0x7fffffu;
     double best = floor_pos(as + 0.5); /* 9 digits: always well inside (interval >= 6 units) */
     int k = 0;
@@ -231,6 +245,75 @@ int api_fmt_float(char *buf, float v) {
     uint64_t D = (uint64_t)(best * p10_tab[80 - k] + 0.5);
     int nd = ndigits(D);
     return layout(buf, neg, D, nd, nd - 1 + k - s, 8);
+}
+
+int api_fmt_float(char *buf, float v) {
+    uint32_t u;
+    memcpy(&u, &v, sizeof u);
+    int neg = (int)(u >> 31);
+    u &= 0x7fffffffu;
+    if (u >= 0x7f800000u) { /* inf, nan */
+        memcpy(buf, "null", 5);
+        return 4;
+    }
+    if (u == 0) {
+        buf[0] = '0';
+        buf[1] = '\0';
+        return 1;
+    }
+    float fa, fp, fn;
+    uint32_t up = u - 1, un = u + 1;
+    memcpy(&fa, &u, sizeof fa);
+    memcpy(&fp, &up, sizeof fp);
+    memcpy(&fn, &un, sizeof fn);
+    double a = (double)fa, lo = ((double)fp + a) * 0.5;
+    double hi = un >= 0x7f800000u ? a + (a - (double)fp) * 0.5 : ((double)fn + a) * 0.5;
+
+    int e = dec_exp(a);
+    int s = 8 - e; /* scale: a*10^s has 9 digits before the point */
+    double sc = p10(s);
+    double as = a * sc, ls = lo * sc, hs = hi * sc;
+    double lt = ls + ls * 1e-15, ht = hs - hs * 1e-15; /* surely inside beyond these */
+    double lw = ls - ls * 1e-15, hw = hs + hs * 1e-15; /* surely outside beyond these */
+
+    /* Fast path: the integers surely inside are [L, H] (L <= H: the interval is >= 6 units;
+     * all of these are below 2^31: the scaled interval ends below 1.0000002e9). Strip common
+     * decimal digits off L-1 and H while a multiple of the next power of ten still lies in
+     * [L, H]; then take the multiple nearest the value. When the loose bounds take in another
+     * integer (an exact tie at the edge, or scaling error within the margin), the careful
+     * loop below settles it. */
+    const int64_t Li = (int64_t)lt + 1, Hi0 = (int64_t)ht;
+    const int64_t Hi = Hi0 - ((double)Hi0 == ht);
+    const int64_t lwi = (int64_t)lw, Lw = lwi + ((double)lwi < lw), Hw = (int64_t)hw;
+    if (Lw == Li && Hw == Hi) {
+        uint32_t qlo = (uint32_t)(Li - 1), qhi = (uint32_t)Hi;
+        /* k = how many digits go. A multiple of 100 inside means one of 10 too, so k <= 2 is
+         * the sum of two tests, without a branch; k >= 3 (a short decimal) loops. */
+        int k = (qhi / 10u > qlo / 10u) + (qhi / 100u > qlo / 100u);
+        if (__builtin_expect(qhi / 1000u > qlo / 1000u, 0)) {
+            qlo /= 1000u;
+            qhi /= 1000u;
+            k = 3;
+            while (qhi / 10u > qlo / 10u) {
+                qhi /= 10u;
+                qlo /= 10u;
+                k++;
+            }
+        }
+        /* the multiple of 10^k nearest the value; when it falls outside [L, H] (it is never
+         * more than one step out: the value lies inside, 1.5 units or more from each end),
+         * the next one inside. (The same D as clamping it to the quotients.) */
+        uint32_t D = (uint32_t)(int64_t)(as * p10_tab[80 - k] + 0.5);
+        const int64_t c = (int64_t)D * p10u[k];
+        D += (uint32_t)(c < Li);
+        D -= (uint32_t)(c > Hi);
+        /* D has 9 - k digits: the interval starts at or above 10^8 unless it holds 10^8,
+         * which makes k 8 or 9 (at 9, D = 1: the value rounds up to the next decade) */
+        const int nd = k < 9 ? 9 - k : 1;
+        return layout9(buf, neg, D, nd, nd - 1 + k - s);
+    }
+
+    return fmt_float_careful(buf, neg, u, fa, s, as, lt, ht, lw, hw);
 }
 
 int api_fmt_double(char *buf, double v) {

@@ -20,3 +20,10 @@ if(SUNDIALS_CVODE_INCLUDE AND SUNDIALS_CVODE_LIB AND SUNDIALS_NVECSERIAL_LIB)
 else()
   message(STATUS "SUNDIALS CVODE not found: bench/solver_bench (the CVODE peer) is not built")
 endif()
+
+# The write phase after the simulation: api_fmt_float beside the formatter it replaced
+# (bench/fmt_old.h), and whole `drivetrain run`s (bench/write_bench.c).
+add_executable(write_bench write_bench.c)
+target_link_libraries(write_bench PRIVATE dtapi)
+target_compile_definitions(write_bench PRIVATE DT_DRIVETRAIN_BIN="$<TARGET_FILE:drivetrain>")
+add_dependencies(write_bench drivetrain)

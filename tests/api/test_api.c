@@ -525,6 +525,25 @@ static int shortest_g(float f) {
     return 10;
 }
 
+/* Is the text b the nearest to f of the texts with its number of digits that read back as
+ * f? The two candidates are the correctly rounded %.Ne of f (glibc rounds the exact value)
+ * and the one a unit in the last place beyond it, on f's other side; equally near ones (a
+ * tie) may be either. */
+static int nearest_of_its_length(float f, const char *b) {
+    const int nd = sig_digits(b);
+    char c0t[64], c1t[64];
+    snprintf(c0t, sizeof c0t, "%.*e", nd - 1, (double)f);
+    const long double v = (long double)f, x = strtold(b, NULL), c0 = strtold(c0t, NULL);
+    const long double unit = powl(10, (long double)(atoi(strchr(c0t, 'e') + 1) - nd + 1));
+    const long double c1 = c0 > v ? c0 - unit : c0 + unit;
+    snprintf(c1t, sizeof c1t, "%.*Le", nd - 1, c1);
+    const int ok0 = strtof(c0t, NULL) == f, ok1 = strtof(c1t, NULL) == f;
+    if (!ok0 && !ok1) return 0;
+    const long double d0 = fabsl(c0 - v), d1 = fabsl(c1 - v), dx = fabsl(x - v);
+    const long double best = !ok1 || (ok0 && d0 <= d1) ? d0 : d1;
+    return fabsl(dx - best) <= 1e-15L * fabsl(v);
+}
+
 static long check_float(float f, long *longer) {
     char b[API_FMT_BUF];
     int len = api_fmt_float(b, f);
@@ -536,6 +555,10 @@ static long check_float(float f, long *longer) {
         if (bad++ == 0) fprintf(stderr, "  float %a -> \"%s\" -> %a\n", (double)f, b, (double)g);
     }
     if (longer && sig_digits(b) > shortest_g(f)) (*longer)++;
+    if (longer && f != 0 && !nearest_of_its_length(f, b)) {
+        if (bad++ == 0) fprintf(stderr, "  float %a -> \"%s\": not the nearest of its length\n",
+                                (double)f, b);
+    }
     return bad;
 }
 
@@ -546,6 +569,13 @@ static void test_fmt_float(void) {
         {100.0f, "100"}, {1e9f, "1e9"}, {123456.0f, "123456"}, {1e-5f, "0.00001"},
         {1.5e-6f, "1.5e-6"}, {3.4028235e38f, "3.4028235e38"}, {1.4e-45f, "1e-45"},
         {16777216.0f, "16777216"}, {0.000123f, "0.000123"},
+        /* each layout: whole with zeros to the point, the largest fixed exponent (8), the
+         * smallest (-5), the exponent form on either side, one digit and many */
+        {123456789.0f, "123456790"}, {1e8f, "100000000"}, {1.5e8f, "150000000"},
+        {0.00001234f, "0.00001234"}, {1.234e-6f, "1.234e-6"}, {12.5f, "12.5"}, {-0.5f, "-0.5"},
+        {3e38f, "3e38"}, {1.17549435e-38f, "1.1754944e-38"}, {999999999.0f, "1e9"},
+        {0.1234567f, "0.1234567"}, {9.999999e-6f, "9.999999e-6"}, {1e-6f, "1e-6"},
+        {-123.456f, "-123.456"},
     };
     for (size_t i = 0; i < sizeof fixed / sizeof fixed[0]; i++) {
         api_fmt_float(b, fixed[i].v);
