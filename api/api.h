@@ -113,6 +113,23 @@ char *api_spectrum_text(const char *name, const char *unit, dt_window w, int db,
                         size_t n, const float *amp_linear, double fmin, double fmax,
                         const dt_kinematics *kin, size_t *len);
 
+/* The freq array's text ("0,1,2,...") of a spectrum's bins in [fmin, fmax] of a record of n
+ * samples at fs, made once for many spectra of the same record and band (the CLI's 51):
+ * api_spectrum_text_freq copies it instead of formatting each number again, and writes what
+ * api_spectrum_text writes, byte for byte (a freq made for another band is not used).
+ * make: 0, or -1 out of memory; free: the text, the struct zeroed. */
+typedef struct {
+    double df;
+    size_t k0, k1; /* bins [k0, k1) */
+    char *text;
+    size_t len;
+} api_freq_text;
+int api_freq_text_make(api_freq_text *f, double fs, size_t n, double fmin, double fmax);
+void api_freq_text_free(api_freq_text *f);
+char *api_spectrum_text_freq(const char *name, const char *unit, dt_window w, int db, double fs,
+                             size_t n, const float *amp_linear, double fmin, double fmax,
+                             const dt_kinematics *kin, const api_freq_text *freq, size_t *len);
+
 /* Signal samples [from, to) every step (to clipped to n, step >= 1) as text.
  * CSV: header "t,NAME", rows "t,value"; JSON: {"name","unit","t0","dt","n","t":[...],"values":[...]}
  * with dt = step/fs. t_k = t0 + k/fs (api_fmt_double), values as float (api_fmt_float).

@@ -300,18 +300,52 @@ static char *put_u64(char *o, uint64_t v) {
     return o + (e - p);
 }
 
-char *api_spectrum_json(const char *name, const char *unit, dt_window w, int db, double df,
-                        const float *amp, size_t nbins, double fmin, double fmax,
-                        const dt_peak *peaks, size_t npeaks, size_t *len) {
-    size_t k0 = 0, k1 = 0; /* bins [k0, k1) */
+/* Bins [k0, k1) of nbins at k*df inside [fmin, fmax]. */
+static void band_of(double df, size_t nbins, double fmin, double fmax, size_t *k0, size_t *k1) {
+    *k0 = *k1 = 0;
     if (df > 0 && nbins) {
         double a = fmin > 0 ? ceil(fmin / df - 1e-9) : 0;
         double b = fmax >= 0 ? floor(fmax / df + 1e-9) + 1 : 0;
-        if (a < (double)nbins) k0 = (size_t)a;
-        else k0 = nbins;
-        k1 = b < (double)nbins ? (size_t)b : nbins;
-        if (k1 < k0) k1 = k0;
+        if (a < (double)nbins) *k0 = (size_t)a;
+        else *k0 = nbins;
+        *k1 = b < (double)nbins ? (size_t)b : nbins;
+        if (*k1 < *k0) *k1 = *k0;
     }
+}
+
+/* The freq array's numbers k*df, k in [k0, k1), comma-separated. */
+static char *put_freqs(char *o, double df, size_t k0, size_t k1) {
+    /* whole-number bins (df whole: fs a multiple of n) as plain digits, the same text as
+     * api_fmt_double's for a whole number under 1e15, several times faster */
+    const int whole = df >= 1 && df == floor(df) && (double)k1 * df < 1e15;
+    for (size_t k = k0; k < k1; k++) {
+        if (k > k0) *o++ = ',';
+        if (whole) o = put_u64(o, (uint64_t)((double)k * df));
+        else o += api_fmt_double(o, (double)k * df);
+    }
+    return o;
+}
+
+int api_freq_text_make(api_freq_text *f, double fs, size_t n, double fmin, double fmax) {
+    memset(f, 0, sizeof *f);
+    f->df = fs / (double)n;
+    band_of(f->df, dt_spectrum_bins(n), fmin, fmax, &f->k0, &f->k1);
+    if (!(f->text = malloc((f->k1 - f->k0) * API_FMT_BUF + 1))) return -1;
+    f->len = (size_t)(put_freqs(f->text, f->df, f->k0, f->k1) - f->text);
+    return 0;
+}
+
+void api_freq_text_free(api_freq_text *f) {
+    free(f->text);
+    memset(f, 0, sizeof *f);
+}
+
+static char *spectrum_json(const char *name, const char *unit, dt_window w, int db, double df,
+                           const float *amp, size_t nbins, double fmin, double fmax,
+                           const dt_peak *peaks, size_t npeaks, const api_freq_text *freq,
+                           size_t *len) {
+    size_t k0, k1; /* bins [k0, k1) */
+    band_of(df, nbins, fmin, fmax, &k0, &k1);
     size_t cap = 256 + jstr_cap(name) + jstr_cap(unit) + (k1 - k0) * (2 * API_FMT_BUF) +
                  npeaks * (3 * API_FMT_BUF + sizeof peaks[0].label * 6 + 64);
     char *buf = malloc(cap), *o = buf;
@@ -322,13 +356,11 @@ char *api_spectrum_json(const char *name, const char *unit, dt_window w, int db,
     o = put_lit(o, db ? ",\"scale\":\"db\",\"df\":" : ",\"scale\":\"linear\",\"df\":");
     o += api_fmt_double(o, df);
     o = put_lit(o, ",\"freq\":[");
-    /* whole-number bins (df whole: fs a multiple of n) as plain digits, the same text as
-     * api_fmt_double's for a whole number under 1e15, several times faster */
-    const int whole = df >= 1 && df == floor(df) && (double)k1 * df < 1e15;
-    for (size_t k = k0; k < k1; k++) {
-        if (k > k0) *o++ = ',';
-        if (whole) o = put_u64(o, (uint64_t)((double)k * df));
-        else o += api_fmt_double(o, (double)k * df);
+    if (freq && freq->text && freq->df == df && freq->k0 == k0 && freq->k1 == k1) {
+        memcpy(o, freq->text, freq->len);
+        o += freq->len;
+    } else {
+        o = put_freqs(o, df, k0, k1);
     }
     o = put_lit(o, "],\"amplitude\":[");
     for (size_t k = k0; k < k1; k++) {
@@ -356,9 +388,15 @@ char *api_spectrum_json(const char *name, const char *unit, dt_window w, int db,
     return buf;
 }
 
-char *api_spectrum_text(const char *name, const char *unit, dt_window w, int db, double fs,
-                        size_t n, const float *amp_linear, double fmin, double fmax,
-                        const dt_kinematics *kin, size_t *len) {
+char *api_spectrum_json(const char *name, const char *unit, dt_window w, int db, double df,
+                        const float *amp, size_t nbins, double fmin, double fmax,
+                        const dt_peak *peaks, size_t npeaks, size_t *len) {
+    return spectrum_json(name, unit, w, db, df, amp, nbins, fmin, fmax, peaks, npeaks, NULL, len);
+}
+
+char *api_spectrum_text_freq(const char *name, const char *unit, dt_window w, int db, double fs,
+                             size_t n, const float *amp_linear, double fmin, double fmax,
+                             const dt_kinematics *kin, const api_freq_text *freq, size_t *len) {
     size_t nb = dt_spectrum_bins(n);
     double df = fs / (double)n;
     double *wide = malloc(nb * sizeof *wide);
@@ -376,11 +414,18 @@ char *api_spectrum_text(const char *name, const char *unit, dt_window w, int db,
         for (size_t k = 0; k < nb; k++) scaled[k] = (float)dt_db(wide[k]);
         for (size_t i = 0; i < np; i++) peaks[i].amplitude = (double)(float)dt_db(peaks[i].amplitude);
     }
-    char *txt = api_spectrum_json(name, unit, w, db, df, db ? scaled : amp_linear, nb, fmin, fmax,
-                                  peaks, np, len);
+    char *txt = spectrum_json(name, unit, w, db, df, db ? scaled : amp_linear, nb, fmin, fmax,
+                              peaks, np, freq, len);
     free(wide);
     free(scaled);
     return txt;
+}
+
+char *api_spectrum_text(const char *name, const char *unit, dt_window w, int db, double fs,
+                        size_t n, const float *amp_linear, double fmin, double fmax,
+                        const dt_kinematics *kin, size_t *len) {
+    return api_spectrum_text_freq(name, unit, w, db, fs, n, amp_linear, fmin, fmax, kin, NULL,
+                                  len);
 }
 
 static void clip_range(size_t n, size_t *from, size_t *to, size_t *step) {

@@ -545,6 +545,7 @@ typedef struct {
     dt_spectrum_plan *plan[16];
     dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS]; /* the TSA's: its points per turn, foreseen */
     double f_shaft[DT_NSHAFTS];              /* the shafts' rotation frequencies */
+    api_freq_text freq; /* the spectra's freq array, the same text in all 51 */
 } streamer;
 
 /* The t column t0 + k/fs, each value's text back to back with offsets. 0 or -1 (memory). */
@@ -658,6 +659,18 @@ static int stream_prepare(streamer *st, const dt_result *res) {
             st->p_tsa[h] = dt_diag_plan_new(N);
     }
     if (make_tcol(res->t0, res->fs, res->n, &st->tcol, &st->toff)) return -1;
+    if (api_freq_text_make(&st->freq, res->fs, res->n, 0, res->fs / 2)) return -1;
+    /* the plans' Hann windows are made on first use: make them here, on a record of zeros */
+    double *zero = calloc(st->n, sizeof *zero), *amp = malloc(dt_spectrum_bins(st->n) * sizeof *amp);
+    if (!zero || !amp) {
+        free(zero);
+        free(amp);
+        return -1;
+    }
+    for (int i = 0; i < st->nplans; i++) dt_spectrum_exec(st->plan[i], zero, DT_WIN_HANN, amp);
+    dt_envelope_spectrum(st->p_rec, zero, res->fs, res->fs / 8, res->fs / 4, amp);
+    free(zero);
+    free(amp);
 #ifdef O_TMPFILE
     if (st->tmp_dirfd >= 0) {
         size_t tmax = 0; /* the longest t text */
@@ -790,6 +803,7 @@ static void stream_free(streamer *st) {
     for (int i = 0; i < st->nplans; i++) dt_spectrum_plan_free(st->plan[i]);
     dt_diag_plan_free(st->p_rec);
     for (int h = 0; h < DT_NSHAFTS; h++) dt_diag_plan_free(st->p_tsa[h]);
+    api_freq_text_free(&st->freq);
     pthread_mutex_destroy(&st->mu);
     pthread_cond_destroy(&st->cv);
 }
@@ -852,6 +866,7 @@ typedef struct {
     const cli_guard *guard; /* a SIGINT/SIGTERM/SIGHUP that came stops the writers */
     char sig_where[PATH_MAX + 16], spec_where[PATH_MAX + 16]; /* "DIR/signals/", for messages */
     dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS]; /* the summary's diagnostics */
+    const api_freq_text *freq; /* the spectra's freq array (NULL: each formats its own) */
     cJSON *summary;       /* TASK_SUMMARY's result */
     uint64_t keep;        /* bit s: signal s is written (--signals) */
     gid_t sig_gid;        /* signals/'s group when it is setgid, else -1 */
@@ -942,8 +957,8 @@ static void *writer_main(void *arg) {
         dt_spectrum_exec(plan, x, DT_WIN_HANN, amp);
         for (size_t k = 0; k < nb; k++) ampf[k] = (float)amp[k];
         size_t len;
-        char *txt = api_spectrum_text(sig[s].name, sig[s].unit, DT_WIN_HANN, 0, res->fs, n, ampf, 0,
-                                      res->fs / 2, &w->kin, &len);
+        char *txt = api_spectrum_text_freq(sig[s].name, sig[s].unit, DT_WIN_HANN, 0, res->fs, n,
+                                           ampf, 0, res->fs / 2, &w->kin, w->freq, &len);
         snprintf(name, sizeof name, "%s.json", sig[s].name);
         int bad = !txt || write_all(w->spec_fd, name, txt, len, err, sizeof err, w->spec_where);
         free(txt);
@@ -985,11 +1000,13 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
     size_t *toff = NULL;
     writer_arg args[16];
     int nplans = 0;
+    api_freq_text fq = {0, 0, 0, NULL, 0};
     if (st && (st->failed || st->done != n || !st->toff)) st = NULL; /* format them here */
     w.st = st;
     if (st) {
         w.tcol = st->tcol;
         w.toff = st->toff;
+        w.freq = st->freq.text ? &st->freq : NULL;
     } else if (make_tcol(res->t0, res->fs, n, &tcol, &toff)) {
         fprintf(stderr, "%s: out of memory\n", PROG);
         goto out;
@@ -1034,6 +1051,7 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
         fprintf(stderr, "%s: out of memory\n", PROG);
         goto out;
     }
+    if (!w.freq && !api_freq_text_make(&fq, res->fs, n, 0, res->fs / 2)) w.freq = &fq;
     pthread_t th[16];
     int started = 0;
     for (int i = 1; i < nthreads; i++) {
@@ -1056,6 +1074,7 @@ out:
     dt_diag_plan_free(w.p_rec);
     for (int h = 0; h < DT_NSHAFTS; h++) dt_diag_plan_free(w.p_tsa[h]);
     cJSON_Delete(w.summary);
+    api_freq_text_free(&fq);
     pthread_mutex_destroy(&w.lock);
     free(tcol);
     free(toff);
