@@ -147,46 +147,34 @@ static int layout(char *buf, int neg, uint64_t D, int nd, int E, int fixed_max) 
     return (int)(o - buf);
 }
 
-/* The nd digits (1..9) of D < 10^9, no trailing zeros, whose first digit has decimal
- * exponent E, as layout() writes them with fixed_max 8: the float path, written without
- * branches on the digits (a mispredicted branch costs more than the work here). The nine
- * digits of D (zero-padded) come from one fixed-point product, two digits per multiply and
- * table load, into a staging area with zeros on both sides; fixed and exponent forms are
- * then put together from 16-byte block copies at computed offsets. May scribble up to
- * API_FMT_BUF bytes past buf. */
-static int layout9(char *buf, int neg, uint32_t D, int nd, int E) {
-    char z[48]; /* z[0..8) '0', D's nine digits at z[8..17), then '0' */
-    memset(z, '0', sizeof z);
-    /* D / 10^8 as a 7.57 fixed-point number (the multiplier is 2^57 / 10^8 rounded up:
-     * exact for every D < 10^9, checked exhaustively); each * 100 brings up two digits */
+static inline void store8(char *p, uint64_t v) { memcpy(p, &v, 8); }
+
+/* The text of a float's nd significant digits (1..9), given as c9 < 10^9: those digits
+ * followed by 9 - nd zeros (so c9 >= 10^8), the first digit of decimal exponent E; what
+ * layout() writes for them with fixed_max 8. Written for latency: the first digit and the
+ * other eight (an 8-byte word, two digits per multiply and table load, from c9 / 10^8 as a
+ * 7.57 fixed-point number: the multiplier 2^57 / 10^8 rounded up is exact for every c9 <
+ * 10^9, checked exhaustively) stay in registers and go out as stores at computed offsets,
+ * never written and read back (a 16-byte load of narrower stores stalls), with no branch on
+ * the digits beyond the layout's form. May scribble up to API_FMT_BUF bytes past buf. */
+static int layout9(char *buf, int neg, uint32_t c9, int nd, int E) {
     const uint64_t M57 = (1ull << 57) - 1;
-    uint64_t t = (uint64_t)D * 1441151881u;
-    z[8] = (char)('0' + (t >> 57));
-    t = (t & M57) * 100;
-    memcpy(z + 9, digits2 + 2 * (t >> 57), 2);
-    t = (t & M57) * 100;
-    memcpy(z + 11, digits2 + 2 * (t >> 57), 2);
-    t = (t & M57) * 100;
-    memcpy(z + 13, digits2 + 2 * (t >> 57), 2);
-    t = (t & M57) * 100;
-    memcpy(z + 15, digits2 + 2 * (t >> 57), 2);
-    const char *q = z + 17 - nd; /* the nd digits, zeros on either side */
+    uint64_t t = (uint64_t)c9 * 1441151881u;
+    const char d0 = (char)('0' + (t >> 57));
+    uint16_t pr[4];
+    for (int i = 0; i < 4; i++) {
+        t = (t & M57) * 100;
+        memcpy(&pr[i], digits2 + 2 * (t >> 57), 2);
+    }
+    const uint64_t w = (uint64_t)pr[0] | (uint64_t)pr[1] << 16 | (uint64_t)pr[2] << 32 |
+                       (uint64_t)pr[3] << 48; /* digits 2..9, the second in the low byte */
     char *o = buf;
     *o = '-';
     o += neg;
-    if (E >= -5 && E <= 8) {
-        /* P digits before the point (none: "0"), then nd - P after it (zeros first when P
-         * is negative; nothing when the digits end before the point) */
-        const int P = E + 1, ip = P > 0 ? P : 1, frac = nd - P;
-        memcpy(o, q - (P <= 0), 16);
-        o += ip;
-        *o = '.';
-        memcpy(o + 1, q + P, 16);
-        o += frac > 0 ? frac + 1 : 0;
-    } else {
-        o[0] = q[0];
+    if (E < -5 || E > 8) { /* d[.ddd]e[-]X */
+        o[0] = d0;
         o[1] = '.';
-        memcpy(o + 2, q + 1, 16);
+        store8(o + 2, w);
         o += nd > 1 ? nd + 1 : 1;
         *o++ = 'e';
         const unsigned x = (unsigned)(E < 0 ? -E : E); /* 6..45 */
@@ -194,6 +182,24 @@ static int layout9(char *buf, int neg, uint32_t D, int nd, int E) {
         o += E < 0;
         memcpy(o, digits2 + 2 * x + (x < 10), 2);
         o += 1 + (x >= 10);
+    } else if (E < 0) { /* 0.000ddd */
+        store8(o, 0x3030303030302e30ull); /* "0.000000" */
+        o += 1 - E;
+        o[0] = d0;
+        store8(o + 1, w);
+        o += nd;
+    } else { /* the nine digits, the point inserted after P = E + 1 of them unless the
+              * digits end before it (a whole number: the zeros are c9's) */
+        const int P = E + 1;
+        o[0] = d0;
+        store8(o + 1, w);
+        if (nd > P) { /* P <= 8 */
+            o[P] = '.';
+            store8(o + P + 1, w >> (8 * (P - 1)));
+            o += nd + 1;
+        } else {
+            o += P;
+        }
     }
     *o = '\0';
     return (int)(o - buf);
@@ -302,15 +308,21 @@ int api_fmt_float(char *buf, float v) {
         }
         /* the multiple of 10^k nearest the value; when it falls outside [L, H] (it is never
          * more than one step out: the value lies inside, 1.5 units or more from each end),
-         * the next one inside. (The same D as clamping it to the quotients.) */
-        uint32_t D = (uint32_t)(int64_t)(as * p10_tab[80 - k] + 0.5);
-        const int64_t c = (int64_t)D * p10u[k];
-        D += (uint32_t)(c < Li);
-        D -= (uint32_t)(c > Hi);
+         * the next one inside (the same D as clamping it to the quotients). For k <= 2 the
+         * three candidates are worked out beside k and picked by masks (no load, no branch
+         * waiting on k). */
+        const uint32_t m1 = 0u - (uint32_t)(k >= 1), m2 = 0u - (uint32_t)(k >= 2);
+        uint32_t D = (uint32_t)(int64_t)(as + 0.5);
+        D ^= (D ^ (uint32_t)(int64_t)(as * p10_tab[79] + 0.5)) & m1;
+        D ^= (D ^ (uint32_t)(int64_t)(as * p10_tab[78] + 0.5)) & m2;
+        if (__builtin_expect(k >= 3, 0)) D = (uint32_t)(int64_t)(as * p10_tab[80 - k] + 0.5);
+        int64_t c = (int64_t)D * p10u[k];
+        c += p10u[k] * ((c < Li) - (c > Hi));
         /* D has 9 - k digits: the interval starts at or above 10^8 unless it holds 10^8,
-         * which makes k 8 or 9 (at 9, D = 1: the value rounds up to the next decade) */
-        const int nd = k < 9 ? 9 - k : 1;
-        return layout9(buf, neg, D, nd, nd - 1 + k - s);
+         * which makes k 8 or 9 (at 9, D = 1: the value rounds up to the next decade, and
+         * c = 10^9 is written as 10^8 one decade up) */
+        if (__builtin_expect(k == 9, 0)) return layout9(buf, neg, 100000000u, 1, 9 - s);
+        return layout9(buf, neg, (uint32_t)c, 9 - k, 8 - s);
     }
 
     return fmt_float_careful(buf, neg, u, fa, s, as, lt, ht, lw, hw);
