@@ -846,6 +846,41 @@ static int link_tmpfile(int fd, int dirfd, const char *name, char *err, size_t e
 
 /* ---- the writer threads ------------------------------------------------------------------- */
 
+/* job.json as the writers leave it: the summary, and the job's text printed by the writer
+ * that made the summary (so cJSON's printing overlaps the spectra) with FIN_HOLD where
+ * finished_at goes; write_job puts the time in when everything else is written (an RFC 3339
+ * time of srv_now_rfc3339 is as long as FIN_HOLD). text NULL: write_job prints it all. */
+#define FIN_HOLD "0000-00-00T00:00:00.000Z"
+typedef struct {
+    const char *created_at, *started_at;
+    char id[40];
+    cJSON *summary;
+    char *text;
+    size_t len, fin; /* text's length; FIN_HOLD's offset in it */
+} job_out;
+
+/* The job's text for job.json, with FIN_HOLD for finished_at, into j (text NULL when out of
+ * memory, or when FIN_HOLD is not there exactly once: a label holding it). */
+static void job_text(const api_request *req, job_out *j) {
+    cJSON *input = api_request_to_json(req), *job = NULL;
+    srv_new_id(j->id);
+    api_job_meta meta = {.id = j->id, .state = "succeeded", .label = req->label, .error = NULL,
+                         .progress = 1, .created_at = j->created_at,
+                         .started_at = j->started_at, .finished_at = FIN_HOLD};
+    job = input && j->summary ? api_job_json(&meta, input, j->summary) : NULL;
+    char *txt = job ? cJSON_Print(job) : NULL;
+    cJSON_Delete(job);
+    cJSON_Delete(input);
+    const char *at = txt ? strstr(txt, FIN_HOLD) : NULL;
+    if (!at || strstr(at + 1, FIN_HOLD)) {
+        free(txt);
+        return;
+    }
+    j->text = txt;
+    j->len = strlen(txt);
+    j->fin = (size_t)(at - txt);
+}
+
 /* The write phase's tasks, taken from an atomic counter by nthreads writers: first the job's
  * summary with its diagnostics (the largest single task), then the TSA files, then per signal
  * its CSV and its spectrum. job.json and the marker are written after them all. The FFTW
@@ -867,7 +902,7 @@ typedef struct {
     char sig_where[PATH_MAX + 16], spec_where[PATH_MAX + 16]; /* "DIR/signals/", for messages */
     dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS]; /* the summary's diagnostics */
     const api_freq_text *freq; /* the spectra's freq array (NULL: each formats its own) */
-    cJSON *summary;       /* TASK_SUMMARY's result */
+    job_out *job;         /* TASK_SUMMARY's result */
     uint64_t keep;        /* bit s: signal s is written (--signals) */
     gid_t sig_gid;        /* signals/'s group when it is setgid, else -1 */
     pthread_mutex_t lock; /* err */
@@ -886,7 +921,8 @@ static void writer_fail(writer *w, const char *msg) {
     pthread_mutex_unlock(&w->lock);
 }
 
-/* The summary (api_summary_json) with its diagnostics, into w->summary. 0 or -1. */
+/* The summary (api_summary_json) with its diagnostics, and the job's text, into w->job.
+ * 0 or -1. */
 static int task_summary(writer *w) {
     cJSON *sum = api_summary_json(w->req, w->res);
     if (!sum || api_summary_diagnose(sum, w->req, w->res, w->p_rec, w->p_tsa)) {
@@ -894,7 +930,8 @@ static int task_summary(writer *w) {
         writer_fail(w, "out of memory");
         return -1;
     }
-    w->summary = sum;
+    w->job->summary = sum;
+    job_text(w->req, w->job);
     return 0;
 }
 
@@ -975,16 +1012,16 @@ done:
 }
 
 /* Writes signals/, spectra/ and tsa/ into the folder dfd with nthreads writers, and makes the
- * job's summary (*summary, new; the caller deletes it). 0 or -1 with a message; stops early
- * (-1) on a pending signal of guard. */
+ * job's summary and text (job->summary, job->text: new; write_job frees them, also on
+ * failure). 0 or -1 with a message; stops early (-1) on a pending signal of guard. */
 static int write_results(int dfd, const char *shown, const api_request *req, const dt_result *res,
                          int nthreads, uint64_t keep, const cli_guard *guard, streamer *st,
-                         cJSON **summary) {
+                         job_out *job) {
     const size_t n = res->n;
     int rc = -1;
-    *summary = NULL;
     writer w;
     memset(&w, 0, sizeof w);
+    w.job = job;
     w.res = res;
     w.req = req;
     w.keep = keep;
@@ -1064,8 +1101,6 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
         if (strcmp(w.err, "interrupted")) fprintf(stderr, "%s: %s\n", PROG, w.err);
         goto out;
     }
-    *summary = w.summary;
-    w.summary = NULL;
     rc = 0;
 out:
     if (w.sig_fd >= 0) close(w.sig_fd);
@@ -1073,7 +1108,6 @@ out:
     for (int i = 0; i < nplans; i++) dt_spectrum_plan_free(args[i].plan);
     dt_diag_plan_free(w.p_rec);
     for (int h = 0; h < DT_NSHAFTS; h++) dt_diag_plan_free(w.p_tsa[h]);
-    cJSON_Delete(w.summary);
     api_freq_text_free(&fq);
     pthread_mutex_destroy(&w.lock);
     free(tcol);
@@ -1098,24 +1132,42 @@ static int on_progress(double fraction, void *vctx) {
     return 0;
 }
 
-/* job.json and the marker into dfd. 0 or -1 with a message. */
-static int write_job(int dfd, const char *shown, const api_request *req, cJSON *summary,
-                     const char *created_at, const char *started_at) {
-    char finished_at[40], id[40], err[PATH_MAX + 200], where[PATH_MAX + 2];
+static void job_out_free(job_out *j) {
+    cJSON_Delete(j->summary);
+    free(j->text);
+    j->summary = NULL;
+    j->text = NULL;
+}
+
+/* job.json and the marker into dfd, finished now: j's text with the time put in, or (no text)
+ * the job printed here. 0 or -1 with a message. */
+static int write_job(int dfd, const char *shown, const api_request *req, job_out *j) {
+    char finished_at[40], err[PATH_MAX + 200], where[PATH_MAX + 2];
     snprintf(where, sizeof where, "%s/", shown);
-    cJSON *input = api_request_to_json(req), *job = NULL;
-    srv_new_id(id);
     srv_now_rfc3339(finished_at);
-    api_job_meta meta = {.id = id, .state = "succeeded", .label = req->label, .error = NULL,
-                         .progress = 1, .created_at = created_at, .started_at = started_at,
-                         .finished_at = finished_at};
-    job = input && summary ? api_job_json(&meta, input, summary) : NULL;
-    char *jtxt = job ? cJSON_Print(job) : NULL;
+    char *jtxt = NULL;
+    size_t jl = 0;
+    if (j->text && strlen(finished_at) == strlen(FIN_HOLD)) {
+        jtxt = j->text;
+        j->text = NULL;
+        jl = j->len;
+        memcpy(jtxt + j->fin, finished_at, strlen(FIN_HOLD));
+    } else if (j->summary) {
+        cJSON *input = api_request_to_json(req), *job = NULL;
+        if (!j->id[0]) srv_new_id(j->id);
+        api_job_meta meta = {.id = j->id, .state = "succeeded", .label = req->label,
+                             .error = NULL, .progress = 1, .created_at = j->created_at,
+                             .started_at = j->started_at, .finished_at = finished_at};
+        job = input ? api_job_json(&meta, input, j->summary) : NULL;
+        jtxt = job ? cJSON_Print(job) : NULL;
+        jl = jtxt ? strlen(jtxt) : 0;
+        cJSON_Delete(job);
+        cJSON_Delete(input);
+    }
     int rc = -1;
     if (!jtxt) {
         fprintf(stderr, "%s: out of memory\n", PROG);
     } else {
-        size_t jl = strlen(jtxt);
         jtxt[jl] = '\n'; /* cJSON_Print leaves room only for its NUL: write jl bytes + newline */
         if (write_all(dfd, "job.json", jtxt, jl + 1, err, sizeof err, where) ||
             write_all(dfd, MARKER, MARKER_TEXT, strlen(MARKER_TEXT), err, sizeof err, where))
@@ -1124,9 +1176,7 @@ static int write_job(int dfd, const char *shown, const api_request *req, cJSON *
             rc = 0;
     }
     free(jtxt);
-    cJSON_Delete(job);
-    cJSON_Delete(input);
-    cJSON_Delete(summary);
+    job_out_free(j);
     return rc;
 }
 
@@ -1176,6 +1226,10 @@ static int write_phase(const out_plan *pl, const api_request *req, const dt_resu
     cli_guard g;
     cli_guard_begin(&g);
     rm_report rr = {0, ""};
+    job_out job;
+    memset(&job, 0, sizeof job);
+    job.created_at = created_at;
+    job.started_at = started_at;
     size_t made[PATH_MAX / 2], nmade = 0;
     int pfd = -1, tfd = -1, status = 1, placed = 0;
     char tmp[64] = "", old[64] = "";
@@ -1220,10 +1274,8 @@ static int write_phase(const out_plan *pl, const api_request *req, const dt_resu
         fprintf(stderr, "%s: cannot open %s: %s\n", PROG, dir, strerror(errno));
         goto fail;
     }
-    cJSON *summary;
-    if (write_results(tfd, dir, req, res, nthreads, keep, &g, st, &summary)) goto fail;
-    if (cli_interrupted(&g) || write_job(tfd, dir, req, summary, created_at, started_at))
-        goto fail;
+    if (write_results(tfd, dir, req, res, nthreads, keep, &g, st, &job)) goto fail;
+    if (cli_interrupted(&g) || write_job(tfd, dir, req, &job)) goto fail;
     if (cli_interrupted(&g)) goto fail;
     if (tmp[0]) {
         if (put_in_place(pfd, tmp, pl->base, pl->kind == OUT_RUN, old, sizeof old)) {
@@ -1271,6 +1323,7 @@ fail:
         fprintf(stderr, "%s: the previous run in %s had been removed to make room (it could "
                 "not be renamed aside)\n", PROG, dir);
 done:
+    job_out_free(&job);
     if (tfd >= 0) close(tfd);
     if (pfd >= 0) close(pfd);
     int sig = cli_interrupted(&g);
