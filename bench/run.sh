@@ -2,7 +2,8 @@
 # Benchmarks in Release: the core solvers side by side (bench/core_bench.c), the default
 # solver against CVODE judged by a converged reference (bench/solver_bench.c, when SUNDIALS
 # is installed: WITH_BENCH=1 install-deps), a whole `drivetrain run --scenario local`
-# writing all its files (best and median of 7), then the plot benchmark (bench/plots.sh).
+# writing all its files (best and median of 7), the write phase (bench/write_bench.c), then
+# the plot benchmark (bench/plots.sh).
 # Usage: bench/run.sh [--quick]
 set -eu
 cd "$(dirname "$0")/.."
@@ -29,6 +30,8 @@ if [ -x build/release/server/drivetrain ]; then
   echo "files: $(find "$out/run" -type f | wc -l), $(du -sh "$out/run" | cut -f1)"
   rm -rf "$out"
 fi
+echo "== the write phase: api_fmt_float beside the formatter it replaced, whole runs"
+build/release/bench/write_bench "$@"
 echo "== diagnostics: a job with and without them (CPU seconds)"
 build/release/bench/diag_bench "$@"
 echo "== plots of stored jobs over HTTP"

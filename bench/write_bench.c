@@ -6,9 +6,9 @@
  *    on random bit patterns, every text compared byte for byte. --exhaustive compares all
  *    2^32 floats (about two minutes).
  * 2. `drivetrain run --scenario S` for the four scenarios, --reps times (default 7): its own
- *    "write" figure (the write phase: from the simulation's end to the folder in place) and
- *    the process's wall time, medians; with --baseline BIN the same for another build, runs
- *    interleaved so both see the same load.
+ *    "write" figures (the write phase, from the simulation's end to the folder in place: wall
+ *    and the CPU of its two threads) and the process's wall time, medians; with --baseline BIN
+ *    the same for another build, runs interleaved so both see the same load.
  * Usage: write_bench [--exhaustive] [--reps N] [--baseline BIN] [--no-runs] */
 #include "api.h"
 #include "dt_sim.h"
@@ -145,18 +145,21 @@ static int formatter_part(int exhaustive) {
     return bad ? 1 : 0;
 }
 
-/* One `BIN run --scenario S --out dir`: its "write X s" figure and the wall time. */
-static int one_run(const char *bin, const char *scen, const char *dir, double *wr, double *wall) {
+/* One `BIN run --scenario S --out dir`: its "write X s (CPU Y s)" figures (Y NaN from a
+ * build that does not print it) and the wall time. */
+static int one_run(const char *bin, const char *scen, const char *dir, double *wr, double *cpu,
+                   double *wall) {
     char cmd[4096];
     snprintf(cmd, sizeof cmd, "'%s' run --scenario %s --out '%s' 2>&1 >/dev/null", bin, scen, dir);
     const double t0 = now_s();
     FILE *f = popen(cmd, "r");
     if (!f) return -1;
     char line[1024];
-    *wr = NAN;
+    *wr = *cpu = NAN;
     while (fgets(line, sizeof line, f)) {
-        const char *w = strstr(line, ", write ");
+        const char *w = strstr(line, ", write "), *c = strstr(line, "(CPU ");
         if (w) *wr = strtod(w + 8, NULL);
+        if (c) *cpu = strtod(c + 5, NULL);
     }
     const int st = pclose(f);
     *wall = now_s() - t0;
@@ -180,23 +183,24 @@ static int runs_part(const char *baseline, int reps) {
     snprintf(dir, sizeof dir, "%s/run", tmpl);
     const char *bins[2] = {DT_DRIVETRAIN_BIN, baseline};
     const int nb = baseline ? 2 : 1;
-    printf("== drivetrain run --scenario S (all files), median of %d: write phase, whole wall\n",
+    printf("== drivetrain run --scenario S (all files), median of %d: the write phase (wall, and\n"
+           "   CPU of its threads where the build prints it), the whole process's wall\n",
            reps);
-    printf("%-8s %-9s %9s %9s\n", "scenario", "build", "write ms", "wall ms");
+    printf("%-8s %-9s %9s %9s %9s\n", "scenario", "build", "write ms", "CPU ms", "wall ms");
     static const char *const scen[] = {"healthy", "local", "profile", "both"};
     int rc = 0;
     for (int s = 0; s < 4; s++) {
-        double w[2][64], t[2][64];
+        double w[2][64], c[2][64], t[2][64];
         for (int i = 0; i < reps && i < 64; i++)
             for (int b = 0; b < nb; b++)
-                if (one_run(bins[b], scen[s], dir, &w[b][i], &t[b][i])) {
+                if (one_run(bins[b], scen[s], dir, &w[b][i], &c[b][i], &t[b][i])) {
                     fprintf(stderr, "write_bench: %s run --scenario %s failed\n", bins[b], scen[s]);
                     rc = 1;
-                    w[b][i] = t[b][i] = NAN;
+                    w[b][i] = c[b][i] = t[b][i] = NAN;
                 }
         for (int b = 0; b < nb; b++)
-            printf("%-8s %-9s %9.1f %9.1f\n", b ? "" : scen[s], b ? "baseline" : "this",
-                   1e3 * median(w[b], reps), 1e3 * median(t[b], reps));
+            printf("%-8s %-9s %9.1f %9.1f %9.1f\n", b ? "" : scen[s], b ? "baseline" : "this",
+                   1e3 * median(w[b], reps), 1e3 * median(c[b], reps), 1e3 * median(t[b], reps));
     }
     char rm[128];
     snprintf(rm, sizeof rm, "rm -rf '%s'", tmpl);

@@ -54,6 +54,7 @@
 #include <string.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 static const char *PROG = "drivetrain run";
@@ -1117,6 +1118,13 @@ out:
 
 /* ---- the command ------------------------------------------------------------------------- */
 
+/* CPU seconds of the whole process so far (all its threads). */
+static double cpu_seconds(void) {
+    struct timespec ts;
+    if (clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts)) return 0;
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 typedef struct {
     int show;
     double last;
@@ -1485,15 +1493,17 @@ int cmd_run(int argc, char **argv) {
         free(req);
         return 1;
     }
-    double t_write = srv_monotonic();
+    double t_write = srv_monotonic(), c_write = cpu_seconds();
     int status = write_phase(pl, req, res, nthreads, keep, created_at, started_at,
                              streaming ? &sm : NULL);
     t_write = srv_monotonic() - t_write;
+    c_write = cpu_seconds() - c_write; /* the writers' (the streamer has ended) */
     stream_free(&sm);
     if (!status && !quiet)
         fprintf(stderr,
-                "%s: wrote %s (%d signals and spectra, %zu samples): simulate %.3f s, write %.3f s\n",
-                PROG, pl->dir, __builtin_popcountll(keep), res->n, t_sim, t_write);
+                "%s: wrote %s (%d signals and spectra, %zu samples): simulate %.3f s, write %.3f s "
+                "(CPU %.3f s)\n",
+                PROG, pl->dir, __builtin_popcountll(keep), res->n, t_sim, t_write, c_write);
     dt_result_free(res);
     free(pl);
     free(req);
