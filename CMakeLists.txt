@@ -57,9 +57,11 @@ pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
 # CMake wins. For the libraries the binary does not link but loads on first use by dlopen
 # (render/gl_lazy.c, core/lapacke_lazy.c, server/store/pq_lazy.c, server/http/mhd_lazy.c):
 # linked, their dependency trees (LLVM; OpenSSL, Kerberos, LDAP; GnuTLS; gfortran) cost every
-# drivetrain command their loading and relocation before main.
+# drivetrain command their loading and relocation before main. Each soname is also listed in
+# BUILD/dlopen-sonames.txt, which the container's runtime stage checks (docker/Dockerfile).
 function(dt_soname var default libs dirs)
   if(DEFINED CACHE{${var}})
+    set_property(GLOBAL APPEND PROPERTY DT_DLOPEN_SONAMES ${${var}})
     return()
   endif()
   set(soname ${default})
@@ -73,6 +75,7 @@ function(dt_soname var default libs dirs)
     endif()
   endif()
   set(${var} ${soname} PARENT_SCOPE)
+  set_property(GLOBAL APPEND PROPERTY DT_DLOPEN_SONAMES ${soname})
   message(STATUS "${var}: ${soname} (loaded on first use)")
 endfunction()
 
@@ -84,3 +87,6 @@ add_subdirectory(render)
 add_subdirectory(server)
 add_subdirectory(tests)
 add_subdirectory(bench)
+get_property(DT_DLOPEN_SONAMES GLOBAL PROPERTY DT_DLOPEN_SONAMES)
+string(REPLACE ";" "\n" DT_DLOPEN_SONAMES "${DT_DLOPEN_SONAMES}")
+file(WRITE ${CMAKE_BINARY_DIR}/dlopen-sonames.txt "${DT_DLOPEN_SONAMES}\n")

@@ -6,7 +6,9 @@
 #    the image builds with exactly what is tested, less the test-only tools: BUILD_ONLY=1),
 #    then a Release build of `drivetrain`.
 #  - runtime: only the shared libraries the binary loads (Debian 12 package names; libpq5
-#    for --db postgresql://, docker/compose.cluster.yml), the DejaVu font the plots use,
+#    for --db postgresql://, docker/compose.cluster.yml; libpq5, libmicrohttpd12, liblapacke
+#    and libosmesa6 are opened on first use by dlopen, not linked, so ldd does not list them:
+#    they are installed by name and checked below), the DejaVu font the plots use,
 #    curl for the health check; the binary and docker/entrypoint.sh; a non-root user; the
 #    database on a volume.
 # The base is Debian 12 because it still ships libosmesa6 (OSMesa was removed in Mesa 25.1).
@@ -36,6 +38,14 @@ RUN groupadd --system --gid 10001 drivetrain \
       --no-create-home --shell /usr/sbin/nologin drivetrain \
  && install -d -o drivetrain -g drivetrain -m 0750 /var/lib/drivetrain
 COPY --from=build /build/bin/drivetrain /usr/local/bin/drivetrain
+# Every soname the binary dlopens (the build's dlopen-sonames.txt, from CMake) is here: a
+# missing one fails the image's build, not a job. And one real use of LAPACKE.
+COPY --from=build /build/dlopen-sonames.txt /tmp/dlopen-sonames.txt
+RUN while read -r so; do \
+      ldconfig -p | grep -q "^[[:space:]]*$so " || { echo "runtime image lacks $so"; exit 1; }; \
+    done </tmp/dlopen-sonames.txt \
+ && rm /tmp/dlopen-sonames.txt \
+ && drivetrain modal --scenario healthy >/dev/null
 COPY docker/entrypoint.sh /usr/local/bin/drivetrain-entrypoint
 # Inside the container only: compose publishes the port on the host's loopback.
 ENV DRIVETRAIN_LISTEN=0.0.0.0:8080 \
