@@ -2,10 +2,69 @@
 #ifndef DT_INTERNAL_H
 #define DT_INTERNAL_H
 #include "dt_model.h"
+#include <math.h>
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
+
+/* sum of sin(i w) and of i cos(i w), i = 1..n, by the Chebyshev recurrence from s1 = sin w
+ * and c1 = cos w. */
+static inline void dt_harmonics_sc(double s1, double c1, int n, double *sum_sin,
+                                   double *sum_icos) {
+    double sp = 0, s = s1, cp = 1, c = c1, ss = 0, sc = 0;
+    for (int i = 1; i <= n; i++) {
+        ss += s;
+        sc += i * c;
+        const double sn = 2 * c1 * s - sp, cn = 2 * c1 * c - cp;
+        sp = s, s = sn, cp = c, c = cn;
+    }
+    *sum_sin = ss;
+    *sum_icos = sc;
+}
+
+/* cos and sin of w t + phi. The angle from the base, d = w (t - tb), is exact to rounding
+ * (no large angle is formed); for |d| <= 0.05 the series' first omitted terms are below
+ * 0.05^9/9! ~ 5e-18. */
+static inline void dt_phasor_at(dt_phasor *p, double t, double *c, double *s) {
+    const double d = p->w * (t - p->tb);
+    if (!p->valid || !(fabs(d) <= 0.05)) {
+        const double a = p->w * t + p->phi;
+        p->tb = t, p->cb = cos(a), p->sb = sin(a), p->valid = 1;
+        *c = p->cb, *s = p->sb;
+        return;
+    }
+    const double d2 = d * d;
+    const double sd =
+        d + d * d2 * (-1.0 / 6 + d2 * (1.0 / 120 + d2 * (-1.0 / 5040 + d2 * (1.0 / 362880))));
+    const double cd =
+        1 + d2 * (-0.5 + d2 * (1.0 / 24 + d2 * (-1.0 / 720 + d2 * (1.0 / 40320))));
+    *c = p->cb * cd - p->sb * sd;
+    *s = p->sb * cd + p->cb * sd;
+}
+
+/* dt_model_time_terms, inline for the solver's right-hand side. */
+static inline void dt_time_terms(const dt_model *m, dt_model_clock *c, double t, double *te,
+                                 double *e, double *te_rate, double *e_rate) {
+    if (te || te_rate) {
+        double ce, se;
+        dt_phasor_at(&c->engine, t, &ce, &se);
+        if (te) *te = m->p.engine.Tp + m->p.engine.Tpm * ce;
+        if (te_rate) *te_rate = -m->p.engine.Tpm * m->we_fire * se;
+    }
+    if (!m->profile_on) {
+        if (e) *e = 0;
+        if (e_rate) *e_rate = 0;
+        return;
+    }
+    if (e || e_rate) {
+        double cm, sm, ss, sc;
+        dt_phasor_at(&c->mesh, t, &cm, &sm);
+        dt_harmonics_sc(sm, cm, m->nh, &ss, &sc);
+        if (e) *e = m->p.defects.profile.e12 * (1 + ss);
+        if (e_rate) *e_rate = m->p.defects.profile.e12 * 2 * M_PI * m->fm * sc;
+    }
+}
 
 /* L . x. L is nonzero on the six mesh coordinates only (in this order), so this is the sum over
  * all thirteen bit for bit (the others add exact zeros) for any finite x. */

@@ -108,22 +108,8 @@ double dt_model_next_break(const dt_model *m, double t) {
     return next;
 }
 
-/* sum of sin(i w) and of i cos(i w), i = 1..n, by the Chebyshev recurrence from s1 = sin w
- * and c1 = cos w. */
-static void harmonics_sc(double s1, double c1, int n, double *sum_sin, double *sum_icos) {
-    double sp = 0, s = s1, cp = 1, c = c1, ss = 0, sc = 0;
-    for (int i = 1; i <= n; i++) {
-        ss += s;
-        sc += i * c;
-        const double sn = 2 * c1 * s - sp, cn = 2 * c1 * c - cp;
-        sp = s, s = sn, cp = c, c = cn;
-    }
-    *sum_sin = ss;
-    *sum_icos = sc;
-}
-
 static void harmonics(double w, int n, double *sum_sin, double *sum_icos) {
-    harmonics_sc(sin(w), cos(w), n, sum_sin, sum_icos);
+    dt_harmonics_sc(sin(w), cos(w), n, sum_sin, sum_icos);
 }
 
 double dt_model_profile_error(const dt_model *m, double t) {
@@ -148,24 +134,6 @@ static void phasor_init(dt_phasor *p, double w, double phi) {
     p->w = w, p->phi = phi, p->tb = 0, p->cb = 1, p->sb = 0, p->valid = 0;
 }
 
-/* cos and sin of w t + phi. The angle from the base, d = w (t - tb), is exact to rounding
- * (no large angle is formed); for |d| <= 0.05 the series' first omitted terms are below
- * 0.05^9/9! ~ 5e-18. */
-static void phasor_at(dt_phasor *p, double t, double *c, double *s) {
-    const double d = p->w * (t - p->tb);
-    if (!p->valid || !(fabs(d) <= 0.05)) {
-        const double a = p->w * t + p->phi;
-        p->tb = t, p->cb = cos(a), p->sb = sin(a), p->valid = 1;
-        *c = p->cb, *s = p->sb;
-        return;
-    }
-    const double d2 = d * d;
-    const double sd = d + d * d2 * (-1.0 / 6 + d2 * (1.0 / 120 + d2 * (-1.0 / 5040 + d2 * (1.0 / 362880))));
-    const double cd = 1 + d2 * (-0.5 + d2 * (1.0 / 24 + d2 * (-1.0 / 720 + d2 * (1.0 / 40320))));
-    *c = p->cb * cd - p->sb * sd;
-    *s = p->sb * cd + p->cb * sd;
-}
-
 void dt_model_clock_init(const dt_model *m, dt_model_clock *c) {
     phasor_init(&c->engine, m->we_fire, m->p.engine.phase);
     phasor_init(&c->mesh, 2 * M_PI * m->fm, 0);
@@ -173,24 +141,7 @@ void dt_model_clock_init(const dt_model *m, dt_model_clock *c) {
 
 void dt_model_time_terms(const dt_model *m, dt_model_clock *c, double t, double *te, double *e,
                          double *te_rate, double *e_rate) {
-    if (te || te_rate) {
-        double ce, se;
-        phasor_at(&c->engine, t, &ce, &se);
-        if (te) *te = m->p.engine.Tp + m->p.engine.Tpm * ce;
-        if (te_rate) *te_rate = -m->p.engine.Tpm * m->we_fire * se;
-    }
-    if (!m->profile_on) {
-        if (e) *e = 0;
-        if (e_rate) *e_rate = 0;
-        return;
-    }
-    if (e || e_rate) {
-        double cm, sm, ss, sc;
-        phasor_at(&c->mesh, t, &cm, &sm);
-        harmonics_sc(sm, cm, m->nh, &ss, &sc);
-        if (e) *e = m->p.defects.profile.e12 * (1 + ss);
-        if (e_rate) *e_rate = m->p.defects.profile.e12 * 2 * M_PI * m->fm * sc;
-    }
+    dt_time_terms(m, c, t, te, e, te_rate, e_rate);
 }
 
 /* tanh through exp: exactly +-1 where it rounds there, else (1 - e)/(1 + e) with e = exp(-2|x|)

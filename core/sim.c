@@ -222,7 +222,7 @@ static int sys_rhs(double t, const double *y, double *dy, void *vctx) {
     sys_ctx *c = vctx;
     if (t != c->t_cached) { /* a step evaluates f at 4 distinct times over 6 calls */
         c->t_cached = t;
-        dt_model_time_terms(&c->m, &c->clock, t, &c->te, &c->e, NULL, NULL);
+        dt_time_terms(&c->m, &c->clock, t, &c->te, &c->e, NULL, NULL);
     }
     dt_model_rhs_te(&c->m, y, dy, c->k, c->te, c->e, NULL);
     return 0;
@@ -233,7 +233,7 @@ static int sys_dfdt(double t, const double *y, const double *f, double *ft, void
     sys_ctx *c = vctx;
     const dt_model *m = &c->m;
     double te_rate, e_rate;
-    dt_model_time_terms(m, &c->clock, t, NULL, NULL, &te_rate, &e_rate);
+    dt_time_terms(m, &c->clock, t, NULL, NULL, &te_rate, &e_rate);
     const double de = c->k * e_rate;
     for (int i = 0; i < DT_NDOF; i++) {
         ft[i] = 0;
@@ -342,7 +342,7 @@ static void signals_at(double t, const double *y, double *out, void *vctx) {
     for (int j = 0; j < DT_NSTATE; j++) out[j] = y[j];
     double dy[DT_NSTATE];
     double te, e;
-    dt_model_time_terms(m, rec->clock, t, &te, &e, NULL, NULL);
+    dt_time_terms(m, rec->clock, t, &te, &e, NULL, NULL);
     dt_model_rhs_te(m, y, dy, k, te, e, F); /* the forces once, for f and the signals */
     for (int j = 0; j < DT_NDOF; j++) out[DT_SIG_ACC + j] = dy[DT_NDOF + j];
     if (st && st->y0) {
