@@ -1,5 +1,4 @@
-# dtcore: pure C, no I/O; no threads but the one a caller may ask for to record a run beside
-# its solver (dt_run_hooks.record_thread). Links libm, FFTW3 and pthreads. LAPACKE is not
+# dtcore: pure C, no I/O, no threads, no globals. Links libm and FFTW3 only. LAPACKE is not
 # linked: lapacke_lazy.c loads it on first use (its LAPACK, BLAS and gfortran cost every
 # drivetrain command ~3.5 ms at start), its one table written once under pthread_once the only
 # global. Its header only, and its soname for dlopen.

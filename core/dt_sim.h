@@ -123,9 +123,8 @@ void dt_result_free(dt_result *r);
  * cancels the run. */
 typedef int (*dt_progress_fn)(double fraction, void *ctx);
 
-/* Told how far the record is final, in the recording thread (the simulating thread, or the
- * recorder's own with hooks->record_thread), so a caller may turn the first samples into
- * output on another thread while the run goes on. res is the record
+/* Told how far the record is final, in the simulating thread (so a caller may turn the
+ * first samples into output on another thread while the run goes on). res is the record
  * being filled (n, t0, fs, data valid until dt_simulate returns); samples [0, ready) of every
  * signal are final. Calls: ready = 0 once, right after the record is allocated (nothing in it
  * yet); then growing ready every DT_SAMPLES_BATCH samples or so; ready = n at the end of a
@@ -141,8 +140,6 @@ typedef struct {
     void *ctx;
     const atomic_int *cancel; /* may be NULL; nonzero cancels within one check */
     size_t max_samples;       /* 0 = no limit; larger records fail with DT_ETOOLARGE */
-    int record_thread;        /* 1: record on a second thread while the solver goes on (the
-                                 same record, bytes and calls; worth it with a core to spare) */
 } dt_run_hooks;
 
 /* Runs a job. On DT_OK *out receives new memory (free with dt_result_free); otherwise *out

@@ -15,7 +15,6 @@
 #include "dt_ode.h"
 #include "dt_tsa_internal.h"
 #include <math.h>
-#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -405,114 +404,9 @@ static void record_step(recorder *rec, double t0, const double *y0, const double
     }
 }
 
-/* ---- recording on a thread of its own (hooks->record_thread) ----
- * The solver's observer copies each accepted step's ends (t0, t1, y0, f0, y1, f1: 106
- * doubles) into batches of PIPE_STEPS steps; a full batch goes to the recorder thread through
- * a ring of PIPE_BATCHES, and the solver waits only when all of them are full. The recorder
- * runs record_step on every step in order, so the record, the TSA and the samples calls are
- * exactly those of the one-thread run. Steps that end before the record starts (the
- * discarded lead-in: a third of a default run) are not copied at all. */
-enum { PIPE_STEPS = 64, PIPE_BATCHES = 8 };
-
-typedef struct {
-    double t0, t1, y0[DT_NSTATE], f0[DT_NSTATE], y1[DT_NSTATE], f1[DT_NSTATE];
-} step_copy;
-
-typedef struct {
-    step_copy step[PIPE_STEPS];
-    int count;
-} step_batch;
-
-typedef struct {
-    recorder *rec;
-    step_batch *ring;     /* PIPE_BATCHES */
-    unsigned head, tail;  /* batches [tail, head) are full; the solver fills ring[head % N] */
-    int quit;
-    pthread_mutex_t mu;
-    pthread_cond_t cv;
-    pthread_t th;
-} rec_pipe;
-
-static void *pipe_main(void *arg) {
-    rec_pipe *p = arg;
-    pthread_mutex_lock(&p->mu);
-    for (;;) {
-        while (p->tail == p->head && !p->quit) pthread_cond_wait(&p->cv, &p->mu);
-        if (p->tail == p->head) break; /* quit, and every batch recorded */
-        step_batch *b = &p->ring[p->tail % PIPE_BATCHES];
-        pthread_mutex_unlock(&p->mu);
-        for (int i = 0; i < b->count; i++) {
-            const step_copy *c = &b->step[i];
-            record_step(p->rec, c->t0, c->y0, c->f0, c->t1, c->y1, c->f1);
-        }
-        pthread_mutex_lock(&p->mu);
-        p->tail++;
-        pthread_cond_broadcast(&p->cv);
-    }
-    pthread_mutex_unlock(&p->mu);
-    return NULL;
-}
-
-/* Hands the batch being filled to the recorder; waits while every batch is full. */
-static void pipe_publish(rec_pipe *p) {
-    pthread_mutex_lock(&p->mu);
-    p->head++;
-    pthread_cond_broadcast(&p->cv);
-    while (p->head - p->tail >= PIPE_BATCHES) pthread_cond_wait(&p->cv, &p->mu);
-    pthread_mutex_unlock(&p->mu);
-    p->ring[p->head % PIPE_BATCHES].count = 0;
-}
-
-static int pipe_start(rec_pipe *p, recorder *rec) {
-    memset(p, 0, sizeof *p);
-    p->rec = rec;
-    if (!(p->ring = calloc(PIPE_BATCHES, sizeof *p->ring))) return -1;
-    pthread_mutex_init(&p->mu, NULL);
-    pthread_cond_init(&p->cv, NULL);
-    if (pthread_create(&p->th, NULL, pipe_main, p)) {
-        pthread_mutex_destroy(&p->mu);
-        pthread_cond_destroy(&p->cv);
-        free(p->ring);
-        return -1;
-    }
-    return 0;
-}
-
-/* Hands over what is left, and returns once the recorder has recorded every step. */
-static void pipe_finish(rec_pipe *p) {
-    if (p->ring[p->head % PIPE_BATCHES].count) pipe_publish(p);
-    pthread_mutex_lock(&p->mu);
-    p->quit = 1;
-    pthread_cond_broadcast(&p->cv);
-    pthread_mutex_unlock(&p->mu);
-    pthread_join(p->th, NULL);
-    pthread_mutex_destroy(&p->mu);
-    pthread_cond_destroy(&p->cv);
-    free(p->ring);
-}
-
-typedef struct {
-    recorder *rec;
-    rec_pipe *pipe; /* or NULL: record in the solver's thread */
-} observer_ctx;
-
 static int observe(double t0, const double *y0, const double *f0, double t1, const double *y1,
                    const double *f1, void *vctx) {
-    observer_ctx *o = vctx;
-    rec_pipe *p = o->pipe;
-    if (!p) {
-        record_step(o->rec, t0, y0, f0, t1, y1, f1);
-        return 0;
-    }
-    if (t1 < o->rec->t_first - 1e-12 * fmax(1.0, t1)) return 0; /* nothing to record yet */
-    step_batch *b = &p->ring[p->head % PIPE_BATCHES];
-    step_copy *c = &b->step[b->count++];
-    c->t0 = t0, c->t1 = t1;
-    memcpy(c->y0, y0, sizeof c->y0);
-    memcpy(c->f0, f0, sizeof c->f0);
-    memcpy(c->y1, y1, sizeof c->y1);
-    memcpy(c->f1, f1, sizeof c->f1);
-    if (b->count == PIPE_STEPS) pipe_publish(p);
+    record_step(vctx, t0, y0, f0, t1, y1, f1);
     return 0;
 }
 
@@ -644,12 +538,8 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
     }
     if (rec.t_first == 0) record_sample(&rec, rec.next++, 0, y);
     dt_ode_stats st;
-    rec_pipe pipe;
-    observer_ctx oc = {&rec, NULL};
-    if (hooks && hooks->record_thread && !pipe_start(&pipe, &rec)) oc.pipe = &pipe;
-    int rc = dt_ode_solve(&sys, 0, job->output.duration, y, &opt, observe, &oc, &st, err,
+    int rc = dt_ode_solve(&sys, 0, job->output.duration, y, &opt, observe, &rec, &st, err,
                           errlen);
-    if (oc.pipe) pipe_finish(oc.pipe);
     if (rc == DT_OK && rec.next < n)
         rc = dt_seterr(err, errlen, DT_ESOLVER, "only %zu of %zu samples recorded", rec.next, n);
     if (rc == DT_ESOLVER) explain_failure(&c->m, err, errlen);

@@ -1,8 +1,7 @@
 #!/bin/sh
 # The test command: installs what is missing, builds with warnings as errors and runs every
 # test (ctest), then builds again with AddressSanitizer + UndefinedBehaviorSanitizer for the
-# core, api and render tests, and with ThreadSanitizer for the server tests and the threaded
-# recording of a run (core_test_told); then fuzzes the
+# core, api and render tests, and with ThreadSanitizer for the server tests; then fuzzes the
 # job-request parser for 60 s (tests/fuzz/run.sh) and runs the container test (docker/test.sh:
 # it installs docker.io and starts dockerd where they are missing, and makes its Debian base
 # locally; its status 77, only where no Docker engine can be started, is reported with the
@@ -32,9 +31,6 @@ if ctest --test-dir build/test -N -L server | grep -q 'Total Tests: [1-9]'; then
   cmake --build build/tsan -j "$JOBS"
   TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(pwd)/tests/tsan.supp" \
     ctest --test-dir build/tsan --timeout 1800 -L server
-  echo "== ThreadSanitizer: the run recorded on its own thread (core_test_told)"
-  TSAN_OPTIONS="halt_on_error=1 suppressions=$(pwd)/tests/tsan.supp" \
-    ctest --test-dir build/tsan --timeout 600 -R '^core_test_told$'
 fi
 
 echo "== libFuzzer (clang, ASan + UBSan): the job-request parser, 60 s"

@@ -1464,8 +1464,7 @@ int cmd_run(int argc, char **argv) {
         fprintf(stderr, "%s: warning: %s\n", PROG, warn);
 
     progress_ctx pc = {!quiet && isatty(2), 0};
-    /* with a second core, the record is filled beside the solver (the same bytes) */
-    dt_run_hooks hooks = {on_progress, &pc, NULL, 0, nthreads >= 2};
+    dt_run_hooks hooks = {on_progress, &pc, NULL, 0};
     dt_result *res = NULL;
     char err[512];
     srv_now_rfc3339(started_at);

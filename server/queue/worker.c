@@ -250,8 +250,7 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
     }
     srv_metrics_simulation();
     run_ctx ctx = {q, slot, t0, t0, o->job_timeout, o->progress_interval};
-    /* record in this thread: the workers already keep the cores busy */
-    dt_run_hooks hooks = {on_progress, &ctx, &slot->cancel, o->max_samples, 0};
+    dt_run_hooks hooks = {on_progress, &ctx, &slot->cancel, o->max_samples};
     dt_result *res = NULL;
     char err[256] = "";
     int rc = dt_simulate(&req->job, &hooks, &res, err, sizeof err);

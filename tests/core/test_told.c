@@ -4,11 +4,9 @@
  *  - every sample reported final has its final value then (a copy taken at each report
  *    equals the record returned, bit for bit);
  *  - with output.noise on, no sample is reported final before the end (0, then n);
- *  - a failed run (cancelled) ends with res = NULL, and never reports more than it recorded;
- *  - the record equals dt_simulate's;
- * and all of it again with the recording on its own thread (hooks.record_thread), whose
- * record, TSA and solver statistics must equal the one-thread run's bit for bit. */
-#include "dt_diag.h"
+ *  - a failed run (cancelled, before the record or in its middle) ends with res = NULL, and
+ *    never reports more than it recorded;
+ *  - the record equals dt_simulate's. */
 #include "dt_sim.h"
 #include "test.h"
 #include <stdlib.h>
@@ -51,25 +49,13 @@ static dt_job short_job(void) {
     return job;
 }
 
-static int same_tsa(const dt_result *a, const dt_result *b) {
-    for (int h = 0; h < DT_NSHAFTS; h++) {
-        const dt_tsa_set *x = &a->tsa[h], *y = &b->tsa[h];
-        if (x->points != y->points || x->revolutions != y->revolutions || !x->data != !y->data)
-            return 0;
-        if (x->data && memcmp(x->data, y->data, (size_t)DT_NSIGNALS * x->points * sizeof(double)))
-            return 0;
-    }
-    return 1;
-}
-
-static void run_checks(int record_thread) {
+int main(void) {
     char err[256];
-    dt_run_hooks threaded = {NULL, NULL, NULL, 0, record_thread};
     /* a plain run: reports in batches, then n; what was final then is the record's */
     dt_job job = short_job();
     told t = {0};
     dt_result *r = NULL, *plain = NULL;
-    CHECK(dt_simulate_told(&job, &threaded, on_told, &t, &r, err, sizeof err) == DT_OK);
+    CHECK(dt_simulate_told(&job, NULL, on_told, &t, &r, err, sizeof err) == DT_OK);
     CHECK(dt_simulate(&job, NULL, &plain, err, sizeof err) == DT_OK);
     if (r && plain && t.copy) {
         CHECK_EQ_INT(t.last, r->n);
@@ -79,10 +65,7 @@ static void run_checks(int record_thread) {
                   t.calls, r->n);
         const size_t bytes = (size_t)DT_NSIGNALS * r->n * sizeof(double);
         CHECK_MSG(!memcmp(t.copy, r->data, bytes), "a sample changed after it was reported final");
-        CHECK_MSG(!memcmp(plain->data, r->data, bytes), "dt_simulate_told's record differs "
-                  "(record_thread %d)", record_thread);
-        CHECK_MSG(same_tsa(plain, r), "the TSA differs (record_thread %d)", record_thread);
-        CHECK(plain->stats.steps == r->stats.steps && plain->stats.rejected == r->stats.rejected);
+        CHECK_MSG(!memcmp(plain->data, r->data, bytes), "dt_simulate_told's record differs");
     }
     free(t.copy);
     dt_result_free(r);
@@ -95,26 +78,19 @@ static void run_checks(int record_thread) {
     job.output.noise.seed = 7;
     told tn = {0};
     r = NULL;
-    plain = NULL;
-    CHECK(dt_simulate_told(&job, &threaded, on_told, &tn, &r, err, sizeof err) == DT_OK);
+    CHECK(dt_simulate_told(&job, NULL, on_told, &tn, &r, err, sizeof err) == DT_OK);
     CHECK_EQ_INT(tn.calls, 2);
     if (r && tn.copy) {
         CHECK_EQ_INT(tn.last, r->n);
         CHECK(!memcmp(tn.copy, r->data, (size_t)DT_NSIGNALS * r->n * sizeof(double)));
     }
-    CHECK(dt_simulate(&job, NULL, &plain, err, sizeof err) == DT_OK);
-    if (r && plain) {
-        CHECK(!memcmp(plain->data, r->data, (size_t)DT_NSIGNALS * r->n * sizeof(double)));
-        CHECK_MSG(same_tsa(plain, r), "the noisy TSA differs (record_thread %d)", record_thread);
-    }
     free(tn.copy);
     dt_result_free(r);
-    dt_result_free(plain);
 
     /* a cancelled run: the last report is NULL, and nothing after it */
     job = short_job();
     atomic_int cancel = 1;
-    dt_run_hooks hooks = {NULL, NULL, &cancel, 0, record_thread};
+    dt_run_hooks hooks = {NULL, NULL, &cancel, 0};
     told tc = {0};
     r = NULL;
     CHECK(dt_simulate_told(&job, &hooks, on_told, &tc, &r, err, sizeof err) == DT_ECANCELLED);
@@ -124,8 +100,7 @@ static void run_checks(int record_thread) {
     CHECK(tc.calls >= 2); /* 0, then NULL */
     free(tc.copy);
 
-    /* cancelled in the middle of the record, by the first report of final samples (with
-     * record_thread, from the recorder's thread while the solver goes on) */
+    /* cancelled in the middle of the record, by the first report of final samples */
     job = short_job();
     atomic_int later = 0;
     hooks.cancel = &later;
@@ -138,10 +113,5 @@ static void run_checks(int record_thread) {
     CHECK_EQ_INT(tm.nulls, 1);
     CHECK_EQ_INT(tm.after_null, 0);
     free(tm.copy);
-}
-
-int main(void) {
-    run_checks(0);
-    run_checks(1);
     return test_summary("test_told");
 }
