@@ -145,11 +145,14 @@ static int formatter_part(int exhaustive) {
     return bad ? 1 : 0;
 }
 
-/* One `BIN run --scenario S --out dir`: its "write X s (CPU Y s)" figures (Y NaN from a
- * build that does not print it) and the wall time. */
+/* One `BIN run --scenario S --out dir` into a new folder (as bench/solver_bench times it: a
+ * previous run there would be replaced, its removal timed too): its "write X s (CPU Y s)"
+ * figures (Y NaN from a build that does not print it) and the wall time. */
 static int one_run(const char *bin, const char *scen, const char *dir, double *wr, double *cpu,
                    double *wall) {
     char cmd[4096];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    if (system(cmd)) return -1;
     snprintf(cmd, sizeof cmd, "'%s' run --scenario %s --out '%s' 2>&1 >/dev/null", bin, scen, dir);
     const double t0 = now_s();
     FILE *f = popen(cmd, "r");
