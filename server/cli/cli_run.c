@@ -540,7 +540,8 @@ typedef struct {
     char *csv[DT_NSIGNALS];
     size_t len[DT_NSIGNALS];
     /* the write phase's FFTW plans for the record, made here while the simulation runs (the
-     * planner is not thread-safe: while it runs, nothing else plans) */
+     * planner is not thread-safe: while it runs, nothing else plans), their Hann windows
+     * made too (on first use, after the simulation, otherwise) */
     uint64_t keep;                   /* bit s: signal s is written (--signals) */
     int nplans;                      /* the writers' spectrum plans to make */
     dt_spectrum_plan *plan[16];
@@ -883,10 +884,11 @@ static void job_text(const api_request *req, job_out *j) {
 }
 
 /* The write phase's tasks, taken from an atomic counter by nthreads writers: first the job's
- * summary with its diagnostics (the largest single task), then the TSA files, then per signal
- * its CSV and its spectrum. job.json and the marker are written after them all. The FFTW
- * plans (its planner is not thread-safe) are all made before the threads start and freed
- * after they end. */
+ * summary with its diagnostics (the largest single task) and job.json's text, then the TSA
+ * files, then per signal its CSV and its spectrum (the freq array's text made once, by the
+ * streamer). job.json (its finished_at put in then) and the marker are written after them
+ * all. The FFTW plans (its planner is not thread-safe) are all made before the threads start
+ * and freed after they end. */
 enum { TASK_SUMMARY, TASK_TSA, TASK_SIGNALS };
 
 typedef struct {
