@@ -723,6 +723,24 @@ static void test_spectrum_json(void) {
     size_t len;
     char *txt = api_spectrum_text("dte", "rad", DT_WIN_HANN, 0, fs, n, amp, 0, fs / 2, &kin, &len);
     CHECK(txt && strlen(txt) == len);
+    { /* a freq text made once gives the same bytes (API.md: one spectrum text); one made
+       * for another band or record is not used */
+        api_freq_text f, g;
+        CHECK(api_freq_text_make(&f, fs, n, 0, fs / 2) == 0);
+        CHECK(api_freq_text_make(&g, fs, n, 100, 200) == 0);
+        size_t l1, l2;
+        char *t1 = api_spectrum_text_freq("dte", "rad", DT_WIN_HANN, 0, fs, n, amp, 0, fs / 2,
+                                          &kin, &f, &l1);
+        char *t2 = api_spectrum_text_freq("dte", "rad", DT_WIN_HANN, 0, fs, n, amp, 0, fs / 2,
+                                          &kin, &g, &l2);
+        CHECK(t1 && l1 == len && !memcmp(t1, txt, len));
+        CHECK(t2 && l2 == len && !memcmp(t2, txt, len));
+        free(t1);
+        free(t2);
+        api_freq_text_free(&f);
+        api_freq_text_free(&g);
+        CHECK(!f.text && !g.text);
+    }
     { /* the freq array (whole-number bins) is api_fmt_double's text of each k*df */
         char *want = malloc(nb * API_FMT_BUF + 16), *o = want;
         o += sprintf(o, "\"freq\":[");
