@@ -532,7 +532,17 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
     if (opt.method == 1) {
         opt.h = job->solver.step > 0 ? job->solver.step
                                      : 2.5 / dt_modal_spectral_radius(&job->params);
-        if (!(opt.h > 0) || !isfinite(opt.h)) opt.h = 1e-8;
+        if (!(opt.h > 0) || !isfinite(opt.h)) {
+            /* no stable step without the modes (LAPACK missing, or the system unsolvable):
+             * say so rather than guess one */
+            dt_tsa_acc_free(rec.tsa);
+            if (tell) samples(NULL, 0, sctx);
+            free(c);
+            dt_result_free(res);
+            return dt_seterr(err, errlen, DT_ESOLVER,
+                             "solver.method rk4 without solver.step takes its step from the "
+                             "modal analysis, which failed; give solver.step (s)");
+        }
     } else {
         opt.hmax = 1.0 / job->output.sample_rate;
     }

@@ -7,7 +7,8 @@
 #    (a test-only build, tests/server/CMakeLists.txt), runs a job (a run needs none of them),
 #    and each command that needs one fails with exit 1 and a message naming the library and
 #    giving dlerror()'s reason, never a crash: modal (LAPACKE), serve on a postgresql:// URL
-#    (libpq), serve on SQLite (libmicrohttpd: the daemon cannot start).
+#    (libpq), serve on SQLite (libmicrohttpd: the daemon cannot start), and an rk4 run without
+#    solver.step (its step comes from the modes) fails saying to give solver.step.
 #   test_lazy_libs.sh DRIVETRAIN NOLIBS
 set -eu
 bin=$1
@@ -57,6 +58,10 @@ fi
 
 expect_fail "modal without LAPACKE" "libdt-missing-lapacke.so.3" "cannot open shared object file" \
   -- "$nolibs" modal --scenario healthy
+echo '{"scenario":"healthy","solver":{"method":"rk4"},"output":{"duration":0.01,"discard":0}}' \
+  >"$work/rk4.json"
+expect_fail "rk4 without LAPACKE" "modal analysis, which failed" "give solver.step" \
+  -- "$nolibs" run "$work/rk4.json" --out "$work/rk4" --quiet
 expect_fail "serve on PostgreSQL without libpq" "libdt-missing-pq.so.5" \
   "cannot open shared object file" "postgresql://127.0.0.1:1/nodb" \
   -- "$nolibs" serve --listen 127.0.0.1:0 --db postgresql://127.0.0.1:1/nodb
