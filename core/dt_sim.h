@@ -127,7 +127,9 @@ typedef int (*dt_progress_fn)(double fraction, void *ctx);
  * first samples into output on another thread while the run goes on). res is the record
  * being filled (n, t0, fs, data valid until dt_simulate returns); samples [0, ready) of every
  * signal are final. Calls: ready = 0 once, right after the record is allocated (nothing in it
- * yet); then growing ready every DT_SAMPLES_BATCH samples or so; ready = n at the end of a
+ * yet; res->tsa[h].data, where not NULL, are then the TSA sums of points x DT_NSIGNALS
+ * doubles being accumulated, which the caller may prefault without writing, e.g. with
+ * MADV_POPULATE_WRITE, and must not read); then growing ready every DT_SAMPLES_BATCH samples or so; ready = n at the end of a
  * run that succeeds (before dt_simulate returns it). With output.noise on, the record's noise
  * is added at the end, so the only call with ready > 0 is that last one. On a failure the
  * last call has res = NULL, just before the record is freed: it must return only once

@@ -17,6 +17,10 @@ void dt_tsa_acc_free(dt_tsa_acc *acc);
 void dt_tsa_acc_observe(dt_tsa_acc *acc, double t0, const double *y0, const double *f0,
                         double t1, const double *y1, const double *f1, dt_signals_fn fn,
                         void *ctx);
+/* Points res->tsa[h].data (points = N) at the sums being accumulated, their place in the
+ * result once finished, so that a caller told of the record (dt_samples_fn, ready = 0) may
+ * prefault them; dt_simulate clears them again before dt_tsa_acc_finish. */
+void dt_tsa_acc_expose(const dt_tsa_acc *acc, dt_result *res);
 /* After the run: adds measurement noise nz (may be NULL) to res's record, completes the sums
  * with the record samples, and moves the averages into res->tsa. 0, or -1 when points were
  * missed. */

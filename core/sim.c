@@ -514,7 +514,10 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
             rec.acc_interp[(int)rate[j][0]] = rate[j][1] > 2 * M_PI * job->output.sample_rate;
     }
     rec.tsa = dt_tsa_acc_new(&job->params, res->t0, res->fs, n, !job->output.skip_tsa);
-    if (tell) samples(res, 0, sctx);
+    if (tell) {
+        dt_tsa_acc_expose(rec.tsa, res);
+        samples(res, 0, sctx);
+    }
     if (!rec.tsa) {
         if (tell) samples(NULL, 0, sctx);
         free(c);
@@ -535,8 +538,9 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
         if (!(opt.h > 0) || !isfinite(opt.h)) {
             /* no stable step without the modes (LAPACK missing, or the system unsolvable):
              * say so rather than guess one */
-            dt_tsa_acc_free(rec.tsa);
             if (tell) samples(NULL, 0, sctx);
+            memset(res->tsa, 0, sizeof res->tsa); /* exposed sums: the accumulator's */
+            dt_tsa_acc_free(rec.tsa);
             free(c);
             dt_result_free(res);
             return dt_seterr(err, errlen, DT_ESOLVER,
@@ -559,6 +563,7 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
     res->stats.jac_evals = st.jac_evals;
     res->stats.method = job->solver.method;
     res->stats.step_used = opt.method == 1 ? opt.h : job->output.duration / (double)(st.steps ? st.steps : 1);
+    memset(res->tsa, 0, sizeof res->tsa); /* exposed sums: the accumulator's until finished */
     if (rc == DT_OK && dt_tsa_acc_finish(rec.tsa, res, &job->output.noise) != 0)
         rc = dt_seterr(err, errlen, DT_ESOLVER, "the run missed TSA points");
     dt_tsa_acc_free(rec.tsa);

@@ -114,8 +114,31 @@ static int noisy(const dt_noise_opts *nz, int s) {
     return nz && nz->on && (nz->signals == 0 || (nz->signals >> s) & 1u);
 }
 
+void dt_tsa_acc_expose(const dt_tsa_acc *acc, dt_result *res) {
+    for (int h = 0; acc && h < 2; h++) {
+        if (!acc->sh[h].sum) continue;
+        res->tsa[h].data = acc->sh[h].sum;
+        res->tsa[h].points = acc->sh[h].N;
+    }
+}
+
+/* The record sample that TSA point (revolution r, angle k) falls on, or -1: record_index of
+ * point_time, without a division per point. */
+static long grid_sample(const dt_tsa_acc *acc, const shaft_acc *a, long r, size_t k) {
+    const double t = ((double)r + (double)k / (double)a->N) / a->f;
+    const double u = (t - acc->t0) * acc->fs;
+    const double ui = u > -0.5 ? (double)(long)(u + 0.5) : -1; /* round(u) for u >= 0 */
+    const double d = u - ui;
+    return (d > 1e-7 * fmax(1, fabs(u)) || -d > 1e-7 * fmax(1, fabs(u)) || ui < 0 ||
+            ui >= (double)acc->n)
+               ? -1
+               : (long)ui;
+}
+
 int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) {
     const size_t n = res->n;
+    struct { uint32_t k, i; } *pairs = NULL;
+    size_t pairs_cap = 0;
     double sigma[DT_NSIGNALS] = {0};
     const uint64_t seed = nz && nz->on ? (uint64_t)nz->seed : 0;
     for (int s = 0; s < DT_NSIGNALS; s++) {
@@ -146,49 +169,48 @@ int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) 
                      a->R, dt_shaft_name(h), a->R == 1 ? "" : "s", a->min_duration);
             continue;
         }
-        if (a->p != a->total) return -1; /* the run did not reach every point */
-        const size_t N = a->N;
-        long *idx = malloc(a->total * sizeof *idx); /* the record sample of each point, or -1 */
-        /* the points that are record samples, in point order: their angle k and sample i
-         * (a third of the points at the defaults; the sums below add in the same order) */
-        size_t *on_k = malloc(a->total * sizeof *on_k), *on_i = malloc(a->total * sizeof *on_i);
-        if (!idx || !on_k || !on_i) {
-            free(idx), free(on_k), free(on_i);
+        if (a->p != a->total) { /* the run did not reach every point */
+            free(pairs);
             return -1;
+        }
+        const size_t N = a->N;
+        /* the points that are record samples, in point order: their angle k and sample i
+         * (a third of the points at the defaults; the sums below add in the same order).
+         * One small array of pairs, sized for the larger shaft and kept for both: every
+         * fresh page is a fault, ~12 us on this kind of virtual machine. */
+        if (a->total > pairs_cap) {
+            free(pairs);
+            pairs_cap = a->total;
+            if (!(pairs = malloc(pairs_cap * sizeof *pairs))) return -1;
         }
         size_t m = 0;
         long r = a->r0; /* point_time(a, p) and record_index, without a division per point */
         for (size_t p = 0, k = 0; p < a->total; p++) {
-            const double t = ((double)r + (double)k / (double)N) / a->f;
-            const double u = (t - acc->t0) * acc->fs;
-            const double ui = u > -0.5 ? (double)(long)(u + 0.5) : -1; /* round(u) for u >= 0 */
-            const double d = u - ui;
-            idx[p] = (d > 1e-7 * fmax(1, fabs(u)) || -d > 1e-7 * fmax(1, fabs(u)) || ui < 0 ||
-                      ui >= (double)acc->n)
-                         ? -1
-                         : (long)ui;
-            if (idx[p] >= 0) on_k[m] = k, on_i[m++] = (size_t)idx[p];
+            const long i = grid_sample(acc, a, r, k);
+            if (i >= 0) pairs[m].k = (uint32_t)k, pairs[m++].i = (uint32_t)i;
             if (++k == N) k = 0, r++;
         }
         for (int s = 0; s < DT_NSIGNALS; s++) { /* signal by signal: both arrays in order */
             const double *x = res->data + (size_t)s * n;
             double *sum = a->sum + (size_t)s * N;
-            for (size_t j = 0; j < m; j++) sum[on_k[j]] += x[on_i[j]];
+            for (size_t j = 0; j < m; j++) sum[pairs[j].k] += x[pairs[j].i];
         }
-        free(on_k);
-        free(on_i);
         for (int s = 0; s < DT_NSIGNALS; s++) {
             if (!noisy(nz, s)) continue;
             dt_rng rng;
             dt_rng_seed(&rng, seed, 64 + 64 * (uint64_t)h + (uint64_t)s);
-            for (size_t p = 0, k = 0; p < a->total; p++, k = k + 1 == N ? 0 : k + 1)
-                if (idx[p] < 0) a->sum[(size_t)s * N + k] += sigma[s] * dt_rng_gauss(&rng);
+            r = a->r0;
+            for (size_t p = 0, k = 0; p < a->total; p++) {
+                if (grid_sample(acc, a, r, k) < 0)
+                    a->sum[(size_t)s * N + k] += sigma[s] * dt_rng_gauss(&rng);
+                if (++k == N) k = 0, r++;
+            }
         }
-        free(idx);
         const double inv = 1.0 / (double)a->R;
         for (size_t j = 0; j < (size_t)DT_NSIGNALS * N; j++) a->sum[j] *= inv;
         out->data = a->sum;
         a->sum = NULL;
     }
+    free(pairs);
     return 0;
 }

@@ -651,6 +651,9 @@ static int stream_prepare(streamer *st, const dt_result *res) {
     const dt_signal_info *sig = dt_signal_table();
     st->n = res->n;
     prefault(res->data, (size_t)DT_NSIGNALS * res->n * sizeof *res->data);
+    for (int h = 0; h < DT_NSHAFTS; h++) /* the TSA sums the run is accumulating */
+        if (res->tsa[h].data)
+            prefault(res->tsa[h].data, (size_t)DT_NSIGNALS * res->tsa[h].points * sizeof(double));
     for (int i = 0; i < st->nplans; i++)
         if (!(st->plan[i] = dt_spectrum_plan_new(st->n))) return -1;
     if (!(st->p_rec = dt_diag_plan_new(st->n))) return -1;
