@@ -200,7 +200,19 @@ static void forces_te(const dt_model *m, double te, const double *qd, double F[D
     for (int i = 0; i < 6; i++) e[i] = dt_exp_nonpos(x[i]);
 #endif
     double th[4];
+#ifdef DT_EXP4
+    { /* the four divisions in one vector (their latency was a sixth of a run) */
+        dt_v4d ev, num, den;
+        memcpy(&ev, e, sizeof ev);
+        num = 1 - ev;
+        den = 1 + ev;
+        const dt_v4d q = num / den;
+        memcpy(th, &q, sizeof th);
+    }
+    for (int i = 0; i < 4; i++) th[i] = copysign(th[i], u[i]);
+#else
     for (int i = 0; i < 4; i++) th[i] = copysign((1 - e[i]) / (1 + e[i]), u[i]);
+#endif
     const double dmu = p->clutch.mu_s - p->clutch.mu_d;
     const double tf2 = m->PAR * (p->clutch.mu_d + dmu * e[4]) * th[0];
     const double tf3 = m->PAR * (p->clutch.mu_d + dmu * e[5]) * th[1];
