@@ -55,6 +55,12 @@ dt_diag_plan *dt_diag_plan_new(size_t n) {
     p->r = fftw_malloc(n * sizeof(double));
     p->c = fftw_malloc((n / 2 + 1) * sizeof(fftw_complex));
     if (p->a && p->b && p->r && p->c) {
+        /* touched by whoever makes the plan (drivetrain run: its streamer, during the
+         * simulation) rather than by the first transform: a fresh page is a fault */
+        memset(p->a, 0, n * sizeof(fftw_complex));
+        memset(p->b, 0, n * sizeof(fftw_complex));
+        memset(p->r, 0, n * sizeof(double));
+        memset(p->c, 0, (n / 2 + 1) * sizeof(fftw_complex));
         const int ni = (int)n;
         p->bwd = fftw_plan_dft_1d(ni, p->a, p->b, FFTW_BACKWARD, FFTW_ESTIMATE);
         p->r2c = fftw_plan_dft_r2c_1d(ni, p->r, p->c, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);

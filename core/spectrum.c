@@ -36,8 +36,13 @@ dt_spectrum_plan *dt_spectrum_plan_new(size_t n) {
     p->n = n;
     p->in = fftw_malloc(n * sizeof(double));
     p->out = fftw_malloc((n / 2 + 1) * sizeof(fftw_complex));
-    if (p->in && p->out)
+    if (p->in && p->out) {
+        /* touched here, by whoever makes the plan (drivetrain run: its streamer, during the
+         * simulation), not by the first transform: a fresh page is a fault (~12 us here) */
+        memset(p->in, 0, n * sizeof(double));
+        memset(p->out, 0, (n / 2 + 1) * sizeof(fftw_complex));
         p->plan = fftw_plan_dft_r2c_1d((int)n, p->in, p->out, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
+    }
     if (!p->plan) {
         dt_spectrum_plan_free(p);
         return NULL;
