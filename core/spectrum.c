@@ -214,7 +214,8 @@ void dt_indicators_of(const double *x, size_t n, dt_indicators *o) {
         const double d = x[i] - mean, d2 = d * d;
         m2 += d2;
         m4 += d2 * d2;
-        peak = fmax(peak, fabs(d));
+        const double a = fabs(d);
+        peak = a > peak ? a : peak; /* fmax(peak, a) inline, NaN a ignored alike */
     }
     m2 /= (double)n;
     m4 /= (double)n;

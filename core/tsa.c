@@ -128,8 +128,8 @@ static long grid_sample(const dt_tsa_acc *acc, const shaft_acc *a, long r, size_
     const double t = ((double)r + (double)k / (double)a->N) / a->f;
     const double u = (t - acc->t0) * acc->fs;
     const double ui = u > -0.5 ? (double)(long)(u + 0.5) : -1; /* round(u) for u >= 0 */
-    const double d = u - ui;
-    return (d > 1e-7 * fmax(1, fabs(u)) || -d > 1e-7 * fmax(1, fabs(u)) || ui < 0 ||
+    const double d = u - ui, au = fabs(u), tol = 1e-7 * (au > 1 ? au : 1); /* u is finite */
+    return (d > tol || -d > tol || ui < 0 ||
             ui >= (double)acc->n)
                ? -1
                : (long)ui;
