@@ -22,7 +22,7 @@
  * MHD_get_daemon_info's `...` is read for no info type (libmicrohttpd 0.9.x never calls
  * va_start in it), so its stand-in passes the two fixed arguments on. */
 #include "mhd_lazy.h"
-#include <dlfcn.h>
+#include "dl.h"
 #include <microhttpd.h>
 #include <pthread.h>
 #include <stdarg.h>
@@ -73,28 +73,16 @@ static char why[512]; /* else the reason */
 static pthread_once_t once = PTHREAD_ONCE_INIT;
 
 static void load(void) {
-    void *lib = dlopen(DT_MHD_SONAME, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        const char *e = dlerror();
-        snprintf(why, sizeof why, "cannot load libmicrohttpd (%s), needed for HTTP: %s",
-                 DT_MHD_SONAME, e ? e : "dlopen failed");
-        return;
-    }
-#define RESOLVE(name)                                                                          \
-    {                                                                                          \
-        void *p = dlsym(lib, #name);                                                           \
-        if (!p) {                                                                              \
-            snprintf(why, sizeof why, "cannot load libmicrohttpd (%s): no symbol %s",          \
-                     DT_MHD_SONAME, #name);                                                    \
-            return;                                                                            \
-        }                                                                                      \
-        *(void **)&fn.name = p;                                                                \
-    }
-#define RESOLVE_X(ret, name, params, args) RESOLVE(name)
-#define RESOLVE_V(name, params, args) RESOLVE(name)
-#define RESOLVE_P(ret, name, params) RESOLVE(name)
-    MHD_FUNCS(RESOLVE_X, RESOLVE_V, RESOLVE_P)
-    loaded = 1;
+#define NAME_X(ret, name, params, args) #name,
+#define NAME_V(name, params, args) #name,
+#define NAME_P(ret, name, params) #name,
+    static const char *const names[] = {MHD_FUNCS(NAME_X, NAME_V, NAME_P)};
+#define SLOT_X(ret, name, params, args) (void **)&fn.name,
+#define SLOT_V(name, params, args) (void **)&fn.name,
+#define SLOT_P(ret, name, params) (void **)&fn.name,
+    void **const slots[] = {MHD_FUNCS(SLOT_X, SLOT_V, SLOT_P)};
+    loaded = !srv_dl_load(DT_MHD_SONAME, "libmicrohttpd", ", needed for HTTP", names, slots,
+                          sizeof names / sizeof names[0], why, sizeof why);
 }
 
 int srv_mhd_load(char *err, size_t errlen) {

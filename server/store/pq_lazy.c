@@ -5,16 +5,16 @@
  * here, three times an empty process), though only `serve --db postgresql://...` talks to
  * PostgreSQL. So dtstore does not link libpq, only uses its header: the definitions below
  * stand in for its functions and forward to the real ones, which are resolved all at once
- * (dlopen of DT_PQ_SONAME, from CMake, then dlsym of each) on the first srv_pq_load, under
- * pthread_once, as render/gl_lazy.c does for OSMesa. The prototypes are the header's own, so
- * the compiler checks every signature.
+ * (util/dl.c: dlopen of DT_PQ_SONAME, from CMake, then dlsym of each) on the first
+ * srv_pq_load, under pthread_once, as render/gl_lazy.c does for OSMesa. The prototypes are the
+ * header's own, so the compiler checks every signature.
  *
  * srv_db_pg_open_ calls srv_pq_load before anything else and fails the open with its reason
  * (the soname and dlerror()), so `serve` exits 1 saying so, as for an unreachable server;
  * every other entry point needs a connection, so none is reached without the library (they
  * would return 0/NULL if one were). */
 #include "pq_lazy.h"
-#include <dlfcn.h>
+#include "dl.h"
 #include <libpq-fe.h>
 #include <pthread.h>
 #include <stdio.h>
@@ -77,27 +77,14 @@ static char why[512]; /* else the reason */
 static pthread_once_t once = PTHREAD_ONCE_INIT;
 
 static void load(void) {
-    void *lib = dlopen(DT_PQ_SONAME, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        const char *e = dlerror();
-        snprintf(why, sizeof why, "cannot load libpq (%s), needed for PostgreSQL: %s",
-                 DT_PQ_SONAME, e ? e : "dlopen failed");
-        return;
-    }
-#define RESOLVE(name)                                                                          \
-    {                                                                                          \
-        void *p = dlsym(lib, #name);                                                           \
-        if (!p) {                                                                              \
-            snprintf(why, sizeof why, "cannot load libpq (%s): no symbol %s", DT_PQ_SONAME,   \
-                     #name);                                                                   \
-            return;                                                                            \
-        }                                                                                      \
-        *(void **)&fn.name = p;                                                                \
-    }
-#define RESOLVE_X(ret, name, params, args) RESOLVE(name)
-#define RESOLVE_V(name, params, args) RESOLVE(name)
-    PQ_FUNCS(RESOLVE_X, RESOLVE_V)
-    loaded = 1;
+#define NAME_X(ret, name, params, args) #name,
+#define NAME_V(name, params, args) #name,
+    static const char *const names[] = {PQ_FUNCS(NAME_X, NAME_V)};
+#define SLOT_X(ret, name, params, args) (void **)&fn.name,
+#define SLOT_V(name, params, args) (void **)&fn.name,
+    void **const slots[] = {PQ_FUNCS(SLOT_X, SLOT_V)};
+    loaded = !srv_dl_load(DT_PQ_SONAME, "libpq", ", needed for PostgreSQL", names, slots,
+                          sizeof names / sizeof names[0], why, sizeof why);
 }
 
 int srv_pq_load(char *err, size_t errlen) {
