@@ -85,26 +85,10 @@ static void load(void) {
                           sizeof names / sizeof names[0], why, sizeof why);
 }
 
-int srv_mhd_load(char *err, size_t errlen) {
-    pthread_once(&once, load);
-    if (loaded) return 0;
-    if (err && errlen) snprintf(err, errlen, "%s", why);
-    return -1;
-}
+SRV_DL_LOAD_FN(srv_mhd_load)
 
-#define FORWARD_X(ret, name, params, args)                                                     \
-    ret name params {                                                                          \
-        pthread_once(&once, load);                                                             \
-        if (!loaded) return (ret)0;                                                            \
-        return fn.name args;                                                                   \
-    }
-#define FORWARD_V(name, params, args)                                                          \
-    void name params {                                                                         \
-        pthread_once(&once, load);                                                             \
-        if (loaded) fn.name args;                                                              \
-    }
-#define FORWARD_P(ret, name, params)
-MHD_FUNCS(FORWARD_X, FORWARD_V, FORWARD_P)
+#define FORWARD_P(ret, name, params) /* the variadic ones are written out below */
+MHD_FUNCS(SRV_DL_FORWARD_X, SRV_DL_FORWARD_V, FORWARD_P)
 
 struct MHD_Daemon *MHD_start_daemon(unsigned int flags, uint16_t port,
                                     MHD_AcceptPolicyCallback apc, void *apc_cls,

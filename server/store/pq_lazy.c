@@ -87,22 +87,6 @@ static void load(void) {
                           sizeof names / sizeof names[0], why, sizeof why);
 }
 
-int srv_pq_load(char *err, size_t errlen) {
-    pthread_once(&once, load);
-    if (loaded) return 0;
-    if (err && errlen) snprintf(err, errlen, "%s", why);
-    return -1;
-}
+SRV_DL_LOAD_FN(srv_pq_load)
 
-#define FORWARD_X(ret, name, params, args)                                                     \
-    ret name params {                                                                          \
-        pthread_once(&once, load);                                                             \
-        if (!loaded) return (ret)0;                                                            \
-        return fn.name args;                                                                   \
-    }
-#define FORWARD_V(name, params, args)                                                          \
-    void name params {                                                                         \
-        pthread_once(&once, load);                                                             \
-        if (loaded) fn.name args;                                                              \
-    }
-PQ_FUNCS(FORWARD_X, FORWARD_V)
+PQ_FUNCS(SRV_DL_FORWARD_X, SRV_DL_FORWARD_V)
