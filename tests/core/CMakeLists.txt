@@ -15,3 +15,22 @@ foreach(s healthy local profile both)
   add_test(NAME core_test_accuracy_${s} COMMAND test_accuracy ${s})
   set_tests_properties(core_test_accuracy_${s} PROPERTIES LABELS core)
 endforeach()
+
+# The same core without the AVX2 clones (dt_vector.h), for test_vector_bits.sh.
+get_target_property(DT_CORE_SOURCES dtcore SOURCES)
+list(TRANSFORM DT_CORE_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/core/)
+add_library(dtcore_novec STATIC ${DT_CORE_SOURCES})
+target_include_directories(dtcore_novec PUBLIC ${PROJECT_SOURCE_DIR}/core
+                           PRIVATE ${LAPACKE_INCLUDE_DIRS})
+target_compile_definitions(dtcore_novec PRIVATE DT_NO_VECTOR_CLONES)
+target_compile_options(dtcore_novec PRIVATE -fno-math-errno -ffp-contract=off
+                       $<$<C_COMPILER_ID:GNU>:-fvect-cost-model=dynamic> ${LAPACKE_CFLAGS_OTHER})
+target_link_libraries(dtcore_novec PUBLIC m PkgConfig::FFTW3 Threads::Threads ${CMAKE_DL_LIBS})
+add_executable(test_record_bits test_record_bits.c)
+target_link_libraries(test_record_bits PRIVATE dtcore)
+add_executable(test_record_bits_novec test_record_bits.c)
+target_link_libraries(test_record_bits_novec PRIVATE dtcore_novec)
+add_test(NAME core_test_vector_bits
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_vector_bits.sh
+                 $<TARGET_FILE:test_record_bits> $<TARGET_FILE:test_record_bits_novec>)
+set_tests_properties(core_test_vector_bits PROPERTIES LABELS core)
