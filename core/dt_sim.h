@@ -129,9 +129,10 @@ typedef int (*dt_progress_fn)(double fraction, void *ctx);
  * signal are final. Calls: ready = 0 once, right after the record is allocated (nothing in it
  * yet; res->tsa[h].data, where not NULL, are then the TSA sums of points x DT_NSIGNALS
  * doubles being accumulated, which the caller may prefault without writing, e.g. with
- * MADV_POPULATE_WRITE, and must not read); then growing ready every DT_SAMPLES_BATCH samples or so; ready = n at the end of a
- * run that succeeds (before dt_simulate returns it). With output.noise on, the record's noise
- * is added at the end, so the only call with ready > 0 is that last one. On a failure the
+ * MADV_POPULATE_WRITE, and must not read); then growing ready every DT_SAMPLES_BATCH samples
+ * or so; ready = n at the end of a run that succeeds (before dt_simulate returns it). With
+ * output.noise on, the record's noise is added at the end, so the only call with ready > 0 is
+ * that last one. On a failure the
  * last call has res = NULL, just before the record is freed: it must return only once
  * nothing reads the record any more. */
 typedef void (*dt_samples_fn)(const dt_result *res, size_t ready, void *ctx);

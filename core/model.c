@@ -176,11 +176,11 @@ double dt_model_friction_slope(const dt_model *m, double v) {
     return m->PAR * (dg * th + g * p->clutch.sigma * (1 - th * th));
 }
 
-/* F with the engine torque te given. */
 /* F with the engine torque te given. The six exponentials of the friction laws (two tanh and
- * two Stribeck terms of the clutch faces, two tanh of the lateral friction) in one short loop
- * the compiler vectorises; the same formulas, so the same bits, as friction() and tanh_fast()
- * (for |x| > 19.1 (1 - e)/(1 + e) rounds to exactly 1, as tanh_fast returns). */
+ * two Stribeck terms of the clutch faces, two tanh of the lateral friction) four at a time
+ * (dt_exp_nonpos4), and the four tanh divisions as one vector division; the same formulas,
+ * so the same bits, as friction() and tanh_fast() (for |x| > 19.1 (1 - e)/(1 + e) rounds to
+ * exactly 1, as tanh_fast returns). */
 DT_VECTOR_CLONES
 static void forces_te(const dt_model *m, double te, const double *qd, double F[DT_NDOF]) {
     const dt_params *p = &m->p;
@@ -188,31 +188,21 @@ static void forces_te(const dt_model *m, double te, const double *qd, double F[D
     const double vl = p->clutch.v_lat, sg = p->clutch.sigma, eps = p->clutch.epsilon;
     const double u[4] = {sg * d2, sg * d3, (qd[DT_X1] - qd[DT_X2]) / vl,
                          (qd[DT_Y1] - qd[DT_Y2]) / vl};
-    double e[8];
+    const double x[8] = {-2 * fabs(u[0]), -2 * fabs(u[1]), -2 * fabs(u[2]), -2 * fabs(u[3]),
+                         -eps * fabs(d2), -eps * fabs(d3), 0, 0};
+    double e[8], th[4];
 #ifdef DT_EXP4
-    const double xa[4] = {-2 * fabs(u[0]), -2 * fabs(u[1]), -2 * fabs(u[2]), -2 * fabs(u[3])};
-    const double xb[4] = {-eps * fabs(d2), -eps * fabs(d3), 0, 0};
-    dt_exp_nonpos4(xa, e);
-    dt_exp_nonpos4(xb, e + 4);
+    dt_exp_nonpos4(x, e);
+    dt_exp_nonpos4(x + 4, e + 4);
+    dt_v4d ev; /* the four divisions in one vector (their latency was a sixth of a run) */
+    memcpy(&ev, e, sizeof ev);
+    const dt_v4d q = (1 - ev) / (1 + ev);
+    memcpy(th, &q, sizeof th);
 #else
-    const double x[6] = {-2 * fabs(u[0]), -2 * fabs(u[1]), -2 * fabs(u[2]), -2 * fabs(u[3]),
-                         -eps * fabs(d2), -eps * fabs(d3)};
     for (int i = 0; i < 6; i++) e[i] = dt_exp_nonpos(x[i]);
+    for (int i = 0; i < 4; i++) th[i] = (1 - e[i]) / (1 + e[i]);
 #endif
-    double th[4];
-#ifdef DT_EXP4
-    { /* the four divisions in one vector (their latency was a sixth of a run) */
-        dt_v4d ev, num, den;
-        memcpy(&ev, e, sizeof ev);
-        num = 1 - ev;
-        den = 1 + ev;
-        const dt_v4d q = num / den;
-        memcpy(th, &q, sizeof th);
-    }
     for (int i = 0; i < 4; i++) th[i] = copysign(th[i], u[i]);
-#else
-    for (int i = 0; i < 4; i++) th[i] = copysign((1 - e[i]) / (1 + e[i]), u[i]);
-#endif
     const double dmu = p->clutch.mu_s - p->clutch.mu_d;
     const double tf2 = m->PAR * (p->clutch.mu_d + dmu * e[4]) * th[0];
     const double tf3 = m->PAR * (p->clutch.mu_d + dmu * e[5]) * th[1];

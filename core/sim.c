@@ -380,9 +380,9 @@ static double sample_time(const recorder *rec, size_t i) {
     return rec->t_first + (double)i / rec->fs;
 }
 
-/* Records one accepted step: the samples and TSA points inside it, and tells the caller. */
-static void record_step(recorder *rec, double t0, const double *y0, const double *f0, double t1,
-                        const double *y1, const double *f1) {
+static int observe(double t0, const double *y0, const double *f0, double t1, const double *y1,
+                   const double *f1, void *vctx) {
+    recorder *rec = vctx;
     const step_ends st = {t0, t1, y0, f0, y1, f1};
     rec->step = &st;
     double ys[DT_NSTATE];
@@ -402,11 +402,6 @@ static void record_step(recorder *rec, double t0, const double *y0, const double
         rec->told = rec->next;
         rec->samples(rec->res, rec->told, rec->sctx);
     }
-}
-
-static int observe(double t0, const double *y0, const double *f0, double t1, const double *y1,
-                   const double *f1, void *vctx) {
-    record_step(vctx, t0, y0, f0, t1, y1, f1);
     return 0;
 }
 
