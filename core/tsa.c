@@ -34,15 +34,22 @@ struct dt_tsa_acc {
     shaft_acc sh[2];
 };
 
-static double point_time(const shaft_acc *a, size_t p) {
-    const long r = a->r0 + (long)(p / a->N);
-    return ((double)r + (double)(p % a->N) / (double)a->N) / a->f;
+/* The time of the point at angle k of revolution r. */
+static double point_time_rk(const shaft_acc *a, long r, size_t k) {
+    return ((double)r + (double)k / (double)a->N) / a->f;
 }
 
-/* The record sample index a time falls on, or -1. */
+static double point_time(const shaft_acc *a, size_t p) {
+    return point_time_rk(a, a->r0 + (long)(p / a->N), p % a->N);
+}
+
+/* The record sample index a time falls on, or -1 (round and fmax written out: no libm call,
+ * it runs for every TSA point). */
 static long record_index(const dt_tsa_acc *acc, double t) {
-    const double u = (t - acc->t0) * acc->fs, ui = round(u);
-    if (fabs(u - ui) > 1e-7 * fmax(1, fabs(u)) || ui < 0 || ui >= (double)acc->n) return -1;
+    const double u = (t - acc->t0) * acc->fs;
+    const double ui = u > -0.5 ? (double)(long)(u + 0.5) : -1; /* round(u) for u >= 0 */
+    const double d = u - ui, au = fabs(u), tol = 1e-7 * (au > 1 ? au : 1); /* u is finite */
+    if (d > tol || -d > tol || ui < 0 || ui >= (double)acc->n) return -1;
     return (long)ui;
 }
 
@@ -122,22 +129,10 @@ void dt_tsa_acc_expose(const dt_tsa_acc *acc, dt_result *res) {
     }
 }
 
-/* The record sample that TSA point (revolution r, angle k) falls on, or -1: record_index of
- * point_time, without a division per point. */
-static long grid_sample(const dt_tsa_acc *acc, const shaft_acc *a, long r, size_t k) {
-    const double t = ((double)r + (double)k / (double)a->N) / a->f;
-    const double u = (t - acc->t0) * acc->fs;
-    const double ui = u > -0.5 ? (double)(long)(u + 0.5) : -1; /* round(u) for u >= 0 */
-    const double d = u - ui, au = fabs(u), tol = 1e-7 * (au > 1 ? au : 1); /* u is finite */
-    return (d > tol || -d > tol || ui < 0 ||
-            ui >= (double)acc->n)
-               ? -1
-               : (long)ui;
-}
-
 int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) {
     const size_t n = res->n;
     struct { uint32_t k, i; } *pairs = NULL;
+    unsigned char *on = NULL; /* bit p: point p is a record sample (for the noise below) */
     size_t pairs_cap = 0;
     double sigma[DT_NSIGNALS] = {0};
     const uint64_t seed = nz && nz->on ? (uint64_t)nz->seed : 0;
@@ -171,23 +166,35 @@ int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) 
         }
         if (a->p != a->total) { /* the run did not reach every point */
             free(pairs);
+            free(on);
             return -1;
         }
         const size_t N = a->N;
         /* the points that are record samples, in point order: their angle k and sample i
          * (a third of the points at the defaults; the sums below add in the same order).
-         * One small array of pairs, sized for the larger shaft and kept for both: every
-         * fresh page is a fault, ~12 us on this kind of virtual machine. */
+         * One small array of pairs and a bit per point, sized for the larger shaft and kept
+         * for both: every fresh page is a fault, ~12 us on this kind of virtual machine. */
         if (a->total > pairs_cap) {
             free(pairs);
+            free(on);
             pairs_cap = a->total;
-            if (!(pairs = malloc(pairs_cap * sizeof *pairs))) return -1;
+            pairs = malloc(pairs_cap * sizeof *pairs);
+            on = malloc(pairs_cap / 8 + 1);
+            if (!pairs || !on) {
+                free(pairs);
+                free(on);
+                return -1;
+            }
         }
+        memset(on, 0, a->total / 8 + 1);
         size_t m = 0;
-        long r = a->r0; /* point_time(a, p) and record_index, without a division per point */
+        long r = a->r0; /* point_time(a, p), without a division per point */
         for (size_t p = 0, k = 0; p < a->total; p++) {
-            const long i = grid_sample(acc, a, r, k);
-            if (i >= 0) pairs[m].k = (uint32_t)k, pairs[m++].i = (uint32_t)i;
+            const long i = record_index(acc, point_time_rk(a, r, k));
+            if (i >= 0) {
+                pairs[m].k = (uint32_t)k, pairs[m++].i = (uint32_t)i;
+                on[p / 8] |= (unsigned char)(1u << (p % 8));
+            }
             if (++k == N) k = 0, r++;
         }
         for (int s = 0; s < DT_NSIGNALS; s++) { /* signal by signal: both arrays in order */
@@ -199,12 +206,9 @@ int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) 
             if (!noisy(nz, s)) continue;
             dt_rng rng;
             dt_rng_seed(&rng, seed, 64 + 64 * (uint64_t)h + (uint64_t)s);
-            r = a->r0;
-            for (size_t p = 0, k = 0; p < a->total; p++) {
-                if (grid_sample(acc, a, r, k) < 0)
+            for (size_t p = 0, k = 0; p < a->total; p++, k = k + 1 == N ? 0 : k + 1)
+                if (!(on[p / 8] >> (p % 8) & 1))
                     a->sum[(size_t)s * N + k] += sigma[s] * dt_rng_gauss(&rng);
-                if (++k == N) k = 0, r++;
-            }
         }
         const double inv = 1.0 / (double)a->R;
         for (size_t j = 0; j < (size_t)DT_NSIGNALS * N; j++) a->sum[j] *= inv;
@@ -212,5 +216,6 @@ int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) 
         a->sum = NULL;
     }
     free(pairs);
+    free(on);
     return 0;
 }
