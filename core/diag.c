@@ -45,6 +45,8 @@ struct dt_diag_plan {
     double hann_sum;
 };
 
+static const double *hann(dt_diag_plan *p);
+
 dt_diag_plan *dt_diag_plan_new(size_t n) {
     if (n < 1 || n > (size_t)1 << 28) return NULL;
     dt_diag_plan *p = calloc(1, sizeof *p);
@@ -56,7 +58,8 @@ dt_diag_plan *dt_diag_plan_new(size_t n) {
     p->c = fftw_malloc((n / 2 + 1) * sizeof(fftw_complex));
     if (p->a && p->b && p->r && p->c) {
         /* touched by whoever makes the plan (drivetrain run: its streamer, during the
-         * simulation) rather than by the first transform: a fresh page is a fault */
+         * simulation) rather than by the first transform: a fresh page is a fault; its Hann
+         * window is made with it too (below) */
         memset(p->a, 0, n * sizeof(fftw_complex));
         memset(p->b, 0, n * sizeof(fftw_complex));
         memset(p->r, 0, n * sizeof(double));
@@ -70,6 +73,7 @@ dt_diag_plan *dt_diag_plan_new(size_t n) {
         dt_diag_plan_free(p);
         return NULL;
     }
+    hann(p); /* else on first use */
     return p;
 }
 

@@ -29,6 +29,8 @@ int dt_window_parse(const char *name) {
     return -1;
 }
 
+static const double *window(dt_spectrum_plan *p, dt_window w);
+
 dt_spectrum_plan *dt_spectrum_plan_new(size_t n) {
     if (n < 1 || n > (size_t)1 << 30) return NULL;
     dt_spectrum_plan *p = calloc(1, sizeof *p);
@@ -38,7 +40,8 @@ dt_spectrum_plan *dt_spectrum_plan_new(size_t n) {
     p->out = fftw_malloc((n / 2 + 1) * sizeof(fftw_complex));
     if (p->in && p->out) {
         /* touched here, by whoever makes the plan (drivetrain run: its streamer, during the
-         * simulation), not by the first transform: a fresh page is a fault (~12 us here) */
+         * simulation), not by the first transform: a fresh page is a fault (~12 us here); the
+         * Hann window is made here too */
         memset(p->in, 0, n * sizeof(double));
         memset(p->out, 0, (n / 2 + 1) * sizeof(fftw_complex));
         p->plan = fftw_plan_dft_r2c_1d((int)n, p->in, p->out, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
@@ -47,6 +50,7 @@ dt_spectrum_plan *dt_spectrum_plan_new(size_t n) {
         dt_spectrum_plan_free(p);
         return NULL;
     }
+    window(p, DT_WIN_HANN); /* the usual one, made with the plan (else on first use) */
     return p;
 }
 

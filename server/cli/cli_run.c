@@ -539,9 +539,9 @@ typedef struct {
     size_t arena_len;
     char *csv[DT_NSIGNALS];
     size_t len[DT_NSIGNALS];
-    /* the write phase's FFTW plans for the record, made here while the simulation runs (the
-     * planner is not thread-safe: while it runs, nothing else plans), their Hann windows
-     * made too (on first use, after the simulation, otherwise) */
+    /* the write phase's FFTW plans for the record (their buffers touched and Hann windows
+     * made with them), made here while the simulation runs (the planner is not thread-safe:
+     * while it runs, nothing else plans) */
     uint64_t keep;                   /* bit s: signal s is written (--signals) */
     int nplans;                      /* the writers' spectrum plans to make */
     dt_spectrum_plan *plan[16];
@@ -665,17 +665,6 @@ static int stream_prepare(streamer *st, const dt_result *res) {
     }
     if (make_tcol(res->t0, res->fs, res->n, &st->tcol, &st->toff)) return -1;
     if (api_freq_text_make(&st->freq, res->fs, res->n, 0, res->fs / 2)) return -1;
-    /* the plans' Hann windows are made on first use: make them here, on a record of zeros */
-    double *zero = calloc(st->n, sizeof *zero), *amp = malloc(dt_spectrum_bins(st->n) * sizeof *amp);
-    if (!zero || !amp) {
-        free(zero);
-        free(amp);
-        return -1;
-    }
-    for (int i = 0; i < st->nplans; i++) dt_spectrum_exec(st->plan[i], zero, DT_WIN_HANN, amp);
-    dt_envelope_spectrum(st->p_rec, zero, res->fs, res->fs / 8, res->fs / 4, amp);
-    free(zero);
-    free(amp);
 #ifdef O_TMPFILE
     if (st->tmp_dirfd >= 0) {
         size_t tmax = 0; /* the longest t text */
