@@ -853,18 +853,25 @@ typedef struct {
     size_t len, fin; /* text's length; FIN_HOLD's offset in it */
 } job_out;
 
-/* The job's text for job.json, with FIN_HOLD for finished_at, into j (text NULL when out of
- * memory, or when FIN_HOLD is not there exactly once: a label holding it). */
-static void job_text(const api_request *req, job_out *j) {
+/* The job object of job.json printed (new), finished at finished_at, j's id made on the first
+ * call; NULL when out of memory. */
+static char *job_print(const api_request *req, job_out *j, const char *finished_at) {
     cJSON *input = api_request_to_json(req), *job = NULL;
-    srv_new_id(j->id);
+    if (!j->id[0]) srv_new_id(j->id);
     api_job_meta meta = {.id = j->id, .state = "succeeded", .label = req->label, .error = NULL,
                          .progress = 1, .created_at = j->created_at,
-                         .started_at = j->started_at, .finished_at = FIN_HOLD};
+                         .started_at = j->started_at, .finished_at = finished_at};
     job = input && j->summary ? api_job_json(&meta, input, j->summary) : NULL;
     char *txt = job ? cJSON_Print(job) : NULL;
     cJSON_Delete(job);
     cJSON_Delete(input);
+    return txt;
+}
+
+/* The job's text for job.json, with FIN_HOLD for finished_at, into j (text NULL when out of
+ * memory, or when FIN_HOLD is not there exactly once: a label holding it). */
+static void job_text(const api_request *req, job_out *j) {
+    char *txt = job_print(req, j, FIN_HOLD);
     const char *at = txt ? strstr(txt, FIN_HOLD) : NULL;
     if (!at || strstr(at + 1, FIN_HOLD)) {
         free(txt);
@@ -1154,17 +1161,8 @@ static int write_job(int dfd, const char *shown, const api_request *req, job_out
         j->text = NULL;
         jl = j->len;
         memcpy(jtxt + j->fin, finished_at, strlen(FIN_HOLD));
-    } else if (j->summary) {
-        cJSON *input = api_request_to_json(req), *job = NULL;
-        if (!j->id[0]) srv_new_id(j->id);
-        api_job_meta meta = {.id = j->id, .state = "succeeded", .label = req->label,
-                             .error = NULL, .progress = 1, .created_at = j->created_at,
-                             .started_at = j->started_at, .finished_at = finished_at};
-        job = input ? api_job_json(&meta, input, j->summary) : NULL;
-        jtxt = job ? cJSON_Print(job) : NULL;
-        jl = jtxt ? strlen(jtxt) : 0;
-        cJSON_Delete(job);
-        cJSON_Delete(input);
+    } else if ((jtxt = job_print(req, j, finished_at))) {
+        jl = strlen(jtxt);
     }
     int rc = -1;
     if (!jtxt) {
