@@ -1,71 +1,53 @@
-/* Study bodies: parse, validate, expand by index (api_study.h has the design).
+/* Study bodies: parse, validate, expand by index (api_study.h has the design, and
+ * api_study_internal.h the compact form).
  *
  * Validation runs in the order a user reads the errors: the structure of the body (400 for
  * unknown members and wrong types, as for jobs), then the base and baseline as jobs (their
- * errors prefixed "base." / "baseline."), then every factor value set into the base, as a
- * job (errors at factors[i].values[j], factors[i].from, ...), then the size of the design
- * against the job limit, then every point of the design. A factor's value is set at its path
- * in a copy of the base, objects created on the way; a defect switched off (null) in the base
- * is switched on by a factor under it, with its other members at their defaults. */
+ * errors prefixed "base." / "baseline."), then each factor value alone (errors at
+ * factors[i].values[j], factors[i].from, ...), then the size of the design against the job
+ * limit, then every point of the design (api_study_check.c). A factor's value is set at its
+ * path in a copy of the base, objects created on the way; a defect switched off (null) in the
+ * base is switched on by a factor under it, with its other members at their defaults.
+ * api_study_load reads a stored canonical input the same way but skips every check of a job,
+ * a value or a point: those held when the study was accepted. */
 #include "api_study.h"
 #include "api_internal.h"
+#include "api_study_internal.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-typedef struct {
-    char path[128];
-    int range;          /* 1: from/to/count/spacing; 0: values */
-    int log, numeric, integer;
-    cJSON *values;      /* owned array (values kind) */
-    size_t nvalues;
-    double from, to;
-    size_t count;       /* grid levels of a range */
-    size_t levels;      /* grid levels: nvalues or count */
-} factor;
-
-struct api_study {
-    cJSON *base, *baseline; /* owned job bodies */
-    int baseline_given;
-    factor f[API_STUDY_MAX_FACTORS];
-    size_t nf;
-    int random;
-    size_t samples;
-    double seed;
-    size_t replicates;
-    uint64_t keep;
-    char label[256];
-    size_t npoints;
-    double *unit; /* random design: npoints x nf coordinates in [0, 1), stratified */
-};
+typedef api_factor factor;
 
 /* ---- small helpers ---- */
 
 static int is_integral(double x) { return isfinite(x) && x == floor(x); }
 
 /* The factor paths a study may vary: the scenario, every parameter, the solver and output
- * numbers, the noise level and seed. Sets *numeric and *integer. 0 when unknown. */
-static int known_path(const char *path, int *numeric, int *integer) {
-    static const struct { const char *path; int numeric, integer; } extra[] = {
-        {"scenario", 0, 0},          {"solver.method", 0, 0},
-        {"solver.rtol", 1, 0},       {"solver.atol", 1, 0},
-        {"solver.step", 1, 0},       {"solver.max_steps", 1, 1},
-        {"output.duration", 1, 0},   {"output.discard", 1, 0},
-        {"output.sample_rate", 1, 0}, {"output.noise.snr_db", 1, 0},
-        {"output.noise.seed", 1, 1},
+ * numbers, the noise level and seed. Sets the factor's kind, integer flag and table entry.
+ * 0 when unknown. */
+static int known_path(const char *path, factor *f) {
+    static const struct { const char *path; api_factor_kind kind; int integer; } extra[] = {
+        {"scenario", FK_SCENARIO, 0},     {"solver.method", FK_METHOD, 0},
+        {"solver.rtol", FK_NUM, 0},       {"solver.atol", FK_NUM, 0},
+        {"solver.step", FK_NUM, 0},       {"solver.max_steps", FK_NUM, 1},
+        {"output.duration", FK_NUM, 0},   {"output.discard", FK_NUM, 0},
+        {"output.sample_rate", FK_NUM, 0}, {"output.noise.snr_db", FK_NUM, 0},
+        {"output.noise.seed", FK_NUM, 1},
     };
     for (size_t i = 0; i < sizeof extra / sizeof extra[0]; i++)
         if (!strcmp(path, extra[i].path)) {
-            *numeric = extra[i].numeric;
-            *integer = extra[i].integer;
+            f->kind = extra[i].kind;
+            f->integer = extra[i].integer;
             return 1;
         }
     if (strncmp(path, "params.", 7)) return 0;
     const dt_param_info *p = dt_param_find(path + 7);
     if (!p) return 0;
-    *numeric = 1;
-    *integer = p->kind == DT_INT;
+    f->param = p;
+    f->kind = !strcmp(p->path, "load.Td") ? FK_TD : FK_NUM;
+    f->integer = p->kind == DT_INT;
     return 1;
 }
 
@@ -110,45 +92,44 @@ static int set_path(cJSON *root, const char *path, cJSON *value) {
 static int check_job(const cJSON *body, api_errors *errs) {
     char *text = cJSON_PrintUnformatted(body);
     if (!text) return -1;
-    api_request r;
-    int st = api_request_parse(text, strlen(text), &r, errs);
+    api_request *r = malloc(sizeof *r);
+    int st = r ? api_request_parse(text, strlen(text), r, errs) : -1;
+    free(r);
     free(text);
     return st;
 }
 
-/* Copies the errors of a job check into e: an error at own_path becomes one at at; any other
- * one "at: with this value, PATH: message". prefix != NULL: every error as prefix.PATH. */
-static void relay(api_errors *e, const api_errors *je, const char *own_path, const char *at,
-                  const char *prefix) {
+/* Copies the errors of a job check into e, each at prefix.PATH. */
+static void relay(api_errors *e, const api_errors *je, const char *prefix) {
     for (size_t k = 0; k < je->n; k++) {
         const api_error *it = &je->items[k];
-        int st = je->status == 400 ? 400 : 422;
-        if (prefix) {
-            char p[sizeof it->path + 16];
-            snprintf(p, sizeof p, it->path[0] ? "%s.%s" : "%s", prefix, it->path);
-            api_err_add(e, st, p, "%s", it->message);
-        } else if (own_path && !strcmp(it->path, own_path)) {
-            api_err_add(e, 422, at, "%s", it->message);
-        } else {
-            api_err_add(e, 422, at, "with this value, %s: %s", it->path[0] ? it->path : "the job",
-                        it->message);
-        }
+        char p[sizeof it->path + 16];
+        snprintf(p, sizeof p, it->path[0] ? "%s.%s" : "%s", prefix, it->path);
+        api_err_add(e, je->status == 400 ? 400 : 422, p, "%s", it->message);
     }
 }
 
-static cJSON *number_value(const factor *f, double x) {
-    if (f->integer) x = floor(x + 0.5);
-    return cJSON_CreateNumber(x);
-}
+static double rounded(const factor *f, double x) { return f->integer ? floor(x + 0.5) : x; }
 
-/* splitmix64: the stream of the Latin hypercube, the same on every machine. */
-static uint64_t splitmix64(uint64_t *s) {
-    uint64_t z = (*s += 0x9e3779b97f4a7c15ULL);
+/* splitmix64: the stream of the Latin hypercube, the same on every machine. Its k-th draw
+ * (k = 1, 2, ...) from state s0 is mix(s0 + k * gamma), so any draw costs O(1). */
+static const uint64_t GAMMA = 0x9e3779b97f4a7c15ULL;
+static uint64_t mix(uint64_t z) {
     z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
     z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
     return z ^ (z >> 31);
 }
-static double unit_draw(uint64_t *s) { return (double)(splitmix64(s) >> 11) * 0x1.0p-53; }
+static uint64_t splitmix64(uint64_t *s) { return mix(*s += GAMMA); }
+static double unit_of(uint64_t z) { return (double)(z >> 11) * 0x1.0p-53; }
+
+/* Point p's coordinate in [0, 1) along factor i of a random design: its stratum and the
+ * (p+1)-th position draw after factor i's n - 1 shuffle draws (each factor takes 2n - 1). */
+static double unit_at(const api_study *s, size_t p, size_t i) {
+    const uint64_t n = s->npoints;
+    const uint64_t k = (uint64_t)i * (2 * n - 1) + (n - 1) + (uint64_t)p + 1;
+    const double u = unit_of(mix((uint64_t)s->seed + k * GAMMA));
+    return ((double)s->stratum[p * s->nf + i] + u) / (double)n;
+}
 
 /* ---- parsing ---- */
 
@@ -209,7 +190,7 @@ static void parse_factor(api_errors *e, api_study *s, const cJSON *fo, size_t i,
         return;
     }
     if (strlen(path->valuestring) >= sizeof f->path ||
-        !known_path(path->valuestring, &f->numeric, &f->integer)) {
+        !known_path(path->valuestring, f)) {
         api_err_add(e, 422, p,
                     "no job parameter at \"%.60s\" (scenario, solver.*, output.*, "
                     "output.noise.snr_db, output.noise.seed, or a params. path of /v1/model)",
@@ -237,29 +218,58 @@ static void parse_factor(api_errors *e, api_study *s, const cJSON *fo, size_t i,
             api_err_add(e, 422, p, "must hold 1..%d values, got %zu", API_STUDY_MAX_VALUES, n);
             return;
         }
+        int text = f->kind == FK_SCENARIO || f->kind == FK_METHOD;
+        if (text) f->code = malloc(n);
+        else f->x = malloc(n * sizeof *f->x);
+        if (!f->code && !f->x) {
+            api_err_add(e, 422, p, "out of memory");
+            return;
+        }
         size_t j = 0;
         int bad = 0;
         for (const cJSON *v = values->child; v; v = v->next, j++) {
             snprintf(p, sizeof p, "%s.values[%zu]", at, j);
-            if (f->numeric && !cJSON_IsNumber(v)) {
+            if (f->kind == FK_TD && cJSON_IsString(v) && !strcmp(v->valuestring, "balanced")) {
+                f->x[j] = NAN;
+            } else if (f->kind == FK_TD && !cJSON_IsNumber(v)) {
+                api_err_add(e, 400, p, "expected a number or \"balanced\", got %s",
+                            api_type_name(v));
+                bad = 1;
+            } else if (!text && !cJSON_IsNumber(v)) {
                 api_err_add(e, 400, p, "expected a number, got %s", api_type_name(v));
                 bad = 1;
-            } else if (f->numeric && !isfinite(v->valuedouble)) {
+            } else if (!text && !isfinite(v->valuedouble)) {
                 api_err_add(e, 422, p, "must be a finite number");
                 bad = 1;
-            } else if (!f->numeric && !cJSON_IsString(v)) {
+            } else if (!text) {
+                f->x[j] = v->valuedouble;
+            } else if (!cJSON_IsString(v)) {
                 api_err_add(e, 400, p, "expected a string, got %s", api_type_name(v));
                 bad = 1;
+            } else {
+                int c = f->kind == FK_SCENARIO ? dt_scenario_parse(v->valuestring)
+                                               : dt_method_parse(v->valuestring);
+                if (c < 0) {
+                    if (f->kind == FK_SCENARIO)
+                        api_err_add(e, 422, p,
+                                    "unknown scenario \"%.40s\" (healthy, local, profile or both)",
+                                    v->valuestring);
+                    else
+                        api_err_add(e, 422, p, "unknown method \"%.40s\" (rosenbrock or rk4)",
+                                    v->valuestring);
+                    bad = 1;
+                } else {
+                    f->code[j] = (unsigned char)c;
+                }
             }
         }
         if (bad) return;
-        f->values = cJSON_Duplicate(values, 1);
         f->nvalues = n;
         f->levels = n;
         return;
     }
     f->range = 1;
-    if (!f->numeric) {
+    if (f->kind == FK_SCENARIO || f->kind == FK_METHOD) {
         api_err_add(e, 422, at, "%s takes values, not a range", f->path);
         return;
     }
@@ -315,36 +325,48 @@ static void parse_factor(api_errors *e, api_study *s, const cJSON *fo, size_t i,
                     f->from, f->to);
 }
 
-/* Value of factor i at point p (new cJSON). */
-cJSON *api_study_value(const api_study *s, size_t p, size_t i) {
+size_t api_study_level(const api_study *s, size_t p, size_t i) {
     const factor *f = &s->f[i];
+    if (!s->random) return (p / f->stride) % f->levels;
+    if (f->range) return SIZE_MAX;
+    size_t k = (size_t)(unit_at(s, p, i) * (double)f->nvalues);
+    return k >= f->nvalues ? f->nvalues - 1 : k;
+}
+
+double api_study_raw(const api_study *s, size_t p, size_t i) {
+    const factor *f = &s->f[i];
+    if (!f->range) {
+        size_t k = api_study_level(s, p, i);
+        return f->x ? f->x[k] : (double)f->code[k];
+    }
     if (s->random) {
-        double u = s->unit[p * s->nf + i];
-        if (!f->range) {
-            size_t k = (size_t)(u * (double)f->nvalues);
-            if (k >= f->nvalues) k = f->nvalues - 1;
-            return cJSON_Duplicate(cJSON_GetArrayItem(f->values, (int)k), 1);
-        }
+        double u = unit_at(s, p, i);
         double x = f->log ? exp(log(f->from) + u * (log(f->to) - log(f->from)))
                           : f->from + u * (f->to - f->from);
-        return number_value(f, x);
+        return rounded(f, x);
     }
-    size_t stride = 1;
-    for (size_t k = i + 1; k < s->nf; k++) stride *= s->f[k].levels;
-    size_t idx = (p / stride) % f->levels;
-    if (!f->range) return cJSON_Duplicate(cJSON_GetArrayItem(f->values, (int)idx), 1);
-    if (f->count == 1) return number_value(f, f->from);
+    size_t idx = api_study_level(s, p, i);
+    if (f->count == 1) return rounded(f, f->from);
+    if (idx == f->count - 1) return rounded(f, f->to); /* the end exactly */
     double t = (double)idx / (double)(f->count - 1);
     double x = f->log ? f->from * pow(f->to / f->from, t) : f->from + t * (f->to - f->from);
-    if (idx == f->count - 1) x = f->to; /* the end exactly */
-    return number_value(f, x);
+    return rounded(f, x);
+}
+
+/* A value of factor f as JSON (new cJSON): its number, "balanced", or its name. */
+static cJSON *value_json(const factor *f, double raw) {
+    if (f->kind == FK_SCENARIO) return cJSON_CreateString(dt_scenario_name((dt_scenario)raw));
+    if (f->kind == FK_METHOD) return cJSON_CreateString(dt_method_name((dt_method)raw));
+    if (isnan(raw)) return cJSON_CreateString("balanced");
+    return cJSON_CreateNumber(raw);
+}
+
+cJSON *api_study_value(const api_study *s, size_t p, size_t i) {
+    return value_json(&s->f[i], api_study_raw(s, p, i));
 }
 
 double api_study_value_number(const api_study *s, size_t p, size_t i) {
-    cJSON *v = api_study_value(s, p, i);
-    double x = cJSON_IsNumber(v) ? v->valuedouble : NAN;
-    cJSON_Delete(v);
-    return x;
+    return s->f[i].x || s->f[i].range ? api_study_raw(s, p, i) : NAN;
 }
 
 /* The base with the values of point p (replicate seed when seed > 0). */
@@ -371,159 +393,24 @@ static int has_noise(const cJSON *body) {
     return cJSON_IsObject(o) && cJSON_IsObject(cJSON_GetObjectItemCaseSensitive(o, "noise"));
 }
 
-/* Every value of every factor, set into the base, must make a valid job. */
-static void check_values(api_errors *e, api_study *s) {
-    for (size_t i = 0; i < s->nf; i++) {
-        factor *f = &s->f[i];
-        size_t n = f->range ? 2 : f->nvalues;
-        for (size_t j = 0; j < n && e->n < API_MAX_ERRORS; j++) {
-            char at[64];
-            cJSON *v;
-            if (f->range) {
-                snprintf(at, sizeof at, "factors[%zu].%s", i, j ? "to" : "from");
-                v = number_value(f, j ? f->to : f->from);
-            } else {
-                snprintf(at, sizeof at, "factors[%zu].values[%zu]", i, j);
-                v = cJSON_Duplicate(cJSON_GetArrayItem(f->values, (int)j), 1);
-            }
-            cJSON *b = cJSON_Duplicate(s->base, 1);
-            api_errors je;
-            if (!b || !v || set_path(b, f->path, v) || check_job(b, &je) < 0) {
-                if (!b || !v) cJSON_Delete(v);
-                cJSON_Delete(b);
-                api_err_add(e, 422, at, "out of memory while checking this value");
-                return;
-            }
-            cJSON_Delete(b);
-            relay(e, &je, f->path, at, NULL);
-        }
-    }
-}
-
-/* Reports the first problem of job body b (a point described by vals) at "factors (what)". */
-static int report_point(api_errors *e, cJSON *b, const char *what, const char *vals) {
-    api_errors je;
-    if (!b || check_job(b, &je) < 0) {
-        cJSON_Delete(b);
-        api_err_add(e, 422, "factors", "out of memory while checking the design");
-        return -1;
-    }
-    cJSON_Delete(b);
-    if (!je.status) return 0;
-    char at[64];
-    snprintf(at, sizeof at, "factors (%s)", what);
-    api_err_add(e, 422, at, "the job at %s is invalid: %s: %s", vals,
-                je.items[0].path[0] ? je.items[0].path : "body", je.items[0].message);
-    return 1;
-}
-
-/* "path=value, ..." of the values v[nf] into buf. */
-static void describe(const api_study *s, cJSON *const *v, char *buf, size_t cap) {
-    buf[0] = 0;
-    for (size_t i = 0; i < s->nf; i++) {
-        char *t = v[i] ? cJSON_PrintUnformatted(v[i]) : NULL;
-        size_t l = strlen(buf);
-        snprintf(buf + l, cap - l, "%s%s=%s", i ? ", " : "", s->f[i].path, t ? t : "?");
-        free(t);
-    }
-}
-
-/* Combinations of values that only together break a job (a tooth factor against a Z12
- * factor, discard against duration). Up to EXHAUSTIVE points every point is checked. Beyond,
- * the corners of the design's box: each numeric factor at its least and greatest value, every
- * value of a string factor. That covers every point because each cross-field rule of the
- * model (tooth < Z12, width * contact ratio < Z12, Tp below what the clutch holds, discard <
- * duration, at least 2 kept samples) is monotone in each parameter, and each value alone was
- * checked. */
-enum { EXHAUSTIVE = 2000, MAX_CORNERS = 4096 };
-static void check_points(api_errors *e, const api_study *s) {
-    cJSON *v[API_STUDY_MAX_FACTORS] = {0};
-    char vals[200], what[48];
-    size_t seed = s->replicates > 1 ? 1 : 0;
-    if (s->npoints <= EXHAUSTIVE) {
-        int reported = 0;
-        for (size_t p = 0; p < s->npoints && reported < 8; p++) {
-            for (size_t i = 0; i < s->nf; i++) v[i] = api_study_value(s, p, i);
-            describe(s, v, vals, sizeof vals);
-            for (size_t i = 0; i < s->nf; i++) cJSON_Delete(v[i]);
-            snprintf(what, sizeof what, "point %zu", p);
-            int r = report_point(e, point_body(s, s->base, p, seed), what, vals);
-            if (r < 0) return;
-            reported += r;
-        }
-        return;
-    }
-    /* corner levels of each factor: [lo, hi] (numeric) or every value (string) */
-    size_t nlev[API_STUDY_MAX_FACTORS], total = 1;
-    for (size_t i = 0; i < s->nf; i++) {
-        nlev[i] = s->f[i].numeric ? 2 : s->f[i].nvalues;
-        total = total > MAX_CORNERS / nlev[i] ? MAX_CORNERS + 1 : total * nlev[i];
-    }
-    if (total > MAX_CORNERS) total = MAX_CORNERS; /* 8 factors of 2 levels are 256 */
-    for (size_t c = 0; c < total; c++) {
-        cJSON *b = cJSON_Duplicate(s->base, 1);
-        size_t rest = c;
-        for (size_t i = s->nf; i-- > 0;) {
-            const factor *f = &s->f[i];
-            size_t k = rest % nlev[i];
-            rest /= nlev[i];
-            if (!f->numeric) {
-                v[i] = cJSON_Duplicate(cJSON_GetArrayItem(f->values, (int)k), 1);
-            } else if (f->range) {
-                double lo = f->from < f->to ? f->from : f->to, hi = f->from < f->to ? f->to : f->from;
-                v[i] = number_value(f, k ? hi : lo);
-            } else {
-                double lo = INFINITY, hi = -INFINITY;
-                for (const cJSON *x = f->values->child; x; x = x->next) {
-                    if (x->valuedouble < lo) lo = x->valuedouble;
-                    if (x->valuedouble > hi) hi = x->valuedouble;
-                }
-                v[i] = cJSON_CreateNumber(k ? hi : lo);
-            }
-        }
-        describe(s, v, vals, sizeof vals);
-        for (size_t i = 0; i < s->nf; i++) {
-            if (b && v[i] && !set_path(b, s->f[i].path, v[i])) continue;
-            if (!b || !v[i]) cJSON_Delete(v[i]);
-            for (size_t k = i + 1; k < s->nf; k++) cJSON_Delete(v[k]);
-            cJSON_Delete(b);
-            b = NULL;
-            break;
-        }
-        if (b && seed) {
-            cJSON *sv = cJSON_CreateNumber(1);
-            if (!sv || set_path(b, "output.noise.seed", sv)) {
-                cJSON_Delete(b);
-                b = NULL;
-            }
-        }
-        snprintf(what, sizeof what, "corner %zu of the design", c);
-        if (report_point(e, b, what, vals)) return;
-    }
-}
-
-/* Latin hypercube: for each factor an independent random permutation of the strata. */
+/* Latin hypercube: for each factor an independent random permutation of the strata (n - 1
+ * draws of the stream), then n draws for the positions inside the strata, read by unit_at. */
 static int make_lhs(api_study *s) {
     size_t n = s->npoints;
-    s->unit = malloc((n * (s->nf ? s->nf : 1)) * sizeof *s->unit);
-    size_t *perm = malloc(n * sizeof *perm);
-    if (!s->unit || !perm) {
-        free(perm);
-        return -1;
-    }
+    s->stratum = malloc((n * (s->nf ? s->nf : 1)) * sizeof *s->stratum);
+    if (!s->stratum) return -1;
     uint64_t st = (uint64_t)s->seed;
     for (size_t i = 0; i < s->nf; i++) {
-        for (size_t k = 0; k < n; k++) perm[k] = k;
+        uint32_t *col = s->stratum + i; /* column i, stride nf */
+        for (size_t k = 0; k < n; k++) col[k * s->nf] = (uint32_t)k;
         for (size_t k = n; k > 1; k--) {
             size_t r = (size_t)(splitmix64(&st) % k);
-            size_t t = perm[k - 1];
-            perm[k - 1] = perm[r];
-            perm[r] = t;
+            uint32_t t = col[(k - 1) * s->nf];
+            col[(k - 1) * s->nf] = col[r * s->nf];
+            col[r * s->nf] = t;
         }
-        for (size_t k = 0; k < n; k++)
-            s->unit[k * s->nf + i] = ((double)perm[k] + unit_draw(&st)) / (double)n;
+        st += (uint64_t)n * GAMMA; /* the n position draws of unit_at */
     }
-    free(perm);
     return 0;
 }
 
@@ -568,13 +455,15 @@ static void parse_design(api_errors *e, api_study *s, const cJSON *d, size_t max
     }
 }
 
-int api_study_parse(const char *body, size_t len, size_t max_jobs, api_study **out,
-                    api_errors *errs) {
+/* Parses body; trusted (api_study_load): no check of a job, a value or a point, no limit. */
+static int parse(const char *body, size_t len, const api_study_opts *o, int trusted,
+                 api_study **out, api_errors *errs) {
     api_errors local;
     if (!errs) errs = &local;
     api_errs_init(errs);
     *out = NULL;
-    if (max_jobs < 1) max_jobs = 1;
+    size_t max_jobs = trusted ? SIZE_MAX : o && o->max_jobs ? o->max_jobs
+                                                              : API_STUDY_DEFAULT_MAX_JOBS;
     cJSON *root = api_body_parse(body, len, errs);
     if (!root) goto done;
     api_study *s = calloc(1, sizeof *s);
@@ -613,14 +502,15 @@ int api_study_parse(const char *body, size_t len, size_t max_jobs, api_study **o
                         api_type_name(jobs[k]));
             continue;
         }
-        api_errors je;
-        if (check_job(jobs[k], &je) < 0) api_err_add(errs, 422, names[k], "out of memory");
-        relay(errs, &je, NULL, NULL, names[k]);
+        if (trusted) continue;
+        api_errors *je = malloc(sizeof *je);
+        if (!je || check_job(jobs[k], je) < 0) api_err_add(errs, 422, names[k], "out of memory");
+        else relay(errs, je, names[k]);
+        free(je);
     }
     s->base = base && cJSON_IsObject(base) ? cJSON_Duplicate(base, 1) : cJSON_CreateObject();
     if (baseline && cJSON_IsObject(baseline)) {
         s->baseline = cJSON_Duplicate(baseline, 1);
-        s->baseline_given = 1;
     } else if (s->base && (s->baseline = cJSON_Duplicate(s->base, 1))) {
         /* the base with both defects off */
         if (set_path(s->baseline, "params.defects.local", cJSON_CreateNull()) ||
@@ -691,46 +581,61 @@ int api_study_parse(const char *body, size_t len, size_t max_jobs, api_study **o
     if (errs->status) goto fail;
     /* Replicates are noise seeds: they need noise, and a seed factor would fight them. */
     int noise_factor = 0;
-    for (size_t i = 0; i < s->nf; i++) {
+    for (size_t i = 0; i < s->nf; i++)
         if (!strcmp(s->f[i].path, "output.noise.snr_db")) noise_factor = 1;
-        if (!strcmp(s->f[i].path, "output.noise.seed") && s->replicates > 1)
+    for (size_t i = 0; i < s->nf && !trusted; i++) {
+        if (strcmp(s->f[i].path, "output.noise.seed")) continue;
+        if (s->replicates > 1)
             api_err_add(errs, 422, "replicates",
                         "replicates set output.noise.seed to 1..%zu; factors[%zu] varies it too",
                         s->replicates, i);
+        else if (!noise_factor && !has_noise(s->base)) {
+            char p[48];
+            snprintf(p, sizeof p, "factors[%zu].path", i);
+            api_err_add(errs, 422, p,
+                        "a noise seed needs noise: give base an output.noise (with snr_db) or "
+                        "vary output.noise.snr_db too");
+        }
     }
-    if (s->replicates > 1 && !noise_factor && !has_noise(s->base))
+    if (!trusted && s->replicates > 1 && !noise_factor && !has_noise(s->base))
         api_err_add(errs, 422, "replicates",
                     "replicates repeat each point with noise seeds 1..k: give base an "
                     "output.noise (or vary output.noise.snr_db)");
     if (errs->status) goto fail;
-    check_values(errs, s);
+    for (size_t i = 0; i < s->nf && !trusted; i++) api_study_check_values(errs, s, i);
     if (errs->status) goto fail;
-    /* The size of the design against the job limit, without overflow. */
+    /* The size of the design against the job limit, without overflow: points x levels fits
+     * under max_jobs exactly when points <= max_jobs / levels. */
     size_t points = 1;
     if (s->random) points = s->samples;
     for (size_t i = 0; !s->random && i < s->nf; i++) {
-        if (points > max_jobs / s->f[i].levels + 1) {
-            points = max_jobs + 1;
+        if (points > max_jobs / s->f[i].levels) {
+            points = SIZE_MAX;
             break;
         }
         points *= s->f[i].levels;
     }
-    if (points > max_jobs || points * s->replicates + s->replicates > max_jobs ||
-        points > (size_t)-1 / (s->replicates + 1)) {
+    for (size_t i = s->nf, stride = 1; !s->random && points != SIZE_MAX && i-- > 0;) {
+        s->f[i].stride = stride;
+        stride *= s->f[i].levels;
+    }
+    const size_t nrep = s->replicates;
+    if (points > max_jobs || points > SIZE_MAX / (nrep + 1) || (points + 1) * nrep > max_jobs) {
         api_err_add(errs, 422, s->random ? "design.samples" : "factors",
                     "the study expands into more than %zu jobs (points x replicates + baseline), "
                     "the limit of this server", max_jobs);
         goto fail;
     }
     s->npoints = points;
-    if (s->random && make_lhs(s)) {
+    if (s->random && (points > UINT32_MAX || make_lhs(s))) {
         api_err_add(errs, 422, "design", "out of memory");
         goto fail;
     }
-    if (s->replicates > 1 && !has_noise(s->baseline))
+    if (!trusted && s->replicates > 1 && !has_noise(s->baseline))
         api_err_add(errs, 422, "baseline",
                     "replicates need noise in the baseline too: give it an output.noise");
-    check_points(errs, s);
+    if (errs->status) goto fail;
+    if (!trusted) api_study_check_points(errs, s, o);
     if (errs->status) goto fail;
     cJSON_Delete(root);
     *out = s;
@@ -745,12 +650,30 @@ done:
     return errs->status;
 }
 
+int api_study_parse_opts(const char *body, size_t len, const api_study_opts *o,
+                         api_study **out, api_errors *errs) {
+    return parse(body, len, o, 0, out, errs);
+}
+
+int api_study_parse(const char *body, size_t len, size_t max_jobs, api_study **out,
+                    api_errors *errs) {
+    api_study_opts o = {.max_jobs = max_jobs ? max_jobs : 1};
+    return parse(body, len, &o, 0, out, errs);
+}
+
+int api_study_load(const char *input, size_t len, api_study **out, api_errors *errs) {
+    return parse(input, len, NULL, 1, out, errs);
+}
+
 void api_study_free(api_study *s) {
     if (!s) return;
-    for (size_t i = 0; i < API_STUDY_MAX_FACTORS; i++) cJSON_Delete(s->f[i].values);
+    for (size_t i = 0; i < API_STUDY_MAX_FACTORS; i++) {
+        free(s->f[i].x);
+        free(s->f[i].code);
+    }
     cJSON_Delete(s->base);
     cJSON_Delete(s->baseline);
-    free(s->unit);
+    free(s->stratum);
     free(s);
 }
 
@@ -759,7 +682,9 @@ size_t api_study_replicates(const api_study *s) { return s->replicates; }
 size_t api_study_jobs(const api_study *s) { return s->npoints * s->replicates; }
 size_t api_study_nfactors(const api_study *s) { return s->nf; }
 const char *api_study_factor_path(const api_study *s, size_t i) { return s->f[i].path; }
-int api_study_factor_numeric(const api_study *s, size_t i) { return s->f[i].numeric; }
+int api_study_factor_numeric(const api_study *s, size_t i) {
+    return s->f[i].kind == FK_NUM || s->f[i].kind == FK_TD;
+}
 uint64_t api_study_keep_signals(const api_study *s) { return s->keep; }
 const char *api_study_label(const api_study *s) { return s->label; }
 
@@ -784,7 +709,13 @@ cJSON *api_study_to_json(const api_study *s) {
         cJSON_AddItemToArray(fs, fo);
         cJSON_AddStringToObject(fo, "path", f->path);
         if (!f->range) {
-            cJSON_AddItemToObject(fo, "values", cJSON_Duplicate(f->values, 1));
+            cJSON *vs = cJSON_AddArrayToObject(fo, "values");
+            if (!vs) goto oom;
+            for (size_t j = 0; j < f->nvalues; j++) {
+                cJSON *v = value_json(f, f->x ? f->x[j] : (double)f->code[j]);
+                if (!v) goto oom;
+                cJSON_AddItemToArray(vs, v);
+            }
             continue;
         }
         cJSON_AddNumberToObject(fo, "from", f->from);

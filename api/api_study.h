@@ -7,9 +7,13 @@
  * of n samples, each factor's range cut into n strata with one sample in each, log-uniform for
  * "log" spacing), replicates (every point repeated with output.noise.seed = 1..k) and a
  * baseline (default: the base with both defects off) run once per replicate seed.
- * Every job a study makes goes through api_request_parse, the one validation path of jobs;
- * parsing the study checks every factor value against it (errors named factors[i].values[j],
- * factors[i].from, ...) and then every point of the design, before anything runs. */
+ * Every job a study makes passes api_request_parse, the one validation path of jobs. Parsing
+ * checks each factor value alone (its range, by factors[i].values[j], factors[i].from, ...),
+ * then every point of the design as a job (the model's cross-field rules, tooth < Z12, discard
+ * < duration, ..., and the server's limits), so a study is refused exactly when one of its
+ * points is invalid, and the error names that point and its values. A parsed study is a
+ * compact form (api_study_internal.h) from which any job is made in O(factors); a stored
+ * study's canonical input is loaded back into it without the checks (api_study_load). */
 #ifndef API_STUDY_H
 #define API_STUDY_H
 #include "api.h"
@@ -28,6 +32,19 @@ typedef struct api_study api_study;
  * bounds points x replicates + baseline jobs. */
 int api_study_parse(const char *body, size_t len, size_t max_jobs, api_study **out,
                     api_errors *errs);
+/* The limits a study's jobs are checked against (0: none / the default). */
+typedef struct {
+    size_t max_jobs;     /* points x replicates + baseline jobs; 0: API_STUDY_DEFAULT_MAX_JOBS */
+    double max_duration; /* simulated seconds per job (serve --max-duration) */
+    size_t max_samples;  /* samples per signal per job (serve --max-samples) */
+} api_study_opts;
+/* api_study_parse with every point also checked against o's per-job limits. */
+int api_study_parse_opts(const char *body, size_t len, const api_study_opts *o,
+                         api_study **out, api_errors *errs);
+/* Loads a canonical input that api_study_to_json wrote for a study that was parsed and
+ * checked (a stored study): the structure is read, no job or point is checked again, no job
+ * limit applies; time linear in the text. Same returns as api_study_parse. */
+int api_study_load(const char *input, size_t len, api_study **out, api_errors *errs);
 void api_study_free(api_study *s);
 
 /* Design points, replicates per point, and jobs (points x replicates, baseline excluded). */
@@ -37,7 +54,8 @@ size_t api_study_jobs(const api_study *s);
 size_t api_study_nfactors(const api_study *s);
 /* The job path of factor i ("params.defects.local.depth"). Borrowed. */
 const char *api_study_factor_path(const api_study *s, size_t i);
-/* 1 when factor i takes numbers (every factor but "scenario"). */
+/* 1 when factor i takes numbers (every factor but "scenario" and "solver.method"; load.Td's
+ * "balanced" is NaN). */
 int api_study_factor_numeric(const api_study *s, size_t i);
 /* Value of factor i at point p: a new cJSON number or string (cJSON_Delete). */
 cJSON *api_study_value(const api_study *s, size_t p, size_t i);

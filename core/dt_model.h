@@ -25,6 +25,9 @@ typedef struct {
 
 /* Builds the model; p must have passed dt_params_check. */
 void dt_model_init(dt_model *m, const dt_params *p);
+/* Only the structure of dt_model_init: p, Rb12, Rb21, kbar, m, inv_m, K, L, L_m (the rest
+ * zero). Cheap: no slip speed, no damping matrix; for dt_modal_conditioning. */
+void dt_model_init_structure(dt_model *m, const dt_params *p);
 
 double dt_model_mesh_stiffness(const dt_model *m, double t); /* k(t), right-continuous */
 double dt_model_profile_error(const dt_model *m, double t);  /* e(t) */

@@ -63,6 +63,19 @@ typedef void (*dt_issue_fn)(const char *path, const char *message, void *ctx);
 /* Checks every range and the cross-field rules (tooth < Z12, ...); reports each failure to
  * issue (may be NULL) and returns how many there were. */
 int dt_params_check(const dt_params *p, dt_issue_fn issue, void *ctx);
+/* The caller's memory of the costly part of the check (the most the clutch law transmits,
+ * 3000 evaluations), kept while the clutch law does not change: checking many parameter
+ * sets that share it (the points of a study) costs microseconds each. Zero it to start. */
+typedef struct {
+    double key[4], sup;
+    int set;
+} dt_check_memo;
+/* dt_params_check with a memo (NULL: none). Same reports. */
+int dt_params_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue,
+                         void *ctx);
+/* The checks of one value alone against its table entry (range, integer, finite; NaN is
+ * "balanced" for load.Td): 0, or 1 with the reason in msg (dt_params_check's words). */
+int dt_param_value_check(const dt_param_info *t, double v, char *msg, size_t cap);
 
 /* Derived quantities of MODEL.md (closed forms). */
 double dt_base_radius12(const dt_params *p); /* Rb12 = m*Z12*cos(a)/2 */

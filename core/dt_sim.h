@@ -50,6 +50,12 @@ void dt_job_default(dt_job *job);
 /* Table-like checks of solver and output options (paths "solver.rtol", "output.discard", ...)
  * plus dt_params_check of the parameters (paths "params.gear.Z12", ...). Returns the count. */
 int dt_job_check(const dt_job *job, dt_issue_fn issue, void *ctx);
+/* dt_job_check with the caller's memo of dt_params_check_memo (NULL: none). */
+int dt_job_check_memo(const dt_job *job, dt_check_memo *memo, dt_issue_fn issue, void *ctx);
+/* The checks of one number alone at its job path ("params.gear.Z12", "output.duration",
+ * "solver.rtol", ...): range, integer, finite, as dt_job_check words them; no rule that
+ * involves another field. Returns 0 or 1 (reported to issue); 0 for a path it does not know. */
+int dt_job_value_check(const char *path, double v, dt_issue_fn issue, void *ctx);
 /* Samples the record will hold. */
 size_t dt_job_nsamples(const dt_job *job);
 

@@ -98,7 +98,7 @@ static const char *const dof_param[DT_NDOF] = {
 
 int dt_modal_conditioning(const dt_params *p, dt_issue_fn issue, void *ctx) {
     dt_model m;
-    dt_model_init(&m, p);
+    dt_model_init_structure(&m, p);
     double lo = INFINITY, hi = 0;
     int ilo = -1, ihi = -1;
     for (int i = 0; i < DT_NDOF; i++) {

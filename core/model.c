@@ -12,28 +12,13 @@
 /* Breakpoint rounding margin, in mesh periods: times within it of a jump count as after it. */
 #define BREAK_EPS 1e-9
 
-void dt_model_init(dt_model *m, const dt_params *p) {
+void dt_model_init_structure(dt_model *m, const dt_params *p) {
     memset(m, 0, sizeof *m);
     m->p = *p;
     const double a = p->gear.pressure_angle_deg * M_PI / 180;
     m->Rb12 = dt_base_radius12(p);
     m->Rb21 = dt_base_radius21(p);
     m->kbar = dt_mean_mesh_stiffness(p);
-    m->Cbr = dt_brake_torque(p);
-    m->Td = dt_load_torque(p);
-    m->PAR = p->clutch.P * p->clutch.A * p->clutch.R;
-    m->lat_force = p->clutch.mu_d * p->clutch.P * p->clutch.A;
-    m->vstar = dt_steady_slip(p);
-    m->fp = p->engine.speed_rpm / 60;
-    m->fm = p->gear.Z12 * m->fp;
-    m->Tm = 1 / m->fm;
-    m->we_fire = p->engine.cylinders / 2 * 2 * M_PI * m->fp;
-    m->local_on = p->defects.local_on;
-    m->profile_on = p->defects.profile_on;
-    m->nh = (int)p->defects.profile.harmonics;
-    m->dmg_start = p->defects.local.tooth * m->Tm;
-    m->dmg_len = p->defects.local.width * p->gear.contact_ratio * m->Tm;
-
     const double mass[DT_NDOF] = {p->masses.mb1,   p->masses.mb1,   p->masses.mb2,
                                   p->masses.mb2,   p->masses.mb3,   p->masses.mb3,
                                   p->inertias.I1,  p->inertias.I2,  p->inertias.I3,
@@ -60,10 +45,28 @@ void dt_model_init(dt_model *m, const dt_params *p) {
                                m->Rb12, m->Rb21, 0};
     memcpy(m->L, L, sizeof L);
     for (int i = 0; i < DT_NDOF; i++) m->L_m[i] = L[i] / mass[i];
+}
+
+void dt_model_init(dt_model *m, const dt_params *p) {
+    dt_model_init_structure(m, p);
+    m->Cbr = dt_brake_torque(p);
+    m->Td = dt_load_torque(p);
+    m->PAR = p->clutch.P * p->clutch.A * p->clutch.R;
+    m->lat_force = p->clutch.mu_d * p->clutch.P * p->clutch.A;
+    m->vstar = dt_steady_slip(p);
+    m->fp = p->engine.speed_rpm / 60;
+    m->fm = p->gear.Z12 * m->fp;
+    m->Tm = 1 / m->fm;
+    m->we_fire = p->engine.cylinders / 2 * 2 * M_PI * m->fp;
+    m->local_on = p->defects.local_on;
+    m->profile_on = p->defects.profile_on;
+    m->nh = (int)p->defects.profile.harmonics;
+    m->dmg_start = p->defects.local.tooth * m->Tm;
+    m->dmg_len = p->defects.local.width * p->gear.contact_ratio * m->Tm;
     for (int i = 0; i < DT_NDOF; i++)
         for (int j = 0; j < DT_NDOF; j++)
-            m->C[i][j] = p->damping.eta * (m->K[i][j] + m->kbar * L[i] * L[j]) +
-                         (i == j ? p->damping.lambda * mass[i] : 0);
+            m->C[i][j] = p->damping.eta * (m->K[i][j] + m->kbar * m->L[i] * m->L[j]) +
+                         (i == j ? p->damping.lambda * m->m[i] : 0);
 }
 
 /* Position of t inside its mesh period, in periods, with the rounding margin. */

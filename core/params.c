@@ -153,30 +153,50 @@ static double friction_sup(const dt_params *p) {
     return best > p->clutch.mu_d ? best : p->clutch.mu_d;
 }
 
+int dt_param_value_check(const dt_param_info *t, double v, char *msg, size_t cap) {
+    if (t->offset == offsetof(dt_params, load.Td) && isnan(v)) return 0; /* balanced */
+    const char *why = NULL;
+    if (!isfinite(v)) why = "must be a finite number";
+    else if ((t->min_open ? v <= t->min : v < t->min) || (t->max_open ? v >= t->max : v > t->max))
+        why = "out of range";
+    else if (t->kind == DT_INT && v != floor(v))
+        why = "must be an integer";
+    if (!why) return 0;
+    if (!strcmp(why, "out of range"))
+        snprintf(msg, cap, "%.6g is out of range: must be in %c%g, %g%c%s%s", v,
+                 t->min_open ? '(' : '[', t->min, t->max, t->max_open ? ')' : ']',
+                 strcmp(t->unit, "-") ? " " : "", strcmp(t->unit, "-") ? t->unit : "");
+    else
+        snprintf(msg, cap, "%s (got %.6g)", why, v);
+    return 1;
+}
+
 int dt_params_check(const dt_params *p, dt_issue_fn issue, void *ctx) {
+    return dt_params_check_memo(p, NULL, issue, ctx);
+}
+
+/* friction_sup through the memo: the last clutch law it was computed for. */
+static double friction_sup_memo(const dt_params *p, dt_check_memo *memo) {
+    if (!memo) return friction_sup(p);
+    const double key[4] = {p->clutch.mu_s, p->clutch.mu_d, p->clutch.epsilon, p->clutch.sigma};
+    if (!memo->set || memcmp(key, memo->key, sizeof key)) {
+        memcpy(memo->key, key, sizeof key);
+        memo->sup = friction_sup(p);
+        memo->set = 1;
+    }
+    return memo->sup;
+}
+
+int dt_params_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue,
+                         void *ctx) {
     int bad = 0;
     char msg[200];
     int range_ok = 1;
     for (size_t i = 0; i < sizeof table / sizeof table[0]; i++) {
         const dt_param_info *t = &table[i];
-        double v = dt_param_get(p, t);
         if (!strncmp(t->path, "defects.local.", 14) && !p->defects.local_on) continue;
         if (!strncmp(t->path, "defects.profile.", 16) && !p->defects.profile_on) continue;
-        if (t->offset == offsetof(dt_params, load.Td) && isnan(v)) continue; /* balanced */
-        const char *why = NULL;
-        if (!isfinite(v)) why = "must be a finite number";
-        else if ((t->min_open ? v <= t->min : v < t->min) ||
-                 (t->max_open ? v >= t->max : v > t->max))
-            why = "out of range";
-        else if (t->kind == DT_INT && v != floor(v))
-            why = "must be an integer";
-        if (why) {
-            if (!strcmp(why, "out of range"))
-                snprintf(msg, sizeof msg, "%.6g is out of range: must be in %c%g, %g%c%s%s", v,
-                         t->min_open ? '(' : '[', t->min, t->max, t->max_open ? ')' : ']',
-                         strcmp(t->unit, "-") ? " " : "", strcmp(t->unit, "-") ? t->unit : "");
-            else
-                snprintf(msg, sizeof msg, "%s (got %.6g)", why, v);
+        if (dt_param_value_check(t, dt_param_get(p, t), msg, sizeof msg)) {
             report(issue, ctx, t->path, msg);
             bad++;
             range_ok = 0;
@@ -194,7 +214,7 @@ int dt_params_check(const dt_params *p, dt_issue_fn issue, void *ctx) {
         bad++;
     }
     double par = p->clutch.P * p->clutch.A * p->clutch.R;
-    double cap = 2 * par * friction_sup(p);
+    double cap = 2 * par * friction_sup_memo(p, memo);
     if (p->engine.Tp >= cap) {
         snprintf(msg, sizeof msg,
                  "Tp = %.9g N*m %s the %.9g N*m the clutch's two faces can hold (2 P A R mu): "

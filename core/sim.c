@@ -74,13 +74,36 @@ static int check_range(double v, double lo, double hi, int lo_open, const char *
     return 1;
 }
 
+/* The ranges of the solver and output numbers (dt_job_check, dt_job_value_check). */
+enum { R_DURATION, R_RATE, R_DISCARD, R_SNR, R_SEED, R_RTOL, R_ATOL, R_STEP, R_MAXSTEPS, R_N };
+static const struct {
+    const char *path;
+    double lo, hi;
+    int lo_open, integer;
+} ranges[R_N] = {
+    {"output.duration", 0, 100, 1, 0},   {"output.sample_rate", 100, 1e6, 0, 0},
+    {"output.discard", 0, 100, 0, 0},    {"output.noise.snr_db", -100, 300, 0, 0},
+    {"output.noise.seed", 0, 9007199254740992.0, 0, 1},
+    {"solver.rtol", 1e-12, 0.1, 0, 0},   {"solver.atol", 1e-14, 1, 0, 0},
+    {"solver.step", 0, 1e-3, 0, 0},      {"solver.max_steps", 1, 1e12, 0, 0},
+};
+
+static int check_r(int r, double v, dt_issue_fn issue, void *ctx) {
+    return check_range(v, ranges[r].lo, ranges[r].hi, ranges[r].lo_open, ranges[r].path, issue,
+                       ctx);
+}
+
 int dt_job_check(const dt_job *job, dt_issue_fn issue, void *ctx) {
+    return dt_job_check_memo(job, NULL, issue, ctx);
+}
+
+int dt_job_check_memo(const dt_job *job, dt_check_memo *memo, dt_issue_fn issue, void *ctx) {
     int bad = 0;
     const dt_output_opts *o = &job->output;
     const dt_solver_opts *s = &job->solver;
-    bad += check_range(o->duration, 0, 100, 1, "output.duration", issue, ctx);
-    bad += check_range(o->sample_rate, 100, 1e6, 0, "output.sample_rate", issue, ctx);
-    if (check_range(o->discard, 0, 100, 0, "output.discard", issue, ctx)) bad++;
+    bad += check_r(R_DURATION, o->duration, issue, ctx);
+    bad += check_r(R_RATE, o->sample_rate, issue, ctx);
+    if (check_r(R_DISCARD, o->discard, issue, ctx)) bad++;
     else if (isfinite(o->duration) && o->discard >= o->duration) {
         if (issue) issue("output.discard", "must be less than output.duration", ctx);
         bad++;
@@ -94,22 +117,41 @@ int dt_job_check(const dt_job *job, dt_issue_fn issue, void *ctx) {
         bad++;
     }
     if (o->noise.on) {
-        bad += check_range(o->noise.snr_db, -100, 300, 0, "output.noise.snr_db", issue, ctx);
-        if (check_range(o->noise.seed, 0, 9007199254740992.0, 0, "output.noise.seed", issue,
-                        ctx))
+        bad += check_r(R_SNR, o->noise.snr_db, issue, ctx);
+        if (check_r(R_SEED, o->noise.seed, issue, ctx))
             bad++;
         else if (o->noise.seed != floor(o->noise.seed)) {
             if (issue) issue("output.noise.seed", "must be an integer", ctx);
             bad++;
         }
     }
-    bad += check_range(s->rtol, 1e-12, 0.1, 0, "solver.rtol", issue, ctx);
-    bad += check_range(s->atol, 1e-14, 1, 0, "solver.atol", issue, ctx);
-    bad += check_range(s->step, 0, 1e-3, 0, "solver.step", issue, ctx);
-    bad += check_range(s->max_steps, 1, 1e12, 0, "solver.max_steps", issue, ctx);
+    bad += check_r(R_RTOL, s->rtol, issue, ctx);
+    bad += check_r(R_ATOL, s->atol, issue, ctx);
+    bad += check_r(R_STEP, s->step, issue, ctx);
+    bad += check_r(R_MAXSTEPS, s->max_steps, issue, ctx);
     prefix_ctx pc = {issue, ctx};
-    bad += dt_params_check(&job->params, prefixed, &pc);
+    bad += dt_params_check_memo(&job->params, memo, prefixed, &pc);
     return bad;
+}
+
+int dt_job_value_check(const char *path, double v, dt_issue_fn issue, void *ctx) {
+    if (!strncmp(path, "params.", 7)) {
+        const dt_param_info *t = dt_param_find(path + 7);
+        char msg[200];
+        if (!t || !dt_param_value_check(t, v, msg, sizeof msg)) return 0;
+        if (issue) issue(path, msg, ctx);
+        return 1;
+    }
+    for (int r = 0; r < R_N; r++) {
+        if (strcmp(path, ranges[r].path)) continue;
+        if (check_r(r, v, issue, ctx)) return 1;
+        if (ranges[r].integer && v != floor(v)) {
+            if (issue) issue(path, "must be an integer", ctx);
+            return 1;
+        }
+        return 0;
+    }
+    return 0;
 }
 
 size_t dt_job_nsamples(const dt_job *job) {

@@ -1,11 +1,13 @@
 /* routes_studies: POST/GET /v1/studies, GET/DELETE /v1/studies/{id}, cancel, table,
  * ranking and plots (API.md, Studies).
  *
- * Create: api_study_parse validates everything (400/422 by JSON path, the job limit
- * --max-study-jobs), this server's per-job limits are checked on the base, the baseline and
- * the design's first and last job, then the study and all its job rows go into the store in
- * one transaction and the workers are told (they claim study jobs from the store, never
- * through the in-memory queue). The study object is computed from its jobs' states at each
+ * Create: api_study_parse_opts validates everything (400/422 by JSON path, the job limit
+ * --max-study-jobs, and every point of the design against the model's rules and this
+ * server's per-job limits, --max-duration and --max-samples), then the study and all its job
+ * rows go into the store in one transaction and the workers are told (they claim study jobs
+ * from the store, never through the in-memory queue). An Idempotency-Key makes the same key
+ * and the same canonical input answer 200 with the first study, another input 409, decided
+ * in the store's insert transaction (two nodes racing with one key make one study). The study object is computed from its jobs' states at each
  * GET (counts by state, progress, an estimate of the time left from the rate so far).
  * Table, ranking and plots read the summaries of the study's jobs once per request into
  * api_study_data (the code `drivetrain study` uses too). */
@@ -123,44 +125,6 @@ static int load_study(srv_req *r, srv_resp *resp, srv_study_row *row) {
     return -1;
 }
 
-static void add_error(api_errors *e, const char *path, const char *msg) {
-    if (e->n >= API_MAX_ERRORS) return;
-    snprintf(e->items[e->n].path, sizeof e->items[0].path, "%s", path);
-    snprintf(e->items[e->n].message, sizeof e->items[0].message, "%s", msg);
-    e->n++;
-}
-
-/* This server's per-job limits on one job of the study (duration, samples). */
-static int check_job_limits(const srv_limits *lim, cJSON *body, const char *what,
-                            api_errors *e) {
-    char *text = body ? cJSON_PrintUnformatted(body) : NULL;
-    cJSON_Delete(body);
-    if (!text) return -1;
-    api_request *req = malloc(sizeof *req);
-    api_errors *je = malloc(sizeof *je);
-    int bad = 0;
-    if (req && je && api_request_parse(text, strlen(text), req, je) == 0) {
-        char msg[200];
-        if (lim->max_duration > 0 && req->job.output.duration > lim->max_duration) {
-            snprintf(msg, sizeof msg, "%s: %g s exceeds this server's limit of %g s simulated "
-                     "per job (max_duration)", what, req->job.output.duration, lim->max_duration);
-            add_error(e, "base.output.duration", msg);
-            bad = 1;
-        }
-        size_t n = dt_job_nsamples(&req->job);
-        if (!bad && lim->max_samples > 0 && n > lim->max_samples) {
-            snprintf(msg, sizeof msg, "%s: %zu samples per signal, over this server's limit of "
-                     "%zu (max_samples)", what, n, lim->max_samples);
-            add_error(e, "base.output.sample_rate", msg);
-            bad = 1;
-        }
-    }
-    free(text);
-    free(req);
-    free(je);
-    return bad;
-}
-
 void route_studies_create(srv_req *r, srv_resp *resp) {
     srv_ctx *ctx = r->ctx;
     api_errors *errs = calloc(1, sizeof *errs);
@@ -170,29 +134,14 @@ void route_studies_create(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         return;
     }
-    size_t max_jobs = ctx->limits.max_study_jobs ? ctx->limits.max_study_jobs
-                                                 : API_STUDY_DEFAULT_MAX_JOBS;
-    if (api_study_parse(r->body, r->body_len, max_jobs, &s, errs) != 0) {
+    api_study_opts lim = {.max_jobs = ctx->limits.max_study_jobs,
+                          .max_duration = ctx->limits.max_duration,
+                          .max_samples = ctx->limits.max_samples};
+    if (api_study_parse_opts(r->body, r->body_len, &lim, &s, errs) != 0) {
         problem_from_errors(resp, errs);
         goto out;
     }
     const size_t nj = api_study_jobs(s), nb = api_study_replicates(s);
-    int bad = check_job_limits(&ctx->limits, api_study_job_body(s, 0), "the first job", errs);
-    if (bad == 0 && nj > 1)
-        bad = check_job_limits(&ctx->limits, api_study_job_body(s, nj - 1), "the last job", errs);
-    if (bad == 0)
-        bad = check_job_limits(&ctx->limits, api_study_baseline_body(s, 0), "the baseline", errs);
-    if (bad) {
-        if (bad < 0) {
-            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
-        } else {
-            errs->status = 422;
-            snprintf(errs->detail, sizeof errs->detail,
-                     "the study's jobs are larger than this server allows");
-            problem_from_errors(resp, errs);
-        }
-        goto out;
-    }
     cJSON *canon = api_study_to_json(s);
     input = canon ? cJSON_PrintUnformatted(canon) : NULL;
     cJSON_Delete(canon);

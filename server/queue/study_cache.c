@@ -2,9 +2,10 @@
  * study by index) and the HTTP routes (a study job's input, the table's factor values).
  *
  * A fixed number of entries under one mutex; an entry is loaded from the store's canonical
- * study input on a miss (api_study_parse, outside the lock) and handed out with a reference
- * count; eviction takes the least recently used entry nobody holds. api_study is read-only
- * after parsing, so several threads may use one entry at once. */
+ * study input on a miss (api_study_load, outside the lock: the structure only, in time linear
+ * in the input, no job or point checked again) and handed out with a reference count;
+ * eviction takes the least recently used entry nobody holds. api_study is read-only after
+ * parsing, so several threads may use one entry at once. */
 #include "queue.h"
 #include "util.h"
 #include <pthread.h>
@@ -49,7 +50,7 @@ static api_study *load(srv_store *st, long long seq) {
     if (srv_store_study_get(st, NULL, seq, &row) != SRV_OK) return NULL;
     api_errors *errs = malloc(sizeof *errs);
     api_study *s = NULL;
-    if (errs && api_study_parse(row.input, strlen(row.input), SIZE_MAX, &s, errs) != 0) {
+    if (errs && api_study_load(row.input, strlen(row.input), &s, errs) != 0) {
         srv_log("study %s: stored input no longer parses: %s", row.id, errs->detail);
         s = NULL;
     }

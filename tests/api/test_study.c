@@ -194,7 +194,7 @@ static void test_bad_input(void) {
          "factors[0].values[0]", "integer"},
         {"{\"base\":{\"scenario\":\"local\",\"params\":{\"defects\":{\"local\":{\"tooth\":15}}}},"
          "\"factors\":[{\"path\":\"params.gear.Z12\",\"values\":[20,10]}]}",
-         422, "factors[0].values[1]", "with this value, params.defects.local.tooth"},
+         422, "factors (point 1)", "params.defects.local.tooth"},
         {"{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000}]}", 422,
          "factors[0].count", "missing"},
         {"{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"from\":0,\"to\":3000,\"count\":3,"
@@ -239,8 +239,8 @@ static void test_bad_input(void) {
     }
 }
 
-/* What only a combination breaks: found at its point, and in a design too big to check point
- * by point, at a corner. */
+/* What only a combination breaks: found at its point, however large the design (the first
+ * bad point of the second design is tooth 10 x Z12 10: index 10 * 21 * 10). */
 static void test_combinations(void) {
     api_errors e;
     api_study *s = parse("{\"base\":{\"scenario\":\"local\"},\"factors\":["
@@ -256,7 +256,7 @@ static void test_combinations(void) {
               "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000,\"count\":10}]}",
               100000, &e);
     CHECK(!s && e.status == 422);
-    CHECK(has_error(&e, "factors (corner 4 of the design)", "params.defects.local.tooth"));
+    CHECK(has_error(&e, "factors (point 2100)", "params.defects.local.tooth=10, params.gear.Z12=10"));
     api_study_free(s);
 }
 
