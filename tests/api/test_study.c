@@ -285,6 +285,257 @@ static void test_round_trip(void) {
     api_study_free(s2);
 }
 
+
+static api_study *parse_lim(const char *body, double max_duration, size_t max_samples,
+                            api_errors *e) {
+    api_study *s = NULL;
+    api_study_opts o = {.max_jobs = 200000, .max_duration = max_duration,
+                        .max_samples = max_samples};
+    api_study_parse_opts(body, strlen(body), &o, &s, e);
+    return s;
+}
+
+/* A factor of one level: one point, also when loaded back from the canonical input (no job
+ * limit there: the product of levels must not overflow). */
+static void test_one_level(void) {
+    const char *bodies[] = {
+        "{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"values\":[800]}]}",
+        "{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"from\":800,\"to\":900,"
+        "\"count\":1}]}",
+    };
+    for (size_t k = 0; k < 2; k++) {
+        api_errors e;
+        api_study *s = parse(bodies[k], 1000, &e);
+        CHECK_MSG(s, "case %zu: %s", k, e.detail);
+        if (!s) continue;
+        CHECK_EQ_INT(api_study_points(s), 1);
+        cJSON *j = api_study_to_json(s);
+        char *t = cJSON_PrintUnformatted(j);
+        api_study *l = NULL;
+        CHECK(api_study_load(t, strlen(t), &l, &e) == 0);
+        if (l) {
+            CHECK_EQ_INT(api_study_points(l), 1);
+            CHECK(api_study_value_number(l, 0, 0) == 800);
+        }
+        free(t);
+        cJSON_Delete(j);
+        api_study_free(l);
+        api_study_free(s);
+    }
+}
+
+/* Every point against the server's limits, wherever it lies in the design. */
+static void test_limits_per_point(void) {
+    api_errors e;
+    /* the middle point runs 40 s, over a limit of 30 */
+    api_study *s = parse_lim("{\"factors\":[{\"path\":\"output.duration\",\"values\":[1,40,1]}]}",
+                             30, 600000, &e);
+    CHECK(!s && e.status == 422);
+    CHECK(has_error(&e, "factors (point 1)", "output.duration=40"));
+    CHECK(has_error(&e, "factors (point 1)", "max_duration"));
+    api_study_free(s);
+    /* (30 - 0.5) s x 1e6 Hz = 29.5 M samples at point 1 only; 30 s x 20 kHz and 1 s x 1 MHz
+     * stay under 600 000 */
+    s = parse_lim("{\"factors\":[{\"path\":\"output.duration\",\"values\":[30,1]},"
+                  "{\"path\":\"output.sample_rate\",\"values\":[20000,1e6]}]}",
+                  30, 600000, &e);
+    CHECK(!s && e.status == 422);
+    CHECK(has_error(&e, "factors (point 1)", "29500000 samples"));
+    CHECK_EQ_INT(e.n, 1);
+    api_study_free(s);
+    /* the same design without the bad pair passes */
+    s = parse_lim("{\"factors\":[{\"path\":\"output.duration\",\"values\":[30,1]},"
+                  "{\"path\":\"output.sample_rate\",\"values\":[20000]}]}",
+                  30, 600000, &e);
+    CHECK_MSG(s, "%s", e.detail);
+    api_study_free(s);
+    /* the base over the limit with every point overriding it: accepted; the baseline (the
+     * base without defects by default) is a job of its own */
+    s = parse_lim("{\"base\":{\"output\":{\"duration\":50}},\"baseline\":{},"
+                  "\"factors\":[{\"path\":\"output.duration\",\"values\":[1,2]}]}",
+                  30, 600000, &e);
+    CHECK_MSG(s, "%s", e.detail);
+    api_study_free(s);
+    s = parse_lim("{\"base\":{\"output\":{\"duration\":50}},"
+                  "\"factors\":[{\"path\":\"output.duration\",\"values\":[1,2]}]}",
+                  30, 600000, &e);
+    CHECK(!s && has_error(&e, "baseline.output.duration", "max_duration"));
+    api_study_free(s);
+    /* no factor: the base itself */
+    s = parse_lim("{\"base\":{\"output\":{\"duration\":50}}}", 30, 600000, &e);
+    CHECK(!s && has_error(&e, "base.output.duration", "max_duration"));
+    api_study_free(s);
+}
+
+/* Values are checked alone and points as wholes: Z12 160..200 x tooth 0..150 has no bad point
+ * (every tooth is below every Z12), and "balanced" is a value of load.Td. */
+static void test_values_not_against_base(void) {
+    api_errors e;
+    api_study *s = parse("{\"base\":{\"scenario\":\"local\"},\"factors\":["
+                         "{\"path\":\"params.gear.Z12\",\"values\":[160,200]},"
+                         "{\"path\":\"params.defects.local.tooth\",\"values\":[0,150]}]}",
+                         1000, &e);
+    CHECK_MSG(s, "Z12 x tooth refused: %s", e.detail);
+    if (s) {
+        for (size_t j = 0; j < api_study_jobs(s); j++) {
+            cJSON *b = api_study_job_body(s, j);
+            CHECK(job_valid(b));
+            cJSON_Delete(b);
+        }
+    }
+    api_study_free(s);
+    s = parse("{\"factors\":[{\"path\":\"params.load.Td\",\"values\":[\"balanced\",-120]}]}",
+              1000, &e);
+    CHECK_MSG(s, "balanced refused: %s", e.detail);
+    if (s) {
+        cJSON *b = api_study_job_body(s, 0);
+        const cJSON *td = cJSON_GetObjectItemCaseSensitive(
+            cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(b, "params"),
+                                             "load"),
+            "Td");
+        CHECK(cJSON_IsString(td) && !strcmp(td->valuestring, "balanced"));
+        CHECK(job_valid(b));
+        cJSON_Delete(b);
+        CHECK(isnan(api_study_value_number(s, 0, 0)));
+        CHECK(api_study_value_number(s, 1, 0) == -120);
+    }
+    api_study_free(s);
+    s = parse("{\"factors\":[{\"path\":\"params.load.Td\",\"values\":[\"balance\"]}]}", 1000, &e);
+    CHECK(!s && e.status == 400 && has_error(&e, "factors[0].values[0]", "balanced"));
+    api_study_free(s);
+}
+
+/* A random design checks the samples it has: tooth in 0..150 against Z12 in 100..200 is
+ * refused exactly when one of its samples has tooth >= Z12 (found here from the design's
+ * values, loaded without checks), and the error names the first such sample. */
+static void test_random_samples(void) {
+    int refused = 0, accepted = 0;
+    for (int seed = 1; seed <= 30; seed++) {
+        char body[400];
+        snprintf(body, sizeof body,
+                 "{\"base\":{\"scenario\":\"local\"},\"design\":{\"kind\":\"random\","
+                 "\"samples\":3,\"seed\":%d},\"factors\":["
+                 "{\"path\":\"params.gear.Z12\",\"from\":100,\"to\":200},"
+                 "{\"path\":\"params.defects.local.tooth\",\"from\":0,\"to\":150}]}",
+                 seed);
+        api_errors e;
+        api_study *all = NULL;
+        CHECK(api_study_load(body, strlen(body), &all, &e) == 0);
+        if (!all) continue;
+        long bad = -1;
+        for (size_t p = 0; p < 3 && bad < 0; p++)
+            if (api_study_value_number(all, p, 1) >= api_study_value_number(all, p, 0))
+                bad = (long)p;
+        api_study *s = parse(body, 1000, &e);
+        if (bad < 0) {
+            CHECK_MSG(s, "seed %d: refused without a bad sample: %s", seed, e.detail);
+            accepted++;
+        } else {
+            char at[64];
+            snprintf(at, sizeof at, "factors (point %ld)", bad);
+            CHECK_MSG(!s && has_error(&e, at, "tooth"), "seed %d: point %ld not named", seed, bad);
+            refused++;
+        }
+        api_study_free(s);
+        api_study_free(all);
+    }
+    CHECK_MSG(refused && accepted, "refused %d, accepted %d: no case of each", refused, accepted);
+}
+
+/* The Latin hypercube of the compact form is the one the previous code held as a matrix:
+ * the same splitmix64 stream, each factor's shuffle then its n positions (a reference
+ * written out here). Stored studies keep their points. */
+static uint64_t ref_next(uint64_t *s) {
+    uint64_t z = (*s += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+}
+static void test_lhs_reference(void) {
+    enum { N = 37, NF = 3 };
+    const char *body = "{\"design\":{\"kind\":\"random\",\"samples\":37,\"seed\":12345},"
+                       "\"factors\":[{\"path\":\"params.engine.Tp\",\"from\":100,\"to\":300},"
+                       "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000},"
+                       "{\"path\":\"params.engine.Tpm\",\"from\":0,\"to\":250}]}";
+    api_errors e;
+    api_study *s = parse(body, 1000, &e);
+    CHECK(s);
+    if (!s) return;
+    double unit[N][NF];
+    size_t perm[N];
+    uint64_t st = 12345;
+    for (size_t i = 0; i < NF; i++) {
+        for (size_t k = 0; k < N; k++) perm[k] = k;
+        for (size_t k = N; k > 1; k--) {
+            size_t r = (size_t)(ref_next(&st) % k), t = perm[k - 1];
+            perm[k - 1] = perm[r];
+            perm[r] = t;
+        }
+        for (size_t k = 0; k < N; k++)
+            unit[k][i] = ((double)perm[k] + (double)(ref_next(&st) >> 11) * 0x1.0p-53) / N;
+    }
+    const double lo[NF] = {100, 600, 0}, hi[NF] = {300, 3000, 250};
+    int same = 1;
+    for (size_t p = 0; p < N; p++)
+        for (size_t i = 0; i < NF; i++)
+            same &= api_study_value_number(s, p, i) == lo[i] + unit[p][i] * (hi[i] - lo[i]);
+    CHECK(same);
+    api_study_free(s);
+}
+
+/* The 160 KB study of issue 20 (8 factors x 10 000 values, random design): accepted, and
+ * loaded back from its canonical input it makes the same jobs. */
+static void test_big_values(void) {
+    enum { NV = 10000 };
+    size_t cap = 1 << 20, len = 0;
+    char *b = malloc(cap);
+    const char *paths[8] = {"params.engine.speed_rpm", "params.engine.Tp", "params.engine.Tpm",
+                            "params.clutch.P", "params.brake.N", "params.damping.lambda",
+                            "params.gear.ks", "params.shafts.K1"};
+    const double base[8] = {600, 100, 50, 2e5, 500, 5, 2e8, 2e5};
+    len += (size_t)snprintf(b + len, cap - len,
+                            "{\"design\":{\"kind\":\"random\",\"samples\":1000,\"seed\":3},"
+                            "\"factors\":[");
+    for (int i = 0; i < 8; i++) {
+        len += (size_t)snprintf(b + len, cap - len, "%s{\"path\":\"%s\",\"values\":[",
+                                i ? "," : "", paths[i]);
+        for (int j = 0; j < NV; j++)
+            len += (size_t)snprintf(b + len, cap - len, "%s%g", j ? "," : "",
+                                    base[i] * (1 + (j % 9) / 10.0));
+        len += (size_t)snprintf(b + len, cap - len, "]}");
+    }
+    len += (size_t)snprintf(b + len, cap - len, "]}");
+    CHECK(len > 160000);
+    api_errors e;
+    api_study *s = parse(b, 100000, &e);
+    CHECK_MSG(s, "%s", e.detail);
+    if (s) {
+        cJSON *j = api_study_to_json(s);
+        char *t = cJSON_PrintUnformatted(j);
+        api_study *l = NULL;
+        CHECK(api_study_load(t, strlen(t), &l, &e) == 0);
+        for (size_t k = 0; l && k < api_study_jobs(s); k += 97) {
+            cJSON *x = api_study_job_body(s, k), *y = api_study_job_body(l, k);
+            char *tx = cJSON_PrintUnformatted(x), *ty = cJSON_PrintUnformatted(y);
+            CHECK_MSG(!strcmp(tx, ty), "job %zu differs", k);
+            /* each value is one of the factor's own */
+            for (size_t i = 0; i < 8; i++) {
+                double v = api_study_value_number(s, k, i), r = v / base[i] - 1;
+                CHECK(r >= -1e-12 && r < 0.9 && fabs(r * 10 - floor(r * 10 + 0.5)) < 1e-9);
+            }
+            free(tx);
+            free(ty);
+            cJSON_Delete(x);
+            cJSON_Delete(y);
+        }
+        free(t);
+        cJSON_Delete(j);
+        api_study_free(l);
+    }
+    api_study_free(s);
+    free(b);
+}
+
 int main(void) {
     test_grid();
     test_log_and_integer();
@@ -293,5 +544,11 @@ int main(void) {
     test_bad_input();
     test_combinations();
     test_round_trip();
+    test_one_level();
+    test_limits_per_point();
+    test_values_not_against_base();
+    test_random_samples();
+    test_lhs_reference();
+    test_big_values();
     return test_summary("test_study");
 }
