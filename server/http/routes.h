@@ -50,6 +50,9 @@ int route_find_signal(srv_resp *resp, const char *name);
 int route_paging(srv_req *r, srv_resp *resp, char prefix, unsigned long long mask, int *limit,
                  long long *before);
 void route_page_token(char prefix, unsigned long long mask, long long seq, char buf[40]);
+/* The request's Idempotency-Key header (POST /v1/jobs, /v1/studies): 0 with *key (NULL when
+ * absent; borrowed), or -1 with a 400 in resp (empty, over 200 bytes, not printable ASCII). */
+int route_idem_key(srv_req *r, srv_resp *resp, const char **key);
 
 /* routes_studies.c: the studies of API.md. */
 void route_studies_create(srv_req *r, srv_resp *resp);

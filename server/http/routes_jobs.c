@@ -127,22 +127,8 @@ void route_jobs_create(srv_req *r, srv_resp *resp) {
         problem_from_errors(resp, errs);
         goto out;
     }
-    const char *key = srv_header(r, "Idempotency-Key");
-    if (key && (!*key || strlen(key) > KEY_MAX)) {
-        srv_resp_problem(resp, 400, "Idempotency-Key must be 1 to 200 characters",
-                         "Idempotency-Key", "bad length");
-        goto out;
-    }
-    /* Printable ASCII only (a structured-field string): a key is compared byte for byte on
-     * every node, and PostgreSQL refuses text that is not UTF-8. */
-    for (const char *c = key; c && *c; c++) {
-        if ((unsigned char)*c < 0x20 || (unsigned char)*c > 0x7e) {
-            srv_resp_problem(resp, 400,
-                             "Idempotency-Key must be printable ASCII (bytes 0x20 to 0x7e)",
-                             "Idempotency-Key", "not printable ASCII");
-            goto out;
-        }
-    }
+    const char *key;
+    if (route_idem_key(r, resp, &key)) goto out;
     cJSON *canon = api_request_to_json(req);
     input = canon ? cJSON_PrintUnformatted(canon) : NULL;
     cJSON_Delete(canon);
@@ -208,6 +194,26 @@ out:
     free(input);
     free(req);
     free(errs);
+}
+
+int route_idem_key(srv_req *r, srv_resp *resp, const char **key) {
+    *key = srv_header(r, "Idempotency-Key");
+    if (*key && (!**key || strlen(*key) > KEY_MAX)) {
+        srv_resp_problem(resp, 400, "Idempotency-Key must be 1 to 200 characters",
+                         "Idempotency-Key", "bad length");
+        return -1;
+    }
+    /* Printable ASCII only (a structured-field string): a key is compared byte for byte on
+     * every node, and PostgreSQL refuses text that is not UTF-8. */
+    for (const char *c = *key; c && *c; c++) {
+        if ((unsigned char)*c < 0x20 || (unsigned char)*c > 0x7e) {
+            srv_resp_problem(resp, 400,
+                             "Idempotency-Key must be printable ASCII (bytes 0x20 to 0x7e)",
+                             "Idempotency-Key", "not printable ASCII");
+            return -1;
+        }
+    }
+    return 0;
 }
 
 static const unsigned long long TOKEN_MASK = 0x5eedc0ffee15bad5ULL;

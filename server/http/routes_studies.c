@@ -149,6 +149,8 @@ void route_studies_create(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 500, "could not write the canonical input", NULL, NULL);
         goto out;
     }
+    const char *key;
+    if (route_idem_key(r, resp, &key)) goto out;
     srv_study_row row = {0};
     srv_new_id(row.id);
     srv_now_rfc3339(row.created_at);
@@ -156,15 +158,28 @@ void route_studies_create(srv_req *r, srv_resp *resp) {
     row.input = input;
     row.keep = api_study_keep_signals(s);
     double t0 = srv_monotonic();
-    if (srv_store_study_insert(ctx->store, &row, (long long)nj, (long long)nb) != SRV_OK) {
+    char existing[40] = "";
+    int rc = srv_store_study_insert_keyed(ctx->store, &row, (long long)nj, (long long)nb, key,
+                                          existing);
+    if (rc == SRV_CONFLICT) {
+        char d[200];
+        snprintf(d, sizeof d,
+                 "Idempotency-Key already used by study %s with a different request", existing);
+        srv_resp_problem(resp, 409, d, "Idempotency-Key", "key reused with another body");
+        goto out;
+    }
+    if (rc != SRV_OK && rc != SRV_EXISTS) {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
         goto out;
     }
-    srv_log("study %s accepted: %zu jobs + %zu baseline (%.0f ms)", row.id, nj, nb,
-            (srv_monotonic() - t0) * 1e3);
-    srv_queue_studies_changed(ctx->queue);
+    const char *id = rc == SRV_OK ? row.id : existing;
+    if (rc == SRV_OK) {
+        srv_log("study %s accepted: %zu jobs + %zu baseline (%.0f ms)", row.id, nj, nb,
+                (srv_monotonic() - t0) * 1e3);
+        srv_queue_studies_changed(ctx->queue);
+    }
     srv_study_row got;
-    if (srv_store_study_get(ctx->store, row.id, 0, &got) != SRV_OK) {
+    if (srv_store_study_get(ctx->store, id, 0, &got) != SRV_OK) {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
         goto out;
     }
@@ -174,8 +189,8 @@ void route_studies_create(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
         goto out;
     }
-    srv_resp_json(resp, 202, o);
-    snprintf(resp->location, sizeof resp->location, "/v1/studies/%s", row.id);
+    srv_resp_json(resp, rc == SRV_OK ? 202 : 200, o);
+    snprintf(resp->location, sizeof resp->location, "/v1/studies/%s", id);
 out:
     api_study_free(s);
     free(input);

@@ -155,6 +155,12 @@ void srv_study_row_clear(srv_study_row *r);
  * (study_index -1..-nbase). Returns SRV_OK or SRV_DBERR (nothing inserted). */
 int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njobs,
                            long long nbase);
+/* The same with an Idempotency-Key (migration sqlite 0007 / postgresql 0003; NULL: none):
+ * a study already created with idem_key answers SRV_EXISTS when its input equals r->input,
+ * SRV_CONFLICT otherwise, its id in existing_id (nothing inserted); decided in the insert's
+ * transaction, so two nodes racing with one key make one study. */
+int srv_store_study_insert_keyed(srv_store *st, const srv_study_row *r, long long njobs,
+                                 long long nbase, const char *idem_key, char existing_id[40]);
 /* One study by public id or by seq (id NULL). SRV_OK or SRV_NOTFOUND. */
 int srv_store_study_get(srv_store *st, const char *id, long long seq, srv_study_row *out);
 /* Up to limit studies, newest first, with seq < before (0: from the newest). Count or -1. */

@@ -69,21 +69,57 @@ static char *batch_sql(int rows) {
     return sql;
 }
 
+/* The study created with idem_key: SRV_EXISTS (same input) / SRV_CONFLICT with its id, or
+ * SRV_NOTFOUND, SRV_DBERR. */
+static int study_key_lookup(srv_db *db, const char *idem_key, const char *input,
+                            char existing_id[40]) {
+    srv_stmt *s = q(db, "SELECT id, input FROM studies WHERE idem_key = ?", "s", idem_key);
+    if (!s) return SRV_DBERR;
+    int ret = SRV_DBERR, rc = srv_stmt_step(s);
+    if (rc == SRV_DB_ROW) {
+        const char *in = srv_stmt_col_text(s, 1);
+        copy_text(s, 0, existing_id, 40);
+        ret = in && !strcmp(in, input) ? SRV_EXISTS : SRV_CONFLICT;
+    } else if (rc == SRV_DB_DONE) {
+        ret = SRV_NOTFOUND;
+    }
+    srv_stmt_free(s);
+    return ret;
+}
+
 int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njobs,
                            long long nbase) {
+    return srv_store_study_insert_keyed(st, r, njobs, nbase, NULL, NULL);
+}
+
+int srv_store_study_insert_keyed(srv_store *st, const srv_study_row *r, long long njobs,
+                                 long long nbase, const char *idem_key, char existing_id[40]) {
     srv_db *db = w_begin(st, 0);
     if (!db) return SRV_DBERR;
+    const int keyed = idem_key && *idem_key;
+    int ret = SRV_DBERR;
+    if (keyed && (ret = study_key_lookup(db, idem_key, r->input, existing_id)) != SRV_NOTFOUND) {
+        if (ret == SRV_DBERR) log_db(st, db, "study insert lookup");
+        w_end(st, db, 0, 0);
+        return ret;
+    }
+    ret = SRV_DBERR;
     int sqlite = srv_db_kind(db) == SRV_DB_SQLITE;
     if (sqlite) srv_db_exec(db, BIG_CACHE);
-    int ok = 0, began = srv_db_begin(db) == 0;
+    int ok = 0, began = srv_db_begin(db) == 0, taken = 0;
     srv_stmt *s = NULL;
     if (!began) goto done;
     const char *label = r->label ? r->label : "";
+    /* Another node may insert the same key meanwhile: the insert then waits for its
+     * transaction and does nothing (no row returned), and the key answers. */
     s = q(db,
-          "INSERT INTO studies (id, label, created_at, input, njobs, keep) VALUES "
-          "(?, ?, ?, ?, ?, ?) RETURNING seq",
-          "ssssii", r->id, label, r->created_at, r->input, njobs + nbase, (long long)r->keep);
-    if (!s || srv_stmt_step(s) != SRV_DB_ROW) goto done;
+          "INSERT INTO studies (id, label, created_at, input, njobs, keep, idem_key) VALUES "
+          "(?, ?, ?, ?, ?, ?, ?) ON CONFLICT (idem_key) DO NOTHING RETURNING seq",
+          "ssssiis", r->id, label, r->created_at, r->input, njobs + nbase, (long long)r->keep,
+          keyed ? idem_key : NULL);
+    int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
+    if (rc == SRV_DB_DONE && keyed) taken = 1;
+    if (rc != SRV_DB_ROW) goto done;
     long long sseq = srv_stmt_col_int(s, 0);
     if (srv_stmt_step(s) != SRV_DB_DONE) goto done;
     srv_stmt_free(s);
@@ -130,12 +166,15 @@ done:
     srv_stmt_free(s);
     if (ok && srv_db_commit(db) != 0) ok = 0;
     if (!ok) {
-        log_db(st, db, "study insert");
+        if (!taken) log_db(st, db, "study insert");
         if (began) srv_db_rollback(db);
     }
     if (sqlite) srv_db_exec(db, SMALL_CACHE);
+    if (ok) ret = SRV_OK;
+    else if (taken && (ret = study_key_lookup(db, idem_key, r->input, existing_id)) == SRV_NOTFOUND)
+        ret = SRV_DBERR;
     w_end(st, db, 0, ok); /* the transaction is over: only the lock and the connection */
-    return ok ? SRV_OK : SRV_DBERR;
+    return ret;
 }
 
 #define STUDY_COLS "seq, id, label, created_at, input, njobs, keep, cancelled"
