@@ -1419,6 +1419,225 @@ static int log_has_sanitizer_report(const char *path) {
     return bad;
 }
 
+
+/* ---- studies: every point checked, one-level factors, idempotency, a 160 KB body ---------- */
+
+/* POSTs a study; returns the status, its id in id when 202/200. */
+static long post_study(const char *body, const char *idem, char id[64], resp *out) {
+    long st = post("/v1/studies", body, idem, out);
+    cJSON *j = json_of(out);
+    if (id) snprintf(id, 64, "%s", j && jstr(j, "id") ? jstr(j, "id") : "");
+    cJSON_Delete(j);
+    return st;
+}
+
+static void delete_study(const char *id) {
+    char p[128];
+    snprintf(p, sizeof p, "/v1/studies/%s", id);
+    req q = {"DELETE", p, NULL, 0, NULL, NULL, 0, NULL};
+    resp r;
+    http(&q, &r);
+    CHECK_MSG(r.status == 204, "delete study %s: %ld", id, r.status);
+    resp_free(&r);
+}
+
+/* A study answered 202 and deleted at once (its jobs never matter). */
+static void accepted_then_deleted(const char *body, const char *what) {
+    char id[64];
+    resp r;
+    long st = post_study(body, NULL, id, &r);
+    CHECK_MSG(st == 202, "%s: %ld %s", what, st, r.body ? r.body : "");
+    resp_free(&r);
+    if (st == 202) delete_study(id);
+}
+
+/* The server's default limits (30 s, 600 000 samples) on every point, not only the corners;
+ * values checked alone and cross-field rules on the actual points. */
+static void study_limits(void) {
+    resp r;
+    post_study("{\"factors\":[{\"path\":\"output.duration\",\"values\":[1,40,1]}]}", NULL, NULL,
+               &r);
+    check_problem(&r, 422, "factors (point 1)", "duration [1, 40, 1]");
+    CHECK_MSG(r.body && strstr(r.body, "output.duration=40"), "the point's values: %s", r.body);
+    resp_free(&r);
+    post_study("{\"factors\":[{\"path\":\"output.duration\",\"values\":[30,1]},"
+               "{\"path\":\"output.sample_rate\",\"values\":[20000,1e6]}]}",
+               NULL, NULL, &r);
+    check_problem(&r, 422, "factors (point 1)", "duration x sample_rate");
+    CHECK_MSG(r.body && strstr(r.body, "29500000 samples"), "samples named: %s", r.body);
+    resp_free(&r);
+    char body[400];
+    snprintf(body, sizeof body,
+             "{\"base\":{\"scenario\":\"local\",%s},\"label\":\"%s-z12\",\"factors\":["
+             "{\"path\":\"params.gear.Z12\",\"values\":[160,200]},"
+             "{\"path\":\"params.defects.local.tooth\",\"values\":[0,150]}]}",
+             SHORT, run_tag);
+    accepted_then_deleted(body, "Z12 [160, 200] x tooth [0, 150]");
+    snprintf(body, sizeof body,
+             "{\"base\":{%s},\"label\":\"%s-td\",\"factors\":["
+             "{\"path\":\"params.load.Td\",\"values\":[\"balanced\",-100]}]}",
+             SHORT, run_tag);
+    accepted_then_deleted(body, "\"balanced\" as a load.Td value");
+}
+
+/* A factor of one level: the ranking has its one point (it read 0 when the study's cache
+ * re-parsed it with no job limit and the level product overflowed). */
+static void study_one_level(void) {
+    const char *factor[2] = {"\"values\":[800]", "\"from\":800,\"to\":900,\"count\":1"};
+    for (int k = 0; k < 2; k++) {
+        char body[400], id[64], p[160];
+        snprintf(body, sizeof body,
+                 "{\"base\":{\"scenario\":\"local\",%s},\"label\":\"%s-one\",\"factors\":"
+                 "[{\"path\":\"params.engine.speed_rpm\",%s}]}",
+                 SHORT, run_tag, factor[k]);
+        resp r;
+        CHECK_EQ_INT(post_study(body, NULL, id, &r), 202);
+        resp_free(&r);
+        snprintf(p, sizeof p, "/v1/studies/%s", id);
+        int done = 0;
+        for (double until = now_s() + 120; !done && now_s() < until; sleep_s(0.1)) {
+            get(p, &r);
+            cJSON *j = json_of(&r);
+            done = jstr(j, "state") && strcmp(jstr(j, "state"), "queued") &&
+                   strcmp(jstr(j, "state"), "running");
+            CHECK_MSG(!done || !strcmp(jstr(j, "state"), "succeeded"), "one-level study: %s",
+                      r.body);
+            cJSON_Delete(j);
+            resp_free(&r);
+        }
+        CHECK_MSG(done, "one-level study %s did not finish", id);
+        snprintf(p, sizeof p, "/v1/studies/%s/ranking", id);
+        CHECK_EQ_INT(get(p, &r), 200);
+        cJSON *j = json_of(&r);
+        CHECK_MSG(jnum(j, "points") == 1, "points: %s", r.body ? r.body : "");
+        const cJSON *x = cJSON_GetObjectItemCaseSensitive(j, "x");
+        CHECK(cJSON_GetArraySize(x) == 1 && cJSON_GetArrayItem(x, 0)->valuedouble == 800);
+        cJSON_Delete(j);
+        resp_free(&r);
+        delete_study(id);
+    }
+}
+
+/* Idempotency-Key on POST /v1/studies: same key and body -> 200, the same study and
+ * Location; another body -> 409; one study in the list. */
+static void study_idempotency(void) {
+    char key[64], body[400], other[400], a_id[64], b_id[64];
+    snprintf(key, sizeof key, "study-idem-%s", run_tag);
+    snprintf(body, sizeof body,
+             "{\"base\":{%s},\"label\":\"%s-sidem\",\"factors\":"
+             "[{\"path\":\"params.engine.speed_rpm\",\"values\":[700,900]}]}",
+             SHORT, run_tag);
+    snprintf(other, sizeof other,
+             "{\"base\":{%s},\"label\":\"%s-sidem\",\"factors\":"
+             "[{\"path\":\"params.engine.speed_rpm\",\"values\":[700,1000]}]}",
+             SHORT, run_tag);
+    resp a, b, c, d;
+    CHECK_EQ_INT(post_study(body, key, a_id, &a), 202);
+    CHECK_EQ_INT(post_study(body, key, b_id, &b), 200);
+    CHECK(a_id[0] && !strcmp(a_id, b_id));
+    CHECK(a.location[0] && !strcmp(a.location, b.location));
+    post_study(other, key, NULL, &c);
+    check_problem(&c, 409, "Idempotency-Key", "same key, another study");
+    CHECK_MSG(c.body && strstr(c.body, a_id), "the 409 names the study: %s", c.body);
+    char spaced[500];
+    snprintf(spaced, sizeof spaced, " %s\n", body);
+    CHECK_EQ_INT(post_study(spaced, key, b_id, &d), 200);
+    CHECK(!strcmp(a_id, b_id));
+    resp_free(&a);
+    resp_free(&b);
+    resp_free(&c);
+    resp_free(&d);
+    /* one study of that label */
+    CHECK_EQ_INT(get("/v1/studies?limit=100", &a), 200);
+    cJSON *j = json_of(&a);
+    int n = 0;
+    char label[64];
+    snprintf(label, sizeof label, "%s-sidem", run_tag);
+    const cJSON *it;
+    cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(j, "studies")) n +=
+        jstr(it, "label") && !strcmp(jstr(it, "label"), label);
+    CHECK_EQ_INT(n, 1);
+    cJSON_Delete(j);
+    resp_free(&a);
+    delete_study(a_id);
+}
+
+/* The study of issue 20: 8 factors x 10 000 values (about 160 KB), random design. Accepted;
+ * a job of it served with the values of its table row, each one of its factor's values
+ * (value j of factor i is c_i (1 + j / 10^4)), every other member the base's. */
+static void study_big_body(void) {
+    enum { NV = 10000 };
+    static const char *group[8] = {"engine", "engine", "engine", "clutch", "brake", "damping",
+                                   "gear", "shafts"};
+    static const char *name[8] = {"speed_rpm", "Tp", "Tpm", "P", "N", "lambda", "ks", "K1"};
+    const double c[8] = {600, 100, 50, 2e5, 500, 5, 2e8, 2e5};
+    size_t cap = 1 << 20, len = 0;
+    char *b = malloc(cap);
+    len += (size_t)snprintf(b + len, cap - len,
+                            "{\"base\":{%s},\"label\":\"%s-big\",\"design\":{\"kind\":\"random\","
+                            "\"samples\":20,\"seed\":5},\"factors\":[",
+                            SHORT, run_tag);
+    for (int i = 0; i < 8; i++) {
+        len += (size_t)snprintf(b + len, cap - len, "%s{\"path\":\"params.%s.%s\",\"values\":[",
+                                i ? "," : "", group[i], name[i]);
+        for (int j = 0; j < NV && len < cap - 64; j++)
+            len += (size_t)snprintf(b + len, cap - len, "%s%g", j ? "," : "",
+                                    c[i] * (1 + j / (double)NV));
+        len += (size_t)snprintf(b + len, cap - len, "]}");
+    }
+    len += (size_t)snprintf(b + len, cap - len, "]}");
+    CHECK(len > 160000 && len < 1000000);
+    char id[64], p[200];
+    resp r;
+    long st = post_study(b, NULL, id, &r);
+    free(b);
+    CHECK_MSG(st == 202, "160 KB study: %ld %.300s", st, r.body ? r.body : "");
+    resp_free(&r);
+    if (st != 202) return;
+    snprintf(p, sizeof p, "/v1/studies/%s/cancel", id);
+    post(p, "", NULL, &r);
+    resp_free(&r);
+    snprintf(p, sizeof p, "/v1/studies/%s/table?format=json&indicators=rms&signals=dte", id);
+    CHECK_EQ_INT(get(p, &r), 200);
+    cJSON *t = json_of(&r);
+    resp_free(&r);
+    const cJSON *rows = cJSON_GetObjectItemCaseSensitive(t, "data"), *row;
+    int checked = 0;
+    cJSON_ArrayForEach(row, rows) {
+        if (cJSON_GetArrayItem(row, 2)->valueint) continue; /* the baseline */
+        snprintf(p, sizeof p, "/v1/jobs/%s", cJSON_GetArrayItem(row, 0)->valuestring);
+        CHECK_EQ_INT(get(p, &r), 200);
+        cJSON *job = json_of(&r);
+        const cJSON *in = cJSON_GetObjectItemCaseSensitive(job, "input");
+        const cJSON *params = cJSON_GetObjectItemCaseSensitive(in, "params");
+        for (int i = 0; i < 8; i++) {
+            double want = cJSON_GetArrayItem(row, 4 + i)->valuedouble;
+            const cJSON *g = cJSON_GetObjectItemCaseSensitive(params, group[i]);
+            double got = jnum(g, name[i]);
+            CHECK_MSG(got == want, "%s factor %d: %.17g, table %.17g", p, i, got, want);
+            double jj = (got / c[i] - 1) * NV;
+            CHECK_MSG(jj > -1e-6 && jj < NV && fabs(jj - floor(jj + 0.5)) < 1e-6,
+                      "%s factor %d: %.17g is no value of the factor", p, i, got);
+        }
+        const cJSON *out = cJSON_GetObjectItemCaseSensitive(in, "output");
+        CHECK(jnum(out, "duration") == 0.2 && jnum(out, "discard") == 0.1);
+        CHECK(jnum(cJSON_GetObjectItemCaseSensitive(params, "gear"), "Z12") == 30);
+        cJSON_Delete(job);
+        resp_free(&r);
+        if (++checked == 3) break;
+    }
+    CHECK_EQ_INT(checked, 3);
+    cJSON_Delete(t);
+    delete_study(id);
+}
+
+static void test_study_checks(void) {
+    study_limits();
+    study_one_level();
+    study_idempotency();
+    study_big_body();
+}
+
 int main(int argc, char **argv) {
     const char *only = argc > 1 ? argv[1] : NULL;
     if (getenv("DRIVETRAIN_BIN")) bin = getenv("DRIVETRAIN_BIN");
@@ -1461,7 +1680,7 @@ int main(int argc, char **argv) {
         {"service", test_service},     {"auth", test_auth},
         {"bad_input", test_bad_input}, {"scenarios", test_scenarios},
         {"default_job", test_default_job}, {"plots", test_plots},
-        {"idempotency", test_idempotency},
+        {"idempotency", test_idempotency}, {"studies", test_study_checks},
         {"paging", test_paging_and_filter}, {"cancel", test_cancel_and_delete},
         {"concurrent", test_concurrent}, {"crash", test_crash_recovery},
         {"limits", test_limits_daemon}, {"metrics", test_metrics},
