@@ -27,3 +27,7 @@ add_executable(write_bench write_bench.c)
 target_link_libraries(write_bench PRIVATE dtapi)
 target_compile_definitions(write_bench PRIVATE DT_DRIVETRAIN_BIN="$<TARGET_FILE:drivetrain>")
 add_dependencies(write_bench drivetrain)
+
+# A study's parse and point checks alone (issue 20): bench/study_check_bench.c.
+add_executable(study_check_bench study_check_bench.c)
+target_link_libraries(study_check_bench PRIVATE dtapi)

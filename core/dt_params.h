@@ -64,11 +64,16 @@ typedef void (*dt_issue_fn)(const char *path, const char *message, void *ctx);
  * issue (may be NULL) and returns how many there were. */
 int dt_params_check(const dt_params *p, dt_issue_fn issue, void *ctx);
 /* The caller's memory of the costly part of the check (the most the clutch law transmits,
- * 3000 evaluations), kept while the clutch law does not change: checking many parameter
- * sets that share it (the points of a study) costs microseconds each. Zero it to start. */
+ * 3000 evaluations) for the last clutch laws seen (direct-mapped by the law's 4 numbers):
+ * checking many parameter sets that share a few laws (the points of a study) costs
+ * microseconds each. Zero it to start. */
+enum { DT_CHECK_MEMO_SLOTS = 64 };
 typedef struct {
     double key[4], sup;
     int set;
+} dt_check_memo_slot;
+typedef struct {
+    dt_check_memo_slot slot[DT_CHECK_MEMO_SLOTS];
 } dt_check_memo;
 /* dt_params_check with a memo (NULL: none). Same reports. */
 int dt_params_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue,

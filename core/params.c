@@ -5,6 +5,7 @@
 #include "dt_modal.h"
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -175,16 +176,20 @@ int dt_params_check(const dt_params *p, dt_issue_fn issue, void *ctx) {
     return dt_params_check_memo(p, NULL, issue, ctx);
 }
 
-/* friction_sup through the memo: the last clutch law it was computed for. */
+/* friction_sup through the memo: the slot of the clutch law's bits (FNV-1a). */
 static double friction_sup_memo(const dt_params *p, dt_check_memo *memo) {
     if (!memo) return friction_sup(p);
     const double key[4] = {p->clutch.mu_s, p->clutch.mu_d, p->clutch.epsilon, p->clutch.sigma};
-    if (!memo->set || memcmp(key, memo->key, sizeof key)) {
-        memcpy(memo->key, key, sizeof key);
-        memo->sup = friction_sup(p);
-        memo->set = 1;
+    const unsigned char *b = (const unsigned char *)key;
+    uint64_t h = 14695981039346656037ULL;
+    for (size_t i = 0; i < sizeof key; i++) h = (h ^ b[i]) * 1099511628211ULL;
+    dt_check_memo_slot *e = &memo->slot[h % DT_CHECK_MEMO_SLOTS];
+    if (!e->set || memcmp(key, e->key, sizeof key)) {
+        memcpy(e->key, key, sizeof key);
+        e->sup = friction_sup(p);
+        e->set = 1;
     }
-    return memo->sup;
+    return e->sup;
 }
 
 int dt_params_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue,
@@ -214,7 +219,9 @@ int dt_params_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn is
         bad++;
     }
     double par = p->clutch.P * p->clutch.A * p->clutch.R;
-    double cap = 2 * par * friction_sup_memo(p, memo);
+    /* friction_sup >= mu_d, so cap >= 2 par mu_d: below that the scan is not needed. */
+    double cap = p->engine.Tp < 2 * par * p->clutch.mu_d ? INFINITY
+                                                          : 2 * par * friction_sup_memo(p, memo);
     if (p->engine.Tp >= cap) {
         snprintf(msg, sizeof msg,
                  "Tp = %.9g N*m %s the %.9g N*m the clutch's two faces can hold (2 P A R mu): "

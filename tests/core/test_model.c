@@ -318,6 +318,34 @@ int main(void) {
     memset(&is, 0, sizeof is);
     CHECK_EQ_INT(dt_job_check(&job, collect, &is), 2);
     CHECK(has(&is, "output.discard") && has(&is, "solver.rtol"));
+    /* The memo of the clutch law's maximum answers as the scan: the slipping clutch found
+     * whatever laws came before (more than the memo's slots), and the verdict the same as
+     * without a memo: the clutch holds 2 P A R sup g with mu_d <= sup g <= max(mu_s, mu_d). */
+    dt_check_memo memo = {0};
+    int same = 1;
+    for (int c = 0; c < 300; c++) {
+        dt_params q;
+        dt_params_scenario(&q, DT_HEALTHY);
+        q.clutch.epsilon = 0.5 + 0.01 * c;
+        q.clutch.mu_s = 0.2 + 0.001 * (c % 17);
+        q.engine.Tp = 600 + c; /* above 2 P A R mu_d = 600: the scan decides */
+        same &= dt_params_check_memo(&q, &memo, NULL, NULL) == dt_params_check(&q, NULL, NULL);
+        q.engine.Tp = 2 * q.clutch.P * q.clutch.A * q.clutch.R * q.clutch.mu_s * 1.0001;
+        same &= dt_params_check_memo(&q, &memo, NULL, NULL) == 1;
+    }
+    CHECK(same);
+    /* One value alone: its range, not the rules that tie it to other fields. */
+    char vmsg[200];
+    CHECK(dt_param_value_check(dt_param_find("gear.Z12"), 7, vmsg, sizeof vmsg) == 1);
+    CHECK(dt_param_value_check(dt_param_find("gear.Z12"), 20.5, vmsg, sizeof vmsg) == 1);
+    CHECK(dt_param_value_check(dt_param_find("defects.local.tooth"), 150, vmsg, sizeof vmsg) == 0);
+    CHECK(dt_param_value_check(dt_param_find("load.Td"), NAN, vmsg, sizeof vmsg) == 0);
+    memset(&is, 0, sizeof is);
+    CHECK_EQ_INT(dt_job_value_check("output.duration", 0, collect, &is), 1);
+    CHECK(has(&is, "output.duration"));
+    CHECK_EQ_INT(dt_job_value_check("output.discard", 50, NULL, NULL), 0); /* > duration: later */
+    CHECK_EQ_INT(dt_job_value_check("output.noise.seed", 1.5, NULL, NULL), 1);
+    CHECK_EQ_INT(dt_job_value_check("params.engine.speed_rpm", -5, NULL, NULL), 1);
 
     /* modes of MODEL.md section 7 within 0.5 % */
     dt_mode modes[26];
