@@ -238,6 +238,78 @@ static void idempotency(srv_store *a, srv_store *b) {
               exists);
 }
 
+/* Studies with an Idempotency-Key: the same as jobs, and 8 threads on two nodes inserting
+ * one key at once (each study 300 jobs, two insert batches) make one study, the others
+ * answering EXISTS with its id; the losers' job rows are not there. */
+typedef struct {
+    srv_store *st;
+    int rc;
+    char existing[40], id[40];
+} skey_arg;
+static int study_insert(srv_store *st, const char *id, const char *input, const char *key,
+                        char existing[40]) {
+    srv_study_row r = {0};
+    snprintf(r.id, sizeof r.id, "%s", id);
+    snprintf(r.created_at, sizeof r.created_at, "%s", T);
+    r.label = "skey";
+    r.input = (char *)input;
+    return srv_store_study_insert_keyed(st, &r, 300, 1, key, existing);
+}
+static void *skey_thread(void *p) {
+    skey_arg *a = p;
+    a->rc = study_insert(a->st, a->id, "{\"study\":1}", "study-race-key", a->existing);
+    return NULL;
+}
+static void study_idempotency(srv_store *a, srv_store *b) {
+    char ex[40] = "";
+    srv_study_row got;
+    CHECK(study_insert(a, "sidem1", "{\"s\":1}", "skey-1", ex) == SRV_OK);
+    CHECK(study_insert(b, "sidem2", "{\"s\":1}", "skey-1", ex) == SRV_EXISTS &&
+          !strcmp(ex, "sidem1"));
+    ex[0] = 0;
+    CHECK(study_insert(a, "sidem3", "{\"s\":2}", "skey-1", ex) == SRV_CONFLICT &&
+          !strcmp(ex, "sidem1"));
+    CHECK(srv_store_study_get(a, "sidem2", 0, &got) == SRV_NOTFOUND);
+    CHECK(srv_store_study_get(a, "sidem3", 0, &got) == SRV_NOTFOUND);
+    /* the keys of jobs and of studies are apart, and no key is no key */
+    CHECK(study_insert(a, "sidem4", "{\"s\":1}", "key-1", ex) == SRV_OK);
+    CHECK(study_insert(a, "sidem5", "{\"s\":1}", NULL, ex) == SRV_OK);
+    CHECK(study_insert(a, "sidem6", "{\"s\":1}", NULL, ex) == SRV_OK);
+    enum { K = 8 };
+    pthread_t th[K];
+    skey_arg args[K];
+    for (int i = 0; i < K; i++) {
+        memset(&args[i], 0, sizeof args[i]);
+        args[i].st = i % 2 ? b : a;
+        snprintf(args[i].id, sizeof args[i].id, "skeyrace%d", i);
+        pthread_create(&th[i], NULL, skey_thread, &args[i]);
+    }
+    for (int i = 0; i < K; i++) pthread_join(th[i], NULL);
+    int ok = 0, exists = 0;
+    const char *winner = NULL;
+    for (int i = 0; i < K; i++)
+        if (args[i].rc == SRV_OK) ok++, winner = args[i].id;
+    for (int i = 0; i < K; i++)
+        if (args[i].rc == SRV_EXISTS && winner && !strcmp(args[i].existing, winner)) exists++;
+    CHECK_MSG(ok == 1 && exists == K - 1, "[%s] studies: %d inserted, %d EXISTS naming it",
+              engine, ok, exists);
+    long long jobs = 0;
+    for (int i = 0; i < K; i++) {
+        if (srv_store_study_get(a, args[i].id, 0, &got) != SRV_OK) continue;
+        srv_study_progress pr;
+        CHECK(srv_store_study_progress(a, got.seq, &pr) == 0);
+        for (int k = 0; k < SRV_NSTATES; k++) jobs += pr.counts[k];
+        srv_study_row_clear(&got);
+    }
+    CHECK_MSG(jobs == 301, "[%s] job rows of the raced studies: %lld", engine, jobs);
+    const char *ids[] = {"sidem1", "sidem4", "sidem5", "sidem6", winner};
+    for (size_t i = 0; i < sizeof ids / sizeof ids[0] && ids[i]; i++)
+        if (srv_store_study_get(a, ids[i], 0, &got) == SRV_OK) {
+            CHECK(srv_store_study_delete(a, got.seq) >= 0);
+            srv_study_row_clear(&got);
+        }
+}
+
 /* ---- claims racing ---- */
 enum { RACE_JOBS = 120, RACE_THREADS = 8 };
 typedef struct {
@@ -654,6 +726,7 @@ static void suite(const char *where) {
     CHECK(srv_store_shared(a) == !strcmp(engine, "postgresql"));
     basics(a);
     idempotency(a, b);
+    study_idempotency(a, b);
     claims_race(a, b, 0);
     claims_race(a, b, 1);
     leases(a, b);
