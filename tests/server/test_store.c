@@ -1,7 +1,7 @@
 /* The store suite (server/store: store.c, store_studies.c, store_nodes.c) against its
  * documented behaviour (store.h, PG_DESIGN of issue 14), plain C on libdtstore, no HTTP:
  * insert/get/list and paging, idempotency keys (same input EXISTS, another CONFLICT, two
- * nodes racing on one key: one job), claims exactly once under 8 threads on two nodes
+ * nodes racing on one key: one job; the same for studies), claims exactly once under 8 threads on two nodes
  * racing on the same jobs (claim by id and claim of the oldest queued), a lapsed lease
  * rescued and claimed by the other node, the late finisher losing (a stale claim writes
  * nothing, the winner's results stay), a cancel asked on one node seen by the owner's
@@ -192,14 +192,51 @@ static void basics(srv_store *st) {
 
 typedef struct {
     srv_store *st;
+    int study; /* 1: a study of 300 jobs (two insert batches), 0: a job */
     int rc;
     char existing[40];
     char id[40];
 } key_arg;
+static int study_insert(srv_store *st, const char *id, const char *input, const char *key,
+                        char existing[40]) {
+    srv_study_row r = {0};
+    snprintf(r.id, sizeof r.id, "%s", id);
+    snprintf(r.created_at, sizeof r.created_at, "%s", T);
+    r.label = "skey";
+    r.input = (char *)input;
+    return srv_store_study_insert_keyed(st, &r, 300, 1, key, existing);
+}
 static void *key_thread(void *p) {
     key_arg *a = p;
-    a->rc = insert(a->st, a->id, "{\"same\":1}", "race-key", a->existing);
+    a->rc = a->study ? study_insert(a->st, a->id, "{\"same\":1}", "race-key", a->existing)
+                     : insert(a->st, a->id, "{\"same\":1}", "race-key", a->existing);
     return NULL;
+}
+enum { K = 8 };
+/* K threads on two nodes insert one key at once: 1 when one was inserted and the rest
+ * answered EXISTS naming it; ids (K) of "PREFIX%d". */
+static int key_race(srv_store *a, srv_store *b, int study, const char *prefix, key_arg *args) {
+    pthread_t th[K];
+    for (int i = 0; i < K; i++) {
+        memset(&args[i], 0, sizeof args[i]);
+        args[i].st = i % 2 ? b : a;
+        args[i].study = study;
+        snprintf(args[i].id, sizeof args[i].id, "%s%d", prefix, i);
+        pthread_create(&th[i], NULL, key_thread, &args[i]);
+    }
+    for (int i = 0; i < K; i++) pthread_join(th[i], NULL);
+    int ok = 0, exists = 0;
+    const char *winner = NULL;
+    for (int i = 0; i < K; i++)
+        if (args[i].rc == SRV_OK) {
+            ok++;
+            winner = args[i].id;
+        }
+    for (int i = 0; i < K; i++)
+        if (args[i].rc == SRV_EXISTS && winner && !strcmp(args[i].existing, winner)) exists++;
+    CHECK_MSG(ok == 1 && exists == K - 1, "[%s] %s: %d inserted, %d EXISTS naming it", engine,
+              prefix, ok, exists);
+    return ok == 1 && exists == K - 1;
 }
 
 static void idempotency(srv_store *a, srv_store *b) {
@@ -215,51 +252,13 @@ static void idempotency(srv_store *a, srv_store *b) {
     CHECK(srv_store_insert_existing_only(b, "key-1", "{\"x\":3}", ex) == SRV_CONFLICT);
     CHECK(srv_store_insert_existing_only(b, "key-none", "{}", ex) == SRV_NOTFOUND);
     /* 8 threads on two nodes insert one key at once: one job, the rest EXISTS naming it */
-    enum { K = 8 };
-    pthread_t th[K];
     key_arg args[K];
-    for (int i = 0; i < K; i++) {
-        memset(&args[i], 0, sizeof args[i]);
-        args[i].st = i % 2 ? b : a;
-        snprintf(args[i].id, sizeof args[i].id, "keyrace%d", i);
-        pthread_create(&th[i], NULL, key_thread, &args[i]);
-    }
-    int ok = 0, exists = 0;
-    for (int i = 0; i < K; i++) pthread_join(th[i], NULL);
-    const char *winner = NULL;
-    for (int i = 0; i < K; i++)
-        if (args[i].rc == SRV_OK) {
-            ok++;
-            winner = args[i].id;
-        }
-    for (int i = 0; i < K; i++)
-        if (args[i].rc == SRV_EXISTS && winner && !strcmp(args[i].existing, winner)) exists++;
-    CHECK_MSG(ok == 1 && exists == K - 1, "[%s] %d inserted, %d EXISTS naming it", engine, ok,
-              exists);
+    key_race(a, b, 0, "keyrace", args);
 }
 
 /* Studies with an Idempotency-Key: the same as jobs, and 8 threads on two nodes inserting
  * one key at once (each study 300 jobs, two insert batches) make one study, the others
  * answering EXISTS with its id; the losers' job rows are not there. */
-typedef struct {
-    srv_store *st;
-    int rc;
-    char existing[40], id[40];
-} skey_arg;
-static int study_insert(srv_store *st, const char *id, const char *input, const char *key,
-                        char existing[40]) {
-    srv_study_row r = {0};
-    snprintf(r.id, sizeof r.id, "%s", id);
-    snprintf(r.created_at, sizeof r.created_at, "%s", T);
-    r.label = "skey";
-    r.input = (char *)input;
-    return srv_store_study_insert_keyed(st, &r, 300, 1, key, existing);
-}
-static void *skey_thread(void *p) {
-    skey_arg *a = p;
-    a->rc = study_insert(a->st, a->id, "{\"study\":1}", "study-race-key", a->existing);
-    return NULL;
-}
 static void study_idempotency(srv_store *a, srv_store *b) {
     char ex[40] = "";
     srv_study_row got;
@@ -275,24 +274,11 @@ static void study_idempotency(srv_store *a, srv_store *b) {
     CHECK(study_insert(a, "sidem4", "{\"s\":1}", "key-1", ex) == SRV_OK);
     CHECK(study_insert(a, "sidem5", "{\"s\":1}", NULL, ex) == SRV_OK);
     CHECK(study_insert(a, "sidem6", "{\"s\":1}", NULL, ex) == SRV_OK);
-    enum { K = 8 };
-    pthread_t th[K];
-    skey_arg args[K];
-    for (int i = 0; i < K; i++) {
-        memset(&args[i], 0, sizeof args[i]);
-        args[i].st = i % 2 ? b : a;
-        snprintf(args[i].id, sizeof args[i].id, "skeyrace%d", i);
-        pthread_create(&th[i], NULL, skey_thread, &args[i]);
-    }
-    for (int i = 0; i < K; i++) pthread_join(th[i], NULL);
-    int ok = 0, exists = 0;
+    key_arg args[K];
+    key_race(a, b, 1, "skeyrace", args);
     const char *winner = NULL;
     for (int i = 0; i < K; i++)
-        if (args[i].rc == SRV_OK) ok++, winner = args[i].id;
-    for (int i = 0; i < K; i++)
-        if (args[i].rc == SRV_EXISTS && winner && !strcmp(args[i].existing, winner)) exists++;
-    CHECK_MSG(ok == 1 && exists == K - 1, "[%s] studies: %d inserted, %d EXISTS naming it",
-              engine, ok, exists);
+        if (args[i].rc == SRV_OK) winner = args[i].id;
     long long jobs = 0;
     for (int i = 0; i < K; i++) {
         if (srv_store_study_get(a, args[i].id, 0, &got) != SRV_OK) continue;
