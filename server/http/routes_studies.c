@@ -7,8 +7,9 @@
  * rows go into the store in one transaction and the workers are told (they claim study jobs
  * from the store, never through the in-memory queue). An Idempotency-Key makes the same key
  * and the same canonical input answer 200 with the first study, another input 409, decided
- * in the store's insert transaction (two nodes racing with one key make one study). The study object is computed from its jobs' states at each
- * GET (counts by state, progress, an estimate of the time left from the rate so far).
+ * in the store's insert transaction (two nodes racing with one key make one study). The
+ * study object is computed from its jobs' states at each GET (counts by state, progress, an
+ * estimate of the time left from the rate so far).
  * Table, ranking and plots read the summaries of the study's jobs once per request into
  * api_study_data (the code `drivetrain study` uses too). */
 #define _DEFAULT_SOURCE /* timegm */

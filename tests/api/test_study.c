@@ -256,7 +256,8 @@ static void test_combinations(void) {
               "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000,\"count\":10}]}",
               100000, &e);
     CHECK(!s && e.status == 422);
-    CHECK(has_error(&e, "factors (point 2100)", "params.defects.local.tooth=10, params.gear.Z12=10"));
+    CHECK(has_error(&e, "factors (point 2100)",
+                    "params.defects.local.tooth=10, params.gear.Z12=10"));
     api_study_free(s);
 }
 

@@ -1,10 +1,10 @@
 /* The store suite (server/store: store.c, store_studies.c, store_nodes.c) against its
  * documented behaviour (store.h, PG_DESIGN of issue 14), plain C on libdtstore, no HTTP:
  * insert/get/list and paging, idempotency keys (same input EXISTS, another CONFLICT, two
- * nodes racing on one key: one job; the same for studies), claims exactly once under 8 threads on two nodes
- * racing on the same jobs (claim by id and claim of the oldest queued), a lapsed lease
- * rescued and claimed by the other node, the late finisher losing (a stale claim writes
- * nothing, the winner's results stay), a cancel asked on one node seen by the owner's
+ * nodes racing on one key: one job; the same for studies), claims exactly once under 8
+ * threads on two nodes racing on the same jobs (claim by id and claim of the oldest
+ * queued), a lapsed lease rescued and claimed by the other node, the late finisher losing
+ * (a stale claim writes nothing, the winner's results stay), a cancel asked on one node seen by the owner's
  * heartbeat, a study of several insert batches, studies claimed round robin, reuse of stored results, their hand-over when the
  * source is deleted, SRV_MAX_ATTEMPTS lapsed claims -> failed with the reason, nodes and
  * their leave; on PostgreSQL also lost connections (unavailable, then reconnected by
