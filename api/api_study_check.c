@@ -84,7 +84,10 @@ static void set_value(dt_job *j, const api_factor *f, double x) {
         j->solver.method = (dt_method)x;
         return;
     }
-    static const struct { const char *path; size_t off; } fields[] = {
+    static const struct {
+        const char *path;
+        size_t off;
+    } fields[] = {
         {"solver.rtol", offsetof(dt_job, solver.rtol)},
         {"solver.atol", offsetof(dt_job, solver.atol)},
         {"solver.step", offsetof(dt_job, solver.step)},

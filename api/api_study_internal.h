@@ -18,16 +18,16 @@ typedef enum { FK_NUM, FK_TD, FK_SCENARIO, FK_METHOD } api_factor_kind;
 typedef struct {
     char path[128];
     api_factor_kind kind;
-    int range;                   /* 1: from/to/count/spacing; 0: values */
+    int range; /* 1: from/to/count/spacing; 0: values */
     int log, integer;
-    const dt_param_info *param;  /* the table entry of a params. path, else NULL */
-    double *x;                   /* values of FK_NUM, FK_TD (NaN: "balanced") */
-    unsigned char *code;         /* values of FK_SCENARIO, FK_METHOD */
+    const dt_param_info *param; /* the table entry of a params. path, else NULL */
+    double *x;                  /* values of FK_NUM, FK_TD (NaN: "balanced") */
+    unsigned char *code;        /* values of FK_SCENARIO, FK_METHOD */
     size_t nvalues;
     double from, to;
-    size_t count;                /* grid levels of a range */
-    size_t levels;               /* grid levels: nvalues or count */
-    size_t stride;               /* grid: points between two levels of this factor */
+    size_t count;  /* grid levels of a range */
+    size_t levels; /* grid levels: nvalues or count */
+    size_t stride; /* grid: points between two levels of this factor */
 } api_factor;
 
 struct api_study {

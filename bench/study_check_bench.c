@@ -33,10 +33,9 @@ int main(void) {
         "{\"path\":\"params.defects.local.tooth\",\"from\":0,\"to\":9,\"count\":10},"
         "{\"path\":\"params.gear.Z12\",\"from\":10,\"to\":109,\"count\":100},"
         "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000,\"count\":99}]}";
-    const char *clutch =
-        "{\"design\":{\"kind\":\"random\",\"samples\":10000},\"factors\":["
-        "{\"path\":\"params.clutch.epsilon\",\"from\":1,\"to\":5},"
-        "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000}]}";
+    const char *clutch = "{\"design\":{\"kind\":\"random\",\"samples\":10000},\"factors\":["
+                         "{\"path\":\"params.clutch.epsilon\",\"from\":1,\"to\":5},"
+                         "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000}]}";
     printf("grid, 99 000 points:      %.3f s CPU (%.2f us per point)\n", best_of(grid, 0),
            best_of(grid, 0) / 99000 * 1e6);
     printf("grid loaded back:         %.4f s CPU\n", best_of(grid, 1));
