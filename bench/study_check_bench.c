@@ -1,6 +1,7 @@
 /* api_study_parse_opts alone (issue 20): the time to parse and check every point of a grid
  * of 99 000 points (tooth x Z12 x speed: each point a cross-field check), of a random design
- * of 10 000 samples whose clutch law changes every point (the memo's worst case), and to load
+ * of 10 000 samples whose clutch law changes every point (the memo's worst case), at the
+ * default Tp and at Tp = 800 N m (above 2 P A R mu_d: the coarse scan decides), and to load
  * the first one back from its canonical input (api_study_load: no checks). CPU seconds of
  * this process (clock()), best of 3. Usage: study_check_bench */
 #include "api_study.h"
@@ -36,9 +37,15 @@ int main(void) {
     const char *clutch = "{\"design\":{\"kind\":\"random\",\"samples\":10000},\"factors\":["
                          "{\"path\":\"params.clutch.epsilon\",\"from\":1,\"to\":5},"
                          "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000}]}";
+    const char *clutch_tp =
+        "{\"base\":{\"params\":{\"engine\":{\"Tp\":800}}},"
+        "\"design\":{\"kind\":\"random\",\"samples\":10000},\"factors\":["
+        "{\"path\":\"params.clutch.epsilon\",\"from\":1,\"to\":5},"
+        "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000}]}";
     printf("grid, 99 000 points:      %.3f s CPU (%.2f us per point)\n", best_of(grid, 0),
            best_of(grid, 0) / 99000 * 1e6);
     printf("grid loaded back:         %.4f s CPU\n", best_of(grid, 1));
     printf("random, 10 000 clutch laws: %.3f s CPU\n", best_of(clutch, 0));
+    printf("the same at Tp = 800 N m:   %.3f s CPU\n", best_of(clutch_tp, 0));
     return 0;
 }

@@ -142,10 +142,12 @@ static void report(dt_issue_fn issue, void *ctx, const char *path, const char *m
 }
 
 /* sup over v >= 0 of [mu_d + (mu_s - mu_d) e^{-eps v}] tanh(sigma v): the most the clutch
- * friction law can transmit, per unit P*A*R. */
-static double friction_sup(const dt_params *p) {
+ * friction law can transmit, per unit P*A*R, as the largest of its values at the slips
+ * v_i = 10^-3 / sigma * 1.005^i, i = 0..3000, taken every `every` of them (1: all, the
+ * answer; more: a lower bound of it, the same values at fewer points), and at least mu_d. */
+static double friction_sup_every(const dt_params *p, int every) {
     double best = 0;
-    for (int i = 0; i <= 3000; i++) {
+    for (int i = 0; i <= 3000; i += every) {
         double v = 1e-3 / p->clutch.sigma * pow(1.005, i);
         double g = (p->clutch.mu_d + (p->clutch.mu_s - p->clutch.mu_d) *
                                          exp(-p->clutch.epsilon * v)) * tanh(p->clutch.sigma * v);
@@ -153,6 +155,7 @@ static double friction_sup(const dt_params *p) {
     }
     return best > p->clutch.mu_d ? best : p->clutch.mu_d;
 }
+static double friction_sup(const dt_params *p) { return friction_sup_every(p, 1); }
 
 int dt_param_value_check(const dt_param_info *t, double v, char *msg, size_t cap) {
     if (t->offset == offsetof(dt_params, load.Td) && isnan(v)) return 0; /* balanced */
@@ -219,9 +222,12 @@ int dt_params_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn is
         bad++;
     }
     double par = p->clutch.P * p->clutch.A * p->clutch.R;
-    /* friction_sup >= mu_d, so cap >= 2 par mu_d: below that the scan is not needed. */
-    double cap = p->engine.Tp < 2 * par * p->clutch.mu_d ? INFINITY
-                                                          : 2 * par * friction_sup_memo(p, memo);
+    /* The scan's lower bounds decide most cases, mu_d, then its values at every 25th point:
+     * Tp below 2 par times one of them is below the cap without the whole scan. */
+    double cap = INFINITY;
+    if (!(p->engine.Tp < 2 * par * p->clutch.mu_d) &&
+        !(p->engine.Tp < 2 * par * friction_sup_every(p, 25)))
+        cap = 2 * par * friction_sup_memo(p, memo);
     if (p->engine.Tp >= cap) {
         snprintf(msg, sizeof msg,
                  "Tp = %.9g N*m %s the %.9g N*m the clutch's two faces can hold (2 P A R mu): "

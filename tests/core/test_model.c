@@ -318,9 +318,9 @@ int main(void) {
     memset(&is, 0, sizeof is);
     CHECK_EQ_INT(dt_job_check(&job, collect, &is), 2);
     CHECK(has(&is, "output.discard") && has(&is, "solver.rtol"));
-    /* The memo of the clutch law's maximum answers as the scan: the slipping clutch found
-     * whatever laws came before (more than the memo's slots), and the verdict the same as
-     * without a memo: the clutch holds 2 P A R sup g with mu_d <= sup g <= max(mu_s, mu_d). */
+    /* The clutch check with its shortcuts and memo answers as the whole scan written out
+     * here (MODEL.md: the clutch holds 2 P A R sup g; the scan of params.c, 3001 slips):
+     * just below and just above the cap, for more clutch laws than the memo has slots. */
     dt_check_memo memo = {0};
     int same = 1;
     for (int c = 0; c < 300; c++) {
@@ -328,10 +328,22 @@ int main(void) {
         dt_params_scenario(&q, DT_HEALTHY);
         q.clutch.epsilon = 0.5 + 0.01 * c;
         q.clutch.mu_s = 0.2 + 0.001 * (c % 17);
-        q.engine.Tp = 600 + c; /* above 2 P A R mu_d = 600: the scan decides */
-        same &= dt_params_check_memo(&q, &memo, NULL, NULL) == dt_params_check(&q, NULL, NULL);
-        q.engine.Tp = 2 * q.clutch.P * q.clutch.A * q.clutch.R * q.clutch.mu_s * 1.0001;
-        same &= dt_params_check_memo(&q, &memo, NULL, NULL) == 1;
+        double sup = 0;
+        for (int i = 0; i <= 3000; i++) {
+            double v = 1e-3 / q.clutch.sigma * pow(1.005, i);
+            double g = (q.clutch.mu_d + (q.clutch.mu_s - q.clutch.mu_d) *
+                                            exp(-q.clutch.epsilon * v)) * tanh(q.clutch.sigma * v);
+            if (g > sup) sup = g;
+        }
+        if (sup < q.clutch.mu_d) sup = q.clutch.mu_d;
+        const double cap = 2 * q.clutch.P * q.clutch.A * q.clutch.R * sup;
+        const double tp[4] = {cap * (1 - 1e-12), cap * (1 + 1e-12), 0.9 * cap, 610 + c};
+        for (int w = 0; w < 4; w++) {
+            q.engine.Tp = tp[w];
+            const int slips = q.engine.Tp >= cap;
+            same &= dt_params_check_memo(&q, &memo, NULL, NULL) == slips;
+            same &= dt_params_check(&q, NULL, NULL) == slips;
+        }
     }
     CHECK(same);
     /* One value alone: its range, not the rules that tie it to other fields. */
