@@ -1622,6 +1622,43 @@ static void study_big_body(void) {
         const cJSON *out = cJSON_GetObjectItemCaseSensitive(in, "output");
         CHECK(jnum(out, "duration") == 0.2 && jnum(out, "discard") == 0.1);
         CHECK(jnum(cJSON_GetObjectItemCaseSensitive(params, "gear"), "Z12") == 30);
+        if (checked == 0) {
+            /* the same job posted alone, its body written here from the row's values: the
+             * single-job parser makes the same canonical input */
+            char one[1024];
+            size_t n = (size_t)snprintf(one, sizeof one, "{%s,\"params\":{", SHORT);
+            const char *open_group = "";
+            for (int i = 0; i < 8; i++) {
+                int first = !i || strcmp(group[i], group[i - 1]);
+                if (first) {
+                    n += (size_t)snprintf(one + n, sizeof one - n, "%s\"%s\":{", open_group,
+                                          group[i]);
+                    open_group = "},";
+                }
+                n += (size_t)snprintf(one + n, sizeof one - n, "%s\"%s\":%.17g",
+                                      first ? "" : ",", name[i],
+                                      cJSON_GetArrayItem(row, 4 + i)->valuedouble);
+            }
+            snprintf(one + n, sizeof one - n, "}}}");
+            char sid[64];
+            if (submit(one, sid) == 0) {
+                char sp[128];
+                snprintf(sp, sizeof sp, "/v1/jobs/%s", sid);
+                resp sr;
+                CHECK_EQ_INT(get(sp, &sr), 200);
+                cJSON *single = json_of(&sr);
+                const cJSON *sin = cJSON_GetObjectItemCaseSensitive(single, "input");
+                CHECK_MSG(sin && cJSON_Compare(in, sin, 1), "study job %s and the same job alone "
+                          "differ:\n%.600s", p, sr.body ? sr.body : "");
+                cJSON_Delete(single);
+                resp_free(&sr);
+                char fin[16];
+                wait_final(sid, 120, fin);
+                req q = {"DELETE", sp, NULL, 0, NULL, NULL, 0, NULL};
+                http(&q, &sr);
+                resp_free(&sr);
+            }
+        }
         cJSON_Delete(job);
         resp_free(&r);
         if (++checked == 3) break;
