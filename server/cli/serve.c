@@ -12,7 +12,9 @@
  * let running jobs finish within --grace seconds, then cancel them back to queued -> stop
  * the keeper (leases renewed through the grace) -> the node's row says it left -> close the
  * store -> exit 0. A second signal during the grace period is not needed: the grace is
- * bounded. */
+ * bounded. A node id is one live node's: a start under a live node's --node-id exits 1 having
+ * changed nothing; a node whose id another start took over (it looked dead: stopped, or cut
+ * off from the database past its lease) stops the same way as on SIGTERM and exits 1. */
 #include "commands.h"
 #include "http.h"
 #include "keeper.h"
@@ -360,8 +362,20 @@ int cmd_serve(int argc, char **argv) {
                          0.5};
     srv_node_info node = {.workers = c.workers, .lease = c.lease};
     node_identity(&c, &node);
-    if (srv_store_node_register(st, &node) != 0) {
-        fprintf(stderr, "drivetrain serve: cannot register node %s in the store\n", node.id);
+    srv_node_live live;
+    int reg = srv_store_node_register(st, &node, &live);
+    if (reg != 0) {
+        if (reg == SRV_NODE_LIVE)
+            fprintf(stderr,
+                    "drivetrain serve: node id '%s' belongs to a live node (host %s, started "
+                    "%s, last heartbeat %s): it counts as dead only %.1f s from now if it "
+                    "stops; stop it first or give another --node-id (DRIVETRAIN_NODE_ID). "
+                    "Nothing was changed\n",
+                    node.id, live.host, live.started_at, live.heartbeat_at,
+                    (double)(live.dead_in_ms > 0 ? live.dead_in_ms : 0) / 1000.0);
+        else
+            fprintf(stderr, "drivetrain serve: cannot register node %s in the store\n",
+                    node.id);
         srv_store_close(st);
         free(token);
         return 1;
@@ -412,8 +426,13 @@ int cmd_serve(int argc, char **argv) {
     sigaddset(&stop, SIGINT);
     while (sigwait(&stop, &sig) != 0) {
     }
-    fprintf(stderr, "drivetrain serve: %s, stopping (grace %g s)\n",
-            sig == SIGTERM ? "SIGTERM" : "SIGINT", c.grace);
+    int lost = srv_keeper_lost_id(keeper);
+    if (lost)
+        fprintf(stderr, "drivetrain serve: node id '%s' was taken over by another start; "
+                "stopping (grace %g s)\n", node.id, c.grace);
+    else
+        fprintf(stderr, "drivetrain serve: %s, stopping (grace %g s)\n",
+                sig == SIGTERM ? "SIGTERM" : "SIGINT", c.grace);
     srv_http_stop(h);
     render_shutdown();
     srv_queue_stop(q, c.grace);
@@ -424,5 +443,5 @@ int cmd_serve(int argc, char **argv) {
     if (lockfd != INT_MAX) close(lockfd);
     free(token);
     fprintf(stderr, "drivetrain serve: stopped\n");
-    return 0;
+    return lost ? 1 : 0;
 }

@@ -11,13 +11,18 @@
  *   - every lease/3 s (at least 1 s), shared store only: srv_store_rescue puts the jobs of
  *     nodes that stopped renewing back to queued.
  * A failing heartbeat (the database away) is retried on the next tick; the store reconnects
- * by itself and says srv_store_unavailable meanwhile. On SQLite (one node) there is nobody
+ * by itself and says srv_store_unavailable meanwhile. A heartbeat that finds the node's id
+ * taken by another start (SRV_NODE_TAKEN: this node looked dead) renews nothing from then on
+ * and sends the process SIGTERM, so serve stops as on a signal (and exits 1). On SQLite (one node) there is nobody
  * to rescue from: every running job is this process's, and a restart requeues them. */
 #include "keeper.h"
 #include "util.h"
 #include <pthread.h>
+#include <signal.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <time.h>
+#include <unistd.h>
 
 struct srv_keeper {
     srv_queue *q;
@@ -28,6 +33,7 @@ struct srv_keeper {
     pthread_mutex_t lock;
     pthread_cond_t wake;
     int stopping;
+    atomic_int lost; /* the heartbeat said SRV_NODE_TAKEN */
 };
 
 static void on_cancelled(const char *id, void *ctx) {
@@ -60,7 +66,14 @@ static void *keeper_main(void *arg) {
          * heartbeat only feeds /v1/nodes, every 2 s. */
         if (stopping || n % (k->shared ? 2u : 8u) == 0) {
             int rc = srv_store_heartbeat(k->st, s.busy, s.done, on_cancelled, k->q);
-            if (rc != 0 && !was_down)
+            if (rc == SRV_NODE_TAKEN) {
+                if (!atomic_exchange(&k->lost, 1)) {
+                    srv_log("node: another start took this node's id (this node looked "
+                            "dead); renewing nothing, stopping");
+                    kill(getpid(), SIGTERM); /* serve's sigwait: the usual stop */
+                }
+                rc = 0;
+            } else if (rc != 0 && !was_down)
                 srv_log("node: heartbeat failed (database unavailable?); retrying");
             else if (rc == 0 && was_down)
                 srv_log("node: heartbeat works again");
@@ -94,6 +107,8 @@ srv_keeper *srv_keeper_start(srv_queue *q, srv_store *st, double lease) {
     }
     return k;
 }
+
+int srv_keeper_lost_id(srv_keeper *k) { return k && atomic_load(&k->lost); }
 
 void srv_keeper_stop(srv_keeper *k) {
     if (!k) return;

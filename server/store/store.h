@@ -226,20 +226,33 @@ typedef struct {
 /* 1 when several nodes may share this store (PostgreSQL): jobs queued by other nodes are
  * claimed from the store, not from this process's memory. */
 int srv_store_shared(srv_store *st);
+/* The node that holds an id srv_store_node_register refused. */
+typedef struct {
+    char host[128], started_at[32], heartbeat_at[32];
+    long long dead_in_ms; /* until it counts as dead without another heartbeat */
+} srv_node_live;
+#define SRV_NODE_LIVE 1  /* register: a live node holds the id */
+#define SRV_NODE_TAKEN 2 /* heartbeat: another start took this node's id */
 /* Registers this node (a row of nodes) and makes every later claim carry its id and lease
  * (until then: "local", 30 s). Call it before the workers start: the id and the lease are
- * read without a lock. 0/-1. */
-int srv_store_node_register(srv_store *st, const srv_node_info *n);
+ * read without a lock. An id is taken only from no node, a dead one (heartbeat older than
+ * its lease) or one that left, atomically against other starts; the jobs a dead holder of
+ * the id left running go back to the queue. 0; SRV_NODE_LIVE when a live node holds the
+ * id: nothing written, *live (may be NULL) says which; -1 store error. */
+int srv_store_node_register(srv_store *st, const srv_node_info *n, srv_node_live *live);
 /* Heartbeat: renews the lease of every running job of this node, sets the node's
  * heartbeat_at, busy and jobs_done, and calls cancelled(id) for each running job of this
- * node whose cancel was asked (on any node). 0 or -1 (store unavailable). */
+ * node whose cancel was asked (on any node). 0, -1 (store unavailable), or SRV_NODE_TAKEN:
+ * the id's row is another start's now (this node looked dead and lost it): nothing renewed;
+ * the process must stop. */
 int srv_store_heartbeat(srv_store *st, int busy, long long jobs_done,
                         void (*cancelled)(const char *id, void *ctx), void *ctx);
 /* Running jobs whose lease lapsed go back to queued (those of a cancelled study to
  * cancelled; past SRV_MAX_ATTEMPTS claims to failed, with the reason). Count or -1. */
 #define SRV_MAX_ATTEMPTS 5
 int srv_store_rescue(srv_store *st);
-/* A clean stop: the node's row says so (heartbeat_at stays). */
+/* A clean stop: the node's row says so (heartbeat_at stays); not when the row is another
+ * start's (SRV_NODE_TAKEN). */
 int srv_store_node_leave(srv_store *st);
 typedef struct {
     char id[40], host[128], started_at[32], heartbeat_at[32];

@@ -30,6 +30,7 @@ struct srv_store {
     char folder[1024];      /* SQLite: of the database file, for statvfs */
     /* This node: "local" and 30 s until srv_store_node_register (store_nodes.c). */
     char node[40];
+    char node_host[128], node_started[32]; /* the nodes row's, while it is this process's */
     long long lease_ms;
     int registered;
 };

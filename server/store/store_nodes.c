@@ -7,7 +7,10 @@
  * srv_store_rescue gives lapsed leases back to the queue (or ends them when a cancel was
  * asked, their study was cancelled, or they were claimed SRV_MAX_ATTEMPTS times); any node
  * may run it, and two running it at once only wait for each other's row locks.
- * Without srv_store_node_register (CLI tools, tests) claims carry node "local" and 30 s. */
+ * Without srv_store_node_register (CLI tools, tests) claims carry node "local" and 30 s.
+ * An id belongs to one live node (issue 20): register takes it only from a dead or departed
+ * node, in one upsert, and the row's host and started_at then mark this process's tenure:
+ * heartbeat and leave touch the row (and the jobs) only while it is still theirs. */
 #include "store_internal.h"
 #include "util.h"
 #include <stdio.h>
@@ -22,41 +25,88 @@
 #define q srv_store_q_
 #define run srv_store_run_
 
-int srv_store_node_register(srv_store *st, const srv_node_info *n) {
+/* The live node holding id (heartbeat within its lease, not left) into *live: 1, 0 when the
+ * row is gone or dead by now, -1 on a store error. Inside register's transaction. */
+static int read_live(srv_db *db, const char *id, srv_node_live *live) {
+    char sql[400];
+    const char *now = srv_db_now_ms(db);
+    snprintf(sql, sizeof sql,
+             "SELECT host, started_at, heartbeat_at, heartbeat_ms + lease_ms - %s FROM nodes "
+             "WHERE id = ? AND left_at IS NULL AND heartbeat_ms >= %s - lease_ms",
+             now, now);
+    srv_stmt *s = q(db, sql, "s", id);
+    int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
+    if (rc == SRV_DB_ROW) {
+        const char *t;
+        t = srv_stmt_col_text(s, 0);
+        snprintf(live->host, sizeof live->host, "%s", t ? t : "");
+        t = srv_stmt_col_text(s, 1);
+        snprintf(live->started_at, sizeof live->started_at, "%s", t ? t : "");
+        t = srv_stmt_col_text(s, 2);
+        snprintf(live->heartbeat_at, sizeof live->heartbeat_at, "%s", t ? t : "");
+        live->dead_in_ms = srv_stmt_col_int(s, 3);
+    }
+    srv_stmt_free(s);
+    return rc == SRV_DB_ROW ? 1 : rc == SRV_DB_DONE ? 0 : -1;
+}
+
+int srv_store_node_register(srv_store *st, const srv_node_info *n, srv_node_live *live) {
     if (!n->id[0] || n->lease <= 0) return -1;
-    snprintf(st->node, sizeof st->node, "%s", n->id);
-    st->lease_ms = (long long)(n->lease * 1000.0 + 0.5);
-    if (st->lease_ms < 1) st->lease_ms = 1;
-    st->registered = 1;
+    long long lease_ms = (long long)(n->lease * 1000.0 + 0.5);
+    if (lease_ms < 1) lease_ms = 1;
+    char now[32], sql[900];
+    srv_now_rfc3339(now);
+    const char *started = n->started_at[0] ? n->started_at : now;
     srv_db *db = w_begin(st, 1);
     if (!db) return -1;
-    char now[32], sql[700];
-    srv_now_rfc3339(now);
-    /* A node restarted under its --node-id: the jobs its previous life claimed are not
-     * running in this process, and this heartbeat would renew their leases for ever. Their
-     * leases lapse now, and the rescue below takes them back. */
-    long long ch = run(q(db,
-                         "UPDATE jobs SET lease_until = 0 WHERE state = 'running' AND node = ?",
-                         "s", n->id));
-    if (ch > 0)
-        srv_log("store: node %s restarted: %lld job(s) of its previous run back to the rescue",
-                n->id, ch);
-    if (ch >= 0) {
-        snprintf(sql, sizeof sql,
-                 "INSERT INTO nodes (id, host, started_at, heartbeat_at, heartbeat_ms, workers, "
-                 "busy, jobs_done, lease_ms, left_at) VALUES (?, ?, ?, ?, %s, ?, 0, 0, ?, NULL) "
-                 "ON CONFLICT (id) DO UPDATE SET host = excluded.host, started_at = "
-                 "excluded.started_at, heartbeat_at = excluded.heartbeat_at, heartbeat_ms = "
-                 "excluded.heartbeat_ms, workers = excluded.workers, busy = 0, lease_ms = "
-                 "excluded.lease_ms, left_at = NULL",
-                 srv_db_now_ms(db));
-        ch = run(q(db, sql, "ssssii", n->id, n->host, n->started_at[0] ? n->started_at : now,
-                   now, (long long)n->workers, st->lease_ms));
+    /* One statement takes the id: a new row, or the row of a node that is dead (its heartbeat
+     * older than its lease) or left. A live node's row is not touched (0 changes), and two
+     * starts racing for one id cannot both take it: SQLite runs one writer at a time, and on
+     * PostgreSQL the second upsert waits for the first's row lock and then re-reads the row,
+     * live by then. */
+    const char *now_ms = srv_db_now_ms(db);
+    snprintf(sql, sizeof sql,
+             "INSERT INTO nodes (id, host, started_at, heartbeat_at, heartbeat_ms, workers, "
+             "busy, jobs_done, lease_ms, left_at) VALUES (?, ?, ?, ?, %s, ?, 0, 0, ?, NULL) "
+             "ON CONFLICT (id) DO UPDATE SET host = excluded.host, started_at = "
+             "excluded.started_at, heartbeat_at = excluded.heartbeat_at, heartbeat_ms = "
+             "excluded.heartbeat_ms, workers = excluded.workers, busy = 0, jobs_done = 0, "
+             "lease_ms = excluded.lease_ms, left_at = NULL WHERE nodes.left_at IS NOT NULL OR "
+             "nodes.heartbeat_ms < %s - nodes.lease_ms",
+             now_ms, now_ms);
+    long long ch = run(q(db, sql, "ssssii", n->id, n->host, started, now, (long long)n->workers,
+                         lease_ms));
+    int taken = 0;
+    if (ch == 0) {
+        srv_node_live dummy;
+        taken = read_live(db, n->id, live ? live : &dummy);
+        if (taken == 0) ch = -1; /* refused, yet no live row: cannot be; say so */
     }
-    if (ch < 0) log_db(st, db, "node register");
+    if (ch > 0) {
+        /* The id was a dead node's (this one's previous life, under a fixed --node-id): the
+         * jobs it claimed are not running in this process, and this heartbeat would renew
+         * their leases for ever. Their leases lapse now, and the rescue below takes them
+         * back. */
+        long long back = run(q(db,
+                               "UPDATE jobs SET lease_until = 0 WHERE state = 'running' AND "
+                               "node = ?",
+                               "s", n->id));
+        if (back > 0)
+            srv_log("store: node %s restarted: %lld job(s) of its previous run back to the "
+                    "rescue",
+                    n->id, back);
+        if (back < 0) ch = -1;
+    }
+    if (ch < 0 || taken < 0) log_db(st, db, "node register");
     srv_store_w_small_();
-    w_end(st, db, 1, ch >= 0);
-    if (ch < 0) return -1;
+    w_end(st, db, 1, ch > 0);
+    if (taken > 0) return SRV_NODE_LIVE;
+    if (ch < 0 || taken < 0) return -1;
+    snprintf(st->node, sizeof st->node, "%s", n->id);
+    snprintf(st->node_host, sizeof st->node_host, "%s", n->host);
+    snprintf(st->node_started, sizeof st->node_started, "%s", started);
+    st->lease_ms = lease_ms;
+    st->registered = 1;
     /* ...before this node's first heartbeat would renew them. */
     return srv_store_rescue(st) < 0 ? -1 : 0;
 }
@@ -68,16 +118,27 @@ int srv_store_heartbeat(srv_store *st, int busy, long long jobs_done,
     char lease[160], sql[600], now[32];
     srv_store_lease_sql_(st, db, lease, sizeof lease);
     srv_now_rfc3339(now);
-    snprintf(sql, sizeof sql,
-             "UPDATE jobs SET lease_until = %s WHERE state = 'running' AND node = ?", lease);
-    int ok = run(q(db, sql, "s", st->node)) >= 0;
-    if (ok && st->registered) {
+    int ok = 1, taken = 0;
+    if (st->registered) {
+        /* The row is still this process's (its host and started_at): a node that looked dead
+         * (stopped, cut off from the database past its lease) may have lost its id to a new
+         * start; it must then renew nothing, or the two would keep each other's jobs. */
         snprintf(sql, sizeof sql,
                  "UPDATE nodes SET heartbeat_at = ?, heartbeat_ms = %s, busy = ?, "
-                 "jobs_done = ? WHERE id = ?",
+                 "jobs_done = ? WHERE id = ? AND host = ? AND started_at = ?",
                  srv_db_now_ms(db));
-        ok = run(q(db, sql, "siis", now, (long long)busy, jobs_done, st->node)) >= 0;
+        long long ch = run(q(db, sql, "siisss", now, (long long)busy, jobs_done, st->node,
+                             st->node_host, st->node_started));
+        ok = ch >= 0;
+        taken = ch == 0;
     }
+    if (ok && !taken) {
+        snprintf(sql, sizeof sql,
+                 "UPDATE jobs SET lease_until = %s WHERE state = 'running' AND node = ?",
+                 lease);
+        ok = run(q(db, sql, "s", st->node)) >= 0;
+    }
+    if (taken) ok = 0;
     /* The cancels asked for this node's jobs (on any node). */
     char (*ids)[40] = NULL;
     size_t nids = 0, cap = 0;
@@ -101,13 +162,13 @@ int srv_store_heartbeat(srv_store *st, int busy, long long jobs_done,
         if (rc == SRV_DB_ERR) ok = 0;
     }
     srv_stmt_free(s);
-    if (!ok) log_db(st, db, "heartbeat");
+    if (!ok && !taken) log_db(st, db, "heartbeat");
     srv_store_w_small_();
     w_end(st, db, 1, ok);
     if (ok && cancelled)
         for (size_t i = 0; i < nids; i++) cancelled(ids[i], ctx);
     free(ids);
-    return ok ? 0 : -1;
+    return taken ? SRV_NODE_TAKEN : ok ? 0 : -1;
 }
 
 int srv_store_rescue(srv_store *st) {
@@ -163,8 +224,9 @@ int srv_store_node_leave(srv_store *st) {
     char now[32];
     srv_now_rfc3339(now);
     long long ch = srv_store_w_exec_(st, "node leave",
-                                     "UPDATE nodes SET left_at = ?, busy = 0 WHERE id = ?",
-                                     "ss", now, st->node);
+                                     "UPDATE nodes SET left_at = ?, busy = 0 WHERE id = ? AND "
+                                     "host = ? AND started_at = ?",
+                                     "ssss", now, st->node, st->node_host, st->node_started);
     return ch < 0 ? -1 : 0;
 }
 

@@ -7,7 +7,8 @@
  * (a stale claim writes nothing, the winner's results stay), a cancel asked on one node seen by the owner's
  * heartbeat, a study of several insert batches, studies claimed round robin, reuse of stored results, their hand-over when the
  * source is deleted, SRV_MAX_ATTEMPTS lapsed claims -> failed with the reason, nodes and
- * their leave; on PostgreSQL also lost connections (unavailable, then reconnected by
+ * their leave, one live node per id (a start under a live id refused and changing nothing,
+ * a dead or departed node's id taken, starts racing for an id: one wins); on PostgreSQL also lost connections (unavailable, then reconnected by
  * itself, nothing lost). "Nodes" are srv_store handles with their own node ids on one database.
  * The SQLite half always runs (a file in a fresh folder); the PostgreSQL half when
  * DRIVETRAIN_TEST_PG is a libpq URL (scripts/pg-cluster.sh; the ctest fixture sets it), on
@@ -46,7 +47,7 @@ static srv_store *open_node(const char *where, const char *node, double lease) {
         snprintf(n.started_at, sizeof n.started_at, "%s", T);
         n.workers = 2;
         n.lease = lease;
-        CHECK(srv_store_node_register(st, &n) == 0);
+        CHECK(srv_store_node_register(st, &n, NULL) == 0);
     }
     return st;
 }
@@ -501,6 +502,126 @@ static void leases(srv_store *a, srv_store *b) {
     srv_store_close(b2);
 }
 
+/* register of id on st (started at started): its answer, *live filled when refused. */
+static int register_as(srv_store *st, const char *id, const char *started, double lease,
+                       srv_node_live *live) {
+    srv_node_info n;
+    memset(&n, 0, sizeof n);
+    snprintf(n.id, sizeof n.id, "%s", id);
+    snprintf(n.host, sizeof n.host, "host-%s", started);
+    snprintf(n.started_at, sizeof n.started_at, "%s", started);
+    n.workers = 1;
+    n.lease = lease;
+    return srv_store_node_register(st, &n, live);
+}
+
+static srv_store *open_plain(void) { return open_node(where_of_test, NULL, 0); }
+
+/* The nodes row of id as srv_store_nodes shows it; 0 when it has none. */
+static int node_row(srv_store *st, const char *id, srv_node_row *out) {
+    srv_node_row rows[32];
+    int n = srv_store_nodes(st, rows, 32);
+    for (int i = 0; i < n && i < 32; i++)
+        if (!strcmp(rows[i].id, id)) {
+            *out = rows[i];
+            return 1;
+        }
+    return 0;
+}
+
+typedef struct {
+    srv_store *st;
+    const char *started;
+    int rc;
+} reg_race;
+static void *reg_thread(void *p) {
+    reg_race *r = p;
+    srv_node_live live;
+    r->rc = register_as(r->st, "dupR", r->started, 30, &live);
+    return NULL;
+}
+
+/* An id is one live node's (issue 20): a second start under a live id is refused and changes
+ * nothing (the live node's running job keeps its claim, its row stays); the id of a node
+ * that died (lease lapsed) or left is taken, and the old holder's heartbeat then renews
+ * nothing (SRV_NODE_TAKEN) and its leave leaves the new row alone; starts racing for a new
+ * id: exactly one wins. */
+static void node_ids(void) {
+    const char *T1 = "2026-12-15T10:00:01.000Z", *T2 = "2026-12-15T10:00:02.000Z";
+    srv_store *x = open_plain(), *y = open_plain();
+    CHECK_EQ_INT(register_as(x, "dupA", T1, 30, NULL), 0);
+    char *req = NULL, s[16];
+    size_t len;
+    long long cx = 0;
+    CHECK(insert(x, "dup1", "{}", NULL, NULL) == SRV_OK);
+    CHECK(srv_store_claim(x, "dup1", T, &req, &len, &cx) == 1 && cx == 1);
+    free(req);
+    srv_node_live live;
+    memset(&live, 0, sizeof live);
+    CHECK_EQ_INT(register_as(y, "dupA", T2, 30, &live), SRV_NODE_LIVE);
+    CHECK_MSG(!strcmp(live.host, "host-2026-12-15T10:00:01.000Z") && !strcmp(live.started_at, T1),
+              "[%s] the live node named as %s started %s", engine, live.host, live.started_at);
+    CHECK_MSG(live.dead_in_ms > 0 && live.dead_in_ms <= 30000, "[%s] dead in %lld ms", engine,
+              live.dead_in_ms);
+    /* nothing changed: the claim holds (no lease reset: nothing to rescue), the row is x's */
+    CHECK_EQ_INT(srv_store_rescue(y), 0);
+    CHECK(!strcmp(state_of(y, "dup1", s), "running"));
+    CHECK_EQ_INT(srv_store_progress(x, "dup1", cx, 0.5), 1);
+    CHECK_EQ_INT(srv_store_heartbeat(x, 1, 0, NULL, NULL), 0);
+    srv_node_row row;
+    CHECK(node_row(y, "dupA", &row) && row.alive && !strcmp(row.started_at, T1));
+    CHECK(srv_store_end(x, "dup1", cx, "failed", "done with", T, 1) == 1);
+    /* a left node's id is taken */
+    CHECK_EQ_INT(srv_store_node_leave(x), 0);
+    CHECK_EQ_INT(register_as(y, "dupA", T2, 30, NULL), 0);
+    CHECK(node_row(y, "dupA", &row) && row.alive && !strcmp(row.started_at, T2));
+    CHECK_EQ_INT(srv_store_heartbeat(x, 0, 0, NULL, NULL), SRV_NODE_TAKEN);
+    srv_store_close(x);
+    srv_store_close(y);
+    /* a dead node's id is taken (lease 0.1 s lapsed) and its running job handed over */
+    x = open_plain();
+    y = open_plain();
+    CHECK_EQ_INT(register_as(x, "dupB", T1, 0.1, NULL), 0);
+    CHECK(insert(x, "dup2", "{}", NULL, NULL) == SRV_OK);
+    CHECK(srv_store_claim(x, "dup2", T, &req, &len, &cx) == 1);
+    free(req);
+    sleep_s(0.3);
+    CHECK_EQ_INT(register_as(y, "dupB", T2, 30, NULL), 0);
+    CHECK(!strcmp(state_of(y, "dup2", s), "queued"));
+    /* the old holder came back: it renews nothing and its leave leaves y's row alone */
+    CHECK_EQ_INT(srv_store_heartbeat(x, 1, 0, NULL, NULL), SRV_NODE_TAKEN);
+    CHECK_EQ_INT(srv_store_node_leave(x), 0);
+    CHECK(node_row(y, "dupB", &row) && row.alive && !strcmp(row.started_at, T2));
+    long long cy = 0;
+    CHECK(srv_store_claim(y, "dup2", T, &req, &len, &cy) == 1 && cy == 2);
+    free(req);
+    CHECK_EQ_INT(srv_store_heartbeat(x, 1, 0, NULL, NULL), SRV_NODE_TAKEN);
+    CHECK(srv_store_delete(y, "dup2") == 1);
+    srv_store_close(x);
+    srv_store_close(y);
+    /* starts racing for one new id */
+    enum { NR = 4 };
+    static const char *const starts[NR] = {"2026-12-15T10:00:11.000Z", "2026-12-15T10:00:12.000Z",
+                                           "2026-12-15T10:00:13.000Z", "2026-12-15T10:00:14.000Z"};
+    reg_race rr[NR];
+    pthread_t th[NR];
+    for (int i = 0; i < NR; i++) rr[i] = (reg_race){open_plain(), starts[i], -9};
+    for (int i = 0; i < NR; i++) CHECK(pthread_create(&th[i], NULL, reg_thread, &rr[i]) == 0);
+    int won = 0, refused = 0;
+    for (int i = 0; i < NR; i++) {
+        pthread_join(th[i], NULL);
+        won += rr[i].rc == 0;
+        refused += rr[i].rc == SRV_NODE_LIVE;
+    }
+    CHECK_MSG(won == 1 && refused == NR - 1, "[%s] %d of %d starts took the id, %d refused",
+              engine, won, NR, refused);
+    for (int i = 0; i < NR; i++) {
+        if (rr[i].rc == 0) CHECK(node_row(rr[i].st, "dupR", &row) && !strcmp(row.started_at,
+                                                                            rr[i].started));
+        srv_store_close(rr[i].st);
+    }
+}
+
 /* A node that keeps dying with the job: SRV_MAX_ATTEMPTS lapsed claims, then failed. */
 static void attempts_limit(srv_store *c) {
     CHECK(insert(c, "doomed", "{}", NULL, NULL) == SRV_OK);
@@ -721,6 +842,7 @@ static void suite(const char *where) {
     srv_store *c = open_node(where, "nodeC", 0.1);
     attempts_limit(c);
     srv_store_close(c);
+    node_ids();
     /* restart: SQLite (one node) takes every running job back and hands the queued single
      * jobs to fn; PostgreSQL only rescues lapsed leases and hands out nothing */
     char *req = NULL;
