@@ -354,10 +354,6 @@ int cmd_serve(int argc, char **argv) {
         free(token);
         return 1;
     }
-    /* The render threads (one OSMesa context each) start now, not on the first plot
-     * request, so that request does not pay for their set-up. */
-    if (render_init(NULL, err, sizeof err) != RENDER_OK)
-        fprintf(stderr, "drivetrain serve: plots unavailable: %s\n", err);
     srv_queue_opts qo = {c.workers, (size_t)c.queue_size, c.job_timeout, (size_t)c.max_samples,
                          0.5};
     srv_node_info node = {.workers = c.workers, .lease = c.lease};
@@ -380,6 +376,10 @@ int cmd_serve(int argc, char **argv) {
         free(token);
         return 1;
     }
+    /* The render threads (one OSMesa context each) start now, not on the first plot
+     * request, so that request does not pay for their set-up. */
+    if (render_init(NULL, err, sizeof err) != RENDER_OK)
+        fprintf(stderr, "drivetrain serve: plots unavailable: %s\n", err);
     srv_queue *q = srv_queue_new(st, &qo);
     int n = q ? srv_store_recover(st, push_recovered, q) : -1;
     if (n < 0 || srv_queue_start(q)) {

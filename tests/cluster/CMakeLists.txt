@@ -7,7 +7,7 @@
 get_target_property(DT_CLUSTER_STORE_SOURCES dtstore SOURCES)
 string(FIND "${DT_CLUSTER_STORE_SOURCES}" "db_pg.c" DT_CLUSTER_HAS_PG)
 if(DT_CLUSTER_HAS_PG GREATER -1 AND EXISTS /usr/lib/postgresql/15/bin/initdb)
-  foreach(t exactly_once failover db_restart across_nodes)
+  foreach(t exactly_once failover db_restart across_nodes node_id)
     add_test(NAME cluster_${t} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/${t}.sh
              $<TARGET_FILE:drivetrain>)
     set_tests_properties(cluster_${t} PROPERTIES LABELS cluster TIMEOUT 900

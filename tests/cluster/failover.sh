@@ -8,8 +8,10 @@
 # values but for the solver's wall seconds. Printed: the seconds from the kill to the
 # success (the lease plus one run of the job).
 # With same-id, the killed node is started again at once under the same --node-id (what a
-# supervisor with fixed ids, such as compose with DRIVETRAIN_NODE_ID, does): the job must
-# not stay stuck on the id's earlier claim (the new process renewing a lease it does not run).
+# supervisor with fixed ids, such as compose with DRIVETRAIN_NODE_ID, does), and again until
+# it is taken: refused (exit 1) while the dead node's heartbeat is within its lease, then
+# taken; the job must not stay stuck on the id's earlier claim (the new process renewing a
+# lease it does not run).
 #   failover.sh DRIVETRAIN_BINARY [other|same-id]
 . "$(dirname "$0")/lib.sh"
 PHASE=${2:-other}
@@ -72,8 +74,18 @@ for phase in $PHASE; do
   tk=$(now)
   echo "   job $id was running on node $victim: killed"
   if [ "$phase" = same-id ]; then
-    node_start "$victim" --workers 1 --lease $LEASE   # the same id, a new process
-    echo "   node $victim started again under the same id"
+    # a supervisor restarting it at once and again: refused (exit 1) while the dead node's
+    # heartbeat is within its lease (issue 20: one live node per id), then taken
+    tries=0
+    until node_try "$victim" --workers 1 --lease $LEASE; do
+      rc=$?
+      tries=$((tries + 1))
+      grep -q "node id '$victim' belongs to a live node" "$work/$victim.log" && [ "$rc" = 1 ] ||
+        { fail "restart under id $victim: exit $rc, $(tail -n 3 "$work/$victim.log")"; break; }
+      [ $tries -lt 200 ] || { fail "restart under id $victim refused $tries times"; break; }
+      sleep 0.25
+    done
+    echo "   node $victim started again under the same id after $tries refusal(s) in $(since "$tk") s"
   fi
   wait_for $((LEASE + 60)) "job $id succeeded after node $victim's death" state_is "$(node_url "$other")" "$id" succeeded
   dt=$(since "$tk")

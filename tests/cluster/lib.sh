@@ -9,6 +9,8 @@
 #   pg_up                      starts the cluster; sets $PGURL (the role drivetrain's URL)
 #   node_start NAME [FLAGS]    a node on 127.0.0.1:0, --db $PGURL --node-id NAME (flags
 #                              after: --lease, --workers, ...); sets NAME's port and url
+#   node_try NAME [FLAGS]      the same, but 0 when it serves, else its exit status (its
+#                              log in $work/NAME.log)
 #   node_url NAME, node_pid NAME, node_kill9 NAME, node_stop NAME (SIGTERM, waits)
 #   q SQL                      one psql query on the database drivetrain, unaligned output
 #   jq_ JSON EXPR              EXPR (SQL over the json value j) evaluated by PostgreSQL
@@ -76,7 +78,7 @@ same_json() {
 }
 
 # ---- nodes ---------------------------------------------------------------------------------
-node_start() {   # NAME [serve flags...]
+node_try() {   # NAME [serve flags...]: 0 serving, else the status it exited with (log kept)
   _n=$1; shift
   : >"$work/$_n.log"
   "$BIN" serve --listen 127.0.0.1:0 --db "$PGURL" --node-id "$_n" "$@" >/dev/null 2>>"$work/$_n.log" &
@@ -86,12 +88,17 @@ node_start() {   # NAME [serve flags...]
   until _p=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$work/$_n.log" | tail -n 1) &&
         [ -n "$_p" ] && curl -fs -o /dev/null "http://127.0.0.1:$_p/healthz"; do
     _i=$((_i + 1))
-    if [ $_i -gt 600 ] || ! kill -0 "$(cat "$work/$_n.pid")" 2>/dev/null; then
-      tail -n 20 "$work/$_n.log"; echo "FAIL: node $_n did not start"; exit 1
+    if ! kill -0 "$(cat "$work/$_n.pid")" 2>/dev/null; then
+      _c=0; wait "$(cat "$work/$_n.pid")" || _c=$?
+      return $((_c ? _c : 1))
     fi
+    [ $_i -le 600 ] || return 124
     sleep 0.05
   done
   echo "$_p" >"$work/$_n.port"
+}
+node_start() {   # NAME [serve flags...]
+  node_try "$@" || { tail -n 20 "$work/$1.log"; echo "FAIL: node $1 did not start"; exit 1; }
 }
 node_url() { echo "http://127.0.0.1:$(cat "$work/$1.port")"; }
 node_pid() { cat "$work/$1.pid"; }
