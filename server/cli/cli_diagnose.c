@@ -52,7 +52,7 @@ static int load_dir(const char *prog, const char *dir, run_dir *rd, int want_tsa
     char path[4200];
     snprintf(path, sizeof path, "%s/job.json", dir);
     size_t len;
-    char *text = cli_read_file(prog, path, CLI_MAX_JOB, &len);
+    char *text = cli_read_run_file(prog, path, CLI_MAX_JOB, &len);
     if (!text) return 2;
     rd->job = api_json_parse(text, len, NULL);
     rd->summary = cJSON_GetObjectItemCaseSensitive(rd->job, "summary");

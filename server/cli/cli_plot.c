@@ -99,7 +99,7 @@ static int load_job(const char *dir, run_dir *rd) {
         return 2;
     }
     size_t len;
-    char *text = cli_read_file(PROG, path, CLI_MAX_JOB, &len);
+    char *text = cli_read_run_file(PROG, path, CLI_MAX_JOB, &len);
     if (!text) return 2;
     api_errors *errs = malloc(sizeof *errs);
     api_parse_opts po = {NULL, 1};
@@ -166,7 +166,7 @@ static int load_spectrum(const char *dir, const char *name, run_dir *rd) {
     char path[PATH_MAX + 120];
     snprintf(path, sizeof path, "%s/spectra/%s.json", dir, name);
     size_t len;
-    char *text = cli_read_file(PROG, path, 0, &len);
+    char *text = cli_read_run_file(PROG, path, 0, &len);
     if (!text) return 2;
     size_t nb = dt_spectrum_bins((size_t)rd->n), got = 0;
     rd->data = malloc(nb * sizeof *rd->data);

@@ -4,6 +4,7 @@
  * (summary.indicators.{signal}.{shaft}.revolutions). A shaft whose record held fewer than two
  * turns has no file. drivetrain run writes them; diagnose and plot read them. */
 #include "cli_tsa.h"
+#include "cli_common.h"
 #include <errno.h>
 #include <fcntl.h>
 #include <stdio.h>
@@ -89,8 +90,16 @@ int cli_read_tsa(const char *dir, int shaft, float **data, size_t *points, char 
     snprintf(path, sizeof path, "%s/tsa/%s.csv", dir, dt_shaft_name(shaft));
     *data = NULL;
     *points = 0;
-    FILE *f = fopen(path, "rb");
+    const char *what = "";
+    int fd = cli_open_regular(path, &what);
+    if (fd == -2) {
+        snprintf(err, errlen, "%s is %s, not a regular file: a run folder holds plain files "
+                 "only; nothing was read from it", path, what);
+        return -1;
+    }
+    FILE *f = fd >= 0 ? fdopen(fd, "rb") : NULL;
     if (!f) {
+        if (fd >= 0) close(fd);
         snprintf(err, errlen, "%s: %s (a run folder of drivetrain run holds tsa/ when its "
                  "record covers two turns of the shaft)", path, strerror(errno));
         return 1;

@@ -41,3 +41,9 @@ target_include_directories(test_study_data PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_study_data PRIVATE dtapi m)
 add_test(NAME test_study_data COMMAND test_study_data)
 set_tests_properties(test_study_data PROPERTIES LABELS api)
+
+# test_cli_fifo: diagnose and plot refuse (exit 2, at once) what in a run folder is not a
+# regular file: a FIFO, a device, a folder (issue 20).
+add_test(NAME test_cli_fifo COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_fifo.sh
+  $<TARGET_FILE:drivetrain>)
+set_tests_properties(test_cli_fifo PROPERTIES LABELS api TIMEOUT 600)
