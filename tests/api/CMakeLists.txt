@@ -47,3 +47,9 @@ set_tests_properties(test_study_data PROPERTIES LABELS api)
 add_test(NAME test_cli_fifo COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_fifo.sh
   $<TARGET_FILE:drivetrain>)
 set_tests_properties(test_cli_fifo PROPERTIES LABELS api TIMEOUT 600)
+
+# test_cli_study: drivetrain study writes each job's run folder as it finishes (the same as
+# drivetrain run's), and SIGTERM keeps what is done and says so (issue 20).
+add_test(NAME test_cli_study COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_study.sh
+  $<TARGET_FILE:drivetrain>)
+set_tests_properties(test_cli_study PROPERTIES LABELS api TIMEOUT 900 SKIP_RETURN_CODE 77)

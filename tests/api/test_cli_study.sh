@@ -1,0 +1,120 @@
+#!/bin/sh
+# test_cli_study: drivetrain study streams its jobs to DIR/jobs as they finish (issue 20).
+#   - a small study (2 factors x 3 and 2 levels, 2 noisy replicates: 14 jobs): one run folder
+#     per job (baseline-R, job-J), nothing temporary left; a folder is what `drivetrain run`
+#     writes for the same body (its job.json's input): tsa/ byte for byte, job.json equal
+#     but for the id, the times, the links and the solver's wall seconds; diagnose prints the
+#     same for both; the table's cells are the run's summary values (relative 1e-12);
+#   - identical jobs run once: the baseline equal to a design point gives two folders with
+#     the same TSA files;
+#   - SIGTERM in the middle of a 201-job study: status 143, "stopped (SIGTERM) after K of
+#     201 jobs; the finished ones are in DIR/jobs", K whole folders (each diagnoses, one equal
+#     to its run), STOPPED and table.partial.csv (K rows) say so, no table.csv, nothing
+#     temporary. The waits are hang guards (timeout), never what is checked.
+# usage: test_cli_study.sh DRIVETRAIN
+set -u
+DT=$1
+W=$(mktemp -d "${TMPDIR:-/tmp}/test_cli_study.XXXXXX")
+trap 'rm -rf "$W"' EXIT
+fails=0
+checks=0
+ok() { checks=$((checks + 1)); }
+bad() { checks=$((checks + 1)); fails=$((fails + 1)); echo "test_cli_study: FAIL: $*" >&2; }
+expect() { if [ "$2" = "$3" ]; then ok; else bad "$1: got '$2', want '$3'"; fi; }
+has() { if grep -qF -- "$3" "$2"; then ok; else bad "$1: '$3' not in: $(head -c 400 "$2")"; fi; }
+command -v jq >/dev/null || { echo "test_cli_study: skipped: no jq"; exit 77; }
+
+# leftovers DIR: what a study must not leave (temporary folders, its records file)
+leftovers() { (ls -a "$1"; ls -a "$1/jobs") | grep -E '^\.tmp-|^\.study-rows$' || true; }
+# strip JOB.json: the job object without what differs between two runs of one body
+strip() { jq -S 'del(.id, .created_at, .started_at, .finished_at, .links, .summary.solver.wall_seconds)' "$1"; }
+# cell CSV ROW COLUMN: the value of COLUMN in the row whose first field is ROW
+cell() {
+  awk -F, -v r="$2" -v c="$3" 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == c) k = i; next }
+                               $1 == r { print $k }' "$1"
+}
+close_to() { # WHAT GOT WANT: |got - want| <= 1e-12 |want|
+  if awk -v g="$2" -v w="$3" 'BEGIN { d = g - w; if (d < 0) d = -d; a = w < 0 ? -w : w;
+                                    exit !(g != "" && d <= 1e-12 * a) }'; then ok
+  else bad "$1: got '$2', want '$3'"; fi
+}
+# same_as_run WHAT DIR: the folder is drivetrain run's for its body
+same_as_run() {
+  rm -rf "$W/ref"
+  jq '.input' "$2/job.json" > "$W/in.json"
+  "$DT" run "$W/in.json" --out "$W/ref" --quiet --signals dte; expect "$1: run exit" $? 0
+  expect "$1: tsa files" "$(ls "$2/tsa")" "$(ls "$W/ref/tsa")"
+  for f in "$W/ref"/tsa/*.csv; do
+    [ -e "$f" ] || { bad "$1: no TSA file to compare"; continue; }
+    cmp -s "$f" "$2/tsa/$(basename "$f")" && ok || bad "$1: tsa/$(basename "$f") differs from run's"
+  done
+  strip "$W/ref/job.json" > "$W/a.json"; strip "$2/job.json" > "$W/b.json"
+  cmp -s "$W/a.json" "$W/b.json" && ok ||
+    bad "$1: job.json differs from run's: $(diff "$W/a.json" "$W/b.json" | head -6)"
+  id=$(jq -r .id "$2/job.json")
+  "$DT" diagnose "$2" > "$W/d1"; expect "$1: diagnose exit" $? 0
+  "$DT" diagnose "$W/ref" | sed "s/^$(jq -r .id "$W/ref/job.json")/$id/" > "$W/d2"
+  cmp -s "$W/d1" "$W/d2" && ok || bad "$1: diagnose differs from the run's: $(diff "$W/d1" "$W/d2" | head -4)"
+}
+
+echo "== a small study"
+cat > "$W/small.json" <<'J'
+{"base": {"scenario": "local", "output": {"duration": 0.5, "discard": 0.25, "noise": {"snr_db": 30}}},
+ "factors": [{"path": "params.defects.local.depth", "from": 0, "to": 0.5, "count": 3},
+             {"path": "params.engine.speed_rpm", "values": [800, 1200]}],
+ "replicates": 2, "label": "small"}
+J
+"$DT" study "$W/small.json" --out "$W/s" --quiet; expect "small study exit" $? 0
+expect "small study: folders" "$(ls "$W/s/jobs" | sort | tr '\n' ' ')" \
+  "baseline-0 baseline-1 job-0 job-1 job-10 job-11 job-2 job-3 job-4 job-5 job-6 job-7 job-8 job-9 "
+expect "small study: table rows" "$(wc -l < "$W/s/table.csv" | tr -d ' ')" 15
+expect "small study: leftovers" "$(leftovers "$W/s")" ""
+[ ! -e "$W/s/STOPPED" ] && ok || bad "small study: STOPPED written by a finished study"
+for j in job-5 baseline-1 job-11; do
+  same_as_run "small $j" "$W/s/jobs/$j"
+  for c in dte.rms dte.pinion.fm4 x1.kurtosis; do
+    sig=${c%%.*} rest=${c#*.}
+    want=$(jq -r ".summary.indicators.$sig.$rest" "$W/ref/job.json")
+    close_to "small $j: table $c" "$(cell "$W/s/table.csv" "$j" "$c")" "$want"
+  done
+done
+
+echo "== identical jobs"
+echo '{"base":{"output":{"duration":0.3,"discard":0.1}},"factors":[{"path":"params.engine.speed_rpm","values":[800,1000]}]}' > "$W/dup.json"
+"$DT" study "$W/dup.json" --out "$W/d" 2> "$W/dup.err"; expect "dup study exit" $? 0
+has "dup study: computed once" "$W/dup.err" "3 jobs (1 computed once for identical ones)"
+cmp -s "$W/d/jobs/baseline-0/tsa/pinion.csv" "$W/d/jobs/job-0/tsa/pinion.csv" && ok ||
+  bad "dup study: baseline-0 and job-0 (the same physics) differ"
+expect "dup study: ids" "$(jq -r .id "$W/d/jobs/baseline-0/job.json") $(jq -r .id "$W/d/jobs/job-0/job.json")" "baseline-0 job-0"
+same_as_run "dup job-0" "$W/d/jobs/job-0"
+
+echo "== SIGTERM mid-study"
+echo '{"base":{"scenario":"local","output":{"duration":0.3,"discard":0.1}},"factors":[{"path":"params.defects.local.depth","from":0,"to":0.5,"count":200}]}' > "$W/long.json"
+"$DT" study "$W/long.json" --out "$W/t" --quiet 2> "$W/t.err" &
+pid=$!
+i=0
+until [ "$(ls "$W/t/jobs" 2>/dev/null | wc -l)" -ge 6 ] || ! kill -0 $pid 2>/dev/null; do
+  i=$((i + 1)); [ $i -lt 6000 ] || break
+  sleep 0.02
+done
+kill -TERM $pid
+rc=0; wait $pid || rc=$?
+n=$(ls "$W/t/jobs" | grep -vc '^\.')
+if [ "$n" -ge 201 ]; then
+  bad "the study finished before the signal: the stop is not tested"
+else
+  expect "stopped: status" "$rc" 143
+  has "stopped: message" "$W/t.err" "stopped (SIGTERM) after $n of 201 jobs; the finished ones are in $W/t/jobs"
+  has "stopped: STOPPED" "$W/t/STOPPED" "after $n of 201 jobs"
+  expect "stopped: partial table rows" "$(wc -l < "$W/t/table.partial.csv" | tr -d ' ')" $((n + 1))
+  expect "stopped: leftovers" "$(leftovers "$W/t")" ""
+  [ ! -e "$W/t/table.csv" ] && [ ! -e "$W/t/ranking.json" ] && ok || bad "stopped: a table or ranking of a study not done"
+  for d in "$W/t/jobs"/*; do
+    "$DT" diagnose "$d" > /dev/null 2> "$W/err" && ok || bad "stopped: diagnose $d: $(cat "$W/err")"
+  done
+  same_as_run "stopped, $(ls "$W/t/jobs" | grep job- | head -n 1)" "$W/t/jobs/$(ls "$W/t/jobs" | grep job- | head -n 1)"
+  echo "   stopped after $n of 201 jobs"
+fi
+
+echo "test_cli_study: $checks checks, $fails failed"
+[ "$fails" = 0 ]
