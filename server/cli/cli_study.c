@@ -35,6 +35,7 @@
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <limits.h>
 #include <pthread.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -61,7 +62,10 @@ typedef struct {
     const char *out;
     char created_at[32];
     int quiet;
+    int files; /* --job-files: FILES_TSA, FILES_JSON, FILES_NONE */
 } study_run;
+
+enum { FILES_TSA, FILES_JSON, FILES_NONE };
 
 static long long index_of(const study_run *w, long long k) {
     return k < w->nbase ? -1 - k : k - w->nbase;
@@ -154,7 +158,7 @@ static int write_job_dir(study_run *w, long long k, const api_request *req, cons
         if (fd < 0 || off < len || close(fd) != 0)
             snprintf(err, sizeof err, "cannot write %s/job.json: %s", shown,
                      strerror(fd < 0 || off < len ? e : errno));
-        else if (cli_write_tsa(dfd, shown, res, err, sizeof err) == 0)
+        else if (w->files == FILES_JSON || cli_write_tsa(dfd, shown, res, err, sizeof err) == 0)
             ok = 1;
     }
     if (dfd >= 0) close(dfd);
@@ -273,10 +277,11 @@ static void run_one(study_run *w, long long k) {
     }
     for (long long j = k; j >= 0; j = w->next_dup[j]) {
         char jerr[300];
-        api_request *rj = j == k ? req : sum ? request_of(w, j, jerr, sizeof jerr) : NULL;
-        int ok = sum && rj && write_job_dir(w, j, rj, sum, res, started) == 0;
+        int files = sum && w->files != FILES_NONE;
+        api_request *rj = j == k ? req : files ? request_of(w, j, jerr, sizeof jerr) : NULL;
+        int ok = !files || (rj && write_job_dir(w, j, rj, sum, res, started) == 0);
         if (rj != req) free(rj);
-        if (sum && !ok) { /* the disk (or memory): the study stops */
+        if (!ok) { /* the disk (or memory): the study stops */
             if (!rj && !atomic_exchange(&w->io_failed, 1))
                 fprintf(stderr, "\n%s: %s\n", PROG, jerr);
             atomic_store(&w->cancel, 1);
@@ -409,17 +414,19 @@ static int make_dirs(const char *path) {
 }
 
 static void usage(FILE *f) {
-    fprintf(f, "usage: drivetrain study STUDY.json --out DIR [--threads N] [--quiet]\n\n"
+    fprintf(f, "usage: drivetrain study STUDY.json --out DIR [--threads N] [--quiet]\n"
+               "                        [--job-files tsa|json|none]\n\n"
                "Runs a study (the body of POST /v1/studies) without the daemon and writes into\n"
-               "DIR: jobs/job-J and jobs/baseline-R, a run folder per job as it finishes\n"
-               "(job.json and tsa/, for drivetrain diagnose and plot), then table.csv and\n"
-               "table.json (one row per job: every factor and indicator), ranking.json (change\n"
-               "against the baseline in dB, Spearman, ROC AUC, detects_from), and\n"
-               "plots/SIGNAL.INDICATOR.png for the five best detectors.\n"
+               "DIR: jobs/job-J and jobs/baseline-R, a run folder per job as it finishes (for\n"
+               "drivetrain diagnose and plot: job.json and tsa/; --job-files json: job.json\n"
+               "only; none: no folders); at the end table.csv and table.json (one row per\n"
+               "job: every factor and indicator), ranking.json (change against the baseline\n"
+               "in dB, Spearman, ROC AUC, detects_from), and plots/SIGNAL.INDICATOR.png for\n"
+               "the five best detectors.\n"
                "N threads simulate (default 2). Exit 0 when every job succeeded, 1 when some\n"
                "failed (the files are written all the same), 2 for bad usage or a bad study.\n"
-               "SIGINT/SIGTERM/SIGHUP stop it: the finished jobs stay in DIR/jobs, with their\n"
-               "table in DIR/table.partial.csv and DIR/STOPPED saying so; status 128 + signal.\n");
+               "SIGINT/SIGTERM/SIGHUP stop it: the finished jobs stay in DIR/jobs, their table\n"
+               "in DIR/table.partial.csv, DIR/STOPPED says so; the status is 128 + signal.\n");
 }
 
 /* The table of the finished jobs (ranking: 1, the ranking's columns), as the routes make it:
@@ -495,33 +502,37 @@ static int write_results(const study_run *w, const char *out, int quiet) {
     cJSON_Delete(ranking);
     api_study_data_free(tab);
     if (ok && !quiet)
-        fprintf(stderr, "%s: wrote %s/table.csv, table.json, ranking.json and %d plot(s), and "
-                "a run folder per job in %s/jobs\n", PROG, out, plotted, out);
+        fprintf(stderr, "%s: wrote %s/table.csv, table.json, ranking.json and %d plot(s)%s%s%s\n",
+                PROG, out, plotted, w->files == FILES_NONE ? "" : ", and a run folder per job in ",
+                w->files == FILES_NONE ? "" : out, w->files == FILES_NONE ? "" : "/jobs");
     return ok ? 0 : -1;
 }
 
 /* A stopped study: DIR/table.partial.csv (the finished jobs) and DIR/STOPPED. 0 or -1. */
 static int write_stopped(const study_run *w, const char *out, const char *why,
                          long long finished, long long total) {
+    const char *held = w->files == FILES_NONE
+                           ? "--job-files none: no job folders were written"
+                           : "jobs/ holds the finished ones, each a whole run folder (drivetrain "
+                             "diagnose, plot)";
     size_t n;
     api_study_data *tab = data_of(w, 0);
     char *csv = tab ? api_study_data_csv(tab, &n) : NULL;
     int ok = csv && write_file(out, "table.partial.csv", csv, n) == 0;
     free(csv);
     api_study_data_free(tab);
-    char note[600];
+    char note[800];
     snprintf(note, sizeof note,
              "drivetrain study stopped (%s) after %lld of %lld jobs.\n"
-             "jobs/ holds the finished ones, each a whole run folder (drivetrain diagnose, "
-             "plot);\ntable.partial.csv is their table. No table.csv, ranking or plots were "
-             "made.\n",
-             why, finished, total);
+             "%s;\ntable.partial.csv is the table of the finished jobs. No table.csv, ranking "
+             "or plots were made.\n",
+             why, finished, total, held);
     return write_file(out, "STOPPED", note, strlen(note)) == 0 && ok ? 0 : -1;
 }
 
 int cmd_study(int argc, char **argv) {
     const char *file = NULL, *out = NULL;
-    int nthreads = 2, quiet = 0;
+    int nthreads = 2, quiet = 0, files = FILES_TSA;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
@@ -539,6 +550,15 @@ int cmd_study(int argc, char **argv) {
             nthreads = (int)v;
         } else if (!strcmp(a, "--quiet")) {
             quiet = 1;
+        } else if (!strcmp(a, "--job-files") && i + 1 < argc) {
+            const char *v = argv[++i];
+            files = !strcmp(v, "tsa") ? FILES_TSA : !strcmp(v, "json") ? FILES_JSON
+                    : !strcmp(v, "none")                                ? FILES_NONE
+                                                                        : -1;
+            if (files < 0) {
+                fprintf(stderr, "%s: --job-files wants tsa, json or none, not '%s'\n", PROG, v);
+                return 2;
+            }
         } else if (a[0] == '-' && a[1]) {
             fprintf(stderr, "%s: unknown option %s\n", PROG, a);
             usage(stderr);
@@ -575,7 +595,7 @@ int cmd_study(int argc, char **argv) {
     free(text);
     char jobs[4200];
     snprintf(jobs, sizeof jobs, "%s/jobs", out);
-    if (make_dirs(out) != 0 || mkdir(jobs, 0775) != 0) {
+    if (make_dirs(out) != 0 || (files != FILES_NONE && mkdir(jobs, 0775) != 0)) {
         fprintf(stderr, "%s: cannot create %s: %s\n", PROG, out, strerror(errno));
         api_study_free(s);
         return 1;
@@ -585,7 +605,7 @@ int cmd_study(int argc, char **argv) {
     cli_guard_begin(&g);
     study_run w = {.s = s, .nbase = (long long)api_study_replicates(s),
                    .njobs = (long long)api_study_jobs(s), .quiet = quiet || !isatty(2),
-                   .out = out};
+                   .out = out, .files = files};
     const long long total = w.nbase + w.njobs;
     atomic_init(&w.next, 0);
     atomic_init(&w.finished, 0);
@@ -595,7 +615,8 @@ int cmd_study(int argc, char **argv) {
     char rows[4200];
     snprintf(rows, sizeof rows, "%s/.study-rows", out);
     w.rows_fd = open(rows, O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
-    w.jobs_fd = open(jobs, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+    w.jobs_fd = files == FILES_NONE ? INT_MAX
+                                    : open(jobs, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
     w.next_dup = malloc((size_t)total * sizeof *w.next_dup);
     w.dup = calloc((size_t)total, 1);
     w.error = calloc((size_t)total, sizeof *w.error);
@@ -670,10 +691,15 @@ int cmd_study(int argc, char **argv) {
                                                                   : "SIGHUP");
         else snprintf(why, sizeof why, "an error");
         int wrote = write_stopped(&w, out, why, finished, total) == 0;
-        fprintf(stderr,
-                "%s: stopped (%s) after %lld of %lld jobs; the finished ones are in %s/jobs%s\n",
-                PROG, why, finished, total, out,
-                wrote ? " (their table: table.partial.csv; STOPPED says so)" : "");
+        if (files == FILES_NONE)
+            fprintf(stderr, "%s: stopped (%s) after %lld of %lld jobs%s\n", PROG, why,
+                    finished, total,
+                    wrote ? "; their table is in table.partial.csv (STOPPED says so)" : "");
+        else
+            fprintf(stderr,
+                    "%s: stopped (%s) after %lld of %lld jobs; the finished ones are in %s/jobs%s\n",
+                    PROG, why, finished, total, out,
+                    wrote ? " (their table: table.partial.csv; STOPPED says so)" : "");
         status = 1;
     } else {
         if (!quiet)
@@ -686,7 +712,7 @@ int cmd_study(int argc, char **argv) {
     }
 done:
     for (long long k = 0; w.error && k < total; k++) free(w.error[k]);
-    if (w.jobs_fd >= 0) close(w.jobs_fd);
+    if (w.jobs_fd >= 0 && w.jobs_fd != INT_MAX) close(w.jobs_fd);
     if (w.rows_fd >= 0) {
         close(w.rows_fd);
         unlink(rows);

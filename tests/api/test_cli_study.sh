@@ -5,6 +5,7 @@
 #     writes for the same body (its job.json's input): tsa/ byte for byte, job.json equal
 #     but for the id, the times, the links and the solver's wall seconds; diagnose prints the
 #     same for both; the table's cells are the run's summary values (relative 1e-12);
+#   - --job-files json (job.json only) and none (no folders): the same table, ranking, plots;
 #   - identical jobs run once: the baseline equal to a design point gives two folders with
 #     the same TSA files;
 #   - SIGTERM in the middle of a 201-job study: status 143, "stopped (SIGTERM) after K of
@@ -78,6 +79,19 @@ for j in job-5 baseline-1 job-11; do
     close_to "small $j: table $c" "$(cell "$W/s/table.csv" "$j" "$c")" "$want"
   done
 done
+
+echo "== --job-files json and none: the same table, ranking and plots"
+for m in json none; do
+  "$DT" study "$W/small.json" --out "$W/s-$m" --quiet --job-files $m; expect "--job-files $m exit" $? 0
+  for f in table.csv table.json ranking.json $(cd "$W/s" && ls plots/*); do
+    cmp -s "$W/s/$f" "$W/s-$m/$f" && ok || bad "--job-files $m: $f differs"
+  done
+done
+expect "--job-files json: a folder" "$(ls "$W/s-json/jobs/job-5")" "job.json"
+"$DT" diagnose "$W/s-json/jobs/job-5" > /dev/null; expect "--job-files json: diagnose" $? 0
+[ ! -e "$W/s-none/jobs" ] && ok || bad "--job-files none made jobs/"
+"$DT" study "$W/small.json" --out "$W/s-bad" --job-files all 2> "$W/err"; expect "--job-files all" $? 2
+has "--job-files all: message" "$W/err" "--job-files wants tsa, json or none, not 'all'"
 
 echo "== identical jobs"
 echo '{"base":{"output":{"duration":0.3,"discard":0.1}},"factors":[{"path":"params.engine.speed_rpm","values":[800,1000]}]}' > "$W/dup.json"
