@@ -25,6 +25,12 @@
 #define q srv_store_q_
 #define run srv_store_run_
 
+/* Column i of the row as text into out (NULL: ""). */
+static void col_copy(srv_stmt *s, int i, char *out, size_t n) {
+    const char *t = srv_stmt_col_text(s, i);
+    snprintf(out, n, "%s", t ? t : "");
+}
+
 /* The live node holding id (heartbeat within its lease, not left) into *live: 1, 0 when the
  * row is gone or dead by now, -1 on a store error. Inside register's transaction. */
 static int read_live(srv_db *db, const char *id, srv_node_live *live) {
@@ -37,13 +43,9 @@ static int read_live(srv_db *db, const char *id, srv_node_live *live) {
     srv_stmt *s = q(db, sql, "s", id);
     int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
     if (rc == SRV_DB_ROW) {
-        const char *t;
-        t = srv_stmt_col_text(s, 0);
-        snprintf(live->host, sizeof live->host, "%s", t ? t : "");
-        t = srv_stmt_col_text(s, 1);
-        snprintf(live->started_at, sizeof live->started_at, "%s", t ? t : "");
-        t = srv_stmt_col_text(s, 2);
-        snprintf(live->heartbeat_at, sizeof live->heartbeat_at, "%s", t ? t : "");
+        col_copy(s, 0, live->host, sizeof live->host);
+        col_copy(s, 1, live->started_at, sizeof live->started_at);
+        col_copy(s, 2, live->heartbeat_at, sizeof live->heartbeat_at);
         live->dead_in_ms = srv_stmt_col_int(s, 3);
     }
     srv_stmt_free(s);
@@ -248,15 +250,10 @@ int srv_store_nodes(srv_store *st, srv_node_row *rows, int cap) {
         while (n < cap && (rc = srv_stmt_step(s)) == SRV_DB_ROW) {
             srv_node_row *r = &rows[n++];
             memset(r, 0, sizeof *r);
-            const char *t;
-            t = srv_stmt_col_text(s, 0);
-            snprintf(r->id, sizeof r->id, "%s", t ? t : "");
-            t = srv_stmt_col_text(s, 1);
-            snprintf(r->host, sizeof r->host, "%s", t ? t : "");
-            t = srv_stmt_col_text(s, 2);
-            snprintf(r->started_at, sizeof r->started_at, "%s", t ? t : "");
-            t = srv_stmt_col_text(s, 3);
-            snprintf(r->heartbeat_at, sizeof r->heartbeat_at, "%s", t ? t : "");
+            col_copy(s, 0, r->id, sizeof r->id);
+            col_copy(s, 1, r->host, sizeof r->host);
+            col_copy(s, 2, r->started_at, sizeof r->started_at);
+            col_copy(s, 3, r->heartbeat_at, sizeof r->heartbeat_at);
             r->workers = (int)srv_stmt_col_int(s, 4);
             r->busy = (int)srv_stmt_col_int(s, 5);
             r->jobs_done = srv_stmt_col_int(s, 6);

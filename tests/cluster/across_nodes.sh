@@ -41,7 +41,6 @@ LONG='{"scenario":"local","output":{"duration":30,"discard":29.9},"label":"cance
 http POST "$A/v1/jobs" "$LONG"
 [ "$code" = 202 ] || { echo "FAIL: POST: $code $body"; exit 1; }
 id=$(jq_ "$body" "j->>'id'")
-running_on() { r=$(q "SELECT node FROM jobs WHERE id = '$1' AND state = 'running'"); [ -n "$r" ]; }
 wait_for 120 "job $id running" running_on "$id" || exit 1
 runner=$r
 case $runner in a) via=b ;; *) via=a ;; esac
@@ -51,7 +50,6 @@ sleep 0.5                              # well into the run
 http POST "$(url_of $via)/v1/jobs/$id/cancel"
 tc=$(now)
 [ "$code" = 202 ] || fail "cancel through node $via: $code $body"
-state_is() { http GET "$1/v1/jobs/$2"; [ "$code" = 200 ] && [ "$(jq_ "$body" "j->>'state'")" = "$3" ]; }
 wait_for 20 "job $id cancelled (running on $runner, cancelled through $via)" state_is "$(url_of $via)" "$id" cancelled &&
   echo "   running on node $runner, cancelled through node $via: cancelled $(since "$tc") s after the 202"
 grep -q "job $id running -> cancelled" "$work/$runner.log" || fail "node $runner's log does not say it cancelled $id"

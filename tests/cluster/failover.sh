@@ -34,7 +34,6 @@ REF=$(node_url ref)
 http POST "$REF/v1/jobs" "$BODY"
 [ "$code" = 202 ] || { echo "FAIL: reference POST: $code $body"; exit 1; }
 ref_id=$(jq_ "$body" "j->>'id'")
-state_is() { http GET "$1/v1/jobs/$2"; [ "$code" = 200 ] && [ "$(jq_ "$body" "j->>'state'")" = "$3" ]; }
 wait_for 300 "the reference job succeeded" state_is "$REF" "$ref_id" succeeded || exit 1
 http GET "$REF/v1/jobs/$ref_id"
 ref_job=$body
@@ -58,18 +57,13 @@ same_results() {   # URL ID: the job's results are the reference's
     { fail "job $2: signal samples differ from the single-node run's ($(diff "$work/ref.sums" "$work/got.sums" | grep -c '^>') of $(echo "$signals" | wc -w))"; ok=1; }
   return $ok
 }
-running_on() { r=$(q "SELECT node FROM jobs WHERE id = '$1' AND state = 'running'"); [ -n "$r" ]; }
 
 for phase in $PHASE; do
   say "$phase: kill -9 of the node running the job"
   node_start a --workers 1 --lease $LEASE
   node_start b --workers 1 --lease $LEASE
-  http POST "$(node_url a)/v1/jobs" "$BODY"
-  [ "$code" = 202 ] || { fail "POST: $code $body"; break; }
-  id=$(jq_ "$body" "j->>'id'")
-  wait_for 120 "job $id running" running_on "$id" || break
+  job_running "$(node_url a)" "$BODY" || break
   victim=$r
-  case $victim in a) other=b ;; *) other=a ;; esac
   node_kill9 "$victim"
   tk=$(now)
   echo "   job $id was running on node $victim: killed"

@@ -17,6 +17,8 @@
 #   same_json A B PATH         two JSON texts equal at PATH, but for solver.wall_seconds
 #   http METHOD URL [BODY] [HEADER...]   sets $code, $body, $headers (curl)
 #   wait_for SECONDS WHAT CMD...         until CMD succeeds; fails the test naming WHAT
+#   state_is URL ID STATE, running_on ID (sets $r, the node)   conditions for wait_for
+#   job_running URL BODY       POST, then running: sets $id, $r (its node), $other
 #   check COND-STATUS MESSAGE / fail MESSAGE   count a failure (the test goes on)
 #   finish                     exit status and the summary line
 # The helpers' own variables start with _ (sh has no locals: a caller's $n or $u stays its).
@@ -138,6 +140,20 @@ wait_for() {   # SECONDS WHAT CMD...: 0 when CMD succeeded in time, else 1 (and 
     fi
     sleep 0.05
   done
+}
+
+# state_is URL ID STATE: the job's state, asked of URL, is STATE (for wait_for)
+state_is() { http GET "$1/v1/jobs/$2"; [ "$code" = 200 ] && [ "$(jq_ "$body" "j->>'state'")" = "$3" ]; }
+# running_on ID: the job runs, on node $r (the store's jobs.node)
+running_on() { r=$(q "SELECT node FROM jobs WHERE id = '$1' AND state = 'running'"); [ -n "$r" ]; }
+# job_running URL BODY: POSTs the job (sets $id) and waits until it runs (sets $r, its node,
+# and $other, the other of nodes a and b); 1 (a failure counted) when either does not happen
+job_running() {
+  http POST "$1/v1/jobs" "$2"
+  [ "$code" = 202 ] || { fail "POST: $code $body"; return 1; }
+  id=$(jq_ "$body" "j->>'id'")
+  wait_for 120 "job $id running" running_on "$id" || return 1
+  case $r in a) other=b ;; *) other=a ;; esac
 }
 
 finish() {

@@ -21,8 +21,6 @@ body() { echo '{"scenario":"local","output":{"duration":6,"discard":'"$1"'},"lab
 pg_up
 node_start a --workers 1 --lease $LEASE
 node_start b --workers 1 --lease $LEASE
-state_is() { http GET "$1/v1/jobs/$2"; [ "$code" = 200 ] && [ "$(jq_ "$body" "j->>'state'")" = "$3" ]; }
-running_on() { r=$(q "SELECT node FROM jobs WHERE id = '$1' AND state = 'running'"); [ -n "$r" ]; }
 # serve_again ID LOG: a serve under --node-id ID; its exit status (0 if it started: then killed)
 serve_again() {
   timeout 120 "$BIN" serve --listen 127.0.0.1:0 --db "$PGURL" --node-id "$1" --workers 1 \
@@ -47,10 +45,7 @@ refused_ok() {   # LOG ID RC: the refusal's status and message
 }
 
 say "1. a second start under a live node's id"
-http POST "$(node_url a)/v1/jobs" "$(body 5.5)"
-[ "$code" = 202 ] || { fail "POST: $code $body"; finish; }
-id=$(jq_ "$body" "j->>'id'")
-wait_for 120 "job $id running" running_on "$id" || finish
+job_running "$(node_url a)" "$(body 5.5)" || finish
 victim=$r
 row_before=$(q "SELECT host, started_at, left_at IS NULL FROM nodes WHERE id = '$victim'")
 job_before=$(q "SELECT node, attempts FROM jobs WHERE id = '$id'")
@@ -73,20 +68,14 @@ wait_for 300 "job $id succeeded" state_is "$(node_url a)" "$id" succeeded
   fail "job $id ran again (attempts|on its node: $(q "SELECT attempts, node FROM jobs WHERE id = '$id'"))"
 
 say "2. a cancel asked on the other node"
-http POST "$(node_url a)/v1/jobs" "$(body 5.4)"
-id=$(jq_ "$body" "j->>'id'")
-wait_for 120 "job $id running" running_on "$id" || finish
-case $r in a) other=b ;; *) other=a ;; esac
+job_running "$(node_url a)" "$(body 5.4)" || finish
 http POST "$(node_url "$other")/v1/jobs/$id/cancel"
 [ "$code" = 202 ] || fail "cancel: $code $body"
 wait_for 60 "job $id cancelled (asked on node $other, running on $r)" state_is "$(node_url "$other")" "$id" cancelled
 
 say "3. kill -9 of the node running a job, then a start under its id"
-http POST "$(node_url a)/v1/jobs" "$(body 5.3)"
-id=$(jq_ "$body" "j->>'id'")
-wait_for 120 "job $id running" running_on "$id" || finish
+job_running "$(node_url a)" "$(body 5.3)" || finish
 victim=$r
-case $victim in a) other=b ;; *) other=a ;; esac
 node_kill9 "$victim"
 tk=$(now)
 NOW_MS="CAST(extract(epoch FROM clock_timestamp()) * 1000 AS BIGINT)"

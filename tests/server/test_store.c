@@ -32,6 +32,19 @@ static void sleep_s(double s) {
     nanosleep(&ts, NULL);
 }
 
+/* Registers st as node id (host "host-ID", started at started): register's answer. */
+static int register_node(srv_store *st, const char *id, const char *started, int workers,
+                         double lease, srv_node_live *live) {
+    srv_node_info n;
+    memset(&n, 0, sizeof n);
+    snprintf(n.id, sizeof n.id, "%s", id);
+    snprintf(n.host, sizeof n.host, "host-%s", id);
+    snprintf(n.started_at, sizeof n.started_at, "%s", started);
+    n.workers = workers;
+    n.lease = lease;
+    return srv_store_node_register(st, &n, live);
+}
+
 static srv_store *open_node(const char *where, const char *node, double lease) {
     char err[1024];
     srv_store *st = srv_store_open(where, 4, err, sizeof err);
@@ -39,16 +52,7 @@ static srv_store *open_node(const char *where, const char *node, double lease) {
         fprintf(stderr, "[%s] cannot open the store: %s\n", engine, err);
         exit(1);
     }
-    if (node) {
-        srv_node_info n;
-        memset(&n, 0, sizeof n);
-        snprintf(n.id, sizeof n.id, "%s", node);
-        snprintf(n.host, sizeof n.host, "host-%s", node);
-        snprintf(n.started_at, sizeof n.started_at, "%s", T);
-        n.workers = 2;
-        n.lease = lease;
-        CHECK(srv_store_node_register(st, &n, NULL) == 0);
-    }
+    if (node) CHECK(register_node(st, node, T, 2, lease, NULL) == 0);
     return st;
 }
 
@@ -502,19 +506,6 @@ static void leases(srv_store *a, srv_store *b) {
     srv_store_close(b2);
 }
 
-/* register of id on st (started at started): its answer, *live filled when refused. */
-static int register_as(srv_store *st, const char *id, const char *started, double lease,
-                       srv_node_live *live) {
-    srv_node_info n;
-    memset(&n, 0, sizeof n);
-    snprintf(n.id, sizeof n.id, "%s", id);
-    snprintf(n.host, sizeof n.host, "host-%s", started);
-    snprintf(n.started_at, sizeof n.started_at, "%s", started);
-    n.workers = 1;
-    n.lease = lease;
-    return srv_store_node_register(st, &n, live);
-}
-
 static srv_store *open_plain(void) { return open_node(where_of_test, NULL, 0); }
 
 /* The nodes row of id as srv_store_nodes shows it; 0 when it has none. */
@@ -537,7 +528,7 @@ typedef struct {
 static void *reg_thread(void *p) {
     reg_race *r = p;
     srv_node_live live;
-    r->rc = register_as(r->st, "dupR", r->started, 30, &live);
+    r->rc = register_node(r->st, "dupR", r->started, 1, 30, &live);
     return NULL;
 }
 
@@ -549,7 +540,7 @@ static void *reg_thread(void *p) {
 static void node_ids(void) {
     const char *T1 = "2026-12-15T10:00:01.000Z", *T2 = "2026-12-15T10:00:02.000Z";
     srv_store *x = open_plain(), *y = open_plain();
-    CHECK_EQ_INT(register_as(x, "dupA", T1, 30, NULL), 0);
+    CHECK_EQ_INT(register_node(x, "dupA", T1, 1, 30, NULL), 0);
     char *req = NULL, s[16];
     size_t len;
     long long cx = 0;
@@ -558,8 +549,8 @@ static void node_ids(void) {
     free(req);
     srv_node_live live;
     memset(&live, 0, sizeof live);
-    CHECK_EQ_INT(register_as(y, "dupA", T2, 30, &live), SRV_NODE_LIVE);
-    CHECK_MSG(!strcmp(live.host, "host-2026-12-15T10:00:01.000Z") && !strcmp(live.started_at, T1),
+    CHECK_EQ_INT(register_node(y, "dupA", T2, 1, 30, &live), SRV_NODE_LIVE);
+    CHECK_MSG(!strcmp(live.host, "host-dupA") && !strcmp(live.started_at, T1),
               "[%s] the live node named as %s started %s", engine, live.host, live.started_at);
     CHECK_MSG(live.dead_in_ms > 0 && live.dead_in_ms <= 30000, "[%s] dead in %lld ms", engine,
               live.dead_in_ms);
@@ -573,7 +564,7 @@ static void node_ids(void) {
     CHECK(srv_store_end(x, "dup1", cx, "failed", "done with", T, 1) == 1);
     /* a left node's id is taken */
     CHECK_EQ_INT(srv_store_node_leave(x), 0);
-    CHECK_EQ_INT(register_as(y, "dupA", T2, 30, NULL), 0);
+    CHECK_EQ_INT(register_node(y, "dupA", T2, 1, 30, NULL), 0);
     CHECK(node_row(y, "dupA", &row) && row.alive && !strcmp(row.started_at, T2));
     CHECK_EQ_INT(srv_store_heartbeat(x, 0, 0, NULL, NULL), SRV_NODE_TAKEN);
     srv_store_close(x);
@@ -581,12 +572,12 @@ static void node_ids(void) {
     /* a dead node's id is taken (lease 0.1 s lapsed) and its running job handed over */
     x = open_plain();
     y = open_plain();
-    CHECK_EQ_INT(register_as(x, "dupB", T1, 0.1, NULL), 0);
+    CHECK_EQ_INT(register_node(x, "dupB", T1, 1, 0.1, NULL), 0);
     CHECK(insert(x, "dup2", "{}", NULL, NULL) == SRV_OK);
     CHECK(srv_store_claim(x, "dup2", T, &req, &len, &cx) == 1);
     free(req);
     sleep_s(0.3);
-    CHECK_EQ_INT(register_as(y, "dupB", T2, 30, NULL), 0);
+    CHECK_EQ_INT(register_node(y, "dupB", T2, 1, 30, NULL), 0);
     CHECK(!strcmp(state_of(y, "dup2", s), "queued"));
     /* the old holder came back: it renews nothing and its leave leaves y's row alone */
     CHECK_EQ_INT(srv_store_heartbeat(x, 1, 0, NULL, NULL), SRV_NODE_TAKEN);
