@@ -44,6 +44,9 @@
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
+#if defined(__SANITIZE_ADDRESS__)
+#include <sanitizer/lsan_interface.h>
+#endif
 
 #define PROG "drivetrain study"
 
@@ -721,6 +724,11 @@ done:
     free(w.dup);
     free(w.error);
     api_study_free(s);
+#if defined(__SANITIZE_ADDRESS__)
+    /* Under ASan: check for leaks now, before libOSMesa's atexit teardown makes Mesa's own
+     * state unreachable (see tests/lsan.supp). */
+    __lsan_do_leak_check();
+#endif
     cli_guard_end(&g); /* a signal that came ends the process now, by that signal */
     return status;
 }
