@@ -217,7 +217,7 @@ long long srv_store_db_bytes(srv_store *st);
  * (node and claim number, the job's attempts when it was claimed), so a late finisher
  * loses cleanly. SQLite has one node, PostgreSQL any number. */
 typedef struct {
-    char id[40];          /* unique per process start: host-pid-random */
+    char id[40];          /* --node-id, or host-pid-random; one live node per id */
     char host[128];
     char started_at[32];
     int workers;
