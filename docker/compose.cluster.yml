@@ -47,8 +47,10 @@ x-node-env: &node-env
   DRIVETRAIN_LEASE: "${DRIVETRAIN_LEASE:-30}"
   DRIVETRAIN_GRACE: "${DRIVETRAIN_GRACE:-20}"
   # No DRIVETRAIN_NODE_ID: each start of a node is a new node in /v1/nodes (HOST-PID-RANDOM,
-  # the host being the container's). A fixed id works too: a node restarted under it gives
-  # up its earlier life's claims at once (tests/cluster's cluster_failover_same_id).
+  # the host being the container's). A fixed id works too, but an id belongs to one live node:
+  # a restart under it is refused (exit 1) until the earlier life's lease has lapsed, then
+  # takes its claims over (restart: unless-stopped retries; tests/cluster's
+  # cluster_failover_same_id).
 
 services:
   postgres:
