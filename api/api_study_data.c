@@ -191,6 +191,13 @@ size_t api_study_data_columns(const api_study_data *d) { return d->ncol; }
 
 int api_study_data_add_vector(api_study_data *d, const char *id, const char *state,
                               long long index, const double *vec) {
+    if (api_study_data_add_values(d, id, state, index, NULL)) return -1;
+    api_study_data_pick(d, vec, d->v + (d->nrows - 1) * d->ncol);
+    return 0;
+}
+
+int api_study_data_add_values(api_study_data *d, const char *id, const char *state,
+                              long long index, const double *vals) {
     if (d->nrows == d->cap) {
         size_t cap = d->cap ? d->cap * 2 : 64;
         row *nr = realloc(d->rows, cap * sizeof *nr);
@@ -206,8 +213,7 @@ int api_study_data_add_vector(api_study_data *d, const char *id, const char *sta
     snprintf(r->state, sizeof r->state, "%s", state);
     r->index = index;
     double *v = d->v + d->nrows * d->ncol;
-    for (size_t c = 0; c < d->ncol; c++)
-        v[c] = vec && d->col[c].layout >= 0 ? vec[d->col[c].layout] : NAN;
+    for (size_t c = 0; c < d->ncol; c++) v[c] = vals ? vals[c] : NAN;
     d->nrows++;
     d->sorted = 0;
     return 0;
@@ -279,11 +285,7 @@ static void column_name(const column *k, char *buf, size_t len) {
         snprintf(buf, len, "%s.%s.%s", sig, dt_shaft_name(k->shaft), k->name);
 }
 
-typedef struct {
-    char *p;
-    size_t len, cap;
-    int oom;
-} buf;
+typedef api_text buf;
 
 static void put(buf *b, const char *s, size_t n) {
     if (b->oom) return;
@@ -342,13 +344,13 @@ static void put_str(buf *b, const char *s, int json) {
     put(b, "\"", 1);
 }
 
-/* Factor i's value at row r (a design job): number or string into the buffer. */
-static void put_factor(buf *b, const api_study_data *d, const row *r, size_t i, int json) {
-    if (r->index < 0) {
+/* Factor i's value at a design job's row (index): number or string into the buffer. */
+static void put_factor(buf *b, const api_study_data *d, long long index, size_t i, int json) {
+    if (index < 0) {
         if (json) puts_(b, "null");
         return;
     }
-    size_t p = (size_t)r->index / api_study_replicates(d->s);
+    size_t p = (size_t)index / api_study_replicates(d->s);
     if (api_study_factor_numeric(d->s, i)) {
         put_num(b, api_study_value_number(d->s, p, i), json);
         return;
@@ -358,57 +360,79 @@ static void put_factor(buf *b, const api_study_data *d, const row *r, size_t i, 
     cJSON_Delete(v);
 }
 
-static char *table(api_study_data *d, int json, size_t *len) {
-    sort_rows(d);
-    buf b = {0};
-    const size_t nf = api_study_nfactors(d->s), reps = api_study_replicates(d->s);
+void api_study_table_head(const api_study_data *d, int json, api_text *b) {
+    const size_t nf = api_study_nfactors(d->s);
     char name[160];
-    puts_(&b, json ? "{\"columns\":[\"job\",\"state\",\"baseline\",\"replicate\""
-                   : "job,state,baseline,replicate");
+    puts_(b, json ? "{\"columns\":[\"job\",\"state\",\"baseline\",\"replicate\""
+                  : "job,state,baseline,replicate");
     for (size_t i = 0; i < nf; i++) {
-        put(&b, ",", 1);
-        put_str(&b, api_study_factor_path(d->s, i), json);
+        put(b, ",", 1);
+        put_str(b, api_study_factor_path(d->s, i), json);
     }
     for (size_t c = 0; c < d->ncol; c++) {
         column_name(&d->col[c], name, sizeof name);
-        put(&b, ",", 1);
-        put_str(&b, name, json);
+        put(b, ",", 1);
+        put_str(b, name, json);
     }
-    if (json) {
-        puts_(&b, "],\"index\":[");
-        for (size_t r = 0; r < d->nrows; r++) {
-            char t[32];
-            snprintf(t, sizeof t, "%s%zu", r ? "," : "", r);
-            puts_(&b, t);
-        }
-        puts_(&b, "],\"data\":[");
-    } else {
-        puts_(&b, "\r\n");
+    puts_(b, json ? "],\"index\":[" : "\r\n");
+}
+
+void api_study_table_index(int json, size_t from, size_t to, api_text *b) {
+    for (size_t r = from; json && r < to && !b->oom; r++) {
+        char t[32];
+        snprintf(t, sizeof t, "%s%zu", r ? "," : "", r);
+        puts_(b, t);
     }
+}
+
+void api_study_table_middle(int json, api_text *b) {
+    if (json) puts_(b, "],\"data\":[");
+}
+
+void api_study_table_row(const api_study_data *d, int json, size_t r, const char *id,
+                         const char *state, long long index, const double *v, api_text *b) {
+    const size_t nf = api_study_nfactors(d->s), reps = api_study_replicates(d->s);
+    if (json) puts_(b, r ? ",[" : "[");
+    put_str(b, id, json);
+    put(b, ",", 1);
+    put_str(b, state, json);
+    puts_(b, index < 0 ? ",1," : ",0,");
+    long long rep = index < 0 ? -1 - index : index % (long long)reps;
+    if (reps > 1)
+        put_num(b, (double)(rep + 1), json);
+    else if (json)
+        puts_(b, "null");
+    for (size_t i = 0; i < nf; i++) {
+        put(b, ",", 1);
+        put_factor(b, d, index, i, json);
+    }
+    for (size_t c = 0; c < d->ncol; c++) {
+        put(b, ",", 1);
+        put_num(b, v[c], json);
+    }
+    puts_(b, json ? "]" : "\r\n");
+}
+
+void api_study_table_tail(int json, api_text *b) {
+    if (json) puts_(b, "]}");
+}
+
+void api_study_data_pick(const api_study_data *d, const double *vec, double *v) {
+    for (size_t c = 0; c < d->ncol; c++)
+        v[c] = vec && d->col[c].layout >= 0 ? vec[d->col[c].layout] : NAN;
+}
+
+static char *table(api_study_data *d, int json, size_t *len) {
+    sort_rows(d);
+    buf b = {0};
+    api_study_table_head(d, json, &b);
+    api_study_table_index(json, 0, d->nrows, &b);
+    api_study_table_middle(json, &b);
     for (size_t r = 0; r < d->nrows && !b.oom; r++) {
         const row *w = &d->rows[r];
-        if (json) puts_(&b, r ? ",[" : "[");
-        put_str(&b, w->id, json);
-        put(&b, ",", 1);
-        put_str(&b, w->state, json);
-        puts_(&b, w->index < 0 ? ",1," : ",0,");
-        long long rep = w->index < 0 ? -1 - w->index : w->index % (long long)reps;
-        if (reps > 1)
-            put_num(&b, (double)(rep + 1), json);
-        else if (json)
-            puts_(&b, "null");
-        for (size_t i = 0; i < nf; i++) {
-            put(&b, ",", 1);
-            put_factor(&b, d, w, i, json);
-        }
-        const double *v = d->v + r * d->ncol;
-        for (size_t c = 0; c < d->ncol; c++) {
-            put(&b, ",", 1);
-            put_num(&b, v[c], json);
-        }
-        puts_(&b, json ? "]" : "\r\n");
+        api_study_table_row(d, json, r, w->id, w->state, w->index, d->v + r * d->ncol, &b);
     }
-    if (json) puts_(&b, "]}");
+    api_study_table_tail(json, &b);
     if (b.oom) {
         free(b.p);
         return NULL;

@@ -44,6 +44,9 @@ void api_indicator_vector(const cJSON *summary, double *v);
  * summary: the same numbers, without reading JSON. 0, or -1 out of memory. */
 int api_study_data_add_vector(api_study_data *d, const char *id, const char *state,
                               long long index, const double *v);
+/* The same with the job's values per column (api_study_data_pick; NULL: none). */
+int api_study_data_add_values(api_study_data *d, const char *id, const char *state,
+                              long long index, const double *vals);
 /* Adds one job: index >= 0 job j of the design, -1-r the baseline's replicate r; summary
  * (borrowed, may be NULL: no values) its summary object. 0, or -1 out of memory. */
 int api_study_data_add(api_study_data *d, const char *id, const char *state, long long index,
@@ -55,6 +58,28 @@ int api_study_data_add(api_study_data *d, const char *id, const char *state, lon
  * *len its length; NULL when out of memory. */
 char *api_study_data_csv(const api_study_data *d, size_t *len);
 char *api_study_data_json(const api_study_data *d, size_t *len);
+/* A growing text: p NUL-terminated (NULL before the first write), len bytes; oom set when a
+ * write failed, after which nothing more is written. The owner free()s p. */
+typedef struct {
+    char *p;
+    size_t len, cap;
+    int oom;
+} api_text;
+/* The table in pieces, for a caller that streams it (api_study_data_csv / _json are made of
+ * the same pieces, so the bytes agree): the head (column names; JSON: up to its "index"),
+ * JSON's index numbers [from, to) (nothing for CSV), the middle (JSON: up to its "data"),
+ * each row r = 0, 1, ... in table order with its values per column (vals: one per column,
+ * NaN = none), the tail. Each appends to out. */
+void api_study_table_head(const api_study_data *d, int json, api_text *out);
+void api_study_table_index(int json, size_t from, size_t to, api_text *out);
+void api_study_table_middle(int json, api_text *out);
+void api_study_table_row(const api_study_data *d, int json, size_t r, const char *id,
+                         const char *state, long long index, const double *vals,
+                         api_text *out);
+void api_study_table_tail(int json, api_text *out);
+/* d's columns out of a job's indicator vector (API_IND_VECTOR doubles; NULL: none) into vals
+ * (api_study_data_columns of them). */
+void api_study_data_pick(const api_study_data *d, const double *vec, double *vals);
 /* The ranking object: {"study","points","replicates","factors","x","sort","ranking":[...]}
  * with the top entries (0: all). Returns new memory (cJSON_Delete), NULL out of memory. */
 cJSON *api_study_data_ranking(const api_study_data *d, const char *study_id, size_t top);

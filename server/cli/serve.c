@@ -37,7 +37,7 @@ typedef struct {
     char db[1024];
     char token_file[1024];
     char allow_hosts[1024]; /* comma-separated; --allow-hosts adds to it */
-    int workers, http_threads;
+    int workers, http_threads, max_heavy;
     long queue_size;
     double grace, job_timeout, max_duration;
     long max_samples;
@@ -71,6 +71,9 @@ static void usage(FILE *f) {
             "                                               finish before going back to queued (10)\n"
             "  --queue-size N       DRIVETRAIN_QUEUE_SIZE   waiting jobs before 503 (1000)\n"
             "  --http-threads N     DRIVETRAIN_HTTP_THREADS HTTP thread pool (4)\n"
+            "  --max-heavy N        DRIVETRAIN_MAX_HEAVY    study tables, rankings and plots\n"
+            "                                               served at once; more get 503 with\n"
+            "                                               Retry-After (2)\n"
             "  --job-timeout S      DRIVETRAIN_JOB_TIMEOUT  wall seconds per run, then failed (300)\n"
             "  --max-duration S     DRIVETRAIN_MAX_DURATION simulated seconds per job (30)\n"
             "  --max-samples N      DRIVETRAIN_MAX_SAMPLES  kept samples per signal (600000)\n"
@@ -119,6 +122,11 @@ static int set_option(config *c, const char *name, const char *v) {
         c->http_threads = (int)l;
         return 0;
     }
+    if (!strcmp(name, "max-heavy")) {
+        if (parse_long(v, 1, 64, &l)) return -1;
+        c->max_heavy = (int)l;
+        return 0;
+    }
     if (!strcmp(name, "allow-hosts")) {
         size_t used = strlen(c->allow_hosts);
         int k = snprintf(c->allow_hosts + used, sizeof c->allow_hosts - used, "%s%s",
@@ -148,7 +156,7 @@ static const char *const option_names[] = {"listen",      "db",          "worker
                                            "token-file",  "grace",       "queue-size",
                                            "http-threads", "job-timeout", "max-duration",
                                            "max-samples", "max-study-jobs", "allow-hosts",
-                                           "lease",       "node-id"};
+                                           "lease",       "node-id",     "max-heavy"};
 
 static int configure(config *c, int argc, char **argv) {
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
@@ -156,6 +164,7 @@ static int configure(config *c, int argc, char **argv) {
                   .db = "./var/drivetrain.db",
                   .workers = cores > 0 ? (int)cores : 1,
                   .http_threads = 4,
+                  .max_heavy = SRV_MAX_HEAVY_DEFAULT,
                   .queue_size = 1000,
                   .grace = 10,
                   .job_timeout = 300,
@@ -400,7 +409,8 @@ int cmd_serve(int argc, char **argv) {
         return 1;
     }
     srv_ctx ctx = {st, q, {(size_t)c.max_samples, c.max_duration, c.job_timeout, token,
-                           (size_t)c.max_study_jobs, c.allow_hosts[0] ? c.allow_hosts : NULL},
+                           (size_t)c.max_study_jobs, c.allow_hosts[0] ? c.allow_hosts : NULL,
+                           c.max_heavy},
                    node.id};
     int bound = 0;
     srv_http *h = srv_http_start(&ctx, host, port, c.http_threads, &bound, err, sizeof err);

@@ -40,45 +40,47 @@ struct srv_http {
     struct MHD_Daemon *d;
     srv_ctx *ctx;
     char listen_host[256]; /* the --listen host: a name the Host header may carry */
+    atomic_int heavy;      /* heavy requests in progress (limits.max_heavy at most) */
 };
 
 typedef void (*handler_fn)(srv_req *, srv_resp *);
 typedef struct {
     const char *method, *pattern; /* pattern segments "{}" match one non-empty segment */
     handler_fn fn;
+    int heavy; /* costs in proportion to stored data: counted against max_heavy */
 } route;
 
 static const route routes[] = {
-    {"POST", "/v1/jobs", route_jobs_create},
-    {"GET", "/v1/jobs", route_jobs_list},
-    {"GET", "/v1/jobs/{}", route_job_get},
-    {"DELETE", "/v1/jobs/{}", route_job_delete},
-    {"POST", "/v1/jobs/{}/cancel", route_job_cancel},
-    {"GET", "/v1/jobs/{}/signals", route_signals_list},
-    {"GET", "/v1/jobs/{}/signals/{}", route_signal_get},
-    {"GET", "/v1/jobs/{}/spectra/{}", route_spectrum_get},
-    {"GET", "/v1/model", route_model},
-    {"POST", "/v1/modal", route_modal},
-    {"GET", "/v1/openapi.json", route_openapi},
-    {"GET", "/healthz", route_healthz},
-    {"GET", "/metrics", route_metrics},
-    {"GET", "/v1/nodes", route_nodes},
-    {"GET", "/v1/jobs/{}/plots/{}", route_plot},
-    {"GET", "/v1/jobs/{}/tsa/{}", route_tsa_get},
-    {"GET", "/v1/jobs/{}/lines/{}", route_lines_get},
-    {"GET", "/v1/compare", route_compare},
-    {"POST", "/v1/studies", route_studies_create},
-    {"GET", "/v1/studies", route_studies_list},
-    {"GET", "/v1/studies/{}", route_study_get},
-    {"DELETE", "/v1/studies/{}", route_study_delete},
-    {"POST", "/v1/studies/{}/cancel", route_study_cancel},
-    {"GET", "/v1/studies/{}/table", route_study_table},
-    {"GET", "/v1/studies/{}/ranking", route_study_ranking},
-    {"GET", "/v1/studies/{}/plots/{}/{}", route_study_plot},
-    {"GET", "/", route_index},
-    {"GET", "/app.js", route_web_asset},
-    {"GET", "/style.css", route_web_asset},
-    {"GET", "/favicon.svg", route_web_asset},
+    {"POST", "/v1/jobs", route_jobs_create, 0},
+    {"GET", "/v1/jobs", route_jobs_list, 0},
+    {"GET", "/v1/jobs/{}", route_job_get, 0},
+    {"DELETE", "/v1/jobs/{}", route_job_delete, 0},
+    {"POST", "/v1/jobs/{}/cancel", route_job_cancel, 0},
+    {"GET", "/v1/jobs/{}/signals", route_signals_list, 0},
+    {"GET", "/v1/jobs/{}/signals/{}", route_signal_get, 0},
+    {"GET", "/v1/jobs/{}/spectra/{}", route_spectrum_get, 0},
+    {"GET", "/v1/model", route_model, 0},
+    {"POST", "/v1/modal", route_modal, 0},
+    {"GET", "/v1/openapi.json", route_openapi, 0},
+    {"GET", "/healthz", route_healthz, 0},
+    {"GET", "/metrics", route_metrics, 0},
+    {"GET", "/v1/nodes", route_nodes, 0},
+    {"GET", "/v1/jobs/{}/plots/{}", route_plot, 0},
+    {"GET", "/v1/jobs/{}/tsa/{}", route_tsa_get, 0},
+    {"GET", "/v1/jobs/{}/lines/{}", route_lines_get, 0},
+    {"GET", "/v1/compare", route_compare, 0},
+    {"POST", "/v1/studies", route_studies_create, 0},
+    {"GET", "/v1/studies", route_studies_list, 0},
+    {"GET", "/v1/studies/{}", route_study_get, 0},
+    {"DELETE", "/v1/studies/{}", route_study_delete, 0},
+    {"POST", "/v1/studies/{}/cancel", route_study_cancel, 0},
+    {"GET", "/v1/studies/{}/table", route_study_table, 1},
+    {"GET", "/v1/studies/{}/ranking", route_study_ranking, 1},
+    {"GET", "/v1/studies/{}/plots/{}/{}", route_study_plot, 1},
+    {"GET", "/", route_index, 0},
+    {"GET", "/app.js", route_web_asset, 0},
+    {"GET", "/style.css", route_web_asset, 0},
+    {"GET", "/favicon.svg", route_web_asset, 0},
 };
 
 /* MAX_DISCARD: bytes of an over-limit chunked body dropped before the connection is cut.
@@ -98,6 +100,7 @@ typedef struct {
     int overloaded;
     size_t held; /* bytes counted in inflight_bytes */
     int answered;
+    int heavy;   /* holds one of srv_http.heavy until the request completes */
 } conn_state;
 
 const char *srv_query(const srv_req *r, const char *name) {
@@ -110,10 +113,22 @@ const char *srv_header(const srv_req *r, const char *name) {
 
 void srv_resp_text(srv_resp *resp, int status, const char *ctype, char *body, size_t len) {
     free(resp->body);
+    if (resp->fill && resp->done) resp->done(resp->cls); /* a stream replaced: never sent */
+    resp->fill = NULL;
+    resp->done = NULL;
     resp->status = status;
     resp->content_type = ctype;
     resp->body = body;
     resp->len = len;
+}
+
+void srv_resp_stream(srv_resp *resp, int status, const char *ctype,
+                     long (*fill)(void *cls, char *buf, size_t max), void (*done)(void *cls),
+                     void *cls) {
+    srv_resp_text(resp, status, ctype, NULL, 0);
+    resp->fill = fill;
+    resp->done = done;
+    resp->cls = cls;
 }
 
 void srv_resp_json(srv_resp *resp, int status, cJSON *j) {
@@ -202,7 +217,22 @@ static int match(const char *pattern, char *const *seg, int nseg, srv_req *r) {
     return 1;
 }
 
-static void dispatch(srv_req *r, srv_resp *resp) {
+/* Takes one heavy slot (1), or none is free (0: a 503 naming the limit in resp). */
+static int heavy_take(srv_http *h, srv_resp *resp) {
+    const int max = h->ctx->limits.max_heavy > 0 ? h->ctx->limits.max_heavy
+                                                 : SRV_MAX_HEAVY_DEFAULT;
+    if (atomic_fetch_add(&h->heavy, 1) < max) return 1;
+    atomic_fetch_sub(&h->heavy, 1);
+    char d[240], m[80];
+    snprintf(d, sizeof d, "this node is serving its limit of %d heavy requests (study tables, "
+             "rankings and plots) at once; retry shortly", max);
+    snprintf(m, sizeof m, "at the limit of %d concurrent heavy requests", max);
+    srv_resp_problem(resp, 503, d, "max_heavy", m);
+    resp->retry_after = 2;
+    return 0;
+}
+
+static void dispatch(srv_http *h, conn_state *cs, srv_req *r, srv_resp *resp) {
     char *const *seg = r->target->seg;
     int nseg = r->target->nseg;
     const char *method = strcmp(r->method, "HEAD") ? r->method : "GET";
@@ -216,6 +246,10 @@ static void dispatch(srv_req *r, srv_resp *resp) {
             continue;
         }
         memcpy(r->params, probe.params, sizeof r->params);
+        if (routes[i].heavy) {
+            if (!heavy_take(h, resp)) return;
+            cs->heavy = 1; /* given back in on_completed, once the answer is sent */
+        }
         routes[i].fn(r, resp);
         return;
     }
@@ -227,11 +261,48 @@ static void dispatch(srv_req *r, srv_resp *resp) {
     srv_resp_problem(resp, 404, "no such resource", NULL, NULL);
 }
 
+typedef struct {
+    long (*fill)(void *cls, char *buf, size_t max);
+    void (*done)(void *cls);
+    void *cls;
+} stream;
+
+static ssize_t stream_read(void *cls, uint64_t pos, char *buf, size_t max) {
+    (void)pos;
+    stream *st = cls;
+    long n = st->fill(st->cls, buf, max);
+    return n > 0 ? (ssize_t)n : n == 0 ? MHD_CONTENT_READER_END_OF_STREAM
+                                       : MHD_CONTENT_READER_END_WITH_ERROR;
+}
+
+static void stream_free(void *cls) {
+    stream *st = cls;
+    if (st->done) st->done(st->cls);
+    free(st);
+}
+
+/* Streamed answers are written in blocks of this many bytes. */
+enum { STREAM_BLOCK = 64 << 10 };
+
 static enum MHD_Result send_resp(struct MHD_Connection *conn, conn_state *cs,
                                  const char *method, const char *url, srv_resp *resp) {
-    struct MHD_Response *mr = MHD_create_response_from_buffer(
-        resp->len, resp->body ? resp->body : (void *)"", resp->body ? MHD_RESPMEM_MUST_FREE
-                                                                      : MHD_RESPMEM_PERSISTENT);
+    struct MHD_Response *mr = NULL;
+    if (resp->fill) {
+        stream *st = malloc(sizeof *st);
+        if (st) *st = (stream){resp->fill, resp->done, resp->cls};
+        mr = st ? MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, STREAM_BLOCK, stream_read,
+                                                    st, stream_free)
+                : NULL;
+        if (!mr) {
+            free(st);
+            if (resp->done) resp->done(resp->cls);
+            return MHD_NO;
+        }
+    } else {
+        mr = MHD_create_response_from_buffer(resp->len, resp->body ? resp->body : (void *)"",
+                                             resp->body ? MHD_RESPMEM_MUST_FREE
+                                                        : MHD_RESPMEM_PERSISTENT);
+    }
     if (!mr) {
         free(resp->body);
         return MHD_NO;
@@ -399,7 +470,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     r.body = cs->body.p ? cs->body.p : "";
     r.body_len = cs->body.len;
     r.ctx = h->ctx;
-    dispatch(&r, &resp);
+    dispatch(h, cs, &r, &resp);
     if (!resp.status) srv_resp_problem(&resp, 500, "handler gave no answer", NULL, NULL);
     /* The database went away under the handler (PostgreSQL restarting, the network): every
      * "store failed" of any route is then a 503 the client retries, never a 500. */
@@ -432,6 +503,7 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **con_cls,
     conn_state *cs = *con_cls;
     if (!cs) return;
     if (cs->held) atomic_fetch_sub(&inflight_bytes, cs->held);
+    if (cs->heavy) atomic_fetch_sub(&((srv_http *)cls)->heavy, 1);
     srv_buf_free(&cs->body);
     srv_target_free(&cs->tg);
     free(cs->raw);

@@ -20,7 +20,10 @@ typedef struct {
     size_t max_study_jobs; /* jobs one study may expand into (0: API_STUDY_DEFAULT_MAX_JOBS) */
     const char *allow_hosts; /* comma-separated Host names accepted besides loopback names,
                                 addresses and the listen host (guard.h); NULL: none */
+    int max_heavy;           /* heavy requests (study tables, rankings, plots) served at
+                                once; past it 503 (0: SRV_MAX_HEAVY_DEFAULT) */
 } srv_limits;
+enum { SRV_MAX_HEAVY_DEFAULT = 2 };
 
 typedef struct {
     srv_store *store;
@@ -51,6 +54,13 @@ typedef struct {
     char allow[64];           /* Allow header of a 405 */
     const char *cache_control; /* static; NULL: "no-store" */
     const char *csp;           /* static Content-Security-Policy (plus nosniff); NULL: none */
+    /* A streamed body instead of body/len (srv_resp_stream): fill writes up to max bytes
+     * into buf and returns how many (> 0), 0 at the end, -1 on a failure (the connection is
+     * then cut, so the client sees a truncated answer, never a short one that looks whole);
+     * done(cls) is called once when the answer is over (sent, cut or never started). */
+    long (*fill)(void *cls, char *buf, size_t max);
+    void (*done)(void *cls);
+    void *cls;
 } srv_resp;
 
 /* A query argument or NULL. Borrowed from MHD, valid during the request. */
@@ -61,6 +71,10 @@ const char *srv_header(const srv_req *r, const char *name);
 /* Fill resp. srv_resp_json deletes j. */
 void srv_resp_json(srv_resp *resp, int status, cJSON *j);
 void srv_resp_text(srv_resp *resp, int status, const char *ctype, char *body, size_t len);
+/* A body written as it is sent (chunked), by fill(cls, ...) then done(cls) (see srv_resp). */
+void srv_resp_stream(srv_resp *resp, int status, const char *ctype,
+                     long (*fill)(void *cls, char *buf, size_t max), void (*done)(void *cls),
+                     void *cls);
 /* problem+json; path/message: one error item (either may be NULL: no errors list). */
 void srv_resp_problem(srv_resp *resp, int status, const char *detail, const char *path,
                       const char *message);

@@ -43,6 +43,10 @@
       (response, header, content))                                                             \
     X(struct MHD_Response *, MHD_create_response_from_buffer,                                  \
       (size_t size, void *buffer, enum MHD_ResponseMemoryMode mode), (size, buffer, mode))     \
+    X(struct MHD_Response *, MHD_create_response_from_callback,                                \
+      (uint64_t size, size_t block_size, MHD_ContentReaderCallback crc, void *crc_cls,         \
+       MHD_ContentReaderFreeCallback crfc),                                                    \
+      (size, block_size, crc, crc_cls, crfc))                                                  \
     V(MHD_destroy_response, (struct MHD_Response * response), (response))                      \
     X(int, MHD_get_connection_values,                                                          \
       (struct MHD_Connection * connection, enum MHD_ValueKind kind,                            \

@@ -60,9 +60,21 @@ void route_studies_list(srv_req *r, srv_resp *resp);
 void route_study_get(srv_req *r, srv_resp *resp);
 void route_study_cancel(srv_req *r, srv_resp *resp);
 void route_study_delete(srv_req *r, srv_resp *resp);
+void route_study_plot(srv_req *r, srv_resp *resp);
+/* The study {id}: its row and its parse, borrowed from the study cache until
+ * srv_studies_release. NULL with an answer in resp (404, 500). */
+struct api_study;
+const struct api_study *route_study_acquire(srv_req *r, srv_resp *resp, srv_study_row *row);
+/* routes_study_data.c: the table (streamed) and the ranking; and a study's values for the
+ * chosen columns, its jobs read page by page (NULL with an answer in resp: 400 unknown
+ * name, 422 too many cells, 500, 503). Returns new memory (api_study_data_free). */
 void route_study_table(srv_req *r, srv_resp *resp);
 void route_study_ranking(srv_req *r, srv_resp *resp);
-void route_study_plot(srv_req *r, srv_resp *resp);
+struct api_study_data;
+struct api_study_data *route_study_data_load(srv_req *r, srv_resp *resp,
+                                             const srv_study_row *row,
+                                             const struct api_study *s, const char *signals,
+                                             const char *indicators, int ranking);
 /* A study job's "study" member ({"id","index"|"baseline","href"}; NULL for a single job)
  * and its canonical input in *input (new memory, or NULL), regenerated from its study. */
 cJSON *route_study_member(srv_ctx *ctx, const srv_job_row *row, cJSON **input);

@@ -10,8 +10,7 @@
  * in the store's insert transaction (two nodes racing with one key make one study). The
  * study object is computed from its jobs' states at each GET (counts by state, progress, an
  * estimate of the time left from the rate so far).
- * Table, ranking and plots read the summaries of the study's jobs once per request into
- * api_study_data (the code `drivetrain study` uses too). */
+ * Table and ranking: routes_study_data.c; plots read the column they draw from there. */
 #define _DEFAULT_SOURCE /* timegm */
 #include "api.h"
 #include "api_study_data.h"
@@ -26,9 +25,6 @@
 #include <string.h>
 #include <time.h>
 
-enum { TOP_DEFAULT = 20 };
-/* Bound on the cells one table or ranking request reads (jobs x columns, 8 bytes each). */
-static const double MAX_CELLS = 60e6;
 
 static void problem_from_errors(srv_resp *resp, const api_errors *e) {
     char *text = api_problem_json(e->status, e->status == 400 ? "Bad Request"
@@ -285,62 +281,8 @@ void route_study_delete(srv_req *r, srv_resp *resp) {
     srv_resp_text(resp, 204, NULL, NULL, 0);
 }
 
-/* The study's data for the chosen columns, every job read once. NULL with resp set. */
-static api_study_data *load_data(srv_req *r, srv_resp *resp, const srv_study_row *row,
-                                 const api_study *s, const char *signals,
-                                 const char *indicators, int ranking) {
-    char err[200];
-    int oom = 0;
-    api_study_data *d = api_study_data_new(s, signals, indicators, ranking, err, sizeof err, &oom);
-    if (!d) {
-        if (oom)
-            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
-        else
-            srv_resp_problem(resp, 400, err, strncmp(err, "signals", 7) ? "indicators" : "signals",
-                             err);
-        return NULL;
-    }
-    if ((double)row->njobs * (double)api_study_data_columns(d) > MAX_CELLS) {
-        api_study_data_free(d);
-        srv_resp_problem(resp, 422,
-                         "the study is too large for one answer with these columns: choose "
-                         "fewer signals= or indicators=",
-                         "signals", "too many cells");
-        return NULL;
-    }
-    size_t n = 0;
-    srv_study_job *jobs = srv_store_study_jobs(r->ctx->store, row->seq, 1, &n);
-    if (!jobs) {
-        api_study_data_free(d);
-        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
-        return NULL;
-    }
-    int ok = 1;
-    for (size_t i = 0; i < n && ok; i++) {
-        if (jobs[i].ind && jobs[i].nind == API_IND_VECTOR) { /* the compact vector */
-            ok = api_study_data_add_vector(d, jobs[i].id, jobs[i].state, jobs[i].index,
-                                           jobs[i].ind) == 0;
-            continue;
-        }
-        cJSON *sum = jobs[i].summary /* rows stored before migration 0004 */
-                         ? api_json_parse(jobs[i].summary, strlen(jobs[i].summary), NULL)
-                         : NULL;
-        free(jobs[i].summary);
-        jobs[i].summary = NULL;
-        ok = api_study_data_add(d, jobs[i].id, jobs[i].state, jobs[i].index, sum) == 0;
-        cJSON_Delete(sum);
-    }
-    srv_study_jobs_free(jobs, n);
-    if (!ok) {
-        api_study_data_free(d);
-        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
-        return NULL;
-    }
-    return d;
-}
-
 /* The study {id} parsed (borrowed from the cache until release). NULL with resp set. */
-static const api_study *acquire(srv_req *r, srv_resp *resp, srv_study_row *row) {
+const api_study *route_study_acquire(srv_req *r, srv_resp *resp, srv_study_row *row) {
     if (load_study(r, resp, row)) return NULL;
     const api_study *s = srv_studies_acquire(srv_queue_studies(r->ctx->queue), row->seq);
     if (!s) {
@@ -348,61 +290,6 @@ static const api_study *acquire(srv_req *r, srv_resp *resp, srv_study_row *row) 
         srv_resp_problem(resp, 500, "the stored study no longer parses", NULL, NULL);
     }
     return s;
-}
-
-void route_study_table(srv_req *r, srv_resp *resp) {
-    const char *format = srv_query(r, "format");
-    int json = format && !strcmp(format, "json");
-    if (format && !json && strcmp(format, "csv")) {
-        srv_resp_problem(resp, 400, "format must be csv or json", "format", "unknown format");
-        return;
-    }
-    srv_study_row row;
-    const api_study *s = acquire(r, resp, &row);
-    if (!s) return;
-    api_study_data *d = load_data(r, resp, &row, s, srv_query(r, "signals"),
-                                  srv_query(r, "indicators"), 0);
-    if (d) {
-        size_t len = 0;
-        char *text = json ? api_study_data_json(d, &len) : api_study_data_csv(d, &len);
-        if (text)
-            srv_resp_text(resp, 200, json ? "application/json" : "text/csv; charset=utf-8",
-                          text, len);
-        else
-            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
-        api_study_data_free(d);
-    }
-    srv_studies_release(srv_queue_studies(r->ctx->queue), s);
-    srv_study_row_clear(&row);
-}
-
-void route_study_ranking(srv_req *r, srv_resp *resp) {
-    const char *t = srv_query(r, "top");
-    size_t top = TOP_DEFAULT;
-    if (t) {
-        long v;
-        if (srv_parse_whole(t, 1, 100000, &v)) {
-            srv_resp_problem(resp, 400, "top must be an integer from 1 to 100000", "top",
-                             "out of range");
-            return;
-        }
-        top = (size_t)v;
-    }
-    srv_study_row row;
-    const api_study *s = acquire(r, resp, &row);
-    if (!s) return;
-    api_study_data *d = load_data(r, resp, &row, s, srv_query(r, "signals"),
-                                  srv_query(r, "indicators"), 1);
-    if (d) {
-        cJSON *o = api_study_data_ranking(d, row.id, top);
-        if (o)
-            srv_resp_json(resp, 200, o);
-        else
-            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
-        api_study_data_free(d);
-    }
-    srv_studies_release(srv_queue_studies(r->ctx->queue), s);
-    srv_study_row_clear(&row);
 }
 
 char *route_study_job_request(srv_ctx *ctx, const srv_job_row *row) {
@@ -472,7 +359,7 @@ void route_study_plot(srv_req *r, srv_resp *resp) {
         query_int(r, resp, "height", RENDER_HEIGHT_MIN, RENDER_HEIGHT_MAX, &height) < 0)
         return;
     srv_study_row row;
-    const api_study *s = acquire(r, resp, &row);
+    const api_study *s = route_study_acquire(r, resp, &row);
     if (!s) return;
     const char *xq = srv_query(r, "x"), *gq = srv_query(r, "group");
     int x = xq ? api_study_factor_index(s, xq) : 0;
@@ -509,7 +396,7 @@ void route_study_plot(srv_req *r, srv_resp *resp) {
         goto out;
     }
     api_study_data_free(d);
-    d = load_data(r, resp, &row, s, sig, colind, 0);
+    d = route_study_data_load(r, resp, &row, s, sig, colind, 0);
     if (!d) goto out;
     char column[300];
     snprintf(column, sizeof column, "%s.%s", sig, colind);

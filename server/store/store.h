@@ -13,6 +13,7 @@
  * blobs, and per signal and shaft its TSA (table tsa, migration 0002). All functions are thread-safe. */
 #ifndef SRV_STORE_H
 #define SRV_STORE_H
+#include <limits.h>
 #include <stddef.h>
 
 typedef struct srv_store srv_store;
@@ -198,6 +199,13 @@ typedef struct {
 srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summary,
                                     size_t *n);
 void srv_study_jobs_free(srv_study_job *j, size_t n);
+/* One page of those: at most limit jobs after the one at study index `after`
+ * (SRV_STUDY_FIRST: from the first), in the same order; keyset by study_index, so a reader
+ * that pages through a study holds one page at a time. Returns new memory
+ * (srv_study_jobs_free) or NULL; *n = 0 past the last. */
+#define SRV_STUDY_FIRST LLONG_MIN
+srv_study_job *srv_store_study_jobs_page(srv_store *st, long long seq, int with_summary,
+                                         long long after, size_t limit, size_t *n);
 
 /* Reuse (a result is computed once): a running job with physics key `physics` that needs
  * the signals in need (SRV_KEEP_ALL: every one). When a succeeded job with the same key ran

@@ -427,42 +427,61 @@ int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
     return ret;
 }
 
-srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summary,
-                                    size_t *n) {
+/* The columns of one study job row: seq, id, state, index, summary (only for a succeeded row
+ * without an indicator vector), indicator vector. ?1 the study, ?2 with_summary. */
+#define STUDY_JOB_COLS                                                                        \
+    "SELECT seq, id, state, study_index, CASE WHEN ?2 <> 0 AND state = 'succeeded' AND "      \
+    "indicators IS NULL THEN summary END, CASE WHEN ?2 <> 0 AND state = 'succeeded' THEN "    \
+    "indicators END FROM jobs WHERE study_seq = ?1 "
+
+/* Appends the rows of s to *v (cap, count *k): 0 when all were read, -1. */
+static int read_study_jobs(srv_stmt *s, srv_study_job **v, size_t *cap, size_t *k) {
+    int rc = SRV_DB_ERR;
+    while (s && (rc = srv_stmt_step(s)) == SRV_DB_ROW) {
+        if (*k == *cap) {
+            size_t nc = *cap ? *cap * 2 : 256;
+            void *nv = realloc(*v, nc * sizeof **v);
+            if (!nv) return -1;
+            *v = nv;
+            *cap = nc;
+        }
+        srv_study_job *j = &(*v)[(*k)++];
+        j->seq = srv_stmt_col_int(s, 0);
+        copy_text(s, 1, j->id, sizeof j->id);
+        copy_text(s, 2, j->state, sizeof j->state);
+        j->index = srv_stmt_col_int(s, 3);
+        j->summary = srv_store_col_summary_(s, 4);
+        j->ind = srv_store_col_doubles_(s, 5, &j->nind);
+    }
+    return rc == SRV_DB_DONE ? 0 : -1;
+}
+
+srv_study_job *srv_store_study_jobs_page(srv_store *st, long long seq, int with_summary,
+                                         long long after, size_t limit, size_t *n) {
     *n = 0;
     srv_db *db = r_begin(st);
     if (!db) return NULL;
     srv_study_job *v = NULL;
     size_t cap = 0, k = 0;
-    int ok = 0;
-    /* Baseline (negative index, -1 first is replicate 0) then the design in order. */
-    srv_stmt *s = q(db,
-                    "SELECT seq, id, state, study_index, CASE WHEN ?2 <> 0 AND state = "
-                    "'succeeded' AND indicators IS NULL THEN summary END, CASE WHEN ?2 <> 0 "
-                    "AND state = 'succeeded' THEN indicators END FROM jobs WHERE "
-                    "study_seq = ?1 ORDER BY study_index >= 0, abs(study_index)",
-                    "ii", seq, (long long)with_summary);
-    if (s) {
-        int rc;
-        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
-            if (k == cap) {
-                cap = cap ? cap * 2 : 256;
-                void *nv = realloc(v, cap * sizeof *v);
-                if (!nv) break;
-                v = nv;
-            }
-            srv_study_job *j = &v[k++];
-            j->seq = srv_stmt_col_int(s, 0);
-            copy_text(s, 1, j->id, sizeof j->id);
-            copy_text(s, 2, j->state, sizeof j->state);
-            j->index = srv_stmt_col_int(s, 3);
-            j->summary = srv_store_col_summary_(s, 4);
-            j->ind = srv_store_col_doubles_(s, 5, &j->nind);
-        }
-        ok = rc == SRV_DB_DONE;
+    int ok = 1;
+    const long long lim = limit > (size_t)LLONG_MAX ? LLONG_MAX : (long long)limit;
+    /* Baseline (negative index, -1 first is replicate 0) then the design in order: one
+     * range scan of jobs_study_index each. */
+    if (after < 0) {
+        srv_stmt *s = q(db, STUDY_JOB_COLS "AND study_index < ?3 ORDER BY study_index DESC "
+                            "LIMIT ?4", "iiii", seq, (long long)with_summary,
+                        after == SRV_STUDY_FIRST ? 0LL : after, lim);
+        ok = read_study_jobs(s, &v, &cap, &k) == 0;
+        srv_stmt_free(s);
+    }
+    if (ok && k < limit) {
+        srv_stmt *s = q(db, STUDY_JOB_COLS "AND study_index > ?3 ORDER BY study_index LIMIT ?4",
+                        "iiii", seq, (long long)with_summary, after < 0 ? -1LL : after,
+                        lim - (long long)k);
+        ok = read_study_jobs(s, &v, &cap, &k) == 0;
+        srv_stmt_free(s);
     }
     if (!ok) log_db(st, db, "study jobs");
-    srv_stmt_free(s);
     r_end(st, db);
     if (!ok) {
         srv_study_jobs_free(v, k);
@@ -471,6 +490,11 @@ srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summa
     if (!v) v = calloc(1, sizeof *v);
     *n = k;
     return v;
+}
+
+srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summary,
+                                    size_t *n) {
+    return srv_store_study_jobs_page(st, seq, with_summary, SRV_STUDY_FIRST, SIZE_MAX, n);
 }
 
 void srv_study_jobs_free(srv_study_job *j, size_t n) {
