@@ -1,5 +1,6 @@
 /* Study table and ranking (design in api_study_data.h). */
 #include "api_study_data.h"
+#include "api_study_rank.h"
 #include "dt_stats.h"
 #include <math.h>
 #include <stdint.h>
@@ -189,6 +190,15 @@ void api_study_data_free(api_study_data *d) {
 
 size_t api_study_data_columns(const api_study_data *d) { return d->ncol; }
 
+void api_study_data_column(const api_study_data *d, size_t c, int *signal, int *shaft,
+                           const char **name) {
+    *signal = d->col[c].signal;
+    *shaft = d->col[c].shaft;
+    *name = d->col[c].name;
+}
+
+const api_study *api_study_data_study(const api_study_data *d) { return d->s; }
+
 int api_study_data_add_vector(api_study_data *d, const char *id, const char *state,
                               long long index, const double *vec) {
     if (api_study_data_add_values(d, id, state, index, NULL)) return -1;
@@ -306,6 +316,8 @@ static void put(buf *b, const char *s, size_t n) {
 }
 
 static void puts_(buf *b, const char *s) { put(b, s, strlen(s)); }
+
+void api_text_put(api_text *t, const char *s, size_t n) { put(t, s, n); }
 
 static void put_num(buf *b, double v, int json) {
     if (!isfinite(v)) {
@@ -449,163 +461,41 @@ char *api_study_data_json(const api_study_data *d, size_t *len) {
     return table((api_study_data *)d, 1, len);
 }
 
-/* ---- ranking ---- */
-
-typedef struct {
-    size_t col;
-    double auc, detects_from, max_db;
-} rank_entry;
-
-static int nan_last_desc(double a, double b) {
-    int na = isnan(a), nb = isnan(b);
-    if (na || nb) return na - nb;
-    return a > b ? -1 : a < b;
-}
-
-static int rank_cmp(const void *pa, const void *pb) {
-    const rank_entry *a = pa, *b = pb;
-    int c = nan_last_desc(a->auc, b->auc);
-    if (c) return c;
-    int na = isnan(a->detects_from), nb = isnan(b->detects_from);
-    if (na != nb) return na - nb;
-    if (!na && a->detects_from != b->detects_from) return a->detects_from < b->detects_from ? -1 : 1;
-    c = nan_last_desc(a->max_db, b->max_db);
-    if (c) return c;
-    return a->col < b->col ? -1 : a->col > b->col; /* columns are in signal, shaft, name order */
-}
-
-static double mean_finite(const double *v, size_t n, size_t stride) {
-    double s = 0;
-    size_t k = 0;
-    for (size_t i = 0; i < n; i++)
-        if (isfinite(v[i * stride])) s += v[i * stride], k++;
-    return k ? s / (double)k : NAN;
-}
-
-static cJSON *num_or_null(double v) { return isfinite(v) ? cJSON_CreateNumber(v) : cJSON_CreateNull(); }
+/* ---- ranking: api_study_rank over the rows held ---- */
 
 cJSON *api_study_data_ranking(const api_study_data *dc, const char *study_id, size_t top) {
     api_study_data *d = (api_study_data *)dc;
     sort_rows(d);
-    const api_study *s = d->s;
-    const size_t np = api_study_points(s), reps = api_study_replicates(s);
-    const size_t nf = api_study_nfactors(s), nc = d->ncol, nr = d->nrows;
-    /* Rows by role: baseline rows, and the row of each design job (or none). */
-    size_t nb = 0;
-    size_t *job_row = malloc((np * reps + 1) * sizeof *job_row);
-    size_t *base_row = malloc((nr + 1) * sizeof *base_row);
-    double *x = malloc((nr + 1) * sizeof *x), *y = malloc((nr + 1) * sizeof *y);
-    double *neg = malloc((nr + 1) * sizeof *neg), *pos = malloc((nr + 1) * sizeof *pos);
-    double *db = malloc((np + 1) * sizeof *db), *first = malloc((np + 1) * sizeof *first);
-    double *pv = malloc((np * reps + 1) * sizeof *pv);
-    rank_entry *e = malloc((nc + 1) * sizeof *e);
-    cJSON *root = cJSON_CreateObject();
-    if (!job_row || !base_row || !x || !y || !neg || !pos || !db || !first || !pv || !e ||
-        !root)
-        goto oom;
-    for (size_t j = 0; j < np * reps; j++) job_row[j] = SIZE_MAX;
-    for (size_t r = 0; r < nr; r++) {
-        long long i = d->rows[r].index;
-        if (i < 0)
-            base_row[nb++] = r;
-        else if ((size_t)i < np * reps)
-            job_row[i] = r;
+    api_study_rank *k = api_study_rank_new(d);
+    cJSON *root = k ? api_study_rank_head(k, study_id) : NULL;
+    int ok = root != NULL;
+    for (size_t r = 0; r < d->nrows && ok; r++)
+        ok = api_study_rank_add(k, d->rows[r].index, d->v + r * d->ncol) == 0;
+    size_t shown = ok ? api_study_rank_finish(k, top) : SIZE_MAX;
+    cJSON *xa = shown != SIZE_MAX ? cJSON_AddArrayToObject(root, "x") : NULL;
+    ok = xa != NULL;
+    for (size_t p = 0; p < api_study_rank_points(k) && ok; p++) {
+        cJSON *x = api_study_rank_x(k, p);
+        ok = x && cJSON_AddItemToArray(xa, x);
     }
-    for (size_t p = 0; p < np; p++)
-        first[p] = nf && api_study_factor_numeric(s, 0) ? api_study_value_number(s, p, 0) : NAN;
-    for (size_t c = 0; c < nc; c++) {
-        double vb = 0;
-        size_t kb = 0;
-        for (size_t i = 0; i < nb; i++) {
-            double v = d->v[base_row[i] * nc + c];
-            if (isfinite(v)) vb += v, kb++, neg[kb - 1] = v;
-        }
-        vb = kb ? vb / (double)kb : NAN;
-        double mx = NAN;
-        for (size_t p = 0; p < np; p++) {
-            for (size_t r = 0; r < reps; r++) {
-                size_t w = job_row[p * reps + r];
-                pv[r] = w == SIZE_MAX ? NAN : d->v[w * nc + c];
-            }
-            db[p] = dt_change_db(mean_finite(pv, reps, 1), vb);
-            if (isfinite(db[p]) && !(db[p] <= mx)) mx = db[p];
-        }
-        size_t npos = 0;
-        for (size_t j = 0; j < np * reps; j++)
-            if (job_row[j] != SIZE_MAX) pos[npos++] = d->v[job_row[j] * nc + c];
-        e[c] = (rank_entry){c, reps >= 2 ? dt_roc_auc(neg, kb, pos, npos) : NAN,
-                            dt_first_at_least(first, db, np, 3.0), mx};
-    }
-    qsort(e, nc, sizeof *e, rank_cmp);
-    cJSON_AddStringToObject(root, "study", study_id ? study_id : "");
-    cJSON_AddNumberToObject(root, "points", (double)np);
-    cJSON_AddNumberToObject(root, "replicates", (double)reps);
-    cJSON *fa = cJSON_AddArrayToObject(root, "factors");
-    for (size_t i = 0; i < nf; i++)
-        cJSON_AddItemToArray(fa, cJSON_CreateString(api_study_factor_path(s, i)));
-    cJSON *xa = cJSON_AddArrayToObject(root, "x");
-    for (size_t p = 0; p < np && xa; p++) {
-        if (nf && api_study_factor_numeric(s, 0)) {
-            cJSON_AddItemToArray(xa, num_or_null(first[p]));
-        } else {
-            cJSON *v = nf ? api_study_value(s, p, 0) : NULL;
-            cJSON_AddItemToArray(xa, v ? v : cJSON_CreateNull());
+    cJSON *ra = ok && cJSON_AddStringToObject(root, "sort", api_study_rank_sort)
+                    ? cJSON_AddArrayToObject(root, "ranking") : NULL;
+    ok = ra != NULL;
+    for (size_t first = 0, gn; ok && first < shown; first += gn) {
+        gn = api_study_rank_group(k, first);
+        ok = gn != SIZE_MAX;
+        for (size_t r = 0; r < d->nrows && ok; r++)
+            api_study_rank_group_add(k, d->rows[r].index, d->v + r * d->ncol);
+        for (size_t e = first; ok && e < first + gn; e++) {
+            cJSON *o = api_study_rank_entry(k, e);
+            ok = o && cJSON_AddItemToArray(ra, o);
         }
     }
-    cJSON_AddStringToObject(root, "sort", "auc desc, detects_from asc, max_change_db desc "
-                                          "(absent values last)");
-    cJSON *ra = cJSON_AddArrayToObject(root, "ranking");
-    size_t shown = top && top < nc ? top : nc;
-    for (size_t k = 0; k < shown && ra; k++) {
-        const size_t c = e[k].col;
-        const column *col = &d->col[c];
-        cJSON *o = cJSON_CreateObject();
-        if (!o) goto oom;
-        cJSON_AddItemToArray(ra, o);
-        cJSON_AddStringToObject(o, "signal", dt_signal_table()[col->signal].name);
-        if (col->shaft >= 0)
-            cJSON_AddStringToObject(o, "shaft", dt_shaft_name(col->shaft));
-        else
-            cJSON_AddNullToObject(o, "shaft");
-        cJSON_AddStringToObject(o, "indicator", col->name);
-        double vb = 0;
-        size_t kb = 0;
-        for (size_t i = 0; i < nb; i++) {
-            double v = d->v[base_row[i] * nc + c];
-            if (isfinite(v)) vb += v, kb++;
-        }
-        vb = kb ? vb / (double)kb : NAN;
-        cJSON_AddItemToObject(o, "baseline", num_or_null(vb));
-        cJSON *da = cJSON_AddArrayToObject(o, "change_db");
-        for (size_t p = 0; p < np && da; p++) {
-            for (size_t r = 0; r < reps; r++) {
-                size_t w = job_row[p * reps + r];
-                pv[r] = w == SIZE_MAX ? NAN : d->v[w * nc + c];
-            }
-            cJSON_AddItemToArray(da, num_or_null(dt_change_db(mean_finite(pv, reps, 1), vb)));
-        }
-        cJSON *sp = cJSON_AddObjectToObject(o, "spearman");
-        for (size_t i = 0; i < nf && sp; i++) {
-            if (!api_study_factor_numeric(s, i)) continue;
-            size_t n = 0;
-            for (size_t j = 0; j < np * reps; j++) {
-                if (job_row[j] == SIZE_MAX) continue;
-                x[n] = api_study_value_number(s, j / reps, i);
-                y[n++] = d->v[job_row[j] * nc + c];
-            }
-            cJSON_AddItemToObject(sp, api_study_factor_path(s, i), num_or_null(dt_spearman(x, y, n)));
-        }
-        cJSON_AddItemToObject(o, "auc", num_or_null(e[k].auc));
-        cJSON_AddItemToObject(o, "detects_from", num_or_null(e[k].detects_from));
-        cJSON_AddItemToObject(o, "max_change_db", num_or_null(e[k].max_db));
+    api_study_rank_free(k);
+    if (!ok) {
+        cJSON_Delete(root);
+        return NULL;
     }
-    goto done;
-oom:
-    cJSON_Delete(root);
-    root = NULL;
-done:
-    free(job_row), free(base_row), free(x), free(y), free(neg), free(pos), free(db);
-    free(first), free(pv), free(e);
     return root;
 }
 

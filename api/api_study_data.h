@@ -34,6 +34,11 @@ api_study_data *api_study_data_new(const api_study *s, const char *signals,
 void api_study_data_free(api_study_data *d);
 /* Columns chosen. */
 size_t api_study_data_columns(const api_study_data *d);
+/* Column c: its signal, shaft (-1 a record indicator) and indicator name (static). */
+void api_study_data_column(const api_study_data *d, size_t c, int *signal, int *shaft,
+                           const char **name);
+/* The study d was made for (borrowed). */
+const api_study *api_study_data_study(const api_study_data *d);
 /* Every indicator of a summary in one fixed layout (the store keeps it as a blob): for signal
  * s at s * API_IND_PER_SIGNAL, the record indicators mean rms peak p2p crest kurtosis
  * skewness env_fp, then per shaft (pinion, wheel) fm0 fm4 m6a m8a na4 nb4 er ser
@@ -65,6 +70,8 @@ typedef struct {
     size_t len, cap;
     int oom;
 } api_text;
+/* Appends n bytes of s. */
+void api_text_put(api_text *t, const char *s, size_t n);
 /* The table in pieces, for a caller that streams it (api_study_data_csv / _json are made of
  * the same pieces, so the bytes agree): the head (column names; JSON: up to its "index"),
  * JSON's index numbers [from, to) (nothing for CSV), the middle (JSON: up to its "data"),

@@ -15,6 +15,14 @@ double dt_spearman(const double *x, const double *y, size_t n);
  * separation, 1 perfect. NaN when either side has no finite value. */
 double dt_roc_auc(const double *neg, size_t nn, const double *pos, size_t np);
 
+/* One positive score's share of the Mann-Whitney U against the finite negatives neg[nn],
+ * sorted ascending: #(neg < v) + #(neg == v)/2. Summed over the finite positives it is the U
+ * of dt_roc_auc exactly (both are sums of halves), so an AUC can be made one score at a time:
+ * U / (positives * nn). */
+double dt_roc_u_share(const double *neg, size_t nn, double v);
+/* Sorts v[n] ascending (no NaN in it). */
+void dt_sort_doubles(double *v, size_t n);
+
 /* The smallest x[i] with y[i] >= threshold (NaN y never counts); NaN when there is none. */
 double dt_first_at_least(const double *x, const double *y, size_t n, double threshold);
 

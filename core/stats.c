@@ -87,6 +87,26 @@ out:
     return auc;
 }
 
+double dt_roc_u_share(const double *neg, size_t nn, double v) {
+    size_t lo = 0, hi = nn; /* first neg >= v */
+    while (lo < hi) {
+        size_t mid = lo + (hi - lo) / 2;
+        if (neg[mid] < v) lo = mid + 1; else hi = mid;
+    }
+    size_t eq = lo;
+    while (eq < nn && neg[eq] == v) eq++;
+    return (double)lo + 0.5 * (double)(eq - lo);
+}
+
+static int by_double(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+void dt_sort_doubles(double *v, size_t n) {
+    qsort(v, n, sizeof *v, by_double);
+}
+
 double dt_first_at_least(const double *x, const double *y, size_t n, double threshold) {
     double best = NAN;
     for (size_t i = 0; i < n; i++)

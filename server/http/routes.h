@@ -65,7 +65,7 @@ void route_study_plot(srv_req *r, srv_resp *resp);
  * srv_studies_release. NULL with an answer in resp (404, 500). */
 struct api_study;
 const struct api_study *route_study_acquire(srv_req *r, srv_resp *resp, srv_study_row *row);
-/* routes_study_data.c: the table (streamed) and the ranking; and a study's values for the
+/* routes_study_data.c: the table and the ranking (both streamed); and a study's values for the
  * chosen columns, its jobs read page by page (NULL with an answer in resp: 400 unknown
  * name, 422 too many cells, 500, 503). Returns new memory (api_study_data_free). */
 void route_study_table(srv_req *r, srv_resp *resp);

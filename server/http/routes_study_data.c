@@ -8,11 +8,14 @@
  * ones `drivetrain study` writes; its memory is one page of rows and its text, whatever the
  * study's size. The promised row count (JSON's "index") is the study's job count when the
  * table starts; should rows go away meanwhile (the study deleted), the connection is cut
- * rather than ending a short table that looks whole. The ranking keeps one double per job
- * and ranking column (api_study_data, its order statistics need them; the cell bound
- * below caps that), read page by page. http.c counts these routes against --max-heavy. */
+ * rather than ending a short table that looks whole. The ranking is streamed too
+ * (api_study_rank.h): pass 1 over the pages in the handler (its errors are still statuses),
+ * then its text as it is sent, each group of shown columns reading the study once more.
+ * Plots read their one column into an api_study_data (the cell bound below caps it).
+ * http.c counts these routes against --max-heavy. */
 #include "api.h"
 #include "api_study_data.h"
+#include "api_study_rank.h"
 #include "routes.h"
 #include "util.h"
 #include <math.h>
@@ -21,7 +24,7 @@
 #include <string.h>
 
 enum { TOP_DEFAULT = 20, PAGE = 64 };
-/* Bound on the cells one ranking or plot request holds (jobs x columns, 8 bytes each). */
+/* Bound on the cells a plot request holds (jobs x columns, 8 bytes each). */
 static const double MAX_CELLS = 60e6;
 
 /* The values of a job's columns (vals) from its vector or, for rows stored before
@@ -53,6 +56,46 @@ static api_study_data *columns(srv_resp *resp, const api_study *s, const char *s
     return d;
 }
 
+/* Calls fn(cls, index, vals) for every job of the study in table order, a page at a time:
+ * vals its values for d's columns. 0; -1 the store failed; -2 out of memory (or fn's -1). */
+static int each_job(srv_ctx *ctx, long long seq, const api_study_data *d,
+                    int (*fn)(void *cls, const srv_study_job *j, const double *vals),
+                    void *cls) {
+    double *vec = malloc(API_IND_VECTOR * sizeof *vec);
+    double *vals = malloc((api_study_data_columns(d) + 1) * sizeof *vals);
+    long long after = SRV_STUDY_FIRST;
+    int rc = vec && vals ? 0 : -2;
+    while (rc == 0) {
+        size_t n = 0;
+        srv_study_job *jobs = srv_store_study_jobs_page(ctx->store, seq, 1, after, PAGE, &n);
+        if (!jobs) {
+            rc = -1;
+            break;
+        }
+        for (size_t i = 0; i < n && rc == 0; i++) {
+            if (job_values(d, &jobs[i], vec, vals) || fn(cls, &jobs[i], vals)) rc = -2;
+            after = jobs[i].index;
+        }
+        srv_study_jobs_free(jobs, n);
+        if (n < PAGE) break;
+    }
+    free(vec);
+    free(vals);
+    return rc;
+}
+
+/* The answer to each_job's failure rc in resp. */
+static void each_job_failed(srv_resp *resp, int rc) {
+    if (rc == -1)
+        srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
+    else
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+}
+
+static int add_to_data(void *cls, const srv_study_job *j, const double *vals) {
+    return api_study_data_add_values(cls, j->id, j->state, j->index, vals);
+}
+
 api_study_data *route_study_data_load(srv_req *r, srv_resp *resp, const srv_study_row *row,
                                       const api_study *s, const char *signals,
                                       const char *indicators, int ranking) {
@@ -66,35 +109,10 @@ api_study_data *route_study_data_load(srv_req *r, srv_resp *resp, const srv_stud
                          "signals", "too many cells");
         return NULL;
     }
-    double *vec = malloc(API_IND_VECTOR * sizeof *vec);
-    double *vals = malloc((api_study_data_columns(d) + 1) * sizeof *vals);
-    long long after = SRV_STUDY_FIRST;
-    int ok = vec && vals, failed = 0;
-    while (ok) {
-        size_t n = 0;
-        srv_study_job *jobs = srv_store_study_jobs_page(r->ctx->store, row->seq, 1, after, PAGE,
-                                                        &n);
-        if (!jobs) {
-            failed = 1;
-            break;
-        }
-        for (size_t i = 0; i < n && ok; i++) {
-            ok = job_values(d, &jobs[i], vec, vals) == 0 &&
-                 api_study_data_add_values(d, jobs[i].id, jobs[i].state, jobs[i].index,
-                                           vals) == 0;
-            after = jobs[i].index;
-        }
-        srv_study_jobs_free(jobs, n);
-        if (n < PAGE) break;
-    }
-    free(vec);
-    free(vals);
-    if (failed || !ok) {
+    int rc = each_job(r->ctx, row->seq, d, add_to_data, d);
+    if (rc) {
         api_study_data_free(d);
-        if (failed)
-            srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
-        else
-            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        each_job_failed(resp, rc);
         return NULL;
     }
     return d;
@@ -235,33 +253,150 @@ void route_study_table(srv_req *r, srv_resp *resp) {
     table_done(t);
 }
 
-/* ---- the ranking ---- */
+/* ---- the ranking, streamed: pass 1 in the handler, pass 2 per group as it is sent ---- */
+
+enum { R_HEAD, R_X, R_MID, R_ENTRIES, R_TAIL, R_END };
+
+typedef struct {
+    srv_ctx *ctx;
+    srv_study_row row;
+    const api_study *s; /* held from the study cache until done */
+    api_study_data *d;  /* the columns (no rows) */
+    api_study_rank *k;
+    int phase;
+    size_t shown, next, group_end, px; /* entries shown, next entry, its group's end, x done */
+    api_text out;
+    size_t sent;
+} rank_stream;
+
+static int rank_add(void *cls, const srv_study_job *j, const double *vals) {
+    return api_study_rank_add(cls, j->index, vals);
+}
+
+static int rank_group_add(void *cls, const srv_study_job *j, const double *vals) {
+    api_study_rank_group_add(cls, j->index, vals);
+    return 0;
+}
+
+/* Appends item's text (then deletes it); a NULL item is out of memory. */
+static void put_json(api_text *t, cJSON *item, size_t drop_tail) {
+    char *text = item ? cJSON_PrintUnformatted(item) : NULL;
+    cJSON_Delete(item);
+    if (!text) {
+        t->oom = 1;
+        return;
+    }
+    size_t n = strlen(text);
+    api_text_put(t, text, n > drop_tail ? n - drop_tail : 0);
+    free(text);
+}
+
+static void put_text(api_text *t, const char *s) { api_text_put(t, s, strlen(s)); }
+
+/* The next piece of the ranking into t->out. 0, or -1. */
+static int rank_next(rank_stream *t) {
+    t->out.len = 0;
+    if (t->out.p) t->out.p[0] = 0;
+    const size_t np = api_study_rank_points(t->k);
+    switch (t->phase) {
+    case R_HEAD: /* {"study",...,"factors":[...]} without its '}' */
+        put_json(&t->out, api_study_rank_head(t->k, t->row.id), 1);
+        put_text(&t->out, ",\"x\":[");
+        t->phase = R_X;
+        break;
+    case R_X:
+        for (size_t end = t->px + 4096 < np ? t->px + 4096 : np; t->px < end; t->px++) {
+            if (t->px) api_text_put(&t->out, ",", 1);
+            put_json(&t->out, api_study_rank_x(t->k, t->px), 0);
+        }
+        if (t->px == np) t->phase = R_MID;
+        break;
+    case R_MID:
+        put_text(&t->out, "],\"sort\":");
+        put_json(&t->out, cJSON_CreateString(api_study_rank_sort), 0);
+        put_text(&t->out, ",\"ranking\":[");
+        t->phase = t->shown ? R_ENTRIES : R_TAIL;
+        break;
+    case R_ENTRIES:
+        if (t->next == t->group_end) { /* the next group's values: the study read again */
+            size_t gn = api_study_rank_group(t->k, t->next);
+            if (gn == SIZE_MAX || gn == 0 ||
+                each_job(t->ctx, t->row.seq, t->d, rank_group_add, t->k))
+                return -1;
+            t->group_end = t->next + gn;
+        }
+        if (t->next) api_text_put(&t->out, ",", 1);
+        put_json(&t->out, api_study_rank_entry(t->k, t->next), 0);
+        if (++t->next == t->shown) t->phase = R_TAIL;
+        break;
+    case R_TAIL:
+        put_text(&t->out, "]}");
+        t->phase = R_END;
+        break;
+    default: break;
+    }
+    return t->out.oom ? -1 : 0;
+}
+
+static long rank_fill(void *cls, char *buf, size_t max) {
+    rank_stream *t = cls;
+    while (t->sent == t->out.len) {
+        if (t->phase == R_END) return 0;
+        t->sent = 0;
+        if (rank_next(t)) return -1;
+    }
+    size_t n = t->out.len - t->sent;
+    if (n > max) n = max;
+    memcpy(buf, t->out.p + t->sent, n);
+    t->sent += n;
+    return (long)n;
+}
+
+static void rank_done(void *cls) {
+    rank_stream *t = cls;
+    if (!t) return;
+    api_study_rank_free(t->k);
+    api_study_data_free(t->d);
+    if (t->s) srv_studies_release(srv_queue_studies(t->ctx->queue), t->s);
+    srv_study_row_clear(&t->row);
+    free(t->out.p);
+    free(t);
+}
 
 void route_study_ranking(srv_req *r, srv_resp *resp) {
-    const char *t = srv_query(r, "top");
+    const char *q = srv_query(r, "top");
     size_t top = TOP_DEFAULT;
-    if (t) {
+    if (q) {
         long v;
-        if (srv_parse_whole(t, 1, 100000, &v)) {
+        if (srv_parse_whole(q, 1, 100000, &v)) {
             srv_resp_problem(resp, 400, "top must be an integer from 1 to 100000", "top",
                              "out of range");
             return;
         }
         top = (size_t)v;
     }
-    srv_study_row row;
-    const api_study *s = route_study_acquire(r, resp, &row);
-    if (!s) return;
-    api_study_data *d = route_study_data_load(r, resp, &row, s, srv_query(r, "signals"),
-                                              srv_query(r, "indicators"), 1);
-    if (d) {
-        cJSON *o = api_study_data_ranking(d, row.id, top);
-        if (o)
-            srv_resp_json(resp, 200, o);
-        else
-            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
-        api_study_data_free(d);
+    rank_stream *t = calloc(1, sizeof *t);
+    if (!t) {
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        return;
     }
-    srv_studies_release(srv_queue_studies(r->ctx->queue), s);
-    srv_study_row_clear(&row);
+    t->ctx = r->ctx;
+    t->s = route_study_acquire(r, resp, &t->row);
+    if (!t->s) {
+        free(t);
+        return;
+    }
+    t->d = columns(resp, t->s, srv_query(r, "signals"), srv_query(r, "indicators"), 1);
+    if (t->d) {
+        t->k = api_study_rank_new(t->d);
+        int rc = t->k ? each_job(r->ctx, t->row.seq, t->d, rank_add, t->k) : -2;
+        t->shown = rc == 0 ? api_study_rank_finish(t->k, top) : 0;
+        if (rc == 0 && t->shown == SIZE_MAX) rc = -2;
+        if (rc == 0) {
+            srv_resp_stream(resp, 200, "application/json", rank_fill, rank_done, t);
+            return;
+        }
+        each_job_failed(resp, rc);
+    }
+    rank_done(t);
 }
