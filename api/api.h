@@ -169,6 +169,11 @@ void api_summary_add_diag(cJSON *summary, const dt_signal_diag *diag);
  * p_tsa[h] of res->tsa[h].points or NULL) added to the summary. 0, or -1 out of memory. */
 int api_summary_diagnose(cJSON *summary, const api_request *r, const dt_result *res,
                          dt_diag_plan *p_rec, dt_diag_plan *const p_tsa[DT_NSHAFTS]);
+/* The same, asking stop(ctx) before each signal: 1 (nothing added) as soon as it says
+ * nonzero. */
+int api_summary_diagnose_until(cJSON *summary, const api_request *r, const dt_result *res,
+                               dt_diag_plan *p_rec, dt_diag_plan *const p_tsa[DT_NSHAFTS],
+                               int (*stop)(void *ctx), void *ctx);
 /* The /tsa object (csv = 0) or CSV "angle_deg,tsa,residual,difference" of one signal and
  * shaft. Returns new memory (free()), *len its length; NULL when out of memory. */
 char *api_tsa_text(const char *name, const char *unit, int shaft, long revolutions, size_t N,

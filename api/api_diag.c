@@ -238,14 +238,26 @@ cJSON *api_compare_json(const char *base_id, const cJSON *base, const double *ba
     return root;
 }
 
-int api_summary_diagnose(cJSON *summary, const api_request *r, const dt_result *res,
-                         dt_diag_plan *p_rec, dt_diag_plan *const p_tsa[DT_NSHAFTS]) {
+int api_summary_diagnose_until(cJSON *summary, const api_request *r, const dt_result *res,
+                               dt_diag_plan *p_rec, dt_diag_plan *const p_tsa[DT_NSHAFTS],
+                               int (*stop)(void *ctx), void *ctx) {
     dt_signal_diag *d = malloc((size_t)DT_NSIGNALS * sizeof *d);
     if (!d) return -1;
     dt_kinematics kin;
     dt_kinematics_of(&r->job.params, &kin);
-    for (int s = 0; s < DT_NSIGNALS; s++) dt_diag_signal(res, &kin, s, p_rec, p_tsa, &d[s]);
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        if (stop && stop(ctx)) {
+            free(d);
+            return 1;
+        }
+        dt_diag_signal(res, &kin, s, p_rec, p_tsa, &d[s]);
+    }
     api_summary_add_diag(summary, d);
     free(d);
     return 0;
+}
+
+int api_summary_diagnose(cJSON *summary, const api_request *r, const dt_result *res,
+                         dt_diag_plan *p_rec, dt_diag_plan *const p_tsa[DT_NSHAFTS]) {
+    return api_summary_diagnose_until(summary, r, res, p_rec, p_tsa, NULL, NULL);
 }

@@ -370,12 +370,14 @@ void route_job_cancel(srv_req *r, srv_resp *resp) {
     /* Running elsewhere, and the store refused the request: that run is over (progress 1,
      * srv_store_past_cancelling) and its results are going in. */
     if (asked == 0 && !strcmp(row.state, "running")) q = 3;
-    /* Past cancelling: the run is over and its results are being stored (or already are). */
+    /* Past cancelling: its results are made and going into the store in one transaction
+     * (worker.c passes that point only once they are all made), or already in. */
     if (q == 3 || !strcmp(row.state, "succeeded") || !strcmp(row.state, "failed")) {
         char d[200];
         snprintf(d, sizeof d, "job %.64s is past cancelling: its run %s", id,
-                 !strcmp(row.state, "failed") ? "failed meanwhile"
-                                              : "is over and its results are stored");
+                 !strcmp(row.state, "failed")      ? "failed meanwhile"
+                 : !strcmp(row.state, "succeeded") ? "is over and its results are stored"
+                                                   : "is over and its results are being stored");
         srv_job_row_clear(&row);
         srv_resp_problem(resp, 409, d, "state", "past cancelling");
         return;

@@ -3,7 +3,9 @@
  * claim (queued -> running in the store) -> parse the stored request -> dt_simulate with a
  * progress callback (live progress in the slot, in the store every progress_interval s, the
  * wall-time limit) and the slot's cancel flag -> float32 records, Hann spectra and TSA,
- * diagnostics into the summary -> one transaction with the summary and the blobs. A cancel by request ends the job cancelled; a
+ * diagnostics into the summary (under the same flag and limit: --job-timeout counts from the
+ * claim to the store) -> past cancelling -> one transaction with the summary and the blobs.
+ * A cancel by request ends the job cancelled; a
  * cancel by shutdown puts it back to queued, so the next start runs it again from scratch
  * (a run is deterministic: same request, same results).
  * A study job comes claimed (queue.c took it from the store); its body is made from its
@@ -28,6 +30,19 @@ typedef struct {
     double start, last_store, timeout, interval;
 } run_ctx;
 
+/* Whether the job must stop now: cancelled, or past the wall-time limit (counted from the
+ * claim, over the simulation and the results alike; the reason is then "timeout"). */
+static int must_stop(void *ctx) {
+    run_ctx *c = ctx;
+    if (c->timeout > 0 && srv_monotonic() - c->start > c->timeout) {
+        int none = SRV_STOP_NONE;
+        atomic_compare_exchange_strong(&c->slot->reason, &none, SRV_STOP_TIMEOUT);
+        atomic_store(&c->slot->cancel, 1);
+        return 1;
+    }
+    return atomic_load(&c->slot->cancel);
+}
+
 static int on_progress(double fraction, void *ctx) {
     run_ctx *c = ctx;
     double now = srv_monotonic();
@@ -36,13 +51,7 @@ static int on_progress(double fraction, void *ctx) {
         c->last_store = now;
         srv_store_progress(srv_queue_store(c->q), c->slot->id, c->slot->claim, fraction);
     }
-    if (c->timeout > 0 && now - c->start > c->timeout) {
-        int none = SRV_STOP_NONE;
-        atomic_compare_exchange_strong(&c->slot->reason, &none, SRV_STOP_TIMEOUT);
-        atomic_store(&c->slot->cancel, 1);
-        return 1;
-    }
-    return atomic_load(&c->slot->cancel);
+    return must_stop(ctx);
 }
 
 static void transition(const char *id, const char *from, const char *to, double secs,
@@ -63,11 +72,29 @@ static void fail(srv_store *st, const char *id, long long claim, const char *msg
     }
 }
 
+/* The results are made, nothing stored yet: the job passes the point of no return (a cancel
+ * then answers 409), unless a cancel came first, in this node's slot or in the store (a
+ * cancel asked on another node: that update and srv_store_request_cancel take the same row,
+ * so the store decides which came first). 1 past it, 0 cancelled. */
+static int past_cancelling(run_ctx *c) {
+    srv_slot *slot = c->slot;
+    if (srv_store_past_cancelling(srv_queue_store(c->q), slot->id, slot->claim) == 0) {
+        atomic_store(&slot->reason, SRV_STOP_USER);
+        return 0;
+    }
+    return srv_queue_begin_store(c->q, slot);
+}
+
+enum { RESULTS_STOPPED = -3 };
+
 /* Signals, their Hann spectra and their TSA per shaft as float32, and the summary with the
- * diagnostics (DIAGNOSTICS.md 4, 5), stored in one transaction. */
+ * diagnostics (DIAGNOSTICS.md 4, 5), stored in one transaction. Made under must_stop (a
+ * cancel or the wall-time limit ends it: RESULTS_STOPPED, nothing stored), then past
+ * cancelling, stored. */
 static int store_results(srv_store *st, const char *id, long long claim, const api_request *req,
                          const dt_result *res, double secs, unsigned long long keep,
-                         atomic_int *cancel) {
+                         run_ctx *rc) {
+    atomic_int *cancel = &rc->slot->cancel;
     size_t n = res->n, nb = dt_spectrum_bins(n);
     float *sig = malloc((size_t)DT_NSIGNALS * n * sizeof(float));
     float *spec = malloc((size_t)DT_NSIGNALS * nb * sizeof(float));
@@ -89,15 +116,21 @@ static int store_results(srv_store *st, const char *id, long long claim, const a
     }
     for (int s = 0; s < DT_NSIGNALS; s++) {
         if (!(keep >> s & 1)) continue; /* not stored: no record, no spectrum */
+        if (must_stop(rc)) {
+            ret = RESULTS_STOPPED;
+            goto done;
+        }
         const double *x = dt_result_signal(res, s);
         for (size_t i = 0; i < n; i++) sig[(size_t)s * n + i] = (float)x[i];
         dt_spectrum_exec(plan, x, DT_WIN_HANN, amp);
         for (size_t k = 0; k < nb; k++) spec[(size_t)s * nb + k] = (float)amp[k];
     }
     cJSON *sum = api_summary_json(req, res);
-    if (sum && api_summary_diagnose(sum, req, res, p_rec, p_tsa) != 0) {
+    int dg = sum ? api_summary_diagnose_until(sum, req, res, p_rec, p_tsa, must_stop, rc) : 0;
+    if (dg != 0) {
         cJSON_Delete(sum);
         sum = NULL;
+        if (dg == 1) ret = RESULTS_STOPPED;
     }
     char *text = sum ? cJSON_PrintUnformatted(sum) : NULL;
     cJSON_Delete(sum);
@@ -107,7 +140,9 @@ static int store_results(srv_store *st, const char *id, long long claim, const a
     double *ind = back ? malloc(API_IND_VECTOR * sizeof *ind) : NULL;
     if (ind) api_indicator_vector(back, ind);
     cJSON_Delete(back);
-    if (!text) {
+    if (!text || !past_cancelling(rc)) {
+        if (text) ret = RESULTS_STOPPED;
+        free(text);
         free(ind);
         goto done;
     }
@@ -255,19 +290,14 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
     char err[256] = "";
     int rc = dt_simulate(&req->job, &hooks, &res, err, sizeof err);
     double secs = srv_monotonic() - t0;
+    /* The results phase runs under the same cancel flag and wall-time limit; a cancel before
+     * its end (past_cancelling, just before the store's transaction) still wins. */
+    int s = rc == DT_OK ? store_results(st, id, slot->claim, req, res, secs, keep, &ctx) : 0;
+    if (s == RESULTS_STOPPED) rc = DT_ECANCELLED;
     char now[32];
     srv_now_rfc3339(now);
-    /* A cancel between the last progress check and here still wins; after begin_store the
-     * job is past cancelling (a cancel answers 409) and ends succeeded. */
-    /* The same line in the store first, for a cancel asked on another node (or before this
-     * slot was visible): that update and srv_store_request_cancel take the same row, so the
-     * store decides which came first. */
-    if (rc == DT_OK && srv_store_past_cancelling(st, id, slot->claim) == 0) {
-        atomic_store(&slot->reason, SRV_STOP_USER);
-        rc = DT_ECANCELLED;
-    }
-    if (rc == DT_OK && !srv_queue_begin_store(q, slot)) rc = DT_ECANCELLED;
     if (rc == DT_ECANCELLED) {
+        secs = srv_monotonic() - t0;
         int why = atomic_load(&slot->reason);
         if (why == SRV_STOP_SHUTDOWN) {
             if (srv_store_requeue(st, id, slot->claim) == 1)
@@ -289,7 +319,6 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
         snprintf(msg, sizeof msg, "%s: %s", dt_strerror(rc), err);
         fail(st, id, slot->claim, msg, secs);
     } else {
-        int s = store_results(st, id, slot->claim, req, res, secs, keep, &slot->cancel);
         secs = srv_monotonic() - t0;
         if (s == 1) {
             transition(id, "running", "succeeded", secs, NULL);
