@@ -328,7 +328,7 @@ static char *put_freqs(char *o, double df, size_t k0, size_t k1) {
 
 int api_freq_text_make(api_freq_text *f, double fs, size_t n, double fmin, double fmax) {
     memset(f, 0, sizeof *f);
-    f->df = fs / (double)n;
+    f->df = fs / (double)dt_fft_len(n);
     band_of(f->df, dt_spectrum_bins(n), fmin, fmax, &f->k0, &f->k1);
     if (!(f->text = malloc((f->k1 - f->k0) * API_FMT_BUF + 1))) return -1;
     f->len = (size_t)(put_freqs(f->text, f->df, f->k0, f->k1) - f->text);
@@ -398,7 +398,7 @@ char *api_spectrum_text_freq(const char *name, const char *unit, dt_window w, in
                              size_t n, const float *amp_linear, double fmin, double fmax,
                              const dt_kinematics *kin, const api_freq_text *freq, size_t *len) {
     size_t nb = dt_spectrum_bins(n);
-    double df = fs / (double)n;
+    double df = fs / (double)dt_fft_len(n);
     double *wide = malloc(nb * sizeof *wide);
     float *scaled = db ? malloc(nb * sizeof *scaled) : NULL;
     if (!wide || (db && !scaled)) {

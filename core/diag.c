@@ -7,6 +7,7 @@
  * a seed gives the same bytes on every run. */
 #include "dt_diag.h"
 #include "dt_internal.h"
+#include "dt_spectrum.h"
 #include <fftw3.h>
 #include <math.h>
 #include <stdio.h>
@@ -36,11 +37,12 @@ size_t dt_tsa_points(double f, double fs) {
 }
 
 struct dt_diag_plan {
-    size_t n;
-    fftw_complex *a, *b; /* complex in/out of the inverse DFT, n */
-    double *r;           /* real, n */
-    fftw_complex *c;     /* half spectrum, n/2 + 1 */
+    size_t n, m;         /* transform length (TSA), the envelope's (dt_fft_len(n)) */
+    fftw_complex *a, *b; /* complex in/out of the inverse DFT, m */
+    double *r;           /* real, m */
+    fftw_complex *c;     /* half spectrum, m/2 + 1 */
     fftw_plan bwd, r2c, c2r;
+    fftw_plan bwd_m, r2c_m; /* the envelope's, at m, when m > n (else bwd and r2c) */
     double *hann;        /* periodic Hann window, made on first use */
     double hann_sum;
 };
@@ -51,25 +53,31 @@ dt_diag_plan *dt_diag_plan_new(size_t n) {
     if (n < 1 || n > (size_t)1 << 28) return NULL;
     dt_diag_plan *p = calloc(1, sizeof *p);
     if (!p) return NULL;
+    const size_t m = dt_fft_len(n);
     p->n = n;
-    p->a = fftw_malloc(n * sizeof(fftw_complex));
-    p->b = fftw_malloc(n * sizeof(fftw_complex));
-    p->r = fftw_malloc(n * sizeof(double));
-    p->c = fftw_malloc((n / 2 + 1) * sizeof(fftw_complex));
+    p->m = m;
+    p->a = fftw_malloc(m * sizeof(fftw_complex));
+    p->b = fftw_malloc(m * sizeof(fftw_complex));
+    p->r = fftw_malloc(m * sizeof(double));
+    p->c = fftw_malloc((m / 2 + 1) * sizeof(fftw_complex));
     if (p->a && p->b && p->r && p->c) {
         /* touched by whoever makes the plan (drivetrain run: its streamer, during the
          * simulation) rather than by the first transform: a fresh page is a fault; its Hann
          * window is made with it too (below) */
-        memset(p->a, 0, n * sizeof(fftw_complex));
-        memset(p->b, 0, n * sizeof(fftw_complex));
-        memset(p->r, 0, n * sizeof(double));
-        memset(p->c, 0, (n / 2 + 1) * sizeof(fftw_complex));
-        const int ni = (int)n;
+        memset(p->a, 0, m * sizeof(fftw_complex));
+        memset(p->b, 0, m * sizeof(fftw_complex));
+        memset(p->r, 0, m * sizeof(double));
+        memset(p->c, 0, (m / 2 + 1) * sizeof(fftw_complex));
+        const int ni = (int)n, mi = (int)m;
         p->bwd = fftw_plan_dft_1d(ni, p->a, p->b, FFTW_BACKWARD, FFTW_ESTIMATE);
         p->r2c = fftw_plan_dft_r2c_1d(ni, p->r, p->c, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
         p->c2r = fftw_plan_dft_c2r_1d(ni, p->c, p->r, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
+        if (m > n) {
+            p->bwd_m = fftw_plan_dft_1d(mi, p->a, p->b, FFTW_BACKWARD, FFTW_ESTIMATE);
+            p->r2c_m = fftw_plan_dft_r2c_1d(mi, p->r, p->c, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
+        }
     }
-    if (!p->bwd || !p->r2c || !p->c2r) {
+    if (!p->bwd || !p->r2c || !p->c2r || (m > n && (!p->bwd_m || !p->r2c_m))) {
         dt_diag_plan_free(p);
         return NULL;
     }
@@ -82,6 +90,8 @@ void dt_diag_plan_free(dt_diag_plan *p) {
     if (p->bwd) fftw_destroy_plan(p->bwd);
     if (p->r2c) fftw_destroy_plan(p->r2c);
     if (p->c2r) fftw_destroy_plan(p->c2r);
+    if (p->bwd_m) fftw_destroy_plan(p->bwd_m);
+    if (p->r2c_m) fftw_destroy_plan(p->r2c_m);
     fftw_free(p->a);
     fftw_free(p->b);
     fftw_free(p->r);
@@ -333,15 +343,36 @@ void dt_envelope_band(const dt_kinematics *kin, double fs, double *f1, double *f
     *f2 = fmin(kin->fm + 6.5 * kin->fp, fs / 2);
 }
 
+/* The rest of dt_envelope_spectrum for a record zero-padded to m: E over the record's n
+ * samples, its mean removed directly (the two-bin shortcut below holds for the window's DFT
+ * at n only), windowed, zero-padded, transformed at m. */
+static int envelope_padded(dt_diag_plan *p, double *amp) {
+    const size_t n = p->n, m = p->m;
+    fftw_execute(p->bwd_m);
+    double esum = 0;
+    for (size_t i = 0; i < n; i++) {
+        p->r[i] = cabs2(p->b[i]) / (double)m;
+        esum += p->r[i];
+    }
+    const double ebar = esum / (double)n;
+    for (size_t i = 0; i < n; i++) p->r[i] = p->hann[i] * (p->r[i] - ebar);
+    memset(p->r + n, 0, (m - n) * sizeof *p->r);
+    fftw_execute(p->r2c_m);
+    for (size_t k = 0; k <= m / 2; k++) amp[k] = 2 * cabs2(p->c[k]) / p->hann_sum;
+    return 0;
+}
+
 int dt_envelope_spectrum(dt_diag_plan *p, const double *x, double fs, double f1, double f2,
                          double *amp) {
-    const size_t n = p->n, half = n / 2;
-    const double df = fs / (double)n;
+    const size_t n = p->n, m = p->m, half = m / 2;
+    const double df = fs / (double)m;
     const double *w = hann(p);
     if (!w || n < 4) return -1;
-    /* X = DFT(x): the mean only moves bin 0, which no band holds, so it is not removed */
+    /* X = DFT(x) (zero-padded to m): the mean only moves bin 0, which no band holds, so it
+     * is not removed */
     memcpy(p->r, x, n * sizeof *x);
-    fftw_execute(p->r2c);
+    if (m > n) memset(p->r + n, 0, (m - n) * sizeof *p->r);
+    fftw_execute(m > n ? p->r2c_m : p->r2c);
     /* the analytic signal of the band: positive-frequency bins inside it, doubled */
     size_t k1 = (size_t)ceil(fmax(f1, 0) / df), k2 = (size_t)floor(f2 / df);
     if (k1 < 1) k1 = 1;
@@ -350,11 +381,12 @@ int dt_envelope_spectrum(dt_diag_plan *p, const double *x, double fs, double f1,
     if (k2 > half) k2 = half;
     while (k2 >= k1 && !((double)k2 * df < fs / 2)) k2--;
     if (k2 < k1) return -1;
-    memset(p->a, 0, n * sizeof *p->a);
+    memset(p->a, 0, m * sizeof *p->a);
     for (size_t k = k1; k <= k2; k++) {
         p->a[k][0] = 2 * p->c[k][0];
         p->a[k][1] = 2 * p->c[k][1];
     }
+    if (m > n) return envelope_padded(p, amp);
     fftw_execute(p->bwd);
     /* E = |z|; DFT(w (E - Ebar)) = DFT(w E) - Ebar DFT(w), and the periodic Hann window's DFT
      * is n/2 at bin 0 and -n/4 at bins +-1, zero elsewhere: one pass over E, then two bins */
@@ -519,12 +551,12 @@ void dt_diag_signal(const dt_result *res, const dt_kinematics *kin, int s, dt_di
     dt_record_indicators_of(x, res->n, &out->rec);
     out->env_fp = NAN;
     if (p_rec && p_rec->n == res->n) {
-        double f1, f2, *amp = malloc((res->n / 2 + 1) * sizeof *amp);
+        double f1, f2, *amp = malloc((p_rec->m / 2 + 1) * sizeof *amp);
         dt_envelope_band(kin, res->fs, &f1, &f2);
         if (amp && dt_envelope_spectrum(p_rec, x, res->fs, f1, f2, amp) == 0) {
             /* the largest amplitude within one bin of fp */
-            const double df = res->fs / (double)res->n, kf = kin->fp / df;
-            const size_t nb = res->n / 2 + 1, k = (size_t)llround(kf);
+            const double df = res->fs / (double)p_rec->m, kf = kin->fp / df;
+            const size_t nb = p_rec->m / 2 + 1, k = (size_t)llround(kf);
             double a = k < nb ? amp[k] : 0;
             if (k > 0 && k - 1 < nb) a = fmax(a, amp[k - 1]);
             if (k + 1 < nb) a = fmax(a, amp[k + 1]);

@@ -63,7 +63,9 @@ long dt_tsa_of_record(const double *x, size_t n, double t0, double fs, double f,
 /* Default envelope band fm +- 6.5 fp clipped to (0, fs/2). */
 void dt_envelope_band(const dt_kinematics *kin, double fs, double *f1, double *f2);
 /* Envelope spectrum of a record x[n] (n = plan size): band-pass [f1, f2] analytic signal,
- * E = |z|, Hann amplitude spectrum of E - mean(E) into amp (n/2+1 bins at k*fs/n).
+ * E = |z|, Hann amplitude spectrum of E - mean(E) into amp (dt_spectrum_bins(n) bins at
+ * k*fs/dt_fft_len(n): a record of a length that is not 7-smooth is zero-padded there, as
+ * for dt_spectrum_exec).
  * Returns 0, -1 when the band holds no bin. */
 int dt_envelope_spectrum(dt_diag_plan *p, const double *x, double fs, double f1, double f2,
                          double *amp);

@@ -17,11 +17,16 @@ typedef struct dt_spectrum_plan dt_spectrum_plan;
 /* Returns new memory (free with dt_spectrum_plan_free), NULL on failure. n >= 1. */
 dt_spectrum_plan *dt_spectrum_plan_new(size_t n);
 void dt_spectrum_plan_free(dt_spectrum_plan *p);
-/* Bins of a spectrum of n samples: n/2 + 1. */
-static inline size_t dt_spectrum_bins(size_t n) { return n / 2 + 1; }
+/* The FFT length of a record of n samples: n itself when it is 7-smooth (2^a 3^b 5^c 7^d,
+ * where FFTW is fast), else the smallest 7-smooth length above n (a prime n costs FFTW
+ * several times a smooth one): the windowed record is zero-padded to it. At most 1.4 n. */
+size_t dt_fft_len(size_t n);
+/* Bins of a spectrum of n samples: m/2 + 1 for m = dt_fft_len(n), at k*fs/m. */
+static inline size_t dt_spectrum_bins(size_t n) { return dt_fft_len(n) / 2 + 1; }
 
-/* amp[k] (k < n/2+1) = 2|X[k]|/sum(w) of the mean-removed, windowed record x of plan's n;
- * DC and Nyquist without the 2. Bin k is at k*fs/n. */
+/* amp[k] (k < m/2+1, m = dt_fft_len(n)) = 2|X[k]|/sum(w) of the mean-removed, windowed
+ * record x of plan's n, zero-padded to m (the window and its sum are of n samples, so a
+ * sinusoid's line keeps its amplitude); DC and Nyquist without the 2. Bin k is at k*fs/m. */
 void dt_spectrum_exec(dt_spectrum_plan *p, const double *x, dt_window w, double *amp);
 
 /* 20*log10(a), floored at -400 dB for a = 0. */

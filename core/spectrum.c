@@ -1,15 +1,19 @@
 /* Spectra of MODEL.md section 6 with FFTW (r2c, new-array execute on the plan's own
- * buffers), peak picking with kinematic labels, and indicators. */
+ * buffers), peak picking with kinematic labels, and indicators. A record whose length is not
+ * 7-smooth is zero-padded to the next 7-smooth length (dt_fft_len): FFTW's prime-length
+ * algorithms cost several times a smooth length's (n = 599 999: 5x n = 600 000), and the
+ * padding only samples the same windowed spectrum on a finer grid. */
 #include "dt_spectrum.h"
 #include <fftw3.h>
 #include "dt_internal.h"
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 struct dt_spectrum_plan {
-    size_t n;
+    size_t n, m; /* record length, FFT length (dt_fft_len) */
     fftw_plan plan;
     double *in;
     fftw_complex *out;
@@ -31,20 +35,43 @@ int dt_window_parse(const char *name) {
 
 static const double *window(dt_spectrum_plan *p, dt_window w);
 
+static int smooth7(size_t n) {
+    static const size_t f[] = {2, 3, 5, 7};
+    for (int i = 0; i < 4 && n > 1; i++)
+        while (n % f[i] == 0) n /= f[i];
+    return n == 1;
+}
+
+size_t dt_fft_len(size_t n) {
+    if (n < 2 || smooth7(n)) return n;
+    size_t best = SIZE_MAX; /* the smallest 2^a 3^b 5^c 7^d >= n: walk 7^d, 5^c, 3^b, then 2^a */
+    for (size_t p7 = 1; p7 < best; p7 *= 7)
+        for (size_t p5 = p7; p5 < best; p5 *= 5)
+            for (size_t p3 = p5; p3 < best; p3 *= 3) {
+                size_t v = p3;
+                while (v < n) v *= 2;
+                if (v < best) best = v;
+                if (p3 >= n) break;
+            }
+    return best;
+}
+
 dt_spectrum_plan *dt_spectrum_plan_new(size_t n) {
     if (n < 1 || n > (size_t)1 << 30) return NULL;
     dt_spectrum_plan *p = calloc(1, sizeof *p);
     if (!p) return NULL;
+    const size_t m = dt_fft_len(n);
     p->n = n;
-    p->in = fftw_malloc(n * sizeof(double));
-    p->out = fftw_malloc((n / 2 + 1) * sizeof(fftw_complex));
+    p->m = m;
+    p->in = fftw_malloc(m * sizeof(double));
+    p->out = fftw_malloc((m / 2 + 1) * sizeof(fftw_complex));
     if (p->in && p->out) {
         /* touched here, by whoever makes the plan (drivetrain run: its streamer, during the
          * simulation), not by the first transform: a fresh page is a fault (~12 us here); the
          * Hann window is made here too */
-        memset(p->in, 0, n * sizeof(double));
-        memset(p->out, 0, (n / 2 + 1) * sizeof(fftw_complex));
-        p->plan = fftw_plan_dft_r2c_1d((int)n, p->in, p->out, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
+        memset(p->in, 0, m * sizeof(double));
+        memset(p->out, 0, (m / 2 + 1) * sizeof(fftw_complex));
+        p->plan = fftw_plan_dft_r2c_1d((int)m, p->in, p->out, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
     }
     if (!p->plan) {
         dt_spectrum_plan_free(p);
@@ -86,7 +113,7 @@ static const double *window(dt_spectrum_plan *p, dt_window w) {
 }
 
 void dt_spectrum_exec(dt_spectrum_plan *p, const double *x, dt_window w, double *amp) {
-    const size_t n = p->n, nb = n / 2 + 1;
+    const size_t n = p->n, m = p->m, nb = m / 2 + 1;
     const double *win = window(p, w);
     if (!win) {
         for (size_t k = 0; k < nb; k++) amp[k] = NAN;
@@ -96,6 +123,7 @@ void dt_spectrum_exec(dt_spectrum_plan *p, const double *x, dt_window w, double 
     for (size_t i = 0; i < n; i++) mean += x[i];
     mean /= (double)n;
     for (size_t i = 0; i < n; i++) p->in[i] = (x[i] - mean) * win[i];
+    for (size_t i = n; i < m; i++) p->in[i] = 0; /* the input is destroyed by each transform */
     fftw_execute_dft_r2c(p->plan, p->in, p->out);
     const double s = p->wsum[w];
     for (size_t k = 0; k < nb; k++) {
@@ -103,7 +131,7 @@ void dt_spectrum_exec(dt_spectrum_plan *p, const double *x, dt_window w, double 
          * overflow below 1e154, and one under 1e-154 is noise far below any line */
         const double re = p->out[k][0], im = p->out[k][1];
         const double mag = sqrt(re * re + im * im);
-        const int edge = (k == 0) || (n % 2 == 0 && k == n / 2);
+        const int edge = (k == 0) || (m % 2 == 0 && k == m / 2);
         amp[k] = (edge ? 1 : 2) * mag / s;
     }
 }

@@ -257,7 +257,7 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind) {
         if (!band) dt_envelope_band(&kin, j.row.fs, &f1, &f2);
         float *x = NULL;
         size_t n = 0;
-        const size_t want = (size_t)j.row.n_samples, nb = want / 2 + 1;
+        const size_t want = (size_t)j.row.n_samples, nb = dt_spectrum_bins(want);
         double *xd = NULL, *amp = NULL;
         float *af = NULL;
         dt_diag_plan *p = NULL;
@@ -291,7 +291,7 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind) {
                 srv_buf_printf(&b, "f,%s_envelope%s\n", info->name, db ? "_db" : "");
                 char num[2 * API_FMT_BUF + 2];
                 for (size_t k = 0; k < nb; k++) {
-                    int m = api_fmt_double(num, (double)k * j.row.fs / (double)n);
+                    int m = api_fmt_double(num, (double)k * j.row.fs / (double)dt_fft_len(n));
                     num[m++] = ',';
                     m += api_fmt_float(num + m, db ? (float)dt_db(af[k]) : af[k]);
                     num[m++] = '\n';

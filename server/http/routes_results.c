@@ -214,11 +214,14 @@ void route_spectrum_get(srv_req *r, srv_resp *resp) {
     float *amp = NULL;
     size_t got = 0;
     int ok;
-    if (w == DT_WIN_HANN) {
-        ok = srv_store_blob(r->ctx->store, row.seq, s, SRV_KIND_SPECTRUM, &amp, &got) ==
-                 SRV_OK &&
-             got == nb;
-    } else {
+    /* The stored Hann spectrum; made again from the record when it is of another grid (a
+     * record of a length that is not 7-smooth, stored before such records were padded) */
+    ok = w == DT_WIN_HANN &&
+         srv_store_blob(r->ctx->store, row.seq, s, SRV_KIND_SPECTRUM, &amp, &got) == SRV_OK &&
+         got == nb;
+    if (!ok) {
+        free(amp);
+        amp = NULL;
         float *x = NULL;
         ok = srv_store_blob(r->ctx->store, row.seq, s, SRV_KIND_SIGNAL, &x, &got) == SRV_OK &&
              got == n;
@@ -243,7 +246,8 @@ void route_spectrum_get(srv_req *r, srv_resp *resp) {
     if (ok) {
         const dt_signal_info *info = &dt_signal_table()[s];
         if (csv) {
-            text = spectrum_csv(info->name, db, row.fs / (double)n, amp, nb, fmin, fmax, &len);
+            text = spectrum_csv(info->name, db, row.fs / (double)dt_fft_len(n), amp, nb, fmin,
+                                fmax, &len);
         } else {
             dt_kinematics kin;
             dt_kinematics_of(&req->job.params, &kin);

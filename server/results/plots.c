@@ -144,7 +144,7 @@ void srv_plot_job_set(srv_plot_job *pj, const char *id, const api_request *req, 
     pj->t0 = t0;
     pj->fs = fs;
     pj->nbins = dt_spectrum_bins(n);
-    pj->df = fs / (double)n;
+    pj->df = fs / (double)dt_fft_len(n);
     if (kind == RENDER_KIND_SPECTRUM) pj->amp = data;
     else pj->signal = data;
     dt_kinematics_of(&req->job.params, &pj->kin);

@@ -158,7 +158,7 @@ static size_t side_curve(srv_dplot *p, const srv_dplot_opts *o, const srv_dplot_
                          double f1, double f2, char *err, size_t errlen, int *oom) {
     size_t cnt = 0;
     if (o->kind == SRV_DPLOT_ENVELOPE) {
-        const size_t n = j->n, nb = n / 2 + 1;
+        const size_t n = j->n, nb = dt_spectrum_bins(n);
         double *x = malloc(n * sizeof *x), *amp = malloc(nb * sizeof *amp);
         dt_diag_plan *pl = x && amp ? srv_diag_plan_new(n) : NULL;
         if (!pl) {
@@ -175,7 +175,7 @@ static size_t side_curve(srv_dplot *p, const srv_dplot_opts *o, const srv_dplot_
             snprintf(err, errlen, "the band %g..%g Hz holds no frequency bin", f1, f2);
             return 0;
         }
-        const double df = j->fs / (double)n, top = fmin(j->fs / 2, f2 - f1);
+        const double df = j->fs / (double)dt_fft_len(n), top = fmin(j->fs / 2, f2 - f1);
         cnt = (size_t)floor(top / df) + 1;
         if (cnt > nb) cnt = nb;
         p->xy[i][0] = malloc(cnt * sizeof(double));

@@ -108,6 +108,30 @@ int main(void) {
         free(x), free(env);
     }
 
+    /* a record of prime length: zero-padded to dt_fft_len(n) for the envelope; the line at
+     * fp is then a mu within the Hann window's scalloping (1.42 dB), at most */
+    {
+        const size_t n = 29983, m = dt_fft_len(n), nb = dt_spectrum_bins(n);
+        const double fs = 20000, df = fs / (double)m;
+        CHECK_EQ_INT(m, 30000);
+        double *x = malloc(n * sizeof *x), *env = malloc(nb * sizeof *env);
+        for (size_t i = 0; i < n; i++) {
+            const double t = (double)i / fs;
+            x[i] = a * (1 + mu * cos(2 * M_PI * kin.fp * t)) * cos(2 * M_PI * kin.fm * t);
+        }
+        dt_diag_plan *pn = dt_diag_plan_new(n);
+        double f1, f2;
+        dt_envelope_band(&kin, fs, &f1, &f2);
+        CHECK(pn && dt_envelope_spectrum(pn, x, fs, f1, f2, env) == 0);
+        const double line = dt_spectrum_line(env, nb, df, kin.fp);
+        CHECK_MSG(line > a * mu * 0.84 && line < a * mu * 1.01, "envelope line %.5f, want %.5f",
+                  line, a * mu);
+        CHECK_MSG(dt_spectrum_line(env, nb, df, 2 * kin.fp) < 0.02 * a * mu, "2fp %.3g",
+                  dt_spectrum_line(env, nb, df, 2 * kin.fp));
+        dt_diag_plan_free(pn);
+        free(x), free(env);
+    }
+
     /* Gaussian noise: the TSA of R turns has sigma/sqrt(R); its kurtosis is near 3 */
     {
         const double fs = 20000, f = kin.fp; /* fs/f = 1500 */

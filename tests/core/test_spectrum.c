@@ -8,6 +8,61 @@
 #include <stdlib.h>
 #include <string.h>
 
+static int smooth(size_t m) {
+    for (size_t f = 2; f <= 7; f++)
+        while (m % f == 0) m /= f;
+    return m == 1;
+}
+
+/* Records of a length that is not 7-smooth are zero-padded to the next 7-smooth length: the
+ * length found by brute force, and a sinusoid's line at a prime length (its bins then at
+ * fs/m) read at its frequency and amplitude within the window's known scalloping. */
+static void test_padded(void) {
+    int bad = 0;
+    for (size_t n = 1; n <= 30000 && bad < 3; n++) {
+        size_t m = dt_fft_len(n), want = n;
+        while (!smooth(want)) want++;
+        if (m != want) {
+            CHECK_MSG(0, "dt_fft_len(%zu) = %zu, want %zu", n, m, want);
+            bad++;
+        }
+    }
+    CHECK_EQ_INT(dt_fft_len(599999), 600000); /* a prime next to 2^6 3 5^5 */
+    CHECK_EQ_INT(dt_fft_len(600000), 600000);
+    CHECK_EQ_INT(dt_fft_len(1000003), 1000188); /* prime; 2^2 3^6 7^3 */
+    const size_t n = 19997; /* prime */
+    const double fs = 20000, f0 = 1234.56, a0 = 0.5;
+    const size_t m = dt_fft_len(n), nb = dt_spectrum_bins(n);
+    const double df = fs / (double)m;
+    CHECK_EQ_INT(m, 20000);
+    CHECK_EQ_INT(nb, 10001);
+    double *x = malloc(n * sizeof *x), *amp = malloc(nb * sizeof *amp);
+    dt_spectrum_plan *p = dt_spectrum_plan_new(n);
+    CHECK(x && amp && p);
+    if (!x || !amp || !p) return;
+    for (size_t i = 0; i < n; i++) x[i] = 3 + a0 * sin(2 * M_PI * f0 * (double)i / fs + 0.3);
+    dt_spectrum_exec(p, x, DT_WIN_HANN, amp);
+    dt_peak pk[1];
+    CHECK_EQ_INT(dt_spectrum_peaks(amp, nb, df, 0, fs / 2, NULL, 0.5, pk, 1), 1);
+    CHECK_MSG(fabs(pk[0].freq - f0) < df, "peak at %.4f Hz, want %.4f", pk[0].freq, f0);
+    /* Hann: at most 1.42 dB low half a bin off, never above the amplitude */
+    CHECK_MSG(pk[0].amplitude > a0 * 0.84 && pk[0].amplitude < a0 * 1.001, "Hann line %.5f",
+              pk[0].amplitude);
+    CHECK_MSG(amp[0] < 1e-3 * a0, "DC %.3g (the offset 3 removed)", amp[0]);
+    /* flat top: the amplitude within 0.1 % anywhere, so the normalisation is the window's */
+    dt_spectrum_exec(p, x, DT_WIN_FLATTOP, amp);
+    CHECK_REL(dt_spectrum_line(amp, nb, df, f0), a0, 1e-3);
+    /* rectangular: the line of a sinusoid on the padded grid reads its amplitude (whole
+     * periods of 500 Hz fit in neither n nor m: only the scalloping bound of the
+     * rectangular window, 3.92 dB) */
+    for (size_t i = 0; i < n; i++) x[i] = a0 * cos(2 * M_PI * 500 * (double)i / fs);
+    dt_spectrum_exec(p, x, DT_WIN_RECT, amp);
+    double line = dt_spectrum_line(amp, nb, df, 500);
+    CHECK_MSG(line > a0 * 0.636 && line < a0 * 1.001, "rect line %.5f", line);
+    dt_spectrum_plan_free(p);
+    free(x), free(amp);
+}
+
 int main(void) {
     const size_t n = 20000;
     const double fs = 20000, df = fs / (double)n;
@@ -81,5 +136,6 @@ int main(void) {
     dt_indicators_of(x, 1, &ind); /* one sample: no division by zero */
     CHECK(ind.rms == 0 && ind.crest == 0 && ind.kurtosis == 0);
     free(x), free(amp), free(y), free(a2);
+    test_padded();
     return test_summary("test_spectrum");
 }
