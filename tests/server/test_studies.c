@@ -7,16 +7,22 @@
  * (DIAGNOSTICS.md 4); the mesh line of a speed sweep is at Z12*rpm/60 (MODEL.md); a study job
  * is an ordinary job (the same input alone gives the same indicators); the second identical
  * study runs no simulation (drivetrain_simulations_total); after kill -9 every job of a study
- * is in the store exactly once and succeeded (attempts counted, read with SQLite).
+ * is in the store exactly once and succeeded (attempts counted, read with SQLite); a table
+ * of 20 001 rows streamed whole (rows and index counted, every job id once), heavy requests
+ * past --max-heavy answered 503 while two slow readers hold theirs, /healthz and a job
+ * answering meanwhile.
  * Run one step: test_studies NAME. */
 #include "test.h"
 #include <cjson/cJSON.h>
 #include <curl/curl.h>
 #include <sqlite3.h>
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
 #include <signal.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -744,6 +750,145 @@ static void test_crash(void) {
     sqlite3_close(db);
 }
 
+/* A reader that sends GET path and then reads only the status line: with a small receive
+ * buffer the server's stream stays blocked on it, holding its heavy slot. The socket, or -1. */
+static int slow_reader(const char *path) {
+    int port = 0;
+    if (sscanf(base_url, "http://127.0.0.1:%d", &port) != 1) return -1;
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    int small = 4096;
+    setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+    struct sockaddr_in a = {0};
+    a.sin_family = AF_INET;
+    a.sin_port = htons((uint16_t)port);
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (fd < 0 || connect(fd, (struct sockaddr *)&a, sizeof a) != 0) {
+        if (fd >= 0) close(fd);
+        return -1;
+    }
+    char req[512], line[16] = "";
+    int n = snprintf(req, sizeof req, "GET %s HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n", path);
+    if (write(fd, req, (size_t)n) != n || recv(fd, line, 12, MSG_WAITALL) != 12 ||
+        strncmp(line, "HTTP/1.1 200", 12)) {
+        fprintf(stderr, "slow reader of %s: '%s'\n", path, line);
+        close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+/* Lines of text ending in CRLF. */
+static size_t crlf_lines(const char *t, size_t len) {
+    size_t k = 0;
+    for (size_t i = 0; i + 1 < len; i++) k += t[i] == '\r' && t[i + 1] == '\n';
+    return k;
+}
+
+static void test_heavy(void) {
+    /* a study of 200 x 100 points (20 001 jobs with the baseline), cancelled at once: its rows
+     * are there, queued ones cancelled, so its table is large without running it */
+    stop_daemon();
+    daemon_pid = start_daemon("30000");
+    char id[64];
+    if (daemon_pid <= 0 ||
+        post_study("{\"base\": {\"scenario\": \"local\", " TINY "}, \"factors\": [{\"path\":"
+                   " \"params.engine.speed_rpm\", \"from\": 600, \"to\": 1600, \"count\": 200},"
+                   " {\"path\": \"params.defects.local.depth\", \"from\": 0, \"to\": 0.5,"
+                   " \"count\": 100}]}",
+                   id, NULL)) {
+        CHECK(0);
+        return;
+    }
+    char p[256];
+    resp r;
+    snprintf(p, sizeof p, "/v1/studies/%s/cancel", id);
+    CHECK_EQ_INT(http("POST", p, NULL, &r), 202);
+    free(r.body);
+    cJSON *st = wait_study(id, 120);
+    const double total = jobs_count(st, "total");
+    CHECK_EQ_INT(total, 20001);
+    cJSON_Delete(st);
+    /* CSV: a header and one row per job, baseline first, every job id once */
+    snprintf(p, sizeof p, "/v1/studies/%s/table", id);
+    CHECK_EQ_INT(http("GET", p, NULL, &r), 200);
+    CHECK_EQ_INT(crlf_lines(r.body ? r.body : "", r.len), total + 1);
+    const char *c = r.body ? strstr(r.body, "\r\n") : NULL; /* the first row: job,state,1 */
+    c = c ? strchr(c + 2, ',') : NULL;
+    c = c ? strchr(c + 1, ',') : NULL;
+    CHECK_MSG(c && !strncmp(c, ",1,", 3), "the first row is not the baseline's");
+    free(r.body);
+    /* JSON of two columns: index 0..N-1, N rows, each job once */
+    snprintf(p, sizeof p, "/v1/studies/%s/table?format=json&signals=dte&indicators=rms", id);
+    cJSON *t = get_json(p, NULL);
+    const cJSON *idx = cJSON_GetObjectItemCaseSensitive(t, "index");
+    const cJSON *data = cJSON_GetObjectItemCaseSensitive(t, "data");
+    CHECK_EQ_INT(cJSON_GetArraySize(idx), total);
+    CHECK_EQ_INT(cJSON_GetArraySize(data), total);
+    int k = 0, bad_index = 0, cancelled = 0;
+    const cJSON *e;
+    cJSON_ArrayForEach(e, idx) bad_index += !cJSON_IsNumber(e) || e->valuedouble != k++;
+    CHECK_EQ_INT(bad_index, 0);
+    char (*ids)[40] = calloc((size_t)total, sizeof *ids);
+    k = 0;
+    cJSON_ArrayForEach(e, data) {
+        const cJSON *c0 = cJSON_GetArrayItem(e, 0), *c1 = cJSON_GetArrayItem(e, 1);
+        if (ids && k < (int)total && cJSON_IsString(c0))
+            snprintf(ids[k++], 40, "%s", c0->valuestring);
+        cancelled += cJSON_IsString(c1) && !strcmp(c1->valuestring, "cancelled");
+    }
+    CHECK_MSG(cancelled > 19000, "%d rows cancelled", cancelled);
+    int dup = 0;
+    if (ids) {
+        qsort(ids, (size_t)k, sizeof *ids, (int (*)(const void *, const void *))strcmp);
+        for (int i = 1; i < k; i++) dup += !strcmp(ids[i - 1], ids[i]);
+    }
+    CHECK_EQ_INT(k, total);
+    CHECK_EQ_INT(dup, 0);
+    char job[40] = "";
+    if (ids && k) snprintf(job, sizeof job, "%s", ids[0]);
+    free(ids);
+    cJSON_Delete(t);
+    /* the ranking of every point: x holds them all */
+    snprintf(p, sizeof p, "/v1/studies/%s/ranking?signals=dte", id);
+    t = get_json(p, NULL);
+    CHECK_EQ_INT(jnum(t, "points"), 20000);
+    CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(t, "x")), 20000);
+    cJSON_Delete(t);
+    /* two slow readers of the whole JSON table (tens of MB) hold the two heavy slots */
+    snprintf(p, sizeof p, "/v1/studies/%s/table?format=json", id);
+    int fa = slow_reader(p), fb = slow_reader(p);
+    CHECK(fa >= 0 && fb >= 0);
+    snprintf(p, sizeof p, "/v1/studies/%s/ranking", id);
+    long s3 = http("GET", p, NULL, &r);
+    CHECK_EQ_INT(s3, 503);
+    CHECK_MSG(r.body && strstr(r.body, "\"max_heavy\"") && strstr(r.body, "limit of 2"),
+              "503 body %s", r.body ? r.body : "");
+    free(r.body);
+    /* the cheap requests still answer */
+    CHECK_EQ_INT(http("GET", "/healthz", NULL, &r), 200);
+    free(r.body);
+    snprintf(p, sizeof p, "/v1/jobs/%s", job);
+    CHECK_EQ_INT(http("GET", p, NULL, &r), 200);
+    free(r.body);
+    /* readers gone: the slots come back (the server sees the closed sockets on its next
+     * write) */
+    if (fa >= 0) close(fa);
+    if (fb >= 0) close(fb);
+    long s4 = 0;
+    snprintf(p, sizeof p, "/v1/studies/%s/ranking?top=1&signals=dte", id);
+    for (int i = 0; i < 300 && s4 != 200; i++) {
+        s4 = http("GET", p, NULL, &r);
+        free(r.body);
+        if (s4 != 200) sleep_s(0.1);
+    }
+    CHECK_EQ_INT(s4, 200);
+    snprintf(p, sizeof p, "/v1/studies/%s", id);
+    CHECK_EQ_INT(http("DELETE", p, NULL, &r), 204);
+    free(r.body);
+    stop_daemon();
+    daemon_pid = start_daemon("300");
+}
+
 int main(int argc, char **argv) {
     const char *only = argc > 1 ? argv[1] : NULL;
     snprintf(tmpdir, sizeof tmpdir, "/tmp/dt_studies_XXXXXX");
@@ -760,7 +905,7 @@ int main(int argc, char **argv) {
         {"expansion", test_expansion}, {"bad_input", test_bad_input},
         {"depth", test_depth},         {"speed", test_speed},
         {"fair", test_fair_and_cancel}, {"reuse", test_reuse},
-        {"crash", test_crash},
+        {"crash", test_crash},         {"heavy", test_heavy},
     };
     for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
         if (only && strcmp(only, steps[i].name)) continue;
