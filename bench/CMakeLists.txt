@@ -31,3 +31,7 @@ add_dependencies(write_bench drivetrain)
 # A study's parse and point checks alone (issue 20): bench/study_check_bench.c.
 add_executable(study_check_bench study_check_bench.c)
 target_link_libraries(study_check_bench PRIVATE dtapi)
+
+# FFT lengths: prime and 7-smooth records through the core's padding, beside FFTW at n.
+add_executable(fft_bench fft_bench.c)
+target_link_libraries(fft_bench PRIVATE dtcore)

@@ -732,6 +732,57 @@ static void test_modal_and_cancel(void) {
                       (st == 409 && !strcmp(state, "succeeded")),
                   "round %d: cancel answered %d, the job ended %s", round, st, state);
     }
+
+    /* a cancel in the results phase (the simulation over, progress 1, the 200 000-sample
+     * records' spectra and diagnostics being made for a second or more): the results are not
+     * stored yet, so it is taken (202, the job ends cancelled, no results); only once they
+     * are going in is it 409, saying so, and the job ends succeeded */
+    char id[64], path[128];
+    const char *big = "{\"output\":{\"duration\":1.2,\"discard\":0.2,\"sample_rate\":200000},"
+                      "\"label\":\"cancel-results\"}";
+    if (submit_wait(&D, big, id, NULL) == 0) {
+        snprintf(path, sizeof path, "/v1/jobs/%s", id);
+        int in_results = 0;
+        for (int i = 0; i < 60000 && !in_results; i++) {
+            req(&D, "GET", path, NULL, NULL, &a);
+            const cJSON *p = cJSON_GetObjectItem(a.json, "progress");
+            const cJSON *s = cJSON_GetObjectItem(a.json, "state");
+            int running = cJSON_IsString(s) && !strcmp(s->valuestring, "running");
+            in_results = running && cJSON_IsNumber(p) && p->valuedouble >= 1;
+            int over = cJSON_IsString(s) && !running && strcmp(s->valuestring, "queued");
+            answer_free(&a);
+            if (over) break;
+            if (!in_results) usleep(2000);
+        }
+        snprintf(path, sizeof path, "/v1/jobs/%s/cancel", id);
+        req(&D, "POST", path, NULL, NULL, &a);
+        const int st = a.status;
+        const cJSON *d = cJSON_GetObjectItem(a.json, "detail");
+        CHECK_MSG(st == 202 || (st == 409 && cJSON_IsString(d) &&
+                                (strstr(d->valuestring, "being stored") ||
+                                 strstr(d->valuestring, "are stored"))),
+                  "cancel in the results phase: %d %s", st, a.body ? a.body : "");
+        fprintf(stderr, "  cancel in the results phase (%s): %d\n",
+                in_results ? "met it" : "missed it", st);
+        answer_free(&a);
+        char state[16] = "";
+        snprintf(path, sizeof path, "/v1/jobs/%s", id);
+        for (int i = 0; i < 6000; i++) {
+            req(&D, "GET", path, NULL, NULL, &a);
+            const cJSON *s = cJSON_GetObjectItem(a.json, "state");
+            if (cJSON_IsString(s)) snprintf(state, sizeof state, "%s", s->valuestring);
+            answer_free(&a);
+            if (strcmp(state, "queued") && strcmp(state, "running")) break;
+            usleep(20000);
+        }
+        CHECK_MSG((st == 202 && !strcmp(state, "cancelled")) ||
+                      (st == 409 && !strcmp(state, "succeeded")),
+                  "results phase: cancel answered %d, the job ended %s", st, state);
+        snprintf(path, sizeof path, "/v1/jobs/%s/spectra/dte", id);
+        req(&D, "GET", path, NULL, NULL, &a);
+        CHECK_MSG(a.status == (st == 202 ? 409 : 200), "spectrum after the cancel: %d", a.status);
+        answer_free(&a);
+    }
 }
 
 int main(int argc, char **argv) {

@@ -666,6 +666,26 @@ static void big_study(srv_store *a) {
         if (i && !strcmp(j[i].id, j[i - 1].id)) distinct = 0;
     }
     CHECK(in_order && distinct);
+    /* the same jobs in pages of 7 (keyset by study index): the pages cross the baseline's
+     * end, each page after the last index read, then an empty one */
+    size_t k = 0, pages = 0, same = 1;
+    long long after = SRV_STUDY_FIRST;
+    for (;;) {
+        size_t m = 0;
+        srv_study_job *pg = srv_store_study_jobs_page(a, seq, 0, after, 7, &m);
+        CHECK(pg != NULL);
+        if (!pg) break;
+        pages++;
+        for (size_t i = 0; i < m; i++, k++) {
+            same &= j && k < n && !strcmp(pg[i].id, j[k].id) && pg[i].index == j[k].index;
+            after = pg[i].index;
+        }
+        srv_study_jobs_free(pg, m);
+        if (m == 0) break;
+        CHECK(m == 7 || k == n);
+    }
+    CHECK_MSG(k == n && same, "[%s] %zu of %zu jobs paged, same order %zu", engine, k, n, same);
+    CHECK_EQ_INT(pages, 602 / 7 + 1); /* 86 full pages, then an empty one */
     srv_study_jobs_free(j, n);
     srv_study_progress p;
     CHECK(srv_store_study_progress(a, seq, &p) == 0 && p.counts[0] == 602);
