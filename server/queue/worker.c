@@ -49,7 +49,10 @@ static int on_progress(double fraction, void *ctx) {
     srv_queue_set_progress(c->q, c->slot, fraction);
     if (now - c->last_store >= c->interval) {
         c->last_store = now;
-        srv_store_progress(srv_queue_store(c->q), c->slot->id, c->slot->claim, fraction);
+        /* 1 in the store means past cancelling (srv_store_past_cancelling): not before the
+         * results are made */
+        srv_store_progress(srv_queue_store(c->q), c->slot->id, c->slot->claim,
+                           fraction < 1 ? fraction : 0.999);
     }
     return must_stop(ctx);
 }
@@ -291,7 +294,9 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
     int rc = dt_simulate(&req->job, &hooks, &res, err, sizeof err);
     double secs = srv_monotonic() - t0;
     /* The results phase runs under the same cancel flag and wall-time limit; a cancel before
-     * its end (past_cancelling, just before the store's transaction) still wins. */
+     * its end (past_cancelling, just before the store's transaction) still wins. Its live
+     * progress is 1 (the simulation is over). */
+    if (rc == DT_OK) srv_queue_set_progress(q, slot, 1.0);
     int s = rc == DT_OK ? store_results(st, id, slot->claim, req, res, secs, keep, &ctx) : 0;
     if (s == RESULTS_STOPPED) rc = DT_ECANCELLED;
     char now[32];

@@ -760,7 +760,8 @@ static void test_modal_and_cancel(void) {
         const cJSON *d = cJSON_GetObjectItem(a.json, "detail");
         CHECK_MSG(st == 202 || (st == 409 && cJSON_IsString(d) &&
                                 (strstr(d->valuestring, "being stored") ||
-                                 strstr(d->valuestring, "are stored"))),
+                                 strstr(d->valuestring, "are stored") ||
+                                 strstr(d->valuestring, "already succeeded"))),
                   "cancel in the results phase: %d %s", st, a.body ? a.body : "");
         fprintf(stderr, "  cancel in the results phase (%s): %d\n",
                 in_results ? "met it" : "missed it", st);
