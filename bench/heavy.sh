@@ -8,23 +8,12 @@
 # Usage: bench/heavy.sh BIN [BIN...]   (extra serve flags for all: HEAVY_FLAGS="--max-heavy 4")
 set -eu
 [ $# -ge 1 ] || { echo "usage: bench/heavy.sh BIN [BIN...]" >&2; exit 2; }
-work=$(mktemp -d)
-pid=""
-trap 'if [ -n "$pid" ]; then kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; fi; rm -rf "$work"' EXIT
 
-serve() { # BIN DB [flags...]: starts serve, sets pid and base
-  b=$1 db=$2
+. "$(dirname "$0")/serve_start.sh"
+serve() { # BIN DB [flags...]
+  _b=$1 _d=$2
   shift 2
-  "$b" serve --listen 127.0.0.1:0 --db "$db" --workers 2 "$@" 2>"$work/serve.log" &
-  pid=$!
-  port=""
-  for _ in $(seq 1 200); do
-    port=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$work/serve.log" | head -n 1)
-    [ -n "$port" ] && break
-    sleep 0.05
-  done
-  [ -n "$port" ] || { echo "server did not start"; cat "$work/serve.log"; exit 1; }
-  base="http://127.0.0.1:$port"
+  serve_start "$_b" "$_d" "$work/serve.log" --workers 2 "$@"
 }
 stop() { kill "$pid"; wait "$pid" 2>/dev/null || true; pid=""; }
 hwm_mb() { awk '/VmHWM/ {printf "%.0f", $2 / 1024}' "/proc/$pid/status"; }

@@ -7,21 +7,11 @@
 # Usage: bench/prime_job.sh BIN [BIN...]
 set -eu
 [ $# -ge 1 ] || { echo "usage: bench/prime_job.sh BIN [BIN...]" >&2; exit 2; }
-work=$(mktemp -d)
-pid=""
-trap 'if [ -n "$pid" ]; then kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; fi; rm -rf "$work"' EXIT
+. "$(dirname "$0")/serve_start.sh"
 echo "machine: $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg)"
 for b in "$@"; do
   rm -rf "$work/db"
-  "$b" serve --listen 127.0.0.1:0 --db "$work/db/bench.db" --workers 1 2>"$work/serve.log" &
-  pid=$!
-  port=""
-  for _ in $(seq 1 200); do
-    port=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$work/serve.log" | head -n 1)
-    [ -n "$port" ] && break
-    sleep 0.05
-  done
-  base="http://127.0.0.1:$port"
+  serve_start "$b" "$work/db/bench.db" "$work/serve.log" --workers 1
   for fs in 599999 600000; do
     body="{\"scenario\": \"local\", \"output\": {\"duration\": 1.1, \"discard\": 0.1, \"sample_rate\": $fs}}"
     id=$(curl -s -X POST -H 'Content-Type: application/json' --data "$body" "$base/v1/jobs" |

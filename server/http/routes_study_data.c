@@ -118,83 +118,31 @@ api_study_data *route_study_data_load(srv_req *r, srv_resp *resp, const srv_stud
     return d;
 }
 
-/* ---- the streamed table ---- */
+/* ---- what both streams share: the study held, the piece being sent ---- */
 
-enum { T_HEAD, T_INDEX, T_MIDDLE, T_ROWS, T_TAIL, T_END };
+enum { END = 100 }; /* the phase after the last piece */
 
-typedef struct {
+typedef struct study_stream study_stream;
+struct study_stream {
     srv_ctx *ctx;
     srv_study_row row;
     const api_study *s; /* held from the study cache until done */
     api_study_data *d;  /* the columns (no rows) */
-    int json, phase;
-    size_t total, indexed, rows; /* rows promised, index numbers written, rows written */
-    long long after;             /* the study index of the last row read */
-    api_text out;
-    size_t sent; /* bytes of out already handed to MHD */
-    double *vec, *vals;
-} table_stream;
+    int phase;
+    api_text out;                           /* the piece being sent */
+    size_t sent;                            /* bytes of it already handed to MHD */
+    int (*next)(study_stream *);            /* the next piece into out: 0, or -1 */
+    void (*free_rest)(study_stream *);      /* frees what the kind of stream adds */
+};
 
-/* The next piece of the table into t->out. 0, or -1 (store failure, rows gone, memory). */
-static int table_next(table_stream *t) {
-    t->out.len = 0;
-    if (t->out.p) t->out.p[0] = 0;
-    switch (t->phase) {
-    case T_HEAD:
-        api_study_table_head(t->d, t->json, &t->out);
-        t->phase = t->json ? T_INDEX : T_ROWS;
-        break;
-    case T_INDEX: { /* JSON's index numbers, 8192 at a time */
-        size_t to = t->indexed + 8192 < t->total ? t->indexed + 8192 : t->total;
-        api_study_table_index(1, t->indexed, to, &t->out);
-        t->indexed = to;
-        if (to == t->total) t->phase = T_MIDDLE;
-        break;
-    }
-    case T_MIDDLE:
-        api_study_table_middle(1, &t->out);
-        t->phase = T_ROWS;
-        break;
-    case T_ROWS: {
-        size_t n = 0;
-        srv_study_job *jobs = srv_store_study_jobs_page(t->ctx->store, t->row.seq, 1, t->after,
-                                                        PAGE, &n);
-        if (!jobs) return -1;
-        int ok = 1;
-        for (size_t i = 0; i < n && ok && t->rows < t->total; i++) {
-            ok = job_values(t->d, &jobs[i], t->vec, t->vals) == 0;
-            if (ok)
-                api_study_table_row(t->d, t->json, t->rows++, jobs[i].id, jobs[i].state,
-                                    jobs[i].index, t->vals, &t->out);
-            t->after = jobs[i].index;
-        }
-        srv_study_jobs_free(jobs, n);
-        if (!ok) return -1;
-        if (n < PAGE || t->rows == t->total) {
-            if (t->rows != t->total) {
-                srv_log("study %s: table cut at %zu of %zu rows (jobs went away)", t->row.id,
-                        t->rows, t->total);
-                return -1;
-            }
-            t->phase = T_TAIL;
-        }
-        break;
-    }
-    case T_TAIL:
-        api_study_table_tail(t->json, &t->out);
-        t->phase = T_END;
-        break;
-    default: break;
-    }
-    return t->out.oom ? -1 : 0;
-}
-
-static long table_fill(void *cls, char *buf, size_t max) {
-    table_stream *t = cls;
+static long stream_fill(void *cls, char *buf, size_t max) {
+    study_stream *t = cls;
     while (t->sent == t->out.len) {
-        if (t->phase == T_END) return 0;
+        if (t->phase == END) return 0;
         t->sent = 0;
-        if (table_next(t)) return -1;
+        t->out.len = 0;
+        if (t->out.p) t->out.p[0] = 0;
+        if (t->next(t) || t->out.oom) return -1;
     }
     size_t n = t->out.len - t->sent;
     if (n > max) n = max;
@@ -203,16 +151,106 @@ static long table_fill(void *cls, char *buf, size_t max) {
     return (long)n;
 }
 
-static void table_done(void *cls) {
-    table_stream *t = cls;
+static void stream_done(void *cls) {
+    study_stream *t = cls;
     if (!t) return;
+    if (t->free_rest) t->free_rest(t);
     api_study_data_free(t->d);
     if (t->s) srv_studies_release(srv_queue_studies(t->ctx->queue), t->s);
     srv_study_row_clear(&t->row);
     free(t->out.p);
+    free(t);
+}
+
+/* A stream of `size` bytes (its study_stream first) for the study {id}: NULL with an answer
+ * in resp (404, 500, 503). */
+static study_stream *stream_new(srv_req *r, srv_resp *resp, size_t size,
+                                int (*next)(study_stream *), void (*free_rest)(study_stream *)) {
+    study_stream *t = calloc(1, size);
+    if (!t) {
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        return NULL;
+    }
+    t->ctx = r->ctx;
+    t->next = next;
+    t->free_rest = free_rest;
+    t->s = route_study_acquire(r, resp, &t->row);
+    if (!t->s) {
+        free(t);
+        return NULL;
+    }
+    return t;
+}
+
+/* ---- the streamed table ---- */
+
+enum { T_HEAD, T_INDEX, T_MIDDLE, T_ROWS, T_TAIL };
+
+typedef struct {
+    study_stream b;
+    int json;
+    size_t total, indexed, rows; /* rows promised, index numbers written, rows written */
+    long long after;             /* the study index of the last row read */
+    double *vec, *vals;
+} table_stream;
+
+/* The next piece of the table into out. 0, or -1 (store failure, rows gone, memory). */
+static int table_next(study_stream *b) {
+    table_stream *t = (table_stream *)b;
+    switch (b->phase) {
+    case T_HEAD:
+        api_study_table_head(b->d, t->json, &b->out);
+        b->phase = t->json ? T_INDEX : T_ROWS;
+        break;
+    case T_INDEX: { /* JSON's index numbers, 8192 at a time */
+        size_t to = t->indexed + 8192 < t->total ? t->indexed + 8192 : t->total;
+        api_study_table_index(1, t->indexed, to, &b->out);
+        t->indexed = to;
+        if (to == t->total) b->phase = T_MIDDLE;
+        break;
+    }
+    case T_MIDDLE:
+        api_study_table_middle(1, &b->out);
+        b->phase = T_ROWS;
+        break;
+    case T_ROWS: {
+        size_t n = 0;
+        srv_study_job *jobs = srv_store_study_jobs_page(b->ctx->store, b->row.seq, 1, t->after,
+                                                        PAGE, &n);
+        if (!jobs) return -1;
+        int ok = 1;
+        for (size_t i = 0; i < n && ok && t->rows < t->total; i++) {
+            ok = job_values(b->d, &jobs[i], t->vec, t->vals) == 0;
+            if (ok)
+                api_study_table_row(b->d, t->json, t->rows++, jobs[i].id, jobs[i].state,
+                                    jobs[i].index, t->vals, &b->out);
+            t->after = jobs[i].index;
+        }
+        srv_study_jobs_free(jobs, n);
+        if (!ok) return -1;
+        if (n < PAGE || t->rows == t->total) {
+            if (t->rows != t->total) {
+                srv_log("study %s: table cut at %zu of %zu rows (jobs went away)", b->row.id,
+                        t->rows, t->total);
+                return -1;
+            }
+            b->phase = T_TAIL;
+        }
+        break;
+    }
+    case T_TAIL:
+        api_study_table_tail(t->json, &b->out);
+        b->phase = END;
+        break;
+    default: break;
+    }
+    return 0;
+}
+
+static void table_free(study_stream *b) {
+    table_stream *t = (table_stream *)b;
     free(t->vec);
     free(t->vals);
-    free(t);
 }
 
 void route_study_table(srv_req *r, srv_resp *resp) {
@@ -222,51 +260,37 @@ void route_study_table(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 400, "format must be csv or json", "format", "unknown format");
         return;
     }
-    table_stream *t = calloc(1, sizeof *t);
-    if (!t) {
-        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
-        return;
-    }
-    t->ctx = r->ctx;
+    table_stream *t = (table_stream *)stream_new(r, resp, sizeof *t, table_next, table_free);
+    if (!t) return;
     t->json = json;
     t->after = SRV_STUDY_FIRST;
-    t->s = route_study_acquire(r, resp, &t->row);
-    if (!t->s) {
-        free(t);
-        return;
-    }
-    t->d = columns(resp, t->s, srv_query(r, "signals"), srv_query(r, "indicators"), 0);
+    study_stream *b = &t->b;
+    b->d = columns(resp, b->s, srv_query(r, "signals"), srv_query(r, "indicators"), 0);
     srv_study_progress p;
-    if (t->d && srv_store_study_progress(r->ctx->store, t->row.seq, &p) != 0) {
+    if (b->d && srv_store_study_progress(r->ctx->store, b->row.seq, &p) != 0) {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
-    } else if (t->d) {
+    } else if (b->d) {
         for (int i = 0; i < SRV_NSTATES; i++) t->total += (size_t)p.counts[i];
         t->vec = malloc(API_IND_VECTOR * sizeof *t->vec);
-        t->vals = malloc((api_study_data_columns(t->d) + 1) * sizeof *t->vals);
+        t->vals = malloc((api_study_data_columns(b->d) + 1) * sizeof *t->vals);
         if (t->vec && t->vals) {
             srv_resp_stream(resp, 200, json ? "application/json" : "text/csv; charset=utf-8",
-                            table_fill, table_done, t);
+                            stream_fill, stream_done, t);
             return;
         }
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
     }
-    table_done(t);
+    stream_done(t);
 }
 
 /* ---- the ranking, streamed: pass 1 in the handler, pass 2 per group as it is sent ---- */
 
-enum { R_HEAD, R_X, R_MID, R_ENTRIES, R_TAIL, R_END };
+enum { R_HEAD, R_X, R_MID, R_ENTRIES, R_TAIL };
 
 typedef struct {
-    srv_ctx *ctx;
-    srv_study_row row;
-    const api_study *s; /* held from the study cache until done */
-    api_study_data *d;  /* the columns (no rows) */
+    study_stream b;
     api_study_rank *k;
-    int phase;
     size_t shown, next, group_end, px; /* entries shown, next entry, its group's end, x done */
-    api_text out;
-    size_t sent;
 } rank_stream;
 
 static int rank_add(void *cls, const srv_study_job *j, const double *vals) {
@@ -293,75 +317,51 @@ static void put_json(api_text *t, cJSON *item, size_t drop_tail) {
 
 static void put_text(api_text *t, const char *s) { api_text_put(t, s, strlen(s)); }
 
-/* The next piece of the ranking into t->out. 0, or -1. */
-static int rank_next(rank_stream *t) {
-    t->out.len = 0;
-    if (t->out.p) t->out.p[0] = 0;
+/* The next piece of the ranking into out. 0, or -1. */
+static int rank_next(study_stream *b) {
+    rank_stream *t = (rank_stream *)b;
     const size_t np = api_study_rank_points(t->k);
-    switch (t->phase) {
+    switch (b->phase) {
     case R_HEAD: /* {"study",...,"factors":[...]} without its '}' */
-        put_json(&t->out, api_study_rank_head(t->k, t->row.id), 1);
-        put_text(&t->out, ",\"x\":[");
-        t->phase = R_X;
+        put_json(&b->out, api_study_rank_head(t->k, b->row.id), 1);
+        put_text(&b->out, ",\"x\":[");
+        b->phase = R_X;
         break;
     case R_X:
         for (size_t end = t->px + 4096 < np ? t->px + 4096 : np; t->px < end; t->px++) {
-            if (t->px) api_text_put(&t->out, ",", 1);
-            put_json(&t->out, api_study_rank_x(t->k, t->px), 0);
+            if (t->px) api_text_put(&b->out, ",", 1);
+            put_json(&b->out, api_study_rank_x(t->k, t->px), 0);
         }
-        if (t->px == np) t->phase = R_MID;
+        if (t->px == np) b->phase = R_MID;
         break;
     case R_MID:
-        put_text(&t->out, "],\"sort\":");
-        put_json(&t->out, cJSON_CreateString(api_study_rank_sort), 0);
-        put_text(&t->out, ",\"ranking\":[");
-        t->phase = t->shown ? R_ENTRIES : R_TAIL;
+        put_text(&b->out, "],\"sort\":");
+        put_json(&b->out, cJSON_CreateString(api_study_rank_sort), 0);
+        put_text(&b->out, ",\"ranking\":[");
+        b->phase = t->shown ? R_ENTRIES : R_TAIL;
         break;
     case R_ENTRIES:
         if (t->next == t->group_end) { /* the next group's values: the study read again */
             size_t gn = api_study_rank_group(t->k, t->next);
             if (gn == SIZE_MAX || gn == 0 ||
-                each_job(t->ctx, t->row.seq, t->d, rank_group_add, t->k))
+                each_job(b->ctx, b->row.seq, b->d, rank_group_add, t->k))
                 return -1;
             t->group_end = t->next + gn;
         }
-        if (t->next) api_text_put(&t->out, ",", 1);
-        put_json(&t->out, api_study_rank_entry(t->k, t->next), 0);
-        if (++t->next == t->shown) t->phase = R_TAIL;
+        if (t->next) api_text_put(&b->out, ",", 1);
+        put_json(&b->out, api_study_rank_entry(t->k, t->next), 0);
+        if (++t->next == t->shown) b->phase = R_TAIL;
         break;
     case R_TAIL:
-        put_text(&t->out, "]}");
-        t->phase = R_END;
+        put_text(&b->out, "]}");
+        b->phase = END;
         break;
     default: break;
     }
-    return t->out.oom ? -1 : 0;
+    return 0;
 }
 
-static long rank_fill(void *cls, char *buf, size_t max) {
-    rank_stream *t = cls;
-    while (t->sent == t->out.len) {
-        if (t->phase == R_END) return 0;
-        t->sent = 0;
-        if (rank_next(t)) return -1;
-    }
-    size_t n = t->out.len - t->sent;
-    if (n > max) n = max;
-    memcpy(buf, t->out.p + t->sent, n);
-    t->sent += n;
-    return (long)n;
-}
-
-static void rank_done(void *cls) {
-    rank_stream *t = cls;
-    if (!t) return;
-    api_study_rank_free(t->k);
-    api_study_data_free(t->d);
-    if (t->s) srv_studies_release(srv_queue_studies(t->ctx->queue), t->s);
-    srv_study_row_clear(&t->row);
-    free(t->out.p);
-    free(t);
-}
+static void rank_free(study_stream *b) { api_study_rank_free(((rank_stream *)b)->k); }
 
 void route_study_ranking(srv_req *r, srv_resp *resp) {
     const char *q = srv_query(r, "top");
@@ -375,28 +375,20 @@ void route_study_ranking(srv_req *r, srv_resp *resp) {
         }
         top = (size_t)v;
     }
-    rank_stream *t = calloc(1, sizeof *t);
-    if (!t) {
-        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
-        return;
-    }
-    t->ctx = r->ctx;
-    t->s = route_study_acquire(r, resp, &t->row);
-    if (!t->s) {
-        free(t);
-        return;
-    }
-    t->d = columns(resp, t->s, srv_query(r, "signals"), srv_query(r, "indicators"), 1);
-    if (t->d) {
-        t->k = api_study_rank_new(t->d);
-        int rc = t->k ? each_job(r->ctx, t->row.seq, t->d, rank_add, t->k) : -2;
+    rank_stream *t = (rank_stream *)stream_new(r, resp, sizeof *t, rank_next, rank_free);
+    if (!t) return;
+    study_stream *b = &t->b;
+    b->d = columns(resp, b->s, srv_query(r, "signals"), srv_query(r, "indicators"), 1);
+    if (b->d) {
+        t->k = api_study_rank_new(b->d);
+        int rc = t->k ? each_job(r->ctx, b->row.seq, b->d, rank_add, t->k) : -2;
         t->shown = rc == 0 ? api_study_rank_finish(t->k, top) : 0;
         if (rc == 0 && t->shown == SIZE_MAX) rc = -2;
         if (rc == 0) {
-            srv_resp_stream(resp, 200, "application/json", rank_fill, rank_done, t);
+            srv_resp_stream(resp, 200, "application/json", stream_fill, stream_done, t);
             return;
         }
         each_job_failed(resp, rc);
     }
-    rank_done(t);
+    stream_done(t);
 }

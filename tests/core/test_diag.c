@@ -18,6 +18,17 @@ static double theta(size_t k) {
     return 2 * M_PI * (double)k / N;
 }
 
+/* x[n] at fs: a tone at fm of amplitude a, modulated by mu at fp (an envelope line a mu at
+ * fp); the envelope band of these kinematics into f1, f2. */
+static void am_record(double *x, size_t n, double fs, double a, double mu,
+                      const dt_kinematics *kin, double *f1, double *f2) {
+    for (size_t i = 0; i < n; i++) {
+        const double t = (double)i / fs;
+        x[i] = a * (1 + mu * cos(2 * M_PI * kin->fp * t)) * cos(2 * M_PI * kin->fm * t);
+    }
+    dt_envelope_band(kin, fs, f1, f2);
+}
+
 int main(void) {
     dt_diag_plan *p = dt_diag_plan_new(N);
     CHECK(p != NULL);
@@ -90,13 +101,9 @@ int main(void) {
         const size_t n = 30000;
         const double fs = 20000;
         double *x = malloc(n * sizeof *x), *env = malloc((n / 2 + 1) * sizeof *env);
-        for (size_t i = 0; i < n; i++) {
-            const double t = (double)i / fs;
-            x[i] = a * (1 + mu * cos(2 * M_PI * kin.fp * t)) * cos(2 * M_PI * kin.fm * t);
-        }
         dt_diag_plan *pn = dt_diag_plan_new(n);
         double f1, f2;
-        dt_envelope_band(&kin, fs, &f1, &f2);
+        am_record(x, n, fs, a, mu, &kin, &f1, &f2);
         CHECK_REL(f1, kin.fm - 6.5 * kin.fp, 1e-12);
         CHECK(dt_envelope_spectrum(pn, x, fs, f1, f2, env) == 0);
         const double df = fs / (double)n;
@@ -115,13 +122,9 @@ int main(void) {
         const double fs = 20000, df = fs / (double)m;
         CHECK_EQ_INT(m, 30000);
         double *x = malloc(n * sizeof *x), *env = malloc(nb * sizeof *env);
-        for (size_t i = 0; i < n; i++) {
-            const double t = (double)i / fs;
-            x[i] = a * (1 + mu * cos(2 * M_PI * kin.fp * t)) * cos(2 * M_PI * kin.fm * t);
-        }
         dt_diag_plan *pn = dt_diag_plan_new(n);
         double f1, f2;
-        dt_envelope_band(&kin, fs, &f1, &f2);
+        am_record(x, n, fs, a, mu, &kin, &f1, &f2);
         CHECK(pn && dt_envelope_spectrum(pn, x, fs, f1, f2, env) == 0);
         const double line = dt_spectrum_line(env, nb, df, kin.fp);
         CHECK_MSG(line > a * mu * 0.84 && line < a * mu * 1.01, "envelope line %.5f, want %.5f",

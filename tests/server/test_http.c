@@ -676,6 +676,21 @@ static void test_memory(void) {
         CHECK_MSG(peak <= bound, "RSS peak %ld kB over the bound %ld kB", peak, bound);
 }
 
+/* Waits (2 minutes at most) until job id is neither queued nor running: its state. */
+static void wait_end(const char *id, char state[16]) {
+    char path[128];
+    answer a;
+    snprintf(path, sizeof path, "/v1/jobs/%s", id);
+    for (int i = 0; i < 6000; i++) {
+        req(&D, "GET", path, NULL, NULL, &a);
+        const cJSON *s = cJSON_GetObjectItem(a.json, "state");
+        if (cJSON_IsString(s)) snprintf(state, 16, "%s", s->valuestring);
+        answer_free(&a);
+        if (strcmp(state, "queued") && strcmp(state, "running")) break;
+        usleep(20000);
+    }
+}
+
 static void test_modal_and_cancel(void) {
     answer a;
     const char *bodies[] = {"{\"params\":{\"masses\":{\"mb1\":1e-30}}}",
@@ -719,15 +734,7 @@ static void test_modal_and_cancel(void) {
         if (st == 409) expect_problem(&a, 409, "state", "cancel past the run");
         answer_free(&a);
         char state[16] = "";
-        snprintf(path, sizeof path, "/v1/jobs/%s", id);
-        for (int i = 0; i < 6000; i++) {
-            req(&D, "GET", path, NULL, NULL, &a);
-            const cJSON *s = cJSON_GetObjectItem(a.json, "state");
-            if (cJSON_IsString(s)) snprintf(state, sizeof state, "%s", s->valuestring);
-            answer_free(&a);
-            if (strcmp(state, "queued") && strcmp(state, "running")) break;
-            usleep(20000);
-        }
+        wait_end(id, state);
         CHECK_MSG((st == 202 && !strcmp(state, "cancelled")) ||
                       (st == 409 && !strcmp(state, "succeeded")),
                   "round %d: cancel answered %d, the job ended %s", round, st, state);
@@ -767,15 +774,7 @@ static void test_modal_and_cancel(void) {
                 in_results ? "met it" : "missed it", st);
         answer_free(&a);
         char state[16] = "";
-        snprintf(path, sizeof path, "/v1/jobs/%s", id);
-        for (int i = 0; i < 6000; i++) {
-            req(&D, "GET", path, NULL, NULL, &a);
-            const cJSON *s = cJSON_GetObjectItem(a.json, "state");
-            if (cJSON_IsString(s)) snprintf(state, sizeof state, "%s", s->valuestring);
-            answer_free(&a);
-            if (strcmp(state, "queued") && strcmp(state, "running")) break;
-            usleep(20000);
-        }
+        wait_end(id, state);
         CHECK_MSG((st == 202 && !strcmp(state, "cancelled")) ||
                       (st == 409 && !strcmp(state, "succeeded")),
                   "results phase: cancel answered %d, the job ended %s", st, state);

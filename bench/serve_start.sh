@@ -1,0 +1,20 @@
+# Sourced by the server benchmarks: a fresh folder $work, removed on exit with the server
+# stopped (SIGTERM); serve_start BIN DB LOG [serve flags] starts `BIN serve` on a free loopback
+# port with the database DB (its log into LOG) and sets $pid, $port and $base.
+work=$(mktemp -d)
+pid=""
+trap 'if [ -n "$pid" ]; then kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; fi; rm -rf "$work"' EXIT
+serve_start() {
+  _bin=$1 _db=$2 _log=$3
+  shift 3
+  "$_bin" serve --listen 127.0.0.1:0 --db "$_db" "$@" 2>"$_log" &
+  pid=$!
+  port=""
+  for _ in $(seq 1 200); do
+    port=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$_log" | head -n 1)
+    [ -n "$port" ] && break
+    sleep 0.05
+  done
+  [ -n "$port" ] || { echo "server did not start"; cat "$_log"; exit 1; }
+  base="http://127.0.0.1:$port"
+}
