@@ -42,6 +42,11 @@ cJSON *route_job_object(srv_ctx *ctx, const srv_job_row *row);
 int route_load_done(srv_req *r, srv_resp *resp, const char *id, int with_request,
                     srv_job_row *row);
 int route_find_signal(srv_resp *resp, const char *name);
+/* Signal s's amplitude spectrum with window w (dt_spectrum_bins(n) floats) of the stored job
+ * seq of n samples: the stored Hann one, else made from the stored record (another window,
+ * or a Hann spectrum stored on another grid before records were padded). Returns new memory
+ * (free()), NULL when the record is missing or out of memory. */
+float *route_spectrum_load(srv_store *st, long long seq, int s, size_t n, dt_window w);
 
 /* Paging of the list routes (jobs, studies): ?limit= (1..100, default 20) and ?page_token=,
  * the letter prefix + the seq of the last row of the previous page in hex, XOR-masked so

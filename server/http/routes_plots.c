@@ -31,15 +31,18 @@ static void side_clear(side *sd) {
 /* Reads the blob a plot of kind needs and the request's parameters. 0 or -1 (500 in resp). */
 static int side_load(srv_req *r, srv_resp *resp, int sig, render_kind kind, side *sd,
                      srv_plot_job *pj) {
-    size_t n = (size_t)sd->row.n_samples, nb = dt_spectrum_bins(n), got = 0;
+    size_t n = (size_t)sd->row.n_samples, got = 0;
     int spectrum = kind == RENDER_KIND_SPECTRUM;
     api_errors *errs = malloc(sizeof *errs);
     int ok = errs && api_request_parse(sd->row.request, sd->row.request_len, &sd->req, errs) == 0;
     free(errs);
-    ok = ok && srv_store_blob(r->ctx->store, sd->row.seq, sig,
-                              spectrum ? SRV_KIND_SPECTRUM : SRV_KIND_SIGNAL, &sd->data,
-                              &got) == SRV_OK &&
-         got == (spectrum ? nb : n);
+    if (ok && spectrum)
+        ok = (sd->data = route_spectrum_load(r->ctx->store, sd->row.seq, sig, n,
+                                             DT_WIN_HANN)) != NULL;
+    else if (ok)
+        ok = srv_store_blob(r->ctx->store, sd->row.seq, sig, SRV_KIND_SIGNAL, &sd->data, &got) ==
+                 SRV_OK &&
+             got == n;
     if (!ok) {
         srv_resp_problem(resp, 500, "stored results of the job are missing or damaged", NULL,
                          NULL);

@@ -165,6 +165,37 @@ static char *spectrum_csv(const char *name, int db, double df, const float *amp,
     return srv_buf_take(&b, len);
 }
 
+float *route_spectrum_load(srv_store *st, long long seq, int s, size_t n, dt_window w) {
+    const size_t nb = dt_spectrum_bins(n);
+    float *amp = NULL;
+    size_t got = 0;
+    /* The stored Hann spectrum; made again from the record when it is of another grid (a
+     * record of a length that is not 7-smooth, stored before such records were padded) */
+    if (w == DT_WIN_HANN && srv_store_blob(st, seq, s, SRV_KIND_SPECTRUM, &amp, &got) == SRV_OK &&
+        got == nb)
+        return amp;
+    free(amp);
+    float *x = NULL;
+    int ok = srv_store_blob(st, seq, s, SRV_KIND_SIGNAL, &x, &got) == SRV_OK && got == n;
+    double *xd = ok ? malloc(n * sizeof *xd) : NULL;
+    double *ad = ok ? malloc(nb * sizeof *ad) : NULL;
+    amp = ok ? malloc(nb * sizeof *amp) : NULL;
+    ok = ok && xd && ad && amp;
+    if (ok) {
+        for (size_t i = 0; i < n; i++) xd[i] = (double)x[i];
+        ok = srv_spectrum(xd, n, w, ad) == 0;
+        for (size_t k = 0; ok && k < nb; k++) amp[k] = (float)ad[k];
+    }
+    free(x);
+    free(xd);
+    free(ad);
+    if (!ok) {
+        free(amp);
+        amp = NULL;
+    }
+    return amp;
+}
+
 void route_spectrum_get(srv_req *r, srv_resp *resp) {
     const char *kind = srv_query(r, "kind");
     if (kind && strcmp(kind, "amplitude")) {
@@ -211,33 +242,8 @@ void route_spectrum_get(srv_req *r, srv_resp *resp) {
      * fmin/df and fmax/df stay far inside size_t wherever they are turned into bin numbers. */
     if (fmin > row.fs) fmin = row.fs;
     if (fmax > row.fs) fmax = row.fs;
-    float *amp = NULL;
-    size_t got = 0;
-    int ok;
-    /* The stored Hann spectrum; made again from the record when it is of another grid (a
-     * record of a length that is not 7-smooth, stored before such records were padded) */
-    ok = w == DT_WIN_HANN &&
-         srv_store_blob(r->ctx->store, row.seq, s, SRV_KIND_SPECTRUM, &amp, &got) == SRV_OK &&
-         got == nb;
-    if (!ok) {
-        free(amp);
-        amp = NULL;
-        float *x = NULL;
-        ok = srv_store_blob(r->ctx->store, row.seq, s, SRV_KIND_SIGNAL, &x, &got) == SRV_OK &&
-             got == n;
-        double *xd = ok ? malloc(n * sizeof *xd) : NULL;
-        double *ad = ok ? malloc(nb * sizeof *ad) : NULL;
-        amp = ok ? malloc(nb * sizeof *amp) : NULL;
-        ok = ok && xd && ad && amp;
-        if (ok) {
-            for (size_t i = 0; i < n; i++) xd[i] = (double)x[i];
-            ok = srv_spectrum(xd, n, w, ad) == 0;
-            for (size_t k = 0; ok && k < nb; k++) amp[k] = (float)ad[k];
-        }
-        free(x);
-        free(xd);
-        free(ad);
-    }
+    float *amp = route_spectrum_load(r->ctx->store, row.seq, s, n, w);
+    int ok = amp != NULL;
     api_request *req = ok ? malloc(sizeof *req) : NULL;
     api_errors *errs = ok ? malloc(sizeof *errs) : NULL;
     ok = ok && req && errs && api_request_parse(row.request, row.request_len, req, errs) == 0;
