@@ -162,7 +162,8 @@ static int rank_cmp(const void *pa, const void *pb) {
     if (c) return c;
     int na = isnan(a->detects_from), nb = isnan(b->detects_from);
     if (na != nb) return na - nb;
-    if (!na && a->detects_from != b->detects_from) return a->detects_from < b->detects_from ? -1 : 1;
+    if (!na && a->detects_from != b->detects_from)
+        return a->detects_from < b->detects_from ? -1 : 1;
     c = nan_last_desc(a->max_db, b->max_db);
     if (c) return c;
     return a->col < b->col ? -1 : a->col > b->col;
