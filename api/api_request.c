@@ -77,10 +77,15 @@ static void add_err(api_errors *e, int cls, const char *path, const char *fmt, .
 
 static void finish_detail(api_errors *e) {
     if (!e->status || e->detail[0]) return;
-    if (e->n == 1)
-        snprintf(e->detail, sizeof e->detail, "%.120s: %.120s", e->items[0].path[0] ? e->items[0].path : "body",
-                 e->items[0].message);
-    else
+    if (e->n == 1) {
+        /* A message cut short says so: "=4" for "=40" would be a wrong value (errors[] keeps
+         * the whole message). */
+        const char *m = e->items[0].message;
+        int cut = strlen(m) > 120;
+        snprintf(e->detail, sizeof e->detail, "%.120s: %.*s%s",
+                 e->items[0].path[0] ? e->items[0].path : "body", cut ? 117 : 120, m,
+                 cut ? "..." : "");
+    } else
         snprintf(e->detail, sizeof e->detail, "%zu invalid fields", e->n + e->dropped);
     utf8_scrub(e->detail);
 }

@@ -6,6 +6,7 @@
  *   powers of ten, neighbours of each; shortest length against %.Ng; speed (printed only);
  * - spectrum / signal / problem / job / model / summary JSON parse back with cJSON. */
 #include "api.h"
+#include "api_internal.h"
 #include "test.h"
 #include <float.h>
 #include <pthread.h>
@@ -1044,6 +1045,26 @@ static int json_check(const char *path, const char *member) {
     return 0;
 }
 
+/* The one-line detail of a single error: the whole message when it fits, else its start and
+ * "..." (never a cut that reads as another value: "=4" for "=40"). */
+static void test_detail_cut(void) {
+    api_errors e;
+    api_errs_init(&e);
+    api_err_add(&e, 422, "factors (point 2)", "short message");
+    api_errs_finish(&e);
+    CHECK(!strcmp(e.detail, "factors (point 2): short message"));
+    char msg[160];
+    memset(msg, 'x', 150);
+    memcpy(msg + 140, "value=40", 9); /* 148 bytes */
+    api_errs_init(&e);
+    api_err_add(&e, 422, "factors (point 2)", "%s", msg);
+    api_errs_finish(&e);
+    size_t n = strlen(e.detail);
+    CHECK_MSG(n > 3 && !strcmp(e.detail + n - 3, "..."), "detail: %s", e.detail);
+    CHECK(strstr(e.detail, "value=4") == NULL);
+    CHECK(!strcmp(e.items[0].message, msg)); /* errors[] keeps it whole */
+}
+
 int main(int argc, char **argv) {
     if (argc == 4 && !strcmp(argv[1], "--json-check")) return json_check(argv[2], argv[3]);
     test_malformed();
@@ -1062,5 +1083,6 @@ int main(int argc, char **argv) {
     test_signal_text();
     test_objects();
     test_parallel();
+    test_detail_cut();
     return test_summary("test_api");
 }
