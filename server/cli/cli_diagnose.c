@@ -1,17 +1,14 @@
 /* drivetrain diagnose DIR [--compare BASE_DIR] [--shaft pinion|wheel] [--json]
- * drivetrain plot DIR SIGNAL --out FILE.png --kind tsa|envelope|order [...]
  *
- * Both read `drivetrain run` folders: job.json (request, record shape, summary with the record
- * indicators), tsa/SHAFT.csv (the TSA of every signal, float32 text, what the server stores)
- * and, for the envelope plot, signals/NAME.csv. diagnose recomputes the TSA indicators from
- * the TSA files (with a baseline also na4_star, whose denominator is the baseline's residual)
- * and prints the indicator table, or with --compare the ranking of DIAGNOSTICS.md 7 (the
- * object of GET /v1/compare with --json). plot --kind tsa|envelope|order builds the same
- * plot as GET /v1/jobs/{id}/plots/NAME.png?kind=... through plots_diag.c. */
+ * Reads `drivetrain run` folders: job.json (request, record shape, summary with the record
+ * indicators) and tsa/SHAFT.csv (the TSA of every signal, float32 text, what the server
+ * stores). diagnose recomputes the TSA indicators from the TSA files (with a baseline also
+ * na4_star, whose denominator is the baseline's residual) and prints the indicator table, or
+ * with --compare the ranking of DIAGNOSTICS.md 7 (the object of GET /v1/compare with --json).
+ * The plots of these files (drivetrain plot --kind tsa|envelope|order) are cli_plot.c's. */
 #include "cli_common.h"
 #include "cli_tsa.h"
 #include "commands.h"
-#include "plots_diag.h"
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -303,111 +300,5 @@ out:
     run_dir_clear(&rd[1]);
     free(rd);
     free(ind);
-    return st;
-}
-
-/* ---- drivetrain plot --kind tsa|envelope|order ---- */
-
-/* The record of one signal: cli_read_record. Returns new memory or NULL with a message. */
-static float *load_record(const char *prog, const char *dir, const char *name, size_t n) {
-    int st;
-    return cli_read_record(prog, dir, name, n, &st);
-}
-
-int cmd_plot_diag(int argc, char **argv) {
-    const char *prog = "drivetrain plot";
-    const char *dir = NULL, *name = NULL, *out = NULL, *cmp = NULL;
-    srv_dplot_opts o;
-    srv_dplot_opts_default(&o);
-    char err[300];
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (a[0] == '-' && a[1] == '-') {
-            if (i + 1 >= argc) {
-                fprintf(stderr, "%s: %s needs a value\n", prog, a);
-                return 2;
-            }
-            const char *v = argv[++i];
-            if (!strcmp(a, "--out")) out = v;
-            else if (!strcmp(a, "--compare")) cmp = v;
-            else if (srv_dplot_opt_set(&o, a + 2, v, err, sizeof err)) {
-                fprintf(stderr, "%s: --%s: %s\n", prog, a + 2, err);
-                return 2;
-            }
-        } else if (!dir) {
-            dir = a;
-        } else if (!name) {
-            name = a;
-        } else {
-            fprintf(stderr, "%s: unexpected argument '%s'\n", prog, a);
-            return 2;
-        }
-    }
-    if (!dir || !name || !out) {
-        fprintf(stderr, "usage: drivetrain plot DIR SIGNAL --out FILE.png --kind tsa|envelope|order\n"
-                        "           [--view tsa|residual|difference] [--shaft pinion|wheel]\n"
-                        "           [--band F1,F2] [--compare DIR2] [--scale linear|db]\n"
-                        "           [--width PX] [--height PX]\n");
-        return 2;
-    }
-    int sig = dt_signal_find(name);
-    if (sig < 0) {
-        fprintf(stderr, "%s: no signal named '%s' (drivetrain plot --help lists them)\n", prog,
-                name);
-        return 2;
-    }
-    cli_png_target pt;
-    if (cli_png_plan(prog, out, &pt)) return 2;
-    run_dir *rd = calloc(2, sizeof *rd);
-    float *rec[2] = {NULL, NULL};
-    if (!rd) return 1;
-    const int nj = cmp ? 2 : 1;
-    srv_dplot_job pj[2];
-    int st = 0;
-    for (int i = 0; i < nj && !st; i++) {
-        const char *d = i ? cmp : dir;
-        st = load_dir(prog, d, &rd[i], o.kind != SRV_DPLOT_ENVELOPE);
-        if (st) break;
-        srv_dplot_job_set(&pj[i], rd[i].id, &rd[i].req, o.shaft, rd[i].fs);
-        if (o.kind == SRV_DPLOT_ENVELOPE) {
-            rec[i] = load_record(prog, d, name, rd[i].n);
-            if (!rec[i]) {
-                st = 2;
-                break;
-            }
-            pj[i].signal = rec[i];
-            pj[i].n = rd[i].n;
-        } else {
-            if (!rd[i].tsa[o.shaft]) {
-                fprintf(stderr, "%s: %s has no tsa/%s.csv: its record holds fewer than two turns "
-                                "of the %s\n", prog, d, dt_shaft_name(o.shaft), dt_shaft_name(o.shaft));
-                st = 2;
-                break;
-            }
-            pj[i].tsa = rd[i].tsa[o.shaft] + (size_t)sig * rd[i].points[o.shaft];
-            pj[i].points = rd[i].points[o.shaft];
-            pj[i].revolutions = rd[i].revolutions[o.shaft];
-        }
-    }
-    srv_dplot plot;
-    memset(&plot, 0, sizeof plot);
-    if (!st) {
-        int built = srv_dplot_build(&plot, &o, sig, pj, nj, err, sizeof err);
-        if (built) {
-            fprintf(stderr, "%s: %s\n", prog, err);
-            st = built == -2 ? 1 : 2;
-        }
-    }
-    if (!st) st = cli_png_render(prog, out, &pt, &plot.spec);
-    srv_dplot_free(&plot);
-    render_shutdown();
-    for (int i = 0; i < 2; i++) {
-        free(rec[i]);
-        run_dir_clear(&rd[i]);
-    }
-    free(rd);
-#if defined(__SANITIZE_ADDRESS__)
-    __lsan_do_leak_check();
-#endif
     return st;
 }

@@ -27,8 +27,8 @@
 #define _GNU_SOURCE /* renameat2 */
 #include "cli_common.h"
 #include "commands.h"
+#include "cli_tsa.h"
 #include "plots.h"
-#include "plots_diag.h"
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
@@ -45,24 +45,24 @@
 static const char *PROG = "drivetrain plot";
 
 static void usage(FILE *f) {
+    char kinds[120];
+    srv_plot_kind_list(kinds, sizeof kinds, "|", NULL);
     fprintf(f,
-            "usage: drivetrain plot DIR SIGNAL --out FILE.png|- [--kind time|spectrum]\n"
-            "           [--compare DIR2] [--from S] [--to S] [--fmin HZ] [--fmax HZ]\n"
-            "           [--scale linear|db] [--width PX] [--height PX]\n"
-            "       drivetrain plot DIR SIGNAL --out FILE.png|- --kind tsa|envelope|order\n"
-            "           [--view tsa|residual|difference] [--shaft pinion|wheel]\n"
-            "           [--band F1,F2] [--compare DIR2] [--scale linear|db] [--width PX]\n"
-            "           [--height PX]\n"
+            "usage: drivetrain plot DIR SIGNAL --out FILE.png|- [--kind %s]\n"
+            "           [--compare DIR2] [the options of the kind]\n"
             "\n"
             "Renders SIGNAL of the run folder DIR (written by drivetrain run) as a PNG, the\n"
-            "same image GET /v1/jobs/{id}/plots/SIGNAL.png serves for that job. --kind time\n"
-            "(default) plots the record against seconds, --kind spectrum its Hann amplitude\n"
-            "spectrum against Hz with the kinematic lines marked (default 0 .. min(Nyquist,\n"
-            "5 fm)). --compare DIR2 overlays a second run (healthy blue, defective red).\n"
-            "--kind tsa plots the time-synchronous average against the shaft angle (--view\n"
-            "the signal, its residual or difference signal; --shaft pinion by default),\n"
-            "--kind envelope the envelope spectrum of the band F1,F2 Hz, --kind order the\n"
-            "TSA's order spectrum.\n"
+            "same image GET /v1/jobs/{id}/plots/SIGNAL.png serves for that job. --compare DIR2\n"
+            "overlays a second run (healthy blue, defective red). The kinds (default time):\n",
+            kinds);
+    for (int k = 0; k < SRV_PLOT_NKINDS; k++) {
+        const srv_plot_kind_info *ki = &srv_plot_kinds[k];
+        fprintf(f, "  %-9s %s\n           ", ki->name, ki->help);
+        for (const char *const *o = ki->opts + 1; *o; o++)
+            fprintf(f, " [--%s %s]", *o, srv_plot_opt_value(*o));
+        fputc('\n', f);
+    }
+    fprintf(f,
             "Width 200..4000, height 150..3000 pixels (default 1200 x 600).\n"
             "--out - writes standard output; an existing file is replaced whole, a symbolic\n"
             "link, hard-linked file or device is written in place; a folder is refused.\n"
@@ -79,8 +79,10 @@ typedef struct {
     char what[PATH_MAX + 16]; /* "run folder DIR", for messages */
     long long n;
     double t0, fs;
-    float *data;
-    size_t ndata;
+    long revolutions[DT_NSHAFTS]; /* summary.indicators.dte.SHAFT.revolutions */
+    float *data;                  /* what the kind reads */
+    float *tsa;                   /* data tsa: DT_NSIGNALS * points, signal-major */
+    size_t ndata, points;
 } run_dir;
 
 static double num_member(const cJSON *o, const char *name) {
@@ -118,6 +120,11 @@ static int load_job(const char *dir, run_dir *rd) {
         rd->t0 = num_member(sum, "t0");
         ok = n >= 1 && n <= 1e9 && n == floor(n) && rd->fs > 0 && isfinite(rd->t0);
         rd->n = ok ? (long long)n : 0;
+        const cJSON *dte = cJSON_GetObjectItemCaseSensitive(
+            cJSON_GetObjectItemCaseSensitive(sum, "indicators"), "dte");
+        for (int h = 0; ok && h < DT_NSHAFTS; h++)
+            rd->revolutions[h] = (long)num_member(
+                cJSON_GetObjectItemCaseSensitive(dte, dt_shaft_name(h)), "revolutions");
     }
     cJSON_Delete(j);
     if (!ok) {
@@ -216,59 +223,66 @@ static int load_spectrum(const char *dir, const char *name, run_dir *rd) {
     return 0;
 }
 
-static int load_run(const char *dir, const char *name, render_kind kind, run_dir *rd,
-                    srv_plot_job *pj) {
+/* DIR/tsa/SHAFT.csv. 0 or 2 (message printed). */
+static int load_tsa(const char *dir, int shaft, run_dir *rd) {
+    char err[PATH_MAX + 300];
+    int rc = cli_read_tsa(dir, shaft, &rd->tsa, &rd->points, err, sizeof err);
+    if (rc < 0) fprintf(stderr, "%s: %s\n", PROG, err);
+    else if (rc > 0)
+        fprintf(stderr, "%s: %s has no tsa/%s.csv: its record holds fewer than two turns of the "
+                "%s\n", PROG, dir, dt_shaft_name(shaft), dt_shaft_name(shaft));
+    return rc ? 2 : 0;
+}
+
+/* job.json and what the kind of o reads, into pj. 0, 1 out of memory or 2 (message printed). */
+static int load_run(const char *dir, const char *name, int sig, const srv_plot_opts *o,
+                    run_dir *rd, srv_plot_job *pj) {
+    const srv_plot_data data = srv_plot_kinds[o->kind].data;
     int st = load_job(dir, rd);
-    if (!st && kind == RENDER_KIND_SPECTRUM) {
+    if (st) return st;
+    if (data == SRV_PLOT_DATA_SPECTRUM) {
         st = load_spectrum(dir, name, rd);
-    } else if (!st) {
+    } else if (data == SRV_PLOT_DATA_TSA) {
+        st = load_tsa(dir, o->shaft, rd);
+    } else {
         rd->data = cli_read_record(PROG, dir, name, (size_t)rd->n, &st);
         rd->ndata = (size_t)rd->n;
     }
     if (st) return st;
-    srv_plot_job_set(pj, rd->id, &rd->req, (size_t)rd->n, rd->t0, rd->fs, kind, rd->data);
+    srv_plot_job_set(pj, rd->id, &rd->req, o, (size_t)rd->n, rd->t0, rd->fs);
+    if (data == SRV_PLOT_DATA_SPECTRUM) {
+        pj->amp = rd->data;
+    } else if (data == SRV_PLOT_DATA_TSA) {
+        pj->tsa = rd->tsa + (size_t)sig * rd->points;
+        pj->points = rd->points;
+        pj->revolutions = rd->revolutions[o->shaft];
+    } else {
+        pj->signal = rd->data;
+    }
     snprintf(rd->what, sizeof rd->what, "run folder %s", dir);
     pj->what = rd->what;
     return 0;
 }
 
-/* The diagnostics kinds (tsa, envelope, order: cli_diagnose.c), with the option spellings of
- * this command (-o, --name=value) turned into its "--name value". */
-static int plot_diag(int argc, char **argv) {
-    char **av = calloc(2 * (size_t)argc + 1, sizeof *av), **own = calloc((size_t)argc + 1, sizeof *own);
-    int n = 0, st = 1;
-    if (!av || !own) goto out;
-    for (int i = 0; i < argc; i++) {
-        const char *a = argv[i], *eq = strchr(a, '=');
-        if (i && !strcmp(a, "-o")) {
-            av[n++] = (char *)"--out";
-        } else if (i && !strncmp(a, "--", 2) && eq) {
-            own[i] = strndup(a, (size_t)(eq - a));
-            if (!own[i]) goto out;
-            av[n++] = own[i];
-            av[n++] = (char *)eq + 1;
-        } else {
-            av[n++] = argv[i];
-        }
+/* The kind asked for: the last --kind K or --kind=K (default time; a bad name is left to the
+ * option parser, which names it). */
+static srv_plot_kind find_kind(int argc, char **argv) {
+    srv_plot_kind kind = SRV_PLOT_TIME;
+    for (int i = 1; i < argc; i++) {
+        const char *k = !strcmp(argv[i], "--kind") && i + 1 < argc ? argv[++i]
+                        : !strncmp(argv[i], "--kind=", 7)          ? argv[i] + 7
+                                                                   : NULL;
+        int v = k ? srv_plot_kind_parse(k) : -1;
+        if (v >= 0) kind = (srv_plot_kind)v;
     }
-    st = cmd_plot_diag(n, av);
-out:
-    for (int i = 0; own && i < argc; i++) free(own[i]);
-    free(own);
-    free(av);
-    return st;
+    return kind;
 }
 
 int cmd_plot(int argc, char **argv) {
-    for (int i = 1; i < argc; i++) { /* the diagnostics kinds: cli_diagnose.c */
-        const char *k = !strcmp(argv[i], "--kind") && i + 1 < argc ? argv[i + 1]
-                        : !strncmp(argv[i], "--kind=", 7)          ? argv[i] + 7
-                                                                   : NULL;
-        if (k && srv_dplot_kind_parse(k) >= 0) return plot_diag(argc, argv);
-    }
     const char *dir = NULL, *name = NULL, *out = NULL, *cmp = NULL;
     srv_plot_opts o;
     srv_plot_opts_default(&o);
+    const srv_plot_kind kind = find_kind(argc, argv);
     char err[300];
     for (int i = 1, r; i < argc; i++) {
         const char *a = argv[i], *v;
@@ -284,6 +298,12 @@ int cmd_plot(int argc, char **argv) {
         int known = 0;
         for (const char *const *n = srv_plot_opt_names; *n && !known; n++) {
             if ((r = cli_opt(argc, argv, &i, PROG, *n, NULL, &v)) < 0) return 2;
+            if (r && !srv_plot_kind_takes(kind, *n)) {
+                fprintf(stderr, "%s: --%s does not apply to --kind %s\n", PROG, *n,
+                        srv_plot_kinds[kind].name);
+                usage(stderr);
+                return 2;
+            }
             if (r && srv_plot_opt_set(&o, *n, v, err, sizeof err)) {
                 fprintf(stderr, "%s: %s\n", PROG, err);
                 return 2;
@@ -329,8 +349,8 @@ int cmd_plot(int argc, char **argv) {
     if (!rd) return 1;
     srv_plot_job pj[2];
     int nj = cmp ? 2 : 1;
-    int st = load_run(dir, name, o.kind, &rd[0], &pj[0]);
-    if (!st && cmp) st = load_run(cmp, name, o.kind, &rd[1], &pj[1]);
+    int st = load_run(dir, name, sig, &o, &rd[0], &pj[0]);
+    if (!st && cmp) st = load_run(cmp, name, sig, &o, &rd[1], &pj[1]);
     srv_plot plot = {0};
     int built = st ? 0 : srv_plot_build(&plot, &o, sig, pj, nj, err, sizeof err);
     if (built) {
@@ -340,7 +360,10 @@ int cmd_plot(int argc, char **argv) {
     if (!st) st = cli_png_render(PROG, out, &pp, &plot.spec);
     srv_plot_free(&plot);
     render_shutdown();
-    for (int i = 0; i < 2; i++) free(rd[i].data);
+    for (int i = 0; i < 2; i++) {
+        free(rd[i].data);
+        free(rd[i].tsa);
+    }
     free(rd);
 #if defined(__SANITIZE_ADDRESS__)
     /* Under ASan: check for leaks now, before libOSMesa's atexit teardown makes Mesa's own

@@ -9,6 +9,4 @@ int cmd_plot(int argc, char **argv);
 int cmd_params(int argc, char **argv);
 int cmd_diagnose(int argc, char **argv);
 int cmd_study(int argc, char **argv);
-/* drivetrain plot --kind tsa|envelope|order (cli_diagnose.c; cmd_plot hands over). */
-int cmd_plot_diag(int argc, char **argv);
 #endif

@@ -1,6 +1,7 @@
 /* The request handlers, by file: routes_jobs.c (jobs), routes_results.c (signals, spectra),
  * routes_service.c (model, modal, openapi, healthz, metrics, nodes), routes_web.c (the web page),
- * routes_diag.c (diagnostics: TSA, lines, envelope and order spectra and plots, compare). */
+ * routes_plots.c (every kind of plot), routes_diag.c (diagnostics: TSA, lines, envelope and
+ * order spectra, compare). */
 #ifndef SRV_ROUTES_H
 #define SRV_ROUTES_H
 #include "http.h"
@@ -16,13 +17,17 @@ void route_signal_get(srv_req *r, srv_resp *resp);
 void route_spectrum_get(srv_req *r, srv_resp *resp);
 void route_plot(srv_req *r, srv_resp *resp);
 
-/* routes_diag.c: /tsa, /lines, /v1/compare; spectra ?kind=envelope|order and plots
- * ?kind=tsa|envelope|order, which route_spectrum_get and route_plot hand over. */
+/* routes_diag.c: /tsa, /lines, /v1/compare; spectra ?kind=envelope|order, which
+ * route_spectrum_get hands over. */
 void route_tsa_get(srv_req *r, srv_resp *resp);
 void route_lines_get(srv_req *r, srv_resp *resp);
 void route_compare(srv_req *r, srv_resp *resp);
 void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind);
-void route_plot_diag(srv_req *r, srv_resp *resp, int sig, const char *name);
+/* The stored TSA of signal s and shaft of a succeeded job, as doubles (new memory, N points,
+ * R turns), or NULL with the problem in resp: 422 naming output.duration when the job has no
+ * TSA of that shaft (the summary's reason), 500 unreadable, 503 out of memory. */
+double *route_load_tsa(srv_req *r, srv_resp *resp, const srv_job_row *row,
+                       const cJSON *summary, int s, int shaft, size_t *N, long *R);
 
 void route_model(srv_req *r, srv_resp *resp);
 void route_modal(srv_req *r, srv_resp *resp);

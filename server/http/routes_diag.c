@@ -3,7 +3,6 @@
  *   GET /v1/jobs/{id}/tsa/{name}?shaft=&format=   the TSA with its residual and difference
  *   GET /v1/jobs/{id}/lines/{name}                the line table (pinion TSA orders)
  *   GET /v1/jobs/{id}/spectra/{name}?kind=envelope|order   (amplitude: routes_results.c)
- *   GET /v1/jobs/{id}/plots/{name}.png?kind=tsa|envelope|order   (time, spectrum: routes_plots.c)
  *   GET /v1/compare?base=&with=&top=              indicators against a baseline, ranked
  *
  * Order in each: every query parameter is checked first (400 naming it), then the ids
@@ -12,7 +11,6 @@
  * FFTs of N points), the envelope spectrum from the stored record (three FFTs of n). */
 #include "api.h"
 #include "plots.h"
-#include "plots_diag.h"
 #include "routes.h"
 #include "spectra.h"
 #include "util.h"
@@ -76,19 +74,19 @@ static int query_csv(srv_req *r, srv_resp *resp) {
 
 /* The stored TSA (as doubles, new memory) of a job's signal and shaft. On a job whose record
  * was too short the answer is 422 with the summary's reason (how long the record must be). */
-static double *load_tsa(srv_req *r, srv_resp *resp, const djob *j, int s, int shaft,
-                        size_t *N, long *R) {
+double *route_load_tsa(srv_req *r, srv_resp *resp, const srv_job_row *row,
+                       const cJSON *summary, int s, int shaft, size_t *N, long *R) {
     float *f = NULL;
-    int rc = srv_store_tsa(r->ctx->store, j->row.seq, s, shaft, &f, N, R);
+    int rc = srv_store_tsa(r->ctx->store, row->seq, s, shaft, &f, N, R);
     if (rc == SRV_NOTFOUND) {
         const cJSON *o = cJSON_GetObjectItemCaseSensitive(
             cJSON_GetObjectItemCaseSensitive(
-                cJSON_GetObjectItemCaseSensitive(j->summary, "indicators"),
+                cJSON_GetObjectItemCaseSensitive(summary, "indicators"),
                 dt_signal_table()[s].name),
             dt_shaft_name(shaft));
         const cJSON *why = cJSON_GetObjectItemCaseSensitive(o, "reason");
         char d[300];
-        snprintf(d, sizeof d, "job %s has no TSA of the %s: %s", j->row.id,
+        snprintf(d, sizeof d, "job %s has no TSA of the %s: %s", row->id,
                  dt_shaft_name(shaft),
                  cJSON_IsString(why) ? why->valuestring
                                      : "it was run before the diagnostics were stored");
@@ -105,6 +103,11 @@ static double *load_tsa(srv_req *r, srv_resp *resp, const djob *j, int s, int sh
     for (size_t k = 0; k < *N; k++) d[k] = (double)f[k];
     free(f);
     return d;
+}
+
+static double *load_tsa(srv_req *r, srv_resp *resp, const djob *j, int s, int shaft,
+                        size_t *N, long *R) {
+    return route_load_tsa(r, resp, &j->row, j->summary, s, shaft, N, R);
 }
 
 static int shaft_teeth(const djob *j, int shaft) {
@@ -370,120 +373,6 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind) {
     }
     free(ts), free(amp), free(ord_f);
     djob_clear(&j);
-}
-
-/* ---- plots ---- */
-
-typedef struct {
-    djob j;
-    float *data;
-    long R;
-    size_t N;
-} pside;
-
-static int pside_load(srv_req *r, srv_resp *resp, int s, const srv_dplot_opts *o, pside *ps,
-                      srv_dplot_job *pj) {
-    srv_dplot_job_set(pj, ps->j.row.id, &ps->j.req, o->shaft, ps->j.row.fs);
-    if (o->kind == SRV_DPLOT_ENVELOPE) {
-        size_t n = 0;
-        if (srv_store_blob(r->ctx->store, ps->j.row.seq, s, SRV_KIND_SIGNAL, &ps->data, &n) !=
-                SRV_OK ||
-            (long long)n != ps->j.row.n_samples) {
-            srv_resp_problem(resp, 500, "stored record missing or damaged", NULL, NULL);
-            return -1;
-        }
-        pj->signal = ps->data;
-        pj->n = n;
-        return 0;
-    }
-    double *d = load_tsa(r, resp, &ps->j, s, o->shaft, &ps->N, &ps->R);
-    if (!d) return -1;
-    ps->data = malloc(ps->N * sizeof *ps->data);
-    if (!ps->data) {
-        free(d);
-        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
-        return -1;
-    }
-    for (size_t k = 0; k < ps->N; k++) ps->data[k] = (float)d[k];
-    free(d);
-    pj->tsa = ps->data;
-    pj->points = ps->N;
-    pj->revolutions = ps->R;
-    return 0;
-}
-
-void route_plot_diag(srv_req *r, srv_resp *resp, int sig, const char *name) {
-    srv_dplot_opts o;
-    srv_dplot_opts_default(&o);
-    char err[200];
-    for (const char *const *opt = srv_dplot_opt_names; *opt; opt++) {
-        const char *v = srv_query(r, *opt);
-        if (v && srv_dplot_opt_set(&o, *opt, v, err, sizeof err)) {
-            srv_resp_problem(resp, 400, err, *opt, err);
-            return;
-        }
-    }
-    const char *cmp = srv_query(r, "compare");
-    if (cmp && !*cmp) cmp = NULL;
-    pside *ps = calloc(2, sizeof *ps);
-    if (!ps) {
-        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
-        return;
-    }
-    const int nj = cmp ? 2 : 1;
-    if (djob_load(r, resp, r->params[0], &ps[0].j)) goto out;
-    if (cmp && djob_load(r, resp, cmp, &ps[1].j)) {
-        if (resp->status == 404 || resp->status == 409) {
-            char d[200];
-            const int missing = resp->status == 404;
-            snprintf(d, sizeof d, missing ? "no job with id '%.64s' to compare with"
-                                          : "job %.64s to compare with has no results yet",
-                     cmp);
-            free(resp->body);
-            resp->body = NULL;
-            srv_resp_problem(resp, missing ? 404 : 409, d, "compare",
-                             missing ? "unknown job" : "no results yet");
-        }
-        goto out;
-    }
-    char optkey[200], key[600];
-    srv_dplot_opts_key(&o, optkey, sizeof optkey);
-    snprintf(key, sizeof key, "dplot %s %s %s %s", ps[0].j.row.id, cmp ? ps[1].j.row.id : "-",
-             name, optkey);
-    resp->cache_control = "private, max-age=3600";
-    unsigned char *png = NULL;
-    size_t len = 0;
-    if (render_cache_get(key, &png, &len)) {
-        srv_resp_text(resp, 200, "image/png", (char *)png, len);
-        goto out;
-    }
-    srv_dplot_job pj[2];
-    for (int i = 0; i < nj; i++)
-        if (pside_load(r, resp, sig, &o, &ps[i], &pj[i])) goto out;
-    srv_dplot plot;
-    int built = srv_dplot_build(&plot, &o, sig, pj, nj, err, sizeof err);
-    if (built) {
-        srv_dplot_free(&plot);
-        if (built == -2) srv_resp_problem(resp, 503, err, NULL, NULL);
-        else srv_resp_problem(resp, 400, err, "band", err);
-        goto out;
-    }
-    render_status st = render_plot(&plot.spec, &png, &len, err, sizeof err);
-    srv_dplot_free(&plot);
-    if (st != RENDER_OK) {
-        char d[300];
-        snprintf(d, sizeof d, "rendering failed: %s: %s", render_strerror(st), err);
-        srv_resp_problem(resp, st == RENDER_ESHUTDOWN ? 503 : 500, d, NULL, NULL);
-        goto out;
-    }
-    render_cache_put(key, png, len);
-    srv_resp_text(resp, 200, "image/png", (char *)png, len);
-out:
-    for (int i = 0; i < 2; i++) {
-        free(ps[i].data);
-        djob_clear(&ps[i].j);
-    }
-    free(ps);
 }
 
 /* ---- compare ---- */

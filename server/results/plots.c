@@ -1,4 +1,6 @@
-/* plots: see plots.h. */
+/* plots: the table of plot kinds, the one option parser and what every builder shares (see
+ * plots.h). The builders are plots_record.c (time, spectrum) and plots_diag.c (tsa, envelope,
+ * order). */
 #include "plots.h"
 #include "dt_sim.h"
 #include "dt_spectrum.h"
@@ -8,15 +10,108 @@
 #include <stdlib.h>
 #include <string.h>
 
-const char *const srv_plot_opt_names[] = {"kind", "from", "to",    "fmin",   "fmax",
-                                          "scale", "width", "height", NULL};
+/* What each kind reads today. time and spectrum read each other's range options to refuse
+ * them (srv_plot_check_record); the diagnostics kinds read view, shaft and band, whether or
+ * not they use them (envelope ignores view and shaft; tsa and order ignore band). */
+static const char *const time_opts[] = {"kind", "from", "to", "fmin", "fmax",
+                                        "scale", "width", "height", NULL};
+static const char *const diag_opts[] = {"kind", "view", "shaft", "band", "scale",
+                                        "width", "height", NULL};
+
+const srv_plot_kind_info srv_plot_kinds[SRV_PLOT_NKINDS] = {
+    [SRV_PLOT_TIME] = {"time", SRV_PLOT_DATA_RECORD, time_opts, "from", 422,
+                       "the record against seconds (default: all of it)", srv_plot_check_record,
+                       srv_plot_build_record},
+    [SRV_PLOT_SPECTRUM] = {"spectrum", SRV_PLOT_DATA_SPECTRUM, time_opts, "fmin", 422,
+                           "the Hann amplitude spectrum against Hz, kinematic lines marked "
+                           "(default 0 .. min(Nyquist, 5 fm))",
+                           srv_plot_check_record, srv_plot_build_record},
+    [SRV_PLOT_TSA] = {"tsa", SRV_PLOT_DATA_TSA, diag_opts, "band", 400,
+                      "the time-synchronous average (or its residual or difference signal) "
+                      "against the shaft angle, a marker per tooth pitch",
+                      NULL, srv_plot_build_diag},
+    [SRV_PLOT_ENVELOPE] = {"envelope", SRV_PLOT_DATA_RECORD, diag_opts, "band", 400,
+                           "the envelope spectrum of the band F1,F2 Hz (default fm +- 6.5 fp)",
+                           NULL, srv_plot_build_diag},
+    [SRV_PLOT_ORDER] = {"order", SRV_PLOT_DATA_TSA, diag_opts, "band", 400,
+                        "the order spectrum of the shaft's TSA, mesh orders marked", NULL,
+                        srv_plot_build_diag},
+};
+
+const char *const srv_plot_opt_names[] = {"kind",  "from",  "to",   "fmin",  "fmax",   "view",
+                                          "shaft", "band",  "scale", "width", "height", NULL};
+
+const char *srv_plot_opt_value(const char *name) {
+    static const char *const v[][2] = {
+        {"from", "S"},         {"to", "S"},           {"fmin", "HZ"},
+        {"fmax", "HZ"},        {"band", "F1,F2"},     {"scale", "linear|db"},
+        {"width", "PX"},       {"height", "PX"},      {"shaft", "pinion|wheel"},
+        {"view", "tsa|residual|difference"},
+    };
+    for (size_t i = 0; i < sizeof v / sizeof v[0]; i++)
+        if (!strcmp(v[i][0], name)) return v[i][1];
+    return "";
+}
+
+static const char *const view_names[] = {"tsa", "residual", "difference"};
+
+int srv_plot_kind_parse(const char *name) {
+    for (int k = 0; k < SRV_PLOT_NKINDS; k++)
+        if (!strcmp(name, srv_plot_kinds[k].name)) return k;
+    return -1;
+}
+
+void srv_plot_kind_list(char *buf, size_t len, const char *sep, const char *last) {
+    size_t at = 0;
+    if (len) buf[0] = 0;
+    for (int k = 0; k < SRV_PLOT_NKINDS && at < len; k++) {
+        const char *s = !k ? "" : k == SRV_PLOT_NKINDS - 1 && last ? last : sep;
+        int w = snprintf(buf + at, len - at, "%s%s", s, srv_plot_kinds[k].name);
+        at += w > 0 ? (size_t)w : 0;
+    }
+}
+
+int srv_plot_kind_takes(srv_plot_kind kind, const char *name) {
+    for (const char *const *n = srv_plot_kinds[kind].opts; *n; n++)
+        if (!strcmp(*n, name)) return 1;
+    return 0;
+}
 
 void srv_plot_opts_default(srv_plot_opts *o) {
     memset(o, 0, sizeof *o);
-    o->kind = RENDER_KIND_TIME;
+    o->kind = SRV_PLOT_TIME;
     o->scale = RENDER_SCALE_LINEAR;
+    o->view = SRV_VIEW_TSA;
+    o->shaft = DT_SHAFT_PINION;
     o->width = RENDER_DEFAULT_WIDTH;
     o->height = RENDER_DEFAULT_HEIGHT;
+}
+
+int srv_band_parse(const char *v, double fs, double *f1, double *f2, char *err,
+                   size_t errlen) {
+    const char *comma = strchr(v, ',');
+    char first[64];
+    double a, b;
+    if (!comma || (size_t)(comma - v) >= sizeof first) goto bad;
+    memcpy(first, v, (size_t)(comma - v));
+    first[comma - v] = 0;
+    if (srv_parse_number(first, &a) || srv_parse_number(comma + 1, &b)) goto bad;
+    if (!(a < b)) {
+        snprintf(err, errlen, "band %g,%g is %s: F1 must be below F2", a, b,
+                 a == b ? "empty" : "reversed");
+        return -1;
+    }
+    if (!(a > 0) || (fs > 0 && !(b < fs / 2))) {
+        snprintf(err, errlen, "band %g,%g lies outside (0, %g) Hz (0 to half the sample rate)",
+                 a, b, fs > 0 ? fs / 2 : INFINITY);
+        return -1;
+    }
+    *f1 = a;
+    *f2 = b;
+    return 0;
+bad:
+    snprintf(err, errlen, "band must be F1,F2 (two numbers in Hz), not '%.40s'", v);
+    return -1;
 }
 
 static int set_number(const char *name, const char *v, double *out, int *has, char *err,
@@ -44,12 +139,14 @@ static int set_pixels(const char *name, const char *v, int lo, int hi, int *out,
 int srv_plot_opt_set(srv_plot_opts *o, const char *name, const char *v, char *err,
                      size_t errlen) {
     if (!strcmp(name, "kind")) {
-        if (!strcmp(v, "time")) o->kind = RENDER_KIND_TIME;
-        else if (!strcmp(v, "spectrum")) o->kind = RENDER_KIND_SPECTRUM;
-        else {
-            snprintf(err, errlen, "kind must be time or spectrum, not '%.40s'", v);
+        int k = srv_plot_kind_parse(v);
+        if (k < 0) {
+            char kinds[120];
+            srv_plot_kind_list(kinds, sizeof kinds, ", ", " or ");
+            snprintf(err, errlen, "kind must be %s, not '%.40s'", kinds, v);
             return -1;
         }
+        o->kind = (srv_plot_kind)k;
         return 0;
     }
     if (!strcmp(name, "scale")) {
@@ -59,6 +156,29 @@ int srv_plot_opt_set(srv_plot_opts *o, const char *name, const char *v, char *er
             snprintf(err, errlen, "scale must be linear or db, not '%.40s'", v);
             return -1;
         }
+        return 0;
+    }
+    if (!strcmp(name, "view")) {
+        for (int i = 0; i < 3; i++)
+            if (!strcmp(v, view_names[i])) {
+                o->view = (srv_plot_view)i;
+                return 0;
+            }
+        snprintf(err, errlen, "view must be tsa, residual or difference, not '%.40s'", v);
+        return -1;
+    }
+    if (!strcmp(name, "shaft")) {
+        int s = dt_shaft_parse(v);
+        if (s < 0) {
+            snprintf(err, errlen, "shaft must be pinion or wheel, not '%.40s'", v);
+            return -1;
+        }
+        o->shaft = s;
+        return 0;
+    }
+    if (!strcmp(name, "band")) {
+        if (srv_band_parse(v, 0, &o->f1, &o->f2, err, errlen)) return -1;
+        o->has_band = 1;
         return 0;
     }
     if (!strcmp(name, "from")) return set_number(name, v, &o->from, &o->has_from, err, errlen);
@@ -75,42 +195,17 @@ int srv_plot_opt_set(srv_plot_opts *o, const char *name, const char *v, char *er
 }
 
 int srv_plot_opts_check(const srv_plot_opts *o, const char **bad, char *err, size_t errlen) {
-    if (o->kind == RENDER_KIND_TIME && (o->has_fmin || o->has_fmax)) {
-        *bad = o->has_fmin ? "fmin" : "fmax";
-        snprintf(err, errlen, "%s applies to kind=spectrum; a time plot takes from and to "
-                 "(seconds)", *bad);
-        return -1;
-    }
-    if (o->kind == RENDER_KIND_SPECTRUM && (o->has_from || o->has_to)) {
-        *bad = o->has_from ? "from" : "to";
-        snprintf(err, errlen, "%s applies to kind=time; a spectrum plot takes fmin and fmax "
-                 "(Hz)", *bad);
-        return -1;
-    }
-    if (o->has_from && o->has_to && !(o->to > o->from)) {
-        *bad = "to";
-        snprintf(err, errlen, "to (%g s) must be after from (%g s)", o->to, o->from);
-        return -1;
-    }
-    if (o->has_fmin && o->fmin < 0) {
-        *bad = "fmin";
-        snprintf(err, errlen, "fmin must be 0 Hz or more, not %g", o->fmin);
-        return -1;
-    }
-    if (o->has_fmax && !(o->fmax > (o->has_fmin ? o->fmin : 0))) {
-        *bad = "fmax";
-        snprintf(err, errlen, "fmax (%g Hz) must be above fmin (%g Hz)", o->fmax,
-                 o->has_fmin ? o->fmin : 0.0);
-        return -1;
-    }
-    return 0;
+    const srv_plot_kind_info *k = &srv_plot_kinds[o->kind];
+    return k->check ? k->check(o, bad, err, errlen) : 0;
 }
 
 void srv_plot_opts_key(const srv_plot_opts *o, char *buf, size_t len) {
-    snprintf(buf, len, "k%d s%d f%d:%.17g t%d:%.17g a%d:%.17g b%d:%.17g %dx%d", (int)o->kind,
-             (int)o->scale, o->has_from, o->has_from ? o->from : 0, o->has_to,
-             o->has_to ? o->to : 0, o->has_fmin, o->has_fmin ? o->fmin : 0, o->has_fmax,
-             o->has_fmax ? o->fmax : 0, o->width, o->height);
+    snprintf(buf, len,
+             "%s s%d f%d:%.17g t%d:%.17g a%d:%.17g b%d:%.17g %s %s %d %.17g %.17g %dx%d",
+             srv_plot_kinds[o->kind].name, (int)o->scale, o->has_from, o->has_from ? o->from : 0,
+             o->has_to, o->has_to ? o->to : 0, o->has_fmin, o->has_fmin ? o->fmin : 0,
+             o->has_fmax, o->has_fmax ? o->fmax : 0, view_names[o->view],
+             dt_shaft_name(o->shaft), o->has_band, o->f1, o->f2, o->width, o->height);
 }
 
 void srv_sample_range(double t0, double fs, size_t n, int has_from, double from, int has_to,
@@ -134,150 +229,43 @@ int srv_plot_defective(const dt_params *p) {
            (p->defects.profile_on && p->defects.profile.e12 > 0);
 }
 
-void srv_plot_job_set(srv_plot_job *pj, const char *id, const api_request *req, size_t n,
-                      double t0, double fs, render_kind kind, const float *data) {
+void srv_plot_job_set(srv_plot_job *pj, const char *id, const api_request *req,
+                      const srv_plot_opts *o, size_t n, double t0, double fs) {
     memset(pj, 0, sizeof *pj);
     pj->id = id;
     pj->label = req->label[0] ? req->label : dt_scenario_name(req->scenario);
     pj->defective = srv_plot_defective(&req->job.params);
+    dt_kinematics_of(&req->job.params, &pj->kin);
+    int wheel = o->shaft == DT_SHAFT_WHEEL;
+    pj->Z = (int)(wheel ? req->job.params.gear.Z21 : req->job.params.gear.Z12);
+    pj->f = wheel ? pj->kin.fw : pj->kin.fp;
     pj->n = n;
     pj->t0 = t0;
     pj->fs = fs;
     pj->nbins = dt_spectrum_bins(n);
     pj->df = fs / (double)dt_fft_len(n);
-    if (kind == RENDER_KIND_SPECTRUM) pj->amp = data;
-    else pj->signal = data;
-    dt_kinematics_of(&req->job.params, &pj->kin);
-}
-
-/* Kinematic markers in [x0, x1]: fp, fe, k*fm, and fm +- j*fp (j = 1..3) around each
- * harmonic when fp spans at least 14 pixels (otherwise their labels could only collide). */
-static void add_markers(srv_plot *p, const dt_kinematics *k, double x0, double x1, int width) {
-    size_t m = 0;
-#define MARK(f, ...)                                                                        \
-    do {                                                                                    \
-        if ((f) >= x0 && (f) <= x1 && m < RENDER_MAX_MARKERS) {                             \
-            snprintf(p->marker_text[m], sizeof p->marker_text[m], __VA_ARGS__);             \
-            p->markers[m].x = (f);                                                          \
-            p->markers[m].label = p->marker_text[m];                                        \
-            m++;                                                                            \
-        }                                                                                   \
-    } while (0)
-    if (!(k->fm > 0) || !(x1 > x0)) return;
-    /* Harmonics first, so a marker cap drops sidebands, never a harmonic. */
-    for (int h = 1; h * k->fm <= x1 && h <= 40; h++) {
-        if (h == 1) MARK(k->fm, "fm");
-        else MARK(h * k->fm, "%dfm", h);
-    }
-    MARK(k->fe, "fe");
-    MARK(k->fp, "fp");
-    double px_per_hz = 0.85 * width / (x1 - x0);
-    if (k->fp * px_per_hz >= 14) {
-        for (int h = 1; h * k->fm - k->fp <= x1 && h <= 40; h++)
-            for (int j = 1; j <= 3; j++) {
-                char hs[4] = "";
-                if (h > 1) snprintf(hs, sizeof hs, "%d", h);
-                char js[4] = "";
-                if (j > 1) snprintf(js, sizeof js, "%d", j);
-                MARK(h * k->fm - j * k->fp, "%sfm-%sfp", hs, js);
-                MARK(h * k->fm + j * k->fp, "%sfm+%sfp", hs, js);
-            }
-    }
-#undef MARK
-    p->spec.markers = p->markers;
-    p->spec.nmarkers = m;
 }
 
 int srv_plot_build(srv_plot *p, const srv_plot_opts *o, int signal, const srv_plot_job *jobs,
                    int njobs, char *err, size_t errlen) {
     memset(p, 0, sizeof *p);
-    if (signal < 0 || signal >= DT_NSIGNALS || njobs < 1 || njobs > 2) {
+    if (o->kind < 0 || o->kind >= SRV_PLOT_NKINDS || signal < 0 || signal >= DT_NSIGNALS ||
+        njobs < 1 || njobs > 2) {
         snprintf(err, errlen, "bad plot request");
         return -1;
     }
-    const dt_signal_info *info = &dt_signal_table()[signal];
-    int spectrum = o->kind == RENDER_KIND_SPECTRUM;
-    const char *unit = strcmp(info->unit, "-") ? info->unit : "";
-    render_spec *s = &p->spec;
-    s->kind = o->kind;
-    s->scale = o->scale;
-    s->width = o->width;
-    s->height = o->height;
+    return srv_plot_kinds[o->kind].build(p, o, signal, jobs, njobs, err, errlen);
+}
 
-    /* The x range: asked for, or (spectra) 0 .. min(Nyquist, 5 fm) of the job asked for. */
-    double x0 = 0, x1 = 0;
-    if (spectrum) {
-        double nyq = (double)(jobs[0].nbins ? jobs[0].nbins - 1 : 0) * jobs[0].df;
-        x0 = o->has_fmin ? o->fmin : 0;
-        double five = 5 * jobs[0].kin.fm;
-        x1 = o->has_fmax ? o->fmax : (five > x0 && five < nyq) ? five : nyq;
-        s->has_x_range = x1 > x0;
-    } else if (o->has_from || o->has_to) {
-        double lo = INFINITY, hi = -INFINITY;
-        for (int i = 0; i < njobs; i++) {
-            if (jobs[i].t0 < lo) lo = jobs[i].t0;
-            double end = jobs[i].t0 + (double)(jobs[i].n ? jobs[i].n - 1 : 0) / jobs[i].fs;
-            if (end > hi) hi = end;
+void srv_plot_free(srv_plot *p) {
+    for (int i = 0; i < 2; i++)
+        for (int j = 0; j < 2; j++) {
+            free(p->xy[i][j]);
+            p->xy[i][j] = NULL;
         }
-        x0 = o->has_from ? o->from : lo;
-        x1 = o->has_to ? o->to : hi;
-        s->has_x_range = x1 > x0;
-    }
-    if (s->has_x_range && !isfinite(x1 - x0)) { /* e.g. from=-1e308&to=1e308 */
-        snprintf(err, errlen, "the range %g to %g %s is wider than a number can hold; ask for "
-                 "a narrower one", x0, x1, spectrum ? "Hz" : "s");
-        return -1;
-    }
-    s->x_from = x0;
-    s->x_to = x1;
+}
 
-    for (int i = 0; i < njobs; i++) {
-        const srv_plot_job *j = &jobs[i];
-        size_t k0, k1;
-        if (spectrum) {
-            /* one bin beyond each edge so the line runs to the frame (the renderer clips) */
-            double a = floor(x0 / j->df) - 1, b = ceil(x1 / j->df) + 2;
-            k0 = a <= 0 ? 0 : a >= (double)j->nbins ? j->nbins : (size_t)a;
-            k1 = b <= 0 ? 0 : b >= (double)j->nbins ? j->nbins : (size_t)b;
-            if (k1 < k0) k1 = k0;
-        } else {
-            srv_sample_range(j->t0, j->fs, j->n, o->has_from, o->from, o->has_to, o->to, &k0,
-                             &k1);
-        }
-        if (k1 <= k0) {
-            snprintf(err, errlen, "%s%s has no %s between %g and %g %s", j->what ? "" : "job ",
-                     j->what ? j->what : j->id ? j->id : "",
-                     spectrum ? "spectrum bins" : "samples", x0, x1, spectrum ? "Hz" : "s");
-            return -1;
-        }
-        size_t n = k1 - k0;
-        double *x = malloc(n * sizeof *x), *y = malloc(n * sizeof *y);
-        p->xy[i][0] = x;
-        p->xy[i][1] = y;
-        if (!x || !y) {
-            snprintf(err, errlen, "out of memory");
-            return -2;
-        }
-        for (size_t k = 0; k < n; k++) {
-            if (spectrum) {
-                x[k] = (double)(k0 + k) * j->df;
-                y[k] = (double)j->amp[k0 + k];
-            } else {
-                x[k] = j->t0 + (double)(k0 + k) / j->fs;
-                y[k] = (double)j->signal[k0 + k];
-            }
-        }
-        render_series *se = &p->series[i];
-        se->x = x;
-        se->y = y;
-        se->n = n;
-        /* Two jobs under one legend text are told apart by their ids. */
-        if (njobs == 2 && !strcmp(jobs[0].label, jobs[1].label) && j->id)
-            snprintf(p->legend[i], sizeof p->legend[i], "%.200s (%.8s)", j->label, j->id);
-        else
-            snprintf(p->legend[i], sizeof p->legend[i], "%.300s", j->label);
-        se->label = p->legend[i];
-    }
+void srv_plot_colours(srv_plot *p, const srv_plot_job *jobs, int njobs) {
     /* The paper's colours: healthy blue, defective red; two of a kind: asked blue, other red. */
     if (njobs == 1) {
         p->series[0].color = jobs[0].defective ? RENDER_RED : RENDER_BLUE;
@@ -286,30 +274,14 @@ int srv_plot_build(srv_plot *p, const srv_plot_opts *o, int signal, const srv_pl
         p->series[0].color = red_first ? RENDER_RED : RENDER_BLUE;
         p->series[1].color = red_first ? RENDER_BLUE : RENDER_RED;
     }
-    s->series = p->series;
-    s->nseries = (size_t)njobs;
-
-    char what[160];
-    dt_signal_describe(signal, what, sizeof what);
-    snprintf(p->title, sizeof p->title, "%s: %s%s", info->name, what,
-             spectrum ? ", amplitude spectrum (Hann)" : "");
-    s->title = p->title;
-    if (o->scale == RENDER_SCALE_DB)
-        snprintf(p->y_title, sizeof p->y_title, "%s [dB re 1%s%s]", info->name, *unit ? " " : "",
-                 unit);
-    else if (spectrum)
-        snprintf(p->y_title, sizeof p->y_title, "|%s| [%s]", info->name, *unit ? unit : "-");
-    else
-        snprintf(p->y_title, sizeof p->y_title, "%s [%s]", info->name, *unit ? unit : "-");
-    s->y_title = p->y_title;
-    if (spectrum) add_markers(p, &jobs[0].kin, x0, x1, o->width);
-    return 0;
 }
 
-void srv_plot_free(srv_plot *p) {
-    for (int i = 0; i < 2; i++) {
-        free(p->xy[i][0]);
-        free(p->xy[i][1]);
-        p->xy[i][0] = p->xy[i][1] = NULL;
-    }
+void srv_plot_add_marker(srv_plot *p, double x, const char *label) {
+    const size_t m = p->spec.nmarkers;
+    if (m >= RENDER_MAX_MARKERS) return;
+    snprintf(p->marker_text[m], sizeof p->marker_text[m], "%s", label);
+    p->markers[m].x = x;
+    p->markers[m].label = p->marker_text[m];
+    p->spec.markers = p->markers;
+    p->spec.nmarkers = m + 1;
 }

@@ -1,163 +1,33 @@
-/* plots_diag: see plots_diag.h. The curves are computed here from the stored float32 data
- * with the core's diagnostics (dt_tsa_analyse, dt_envelope_spectrum) on plans made under the
- * planner mutex (spectra.c). */
-#include "plots_diag.h"
+/* plots_diag: the builders of the diagnostics kinds (see plots.h).
+ *
+ * tsa: the TSA, residual or difference (view) of one shaft against its angle in degrees,
+ * with a marker at every tooth pitch (labelled by the tooth number), so a damaged tooth shows
+ * as a peak above its pitch. envelope: the envelope spectrum of the record over the band
+ * (default fm +- 6.5 fp) from 0 to the band's width, markers at fp, 2fp, 3fp and fe. order:
+ * the TSA order spectrum up to four mesh harmonics, markers at the mesh orders. The curves are
+ * computed here from the stored float32 data with the core's diagnostics (dt_tsa_analyse,
+ * dt_envelope_spectrum) on plans made under the planner mutex (spectra.c). */
 #include "plots.h"
-#include "util.h"
 #include "spectra.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-const char *const srv_dplot_opt_names[] = {"kind", "view", "shaft", "band", "scale",
-                                           "width", "height", NULL};
-
-int srv_dplot_kind_parse(const char *name) {
-    if (!strcmp(name, "tsa")) return SRV_DPLOT_TSA;
-    if (!strcmp(name, "envelope")) return SRV_DPLOT_ENVELOPE;
-    if (!strcmp(name, "order")) return SRV_DPLOT_ORDER;
-    return -1;
-}
-
 static const char *const view_names[] = {"tsa", "residual", "difference"};
-static const char *const kind_names[] = {"tsa", "envelope", "order"};
 
-void srv_dplot_opts_default(srv_dplot_opts *o) {
-    memset(o, 0, sizeof *o);
-    o->shaft = DT_SHAFT_PINION;
-    o->scale = RENDER_SCALE_LINEAR;
-    o->width = RENDER_DEFAULT_WIDTH;
-    o->height = RENDER_DEFAULT_HEIGHT;
-}
-
-int srv_band_parse(const char *v, double fs, double *f1, double *f2, char *err,
-                   size_t errlen) {
-    const char *comma = strchr(v, ',');
-    char first[64];
-    double a, b;
-    if (!comma || (size_t)(comma - v) >= sizeof first) goto bad;
-    memcpy(first, v, (size_t)(comma - v));
-    first[comma - v] = 0;
-    if (srv_parse_number(first, &a) || srv_parse_number(comma + 1, &b)) goto bad;
-    if (!(a < b)) {
-        snprintf(err, errlen, "band %g,%g is %s: F1 must be below F2", a, b,
-                 a == b ? "empty" : "reversed");
-        return -1;
-    }
-    if (!(a > 0) || (fs > 0 && !(b < fs / 2))) {
-        snprintf(err, errlen, "band %g,%g lies outside (0, %g) Hz (0 to half the sample rate)",
-                 a, b, fs > 0 ? fs / 2 : INFINITY);
-        return -1;
-    }
-    *f1 = a;
-    *f2 = b;
-    return 0;
-bad:
-    snprintf(err, errlen, "band must be F1,F2 (two numbers in Hz), not '%.40s'", v);
-    return -1;
-}
-
-int srv_dplot_opt_set(srv_dplot_opts *o, const char *name, const char *v, char *err,
-                      size_t errlen) {
-    if (!strcmp(name, "kind")) {
-        int k = srv_dplot_kind_parse(v);
-        if (k < 0) {
-            snprintf(err, errlen, "kind must be time, spectrum, tsa, envelope or order, not '%.40s'", v);
-            return -1;
-        }
-        o->kind = (srv_dplot_kind)k;
-        return 0;
-    }
-    if (!strcmp(name, "view")) {
-        for (int i = 0; i < 3; i++)
-            if (!strcmp(v, view_names[i])) {
-                o->view = (srv_dplot_view)i;
-                return 0;
-            }
-        snprintf(err, errlen, "view must be tsa, residual or difference, not '%.40s'", v);
-        return -1;
-    }
-    if (!strcmp(name, "shaft")) {
-        int s = dt_shaft_parse(v);
-        if (s < 0) {
-            snprintf(err, errlen, "shaft must be pinion or wheel, not '%.40s'", v);
-            return -1;
-        }
-        o->shaft = s;
-        return 0;
-    }
-    if (!strcmp(name, "band")) {
-        if (srv_band_parse(v, 0, &o->f1, &o->f2, err, errlen)) return -1;
-        o->has_band = 1;
-        return 0;
-    }
-    if (!strcmp(name, "scale")) {
-        if (!strcmp(v, "linear")) o->scale = RENDER_SCALE_LINEAR;
-        else if (!strcmp(v, "db")) o->scale = RENDER_SCALE_DB;
-        else {
-            snprintf(err, errlen, "scale must be linear or db, not '%.40s'", v);
-            return -1;
-        }
-        return 0;
-    }
-    if (!strcmp(name, "width") || !strcmp(name, "height")) {
-        const int lo = name[0] == 'w' ? RENDER_WIDTH_MIN : RENDER_HEIGHT_MIN;
-        const int hi = name[0] == 'w' ? RENDER_WIDTH_MAX : RENDER_HEIGHT_MAX;
-        long d;
-        if (srv_parse_whole(v, lo, hi, &d)) {
-            snprintf(err, errlen, "%s must be a whole number of pixels from %d to %d, not '%.40s'",
-                     name, lo, hi, v);
-            return -1;
-        }
-        *(name[0] == 'w' ? &o->width : &o->height) = (int)d;
-        return 0;
-    }
-    snprintf(err, errlen, "unknown plot option '%.40s'", name);
-    return -1;
-}
-
-void srv_dplot_opts_key(const srv_dplot_opts *o, char *buf, size_t len) {
-    snprintf(buf, len, "%s %s %s %d %.17g %.17g %d %dx%d", kind_names[o->kind],
-             view_names[o->view], dt_shaft_name(o->shaft), o->has_band, o->f1, o->f2,
-             (int)o->scale, o->width, o->height);
-}
-
-void srv_dplot_job_set(srv_dplot_job *pj, const char *id, const api_request *req, int shaft,
-                       double fs) {
-    memset(pj, 0, sizeof *pj);
-    pj->id = id;
-    pj->label = req->label[0] ? req->label : dt_scenario_name(req->scenario);
-    pj->defective = srv_plot_defective(&req->job.params);
-    dt_kinematics_of(&req->job.params, &pj->kin);
-    pj->Z = (int)(shaft == DT_SHAFT_WHEEL ? req->job.params.gear.Z21 : req->job.params.gear.Z12);
-    pj->f = shaft == DT_SHAFT_WHEEL ? pj->kin.fw : pj->kin.fp;
-    pj->fs = fs;
-}
-
-void srv_dplot_free(srv_dplot *p) {
-    for (int i = 0; i < 2; i++)
-        for (int j = 0; j < 2; j++) {
-            free(p->xy[i][j]);
-            p->xy[i][j] = NULL;
-        }
-}
-
-static void add_marker(srv_dplot *p, double x, const char *fmt, int v) {
-    const size_t m = p->spec.nmarkers;
-    if (m >= RENDER_MAX_MARKERS) return;
-    snprintf(p->marker_text[m], sizeof p->marker_text[m], fmt, v);
-    p->markers[m].x = x;
-    p->markers[m].label = p->marker_text[m];
-    p->spec.nmarkers = m + 1;
+static void add_marker(srv_plot *p, double x, const char *fmt, int v) {
+    char text[16];
+    snprintf(text, sizeof text, fmt, v);
+    srv_plot_add_marker(p, x, text);
 }
 
 /* One side's curve into p->xy[i]; returns its point count, 0 with err on failure (-2 in
  * *oom when out of memory). */
-static size_t side_curve(srv_dplot *p, const srv_dplot_opts *o, const srv_dplot_job *j, int i,
+static size_t side_curve(srv_plot *p, const srv_plot_opts *o, const srv_plot_job *j, int i,
                          double f1, double f2, char *err, size_t errlen, int *oom) {
     size_t cnt = 0;
-    if (o->kind == SRV_DPLOT_ENVELOPE) {
+    if (o->kind == SRV_PLOT_ENVELOPE) {
         const size_t n = j->n, nb = dt_spectrum_bins(n);
         double *x = malloc(n * sizeof *x), *amp = malloc(nb * sizeof *amp);
         dt_diag_plan *pl = x && amp ? srv_diag_plan_new(n) : NULL;
@@ -207,7 +77,7 @@ static size_t side_curve(srv_dplot *p, const srv_dplot_opts *o, const srv_dplot_
                    o->view == SRV_VIEW_RESIDUAL ? out : NULL,
                    o->view == SRV_VIEW_DIFFERENCE ? out : NULL, amp, &ind);
     srv_diag_plan_free(pl);
-    if (o->kind == SRV_DPLOT_TSA) {
+    if (o->kind == SRV_PLOT_TSA) {
         cnt = N + 1; /* closed at 360 deg */
         p->xy[i][0] = malloc(cnt * sizeof(double));
         p->xy[i][1] = malloc(cnt * sizeof(double));
@@ -237,13 +107,12 @@ static size_t side_curve(srv_dplot *p, const srv_dplot_opts *o, const srv_dplot_
     return cnt;
 }
 
-int srv_dplot_build(srv_dplot *p, const srv_dplot_opts *o, int signal, const srv_dplot_job *jobs,
-                    int njobs, char *err, size_t errlen) {
-    memset(p, 0, sizeof *p);
+int srv_plot_build_diag(srv_plot *p, const srv_plot_opts *o, int signal, const srv_plot_job *jobs,
+                        int njobs, char *err, size_t errlen) {
     const dt_signal_info *info = &dt_signal_table()[signal];
-    const srv_dplot_job *j0 = &jobs[0];
+    const srv_plot_job *j0 = &jobs[0];
     double f1 = 0, f2 = 0;
-    if (o->kind == SRV_DPLOT_ENVELOPE) {
+    if (o->kind == SRV_PLOT_ENVELOPE) {
         if (o->has_band) {
             f1 = o->f1;
             f2 = o->f2;
@@ -268,11 +137,8 @@ int srv_dplot_build(srv_dplot *p, const srv_dplot_opts *o, int signal, const srv
         s->n = cnt;
         snprintf(p->legend[i], sizeof p->legend[i], "%s (%.12s)", jobs[i].label, jobs[i].id);
         s->label = p->legend[i];
-        s->color = njobs == 2 ? (jobs[i].defective ? RENDER_RED : RENDER_BLUE)
-                              : (jobs[i].defective ? RENDER_RED : RENDER_BLUE);
-        if (njobs == 2 && jobs[0].defective == jobs[1].defective)
-            s->color = i ? RENDER_RED : RENDER_BLUE;
     }
+    srv_plot_colours(p, jobs, njobs);
     const char *shaft = dt_shaft_name(o->shaft);
     render_spec *sp = &p->spec;
     sp->series = p->series;
@@ -280,11 +146,10 @@ int srv_dplot_build(srv_dplot *p, const srv_dplot_opts *o, int signal, const srv
     sp->scale = o->scale;
     sp->width = o->width;
     sp->height = o->height;
-    sp->markers = p->markers;
     sp->title = p->title;
     sp->x_title = p->x_title;
     sp->y_title = p->y_title;
-    if (o->kind == SRV_DPLOT_TSA) {
+    if (o->kind == SRV_PLOT_TSA) {
         sp->kind = RENDER_KIND_TIME;
         snprintf(p->title, sizeof p->title, "%s: %s of the %s TSA (%ld turns)", info->name,
                  view_names[o->view], shaft, j0->revolutions);
@@ -297,7 +162,7 @@ int srv_dplot_build(srv_dplot *p, const srv_dplot_opts *o, int signal, const srv
         /* one marker per tooth pitch; with more teeth than markers, every k-th */
         const int Z = j0->Z, step = Z > RENDER_MAX_MARKERS ? (Z + RENDER_MAX_MARKERS - 1) / RENDER_MAX_MARKERS : 1;
         for (int t = 0; t < Z; t += step) add_marker(p, 360.0 * t / Z, "%d", t);
-    } else if (o->kind == SRV_DPLOT_ORDER) {
+    } else if (o->kind == SRV_PLOT_ORDER) {
         sp->kind = RENDER_KIND_SPECTRUM;
         snprintf(p->title, sizeof p->title, "%s: order spectrum of the %s TSA (%ld turns)",
                  info->name, shaft, j0->revolutions);

@@ -21,9 +21,9 @@ static void test_options(void) {
     srv_plot_opts_default(&o);
     char err[200];
     const char *bad = NULL;
-    CHECK(o.kind == RENDER_KIND_TIME && o.width == 1200 && o.height == 600);
+    CHECK(o.kind == SRV_PLOT_TIME && o.width == 1200 && o.height == 600);
     CHECK(srv_plot_opt_set(&o, "kind", "spectrum", err, sizeof err) == 0);
-    CHECK(o.kind == RENDER_KIND_SPECTRUM);
+    CHECK(o.kind == SRV_PLOT_SPECTRUM);
     CHECK(srv_plot_opt_set(&o, "kind", "bode", err, sizeof err) == -1 && strstr(err, "kind"));
     CHECK(srv_plot_opt_set(&o, "scale", "log", err, sizeof err) == -1 && strstr(err, "scale"));
     CHECK(srv_plot_opt_set(&o, "width", "199", err, sizeof err) == -1 && strstr(err, "200"));
@@ -93,7 +93,7 @@ static void test_spectrum_markers(float *x, float *amp) {
     const double n = 800, fm = 30 * n / 60, fp = n / 60, fe = 4.0 / 2 * n / 60;
     srv_plot_opts o;
     srv_plot_opts_default(&o);
-    o.kind = RENDER_KIND_SPECTRUM;
+    o.kind = SRV_PLOT_SPECTRUM;
     srv_plot p;
     char err[200];
     CHECK(srv_plot_build(&p, &o, dt_signal_find("dte"), &j, 1, err, sizeof err) == 0);
