@@ -7,6 +7,9 @@
  * record costs ~2 400 vertices and one-sample impulses stay visible; (4) GL 1.x draws grid,
  * markers, curves (smoothed 1.5 px lines, scissored to the plot area), frame, ticks and legend
  * box; (5) the frame is read back (glReadPixels) and the text is blended in by text.c.
+ * rp_draw runs the phases in that order, one small function each (prepare_data, find_ranges,
+ * lay_out, build_curve, gl_begin, draw_grid_and_markers, draw_curves, draw_frame,
+ * collect_labels, draw_legend, read_back).
  *
  * Coordinates: everything is laid out in top-down pixels (0,0 = top-left); glOrtho flips so
  * GL uses the same numbers, while the memory stays bottom-up as glReadPixels writes it. Alpha
@@ -287,7 +290,7 @@ static int any_floor(const series_data *sd, size_t ns, double x0, double x1) {
 }
 
 /* ---- layout */
-static void line_metrics(layout *L, int px, int *asc, int *desc) {
+static void line_metrics(const layout *L, int px, int *asc, int *desc) {
     rt_font_metrics(L->f, px, asc, desc);
 }
 
@@ -537,20 +540,12 @@ static atomic_int fail_next;
 
 void rp_fail_next_draw(void) { atomic_store(&fail_next, 1); }
 
-render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned char *rgba,
-                      char *err, size_t errlen) {
-    render_status st = RENDER_OK;
-    const int is_db = sp->scale == RENDER_SCALE_DB;
-    series_data sd[RENDER_MAX_SERIES];
-    vbuf vb[RENDER_MAX_SERIES];
-    text_list tl = {0};
-    unsigned char *grid = NULL;
-    memset(sd, 0, sizeof sd);
-    memset(vb, 0, sizeof vb);
-    size_t ns = sp->nseries;
+/* ---- the phases of rp_draw */
 
-    /* (1) data */
-    for (size_t s = 0; s < ns; s++) {
+/* (1) The series as drawn: colours, the dB copy (d->ydb), whether x is sorted. */
+static render_status prepare_data(const render_spec *sp, series_data *sd) {
+    const int is_db = sp->scale == RENDER_SCALE_DB;
+    for (size_t s = 0; s < sp->nseries; s++) {
         const render_series *in = &sp->series[s];
         series_data *d = &sd[s];
         d->x = in->x;
@@ -560,10 +555,8 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
         d->color = (in->color.r | in->color.g | in->color.b) ? in->color : PALETTE[s];
         if (is_db && !sp->y_is_db && d->n > 0) {
             d->ydb = malloc(d->n * sizeof *d->ydb);
-            if (!d->ydb) {
-                st = RENDER_ENOMEM;
-                goto out;
-            }
+            if (!d->ydb)
+                return RENDER_ENOMEM;
             for (size_t i = 0; i < d->n; i++) {
                 double y = fabs(in->y[i]);
                 d->ydb[i] = isnan(y) ? y : y == 0 ? DB_FLOOR_VALUE : 20.0 * log10(y);
@@ -584,7 +577,15 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
             prev = d->x[i];
         }
     }
+    return RENDER_OK;
+}
 
+/* (1) The x and y ranges: asked for, or the data's with a margin. RENDER_EINVAL with a
+ * message for a range a double or the tick labels cannot hold. */
+static render_status find_ranges(const render_spec *sp, const series_data *sd, double r[4],
+                                 char *err, size_t errlen) {
+    const int is_db = sp->scale == RENDER_SCALE_DB;
+    const size_t ns = sp->nseries;
     double x0 = 0, x1 = 1, y0 = 0, y1 = 1;
     int have_x = data_x_extent(sd, ns, &x0, &x1);
     if (sp->has_x_range) {
@@ -620,12 +621,12 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
             y1 += m;
         }
     }
+    r[0] = x0, r[1] = x1, r[2] = y0, r[3] = y1;
 
     if (!isfinite(x1 - x0) || !isfinite(y1 - y0)) { /* data spanning beyond a double */
         rt_seterr(err, errlen, "the data's %s range is too wide to draw",
                   isfinite(x1 - x0) ? "y" : "x");
-        st = RENDER_EINVAL;
-        goto out;
+        return RENDER_EINVAL;
     }
     /* A range no tick labels can tell apart (denormal, or below 1e-12 of its magnitude). */
     const double xr = x1 - x0, yr = y1 - y0;
@@ -634,63 +635,56 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
         int bad_x = !(xr >= 1e-300 && xr >= 1e-12 * fmax(fabs(x0), fabs(x1)));
         rt_seterr(err, errlen, "the %s range [%g, %g] is too narrow to draw", bad_x ? "x" : "y",
                   bad_x ? x0 : y0, bad_x ? x1 : y1);
-        st = RENDER_EINVAL;
-        goto out;
+        return RENDER_EINVAL;
     }
+    return RENDER_OK;
+}
 
-    /* (2) layout */
-    layout L;
-    memset(&L, 0, sizeof L);
-    L.f = f;
-    L.W = W;
-    L.H = H;
-    L.base = imax(9, imin(32, iround(sqrt((double)W * H) / 65.0)));
-    L.fs_tick = L.base;
-    L.fs_lab = L.base + 1;
-    L.fs_title = iround(L.base * 1.3);
-    L.fs_mark = imax(8, L.base - 1);
-    L.fs_leg = L.base;
-    L.pad = imax(4, iround(L.base * 0.7));
-    L.ticklen = imax(3, iround(L.base * 0.4));
-    L.ax.lo = x0;
-    L.ax.hi = x1;
-    L.ay.lo = y0;
-    L.ay.hi = y1;
+/* (2) Font sizes from the image size, margins from the tick labels, the marker label rows.
+ * RENDER_EINVAL when no plot area is left. */
+static render_status lay_out(layout *L, rt_font *f, const render_spec *sp, int W, int H,
+                             const double r[4], char *err, size_t errlen) {
+    const double x0 = r[0], x1 = r[1];
+    memset(L, 0, sizeof *L);
+    L->f = f;
+    L->W = W;
+    L->H = H;
+    L->base = imax(9, imin(32, iround(sqrt((double)W * H) / 65.0)));
+    L->fs_tick = L->base;
+    L->fs_lab = L->base + 1;
+    L->fs_title = iround(L->base * 1.3);
+    L->fs_mark = imax(8, L->base - 1);
+    L->fs_leg = L->base;
+    L->pad = imax(4, iround(L->base * 0.7));
+    L->ticklen = imax(3, iround(L->base * 0.4));
+    L->ax.lo = x0;
+    L->ax.hi = x1;
+    L->ay.lo = r[2];
+    L->ay.hi = r[3];
     int any_mark_label = 0;
     for (size_t i = 0; i < sp->nmarkers; i++)
         if (sp->markers[i].label && *sp->markers[i].label && finite(sp->markers[i].x) &&
             sp->markers[i].x >= x0 && sp->markers[i].x <= x1)
             any_mark_label = 1;
-    do_layout(&L, sp, any_mark_label ? 2 : 0);
+    do_layout(L, sp, any_mark_label ? 2 : 0);
     if (any_mark_label) {
-        int rows = place_markers(&L, sp);
+        int rows = place_markers(L, sp);
         if (rows < 2) {
-            do_layout(&L, sp, rows);
-            place_markers(&L, sp);
+            do_layout(L, sp, rows);
+            place_markers(L, sp);
         }
     }
-    int pw = L.right - L.left, ph = L.bottom - L.top;
-
-    if (pw < 1 || ph < 1) { /* a layout gone wrong must not reach GL (glScissor < 0) */
+    if (L->right - L->left < 1 || L->bottom - L->top < 1) {
+        /* a layout gone wrong must not reach GL (glScissor < 0) */
         rt_seterr(err, errlen, "no room for the plot area in %dx%d", W, H);
-        st = RENDER_EINVAL;
-        goto out;
+        return RENDER_EINVAL;
     }
+    return RENDER_OK;
+}
 
-    /* (3) curves */
-    xform T = {x0, pw / (x1 - x0), y0, ph / (y1 - y0), L.bottom, L.left, L.top - 4.0 * ph,
-               L.bottom + 4.0 * ph};
-    int any_data = 0;
-    for (size_t s = 0; s < ns; s++) {
-        build_curve(&sd[s], &T, x0, x1, pw, &vb[s]);
-        if (vb[s].oom) {
-            st = RENDER_ENOMEM;
-            goto out;
-        }
-        any_data |= vb[s].n > 0;
-    }
-
-    /* (4) GL. An error flag left set by anything before must not fail this plot. */
+/* (4) GL state for one plot, and the W x H corner cleared to white. An error flag left set by
+ * anything before must not fail this plot. */
+static void gl_begin(int W, int H) {
     for (int i = 0; i < 16 && glGetError() != GL_NO_ERROR; i++) {
     }
     glViewport(0, 0, W, H);
@@ -712,21 +706,23 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
     glDisable(GL_LINE_SMOOTH);
     glDisable(GL_LINE_STIPPLE);
     glLineWidth(1.0f);
+}
 
-    /* grid */
+/* (4) The grid at the ticks, then the markers as dashed grey lines (under the curves). */
+static void draw_grid_and_markers(const layout *L, const xform *T, const render_spec *sp,
+                                  double x0, double x1) {
     glColor4f(0.88f, 0.88f, 0.88f, 1.0f);
     glBegin(GL_LINES);
-    for (int i = 0; i < L.ax.nt; i++) {
-        double px = floor(tx(&T, L.ax.t[i])) + 0.5;
-        gl_line(px, L.top, px, L.bottom);
+    for (int i = 0; i < L->ax.nt; i++) {
+        double px = floor(tx(T, L->ax.t[i])) + 0.5;
+        gl_line(px, L->top, px, L->bottom);
     }
-    for (int i = 0; i < L.ay.nt; i++) {
-        double py = floor(L.bottom - (L.ay.t[i] - y0) * T.sy) + 0.5;
-        gl_line(L.left, py, L.right, py);
+    for (int i = 0; i < L->ay.nt; i++) {
+        double py = floor(L->bottom - (L->ay.t[i] - T->y0) * T->sy) + 0.5;
+        gl_line(L->left, py, L->right, py);
     }
     glEnd();
 
-    /* markers: dashed grey lines under the curves */
     if (sp->nmarkers) {
         glEnable(GL_LINE_STIPPLE);
         glLineStipple(1, 0x3F3F);
@@ -736,20 +732,23 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
             double mxv = sp->markers[i].x;
             if (!finite(mxv) || mxv < x0 || mxv > x1)
                 continue;
-            double px = floor(tx(&T, mxv)) + 0.5;
-            gl_line(px, L.top, px, L.bottom);
+            double px = floor(tx(T, mxv)) + 0.5;
+            gl_line(px, L->top, px, L->bottom);
         }
         glEnd();
         glDisable(GL_LINE_STIPPLE);
     }
+}
 
-    /* curves */
+/* (4) The curves, smoothed and scissored to the plot area. */
+static void draw_curves(const layout *L, const series_data *sd, const vbuf *vb, size_t ns) {
+    const int pw = L->right - L->left, ph = L->bottom - L->top;
     glEnable(GL_SCISSOR_TEST);
-    glScissor(L.left, H - L.bottom, pw, ph);
+    glScissor(L->left, L->H - L->bottom, pw, ph);
     glEnable(GL_LINE_SMOOTH);
     glHint(GL_LINE_SMOOTH_HINT, GL_NICEST);
     /* 1.5 px at the default size, thicker on large images */
-    float lw = (float)(1.5 * fmax(1.0, L.base / 13.0));
+    float lw = (float)(1.5 * fmax(1.0, L->base / 13.0));
     glLineWidth(lw);
     glPointSize(lw + 2.5f);
     glEnableClientState(GL_VERTEX_ARRAY);
@@ -761,190 +760,248 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
     glDisable(GL_LINE_SMOOTH);
     glDisable(GL_SCISSOR_TEST);
     glLineWidth(1.0f);
+}
 
-    /* frame and ticks */
+/* (4) The frame and the tick marks. */
+static void draw_frame(const layout *L, const xform *T) {
     glColor4f(0.1f, 0.1f, 0.1f, 1.0f);
     glBegin(GL_LINES);
-    double fl = L.left - 0.5, fr = L.right + 0.5, ft = L.top - 0.5, fb = L.bottom + 0.5;
+    double fl = L->left - 0.5, fr = L->right + 0.5, ft = L->top - 0.5, fb = L->bottom + 0.5;
     gl_line(fl, ft, fr + 0.5, ft);
     gl_line(fl, fb, fr + 0.5, fb);
     gl_line(fl, ft, fl, fb + 0.5);
     gl_line(fr, ft, fr, fb + 0.5);
-    for (int i = 0; i < L.ax.nt; i++) {
-        double px = floor(tx(&T, L.ax.t[i])) + 0.5;
-        gl_line(px, fb, px, fb + L.ticklen);
+    for (int i = 0; i < L->ax.nt; i++) {
+        double px = floor(tx(T, L->ax.t[i])) + 0.5;
+        gl_line(px, fb, px, fb + L->ticklen);
     }
-    for (int i = 0; i < L.ay.nt; i++) {
-        double py = floor(L.bottom - (L.ay.t[i] - y0) * T.sy) + 0.5;
-        gl_line(fl - L.ticklen, py, fl, py);
+    for (int i = 0; i < L->ay.nt; i++) {
+        double py = floor(L->bottom - (L->ay.t[i] - T->y0) * T->sy) + 0.5;
+        gl_line(fl - L->ticklen, py, fl, py);
     }
     glEnd();
+}
 
-    /* (5) text items, collected now, blended after the read-back */
+/* (5) An axis title: its text with the axis's 10^n suffix, fitted into maxw. */
+static void axis_title(const layout *L, const char *title, const axis *a, int maxw, char *buf,
+                       size_t len) {
+    char t2[300], suffix[40] = "";
+    if (a->exp10)
+        exp_suffix(a->exp10, suffix, sizeof suffix);
+    snprintf(t2, sizeof t2, "%s%s", title, suffix);
+    fit_text(L->f, L->fs_lab, t2, maxw, buf, len);
+}
+
+/* (5) The text items of the axes, titles and marker labels (and "no data"), collected into
+ * tl to be blended in after the read-back. */
+static void collect_labels(text_list *tl, const layout *L, const xform *T, const render_spec *sp,
+                           int any_data) {
+    rt_font *f = L->f;
+    const int W = L->W, H = L->H, is_db = sp->scale == RENDER_SCALE_DB;
     int asc, desc;
-    line_metrics(&L, L.fs_tick, &asc, &desc);
-    for (int i = 0; i < L.ax.nt; i++) {
-        int w = rt_text_width(f, L.fs_tick, L.ax.lab[i]);
-        int px = iround(tx(&T, L.ax.t[i])) - w / 2;
+    line_metrics(L, L->fs_tick, &asc, &desc);
+    for (int i = 0; i < L->ax.nt; i++) {
+        int w = rt_text_width(f, L->fs_tick, L->ax.lab[i]);
+        int px = iround(tx(T, L->ax.t[i])) - w / 2;
         px = imax(1, imin(W - w - 1, px));
-        text_add(&tl, L.fs_tick, px, L.bottom + L.ticklen + 2 + asc, 0, TEXT_RGB, L.ax.lab[i]);
+        text_add(tl, L->fs_tick, px, L->bottom + L->ticklen + 2 + asc, 0, TEXT_RGB,
+                 L->ax.lab[i]);
     }
-    for (int i = 0; i < L.ay.nt; i++) {
-        int w = rt_text_width(f, L.fs_tick, L.ay.lab[i]);
-        double py = L.bottom - (L.ay.t[i] - y0) * T.sy;
-        text_add(&tl, L.fs_tick, L.left - L.ticklen - 4 - w, iround(py + (asc - desc) / 2.0), 0,
-                 TEXT_RGB, L.ay.lab[i]);
+    for (int i = 0; i < L->ay.nt; i++) {
+        int w = rt_text_width(f, L->fs_tick, L->ay.lab[i]);
+        double py = L->bottom - (L->ay.t[i] - T->y0) * T->sy;
+        text_add(tl, L->fs_tick, L->left - L->ticklen - 4 - w, iround(py + (asc - desc) / 2.0),
+                 0, TEXT_RGB, L->ay.lab[i]);
     }
-    char buf[300], suffix[40];
+    char buf[300];
+    int a2, d2;
     {   /* x title */
         const char *xt = sp->x_title ? sp->x_title
                                      : sp->kind == RENDER_KIND_SPECTRUM ? "Frequency [Hz]"
                                                                         : "Time [s]";
-        char t2[300];
-        suffix[0] = 0;
-        if (L.ax.exp10)
-            exp_suffix(L.ax.exp10, suffix, sizeof suffix);
-        snprintf(t2, sizeof t2, "%s%s", xt, suffix);
-        fit_text(f, L.fs_lab, t2, W - 2 * L.pad, buf, sizeof buf);
-        int w = rt_text_width(f, L.fs_lab, buf);
-        int a2, d2;
-        line_metrics(&L, L.fs_lab, &a2, &d2);
-        int px = imax(L.pad, imin(W - L.pad - w, (L.left + L.right) / 2 - w / 2));
-        text_add(&tl, L.fs_lab, px, H - L.pad - d2, 0, TEXT_RGB, buf);
+        axis_title(L, xt, &L->ax, W - 2 * L->pad, buf, sizeof buf);
+        int w = rt_text_width(f, L->fs_lab, buf);
+        line_metrics(L, L->fs_lab, &a2, &d2);
+        int px = imax(L->pad, imin(W - L->pad - w, (L->left + L->right) / 2 - w / 2));
+        text_add(tl, L->fs_lab, px, H - L->pad - d2, 0, TEXT_RGB, buf);
     }
     {   /* y title, rotated */
         const char *yt = sp->y_title ? sp->y_title : is_db ? "Amplitude [dB]" : "Amplitude";
-        char t2[300];
-        suffix[0] = 0;
-        if (L.ay.exp10)
-            exp_suffix(L.ay.exp10, suffix, sizeof suffix);
-        snprintf(t2, sizeof t2, "%s%s", yt, suffix);
-        fit_text(f, L.fs_lab, t2, H - 2 * L.pad, buf, sizeof buf);
-        int w = rt_text_width(f, L.fs_lab, buf);
-        int a2, d2;
-        line_metrics(&L, L.fs_lab, &a2, &d2);
-        int py = imin(H - L.pad, imax(L.pad + w, (L.top + L.bottom) / 2 + w / 2));
-        text_add(&tl, L.fs_lab, L.pad + a2, py, 1, TEXT_RGB, buf);
+        axis_title(L, yt, &L->ay, H - 2 * L->pad, buf, sizeof buf);
+        int w = rt_text_width(f, L->fs_lab, buf);
+        line_metrics(L, L->fs_lab, &a2, &d2);
+        int py = imin(H - L->pad, imax(L->pad + w, (L->top + L->bottom) / 2 + w / 2));
+        text_add(tl, L->fs_lab, L->pad + a2, py, 1, TEXT_RGB, buf);
     }
     if (sp->title && *sp->title) {
-        fit_text(f, L.fs_title, sp->title, W - 2 * L.pad, buf, sizeof buf);
-        int w = rt_text_width(f, L.fs_title, buf);
-        int a2, d2;
-        line_metrics(&L, L.fs_title, &a2, &d2);
-        int px = imax(L.pad, imin(W - L.pad - w, (L.left + L.right) / 2 - w / 2));
-        text_add(&tl, L.fs_title, px, L.pad + a2, 0, TEXT_RGB, buf);
+        fit_text(f, L->fs_title, sp->title, W - 2 * L->pad, buf, sizeof buf);
+        int w = rt_text_width(f, L->fs_title, buf);
+        line_metrics(L, L->fs_title, &a2, &d2);
+        int px = imax(L->pad, imin(W - L->pad - w, (L->left + L->right) / 2 - w / 2));
+        text_add(tl, L->fs_title, px, L->pad + a2, 0, TEXT_RGB, buf);
     }
-    if (L.band_rows > 0) {
-        int a2, d2;
-        line_metrics(&L, L.fs_mark, &a2, &d2);
+    if (L->band_rows > 0) {
+        line_metrics(L, L->fs_mark, &a2, &d2);
         int rowh = a2 + d2 + 1;
         for (size_t i = 0; i < sp->nmarkers; i++) {
-            if (L.mark_row[i] < 0)
+            if (L->mark_row[i] < 0)
                 continue;
             const render_marker *m = &sp->markers[i];
-            int w = rt_text_width(f, L.fs_mark, m->label);
-            int px = iround(tx(&T, m->x)) - w / 2;
-            px = imax(L.pad, imin(W - L.pad - w, px));
-            int base_y = L.top - 2 - d2 - L.mark_row[i] * rowh;
-            text_add(&tl, L.fs_mark, px, base_y, 0, MARK_TEXT_RGB, m->label);
+            int w = rt_text_width(f, L->fs_mark, m->label);
+            int px = iround(tx(T, m->x)) - w / 2;
+            px = imax(L->pad, imin(W - L->pad - w, px));
+            int base_y = L->top - 2 - d2 - L->mark_row[i] * rowh;
+            text_add(tl, L->fs_mark, px, base_y, 0, MARK_TEXT_RGB, m->label);
         }
     }
     if (!any_data) {
         const char *msg = "no data";
-        int w = rt_text_width(f, L.fs_lab, msg);
-        text_add(&tl, L.fs_lab, (L.left + L.right - w) / 2, (L.top + L.bottom) / 2, 0,
+        int w = rt_text_width(f, L->fs_lab, msg);
+        text_add(tl, L->fs_lab, (L->left + L->right - w) / 2, (L->top + L->bottom) / 2, 0,
                  (render_rgb){120, 120, 120}, msg);
     }
+}
 
-    /* legend: in the plot corner the curves cross least */
+/* (4, 5) The legend: a box in the plot corner the curves cross least (counted on a 4-pixel
+ * occupancy grid), a line sample and the fitted label of each labelled series. */
+static render_status draw_legend(text_list *tl, const layout *L, const series_data *sd,
+                                 const vbuf *vb, size_t ns) {
+    rt_font *f = L->f;
+    const int pw = L->right - L->left, ph = L->bottom - L->top;
     size_t nleg = 0;
     int maxlw = 0;
     char leglab[RENDER_MAX_SERIES][256];
     for (size_t s = 0; s < ns; s++) {
         leglab[s][0] = 0;
         if (sd[s].label && *sd[s].label) {
-            fit_text(f, L.fs_leg, sd[s].label, pw / 2, leglab[s], sizeof leglab[s]);
-            maxlw = imax(maxlw, rt_text_width(f, L.fs_leg, leglab[s]));
+            fit_text(f, L->fs_leg, sd[s].label, pw / 2, leglab[s], sizeof leglab[s]);
+            maxlw = imax(maxlw, rt_text_width(f, L->fs_leg, leglab[s]));
             nleg++;
         }
     }
-    if (nleg > 0) {
-        int a2, d2;
-        line_metrics(&L, L.fs_leg, &a2, &d2);
-        int rowh = a2 + d2 + 3, inpad = imax(4, L.base / 2), sample = iround(L.base * 2.2);
-        int bw = inpad * 3 + sample + maxlw, bh = inpad * 2 + (int)nleg * rowh - 3;
-        int inset = imax(6, L.base / 2);
-        int gw = pw / 4 + 1, gh = ph / 4 + 1;
-        grid = calloc((size_t)gw * (size_t)gh, 1);
-        if (!grid) {
-            st = RENDER_ENOMEM;
-            goto out;
+    if (nleg == 0)
+        return RENDER_OK;
+    int a2, d2;
+    line_metrics(L, L->fs_leg, &a2, &d2);
+    int rowh = a2 + d2 + 3, inpad = imax(4, L->base / 2), sample = iround(L->base * 2.2);
+    int bw = inpad * 3 + sample + maxlw, bh = inpad * 2 + (int)nleg * rowh - 3;
+    int inset = imax(6, L->base / 2);
+    int gw = pw / 4 + 1, gh = ph / 4 + 1;
+    unsigned char *grid = calloc((size_t)gw * (size_t)gh, 1);
+    if (!grid)
+        return RENDER_ENOMEM;
+    for (size_t s = 0; s < ns; s++)
+        occupancy(&vb[s], L, grid, gw, gh);
+    int cx[4] = {L->right - inset - bw, L->left + inset, L->right - inset - bw, L->left + inset};
+    int cy[4] = {L->top + inset, L->top + inset, L->bottom - inset - bh, L->bottom - inset - bh};
+    int best = 0;
+    long bestc = -1;
+    for (int k = 0; k < 4; k++) {
+        long c = 0;
+        for (int gy = (cy[k] - L->top) / 4; gy <= (cy[k] + bh - L->top) / 4 && gy < gh; gy++)
+            for (int gx = (cx[k] - L->left) / 4; gx <= (cx[k] + bw - L->left) / 4 && gx < gw;
+                 gx++)
+                if (gx >= 0 && gy >= 0)
+                    c += grid[gy * gw + gx];
+        if (bestc < 0 || c < bestc) {
+            bestc = c;
+            best = k;
         }
-        for (size_t s = 0; s < ns; s++)
-            occupancy(&vb[s], &L, grid, gw, gh);
-        int cx[4] = {L.right - inset - bw, L.left + inset, L.right - inset - bw, L.left + inset};
-        int cy[4] = {L.top + inset, L.top + inset, L.bottom - inset - bh, L.bottom - inset - bh};
-        int best = 0;
-        long bestc = -1;
-        for (int k = 0; k < 4; k++) {
-            long c = 0;
-            for (int gy = (cy[k] - L.top) / 4; gy <= (cy[k] + bh - L.top) / 4 && gy < gh; gy++)
-                for (int gx = (cx[k] - L.left) / 4; gx <= (cx[k] + bw - L.left) / 4 && gx < gw;
-                     gx++)
-                    if (gx >= 0 && gy >= 0)
-                        c += grid[gy * gw + gx];
-            if (bestc < 0 || c < bestc) {
-                bestc = c;
-                best = k;
-            }
-        }
-        int bx = cx[best], by = cy[best];
-        glColor4f(1, 1, 1, 0.88f);
-        gl_rect(bx, by, bx + bw, by + bh);
-        glColor4f(0.6f, 0.6f, 0.6f, 1.0f);
-        glBegin(GL_LINE_LOOP);
-        glVertex2d(bx + 0.5, by + 0.5);
-        glVertex2d(bx + bw - 0.5, by + 0.5);
-        glVertex2d(bx + bw - 0.5, by + bh - 0.5);
-        glVertex2d(bx + 0.5, by + bh - 0.5);
-        glEnd();
-        glEnable(GL_LINE_SMOOTH);
-        glLineWidth(2.0f);
-        int row = 0;
-        for (size_t s = 0; s < ns; s++) {
-            if (!leglab[s][0])
-                continue;
-            int ty0 = by + inpad + row * rowh;
-            double ly = ty0 + (a2 + d2) / 2.0;
-            gl_rgb(sd[s].color, 1.0);
-            glBegin(GL_LINES);
-            gl_line(bx + inpad, ly, bx + inpad + sample, ly);
-            glEnd();
-            text_add(&tl, L.fs_leg, bx + 2 * inpad + sample, ty0 + a2, 0, TEXT_RGB, leglab[s]);
-            row++;
-        }
-        glDisable(GL_LINE_SMOOTH);
-        glLineWidth(1.0f);
     }
+    free(grid);
+    int bx = cx[best], by = cy[best];
+    glColor4f(1, 1, 1, 0.88f);
+    gl_rect(bx, by, bx + bw, by + bh);
+    glColor4f(0.6f, 0.6f, 0.6f, 1.0f);
+    glBegin(GL_LINE_LOOP);
+    glVertex2d(bx + 0.5, by + 0.5);
+    glVertex2d(bx + bw - 0.5, by + 0.5);
+    glVertex2d(bx + bw - 0.5, by + bh - 0.5);
+    glVertex2d(bx + 0.5, by + bh - 0.5);
+    glEnd();
+    glEnable(GL_LINE_SMOOTH);
+    glLineWidth(2.0f);
+    int row = 0;
+    for (size_t s = 0; s < ns; s++) {
+        if (!leglab[s][0])
+            continue;
+        int ty0 = by + inpad + row * rowh;
+        double ly = ty0 + (a2 + d2) / 2.0;
+        gl_rgb(sd[s].color, 1.0);
+        glBegin(GL_LINES);
+        gl_line(bx + inpad, ly, bx + inpad + sample, ly);
+        glEnd();
+        text_add(tl, L->fs_leg, bx + 2 * inpad + sample, ty0 + a2, 0, TEXT_RGB, leglab[s]);
+        row++;
+    }
+    glDisable(GL_LINE_SMOOTH);
+    glLineWidth(1.0f);
+    return RENDER_OK;
+}
 
-    /* The frame is read back from the bound framebuffer (bottom row first, as rgba is laid
-     * out); glReadPixels waits for the drawing to finish. */
+/* (5) The frame read back from the bound framebuffer (bottom row first, as rgba is laid out;
+ * glReadPixels waits for the drawing to finish), then the text blended in. */
+static render_status read_back(const text_list *tl, rt_font *f, int W, int H,
+                               unsigned char *rgba, char *err, size_t errlen) {
     if (atomic_exchange(&fail_next, 0)) { /* GL_INVALID_VALUE, left set as a failure would */
         glScissor(0, 0, -1, -1);
         rt_seterr(err, errlen, "GL error injected for a test");
-        st = RENDER_EGL;
-        goto out;
+        return RENDER_EGL;
     }
     glPixelStorei(GL_PACK_ALIGNMENT, 4);
     glReadPixels(0, 0, W, H, GL_RGBA, GL_UNSIGNED_BYTE, rgba);
     if (glGetError() != GL_NO_ERROR) {
         rt_seterr(err, errlen, "OpenGL reported an error while drawing");
-        st = RENDER_EGL;
-        goto out;
+        return RENDER_EGL;
     }
-    for (size_t i = 0; i < tl.n; i++)
-        rt_text_draw(f, tl.v[i].px, tl.v[i].s, rgba, W, H, tl.v[i].x, tl.v[i].y, tl.v[i].c,
-                     tl.v[i].rot);
+    for (size_t i = 0; i < tl->n; i++)
+        rt_text_draw(f, tl->v[i].px, tl->v[i].s, rgba, W, H, tl->v[i].x, tl->v[i].y,
+                     tl->v[i].c, tl->v[i].rot);
+    return RENDER_OK;
+}
+
+render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned char *rgba,
+                      char *err, size_t errlen) {
+    series_data sd[RENDER_MAX_SERIES];
+    vbuf vb[RENDER_MAX_SERIES];
+    text_list tl = {0};
+    memset(sd, 0, sizeof sd);
+    memset(vb, 0, sizeof vb);
+    const size_t ns = sp->nseries;
+    double r[4]; /* x0, x1, y0, y1 */
+    layout L;
+    render_status st = prepare_data(sp, sd);
+    if (st == RENDER_OK)
+        st = find_ranges(sp, sd, r, err, errlen);
+    if (st == RENDER_OK)
+        st = lay_out(&L, f, sp, W, H, r, err, errlen);
+    if (st != RENDER_OK)
+        goto out;
+
+    /* (3) curves: at most two vertices per pixel column */
+    const double x0 = r[0], x1 = r[1], y0 = r[2], y1 = r[3];
+    const int pw = L.right - L.left, ph = L.bottom - L.top;
+    xform T = {x0, pw / (x1 - x0), y0, ph / (y1 - y0), L.bottom, L.left, L.top - 4.0 * ph,
+               L.bottom + 4.0 * ph};
+    int any_data = 0;
+    for (size_t s = 0; s < ns; s++) {
+        build_curve(&sd[s], &T, x0, x1, pw, &vb[s]);
+        if (vb[s].oom) {
+            st = RENDER_ENOMEM;
+            goto out;
+        }
+        any_data |= vb[s].n > 0;
+    }
+
+    /* (4) GL, (5) text collected now and blended after the read-back */
+    gl_begin(W, H);
+    draw_grid_and_markers(&L, &T, sp, x0, x1);
+    draw_curves(&L, sd, vb, ns);
+    draw_frame(&L, &T);
+    collect_labels(&tl, &L, &T, sp, any_data);
+    st = draw_legend(&tl, &L, sd, vb, ns);
+    if (st == RENDER_OK)
+        st = read_back(&tl, f, W, H, rgba, err, errlen);
 
 out:
     if (st == RENDER_ENOMEM)
@@ -954,6 +1011,5 @@ out:
         vb_free(&vb[s]);
     }
     free(tl.v);
-    free(grid);
     return st;
 }
