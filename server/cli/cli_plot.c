@@ -45,21 +45,28 @@
 static const char *PROG = "drivetrain plot";
 
 static void usage(FILE *f) {
-    char kinds[120];
-    srv_plot_kind_list(kinds, sizeof kinds, "|", NULL);
     fprintf(f,
-            "usage: drivetrain plot DIR SIGNAL --out FILE.png|- [--kind %s]\n"
-            "           [--compare DIR2] [the options of the kind]\n"
+            "usage: drivetrain plot DIR SIGNAL --out FILE.png|- [--kind KIND] [--compare DIR2]\n"
+            "           [the options of KIND]\n"
             "\n"
             "Renders SIGNAL of the run folder DIR (written by drivetrain run) as a PNG, the\n"
             "same image GET /v1/jobs/{id}/plots/SIGNAL.png serves for that job. --compare DIR2\n"
-            "overlays a second run (healthy blue, defective red). The kinds (default time):\n",
-            kinds);
+            "overlays a second run (healthy blue, defective red). The kinds (default time)\n"
+            "and the options each draws by:\n");
     for (int k = 0; k < SRV_PLOT_NKINDS; k++) {
         const srv_plot_kind_info *ki = &srv_plot_kinds[k];
         fprintf(f, "  %-9s %s\n           ", ki->name, ki->help);
-        for (const char *const *o = ki->opts + 1; *o; o++)
-            fprintf(f, " [--%s %s]", *o, srv_plot_opt_value(*o));
+        int col = 11;
+        for (const char *const *o = ki->uses; *o; o++) {
+            char one[80];
+            int w = snprintf(one, sizeof one, " [--%s %s]", *o, srv_plot_opt_value(*o));
+            if (col + w > 88) {
+                fputs("\n           ", f);
+                col = 11;
+            }
+            fputs(one, f);
+            col += w;
+        }
         fputc('\n', f);
     }
     fprintf(f,

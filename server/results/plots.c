@@ -17,23 +17,26 @@ static const char *const time_opts[] = {"kind", "from", "to", "fmin", "fmax",
                                         "scale", "width", "height", NULL};
 static const char *const diag_opts[] = {"kind", "view", "shaft", "band", "scale",
                                         "width", "height", NULL};
+static const char *const time_uses[] = {"from", "to", "scale", "width", "height", NULL};
+static const char *const spectrum_uses[] = {"fmin", "fmax", "scale", "width", "height", NULL};
+static const char *const tsa_uses[] = {"view", "shaft", "scale", "width", "height", NULL};
+static const char *const envelope_uses[] = {"band", "scale", "width", "height", NULL};
+static const char *const order_uses[] = {"shaft", "scale", "width", "height", NULL};
 
 const srv_plot_kind_info srv_plot_kinds[SRV_PLOT_NKINDS] = {
-    [SRV_PLOT_TIME] = {"time", SRV_PLOT_DATA_RECORD, time_opts, "from", 422,
-                       "the record against seconds (default: all of it)", srv_plot_check_record,
+    [SRV_PLOT_TIME] = {"time", SRV_PLOT_DATA_RECORD, time_opts, time_uses, "from", 422,
+                       "the record against seconds", srv_plot_check_record,
                        srv_plot_build_record},
-    [SRV_PLOT_SPECTRUM] = {"spectrum", SRV_PLOT_DATA_SPECTRUM, time_opts, "fmin", 422,
-                           "the Hann amplitude spectrum against Hz, kinematic lines marked "
-                           "(default 0 .. min(Nyquist, 5 fm))",
+    [SRV_PLOT_SPECTRUM] = {"spectrum", SRV_PLOT_DATA_SPECTRUM, time_opts, spectrum_uses, "fmin",
+                           422, "the Hann amplitude spectrum against Hz, kinematic lines marked",
                            srv_plot_check_record, srv_plot_build_record},
-    [SRV_PLOT_TSA] = {"tsa", SRV_PLOT_DATA_TSA, diag_opts, "band", 400,
-                      "the time-synchronous average (or its residual or difference signal) "
-                      "against the shaft angle, a marker per tooth pitch",
-                      NULL, srv_plot_build_diag},
-    [SRV_PLOT_ENVELOPE] = {"envelope", SRV_PLOT_DATA_RECORD, diag_opts, "band", 400,
-                           "the envelope spectrum of the band F1,F2 Hz (default fm +- 6.5 fp)",
-                           NULL, srv_plot_build_diag},
-    [SRV_PLOT_ORDER] = {"order", SRV_PLOT_DATA_TSA, diag_opts, "band", 400,
+    [SRV_PLOT_TSA] = {"tsa", SRV_PLOT_DATA_TSA, diag_opts, tsa_uses, "band", 400,
+                      "the TSA (or its residual or difference) against the shaft angle", NULL,
+                      srv_plot_build_diag},
+    [SRV_PLOT_ENVELOPE] = {"envelope", SRV_PLOT_DATA_RECORD, diag_opts, envelope_uses, "band",
+                           400, "the envelope spectrum of the band (default fm +- 6.5 fp)", NULL,
+                           srv_plot_build_diag},
+    [SRV_PLOT_ORDER] = {"order", SRV_PLOT_DATA_TSA, diag_opts, order_uses, "band", 400,
                         "the order spectrum of the shaft's TSA, mesh orders marked", NULL,
                         srv_plot_build_diag},
 };

@@ -87,6 +87,7 @@ typedef struct {
     const char *name;           /* the value of kind= / --kind */
     srv_plot_data data;         /* what a side of it reads */
     const char *const *opts;    /* the options it reads ("kind" first), NULL-terminated */
+    const char *const *uses;    /* those it draws by (a subset; --help lists them) */
     const char *range_opt;      /* the option a "nothing to draw in that range" names */
     int range_status;           /* and its HTTP status */
     const char *help;           /* what it draws, for --help */

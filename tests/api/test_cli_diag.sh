@@ -58,6 +58,19 @@ grep -q -- 'view' "$W/err" && ok || bad "bad view not named"
 grep -q 'band' "$W/err" && ok || bad "bad band not named"
 "$DT" plot "$W/l" dte --out "$W/x.png" --kind envelope --band 300,15000 2> "$W/err"; expect "band outside" $? 2
 [ ! -e "$W/x.png" ] && ok || bad "a PNG was written for a bad plot"
+# one option parser for every kind: the spellings of plot (-o, --name=value) and --help work
+# for the diagnostics kinds too; an option of another kind is refused, named
+"$DT" plot "$W/l" y2_ddot -o "$W/e2.png" --kind=envelope; expect "plot envelope -o --kind=" $? 0
+cmp -s "$W/e.png" "$W/e2.png" && ok || bad "-o --kind=envelope draws another PNG"
+"$DT" plot "$W/l" dte --out "$W/x.png" --kind tsa --from 0.6 2> "$W/err"; expect "tsa --from" $? 2
+grep -q -- '--from does not apply to --kind tsa' "$W/err" && ok || bad "tsa --from: $(cat "$W/err")"
+"$DT" plot "$W/l" dte --out "$W/x.png" --kind time --band 300,500 2> "$W/err"; expect "time --band" $? 2
+grep -q -- '--band' "$W/err" && ok || bad "time --band not named: $(cat "$W/err")"
+[ ! -e "$W/x.png" ] && ok || bad "a PNG was written for an option of another kind"
+"$DT" plot --kind order --help > "$W/help"; expect "plot --kind order --help" $? 0
+for k in time spectrum tsa envelope order; do
+  grep -q "^  $k " "$W/help" && ok || bad "plot --help does not list kind $k"
+done
 
 echo "test_cli_diag: $checks checks, $fails failed"
 [ "$fails" = 0 ]

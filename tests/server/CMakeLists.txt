@@ -19,11 +19,13 @@ add_test(NAME server_api_blackbox COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/blackbo
          $<TARGET_FILE:drivetrain> $<TARGET_FILE:test_server>)
 set_tests_properties(server_api_blackbox PROPERTIES LABELS blackbox TIMEOUT 900)
 
-# Unit tests of the plot builder (server/results/plots.c); no daemon, no rendering. Label "api" so
+# Unit tests of the plot builders and the table of plot kinds (server/results/plots*.c); no daemon, no rendering. Label "api" so
 # they also run under ASan + UBSan.
 add_executable(test_plots test_plots.c)
 target_include_directories(test_plots PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_plots PRIVATE dtresults m)
+target_compile_definitions(test_plots PRIVATE
+  DT_OPENAPI_JSON="${PROJECT_SOURCE_DIR}/server/http/openapi.json")
 add_test(NAME plots COMMAND test_plots)
 set_tests_properties(plots PROPERTIES LABELS api)
 

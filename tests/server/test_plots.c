@@ -1,9 +1,13 @@
-/* Unit tests of server/results/plots.c (what a plot shows), against values known independently:
+/* Unit tests of server/results/plots*.c (what a plot shows), against values known independently:
  * the kinematic frequencies of MODEL.md (fm = Z12 n/60, fp = n/60, fe = cylinders/2 n/60),
- * sample positions t = t0 + k/fs, the paper's colour convention, and the option rules. */
+ * sample positions t = t0 + k/fs, tooth pitches at 360 t/Z degrees, the paper's colour
+ * convention, the option rules, and the table of plot kinds against the five kinds API.md
+ * names and the kind enum of the OpenAPI document (server/http/openapi.json). */
 #include "plots.h"
 #include "dt_sim.h"
 #include "test.h"
+#include <cjson/cJSON.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -172,6 +176,145 @@ static void test_time_and_compare(float *x, float *amp) {
     srv_plot_free(&p);
 }
 
+/* The table: the five kinds of API.md in their order, what each reads, and one option parser
+ * that accepts every option a kind names. */
+static void test_kinds_table(void) {
+    static const char *const want[] = {"time", "spectrum", "tsa", "envelope", "order"};
+    static const srv_plot_data data[] = {SRV_PLOT_DATA_RECORD, SRV_PLOT_DATA_SPECTRUM,
+                                         SRV_PLOT_DATA_TSA, SRV_PLOT_DATA_RECORD,
+                                         SRV_PLOT_DATA_TSA};
+    CHECK_EQ_INT(SRV_PLOT_NKINDS, 5);
+    for (int k = 0; k < SRV_PLOT_NKINDS; k++) {
+        CHECK(!strcmp(srv_plot_kinds[k].name, want[k]));
+        CHECK_EQ_INT(srv_plot_kind_parse(want[k]), k);
+        CHECK(srv_plot_kinds[k].data == data[k] && srv_plot_kinds[k].build);
+        CHECK(!strcmp(srv_plot_kinds[k].opts[0], "kind"));
+        for (const char *const *u = srv_plot_kinds[k].uses; *u; u++)
+            CHECK_MSG(srv_plot_kind_takes((srv_plot_kind)k, *u),
+                      "kind %s uses %s but does not read it", want[k], *u);
+        /* every option a kind reads is known to the parser and to the option list */
+        for (const char *const *n = srv_plot_kinds[k].opts; *n; n++) {
+            int listed = 0;
+            for (const char *const *m = srv_plot_opt_names; *m; m++) listed |= !strcmp(*m, *n);
+            CHECK_MSG(listed, "%s of kind %s is not in srv_plot_opt_names", *n, want[k]);
+            CHECK(srv_plot_kind_takes((srv_plot_kind)k, *n));
+        }
+    }
+    CHECK_EQ_INT(srv_plot_kind_parse("waterfall"), -1);
+    char buf[120], err[200];
+    srv_plot_kind_list(buf, sizeof buf, ", ", " or ");
+    CHECK(!strcmp(buf, "time, spectrum, tsa, envelope or order"));
+    srv_plot_kind_list(buf, sizeof buf, "|", NULL);
+    CHECK(!strcmp(buf, "time|spectrum|tsa|envelope|order"));
+    srv_plot_opts o;
+    srv_plot_opts_default(&o);
+    CHECK(srv_plot_opt_set(&o, "kind", "bode", err, sizeof err) == -1 &&
+          strstr(err, "time, spectrum, tsa, envelope or order"));
+    /* today's rules, kept: time reads fmin to refuse it; tsa does not read from at all */
+    CHECK(srv_plot_kind_takes(SRV_PLOT_TIME, "fmin") && !srv_plot_kind_takes(SRV_PLOT_TIME, "band"));
+    CHECK(!srv_plot_kind_takes(SRV_PLOT_TSA, "from") && srv_plot_kind_takes(SRV_PLOT_TSA, "band"));
+    CHECK(srv_plot_opt_set(&o, "view", "residual", err, sizeof err) == 0 &&
+          o.view == SRV_VIEW_RESIDUAL);
+    CHECK(srv_plot_opt_set(&o, "shaft", "wheel", err, sizeof err) == 0 &&
+          o.shaft == DT_SHAFT_WHEEL);
+    CHECK(srv_plot_opt_set(&o, "band", "300,500", err, sizeof err) == 0 && o.has_band &&
+          o.f1 == 300 && o.f2 == 500);
+    CHECK(srv_plot_opt_set(&o, "band", "500,300", err, sizeof err) == -1 && strstr(err, "reversed"));
+    /* options of different kinds give different cache keys */
+    srv_plot_opts a, b;
+    srv_plot_opts_default(&a);
+    srv_plot_opts_default(&b);
+    b.kind = SRV_PLOT_ORDER;
+    char ka[300], kb[300];
+    srv_plot_opts_key(&a, ka, sizeof ka);
+    srv_plot_opts_key(&b, kb, sizeof kb);
+    CHECK(strcmp(ka, kb) != 0);
+}
+
+/* The OpenAPI document's kind enum of the plot route is the table's kinds, in order, and every
+ * option the table names is a query parameter there. */
+static void test_openapi_kinds(void) {
+    FILE *f = fopen(DT_OPENAPI_JSON, "rb");
+    CHECK_MSG(f != NULL, "cannot open %s", DT_OPENAPI_JSON);
+    if (!f) return;
+    fseek(f, 0, SEEK_END);
+    long len = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *text = malloc((size_t)len + 1);
+    size_t got = text ? fread(text, 1, (size_t)len, f) : 0;
+    fclose(f);
+    if (!text) return;
+    text[got] = 0;
+    cJSON *doc = cJSON_Parse(text);
+    free(text);
+    const cJSON *get = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(doc, "paths"),
+                                         "/v1/jobs/{id}/plots/{name}"),
+        "get");
+    CHECK_MSG(get != NULL, "openapi.json has no GET /v1/jobs/{id}/plots/{name}");
+    const cJSON *params = cJSON_GetObjectItemCaseSensitive(get, "parameters"), *p;
+    const cJSON *kinds = NULL, *def = NULL;
+    cJSON_ArrayForEach(p, params) {
+        const cJSON *n = cJSON_GetObjectItemCaseSensitive(p, "name");
+        const cJSON *sc = cJSON_GetObjectItemCaseSensitive(p, "schema");
+        if (cJSON_IsString(n) && !strcmp(n->valuestring, "kind")) {
+            kinds = cJSON_GetObjectItemCaseSensitive(sc, "enum");
+            def = cJSON_GetObjectItemCaseSensitive(sc, "default");
+        }
+    }
+    CHECK_EQ_INT(cJSON_GetArraySize(kinds), SRV_PLOT_NKINDS);
+    for (int k = 0; k < SRV_PLOT_NKINDS; k++) {
+        const cJSON *e = cJSON_GetArrayItem(kinds, k);
+        CHECK_MSG(cJSON_IsString(e) && !strcmp(e->valuestring, srv_plot_kinds[k].name),
+                  "openapi kind enum [%d] is not %s", k, srv_plot_kinds[k].name);
+    }
+    CHECK(cJSON_IsString(def) && !strcmp(def->valuestring, srv_plot_kinds[SRV_PLOT_TIME].name));
+    for (const char *const *n = srv_plot_opt_names; *n; n++) {
+        int found = 0;
+        cJSON_ArrayForEach(p, params) {
+            const cJSON *nm = cJSON_GetObjectItemCaseSensitive(p, "name");
+            found |= cJSON_IsString(nm) && !strcmp(nm->valuestring, *n);
+        }
+        CHECK_MSG(found, "openapi.json's plot route lacks the query parameter %s", *n);
+    }
+    cJSON_Delete(doc);
+}
+
+/* kind tsa through the one builder: a TSA of Z = 4 teeth over N points is closed at 360 deg,
+ * a marker per tooth pitch at 360 t / Z labelled t, the x range 0..360. */
+static void test_tsa_build(void) {
+    dt_params par;
+    dt_params_scenario(&par, DT_LOCAL);
+    api_request req;
+    memset(&req, 0, sizeof req);
+    req.job.params = par;
+    req.scenario = DT_LOCAL;
+    srv_plot_opts o;
+    srv_plot_opts_default(&o);
+    o.kind = SRV_PLOT_TSA;
+    srv_plot_job j;
+    srv_plot_job_set(&j, "0123456789abcdef", &req, &o, 20000, 0.5, 20000);
+    CHECK_EQ_INT(j.Z, (int)par.gear.Z12);
+    CHECK(fabs(j.f - j.kin.fp) < 1e-12 && j.defective == 1);
+    enum { N = 512 };
+    float tsa[N];
+    for (int k = 0; k < N; k++) tsa[k] = (float)sin(2 * acos(-1.0) * 4 * k / N);
+    j.tsa = tsa;
+    j.points = N;
+    j.revolutions = 7;
+    j.Z = 4;
+    srv_plot p;
+    char err[200];
+    CHECK(srv_plot_build(&p, &o, dt_signal_find("dte"), &j, 1, err, sizeof err) == 0);
+    CHECK_EQ_INT(p.series[0].n, N + 1);
+    CHECK(p.series[0].x[N] == 360.0 && p.series[0].y[N] == p.series[0].y[0]);
+    CHECK(p.spec.has_x_range && p.spec.x_from == 0 && p.spec.x_to == 360);
+    CHECK_EQ_INT(p.spec.nmarkers, 4);
+    CHECK(has_marker(&p, "1", 90) && has_marker(&p, "3", 270));
+    CHECK(same_rgb(p.series[0].color, RENDER_RED) && strstr(p.title, "7 turns"));
+    srv_plot_free(&p);
+}
+
 int main(void) {
     float *x = malloc(20000 * sizeof *x), *amp = malloc(10001 * sizeof *amp);
     for (int k = 0; k < 20000; k++) x[k] = (float)sin(0.01 * k);
@@ -179,6 +322,9 @@ int main(void) {
     test_options();
     test_spectrum_markers(x, amp);
     test_time_and_compare(x, amp);
+    test_kinds_table();
+    test_openapi_kinds();
+    test_tsa_build();
     free(x);
     free(amp);
     return test_summary("test_plots");
