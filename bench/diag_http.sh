@@ -7,17 +7,6 @@ set -eu
 cd "$(dirname "$0")/.."
 . bench/serve_lib.sh
 bench_serve --workers 2
-submit() {
-  curl -sf -X POST -H 'Content-Type: application/json' -d "{\"scenario\":\"$1\"}" \
-    "$base/v1/jobs" | sed -n 's/.*"id":"\([0-9a-f]*\)".*/\1/p'
-}
-wait_done() {
-  for _ in $(seq 1 600); do
-    curl -sf "$base/v1/jobs/$1" | grep -q '"state":"succeeded"' && return 0
-    sleep 0.1
-  done
-  echo "job $1 did not finish"; exit 1
-}
 t() { curl -sf -o /dev/null -w '%{time_total}\n' "$base$1"; }
 ms_median() { sort -n | awk '{a[NR]=$1} END {printf "%6.1f", a[int((NR+1)/2)]*1000}'; }
 loc=$(submit local); hea=$(submit healthy)

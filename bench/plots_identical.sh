@@ -4,17 +4,17 @@
 # renderer): OLD is a build of the commit before, NEW the change.
 #   CLI   drivetrain run --scenario local and healthy (folders made once, by OLD), then
 #         drivetrain plot A SIGNAL --kind K [options] [--compare B] by each binary;
-#   HTTP  OLD serves a fresh store, the same jobs are submitted and their plots fetched; then
-#         NEW serves a copy of that store (the same job ids, so the same legends) and the same
-#         URLs are fetched again.
+#   HTTP  OLD serves a fresh store (bench/serve_start.sh), two jobs are submitted and their
+#         plots fetched; then NEW serves that store (the same job ids, so the same legends)
+#         and the same URLs are fetched again.
 # Prints one line per plot (same / DIFFERENT) and exits 1 when any pair differs.
 # Usage: bench/plots_identical.sh OLD_DRIVETRAIN NEW_DRIVETRAIN
 set -u
 [ $# -eq 2 ] || { echo "usage: $0 OLD_DRIVETRAIN NEW_DRIVETRAIN" >&2; exit 2; }
-OLD=$1 NEW=$2
-W=$(mktemp -d)
-pid=""
-trap 'if [ -n "$pid" ]; then kill "$pid" 2>/dev/null; wait "$pid" 2>/dev/null; fi; rm -rf "$W"' EXIT
+OLD=$(realpath "$1") NEW=$(realpath "$2")
+cd "$(dirname "$0")/.."
+. bench/serve_start.sh
+W=$work
 same=0 diff=0
 check() { # NAME FILE1 FILE2 (an empty or missing file: that plot failed, which counts as a
   # difference, so a case that draws nothing cannot pass unseen)
@@ -54,33 +54,8 @@ while read -r sig opts; do
 done < "$W/cases"
 
 # HTTP: the same store served by each binary in turn.
-serve() { # BINARY DB
-  : > "$W/serve.log"
-  "$1" serve --listen 127.0.0.1:0 --db "$2" --workers 2 2> "$W/serve.log" &
-  pid=$!
-  port=""
-  for _ in $(seq 1 200); do
-    port=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$W/serve.log" | head -n 1)
-    [ -n "$port" ] && break
-    sleep 0.05
-  done
-  [ -n "$port" ] || { echo "server did not start"; cat "$W/serve.log"; exit 1; }
-  base="http://127.0.0.1:$port"
-}
-stop() { kill "$pid"; wait "$pid" 2>/dev/null; pid=""; }
-submit() {
-  curl -sf -X POST -H 'Content-Type: application/json' -d "{\"scenario\":\"$1\"}" \
-    "$base/v1/jobs" | sed -n 's/.*"id":"\([0-9a-f]*\)".*/\1/p'
-}
-wait_done() {
-  for _ in $(seq 1 600); do
-    curl -sf "$base/v1/jobs/$1" | grep -q '"state":"succeeded"' && return 0
-    sleep 0.1
-  done
-  echo "job $1 did not finish"; exit 1
-}
 mkdir -p "$W/db"
-serve "$OLD" "$W/db/plots.db"
+serve_start "$OLD" "$W/db/plots.db" "$W/serve.log" --workers 2
 loc=$(submit local); hea=$(submit healthy)
 wait_done "$loc"; wait_done "$hea"
 cat > "$W/urls" <<URLS
@@ -97,13 +72,13 @@ i=0
 while read -r u; do
   i=$((i + 1)); curl -sf -o "$W/hold$i.png" "$base/v1/jobs/$loc/plots/$u"
 done < "$W/urls"
-stop
-serve "$NEW" "$W/db/plots.db"
+serve_stop
+serve_start "$NEW" "$W/db/plots.db" "$W/serve.log" --workers 2
 i=0
 while read -r u; do
   i=$((i + 1)); curl -sf -o "$W/hnew$i.png" "$base/v1/jobs/$loc/plots/$u"
   check "http $(echo "$u" | sed "s/$hea/B/")" "$W/hold$i.png" "$W/hnew$i.png"
 done < "$W/urls"
-stop
+serve_stop
 echo "$same same, $diff different"
 [ "$diff" -eq 0 ]

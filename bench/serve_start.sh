@@ -1,6 +1,7 @@
 # Sourced by the server benchmarks: a fresh folder $work, removed on exit with the server
 # stopped (SIGTERM); serve_start BIN DB LOG [serve flags] starts `BIN serve` on a free loopback
-# port with the database DB (its log into LOG) and sets $pid, $port and $base.
+# port with the database DB (its log into LOG) and sets $pid, $port and $base; serve_stop,
+# submit and wait_done below.
 work=$(mktemp -d)
 pid=""
 trap 'if [ -n "$pid" ]; then kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; fi; rm -rf "$work"' EXIT
@@ -17,4 +18,22 @@ serve_start() {
   done
   [ -n "$port" ] || { echo "server did not start"; cat "$_log"; exit 1; }
   base="http://127.0.0.1:$port"
+}
+# serve_stop: stops the server started last. submit SCENARIO: a new job of that scenario, its
+# id printed. wait_done ID: waits until the job has succeeded (at most a minute).
+serve_stop() {
+  kill "$pid" 2>/dev/null || true
+  wait "$pid" 2>/dev/null || true
+  pid=""
+}
+submit() {
+  curl -sf -X POST -H 'Content-Type: application/json' -d "{\"scenario\":\"$1\"}" \
+    "$base/v1/jobs" | sed -n 's/.*"id":"\([0-9a-f]*\)".*/\1/p'
+}
+wait_done() {
+  for _ in $(seq 1 600); do
+    curl -sf "$base/v1/jobs/$1" | grep -q '"state":"succeeded"' && return 0
+    sleep 0.1
+  done
+  echo "job $1 did not finish"; exit 1
 }
