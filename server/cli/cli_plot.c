@@ -306,9 +306,11 @@ int cmd_plot(int argc, char **argv) {
         for (const char *const *n = srv_plot_opt_names; *n && !known; n++) {
             if ((r = cli_opt(argc, argv, &i, PROG, *n, NULL, &v)) < 0) return 2;
             if (r && !srv_plot_kind_takes(kind, *n)) {
-                fprintf(stderr, "%s: --%s does not apply to --kind %s\n", PROG, *n,
+                fprintf(stderr, "%s: --%s does not apply to --kind %s (it draws by", PROG, *n,
                         srv_plot_kinds[kind].name);
-                usage(stderr);
+                for (const char *const *u = srv_plot_kinds[kind].uses; *u; u++)
+                    fprintf(stderr, "%s --%s", u == srv_plot_kinds[kind].uses ? "" : ",", *u);
+                fprintf(stderr, ")\n");
                 return 2;
             }
             if (r && srv_plot_opt_set(&o, *n, v, err, sizeof err)) {
