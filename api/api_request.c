@@ -17,6 +17,7 @@
  * switches: an object turns the defect on (missing members at their defaults), null turns it
  * off. Off defects keep their default values, so parse(to_json(x)) == x. */
 #include "api.h"
+#include "dt_model.h"
 #include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
@@ -685,8 +686,8 @@ int api_modal_request_parse(const char *body, size_t len, dt_params *p, api_erro
     if (root) {
         walk_top(errs, root, &r, 1, NULL);
         cJSON_Delete(root);
-        /* dt_params_check reports paths relative to params; make them full JSON paths. */
-        dt_params_check(&r.job.params, prefix_issue_cb, errs);
+        /* dt_model_check reports paths relative to params; make them full JSON paths. */
+        dt_model_check(&r.job.params, prefix_issue_cb, errs);
     }
     finish_detail(errs);
     *p = r.job.params;

@@ -3,7 +3,7 @@
 # drivetrain command ~3.5 ms at start), its one table written once under pthread_once the only
 # global. Its header only, and its soname for dlopen.
 add_library(dtcore STATIC
-  status.c params.c model.c ode.c sim.c spectrum.c modal.c diag.c tsa.c stats.c lapacke_lazy.c)
+  status.c params.c model.c job.c ode.c sim.c spectrum.c modal.c diag.c tsa.c stats.c lapacke_lazy.c)
 target_include_directories(dtcore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(dtcore PRIVATE ${LAPACKE_INCLUDE_DIRS})
 target_compile_options(dtcore PRIVATE ${LAPACKE_CFLAGS_OTHER})

@@ -23,10 +23,26 @@ typedef struct {
     int local_on, profile_on, nh;
 } dt_model;
 
-/* Builds the model; p must have passed dt_params_check. */
+/* The whole check of a parameter set, the one every caller that validates a job or a
+ * modal request uses: dt_params_check_memo (ranges, the cross-field rules, the clutch's
+ * hold), then, only when those pass, the conditioning rule: the uncoupled natural
+ * frequency of each DOF, sqrt(K_ii / m_i), may spread over at most DT_MODAL_SPREAD_MAX
+ * (largest over smallest, free DOFs aside). Past it the small eigenvalues drown in the
+ * rounding of the large ones (masses.mb1 = 1e-30 gave a mode of damping ratio -0.79) and a
+ * run spends its steps on a mode it cannot resolve; reported under the mass or inertia of
+ * the stiffest DOF.
+ * Jobs and POST /v1/modal refuse the same systems. It needs the model's structure, not
+ * LAPACK: params.c stays a leaf, and validating links no LAPACKE loader. Returns how many
+ * issues were reported to issue (may be NULL); memo as dt_params_check_memo's (NULL: none). */
+#define DT_MODAL_SPREAD_MAX 1e6
+int dt_model_check(const dt_params *p, dt_issue_fn issue, void *ctx);
+int dt_model_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue,
+                        void *ctx);
+
+/* Builds the model; p must have passed dt_model_check. */
 void dt_model_init(dt_model *m, const dt_params *p);
 /* Only the structure of dt_model_init: p, Rb12, Rb21, kbar, m, inv_m, K, L, L_m (the rest
- * zero). Cheap: no slip speed, no damping matrix; for dt_modal_conditioning. */
+ * zero). Cheap: no slip speed, no damping matrix; for dt_model_check. */
 void dt_model_init_structure(dt_model *m, const dt_params *p);
 
 double dt_model_mesh_stiffness(const dt_model *m, double t); /* k(t), right-continuous */

@@ -60,8 +60,10 @@ void dt_params_scenario(dt_params *p, dt_scenario s);
 
 /* Called once per invalid field with its JSON path and the reason. */
 typedef void (*dt_issue_fn)(const char *path, const char *message, void *ctx);
-/* Checks every range and the cross-field rules (tooth < Z12, ...); reports each failure to
- * issue (may be NULL) and returns how many there were. */
+/* Checks every range and the cross-field rules of the table (tooth < Z12, the clutch holds
+ * Tp, ...); reports each failure to issue (may be NULL) and returns how many there were.
+ * The whole check of a job's parameters, these and the model's conditioning, is
+ * dt_model_check (dt_model.h). */
 int dt_params_check(const dt_params *p, dt_issue_fn issue, void *ctx);
 /* The caller's memory of the costly part of the check (the most the clutch law transmits,
  * 3000 evaluations) for the last clutch laws seen (direct-mapped by the law's 4 numbers):

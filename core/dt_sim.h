@@ -48,7 +48,7 @@ typedef struct {
 /* Defaults of every member, scenario healthy. */
 void dt_job_default(dt_job *job);
 /* Table-like checks of solver and output options (paths "solver.rtol", "output.discard", ...)
- * plus dt_params_check of the parameters (paths "params.gear.Z12", ...). Returns the count. */
+ * plus dt_model_check of the parameters (paths "params.gear.Z12", ...). Returns the count. */
 int dt_job_check(const dt_job *job, dt_issue_fn issue, void *ctx);
 /* dt_job_check with the caller's memo of dt_params_check_memo (NULL: none). */
 int dt_job_check_memo(const dt_job *job, dt_check_memo *memo, dt_issue_fn issue, void *ctx);

@@ -90,47 +90,6 @@ int dt_modal(const dt_params *p, dt_mode modes[26], size_t *n_osc, size_t *n_rea
     return DT_OK;
 }
 
-/* The parameter that sets the mass or inertia of each DOF (the order of dt_model.h). */
-static const char *const dof_param[DT_NDOF] = {
-    "masses.mb1",   "masses.mb1",    "masses.mb2",    "masses.mb2",   "masses.mb3",
-    "masses.mb3",   "inertias.I1",   "inertias.I2",   "inertias.I3",  "inertias.I4",
-    "inertias.I12", "inertias.I21",  "inertias.Id"};
-
-int dt_modal_conditioning(const dt_params *p, dt_issue_fn issue, void *ctx) {
-    dt_model m;
-    dt_model_init_structure(&m, p);
-    double lo = INFINITY, hi = 0;
-    int ilo = -1, ihi = -1;
-    for (int i = 0; i < DT_NDOF; i++) {
-        const double k = m.K[i][i] + m.kbar * m.L[i] * m.L[i];
-        const double w2 = k / m.m[i];
-        if (!isfinite(w2)) {
-            ihi = i;
-            hi = INFINITY;
-            break;
-        }
-        if (!(w2 > 0)) continue; /* a free DOF: no frequency of its own */
-        if (w2 < lo) lo = w2, ilo = i;
-        if (w2 > hi) hi = w2, ihi = i;
-    }
-    if (ihi < 0 || (isfinite(hi) && hi <= DT_MODAL_SPREAD_MAX * DT_MODAL_SPREAD_MAX * lo))
-        return 0;
-    if (issue) {
-        char msg[300];
-        if (!isfinite(hi))
-            snprintf(msg, sizeof msg, "%.3g against the stiffness on it overflows its natural "
-                     "frequency", m.m[ihi]);
-        else
-            snprintf(msg, sizeof msg,
-                     "%.3g gives a natural frequency of %.3g Hz, %.2g times that of %s "
-                     "(%.3g Hz): ill-conditioned past %.0e",
-                     m.m[ihi], sqrt(hi) / (2 * M_PI), sqrt(hi / lo), dof_param[ilo],
-                     sqrt(lo) / (2 * M_PI), DT_MODAL_SPREAD_MAX);
-        issue(dof_param[ihi], msg, ctx);
-    }
-    return 1;
-}
-
 double dt_modal_spectral_radius(const dt_params *p) {
     double wr[DT_NSTATE], wi[DT_NSTATE], r = 0;
     if (eigenvalues(p, wr, wi, NULL, 0)) return NAN;

@@ -7,6 +7,7 @@
 #include "dt_internal.h"
 #include "dt_vector.h"
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 /* Breakpoint rounding margin, in mesh periods: times within it of a jump count as after it. */
@@ -376,4 +377,57 @@ void dt_model_stage_solve(const dt_stage_lu *f, const double *r, double *x) {
     x[DT_THD] = f->piv[DT_THD] * y[DT_THD] - f->l[DT_THD] * x[DT_TH21];
     x[DT_X1] = f->piv[DT_X1] * y[DT_X1] - f->l[DT_X1] * x[DT_X2];
     x[DT_Y1] = f->piv[DT_Y1] * y[DT_Y1] - f->l[DT_Y1] * x[DT_Y2];
+}
+
+/* The parameter that sets the mass or inertia of each DOF (the order of dt_model.h). */
+static const char *const dof_param[DT_NDOF] = {
+    "masses.mb1",   "masses.mb1",    "masses.mb2",    "masses.mb2",   "masses.mb3",
+    "masses.mb3",   "inertias.I1",   "inertias.I2",   "inertias.I3",  "inertias.I4",
+    "inertias.I12", "inertias.I21",  "inertias.Id"};
+
+/* The conditioning rule of dt_model_check (dt_model.h): 0 when fine, else 1 reported. */
+static int conditioning(const dt_params *p, dt_issue_fn issue, void *ctx) {
+    dt_model m;
+    dt_model_init_structure(&m, p);
+    double lo = INFINITY, hi = 0;
+    int ilo = -1, ihi = -1;
+    for (int i = 0; i < DT_NDOF; i++) {
+        const double k = m.K[i][i] + m.kbar * m.L[i] * m.L[i];
+        const double w2 = k / m.m[i];
+        if (!isfinite(w2)) {
+            ihi = i;
+            hi = INFINITY;
+            break;
+        }
+        if (!(w2 > 0)) continue; /* a free DOF: no frequency of its own */
+        if (w2 < lo) lo = w2, ilo = i;
+        if (w2 > hi) hi = w2, ihi = i;
+    }
+    if (ihi < 0 || (isfinite(hi) && hi <= DT_MODAL_SPREAD_MAX * DT_MODAL_SPREAD_MAX * lo))
+        return 0;
+    if (issue) {
+        char msg[300];
+        if (!isfinite(hi))
+            snprintf(msg, sizeof msg, "%.3g against the stiffness on it overflows its natural "
+                     "frequency", m.m[ihi]);
+        else
+            snprintf(msg, sizeof msg,
+                     "%.3g gives a natural frequency of %.3g Hz, %.2g times that of %s "
+                     "(%.3g Hz): ill-conditioned past %.0e",
+                     m.m[ihi], sqrt(hi) / (2 * M_PI), sqrt(hi / lo), dof_param[ilo],
+                     sqrt(lo) / (2 * M_PI), DT_MODAL_SPREAD_MAX);
+        issue(dof_param[ihi], msg, ctx);
+    }
+    return 1;
+}
+
+int dt_model_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue,
+                        void *ctx) {
+    int bad = dt_params_check_memo(p, memo, issue, ctx);
+    if (!bad) bad += conditioning(p, issue, ctx);
+    return bad;
+}
+
+int dt_model_check(const dt_params *p, dt_issue_fn issue, void *ctx) {
+    return dt_model_check_memo(p, NULL, issue, ctx);
 }

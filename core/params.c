@@ -2,7 +2,6 @@
  * The table is the single source of names, units, defaults and ranges. */
 #include "dt_params.h"
 #include "dt_internal.h"
-#include "dt_modal.h"
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -236,7 +235,6 @@ int dt_params_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn is
         report(issue, ctx, "engine.Tp", msg);
         bad++;
     }
-    if (!bad) bad += dt_modal_conditioning(p, issue, ctx);
     return bad;
 }
 

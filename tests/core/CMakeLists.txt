@@ -34,3 +34,9 @@ add_test(NAME core_test_vector_bits
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_vector_bits.sh
                  $<TARGET_FILE:test_record_bits> $<TARGET_FILE:test_record_bits_novec>)
 set_tests_properties(core_test_vector_bits PROPERTIES LABELS core)
+
+# core's object graph (nm): no cycle, params.o a leaf, validation without the modal analysis
+# or the LAPACKE loader.
+add_test(NAME core_layers COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_layers.sh
+         $<TARGET_FILE:dtcore>)
+set_tests_properties(core_layers PROPERTIES LABELS core)

@@ -15,6 +15,7 @@
  * The UTF-8 check here is written independently of api_request.c's prescan. */
 #include "check_request.h"
 #include "api.h"
+#include "dt_model.h"
 #include <stdlib.h>
 #include <string.h>
 
@@ -170,7 +171,7 @@ const char *fuzz_check_request(const unsigned char *data, size_t size) {
     rc = api_modal_request_parse(body, size, &p, e);
     if (rc == 0) {
         if (e->status != 0 || e->n != 0) why = "modal: accepted with errors listed";
-        else if (dt_params_check(&p, NULL, NULL) != 0) why = "modal: accepted invalid params";
+        else if (dt_model_check(&p, NULL, NULL) != 0) why = "modal: accepted invalid params";
     } else {
         why = check_errors(rc, e, size);
     }
