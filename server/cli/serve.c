@@ -7,14 +7,17 @@
  * register this node (its claims' lease) -> SQLite: every interrupted job back to queued, all
  * queued single jobs into the queue oldest first; PostgreSQL: only lapsed leases rescued, the
  * workers claim from the store (study jobs always stay in the store) -> workers -> keeper ->
- * listen (so /healthz answers only when all are up) -> "listening on HOST:PORT" on stderr.
+ * listen (so /healthz answers only when all are up) -> "listening on HOST:PORT" on stderr ->
+ * --port-file: the bound port written to the file (temp file + rename: a reader sees all of
+ * it or nothing), the machine-readable start contract the tests and scripts wait on.
  * Stop (SIGTERM/SIGINT): stop the HTTP daemon (no new requests; those in flight finish) ->
  * let running jobs finish within --grace seconds, then cancel them back to queued -> stop
  * the keeper (leases renewed through the grace) -> the node's row says it left -> close the
- * store -> exit 0. A second signal during the grace period is not needed: the grace is
- * bounded. A node id is one live node's: a start under a live node's --node-id exits 1 having
- * changed nothing; a node whose id another start took over (it looked dead: stopped, or cut
- * off from the database past its lease) stops the same way as on SIGTERM and exits 1. */
+ * store -> remove the --port-file -> exit 0. A second signal during the grace period is not
+ * needed: the grace is bounded. A node id is one live node's: a start under a live node's
+ * --node-id exits 1 having changed nothing; a node whose id another start took over (it
+ * looked dead: stopped, or cut off from the database past its lease) stops the same way as
+ * on SIGTERM and exits 1. */
 #include "commands.h"
 #include "http.h"
 #include "keeper.h"
@@ -44,6 +47,7 @@ typedef struct {
     long max_study_jobs;
     double lease;
     char node_id[40];
+    char port_file[1024];
 } config;
 
 static void usage(FILE *f) {
@@ -54,7 +58,8 @@ static void usage(FILE *f) {
             "environment variable named after it; a flag wins over the variable.\n"
             "\n"
             "  --listen HOST:PORT   DRIVETRAIN_LISTEN       address (127.0.0.1:8080; port 0 picks\n"
-            "                                               a free one, printed on stderr)\n"
+            "                                               a free one, printed on stderr and\n"
+            "                                               written to --port-file)\n"
             "  --db PATH|URL        DRIVETRAIN_DB           SQLite file (./var/drivetrain.db), or\n"
             "                                               postgresql://user@host:port/db: a\n"
             "                                               PostgreSQL database that several nodes\n"
@@ -82,6 +87,10 @@ static void usage(FILE *f) {
             "                                               (100000)\n"
             "  --allow-hosts NAMES  DRIVETRAIN_ALLOW_HOSTS  more names the Host header may carry,\n"
             "                                               comma-separated (repeatable)\n"
+            "  --port-file FILE     DRIVETRAIN_PORT_FILE    once listening, write the bound port\n"
+            "                                               to FILE as one line \"PORT\\n\" (made\n"
+            "                                               whole by a rename: it exists only\n"
+            "                                               complete); removed at a clean stop\n"
             "\n"
             "Requests whose Host header is not localhost, an IP address, the --listen host or\n"
             "one of --allow-hosts get 421 (a web page reaching the service through a DNS name it\n"
@@ -148,6 +157,9 @@ static int set_option(config *c, const char *name, const char *v) {
         memcpy(c->node_id, v, n + 1);
         return 0;
     }
+    if (!strcmp(name, "port-file"))
+        return snprintf(c->port_file, sizeof c->port_file, "%s", v) > 0 &&
+                       strlen(v) < sizeof c->port_file - 16 ? 0 : -1;
     if (!strcmp(name, "job-timeout")) return parse_double(v, 0, 1e6, &c->job_timeout);
     if (!strcmp(name, "max-duration")) return parse_double(v, 0, 1e6, &c->max_duration);
     return -2;
@@ -157,7 +169,8 @@ static const char *const option_names[] = {"listen",      "db",          "worker
                                            "token-file",  "grace",       "queue-size",
                                            "http-threads", "job-timeout", "max-duration",
                                            "max-samples", "max-study-jobs", "allow-hosts",
-                                           "lease",       "node-id",     "max-heavy"};
+                                           "lease",       "node-id",     "max-heavy",
+                                           "port-file"};
 
 static int configure(config *c, int argc, char **argv) {
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
@@ -285,6 +298,26 @@ static int lock_db(const char *db) {
         return -2;
     }
     return fd;
+}
+
+/* The start contract: "PORT\n" into path, through a temp file beside it and a rename, so a
+ * reader that sees the file sees all of it. 0, or -1 with errno's words in why. */
+static int write_port_file(const char *path, int port, const char **why) {
+    char tmp[1100];
+    snprintf(tmp, sizeof tmp, "%s.%d.tmp", path, (int)getpid());
+    FILE *f = fopen(tmp, "w");
+    if (!f) {
+        *why = strerror(errno);
+        return -1;
+    }
+    int ok = fprintf(f, "%d\n", port) > 0;
+    ok = fclose(f) == 0 && ok;
+    if (!ok || rename(tmp, path) != 0) {
+        *why = strerror(errno);
+        unlink(tmp);
+        return -1;
+    }
+    return 0;
 }
 
 static void push_recovered(const char *id, void *ctx) { srv_queue_push(ctx, id, 0); }
@@ -429,6 +462,21 @@ int cmd_serve(int argc, char **argv) {
             srv_store_where(st), token ? ", token required" : "");
     fprintf(stderr, "listening on %s:%d\n", host, bound);
     fflush(stderr);
+    const char *why = "";
+    if (c.port_file[0] && write_port_file(c.port_file, bound, &why)) {
+        fprintf(stderr, "drivetrain serve: cannot write the port to %s (--port-file or "
+                        "DRIVETRAIN_PORT_FILE): %s\n", c.port_file, why);
+        srv_http_stop(h);
+        render_shutdown();
+        srv_queue_stop(q, 0);
+        srv_keeper_stop(keeper);
+        srv_store_node_leave(st);
+        srv_queue_free(q);
+        srv_store_close(st);
+        if (lockfd != INT_MAX) close(lockfd);
+        free(token);
+        return 1;
+    }
 
     int sig = 0;
     sigset_t stop;
@@ -453,6 +501,7 @@ int cmd_serve(int argc, char **argv) {
     srv_store_close(st);
     if (lockfd != INT_MAX) close(lockfd);
     free(token);
+    if (c.port_file[0]) unlink(c.port_file);
     fprintf(stderr, "drivetrain serve: stopped\n");
     return lost ? 1 : 0;
 }
