@@ -45,6 +45,7 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
+. "$(dirname "$0")/../tests/lib/serve.sh"
 hz=$(getconf CLK_TCK)
 cpu() { awk '{print $14 + $15}' "/proc/$1/stat"; }   # utime + stime, ticks
 echo "== bench/cluster.sh $(date -u +%Y-%m-%dT%H:%MZ), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg)"
@@ -60,17 +61,14 @@ newdb() { q drivetrain "CREATE DATABASE $1" >/dev/null; }
 
 start_node() {   # NAME DB-URL-or-path [flags]: sets port_NAME, pid_NAME (own variables _x)
   _n=$1 _db=$2; shift 2
-  "$BIN" serve --listen 127.0.0.1:0 --db "$_db" --node-id "$_n" --workers 1 --queue-size 100000 "$@" \
-    >/dev/null 2>"$work/$_n.log" &
-  eval "pid_$_n=$!"
-  pids="$pids $!"
-  _i=0
-  until _p=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$work/$_n.log") && [ -n "$_p" ] &&
-        curl -fs -o /dev/null "http://127.0.0.1:$_p/healthz"; do
-    _i=$((_i + 1)); [ $_i -lt 600 ] || { cat "$work/$_n.log"; echo "node $_n did not start"; exit 1; }
-    sleep 0.05
-  done
-  eval "port_$_n=$_p"
+  : >"$work/$_n.log"
+  _rc=0
+  SERVE_TRIES=600 serve_start "$work/$_n.log" "$work/$_n.port" "$BIN" serve --listen 127.0.0.1:0 \
+    --db "$_db" --node-id "$_n" --workers 1 --queue-size 100000 "$@" || _rc=$?
+  eval "pid_$_n=$serve_pid"
+  pids="$pids $serve_pid"
+  [ $_rc = 0 ] || { cat "$work/$_n.log"; echo "node $_n did not start"; exit 1; }
+  eval "port_$_n=$serve_port"
 }
 stop_node() { eval "_p=\$pid_$1"; kill -TERM "$_p"; wait "$_p" || true; }
 # submit N BODY-PREFIX PORTS...: N jobs, round-robin over the ports, one curl, 8 at a time;

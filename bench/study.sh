@@ -34,10 +34,11 @@ bare_cpu=$(awk '{print $1 + $2}' "$tmp/bare.time")
 echo "$BARE $bare_wall $bare_cpu" | awk '{printf "wall %.1f s, %.1f jobs/min; CPU %.3f s/job\n", $2, $1 / $2 * 60, $3 / $1}'
 
 echo "== service: $N jobs on 2 workers"
-"$BIN" serve --listen 127.0.0.1:0 --db "$tmp/db.sqlite" --workers 2 2> "$tmp/serve.log" &
-pid=$!
-for i in $(seq 100); do grep -q "listening on" "$tmp/serve.log" && break; sleep 0.1; done
-url=http://$(sed -n 's/^listening on //p' "$tmp/serve.log")
+. "$(dirname "$0")/../tests/lib/serve.sh"
+SERVE_TRIES=200 serve_start "$tmp/serve.log" "$tmp/serve.port" \
+  "$BIN" serve --listen 127.0.0.1:0 --db "$tmp/db.sqlite" --workers 2 || true
+pid=$serve_pid
+url=$serve_url
 study $((N - 1)) 0 > "$tmp/study.json"
 c0=$(cpu $pid)
 s=$(date +%s.%N)

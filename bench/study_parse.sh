@@ -20,12 +20,13 @@ pid=
 trap '[ -n "$pid" ] && kill "$pid" 2>/dev/null; rm -rf "$tmp"' EXIT INT TERM
 hz=$(getconf CLK_TCK)
 cpu() { awk '{print $14 + $15}' "/proc/$1/stat"; }
+. "$(dirname "$0")/../tests/lib/serve.sh"
 start() {
   : > "$tmp/serve.log"
-  "$BIN" serve --listen "127.0.0.1:${1:-0}" --db "$tmp/db.sqlite" --workers 1 2>> "$tmp/serve.log" &
-  pid=$!
-  for i in $(seq 200); do grep -q "listening on" "$tmp/serve.log" && break; sleep 0.05; done
-  url=http://$(sed -n 's/^listening on //p' "$tmp/serve.log" | head -1)
+  SERVE_TRIES=200 serve_start "$tmp/serve.log" "$tmp/serve.port" \
+    "$BIN" serve --listen "127.0.0.1:${1:-0}" --db "$tmp/db.sqlite" --workers 1 || true
+  pid=$serve_pid
+  url=$serve_url
 }
 # timed METHOD PATH [BODY_FILE]: "LABEL: status, wall ms, server CPU ms"
 timed() {

@@ -234,18 +234,22 @@ def run(args, tmp, procs):
     with open(token_file, "w") as f:
         f.write(TOKEN + "\n")
     daemon_log = os.path.join(tmp, "daemon.log")
+    port_file = os.path.join(tmp, "daemon.port")  # the start contract: "PORT\n", by rename
     procs["daemon_log"] = daemon_log
     procs["daemon"] = subprocess.Popen(
         [args.bin, "serve", "--listen", "127.0.0.1:0", "--db", os.path.join(tmp, "x.db"),
-         "--token-file", token_file, "--workers", "2"],
+         "--token-file", token_file, "--workers", "2", "--port-file", port_file],
         stdin=subprocess.DEVNULL, stdout=open(daemon_log, "a"), stderr=subprocess.STDOUT,
         preexec_fn=die_with_parent)
 
     def port():
-        m = re.search(r"listening on 127\.0\.0\.1:(\d+)", open(daemon_log).read())
         if procs["daemon"].poll() is not None:
             raise AssertionError("the daemon exited: " + open(daemon_log).read()[-2000:])
-        return m and int(m.group(1))
+        try:
+            with open(port_file) as f:
+                return int(f.read())
+        except (FileNotFoundError, ValueError):
+            return None
     base = f"http://127.0.0.1:{wait(port, 20, 'the daemon to listen')}"
     wait(lambda: urllib.request.urlopen(base + "/healthz", timeout=5).status == 200, 20,
          "/healthz")

@@ -21,15 +21,13 @@ BODY='{"scenario":"local","output":{"duration":6,"discard":5.5},"label":"failove
 pg_up                                  # (its psql reads the JSON, also the reference's)
 
 say "reference: the job on a single node (SQLite)"
-"$BIN" serve --listen 127.0.0.1:0 --db "$work/ref/ref.db" --workers 1 >/dev/null 2>"$work/ref.log" &
-echo $! >"$work/ref.pid"
 nodes="ref"
-i=0
-until p=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$work/ref.log") && [ -n "$p" ]; do
-  i=$((i + 1)); [ $i -lt 600 ] || { cat "$work/ref.log"; echo "FAIL: the reference server did not start"; exit 1; }
-  sleep 0.05
-done
-echo "$p" >"$work/ref.port"
+rc=0
+SERVE_TRIES=600 serve_start "$work/ref.log" "$work/ref.port-file" \
+  "$BIN" serve --listen 127.0.0.1:0 --db "$work/ref/ref.db" --workers 1 || rc=$?
+echo "$serve_pid" >"$work/ref.pid"
+[ $rc = 0 ] || { cat "$work/ref.log"; echo "FAIL: the reference server did not start"; exit 1; }
+echo "$serve_port" >"$work/ref.port"
 REF=$(node_url ref)
 http POST "$REF/v1/jobs" "$BODY"
 [ "$code" = 202 ] || { echo "FAIL: reference POST: $code $body"; exit 1; }

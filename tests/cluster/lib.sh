@@ -28,6 +28,7 @@ set -eu
 BIN=$1
 top=$(cd "$(dirname "$0")/../.." && pwd)
 PGSH="$top/scripts/pg-cluster.sh"
+. "$top/tests/lib/serve.sh"
 NAME=$(basename "$0" .sh)
 work=$(mktemp -d "/tmp/dt-$NAME-XXXXXX")
 chmod 755 "$work"
@@ -83,21 +84,13 @@ same_json() {
 node_try() {   # NAME [serve flags...]: 0 serving, else the status it exited with (log kept)
   _n=$1; shift
   : >"$work/$_n.log"
-  "$BIN" serve --listen 127.0.0.1:0 --db "$PGURL" --node-id "$_n" "$@" >/dev/null 2>>"$work/$_n.log" &
-  echo $! >"$work/$_n.pid"
   case " $nodes " in *" $_n "*) ;; *) nodes="$nodes $_n" ;; esac
-  _i=0
-  until _p=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$work/$_n.log" | tail -n 1) &&
-        [ -n "$_p" ] && curl -fs -o /dev/null "http://127.0.0.1:$_p/healthz"; do
-    _i=$((_i + 1))
-    if ! kill -0 "$(cat "$work/$_n.pid")" 2>/dev/null; then
-      _c=0; wait "$(cat "$work/$_n.pid")" || _c=$?
-      return $((_c ? _c : 1))
-    fi
-    [ $_i -le 600 ] || return 124
-    sleep 0.05
-  done
-  echo "$_p" >"$work/$_n.port"
+  _c=0
+  SERVE_TRIES=600 serve_start "$work/$_n.log" "$work/$_n.port-file" \
+    "$BIN" serve --listen 127.0.0.1:0 --db "$PGURL" --node-id "$_n" "$@" || _c=$?
+  echo "$serve_pid" >"$work/$_n.pid"
+  [ $_c = 0 ] || return $_c
+  echo "$serve_port" >"$work/$_n.port"
 }
 node_start() {   # NAME [serve flags...]
   node_try "$@" || { tail -n 20 "$work/$1.log"; echo "FAIL: node $1 did not start"; exit 1; }

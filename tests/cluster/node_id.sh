@@ -23,17 +23,12 @@ node_start a --workers 1 --lease $LEASE
 node_start b --workers 1 --lease $LEASE
 # serve_again ID LOG: a serve under --node-id ID; its exit status (0 if it started: then killed)
 serve_again() {
-  timeout 120 "$BIN" serve --listen 127.0.0.1:0 --db "$PGURL" --node-id "$1" --workers 1 \
-    --lease $LEASE >/dev/null 2>"$2" &
-  _sp=$!
-  _i=0
-  while kill -0 $_sp 2>/dev/null && ! grep -q '^listening on' "$2"; do
-    _i=$((_i + 1)); [ $_i -lt 1200 ] || break
-    sleep 0.05
-  done
-  if grep -q '^listening on' "$2"; then kill -TERM $_sp; wait $_sp || true; return 0; fi
+  : >"$2"
   _rc=0
-  wait $_sp || _rc=$?
+  SERVE_HEALTHZ=no serve_start "$2" "$2.port" timeout 120 "$BIN" serve --listen 127.0.0.1:0 \
+    --db "$PGURL" --node-id "$1" --workers 1 --lease $LEASE || _rc=$?
+  if [ $_rc = 0 ]; then kill -TERM $serve_pid; wait $serve_pid || true; return 0; fi
+  if [ $_rc = 124 ]; then _rc=0; wait $serve_pid || _rc=$?; fi
   return $_rc
 }
 refused_ok() {   # LOG ID RC: the refusal's status and message
@@ -98,14 +93,15 @@ node_stop "$victim"
 say "4. three starts racing for one new id"
 for k in 1 2 3; do
   : >"$work/race$k.log"
-  "$BIN" serve --listen 127.0.0.1:0 --db "$PGURL" --node-id racer --workers 1 --lease $LEASE \
-    >/dev/null 2>"$work/race$k.log" &
+  rm -f "$work/race$k.port"
+  DRIVETRAIN_PORT_FILE="$work/race$k.port" "$BIN" serve --listen 127.0.0.1:0 --db "$PGURL" \
+    --node-id racer --workers 1 --lease $LEASE >/dev/null 2>"$work/race$k.log" &
   echo $! >"$work/race$k.pid"
   nodes="$nodes race$k"
 done
 settled() {   # each has exited or is listening
   for k in 1 2 3; do
-    grep -q '^listening on' "$work/race$k.log" && continue
+    [ -s "$work/race$k.port" ] && continue
     kill -0 "$(cat "$work/race$k.pid")" 2>/dev/null && return 1
   done
   return 0
@@ -114,7 +110,7 @@ wait_for 120 "the racing starts settled" settled
 won=0; lost=0
 for k in 1 2 3; do
   p=$(cat "$work/race$k.pid")
-  if grep -q '^listening on' "$work/race$k.log"; then won=$((won + 1)); kill -TERM "$p"; wait "$p" || true
+  if [ -s "$work/race$k.port" ]; then won=$((won + 1)); kill -TERM "$p"; wait "$p" || true
   else
     rc=0; wait "$p" || rc=$?
     if [ "$rc" = 1 ] && grep -q "node id 'racer' belongs to a live node" "$work/race$k.log"; then

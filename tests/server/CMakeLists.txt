@@ -3,9 +3,15 @@
 # BASE_URL/TOKEN in the environment point them at a running server instead (black box);
 # SERVER_RESTART is the command that kill -9s and restarts it for the crash-recovery step.
 pkg_check_modules(CURL REQUIRED IMPORTED_TARGET libcurl)
+# The daemon tests' one harness (harness.h): start on port 0 through --port-file, stop, and a
+# libcurl request. tests/lib/serve.sh is its shell twin.
+add_library(dttestharness STATIC harness.c)
+target_include_directories(dttestharness PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dttestharness PUBLIC PkgConfig::CURL)
+target_compile_definitions(dttestharness PRIVATE _DEFAULT_SOURCE)
 add_executable(test_server test_server.c)
 target_include_directories(test_server PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(test_server PRIVATE PkgConfig::CURL PkgConfig::CJSON PkgConfig::PNG
+target_link_libraries(test_server PRIVATE dttestharness PkgConfig::CURL PkgConfig::CJSON PkgConfig::PNG
   Threads::Threads m)
 target_compile_definitions(test_server PRIVATE DT_BIN="$<TARGET_FILE:drivetrain>"
   DT_ENTRYPOINT="${PROJECT_SOURCE_DIR}/docker/entrypoint.sh" _DEFAULT_SOURCE)
@@ -32,7 +38,7 @@ set_tests_properties(plots PROPERTIES LABELS api)
 # The diagnostics routes (issue 12) over real HTTP: its own daemon and database. Label "server".
 add_executable(test_diag_http test_diag_http.c)
 target_include_directories(test_diag_http PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(test_diag_http PRIVATE PkgConfig::CURL PkgConfig::CJSON m)
+target_link_libraries(test_diag_http PRIVATE dttestharness PkgConfig::CURL PkgConfig::CJSON m)
 target_compile_definitions(test_diag_http PRIVATE DT_BIN="$<TARGET_FILE:drivetrain>"
   _DEFAULT_SOURCE)
 add_dependencies(test_diag_http drivetrain)
@@ -43,7 +49,7 @@ set_tests_properties(server_diag PROPERTIES LABELS server TIMEOUT 600)
 # sweep, reuse counted, fairness and cancel, bad input, kill -9 mid-study. Label "server".
 add_executable(test_studies test_studies.c)
 target_include_directories(test_studies PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(test_studies PRIVATE PkgConfig::CURL PkgConfig::CJSON PkgConfig::SQLITE3 m)
+target_link_libraries(test_studies PRIVATE dttestharness PkgConfig::CURL PkgConfig::CJSON PkgConfig::SQLITE3 m)
 target_compile_definitions(test_studies PRIVATE DT_BIN="$<TARGET_FILE:drivetrain>" _DEFAULT_SOURCE)
 add_dependencies(test_studies drivetrain)
 add_test(NAME server_studies COMMAND test_studies)
@@ -56,6 +62,12 @@ target_link_libraries(test_sha256 PRIVATE dtsrvutil)
 add_test(NAME sha256 COMMAND test_sha256)
 set_tests_properties(sha256 PROPERTIES LABELS api)
 
+# The start contract (--port-file / DRIVETRAIN_PORT_FILE) that harness.c and tests/lib/serve.sh
+# wait on: one line, removed at a clean stop, flag over variable, refused where unwritable.
+add_test(NAME server_port_file COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_port_file.sh
+         $<TARGET_FILE:drivetrain>)
+set_tests_properties(server_port_file PROPERTIES LABELS server TIMEOUT 120)
+
 # Storage faults: the database on a small tmpfs filled up (private mount namespace; root).
 add_test(NAME server_diskfull COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_diskfull.sh
          $<TARGET_FILE:drivetrain>)
@@ -66,7 +78,7 @@ set_tests_properties(server_diskfull PROPERTIES LABELS server TIMEOUT 300 SKIP_R
 # (fewer under TSan), ill-conditioned modal, cancel past the run. Own daemons. Label "server".
 add_executable(test_http test_http.c)
 target_include_directories(test_http PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(test_http PRIVATE PkgConfig::CJSON PkgConfig::PNG m)
+target_link_libraries(test_http PRIVATE dttestharness PkgConfig::CJSON PkgConfig::PNG m)
 target_compile_definitions(test_http PRIVATE DT_BIN="$<TARGET_FILE:drivetrain>" _DEFAULT_SOURCE)
 add_dependencies(test_http drivetrain)
 add_test(NAME server_http COMMAND test_http)

@@ -4,8 +4,9 @@
 # script (docker/entrypoint.sh) and its variables, minus Docker. So the black-box mode and
 # the restart hook are exercised on every machine, not only where there is an engine.
 #   blackbox.sh DRIVETRAIN_BINARY TEST_SERVER_BINARY [STEP]
-# The server starts on 127.0.0.1:0; its port is read from its log and kept for the restarts
-# (SERVER_RESTART: kill -9, start again on the same database and port, wait for /healthz).
+# The server starts on 127.0.0.1:0; its port is read from its --port-file (tests/lib/serve.sh)
+# and kept for the restarts (SERVER_RESTART: kill -9, start again on the same database and
+# port, wait for /healthz).
 # DT_BLACKBOX_DB=postgresql: the server's database is a fresh one on the PostgreSQL cluster
 # of DRIVETRAIN_TEST_PG (pg-cluster.sh exec sets it), dropped at the end; else an SQLite file.
 set -eu
@@ -32,22 +33,17 @@ cat >"$work/start.sh" <<EOS
 #!/bin/sh
 # Starts the server through docker/entrypoint.sh; waits until it listens and /healthz is 200.
 set -eu
+. '$top/tests/lib/serve.sh'
 : >'$work/log.new'
-DRIVETRAIN_BIN='$bin' DRIVETRAIN_LISTEN="127.0.0.1:\${1:-0}" DRIVETRAIN_DB='$db' \\
-DRIVETRAIN_TOKEN_FILE='$work/token' DRIVETRAIN_WORKERS=2 DRIVETRAIN_GRACE=1 \\
-  /bin/sh '$top/docker/entrypoint.sh' >/dev/null 2>'$work/log.new' &
-echo \$! >'$work/pid'
-i=0
-until port=\$(sed -n 's/^listening on 127.0.0.1:\([0-9]*\)\$/\1/p' '$work/log.new') && [ -n "\$port" ] &&
-      curl -fs -o /dev/null "http://127.0.0.1:\$port/healthz"; do
-  i=\$((i + 1))
-  if [ \$i -gt 1200 ] || ! kill -0 "\$(cat '$work/pid')" 2>/dev/null; then
-    cat '$work/log.new' >&2; exit 1
-  fi
-  sleep 0.05
-done
+rc=0
+serve_start '$work/log.new' '$work/port.file' env DRIVETRAIN_BIN='$bin' \\
+  DRIVETRAIN_LISTEN="127.0.0.1:\${1:-0}" DRIVETRAIN_DB='$db' \\
+  DRIVETRAIN_TOKEN_FILE='$work/token' DRIVETRAIN_WORKERS=2 DRIVETRAIN_GRACE=1 \\
+  /bin/sh '$top/docker/entrypoint.sh' || rc=\$?
+echo "\$serve_pid" >'$work/pid'
+if [ \$rc != 0 ]; then cat '$work/log.new' >&2; exit 1; fi
 cat '$work/log.new' >>'$work/log'
-echo "\$port" >'$work/port'
+echo "\$serve_port" >'$work/port'
 EOS
 cat >"$work/restart.sh" <<EOS
 #!/bin/sh

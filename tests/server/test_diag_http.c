@@ -12,6 +12,7 @@
  * - every bad input of issue 12 by status and path.
  * Each check is against something computed here from other answers, not a stored output. */
 #include "test.h"
+#include "harness.h"
 #include <cjson/cJSON.h>
 #include <curl/curl.h>
 #include <fcntl.h>
@@ -35,40 +36,14 @@ typedef struct {
     size_t len;
 } buf;
 
-static size_t on_data(char *p, size_t sz, size_t n, void *ud) {
-    buf *b = ud;
-    char *nd = realloc(b->data, b->len + sz * n + 1);
-    if (!nd) return 0;
-    b->data = nd;
-    memcpy(b->data + b->len, p, sz * n);
-    b->len += sz * n;
-    b->data[b->len] = 0;
-    return sz * n;
-}
-
 /* One request; returns the status, body in *out (free()). */
 static long http(const char *method, const char *path, const char *body, buf *out) {
-    CURL *c = curl_easy_init();
-    char url[1024];
-    snprintf(url, sizeof url, "%s%s", base, path);
-    memset(out, 0, sizeof *out);
-    curl_easy_setopt(c, CURLOPT_URL, url);
-    curl_easy_setopt(c, CURLOPT_CUSTOMREQUEST, method);
-    curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, on_data);
-    curl_easy_setopt(c, CURLOPT_WRITEDATA, out);
-    curl_easy_setopt(c, CURLOPT_TIMEOUT, 60L);
-    struct curl_slist *h = NULL;
-    if (body) {
-        h = curl_slist_append(h, "Content-Type: application/json");
-        curl_easy_setopt(c, CURLOPT_HTTPHEADER, h);
-        curl_easy_setopt(c, CURLOPT_POSTFIELDS, body);
-    }
-    long status = 0;
-    if (curl_easy_perform(c) == CURLE_OK) curl_easy_getinfo(c, CURLINFO_RESPONSE_CODE, &status);
-    curl_slist_free_all(h);
-    curl_easy_cleanup(c);
-    if (!out->data) out->data = calloc(1, 1);
-    return status;
+    th_req q = {method, base, path, body, body ? strlen(body) : 0, NULL, NULL, 0, 60};
+    th_resp r;
+    th_http(&q, &r);
+    out->data = r.body ? r.body : calloc(1, 1);
+    out->len = r.len;
+    return r.status > 0 ? r.status : 0;
 }
 
 static cJSON *get_json(const char *path, long want) {
@@ -145,29 +120,14 @@ static int start_daemon(const char *dir) {
     char log[512], db[512];
     snprintf(log, sizeof log, "%s/log", dir);
     snprintf(db, sizeof db, "%s/db.sqlite", dir);
-    daemon_pid = fork();
-    if (daemon_pid == 0) {
-        int fd = open(log, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (fd >= 0) dup2(fd, 2);
-        execl(DT_BIN, DT_BIN, "serve", "--listen", "127.0.0.1:0", "--db", db, "--workers", "2",
-              (char *)NULL);
-        _exit(127);
-    }
-    for (int i = 0; i < 600; i++) {
-        FILE *f = fopen(log, "r");
-        char line[512];
-        while (f && fgets(line, sizeof line, f)) {
-            int port;
-            if (sscanf(line, "listening on 127.0.0.1:%d", &port) == 1) {
-                fclose(f);
-                snprintf(base, sizeof base, "http://127.0.0.1:%d", port);
-                return 0;
-            }
-        }
-        if (f) fclose(f);
-        usleep(50000);
-    }
-    return -1;
+    const char *args[] = {"--workers", "2", NULL};
+    th_daemon d;
+    th_opts o = {.bin = DT_BIN, .db = db, .log = log, .truncate_log = 1, .args = args,
+                 .timeout = 30};
+    if (th_start(&d, &o)) return -1;
+    daemon_pid = d.pid;
+    snprintf(base, sizeof base, "%s", d.url);
+    return 0;
 }
 
 static void check_png(const char *path, int w, int h) {

@@ -15,31 +15,29 @@ if [ "${DT_IN_NS:-}" != 1 ]; then
   fi
   exec env DT_IN_NS=1 unshare -m --propagation private sh "$0" "$@"
 fi
+. "$(dirname "$0")/../lib/serve.sh"
 work=$(mktemp -d /tmp/dt-diskfull-XXXXXX)
 mount -t tmpfs -o size=24m tmpfs "$work"
+portf=$work.port # off the tmpfs: the start contract is written on a disk with room
 pid=
 fail() { echo "FAIL: $*"; [ -f "$work/log" ] && grep -v "GET /healthz" "$work/log" | tail -25; exit 1; }
 cleanup() {
   [ -n "$pid" ] && kill -9 "$pid" 2>/dev/null || true
   umount "$work" 2>/dev/null || true
   rmdir "$work" 2>/dev/null || true
+  rm -f "$portf"
 }
 trap cleanup EXIT
 trap 'exit 1' INT TERM
 
 start() {
   : >"$work/log"
-  "$bin" serve --listen 127.0.0.1:0 --db "$work/db/test.db" --workers 1 --grace 1 \
-    2>>"$work/log" &
-  pid=$!
-  i=0
-  until port=$(sed -n 's/^listening on 127.0.0.1:\([0-9]*\)$/\1/p' "$work/log") &&
-        [ -n "$port" ]; do
-    i=$((i + 1)); [ $i -gt 400 ] && fail "the server did not start"
-    kill -0 "$pid" 2>/dev/null || fail "the server exited at start"
-    sleep 0.05
-  done
-  base="http://127.0.0.1:$port"
+  rc=0
+  SERVE_HEALTHZ=no SERVE_TRIES=400 serve_start "$work/log" "$portf" "$bin" serve --listen 127.0.0.1:0 --db "$work/db/test.db" --workers 1 --grace 1 || rc=$?
+  pid=$serve_pid
+  [ $rc = 0 ] || { [ $rc = 124 ] && fail "the server did not start"; fail "the server exited at start"; }
+  port=$serve_port
+  base=$serve_url
 }
 # post BODY -> "STATUS ID-or-detail"
 post() {

@@ -15,6 +15,7 @@ set -eu
 bin=$1
 top=$(cd "$(dirname "$0")/../.." && pwd)
 pgsh=$top/scripts/pg-cluster.sh
+. "$top/tests/lib/serve.sh"
 if [ "${DT_IN_NS:-}" != 1 ]; then
   if [ "$(id -u)" != 0 ] || ! unshare -m --propagation private true 2>/dev/null; then
     echo "SKIP: needs root and a private mount namespace (unshare -m) for its tmpfs"
@@ -58,18 +59,13 @@ sql() { psql "$db" -qAt -c "$1"; }
 
 start() {
   : >"$work/log"
-  "$bin" serve --listen 127.0.0.1:0 --db "$db" --workers 1 --grace 1 \
-    --lease "${DT_DISKFULL_LEASE:-3600}" \
-    2>>"$work/log" &
-  pid=$!
-  i=0
-  until port=$(sed -n 's/^listening on 127.0.0.1:\([0-9]*\)$/\1/p' "$work/log") &&
-        [ -n "$port" ]; do
-    i=$((i + 1)); [ $i -gt 400 ] && fail "the server did not start"
-    kill -0 "$pid" 2>/dev/null || fail "the server exited at start"
-    sleep 0.05
-  done
-  base="http://127.0.0.1:$port"
+  rc=0
+  SERVE_HEALTHZ=no SERVE_TRIES=400 serve_start "$work/log" "$work/port" "$bin" serve --listen 127.0.0.1:0 --db "$db" --workers 1 --grace 1 \
+    --lease "${DT_DISKFULL_LEASE:-3600}" || rc=$?
+  pid=$serve_pid
+  [ $rc = 0 ] || { [ $rc = 124 ] && fail "the server did not start"; fail "the server exited at start"; }
+  port=$serve_port
+  base=$serve_url
 }
 post() {
   curl -s -o "$work/out" -w '%{http_code} %{content_type}' -H 'Content-Type: application/json' \

@@ -26,6 +26,7 @@
  *   or 409 (past cancelling) and it ends succeeded, never 202 and succeeded.
  * Run one step: test_http NAME (names in main). */
 #include "test.h"
+#include "harness.h"
 #include <arpa/inet.h>
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -68,8 +69,8 @@ typedef struct {
 
 static char tmpdir[200];
 
-/* Starts `drivetrain serve` on 127.0.0.1:0 with extra args; waits for "listening on".
- * Returns 0, or the exit status (>= 1) if it stopped before listening. */
+/* Starts `drivetrain serve` on 127.0.0.1:0 with extra args (harness.h: its port from
+ * --port-file). Returns 0, or the exit status (>= 1) if it stopped before listening. */
 static int start(daemon_t *d, const char *name, const char *const *extra) {
     memset(d, 0, sizeof *d);
     snprintf(d->dir, sizeof d->dir, "%s/%s", tmpdir, name);
@@ -77,41 +78,22 @@ static int start(daemon_t *d, const char *name, const char *const *extra) {
     snprintf(d->log, sizeof d->log, "%s/log", d->dir);
     char db[320];
     snprintf(db, sizeof db, "%s/db", d->dir);
-    const char *argv[32] = {DT_BIN, "serve", "--listen", "127.0.0.1:0", "--db", db,
-                            "--workers", "1", "--grace", "0"};
-    int k = 10;
+    const char *argv[32] = {"--workers", "1", "--grace", "0"};
+    int k = 4;
     for (int i = 0; extra && extra[i] && k < 30; i++) argv[k++] = extra[i];
     argv[k] = NULL;
-    pid_t pid = fork();
-    if (pid == 0) {
-        int fd = open(d->log, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        if (fd >= 0) dup2(fd, 2);
-        execv(argv[0], (char *const *)argv);
-        _exit(127);
-    }
-    d->pid = pid;
-    for (int i = 0; i < 3000; i++) {
-        FILE *f = fopen(d->log, "r");
-        char line[512];
-        while (f && fgets(line, sizeof line, f))
-            if (sscanf(line, "listening on 127.0.0.1:%d", &d->port) == 1) break;
-        if (f) fclose(f);
-        if (d->port) return 0;
-        int st;
-        if (waitpid(pid, &st, WNOHANG) == pid) {
-            d->pid = -1;
-            return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
-        }
-        usleep(20000);
-    }
-    return 128;
+    th_daemon td;
+    th_opts o = {.bin = DT_BIN, .db = db, .log = d->log, .truncate_log = 1, .args = argv};
+    int rc = th_start(&td, &o);
+    d->pid = td.pid;
+    d->port = td.port;
+    return rc;
 }
 
 static void stop(daemon_t *d) {
-    if (d->pid <= 0) return;
-    kill(d->pid, SIGTERM);
-    int st = 0;
-    waitpid(d->pid, &st, 0);
+    th_daemon td = {.pid = d->pid};
+    int st = th_stop(&td, SIGTERM);
+    if (st == -1) return;
     CHECK_MSG(WIFEXITED(st) && WEXITSTATUS(st) == 0, "daemon exit status %d (log %s)", st,
               d->log);
     d->pid = -1;

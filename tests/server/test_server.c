@@ -4,8 +4,8 @@
  *  - self (default): starts the real daemon the way the container does, through
  *    docker/entrypoint.sh (DT_ENTRYPOINT) with DRIVETRAIN_BIN naming the binary, configured
  *    by DRIVETRAIN_LISTEN=127.0.0.1:0, DRIVETRAIN_DB (a fresh database in a temp folder),
- *    DRIVETRAIN_WORKERS and DRIVETRAIN_TOKEN_FILE; reads the port from its "listening on"
- *    line, and stops it with SIGTERM at the end (exit status 0 expected; its log is scanned
+ *    DRIVETRAIN_WORKERS and DRIVETRAIN_TOKEN_FILE; reads the port from its --port-file
+ *    (harness.h), and stops it with SIGTERM at the end (exit status 0 expected; its log is scanned
  *    for sanitizer reports). The script exec's the binary, so the child is the daemon itself.
  *  - black box: BASE_URL (and TOKEN, if the server wants one) name a running server. Steps
  *    that kill and restart the server run through the SERVER_RESTART command (it must kill
@@ -17,6 +17,7 @@
  * for `drivetrain run` (the byte-identical spectrum check) and for self mode.
  * Run one step: test_server NAME (names in main). */
 #include "test.h"
+#include "harness.h"
 #include <cjson/cJSON.h>
 #include <curl/curl.h>
 #include <png.h>
@@ -40,7 +41,6 @@
 #ifndef DT_ENTRYPOINT
 #define DT_ENTRYPOINT "docker/entrypoint.sh"
 #endif
-extern char **environ;
 
 /* ---- harness ------------------------------------------------------------------------- */
 
@@ -61,73 +61,25 @@ static pthread_mutex_t check_lock = PTHREAD_MUTEX_INITIALIZER;
         pthread_mutex_unlock(&check_lock);                                                  \
     } while (0)
 
-static double now_s(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
-}
+static double now_s(void) { return th_now_s(); }
+static void sleep_s(double s) { th_sleep_s(s); }
 
-static void sleep_s(double s) {
-    struct timespec ts = {(time_t)s, (long)((s - (double)(time_t)s) * 1e9)};
-    nanosleep(&ts, NULL);
-}
-
-/* Starts the daemon (self mode) through docker/entrypoint.sh: DRIVETRAIN_BIN, LISTEN
- * (127.0.0.1:0) and DB set here, env ("NAME=value", NULL-terminated, may be NULL) on top, no
- * other DRIVETRAIN_* inherited; extra args go to `drivetrain serve`. Fills url_out from the
- * "listening on" line. Returns the pid (the daemon's own: the script exec's it) or -1. */
+/* Starts the daemon (self mode) through docker/entrypoint.sh (harness.h: LISTEN 127.0.0.1:0,
+ * DB and PORT_FILE set, env on top, no other DRIVETRAIN_* inherited; extra args go to
+ * `drivetrain serve`). Fills url_out from its port file. Returns the pid (the daemon's own:
+ * the script exec's it) or -1. */
 static pid_t start_daemon(const char *db, const char *log, const char *const *env,
                           const char *const *extra, char *url_out, size_t url_len) {
-    struct stat sb;
-    off_t start = stat(log, &sb) == 0 ? sb.st_size : 0;
-    /* argv and envp are built before fork: the child only dup2s and execs. */
-    static char e_bin[1100], e_db[1100], e_listen[] = "DRIVETRAIN_LISTEN=127.0.0.1:0";
-    snprintf(e_bin, sizeof e_bin, "DRIVETRAIN_BIN=%s", bin);
-    snprintf(e_db, sizeof e_db, "DRIVETRAIN_DB=%s", db);
-    const char *envp[512] = {e_bin, e_db, e_listen};
-    int ne = 3;
-    for (int i = 0; env && env[i] && ne < 500; i++) envp[ne++] = env[i];
-    for (char **p = environ; *p && ne < 510; p++)
-        if (strncmp(*p, "DRIVETRAIN_", 11)) envp[ne++] = *p;
-    envp[ne] = NULL;
-    const char *argv[32] = {"/bin/sh", DT_ENTRYPOINT};
-    int k = 2;
-    for (int i = 0; extra && extra[i] && k < 30; i++) argv[k++] = extra[i];
-    argv[k] = NULL;
-    pid_t pid = fork();
-    if (pid == 0) {
-        int fd = open(log, O_WRONLY | O_CREAT | O_APPEND, 0644);
-        if (fd >= 0) dup2(fd, 2);
-        execve(argv[0], (char *const *)argv, (char *const *)envp);
-        _exit(127);
+    th_daemon d;
+    th_opts o = {.bin = bin, .entrypoint = DT_ENTRYPOINT, .db = db, .log = log, .env = env,
+                 .args = extra};
+    int rc = th_start(&d, &o);
+    if (rc) {
+        fprintf(stderr, "daemon exited before listening (status %d); log %s\n", rc, log);
+        return -1;
     }
-    /* Wait for "listening on 127.0.0.1:PORT" after the log's previous end. */
-    double until = now_s() + 60;
-    while (now_s() < until) {
-        FILE *f = fopen(log, "r");
-        if (f) {
-            fseeko(f, start, SEEK_SET);
-            char line[512];
-            while (fgets(line, sizeof line, f)) {
-                int port;
-                if (sscanf(line, "listening on 127.0.0.1:%d", &port) == 1) {
-                    fclose(f);
-                    snprintf(url_out, url_len, "http://127.0.0.1:%d", port);
-                    return pid;
-                }
-            }
-            fclose(f);
-        }
-        int st;
-        if (waitpid(pid, &st, WNOHANG) == pid) {
-            fprintf(stderr, "daemon exited before listening (status %d); log %s\n", st, log);
-            return -1;
-        }
-        sleep_s(0.02);
-    }
-    kill(pid, SIGKILL);
-    waitpid(pid, NULL, 0);
-    return -1;
+    snprintf(url_out, url_len, "%s", d.url);
+    return d.pid;
 }
 
 /* The main daemon is configured by the environment alone (the container's way). */
@@ -155,43 +107,8 @@ static int restart_hard(void) {
 
 /* ---- HTTP ------------------------------------------------------------------------------ */
 
-typedef struct {
-    long status;
-    char *body;
-    size_t len;
-    char location[256], retry_after[32], ctype[128];
-} resp;
-
-static void resp_free(resp *r) {
-    free(r->body);
-    memset(r, 0, sizeof *r);
-}
-
-static size_t on_body(char *p, size_t sz, size_t n, void *ud) {
-    resp *r = ud;
-    size_t add = sz * n;
-    char *b = realloc(r->body, r->len + add + 1);
-    if (!b) return 0;
-    memcpy(b + r->len, p, add);
-    r->body = b;
-    r->len += add;
-    b[r->len] = 0;
-    return add;
-}
-
-static size_t on_header(char *p, size_t sz, size_t n, void *ud) {
-    resp *r = ud;
-    size_t len = sz * n;
-    char line[512];
-    size_t m = len < sizeof line - 1 ? len : sizeof line - 1;
-    memcpy(line, p, m);
-    line[m] = 0;
-    line[strcspn(line, "\r\n")] = 0;
-    if (!strncasecmp(line, "Location: ", 10)) snprintf(r->location, sizeof r->location, "%.250s", line + 10);
-    if (!strncasecmp(line, "Retry-After: ", 13)) snprintf(r->retry_after, sizeof r->retry_after, "%.30s", line + 13);
-    if (!strncasecmp(line, "Content-Type: ", 14)) snprintf(r->ctype, sizeof r->ctype, "%.120s", line + 14);
-    return len;
-}
+typedef th_resp resp;
+static void resp_free(resp *r) { th_resp_free(r); }
 
 typedef struct {
     const char *method, *path;
@@ -204,54 +121,11 @@ typedef struct {
 } req;
 
 static int http(const req *q, resp *out) {
-    memset(out, 0, sizeof *out);
-    CURL *c = curl_easy_init();
-    if (!c) return -1;
-    char url[1024];
-    snprintf(url, sizeof url, "%s%s", q->url ? q->url : base_url, q->path);
-    curl_easy_setopt(c, CURLOPT_URL, url);
-    curl_easy_setopt(c, CURLOPT_CUSTOMREQUEST, q->method);
-    curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, on_body);
-    curl_easy_setopt(c, CURLOPT_WRITEDATA, out);
-    curl_easy_setopt(c, CURLOPT_HEADERFUNCTION, on_header);
-    curl_easy_setopt(c, CURLOPT_HEADERDATA, out);
-    curl_easy_setopt(c, CURLOPT_TIMEOUT, 60L);
-    curl_easy_setopt(c, CURLOPT_NOSIGNAL, 1L);
-    struct curl_slist *h = NULL;
-    char line[512];
-    const char *auth = q->auth;
-    if (!auth && token[0]) {
-        snprintf(line, sizeof line, "Authorization: Bearer %s", token);
-        h = curl_slist_append(h, line);
-    } else if (auth && *auth) {
-        snprintf(line, sizeof line, "Authorization: %s", auth);
-        h = curl_slist_append(h, line);
-    }
-    if (q->idem) {
-        snprintf(line, sizeof line, "Idempotency-Key: %s", q->idem);
-        h = curl_slist_append(h, line);
-    }
-    if (q->body) {
-        h = curl_slist_append(h, "Content-Type: application/json");
-        h = curl_slist_append(h, "Expect:");
-        if (q->chunked) {
-            h = curl_slist_append(h, "Transfer-Encoding: chunked");
-            curl_easy_setopt(c, CURLOPT_POSTFIELDS, q->body);
-        } else {
-            curl_easy_setopt(c, CURLOPT_POSTFIELDS, q->body);
-            curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, (curl_off_t)q->len);
-        }
-    }
-    curl_easy_setopt(c, CURLOPT_HTTPHEADER, h);
-    CURLcode rc = curl_easy_perform(c);
-    curl_easy_getinfo(c, CURLINFO_RESPONSE_CODE, &out->status);
-    curl_slist_free_all(h);
-    curl_easy_cleanup(c);
-    if (rc != CURLE_OK) {
-        if (!out->status) out->status = -1;
-        return -1;
-    }
-    return 0;
+    char bearer[300] = "";
+    if (!q->auth && token[0]) snprintf(bearer, sizeof bearer, "Bearer %s", token);
+    th_req t = {q->method, q->url ? q->url : base_url, q->path, q->body, q->len,
+                q->auth ? q->auth : bearer, q->idem, q->chunked, 60};
+    return th_http(&t, out);
 }
 
 static long get(const char *path, resp *out) {

@@ -13,6 +13,7 @@
  * answering meanwhile.
  * Run one step: test_studies NAME. */
 #include "test.h"
+#include "harness.h"
 #include <cjson/cJSON.h>
 #include <curl/curl.h>
 #include <sqlite3.h>
@@ -35,121 +36,36 @@
 static char base_url[256], tmpdir[256], db_path[512], log_path[512];
 static pid_t daemon_pid = -1;
 
-static double now_s(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
-}
+static double now_s(void) { return th_now_s(); }
+static void sleep_s(double s) { th_sleep_s(s); }
 
-static void sleep_s(double s) {
-    struct timespec ts = {(time_t)s, (long)((s - (double)(time_t)s) * 1e9)};
-    nanosleep(&ts, NULL);
-}
-
-/* Starts `drivetrain serve` on db (extra flags appended); base_url from its log. */
+/* Starts `drivetrain serve` on db (extra: its --max-study-jobs), log appended; base_url from
+ * its port file (harness.h). */
 static pid_t start_daemon(const char *extra) {
-    struct stat sb;
-    off_t start = stat(log_path, &sb) == 0 ? sb.st_size : 0;
-    pid_t pid = fork();
-    if (pid == 0) {
-        int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND, 0644);
-        if (fd >= 0) dup2(fd, 2);
-        const char *argv[16] = {DT_BIN, "serve", "--listen", "127.0.0.1:0", "--db", db_path,
-                                "--workers", "2", "--grace", "1"};
-        int k = 10;
-        if (extra) {
-            argv[k++] = "--max-study-jobs";
-            argv[k++] = extra;
-        }
-        argv[k] = NULL;
-        execv(DT_BIN, (char *const *)argv);
-        _exit(127);
-    }
-    double until = now_s() + 60;
-    while (now_s() < until) {
-        FILE *f = fopen(log_path, "r");
-        if (f) {
-            fseeko(f, start, SEEK_SET);
-            char line[512];
-            while (fgets(line, sizeof line, f)) {
-                int port;
-                if (sscanf(line, "listening on 127.0.0.1:%d", &port) == 1) {
-                    fclose(f);
-                    snprintf(base_url, sizeof base_url, "http://127.0.0.1:%d", port);
-                    return pid;
-                }
-            }
-            fclose(f);
-        }
-        if (waitpid(pid, NULL, WNOHANG) == pid) return -1;
-        sleep_s(0.02);
-    }
-    kill(pid, SIGKILL);
-    waitpid(pid, NULL, 0);
-    return -1;
+    const char *args[] = {"--workers", "2", "--grace", "1", extra ? "--max-study-jobs" : NULL,
+                          extra, NULL};
+    th_daemon d;
+    th_opts o = {.bin = DT_BIN, .db = db_path, .log = log_path, .args = args};
+    if (th_start(&d, &o)) return -1;
+    snprintf(base_url, sizeof base_url, "%s", d.url);
+    return d.pid;
 }
 
 static void stop_daemon(void) {
-    if (daemon_pid <= 0) return;
-    kill(daemon_pid, SIGTERM);
-    int st = 0;
-    waitpid(daemon_pid, &st, 0);
+    th_daemon d = {.pid = daemon_pid};
+    int st = th_stop(&d, SIGTERM);
+    if (st == -1) return;
     CHECK_MSG(WIFEXITED(st) && WEXITSTATUS(st) == 0, "daemon exit status %d", st);
     daemon_pid = -1;
 }
 
 /* ---- HTTP ---- */
 
-typedef struct {
-    long status;
-    char *body;
-    size_t len;
-    char location[256];
-} resp;
-
-static size_t on_body(char *p, size_t sz, size_t n, void *ud) {
-    resp *r = ud;
-    char *b = realloc(r->body, r->len + sz * n + 1);
-    if (!b) return 0;
-    memcpy(b + r->len, p, sz * n);
-    r->body = b;
-    r->len += sz * n;
-    b[r->len] = 0;
-    return sz * n;
-}
-
-static size_t on_header(char *p, size_t sz, size_t n, void *ud) {
-    resp *r = ud;
-    if (sz * n > 10 && !strncasecmp(p, "Location: ", 10))
-        snprintf(r->location, sizeof r->location, "%.*s", (int)strcspn(p + 10, "\r\n"), p + 10);
-    return sz * n;
-}
+typedef th_resp resp;
 
 static long http(const char *method, const char *path, const char *body, resp *out) {
-    memset(out, 0, sizeof *out);
-    CURL *c = curl_easy_init();
-    char url[1024];
-    snprintf(url, sizeof url, "%s%s", base_url, path);
-    curl_easy_setopt(c, CURLOPT_URL, url);
-    curl_easy_setopt(c, CURLOPT_CUSTOMREQUEST, method);
-    curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, on_body);
-    curl_easy_setopt(c, CURLOPT_WRITEDATA, out);
-    curl_easy_setopt(c, CURLOPT_HEADERFUNCTION, on_header);
-    curl_easy_setopt(c, CURLOPT_HEADERDATA, out);
-    curl_easy_setopt(c, CURLOPT_TIMEOUT, 120L);
-    curl_easy_setopt(c, CURLOPT_NOSIGNAL, 1L);
-    struct curl_slist *h = NULL;
-    if (body) {
-        h = curl_slist_append(h, "Content-Type: application/json");
-        h = curl_slist_append(h, "Expect:");
-        curl_easy_setopt(c, CURLOPT_POSTFIELDS, body);
-        curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, (curl_off_t)strlen(body));
-    }
-    curl_easy_setopt(c, CURLOPT_HTTPHEADER, h);
-    if (curl_easy_perform(c) != CURLE_OK) out->status = -1;
-    else curl_easy_getinfo(c, CURLINFO_RESPONSE_CODE, &out->status);
-    curl_slist_free_all(h);
-    curl_easy_cleanup(c);
+    th_req q = {method, base_url, path, body, body ? strlen(body) : 0, NULL, NULL, 0, 120};
+    th_http(&q, out);
     return out->status;
 }
 
