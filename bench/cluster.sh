@@ -63,7 +63,7 @@ start_node() {   # NAME DB-URL-or-path [flags]: sets port_NAME, pid_NAME (own va
   _n=$1 _db=$2; shift 2
   : >"$work/$_n.log"
   _rc=0
-  SERVE_TRIES=600 serve_start "$work/$_n.log" "$work/$_n.port" "$BIN" serve --listen 127.0.0.1:0 \
+  SERVE_TRIES=600 serve_spawn "$work/$_n.log" "$work/$_n.port" "$BIN" serve --listen 127.0.0.1:0 \
     --db "$_db" --node-id "$_n" --workers 1 --queue-size 100000 "$@" || _rc=$?
   eval "pid_$_n=$serve_pid"
   pids="$pids $serve_pid"

@@ -35,7 +35,7 @@ echo "$BARE $bare_wall $bare_cpu" | awk '{printf "wall %.1f s, %.1f jobs/min; CP
 
 echo "== service: $N jobs on 2 workers"
 . "$(dirname "$0")/../tests/lib/serve.sh"
-SERVE_TRIES=200 serve_start "$tmp/serve.log" "$tmp/serve.port" \
+SERVE_TRIES=200 serve_spawn "$tmp/serve.log" "$tmp/serve.port" \
   "$BIN" serve --listen 127.0.0.1:0 --db "$tmp/db.sqlite" --workers 2 || true
 pid=$serve_pid
 url=$serve_url

@@ -23,7 +23,7 @@ cpu() { awk '{print $14 + $15}' "/proc/$1/stat"; }
 . "$(dirname "$0")/../tests/lib/serve.sh"
 start() {
   : > "$tmp/serve.log"
-  SERVE_TRIES=200 serve_start "$tmp/serve.log" "$tmp/serve.port" \
+  SERVE_TRIES=200 serve_spawn "$tmp/serve.log" "$tmp/serve.port" \
     "$BIN" serve --listen "127.0.0.1:${1:-0}" --db "$tmp/db.sqlite" --workers 1 || true
   pid=$serve_pid
   url=$serve_url

@@ -23,7 +23,7 @@ pg_up                                  # (its psql reads the JSON, also the refe
 say "reference: the job on a single node (SQLite)"
 nodes="ref"
 rc=0
-SERVE_TRIES=600 serve_start "$work/ref.log" "$work/ref.port-file" \
+SERVE_TRIES=600 serve_spawn "$work/ref.log" "$work/ref.port-file" \
   "$BIN" serve --listen 127.0.0.1:0 --db "$work/ref/ref.db" --workers 1 || rc=$?
 echo "$serve_pid" >"$work/ref.pid"
 [ $rc = 0 ] || { cat "$work/ref.log"; echo "FAIL: the reference server did not start"; exit 1; }

@@ -86,7 +86,7 @@ node_try() {   # NAME [serve flags...]: 0 serving, else the status it exited wit
   : >"$work/$_n.log"
   case " $nodes " in *" $_n "*) ;; *) nodes="$nodes $_n" ;; esac
   _c=0
-  SERVE_TRIES=600 serve_start "$work/$_n.log" "$work/$_n.port-file" \
+  SERVE_TRIES=600 serve_spawn "$work/$_n.log" "$work/$_n.port-file" \
     "$BIN" serve --listen 127.0.0.1:0 --db "$PGURL" --node-id "$_n" "$@" || _c=$?
   echo "$serve_pid" >"$work/$_n.pid"
   [ $_c = 0 ] || return $_c

@@ -25,7 +25,7 @@ node_start b --workers 1 --lease $LEASE
 serve_again() {
   : >"$2"
   _rc=0
-  SERVE_HEALTHZ=no serve_start "$2" "$2.port" timeout 120 "$BIN" serve --listen 127.0.0.1:0 \
+  SERVE_HEALTHZ=no serve_spawn "$2" "$2.port" timeout 120 "$BIN" serve --listen 127.0.0.1:0 \
     --db "$PGURL" --node-id "$1" --workers 1 --lease $LEASE || _rc=$?
   if [ $_rc = 0 ]; then kill -TERM $serve_pid; wait $serve_pid || true; return 0; fi
   if [ $_rc = 124 ]; then _rc=0; wait $serve_pid || _rc=$?; fi

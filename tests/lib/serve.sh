@@ -2,7 +2,7 @@
 # its start contract, the --port-file (server/cli/serve.c: one line "PORT\n", written by a
 # rename once the daemon listens, removed at a clean stop), then for /healthz to answer 200.
 # Nobody parses the "listening on" log line. tests/server/harness.c is the C twin.
-#   serve_start LOG PORTFILE CMD [ARGS...]
+#   serve_spawn LOG PORTFILE CMD [ARGS...]
 #     runs CMD (a `drivetrain serve ...`, or `env VAR=... /bin/sh docker/entrypoint.sh`; it
 #     must exec the daemon) in the background, DRIVETRAIN_PORT_FILE=PORTFILE, stdout to
 #     /dev/null, stderr appended to LOG; sets serve_pid, serve_port and serve_url. Returns 0
@@ -13,7 +13,7 @@
 #   serve_wait PID PORTFILE: the waiting half, for a daemon started otherwise; an exit is
 #     the status `wait` gives (127 for a process not the shell's child). Sets serve_port and
 #     serve_url.
-serve_start() {
+serve_spawn() {
   _ss_log=$1 _ss_file=$2; shift 2
   rm -f "$_ss_file"
   DRIVETRAIN_PORT_FILE=$_ss_file "$@" >/dev/null 2>>"$_ss_log" &

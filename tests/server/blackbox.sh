@@ -36,7 +36,7 @@ set -eu
 . '$top/tests/lib/serve.sh'
 : >'$work/log.new'
 rc=0
-serve_start '$work/log.new' '$work/port.file' env DRIVETRAIN_BIN='$bin' \\
+serve_spawn '$work/log.new' '$work/port.file' env DRIVETRAIN_BIN='$bin' \\
   DRIVETRAIN_LISTEN="127.0.0.1:\${1:-0}" DRIVETRAIN_DB='$db' \\
   DRIVETRAIN_TOKEN_FILE='$work/token' DRIVETRAIN_WORKERS=2 DRIVETRAIN_GRACE=1 \\
   /bin/sh '$top/docker/entrypoint.sh' || rc=\$?

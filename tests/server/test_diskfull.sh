@@ -33,7 +33,7 @@ trap 'exit 1' INT TERM
 start() {
   : >"$work/log"
   rc=0
-  SERVE_HEALTHZ=no SERVE_TRIES=400 serve_start "$work/log" "$portf" "$bin" serve --listen 127.0.0.1:0 --db "$work/db/test.db" --workers 1 --grace 1 || rc=$?
+  SERVE_HEALTHZ=no SERVE_TRIES=400 serve_spawn "$work/log" "$portf" "$bin" serve --listen 127.0.0.1:0 --db "$work/db/test.db" --workers 1 --grace 1 || rc=$?
   pid=$serve_pid
   [ $rc = 0 ] || { [ $rc = 124 ] && fail "the server did not start"; fail "the server exited at start"; }
   port=$serve_port

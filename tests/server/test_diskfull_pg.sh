@@ -60,7 +60,7 @@ sql() { psql "$db" -qAt -c "$1"; }
 start() {
   : >"$work/log"
   rc=0
-  SERVE_HEALTHZ=no SERVE_TRIES=400 serve_start "$work/log" "$work/port" "$bin" serve --listen 127.0.0.1:0 --db "$db" --workers 1 --grace 1 \
+  SERVE_HEALTHZ=no SERVE_TRIES=400 serve_spawn "$work/log" "$work/port" "$bin" serve --listen 127.0.0.1:0 --db "$db" --workers 1 --grace 1 \
     --lease "${DT_DISKFULL_LEASE:-3600}" || rc=$?
   pid=$serve_pid
   [ $rc = 0 ] || { [ $rc = 124 ] && fail "the server did not start"; fail "the server exited at start"; }
