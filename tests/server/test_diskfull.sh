@@ -15,11 +15,11 @@ if [ "${DT_IN_NS:-}" != 1 ]; then
   fi
   exec env DT_IN_NS=1 unshare -m --propagation private sh "$0" "$@"
 fi
-. "$(dirname "$0")/../lib/serve.sh"
 work=$(mktemp -d /tmp/dt-diskfull-XXXXXX)
 mount -t tmpfs -o size=24m tmpfs "$work"
 portf=$work.port # off the tmpfs: the start contract is written on a disk with room
-pid=
+serve_db=$work/db/test.db serve_flags=
+. "$(dirname "$0")/diskfull_lib.sh"
 fail() { echo "FAIL: $*"; [ -f "$work/log" ] && grep -v "GET /healthz" "$work/log" | tail -25; exit 1; }
 cleanup() {
   [ -n "$pid" ] && kill -9 "$pid" 2>/dev/null || true
@@ -30,33 +30,6 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 1' INT TERM
 
-start() {
-  : >"$work/log"
-  rc=0
-  SERVE_HEALTHZ=no SERVE_TRIES=400 serve_spawn "$work/log" "$portf" "$bin" serve --listen 127.0.0.1:0 --db "$work/db/test.db" --workers 1 --grace 1 || rc=$?
-  pid=$serve_pid
-  [ $rc = 0 ] || { [ $rc = 124 ] && fail "the server did not start"; fail "the server exited at start"; }
-  port=$serve_port
-  base=$serve_url
-}
-# post BODY -> "STATUS ID-or-detail"
-post() {
-  curl -s -o "$work/out" -w '%{http_code} %{content_type}' -H 'Content-Type: application/json' \
-    --data "$1" "$base/v1/jobs"
-}
-job_id() { sed -n 's/.*"id":"\([0-9a-f]*\)".*/\1/p' "$work/out" | head -1; }
-state_of() { curl -s "$base/v1/jobs/$1" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p' | head -1; }
-# wait_for WHAT SECONDS COMMAND...: until COMMAND succeeds
-wait_for() {
-  what=$1 secs=$2; shift 2
-  i=0
-  until "$@"; do
-    i=$((i + 1)); [ $i -gt $((secs * 10)) ] && fail "timed out waiting for $what"
-    sleep 0.1
-  done
-}
-health_is() { [ "$(curl -s -o /dev/null -w '%{http_code}' "$base/healthz")" = "$1" ]; }
-state_is() { [ "$(state_of "$1")" = "$2" ]; }
 # Fills the tmpfs, then frees about 256 KiB: enough for a job's row, not for its results.
 fill() {
   dd if=/dev/zero of="$work/filler" bs=64k 2>/dev/null || true

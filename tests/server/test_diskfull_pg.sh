@@ -15,7 +15,6 @@ set -eu
 bin=$1
 top=$(cd "$(dirname "$0")/../.." && pwd)
 pgsh=$top/scripts/pg-cluster.sh
-. "$top/tests/lib/serve.sh"
 if [ "${DT_IN_NS:-}" != 1 ]; then
   if [ "$(id -u)" != 0 ] || ! unshare -m --propagation private true 2>/dev/null; then
     echo "SKIP: needs root and a private mount namespace (unshare -m) for its tmpfs"
@@ -56,35 +55,9 @@ sh "$pgsh" psql "$work/cluster" -d postgres -qAt -v ON_ERROR_STOP=1 \
   fail "could not make the tablespace and the database"
 db="$url&dbname=dtfull"
 sql() { psql "$db" -qAt -c "$1"; }
+portf=$work/port serve_db=$db serve_flags="--lease ${DT_DISKFULL_LEASE:-3600}"
+. "$top/tests/server/diskfull_lib.sh"
 
-start() {
-  : >"$work/log"
-  rc=0
-  SERVE_HEALTHZ=no SERVE_TRIES=400 serve_spawn "$work/log" "$work/port" "$bin" serve --listen 127.0.0.1:0 --db "$db" --workers 1 --grace 1 \
-    --lease "${DT_DISKFULL_LEASE:-3600}" || rc=$?
-  pid=$serve_pid
-  [ $rc = 0 ] || { [ $rc = 124 ] && fail "the server did not start"; fail "the server exited at start"; }
-  port=$serve_port
-  base=$serve_url
-}
-post() {
-  curl -s -o "$work/out" -w '%{http_code} %{content_type}' -H 'Content-Type: application/json' \
-    --data "$1" "$base/v1/jobs"
-}
-job_id() { sed -n 's/.*"id":"\([0-9a-f]*\)".*/\1/p' "$work/out" | head -1; }
-state_of() { curl -s "$base/v1/jobs/$1" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p' | head -1; }
-wait_for() {
-  what=$1 secs=$2; shift 2
-  i=0
-  until "$@"; do
-    i=$((i + 1)); [ $i -gt $((secs * 10)) ] && fail "timed out waiting for $what"
-    sleep 0.1
-  done
-}
-health() { curl -s -o /dev/null -w '%{http_code}' "$base/healthz"; }
-health_is() { [ "$(health)" = "$1" ]; }
-state_is() { [ "$(state_of "$1")" = "$2" ]; }
-# The job's end or the storage fault, whichever comes first.
 ended_or_full() {
   s=$(state_of "$1")
   [ "$s" = succeeded ] || [ "$s" = failed ] || [ "$(health)" = 503 ]
