@@ -41,5 +41,6 @@ for from in model job; do
   case " $r " in *" modal "* | *" lapacke_lazy "*) fail "$from.o reaches $r" ;; esac
   echo "$from.o reaches: $r"
 done
-[ $status = 0 ] && echo "core objects: $(cut -d' ' -f1 "$work/edges" | sort -u | wc -l) with uses, $(wc -l <"$work/edges") edges, no cycle"
+[ $status = 0 ] && echo "core objects: $(cut -d' ' -f1 "$work/edges" | sort -u | wc -l) with uses," \
+  "$(wc -l <"$work/edges") edges, no cycle"
 exit $status

@@ -13,7 +13,8 @@ start() {
   SERVE_HEALTHZ=no SERVE_TRIES=400 serve_spawn "$work/log" "$portf" "$bin" serve \
     --listen 127.0.0.1:0 --db "$serve_db" --workers 1 --grace 1 ${serve_flags:-} || rc=$?
   pid=$serve_pid
-  [ $rc = 0 ] || { [ $rc = 124 ] && fail "the server did not start"; fail "the server exited at start"; }
+  [ $rc = 0 ] || { [ $rc = 124 ] && fail "the server did not start"
+                   fail "the server exited at start"; }
   port=$serve_port
   base=$serve_url
 }

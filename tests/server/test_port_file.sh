@@ -69,5 +69,6 @@ rc=0
 [ $rc = 1 ] || fail "a port file in a missing folder: exit $rc, not 1"
 grep -q "cannot write the port to $work/nowhere/port" "$work/c.log" ||
   fail "no message naming the port file: $(tail -3 "$work/c.log")"
-[ $status = 0 ] && echo "port file: one line, removed at a clean stop, flag over variable, refused where it cannot be written"
+[ $status = 0 ] && echo "port file: one line, removed at a clean stop, flag over variable," \
+  "refused where it cannot be written"
 exit $status
