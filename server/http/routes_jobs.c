@@ -320,9 +320,24 @@ void route_job_delete(srv_req *r, srv_resp *resp) {
     const char *id = r->params[0];
     srv_job_row row;
     if (route_load_job(r, resp, id, 0, &row)) return;
+    if (row.study_seq) { /* a study's jobs go with their study only */
+        char d[256];
+        snprintf(d, sizeof d,
+                 "job %.64s belongs to study %.39s: delete the study (DELETE "
+                 "/v1/studies/%.39s)",
+                 id, row.study_id, row.study_id);
+        srv_job_row_clear(&row);
+        srv_resp_problem(resp, 409, d, "id", "a study's job");
+        return;
+    }
     srv_job_row_clear(&row);
     srv_queue_cancel(r->ctx->queue, id); /* a running job stops; its results are dropped */
     int rc = srv_store_delete(r->ctx->store, id);
+    if (rc == SRV_STORE_STUDY_JOB) {
+        srv_resp_problem(resp, 409, "the job belongs to a study: delete the study", "id",
+                         "a study's job");
+        return;
+    }
     if (rc < 0) {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
         return;

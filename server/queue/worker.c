@@ -12,7 +12,9 @@
  * study by index, and only the study's keep.signals go into the results. Before running,
  * every job computes its physics key (SHA-256 of its canonical input without the label) and
  * asks the store for a succeeded job with that key that stored what this one needs: then it
- * shares those results instead of running (drivetrain_jobs_reused_total). */
+ * shares those results instead of running (drivetrain_jobs_reused_total). Twins in flight
+ * simulate once: a job whose key matches a job still running (its key recorded first) waits
+ * for it, then reuses its results, or runs when it failed or went away. */
 #include "api.h"
 #include "api_study_data.h"
 #include "metrics.h"
@@ -201,6 +203,30 @@ static int physics_key(const api_request *req, char out[65]) {
     return 0;
 }
 
+/* A twin of this job is in flight (srv_store_reuse answered 2 with its id in twin): polls
+ * it every 0.2 s until it is no longer running, then asks for reuse again (its results, or
+ * the next twin, or this job runs). Returns srv_store_reuse's 1, 0 or -1, or 3 when the
+ * slot was stopped meanwhile (cancel, shutdown). */
+static int await_twin(srv_store *st, srv_slot *slot, const char *physics,
+                      unsigned long long keep, char twin[40]) {
+    int ru = 2;
+    srv_log("job %s waits for job %s (the same physics, running)", slot->id, twin);
+    while (ru == 2) {
+        struct timespec ts = {0, 200000000};
+        nanosleep(&ts, NULL);
+        if (atomic_load(&slot->cancel)) return 3;
+        srv_job_row t;
+        int rc = srv_store_get(st, twin, 0, &t);
+        int running = rc == SRV_OK && !strcmp(t.state, "running");
+        if (rc == SRV_OK) srv_job_row_clear(&t);
+        if (running || rc == SRV_DBERR) continue;
+        char now[32];
+        srv_now_rfc3339(now);
+        ru = srv_store_reuse(st, slot->id, slot->claim, physics, keep, now, twin);
+    }
+    return ru;
+}
+
 int srv_run_job(srv_queue *q, srv_slot *slot) {
     srv_store *st = srv_queue_store(q);
     const srv_queue_opts *o = srv_queue_options(q);
@@ -212,6 +238,7 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
     unsigned long long keep = SRV_KEEP_ALL;
     double t0 = srv_monotonic();
     int ended = 1; /* the job reached an end state here (for jobs_done) */
+    int stopped = 0; /* cancelled or shut down while waiting for a twin */
     if (!slot->claimed) {
         int claimed = srv_store_claim(st, id, started, &request, &request_len, &slot->claim);
         if (claimed < 0) {
@@ -278,20 +305,23 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
         }
         srv_now_rfc3339(now);
         int ru = srv_store_reuse(st, id, slot->claim, physics, keep, now, src);
+        if (ru == 2) ru = await_twin(st, slot, physics, keep, src); /* twins simulate once */
         if (ru == 1) {
             char why[80];
-            snprintf(why, sizeof why, "results of job %s reused", src);
+            snprintf(why, sizeof why, "results of job %s reused", src[0] ? src : "(deleted)");
             transition(id, "running", "succeeded", srv_monotonic() - t0, why);
             srv_metrics_reused();
             goto out;
         }
+        stopped = ru == 3;
     }
-    srv_metrics_simulation();
-    run_ctx ctx = {q, slot, t0, t0, o->job_timeout, o->progress_interval};
+    if (!stopped) srv_metrics_simulation();
+    double run_start = srv_monotonic(); /* the wall-time limit counts from here */
+    run_ctx ctx = {q, slot, run_start, run_start, o->job_timeout, o->progress_interval};
     dt_run_hooks hooks = {on_progress, &ctx, &slot->cancel, o->max_samples};
     dt_result *res = NULL;
     char err[256] = "";
-    int rc = dt_simulate(&req->job, &hooks, &res, err, sizeof err);
+    int rc = stopped ? DT_ECANCELLED : dt_simulate(&req->job, &hooks, &res, err, sizeof err);
     double secs = srv_monotonic() - t0;
     /* The results phase runs under the same cancel flag and wall-time limit; a cancel before
      * its end (past_cancelling, just before the store's transaction) still wins. Its live

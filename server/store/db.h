@@ -31,7 +31,8 @@ enum {
     SRV_DB_FAIL_GONE,     /* the connection is lost or the server is not there (class 08,
                              57P01..57P03, PQstatus bad): reconnect later */
     SRV_DB_FAIL_RETRY,    /* serialization failure or deadlock (40001, 40P01), SQLITE_BUSY */
-    SRV_DB_FAIL_UNIQUE    /* unique violation (23505, SQLITE_CONSTRAINT_UNIQUE) */
+    SRV_DB_FAIL_UNIQUE,   /* unique violation (23505, SQLITE_CONSTRAINT_UNIQUE) */
+    SRV_DB_FAIL_FOREIGN   /* foreign key violation (23503, SQLITE_CONSTRAINT_FOREIGNKEY) */
 };
 
 /* "postgresql://..." or "postgres://..." (a libpq URI) opens PostgreSQL; anything else

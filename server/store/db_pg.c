@@ -12,8 +12,9 @@
  * sum(), timestamps) fails the step with a message asking for a CAST in the SQL.
  *
  * Failures are classed from SQLSTATE: 53100/53400 no space, class 08 and 57P01-57P03 (or
- * the connection found bad) gone, 40001/40P01 retry, 23505 unique. srv_db_alive is free
- * while the connection is up and calls PQreset at most once a second while it is down.
+ * the connection found bad) gone, 40001/40P01 retry, 23505 unique, 23503 foreign key.
+ * srv_db_alive is free while the connection is up and calls PQreset at most once a second
+ * while it is down.
  * Migrations run in one transaction under pg_advisory_xact_lock, counted in the one-row
  * table schema_version. The connection gets connect_timeout=5 and TCP keepalives unless
  * the URL says otherwise (statement_timeout stays unset: long result writes are normal),
@@ -137,6 +138,7 @@ static int class_of(PGconn *c, const PGresult *r) {
             return SRV_DB_FAIL_GONE;
         if (!strcmp(st, "40001") || !strcmp(st, "40P01")) return SRV_DB_FAIL_RETRY;
         if (!strcmp(st, "23505")) return SRV_DB_FAIL_UNIQUE;
+        if (!strcmp(st, "23503")) return SRV_DB_FAIL_FOREIGN;
     }
     if (PQstatus(c) == CONNECTION_BAD) return SRV_DB_FAIL_GONE;
     return SRV_DB_FAIL_OTHER;

@@ -44,6 +44,8 @@ static void note_failure(sq_db *d, const char *msg) {
         d->fail = SRV_DB_FAIL_RETRY;
     else if (ec == SQLITE_CONSTRAINT_UNIQUE || ec == SQLITE_CONSTRAINT_PRIMARYKEY)
         d->fail = SRV_DB_FAIL_UNIQUE;
+    else if (ec == SQLITE_CONSTRAINT_FOREIGNKEY)
+        d->fail = SRV_DB_FAIL_FOREIGN;
     else
         d->fail = SRV_DB_FAIL_OTHER;
     snprintf(d->err, sizeof d->err, "%s", msg ? msg : sqlite3_errmsg(d->h));

@@ -355,9 +355,12 @@ static void col_copy(srv_stmt *s, int i, char *buf, size_t len) {
     snprintf(buf, len, "%s", t ? t : "");
 }
 
+/* The summary, n_samples, t0 and fs are the job's result set's (0006; NULL until then). */
+#define SET_COL(c) "(SELECT " c " FROM result_sets WHERE result_sets.seq = jobs.result_seq)"
 #define JOB_COLS                                                                            \
-    "seq, id, state, progress, label, input, error, summary, created_at, started_at, "     \
-    "finished_at, n_samples, t0, fs, run_seconds, study_seq, study_index, reused_from, "     \
+    "seq, id, state, progress, label, input, error, " SET_COL("summary") ", created_at, "   \
+    "started_at, finished_at, " SET_COL("n_samples") ", " SET_COL("t0") ", " SET_COL("fs")  \
+    ", run_seconds, study_seq, study_index, reused_from, "                                  \
     "(SELECT id FROM studies WHERE studies.seq = jobs.study_seq)"
 
 static void read_row(srv_stmt *s, srv_job_row *r) {
@@ -633,25 +636,19 @@ int srv_store_succeed_keep(srv_store *st, const char *id, long long claim,
     srv_db *db = w_begin(st, 1);
     if (!db) return -1;
     int ret = -1;
-    long long seq = 0;
+    long long seq = 0, set = 0;
     srv_stmt *s = srv_db_prepare(db,
                                  "UPDATE jobs SET state = 'succeeded', progress = 1, "
-                                 "finished_at = ?, summary = ?, run_seconds = ?, n_samples = ?, "
-                                 "t0 = ?, fs = ?, error = NULL, keep = ?, indicators = ?, "
+                                 "finished_at = ?, run_seconds = ?, error = NULL, keep = ?, "
                                  "lease_until = NULL WHERE " GUARD " RETURNING seq");
     if (!s) goto done;
     srv_stmt_text(s, 1, finished_at);
-    srv_store_bind_summary_(s, 2, summary);
-    srv_stmt_double(s, 3, run_seconds);
-    srv_stmt_int(s, 4, n);
-    srv_stmt_double(s, 5, t0);
-    srv_stmt_double(s, 6, fs);
-    if (keep == SRV_KEEP_ALL) srv_stmt_null(s, 7);
-    else srv_stmt_int(s, 7, (long long)keep);
-    srv_store_bind_doubles_(s, 8, ind, nind);
-    srv_stmt_text(s, 9, id);
-    srv_stmt_text(s, 10, st->node);
-    srv_stmt_int(s, 11, claim);
+    srv_stmt_double(s, 2, run_seconds);
+    if (keep == SRV_KEEP_ALL) srv_stmt_null(s, 3);
+    else srv_stmt_int(s, 3, (long long)keep);
+    srv_stmt_text(s, 4, id);
+    srv_stmt_text(s, 5, st->node);
+    srv_stmt_int(s, 6, claim);
     int rc = srv_stmt_step(s);
     if (rc == SRV_DB_ROW) {
         seq = srv_stmt_col_int(s, 0);
@@ -663,9 +660,30 @@ int srv_store_succeed_keep(srv_store *st, const char *id, long long claim,
         goto done;
     }
     srv_stmt_free(s);
-    s = srv_db_prepare(db, "INSERT INTO results (job_seq, signal, kind, data) VALUES "
-                           "(?, ?, ?, ?) ON CONFLICT (job_seq, signal, kind) DO UPDATE SET "
-                           "data = excluded.data");
+    /* The job's result set (its physics key recorded by srv_store_reuse, if any). */
+    s = srv_db_prepare(db, "INSERT INTO result_sets (origin, physics, keep, summary, "
+                           "indicators, n_samples, t0, fs) SELECT seq, physics, keep, ?, ?, "
+                           "?, ?, ? FROM jobs WHERE seq = ? RETURNING seq");
+    if (!s) goto done;
+    srv_store_bind_summary_(s, 1, summary);
+    srv_store_bind_doubles_(s, 2, ind, nind);
+    srv_stmt_int(s, 3, n);
+    srv_stmt_double(s, 4, t0);
+    srv_stmt_double(s, 5, fs);
+    srv_stmt_int(s, 6, seq);
+    rc = srv_stmt_step(s);
+    if (rc == SRV_DB_ROW) {
+        set = srv_stmt_col_int(s, 0);
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+    }
+    if (rc != SRV_DB_DONE || set == 0) goto done;
+    srv_stmt_free(s);
+    s = NULL;
+    if (srv_store_run_(srv_store_q_(db, "UPDATE jobs SET result_seq = ? WHERE seq = ?", "ii",
+                                    set, seq)) != 1)
+        goto done;
+    s = srv_db_prepare(db, "INSERT INTO results (set_seq, signal, kind, data) VALUES "
+                           "(?, ?, ?, ?)");
     if (!s) goto done;
     for (int kind = 0; kind < 2; kind++) {
         size_t len = kind ? nbins : (size_t)n;
@@ -675,7 +693,7 @@ int srv_store_succeed_keep(srv_store *st, const char *id, long long claim,
             float *tmp;
             const void *bytes = le_floats(base + (size_t)i * len, len, &tmp);
             srv_stmt_reset(s);
-            srv_stmt_int(s, 1, seq);
+            srv_stmt_int(s, 1, set);
             srv_stmt_int(s, 2, i);
             srv_stmt_int(s, 3, kind);
             srv_stmt_blob(s, 4, bytes, len * sizeof(float));
@@ -687,10 +705,8 @@ int srv_store_succeed_keep(srv_store *st, const char *id, long long claim,
     srv_stmt_free(s);
     s = NULL;
     if (tsa) {
-        s = srv_db_prepare(db, "INSERT INTO tsa (job_seq, signal, shaft, revolutions, points, "
-                               "data) VALUES (?, ?, ?, ?, ?, ?) ON CONFLICT (job_seq, signal, "
-                               "shaft) DO UPDATE SET revolutions = excluded.revolutions, "
-                               "points = excluded.points, data = excluded.data");
+        s = srv_db_prepare(db, "INSERT INTO tsa (set_seq, signal, shaft, revolutions, points, "
+                               "data) VALUES (?, ?, ?, ?, ?, ?)");
         if (!s) goto done;
     }
     for (int h = 0; tsa && h < 2; h++) {
@@ -701,7 +717,7 @@ int srv_store_succeed_keep(srv_store *st, const char *id, long long claim,
             float *tmp;
             const void *bytes = le_floats(tsa[h].data + (size_t)i * len, len, &tmp);
             srv_stmt_reset(s);
-            srv_stmt_int(s, 1, seq);
+            srv_stmt_int(s, 1, set);
             srv_stmt_int(s, 2, i);
             srv_stmt_int(s, 3, h);
             srv_stmt_int(s, 4, tsa[h].revolutions);
@@ -745,22 +761,16 @@ int srv_store_requeue(srv_store *st, const char *id, long long claim) {
 int srv_store_delete(srv_store *st, const char *id) {
     srv_db *db = w_begin(st, 1);
     if (!db) return -1;
-    int ret = -1;
-    if (srv_store_handover_(st, db, "SELECT seq FROM jobs WHERE id = ?1", id, 0) != 0)
-        goto done;
-    /* Explicit delete of the results too, in case foreign keys were ever off. */
-    if (srv_store_run_(srv_store_q_(db,
-                                    "DELETE FROM results WHERE job_seq = (SELECT seq FROM "
-                                    "jobs WHERE id = ?)",
-                                    "s", id)) < 0 ||
-        srv_store_run_(srv_store_q_(db,
-                                    "DELETE FROM tsa WHERE job_seq = (SELECT seq FROM jobs "
-                                    "WHERE id = ?)",
-                                    "s", id)) < 0)
-        goto done;
-    long long ch = srv_store_run_(srv_store_q_(db, "DELETE FROM jobs WHERE id = ?", "s", id));
-    if (ch >= 0) ret = ch > 0;
-done:
+    /* A study's jobs go with their study only (srv_store_study_delete). */
+    long long ch = srv_store_delete_jobs_(st, db, "id = ?1 AND study_seq IS NULL", id, 0);
+    int ret = ch < 0 ? -1 : ch > 0;
+    if (ret == 0) {
+        srv_stmt *s = srv_store_q_(db, "SELECT study_seq FROM jobs WHERE id = ?", "s", id);
+        int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
+        if (rc == SRV_DB_ROW) ret = SRV_STORE_STUDY_JOB;
+        else if (rc != SRV_DB_DONE) ret = -1;
+        srv_stmt_free(s);
+    }
     if (ret < 0) log_db(st, db, "delete");
     w_end(st, db, 1, ret >= 0);
     return ret;
@@ -815,8 +825,8 @@ int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void
     return n;
 }
 
-/* The seq whose rows in results/tsa hold job ?'s results: its own, or the job it reuses. */
-#define RESULT_SEQ "(SELECT coalesce(reused_from, seq) FROM jobs WHERE seq = ?)"
+/* The result set of job ? (results/tsa rows are keyed by it). */
+#define RESULT_SEQ "(SELECT result_seq FROM jobs WHERE seq = ?)"
 
 /* floats of a little-endian float32 blob. Returns new memory, NULL when out of memory. */
 static float *blob_floats(const unsigned char *b, size_t cnt) {
@@ -865,7 +875,7 @@ static int read_floats(srv_store *st, const char *what, const char *sql, long lo
 int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **out,
                    size_t *n) {
     return read_floats(st, "blob",
-                       "SELECT data FROM results WHERE job_seq = " RESULT_SEQ " AND "
+                       "SELECT data FROM results WHERE set_seq = " RESULT_SEQ " AND "
                        "signal = ? AND kind = ?",
                        seq, signal, kind, out, n, NULL);
 }
@@ -874,7 +884,7 @@ int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **o
                   long *revolutions) {
     long long rev = 0;
     int ret = read_floats(st, "tsa",
-                          "SELECT data, revolutions FROM tsa WHERE job_seq = " RESULT_SEQ
+                          "SELECT data, revolutions FROM tsa WHERE set_seq = " RESULT_SEQ
                           " AND signal = ? AND shaft = ?",
                           seq, signal, shaft, out, n, &rev);
     *revolutions = (long)rev;
@@ -890,7 +900,7 @@ int srv_store_tsa_each(srv_store *st, long long seq,
     int rows = -1;
     srv_stmt *s = srv_store_q_(db,
                                "SELECT signal, shaft, revolutions, data FROM tsa WHERE "
-                               "job_seq = ?",
+                               "set_seq = " RESULT_SEQ,
                                "i", seq);
     if (s) {
         rows = 0;
@@ -945,7 +955,7 @@ long long srv_store_result_bytes(srv_store *st, long long seq) {
     long long total = -1;
     srv_stmt *s = srv_store_q_(db,
                                "SELECT CAST(sum(length(data)) AS BIGINT) FROM results WHERE "
-                               "job_seq = " RESULT_SEQ,
+                               "set_seq = " RESULT_SEQ,
                                "i", seq);
     if (s && srv_stmt_step(s) == SRV_DB_ROW) total = srv_stmt_col_int(s, 0);
     if (total < 0) log_db(st, db, "result bytes");

@@ -10,7 +10,13 @@
  * this process (kill -9), which is what "never lost" asks; only an OS crash could lose the
  * last commits.
  * Results: per signal, the kept record and its Hann linear spectrum as float32 little-endian
- * blobs, and per signal and shaft its TSA (table tsa, migration 0002). All functions are thread-safe. */
+ * blobs, and per signal and shaft its TSA (table tsa, migration 0002), with the summary and
+ * the indicators, form a result set (table result_sets, migration sqlite 0006 / pg 0002)
+ * that every job having those results refers to (jobs.result_seq, a foreign key): the job
+ * that ran and each job that reuses it, which stores no copy. A set lives while a job
+ * refers to it and goes with the last one (the foreign key makes a reference to a deleted
+ * set fail on every engine, so no interleaving of deletes and reuses leaves one dangling).
+ * All functions are thread-safe. */
 #ifndef SRV_STORE_H
 #define SRV_STORE_H
 #include <limits.h>
@@ -41,7 +47,8 @@ typedef struct {
     double t0, fs, run_seconds;
     long long study_seq;   /* 0: a single job */
     long long study_index; /* job j of its study, or -1-r: replicate r of the baseline */
-    long long reused_from; /* 0, or the seq of the job whose results this one shares */
+    long long reused_from; /* 0, or the seq of the job that computed the results this one
+                              reused (it may be gone since: the results stay) */
     char study_id[40];     /* "" for a single job */
 } srv_job_row;
 /* Frees the members of a row (not the row). */
@@ -104,7 +111,10 @@ int srv_store_cancel_queued(srv_store *st, const char *id, const char *finished_
 /* running -> queued (progress 0, started_at, node and lease cleared). Returns 1, 0 (not
  * running under this claim), -1. */
 int srv_store_requeue(srv_store *st, const char *id, long long claim);
-/* Removes a job and its results. Returns 1, or 0 when there was none. */
+/* Removes a single job (and its result set unless another job shares it). Returns 1, 0
+ * when there was none, SRV_STORE_STUDY_JOB when the job belongs to a study (nothing
+ * deleted: a study's jobs go with their study only), -1. */
+#define SRV_STORE_STUDY_JOB 2
 int srv_store_delete(srv_store *st, const char *id);
 /* Start-up. SQLite (one node): every running job back to queued (those of a cancelled study
  * or with a cancel asked to cancelled); then calls fn for each queued single job, oldest
@@ -177,8 +187,8 @@ int srv_store_study_progress(srv_store *st, long long seq, srv_study_progress *p
 int srv_store_study_cancel(srv_store *st, long long seq, const char *finished_at);
 /* 1 when the study was cancelled (or is gone), 0 otherwise. */
 int srv_store_study_cancelled(srv_store *st, long long seq);
-/* Removes the study, its jobs and their results (results other jobs reuse are handed over
- * to them). Returns 1, 0 when there was none, -1. */
+/* Removes the study, its jobs and their result sets that no other job shares, in time
+ * linear in what is deleted. Returns 1, 0 when there was none, -1. */
 int srv_store_study_delete(srv_store *st, long long seq);
 /* The next queued study job, round robin between studies: the first queued job of the
  * first study with seq > after (wrapping to the first study), claimed (queued -> running,
@@ -208,10 +218,16 @@ srv_study_job *srv_store_study_jobs_page(srv_store *st, long long seq, int with_
                                          long long after, size_t limit, size_t *n);
 
 /* Reuse (a result is computed once): a running job with physics key `physics` that needs
- * the signals in need (SRV_KEEP_ALL: every one). When a succeeded job with the same key ran
- * itself and stored at least those signals, this one succeeds at once sharing its results
- * (summary copied, reused_from = its seq): returns 1 and its id in source_id. Otherwise the
- * key is recorded on the job and 0 is returned. -1 on a store error. */
+ * the signals in need (SRV_KEEP_ALL: every one). When a result set with that key holds at
+ * least those signals, this one succeeds at once referring to it (no copy; reused_from =
+ * the job that computed it): returns 1 and that job's id in source_id ("" when it is gone).
+ * Else, when another job with that key runs under a live claim and will store at least
+ * those signals (a twin in flight, its key recorded first), returns 2 and the twin's id in
+ * source_id, recording nothing: wait until it is no longer running, then ask again.
+ * Otherwise the key is recorded on the job (it runs) and 0 is returned. The decision is
+ * serialised per key (SQLite: the one writer; PostgreSQL: an advisory lock), so of twins
+ * posted together one runs. A set deleted under the reuse (PostgreSQL) is retried. -1 on a
+ * store error. */
 int srv_store_reuse(srv_store *st, const char *id, long long claim, const char *physics,
                     unsigned long long need, const char *finished_at, char source_id[40]);
 /* Bytes of the database (SQLite page_count x page_size; PostgreSQL pg_database_size). */

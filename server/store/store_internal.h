@@ -77,12 +77,12 @@ int srv_store_claim_one_(srv_store *st, const char *where, const char *id,
 /* The SQL of "lease_until" for a claim now: now_ms + this node's lease (a literal). */
 void srv_store_lease_sql_(srv_store *st, srv_db *db, char *buf, size_t len);
 
-/* Inside a write transaction on db: for each job of `select_sql` (one parameter ?1: text
- * when text is not NULL, else num; the jobs about to be deleted) whose results other jobs
- * outside that set reuse, moves its results and TSA rows to the first such job and points
- * the others at it. 0 or -1. */
-int srv_store_handover_(srv_store *st, srv_db *db, const char *select_sql, const char *text,
-                        long long num);
+/* Inside a write transaction on db: deletes the jobs `where` picks (SQL after WHERE with
+ * one parameter ?1: text when text is not NULL, else num) and then every result set of
+ * theirs that no other job refers to, with its results and TSA. No scan per deleted row:
+ * two index range scans and one lookup per set. Jobs deleted, or -1 (logged). */
+long long srv_store_delete_jobs_(srv_store *st, srv_db *db, const char *where,
+                                 const char *text, long long num);
 /* A job's summary JSON in the summary column: deflated (zlib) as a BLOB of 4 bytes of its
  * length (little-endian) and the stream, ~4x smaller than the text (41 kB -> 10 kB with
  * every signal's diagnostics); a TEXT value (SQLite rows written before) is read as it is.

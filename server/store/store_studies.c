@@ -10,10 +10,11 @@
  * round robin between studies by study_seq (index jobs_queue (state, study_seq, seq) makes
  * each pick an index range scan); on PostgreSQL the pick skips rows other nodes are
  * claiming (FOR UPDATE SKIP LOCKED).
- * Reuse: jobs carry a physics key (SHA-256 of the canonical input without the label); a
- * job whose key matches a succeeded job that ran itself and kept what it needs shares its
- * stored results (reused_from) instead of running. Blob reads resolve reused_from
- * (store.c), and deleting a job others reuse hands its results over to one of them. */
+ * Reuse: jobs carry a physics key (SHA-256 of the canonical input without the label), and
+ * so does the result set a job stores when it succeeds; a job whose key matches a set that
+ * kept what it needs refers to that set (jobs.result_seq) instead of running, and a twin
+ * of a job still running waits for it (srv_store_reuse returns 2). Deleting jobs deletes
+ * the sets no job refers to any more (srv_store_delete_jobs_): nothing is handed over. */
 #include "store_internal.h"
 #include "util.h"
 #include <stdint.h>
@@ -313,79 +314,57 @@ int srv_store_study_cancelled(srv_store *st, long long seq) {
     return ret;
 }
 
-int srv_store_handover_(srv_store *st, srv_db *db, const char *select_sql, const char *text,
-                        long long num) {
-    if (srv_db_exec(db, "CREATE TEMP TABLE IF NOT EXISTS gone (seq BIGINT PRIMARY KEY); "
-                        "DELETE FROM gone") != 0) {
-        log_db(st, db, "handover");
+/* Deletes the result sets of gone_sets that no job refers to any more (their results and
+ * TSA rows go with them: ON DELETE CASCADE). On PostgreSQL a reuse on another node may
+ * have referred to one since this statement's snapshot: its foreign key then fails the
+ * delete (23503), which is undone to a savepoint and run again with a new snapshot that
+ * sees the reference and keeps that set. 0 or -1. */
+static int drop_unreferenced_sets(srv_store *st, srv_db *db) {
+    static const char del[] = "DELETE FROM result_sets WHERE seq IN (SELECT seq FROM gone_sets) "
+                              "AND NOT EXISTS (SELECT 1 FROM jobs j WHERE j.result_seq = "
+                              "result_sets.seq)";
+    for (int attempt = 0; attempt < 20; attempt++) {
+        if (srv_db_exec(db, "SAVEPOINT sets") != 0) break;
+        if (run(q(db, del, "")) >= 0) return srv_db_exec(db, "RELEASE SAVEPOINT sets");
+        int f = srv_db_failure(db);
+        if (f != SRV_DB_FAIL_FOREIGN && f != SRV_DB_FAIL_RETRY) break;
+        if (srv_db_exec(db, "ROLLBACK TO SAVEPOINT sets") != 0) break;
+    }
+    log_db(st, db, "delete result sets");
+    return -1;
+}
+
+long long srv_store_delete_jobs_(srv_store *st, srv_db *db, const char *where,
+                                 const char *text, long long num) {
+    if (srv_db_exec(db, "CREATE TEMP TABLE IF NOT EXISTS gone_sets (seq BIGINT PRIMARY KEY); "
+                        "DELETE FROM gone_sets") != 0) {
+        log_db(st, db, "delete");
         return -1;
     }
     char sql[512];
-    snprintf(sql, sizeof sql, "INSERT INTO gone (seq) %s", select_sql);
-    srv_stmt *s = NULL, *pairs = NULL;
-    int ret = -1;
-    if (run(text ? q(db, sql, "s", text) : q(db, sql, "i", num)) < 0) goto done;
-    pairs = srv_db_prepare(db,
-                           "SELECT seq, heir FROM (SELECT g.seq AS seq, (SELECT min(j.seq) "
-                           "FROM jobs j WHERE j.reused_from = g.seq AND j.seq NOT IN (SELECT "
-                           "seq FROM gone)) AS heir FROM gone g) AS p WHERE heir IS NOT NULL");
-    if (!pairs) goto done;
-    static const char *const moves[] = {
-        "UPDATE results SET job_seq = ?2 WHERE job_seq = ?1",
-        "UPDATE tsa SET job_seq = ?2 WHERE job_seq = ?1",
-        "UPDATE jobs SET reused_from = NULL, keep = (SELECT keep FROM jobs WHERE seq = ?1) "
-        "WHERE seq = ?2",
-        "UPDATE jobs SET reused_from = ?2 WHERE reused_from = ?1 AND seq <> ?2 AND seq NOT IN "
-        "(SELECT seq FROM gone)",
-    };
-    /* Collect the pairs first: the moves change what the pair query reads. */
-    long long (*pv)[2] = NULL;
-    size_t np = 0, cap = 0;
-    int rc;
-    while ((rc = srv_stmt_step(pairs)) == SRV_DB_ROW) {
-        if (np == cap) {
-            cap = cap ? cap * 2 : 16;
-            void *nv = realloc(pv, cap * sizeof *pv);
-            if (!nv) break;
-            pv = nv;
-        }
-        pv[np][0] = srv_stmt_col_int(pairs, 0);
-        pv[np][1] = srv_stmt_col_int(pairs, 1);
-        np++;
+    snprintf(sql, sizeof sql,
+             "INSERT INTO gone_sets (seq) SELECT DISTINCT result_seq FROM jobs WHERE %s AND "
+             "result_seq IS NOT NULL",
+             where);
+    long long ch = run(text ? q(db, sql, "s", text) : q(db, sql, "i", num));
+    if (ch >= 0) {
+        snprintf(sql, sizeof sql, "DELETE FROM jobs WHERE %s", where);
+        ch = run(text ? q(db, sql, "s", text) : q(db, sql, "i", num));
     }
-    if (rc != SRV_DB_DONE) {
-        free(pv);
-        goto done;
+    if (ch < 0) {
+        log_db(st, db, "delete");
+        return -1;
     }
-    ret = 0;
-    for (size_t i = 0; i < np && ret == 0; i++)
-        for (size_t m = 0; m < sizeof moves / sizeof moves[0] && ret == 0; m++)
-            if (run(q(db, moves[m], "ii", pv[i][0], pv[i][1])) < 0) ret = -1;
-    free(pv);
-done:
-    if (ret < 0) log_db(st, db, "handover");
-    srv_stmt_free(s);
-    srv_stmt_free(pairs);
-    return ret;
+    return drop_unreferenced_sets(st, db) == 0 ? ch : -1;
 }
 
 int srv_store_study_delete(srv_store *st, long long seq) {
     srv_db *db = w_begin(st, 1);
     if (!db) return -1;
     int ret = -1;
-    if (srv_store_handover_(st, db, "SELECT seq FROM jobs WHERE study_seq = ?1", NULL, seq) !=
-        0)
-        goto done;
-    static const char *const dels[] = {
-        "DELETE FROM results WHERE job_seq IN (SELECT seq FROM jobs WHERE study_seq = ?)",
-        "DELETE FROM tsa WHERE job_seq IN (SELECT seq FROM jobs WHERE study_seq = ?)",
-        "DELETE FROM jobs WHERE study_seq = ?",
-    };
-    for (size_t i = 0; i < sizeof dels / sizeof dels[0]; i++)
-        if (exec1(st, db, dels[i], seq, NULL) < 0) goto done;
-    ret = exec1(st, db, "DELETE FROM studies WHERE seq = ?", seq, NULL);
+    if (srv_store_delete_jobs_(st, db, "study_seq = ?1", NULL, seq) >= 0)
+        ret = exec1(st, db, "DELETE FROM studies WHERE seq = ?", seq, NULL);
     if (ret > 1) ret = 1;
-done:
     w_end(st, db, 1, ret >= 0);
     return ret;
 }
@@ -429,10 +408,12 @@ int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
 
 /* The columns of one study job row: seq, id, state, index, summary (only for a succeeded row
  * without an indicator vector), indicator vector. ?1 the study, ?2 with_summary. */
+/* The summary and indicators are the job's result set's. */
 #define STUDY_JOB_COLS                                                                        \
-    "SELECT seq, id, state, study_index, CASE WHEN ?2 <> 0 AND state = 'succeeded' AND "      \
-    "indicators IS NULL THEN summary END, CASE WHEN ?2 <> 0 AND state = 'succeeded' THEN "    \
-    "indicators END FROM jobs WHERE study_seq = ?1 "
+    "SELECT j.seq, j.id, j.state, j.study_index, CASE WHEN ?2 <> 0 AND j.state = "           \
+    "'succeeded' AND r.indicators IS NULL THEN r.summary END, CASE WHEN ?2 <> 0 AND "         \
+    "j.state = 'succeeded' THEN r.indicators END FROM jobs j LEFT JOIN result_sets r ON "     \
+    "r.seq = j.result_seq WHERE j.study_seq = ?1 "
 
 /* Appends the rows of s to *v (cap, count *k): 0 when all were read, -1. */
 static int read_study_jobs(srv_stmt *s, srv_study_job **v, size_t *cap, size_t *k) {
@@ -506,47 +487,101 @@ void srv_study_jobs_free(srv_study_job *j, size_t n) {
     free(j);
 }
 
-int srv_store_reuse(srv_store *st, const char *id, long long claim, const char *physics,
-                    unsigned long long need, const char *finished_at, char source_id[40]) {
+/* The advisory lock key of a physics key (FNV-1a, 64 bits): PostgreSQL serialises the
+ * reuse decisions of one key with it (SQLite: the one-writer lock does). */
+static long long physics_lock_key(const char *physics) {
+    uint64_t h = 1469598103934665603ULL;
+    for (const unsigned char *p = (const unsigned char *)physics; *p; p++)
+        h = (h ^ *p) * 1099511628211ULL;
+    long long k;
+    memcpy(&k, &h, sizeof k);
+    return k;
+}
+
+/* "signals `have` (a keep column: NULL all) cover ?2, the need (-1: all)". */
+#define COVERS(have) "(" have " IS NULL OR (?2 <> -1 AND (" have " & ?2) = ?2))"
+
+/* One try of srv_store_reuse in one transaction: 1, 0, 2 as there, -1 with *retry set when
+ * a set it referred to was deleted meanwhile (PostgreSQL: the foreign key failed). */
+static int reuse_once(srv_store *st, const char *id, long long claim, const char *physics,
+                      unsigned long long need, const char *finished_at, char source_id[40],
+                      int *retry) {
     srv_db *db = w_begin(st, 1);
     if (!db) return -1;
     int ret = -1;
-    long long src = 0;
-    /* keep NULL: the job stored every signal. */
-    srv_stmt *s = q(db,
-                    "SELECT seq, id FROM jobs WHERE physics = ?1 AND state = 'succeeded' "
-                    "AND reused_from IS NULL AND id <> ?3 AND (keep IS NULL OR "
-                    "(?2 <> -1 AND (keep & ?2) = ?2)) ORDER BY seq LIMIT 1",
-                    "sis", physics, (long long)need, id);
+    long long set = 0, origin = 0;
+    srv_stmt *s = NULL;
+    if (srv_db_kind(db) == SRV_DB_PG &&
+        run(q(db, "SELECT pg_advisory_xact_lock(CAST(? AS BIGINT))", "i",
+              physics_lock_key(physics))) < 0)
+        goto done;
+    s = q(db,
+          "SELECT seq, origin, coalesce((SELECT id FROM jobs WHERE seq = r.origin), '') FROM "
+          "result_sets r WHERE physics = ?1 AND " COVERS("keep") " ORDER BY seq LIMIT 1",
+          "si", physics, (long long)need);
     int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
     if (rc == SRV_DB_ROW) {
-        src = srv_stmt_col_int(s, 0);
-        copy_text(s, 1, source_id, 40);
-    } else if (rc != SRV_DB_DONE) {
-        goto done;
+        set = srv_stmt_col_int(s, 0);
+        origin = srv_stmt_col_int(s, 1);
+        copy_text(s, 2, source_id, 40);
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
     }
+    if (rc != SRV_DB_DONE) goto done;
     srv_stmt_free(s);
     s = NULL;
+    if (!set) {
+        /* A twin in flight: running under a live claim, its key recorded before this one. */
+        char sql[600];
+        snprintf(sql, sizeof sql,
+                 "SELECT id FROM jobs WHERE state = 'running' AND physics = ?1 AND "
+                 "id <> ?3 AND " COVERS("keep") " AND lease_until > %s ORDER BY seq LIMIT 1",
+                 srv_db_now_ms(db));
+        s = q(db, sql, "sis", physics, (long long)need, id);
+        rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
+        if (rc == SRV_DB_ROW) {
+            copy_text(s, 0, source_id, 40);
+            ret = 2;
+        } else if (rc != SRV_DB_DONE) {
+            goto done;
+        }
+        srv_stmt_free(s);
+        s = NULL;
+        if (ret == 2) goto done;
+    }
     long long ch;
-    if (src)
+    if (set)
         ch = run(q(db,
-                   "UPDATE jobs SET (state, progress, finished_at, summary, run_seconds, "
-                   "n_samples, t0, fs, keep, error, indicators) = (SELECT 'succeeded', 1, ?1, "
-                   "summary, 0, n_samples, t0, fs, keep, NULL, indicators FROM jobs WHERE "
-                   "seq = ?2), reused_from = ?2, physics = ?3, lease_until = NULL "
-                   "WHERE id = ?4 AND state = 'running' AND node = ?5 AND attempts = ?6",
-                   "sisssi", finished_at, src, physics, id, st->node, claim));
+                   "UPDATE jobs SET state = 'succeeded', progress = 1, finished_at = ?1, "
+                   "run_seconds = 0, error = NULL, result_seq = ?2, reused_from = ?3, "
+                   "physics = ?4, keep = NULL, lease_until = NULL WHERE id = ?5 AND "
+                   "state = 'running' AND node = ?6 AND attempts = ?7",
+                   "siisssi", finished_at, set, origin, physics, id, st->node, claim));
     else
         ch = run(q(db,
-                   "UPDATE jobs SET physics = ?1 WHERE id = ?2 AND state = 'running' AND "
-                   "node = ?3 AND attempts = ?4",
-                   "sssi", physics, id, st->node, claim));
-    if (ch < 0) goto done;
-    ret = src && ch == 1 ? 1 : 0;
+                   "UPDATE jobs SET physics = ?1, keep = CASE WHEN ?2 = -1 THEN NULL ELSE "
+                   "?2 END WHERE id = ?3 AND state = 'running' AND node = ?4 AND "
+                   "attempts = ?5",
+                   "sissi", physics, (long long)need, id, st->node, claim));
+    if (ch < 0) {
+        *retry = set && srv_db_failure(db) == SRV_DB_FAIL_FOREIGN;
+        goto done;
+    }
+    ret = set && ch == 1 ? 1 : 0;
 done:
-    if (ret < 0) log_db(st, db, "reuse");
+    if (ret < 0 && !*retry) log_db(st, db, "reuse");
     srv_stmt_free(s);
     w_end(st, db, 1, ret >= 0);
+    return ret;
+}
+
+int srv_store_reuse(srv_store *st, const char *id, long long claim, const char *physics,
+                    unsigned long long need, const char *finished_at, char source_id[40]) {
+    int ret = -1, retry = 1;
+    for (int attempt = 0; attempt < 5 && ret < 0 && retry; attempt++) {
+        retry = 0;
+        source_id[0] = 0;
+        ret = reuse_once(st, id, claim, physics, need, finished_at, source_id, &retry);
+    }
     return ret;
 }
 

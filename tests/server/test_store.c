@@ -127,6 +127,31 @@ static int has_results(srv_store *st, const char *id, float tag) {
     return ok;
 }
 
+/* The one count of a query on the suite's database (a connection of its own), -1. */
+static long long count_rows(const char *sql) {
+    char err[512];
+    srv_db *db = srv_db_open(where_of_test, err, sizeof err);
+    if (!db) return -1;
+    long long n = -1;
+    srv_stmt *s = srv_db_prepare(db, sql);
+    if (s && srv_stmt_step(s) == SRV_DB_ROW) n = srv_stmt_col_int(s, 0);
+    srv_stmt_free(s);
+    srv_db_close(db);
+    return n;
+}
+/* No result set without a job referring to it, no results or TSA without their set. */
+static void no_leak(void) {
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets r WHERE NOT EXISTS (SELECT 1 "
+                            "FROM jobs j WHERE j.result_seq = r.seq)"),
+                 0);
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM results r WHERE NOT EXISTS (SELECT 1 FROM "
+                            "result_sets s WHERE s.seq = r.set_seq)"),
+                 0);
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM tsa t WHERE NOT EXISTS (SELECT 1 FROM "
+                            "result_sets s WHERE s.seq = t.set_seq)"),
+                 0);
+}
+
 static void basics(srv_store *st) {
     char id[40];
     for (int i = 0; i < 5; i++) {
@@ -802,35 +827,33 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
     CHECK(sa.n == 1 && !strcmp(sa.ids[0], ids[4]));
     srv_job_row_clear(&r0);
     srv_job_row_clear(&r1);
-    /* deleting study1 (ids[0], the source): its results go to the first job reusing them,
-     * ids[1] of study2, and "heir" points there */
+    /* deleting study1 (ids[0], the source): the jobs reusing its results keep them (the
+     * set lives while a job refers to it); nothing is handed over, reused_from stays */
+    CHECK(srv_store_get(a, ids[0], 0, &r0) == SRV_OK);
+    long long seq0 = r0.seq;
+    srv_job_row_clear(&r0);
     CHECK_EQ_INT(srv_store_study_delete(a, s1), 1);
     CHECK_EQ_INT(srv_store_study_delete(a, s1), 0);
     CHECK(srv_store_get(a, ids[0], 0, &r0) == SRV_NOTFOUND);
-    CHECK(srv_store_get(a, ids[1], 0, &r1) == SRV_OK && r1.reused_from == 0);
-    CHECK(srv_store_get(a, "heir", 0, &r0) == SRV_OK && r0.reused_from == r1.seq);
-    CHECK_MSG(has_results(a, ids[1], 5.0f) && has_results(a, "heir", 5.0f),
-              "[%s] results not handed over", engine);
-    CHECK(has_results(a, ids[3], 6.0f)); /* ids[2]'s, handed to its reuser */
-    srv_job_row_clear(&r0);
+    CHECK(srv_store_get(a, ids[1], 0, &r1) == SRV_OK && r1.reused_from == seq0);
     srv_job_row_clear(&r1);
-    /* a new job reuses the new owner; deleting study2 hands them to "heir" */
+    CHECK_MSG(has_results(a, ids[1], 5.0f) && has_results(a, "heir", 5.0f),
+              "[%s] results lost with their source", engine);
+    CHECK(has_results(a, ids[3], 6.0f)); /* ids[2]'s, still there for its reuser */
+    /* a new job reuses them: their first job is gone (source_id ""), the set is not */
     CHECK(insert(a, "heir2", "{}", NULL, NULL) == SRV_OK);
     CHECK(srv_store_claim(a, "heir2", T, &req, &len, &ch) == 1);
     free(req);
-    CHECK(srv_store_reuse(a, "heir2", ch, "phys-1", SRV_KEEP_ALL, T, src) == 1 &&
-          !strcmp(src, ids[1]));
+    CHECK(srv_store_reuse(a, "heir2", ch, "phys-1", SRV_KEEP_ALL, T, src) == 1 && !src[0]);
     CHECK_EQ_INT(srv_store_study_delete(a, s2), 1);
-    CHECK(srv_store_get(a, "heir", 0, &r0) == SRV_OK && r0.reused_from == 0);
-    CHECK(srv_store_get(a, "heir2", 0, &r1) == SRV_OK && r1.reused_from == r0.seq);
     CHECK(has_results(a, "heir", 5.0f) && has_results(a, "heir2", 5.0f));
-    srv_job_row_clear(&r0);
-    srv_job_row_clear(&r1);
-    /* a single job deleted: its reuser keeps the results */
+    /* a single job deleted: the other keeps the results; the last one takes the set */
     CHECK_EQ_INT(srv_store_delete(a, "heir"), 1);
-    CHECK(srv_store_get(a, "heir2", 0, &r1) == SRV_OK && r1.reused_from == 0);
-    srv_job_row_clear(&r1);
     CHECK(has_results(a, "heir2", 5.0f));
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets WHERE physics = 'phys-1'"), 1);
+    CHECK_EQ_INT(srv_store_delete(a, "heir2"), 1);
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets WHERE physics = 'phys-1'"), 0);
+    no_leak();
 }
 
 static void count_recovered(const char *id, void *ctx) {
