@@ -856,6 +856,212 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
     no_leak();
 }
 
+/* ---- result sets (issue 20) ---- */
+
+/* A single job, claimed by st, that ran and stored results tagged `tag` under key physics. */
+static void ran_job(srv_store *st, const char *id, const char *physics, float tag) {
+    char *req = NULL, src[40];
+    size_t len;
+    long long claim = 0;
+    CHECK(insert(st, id, "{}", NULL, NULL) == SRV_OK);
+    CHECK(srv_store_claim(st, id, T, &req, &len, &claim) == 1);
+    free(req);
+    CHECK(srv_store_reuse(st, id, claim, physics, SRV_KEEP_ALL, T, src) == 0);
+    CHECK(succeed_ind(st, id, claim, tag, SRV_KEEP_ALL, IND, 3) == 1);
+}
+
+/* A single job claimed by st (running); its claim. */
+static long long claimed_job(srv_store *st, const char *id) {
+    char *req = NULL;
+    size_t len;
+    long long claim = 0;
+    CHECK(insert(st, id, "{}", NULL, NULL) == SRV_OK);
+    CHECK(srv_store_claim(st, id, T, &req, &len, &claim) == 1);
+    free(req);
+    return claim;
+}
+
+enum { RACE_REUSERS = 6, RACE_TRIALS = 40 };
+typedef struct {
+    srv_store *st;
+    pthread_barrier_t *go;
+    char physics[32], src[40], ids[RACE_REUSERS][40];
+    long long claims[RACE_REUSERS];
+    int rc[RACE_REUSERS], deleted;
+} sets_race;
+static void *race_delete(void *p) {
+    sets_race *r = p;
+    pthread_barrier_wait(r->go);
+    r->deleted = srv_store_delete(r->st, r->src);
+    return NULL;
+}
+static void *race_reuse(void *p) {
+    sets_race *r = p;
+    pthread_barrier_wait(r->go);
+    for (int i = 0; i < RACE_REUSERS; i++) {
+        char src[40];
+        r->rc[i] = srv_store_reuse(r->st, r->ids[i], r->claims[i], r->physics, SRV_KEEP_ALL, T,
+                                   src);
+    }
+    return NULL;
+}
+
+/* Deletes of a source racing reuses of it on another node (issue 20's orphans): every
+ * reuse either refers to the set, whose results stay readable, or finds none and runs. */
+static void sets_delete_races(srv_store *a, srv_store *b) {
+    int reused = 0, ran = 0, bad = 0;
+    pthread_barrier_t go;
+    pthread_barrier_init(&go, NULL, 2);
+    for (int t = 0; t < RACE_TRIALS; t++) {
+        sets_race r;
+        memset(&r, 0, sizeof r);
+        r.go = &go;
+        snprintf(r.physics, sizeof r.physics, "race-%d", t);
+        snprintf(r.src, sizeof r.src, "race-src-%d", t);
+        ran_job(a, r.src, r.physics, (float)(100 + t));
+        for (int i = 0; i < RACE_REUSERS; i++) {
+            snprintf(r.ids[i], sizeof r.ids[i], "race-%d-%d", t, i);
+            r.claims[i] = claimed_job(b, r.ids[i]);
+        }
+        sets_race ra = r, rb = r;
+        ra.st = a;
+        rb.st = b;
+        pthread_t td, tr;
+        pthread_create(&td, NULL, race_delete, &ra);
+        pthread_create(&tr, NULL, race_reuse, &rb);
+        pthread_join(td, NULL);
+        pthread_join(tr, NULL);
+        CHECK_EQ_INT(ra.deleted, 1);
+        for (int i = 0; i < RACE_REUSERS; i++) {
+            char st[16];
+            state_of(a, r.ids[i], st);
+            if (rb.rc[i] == 1 && !strcmp(st, "succeeded") && has_results(a, r.ids[i],
+                                                                          (float)(100 + t)))
+                reused++;
+            else if ((rb.rc[i] == 0 || rb.rc[i] == 2) && !strcmp(st, "running"))
+                ran++; /* found no set: runs (0), or waits for the first of them that runs (2) */
+            else
+                bad++;
+        }
+        for (int i = 0; i < RACE_REUSERS; i++) CHECK_EQ_INT(srv_store_delete(a, r.ids[i]), 1);
+    }
+    pthread_barrier_destroy(&go);
+    CHECK_MSG(bad == 0, "[%s] %d reuses neither readable nor running", engine, bad);
+    /* orphans: succeeded jobs whose set is missing */
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM jobs j WHERE state = 'succeeded' AND NOT "
+                            "EXISTS (SELECT 1 FROM result_sets s WHERE s.seq = j.result_seq)"),
+                 0);
+    no_leak();
+    printf("[%s] delete during reuse: %d trials, %d reused, %d found no set (run or wait)\n",
+           engine, RACE_TRIALS, reused, ran);
+}
+
+/* Twins in flight: the second waits while the first runs, then reuses or runs itself. */
+static void sets_twins(srv_store *a, srv_store *b) {
+    char src[40];
+    long long c1 = claimed_job(a, "twin-1"), c2 = claimed_job(b, "twin-2");
+    long long c3 = claimed_job(b, "twin-3");
+    CHECK(srv_store_reuse(a, "twin-1", c1, "twin", SRV_KEEP_ALL, T, src) == 0);
+    CHECK(srv_store_reuse(b, "twin-2", c2, "twin", SRV_KEEP_ALL, T, src) == 2 &&
+          !strcmp(src, "twin-1"));
+    /* a twin that will store fewer signals than needed is no twin */
+    long long c4 = claimed_job(b, "twin-4");
+    CHECK(srv_store_reuse(b, "twin-4", c4, "twin-part", 1, T, src) == 0);
+    CHECK(srv_store_reuse(b, "twin-3", c3, "twin-part", SRV_KEEP_ALL, T, src) == 0);
+    CHECK(succeed(a, "twin-1", c1, 7.0f, SRV_KEEP_ALL) == 1);
+    CHECK(srv_store_reuse(b, "twin-2", c2, "twin", SRV_KEEP_ALL, T, src) == 1 &&
+          !strcmp(src, "twin-1") && has_results(a, "twin-2", 7.0f));
+    /* the first one fails: the waiting one runs */
+    long long c5 = claimed_job(a, "twin-5"), c6 = claimed_job(b, "twin-6");
+    CHECK(srv_store_reuse(a, "twin-5", c5, "twin-f", SRV_KEEP_ALL, T, src) == 0);
+    CHECK(srv_store_reuse(b, "twin-6", c6, "twin-f", SRV_KEEP_ALL, T, src) == 2);
+    CHECK(srv_store_end(a, "twin-5", c5, "failed", "boom", T, 0) == 1);
+    CHECK(srv_store_reuse(b, "twin-6", c6, "twin-f", SRV_KEEP_ALL, T, src) == 0);
+    const char *all[] = {"twin-1", "twin-2", "twin-3", "twin-4", "twin-5", "twin-6"};
+    for (size_t i = 0; i < sizeof all / sizeof all[0]; i++)
+        CHECK_EQ_INT(srv_store_delete(a, all[i]), 1);
+    no_leak();
+}
+
+/* A reusing row holds no summary or indicators: its bytes are bounded whatever the
+ * summary's size; a study's job is not deleted alone. */
+static void sets_row_size(srv_store *a, srv_store *b) {
+    ran_job(a, "size-src", "size", 9.0f);
+    long long seq = study(a, "sizestudy", 1, 0), sseq, index, claim;
+    char id[40], src[40];
+    CHECK(srv_store_claim_next(b, 0, T, id, &sseq, &index, &claim) == 1 && sseq == seq);
+    CHECK(srv_store_reuse(b, id, claim, "size", 3, T, src) == 1 && !strcmp(src, "size-src"));
+    CHECK(has_results(a, id, 9.0f));
+    char sql[800];
+    snprintf(sql, sizeof sql,
+             "SELECT CAST(coalesce(length(summary), 0) + coalesce(length(indicators), 0) AS "
+             "BIGINT) FROM jobs WHERE id = '%s'",
+             id);
+    CHECK_EQ_INT(count_rows(sql), 0);
+    snprintf(sql, sizeof sql,
+             "SELECT CAST(length(id) + length(state) + length(label) + length(created_at) + "
+             "coalesce(length(started_at), 0) + coalesce(length(finished_at), 0) + "
+             "length(request) + length(input) + coalesce(length(physics), 0) + "
+             "coalesce(length(node), 0) + coalesce(length(error), 0) AS BIGINT) FROM jobs "
+             "WHERE id = '%s'",
+             id);
+    long long bytes = count_rows(sql);
+    CHECK_MSG(bytes > 0 && bytes < 512, "[%s] a reusing row holds %lld bytes of text", engine,
+              bytes);
+    CHECK_EQ_INT(srv_store_delete(a, id), SRV_STORE_STUDY_JOB);
+    char st[16];
+    CHECK(!strcmp(state_of(a, id, st), "succeeded"));
+    CHECK_EQ_INT(srv_store_study_delete(a, seq), 1);
+    CHECK(has_results(a, "size-src", 9.0f));
+    CHECK_EQ_INT(srv_store_delete(a, "size-src"), 1);
+    no_leak();
+}
+
+/* A big study deleted whole: every job, every set only it referred to, and nothing else. */
+enum { BIG_JOBS = 20000 };
+static void sets_big_delete(srv_store *a) {
+    long long seq = study(a, "hugestudy", BIG_JOBS, 0);
+    char sql[1000];
+    /* even jobs ran (a set each, one record), odd ones reuse the set of job 0, and so does
+     * one job outside: made in SQL (claiming 20 000 jobs one by one is not the point) */
+    const char *setup[] = {
+        "INSERT INTO result_sets (origin, physics, n_samples) SELECT seq, 'huge-' || "
+        "CAST(study_index AS TEXT), 1 FROM jobs WHERE study_seq = %lld AND study_index %% 2 = 0",
+        "INSERT INTO results (set_seq, signal, kind, data) SELECT r.seq, 0, 0, j.request FROM "
+        "result_sets r JOIN jobs j ON j.seq = r.origin WHERE j.study_seq = %lld",
+        "UPDATE jobs SET state = 'succeeded', result_seq = (SELECT r.seq FROM result_sets r "
+        "WHERE r.origin = jobs.seq) WHERE study_seq = %lld AND study_index %% 2 = 0",
+        "UPDATE jobs SET state = 'succeeded', result_seq = (SELECT r.seq FROM result_sets r "
+        "WHERE r.physics = 'huge-0') WHERE study_seq = %lld AND study_index %% 2 = 1",
+    };
+    char err[512];
+    srv_db *db = srv_db_open(where_of_test, err, sizeof err);
+    CHECK(db != NULL);
+    for (size_t i = 0; db && i < sizeof setup / sizeof setup[0]; i++) {
+        snprintf(sql, sizeof sql, setup[i], seq);
+        CHECK_MSG(srv_db_exec(db, sql) == 0, "[%s] %s: %s", engine, sql, srv_db_errmsg(db));
+    }
+    srv_db_close(db);
+    char src[40];
+    long long claim = claimed_job(a, "huge-keep");
+    CHECK(srv_store_reuse(a, "huge-keep", claim, "huge-0", SRV_KEEP_ALL, T, src) == 1);
+    snprintf(sql, sizeof sql, "SELECT count(*) FROM jobs WHERE study_seq = %lld", seq);
+    CHECK_EQ_INT(count_rows(sql), BIG_JOBS);
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets WHERE physics LIKE 'huge-%'"),
+                 BIG_JOBS / 2);
+    CHECK_EQ_INT(srv_store_study_delete(a, seq), 1);
+    CHECK_EQ_INT(count_rows(sql), 0);
+    /* the set "huge-keep" refers to stays, nothing else */
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets WHERE physics LIKE 'huge-%'"),
+                 1);
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM results r JOIN result_sets s ON s.seq = "
+                            "r.set_seq WHERE s.physics = 'huge-0'"),
+                 1);
+    no_leak();
+    CHECK_EQ_INT(srv_store_delete(a, "huge-keep"), 1);
+    no_leak();
+}
+
 static void count_recovered(const char *id, void *ctx) {
     (void)id;
     (*(int *)ctx)++;
@@ -873,6 +1079,10 @@ static void suite(const char *where) {
     leases(a, b);
     big_study(a);
     studies_and_reuse(a, b);
+    sets_delete_races(a, b);
+    sets_twins(a, b);
+    sets_row_size(a, b);
+    sets_big_delete(a);
     srv_store *c = open_node(where, "nodeC", 0.1);
     attempts_limit(c);
     srv_store_close(c);
