@@ -45,7 +45,7 @@ bad=$(q "SELECT count(*) FROM jobs WHERE state <> 'succeeded' OR attempts <> 1")
 one=$(q "SELECT id FROM jobs ORDER BY seq LIMIT 1")
 http GET "$(node_url a)/v1/jobs/$one/signals"
 nsig=$(jq_ "$body" "json_array_length(j->'signals')")
-bad=$(q "SELECT count(*) FROM jobs j WHERE (SELECT count(*) FROM results r WHERE r.job_seq = j.seq AND r.kind = 0) <> $nsig")
+bad=$(q "SELECT count(*) FROM jobs j WHERE (SELECT count(*) FROM results r WHERE r.set_seq = j.result_seq AND r.kind = 0) <> $nsig")
 [ "$bad" = 0 ] || fail "$bad job(s) without exactly $nsig kept records"
 
 # Work per node: the store's count against /v1/nodes (each node's own counter).

@@ -208,6 +208,29 @@ static void test_expansion(void) {
         cJSON_GetObjectItemCaseSensitive(in, "output"), "noise");
     CHECK_EQ_INT(jnum(noise, "seed"), 2);
     cJSON_Delete(j);
+    /* A study's job, or its baseline's, is deleted with its study only: 409 naming it. */
+    const char *alone[2] = {job, ""};
+    char base_job[64] = "";
+    snprintf(p, sizeof p, "/v1/studies/%s/table?format=json&signals=dte&indicators=rms", id);
+    t = get_json(p, NULL);
+    row = cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(t, "data"), 0);
+    if (cJSON_IsArray(row))
+        snprintf(base_job, sizeof base_job, "%s", cJSON_GetArrayItem(row, 0)->valuestring);
+    cJSON_Delete(t);
+    alone[1] = base_job;
+    for (int k = 0; k < 2; k++) {
+        snprintf(p, sizeof p, "/v1/jobs/%s", alone[k]);
+        CHECK_EQ_INT(http("DELETE", p, NULL, &r), 409);
+        CHECK_MSG(r.body && strstr(r.body, id) && strstr(r.body, "delete the study"),
+                  "409 body: %s", r.body ? r.body : "(none)");
+        free(r.body);
+        long gone;
+        cJSON_Delete(get_json(p, &gone));
+        CHECK_EQ_INT(gone, 200);
+    }
+    s = study(id);
+    CHECK_EQ_INT(jobs_count(s, "total"), 26);
+    cJSON_Delete(s);
     /* Delete: the study and its jobs are gone. */
     snprintf(p, sizeof p, "/v1/studies/%s", id);
     CHECK_EQ_INT(http("DELETE", p, NULL, &r), 204);
@@ -572,7 +595,7 @@ static int run_single(const char *body, char id[64]) {
 
 static void test_reuse(void) {
     /* The same physics under another label runs no simulation and serves the same record;
-     * deleting the job that ran hands its results to the one that reused them. */
+     * deleting the job that ran leaves them to the one that reused them. */
     char a[64], b[64];
     CHECK(run_single("{\"scenario\": \"local\", \"label\": \"first\", " SHORT "}", a) == 0);
     double before = simulations();
@@ -596,9 +619,46 @@ static void test_reuse(void) {
     snprintf(p, sizeof p, "/v1/jobs/%s/tsa/dte", b);
     resp rt;
     long tst = http("GET", p, NULL, &rt);
-    CHECK_MSG(tst == 200, "tsa after handover: %ld", tst);
+    CHECK_MSG(tst == 200, "tsa after its source was deleted: %ld", tst);
     free(rt.body);
     free(ra.body), free(rb.body), free(rc.body);
+    /* Twins posted together simulate once: the second waits for the first (or comes after
+     * it) and reuses its results; both serve the same record. */
+    before = simulations();
+    const char *twin = "{\"scenario\": \"local\", \"output\": {\"duration\": 0.3, "
+                       "\"discard\": 0.1, \"sample_rate\": 10000, \"noise\": {\"snr_db\": "
+                       "30, \"seed\": 4242}}}";
+    char t1[64] = "", t2[64] = "";
+    resp p1, p2;
+    CHECK_EQ_INT(http("POST", "/v1/jobs", twin, &p1), 202);
+    CHECK_EQ_INT(http("POST", "/v1/jobs", twin, &p2), 202);
+    cJSON *j1 = p1.body ? cJSON_Parse(p1.body) : NULL, *j2 = p2.body ? cJSON_Parse(p2.body) : NULL;
+    snprintf(t1, sizeof t1, "%s", jstr(j1, "id"));
+    snprintf(t2, sizeof t2, "%s", jstr(j2, "id"));
+    cJSON_Delete(j1);
+    cJSON_Delete(j2);
+    free(p1.body);
+    free(p2.body);
+    const char *tw[2] = {t1, t2};
+    for (int k = 0; k < 2; k++) {
+        snprintf(p, sizeof p, "/v1/jobs/%s", tw[k]);
+        const char *final = "";
+        for (double until = now_s() + 120; now_s() < until; sleep_s(0.1)) {
+            cJSON *x = get_json(p, NULL);
+            int f = strcmp(jstr(x, "state"), "queued") && strcmp(jstr(x, "state"), "running");
+            if (f) final = !strcmp(jstr(x, "state"), "succeeded") ? "succeeded" : "other";
+            cJSON_Delete(x);
+            if (f) break;
+        }
+        CHECK_MSG(!strcmp(final, "succeeded"), "twin %d: %s", k, final);
+    }
+    CHECK_REL(simulations(), before + 1, 0);
+    snprintf(p, sizeof p, "/v1/jobs/%s/signals/dte?format=csv", t1);
+    CHECK_EQ_INT(http("GET", p, NULL, &ra), 200);
+    snprintf(p, sizeof p, "/v1/jobs/%s/signals/dte?format=csv", t2);
+    CHECK_EQ_INT(http("GET", p, NULL, &rb), 200);
+    CHECK(ra.body && rb.body && ra.len == rb.len && !memcmp(ra.body, rb.body, ra.len));
+    free(ra.body), free(rb.body);
     /* A study point equal to that job reuses it too (it kept every signal). */
     before = simulations();
     char id[64];
