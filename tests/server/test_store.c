@@ -15,6 +15,7 @@
  * a database of its own that it drops at the end. Leases of 0.1-0.3 s are waited out with
  * sleeps of twice that; nothing asserts on time. */
 #include "db.h"
+#include "migrations.h"
 #include "store.h"
 #include "test.h"
 #include <pthread.h>
@@ -1062,6 +1063,79 @@ static void sets_big_delete(srv_store *a) {
     no_leak();
 }
 
+/* The migration to result sets (sqlite 0006, pg 0002) on a database of the schema before it
+ * with old rows: a job that ran, one reusing it, one whose source was deleted (the issue's
+ * orphan), a queued one. Afterwards: the reuser serves the same bytes and summary from the
+ * one set, the orphan is queued to run again, no job row keeps a summary, and deleting the
+ * jobs one by one deletes the set last. where: a fresh, empty database. */
+static void migration_of_old_rows(const char *where) {
+    int pg = !strcmp(engine, "postgresql");
+    const srv_db_migration *m = pg ? srv_migrations_pg : srv_migrations_sqlite;
+    int n = pg ? srv_migrations_pg_n : srv_migrations_sqlite_n, mine = -1;
+    for (int i = 0; i < n; i++)
+        if (strstr(m[i].name, "_result_sets.sql")) mine = i;
+    CHECK(mine > 0);
+    if (mine <= 0) return;
+    char err[512];
+    srv_db *db = srv_db_open(where, err, sizeof err);
+    CHECK(db != NULL && srv_db_migrate(db, m, mine, err, sizeof err) == 0);
+    if (!db) return;
+    /* bytes: the float 1, 2 (little-endian) of a record; summaries as text (SQLite rows of
+     * old) or raw bytes (read as text when not deflated) */
+    const char *rec = pg ? "'\\x0000803f00000040'::bytea" : "X'0000803F00000040'";
+    const char *sum = pg ? "'{\"tag\":1}'::bytea" : "'{\"tag\":1}'";
+    char sql[2000];
+    snprintf(sql, sizeof sql,
+             "INSERT INTO jobs (seq, id, state, created_at, request, input, summary, n_samples, "
+             "t0, fs, physics, reused_from) VALUES "
+             "(1, 'old-ran', 'succeeded', 'T', %s, '{}', %s, 2, 0, 100, 'old', NULL), "
+             "(2, 'old-reuser', 'succeeded', 'T', %s, '{}', %s, 2, 0, 100, 'old', 1), "
+             "(3, 'old-orphan', 'succeeded', 'T', %s, '{}', %s, 2, 0, 100, 'gone', 77), "
+             "(4, 'old-queued', 'queued', 'T', %s, '{}', NULL, NULL, NULL, NULL, NULL, NULL); "
+             "INSERT INTO results (job_seq, signal, kind, data) VALUES (1, 0, 0, %s); "
+             "INSERT INTO tsa (job_seq, signal, shaft, revolutions, points, data) VALUES "
+             "(1, 0, 0, 3, 2, %s)",
+             rec, sum, rec, sum, rec, sum, rec, rec, rec);
+    CHECK_MSG(srv_db_exec(db, sql) == 0, "[%s] old rows: %s", engine, srv_db_errmsg(db));
+    srv_db_close(db);
+    srv_store *st = open_node(where, NULL, 0);
+    const char *prev = where_of_test;
+    where_of_test = where;
+    float *v = NULL;
+    size_t nv = 0;
+    srv_job_row r;
+    for (int k = 0; k < 2; k++) {
+        CHECK(srv_store_get(st, k ? "old-reuser" : "old-ran", 0, &r) == SRV_OK);
+        CHECK(srv_store_blob(st, r.seq, 0, SRV_KIND_SIGNAL, &v, &nv) == SRV_OK && nv == 2 &&
+              v[0] == 1.0f && v[1] == 2.0f);
+        free(v);
+        long rev = 0;
+        CHECK(srv_store_tsa(st, r.seq, 0, 0, &v, &nv, &rev) == SRV_OK && nv == 2 && rev == 3);
+        free(v);
+        CHECK(!strcmp(r.state, "succeeded") && r.summary && !strcmp(r.summary, "{\"tag\":1}") &&
+              r.n_samples == 2 && r.fs == 100);
+        srv_job_row_clear(&r);
+    }
+    char s[16];
+    CHECK(!strcmp(state_of(st, "old-orphan", s), "queued"));
+    CHECK(!strcmp(state_of(st, "old-queued", s), "queued"));
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets"), 1);
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM jobs WHERE summary IS NOT NULL"), 0);
+    CHECK_EQ_INT(srv_store_delete(st, "old-ran"), 1);
+    CHECK(srv_store_get(st, "old-reuser", 0, &r) == SRV_OK);
+    CHECK(srv_store_blob(st, r.seq, 0, SRV_KIND_SIGNAL, &v, &nv) == SRV_OK && nv == 2);
+    free(v);
+    srv_job_row_clear(&r);
+    CHECK_EQ_INT(srv_store_delete(st, "old-reuser"), 1);
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets"), 0);
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM results"), 0);
+    /* a new set after the migrated ones gets a seq of its own */
+    ran_job(st, "new-after", "new", 4.0f);
+    CHECK(has_results(st, "new-after", 4.0f));
+    srv_store_close(st);
+    where_of_test = prev;
+}
+
 static void count_recovered(const char *id, void *ctx) {
     (void)id;
     (*(int *)ctx)++;
@@ -1173,6 +1247,8 @@ int main(void) {
     snprintf(path, sizeof path, "%s/sub/store.db", dir);
     engine = "sqlite";
     suite(path);
+    snprintf(path, sizeof path, "%s/old.db", dir);
+    migration_of_old_rows(path);
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
@@ -1199,6 +1275,15 @@ int main(void) {
     url_with_db(own, sizeof own, url, name);
     suite(own);
     pg_outage(own, admin, name);
+    char old[80], old_url[1200];
+    snprintf(old, sizeof old, "%s_old", name);
+    snprintf(sql, sizeof sql, "CREATE DATABASE %s", old);
+    if (admin_exec(admin, sql) == 0) {
+        url_with_db(old_url, sizeof old_url, url, old);
+        migration_of_old_rows(old_url);
+        snprintf(sql, sizeof sql, "DROP DATABASE %s WITH (FORCE)", old);
+        admin_exec(admin, sql);
+    }
     snprintf(sql, sizeof sql, "DROP DATABASE %s WITH (FORCE)", name);
     admin_exec(admin, sql);
     srv_db_close(admin);
