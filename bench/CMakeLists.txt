@@ -35,3 +35,9 @@ target_link_libraries(study_check_bench PRIVATE dtapi)
 # FFT lengths: prime and 7-smooth records through the core's padding, beside FFTW at n.
 add_executable(fft_bench fft_bench.c)
 target_link_libraries(fft_bench PRIVATE dtcore)
+
+# The store's cost of a study of identical points: bytes per job row and the study's delete
+# (bench/store.sh runs it on both engines).
+add_executable(store_bench store_bench.c)
+target_link_libraries(store_bench PRIVATE dtstore Threads::Threads)
+target_compile_definitions(store_bench PRIVATE _DEFAULT_SOURCE)

@@ -336,8 +336,14 @@ static int drop_unreferenced_sets(srv_store *st, srv_db *db) {
 
 long long srv_store_delete_jobs_(srv_store *st, srv_db *db, const char *where,
                                  const char *text, long long num) {
-    if (srv_db_exec(db, "CREATE TEMP TABLE IF NOT EXISTS gone_sets (seq BIGINT PRIMARY KEY); "
-                        "DELETE FROM gone_sets") != 0) {
+    /* PostgreSQL empties it at each commit (autovacuum never visits temp tables: a DELETE
+     * there would leave its dead rows for good); SQLite's DELETE of all rows truncates. */
+    const char *tmp = srv_db_kind(db) == SRV_DB_PG
+                          ? "CREATE TEMP TABLE IF NOT EXISTS gone_sets (seq BIGINT PRIMARY "
+                            "KEY) ON COMMIT DELETE ROWS"
+                          : "CREATE TEMP TABLE IF NOT EXISTS gone_sets (seq BIGINT PRIMARY "
+                            "KEY); DELETE FROM gone_sets";
+    if (srv_db_exec(db, tmp) != 0) {
         log_db(st, db, "delete");
         return -1;
     }
