@@ -25,6 +25,14 @@ url=$(scripts/pg-cluster.sh start "$pg")
 sep='?'
 case $url in *\?*) sep='&' ;; esac
 echo "machine: $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); $(date -u +%FT%TZ)"
+# one LIMIT BIN WHERE N: one line of store_bench (its end says when the limit cut it)
+one() {
+  rc=0
+  timeout "$1s" "$2" "$3" "$work/run/job.json" "$4" >"$work/out" 2>/dev/null || rc=$?
+  line=$(grep '^N' "$work/out" || true)
+  [ "$rc" = 0 ] || line="$line... not done within $1 s"
+  echo "$line"
+}
 i=0
 for n in $NS; do
   for which in new old; do
@@ -36,13 +44,11 @@ for n in $NS; do
     i=$((i + 1))
     rm -f "$work/s.db"*
     printf '%s sqlite     ' "$which"
-    timeout "${lim}s" "$bin" "$work/s.db" "$work/run/job.json" "$n" 2>/dev/null | grep '^N' ||
-      echo "N $n: not done within ${lim} s"
+    one "$lim" "$bin" "$work/s.db" "$n"
     db="bench_store_$i"
     scripts/pg-cluster.sh psql "$pg" -q -c "CREATE DATABASE $db OWNER drivetrain" >/dev/null
     printf '%s postgresql ' "$which"
-    timeout "${lim}s" "$bin" "$url${sep}dbname=$db" "$work/run/job.json" "$n" 2>/dev/null |
-      grep '^N' || echo "N $n: not done within ${lim} s"
+    one "$lim" "$bin" "$url${sep}dbname=$db" "$n"
     scripts/pg-cluster.sh psql "$pg" -q -c "DROP DATABASE $db WITH (FORCE)" >/dev/null
   done
 done

@@ -155,14 +155,15 @@ int main(int argc, char **argv) {
         for (int i = 0; i < threads; i++) pthread_join(th[i], NULL);
         double t_reuse = now_s() - t0;
         long long b1 = srv_store_db_bytes(st);
+        printf("N %lld: post %.2f s, %lld reused of %lld in %.1f s, db +%.0f bytes/job, ", n,
+               t_post, a.reused, a.done, t_reuse, (double)(b1 - b0) / (double)n);
+        fflush(stdout); /* the delete may take long (the old one did) */
         t0 = now_s();
         int del = srv_store_study_delete(st, sseq);
         double t_del = now_s() - t0;
         long long counts[SRV_NSTATES];
         srv_store_counts(st, counts);
-        printf("N %lld: post %.2f s, %lld reused of %lld in %.1f s, db +%.0f bytes/job, "
-               "study delete %.2f s (rc %d), jobs left %lld\n",
-               n, t_post, a.reused, a.done, t_reuse, (double)(b1 - b0) / (double)n, t_del, del,
+        printf("study delete %.2f s (rc %d), jobs left %lld\n", t_del, del,
                counts[0] + counts[1] + counts[2] + counts[3] + counts[4]);
         fflush(stdout);
     }
