@@ -772,6 +772,7 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
     CHECK(srv_store_reuse(own0, ids[2], claims[2], "phys-2", SRV_KEEP_ALL, T, src) == 0);
     CHECK(succeed_ind(own0, ids[2], claims[2], 6.0f, 1, IND, 3) == 1);
     /* TSA rows (shaft 0 only; signal 1 not kept), the table's inputs per job */
+    srv_job_row_clear(&r0);
     CHECK(srv_store_get(a, ids[2], 0, &r0) == SRV_OK);
     float *tv = NULL;
     size_t tn = 0;
@@ -809,7 +810,7 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
     CHECK(srv_store_reuse(own1, ids[3], claims[3], "phys-2", 3, T, src) == 0);
     CHECK(srv_store_reuse(own1, ids[3], claims[3], "phys-2", 1, T, src) == 1 &&
           !strcmp(src, ids[2]));
-    /* a single job reusing study1's job: deleting the study hands the results over */
+    /* a single job reusing study1's job: it keeps the results when the study goes */
     CHECK(insert(a, "heir", "{}", NULL, NULL) == SRV_OK);
     char *req = NULL;
     size_t len;
