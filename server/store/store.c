@@ -355,7 +355,7 @@ static void col_copy(srv_stmt *s, int i, char *buf, size_t len) {
     snprintf(buf, len, "%s", t ? t : "");
 }
 
-/* The summary, n_samples, t0 and fs are the job's result set's (0006; NULL until then). */
+/* The summary, n_samples, t0 and fs are the job's result set's (sqlite 0008; NULL until then). */
 #define SET_COL(c) "(SELECT " c " FROM result_sets WHERE result_sets.seq = jobs.result_seq)"
 #define JOB_COLS                                                                            \
     "seq, id, state, progress, label, input, error, " SET_COL("summary") ", created_at, "   \

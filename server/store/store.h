@@ -11,7 +11,7 @@
  * last commits.
  * Results: per signal, the kept record and its Hann linear spectrum as float32 little-endian
  * blobs, and per signal and shaft its TSA (table tsa, migration 0002), with the summary and
- * the indicators, form a result set (table result_sets, migration sqlite 0006 / pg 0002)
+ * the indicators, form a result set (table result_sets, migration sqlite 0008 / pg 0004)
  * that every job having those results refers to (jobs.result_seq, a foreign key): the job
  * that ran and each job that reuses it, which stores no copy. A set lives while a job
  * refers to it and goes with the last one (the foreign key makes a reference to a deleted

@@ -1064,7 +1064,7 @@ static void sets_big_delete(srv_store *a) {
     no_leak();
 }
 
-/* The migration to result sets (sqlite 0006, pg 0002) on a database of the schema before it
+/* The migration to result sets (sqlite 0008, pg 0004) on a database of the schema before it
  * with old rows: a job that ran, one reusing it, one whose source was deleted (the issue's
  * orphan), a queued one. Afterwards: the reuser serves the same bytes and summary from the
  * one set, the orphan is queued to run again, no job row keeps a summary, and deleting the

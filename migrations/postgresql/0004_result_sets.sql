@@ -1,4 +1,4 @@
--- 0002 (PostgreSQL): result sets, as migrations/sqlite/0006 (comments on meaning there).
+-- 0004 (PostgreSQL): result sets, as migrations/sqlite/0008 (comments on meaning there).
 -- results and tsa keep their rows and bytes: their job_seq becomes set_seq (a set is
 -- numbered by the seq of the job that holds its rows) and their foreign key moves from
 -- jobs to result_sets.

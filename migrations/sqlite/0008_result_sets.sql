@@ -1,4 +1,4 @@
--- 0006: result sets (issue 20). A job's results (records, spectra, TSA, summary and
+-- 0008: result sets (issue 20). A job's results (records, spectra, TSA, summary and
 -- indicators) are a set of their own that every job with those results refers to
 -- (jobs.result_seq, a foreign key): the job that ran and every job that reuses it. A set
 -- lives while any job refers to it and is deleted with the last one, so a reuse can never
