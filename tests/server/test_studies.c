@@ -760,18 +760,27 @@ static size_t crlf_lines(const char *t, size_t len) {
     return k;
 }
 
+/* Speeds of the heavy study (x 100 depths). Under ThreadSanitizer, ~10x slower, a tenth of it:
+ * what is tested is the paging (64 jobs a page) and the bound, which 2 001 jobs cross as well. */
+#if defined(__SANITIZE_THREAD__)
+enum { HEAVY_SPEEDS = 20 };
+#else
+enum { HEAVY_SPEEDS = 200 };
+#endif
+
 static void test_heavy(void) {
     /* a study of 200 x 100 points (20 001 jobs with the baseline), cancelled at once: its rows
      * are there, queued ones cancelled, so its table is large without running it */
     stop_daemon();
     daemon_pid = start_daemon("30000");
-    char id[64];
-    if (daemon_pid <= 0 ||
-        post_study("{\"base\": {\"scenario\": \"local\", " TINY "}, \"factors\": [{\"path\":"
-                   " \"params.engine.speed_rpm\", \"from\": 600, \"to\": 1600, \"count\": 200},"
-                   " {\"path\": \"params.defects.local.depth\", \"from\": 0, \"to\": 0.5,"
-                   " \"count\": 100}]}",
-                   id, NULL)) {
+    char id[64], body[512];
+    snprintf(body, sizeof body,
+             "{\"base\": {\"scenario\": \"local\", " TINY "}, \"factors\": [{\"path\":"
+             " \"params.engine.speed_rpm\", \"from\": 600, \"to\": 1600, \"count\": %d},"
+             " {\"path\": \"params.defects.local.depth\", \"from\": 0, \"to\": 0.5,"
+             " \"count\": 100}]}",
+             (int)HEAVY_SPEEDS);
+    if (daemon_pid <= 0 || post_study(body, id, NULL)) {
         CHECK(0);
         return;
     }
@@ -782,7 +791,7 @@ static void test_heavy(void) {
     free(r.body);
     cJSON *st = wait_study(id, 120);
     const double total = jobs_count(st, "total");
-    CHECK_EQ_INT(total, 20001);
+    CHECK_EQ_INT(total, HEAVY_SPEEDS * 100 + 1);
     cJSON_Delete(st);
     /* CSV: a header and one row per job, baseline first, every job id once */
     snprintf(p, sizeof p, "/v1/studies/%s/table", id);
@@ -812,7 +821,7 @@ static void test_heavy(void) {
             snprintf(ids[k++], 40, "%s", c0->valuestring);
         cancelled += cJSON_IsString(c1) && !strcmp(c1->valuestring, "cancelled");
     }
-    CHECK_MSG(cancelled > 19000, "%d rows cancelled", cancelled);
+    CHECK_MSG(cancelled > HEAVY_SPEEDS * 95, "%d rows cancelled", cancelled);
     int dup = 0;
     if (ids) {
         qsort(ids, (size_t)k, sizeof *ids, (int (*)(const void *, const void *))strcmp);
@@ -827,8 +836,8 @@ static void test_heavy(void) {
     /* the ranking of every point: x holds them all */
     snprintf(p, sizeof p, "/v1/studies/%s/ranking?signals=dte", id);
     t = get_json(p, NULL);
-    CHECK_EQ_INT(jnum(t, "points"), 20000);
-    CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(t, "x")), 20000);
+    CHECK_EQ_INT(jnum(t, "points"), HEAVY_SPEEDS * 100);
+    CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(t, "x")), HEAVY_SPEEDS * 100);
     cJSON_Delete(t);
     /* two slow readers of the whole JSON table (tens of MB) hold the two heavy slots */
     snprintf(p, sizeof p, "/v1/studies/%s/table?format=json", id);
