@@ -859,7 +859,16 @@ static void test_cancel_and_delete(void) {
     int w = all_workers();
     char blockers[64][64], queued[64];
     if (w > 64) w = 64;
-    for (int i = 0; i < w; i++) CHECK(submit(LONG_BODY, blockers[i]) == 0);
+    /* Each blocker its own physics (engine.phase): identical jobs in flight simulate once,
+     * the second waiting for the first, and these must all run. */
+    for (int i = 0; i < w; i++) {
+        char b[256];
+        snprintf(b, sizeof b,
+                 "{\"scenario\":\"healthy\",\"params\":{\"engine\":{\"phase\":%.2f}},"
+                 "\"output\":{\"duration\":25,\"discard\":24.9},\"label\":\"long %d\"}",
+                 0.01 * (i + 1), i);
+        CHECK(submit(b, blockers[i]) == 0);
+    }
     CHECK(submit(LONG_BODY, queued) == 0);
     /* All workers busy: wait until every blocker runs. */
     for (int i = 0; i < w; i++)
