@@ -40,6 +40,7 @@
 #include "cli_common.h"
 #include "cli_tsa.h"
 #include "commands.h"
+#include "products.h"
 #include "util.h"
 #include <dirent.h>
 #include <errno.h>
@@ -923,12 +924,11 @@ static void writer_fail(writer *w, const char *msg) {
     pthread_mutex_unlock(&w->lock);
 }
 
-/* The summary (api_summary_json) with its diagnostics, and the job's text, into w->job.
- * 0 or -1. */
+/* The summary with its diagnostics (jp_summary, as the worker makes it), and the job's text,
+ * into w->job. 0 or -1. */
 static int task_summary(writer *w) {
-    cJSON *sum = api_summary_json(w->req, w->res);
-    if (!sum || api_summary_diagnose(sum, w->req, w->res, w->p_rec, w->p_tsa)) {
-        cJSON_Delete(sum);
+    cJSON *sum;
+    if (jp_summary(w->req, w->res, w->p_rec, w->p_tsa, NULL, NULL, &sum) != 0) {
         writer_fail(w, "out of memory");
         return -1;
     }
@@ -993,8 +993,7 @@ static void *writer_main(void *arg) {
             writer_fail(w, err);
             break;
         }
-        dt_spectrum_exec(plan, x, DT_WIN_HANN, amp);
-        for (size_t k = 0; k < nb; k++) ampf[k] = (float)amp[k];
+        jp_spectrum_f32(plan, x, nb, amp, ampf);
         size_t len;
         char *txt = api_spectrum_text_freq(sig[s].name, sig[s].unit, DT_WIN_HANN, 0, res->fs, n,
                                            ampf, 0, res->fs / 2, &w->kin, w->freq, &len);

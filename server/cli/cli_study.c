@@ -3,9 +3,8 @@
  *
  * Validation is the service's (api_study_parse, the same job limit), every job's body is
  * made by index the same way (baseline replicates first, then the design), each job is
- * simulated and diagnosed as a worker does (api_summary_json + api_summary_diagnose with
- * plans made under the planner mutex), and its summary goes through the same JSON text the
- * store keeps; the table, the ranking and the plots come from api_study_data and
+ * simulated and its products made as a worker makes them (jp_make, products.h: the summary
+ * with its diagnostics and the indicator vector read from the JSON text the store keeps); the table, the ranking and the plots come from api_study_data and
  * study_plot.c like the routes'. So the numbers are the service's for the same study.
  *
  * Streaming (issue 20): a job's results go to disk as soon as it finishes, and what stays in
@@ -28,8 +27,8 @@
 #include "cli_common.h"
 #include "cli_tsa.h"
 #include "commands.h"
+#include "products.h"
 #include "render.h"
-#include "spectra.h"
 #include "study_plot.h"
 #include "util.h"
 #include <dirent.h>
@@ -244,8 +243,9 @@ static void run_one(study_run *w, long long k) {
     srv_now_rfc3339(started);
     api_request *req = request_of(w, k, err, sizeof err);
     dt_result *res = NULL;
-    cJSON *sum = NULL, *stored = NULL;
-    double *vec = NULL;
+    job_products prod = {0};
+    const cJSON *sum = NULL;
+    const double *vec = NULL;
     if (req) {
         dt_run_hooks hooks = {.cancel = &w->cancel};
         int rc = dt_simulate(&req->job, &hooks, &res, err, sizeof err);
@@ -255,27 +255,15 @@ static void run_one(study_run *w, long long k) {
             snprintf(e2, sizeof e2, "%s: %s", dt_strerror(rc), err);
             memcpy(err, e2, sizeof err);
         } else {
-            sum = api_summary_json(req, res);
-            dt_diag_plan *p_rec = srv_diag_plan_new(res->n), *p_tsa[2] = {NULL, NULL};
-            for (int h = 0; h < DT_NSHAFTS; h++)
-                if (res->tsa[h].data) p_tsa[h] = srv_diag_plan_new(res->tsa[h].points);
-            if (sum && (!p_rec || api_summary_diagnose(sum, req, res, p_rec, p_tsa) != 0)) {
-                cJSON_Delete(sum);
-                sum = NULL;
-            }
-            srv_diag_plan_free(p_rec);
-            for (int h = 0; h < DT_NSHAFTS; h++) srv_diag_plan_free(p_tsa[h]);
-            /* the rows are read from the text the store would keep */
-            char *text = sum ? cJSON_PrintUnformatted(sum) : NULL;
-            stored = text ? api_json_parse(text, strlen(text), NULL) : NULL;
-            free(text);
-            vec = stored ? malloc(API_IND_VECTOR * sizeof *vec) : NULL;
-            if (vec) api_indicator_vector(stored, vec);
-            if (!vec) {
-                cJSON_Delete(sum);
-                sum = NULL;
+            /* the worker's products without the records: the rows are read from the
+             * text the store would keep */
+            jp_opts o = {JP_SUMMARY, 0, NULL, NULL};
+            if (jp_make(req, res, &o, &prod) != 0 || !prod.ind) {
+                jp_clear(&prod);
                 snprintf(err, sizeof err, "out of memory");
             }
+            sum = prod.summary;
+            vec = prod.ind;
         }
     }
     for (long long j = k; j >= 0; j = w->next_dup[j]) {
@@ -301,9 +289,7 @@ static void run_one(study_run *w, long long k) {
             fprintf(stderr, "\r%s: %lld/%lld jobs", PROG, d, total);
     }
 out:
-    cJSON_Delete(sum);
-    cJSON_Delete(stored);
-    free(vec);
+    jp_clear(&prod);
     dt_result_free(res);
     free(req);
 }

@@ -164,13 +164,3 @@ int cli_read_tsa(const char *dir, int shaft, float **data, size_t *points, char 
     *points = N;
     return 0;
 }
-
-int cli_summary_diagnose(cJSON *summary, const api_request *req, const dt_result *res) {
-    dt_diag_plan *p_rec = dt_diag_plan_new(res->n), *p_tsa[2] = {NULL, NULL};
-    for (int h = 0; h < DT_NSHAFTS; h++)
-        if (res->tsa[h].data) p_tsa[h] = dt_diag_plan_new(res->tsa[h].points);
-    int rc = p_rec ? api_summary_diagnose(summary, req, res, p_rec, p_tsa) : -1;
-    dt_diag_plan_free(p_rec);
-    for (int h = 0; h < DT_NSHAFTS; h++) dt_diag_plan_free(p_tsa[h]);
-    return rc;
-}

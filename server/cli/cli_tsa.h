@@ -13,6 +13,4 @@ int cli_write_tsa(int dfd, const char *shown, const dt_result *res, char *err, s
  * file (a FIFO: refused without waiting on it; err says why). */
 int cli_read_tsa(const char *dir, int shaft, float **data, size_t *points, char *err,
                  size_t errlen);
-/* api_summary_diagnose with plans made here (single-threaded callers). 0 or -1. */
-int cli_summary_diagnose(cJSON *summary, const api_request *req, const dt_result *res);
 #endif

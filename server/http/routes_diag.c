@@ -129,14 +129,14 @@ static double fe_order(const djob *j, int shaft) {
 /* Analyses one stored TSA: g/e/d/amp may be NULL. 0 or -1 (answer in resp). */
 static int analyse(srv_resp *resp, const djob *j, int shaft, const double *s, size_t N, long R,
                    double *e, double *d, double *amp, dt_tsa_indicators *ind) {
-    dt_diag_plan *p = srv_diag_plan_new(N);
+    dt_diag_plan *p = jp_diag_plan_new(N);
     if (!p) {
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         return -1;
     }
     int rc = dt_tsa_analyse(p, s, shaft_teeth(j, shaft), fe_order(j, shaft), R, NULL, e, d, amp,
                             ind);
-    srv_diag_plan_free(p);
+    jp_diag_plan_free(p);
     if (rc) {
         srv_resp_problem(resp, 500, ind->reason, NULL, NULL);
         return -1;
@@ -271,7 +271,7 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind) {
             xd = malloc(n * sizeof *xd);
             amp = malloc(nb * sizeof *amp);
             af = malloc(nb * sizeof *af);
-            p = xd && amp && af ? srv_diag_plan_new(n) : NULL;
+            p = xd && amp && af ? jp_diag_plan_new(n) : NULL;
             if (!p) {
                 ok = 0;
                 srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
@@ -319,7 +319,7 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind) {
                               text, len);
             else srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         }
-        if (p) srv_diag_plan_free(p);
+        if (p) jp_diag_plan_free(p);
         free(x), free(xd), free(amp), free(af);
         djob_clear(&j);
         return;
@@ -391,10 +391,10 @@ static void star_row(int s, int h, long R, const float *f, size_t N, void *vctx)
     star_ctx *c = vctx;
     if (s < 0 || s >= DT_NSIGNALS || h < 0 || h >= DT_NSHAFTS || N < 8) return;
     if (c->plan[h] && dt_diag_plan_size(c->plan[h]) != N) {
-        srv_diag_plan_free(c->plan[h]);
+        jp_diag_plan_free(c->plan[h]);
         c->plan[h] = NULL;
     }
-    if (!c->plan[h]) c->plan[h] = srv_diag_plan_new(N);
+    if (!c->plan[h]) c->plan[h] = jp_diag_plan_new(N);
     double *d = malloc(N * sizeof *d);
     if (!c->plan[h] || !d) {
         free(d);
@@ -413,7 +413,7 @@ static int na4_stars(srv_req *r, srv_resp *resp, const djob *j, const dt_tsa_ind
     star_ctx c = {j, {NULL, NULL}, mine, 0};
     int rows = srv_store_tsa_each(r->ctx->store, j->row.seq, star_row, &c);
     for (int h = 0; h < DT_NSHAFTS; h++)
-        if (c.plan[h]) srv_diag_plan_free(c.plan[h]);
+        if (c.plan[h]) jp_diag_plan_free(c.plan[h]);
     if (rows < 0 || c.oom) {
         srv_resp_problem(resp, c.oom ? 503 : 500,
                          c.oom ? "out of memory" : "stored TSA unreadable", NULL, NULL);

@@ -183,7 +183,7 @@ float *route_spectrum_load(srv_store *st, long long seq, int s, size_t n, dt_win
     ok = ok && xd && ad && amp;
     if (ok) {
         for (size_t i = 0; i < n; i++) xd[i] = (double)x[i];
-        ok = srv_spectrum(xd, n, w, ad) == 0;
+        ok = jp_spectrum(xd, n, w, ad) == 0;
         for (size_t k = 0; ok && k < nb; k++) amp[k] = (float)ad[k];
     }
     free(x);

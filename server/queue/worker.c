@@ -2,9 +2,10 @@
  *
  * claim (queued -> running in the store) -> parse the stored request -> dt_simulate with a
  * progress callback (live progress in the slot, in the store every progress_interval s, the
- * wall-time limit) and the slot's cancel flag -> float32 records, Hann spectra and TSA,
- * diagnostics into the summary (under the same flag and limit: --job-timeout counts from the
- * claim to the store) -> past cancelling -> one transaction with the summary and the blobs.
+ * wall-time limit) and the slot's cancel flag -> the job's products (products.h: float32
+ * records, Hann spectra and TSA, the summary with its diagnostics; under the same flag and
+ * limit: --job-timeout counts from the claim to the store) -> past cancelling -> one
+ * transaction with the products.
  * A cancel by request ends the job cancelled; a
  * cancel by shutdown puts it back to queued, so the next start runs it again from scratch
  * (a run is deterministic: same request, same results).
@@ -18,8 +19,8 @@
 #include "api.h"
 #include "api_study_data.h"
 #include "metrics.h"
+#include "products.h"
 #include "queue.h"
-#include "spectra.h"
 #include "util.h"
 #include <stdio.h>
 #include <stdlib.h>
@@ -92,70 +93,22 @@ static int past_cancelling(run_ctx *c) {
 
 enum { RESULTS_STOPPED = -3 };
 
-/* Signals, their Hann spectra and their TSA per shaft as float32, and the summary with the
- * diagnostics (DIAGNOSTICS.md 4, 5), stored in one transaction. Made under must_stop (a
- * cancel or the wall-time limit ends it: RESULTS_STOPPED, nothing stored), then past
- * cancelling, stored. */
+/* The job's products (products.h: records, Hann spectra and TSA as float32, the summary
+ * with the diagnostics, DIAGNOSTICS.md 4, 5), stored in one transaction. Made under
+ * must_stop (a cancel or the wall-time limit ends it: RESULTS_STOPPED, nothing stored), then
+ * past cancelling, stored. */
 static int store_results(srv_store *st, const char *id, long long claim, const api_request *req,
                          const dt_result *res, double secs, unsigned long long keep,
                          run_ctx *rc) {
     atomic_int *cancel = &rc->slot->cancel;
-    size_t n = res->n, nb = dt_spectrum_bins(n);
-    float *sig = malloc((size_t)DT_NSIGNALS * n * sizeof(float));
-    float *spec = malloc((size_t)DT_NSIGNALS * nb * sizeof(float));
-    double *amp = malloc(nb * sizeof(double));
-    dt_spectrum_plan *plan = srv_spectrum_plan_new(n); /* one plan for the 51 signals */
-    dt_diag_plan *p_rec = srv_diag_plan_new(n), *p_tsa[2] = {NULL, NULL};
-    float *tsa[2] = {NULL, NULL};
-    srv_tsa_blobs blobs[2] = {{0, 0, NULL}, {0, 0, NULL}};
-    int ret = -1;
-    if (!sig || !spec || !amp || !plan || !p_rec) goto done;
-    for (int h = 0; h < 2; h++) {
-        const dt_tsa_set *t = &res->tsa[h];
-        if (!t->data) continue;
-        p_tsa[h] = srv_diag_plan_new(t->points);
-        tsa[h] = malloc((size_t)DT_NSIGNALS * t->points * sizeof(float));
-        if (!p_tsa[h] || !tsa[h]) goto done;
-        for (size_t i = 0; i < (size_t)DT_NSIGNALS * t->points; i++) tsa[h][i] = (float)t->data[i];
-        blobs[h] = (srv_tsa_blobs){t->revolutions, t->points, tsa[h]};
-    }
-    for (int s = 0; s < DT_NSIGNALS; s++) {
-        if (!(keep >> s & 1)) continue; /* not stored: no record, no spectrum */
-        if (must_stop(rc)) {
-            ret = RESULTS_STOPPED;
-            goto done;
-        }
-        const double *x = dt_result_signal(res, s);
-        for (size_t i = 0; i < n; i++) sig[(size_t)s * n + i] = (float)x[i];
-        dt_spectrum_exec(plan, x, DT_WIN_HANN, amp);
-        for (size_t k = 0; k < nb; k++) spec[(size_t)s * nb + k] = (float)amp[k];
-    }
-    cJSON *sum = api_summary_json(req, res);
-    int dg = sum ? api_summary_diagnose_until(sum, req, res, p_rec, p_tsa, must_stop, rc) : 0;
-    if (dg != 0) {
-        cJSON_Delete(sum);
-        sum = NULL;
-        if (dg == 1) ret = RESULTS_STOPPED;
-    }
-    char *text = sum ? cJSON_PrintUnformatted(sum) : NULL;
-    cJSON_Delete(sum);
-    /* The indicator vector for studies' tables, from the summary as stored (cJSON prints 15
-     * digits when they come within an ulp, so the text is what every reader sees). */
-    cJSON *back = text ? api_json_parse(text, strlen(text), NULL) : NULL;
-    double *ind = back ? malloc(API_IND_VECTOR * sizeof *ind) : NULL;
-    if (ind) api_indicator_vector(back, ind);
-    cJSON_Delete(back);
-    if (!text || !past_cancelling(rc)) {
-        if (text) ret = RESULTS_STOPPED;
-        free(text);
-        free(ind);
-        goto done;
-    }
+    job_products p;
+    jp_opts o = {JP_RECORDS, keep, must_stop, rc};
+    int made = jp_make(req, res, &o, &p), ret = -1;
+    if (made == JP_STOPPED || (made == 0 && !past_cancelling(rc))) ret = RESULTS_STOPPED;
+    if (made != 0 || ret == RESULTS_STOPPED) goto done;
     char now[32];
     srv_now_rfc3339(now);
-    ret = srv_store_succeed_keep(st, id, claim, now, text, secs, (long long)n, res->t0,
-                                 res->fs, DT_NSIGNALS, sig, nb, spec, blobs, keep, ind,
-                                 ind ? (size_t)API_IND_VECTOR : 0);
+    ret = srv_store_succeed_products(st, id, claim, now, secs, &p);
     /* No space, or the database away: keep the results and try again every second until
      * they go in, or until the job is cancelled or the server stops (then it stays running
      * in the store: the next start, or on a shared store another node once the lease
@@ -168,24 +121,12 @@ static int store_results(srv_store *st, const char *id, long long claim, const a
             struct timespec ts = {1, 0};
             nanosleep(&ts, NULL);
             srv_now_rfc3339(now);
-            ret = srv_store_succeed_keep(st, id, claim, now, text, secs, (long long)n,
-                                         res->t0, res->fs, DT_NSIGNALS, sig, nb, spec, blobs,
-                                         keep, ind, ind ? (size_t)API_IND_VECTOR : 0);
+            ret = srv_store_succeed_products(st, id, claim, now, secs, &p);
         }
         if (ret < 0) ret = -2; /* stopped while waiting for space */
     }
-    free(text);
-    free(ind);
 done:
-    if (plan) srv_spectrum_plan_free(plan);
-    if (p_rec) srv_diag_plan_free(p_rec);
-    for (int h = 0; h < 2; h++) {
-        if (p_tsa[h]) srv_diag_plan_free(p_tsa[h]);
-        free(tsa[h]);
-    }
-    free(sig);
-    free(spec);
-    free(amp);
+    jp_clear(&p);
     return ret;
 }
 

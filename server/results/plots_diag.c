@@ -30,7 +30,7 @@ static size_t side_curve(srv_plot *p, const srv_plot_opts *o, const srv_plot_job
     if (o->kind == SRV_PLOT_ENVELOPE) {
         const size_t n = j->n, nb = dt_spectrum_bins(n);
         double *x = malloc(n * sizeof *x), *amp = malloc(nb * sizeof *amp);
-        dt_diag_plan *pl = x && amp ? srv_diag_plan_new(n) : NULL;
+        dt_diag_plan *pl = x && amp ? jp_diag_plan_new(n) : NULL;
         if (!pl) {
             free(x), free(amp);
             *oom = 1;
@@ -38,7 +38,7 @@ static size_t side_curve(srv_plot *p, const srv_plot_opts *o, const srv_plot_job
         }
         for (size_t k = 0; k < n; k++) x[k] = (double)j->signal[k];
         int rc = dt_envelope_spectrum(pl, x, j->fs, f1, f2, amp);
-        srv_diag_plan_free(pl);
+        jp_diag_plan_free(pl);
         free(x);
         if (rc) {
             free(amp);
@@ -65,7 +65,7 @@ static size_t side_curve(srv_plot *p, const srv_plot_opts *o, const srv_plot_job
     const size_t N = j->points;
     double *s = malloc(N * sizeof *s), *out = malloc(N * sizeof *out),
            *amp = malloc((N / 2 + 1) * sizeof *amp);
-    dt_diag_plan *pl = s && out && amp ? srv_diag_plan_new(N) : NULL;
+    dt_diag_plan *pl = s && out && amp ? jp_diag_plan_new(N) : NULL;
     if (!pl) {
         free(s), free(out), free(amp);
         *oom = 1;
@@ -76,7 +76,7 @@ static size_t side_curve(srv_plot *p, const srv_plot_opts *o, const srv_plot_job
     dt_tsa_analyse(pl, s, j->Z, j->kin.fe / j->f, j->revolutions, NULL,
                    o->view == SRV_VIEW_RESIDUAL ? out : NULL,
                    o->view == SRV_VIEW_DIFFERENCE ? out : NULL, amp, &ind);
-    srv_diag_plan_free(pl);
+    jp_diag_plan_free(pl);
     if (o->kind == SRV_PLOT_TSA) {
         cnt = N + 1; /* closed at 360 deg */
         p->xy[i][0] = malloc(cnt * sizeof(double));

@@ -29,6 +29,8 @@ endif()
 add_library(dtstore STATIC ${DT_STORE_SOURCES} ${DT_MIGRATIONS_C})
 target_include_directories(dtstore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dtstore PUBLIC dtsrvutil PkgConfig::SQLITE3 PkgConfig::ZLIB Threads::Threads)
+# srv_store_succeed_products reads a job's products (products/ never sees the store)
+target_link_libraries(dtstore PRIVATE dtproducts)
 # libpq is not linked: pq_lazy.c loads it on the first PostgreSQL open (OpenSSL, Kerberos,
 # LDAP and SASL behind it cost every drivetrain command ~13 ms at start). Its header only, and
 # its soname for dlopen.

@@ -14,7 +14,9 @@
  * SRV_DBERR) and srv_store_unavailable says so; the connection is tried again (reconnect)
  * at most once a second; the first call that works clears the flag. */
 #include "db.h"
+#include "api_study_data.h"
 #include "migrations.h"
+#include "products.h"
 #include "store_internal.h"
 #include "util.h"
 #include <errno.h>
@@ -626,6 +628,18 @@ int srv_store_succeed(srv_store *st, const char *id, long long claim, const char
                       const float *spectra, const srv_tsa_blobs tsa[2]) {
     return srv_store_succeed_keep(st, id, claim, finished_at, summary, run_seconds, n, t0, fs,
                                   nsig, signals, nbins, spectra, tsa, SRV_KEEP_ALL, NULL, 0);
+}
+
+int srv_store_succeed_products(srv_store *st, const char *id, long long claim,
+                               const char *finished_at, double run_seconds,
+                               const job_products *p) {
+    srv_tsa_blobs blobs[2];
+    for (int h = 0; h < 2; h++)
+        blobs[h] = (srv_tsa_blobs){p->tsa[h].revolutions, p->tsa[h].points, p->tsa[h].data};
+    return srv_store_succeed_keep(st, id, claim, finished_at, p->summary_text, run_seconds,
+                                  (long long)p->n, p->t0, p->fs, DT_NSIGNALS, p->records,
+                                  p->nbins, p->spectra, blobs, p->keep, p->ind,
+                                  p->ind ? (size_t)API_IND_VECTOR : 0);
 }
 
 int srv_store_succeed_keep(srv_store *st, const char *id, long long claim,

@@ -102,6 +102,12 @@ int srv_store_succeed_keep(srv_store *st, const char *id, long long claim,
                            double fs, int nsig, const float *signals, size_t nbins,
                            const float *spectra, const srv_tsa_blobs tsa[2],
                            unsigned long long keep, const double *ind, size_t nind);
+/* The same from a job's products (products.h, made with JP_RECORDS): its summary text, kept
+ * signals' records and spectra, TSA and indicator vector (NULL: none). The worker's call. */
+struct job_products;
+int srv_store_succeed_products(srv_store *st, const char *id, long long claim,
+                               const char *finished_at, double run_seconds,
+                               const struct job_products *p);
 /* running -> failed/cancelled with error text (may be NULL). Returns 1, 0 (not running
  * under this claim), -1. */
 int srv_store_end(srv_store *st, const char *id, long long claim, const char *state,

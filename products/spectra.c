@@ -7,20 +7,20 @@
 
 static pthread_mutex_t plan_lock = PTHREAD_MUTEX_INITIALIZER;
 
-dt_spectrum_plan *srv_spectrum_plan_new(size_t n) {
+dt_spectrum_plan *jp_spectrum_plan_new(size_t n) {
     pthread_mutex_lock(&plan_lock);
     dt_spectrum_plan *p = dt_spectrum_plan_new(n);
     pthread_mutex_unlock(&plan_lock);
     return p;
 }
 
-void srv_spectrum_plan_free(dt_spectrum_plan *p) {
+void jp_spectrum_plan_free(dt_spectrum_plan *p) {
     pthread_mutex_lock(&plan_lock);
     dt_spectrum_plan_free(p);
     pthread_mutex_unlock(&plan_lock);
 }
 
-int srv_spectrum(const double *x, size_t n, dt_window w, double *amp) {
+int jp_spectrum(const double *x, size_t n, dt_window w, double *amp) {
     if (n < 1) return -1;
     pthread_mutex_lock(&plan_lock);
     dt_spectrum_plan *p = dt_spectrum_plan_new(n);
@@ -39,7 +39,7 @@ int srv_spectrum(const double *x, size_t n, dt_window w, double *amp) {
 enum { POOL = 12 };
 static dt_diag_plan *pool[POOL];
 
-dt_diag_plan *srv_diag_plan_new(size_t n) {
+dt_diag_plan *jp_diag_plan_new(size_t n) {
     pthread_mutex_lock(&plan_lock);
     dt_diag_plan *p = NULL;
     for (int i = 0; i < POOL && !p; i++)
@@ -52,7 +52,7 @@ dt_diag_plan *srv_diag_plan_new(size_t n) {
     return p;
 }
 
-void srv_diag_plan_free(dt_diag_plan *p) {
+void jp_diag_plan_free(dt_diag_plan *p) {
     if (!p) return;
     pthread_mutex_lock(&plan_lock);
     int slot = -1;

@@ -1,0 +1,59 @@
+/* products: what a finished job yields, made once for every caller (the worker, `drivetrain
+ * run`, `drivetrain study`), so the CLI and the service give the same bytes by construction.
+ *
+ * From a request and its core result: the summary with its diagnostics (DIAGNOSTICS.md 4, 5)
+ * as a tree and as the JSON text the store keeps, the indicator vector read back from that
+ * text (what a study's table reads), and, when asked, per kept signal its record and its
+ * Hann linear spectrum as float32 and per shaft its TSA as float32 (signal-major). This layer
+ * links api/ and core/ only: no store, no HTTP, no files (rundir.h writes run folders). */
+#ifndef JP_PRODUCTS_H
+#define JP_PRODUCTS_H
+#include "api.h"
+#include "dt_diag.h"
+#include "dt_spectrum.h"
+#include <stddef.h>
+
+/* The TSA of the DT_NSIGNALS signals for one shaft: DT_NSIGNALS * points floats. */
+typedef struct {
+    long revolutions;
+    size_t points;
+    float *data; /* NULL: no TSA for this shaft (record too short) */
+} jp_tsa;
+
+typedef struct job_products {
+    cJSON *summary;       /* api_summary_json with the diagnostics added */
+    char *summary_text;   /* cJSON_PrintUnformatted(summary): what the store keeps */
+    double *ind;          /* API_IND_VECTOR doubles from summary_text, or NULL (no memory) */
+    size_t n, nbins;      /* samples per record, bins per spectrum (dt_spectrum_bins(n)) */
+    double t0, fs;
+    unsigned long long keep; /* bit s: signal s has its record and spectrum here */
+    float *records;       /* DT_NSIGNALS * n (JP_RECORDS; a signal not kept: unset), or NULL */
+    float *spectra;       /* DT_NSIGNALS * nbins, the same way, or NULL */
+    jp_tsa tsa[DT_NSHAFTS];
+} job_products;
+
+enum { JP_SUMMARY = 0, JP_RECORDS = 1 }; /* what jp_make makes: the summary, or all of it */
+enum { JP_STOPPED = 1 };
+
+typedef struct {
+    int what;                /* JP_SUMMARY or JP_RECORDS */
+    unsigned long long keep; /* JP_RECORDS: the signals whose record and spectrum are made */
+    int (*stop)(void *ctx);  /* asked before each signal (records, then diagnostics); NULL */
+    void *ctx;
+} jp_opts;
+
+/* The job's products into *p (zeroed first; jp_clear frees them, also after a failure). 0,
+ * JP_STOPPED when o->stop said so, -1 out of memory. Plans come from the shared pool
+ * (spectra.h): thread-safe. */
+int jp_make(const api_request *req, const dt_result *res, const jp_opts *o, job_products *p);
+void jp_clear(job_products *p);
+/* The summary with its diagnostics (p_rec of res->n points, p_tsa[h] of res->tsa[h].points
+ * or NULL), new in *out. 0, JP_STOPPED (stop said so before a signal), -1 out of memory. */
+int jp_summary(const api_request *req, const dt_result *res, dt_diag_plan *p_rec,
+               dt_diag_plan *const p_tsa[DT_NSHAFTS], int (*stop)(void *ctx), void *ctx,
+               cJSON **out);
+/* out (nbins = dt_spectrum_bins(n) floats) = the Hann linear spectrum of x (n samples) through
+ * plan (amp: nbins doubles, scratch). The one way a stored or written spectrum is made. */
+void jp_spectrum_f32(dt_spectrum_plan *plan, const double *x, size_t nbins, double *amp,
+                     float *out);
+#endif
