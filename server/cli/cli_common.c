@@ -12,37 +12,6 @@
 #include <sys/random.h>
 #include <unistd.h>
 
-static const char *kind_of(mode_t m) {
-    return S_ISFIFO(m)  ? "a FIFO"
-           : S_ISSOCK(m) ? "a socket"
-           : S_ISCHR(m)  ? "a character device"
-           : S_ISBLK(m)  ? "a block device"
-           : S_ISDIR(m)  ? "a folder"
-                         : "not a plain file";
-}
-
-int cli_open_regular(const char *path, const char **what) {
-    /* O_NONBLOCK: opening a FIFO without a writer would wait for one; it has no effect on
-     * the regular file that passes, and is cleared for the reads anyway. */
-    int fd = open(path, O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
-    if (fd < 0) return -1;
-    struct stat st;
-    if (fstat(fd, &st) != 0) {
-        int e = errno;
-        close(fd);
-        errno = e;
-        return -1;
-    }
-    if (!S_ISREG(st.st_mode)) {
-        *what = kind_of(st.st_mode);
-        close(fd);
-        return -2;
-    }
-    int fl = fcntl(fd, F_GETFL);
-    if (fl != -1) fcntl(fd, F_SETFL, fl & ~O_NONBLOCK);
-    return fd;
-}
-
 /* Reads fd (closed here unless 0) to its end, at most max bytes; name for the messages. */
 static char *read_fd(const char *prog, int fd, const char *name, size_t max, size_t *len) {
     size_t cap = 65536, n = 0;
@@ -97,7 +66,7 @@ char *cli_read_file(const char *prog, const char *path, size_t max, size_t *len)
 
 char *cli_read_run_file(const char *prog, const char *path, size_t max, size_t *len) {
     const char *what = "";
-    int fd = cli_open_regular(path, &what);
+    int fd = jp_open_regular(path, &what);
     if (fd == -2)
         fprintf(stderr, "%s: %s is %s, not a regular file: a run folder holds plain files "
                 "only; nothing was read from it\n", prog, path, what);

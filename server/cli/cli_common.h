@@ -4,6 +4,7 @@
 #ifndef CLI_COMMON_H
 #define CLI_COMMON_H
 #include "api.h"
+#include "rundir.h" /* jp_open_regular */
 #include "render.h"
 #include <limits.h>
 #include <signal.h>
@@ -22,10 +23,6 @@ char *cli_read_file(const char *prog, const char *path, size_t max, size_t *len)
  * file is read; anything else (a FIFO, a device, a folder) is refused without waiting on it,
  * with a message naming the path and what it is. */
 char *cli_read_run_file(const char *prog, const char *path, size_t max, size_t *len);
-/* Opens path read-only if it is a regular file, never blocking on what is not (O_NONBLOCK
- * open, then fstat): the descriptor (blocking again), -1 with errno, or -2 when it is not
- * a regular file (*what: "a FIFO", "a folder", ...). */
-int cli_open_regular(const char *path, const char **what);
 
 /* Reads and validates the job: JOB.json (may be NULL: "{}"; "-": standard input), at most
  * CLI_MAX_JOB bytes, through api_request_parse_opts with scenario (may be NULL) replacing the

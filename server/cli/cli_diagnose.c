@@ -7,7 +7,7 @@
  * with --compare the ranking of DIAGNOSTICS.md 7 (the object of GET /v1/compare with --json).
  * The plots of these files (drivetrain plot --kind tsa|envelope|order) are cli_plot.c's. */
 #include "cli_common.h"
-#include "cli_tsa.h"
+#include "rundir.h"
 #include "commands.h"
 #include <errno.h>
 #include <math.h>
@@ -77,7 +77,7 @@ static int load_dir(const char *prog, const char *dir, run_dir *rd, int want_tsa
         cJSON_GetObjectItemCaseSensitive(rd->summary, "indicators"), "dte");
     for (int h = 0; h < DT_NSHAFTS; h++) {
         char err[4400];
-        int rc = cli_read_tsa(dir, h, &rd->tsa[h], &rd->points[h], err, sizeof err);
+        int rc = jp_rundir_read_tsa(dir, h, &rd->tsa[h], &rd->points[h], err, sizeof err);
         if (rc < 0) {
             fprintf(stderr, "%s: %s\n", prog, err);
             run_dir_clear(rd);

@@ -27,7 +27,7 @@
 #define _GNU_SOURCE /* renameat2 */
 #include "cli_common.h"
 #include "commands.h"
-#include "cli_tsa.h"
+#include "rundir.h"
 #include "plots.h"
 #include <errno.h>
 #include <fcntl.h>
@@ -233,7 +233,7 @@ static int load_spectrum(const char *dir, const char *name, run_dir *rd) {
 /* DIR/tsa/SHAFT.csv. 0 or 2 (message printed). */
 static int load_tsa(const char *dir, int shaft, run_dir *rd) {
     char err[PATH_MAX + 300];
-    int rc = cli_read_tsa(dir, shaft, &rd->tsa, &rd->points, err, sizeof err);
+    int rc = jp_rundir_read_tsa(dir, shaft, &rd->tsa, &rd->points, err, sizeof err);
     if (rc < 0) fprintf(stderr, "%s: %s\n", PROG, err);
     else if (rc > 0)
         fprintf(stderr, "%s: %s has no tsa/%s.csv: its record holds fewer than two turns of the "

@@ -38,7 +38,7 @@
  * and its buffers, formats one file into one buffer and writes it with one write(2). */
 #define _GNU_SOURCE /* renameat2, statx */
 #include "cli_common.h"
-#include "cli_tsa.h"
+#include "rundir.h"
 #include "commands.h"
 #include "products.h"
 #include "util.h"
@@ -60,8 +60,8 @@
 
 static const char *PROG = "drivetrain run";
 
-#define MARKER ".drivetrain-run"
-#define MARKER_LINE "drivetrain run folder, format 1"
+#define MARKER JP_RUNDIR_MARKER
+#define MARKER_LINE JP_RUNDIR_MARKER_LINE
 #define MARKER_TEXT                                                                            \
     MARKER_LINE "\n"                                                                           \
     "This folder was written by drivetrain run. Another run with --out here replaces it\n"    \
@@ -963,7 +963,7 @@ static void *writer_main(void *arg) {
             continue;
         }
         if (task == TASK_TSA) {
-            if (cli_write_tsa(w->dfd, w->shown, res, err, sizeof err)) {
+            if (jp_rundir_write_tsa(w->dfd, w->shown, res, err, sizeof err)) {
                 writer_fail(w, err);
                 break;
             }

@@ -25,7 +25,7 @@
  * the signal ends the process (status 128 + signal). */
 #include "api_study_data.h"
 #include "cli_common.h"
-#include "cli_tsa.h"
+#include "rundir.h"
 #include "commands.h"
 #include "products.h"
 #include "render.h"
@@ -160,7 +160,7 @@ static int write_job_dir(study_run *w, long long k, const api_request *req, cons
         if (fd < 0 || off < len || close(fd) != 0)
             snprintf(err, sizeof err, "cannot write %s/job.json: %s", shown,
                      strerror(fd < 0 || off < len ? e : errno));
-        else if (w->files == FILES_JSON || cli_write_tsa(dfd, shown, res, err, sizeof err) == 0)
+        else if (w->files == FILES_JSON || jp_rundir_write_tsa(dfd, shown, res, err, sizeof err) == 0)
             ok = 1;
     }
     if (dfd >= 0) close(dfd);

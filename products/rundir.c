@@ -1,16 +1,48 @@
-/* The TSA files of a run folder: tsa/pinion.csv and tsa/wheel.csv, header
+/* rundir: the run folder's files that every writer and reader of it shares (see rundir.h).
+ * The TSA files: tsa/pinion.csv and tsa/wheel.csv, header
  * "angle_deg,x1,y1,...,fty" (every signal, table order), one row per TSA point, values as
  * float32 text (api_fmt_float) like the records; the revolutions averaged are in job.json
  * (summary.indicators.{signal}.{shaft}.revolutions). A shaft whose record held fewer than two
- * turns has no file. drivetrain run writes them; diagnose and plot read them. */
-#include "cli_tsa.h"
-#include "cli_common.h"
+ * turns has no file. drivetrain run and study write them; diagnose and plot read them. */
+#include "rundir.h"
 #include <errno.h>
 #include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
+static const char *kind_of(mode_t m) {
+    return S_ISFIFO(m)  ? "a FIFO"
+           : S_ISSOCK(m) ? "a socket"
+           : S_ISCHR(m)  ? "a character device"
+           : S_ISBLK(m)  ? "a block device"
+           : S_ISDIR(m)  ? "a folder"
+                         : "not a plain file";
+}
+
+int jp_open_regular(const char *path, const char **what) {
+    /* O_NONBLOCK: opening a FIFO without a writer would wait for one; it has no effect on
+     * the regular file that passes, and is cleared for the reads anyway. */
+    int fd = open(path, O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
+    if (fd < 0) return -1;
+    struct stat st;
+    if (fstat(fd, &st) != 0) {
+        int e = errno;
+        close(fd);
+        errno = e;
+        return -1;
+    }
+    if (!S_ISREG(st.st_mode)) {
+        *what = kind_of(st.st_mode);
+        close(fd);
+        return -2;
+    }
+    int fl = fcntl(fd, F_GETFL);
+    if (fl != -1) fcntl(fd, F_SETFL, fl & ~O_NONBLOCK);
+    return fd;
+}
 
 /* Writes all of buf to fd. 0, or -1 with errno. */
 static int write_fd_all(int fd, const char *buf, size_t len) {
@@ -27,7 +59,8 @@ static int write_fd_all(int fd, const char *buf, size_t len) {
     return 0;
 }
 
-int cli_write_tsa(int dfd, const char *shown, const dt_result *res, char *err, size_t errlen) {
+int jp_rundir_write_tsa(int dfd, const char *shown, const dt_result *res, char *err,
+                        size_t errlen) {
     int tfd = -1;
     if (mkdirat(dfd, "tsa", 0777) != 0 ||
         (tfd = openat(dfd, "tsa", O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC)) < 0) {
@@ -84,14 +117,14 @@ int cli_write_tsa(int dfd, const char *shown, const dt_result *res, char *err, s
     return 0;
 }
 
-int cli_read_tsa(const char *dir, int shaft, float **data, size_t *points, char *err,
-                 size_t errlen) {
+int jp_rundir_read_tsa(const char *dir, int shaft, float **data, size_t *points, char *err,
+                       size_t errlen) {
     char path[4300];
     snprintf(path, sizeof path, "%s/tsa/%s.csv", dir, dt_shaft_name(shaft));
     *data = NULL;
     *points = 0;
     const char *what = "";
-    int fd = cli_open_regular(path, &what);
+    int fd = jp_open_regular(path, &what);
     if (fd == -2) {
         snprintf(err, errlen, "%s is %s, not a regular file: a run folder holds plain files "
                  "only; nothing was read from it", path, what);
