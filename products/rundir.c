@@ -44,8 +44,8 @@ int jp_open_regular(const char *path, const char **what) {
     return fd;
 }
 
-/* Writes all of buf to fd. 0, or -1 with errno. */
-static int write_fd_all(int fd, const char *buf, size_t len) {
+int jp_write_all(int fd, const void *data, size_t len) {
+    const char *buf = data;
     size_t off = 0;
     while (off < len) {
         ssize_t w = write(fd, buf + off, len - off);
@@ -101,7 +101,7 @@ int jp_rundir_write_tsa(int dfd, const char *shown, const dt_result *res, char *
             }
             *o++ = '\n';
             if ((size_t)(o - buf) > cap - row_cap || k + 1 == N) {
-                if (write_fd_all(fd, buf, (size_t)(o - buf))) bad = 1, e = errno;
+                if (jp_write_all(fd, buf, (size_t)(o - buf))) bad = 1, e = errno;
                 o = buf;
             }
         }

@@ -14,6 +14,9 @@
  * open, then fstat): the descriptor (blocking again), -1 with errno, or -2 when it is not
  * a regular file (*what: "a FIFO", "a folder", ...). */
 int jp_open_regular(const char *path, const char **what);
+/* Writes all of data to fd (again after EINTR and short writes). 0, or -1 with errno (EIO
+ * for a write of nothing). */
+int jp_write_all(int fd, const void *data, size_t len);
 
 /* Writes tsa/{pinion,wheel}.csv into the folder dfd from res (a shaft without TSA: no file),
  * new files only (O_EXCL, O_NOFOLLOW). 0, or -1 with err filled (naming shown/tsa/...). */

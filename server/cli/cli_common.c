@@ -360,24 +360,10 @@ int cli_png_plan(const char *prog, const char *out, cli_png_target *pp) {
     return 0;
 }
 
-static int write_fd(int fd, const unsigned char *buf, size_t len) {
-    size_t off = 0;
-    while (off < len) {
-        ssize_t w = write(fd, buf + off, len - off);
-        if (w < 0 && errno == EINTR) continue;
-        if (w <= 0) {
-            if (w == 0) errno = EIO;
-            return -1;
-        }
-        off += (size_t)w;
-    }
-    return 0;
-}
-
 int cli_png_write(const char *prog, const char *out, cli_png_target *pp, const unsigned char *png,
                   size_t len) {
     if (pp->way == CLI_PNG_STDOUT) {
-        if (write_fd(1, png, len)) {
+        if (jp_write_all(1, png, len)) {
             fprintf(stderr, "%s: cannot write standard output: %s\n", prog, strerror(errno));
             return 1;
         }
@@ -422,7 +408,7 @@ int cli_png_write(const char *prog, const char *out, cli_png_target *pp, const u
             goto out;
         }
     }
-    if (write_fd(fd, png, len)) {
+    if (jp_write_all(fd, png, len)) {
         fprintf(stderr, "%s: cannot write %s: %s\n", prog, out, strerror(errno));
         goto out;
     }
