@@ -1,4 +1,5 @@
 /* rundir: the run folder's files that every writer and reader of it shares (see rundir.h).
+ * job.json: the job object; its input is the request, its summary gives the record's shape.
  * The TSA files: tsa/pinion.csv and tsa/wheel.csv, header
  * "angle_deg,x1,y1,...,fty" (every signal, table order), one row per TSA point, values as
  * float32 text (api_fmt_float) like the records; the revolutions averaged are in job.json
@@ -6,6 +7,7 @@
  * turns has no file. drivetrain run and study write them; diagnose and plot read them. */
 #include "rundir.h"
 #include <errno.h>
+#include <math.h>
 #include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -196,4 +198,56 @@ int jp_rundir_read_tsa(const char *dir, int shaft, float **data, size_t *points,
     *data = t;
     *points = N;
     return 0;
+}
+
+char *jp_rundir_job_text(const api_request *req, const char *id, const cJSON *summary,
+                         const char *created_at, const char *started_at,
+                         const char *finished_at) {
+    cJSON *input = summary ? api_request_to_json(req) : NULL;
+    api_job_meta meta = {.id = id, .state = "succeeded", .label = req->label, .error = NULL,
+                         .progress = 1, .created_at = created_at, .started_at = started_at,
+                         .finished_at = finished_at};
+    cJSON *job = input ? api_job_json(&meta, input, summary) : NULL;
+    char *text = job ? cJSON_Print(job) : NULL;
+    cJSON_Delete(job);
+    cJSON_Delete(input);
+    return text;
+}
+
+static double num_member(const cJSON *o, const char *name) {
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, name);
+    return cJSON_IsNumber(v) ? v->valuedouble : NAN;
+}
+
+int jp_rundir_parse_job(const char *text, size_t len, const char *id_fallback,
+                        jp_rundir_job *j, api_errors *errs) {
+    memset(j, 0, sizeof *j);
+    api_parse_opts po = {NULL, 1}; /* as run reads a job: the job object's input */
+    j->job = api_json_parse(text, len, NULL);
+    j->summary = cJSON_GetObjectItemCaseSensitive(j->job, "summary");
+    const cJSON *id = cJSON_GetObjectItemCaseSensitive(j->job, "id");
+    int ok = cJSON_IsObject(j->summary) &&
+             cJSON_IsObject(cJSON_GetObjectItemCaseSensitive(j->job, "input")) &&
+             api_request_parse_opts(text, len, &po, &j->req, errs) == 0;
+    const double n = ok ? num_member(j->summary, "samples") : NAN;
+    j->fs = ok ? num_member(j->summary, "sample_rate") : NAN;
+    j->t0 = ok ? num_member(j->summary, "t0") : NAN;
+    ok = ok && n >= 1 && n <= 1e9 && n == floor(n) && j->fs > 0 && isfinite(j->t0);
+    if (!ok) {
+        jp_rundir_job_clear(j);
+        return -1;
+    }
+    j->n = (size_t)n;
+    snprintf(j->id, sizeof j->id, "%s", cJSON_IsString(id) ? id->valuestring : id_fallback);
+    const cJSON *dte = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(j->summary, "indicators"), "dte");
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        j->revolutions[h] = (long)num_member(
+            cJSON_GetObjectItemCaseSensitive(dte, dt_shaft_name(h)), "revolutions");
+    return 0;
+}
+
+void jp_rundir_job_clear(jp_rundir_job *j) {
+    cJSON_Delete(j->job);
+    memset(j, 0, sizeof *j);
 }

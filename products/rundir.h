@@ -18,6 +18,30 @@ int jp_open_regular(const char *path, const char **what);
  * for a write of nothing). */
 int jp_write_all(int fd, const void *data, size_t len);
 
+/* job.json's text (cJSON_Print): the job object as GET /v1/jobs/{id} serves it, succeeded,
+ * with req's input and label, the summary and the three times. New memory (free()), or NULL
+ * when out of memory or summary is NULL. */
+char *jp_rundir_job_text(const api_request *req, const char *id, const cJSON *summary,
+                         const char *created_at, const char *started_at,
+                         const char *finished_at);
+/* A run folder's job.json, read: the request (the job object's input, as drivetrain run reads
+ * a job), the summary, the record's shape and each shaft's TSA revolutions. */
+typedef struct {
+    api_request req;
+    cJSON *job;                   /* job.json parsed (jp_rundir_job_clear) */
+    const cJSON *summary;         /* borrowed from job */
+    char id[64];                  /* its id, or the fallback given */
+    size_t n;                     /* summary.samples (1 to 1e9) */
+    double t0, fs;                /* summary.t0, summary.sample_rate */
+    long revolutions[DT_NSHAFTS]; /* summary.indicators.dte.SHAFT.revolutions (0: none) */
+} jp_rundir_job;
+/* Parses job.json's text (len bytes) into *j; id_fallback stands for a missing id. 0, or -1
+ * when it is not the job.json of a run folder (nothing left to clear; errs->status is set
+ * when its input is an invalid job, errs->detail saying why). */
+int jp_rundir_parse_job(const char *text, size_t len, const char *id_fallback,
+                        jp_rundir_job *j, api_errors *errs);
+void jp_rundir_job_clear(jp_rundir_job *j);
+
 /* Writes tsa/{pinion,wheel}.csv into the folder dfd from res (a shaft without TSA: no file),
  * new files only (O_EXCL, O_NOFOLLOW). 0, or -1 with err filled (naming shown/tsa/...). */
 int jp_rundir_write_tsa(int dfd, const char *shown, const dt_result *res, char *err,

@@ -7,8 +7,8 @@
  * with --compare the ranking of DIAGNOSTICS.md 7 (the object of GET /v1/compare with --json).
  * The plots of these files (drivetrain plot --kind tsa|envelope|order) are cli_plot.c's. */
 #include "cli_common.h"
-#include "rundir.h"
 #include "commands.h"
+#include "rundir.h"
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -19,21 +19,15 @@
 #include <sanitizer/lsan_interface.h>
 #endif
 
-/* One run folder. */
+/* One run folder: its job.json and its TSA files. */
 typedef struct {
-    api_request req;
-    cJSON *job;            /* job.json */
-    const cJSON *summary;  /* borrowed from job */
-    char id[64];
-    size_t n;
-    double t0, fs;
+    jp_rundir_job run;
     float *tsa[DT_NSHAFTS]; /* DT_NSIGNALS * points, signal-major; NULL: no file */
     size_t points[DT_NSHAFTS];
-    long revolutions[DT_NSHAFTS];
 } run_dir;
 
 static void run_dir_clear(run_dir *rd) {
-    cJSON_Delete(rd->job);
+    jp_rundir_job_clear(&rd->run);
     for (int h = 0; h < DT_NSHAFTS; h++) free(rd->tsa[h]);
     memset(rd, 0, sizeof *rd);
 }
@@ -51,30 +45,15 @@ static int load_dir(const char *prog, const char *dir, run_dir *rd, int want_tsa
     size_t len;
     char *text = cli_read_run_file(prog, path, CLI_MAX_JOB, &len);
     if (!text) return 2;
-    rd->job = api_json_parse(text, len, NULL);
-    rd->summary = cJSON_GetObjectItemCaseSensitive(rd->job, "summary");
-    const cJSON *id = cJSON_GetObjectItemCaseSensitive(rd->job, "id");
     api_errors *errs = malloc(sizeof *errs);
-    api_parse_opts po = {NULL, 1}; /* as run reads a job: the job object's input */
-    int ok = errs && cJSON_IsObject(rd->summary) &&
-             cJSON_IsObject(cJSON_GetObjectItemCaseSensitive(rd->job, "input")) &&
-             api_request_parse_opts(text, len, &po, &rd->req, errs) == 0;
+    int ok = errs && jp_rundir_parse_job(text, len, dir, &rd->run, errs) == 0;
     free(text);
     free(errs);
-    const double n = ok ? num(rd->summary, "samples") : NAN;
-    rd->fs = ok ? num(rd->summary, "sample_rate") : NAN;
-    rd->t0 = ok ? num(rd->summary, "t0") : NAN;
-    ok = ok && n >= 1 && n == floor(n) && rd->fs > 0 && isfinite(rd->t0);
     if (!ok) {
         fprintf(stderr, "%s: %s is not the job.json of a drivetrain run folder\n", prog, path);
-        run_dir_clear(rd);
         return 2;
     }
-    rd->n = (size_t)n;
-    snprintf(rd->id, sizeof rd->id, "%s", cJSON_IsString(id) ? id->valuestring : dir);
     if (!want_tsa) return 0;
-    const cJSON *dte = cJSON_GetObjectItemCaseSensitive(
-        cJSON_GetObjectItemCaseSensitive(rd->summary, "indicators"), "dte");
     for (int h = 0; h < DT_NSHAFTS; h++) {
         char err[4400];
         int rc = jp_rundir_read_tsa(dir, h, &rd->tsa[h], &rd->points[h], err, sizeof err);
@@ -83,19 +62,18 @@ static int load_dir(const char *prog, const char *dir, run_dir *rd, int want_tsa
             run_dir_clear(rd);
             return 2;
         }
-        rd->revolutions[h] =
-            (long)num(cJSON_GetObjectItemCaseSensitive(dte, dt_shaft_name(h)), "revolutions");
     }
     return 0;
 }
 
 static int shaft_teeth(const run_dir *rd, int h) {
-    return (int)(h == DT_SHAFT_WHEEL ? rd->req.job.params.gear.Z21 : rd->req.job.params.gear.Z12);
+    return (int)(h == DT_SHAFT_WHEEL ? rd->run.req.job.params.gear.Z21
+                                     : rd->run.req.job.params.gear.Z12);
 }
 
 static double fe_order(const run_dir *rd, int h) {
     dt_kinematics k;
-    dt_kinematics_of(&rd->req.job.params, &k);
+    dt_kinematics_of(&rd->run.req.job.params, &k);
     return k.fe / (h == DT_SHAFT_WHEEL ? k.fw : k.fp);
 }
 
@@ -120,7 +98,7 @@ static int analyse_dir(const run_dir *rd, dt_tsa_indicators *ind) {
                 continue;
             }
             for (size_t k = 0; k < N; k++) s[k] = (double)rd->tsa[h][(size_t)sg * N + k];
-            dt_tsa_analyse(p, s, shaft_teeth(rd, h), fe_order(rd, h), rd->revolutions[h], NULL,
+            dt_tsa_analyse(p, s, shaft_teeth(rd, h), fe_order(rd, h), rd->run.revolutions[h], NULL,
                            NULL, NULL, NULL, o);
         }
         dt_diag_plan_free(p);
@@ -193,14 +171,14 @@ int cmd_diagnose(int argc, char **argv) {
     const size_t per = DT_NSIGNALS * DT_NSHAFTS;
     int st = load_dir(prog, dir, &rd[0], 1);
     if (!st && base) st = load_dir(prog, base, &rd[1], 1);
-    if (!st && base && !api_compare_kinematics_match(rd[0].summary, rd[1].summary)) {
+    if (!st && base && !api_compare_kinematics_match(rd[0].run.summary, rd[1].run.summary)) {
         fprintf(stderr, "%s: %s and %s have other kinematics or sample rates: not comparable\n",
                 prog, dir, base);
         st = 2;
     }
     if (!st && (analyse_dir(&rd[0], ind) || (base && analyse_dir(&rd[1], ind + per)))) st = 1;
     if (st) goto out;
-    const cJSON *sind = cJSON_GetObjectItemCaseSensitive(rd[0].summary, "indicators");
+    const cJSON *sind = cJSON_GetObjectItemCaseSensitive(rd[0].run.summary, "indicators");
     if (!base) {
         if (json) {
             cJSON *root = cJSON_CreateObject();
@@ -221,8 +199,8 @@ int cmd_diagnose(int argc, char **argv) {
             cJSON_Delete(root);
             goto out;
         }
-        printf("%s: %s TSA over %ld turns, %zu points per turn\n", rd[0].id,
-               dt_shaft_name(shaft), rd[0].revolutions[shaft], rd[0].points[shaft]);
+        printf("%s: %s TSA over %ld turns, %zu points per turn\n", rd[0].run.id,
+               dt_shaft_name(shaft), rd[0].run.revolutions[shaft], rd[0].points[shaft]);
         printf("%-16s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s %6s\n", "signal", "rms",
                "kurtosis", "crest", "env_fp", "fm0", "fm4", "m6a", "na4", "nb4", "er", "tooth");
         for (int s = 0; s < DT_NSIGNALS; s++) {
@@ -252,10 +230,10 @@ int cmd_diagnose(int argc, char **argv) {
             stars[k] = dt_na4_star(&ind[k], &ind[per + k]);           /* job over base */
             stars[per + k] = dt_na4_star(&ind[per + k], &ind[per + k]); /* base over itself */
         }
-        const char *ids[1] = {rd[0].id};
-        const cJSON *sums[1] = {rd[0].summary};
+        const char *ids[1] = {rd[0].run.id};
+        const cJSON *sums[1] = {rd[0].run.summary};
         const double *sp[1] = {stars};
-        cJSON *c = api_compare_json(rd[1].id, rd[1].summary, stars + per, ids, sums, sp, 1,
+        cJSON *c = api_compare_json(rd[1].run.id, rd[1].run.summary, stars + per, ids, sums, sp, 1,
                                     json ? 100000 : 20);
         free(stars);
         if (!c) {
@@ -267,7 +245,8 @@ int cmd_diagnose(int argc, char **argv) {
             if (t) puts(t);
             free(t);
         } else {
-            printf("%s against the baseline %s: the 20 largest changes\n", rd[0].id, rd[1].id);
+            printf("%s against the baseline %s: the 20 largest changes\n", rd[0].run.id,
+                   rd[1].run.id);
             printf("%4s  %-16s %-7s %-10s %12s %12s %10s\n", "rank", "signal", "shaft",
                    "indicator", "base", "value", "change dB");
             int r = 0;

@@ -27,8 +27,8 @@
 #define _GNU_SOURCE /* renameat2 */
 #include "cli_common.h"
 #include "commands.h"
-#include "rundir.h"
 #include "plots.h"
+#include "rundir.h"
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
@@ -81,21 +81,12 @@ static void usage(FILE *f) {
 
 /* One run folder, loaded for a plot. */
 typedef struct {
-    api_request req;
-    char id[64];
+    jp_rundir_job run;        /* job.json */
     char what[PATH_MAX + 16]; /* "run folder DIR", for messages */
-    long long n;
-    double t0, fs;
-    long revolutions[DT_NSHAFTS]; /* summary.indicators.dte.SHAFT.revolutions */
-    float *data;                  /* what the kind reads */
-    float *tsa;                   /* data tsa: DT_NSIGNALS * points, signal-major */
+    float *data;              /* what the kind reads */
+    float *tsa;               /* data tsa: DT_NSIGNALS * points, signal-major */
     size_t ndata, points;
 } run_dir;
-
-static double num_member(const cJSON *o, const char *name) {
-    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, name);
-    return cJSON_IsNumber(v) ? v->valuedouble : NAN;
-}
 
 /* job.json: id, request, record shape. 0 or 2 (message printed). */
 static int load_job(const char *dir, run_dir *rd) {
@@ -111,29 +102,11 @@ static int load_job(const char *dir, run_dir *rd) {
     char *text = cli_read_run_file(PROG, path, CLI_MAX_JOB, &len);
     if (!text) return 2;
     api_errors *errs = malloc(sizeof *errs);
-    api_parse_opts po = {NULL, 1};
-    cJSON *j = api_json_parse(text, len, NULL);
-    const cJSON *sum = j ? cJSON_GetObjectItemCaseSensitive(j, "summary") : NULL;
-    const cJSON *id = j ? cJSON_GetObjectItemCaseSensitive(j, "id") : NULL;
-    int ok = errs && cJSON_IsObject(sum) && cJSON_IsObject(cJSON_GetObjectItemCaseSensitive(j, "input")) &&
-             api_request_parse_opts(text, len, &po, &rd->req, errs) == 0;
+    if (errs) errs->status = 0;
+    int ok = errs && jp_rundir_parse_job(text, len, "", &rd->run, errs) == 0;
     free(text);
     if (!ok && errs && errs->status) cli_print_errors(PROG, errs);
     free(errs);
-    if (ok) {
-        snprintf(rd->id, sizeof rd->id, "%s", cJSON_IsString(id) ? id->valuestring : "");
-        double n = num_member(sum, "samples");
-        rd->fs = num_member(sum, "sample_rate");
-        rd->t0 = num_member(sum, "t0");
-        ok = n >= 1 && n <= 1e9 && n == floor(n) && rd->fs > 0 && isfinite(rd->t0);
-        rd->n = ok ? (long long)n : 0;
-        const cJSON *dte = cJSON_GetObjectItemCaseSensitive(
-            cJSON_GetObjectItemCaseSensitive(sum, "indicators"), "dte");
-        for (int h = 0; ok && h < DT_NSHAFTS; h++)
-            rd->revolutions[h] = (long)num_member(
-                cJSON_GetObjectItemCaseSensitive(dte, dt_shaft_name(h)), "revolutions");
-    }
-    cJSON_Delete(j);
     if (!ok) {
         fprintf(stderr, "%s: %s is not the job.json of a drivetrain run folder (its input, "
                 "summary.samples, sample_rate and t0 are needed)\n", PROG, path);
@@ -182,7 +155,7 @@ static int load_spectrum(const char *dir, const char *name, run_dir *rd) {
     size_t len;
     char *text = cli_read_run_file(PROG, path, 0, &len);
     if (!text) return 2;
-    size_t nb = dt_spectrum_bins((size_t)rd->n), got = 0;
+    size_t nb = dt_spectrum_bins((size_t)rd->run.n), got = 0;
     rd->data = malloc(nb * sizeof *rd->data);
     cJSON *j = api_json_parse(text, len, NULL);
     int ok = rd->data && cJSON_IsArray(cJSON_GetObjectItemCaseSensitive(j, "amplitude"));
@@ -252,17 +225,17 @@ static int load_run(const char *dir, const char *name, int sig, const srv_plot_o
     } else if (data == SRV_PLOT_DATA_TSA) {
         st = load_tsa(dir, o->shaft, rd);
     } else {
-        rd->data = cli_read_record(PROG, dir, name, (size_t)rd->n, &st);
-        rd->ndata = (size_t)rd->n;
+        rd->data = cli_read_record(PROG, dir, name, (size_t)rd->run.n, &st);
+        rd->ndata = (size_t)rd->run.n;
     }
     if (st) return st;
-    srv_plot_job_set(pj, rd->id, &rd->req, o, (size_t)rd->n, rd->t0, rd->fs);
+    srv_plot_job_set(pj, rd->run.id, &rd->run.req, o, (size_t)rd->run.n, rd->run.t0, rd->run.fs);
     if (data == SRV_PLOT_DATA_SPECTRUM) {
         pj->amp = rd->data;
     } else if (data == SRV_PLOT_DATA_TSA) {
         pj->tsa = rd->tsa + (size_t)sig * rd->points;
         pj->points = rd->points;
-        pj->revolutions = rd->revolutions[o->shaft];
+        pj->revolutions = rd->run.revolutions[o->shaft];
     } else {
         pj->signal = rd->data;
     }
@@ -370,6 +343,7 @@ int cmd_plot(int argc, char **argv) {
     srv_plot_free(&plot);
     render_shutdown();
     for (int i = 0; i < 2; i++) {
+        jp_rundir_job_clear(&rd[i].run);
         free(rd[i].data);
         free(rd[i].tsa);
     }

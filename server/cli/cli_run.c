@@ -38,9 +38,9 @@
  * and its buffers, formats one file into one buffer and writes it with one write(2). */
 #define _GNU_SOURCE /* renameat2, statx */
 #include "cli_common.h"
-#include "rundir.h"
 #include "commands.h"
 #include "products.h"
+#include "rundir.h"
 #include "util.h"
 #include <dirent.h>
 #include <errno.h>
@@ -857,16 +857,8 @@ typedef struct {
 /* The job object of job.json printed (new), finished at finished_at, j's id made on the first
  * call; NULL when out of memory. */
 static char *job_print(const api_request *req, job_out *j, const char *finished_at) {
-    cJSON *input = api_request_to_json(req), *job = NULL;
     if (!j->id[0]) srv_new_id(j->id);
-    api_job_meta meta = {.id = j->id, .state = "succeeded", .label = req->label, .error = NULL,
-                         .progress = 1, .created_at = j->created_at,
-                         .started_at = j->started_at, .finished_at = finished_at};
-    job = input && j->summary ? api_job_json(&meta, input, j->summary) : NULL;
-    char *txt = job ? cJSON_Print(job) : NULL;
-    cJSON_Delete(job);
-    cJSON_Delete(input);
-    return txt;
+    return jp_rundir_job_text(req, j->id, j->summary, j->created_at, j->started_at, finished_at);
 }
 
 /* The job's text for job.json, with FIN_HOLD for finished_at, into j (text NULL when out of

@@ -25,10 +25,10 @@
  * the signal ends the process (status 128 + signal). */
 #include "api_study_data.h"
 #include "cli_common.h"
-#include "rundir.h"
 #include "commands.h"
 #include "products.h"
 #include "render.h"
+#include "rundir.h"
 #include "study_plot.h"
 #include "util.h"
 #include <dirent.h>
@@ -131,14 +131,7 @@ static int write_job_dir(study_run *w, long long k, const api_request *req, cons
     snprintf(shown, sizeof shown, "%s/jobs/%s", w->out, tmp);
     char fin[32];
     srv_now_rfc3339(fin);
-    cJSON *input = api_request_to_json(req);
-    api_job_meta meta = {.id = name, .state = "succeeded", .label = req->label, .error = NULL,
-                         .progress = 1, .created_at = w->created_at, .started_at = started_at,
-                         .finished_at = fin};
-    cJSON *job = input ? api_job_json(&meta, input, sum) : NULL;
-    char *text = job ? cJSON_Print(job) : NULL;
-    cJSON_Delete(job);
-    cJSON_Delete(input);
+    char *text = jp_rundir_job_text(req, name, sum, w->created_at, started_at, fin);
     int dfd = -1, ok = 0;
     if (!text) {
         snprintf(err, sizeof err, "out of memory");
