@@ -1,5 +1,7 @@
 /* rundir: the run folder's files that every writer and reader of it shares (see rundir.h).
  * job.json: the job object; its input is the request, its summary gives the record's shape.
+ * signals/NAME.csv: "t,NAME" and a row per sample; spectra/NAME.json: the spectrum object of
+ * the API, of which the reader wants the amplitude array only (walked, not built as a tree).
  * The TSA files: tsa/pinion.csv and tsa/wheel.csv, header
  * "angle_deg,x1,y1,...,fty" (every signal, table order), one row per TSA point, values as
  * float32 text (api_fmt_float) like the records; the revolutions averaged are in job.json
@@ -7,8 +9,8 @@
  * turns has no file. drivetrain run and study write them; diagnose and plot read them. */
 #include "rundir.h"
 #include <errno.h>
-#include <math.h>
 #include <fcntl.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -85,7 +87,9 @@ int jp_rundir_write_tsa(int dfd, const char *shown, const dt_result *res, char *
                               0666)
                      : -1;
         if (!buf || fd < 0) {
-            if (buf) snprintf(err, errlen, "cannot create %s/tsa/%s: %s", shown, name, strerror(errno));
+            if (buf)
+                snprintf(err, errlen, "cannot create %s/tsa/%s: %s", shown, name,
+                         strerror(errno));
             else snprintf(err, errlen, "out of memory");
             free(buf);
             close(tfd);
@@ -250,4 +254,151 @@ int jp_rundir_parse_job(const char *text, size_t len, const char *id_fallback,
 void jp_rundir_job_clear(jp_rundir_job *j) {
     cJSON_Delete(j->job);
     memset(j, 0, sizeof *j);
+}
+
+/* ---- signals/NAME.csv ---------------------------------------------------------------------- */
+
+/* One CSV field of [p, end): spaces around it and a pair of double quotes dropped. */
+static void csv_field(const char **p, const char *end, const char **f, size_t *fl) {
+    const char *a = *p, *b;
+    while (a < end && (*a == ' ' || *a == '\t')) a++;
+    b = a;
+    if (b < end && *b == '"') {
+        a = ++b;
+        while (b < end && *b != '"') b++;
+        *f = a;
+        *fl = (size_t)(b - a);
+        if (b < end) b++;
+        while (b < end && *b != ',') b++;
+    } else {
+        while (b < end && *b != ',') b++;
+        const char *e = b;
+        while (e > a && (e[-1] == ' ' || e[-1] == '\t')) e--;
+        *f = a;
+        *fl = (size_t)(e - a);
+    }
+    *p = b < end ? b + 1 : b;
+}
+
+/* A float field: strtof of its whole text (the float the text was written from). */
+static int field_float(const char *f, size_t fl, float *out) {
+    char b[64];
+    if (!fl || fl >= sizeof b) return -1;
+    memcpy(b, f, fl);
+    b[fl] = '\0';
+    char *end;
+    *out = strtof(b, &end);
+    return *end ? -1 : 0;
+}
+
+const char *jp_rundir_parse_record(const char *text, size_t len, const char *name, size_t n,
+                                   float *data, size_t *rows, size_t *lineno) {
+    size_t k = 0, line = 0;
+    const char *p = text, *end = text + len, *why = NULL;
+    while (p < end && !why) {
+        const char *nl = memchr(p, '\n', (size_t)(end - p));
+        const char *le = nl ? nl : end;
+        if (le > p && le[-1] == '\r') le--;
+        line++;
+        const char *q = p, *f1, *f2;
+        size_t l1, l2;
+        p = nl ? nl + 1 : end;
+        if (le == q) { /* a blank line: only at the end */
+            while (p < end && (*p == '\r' || *p == '\n')) p++;
+            if (p < end) why = "a blank line";
+            break;
+        }
+        csv_field(&q, le, &f1, &l1);
+        csv_field(&q, le, &f2, &l2);
+        if (q < le || (q == le && le > f2 + l2 && le[-1] == ',')) {
+            why = "more than two fields";
+        } else if (line == 1) {
+            if (l1 != 1 || *f1 != 't' || l2 != strlen(name) || memcmp(f2, name, l2))
+                why = "a header other than t,NAME";
+        } else {
+            float t, v;
+            if (field_float(f1, l1, &t) || field_float(f2, l2, &v))
+                why = "a field that is not a number";
+            else if (k < n) data[k++] = v;
+            else why = "more rows than summary.samples";
+        }
+    }
+    *rows = k;
+    *lineno = line;
+    return why;
+}
+
+/* ---- spectra/NAME.json -------------------------------------------------------------------- */
+
+/* A walk over JSON text cJSON has already accepted. */
+static const char *j_ws(const char *p) {
+    while (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r') p++;
+    return p;
+}
+static const char *j_string_end(const char *p) { /* p at the opening quote */
+    for (p++; *p && *p != '"'; p++)
+        if (*p == '\\' && p[1]) p++;
+    return *p ? p + 1 : p;
+}
+static const char *j_skip(const char *p) {
+    p = j_ws(p);
+    if (*p == '"') return j_string_end(p);
+    if (*p == '{' || *p == '[') {
+        int depth = 0;
+        while (*p) {
+            if (*p == '"') {
+                p = j_string_end(p);
+                continue;
+            }
+            if (*p == '{' || *p == '[') depth++;
+            else if ((*p == '}' || *p == ']') && --depth == 0) return p + 1;
+            p++;
+        }
+        return p;
+    }
+    while (*p && !strchr(",]} \t\r\n", *p)) p++;
+    return p;
+}
+
+int jp_rundir_parse_spectrum(const char *text, size_t len, float *data, size_t nb,
+                             size_t *got_out) {
+    size_t got = 0;
+    cJSON *j = api_json_parse(text, len, NULL);
+    int ok = cJSON_IsArray(cJSON_GetObjectItemCaseSensitive(j, "amplitude"));
+    cJSON_Delete(j);
+    const char *p = j_ws(text);
+    if (ok && *p == '{') {
+        ok = 0;
+        p = j_ws(p + 1);
+        while (*p == '"') {
+            const char *k = p + 1, *ke = j_string_end(p);
+            int amp = ke - k == 10 && !memcmp(k, "amplitude\"", 10);
+            p = j_ws(ke);
+            if (*p != ':') break;
+            p = j_ws(p + 1);
+            if (amp && *p == '[') {
+                p = j_ws(p + 1);
+                ok = 1;
+                while (*p && *p != ']') {
+                    char *e;
+                    float v = strtof(p, &e);
+                    if (e == p) {
+                        ok = 0;
+                        break;
+                    }
+                    if (got < nb) data[got] = v;
+                    got++;
+                    p = j_ws(e);
+                    if (*p == ',') p = j_ws(p + 1);
+                }
+                break;
+            }
+            p = j_ws(j_skip(p));
+            if (*p == ',') p = j_ws(p + 1);
+        }
+    } else {
+        ok = 0;
+    }
+    *got_out = got;
+    return ok ? 0 : -1;
 }

@@ -1,6 +1,8 @@
 /* rundir: the format of a run folder (drivetrain run, and a study's jobs/NAME), shared by its
- * writers and readers: the marker, and the TSA files (tsa/pinion.csv, tsa/wheel.csv: see
- * rundir.c). Plain files only: a reader opens none that is not regular. */
+ * writers and readers: the marker, job.json (written and read), signals/NAME.csv and
+ * spectra/NAME.json (read; drivetrain run writes them as it streams), tsa/SHAFT.csv (written
+ * and read). Plain files only: a reader opens none that is not regular. The callers read the
+ * files and word the messages; here is what the files hold. */
 #ifndef JP_RUNDIR_H
 #define JP_RUNDIR_H
 #include "api.h"
@@ -42,6 +44,17 @@ int jp_rundir_parse_job(const char *text, size_t len, const char *id_fallback,
                         jp_rundir_job *j, api_errors *errs);
 void jp_rundir_job_clear(jp_rundir_job *j);
 
+/* signals/NAME.csv's text (len bytes): header "t,NAME", then "t,value" rows (fields may be
+ * quoted or padded; a blank line only at the end). Up to n values into data, *rows how many
+ * rows it held, *lineno the last line read. NULL, or what is wrong at line *lineno ("more
+ * than two fields", "a header other than t,NAME", "a field that is not a number", "more rows
+ * than summary.samples", "a blank line"). */
+const char *jp_rundir_parse_record(const char *text, size_t len, const char *name, size_t n,
+                                   float *data, size_t *rows, size_t *lineno);
+/* spectra/NAME.json's text (len bytes and a NUL after them, a JSON object): its top-level "amplitude" array, up
+ * to nb values into data, *got how many it held. 0, or -1 when it is not such an object. */
+int jp_rundir_parse_spectrum(const char *text, size_t len, float *data, size_t nb,
+                             size_t *got);
 /* Writes tsa/{pinion,wheel}.csv into the folder dfd from res (a shaft without TSA: no file),
  * new files only (O_EXCL, O_NOFOLLOW). 0, or -1 with err filled (naming shown/tsa/...). */
 int jp_rundir_write_tsa(int dfd, const char *shown, const dt_result *res, char *err,

@@ -191,39 +191,6 @@ void cli_random_name(const char *prefix, char *name, size_t cap) {
 
 /* ---- the CSV of a signal ------------------------------------------------------------------ */
 
-/* One CSV field of [p, end): spaces around it and a pair of double quotes dropped. */
-static void csv_field(const char **p, const char *end, const char **f, size_t *fl) {
-    const char *a = *p, *b;
-    while (a < end && (*a == ' ' || *a == '\t')) a++;
-    b = a;
-    if (b < end && *b == '"') {
-        a = ++b;
-        while (b < end && *b != '"') b++;
-        *f = a;
-        *fl = (size_t)(b - a);
-        if (b < end) b++;
-        while (b < end && *b != ',') b++;
-    } else {
-        while (b < end && *b != ',') b++;
-        const char *e = b;
-        while (e > a && (e[-1] == ' ' || e[-1] == '\t')) e--;
-        *f = a;
-        *fl = (size_t)(e - a);
-    }
-    *p = b < end ? b + 1 : b;
-}
-
-/* A float field: strtof of its whole text (the float the text was written from). */
-static int field_float(const char *f, size_t fl, float *out) {
-    char b[64];
-    if (!fl || fl >= sizeof b) return -1;
-    memcpy(b, f, fl);
-    b[fl] = '\0';
-    char *end;
-    *out = strtof(b, &end);
-    return *end ? -1 : 0;
-}
-
 float *cli_read_record(const char *prog, const char *dir, const char *name, size_t n, int *st) {
     char path[PATH_MAX + 120];
     snprintf(path, sizeof path, "%s/signals/%s.csv", dir, name);
@@ -233,33 +200,7 @@ float *cli_read_record(const char *prog, const char *dir, const char *name, size
     if (!text) return NULL;
     size_t k = 0, line = 0;
     float *data = malloc((n ? n : 1) * sizeof *data);
-    const char *p = text, *end = text + len, *why = NULL;
-    while (data && p < end && !why) {
-        const char *nl = memchr(p, '\n', (size_t)(end - p));
-        const char *le = nl ? nl : end;
-        if (le > p && le[-1] == '\r') le--;
-        line++;
-        const char *q = p, *f1, *f2;
-        size_t l1, l2;
-        p = nl ? nl + 1 : end;
-        if (le == q) { /* a blank line: only at the end */
-            while (p < end && (*p == '\r' || *p == '\n')) p++;
-            if (p < end) why = "a blank line";
-            break;
-        }
-        csv_field(&q, le, &f1, &l1);
-        csv_field(&q, le, &f2, &l2);
-        if (q < le || (q == le && le > f2 + l2 && le[-1] == ',')) {
-            why = "more than two fields";
-        } else if (line == 1) {
-            if (l1 != 1 || *f1 != 't' || l2 != strlen(name) || memcmp(f2, name, l2)) why = "a header other than t,NAME";
-        } else {
-            float t, v;
-            if (field_float(f1, l1, &t) || field_float(f2, l2, &v)) why = "a field that is not a number";
-            else if (k < n) data[k++] = v;
-            else why = "more rows than summary.samples";
-        }
-    }
+    const char *why = data ? jp_rundir_parse_record(text, len, name, n, data, &k, &line) : NULL;
     free(text);
     if (!data) {
         fprintf(stderr, "%s: out of memory\n", prog);

@@ -115,38 +115,6 @@ static int load_job(const char *dir, run_dir *rd) {
     return 0;
 }
 
-/* ---- the JSON of a spectrum --------------------------------------------------------------- */
-
-/* A walk over JSON text cJSON has already accepted. */
-static const char *j_ws(const char *p) {
-    while (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r') p++;
-    return p;
-}
-static const char *j_string_end(const char *p) { /* p at the opening quote */
-    for (p++; *p && *p != '"'; p++)
-        if (*p == '\\' && p[1]) p++;
-    return *p ? p + 1 : p;
-}
-static const char *j_skip(const char *p) {
-    p = j_ws(p);
-    if (*p == '"') return j_string_end(p);
-    if (*p == '{' || *p == '[') {
-        int depth = 0;
-        while (*p) {
-            if (*p == '"') {
-                p = j_string_end(p);
-                continue;
-            }
-            if (*p == '{' || *p == '[') depth++;
-            else if ((*p == '}' || *p == ']') && --depth == 0) return p + 1;
-            p++;
-        }
-        return p;
-    }
-    while (*p && !strchr(",]} \t\r\n", *p)) p++;
-    return p;
-}
-
 /* The Hann linear amplitudes of signal name (the top-level "amplitude" array of
  * spectra/NAME.json). 0 or 2. */
 static int load_spectrum(const char *dir, const char *name, run_dir *rd) {
@@ -157,42 +125,7 @@ static int load_spectrum(const char *dir, const char *name, run_dir *rd) {
     if (!text) return 2;
     size_t nb = dt_spectrum_bins((size_t)rd->run.n), got = 0;
     rd->data = malloc(nb * sizeof *rd->data);
-    cJSON *j = api_json_parse(text, len, NULL);
-    int ok = rd->data && cJSON_IsArray(cJSON_GetObjectItemCaseSensitive(j, "amplitude"));
-    cJSON_Delete(j);
-    const char *p = j_ws(text);
-    if (ok && *p == '{') {
-        ok = 0;
-        p = j_ws(p + 1);
-        while (*p == '"') {
-            const char *k = p + 1, *ke = j_string_end(p);
-            int amp = ke - k == 10 && !memcmp(k, "amplitude\"", 10);
-            p = j_ws(ke);
-            if (*p != ':') break;
-            p = j_ws(p + 1);
-            if (amp && *p == '[') {
-                p = j_ws(p + 1);
-                ok = 1;
-                while (*p && *p != ']') {
-                    char *e;
-                    float v = strtof(p, &e);
-                    if (e == p) {
-                        ok = 0;
-                        break;
-                    }
-                    if (got < nb) rd->data[got] = v;
-                    got++;
-                    p = j_ws(e);
-                    if (*p == ',') p = j_ws(p + 1);
-                }
-                break;
-            }
-            p = j_ws(j_skip(p));
-            if (*p == ',') p = j_ws(p + 1);
-        }
-    } else {
-        ok = 0;
-    }
+    int ok = rd->data && jp_rundir_parse_spectrum(text, len, rd->data, nb, &got) == 0;
     free(text);
     if (!ok || got != nb) {
         fprintf(stderr, "%s: %s: expected a JSON object with an amplitude array of %zu bins\n",
