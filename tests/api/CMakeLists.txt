@@ -53,3 +53,11 @@ set_tests_properties(test_cli_fifo PROPERTIES LABELS api TIMEOUT 600)
 add_test(NAME test_cli_study COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_study.sh
   $<TARGET_FILE:drivetrain>)
 set_tests_properties(test_cli_study PROPERTIES LABELS api TIMEOUT 900 SKIP_RETURN_CODE 77)
+
+# test_products: the job-products layer (jp_make, jp_spectrum_f32) and the run-folder format
+# (rundir: job.json, a record's and a spectrum's text) against answers found another way.
+add_executable(test_products test_products.c)
+target_include_directories(test_products PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_products PRIVATE dtproducts)
+add_test(NAME test_products COMMAND test_products)
+set_tests_properties(test_products PROPERTIES LABELS api TIMEOUT 300)
