@@ -4,29 +4,32 @@
  * Knows nothing of HTTP or SQL; the CLI and the server both use it. */
 #ifndef API_H
 #define API_H
+#include "dt_diag.h"
+#include "dt_modal.h"
 #include "dt_params.h"
 #include "dt_sim.h"
 #include "dt_spectrum.h"
-#include "dt_modal.h"
-#include "dt_diag.h"
 #include <cjson/cJSON.h>
 #include <stddef.h>
 
 enum { API_MAX_ERRORS = 64, API_MAX_DEPTH = 16 };
 
-typedef struct { char path[128]; char message[200]; } api_error;
 typedef struct {
-    int status;        /* 0 ok, 400 malformed JSON / unknown field / wrong type, 422 bad value */
-    char detail[256];  /* one-line summary, e.g. "malformed JSON at byte 17: ..." */
-    long offset;       /* byte offset of a malformed-JSON (or bad UTF-8, too deep) error, else -1 */
-    size_t n;          /* errors listed (each bad field once, by JSON path; "" = the whole body) */
-    size_t dropped;    /* further errors not listed (past API_MAX_ERRORS) */
+    char path[128];
+    char message[200];
+} api_error;
+typedef struct {
+    int status;       /* 0 ok, 400 malformed JSON / unknown field / wrong type, 422 bad value */
+    char detail[256]; /* one-line summary, e.g. "malformed JSON at byte 17: ..." */
+    long offset;      /* byte offset of a malformed-JSON (or bad UTF-8, too deep) error, else -1 */
+    size_t n;         /* errors listed (each bad field once, by JSON path; "" = the whole body) */
+    size_t dropped;   /* further errors not listed (past API_MAX_ERRORS) */
     api_error items[API_MAX_ERRORS];
 } api_errors;
 
 typedef struct {
     dt_scenario scenario;
-    dt_job job;        /* params with the scenario applied and overrides on top */
+    dt_job job; /* params with the scenario applied and overrides on top */
     char label[256];
 } api_request;
 
@@ -79,7 +82,7 @@ char *api_problem_json(int status, const char *title, const char *detail, const 
 
 /* What the server knows of a job, for the job object of GET /v1/jobs/{id}. */
 typedef struct {
-    const char *id, *state, *label, *error;        /* error may be NULL */
+    const char *id, *state, *label, *error; /* error may be NULL */
     double progress;
     const char *created_at, *started_at, *finished_at; /* RFC 3339 UTC or NULL */
 } api_job_meta;
@@ -131,11 +134,12 @@ char *api_spectrum_text_freq(const char *name, const char *unit, dt_window w, in
                              const dt_kinematics *kin, const api_freq_text *freq, size_t *len);
 
 /* Signal samples [from, to) every step (to clipped to n, step >= 1) as text.
- * CSV: header "t,NAME", rows "t,value"; JSON: {"name","unit","t0","dt","n","t":[...],"values":[...]}
- * with dt = step/fs. t_k = t0 + k/fs (api_fmt_double), values as float (api_fmt_float).
- * Return new memory (free()); *len receives the length; NULL when out of memory. */
-char *api_signal_csv(const char *name, double t0, double fs, const float *x, size_t n,
-                     size_t from, size_t to, size_t step, size_t *len);
+ * CSV: header "t,NAME", rows "t,value"; JSON:
+ * {"name","unit","t0","dt","n","t":[...],"values":[...]} with dt = step/fs. t_k = t0 + k/fs
+ * (api_fmt_double), values as float (api_fmt_float). Return new memory (free()); *len receives the
+ * length; NULL when out of memory. */
+char *api_signal_csv(const char *name, double t0, double fs, const float *x, size_t n, size_t from,
+                     size_t to, size_t step, size_t *len);
 char *api_signal_json(const char *name, const char *unit, double t0, double fs, const float *x,
                       size_t n, size_t from, size_t to, size_t step, size_t *len);
 

@@ -8,14 +8,16 @@
 #include <stdlib.h>
 #include <string.h>
 
-const char *const api_record_indicators[API_NRECORD_IND] = {"rms",      "peak",  "p2p", "crest",
-                                                             "kurtosis", "env_fp"};
-const char *const api_tsa_indicators[API_NTSA_IND] = {"fm0", "fm4", "m6a", "m8a", "na4",
-                                                       "nb4", "er",  "ser", "na4_star"};
+const char *const api_record_indicators[API_NRECORD_IND] = {"rms",   "peak",     "p2p",
+                                                            "crest", "kurtosis", "env_fp"};
+const char *const api_tsa_indicators[API_NTSA_IND] = {"fm0", "fm4", "m6a", "m8a",     "na4",
+                                                      "nb4", "er",  "ser", "na4_star"};
 
 static void add_num(cJSON *o, const char *key, double v) {
-    if (isfinite(v)) cJSON_AddNumberToObject(o, key, v);
-    else cJSON_AddNullToObject(o, key);
+    if (isfinite(v))
+        cJSON_AddNumberToObject(o, key, v);
+    else
+        cJSON_AddNullToObject(o, key);
 }
 
 cJSON *api_tsa_indicators_json(const dt_tsa_indicators *t) {
@@ -23,11 +25,13 @@ cJSON *api_tsa_indicators_json(const dt_tsa_indicators *t) {
     if (!o) return NULL;
     cJSON_AddNumberToObject(o, "revolutions", (double)t->revolutions);
     cJSON_AddNumberToObject(o, "points", (double)t->points);
-    const double v[] = {t->fm0, t->fm4, t->m6a, t->m8a, t->na4, t->nb4, t->er, t->ser,
-                        t->peak_angle_deg};
+    const double v[] = {t->fm0, t->fm4, t->m6a, t->m8a,           t->na4,
+                        t->nb4, t->er,  t->ser, t->peak_angle_deg};
     const char *k[] = {"fm0", "fm4", "m6a", "m8a", "na4", "nb4", "er", "ser", "peak_angle_deg"};
-    for (int i = 0; i < 9; i++) add_num(o, k[i], t->ok ? v[i] : NAN);
-    if (t->ok) cJSON_AddNumberToObject(o, "tooth", t->tooth);
+    for (int i = 0; i < 9; i++)
+        add_num(o, k[i], t->ok ? v[i] : NAN);
+    if (t->ok)
+        cJSON_AddNumberToObject(o, "tooth", t->tooth);
     else {
         cJSON_AddNullToObject(o, "tooth");
         cJSON_AddStringToObject(o, "reason", t->reason);
@@ -105,7 +109,8 @@ char *api_tsa_text(const char *name, const char *unit, int shaft, long revolutio
     double *ang = malloc(N * sizeof *ang);
     int bad = !ang;
     if (ang) {
-        for (size_t k = 0; k < N; k++) ang[k] = 360.0 * (double)k / (double)N;
+        for (size_t k = 0; k < N; k++)
+            ang[k] = 360.0 * (double)k / (double)N;
         bad |= add_raw_array(root, "angle_deg", NULL, ang, N);
     }
     free(ang);
@@ -176,7 +181,8 @@ cJSON *api_compare_json(const char *base_id, const cJSON *base, const double *ba
     if (!root) return NULL;
     cJSON_AddStringToObject(root, "base", base_id);
     cJSON *w = cJSON_AddArrayToObject(root, "with");
-    for (size_t j = 0; j < njobs; j++) cJSON_AddItemToArray(w, cJSON_CreateString(ids[j]));
+    for (size_t j = 0; j < njobs; j++)
+        cJSON_AddItemToArray(w, cJSON_CreateString(ids[j]));
     cJSON *sigs = cJSON_AddObjectToObject(root, "signals");
     const size_t per_sig = API_NRECORD_IND + DT_NSHAFTS * API_NTSA_IND;
     const size_t cap = (size_t)DT_NSIGNALS * per_sig * (njobs ? njobs : 1);
@@ -198,13 +204,13 @@ cJSON *api_compare_json(const char *base_id, const cJSON *base, const double *ba
                 if (tsa)
                     snprintf(key, sizeof key, "%s.%s", dt_shaft_name(sh),
                              api_tsa_indicators[i - API_NRECORD_IND]);
-                else snprintf(key, sizeof key, "%s", api_record_indicators[i]);
+                else
+                    snprintf(key, sizeof key, "%s", api_record_indicators[i]);
                 const double vb = value_of(base, base_star, s, sh, i);
                 for (size_t j = 0; j < njobs; j++) {
                     vals[j] = value_of(jobs[j], stars ? stars[j] : NULL, s, sh, i);
                     dbs[j] = dt_change_db(vals[j], vb);
-                    if (isfinite(dbs[j]))
-                        rank[nr++] = (dt_rank_entry){s, sh, i, (int)j, dbs[j]};
+                    if (isfinite(dbs[j])) rank[nr++] = (dt_rank_entry){s, sh, i, (int)j, dbs[j]};
                 }
                 cJSON *io = cJSON_AddObjectToObject(so, key);
                 add_num(io, "base", vb);
@@ -224,8 +230,10 @@ cJSON *api_compare_json(const char *base_id, const cJSON *base, const double *ba
     for (size_t r = 0; r < nr && r < top; r++) {
         cJSON *e = cJSON_CreateObject();
         cJSON_AddStringToObject(e, "signal", dt_signal_table()[rank[r].signal].name);
-        if (rank[r].shaft >= 0) cJSON_AddStringToObject(e, "shaft", dt_shaft_name(rank[r].shaft));
-        else cJSON_AddNullToObject(e, "shaft");
+        if (rank[r].shaft >= 0)
+            cJSON_AddStringToObject(e, "shaft", dt_shaft_name(rank[r].shaft));
+        else
+            cJSON_AddNullToObject(e, "shaft");
         cJSON_AddStringToObject(e, "indicator",
                                 rank[r].indicator < API_NRECORD_IND
                                     ? api_record_indicators[rank[r].indicator]

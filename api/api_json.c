@@ -23,17 +23,21 @@ int api_aliasing_warning(const dt_job *job, char *buf, size_t len) {
     for (int h = 1; h <= 3; h++)
         if (h * k.fm >= ny && ++nl)
             o += (size_t)snprintf(lines + o, sizeof lines - o, "%s%s = %.6g Hz", o ? ", " : "",
-                                  h == 1 ? "fm" : h == 2 ? "2fm" : "3fm", h * k.fm);
+                                  h == 1   ? "fm"
+                                  : h == 2 ? "2fm"
+                                           : "3fm",
+                                  h * k.fm);
     if (k.fm + 3 * k.fp >= ny && o < sizeof lines && ++nl)
         snprintf(lines + o, sizeof lines - o, "%sfm + 3fp = %.6g Hz", o ? ", " : "",
                  k.fm + 3 * k.fp);
     /* a rate above twice the top line, rounded up to whole kHz */
     double need = floor(2 * top / 1000 + 1) * 1000;
-    snprintf(buf, len,
-             "aliasing: %s %s at or above the Nyquist frequency %.6g Hz (output.sample_rate %.6g Hz) "
-             "and %s back into the spectrum; output.sample_rate %.0f Hz or more holds fm's "
-             "harmonics up to 3fm and its sidebands up to fm + 3fp",
-             lines, nl > 1 ? "are" : "is", ny, fs, nl > 1 ? "fold" : "folds", need);
+    snprintf(
+        buf, len,
+        "aliasing: %s %s at or above the Nyquist frequency %.6g Hz (output.sample_rate %.6g Hz) "
+        "and %s back into the spectrum; output.sample_rate %.0f Hz or more holds fm's "
+        "harmonics up to 3fm and its sidebands up to fm + 3fp",
+        lines, nl > 1 ? "are" : "is", ny, fs, nl > 1 ? "fold" : "folds", need);
     return 1;
 }
 
@@ -63,7 +67,8 @@ cJSON *api_summary_json(const api_request *r, const dt_result *res) {
     cJSON_AddNumberToObject(root, "drift_torque", res->drift_torque);
     cJSON *warn = cJSON_AddArrayToObject(root, "warnings");
     char w[600];
-    if (api_aliasing_warning(&r->job, w, sizeof w)) cJSON_AddItemToArray(warn, cJSON_CreateString(w));
+    if (api_aliasing_warning(&r->job, w, sizeof w))
+        cJSON_AddItemToArray(warn, cJSON_CreateString(w));
     cJSON *ind = cJSON_AddObjectToObject(root, "indicators");
     const dt_signal_info *sig = dt_signal_table();
     for (int i = 0; i < DT_NSIGNALS; i++) {
@@ -81,23 +86,40 @@ cJSON *api_summary_json(const api_request *r, const dt_result *res) {
 
 static const char *reason_phrase(int status) {
     switch (status) {
-    case 400: return "Bad Request";
-    case 401: return "Unauthorized";
-    case 403: return "Forbidden";
-    case 404: return "Not Found";
-    case 405: return "Method Not Allowed";
-    case 406: return "Not Acceptable";
-    case 409: return "Conflict";
-    case 411: return "Length Required";
-    case 413: return "Content Too Large";
-    case 415: return "Unsupported Media Type";
-    case 422: return "Unprocessable Content";
-    case 429: return "Too Many Requests";
-    case 500: return "Internal Server Error";
-    case 501: return "Not Implemented";
-    case 503: return "Service Unavailable";
-    case 507: return "Insufficient Storage";
-    default: return status >= 500 ? "Server Error" : "Client Error";
+    case 400:
+        return "Bad Request";
+    case 401:
+        return "Unauthorized";
+    case 403:
+        return "Forbidden";
+    case 404:
+        return "Not Found";
+    case 405:
+        return "Method Not Allowed";
+    case 406:
+        return "Not Acceptable";
+    case 409:
+        return "Conflict";
+    case 411:
+        return "Length Required";
+    case 413:
+        return "Content Too Large";
+    case 415:
+        return "Unsupported Media Type";
+    case 422:
+        return "Unprocessable Content";
+    case 429:
+        return "Too Many Requests";
+    case 500:
+        return "Internal Server Error";
+    case 501:
+        return "Not Implemented";
+    case 503:
+        return "Service Unavailable";
+    case 507:
+        return "Insufficient Storage";
+    default:
+        return status >= 500 ? "Server Error" : "Client Error";
     }
 }
 
@@ -118,7 +140,8 @@ char *api_problem_json(int status, const char *title, const char *detail, const 
             cJSON_AddItemToArray(arr, o);
         }
         if (errs->offset >= 0) cJSON_AddNumberToObject(root, "offset", (double)errs->offset);
-        if (errs->dropped) cJSON_AddNumberToObject(root, "errors_not_listed", (double)errs->dropped);
+        if (errs->dropped)
+            cJSON_AddNumberToObject(root, "errors_not_listed", (double)errs->dropped);
     }
     char *txt = cJSON_PrintUnformatted(root);
     cJSON_Delete(root);
@@ -126,8 +149,10 @@ char *api_problem_json(int status, const char *title, const char *detail, const 
 }
 
 static void add_str_or_null(cJSON *o, const char *k, const char *v) {
-    if (v) cJSON_AddStringToObject(o, k, v);
-    else cJSON_AddNullToObject(o, k);
+    if (v)
+        cJSON_AddStringToObject(o, k, v);
+    else
+        cJSON_AddNullToObject(o, k);
 }
 
 cJSON *api_job_json(const api_job_meta *m, const cJSON *input, const cJSON *summary) {
@@ -141,13 +166,19 @@ cJSON *api_job_json(const api_job_meta *m, const cJSON *input, const cJSON *summ
     add_str_or_null(root, "created_at", m->created_at);
     add_str_or_null(root, "started_at", m->started_at);
     add_str_or_null(root, "finished_at", m->finished_at);
-    if (input) cJSON_AddItemToObject(root, "input", cJSON_Duplicate(input, 1));
-    else cJSON_AddNullToObject(root, "input");
+    if (input)
+        cJSON_AddItemToObject(root, "input", cJSON_Duplicate(input, 1));
+    else
+        cJSON_AddNullToObject(root, "input");
     add_str_or_null(root, "error", m->error);
-    if (summary) cJSON_AddItemToObject(root, "summary", cJSON_Duplicate(summary, 1));
-    else cJSON_AddNullToObject(root, "summary");
+    if (summary)
+        cJSON_AddItemToObject(root, "summary", cJSON_Duplicate(summary, 1));
+    else
+        cJSON_AddNullToObject(root, "summary");
     cJSON *l = cJSON_AddObjectToObject(root, "links");
-    static const struct { const char *k, *fmt; } links[] = {
+    static const struct {
+        const char *k, *fmt;
+    } links[] = {
         {"self", "/v1/jobs/%s"},
         {"signals", "/v1/jobs/%s/signals"},
         {"signal", "/v1/jobs/%s/signals/{name}"},
@@ -164,8 +195,10 @@ cJSON *api_job_json(const api_job_meta *m, const cJSON *input, const cJSON *summ
 }
 
 static void add_bound(cJSON *o, const char *k, double v) {
-    if (isfinite(v)) cJSON_AddNumberToObject(o, k, v);
-    else cJSON_AddNullToObject(o, k); /* unbounded */
+    if (isfinite(v))
+        cJSON_AddNumberToObject(o, k, v);
+    else
+        cJSON_AddNullToObject(o, k); /* unbounded */
 }
 
 cJSON *api_model_json(void) {
@@ -178,8 +211,10 @@ cJSON *api_model_json(void) {
         cJSON *o = cJSON_CreateObject();
         cJSON_AddStringToObject(o, "path", t[i].path);
         cJSON_AddStringToObject(o, "unit", t[i].unit);
-        if (isnan(t[i].def)) cJSON_AddStringToObject(o, "default", "balanced");
-        else cJSON_AddNumberToObject(o, "default", t[i].def);
+        if (isnan(t[i].def))
+            cJSON_AddStringToObject(o, "default", "balanced");
+        else
+            cJSON_AddNumberToObject(o, "default", t[i].def);
         add_bound(o, "min", t[i].min);
         add_bound(o, "max", t[i].max);
         cJSON_AddBoolToObject(o, "min_open", t[i].min_open);
@@ -248,7 +283,8 @@ cJSON *api_modal_json(const dt_mode *modes, size_t n_osc, size_t n_real) {
         cJSON_AddItemToArray(a, o);
     }
     cJSON *r = cJSON_AddArrayToObject(root, "real_eigenvalues");
-    for (size_t i = n_osc; i < n_osc + n_real; i++) cJSON_AddItemToArray(r, cJSON_CreateNumber(modes[i].re));
+    for (size_t i = n_osc; i < n_osc + n_real; i++)
+        cJSON_AddItemToArray(r, cJSON_CreateNumber(modes[i].re));
     return root;
 }
 
@@ -286,7 +322,9 @@ static char *put_head(char *o, const char *name, const char *unit) {
     return put_jstr(o, unit ? unit : "");
 }
 
-static size_t jstr_cap(const char *s) { return 6 * strlen(s ? s : "") + 2; }
+static size_t jstr_cap(const char *s) {
+    return 6 * strlen(s ? s : "") + 2;
+}
 
 /* The decimal digits of v (what api_fmt_double writes for a whole number below 1e15). */
 static char *put_u64(char *o, uint64_t v) {
@@ -306,8 +344,10 @@ static void band_of(double df, size_t nbins, double fmin, double fmax, size_t *k
     if (df > 0 && nbins) {
         double a = fmin > 0 ? ceil(fmin / df - 1e-9) : 0;
         double b = fmax >= 0 ? floor(fmax / df + 1e-9) + 1 : 0;
-        if (a < (double)nbins) *k0 = (size_t)a;
-        else *k0 = nbins;
+        if (a < (double)nbins)
+            *k0 = (size_t)a;
+        else
+            *k0 = nbins;
         *k1 = b < (double)nbins ? (size_t)b : nbins;
         if (*k1 < *k0) *k1 = *k0;
     }
@@ -320,8 +360,10 @@ static char *put_freqs(char *o, double df, size_t k0, size_t k1) {
     const int whole = df >= 1 && df == floor(df) && (double)k1 * df < 1e15;
     for (size_t k = k0; k < k1; k++) {
         if (k > k0) *o++ = ',';
-        if (whole) o = put_u64(o, (uint64_t)((double)k * df));
-        else o += api_fmt_double(o, (double)k * df);
+        if (whole)
+            o = put_u64(o, (uint64_t)((double)k * df));
+        else
+            o += api_fmt_double(o, (double)k * df);
     }
     return o;
 }
@@ -378,8 +420,10 @@ static char *spectrum_json(const char *name, const char *unit, dt_window w, int 
         char lab[sizeof peaks[i].label + 1];
         memcpy(lab, peaks[i].label, sizeof peaks[i].label);
         lab[sizeof peaks[i].label] = '\0';
-        if (lab[0]) o = put_jstr(o, lab);
-        else o = put_lit(o, "null");
+        if (lab[0])
+            o = put_jstr(o, lab);
+        else
+            o = put_lit(o, "null");
         *o++ = '}';
     }
     o = put_lit(o, "]}");
@@ -406,13 +450,16 @@ char *api_spectrum_text_freq(const char *name, const char *unit, dt_window w, in
         free(scaled);
         return NULL;
     }
-    for (size_t k = 0; k < nb; k++) wide[k] = (double)amp_linear[k];
+    for (size_t k = 0; k < nb; k++)
+        wide[k] = (double)amp_linear[k];
     dt_peak peaks[API_SPECTRUM_PEAKS];
     size_t np = dt_spectrum_peaks(wide, nb, df, fmin, fmax, kin, API_PEAK_MIN_REL, peaks,
                                   API_SPECTRUM_PEAKS);
     if (db) {
-        for (size_t k = 0; k < nb; k++) scaled[k] = (float)dt_db(wide[k]);
-        for (size_t i = 0; i < np; i++) peaks[i].amplitude = (double)(float)dt_db(peaks[i].amplitude);
+        for (size_t k = 0; k < nb; k++)
+            scaled[k] = (float)dt_db(wide[k]);
+        for (size_t i = 0; i < np; i++)
+            peaks[i].amplitude = (double)(float)dt_db(peaks[i].amplitude);
     }
     char *txt = spectrum_json(name, unit, w, db, df, db ? scaled : amp_linear, nb, fmin, fmax,
                               peaks, np, freq, len);
@@ -424,8 +471,7 @@ char *api_spectrum_text_freq(const char *name, const char *unit, dt_window w, in
 char *api_spectrum_text(const char *name, const char *unit, dt_window w, int db, double fs,
                         size_t n, const float *amp_linear, double fmin, double fmax,
                         const dt_kinematics *kin, size_t *len) {
-    return api_spectrum_text_freq(name, unit, w, db, fs, n, amp_linear, fmin, fmax, kin, NULL,
-                                  len);
+    return api_spectrum_text_freq(name, unit, w, db, fs, n, amp_linear, fmin, fmax, kin, NULL, len);
 }
 
 static void clip_range(size_t n, size_t *from, size_t *to, size_t *step) {
@@ -434,8 +480,8 @@ static void clip_range(size_t n, size_t *from, size_t *to, size_t *step) {
     if (*from > *to) *from = *to;
 }
 
-char *api_signal_csv(const char *name, double t0, double fs, const float *x, size_t n,
-                     size_t from, size_t to, size_t step, size_t *len) {
+char *api_signal_csv(const char *name, double t0, double fs, const float *x, size_t n, size_t from,
+                     size_t to, size_t step, size_t *len) {
     clip_range(n, &from, &to, &step);
     size_t rows = (to - from + step - 1) / step;
     size_t cap = 16 + jstr_cap(name) + rows * (2 * API_FMT_BUF + 2);

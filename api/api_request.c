@@ -44,10 +44,13 @@ static void utf8_scrub(char *s) {
     while (*r) {
         size_t k = *r < 0x80 ? 0 : *r >= 0xf0 ? 3 : *r >= 0xe0 ? 2 : *r >= 0xc0 ? 1 : 4;
         size_t j = 1;
-        while (k < 4 && j <= k && (r[j] & 0xc0) == 0x80) j++;
+        while (k < 4 && j <= k && (r[j] & 0xc0) == 0x80)
+            j++;
         if (k < 4 && j == k + 1)
-            for (size_t i = 0; i <= k; i++) *w++ = *r++;
-        else r += j; /* a lead byte without its continuation bytes, or a stray one */
+            for (size_t i = 0; i <= k; i++)
+                *w++ = *r++;
+        else
+            r += j; /* a lead byte without its continuation bytes, or a stray one */
     }
     *w = 0;
 }
@@ -56,8 +59,10 @@ static void utf8_scrub(char *s) {
 static void add_err(api_errors *e, int cls, const char *path, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
 static void add_err(api_errors *e, int cls, const char *path, const char *fmt, ...) {
-    if (cls == CLS_400) e->status = 400;
-    else if (e->status != 400) e->status = 422;
+    if (cls == CLS_400)
+        e->status = 400;
+    else if (e->status != 400)
+        e->status = 422;
     char p[sizeof e->items[0].path];
     snprintf(p, sizeof p, "%s", path);
     utf8_scrub(p);
@@ -95,10 +100,10 @@ static void finish_detail(api_errors *e) {
  * object or array (at most API_MAX_DEPTH), with the raw text of the object's current key or
  * the array's index. */
 typedef struct {
-    char obj;          /* 1 object, 0 array */
-    char expect_key;   /* object: the next string is a key */
-    size_t key, klen;  /* the current key's raw bytes in the body */
-    long index;        /* array: the current element */
+    char obj;         /* 1 object, 0 array */
+    char expect_key;  /* object: the next string is a key */
+    size_t key, klen; /* the current key's raw bytes in the body */
+    long index;       /* array: the current element */
 } scan_frame;
 
 static void scan_path(const unsigned char *s, const scan_frame *st, int depth, char *out,
@@ -108,8 +113,8 @@ static void scan_path(const unsigned char *s, const scan_frame *st, int depth, c
     for (int d = 0; d < depth && o + 1 < cap; d++) {
         int w;
         if (st[d].obj && st[d].klen)
-            w = snprintf(out + o, cap - o, "%s%.*s", o ? "." : "", (int)(st[d].klen > 60 ? 60 : st[d].klen),
-                         (const char *)s + st[d].key);
+            w = snprintf(out + o, cap - o, "%s%.*s", o ? "." : "",
+                         (int)(st[d].klen > 60 ? 60 : st[d].klen), (const char *)s + st[d].key);
         else if (!st[d].obj)
             w = snprintf(out + o, cap - o, "[%ld]", st[d].index);
         else
@@ -120,11 +125,13 @@ static void scan_path(const unsigned char *s, const scan_frame *st, int depth, c
     }
 }
 
-/* Length of an RFC 8259 number at s (at most n bytes): -?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)?
- * and why not, as text, when the maximal run of number characters is not one. */
+/* Length of an RFC 8259 number at s (at most n bytes):
+ * -?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)? and why not, as text, when the maximal run of
+ * number characters is not one. */
 static size_t scan_number(const unsigned char *s, size_t n, const char **why) {
     size_t run = 0;
-    while (run < n && (strchr("0123456789+-.eE", s[run]) && s[run])) run++;
+    while (run < n && (strchr("0123456789+-.eE", s[run]) && s[run]))
+        run++;
     size_t i = 0;
     *why = NULL;
     if (i < run && s[i] == '-') i++;
@@ -139,7 +146,8 @@ static size_t scan_number(const unsigned char *s, size_t n, const char **why) {
             return run;
         }
     } else {
-        while (i < run && s[i] >= '0' && s[i] <= '9') i++;
+        while (i < run && s[i] >= '0' && s[i] <= '9')
+            i++;
     }
     if (i < run && s[i] == '.') {
         i++;
@@ -147,7 +155,8 @@ static size_t scan_number(const unsigned char *s, size_t n, const char **why) {
             *why = "no digit after the decimal point";
             return run;
         }
-        while (i < run && s[i] >= '0' && s[i] <= '9') i++;
+        while (i < run && s[i] >= '0' && s[i] <= '9')
+            i++;
     }
     if (i < run && (s[i] == 'e' || s[i] == 'E')) {
         i++;
@@ -156,7 +165,8 @@ static size_t scan_number(const unsigned char *s, size_t n, const char **why) {
             *why = "no digit in the exponent";
             return run;
         }
-        while (i < run && s[i] >= '0' && s[i] <= '9') i++;
+        while (i < run && s[i] >= '0' && s[i] <= '9')
+            i++;
     }
     if (i != run) *why = "not one number";
     return run;
@@ -175,10 +185,14 @@ static int prescan(const unsigned char *s, size_t len, api_errors *e) {
         if (c >= 0x80) {
             size_t need;
             unsigned cp;
-            if (c >= 0xc2 && c <= 0xdf) need = 1, cp = c & 0x1f;
-            else if (c >= 0xe0 && c <= 0xef) need = 2, cp = c & 0x0f;
-            else if (c >= 0xf0 && c <= 0xf4) need = 3, cp = c & 0x07;
-            else goto bad_utf8;
+            if (c >= 0xc2 && c <= 0xdf)
+                need = 1, cp = c & 0x1f;
+            else if (c >= 0xe0 && c <= 0xef)
+                need = 2, cp = c & 0x0f;
+            else if (c >= 0xf0 && c <= 0xf4)
+                need = 3, cp = c & 0x07;
+            else
+                goto bad_utf8;
             if (i + need >= len) goto bad_utf8;
             for (size_t k = 1; k <= need; k++) {
                 unsigned d = s[i + k];
@@ -242,22 +256,25 @@ static int prescan(const unsigned char *s, size_t len, api_errors *e) {
         } else if (c == '}' || c == ']') {
             if (depth) depth--;
         } else if (c == ',') {
-            if (depth && st[depth - 1].obj) st[depth - 1].expect_key = 1;
-            else if (depth) st[depth - 1].index++;
+            if (depth && st[depth - 1].obj)
+                st[depth - 1].expect_key = 1;
+            else if (depth)
+                st[depth - 1].index++;
         } else if (c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == ':') {
             /* RFC 8259 whitespace; a colon ends the key (done at its closing quote) */
         } else if (c == '-' || (c >= '0' && c <= '9')) {
             const char *why;
             size_t n = scan_number(s + i, len - i, &why);
             if (why) {
-                snprintf(what, sizeof what, "%.*s is not a JSON number (%s)", (int)(n > 40 ? 40 : n),
-                         (const char *)s + i, why);
+                snprintf(what, sizeof what, "%.*s is not a JSON number (%s)",
+                         (int)(n > 40 ? 40 : n), (const char *)s + i, why);
                 at = i;
                 goto bad_json;
             }
             i += n - 1;
         } else if (c < 0x20 || c == 0x7f) {
-            snprintf(what, sizeof what, "byte 0x%02x is not JSON whitespace (space, tab, LF, CR)", c);
+            snprintf(what, sizeof what, "byte 0x%02x is not JSON whitespace (space, tab, LF, CR)",
+                     c);
             at = i;
             goto bad_json;
         }
@@ -295,8 +312,8 @@ static cJSON *parse_json(const char *body, size_t len, api_errors *e) {
     const char *why = "syntax error";
     if (root) {
         off = (size_t)(end - body);
-        while (off < len && (body[off] == ' ' || body[off] == '\t' || body[off] == '\n' ||
-                             body[off] == '\r'))
+        while (off < len &&
+               (body[off] == ' ' || body[off] == '\t' || body[off] == '\n' || body[off] == '\r'))
             off++;
         if (off == len) return root;
         cJSON_Delete(root);
@@ -322,8 +339,10 @@ static const char *type_name(const cJSON *v) {
 }
 
 static void join(char *out, size_t cap, const char *prefix, const char *key) {
-    if (prefix[0]) snprintf(out, cap, "%s.%s", prefix, key);
-    else snprintf(out, cap, "%s", key);
+    if (prefix[0])
+        snprintf(out, cap, "%s.%s", prefix, key);
+    else
+        snprintf(out, cap, "%s", key);
 }
 
 /* 1 (with one error at path) when obj has more than MAX_MEMBERS members. */
@@ -348,12 +367,12 @@ static int is_duplicate(const cJSON *obj, const cJSON *c) {
 static void wrong_type(api_errors *e, const char *path, const char *want, const cJSON *v) {
     if (cJSON_IsString(v) && want[0] == 'a' && strstr(want, "number"))
         add_err(e, CLS_400, path, "expected %s, got the string \"%.40s\"", want, v->valuestring);
-    else add_err(e, CLS_400, path, "expected %s, got %s", want, type_name(v));
+    else
+        add_err(e, CLS_400, path, "expected %s, got %s", want, type_name(v));
 }
 
 /* A number member: finite, integral when integer. Returns 1 and sets *out when usable. */
-static int get_number(api_errors *e, const char *path, const cJSON *v, int integer,
-                      double *out) {
+static int get_number(api_errors *e, const char *path, const cJSON *v, int integer, double *out) {
     if (!cJSON_IsNumber(v)) {
         wrong_type(e, path, "a number", v);
         return 0;
@@ -385,7 +404,8 @@ static void reset_group(dt_params *p, const char *prefix) {
     size_t n, l = strlen(prefix);
     const dt_param_info *t = dt_param_table(&n);
     for (size_t i = 0; i < n; i++)
-        if (!strncmp(t[i].path, prefix, l) && t[i].path[l] == '.') *dt_param_ref(p, &t[i]) = t[i].def;
+        if (!strncmp(t[i].path, prefix, l) && t[i].path[l] == '.')
+            *dt_param_ref(p, &t[i]) = t[i].def;
 }
 
 static void walk_params(api_errors *e, dt_params *p, const cJSON *obj, const char *tprefix);
@@ -423,9 +443,12 @@ static void walk_params(api_errors *e, dt_params *p, const cJSON *obj, const cha
         if (info) {
             double x;
             if (!strcmp(info->path, "load.Td") && cJSON_IsString(c)) {
-                if (!strcmp(c->valuestring, "balanced")) *dt_param_ref(p, info) = NAN;
-                else add_err(e, CLS_400, jpath, "expected a number or \"balanced\", got the string \"%.40s\"",
-                             c->valuestring);
+                if (!strcmp(c->valuestring, "balanced"))
+                    *dt_param_ref(p, info) = NAN;
+                else
+                    add_err(e, CLS_400, jpath,
+                            "expected a number or \"balanced\", got the string \"%.40s\"",
+                            c->valuestring);
             } else if (!strcmp(info->path, "load.Td") && !cJSON_IsNumber(c)) {
                 wrong_type(e, jpath, "a number or \"balanced\"", c);
             } else if (get_number(e, jpath, c, info->kind == DT_INT, &x)) {
@@ -476,8 +499,10 @@ static void walk_noise(api_errors *e, const cJSON *v, dt_noise_opts *nz) {
             add_err(e, CLS_400, jpath, "duplicate member");
         } else if (c->string && !strcmp(c->string, "snr_db")) {
             have_snr = 1;
-            if (get_number(e, jpath, c, 0, &x)) nz->snr_db = x;
-            else nz->snr_db = 20; /* reported; keep dt_job_check from a second report */
+            if (get_number(e, jpath, c, 0, &x))
+                nz->snr_db = x;
+            else
+                nz->snr_db = 20; /* reported; keep dt_job_check from a second report */
         } else if (c->string && !strcmp(c->string, "seed")) {
             if (get_number(e, jpath, c, 1, &x)) nz->seed = x;
         } else if (c->string && !strcmp(c->string, "signals")) {
@@ -494,8 +519,10 @@ static void walk_noise(api_errors *e, const cJSON *v, dt_noise_opts *nz) {
                     continue;
                 }
                 int s = dt_signal_find(it->valuestring);
-                if (s < 0) add_err(e, CLS_422, ipath, "unknown signal \"%.40s\"", it->valuestring);
-                else nz->signals |= 1ull << s;
+                if (s < 0)
+                    add_err(e, CLS_422, ipath, "unknown signal \"%.40s\"", it->valuestring);
+                else
+                    nz->signals |= 1ull << s;
             }
             if (i == 0) add_err(e, CLS_422, jpath, "names no signal (omit it for every signal)");
         } else {
@@ -527,8 +554,11 @@ static void walk_opts(api_errors *e, const cJSON *obj, const char *prefix, void 
                 wrong_type(e, jpath, "a string", c);
             } else {
                 int m = dt_method_parse(c->valuestring);
-                if (m < 0) add_err(e, CLS_422, jpath, "unknown method \"%.40s\" (rosenbrock or rk4)", c->valuestring);
-                else solver->method = (dt_method)m;
+                if (m < 0)
+                    add_err(e, CLS_422, jpath, "unknown method \"%.40s\" (rosenbrock or rk4)",
+                            c->valuestring);
+                else
+                    solver->method = (dt_method)m;
             }
             continue;
         }
@@ -591,7 +621,8 @@ static void walk_top(api_errors *e, const cJSON *root, api_request *r, int modal
             int s = dt_scenario_parse(sc->valuestring);
             if (s < 0)
                 add_err(e, CLS_422, "scenario",
-                        "unknown scenario \"%.40s\" (healthy, local, profile or both)", sc->valuestring);
+                        "unknown scenario \"%.40s\" (healthy, local, profile or both)",
+                        sc->valuestring);
             else {
                 r->scenario = (dt_scenario)s;
                 dt_params_scenario(&r->job.params, r->scenario);
@@ -605,8 +636,10 @@ static void walk_top(api_errors *e, const cJSON *root, api_request *r, int modal
         } else if (!strcmp(k, "scenario")) {
             /* done above (or replaced by the caller's) */
         } else if (!strcmp(k, "params")) {
-            if (!cJSON_IsObject(c)) add_err(e, CLS_400, "params", "expected an object, got %s", type_name(c));
-            else walk_params(e, &r->job.params, c, "");
+            if (!cJSON_IsObject(c))
+                add_err(e, CLS_400, "params", "expected an object, got %s", type_name(c));
+            else
+                walk_params(e, &r->job.params, c, "");
         } else if (!modal && !strcmp(k, "solver")) {
             walk_opts(e, c, "solver", &r->job.solver, solver_fields,
                       sizeof solver_fields / sizeof solver_fields[0], &r->job.solver);
@@ -614,10 +647,12 @@ static void walk_top(api_errors *e, const cJSON *root, api_request *r, int modal
             walk_opts(e, c, "output", &r->job.output, output_fields,
                       sizeof output_fields / sizeof output_fields[0], NULL);
         } else if (!modal && !strcmp(k, "label")) {
-            if (!cJSON_IsString(c)) wrong_type(e, "label", "a string", c);
+            if (!cJSON_IsString(c))
+                wrong_type(e, "label", "a string", c);
             else if (strlen(c->valuestring) >= sizeof r->label)
                 add_err(e, CLS_422, "label", "longer than %zu bytes", sizeof r->label - 1);
-            else snprintf(r->label, sizeof r->label, "%s", c->valuestring);
+            else
+                snprintf(r->label, sizeof r->label, "%s", c->valuestring);
         } else {
             add_err(e, CLS_400, k, "unknown member");
         }
@@ -702,7 +737,8 @@ static cJSON *group_at(cJSON *root, const char *group, size_t glen) {
     size_t i = 0;
     while (i < glen) {
         size_t j = i;
-        while (j < glen && group[j] != '.') j++;
+        while (j < glen && group[j] != '.')
+            j++;
         char key[64];
         snprintf(key, sizeof key, "%.*s", (int)(j - i), group + i);
         cJSON *c = cJSON_GetObjectItemCaseSensitive(o, key);
@@ -739,7 +775,8 @@ cJSON *api_request_to_json(const api_request *r) {
     for (size_t i = 0; i < n; i++) {
         const char *path = t[i].path, *dot = strrchr(path, '.');
         size_t glen = dot ? (size_t)(dot - path) : 0;
-        int local = !strncmp(path, "defects.local.", 14), prof = !strncmp(path, "defects.profile.", 16);
+        int local = !strncmp(path, "defects.local.", 14),
+            prof = !strncmp(path, "defects.profile.", 16);
         if ((local && !p->defects.local_on) || (prof && !p->defects.profile_on)) {
             cJSON *d = group_at(params, "defects", 7);
             const char *key = local ? "local" : "profile";
@@ -748,8 +785,10 @@ cJSON *api_request_to_json(const api_request *r) {
         }
         cJSON *g = group_at(params, path, glen);
         double v = dt_param_get(p, &t[i]);
-        if (!strcmp(path, "load.Td") && isnan(v)) cJSON_AddStringToObject(g, "Td", "balanced");
-        else add_exact(g, dot ? dot + 1 : path, v);
+        if (!strcmp(path, "load.Td") && isnan(v))
+            cJSON_AddStringToObject(g, "Td", "balanced");
+        else
+            add_exact(g, dot ? dot + 1 : path, v);
     }
     cJSON *s = cJSON_AddObjectToObject(root, "solver");
     cJSON_AddStringToObject(s, "method", dt_method_name(r->job.solver.method));
@@ -778,12 +817,18 @@ cJSON *api_request_to_json(const api_request *r) {
 }
 
 /* The pieces of this parser that api/study.c shares (api_internal.h). */
-void api_errs_init(api_errors *e) { errs_init(e); }
-void api_errs_finish(api_errors *e) { finish_detail(e); }
+void api_errs_init(api_errors *e) {
+    errs_init(e);
+}
+void api_errs_finish(api_errors *e) {
+    finish_detail(e);
+}
 cJSON *api_body_parse(const char *body, size_t len, api_errors *e) {
     return parse_json(body ? body : "", body ? len : 0, e);
 }
-const char *api_type_name(const cJSON *v) { return type_name(v); }
+const char *api_type_name(const cJSON *v) {
+    return type_name(v);
+}
 void api_err_add(api_errors *e, int status, const char *path, const char *fmt, ...) {
     char msg[sizeof e->items[0].message];
     va_list ap;

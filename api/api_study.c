@@ -22,17 +22,23 @@ typedef api_factor factor;
 
 /* ---- small helpers ---- */
 
-static int is_integral(double x) { return isfinite(x) && x == floor(x); }
+static int is_integral(double x) {
+    return isfinite(x) && x == floor(x);
+}
 
 /* The factor paths a study may vary: the scenario, every parameter, the solver and output
  * numbers, the noise level and seed. Sets the factor's kind, integer flag and table entry.
  * 0 when unknown. */
 static int known_path(const char *path, factor *f) {
-    static const struct { const char *path; api_factor_kind kind; int integer; } extra[] = {
-        {"scenario", FK_SCENARIO, 0},     {"solver.method", FK_METHOD, 0},
-        {"solver.rtol", FK_NUM, 0},       {"solver.atol", FK_NUM, 0},
-        {"solver.step", FK_NUM, 0},       {"solver.max_steps", FK_NUM, 1},
-        {"output.duration", FK_NUM, 0},   {"output.discard", FK_NUM, 0},
+    static const struct {
+        const char *path;
+        api_factor_kind kind;
+        int integer;
+    } extra[] = {
+        {"scenario", FK_SCENARIO, 0},      {"solver.method", FK_METHOD, 0},
+        {"solver.rtol", FK_NUM, 0},        {"solver.atol", FK_NUM, 0},
+        {"solver.step", FK_NUM, 0},        {"solver.max_steps", FK_NUM, 1},
+        {"output.duration", FK_NUM, 0},    {"output.discard", FK_NUM, 0},
         {"output.sample_rate", FK_NUM, 0}, {"output.noise.snr_db", FK_NUM, 0},
         {"output.noise.seed", FK_NUM, 1},
     };
@@ -109,7 +115,9 @@ static void relay(api_errors *e, const api_errors *je, const char *prefix) {
     }
 }
 
-static double rounded(const factor *f, double x) { return f->integer ? floor(x + 0.5) : x; }
+static double rounded(const factor *f, double x) {
+    return f->integer ? floor(x + 0.5) : x;
+}
 
 /* splitmix64: the stream of the Latin hypercube, the same on every machine. Its k-th draw
  * (k = 1, 2, ...) from state s0 is mix(s0 + k * gamma), so any draw costs O(1). */
@@ -119,8 +127,12 @@ static uint64_t mix(uint64_t z) {
     z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
     return z ^ (z >> 31);
 }
-static uint64_t splitmix64(uint64_t *s) { return mix(*s += GAMMA); }
-static double unit_of(uint64_t z) { return (double)(z >> 11) * 0x1.0p-53; }
+static uint64_t splitmix64(uint64_t *s) {
+    return mix(*s += GAMMA);
+}
+static double unit_of(uint64_t z) {
+    return (double)(z >> 11) * 0x1.0p-53;
+}
 
 /* Point p's coordinate in [0, 1) along factor i of a random design: its stratum and the
  * (p+1)-th position draw after factor i's n - 1 shuffle draws (each factor takes 2n - 1). */
@@ -171,14 +183,22 @@ static void parse_factor(api_errors *e, api_study *s, const cJSON *fo, size_t i,
     for (const cJSON *c = fo->child; c; c = c->next) {
         snprintf(p, sizeof p, "%s.%s", at, c->string ? c->string : "");
         const char *k = c->string ? c->string : "";
-        if (dup_member(fo, c)) api_err_add(e, 400, p, "duplicate member");
-        else if (!strcmp(k, "path")) path = c;
-        else if (!strcmp(k, "values")) values = c;
-        else if (!strcmp(k, "from")) from = c;
-        else if (!strcmp(k, "to")) to = c;
-        else if (!strcmp(k, "count")) count = c;
-        else if (!strcmp(k, "spacing")) spacing = c;
-        else api_err_add(e, 400, p, "unknown member (path, values, from, to, count, spacing)");
+        if (dup_member(fo, c))
+            api_err_add(e, 400, p, "duplicate member");
+        else if (!strcmp(k, "path"))
+            path = c;
+        else if (!strcmp(k, "values"))
+            values = c;
+        else if (!strcmp(k, "from"))
+            from = c;
+        else if (!strcmp(k, "to"))
+            to = c;
+        else if (!strcmp(k, "count"))
+            count = c;
+        else if (!strcmp(k, "spacing"))
+            spacing = c;
+        else
+            api_err_add(e, 400, p, "unknown member (path, values, from, to, count, spacing)");
     }
     snprintf(p, sizeof p, "%s.path", at);
     if (!path) {
@@ -189,8 +209,7 @@ static void parse_factor(api_errors *e, api_study *s, const cJSON *fo, size_t i,
         api_err_add(e, 400, p, "expected a string, got %s", api_type_name(path));
         return;
     }
-    if (strlen(path->valuestring) >= sizeof f->path ||
-        !known_path(path->valuestring, f)) {
+    if (strlen(path->valuestring) >= sizeof f->path || !known_path(path->valuestring, f)) {
         api_err_add(e, 422, p,
                     "no job parameter at \"%.60s\" (scenario, solver.*, output.*, "
                     "output.noise.snr_db, output.noise.seed, or a params. path of /v1/model)",
@@ -219,8 +238,10 @@ static void parse_factor(api_errors *e, api_study *s, const cJSON *fo, size_t i,
             return;
         }
         int text = f->kind == FK_SCENARIO || f->kind == FK_METHOD;
-        if (text) f->code = malloc(n);
-        else f->x = malloc(n * sizeof *f->x);
+        if (text)
+            f->code = malloc(n);
+        else
+            f->x = malloc(n * sizeof *f->x);
         if (!f->code && !f->x) {
             api_err_add(e, 422, p, "out of memory");
             return;
@@ -321,8 +342,8 @@ static void parse_factor(api_errors *e, api_study *s, const cJSON *fo, size_t i,
     }
     if (!ok) return;
     if (f->log && (f->from <= 0 || f->to <= 0))
-        api_err_add(e, 422, at, "log spacing needs from and to above 0, got %.17g..%.17g",
-                    f->from, f->to);
+        api_err_add(e, 422, at, "log spacing needs from and to above 0, got %.17g..%.17g", f->from,
+                    f->to);
 }
 
 size_t api_study_level(const api_study *s, size_t p, size_t i) {
@@ -402,7 +423,8 @@ static int make_lhs(api_study *s) {
     uint64_t st = (uint64_t)s->seed;
     for (size_t i = 0; i < s->nf; i++) {
         uint32_t *col = s->stratum + i; /* column i, stride nf */
-        for (size_t k = 0; k < n; k++) col[k * s->nf] = (uint32_t)k;
+        for (size_t k = 0; k < n; k++)
+            col[k * s->nf] = (uint32_t)k;
         for (size_t k = n; k > 1; k--) {
             size_t r = (size_t)(splitmix64(&st) % k);
             uint32_t t = col[(k - 1) * s->nf];
@@ -426,17 +448,23 @@ static void parse_design(api_errors *e, api_study *s, const cJSON *d, size_t max
         char p[96];
         snprintf(p, sizeof p, "design.%s", c->string ? c->string : "");
         const char *k = c->string ? c->string : "";
-        if (dup_member(d, c)) api_err_add(e, 400, p, "duplicate member");
-        else if (!strcmp(k, "kind")) kind = c;
-        else if (!strcmp(k, "samples")) samples = c;
-        else if (!strcmp(k, "seed")) seed = c;
-        else api_err_add(e, 400, p, "unknown member (kind, samples, seed)");
+        if (dup_member(d, c))
+            api_err_add(e, 400, p, "duplicate member");
+        else if (!strcmp(k, "kind"))
+            kind = c;
+        else if (!strcmp(k, "samples"))
+            samples = c;
+        else if (!strcmp(k, "seed"))
+            seed = c;
+        else
+            api_err_add(e, 400, p, "unknown member (kind, samples, seed)");
     }
     if (kind && !cJSON_IsString(kind)) {
         api_err_add(e, 400, "design.kind", "expected a string, got %s", api_type_name(kind));
         return;
     }
-    if (kind && !strcmp(kind->valuestring, "random")) s->random = 1;
+    if (kind && !strcmp(kind->valuestring, "random"))
+        s->random = 1;
     else if (kind && strcmp(kind->valuestring, "grid")) {
         api_err_add(e, 422, "design.kind", "unknown design \"%.40s\" (grid or random)",
                     kind->valuestring);
@@ -462,8 +490,9 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
     if (!errs) errs = &local;
     api_errs_init(errs);
     *out = NULL;
-    size_t max_jobs = trusted ? SIZE_MAX : o && o->max_jobs ? o->max_jobs
-                                                              : API_STUDY_DEFAULT_MAX_JOBS;
+    size_t max_jobs = trusted            ? SIZE_MAX
+                      : o && o->max_jobs ? o->max_jobs
+                                         : API_STUDY_DEFAULT_MAX_JOBS;
     cJSON *root = api_body_parse(body, len, errs);
     if (!root) goto done;
     api_study *s = calloc(1, sizeof *s);
@@ -480,17 +509,26 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
                 *keep = NULL, *label = NULL;
     for (const cJSON *c = root->child; c; c = c->next) {
         const char *k = c->string ? c->string : "";
-        if (dup_member(root, c)) api_err_add(errs, 400, k, "duplicate member");
-        else if (!strcmp(k, "base")) base = c;
-        else if (!strcmp(k, "factors")) factors = c;
-        else if (!strcmp(k, "design")) design = c;
-        else if (!strcmp(k, "replicates")) reps = c;
-        else if (!strcmp(k, "baseline")) baseline = c;
-        else if (!strcmp(k, "keep")) keep = c;
-        else if (!strcmp(k, "label")) label = c;
+        if (dup_member(root, c))
+            api_err_add(errs, 400, k, "duplicate member");
+        else if (!strcmp(k, "base"))
+            base = c;
+        else if (!strcmp(k, "factors"))
+            factors = c;
+        else if (!strcmp(k, "design"))
+            design = c;
+        else if (!strcmp(k, "replicates"))
+            reps = c;
+        else if (!strcmp(k, "baseline"))
+            baseline = c;
+        else if (!strcmp(k, "keep"))
+            keep = c;
+        else if (!strcmp(k, "label"))
+            label = c;
         else
-            api_err_add(errs, 400, k,
-                        "unknown member (base, factors, design, replicates, baseline, keep, label)");
+            api_err_add(
+                errs, 400, k,
+                "unknown member (base, factors, design, replicates, baseline, keep, label)");
     }
     /* base and baseline: job bodies. */
     const cJSON *jobs[2] = {base, baseline};
@@ -504,8 +542,10 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
         }
         if (trusted) continue;
         api_errors *je = malloc(sizeof *je);
-        if (!je || check_job(jobs[k], je) < 0) api_err_add(errs, 422, names[k], "out of memory");
-        else relay(errs, je, names[k]);
+        if (!je || check_job(jobs[k], je) < 0)
+            api_err_add(errs, 422, names[k], "out of memory");
+        else
+            relay(errs, je, names[k]);
         free(je);
     }
     s->base = base && cJSON_IsObject(base) ? cJSON_Duplicate(base, 1) : cJSON_CreateObject();
@@ -528,7 +568,8 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
             api_err_add(errs, 400, "label", "expected a string, got %s", api_type_name(label));
         else if (strlen(label->valuestring) >= sizeof s->label)
             api_err_add(errs, 422, "label", "longer than %zu bytes", sizeof s->label - 1);
-        else snprintf(s->label, sizeof s->label, "%s", label->valuestring);
+        else
+            snprintf(s->label, sizeof s->label, "%s", label->valuestring);
     }
     double x;
     if (reps && get_count(errs, "replicates", reps, 1, API_STUDY_MAX_REPLICATES, &x))
@@ -557,9 +598,11 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
                 if (!cJSON_IsString(n))
                     api_err_add(errs, 400, p, "expected a string, got %s", api_type_name(n));
                 else if (idx < 0)
-                    api_err_add(errs, 422, p, "no signal named \"%.40s\" (GET /v1/model lists them)",
+                    api_err_add(errs, 422, p,
+                                "no signal named \"%.40s\" (GET /v1/model lists them)",
                                 n->valuestring);
-                else s->keep |= (uint64_t)1 << idx;
+                else
+                    s->keep |= (uint64_t)1 << idx;
             }
         }
     }
@@ -602,7 +645,8 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
                     "replicates repeat each point with noise seeds 1..k: give base an "
                     "output.noise (or vary output.noise.snr_db)");
     if (errs->status) goto fail;
-    for (size_t i = 0; i < s->nf && !trusted; i++) api_study_check_values(errs, s, i);
+    for (size_t i = 0; i < s->nf && !trusted; i++)
+        api_study_check_values(errs, s, i);
     if (errs->status) goto fail;
     /* The size of the design against the job limit, without overflow: points x levels fits
      * under max_jobs exactly when points <= max_jobs / levels. */
@@ -623,7 +667,8 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
     if (points > max_jobs || points > SIZE_MAX / (nrep + 1) || (points + 1) * nrep > max_jobs) {
         api_err_add(errs, 422, s->random ? "design.samples" : "factors",
                     "the study expands into more than %zu jobs (points x replicates + baseline), "
-                    "the limit of this server", max_jobs);
+                    "the limit of this server",
+                    max_jobs);
         goto fail;
     }
     s->npoints = points;
@@ -650,8 +695,8 @@ done:
     return errs->status;
 }
 
-int api_study_parse_opts(const char *body, size_t len, const api_study_opts *o,
-                         api_study **out, api_errors *errs) {
+int api_study_parse_opts(const char *body, size_t len, const api_study_opts *o, api_study **out,
+                         api_errors *errs) {
     return parse(body, len, o, 0, out, errs);
 }
 
@@ -677,16 +722,30 @@ void api_study_free(api_study *s) {
     free(s);
 }
 
-size_t api_study_points(const api_study *s) { return s->npoints; }
-size_t api_study_replicates(const api_study *s) { return s->replicates; }
-size_t api_study_jobs(const api_study *s) { return s->npoints * s->replicates; }
-size_t api_study_nfactors(const api_study *s) { return s->nf; }
-const char *api_study_factor_path(const api_study *s, size_t i) { return s->f[i].path; }
+size_t api_study_points(const api_study *s) {
+    return s->npoints;
+}
+size_t api_study_replicates(const api_study *s) {
+    return s->replicates;
+}
+size_t api_study_jobs(const api_study *s) {
+    return s->npoints * s->replicates;
+}
+size_t api_study_nfactors(const api_study *s) {
+    return s->nf;
+}
+const char *api_study_factor_path(const api_study *s, size_t i) {
+    return s->f[i].path;
+}
 int api_study_factor_numeric(const api_study *s, size_t i) {
     return s->f[i].kind == FK_NUM || s->f[i].kind == FK_TD;
 }
-uint64_t api_study_keep_signals(const api_study *s) { return s->keep; }
-const char *api_study_label(const api_study *s) { return s->label; }
+uint64_t api_study_keep_signals(const api_study *s) {
+    return s->keep;
+}
+const char *api_study_label(const api_study *s) {
+    return s->label;
+}
 
 cJSON *api_study_job_body(const api_study *s, size_t j) {
     size_t p = j / s->replicates, r = j % s->replicates;

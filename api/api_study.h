@@ -39,8 +39,8 @@ typedef struct {
     size_t max_samples;  /* samples per signal per job (serve --max-samples) */
 } api_study_opts;
 /* api_study_parse with every point also checked against o's per-job limits. */
-int api_study_parse_opts(const char *body, size_t len, const api_study_opts *o,
-                         api_study **out, api_errors *errs);
+int api_study_parse_opts(const char *body, size_t len, const api_study_opts *o, api_study **out,
+                         api_errors *errs);
 /* Loads a canonical input that api_study_to_json wrote for a study that was parsed and
  * checked (a stored study): the structure is read, no job or point is checked again, no job
  * limit applies; time linear in the text. Same returns as api_study_parse. */

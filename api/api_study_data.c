@@ -8,10 +8,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-static const char *const table_record[] = {"mean", "rms",      "peak",     "p2p",
+static const char *const table_record[] = {"mean",  "rms",      "peak",     "p2p",
                                            "crest", "kurtosis", "skewness", "env_fp"};
-static const char *const table_tsa[] = {"fm0", "fm4", "m6a", "m8a", "na4",
-                                        "nb4", "er",  "ser", "peak_angle_deg", "tooth"};
+static const char *const table_tsa[] = {
+    "fm0", "fm4", "m6a", "m8a", "na4", "nb4", "er", "ser", "peak_angle_deg", "tooth"};
 enum { NTABLE_REC = 8, NTABLE_TSA = 10, RANK_TSA = API_NTSA_IND - 1 /* not na4_star */ };
 
 typedef struct {
@@ -111,9 +111,8 @@ void api_indicator_vector(const cJSON *summary, double *v) {
     }
 }
 
-api_study_data *api_study_data_new(const api_study *s, const char *signals,
-                                   const char *indicators, int ranking, char *err,
-                                   size_t errlen, int *oom) {
+api_study_data *api_study_data_new(const api_study *s, const char *signals, const char *indicators,
+                                   int ranking, char *err, size_t errlen, int *oom) {
     *oom = 0;
     int sig[DT_NSIGNALS], nsig = 0;
     if (signals && *signals) {
@@ -125,13 +124,15 @@ api_study_data *api_study_data_new(const api_study *s, const char *signals,
                 return NULL;
             }
             int dup = 0;
-            for (int i = 0; i < nsig; i++) dup |= sig[i] == k;
+            for (int i = 0; i < nsig; i++)
+                dup |= sig[i] == k;
             if (!dup) sig[nsig++] = k;
             p += l;
             if (*p == ',') p++;
         }
     } else {
-        for (int i = 0; i < DT_NSIGNALS; i++) sig[nsig++] = i;
+        for (int i = 0; i < DT_NSIGNALS; i++)
+            sig[nsig++] = i;
     }
     enum { MAXW = 2 * (NTABLE_REC + 2 * NTABLE_TSA) };
     int wshaft[MAXW], nw = 0;
@@ -174,8 +175,9 @@ api_study_data *api_study_data_new(const api_study *s, const char *signals,
             for (size_t c = 0; c < d->ncol; c++)
                 dup |= d->col[c].signal == sig[i] && d->col[c].shaft == wshaft[k] &&
                        d->col[c].name == wname[k];
-            if (!dup) d->col[d->ncol++] = (column){sig[i], wshaft[k], wname[k],
-                                                   layout_of(sig[i], wshaft[k], wname[k])};
+            if (!dup)
+                d->col[d->ncol++] =
+                    (column){sig[i], wshaft[k], wname[k], layout_of(sig[i], wshaft[k], wname[k])};
         }
     return d;
 }
@@ -188,7 +190,9 @@ void api_study_data_free(api_study_data *d) {
     free(d);
 }
 
-size_t api_study_data_columns(const api_study_data *d) { return d->ncol; }
+size_t api_study_data_columns(const api_study_data *d) {
+    return d->ncol;
+}
 
 void api_study_data_column(const api_study_data *d, size_t c, int *signal, int *shaft,
                            const char **name) {
@@ -197,17 +201,19 @@ void api_study_data_column(const api_study_data *d, size_t c, int *signal, int *
     *name = d->col[c].name;
 }
 
-const api_study *api_study_data_study(const api_study_data *d) { return d->s; }
+const api_study *api_study_data_study(const api_study_data *d) {
+    return d->s;
+}
 
-int api_study_data_add_vector(api_study_data *d, const char *id, const char *state,
-                              long long index, const double *vec) {
+int api_study_data_add_vector(api_study_data *d, const char *id, const char *state, long long index,
+                              const double *vec) {
     if (api_study_data_add_values(d, id, state, index, NULL)) return -1;
     api_study_data_pick(d, vec, d->v + (d->nrows - 1) * d->ncol);
     return 0;
 }
 
-int api_study_data_add_values(api_study_data *d, const char *id, const char *state,
-                              long long index, const double *vals) {
+int api_study_data_add_values(api_study_data *d, const char *id, const char *state, long long index,
+                              const double *vals) {
     if (d->nrows == d->cap) {
         size_t cap = d->cap ? d->cap * 2 : 64;
         row *nr = realloc(d->rows, cap * sizeof *nr);
@@ -223,7 +229,8 @@ int api_study_data_add_values(api_study_data *d, const char *id, const char *sta
     snprintf(r->state, sizeof r->state, "%s", state);
     r->index = index;
     double *v = d->v + d->nrows * d->ncol;
-    for (size_t c = 0; c < d->ncol; c++) v[c] = vals ? vals[c] : NAN;
+    for (size_t c = 0; c < d->ncol; c++)
+        v[c] = vals ? vals[c] : NAN;
     d->nrows++;
     d->sorted = 0;
     return 0;
@@ -263,7 +270,8 @@ static void sort_rows(api_study_data *d) {
             free(perm), free(nr), free(nv);
             return; /* unsorted: still correct, only in arrival order */
         }
-        for (size_t k = 0; k < n; k++) perm[k] = k;
+        for (size_t k = 0; k < n; k++)
+            perm[k] = k;
         for (size_t a = 1; a < n; a++) { /* shell-free insertion on indices */
             size_t x = perm[a], b = a;
             while (b > 0 && row_key_cmp(d->rows[perm[b - 1]].index, d->rows[x].index) > 0) {
@@ -301,7 +309,8 @@ static void put(buf *b, const char *s, size_t n) {
     if (b->oom) return;
     if (b->len + n + 1 > b->cap) {
         size_t cap = b->cap ? b->cap : 4096;
-        while (b->len + n + 1 > cap) cap *= 2;
+        while (b->len + n + 1 > cap)
+            cap *= 2;
         char *np = realloc(b->p, cap);
         if (!np) {
             b->oom = 1;
@@ -315,9 +324,13 @@ static void put(buf *b, const char *s, size_t n) {
     b->p[b->len] = 0;
 }
 
-static void puts_(buf *b, const char *s) { put(b, s, strlen(s)); }
+static void puts_(buf *b, const char *s) {
+    put(b, s, strlen(s));
+}
 
-void api_text_put(api_text *t, const char *s, size_t n) { put(t, s, n); }
+void api_text_put(api_text *t, const char *s, size_t n) {
+    put(t, s, n);
+}
 
 static void put_num(buf *b, double v, int json) {
     if (!isfinite(v)) {
@@ -479,7 +492,8 @@ cJSON *api_study_data_ranking(const api_study_data *dc, const char *study_id, si
         ok = x && cJSON_AddItemToArray(xa, x);
     }
     cJSON *ra = ok && cJSON_AddStringToObject(root, "sort", api_study_rank_sort)
-                    ? cJSON_AddArrayToObject(root, "ranking") : NULL;
+                    ? cJSON_AddArrayToObject(root, "ranking")
+                    : NULL;
     ok = ra != NULL;
     for (size_t first = 0, gn; ok && first < shown; first += gn) {
         gn = api_study_rank_group(k, first);
@@ -550,7 +564,8 @@ int api_study_data_curves(const api_study_data *d, const char *colname, int xf, 
         char lev[64] = "";
         if (group >= 0) level_text(s, p, (size_t)group, lev);
         size_t g = 0;
-        while (g < ncur && strcmp(labels[g], lev)) g++;
+        while (g < ncur && strcmp(labels[g], lev))
+            g++;
         if (g == ncur) {
             if (ncur == max_curves) continue;
             snprintf(labels[ncur], 64, "%s", lev);
@@ -559,7 +574,8 @@ int api_study_data_curves(const api_study_data *d, const char *colname, int xf, 
         double xv = api_study_value_number(s, p, (size_t)xf);
         double *gx = xs + g * npoints_max, *gy = ys + g * npoints_max, *gc = cnt + g * npoints_max;
         size_t k = 0;
-        while (k < npts[g] && gx[k] < xv) k++;
+        while (k < npts[g] && gx[k] < xv)
+            k++;
         if (k < npts[g] && gx[k] == xv) {
             gy[k] += v;
             gc[k] += 1;
@@ -573,7 +589,8 @@ int api_study_data_curves(const api_study_data *d, const char *colname, int xf, 
         npts[g]++;
     }
     for (size_t g = 0; g < ncur; g++)
-        for (size_t k = 0; k < npts[g]; k++) ys[g * npoints_max + k] /= cnt[g * npoints_max + k];
+        for (size_t k = 0; k < npts[g]; k++)
+            ys[g * npoints_max + k] /= cnt[g * npoints_max + k];
     free(cnt);
     *baseline = bn ? bsum / (double)bn : NAN;
     return (int)ncur;

@@ -28,9 +28,8 @@ typedef struct api_study_data api_study_data;
  * "pinion.fm4" one. ranking: 1 restricts to the indicators a ranking compares.
  * Returns new memory (api_study_data_free) or NULL with err naming the bad name ("signals:
  * unknown signal 'x'"); *oom set when out of memory. */
-api_study_data *api_study_data_new(const api_study *s, const char *signals,
-                                   const char *indicators, int ranking, char *err,
-                                   size_t errlen, int *oom);
+api_study_data *api_study_data_new(const api_study *s, const char *signals, const char *indicators,
+                                   int ranking, char *err, size_t errlen, int *oom);
 void api_study_data_free(api_study_data *d);
 /* Columns chosen. */
 size_t api_study_data_columns(const api_study_data *d);
@@ -47,11 +46,11 @@ enum { API_IND_PER_SIGNAL = 28, API_IND_VECTOR = DT_NSIGNALS * API_IND_PER_SIGNA
 void api_indicator_vector(const cJSON *summary, double *v);
 /* api_study_data_add with the job's indicator vector (NULL: no values) instead of its
  * summary: the same numbers, without reading JSON. 0, or -1 out of memory. */
-int api_study_data_add_vector(api_study_data *d, const char *id, const char *state,
-                              long long index, const double *v);
+int api_study_data_add_vector(api_study_data *d, const char *id, const char *state, long long index,
+                              const double *v);
 /* The same with the job's values per column (api_study_data_pick; NULL: none). */
-int api_study_data_add_values(api_study_data *d, const char *id, const char *state,
-                              long long index, const double *vals);
+int api_study_data_add_values(api_study_data *d, const char *id, const char *state, long long index,
+                              const double *vals);
 /* Adds one job: index >= 0 job j of the design, -1-r the baseline's replicate r; summary
  * (borrowed, may be NULL: no values) its summary object. 0, or -1 out of memory. */
 int api_study_data_add(api_study_data *d, const char *id, const char *state, long long index,
@@ -81,8 +80,7 @@ void api_study_table_head(const api_study_data *d, int json, api_text *out);
 void api_study_table_index(int json, size_t from, size_t to, api_text *out);
 void api_study_table_middle(int json, api_text *out);
 void api_study_table_row(const api_study_data *d, int json, size_t r, const char *id,
-                         const char *state, long long index, const double *vals,
-                         api_text *out);
+                         const char *state, long long index, const double *vals, api_text *out);
 void api_study_table_tail(int json, api_text *out);
 /* d's columns out of a job's indicator vector (API_IND_VECTOR doubles; NULL: none) into vals
  * (api_study_data_columns of them). */

@@ -16,12 +16,12 @@ struct api_study_rank {
     const api_study *s;
     size_t nc, np, reps, nf;
     /* pass 1 */
-    double *base;          /* baseline values, nbase x nc, in replicate order */
+    double *base; /* baseline values, nbase x nc, in replicate order */
     size_t nbase, capbase;
-    int closed;            /* the baseline is complete: vb, neg made */
-    double *vb, *neg;      /* per column: baseline mean; sorted finite values (nc x nbase) */
+    int closed;       /* the baseline is complete: vb, neg made */
+    double *vb, *neg; /* per column: baseline mean; sorted finite values (nc x nbase) */
     size_t *nneg;
-    long long cur;         /* the point being summed, -1 none */
+    long long cur; /* the point being summed, -1 none */
     double *psum, *mx, *det, *u;
     size_t *pcnt, *mp;
     rank_entry *e;
@@ -37,8 +37,7 @@ static cJSON *num_or_null(double v) {
 
 /* The first factor's value at point p when it is numeric (detects_from, x), else NaN. */
 static double first_value(const api_study_rank *k, size_t p) {
-    return k->nf && api_study_factor_numeric(k->s, 0) ? api_study_value_number(k->s, p, 0)
-                                                       : NAN;
+    return k->nf && api_study_factor_numeric(k->s, 0) ? api_study_value_number(k->s, p, 0) : NAN;
 }
 
 /* The mean of the finite values among v[n] (stride apart), NaN when none. */
@@ -71,7 +70,8 @@ api_study_rank *api_study_rank_new(const api_study_data *d) {
         api_study_rank_free(k);
         return NULL;
     }
-    for (size_t c = 0; c < k->nc; c++) k->mx[c] = NAN, k->det[c] = NAN;
+    for (size_t c = 0; c < k->nc; c++)
+        k->mx[c] = NAN, k->det[c] = NAN;
     return k;
 }
 
@@ -127,7 +127,8 @@ int api_study_rank_add(api_study_rank *k, long long index, const double *vals) {
             k->capbase = cap;
         }
         double *b = k->base + k->nbase++ * k->nc;
-        for (size_t c = 0; c < k->nc; c++) b[c] = vals ? vals[c] : NAN;
+        for (size_t c = 0; c < k->nc; c++)
+            b[c] = vals ? vals[c] : NAN;
         return 0;
     }
     if (!k->closed && close_baseline(k)) return -1;
@@ -195,7 +196,8 @@ size_t api_study_rank_group(api_study_rank *k, size_t first) {
     if (gn > k->shown - first) gn = k->shown - first;
     k->y = malloc((gn * nj + 1) * sizeof *k->y);
     if (!k->y) return SIZE_MAX;
-    for (size_t i = 0; i < gn * nj; i++) k->y[i] = NAN;
+    for (size_t i = 0; i < gn * nj; i++)
+        k->y[i] = NAN;
     k->gn = gn;
     return gn;
 }
@@ -203,7 +205,8 @@ size_t api_study_rank_group(api_study_rank *k, size_t first) {
 void api_study_rank_group_add(api_study_rank *k, long long index, const double *vals) {
     const size_t nj = k->np * k->reps;
     if (index < 0 || (size_t)index >= nj || !vals) return;
-    for (size_t g = 0; g < k->gn; g++) k->y[g * nj + (size_t)index] = vals[k->e[k->g0 + g].col];
+    for (size_t g = 0; g < k->gn; g++)
+        k->y[g * nj + (size_t)index] = vals[k->e[k->g0 + g].col];
 }
 
 cJSON *api_study_rank_entry(const api_study_rank *k, size_t e) {
@@ -225,8 +228,8 @@ cJSON *api_study_rank_entry(const api_study_rank *k, size_t e) {
     cJSON_AddItemToObject(o, "baseline", num_or_null(k->vb[c]));
     cJSON *da = cJSON_AddArrayToObject(o, "change_db");
     for (size_t p = 0; p < k->np && da; p++)
-        cJSON_AddItemToArray(da, num_or_null(dt_change_db(mean_finite(y + p * k->reps, k->reps,
-                                                                      1), k->vb[c])));
+        cJSON_AddItemToArray(
+            da, num_or_null(dt_change_db(mean_finite(y + p * k->reps, k->reps, 1), k->vb[c])));
     cJSON *sp = cJSON_AddObjectToObject(o, "spearman");
     for (size_t i = 0; i < k->nf && sp; i++) {
         if (!api_study_factor_numeric(k->s, i)) continue;
@@ -270,4 +273,6 @@ cJSON *api_study_rank_x(const api_study_rank *k, size_t p) {
 const char api_study_rank_sort[] =
     "auc desc, detects_from asc, max_change_db desc (absent values last)";
 
-size_t api_study_rank_points(const api_study_rank *k) { return k->np; }
+size_t api_study_rank_points(const api_study_rank *k) {
+    return k->np;
+}

@@ -24,7 +24,8 @@ typedef struct {
 static void line_freqs(double *f, int *n) {
     int k = 0;
     f[k++] = 80.0 / 3;
-    for (int h = 1; h <= 4; h++) f[k++] = 400.0 * h;
+    for (int h = 1; h <= 4; h++)
+        f[k++] = 400.0 * h;
     for (int j = 1; j <= 5; j++) {
         f[k++] = 400 + j * 40.0 / 3;
         f[k++] = 400 - j * 40.0 / 3;
@@ -87,7 +88,8 @@ int main(int argc, char **argv) {
             return 1;
         }
         double worst = 0, top = 0;
-        for (int i = 0; i < d.nlines; i++) top = fmax(top, r.lines[i]);
+        for (int i = 0; i < d.nlines; i++)
+            top = fmax(top, r.lines[i]);
         for (int i = 0; i < d.nlines; i++)
             if (r.lines[i] > 1e-3 * top) /* lines that stand out of the floor */
                 worst = fmax(worst, fabs(d.lines[i] - r.lines[i]) / r.lines[i]);

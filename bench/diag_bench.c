@@ -56,7 +56,8 @@ static double one(const dt_job *job, int with_diag, double *sim, double *diag) {
     volatile double sink = 0;
     for (int s = 0; s < DT_NSIGNALS; s++) {
         const double *x = dt_result_signal(r, s);
-        for (size_t i = 0; i < n; i++) f[(size_t)s * n + i] = (float)x[i];
+        for (size_t i = 0; i < n; i++)
+            f[(size_t)s * n + i] = (float)x[i];
         dt_spectrum_exec(sp, x, DT_WIN_HANN, amp);
         dt_indicators ind;
         dt_indicators_of(x, n, &ind);
@@ -79,14 +80,16 @@ static double one(const dt_job *job, int with_diag, double *sim, double *diag) {
                     dt_diag_plan_free(pt[h]), pt[h] = dt_diag_plan_new(r->tsa[h].points);
                 const size_t m = (size_t)DT_NSIGNALS * r->tsa[h].points;
                 tf[h] = malloc(m * sizeof *tf[h]);
-                for (size_t i = 0; i < m; i++) tf[h][i] = (float)r->tsa[h].data[i];
+                for (size_t i = 0; i < m; i++)
+                    tf[h][i] = (float)r->tsa[h].data[i];
             }
         for (int s = 0; s < DT_NSIGNALS; s++) {
             dt_signal_diag d;
             dt_diag_signal(r, &kin, s, pr, pt, &d);
             sink += d.env_fp;
         }
-        for (int h = 0; h < 2; h++) free(tf[h]);
+        for (int h = 0; h < 2; h++)
+            free(tf[h]);
     }
     *diag = now() - t1;
     (void)sink;
@@ -96,9 +99,13 @@ static double one(const dt_job *job, int with_diag, double *sim, double *diag) {
 
 int main(int argc, char **argv) {
     const int reps = argc > 1 && !strcmp(argv[1], "--quick") ? 3 : 7;
-    const struct { const char *name; dt_scenario sc; double rpm; } cases[] = {
-        {"healthy 800 rpm", DT_HEALTHY, 800}, {"local 800 rpm", DT_LOCAL, 800},
-        {"local 777 rpm", DT_LOCAL, 777}};
+    const struct {
+        const char *name;
+        dt_scenario sc;
+        double rpm;
+    } cases[] = {{"healthy 800 rpm", DT_HEALTHY, 800},
+                 {"local 800 rpm", DT_LOCAL, 800},
+                 {"local 777 rpm", DT_LOCAL, 777}};
     printf("%-18s %10s %10s %9s   %s\n", "job (1.5 s, 20 kHz)", "base s", "diag s", "added",
            "CPU seconds, medians; diag = simulate with TSA + the same + indicators");
     for (size_t c = 0; c < sizeof cases / sizeof *cases; c++) {

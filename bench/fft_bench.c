@@ -42,12 +42,14 @@ static void bench(size_t n) {
         double t1 = now_ms();
         dt_envelope_spectrum(dp, x, 600000, 50000, 70000, amp);
         double t2 = now_ms();
-        for (size_t i = 0; i < n; i++) in[i] = x[i];
+        for (size_t i = 0; i < n; i++)
+            in[i] = x[i];
         fftw_execute(raw);
         double t3 = now_ms();
         t[0][r] = t1 - t0, t[1][r] = t2 - t1, t[2][r] = t3 - t2;
     }
-    for (int k = 0; k < 3; k++) qsort(t[k], REPS, sizeof t[k][0], by_value);
+    for (int k = 0; k < 3; k++)
+        qsort(t[k], REPS, sizeof t[k][0], by_value);
     printf("n %8zu  fft length %8zu  spectrum %8.1f ms  envelope %8.1f ms  "
            "r2c at n itself %8.1f ms\n",
            n, dt_fft_len(n), t[0][REPS / 2], t[1][REPS / 2], t[2][REPS / 2]);
@@ -59,10 +61,12 @@ static void bench(size_t n) {
 
 int main(int argc, char **argv) {
     if (argc > 1) {
-        for (int i = 1; i < argc; i++) bench((size_t)strtoul(argv[i], NULL, 10));
+        for (int i = 1; i < argc; i++)
+            bench((size_t)strtoul(argv[i], NULL, 10));
         return 0;
     }
     const size_t ns[] = {599999, 600000, 599986};
-    for (size_t i = 0; i < sizeof ns / sizeof ns[0]; i++) bench(ns[i]);
+    for (size_t i = 0; i < sizeof ns / sizeof ns[0]; i++)
+        bench(ns[i]);
     return 0;
 }

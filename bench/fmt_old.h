@@ -12,30 +12,30 @@
 #define old_P10_MAX 80
 /* 10^k for k in [-80, 80] at index k + 80; the compiler rounds each literal correctly. */
 static const double old_p10_tab[] = {
-    1e-80, 1e-79, 1e-78, 1e-77, 1e-76, 1e-75, 1e-74, 1e-73, 1e-72, 1e-71,
-    1e-70, 1e-69, 1e-68, 1e-67, 1e-66, 1e-65, 1e-64, 1e-63, 1e-62, 1e-61,
-    1e-60, 1e-59, 1e-58, 1e-57, 1e-56, 1e-55, 1e-54, 1e-53, 1e-52, 1e-51,
-    1e-50, 1e-49, 1e-48, 1e-47, 1e-46, 1e-45, 1e-44, 1e-43, 1e-42, 1e-41,
-    1e-40, 1e-39, 1e-38, 1e-37, 1e-36, 1e-35, 1e-34, 1e-33, 1e-32, 1e-31,
-    1e-30, 1e-29, 1e-28, 1e-27, 1e-26, 1e-25, 1e-24, 1e-23, 1e-22, 1e-21,
-    1e-20, 1e-19, 1e-18, 1e-17, 1e-16, 1e-15, 1e-14, 1e-13, 1e-12, 1e-11,
-    1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1,
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9,
-    1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19,
-    1e20, 1e21, 1e22, 1e23, 1e24, 1e25, 1e26, 1e27, 1e28, 1e29,
-    1e30, 1e31, 1e32, 1e33, 1e34, 1e35, 1e36, 1e37, 1e38, 1e39,
-    1e40, 1e41, 1e42, 1e43, 1e44, 1e45, 1e46, 1e47, 1e48, 1e49,
-    1e50, 1e51, 1e52, 1e53, 1e54, 1e55, 1e56, 1e57, 1e58, 1e59,
-    1e60, 1e61, 1e62, 1e63, 1e64, 1e65, 1e66, 1e67, 1e68, 1e69,
-    1e70, 1e71, 1e72, 1e73, 1e74, 1e75, 1e76, 1e77, 1e78, 1e79,
-    1e80,
+    1e-80, 1e-79, 1e-78, 1e-77, 1e-76, 1e-75, 1e-74, 1e-73, 1e-72, 1e-71, 1e-70, 1e-69, 1e-68,
+    1e-67, 1e-66, 1e-65, 1e-64, 1e-63, 1e-62, 1e-61, 1e-60, 1e-59, 1e-58, 1e-57, 1e-56, 1e-55,
+    1e-54, 1e-53, 1e-52, 1e-51, 1e-50, 1e-49, 1e-48, 1e-47, 1e-46, 1e-45, 1e-44, 1e-43, 1e-42,
+    1e-41, 1e-40, 1e-39, 1e-38, 1e-37, 1e-36, 1e-35, 1e-34, 1e-33, 1e-32, 1e-31, 1e-30, 1e-29,
+    1e-28, 1e-27, 1e-26, 1e-25, 1e-24, 1e-23, 1e-22, 1e-21, 1e-20, 1e-19, 1e-18, 1e-17, 1e-16,
+    1e-15, 1e-14, 1e-13, 1e-12, 1e-11, 1e-10, 1e-9,  1e-8,  1e-7,  1e-6,  1e-5,  1e-4,  1e-3,
+    1e-2,  1e-1,  1e0,   1e1,   1e2,   1e3,   1e4,   1e5,   1e6,   1e7,   1e8,   1e9,   1e10,
+    1e11,  1e12,  1e13,  1e14,  1e15,  1e16,  1e17,  1e18,  1e19,  1e20,  1e21,  1e22,  1e23,
+    1e24,  1e25,  1e26,  1e27,  1e28,  1e29,  1e30,  1e31,  1e32,  1e33,  1e34,  1e35,  1e36,
+    1e37,  1e38,  1e39,  1e40,  1e41,  1e42,  1e43,  1e44,  1e45,  1e46,  1e47,  1e48,  1e49,
+    1e50,  1e51,  1e52,  1e53,  1e54,  1e55,  1e56,  1e57,  1e58,  1e59,  1e60,  1e61,  1e62,
+    1e63,  1e64,  1e65,  1e66,  1e67,  1e68,  1e69,  1e70,  1e71,  1e72,  1e73,  1e74,  1e75,
+    1e76,  1e77,  1e78,  1e79,  1e80,
 };
 
-static inline double old_p10(int k) { return old_p10_tab[k + 80]; }
+static inline double old_p10(int k) {
+    return old_p10_tab[k + 80];
+}
 
 /* floor and ceil for 0 <= x < 2^63 by truncation: no libm call (baseline x86-64 has no
  * roundsd). */
-static inline double old_floor_pos(double x) { return (double)(int64_t)x; }
+static inline double old_floor_pos(double x) {
+    return (double)(int64_t)x;
+}
 static inline double old_ceil_pos(double x) {
     double t = (double)(int64_t)x;
     return t < x ? t + 1 : t;
@@ -58,8 +58,10 @@ static inline int old_dec_exp(double a) {
 
 static inline int old_ndigits(uint64_t D) {
     int nd = 1;
-    while (D >= 10000) D /= 10000, nd += 4;
-    while (D >= 10) D /= 10, nd++;
+    while (D >= 10000)
+        D /= 10000, nd += 4;
+    while (D >= 10)
+        D /= 10, nd++;
     return nd;
 }
 
@@ -75,8 +77,10 @@ static int old_layout(char *buf, int neg, uint64_t D, int nd, int E, int fixed_m
         p -= 2;
         memcpy(p, old_digits2 + 2 * r, 2);
     }
-    if (D >= 10) memcpy(p - 2, old_digits2 + 2 * D, 2);
-    else p[-1] = (char)('0' + D);
+    if (D >= 10)
+        memcpy(p - 2, old_digits2 + 2 * D, 2);
+    else
+        p[-1] = (char)('0' + D);
     char *o = buf;
     *o = '-';
     o += neg;
@@ -185,7 +189,8 @@ static int old_fmt_float(char *buf, float v) {
     double best = old_floor_pos(as + 0.5); /* 9 digits: always well inside (interval >= 6 units) */
     int k = 0;
     for (int kk = 1; kk <= 10; kk++) {
-        double p = old_p10_tab[kk + 80], ip = old_p10_tab[80 - kk]; /* ip ~ 1/p; checks are direct */
+        double p = old_p10_tab[kk + 80],
+               ip = old_p10_tab[80 - kk]; /* ip ~ 1/p; checks are direct */
         int found = 0;
         double c = old_floor_pos(as * ip + 0.5) * p; /* the nearest multiple of p first */
         for (int i = 0; i < 3; i++) {

@@ -27,7 +27,10 @@ static double now_s(void) {
     return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
-typedef struct { char *p; size_t n; } buf;
+typedef struct {
+    char *p;
+    size_t n;
+} buf;
 static size_t sink(char *d, size_t s, size_t n, void *ud) {
     buf *b = ud;
     if (!b) return s * n;
@@ -99,8 +102,10 @@ static int poll_job(CURL *c, const char *id) {
     snprintf(path, sizeof path, "/v1/jobs/%s", id);
     buf b = {0};
     long s = request(c, "GET", path, NULL, &b);
-    int r = s != 200 ? -1 : state_is(b.p, "succeeded") ? 1
-            : (state_is(b.p, "failed") || state_is(b.p, "cancelled")) ? -1 : 0;
+    int r = s != 200                                                  ? -1
+            : state_is(b.p, "succeeded")                              ? 1
+            : (state_is(b.p, "failed") || state_is(b.p, "cancelled")) ? -1
+                                                                      : 0;
     free(b.p);
     return r;
 }
@@ -144,10 +149,14 @@ int main(int argc, char **argv) {
     base = argv[1];
     int threads = 4, jobs = 20;
     for (int i = 2; i + 1 < argc; i += 2) {
-        if (!strcmp(argv[i], "--threads")) threads = atoi(argv[i + 1]);
-        else if (!strcmp(argv[i], "--seconds")) seconds = atof(argv[i + 1]);
-        else if (!strcmp(argv[i], "--max")) max_total = atol(argv[i + 1]);
-        else if (!strcmp(argv[i], "--jobs")) jobs = atoi(argv[i + 1]);
+        if (!strcmp(argv[i], "--threads"))
+            threads = atoi(argv[i + 1]);
+        else if (!strcmp(argv[i], "--seconds"))
+            seconds = atof(argv[i + 1]);
+        else if (!strcmp(argv[i], "--max"))
+            max_total = atol(argv[i + 1]);
+        else if (!strcmp(argv[i], "--jobs"))
+            jobs = atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--token"))
             snprintf(auth, sizeof auth, "Authorization: Bearer %s", argv[i + 1]);
     }
@@ -162,7 +171,8 @@ int main(int argc, char **argv) {
     if (submit(c, "{\"scenario\":\"local\",\"label\":\"bench\"}", id)) return 1;
     int st;
     double until = now_s() + 120;
-    while ((st = poll_job(c, id)) == 0 && now_s() < until) usleep(20000);
+    while ((st = poll_job(c, id)) == 0 && now_s() < until)
+        usleep(20000);
     if (st != 1) {
         fprintf(stderr, "bench job did not succeed\n");
         return 1;
@@ -175,15 +185,19 @@ int main(int argc, char **argv) {
         ws[i].lat = malloc((size_t)per_thread_cap * sizeof(double));
     }
     double t0 = now_s();
-    for (int i = 0; i < threads; i++) pthread_create(&th[i], NULL, get_loop, &ws[i]);
-    for (int i = 0; i < threads; i++) pthread_join(th[i], NULL);
+    for (int i = 0; i < threads; i++)
+        pthread_create(&th[i], NULL, get_loop, &ws[i]);
+    for (int i = 0; i < threads; i++)
+        pthread_join(th[i], NULL);
     double wall = now_s() - t0;
     long total = 0, errors = 0;
-    for (int i = 0; i < threads; i++) total += ws[i].n, errors += ws[i].errors;
+    for (int i = 0; i < threads; i++)
+        total += ws[i].n, errors += ws[i].errors;
     double *all = malloc((size_t)(total ? total : 1) * sizeof(double));
     long k = 0;
     for (int i = 0; i < threads; i++)
-        for (long j = 0; j < ws[i].n; j++) all[k++] = ws[i].lat[j];
+        for (long j = 0; j < ws[i].n; j++)
+            all[k++] = ws[i].lat[j];
     qsort(all, (size_t)total, sizeof(double), cmp_d);
     printf("GET /v1/jobs/{id}/spectra/dte (default job, %zu-byte answer), %d threads, "
            "keep-alive, %.1f s:\n",
@@ -193,14 +207,15 @@ int main(int argc, char **argv) {
                "max %.2f ms\n",
                total, errors, (double)total / wall, all[total / 2] * 1e3,
                all[(long)((double)total * 0.99)] * 1e3, all[total - 1] * 1e3);
-    for (int i = 0; i < threads; i++) free(ws[i].lat);
+    for (int i = 0; i < threads; i++)
+        free(ws[i].lat);
     free(ws);
     free(th);
     free(all);
 
     /* 2. job throughput */
     const char *sc[] = {"healthy", "local", "profile", "both"};
-    char (*ids)[64] = calloc((size_t)jobs, sizeof *ids);
+    char(*ids)[64] = calloc((size_t)jobs, sizeof *ids);
     int *done = calloc((size_t)jobs, sizeof *done);
     t0 = now_s();
     for (int i = 0; i < jobs; i++) {

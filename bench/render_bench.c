@@ -59,8 +59,7 @@ int main(int argc, char **argv) {
             height = atoi(argv[++i]);
         }
     }
-    if (reps < 1)
-        reps = 1;
+    if (reps < 1) reps = 1;
     /* time plot: 1 s at 20 kHz, a 400 Hz mesh tone, a 13.3 Hz shaft swing, an impulse every
      * 0.075 s as local damage gives in y2_dot */
     enum { NT = 20000, NF = 10001 };
@@ -69,8 +68,7 @@ int main(int argc, char **argv) {
         t[i] = 0.5 + i / 20000.0;
         y[i] = 0.02 * sin(2 * PI * 400 * t[i]) + 0.01 * sin(2 * PI * 13.333 * t[i]);
         double ph = fmod(t[i], 0.075);
-        if (ph < 0.002)
-            y[i] += 0.12 * exp(-ph / 0.0004) * sin(2 * PI * 2500 * ph);
+        if (ph < 0.002) y[i] += 0.12 * exp(-ph / 0.0004) * sin(2 * PI * 2500 * ph);
     }
     render_series ts = {t, y, NT, "local damage", RENDER_RED};
     render_spec time = {.title = "Gear 2 vertical velocity y2_dot (local damage)",
@@ -82,7 +80,8 @@ int main(int argc, char **argv) {
                         .height = height};
 
     /* spectrum comparison: 0..5000 Hz at df = 0.5 Hz, lines at fm harmonics, sidebands */
-    double *f = malloc(NF * sizeof *f), *ah = malloc(NF * sizeof *ah), *ad = malloc(NF * sizeof *ad);
+    double *f = malloc(NF * sizeof *f), *ah = malloc(NF * sizeof *ah),
+           *ad = malloc(NF * sizeof *ad);
     const double fp = 13.333, fm = 400, fe = 50;
     unsigned seed = 1;
     for (int i = 0; i < NF; i++) {
@@ -98,19 +97,18 @@ int main(int argc, char **argv) {
             ad[b] += 1.2e-6 / k;
         }
         for (int s = -5; s <= 5; s++) {
-            if (s == 0)
-                continue;
+            if (s == 0) continue;
             int bs = (int)lround((k * fm + s * fp) / 0.5);
-            if (bs > 0 && bs < NF)
-                ad[bs] += (abs(s) % 2 ? 2e-7 : 5e-8) / k;
+            if (bs > 0 && bs < NF) ad[bs] += (abs(s) % 2 ? 2e-7 : 5e-8) / k;
         }
     }
     ah[(int)lround(fe / 0.5)] += 3e-7;
     ad[(int)lround(fe / 0.5)] += 3e-7;
-    render_series ss[2] = {{f, ah, NF, "healthy", RENDER_BLUE}, {f, ad, NF, "local damage", RENDER_RED}};
-    render_marker mk[] = {{fm, "fm"},       {2 * fm, "2fm"},       {3 * fm, "3fm"},
-                          {fe, "fe"},       {fm + fp, "fm+fp"},    {fm - fp, "fm-fp"},
-                          {fm + 3 * fp, "fm+3fp"}, {fm - 3 * fp, "fm-3fp"}};
+    render_series ss[2] = {{f, ah, NF, "healthy", RENDER_BLUE},
+                           {f, ad, NF, "local damage", RENDER_RED}};
+    render_marker mk[] = {
+        {fm, "fm"},         {2 * fm, "2fm"},    {3 * fm, "3fm"},         {fe, "fe"},
+        {fm + fp, "fm+fp"}, {fm - fp, "fm-fp"}, {fm + 3 * fp, "fm+3fp"}, {fm - 3 * fp, "fm-3fp"}};
     render_spec spec = {.title = "DTE spectrum: healthy vs local damage",
                         .kind = RENDER_KIND_SPECTRUM,
                         .y_title = "DTE amplitude [dB re 1 m]",
@@ -167,9 +165,11 @@ int main(int argc, char **argv) {
            "  time plot %d samples: %.1f ms; then spectrum %d bins x2 dB: %.1f ms\n",
            NT, cold_t, NF, cold_s);
     printf("render_init() (threads + warm-up, blocking): %.1f ms; first calls after it: "
-           "time %.1f ms, spectrum %.1f ms\n", init_ms, first_t, first_s);
+           "time %.1f ms, spectrum %.1f ms\n",
+           init_ms, first_t, first_s);
     printf("warm, uncached (median of %d / min): time %.1f / %.1f ms, spectrum %.1f / %.1f "
-           "ms\n", reps, wt[reps / 2], wt[0], ws[reps / 2], ws[0]);
+           "ms\n",
+           reps, wt[reps / 2], wt[0], ws[reps / 2], ws[0]);
     printf("cache hit (render_cache_get, %zu-byte PNG): %.3f ms\n", len, hit_ms);
     render_shutdown();
     free(t);

@@ -45,17 +45,17 @@
 #include <cvode/cvode.h>
 #include <ftw.h>
 #include <math.h>
-#include <spawn.h>
-#include <sys/resource.h>
-#include <sys/wait.h>
-#include <unistd.h>
 #include <nvector/nvector_serial.h>
+#include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
 #include <time.h>
+#include <unistd.h>
 
 typedef struct {
     double wall, cpu;
@@ -108,16 +108,19 @@ static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud,
 
 /* Every signal at sample i, as dt_simulate's recorder computes them; the accelerations are
  * dy's velocity part (the derivative of CVODE's interpolant, as dt_simulate takes its own). */
-static void record(const dt_model *m, double t, const double *y, const double *dy,
-                   dt_result *res, size_t i) {
+static void record(const dt_model *m, double t, const double *y, const double *dy, dt_result *res,
+                   size_t i) {
     const size_t n = res->n;
     double *d = res->data, F[DT_NDOF];
     const double k = dt_model_mesh_stiffness(m, t);
-    for (int j = 0; j < DT_NSTATE; j++) d[(size_t)j * n + i] = y[j];
-    for (int j = 0; j < DT_NDOF; j++) d[(size_t)(DT_SIG_ACC + j) * n + i] = dy[DT_NDOF + j];
+    for (int j = 0; j < DT_NSTATE; j++)
+        d[(size_t)j * n + i] = y[j];
+    for (int j = 0; j < DT_NDOF; j++)
+        d[(size_t)(DT_SIG_ACC + j) * n + i] = dy[DT_NDOF + j];
     const double *q = y, *v = y + DT_NDOF;
     double lq = 0;
-    for (int j = 0; j < DT_NDOF; j++) lq += m->L[j] * q[j];
+    for (int j = 0; j < DT_NDOF; j++)
+        lq += m->L[j] * q[j];
     const double e = dt_model_profile_error(m, t);
     dt_model_forces(m, t, v, F);
     const double s2 = v[DT_TH2] - v[DT_TH3], s3 = v[DT_TH1] - v[DT_TH3];
@@ -160,8 +163,10 @@ static int run_cvode(const dt_job *job, double rtol, double atol, outcome *o) {
     dt_model_initial_state(&c.m, yv);
     /* the error weights of dt_simulate: one scale per kind of component */
     double sx = 0, sth = 0;
-    for (int i = 0; i < 6; i++) sx = fmax(sx, fabs(yv[i]));
-    for (int i = 6; i < DT_NDOF; i++) sth = fmax(sth, fabs(yv[i]));
+    for (int i = 0; i < 6; i++)
+        sx = fmax(sx, fabs(yv[i]));
+    for (int i = 6; i < DT_NDOF; i++)
+        sth = fmax(sth, fabs(yv[i]));
     if (!(sx > 0)) sx = 1e-6;
     if (!(sth > 0)) sth = 1e-4;
     for (int i = 0; i < DT_NDOF; i++) {
@@ -289,8 +294,8 @@ static double median(double *v, int n) {
  * (user + system of the process and its threads). 0, or -1 when it fails. */
 static int whole_run(const char *bin, const char *scenario, const char *dir, double *wall,
                      double *cpu) {
-    char *argv[] = {(char *)bin, "run", "--scenario", (char *)scenario, "--out", (char *)dir,
-                    "--quiet", NULL};
+    char *argv[] = {(char *)bin, "run",       "--scenario", (char *)scenario,
+                    "--out",     (char *)dir, "--quiet",    NULL};
     const double t0 = dt_wall_seconds();
     pid_t pid;
     if (posix_spawn(&pid, bin, NULL, NULL, argv, environ)) return -1;
@@ -313,7 +318,8 @@ static int whole_runs(const char *bin, const char *scenario, int reps, double *w
     snprintf(dir, sizeof dir, "%s/run", tmp);
     double w[64], c[64];
     int rc = 0;
-    for (int i = 0; i < reps && !rc; i++) rc = whole_run(bin, scenario, dir, &w[i], &c[i]);
+    for (int i = 0; i < reps && !rc; i++)
+        rc = whole_run(bin, scenario, dir, &w[i], &c[i]);
     rmdir(tmp);
     if (rc) {
         fprintf(stderr, "%s run --scenario %s failed\n", bin, scenario);
@@ -353,8 +359,8 @@ static line_err compare(const dt_job *job, const dt_result *ref, const dt_result
         dt_spectrum_exec(p, dt_result_signal(ref, s), DT_WIN_HANN, a);
         dt_spectrum_exec(p, dt_result_signal(got, s), DT_WIN_HANN, b);
         double sw = 0, sf = 0;
-        const size_t np = dt_spectrum_peaks(a, nb, df, 0, 0.5 * ref->fs, &kin, LINE_MIN_REL, pk,
-                                            LINE_PEAKS);
+        const size_t np =
+            dt_spectrum_peaks(a, nb, df, 0, 0.5 * ref->fs, &kin, LINE_MIN_REL, pk, LINE_PEAKS);
         for (size_t i = 0; i < np; i++) {
             if (!pk[i].label[0]) continue; /* not a kinematic line */
             const double la = dt_spectrum_line(a, nb, df, pk[i].freq);
@@ -362,7 +368,8 @@ static line_err compare(const dt_job *job, const dt_result *ref, const dt_result
             if (e > le.worst) le = (line_err){e, s, pk[i].freq};
             if (e > sw) sw = e, sf = pk[i].freq;
         }
-        if (verbose) printf("    %-16s %10.4f %% @ %.1f Hz\n", dt_signal_table()[s].name, 100 * sw, sf);
+        if (verbose)
+            printf("    %-16s %10.4f %% @ %.1f Hz\n", dt_signal_table()[s].name, 100 * sw, sf);
     }
     free(a), free(b);
     dt_spectrum_plan_free(p);
@@ -372,9 +379,9 @@ static line_err compare(const dt_job *job, const dt_result *ref, const dt_result
 static double row(dt_scenario sc, const dt_job *job, const char *solver, double tol,
                   const outcome *o, const dt_result *ref) {
     line_err le = compare(job, ref, o->r);
-    printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld %10.4f %%  %s @ %.1f Hz\n",
-           dt_scenario_name(sc), solver, tol, o->cpu, o->wall, o->steps,
-           100 * le.worst, le.signal >= 0 ? dt_signal_table()[le.signal].name : "-", le.freq);
+    printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld %10.4f %%  %s @ %.1f Hz\n", dt_scenario_name(sc),
+           solver, tol, o->cpu, o->wall, o->steps, 100 * le.worst,
+           le.signal >= 0 ? dt_signal_table()[le.signal].name : "-", le.freq);
     fflush(stdout);
     return le.worst;
 }
@@ -393,10 +400,14 @@ int main(int argc, char **argv) {
     memset(sum, 0, sizeof sum);
     double tols[8], cvtols[8];
     for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--quick")) duration = 0.3, discard = 0.1;
-        else if (!strcmp(argv[i], "--verbose")) verbose = 1;
-        else if (!strcmp(argv[i], "--no-ref-check")) check_ref = 0;
-        else if (!strcmp(argv[i], "--time-only")) time_only = 1;
+        if (!strcmp(argv[i], "--quick"))
+            duration = 0.3, discard = 0.1;
+        else if (!strcmp(argv[i], "--verbose"))
+            verbose = 1;
+        else if (!strcmp(argv[i], "--no-ref-check"))
+            check_ref = 0;
+        else if (!strcmp(argv[i], "--time-only"))
+            time_only = 1;
         else if (!strcmp(argv[i], "--scenario") && i + 1 < argc)
             only = dt_scenario_parse(argv[++i]);
         else if (!strcmp(argv[i], "--tol") && i + 1 < argc && ntol < 8)
@@ -422,9 +433,8 @@ int main(int argc, char **argv) {
     }
     if (ncv == 0) cvtols[ncv++] = 1e-7, cvtols[ncv++] = 1e-8, cvtols[ncv++] = 1e-9;
     if (cvtols[0] == 0) ncv = 0; /* --cvode-tol 0: no CVODE runs */
-    printf("%-8s %-10s %8s %8s %8s %10s %12s  %s\n", "scenario", "solver", "tol", "cpu s",
-           "wall s", "steps",
-           "worst line", "where");
+    printf("%-8s %-10s %8s %8s %8s %10s %12s  %s\n", "scenario", "solver", "tol", "cpu s", "wall s",
+           "steps", "worst line", "where");
     for (int sc = 0; sc < DT_NSCENARIOS; sc++) {
         if (only >= 0 && sc != only) continue;
         dt_job job;
@@ -438,13 +448,13 @@ int main(int argc, char **argv) {
         rj.solver.rtol = rj.solver.atol = 1e-10;
         if (time_only) { /* no reference, no comparison: for instruction counts */
             if (run_ours(&job, &o)) return 1;
-            printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld\n", dt_scenario_name(sc), "default",
-                   def_tol, o.cpu, o.wall, o.steps);
+            printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld\n", dt_scenario_name(sc), "default", def_tol,
+                   o.cpu, o.wall, o.steps);
             dt_result_free(o.r);
             for (int i = 0; i < ncv; i++) {
                 if (run_cvode(&job, cvtols[i], cvtols[i], &o)) return 1;
-                printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld\n", dt_scenario_name(sc),
-                       "cvode-bdf", cvtols[i], o.cpu, o.wall, o.steps);
+                printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld\n", dt_scenario_name(sc), "cvode-bdf",
+                       cvtols[i], o.cpu, o.wall, o.steps);
                 dt_result_free(o.r);
             }
             continue;
@@ -453,7 +463,9 @@ int main(int argc, char **argv) {
         rj.solver.rtol = rj.solver.atol = 1e-9;
         ref9.r = NULL;
         if (check_ref && run_ours(&rj, &ref9)) return 1;
-        if (ref9.r) row((dt_scenario)sc, &job, "reference", 1e-10, &ref, ref9.r); /* its line difference from 1e-9 */
+        if (ref9.r)
+            row((dt_scenario)sc, &job, "reference", 1e-10, &ref,
+                ref9.r); /* its line difference from 1e-9 */
         dt_result_free(ref9.r);
         if (run_ours(&job, &o)) return 1;
         summary_row *sr = &sum[sc];
@@ -490,8 +502,8 @@ int main(int argc, char **argv) {
                     c[k] = ok.cpu;
                     dt_result_free(ok.r);
                 }
-                *sr = (summary_row){1, sr->ours_cpu, sr->ours_err, cvtols[i], median(c, reps), e,
-                                    0, 0, 0};
+                *sr = (summary_row){
+                    1, sr->ours_cpu, sr->ours_err, cvtols[i], median(c, reps), e, 0, 0, 0};
             }
         }
         dt_result_free(ref.r);
@@ -502,10 +514,10 @@ int main(int argc, char **argv) {
     }
     if (!time_only) {
         printf("\nAt equal accuracy (CVODE at its loosest tolerance above with every line within "
-               "0.1 %%), medians of %d:\n", reps);
-        printf("%-8s %9s %9s %9s %8s %8s %9s %9s %9s %9s %9s\n", "scenario", "cvode tol",
-               "cvode s", "ours s", "sim x", "worst %", "run wall", "run cpu", "x wall",
-               "x cpu", "x wallmin");
+               "0.1 %%), medians of %d:\n",
+               reps);
+        printf("%-8s %9s %9s %9s %8s %8s %9s %9s %9s %9s %9s\n", "scenario", "cvode tol", "cvode s",
+               "ours s", "sim x", "worst %", "run wall", "run cpu", "x wall", "x cpu", "x wallmin");
         for (int sc = 0; sc < DT_NSCENARIOS; sc++) {
             const summary_row *r = &sum[sc];
             if (only >= 0 && sc != only) continue;

@@ -83,7 +83,8 @@ static void *reuse_all(void *p) {
         int rc = srv_store_claim_next(a->st, 0, T, id, &sseq, &index, &claim);
         if (rc != 1) break;
         int ru;
-        while ((ru = srv_store_reuse(a->st, id, claim, a->physics, 1, T, src)) == 2) {}
+        while ((ru = srv_store_reuse(a->st, id, claim, a->physics, 1, T, src)) == 2) {
+        }
         pthread_mutex_lock(a->lock);
         a->done++;
         a->reused += ru == 1;
@@ -112,8 +113,10 @@ int main(int argc, char **argv) {
     double *ind = malloc(NIND * sizeof *ind);
     float *sig = calloc((size_t)NSIG * NSAMP, sizeof(float));
     float *spec = calloc((size_t)NSIG * (NSAMP / 2 + 1), sizeof(float));
-    for (int i = 0; i < NIND; i++) ind[i] = 1.0 / (i + 3.0);
-    for (int i = 0; i < NSIG * NSAMP; i++) sig[i] = (float)(i % 97) * 0.01f;
+    for (int i = 0; i < NIND; i++)
+        ind[i] = 1.0 / (i + 3.0);
+    for (int i = 0; i < NSIG * NSAMP; i++)
+        sig[i] = (float)(i % 97) * 0.01f;
     printf("store_bench: %s, summary %zu bytes of JSON, %d thread(s)\n",
            srv_store_shared(st) ? "postgresql" : "sqlite", strlen(summary), threads);
     for (int k = 3; k < argc; k++) {
@@ -142,8 +145,8 @@ int main(int argc, char **argv) {
         /* its first job runs (the source of every other) */
         if (srv_store_claim_next(st, 0, T, first, &fseq, &findex, &claim) != 1 ||
             srv_store_reuse(st, first, claim, physics, 1, T, unused) != 0 ||
-            srv_store_succeed_keep(st, first, claim, T, summary, 1.0, NSAMP, 0.0, 1000.0, NSIG,
-                                   sig, NSAMP / 2 + 1, spec, NULL, 1, ind, NIND) != 1) {
+            srv_store_succeed_keep(st, first, claim, T, summary, 1.0, NSAMP, 0.0, 1000.0, NSIG, sig,
+                                   NSAMP / 2 + 1, spec, NULL, 1, ind, NIND) != 1) {
             fprintf(stderr, "cannot run the study's first job\n");
             return 1;
         }
@@ -151,8 +154,10 @@ int main(int argc, char **argv) {
         worker_arg a = {st, physics, 0, 0, &lock};
         pthread_t th[THREADS];
         t0 = now_s();
-        for (int i = 0; i < threads; i++) pthread_create(&th[i], NULL, reuse_all, &a);
-        for (int i = 0; i < threads; i++) pthread_join(th[i], NULL);
+        for (int i = 0; i < threads; i++)
+            pthread_create(&th[i], NULL, reuse_all, &a);
+        for (int i = 0; i < threads; i++)
+            pthread_join(th[i], NULL);
         double t_reuse = now_s() - t0;
         long long b1 = srv_store_db_bytes(st);
         printf("N %lld: post %.2f s, %lld reused of %lld in %.1f s, db +%.0f bytes/job, ", n,

@@ -37,11 +37,10 @@ int main(void) {
     const char *clutch = "{\"design\":{\"kind\":\"random\",\"samples\":10000},\"factors\":["
                          "{\"path\":\"params.clutch.epsilon\",\"from\":1,\"to\":5},"
                          "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000}]}";
-    const char *clutch_tp =
-        "{\"base\":{\"params\":{\"engine\":{\"Tp\":800}}},"
-        "\"design\":{\"kind\":\"random\",\"samples\":10000},\"factors\":["
-        "{\"path\":\"params.clutch.epsilon\",\"from\":1,\"to\":5},"
-        "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000}]}";
+    const char *clutch_tp = "{\"base\":{\"params\":{\"engine\":{\"Tp\":800}}},"
+                            "\"design\":{\"kind\":\"random\",\"samples\":10000},\"factors\":["
+                            "{\"path\":\"params.clutch.epsilon\",\"from\":1,\"to\":5},"
+                            "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000}]}";
     printf("grid, 99 000 points:      %.3f s CPU (%.2f us per point)\n", best_of(grid, 0),
            best_of(grid, 0) / 99000 * 1e6);
     printf("grid loaded back:         %.4f s CPU\n", best_of(grid, 1));

@@ -95,8 +95,10 @@ static int formatter_part(int exhaustive) {
     for (int s = 0; s < DT_NSIGNALS; s++) {
         const double *x = dt_result_signal(r, s);
         dt_spectrum_exec(p, x, DT_WIN_HANN, amp);
-        for (size_t k = 0; k < nb; k++) spec[(size_t)s * nb + k] = (float)amp[k];
-        for (size_t k = 0; k < n; k++) rec[(size_t)s * n + k] = (float)x[k];
+        for (size_t k = 0; k < nb; k++)
+            spec[(size_t)s * nb + k] = (float)amp[k];
+        for (size_t k = 0; k < n; k++)
+            rec[(size_t)s * n + k] = (float)x[k];
     }
     size_t nr = 0;
     while (nr < NRAND) {
@@ -111,7 +113,8 @@ static int formatter_part(int exhaustive) {
     } sets[] = {{"spectra (healthy, 51 x Hann)", spec, (size_t)DT_NSIGNALS * nb},
                 {"record (healthy, 51 signals)", rec, (size_t)DT_NSIGNALS * n},
                 {"random bit patterns", rnd, nr}};
-    printf("== api_fmt_float, ns per value (best of 5), old = before issue 15's write-phase work\n");
+    printf(
+        "== api_fmt_float, ns per value (best of 5), old = before issue 15's write-phase work\n");
     printf("%-30s %10s %8s %8s %7s %10s\n", "values", "count", "old ns", "new ns", "speedup",
            "differ");
     long bad = 0;
@@ -215,11 +218,16 @@ int main(int argc, char **argv) {
     int exhaustive = 0, runs = 1, reps = 7;
     const char *baseline = NULL;
     for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--exhaustive")) exhaustive = 1;
-        else if (!strcmp(argv[i], "--no-runs")) runs = 0;
-        else if (!strcmp(argv[i], "--reps") && i + 1 < argc) reps = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--baseline") && i + 1 < argc) baseline = argv[++i];
-        else if (!strcmp(argv[i], "--quick")) reps = 3; /* bench/run.sh's flag */
+        if (!strcmp(argv[i], "--exhaustive"))
+            exhaustive = 1;
+        else if (!strcmp(argv[i], "--no-runs"))
+            runs = 0;
+        else if (!strcmp(argv[i], "--reps") && i + 1 < argc)
+            reps = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--baseline") && i + 1 < argc)
+            baseline = argv[++i];
+        else if (!strcmp(argv[i], "--quick"))
+            reps = 3; /* bench/run.sh's flag */
         else {
             fprintf(stderr, "usage: write_bench [--exhaustive] [--reps N] [--baseline BIN] "
                             "[--no-runs]\n");

@@ -43,7 +43,7 @@ struct dt_diag_plan {
     fftw_complex *c;     /* half spectrum, m/2 + 1 */
     fftw_plan bwd, r2c, c2r;
     fftw_plan bwd_m, r2c_m; /* the envelope's, at m, when m > n (else bwd and r2c) */
-    double *hann;        /* periodic Hann window, made on first use */
+    double *hann;           /* periodic Hann window, made on first use */
     double hann_sum;
 };
 
@@ -137,13 +137,15 @@ static void filtered(dt_diag_plan *p, const fftw_complex *spec, const unsigned c
         p->c[m][1] = keep[m] ? spec[m][1] : 0;
     }
     fftw_execute(p->c2r);
-    for (size_t i = 0; i < n; i++) out[i] = p->r[i] / (double)n;
+    for (size_t i = 0; i < n; i++)
+        out[i] = p->r[i] / (double)n;
 }
 
 /* sums of (v - vbar)^2, ^4, ^6, ^8 */
 static void moments(const double *v, size_t n, double m[4]) {
     double mean = 0;
-    for (size_t i = 0; i < n; i++) mean += v[i];
+    for (size_t i = 0; i < n; i++)
+        mean += v[i];
     mean /= (double)n;
     m[0] = m[1] = m[2] = m[3] = 0;
     for (size_t i = 0; i < n; i++) {
@@ -161,7 +163,8 @@ static double ratio(double num, double den) {
 
 static double rms_of(const double *v, size_t n) {
     double s = 0;
-    for (size_t i = 0; i < n; i++) s += v[i] * v[i];
+    for (size_t i = 0; i < n; i++)
+        s += v[i] * v[i];
     return sqrt(s / (double)n);
 }
 
@@ -191,18 +194,21 @@ int dt_tsa_analyse(dt_diag_plan *p, const double *s, int Z, double fe_order, lon
     dft_real(p, s);
     memcpy(S, p->c, (half + 1) * sizeof *S);
     amp[0] = cabs2(S[0]) / (double)N;
-    for (size_t m = 1; m <= half; m++) amp[m] = 2 * cabs2(S[m]) / (double)N;
+    for (size_t m = 1; m <= half; m++)
+        amp[m] = 2 * cabs2(S[m]) / (double)N;
 
     const size_t H = (half >= 1 ? half - 1 : 0) / (size_t)Z; /* floor((N/2 - 1)/Z) */
     /* regular: mesh orders h*Z (and firing order when whole and not a mesh order) */
-    for (size_t h = 1; h <= H; h++) keep[h * (size_t)Z] = 1;
+    for (size_t h = 1; h <= H; h++)
+        keep[h * (size_t)Z] = 1;
     const double fo = round(fe_order);
     if (isfinite(fe_order) && fo >= 1 && fabs(fe_order - fo) < 1e-9 * fmax(1, fo) &&
         fo <= (double)half - 1 && (size_t)fo % (size_t)Z != 0)
         keep[(size_t)fo] = 1;
     filtered(p, S, keep, g);
     /* residual: everything but DC and the regular orders */
-    for (size_t m = 0; m <= half; m++) keep[m] = !keep[m];
+    for (size_t m = 0; m <= half; m++)
+        keep[m] = !keep[m];
     keep[0] = 0;
     filtered(p, S, keep, e);
     /* difference: the residual without the first-order sidebands h*Z +- 1 */
@@ -217,19 +223,23 @@ int dt_tsa_analyse(dt_diag_plan *p, const double *s, int Z, double fe_order, lon
         const size_t lo = Z > 7 ? (size_t)Z - 6 : 1;
         size_t hi = (size_t)Z + 6;
         if (hi > half) hi = half;
-        for (size_t m = 0; m < N; m++) p->a[m][0] = p->a[m][1] = 0;
+        for (size_t m = 0; m < N; m++)
+            p->a[m][0] = p->a[m][1] = 0;
         for (size_t m = lo; m <= hi; m++) {
             p->a[m][0] = 2 * S[m][0];
             p->a[m][1] = 2 * S[m][1];
         }
         fftw_execute(p->bwd);
-        for (size_t i = 0; i < N; i++) env[i] = cabs2(p->b[i]) / (double)N;
+        for (size_t i = 0; i < N; i++)
+            env[i] = cabs2(p->b[i]) / (double)N;
     }
 
     double smax = -INFINITY, smin = INFINITY;
-    for (size_t i = 0; i < N; i++) smax = fmax(smax, s[i]), smin = fmin(smin, s[i]);
+    for (size_t i = 0; i < N; i++)
+        smax = fmax(smax, s[i]), smin = fmin(smin, s[i]);
     double mesh = 0;
-    for (size_t h = 1; h <= H; h++) mesh += amp[h * (size_t)Z];
+    for (size_t h = 1; h <= H; h++)
+        mesh += amp[h * (size_t)Z];
     const double Nd = (double)N;
     double md[4], me[4], mz[4];
     moments(d, N, md);
@@ -270,8 +280,8 @@ int dt_tsa_analyse(dt_diag_plan *p, const double *s, int Z, double fe_order, lon
     return 0;
 }
 
-int dt_tsa_residual_sums(dt_diag_plan *p, const double *s, int Z, double fe_order,
-                         long revolutions, dt_tsa_indicators *o) {
+int dt_tsa_residual_sums(dt_diag_plan *p, const double *s, int Z, double fe_order, long revolutions,
+                         dt_tsa_indicators *o) {
     memset(o, 0, sizeof *o);
     const size_t N = p->n, half = N / 2;
     o->revolutions = revolutions;
@@ -289,7 +299,8 @@ int dt_tsa_residual_sums(dt_diag_plan *p, const double *s, int Z, double fe_orde
     memset(keep, 1, half + 1);
     keep[0] = 0;
     const size_t H = (half >= 1 ? half - 1 : 0) / (size_t)Z;
-    for (size_t h = 1; h <= H; h++) keep[h * (size_t)Z] = 0;
+    for (size_t h = 1; h <= H; h++)
+        keep[h * (size_t)Z] = 0;
     const double fo = round(fe_order);
     if (isfinite(fe_order) && fo >= 1 && fabs(fe_order - fo) < 1e-9 * fmax(1, fo) &&
         fo <= (double)half - 1 && (size_t)fo % (size_t)Z != 0)
@@ -321,7 +332,8 @@ long dt_tsa_of_record(const double *x, size_t n, double t0, double fs, double f,
     const long R = dt_tsa_revolutions(f, t0, fs, n, &r0);
     const size_t N = dt_tsa_points(f, fs);
     if (R < 2 || N < 1) return R;
-    for (size_t k = 0; k < N; k++) s[k] = 0;
+    for (size_t k = 0; k < N; k++)
+        s[k] = 0;
     for (long r = r0; r < r0 + R; r++)
         for (size_t k = 0; k < N; k++) {
             const double t = ((double)r + (double)k / (double)N) / f;
@@ -334,7 +346,8 @@ long dt_tsa_of_record(const double *x, size_t n, double t0, double fs, double f,
             if (i >= n - 1) i = n - 1, w = 0;
             s[k] += w == 0 ? x[i] : (1 - w) * x[i] + w * x[i + 1];
         }
-    for (size_t k = 0; k < N; k++) s[k] /= (double)R;
+    for (size_t k = 0; k < N; k++)
+        s[k] /= (double)R;
     return R;
 }
 
@@ -355,10 +368,12 @@ static int envelope_padded(dt_diag_plan *p, double *amp) {
         esum += p->r[i];
     }
     const double ebar = esum / (double)n;
-    for (size_t i = 0; i < n; i++) p->r[i] = p->hann[i] * (p->r[i] - ebar);
+    for (size_t i = 0; i < n; i++)
+        p->r[i] = p->hann[i] * (p->r[i] - ebar);
     memset(p->r + n, 0, (m - n) * sizeof *p->r);
     fftw_execute(p->r2c_m);
-    for (size_t k = 0; k <= m / 2; k++) amp[k] = 2 * cabs2(p->c[k]) / p->hann_sum;
+    for (size_t k = 0; k <= m / 2; k++)
+        amp[k] = 2 * cabs2(p->c[k]) / p->hann_sum;
     return 0;
 }
 
@@ -376,10 +391,13 @@ int dt_envelope_spectrum(dt_diag_plan *p, const double *x, double fs, double f1,
     /* the analytic signal of the band: positive-frequency bins inside it, doubled */
     size_t k1 = (size_t)ceil(fmax(f1, 0) / df), k2 = (size_t)floor(f2 / df);
     if (k1 < 1) k1 = 1;
-    while (k1 <= k2 && (double)k1 * df < f1) k1++;
-    while (k2 >= k1 && (double)k2 * df > f2) k2--;
+    while (k1 <= k2 && (double)k1 * df < f1)
+        k1++;
+    while (k2 >= k1 && (double)k2 * df > f2)
+        k2--;
     if (k2 > half) k2 = half;
-    while (k2 >= k1 && !((double)k2 * df < fs / 2)) k2--;
+    while (k2 >= k1 && !((double)k2 * df < fs / 2))
+        k2--;
     if (k2 < k1) return -1;
     memset(p->a, 0, m * sizeof *p->a);
     for (size_t k = k1; k <= k2; k++) {
@@ -400,7 +418,8 @@ int dt_envelope_spectrum(dt_diag_plan *p, const double *x, double fs, double f1,
     const double ebar = esum / (double)n;
     p->c[0][0] -= ebar * p->hann_sum;
     p->c[1][0] -= ebar * (-0.25 * (double)n);
-    for (size_t k = 0; k <= half; k++) amp[k] = 2 * cabs2(p->c[k]) / p->hann_sum;
+    for (size_t k = 0; k <= half; k++)
+        amp[k] = 2 * cabs2(p->c[k]) / p->hann_sum;
     return 0;
 }
 
@@ -442,8 +461,10 @@ void dt_mesh_label(int h, int j, char *buf, size_t len) {
         snprintf(buf, len, "%sfp", js);
         return;
     }
-    if (j == 0) snprintf(buf, len, "%sfm", hs);
-    else snprintf(buf, len, "%sfm%c%sfp", hs, j > 0 ? '+' : '-', js);
+    if (j == 0)
+        snprintf(buf, len, "%sfm", hs);
+    else
+        snprintf(buf, len, "%sfm%c%sfp", hs, j > 0 ? '+' : '-', js);
 }
 
 size_t dt_line_table(const double *amp, size_t N, int Z, double f, dt_line *out, size_t max) {
@@ -477,7 +498,8 @@ static uint64_t splitmix64(uint64_t *x) {
 void dt_rng_seed(dt_rng *r, uint64_t seed, uint64_t stream) {
     uint64_t x = seed ^ (stream * 0xd1b54a32d192ed03ull);
     x = splitmix64(&x) ^ stream;
-    for (int i = 0; i < 4; i++) r->s[i] = splitmix64(&x);
+    for (int i = 0; i < 4; i++)
+        r->s[i] = splitmix64(&x);
     r->have = 0;
     r->spare = 0;
 }
@@ -514,9 +536,11 @@ double dt_rng_gauss(dt_rng *r) {
 double dt_noise_sigma(const double *x, size_t n, double snr_db) {
     if (n == 0) return 0;
     double mean = 0, m2 = 0;
-    for (size_t i = 0; i < n; i++) mean += x[i];
+    for (size_t i = 0; i < n; i++)
+        mean += x[i];
     mean /= (double)n;
-    for (size_t i = 0; i < n; i++) m2 += (x[i] - mean) * (x[i] - mean);
+    for (size_t i = 0; i < n; i++)
+        m2 += (x[i] - mean) * (x[i] - mean);
     return sqrt(m2 / (double)n) * pow(10, -snr_db / 20);
 }
 

@@ -33,7 +33,7 @@ size_t dt_diag_plan_size(const dt_diag_plan *p);
 /* TSA indicators of one signal and shaft (DIAGNOSTICS.md 4). A value with a zero denominator
  * (e.g. fm4 of an identically zero difference signal) is NaN. */
 typedef struct {
-    int ok;             /* 0: absent, reason says why (fewer than 2 revolutions) */
+    int ok; /* 0: absent, reason says why (fewer than 2 revolutions) */
     char reason[128];
     long revolutions;
     size_t points;
@@ -50,8 +50,8 @@ int dt_tsa_analyse(dt_diag_plan *p, const double *s, int Z, double fe_order, lon
                    double *g, double *e, double *d, double *amp, dt_tsa_indicators *out);
 /* Only the residual's sums of dt_tsa_analyse (res_m2, res_m4; ok, points, revolutions set):
  * what na4_star needs, at a third of the cost. */
-int dt_tsa_residual_sums(dt_diag_plan *p, const double *s, int Z, double fe_order,
-                         long revolutions, dt_tsa_indicators *out);
+int dt_tsa_residual_sums(dt_diag_plan *p, const double *s, int Z, double fe_order, long revolutions,
+                         dt_tsa_indicators *out);
 /* na4_star: na4 with the denominator from a baseline's residual (DIAGNOSTICS.md 4). */
 double dt_na4_star(const dt_tsa_indicators *job, const dt_tsa_indicators *base);
 
@@ -71,7 +71,9 @@ int dt_envelope_spectrum(dt_diag_plan *p, const double *x, double fs, double f1,
                          double *amp);
 
 /* Record indicators of DIAGNOSTICS.md 4 (no TSA). */
-typedef struct { double mean, rms, peak, p2p, crest, kurtosis, skewness; } dt_record_indicators;
+typedef struct {
+    double mean, rms, peak, p2p, crest, kurtosis, skewness;
+} dt_record_indicators;
 void dt_record_indicators_of(const double *x, size_t n, dt_record_indicators *out);
 
 /* Label of the line h*fm + j*fp ("fm", "2fm", "fm+fp", "3fm-2fp") into buf. */
@@ -89,7 +91,11 @@ typedef struct {
 size_t dt_line_table(const double *amp, size_t N, int Z, double f, dt_line *out, size_t max);
 
 /* Measurement noise (DIAGNOSTICS.md 6): a seeded generator, bit-reproducible. */
-typedef struct { uint64_t s[4]; int have; double spare; } dt_rng;
+typedef struct {
+    uint64_t s[4];
+    int have;
+    double spare;
+} dt_rng;
 /* Seeds stream `stream` of `seed` (splitmix64 into xoshiro256**). */
 void dt_rng_seed(dt_rng *r, uint64_t seed, uint64_t stream);
 uint64_t dt_rng_next(dt_rng *r);

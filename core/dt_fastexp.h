@@ -88,7 +88,7 @@ static inline void dt_exp_nonpos4(const double in[4], double out[4]) {
     dt_v4d x;
     memcpy(&x, in, sizeof x);
     const dt_v4d lo = {-700, -700, -700, -700};
-    const dt_v4i below = x < lo;                         /* false for NaN: it stays NaN */
+    const dt_v4i below = x < lo; /* false for NaN: it stays NaN */
     x = (dt_v4d)(((dt_v4u)x & ~(dt_v4u)below) | ((dt_v4u)lo & (dt_v4u)below));
     dt_v4d kd = x * 0x1.71547652b82fep+7 + DT_EXP_SHIFT;
     const dt_v4u kb = (dt_v4u)kd;

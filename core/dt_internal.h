@@ -10,8 +10,7 @@
 
 /* sum of sin(i w) and of i cos(i w), i = 1..n, by the Chebyshev recurrence from s1 = sin w
  * and c1 = cos w. */
-static inline void dt_harmonics_sc(double s1, double c1, int n, double *sum_sin,
-                                   double *sum_icos) {
+static inline void dt_harmonics_sc(double s1, double c1, int n, double *sum_sin, double *sum_icos) {
     double sp = 0, s = s1, cp = 1, c = c1, ss = 0, sc = 0;
     for (int i = 1; i <= n; i++) {
         ss += s;
@@ -37,8 +36,7 @@ static inline void dt_phasor_at(dt_phasor *p, double t, double *c, double *s) {
     const double d2 = d * d;
     const double sd =
         d + d * d2 * (-1.0 / 6 + d2 * (1.0 / 120 + d2 * (-1.0 / 5040 + d2 * (1.0 / 362880))));
-    const double cd =
-        1 + d2 * (-0.5 + d2 * (1.0 / 24 + d2 * (-1.0 / 720 + d2 * (1.0 / 40320))));
+    const double cd = 1 + d2 * (-0.5 + d2 * (1.0 / 24 + d2 * (-1.0 / 720 + d2 * (1.0 / 40320))));
     *c = p->cb * cd - p->sb * sd;
     *s = p->sb * cd + p->cb * sd;
 }
@@ -78,7 +76,8 @@ static inline double dt_dot_L(const dt_model *m, const double *x) {
 /* out = K x for the sparse constant stiffness (bearings diagonal + four torsional springs),
  * inline for the right-hand side and the stage solves. */
 static inline void dt_apply_K(const dt_model *m, const double *x, double *out) {
-    for (int i = 0; i < 6; i++) out[i] = m->K[i][i] * x[i];
+    for (int i = 0; i < 6; i++)
+        out[i] = m->K[i][i] * x[i];
     const dt_params *p = &m->p;
     const double s12 = p->shafts.k12 * (x[DT_TH1] - x[DT_TH2]);
     const double s1 = p->shafts.K1 * (x[DT_TH3] - x[DT_TH4]);
@@ -99,8 +98,8 @@ void dt_model_apply_K(const dt_model *m, const double *x, double *out);
 void dt_model_rhs_k(const dt_model *m, double t, const double *y, double *dy, double k);
 /* The same with the time-only terms given: engine torque te = Te(t), profile error e = e(t);
  * F_out (may be NULL) receives the forces F(t, q') of the evaluation. */
-void dt_model_rhs_te(const dt_model *m, const double *y, double *dy, double k, double te,
-                     double e, double *F_out);
+void dt_model_rhs_te(const dt_model *m, const double *y, double *dy, double k, double te, double e,
+                     double *F_out);
 /* The stage matrix of a stiff step, S = M + g Ct + g^2 Kt (Kt = K + k L^T L, Ct = C plus the
  * friction slopes at the velocities v), factored in the model's own structure: the leaves
  * x1, y1, thetad and the chain theta1..theta4 eliminate onto the diagonal of the six mesh
@@ -117,8 +116,7 @@ typedef struct {
 } dt_stage_lu;
 /* Factors S for the step weight g, mesh stiffness k and velocities v. 0, or -1 when S is not
  * positive definite (a too large g where a friction slope is negative). */
-int dt_model_stage_factor(const dt_model *m, double g, double k, const double *v,
-                          dt_stage_lu *f);
+int dt_model_stage_factor(const dt_model *m, double g, double k, const double *v, dt_stage_lu *f);
 /* x = S^-1 r (x may alias r). */
 void dt_model_stage_solve(const dt_stage_lu *f, const double *r, double *x);
 /* Monotonic wall clock in seconds. */

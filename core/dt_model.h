@@ -7,19 +7,32 @@
 #include "dt_params.h"
 
 enum { DT_NDOF = 13, DT_NSTATE = 26 };
-enum { DT_X1, DT_Y1, DT_X2, DT_Y2, DT_X3, DT_Y3, DT_TH1, DT_TH2, DT_TH3, DT_TH4, DT_TH12,
-       DT_TH21, DT_THD };
+enum {
+    DT_X1,
+    DT_Y1,
+    DT_X2,
+    DT_Y2,
+    DT_X3,
+    DT_Y3,
+    DT_TH1,
+    DT_TH2,
+    DT_TH3,
+    DT_TH4,
+    DT_TH12,
+    DT_TH21,
+    DT_THD
+};
 
 typedef struct {
     dt_params p;
-    double m[DT_NDOF];             /* diagonal of M */
+    double m[DT_NDOF];                   /* diagonal of M */
     double inv_m[DT_NDOF], L_m[DT_NDOF]; /* 1/m_i and L_i/m_i, for the right-hand side */
-    double K[DT_NDOF][DT_NDOF];    /* constant stiffness (bearings + shafts) */
-    double L[DT_NDOF];             /* line of action, eq. 3.8 */
-    double C[DT_NDOF][DT_NDOF];    /* lambda*M + eta*(K + kbar L^T L) */
+    double K[DT_NDOF][DT_NDOF];          /* constant stiffness (bearings + shafts) */
+    double L[DT_NDOF];                   /* line of action, eq. 3.8 */
+    double C[DT_NDOF][DT_NDOF];          /* lambda*M + eta*(K + kbar L^T L) */
     double Rb12, Rb21, kbar, Cbr, Td, vstar, PAR, lat_force;
-    double fp, fm, Tm, we_fire;    /* Hz, Hz, s, rad/s of the firing harmonic */
-    double dmg_start, dmg_len;     /* damage window offset in a pinion turn, and its length */
+    double fp, fm, Tm, we_fire; /* Hz, Hz, s, rad/s of the firing harmonic */
+    double dmg_start, dmg_len;  /* damage window offset in a pinion turn, and its length */
     int local_on, profile_on, nh;
 } dt_model;
 
@@ -36,8 +49,7 @@ typedef struct {
  * issues were reported to issue (may be NULL); memo as dt_params_check_memo's (NULL: none). */
 #define DT_MODAL_SPREAD_MAX 1e6
 int dt_model_check(const dt_params *p, dt_issue_fn issue, void *ctx);
-int dt_model_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue,
-                        void *ctx);
+int dt_model_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue, void *ctx);
 
 /* Builds the model; p must have passed dt_model_check. */
 void dt_model_init(dt_model *m, const dt_params *p);
@@ -45,12 +57,12 @@ void dt_model_init(dt_model *m, const dt_params *p);
  * zero). Cheap: no slip speed, no damping matrix; for dt_model_check. */
 void dt_model_init_structure(dt_model *m, const dt_params *p);
 
-double dt_model_mesh_stiffness(const dt_model *m, double t); /* k(t), right-continuous */
-double dt_model_profile_error(const dt_model *m, double t);  /* e(t) */
+double dt_model_mesh_stiffness(const dt_model *m, double t);     /* k(t), right-continuous */
+double dt_model_profile_error(const dt_model *m, double t);      /* e(t) */
 double dt_model_profile_error_rate(const dt_model *m, double t); /* e'(t) */
-double dt_model_engine_torque(const dt_model *m, double t);  /* Te(t) */
-double dt_model_friction(const dt_model *m, double v);       /* Tf(v) */
-double dt_model_friction_slope(const dt_model *m, double v); /* dTf/dv */
+double dt_model_engine_torque(const dt_model *m, double t);      /* Te(t) */
+double dt_model_friction(const dt_model *m, double v);           /* Tf(v) */
+double dt_model_friction_slope(const dt_model *m, double v);     /* dTf/dv */
 /* The time terms Te(t), e(t) and their rates through cached phasors: cos and sin of the firing
  * and mesh angles are taken from libm at a base time and rotated from there by the small angle
  * to t (a Taylor series, exact to rounding for |angle| <= 0.05 rad); a farther t becomes the new

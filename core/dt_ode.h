@@ -35,17 +35,19 @@ typedef struct {
 } dt_ode;
 
 typedef struct {
-    int method;       /* 0 = rosenbrock, 1 = rk4 */
+    int method;        /* 0 = rosenbrock, 1 = rk4 */
     double rtol, atol; /* rosenbrock: weights 1/(atol*scale_i + rtol*|y_i|) */
-    double h;         /* rk4: step (required); rosenbrock: first step guess (0 = auto) */
-    double hmax;      /* rosenbrock: largest step, 0 = none */
+    double h;          /* rk4: step (required); rosenbrock: first step guess (0 = auto) */
+    double hmax;       /* rosenbrock: largest step, 0 = none */
     double max_steps;
     const atomic_int *cancel;
     int (*progress)(double t, void *ctx); /* called every ~1000 steps; nonzero cancels */
     void *progress_ctx;
 } dt_ode_opts;
 
-typedef struct { long steps, rejected, rhs_evals, jac_evals; } dt_ode_stats;
+typedef struct {
+    long steps, rejected, rhs_evals, jac_evals;
+} dt_ode_stats;
 
 /* Observer of each accepted step [t0, t1]; nonzero return stops the run with that status. */
 typedef int (*dt_ode_observer)(double t0, const double *y0, const double *f0, double t1,
@@ -53,8 +55,7 @@ typedef int (*dt_ode_observer)(double t0, const double *y0, const double *f0, do
 
 /* Integrates from t0 to t1 in place on y. Returns DT_OK or a dt_status with err filled. */
 int dt_ode_solve(const dt_ode *sys, double t0, double t1, double *y, const dt_ode_opts *opt,
-                 dt_ode_observer obs, void *obs_ctx, dt_ode_stats *stats, char *err,
-                 size_t errlen);
+                 dt_ode_observer obs, void *obs_ctx, dt_ode_stats *stats, char *err, size_t errlen);
 
 /* Cubic Hermite value at t in [t0, t1] of component data (y0, f0, y1, f1) into out (n). */
 void dt_hermite(size_t n, double t0, const double *y0, const double *f0, double t1,

@@ -8,33 +8,57 @@
 #include <stddef.h>
 
 typedef struct {
-    struct { double Tp, Tpm, speed_rpm, cylinders, phase; } engine;
-    struct { double mb1, mb2, mb3; } masses;
-    struct { double I1, I2, I3, I4, I12, I21, Id; } inertias;
-    struct { double k12, K1, K2, K3; } shafts;
-    struct { double kx1, ky1, kx2, ky2, kx3, ky3; } bearings;
-    struct { double Z12, Z21, module, pressure_angle_deg, ks, contact_ratio; } gear;
-    struct { double mu_s, mu_d, P, A, R, epsilon, sigma, v_lat; } clutch;
-    struct { double mu, N, phi_deg, R1, R2; } brake;
-    struct { double Td; } load; /* NaN means "balanced": Tp*Rb21/Rb12 - Cbr */
-    struct { double lambda, eta; } damping;
+    struct {
+        double Tp, Tpm, speed_rpm, cylinders, phase;
+    } engine;
+    struct {
+        double mb1, mb2, mb3;
+    } masses;
+    struct {
+        double I1, I2, I3, I4, I12, I21, Id;
+    } inertias;
+    struct {
+        double k12, K1, K2, K3;
+    } shafts;
+    struct {
+        double kx1, ky1, kx2, ky2, kx3, ky3;
+    } bearings;
+    struct {
+        double Z12, Z21, module, pressure_angle_deg, ks, contact_ratio;
+    } gear;
+    struct {
+        double mu_s, mu_d, P, A, R, epsilon, sigma, v_lat;
+    } clutch;
+    struct {
+        double mu, N, phi_deg, R1, R2;
+    } brake;
+    struct {
+        double Td;
+    } load; /* NaN means "balanced": Tp*Rb21/Rb12 - Cbr */
+    struct {
+        double lambda, eta;
+    } damping;
     struct {
         int local_on; /* defects.local present */
-        struct { double tooth, depth, width; } local;
+        struct {
+            double tooth, depth, width;
+        } local;
         int profile_on; /* defects.profile present */
-        struct { double e12, harmonics; } profile;
+        struct {
+            double e12, harmonics;
+        } profile;
     } defects;
 } dt_params;
 
 typedef enum { DT_REAL = 0, DT_INT = 1 } dt_param_kind;
 
 typedef struct {
-    const char *path;        /* JSON path, e.g. "gear.contact_ratio" */
-    const char *unit;        /* SI unit text, "-" for dimensionless */
-    size_t offset;           /* offsetof(dt_params, ...) of the double */
-    double def;              /* default; NaN for load.Td (balanced) */
-    double min, max;         /* valid range */
-    int min_open, max_open;  /* 1: the bound itself is excluded */
+    const char *path;       /* JSON path, e.g. "gear.contact_ratio" */
+    const char *unit;       /* SI unit text, "-" for dimensionless */
+    size_t offset;          /* offsetof(dt_params, ...) of the double */
+    double def;             /* default; NaN for load.Td (balanced) */
+    double min, max;        /* valid range */
+    int min_open, max_open; /* 1: the bound itself is excluded */
     dt_param_kind kind;
     const char *description; /* one line */
 } dt_param_info;
@@ -78,8 +102,7 @@ typedef struct {
     dt_check_memo_slot slot[DT_CHECK_MEMO_SLOTS];
 } dt_check_memo;
 /* dt_params_check with a memo (NULL: none). Same reports. */
-int dt_params_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue,
-                         void *ctx);
+int dt_params_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue, void *ctx);
 /* The checks of one value alone against its table entry (range, integer, finite; NaN is
  * "balanced" for load.Td): 0, or 1 with the reason in msg (dt_params_check's words). */
 int dt_param_value_check(const dt_param_info *t, double v, char *msg, size_t cap);
@@ -87,14 +110,16 @@ int dt_param_value_check(const dt_param_info *t, double v, char *msg, size_t cap
 /* Derived quantities of MODEL.md (closed forms). */
 double dt_base_radius12(const dt_params *p); /* Rb12 = m*Z12*cos(a)/2 */
 double dt_base_radius21(const dt_params *p);
-double dt_mean_mesh_stiffness(const dt_params *p); /* kbar = ec*ks */
-double dt_brake_torque(const dt_params *p);        /* Cbr, eq. 2.3 */
-double dt_load_torque(const dt_params *p);         /* Td, resolving "balanced" */
+double dt_mean_mesh_stiffness(const dt_params *p);        /* kbar = ec*ks */
+double dt_brake_torque(const dt_params *p);               /* Cbr, eq. 2.3 */
+double dt_load_torque(const dt_params *p);                /* Td, resolving "balanced" */
 double dt_clutch_torque(const dt_params *p, double slip); /* Tf(v), eq. 2.2 corrected */
-double dt_steady_slip(const dt_params *p);          /* v* with 2*Tf(v*) = Tp */
+double dt_steady_slip(const dt_params *p);                /* v* with 2*Tf(v*) = Tp */
 
 /* Kinematic frequencies (Hz). */
-typedef struct { double fp, fw, fm, fe; } dt_kinematics;
+typedef struct {
+    double fp, fw, fm, fe;
+} dt_kinematics;
 void dt_kinematics_of(const dt_params *p, dt_kinematics *k);
 
 #endif

@@ -36,7 +36,7 @@ typedef struct {
     double discard;     /* s dropped at the start, default 0.5 */
     double sample_rate; /* Hz kept, default 20000 */
     dt_noise_opts noise;
-    int skip_tsa;       /* 1: no TSA (res->tsa absent). Not in the API: bench/diag_bench.c */
+    int skip_tsa; /* 1: no TSA (res->tsa absent). Not in the API: bench/diag_bench.c */
 } dt_output_opts;
 
 typedef struct {
@@ -61,9 +61,9 @@ size_t dt_job_nsamples(const dt_job *job);
 
 /* Signals of MODEL.md section 6, in this fixed order. */
 enum {
-    DT_SIG_DOF = 0,        /* 13 positions: x1 .. thetad */
-    DT_SIG_VEL = 13,       /* 13 velocities: x1_dot .. */
-    DT_SIG_ACC = 26,       /* 13 accelerations: x1_ddot .. */
+    DT_SIG_DOF = 0,  /* 13 positions: x1 .. thetad */
+    DT_SIG_VEL = 13, /* 13 velocities: x1_dot .. */
+    DT_SIG_ACC = 26, /* 13 accelerations: x1_ddot .. */
     DT_SIG_DTE = 39,
     DT_SIG_MESH_DEFLECTION,
     DT_SIG_MESH_STIFFNESS,
@@ -78,7 +78,9 @@ enum {
     DT_SIG_FTY,
     DT_NSIGNALS
 };
-typedef struct { const char *name, *unit, *description; } dt_signal_info;
+typedef struct {
+    const char *name, *unit, *description;
+} dt_signal_info;
 /* The signal table (DT_NSIGNALS entries). Borrowed, static. */
 const dt_signal_info *dt_signal_table(void);
 /* Index of a signal name, or -1. */
@@ -97,19 +99,19 @@ typedef struct {
 /* The time-synchronous average of every signal for one shaft (DIAGNOSTICS.md 2), sampled
  * from the integrator's dense output at the exact shaft angles during the run. */
 typedef struct {
-    double f;          /* shaft frequency, Hz */
-    int Z;             /* its teeth */
-    size_t points;     /* N per revolution */
-    long revolutions;  /* R averaged; < 2: absent (data NULL, reason says why) */
-    double *data;      /* DT_NSIGNALS * points: signal s at data + s*points */
+    double f;            /* shaft frequency, Hz */
+    int Z;               /* its teeth */
+    size_t points;       /* N per revolution */
+    long revolutions;    /* R averaged; < 2: absent (data NULL, reason says why) */
+    double *data;        /* DT_NSIGNALS * points: signal s at data + s*points */
     double min_duration; /* output.duration that would give 2 revolutions at this discard */
     char reason[160];
 } dt_tsa_set;
 
 typedef struct {
-    size_t n;           /* samples per signal */
-    double t0, fs;      /* time of sample 0 and sample rate */
-    double *data;       /* DT_NSIGNALS * n doubles, signal s at data + s*n */
+    size_t n;      /* samples per signal */
+    double t0, fs; /* time of sample 0 and sample rate */
+    double *data;  /* DT_NSIGNALS * n doubles, signal s at data + s*n */
     dt_solver_stats stats;
     double drift_torque; /* mean torque imbalance (N*m) at the load side; 0 when balanced */
     dt_tsa_set tsa[2];   /* pinion (Z12, fp), wheel (Z21, fw) */

@@ -22,7 +22,9 @@ void dt_spectrum_plan_free(dt_spectrum_plan *p);
  * several times a smooth one): the windowed record is zero-padded to it. At most 1.4 n. */
 size_t dt_fft_len(size_t n);
 /* Bins of a spectrum of n samples: m/2 + 1 for m = dt_fft_len(n), at k*fs/m. */
-static inline size_t dt_spectrum_bins(size_t n) { return dt_fft_len(n) / 2 + 1; }
+static inline size_t dt_spectrum_bins(size_t n) {
+    return dt_fft_len(n) / 2 + 1;
+}
 
 /* amp[k] (k < m/2+1, m = dt_fft_len(n)) = 2|X[k]|/sum(w) of the mean-removed, windowed
  * record x of plan's n, zero-padded to m (the window and its sum are of n samples, so a
@@ -49,7 +51,9 @@ int dt_kinematic_label(double f, double tol, const dt_kinematics *kin, char *buf
 /* Amplitude at the bin nearest f (max over bins within +-1 of it). */
 double dt_spectrum_line(const double *amp, size_t nbins, double df, double f);
 
-typedef struct { double mean, rms, peak, crest, kurtosis; } dt_indicators;
+typedef struct {
+    double mean, rms, peak, crest, kurtosis;
+} dt_indicators;
 /* rms and kurtosis (m4/m2^2, 3 for a Gaussian) of the mean-removed record;
  * peak = max |x - mean|; crest = peak/rms. */
 void dt_indicators_of(const double *x, size_t n, dt_indicators *out);

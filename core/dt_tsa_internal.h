@@ -14,9 +14,8 @@ dt_tsa_acc *dt_tsa_acc_new(const dt_params *p, double t0, double fs, size_t n, i
 void dt_tsa_acc_free(dt_tsa_acc *acc);
 /* One accepted step [t0, t1] (states and slopes at both ends): adds the TSA points inside
  * that are not record samples, evaluated through fn on the Hermite interpolant. */
-void dt_tsa_acc_observe(dt_tsa_acc *acc, double t0, const double *y0, const double *f0,
-                        double t1, const double *y1, const double *f1, dt_signals_fn fn,
-                        void *ctx);
+void dt_tsa_acc_observe(dt_tsa_acc *acc, double t0, const double *y0, const double *f0, double t1,
+                        const double *y1, const double *f1, dt_signals_fn fn, void *ctx);
 /* Points res->tsa[h].data (points = N) at the sums being accumulated, their place in the
  * result once finished, so that a caller told of the record (dt_samples_fn, ready = 0) may
  * prefault them; dt_simulate clears them again before dt_tsa_acc_finish. */

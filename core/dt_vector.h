@@ -8,7 +8,7 @@
  * resolver (every binary crashed at load). */
 #ifndef DT_VECTOR_H
 #define DT_VECTOR_H
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__) && \
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__) &&       \
     !defined(DT_NO_VECTOR_CLONES) && !defined(__SANITIZE_THREAD__)
 #define DT_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
 #else

@@ -2,8 +2,8 @@
  * and output options here, the parameters' through dt_model_check), its sample count and the
  * signal table. Apart from sim.c so that validating a job links the parameter table and the
  * model's structure only: no integrator, no modal analysis, no LAPACKE loader. */
-#include "dt_sim.h"
 #include "dt_model.h"
+#include "dt_sim.h"
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -63,11 +63,15 @@ static const struct {
     double lo, hi;
     int lo_open, integer;
 } ranges[R_N] = {
-    {"output.duration", 0, 100, 1, 0},   {"output.sample_rate", 100, 1e6, 0, 0},
-    {"output.discard", 0, 100, 0, 0},    {"output.noise.snr_db", -100, 300, 0, 0},
+    {"output.duration", 0, 100, 1, 0},
+    {"output.sample_rate", 100, 1e6, 0, 0},
+    {"output.discard", 0, 100, 0, 0},
+    {"output.noise.snr_db", -100, 300, 0, 0},
     {"output.noise.seed", 0, 9007199254740992.0, 0, 1},
-    {"solver.rtol", 1e-12, 0.1, 0, 0},   {"solver.atol", 1e-14, 1, 0, 0},
-    {"solver.step", 0, 1e-3, 0, 0},      {"solver.max_steps", 1, 1e12, 0, 0},
+    {"solver.rtol", 1e-12, 0.1, 0, 0},
+    {"solver.atol", 1e-14, 1, 0, 0},
+    {"solver.step", 0, 1e-3, 0, 0},
+    {"solver.max_steps", 1, 1e12, 0, 0},
 };
 
 static int check_r(int r, double v, dt_issue_fn issue, void *ctx) {
@@ -85,7 +89,8 @@ int dt_job_check_memo(const dt_job *job, dt_check_memo *memo, dt_issue_fn issue,
     const dt_solver_opts *s = &job->solver;
     bad += check_r(R_DURATION, o->duration, issue, ctx);
     bad += check_r(R_RATE, o->sample_rate, issue, ctx);
-    if (check_r(R_DISCARD, o->discard, issue, ctx)) bad++;
+    if (check_r(R_DISCARD, o->discard, issue, ctx))
+        bad++;
     else if (isfinite(o->duration) && o->discard >= o->duration) {
         if (issue) issue("output.discard", "must be less than output.duration", ctx);
         bad++;
@@ -137,8 +142,7 @@ int dt_job_value_check(const char *path, double v, dt_issue_fn issue, void *ctx)
 }
 
 size_t dt_job_nsamples(const dt_job *job) {
-    double n = floor((job->output.duration - job->output.discard) * job->output.sample_rate +
-                     1e-6);
+    double n = floor((job->output.duration - job->output.discard) * job->output.sample_rate + 1e-6);
     return n > 0 ? (size_t)n : 0;
 }
 
@@ -156,17 +160,31 @@ static const dt_signal_info signals[DT_NSIGNALS] = {
     {"theta12", "rad", "pinion 12"},
     {"theta21", "rad", "wheel 21"},
     {"thetad", "rad", "brake disc"},
-    {"x1_dot", "m/s", NULL}, {"y1_dot", "m/s", NULL}, {"x2_dot", "m/s", NULL},
-    {"y2_dot", "m/s", NULL}, {"x3_dot", "m/s", NULL}, {"y3_dot", "m/s", NULL},
-    {"theta1_dot", "rad/s", NULL}, {"theta2_dot", "rad/s", NULL},
-    {"theta3_dot", "rad/s", NULL}, {"theta4_dot", "rad/s", NULL},
-    {"theta12_dot", "rad/s", NULL}, {"theta21_dot", "rad/s", NULL},
+    {"x1_dot", "m/s", NULL},
+    {"y1_dot", "m/s", NULL},
+    {"x2_dot", "m/s", NULL},
+    {"y2_dot", "m/s", NULL},
+    {"x3_dot", "m/s", NULL},
+    {"y3_dot", "m/s", NULL},
+    {"theta1_dot", "rad/s", NULL},
+    {"theta2_dot", "rad/s", NULL},
+    {"theta3_dot", "rad/s", NULL},
+    {"theta4_dot", "rad/s", NULL},
+    {"theta12_dot", "rad/s", NULL},
+    {"theta21_dot", "rad/s", NULL},
     {"thetad_dot", "rad/s", NULL},
-    {"x1_ddot", "m/s^2", NULL}, {"y1_ddot", "m/s^2", NULL}, {"x2_ddot", "m/s^2", NULL},
-    {"y2_ddot", "m/s^2", NULL}, {"x3_ddot", "m/s^2", NULL}, {"y3_ddot", "m/s^2", NULL},
-    {"theta1_ddot", "rad/s^2", NULL}, {"theta2_ddot", "rad/s^2", NULL},
-    {"theta3_ddot", "rad/s^2", NULL}, {"theta4_ddot", "rad/s^2", NULL},
-    {"theta12_ddot", "rad/s^2", NULL}, {"theta21_ddot", "rad/s^2", NULL},
+    {"x1_ddot", "m/s^2", NULL},
+    {"y1_ddot", "m/s^2", NULL},
+    {"x2_ddot", "m/s^2", NULL},
+    {"y2_ddot", "m/s^2", NULL},
+    {"x3_ddot", "m/s^2", NULL},
+    {"y3_ddot", "m/s^2", NULL},
+    {"theta1_ddot", "rad/s^2", NULL},
+    {"theta2_ddot", "rad/s^2", NULL},
+    {"theta3_ddot", "rad/s^2", NULL},
+    {"theta4_ddot", "rad/s^2", NULL},
+    {"theta12_ddot", "rad/s^2", NULL},
+    {"theta21_ddot", "rad/s^2", NULL},
     {"thetad_ddot", "rad/s^2", NULL},
     {"dte", "rad", "dynamic transmission error theta12 + (Z21/Z12) theta21"},
     {"mesh_deflection", "m", "tooth deflection along the line of action minus profile error"},

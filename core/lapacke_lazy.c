@@ -25,17 +25,15 @@
 
 /* X(return type, name, parameter list, argument list) for every function the core calls.
  * (A function missing here is an undefined symbol at link time, never a silent failure.) */
-#define LAPACKE_FUNCS(X)                                                                       \
-    X(lapack_int, LAPACKE_dgeev,                                                               \
-      (int matrix_layout, char jobvl, char jobvr, lapack_int n, double *a, lapack_int lda,     \
-       double *wr, double *wi, double *vl, lapack_int ldvl, double *vr, lapack_int ldvr),      \
+#define LAPACKE_FUNCS(X)                                                                           \
+    X(lapack_int, LAPACKE_dgeev,                                                                   \
+      (int matrix_layout, char jobvl, char jobvr, lapack_int n, double *a, lapack_int lda,         \
+       double *wr, double *wi, double *vl, lapack_int ldvl, double *vr, lapack_int ldvr),          \
       (matrix_layout, jobvl, jobvr, n, a, lda, wr, wi, vl, ldvl, vr, ldvr))
 
 #define DECLARE_PTR(ret, name, params, args) ret(*name) params;
-static struct {
-    LAPACKE_FUNCS(DECLARE_PTR)
-} fn;
-static int loaded;     /* every symbol resolved (set once, under pthread_once) */
+static struct { LAPACKE_FUNCS(DECLARE_PTR) } fn;
+static int loaded;    /* every symbol resolved (set once, under pthread_once) */
 static char why[512]; /* else the reason */
 static pthread_once_t once = PTHREAD_ONCE_INIT;
 
@@ -47,15 +45,15 @@ static void load(void) {
                  e ? e : "dlopen failed");
         return;
     }
-#define RESOLVE(ret, name, params, args)                                                       \
-    {                                                                                          \
-        void *p = dlsym(lib, #name);                                                           \
-        if (!p) {                                                                              \
-            snprintf(why, sizeof why, "cannot load LAPACKE (%s): no symbol %s",                \
-                     DT_LAPACKE_SONAME, #name);                                                \
-            return;                                                                            \
-        }                                                                                      \
-        *(void **)&fn.name = p;                                                                \
+#define RESOLVE(ret, name, params, args)                                                           \
+    {                                                                                              \
+        void *p = dlsym(lib, #name);                                                               \
+        if (!p) {                                                                                  \
+            snprintf(why, sizeof why, "cannot load LAPACKE (%s): no symbol %s", DT_LAPACKE_SONAME, \
+                     #name);                                                                       \
+            return;                                                                                \
+        }                                                                                          \
+        *(void **)&fn.name = p;                                                                    \
     }
     LAPACKE_FUNCS(RESOLVE)
     loaded = 1;
@@ -68,10 +66,10 @@ int dt_lapacke_load(char *err, size_t errlen) {
     return -1;
 }
 
-#define FORWARD(ret, name, params, args)                                                       \
-    ret name params {                                                                          \
-        pthread_once(&once, load);                                                             \
-        if (!loaded) return -1;                                                                \
-        return fn.name args;                                                                   \
+#define FORWARD(ret, name, params, args)                                                           \
+    ret name params {                                                                              \
+        pthread_once(&once, load);                                                                 \
+        if (!loaded) return -1;                                                                    \
+        return fn.name args;                                                                       \
     }
 LAPACKE_FUNCS(FORWARD)

@@ -3,12 +3,12 @@
  * stiffness, Cf the clutch faces as viscous couplings mu_s*sigma*P*A*R and the lateral
  * friction as mu_d*P*A/v_lat; eigenvalues by LAPACK dgeev (LAPACKE loaded on first use:
  * lapacke_lazy.c; when it cannot be, dt_modal fails with DT_ESOLVER and the loader's reason). */
+#include "dt_internal.h"
 #include "dt_modal.h"
 #include "dt_model.h"
 #include "dt_status.h"
-#include <lapacke.h>
-#include "dt_internal.h"
 #include "lapacke_lazy.h"
+#include <lapacke.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -22,8 +22,8 @@ static void couple(double C[DT_NDOF][DT_NDOF], int i, int j, double c) {
 }
 
 /* 0, or -1 with err (may be NULL) saying why. */
-static int eigenvalues(const dt_params *p, double wr[DT_NSTATE], double wi[DT_NSTATE],
-                       char *err, size_t errlen) {
+static int eigenvalues(const dt_params *p, double wr[DT_NSTATE], double wi[DT_NSTATE], char *err,
+                       size_t errlen) {
     if (dt_lapacke_load(err, errlen)) return -1;
     dt_model m;
     dt_model_init(&m, p);
@@ -75,7 +75,8 @@ int dt_modal(const dt_params *p, dt_mode modes[26], size_t *n_osc, size_t *n_rea
     for (int i = 0; i < DT_NSTATE; i++) {
         const double mag = hypot(wr[i], wi[i]);
         dt_mode md = {fabs(wi[i]) / (2 * M_PI), mag > 0 ? -wr[i] / mag : 0, wr[i], wi[i]};
-        if (wi[i] > 0) osc[no++] = md;
+        if (wi[i] > 0)
+            osc[no++] = md;
         else if (wi[i] == 0) {
             md.freq_hz = 0;
             real[nr++] = md;
@@ -93,6 +94,7 @@ int dt_modal(const dt_params *p, dt_mode modes[26], size_t *n_osc, size_t *n_rea
 double dt_modal_spectral_radius(const dt_params *p) {
     double wr[DT_NSTATE], wi[DT_NSTATE], r = 0;
     if (eigenvalues(p, wr, wi, NULL, 0)) return NAN;
-    for (int i = 0; i < DT_NSTATE; i++) r = fmax(r, hypot(wr[i], wi[i]));
+    for (int i = 0; i < DT_NSTATE; i++)
+        r = fmax(r, hypot(wr[i], wi[i]));
     return r;
 }

@@ -2,9 +2,9 @@
  * damage, the profile error, the friction laws, the static initial state and y' = f(t, y).
  * The right-hand side takes the mesh stiffness as an argument so that an integrator can
  * freeze it on each smooth piece between the jumps of k(t). */
-#include "dt_model.h"
 #include "dt_fastexp.h"
 #include "dt_internal.h"
+#include "dt_model.h"
 #include "dt_vector.h"
 #include <math.h>
 #include <stdio.h>
@@ -20,21 +20,25 @@ void dt_model_init_structure(dt_model *m, const dt_params *p) {
     m->Rb12 = dt_base_radius12(p);
     m->Rb21 = dt_base_radius21(p);
     m->kbar = dt_mean_mesh_stiffness(p);
-    const double mass[DT_NDOF] = {p->masses.mb1,   p->masses.mb1,   p->masses.mb2,
-                                  p->masses.mb2,   p->masses.mb3,   p->masses.mb3,
-                                  p->inertias.I1,  p->inertias.I2,  p->inertias.I3,
-                                  p->inertias.I4,  p->inertias.I12, p->inertias.I21,
+    const double mass[DT_NDOF] = {p->masses.mb1,  p->masses.mb1,  p->masses.mb2,   p->masses.mb2,
+                                  p->masses.mb3,  p->masses.mb3,  p->inertias.I1,  p->inertias.I2,
+                                  p->inertias.I3, p->inertias.I4, p->inertias.I12, p->inertias.I21,
                                   p->inertias.Id};
     memcpy(m->m, mass, sizeof mass);
-    for (int i = 0; i < DT_NDOF; i++) m->inv_m[i] = 1 / mass[i];
+    for (int i = 0; i < DT_NDOF; i++)
+        m->inv_m[i] = 1 / mass[i];
 
     const double kb[6] = {p->bearings.kx1, p->bearings.ky1, p->bearings.kx2,
                           p->bearings.ky2, p->bearings.kx3, p->bearings.ky3};
-    for (int i = 0; i < 6; i++) m->K[i][i] = kb[i];
-    struct { int i, j; double k; } springs[] = {{DT_TH1, DT_TH2, p->shafts.k12},
-                                                {DT_TH3, DT_TH4, p->shafts.K1},
-                                                {DT_TH4, DT_TH12, p->shafts.K2},
-                                                {DT_TH21, DT_THD, p->shafts.K3}};
+    for (int i = 0; i < 6; i++)
+        m->K[i][i] = kb[i];
+    struct {
+        int i, j;
+        double k;
+    } springs[] = {{DT_TH1, DT_TH2, p->shafts.k12},
+                   {DT_TH3, DT_TH4, p->shafts.K1},
+                   {DT_TH4, DT_TH12, p->shafts.K2},
+                   {DT_TH21, DT_THD, p->shafts.K3}};
     for (size_t s = 0; s < sizeof springs / sizeof springs[0]; s++) {
         int i = springs[s].i, j = springs[s].j;
         m->K[i][i] += springs[s].k;
@@ -42,10 +46,11 @@ void dt_model_init_structure(dt_model *m, const dt_params *p) {
         m->K[i][j] -= springs[s].k;
         m->K[j][i] -= springs[s].k;
     }
-    const double L[DT_NDOF] = {0, 0, sin(a), cos(a), -sin(a), -cos(a), 0, 0, 0, 0,
-                               m->Rb12, m->Rb21, 0};
+    const double L[DT_NDOF] = {0, 0, sin(a), cos(a),  -sin(a), -cos(a), 0,
+                               0, 0, 0,      m->Rb12, m->Rb21, 0};
     memcpy(m->L, L, sizeof L);
-    for (int i = 0; i < DT_NDOF; i++) m->L_m[i] = L[i] / mass[i];
+    for (int i = 0; i < DT_NDOF; i++)
+        m->L_m[i] = L[i] / mass[i];
 }
 
 void dt_model_init(dt_model *m, const dt_params *p) {
@@ -161,8 +166,9 @@ static inline double tanh_fast(double x) {
 
 static inline double friction(const dt_model *m, double v) {
     const dt_params *p = &m->p;
-    return m->PAR * (p->clutch.mu_d + (p->clutch.mu_s - p->clutch.mu_d) *
-                                          dt_exp_nonpos(-p->clutch.epsilon * fabs(v))) *
+    return m->PAR *
+           (p->clutch.mu_d +
+            (p->clutch.mu_s - p->clutch.mu_d) * dt_exp_nonpos(-p->clutch.epsilon * fabs(v))) *
            tanh_fast(p->clutch.sigma * v);
 }
 
@@ -175,8 +181,8 @@ double dt_model_friction_slope(const dt_model *m, double v) {
     const double ex = dt_exp_nonpos(-p->clutch.epsilon * fabs(v));
     const double th = tanh_fast(p->clutch.sigma * v);
     const double g = p->clutch.mu_d + (p->clutch.mu_s - p->clutch.mu_d) * ex;
-    const double dg = -(p->clutch.mu_s - p->clutch.mu_d) * p->clutch.epsilon * ex *
-                      (v >= 0 ? 1.0 : -1.0);
+    const double dg =
+        -(p->clutch.mu_s - p->clutch.mu_d) * p->clutch.epsilon * ex * (v >= 0 ? 1.0 : -1.0);
     return m->PAR * (dg * th + g * p->clutch.sigma * (1 - th * th));
 }
 
@@ -192,8 +198,14 @@ static void forces_te(const dt_model *m, double te, const double *qd, double F[D
     const double vl = p->clutch.v_lat, sg = p->clutch.sigma, eps = p->clutch.epsilon;
     const double u[4] = {sg * d2, sg * d3, (qd[DT_X1] - qd[DT_X2]) / vl,
                          (qd[DT_Y1] - qd[DT_Y2]) / vl};
-    const double x[8] = {-2 * fabs(u[0]), -2 * fabs(u[1]), -2 * fabs(u[2]), -2 * fabs(u[3]),
-                         -eps * fabs(d2), -eps * fabs(d3), 0, 0};
+    const double x[8] = {-2 * fabs(u[0]),
+                         -2 * fabs(u[1]),
+                         -2 * fabs(u[2]),
+                         -2 * fabs(u[3]),
+                         -eps * fabs(d2),
+                         -eps * fabs(d3),
+                         0,
+                         0};
     double e[8], th[4];
 #ifdef DT_EXP4
     dt_exp_nonpos4(x, e);
@@ -203,10 +215,13 @@ static void forces_te(const dt_model *m, double te, const double *qd, double F[D
     const dt_v4d q = (1 - ev) / (1 + ev);
     memcpy(th, &q, sizeof th);
 #else
-    for (int i = 0; i < 6; i++) e[i] = dt_exp_nonpos(x[i]);
-    for (int i = 0; i < 4; i++) th[i] = (1 - e[i]) / (1 + e[i]);
+    for (int i = 0; i < 6; i++)
+        e[i] = dt_exp_nonpos(x[i]);
+    for (int i = 0; i < 4; i++)
+        th[i] = (1 - e[i]) / (1 + e[i]);
 #endif
-    for (int i = 0; i < 4; i++) th[i] = copysign(th[i], u[i]);
+    for (int i = 0; i < 4; i++)
+        th[i] = copysign(th[i], u[i]);
     const double dmu = p->clutch.mu_s - p->clutch.mu_d;
     const double tf2 = m->PAR * (p->clutch.mu_d + dmu * e[4]) * th[0];
     const double tf3 = m->PAR * (p->clutch.mu_d + dmu * e[5]) * th[1];
@@ -232,15 +247,16 @@ void dt_model_apply_K(const dt_model *m, const double *x, double *out) {
 }
 
 DT_VECTOR_CLONES
-void dt_model_rhs_te(const dt_model *m, const double *y, double *dy, double k, double te,
-                     double e, double *F_out) {
+void dt_model_rhs_te(const dt_model *m, const double *y, double *dy, double k, double te, double e,
+                     double *F_out) {
     /* M a = F - K (q + eta v) - (k (L q - e) + eta kbar L v) L - lambda M v */
     const double *q = y, *v = y + DT_NDOF;
     const double lam = m->p.damping.lambda, eta = m->p.damping.eta;
     double Fl[DT_NDOF], w[DT_NDOF], Kw[DT_NDOF];
     double *F = F_out ? F_out : Fl;
     forces_te(m, te, v, F);
-    for (int i = 0; i < DT_NDOF; i++) w[i] = q[i] + eta * v[i];
+    for (int i = 0; i < DT_NDOF; i++)
+        w[i] = q[i] + eta * v[i];
     const double lq = dt_dot_L(m, q), lv = dt_dot_L(m, v);
     dt_apply_K(m, w, Kw);
     const double fl = k * (lq - e) + eta * m->kbar * lv;
@@ -251,8 +267,7 @@ void dt_model_rhs_te(const dt_model *m, const double *y, double *dy, double k, d
 }
 
 void dt_model_rhs_k(const dt_model *m, double t, const double *y, double *dy, double k) {
-    dt_model_rhs_te(m, y, dy, k, dt_model_engine_torque(m, t), dt_model_profile_error(m, t),
-                    NULL);
+    dt_model_rhs_te(m, y, dy, k, dt_model_engine_torque(m, t), dt_model_profile_error(m, t), NULL);
 }
 
 void dt_model_rhs(const dt_model *m, double t, const double *y, double *dy) {
@@ -263,8 +278,8 @@ void dt_model_initial_state(const dt_model *m, double y[DT_NSTATE]) {
     const dt_params *p = &m->p;
     const double a = p->gear.pressure_angle_deg * M_PI / 180, sa = sin(a), ca = cos(a);
     const double Tp = p->engine.Tp;
-    const double Fm = Tp / m->Rb12;          /* mean mesh force */
-    const double delta = Fm / m->kbar;       /* mean tooth deflection */
+    const double Fm = Tp / m->Rb12;    /* mean mesh force */
+    const double delta = Fm / m->kbar; /* mean tooth deflection */
     memset(y, 0, DT_NSTATE * sizeof y[0]);
     /* bearings carry the mesh force components: K_b q_b = -Fm L_b */
     y[DT_X2] = -Fm * sa / p->bearings.kx2;
@@ -272,7 +287,8 @@ void dt_model_initial_state(const dt_model *m, double y[DT_NSTATE]) {
     y[DT_X3] = Fm * sa / p->bearings.kx3;
     y[DT_Y3] = Fm * ca / p->bearings.ky3;
     double lb = 0;
-    for (int i = 0; i < 6; i++) lb += m->L[i] * y[i];
+    for (int i = 0; i < 6; i++)
+        lb += m->L[i] * y[i];
     y[DT_TH21] = 0;
     y[DT_TH12] = (delta - lb) / m->Rb12;
     y[DT_THD] = y[DT_TH21] + Fm * m->Rb21 / p->shafts.K3;
@@ -288,8 +304,7 @@ void dt_model_initial_state(const dt_model *m, double y[DT_NSTATE]) {
 
 static const int MESH[6] = {DT_X2, DT_Y2, DT_X3, DT_Y3, DT_TH12, DT_TH21};
 
-int dt_model_stage_factor(const dt_model *m, double g, double k, const double *v,
-                          dt_stage_lu *f) {
+int dt_model_stage_factor(const dt_model *m, double g, double k, const double *v, dt_stage_lu *f) {
     const dt_params *p = &m->p;
     const double lam = p->damping.lambda, eta = p->damping.eta;
     const double a = 1 + g * lam, b = g * eta + g * g, c = g * eta * m->kbar + g * g * k;
@@ -300,7 +315,8 @@ int dt_model_stage_factor(const dt_model *m, double g, double k, const double *v
     const double s2 = g * dt_model_friction_slope(m, v[DT_TH2] - v[DT_TH3]);
     const double s3 = g * dt_model_friction_slope(m, v[DT_TH1] - v[DT_TH3]);
     double d[DT_NDOF];
-    for (int i = 0; i < 6; i++) d[i] = a * m->m[i] + b * m->K[i][i];
+    for (int i = 0; i < 6; i++)
+        d[i] = a * m->m[i] + b * m->K[i][i];
     d[DT_X1] += cx, d[DT_X2] += cx, d[DT_Y1] += cy, d[DT_Y2] += cy;
     const double k12 = b * p->shafts.k12, K1 = b * p->shafts.K1, K2 = b * p->shafts.K2,
                  K3 = b * p->shafts.K3;
@@ -313,12 +329,12 @@ int dt_model_stage_factor(const dt_model *m, double g, double k, const double *v
     d[DT_THD] = a * m->m[DT_THD] + K3;
     /* LDL^T by elimination order x1, y1, thetad, theta1, theta2, theta3, theta4: each has one
      * parent left (theta1 two), so the Schur updates stay on the diagonal (and theta2-theta3) */
-#define ELIM(i, parent, off)                                                               \
-    do {                                                                                   \
-        if (!(d[i] > 0)) return -1;                                                        \
-        f->piv[i] = 1 / d[i];                                                              \
-        f->l[i] = (off) * f->piv[i];                                                       \
-        d[parent] -= f->l[i] * (off);                                                      \
+#define ELIM(i, parent, off)                                                                       \
+    do {                                                                                           \
+        if (!(d[i] > 0)) return -1;                                                                \
+        f->piv[i] = 1 / d[i];                                                                      \
+        f->l[i] = (off)*f->piv[i];                                                                 \
+        d[parent] -= f->l[i] * (off);                                                              \
     } while (0)
     ELIM(DT_X1, DT_X2, -cx);
     ELIM(DT_Y1, DT_Y2, -cy);
@@ -364,7 +380,8 @@ void dt_model_stage_solve(const dt_stage_lu *f, const double *r, double *x) {
     y[DT_TH12] -= f->l[DT_TH4] * y[DT_TH4];
     /* the mesh block: z = D^-1 y - c_beta (L . D^-1 y) D^-1 L */
     double ly = 0;
-    for (int j = 0; j < 6; j++) ly += f->lb[j] * f->piv[MESH[j]] * y[MESH[j]];
+    for (int j = 0; j < 6; j++)
+        ly += f->lb[j] * f->piv[MESH[j]] * y[MESH[j]];
     for (int j = 0; j < 6; j++) {
         const int i = MESH[j];
         x[i] = f->piv[i] * y[i] - f->c_beta * ly * f->u[j];
@@ -381,9 +398,9 @@ void dt_model_stage_solve(const dt_stage_lu *f, const double *r, double *x) {
 
 /* The parameter that sets the mass or inertia of each DOF (the order of dt_model.h). */
 static const char *const dof_param[DT_NDOF] = {
-    "masses.mb1",   "masses.mb1",    "masses.mb2",    "masses.mb2",   "masses.mb3",
-    "masses.mb3",   "inertias.I1",   "inertias.I2",   "inertias.I3",  "inertias.I4",
-    "inertias.I12", "inertias.I21",  "inertias.Id"};
+    "masses.mb1",   "masses.mb1",   "masses.mb2",  "masses.mb2",  "masses.mb3",
+    "masses.mb3",   "inertias.I1",  "inertias.I2", "inertias.I3", "inertias.I4",
+    "inertias.I12", "inertias.I21", "inertias.Id"};
 
 /* The conditioning rule of dt_model_check (dt_model.h): 0 when fine, else 1 reported. */
 static int conditioning(const dt_params *p, dt_issue_fn issue, void *ctx) {
@@ -403,13 +420,14 @@ static int conditioning(const dt_params *p, dt_issue_fn issue, void *ctx) {
         if (w2 < lo) lo = w2, ilo = i;
         if (w2 > hi) hi = w2, ihi = i;
     }
-    if (ihi < 0 || (isfinite(hi) && hi <= DT_MODAL_SPREAD_MAX * DT_MODAL_SPREAD_MAX * lo))
-        return 0;
+    if (ihi < 0 || (isfinite(hi) && hi <= DT_MODAL_SPREAD_MAX * DT_MODAL_SPREAD_MAX * lo)) return 0;
     if (issue) {
         char msg[300];
         if (!isfinite(hi))
-            snprintf(msg, sizeof msg, "%.3g against the stiffness on it overflows its natural "
-                     "frequency", m.m[ihi]);
+            snprintf(msg, sizeof msg,
+                     "%.3g against the stiffness on it overflows its natural "
+                     "frequency",
+                     m.m[ihi]);
         else
             snprintf(msg, sizeof msg,
                      "%.3g gives a natural frequency of %.3g Hz, %.2g times that of %s "
@@ -421,8 +439,7 @@ static int conditioning(const dt_params *p, dt_issue_fn issue, void *ctx) {
     return 1;
 }
 
-int dt_model_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue,
-                        void *ctx) {
+int dt_model_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue, void *ctx) {
     int bad = dt_params_check_memo(p, memo, issue, ctx);
     if (!bad) bad += conditioning(p, issue, ctx);
     return bad;

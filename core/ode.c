@@ -85,13 +85,22 @@ static int work_init(work *w, size_t n) {
         return DT_ENOMEM;
     }
     double *p = w->mem;
-    w->f0 = p; p += n;
-    w->f1 = p; p += n;
-    w->y1 = p; p += n;
-    w->ytmp = p; p += n;
-    w->ft = p; p += n;
-    for (int i = 0; i < 6; i++) { w->k[i] = p; p += n; }
-    w->jac = p; p += n * n;
+    w->f0 = p;
+    p += n;
+    w->f1 = p;
+    p += n;
+    w->y1 = p;
+    p += n;
+    w->ytmp = p;
+    p += n;
+    w->ft = p;
+    p += n;
+    for (int i = 0; i < 6; i++) {
+        w->k[i] = p;
+        p += n;
+    }
+    w->jac = p;
+    p += n * n;
     w->lu = p;
     return DT_OK;
 }
@@ -114,7 +123,8 @@ static int fd_jacobian(const dt_ode *sys, double t, const double *y, const doubl
         int rc = sys->rhs(t, w->ytmp, w->f1, sys->ctx);
         (*nrhs)++;
         if (rc) return rc;
-        for (size_t i = 0; i < n; i++) w->jac[i * n + j] = (w->f1[i] - f[i]) / d;
+        for (size_t i = 0; i < n; i++)
+            w->jac[i * n + j] = (w->f1[i] - f[i]) / d;
         w->ytmp[j] = yj;
     }
     return DT_OK;
@@ -123,8 +133,10 @@ static int fd_jacobian(const dt_ode *sys, double t, const double *y, const doubl
 static int lu_factor(work *w, double g) {
     const size_t n = w->n;
     double *a = w->lu;
-    for (size_t i = 0; i < n * n; i++) a[i] = -g * w->jac[i];
-    for (size_t i = 0; i < n; i++) a[i * n + i] += 1;
+    for (size_t i = 0; i < n * n; i++)
+        a[i] = -g * w->jac[i];
+    for (size_t i = 0; i < n; i++)
+        a[i * n + i] += 1;
     for (size_t c = 0; c < n; c++) {
         size_t p = c;
         for (size_t r = c + 1; r < n; r++)
@@ -139,7 +151,8 @@ static int lu_factor(work *w, double g) {
             }
         for (size_t r = c + 1; r < n; r++) {
             double l = a[r * n + c] /= a[c * n + c];
-            for (size_t j = c + 1; j < n; j++) a[r * n + j] -= l * a[c * n + j];
+            for (size_t j = c + 1; j < n; j++)
+                a[r * n + j] -= l * a[c * n + j];
         }
     }
     return DT_OK;
@@ -155,10 +168,12 @@ static void lu_solve(const work *w, double *x) {
             x[c] = x[p];
             x[p] = tmp;
         }
-        for (size_t r = c + 1; r < n; r++) x[r] -= a[r * n + c] * x[c];
+        for (size_t r = c + 1; r < n; r++)
+            x[r] -= a[r * n + c] * x[c];
     }
     for (size_t c = n; c-- > 0;) {
-        for (size_t j = c + 1; j < n; j++) x[c] -= a[c * n + j] * x[j];
+        for (size_t j = c + 1; j < n; j++)
+            x[c] -= a[c * n + j] * x[j];
         x[c] /= a[c * n + c];
     }
 }
@@ -221,20 +236,24 @@ static int solve_rk4(run *r, double t0, double t1, double *y, work *w, dt_ode_ob
         if ((rc = eval(r, t, y, w->f0))) return rc;
         for (long i = 0; i < ns; i++) {
             if ((rc = poll(r, t))) return rc;
-            const double ta = ts + h * (double)i, tn = (i == ns - 1) ? tb : ts + h * (double)(i + 1);
+            const double ta = ts + h * (double)i,
+                         tn = (i == ns - 1) ? tb : ts + h * (double)(i + 1);
             double *k1 = w->f0, *k2 = w->k[1], *k3 = w->k[2], *k4 = w->k[3];
-            for (size_t j = 0; j < n; j++) w->ytmp[j] = y[j] + 0.5 * h * k1[j];
+            for (size_t j = 0; j < n; j++)
+                w->ytmp[j] = y[j] + 0.5 * h * k1[j];
             if ((rc = eval(r, ta + 0.5 * h, w->ytmp, k2))) return rc;
-            for (size_t j = 0; j < n; j++) w->ytmp[j] = y[j] + 0.5 * h * k2[j];
+            for (size_t j = 0; j < n; j++)
+                w->ytmp[j] = y[j] + 0.5 * h * k2[j];
             if ((rc = eval(r, ta + 0.5 * h, w->ytmp, k3))) return rc;
-            for (size_t j = 0; j < n; j++) w->ytmp[j] = y[j] + h * k3[j];
+            for (size_t j = 0; j < n; j++)
+                w->ytmp[j] = y[j] + h * k3[j];
             if ((rc = eval(r, tn, w->ytmp, k4))) return rc;
             for (size_t j = 0; j < n; j++)
                 w->y1[j] = y[j] + h / 6 * (k1[j] + 2 * k2[j] + 2 * k3[j] + k4[j]);
             if (!all_finite(n, w->y1))
                 return dt_seterr(r->err, r->errlen, DT_ENONFINITE,
-                                 "state non-finite at t = %.6g s (rk4 step %.3g s too large?)",
-                                 tn, h);
+                                 "state non-finite at t = %.6g s (rk4 step %.3g s too large?)", tn,
+                                 h);
             if ((rc = eval(r, tn, w->y1, w->f1))) return rc;
             r->st->steps++;
             if (obs && (rc = obs(ta, y, w->f0, tn, w->y1, w->f1, octx)))
@@ -253,16 +272,18 @@ static int solve_rk4(run *r, double t0, double t1, double *y, work *w, dt_ode_ob
  * over j per term count, so each case is a single loop the compiler vectorises. */
 DT_VECTOR_CLONES
 static void lin_comb(size_t n, double *restrict out, double b0, const double *restrict x0,
-                     double b1, const double *restrict x1, const double *c,
-                     double *const k[6], int m) {
+                     double b1, const double *restrict x1, const double *c, double *const k[6],
+                     int m) {
     const double *restrict k0 = k[0], *restrict k1 = k[1], *restrict k2 = k[2];
     const double *restrict k3 = k[3], *restrict k4 = k[4];
     switch (m) {
     case 0:
-        for (size_t j = 0; j < n; j++) out[j] = b0 * x0[j] + b1 * x1[j];
+        for (size_t j = 0; j < n; j++)
+            out[j] = b0 * x0[j] + b1 * x1[j];
         break;
     case 1:
-        for (size_t j = 0; j < n; j++) out[j] = b0 * x0[j] + b1 * x1[j] + c[0] * k0[j];
+        for (size_t j = 0; j < n; j++)
+            out[j] = b0 * x0[j] + b1 * x1[j] + c[0] * k0[j];
         break;
     case 2:
         for (size_t j = 0; j < n; j++)
@@ -274,8 +295,8 @@ static void lin_comb(size_t n, double *restrict out, double b0, const double *re
         break;
     case 4:
         for (size_t j = 0; j < n; j++)
-            out[j] = b0 * x0[j] + b1 * x1[j] + c[0] * k0[j] + c[1] * k1[j] + c[2] * k2[j] +
-                     c[3] * k3[j];
+            out[j] =
+                b0 * x0[j] + b1 * x1[j] + c[0] * k0[j] + c[1] * k1[j] + c[2] * k2[j] + c[3] * k3[j];
         break;
     default:
         for (size_t j = 0; j < n; j++)
@@ -298,13 +319,15 @@ static int ros_setup(run *r, work *w, double t, const double *y, const double *f
 }
 
 static void ros_solve(run *r, work *w, double *x) {
-    if (r->sys->lsolve) r->sys->lsolve(x, x, r->sys->ctx);
-    else lu_solve(w, x);
+    if (r->sys->lsolve)
+        r->sys->lsolve(x, x, r->sys->ctx);
+    else
+        lu_solve(w, x);
 }
 
 DT_VECTOR_CLONES
-static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
-                            dt_ode_observer obs, void *octx) {
+static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w, dt_ode_observer obs,
+                            void *octx) {
     const dt_ode *sys = r->sys;
     const size_t n = sys->n;
     const double rtol = r->opt->rtol, atol = r->opt->atol;
@@ -340,7 +363,8 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
                 /* A sliver: the piece ends within rounding of where the last step landed (a
                  * jump that falls on the end time, say). One explicit Euler step crosses it,
                  * its error below rounding too, so the observer still sees [t, tb]. */
-                for (size_t j = 0; j < n; j++) w->y1[j] = y[j] + left * w->f0[j];
+                for (size_t j = 0; j < n; j++)
+                    w->y1[j] = y[j] + left * w->f0[j];
                 if ((rc = eval(r, tb, w->y1, w->f1))) return rc;
                 r->st->steps++;
                 if (obs && (rc = obs(t, y, w->f0, tb, w->y1, w->f1, octx)))
@@ -350,8 +374,10 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
                 t = tb;
                 break;
             }
-            if (h >= left * (1 - 1e-10)) h = left;
-            else if (2 * h > left) h = 0.5 * left;
+            if (h >= left * (1 - 1e-10))
+                h = left;
+            else if (2 * h > left)
+                h = 0.5 * left;
             /* the one way a valid problem fails: the step shrinks to rounding level */
             if (h < floor_h)
                 return dt_seterr(r->err, r->errlen, DT_ESOLVER,
@@ -375,13 +401,15 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
             } else {
                 const double dt = sqrt(2.2e-16) * fmax(fabs(t), h);
                 if ((rc = eval(r, t + dt, y, w->ft))) return rc;
-                for (size_t j = 0; j < n; j++) w->ft[j] = (w->ft[j] - w->f0[j]) / dt;
+                for (size_t j = 0; j < n; j++)
+                    w->ft[j] = (w->ft[j] - w->f0[j]) / dt;
             }
             /* stages: K_i = g * (I - gJ)^-1 [ f(Y_i) + sum C_ij/h K_j + h gamma_i f_t ] */
             for (int s = 0; s < 6; s++) {
                 const double *fs = w->f0;
                 if (s == 5) { /* A_6j = A_5j plus 1 on K_5, alpha_6 = alpha_5: Y6 = Y5 + K5 */
-                    for (size_t j = 0; j < n; j++) w->ytmp[j] += w->k[4][j];
+                    for (size_t j = 0; j < n; j++)
+                        w->ytmp[j] += w->k[4][j];
                 } else if (s > 0) {
                     lin_comb(n, w->ytmp, 1, y, 0, y, R_A[s], w->k, s);
                 }
@@ -390,13 +418,15 @@ static int solve_rosenbrock(run *r, double t0, double t1, double *y, work *w,
                     fs = w->f1;
                 }
                 double c[5];
-                for (int q = 0; q < s; q++) c[q] = g * R_C[s][q] / h;
+                for (int q = 0; q < s; q++)
+                    c[q] = g * R_C[s][q] / h;
                 lin_comb(n, w->k[s], g, fs, g * h * R_GAMMA_I[s], w->ft, c, w->k, s);
                 ros_solve(r, w, w->k[s]);
             }
             /* y1 = Y6 + K6 (stiffly accurate); error estimate K6 */
             /* ytmp holds Y6 = y0 + sum A6j K_j, the last stage's argument */
-            for (size_t j = 0; j < n; j++) w->y1[j] = w->ytmp[j] + w->k[5][j];
+            for (size_t j = 0; j < n; j++)
+                w->y1[j] = w->ytmp[j] + w->k[5][j];
             double err;
             if (sys->error_norm) {
                 err = sys->error_norm(w->k[5], y, w->y1, rtol, atol, sys->ctx);

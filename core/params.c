@@ -1,7 +1,7 @@
 /* The parameter table of MODEL.md section 5 and the closed forms derived from it.
  * The table is the single source of names, units, defaults and ranges. */
-#include "dt_params.h"
 #include "dt_internal.h"
+#include "dt_params.h"
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -57,7 +57,8 @@ static const dt_param_info table[] = {
      "mesh stiffness of one tooth pair (two pairs: 2*ks)"},
     {"gear.contact_ratio", "-", OFF(gear.contact_ratio), 1.7, 1, 2, 0, 1, DT_REAL,
      "contact ratio ec: two pairs in contact for (ec-1) of each mesh period"},
-    {"clutch.mu_s", "-", OFF(clutch.mu_s), 0.30, 0, 2, 0, 0, DT_REAL, "static friction coefficient"},
+    {"clutch.mu_s", "-", OFF(clutch.mu_s), 0.30, 0, 2, 0, 0, DT_REAL,
+     "static friction coefficient"},
     {"clutch.mu_d", "-", OFF(clutch.mu_d), 0.20, 0, 2, 0, 0, DT_REAL,
      "dynamic friction coefficient"},
     {"clutch.P", "Pa", OFF(clutch.P), 3e5, 0, 1e8, 0, 0, DT_REAL, "facing pressure"},
@@ -148,18 +149,22 @@ static double friction_sup_every(const dt_params *p, int every) {
     double best = 0;
     for (int i = 0; i <= 3000; i += every) {
         double v = 1e-3 / p->clutch.sigma * pow(1.005, i);
-        double g = (p->clutch.mu_d + (p->clutch.mu_s - p->clutch.mu_d) *
-                                         exp(-p->clutch.epsilon * v)) * tanh(p->clutch.sigma * v);
+        double g =
+            (p->clutch.mu_d + (p->clutch.mu_s - p->clutch.mu_d) * exp(-p->clutch.epsilon * v)) *
+            tanh(p->clutch.sigma * v);
         if (g > best) best = g;
     }
     return best > p->clutch.mu_d ? best : p->clutch.mu_d;
 }
-static double friction_sup(const dt_params *p) { return friction_sup_every(p, 1); }
+static double friction_sup(const dt_params *p) {
+    return friction_sup_every(p, 1);
+}
 
 int dt_param_value_check(const dt_param_info *t, double v, char *msg, size_t cap) {
     if (t->offset == offsetof(dt_params, load.Td) && isnan(v)) return 0; /* balanced */
     const char *why = NULL;
-    if (!isfinite(v)) why = "must be a finite number";
+    if (!isfinite(v))
+        why = "must be a finite number";
     else if ((t->min_open ? v <= t->min : v < t->min) || (t->max_open ? v >= t->max : v > t->max))
         why = "out of range";
     else if (t->kind == DT_INT && v != floor(v))
@@ -184,7 +189,8 @@ static double friction_sup_memo(const dt_params *p, dt_check_memo *memo) {
     const double key[4] = {p->clutch.mu_s, p->clutch.mu_d, p->clutch.epsilon, p->clutch.sigma};
     const unsigned char *b = (const unsigned char *)key;
     uint64_t h = 14695981039346656037ULL;
-    for (size_t i = 0; i < sizeof key; i++) h = (h ^ b[i]) * 1099511628211ULL;
+    for (size_t i = 0; i < sizeof key; i++)
+        h = (h ^ b[i]) * 1099511628211ULL;
     dt_check_memo_slot *e = &memo->slot[h % DT_CHECK_MEMO_SLOTS];
     if (!e->set || memcmp(key, e->key, sizeof key)) {
         memcpy(e->key, key, sizeof key);
@@ -194,8 +200,7 @@ static double friction_sup_memo(const dt_params *p, dt_check_memo *memo) {
     return e->sup;
 }
 
-int dt_params_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue,
-                         void *ctx) {
+int dt_params_check_memo(const dt_params *p, dt_check_memo *memo, dt_issue_fn issue, void *ctx) {
     int bad = 0;
     char msg[200];
     int range_ok = 1;
@@ -263,8 +268,9 @@ double dt_load_torque(const dt_params *p) {
 
 double dt_clutch_torque(const dt_params *p, double v) {
     const double par = p->clutch.P * p->clutch.A * p->clutch.R;
-    return par * (p->clutch.mu_d + (p->clutch.mu_s - p->clutch.mu_d) *
-                                       exp(-p->clutch.epsilon * fabs(v))) *
+    return par *
+           (p->clutch.mu_d +
+            (p->clutch.mu_s - p->clutch.mu_d) * exp(-p->clutch.epsilon * fabs(v))) *
            tanh(p->clutch.sigma * v);
 }
 
@@ -279,8 +285,10 @@ double dt_steady_slip(const dt_params *p) {
     }
     for (int i = 0; i < 200 && hi - lo > 1e-15 * hi; i++) {
         double mid = 0.5 * (lo + hi);
-        if (dt_clutch_torque(p, mid) < target) lo = mid;
-        else hi = mid;
+        if (dt_clutch_torque(p, mid) < target)
+            lo = mid;
+        else
+            hi = mid;
     }
     return 0.5 * (lo + hi);
 }

@@ -7,13 +7,13 @@
  * tree elimination onto the mesh coordinates and Sherman-Morrison for the mesh's rank-one
  * term). The recorder interpolates each accepted step (cubic Hermite) onto the sample grid
  * and evaluates every signal there, the accelerations as the interpolant's derivative. */
-#include "dt_sim.h"
 #include "dt_internal.h"
-#include "dt_vector.h"
 #include "dt_modal.h"
 #include "dt_model.h"
 #include "dt_ode.h"
+#include "dt_sim.h"
 #include "dt_tsa_internal.h"
+#include "dt_vector.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -44,14 +44,14 @@ void dt_result_free(dt_result *r) {
 
 typedef struct {
     dt_model m;
-    double k;                     /* mesh stiffness on the current piece */
-    double g;                     /* gamma*h of the factored matrix */
-    dt_stage_lu lu;                /* S = M + g Ct + g^2 Kt, factored */
+    double k;       /* mesh stiffness on the current piece */
+    double g;       /* gamma*h of the factored matrix */
+    dt_stage_lu lu; /* S = M + g Ct + g^2 Kt, factored */
     double scale[DT_NSTATE];
-    double ascale[DT_NSTATE];      /* atol * scale */
-    double slip_scale;             /* error scale of the clutch slips, rad/s */
-    double t_cached, te, e;        /* Te(t) and e(t) at the last time f was evaluated */
-    dt_model_clock clock;          /* the integrator's times */
+    double ascale[DT_NSTATE]; /* atol * scale */
+    double slip_scale;        /* error scale of the clutch slips, rad/s */
+    double t_cached, te, e;   /* Te(t) and e(t) at the last time f was evaluated */
+    dt_model_clock clock;     /* the integrator's times */
 } sys_ctx;
 
 static int sys_rhs(double t, const double *y, double *dy, void *vctx) {
@@ -147,7 +147,7 @@ typedef struct {
     double t_first, fs;
     const dt_run_hooks *hooks;
     double duration;
-    dt_tsa_acc *tsa; /* TSA points off the sample grid (tsa.c) */
+    dt_tsa_acc *tsa;              /* TSA points off the sample grid (tsa.c) */
     const struct step_ends *step; /* the step being observed, or NULL */
     size_t told;                  /* samples reported final (to samples) */
     int tell;                     /* report as the record fills (no noise to add at the end) */
@@ -175,12 +175,14 @@ static void signals_at(double t, const double *y, double *out, void *vctx) {
     const step_ends *st = rec->step;
     double F[DT_NDOF];
     const double k = dt_model_mesh_stiffness(m, t);
-    for (int j = 0; j < DT_NSTATE; j++) out[j] = y[j];
+    for (int j = 0; j < DT_NSTATE; j++)
+        out[j] = y[j];
     double dy[DT_NSTATE];
     double te, e;
     dt_time_terms(m, rec->clock, t, &te, &e, NULL, NULL);
     dt_model_rhs_te(m, y, dy, k, te, e, F); /* the forces once, for f and the signals */
-    for (int j = 0; j < DT_NDOF; j++) out[DT_SIG_ACC + j] = dy[DT_NDOF + j];
+    for (int j = 0; j < DT_NDOF; j++)
+        out[DT_SIG_ACC + j] = dy[DT_NDOF + j];
     if (st && st->y0) {
         double a[DT_NDOF];
         dt_hermite_deriv(DT_NDOF, st->t0, st->y0 + DT_NDOF, st->f0 + DT_NDOF, st->t1,
@@ -190,7 +192,8 @@ static void signals_at(double t, const double *y, double *out, void *vctx) {
     }
     const double *q = y, *v = y + DT_NDOF;
     double lq = 0;
-    for (int j = 0; j < DT_NDOF; j++) lq += m->L[j] * q[j];
+    for (int j = 0; j < DT_NDOF; j++)
+        lq += m->L[j] * q[j];
     const double s2 = v[DT_TH2] - v[DT_TH3], s3 = v[DT_TH1] - v[DT_TH3];
     out[DT_SIG_DTE] = q[DT_TH12] + m->p.gear.Z21 / m->p.gear.Z12 * q[DT_TH21];
     out[DT_SIG_MESH_DEFLECTION] = lq - e;
@@ -210,7 +213,8 @@ static void record_sample(recorder *rec, size_t i, double t, const double *y) {
     const size_t n = rec->res->n;
     double *d = rec->res->data, sig[DT_NSIGNALS];
     signals_at(t, y, sig, rec);
-    for (int j = 0; j < DT_NSIGNALS; j++) d[(size_t)j * n + i] = sig[j];
+    for (int j = 0; j < DT_NSIGNALS; j++)
+        d[(size_t)j * n + i] = sig[j];
 }
 
 static double sample_time(const recorder *rec, size_t i) {
@@ -268,7 +272,8 @@ static void explain_failure(const dt_model *m, char *err, size_t errlen) {
         snprintf(err + used, errlen - used,
                  "; the likely cause is a very sharp lateral clutch friction (clutch.v_lat = %g "
                  "m/s: time scale %.2g s); try a larger clutch.v_lat or a tighter solver.rtol "
-                 "and solver.atol (e.g. 1e-6)", p->clutch.v_lat, 1 / lateral);
+                 "and solver.atol (e.g. 1e-6)",
+                 p->clutch.v_lat, 1 / lateral);
     else
         snprintf(err + used, errlen - used,
                  "; the likely cause is a very stiff mesh (gear.ks = %g N/m: period %.2g s); "
@@ -304,15 +309,16 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
     res->n = n;
     res->t0 = job->output.discard;
     res->fs = job->output.sample_rate;
-    res->drift_torque =
-        c->m.Td + c->m.Cbr - job->params.engine.Tp * c->m.Rb21 / c->m.Rb12;
+    res->drift_torque = c->m.Td + c->m.Cbr - job->params.engine.Tp * c->m.Rb21 / c->m.Rb12;
 
     double y[DT_NSTATE];
     dt_model_initial_state(&c->m, y);
     /* error weights: one scale per kind of component, from the static state */
     double sx = 0, sth = 0;
-    for (int i = 0; i < 6; i++) sx = fmax(sx, fabs(y[i]));
-    for (int i = 6; i < DT_NDOF; i++) sth = fmax(sth, fabs(y[i]));
+    for (int i = 0; i < 6; i++)
+        sx = fmax(sx, fabs(y[i]));
+    for (int i = 6; i < DT_NDOF; i++)
+        sth = fmax(sth, fabs(y[i]));
     if (!(sx > 0)) sx = 1e-6;
     if (!(sth > 0)) sth = 1e-4;
     const double wref = 2 * M_PI * c->m.fm;
@@ -321,13 +327,27 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
         c->scale[DT_NDOF + i] = wref * c->scale[i];
     }
 
-    for (int i = 0; i < DT_NSTATE; i++) c->ascale[i] = job->solver.atol * c->scale[i];
+    for (int i = 0; i < DT_NSTATE; i++)
+        c->ascale[i] = job->solver.atol * c->scale[i];
     c->slip_scale = SLIP_SCALE / job->params.clutch.sigma;
     c->t_cached = NAN;
-    dt_ode sys = {DT_NSTATE, sys_rhs, sys_dfdt, sys_lsetup, sys_lsolve, sys_next_break,
-                  sys_segment, c, c->scale, sys_error_norm};
-    recorder rec = {&c->m, res, 0, job->output.discard, job->output.sample_rate, hooks,
-                    job->output.duration, NULL, NULL, 0, 0, samples, sctx, {0}, NULL};
+    dt_ode sys = {DT_NSTATE,      sys_rhs,     sys_dfdt, sys_lsetup, sys_lsolve,
+                  sys_next_break, sys_segment, c,        c->scale,   sys_error_norm};
+    recorder rec = {&c->m,
+                    res,
+                    0,
+                    job->output.discard,
+                    job->output.sample_rate,
+                    hooks,
+                    job->output.duration,
+                    NULL,
+                    NULL,
+                    0,
+                    0,
+                    samples,
+                    sctx,
+                    {0},
+                    NULL};
     dt_model_clock rec_clock;
     dt_model_clock_init(&c->m, &rec_clock);
     rec.clock = &rec_clock;
@@ -338,9 +358,9 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
         const dt_params *p = &job->params;
         const double lat = c->m.lat_force / p->clutch.v_lat;
         const double cl = p->clutch.mu_s * p->clutch.sigma * c->m.PAR;
-        const double rate[7][2] = {{DT_X1, lat / p->masses.mb1},  {DT_Y1, lat / p->masses.mb1},
-                                   {DT_X2, lat / p->masses.mb2},  {DT_Y2, lat / p->masses.mb2},
-                                   {DT_TH1, cl / p->inertias.I1}, {DT_TH2, cl / p->inertias.I2},
+        const double rate[7][2] = {{DT_X1, lat / p->masses.mb1},     {DT_Y1, lat / p->masses.mb1},
+                                   {DT_X2, lat / p->masses.mb2},     {DT_Y2, lat / p->masses.mb2},
+                                   {DT_TH1, cl / p->inertias.I1},    {DT_TH2, cl / p->inertias.I2},
                                    {DT_TH3, 2 * cl / p->inertias.I3}};
         for (int j = 0; j < 7; j++)
             rec.acc_interp[(int)rate[j][0]] = rate[j][1] > 2 * M_PI * job->output.sample_rate;
@@ -365,8 +385,8 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
     opt.progress = progress_t;
     opt.progress_ctx = &rec;
     if (opt.method == 1) {
-        opt.h = job->solver.step > 0 ? job->solver.step
-                                     : 2.5 / dt_modal_spectral_radius(&job->params);
+        opt.h =
+            job->solver.step > 0 ? job->solver.step : 2.5 / dt_modal_spectral_radius(&job->params);
         if (!(opt.h > 0) || !isfinite(opt.h)) {
             /* no stable step without the modes (LAPACK missing, or the system unsolvable):
              * say so rather than guess one */
@@ -384,8 +404,7 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
     }
     if (rec.t_first == 0) record_sample(&rec, rec.next++, 0, y);
     dt_ode_stats st;
-    int rc = dt_ode_solve(&sys, 0, job->output.duration, y, &opt, observe, &rec, &st, err,
-                          errlen);
+    int rc = dt_ode_solve(&sys, 0, job->output.duration, y, &opt, observe, &rec, &st, err, errlen);
     if (rc == DT_OK && rec.next < n)
         rc = dt_seterr(err, errlen, DT_ESOLVER, "only %zu of %zu samples recorded", rec.next, n);
     if (rc == DT_ESOLVER) explain_failure(&c->m, err, errlen);
@@ -394,7 +413,8 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
     res->stats.rhs_evals = st.rhs_evals;
     res->stats.jac_evals = st.jac_evals;
     res->stats.method = job->solver.method;
-    res->stats.step_used = opt.method == 1 ? opt.h : job->output.duration / (double)(st.steps ? st.steps : 1);
+    res->stats.step_used =
+        opt.method == 1 ? opt.h : job->output.duration / (double)(st.steps ? st.steps : 1);
     memset(res->tsa, 0, sizeof res->tsa); /* exposed sums: the accumulator's until finished */
     if (rc == DT_OK && dt_tsa_acc_finish(rec.tsa, res, &job->output.noise) != 0)
         rc = dt_seterr(err, errlen, DT_ESOLVER, "the run missed TSA points");

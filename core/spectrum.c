@@ -3,9 +3,9 @@
  * 7-smooth is zero-padded to the next 7-smooth length (dt_fft_len): FFTW's prime-length
  * algorithms cost several times a smooth length's (n = 599 999: 5x n = 600 000), and the
  * padding only samples the same windowed spectrum on a finer grid. */
+#include "dt_internal.h"
 #include "dt_spectrum.h"
 #include <fftw3.h>
-#include "dt_internal.h"
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -38,7 +38,8 @@ static const double *window(dt_spectrum_plan *p, dt_window w);
 static int smooth7(size_t n) {
     static const size_t f[] = {2, 3, 5, 7};
     for (int i = 0; i < 4 && n > 1; i++)
-        while (n % f[i] == 0) n /= f[i];
+        while (n % f[i] == 0)
+            n /= f[i];
     return n == 1;
 }
 
@@ -49,7 +50,8 @@ size_t dt_fft_len(size_t n) {
         for (size_t p5 = p7; p5 < best; p5 *= 5)
             for (size_t p3 = p5; p3 < best; p3 *= 3) {
                 size_t v = p3;
-                while (v < n) v *= 2;
+                while (v < n)
+                    v *= 2;
                 if (v < best) best = v;
                 if (p3 >= n) break;
             }
@@ -86,7 +88,8 @@ void dt_spectrum_plan_free(dt_spectrum_plan *p) {
     if (p->plan) fftw_destroy_plan(p->plan);
     fftw_free(p->in);
     fftw_free(p->out);
-    for (int i = 0; i < 3; i++) free(p->win[i]);
+    for (int i = 0; i < 3; i++)
+        free(p->win[i]);
     free(p);
 }
 
@@ -100,7 +103,8 @@ static const double *window(dt_spectrum_plan *p, dt_window w) {
     for (size_t i = 0; i < n; i++) {
         const double a = 2 * M_PI * (double)i / (double)n;
         double v = 1;
-        if (w == DT_WIN_HANN) v = 0.5 - 0.5 * cos(a);
+        if (w == DT_WIN_HANN)
+            v = 0.5 - 0.5 * cos(a);
         else if (w == DT_WIN_FLATTOP)
             v = 0.21557895 - 0.41663158 * cos(a) + 0.277263158 * cos(2 * a) -
                 0.083578947 * cos(3 * a) + 0.006947368 * cos(4 * a);
@@ -116,14 +120,18 @@ void dt_spectrum_exec(dt_spectrum_plan *p, const double *x, dt_window w, double 
     const size_t n = p->n, m = p->m, nb = m / 2 + 1;
     const double *win = window(p, w);
     if (!win) {
-        for (size_t k = 0; k < nb; k++) amp[k] = NAN;
+        for (size_t k = 0; k < nb; k++)
+            amp[k] = NAN;
         return;
     }
     double mean = 0;
-    for (size_t i = 0; i < n; i++) mean += x[i];
+    for (size_t i = 0; i < n; i++)
+        mean += x[i];
     mean /= (double)n;
-    for (size_t i = 0; i < n; i++) p->in[i] = (x[i] - mean) * win[i];
-    for (size_t i = n; i < m; i++) p->in[i] = 0; /* the input is destroyed by each transform */
+    for (size_t i = 0; i < n; i++)
+        p->in[i] = (x[i] - mean) * win[i];
+    for (size_t i = n; i < m; i++)
+        p->in[i] = 0; /* the input is destroyed by each transform */
     fftw_execute_dft_r2c(p->plan, p->in, p->out);
     const double s = p->wsum[w];
     for (size_t k = 0; k < nb; k++) {
@@ -146,10 +154,10 @@ enum { L_NONE, L_FM, L_FE, L_FP, L_FW, L_SIDE };
 int dt_kinematic_label(double f, double tol, const dt_kinematics *kin, char *buf, size_t len) {
     double best = tol;
     int kind = L_NONE, bh = 0, bj = 0, bs = 0;
-#define TRY(freq, k_, h_, j_, s_)                                                          \
-    do {                                                                                   \
-        double d_ = fabs(f - (freq));                                                      \
-        if (d_ < best - 1e-12) best = d_, kind = (k_), bh = (h_), bj = (j_), bs = (s_);    \
+#define TRY(freq, k_, h_, j_, s_)                                                                  \
+    do {                                                                                           \
+        double d_ = fabs(f - (freq));                                                              \
+        if (d_ < best - 1e-12) best = d_, kind = (k_), bh = (h_), bj = (j_), bs = (s_);            \
     } while (0)
     /* every mesh harmonic that can be near f (not only the first eight), with its sidebands */
     int hmax = 8;
@@ -157,8 +165,10 @@ int dt_kinematic_label(double f, double tol, const dt_kinematics *kin, char *buf
         const double hf = ceil((f + tol + 10 * kin->fp) / kin->fm);
         hmax = hf < 1 ? 1 : hf > 100000 ? 100000 : (int)hf;
     }
-    for (int h = 1; h <= hmax; h++) TRY(h * kin->fm, L_FM, h, 0, 0);
-    for (int h = 1; h <= 8; h++) TRY(h * kin->fe, L_FE, h, 0, 0);
+    for (int h = 1; h <= hmax; h++)
+        TRY(h * kin->fm, L_FM, h, 0, 0);
+    for (int h = 1; h <= 8; h++)
+        TRY(h * kin->fe, L_FE, h, 0, 0);
     TRY(kin->fp, L_FP, 1, 0, 0);
     TRY(kin->fw, L_FW, 1, 0, 0);
     for (int h = 1; h <= hmax; h++)
@@ -171,17 +181,32 @@ int dt_kinematic_label(double f, double tol, const dt_kinematics *kin, char *buf
     if (bh > 1) snprintf(hs, sizeof hs, "%d", bh);
     if (bj > 1) snprintf(js, sizeof js, "%d", bj);
     switch (kind) {
-    case L_FM: snprintf(buf, len, "%sfm", hs); break;
-    case L_FE: snprintf(buf, len, "%sfe", hs); break;
-    case L_FP: snprintf(buf, len, "fp"); break;
-    case L_FW: snprintf(buf, len, "fw"); break;
-    case L_SIDE: snprintf(buf, len, "%sfm%c%sfp", hs, bs > 0 ? '+' : '-', js); break;
-    default: snprintf(buf, len, "%s", ""); break;
+    case L_FM:
+        snprintf(buf, len, "%sfm", hs);
+        break;
+    case L_FE:
+        snprintf(buf, len, "%sfe", hs);
+        break;
+    case L_FP:
+        snprintf(buf, len, "fp");
+        break;
+    case L_FW:
+        snprintf(buf, len, "fw");
+        break;
+    case L_SIDE:
+        snprintf(buf, len, "%sfm%c%sfp", hs, bs > 0 ? '+' : '-', js);
+        break;
+    default:
+        snprintf(buf, len, "%s", "");
+        break;
     }
     return kind != L_NONE;
 }
 
-typedef struct { size_t k; double a; } cand;
+typedef struct {
+    size_t k;
+    double a;
+} cand;
 
 static int by_amp_desc(const void *x, const void *y) {
     const cand *a = x, *b = y;
@@ -197,7 +222,8 @@ size_t dt_spectrum_peaks(const double *amp, size_t nbins, double df, double f_lo
     if (k0 < 1) k0 = 1;
     if (k1 < k0) return 0;
     double top = 0;
-    for (size_t k = k0; k <= k1; k++) top = fmax(top, amp[k]);
+    for (size_t k = k0; k <= k1; k++)
+        top = fmax(top, amp[k]);
     if (!(top > 0)) return 0;
     cand *c = malloc((k1 - k0 + 1) * sizeof *c);
     if (!c) return 0;
@@ -239,7 +265,8 @@ void dt_indicators_of(const double *x, size_t n, dt_indicators *o) {
     memset(o, 0, sizeof *o);
     if (n == 0) return;
     double mean = 0;
-    for (size_t i = 0; i < n; i++) mean += x[i];
+    for (size_t i = 0; i < n; i++)
+        mean += x[i];
     mean /= (double)n;
     double m2 = 0, m4 = 0, peak = 0;
     for (size_t i = 0; i < n; i++) {

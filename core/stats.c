@@ -4,7 +4,11 @@
 #include <math.h>
 #include <stdlib.h>
 
-typedef struct { double v; size_t i; int pos; } item;
+typedef struct {
+    double v;
+    size_t i;
+    int pos;
+} item;
 
 static int by_value(const void *a, const void *b) {
     double x = ((const item *)a)->v, y = ((const item *)b)->v;
@@ -16,9 +20,11 @@ static void rank_sorted(item *it, size_t n, double *rank) {
     qsort(it, n, sizeof *it, by_value);
     for (size_t a = 0; a < n;) {
         size_t b = a + 1;
-        while (b < n && it[b].v == it[a].v) b++;
+        while (b < n && it[b].v == it[a].v)
+            b++;
         double r = 0.5 * (double)(a + 1 + b); /* mean of ranks a+1 .. b */
-        for (size_t k = a; k < b; k++) rank[it[k].i] = r;
+        for (size_t k = a; k < b; k++)
+            rank[it[k].i] = r;
         a = b;
     }
 }
@@ -91,10 +97,14 @@ double dt_roc_u_share(const double *neg, size_t nn, double v) {
     size_t lo = 0, hi = nn; /* first neg >= v */
     while (lo < hi) {
         size_t mid = lo + (hi - lo) / 2;
-        if (neg[mid] < v) lo = mid + 1; else hi = mid;
+        if (neg[mid] < v)
+            lo = mid + 1;
+        else
+            hi = mid;
     }
     size_t eq = lo;
-    while (eq < nn && neg[eq] == v) eq++;
+    while (eq < nn && neg[eq] == v)
+        eq++;
     return (double)lo + 0.5 * (double)(eq - lo);
 }
 

@@ -9,9 +9,9 @@
  * sample's noise exactly. Other points get noise of their own from a separate stream.
  * Streams: record noise of signal s is stream s; own noise of signal s on shaft h is stream
  * 64 + 64 h + s; each is drawn in time order, so a seed gives the same bytes every run. */
-#include "dt_tsa_internal.h"
 #include "dt_diag.h"
 #include "dt_ode.h"
+#include "dt_tsa_internal.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -25,7 +25,7 @@ typedef struct {
     size_t p, total; /* next point, R*N */
     double *sum;     /* DT_NSIGNALS * N */
     double min_duration;
-    int skipped;     /* the caller asked for no TSA */
+    int skipped; /* the caller asked for no TSA */
 } shaft_acc;
 
 struct dt_tsa_acc {
@@ -47,7 +47,7 @@ static double point_time(const shaft_acc *a, size_t p) {
  * it runs for every TSA point). */
 static long record_index(const dt_tsa_acc *acc, double t) {
     const double u = (t - acc->t0) * acc->fs;
-    const double ui = u > -0.5 ? (double)(long)(u + 0.5) : -1; /* round(u) for u >= 0 */
+    const double ui = u > -0.5 ? (double)(long)(u + 0.5) : -1;             /* round(u) for u >= 0 */
     const double d = u - ui, au = fabs(u), tol = 1e-7 * (au > 1 ? au : 1); /* u is finite */
     if (d > tol || -d > tol || ui < 0 || ui >= (double)acc->n) return -1;
     return (long)ui;
@@ -91,13 +91,13 @@ dt_tsa_acc *dt_tsa_acc_new(const dt_params *p, double t0, double fs, size_t n, i
 
 void dt_tsa_acc_free(dt_tsa_acc *acc) {
     if (!acc) return;
-    for (int h = 0; h < 2; h++) free(acc->sh[h].sum);
+    for (int h = 0; h < 2; h++)
+        free(acc->sh[h].sum);
     free(acc);
 }
 
-void dt_tsa_acc_observe(dt_tsa_acc *acc, double t0, const double *y0, const double *f0,
-                        double t1, const double *y1, const double *f1, dt_signals_fn fn,
-                        void *ctx) {
+void dt_tsa_acc_observe(dt_tsa_acc *acc, double t0, const double *y0, const double *f0, double t1,
+                        const double *y1, const double *f1, dt_signals_fn fn, void *ctx) {
     const double tol = 1e-12 * fmax(1.0, t1);
     double ys[DT_NSTATE], sig[DT_NSIGNALS];
     for (int h = 0; h < 2; h++) {
@@ -110,7 +110,8 @@ void dt_tsa_acc_observe(dt_tsa_acc *acc, double t0, const double *y0, const doub
                 dt_hermite(DT_NSTATE, t0, y0, f0, t1, y1, f1, t, ys);
                 fn(t, ys, sig, ctx);
                 const size_t k = a->p % a->N;
-                for (int s = 0; s < DT_NSIGNALS; s++) a->sum[(size_t)s * a->N + k] += sig[s];
+                for (int s = 0; s < DT_NSIGNALS; s++)
+                    a->sum[(size_t)s * a->N + k] += sig[s];
             }
             a->p++;
         }
@@ -131,7 +132,9 @@ void dt_tsa_acc_expose(const dt_tsa_acc *acc, dt_result *res) {
 
 int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) {
     const size_t n = res->n;
-    struct { uint32_t k, i; } *pairs = NULL;
+    struct {
+        uint32_t k, i;
+    } *pairs = NULL;
     unsigned char *on = NULL; /* bit p: point p is a record sample (for the noise below) */
     size_t pairs_cap = 0;
     double sigma[DT_NSIGNALS] = {0};
@@ -142,7 +145,8 @@ int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) 
         sigma[s] = dt_noise_sigma(x, n, nz->snr_db);
         dt_rng rng;
         dt_rng_seed(&rng, seed, (uint64_t)s);
-        for (size_t i = 0; i < n; i++) x[i] += sigma[s] * dt_rng_gauss(&rng);
+        for (size_t i = 0; i < n; i++)
+            x[i] += sigma[s] * dt_rng_gauss(&rng);
     }
     for (int h = 0; h < 2; h++) {
         shaft_acc *a = &acc->sh[h];
@@ -200,7 +204,8 @@ int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) 
         for (int s = 0; s < DT_NSIGNALS; s++) { /* signal by signal: both arrays in order */
             const double *x = res->data + (size_t)s * n;
             double *sum = a->sum + (size_t)s * N;
-            for (size_t j = 0; j < m; j++) sum[pairs[j].k] += x[pairs[j].i];
+            for (size_t j = 0; j < m; j++)
+                sum[pairs[j].k] += x[pairs[j].i];
         }
         for (int s = 0; s < DT_NSIGNALS; s++) {
             if (!noisy(nz, s)) continue;
@@ -211,7 +216,8 @@ int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) 
                     a->sum[(size_t)s * N + k] += sigma[s] * dt_rng_gauss(&rng);
         }
         const double inv = 1.0 / (double)a->R;
-        for (size_t j = 0; j < (size_t)DT_NSIGNALS * N; j++) a->sum[j] *= inv;
+        for (size_t j = 0; j < (size_t)DT_NSIGNALS * N; j++)
+            a->sum[j] *= inv;
         out->data = a->sum;
         a->sum = NULL;
     }

@@ -12,7 +12,8 @@
 void jp_spectrum_f32(dt_spectrum_plan *plan, const double *x, size_t nbins, double *amp,
                      float *out) {
     dt_spectrum_exec(plan, x, DT_WIN_HANN, amp);
-    for (size_t k = 0; k < nbins; k++) out[k] = (float)amp[k];
+    for (size_t k = 0; k < nbins; k++)
+        out[k] = (float)amp[k];
 }
 
 int jp_summary(const api_request *req, const dt_result *res, dt_diag_plan *p_rec,
@@ -47,7 +48,8 @@ static int make_records(const dt_result *res, const jp_opts *o, job_products *p)
         }
         const double *x = dt_result_signal(res, s);
         float *rec = p->records + (size_t)s * n;
-        for (size_t i = 0; i < n; i++) rec[i] = (float)x[i];
+        for (size_t i = 0; i < n; i++)
+            rec[i] = (float)x[i];
         jp_spectrum_f32(plan, x, nb, amp, p->spectra + (size_t)s * nb);
     }
     ret = 0;
@@ -77,7 +79,8 @@ int jp_make(const api_request *req, const dt_result *res, const jp_opts *o, job_
             ret = -1;
             continue;
         }
-        for (size_t i = 0; i < (size_t)DT_NSIGNALS * t->points; i++) f[i] = (float)t->data[i];
+        for (size_t i = 0; i < (size_t)DT_NSIGNALS * t->points; i++)
+            f[i] = (float)t->data[i];
         p->tsa[h] = (jp_tsa){t->revolutions, t->points, f};
     }
     if (ret == 0 && o->what == JP_RECORDS) ret = make_records(res, o, p);
@@ -90,7 +93,8 @@ int jp_make(const api_request *req, const dt_result *res, const jp_opts *o, job_
         cJSON_Delete(back);
     }
     jp_diag_plan_free(p_rec);
-    for (int h = 0; h < DT_NSHAFTS; h++) jp_diag_plan_free(p_tsa[h]);
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        jp_diag_plan_free(p_tsa[h]);
     return ret;
 }
 
@@ -100,6 +104,7 @@ void jp_clear(job_products *p) {
     free(p->ind);
     free(p->records);
     free(p->spectra);
-    for (int h = 0; h < DT_NSHAFTS; h++) free(p->tsa[h].data);
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        free(p->tsa[h].data);
     memset(p, 0, sizeof *p);
 }

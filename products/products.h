@@ -21,14 +21,14 @@ typedef struct {
 } jp_tsa;
 
 typedef struct job_products {
-    cJSON *summary;       /* api_summary_json with the diagnostics added */
-    char *summary_text;   /* cJSON_PrintUnformatted(summary): what the store keeps */
-    double *ind;          /* API_IND_VECTOR doubles from summary_text, or NULL (no memory) */
-    size_t n, nbins;      /* samples per record, bins per spectrum (dt_spectrum_bins(n)) */
+    cJSON *summary;     /* api_summary_json with the diagnostics added */
+    char *summary_text; /* cJSON_PrintUnformatted(summary): what the store keeps */
+    double *ind;        /* API_IND_VECTOR doubles from summary_text, or NULL (no memory) */
+    size_t n, nbins;    /* samples per record, bins per spectrum (dt_spectrum_bins(n)) */
     double t0, fs;
     unsigned long long keep; /* bit s: signal s has its record and spectrum here */
-    float *records;       /* DT_NSIGNALS * n (JP_RECORDS; a signal not kept: unset), or NULL */
-    float *spectra;       /* DT_NSIGNALS * nbins, the same way, or NULL */
+    float *records;          /* DT_NSIGNALS * n (JP_RECORDS; a signal not kept: unset), or NULL */
+    float *spectra;          /* DT_NSIGNALS * nbins, the same way, or NULL */
     jp_tsa tsa[DT_NSHAFTS];
 } job_products;
 

@@ -18,7 +18,7 @@
 #include <unistd.h>
 
 static const char *kind_of(mode_t m) {
-    return S_ISFIFO(m)  ? "a FIFO"
+    return S_ISFIFO(m)   ? "a FIFO"
            : S_ISSOCK(m) ? "a socket"
            : S_ISCHR(m)  ? "a character device"
            : S_ISBLK(m)  ? "a block device"
@@ -83,20 +83,20 @@ int jp_rundir_write_tsa(int dfd, const char *shown, const dt_result *res, char *
         char *buf = malloc(cap + API_FMT_BUF), *o = buf;
         char name[64];
         snprintf(name, sizeof name, "%s.csv", dt_shaft_name(h));
-        int fd = buf ? openat(tfd, name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC,
-                              0666)
+        int fd = buf ? openat(tfd, name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666)
                      : -1;
         if (!buf || fd < 0) {
             if (buf)
-                snprintf(err, errlen, "cannot create %s/tsa/%s: %s", shown, name,
-                         strerror(errno));
-            else snprintf(err, errlen, "out of memory");
+                snprintf(err, errlen, "cannot create %s/tsa/%s: %s", shown, name, strerror(errno));
+            else
+                snprintf(err, errlen, "out of memory");
             free(buf);
             close(tfd);
             return -1;
         }
         o += sprintf(o, "angle_deg");
-        for (int s = 0; s < DT_NSIGNALS; s++) o += sprintf(o, ",%s", dt_signal_table()[s].name);
+        for (int s = 0; s < DT_NSIGNALS; s++)
+            o += sprintf(o, ",%s", dt_signal_table()[s].name);
         *o++ = '\n';
         int bad = 0, e = 0;
         for (size_t k = 0; k < N && !bad; k++) {
@@ -132,15 +132,19 @@ int jp_rundir_read_tsa(const char *dir, int shaft, float **data, size_t *points,
     const char *what = "";
     int fd = jp_open_regular(path, &what);
     if (fd == -2) {
-        snprintf(err, errlen, "%s is %s, not a regular file: a run folder holds plain files "
-                 "only; nothing was read from it", path, what);
+        snprintf(err, errlen,
+                 "%s is %s, not a regular file: a run folder holds plain files "
+                 "only; nothing was read from it",
+                 path, what);
         return -1;
     }
     FILE *f = fd >= 0 ? fdopen(fd, "rb") : NULL;
     if (!f) {
         if (fd >= 0) close(fd);
-        snprintf(err, errlen, "%s: %s (a run folder of drivetrain run holds tsa/ when its "
-                 "record covers two turns of the shaft)", path, strerror(errno));
+        snprintf(err, errlen,
+                 "%s: %s (a run folder of drivetrain run holds tsa/ when its "
+                 "record covers two turns of the shaft)",
+                 path, strerror(errno));
         return 1;
     }
     size_t cap = 4096, n = 0;
@@ -197,7 +201,8 @@ int jp_rundir_read_tsa(const char *dir, int shaft, float **data, size_t *points,
         return -1;
     }
     for (size_t k = 0; k < N; k++)
-        for (int s = 0; s < DT_NSIGNALS; s++) t[(size_t)s * N + k] = v[k * DT_NSIGNALS + (size_t)s];
+        for (int s = 0; s < DT_NSIGNALS; s++)
+            t[(size_t)s * N + k] = v[k * DT_NSIGNALS + (size_t)s];
     free(v);
     *data = t;
     *points = N;
@@ -205,11 +210,15 @@ int jp_rundir_read_tsa(const char *dir, int shaft, float **data, size_t *points,
 }
 
 char *jp_rundir_job_text(const api_request *req, const char *id, const cJSON *summary,
-                         const char *created_at, const char *started_at,
-                         const char *finished_at) {
+                         const char *created_at, const char *started_at, const char *finished_at) {
     cJSON *input = summary ? api_request_to_json(req) : NULL;
-    api_job_meta meta = {.id = id, .state = "succeeded", .label = req->label, .error = NULL,
-                         .progress = 1, .created_at = created_at, .started_at = started_at,
+    api_job_meta meta = {.id = id,
+                         .state = "succeeded",
+                         .label = req->label,
+                         .error = NULL,
+                         .progress = 1,
+                         .created_at = created_at,
+                         .started_at = started_at,
                          .finished_at = finished_at};
     cJSON *job = input ? api_job_json(&meta, input, summary) : NULL;
     char *text = job ? cJSON_Print(job) : NULL;
@@ -223,8 +232,8 @@ static double num_member(const cJSON *o, const char *name) {
     return cJSON_IsNumber(v) ? v->valuedouble : NAN;
 }
 
-int jp_rundir_parse_job(const char *text, size_t len, const char *id_fallback,
-                        jp_rundir_job *j, api_errors *errs) {
+int jp_rundir_parse_job(const char *text, size_t len, const char *id_fallback, jp_rundir_job *j,
+                        api_errors *errs) {
     memset(j, 0, sizeof *j);
     api_parse_opts po = {NULL, 1}; /* as run reads a job: the job object's input */
     j->job = api_json_parse(text, len, NULL);
@@ -261,19 +270,24 @@ void jp_rundir_job_clear(jp_rundir_job *j) {
 /* One CSV field of [p, end): spaces around it and a pair of double quotes dropped. */
 static void csv_field(const char **p, const char *end, const char **f, size_t *fl) {
     const char *a = *p, *b;
-    while (a < end && (*a == ' ' || *a == '\t')) a++;
+    while (a < end && (*a == ' ' || *a == '\t'))
+        a++;
     b = a;
     if (b < end && *b == '"') {
         a = ++b;
-        while (b < end && *b != '"') b++;
+        while (b < end && *b != '"')
+            b++;
         *f = a;
         *fl = (size_t)(b - a);
         if (b < end) b++;
-        while (b < end && *b != ',') b++;
+        while (b < end && *b != ',')
+            b++;
     } else {
-        while (b < end && *b != ',') b++;
+        while (b < end && *b != ',')
+            b++;
         const char *e = b;
-        while (e > a && (e[-1] == ' ' || e[-1] == '\t')) e--;
+        while (e > a && (e[-1] == ' ' || e[-1] == '\t'))
+            e--;
         *f = a;
         *fl = (size_t)(e - a);
     }
@@ -304,7 +318,8 @@ const char *jp_rundir_parse_record(const char *text, size_t len, const char *nam
         size_t l1, l2;
         p = nl ? nl + 1 : end;
         if (le == q) { /* a blank line: only at the end */
-            while (p < end && (*p == '\r' || *p == '\n')) p++;
+            while (p < end && (*p == '\r' || *p == '\n'))
+                p++;
             if (p < end) why = "a blank line";
             break;
         }
@@ -319,8 +334,10 @@ const char *jp_rundir_parse_record(const char *text, size_t len, const char *nam
             float t, v;
             if (field_float(f1, l1, &t) || field_float(f2, l2, &v))
                 why = "a field that is not a number";
-            else if (k < n) data[k++] = v;
-            else why = "more rows than summary.samples";
+            else if (k < n)
+                data[k++] = v;
+            else
+                why = "more rows than summary.samples";
         }
     }
     *rows = k;
@@ -332,7 +349,8 @@ const char *jp_rundir_parse_record(const char *text, size_t len, const char *nam
 
 /* A walk over JSON text cJSON has already accepted. */
 static const char *j_ws(const char *p) {
-    while (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r') p++;
+    while (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r')
+        p++;
     return p;
 }
 static const char *j_string_end(const char *p) { /* p at the opening quote */
@@ -350,13 +368,16 @@ static const char *j_skip(const char *p) {
                 p = j_string_end(p);
                 continue;
             }
-            if (*p == '{' || *p == '[') depth++;
-            else if ((*p == '}' || *p == ']') && --depth == 0) return p + 1;
+            if (*p == '{' || *p == '[')
+                depth++;
+            else if ((*p == '}' || *p == ']') && --depth == 0)
+                return p + 1;
             p++;
         }
         return p;
     }
-    while (*p && !strchr(",]} \t\r\n", *p)) p++;
+    while (*p && !strchr(",]} \t\r\n", *p))
+        p++;
     return p;
 }
 

@@ -24,8 +24,7 @@ int jp_write_all(int fd, const void *data, size_t len);
  * with req's input and label, the summary and the three times. New memory (free()), or NULL
  * when out of memory or summary is NULL. */
 char *jp_rundir_job_text(const api_request *req, const char *id, const cJSON *summary,
-                         const char *created_at, const char *started_at,
-                         const char *finished_at);
+                         const char *created_at, const char *started_at, const char *finished_at);
 /* A run folder's job.json, read: the request (the job object's input, as drivetrain run reads
  * a job), the summary, the record's shape and each shaft's TSA revolutions. */
 typedef struct {
@@ -40,8 +39,8 @@ typedef struct {
 /* Parses job.json's text (len bytes) into *j; id_fallback stands for a missing id. 0, or -1
  * when it is not the job.json of a run folder (nothing left to clear; errs->status is set
  * when its input is an invalid job, errs->detail saying why). */
-int jp_rundir_parse_job(const char *text, size_t len, const char *id_fallback,
-                        jp_rundir_job *j, api_errors *errs);
+int jp_rundir_parse_job(const char *text, size_t len, const char *id_fallback, jp_rundir_job *j,
+                        api_errors *errs);
 void jp_rundir_job_clear(jp_rundir_job *j);
 
 /* signals/NAME.csv's text (len bytes): header "t,NAME", then "t,value" rows (fields may be
@@ -51,14 +50,13 @@ void jp_rundir_job_clear(jp_rundir_job *j);
  * than summary.samples", "a blank line"). */
 const char *jp_rundir_parse_record(const char *text, size_t len, const char *name, size_t n,
                                    float *data, size_t *rows, size_t *lineno);
-/* spectra/NAME.json's text (len bytes and a NUL after them, a JSON object): its top-level "amplitude" array, up
- * to nb values into data, *got how many it held. 0, or -1 when it is not such an object. */
-int jp_rundir_parse_spectrum(const char *text, size_t len, float *data, size_t nb,
-                             size_t *got);
+/* spectra/NAME.json's text (len bytes and a NUL after them, a JSON object): its top-level
+ * "amplitude" array, up to nb values into data, *got how many it held. 0, or -1 when it is not such
+ * an object. */
+int jp_rundir_parse_spectrum(const char *text, size_t len, float *data, size_t nb, size_t *got);
 /* Writes tsa/{pinion,wheel}.csv into the folder dfd from res (a shaft without TSA: no file),
  * new files only (O_EXCL, O_NOFOLLOW). 0, or -1 with err filled (naming shown/tsa/...). */
-int jp_rundir_write_tsa(int dfd, const char *shown, const dt_result *res, char *err,
-                        size_t errlen);
+int jp_rundir_write_tsa(int dfd, const char *shown, const dt_result *res, char *err, size_t errlen);
 /* Reads DIR/tsa/SHAFT.csv: *data new memory (free()), DT_NSIGNALS * *points floats,
  * signal-major. 0; 1 when the file is missing; -1 when it is malformed or not a regular
  * file (a FIFO: refused without waiting on it; err says why). */

@@ -20,7 +20,7 @@ typedef struct entry {
     unsigned char *data;
     size_t len;
     uint32_t hash;
-    struct entry *hnext;      /* bucket chain */
+    struct entry *hnext;       /* bucket chain */
     struct entry *prev, *next; /* recency list */
 } entry;
 
@@ -54,17 +54,14 @@ static void list_unlink(entry *e) {
 static void list_push_front(entry *e) {
     e->prev = NULL;
     e->next = C.head;
-    if (C.head)
-        C.head->prev = e;
+    if (C.head) C.head->prev = e;
     C.head = e;
-    if (!C.tail)
-        C.tail = e;
+    if (!C.tail) C.tail = e;
 }
 
 static entry *find(const char *key, uint32_t h) {
     for (entry *e = C.bucket[h % NBUCKETS]; e; e = e->hnext)
-        if (e->hash == h && strcmp(e->key, key) == 0)
-            return e;
+        if (e->hash == h && strcmp(e->key, key) == 0) return e;
     return NULL;
 }
 
@@ -87,13 +84,11 @@ static void evict_locked(void) {
 }
 
 render_status render_cache_put(const char *key, const unsigned char *png, size_t len) {
-    if (!key || (!png && len))
-        return RENDER_EINVAL;
+    if (!key || (!png && len)) return RENDER_EINVAL;
     uint32_t h = fnv1a(key);
     pthread_mutex_lock(&C.mu);
     entry *old = find(key, h);
-    if (old)
-        remove_entry(old);
+    if (old) remove_entry(old);
     if (len > C.max_bytes) {
         pthread_mutex_unlock(&C.mu);
         return RENDER_OK;
@@ -110,8 +105,7 @@ render_status render_cache_put(const char *key, const unsigned char *png, size_t
         free(d);
         return RENDER_ENOMEM;
     }
-    if (len)
-        memcpy(d, png, len);
+    if (len) memcpy(d, png, len);
     e->key = k;
     e->data = d;
     e->len = len;
@@ -119,8 +113,7 @@ render_status render_cache_put(const char *key, const unsigned char *png, size_t
 
     pthread_mutex_lock(&C.mu);
     old = find(key, h); /* another thread may have put the same key meanwhile */
-    if (old)
-        remove_entry(old);
+    if (old) remove_entry(old);
     e->hnext = C.bucket[h % NBUCKETS];
     C.bucket[h % NBUCKETS] = e;
     list_push_front(e);
@@ -132,12 +125,9 @@ render_status render_cache_put(const char *key, const unsigned char *png, size_t
 }
 
 int render_cache_get(const char *key, unsigned char **png, size_t *len) {
-    if (png)
-        *png = NULL;
-    if (len)
-        *len = 0;
-    if (!key || !png || !len)
-        return 0;
+    if (png) *png = NULL;
+    if (len) *len = 0;
+    if (!key || !png || !len) return 0;
     uint32_t h = fnv1a(key);
     pthread_mutex_lock(&C.mu);
     entry *e = find(key, h);
@@ -164,10 +154,8 @@ int render_cache_get(const char *key, unsigned char **png, size_t *len) {
 
 void render_cache_set_limits(size_t max_bytes, size_t max_entries) {
     pthread_mutex_lock(&C.mu);
-    if (max_bytes)
-        C.max_bytes = max_bytes;
-    if (max_entries)
-        C.max_entries = max_entries;
+    if (max_bytes) C.max_bytes = max_bytes;
+    if (max_entries) C.max_entries = max_entries;
     evict_locked();
     pthread_mutex_unlock(&C.mu);
 }
@@ -175,14 +163,10 @@ void render_cache_set_limits(size_t max_bytes, size_t max_entries) {
 void render_cache_stats(size_t *entries, size_t *bytes, unsigned long *hits,
                         unsigned long *misses) {
     pthread_mutex_lock(&C.mu);
-    if (entries)
-        *entries = C.entries;
-    if (bytes)
-        *bytes = C.bytes;
-    if (hits)
-        *hits = C.hits;
-    if (misses)
-        *misses = C.misses;
+    if (entries) *entries = C.entries;
+    if (bytes) *bytes = C.bytes;
+    if (hits) *hits = C.hits;
+    if (misses) *misses = C.misses;
     pthread_mutex_unlock(&C.mu);
 }
 
@@ -193,4 +177,6 @@ void render_cache_clear(void) {
     pthread_mutex_unlock(&C.mu);
 }
 
-void rc_cache_free_all(void) { render_cache_clear(); }
+void rc_cache_free_all(void) {
+    render_cache_clear();
+}

@@ -69,15 +69,21 @@ typedef struct {
     int mark_row[RENDER_MAX_MARKERS]; /* -1: no label shown */
 } layout;
 
-static const render_rgb PALETTE[RENDER_MAX_SERIES] = {
-    {0, 70, 220}, {220, 30, 30}, {0, 150, 60}, {230, 130, 0},
-    {140, 60, 180}, {0, 160, 170}, {120, 80, 40}, {90, 90, 90}};
+static const render_rgb PALETTE[RENDER_MAX_SERIES] = {{0, 70, 220},  {220, 30, 30},  {0, 150, 60},
+                                                      {230, 130, 0}, {140, 60, 180}, {0, 160, 170},
+                                                      {120, 80, 40}, {90, 90, 90}};
 static const render_rgb TEXT_RGB = {25, 25, 25};
 static const render_rgb MARK_TEXT_RGB = {70, 70, 70};
 
-static int iround(double v) { return (int)lround(v); }
-static int imax(int a, int b) { return a > b ? a : b; }
-static int imin(int a, int b) { return a < b ? a : b; }
+static int iround(double v) {
+    return (int)lround(v);
+}
+static int imax(int a, int b) {
+    return a > b ? a : b;
+}
+static int imin(int a, int b) {
+    return a < b ? a : b;
+}
 
 /* ---- small growable buffers */
 
@@ -85,12 +91,10 @@ static int imin(int a, int b) { return a < b ? a : b; }
  * itself, or p moved to twice the room (`first` items at the start), *cap updated. NULL when
  * out of memory (p unchanged and still owned by the caller). */
 static void *grow(void *p, size_t *cap, size_t n, size_t size, size_t first) {
-    if (n < *cap)
-        return p;
+    if (n < *cap) return p;
     size_t c = *cap ? 2 * *cap : first;
     void *q = realloc(p, c * size);
-    if (q)
-        *cap = c;
+    if (q) *cap = c;
     return q;
 }
 
@@ -107,8 +111,7 @@ static void vb_add(vbuf *b, double x, double y) {
 }
 
 static void vb_break(vbuf *b) {
-    if (b->n == b->run_start)
-        return;
+    if (b->n == b->run_start) return;
     size_t *run = grow(b->run, &b->caprun, b->nrun, 2 * sizeof *run, 16);
     if (!run) {
         b->oom = 1;
@@ -132,7 +135,8 @@ static void copy_utf8(char *dst, size_t cap, const char *s) {
     size_t n = s ? strlen(s) : 0;
     if (n >= cap) {
         n = cap - 1;
-        while (n > 0 && ((unsigned char)s[n] & 0xC0) == 0x80) n--;
+        while (n > 0 && ((unsigned char)s[n] & 0xC0) == 0x80)
+            n--;
     }
     if (n) memcpy(dst, s, n);
     dst[n] = 0;
@@ -141,8 +145,7 @@ static void copy_utf8(char *dst, size_t cap, const char *s) {
 static text_item *text_add(text_list *l, int px, int x, int y, int rot, render_rgb c,
                            const char *s) {
     text_item *v = grow(l->v, &l->cap, l->n, sizeof *v, 64);
-    if (!v)
-        return NULL;
+    if (!v) return NULL;
     l->v = v;
     text_item *t = &l->v[l->n++];
     t->x = x;
@@ -157,8 +160,7 @@ static text_item *text_add(text_list *l, int px, int x, int y, int rot, render_r
 /* Shortens s (UTF-8) into out with a trailing ellipsis until it fits maxw pixels. */
 static void fit_text(rt_font *f, int px, const char *s, int maxw, char *out, size_t outlen) {
     copy_utf8(out, outlen, s);
-    if (rt_text_width(f, px, out) <= maxw)
-        return;
+    if (rt_text_width(f, px, out) <= maxw) return;
     size_t n = strlen(out);
     while (n > 0) {
         do
@@ -182,7 +184,9 @@ static double nice_ceil(double raw) {
     return nm * e;
 }
 
-static double nice_next(double step) { return nice_ceil(step * 1.01); }
+static double nice_next(double step) {
+    return nice_ceil(step * 1.01);
+}
 
 /* Largest 1-2-5 x 10^k below step. */
 static double nice_prev(double step) {
@@ -191,7 +195,7 @@ static double nice_prev(double step) {
     return m > 5.5 ? 5 * e : m > 2.5 ? 2 * e : m > 1.5 ? e : 0.5 * e;
 }
 
-static const char *SUPER[10] = {"\xE2\x81\xB0", "\xC2\xB9", "\xC2\xB2", "\xC2\xB3",
+static const char *SUPER[10] = {"\xE2\x81\xB0", "\xC2\xB9",     "\xC2\xB2",     "\xC2\xB3",
                                 "\xE2\x81\xB4", "\xE2\x81\xB5", "\xE2\x81\xB6", "\xE2\x81\xB7",
                                 "\xE2\x81\xB8", "\xE2\x81\xB9"};
 
@@ -199,11 +203,13 @@ static const char *SUPER[10] = {"\xE2\x81\xB0", "\xC2\xB9", "\xC2\xB2", "\xC2\xB
 static void exp_suffix(int e, char *out, size_t outlen) {
     char digits[12];
     snprintf(digits, sizeof digits, "%d", abs(e));
-    size_t k = (size_t)snprintf(out, outlen, " (\xC3\x97" "10%s", e < 0 ? "\xE2\x81\xBB" : "");
+    size_t k = (size_t)snprintf(out, outlen,
+                                " (\xC3\x97"
+                                "10%s",
+                                e < 0 ? "\xE2\x81\xBB" : "");
     for (const char *d = digits; *d && k < outlen; d++)
         k += (size_t)snprintf(out + k, outlen - k, "%s", SUPER[*d - '0']);
-    if (k < outlen)
-        snprintf(out + k, outlen - k, ")");
+    if (k < outlen) snprintf(out + k, outlen - k, ")");
 }
 
 static void axis_ticks(axis *a, rt_font *f, int px, double step, int allow_exp) {
@@ -222,12 +228,11 @@ static void axis_ticks(axis *a, rt_font *f, int px, double step, int allow_exp) 
     a->maxw = 0;
     for (double k = k0; k <= k1 && a->nt < MAX_TICKS; k += 1.0) {
         double v = k * step;
-        if (fabs(v) < step * 1e-9)
-            v = 0.0;
+        if (fabs(v) < step * 1e-9) v = 0.0;
         a->t[a->nt] = v;
         snprintf(a->lab[a->nt], sizeof a->lab[0], "%.*f", a->decimals, v * scale);
-        if (strcmp(a->lab[a->nt], "-0") == 0 || strspn(a->lab[a->nt], "-0.") ==
-                                                        strlen(a->lab[a->nt]))
+        if (strcmp(a->lab[a->nt], "-0") == 0 ||
+            strspn(a->lab[a->nt], "-0.") == strlen(a->lab[a->nt]))
             snprintf(a->lab[a->nt], sizeof a->lab[0], "%.*f", a->decimals, 0.0);
         a->maxw = imax(a->maxw, rt_text_width(f, px, a->lab[a->nt]));
         a->nt++;
@@ -244,7 +249,9 @@ typedef struct {
     const char *label;
 } series_data;
 
-static int finite(double v) { return isfinite(v); }
+static int finite(double v) {
+    return isfinite(v);
+}
 
 /* x extent of all finite samples; returns 0 if there are none. */
 static int data_x_extent(const series_data *sd, size_t ns, double *lo, double *hi) {
@@ -252,12 +259,9 @@ static int data_x_extent(const series_data *sd, size_t ns, double *lo, double *h
     for (size_t s = 0; s < ns; s++)
         for (size_t i = 0; i < sd[s].n; i++) {
             double x = sd[s].x[i];
-            if (!finite(x) || !finite(sd[s].y[i]))
-                continue;
-            if (!any || x < *lo)
-                *lo = x;
-            if (!any || x > *hi)
-                *hi = x;
+            if (!finite(x) || !finite(sd[s].y[i])) continue;
+            if (!any || x < *lo) *lo = x;
+            if (!any || x > *hi) *hi = x;
             any = 1;
         }
     return any;
@@ -269,12 +273,9 @@ static int data_y_extent(const series_data *sd, size_t ns, double x0, double x1,
     for (size_t s = 0; s < ns; s++)
         for (size_t i = 0; i < sd[s].n; i++) {
             double x = sd[s].x[i], y = sd[s].y[i];
-            if (!finite(x) || !finite(y) || x < x0 || x > x1 || y <= DB_FLOOR_VALUE)
-                continue;
-            if (!any || y < *lo)
-                *lo = y;
-            if (!any || y > *hi)
-                *hi = y;
+            if (!finite(x) || !finite(y) || x < x0 || x > x1 || y <= DB_FLOOR_VALUE) continue;
+            if (!any || y < *lo) *lo = y;
+            if (!any || y > *hi) *hi = y;
             any = 1;
         }
     return any;
@@ -284,8 +285,7 @@ static int data_y_extent(const series_data *sd, size_t ns, double x0, double x1,
 static int any_floor(const series_data *sd, size_t ns, double x0, double x1) {
     for (size_t s = 0; s < ns; s++)
         for (size_t i = 0; i < sd[s].n; i++)
-            if (sd[s].y[i] <= DB_FLOOR_VALUE && sd[s].x[i] >= x0 && sd[s].x[i] <= x1)
-                return 1;
+            if (sd[s].y[i] <= DB_FLOOR_VALUE && sd[s].x[i] >= x0 && sd[s].x[i] <= x1) return 1;
     return 0;
 }
 
@@ -304,13 +304,11 @@ static int line_h(layout *L, int px) {
 static void do_layout(layout *L, const render_spec *sp, int band_rows) {
     L->band_rows = band_rows;
     L->top = L->pad;
-    if (sp->title && *sp->title)
-        L->top += line_h(L, L->fs_title) + L->pad / 2;
+    if (sp->title && *sp->title) L->top += line_h(L, L->fs_title) + L->pad / 2;
     L->top += band_rows * (line_h(L, L->fs_mark) + 1);
-    if (band_rows == 0)
-        L->top += L->pad / 2;
-    int bottom_margin = L->pad + line_h(L, L->fs_lab) + L->pad / 2 + line_h(L, L->fs_tick) +
-                        L->ticklen + 2;
+    if (band_rows == 0) L->top += L->pad / 2;
+    int bottom_margin =
+        L->pad + line_h(L, L->fs_lab) + L->pad / 2 + line_h(L, L->fs_tick) + L->ticklen + 2;
     L->bottom = L->H - bottom_margin;
     int ph = imax(10, L->bottom - L->top);
 
@@ -336,17 +334,14 @@ static void do_layout(layout *L, const render_spec *sp, int band_rows) {
         for (int guard = 0; guard < 20; guard++) {
             axis_ticks(ax, L->f, L->fs_tick, step, 1);
             double spacing = step / (ax->hi - ax->lo) * pw;
-            if (spacing >= ax->maxw + L->base * 1.5)
-                break;
+            if (spacing >= ax->maxw + L->base * 1.5) break;
             step = nice_next(step);
         }
-        if (ax->nt == 0)
-            break;
+        if (ax->nt == 0) break;
         double xl = L->left + (ax->t[ax->nt - 1] - ax->lo) / (ax->hi - ax->lo) * pw;
         int half = rt_text_width(L->f, L->fs_tick, ax->lab[ax->nt - 1]) / 2;
         double overhang = ceil(xl + half + L->pad) - L->W; /* NaN for a degenerate axis */
-        if (!(overhang > 0))
-            break;
+        if (!(overhang > 0)) break;
         int need = overhang < L->W ? (int)overhang : L->W;
         rmargin += need;
     }
@@ -380,14 +375,11 @@ static int place_markers(layout *L, const render_spec *sp) {
         for (int r = 0; r < 2 && row[i] < 0; r++) {
             int ok = 1;
             for (size_t j = 0; j < i && ok; j++)
-                if (row[j] == r && lo[i] < hi[j] && lo[j] < hi[i])
-                    ok = 0;
-            if (ok)
-                row[i] = r;
+                if (row[j] == r && lo[i] < hi[j] && lo[j] < hi[i]) ok = 0;
+            if (ok) row[i] = r;
         }
         L->mark_row[i] = row[i];
-        if (row[i] >= 0)
-            used = imax(used, row[i] + 1);
+        if (row[i] >= 0) used = imax(used, row[i] + 1);
     }
     return used;
 }
@@ -399,7 +391,9 @@ typedef struct {
     double ymin_px, ymax_px;
 } xform;
 
-static double tx(const xform *t, double x) { return t->left + (x - t->x0) * t->sx; }
+static double tx(const xform *t, double x) {
+    return t->left + (x - t->x0) * t->sx;
+}
 
 static double ty(const xform *t, double y) {
     double p = t->bottom - (y - t->y0) * t->sy;
@@ -409,8 +403,7 @@ static double ty(const xform *t, double y) {
 static void build_curve(const series_data *d, const xform *t, double x0, double x1, int pw,
                         vbuf *b) {
     size_t n = d->n;
-    if (n == 0)
-        return;
+    if (n == 0) return;
     size_t i0 = 0, i1 = n; /* half-open range of samples to consider */
     size_t nin = n;
     if (d->sorted) {
@@ -453,16 +446,14 @@ static void build_curve(const series_data *d, const xform *t, double x0, double 
             double cx = t->left + col + 0.5;
             if (imn <= imx) {
                 vb_add(b, cx, ty(t, mn));
-                if (imx != imn)
-                    vb_add(b, cx, ty(t, mx));
+                if (imx != imn) vb_add(b, cx, ty(t, mx));
             } else {
                 vb_add(b, cx, ty(t, mx));
                 vb_add(b, cx, ty(t, mn));
             }
             col = -1;
         }
-        if (i == i1)
-            break;
+        if (i == i1) break;
         if (bad) {
             vb_break(b);
             continue;
@@ -483,8 +474,7 @@ static void build_curve(const series_data *d, const xform *t, double x0, double 
             }
         }
     }
-    if (i1 < n && finite(d->x[i1]) && finite(d->y[i1]))
-        vb_add(b, tx(t, d->x[i1]), ty(t, d->y[i1]));
+    if (i1 < n && finite(d->x[i1]) && finite(d->y[i1])) vb_add(b, tx(t, d->x[i1]), ty(t, d->y[i1]));
     vb_break(b);
 }
 
@@ -501,8 +491,7 @@ static void occupancy(const vbuf *b, const layout *L, unsigned char *grid, int g
                 double u = (double)j / steps;
                 int gx = (int)((p[0] + u * dx - L->left) / 4.0);
                 int gy = (int)((p[1] + u * dy - L->top) / 4.0);
-                if (gx >= 0 && gy >= 0 && gx < gw && gy < gh)
-                    grid[gy * gw + gx] = 1;
+                if (gx >= 0 && gy >= 0 && gx < gw && gy < gh) grid[gy * gw + gx] = 1;
             }
         }
     }
@@ -538,7 +527,9 @@ static void draw_runs(const vbuf *b) {
 
 static atomic_int fail_next;
 
-void rp_fail_next_draw(void) { atomic_store(&fail_next, 1); }
+void rp_fail_next_draw(void) {
+    atomic_store(&fail_next, 1);
+}
 
 /* ---- the phases of rp_draw */
 
@@ -555,21 +546,18 @@ static render_status prepare_data(const render_spec *sp, series_data *sd) {
         d->color = (in->color.r | in->color.g | in->color.b) ? in->color : PALETTE[s];
         if (is_db && !sp->y_is_db && d->n > 0) {
             d->ydb = malloc(d->n * sizeof *d->ydb);
-            if (!d->ydb)
-                return RENDER_ENOMEM;
+            if (!d->ydb) return RENDER_ENOMEM;
             for (size_t i = 0; i < d->n; i++) {
                 double y = fabs(in->y[i]);
                 d->ydb[i] = isnan(y) ? y : y == 0 ? DB_FLOOR_VALUE : 20.0 * log10(y);
-                if (isinf(d->ydb[i]))
-                    d->ydb[i] = d->ydb[i] < 0 ? DB_FLOOR_VALUE : d->ydb[i];
+                if (isinf(d->ydb[i])) d->ydb[i] = d->ydb[i] < 0 ? DB_FLOOR_VALUE : d->ydb[i];
             }
             d->y = d->ydb;
         }
         d->sorted = 1;
         double prev = -INFINITY;
         for (size_t i = 0; i < d->n; i++) {
-            if (isnan(d->x[i]))
-                continue;
+            if (isnan(d->x[i])) continue;
             if (d->x[i] < prev) {
                 d->sorted = 0;
                 break;
@@ -606,8 +594,7 @@ static render_status find_ranges(const render_spec *sp, const series_data *sd, d
     } else {
         if (is_db) {
             double range = sp->db_range > 0 ? sp->db_range : 120.0;
-            if (y0 < y1 - range)
-                y0 = y1 - range;
+            if (y0 < y1 - range) y0 = y1 - range;
         }
         if (is_db && any_floor(sd, ns, x0, x1)) /* zeros in the data: show the floor */
             y0 = y1 - (sp->db_range > 0 ? sp->db_range : 120.0);
@@ -709,8 +696,8 @@ static void gl_begin(int W, int H) {
 }
 
 /* (4) The grid at the ticks, then the markers as dashed grey lines (under the curves). */
-static void draw_grid_and_markers(const layout *L, const xform *T, const render_spec *sp,
-                                  double x0, double x1) {
+static void draw_grid_and_markers(const layout *L, const xform *T, const render_spec *sp, double x0,
+                                  double x1) {
     glColor4f(0.88f, 0.88f, 0.88f, 1.0f);
     glBegin(GL_LINES);
     for (int i = 0; i < L->ax.nt; i++) {
@@ -730,8 +717,7 @@ static void draw_grid_and_markers(const layout *L, const xform *T, const render_
         glBegin(GL_LINES);
         for (size_t i = 0; i < sp->nmarkers; i++) {
             double mxv = sp->markers[i].x;
-            if (!finite(mxv) || mxv < x0 || mxv > x1)
-                continue;
+            if (!finite(mxv) || mxv < x0 || mxv > x1) continue;
             double px = floor(tx(T, mxv)) + 0.5;
             gl_line(px, L->top, px, L->bottom);
         }
@@ -786,8 +772,7 @@ static void draw_frame(const layout *L, const xform *T) {
 static void axis_title(const layout *L, const char *title, const axis *a, int maxw, char *buf,
                        size_t len) {
     char t2[300], suffix[40] = "";
-    if (a->exp10)
-        exp_suffix(a->exp10, suffix, sizeof suffix);
+    if (a->exp10) exp_suffix(a->exp10, suffix, sizeof suffix);
     snprintf(t2, sizeof t2, "%s%s", title, suffix);
     fit_text(L->f, L->fs_lab, t2, maxw, buf, len);
 }
@@ -804,28 +789,27 @@ static void collect_labels(text_list *tl, const layout *L, const xform *T, const
         int w = rt_text_width(f, L->fs_tick, L->ax.lab[i]);
         int px = iround(tx(T, L->ax.t[i])) - w / 2;
         px = imax(1, imin(W - w - 1, px));
-        text_add(tl, L->fs_tick, px, L->bottom + L->ticklen + 2 + asc, 0, TEXT_RGB,
-                 L->ax.lab[i]);
+        text_add(tl, L->fs_tick, px, L->bottom + L->ticklen + 2 + asc, 0, TEXT_RGB, L->ax.lab[i]);
     }
     for (int i = 0; i < L->ay.nt; i++) {
         int w = rt_text_width(f, L->fs_tick, L->ay.lab[i]);
         double py = L->bottom - (L->ay.t[i] - T->y0) * T->sy;
-        text_add(tl, L->fs_tick, L->left - L->ticklen - 4 - w, iround(py + (asc - desc) / 2.0),
-                 0, TEXT_RGB, L->ay.lab[i]);
+        text_add(tl, L->fs_tick, L->left - L->ticklen - 4 - w, iround(py + (asc - desc) / 2.0), 0,
+                 TEXT_RGB, L->ay.lab[i]);
     }
     char buf[300];
     int a2, d2;
-    {   /* x title */
-        const char *xt = sp->x_title ? sp->x_title
-                                     : sp->kind == RENDER_KIND_SPECTRUM ? "Frequency [Hz]"
-                                                                        : "Time [s]";
+    { /* x title */
+        const char *xt = sp->x_title                        ? sp->x_title
+                         : sp->kind == RENDER_KIND_SPECTRUM ? "Frequency [Hz]"
+                                                            : "Time [s]";
         axis_title(L, xt, &L->ax, W - 2 * L->pad, buf, sizeof buf);
         int w = rt_text_width(f, L->fs_lab, buf);
         line_metrics(L, L->fs_lab, &a2, &d2);
         int px = imax(L->pad, imin(W - L->pad - w, (L->left + L->right) / 2 - w / 2));
         text_add(tl, L->fs_lab, px, H - L->pad - d2, 0, TEXT_RGB, buf);
     }
-    {   /* y title, rotated */
+    { /* y title, rotated */
         const char *yt = sp->y_title ? sp->y_title : is_db ? "Amplitude [dB]" : "Amplitude";
         axis_title(L, yt, &L->ay, H - 2 * L->pad, buf, sizeof buf);
         int w = rt_text_width(f, L->fs_lab, buf);
@@ -844,8 +828,7 @@ static void collect_labels(text_list *tl, const layout *L, const xform *T, const
         line_metrics(L, L->fs_mark, &a2, &d2);
         int rowh = a2 + d2 + 1;
         for (size_t i = 0; i < sp->nmarkers; i++) {
-            if (L->mark_row[i] < 0)
-                continue;
+            if (L->mark_row[i] < 0) continue;
             const render_marker *m = &sp->markers[i];
             int w = rt_text_width(f, L->fs_mark, m->label);
             int px = iround(tx(T, m->x)) - w / 2;
@@ -879,8 +862,7 @@ static render_status draw_legend(text_list *tl, const layout *L, const series_da
             nleg++;
         }
     }
-    if (nleg == 0)
-        return RENDER_OK;
+    if (nleg == 0) return RENDER_OK;
     int a2, d2;
     line_metrics(L, L->fs_leg, &a2, &d2);
     int rowh = a2 + d2 + 3, inpad = imax(4, L->base / 2), sample = iround(L->base * 2.2);
@@ -888,8 +870,7 @@ static render_status draw_legend(text_list *tl, const layout *L, const series_da
     int inset = imax(6, L->base / 2);
     int gw = pw / 4 + 1, gh = ph / 4 + 1;
     unsigned char *grid = calloc((size_t)gw * (size_t)gh, 1);
-    if (!grid)
-        return RENDER_ENOMEM;
+    if (!grid) return RENDER_ENOMEM;
     for (size_t s = 0; s < ns; s++)
         occupancy(&vb[s], L, grid, gw, gh);
     int cx[4] = {L->right - inset - bw, L->left + inset, L->right - inset - bw, L->left + inset};
@@ -899,10 +880,8 @@ static render_status draw_legend(text_list *tl, const layout *L, const series_da
     for (int k = 0; k < 4; k++) {
         long c = 0;
         for (int gy = (cy[k] - L->top) / 4; gy <= (cy[k] + bh - L->top) / 4 && gy < gh; gy++)
-            for (int gx = (cx[k] - L->left) / 4; gx <= (cx[k] + bw - L->left) / 4 && gx < gw;
-                 gx++)
-                if (gx >= 0 && gy >= 0)
-                    c += grid[gy * gw + gx];
+            for (int gx = (cx[k] - L->left) / 4; gx <= (cx[k] + bw - L->left) / 4 && gx < gw; gx++)
+                if (gx >= 0 && gy >= 0) c += grid[gy * gw + gx];
         if (bestc < 0 || c < bestc) {
             bestc = c;
             best = k;
@@ -923,8 +902,7 @@ static render_status draw_legend(text_list *tl, const layout *L, const series_da
     glLineWidth(2.0f);
     int row = 0;
     for (size_t s = 0; s < ns; s++) {
-        if (!leglab[s][0])
-            continue;
+        if (!leglab[s][0]) continue;
         int ty0 = by + inpad + row * rowh;
         double ly = ty0 + (a2 + d2) / 2.0;
         gl_rgb(sd[s].color, 1.0);
@@ -941,8 +919,8 @@ static render_status draw_legend(text_list *tl, const layout *L, const series_da
 
 /* (5) The frame read back from the bound framebuffer (bottom row first, as rgba is laid out;
  * glReadPixels waits for the drawing to finish), then the text blended in. */
-static render_status read_back(const text_list *tl, rt_font *f, int W, int H,
-                               unsigned char *rgba, char *err, size_t errlen) {
+static render_status read_back(const text_list *tl, rt_font *f, int W, int H, unsigned char *rgba,
+                               char *err, size_t errlen) {
     if (atomic_exchange(&fail_next, 0)) { /* GL_INVALID_VALUE, left set as a failure would */
         glScissor(0, 0, -1, -1);
         rt_seterr(err, errlen, "GL error injected for a test");
@@ -955,8 +933,8 @@ static render_status read_back(const text_list *tl, rt_font *f, int W, int H,
         return RENDER_EGL;
     }
     for (size_t i = 0; i < tl->n; i++)
-        rt_text_draw(f, tl->v[i].px, tl->v[i].s, rgba, W, H, tl->v[i].x, tl->v[i].y,
-                     tl->v[i].c, tl->v[i].rot);
+        rt_text_draw(f, tl->v[i].px, tl->v[i].s, rgba, W, H, tl->v[i].x, tl->v[i].y, tl->v[i].c,
+                     tl->v[i].rot);
     return RENDER_OK;
 }
 
@@ -971,17 +949,20 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
     double r[4]; /* x0, x1, y0, y1 */
     layout L;
     render_status st = prepare_data(sp, sd);
-    if (st == RENDER_OK)
-        st = find_ranges(sp, sd, r, err, errlen);
-    if (st == RENDER_OK)
-        st = lay_out(&L, f, sp, W, H, r, err, errlen);
-    if (st != RENDER_OK)
-        goto out;
+    if (st == RENDER_OK) st = find_ranges(sp, sd, r, err, errlen);
+    if (st == RENDER_OK) st = lay_out(&L, f, sp, W, H, r, err, errlen);
+    if (st != RENDER_OK) goto out;
 
     /* (3) curves: at most two vertices per pixel column */
     const double x0 = r[0], x1 = r[1], y0 = r[2], y1 = r[3];
     const int pw = L.right - L.left, ph = L.bottom - L.top;
-    xform T = {x0, pw / (x1 - x0), y0, ph / (y1 - y0), L.bottom, L.left, L.top - 4.0 * ph,
+    xform T = {x0,
+               pw / (x1 - x0),
+               y0,
+               ph / (y1 - y0),
+               L.bottom,
+               L.left,
+               L.top - 4.0 * ph,
                L.bottom + 4.0 * ph};
     int any_data = 0;
     for (size_t s = 0; s < ns; s++) {
@@ -1000,12 +981,10 @@ render_status rp_draw(rt_font *f, const render_spec *sp, int W, int H, unsigned 
     draw_frame(&L, &T);
     collect_labels(&tl, &L, &T, sp, any_data);
     st = draw_legend(&tl, &L, sd, vb, ns);
-    if (st == RENDER_OK)
-        st = read_back(&tl, f, W, H, rgba, err, errlen);
+    if (st == RENDER_OK) st = read_back(&tl, f, W, H, rgba, err, errlen);
 
 out:
-    if (st == RENDER_ENOMEM)
-        rt_seterr(err, errlen, "out of memory");
+    if (st == RENDER_ENOMEM) rt_seterr(err, errlen, "out of memory");
     for (size_t s = 0; s < ns; s++) {
         free(sd[s].ydb);
         vb_free(&vb[s]);

@@ -86,23 +86,33 @@ static struct {
     int nw, nready;
     unsigned char *font_data;
     size_t font_len;
-} G = {.mu = PTHREAD_MUTEX_INITIALIZER, .cv = PTHREAD_COND_INITIALIZER,
+} G = {.mu = PTHREAD_MUTEX_INITIALIZER,
+       .cv = PTHREAD_COND_INITIALIZER,
        .ready_cv = PTHREAD_COND_INITIALIZER};
 
 const char *render_strerror(render_status st) {
     switch (st) {
-    case RENDER_OK: return "ok";
-    case RENDER_EINVAL: return "invalid plot specification";
-    case RENDER_ENOMEM: return "out of memory";
-    case RENDER_EGL: return "OpenGL (OSMesa) failure";
-    case RENDER_EFONT: return "font could not be loaded";
-    case RENDER_EPNG: return "PNG encoding failed";
-    case RENDER_ESHUTDOWN: return "renderer is shutting down";
+    case RENDER_OK:
+        return "ok";
+    case RENDER_EINVAL:
+        return "invalid plot specification";
+    case RENDER_ENOMEM:
+        return "out of memory";
+    case RENDER_EGL:
+        return "OpenGL (OSMesa) failure";
+    case RENDER_EFONT:
+        return "font could not be loaded";
+    case RENDER_EPNG:
+        return "PNG encoding failed";
+    case RENDER_ESHUTDOWN:
+        return "renderer is shutting down";
     }
     return "unknown render status";
 }
 
-void render_free(unsigned char *png) { free(png); }
+void render_free(unsigned char *png) {
+    free(png);
+}
 
 /* ---- per-thread work */
 
@@ -136,12 +146,9 @@ static render_status gl_open(worker *wk) {
 }
 
 static void gl_close(worker *wk) {
-    if (!wk->ctx)
-        return;
-    if (wk->fbo)
-        glDeleteFramebuffers(1, &wk->fbo);
-    if (wk->rb)
-        glDeleteRenderbuffers(1, &wk->rb);
+    if (!wk->ctx) return;
+    if (wk->fbo) glDeleteFramebuffers(1, &wk->fbo);
+    if (wk->rb) glDeleteRenderbuffers(1, &wk->rb);
     wk->fbo = wk->rb = 0;
     wk->rb_w = wk->rb_h = 0;
     OSMesaMakeCurrent(NULL, NULL, 0, 0, 0);
@@ -153,15 +160,15 @@ static void gl_close(worker *wk) {
  * large reallocations over a thread's life (each freed one may stay in glibc's arenas). */
 static int round_up(int v, int max) {
     int r = 256;
-    while (r < v && r < max) r *= 2;
+    while (r < v && r < max)
+        r *= 2;
     return r < max ? r : max;
 }
 
 /* Makes the renderbuffer at least w x h (grown only; its old storage is freed) and checks
  * the framebuffer is complete. */
 static render_status gl_size(worker *wk, int w, int h, char *err, size_t errlen) {
-    if (wk->rb_w >= w && wk->rb_h >= h)
-        return RENDER_OK;
+    if (wk->rb_w >= w && wk->rb_h >= h) return RENDER_OK;
     int nw = round_up(w > wk->rb_w ? w : wk->rb_w, RENDER_WIDTH_MAX);
     int nh = round_up(h > wk->rb_h ? h : wk->rb_h, RENDER_HEIGHT_MAX);
     wk->rb_w = wk->rb_h = 0;
@@ -189,13 +196,10 @@ static render_status gl_size(worker *wk, int w, int h, char *err, size_t errlen)
 /* Room for a w x h frame (4 bytes a pixel) in wk->frame, grown like the renderbuffer. */
 static int frame_room(worker *wk, int w, int h) {
     size_t need = (size_t)w * (size_t)h * 4;
-    if (wk->frame_cap >= need)
-        return 0;
+    if (wk->frame_cap >= need) return 0;
     size_t cap = (size_t)round_up(w, RENDER_WIDTH_MAX) * (size_t)round_up(h, RENDER_HEIGHT_MAX) * 4;
-    if (cap < wk->frame_cap)
-        cap = wk->frame_cap;
-    if (cap < need)
-        cap = need;
+    if (cap < wk->frame_cap) cap = wk->frame_cap;
+    if (cap < need) cap = need;
     free(wk->frame);
     wk->frame = malloc(cap);
     wk->frame_cap = wk->frame ? cap : 0;
@@ -208,21 +212,18 @@ static void worker_setup(worker *wk) {
         wk->init_st = RENDER_EFONT;
         return;
     }
-    if ((wk->init_st = gl_open(wk)) != RENDER_OK)
-        return;
+    if ((wk->init_st = gl_open(wk)) != RENDER_OK) return;
     /* Warm-up: llvmpipe compiles a shader variant per GL state on first use (~20-30 ms
      * each), so draw one small plot using every state a real plot uses (grid, dashed
      * markers, smooth lines, points, legend box) before taking requests. */
     static const double wx[4] = {0, 1, 2, 4}, wy[4] = {0, 1, NAN, 3};
     static const render_series ws = {wx, wy, 4, "w", {0, 70, 220}};
     static const render_marker wm = {1.5, "m"};
-    static const render_spec spec = {.title = "w", .series = &ws, .nseries = 1,
-                                     .markers = &wm, .nmarkers = 1};
+    static const render_spec spec = {
+        .title = "w", .series = &ws, .nseries = 1, .markers = &wm, .nmarkers = 1};
     const int w = RENDER_WIDTH_MIN, h = RENDER_HEIGHT_MIN;
-    if (frame_room(wk, w, h) ||
-        gl_size(wk, w, h, wk->init_err, sizeof wk->init_err) != RENDER_OK ||
-        rp_draw(wk->font, &spec, w, h, wk->frame, wk->init_err, sizeof wk->init_err) !=
-            RENDER_OK) {
+    if (frame_room(wk, w, h) || gl_size(wk, w, h, wk->init_err, sizeof wk->init_err) != RENDER_OK ||
+        rp_draw(wk->font, &spec, w, h, wk->frame, wk->init_err, sizeof wk->init_err) != RENDER_OK) {
         wk->init_st = RENDER_EGL;
         if (!wk->init_err[0])
             snprintf(wk->init_err, sizeof wk->init_err, "OSMesa warm-up render failed");
@@ -262,8 +263,7 @@ static render_status encode_png(worker *wk, int w, int h, req *r) {
         if (wk->pngbuf && png_image_write_to_memory(&img, wk->pngbuf, &len, 0, wk->frame,
                                                     -(png_int_32)(w * 3), NULL)) {
             r->png = malloc(len);
-            if (!r->png)
-                return RENDER_ENOMEM;
+            if (!r->png) return RENDER_ENOMEM;
             memcpy(r->png, wk->pngbuf, len);
             r->len = len;
             return RENDER_OK;
@@ -278,8 +278,7 @@ static render_status encode_png(worker *wk, int w, int h, req *r) {
         free(wk->pngbuf);
         wk->pngbuf = malloc(cap);
         wk->pngbuf_cap = wk->pngbuf ? cap : 0;
-        if (!wk->pngbuf)
-            return RENDER_ENOMEM;
+        if (!wk->pngbuf) return RENDER_ENOMEM;
     }
     rt_seterr(r->err, r->errlen, "libpng: the PNG did not fit its measured size");
     return RENDER_EPNG;
@@ -302,14 +301,11 @@ static render_status do_render(worker *wk, req *r) {
         return RENDER_ENOMEM;
     }
     render_status st = gl_size(wk, r->w, r->h, r->err, r->errlen);
-    if (st == RENDER_OK)
-        st = rp_draw(wk->font, r->spec, r->w, r->h, wk->frame, r->err, r->errlen);
-    if (st == RENDER_OK)
-        st = encode_png(wk, r->w, r->h, r);
+    if (st == RENDER_OK) st = rp_draw(wk->font, r->spec, r->w, r->h, wk->frame, r->err, r->errlen);
+    if (st == RENDER_OK) st = encode_png(wk, r->w, r->h, r);
     if (st == RENDER_ENOMEM && r->err && r->errlen && !r->err[0])
         rt_seterr(r->err, r->errlen, "out of memory");
-    if (st == RENDER_EGL)
-        gl_close(wk); /* rebuilt on the next request */
+    if (st == RENDER_EGL) gl_close(wk); /* rebuilt on the next request */
     return st;
 }
 
@@ -323,11 +319,9 @@ static void *worker_main(void *arg) {
         while (!G.head && !G.stopping)
             pthread_cond_wait(&G.cv, &G.mu);
         req *r = G.head;
-        if (!r)
-            break; /* stopping and nothing left */
+        if (!r) break; /* stopping and nothing left */
         G.head = r->next;
-        if (!G.head)
-            G.tail = NULL;
+        if (!G.head) G.tail = NULL;
         pthread_mutex_unlock(&G.mu);
         render_status st = do_render(wk, r);
         pthread_mutex_lock(&G.mu);
@@ -350,8 +344,7 @@ static render_status start_locked(const render_config *cfg, char *err, size_t er
         long c = sysconf(_SC_NPROCESSORS_ONLN);
         n = c < 1 ? 1 : c > 4 ? 4 : (int)c;
     }
-    if (n > MAX_THREADS)
-        n = MAX_THREADS;
+    if (n > MAX_THREADS) n = MAX_THREADS;
     FILE *fp = fopen(path, "rb");
     if (!fp) {
         rt_seterr(err, errlen, "cannot open font %s", path);
@@ -374,8 +367,7 @@ static render_status start_locked(const render_config *cfg, char *err, size_t er
         }
         size_t got = fread(data + len, 1, cap - len, fp);
         len += got;
-        if (got == 0)
-            break;
+        if (got == 0) break;
     }
     int rerr = ferror(fp);
     fclose(fp);
@@ -397,8 +389,7 @@ static render_status start_locked(const render_config *cfg, char *err, size_t er
     G.nready = 0;
     for (int i = 0; i < n; i++) {
         G.w[i].index = i;
-        if (pthread_create(&G.w[i].th, NULL, worker_main, &G.w[i]) != 0)
-            break;
+        if (pthread_create(&G.w[i].th, NULL, worker_main, &G.w[i]) != 0) break;
         G.nw++;
     }
     if (G.nw == 0) {
@@ -428,8 +419,7 @@ render_status render_init(const render_config *cfg, char *err, size_t errlen) {
             pthread_cond_wait(&G.ready_cv, &G.mu);
         int ok = 0;
         for (int i = 0; i < G.nw; i++)
-            if (G.w[i].init_st == RENDER_OK)
-                ok = 1;
+            if (G.w[i].init_st == RENDER_OK) ok = 1;
         if (!ok) {
             st = G.w[0].init_st;
             rt_seterr(err, errlen, "%s", G.w[0].init_err);
@@ -437,8 +427,7 @@ render_status render_init(const render_config *cfg, char *err, size_t errlen) {
     }
     int started = st != RENDER_OK && G.running;
     pthread_mutex_unlock(&G.mu);
-    if (started)
-        stop_pool();
+    if (started) stop_pool();
     return st;
 }
 
@@ -483,8 +472,7 @@ static render_status validate(const render_spec *s, int *w, int *h, char *err, s
     *w = s->width ? s->width : RENDER_DEFAULT_WIDTH;
     *h = s->height ? s->height : RENDER_DEFAULT_HEIGHT;
     if (*w < RENDER_WIDTH_MIN || *w > RENDER_WIDTH_MAX) {
-        rt_seterr(err, errlen, "width %d outside %d..%d", *w, RENDER_WIDTH_MIN,
-                  RENDER_WIDTH_MAX);
+        rt_seterr(err, errlen, "width %d outside %d..%d", *w, RENDER_WIDTH_MIN, RENDER_WIDTH_MAX);
         return RENDER_EINVAL;
     }
     if (*h < RENDER_HEIGHT_MIN || *h > RENDER_HEIGHT_MAX) {
@@ -501,8 +489,8 @@ static render_status validate(const render_spec *s, int *w, int *h, char *err, s
         return RENDER_EINVAL;
     }
     if (s->nseries > RENDER_MAX_SERIES || (s->nseries && !s->series)) {
-        rt_seterr(err, errlen, "%zu series (at most %d, and series must not be NULL)",
-                  s->nseries, RENDER_MAX_SERIES);
+        rt_seterr(err, errlen, "%zu series (at most %d, and series must not be NULL)", s->nseries,
+                  RENDER_MAX_SERIES);
         return RENDER_EINVAL;
     }
     for (size_t i = 0; i < s->nseries; i++)
@@ -511,13 +499,13 @@ static render_status validate(const render_spec *s, int *w, int *h, char *err, s
             return RENDER_EINVAL;
         }
     if (s->has_x_range && bad_range(s->x_from, s->x_to)) {
-        rt_seterr(err, errlen, "x range %g..%g is not finite and increasing (span included)", s->x_from,
-                  s->x_to);
+        rt_seterr(err, errlen, "x range %g..%g is not finite and increasing (span included)",
+                  s->x_from, s->x_to);
         return RENDER_EINVAL;
     }
     if (s->has_y_range && bad_range(s->y_min, s->y_max)) {
-        rt_seterr(err, errlen, "y range %g..%g is not finite and increasing (span included)", s->y_min,
-                  s->y_max);
+        rt_seterr(err, errlen, "y range %g..%g is not finite and increasing (span included)",
+                  s->y_min, s->y_max);
         return RENDER_EINVAL;
     }
     if (s->nmarkers > RENDER_MAX_MARKERS || (s->nmarkers && !s->markers)) {
@@ -534,12 +522,9 @@ static render_status validate(const render_spec *s, int *w, int *h, char *err, s
 
 render_status render_plot(const render_spec *spec, unsigned char **png, size_t *len, char *err,
                           size_t errlen) {
-    if (err && errlen)
-        err[0] = 0;
-    if (png)
-        *png = NULL;
-    if (len)
-        *len = 0;
+    if (err && errlen) err[0] = 0;
+    if (png) *png = NULL;
+    if (len) *len = 0;
     if (!spec || !png || !len) {
         rt_seterr(err, errlen, "spec, png and len must not be NULL");
         return RENDER_EINVAL;
@@ -547,8 +532,7 @@ render_status render_plot(const render_spec *spec, unsigned char **png, size_t *
     req r;
     memset(&r, 0, sizeof r);
     render_status st = validate(spec, &r.w, &r.h, err, errlen);
-    if (st != RENDER_OK)
-        return st;
+    if (st != RENDER_OK) return st;
     r.spec = spec;
     r.err = err;
     r.errlen = errlen;
@@ -579,8 +563,7 @@ render_status render_plot(const render_spec *spec, unsigned char **png, size_t *
         *len = r.len;
     } else {
         free(r.png);
-        if (err && errlen && !err[0])
-            rt_seterr(err, errlen, "%s", render_strerror(st));
+        if (err && errlen && !err[0]) rt_seterr(err, errlen, "%s", render_strerror(st));
     }
     return st;
 }

@@ -82,12 +82,12 @@ typedef struct {
     const char *x_title; /* with unit, e.g. "Time [s]"; NULL: "Time [s]" / "Frequency [Hz]" */
     const char *y_title; /* with unit; NULL: "Amplitude" (+ " [dB]" on a dB scale) */
     render_scale scale;
-    int y_is_db;     /* RENDER_SCALE_DB only: 1 = y already in dB, 0 = convert */
-    double db_range; /* dB scale, auto y range: show at most this many dB below the top
-                        (0: 120 dB) */
+    int y_is_db;       /* RENDER_SCALE_DB only: 1 = y already in dB, 0 = convert */
+    double db_range;   /* dB scale, auto y range: show at most this many dB below the top
+                          (0: 120 dB) */
     int width, height; /* pixels; 0 = default; must lie within the RENDER_*_MIN/MAX bounds */
     const render_series *series;
-    size_t nseries; /* 0..RENDER_MAX_SERIES; 2 for a healthy/defective comparison */
+    size_t nseries;  /* 0..RENDER_MAX_SERIES; 2 for a healthy/defective comparison */
     int has_x_range; /* 1: show x_from..x_to (seconds or Hz) instead of the data's extent */
     double x_from, x_to;
     int has_y_range; /* 1: show y_min..y_max (in dB on a dB scale) exactly */
@@ -134,8 +134,7 @@ int render_cache_get(const char *key, unsigned char **png, size_t *len);
 void render_cache_set_limits(size_t max_bytes, size_t max_entries);
 
 /* Current content and hit/miss counters (any pointer may be NULL). */
-void render_cache_stats(size_t *entries, size_t *bytes, unsigned long *hits,
-                        unsigned long *misses);
+void render_cache_stats(size_t *entries, size_t *bytes, unsigned long *hits, unsigned long *misses);
 
 /* Drops every entry (counters are kept). */
 void render_cache_clear(void);

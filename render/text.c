@@ -42,8 +42,7 @@ struct rt_font {
 };
 
 void rt_seterr(char *err, size_t errlen, const char *fmt, ...) {
-    if (!err || errlen == 0)
-        return;
+    if (!err || errlen == 0) return;
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(err, errlen, fmt, ap);
@@ -71,8 +70,7 @@ rt_font *rt_font_open(const unsigned char *data, size_t len, char *err, size_t e
 }
 
 static void size_free(rt_size *s) {
-    if (!s)
-        return;
+    if (!s) return;
     for (int i = 0; i < 128; i++)
         free(s->ascii[i].bm);
     for (size_t i = 0; i < s->nextra; i++)
@@ -82,8 +80,7 @@ static void size_free(rt_size *s) {
 }
 
 void rt_font_close(rt_font *f) {
-    if (!f)
-        return;
+    if (!f) return;
     for (int i = 0; i <= RT_PX_MAX; i++)
         size_free(f->sizes[i]);
     FT_Done_Face(f->face);
@@ -91,7 +88,9 @@ void rt_font_close(rt_font *f) {
     free(f);
 }
 
-static int clamp_px(int px) { return px < RT_PX_MIN ? RT_PX_MIN : px > RT_PX_MAX ? RT_PX_MAX : px; }
+static int clamp_px(int px) {
+    return px < RT_PX_MIN ? RT_PX_MIN : px > RT_PX_MAX ? RT_PX_MAX : px;
+}
 
 static void set_px(rt_font *f, int px) {
     if (f->cur_px != px) {
@@ -102,11 +101,9 @@ static void set_px(rt_font *f, int px) {
 
 static rt_size *get_size(rt_font *f, int px) {
     rt_size *s = f->sizes[px];
-    if (s)
-        return s;
+    if (s) return s;
     s = calloc(1, sizeof *s);
-    if (!s)
-        return NULL;
+    if (!s) return NULL;
     set_px(f, px);
     s->ascent = (int)((f->face->size->metrics.ascender + 63) >> 6);
     s->descent = (int)((-f->face->size->metrics.descender + 63) >> 6);
@@ -124,8 +121,7 @@ static void load_glyph(rt_font *f, int px, rt_glyph *g) {
     g->left = sl->bitmap_left;
     g->top = sl->bitmap_top;
     FT_Bitmap *b = &sl->bitmap;
-    if (b->pixel_mode != FT_PIXEL_MODE_GRAY || b->width == 0 || b->rows == 0)
-        return;
+    if (b->pixel_mode != FT_PIXEL_MODE_GRAY || b->width == 0 || b->rows == 0) return;
     g->w = (int)b->width;
     g->h = (int)b->rows;
     g->bm = malloc((size_t)g->w * (size_t)g->h);
@@ -134,28 +130,24 @@ static void load_glyph(rt_font *f, int px, rt_glyph *g) {
         return;
     }
     for (int r = 0; r < g->h; r++)
-        memcpy(g->bm + (size_t)r * (size_t)g->w, b->buffer + (ptrdiff_t)r * b->pitch,
-               (size_t)g->w);
+        memcpy(g->bm + (size_t)r * (size_t)g->w, b->buffer + (ptrdiff_t)r * b->pitch, (size_t)g->w);
 }
 
 static const rt_glyph *get_glyph(rt_font *f, int px, uint32_t cp) {
     static const rt_glyph empty = {0};
     rt_size *s = get_size(f, px);
-    if (!s)
-        return &empty;
+    if (!s) return &empty;
     rt_glyph *g = NULL;
     if (cp < 128) {
         g = &s->ascii[cp];
         g->cp = cp;
     } else {
         for (size_t i = 0; i < s->nextra; i++)
-            if (s->extra[i].cp == cp)
-                return &s->extra[i];
+            if (s->extra[i].cp == cp) return &s->extra[i];
         if (s->nextra == s->capextra) {
             size_t cap = s->capextra ? 2 * s->capextra : 16;
             rt_glyph *n = realloc(s->extra, cap * sizeof *n);
-            if (!n)
-                return &empty;
+            if (!n) return &empty;
             s->extra = n;
             s->capextra = cap;
         }
@@ -163,8 +155,7 @@ static const rt_glyph *get_glyph(rt_font *f, int px, uint32_t cp) {
         memset(g, 0, sizeof *g);
         g->cp = cp;
     }
-    if (!g->loaded)
-        load_glyph(f, px, g);
+    if (!g->loaded) load_glyph(f, px, g);
     return g;
 }
 
@@ -172,7 +163,11 @@ static const rt_glyph *get_glyph(rt_font *f, int px, uint32_t cp) {
 static uint32_t utf8_next(const char **ps) {
     const unsigned char *s = (const unsigned char *)*ps;
     uint32_t c = s[0];
-    int n = c < 0x80 ? 0 : (c & 0xE0) == 0xC0 ? 1 : (c & 0xF0) == 0xE0 ? 2 : (c & 0xF8) == 0xF0 ? 3 : -1;
+    int n = c < 0x80             ? 0
+            : (c & 0xE0) == 0xC0 ? 1
+            : (c & 0xF0) == 0xE0 ? 2
+            : (c & 0xF8) == 0xF0 ? 3
+                                 : -1;
     if (n < 0) {
         *ps += 1;
         return 0xFFFD;
@@ -208,8 +203,7 @@ int rt_text_width(rt_font *f, int px, const char *s) {
 }
 
 static void blend(unsigned char *rgba, int w, int h, int x, int y, unsigned a, render_rgb c) {
-    if (x < 0 || y < 0 || x >= w || y >= h || a == 0)
-        return;
+    if (x < 0 || y < 0 || x >= w || y >= h || a == 0) return;
     unsigned char *p = rgba + ((size_t)(h - 1 - y) * (size_t)w + (size_t)x) * 4;
     unsigned inv = 255 - a;
     p[0] = (unsigned char)((c.r * a + p[0] * inv + 127) / 255);
@@ -226,8 +220,7 @@ void rt_text_draw(rt_font *f, int px, const char *s, unsigned char *rgba, int w,
         for (int r = 0; r < g->h; r++)
             for (int c = 0; c < g->w; c++) {
                 unsigned a = g->bm[(size_t)r * (size_t)g->w + (size_t)c];
-                if (!a)
-                    continue;
+                if (!a) continue;
                 if (rotate)
                     blend(rgba, w, h, x - g->top + r, y - (pen + g->left + c), a, rgb);
                 else

@@ -9,13 +9,19 @@ static const struct {
     int (*fn)(int, char **);
     const char *help;
 } commands[] = {
-    {"run", cmd_run, "run JOB.json|- --out DIR [--scenario NAME]   simulate, write signals and spectra"},
-    {"modal", cmd_modal, "modal [JOB.json] [--json]                     damped natural frequencies"},
+    {"run", cmd_run,
+     "run JOB.json|- --out DIR [--scenario NAME]   simulate, write signals and spectra"},
+    {"modal", cmd_modal,
+     "modal [JOB.json] [--json]                     damped natural frequencies"},
     {"serve", cmd_serve, "serve [--listen ADDR:PORT] [--db PATH] ...    the HTTP service"},
-    {"params", cmd_params, "params                                        the parameter table (Markdown)"},
-    {"plot", cmd_plot, "plot DIR SIGNAL --out FILE.png|- [...]         render a PNG from a run folder"},
-    {"study", cmd_study, "study STUDY.json --out DIR [--threads N]       a study: table, ranking, plots"},
-    {"diagnose", cmd_diagnose, "diagnose DIR [--compare BASE_DIR] [--json]   TSA indicators, ranking"},
+    {"params", cmd_params,
+     "params                                        the parameter table (Markdown)"},
+    {"plot", cmd_plot,
+     "plot DIR SIGNAL --out FILE.png|- [...]         render a PNG from a run folder"},
+    {"study", cmd_study,
+     "study STUDY.json --out DIR [--threads N]       a study: table, ranking, plots"},
+    {"diagnose", cmd_diagnose,
+     "diagnose DIR [--compare BASE_DIR] [--json]   TSA indicators, ranking"},
 };
 
 static void usage(FILE *f) {

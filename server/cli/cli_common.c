@@ -8,8 +8,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 #include <sys/random.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 /* Reads fd (closed here unless 0) to its end, at most max bytes; name for the messages. */
@@ -68,8 +68,10 @@ char *cli_read_run_file(const char *prog, const char *path, size_t max, size_t *
     const char *what = "";
     int fd = jp_open_regular(path, &what);
     if (fd == -2)
-        fprintf(stderr, "%s: %s is %s, not a regular file: a run folder holds plain files "
-                "only; nothing was read from it\n", prog, path, what);
+        fprintf(stderr,
+                "%s: %s is %s, not a regular file: a run folder holds plain files "
+                "only; nothing was read from it\n",
+                prog, path, what);
     else if (fd < 0)
         fprintf(stderr, "%s: cannot open %s: %s\n", prog, path, strerror(errno));
     return fd < 0 ? NULL : read_fd(prog, fd, path, max, len);
@@ -83,8 +85,7 @@ void cli_print_errors(const char *prog, const api_errors *errs) {
     if (errs->dropped) fprintf(stderr, "  ... and %zu more\n", errs->dropped);
 }
 
-int cli_load_request(const char *prog, const char *path, const char *scenario,
-                     api_request **out) {
+int cli_load_request(const char *prog, const char *path, const char *scenario, api_request **out) {
     *out = NULL;
     size_t len = 2;
     char *text = path ? cli_read_file(prog, path, CLI_MAX_JOB, &len) : strdup("{}");
@@ -93,7 +94,8 @@ int cli_load_request(const char *prog, const char *path, const char *scenario,
     api_errors *errs = malloc(sizeof *errs);
     api_parse_opts po = {scenario, 1};
     int st = 1;
-    if (!req || !errs) fprintf(stderr, "%s: out of memory\n", prog);
+    if (!req || !errs)
+        fprintf(stderr, "%s: out of memory\n", prog);
     else if (api_request_parse_opts(text, len, &po, req, errs)) {
         cli_print_errors(prog, errs);
         st = 2;
@@ -153,8 +155,7 @@ void cli_guard_begin(cli_guard *g) {
     atomic_store(&guard_got, 0);
     for (int i = 0; i < 3; i++) {
         g->caught[i] = 0;
-        if (sigaction(guard_sigs[i], NULL, &g->old[i]) || g->old[i].sa_handler != SIG_DFL)
-            continue;
+        if (sigaction(guard_sigs[i], NULL, &g->old[i]) || g->old[i].sa_handler != SIG_DFL) continue;
         struct sigaction sa;
         memset(&sa, 0, sizeof sa);
         sa.sa_handler = guard_handler;
@@ -181,11 +182,13 @@ void cli_random_name(const char *prefix, char *name, size_t cap) {
     unsigned char rnd[6];
     if (getrandom(rnd, sizeof rnd, 0) != (ssize_t)sizeof rnd) {
         unsigned long x = (unsigned long)getpid() * 2654435761u ^ (unsigned long)rand();
-        for (size_t i = 0; i < sizeof rnd; i++, x >>= 5) rnd[i] = (unsigned char)(x ^ (unsigned)rand());
+        for (size_t i = 0; i < sizeof rnd; i++, x >>= 5)
+            rnd[i] = (unsigned char)(x ^ (unsigned)rand());
     }
     int l = snprintf(name, cap, "%s", prefix);
     if (l < 0) l = 0;
-    for (size_t i = 0; i < sizeof rnd && (size_t)l + 1 < cap; i++) name[l++] = abc[rnd[i] % 62];
+    for (size_t i = 0; i < sizeof rnd && (size_t)l + 1 < cap; i++)
+        name[l++] = abc[rnd[i] % 62];
     name[(size_t)l < cap ? (size_t)l : cap - 1] = '\0';
 }
 
@@ -208,9 +211,12 @@ float *cli_read_record(const char *prog, const char *dir, const char *name, size
         return NULL;
     }
     if (why || k != n) {
-        if (why) fprintf(stderr, "%s: %s: line %zu: %s\n", prog, path, line, why);
-        else fprintf(stderr, "%s: %s: expected %zu samples (summary.samples of job.json), read %zu\n",
-                     prog, path, n, k);
+        if (why)
+            fprintf(stderr, "%s: %s: line %zu: %s\n", prog, path, line, why);
+        else
+            fprintf(stderr,
+                    "%s: %s: expected %zu samples (summary.samples of job.json), read %zu\n", prog,
+                    path, n, k);
         free(data);
         return NULL;
     }
@@ -224,8 +230,10 @@ int cli_png_plan(const char *prog, const char *out, cli_png_target *pp) {
     memset(pp, 0, sizeof *pp);
     if (!strcmp(out, "-")) {
         if (isatty(1)) {
-            fprintf(stderr, "%s: --out -: standard output is a terminal; redirect it to a file "
-                    "or a pipe\n", prog);
+            fprintf(stderr,
+                    "%s: --out -: standard output is a terminal; redirect it to a file "
+                    "or a pipe\n",
+                    prog);
             return 2;
         }
         pp->way = CLI_PNG_STDOUT;
@@ -234,20 +242,25 @@ int cli_png_plan(const char *prog, const char *out, cli_png_target *pp) {
     size_t ol = strlen(out);
     if (!ol || ol >= PATH_MAX || out[ol - 1] == '/') {
         fprintf(stderr, "%s: --out %s: %s\n", prog, out,
-                ol >= PATH_MAX ? "the path is too long" : !ol ? "empty" : "names a folder, not a file");
+                ol >= PATH_MAX ? "the path is too long"
+                : !ol          ? "empty"
+                               : "names a folder, not a file");
         return 2;
     }
     const char *sl = strrchr(out, '/');
     const char *base = sl ? sl + 1 : out;
     if (strlen(base) > NAME_MAX) {
-        fprintf(stderr, "%s: --out: the file name is %zu bytes long; a name has at most %d\n",
-                prog, strlen(base), NAME_MAX);
+        fprintf(stderr, "%s: --out: the file name is %zu bytes long; a name has at most %d\n", prog,
+                strlen(base), NAME_MAX);
         return 2;
     }
     snprintf(pp->base, sizeof pp->base, "%s", base);
-    if (!sl) snprintf(pp->dir, sizeof pp->dir, ".");
-    else if (sl == out) snprintf(pp->dir, sizeof pp->dir, "/");
-    else snprintf(pp->dir, sizeof pp->dir, "%.*s", (int)(sl - out), out);
+    if (!sl)
+        snprintf(pp->dir, sizeof pp->dir, ".");
+    else if (sl == out)
+        snprintf(pp->dir, sizeof pp->dir, "/");
+    else
+        snprintf(pp->dir, sizeof pp->dir, "%.*s", (int)(sl - out), out);
     struct stat st;
     if (lstat(out, &st)) {
         int err = errno;
@@ -262,8 +275,8 @@ int cli_png_plan(const char *prog, const char *out, cli_png_target *pp) {
             return 2;
         }
         if (access(pp->dir, W_OK | X_OK)) {
-            fprintf(stderr, "%s: cannot create %s: cannot write into %s: %s\n", prog, out,
-                    pp->dir, strerror(errno));
+            fprintf(stderr, "%s: cannot create %s: cannot write into %s: %s\n", prog, out, pp->dir,
+                    strerror(errno));
             return 2;
         }
         pp->way = CLI_PNG_NEW;
@@ -274,8 +287,10 @@ int cli_png_plan(const char *prog, const char *out, cli_png_target *pp) {
         ssize_t tl = readlink(out, target, sizeof target - 1);
         target[tl > 0 ? tl : 0] = '\0';
         if (stat(out, &st)) {
-            fprintf(stderr, "%s: %s is a symbolic link to %s, which is missing: nothing was "
-                    "written\n", prog, out, target);
+            fprintf(stderr,
+                    "%s: %s is a symbolic link to %s, which is missing: nothing was "
+                    "written\n",
+                    prog, out, target);
             return 2;
         }
         pp->follow = 1;
@@ -294,10 +309,10 @@ int cli_png_plan(const char *prog, const char *out, cli_png_target *pp) {
         return 2;
     }
     pp->st = st;
-    pp->way = S_ISREG(st.st_mode) && !pp->follow && st.st_nlink == 1 &&
-                      !access(pp->dir, W_OK | X_OK)
-                  ? CLI_PNG_REPLACE
-                  : CLI_PNG_IN_PLACE;
+    pp->way =
+        S_ISREG(st.st_mode) && !pp->follow && st.st_nlink == 1 && !access(pp->dir, W_OK | X_OK)
+            ? CLI_PNG_REPLACE
+            : CLI_PNG_IN_PLACE;
     return 0;
 }
 
@@ -364,12 +379,15 @@ int cli_png_write(const char *prog, const char *out, cli_png_target *pp, const u
         int r = renameat2(pfd, tmp, pfd, pp->base, pp->way == CLI_PNG_NEW ? RENAME_NOREPLACE : 0);
         if (r && pp->way == CLI_PNG_NEW && (errno == EINVAL || errno == ENOSYS)) {
             struct stat st;
-            if (fstatat(pfd, pp->base, &st, AT_SYMLINK_NOFOLLOW)) r = renameat(pfd, tmp, pfd, pp->base);
-            else errno = EEXIST;
+            if (fstatat(pfd, pp->base, &st, AT_SYMLINK_NOFOLLOW))
+                r = renameat(pfd, tmp, pfd, pp->base);
+            else
+                errno = EEXIST;
         }
         if (r) {
             fprintf(stderr, "%s: cannot %s %s: %s\n", prog,
-                    errno == EEXIST ? "create (it appeared meanwhile and was left as it is)" : "rename the new file to",
+                    errno == EEXIST ? "create (it appeared meanwhile and was left as it is)"
+                                    : "rename the new file to",
                     out, strerror(errno));
             goto out;
         }
@@ -382,14 +400,13 @@ out:
         fprintf(stderr, "%s: could not remove the temporary %s/%s: %s\n", prog, pp->dir, tmp,
                 strerror(errno));
     if (pfd >= 0) close(pfd);
-    if (rc && cli_interrupted(&g)) fprintf(stderr, "%s: interrupted: %s was not written\n", prog, out);
+    if (rc && cli_interrupted(&g))
+        fprintf(stderr, "%s: interrupted: %s was not written\n", prog, out);
     cli_guard_end(&g);
     return rc;
 }
 
-
-int cli_png_render(const char *prog, const char *out, cli_png_target *t,
-                   const render_spec *spec) {
+int cli_png_render(const char *prog, const char *out, cli_png_target *t, const render_spec *spec) {
     unsigned char *png = NULL;
     size_t len = 0;
     char err[300];

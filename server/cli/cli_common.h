@@ -4,13 +4,13 @@
 #ifndef CLI_COMMON_H
 #define CLI_COMMON_H
 #include "api.h"
-#include "rundir.h" /* jp_open_regular */
 #include "render.h"
+#include "rundir.h" /* jp_open_regular */
 #include <limits.h>
 #include <signal.h>
-#include <sys/stat.h>
-#include <stdio.h>
 #include <stddef.h>
+#include <stdio.h>
+#include <sys/stat.h>
 
 /* The largest job text a command reads: the server's request body limit (1 MiB). */
 enum { CLI_MAX_JOB = 1 << 20 };
@@ -29,8 +29,7 @@ char *cli_read_run_file(const char *prog, const char *path, size_t max, size_t *
  * file's and a job object (a run's job.json, GET /v1/jobs/{id}) standing for its input.
  * Returns 0 with *out new memory (free()); 2 for an unreadable JOB.json or an invalid job
  * (every error printed); 1 for a failure to read standard input or out of memory. */
-int cli_load_request(const char *prog, const char *path, const char *scenario,
-                     api_request **out);
+int cli_load_request(const char *prog, const char *path, const char *scenario, api_request **out);
 
 /* Prints every error of errs as "PROG: invalid job (STATUS): PATH: MESSAGE" lines. */
 void cli_print_errors(const char *prog, const api_errors *errs);
@@ -60,7 +59,7 @@ typedef struct {
     int follow;         /* CLI_PNG_IN_PLACE through a symbolic link */
     char dir[PATH_MAX]; /* the folder of the file */
     char base[NAME_MAX + 1];
-    struct stat st;     /* CLI_PNG_REPLACE, CLI_PNG_IN_PLACE: the file's */
+    struct stat st; /* CLI_PNG_REPLACE, CLI_PNG_IN_PLACE: the file's */
 } cli_png_target;
 /* Looks at --out before anything is rendered: "-" standard output (not a terminal); a new
  * name: a temporary (O_EXCL, O_NOFOLLOW) in its folder renamed to it (RENAME_NOREPLACE); a
@@ -75,8 +74,7 @@ int cli_png_write(const char *prog, const char *out, cli_png_target *t, const un
                   size_t len);
 /* Renders spec (render/) and writes the PNG as t says (cli_png_write). 0, or 1 with a
  * message. */
-int cli_png_render(const char *prog, const char *out, cli_png_target *t,
-                   const render_spec *spec);
+int cli_png_render(const char *prog, const char *out, cli_png_target *t, const render_spec *spec);
 
 /* The write phase's guard against SIGINT, SIGTERM and SIGHUP. Those at their default action
  * are caught (a handler notes the signal; any thread may take it: libraries start their own

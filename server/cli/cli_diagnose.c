@@ -28,7 +28,8 @@ typedef struct {
 
 static void run_dir_clear(run_dir *rd) {
     jp_rundir_job_clear(&rd->run);
-    for (int h = 0; h < DT_NSHAFTS; h++) free(rd->tsa[h]);
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        free(rd->tsa[h]);
     memset(rd, 0, sizeof *rd);
 }
 
@@ -93,11 +94,12 @@ static int analyse_dir(const run_dir *rd, dt_tsa_indicators *ind) {
             dt_tsa_indicators *o = &ind[sg * DT_NSHAFTS + h];
             memset(o, 0, sizeof *o);
             if (!rd->tsa[h]) {
-                snprintf(o->reason, sizeof o->reason, "no tsa/%s.csv (record shorter than two turns)",
-                         dt_shaft_name(h));
+                snprintf(o->reason, sizeof o->reason,
+                         "no tsa/%s.csv (record shorter than two turns)", dt_shaft_name(h));
                 continue;
             }
-            for (size_t k = 0; k < N; k++) s[k] = (double)rd->tsa[h][(size_t)sg * N + k];
+            for (size_t k = 0; k < N; k++)
+                s[k] = (double)rd->tsa[h][(size_t)sg * N + k];
             dt_tsa_analyse(p, s, shaft_teeth(rd, h), fe_order(rd, h), rd->run.revolutions[h], NULL,
                            NULL, NULL, NULL, o);
         }
@@ -121,8 +123,10 @@ static void diag_usage(FILE *f) {
 }
 
 static void print_value(double v, int width) {
-    if (isfinite(v)) printf(" %*.4g", width, v);
-    else printf(" %*s", width, "-");
+    if (isfinite(v))
+        printf(" %*.4g", width, v);
+    else
+        printf(" %*s", width, "-");
 }
 
 int cmd_diagnose(int argc, char **argv) {
@@ -142,7 +146,8 @@ int cmd_diagnose(int argc, char **argv) {
                 return 2;
             }
             const char *v = argv[++i];
-            if (a[2] == 'c') base = v;
+            if (a[2] == 'c')
+                base = v;
             else if ((shaft = dt_shaft_parse(v)) < 0) {
                 fprintf(stderr, "%s: --shaft must be pinion or wheel, not '%s'\n", prog, v);
                 return 2;
@@ -213,9 +218,12 @@ int cmd_diagnose(int argc, char **argv) {
             print_value(num(o, "crest"), 10);
             print_value(num(o, "env_fp"), 10);
             const double v[] = {t->fm0, t->fm4, t->m6a, t->na4, t->nb4, t->er};
-            for (int k = 0; k < 6; k++) print_value(t->ok ? v[k] : NAN, 10);
-            if (t->ok) printf(" %6d\n", t->tooth);
-            else printf(" %6s\n", "-");
+            for (int k = 0; k < 6; k++)
+                print_value(t->ok ? v[k] : NAN, 10);
+            if (t->ok)
+                printf(" %6d\n", t->tooth);
+            else
+                printf(" %6s\n", "-");
         }
         if (!rd[0].tsa[shaft]) printf("(no TSA: %s)\n", ind[shaft].reason);
         goto out;
@@ -227,7 +235,7 @@ int cmd_diagnose(int argc, char **argv) {
             goto out;
         }
         for (size_t k = 0; k < per; k++) {
-            stars[k] = dt_na4_star(&ind[k], &ind[per + k]);           /* job over base */
+            stars[k] = dt_na4_star(&ind[k], &ind[per + k]);             /* job over base */
             stars[per + k] = dt_na4_star(&ind[per + k], &ind[per + k]); /* base over itself */
         }
         const char *ids[1] = {rd[0].run.id};
@@ -247,8 +255,8 @@ int cmd_diagnose(int argc, char **argv) {
         } else {
             printf("%s against the baseline %s: the 20 largest changes\n", rd[0].run.id,
                    rd[1].run.id);
-            printf("%4s  %-16s %-7s %-10s %12s %12s %10s\n", "rank", "signal", "shaft",
-                   "indicator", "base", "value", "change dB");
+            printf("%4s  %-16s %-7s %-10s %12s %12s %10s\n", "rank", "signal", "shaft", "indicator",
+                   "base", "value", "change dB");
             int r = 0;
             const cJSON *e;
             cJSON_ArrayForEach(e, cJSON_GetObjectItemCaseSensitive(c, "ranking")) {
@@ -256,14 +264,17 @@ int cmd_diagnose(int argc, char **argv) {
                 const cJSON *shj = cJSON_GetObjectItemCaseSensitive(e, "shaft");
                 const char *in = cJSON_GetObjectItemCaseSensitive(e, "indicator")->valuestring;
                 char key[48];
-                if (cJSON_IsString(shj)) snprintf(key, sizeof key, "%s.%s", shj->valuestring, in);
-                else snprintf(key, sizeof key, "%s", in);
+                if (cJSON_IsString(shj))
+                    snprintf(key, sizeof key, "%s.%s", shj->valuestring, in);
+                else
+                    snprintf(key, sizeof key, "%s", in);
                 const cJSON *io = cJSON_GetObjectItemCaseSensitive(
-                    cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(c, "signals"), sg),
+                    cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(c, "signals"),
+                                                     sg),
                     key);
                 const cJSON *vals = cJSON_GetObjectItemCaseSensitive(io, "values");
-                printf("%4d  %-16s %-7s %-10s", ++r, sg, cJSON_IsString(shj) ? shj->valuestring : "-",
-                       in);
+                printf("%4d  %-16s %-7s %-10s", ++r, sg,
+                       cJSON_IsString(shj) ? shj->valuestring : "-", in);
                 print_value(num(io, "base"), 12);
                 print_value(cJSON_IsNumber(cJSON_GetArrayItem(vals, 0))
                                 ? cJSON_GetArrayItem(vals, 0)->valuedouble

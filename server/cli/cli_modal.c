@@ -70,7 +70,8 @@ int cmd_modal(int argc, char **argv) {
         printf("%4zu  %12.3f  %13.6f\n", i + 1, modes[i].freq_hz, modes[i].damping_ratio);
     if (n_real) {
         printf("\nreal eigenvalues (1/s):");
-        for (size_t i = n_osc; i < n_osc + n_real; i++) printf(" %.4g", modes[i].re);
+        for (size_t i = n_osc; i < n_osc + n_real; i++)
+            printf(" %.4g", modes[i].re);
         printf("\n");
     }
     return 0;

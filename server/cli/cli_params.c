@@ -22,8 +22,10 @@ int cmd_params(int argc, char **argv) {
     printf("|---|---|---|---|---|\n");
     for (size_t i = 0; i < n; i++) {
         char def[32];
-        if (isnan(t[i].def)) snprintf(def, sizeof def, "balanced");
-        else snprintf(def, sizeof def, "%g", t[i].def);
+        if (isnan(t[i].def))
+            snprintf(def, sizeof def, "balanced");
+        else
+            snprintf(def, sizeof def, "%g", t[i].def);
         printf("| `%s` | %s | %s | %c%g, %g%c | %s |\n", t[i].path, t[i].unit, def,
                t[i].min_open ? '(' : '[', t[i].min, t[i].max, t[i].max_open ? ')' : ']',
                t[i].description);

@@ -45,14 +45,13 @@
 static const char *PROG = "drivetrain plot";
 
 static void usage(FILE *f) {
-    fprintf(f,
-            "usage: drivetrain plot DIR SIGNAL --out FILE.png|- [--kind KIND] [--compare DIR2]\n"
-            "           [the options of KIND]\n"
-            "\n"
-            "Renders SIGNAL of the run folder DIR (written by drivetrain run) as a PNG, the\n"
-            "same image GET /v1/jobs/{id}/plots/SIGNAL.png serves for that job. --compare DIR2\n"
-            "overlays a second run (healthy blue, defective red). The kinds (default time)\n"
-            "and the options each draws by:\n");
+    fprintf(f, "usage: drivetrain plot DIR SIGNAL --out FILE.png|- [--kind KIND] [--compare DIR2]\n"
+               "           [the options of KIND]\n"
+               "\n"
+               "Renders SIGNAL of the run folder DIR (written by drivetrain run) as a PNG, the\n"
+               "same image GET /v1/jobs/{id}/plots/SIGNAL.png serves for that job. --compare DIR2\n"
+               "overlays a second run (healthy blue, defective red). The kinds (default time)\n"
+               "and the options each draws by:\n");
     for (int k = 0; k < SRV_PLOT_NKINDS; k++) {
         const srv_plot_kind_info *ki = &srv_plot_kinds[k];
         fprintf(f, "  %-9s %s\n           ", ki->name, ki->help);
@@ -69,13 +68,12 @@ static void usage(FILE *f) {
         }
         fputc('\n', f);
     }
-    fprintf(f,
-            "Width 200..4000, height 150..3000 pixels (default 1200 x 600).\n"
-            "--out - writes standard output; an existing file is replaced whole, a symbolic\n"
-            "link, hard-linked file or device is written in place; a folder is refused.\n"
-            "Options: -o FILE = --out FILE; --name=VALUE = --name VALUE.\n"
-            "Exit status: 0 done, 1 failure, 2 bad usage or input.\n"
-            "Signals:\n");
+    fprintf(f, "Width 200..4000, height 150..3000 pixels (default 1200 x 600).\n"
+               "--out - writes standard output; an existing file is replaced whole, a symbolic\n"
+               "link, hard-linked file or device is written in place; a folder is refused.\n"
+               "Options: -o FILE = --out FILE; --name=VALUE = --name VALUE.\n"
+               "Exit status: 0 done, 1 failure, 2 bad usage or input.\n"
+               "Signals:\n");
     cli_print_signals(f);
 }
 
@@ -94,8 +92,8 @@ static int load_job(const char *dir, run_dir *rd) {
     snprintf(path, sizeof path, "%s/job.json", dir);
     struct stat st;
     if (stat(dir, &st) || !S_ISDIR(st.st_mode)) {
-        fprintf(stderr, "%s: %s: %s\n", PROG, dir, errno && !S_ISDIR(st.st_mode) ? strerror(errno)
-                                                                               : "not a folder");
+        fprintf(stderr, "%s: %s: %s\n", PROG, dir,
+                errno && !S_ISDIR(st.st_mode) ? strerror(errno) : "not a folder");
         return 2;
     }
     size_t len;
@@ -108,8 +106,10 @@ static int load_job(const char *dir, run_dir *rd) {
     if (!ok && errs && errs->status) cli_print_errors(PROG, errs);
     free(errs);
     if (!ok) {
-        fprintf(stderr, "%s: %s is not the job.json of a drivetrain run folder (its input, "
-                "summary.samples, sample_rate and t0 are needed)\n", PROG, path);
+        fprintf(stderr,
+                "%s: %s is not the job.json of a drivetrain run folder (its input, "
+                "summary.samples, sample_rate and t0 are needed)\n",
+                PROG, path);
         return 2;
     }
     return 0;
@@ -140,16 +140,19 @@ static int load_spectrum(const char *dir, const char *name, run_dir *rd) {
 static int load_tsa(const char *dir, int shaft, run_dir *rd) {
     char err[PATH_MAX + 300];
     int rc = jp_rundir_read_tsa(dir, shaft, &rd->tsa, &rd->points, err, sizeof err);
-    if (rc < 0) fprintf(stderr, "%s: %s\n", PROG, err);
+    if (rc < 0)
+        fprintf(stderr, "%s: %s\n", PROG, err);
     else if (rc > 0)
-        fprintf(stderr, "%s: %s has no tsa/%s.csv: its record holds fewer than two turns of the "
-                "%s\n", PROG, dir, dt_shaft_name(shaft), dt_shaft_name(shaft));
+        fprintf(stderr,
+                "%s: %s has no tsa/%s.csv: its record holds fewer than two turns of the "
+                "%s\n",
+                PROG, dir, dt_shaft_name(shaft), dt_shaft_name(shaft));
     return rc ? 2 : 0;
 }
 
 /* job.json and what the kind of o reads, into pj. 0, 1 out of memory or 2 (message printed). */
-static int load_run(const char *dir, const char *name, int sig, const srv_plot_opts *o,
-                    run_dir *rd, srv_plot_job *pj) {
+static int load_run(const char *dir, const char *name, int sig, const srv_plot_opts *o, run_dir *rd,
+                    srv_plot_job *pj) {
     const srv_plot_data data = srv_plot_kinds[o->kind].data;
     int st = load_job(dir, rd);
     if (st) return st;
@@ -241,9 +244,10 @@ int cmd_plot(int argc, char **argv) {
         }
     }
     if (!dir || !name || !out) {
-        fprintf(stderr, "%s: %s\n", PROG, !dir ? "DIR, SIGNAL and --out FILE are needed"
-                                           : !name ? "SIGNAL and --out FILE are needed"
-                                                   : "--out FILE (or -) is needed");
+        fprintf(stderr, "%s: %s\n", PROG,
+                !dir    ? "DIR, SIGNAL and --out FILE are needed"
+                : !name ? "SIGNAL and --out FILE are needed"
+                        : "--out FILE (or -) is needed");
         usage(stderr);
         return 2;
     }

@@ -62,9 +62,10 @@ static const char *PROG = "drivetrain run";
 
 #define MARKER JP_RUNDIR_MARKER
 #define MARKER_LINE JP_RUNDIR_MARKER_LINE
-#define MARKER_TEXT                                                                            \
-    MARKER_LINE "\n"                                                                           \
-    "This folder was written by drivetrain run. Another run with --out here replaces it\n"    \
+#define MARKER_TEXT                                                                                \
+    MARKER_LINE                                                                                    \
+    "\n"                                                                                           \
+    "This folder was written by drivetrain run. Another run with --out here replaces it\n"         \
     "whole, as long as it holds nothing but what drivetrain run writes.\n"
 #define TMP_PREFIX ".drivetrain-run-"
 
@@ -179,11 +180,14 @@ static const char *const WHAT_TO_DO =
 static void parent_of(const char *path, char *out, size_t cap) {
     snprintf(out, cap, "%s", path);
     char *sl = strrchr(out, '/');
-    if (!sl) snprintf(out, cap, ".");
-    else if (sl == out) out[1] = '\0';
+    if (!sl)
+        snprintf(out, cap, ".");
+    else if (sl == out)
+        out[1] = '\0';
     else {
         *sl = '\0';
-        for (size_t l = strlen(out); l > 1 && out[l - 1] == '/'; l--) out[l - 1] = '\0';
+        for (size_t l = strlen(out); l > 1 && out[l - 1] == '/'; l--)
+            out[l - 1] = '\0';
     }
 }
 
@@ -218,8 +222,8 @@ static int check_makeable(const char *dir, int err) {
     }
     if (err == ENOENT || err == ENOTDIR) {
         if (access(p, W_OK)) {
-            fprintf(stderr, "%s: cannot make %s: cannot create folders in %s: %s\n", PROG, dir,
-                    p, strerror(errno));
+            fprintf(stderr, "%s: cannot make %s: cannot create folders in %s: %s\n", PROG, dir, p,
+                    strerror(errno));
             return 2;
         }
         return 0;
@@ -300,7 +304,8 @@ static int run_entry(int dfd, const char *name, int *marker, char *foreign, size
         return 0;
     }
     if (!strcmp(name, "job.json") && S_ISREG(st.st_mode)) return 1;
-    int sigs = !strcmp(name, "signals"), specs = !strcmp(name, "spectra"), tsa = !strcmp(name, "tsa");
+    int sigs = !strcmp(name, "signals"), specs = !strcmp(name, "spectra"),
+        tsa = !strcmp(name, "tsa");
     if ((sigs || specs || tsa) && S_ISDIR(st.st_mode)) {
         int fd = openat(dfd, name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
         DIR *d = fd >= 0 ? fdopendir(fd) : NULL;
@@ -314,7 +319,8 @@ static int run_entry(int dfd, const char *name, int *marker, char *foreign, size
             if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
             struct stat fs;
             if (fstatat(dirfd(d), e->d_name, &fs, AT_SYMLINK_NOFOLLOW) || !S_ISREG(fs.st_mode) ||
-                !(tsa ? is_tsa_file(e->d_name) : is_signal_file(e->d_name, sigs ? ".csv" : ".json"))) {
+                !(tsa ? is_tsa_file(e->d_name)
+                      : is_signal_file(e->d_name, sigs ? ".csv" : ".json"))) {
                 char what[NAME_MAX + 16];
                 snprintf(what, sizeof what, "%.8s/%s", name, e->d_name);
                 note_foreign(what, foreign, cap, nforeign);
@@ -346,22 +352,26 @@ static int plan_out(const char *out, out_plan *pl) {
     memset(pl, 0, sizeof *pl);
     size_t ol = strlen(out);
     if (ol >= PATH_MAX) {
-        fprintf(stderr, "%s: the --out path is %zu bytes long; a path has at most %d. %s\n",
-                PROG, ol, PATH_MAX - 1, WHAT_TO_DO);
+        fprintf(stderr, "%s: the --out path is %zu bytes long; a path has at most %d. %s\n", PROG,
+                ol, PATH_MAX - 1, WHAT_TO_DO);
         return 2;
     }
     for (const char *c = out; *c;) {
         size_t l = strcspn(c, "/");
         if (l > NAME_MAX) {
-            fprintf(stderr, "%s: a name in the --out path is %zu bytes long (\"%.40s...\"); "
-                    "a name has at most %d. %s\n", PROG, l, c, NAME_MAX, WHAT_TO_DO);
+            fprintf(stderr,
+                    "%s: a name in the --out path is %zu bytes long (\"%.40s...\"); "
+                    "a name has at most %d. %s\n",
+                    PROG, l, c, NAME_MAX, WHAT_TO_DO);
             return 2;
         }
         c += l;
-        while (*c == '/') c++;
+        while (*c == '/')
+            c++;
     }
     snprintf(pl->dir, sizeof pl->dir, "%s", out);
-    for (size_t l = strlen(pl->dir); l > 1 && pl->dir[l - 1] == '/'; l--) pl->dir[l - 1] = '\0';
+    for (size_t l = strlen(pl->dir); l > 1 && pl->dir[l - 1] == '/'; l--)
+        pl->dir[l - 1] = '\0';
     struct stat st;
     int absent = 0;
     if (lstat(pl->dir, &st)) {
@@ -399,8 +409,8 @@ static int plan_out(const char *out, out_plan *pl) {
     int marker = 0;
     char foreign[NAME_MAX + 16] = "";
     if (dfd < 0 || scan_folder(dfd, &n, &marker, foreign, sizeof foreign, &nforeign)) {
-        fprintf(stderr, "%s: cannot read the folder %s: %s. %s\n", PROG, pl->dir,
-                strerror(errno), WHAT_TO_DO);
+        fprintf(stderr, "%s: cannot read the folder %s: %s. %s\n", PROG, pl->dir, strerror(errno),
+                WHAT_TO_DO);
         if (dfd >= 0) close(dfd);
         return 2;
     }
@@ -435,8 +445,10 @@ static int plan_out(const char *out, out_plan *pl) {
         snprintf(p, sizeof p, "%s%s", pl->dir, subs[i]);
         if (access(p, F_OK)) continue;
         if (access(p, W_OK | X_OK)) {
-            fprintf(stderr, "%s: cannot replace the previous run in %s: cannot remove files "
-                    "from %s: %s. Nothing was touched.\n", PROG, pl->dir, p, strerror(errno));
+            fprintf(stderr,
+                    "%s: cannot replace the previous run in %s: cannot remove files "
+                    "from %s: %s. Nothing was touched.\n",
+                    PROG, pl->dir, p, strerror(errno));
             return 2;
         }
     }
@@ -530,25 +542,25 @@ typedef struct {
     int failed;           /* out of memory or a write failed: the writers do it all */
     size_t done;          /* rows formatted (the streamer's) */
     size_t n;
-    int tmp_dirfd;        /* where the unnamed files go (-1: texts in memory) */
-    char *tcol;           /* every t value's text, back to back */
-    size_t *toff;         /* n+1 offsets into tcol */
-    int fd[DT_NSIGNALS];  /* the unnamed files (file mode), else -1 */
-    char *chunk;          /* file mode: one chunk's text */
+    int tmp_dirfd;       /* where the unnamed files go (-1: texts in memory) */
+    char *tcol;          /* every t value's text, back to back */
+    size_t *toff;        /* n+1 offsets into tcol */
+    int fd[DT_NSIGNALS]; /* the unnamed files (file mode), else -1 */
+    char *chunk;         /* file mode: one chunk's text */
     size_t chunk_cap;
-    char *arena;          /* memory mode: the 51 texts, back to back (huge pages) */
+    char *arena; /* memory mode: the 51 texts, back to back (huge pages) */
     size_t arena_len;
     char *csv[DT_NSIGNALS];
     size_t len[DT_NSIGNALS];
     /* the write phase's FFTW plans for the record (their buffers touched and Hann windows
      * made with them), made here while the simulation runs (the planner is not thread-safe:
      * while it runs, nothing else plans) */
-    uint64_t keep;                   /* bit s: signal s is written (--signals) */
-    int nplans;                      /* the writers' spectrum plans to make */
+    uint64_t keep; /* bit s: signal s is written (--signals) */
+    int nplans;    /* the writers' spectrum plans to make */
     dt_spectrum_plan *plan[16];
     dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS]; /* the TSA's: its points per turn, foreseen */
     double f_shaft[DT_NSHAFTS];              /* the shafts' rotation frequencies */
-    api_freq_text freq; /* the spectra's freq array, the same text in all 51 */
+    api_freq_text freq;                      /* the spectra's freq array, the same text in all 51 */
 } streamer;
 
 /* The t column t0 + k/fs, each value's text back to back with offsets. 0 or -1 (memory). */
@@ -564,7 +576,8 @@ static int make_tcol(double t0, double fs, size_t n, char **tcol, size_t **toff)
     }
     (*toff)[0] = 0;
     for (size_t k = 0; k < n; k++)
-        (*toff)[k + 1] = (*toff)[k] + (size_t)api_fmt_double(*tcol + (*toff)[k], t0 + (double)k / fs);
+        (*toff)[k + 1] =
+            (*toff)[k] + (size_t)api_fmt_double(*tcol + (*toff)[k], t0 + (double)k / fs);
     return 0;
 }
 
@@ -575,8 +588,8 @@ static size_t csv_cap(const size_t *toff, size_t n) {
 }
 
 /* Appends rows [from, to) of signal s (values x) to out. Returns the new end. */
-static char *csv_rows(char *o, const char *tcol, const size_t *toff, const double *x,
-                      size_t from, size_t to) {
+static char *csv_rows(char *o, const char *tcol, const size_t *toff, const double *x, size_t from,
+                      size_t to) {
     for (size_t k = from; k < to; k++) {
         size_t tl = toff[k + 1] - toff[k];
         memcpy(o, tcol + toff[k], tl);
@@ -692,7 +705,8 @@ static int stream_prepare(streamer *st, const dt_result *res) {
 #endif
     const size_t cap = csv_cap(st->toff, st->n);
     size_t nkeep = 0;
-    for (int s = 0; s < DT_NSIGNALS; s++) nkeep += st->keep >> s & 1;
+    for (int s = 0; s < DT_NSIGNALS; s++)
+        nkeep += st->keep >> s & 1;
     st->arena_len = nkeep * cap;
     if (!(st->arena = big_alloc(st->arena_len))) return -1;
     prefault(st->arena, st->arena_len);
@@ -745,8 +759,10 @@ static void *stream_main(void *arg) {
             rows = 1;
         }
         pthread_mutex_lock(&st->mu);
-        if (bad) st->failed = 1;
-        else if (rows) st->done = to;
+        if (bad)
+            st->failed = 1;
+        else if (rows)
+            st->done = to;
         st->busy = 0;
         pthread_cond_broadcast(&st->cv);
     }
@@ -761,7 +777,8 @@ static void on_samples(const dt_result *res, size_t ready, void *ctx) {
     if (!res) {
         st->gone = 1;
         pthread_cond_broadcast(&st->cv);
-        while (st->busy) pthread_cond_wait(&st->cv, &st->mu);
+        while (st->busy)
+            pthread_cond_wait(&st->cv, &st->mu);
     } else {
         if (!st->res) advise_huge(res->data, (size_t)DT_NSIGNALS * res->n * sizeof *res->data);
         st->res = res;
@@ -783,7 +800,8 @@ static void stream_init(streamer *st, int tmp_dirfd, int nplans, uint64_t keep,
     pthread_cond_init(&st->cv, NULL);
     st->tmp_dirfd = tmp_dirfd;
     st->nplans = nplans;
-    for (int s = 0; s < DT_NSIGNALS; s++) st->fd[s] = -1;
+    for (int s = 0; s < DT_NSIGNALS; s++)
+        st->fd[s] = -1;
 }
 
 static void stream_free(streamer *st) {
@@ -795,9 +813,11 @@ static void stream_free(streamer *st) {
     free(st->chunk);
     free(st->tcol);
     free(st->toff);
-    for (int i = 0; i < st->nplans; i++) dt_spectrum_plan_free(st->plan[i]);
+    for (int i = 0; i < st->nplans; i++)
+        dt_spectrum_plan_free(st->plan[i]);
     dt_diag_plan_free(st->p_rec);
-    for (int h = 0; h < DT_NSHAFTS; h++) dt_diag_plan_free(st->p_tsa[h]);
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        dt_diag_plan_free(st->p_tsa[h]);
     api_freq_text_free(&st->freq);
     pthread_mutex_destroy(&st->mu);
     pthread_cond_destroy(&st->cv);
@@ -891,16 +911,16 @@ typedef struct {
     const size_t *toff; /* n+1 offsets into tcol */
     streamer *st;       /* the CSVs made during the simulation, or NULL */
     int dfd, sig_fd, spec_fd;
-    const char *shown;  /* DIR, for messages */
+    const char *shown; /* DIR, for messages */
     atomic_int next, failed;
     const cli_guard *guard; /* a SIGINT/SIGTERM/SIGHUP that came stops the writers */
     char sig_where[PATH_MAX + 16], spec_where[PATH_MAX + 16]; /* "DIR/signals/", for messages */
-    dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS]; /* the summary's diagnostics */
+    dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS];                  /* the summary's diagnostics */
     const api_freq_text *freq; /* the spectra's freq array (NULL: each formats its own) */
-    job_out *job;         /* TASK_SUMMARY's result */
-    uint64_t keep;        /* bit s: signal s is written (--signals) */
-    gid_t sig_gid;        /* signals/'s group when it is setgid, else -1 */
-    pthread_mutex_t lock; /* err */
+    job_out *job;              /* TASK_SUMMARY's result */
+    uint64_t keep;             /* bit s: signal s is written (--signals) */
+    gid_t sig_gid;             /* signals/'s group when it is setgid, else -1 */
+    pthread_mutex_t lock;      /* err */
     char err[PATH_MAX + 200];
 } writer;
 
@@ -1089,7 +1109,8 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
         started++;
     }
     writer_main(&args[0]); /* this thread is one of the writers */
-    for (int i = 0; i < started; i++) pthread_join(th[i], NULL);
+    for (int i = 0; i < started; i++)
+        pthread_join(th[i], NULL);
     if (atomic_load(&w.failed)) {
         if (strcmp(w.err, "interrupted")) fprintf(stderr, "%s: %s\n", PROG, w.err);
         goto out;
@@ -1098,9 +1119,11 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
 out:
     if (w.sig_fd >= 0) close(w.sig_fd);
     if (w.spec_fd >= 0) close(w.spec_fd);
-    for (int i = 0; i < nplans; i++) dt_spectrum_plan_free(args[i].plan);
+    for (int i = 0; i < nplans; i++)
+        dt_spectrum_plan_free(args[i].plan);
     dt_diag_plan_free(w.p_rec);
-    for (int h = 0; h < DT_NSHAFTS; h++) dt_diag_plan_free(w.p_tsa[h]);
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        dt_diag_plan_free(w.p_tsa[h]);
     api_freq_text_free(&fq);
     pthread_mutex_destroy(&w.lock);
     free(tcol);
@@ -1212,8 +1235,8 @@ static const char *sig_name(int s) {
 /* The write phase: everything from making DIR's parents to putting the run in place, with
  * the signals guarded. Returns the exit status (0, 1). */
 static int write_phase(const out_plan *pl, const api_request *req, const dt_result *res,
-                       int nthreads, uint64_t keep, const char *created_at,
-                       const char *started_at, streamer *st) {
+                       int nthreads, uint64_t keep, const char *created_at, const char *started_at,
+                       streamer *st) {
     cli_guard g;
     cli_guard_begin(&g);
     rm_report rr = {0, ""};
@@ -1227,8 +1250,7 @@ static int write_phase(const out_plan *pl, const api_request *req, const dt_resu
     const char *dir = pl->dir;
     mode_t um = umask(0);
     umask(um);
-    if (pl->kind == OUT_ABSENT &&
-        make_parents(dir, made, sizeof made / sizeof made[0], &nmade))
+    if (pl->kind == OUT_ABSENT && make_parents(dir, made, sizeof made / sizeof made[0], &nmade))
         goto fail;
     if (pl->kind == OUT_ABSENT || (pl->kind == OUT_RUN && pl->swap)) {
         pfd = open(pl->parent, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
@@ -1271,8 +1293,10 @@ static int write_phase(const out_plan *pl, const api_request *req, const dt_resu
     if (tmp[0]) {
         if (put_in_place(pfd, tmp, pl->base, pl->kind == OUT_RUN, old, sizeof old)) {
             if (errno == EEXIST || errno == ENOTEMPTY)
-                fprintf(stderr, "%s: %s appeared while this run was simulated; it was left "
-                        "as it is\n", PROG, dir);
+                fprintf(stderr,
+                        "%s: %s appeared while this run was simulated; it was left "
+                        "as it is\n",
+                        PROG, dir);
             else
                 fprintf(stderr, "%s: cannot rename the new run to %s: %s\n", PROG, dir,
                         strerror(errno));
@@ -1285,9 +1309,10 @@ static int write_phase(const out_plan *pl, const api_request *req, const dt_resu
             snprintf(shown, sizeof shown, "%s/%s", pl->parent, at);
             rm_at(pfd, at, shown, &rr);
             if (rr.failed) {
-                fprintf(stderr, "%s: the new run is in %s, but the previous one, moved to %s, "
-                        "could not be removed whole (%zu left): %s\n", PROG, dir, shown,
-                        rr.failed, rr.first);
+                fprintf(stderr,
+                        "%s: the new run is in %s, but the previous one, moved to %s, "
+                        "could not be removed whole (%zu left): %s\n",
+                        PROG, dir, shown, rr.failed, rr.first);
                 goto done;
             }
         }
@@ -1311,8 +1336,10 @@ fail:
         fprintf(stderr, "%s: could not remove what this run wrote (%zu left): %s\n", PROG,
                 rr.failed, rr.first);
     if (pl->kind == OUT_RUN && !pl->swap)
-        fprintf(stderr, "%s: the previous run in %s had been removed to make room (it could "
-                "not be renamed aside)\n", PROG, dir);
+        fprintf(stderr,
+                "%s: the previous run in %s had been removed to make room (it could "
+                "not be renamed aside)\n",
+                PROG, dir);
 done:
     job_out_free(&job);
     if (tfd >= 0) close(tfd);
@@ -1336,17 +1363,20 @@ static int parse_signals(const char *list, uint64_t *keep) {
         const size_t l = strcspn(c, ",");
         char name[96];
         if (l == 0 || l >= sizeof name) {
-            fprintf(stderr, "%s: --signals '%s': %s; give signal names separated by commas "
-                    "(drivetrain run --help lists them)\n", PROG, list,
-                    l ? "a name is too long" : "an empty name");
+            fprintf(stderr,
+                    "%s: --signals '%s': %s; give signal names separated by commas "
+                    "(drivetrain run --help lists them)\n",
+                    PROG, list, l ? "a name is too long" : "an empty name");
             return 2;
         }
         memcpy(name, c, l);
         name[l] = '\0';
         const int s = dt_signal_find(name);
         if (s < 0) {
-            fprintf(stderr, "%s: --signals: unknown signal '%s' (drivetrain run --help lists "
-                    "them)\n", PROG, name);
+            fprintf(stderr,
+                    "%s: --signals: unknown signal '%s' (drivetrain run --help lists "
+                    "them)\n",
+                    PROG, name);
             return 2;
         }
         k |= (uint64_t)1 << s;
@@ -1476,8 +1506,8 @@ int cmd_run(int argc, char **argv) {
         return 1;
     }
     double t_write = srv_monotonic(), c_write = cpu_seconds();
-    int status = write_phase(pl, req, res, nthreads, keep, created_at, started_at,
-                             streaming ? &sm : NULL);
+    int status =
+        write_phase(pl, req, res, nthreads, keep, created_at, started_at, streaming ? &sm : NULL);
     t_write = srv_monotonic() - t_write;
     c_write = cpu_seconds() - c_write; /* the writers' (the streamer has ended) */
     stream_free(&sm);

@@ -4,8 +4,9 @@
  * Validation is the service's (api_study_parse, the same job limit), every job's body is
  * made by index the same way (baseline replicates first, then the design), each job is
  * simulated and its products made as a worker makes them (jp_make, products.h: the summary
- * with its diagnostics and the indicator vector read from the JSON text the store keeps); the table, the ranking and the plots come from api_study_data and
- * study_plot.c like the routes'. So the numbers are the service's for the same study.
+ * with its diagnostics and the indicator vector read from the JSON text the store keeps); the
+ * table, the ranking and the plots come from api_study_data and study_plot.c like the routes'. So
+ * the numbers are the service's for the same study.
  *
  * Streaming (issue 20): a job's results go to disk as soon as it finishes, and what stays in
  * memory per job is its row of the table and of the ranking (api_study_data: a double per
@@ -53,14 +54,14 @@ typedef struct {
     const api_study *s;
     long long nbase, njobs;
     atomic_llong next, finished;
-    atomic_int cancel;   /* a signal came or the disk failed: stop (dt_run_hooks.cancel) */
-    atomic_int running;  /* workers not yet returned */
+    atomic_int cancel;  /* a signal came or the disk failed: stop (dt_run_hooks.cancel) */
+    atomic_int running; /* workers not yet returned */
     atomic_int io_failed;
     long long *next_dup; /* [total]: the next job of the same physics (-1: none) */
     unsigned char *dup;  /* [total]: 1 when an earlier job of the same physics computes it */
     char **error;        /* [total]: a failed job's message, else NULL */
-    int rows_fd;          /* DIR/.study-rows: the per-job records (ROW_BYTES at k * ROW_BYTES) */
-    int jobs_fd;          /* DIR/jobs */
+    int rows_fd;         /* DIR/.study-rows: the per-job records (ROW_BYTES at k * ROW_BYTES) */
+    int jobs_fd;         /* DIR/jobs */
     const char *out;
     char created_at[32];
     int quiet;
@@ -75,14 +76,17 @@ static long long index_of(const study_run *w, long long k) {
 
 static void name_of(const study_run *w, long long k, char name[40]) {
     long long idx = index_of(w, k);
-    if (idx < 0) snprintf(name, 40, "baseline-%lld", -1 - idx);
-    else snprintf(name, 40, "job-%lld", idx);
+    if (idx < 0)
+        snprintf(name, 40, "baseline-%lld", -1 - idx);
+    else
+        snprintf(name, 40, "job-%lld", idx);
 }
 
 /* Job k's request, parsed from its body: new memory (free()), NULL with err set. */
 static api_request *request_of(const study_run *w, long long k, char *err, size_t errlen) {
-    cJSON *body = index_of(w, k) >= 0 ? api_study_job_body(w->s, (size_t)index_of(w, k))
-                                      : api_study_baseline_body(w->s, (size_t)(-1 - index_of(w, k)));
+    cJSON *body = index_of(w, k) >= 0
+                      ? api_study_job_body(w->s, (size_t)index_of(w, k))
+                      : api_study_baseline_body(w->s, (size_t)(-1 - index_of(w, k)));
     char *text = body ? cJSON_PrintUnformatted(body) : NULL;
     cJSON_Delete(body);
     api_request *req = text ? malloc(sizeof *req) : NULL;
@@ -140,8 +144,8 @@ static int write_job_dir(study_run *w, long long k, const api_request *req, cons
                    0) {
         snprintf(err, sizeof err, "cannot create %s: %s", shown, strerror(errno));
     } else {
-        int fd = openat(dfd, "job.json", O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC,
-                        0644);
+        int fd =
+            openat(dfd, "job.json", O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
         size_t len = strlen(text), off = 0;
         while (fd >= 0 && off < len) {
             ssize_t r = write(fd, text + off, len - off);
@@ -153,7 +157,8 @@ static int write_job_dir(study_run *w, long long k, const api_request *req, cons
         if (fd < 0 || off < len || close(fd) != 0)
             snprintf(err, sizeof err, "cannot write %s/job.json: %s", shown,
                      strerror(fd < 0 || off < len ? e : errno));
-        else if (w->files == FILES_JSON || jp_rundir_write_tsa(dfd, shown, res, err, sizeof err) == 0)
+        else if (w->files == FILES_JSON ||
+                 jp_rundir_write_tsa(dfd, shown, res, err, sizeof err) == 0)
             ok = 1;
     }
     if (dfd >= 0) close(dfd);
@@ -176,8 +181,10 @@ enum { ROW_NONE = 0, ROW_SUCCEEDED = 1, ROW_FAILED = 2 };
 static int write_row(study_run *w, long long k, const double *vec) {
     double buf[1 + API_IND_VECTOR];
     buf[0] = vec ? ROW_SUCCEEDED : ROW_FAILED;
-    if (vec) memcpy(buf + 1, vec, API_IND_VECTOR * sizeof *vec);
-    else memset(buf + 1, 0, API_IND_VECTOR * sizeof *vec);
+    if (vec)
+        memcpy(buf + 1, vec, API_IND_VECTOR * sizeof *vec);
+    else
+        memset(buf + 1, 0, API_IND_VECTOR * sizeof *vec);
     size_t off = 0, len = vec ? sizeof buf : sizeof(double);
     while (off < len) {
         ssize_t r = pwrite(w->rows_fd, (const char *)buf + off, len - off,
@@ -374,7 +381,7 @@ static int check_out(const char *out) {
             "%s: %s %s: a study writes only into a new or an empty folder, and nothing was "
             "touched; give another --out\n",
             PROG, out,
-            S_ISLNK(st.st_mode)  ? "is a symbolic link"
+            S_ISLNK(st.st_mode)   ? "is a symbolic link"
             : S_ISDIR(st.st_mode) ? "is a folder that is not empty"
                                   : "exists and is not a folder");
     return 2;
@@ -462,13 +469,14 @@ static int write_results(const study_run *w, const char *out, int quiet) {
             const char *sig = cJSON_GetObjectItemCaseSensitive(e, "signal")->valuestring;
             const char *ind = cJSON_GetObjectItemCaseSensitive(e, "indicator")->valuestring;
             char col[200], name[240];
-            if (cJSON_IsString(sh)) snprintf(col, sizeof col, "%s.%s.%s", sig, sh->valuestring, ind);
-            else snprintf(col, sizeof col, "%s.%s", sig, ind);
+            if (cJSON_IsString(sh))
+                snprintf(col, sizeof col, "%s.%s.%s", sig, sh->valuestring, ind);
+            else
+                snprintf(col, sizeof col, "%s.%s", sig, ind);
             unsigned char *png = NULL;
             size_t plen = 0;
-            render_status rs = srv_study_plot(tab, s, col, 0,
-                                              api_study_nfactors(s) > 1 ? 1 : -1, 0, 0, &png,
-                                              &plen, err, sizeof err);
+            render_status rs = srv_study_plot(tab, s, col, 0, api_study_nfactors(s) > 1 ? 1 : -1, 0,
+                                              0, &png, &plen, err, sizeof err);
             if (rs != RENDER_OK) {
                 fprintf(stderr, "%s: plot %s: %s\n", PROG, col, err);
                 break;
@@ -491,8 +499,8 @@ static int write_results(const study_run *w, const char *out, int quiet) {
 }
 
 /* A stopped study: DIR/table.partial.csv (the finished jobs) and DIR/STOPPED. 0 or -1. */
-static int write_stopped(const study_run *w, const char *out, const char *why,
-                         long long finished, long long total) {
+static int write_stopped(const study_run *w, const char *out, const char *why, long long finished,
+                         long long total) {
     const char *held = w->files == FILES_NONE
                            ? "--job-files none: no job folders were written"
                            : "jobs/ holds the finished ones, each a whole run folder (drivetrain "
@@ -534,9 +542,10 @@ int cmd_study(int argc, char **argv) {
             quiet = 1;
         } else if (!strcmp(a, "--job-files") && i + 1 < argc) {
             const char *v = argv[++i];
-            files = !strcmp(v, "tsa") ? FILES_TSA : !strcmp(v, "json") ? FILES_JSON
-                    : !strcmp(v, "none")                                ? FILES_NONE
-                                                                        : -1;
+            files = !strcmp(v, "tsa")    ? FILES_TSA
+                    : !strcmp(v, "json") ? FILES_JSON
+                    : !strcmp(v, "none") ? FILES_NONE
+                                         : -1;
             if (files < 0) {
                 fprintf(stderr, "%s: --job-files wants tsa, json or none, not '%s'\n", PROG, v);
                 return 2;
@@ -585,9 +594,12 @@ int cmd_study(int argc, char **argv) {
     /* From here a signal stops the study (what is done stays), whatever phase it comes in. */
     cli_guard g;
     cli_guard_begin(&g);
-    study_run w = {.s = s, .nbase = (long long)api_study_replicates(s),
-                   .njobs = (long long)api_study_jobs(s), .quiet = quiet || !isatty(2),
-                   .out = out, .files = files};
+    study_run w = {.s = s,
+                   .nbase = (long long)api_study_replicates(s),
+                   .njobs = (long long)api_study_jobs(s),
+                   .quiet = quiet || !isatty(2),
+                   .out = out,
+                   .files = files};
     const long long total = w.nbase + w.njobs;
     atomic_init(&w.next, 0);
     atomic_init(&w.finished, 0);
@@ -597,8 +609,8 @@ int cmd_study(int argc, char **argv) {
     char rows[4200];
     snprintf(rows, sizeof rows, "%s/.study-rows", out);
     w.rows_fd = open(rows, O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
-    w.jobs_fd = files == FILES_NONE ? INT_MAX
-                                    : open(jobs, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+    w.jobs_fd =
+        files == FILES_NONE ? INT_MAX : open(jobs, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
     w.next_dup = malloc((size_t)total * sizeof *w.next_dup);
     w.dup = calloc((size_t)total, 1);
     w.error = calloc((size_t)total, sizeof *w.error);
@@ -654,7 +666,8 @@ int cmd_study(int argc, char **argv) {
         struct timespec ts = {0, 20 * 1000 * 1000};
         nanosleep(&ts, NULL);
     }
-    for (int i = 0; i < started; i++) pthread_join(th[i], NULL);
+    for (int i = 0; i < started; i++)
+        pthread_join(th[i], NULL);
     free(th);
     double secs = srv_monotonic() - t0;
     if (!w.quiet) fprintf(stderr, "\n");
@@ -668,20 +681,23 @@ int cmd_study(int argc, char **argv) {
     int sig = cli_interrupted(&g);
     if (finished < total) {
         char why[64];
-        if (sig) snprintf(why, sizeof why, "%s", sig == SIGINT    ? "SIGINT"
-                                                 : sig == SIGTERM ? "SIGTERM"
-                                                                  : "SIGHUP");
-        else snprintf(why, sizeof why, "an error");
+        if (sig)
+            snprintf(why, sizeof why, "%s",
+                     sig == SIGINT    ? "SIGINT"
+                     : sig == SIGTERM ? "SIGTERM"
+                                      : "SIGHUP");
+        else
+            snprintf(why, sizeof why, "an error");
         int wrote = write_stopped(&w, out, why, finished, total) == 0;
         if (files == FILES_NONE)
-            fprintf(stderr, "%s: stopped (%s) after %lld of %lld jobs%s\n", PROG, why,
-                    finished, total,
-                    wrote ? "; their table is in table.partial.csv (STOPPED says so)" : "");
+            fprintf(stderr, "%s: stopped (%s) after %lld of %lld jobs%s\n", PROG, why, finished,
+                    total, wrote ? "; their table is in table.partial.csv (STOPPED says so)" : "");
         else
-            fprintf(stderr,
-                    "%s: stopped (%s) after %lld of %lld jobs; the finished ones are in %s/jobs%s\n",
-                    PROG, why, finished, total, out,
-                    wrote ? " (their table: table.partial.csv; STOPPED says so)" : "");
+            fprintf(
+                stderr,
+                "%s: stopped (%s) after %lld of %lld jobs; the finished ones are in %s/jobs%s\n",
+                PROG, why, finished, total, out,
+                wrote ? " (their table: table.partial.csv; STOPPED says so)" : "");
         status = 1;
     } else {
         if (!quiet)
@@ -693,7 +709,8 @@ int cmd_study(int argc, char **argv) {
         status = !ok || atomic_load(&w.io_failed) ? 1 : failed ? 1 : 0;
     }
 done:
-    for (long long k = 0; w.error && k < total; k++) free(w.error[k]);
+    for (long long k = 0; w.error && k < total; k++)
+        free(w.error[k]);
     if (w.jobs_fd >= 0 && w.jobs_fd != INT_MAX) close(w.jobs_fd);
     if (w.rows_fd >= 0) {
         close(w.rows_fd);

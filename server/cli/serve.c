@@ -28,11 +28,11 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
-#include <sys/file.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 typedef struct {
@@ -51,51 +51,52 @@ typedef struct {
 } config;
 
 static void usage(FILE *f) {
-    fprintf(f,
-            "usage: drivetrain serve [options]\n"
-            "\n"
-            "The HTTP service of ../shared/API.md. Every option can also come from the\n"
-            "environment variable named after it; a flag wins over the variable.\n"
-            "\n"
-            "  --listen HOST:PORT   DRIVETRAIN_LISTEN       address (127.0.0.1:8080; port 0 picks\n"
-            "                                               a free one, printed on stderr and\n"
-            "                                               written to --port-file)\n"
-            "  --db PATH|URL        DRIVETRAIN_DB           SQLite file (./var/drivetrain.db), or\n"
-            "                                               postgresql://user@host:port/db: a\n"
-            "                                               PostgreSQL database that several nodes\n"
-            "                                               (serve processes) share\n"
-            "  --lease SECONDS      DRIVETRAIN_LEASE        how long a node's claim on a job lasts\n"
-            "                                               without its heartbeat before another\n"
-            "                                               node takes the job over (30)\n"
-            "  --node-id ID         DRIVETRAIN_NODE_ID      this node's name in /v1/nodes\n"
-            "                                               (HOST-PID-RANDOM)\n"
-            "  --workers N          DRIVETRAIN_WORKERS      simulation threads (number of cores)\n"
-            "  --token-file PATH    DRIVETRAIN_TOKEN_FILE   require Authorization: Bearer <the\n"
-            "                                               file's first line> (not /healthz)\n"
-            "  --grace SECONDS      DRIVETRAIN_GRACE        on SIGTERM, time running jobs get to\n"
-            "                                               finish before going back to queued (10)\n"
-            "  --queue-size N       DRIVETRAIN_QUEUE_SIZE   waiting jobs before 503 (1000)\n"
-            "  --http-threads N     DRIVETRAIN_HTTP_THREADS HTTP thread pool (4)\n"
-            "  --max-heavy N        DRIVETRAIN_MAX_HEAVY    study tables, rankings and plots\n"
-            "                                               served at once; more get 503 with\n"
-            "                                               Retry-After (2)\n"
-            "  --job-timeout S      DRIVETRAIN_JOB_TIMEOUT  wall seconds per job, its simulation\n"
-            "                                               and its results, then failed (300)\n"
-            "  --max-duration S     DRIVETRAIN_MAX_DURATION simulated seconds per job (30)\n"
-            "  --max-samples N      DRIVETRAIN_MAX_SAMPLES  kept samples per signal (600000)\n"
-            "  --max-study-jobs N   DRIVETRAIN_MAX_STUDY_JOBS jobs one study may expand into\n"
-            "                                               (100000)\n"
-            "  --allow-hosts NAMES  DRIVETRAIN_ALLOW_HOSTS  more names the Host header may carry,\n"
-            "                                               comma-separated (repeatable)\n"
-            "  --port-file FILE     DRIVETRAIN_PORT_FILE    once listening, write the bound port\n"
-            "                                               to FILE as one line \"PORT\\n\" (made\n"
-            "                                               whole by a rename: it exists only\n"
-            "                                               complete); removed at a clean stop\n"
-            "\n"
-            "Requests whose Host header is not localhost, an IP address, the --listen host or\n"
-            "one of --allow-hosts get 421 (a web page reaching the service through a DNS name it\n"
-            "controls, DNS rebinding); state-changing requests from another site's Origin get 403.\n"
-            "Logs one line per request and per job transition on stderr (control bytes escaped).\n");
+    fprintf(
+        f,
+        "usage: drivetrain serve [options]\n"
+        "\n"
+        "The HTTP service of ../shared/API.md. Every option can also come from the\n"
+        "environment variable named after it; a flag wins over the variable.\n"
+        "\n"
+        "  --listen HOST:PORT   DRIVETRAIN_LISTEN       address (127.0.0.1:8080; port 0 picks\n"
+        "                                               a free one, printed on stderr and\n"
+        "                                               written to --port-file)\n"
+        "  --db PATH|URL        DRIVETRAIN_DB           SQLite file (./var/drivetrain.db), or\n"
+        "                                               postgresql://user@host:port/db: a\n"
+        "                                               PostgreSQL database that several nodes\n"
+        "                                               (serve processes) share\n"
+        "  --lease SECONDS      DRIVETRAIN_LEASE        how long a node's claim on a job lasts\n"
+        "                                               without its heartbeat before another\n"
+        "                                               node takes the job over (30)\n"
+        "  --node-id ID         DRIVETRAIN_NODE_ID      this node's name in /v1/nodes\n"
+        "                                               (HOST-PID-RANDOM)\n"
+        "  --workers N          DRIVETRAIN_WORKERS      simulation threads (number of cores)\n"
+        "  --token-file PATH    DRIVETRAIN_TOKEN_FILE   require Authorization: Bearer <the\n"
+        "                                               file's first line> (not /healthz)\n"
+        "  --grace SECONDS      DRIVETRAIN_GRACE        on SIGTERM, time running jobs get to\n"
+        "                                               finish before going back to queued (10)\n"
+        "  --queue-size N       DRIVETRAIN_QUEUE_SIZE   waiting jobs before 503 (1000)\n"
+        "  --http-threads N     DRIVETRAIN_HTTP_THREADS HTTP thread pool (4)\n"
+        "  --max-heavy N        DRIVETRAIN_MAX_HEAVY    study tables, rankings and plots\n"
+        "                                               served at once; more get 503 with\n"
+        "                                               Retry-After (2)\n"
+        "  --job-timeout S      DRIVETRAIN_JOB_TIMEOUT  wall seconds per job, its simulation\n"
+        "                                               and its results, then failed (300)\n"
+        "  --max-duration S     DRIVETRAIN_MAX_DURATION simulated seconds per job (30)\n"
+        "  --max-samples N      DRIVETRAIN_MAX_SAMPLES  kept samples per signal (600000)\n"
+        "  --max-study-jobs N   DRIVETRAIN_MAX_STUDY_JOBS jobs one study may expand into\n"
+        "                                               (100000)\n"
+        "  --allow-hosts NAMES  DRIVETRAIN_ALLOW_HOSTS  more names the Host header may carry,\n"
+        "                                               comma-separated (repeatable)\n"
+        "  --port-file FILE     DRIVETRAIN_PORT_FILE    once listening, write the bound port\n"
+        "                                               to FILE as one line \"PORT\\n\" (made\n"
+        "                                               whole by a rename: it exists only\n"
+        "                                               complete); removed at a clean stop\n"
+        "\n"
+        "Requests whose Host header is not localhost, an IP address, the --listen host or\n"
+        "one of --allow-hosts get 421 (a web page reaching the service through a DNS name it\n"
+        "controls, DNS rebinding); state-changing requests from another site's Origin get 403.\n"
+        "Logs one line per request and per job transition on stderr (control bytes escaped).\n");
 }
 
 static int parse_long(const char *s, long lo, long hi, long *out) {
@@ -150,27 +151,28 @@ static int set_option(config *c, const char *name, const char *v) {
     if (!strcmp(name, "lease")) return parse_double(v, 1, 3600, &c->lease);
     if (!strcmp(name, "node-id")) {
         size_t n = strlen(v);
-        if (n == 0 || n >= sizeof c->node_id || strspn(v, "abcdefghijklmnopqrstuvwxyz"
-                                                          "ABCDEFGHIJKLMNOPQRSTUVWXYZ"
-                                                          "0123456789._-") != n)
+        if (n == 0 || n >= sizeof c->node_id ||
+            strspn(v, "abcdefghijklmnopqrstuvwxyz"
+                      "ABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                      "0123456789._-") != n)
             return -1;
         memcpy(c->node_id, v, n + 1);
         return 0;
     }
     if (!strcmp(name, "port-file"))
         return snprintf(c->port_file, sizeof c->port_file, "%s", v) > 0 &&
-                       strlen(v) < sizeof c->port_file - 16 ? 0 : -1;
+                       strlen(v) < sizeof c->port_file - 16
+                   ? 0
+                   : -1;
     if (!strcmp(name, "job-timeout")) return parse_double(v, 0, 1e6, &c->job_timeout);
     if (!strcmp(name, "max-duration")) return parse_double(v, 0, 1e6, &c->max_duration);
     return -2;
 }
 
-static const char *const option_names[] = {"listen",      "db",          "workers",
-                                           "token-file",  "grace",       "queue-size",
-                                           "http-threads", "job-timeout", "max-duration",
-                                           "max-samples", "max-study-jobs", "allow-hosts",
-                                           "lease",       "node-id",     "max-heavy",
-                                           "port-file"};
+static const char *const option_names[] = {
+    "listen",       "db",          "workers",      "token-file",  "grace",          "queue-size",
+    "http-threads", "job-timeout", "max-duration", "max-samples", "max-study-jobs", "allow-hosts",
+    "lease",        "node-id",     "max-heavy",    "port-file"};
 
 static int configure(config *c, int argc, char **argv) {
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
@@ -280,7 +282,8 @@ static char *read_token(const char *path, const char **why) {
     }
     buf[strcspn(buf, "\r\n")] = 0;
     size_t len = strlen(buf);
-    while (len && (buf[len - 1] == ' ' || buf[len - 1] == '\t')) buf[--len] = 0;
+    while (len && (buf[len - 1] == ' ' || buf[len - 1] == '\t'))
+        buf[--len] = 0;
     *why = "its first line is empty";
     return len ? strdup(buf) : NULL;
 }
@@ -320,7 +323,9 @@ static int write_port_file(const char *path, int port, const char **why) {
     return 0;
 }
 
-static void push_recovered(const char *id, void *ctx) { srv_queue_push(ctx, id, 0); }
+static void push_recovered(const char *id, void *ctx) {
+    srv_queue_push(ctx, id, 0);
+}
 
 /* --node-id, or HOST-PID-RANDOM (unique per start: a restarted node is a new node, and the
  * leases of its previous life lapse like a dead node's). */
@@ -365,8 +370,10 @@ int cmd_serve(int argc, char **argv) {
         const char *why = "";
         token = read_token(c.token_file, &why);
         if (!token) {
-            fprintf(stderr, "drivetrain serve: cannot read a token from %s (DRIVETRAIN_TOKEN_FILE"
-                            " or --token-file): %s\n", c.token_file, why);
+            fprintf(stderr,
+                    "drivetrain serve: cannot read a token from %s (DRIVETRAIN_TOKEN_FILE"
+                    " or --token-file): %s\n",
+                    c.token_file, why);
             return 2;
         }
     }
@@ -413,8 +420,7 @@ int cmd_serve(int argc, char **argv) {
                     node.id, live.host, live.started_at, live.heartbeat_at,
                     (double)(live.dead_in_ms > 0 ? live.dead_in_ms : 0) / 1000.0);
         else
-            fprintf(stderr, "drivetrain serve: cannot register node %s in the store\n",
-                    node.id);
+            fprintf(stderr, "drivetrain serve: cannot register node %s in the store\n", node.id);
         srv_store_close(st);
         free(token);
         return 1;
@@ -442,9 +448,10 @@ int cmd_serve(int argc, char **argv) {
         free(token);
         return 1;
     }
-    srv_ctx ctx = {st, q, {(size_t)c.max_samples, c.max_duration, c.job_timeout, token,
-                           (size_t)c.max_study_jobs, c.allow_hosts[0] ? c.allow_hosts : NULL,
-                           c.max_heavy},
+    srv_ctx ctx = {st,
+                   q,
+                   {(size_t)c.max_samples, c.max_duration, c.job_timeout, token,
+                    (size_t)c.max_study_jobs, c.allow_hosts[0] ? c.allow_hosts : NULL, c.max_heavy},
                    node.id};
     int bound = 0;
     srv_http *h = srv_http_start(&ctx, host, port, c.http_threads, &bound, err, sizeof err);
@@ -464,8 +471,10 @@ int cmd_serve(int argc, char **argv) {
     fflush(stderr);
     const char *why = "";
     if (c.port_file[0] && write_port_file(c.port_file, bound, &why)) {
-        fprintf(stderr, "drivetrain serve: cannot write the port to %s (--port-file or "
-                        "DRIVETRAIN_PORT_FILE): %s\n", c.port_file, why);
+        fprintf(stderr,
+                "drivetrain serve: cannot write the port to %s (--port-file or "
+                "DRIVETRAIN_PORT_FILE): %s\n",
+                c.port_file, why);
         srv_http_stop(h);
         render_shutdown();
         srv_queue_stop(q, 0);
@@ -487,8 +496,10 @@ int cmd_serve(int argc, char **argv) {
     }
     int lost = srv_keeper_lost_id(keeper);
     if (lost)
-        fprintf(stderr, "drivetrain serve: node id '%s' was taken over by another start; "
-                "stopping (grace %g s)\n", node.id, c.grace);
+        fprintf(stderr,
+                "drivetrain serve: node id '%s' was taken over by another start; "
+                "stopping (grace %g s)\n",
+                node.id, c.grace);
     else
         fprintf(stderr, "drivetrain serve: %s, stopping (grace %g s)\n",
                 sig == SIGTERM ? "SIGTERM" : "SIGINT", c.grace);

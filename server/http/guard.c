@@ -10,10 +10,10 @@
 /* ---- request target */
 
 static int hexval(char c) {
-    return c >= '0' && c <= '9' ? c - '0'
-         : c >= 'a' && c <= 'f' ? c - 'a' + 10
-         : c >= 'A' && c <= 'F' ? c - 'A' + 10
-                                : -1;
+    return c >= '0' && c <= '9'   ? c - '0'
+           : c >= 'a' && c <= 'f' ? c - 'a' + 10
+           : c >= 'A' && c <= 'F' ? c - 'A' + 10
+                                  : -1;
 }
 
 /* Decodes s[0..n) into out (NUL-terminated); plus: '+' is a space. 0, -1 a malformed escape,
@@ -47,8 +47,7 @@ const char *srv_target_query(const srv_target *t, const char *name) {
     return NULL;
 }
 
-int srv_target_parse(const char *raw, srv_target *t, char *err, size_t errlen,
-                     const char **param) {
+int srv_target_parse(const char *raw, srv_target *t, char *err, size_t errlen, const char **param) {
     memset(t, 0, sizeof *t);
     *param = NULL;
     if (!raw || raw[0] != '/') {
@@ -59,8 +58,10 @@ int srv_target_parse(const char *raw, srv_target *t, char *err, size_t errlen,
     for (size_t i = 0; i < n; i++) {
         unsigned char c = (unsigned char)raw[i];
         if (c <= 0x20 || c >= 0x7f || c == '#') {
-            snprintf(err, errlen, "byte 0x%02x at offset %zu of the request target: spaces, "
-                     "controls, non-ASCII bytes and '#' must be percent-encoded", c, i);
+            snprintf(err, errlen,
+                     "byte 0x%02x at offset %zu of the request target: spaces, "
+                     "controls, non-ASCII bytes and '#' must be percent-encoded",
+                     c, i);
             return 400;
         }
     }
@@ -80,17 +81,21 @@ int srv_target_parse(const char *raw, srv_target *t, char *err, size_t errlen,
     if (blen >= 2 && body[blen - 1] == '/' && body[blen - 2] != '/') blen--;
     for (size_t i = 0; blen && i <= blen;) {
         size_t j = i;
-        while (j < blen && body[j] != '/') j++;
+        while (j < blen && body[j] != '/')
+            j++;
         int rc = decode(body + i, j - i, 0, o);
         if (rc) {
-            snprintf(err, errlen, rc == -2 ? "%%00 (NUL) in the path"
-                                           : "a '%%' in the path is not followed by two hex "
-                                             "digits");
+            snprintf(err, errlen,
+                     rc == -2 ? "%%00 (NUL) in the path"
+                              : "a '%%' in the path is not followed by two hex "
+                                "digits");
             return 400;
         }
         if (t->nseg >= 0) {
-            if (t->nseg < SRV_MAX_SEGS) t->seg[t->nseg++] = o;
-            else t->nseg = -1;
+            if (t->nseg < SRV_MAX_SEGS)
+                t->seg[t->nseg++] = o;
+            else
+                t->nseg = -1;
         }
         o += strlen(o) + 1;
         i = j + 1;
@@ -122,9 +127,10 @@ int srv_target_parse(const char *raw, srv_target *t, char *err, size_t errlen,
             int rc = decode(p, nl, 1, name);
             o += strlen(name) + 1;
             if (rc || !*name) {
-                snprintf(err, errlen, rc == -2 ? "%%00 (NUL) in a query parameter's name"
-                         : rc ? "a '%%' in the query is not followed by two hex digits"
-                              : "a query parameter without a name");
+                snprintf(err, errlen,
+                         rc == -2 ? "%%00 (NUL) in a query parameter's name"
+                         : rc     ? "a '%%' in the query is not followed by two hex digits"
+                                  : "a query parameter without a name");
                 return 400;
             }
             *param = name;
@@ -132,8 +138,10 @@ int srv_target_parse(const char *raw, srv_target *t, char *err, size_t errlen,
             rc = eq ? decode(eq + 1, len - nl - 1, 1, value) : (*value = 0, 0);
             o += strlen(value) + 1;
             if (rc) {
-                snprintf(err, errlen, rc == -2 ? "%%00 (NUL) in the value of %.40s"
-                         : "a '%%' in the value of %.40s is not followed by two hex digits",
+                snprintf(err, errlen,
+                         rc == -2
+                             ? "%%00 (NUL) in the value of %.40s"
+                             : "a '%%' in the value of %.40s is not followed by two hex digits",
                          name);
                 return 400;
             }
@@ -166,18 +174,20 @@ int srv_framing_check(const srv_framing *f, int http11, char *err, size_t errlen
         return 400;
     }
     if (f->n_transfer_encoding && f->n_content_length) {
-        snprintf(err, errlen, "Content-Length together with Transfer-Encoding "
+        snprintf(err, errlen,
+                 "Content-Length together with Transfer-Encoding "
                  "(RFC 9112, 6.1: a request of two lengths is refused)");
         return 400;
     }
     if (f->n_transfer_encoding) {
         const char *te = f->transfer_encoding ? f->transfer_encoding : "";
-        while (*te == ' ' || *te == '\t') te++;
+        while (*te == ' ' || *te == '\t')
+            te++;
         size_t l = strlen(te);
-        while (l && (te[l - 1] == ' ' || te[l - 1] == '\t')) l--;
+        while (l && (te[l - 1] == ' ' || te[l - 1] == '\t'))
+            l--;
         if (l != 7 || strncasecmp(te, "chunked", 7)) {
-            snprintf(err, errlen, "Transfer-Encoding '%.40s' is not supported: only chunked",
-                     te);
+            snprintf(err, errlen, "Transfer-Encoding '%.40s' is not supported: only chunked", te);
             return 501;
         }
     }
@@ -223,7 +233,8 @@ static int split_authority(const char *a, size_t n, char *name, size_t cap, long
     }
     if (nl && a[nl - 1] == '.' && a[0] != '[') nl--;
     if (!nl || nl >= cap) return -1;
-    for (size_t i = 0; i < nl; i++) name[i] = (char)tolower((unsigned char)a[i]);
+    for (size_t i = 0; i < nl; i++)
+        name[i] = (char)tolower((unsigned char)a[i]);
     name[nl] = 0;
     return 0;
 }
@@ -245,8 +256,10 @@ static int name_in_list(const char *name, const char *list) {
     for (const char *p = list; p && *p;) {
         const char *comma = strchr(p, ',');
         size_t l = comma ? (size_t)(comma - p) : strlen(p);
-        while (l && (*p == ' ' || *p == '\t')) p++, l--;
-        while (l && (p[l - 1] == ' ' || p[l - 1] == '\t')) l--;
+        while (l && (*p == ' ' || *p == '\t'))
+            p++, l--;
+        while (l && (p[l - 1] == ' ' || p[l - 1] == '\t'))
+            l--;
         char item[256];
         long port;
         if (l && split_authority(p, l, item, sizeof item, &port) == 0 && !strcmp(item, name))
@@ -265,8 +278,7 @@ int srv_host_allowed(const char *host, const char *listen, const char *allow) {
 }
 
 int srv_origin_foreign(const char *method, const char *origin, const char *host) {
-    if (!strcmp(method, "GET") || !strcmp(method, "HEAD") || !strcmp(method, "OPTIONS"))
-        return 0;
+    if (!strcmp(method, "GET") || !strcmp(method, "HEAD") || !strcmp(method, "OPTIONS")) return 0;
     if (!origin) return 0;
     long dflt;
     const char *a;
@@ -292,13 +304,16 @@ int srv_origin_foreign(const char *method, const char *origin, const char *host)
 int srv_json_content_type(const char *ct) {
     if (!ct) return 0;
     const char *p = ct;
-    while (*p == ' ' || *p == '\t') p++;
+    while (*p == ' ' || *p == '\t')
+        p++;
     if (strncasecmp(p, "application/json", 16)) return 0;
     p += 16;
-    while (*p == ' ' || *p == '\t') p++;
+    while (*p == ' ' || *p == '\t')
+        p++;
     if (!*p) return 1;
     if (*p++ != ';') return 0;
-    while (*p == ' ' || *p == '\t') p++;
+    while (*p == ' ' || *p == '\t')
+        p++;
     if (strncasecmp(p, "charset=", 8)) return 0;
     p += 8;
     int quoted = *p == '"';
@@ -306,7 +321,8 @@ int srv_json_content_type(const char *ct) {
     if (strncasecmp(p, "utf-8", 5)) return 0;
     p += 5;
     if (quoted && *p++ != '"') return 0;
-    while (*p == ' ' || *p == '\t') p++;
+    while (*p == ' ' || *p == '\t')
+        p++;
     return *p == 0;
 }
 
@@ -318,7 +334,8 @@ int srv_auth_check(const char *header, const char *token, char *why, size_t whyl
         return 401;
     }
     const char *p = header;
-    while (*p == ' ' || *p == '\t') p++;
+    while (*p == ' ' || *p == '\t')
+        p++;
     size_t sl = strcspn(p, " \t");
     if (sl != 6 || strncasecmp(p, "Bearer", 6)) {
         snprintf(why, whylen, "unsupported Authorization scheme '%.*s': use Bearer",
@@ -326,9 +343,11 @@ int srv_auth_check(const char *header, const char *token, char *why, size_t whyl
         return 401;
     }
     p += sl;
-    while (*p == ' ' || *p == '\t') p++;
+    while (*p == ' ' || *p == '\t')
+        p++;
     size_t gl = strlen(p);
-    while (gl && (p[gl - 1] == ' ' || p[gl - 1] == '\t')) gl--;
+    while (gl && (p[gl - 1] == ' ' || p[gl - 1] == '\t'))
+        gl--;
     size_t tl = strlen(token);
     unsigned diff = (unsigned)(gl != tl) | (unsigned)(tl == 0);
     for (size_t i = 0; i < gl; i++)

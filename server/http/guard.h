@@ -32,18 +32,17 @@
 enum { SRV_MAX_SEGS = 12, SRV_MAX_QUERY = 32 };
 
 typedef struct srv_target {
-    char *buf;                   /* owned: every decoded string below points into it */
-    char *seg[SRV_MAX_SEGS];     /* decoded path segments (may contain '/') */
-    int nseg;                    /* -1: more than SRV_MAX_SEGS (no route matches) */
-    char *path;                  /* "/" + segments joined by '/' (the public-path checks) */
+    char *buf;               /* owned: every decoded string below points into it */
+    char *seg[SRV_MAX_SEGS]; /* decoded path segments (may contain '/') */
+    int nseg;                /* -1: more than SRV_MAX_SEGS (no route matches) */
+    char *path;              /* "/" + segments joined by '/' (the public-path checks) */
     const char *qname[SRV_MAX_QUERY], *qvalue[SRV_MAX_QUERY];
     int nq;
 } srv_target;
 
 /* Parses raw (the request target as sent). 0, or 400 with a message in err and *param the
  * query parameter at fault (NULL: the path). Free t with srv_target_free in either case. */
-int srv_target_parse(const char *raw, srv_target *t, char *err, size_t errlen,
-                     const char **param);
+int srv_target_parse(const char *raw, srv_target *t, char *err, size_t errlen, const char **param);
 void srv_target_free(srv_target *t);
 /* The decoded value of query parameter name, or NULL. */
 const char *srv_target_query(const srv_target *t, const char *name);

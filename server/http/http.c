@@ -91,16 +91,16 @@ static atomic_size_t inflight_bytes;
 
 typedef struct {
     double t0;
-    char *raw;      /* the request target as sent (URI log callback) */
-    srv_target tg;  /* parsed on the first call */
-    int started;    /* the first call has run */
+    char *raw;     /* the request target as sent (URI log callback) */
+    srv_target tg; /* parsed on the first call */
+    int started;   /* the first call has run */
     srv_buf body;
     size_t seen;
     int too_large;
     int overloaded;
     size_t held; /* bytes counted in inflight_bytes */
     int answered;
-    int heavy;   /* holds one of srv_http.heavy until the request completes */
+    int heavy; /* holds one of srv_http.heavy until the request completes */
 } conn_state;
 
 const char *srv_query(const srv_req *r, const char *name) {
@@ -143,19 +143,32 @@ void srv_resp_json(srv_resp *resp, int status, cJSON *j) {
 
 static const char *status_title(int status) {
     switch (status) {
-    case 400: return "Bad Request";
-    case 401: return "Unauthorized";
-    case 404: return "Not Found";
-    case 405: return "Method Not Allowed";
-    case 403: return "Forbidden";
-    case 409: return "Conflict";
-    case 413: return "Content Too Large";
-    case 415: return "Unsupported Media Type";
-    case 421: return "Misdirected Request";
-    case 422: return "Unprocessable Content";
-    case 501: return "Not Implemented";
-    case 503: return "Service Unavailable";
-    default: return status >= 500 ? "Internal Server Error" : "Error";
+    case 400:
+        return "Bad Request";
+    case 401:
+        return "Unauthorized";
+    case 404:
+        return "Not Found";
+    case 405:
+        return "Method Not Allowed";
+    case 403:
+        return "Forbidden";
+    case 409:
+        return "Conflict";
+    case 413:
+        return "Content Too Large";
+    case 415:
+        return "Unsupported Media Type";
+    case 421:
+        return "Misdirected Request";
+    case 422:
+        return "Unprocessable Content";
+    case 501:
+        return "Not Implemented";
+    case 503:
+        return "Service Unavailable";
+    default:
+        return status >= 500 ? "Internal Server Error" : "Error";
     }
 }
 
@@ -188,7 +201,8 @@ void srv_resp_problem(srv_resp *resp, int status, const char *detail, const char
 static int split(char *buf, char **seg, int max) {
     int n = 0;
     char *p = buf;
-    while (*p == '/') p++;
+    while (*p == '/')
+        p++;
     while (*p) {
         if (n == max) return -1;
         seg[n++] = p;
@@ -209,7 +223,8 @@ static int match(const char *pattern, char *const *seg, int nseg, srv_req *r) {
     for (int i = 0; i < np; i++) {
         if (!strcmp(pseg[i], "{}")) {
             if (!*seg[i] || strlen(seg[i]) >= sizeof r->params[0]) return 0;
-            if (r && k < SRV_MAX_PARAMS) snprintf(r->params[k++], sizeof r->params[0], "%s", seg[i]);
+            if (r && k < SRV_MAX_PARAMS)
+                snprintf(r->params[k++], sizeof r->params[0], "%s", seg[i]);
         } else if (strcmp(pseg[i], seg[i])) {
             return 0;
         }
@@ -219,13 +234,14 @@ static int match(const char *pattern, char *const *seg, int nseg, srv_req *r) {
 
 /* Takes one heavy slot (1), or none is free (0: a 503 naming the limit in resp). */
 static int heavy_take(srv_http *h, srv_resp *resp) {
-    const int max = h->ctx->limits.max_heavy > 0 ? h->ctx->limits.max_heavy
-                                                 : SRV_MAX_HEAVY_DEFAULT;
+    const int max = h->ctx->limits.max_heavy > 0 ? h->ctx->limits.max_heavy : SRV_MAX_HEAVY_DEFAULT;
     if (atomic_fetch_add(&h->heavy, 1) < max) return 1;
     atomic_fetch_sub(&h->heavy, 1);
     char d[240], m[80];
-    snprintf(d, sizeof d, "this node is serving its limit of %d heavy requests (study tables, "
-             "rankings and plots) at once; retry shortly", max);
+    snprintf(d, sizeof d,
+             "this node is serving its limit of %d heavy requests (study tables, "
+             "rankings and plots) at once; retry shortly",
+             max);
     snprintf(m, sizeof m, "at the limit of %d concurrent heavy requests", max);
     srv_resp_problem(resp, 503, d, "max_heavy", m);
     resp->retry_after = 2;
@@ -271,8 +287,9 @@ static ssize_t stream_read(void *cls, uint64_t pos, char *buf, size_t max) {
     (void)pos;
     stream *st = cls;
     long n = st->fill(st->cls, buf, max);
-    return n > 0 ? (ssize_t)n : n == 0 ? MHD_CONTENT_READER_END_OF_STREAM
-                                       : MHD_CONTENT_READER_END_WITH_ERROR;
+    return n > 0    ? (ssize_t)n
+           : n == 0 ? MHD_CONTENT_READER_END_OF_STREAM
+                    : MHD_CONTENT_READER_END_WITH_ERROR;
 }
 
 static void stream_free(void *cls) {
@@ -284,14 +301,14 @@ static void stream_free(void *cls) {
 /* Streamed answers are written in blocks of this many bytes. */
 enum { STREAM_BLOCK = 64 << 10 };
 
-static enum MHD_Result send_resp(struct MHD_Connection *conn, conn_state *cs,
-                                 const char *method, const char *url, srv_resp *resp) {
+static enum MHD_Result send_resp(struct MHD_Connection *conn, conn_state *cs, const char *method,
+                                 const char *url, srv_resp *resp) {
     struct MHD_Response *mr = NULL;
     if (resp->fill) {
         stream *st = malloc(sizeof *st);
         if (st) *st = (stream){resp->fill, resp->done, resp->cls};
-        mr = st ? MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, STREAM_BLOCK, stream_read,
-                                                    st, stream_free)
+        mr = st ? MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, STREAM_BLOCK, stream_read, st,
+                                                    stream_free)
                 : NULL;
         if (!mr) {
             free(st);
@@ -357,8 +374,10 @@ static int first_checks(srv_http *h, struct MHD_Connection *conn, conn_state *cs
     }
     const char *host = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Host");
     if (host && !srv_host_allowed(host, h->listen_host, h->ctx->limits.allow_hosts)) {
-        snprintf(d, sizeof d, "this server does not answer to the name '%.100s' (Host); "
-                 "loopback names, addresses and the names of --allow-hosts only", host);
+        snprintf(d, sizeof d,
+                 "this server does not answer to the name '%.100s' (Host); "
+                 "loopback names, addresses and the names of --allow-hosts only",
+                 host);
         srv_resp_problem(resp, 421, d, "Host", "not a name of this server");
         return 421;
     }
@@ -370,8 +389,10 @@ static int first_checks(srv_http *h, struct MHD_Connection *conn, conn_state *cs
     }
     const char *origin = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Origin");
     if (srv_origin_foreign(method, origin, host)) {
-        snprintf(d, sizeof d, "a %.10s from the origin '%.100s' (another site) is refused: "
-                 "only this service's own pages may change its state", method, origin);
+        snprintf(d, sizeof d,
+                 "a %.10s from the origin '%.100s' (another site) is refused: "
+                 "only this service's own pages may change its state",
+                 method, origin);
         srv_resp_problem(resp, 403, d, "Origin", "not this service's origin");
         return 403;
     }
@@ -394,8 +415,10 @@ static int first_checks(srv_http *h, struct MHD_Connection *conn, conn_state *cs
     }
     const char *ct = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Content-Type");
     if ((len > 0 || f.n_transfer_encoding) && !srv_json_content_type(ct)) {
-        snprintf(d, sizeof d, "a request body must be application/json (charset=utf-8 or "
-                 "none), not %s%.80s%s", ct ? "'" : "", ct ? ct : "none", ct ? "'" : "");
+        snprintf(d, sizeof d,
+                 "a request body must be application/json (charset=utf-8 or "
+                 "none), not %s%.80s%s",
+                 ct ? "'" : "", ct ? ct : "none", ct ? "'" : "");
         srv_resp_problem(resp, 415, d, "Content-Type", "not application/json");
         return 415;
     }
@@ -403,9 +426,8 @@ static int first_checks(srv_http *h, struct MHD_Connection *conn, conn_state *cs
 }
 
 static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const char *url,
-                                  const char *method, const char *version,
-                                  const char *upload_data, size_t *upload_data_size,
-                                  void **con_cls) {
+                                  const char *method, const char *version, const char *upload_data,
+                                  size_t *upload_data_size, void **con_cls) {
     srv_http *h = cls;
     conn_state *cs = *con_cls;
     srv_resp resp = {0};
@@ -452,8 +474,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
         return send_resp(conn, cs, method, cs->raw, &resp);
     }
     if (cs->overloaded) {
-        srv_resp_problem(&resp, 503, "too many request bodies in flight; retry later", NULL,
-                         NULL);
+        srv_resp_problem(&resp, 503, "too many request bodies in flight; retry later", NULL, NULL);
         resp.retry_after = 1;
         return send_resp(conn, cs, method, cs->raw, &resp);
     }
@@ -476,8 +497,10 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
      * "store failed" of any route is then a 503 the client retries, never a 500. */
     if (resp.status >= 500 && resp.status != 503 && resp.status != 507 &&
         srv_store_unavailable(h->ctx->store)) {
-        srv_resp_problem(&resp, 503, "the database is unavailable; retry shortly (this node "
-                                     "reconnects by itself)", NULL, NULL);
+        srv_resp_problem(&resp, 503,
+                         "the database is unavailable; retry shortly (this node "
+                         "reconnects by itself)",
+                         NULL, NULL);
         resp.retry_after = 1;
     }
     return send_resp(conn, cs, method, cs->raw, &resp);
@@ -519,8 +542,8 @@ static void on_mhd_log(void *cls, const char *fmt, va_list ap) {
     srv_log("mhd: %s", line);
 }
 
-srv_http *srv_http_start(srv_ctx *ctx, const char *host, int port, int threads,
-                         int *bound_port, char *err, size_t errlen) {
+srv_http *srv_http_start(srv_ctx *ctx, const char *host, int port, int threads, int *bound_port,
+                         char *err, size_t errlen) {
     if (srv_mhd_load(err, errlen)) return NULL;
     struct addrinfo hints = {0}, *ai = NULL;
     hints.ai_family = AF_UNSPEC;
@@ -543,17 +566,13 @@ srv_http *srv_http_start(srv_ctx *ctx, const char *host, int port, int threads,
     unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_ERROR_LOG | MHD_USE_AUTO;
     if (ai->ai_family == AF_INET6) flags |= MHD_USE_IPv6;
     if (threads < 1) threads = 1;
-    h->d = MHD_start_daemon(flags, (uint16_t)port, NULL, NULL, on_request, h,
-                            MHD_OPTION_EXTERNAL_LOGGER, on_mhd_log, NULL,
-                            MHD_OPTION_SOCK_ADDR, ai->ai_addr,
-                            MHD_OPTION_THREAD_POOL_SIZE, (unsigned)threads,
-                            MHD_OPTION_NOTIFY_COMPLETED, on_completed, h,
-                            MHD_OPTION_URI_LOG_CALLBACK, on_uri, h,
-                            MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30,
-                            MHD_OPTION_CONNECTION_LIMIT, (unsigned)256,
-                            MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)128,
-                            MHD_OPTION_LISTEN_BACKLOG_SIZE, (unsigned)128,
-                            MHD_OPTION_END);
+    h->d = MHD_start_daemon(
+        flags, (uint16_t)port, NULL, NULL, on_request, h, MHD_OPTION_EXTERNAL_LOGGER, on_mhd_log,
+        NULL, MHD_OPTION_SOCK_ADDR, ai->ai_addr, MHD_OPTION_THREAD_POOL_SIZE, (unsigned)threads,
+        MHD_OPTION_NOTIFY_COMPLETED, on_completed, h, MHD_OPTION_URI_LOG_CALLBACK, on_uri, h,
+        MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)30, MHD_OPTION_CONNECTION_LIMIT, (unsigned)256,
+        MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)128, MHD_OPTION_LISTEN_BACKLOG_SIZE,
+        (unsigned)128, MHD_OPTION_END);
     freeaddrinfo(ai);
     if (!h->d) {
         snprintf(err, errlen, "cannot listen on %s:%d", host, port);

@@ -13,11 +13,11 @@ struct MHD_Connection;
 struct srv_target;
 
 typedef struct {
-    size_t max_samples;    /* per-signal record limit (422 above) */
-    double max_duration;   /* simulated seconds limit (422 above) */
-    double job_timeout;    /* wall seconds per run, reported in /v1/model limits */
-    const char *token;     /* NULL: no auth */
-    size_t max_study_jobs; /* jobs one study may expand into (0: API_STUDY_DEFAULT_MAX_JOBS) */
+    size_t max_samples;      /* per-signal record limit (422 above) */
+    double max_duration;     /* simulated seconds limit (422 above) */
+    double job_timeout;      /* wall seconds per run, reported in /v1/model limits */
+    const char *token;       /* NULL: no auth */
+    size_t max_study_jobs;   /* jobs one study may expand into (0: API_STUDY_DEFAULT_MAX_JOBS) */
     const char *allow_hosts; /* comma-separated Host names accepted besides loopback names,
                                 addresses and the listen host (guard.h); NULL: none */
     int max_heavy;           /* heavy requests (study tables, rankings, plots) served at
@@ -36,8 +36,8 @@ enum { SRV_MAX_BODY = 1 << 20, SRV_MAX_PARAMS = 4 };
 
 typedef struct {
     struct MHD_Connection *conn;
-    const char *method, *path; /* path: decoded, one trailing '/' dropped (guard.h) */
-    const struct srv_target *target; /* segments and query of the request target */
+    const char *method, *path;        /* path: decoded, one trailing '/' dropped (guard.h) */
+    const struct srv_target *target;  /* segments and query of the request target */
     char params[SRV_MAX_PARAMS][128]; /* the {} segments of the route, in order */
     const char *body;
     size_t body_len;
@@ -50,8 +50,8 @@ typedef struct {
     char *body;               /* owned (malloc) */
     size_t len;
     char location[160];
-    int retry_after;          /* seconds, 0 = no header */
-    char allow[64];           /* Allow header of a 405 */
+    int retry_after;           /* seconds, 0 = no header */
+    char allow[64];            /* Allow header of a 405 */
     const char *cache_control; /* static; NULL: "no-store" */
     const char *csp;           /* static Content-Security-Policy (plus nosniff); NULL: none */
     /* A streamed body instead of body/len (srv_resp_stream): fill writes up to max bytes
@@ -82,8 +82,8 @@ void srv_resp_problem(srv_resp *resp, int status, const char *detail, const char
 typedef struct srv_http srv_http;
 /* Starts listening on host:port (port 0 picks one); *bound_port receives the port.
  * threads: MHD thread-pool size. Returns new memory (srv_http_stop) or NULL. */
-srv_http *srv_http_start(srv_ctx *ctx, const char *host, int port, int threads,
-                         int *bound_port, char *err, size_t errlen);
+srv_http *srv_http_start(srv_ctx *ctx, const char *host, int port, int threads, int *bound_port,
+                         char *err, size_t errlen);
 /* Stops accepting, finishes requests in flight, frees. NULL is a no-op. */
 void srv_http_stop(srv_http *h);
 

@@ -37,42 +37,40 @@
  * P(return type, name, parameter list): resolved only, forwarded by hand below.
  * Every function http.c calls (a function missing here is an undefined symbol at link time,
  * never a silent failure). */
-#define MHD_FUNCS(X, V, P)                                                                     \
-    X(enum MHD_Result, MHD_add_response_header,                                                \
-      (struct MHD_Response * response, const char *header, const char *content),               \
-      (response, header, content))                                                             \
-    X(struct MHD_Response *, MHD_create_response_from_buffer,                                  \
-      (size_t size, void *buffer, enum MHD_ResponseMemoryMode mode), (size, buffer, mode))     \
-    X(struct MHD_Response *, MHD_create_response_from_callback,                                \
-      (uint64_t size, size_t block_size, MHD_ContentReaderCallback crc, void *crc_cls,         \
-       MHD_ContentReaderFreeCallback crfc),                                                    \
-      (size, block_size, crc, crc_cls, crfc))                                                  \
-    V(MHD_destroy_response, (struct MHD_Response * response), (response))                      \
-    X(int, MHD_get_connection_values,                                                          \
-      (struct MHD_Connection * connection, enum MHD_ValueKind kind,                            \
-       MHD_KeyValueIterator iterator, void *iterator_cls),                                     \
-      (connection, kind, iterator, iterator_cls))                                              \
-    X(const char *, MHD_lookup_connection_value,                                               \
-      (struct MHD_Connection * connection, enum MHD_ValueKind kind, const char *key),          \
-      (connection, kind, key))                                                                 \
-    X(enum MHD_Result, MHD_queue_response,                                                     \
-      (struct MHD_Connection * connection, unsigned int status_code,                           \
-       struct MHD_Response *response),                                                         \
-      (connection, status_code, response))                                                     \
-    V(MHD_stop_daemon, (struct MHD_Daemon * daemon), (daemon))                                 \
-    P(struct MHD_Daemon *, MHD_start_daemon_va,                                                \
-      (unsigned int flags, uint16_t port, MHD_AcceptPolicyCallback apc, void *apc_cls,         \
-       MHD_AccessHandlerCallback dh, void *dh_cls, va_list ap))                                \
-    P(const union MHD_DaemonInfo *, MHD_get_daemon_info,                                       \
+#define MHD_FUNCS(X, V, P)                                                                         \
+    X(enum MHD_Result, MHD_add_response_header,                                                    \
+      (struct MHD_Response * response, const char *header, const char *content),                   \
+      (response, header, content))                                                                 \
+    X(struct MHD_Response *, MHD_create_response_from_buffer,                                      \
+      (size_t size, void *buffer, enum MHD_ResponseMemoryMode mode), (size, buffer, mode))         \
+    X(struct MHD_Response *, MHD_create_response_from_callback,                                    \
+      (uint64_t size, size_t block_size, MHD_ContentReaderCallback crc, void *crc_cls,             \
+       MHD_ContentReaderFreeCallback crfc),                                                        \
+      (size, block_size, crc, crc_cls, crfc))                                                      \
+    V(MHD_destroy_response, (struct MHD_Response * response), (response))                          \
+    X(int, MHD_get_connection_values,                                                              \
+      (struct MHD_Connection * connection, enum MHD_ValueKind kind, MHD_KeyValueIterator iterator, \
+       void *iterator_cls),                                                                        \
+      (connection, kind, iterator, iterator_cls))                                                  \
+    X(const char *, MHD_lookup_connection_value,                                                   \
+      (struct MHD_Connection * connection, enum MHD_ValueKind kind, const char *key),              \
+      (connection, kind, key))                                                                     \
+    X(enum MHD_Result, MHD_queue_response,                                                         \
+      (struct MHD_Connection * connection, unsigned int status_code,                               \
+       struct MHD_Response *response),                                                             \
+      (connection, status_code, response))                                                         \
+    V(MHD_stop_daemon, (struct MHD_Daemon * daemon), (daemon))                                     \
+    P(struct MHD_Daemon *, MHD_start_daemon_va,                                                    \
+      (unsigned int flags, uint16_t port, MHD_AcceptPolicyCallback apc, void *apc_cls,             \
+       MHD_AccessHandlerCallback dh, void *dh_cls, va_list ap))                                    \
+    P(const union MHD_DaemonInfo *, MHD_get_daemon_info,                                           \
       (struct MHD_Daemon * daemon, enum MHD_DaemonInfoType info_type, ...))
 
 #define DECLARE_X(ret, name, params, args) ret(*name) params;
 #define DECLARE_V(name, params, args) void(*name) params;
 #define DECLARE_P(ret, name, params) ret(*name) params;
-static struct {
-    MHD_FUNCS(DECLARE_X, DECLARE_V, DECLARE_P)
-} fn;
-static int loaded;     /* every symbol resolved (set once, under pthread_once) */
+static struct { MHD_FUNCS(DECLARE_X, DECLARE_V, DECLARE_P) } fn;
+static int loaded;    /* every symbol resolved (set once, under pthread_once) */
 static char why[512]; /* else the reason */
 static pthread_once_t once = PTHREAD_ONCE_INIT;
 
@@ -94,9 +92,9 @@ SRV_DL_LOAD_FN(srv_mhd_load)
 #define FORWARD_P(ret, name, params) /* the variadic ones are written out below */
 MHD_FUNCS(SRV_DL_FORWARD_X, SRV_DL_FORWARD_V, FORWARD_P)
 
-struct MHD_Daemon *MHD_start_daemon(unsigned int flags, uint16_t port,
-                                    MHD_AcceptPolicyCallback apc, void *apc_cls,
-                                    MHD_AccessHandlerCallback dh, void *dh_cls, ...) {
+struct MHD_Daemon *MHD_start_daemon(unsigned int flags, uint16_t port, MHD_AcceptPolicyCallback apc,
+                                    void *apc_cls, MHD_AccessHandlerCallback dh, void *dh_cls,
+                                    ...) {
     pthread_once(&once, load);
     if (!loaded) return NULL;
     va_list ap;

@@ -26,8 +26,8 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind);
 /* The stored TSA of signal s and shaft of a succeeded job, as doubles (new memory, N points,
  * R turns), or NULL with the problem in resp: 422 naming output.duration when the job has no
  * TSA of that shaft (the summary's reason), 500 unreadable, 503 out of memory. */
-double *route_load_tsa(srv_req *r, srv_resp *resp, const srv_job_row *row,
-                       const cJSON *summary, int s, int shaft, size_t *N, long *R);
+double *route_load_tsa(srv_req *r, srv_resp *resp, const srv_job_row *row, const cJSON *summary,
+                       int s, int shaft, size_t *N, long *R);
 
 void route_model(srv_req *r, srv_resp *resp);
 void route_modal(srv_req *r, srv_resp *resp);
@@ -39,13 +39,11 @@ void route_nodes(srv_req *r, srv_resp *resp);
 
 /* Shared by the job routes: the stored row of {id} (404 problem in resp when absent), and
  * the job object of a row (live progress overlaid). */
-int route_load_job(srv_req *r, srv_resp *resp, const char *id, int with_request,
-                   srv_job_row *row);
+int route_load_job(srv_req *r, srv_resp *resp, const char *id, int with_request, srv_job_row *row);
 cJSON *route_job_object(srv_ctx *ctx, const srv_job_row *row);
 /* The row of job id when it has succeeded, or an answer in resp (404, or 409 while it has
  * not); and a signal's table index, or -1 with a 404 in resp. */
-int route_load_done(srv_req *r, srv_resp *resp, const char *id, int with_request,
-                    srv_job_row *row);
+int route_load_done(srv_req *r, srv_resp *resp, const char *id, int with_request, srv_job_row *row);
 int route_find_signal(srv_resp *resp, const char *name);
 /* Signal s's amplitude spectrum with window w (dt_spectrum_bins(n) floats) of the stored job
  * seq of n samples: the stored Hann one, else made from the stored record (another window,
@@ -81,8 +79,7 @@ const struct api_study *route_study_acquire(srv_req *r, srv_resp *resp, srv_stud
 void route_study_table(srv_req *r, srv_resp *resp);
 void route_study_ranking(srv_req *r, srv_resp *resp);
 struct api_study_data;
-struct api_study_data *route_study_data_load(srv_req *r, srv_resp *resp,
-                                             const srv_study_row *row,
+struct api_study_data *route_study_data_load(srv_req *r, srv_resp *resp, const srv_study_row *row,
                                              const struct api_study *s, const char *signals,
                                              const char *indicators, int ranking);
 /* A study job's "study" member ({"id","index"|"baseline","href"}; NULL for a single job)

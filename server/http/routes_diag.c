@@ -41,7 +41,8 @@ static int djob_load(srv_req *r, srv_resp *resp, const char *id, djob *j) {
     api_errors *errs = malloc(sizeof *errs);
     int ok = errs && api_request_parse(j->row.request, j->row.request_len, &j->req, errs) == 0;
     free(errs);
-    if (ok && j->row.summary) j->summary = api_json_parse(j->row.summary, strlen(j->row.summary), NULL);
+    if (ok && j->row.summary)
+        j->summary = api_json_parse(j->row.summary, strlen(j->row.summary), NULL);
     if (!ok || !j->summary) {
         srv_resp_problem(resp, 500, "stored job is damaged", NULL, NULL);
         djob_clear(j);
@@ -74,20 +75,18 @@ static int query_csv(srv_req *r, srv_resp *resp) {
 
 /* The stored TSA (as doubles, new memory) of a job's signal and shaft. On a job whose record
  * was too short the answer is 422 with the summary's reason (how long the record must be). */
-double *route_load_tsa(srv_req *r, srv_resp *resp, const srv_job_row *row,
-                       const cJSON *summary, int s, int shaft, size_t *N, long *R) {
+double *route_load_tsa(srv_req *r, srv_resp *resp, const srv_job_row *row, const cJSON *summary,
+                       int s, int shaft, size_t *N, long *R) {
     float *f = NULL;
     int rc = srv_store_tsa(r->ctx->store, row->seq, s, shaft, &f, N, R);
     if (rc == SRV_NOTFOUND) {
         const cJSON *o = cJSON_GetObjectItemCaseSensitive(
             cJSON_GetObjectItemCaseSensitive(
-                cJSON_GetObjectItemCaseSensitive(summary, "indicators"),
-                dt_signal_table()[s].name),
+                cJSON_GetObjectItemCaseSensitive(summary, "indicators"), dt_signal_table()[s].name),
             dt_shaft_name(shaft));
         const cJSON *why = cJSON_GetObjectItemCaseSensitive(o, "reason");
         char d[300];
-        snprintf(d, sizeof d, "job %s has no TSA of the %s: %s", row->id,
-                 dt_shaft_name(shaft),
+        snprintf(d, sizeof d, "job %s has no TSA of the %s: %s", row->id, dt_shaft_name(shaft),
                  cJSON_IsString(why) ? why->valuestring
                                      : "it was run before the diagnostics were stored");
         srv_resp_problem(resp, 422, d, "output.duration", "record too short for two turns");
@@ -100,13 +99,14 @@ double *route_load_tsa(srv_req *r, srv_resp *resp, const srv_job_row *row,
                          rc == SRV_OK ? "out of memory" : "stored TSA unreadable", NULL, NULL);
         return NULL;
     }
-    for (size_t k = 0; k < *N; k++) d[k] = (double)f[k];
+    for (size_t k = 0; k < *N; k++)
+        d[k] = (double)f[k];
     free(f);
     return d;
 }
 
-static double *load_tsa(srv_req *r, srv_resp *resp, const djob *j, int s, int shaft,
-                        size_t *N, long *R) {
+static double *load_tsa(srv_req *r, srv_resp *resp, const djob *j, int s, int shaft, size_t *N,
+                        long *R) {
     return route_load_tsa(r, resp, &j->row, j->summary, s, shaft, N, R);
 }
 
@@ -134,8 +134,8 @@ static int analyse(srv_resp *resp, const djob *j, int shaft, const double *s, si
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         return -1;
     }
-    int rc = dt_tsa_analyse(p, s, shaft_teeth(j, shaft), fe_order(j, shaft), R, NULL, e, d, amp,
-                            ind);
+    int rc =
+        dt_tsa_analyse(p, s, shaft_teeth(j, shaft), fe_order(j, shaft), R, NULL, e, d, amp, ind);
     jp_diag_plan_free(p);
     if (rc) {
         srv_resp_problem(resp, 500, ind->reason, NULL, NULL);
@@ -157,7 +157,8 @@ void route_tsa_get(srv_req *r, srv_resp *resp) {
     double *e = ts ? malloc(N * sizeof *e) : NULL, *d = ts ? malloc(N * sizeof *d) : NULL;
     float *f = ts ? malloc(3 * N * sizeof *f) : NULL;
     dt_tsa_indicators ind;
-    if (ts && (!e || !d || !f)) srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+    if (ts && (!e || !d || !f))
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
     else if (ts && analyse(resp, &j, shaft, ts, N, R, e, d, NULL, &ind) == 0) {
         for (size_t k = 0; k < N; k++) {
             f[k] = (float)ts[k];
@@ -166,12 +167,13 @@ void route_tsa_get(srv_req *r, srv_resp *resp) {
         }
         const dt_signal_info *info = &dt_signal_table()[s];
         size_t len = 0;
-        char *text = api_tsa_text(info->name, info->unit, shaft, R, N, f, f + N, f + 2 * N,
-                                  &ind, csv, &len);
+        char *text =
+            api_tsa_text(info->name, info->unit, shaft, R, N, f, f + N, f + 2 * N, &ind, csv, &len);
         if (text)
             srv_resp_text(resp, 200, csv ? "text/csv; charset=utf-8" : "application/json", text,
                           len);
-        else srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        else
+            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
     }
     free(ts), free(e), free(d), free(f);
     djob_clear(&j);
@@ -187,7 +189,8 @@ void route_lines_get(srv_req *r, srv_resp *resp) {
     double *ts = load_tsa(r, resp, &j, s, DT_SHAFT_PINION, &N, &R);
     double *amp = ts ? malloc((N / 2 + 1) * sizeof *amp) : NULL;
     dt_tsa_indicators ind;
-    if (ts && !amp) srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+    if (ts && !amp)
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
     else if (ts && analyse(resp, &j, DT_SHAFT_PINION, ts, N, R, NULL, NULL, amp, &ind) == 0) {
         const int Z = shaft_teeth(&j, DT_SHAFT_PINION);
         size_t nl = dt_line_table(amp, N, Z, shaft_freq(&j, DT_SHAFT_PINION), NULL, 0);
@@ -278,7 +281,8 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind) {
             }
         }
         if (ok) {
-            for (size_t i = 0; i < n; i++) xd[i] = (double)x[i];
+            for (size_t i = 0; i < n; i++)
+                xd[i] = (double)x[i];
             if (dt_envelope_spectrum(p, xd, j.row.fs, f1, f2, amp)) {
                 ok = 0;
                 snprintf(err, sizeof err, "the band %g,%g Hz holds no frequency bin", f1, f2);
@@ -286,7 +290,8 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind) {
             }
         }
         if (ok) {
-            for (size_t k = 0; k < nb; k++) af[k] = (float)amp[k];
+            for (size_t k = 0; k < nb; k++)
+                af[k] = (float)amp[k];
             size_t len = 0;
             char *text = NULL;
             if (csv) {
@@ -315,9 +320,10 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind) {
                 free(body);
             }
             if (text)
-                srv_resp_text(resp, 200, csv ? "text/csv; charset=utf-8" : "application/json",
-                              text, len);
-            else srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+                srv_resp_text(resp, 200, csv ? "text/csv; charset=utf-8" : "application/json", text,
+                              len);
+            else
+                srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         }
         if (p) jp_diag_plan_free(p);
         free(x), free(xd), free(amp), free(af);
@@ -330,7 +336,8 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind) {
     double *amp = ts ? malloc((N / 2 + 1) * sizeof *amp) : NULL;
     double *ord_f = ts ? malloc((N / 2 + 1) * 2 * sizeof *ord_f) : NULL;
     dt_tsa_indicators ind;
-    if (ts && (!amp || !ord_f)) srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+    if (ts && (!amp || !ord_f))
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
     else if (ts && analyse(resp, &j, shaft, ts, N, R, NULL, NULL, amp, &ind) == 0) {
         const size_t nb = N / 2 + 1;
         const double f = shaft_freq(&j, shaft);
@@ -369,7 +376,8 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind) {
         if (text)
             srv_resp_text(resp, 200, csv ? "text/csv; charset=utf-8" : "application/json", text,
                           len);
-        else srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        else
+            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
     }
     free(ts), free(amp), free(ord_f);
     djob_clear(&j);
@@ -401,7 +409,8 @@ static void star_row(int s, int h, long R, const float *f, size_t N, void *vctx)
         c->oom = 1;
         return;
     }
-    for (size_t k = 0; k < N; k++) d[k] = (double)f[k];
+    for (size_t k = 0; k < N; k++)
+        d[k] = (double)f[k];
     dt_tsa_residual_sums(c->plan[h], d, shaft_teeth(c->j, h), fe_order(c->j, h), R,
                          &c->mine[s * DT_NSHAFTS + h]);
     free(d);
@@ -415,8 +424,8 @@ static int na4_stars(srv_req *r, srv_resp *resp, const djob *j, const dt_tsa_ind
     for (int h = 0; h < DT_NSHAFTS; h++)
         if (c.plan[h]) jp_diag_plan_free(c.plan[h]);
     if (rows < 0 || c.oom) {
-        srv_resp_problem(resp, c.oom ? 503 : 500,
-                         c.oom ? "out of memory" : "stored TSA unreadable", NULL, NULL);
+        srv_resp_problem(resp, c.oom ? 503 : 500, c.oom ? "out of memory" : "stored TSA unreadable",
+                         NULL, NULL);
         return -1;
     }
     for (int k = 0; k < DT_NSIGNALS * DT_NSHAFTS; k++)
@@ -481,8 +490,9 @@ void route_compare(srv_req *r, srv_resp *resp) {
             if (resp->status == 404 || resp->status == 409) {
                 char d[200];
                 const int missing = resp->status == 404;
-                snprintf(d, sizeof d, missing ? "no job with id '%.64s'"
-                                              : "job %.64s has no results yet (not succeeded)",
+                snprintf(d, sizeof d,
+                         missing ? "no job with id '%.64s'"
+                                 : "job %.64s has no results yet (not succeeded)",
                          id);
                 free(resp->body);
                 resp->body = NULL;
@@ -516,10 +526,13 @@ void route_compare(srv_req *r, srv_resp *resp) {
             sp[i] = stars + (i + 1) * per;
         }
         cJSON *o = api_compare_json(jobs[0].row.id, jobs[0].summary, stars, idp, sums, sp, nw, top);
-        if (o) srv_resp_json(resp, 200, o);
-        else srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
+        if (o)
+            srv_resp_json(resp, 200, o);
+        else
+            srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
     }
 out:
-    for (size_t i = 0; i < loaded; i++) djob_clear(&jobs[i]);
+    for (size_t i = 0; i < loaded; i++)
+        djob_clear(&jobs[i]);
     free(jobs), free(stars), free(inds);
 }

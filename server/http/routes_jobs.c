@@ -39,16 +39,16 @@ cJSON *route_job_object(srv_ctx *ctx, const srv_job_row *row) {
     cJSON *j = api_job_json(&m, input, summary);
     cJSON_Delete(input);
     cJSON_Delete(summary);
-    if (study && j) cJSON_AddItemToObject(j, "study", study);
-    else cJSON_Delete(study);
+    if (study && j)
+        cJSON_AddItemToObject(j, "study", study);
+    else
+        cJSON_Delete(study);
     return j;
 }
 
-int route_load_job(srv_req *r, srv_resp *resp, const char *id, int with_request,
-                   srv_job_row *row) {
+int route_load_job(srv_req *r, srv_resp *resp, const char *id, int with_request, srv_job_row *row) {
     memset(row, 0, sizeof *row);
-    int rc = srv_id_valid(id) ? srv_store_get(r->ctx->store, id, with_request, row)
-                              : SRV_NOTFOUND;
+    int rc = srv_id_valid(id) ? srv_store_get(r->ctx->store, id, with_request, row) : SRV_NOTFOUND;
     if (rc == SRV_OK && with_request && row->study_seq && row->request_len == 0) {
         free(row->request); /* a study job: its body is made from its study */
         row->request = route_study_job_request(r->ctx, row);
@@ -177,15 +177,15 @@ void route_jobs_create(srv_req *r, srv_resp *resp) {
         }
     } else if (rc == SRV_CONFLICT) {
         char d[200];
-        snprintf(d, sizeof d,
-                 "Idempotency-Key already used by job %s with a different request", existing);
+        snprintf(d, sizeof d, "Idempotency-Key already used by job %s with a different request",
+                 existing);
         srv_resp_problem(resp, 409, d, "Idempotency-Key", "key reused with another body");
     } else if (rc == SRV_NOTFOUND) {
         srv_resp_problem(resp, 503, "the job queue is full; retry later", NULL, NULL);
         resp->retry_after = 5;
     } else if (srv_store_full(ctx->store)) {
-        srv_resp_problem(resp, 507, "the server's storage is full: the job was not accepted",
-                         NULL, NULL);
+        srv_resp_problem(resp, 507, "the server's storage is full: the job was not accepted", NULL,
+                         NULL);
         resp->retry_after = 30;
     } else {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
@@ -267,10 +267,12 @@ void route_jobs_list(srv_req *r, srv_resp *resp) {
     }
     if (state) {
         int ok = 0;
-        for (int i = 0; i < SRV_NSTATES; i++) ok |= !strcmp(state, srv_state_names[i]);
+        for (int i = 0; i < SRV_NSTATES; i++)
+            ok |= !strcmp(state, srv_state_names[i]);
         if (!ok) {
-            srv_resp_problem(resp, 400, "state must be one of queued, running, succeeded, "
-                                        "failed, cancelled",
+            srv_resp_problem(resp, 400,
+                             "state must be one of queued, running, succeeded, "
+                             "failed, cancelled",
                              "state", "unknown state");
             return;
         }
@@ -304,7 +306,8 @@ void route_jobs_list(srv_req *r, srv_resp *resp) {
         route_page_token('p', TOKEN_MASK, rows[limit - 1].seq, t);
         cJSON_AddStringToObject(root, "next_page_token", t);
     } /* no next_page_token: the last page (API.md) */
-    for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);
+    for (int i = 0; i < n; i++)
+        srv_job_row_clear(&rows[i]);
     free(rows);
     srv_resp_json(resp, 200, root);
 }

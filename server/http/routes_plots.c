@@ -44,7 +44,8 @@ static int side_tsa(srv_req *r, srv_resp *resp, int sig, const srv_plot_opts *o,
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         return -1;
     }
-    for (size_t k = 0; k < N; k++) sd->data[k] = (float)d[k];
+    for (size_t k = 0; k < N; k++)
+        sd->data[k] = (float)d[k];
     free(d);
     pj->tsa = sd->data;
     pj->points = N;
@@ -62,28 +63,28 @@ static int side_load(srv_req *r, srv_resp *resp, int sig, const srv_plot_opts *o
     int ok = errs && api_request_parse(sd->row.request, sd->row.request_len, &sd->req, errs) == 0;
     free(errs);
     if (ok && data == SRV_PLOT_DATA_TSA) {
-        sd->summary = sd->row.summary ? api_json_parse(sd->row.summary, strlen(sd->row.summary),
-                                                       NULL)
-                                      : NULL;
+        sd->summary =
+            sd->row.summary ? api_json_parse(sd->row.summary, strlen(sd->row.summary), NULL) : NULL;
         ok = sd->summary != NULL;
     }
     if (ok) srv_plot_job_set(pj, sd->row.id, &sd->req, o, n, sd->row.t0, sd->row.fs);
     if (ok && data == SRV_PLOT_DATA_TSA) return side_tsa(r, resp, sig, o, sd, pj);
     int spectrum = data == SRV_PLOT_DATA_SPECTRUM;
     if (ok && spectrum)
-        ok = (sd->data = route_spectrum_load(r->ctx->store, sd->row.seq, sig, n,
-                                             DT_WIN_HANN)) != NULL;
+        ok = (sd->data = route_spectrum_load(r->ctx->store, sd->row.seq, sig, n, DT_WIN_HANN)) !=
+             NULL;
     else if (ok)
         ok = srv_store_blob(r->ctx->store, sd->row.seq, sig, SRV_KIND_SIGNAL, &sd->data, &got) ==
                  SRV_OK &&
              got == n;
     if (!ok) {
-        srv_resp_problem(resp, 500, "stored results of the job are missing or damaged", NULL,
-                         NULL);
+        srv_resp_problem(resp, 500, "stored results of the job are missing or damaged", NULL, NULL);
         return -1;
     }
-    if (spectrum) pj->amp = sd->data;
-    else pj->signal = sd->data;
+    if (spectrum)
+        pj->amp = sd->data;
+    else
+        pj->signal = sd->data;
     return 0;
 }
 
@@ -109,8 +110,8 @@ void route_plot(srv_req *r, srv_resp *resp) {
     size_t fl = strlen(file);
     char name[128];
     if (fl <= 4 || strcmp(file + fl - 4, ".png")) {
-        srv_resp_problem(resp, 404, "plots are PNG files: /v1/jobs/{id}/plots/{signal}.png",
-                         "name", "not a .png name");
+        srv_resp_problem(resp, 404, "plots are PNG files: /v1/jobs/{id}/plots/{signal}.png", "name",
+                         "not a .png name");
         return;
     }
     snprintf(name, sizeof name, "%.*s", (int)(fl - 4), file);
@@ -136,8 +137,9 @@ void route_plot(srv_req *r, srv_resp *resp) {
         char d[200];
         int missing = resp->status == 404;
         if (resp->status != 404 && resp->status != 409) goto out;
-        snprintf(d, sizeof d, missing ? "no job with id '%.64s' to compare with"
-                                      : "job %.64s to compare with has no results yet",
+        snprintf(d, sizeof d,
+                 missing ? "no job with id '%.64s' to compare with"
+                         : "job %.64s to compare with has no results yet",
                  cmp);
         srv_resp_problem(resp, missing ? 404 : 409, d, "compare",
                          missing ? "unknown job" : "no results yet");
@@ -163,8 +165,10 @@ void route_plot(srv_req *r, srv_resp *resp) {
     int built = srv_plot_build(&plot, &o, sig, pj, nj, err, sizeof err);
     if (built) {
         srv_plot_free(&plot);
-        if (built == -2) srv_resp_problem(resp, 503, err, NULL, NULL);
-        else srv_resp_problem(resp, kind->range_status, err, kind->range_opt, err);
+        if (built == -2)
+            srv_resp_problem(resp, 503, err, NULL, NULL);
+        else
+            srv_resp_problem(resp, kind->range_status, err, kind->range_opt, err);
         goto out;
     }
     render_status st = render_plot(&plot.spec, &png, &len, err, sizeof err);
@@ -186,6 +190,7 @@ void route_plot(srv_req *r, srv_resp *resp) {
     render_cache_put(key, png, len); /* a copy; failure only means no caching */
     srv_resp_text(resp, 200, "image/png", (char *)png, len);
 out:
-    for (int i = 0; i < 2; i++) side_clear(&sd[i]);
+    for (int i = 0; i < 2; i++)
+        side_clear(&sd[i]);
     free(sd);
 }

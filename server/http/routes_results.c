@@ -20,8 +20,8 @@ int route_load_done(srv_req *r, srv_resp *resp, const char *id, int with_request
     if (route_load_job(r, resp, id, with_request, row)) return -1;
     if (strcmp(row->state, "succeeded") || row->n_samples <= 0) {
         char d[160];
-        snprintf(d, sizeof d, "job %s is %s: results exist only once it has succeeded",
-                 row->id, row->state);
+        snprintf(d, sizeof d, "job %s is %s: results exist only once it has succeeded", row->id,
+                 row->state);
         srv_resp_problem(resp, 409, d, "state", "no results yet");
         srv_job_row_clear(row);
         return -1;
@@ -136,9 +136,9 @@ void route_signal_get(srv_req *r, srv_resp *resp) {
     srv_sample_range(row.t0, row.fs, n, has_from, from, has_to, to, &k0, &k1);
     const dt_signal_info *info = &dt_signal_table()[s];
     size_t len = 0;
-    char *text = csv ? api_signal_csv(info->name, row.t0, row.fs, x, n, k0, k1, step, &len)
-                     : api_signal_json(info->name, info->unit, row.t0, row.fs, x, n, k0, k1,
-                                       step, &len);
+    char *text =
+        csv ? api_signal_csv(info->name, row.t0, row.fs, x, n, k0, k1, step, &len)
+            : api_signal_json(info->name, info->unit, row.t0, row.fs, x, n, k0, k1, step, &len);
     free(x);
     srv_job_row_clear(&row);
     if (!text) {
@@ -182,9 +182,11 @@ float *route_spectrum_load(srv_store *st, long long seq, int s, size_t n, dt_win
     amp = ok ? malloc(nb * sizeof *amp) : NULL;
     ok = ok && xd && ad && amp;
     if (ok) {
-        for (size_t i = 0; i < n; i++) xd[i] = (double)x[i];
+        for (size_t i = 0; i < n; i++)
+            xd[i] = (double)x[i];
         ok = jp_spectrum(xd, n, w, ad) == 0;
-        for (size_t k = 0; ok && k < nb; k++) amp[k] = (float)ad[k];
+        for (size_t k = 0; ok && k < nb; k++)
+            amp[k] = (float)ad[k];
     }
     free(x);
     free(xd);
@@ -252,8 +254,8 @@ void route_spectrum_get(srv_req *r, srv_resp *resp) {
     if (ok) {
         const dt_signal_info *info = &dt_signal_table()[s];
         if (csv) {
-            text = spectrum_csv(info->name, db, row.fs / (double)dt_fft_len(n), amp, nb, fmin,
-                                fmax, &len);
+            text = spectrum_csv(info->name, db, row.fs / (double)dt_fft_len(n), amp, nb, fmin, fmax,
+                                &len);
         } else {
             dt_kinematics kin;
             dt_kinematics_of(&req->job.params, &kin);

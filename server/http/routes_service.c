@@ -54,8 +54,7 @@ void route_modal(srv_req *r, srv_resp *resp) {
     }
     if (api_modal_request_parse(r->body, r->body_len, p, errs) != 0) {
         char *text = api_problem_json(errs->status,
-                                      errs->status == 400 ? "Bad Request"
-                                                          : "Unprocessable Content",
+                                      errs->status == 400 ? "Bad Request" : "Unprocessable Content",
                                       errs->detail, errs);
         if (text)
             srv_resp_text(resp, errs->status, "application/problem+json", text, strlen(text));
@@ -117,9 +116,11 @@ static char *metrics_text(srv_store *st, srv_queue *q, const char *node, size_t 
     srv_buf b = {0};
     /* Per node: each serve process answers for itself; a scraper tells them apart by this
      * label (the jobs gauges are the shared store's, the same on every node). */
-    srv_buf_printf(&b, "# HELP drivetrain_node_info The node answering (its id).\n"
-                       "# TYPE drivetrain_node_info gauge\n"
-                       "drivetrain_node_info{node=\"%s\"} 1\n", node ? node : "");
+    srv_buf_printf(&b,
+                   "# HELP drivetrain_node_info The node answering (its id).\n"
+                   "# TYPE drivetrain_node_info gauge\n"
+                   "drivetrain_node_info{node=\"%s\"} 1\n",
+                   node ? node : "");
     long long counts[SRV_NSTATES];
     int ok = srv_store_counts(st, counts) == 0;
     srv_buf_puts(&b, "# HELP drivetrain_jobs Jobs in the store by state.\n"

@@ -25,11 +25,9 @@
 #include <string.h>
 #include <time.h>
 
-
 static void problem_from_errors(srv_resp *resp, const api_errors *e) {
-    char *text = api_problem_json(e->status, e->status == 400 ? "Bad Request"
-                                                               : "Unprocessable Content",
-                                  e->detail, e);
+    char *text = api_problem_json(
+        e->status, e->status == 400 ? "Bad Request" : "Unprocessable Content", e->detail, e);
     if (!text) {
         srv_resp_problem(resp, 500, "out of memory", NULL, NULL);
         return;
@@ -53,7 +51,8 @@ static cJSON *study_object(srv_ctx *ctx, const srv_study_row *st) {
     srv_study_progress p;
     if (srv_store_study_progress(ctx->store, st->seq, &p) != 0) return NULL;
     long long total = 0, done = 0;
-    for (int i = 0; i < SRV_NSTATES; i++) total += p.counts[i];
+    for (int i = 0; i < SRV_NSTATES; i++)
+        total += p.counts[i];
     done = p.counts[2] + p.counts[3] + p.counts[4];
     const long long waiting = p.counts[0] + p.counts[1];
     const char *state;
@@ -156,12 +155,12 @@ void route_studies_create(srv_req *r, srv_resp *resp) {
     row.keep = api_study_keep_signals(s);
     double t0 = srv_monotonic();
     char existing[40] = "";
-    int rc = srv_store_study_insert_keyed(ctx->store, &row, (long long)nj, (long long)nb, key,
-                                          existing);
+    int rc =
+        srv_store_study_insert_keyed(ctx->store, &row, (long long)nj, (long long)nb, key, existing);
     if (rc == SRV_CONFLICT) {
         char d[200];
-        snprintf(d, sizeof d,
-                 "Idempotency-Key already used by study %s with a different request", existing);
+        snprintf(d, sizeof d, "Idempotency-Key already used by study %s with a different request",
+                 existing);
         srv_resp_problem(resp, 409, d, "Idempotency-Key", "key reused with another body");
         goto out;
     }
@@ -223,7 +222,8 @@ void route_studies_list(srv_req *r, srv_resp *resp) {
         route_page_token('s', TOKEN_MASK, rows[limit - 1].seq, t);
         cJSON_AddStringToObject(root, "next_page_token", t);
     }
-    for (int i = 0; i < n; i++) srv_study_row_clear(&rows[i]);
+    for (int i = 0; i < n; i++)
+        srv_study_row_clear(&rows[i]);
     free(rows);
     srv_resp_json(resp, 200, root);
 }
@@ -346,9 +346,10 @@ void route_study_plot(srv_req *r, srv_resp *resp) {
     const char *sig = r->params[1], *file = r->params[2];
     size_t fl = strlen(file);
     if (fl <= 4 || strcmp(file + fl - 4, ".png")) {
-        srv_resp_problem(resp, 404, "study plots are PNG files: "
-                         "/v1/studies/{id}/plots/{signal}/{indicator}.png", "indicator",
-                         "not a .png name");
+        srv_resp_problem(resp, 404,
+                         "study plots are PNG files: "
+                         "/v1/studies/{id}/plots/{signal}/{indicator}.png",
+                         "indicator", "not a .png name");
         return;
     }
     if (route_find_signal(resp, sig) < 0) return;
@@ -363,8 +364,8 @@ void route_study_plot(srv_req *r, srv_resp *resp) {
     if (!s) return;
     const char *xq = srv_query(r, "x"), *gq = srv_query(r, "group");
     int x = xq ? api_study_factor_index(s, xq) : 0;
-    int group = gq ? (*gq ? api_study_factor_index(s, gq) : -1)
-                   : (api_study_nfactors(s) > 1 ? 1 : -1);
+    int group =
+        gq ? (*gq ? api_study_factor_index(s, gq) : -1) : (api_study_nfactors(s) > 1 ? 1 : -1);
     api_study_data *d = NULL;
     char err[200] = "";
     if (!api_study_nfactors(s) || x < 0 || !api_study_factor_numeric(s, (size_t)x)) {
@@ -402,8 +403,8 @@ void route_study_plot(srv_req *r, srv_resp *resp) {
     snprintf(column, sizeof column, "%s.%s", sig, colind);
     unsigned char *png = NULL;
     size_t len = 0;
-    render_status rs = srv_study_plot(d, s, column, x, group, width, height, &png, &len, err,
-                                      sizeof err);
+    render_status rs =
+        srv_study_plot(d, s, column, x, group, width, height, &png, &len, err, sizeof err);
     if (rs == RENDER_OK) {
         char *body = malloc(len ? len : 1);
         if (body) {

@@ -59,8 +59,7 @@ static api_study_data *columns(srv_resp *resp, const api_study *s, const char *s
 /* Calls fn(cls, index, vals) for every job of the study in table order, a page at a time:
  * vals its values for d's columns. 0; -1 the store failed; -2 out of memory (or fn's -1). */
 static int each_job(srv_ctx *ctx, long long seq, const api_study_data *d,
-                    int (*fn)(void *cls, const srv_study_job *j, const double *vals),
-                    void *cls) {
+                    int (*fn)(void *cls, const srv_study_job *j, const double *vals), void *cls) {
     double *vec = malloc(API_IND_VECTOR * sizeof *vec);
     double *vals = malloc((api_study_data_columns(d) + 1) * sizeof *vals);
     long long after = SRV_STUDY_FIRST;
@@ -129,10 +128,10 @@ struct study_stream {
     const api_study *s; /* held from the study cache until done */
     api_study_data *d;  /* the columns (no rows) */
     int phase;
-    api_text out;                           /* the piece being sent */
-    size_t sent;                            /* bytes of it already handed to MHD */
-    int (*next)(study_stream *);            /* the next piece into out: 0, or -1 */
-    void (*free_rest)(study_stream *);      /* frees what the kind of stream adds */
+    api_text out;                      /* the piece being sent */
+    size_t sent;                       /* bytes of it already handed to MHD */
+    int (*next)(study_stream *);       /* the next piece into out: 0, or -1 */
+    void (*free_rest)(study_stream *); /* frees what the kind of stream adds */
 };
 
 static long stream_fill(void *cls, char *buf, size_t max) {
@@ -215,8 +214,8 @@ static int table_next(study_stream *b) {
         break;
     case T_ROWS: {
         size_t n = 0;
-        srv_study_job *jobs = srv_store_study_jobs_page(b->ctx->store, b->row.seq, 1, t->after,
-                                                        PAGE, &n);
+        srv_study_job *jobs =
+            srv_store_study_jobs_page(b->ctx->store, b->row.seq, 1, t->after, PAGE, &n);
         if (!jobs) return -1;
         int ok = 1;
         for (size_t i = 0; i < n && ok && t->rows < t->total; i++) {
@@ -242,7 +241,8 @@ static int table_next(study_stream *b) {
         api_study_table_tail(t->json, &b->out);
         b->phase = END;
         break;
-    default: break;
+    default:
+        break;
     }
     return 0;
 }
@@ -270,7 +270,8 @@ void route_study_table(srv_req *r, srv_resp *resp) {
     if (b->d && srv_store_study_progress(r->ctx->store, b->row.seq, &p) != 0) {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
     } else if (b->d) {
-        for (int i = 0; i < SRV_NSTATES; i++) t->total += (size_t)p.counts[i];
+        for (int i = 0; i < SRV_NSTATES; i++)
+            t->total += (size_t)p.counts[i];
         t->vec = malloc(API_IND_VECTOR * sizeof *t->vec);
         t->vals = malloc((api_study_data_columns(b->d) + 1) * sizeof *t->vals);
         if (t->vec && t->vals) {
@@ -315,7 +316,9 @@ static void put_json(api_text *t, cJSON *item, size_t drop_tail) {
     free(text);
 }
 
-static void put_text(api_text *t, const char *s) { api_text_put(t, s, strlen(s)); }
+static void put_text(api_text *t, const char *s) {
+    api_text_put(t, s, strlen(s));
+}
 
 /* The next piece of the ranking into out. 0, or -1. */
 static int rank_next(study_stream *b) {
@@ -356,12 +359,15 @@ static int rank_next(study_stream *b) {
         put_text(&b->out, "]}");
         b->phase = END;
         break;
-    default: break;
+    default:
+        break;
     }
     return 0;
 }
 
-static void rank_free(study_stream *b) { api_study_rank_free(((rank_stream *)b)->k); }
+static void rank_free(study_stream *b) {
+    api_study_rank_free(((rank_stream *)b)->k);
+}
 
 void route_study_ranking(srv_req *r, srv_resp *resp) {
     const char *q = srv_query(r, "top");

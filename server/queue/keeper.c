@@ -13,8 +13,9 @@
  * A failing heartbeat (the database away) is retried on the next tick; the store reconnects
  * by itself and says srv_store_unavailable meanwhile. A heartbeat that finds the node's id
  * taken by another start (SRV_NODE_TAKEN: this node looked dead) renews nothing from then on
- * and sends the process SIGTERM, so serve stops as on a signal (and exits 1). On SQLite (one node) there is nobody
- * to rescue from: every running job is this process's, and a restart requeues them. */
+ * and sends the process SIGTERM, so serve stops as on a signal (and exits 1). On SQLite (one node)
+ * there is nobody to rescue from: every running job is this process's, and a restart requeues them.
+ */
 #include "keeper.h"
 #include "util.h"
 #include <pthread.h>
@@ -108,7 +109,9 @@ srv_keeper *srv_keeper_start(srv_queue *q, srv_store *st, double lease) {
     return k;
 }
 
-int srv_keeper_lost_id(srv_keeper *k) { return k && atomic_load(&k->lost); }
+int srv_keeper_lost_id(srv_keeper *k) {
+    return k && atomic_load(&k->lost);
+}
 
 void srv_keeper_stop(srv_keeper *k) {
     if (!k) return;

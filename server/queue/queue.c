@@ -42,7 +42,6 @@ struct srv_queue {
     long long jobs_done;     /* jobs this node's workers brought to an end */
 };
 
-
 srv_queue *srv_queue_new(srv_store *st, const srv_queue_opts *o) {
     srv_queue *q = calloc(1, sizeof *q);
     if (!q) return NULL;
@@ -94,8 +93,7 @@ static void *worker_main(void *arg) {
              * node) come before study jobs, as they do here. */
             if (q->shared)
                 c = srv_store_claim_queued(q->st, started, id, &request, &request_len, &claim);
-            if (c == 0)
-                c = srv_store_claim_next(q->st, after, started, id, &sseq, &index, &claim);
+            if (c == 0) c = srv_store_claim_next(q->st, after, started, id, &sseq, &index, &claim);
             pthread_mutex_lock(&q->lock);
             if (c != 1) {
                 /* None (or a store error): sleep until the next study (or the keeper's
@@ -124,26 +122,26 @@ static void *worker_main(void *arg) {
             if (q->stopping) atomic_store(&slot->cancel, 1); /* back to queued at once */
             pthread_mutex_unlock(&q->lock);
         } else {
-        node *n = q->head;
-        q->head = n->next;
-        if (q->head)
-            q->head->prev = NULL;
-        else
-            q->tail = NULL;
-        q->depth--;
-        memcpy(slot->id, n->id, sizeof slot->id);
-        slot->busy = 1;
-        slot->storing = 0;
-        slot->progress = 0;
-        atomic_store(&slot->cancel, 0);
-        atomic_store(&slot->reason, SRV_STOP_NONE);
-        slot->claimed = 0;
-        slot->claim = 0;
-        slot->request = NULL;
-        slot->request_len = 0;
-        slot->study_seq = slot->study_index = 0;
-        pthread_mutex_unlock(&q->lock);
-        free(n);
+            node *n = q->head;
+            q->head = n->next;
+            if (q->head)
+                q->head->prev = NULL;
+            else
+                q->tail = NULL;
+            q->depth--;
+            memcpy(slot->id, n->id, sizeof slot->id);
+            slot->busy = 1;
+            slot->storing = 0;
+            slot->progress = 0;
+            atomic_store(&slot->cancel, 0);
+            atomic_store(&slot->reason, SRV_STOP_NONE);
+            slot->claimed = 0;
+            slot->claim = 0;
+            slot->request = NULL;
+            slot->request_len = 0;
+            slot->study_seq = slot->study_index = 0;
+            pthread_mutex_unlock(&q->lock);
+            free(n);
         }
 
         int ran = srv_run_job(q, slot);
@@ -267,7 +265,9 @@ void srv_queue_studies_changed(srv_queue *q) {
     pthread_mutex_unlock(&q->lock);
 }
 
-srv_studies *srv_queue_studies(srv_queue *q) { return q->studies; }
+srv_studies *srv_queue_studies(srv_queue *q) {
+    return q->studies;
+}
 
 int srv_queue_begin_store(srv_queue *q, srv_slot *slot) {
     pthread_mutex_lock(&q->lock);
@@ -303,14 +303,16 @@ void srv_queue_get_stats(srv_queue *q, srv_queue_stats *s) {
     s->capacity = q->o.capacity;
     s->workers = q->o.workers;
     s->busy = 0;
-    for (int i = 0; i < q->o.workers; i++) s->busy += q->slots[i].busy;
+    for (int i = 0; i < q->o.workers; i++)
+        s->busy += q->slots[i].busy;
     s->done = q->jobs_done;
     pthread_mutex_unlock(&q->lock);
 }
 
 static int busy_count(srv_queue *q) {
     int n = 0;
-    for (int i = 0; i < q->o.workers; i++) n += q->slots[i].busy;
+    for (int i = 0; i < q->o.workers; i++)
+        n += q->slots[i].busy;
     return n;
 }
 
@@ -339,7 +341,8 @@ void srv_queue_stop(srv_queue *q, double grace) {
         atomic_store(&s->cancel, 1);
     }
     pthread_mutex_unlock(&q->lock);
-    for (int i = 0; i < q->o.workers; i++) pthread_join(q->threads[i], NULL);
+    for (int i = 0; i < q->o.workers; i++)
+        pthread_join(q->threads[i], NULL);
     q->started = 0;
 }
 
@@ -360,5 +363,9 @@ void srv_queue_free(srv_queue *q) {
     free(q);
 }
 
-srv_store *srv_queue_store(srv_queue *q) { return q->st; }
-const srv_queue_opts *srv_queue_options(srv_queue *q) { return &q->o; }
+srv_store *srv_queue_store(srv_queue *q) {
+    return q->st;
+}
+const srv_queue_opts *srv_queue_options(srv_queue *q) {
+    return &q->o;
+}

@@ -44,10 +44,10 @@ enum { SRV_STOP_NONE = 0, SRV_STOP_USER, SRV_STOP_SHUTDOWN, SRV_STOP_TIMEOUT };
 typedef struct {
     char id[40];
     int busy;
-    int claimed;                   /* taken from the store (a study job, or on a shared
-                                      store a single job): already claimed there */
-    long long claim;               /* the claim number (store.h): guards every write */
-    char *request;                 /* a claimed single job's body (owned by the run) */
+    int claimed;     /* taken from the store (a study job, or on a shared
+                        store a single job): already claimed there */
+    long long claim; /* the claim number (store.h): guards every write */
+    char *request;   /* a claimed single job's body (owned by the run) */
     size_t request_len;
     long long study_seq, study_index;
     char started[32];

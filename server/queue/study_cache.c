@@ -40,7 +40,8 @@ srv_studies *srv_studies_new(srv_store *st) {
 
 void srv_studies_free(srv_studies *c) {
     if (!c) return;
-    for (int i = 0; i < CACHE_SIZE; i++) api_study_free(c->e[i].s);
+    for (int i = 0; i < CACHE_SIZE; i++)
+        api_study_free(c->e[i].s);
     pthread_mutex_destroy(&c->lock);
     free(c);
 }

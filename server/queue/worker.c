@@ -68,8 +68,7 @@ static void transition(const char *id, const char *from, const char *to, double 
         srv_log("job %s %s -> %s (%.3f s)", id, from, to, secs);
 }
 
-static void fail(srv_store *st, const char *id, long long claim, const char *msg,
-                 double secs) {
+static void fail(srv_store *st, const char *id, long long claim, const char *msg, double secs) {
     char now[32];
     srv_now_rfc3339(now);
     if (srv_store_end(st, id, claim, "failed", msg, now, secs) == 1) {
@@ -98,8 +97,7 @@ enum { RESULTS_STOPPED = -3 };
  * must_stop (a cancel or the wall-time limit ends it: RESULTS_STOPPED, nothing stored), then
  * past cancelling, stored. */
 static int store_results(srv_store *st, const char *id, long long claim, const api_request *req,
-                         const dt_result *res, double secs, unsigned long long keep,
-                         run_ctx *rc) {
+                         const dt_result *res, double secs, unsigned long long keep, run_ctx *rc) {
     atomic_int *cancel = &rc->slot->cancel;
     job_products p;
     jp_opts o = {JP_RECORDS, keep, must_stop, rc};
@@ -148,8 +146,8 @@ static int physics_key(const api_request *req, char out[65]) {
  * it every 0.2 s until it is no longer running, then asks for reuse again (its results, or
  * the next twin, or this job runs). Returns srv_store_reuse's 1, 0 or -1, or 3 when the
  * slot was stopped meanwhile (cancel, shutdown). */
-static int await_twin(srv_store *st, srv_slot *slot, const char *physics,
-                      unsigned long long keep, char twin[40]) {
+static int await_twin(srv_store *st, srv_slot *slot, const char *physics, unsigned long long keep,
+                      char twin[40]) {
     int ru = 2;
     srv_log("job %s waits for job %s (the same physics, running)", slot->id, twin);
     while (ru == 2) {
@@ -178,7 +176,7 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
     size_t request_len = 0;
     unsigned long long keep = SRV_KEEP_ALL;
     double t0 = srv_monotonic();
-    int ended = 1; /* the job reached an end state here (for jobs_done) */
+    int ended = 1;   /* the job reached an end state here (for jobs_done) */
     int stopped = 0; /* cancelled or shut down while waiting for a twin */
     if (!slot->claimed) {
         int claimed = srv_store_claim(st, id, started, &request, &request_len, &slot->claim);
@@ -193,7 +191,8 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
         }
         if (!claimed) {
             srv_log("job %s skipped (no longer queued: cancelled, deleted, or taken by "
-                    "another node)", id);
+                    "another node)",
+                    id);
             return 0;
         }
         srv_log("job %s queued -> running", id);
@@ -301,15 +300,17 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
             srv_metrics_job("succeeded", secs);
         } else if (s == 0) {
             srv_log("job %s finished but was cancelled or deleted meanwhile, or its claim "
-                    "lapsed and another node has it: results dropped", id);
+                    "lapsed and another node has it: results dropped",
+                    id);
             ended = 0;
         } else if (s == -2) {
             if (atomic_load(&slot->reason) == SRV_STOP_SHUTDOWN) {
                 srv_log("job %s: left running for the next start (its results could not "
-                        "be stored)", id);
+                        "be stored)",
+                        id);
                 ended = 0;
-            } else if (srv_store_end(st, id, slot->claim, "cancelled", "cancelled by request",
-                                     now, secs) == 1) {
+            } else if (srv_store_end(st, id, slot->claim, "cancelled", "cancelled by request", now,
+                                     secs) == 1) {
                 transition(id, "running", "cancelled", secs, NULL);
                 srv_metrics_job("cancelled", secs);
             }

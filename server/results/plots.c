@@ -13,10 +13,10 @@
 /* What each kind reads today. time and spectrum read each other's range options to refuse
  * them (srv_plot_check_record); the diagnostics kinds read view, shaft and band, whether or
  * not they use them (envelope ignores view and shaft; tsa and order ignore band). */
-static const char *const time_opts[] = {"kind", "from", "to", "fmin", "fmax",
+static const char *const time_opts[] = {"kind",  "from",  "to",     "fmin", "fmax",
                                         "scale", "width", "height", NULL};
-static const char *const diag_opts[] = {"kind", "view", "shaft", "band", "scale",
-                                        "width", "height", NULL};
+static const char *const diag_opts[] = {"kind",  "view",  "shaft",  "band",
+                                        "scale", "width", "height", NULL};
 static const char *const time_uses[] = {"from", "to", "scale", "width", "height", NULL};
 static const char *const spectrum_uses[] = {"fmin", "fmax", "scale", "width", "height", NULL};
 static const char *const tsa_uses[] = {"view", "shaft", "scale", "width", "height", NULL};
@@ -25,30 +25,35 @@ static const char *const order_uses[] = {"shaft", "scale", "width", "height", NU
 
 const srv_plot_kind_info srv_plot_kinds[SRV_PLOT_NKINDS] = {
     [SRV_PLOT_TIME] = {"time", SRV_PLOT_DATA_RECORD, time_opts, time_uses, "from", 422,
-                       "the record against seconds", srv_plot_check_record,
-                       srv_plot_build_record},
+                       "the record against seconds", srv_plot_check_record, srv_plot_build_record},
     [SRV_PLOT_SPECTRUM] = {"spectrum", SRV_PLOT_DATA_SPECTRUM, time_opts, spectrum_uses, "fmin",
                            422, "the Hann amplitude spectrum against Hz, kinematic lines marked",
                            srv_plot_check_record, srv_plot_build_record},
     [SRV_PLOT_TSA] = {"tsa", SRV_PLOT_DATA_TSA, diag_opts, tsa_uses, "band", 400,
                       "the TSA (or its residual or difference) against the shaft angle", NULL,
                       srv_plot_build_diag},
-    [SRV_PLOT_ENVELOPE] = {"envelope", SRV_PLOT_DATA_RECORD, diag_opts, envelope_uses, "band",
-                           400, "the envelope spectrum of the band (default fm +- 6.5 fp)", NULL,
+    [SRV_PLOT_ENVELOPE] = {"envelope", SRV_PLOT_DATA_RECORD, diag_opts, envelope_uses, "band", 400,
+                           "the envelope spectrum of the band (default fm +- 6.5 fp)", NULL,
                            srv_plot_build_diag},
     [SRV_PLOT_ORDER] = {"order", SRV_PLOT_DATA_TSA, diag_opts, order_uses, "band", 400,
                         "the order spectrum of the shaft's TSA, mesh orders marked", NULL,
                         srv_plot_build_diag},
 };
 
-const char *const srv_plot_opt_names[] = {"kind",  "from",  "to",   "fmin",  "fmax",   "view",
-                                          "shaft", "band",  "scale", "width", "height", NULL};
+const char *const srv_plot_opt_names[] = {"kind",  "from", "to",    "fmin",  "fmax",   "view",
+                                          "shaft", "band", "scale", "width", "height", NULL};
 
 const char *srv_plot_opt_value(const char *name) {
     static const char *const v[][2] = {
-        {"from", "S"},         {"to", "S"},           {"fmin", "HZ"},
-        {"fmax", "HZ"},        {"band", "F1,F2"},     {"scale", "linear|db"},
-        {"width", "PX"},       {"height", "PX"},      {"shaft", "pinion|wheel"},
+        {"from", "S"},
+        {"to", "S"},
+        {"fmin", "HZ"},
+        {"fmax", "HZ"},
+        {"band", "F1,F2"},
+        {"scale", "linear|db"},
+        {"width", "PX"},
+        {"height", "PX"},
+        {"shaft", "pinion|wheel"},
         {"view", "tsa|residual|difference"},
     };
     for (size_t i = 0; i < sizeof v / sizeof v[0]; i++)
@@ -90,8 +95,7 @@ void srv_plot_opts_default(srv_plot_opts *o) {
     o->height = RENDER_DEFAULT_HEIGHT;
 }
 
-int srv_band_parse(const char *v, double fs, double *f1, double *f2, char *err,
-                   size_t errlen) {
+int srv_band_parse(const char *v, double fs, double *f1, double *f2, char *err, size_t errlen) {
     const char *comma = strchr(v, ',');
     char first[64];
     double a, b;
@@ -105,8 +109,8 @@ int srv_band_parse(const char *v, double fs, double *f1, double *f2, char *err,
         return -1;
     }
     if (!(a > 0) || (fs > 0 && !(b < fs / 2))) {
-        snprintf(err, errlen, "band %g,%g lies outside (0, %g) Hz (0 to half the sample rate)",
-                 a, b, fs > 0 ? fs / 2 : INFINITY);
+        snprintf(err, errlen, "band %g,%g lies outside (0, %g) Hz (0 to half the sample rate)", a,
+                 b, fs > 0 ? fs / 2 : INFINITY);
         return -1;
     }
     *f1 = a;
@@ -139,8 +143,7 @@ static int set_pixels(const char *name, const char *v, int lo, int hi, int *out,
     return 0;
 }
 
-int srv_plot_opt_set(srv_plot_opts *o, const char *name, const char *v, char *err,
-                     size_t errlen) {
+int srv_plot_opt_set(srv_plot_opts *o, const char *name, const char *v, char *err, size_t errlen) {
     if (!strcmp(name, "kind")) {
         int k = srv_plot_kind_parse(v);
         if (k < 0) {
@@ -153,8 +156,10 @@ int srv_plot_opt_set(srv_plot_opts *o, const char *name, const char *v, char *er
         return 0;
     }
     if (!strcmp(name, "scale")) {
-        if (!strcmp(v, "linear")) o->scale = RENDER_SCALE_LINEAR;
-        else if (!strcmp(v, "db")) o->scale = RENDER_SCALE_DB;
+        if (!strcmp(v, "linear"))
+            o->scale = RENDER_SCALE_LINEAR;
+        else if (!strcmp(v, "db"))
+            o->scale = RENDER_SCALE_DB;
         else {
             snprintf(err, errlen, "scale must be linear or db, not '%.40s'", v);
             return -1;
@@ -191,8 +196,7 @@ int srv_plot_opt_set(srv_plot_opts *o, const char *name, const char *v, char *er
     if (!strcmp(name, "width"))
         return set_pixels(name, v, RENDER_WIDTH_MIN, RENDER_WIDTH_MAX, &o->width, err, errlen);
     if (!strcmp(name, "height"))
-        return set_pixels(name, v, RENDER_HEIGHT_MIN, RENDER_HEIGHT_MAX, &o->height, err,
-                          errlen);
+        return set_pixels(name, v, RENDER_HEIGHT_MIN, RENDER_HEIGHT_MAX, &o->height, err, errlen);
     snprintf(err, errlen, "unknown plot option '%.40s'", name);
     return -1;
 }
@@ -203,12 +207,11 @@ int srv_plot_opts_check(const srv_plot_opts *o, const char **bad, char *err, siz
 }
 
 void srv_plot_opts_key(const srv_plot_opts *o, char *buf, size_t len) {
-    snprintf(buf, len,
-             "%s s%d f%d:%.17g t%d:%.17g a%d:%.17g b%d:%.17g %s %s %d %.17g %.17g %dx%d",
+    snprintf(buf, len, "%s s%d f%d:%.17g t%d:%.17g a%d:%.17g b%d:%.17g %s %s %d %.17g %.17g %dx%d",
              srv_plot_kinds[o->kind].name, (int)o->scale, o->has_from, o->has_from ? o->from : 0,
-             o->has_to, o->has_to ? o->to : 0, o->has_fmin, o->has_fmin ? o->fmin : 0,
-             o->has_fmax, o->has_fmax ? o->fmax : 0, view_names[o->view],
-             dt_shaft_name(o->shaft), o->has_band, o->f1, o->f2, o->width, o->height);
+             o->has_to, o->has_to ? o->to : 0, o->has_fmin, o->has_fmin ? o->fmin : 0, o->has_fmax,
+             o->has_fmax ? o->fmax : 0, view_names[o->view], dt_shaft_name(o->shaft), o->has_band,
+             o->f1, o->f2, o->width, o->height);
 }
 
 void srv_sample_range(double t0, double fs, size_t n, int has_from, double from, int has_to,

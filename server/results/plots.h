@@ -60,8 +60,8 @@ typedef struct {
     const char *label; /* legend text: the job's label, or its scenario when it has none */
     int defective;     /* a local damage or a profile error is switched on */
     dt_kinematics kin;
-    int Z;    /* teeth of the shaft of opts.shaft */
-    double f; /* its rotation frequency, Hz */
+    int Z;               /* teeth of the shaft of opts.shaft */
+    double f;            /* its rotation frequency, Hz */
     const float *signal; /* data record: n samples at t = t0 + k/fs */
     size_t n;
     double t0, fs;
@@ -77,20 +77,19 @@ typedef struct {
     render_spec spec; /* ready for render_plot */
     render_series series[2];
     render_marker markers[RENDER_MAX_MARKERS];
-    char title[200], x_title[80], y_title[120], legend[2][320],
-        marker_text[RENDER_MAX_MARKERS][16];
+    char title[200], x_title[80], y_title[120], legend[2][320], marker_text[RENDER_MAX_MARKERS][16];
     double *xy[2][2]; /* owned sample arrays */
 } srv_plot;
 
 /* A row of the table of plot kinds. */
 typedef struct {
-    const char *name;           /* the value of kind= / --kind */
-    srv_plot_data data;         /* what a side of it reads */
-    const char *const *opts;    /* the options it reads ("kind" first), NULL-terminated */
-    const char *const *uses;    /* those it draws by (a subset; --help lists them) */
-    const char *range_opt;      /* the option a "nothing to draw in that range" names */
-    int range_status;           /* and its HTTP status */
-    const char *help;           /* what it draws, for --help */
+    const char *name;        /* the value of kind= / --kind */
+    srv_plot_data data;      /* what a side of it reads */
+    const char *const *opts; /* the options it reads ("kind" first), NULL-terminated */
+    const char *const *uses; /* those it draws by (a subset; --help lists them) */
+    const char *range_opt;   /* the option a "nothing to draw in that range" names */
+    int range_status;        /* and its HTTP status */
+    const char *help;        /* what it draws, for --help */
     /* Checks the options together. 0, or -1 with *bad = the option at fault and a message.
      * NULL: nothing to check across options. */
     int (*check)(const srv_plot_opts *o, const char **bad, char *err, size_t errlen);
@@ -125,8 +124,7 @@ int srv_plot_opts_check(const srv_plot_opts *o, const char **bad, char *err, siz
 void srv_plot_opts_key(const srv_plot_opts *o, char *buf, size_t len);
 /* band "F1,F2": two finite numbers with 0 < F1 < F2 < fs/2 (fs <= 0: only the order is
  * checked). 0, or -1 with a message. */
-int srv_band_parse(const char *value, double fs, double *f1, double *f2, char *err,
-                   size_t errlen);
+int srv_band_parse(const char *value, double fs, double *f1, double *f2, char *err, size_t errlen);
 
 /* Samples k0..k1-1 of an n-sample record (t = t0 + k/fs) that lie in [from, to]. */
 void srv_sample_range(double t0, double fs, size_t n, int has_from, double from, int has_to,
@@ -148,8 +146,8 @@ int srv_plot_build(srv_plot *p, const srv_plot_opts *o, int signal, const srv_pl
 void srv_plot_free(srv_plot *p);
 
 /* The builders and checks the table names (plots_record.c, plots_diag.c). */
-int srv_plot_build_record(srv_plot *p, const srv_plot_opts *o, int signal,
-                          const srv_plot_job *jobs, int njobs, char *err, size_t errlen);
+int srv_plot_build_record(srv_plot *p, const srv_plot_opts *o, int signal, const srv_plot_job *jobs,
+                          int njobs, char *err, size_t errlen);
 int srv_plot_check_record(const srv_plot_opts *o, const char **bad, char *err, size_t errlen);
 int srv_plot_build_diag(srv_plot *p, const srv_plot_opts *o, int signal, const srv_plot_job *jobs,
                         int njobs, char *err, size_t errlen);

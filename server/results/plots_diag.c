@@ -36,7 +36,8 @@ static size_t side_curve(srv_plot *p, const srv_plot_opts *o, const srv_plot_job
             *oom = 1;
             return 0;
         }
-        for (size_t k = 0; k < n; k++) x[k] = (double)j->signal[k];
+        for (size_t k = 0; k < n; k++)
+            x[k] = (double)j->signal[k];
         int rc = dt_envelope_spectrum(pl, x, j->fs, f1, f2, amp);
         jp_diag_plan_free(pl);
         free(x);
@@ -71,7 +72,8 @@ static size_t side_curve(srv_plot *p, const srv_plot_opts *o, const srv_plot_job
         *oom = 1;
         return 0;
     }
-    for (size_t k = 0; k < N; k++) s[k] = (double)j->tsa[k];
+    for (size_t k = 0; k < N; k++)
+        s[k] = (double)j->tsa[k];
     dt_tsa_indicators ind;
     dt_tsa_analyse(pl, s, j->Z, j->kin.fe / j->f, j->revolutions, NULL,
                    o->view == SRV_VIEW_RESIDUAL ? out : NULL,
@@ -160,8 +162,11 @@ int srv_plot_build_diag(srv_plot *p, const srv_plot_opts *o, int signal, const s
         sp->x_from = 0;
         sp->x_to = 360;
         /* one marker per tooth pitch; with more teeth than markers, every k-th */
-        const int Z = j0->Z, step = Z > RENDER_MAX_MARKERS ? (Z + RENDER_MAX_MARKERS - 1) / RENDER_MAX_MARKERS : 1;
-        for (int t = 0; t < Z; t += step) add_marker(p, 360.0 * t / Z, "%d", t);
+        const int Z = j0->Z, step = Z > RENDER_MAX_MARKERS
+                                        ? (Z + RENDER_MAX_MARKERS - 1) / RENDER_MAX_MARKERS
+                                        : 1;
+        for (int t = 0; t < Z; t += step)
+            add_marker(p, 360.0 * t / Z, "%d", t);
     } else if (o->kind == SRV_PLOT_ORDER) {
         sp->kind = RENDER_KIND_SPECTRUM;
         snprintf(p->title, sizeof p->title, "%s: order spectrum of the %s TSA (%ld turns)",
@@ -169,15 +174,17 @@ int srv_plot_build_diag(srv_plot *p, const srv_plot_opts *o, int signal, const s
         snprintf(p->x_title, sizeof p->x_title, "Order [1/rev of the %s]", shaft);
         snprintf(p->y_title, sizeof p->y_title, "Amplitude [%s]%s", info->unit,
                  o->scale == RENDER_SCALE_DB ? " [dB]" : "");
-        for (int h = 1; h <= 4; h++) add_marker(p, h * j0->Z, h > 1 ? "%dfm" : "fm", h);
+        for (int h = 1; h <= 4; h++)
+            add_marker(p, h * j0->Z, h > 1 ? "%dfm" : "fm", h);
     } else {
         sp->kind = RENDER_KIND_SPECTRUM;
-        snprintf(p->title, sizeof p->title, "%s: envelope spectrum, band %.1f-%.1f Hz",
-                 info->name, f1, f2);
+        snprintf(p->title, sizeof p->title, "%s: envelope spectrum, band %.1f-%.1f Hz", info->name,
+                 f1, f2);
         snprintf(p->x_title, sizeof p->x_title, "Frequency [Hz]");
         snprintf(p->y_title, sizeof p->y_title, "Envelope amplitude [%s]%s", info->unit,
                  o->scale == RENDER_SCALE_DB ? " [dB]" : "");
-        for (int h = 1; h <= 3; h++) add_marker(p, h * j0->kin.fp, h > 1 ? "%dfp" : "fp", h);
+        for (int h = 1; h <= 3; h++)
+            add_marker(p, h * j0->kin.fp, h > 1 ? "%dfp" : "fp", h);
         add_marker(p, j0->kin.fe, "fe", 0);
     }
     return 0;

@@ -1,8 +1,8 @@
 /* plots_record: the builders of the kinds that read the record as stored: time (the record
  * against seconds) and spectrum (its Hann amplitude spectrum against Hz, the kinematic
  * markers fp, fe, k*fm and, when there is room, the fm +- j*fp sidebands). See plots.h. */
-#include "plots.h"
 #include "dt_sim.h"
+#include "plots.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -11,14 +11,18 @@
 int srv_plot_check_record(const srv_plot_opts *o, const char **bad, char *err, size_t errlen) {
     if (o->kind == SRV_PLOT_TIME && (o->has_fmin || o->has_fmax)) {
         *bad = o->has_fmin ? "fmin" : "fmax";
-        snprintf(err, errlen, "%s applies to kind=spectrum; a time plot takes from and to "
-                 "(seconds)", *bad);
+        snprintf(err, errlen,
+                 "%s applies to kind=spectrum; a time plot takes from and to "
+                 "(seconds)",
+                 *bad);
         return -1;
     }
     if (o->kind == SRV_PLOT_SPECTRUM && (o->has_from || o->has_to)) {
         *bad = o->has_from ? "from" : "to";
-        snprintf(err, errlen, "%s applies to kind=time; a spectrum plot takes fmin and fmax "
-                 "(Hz)", *bad);
+        snprintf(err, errlen,
+                 "%s applies to kind=time; a spectrum plot takes fmin and fmax "
+                 "(Hz)",
+                 *bad);
         return -1;
     }
     if (o->has_from && o->has_to && !(o->to > o->from)) {
@@ -44,18 +48,20 @@ int srv_plot_check_record(const srv_plot_opts *o, const char **bad, char *err, s
  * harmonic when fp spans at least 14 pixels (otherwise their labels could only collide). */
 static void add_markers(srv_plot *p, const dt_kinematics *k, double x0, double x1, int width) {
     char text[16];
-#define MARK(f, ...)                                                                        \
-    do {                                                                                    \
-        if ((f) >= x0 && (f) <= x1) {                                                       \
-            snprintf(text, sizeof text, __VA_ARGS__);                                       \
-            srv_plot_add_marker(p, (f), text);                                              \
-        }                                                                                   \
+#define MARK(f, ...)                                                                               \
+    do {                                                                                           \
+        if ((f) >= x0 && (f) <= x1) {                                                              \
+            snprintf(text, sizeof text, __VA_ARGS__);                                              \
+            srv_plot_add_marker(p, (f), text);                                                     \
+        }                                                                                          \
     } while (0)
     if (!(k->fm > 0) || !(x1 > x0)) return;
     /* Harmonics first, so a marker cap drops sidebands, never a harmonic. */
     for (int h = 1; h * k->fm <= x1 && h <= 40; h++) {
-        if (h == 1) MARK(k->fm, "fm");
-        else MARK(h * k->fm, "%dfm", h);
+        if (h == 1)
+            MARK(k->fm, "fm");
+        else
+            MARK(h * k->fm, "%dfm", h);
     }
     MARK(k->fe, "fe");
     MARK(k->fp, "fp");
@@ -74,8 +80,8 @@ static void add_markers(srv_plot *p, const dt_kinematics *k, double x0, double x
 #undef MARK
 }
 
-int srv_plot_build_record(srv_plot *p, const srv_plot_opts *o, int signal,
-                          const srv_plot_job *jobs, int njobs, char *err, size_t errlen) {
+int srv_plot_build_record(srv_plot *p, const srv_plot_opts *o, int signal, const srv_plot_job *jobs,
+                          int njobs, char *err, size_t errlen) {
     const dt_signal_info *info = &dt_signal_table()[signal];
     int spectrum = o->kind == SRV_PLOT_SPECTRUM;
     const char *unit = strcmp(info->unit, "-") ? info->unit : "";
@@ -105,8 +111,10 @@ int srv_plot_build_record(srv_plot *p, const srv_plot_opts *o, int signal,
         s->has_x_range = x1 > x0;
     }
     if (s->has_x_range && !isfinite(x1 - x0)) { /* e.g. from=-1e308&to=1e308 */
-        snprintf(err, errlen, "the range %g to %g %s is wider than a number can hold; ask for "
-                 "a narrower one", x0, x1, spectrum ? "Hz" : "s");
+        snprintf(err, errlen,
+                 "the range %g to %g %s is wider than a number can hold; ask for "
+                 "a narrower one",
+                 x0, x1, spectrum ? "Hz" : "s");
         return -1;
     }
     s->x_from = x0;
@@ -122,12 +130,13 @@ int srv_plot_build_record(srv_plot *p, const srv_plot_opts *o, int signal,
             k1 = b <= 0 ? 0 : b >= (double)j->nbins ? j->nbins : (size_t)b;
             if (k1 < k0) k1 = k0;
         } else {
-            srv_sample_range(j->t0, j->fs, j->n, o->has_from, o->from, o->has_to, o->to, &k0,
-                             &k1);
+            srv_sample_range(j->t0, j->fs, j->n, o->has_from, o->from, o->has_to, o->to, &k0, &k1);
         }
         if (k1 <= k0) {
             snprintf(err, errlen, "%s%s has no %s between %g and %g %s", j->what ? "" : "job ",
-                     j->what ? j->what : j->id ? j->id : "",
+                     j->what ? j->what
+                     : j->id ? j->id
+                             : "",
                      spectrum ? "spectrum bins" : "samples", x0, x1, spectrum ? "Hz" : "s");
             return -1;
         }

@@ -7,9 +7,9 @@
 
 enum { MAX_CURVES = RENDER_MAX_SERIES - 1 }; /* one series is the baseline */
 
-render_status srv_study_plot(const api_study_data *d, const api_study *s, const char *column,
-                             int x, int group, int width, int height, unsigned char **png,
-                             size_t *len, char *err, size_t errlen) {
+render_status srv_study_plot(const api_study_data *d, const api_study *s, const char *column, int x,
+                             int group, int width, int height, unsigned char **png, size_t *len,
+                             char *err, size_t errlen) {
     *png = NULL;
     *len = 0;
     if (x < 0 || !api_study_factor_numeric(s, (size_t)x)) {
@@ -24,8 +24,8 @@ render_status srv_study_plot(const api_study_data *d, const api_study *s, const 
     double base = NAN;
     render_status st = RENDER_ENOMEM;
     if (!xs || !ys) goto done;
-    int nc = api_study_data_curves(d, column, x, group, MAX_CURVES, npmax, xs, ys, npts,
-                                   labels, &base);
+    int nc =
+        api_study_data_curves(d, column, x, group, MAX_CURVES, npmax, xs, ys, npts, labels, &base);
     if (nc < 0) {
         snprintf(err, errlen, "indicator: no column %s in this study's data", column);
         st = RENDER_EINVAL;
@@ -37,8 +37,8 @@ render_status srv_study_plot(const api_study_data *d, const api_study *s, const 
     for (int g = 0; g < nc; g++) {
         if (!npts[g]) continue;
         if (group >= 0)
-            snprintf(legends[g], sizeof legends[g], "%s = %s", api_study_factor_path(s, (size_t)group),
-                     labels[g]);
+            snprintf(legends[g], sizeof legends[g], "%s = %s",
+                     api_study_factor_path(s, (size_t)group), labels[g]);
         else
             snprintf(legends[g], sizeof legends[g], "%s", column);
         const double *gx = xs + (size_t)g * npmax;

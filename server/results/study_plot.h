@@ -11,7 +11,7 @@
  * (-1: none), width x height pixels (0: defaults). RENDER_OK with *png (render_free) and
  * *len; RENDER_EINVAL when the column is not in d or x is not numeric (err says which);
  * other render statuses as render_plot. */
-render_status srv_study_plot(const api_study_data *d, const api_study *s, const char *column,
-                             int x, int group, int width, int height, unsigned char **png,
-                             size_t *len, char *err, size_t errlen);
+render_status srv_study_plot(const api_study_data *d, const api_study *s, const char *column, int x,
+                             int group, int width, int height, unsigned char **png, size_t *len,
+                             char *err, size_t errlen);
 #endif

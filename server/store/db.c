@@ -4,7 +4,9 @@
 #include <stdio.h>
 #include <string.h>
 
-static int has_prefix(const char *s, const char *p) { return strncmp(s, p, strlen(p)) == 0; }
+static int has_prefix(const char *s, const char *p) {
+    return strncmp(s, p, strlen(p)) == 0;
+}
 
 void srv_db_url_redact_(const char *url, char *out, size_t len) {
     if (!len) return;
@@ -33,8 +35,10 @@ void srv_db_url_redact_(const char *url, char *out, size_t len) {
             out[o++] = *p;
             p += 1 + strlen("password=");
             const char *shown = "password=***";
-            for (const char *q = shown; *q && o + 1 < len; q++) out[o++] = *q;
-            while (*p && *p != '&' && *p != '#') p++;
+            for (const char *q = shown; *q && o + 1 < len; q++)
+                out[o++] = *q;
+            while (*p && *p != '&' && *p != '#')
+                p++;
             continue;
         }
         out[o++] = *p++;
@@ -79,39 +83,84 @@ srv_db *srv_db_open(const char *where, char *err, size_t errlen) {
 void srv_db_close(srv_db *db) {
     if (db) db->ops->close(db);
 }
-int srv_db_kind(const srv_db *db) { return db->kind; }
-const char *srv_db_where(const srv_db *db) { return db->where; }
-int srv_db_exec(srv_db *db, const char *sql) { return db->ops->exec(db, sql); }
-int srv_db_begin(srv_db *db) { return db->ops->begin(db); }
-int srv_db_commit(srv_db *db) { return db->ops->commit(db); }
-void srv_db_rollback(srv_db *db) { db->ops->rollback(db); }
-srv_stmt *srv_db_prepare(srv_db *db, const char *sql) { return db->ops->prepare(db, sql); }
+int srv_db_kind(const srv_db *db) {
+    return db->kind;
+}
+const char *srv_db_where(const srv_db *db) {
+    return db->where;
+}
+int srv_db_exec(srv_db *db, const char *sql) {
+    return db->ops->exec(db, sql);
+}
+int srv_db_begin(srv_db *db) {
+    return db->ops->begin(db);
+}
+int srv_db_commit(srv_db *db) {
+    return db->ops->commit(db);
+}
+void srv_db_rollback(srv_db *db) {
+    db->ops->rollback(db);
+}
+srv_stmt *srv_db_prepare(srv_db *db, const char *sql) {
+    return db->ops->prepare(db, sql);
+}
 void srv_stmt_free(srv_stmt *s) {
     if (s) s->db->ops->stmt_free(s);
 }
-void srv_stmt_reset(srv_stmt *s) { s->db->ops->stmt_reset(s); }
-void srv_stmt_text(srv_stmt *s, int i, const char *t) { s->db->ops->bind_text(s, i, t); }
-void srv_stmt_int(srv_stmt *s, int i, long long v) { s->db->ops->bind_int(s, i, v); }
-void srv_stmt_double(srv_stmt *s, int i, double v) { s->db->ops->bind_double(s, i, v); }
+void srv_stmt_reset(srv_stmt *s) {
+    s->db->ops->stmt_reset(s);
+}
+void srv_stmt_text(srv_stmt *s, int i, const char *t) {
+    s->db->ops->bind_text(s, i, t);
+}
+void srv_stmt_int(srv_stmt *s, int i, long long v) {
+    s->db->ops->bind_int(s, i, v);
+}
+void srv_stmt_double(srv_stmt *s, int i, double v) {
+    s->db->ops->bind_double(s, i, v);
+}
 void srv_stmt_blob(srv_stmt *s, int i, const void *p, size_t n) {
     s->db->ops->bind_blob(s, i, p, n);
 }
-void srv_stmt_null(srv_stmt *s, int i) { s->db->ops->bind_null(s, i); }
-int srv_stmt_step(srv_stmt *s) { return s->db->ops->step(s); }
-long long srv_stmt_changes(srv_stmt *s) { return s->db->ops->changes(s); }
-int srv_stmt_is_null(srv_stmt *s, int i) { return s->db->ops->is_null(s, i); }
-long long srv_stmt_col_int(srv_stmt *s, int i) { return s->db->ops->col_int(s, i); }
-double srv_stmt_col_double(srv_stmt *s, int i) { return s->db->ops->col_double(s, i); }
-const char *srv_stmt_col_text(srv_stmt *s, int i) { return s->db->ops->col_text(s, i); }
+void srv_stmt_null(srv_stmt *s, int i) {
+    s->db->ops->bind_null(s, i);
+}
+int srv_stmt_step(srv_stmt *s) {
+    return s->db->ops->step(s);
+}
+long long srv_stmt_changes(srv_stmt *s) {
+    return s->db->ops->changes(s);
+}
+int srv_stmt_is_null(srv_stmt *s, int i) {
+    return s->db->ops->is_null(s, i);
+}
+long long srv_stmt_col_int(srv_stmt *s, int i) {
+    return s->db->ops->col_int(s, i);
+}
+double srv_stmt_col_double(srv_stmt *s, int i) {
+    return s->db->ops->col_double(s, i);
+}
+const char *srv_stmt_col_text(srv_stmt *s, int i) {
+    return s->db->ops->col_text(s, i);
+}
 const void *srv_stmt_col_blob(srv_stmt *s, int i, size_t *n) {
     return s->db->ops->col_blob(s, i, n);
 }
-const char *srv_db_errmsg(srv_db *db) { return db->ops->errmsg(db); }
-int srv_db_failure(srv_db *db) { return db->ops->failure(db); }
-int srv_db_alive(srv_db *db) { return db->ops->alive(db); }
-const char *srv_db_now_ms(const srv_db *db) { return db->ops->now_ms(db); }
-int srv_db_migrate(srv_db *db, const srv_db_migration *files, int n, char *err,
-                   size_t errlen) {
+const char *srv_db_errmsg(srv_db *db) {
+    return db->ops->errmsg(db);
+}
+int srv_db_failure(srv_db *db) {
+    return db->ops->failure(db);
+}
+int srv_db_alive(srv_db *db) {
+    return db->ops->alive(db);
+}
+const char *srv_db_now_ms(const srv_db *db) {
+    return db->ops->now_ms(db);
+}
+int srv_db_migrate(srv_db *db, const srv_db_migration *files, int n, char *err, size_t errlen) {
     return db->ops->migrate(db, files, n, err, errlen);
 }
-long long srv_db_bytes(srv_db *db) { return db->ops->bytes(db); }
+long long srv_db_bytes(srv_db *db) {
+    return db->ops->bytes(db);
+}

@@ -26,13 +26,13 @@ enum { SRV_DB_DONE = 0, SRV_DB_ROW = 1, SRV_DB_ERR = -1 };
 /* Why the last call on a connection failed (srv_db_failure). */
 enum {
     SRV_DB_FAIL_NONE = 0,
-    SRV_DB_FAIL_OTHER,    /* a bug or a constraint: log it, do not retry */
-    SRV_DB_FAIL_FULL,     /* no space: SQLITE_FULL, ENOSPC, EDQUOT; SQLSTATE 53100, 53400 */
-    SRV_DB_FAIL_GONE,     /* the connection is lost or the server is not there (class 08,
-                             57P01..57P03, PQstatus bad): reconnect later */
-    SRV_DB_FAIL_RETRY,    /* serialization failure or deadlock (40001, 40P01), SQLITE_BUSY */
-    SRV_DB_FAIL_UNIQUE,   /* unique violation (23505, SQLITE_CONSTRAINT_UNIQUE) */
-    SRV_DB_FAIL_FOREIGN   /* foreign key violation (23503, SQLITE_CONSTRAINT_FOREIGNKEY) */
+    SRV_DB_FAIL_OTHER,  /* a bug or a constraint: log it, do not retry */
+    SRV_DB_FAIL_FULL,   /* no space: SQLITE_FULL, ENOSPC, EDQUOT; SQLSTATE 53100, 53400 */
+    SRV_DB_FAIL_GONE,   /* the connection is lost or the server is not there (class 08,
+                           57P01..57P03, PQstatus bad): reconnect later */
+    SRV_DB_FAIL_RETRY,  /* serialization failure or deadlock (40001, 40P01), SQLITE_BUSY */
+    SRV_DB_FAIL_UNIQUE, /* unique violation (23505, SQLITE_CONSTRAINT_UNIQUE) */
+    SRV_DB_FAIL_FOREIGN /* foreign key violation (23503, SQLITE_CONSTRAINT_FOREIGNKEY) */
 };
 
 /* "postgresql://..." or "postgres://..." (a libpq URI) opens PostgreSQL; anything else
@@ -91,9 +91,10 @@ const char *srv_db_now_ms(const srv_db *db);
  * database records; the database is locked for the whole time (SQLite: BEGIN IMMEDIATE;
  * PostgreSQL: pg_advisory_xact_lock), so several nodes starting together apply them once.
  * A database newer than n is refused with a message naming both versions. 0 or -1. */
-typedef struct { const char *name, *sql; } srv_db_migration;
-int srv_db_migrate(srv_db *db, const srv_db_migration *files, int n, char *err,
-                   size_t errlen);
+typedef struct {
+    const char *name, *sql;
+} srv_db_migration;
+int srv_db_migrate(srv_db *db, const srv_db_migration *files, int n, char *err, size_t errlen);
 /* Bytes of the whole database (SQLite page_count x page_size; pg_database_size). */
 long long srv_db_bytes(srv_db *db);
 #endif

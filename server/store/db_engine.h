@@ -46,8 +46,7 @@ struct srv_db_ops {
     int (*failure)(srv_db *db);
     int (*alive)(srv_db *db);
     const char *(*now_ms)(const srv_db *db);
-    int (*migrate)(srv_db *db, const srv_db_migration *files, int n, char *err,
-                   size_t errlen);
+    int (*migrate)(srv_db *db, const srv_db_migration *files, int n, char *err, size_t errlen);
     long long (*bytes)(srv_db *db);
 };
 

@@ -31,8 +31,12 @@ typedef struct {
     long long changes;
 } sq_stmt;
 
-static sq_db *DB(srv_db *d) { return (sq_db *)d; }
-static sq_stmt *ST(srv_stmt *s) { return (sq_stmt *)s; }
+static sq_db *DB(srv_db *d) {
+    return (sq_db *)d;
+}
+static sq_stmt *ST(srv_stmt *s) {
+    return (sq_stmt *)s;
+}
 
 /* Records the connection's last error and its class. */
 static void note_failure(sq_db *d, const char *msg) {
@@ -73,9 +77,13 @@ static void open_failure_reason(const char *path, char *out, size_t len) {
     out[0] = 0;
     char dir[512];
     const char *slash = strrchr(path, '/');
-    if (!slash) snprintf(dir, sizeof dir, ".");
-    else if (slash == path) snprintf(dir, sizeof dir, "/");
-    else snprintf(dir, sizeof dir, "%.*s", (int)(slash - path) < 511 ? (int)(slash - path) : 511, path);
+    if (!slash)
+        snprintf(dir, sizeof dir, ".");
+    else if (slash == path)
+        snprintf(dir, sizeof dir, "/");
+    else
+        snprintf(dir, sizeof dir, "%.*s", (int)(slash - path) < 511 ? (int)(slash - path) : 511,
+                 path);
     if (access(path, F_OK) == 0 && access(path, R_OK | W_OK) != 0) {
         snprintf(out, len, " (the file is not writable: %s)", strerror(errno));
         return;
@@ -101,8 +109,12 @@ static void sq_close(srv_db *db) {
     free(db);
 }
 
-static int sq_begin(srv_db *db) { return sq_exec(db, "BEGIN IMMEDIATE"); }
-static int sq_commit(srv_db *db) { return sq_exec(db, "COMMIT"); }
+static int sq_begin(srv_db *db) {
+    return sq_exec(db, "BEGIN IMMEDIATE");
+}
+static int sq_commit(srv_db *db) {
+    return sq_exec(db, "COMMIT");
+}
 static void sq_rollback(srv_db *db) {
     /* SQLite rolls a transaction back by itself on some errors (SQLITE_FULL among them). */
     if (!sqlite3_get_autocommit(DB(db)->h)) sqlite3_exec(DB(db)->h, "ROLLBACK", NULL, NULL, NULL);
@@ -135,18 +147,24 @@ static void sq_stmt_reset(srv_stmt *s) {
     ST(s)->changes = 0;
 }
 static void sq_bind_text(srv_stmt *s, int i, const char *t) {
-    if (t) sqlite3_bind_text(ST(s)->s, i, t, -1, SQLITE_TRANSIENT);
-    else sqlite3_bind_null(ST(s)->s, i);
+    if (t)
+        sqlite3_bind_text(ST(s)->s, i, t, -1, SQLITE_TRANSIENT);
+    else
+        sqlite3_bind_null(ST(s)->s, i);
 }
 static void sq_bind_int(srv_stmt *s, int i, long long v) {
     sqlite3_bind_int64(ST(s)->s, i, (sqlite3_int64)v);
 }
-static void sq_bind_double(srv_stmt *s, int i, double v) { sqlite3_bind_double(ST(s)->s, i, v); }
+static void sq_bind_double(srv_stmt *s, int i, double v) {
+    sqlite3_bind_double(ST(s)->s, i, v);
+}
 static void sq_bind_blob(srv_stmt *s, int i, const void *p, size_t n) {
     /* a zero-length blob, not NULL */
     sqlite3_bind_blob64(ST(s)->s, i, n ? p : "", (sqlite3_uint64)n, SQLITE_TRANSIENT);
 }
-static void sq_bind_null(srv_stmt *s, int i) { sqlite3_bind_null(ST(s)->s, i); }
+static void sq_bind_null(srv_stmt *s, int i) {
+    sqlite3_bind_null(ST(s)->s, i);
+}
 
 static int sq_step(srv_stmt *st) {
     sq_stmt *s = ST(st);
@@ -160,12 +178,18 @@ static int sq_step(srv_stmt *st) {
     return SRV_DB_ERR;
 }
 
-static long long sq_changes(srv_stmt *s) { return ST(s)->changes; }
+static long long sq_changes(srv_stmt *s) {
+    return ST(s)->changes;
+}
 static int sq_is_null(srv_stmt *s, int i) {
     return sqlite3_column_type(ST(s)->s, i) == SQLITE_NULL;
 }
-static long long sq_col_int(srv_stmt *s, int i) { return sqlite3_column_int64(ST(s)->s, i); }
-static double sq_col_double(srv_stmt *s, int i) { return sqlite3_column_double(ST(s)->s, i); }
+static long long sq_col_int(srv_stmt *s, int i) {
+    return sqlite3_column_int64(ST(s)->s, i);
+}
+static double sq_col_double(srv_stmt *s, int i) {
+    return sqlite3_column_double(ST(s)->s, i);
+}
 static const char *sq_col_text(srv_stmt *s, int i) {
     return (const char *)sqlite3_column_text(ST(s)->s, i);
 }
@@ -175,8 +199,12 @@ static const void *sq_col_blob(srv_stmt *s, int i, size_t *n) {
     return p;
 }
 
-static const char *sq_errmsg(srv_db *db) { return DB(db)->err; }
-static int sq_failure(srv_db *db) { return DB(db)->fail; }
+static const char *sq_errmsg(srv_db *db) {
+    return DB(db)->err;
+}
+static int sq_failure(srv_db *db) {
+    return DB(db)->fail;
+}
 static int sq_alive(srv_db *db) {
     (void)db;
     return 1;
@@ -186,8 +214,7 @@ static const char *sq_now_ms(const srv_db *db) {
     return "CAST((julianday('now') - 2440587.5) * 86400000.0 AS INTEGER)";
 }
 
-static int sq_migrate(srv_db *db, const srv_db_migration *files, int n, char *err,
-                      size_t errlen) {
+static int sq_migrate(srv_db *db, const srv_db_migration *files, int n, char *err, size_t errlen) {
     sq_db *d = DB(db);
     if (sq_exec(db, "BEGIN IMMEDIATE")) {
         snprintf(err, errlen, "migrations: %s", d->err);
@@ -202,8 +229,8 @@ static int sq_migrate(srv_db *db, const srv_db_migration *files, int n, char *er
     if (version < 0 || version > n) {
         sq_rollback(db);
         snprintf(err, errlen,
-                 "%s: database schema version %d is newer than the %d this binary knows",
-                 db->where, version, n);
+                 "%s: database schema version %d is newer than the %d this binary knows", db->where,
+                 version, n);
         return -1;
     }
     for (int i = version; i < n; i++) {
@@ -238,11 +265,11 @@ static long long sq_bytes(srv_db *db) {
 }
 
 static const struct srv_db_ops sq_ops = {
-    sq_close,      sq_exec,       sq_begin,     sq_commit,      sq_rollback,  sq_prepare,
-    sq_stmt_free,  sq_stmt_reset, sq_bind_text, sq_bind_int,    sq_bind_double,
-    sq_bind_blob,  sq_bind_null,  sq_step,      sq_changes,     sq_is_null,   sq_col_int,
-    sq_col_double, sq_col_text,   sq_col_blob,  sq_errmsg,      sq_failure,   sq_alive,
-    sq_now_ms,     sq_migrate,    sq_bytes,
+    sq_close,     sq_exec,       sq_begin,     sq_commit,   sq_rollback,    sq_prepare,
+    sq_stmt_free, sq_stmt_reset, sq_bind_text, sq_bind_int, sq_bind_double, sq_bind_blob,
+    sq_bind_null, sq_step,       sq_changes,   sq_is_null,  sq_col_int,     sq_col_double,
+    sq_col_text,  sq_col_blob,   sq_errmsg,    sq_failure,  sq_alive,       sq_now_ms,
+    sq_migrate,   sq_bytes,
 };
 
 srv_db *srv_db_sqlite_open_(const char *path, char *err, size_t errlen) {
@@ -258,9 +285,8 @@ srv_db *srv_db_sqlite_open_(const char *path, char *err, size_t errlen) {
     d->base.ops = &sq_ops;
     d->base.kind = SRV_DB_SQLITE;
     snprintf(d->base.where, sizeof d->base.where, "%s", path);
-    int rc = sqlite3_open_v2(path, &d->h,
-                             SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
-                             NULL);
+    int rc = sqlite3_open_v2(
+        path, &d->h, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, NULL);
     if (rc != SQLITE_OK) {
         char why[600];
         open_failure_reason(path, why, sizeof why);

@@ -26,53 +26,50 @@
 /* X(return type, name, parameter list, argument list) for every function returning a value,
  * V(name, parameter list, argument list) for those returning void: every one db_pg.c calls.
  * (A function missing here is an undefined symbol at link time, never a silent failure.) */
-#define PQ_FUNCS(X, V)                                                                         \
-    V(PQclear, (PGresult * res), (res))                                                        \
-    X(char *, PQcmdTuples, (PGresult * res), (res))                                            \
-    X(PGconn *, PQconnectdbParams,                                                             \
-      (const char *const *keywords, const char *const *values, int expand_dbname),             \
-      (keywords, values, expand_dbname))                                                       \
-    V(PQconninfoFree, (PQconninfoOption * connOptions), (connOptions))                         \
-    X(PQconninfoOption *, PQconninfoParse, (const char *conninfo, char **errmsg),              \
-      (conninfo, errmsg))                                                                      \
-    X(char *, PQdb, (const PGconn *conn), (conn))                                              \
-    X(char *, PQerrorMessage, (const PGconn *conn), (conn))                                    \
-    X(PGresult *, PQexec, (PGconn * conn, const char *query), (conn, query))                   \
-    X(PGresult *, PQexecParams,                                                                \
-      (PGconn * conn, const char *command, int nParams, const Oid *paramTypes,                 \
-       const char *const *paramValues, const int *paramLengths, const int *paramFormats,       \
-       int resultFormat),                                                                      \
-      (conn, command, nParams, paramTypes, paramValues, paramLengths, paramFormats,            \
-       resultFormat))                                                                          \
-    V(PQfinish, (PGconn * conn), (conn))                                                       \
-    X(char *, PQfname, (const PGresult *res, int field_num), (res, field_num))                 \
-    V(PQfreemem, (void *ptr), (ptr))                                                           \
-    X(Oid, PQftype, (const PGresult *res, int field_num), (res, field_num))                    \
-    X(int, PQgetisnull, (const PGresult *res, int tup_num, int field_num),                     \
-      (res, tup_num, field_num))                                                               \
-    X(int, PQgetlength, (const PGresult *res, int tup_num, int field_num),                     \
-      (res, tup_num, field_num))                                                               \
-    X(char *, PQgetvalue, (const PGresult *res, int tup_num, int field_num),                   \
-      (res, tup_num, field_num))                                                               \
-    X(char *, PQhost, (const PGconn *conn), (conn))                                            \
-    X(int, PQnfields, (const PGresult *res), (res))                                            \
-    X(int, PQntuples, (const PGresult *res), (res))                                            \
-    X(char *, PQport, (const PGconn *conn), (conn))                                            \
-    V(PQreset, (PGconn * conn), (conn))                                                        \
-    X(char *, PQresultErrorField, (const PGresult *res, int fieldcode), (res, fieldcode))      \
-    X(char *, PQresultErrorMessage, (const PGresult *res), (res))                              \
-    X(ExecStatusType, PQresultStatus, (const PGresult *res), (res))                            \
-    X(PQnoticeProcessor, PQsetNoticeProcessor,                                                 \
-      (PGconn * conn, PQnoticeProcessor proc, void *arg), (conn, proc, arg))                   \
-    X(ConnStatusType, PQstatus, (const PGconn *conn), (conn))                                  \
+#define PQ_FUNCS(X, V)                                                                             \
+    V(PQclear, (PGresult * res), (res))                                                            \
+    X(char *, PQcmdTuples, (PGresult * res), (res))                                                \
+    X(PGconn *, PQconnectdbParams,                                                                 \
+      (const char *const *keywords, const char *const *values, int expand_dbname),                 \
+      (keywords, values, expand_dbname))                                                           \
+    V(PQconninfoFree, (PQconninfoOption * connOptions), (connOptions))                             \
+    X(PQconninfoOption *, PQconninfoParse, (const char *conninfo, char **errmsg),                  \
+      (conninfo, errmsg))                                                                          \
+    X(char *, PQdb, (const PGconn *conn), (conn))                                                  \
+    X(char *, PQerrorMessage, (const PGconn *conn), (conn))                                        \
+    X(PGresult *, PQexec, (PGconn * conn, const char *query), (conn, query))                       \
+    X(PGresult *, PQexecParams,                                                                    \
+      (PGconn * conn, const char *command, int nParams, const Oid *paramTypes,                     \
+       const char *const *paramValues, const int *paramLengths, const int *paramFormats,           \
+       int resultFormat),                                                                          \
+      (conn, command, nParams, paramTypes, paramValues, paramLengths, paramFormats, resultFormat)) \
+    V(PQfinish, (PGconn * conn), (conn))                                                           \
+    X(char *, PQfname, (const PGresult *res, int field_num), (res, field_num))                     \
+    V(PQfreemem, (void *ptr), (ptr))                                                               \
+    X(Oid, PQftype, (const PGresult *res, int field_num), (res, field_num))                        \
+    X(int, PQgetisnull, (const PGresult *res, int tup_num, int field_num),                         \
+      (res, tup_num, field_num))                                                                   \
+    X(int, PQgetlength, (const PGresult *res, int tup_num, int field_num),                         \
+      (res, tup_num, field_num))                                                                   \
+    X(char *, PQgetvalue, (const PGresult *res, int tup_num, int field_num),                       \
+      (res, tup_num, field_num))                                                                   \
+    X(char *, PQhost, (const PGconn *conn), (conn))                                                \
+    X(int, PQnfields, (const PGresult *res), (res))                                                \
+    X(int, PQntuples, (const PGresult *res), (res))                                                \
+    X(char *, PQport, (const PGconn *conn), (conn))                                                \
+    V(PQreset, (PGconn * conn), (conn))                                                            \
+    X(char *, PQresultErrorField, (const PGresult *res, int fieldcode), (res, fieldcode))          \
+    X(char *, PQresultErrorMessage, (const PGresult *res), (res))                                  \
+    X(ExecStatusType, PQresultStatus, (const PGresult *res), (res))                                \
+    X(PQnoticeProcessor, PQsetNoticeProcessor, (PGconn * conn, PQnoticeProcessor proc, void *arg), \
+      (conn, proc, arg))                                                                           \
+    X(ConnStatusType, PQstatus, (const PGconn *conn), (conn))                                      \
     X(PGTransactionStatusType, PQtransactionStatus, (const PGconn *conn), (conn))
 
 #define DECLARE_PTR(ret, name, params, args) ret(*name) params;
 #define DECLARE_VPTR(name, params, args) void(*name) params;
-static struct {
-    PQ_FUNCS(DECLARE_PTR, DECLARE_VPTR)
-} fn;
-static int loaded;     /* every symbol resolved (set once, under pthread_once) */
+static struct { PQ_FUNCS(DECLARE_PTR, DECLARE_VPTR) } fn;
+static int loaded;    /* every symbol resolved (set once, under pthread_once) */
 static char why[512]; /* else the reason */
 static pthread_once_t once = PTHREAD_ONCE_INIT;
 

@@ -13,8 +13,8 @@
  * Unreachable database (PostgreSQL): a call on a lost connection fails at once (-1 /
  * SRV_DBERR) and srv_store_unavailable says so; the connection is tried again (reconnect)
  * at most once a second; the first call that works clears the flag. */
-#include "db.h"
 #include "api_study_data.h"
+#include "db.h"
 #include "migrations.h"
 #include "products.h"
 #include "store_internal.h"
@@ -34,12 +34,14 @@ const char *const srv_state_names[SRV_NSTATES] = {"queued", "running", "succeede
  * w_end (which owns the store's full flag) and r_end (the unavailable flag). */
 static _Thread_local int tl_failed, tl_failed_full;
 /* Set by srv_store_w_small_ for the next w_end of this thread: a bookkeeping write (the
- * heartbeat, the rescue, claims, progress, cancel and node markers) says nothing of the space results need, either way: going in, it is no sign
- * that they fit, and failing it need not refuse jobs (an insert that fails does that
- * itself), so it leaves the full flag as it is. */
+ * heartbeat, the rescue, claims, progress, cancel and node markers) says nothing of the space
+ * results need, either way: going in, it is no sign that they fit, and failing it need not refuse
+ * jobs (an insert that fails does that itself), so it leaves the full flag as it is. */
 static _Thread_local int tl_small;
 
-void srv_store_w_small_(void) { tl_small = 1; }
+void srv_store_w_small_(void) {
+    tl_small = 1;
+}
 
 static int conn_index(srv_store *st, srv_db *db) {
     for (int i = 0; i < st->nconns; i++)
@@ -49,7 +51,8 @@ static int conn_index(srv_store *st, srv_db *db) {
 
 static srv_db *conn_get(srv_store *st) {
     pthread_mutex_lock(&st->lock);
-    while (st->nfree == 0) pthread_cond_wait(&st->freed, &st->lock);
+    while (st->nfree == 0)
+        pthread_cond_wait(&st->freed, &st->lock);
     srv_db *db = st->free_list[--st->nfree];
     pthread_mutex_unlock(&st->lock);
     return db;
@@ -125,15 +128,17 @@ static void log_db(srv_store *st, srv_db *db, const char *what) {
         st->last_try[i] = srv_monotonic();
         pthread_mutex_unlock(&st->lock);
         if (!atomic_exchange(&st->unavailable, 1))
-            srv_log("store: database %s unavailable (%s: %s); retrying", srv_db_where(db),
-                    what, srv_db_errmsg(db));
+            srv_log("store: database %s unavailable (%s: %s); retrying", srv_db_where(db), what,
+                    srv_db_errmsg(db));
         return;
     }
     srv_log("store: %s: %s%s", what, srv_db_errmsg(db),
             full ? " (no space left for the database)" : "");
 }
 
-static srv_db *r_begin(srv_store *st) { return conn_usable(st); }
+static srv_db *r_begin(srv_store *st) {
+    return conn_usable(st);
+}
 
 static void r_end(srv_store *st, srv_db *db) {
     note_success(st);
@@ -186,17 +191,27 @@ srv_stmt *srv_store_q_(srv_db *db, const char *sql, const char *types, ...) {
     va_start(ap, types);
     for (int i = 0; types[i]; i++) {
         switch (types[i]) {
-        case 's': srv_stmt_text(s, i + 1, va_arg(ap, const char *)); break;
-        case 'i': srv_stmt_int(s, i + 1, va_arg(ap, long long)); break;
-        case 'd': srv_stmt_double(s, i + 1, va_arg(ap, double)); break;
-        case 'z': srv_store_bind_summary_(s, i + 1, va_arg(ap, const char *)); break;
+        case 's':
+            srv_stmt_text(s, i + 1, va_arg(ap, const char *));
+            break;
+        case 'i':
+            srv_stmt_int(s, i + 1, va_arg(ap, long long));
+            break;
+        case 'd':
+            srv_stmt_double(s, i + 1, va_arg(ap, double));
+            break;
+        case 'z':
+            srv_store_bind_summary_(s, i + 1, va_arg(ap, const char *));
+            break;
         case 'b': {
             const void *p = va_arg(ap, const void *);
             size_t n = va_arg(ap, size_t);
             srv_stmt_blob(s, i + 1, p, n);
             break;
         }
-        default: srv_stmt_null(s, i + 1); break;
+        default:
+            srv_stmt_null(s, i + 1);
+            break;
         }
     }
     va_end(ap);
@@ -206,7 +221,8 @@ srv_stmt *srv_store_q_(srv_db *db, const char *sql, const char *types, ...) {
 long long srv_store_run_(srv_stmt *s) {
     if (!s) return -1;
     int rc;
-    while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+    while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
+    }
     long long n = rc == SRV_DB_DONE ? srv_stmt_changes(s) : -1;
     srv_stmt_free(s);
     return n;
@@ -222,9 +238,12 @@ static long long vw_exec(srv_store *st, int small, const char *what, const char 
     long long ret = -1;
     if (s) {
         for (int i = 0; types[i]; i++) {
-            if (types[i] == 's') srv_stmt_text(s, i + 1, va_arg(ap, const char *));
-            else if (types[i] == 'd') srv_stmt_double(s, i + 1, va_arg(ap, double));
-            else srv_stmt_int(s, i + 1, va_arg(ap, long long));
+            if (types[i] == 's')
+                srv_stmt_text(s, i + 1, va_arg(ap, const char *));
+            else if (types[i] == 'd')
+                srv_stmt_double(s, i + 1, va_arg(ap, double));
+            else
+                srv_stmt_int(s, i + 1, va_arg(ap, long long));
         }
         ret = srv_store_run_(s);
     }
@@ -234,8 +253,8 @@ static long long vw_exec(srv_store *st, int small, const char *what, const char 
     return ret;
 }
 
-long long srv_store_w_exec_(srv_store *st, const char *what, const char *sql,
-                            const char *types, ...) {
+long long srv_store_w_exec_(srv_store *st, const char *what, const char *sql, const char *types,
+                            ...) {
     va_list ap;
     va_start(ap, types);
     long long r = vw_exec(st, 1, what, sql, types, ap);
@@ -294,8 +313,10 @@ srv_store *srv_store_open(const char *path, int nconns, char *err, size_t errlen
         if (st->kind == SRV_DB_SQLITE) {
             snprintf(st->folder, sizeof st->folder, "%s", path);
             char *slash = strrchr(st->folder, '/');
-            if (slash && slash != st->folder) *slash = 0;
-            else snprintf(st->folder, sizeof st->folder, "%s", slash ? "/" : ".");
+            if (slash && slash != st->folder)
+                *slash = 0;
+            else
+                snprintf(st->folder, sizeof st->folder, "%s", slash ? "/" : ".");
         }
         const srv_db_migration *m =
             st->kind == SRV_DB_PG ? srv_migrations_pg : srv_migrations_sqlite;
@@ -312,7 +333,8 @@ fail:
 
 void srv_store_close(srv_store *st) {
     if (!st) return;
-    for (int i = 0; i < st->nconns; i++) srv_db_close(st->conns[i]);
+    for (int i = 0; i < st->nconns; i++)
+        srv_db_close(st->conns[i]);
     free(st->conns);
     free(st->free_list);
     free(st->bad);
@@ -324,8 +346,12 @@ void srv_store_close(srv_store *st) {
     free(st);
 }
 
-int srv_store_shared(srv_store *st) { return st->kind == SRV_DB_PG; }
-int srv_store_unavailable(srv_store *st) { return atomic_load(&st->unavailable); }
+int srv_store_shared(srv_store *st) {
+    return st->kind == SRV_DB_PG;
+}
+int srv_store_unavailable(srv_store *st) {
+    return atomic_load(&st->unavailable);
+}
 const char *srv_store_where(srv_store *st) {
     return st->nconns ? srv_db_where(st->conns[0]) : "";
 }
@@ -359,11 +385,14 @@ static void col_copy(srv_stmt *s, int i, char *buf, size_t len) {
 
 /* The summary, n_samples, t0 and fs are the job's result set's (sqlite 0008; NULL until then). */
 #define SET_COL(c) "(SELECT " c " FROM result_sets WHERE result_sets.seq = jobs.result_seq)"
-#define JOB_COLS                                                                            \
-    "seq, id, state, progress, label, input, error, " SET_COL("summary") ", created_at, "   \
-    "started_at, finished_at, " SET_COL("n_samples") ", " SET_COL("t0") ", " SET_COL("fs")  \
-    ", run_seconds, study_seq, study_index, reused_from, "                                  \
-    "(SELECT id FROM studies WHERE studies.seq = jobs.study_seq)"
+#define JOB_COLS                                                                                   \
+    "seq, id, state, progress, label, input, error, " SET_COL(                                     \
+        "summary") ", created_at, "                                                                \
+                   "started_at, finished_at, " SET_COL("n_samples") ", " SET_COL(                  \
+                       "t0") ", " SET_COL("fs") ", run_seconds, study_seq, study_index, "          \
+                                                "reused_from, "                                    \
+                                                "(SELECT id FROM studies WHERE studies.seq = "     \
+                                                "jobs.study_seq)"
 
 static void read_row(srv_stmt *s, srv_job_row *r) {
     memset(r, 0, sizeof *r);
@@ -409,8 +438,7 @@ int srv_store_full(srv_store *st) {
     double free_bytes = (double)v.f_bavail * (double)v.f_frsize;
     double tenth = 0.1 * (double)v.f_blocks * (double)v.f_frsize;
     if (free_bytes >= (tenth < SRV_STORE_SPACE_BACK ? tenth : SRV_STORE_SPACE_BACK)) {
-        if (atomic_exchange(&st->full, 0))
-            srv_log("store: storage has space again");
+        if (atomic_exchange(&st->full, 0)) srv_log("store: storage has space again");
         return 0;
     }
     return 1;
@@ -418,10 +446,8 @@ int srv_store_full(srv_store *st) {
 
 /* The key lookup of an insert on db: SRV_EXISTS / SRV_CONFLICT / SRV_NOTFOUND, or SRV_DBERR
  * (not logged). */
-static int key_lookup(srv_db *db, const char *idem_key, const char *input,
-                      char existing_id[40]) {
-    srv_stmt *s = srv_store_q_(db, "SELECT id, input FROM jobs WHERE idem_key = ?", "s",
-                               idem_key);
+static int key_lookup(srv_db *db, const char *idem_key, const char *input, char existing_id[40]) {
+    srv_stmt *s = srv_store_q_(db, "SELECT id, input FROM jobs WHERE idem_key = ?", "s", idem_key);
     if (!s) return SRV_DBERR;
     int ret = SRV_DBERR;
     int rc = srv_stmt_step(s);
@@ -457,8 +483,10 @@ int srv_store_insert(srv_store *st, const srv_job_row *r, const char *idem_key,
                                r->request ? (const void *)r->request : (const void *)"",
                                r->request_len, r->input, keyed ? idem_key : NULL);
     long long ch = srv_store_run_(s);
-    if (ch == 1) ret = SRV_OK;
-    else if (ch == 0 && keyed) ret = key_lookup(db, idem_key, r->input, existing_id);
+    if (ch == 1)
+        ret = SRV_OK;
+    else if (ch == 0 && keyed)
+        ret = key_lookup(db, idem_key, r->input, existing_id);
     if (ret == SRV_NOTFOUND) ret = SRV_DBERR;
 done:
     if (ret == SRV_DBERR) log_db(st, db, "insert");
@@ -480,8 +508,7 @@ int srv_store_get(srv_store *st, const char *id, int with_request, srv_job_row *
     srv_db *db = r_begin(st);
     if (!db) return SRV_DBERR;
     int ret = SRV_DBERR;
-    srv_stmt *s = srv_store_q_(db, "SELECT " JOB_COLS ", request FROM jobs WHERE id = ?", "s",
-                               id);
+    srv_stmt *s = srv_store_q_(db, "SELECT " JOB_COLS ", request FROM jobs WHERE id = ?", "s", id);
     if (s) {
         int rc = srv_stmt_step(s);
         if (rc == SRV_DB_ROW) {
@@ -524,9 +551,11 @@ int srv_store_list(srv_store *st, const char *state, long long before, int limit
     if (s) {
         n = 0;
         int rc = SRV_DB_DONE;
-        while (n < limit && (rc = srv_stmt_step(s)) == SRV_DB_ROW) read_row(s, &rows[n++]);
+        while (n < limit && (rc = srv_stmt_step(s)) == SRV_DB_ROW)
+            read_row(s, &rows[n++]);
         if (rc == SRV_DB_ERR) {
-            for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);
+            for (int i = 0; i < n; i++)
+                srv_job_row_clear(&rows[i]);
             n = -1;
         }
     }
@@ -536,9 +565,9 @@ int srv_store_list(srv_store *st, const char *state, long long before, int limit
     return n;
 }
 
-int srv_store_claim_one_(srv_store *st, const char *where, const char *id,
-                         const char *started_at, char id_out[40], char **request,
-                         size_t *request_len, long long *claim, const char *what) {
+int srv_store_claim_one_(srv_store *st, const char *where, const char *id, const char *started_at,
+                         char id_out[40], char **request, size_t *request_len, long long *claim,
+                         const char *what) {
     *request = NULL;
     *request_len = 0;
     *claim = 0;
@@ -564,7 +593,8 @@ int srv_store_claim_one_(srv_store *st, const char *where, const char *id,
             (*request)[n] = 0;
             *request_len = n;
         }
-        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
+        }
         ret = rc == SRV_DB_DONE && *request ? 1 : -1;
     } else if (rc == SRV_DB_DONE) {
         ret = 0;
@@ -587,21 +617,21 @@ int srv_store_claim_one_(srv_store *st, const char *where, const char *id,
 int srv_store_claim(srv_store *st, const char *id, const char *started_at, char **request,
                     size_t *request_len, long long *claim) {
     char got[40];
-    return srv_store_claim_one_(st, "id = ? AND state = 'queued'", id, started_at, got,
-                                request, request_len, claim, "claim");
+    return srv_store_claim_one_(st, "id = ? AND state = 'queued'", id, started_at, got, request,
+                                request_len, claim, "claim");
 }
 
 #define GUARD "id = ? AND state = 'running' AND node = ? AND attempts = ?"
 
 int srv_store_progress(srv_store *st, const char *id, long long claim, double progress) {
     return w_exec_small(st, "progress", "UPDATE jobs SET progress = ? WHERE " GUARD, "dssi",
-                  progress, id, st->node, claim);
+                        progress, id, st->node, claim);
 }
 
 int srv_store_past_cancelling(srv_store *st, const char *id, long long claim) {
     return w_exec_small(st, "past cancelling",
-                  "UPDATE jobs SET progress = 1 WHERE " GUARD " AND cancel_requested = 0",
-                  "ssi", id, st->node, claim);
+                        "UPDATE jobs SET progress = 1 WHERE " GUARD " AND cancel_requested = 0",
+                        "ssi", id, st->node, claim);
 }
 
 /* float32 little-endian bytes of n floats (a copy on big-endian hosts). */
@@ -623,50 +653,51 @@ static const void *le_floats(const float *v, size_t n, float **tmp) {
 }
 
 int srv_store_succeed(srv_store *st, const char *id, long long claim, const char *finished_at,
-                      const char *summary, double run_seconds, long long n, double t0,
-                      double fs, int nsig, const float *signals, size_t nbins,
-                      const float *spectra, const srv_tsa_blobs tsa[2]) {
-    return srv_store_succeed_keep(st, id, claim, finished_at, summary, run_seconds, n, t0, fs,
-                                  nsig, signals, nbins, spectra, tsa, SRV_KEEP_ALL, NULL, 0);
+                      const char *summary, double run_seconds, long long n, double t0, double fs,
+                      int nsig, const float *signals, size_t nbins, const float *spectra,
+                      const srv_tsa_blobs tsa[2]) {
+    return srv_store_succeed_keep(st, id, claim, finished_at, summary, run_seconds, n, t0, fs, nsig,
+                                  signals, nbins, spectra, tsa, SRV_KEEP_ALL, NULL, 0);
 }
 
 int srv_store_succeed_products(srv_store *st, const char *id, long long claim,
-                               const char *finished_at, double run_seconds,
-                               const job_products *p) {
+                               const char *finished_at, double run_seconds, const job_products *p) {
     srv_tsa_blobs blobs[2];
     for (int h = 0; h < 2; h++)
         blobs[h] = (srv_tsa_blobs){p->tsa[h].revolutions, p->tsa[h].points, p->tsa[h].data};
     return srv_store_succeed_keep(st, id, claim, finished_at, p->summary_text, run_seconds,
-                                  (long long)p->n, p->t0, p->fs, DT_NSIGNALS, p->records,
-                                  p->nbins, p->spectra, blobs, p->keep, p->ind,
+                                  (long long)p->n, p->t0, p->fs, DT_NSIGNALS, p->records, p->nbins,
+                                  p->spectra, blobs, p->keep, p->ind,
                                   p->ind ? (size_t)API_IND_VECTOR : 0);
 }
 
-int srv_store_succeed_keep(srv_store *st, const char *id, long long claim,
-                           const char *finished_at, const char *summary, double run_seconds,
-                           long long n, double t0, double fs, int nsig, const float *signals,
-                           size_t nbins, const float *spectra, const srv_tsa_blobs tsa[2],
+int srv_store_succeed_keep(srv_store *st, const char *id, long long claim, const char *finished_at,
+                           const char *summary, double run_seconds, long long n, double t0,
+                           double fs, int nsig, const float *signals, size_t nbins,
+                           const float *spectra, const srv_tsa_blobs tsa[2],
                            unsigned long long keep, const double *ind, size_t nind) {
     srv_db *db = w_begin(st, 1);
     if (!db) return -1;
     int ret = -1;
     long long seq = 0, set = 0;
-    srv_stmt *s = srv_db_prepare(db,
-                                 "UPDATE jobs SET state = 'succeeded', progress = 1, "
-                                 "finished_at = ?, run_seconds = ?, error = NULL, keep = ?, "
-                                 "lease_until = NULL WHERE " GUARD " RETURNING seq");
+    srv_stmt *s = srv_db_prepare(db, "UPDATE jobs SET state = 'succeeded', progress = 1, "
+                                     "finished_at = ?, run_seconds = ?, error = NULL, keep = ?, "
+                                     "lease_until = NULL WHERE " GUARD " RETURNING seq");
     if (!s) goto done;
     srv_stmt_text(s, 1, finished_at);
     srv_stmt_double(s, 2, run_seconds);
-    if (keep == SRV_KEEP_ALL) srv_stmt_null(s, 3);
-    else srv_stmt_int(s, 3, (long long)keep);
+    if (keep == SRV_KEEP_ALL)
+        srv_stmt_null(s, 3);
+    else
+        srv_stmt_int(s, 3, (long long)keep);
     srv_stmt_text(s, 4, id);
     srv_stmt_text(s, 5, st->node);
     srv_stmt_int(s, 6, claim);
     int rc = srv_stmt_step(s);
     if (rc == SRV_DB_ROW) {
         seq = srv_stmt_col_int(s, 0);
-        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
+        }
     }
     if (rc != SRV_DB_DONE) goto done;
     if (seq == 0) {
@@ -688,13 +719,14 @@ int srv_store_succeed_keep(srv_store *st, const char *id, long long claim,
     rc = srv_stmt_step(s);
     if (rc == SRV_DB_ROW) {
         set = srv_stmt_col_int(s, 0);
-        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
+        }
     }
     if (rc != SRV_DB_DONE || set == 0) goto done;
     srv_stmt_free(s);
     s = NULL;
-    if (srv_store_run_(srv_store_q_(db, "UPDATE jobs SET result_seq = ? WHERE seq = ?", "ii",
-                                    set, seq)) != 1)
+    if (srv_store_run_(
+            srv_store_q_(db, "UPDATE jobs SET result_seq = ? WHERE seq = ?", "ii", set, seq)) != 1)
         goto done;
     s = srv_db_prepare(db, "INSERT INTO results (set_seq, signal, kind, data) VALUES "
                            "(?, ?, ?, ?)");
@@ -781,8 +813,10 @@ int srv_store_delete(srv_store *st, const char *id) {
     if (ret == 0) {
         srv_stmt *s = srv_store_q_(db, "SELECT study_seq FROM jobs WHERE id = ?", "s", id);
         int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
-        if (rc == SRV_DB_ROW) ret = SRV_STORE_STUDY_JOB;
-        else if (rc != SRV_DB_DONE) ret = -1;
+        if (rc == SRV_DB_ROW)
+            ret = SRV_STORE_STUDY_JOB;
+        else if (rc != SRV_DB_DONE)
+            ret = -1;
         srv_stmt_free(s);
     }
     if (ret < 0) log_db(st, db, "delete");
@@ -855,8 +889,8 @@ static float *blob_floats(const unsigned char *b, size_t cnt) {
 }
 
 /* One float blob (and an integer beside it) of a query with parameters (seq, a, b). */
-static int read_floats(srv_store *st, const char *what, const char *sql, long long seq,
-                       int a, int b, float **out, size_t *n, long long *extra) {
+static int read_floats(srv_store *st, const char *what, const char *sql, long long seq, int a,
+                       int b, float **out, size_t *n, long long *extra) {
     *out = NULL;
     *n = 0;
     srv_db *db = r_begin(st);
@@ -886,8 +920,7 @@ static int read_floats(srv_store *st, const char *what, const char *sql, long lo
     return ret;
 }
 
-int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **out,
-                   size_t *n) {
+int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **out, size_t *n) {
     return read_floats(st, "blob",
                        "SELECT data FROM results WHERE set_seq = " RESULT_SEQ " AND "
                        "signal = ? AND kind = ?",
@@ -906,8 +939,8 @@ int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **o
 }
 
 int srv_store_tsa_each(srv_store *st, long long seq,
-                       void (*fn)(int signal, int shaft, long revolutions, const float *v,
-                                  size_t n, void *ctx),
+                       void (*fn)(int signal, int shaft, long revolutions, const float *v, size_t n,
+                                  void *ctx),
                        void *ctx) {
     srv_db *db = r_begin(st);
     if (!db) return -1;
@@ -952,8 +985,7 @@ int srv_store_counts(srv_store *st, long long counts[SRV_NSTATES]) {
         while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
             const char *name = srv_stmt_col_text(s, 0);
             for (int i = 0; i < SRV_NSTATES; i++)
-                if (name && !strcmp(name, srv_state_names[i]))
-                    counts[i] = srv_stmt_col_int(s, 1);
+                if (name && !strcmp(name, srv_state_names[i])) counts[i] = srv_stmt_col_int(s, 1);
         }
         if (rc == SRV_DB_DONE) ret = 0;
     }
@@ -987,12 +1019,22 @@ long long srv_store_db_bytes(srv_store *st) {
 }
 
 /* ---- for store_studies.c and store_nodes.c (store_internal.h) ---- */
-srv_db *srv_store_r_begin_(srv_store *st) { return r_begin(st); }
-void srv_store_r_end_(srv_store *st, srv_db *db) { r_end(st, db); }
-srv_db *srv_store_w_begin_(srv_store *st, int transaction) { return w_begin(st, transaction); }
+srv_db *srv_store_r_begin_(srv_store *st) {
+    return r_begin(st);
+}
+void srv_store_r_end_(srv_store *st, srv_db *db) {
+    r_end(st, db);
+}
+srv_db *srv_store_w_begin_(srv_store *st, int transaction) {
+    return w_begin(st, transaction);
+}
 void srv_store_w_end_(srv_store *st, srv_db *db, int transaction, int commit) {
     w_end(st, db, transaction, commit);
 }
-void srv_store_log_db_(srv_store *st, srv_db *db, const char *what) { log_db(st, db, what); }
-void srv_store_read_row_(srv_stmt *s, srv_job_row *r) { read_row(s, r); }
+void srv_store_log_db_(srv_store *st, srv_db *db, const char *what) {
+    log_db(st, db, what);
+}
+void srv_store_read_row_(srv_stmt *s, srv_job_row *r) {
+    read_row(s, r);
+}
 const char *const srv_store_job_cols_ = JOB_COLS;

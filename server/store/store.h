@@ -27,7 +27,8 @@ typedef struct srv_store srv_store;
 enum { SRV_OK = 0, SRV_NOTFOUND, SRV_CONFLICT, SRV_EXISTS, SRV_DBERR };
 enum { SRV_KIND_SIGNAL = 0, SRV_KIND_SPECTRUM = 1 };
 enum { SRV_NSTATES = 5 };
-extern const char *const srv_state_names[SRV_NSTATES]; /* queued running succeeded failed cancelled */
+extern const char
+    *const srv_state_names[SRV_NSTATES]; /* queued running succeeded failed cancelled */
 
 /* Opens (an SQLite path: creating the file and its folder; or a postgresql:// URL, see
  * srv_db_open) and migrates; nconns connections in the pool. Returns new memory
@@ -41,7 +42,8 @@ typedef struct {
     char id[40], state[16];
     double progress;
     char *label, *input, *error, *summary; /* owned; error/summary may be NULL */
-    char *request; size_t request_len;     /* owned; only when asked for */
+    char *request;
+    size_t request_len;                                   /* owned; only when asked for */
     char created_at[32], started_at[32], finished_at[32]; /* "" when unset */
     long long n_samples;
     double t0, fs, run_seconds;
@@ -88,16 +90,15 @@ typedef struct {
     const float *data; /* NULL: no TSA for this shaft (record too short) */
 } srv_tsa_blobs;
 int srv_store_succeed(srv_store *st, const char *id, long long claim, const char *finished_at,
-                      const char *summary, double run_seconds, long long n, double t0,
-                      double fs, int nsig, const float *signals, size_t nbins,
-                      const float *spectra, const srv_tsa_blobs tsa[2]);
+                      const char *summary, double run_seconds, long long n, double t0, double fs,
+                      int nsig, const float *signals, size_t nbins, const float *spectra,
+                      const srv_tsa_blobs tsa[2]);
 /* The same, storing only the signals whose bit is set in keep (record, spectrum, TSA);
  * SRV_KEEP_ALL (what srv_store_succeed passes) stores every one. */
 #define SRV_KEEP_ALL (~0ULL)
 /* ind: nind doubles, the job's indicator vector (api_indicator_vector; NULL: none), kept
  * as a float64 little-endian blob for studies' tables. */
-int srv_store_succeed_keep(srv_store *st, const char *id, long long claim,
-                           const char *finished_at,
+int srv_store_succeed_keep(srv_store *st, const char *id, long long claim, const char *finished_at,
                            const char *summary, double run_seconds, long long n, double t0,
                            double fs, int nsig, const float *signals, size_t nbins,
                            const float *spectra, const srv_tsa_blobs tsa[2],
@@ -138,7 +139,8 @@ int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **o
 /* Storage faults: 1 while the database cannot take writes for lack of space (a write failed
  * with SQLITE_FULL / ENOSPC / EDQUOT, and the database's folder has less than
  * SRV_STORE_SPACE_BACK bytes, or a tenth of its file system, free); a write that goes in,
- * or that much free space, clears it. The daemon answers 507 to new jobs and 503 on /healthz meanwhile. */
+ * or that much free space, clears it. The daemon answers 507 to new jobs and 503 on /healthz
+ * meanwhile. */
 #define SRV_STORE_SPACE_BACK (64.0 * 1024 * 1024)
 /* PostgreSQL (whose free space a node cannot see): the flag also drops after this many
  * seconds without a write failing for space, and the next one that fails raises it again. */
@@ -147,8 +149,8 @@ int srv_store_full(srv_store *st);
 /* Every stored TSA of a job in one query: fn(signal, shaft, revolutions, floats, count, ctx)
  * for each (the floats are borrowed for the call). Returns the rows seen, or -1. */
 int srv_store_tsa_each(srv_store *st, long long seq,
-                       void (*fn)(int signal, int shaft, long revolutions, const float *v,
-                                  size_t n, void *ctx),
+                       void (*fn)(int signal, int shaft, long revolutions, const float *v, size_t n,
+                                  void *ctx),
                        void *ctx);
 /* Jobs per state, in srv_state_names order. 0 or -1. */
 int srv_store_counts(srv_store *st, long long counts[SRV_NSTATES]);
@@ -170,8 +172,7 @@ void srv_study_row_clear(srv_study_row *r);
 /* Inserts the study (id, label, created_at, input, keep set in r) and its jobs, all queued,
  * in one transaction: njobs design jobs (study_index 0..njobs-1) and nbase baseline jobs
  * (study_index -1..-nbase). Returns SRV_OK or SRV_DBERR (nothing inserted). */
-int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njobs,
-                           long long nbase);
+int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njobs, long long nbase);
 /* The same with an Idempotency-Key (migration sqlite 0007 / postgresql 0003; NULL: none):
  * a study already created with idem_key answers SRV_EXISTS when its input equals r->input,
  * SRV_CONFLICT otherwise, its id in existing_id (nothing inserted); decided in the insert's
@@ -183,9 +184,9 @@ int srv_store_study_get(srv_store *st, const char *id, long long seq, srv_study_
 /* Up to limit studies, newest first, with seq < before (0: from the newest). Count or -1. */
 int srv_store_study_list(srv_store *st, long long before, int limit, srv_study_row *rows);
 typedef struct {
-    long long counts[SRV_NSTATES];           /* jobs per state, srv_state_names order */
+    long long counts[SRV_NSTATES];             /* jobs per state, srv_state_names order */
     char first_started[32], last_finished[32]; /* "" when none */
-    double run_seconds;                       /* summed over finished jobs */
+    double run_seconds;                        /* summed over finished jobs */
 } srv_study_progress;
 int srv_store_study_progress(srv_store *st, long long seq, srv_study_progress *p);
 /* Marks the study cancelled and its queued jobs cancelled, in one transaction. Returns the
@@ -199,11 +200,11 @@ int srv_store_study_delete(srv_store *st, long long seq);
 /* The next queued study job, round robin between studies: the first queued job of the
  * first study with seq > after (wrapping to the first study), claimed (queued -> running,
  * attempts+1) in the same transaction. Returns 1 with id, *study_seq, *index; 0 none; -1. */
-int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
-                         char id[40], long long *study_seq, long long *index,
-                         long long *claim);
+int srv_store_claim_next(srv_store *st, long long after, const char *started_at, char id[40],
+                         long long *study_seq, long long *index, long long *claim);
 /* A study's jobs, baseline first, then by study_index: seq, id, state, index, and when
- * with_summary and succeeded its indicator vector, or its summary for rows without one. Returns new memory (srv_study_jobs_free) or NULL
+ * with_summary and succeeded its indicator vector, or its summary for rows without one. Returns new
+ * memory (srv_study_jobs_free) or NULL
  * (*n = count). */
 typedef struct {
     long long seq, index;
@@ -212,8 +213,7 @@ typedef struct {
     double *ind;   /* the indicator vector (nind doubles) when stored, else NULL */
     size_t nind;
 } srv_study_job;
-srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summary,
-                                    size_t *n);
+srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summary, size_t *n);
 void srv_study_jobs_free(srv_study_job *j, size_t n);
 /* One page of those: at most limit jobs after the one at study index `after`
  * (SRV_STUDY_FIRST: from the first), in the same order; keyset by study_index, so a reader
@@ -247,11 +247,11 @@ long long srv_store_db_bytes(srv_store *st);
  * (node and claim number, the job's attempts when it was claimed), so a late finisher
  * loses cleanly. SQLite has one node, PostgreSQL any number. */
 typedef struct {
-    char id[40];          /* --node-id, or host-pid-random; one live node per id */
+    char id[40]; /* --node-id, or host-pid-random; one live node per id */
     char host[128];
     char started_at[32];
     int workers;
-    double lease;         /* seconds a claim lasts unrenewed (default 30) */
+    double lease; /* seconds a claim lasts unrenewed (default 30) */
 } srv_node_info;
 /* 1 when several nodes may share this store (PostgreSQL): jobs queued by other nodes are
  * claimed from the store, not from this process's memory. */
@@ -301,8 +301,8 @@ int srv_store_request_cancel(srv_store *st, const char *id);
 int srv_store_past_cancelling(srv_store *st, const char *id, long long claim);
 /* The oldest queued single job (any node's), claimed with a lease; 1 with its id, request
  * and claim, 0 none, -1 store error. */
-int srv_store_claim_queued(srv_store *st, const char *started_at, char id[40],
-                           char **request, size_t *request_len, long long *claim);
+int srv_store_claim_queued(srv_store *st, const char *started_at, char id[40], char **request,
+                           size_t *request_len, long long *claim);
 /* The database's path or URL without any password (srv_db_where), for logs. */
 const char *srv_store_where(srv_store *st);
 /* 1 while the database cannot be reached (the last call failed with SRV_DB_FAIL_GONE and no

@@ -9,8 +9,8 @@
 #include <stdatomic.h>
 
 struct srv_store {
-    int kind;              /* SRV_DB_SQLITE or SRV_DB_PG */
-    pthread_mutex_t lock;  /* guards the free list */
+    int kind;             /* SRV_DB_SQLITE or SRV_DB_PG */
+    pthread_mutex_t lock; /* guards the free list */
     pthread_cond_t freed;
     pthread_mutex_t wlock; /* SQLite: one writer at a time (PostgreSQL: none needed) */
     int nconns, nfree;
@@ -55,8 +55,8 @@ srv_stmt *srv_store_q_(srv_db *db, const char *sql, const char *types, ...);
 long long srv_store_run_(srv_stmt *s);
 /* One whole write statement on its own connection (w_begin/w_end without a transaction):
  * changes, or -1 (logged as what). */
-long long srv_store_w_exec_(srv_store *st, const char *what, const char *sql,
-                            const char *types, ...);
+long long srv_store_w_exec_(srv_store *st, const char *what, const char *sql, const char *types,
+                            ...);
 
 void srv_store_read_row_(srv_stmt *s, srv_job_row *r);
 extern const char *const srv_store_job_cols_;
@@ -65,15 +65,15 @@ const char *srv_store_skip_locked_(const srv_store *st);
 /* What every claim sets (queued -> running with this node's lease): the statement's format
  * takes the lease expression (srv_store_lease_sql_) for its %s, and started_at and the node
  * as its first two parameters. */
-#define SRV_CLAIM_SET                                                                       \
-    "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "                     \
+#define SRV_CLAIM_SET                                                                              \
+    "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "                            \
     "attempts = attempts + 1, node = ?, lease_until = %s, cancel_requested = 0 "
 /* Claims the one queued job `where` picks (SQL after WHERE; with id, one `?` bound to it)
  * and hands back its id, request and claim number. 1, 0 none, -1 store error or out of
  * memory (a claim that went in is given back). what: for the log. */
-int srv_store_claim_one_(srv_store *st, const char *where, const char *id,
-                         const char *started_at, char id_out[40], char **request,
-                         size_t *request_len, long long *claim, const char *what);
+int srv_store_claim_one_(srv_store *st, const char *where, const char *id, const char *started_at,
+                         char id_out[40], char **request, size_t *request_len, long long *claim,
+                         const char *what);
 /* The SQL of "lease_until" for a claim now: now_ms + this node's lease (a literal). */
 void srv_store_lease_sql_(srv_store *st, srv_db *db, char *buf, size_t len);
 
@@ -81,8 +81,8 @@ void srv_store_lease_sql_(srv_store *st, srv_db *db, char *buf, size_t len);
  * one parameter ?1: text when text is not NULL, else num) and then every result set of
  * theirs that no other job refers to, with its results and TSA. No scan per deleted row:
  * two index range scans and one lookup per set. Jobs deleted, or -1 (logged). */
-long long srv_store_delete_jobs_(srv_store *st, srv_db *db, const char *where,
-                                 const char *text, long long num);
+long long srv_store_delete_jobs_(srv_store *st, srv_db *db, const char *where, const char *text,
+                                 long long num);
 /* A job's summary JSON in the summary column: deflated (zlib) as a BLOB of 4 bytes of its
  * length (little-endian) and the stream, ~4x smaller than the text (41 kB -> 10 kB with
  * every signal's diagnostics); a TEXT value (SQLite rows written before) is read as it is.

@@ -76,8 +76,8 @@ int srv_store_node_register(srv_store *st, const srv_node_info *n, srv_node_live
              "lease_ms = excluded.lease_ms, left_at = NULL WHERE nodes.left_at IS NOT NULL OR "
              "nodes.heartbeat_ms < %s - nodes.lease_ms",
              now_ms, now_ms);
-    long long ch = run(q(db, sql, "ssssii", n->id, n->host, started, now, (long long)n->workers,
-                         lease_ms));
+    long long ch =
+        run(q(db, sql, "ssssii", n->id, n->host, started, now, (long long)n->workers, lease_ms));
     int taken = 0;
     if (ch == 0) {
         srv_node_live dummy;
@@ -136,13 +136,12 @@ int srv_store_heartbeat(srv_store *st, int busy, long long jobs_done,
     }
     if (ok && !taken) {
         snprintf(sql, sizeof sql,
-                 "UPDATE jobs SET lease_until = %s WHERE state = 'running' AND node = ?",
-                 lease);
+                 "UPDATE jobs SET lease_until = %s WHERE state = 'running' AND node = ?", lease);
         ok = run(q(db, sql, "s", st->node)) >= 0;
     }
     if (taken) ok = 0;
     /* The cancels asked for this node's jobs (on any node). */
-    char (*ids)[40] = NULL;
+    char(*ids)[40] = NULL;
     size_t nids = 0, cap = 0;
     srv_stmt *s = ok ? q(db,
                          "SELECT id FROM jobs WHERE state = 'running' AND node = ? AND "
@@ -168,7 +167,8 @@ int srv_store_heartbeat(srv_store *st, int busy, long long jobs_done,
     srv_store_w_small_();
     w_end(st, db, 1, ok);
     if (ok && cancelled)
-        for (size_t i = 0; i < nids; i++) cancelled(ids[i], ctx);
+        for (size_t i = 0; i < nids; i++)
+            cancelled(ids[i], ctx);
     free(ids);
     return taken ? SRV_NODE_TAKEN : ok ? 0 : -1;
 }
@@ -178,8 +178,7 @@ int srv_store_rescue(srv_store *st) {
     if (!db) return -1;
     char now[32], lapsed[200], sql[900], reason[200];
     srv_now_rfc3339(now);
-    snprintf(lapsed, sizeof lapsed, "state = 'running' AND lease_until < %s",
-             srv_db_now_ms(db));
+    snprintf(lapsed, sizeof lapsed, "state = 'running' AND lease_until < %s", srv_db_now_ms(db));
     snprintf(reason, sizeof reason,
              "claimed %d times without finishing (the last time its node stopped renewing the "
              "claim: it died or lost the database); not tried again",
@@ -207,11 +206,13 @@ int srv_store_rescue(srv_store *st) {
     int ok = 1;
     for (size_t i = 0; i < sizeof steps / sizeof steps[0] && ok; i++) {
         snprintf(sql, sizeof sql, steps[i].fmt, lapsed, SRV_MAX_ATTEMPTS);
-        long long ch = steps[i].with_reason > 0 ? run(q(db, sql, "ss", reason, now))
+        long long ch = steps[i].with_reason > 0    ? run(q(db, sql, "ss", reason, now))
                        : steps[i].with_reason == 0 ? run(q(db, sql, "s", now))
                                                    : run(q(db, sql, ""));
-        if (ch < 0) ok = 0;
-        else total += ch;
+        if (ch < 0)
+            ok = 0;
+        else
+            total += ch;
     }
     if (!ok) log_db(st, db, "rescue");
     srv_store_w_small_(); /* runs every second: no sign of the space results need */
@@ -275,8 +276,8 @@ int srv_store_request_cancel(srv_store *st, const char *id) {
     return ch < 0 ? -1 : ch > 0;
 }
 
-int srv_store_claim_queued(srv_store *st, const char *started_at, char id[40],
-                           char **request, size_t *request_len, long long *claim) {
+int srv_store_claim_queued(srv_store *st, const char *started_at, char id[40], char **request,
+                           size_t *request_len, long long *claim) {
     /* Index jobs_single_queue holds exactly the rows of the pick, oldest first. */
     char where[300];
     snprintf(where, sizeof where,

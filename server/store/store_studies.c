@@ -5,16 +5,16 @@
  * request and input empty: the worker regenerates a job's body from the study's input by
  * index). POST inserts them all in one transaction, BATCH rows per statement run (one
  * prepared statement reset per batch), so 100 000 rows take about a second on SQLite and a
- * few on PostgreSQL, and a study is either wholly accepted or not at all. The queue of study jobs is the jobs table itself: srv_store_claim_next
- * picks and claims the next queued job in one UPDATE ... WHERE seq = (SELECT ... LIMIT 1),
- * round robin between studies by study_seq (index jobs_queue (state, study_seq, seq) makes
- * each pick an index range scan); on PostgreSQL the pick skips rows other nodes are
- * claiming (FOR UPDATE SKIP LOCKED).
- * Reuse: jobs carry a physics key (SHA-256 of the canonical input without the label), and
- * so does the result set a job stores when it succeeds; a job whose key matches a set that
- * kept what it needs refers to that set (jobs.result_seq) instead of running, and a twin
- * of a job still running waits for it (srv_store_reuse returns 2). Deleting jobs deletes
- * the sets no job refers to any more (srv_store_delete_jobs_): nothing is handed over. */
+ * few on PostgreSQL, and a study is either wholly accepted or not at all. The queue of study jobs
+ * is the jobs table itself: srv_store_claim_next picks and claims the next queued job in one UPDATE
+ * ... WHERE seq = (SELECT ... LIMIT 1), round robin between studies by study_seq (index jobs_queue
+ * (state, study_seq, seq) makes each pick an index range scan); on PostgreSQL the pick skips rows
+ * other nodes are claiming (FOR UPDATE SKIP LOCKED). Reuse: jobs carry a physics key (SHA-256 of
+ * the canonical input without the label), and so does the result set a job stores when it succeeds;
+ * a job whose key matches a set that kept what it needs refers to that set (jobs.result_seq)
+ * instead of running, and a twin of a job still running waits for it (srv_store_reuse returns 2).
+ * Deleting jobs deletes the sets no job refers to any more (srv_store_delete_jobs_): nothing is
+ * handed over. */
 #include "store_internal.h"
 #include "util.h"
 #include <stdint.h>
@@ -171,7 +171,8 @@ done:
         if (began) srv_db_rollback(db);
     }
     if (sqlite) srv_db_exec(db, SMALL_CACHE);
-    if (ok) ret = SRV_OK;
+    if (ok)
+        ret = SRV_OK;
     else if (taken && (ret = study_key_lookup(db, idem_key, r->input, existing_id)) == SRV_NOTFOUND)
         ret = SRV_DBERR;
     w_end(st, db, 0, ok); /* the transaction is over: only the lock and the connection */
@@ -224,9 +225,11 @@ int srv_store_study_list(srv_store *st, long long before, int limit, srv_study_r
     if (s) {
         n = 0;
         int rc = SRV_DB_DONE;
-        while (n < limit && (rc = srv_stmt_step(s)) == SRV_DB_ROW) read_study(s, &rows[n++]);
+        while (n < limit && (rc = srv_stmt_step(s)) == SRV_DB_ROW)
+            read_study(s, &rows[n++]);
         if (rc == SRV_DB_ERR) {
-            for (int i = 0; i < n; i++) srv_study_row_clear(&rows[i]);
+            for (int i = 0; i < n; i++)
+                srv_study_row_clear(&rows[i]);
             n = -1;
         }
     }
@@ -304,7 +307,8 @@ int srv_store_study_cancelled(srv_store *st, long long seq) {
     int ret = 1;
     srv_stmt *s = q(db, "SELECT cancelled FROM studies WHERE seq = ?", "i", seq);
     int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
-    if (rc == SRV_DB_ROW) ret = srv_stmt_col_int(s, 0) != 0;
+    if (rc == SRV_DB_ROW)
+        ret = srv_stmt_col_int(s, 0) != 0;
     else if (rc == SRV_DB_ERR) {
         log_db(st, db, "study cancelled");
         ret = 0;
@@ -334,8 +338,8 @@ static int drop_unreferenced_sets(srv_store *st, srv_db *db) {
     return -1;
 }
 
-long long srv_store_delete_jobs_(srv_store *st, srv_db *db, const char *where,
-                                 const char *text, long long num) {
+long long srv_store_delete_jobs_(srv_store *st, srv_db *db, const char *where, const char *text,
+                                 long long num) {
     /* PostgreSQL empties it at each commit (autovacuum never visits temp tables: a DELETE
      * there would leave its dead rows for good); SQLite's DELETE of all rows truncates. */
     const char *tmp = srv_db_kind(db) == SRV_DB_PG
@@ -375,9 +379,8 @@ int srv_store_study_delete(srv_store *st, long long seq) {
     return ret;
 }
 
-int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
-                         char id[40], long long *study_seq, long long *index,
-                         long long *claim) {
+int srv_store_claim_next(srv_store *st, long long after, const char *started_at, char id[40],
+                         long long *study_seq, long long *index, long long *claim) {
     srv_db *db = w_begin(st, 0);
     if (!db) return -1;
     char lease[160], sql[1024];
@@ -400,7 +403,8 @@ int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
             *study_seq = srv_stmt_col_int(s, 1);
             *index = srv_stmt_col_int(s, 2);
             *claim = srv_stmt_col_int(s, 3);
-            while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+            while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
+            }
             ret = 1;
         }
         if (rc == SRV_DB_ERR) ret = -1;
@@ -415,10 +419,10 @@ int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
 /* The columns of one study job row: seq, id, state, index, summary (only for a succeeded row
  * without an indicator vector), indicator vector. ?1 the study, ?2 with_summary. */
 /* The summary and indicators are the job's result set's. */
-#define STUDY_JOB_COLS                                                                        \
-    "SELECT j.seq, j.id, j.state, j.study_index, CASE WHEN ?2 <> 0 AND j.state = "           \
-    "'succeeded' AND r.indicators IS NULL THEN r.summary END, CASE WHEN ?2 <> 0 AND "         \
-    "j.state = 'succeeded' THEN r.indicators END FROM jobs j LEFT JOIN result_sets r ON "     \
+#define STUDY_JOB_COLS                                                                             \
+    "SELECT j.seq, j.id, j.state, j.study_index, CASE WHEN ?2 <> 0 AND j.state = "                 \
+    "'succeeded' AND r.indicators IS NULL THEN r.summary END, CASE WHEN ?2 <> 0 AND "              \
+    "j.state = 'succeeded' THEN r.indicators END FROM jobs j LEFT JOIN result_sets r ON "          \
     "r.seq = j.result_seq WHERE j.study_seq = ?1 "
 
 /* Appends the rows of s to *v (cap, count *k): 0 when all were read, -1. */
@@ -455,16 +459,18 @@ srv_study_job *srv_store_study_jobs_page(srv_store *st, long long seq, int with_
     /* Baseline (negative index, -1 first is replicate 0) then the design in order: one
      * range scan of jobs_study_index each. */
     if (after < 0) {
-        srv_stmt *s = q(db, STUDY_JOB_COLS "AND study_index < ?3 ORDER BY study_index DESC "
-                            "LIMIT ?4", "iiii", seq, (long long)with_summary,
-                        after == SRV_STUDY_FIRST ? 0LL : after, lim);
+        srv_stmt *s =
+            q(db,
+              STUDY_JOB_COLS "AND study_index < ?3 ORDER BY study_index DESC "
+                             "LIMIT ?4",
+              "iiii", seq, (long long)with_summary, after == SRV_STUDY_FIRST ? 0LL : after, lim);
         ok = read_study_jobs(s, &v, &cap, &k) == 0;
         srv_stmt_free(s);
     }
     if (ok && k < limit) {
-        srv_stmt *s = q(db, STUDY_JOB_COLS "AND study_index > ?3 ORDER BY study_index LIMIT ?4",
-                        "iiii", seq, (long long)with_summary, after < 0 ? -1LL : after,
-                        lim - (long long)k);
+        srv_stmt *s =
+            q(db, STUDY_JOB_COLS "AND study_index > ?3 ORDER BY study_index LIMIT ?4", "iiii", seq,
+              (long long)with_summary, after < 0 ? -1LL : after, lim - (long long)k);
         ok = read_study_jobs(s, &v, &cap, &k) == 0;
         srv_stmt_free(s);
     }
@@ -479,8 +485,7 @@ srv_study_job *srv_store_study_jobs_page(srv_store *st, long long seq, int with_
     return v;
 }
 
-srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summary,
-                                    size_t *n) {
+srv_study_job *srv_store_study_jobs(srv_store *st, long long seq, int with_summary, size_t *n) {
     return srv_store_study_jobs_page(st, seq, with_summary, SRV_STUDY_FIRST, SIZE_MAX, n);
 }
 
@@ -517,9 +522,8 @@ static int reuse_once(srv_store *st, const char *id, long long claim, const char
     int ret = -1;
     long long set = 0, origin = 0;
     srv_stmt *s = NULL;
-    if (srv_db_kind(db) == SRV_DB_PG &&
-        run(q(db, "SELECT pg_advisory_xact_lock(CAST(? AS BIGINT))", "i",
-              physics_lock_key(physics))) < 0)
+    if (srv_db_kind(db) == SRV_DB_PG && run(q(db, "SELECT pg_advisory_xact_lock(CAST(? AS BIGINT))",
+                                              "i", physics_lock_key(physics))) < 0)
         goto done;
     s = q(db,
           "SELECT seq, origin, coalesce((SELECT id FROM jobs WHERE seq = r.origin), '') FROM "
@@ -530,7 +534,8 @@ static int reuse_once(srv_store *st, const char *id, long long claim, const char
         set = srv_stmt_col_int(s, 0);
         origin = srv_stmt_col_int(s, 1);
         copy_text(s, 2, source_id, 40);
-        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {}
+        while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
+        }
     }
     if (rc != SRV_DB_DONE) goto done;
     srv_stmt_free(s);
@@ -605,7 +610,8 @@ void srv_store_bind_summary_(srv_stmt *s, int i, const char *summary) {
         srv_stmt_blob(s, i, summary, n); /* stored as it is (read back as text) */
         return;
     }
-    for (int k = 0; k < 4; k++) z[k] = (unsigned char)(n >> (8 * k));
+    for (int k = 0; k < 4; k++)
+        z[k] = (unsigned char)(n >> (8 * k));
     srv_stmt_blob(s, i, z, cap + 4);
     free(z);
 }
@@ -644,7 +650,8 @@ void srv_store_bind_doubles_(srv_stmt *s, int i, const double *v, size_t n) {
     for (size_t k = 0; k < n; k++) {
         uint64_t u;
         memcpy(&u, &v[k], 8);
-        for (int j = 0; j < 8; j++) b[8 * k + (size_t)j] = (unsigned char)(u >> (8 * j));
+        for (int j = 0; j < 8; j++)
+            b[8 * k + (size_t)j] = (unsigned char)(u >> (8 * j));
     }
     srv_stmt_blob(s, i, b, n * 8);
     free(b);
@@ -660,7 +667,8 @@ double *srv_store_col_doubles_(srv_stmt *s, int i, size_t *n) {
     if (!v) return NULL;
     for (size_t k = 0; k < bytes / 8; k++) {
         uint64_t u = 0;
-        for (int j = 0; j < 8; j++) u |= (uint64_t)b[8 * k + (size_t)j] << (8 * j);
+        for (int j = 0; j < 8; j++)
+            u |= (uint64_t)b[8 * k + (size_t)j] << (8 * j);
         memcpy(&v[k], &u, 8);
     }
     *n = bytes / 8;

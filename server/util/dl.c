@@ -2,9 +2,8 @@
 #include <dlfcn.h>
 #include <stdio.h>
 
-int srv_dl_load(const char *soname, const char *what, const char *purpose,
-                const char *const *names, void **const *slots, size_t n, char *why,
-                size_t whylen) {
+int srv_dl_load(const char *soname, const char *what, const char *purpose, const char *const *names,
+                void **const *slots, size_t n, char *why, size_t whylen) {
     void *lib = dlopen(soname, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         const char *e = dlerror();

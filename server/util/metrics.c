@@ -17,8 +17,12 @@
 static atomic_long http_by_status[600];
 static atomic_long simulations, reused;
 
-void srv_metrics_simulation(void) { atomic_fetch_add_explicit(&simulations, 1, memory_order_relaxed); }
-void srv_metrics_reused(void) { atomic_fetch_add_explicit(&reused, 1, memory_order_relaxed); }
+void srv_metrics_simulation(void) {
+    atomic_fetch_add_explicit(&simulations, 1, memory_order_relaxed);
+}
+void srv_metrics_reused(void) {
+    atomic_fetch_add_explicit(&reused, 1, memory_order_relaxed);
+}
 
 typedef struct {
     const double *bounds;
@@ -35,14 +39,13 @@ static pthread_mutex_t hlock = PTHREAD_MUTEX_INITIALIZER;
 static const char *const final_states[] = {"succeeded", "failed", "cancelled"};
 enum { NFINAL = sizeof final_states / sizeof final_states[0] };
 static histo job_h[NFINAL] = {
-    [0 ... NFINAL - 1] = {job_bounds, (int)(sizeof job_bounds / sizeof job_bounds[0]), {0}, 0,
-                          0}};
-static histo http_h = {http_bounds, (int)(sizeof http_bounds / sizeof http_bounds[0]), {0}, 0,
-                       0};
+    [0 ... NFINAL - 1] = {job_bounds, (int)(sizeof job_bounds / sizeof job_bounds[0]), {0}, 0, 0}};
+static histo http_h = {http_bounds, (int)(sizeof http_bounds / sizeof http_bounds[0]), {0}, 0, 0};
 
 static void histo_add(histo *h, double v) {
     int i = 0;
-    while (i < h->nb && v > h->bounds[i]) i++;
+    while (i < h->nb && v > h->bounds[i])
+        i++;
     h->counts[i]++;
     h->total++;
     h->sum += v;
@@ -57,10 +60,10 @@ static void histo_print(srv_buf *b, const char *name, const char *labels, const 
     }
     srv_buf_printf(b, "%s_bucket{%s%sle=\"+Inf\"} %ld\n", name, labels, *labels ? "," : "",
                    h->total);
-    srv_buf_printf(b, "%s_sum%s%s%s %.6f\n", name, *labels ? "{" : "", labels,
-                   *labels ? "}" : "", h->sum);
-    srv_buf_printf(b, "%s_count%s%s%s %ld\n", name, *labels ? "{" : "", labels,
-                   *labels ? "}" : "", h->total);
+    srv_buf_printf(b, "%s_sum%s%s%s %.6f\n", name, *labels ? "{" : "", labels, *labels ? "}" : "",
+                   h->sum);
+    srv_buf_printf(b, "%s_count%s%s%s %ld\n", name, *labels ? "{" : "", labels, *labels ? "}" : "",
+                   h->total);
 }
 
 void srv_metrics_http(int status, double seconds) {
@@ -93,13 +96,14 @@ void srv_metrics_put(srv_buf *b) {
                     "# TYPE drivetrain_http_request_duration_seconds histogram\n");
     histo_print(b, "drivetrain_http_request_duration_seconds", "", &http_h);
     pthread_mutex_unlock(&hlock);
-    srv_buf_printf(b, "# HELP drivetrain_simulations_total Simulations run by this process.\n"
-                      "# TYPE drivetrain_simulations_total counter\n"
-                      "drivetrain_simulations_total %ld\n"
-                      "# HELP drivetrain_jobs_reused_total Jobs that shared the stored results "
-                      "of an identical job instead of running.\n"
-                      "# TYPE drivetrain_jobs_reused_total counter\n"
-                      "drivetrain_jobs_reused_total %ld\n",
+    srv_buf_printf(b,
+                   "# HELP drivetrain_simulations_total Simulations run by this process.\n"
+                   "# TYPE drivetrain_simulations_total counter\n"
+                   "drivetrain_simulations_total %ld\n"
+                   "# HELP drivetrain_jobs_reused_total Jobs that shared the stored results "
+                   "of an identical job instead of running.\n"
+                   "# TYPE drivetrain_jobs_reused_total counter\n"
+                   "drivetrain_jobs_reused_total %ld\n",
                    atomic_load(&simulations), atomic_load(&reused));
     srv_buf_puts(b, "# HELP drivetrain_http_requests_total HTTP requests answered, by "
                     "status.\n# TYPE drivetrain_http_requests_total counter\n");

@@ -39,7 +39,8 @@ void srv_new_id(char buf[40]) {
         unsigned long long x = (unsigned long long)ts.tv_nsec ^
                                ((unsigned long long)ts.tv_sec << 30) ^
                                ((unsigned long long)getpid() << 12);
-        for (size_t i = 0; i < sizeof r; i++) r[i] = (unsigned char)(x >> (8 * (i % 8)) ^ i * 131u);
+        for (size_t i = 0; i < sizeof r; i++)
+            r[i] = (unsigned char)(x >> (8 * (i % 8)) ^ i * 131u);
     }
     static const char hex[] = "0123456789abcdef";
     for (size_t i = 0; i < sizeof r; i++) {
@@ -60,7 +61,8 @@ void srv_buf_put(srv_buf *b, const void *data, size_t n) {
     if (b->oom) return;
     if (b->len + n + 1 > b->cap) {
         size_t cap = b->cap ? b->cap : 4096;
-        while (cap < b->len + n + 1) cap *= 2;
+        while (cap < b->len + n + 1)
+            cap *= 2;
         char *p = realloc(b->p, cap);
         if (!p) {
             b->oom = 1;
@@ -74,7 +76,9 @@ void srv_buf_put(srv_buf *b, const void *data, size_t n) {
     b->p[b->len] = 0;
 }
 
-void srv_buf_puts(srv_buf *b, const char *s) { srv_buf_put(b, s, strlen(s)); }
+void srv_buf_puts(srv_buf *b, const char *s) {
+    srv_buf_put(b, s, strlen(s));
+}
 
 void srv_buf_printf(srv_buf *b, const char *fmt, ...) {
     char tmp[512];
@@ -125,11 +129,11 @@ static size_t utf8_ok(const unsigned char *s, size_t n) {
     if (!len || len > n || s[0] > 0xF4) return 0;
     for (size_t i = 1; i < len; i++)
         if ((s[i] & 0xC0) != 0x80) return 0;
-    if (len == 2 && s[0] == 0xC2 && s[1] < 0xA0) return 0;     /* C1 */
-    if (len == 3 && s[0] == 0xE0 && s[1] < 0xA0) return 0;     /* overlong */
-    if (len == 3 && s[0] == 0xED && s[1] >= 0xA0) return 0;    /* surrogate */
-    if (len == 4 && s[0] == 0xF0 && s[1] < 0x90) return 0;     /* overlong */
-    if (len == 4 && s[0] == 0xF4 && s[1] >= 0x90) return 0;    /* past U+10FFFF */
+    if (len == 2 && s[0] == 0xC2 && s[1] < 0xA0) return 0;  /* C1 */
+    if (len == 3 && s[0] == 0xE0 && s[1] < 0xA0) return 0;  /* overlong */
+    if (len == 3 && s[0] == 0xED && s[1] >= 0xA0) return 0; /* surrogate */
+    if (len == 4 && s[0] == 0xF0 && s[1] < 0x90) return 0;  /* overlong */
+    if (len == 4 && s[0] == 0xF4 && s[1] >= 0x90) return 0; /* past U+10FFFF */
     return len;
 }
 

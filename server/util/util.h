@@ -16,7 +16,11 @@ void srv_sha256_hex(const void *data, size_t len, char out[65]);
 int srv_id_valid(const char *s);
 
 /* A growable byte buffer; on allocation failure it stops growing and sets oom. */
-typedef struct { char *p; size_t len, cap; int oom; } srv_buf;
+typedef struct {
+    char *p;
+    size_t len, cap;
+    int oom;
+} srv_buf;
 void srv_buf_put(srv_buf *b, const void *data, size_t n);
 void srv_buf_puts(srv_buf *b, const char *s);
 void srv_buf_printf(srv_buf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));

@@ -22,7 +22,9 @@
 static api_request req;
 static api_errors errs;
 
-static int parse(const char *body) { return api_request_parse(body, strlen(body), &req, &errs); }
+static int parse(const char *body) {
+    return api_request_parse(body, strlen(body), &req, &errs);
+}
 
 static int has_path(const char *path) {
     for (size_t i = 0; i < errs.n; i++)
@@ -31,17 +33,18 @@ static int has_path(const char *path) {
 }
 
 static void dump_errs(void) {
-    fprintf(stderr, "  status %d detail \"%s\" offset %ld\n", errs.status, errs.detail, errs.offset);
+    fprintf(stderr, "  status %d detail \"%s\" offset %ld\n", errs.status, errs.detail,
+            errs.offset);
     for (size_t i = 0; i < errs.n; i++)
         fprintf(stderr, "    %s: %s\n", errs.items[i].path, errs.items[i].message);
 }
 
-#define EXPECT_ERR(body, st, path)                                                               \
-    do {                                                                                         \
-        int s_ = parse(body);                                                                    \
-        CHECK_MSG(s_ == (st) && errs.status == (st) && has_path(path),                           \
-                  "body %s: want %d at \"%s\"", body, st, path);                                 \
-        if (!(s_ == (st) && has_path(path))) dump_errs();                                        \
+#define EXPECT_ERR(body, st, path)                                                                 \
+    do {                                                                                           \
+        int s_ = parse(body);                                                                      \
+        CHECK_MSG(s_ == (st) && errs.status == (st) && has_path(path),                             \
+                  "body %s: want %d at \"%s\"", body, st, path);                                   \
+        if (!(s_ == (st) && has_path(path))) dump_errs();                                          \
     } while (0)
 
 static void test_malformed(void) {
@@ -98,24 +101,30 @@ static void test_strict_json(void) {
         CHECK_EQ_INT(api_modal_request_parse(body, (size_t)n, &p, &errs), 400);
     }
     /* the four whitespace bytes are fine anywhere between tokens */
-    CHECK_EQ_INT(parse(" \t\r\n{ \t\r\n\"params\" \t\r\n: {\"engine\":{\"speed_rpm\"\r\n:\t1200 }}\n}\r\n"), 0);
+    CHECK_EQ_INT(
+        parse(" \t\r\n{ \t\r\n\"params\" \t\r\n: {\"engine\":{\"speed_rpm\"\r\n:\t1200 }}\n}\r\n"),
+        0);
     CHECK(req.job.params.engine.speed_rpm == 1200);
     /* numbers: the grammar -?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)? */
-    static const struct { const char *num, *why; } badnum[] = {
-        {"01200", "leading zero"}, {"00", "leading zero"}, {"-01", "leading zero"},
-        {"1200.", "decimal point"}, {"1.e3", "decimal point"}, {"-", "digit after its sign"},
-        {"1e", "exponent"}, {"1e+", "exponent"}, {"1.5e-", "exponent"}, {"1-2", "not one number"},
-        {"1.2.3", "not one number"}, {"--1", "digit after its sign"},
+    static const struct {
+        const char *num, *why;
+    } badnum[] = {
+        {"01200", "leading zero"},  {"00", "leading zero"},      {"-01", "leading zero"},
+        {"1200.", "decimal point"}, {"1.e3", "decimal point"},   {"-", "digit after its sign"},
+        {"1e", "exponent"},         {"1e+", "exponent"},         {"1.5e-", "exponent"},
+        {"1-2", "not one number"},  {"1.2.3", "not one number"}, {"--1", "digit after its sign"},
     };
     for (size_t i = 0; i < sizeof badnum / sizeof badnum[0]; i++) {
         char body[96];
-        snprintf(body, sizeof body, "{\"params\": {\"engine\": {\"speed_rpm\": %s}}}", badnum[i].num);
+        snprintf(body, sizeof body, "{\"params\": {\"engine\": {\"speed_rpm\": %s}}}",
+                 badnum[i].num);
         EXPECT_ERR(body, 400, "params.engine.speed_rpm");
         CHECK_EQ_INT(errs.offset, 36);
         CHECK_MSG(errs.n && strstr(errs.items[0].message, badnum[i].why), "%s: message %s",
                   badnum[i].num, errs.n ? errs.items[0].message : "");
     }
-    static const char *const goodnum[] = {"1200", "1200.0", "1.2e3", "1.2E+3", "12000e-1", "0.12e4"};
+    static const char *const goodnum[] = {"1200",   "1200.0",   "1.2e3",
+                                          "1.2E+3", "12000e-1", "0.12e4"};
     for (size_t i = 0; i < sizeof goodnum / sizeof goodnum[0]; i++) {
         char body[96];
         snprintf(body, sizeof body, "{\"params\": {\"engine\": {\"speed_rpm\": %s}}}", goodnum[i]);
@@ -146,7 +155,8 @@ static void test_parse_opts(void) {
     CHECK(has_path("params.defects.local"));
     CHECK_EQ_INT(api_request_parse_opts(inf, strlen(inf), &po, &req, &errs), 400);
     CHECK(has_path("params.defects.local"));
-    const char *h = "{\"scenario\":\"healthy\",\"params\":{\"engine\":{\"Tp\":300.00000000000006}}}";
+    const char *h =
+        "{\"scenario\":\"healthy\",\"params\":{\"engine\":{\"Tp\":300.00000000000006}}}";
     CHECK_EQ_INT(api_request_parse_opts(h, strlen(h), &po, &req, &errs), 0);
     CHECK(req.scenario == DT_LOCAL && req.job.params.defects.local_on);
     CHECK(req.job.params.engine.Tp == 300.00000000000006);
@@ -157,9 +167,10 @@ static void test_parse_opts(void) {
     CHECK_EQ_INT(api_request_parse_opts("{}", 2, &po, &req, &errs), 422);
     CHECK(has_path("scenario"));
     /* a job object */
-    const char *job = "{\"id\":\"x\",\"state\":\"succeeded\",\"progress\":1,\"input\":{\"scenario\":"
-                      "\"local\",\"params\":{\"gear\":{\"Z12\":30.5}},\"label\":\"L\"},\"summary\":{},"
-                      "\"links\":{}}";
+    const char *job =
+        "{\"id\":\"x\",\"state\":\"succeeded\",\"progress\":1,\"input\":{\"scenario\":"
+        "\"local\",\"params\":{\"gear\":{\"Z12\":30.5}},\"label\":\"L\"},\"summary\":{},"
+        "\"links\":{}}";
     api_parse_opts jo = {NULL, 1};
     CHECK_EQ_INT(api_request_parse_opts(job, strlen(job), &jo, &req, &errs), 422);
     CHECK(has_path("input.params.gear.Z12") && errs.n == 1);
@@ -180,10 +191,11 @@ static void test_aliasing(void) {
     CHECK(w[0] == '\0');
     j.params.engine.speed_rpm = 10000; /* fm = 30 * 10000 / 60 = 5000 Hz */
     j.params.gear.Z12 = 30;
-    j.output.sample_rate = 20000;      /* Nyquist 10 kHz = 2fm */
+    j.output.sample_rate = 20000; /* Nyquist 10 kHz = 2fm */
     CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 1);
     CHECK_MSG(strstr(w, "2fm = 10000 Hz") && strstr(w, "3fm = 15000 Hz") && !strstr(w, " fm = ") &&
-                  strstr(w, "31000 Hz"), "%s", w);
+                  strstr(w, "31000 Hz"),
+              "%s", w);
     j.output.sample_rate = 30000; /* 3fm = 15 kHz = Nyquist: still folds */
     CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 1);
     CHECK_MSG(!strstr(w, "2fm") && strstr(w, "3fm = 15000 Hz"), "%s", w);
@@ -196,8 +208,10 @@ static void test_depth(void) {
     /* API_MAX_DEPTH + 1 nested arrays inside label */
     int d = API_MAX_DEPTH; /* the top object is level 1 */
     size_t o = (size_t)snprintf(body, sizeof body, "{\"label\":");
-    for (int i = 0; i < d; i++) body[o++] = '[';
-    for (int i = 0; i < d; i++) body[o++] = ']';
+    for (int i = 0; i < d; i++)
+        body[o++] = '[';
+    for (int i = 0; i < d; i++)
+        body[o++] = ']';
     body[o++] = '}';
     body[o] = '\0';
     /* named by the JSON path of the array that goes one level too deep */
@@ -206,8 +220,10 @@ static void test_depth(void) {
     CHECK(strstr(errs.detail, "nested") != NULL);
     /* exactly API_MAX_DEPTH levels is not a depth error (but a wrong type for label) */
     o = (size_t)snprintf(body, sizeof body, "{\"label\":");
-    for (int i = 0; i < d - 1; i++) body[o++] = '[';
-    for (int i = 0; i < d - 1; i++) body[o++] = ']';
+    for (int i = 0; i < d - 1; i++)
+        body[o++] = '[';
+    for (int i = 0; i < d - 1; i++)
+        body[o++] = ']';
     body[o++] = '}';
     body[o] = '\0';
     EXPECT_ERR(body, 400, "label");
@@ -229,7 +245,8 @@ static void test_many_members(const char *prefix, const char *suffix, const char
     char *body = malloc(cap);
     if (!body) return;
     len += (size_t)snprintf(body, cap, "%s", prefix);
-    for (size_t i = 0; i < n; i++) len += (size_t)snprintf(body + len, cap - len, "%s\"Tp\": 1", i ? "," : "");
+    for (size_t i = 0; i < n; i++)
+        len += (size_t)snprintf(body + len, cap - len, "%s\"Tp\": 1", i ? "," : "");
     snprintf(body + len, cap - len, "%s", suffix);
     EXPECT_ERR(body, 400, path);
     CHECK(errs.n == 1 && strstr(errs.items[0].message, "members"));
@@ -282,7 +299,8 @@ static void test_unknown_and_types(void) {
 
 static void test_values(void) {
     EXPECT_ERR("{\"params\": {\"masses\": {\"mb1\": -1}}}", 422, "params.masses.mb1");
-    EXPECT_ERR("{\"params\": {\"gear\": {\"contact_ratio\": 2}}}", 422, "params.gear.contact_ratio");
+    EXPECT_ERR("{\"params\": {\"gear\": {\"contact_ratio\": 2}}}", 422,
+               "params.gear.contact_ratio");
     EXPECT_ERR("{\"params\": {\"gear\": {\"Z12\": 30.5}}}", 422, "params.gear.Z12");
     CHECK(strstr(errs.items[0].message, "integer") != NULL);
     EXPECT_ERR("{\"scenario\": \"local\", \"params\": {\"defects\": {\"local\": {\"tooth\": 30}}}}",
@@ -290,7 +308,9 @@ static void test_values(void) {
     EXPECT_ERR("{\"scenario\": \"local\", \"params\": {\"gear\": {\"Z12\": 20}, \"defects\": "
                "{\"local\": {\"tooth\": 25}}}}",
                422, "params.defects.local.tooth");
-    CHECK_EQ_INT(parse("{\"scenario\": \"local\", \"params\": {\"defects\": {\"local\": {\"tooth\": 29}}}}"), 0);
+    CHECK_EQ_INT(
+        parse("{\"scenario\": \"local\", \"params\": {\"defects\": {\"local\": {\"tooth\": 29}}}}"),
+        0);
     EXPECT_ERR("{\"params\": {\"defects\": {\"local\": {\"tooth\": 1.5}}}}", 422,
                "params.defects.local.tooth");
     EXPECT_ERR("{\"params\": {\"defects\": {\"local\": {\"depth\": 1}}}}", 422,
@@ -333,7 +353,8 @@ static void test_values(void) {
     /* many errors: the list is capped and the rest counted */
     char many[20000];
     size_t o = (size_t)snprintf(many, sizeof many, "{\"params\": {\"engine\": {");
-    for (int i = 0; i < 100; i++) o += (size_t)snprintf(many + o, sizeof many - o, "%s\"x%d\": 1", i ? "," : "", i);
+    for (int i = 0; i < 100; i++)
+        o += (size_t)snprintf(many + o, sizeof many - o, "%s\"x%d\": 1", i ? "," : "", i);
     snprintf(many + o, sizeof many - o, "}}}");
     EXPECT_ERR(many, 400, "params.engine.x0");
     CHECK_EQ_INT(errs.n, API_MAX_ERRORS);
@@ -348,11 +369,13 @@ static void test_semantics(void) {
     CHECK_REL(req.job.output.duration, 1.5, 0);
     CHECK(req.job.solver.method == DT_METHOD_ROSENBROCK);
     CHECK_EQ_INT(parse("{\"scenario\": \"local\"}"), 0);
-    CHECK(req.scenario == DT_LOCAL && req.job.params.defects.local_on && !req.job.params.defects.profile_on);
+    CHECK(req.scenario == DT_LOCAL && req.job.params.defects.local_on &&
+          !req.job.params.defects.profile_on);
     CHECK_EQ_INT(parse("{\"scenario\": \"both\"}"), 0);
     CHECK(req.job.params.defects.local_on && req.job.params.defects.profile_on);
     /* params override the scenario, whichever member comes first */
-    CHECK_EQ_INT(parse("{\"params\": {\"defects\": {\"local\": null}}, \"scenario\": \"both\"}"), 0);
+    CHECK_EQ_INT(parse("{\"params\": {\"defects\": {\"local\": null}}, \"scenario\": \"both\"}"),
+                 0);
     CHECK(!req.job.params.defects.local_on && req.job.params.defects.profile_on);
     CHECK(req.scenario == DT_BOTH);
     /* presence switches on, with defaults for missing members */
@@ -367,7 +390,8 @@ static void test_semantics(void) {
     CHECK_EQ_INT(parse("{\"params\": {\"defects\": {}}}"), 0);
     CHECK(!req.job.params.defects.local_on && !req.job.params.defects.profile_on);
     /* a value given while switching off is forgotten (off defects hold defaults) */
-    CHECK_EQ_INT(parse("{\"scenario\":\"local\",\"params\":{\"defects\":{\"local\":{\"depth\":0.7}}}}"), 0);
+    CHECK_EQ_INT(
+        parse("{\"scenario\":\"local\",\"params\":{\"defects\":{\"local\":{\"depth\":0.7}}}}"), 0);
     CHECK_REL(req.job.params.defects.local.depth, 0.7, 0);
     /* overrides, nested */
     CHECK_EQ_INT(parse("{\"params\": {\"engine\": {\"Tp\": 250, \"speed_rpm\": 1200}, \"load\": "
@@ -405,12 +429,15 @@ static uint64_t rng(void) {
     rng_state ^= rng_state << 17;
     return rng_state;
 }
-static double urand(void) { return (double)(rng() >> 11) / 9007199254740992.0; }
+static double urand(void) {
+    return (double)(rng() >> 11) / 9007199254740992.0;
+}
 
 static int same_request(const api_request *a, const api_request *b) {
     size_t n;
     const dt_param_info *t = dt_param_table(&n);
-    int ok = a->scenario == b->scenario && a->job.params.defects.local_on == b->job.params.defects.local_on &&
+    int ok = a->scenario == b->scenario &&
+             a->job.params.defects.local_on == b->job.params.defects.local_on &&
              a->job.params.defects.profile_on == b->job.params.defects.profile_on;
     for (size_t i = 0; i < n; i++) {
         double x = dt_param_get(&a->job.params, &t[i]), y = dt_param_get(&b->job.params, &t[i]);
@@ -419,8 +446,9 @@ static int same_request(const api_request *a, const api_request *b) {
             ok = 0;
         }
     }
-    ok = ok && a->job.solver.method == b->job.solver.method && a->job.solver.rtol == b->job.solver.rtol &&
-         a->job.solver.atol == b->job.solver.atol && a->job.solver.step == b->job.solver.step &&
+    ok = ok && a->job.solver.method == b->job.solver.method &&
+         a->job.solver.rtol == b->job.solver.rtol && a->job.solver.atol == b->job.solver.atol &&
+         a->job.solver.step == b->job.solver.step &&
          a->job.solver.max_steps == b->job.solver.max_steps &&
          a->job.output.duration == b->job.output.duration &&
          a->job.output.discard == b->job.output.discard &&
@@ -443,7 +471,8 @@ static void test_roundtrip(void) {
         for (size_t i = 0; i < n; i++) {
             if (rng() % 3) continue;
             if (!strncmp(t[i].path, "defects.", 8)) continue;
-            double lo = isfinite(t[i].min) ? t[i].min : -1e3, hi = isfinite(t[i].max) ? t[i].max : 1e3;
+            double lo = isfinite(t[i].min) ? t[i].min : -1e3,
+                   hi = isfinite(t[i].max) ? t[i].max : 1e3;
             double v = lo + (hi - lo) * (0.1 + 0.8 * urand());
             if (t[i].kind == DT_INT) v = floor(v);
             *dt_param_ref(&a.job.params, &t[i]) = v;
@@ -469,7 +498,8 @@ static void test_roundtrip(void) {
         /* and twice: to_json(parse(to_json(a))) is the same text */
         cJSON *j2 = api_request_to_json(&b);
         char *txt2 = cJSON_PrintUnformatted(j2);
-        if (strcmp(txt, txt2) && failures++ < 3) fprintf(stderr, "text differs:\n%s\n%s\n", txt, txt2);
+        if (strcmp(txt, txt2) && failures++ < 3)
+            fprintf(stderr, "text differs:\n%s\n%s\n", txt, txt2);
         free(txt);
         free(txt2);
         cJSON_Delete(j);
@@ -487,7 +517,8 @@ static void test_roundtrip(void) {
         char *dot = strrchr(grp, '.');
         *dot = '\0';
         cJSON *g = params;
-        for (char *tok = strtok(grp, "."); tok; tok = strtok(NULL, ".")) g = cJSON_GetObjectItem(g, tok);
+        for (char *tok = strtok(grp, "."); tok; tok = strtok(NULL, "."))
+            g = cJSON_GetObjectItem(g, tok);
         CHECK_MSG(g && cJSON_GetObjectItem(g, dot + 1), "missing %s", t[i].path);
     }
     cJSON *def = cJSON_GetObjectItem(params, "defects");
@@ -495,7 +526,8 @@ static void test_roundtrip(void) {
     CHECK(cJSON_IsObject(cJSON_GetObjectItem(def, "profile")));
     CHECK(cJSON_IsString(cJSON_GetObjectItem(cJSON_GetObjectItem(params, "load"), "Td")));
     CHECK(!strcmp(cJSON_GetObjectItem(j, "scenario")->valuestring, "profile"));
-    CHECK(cJSON_IsObject(cJSON_GetObjectItem(j, "solver")) && cJSON_IsObject(cJSON_GetObjectItem(j, "output")));
+    CHECK(cJSON_IsObject(cJSON_GetObjectItem(j, "solver")) &&
+          cJSON_IsObject(cJSON_GetObjectItem(j, "output")));
     cJSON_Delete(j);
 }
 
@@ -507,7 +539,8 @@ static double now_s(void) {
 
 /* Significant digits of a formatted number. */
 static int sig_digits(const char *s) {
-    while (*s == '-' || *s == '0' || *s == '.') s++;
+    while (*s == '-' || *s == '0' || *s == '.')
+        s++;
     int n = 0, trailing = 0;
     for (; *s && *s != 'e'; s++)
         if (*s >= '0' && *s <= '9') {
@@ -557,25 +590,48 @@ static long check_float(float f, long *longer) {
     }
     if (longer && sig_digits(b) > shortest_g(f)) (*longer)++;
     if (longer && f != 0 && !nearest_of_its_length(f, b)) {
-        if (bad++ == 0) fprintf(stderr, "  float %a -> \"%s\": not the nearest of its length\n",
-                                (double)f, b);
+        if (bad++ == 0)
+            fprintf(stderr, "  float %a -> \"%s\": not the nearest of its length\n", (double)f, b);
     }
     return bad;
 }
 
 static void test_fmt_float(void) {
     char b[API_FMT_BUF];
-    struct { float v; const char *want; } fixed[] = {
-        {0.0f, "0"}, {-0.0f, "-0"}, {1.0f, "1"}, {-2.5f, "-2.5"}, {0.1f, "0.1"}, {0.3f, "0.3"},
-        {100.0f, "100"}, {1e9f, "1e9"}, {123456.0f, "123456"}, {1e-5f, "0.00001"},
-        {1.5e-6f, "1.5e-6"}, {3.4028235e38f, "3.4028235e38"}, {1.4e-45f, "1e-45"},
-        {16777216.0f, "16777216"}, {0.000123f, "0.000123"},
+    struct {
+        float v;
+        const char *want;
+    } fixed[] = {
+        {0.0f, "0"},
+        {-0.0f, "-0"},
+        {1.0f, "1"},
+        {-2.5f, "-2.5"},
+        {0.1f, "0.1"},
+        {0.3f, "0.3"},
+        {100.0f, "100"},
+        {1e9f, "1e9"},
+        {123456.0f, "123456"},
+        {1e-5f, "0.00001"},
+        {1.5e-6f, "1.5e-6"},
+        {3.4028235e38f, "3.4028235e38"},
+        {1.4e-45f, "1e-45"},
+        {16777216.0f, "16777216"},
+        {0.000123f, "0.000123"},
         /* each layout: whole with zeros to the point, the largest fixed exponent (8), the
          * smallest (-5), the exponent form on either side, one digit and many */
-        {123456789.0f, "123456790"}, {1e8f, "100000000"}, {1.5e8f, "150000000"},
-        {0.00001234f, "0.00001234"}, {1.234e-6f, "1.234e-6"}, {12.5f, "12.5"}, {-0.5f, "-0.5"},
-        {3e38f, "3e38"}, {1.17549435e-38f, "1.1754944e-38"}, {999999999.0f, "1e9"},
-        {0.1234567f, "0.1234567"}, {9.999999e-6f, "9.999999e-6"}, {1e-6f, "1e-6"},
+        {123456789.0f, "123456790"},
+        {1e8f, "100000000"},
+        {1.5e8f, "150000000"},
+        {0.00001234f, "0.00001234"},
+        {1.234e-6f, "1.234e-6"},
+        {12.5f, "12.5"},
+        {-0.5f, "-0.5"},
+        {3e38f, "3e38"},
+        {1.17549435e-38f, "1.1754944e-38"},
+        {999999999.0f, "1e9"},
+        {0.1234567f, "0.1234567"},
+        {9.999999e-6f, "9.999999e-6"},
+        {1e-6f, "1e-6"},
         {-123.456f, "-123.456"},
     };
     for (size_t i = 0; i < sizeof fixed / sizeof fixed[0]; i++) {
@@ -585,7 +641,8 @@ static void test_fmt_float(void) {
             CHECK_MSG(!strcmp(b, "0") || !strcmp(b, "-0"), "-0 -> %s", b);
             continue;
         }
-        CHECK_MSG(!strcmp(b, fixed[i].want), "%.9g -> %s, want %s", (double)fixed[i].v, b, fixed[i].want);
+        CHECK_MSG(!strcmp(b, fixed[i].want), "%.9g -> %s, want %s", (double)fixed[i].v, b,
+                  fixed[i].want);
     }
     CHECK(api_fmt_float(b, NAN) == 4 && !strcmp(b, "null"));
     CHECK(api_fmt_float(b, INFINITY) == 4 && !strcmp(b, "null"));
@@ -618,7 +675,8 @@ static void test_fmt_float(void) {
         float f = strtof((snprintf(b, sizeof b, "1e%d", e), b), NULL);
         for (int k = -3; k <= 3; k++) {
             float g = f;
-            for (int j = 0; j < (k < 0 ? -k : k); j++) g = nextafterf(g, k < 0 ? 0.0f : INFINITY);
+            for (int j = 0; j < (k < 0 ? -k : k); j++)
+                g = nextafterf(g, k < 0 ? 0.0f : INFINITY);
             bad += check_float(g, &longer) + check_float(-g, NULL);
             total += 2;
         }
@@ -634,18 +692,32 @@ static void test_fmt_float(void) {
         total++;
     }
     printf("fmt_float: %ld values round-trip checked, %ld bad; %ld of a sample longer than "
-           "the shortest %%.Ng\n", total, bad, longer);
+           "the shortest %%.Ng\n",
+           total, bad, longer);
     CHECK_EQ_INT(bad, 0);
     CHECK_EQ_INT(longer, 0);
 }
 
 static void test_fmt_double(void) {
     char b[API_FMT_BUF];
-    struct { double v; const char *want; } fixed[] = {
-        {0, "0"}, {0.5, "0.5"}, {0.5 + 1 / 20000.0, "0.50005"}, {20000, "20000"},
-        {400.0 / 3, "133.333333333333"}, {0.1 + 0.2, "0.3"}, {1e-7, "1e-7"}, {-1e-5, "-0.00001"},
-        {1e15, "1e15"}, {123456789012345.0, "123456789012345"}, {1.23456789012345678e17, "1.23456789012346e17"},
-        {13.333333333333334, "13.3333333333333"}, {5e-324, "4.94065645841247e-324"}, {1e300, "1e+300"},
+    struct {
+        double v;
+        const char *want;
+    } fixed[] = {
+        {0, "0"},
+        {0.5, "0.5"},
+        {0.5 + 1 / 20000.0, "0.50005"},
+        {20000, "20000"},
+        {400.0 / 3, "133.333333333333"},
+        {0.1 + 0.2, "0.3"},
+        {1e-7, "1e-7"},
+        {-1e-5, "-0.00001"},
+        {1e15, "1e15"},
+        {123456789012345.0, "123456789012345"},
+        {1.23456789012345678e17, "1.23456789012346e17"},
+        {13.333333333333334, "13.3333333333333"},
+        {5e-324, "4.94065645841247e-324"},
+        {1e300, "1e+300"},
     };
     for (size_t i = 0; i < sizeof fixed / sizeof fixed[0]; i++) {
         int len = api_fmt_double(b, fixed[i].v);
@@ -677,7 +749,8 @@ static void test_fmt_speed(void) {
     enum { N = 2000000, CHUNK = 4096 };
     float *v = malloc(N * sizeof *v);
     char *out = malloc(CHUNK * 40);
-    for (int i = 0; i < N; i++) v[i] = (float)((urand() - 0.5) * 1e-3 * sin(i * 0.01));
+    for (int i = 0; i < N; i++)
+        v[i] = (float)((urand() - 0.5) * 1e-3 * sin(i * 0.01));
     double bf = 1e9, bs = 1e9, bd = 1e9;
     size_t sink = 0;
     for (int rep = 0; rep < 3; rep++) {
@@ -689,7 +762,8 @@ static void test_fmt_speed(void) {
             out[o++] = ',';
         }
         double t1 = now_s();
-        for (int i = 0; i < N / 8; i++) sink += (size_t)snprintf(out, 40, "%.9g", (double)v[i]);
+        for (int i = 0; i < N / 8; i++)
+            sink += (size_t)snprintf(out, 40, "%.9g", (double)v[i]);
         double t2 = now_s();
         o = 0;
         for (int i = 0; i < N; i++) {
@@ -714,7 +788,8 @@ static void test_spectrum_json(void) {
     size_t n = 2000, nb = dt_spectrum_bins(n);
     double fs = 4000, df = fs / (double)n;
     float *amp = calloc(nb, sizeof *amp);
-    for (size_t k = 0; k < nb; k++) amp[k] = (float)(1e-6 * (1 + (double)(k % 7)));
+    for (size_t k = 0; k < nb; k++)
+        amp[k] = (float)(1e-6 * (1 + (double)(k % 7)));
     amp[200] = 2.0f; /* 400 Hz */
     amp[207] = 0.5f; /* 414 Hz */
     dt_params p;
@@ -730,10 +805,10 @@ static void test_spectrum_json(void) {
         CHECK(api_freq_text_make(&f, fs, n, 0, fs / 2) == 0);
         CHECK(api_freq_text_make(&g, fs, n, 100, 200) == 0);
         size_t l1, l2;
-        char *t1 = api_spectrum_text_freq("dte", "rad", DT_WIN_HANN, 0, fs, n, amp, 0, fs / 2,
-                                          &kin, &f, &l1);
-        char *t2 = api_spectrum_text_freq("dte", "rad", DT_WIN_HANN, 0, fs, n, amp, 0, fs / 2,
-                                          &kin, &g, &l2);
+        char *t1 = api_spectrum_text_freq("dte", "rad", DT_WIN_HANN, 0, fs, n, amp, 0, fs / 2, &kin,
+                                          &f, &l1);
+        char *t2 = api_spectrum_text_freq("dte", "rad", DT_WIN_HANN, 0, fs, n, amp, 0, fs / 2, &kin,
+                                          &g, &l2);
         CHECK(t1 && l1 == len && !memcmp(t1, txt, len));
         CHECK(t2 && l2 == len && !memcmp(t2, txt, len));
         free(t1);
@@ -844,12 +919,14 @@ static void test_spectrum_json(void) {
 
 static void test_signal_text(void) {
     float x[10];
-    for (int i = 0; i < 10; i++) x[i] = (float)i * 0.25f;
+    for (int i = 0; i < 10; i++)
+        x[i] = (float)i * 0.25f;
     size_t len;
     char *csv = api_signal_csv("dte", 0.5, 20000, x, 10, 0, 10, 1, &len);
     CHECK(!strncmp(csv, "t,dte\n0.5,0\n0.50005,0.25\n", 25));
     int rows = 0;
-    for (size_t i = 0; i < len; i++) rows += csv[i] == '\n';
+    for (size_t i = 0; i < len; i++)
+        rows += csv[i] == '\n';
     CHECK_EQ_INT(rows, 11);
     free(csv);
     csv = api_signal_csv("dte", 0.5, 20000, x, 10, 2, 100, 3, &len);
@@ -870,11 +947,13 @@ static void test_objects(void) {
     char *pj = api_problem_json(errs.status, NULL, NULL, &errs);
     cJSON *j = cJSON_Parse(pj);
     CHECK(j && cJSON_GetObjectItem(j, "status")->valueint == 422);
-    CHECK(j && cJSON_IsString(cJSON_GetObjectItem(j, "type")) && cJSON_IsString(cJSON_GetObjectItem(j, "title")));
+    CHECK(j && cJSON_IsString(cJSON_GetObjectItem(j, "type")) &&
+          cJSON_IsString(cJSON_GetObjectItem(j, "title")));
     CHECK(j && cJSON_IsString(cJSON_GetObjectItem(j, "detail")));
     cJSON *e = cJSON_GetObjectItem(j, "errors");
     CHECK(cJSON_GetArraySize(e) == 2);
-    CHECK(!strcmp(cJSON_GetObjectItem(cJSON_GetArrayItem(e, 0), "path")->valuestring, "params.masses.mb1"));
+    CHECK(!strcmp(cJSON_GetObjectItem(cJSON_GetArrayItem(e, 0), "path")->valuestring,
+                  "params.masses.mb1"));
     CHECK(cJSON_IsString(cJSON_GetObjectItem(cJSON_GetArrayItem(e, 1), "message")));
     cJSON_Delete(j);
     free(pj);
@@ -894,19 +973,25 @@ static void test_objects(void) {
     /* job */
     parse("{\"scenario\": \"local\", \"label\": \"L\"}");
     cJSON *in = api_request_to_json(&req);
-    api_job_meta m = {.id = "abc123", .state = "queued", .label = "L", .progress = 0,
+    api_job_meta m = {.id = "abc123",
+                      .state = "queued",
+                      .label = "L",
+                      .progress = 0,
                       .created_at = "2026-01-01T00:00:00Z"};
     j = api_job_json(&m, in, NULL);
-    const char *fields[] = {"id", "state", "progress", "label", "created_at", "started_at",
-                            "finished_at", "input", "error", "summary", "links"};
+    const char *fields[] = {"id",         "state",      "progress",    "label",
+                            "created_at", "started_at", "finished_at", "input",
+                            "error",      "summary",    "links"};
     for (size_t i = 0; i < sizeof fields / sizeof fields[0]; i++)
         CHECK_MSG(cJSON_HasObjectItem(j, fields[i]), "job lacks %s", fields[i]);
-    CHECK(cJSON_IsNull(cJSON_GetObjectItem(j, "started_at")) && cJSON_IsNull(cJSON_GetObjectItem(j, "summary")));
+    CHECK(cJSON_IsNull(cJSON_GetObjectItem(j, "started_at")) &&
+          cJSON_IsNull(cJSON_GetObjectItem(j, "summary")));
     cJSON *links = cJSON_GetObjectItem(j, "links");
     CHECK(!strcmp(cJSON_GetObjectItem(links, "self")->valuestring, "/v1/jobs/abc123"));
     CHECK(!strcmp(cJSON_GetObjectItem(links, "cancel")->valuestring, "/v1/jobs/abc123/cancel"));
     CHECK(cJSON_HasObjectItem(links, "signals") && cJSON_HasObjectItem(links, "spectra"));
-    CHECK(!strcmp(cJSON_GetObjectItem(cJSON_GetObjectItem(j, "input"), "scenario")->valuestring, "local"));
+    CHECK(!strcmp(cJSON_GetObjectItem(cJSON_GetObjectItem(j, "input"), "scenario")->valuestring,
+                  "local"));
     cJSON_Delete(j);
     cJSON_Delete(in);
 
@@ -919,9 +1004,11 @@ static void test_objects(void) {
     int saw_td = 0;
     cJSON *it;
     cJSON_ArrayForEach(it, ps) {
-        CHECK(cJSON_IsString(cJSON_GetObjectItem(it, "path")) && cJSON_IsString(cJSON_GetObjectItem(it, "unit")) &&
+        CHECK(cJSON_IsString(cJSON_GetObjectItem(it, "path")) &&
+              cJSON_IsString(cJSON_GetObjectItem(it, "unit")) &&
               cJSON_HasObjectItem(it, "default") && cJSON_HasObjectItem(it, "min") &&
-              cJSON_HasObjectItem(it, "max") && cJSON_IsString(cJSON_GetObjectItem(it, "description")) &&
+              cJSON_HasObjectItem(it, "max") &&
+              cJSON_IsString(cJSON_GetObjectItem(it, "description")) &&
               cJSON_IsString(cJSON_GetObjectItem(it, "kind")));
         if (!strcmp(cJSON_GetObjectItem(it, "path")->valuestring, "load.Td")) {
             saw_td = 1;
@@ -938,7 +1025,9 @@ static void test_objects(void) {
     dt_mode modes[3] = {{219, 0.02, -27.5, 1376}, {503, 0.03, -95, 3160}, {0, 1, -5.7e7, 0}};
     j = api_modal_json(modes, 2, 1);
     CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItem(j, "modes")), 2);
-    CHECK_REL(cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(j, "modes"), 1), "freq_hz")->valuedouble, 503, 0);
+    CHECK_REL(cJSON_GetObjectItem(cJSON_GetArrayItem(cJSON_GetObjectItem(j, "modes"), 1), "freq_hz")
+                  ->valuedouble,
+              503, 0);
     CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItem(j, "real_eigenvalues")), 1);
     cJSON_Delete(j);
 
@@ -964,7 +1053,8 @@ static void test_objects(void) {
     CHECK_REL(cJSON_GetObjectItem(kin, "fw")->valuedouble, 800.0 / 60 * 30 / 45, 1e-12);
     CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItem(kin, "fm_harmonics")), 4);
     CHECK_EQ_INT(cJSON_GetObjectItem(cJSON_GetObjectItem(j, "solver"), "steps")->valueint, 1234);
-    CHECK(!strcmp(cJSON_GetObjectItem(cJSON_GetObjectItem(j, "solver"), "method")->valuestring, "rosenbrock"));
+    CHECK(!strcmp(cJSON_GetObjectItem(cJSON_GetObjectItem(j, "solver"), "method")->valuestring,
+                  "rosenbrock"));
     CHECK_EQ_INT(cJSON_GetObjectItem(j, "samples")->valueint, 4000);
     cJSON *ind = cJSON_GetObjectItem(j, "indicators");
     CHECK_EQ_INT(cJSON_GetArraySize(ind), DT_NSIGNALS);
@@ -982,7 +1072,9 @@ static void test_objects(void) {
 
 /* Several threads parse good and bad bodies at once: each gets its own answer (no shared
  * error state; run under TSan by the server's TSan build too). */
-typedef struct { int id, bad; } par_ctx;
+typedef struct {
+    int id, bad;
+} par_ctx;
 static void *par_main(void *arg) {
     par_ctx *c = arg;
     static const char *bodies[] = {
@@ -997,7 +1089,8 @@ static void *par_main(void *arg) {
     for (int i = 0; i < 2000; i++) {
         int b = (i + c->id) % 4;
         int st = api_request_parse(bodies[b], strlen(bodies[b]), r, e);
-        if (st != want[b] || (b == 1 && e->offset != 12) || (b == 0 && r->job.params.engine.Tp != 250))
+        if (st != want[b] || (b == 1 && e->offset != 12) ||
+            (b == 0 && r->job.params.engine.Tp != 250))
             c->bad++;
     }
     free(r);
@@ -1037,10 +1130,14 @@ static int json_check(const char *path, const char *member) {
     free(buf);
     if (!j) return 1;
     cJSON *m = cJSON_GetObjectItemCaseSensitive(j, member);
-    if (cJSON_IsArray(m)) printf("%d\n", cJSON_GetArraySize(m));
-    else if (cJSON_IsString(m)) printf("%s\n", m->valuestring);
-    else if (cJSON_IsNumber(m)) printf("%.17g\n", m->valuedouble);
-    else printf("%s\n", m ? "other" : "absent");
+    if (cJSON_IsArray(m))
+        printf("%d\n", cJSON_GetArraySize(m));
+    else if (cJSON_IsString(m))
+        printf("%s\n", m->valuestring);
+    else if (cJSON_IsNumber(m))
+        printf("%.17g\n", m->valuedouble);
+    else
+        printf("%s\n", m ? "other" : "absent");
     cJSON_Delete(j);
     return 0;
 }

@@ -11,7 +11,9 @@
 static api_request req;
 static api_errors errs;
 
-static int parse(const char *body) { return api_request_parse(body, strlen(body), &req, &errs); }
+static int parse(const char *body) {
+    return api_request_parse(body, strlen(body), &req, &errs);
+}
 
 static int has_path(const char *path) {
     for (size_t i = 0; i < errs.n; i++)
@@ -33,14 +35,19 @@ static cJSON *summary_with(double rms_dte, double fm4_dte, double er_y2) {
     cJSON_AddNumberToObject(cJSON_AddObjectToObject(d, "pinion"), "fm4", fm4_dte);
     cJSON *y = cJSON_AddObjectToObject(ind, "y2_ddot");
     cJSON *yp = cJSON_AddObjectToObject(y, "pinion");
-    if (er_y2 > 0) cJSON_AddNumberToObject(yp, "er", er_y2);
-    else cJSON_AddNullToObject(yp, "er");
+    if (er_y2 > 0)
+        cJSON_AddNumberToObject(yp, "er", er_y2);
+    else
+        cJSON_AddNullToObject(yp, "er");
     return s;
 }
 
 int main(void) {
-    CHECK_EQ_INT(parse("{\"output\":{\"noise\":{\"snr_db\":20,\"seed\":3,\"signals\":[\"dte\",\"y2_ddot\"]}}}"), 0);
-    CHECK(req.job.output.noise.on && req.job.output.noise.snr_db == 20 && req.job.output.noise.seed == 3);
+    CHECK_EQ_INT(parse("{\"output\":{\"noise\":{\"snr_db\":20,\"seed\":3,\"signals\":[\"dte\",\"y2_"
+                       "ddot\"]}}}"),
+                 0);
+    CHECK(req.job.output.noise.on && req.job.output.noise.snr_db == 20 &&
+          req.job.output.noise.seed == 3);
     CHECK(req.job.output.noise.signals == ((1ull << DT_SIG_DTE) | (1ull << (DT_SIG_ACC + 3))));
     /* canonical form round-trips */
     {
@@ -49,7 +56,8 @@ int main(void) {
         api_request r2;
         CHECK_EQ_INT(api_request_parse(t, strlen(t), &r2, &errs), 0);
         CHECK(!memcmp(&r2.job.output.noise, &req.job.output.noise, sizeof r2.job.output.noise));
-        CHECK(strstr(t, "\"noise\":{\"snr_db\":20,\"seed\":3,\"signals\":[\"y2_ddot\",\"dte\"]}") != NULL);
+        CHECK(strstr(t, "\"noise\":{\"snr_db\":20,\"seed\":3,\"signals\":[\"y2_ddot\",\"dte\"]}") !=
+              NULL);
         free(t);
         cJSON_Delete(j);
     }
@@ -58,7 +66,9 @@ int main(void) {
     CHECK_EQ_INT(parse("{}"), 0);
     CHECK(!req.job.output.noise.on);
     /* bad values: 422 by path, all listed */
-    CHECK_EQ_INT(parse("{\"output\":{\"noise\":{\"snr_db\":1e999,\"seed\":-1,\"signals\":[\"dte\",\"nope\"]}}}"), 422);
+    CHECK_EQ_INT(parse("{\"output\":{\"noise\":{\"snr_db\":1e999,\"seed\":-1,\"signals\":[\"dte\","
+                       "\"nope\"]}}}"),
+                 422);
     CHECK(has_path("output.noise.snr_db"));
     CHECK(has_path("output.noise.seed"));
     CHECK(has_path("output.noise.signals[1]"));
@@ -83,10 +93,14 @@ int main(void) {
         const char *ids[2] = {"j1", "j2"};
         const cJSON *jobs[2] = {j1, j2};
         cJSON *c = api_compare_json("b", b, NULL, ids, jobs, NULL, 2, 20);
-        const cJSON *rms = cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(c, "signals"), "dte"), "rms");
-        CHECK_REL(cJSON_GetArrayItem(cJSON_GetObjectItem(rms, "change_db"), 0)->valuedouble, 20, 1e-12);
-        CHECK_REL(cJSON_GetArrayItem(cJSON_GetObjectItem(rms, "change_db"), 1)->valuedouble, 20 * log10(0.5), 1e-12);
-        const cJSON *er = cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(c, "signals"), "y2_ddot"), "pinion.er");
+        const cJSON *rms = cJSON_GetObjectItem(
+            cJSON_GetObjectItem(cJSON_GetObjectItem(c, "signals"), "dte"), "rms");
+        CHECK_REL(cJSON_GetArrayItem(cJSON_GetObjectItem(rms, "change_db"), 0)->valuedouble, 20,
+                  1e-12);
+        CHECK_REL(cJSON_GetArrayItem(cJSON_GetObjectItem(rms, "change_db"), 1)->valuedouble,
+                  20 * log10(0.5), 1e-12);
+        const cJSON *er = cJSON_GetObjectItem(
+            cJSON_GetObjectItem(cJSON_GetObjectItem(c, "signals"), "y2_ddot"), "pinion.er");
         CHECK(cJSON_IsNull(cJSON_GetArrayItem(cJSON_GetObjectItem(er, "change_db"), 1)));
         const cJSON *rk = cJSON_GetObjectItem(c, "ranking");
         CHECK_EQ_INT(cJSON_GetArraySize(rk), 5); /* dte rms x2, dte pinion.fm4 x2, y2 er x1 */

@@ -49,7 +49,8 @@ static void test_make(void) {
         if (!(keep >> s & 1)) continue;
         const double *x = dt_result_signal(res, s);
         const float *r = p.records + (size_t)s * res->n;
-        for (size_t i = 0; i < res->n; i++) same &= r[i] == (float)x[i];
+        for (size_t i = 0; i < res->n; i++)
+            same &= r[i] == (float)x[i];
     }
     CHECK_MSG(same, "the kept records are the samples as float32");
     CHECK_MSG(res->tsa[DT_SHAFT_PINION].data != NULL, "the pinion's TSA (0.2 s, > 2 turns)");
@@ -66,9 +67,11 @@ static void test_make(void) {
     /* mean and rms (about the mean) of signal b, here and in the vector */
     const double *x = dt_result_signal(res, b);
     double mean = 0, m2 = 0;
-    for (size_t i = 0; i < res->n; i++) mean += x[i];
+    for (size_t i = 0; i < res->n; i++)
+        mean += x[i];
     mean /= (double)res->n;
-    for (size_t i = 0; i < res->n; i++) m2 += (x[i] - mean) * (x[i] - mean);
+    for (size_t i = 0; i < res->n; i++)
+        m2 += (x[i] - mean) * (x[i] - mean);
     CHECK(p.ind != NULL && p.summary_text != NULL);
     if (p.ind) {
         CHECK_REL(p.ind[b * API_IND_PER_SIGNAL + 0], mean, 1e-12);
@@ -124,7 +127,8 @@ static void test_spectrum(void) {
     double *x = malloc(n * sizeof *x), *amp = malloc((n / 2 + 1) * sizeof *amp);
     float *out = malloc((n / 2 + 1) * sizeof *out);
     const double pi = 3.14159265358979323846;
-    for (size_t i = 0; i < n; i++) x[i] = 2 + A * cos(2 * pi * (double)(k0 * i) / (double)n);
+    for (size_t i = 0; i < n; i++)
+        x[i] = 2 + A * cos(2 * pi * (double)(k0 * i) / (double)n);
     dt_spectrum_plan *plan = jp_spectrum_plan_new(n);
     CHECK(plan && dt_spectrum_bins(n) == n / 2 + 1);
     if (plan) {

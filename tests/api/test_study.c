@@ -72,15 +72,15 @@ static void test_grid(void) {
         cJSON_Delete(b);
     }
     for (int a = 0; a < 3; a++)
-        for (int b = 0; b < 4; b++) CHECK_EQ_INT(seen[a][b], 1);
+        for (int b = 0; b < 4; b++)
+            CHECK_EQ_INT(seen[a][b], 1);
     /* first factor slowest */
     CHECK(api_study_value_number(s, 0, 0) == 0 && api_study_value_number(s, 3, 0) == 0);
     CHECK(api_study_value_number(s, 4, 0) == 0.25 && api_study_value_number(s, 1, 1) == 1200);
     /* the baseline: the base with the defects off */
     cJSON *bl = api_study_baseline_body(s, 0);
     const cJSON *loc = cJSON_GetObjectItemCaseSensitive(
-        cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(bl, "params"),
-                                         "defects"),
+        cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(bl, "params"), "defects"),
         "local");
     CHECK(cJSON_IsNull(loc));
     CHECK(job_valid(bl));
@@ -115,7 +115,8 @@ static void check_strata(const api_study *s, size_t i, double from, double to, i
         CHECK_MSG(k >= 0 && k < (long)n, "factor %zu point %zu: %g outside", i, p, x);
         if (k >= 0 && k < (long)n) hit[k]++;
     }
-    for (size_t k = 0; k < n; k++) CHECK_MSG(hit[k] == 1, "factor %zu stratum %zu: %d", i, k, hit[k]);
+    for (size_t k = 0; k < n; k++)
+        CHECK_MSG(hit[k] == 1, "factor %zu stratum %zu: %d", i, k, hit[k]);
     free(hit);
 }
 
@@ -162,10 +163,11 @@ static void test_lhs(void) {
 
 static void test_replicates(void) {
     api_errors e;
-    api_study *s = parse("{\"base\":{\"scenario\":\"local\",\"output\":{\"noise\":{\"snr_db\":20}}},"
-                         "\"factors\":[{\"path\":\"params.defects.local.depth\",\"values\":[0.1,0.2]}],"
-                         "\"replicates\":3}",
-                         1000, &e);
+    api_study *s =
+        parse("{\"base\":{\"scenario\":\"local\",\"output\":{\"noise\":{\"snr_db\":20}}},"
+              "\"factors\":[{\"path\":\"params.defects.local.depth\",\"values\":[0.1,0.2]}],"
+              "\"replicates\":3}",
+              1000, &e);
     CHECK_MSG(s, "status %d: %s", e.status, e.detail);
     if (!s) return;
     CHECK_EQ_INT(api_study_jobs(s), 6);
@@ -183,9 +185,13 @@ static void test_replicates(void) {
 }
 
 static void test_bad_input(void) {
-    static const struct { const char *body; int status; const char *path, *text; } cases[] = {
-        {"{\"factors\":[{\"path\":\"params.engine.rpm\",\"values\":[1]}]}", 422,
-         "factors[0].path", "no job parameter"},
+    static const struct {
+        const char *body;
+        int status;
+        const char *path, *text;
+    } cases[] = {
+        {"{\"factors\":[{\"path\":\"params.engine.rpm\",\"values\":[1]}]}", 422, "factors[0].path",
+         "no job parameter"},
         {"{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"values\":[1200,-5]}]}", 422,
          "factors[0].values[1]", NULL},
         {"{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"values\":[1200,\"x\"]}]}", 400,
@@ -231,8 +237,8 @@ static void test_bad_input(void) {
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         api_errors e;
         api_study *s = parse(cases[i].body, 1000, &e);
-        CHECK_MSG(!s && e.status == cases[i].status, "case %zu: status %d, want %d", i,
-                  e.status, cases[i].status);
+        CHECK_MSG(!s && e.status == cases[i].status, "case %zu: status %d, want %d", i, e.status,
+                  cases[i].status);
         CHECK_MSG(has_error(&e, cases[i].path, cases[i].text), "case %zu: no error at '%s'", i,
                   cases[i].path);
         api_study_free(s);
@@ -256,8 +262,8 @@ static void test_combinations(void) {
               "{\"path\":\"params.engine.speed_rpm\",\"from\":600,\"to\":3000,\"count\":10}]}",
               100000, &e);
     CHECK(!s && e.status == 422);
-    CHECK(has_error(&e, "factors (point 2100)",
-                    "params.defects.local.tooth=10, params.gear.Z12=10"));
+    CHECK(
+        has_error(&e, "factors (point 2100)", "params.defects.local.tooth=10, params.gear.Z12=10"));
     api_study_free(s);
 }
 
@@ -286,12 +292,11 @@ static void test_round_trip(void) {
     api_study_free(s2);
 }
 
-
 static api_study *parse_lim(const char *body, double max_duration, size_t max_samples,
                             api_errors *e) {
     api_study *s = NULL;
-    api_study_opts o = {.max_jobs = 200000, .max_duration = max_duration,
-                        .max_samples = max_samples};
+    api_study_opts o = {
+        .max_jobs = 200000, .max_duration = max_duration, .max_samples = max_samples};
     api_study_parse_opts(body, strlen(body), &o, &s, e);
     return s;
 }
@@ -385,14 +390,13 @@ static void test_values_not_against_base(void) {
         }
     }
     api_study_free(s);
-    s = parse("{\"factors\":[{\"path\":\"params.load.Td\",\"values\":[\"balanced\",-120]}]}",
-              1000, &e);
+    s = parse("{\"factors\":[{\"path\":\"params.load.Td\",\"values\":[\"balanced\",-120]}]}", 1000,
+              &e);
     CHECK_MSG(s, "balanced refused: %s", e.detail);
     if (s) {
         cJSON *b = api_study_job_body(s, 0);
         const cJSON *td = cJSON_GetObjectItemCaseSensitive(
-            cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(b, "params"),
-                                             "load"),
+            cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(b, "params"), "load"),
             "Td");
         CHECK(cJSON_IsString(td) && !strcmp(td->valuestring, "balanced"));
         CHECK(job_valid(b));
@@ -466,7 +470,8 @@ static void test_lhs_reference(void) {
     size_t perm[N];
     uint64_t st = 12345;
     for (size_t i = 0; i < NF; i++) {
-        for (size_t k = 0; k < N; k++) perm[k] = k;
+        for (size_t k = 0; k < N; k++)
+            perm[k] = k;
         for (size_t k = N; k > 1; k--) {
             size_t r = (size_t)(ref_next(&st) % k), t = perm[k - 1];
             perm[k - 1] = perm[r];
@@ -491,15 +496,15 @@ static void test_big_values(void) {
     size_t cap = 1 << 20, len = 0;
     char *b = malloc(cap);
     const char *paths[8] = {"params.engine.speed_rpm", "params.engine.Tp", "params.engine.Tpm",
-                            "params.clutch.P", "params.brake.N", "params.damping.lambda",
-                            "params.gear.ks", "params.shafts.K1"};
+                            "params.clutch.P",         "params.brake.N",   "params.damping.lambda",
+                            "params.gear.ks",          "params.shafts.K1"};
     const double base[8] = {600, 100, 50, 2e5, 500, 5, 2e8, 2e5};
     len += (size_t)snprintf(b + len, cap - len,
                             "{\"design\":{\"kind\":\"random\",\"samples\":1000,\"seed\":3},"
                             "\"factors\":[");
     for (int i = 0; i < 8; i++) {
-        len += (size_t)snprintf(b + len, cap - len, "%s{\"path\":\"%s\",\"values\":[",
-                                i ? "," : "", paths[i]);
+        len += (size_t)snprintf(b + len, cap - len, "%s{\"path\":\"%s\",\"values\":[", i ? "," : "",
+                                paths[i]);
         for (int j = 0; j < NV; j++)
             len += (size_t)snprintf(b + len, cap - len, "%s%g", j ? "," : "",
                                     base[i] * (1 + (j % 9) / 10.0));

@@ -24,7 +24,8 @@ static const cJSON *entry(const cJSON *rk, const char *shaft, const char *ind) {
         const cJSON *sh = cJSON_GetObjectItemCaseSensitive(e, "shaft");
         const char *i = cJSON_GetObjectItemCaseSensitive(e, "indicator")->valuestring;
         if (strcmp(i, ind)) continue;
-        if (shaft ? cJSON_IsString(sh) && !strcmp(sh->valuestring, shaft) : cJSON_IsNull(sh)) return e;
+        if (shaft ? cJSON_IsString(sh) && !strcmp(sh->valuestring, shaft) : cJSON_IsNull(sh))
+            return e;
     }
     return NULL;
 }
@@ -37,7 +38,8 @@ static double num(const cJSON *o, const char *k) {
 int main(void) {
     const char *body =
         "{\"base\": {\"scenario\": \"local\", \"output\": {\"noise\": {\"snr_db\": 40}}},"
-        " \"factors\": [{\"path\": \"params.defects.local.depth\", \"values\": [0, 0.1, 0.3, 0.5]}],"
+        " \"factors\": [{\"path\": \"params.defects.local.depth\", \"values\": [0, 0.1, 0.3, "
+        "0.5]}],"
         " \"replicates\": 2}";
     api_study *s = NULL;
     api_errors e;
@@ -72,13 +74,14 @@ int main(void) {
         const cJSON *db = cJSON_GetObjectItemCaseSensitive(rms, "change_db");
         CHECK_EQ_INT(cJSON_GetArraySize(db), 4);
         for (int p = 0; p < 4; p++)
-            CHECK_REL(cJSON_GetArrayItem(db, p)->valuedouble + 1e-300, 20 * log10(1 + depth[p]) + 1e-300,
-                      1e-12);
+            CHECK_REL(cJSON_GetArrayItem(db, p)->valuedouble + 1e-300,
+                      20 * log10(1 + depth[p]) + 1e-300, 1e-12);
         CHECK_REL(num(rms, "baseline"), 1.0, 1e-12);
         /* depth ranks 1.5,1.5,3.5,..,7.5 (ties), values ranks 1..8: sum dx*dy = 40,
          * sum dx^2 = 40, sum dy^2 = 42, rho = 40 / sqrt(40 * 42) */
-        CHECK_REL(num(cJSON_GetObjectItemCaseSensitive(rms, "spearman"), "params.defects.local.depth"),
-                  40 / sqrt(1680.0), 1e-12);
+        CHECK_REL(
+            num(cJSON_GetObjectItemCaseSensitive(rms, "spearman"), "params.defects.local.depth"),
+            40 / sqrt(1680.0), 1e-12);
         /* AUC: neg {0.99, 1.01}; pos {0.99, 1.01, 1.09, 1.11, 1.29, ...}: of 16 pairs 13 are
          * pos > neg, 2 ties (0.99=0.99, 1.01=1.01), 1 pos < neg (0.99 vs 1.01): (13+1)/16 */
         CHECK_REL(num(rms, "auc"), 14.0 / 16.0, 1e-12);
@@ -89,7 +92,8 @@ int main(void) {
     CHECK(fm4 != NULL);
     if (fm4) {
         CHECK(cJSON_IsNull(cJSON_GetObjectItemCaseSensitive(fm4, "detects_from")));
-        CHECK(isnan(num(cJSON_GetObjectItemCaseSensitive(fm4, "spearman"), "params.defects.local.depth")));
+        CHECK(isnan(
+            num(cJSON_GetObjectItemCaseSensitive(fm4, "spearman"), "params.defects.local.depth")));
         CHECK_REL(num(fm4, "auc"), 0.5, 1e-12);
     }
     /* sorted by the best detector: rms (auc 0.875) before fm4 (0.5) */
@@ -109,7 +113,8 @@ int main(void) {
         CHECK_REL(ys[p], 1 + depth[p], 1e-12);
     }
     CHECK_REL(base, 1.0, 1e-12);
-    CHECK_EQ_INT(api_study_data_curves(d, "dte.kurtosis", 0, -1, 1, 16, xs, ys, npts, labels, &base), -1);
+    CHECK_EQ_INT(
+        api_study_data_curves(d, "dte.kurtosis", 0, -1, 1, 16, xs, ys, npts, labels, &base), -1);
     api_study_data_free(d);
 
     /* Table: header, baseline first, then jobs by index, factor values and seeds. */
@@ -124,9 +129,11 @@ int main(void) {
     api_study_data_add(d, "b0", "queued", -1, NULL);
     size_t len;
     char *csv = api_study_data_csv(d, &len);
-    CHECK(csv && !strncmp(csv, "job,state,baseline,replicate,params.defects.local.depth,dte.rms\r\n"
-                               "b0,queued,1,1,,\r\njob0,succeeded,0,1,0,1\r\njob1,succeeded,0,2,0,1\r\n"
-                               "job2,succeeded,0,1,0.1,1.1\r\n", 150));
+    CHECK(csv && !strncmp(csv,
+                          "job,state,baseline,replicate,params.defects.local.depth,dte.rms\r\n"
+                          "b0,queued,1,1,,\r\njob0,succeeded,0,1,0,1\r\njob1,succeeded,0,2,0,1\r\n"
+                          "job2,succeeded,0,1,0.1,1.1\r\n",
+                          150));
     if (csv && strncmp(csv, "job,state", 9)) fprintf(stderr, "%s\n", csv);
     free(csv);
     char *js = api_study_data_json(d, &len);

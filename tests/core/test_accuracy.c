@@ -29,12 +29,14 @@ static dt_result *run(dt_scenario sc, int method) {
 int main(int argc, char **argv) {
     int sc = argc > 1 ? dt_scenario_parse(argv[1]) : 0;
     if (sc < 0) return 2;
-    dt_result *ref = run((dt_scenario)sc, DT_METHOD_RK4), *def = run((dt_scenario)sc, DT_METHOD_ROSENBROCK);
+    dt_result *ref = run((dt_scenario)sc, DT_METHOD_RK4),
+              *def = run((dt_scenario)sc, DT_METHOD_ROSENBROCK);
     if (!ref || !def) return test_summary("test_accuracy");
     const size_t n = ref->n;
     const double *a = dt_result_signal(def, DT_SIG_DTE), *b = dt_result_signal(ref, DT_SIG_DTE);
     double ma = 0, mb = 0, num = 0, den = 0;
-    for (size_t i = 0; i < n; i++) ma += a[i], mb += b[i];
+    for (size_t i = 0; i < n; i++)
+        ma += a[i], mb += b[i];
     ma /= (double)n, mb /= (double)n;
     for (size_t i = 0; i < n; i++) {
         const double d = (a[i] - ma) - (b[i] - mb);
@@ -56,8 +58,8 @@ int main(int argc, char **argv) {
     for (int i = 0; i < 4; i++) {
         const double la = dt_spectrum_line(sa, nb, df, lines[i]);
         const double lb = dt_spectrum_line(sb, nb, df, lines[i]);
-        CHECK_MSG(fabs(la - lb) <= 0.01 * lb, "line %.2f Hz: %.6g vs reference %.6g", lines[i],
-                  la, lb);
+        CHECK_MSG(fabs(la - lb) <= 0.01 * lb, "line %.2f Hz: %.6g vs reference %.6g", lines[i], la,
+                  lb);
     }
     /* every labelled line of every signal (the peaks a spectrum object lists: the 20
      * highest local maxima at least 1e-3 of the highest, with a kinematic label) within

@@ -20,8 +20,8 @@ static double theta(size_t k) {
 
 /* x[n] at fs: a tone at fm of amplitude a, modulated by mu at fp (an envelope line a mu at
  * fp); the envelope band of these kinematics into f1, f2. */
-static void am_record(double *x, size_t n, double fs, double a, double mu,
-                      const dt_kinematics *kin, double *f1, double *f2) {
+static void am_record(double *x, size_t n, double fs, double a, double mu, const dt_kinematics *kin,
+                      double *f1, double *f2) {
     for (size_t i = 0; i < n; i++) {
         const double t = (double)i / fs;
         x[i] = a * (1 + mu * cos(2 * M_PI * kin->fp * t)) * cos(2 * M_PI * kin->fm * t);
@@ -45,13 +45,16 @@ int main(void) {
     CHECK_REL(amp[Z], A, 1e-12);
     CHECK_REL(amp[2 * Z], B, 1e-12);
     double dmax = 0, emax = 0;
-    for (size_t k = 0; k < N; k++) dmax = fmax(dmax, fabs(d[k])), emax = fmax(emax, fabs(e[k]));
+    for (size_t k = 0; k < N; k++)
+        dmax = fmax(dmax, fabs(d[k])), emax = fmax(emax, fabs(e[k]));
     CHECK_MSG(dmax < 1e-12 && emax < 1e-12, "difference %.3g residual %.3g", dmax, emax);
     /* the firing order (whole: fe/fp = 2) belongs to the regular signal */
-    for (size_t k = 0; k < N; k++) s[k] += C * cos(2 * theta(k) + 0.3);
+    for (size_t k = 0; k < N; k++)
+        s[k] += C * cos(2 * theta(k) + 0.3);
     CHECK(dt_tsa_analyse(p, s, Z, 2, 13, g, e, d, amp, &ind) == 0);
     emax = 0;
-    for (size_t k = 0; k < N; k++) emax = fmax(emax, fabs(e[k]));
+    for (size_t k = 0; k < N; k++)
+        emax = fmax(emax, fabs(e[k]));
     CHECK_MSG(emax < 1e-12, "residual %.3g with the firing order in", emax);
     /* not whole: it stays in the residual (and the difference) */
     CHECK(dt_tsa_analyse(p, s, Z, 2.5, 13, g, e, d, amp, &ind) == 0);
@@ -74,7 +77,8 @@ int main(void) {
     const size_t k0s[] = {0, 20, 370, 749, 1001, 1499};
     for (size_t i = 0; i < sizeof k0s / sizeof *k0s; i++) {
         const size_t k0 = k0s[i];
-        for (size_t k = 0; k < N; k++) s[k] = 0.5 * cos(Z * theta(k)) + (k == k0 ? 1.0 : 0.0);
+        for (size_t k = 0; k < N; k++)
+            s[k] = 0.5 * cos(Z * theta(k)) + (k == k0 ? 1.0 : 0.0);
         CHECK(dt_tsa_analyse(p, s, Z, 2, 10, g, e, d, amp, &ind) == 0);
         CHECK_REL(ind.peak_angle_deg, 360.0 * (double)k0 / N, 1e-12);
         CHECK_EQ_INT(ind.tooth, (int)(k0 * Z / N));
@@ -84,7 +88,8 @@ int main(void) {
     /* AM mesh tone a (1 + mu cos th) cos(Z th): sidebands a mu / 2 at Z +- 1, ser = mu; the
      * envelope of the first mesh band is a (1 + mu cos th), a cosine's kurtosis 1.5 */
     const double a = 1.5, mu = 0.4;
-    for (size_t k = 0; k < N; k++) s[k] = a * (1 + mu * cos(theta(k))) * cos(Z * theta(k));
+    for (size_t k = 0; k < N; k++)
+        s[k] = a * (1 + mu * cos(theta(k))) * cos(Z * theta(k));
     CHECK(dt_tsa_analyse(p, s, Z, 2, 13, g, e, d, amp, &ind) == 0);
     CHECK_REL(ind.ser, mu, 1e-12);
     CHECK_REL(ind.nb4, 1.5, 1e-9);
@@ -146,10 +151,12 @@ int main(void) {
             double *x = malloc(n * sizeof *x);
             dt_rng r;
             dt_rng_seed(&r, 42, (uint64_t)i);
-            for (size_t j = 0; j < n; j++) x[j] = dt_rng_gauss(&r);
+            for (size_t j = 0; j < n; j++)
+                x[j] = dt_rng_gauss(&r);
             CHECK_EQ_INT(dt_tsa_of_record(x, n, 0, fs, f, s), Rs[i]);
             double m2 = 0;
-            for (size_t k = 0; k < N; k++) m2 += s[k] * s[k];
+            for (size_t k = 0; k < N; k++)
+                m2 += s[k] * s[k];
             /* rms of N = 1500 samples: relative spread 1/sqrt(2N) = 1.8 % */
             CHECK_REL(sqrt(m2 / N), 1 / sqrt((double)Rs[i]), 0.06);
             CHECK(dt_tsa_analyse(pp, s, Z, 2, Rs[i], g, e, d, amp, &ind) == 0);
@@ -176,7 +183,8 @@ int main(void) {
     /* line table: h = 1..24, orders hZ +- 6, labels as the spectra's */
     {
         dt_line lines[400];
-        for (size_t k = 0; k <= N / 2; k++) amp[k] = (double)k;
+        for (size_t k = 0; k <= N / 2; k++)
+            amp[k] = (double)k;
         size_t nl = dt_line_table(amp, N, Z, kin.fp, lines, 400);
         CHECK_EQ_INT(nl, 24 * 13);
         CHECK(!strcmp(lines[0].label, "fm-6fp") && lines[0].order == 24);
@@ -216,14 +224,16 @@ int main(void) {
         CHECK_MSG(fabs(m / M) < 0.01, "mean %.4f", m / M);
         CHECK_REL(v / M, 1, 0.01);
         double x[1000];
-        for (int i = 0; i < 1000; i++) x[i] = 3 + 2 * sin(2 * M_PI * i / 100.0);
+        for (int i = 0; i < 1000; i++)
+            x[i] = 3 + 2 * sin(2 * M_PI * i / 100.0);
         CHECK_REL(dt_noise_sigma(x, 1000, 20), 2 / sqrt(2) * 0.1, 1e-9);
     }
 
     /* record indicators of a sine; change in dB; ranking order */
     {
         double x[1000];
-        for (int i = 0; i < 1000; i++) x[i] = 1 + 3 * sin(2 * M_PI * i / 100.0);
+        for (int i = 0; i < 1000; i++)
+            x[i] = 1 + 3 * sin(2 * M_PI * i / 100.0);
         dt_record_indicators ri;
         dt_record_indicators_of(x, 1000, &ri);
         CHECK_REL(ri.p2p, 6, 1e-6);
@@ -232,8 +242,8 @@ int main(void) {
         CHECK_REL(dt_change_db(10, 1), 20, 1e-12);
         CHECK(isnan(dt_change_db(-1, 1)) && isnan(dt_change_db(1, 0)) &&
               isnan(dt_change_db(NAN, 1)));
-        dt_rank_entry re[4] = {{0, -1, 0, 0, 3}, {1, 0, 2, 0, NAN}, {2, 1, 1, 0, 12},
-                               {3, 0, 0, 1, -4}};
+        dt_rank_entry re[4] = {
+            {0, -1, 0, 0, 3}, {1, 0, 2, 0, NAN}, {2, 1, 1, 0, 12}, {3, 0, 0, 1, -4}};
         dt_rank_sort(re, 4);
         CHECK(re[0].signal == 2 && re[1].signal == 0 && re[2].signal == 3 && re[3].signal == 1);
     }

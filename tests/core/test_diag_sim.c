@@ -46,8 +46,8 @@ static double order_line(const dt_result *r, int sig, int m) {
     dt_diag_plan *p = dt_diag_plan_new(t->points);
     double *amp = malloc((t->points / 2 + 1) * sizeof *amp);
     dt_tsa_indicators ind;
-    dt_tsa_analyse(p, dt_result_tsa(r, DT_SHAFT_PINION, sig), t->Z, 2, t->revolutions, NULL,
-                   NULL, NULL, amp, &ind);
+    dt_tsa_analyse(p, dt_result_tsa(r, DT_SHAFT_PINION, sig), t->Z, 2, t->revolutions, NULL, NULL,
+                   NULL, amp, &ind);
     const double a = amp[m];
     free(amp);
     dt_diag_plan_free(p);
@@ -69,7 +69,8 @@ int main(void) {
         for (int s = 0; s < DT_NSIGNALS; s++) {
             const double *x = dt_result_signal(h, s), *ts = dt_result_tsa(h, sh, s);
             double scale = 0, err = 0;
-            for (size_t i = 0; i < n; i++) scale = fmax(scale, fabs(x[i]));
+            for (size_t i = 0; i < n; i++)
+                scale = fmax(scale, fabs(x[i]));
             for (size_t k = 0; k < t->points; k++) {
                 double avg = 0;
                 for (long r = r0; r < r0 + t->revolutions; r++)
@@ -79,8 +80,7 @@ int main(void) {
             }
             worst = fmax(worst, scale > 0 ? err / scale : err);
         }
-        CHECK_MSG(worst < 1e-13, "shaft %d: TSA differs from the block average by %.3g", sh,
-                  worst);
+        CHECK_MSG(worst < 1e-13, "shaft %d: TSA differs from the block average by %.3g", sh, worst);
     }
 
     /* 777 rpm: no TSA point on the sample grid (fs/fp = 1544.4); low orders as interpolated */
@@ -93,18 +93,20 @@ int main(void) {
             /* signals smooth at the sample scale (measured 5e-6..1.2e-4). Linear interpolation
              * of mesh_force (jumps with k(t)) or y2_dot (4.5 and 8.5 kHz modes) aliases 2-4 %
              * into the low orders: the resampling error the dense output does not have */
-            const int sigs[] = {DT_SIG_DTE, DT_SIG_DOF + 11 /* theta21 */, DT_SIG_DOF + 12,
-                                DT_SIG_VEL + 10, DT_SIG_ENGINE_TORQUE, DT_SIG_DOF + 3};
+            const int sigs[] = {DT_SIG_DTE,      DT_SIG_DOF + 11 /* theta21 */, DT_SIG_DOF + 12,
+                                DT_SIG_VEL + 10, DT_SIG_ENGINE_TORQUE,          DT_SIG_DOF + 3};
             for (int sh = 0; sh < 2; sh++) {
                 const dt_tsa_set *t = &r->tsa[sh];
                 CHECK(t->data && t->points == (size_t)llround(r->fs / t->f));
                 const size_t N = t->points;
                 double *si = malloc(N * sizeof *si);
                 dt_diag_plan *p = dt_diag_plan_new(N);
-                double *ad = malloc((N / 2 + 1) * sizeof *ad), *ai = malloc((N / 2 + 1) * sizeof *ai);
+                double *ad = malloc((N / 2 + 1) * sizeof *ad),
+                       *ai = malloc((N / 2 + 1) * sizeof *ai);
                 for (size_t q = 0; q < sizeof sigs / sizeof *sigs; q++) {
                     CHECK_EQ_INT(dt_tsa_of_record(dt_result_signal(r, sigs[q]), r->n, r->t0, r->fs,
-                                                  t->f, si), t->revolutions);
+                                                  t->f, si),
+                                 t->revolutions);
                     dt_tsa_indicators ind;
                     dt_tsa_analyse(p, dt_result_tsa(r, sh, sigs[q]), t->Z, 0.5, t->revolutions,
                                    NULL, NULL, NULL, ad, &ind);
@@ -114,8 +116,9 @@ int main(void) {
                         num += (ad[m] - ai[m]) * (ad[m] - ai[m]);
                         den += ad[m] * ad[m];
                     }
-                    CHECK_MSG(sqrt(num / den) < 5e-4, "shaft %d signal %d: low orders differ by %.3g",
-                              sh, sigs[q], sqrt(num / den));
+                    CHECK_MSG(sqrt(num / den) < 5e-4,
+                              "shaft %d signal %d: low orders differ by %.3g", sh, sigs[q],
+                              sqrt(num / den));
                 }
                 free(si), free(ad), free(ai);
                 dt_diag_plan_free(p);
@@ -127,13 +130,15 @@ int main(void) {
     /* local damage on tooth j: the peak pitch of dte, and the indicators' rise over healthy */
     dt_tsa_indicators hi[2], li[2];
     const int sig2[2] = {DT_SIG_DTE, DT_SIG_ACC + 3 /* y2_ddot */};
-    for (int q = 0; q < 2; q++) analyse(h, DT_SHAFT_PINION, sig2[q], &hi[q]);
+    for (int q = 0; q < 2; q++)
+        analyse(h, DT_SHAFT_PINION, sig2[q], &hi[q]);
     const int teeth[] = {0, 7, 15, 29};
     for (size_t i = 0; i < sizeof teeth / sizeof *teeth; i++) {
         const int j = teeth[i];
         dt_result *l = run_scenario(DT_LOCAL, j);
         if (!l) continue;
-        for (int q = 0; q < 2; q++) analyse(l, DT_SHAFT_PINION, sig2[q], &li[q]);
+        for (int q = 0; q < 2; q++)
+            analyse(l, DT_SHAFT_PINION, sig2[q], &li[q]);
         CHECK_MSG(li[0].tooth == j || li[0].tooth == (j + 1) % 30,
                   "damage on tooth %d: dte peak on pitch %d (%.1f deg)", j, li[0].tooth,
                   li[0].peak_angle_deg);
@@ -159,11 +164,12 @@ int main(void) {
         if (pr) {
             dt_tsa_indicators pi;
             analyse(pr, DT_SHAFT_PINION, DT_SIG_DTE, &pi);
-            const double up = dt_change_db(order_line(pr, DT_SIG_DTE, 30), order_line(h, DT_SIG_DTE, 30));
+            const double up =
+                dt_change_db(order_line(pr, DT_SIG_DTE, 30), order_line(h, DT_SIG_DTE, 30));
             CHECK_MSG(up > 3, "profile error: fm line of dte up %.1f dB", up);
             const double f4 = dt_change_db(pi.fm4, hi[0].fm4);
-            CHECK_MSG(fabs(f4) < 3, "profile error: fm4 of dte changes %.1f dB (%.3g -> %.3g)",
-                      f4, hi[0].fm4, pi.fm4);
+            CHECK_MSG(fabs(f4) < 3, "profile error: fm4 of dte changes %.1f dB (%.3g -> %.3g)", f4,
+                      hi[0].fm4, pi.fm4);
             dt_result_free(pr);
         }
     }
@@ -190,7 +196,8 @@ int main(void) {
             for (int q = 0; q < 2; q++) {
                 const double *x = dt_result_signal(h, sigs[q]), *y = dt_result_signal(n1, sigs[q]);
                 double m2 = 0, d2 = 0, mean = 0;
-                for (size_t i = 0; i < n; i++) mean += x[i];
+                for (size_t i = 0; i < n; i++)
+                    mean += x[i];
                 mean /= (double)n;
                 for (size_t i = 0; i < n; i++) {
                     m2 += (x[i] - mean) * (x[i] - mean);
@@ -203,7 +210,8 @@ int main(void) {
                 double worst = 0;
                 for (size_t k = 0; k < 1500; k++)
                     worst = fmax(worst, fabs(s[k] - dt_result_tsa(n1, 0, sigs[q])[k]));
-                CHECK_MSG(worst <= 1e-12 * sqrt(m2 / (double)n) * 10, "noisy TSA off by %.3g", worst);
+                CHECK_MSG(worst <= 1e-12 * sqrt(m2 / (double)n) * 10, "noisy TSA off by %.3g",
+                          worst);
             }
             CHECK(!memcmp(dt_result_signal(h, DT_SIG_FTX), dt_result_signal(n1, DT_SIG_FTX),
                           n * sizeof(double)));

@@ -16,7 +16,9 @@
 #include <math.h>
 #include <stdlib.h>
 
-typedef struct { double engine, load, profile, clutch, lateral, viscous, jumps, dE; } budget;
+typedef struct {
+    double engine, load, profile, clutch, lateral, viscous, jumps, dE;
+} budget;
 
 static double stored(const dt_model *m, const double *q, const double *v, double k, double e) {
     double Kq[DT_NDOF], E = 0, lq = 0;
@@ -33,9 +35,11 @@ static void powers(const dt_model *m, double t, const double *q, const double *v
                    double P[6]) {
     double F[DT_NDOF], lq = 0, cv = 0;
     dt_model_forces(m, t, v, F);
-    for (int i = 0; i < DT_NDOF; i++) lq += m->L[i] * q[i];
     for (int i = 0; i < DT_NDOF; i++)
-        for (int j = 0; j < DT_NDOF; j++) cv += v[i] * m->C[i][j] * v[j];
+        lq += m->L[i] * q[i];
+    for (int i = 0; i < DT_NDOF; i++)
+        for (int j = 0; j < DT_NDOF; j++)
+            cv += v[i] * m->C[i][j] * v[j];
     const double d2 = v[DT_TH2] - v[DT_TH3], d3 = v[DT_TH1] - v[DT_TH3];
     P[0] = dt_model_engine_torque(m, t) * v[DT_TH1];
     P[1] = F[DT_THD] * v[DT_THD];
@@ -73,7 +77,8 @@ static void balance(dt_scenario sc) {
                 v[c][j] = dt_result_signal(r, DT_SIG_VEL + j)[i + (size_t)c];
             }
         const double k = dt_model_mesh_stiffness(&m, 0.5 * (t0 + t1));
-        if (i == 0) b.dE -= stored(&m, q[0], v[0], k, dt_model_profile_error(&m, t0));
+        if (i == 0)
+            b.dE -= stored(&m, q[0], v[0], k, dt_model_profile_error(&m, t0));
         else if (k != k_prev) {
             const double defl = dt_result_signal(r, DT_SIG_MESH_DEFLECTION)[i];
             b.jumps += 0.5 * (k - k_prev) * defl * defl;
@@ -82,13 +87,14 @@ static void balance(dt_scenario sc) {
         powers(&m, t0, q[0], v[0], k, P0);
         powers(&m, t1, q[1], v[1], k, P1);
         double *acc[6] = {&b.engine, &b.load, &b.profile, &b.clutch, &b.lateral, &b.viscous};
-        for (int j = 0; j < 6; j++) *acc[j] += 0.5 * (t1 - t0) * (P0[j] + P1[j]);
+        for (int j = 0; j < 6; j++)
+            *acc[j] += 0.5 * (t1 - t0) * (P0[j] + P1[j]);
         k_prev = k;
     }
-    const double residual = b.dE - (b.engine + b.load + b.profile - b.clutch - b.lateral -
-                                    b.viscous + b.jumps);
-    const double gross = fabs(b.engine) + fabs(b.load) + fabs(b.profile) + b.clutch +
-                         b.lateral + b.viscous + fabs(b.jumps) + fabs(b.dE);
+    const double residual =
+        b.dE - (b.engine + b.load + b.profile - b.clutch - b.lateral - b.viscous + b.jumps);
+    const double gross = fabs(b.engine) + fabs(b.load) + fabs(b.profile) + b.clutch + b.lateral +
+                         b.viscous + fabs(b.jumps) + fabs(b.dE);
     printf("%-8s engine %.5g load %.5g profile %.5g clutch %.5g lateral %.5g viscous %.5g "
            "jumps %.5g dE %.5g -> residual %.3g of %.5g J\n",
            dt_scenario_name(sc), b.engine, b.load, b.profile, b.clutch, b.lateral, b.viscous,
@@ -102,6 +108,7 @@ static void balance(dt_scenario sc) {
 }
 
 int main(void) {
-    for (int s = 0; s < DT_NSCENARIOS; s++) balance((dt_scenario)s);
+    for (int s = 0; s < DT_NSCENARIOS; s++)
+        balance((dt_scenario)s);
     return test_summary("test_energy");
 }

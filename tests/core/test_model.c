@@ -11,7 +11,10 @@
 #include <math.h>
 #include <string.h>
 
-typedef struct { int n; char paths[16][64]; } issues;
+typedef struct {
+    int n;
+    char paths[16][64];
+} issues;
 static void collect(const char *path, const char *msg, void *ctx) {
     issues *is = ctx;
     (void)msg;
@@ -61,13 +64,15 @@ static void dense_solve(double A[DT_NDOF][DT_NDOF], double *b, double *x) {
         b[c] = b[p], b[p] = t;
         for (int r = c + 1; r < DT_NDOF; r++) {
             const double l = A[r][c] / A[c][c];
-            for (int j = c; j < DT_NDOF; j++) A[r][j] -= l * A[c][j];
+            for (int j = c; j < DT_NDOF; j++)
+                A[r][j] -= l * A[c][j];
             b[r] -= l * b[c];
         }
     }
     for (int c = DT_NDOF - 1; c >= 0; c--) {
         double s = b[c];
-        for (int j = c + 1; j < DT_NDOF; j++) s -= A[c][j] * x[j];
+        for (int j = c + 1; j < DT_NDOF; j++)
+            s -= A[c][j] * x[j];
         x[c] = s / A[c][c];
     }
 }
@@ -76,13 +81,15 @@ static void dense_solve(double A[DT_NDOF][DT_NDOF], double *b, double *x) {
 static int cholesky_ok(double A[DT_NDOF][DT_NDOF]) {
     for (int j = 0; j < DT_NDOF; j++) {
         double d = A[j][j];
-        for (int k = 0; k < j; k++) d -= A[j][k] * A[j][k];
+        for (int k = 0; k < j; k++)
+            d -= A[j][k] * A[j][k];
         if (!(d > 0)) return 0;
         d = sqrt(d);
         A[j][j] = d;
         for (int i = j + 1; i < DT_NDOF; i++) {
             double s = A[i][j];
-            for (int k = 0; k < j; k++) s -= A[i][k] * A[j][k];
+            for (int k = 0; k < j; k++)
+                s -= A[i][k] * A[j][k];
             A[i][j] = s / d;
         }
     }
@@ -119,7 +126,8 @@ static void stage_matrix(void) {
                 double rb[DT_NDOF], num = 0, den = 0;
                 memcpy(rb, r, sizeof rb);
                 dense_solve(S, rb, xd);
-                for (int i = 0; i < DT_NDOF; i++) num += (x[i] - xd[i]) * (x[i] - xd[i]), den += xd[i] * xd[i];
+                for (int i = 0; i < DT_NDOF; i++)
+                    num += (x[i] - xd[i]) * (x[i] - xd[i]), den += xd[i] * xd[i];
                 worst = fmax(worst, sqrt(num / den));
             }
     CHECK_MSG(worst < 1e-10, "structured vs dense solve: relative difference %.3g", worst);
@@ -215,7 +223,8 @@ int main(void) {
     CHECK_REL(k.fe, 80.0 / 3, 1e-12);
     CHECK_REL(k.fw, 80.0 / 9, 1e-12);
     /* friction opposes slip and is odd */
-    CHECK(dt_clutch_torque(&p, 0.1) > 0 && dt_clutch_torque(&p, -0.1) == -dt_clutch_torque(&p, 0.1));
+    CHECK(dt_clutch_torque(&p, 0.1) > 0 &&
+          dt_clutch_torque(&p, -0.1) == -dt_clutch_torque(&p, 0.1));
 
     /* mesh stiffness, healthy: 2ks for (ec-1) of each period, ks after; mean = kbar */
     dt_model m;
@@ -227,7 +236,8 @@ int main(void) {
     CHECK_REL(dt_model_mesh_stiffness(&m, 7 * Tm), 2 * ks, 1e-15); /* right-continuous */
     double sum = 0;
     const int N = 300000; /* 100 periods, midpoint rule: exact up to the jump cells */
-    for (int i = 0; i < N; i++) sum += dt_model_mesh_stiffness(&m, (i + 0.5) * 100 * Tm / N);
+    for (int i = 0; i < N; i++)
+        sum += dt_model_mesh_stiffness(&m, (i + 0.5) * 100 * Tm / N);
     CHECK_REL(sum / N, dt_mean_mesh_stiffness(&p), 1e-4);
     /* breakpoints: 2 per period, strictly increasing, and k is constant between them */
     double t = 0;
@@ -258,7 +268,8 @@ int main(void) {
     CHECK_REL(dt_model_mesh_stiffness(&m, t_in + 30 * Tm + 0.2 * Tm), 2 * ks - dk, 1e-15);
     /* one pinion turn holds Z12 healthy periods and one damage window */
     double mean_turn = 0;
-    for (int i = 0; i < N; i++) mean_turn += dt_model_mesh_stiffness(&m, (i + 0.5) * 30 * Tm / N);
+    for (int i = 0; i < N; i++)
+        mean_turn += dt_model_mesh_stiffness(&m, (i + 0.5) * 30 * Tm / N);
     CHECK_REL(mean_turn / N, 1.7 * ks - dk * win / (30 * Tm), 1e-4);
 
     /* profile error, eq. 4.2: e = e12 (1 + sum sin(2 pi i fm t)) */
@@ -267,9 +278,11 @@ int main(void) {
     dt_model_init(&m, &pp);
     const double tt = 0.0123;
     double want = 1;
-    for (int i = 1; i <= 3; i++) want += sin(2 * M_PI * i * 400 * tt);
+    for (int i = 1; i <= 3; i++)
+        want += sin(2 * M_PI * i * 400 * tt);
     CHECK_REL(dt_model_profile_error(&m, tt), 50e-6 * want, 1e-12);
-    const double de = (dt_model_profile_error(&m, tt + 1e-8) - dt_model_profile_error(&m, tt - 1e-8)) / 2e-8;
+    const double de =
+        (dt_model_profile_error(&m, tt + 1e-8) - dt_model_profile_error(&m, tt - 1e-8)) / 2e-8;
     CHECK_REL(dt_model_profile_error_rate(&m, tt), de, 1e-6);
 
     /* the static state is an equilibrium: with k = kbar, no firing harmonic and no defects,
@@ -331,8 +344,9 @@ int main(void) {
         double sup = 0;
         for (int i = 0; i <= 3000; i++) {
             double v = 1e-3 / q.clutch.sigma * pow(1.005, i);
-            double g = (q.clutch.mu_d + (q.clutch.mu_s - q.clutch.mu_d) *
-                                            exp(-q.clutch.epsilon * v)) * tanh(q.clutch.sigma * v);
+            double g =
+                (q.clutch.mu_d + (q.clutch.mu_s - q.clutch.mu_d) * exp(-q.clutch.epsilon * v)) *
+                tanh(q.clutch.sigma * v);
             if (g > sup) sup = g;
         }
         if (sup < q.clutch.mu_d) sup = q.clutch.mu_d;
@@ -366,7 +380,8 @@ int main(void) {
     CHECK(dt_modal(&p, modes, &no, &nr, err, sizeof err) == DT_OK);
     const double expect[] = {219, 503, 546, 866, 1179, 1202, 4474, 8457};
     CHECK_EQ_INT(no, 8);
-    for (size_t i = 0; i < 8 && i < no; i++) CHECK_REL(modes[i].freq_hz, expect[i], 5e-3);
+    for (size_t i = 0; i < 8 && i < no; i++)
+        CHECK_REL(modes[i].freq_hz, expect[i], 5e-3);
     for (size_t i = 1; i < 6 && i < no; i++) /* 1-4 % damping on the 200-1200 Hz modes */
         CHECK_MSG(modes[i].damping_ratio > 0.01 && modes[i].damping_ratio < 0.04, "zeta %.4f",
                   modes[i].damping_ratio);

@@ -45,8 +45,12 @@ static double run_osc(int method, double h, double tol, long *steps) {
 }
 
 /* y' = a(t) with a = 1 on [0, 0.3), -2 on [0.3, 0.7), 0.5 after: y(1) = 0.3 - 0.8 + 0.15 */
-static double jump_rhs_a(double t) { return t < 0.3 ? 1 : t < 0.7 ? -2 : 0.5; }
-typedef struct { double a; } seg_ctx;
+static double jump_rhs_a(double t) {
+    return t < 0.3 ? 1 : t < 0.7 ? -2 : 0.5;
+}
+typedef struct {
+    double a;
+} seg_ctx;
 static int jump_rhs(double t, const double *y, double *dy, void *ctx) {
     (void)y, (void)t;
     dy[0] = ((seg_ctx *)ctx)->a;
@@ -63,7 +67,11 @@ static void jump_segment(double ta, double tb, void *ctx) {
 /* The oscillator with a linear solve that cannot be factored above g = gmax (as the model's
  * S = M + gC + g^2 K stops being positive definite on too large a step where friction has a
  * negative slope): the solver must cut the step and go on, and fail only when no step can. */
-typedef struct { double gmax; long refused; double g; } lin_ctx;
+typedef struct {
+    double gmax;
+    long refused;
+    double g;
+} lin_ctx;
 static int osc_lsetup(double t, const double *y, double g, void *vctx) {
     (void)t, (void)y;
     lin_ctx *c = vctx;
@@ -93,8 +101,8 @@ int main(void) {
     double e1 = run_osc(1, 1e-2, 0, NULL), e2 = run_osc(1, 5e-3, 0, NULL),
            e3 = run_osc(1, 2.5e-3, 0, NULL);
     double order1 = log2(e1 / e2), order2 = log2(e2 / e3);
-    CHECK_MSG(fabs(order1 - 4) < 0.2 && fabs(order2 - 4) < 0.2, "observed orders %.3f %.3f",
-              order1, order2);
+    CHECK_MSG(fabs(order1 - 4) < 0.2 && fabs(order2 - 4) < 0.2, "observed orders %.3f %.3f", order1,
+              order2);
     /* RODAS4: error falls with tolerance, and more steps are taken */
     long s4, s6, s8;
     double r4 = run_osc(0, 0, 1e-4, &s4), r6 = run_osc(0, 0, 1e-6, &s6),
@@ -114,10 +122,9 @@ int main(void) {
         char err[256];
         int rc = dt_ode_solve(&sys, 0, 1, y, &o, NULL, NULL, &st, err, sizeof err);
         CHECK_MSG(rc == DT_OK, "%s", err);
-        CHECK_MSG(c.refused > 0 && st.rejected >= c.refused, "refused %ld rejected %ld",
-                  c.refused, st.rejected);
-        CHECK_MSG(fabs(y[0] - osc_exact(1)) < 1e-4, "y(1) = %.9g, exact %.9g", y[0],
-                  osc_exact(1));
+        CHECK_MSG(c.refused > 0 && st.rejected >= c.refused, "refused %ld rejected %ld", c.refused,
+                  st.rejected);
+        CHECK_MSG(fabs(y[0] - osc_exact(1)) < 1e-4, "y(1) = %.9g, exact %.9g", y[0], osc_exact(1));
         lin_ctx never = {0, 0, 0};
         sys.ctx = &never;
         double y2[2] = {1, 0};
@@ -130,23 +137,22 @@ int main(void) {
     /* breakpoints: both methods integrate the piecewise forcing exactly */
     for (int method = 0; method <= 1; method++) {
         seg_ctx c = {0};
-        dt_ode sys = {.n = 1, .rhs = jump_rhs, .next_break = jump_next, .segment = jump_segment,
-                      .ctx = &c};
-        dt_ode_opts o = {.method = method, .h = method ? 0.07 : 0, .rtol = 1e-6, .atol = 1e-6,
-                         .max_steps = 1e6};
+        dt_ode sys = {
+            .n = 1, .rhs = jump_rhs, .next_break = jump_next, .segment = jump_segment, .ctx = &c};
+        dt_ode_opts o = {
+            .method = method, .h = method ? 0.07 : 0, .rtol = 1e-6, .atol = 1e-6, .max_steps = 1e6};
         double y[1] = {0};
         char err[128];
         CHECK(dt_ode_solve(&sys, 0, 1, y, &o, NULL, NULL, NULL, err, sizeof err) == DT_OK);
-        CHECK_MSG(fabs(y[0] - (0.3 - 0.8 + 0.15)) < 1e-12, "method %d: y(1) = %.15g", method,
-                  y[0]);
+        CHECK_MSG(fabs(y[0] - (0.3 - 0.8 + 0.15)) < 1e-12, "method %d: y(1) = %.15g", method, y[0]);
     }
 
     /* a breakpoint within rounding of the end (a mesh jump on the end time): the sliver
      * after it is crossed, not taken for a collapsed step */
     {
         seg_ctx c = {0};
-        dt_ode sys = {.n = 1, .rhs = jump_rhs, .next_break = jump_next, .segment = jump_segment,
-                      .ctx = &c};
+        dt_ode sys = {
+            .n = 1, .rhs = jump_rhs, .next_break = jump_next, .segment = jump_segment, .ctx = &c};
         dt_ode_opts o = {.method = 0, .rtol = 1e-6, .atol = 1e-6, .max_steps = 1e6};
         const double t1 = nextafter(0.7, 1) + 4e-16; /* 0.7 + a few ulps */
         double y[1] = {0};
@@ -166,7 +172,10 @@ int main(void) {
         CHECK_EQ_INT(dt_ode_solve(&sys, 0, 1, y, &o, NULL, NULL, NULL, err, sizeof err),
                      DT_ECANCELLED);
         int calls = 0;
-        dt_ode_opts o2 = {.method = 1, .h = 1e-6, .max_steps = 1e9, .progress = cancel_after,
+        dt_ode_opts o2 = {.method = 1,
+                          .h = 1e-6,
+                          .max_steps = 1e9,
+                          .progress = cancel_after,
                           .progress_ctx = &calls};
         CHECK_EQ_INT(dt_ode_solve(&sys, 0, 1, y, &o2, NULL, NULL, NULL, err, sizeof err),
                      DT_ECANCELLED);

@@ -48,7 +48,8 @@ int main(void) {
     const char *lines[] = {"fe", "fm", "2fm", "3fm"};
     for (int i = 0; i < 4; i++) {
         int found = 0;
-        for (size_t j = 0; j < np; j++) found |= !strcmp(pk[j].label, lines[i]);
+        for (size_t j = 0; j < np; j++)
+            found |= !strcmp(pk[j].label, lines[i]);
         CHECK_MSG(found, "no '%s' peak in the healthy dte spectrum", lines[i]);
     }
     np = dt_spectrum_peaks(l_dte, nb, df, 5, 20, &kin, 0, pk, 1);
@@ -63,8 +64,8 @@ int main(void) {
             double *h = spec(res[DT_HEALTHY], sigs[s]), *d = spec(res[sc], sigs[s]);
             for (int j = -5; j <= 5; j += 2) {
                 const double f = kin.fm + j * kin.fp;
-                const double gain = dt_db(dt_spectrum_line(d, nb, df, f)) -
-                                    dt_db(dt_spectrum_line(h, nb, df, f));
+                const double gain =
+                    dt_db(dt_spectrum_line(d, nb, df, f)) - dt_db(dt_spectrum_line(h, nb, df, f));
                 CHECK_MSG(gain >= 20, "%s, %s: fm%+dfp only %.1f dB over healthy",
                           dt_scenario_name(sc), dt_signal_table()[sigs[s]].name, j, gain);
             }
@@ -81,7 +82,8 @@ int main(void) {
     const size_t per = (size_t)llround(turn * res[0]->fs);
     const double *yh = dt_result_signal(res[DT_HEALTHY], DT_SIG_VEL + 3);
     double hmax = 0;
-    for (size_t i = 0; i < n; i++) hmax = fmax(hmax, fabs(yh[i]));
+    for (size_t i = 0; i < n; i++)
+        hmax = fmax(hmax, fabs(yh[i]));
     for (int sc = DT_LOCAL; sc <= DT_BOTH; sc += 2) {
         const double *yl = dt_result_signal(res[sc], DT_SIG_VEL + 3);
         double prev = -1;
@@ -121,6 +123,7 @@ int main(void) {
     CHECK(fabs(res[0]->drift_torque) < 1e-9);
     free(h_dte), free(l_dte);
     dt_spectrum_plan_free(plan);
-    for (int s = 0; s < DT_NSCENARIOS; s++) dt_result_free(res[s]);
+    for (int s = 0; s < DT_NSCENARIOS; s++)
+        dt_result_free(res[s]);
     return test_summary("test_physics");
 }

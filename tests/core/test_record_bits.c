@@ -11,7 +11,8 @@
 
 static uint64_t fnv(uint64_t h, const double *x, size_t n) {
     const unsigned char *b = (const unsigned char *)x;
-    for (size_t i = 0; i < n * sizeof *x; i++) h = (h ^ b[i]) * 1099511628211ull;
+    for (size_t i = 0; i < n * sizeof *x; i++)
+        h = (h ^ b[i]) * 1099511628211ull;
     return h;
 }
 

@@ -10,7 +10,8 @@
 
 static int smooth(size_t m) {
     for (size_t f = 2; f <= 7; f++)
-        while (m % f == 0) m /= f;
+        while (m % f == 0)
+            m /= f;
     return m == 1;
 }
 
@@ -21,7 +22,8 @@ static void test_padded(void) {
     int bad = 0;
     for (size_t n = 1; n <= 30000 && bad < 3; n++) {
         size_t m = dt_fft_len(n), want = n;
-        while (!smooth(want)) want++;
+        while (!smooth(want))
+            want++;
         if (m != want) {
             CHECK_MSG(0, "dt_fft_len(%zu) = %zu, want %zu", n, m, want);
             bad++;
@@ -30,7 +32,7 @@ static void test_padded(void) {
     CHECK_EQ_INT(dt_fft_len(599999), 600000); /* a prime next to 2^6 3 5^5 */
     CHECK_EQ_INT(dt_fft_len(600000), 600000);
     CHECK_EQ_INT(dt_fft_len(1000003), 1000188); /* prime; 2^2 3^6 7^3 */
-    const size_t n = 19997; /* prime */
+    const size_t n = 19997;                     /* prime */
     const double fs = 20000, f0 = 1234.56, a0 = 0.5;
     const size_t m = dt_fft_len(n), nb = dt_spectrum_bins(n);
     const double df = fs / (double)m;
@@ -40,7 +42,8 @@ static void test_padded(void) {
     dt_spectrum_plan *p = dt_spectrum_plan_new(n);
     CHECK(x && amp && p);
     if (!x || !amp || !p) return;
-    for (size_t i = 0; i < n; i++) x[i] = 3 + a0 * sin(2 * M_PI * f0 * (double)i / fs + 0.3);
+    for (size_t i = 0; i < n; i++)
+        x[i] = 3 + a0 * sin(2 * M_PI * f0 * (double)i / fs + 0.3);
     dt_spectrum_exec(p, x, DT_WIN_HANN, amp);
     dt_peak pk[1];
     CHECK_EQ_INT(dt_spectrum_peaks(amp, nb, df, 0, fs / 2, NULL, 0.5, pk, 1), 1);
@@ -55,7 +58,8 @@ static void test_padded(void) {
     /* rectangular: the line of a sinusoid on the padded grid reads its amplitude (whole
      * periods of 500 Hz fit in neither n nor m: only the scalloping bound of the
      * rectangular window, 3.92 dB) */
-    for (size_t i = 0; i < n; i++) x[i] = a0 * cos(2 * M_PI * 500 * (double)i / fs);
+    for (size_t i = 0; i < n; i++)
+        x[i] = a0 * cos(2 * M_PI * 500 * (double)i / fs);
     dt_spectrum_exec(p, x, DT_WIN_RECT, amp);
     double line = dt_spectrum_line(amp, nb, df, 500);
     CHECK_MSG(line > a0 * 0.636 && line < a0 * 1.001, "rect line %.5f", line);
@@ -81,11 +85,13 @@ int main(void) {
         CHECK_MSG(amp[0] < 1e-9, "DC %.3g with window %s", amp[0], dt_window_name(w));
     }
     /* off-bin: the flat top window keeps the amplitude within 0.1 % anywhere */
-    for (size_t i = 0; i < n; i++) x[i] = 0.7 * sin(2 * M_PI * 413.37 * (double)i / fs);
+    for (size_t i = 0; i < n; i++)
+        x[i] = 0.7 * sin(2 * M_PI * 413.37 * (double)i / fs);
     dt_spectrum_exec(p, x, DT_WIN_FLATTOP, amp);
     CHECK_REL(dt_spectrum_line(amp, dt_spectrum_bins(n), df, 413.37), 0.7, 1e-3);
     /* Nyquist without the factor 2 */
-    for (size_t i = 0; i < n; i++) x[i] = (i % 2 ? -1.0 : 1.0);
+    for (size_t i = 0; i < n; i++)
+        x[i] = (i % 2 ? -1.0 : 1.0);
     dt_spectrum_exec(p, x, DT_WIN_RECT, amp);
     CHECK_REL(amp[n / 2], 1.0, 1e-12);
     dt_spectrum_plan_free(p);
@@ -113,10 +119,10 @@ int main(void) {
     const char *want[] = {"fm", "2fm", "fe", "fm+fp", "fm-3fp"};
     const double wantf[] = {fm, 2 * fm, kin.fe, fm + fp, fm - 3 * fp};
     for (size_t i = 0; i < 5 && i < np; i++) {
-        CHECK_MSG(!strcmp(pk[i].label, want[i]), "peak %zu at %.2f Hz labelled '%s', want '%s'",
-                  i, pk[i].freq, pk[i].label, want[i]);
-        CHECK_MSG(fabs(pk[i].freq - wantf[i]) < df2, "peak %zu at %.3f, want %.3f", i,
-                  pk[i].freq, wantf[i]);
+        CHECK_MSG(!strcmp(pk[i].label, want[i]), "peak %zu at %.2f Hz labelled '%s', want '%s'", i,
+                  pk[i].freq, pk[i].label, want[i]);
+        CHECK_MSG(fabs(pk[i].freq - wantf[i]) < df2, "peak %zu at %.3f, want %.3f", i, pk[i].freq,
+                  wantf[i]);
     }
     CHECK_REL(pk[0].amplitude, 1.0, 0.16); /* Hann scalloping is at most 1.42 dB */
     char lab[16];
@@ -125,7 +131,8 @@ int main(void) {
     dt_spectrum_plan_free(p2);
 
     /* indicators of a sine over whole periods */
-    for (size_t i = 0; i < n; i++) x[i] = 2 + 3 * sin(2 * M_PI * 50 * (double)i / fs);
+    for (size_t i = 0; i < n; i++)
+        x[i] = 2 + 3 * sin(2 * M_PI * 50 * (double)i / fs);
     dt_indicators ind;
     dt_indicators_of(x, n, &ind);
     CHECK_REL(ind.mean, 2, 1e-9);

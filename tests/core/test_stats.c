@@ -8,7 +8,7 @@ int main(void) {
     const double x[5] = {1, 2, 3, 4, 5}, y[5] = {2, 1, 4, 3, 5};
     CHECK_REL(dt_spearman(x, y, 5), 0.8, 1e-12);
     const double up[5] = {0.1, 0.5, 7, 8, 100}, down[5] = {9, 4, 3, -1, -50};
-    CHECK_REL(dt_spearman(x, up, 5), 1, 1e-12);      /* any increasing map */
+    CHECK_REL(dt_spearman(x, up, 5), 1, 1e-12); /* any increasing map */
     CHECK_REL(dt_spearman(x, down, 5), -1, 1e-12);
     /* ties: y ranks (1.5, 1.5, 3, 4); x ranks 1..4; Pearson of the ranks:
      * mean 2.5; dx = (-1.5,-.5,.5,1.5), dy = (-1,-1,.5,1.5): sxy = 1.5+.5+.25+2.25 = 4.5,

@@ -23,7 +23,8 @@ static void run(double sigma, double duration, double discard) {
     CHECK_MSG(rc == DT_OK, "sigma %g: %s", sigma, err);
     if (rc) return;
     size_t bad = 0;
-    for (size_t i = 0; i < (size_t)DT_NSIGNALS * r->n; i++) bad += isfinite(r->data[i]) ? 0u : 1u;
+    for (size_t i = 0; i < (size_t)DT_NSIGNALS * r->n; i++)
+        bad += isfinite(r->data[i]) ? 0u : 1u;
     CHECK_MSG(bad == 0, "sigma %g: %zu non-finite samples", sigma, bad);
     printf("sigma %-6g %.2f s: %ld steps, %ld rejected, %.2f s wall\n", sigma, duration,
            r->stats.steps, r->stats.rejected, r->stats.wall_seconds);
@@ -51,6 +52,7 @@ int main(void) {
     end_on_a_jump();
     run(1e5, 0.6, 0.5); /* the job of the issue, exactly */
     const double sweep[] = {1e3, 1e4, 3e4, 1e5};
-    for (int i = 0; i < 4; i++) run(sweep[i], 0.1, 0.05);
+    for (int i = 0; i < 4; i++)
+        run(sweep[i], 0.1, 0.05);
     return test_summary("test_stiff");
 }

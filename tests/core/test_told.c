@@ -15,7 +15,7 @@
 typedef struct {
     int calls, nulls, bad_order, after_null;
     size_t last, n;
-    double *copy; /* every signal's samples as they were when reported final */
+    double *copy;       /* every signal's samples as they were when reported final */
     atomic_int *cancel; /* or NULL: set at the first report of final samples */
 } told;
 

@@ -73,9 +73,10 @@ static const char *check_errors(int rc, const api_errors *e, size_t size) {
     if (!problem) return "api_problem_json returned NULL";
     size_t plen = strlen(problem);
     const char *why = NULL;
-    cJSON *p = utf8_ok((const unsigned char *)problem, plen) ? api_json_parse(problem, plen, NULL)
-                                                             : NULL;
-    if (!p) why = "the problem body is not valid JSON / UTF-8";
+    cJSON *p =
+        utf8_ok((const unsigned char *)problem, plen) ? api_json_parse(problem, plen, NULL) : NULL;
+    if (!p)
+        why = "the problem body is not valid JSON / UTF-8";
     else if (cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(p, "errors")) != (int)e->n)
         why = "the problem body lists another number of errors";
     cJSON_Delete(p);
@@ -108,7 +109,8 @@ static const char *strict_json(const unsigned char *s, size_t n) {
             }
             continue;
         }
-        if (c == '"') in_str = 1;
+        if (c == '"')
+            in_str = 1;
         else if (c < 0x20 && c != ' ' && c != '\t' && c != '\n' && c != '\r')
             return "accepted a control byte outside a string";
         else if (c == '0' && i + 1 < n && s[i + 1] >= '0' && s[i + 1] <= '9' &&
@@ -140,7 +142,8 @@ static const char *check_accepted(const api_request *r, const api_errors *e) {
         why = "the canonical JSON of an accepted request is refused";
     } else {
         char *c2 = canonical(r2);
-        if (!c2 || strcmp(c1, c2)) why = "canonical JSON is not a fixed point";
+        if (!c2 || strcmp(c1, c2))
+            why = "canonical JSON is not a fixed point";
         else if (strcmp(r->label, r2->label) || r->scenario != r2->scenario)
             why = "label or scenario changed through the canonical JSON";
         free(c2);
@@ -170,8 +173,10 @@ const char *fuzz_check_request(const unsigned char *data, size_t size) {
     dt_params p;
     rc = api_modal_request_parse(body, size, &p, e);
     if (rc == 0) {
-        if (e->status != 0 || e->n != 0) why = "modal: accepted with errors listed";
-        else if (dt_model_check(&p, NULL, NULL) != 0) why = "modal: accepted invalid params";
+        if (e->status != 0 || e->n != 0)
+            why = "modal: accepted with errors listed";
+        else if (dt_model_check(&p, NULL, NULL) != 0)
+            why = "modal: accepted invalid params";
     } else {
         why = check_errors(rc, e, size);
     }

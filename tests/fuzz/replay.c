@@ -91,7 +91,8 @@ static void replay_path(const char *path) {
 }
 
 int main(int argc, char **argv) {
-    for (int i = 1; i < argc; i++) replay_path(argv[i]);
+    for (int i = 1; i < argc; i++)
+        replay_path(argv[i]);
     printf("fuzz_replay: %d inputs, %d broke an invariant\n", files, failures);
     return failures || files == 0 ? 1 : 0;
 }

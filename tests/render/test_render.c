@@ -31,7 +31,9 @@ typedef struct {
     int fl, fr, ft, fb; /* frame: left/right columns, top/bottom rows (-1 if not found) */
 } image;
 
-static int is_dark(const unsigned char *p) { return p[0] < 100 && p[1] < 100 && p[2] < 100; }
+static int is_dark(const unsigned char *p) {
+    return p[0] < 100 && p[1] < 100 && p[2] < 100;
+}
 static int is_blue(const unsigned char *p) {
     return p[2] > 150 && p[0] < 120 && p[2] > p[0] + 60;
 }
@@ -49,8 +51,7 @@ static void find_frame(image *im) {
         for (int x = 0; x < im->w; x++)
             n += is_dark(px(im, x, y));
         if (n > im->w / 2) {
-            if (im->ft < 0)
-                im->ft = y;
+            if (im->ft < 0) im->ft = y;
             im->fb = y;
         }
     }
@@ -59,8 +60,7 @@ static void find_frame(image *im) {
         for (int y = 0; y < im->h; y++)
             n += is_dark(px(im, x, y));
         if (n > im->h / 2) {
-            if (im->fl < 0)
-                im->fl = x;
+            if (im->fl < 0) im->fl = x;
             im->fr = x;
         }
     }
@@ -70,8 +70,7 @@ static int decode(const unsigned char *png, size_t len, image *im) {
     png_image pi;
     memset(&pi, 0, sizeof pi);
     pi.version = PNG_IMAGE_VERSION;
-    if (!png_image_begin_read_from_memory(&pi, png, len))
-        return 0;
+    if (!png_image_begin_read_from_memory(&pi, png, len)) return 0;
     pi.format = PNG_FORMAT_RGB;
     im->w = (int)pi.width;
     im->h = (int)pi.height;
@@ -94,8 +93,7 @@ static int render_image(const render_spec *s, image *im) {
     memset(im, 0, sizeof *im);
     render_status st = render_plot(s, &png, &len, err, sizeof err);
     CHECK_MSG(st == RENDER_OK, "render_plot: %s: %s", render_strerror(st), err);
-    if (st != RENDER_OK)
-        return 0;
+    if (st != RENDER_OK) return 0;
     CHECK(len > 8 && memcmp(png, "\x89PNG\r\n\x1a\n", 8) == 0);
     int ok = decode(png, len, im);
     CHECK_MSG(ok, "PNG does not decode");
@@ -127,8 +125,7 @@ static int near(const image *im, int x, int y, int tol, int (*cls)(const unsigne
     for (int dy = -tol; dy <= tol; dy++)
         for (int dx = -1; dx <= 1; dx++) {
             int xx = x + dx, yy = y + dy;
-            if (xx >= 0 && yy >= 0 && xx < im->w && yy < im->h && cls(px(im, xx, yy)))
-                return 1;
+            if (xx >= 0 && yy >= 0 && xx < im->w && yy < im->h && cls(px(im, xx, yy))) return 1;
         }
     return 0;
 }
@@ -177,18 +174,23 @@ static void test_size_and_default(void) {
 /* A sine: blue pixels where the data says, none far from it in the same column. */
 static void test_sine_position(void) {
     render_series s = {gx, gsin, NS, NULL, RENDER_BLUE};
-    render_spec spec = {.title = "sine", .series = &s, .nseries = 1, .has_x_range = 1,
-                        .x_from = 0, .x_to = 1, .has_y_range = 1, .y_min = -1.5, .y_max = 1.5};
+    render_spec spec = {.title = "sine",
+                        .series = &s,
+                        .nseries = 1,
+                        .has_x_range = 1,
+                        .x_from = 0,
+                        .x_to = 1,
+                        .has_y_range = 1,
+                        .y_min = -1.5,
+                        .y_max = 1.5};
     image im;
-    if (!render_image(&spec, &im))
-        return;
+    if (!render_image(&spec, &im)) return;
     CHECK(im.fl >= 0 && im.ft >= 0);
     const double xs[] = {0.125, 0.375, 0.5, 0.6, 0.8, 0.95};
     for (size_t k = 0; k < sizeof xs / sizeof xs[0]; k++) {
         int c = col_of(&im, xs[k], 0, 1);
         int r = row_of(&im, sin(2 * PI * 2 * xs[k]), -1.5, 1.5);
-        CHECK_MSG(near(&im, c, r, 3, is_blue), "x=%g: no blue near column %d row %d", xs[k], c,
-                  r);
+        CHECK_MSG(near(&im, c, r, 3, is_blue), "x=%g: no blue near column %d row %d", xs[k], c, r);
         /* nothing blue in this column farther than 15 px (the slope is at most ~10 px/col) */
         int far = count_in(&im, c, im.ft + 1, c, r - 25, is_blue) +
                   count_in(&im, c, r + 25, c, im.fb - 1, is_blue);
@@ -203,11 +205,17 @@ static void test_sine_position(void) {
 static void test_comparison(void) {
     render_series s[2] = {{gx, gsin, NS, "healthy", RENDER_BLUE},
                           {gx, gcos, NS, "local damage", RENDER_RED}};
-    render_spec spec = {.title = "comparison", .series = s, .nseries = 2, .has_x_range = 1,
-                        .x_from = 0, .x_to = 1, .has_y_range = 1, .y_min = -1.5, .y_max = 1.5};
+    render_spec spec = {.title = "comparison",
+                        .series = s,
+                        .nseries = 2,
+                        .has_x_range = 1,
+                        .x_from = 0,
+                        .x_to = 1,
+                        .has_y_range = 1,
+                        .y_min = -1.5,
+                        .y_max = 1.5};
     image im;
-    if (!render_image(&spec, &im))
-        return;
+    if (!render_image(&spec, &im)) return;
     /* x = 0.0625: sin = cos (crossing); pick points where they are well apart */
     const double xs[] = {0.2, 0.3, 0.45, 0.55, 0.7};
     for (size_t k = 0; k < sizeof xs / sizeof xs[0]; k++) {
@@ -228,12 +236,19 @@ static void test_text_regions(void) {
     for (int i = 0; i < NS; i++)
         fy[i] = 0.75;
     render_series s = {gx, fy, NS, NULL, RENDER_BLUE};
-    render_spec spec = {.title = "Title text", .x_title = "Time [s]", .y_title = "Velocity [m/s]",
-                        .series = &s, .nseries = 1, .has_x_range = 1, .x_from = 0, .x_to = 1,
-                        .has_y_range = 1, .y_min = 0, .y_max = 1};
+    render_spec spec = {.title = "Title text",
+                        .x_title = "Time [s]",
+                        .y_title = "Velocity [m/s]",
+                        .series = &s,
+                        .nseries = 1,
+                        .has_x_range = 1,
+                        .x_from = 0,
+                        .x_to = 1,
+                        .has_y_range = 1,
+                        .y_min = 0,
+                        .y_max = 1};
     image im;
-    if (!render_image(&spec, &im))
-        return;
+    if (!render_image(&spec, &im)) return;
     int mid = (im.fl + im.fr) / 2;
     /* title: above the frame, around the centre */
     CHECK_MSG(count_in(&im, mid - 200, 0, mid + 200, im.ft - 2, is_dark) > 50, "no title");
@@ -245,8 +260,8 @@ static void test_text_regions(void) {
     /* y tick labels: left of the frame; y title: near the left edge, mid height */
     CHECK_MSG(count_in(&im, im.fl - 45, im.ft, im.fl - 2, im.fb, is_dark) > 100,
               "no y tick labels");
-    CHECK_MSG(count_in(&im, 0, (im.ft + im.fb) / 2 - 60, 25, (im.ft + im.fb) / 2 + 60,
-                       is_dark) > 50,
+    CHECK_MSG(count_in(&im, 0, (im.ft + im.fb) / 2 - 60, 25, (im.ft + im.fb) / 2 + 60, is_dark) >
+                  50,
               "no y axis title");
     /* empty: the plot's lower half (the curve is at 0.75) and the right margin */
     CHECK_EQ_INT(count_in(&im, im.fl + 2, row_of(&im, 0.5, 0, 1), im.fr - 2, im.fb - 2, is_dark),
@@ -300,15 +315,21 @@ static void test_degenerate(void) {
         free(im.rgb);
     }
     spec = (render_spec){0};
-    if (render_image(&spec, &im))
-        free(im.rgb);
+    if (render_image(&spec, &im)) free(im.rgb);
     /* NaN and inf values break the line but the rest is drawn */
     double ny[NS];
     for (int i = 0; i < NS; i++)
         ny[i] = i % 10 == 3 ? NAN : i % 97 == 5 ? INFINITY : gsin[i];
     render_series nan = {gx, ny, NS, "nan", RENDER_BLUE};
-    spec = (render_spec){.title = "nan", .series = &nan, .nseries = 1, .has_y_range = 1,
-                         .y_min = -1.5, .y_max = 1.5, .has_x_range = 1, .x_from = 0, .x_to = 1};
+    spec = (render_spec){.title = "nan",
+                         .series = &nan,
+                         .nseries = 1,
+                         .has_y_range = 1,
+                         .y_min = -1.5,
+                         .y_max = 1.5,
+                         .has_x_range = 1,
+                         .x_from = 0,
+                         .x_to = 1};
     if (render_image(&spec, &im)) {
         CHECK(near(&im, col_of(&im, 0.125, 0, 1), row_of(&im, 1.0, -1.5, 1.5), 3, is_blue));
         free(im.rgb);
@@ -326,16 +347,15 @@ static void test_degenerate(void) {
     for (int i = 0; i < NS; i++)
         dy[i] = i % 2 ? 0.0 : 0.1;
     render_series db = {gx, dy, NS, "db", RENDER_BLUE};
-    spec = (render_spec){.title = "db zeros", .series = &db, .nseries = 1,
-                         .scale = RENDER_SCALE_DB};
+    spec =
+        (render_spec){.title = "db zeros", .series = &db, .nseries = 1, .scale = RENDER_SCALE_DB};
     if (render_image(&spec, &im)) {
         CHECK(count_in(&im, im.fl, im.ft, im.fr, im.fb, is_blue) > 100);
         free(im.rgb);
     }
     for (int i = 0; i < NS; i++)
         dy[i] = 0.0; /* all zeros: nothing finite in dB */
-    if (render_image(&spec, &im))
-        free(im.rgb);
+    if (render_image(&spec, &im)) free(im.rgb);
 }
 
 /* The dB conversion puts 0.1 at -20 dB and 1e-3 at -60 dB. */
@@ -346,12 +366,16 @@ static void test_db_position(void) {
         y2[i] = 1e-3;
     }
     render_series s[2] = {{gx, y1, NS, NULL, RENDER_BLUE}, {gx, y2, NS, NULL, RENDER_RED}};
-    render_spec spec = {.title = "db position", .kind = RENDER_KIND_SPECTRUM,
-                        .scale = RENDER_SCALE_DB, .series = s, .nseries = 2, .has_y_range = 1,
-                        .y_min = -80, .y_max = 0};
+    render_spec spec = {.title = "db position",
+                        .kind = RENDER_KIND_SPECTRUM,
+                        .scale = RENDER_SCALE_DB,
+                        .series = s,
+                        .nseries = 2,
+                        .has_y_range = 1,
+                        .y_min = -80,
+                        .y_max = 0};
     image im;
-    if (!render_image(&spec, &im))
-        return;
+    if (!render_image(&spec, &im)) return;
     int c = (im.fl + im.fr) / 2;
     CHECK(near(&im, c, row_of(&im, -20, -80, 0), 2, is_blue));
     CHECK(near(&im, c, row_of(&im, -60, -80, 0), 2, is_red));
@@ -379,8 +403,14 @@ static void test_impulses(void) {
     for (size_t k = 0; k < 5; k++)
         y[spikes[k]] = 1.0;
     render_series s = {x, y, N, "y2_dot", RENDER_RED};
-    render_spec spec = {.title = "impulses", .series = &s, .nseries = 1, .has_y_range = 1,
-                        .y_min = -0.2, .y_max = 1.2, .has_x_range = 1, .x_from = 0,
+    render_spec spec = {.title = "impulses",
+                        .series = &s,
+                        .nseries = 1,
+                        .has_y_range = 1,
+                        .y_min = -0.2,
+                        .y_max = 1.2,
+                        .has_x_range = 1,
+                        .x_from = 0,
                         .x_to = x[N - 1]};
     image im;
     if (render_image(&spec, &im)) {
@@ -403,12 +433,19 @@ static void test_impulses(void) {
 static void test_markers(void) {
     render_series s = {gx, gsin, NS, NULL, RENDER_BLUE};
     render_marker m[] = {{0.5, "fm"}, {0.51, "fm+fp"}, {2.0, "outside"}, {0.25, NULL}};
-    render_spec spec = {.title = NULL, .series = &s, .nseries = 1, .has_x_range = 1,
-                        .x_from = 0, .x_to = 1, .has_y_range = 1, .y_min = -1.5, .y_max = 1.5,
-                        .markers = m, .nmarkers = 4};
+    render_spec spec = {.title = NULL,
+                        .series = &s,
+                        .nseries = 1,
+                        .has_x_range = 1,
+                        .x_from = 0,
+                        .x_to = 1,
+                        .has_y_range = 1,
+                        .y_min = -1.5,
+                        .y_max = 1.5,
+                        .markers = m,
+                        .nmarkers = 4};
     image im;
-    if (!render_image(&spec, &im))
-        return;
+    if (!render_image(&spec, &im)) return;
     int c = col_of(&im, 0.5, 0, 1);
     /* dashed grey: some grey pixels in that column, in the lower part away from the curve */
     int grey = 0;
@@ -443,18 +480,22 @@ static void test_invalid(void) {
         {"wide", "width", {.series = &s, .nseries = 1, .width = 5000}},
         {"tall", "height", {.series = &s, .nseries = 1, .height = 3001}},
         {"short", "height", {.series = &s, .nseries = 1, .height = -5}},
-        {"xrange", "x range", {.series = &s, .nseries = 1, .has_x_range = 1, .x_from = 2,
-                               .x_to = 1}},
-        {"yrange", "y range", {.series = &s, .nseries = 1, .has_y_range = 1, .y_min = NAN,
-                               .y_max = 1}},
+        {"xrange",
+         "x range",
+         {.series = &s, .nseries = 1, .has_x_range = 1, .x_from = 2, .x_to = 1}},
+        {"yrange",
+         "y range",
+         {.series = &s, .nseries = 1, .has_y_range = 1, .y_min = NAN, .y_max = 1}},
         {"nseries", "series", {.series = &s, .nseries = RENDER_MAX_SERIES + 1}},
         {"markers", "markers", {.series = &s, .nseries = 1, .nmarkers = 3}},
         {"kind", "kind", {.series = &s, .nseries = 1, .kind = (render_kind)7}},
         /* both ends finite, the span not: a double cannot hold 2e308 */
-        {"xspan", "x range", {.series = &s, .nseries = 1, .has_x_range = 1, .x_from = -1e308,
-                              .x_to = 1e308}},
-        {"yspan", "y range", {.series = &s, .nseries = 1, .has_y_range = 1, .y_min = -1e308,
-                              .y_max = 1e308}},
+        {"xspan",
+         "x range",
+         {.series = &s, .nseries = 1, .has_x_range = 1, .x_from = -1e308, .x_to = 1e308}},
+        {"yspan",
+         "y range",
+         {.series = &s, .nseries = 1, .has_y_range = 1, .y_min = -1e308, .y_max = 1e308}},
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         err[0] = 0;
@@ -470,8 +511,8 @@ static void test_invalid(void) {
     CHECK(render_plot(&spec, &png, &len, NULL, 0) == RENDER_EINVAL); /* no error buffer: ok */
     CHECK(strcmp(render_strerror(RENDER_EINVAL), "invalid plot specification") == 0);
     /* bounds themselves are fine */
-    spec = (render_spec){.series = &s, .nseries = 1, .width = RENDER_WIDTH_MIN,
-                         .height = RENDER_HEIGHT_MIN};
+    spec = (render_spec){
+        .series = &s, .nseries = 1, .width = RENDER_WIDTH_MIN, .height = RENDER_HEIGHT_MIN};
     image im;
     if (render_image(&spec, &im)) {
         CHECK_EQ_INT(im.w, RENDER_WIDTH_MIN);
@@ -499,8 +540,7 @@ static void *conc_main(void *arg) {
                 thread_mismatch[id]++;
                 continue;
             }
-            if (len != serial_len[j] || memcmp(png, serial_png[j], len) != 0)
-                thread_mismatch[id]++;
+            if (len != serial_len[j] || memcmp(png, serial_png[j], len) != 0) thread_mismatch[id]++;
             render_free(png);
         }
     return NULL;
@@ -513,14 +553,21 @@ static void test_concurrent(void) {
     s2[0] = s1;
     s2[1] = (render_series){gx, gcos, NS, "cosine", RENDER_RED};
     cspec[0] = (render_spec){.title = "c0", .series = &s1, .nseries = 1};
-    cspec[1] = (render_spec){.title = "c1", .series = s2, .nseries = 2, .width = 800,
-                             .height = 500, .markers = mk, .nmarkers = 2};
-    cspec[2] = (render_spec){.title = "c2", .series = s2, .nseries = 2,
-                             .scale = RENDER_SCALE_DB, .kind = RENDER_KIND_SPECTRUM};
+    cspec[1] = (render_spec){.title = "c1",
+                             .series = s2,
+                             .nseries = 2,
+                             .width = 800,
+                             .height = 500,
+                             .markers = mk,
+                             .nmarkers = 2};
+    cspec[2] = (render_spec){.title = "c2",
+                             .series = s2,
+                             .nseries = 2,
+                             .scale = RENDER_SCALE_DB,
+                             .kind = RENDER_KIND_SPECTRUM};
     char err[128];
     for (int k = 0; k < NSPEC; k++)
-        CHECK(render_plot(&cspec[k], &serial_png[k], &serial_len[k], err, sizeof err) ==
-              RENDER_OK);
+        CHECK(render_plot(&cspec[k], &serial_png[k], &serial_len[k], err, sizeof err) == RENDER_OK);
     pthread_t th[NTHREAD];
     for (int i = 0; i < NTHREAD; i++)
         pthread_create(&th[i], NULL, conc_main, (void *)(size_t)i);
@@ -642,13 +689,15 @@ static void test_thread_state(void) {
     render_config one = {1, NULL};
     CHECK(render_init(&one, err, sizeof err) == RENDER_OK);
     render_series s = {gx, gsin, NS, "sine", RENDER_BLUE};
-    render_spec small = {.title = "small", .series = &s, .nseries = 1, .width = 333,
-                         .height = 217};
-    render_spec large = {.title = "large", .series = &s, .nseries = 1,
-                         .width = RENDER_WIDTH_MAX, .height = RENDER_HEIGHT_MAX};
+    render_spec small = {.title = "small", .series = &s, .nseries = 1, .width = 333, .height = 217};
+    render_spec large = {.title = "large",
+                         .series = &s,
+                         .nseries = 1,
+                         .width = RENDER_WIDTH_MAX,
+                         .height = RENDER_HEIGHT_MAX};
     /* finite and increasing, but no tick layout fits it: refused inside the render thread */
-    render_spec tiny = {.series = &s, .nseries = 1, .has_x_range = 1, .x_from = 4.9e-324,
-                        .x_to = 1e-323};
+    render_spec tiny = {
+        .series = &s, .nseries = 1, .has_x_range = 1, .x_from = 4.9e-324, .x_to = 1e-323};
     unsigned char *ref = NULL, *png = NULL;
     size_t ref_len = 0, len = 0;
     CHECK(render_plot(&small, &ref, &ref_len, err, sizeof err) == RENDER_OK);
@@ -663,12 +712,11 @@ static void test_thread_state(void) {
         {"after a refused layout", &tiny, RENDER_EINVAL, 0},
     };
     for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
-        if (steps[i].inject)
-            rp_fail_next_draw();
+        if (steps[i].inject) rp_fail_next_draw();
         err[0] = 0;
         render_status st = render_plot(steps[i].before, &png, &len, err, sizeof err);
-        CHECK_MSG(st == steps[i].st, "%s: the plot before gave %d (%s), expected %d",
-                  steps[i].what, (int)st, err, (int)steps[i].st);
+        CHECK_MSG(st == steps[i].st, "%s: the plot before gave %d (%s), expected %d", steps[i].what,
+                  (int)st, err, (int)steps[i].st);
         render_free(png);
         st = render_plot(&small, &png, &len, err, sizeof err);
         CHECK_MSG(st == RENDER_OK, "%s: %s", steps[i].what, err);
@@ -693,8 +741,7 @@ static void test_lifecycle(void) {
     render_series s = {gx, gsin, NS, "sine", RENDER_BLUE};
     render_spec spec = {.series = &s, .nseries = 1};
     image im;
-    if (render_image(&spec, &im))
-        free(im.rgb);
+    if (render_image(&spec, &im)) free(im.rgb);
     render_shutdown();
     render_shutdown(); /* twice is fine */
 }

@@ -46,8 +46,10 @@ int th_start(th_daemon *d, const th_opts *o) {
     memset(d, 0, sizeof *d);
     d->pid = -1;
     snprintf(d->log, sizeof d->log, "%s", o->log);
-    if (o->port_file) snprintf(d->port_file, sizeof d->port_file, "%s", o->port_file);
-    else snprintf(d->port_file, sizeof d->port_file, "%s.port", o->log);
+    if (o->port_file)
+        snprintf(d->port_file, sizeof d->port_file, "%s", o->port_file);
+    else
+        snprintf(d->port_file, sizeof d->port_file, "%s.port", o->log);
     unlink(d->port_file); /* a kill -9'd daemon's file says nothing of this one */
     static char e_bin[1100], e_db[1100], e_pf[600], e_listen[] = "DRIVETRAIN_LISTEN=127.0.0.1:0";
     snprintf(e_bin, sizeof e_bin, "DRIVETRAIN_BIN=%s", o->bin);
@@ -56,7 +58,8 @@ int th_start(th_daemon *d, const th_opts *o) {
     const char *envp[512] = {e_db, e_listen, e_pf};
     int ne = 3;
     if (o->entrypoint) envp[ne++] = e_bin;
-    for (int i = 0; o->env && o->env[i] && ne < 500; i++) envp[ne++] = o->env[i];
+    for (int i = 0; o->env && o->env[i] && ne < 500; i++)
+        envp[ne++] = o->env[i];
     for (char **p = environ; *p && ne < 510; p++)
         if (strncmp(*p, "DRIVETRAIN_", 11)) envp[ne++] = *p;
     envp[ne] = NULL;
@@ -69,7 +72,8 @@ int th_start(th_daemon *d, const th_opts *o) {
         argv[k++] = o->bin;
         argv[k++] = "serve";
     }
-    for (int i = 0; o->args && o->args[i] && k < 38; i++) argv[k++] = o->args[i];
+    for (int i = 0; o->args && o->args[i] && k < 38; i++)
+        argv[k++] = o->args[i];
     argv[k] = NULL;
     int flags = O_WRONLY | O_CREAT | (o->truncate_log ? O_TRUNC : O_APPEND);
     pid_t pid = fork();
@@ -184,8 +188,10 @@ int th_http(const th_req *q, th_resp *out) {
         h = curl_slist_append(h, "Content-Type: application/json");
         h = curl_slist_append(h, "Expect:");
         curl_easy_setopt(c, CURLOPT_POSTFIELDS, q->body);
-        if (q->chunked) h = curl_slist_append(h, "Transfer-Encoding: chunked");
-        else curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, (curl_off_t)q->len);
+        if (q->chunked)
+            h = curl_slist_append(h, "Transfer-Encoding: chunked");
+        else
+            curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, (curl_off_t)q->len);
     }
     curl_easy_setopt(c, CURLOPT_HTTPHEADER, h);
     CURLcode rc = curl_easy_perform(c);

@@ -9,16 +9,16 @@
 #include <sys/types.h>
 
 typedef struct {
-    const char *bin;        /* the drivetrain binary (required) */
-    const char *entrypoint; /* NULL: exec bin serve; else /bin/sh ENTRYPOINT with
-                             * DRIVETRAIN_BIN=bin (docker/entrypoint.sh, the container's way) */
-    const char *db;         /* DRIVETRAIN_DB (required) */
-    const char *log;        /* the daemon's stderr, appended (required) */
-    int truncate_log;       /* start the log afresh */
-    const char *port_file;  /* DRIVETRAIN_PORT_FILE; NULL: LOG.port */
-    const char *const *env; /* "NAME=value" on top, NULL-terminated (may be NULL) */
+    const char *bin;         /* the drivetrain binary (required) */
+    const char *entrypoint;  /* NULL: exec bin serve; else /bin/sh ENTRYPOINT with
+                              * DRIVETRAIN_BIN=bin (docker/entrypoint.sh, the container's way) */
+    const char *db;          /* DRIVETRAIN_DB (required) */
+    const char *log;         /* the daemon's stderr, appended (required) */
+    int truncate_log;        /* start the log afresh */
+    const char *port_file;   /* DRIVETRAIN_PORT_FILE; NULL: LOG.port */
+    const char *const *env;  /* "NAME=value" on top, NULL-terminated (may be NULL) */
     const char *const *args; /* after `serve`, NULL-terminated (may be NULL) */
-    double timeout;         /* seconds to wait for the port file (0: 60) */
+    double timeout;          /* seconds to wait for the port file (0: 60) */
 } th_opts;
 
 typedef struct {
@@ -47,10 +47,10 @@ typedef struct {
     const char *method, *url, *path; /* url: "http://127.0.0.1:PORT" */
     const char *body;                /* sent as application/json when not NULL */
     size_t len;
-    const char *auth;  /* Authorization header's value, or NULL / "" for none */
-    const char *idem;  /* Idempotency-Key or NULL */
-    int chunked;       /* send the body with Transfer-Encoding: chunked */
-    long timeout;      /* seconds (0: 60) */
+    const char *auth; /* Authorization header's value, or NULL / "" for none */
+    const char *idem; /* Idempotency-Key or NULL */
+    int chunked;      /* send the body with Transfer-Encoding: chunked */
+    long timeout;     /* seconds (0: 60) */
 } th_req;
 
 /* One request; *out filled (status -1 when no answer). 0, or -1 when curl failed. */

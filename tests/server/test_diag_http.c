@@ -11,8 +11,8 @@
  * - noise: the same seed gives the same bytes, another seed other bytes;
  * - every bad input of issue 12 by status and path.
  * Each check is against something computed here from other answers, not a stored output. */
-#include "test.h"
 #include "harness.h"
+#include "test.h"
 #include <cjson/cJSON.h>
 #include <curl/curl.h>
 #include <fcntl.h>
@@ -99,7 +99,8 @@ static cJSON *wait_job(const char *id) {
     for (int i = 0; i < 1200; i++) {
         cJSON *j = get_json(path, 200);
         const cJSON *s = cJSON_GetObjectItem(j, "state");
-        if (cJSON_IsString(s) && strcmp(s->valuestring, "queued") && strcmp(s->valuestring, "running"))
+        if (cJSON_IsString(s) && strcmp(s->valuestring, "queued") &&
+            strcmp(s->valuestring, "running"))
             return j;
         cJSON_Delete(j);
         usleep(100000);
@@ -122,8 +123,8 @@ static int start_daemon(const char *dir) {
     snprintf(db, sizeof db, "%s/db.sqlite", dir);
     const char *args[] = {"--workers", "2", NULL};
     th_daemon d;
-    th_opts o = {.bin = DT_BIN, .db = db, .log = log, .truncate_log = 1, .args = args,
-                 .timeout = 30};
+    th_opts o = {
+        .bin = DT_BIN, .db = db, .log = log, .truncate_log = 1, .args = args, .timeout = 30};
     if (th_start(&d, &o)) return -1;
     daemon_pid = d.pid;
     snprintf(base, sizeof base, "%s", d.url);
@@ -152,10 +153,13 @@ int main(void) {
     submit("{\"scenario\":\"healthy\"}", healthy);
     submit("{\"scenario\":\"local\",\"params\":{\"defects\":{\"local\":{\"tooth\":7}}}}", local);
     submit("{\"scenario\":\"local\",\"output\":{\"duration\":0.6}}", shortj);
-    const char *noisy = "{\"output\":{\"duration\":0.7,\"noise\":{\"snr_db\":10,\"seed\":4,\"signals\":[\"dte\"]}}}";
+    const char *noisy = "{\"output\":{\"duration\":0.7,\"noise\":{\"snr_db\":10,\"seed\":4,"
+                        "\"signals\":[\"dte\"]}}}";
     submit(noisy, n1);
     submit(noisy, n2);
-    submit("{\"output\":{\"duration\":0.7,\"noise\":{\"snr_db\":10,\"seed\":5,\"signals\":[\"dte\"]}}}", n3);
+    submit("{\"output\":{\"duration\":0.7,\"noise\":{\"snr_db\":10,\"seed\":5,\"signals\":[\"dte\"]"
+           "}}}",
+           n3);
     cJSON *jh = wait_job(healthy), *jl = wait_job(local), *js = wait_job(shortj);
     cJSON_Delete(wait_job(n1)), cJSON_Delete(wait_job(n2)), cJSON_Delete(wait_job(n3));
     if (!jh || !jl || !js) goto end;
@@ -179,13 +183,15 @@ int main(void) {
         CHECK_EQ_INT(num_at(sl, "indicators", "dte", "pinion", "revolutions"), 13);
         CHECK_EQ_INT(num_at(sl, "indicators", "dte", "wheel", "points"), 2250);
         const cJSON *ss = cJSON_GetObjectItem(js, "summary");
-        const cJSON *p = cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(
-                                                 cJSON_GetObjectItem(ss, "indicators"), "dte"),
-                                             "pinion"), "fm4");
+        const cJSON *p = cJSON_GetObjectItem(
+            cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(ss, "indicators"), "dte"),
+                                "pinion"),
+            "fm4");
         CHECK(cJSON_IsNull(p));
-        const cJSON *why = cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(
-                                                   cJSON_GetObjectItem(ss, "indicators"), "dte"),
-                                               "pinion"), "reason");
+        const cJSON *why = cJSON_GetObjectItem(
+            cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(ss, "indicators"), "dte"),
+                                "pinion"),
+            "reason");
         CHECK(cJSON_IsString(why) && strstr(why->valuestring, "output.duration"));
     }
 
@@ -212,14 +218,16 @@ int main(void) {
         double worst = 0, scale = 0, *s = malloc(1500 * sizeof *s);
         for (int k = 0; k < 1500 && nx == 20000 && N == 1500; k++) {
             double avg = 0;
-            for (int r = 7; r < 20; r++) avg += x[r * 1500 + k - 10000];
+            for (int r = 7; r < 20; r++)
+                avg += x[r * 1500 + k - 10000];
             avg /= 13;
             s[k] = cJSON_GetArrayItem(ts, k)->valuedouble;
             worst = fmax(worst, fabs(avg - s[k]));
             scale = fmax(scale, fabs(avg));
             if (k == 1) CHECK_REL(cJSON_GetArrayItem(ang, k)->valuedouble, 0.24, 1e-12);
         }
-        CHECK_MSG(worst <= 1e-6 * scale, "TSA off the block average by %.3g (scale %.3g)", worst, scale);
+        CHECK_MSG(worst <= 1e-6 * scale, "TSA off the block average by %.3g (scale %.3g)", worst,
+                  scale);
         /* order Z = 30: 2 |sum s e^{-2 pi i 30 k / N}| / N */
         double re = 0, im = 0;
         for (int k = 0; k < 1500; k++) {
@@ -244,7 +252,8 @@ int main(void) {
         CHECK(found);
         snprintf(path, sizeof path, "/v1/jobs/%s/spectra/dte?kind=order", local);
         cJSON *os = get_json(path, 200);
-        CHECK_REL(cJSON_GetArrayItem(cJSON_GetObjectItem(os, "amplitude"), 30)->valuedouble, a30, 1e-5);
+        CHECK_REL(cJSON_GetArrayItem(cJSON_GetObjectItem(os, "amplitude"), 30)->valuedouble, a30,
+                  1e-5);
         CHECK_REL(cJSON_GetArrayItem(cJSON_GetObjectItem(os, "freq"), 30)->valuedouble, 400, 1e-9);
         snprintf(path, sizeof path, "/v1/jobs/%s/spectra/dte?kind=envelope", local);
         cJSON *es = get_json(path, 200);
@@ -253,7 +262,8 @@ int main(void) {
         CHECK(cJSON_GetArraySize(cJSON_GetObjectItem(es, "peaks")) > 0);
         snprintf(path, sizeof path, "/v1/jobs/%s/tsa/dte?format=csv", local);
         buf b;
-        CHECK(http("GET", path, NULL, &b) == 200 && !strncmp(b.data, "angle_deg,tsa,residual,difference\n0,", 36));
+        CHECK(http("GET", path, NULL, &b) == 200 &&
+              !strncmp(b.data, "angle_deg,tsa,residual,difference\n0,", 36));
         free(b.data);
         free(x), free(s);
         cJSON_Delete(t), cJSON_Delete(sg), cJSON_Delete(ln), cJSON_Delete(os), cJSON_Delete(es);
@@ -262,11 +272,14 @@ int main(void) {
     /* plots */
     snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?kind=tsa&compare=%s", local, healthy);
     check_png(path, 1200, 600);
-    snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?kind=tsa&view=difference&shaft=wheel&width=800&height=400", local);
+    snprintf(path, sizeof path,
+             "/v1/jobs/%s/plots/dte.png?kind=tsa&view=difference&shaft=wheel&width=800&height=400",
+             local);
     check_png(path, 800, 400);
     snprintf(path, sizeof path, "/v1/jobs/%s/plots/y2_ddot.png?kind=envelope&band=300,500", local);
     check_png(path, 1200, 600);
-    snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?kind=order&scale=db&compare=%s", local, healthy);
+    snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?kind=order&scale=db&compare=%s", local,
+             healthy);
     check_png(path, 1200, 600);
 
     /* compare */
@@ -275,9 +288,10 @@ int main(void) {
         cJSON *c = get_json(path, 200);
         const double want = 20 * log10(num_at(sl, "indicators", "dte", "rms", NULL) /
                                        num_at(sh, "indicators", "dte", "rms", NULL));
-        const cJSON *db = cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(
-                                                  cJSON_GetObjectItem(c, "signals"), "dte"), "rms"),
-                                              "change_db");
+        const cJSON *db = cJSON_GetObjectItem(
+            cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(c, "signals"), "dte"),
+                                "rms"),
+            "change_db");
         CHECK_REL(cJSON_GetArrayItem(db, 0)->valuedouble, want, 1e-9);
         const cJSON *rk = cJSON_GetObjectItem(c, "ranking");
         CHECK_EQ_INT(cJSON_GetArraySize(rk), 30);
@@ -311,10 +325,10 @@ int main(void) {
     /* bad input, by status and path */
     {
         char p[512];
-#define BAD(want, wpath, ...)                                                              \
-    do {                                                                                   \
-        snprintf(p, sizeof p, __VA_ARGS__);                                                \
-        expect_problem(p, want, wpath);                                                    \
+#define BAD(want, wpath, ...)                                                                      \
+    do {                                                                                           \
+        snprintf(p, sizeof p, __VA_ARGS__);                                                        \
+        expect_problem(p, want, wpath);                                                            \
     } while (0)
         BAD(400, "shaft", "/v1/jobs/%s/tsa/dte?shaft=axle", local);
         BAD(400, "format", "/v1/jobs/%s/tsa/dte?format=xml", local);
@@ -350,12 +364,15 @@ int main(void) {
         free(b.data);
         /* other kinematics: 422 naming with */
         char fast[64];
-        submit("{\"params\":{\"engine\":{\"speed_rpm\":1200}},\"output\":{\"duration\":0.7}}", fast);
+        submit("{\"params\":{\"engine\":{\"speed_rpm\":1200}},\"output\":{\"duration\":0.7}}",
+               fast);
         cJSON_Delete(wait_job(fast));
         BAD(422, "with", "/v1/compare?base=%s&with=%s", healthy, fast);
         /* noise in a job body: 422 by path, every one listed */
         long st = http("POST", "/v1/jobs",
-                       "{\"output\":{\"noise\":{\"snr_db\":1e999,\"seed\":-3,\"signals\":[\"dte\",\"warp\"]}}}", &b);
+                       "{\"output\":{\"noise\":{\"snr_db\":1e999,\"seed\":-3,\"signals\":[\"dte\","
+                       "\"warp\"]}}}",
+                       &b);
         CHECK_MSG(st == 422 && has_error_path(b.data, "output.noise.snr_db") &&
                       has_error_path(b.data, "output.noise.seed") &&
                       has_error_path(b.data, "output.noise.signals[1]"),

@@ -25,8 +25,8 @@
  *   the same path; a cancel near the end of a run is either 202 and the job ends cancelled,
  *   or 409 (past cancelling) and it ends succeeded, never 202 and succeeded.
  * Run one step: test_http NAME (names in main). */
-#include "test.h"
 #include "harness.h"
+#include "test.h"
 #include <arpa/inet.h>
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -80,7 +80,8 @@ static int start(daemon_t *d, const char *name, const char *const *extra) {
     snprintf(db, sizeof db, "%s/db", d->dir);
     const char *argv[32] = {"--workers", "1", "--grace", "0"};
     int k = 4;
-    for (int i = 0; extra && extra[i] && k < 30; i++) argv[k++] = extra[i];
+    for (int i = 0; extra && extra[i] && k < 30; i++)
+        argv[k++] = extra[i];
     argv[k] = NULL;
     th_daemon td;
     th_opts o = {.bin = DT_BIN, .db = db, .log = d->log, .truncate_log = 1, .args = argv};
@@ -94,22 +95,21 @@ static void stop(daemon_t *d) {
     th_daemon td = {.pid = d->pid};
     int st = th_stop(&td, SIGTERM);
     if (st == -1) return;
-    CHECK_MSG(WIFEXITED(st) && WEXITSTATUS(st) == 0, "daemon exit status %d (log %s)", st,
-              d->log);
+    CHECK_MSG(WIFEXITED(st) && WEXITSTATUS(st) == 0, "daemon exit status %d (log %s)", st, d->log);
     d->pid = -1;
 }
 
 /* ---- the raw client ----------------------------------------------------------------- */
 
 typedef struct {
-    int status;        /* of the first status line; -1: no answer */
-    int status_lines;  /* "HTTP/1.x " at the start of a line, anywhere in what came back */
+    int status;       /* of the first status line; -1: no answer */
+    int status_lines; /* "HTTP/1.x " at the start of a line, anywhere in what came back */
     char ctype[128];
-    char *raw;         /* everything received */
+    char *raw; /* everything received */
     size_t len;
-    const char *body;  /* into raw, after the first header block */
+    const char *body; /* into raw, after the first header block */
     size_t body_len;
-    cJSON *json;       /* body parsed, or NULL */
+    cJSON *json; /* body parsed, or NULL */
 } answer;
 
 static void answer_free(answer *a) {
@@ -161,7 +161,8 @@ static void raw_send(const daemon_t *d, const char *req, size_t len, answer *a) 
     for (char *l = strstr(a->raw, "\r\n"); l && l < end; l = strstr(l + 2, "\r\n"))
         if (!strncasecmp(l + 2, "Content-Type:", 13)) {
             const char *v = l + 15;
-            while (*v == ' ') v++;
+            while (*v == ' ')
+                v++;
             size_t n = strcspn(v, "\r");
             snprintf(a->ctype, sizeof a->ctype, "%.*s", (int)(n < 127 ? n : 127), v);
         }
@@ -174,8 +175,8 @@ static void raw_send(const daemon_t *d, const char *req, size_t len, answer *a) 
 static void req(const daemon_t *d, const char *method, const char *target, const char *hdrs,
                 const char *body, answer *a) {
     char buf[8192];
-    int n = snprintf(buf, sizeof buf, "%s %s HTTP/1.1\r\n%sConnection: close\r\n", method,
-                     target, hdrs ? hdrs : "Host: 127.0.0.1\r\n");
+    int n = snprintf(buf, sizeof buf, "%s %s HTTP/1.1\r\n%sConnection: close\r\n", method, target,
+                     hdrs ? hdrs : "Host: 127.0.0.1\r\n");
     if (body)
         n += snprintf(buf + n, sizeof buf - (size_t)n, "Content-Length: %zu\r\n", strlen(body));
     n += snprintf(buf + n, sizeof buf - (size_t)n, "\r\n%s", body ? body : "");
@@ -197,14 +198,13 @@ static const char *detail(const answer *a) {
 static void expect_problem(const answer *a, int status, const char *path, const char *what) {
     CHECK_MSG(a->status == status, "%s: status %d, want %d (%.300s)", what, a->status, status,
               a->raw ? a->raw : "");
-    CHECK_MSG(strstr(a->ctype, "application/problem+json") != NULL, "%s: content type '%s'",
-              what, a->ctype);
+    CHECK_MSG(strstr(a->ctype, "application/problem+json") != NULL, "%s: content type '%s'", what,
+              a->ctype);
     const cJSON *s = cJSON_GetObjectItem(a->json, "status");
     CHECK_MSG(cJSON_IsNumber(s) && s->valueint == status, "%s: body status", what);
     if (path) {
         const char *p = first_error_path(a);
-        CHECK_MSG(p && !strcmp(p, path), "%s: error path '%s', want '%s'", what, p ? p : "-",
-                  path);
+        CHECK_MSG(p && !strcmp(p, path), "%s: error path '%s', want '%s'", what, p ? p : "-", path);
     }
     CHECK_MSG(a->status_lines == 1, "%s: %d status lines", what, a->status_lines);
 }
@@ -253,7 +253,7 @@ static int submit_wait(const daemon_t *d, const char *body, char id[64], char st
 
 /* ---- the steps ---------------------------------------------------------------------- */
 
-static daemon_t D; /* the open daemon (no token), --allow-hosts drivetrain.test */
+static daemon_t D;   /* the open daemon (no token), --allow-hosts drivetrain.test */
 static char job[64]; /* a succeeded default job on it */
 
 static void test_framing(void) {
@@ -307,16 +307,28 @@ static void test_host_origin(void) {
         const char *host;
         int ok;
     } hosts[] = {
-        {"127.0.0.1", 1}, {"127.0.0.1:18080", 1}, {"localhost:8080", 1}, {"LOCALHOST.", 1},
-        {"[::1]:9", 1}, {"10.1.2.3", 1}, {"drivetrain.test", 1}, {"Drivetrain.Test:80", 1},
-        {"evil.example", 0}, {"evil.example:8080", 0}, {"127.0.0.1.nip.io", 0},
-        {"localhost.evil.example", 0}, {"sub.drivetrain.test", 0}, {"[::1", 0},
+        {"127.0.0.1", 1},
+        {"127.0.0.1:18080", 1},
+        {"localhost:8080", 1},
+        {"LOCALHOST.", 1},
+        {"[::1]:9", 1},
+        {"10.1.2.3", 1},
+        {"drivetrain.test", 1},
+        {"Drivetrain.Test:80", 1},
+        {"evil.example", 0},
+        {"evil.example:8080", 0},
+        {"127.0.0.1.nip.io", 0},
+        {"localhost.evil.example", 0},
+        {"sub.drivetrain.test", 0},
+        {"[::1", 0},
     };
     for (size_t i = 0; i < sizeof hosts / sizeof hosts[0]; i++) {
         snprintf(hdr, sizeof hdr, "Host: %s\r\n", hosts[i].host);
         req(&D, "GET", "/v1/jobs?limit=1", hdr, NULL, &a);
-        if (hosts[i].ok) expect_status(&a, 200, hosts[i].host);
-        else expect_problem(&a, 421, "Host", hosts[i].host);
+        if (hosts[i].ok)
+            expect_status(&a, 200, hosts[i].host);
+        else
+            expect_problem(&a, 421, "Host", hosts[i].host);
         answer_free(&a);
     }
 
@@ -329,21 +341,32 @@ static void test_host_origin(void) {
         int status;
         const char *path;
     } attacks[] = {
-        {"rebinding Host", "Host: evil.example:%d\r\nOrigin: http://evil.example:%d\r\n"
-                           "Content-Type: text/plain\r\n", 421, "Host"},
-        {"foreign Origin", "Host: 127.0.0.1:%d\r\nOrigin: http://evil.example:%d\r\n"
-                           "Content-Type: text/plain\r\n", 403, "Origin"},
-        {"foreign Origin, JSON", "Host: 127.0.0.1:%d\r\nOrigin: https://evil.example:%d\r\n"
-                                 "Content-Type: application/json\r\n", 403, "Origin"},
-        {"null Origin", "Host: 127.0.0.1:%d\r\nOrigin: null\r\nContent-Type: application/json"
-                        "\r\n", 403, "Origin"},
-        {"text/plain", "Host: 127.0.0.1:%d\r\nContent-Type: text/plain\r\n", 415,
-         "Content-Type"},
-        {"urlencoded", "Host: 127.0.0.1:%d\r\nContent-Type: application/x-www-form-urlencoded"
-                       "\r\n", 415, "Content-Type"},
+        {"rebinding Host",
+         "Host: evil.example:%d\r\nOrigin: http://evil.example:%d\r\n"
+         "Content-Type: text/plain\r\n",
+         421, "Host"},
+        {"foreign Origin",
+         "Host: 127.0.0.1:%d\r\nOrigin: http://evil.example:%d\r\n"
+         "Content-Type: text/plain\r\n",
+         403, "Origin"},
+        {"foreign Origin, JSON",
+         "Host: 127.0.0.1:%d\r\nOrigin: https://evil.example:%d\r\n"
+         "Content-Type: application/json\r\n",
+         403, "Origin"},
+        {"null Origin",
+         "Host: 127.0.0.1:%d\r\nOrigin: null\r\nContent-Type: application/json"
+         "\r\n",
+         403, "Origin"},
+        {"text/plain", "Host: 127.0.0.1:%d\r\nContent-Type: text/plain\r\n", 415, "Content-Type"},
+        {"urlencoded",
+         "Host: 127.0.0.1:%d\r\nContent-Type: application/x-www-form-urlencoded"
+         "\r\n",
+         415, "Content-Type"},
         {"no Content-Type", "Host: 127.0.0.1:%d\r\n", 415, "Content-Type"},
-        {"charset latin1", "Host: 127.0.0.1:%d\r\nContent-Type: application/json; charset="
-                           "latin1\r\n", 415, "Content-Type"},
+        {"charset latin1",
+         "Host: 127.0.0.1:%d\r\nContent-Type: application/json; charset="
+         "latin1\r\n",
+         415, "Content-Type"},
     };
     for (size_t i = 0; i < sizeof attacks / sizeof attacks[0]; i++) {
         snprintf(hdr, sizeof hdr, attacks[i].headers, D.port, D.port);
@@ -379,8 +402,10 @@ static void test_host_origin(void) {
         CHECK(cJSON_GetObjectItem(a.json, "modes") != NULL);
         answer_free(&a);
     }
-    snprintf(hdr, sizeof hdr, "Host: localhost:%d\r\nOrigin: http://LOCALHOST:%d\r\n"
-             "Content-Type: application/json\r\n", D.port, D.port);
+    snprintf(hdr, sizeof hdr,
+             "Host: localhost:%d\r\nOrigin: http://LOCALHOST:%d\r\n"
+             "Content-Type: application/json\r\n",
+             D.port, D.port);
     req(&D, "POST", "/v1/modal", hdr, "{\"params\":{}}", &a);
     expect_status(&a, 200, "own Origin by name");
     answer_free(&a);
@@ -423,8 +448,8 @@ static void test_target(void) {
         expect_problem(&a, bad[i].status, bad[i].path, bad[i].target);
         answer_free(&a);
     }
-    const char *numbers[] = {"from=0x1p-1", "to=inf", "from=%2B1", "from=1e999", "step=+2",
-                             "from=0.5&from=0.6"};
+    const char *numbers[] = {"from=0x1p-1", "to=inf",  "from=%2B1",
+                             "from=1e999",  "step=+2", "from=0.5&from=0.6"};
     for (size_t i = 0; i < sizeof numbers / sizeof numbers[0]; i++) {
         snprintf(path, sizeof path, "/v1/jobs/%s/signals/dte?%s", job, numbers[i]);
         char name[16];
@@ -471,8 +496,8 @@ static void test_auth(void) {
         int status;
         const char *needle;
     } cases[] = {
-        {"Bearer %s", 200, NULL},       {"bearer %s", 200, NULL},
-        {"BEARER   %s", 200, NULL},     {"Basic dXNlcjpwYXNz", 401, "unsupported"},
+        {"Bearer %s", 200, NULL},         {"bearer %s", 200, NULL},
+        {"BEARER   %s", 200, NULL},       {"Basic dXNlcjpwYXNz", 401, "unsupported"},
         {"Token %s", 401, "unsupported"}, {"Bearer wrong-%s", 401, "wrong token"},
         {NULL, 401, "missing"},
     };
@@ -501,7 +526,8 @@ static void test_auth(void) {
 
     /* a token file whose line is longer than the server reads: refused, never cut */
     f = fopen(tokfile, "w");
-    for (int i = 0; i < 5000; i++) fputc('a' + i % 26, f);
+    for (int i = 0; i < 5000; i++)
+        fputc('a' + i % 26, f);
     fputc('\n', f);
     fclose(f);
     daemon_t l;
@@ -509,7 +535,8 @@ static void test_auth(void) {
     FILE *lf = fopen(l.log, "r");
     char line[512];
     int said = 0;
-    while (lf && fgets(line, sizeof line, lf)) said |= strstr(line, "longer than") != NULL;
+    while (lf && fgets(line, sizeof line, lf))
+        said |= strstr(line, "longer than") != NULL;
     if (lf) fclose(lf);
     CHECK_MSG(said, "no 'longer than' in %s", l.log);
 }
@@ -535,14 +562,15 @@ static void test_logs(void) {
     }
     if (f) fclose(f);
     CHECK_MSG(!forged && !esc && escaped && model,
-              "log %s: forged line %d, raw ESC %d, escaped %d, next line whole %d", D.log,
-              forged, esc, escaped, model);
+              "log %s: forged line %d, raw ESC %d, escaped %d, next line whole %d", D.log, forged,
+              esc, escaped, model);
     /* what is logged decoded is escaped too: a label never reaches the log raw */
     char id[64];
     submit_wait(&D, "{\"label\":\"a\\nb\\u001b[2J\"}", id, NULL);
     f = fopen(D.log, "rb");
     esc = 0;
-    while (f && fgets(line, sizeof line, f)) esc |= strchr(line, 0x1b) != NULL;
+    while (f && fgets(line, sizeof line, f))
+        esc |= strchr(line, 0x1b) != NULL;
     if (f) fclose(f);
     CHECK(!esc);
 }
@@ -550,8 +578,8 @@ static void test_logs(void) {
 /* Decodes a PNG; checks its size and that it looks like a plot: mostly white, a dark frame,
  * a blue curve (a healthy job). */
 static void check_plot(const answer *a, int w, int h, const char *what) {
-    CHECK_MSG(a->status == 200 && !strcmp(a->ctype, "image/png"), "%s: %d %s", what,
-              a->status, a->ctype);
+    CHECK_MSG(a->status == 200 && !strcmp(a->ctype, "image/png"), "%s: %d %s", what, a->status,
+              a->ctype);
     if (a->status != 200) return;
     png_image img;
     memset(&img, 0, sizeof img);
@@ -587,14 +615,13 @@ static void test_plots(void) {
     /* ranges the renderer refuses inside its threads, each followed by a plot of a size not
      * asked before (no cache hit): every render thread meets a failure and draws on */
     for (int i = 0; i < 6; i++) {
-        snprintf(path, sizeof path,
-                 "/v1/jobs/%s/plots/dte.png?from=4.9e-324&to=9.9e-324&width=%d", job, 300 + i);
+        snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?from=4.9e-324&to=9.9e-324&width=%d",
+                 job, 300 + i);
         req(&D, "GET", path, NULL, NULL, &a);
         expect_problem(&a, 422, "from", "a range no layout fits");
         answer_free(&a);
         int w = 640 + 7 * i, h = 400 + 3 * i;
-        snprintf(path, sizeof path, "/v1/jobs/%s/plots/y2_dot.png?width=%d&height=%d", job, w,
-                 h);
+        snprintf(path, sizeof path, "/v1/jobs/%s/plots/y2_dot.png?width=%d&height=%d", job, w, h);
         req(&D, "GET", path, NULL, NULL, &a);
         check_plot(&a, w, h, "the plot after a refused one");
         answer_free(&a);
@@ -641,8 +668,8 @@ static void test_memory(void) {
         seed = seed * 1103515245u + 12345u;
         int h = 150 + (int)((seed >> 8) % 2851);
         if (i < 2) w = 4000, h = 3000; /* the largest early on, whatever the seed */
-        snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?kind=%s&width=%d&height=%d",
-                 job, i % 2 ? "spectrum" : "time", w, h);
+        snprintf(path, sizeof path, "/v1/jobs/%s/plots/dte.png?kind=%s&width=%d&height=%d", job,
+                 i % 2 ? "spectrum" : "time", w, h);
         req(&D, "GET", path, NULL, NULL, &a);
         CHECK_MSG(a.status == 200, "plot %dx%d: %d", w, h, a.status);
         answer_free(&a);
@@ -654,8 +681,7 @@ static void test_memory(void) {
     printf("memory: %d plots of random sizes: RSS %ld kB after the first, %ld kB at the end, "
            "peak %ld kB; bound %ld kB (%ld render threads)\n",
            count, base, end, peak, bound, threads);
-    if (!UNDER_TSAN)
-        CHECK_MSG(peak <= bound, "RSS peak %ld kB over the bound %ld kB", peak, bound);
+    if (!UNDER_TSAN) CHECK_MSG(peak <= bound, "RSS peak %ld kB over the bound %ld kB", peak, bound);
 }
 
 /* Waits (2 minutes at most) until job id is neither queued nor running: its state. */
@@ -694,8 +720,10 @@ static void test_modal_and_cancel(void) {
      * succeeded (past cancelling), whichever moment the cancel meets */
     for (int round = 0; round < 4; round++) {
         char id[64], body[160], path[128];
-        snprintf(body, sizeof body, "{\"output\":{\"duration\":%.2f,\"discard\":0.5},\"label\":"
-                 "\"cancel-%d\"}", 1.0 + 0.1 * round, round);
+        snprintf(body, sizeof body,
+                 "{\"output\":{\"duration\":%.2f,\"discard\":0.5},\"label\":"
+                 "\"cancel-%d\"}",
+                 1.0 + 0.1 * round, round);
         if (submit_wait(&D, body, id, NULL)) continue;
         snprintf(path, sizeof path, "/v1/jobs/%s", id);
         for (int i = 0; i < 6000; i++) { /* wait for the run's last stretch */
@@ -777,14 +805,14 @@ int main(int argc, char **argv) {
         return 1;
     }
     char state[16] = "";
-    CHECK(submit_wait(&D, "{\"label\":\"base\"}", job, state) == 0 &&
-          !strcmp(state, "succeeded"));
+    CHECK(submit_wait(&D, "{\"label\":\"base\"}", job, state) == 0 && !strcmp(state, "succeeded"));
     struct {
         const char *name;
         void (*fn)(void);
     } steps[] = {
-        {"framing", test_framing}, {"host", test_host_origin}, {"target", test_target},
-        {"auth", test_auth},       {"logs", test_logs},         {"plots", test_plots},
+        {"framing", test_framing}, {"host", test_host_origin},
+        {"target", test_target},   {"auth", test_auth},
+        {"logs", test_logs},       {"plots", test_plots},
         {"memory", test_memory},   {"modal", test_modal_and_cancel},
     };
     for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {

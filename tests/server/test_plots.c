@@ -3,8 +3,8 @@
  * sample positions t = t0 + k/fs, tooth pitches at 360 t/Z degrees, the paper's colour
  * convention, the option rules, and the table of plot kinds against the five kinds API.md
  * names and the kind enum of the OpenAPI document (server/http/openapi.json). */
-#include "plots.h"
 #include "dt_sim.h"
+#include "plots.h"
 #include "test.h"
 #include <cjson/cJSON.h>
 #include <stdio.h>
@@ -13,12 +13,13 @@
 
 static int has_marker(const srv_plot *p, const char *label, double f) {
     for (size_t i = 0; i < p->spec.nmarkers; i++)
-        if (!strcmp(p->markers[i].label, label) && fabs(p->markers[i].x - f) < 1e-9 * f)
-            return 1;
+        if (!strcmp(p->markers[i].label, label) && fabs(p->markers[i].x - f) < 1e-9 * f) return 1;
     return 0;
 }
 
-static int same_rgb(render_rgb a, render_rgb b) { return a.r == b.r && a.g == b.g && a.b == b.b; }
+static int same_rgb(render_rgb a, render_rgb b) {
+    return a.r == b.r && a.g == b.g && a.b == b.b;
+}
 
 static void test_options(void) {
     srv_plot_opts o;
@@ -39,7 +40,8 @@ static void test_options(void) {
     const char *not_numbers[] = {"+5", " 5", "5 ", "0x1p-1", "inf", "1e400", "", "1e", ".", "-"};
     for (size_t i = 0; i < sizeof not_numbers / sizeof not_numbers[0]; i++) {
         CHECK_MSG(srv_plot_opt_set(&o, "from", not_numbers[i], err, sizeof err) == -1 &&
-                      strstr(err, "from"), "from='%s' taken", not_numbers[i]);
+                      strstr(err, "from"),
+                  "from='%s' taken", not_numbers[i]);
         CHECK_MSG(srv_plot_opt_set(&o, "width", not_numbers[i], err, sizeof err) == -1,
                   "width='%s' taken", not_numbers[i]);
     }
@@ -195,7 +197,8 @@ static void test_kinds_table(void) {
         /* every option a kind reads is known to the parser and to the option list */
         for (const char *const *n = srv_plot_kinds[k].opts; *n; n++) {
             int listed = 0;
-            for (const char *const *m = srv_plot_opt_names; *m; m++) listed |= !strcmp(*m, *n);
+            for (const char *const *m = srv_plot_opt_names; *m; m++)
+                listed |= !strcmp(*m, *n);
             CHECK_MSG(listed, "%s of kind %s is not in srv_plot_opt_names", *n, want[k]);
             CHECK(srv_plot_kind_takes((srv_plot_kind)k, *n));
         }
@@ -211,7 +214,8 @@ static void test_kinds_table(void) {
     CHECK(srv_plot_opt_set(&o, "kind", "bode", err, sizeof err) == -1 &&
           strstr(err, "time, spectrum, tsa, envelope or order"));
     /* today's rules, kept: time reads fmin to refuse it; tsa does not read from at all */
-    CHECK(srv_plot_kind_takes(SRV_PLOT_TIME, "fmin") && !srv_plot_kind_takes(SRV_PLOT_TIME, "band"));
+    CHECK(srv_plot_kind_takes(SRV_PLOT_TIME, "fmin") &&
+          !srv_plot_kind_takes(SRV_PLOT_TIME, "band"));
     CHECK(!srv_plot_kind_takes(SRV_PLOT_TSA, "from") && srv_plot_kind_takes(SRV_PLOT_TSA, "band"));
     CHECK(srv_plot_opt_set(&o, "view", "residual", err, sizeof err) == 0 &&
           o.view == SRV_VIEW_RESIDUAL);
@@ -219,7 +223,8 @@ static void test_kinds_table(void) {
           o.shaft == DT_SHAFT_WHEEL);
     CHECK(srv_plot_opt_set(&o, "band", "300,500", err, sizeof err) == 0 && o.has_band &&
           o.f1 == 300 && o.f2 == 500);
-    CHECK(srv_plot_opt_set(&o, "band", "500,300", err, sizeof err) == -1 && strstr(err, "reversed"));
+    CHECK(srv_plot_opt_set(&o, "band", "500,300", err, sizeof err) == -1 &&
+          strstr(err, "reversed"));
     /* options of different kinds give different cache keys */
     srv_plot_opts a, b;
     srv_plot_opts_default(&a);
@@ -298,7 +303,8 @@ static void test_tsa_build(void) {
     CHECK(fabs(j.f - j.kin.fp) < 1e-12 && j.defective == 1);
     enum { N = 512 };
     float tsa[N];
-    for (int k = 0; k < N; k++) tsa[k] = (float)sin(2 * acos(-1.0) * 4 * k / N);
+    for (int k = 0; k < N; k++)
+        tsa[k] = (float)sin(2 * acos(-1.0) * 4 * k / N);
     j.tsa = tsa;
     j.points = N;
     j.revolutions = 7;
@@ -317,8 +323,10 @@ static void test_tsa_build(void) {
 
 int main(void) {
     float *x = malloc(20000 * sizeof *x), *amp = malloc(10001 * sizeof *amp);
-    for (int k = 0; k < 20000; k++) x[k] = (float)sin(0.01 * k);
-    for (int k = 0; k < 10001; k++) amp[k] = (float)(1.0 / (1 + k));
+    for (int k = 0; k < 20000; k++)
+        x[k] = (float)sin(0.01 * k);
+    for (int k = 0; k < 10001; k++)
+        amp[k] = (float)(1.0 / (1 + k));
     test_options();
     test_spectrum_markers(x, amp);
     test_time_and_compare(x, amp);

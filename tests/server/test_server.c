@@ -16,17 +16,17 @@
  * DT_BIN (compile definition, overridable by the env var DRIVETRAIN_BIN) is the binary used
  * for `drivetrain run` (the byte-identical spectrum check) and for self mode.
  * Run one step: test_server NAME (names in main). */
-#include "test.h"
 #include "harness.h"
+#include "test.h"
 #include <cjson/cJSON.h>
 #include <curl/curl.h>
-#include <png.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <png.h>
 #include <pthread.h>
 #include <signal.h>
-#include <stdatomic.h>
 #include <stdarg.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -54,15 +54,19 @@ static char run_tag[32]; /* distinguishes this run's jobs in a shared (black-box
 
 static pthread_mutex_t check_lock = PTHREAD_MUTEX_INITIALIZER;
 /* CHECK from several threads: serialise the counters. */
-#define TCHECK(cond, ...)                                                                   \
-    do {                                                                                    \
-        pthread_mutex_lock(&check_lock);                                                    \
-        CHECK_MSG(cond, __VA_ARGS__);                                                       \
-        pthread_mutex_unlock(&check_lock);                                                  \
+#define TCHECK(cond, ...)                                                                          \
+    do {                                                                                           \
+        pthread_mutex_lock(&check_lock);                                                           \
+        CHECK_MSG(cond, __VA_ARGS__);                                                              \
+        pthread_mutex_unlock(&check_lock);                                                         \
     } while (0)
 
-static double now_s(void) { return th_now_s(); }
-static void sleep_s(double s) { th_sleep_s(s); }
+static double now_s(void) {
+    return th_now_s();
+}
+static void sleep_s(double s) {
+    th_sleep_s(s);
+}
 
 /* Starts the daemon (self mode) through docker/entrypoint.sh (harness.h: LISTEN 127.0.0.1:0,
  * DB and PORT_FILE set, env on top, no other DRIVETRAIN_* inherited; extra args go to
@@ -71,8 +75,8 @@ static void sleep_s(double s) { th_sleep_s(s); }
 static pid_t start_daemon(const char *db, const char *log, const char *const *env,
                           const char *const *extra, char *url_out, size_t url_len) {
     th_daemon d;
-    th_opts o = {.bin = bin, .entrypoint = DT_ENTRYPOINT, .db = db, .log = log, .env = env,
-                 .args = extra};
+    th_opts o = {
+        .bin = bin, .entrypoint = DT_ENTRYPOINT, .db = db, .log = log, .env = env, .args = extra};
     int rc = th_start(&d, &o);
     if (rc) {
         fprintf(stderr, "daemon exited before listening (status %d); log %s\n", rc, log);
@@ -108,23 +112,26 @@ static int restart_hard(void) {
 /* ---- HTTP ------------------------------------------------------------------------------ */
 
 typedef th_resp resp;
-static void resp_free(resp *r) { th_resp_free(r); }
+static void resp_free(resp *r) {
+    th_resp_free(r);
+}
 
 typedef struct {
     const char *method, *path;
     const char *body;
     size_t len;
-    const char *auth;   /* NULL: the configured token; "" none; else the header value */
-    const char *idem;   /* Idempotency-Key or NULL */
-    int chunked;        /* send the body with Transfer-Encoding: chunked */
-    const char *url;    /* base URL override */
+    const char *auth; /* NULL: the configured token; "" none; else the header value */
+    const char *idem; /* Idempotency-Key or NULL */
+    int chunked;      /* send the body with Transfer-Encoding: chunked */
+    const char *url;  /* base URL override */
 } req;
 
 static int http(const req *q, resp *out) {
     char bearer[300] = "";
     if (!q->auth && token[0]) snprintf(bearer, sizeof bearer, "Bearer %s", token);
-    th_req t = {q->method, q->url ? q->url : base_url, q->path, q->body, q->len,
-                q->auth ? q->auth : bearer, q->idem, q->chunked, 60};
+    th_req t = {q->method, q->url ? q->url : base_url, q->path, q->body,
+                q->len,    q->auth ? q->auth : bearer, q->idem, q->chunked,
+                60};
     return th_http(&t, out);
 }
 
@@ -167,8 +174,10 @@ static int submit(const char *body, char id[64]) {
     cJSON *j = json_of(&r);
     const char *s = jstr(j, "id");
     int ok = st == 202 && s;
-    if (ok) snprintf(id, 64, "%s", s);
-    else fprintf(stderr, "submit %s -> %ld %s\n", body, st, r.body ? r.body : "");
+    if (ok)
+        snprintf(id, 64, "%s", s);
+    else
+        fprintf(stderr, "submit %s -> %ld %s\n", body, st, r.body ? r.body : "");
     cJSON_Delete(j);
     resp_free(&r);
     return ok ? 0 : -1;
@@ -207,7 +216,8 @@ static int wait_final(const char *id, double timeout, char state[16]) {
     while (now_s() < until) {
         int rc = job_state(id, state, NULL);
         if (rc == 0 && is_final(state)) return 0;
-        if (rc != -2) answered = now_s();
+        if (rc != -2)
+            answered = now_s();
         else if (now_s() - answered > UNREACHABLE_S) {
             snprintf(state, 16, "unreachable");
             return -1;
@@ -224,8 +234,10 @@ static int wait_state(const char *id, const char *want, double timeout) {
         int rc = job_state(id, st, NULL);
         if (rc == 0 && !strcmp(st, want)) return 0;
         if (is_final(st)) return -1;
-        if (rc != -2) answered = now_s();
-        else if (now_s() - answered > UNREACHABLE_S) return -1;
+        if (rc != -2)
+            answered = now_s();
+        else if (now_s() - answered > UNREACHABLE_S)
+            return -1;
         sleep_s(0.02);
     }
     return -1;
@@ -235,8 +247,8 @@ static int wait_state(const char *id, const char *want, double timeout) {
 static void check_problem(const resp *r, long status, const char *path, const char *what) {
     CHECK_MSG(r->status == status, "%s: status %ld, want %ld (%s)", what, r->status, status,
               r->body ? r->body : "");
-    CHECK_MSG(strstr(r->ctype, "application/problem+json") != NULL, "%s: content type '%s'",
-              what, r->ctype);
+    CHECK_MSG(strstr(r->ctype, "application/problem+json") != NULL, "%s: content type '%s'", what,
+              r->ctype);
     cJSON *j = json_of(r);
     CHECK_MSG(j && (long)jnum(j, "status") == status, "%s: body status", what);
     CHECK_MSG(j && jstr(j, "title"), "%s: title", what);
@@ -268,11 +280,20 @@ static void test_service(void) {
     cJSON *j = json_of(&r);
     CHECK(j && jstr(j, "openapi") && !strncmp(jstr(j, "openapi"), "3.", 2));
     const cJSON *paths = cJSON_GetObjectItemCaseSensitive(j, "paths");
-    const char *want[] = {"/v1/jobs", "/v1/jobs/{id}", "/v1/jobs/{id}/cancel",
-                          "/v1/jobs/{id}/signals", "/v1/jobs/{id}/signals/{name}",
-                          "/v1/jobs/{id}/spectra/{name}", "/v1/jobs/{id}/plots/{name}",
-                          "/v1/model", "/v1/modal", "/v1/openapi.json", "/healthz",
-                          "/metrics", "/v1/nodes", "/"};
+    const char *want[] = {"/v1/jobs",
+                          "/v1/jobs/{id}",
+                          "/v1/jobs/{id}/cancel",
+                          "/v1/jobs/{id}/signals",
+                          "/v1/jobs/{id}/signals/{name}",
+                          "/v1/jobs/{id}/spectra/{name}",
+                          "/v1/jobs/{id}/plots/{name}",
+                          "/v1/model",
+                          "/v1/modal",
+                          "/v1/openapi.json",
+                          "/healthz",
+                          "/metrics",
+                          "/v1/nodes",
+                          "/"};
     for (size_t i = 0; i < sizeof want / sizeof want[0]; i++)
         CHECK_MSG(cJSON_GetObjectItemCaseSensitive(paths, want[i]), "openapi lacks %s", want[i]);
     cJSON_Delete(j);
@@ -410,8 +431,8 @@ static void check_results(const char *id, const char *scenario, long want_sample
     j = json_of(&r);
     CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(j, "values")), 11);
     CHECK_REL(jnum(j, "dt"), 1e-4, 1e-9);
-    CHECK_REL(cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(j, "t"), 0)->valuedouble,
-              0.15, 1e-9);
+    CHECK_REL(cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(j, "t"), 0)->valuedouble, 0.15,
+              1e-9);
     cJSON_Delete(j);
     resp_free(&r);
     snprintf(path, sizeof path, "/v1/jobs/%s/signals/y2_dot?format=csv&to=0.1001", id);
@@ -429,8 +450,8 @@ static void check_results(const char *id, const char *scenario, long want_sample
     CHECK(cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(j, "peaks")) > 0);
     cJSON_Delete(j);
     resp_free(&r);
-    snprintf(path, sizeof path,
-             "/v1/jobs/%s/spectra/ftx?window=flattop&fmin=300&fmax=500&scale=db", id);
+    snprintf(path, sizeof path, "/v1/jobs/%s/spectra/ftx?window=flattop&fmin=300&fmax=500&scale=db",
+             id);
     CHECK_EQ_INT(get(path, &r), 200);
     j = json_of(&r);
     const cJSON *f = cJSON_GetObjectItemCaseSensitive(j, "freq");
@@ -438,8 +459,7 @@ static void check_results(const char *id, const char *scenario, long want_sample
     CHECK(j && !strcmp(jstr(j, "scale"), "db") && !strcmp(jstr(j, "window"), "flattop"));
     cJSON_Delete(j);
     resp_free(&r);
-    snprintf(path, sizeof path, "/v1/jobs/%s/spectra/thetad?window=rect&format=csv&fmax=100",
-             id);
+    snprintf(path, sizeof path, "/v1/jobs/%s/spectra/thetad?window=rect&format=csv&fmax=100", id);
     CHECK_EQ_INT(get(path, &r), 200);
     CHECK(r.body && !strncmp(r.body, "f,thetad\n0,", 11));
     resp_free(&r);
@@ -526,8 +546,7 @@ static void test_default_job(void) {
     size_t cmp = flen;
     if (cmp && file && file[cmp - 1] == '\n') cmp--;
     CHECK_MSG(file && r.len == cmp && !memcmp(file, r.body, cmp),
-              "dte spectrum differs from drivetrain run (server %zu bytes, file %zu)", r.len,
-              cmp);
+              "dte spectrum differs from drivetrain run (server %zu bytes, file %zu)", r.len, cmp);
     free(file);
     resp_free(&r);
 }
@@ -563,20 +582,21 @@ static void count_colours(const unsigned char *px, int w, int h, long *blue, lon
 }
 
 /* GETs a plot; checks 200, image/png and the decoded size; blue/red pixel counts out. */
-static void get_plot(const char *path, int want_w, int want_h, long *blue, long *red,
-                     resp *keep) {
+static void get_plot(const char *path, int want_w, int want_h, long *blue, long *red, resp *keep) {
     resp r;
     CHECK_MSG(get(path, &r) == 200, "%s: %ld %.200s", path, r.status, r.body ? r.body : "");
     CHECK_MSG(!strcmp(r.ctype, "image/png"), "%s: content type %s", path, r.ctype);
     int w = 0, h = 0;
     unsigned char *px = r.status == 200 ? png_rgba(&r, &w, &h) : NULL;
-    CHECK_MSG(px && w == want_w && h == want_h, "%s: decoded %dx%d, want %dx%d", path, w, h,
-              want_w, want_h);
+    CHECK_MSG(px && w == want_w && h == want_h, "%s: decoded %dx%d, want %dx%d", path, w, h, want_w,
+              want_h);
     *blue = *red = 0;
     if (px) count_colours(px, w, h, blue, red);
     free(px);
-    if (keep) *keep = r;
-    else resp_free(&r);
+    if (keep)
+        *keep = r;
+    else
+        resp_free(&r);
 }
 
 static const char *PLOT_LOCAL = "{\"scenario\":\"local\",\"label\":\"plot local\","
@@ -595,8 +615,8 @@ static char *cli_plot(const char *body, const char *tag, const char *args, size_
     fputs(body, f);
     fclose(f);
     snprintf(cmd, sizeof cmd,
-             "rm -rf '%s' && '%s' run '%s' --out '%s' --quiet && '%s' plot '%s' %s --out '%s'",
-             dir, bin, jobfile, dir, bin, dir, args, out);
+             "rm -rf '%s' && '%s' run '%s' --out '%s' --quiet && '%s' plot '%s' %s --out '%s'", dir,
+             bin, jobfile, dir, bin, dir, args, out);
     int rc = system(cmd);
     CHECK_MSG(rc == 0, "%s failed (%d)", cmd, rc);
     return rc == 0 ? read_file(out, len) : NULL;
@@ -615,13 +635,12 @@ static void test_plots(void) {
     resp spec;
     get_plot(path, 1200, 600, &blue, &red, &spec);
     CHECK_MSG(red > 500 && blue < 50, "local spectrum: %ld red, %ld blue pixels", red, blue);
-    snprintf(path, sizeof path, "/v1/jobs/%s/plots/y2_dot.png?kind=time&width=800&height=400",
-             hea);
+    snprintf(path, sizeof path, "/v1/jobs/%s/plots/y2_dot.png?kind=time&width=800&height=400", hea);
     get_plot(path, 800, 400, &blue, &red, NULL);
     CHECK_MSG(blue > 500 && red < 50, "healthy time: %ld blue, %ld red pixels", blue, red);
     snprintf(path, sizeof path,
-             "/v1/jobs/%s/plots/dte.png?kind=spectrum&compare=%s&scale=db&fmin=200&fmax=600",
-             loc, hea);
+             "/v1/jobs/%s/plots/dte.png?kind=spectrum&compare=%s&scale=db&fmin=200&fmax=600", loc,
+             hea);
     get_plot(path, 1200, 600, &blue, &red, NULL);
     CHECK_MSG(blue > 500 && red > 500, "comparison: %ld blue, %ld red pixels", blue, red);
     snprintf(path, sizeof path,
@@ -644,15 +663,19 @@ static void test_plots(void) {
         long status;
         const char *path;
     } bad[] = {
-        {"dte.png?kind=bode", 400, "kind"},         {"dte.png?scale=log", 400, "scale"},
-        {"dte.png?width=50", 400, "width"},         {"dte.png?height=9000", 400, "height"},
-        {"dte.png?from=abc", 400, "from"},          {"dte.png?from=0.3&to=0.2", 400, "to"},
-        {"dte.png?kind=time&fmin=10", 400, "fmin"}, {"dte.png?kind=spectrum&from=0.1", 400, "from"},
+        {"dte.png?kind=bode", 400, "kind"},
+        {"dte.png?scale=log", 400, "scale"},
+        {"dte.png?width=50", 400, "width"},
+        {"dte.png?height=9000", 400, "height"},
+        {"dte.png?from=abc", 400, "from"},
+        {"dte.png?from=0.3&to=0.2", 400, "to"},
+        {"dte.png?kind=time&fmin=10", 400, "fmin"},
+        {"dte.png?kind=spectrum&from=0.1", 400, "from"},
         {"dte.png?kind=spectrum&fmax=-1", 400, "fmax"},
         {"dte.png?compare=0123456789abcdef0123456789abcdef", 404, "compare"},
         {"dte.png?from=5&to=6", 422, "from"},
-        {"dte", 404, "name"},                       /* not a .png */
-        {"nosuch.png", 404, "name"},                /* unknown signal */
+        {"dte", 404, "name"},        /* not a .png */
+        {"nosuch.png", 404, "name"}, /* unknown signal */
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         snprintf(path, sizeof path, "/v1/jobs/%s/plots/%s", loc, bad[i].file);
@@ -666,16 +689,15 @@ static void test_plots(void) {
         size_t len = 0;
         char *file = cli_plot(PLOT_LOCAL, "local", "dte --kind spectrum", &len);
         CHECK_MSG(file && len == spec.len && !memcmp(file, spec.body, len),
-                  "drivetrain plot dte spectrum differs from the server's (%zu vs %zu bytes)",
-                  len, spec.len);
+                  "drivetrain plot dte spectrum differs from the server's (%zu vs %zu bytes)", len,
+                  spec.len);
         free(file);
-        snprintf(path, sizeof path, "/v1/jobs/%s/plots/y2_dot.png?from=0.2&to=0.35&scale=db",
-                 loc);
+        snprintf(path, sizeof path, "/v1/jobs/%s/plots/y2_dot.png?from=0.2&to=0.35&scale=db", loc);
         CHECK_EQ_INT(get(path, &r), 200);
         file = cli_plot(PLOT_LOCAL, "local2", "y2_dot --from 0.2 --to 0.35 --scale db", &len);
         CHECK_MSG(file && len == r.len && !memcmp(file, r.body, len),
-                  "drivetrain plot y2_dot time differs from the server's (%zu vs %zu bytes)",
-                  len, r.len);
+                  "drivetrain plot y2_dot time differs from the server's (%zu vs %zu bytes)", len,
+                  r.len);
         free(file);
         resp_free(&r);
     } else {
@@ -724,14 +746,15 @@ static void test_paging_and_filter(void) {
     char ids[N][64];
     for (int i = 0; i < N; i++) {
         char body[256];
-        snprintf(body, sizeof body, "{\"scenario\":\"healthy\",%s,\"label\":\"%s-page-%d\"}",
-                 SHORT, run_tag, i);
+        snprintf(body, sizeof body, "{\"scenario\":\"healthy\",%s,\"label\":\"%s-page-%d\"}", SHORT,
+                 run_tag, i);
         CHECK(submit(body, ids[i]) == 0);
     }
     /* Walk every page of 2; our jobs appear newest first, each once. */
     char path[512] = "/v1/jobs?limit=2";
     int pos[N], seen = 0, pages = 0;
-    for (int i = 0; i < N; i++) pos[i] = -1;
+    for (int i = 0; i < N; i++)
+        pos[i] = -1;
     int idx = 0;
     for (;;) {
         resp r;
@@ -763,7 +786,8 @@ static void test_paging_and_filter(void) {
         resp_free(&r);
     }
     CHECK_EQ_INT(seen, N);
-    for (int i = 1; i < N; i++) CHECK_MSG(pos[i] < pos[i - 1], "newest first: %d %d", pos[i], pos[i - 1]);
+    for (int i = 1; i < N; i++)
+        CHECK_MSG(pos[i] < pos[i - 1], "newest first: %d %d", pos[i], pos[i - 1]);
     CHECK(pages >= 3);
 
     for (int i = 0; i < N; i++) {
@@ -777,7 +801,8 @@ static void test_paging_and_filter(void) {
     int mine = 0;
     cJSON_ArrayForEach(e, cJSON_GetObjectItemCaseSensitive(j, "jobs")) {
         CHECK(jstr(e, "state") && !strcmp(jstr(e, "state"), "succeeded"));
-        for (int i = 0; i < N; i++) mine += jstr(e, "id") && !strcmp(jstr(e, "id"), ids[i]);
+        for (int i = 0; i < N; i++)
+            mine += jstr(e, "id") && !strcmp(jstr(e, "id"), ids[i]);
     }
     CHECK_EQ_INT(mine, N);
     size_t full_len = r.len;
@@ -792,7 +817,8 @@ static void test_paging_and_filter(void) {
         CHECK(cJSON_GetObjectItemCaseSensitive(sum, "kinematics") &&
               !cJSON_GetObjectItemCaseSensitive(sum, "indicators") &&
               cJSON_GetObjectItemCaseSensitive(e, "input"));
-        for (int i = 0; i < N; i++) mine += jstr(e, "id") && !strcmp(jstr(e, "id"), ids[i]);
+        for (int i = 0; i < N; i++)
+            mine += jstr(e, "id") && !strcmp(jstr(e, "id"), ids[i]);
     }
     CHECK_EQ_INT(mine, N);
     CHECK_MSG(r.len * 3 < full_len, "brief list %zu bytes, full %zu", r.len, full_len);
@@ -952,8 +978,8 @@ static void test_bad_input(void) {
         {"{\"params\":{\"engine\":{\"Tp\":\"NaN\"}}}", 400, "params.engine.Tp", "NaN string"},
         {"{\"params\":{\"engine\":{\"Tp\":\"Infinity\"}}}", 400, "params.engine.Tp",
          "Infinity string"},
-        {"{\"params\":{\"defects\":{\"local\":{\"tooth\":30}}}}", 422,
-         "params.defects.local.tooth", "tooth >= Z12"},
+        {"{\"params\":{\"defects\":{\"local\":{\"tooth\":30}}}}", 422, "params.defects.local.tooth",
+         "tooth >= Z12"},
         {"{\"scenario\":\"broken\"}", 422, "scenario", "unknown scenario"},
         {"[1,2]", 400, NULL, "not an object"},
         {"{\"output\":{\"duration\":1000,\"discard\":0.5}}", 422, "output.duration",
@@ -980,8 +1006,10 @@ static void test_bad_input(void) {
     char deep[4096];
     size_t k = 0;
     k += (size_t)snprintf(deep, sizeof deep, "{\"label\":");
-    for (int i = 0; i < 500; i++) deep[k++] = '[';
-    for (int i = 0; i < 500; i++) deep[k++] = ']';
+    for (int i = 0; i < 500; i++)
+        deep[k++] = '[';
+    for (int i = 0; i < 500; i++)
+        deep[k++] = ']';
     deep[k++] = '}';
     deep[k] = 0;
     post("/v1/jobs", deep, NULL, &r);
@@ -1025,7 +1053,9 @@ static void test_bad_input(void) {
     get(path, &r);
     check_problem(&r, 404, "name", "bad spectrum name");
     resp_free(&r);
-    const struct { const char *q, *path; } bad_q[] = {
+    const struct {
+        const char *q, *path;
+    } bad_q[] = {
         {"spectra/dte?window=kaiser", "window"}, {"spectra/dte?scale=log", "scale"},
         {"spectra/dte?fmin=abc", "fmin"},        {"spectra/dte?fmin=10&fmax=5", "fmax"},
         {"spectra/dte?fmax=nan", "fmax"},        {"signals/dte?step=0", "step"},
@@ -1067,23 +1097,26 @@ static void *client_main(void *arg) {
     int n = 0;
     for (int i = 0; i < 5; i++) {
         char body[256];
-        snprintf(body, sizeof body,
-                 "{\"scenario\":\"%s\",%s,\"label\":\"%s-load-%d-%d\"}",
+        snprintf(body, sizeof body, "{\"scenario\":\"%s\",%s,\"label\":\"%s-load-%d-%d\"}",
                  (a->index + i) % 2 ? "local" : "both", SHORT, run_tag, a->index, i);
         resp r;
         req q = {"POST", "/v1/jobs", body, strlen(body), NULL, NULL, 0, NULL};
         http(&q, &r);
         cJSON *j = json_of(&r);
-        if (r.status == 202 && jstr(j, "id")) snprintf(ids[n++], 64, "%s", jstr(j, "id"));
-        else TCHECK(0, "concurrent submit -> %ld", r.status);
+        if (r.status == 202 && jstr(j, "id"))
+            snprintf(ids[n++], 64, "%s", jstr(j, "id"));
+        else
+            TCHECK(0, "concurrent submit -> %ld", r.status);
         cJSON_Delete(j);
         resp_free(&r);
     }
     int done = 0;
     for (int i = 0; i < n; i++) {
         char st[16];
-        if (wait_final(ids[i], 300, st) == 0 && !strcmp(st, "succeeded")) done++;
-        else TCHECK(0, "concurrent job %s ended %s", ids[i], st);
+        if (wait_final(ids[i], 300, st) == 0 && !strcmp(st, "succeeded"))
+            done++;
+        else
+            TCHECK(0, "concurrent job %s ended %s", ids[i], st);
     }
     a->ok = done == 5;
     return NULL;
@@ -1126,8 +1159,7 @@ static void test_concurrent(void) {
     }
     load_running = 0;
     pthread_join(hth, NULL);
-    printf("concurrent: 30 jobs in %.2f s, slowest /healthz %.1f ms\n", now_s() - t0,
-           worst * 1e3);
+    printf("concurrent: 30 jobs in %.2f s, slowest /healthz %.1f ms\n", now_s() - t0, worst * 1e3);
     CHECK_EQ_INT(ok, T);
     CHECK_MSG(worst < 2.0, "slowest healthz %.3f s", worst);
 }
@@ -1138,7 +1170,8 @@ static void test_metrics(void) {
     resp_free(&r);
     CHECK_EQ_INT(get("/metrics", &r), 200);
     CHECK(strstr(r.ctype, "text/plain") != NULL);
-    const char *want[] = {"drivetrain_jobs{state=\"succeeded\"}", "drivetrain_queue_depth ",
+    const char *want[] = {"drivetrain_jobs{state=\"succeeded\"}",
+                          "drivetrain_queue_depth ",
                           "drivetrain_job_run_seconds_bucket{state=\"succeeded\",le=\"+Inf\"}",
                           "drivetrain_http_requests_total{code=\"200\"}",
                           "drivetrain_http_requests_total{code=\"404\"}",
@@ -1162,14 +1195,16 @@ static void test_crash_recovery(void) {
     if (w > 64) w = 64;
     const char *running_body = "{\"scenario\":\"local\",\"output\":{\"duration\":10,"
                                "\"discard\":9.8},\"label\":\"crash-running\"}";
-    for (int i = 0; i < w; i++) CHECK(submit(running_body, ids[n++]) == 0);
+    for (int i = 0; i < w; i++)
+        CHECK(submit(running_body, ids[n++]) == 0);
     for (int i = 0; i < EXTRA; i++) {
         char body[200];
-        snprintf(body, sizeof body, "{\"scenario\":\"both\",%s,\"label\":\"%s-crash-q%d\"}",
-                 SHORT, run_tag, i);
+        snprintf(body, sizeof body, "{\"scenario\":\"both\",%s,\"label\":\"%s-crash-q%d\"}", SHORT,
+                 run_tag, i);
         CHECK(submit(body, ids[n++]) == 0);
     }
-    for (int i = 0; i < w; i++) CHECK(wait_state(ids[i], "running", 60) == 0);
+    for (int i = 0; i < w; i++)
+        CHECK(wait_state(ids[i], "running", 60) == 0);
     sleep_s(0.2);
     char st[16];
     CHECK(job_state(ids[w], st, NULL) == 0 && !strcmp(st, "queued"));
@@ -1188,7 +1223,8 @@ static void test_crash_recovery(void) {
     snprintf(p2, sizeof p2, "/v1/jobs/%s/spectra/dte", again);
     get(p1, &a);
     get(p2, &b);
-    CHECK_MSG(a.status == 200 && b.status == 200 && a.len == b.len && !memcmp(a.body, b.body, a.len),
+    CHECK_MSG(a.status == 200 && b.status == 200 && a.len == b.len &&
+                  !memcmp(a.body, b.body, a.len),
               "interrupted run differs from a clean one");
     resp_free(&a);
     resp_free(&b);
@@ -1205,8 +1241,8 @@ static void test_limits_daemon(void) {
     char db[600], log[600], url[256];
     snprintf(db, sizeof db, "%s/limits/l.db", tmpdir);
     snprintf(log, sizeof log, "%s/limits.log", tmpdir);
-    const char *extra[] = {"--workers", "1", "--queue-size", "1", "--job-timeout", "1.5",
-                           "--grace", "0", NULL};
+    const char *extra[] = {"--workers", "1", "--queue-size", "1", "--job-timeout", "1.5", "--grace",
+                           "0",         NULL};
     const char *env1[] = {"DRIVETRAIN_WORKERS=4", NULL};
     pid_t pid = start_daemon(db, log, env1, extra, url, sizeof url);
     CHECK(pid > 0);
@@ -1242,7 +1278,8 @@ static void test_limits_daemon(void) {
     char path[128];
     snprintf(path, sizeof path, "/v1/jobs/%s", a);
     get(path, &r);
-    CHECK_MSG(r.body && strstr(r.body, "wall-time limit"), "timeout error: %s", r.body ? r.body : "");
+    CHECK_MSG(r.body && strstr(r.body, "wall-time limit"), "timeout error: %s",
+              r.body ? r.body : "");
     resp_free(&r);
     CHECK(wait_final(b, 60, st) == 0 && !strcmp(st, "succeeded"));
 
@@ -1301,7 +1338,6 @@ static int log_has_sanitizer_report(const char *path) {
     free(t);
     return bad;
 }
-
 
 /* ---- studies: every point checked, one-level factors, idempotency, a 160 KB body ---------- */
 
@@ -1450,8 +1486,8 @@ static void study_idempotency(void) {
  * (value j of factor i is c_i (1 + j / 10^4)), every other member the base's. */
 static void study_big_body(void) {
     enum { NV = 10000 };
-    static const char *group[8] = {"engine", "engine", "engine", "clutch", "brake", "damping",
-                                   "gear", "shafts"};
+    static const char *group[8] = {"engine", "engine",  "engine", "clutch",
+                                   "brake",  "damping", "gear",   "shafts"};
     static const char *name[8] = {"speed_rpm", "Tp", "Tpm", "P", "N", "lambda", "ks", "K1"};
     const double c[8] = {600, 100, 50, 2e5, 500, 5, 2e8, 2e5};
     size_t cap = 1 << 20, len = 0;
@@ -1518,9 +1554,8 @@ static void study_big_body(void) {
                                           group[i]);
                     open_group = "},";
                 }
-                n += (size_t)snprintf(one + n, sizeof one - n, "%s\"%s\":%.17g",
-                                      first ? "" : ",", name[i],
-                                      cJSON_GetArrayItem(row, 4 + i)->valuedouble);
+                n += (size_t)snprintf(one + n, sizeof one - n, "%s\"%s\":%.17g", first ? "" : ",",
+                                      name[i], cJSON_GetArrayItem(row, 4 + i)->valuedouble);
             }
             snprintf(one + n, sizeof one - n, "}}}");
             char sid[64];
@@ -1531,8 +1566,10 @@ static void study_big_body(void) {
                 CHECK_EQ_INT(get(sp, &sr), 200);
                 cJSON *single = json_of(&sr);
                 const cJSON *sin = cJSON_GetObjectItemCaseSensitive(single, "input");
-                CHECK_MSG(sin && cJSON_Compare(in, sin, 1), "study job %s and the same job alone "
-                          "differ:\n%.600s", p, sr.body ? sr.body : "");
+                CHECK_MSG(sin && cJSON_Compare(in, sin, 1),
+                          "study job %s and the same job alone "
+                          "differ:\n%.600s",
+                          p, sr.body ? sr.body : "");
                 cJSON_Delete(single);
                 resp_free(&sr);
                 char fin[16];
@@ -1597,13 +1634,13 @@ int main(int argc, char **argv) {
         const char *name;
         void (*fn)(void);
     } tests[] = {
-        {"service", test_service},     {"auth", test_auth},
-        {"bad_input", test_bad_input}, {"scenarios", test_scenarios},
-        {"default_job", test_default_job}, {"plots", test_plots},
-        {"idempotency", test_idempotency}, {"studies", test_study_checks},
+        {"service", test_service},          {"auth", test_auth},
+        {"bad_input", test_bad_input},      {"scenarios", test_scenarios},
+        {"default_job", test_default_job},  {"plots", test_plots},
+        {"idempotency", test_idempotency},  {"studies", test_study_checks},
         {"paging", test_paging_and_filter}, {"cancel", test_cancel_and_delete},
-        {"concurrent", test_concurrent}, {"crash", test_crash_recovery},
-        {"limits", test_limits_daemon}, {"metrics", test_metrics},
+        {"concurrent", test_concurrent},    {"crash", test_crash_recovery},
+        {"limits", test_limits_daemon},     {"metrics", test_metrics},
     };
     for (size_t i = 0; i < sizeof tests / sizeof tests[0]; i++) {
         if (only && strcmp(only, tests[i].name)) continue;
@@ -1619,8 +1656,7 @@ int main(int argc, char **argv) {
         kill(daemon_pid, SIGTERM);
         int status = 0;
         waitpid(daemon_pid, &status, 0);
-        CHECK_MSG(WIFEXITED(status) && WEXITSTATUS(status) == 0, "daemon exit status %d",
-                  status);
+        CHECK_MSG(WIFEXITED(status) && WEXITSTATUS(status) == 0, "daemon exit status %d", status);
         char lim_log[600];
         snprintf(lim_log, sizeof lim_log, "%s/limits.log", tmpdir);
         CHECK_MSG(!log_has_sanitizer_report(log_path), "sanitizer report in %s", log_path);

@@ -4,16 +4,17 @@
  * nodes racing on one key: one job; the same for studies), claims exactly once under 8
  * threads on two nodes racing on the same jobs (claim by id and claim of the oldest
  * queued), a lapsed lease rescued and claimed by the other node, the late finisher losing
- * (a stale claim writes nothing, the winner's results stay), a cancel asked on one node seen by the owner's
- * heartbeat, a study of several insert batches, studies claimed round robin, reuse of stored results, their hand-over when the
- * source is deleted, SRV_MAX_ATTEMPTS lapsed claims -> failed with the reason, nodes and
- * their leave, one live node per id (a start under a live id refused and changing nothing,
- * a dead or departed node's id taken, starts racing for an id: one wins); on PostgreSQL also lost connections (unavailable, then reconnected by
- * itself, nothing lost). "Nodes" are srv_store handles with their own node ids on one database.
- * The SQLite half always runs (a file in a fresh folder); the PostgreSQL half when
- * DRIVETRAIN_TEST_PG is a libpq URL (scripts/pg-cluster.sh; the ctest fixture sets it), on
- * a database of its own that it drops at the end. Leases of 0.1-0.3 s are waited out with
- * sleeps of twice that; nothing asserts on time. */
+ * (a stale claim writes nothing, the winner's results stay), a cancel asked on one node seen by the
+ * owner's heartbeat, a study of several insert batches, studies claimed round robin, reuse of
+ * stored results, their hand-over when the source is deleted, SRV_MAX_ATTEMPTS lapsed claims ->
+ * failed with the reason, nodes and their leave, one live node per id (a start under a live id
+ * refused and changing nothing, a dead or departed node's id taken, starts racing for an id: one
+ * wins); on PostgreSQL also lost connections (unavailable, then reconnected by itself, nothing
+ * lost). "Nodes" are srv_store handles with their own node ids on one database. The SQLite half
+ * always runs (a file in a fresh folder); the PostgreSQL half when DRIVETRAIN_TEST_PG is a libpq
+ * URL (scripts/pg-cluster.sh; the ctest fixture sets it), on a database of its own that it drops at
+ * the end. Leases of 0.1-0.3 s are waited out with sleeps of twice that; nothing asserts on time.
+ */
 #include "db.h"
 #include "migrations.h"
 #include "store.h"
@@ -85,8 +86,10 @@ static char *state_of(srv_store *st, const char *id, char out[16]) {
 /* Results of a tiny job: 2 signals of 4 samples and their 3-bin spectra, all tagged. */
 enum { NS = 2, NN = 4, NB = 3 };
 static void results_of(float tag, float sig[NS * NN], float spec[NS * NB]) {
-    for (int i = 0; i < NS * NN; i++) sig[i] = tag + (float)i;
-    for (int i = 0; i < NS * NB; i++) spec[i] = -tag - (float)i;
+    for (int i = 0; i < NS * NN; i++)
+        sig[i] = tag + (float)i;
+    for (int i = 0; i < NS * NB; i++)
+        spec[i] = -tag - (float)i;
 }
 static const double IND[3] = {1.5, -2.25, 1e-300};
 static int succeed_ind(srv_store *st, const char *id, long long claim, float tag,
@@ -97,8 +100,8 @@ static int succeed_ind(srv_store *st, const char *id, long long claim, float tag
     snprintf(summary, sizeof summary, "{\"tag\":%g}", (double)tag);
     float tsa0[NS * 2] = {tag, tag, tag, tag};
     srv_tsa_blobs tsa[2] = {{3, 2, tsa0}, {0, 0, NULL}};
-    return srv_store_succeed_keep(st, id, claim, T, summary, 1.5, NN, 0.0, 1000.0, NS, sig,
-                                  NB, spec, tsa, keep, ind, nind);
+    return srv_store_succeed_keep(st, id, claim, T, summary, 1.5, NN, 0.0, 1000.0, NS, sig, NB,
+                                  spec, tsa, keep, ind, nind);
 }
 static int succeed(srv_store *st, const char *id, long long claim, float tag,
                    unsigned long long keep) {
@@ -119,7 +122,8 @@ static int has_results(srv_store *st, const char *id, float tag) {
     float *v = NULL;
     size_t n = 0;
     int ok = srv_store_blob(st, r.seq, 0, SRV_KIND_SIGNAL, &v, &n) == SRV_OK && n == NN;
-    for (size_t i = 0; ok && i < n; i++) ok = v[i] == tag + (float)i;
+    for (size_t i = 0; ok && i < n; i++)
+        ok = v[i] == tag + (float)i;
     free(v);
     char want[64];
     snprintf(want, sizeof want, "{\"tag\":%g}", (double)tag);
@@ -175,21 +179,25 @@ static void basics(srv_store *st) {
     if (n == 2) {
         CHECK(!strcmp(rows[0].id, "basic4") && !strcmp(rows[1].id, "basic3"));
         long long before = rows[1].seq;
-        for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);
+        for (int i = 0; i < n; i++)
+            srv_job_row_clear(&rows[i]);
         n = srv_store_list(st, NULL, before, 2, rows);
         CHECK(n == 2 && !strcmp(rows[0].id, "basic2") && !strcmp(rows[1].id, "basic1"));
         before = n == 2 ? rows[1].seq : 0;
-        for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);
+        for (int i = 0; i < n; i++)
+            srv_job_row_clear(&rows[i]);
         n = srv_store_list(st, NULL, before, 2, rows);
         CHECK(n == 1 && !strcmp(rows[0].id, "basic0"));
         before = n == 1 ? rows[0].seq : 0;
-        for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);
+        for (int i = 0; i < n; i++)
+            srv_job_row_clear(&rows[i]);
         CHECK_EQ_INT(srv_store_list(st, NULL, before, 2, rows), 0);
     }
     CHECK_EQ_INT(srv_store_list(st, "running", 0, 8, rows), 0);
     n = srv_store_list(st, "queued", 0, 8, rows);
     CHECK_EQ_INT(n, 5);
-    for (int i = 0; i < n; i++) srv_job_row_clear(&rows[i]);
+    for (int i = 0; i < n; i++)
+        srv_job_row_clear(&rows[i]);
     long long counts[SRV_NSTATES];
     CHECK(srv_store_counts(st, counts) == 0 && counts[0] == 5 && counts[1] == 0);
     /* claim, progress, end; a cancelled queued job; delete */
@@ -215,8 +223,7 @@ static void basics(srv_store *st) {
     CHECK(srv_store_cancel_queued(st, "basic1", T) == 0);
     CHECK(srv_store_delete(st, "basic4") == 1);
     CHECK(srv_store_delete(st, "basic4") == 0);
-    CHECK(srv_store_counts(st, counts) == 0 && counts[0] == 2 && counts[3] == 1 &&
-          counts[4] == 1);
+    CHECK(srv_store_counts(st, counts) == 0 && counts[0] == 2 && counts[3] == 1 && counts[4] == 1);
     CHECK(srv_store_db_bytes(st) > 0);
     CHECK(!srv_store_full(st) && !srv_store_unavailable(st));
 }
@@ -255,7 +262,8 @@ static int key_race(srv_store *a, srv_store *b, int study, const char *prefix, k
         snprintf(args[i].id, sizeof args[i].id, "%s%d", prefix, i);
         pthread_create(&th[i], NULL, key_thread, &args[i]);
     }
-    for (int i = 0; i < K; i++) pthread_join(th[i], NULL);
+    for (int i = 0; i < K; i++)
+        pthread_join(th[i], NULL);
     int ok = 0, exists = 0;
     const char *winner = NULL;
     for (int i = 0; i < K; i++)
@@ -315,7 +323,8 @@ static void study_idempotency(srv_store *a, srv_store *b) {
         if (srv_store_study_get(a, args[i].id, 0, &got) != SRV_OK) continue;
         srv_study_progress pr;
         CHECK(srv_store_study_progress(a, got.seq, &pr) == 0);
-        for (int k = 0; k < SRV_NSTATES; k++) jobs += pr.counts[k];
+        for (int k = 0; k < SRV_NSTATES; k++)
+            jobs += pr.counts[k];
         srv_study_row_clear(&got);
     }
     CHECK_MSG(jobs == 301, "[%s] job rows of the raced studies: %lld", engine, jobs);
@@ -368,9 +377,12 @@ static void *race_thread(void *p) {
         }
         if (rc == 0) break;
         int i = atoi(id + 4);
-        if (!strncmp(id, "race", 4) && i >= 0 && i < RACE_JOBS) a->claimed[i]++;
-        else if (a->nothers < 8) snprintf(a->others[a->nothers++], 40, "%s", id);
-        else a->bad_claim++;
+        if (!strncmp(id, "race", 4) && i >= 0 && i < RACE_JOBS)
+            a->claimed[i]++;
+        else if (a->nothers < 8)
+            snprintf(a->others[a->nothers++], 40, "%s", id);
+        else
+            a->bad_claim++;
         if (claim != 1) a->bad_claim++;
     }
     return NULL;
@@ -392,7 +404,8 @@ static void claims_race(srv_store *a, srv_store *b, int by_id) {
         args[t].by_id = by_id;
         pthread_create(&th[t], NULL, race_thread, &args[t]);
     }
-    for (int t = 0; t < RACE_THREADS; t++) pthread_join(th[t], NULL);
+    for (int t = 0; t < RACE_THREADS; t++)
+        pthread_join(th[t], NULL);
     int once = 0, errors = 0, bad = 0, per_node[2] = {0, 0}, others = 0;
     for (int i = 0; i < RACE_JOBS; i++) {
         int c = 0;
@@ -407,15 +420,14 @@ static void claims_race(srv_store *a, srv_store *b, int by_id) {
         bad += args[t].bad_claim;
         others += args[t].nothers;
         for (int k = 0; k < args[t].nothers; k++) /* ended by their claimer's node */
-            CHECK(srv_store_end(t % 2 ? b : a, args[t].others[k], 1, "cancelled", NULL, T,
-                                0) == 1);
+            CHECK(srv_store_end(t % 2 ? b : a, args[t].others[k], 1, "cancelled", NULL, T, 0) == 1);
     }
     /* the queued jobs of earlier sections were claimed once too (claim_queued) */
-    CHECK_MSG(by_id || others == before[0], "[%s] %d other jobs claimed of %lld queued",
-              engine, others, before[0]);
+    CHECK_MSG(by_id || others == before[0], "[%s] %d other jobs claimed of %lld queued", engine,
+              others, before[0]);
     CHECK_MSG(once == RACE_JOBS && errors == 0 && bad == 0,
-              "[%s] %s: %d of %d jobs claimed exactly once, %d store errors, %d bad claims",
-              engine, by_id ? "by id" : "oldest queued", once, RACE_JOBS, errors, bad);
+              "[%s] %s: %d of %d jobs claimed exactly once, %d store errors, %d bad claims", engine,
+              by_id ? "by id" : "oldest queued", once, RACE_JOBS, errors, bad);
     printf("[%s] claims %s: %d jobs, node A %d, node B %d, each exactly once\n", engine,
            by_id ? "by id" : "of the oldest queued", RACE_JOBS, per_node[0], per_node[1]);
     /* all running now, on the node that claimed them */
@@ -425,7 +437,8 @@ static void claims_race(srv_store *a, srv_store *b, int by_id) {
         char id[40];
         snprintf(id, sizeof id, by_id ? "byid%03d" : "race%03d", i);
         int t = 0;
-        while (t < RACE_THREADS && !args[t].claimed[i]) t++;
+        while (t < RACE_THREADS && !args[t].claimed[i])
+            t++;
         if (t == RACE_THREADS) continue;
         /* only the claimer's node can end it */
         srv_store *owner = t % 2 ? b : a, *other = t % 2 ? a : b;
@@ -532,7 +545,9 @@ static void leases(srv_store *a, srv_store *b) {
     srv_store_close(b2);
 }
 
-static srv_store *open_plain(void) { return open_node(where_of_test, NULL, 0); }
+static srv_store *open_plain(void) {
+    return open_node(where_of_test, NULL, 0);
+}
 
 /* The nodes row of id as srv_store_nodes shows it; 0 when it has none. */
 static int node_row(srv_store *st, const char *id, srv_node_row *out) {
@@ -622,19 +637,21 @@ static void node_ids(void) {
                                            "2026-12-15T10:00:13.000Z", "2026-12-15T10:00:14.000Z"};
     reg_race rr[NR];
     pthread_t th[NR];
-    for (int i = 0; i < NR; i++) rr[i] = (reg_race){open_plain(), starts[i], -9};
-    for (int i = 0; i < NR; i++) CHECK(pthread_create(&th[i], NULL, reg_thread, &rr[i]) == 0);
+    for (int i = 0; i < NR; i++)
+        rr[i] = (reg_race){open_plain(), starts[i], -9};
+    for (int i = 0; i < NR; i++)
+        CHECK(pthread_create(&th[i], NULL, reg_thread, &rr[i]) == 0);
     int won = 0, refused = 0;
     for (int i = 0; i < NR; i++) {
         pthread_join(th[i], NULL);
         won += rr[i].rc == 0;
         refused += rr[i].rc == SRV_NODE_LIVE;
     }
-    CHECK_MSG(won == 1 && refused == NR - 1, "[%s] %d of %d starts took the id, %d refused",
-              engine, won, NR, refused);
+    CHECK_MSG(won == 1 && refused == NR - 1, "[%s] %d of %d starts took the id, %d refused", engine,
+              won, NR, refused);
     for (int i = 0; i < NR; i++) {
-        if (rr[i].rc == 0) CHECK(node_row(rr[i].st, "dupR", &row) && !strcmp(row.started_at,
-                                                                            rr[i].started));
+        if (rr[i].rc == 0)
+            CHECK(node_row(rr[i].st, "dupR", &row) && !strcmp(row.started_at, rr[i].started));
         srv_store_close(rr[i].st);
     }
 }
@@ -730,11 +747,10 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
     long long claims[6];
     for (int k = 0; k < 6; k++) {
         long long sseq = 0, index = 0;
-        int rc = srv_store_claim_next(k % 2 ? b : a, after, T, ids[k], &sseq, &index,
-                                      &claims[k]);
+        int rc = srv_store_claim_next(k % 2 ? b : a, after, T, ids[k], &sseq, &index, &claims[k]);
         CHECK_MSG(rc == 1 && sseq == want[k].seq && index == want[k].index,
-                  "[%s] pick %d: rc %d study %lld index %lld, want %lld %lld", engine, k, rc,
-                  sseq, index, want[k].seq, want[k].index);
+                  "[%s] pick %d: rc %d study %lld index %lld, want %lld %lld", engine, k, rc, sseq,
+                  index, want[k].seq, want[k].index);
         after = sseq;
     }
     long long sseq, index, claim;
@@ -762,8 +778,7 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
     CHECK(srv_store_reuse(own1, ids[1], claims[1], "phys-1", SRV_KEEP_ALL, T, src) == 1 &&
           !strcmp(src, ids[0]));
     srv_job_row r0, r1;
-    CHECK(srv_store_get(a, ids[0], 0, &r0) == SRV_OK && srv_store_get(a, ids[1], 0, &r1) ==
-                                                           SRV_OK);
+    CHECK(srv_store_get(a, ids[0], 0, &r0) == SRV_OK && srv_store_get(a, ids[1], 0, &r1) == SRV_OK);
     CHECK(!strcmp(r1.state, "succeeded") && r1.reused_from == r0.seq);
     CHECK(has_results(a, ids[1], 5.0f));
     CHECK_EQ_INT(srv_store_result_bytes(a, r1.seq), srv_store_result_bytes(a, r0.seq));
@@ -902,8 +917,8 @@ static void *race_reuse(void *p) {
     pthread_barrier_wait(r->go);
     for (int i = 0; i < RACE_REUSERS; i++) {
         char src[40];
-        r->rc[i] = srv_store_reuse(r->st, r->ids[i], r->claims[i], r->physics, SRV_KEEP_ALL, T,
-                                   src);
+        r->rc[i] =
+            srv_store_reuse(r->st, r->ids[i], r->claims[i], r->physics, SRV_KEEP_ALL, T, src);
     }
     return NULL;
 }
@@ -937,15 +952,16 @@ static void sets_delete_races(srv_store *a, srv_store *b) {
         for (int i = 0; i < RACE_REUSERS; i++) {
             char st[16];
             state_of(a, r.ids[i], st);
-            if (rb.rc[i] == 1 && !strcmp(st, "succeeded") && has_results(a, r.ids[i],
-                                                                          (float)(100 + t)))
+            if (rb.rc[i] == 1 && !strcmp(st, "succeeded") &&
+                has_results(a, r.ids[i], (float)(100 + t)))
                 reused++;
             else if ((rb.rc[i] == 0 || rb.rc[i] == 2) && !strcmp(st, "running"))
                 ran++; /* found no set: runs (0), or waits for the first of them that runs (2) */
             else
                 bad++;
         }
-        for (int i = 0; i < RACE_REUSERS; i++) CHECK_EQ_INT(srv_store_delete(a, r.ids[i]), 1);
+        for (int i = 0; i < RACE_REUSERS; i++)
+            CHECK_EQ_INT(srv_store_delete(a, r.ids[i]), 1);
     }
     pthread_barrier_destroy(&go);
     CHECK_MSG(bad == 0, "[%s] %d reuses neither readable nor running", engine, bad);
@@ -1054,8 +1070,7 @@ static void sets_big_delete(srv_store *a) {
     CHECK_EQ_INT(srv_store_study_delete(a, seq), 1);
     CHECK_EQ_INT(count_rows(sql), 0);
     /* the set "huge-keep" refers to stays, nothing else */
-    CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets WHERE physics LIKE 'huge-%'"),
-                 1);
+    CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets WHERE physics LIKE 'huge-%'"), 1);
     CHECK_EQ_INT(count_rows("SELECT count(*) FROM results r JOIN result_sets s ON s.seq = "
                             "r.set_seq WHERE s.physics = 'huge-0'"),
                  1);
@@ -1218,8 +1233,10 @@ static void pg_outage(const char *own, srv_db *admin, const char *dbname) {
     /* every connection of the pool works again (each reconnects on its next use) */
     int ok = 0;
     for (int i = 0; i < 100 && ok < 8; i++) {
-        if (srv_store_counts(st, after) == 0) ok++;
-        else sleep_s(0.2);
+        if (srv_store_counts(st, after) == 0)
+            ok++;
+        else
+            sleep_s(0.2);
     }
     CHECK(ok == 8 && !srv_store_unavailable(st));
     CHECK(!memcmp(before, after, sizeof before));

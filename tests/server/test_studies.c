@@ -12,15 +12,15 @@
  * past --max-heavy answered 503 while two slow readers hold theirs, /healthz and a job
  * answering meanwhile.
  * Run one step: test_studies NAME. */
-#include "test.h"
 #include "harness.h"
+#include "test.h"
+#include <arpa/inet.h>
 #include <cjson/cJSON.h>
 #include <curl/curl.h>
-#include <sqlite3.h>
-#include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
+#include <sqlite3.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
@@ -36,14 +36,18 @@
 static char base_url[256], tmpdir[256], db_path[512], log_path[512];
 static pid_t daemon_pid = -1;
 
-static double now_s(void) { return th_now_s(); }
-static void sleep_s(double s) { th_sleep_s(s); }
+static double now_s(void) {
+    return th_now_s();
+}
+static void sleep_s(double s) {
+    th_sleep_s(s);
+}
 
 /* Starts `drivetrain serve` on db (extra: its --max-study-jobs), log appended; base_url from
  * its port file (harness.h). */
 static pid_t start_daemon(const char *extra) {
     const char *args[] = {"--workers", "2", "--grace", "1", extra ? "--max-study-jobs" : NULL,
-                          extra, NULL};
+                          extra,       NULL};
     th_daemon d;
     th_opts o = {.bin = DT_BIN, .db = db_path, .log = log_path, .args = args};
     if (th_start(&d, &o)) return -1;
@@ -95,8 +99,10 @@ static int post_study(const char *body, char id[64], long *st) {
     if (st) *st = s;
     cJSON *j = r.body ? cJSON_Parse(r.body) : NULL;
     int ok = s == 202 && *jstr(j, "id");
-    if (ok) snprintf(id, 64, "%s", jstr(j, "id"));
-    else if (!st) fprintf(stderr, "post study -> %ld %s\n", s, r.body ? r.body : "");
+    if (ok)
+        snprintf(id, 64, "%s", jstr(j, "id"));
+    else if (!st)
+        fprintf(stderr, "post study -> %ld %s\n", s, r.body ? r.body : "");
     if (ok) CHECK_MSG(strstr(r.location, id) != NULL, "Location %s", r.location);
     cJSON_Delete(j);
     free(r.body);
@@ -145,8 +151,8 @@ static const cJSON *rank_entry(const cJSON *rk, const char *sig, const char *sha
     const cJSON *e;
     cJSON_ArrayForEach(e, cJSON_GetObjectItemCaseSensitive(rk, "ranking")) {
         const cJSON *sh = cJSON_GetObjectItemCaseSensitive(e, "shaft");
-        int shaft_ok = shaft ? cJSON_IsString(sh) && !strcmp(sh->valuestring, shaft)
-                             : cJSON_IsNull(sh);
+        int shaft_ok =
+            shaft ? cJSON_IsString(sh) && !strcmp(sh->valuestring, shaft) : cJSON_IsNull(sh);
         if (!strcmp(jstr(e, "signal"), sig) && shaft_ok && !strcmp(jstr(e, "indicator"), ind))
             return e;
     }
@@ -155,7 +161,9 @@ static const cJSON *rank_entry(const cJSON *rk, const char *sig, const char *sha
 
 #define SHORT "\"output\": {\"duration\": 0.3, \"discard\": 0.1, \"sample_rate\": 10000}"
 #define TINY "\"output\": {\"duration\": 0.04, \"discard\": 0.01, \"sample_rate\": 4000}"
-#define TINY_NOISE "\"output\": {\"duration\": 0.04, \"discard\": 0.01, \"sample_rate\": 4000, \"noise\": {\"snr_db\": 30}}"
+#define TINY_NOISE                                                                                 \
+    "\"output\": {\"duration\": 0.04, \"discard\": 0.01, \"sample_rate\": 4000, \"noise\": "       \
+    "{\"snr_db\": 30}}"
 
 /* ---- steps ---- */
 
@@ -193,7 +201,8 @@ static void test_expansion(void) {
     CHECK_EQ_INT(cJSON_GetArraySize(data), 26);
     const cJSON *row = cJSON_GetArrayItem(data, 5);
     char job[64] = "";
-    if (cJSON_IsArray(row)) snprintf(job, sizeof job, "%s", cJSON_GetArrayItem(row, 0)->valuestring);
+    if (cJSON_IsArray(row))
+        snprintf(job, sizeof job, "%s", cJSON_GetArrayItem(row, 0)->valuestring);
     cJSON_Delete(t);
     snprintf(p, sizeof p, "/v1/jobs/%s", job);
     cJSON *j = get_json(p, NULL);
@@ -204,8 +213,8 @@ static void test_expansion(void) {
     const cJSON *in = cJSON_GetObjectItemCaseSensitive(j, "input");
     const cJSON *par = cJSON_GetObjectItemCaseSensitive(in, "params");
     CHECK_REL(jnum(cJSON_GetObjectItemCaseSensitive(par, "engine"), "speed_rpm"), 800, 1e-12);
-    const cJSON *noise = cJSON_GetObjectItemCaseSensitive(
-        cJSON_GetObjectItemCaseSensitive(in, "output"), "noise");
+    const cJSON *noise =
+        cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(in, "output"), "noise");
     CHECK_EQ_INT(jnum(noise, "seed"), 2);
     cJSON_Delete(j);
     /* A study's job, or its baseline's, is deleted with its study only: 409 naming it. */
@@ -267,8 +276,8 @@ static void test_depth(void) {
         const cJSON *e = rank_entry(rk, "dte", "pinion", inds[i]);
         CHECK_MSG(e != NULL, "no ranking entry dte.pinion.%s", inds[i]);
         if (!e) continue;
-        double rho = jnum(cJSON_GetObjectItemCaseSensitive(e, "spearman"),
-                          "params.defects.local.depth");
+        double rho =
+            jnum(cJSON_GetObjectItemCaseSensitive(e, "spearman"), "params.defects.local.depth");
         CHECK_MSG(rho >= 0.9, "dte.pinion.%s: spearman %g", inds[i], rho);
         double from = jnum(e, "detects_from");
         if (from < best_from) best_from = from;
@@ -279,11 +288,15 @@ static void test_depth(void) {
     cJSON_Delete(rk);
 
     /* A study job is an ordinary job: its input alone gives the same indicators. */
-    snprintf(p, sizeof p, "/v1/studies/%s/table?format=json&signals=dte&indicators=pinion.fm4,pinion.na4,pinion.ser", id);
+    snprintf(
+        p, sizeof p,
+        "/v1/studies/%s/table?format=json&signals=dte&indicators=pinion.fm4,pinion.na4,pinion.ser",
+        id);
     cJSON *t = get_json(p, NULL);
     const cJSON *row = cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(t, "data"), 4);
     char job[64] = "";
-    if (cJSON_IsArray(row)) snprintf(job, sizeof job, "%s", cJSON_GetArrayItem(row, 0)->valuestring);
+    if (cJSON_IsArray(row))
+        snprintf(job, sizeof job, "%s", cJSON_GetArrayItem(row, 0)->valuestring);
     snprintf(p, sizeof p, "/v1/jobs/%s", job);
     cJSON *j = get_json(p, NULL);
     char *input = cJSON_PrintUnformatted(cJSON_GetObjectItemCaseSensitive(j, "input"));
@@ -308,21 +321,31 @@ static void test_depth(void) {
     CHECK_REL(simulations(), before + 1, 0);
     const char *names[] = {"fm4", "na4", "ser"};
     for (int i = 0; i < 3; i++) {
-        const cJSON *a = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(
-            cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(
-                cJSON_GetObjectItemCaseSensitive(j, "summary"), "indicators"), "dte"), "pinion"),
+        const cJSON *a = cJSON_GetObjectItemCaseSensitive(
+            cJSON_GetObjectItemCaseSensitive(
+                cJSON_GetObjectItemCaseSensitive(
+                    cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(j, "summary"),
+                                                     "indicators"),
+                    "dte"),
+                "pinion"),
             names[i]);
-        const cJSON *b = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(
-            cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(
-                cJSON_GetObjectItemCaseSensitive(sj, "summary"), "indicators"), "dte"), "pinion"),
+        const cJSON *b = cJSON_GetObjectItemCaseSensitive(
+            cJSON_GetObjectItemCaseSensitive(
+                cJSON_GetObjectItemCaseSensitive(
+                    cJSON_GetObjectItemCaseSensitive(
+                        cJSON_GetObjectItemCaseSensitive(sj, "summary"), "indicators"),
+                    "dte"),
+                "pinion"),
             names[i]);
         CHECK_MSG(cJSON_IsNumber(a) && cJSON_IsNumber(b) && a->valuedouble == b->valuedouble,
-                  "dte.pinion.%s: study %g alone %g", names[i], cJSON_IsNumber(a) ? a->valuedouble : NAN,
+                  "dte.pinion.%s: study %g alone %g", names[i],
+                  cJSON_IsNumber(a) ? a->valuedouble : NAN,
                   cJSON_IsNumber(b) ? b->valuedouble : NAN);
         /* and the table holds the same number (written with 15 significant digits) */
         const cJSON *cell = cJSON_GetArrayItem(row, 5 + i);
         CHECK(cJSON_IsNumber(cell) && cJSON_IsNumber(a));
-        if (cJSON_IsNumber(cell) && cJSON_IsNumber(a)) CHECK_REL(cell->valuedouble, a->valuedouble, 1e-14);
+        if (cJSON_IsNumber(cell) && cJSON_IsNumber(a))
+            CHECK_REL(cell->valuedouble, a->valuedouble, 1e-14);
     }
     cJSON_Delete(sj);
     cJSON_Delete(j);
@@ -372,7 +395,8 @@ static void test_depth(void) {
         CHECK(cli && svc);
         cJSON_DeleteItemFromObject(cli, "study");
         cJSON_DeleteItemFromObject(svc, "study");
-        CHECK_MSG(cJSON_Compare(cli, svc, 1), "drivetrain study's ranking differs from the service's");
+        CHECK_MSG(cJSON_Compare(cli, svc, 1),
+                  "drivetrain study's ranking differs from the service's");
         cJSON_Delete(cli);
         cJSON_Delete(svc);
         snprintf(f, sizeof f, "%s/plots", outdir);
@@ -405,10 +429,13 @@ static void test_depth(void) {
     snprintf(p, sizeof p, "/v1/studies/%s/table?signals=dte&indicators=pinion.fm4", id);
     resp c;
     CHECK_EQ_INT(http("GET", p, NULL, &c), 200);
-    CHECK(c.body && !strncmp(c.body, "job,state,baseline,replicate,params.defects.local.depth,"
-                                     "dte.pinion.fm4\r\n", 72));
+    CHECK(c.body && !strncmp(c.body,
+                             "job,state,baseline,replicate,params.defects.local.depth,"
+                             "dte.pinion.fm4\r\n",
+                             72));
     int lines = 0;
-    for (const char *q = c.body; q && (q = strchr(q, '\n')); q++) lines++;
+    for (const char *q = c.body; q && (q = strchr(q, '\n')); q++)
+        lines++;
     CHECK_EQ_INT(lines, 8);
     free(c.body);
 }
@@ -440,8 +467,9 @@ static void test_speed(void) {
         CHECK_EQ_INT(st, 200);
         double fm = 30 * rpm / 60, got = NAN; /* Z12 = 30 (MODEL.md 5) */
         const cJSON *pk;
-        cJSON_ArrayForEach(pk, cJSON_GetObjectItemCaseSensitive(sp, "peaks"))
-            if (!strcmp(jstr(pk, "label"), "fm")) got = jnum(pk, "freq");
+        cJSON_ArrayForEach(
+            pk, cJSON_GetObjectItemCaseSensitive(sp, "peaks")) if (!strcmp(jstr(pk, "label"), "fm"))
+            got = jnum(pk, "freq");
         double df = jnum(sp, "df");
         CHECK_MSG(fabs(got - fm) <= df, "rpm %g: fm line at %g, want %g (df %g)", rpm, got, fm, df);
         cJSON_Delete(sp);
@@ -513,13 +541,15 @@ static void test_bad_input(void) {
         {"{\"factors\": [{\"path\": \"params.defects.local.depth\", \"values\": [0.1, -3]}]}", 422,
          "factors[0].values[1]"},
         {"{\"factors\": [{\"path\": \"params.defects.local.depth\", \"from\": 0, \"to\": 0.5}],"
-         " \"design\": {\"kind\": \"random\", \"samples\": 0}}", 422, "design.samples"},
+         " \"design\": {\"kind\": \"random\", \"samples\": 0}}",
+         422, "design.samples"},
         {"{\"factors\": 3}", 400, "factors"},
         {"{\"bogus\": 1}", 400, "bogus"},
         /* 20 x 20 = 400 jobs over this daemon's limit of 300: refused whole */
         {"{\"factors\": [{\"path\": \"params.defects.local.depth\", \"from\": 0, \"to\": 0.5,"
          " \"count\": 20}, {\"path\": \"params.engine.speed_rpm\", \"from\": 600, \"to\": 900,"
-         " \"count\": 20}]}", 422, NULL},
+         " \"count\": 20}]}",
+         422, NULL},
     };
     cJSON *before = get_json("/v1/studies?limit=100", NULL);
     int n0 = cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(before, "studies"));
@@ -542,8 +572,13 @@ static void test_bad_input(void) {
     /* Bad query parameters name the parameter. */
     char id[64];
     if (post_study("{\"base\": {" TINY "}, \"factors\": [{\"path\": \"params.engine.speed_rpm\","
-                   " \"values\": [700]}]}", id, NULL) == 0) {
-        struct { const char *q; long status; const char *path; } qs[] = {
+                   " \"values\": [700]}]}",
+                   id, NULL) == 0) {
+        struct {
+            const char *q;
+            long status;
+            const char *path;
+        } qs[] = {
             {"table?format=xml", 400, "format"},
             {"table?signals=nope", 400, "signals"},
             {"table?indicators=fm5", 400, "indicators"},
@@ -586,7 +621,9 @@ static int run_single(const char *body, char id[64]) {
     for (double until = now_s() + 300; now_s() < until; sleep_s(0.1)) {
         cJSON *x = get_json(p, NULL);
         const char *st = jstr(x, "state");
-        int done = !strcmp(st, "succeeded") ? 0 : !strcmp(st, "failed") || !strcmp(st, "cancelled") ? -1 : 1;
+        int done = !strcmp(st, "succeeded")                            ? 0
+                   : !strcmp(st, "failed") || !strcmp(st, "cancelled") ? -1
+                                                                       : 1;
         cJSON_Delete(x);
         if (done <= 0) return done;
     }
@@ -664,7 +701,8 @@ static void test_reuse(void) {
     char id[64];
     if (post_study("{\"base\": {\"scenario\": \"local\", " SHORT "}, \"factors\": [{\"path\":"
                    " \"scenario\", \"values\": [\"local\"]}], \"baseline\": {\"scenario\": "
-                   "\"local\", " SHORT "}}", id, NULL) == 0) {
+                   "\"local\", " SHORT "}}",
+                   id, NULL) == 0) {
         cJSON *s = wait_study(id, 120);
         CHECK_EQ_INT(jobs_count(s, "succeeded"), 2);
         cJSON_Delete(s);
@@ -756,7 +794,8 @@ static int slow_reader(const char *path) {
 /* Lines of text ending in CRLF. */
 static size_t crlf_lines(const char *t, size_t len) {
     size_t k = 0;
-    for (size_t i = 0; i + 1 < len; i++) k += t[i] == '\r' && t[i + 1] == '\n';
+    for (size_t i = 0; i + 1 < len; i++)
+        k += t[i] == '\r' && t[i + 1] == '\n';
     return k;
 }
 
@@ -813,7 +852,7 @@ static void test_heavy(void) {
     const cJSON *e;
     cJSON_ArrayForEach(e, idx) bad_index += !cJSON_IsNumber(e) || e->valuedouble != k++;
     CHECK_EQ_INT(bad_index, 0);
-    char (*ids)[40] = calloc((size_t)total, sizeof *ids);
+    char(*ids)[40] = calloc((size_t)total, sizeof *ids);
     k = 0;
     cJSON_ArrayForEach(e, data) {
         const cJSON *c0 = cJSON_GetArrayItem(e, 0), *c1 = cJSON_GetArrayItem(e, 1);
@@ -825,7 +864,8 @@ static void test_heavy(void) {
     int dup = 0;
     if (ids) {
         qsort(ids, (size_t)k, sizeof *ids, (int (*)(const void *, const void *))strcmp);
-        for (int i = 1; i < k; i++) dup += !strcmp(ids[i - 1], ids[i]);
+        for (int i = 1; i < k; i++)
+            dup += !strcmp(ids[i - 1], ids[i]);
     }
     CHECK_EQ_INT(k, total);
     CHECK_EQ_INT(dup, 0);
@@ -886,10 +926,12 @@ int main(int argc, char **argv) {
         fprintf(stderr, "daemon did not start; log %s\n", log_path);
         return 1;
     }
-    struct { const char *name; void (*fn)(void); } steps[] = {
-        {"expansion", test_expansion}, {"bad_input", test_bad_input},
-        {"depth", test_depth},         {"speed", test_speed},
-        {"fair", test_fair_and_cancel}, {"reuse", test_reuse},
+    struct {
+        const char *name;
+        void (*fn)(void);
+    } steps[] = {
+        {"expansion", test_expansion}, {"bad_input", test_bad_input},  {"depth", test_depth},
+        {"speed", test_speed},         {"fair", test_fair_and_cancel}, {"reuse", test_reuse},
         {"crash", test_crash},         {"heavy", test_heavy},
     };
     for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
