@@ -7,7 +7,7 @@ PKGS="build-essential cmake pkg-config git curl ca-certificates
       libmicrohttpd-dev libcjson-dev libsqlite3-dev sqlite3
       libfftw3-dev liblapacke-dev liblapack-dev libblas-dev
       libosmesa6-dev libpng-dev libfreetype-dev fonts-dejavu-core zlib1g-dev
-      libcurl4-openssl-dev clang libclang-rt-14-dev bc
+      libcurl4-openssl-dev clang clang-format libclang-rt-14-dev bc
       libpq-dev postgresql-15"
 if [ "${WITH_BROWSER:-0}" = 1 ]; then PKGS="$PKGS chromium chromium-driver python3"; fi
 # BUILD_ONLY=1 (docker/Dockerfile's build stage): only what building needs, without the test
@@ -17,7 +17,7 @@ if [ "${WITH_BROWSER:-0}" = 1 ]; then PKGS="$PKGS chromium chromium-driver pytho
 if [ "${BUILD_ONLY:-0}" = 1 ]; then
   PKGS=$(for p in $PKGS; do
     case $p in
-      clang|libclang-rt-*|bc|sqlite3|git|chromium*|python3|postgresql-*) ;;
+      clang|clang-format|libclang-rt-*|bc|sqlite3|git|chromium*|python3|postgresql-*) ;;
       *) echo "$p" ;;
     esac
   done)

@@ -1,5 +1,6 @@
 #!/bin/sh
-# The test command: installs what is missing, builds with warnings as errors and runs every
+# The test command: installs what is missing, checks the C sources' format (.clang-format),
+# builds with warnings as errors and runs every
 # test (ctest), then builds again with AddressSanitizer + UndefinedBehaviorSanitizer for the
 # core, api and render tests, and with ThreadSanitizer for the server tests; then fuzzes the
 # job-request parser for 60 s (tests/fuzz/run.sh) and runs the container test (docker/test.sh:
@@ -11,6 +12,9 @@ cd "$(dirname "$0")/.."
 WITH_BROWSER=1 ./scripts/install-deps.sh
 JOBS=$(nproc)
 export CTEST_OUTPUT_ON_FAILURE=1
+
+echo "== format: the C sources as .clang-format says"
+./scripts/check-format.sh
 
 echo "== build (RelWithDebInfo, -Werror) and all tests"
 cmake -S . -B build/test -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDT_WERROR=ON >/dev/null
