@@ -3,9 +3,13 @@
 #   dtcore   (core/)   model, solvers, spectra, modal  -> libm, FFTW3, LAPACKE (dlopen)
 #   dtapi    (api/)    JSON <-> core structs (cJSON)   -> dtcore
 #   dtrender (render/) arrays -> PNG (OSMesa (dlopen), FreeType, libpng)
-#   drivetrain (server/) CLI + HTTP daemon, SQLite, queue -> all of the above
-#                        (server/CMakeLists.txt lists its rooms: util, store, results,
-#                        queue, http, cli)
+#   dtproducts (products/) what a finished job yields, the run-folder format -> dtapi
+#   dtutil   (util/)   clocks, ids, SHA-256, buffers, counters, the dlopen loader
+#   dtplots  (plots/)  the table of plot kinds and their builders -> dtproducts, dtrender
+#   dtserve  (server/) the daemon: store (SQLite, PostgreSQL), queue, HTTP -> all above
+#                      (server/CMakeLists.txt lists its rooms)
+#   drivetrain (cli/)  the commands on files (dtcli: products, plots, api, render, util
+#                      only) and `serve` (dtserve)
 cmake_minimum_required(VERSION 3.18)
 project(drivetrain VERSION 0.1.0 LANGUAGES C)
 
@@ -85,7 +89,10 @@ add_subdirectory(core)
 add_subdirectory(api)
 add_subdirectory(render)
 add_subdirectory(products)
+add_subdirectory(util)
+add_subdirectory(plots)
 add_subdirectory(server)
+add_subdirectory(cli)
 add_subdirectory(tests)
 add_subdirectory(bench)
 get_property(DT_DLOPEN_SONAMES GLOBAL PROPERTY DT_DLOPEN_SONAMES)

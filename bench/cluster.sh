@@ -19,10 +19,10 @@
 #     records and for study jobs (summary and indicators only, what a 100 000-job study
 #     stores).
 # Usage: bench/cluster.sh [BIN] [JOBS] [TINY] [LAT] [STUDY] [FULL]
-#        (defaults: build/release/server/drivetrain 60 600 20 200 20); BENCH_PARTS="1 2 3"
+#        (defaults: build/release/drivetrain 60 600 20 200 20); BENCH_PARTS="1 2 3"
 set -eu
 cd "$(dirname "$0")/.."
-BIN=${1:-build/release/server/drivetrain}
+BIN=${1:-build/release/drivetrain}
 JOBS=${2:-60}
 TINY=${3:-600}
 LAT=${4:-20}

@@ -4,10 +4,10 @@
 # (drivetrain_simulations_total), the wall time until the study is final, and the database
 # file's growth per job (page_count x page_size after a checkpoint, minus before the POST).
 # A second binary runs the same in the same run, for a before/after.
-#   bench/identical.sh [BIN] [N] [OLD_BIN]   (defaults: build/release/server/drivetrain 40000)
+#   bench/identical.sh [BIN] [N] [OLD_BIN]   (defaults: build/release/drivetrain 40000)
 set -eu
 cd "$(dirname "$0")/.."
-BIN=${1:-build/release/server/drivetrain}
+BIN=${1:-build/release/drivetrain}
 N=${2:-40000}
 OLD=${3:-}
 work=$(mktemp -d /tmp/dt-bench-identical-XXXXXX)

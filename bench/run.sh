@@ -17,13 +17,13 @@ if [ -x build/release/bench/solver_bench ]; then
   build/release/bench/solver_bench "$@" --no-ref-check --cvode-tol 1e-7 --cvode-tol 1e-8 \
     --cvode-tol 1e-9
 fi
-if [ -x build/release/server/drivetrain ]; then
+if [ -x build/release/drivetrain ]; then
   echo "== drivetrain run --scenario local (all files written), 7 runs"
   out=$(mktemp -d)
   for i in 1 2 3 4 5 6 7; do
     rm -rf "$out/run"
     s=$(date +%s.%N)
-    build/release/server/drivetrain run --scenario local --out "$out/run" >/dev/null 2>&1
+    build/release/drivetrain run --scenario local --out "$out/run" >/dev/null 2>&1
     e=$(date +%s.%N)
     echo "$e - $s" | bc -l
   done | sort -n | awk '{a[NR]=$1} END {printf "best %.3f s, median %.3f s\n", a[1], a[4]}'

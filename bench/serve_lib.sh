@@ -7,5 +7,5 @@ cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build/release -j "$(nproc)" --target drivetrain >/dev/null
 . bench/serve_start.sh
 bench_serve() {
-  serve_start build/release/server/drivetrain "$work/db/bench.db" "$work/serve.log" "$@"
+  serve_start build/release/drivetrain "$work/db/bench.db" "$work/serve.log" "$@"
 }

@@ -8,14 +8,14 @@
 #   (defaults: build/release/bench/store_bench, none, 1000 10000 100000)
 # OLD_TIMEOUT (default 300 s) bounds each old run (a quadratic delete may not end).
 # The summary stored is a real one: `drivetrain run` of a 0.5 s local-scenario job
-# (DRIVETRAIN, default beside STORE_BENCH: ../server/drivetrain).
+# (DRIVETRAIN, default beside STORE_BENCH: ../drivetrain).
 set -eu
 cd "$(dirname "$0")/.."
 NEW=${1:-build/release/bench/store_bench}
 OLD=${2:-}
 [ $# -ge 2 ] && shift 2 || shift $#
 NS=${*:-1000 10000 100000}
-DT=${DRIVETRAIN:-$(dirname "$NEW")/../server/drivetrain}
+DT=${DRIVETRAIN:-$(dirname "$NEW")/../drivetrain}
 work=$(mktemp -d /tmp/dt-bench-store-XXXXXX)
 pg="$work/pg"
 trap 'scripts/pg-cluster.sh stop "$pg" >/dev/null 2>&1 || true; rm -rf "$work"' EXIT INT TERM

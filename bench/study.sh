@@ -6,10 +6,10 @@
 # CPU seconds per job of both (CPU time is the fair figure on a shared machine), the
 # service's rate as a share of the bare one (target >= 90 %), the database's size and bytes
 # per job, and the time to serve the table (CSV, every column) and the ranking.
-# Usage: bench/study.sh [BIN] [N] [BARE]   (defaults: build/release/server/drivetrain 1000 60)
+# Usage: bench/study.sh [BIN] [N] [BARE]   (defaults: build/release/drivetrain 1000 60)
 set -eu
 cd "$(dirname "$0")/.."
-BIN=${1:-build/release/server/drivetrain}
+BIN=${1:-build/release/drivetrain}
 N=${2:-1000}
 BARE=${3:-60}
 if [ ! -x "$BIN" ]; then

@@ -6,10 +6,10 @@
 # study is loaded back from its stored canonical input), and a 100 000-point grid (every
 # point checked). Reports each request's wall time (curl) and the server's CPU seconds over
 # it (utime + stime from /proc). Run it against an older binary for the figures before.
-# Usage: bench/study_parse.sh [BIN] [SAMPLES]   (defaults: build/release/server/drivetrain 10000)
+# Usage: bench/study_parse.sh [BIN] [SAMPLES]   (defaults: build/release/drivetrain 10000)
 set -eu
 cd "$(dirname "$0")/.."
-BIN=${1:-build/release/server/drivetrain}
+BIN=${1:-build/release/drivetrain}
 SAMPLES=${2:-10000}
 if [ ! -x "$BIN" ]; then
   cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release >/dev/null

@@ -6,10 +6,10 @@
 # peak while jobs were running (while the 2 worker threads live), then per job.
 # With OLD_BIN, the same for that binary (e.g. a build of an earlier commit).
 # Usage: bench/study_rss.sh [BIN] [N] [DURATION] [OLD_BIN]
-#        (defaults: build/release/server/drivetrain 1000 0.2)
+#        (defaults: build/release/drivetrain 1000 0.2)
 set -eu
 cd "$(dirname "$0")/.."
-BIN=${1:-build/release/server/drivetrain}
+BIN=${1:-build/release/drivetrain}
 N=${2:-1000}
 DUR=${3:-0.2}
 OLD=${4:-}

@@ -1,15 +1,15 @@
-# The drivetrain binary: the CLI commands and the HTTP daemon, in rooms by concern. Only this
-# folder sees libmicrohttpd and SQLite. Targets and their edges (dependencies point inward):
-#   dtsrvutil (util/)    ids, clocks, text buffers, the process's counters
-#   dtstore   (store/)   jobs and results in SQLite, migrations      -> dtsrvutil, dtproducts
-#   dtproducts (../products/) what a job yields, the run-folder format -> dtapi
-#   dtresults (results/) signals/spectra/plots of a job's results    -> dtproducts, dtrender
-#   dtqueue   (queue/)   the job queue and the worker threads        -> dtstore, dtresults
-#   dthttp    (http/)    libmicrohttpd, the routes, the web page     -> dtqueue, dtresults
-#   dtcli     (cli/)     run, modal, params, plot, serve             -> all of the above
-#   drivetrain (main.c)  dispatches to the commands                  -> dtcli
-foreach(sub util store results queue http cli)
+# The daemon: `drivetrain serve` and what only it needs, in rooms by concern. Only this folder
+# sees libmicrohttpd, SQLite and libpq. Targets and their edges (dependencies point inward):
+#   dtstore   (store/)   jobs, studies, result sets and nodes in SQLite or PostgreSQL,
+#                        migrations                                  -> dtutil, dtproducts
+#   dtqueue   (queue/)   the job queue, the worker threads, the heartbeat -> dtstore, dtplots
+#   dthttp    (http/)    libmicrohttpd, the routes, the web page     -> dtqueue, dtplots
+#   dtserve   (serve.c)  `drivetrain serve`: assembles the daemon    -> all of the above
+# The commands that work on files are in ../cli/ and link none of this.
+foreach(sub store queue http)
   add_subdirectory(${sub})
 endforeach()
-add_executable(drivetrain main.c)
-target_link_libraries(drivetrain PRIVATE dtcli)
+add_library(dtserve STATIC serve.c)
+target_include_directories(dtserve PRIVATE ${PROJECT_SOURCE_DIR}/cli)
+target_link_libraries(dtserve PUBLIC dthttp dtqueue dtstore dtplots dtproducts dtapi dtrender
+  dtutil Threads::Threads)

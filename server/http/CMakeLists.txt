@@ -30,5 +30,5 @@ target_compile_options(dthttp PRIVATE ${MHD_CFLAGS_OTHER})
 dt_soname(DT_MHD_SONAME libmicrohttpd.so.12 "${MHD_LIBRARIES}" "${MHD_LIBRARY_DIRS}")
 set_source_files_properties(mhd_lazy.c PROPERTIES
   COMPILE_DEFINITIONS DT_MHD_SONAME="${DT_MHD_SONAME}")
-target_link_libraries(dthttp PUBLIC dtqueue dtstore dtresults dtapi dtrender dtsrvutil
+target_link_libraries(dthttp PUBLIC dtqueue dtstore dtplots dtapi dtrender dtutil
   Threads::Threads ${CMAKE_DL_LIBS})

@@ -28,7 +28,7 @@ if(DT_POSTGRESQL AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/db_pg.c)
 endif()
 add_library(dtstore STATIC ${DT_STORE_SOURCES} ${DT_MIGRATIONS_C})
 target_include_directories(dtstore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dtstore PUBLIC dtsrvutil PkgConfig::SQLITE3 PkgConfig::ZLIB Threads::Threads)
+target_link_libraries(dtstore PUBLIC dtutil PkgConfig::SQLITE3 PkgConfig::ZLIB Threads::Threads)
 # srv_store_succeed_products reads a job's products (products/ never sees the store)
 target_link_libraries(dtstore PRIVATE dtproducts)
 # libpq is not linked: pq_lazy.c loads it on the first PostgreSQL open (OpenSSL, Kerberos,

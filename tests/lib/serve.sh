@@ -1,5 +1,5 @@
 # Sourced by the shell tests and bench/ (POSIX sh): starts `drivetrain serve` and waits for
-# its start contract, the --port-file (server/cli/serve.c: one line "PORT\n", written by a
+# its start contract, the --port-file (server/serve.c: one line "PORT\n", written by a
 # rename once the daemon listens, removed at a clean stop), then for /healthz to answer 200.
 # Nobody parses the "listening on" log line. tests/server/harness.c is the C twin.
 #   serve_spawn LOG PORTFILE CMD [ARGS...]

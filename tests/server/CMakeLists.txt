@@ -25,11 +25,11 @@ add_test(NAME server_api_blackbox COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/blackbo
          $<TARGET_FILE:drivetrain> $<TARGET_FILE:test_server>)
 set_tests_properties(server_api_blackbox PROPERTIES LABELS blackbox TIMEOUT 900)
 
-# Unit tests of the plot builders and the table of plot kinds (server/results/plots*.c); no daemon, no rendering. Label "api" so
+# Unit tests of the plot builders and the table of plot kinds (plots/plots*.c); no daemon, no rendering. Label "api" so
 # they also run under ASan + UBSan.
 add_executable(test_plots test_plots.c)
 target_include_directories(test_plots PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(test_plots PRIVATE dtresults m)
+target_link_libraries(test_plots PRIVATE dtplots m)
 target_compile_definitions(test_plots PRIVATE
   DT_OPENAPI_JSON="${PROJECT_SOURCE_DIR}/server/http/openapi.json")
 add_test(NAME plots COMMAND test_plots)
@@ -55,10 +55,10 @@ add_dependencies(test_studies drivetrain)
 add_test(NAME server_studies COMMAND test_studies)
 set_tests_properties(server_studies PROPERTIES LABELS server TIMEOUT 900)
 
-# SHA-256 of the physics key (server/util/sha256.c); label "api" (also under ASan + UBSan).
+# SHA-256 of the physics key (util/sha256.c); label "api" (also under ASan + UBSan).
 add_executable(test_sha256 test_sha256.c)
 target_include_directories(test_sha256 PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(test_sha256 PRIVATE dtsrvutil)
+target_link_libraries(test_sha256 PRIVATE dtutil)
 add_test(NAME sha256 COMMAND test_sha256)
 set_tests_properties(sha256 PROPERTIES LABELS api)
 
@@ -161,7 +161,7 @@ set_tests_properties(server_diskfull_pg_rescue PROPERTIES LABELS server TIMEOUT 
 # that exist nowhere, and dtcli: the archive's own loaders are never pulled in, every symbol
 # of theirs being defined already) shows what a machine without them gets: `run` works, the
 # commands that need one exit 1 naming it with dlerror()'s reason. Label "server".
-add_executable(drivetrain_nolibs ${PROJECT_SOURCE_DIR}/server/main.c
+add_executable(drivetrain_nolibs ${PROJECT_SOURCE_DIR}/cli/main.c
   ${PROJECT_SOURCE_DIR}/core/lapacke_lazy.c ${PROJECT_SOURCE_DIR}/render/gl_lazy.c
   ${PROJECT_SOURCE_DIR}/server/http/mhd_lazy.c)
 target_compile_definitions(drivetrain_nolibs PRIVATE
@@ -172,7 +172,7 @@ target_include_directories(drivetrain_nolibs PRIVATE ${LAPACKE_INCLUDE_DIRS}
 if(DT_STORE_HAS_PG GREATER -1)
   target_sources(drivetrain_nolibs PRIVATE ${PROJECT_SOURCE_DIR}/server/store/pq_lazy.c)
 endif()
-target_link_libraries(drivetrain_nolibs PRIVATE dtcli)
+target_link_libraries(drivetrain_nolibs PRIVATE dtcli dtserve)
 add_test(NAME server_lazy_libs COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_lazy_libs.sh
          $<TARGET_FILE:drivetrain> $<TARGET_FILE:drivetrain_nolibs>)
 set_tests_properties(server_lazy_libs PROPERTIES LABELS server TIMEOUT 300)

@@ -1,6 +1,6 @@
 /* The test harness of the daemon tests (test_server, test_http, test_studies, test_diag_http):
  * start `drivetrain serve` on 127.0.0.1:0, learn its port from --port-file (the start
- * contract of server/cli/serve.c: one line "PORT\n", written by a rename once it listens),
+ * contract of server/serve.c: one line "PORT\n", written by a rename once it listens),
  * check /healthz, stop it; and one libcurl request. tests/lib/serve.sh is the same for the
  * shell tests and bench/. Not thread-safe to start from several threads; th_http is. */
 #ifndef DT_TEST_HARNESS_H

@@ -1,4 +1,4 @@
-/* Unit tests of server/results/plots*.c (what a plot shows), against values known independently:
+/* Unit tests of plots/plots*.c (what a plot shows), against values known independently:
  * the kinematic frequencies of MODEL.md (fm = Z12 n/60, fp = n/60, fe = cylinders/2 n/60),
  * sample positions t = t0 + k/fs, tooth pitches at 360 t/Z degrees, the paper's colour
  * convention, the option rules, and the table of plot kinds against the five kinds API.md

@@ -1,4 +1,4 @@
-/* SHA-256 (server/util/sha256.c) against the FIPS 180-2 examples and the empty string,
+/* SHA-256 (util/sha256.c) against the FIPS 180-2 examples and the empty string,
  * one- and two-block padding (55, 56 and 64 bytes). */
 #include "test.h"
 #include "util.h"

@@ -1,5 +1,0 @@
-# dtsrvutil: clocks, RFC 3339 times, job ids, growable buffers, the process's counters, the
-# loader of the libraries opened on first use.
-add_library(dtsrvutil STATIC util.c metrics.c sha256.c dl.c)
-target_include_directories(dtsrvutil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dtsrvutil PUBLIC Threads::Threads m ${CMAKE_DL_LIBS})
