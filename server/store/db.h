@@ -1,5 +1,6 @@
-/* db: the seam between the store's logic (store.c, store_studies.c, store_nodes.c) and its
- * two engines, SQLite (db_sqlite.c) and PostgreSQL through libpq (db_pg.c).
+/* db: the seam between the store's logic (store_pool.c, store_jobs.c, store_results.c,
+ * store_codec.c, store_studies.c, store_nodes.c) and its two engines, SQLite (db_sqlite.c) and
+ * PostgreSQL through libpq (db_pg.c).
  *
  * The store writes its SQL once, in the subset both engines speak (ON CONFLICT, RETURNING,
  * CTEs, coalesce, CAST(... AS BIGINT)), with `?` or `?N` placeholders; db_pg.c rewrites them

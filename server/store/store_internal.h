@@ -1,6 +1,6 @@
-/* store_internal: what store.c shares with store_studies.c and store_nodes.c (the store's
- * struct, the connection pool, the one-writer lock of SQLite, statement helpers, the
- * summary and indicator codecs). Not for other modules. */
+/* store_internal: what the store's files share (not for other modules): the store's struct,
+ * the connection pool and the one-writer lock of SQLite (store_pool.c), statement helpers,
+ * the column codecs (store_codec.c), the job columns (store_jobs.c). */
 #ifndef SRV_STORE_INTERNAL_H
 #define SRV_STORE_INTERNAL_H
 #include "db.h"
@@ -35,7 +35,7 @@ struct srv_store {
     int registered;
 };
 
-/* The next w_end of this thread ends a small bookkeeping write (store.c, tl_small). */
+/* The next w_end of this thread ends a small bookkeeping write (store_pool.c, tl_small). */
 void srv_store_w_small_(void);
 /* A connection for reads: NULL when the database cannot be reached (logged). */
 srv_db *srv_store_r_begin_(srv_store *st);
@@ -57,6 +57,14 @@ long long srv_store_run_(srv_stmt *s);
  * changes, or -1 (logged as what). */
 long long srv_store_w_exec_(srv_store *st, const char *what, const char *sql, const char *types,
                             ...);
+/* The same, the full flag kept (a bookkeeping write: progress, markers) ... */
+long long srv_store_w_exec_small_(srv_store *st, const char *what, const char *sql,
+                                  const char *types, ...);
+/* ... or judged by it (a write of what jobs need room for). */
+long long srv_store_w_exec_full_(srv_store *st, const char *what, const char *sql,
+                                 const char *types, ...);
+/* What every write about a running job is guarded by: its claim (id, node, claim number). */
+#define SRV_STORE_GUARD "id = ? AND state = 'running' AND node = ? AND attempts = ?"
 
 void srv_store_read_row_(srv_stmt *s, srv_job_row *r);
 extern const char *const srv_store_job_cols_;
