@@ -186,7 +186,12 @@ int th_http(const th_req *q, th_resp *out) {
     }
     if (q->body) {
         h = curl_slist_append(h, "Content-Type: application/json");
-        h = curl_slist_append(h, "Expect:");
+        /* A declared body over the service's 1 MiB limit asks first (Expect: 100-continue),
+         * as clients do for large bodies: the 413 then comes before the body is sent. Sent
+         * whole, the server's early 413 and close can reset the connection before the client
+         * reads the answer (seen through docker's port proxy under load). */
+        h = curl_slist_append(h, !q->chunked && q->len > ((size_t)1 << 20) ? "Expect: 100-continue"
+                                                                           : "Expect:");
         curl_easy_setopt(c, CURLOPT_POSTFIELDS, q->body);
         if (q->chunked)
             h = curl_slist_append(h, "Transfer-Encoding: chunked");
