@@ -36,7 +36,9 @@ typedef struct {
     double discard;     /* s dropped at the start, default 0.5 */
     double sample_rate; /* Hz kept, default 20000 */
     dt_noise_opts noise;
-    int skip_tsa; /* 1: no TSA (res->tsa absent). Not in the API: bench/diag_bench.c */
+    int anti_alias; /* output.anti_alias (DIAGNOSTICS.md 8), default 1: band-limited records and
+                     * TSA; 0: the solution sampled at the points */
+    int skip_tsa;   /* 1: no TSA (res->tsa absent). Not in the API: bench/diag_bench.c */
 } dt_output_opts;
 
 typedef struct {

@@ -29,6 +29,7 @@ void dt_job_default(dt_job *job) {
     job->output.duration = 1.5;
     job->output.discard = 0.5;
     job->output.sample_rate = 20000;
+    job->output.anti_alias = 1;
 }
 
 typedef struct {
