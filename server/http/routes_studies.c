@@ -56,13 +56,12 @@ static cJSON *study_object(srv_ctx *ctx, const srv_study_row *st) {
     done = p.counts[2] + p.counts[3] + p.counts[4];
     const long long waiting = p.counts[0] + p.counts[1];
     const char *state;
-    if (st->cancelled)
-        state = waiting ? "running" : "cancelled"; /* running ones stop within a second */
-    else if (!waiting)
-        state = p.counts[2] == total ? "succeeded" : "failed";
-    else
+    if (waiting) /* a cancelled study's running jobs stop within a second */
         state = p.counts[1] || done ? "running" : "queued";
-    if (st->cancelled && !waiting) state = "cancelled";
+    else if (p.counts[2] == total) /* every job succeeded, a late cancel or not */
+        state = "succeeded";
+    else
+        state = st->cancelled ? "cancelled" : "failed";
     cJSON *o = cJSON_CreateObject();
     if (!o) return NULL;
     cJSON_AddStringToObject(o, "id", st->id);
@@ -248,6 +247,17 @@ void route_study_cancel(srv_req *r, srv_resp *resp) {
      * a job just before sees the flag when it starts (worker.c). */
     int n = srv_store_study_cancel(r->ctx->store, row.seq, now);
     int running = n >= 0 ? srv_queue_cancel_study(r->ctx->queue, row.seq) : 0;
+    if (n == -2) {
+        cJSON *o = study_object(r->ctx, &row);
+        const cJSON *state = cJSON_GetObjectItemCaseSensitive(o, "state");
+        char detail[160];
+        snprintf(detail, sizeof detail, "study %s is already %s: every job is final", row.id,
+                 cJSON_IsString(state) ? state->valuestring : "finished");
+        cJSON_Delete(o);
+        srv_study_row_clear(&row);
+        srv_resp_problem(resp, 409, detail, "state", "no job queued or running");
+        return;
+    }
     if (n < 0) {
         srv_study_row_clear(&row);
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);

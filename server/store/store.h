@@ -189,8 +189,9 @@ typedef struct {
     double run_seconds;                        /* summed over finished jobs */
 } srv_study_progress;
 int srv_store_study_progress(srv_store *st, long long seq, srv_study_progress *p);
-/* Marks the study cancelled and its queued jobs cancelled, in one transaction. Returns the
- * number of jobs cancelled, or -1. */
+/* Marks the study cancelled and its queued jobs cancelled, in one transaction, when a job of
+ * it is still queued or running. Returns the number of jobs cancelled, -2 when every job is
+ * final (nothing changed), or -1. */
 int srv_store_study_cancel(srv_store *st, long long seq, const char *finished_at);
 /* 1 when the study was cancelled (or is gone), 0 otherwise. */
 int srv_store_study_cancelled(srv_store *st, long long seq);

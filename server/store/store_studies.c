@@ -283,7 +283,15 @@ static int exec1(srv_store *st, srv_db *db, const char *sql, long long v, const 
 int srv_store_study_cancel(srv_store *st, long long seq, const char *finished_at) {
     srv_db *db = w_begin(st, 1);
     if (!db) return -1;
-    int n = exec1(st, db, "UPDATE studies SET cancelled = 1 WHERE seq = ?", seq, NULL);
+    /* Only while a job of it is still to finish: a finished study keeps its state. */
+    int n = exec1(st, db,
+                  "UPDATE studies SET cancelled = 1 WHERE seq = ?1 AND EXISTS (SELECT 1 FROM "
+                  "jobs WHERE study_seq = ?1 AND state IN ('queued', 'running'))",
+                  seq, NULL);
+    if (n == 0) {
+        w_end(st, db, 1, 0);
+        return -2;
+    }
     /* Its running jobs on other nodes: their owners' heartbeats see it. */
     if (n >= 0)
         n = exec1(st, db,

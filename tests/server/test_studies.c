@@ -268,6 +268,16 @@ static void test_depth(void) {
     CHECK_REL(jnum(s, "progress"), 1, 0);
     cJSON_Delete(s);
     char p[256];
+    /* cancel of a finished study: 409 naming its state, and nothing changes */
+    snprintf(p, sizeof p, "/v1/studies/%s/cancel", id);
+    resp cr;
+    CHECK_EQ_INT(http("POST", p, "", &cr), 409);
+    CHECK_MSG(cr.body && strstr(cr.body, "already succeeded"), "%s", cr.body ? cr.body : "");
+    free(cr.body);
+    s = study(id);
+    CHECK(!strcmp(jstr(s, "state"), "succeeded"));
+    CHECK_EQ_INT(jobs_count(s, "succeeded"), 7);
+    cJSON_Delete(s);
     snprintf(p, sizeof p, "/v1/studies/%s/ranking?signals=dte&top=1000", id);
     cJSON *rk = get_json(p, NULL);
     const char *inds[] = {"fm4", "na4", "ser"};
