@@ -45,6 +45,13 @@ cJSON *route_job_object(srv_ctx *ctx, const srv_job_row *row);
  * not); and a signal's table index, or -1 with a 404 in resp. */
 int route_load_done(srv_req *r, srv_resp *resp, const char *id, int with_request, srv_job_row *row);
 int route_find_signal(srv_resp *resp, const char *name);
+/* The signals a job kept (bit s): every one, or for a study's job its study's keep.signals. */
+unsigned long long route_kept_signals(srv_req *r, const srv_job_row *row);
+/* The answer when signal s's stored data (what: "record", "spectrum", "TSA") of a succeeded
+ * job cannot be read: 404 naming the study's keep.signals when the job is a point of a study
+ * that kept no data of s, else 500 (the store lost or damaged it). */
+void route_results_missing(srv_req *r, srv_resp *resp, const srv_job_row *row, int s,
+                           const char *what);
 /* Signal s's amplitude spectrum with window w (dt_spectrum_bins(n) floats) of the stored job
  * seq of n samples: the stored Hann one, else made from the stored record (another window,
  * or a Hann spectrum stored on another grid before records were padded). Returns new memory

@@ -79,6 +79,10 @@ double *route_load_tsa(srv_req *r, srv_resp *resp, const srv_job_row *row, const
                        int s, int shaft, size_t *N, long *R) {
     float *f = NULL;
     int rc = srv_store_tsa(r->ctx->store, row->seq, s, shaft, &f, N, R);
+    if (rc == SRV_NOTFOUND && !(route_kept_signals(r, row) >> s & 1)) {
+        route_results_missing(r, resp, row, s, "TSA");
+        return NULL;
+    }
     if (rc == SRV_NOTFOUND) {
         const cJSON *o = cJSON_GetObjectItemCaseSensitive(
             cJSON_GetObjectItemCaseSensitive(
@@ -269,7 +273,7 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind) {
         dt_diag_plan *p = NULL;
         int ok = srv_store_blob(r->ctx->store, j.row.seq, s, SRV_KIND_SIGNAL, &x, &n) == SRV_OK &&
                  n == want;
-        if (!ok) srv_resp_problem(resp, 500, "stored record missing or damaged", NULL, NULL);
+        if (!ok) route_results_missing(r, resp, &j.row, s, "record");
         if (ok) {
             xd = malloc(n * sizeof *xd);
             amp = malloc(nb * sizeof *amp);

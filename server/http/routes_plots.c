@@ -69,6 +69,7 @@ static int side_load(srv_req *r, srv_resp *resp, int sig, const srv_plot_opts *o
     }
     if (ok) srv_plot_job_set(pj, sd->row.id, &sd->req, o, n, sd->row.t0, sd->row.fs);
     if (ok && data == SRV_PLOT_DATA_TSA) return side_tsa(r, resp, sig, o, sd, pj);
+    const int parsed = ok; /* past here a failure is the stored data's */
     int spectrum = data == SRV_PLOT_DATA_SPECTRUM;
     if (ok && spectrum)
         ok = (sd->data = route_spectrum_load(r->ctx->store, sd->row.seq, sig, n, DT_WIN_HANN)) !=
@@ -77,6 +78,10 @@ static int side_load(srv_req *r, srv_resp *resp, int sig, const srv_plot_opts *o
         ok = srv_store_blob(r->ctx->store, sd->row.seq, sig, SRV_KIND_SIGNAL, &sd->data, &got) ==
                  SRV_OK &&
              got == n;
+    if (!ok && parsed) {
+        route_results_missing(r, resp, &sd->row, sig, spectrum ? "spectrum" : "record");
+        return -1;
+    }
     if (!ok) {
         srv_resp_problem(resp, 500, "stored results of the job are missing or damaged", NULL, NULL);
         return -1;

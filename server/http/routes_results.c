@@ -61,6 +61,35 @@ static int query_format(srv_req *r, srv_resp *resp) {
     return -1;
 }
 
+unsigned long long route_kept_signals(srv_req *r, const srv_job_row *row) {
+    unsigned long long keep = SRV_KEEP_ALL;
+    srv_study_row study;
+    if (row->study_seq &&
+        srv_store_study_get(r->ctx->store, NULL, row->study_seq, &study) == SRV_OK) {
+        keep = study.keep;
+        srv_study_row_clear(&study);
+    }
+    return keep;
+}
+
+void route_results_missing(srv_req *r, srv_resp *resp, const srv_job_row *row, int s,
+                           const char *what) {
+    if (route_kept_signals(r, row) >> s & 1) {
+        char d[160];
+        snprintf(d, sizeof d, "stored %s of %s missing or damaged", what,
+                 dt_signal_table()[s].name);
+        srv_resp_problem(resp, 500, d, NULL, NULL);
+        return;
+    }
+    char d[400];
+    snprintf(d, sizeof d,
+             "job %s is a point of study %s, which kept no %s of %s (a study keeps the records, "
+             "spectra and TSA of its keep.signals only): name %s in keep.signals of a new study, "
+             "or run this point as a single job (POST /v1/jobs with its request)",
+             row->id, row->study_id, what, dt_signal_table()[s].name, dt_signal_table()[s].name);
+    srv_resp_problem(resp, 404, d, "keep.signals", "not kept by the study");
+}
+
 void route_signals_list(srv_req *r, srv_resp *resp) {
     srv_job_row row;
     if (route_load_done(r, resp, r->params[0], 0, &row)) return;
@@ -72,13 +101,7 @@ void route_signals_list(srv_req *r, srv_resp *resp) {
                             (double)srv_store_result_bytes(r->ctx->store, row.seq));
     cJSON *arr = cJSON_AddArrayToObject(root, "signals");
     /* A study job keeps only its study's keep.signals: list those, not what would 404. */
-    unsigned long long keep = SRV_KEEP_ALL;
-    srv_study_row study;
-    if (row.study_seq &&
-        srv_store_study_get(r->ctx->store, NULL, row.study_seq, &study) == SRV_OK) {
-        keep = study.keep;
-        srv_study_row_clear(&study);
-    }
+    const unsigned long long keep = route_kept_signals(r, &row);
     char link[160];
     for (int s = 0; s < DT_NSIGNALS; s++) {
         if (!(keep >> s & 1)) continue;
@@ -128,8 +151,8 @@ void route_signal_get(srv_req *r, srv_resp *resp) {
     if (srv_store_blob(r->ctx->store, row.seq, s, SRV_KIND_SIGNAL, &x, &n) != SRV_OK ||
         (long long)n != row.n_samples) {
         free(x);
+        route_results_missing(r, resp, &row, s, "record");
         srv_job_row_clear(&row);
-        srv_resp_problem(resp, 500, "stored record missing or damaged", NULL, NULL);
         return;
     }
     size_t k0, k1;
@@ -265,12 +288,13 @@ void route_spectrum_get(srv_req *r, srv_resp *resp) {
     }
     free(req);
     free(errs);
+    if (!amp)
+        route_results_missing(r, resp, &row, s, "spectrum");
+    else if (!ok)
+        srv_resp_problem(resp, 500, "stored request unreadable", NULL, NULL);
     free(amp);
     srv_job_row_clear(&row);
-    if (!ok) {
-        srv_resp_problem(resp, 500, "stored spectrum missing or damaged", NULL, NULL);
-        return;
-    }
+    if (!ok) return;
     if (!text) {
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         return;

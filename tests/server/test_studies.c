@@ -307,6 +307,22 @@ static void test_depth(void) {
     char job[64] = "";
     if (cJSON_IsArray(row))
         snprintf(job, sizeof job, "%s", cJSON_GetArrayItem(row, 0)->valuestring);
+    /* it kept no records: every record route says so and how to keep them (404, not 500) */
+    const char *tails[] = {"signals/dte",
+                           "spectra/dte",
+                           "plots/dte.png",
+                           "plots/dte.png?kind=spectrum",
+                           "plots/dte.png?kind=tsa",
+                           "tsa/dte"};
+    for (int i = 0; i < 6; i++) {
+        snprintf(p, sizeof p, "/v1/jobs/%s/%s", job, tails[i]);
+        resp nr;
+        long st = http("GET", p, NULL, &nr);
+        CHECK_MSG(st == 404 && nr.body && strstr(nr.body, "keep.signals") &&
+                      strstr(nr.body, "kept no"),
+                  "%s: %ld %s", tails[i], st, nr.body ? nr.body : "");
+        free(nr.body);
+    }
     snprintf(p, sizeof p, "/v1/jobs/%s", job);
     cJSON *j = get_json(p, NULL);
     char *input = cJSON_PrintUnformatted(cJSON_GetObjectItemCaseSensitive(j, "input"));
