@@ -80,14 +80,14 @@ static void *reuse_all(void *p) {
     for (;;) {
         char id[40], src[40];
         long long sseq, index, claim;
-        int rc = srv_store_claim_next(a->st, 0, T, id, &sseq, &index, &claim);
-        if (rc != 1) break;
-        int ru;
-        while ((ru = srv_store_reuse(a->st, id, claim, a->physics, 1, T, src)) == 2) {
+        srv_status rc = srv_store_claim_next(a->st, 0, T, id, &sseq, &index, &claim);
+        if (rc != SRV_OK) break;
+        srv_status ru;
+        while ((ru = srv_store_reuse(a->st, id, claim, a->physics, 1, T, src)) == SRV_BUSY) {
         }
         pthread_mutex_lock(a->lock);
         a->done++;
-        a->reused += ru == 1;
+        a->reused += ru == SRV_OK;
         pthread_mutex_unlock(a->lock);
     }
     return NULL;
@@ -124,7 +124,8 @@ int main(int argc, char **argv) {
         char physics[64], sid[40], unused[40], first[40];
         snprintf(physics, sizeof physics, "bench-%lld-%ld", n, (long)time(NULL));
         snprintf(sid, sizeof sid, "bench-study-%lld-%ld", n, (long)time(NULL));
-        long long b0 = srv_store_db_bytes(st);
+        long long b0 = 0, b1 = 0;
+        srv_store_db_bytes(st, &b0);
         srv_study_row sr;
         memset(&sr, 0, sizeof sr);
         snprintf(sr.id, sizeof sr.id, "%s", sid);
@@ -143,10 +144,10 @@ int main(int argc, char **argv) {
         long long sseq = g.seq, fseq, findex, claim;
         srv_study_row_clear(&g);
         /* its first job runs (the source of every other) */
-        if (srv_store_claim_next(st, 0, T, first, &fseq, &findex, &claim) != 1 ||
-            srv_store_reuse(st, first, claim, physics, 1, T, unused) != 0 ||
+        if (srv_store_claim_next(st, 0, T, first, &fseq, &findex, &claim) != SRV_OK ||
+            srv_store_reuse(st, first, claim, physics, 1, T, unused) != SRV_NOTFOUND ||
             srv_store_succeed_keep(st, first, claim, T, summary, 1.0, NSAMP, 0.0, 1000.0, NSIG, sig,
-                                   NSAMP / 2 + 1, spec, NULL, 1, ind, NIND) != 1) {
+                                   NSAMP / 2 + 1, spec, NULL, 1, ind, NIND) != SRV_OK) {
             fprintf(stderr, "cannot run the study's first job\n");
             return 1;
         }
@@ -159,16 +160,16 @@ int main(int argc, char **argv) {
         for (int i = 0; i < threads; i++)
             pthread_join(th[i], NULL);
         double t_reuse = now_s() - t0;
-        long long b1 = srv_store_db_bytes(st);
+        srv_store_db_bytes(st, &b1);
         printf("N %lld: post %.2f s, %lld reused of %lld in %.1f s, db +%.0f bytes/job, ", n,
                t_post, a.reused, a.done, t_reuse, (double)(b1 - b0) / (double)n);
         fflush(stdout); /* the delete may take long (the old one did) */
         t0 = now_s();
-        int del = srv_store_study_delete(st, sseq);
+        srv_status del = srv_store_study_delete(st, sseq);
         double t_del = now_s() - t0;
         long long counts[SRV_NSTATES];
         srv_store_counts(st, counts);
-        printf("study delete %.2f s (rc %d), jobs left %lld\n", t_del, del,
+        printf("study delete %.2f s (%s), jobs left %lld\n", t_del, srv_status_str(del),
                counts[0] + counts[1] + counts[2] + counts[3] + counts[4]);
         fflush(stdout);
     }

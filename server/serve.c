@@ -409,9 +409,9 @@ int cmd_serve(int argc, char **argv) {
     srv_node_info node = {.workers = c.workers, .lease = c.lease};
     node_identity(&c, &node);
     srv_node_live live;
-    int reg = srv_store_node_register(st, &node, &live);
-    if (reg != 0) {
-        if (reg == SRV_NODE_LIVE)
+    srv_status reg = srv_store_node_register(st, &node, &live);
+    if (reg != SRV_OK) {
+        if (reg == SRV_CONFLICT)
             fprintf(stderr,
                     "drivetrain serve: node id '%s' belongs to a live node (host %s, started "
                     "%s, last heartbeat %s): it counts as dead only %.1f s from now if it "
@@ -430,8 +430,9 @@ int cmd_serve(int argc, char **argv) {
     if (render_init(NULL, err, sizeof err) != RENDER_OK)
         fprintf(stderr, "drivetrain serve: plots unavailable: %s\n", err);
     srv_queue *q = srv_queue_new(st, &qo);
-    int n = q ? srv_store_recover(st, push_recovered, q) : -1;
-    if (n < 0 || srv_queue_start(q)) {
+    int n = 0;
+    srv_status rec = q ? srv_store_recover(st, push_recovered, q, &n) : SRV_ERROR;
+    if (rec != SRV_OK || srv_queue_start(q) != SRV_OK) {
         fprintf(stderr, "drivetrain serve: cannot start the queue\n");
         srv_queue_free(q);
         srv_store_close(st);

@@ -78,7 +78,7 @@ static int query_csv(srv_req *r, srv_resp *resp) {
 double *route_load_tsa(srv_req *r, srv_resp *resp, const srv_job_row *row, const cJSON *summary,
                        int s, int shaft, size_t *N, long *R) {
     float *f = NULL;
-    int rc = srv_store_tsa(r->ctx->store, row->seq, s, shaft, &f, N, R);
+    srv_status rc = srv_store_tsa(r->ctx->store, row->seq, s, shaft, &f, N, R);
     if (rc == SRV_NOTFOUND && !(route_kept_signals(r, row) >> s & 1)) {
         route_results_missing(r, resp, row, s, "TSA");
         return NULL;
@@ -424,10 +424,11 @@ static int na4_stars(srv_req *r, srv_resp *resp, const djob *j, const dt_tsa_ind
                      dt_tsa_indicators *mine, double *star) {
     memset(mine, 0, DT_NSIGNALS * DT_NSHAFTS * sizeof *mine);
     star_ctx c = {j, {NULL, NULL}, mine, 0};
-    int rows = srv_store_tsa_each(r->ctx->store, j->row.seq, star_row, &c);
+    int rows = 0;
+    srv_status rc = srv_store_tsa_each(r->ctx->store, j->row.seq, star_row, &c, &rows);
     for (int h = 0; h < DT_NSHAFTS; h++)
         if (c.plan[h]) jp_diag_plan_free(c.plan[h]);
-    if (rows < 0 || c.oom) {
+    if (rc != SRV_OK || c.oom) {
         srv_resp_problem(resp, c.oom ? 503 : 500, c.oom ? "out of memory" : "stored TSA unreadable",
                          NULL, NULL);
         return -1;

@@ -28,7 +28,7 @@ cJSON *route_job_object(srv_ctx *ctx, const srv_job_row *row) {
     m.error = row->error;
     m.progress = row->progress;
     double live;
-    if (!strcmp(row->state, "running") && srv_queue_progress(ctx->queue, row->id, &live))
+    if (!strcmp(row->state, "running") && srv_queue_progress(ctx->queue, row->id, &live) == SRV_OK)
         m.progress = live;
     m.created_at = row->created_at[0] ? row->created_at : NULL;
     m.started_at = row->started_at[0] ? row->started_at : NULL;
@@ -48,7 +48,8 @@ cJSON *route_job_object(srv_ctx *ctx, const srv_job_row *row) {
 
 int route_load_job(srv_req *r, srv_resp *resp, const char *id, int with_request, srv_job_row *row) {
     memset(row, 0, sizeof *row);
-    int rc = srv_id_valid(id) ? srv_store_get(r->ctx->store, id, with_request, row) : SRV_NOTFOUND;
+    srv_status rc =
+        srv_id_valid(id) ? srv_store_get(r->ctx->store, id, with_request, row) : SRV_NOTFOUND;
     if (rc == SRV_OK && with_request && row->study_seq && row->request_len == 0) {
         free(row->request); /* a study job: its body is made from its study */
         row->request = route_study_job_request(r->ctx, row);
@@ -151,9 +152,9 @@ void route_jobs_create(srv_req *r, srv_resp *resp) {
     row.input = input;
     row.request = (char *)r->body;
     row.request_len = r->body_len;
-    int reserved = srv_queue_reserve(ctx->queue) == 0;
+    int reserved = srv_queue_reserve(ctx->queue) == SRV_OK;
     char existing[40] = "";
-    int rc;
+    srv_status rc;
     if (reserved) {
         rc = srv_store_insert(ctx->store, &row, key, existing);
     } else if (key) {
@@ -285,8 +286,8 @@ void route_jobs_list(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         return;
     }
-    int n = srv_store_list(r->ctx->store, state, before, limit + 1, rows);
-    if (n < 0) {
+    int n = 0;
+    if (srv_store_list(r->ctx->store, state, before, limit + 1, rows, &n) != SRV_OK) {
         free(rows);
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
         return;
@@ -335,17 +336,17 @@ void route_job_delete(srv_req *r, srv_resp *resp) {
     }
     srv_job_row_clear(&row);
     srv_queue_cancel(r->ctx->queue, id); /* a running job stops; its results are dropped */
-    int rc = srv_store_delete(r->ctx->store, id);
-    if (rc == SRV_STORE_STUDY_JOB) {
+    srv_status rc = srv_store_delete(r->ctx->store, id);
+    if (rc == SRV_CONFLICT) {
         srv_resp_problem(resp, 409, "the job belongs to a study: delete the study", "id",
                          "a study's job");
         return;
     }
-    if (rc < 0) {
+    if (rc == SRV_ERROR) {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
         return;
     }
-    if (rc == 0) {
+    if (rc == SRV_NOTFOUND) {
         srv_resp_problem(resp, 404, "no such job", "id", "unknown job");
         return;
     }
@@ -372,25 +373,28 @@ void route_job_cancel(srv_req *r, srv_resp *resp) {
     /* Queued: off the waiting list and cancelled in the store at once (a worker that popped
      * it meanwhile fails to claim it). Running here: the worker sees the flag within one
      * progress check and records the cancel; running elsewhere: the store carries it. */
-    int q = srv_queue_cancel(ctx->queue, id);
-    if (q != 2 && q != 3 && srv_store_cancel_queued(ctx->store, id, now) == 1)
+    /* Running here: SRV_BUSY (flagged) or SRV_CONFLICT (past cancelling). */
+    srv_status q = srv_queue_cancel(ctx->queue, id);
+    int here = q == SRV_BUSY || q == SRV_CONFLICT;
+    if (!here && srv_store_cancel_queued(ctx->store, id, now) == SRV_OK)
         srv_log("job %s queued -> cancelled", id);
-    else if (q != 2 && q != 3)
+    else if (!here)
         q = srv_queue_cancel(ctx->queue, id); /* it started between the two: flag it */
+    here = q == SRV_BUSY || q == SRV_CONFLICT;
     /* Running on another node (a shared store): that node's heartbeat sees the request
      * within half a second and stops it there. */
-    int asked = -1;
-    if (q != 2 && q != 3) {
+    srv_status asked = SRV_ERROR;
+    if (!here) {
         asked = srv_store_request_cancel(ctx->store, id);
-        if (asked == 1) srv_log("job %s: cancel asked of the node running it", id);
+        if (asked == SRV_OK) srv_log("job %s: cancel asked of the node running it", id);
     }
     if (route_load_job(r, resp, id, 0, &row)) return;
     /* Running elsewhere, and the store refused the request: that run is over (progress 1,
      * srv_store_past_cancelling) and its results are going in. */
-    if (asked == 0 && !strcmp(row.state, "running")) q = 3;
+    if (asked == SRV_NOTFOUND && !strcmp(row.state, "running")) q = SRV_CONFLICT;
     /* Past cancelling: its results are made and going into the store in one transaction
      * (worker.c passes that point only once they are all made), or already in. */
-    if (q == 3 || !strcmp(row.state, "succeeded") || !strcmp(row.state, "failed")) {
+    if (q == SRV_CONFLICT || !strcmp(row.state, "succeeded") || !strcmp(row.state, "failed")) {
         char d[200];
         snprintf(d, sizeof d, "job %.64s is past cancelling: its run %s", id,
                  !strcmp(row.state, "failed")      ? "failed meanwhile"

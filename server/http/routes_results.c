@@ -97,8 +97,9 @@ void route_signals_list(srv_req *r, srv_resp *resp) {
     cJSON *root = cJSON_CreateObject();
     cJSON_AddStringToObject(root, "job", row.id);
     /* Bytes of the stored blobs (records + Hann spectra): what a job costs in the store. */
-    cJSON_AddNumberToObject(root, "stored_bytes",
-                            (double)srv_store_result_bytes(r->ctx->store, row.seq));
+    long long bytes = 0;
+    if (srv_store_result_bytes(r->ctx->store, row.seq, &bytes) != SRV_OK) bytes = -1;
+    cJSON_AddNumberToObject(root, "stored_bytes", (double)bytes);
     cJSON *arr = cJSON_AddArrayToObject(root, "signals");
     /* A study job keeps only its study's keep.signals: list those, not what would 404. */
     const unsigned long long keep = route_kept_signals(r, &row);

@@ -180,8 +180,8 @@ void route_nodes(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         return;
     }
-    int n = srv_store_nodes(r->ctx->store, rows, CAP);
-    if (n < 0) {
+    int n = 0;
+    if (srv_store_nodes(r->ctx->store, rows, CAP, &n) != SRV_OK) {
         free(rows);
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
         return;

@@ -49,7 +49,7 @@ static double rfc3339_seconds(const char *t) {
 
 static cJSON *study_object(srv_ctx *ctx, const srv_study_row *st) {
     srv_study_progress p;
-    if (srv_store_study_progress(ctx->store, st->seq, &p) != 0) return NULL;
+    if (srv_store_study_progress(ctx->store, st->seq, &p) != SRV_OK) return NULL;
     long long total = 0, done = 0;
     for (int i = 0; i < SRV_NSTATES; i++)
         total += p.counts[i];
@@ -108,7 +108,8 @@ static cJSON *study_object(srv_ctx *ctx, const srv_study_row *st) {
 static int load_study(srv_req *r, srv_resp *resp, srv_study_row *row) {
     const char *id = r->params[0];
     memset(row, 0, sizeof *row);
-    int rc = srv_id_valid(id) ? srv_store_study_get(r->ctx->store, id, 0, row) : SRV_NOTFOUND;
+    srv_status rc =
+        srv_id_valid(id) ? srv_store_study_get(r->ctx->store, id, 0, row) : SRV_NOTFOUND;
     if (rc == SRV_OK) return 0;
     if (rc == SRV_NOTFOUND) {
         char d[200];
@@ -154,7 +155,7 @@ void route_studies_create(srv_req *r, srv_resp *resp) {
     row.keep = api_study_keep_signals(s);
     double t0 = srv_monotonic();
     char existing[40] = "";
-    int rc =
+    srv_status rc =
         srv_store_study_insert_keyed(ctx->store, &row, (long long)nj, (long long)nb, key, existing);
     if (rc == SRV_CONFLICT) {
         char d[200];
@@ -203,8 +204,8 @@ void route_studies_list(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         return;
     }
-    int n = srv_store_study_list(r->ctx->store, before, limit + 1, rows);
-    if (n < 0) {
+    int n = 0;
+    if (srv_store_study_list(r->ctx->store, before, limit + 1, rows, &n) != SRV_OK) {
         free(rows);
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
         return;
@@ -245,9 +246,10 @@ void route_study_cancel(srv_req *r, srv_resp *resp) {
     srv_now_rfc3339(now);
     /* Store first (flag + queued jobs), then the running ones' flags: a worker that claimed
      * a job just before sees the flag when it starts (worker.c). */
-    int n = srv_store_study_cancel(r->ctx->store, row.seq, now);
-    int running = n >= 0 ? srv_queue_cancel_study(r->ctx->queue, row.seq) : 0;
-    if (n == -2) {
+    int n = 0;
+    srv_status rc = srv_store_study_cancel(r->ctx->store, row.seq, now, &n);
+    int running = rc == SRV_OK ? srv_queue_cancel_study(r->ctx->queue, row.seq) : 0;
+    if (rc == SRV_CONFLICT) {
         cJSON *o = study_object(r->ctx, &row);
         const cJSON *state = cJSON_GetObjectItemCaseSensitive(o, "state");
         char detail[160];
@@ -258,7 +260,7 @@ void route_study_cancel(srv_req *r, srv_resp *resp) {
         srv_resp_problem(resp, 409, detail, "state", "no job queued or running");
         return;
     }
-    if (n < 0) {
+    if (rc != SRV_OK) {
         srv_study_row_clear(&row);
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
         return;
@@ -278,13 +280,13 @@ void route_study_delete(srv_req *r, srv_resp *resp) {
     if (load_study(r, resp, &row)) return;
     char now[32];
     srv_now_rfc3339(now);
-    srv_store_study_cancel(r->ctx->store, row.seq, now);
+    srv_store_study_cancel(r->ctx->store, row.seq, now, NULL);
     srv_queue_cancel_study(r->ctx->queue, row.seq); /* running ones stop; results dropped */
-    int rc = srv_store_study_delete(r->ctx->store, row.seq);
+    srv_status rc = srv_store_study_delete(r->ctx->store, row.seq); /* gone already: 204 too */
     srv_studies_forget(srv_queue_studies(r->ctx->queue), row.seq);
     srv_log("study %s deleted", row.id);
     srv_study_row_clear(&row);
-    if (rc < 0) {
+    if (rc == SRV_ERROR) {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
         return;
     }

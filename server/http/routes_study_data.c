@@ -267,7 +267,7 @@ void route_study_table(srv_req *r, srv_resp *resp) {
     study_stream *b = &t->b;
     b->d = columns(resp, b->s, srv_query(r, "signals"), srv_query(r, "indicators"), 0);
     srv_study_progress p;
-    if (b->d && srv_store_study_progress(r->ctx->store, b->row.seq, &p) != 0) {
+    if (b->d && srv_store_study_progress(r->ctx->store, b->row.seq, &p) != SRV_OK) {
         srv_resp_problem(resp, 500, "the store failed", NULL, NULL);
     } else if (b->d) {
         for (int i = 0; i < SRV_NSTATES; i++)

@@ -12,7 +12,7 @@
  *     nodes that stopped renewing back to queued.
  * A failing heartbeat (the database away) is retried on the next tick; the store reconnects
  * by itself and says srv_store_unavailable meanwhile. A heartbeat that finds the node's id
- * taken by another start (SRV_NODE_TAKEN: this node looked dead) renews nothing from then on
+ * taken by another start (SRV_LOST: this node looked dead) renews nothing from then on
  * and sends the process SIGTERM, so serve stops as on a signal (and exits 1). On SQLite (one node)
  * there is nobody to rescue from: every running job is this process's, and a restart requeues them.
  */
@@ -34,7 +34,7 @@ struct srv_keeper {
     pthread_mutex_t lock;
     pthread_cond_t wake;
     int stopping;
-    atomic_int lost; /* the heartbeat said SRV_NODE_TAKEN */
+    atomic_int lost; /* the heartbeat said SRV_LOST */
 };
 
 static void on_cancelled(const char *id, void *ctx) {
@@ -66,25 +66,26 @@ static void *keeper_main(void *arg) {
         /* Shared: twice a second (a cancel asked elsewhere lands within 0.5 s). SQLite: the
          * heartbeat only feeds /v1/nodes, every 2 s. */
         if (stopping || n % (k->shared ? 2u : 8u) == 0) {
-            int rc = srv_store_heartbeat(k->st, s.busy, s.done, on_cancelled, k->q);
-            if (rc == SRV_NODE_TAKEN) {
+            srv_status rc = srv_store_heartbeat(k->st, s.busy, s.done, on_cancelled, k->q);
+            if (rc == SRV_LOST) {
                 if (!atomic_exchange(&k->lost, 1)) {
                     srv_log("node: another start took this node's id (this node looked "
                             "dead); renewing nothing, stopping");
                     kill(getpid(), SIGTERM); /* serve's sigwait: the usual stop */
                 }
-                rc = 0;
-            } else if (rc != 0 && !was_down)
+                rc = SRV_OK;
+            } else if (rc != SRV_OK && !was_down)
                 srv_log("node: heartbeat failed (database unavailable?); retrying");
-            else if (rc == 0 && was_down)
+            else if (rc == SRV_OK && was_down)
                 srv_log("node: heartbeat works again");
-            was_down = rc != 0;
+            was_down = rc != SRV_OK;
         }
         if (stopping) break;
         if (k->shared && srv_monotonic() - last_rescue >= rescue_every) {
             last_rescue = srv_monotonic();
-            int back = srv_store_rescue(k->st);
-            if (back > 0) srv_log("node: %d job(s) of stopped nodes back to queued", back);
+            int back = 0;
+            if (srv_store_rescue(k->st, &back) == SRV_OK && back > 0)
+                srv_log("node: %d job(s) of stopped nodes back to queued", back);
         }
         if (k->shared && s.busy < s.workers) srv_queue_studies_changed(k->q);
     }

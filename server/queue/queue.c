@@ -88,19 +88,20 @@ static void *worker_main(void *arg) {
             char *request = NULL;
             size_t request_len = 0;
             srv_now_rfc3339(started);
-            int c = 0;
+            srv_status c = SRV_NOTFOUND;
             /* A shared store: single jobs other nodes accepted (or rescued from a dead
              * node) come before study jobs, as they do here. */
             if (q->shared)
                 c = srv_store_claim_queued(q->st, started, id, &request, &request_len, &claim);
-            if (c == 0) c = srv_store_claim_next(q->st, after, started, id, &sseq, &index, &claim);
+            if (c == SRV_NOTFOUND)
+                c = srv_store_claim_next(q->st, after, started, id, &sseq, &index, &claim);
             pthread_mutex_lock(&q->lock);
-            if (c != 1) {
+            if (c != SRV_OK) {
                 /* None (or a store error): sleep until the next study (or the keeper's
                  * next tick, shared), unless one was posted while we looked. */
                 if (gen == q->study_gen) q->study_pending = 0;
                 pthread_mutex_unlock(&q->lock);
-                if (c < 0) {
+                if (c == SRV_ERROR) {
                     struct timespec ts = {1, 0};
                     nanosleep(&ts, NULL);
                 }
@@ -157,29 +158,29 @@ static void *worker_main(void *arg) {
     return NULL;
 }
 
-int srv_queue_start(srv_queue *q) {
+srv_status srv_queue_start(srv_queue *q) {
     worker_arg *args = q->args = calloc((size_t)q->o.workers, sizeof *args);
-    if (!args) return -1;
+    if (!args) return SRV_ERROR;
     for (int i = 0; i < q->o.workers; i++) {
         args[i].q = q;
         args[i].index = i;
         if (pthread_create(&q->threads[i], NULL, worker_main, &args[i]) != 0) {
             srv_log("queue: cannot start worker %d", i);
             q->o.workers = i; /* join only those that started */
-            return -1;
+            return SRV_ERROR;
         }
     }
     q->started = 1;
-    return 0;
+    return SRV_OK;
 }
 
-int srv_queue_reserve(srv_queue *q) {
+srv_status srv_queue_reserve(srv_queue *q) {
     int ok;
     pthread_mutex_lock(&q->lock);
     ok = !q->stopping && q->depth + q->reserved < q->o.capacity;
     if (ok) q->reserved++;
     pthread_mutex_unlock(&q->lock);
-    return ok ? 0 : -1;
+    return ok ? SRV_OK : SRV_FULL;
 }
 
 void srv_queue_unreserve(srv_queue *q) {
@@ -208,8 +209,8 @@ void srv_queue_push(srv_queue *q, const char *id, int reserved) {
     if (!n) srv_log("queue: out of memory, job %s waits for a restart", id);
 }
 
-int srv_queue_cancel(srv_queue *q, const char *id) {
-    int ret = 0;
+srv_status srv_queue_cancel(srv_queue *q, const char *id) {
+    srv_status ret = SRV_NOTFOUND;
     pthread_mutex_lock(&q->lock);
     for (node *n = q->head; n; n = n->next) {
         if (strcmp(n->id, id)) continue;
@@ -223,19 +224,19 @@ int srv_queue_cancel(srv_queue *q, const char *id) {
             q->tail = n->prev;
         q->depth--;
         free(n);
-        ret = 1;
+        ret = SRV_OK;
         break;
     }
-    for (int i = 0; !ret && i < q->o.workers; i++) {
+    for (int i = 0; ret == SRV_NOTFOUND && i < q->o.workers; i++) {
         srv_slot *s = &q->slots[i];
         if (s->busy && !strcmp(s->id, id)) {
             if (s->storing) {
-                ret = 3;
+                ret = SRV_CONFLICT;
                 break;
             }
             atomic_store(&s->reason, SRV_STOP_USER);
             atomic_store(&s->cancel, 1);
-            ret = 2;
+            ret = SRV_BUSY;
         }
     }
     pthread_mutex_unlock(&q->lock);
@@ -269,21 +270,21 @@ srv_studies *srv_queue_studies(srv_queue *q) {
     return q->studies;
 }
 
-int srv_queue_begin_store(srv_queue *q, srv_slot *slot) {
+srv_status srv_queue_begin_store(srv_queue *q, srv_slot *slot) {
     pthread_mutex_lock(&q->lock);
     int cancelled = atomic_load(&slot->cancel) && atomic_load(&slot->reason) == SRV_STOP_USER;
     if (!cancelled) slot->storing = 1;
     pthread_mutex_unlock(&q->lock);
-    return !cancelled;
+    return cancelled ? SRV_LOST : SRV_OK;
 }
 
-int srv_queue_progress(srv_queue *q, const char *id, double *p) {
-    int ret = 0;
+srv_status srv_queue_progress(srv_queue *q, const char *id, double *p) {
+    srv_status ret = SRV_NOTFOUND;
     pthread_mutex_lock(&q->lock);
     for (int i = 0; i < q->o.workers; i++) {
         if (q->slots[i].busy && !strcmp(q->slots[i].id, id)) {
             *p = q->slots[i].progress;
-            ret = 1;
+            ret = SRV_OK;
             break;
         }
     }

@@ -59,24 +59,25 @@ typedef struct {
 
 /* Returns new memory (srv_queue_free); no thread runs until srv_queue_start. st borrowed. */
 srv_queue *srv_queue_new(srv_store *st, const srv_queue_opts *o);
-/* Starts the workers; 0 or -1. */
-int srv_queue_start(srv_queue *q);
-/* Reserves room for one new job: 0, or -1 when the queue is full or stopping. */
-int srv_queue_reserve(srv_queue *q);
+/* Starts the workers; SRV_OK or SRV_ERROR (a thread could not start). */
+srv_status srv_queue_start(srv_queue *q);
+/* Reserves room for one new job: SRV_OK, or SRV_FULL when the queue is full or stopping. */
+srv_status srv_queue_reserve(srv_queue *q);
 void srv_queue_unreserve(srv_queue *q);
 /* Appends a job id; reserved: it consumes a reservation (else capacity is not checked, for
  * jobs recovered at start-up). */
 void srv_queue_push(srv_queue *q, const char *id, int reserved);
-/* Cancels a job the queue knows: 1 removed from the waiting list, 2 running (its flag
- * raised: it ends cancelled), 3 running but past cancelling (its results are being stored:
- * it ends succeeded), 0 unknown to the queue. */
-int srv_queue_cancel(srv_queue *q, const char *id);
-/* Raises the cancel flag of every running job of study seq. Returns how many. */
+/* Cancels a job the queue knows: SRV_OK removed from the waiting list, SRV_BUSY running (its
+ * flag raised: it ends cancelled), SRV_CONFLICT running but past cancelling (its results are
+ * being stored: it ends succeeded), SRV_NOTFOUND unknown to the queue. */
+srv_status srv_queue_cancel(srv_queue *q, const char *id);
+/* Raises the cancel flag of every running job of study seq. Returns how many (a count that
+ * cannot fail). */
 int srv_queue_cancel_study(srv_queue *q, long long seq);
 /* A study was posted (or its jobs requeued): idle workers look in the store again. */
 void srv_queue_studies_changed(srv_queue *q);
-/* The live progress of a running job: 1 and *p, or 0. */
-int srv_queue_progress(srv_queue *q, const char *id, double *p);
+/* The live progress of a running job: SRV_OK and *p, or SRV_NOTFOUND (not running here). */
+srv_status srv_queue_progress(srv_queue *q, const char *id, double *p);
 void srv_queue_get_stats(srv_queue *q, srv_queue_stats *s);
 /* Stops taking jobs, waits up to grace seconds for running ones, cancels the rest (back to
  * queued), joins the workers. */
@@ -102,12 +103,12 @@ srv_studies *srv_queue_studies(srv_queue *q);
 srv_store *srv_queue_store(srv_queue *q);
 const srv_queue_opts *srv_queue_options(srv_queue *q);
 void srv_queue_set_progress(srv_queue *q, srv_slot *slot, double p);
-/* The run in slot is over: 1, and from now on a cancel answers 3 (past cancelling); or 0 when
- * a cancel by request came first (the job must end cancelled). */
-int srv_queue_begin_store(srv_queue *q, srv_slot *slot);
+/* The run in slot is over: SRV_OK, and from now on a cancel answers SRV_CONFLICT (past
+ * cancelling); or SRV_LOST when a cancel by request came first (the job must end cancelled). */
+srv_status srv_queue_begin_store(srv_queue *q, srv_slot *slot);
 /* Runs the job in slot (claimed from the store here unless slot->claimed); called by a
  * worker thread. Returns 1 when the job reached an end state here, 0 when it was skipped
- * or went back to queued. */
+ * or went back to queued (an outcome flag, not a status: every failure ends in the store). */
 int srv_run_job(srv_queue *q, srv_slot *slot);
 
 #endif

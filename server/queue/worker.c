@@ -71,7 +71,7 @@ static void transition(const char *id, const char *from, const char *to, double 
 static void fail(srv_store *st, const char *id, long long claim, const char *msg, double secs) {
     char now[32];
     srv_now_rfc3339(now);
-    if (srv_store_end(st, id, claim, "failed", msg, now, secs) == 1) {
+    if (srv_store_end(st, id, claim, "failed", msg, now, secs) == SRV_OK) {
         transition(id, "running", "failed", secs, msg);
         srv_metrics_job("failed", secs);
     }
@@ -80,30 +80,39 @@ static void fail(srv_store *st, const char *id, long long claim, const char *msg
 /* The results are made, nothing stored yet: the job passes the point of no return (a cancel
  * then answers 409), unless a cancel came first, in this node's slot or in the store (a
  * cancel asked on another node: that update and srv_store_request_cancel take the same row,
- * so the store decides which came first). 1 past it, 0 cancelled. */
-static int past_cancelling(run_ctx *c) {
+ * so the store decides which came first). SRV_OK past it, SRV_LOST cancelled (a store error
+ * counts as past it: the store's transaction then decides). */
+static srv_status past_cancelling(run_ctx *c) {
     srv_slot *slot = c->slot;
-    if (srv_store_past_cancelling(srv_queue_store(c->q), slot->id, slot->claim) == 0) {
+    if (srv_store_past_cancelling(srv_queue_store(c->q), slot->id, slot->claim) == SRV_LOST) {
         atomic_store(&slot->reason, SRV_STOP_USER);
-        return 0;
+        return SRV_LOST;
     }
     return srv_queue_begin_store(c->q, slot);
 }
 
-enum { RESULTS_STOPPED = -3 };
+/* Why store_results stopped, when it did. */
+enum { NOT_STOPPED = 0, STOPPED_BEFORE, STOPPED_HELD };
 
 /* The job's products (products.h: records, Hann spectra and TSA as float32, the summary
  * with the diagnostics, DIAGNOSTICS.md 4, 5), stored in one transaction. Made under
- * must_stop (a cancel or the wall-time limit ends it: RESULTS_STOPPED, nothing stored), then
- * past cancelling, stored. */
-static int store_results(srv_store *st, const char *id, long long claim, const api_request *req,
-                         const dt_result *res, double secs, unsigned long long keep, run_ctx *rc) {
+ * must_stop (a cancel or the wall-time limit ends it: *stopped = STOPPED_BEFORE, nothing
+ * stored), then past cancelling, stored. SRV_OK stored; SRV_LOST not running under this
+ * claim any more (the results dropped); SRV_ERROR not stored, with *stopped =
+ * STOPPED_HELD when the results were held for space or the database and the run was
+ * stopped meanwhile. */
+static srv_status store_results(srv_store *st, const char *id, long long claim,
+                                const api_request *req, const dt_result *res, double secs,
+                                unsigned long long keep, run_ctx *rc, int *stopped) {
     atomic_int *cancel = &rc->slot->cancel;
     job_products p;
     jp_opts o = {JP_RECORDS, keep, must_stop, rc};
-    int made = jp_make(req, res, &o, &p), ret = -1;
-    if (made == JP_STOPPED || (made == 0 && !past_cancelling(rc))) ret = RESULTS_STOPPED;
-    if (made != 0 || ret == RESULTS_STOPPED) goto done;
+    int made = jp_make(req, res, &o, &p);
+    srv_status ret = SRV_ERROR;
+    *stopped = NOT_STOPPED;
+    if (made == JP_STOPPED || (made == 0 && past_cancelling(rc) != SRV_OK))
+        *stopped = STOPPED_BEFORE;
+    if (made != 0 || *stopped) goto done;
     char now[32];
     srv_now_rfc3339(now);
     ret = srv_store_succeed_products(st, id, claim, now, secs, &p);
@@ -111,17 +120,17 @@ static int store_results(srv_store *st, const char *id, long long claim, const a
      * they go in, or until the job is cancelled or the server stops (then it stays running
      * in the store: the next start, or on a shared store another node once the lease
      * lapses, runs it again). Nothing accepted is lost to a full disk or a lost database. */
-    if (ret < 0 && (srv_store_full(st) || srv_store_unavailable(st))) {
+    if (ret == SRV_ERROR && (srv_store_full(st) || srv_store_unavailable(st))) {
         srv_log("job %s: %s; holding them and retrying", id,
                 srv_store_full(st) ? "no space to store the results"
                                    : "the database is unavailable to store the results");
-        while (ret < 0 && !atomic_load(cancel)) {
+        while (ret == SRV_ERROR && !atomic_load(cancel)) {
             struct timespec ts = {1, 0};
             nanosleep(&ts, NULL);
             srv_now_rfc3339(now);
             ret = srv_store_succeed_products(st, id, claim, now, secs, &p);
         }
-        if (ret < 0) ret = -2; /* stopped while waiting for space */
+        if (ret == SRV_ERROR) *stopped = STOPPED_HELD; /* stopped while waiting for space */
     }
 done:
     jp_clear(&p);
@@ -142,23 +151,27 @@ static int physics_key(const api_request *req, char out[65]) {
     return 0;
 }
 
-/* A twin of this job is in flight (srv_store_reuse answered 2 with its id in twin): polls
- * it every 0.2 s until it is no longer running, then asks for reuse again (its results, or
- * the next twin, or this job runs). Returns srv_store_reuse's 1, 0 or -1, or 3 when the
- * slot was stopped meanwhile (cancel, shutdown). */
-static int await_twin(srv_store *st, srv_slot *slot, const char *physics, unsigned long long keep,
-                      char twin[40]) {
-    int ru = 2;
+/* A twin of this job is in flight (srv_store_reuse answered SRV_BUSY with its id in twin):
+ * polls it every 0.2 s until it is no longer running, then asks for reuse again (its
+ * results, or the next twin, or this job runs). Returns srv_store_reuse's SRV_OK,
+ * SRV_NOTFOUND or SRV_ERROR; SRV_NOTFOUND with *stopped = 1 when the slot was stopped
+ * meanwhile (cancel, shutdown). */
+static srv_status await_twin(srv_store *st, srv_slot *slot, const char *physics,
+                             unsigned long long keep, char twin[40], int *stopped) {
+    srv_status ru = SRV_BUSY;
     srv_log("job %s waits for job %s (the same physics, running)", slot->id, twin);
-    while (ru == 2) {
+    while (ru == SRV_BUSY) {
         struct timespec ts = {0, 200000000};
         nanosleep(&ts, NULL);
-        if (atomic_load(&slot->cancel)) return 3;
+        if (atomic_load(&slot->cancel)) {
+            *stopped = 1;
+            return SRV_NOTFOUND;
+        }
         srv_job_row t;
-        int rc = srv_store_get(st, twin, 0, &t);
+        srv_status rc = srv_store_get(st, twin, 0, &t);
         int running = rc == SRV_OK && !strcmp(t.state, "running");
         if (rc == SRV_OK) srv_job_row_clear(&t);
-        if (running || rc == SRV_DBERR) continue;
+        if (running || rc == SRV_ERROR) continue;
         char now[32];
         srv_now_rfc3339(now);
         ru = srv_store_reuse(st, slot->id, slot->claim, physics, keep, now, twin);
@@ -179,8 +192,8 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
     int ended = 1;   /* the job reached an end state here (for jobs_done) */
     int stopped = 0; /* cancelled or shut down while waiting for a twin */
     if (!slot->claimed) {
-        int claimed = srv_store_claim(st, id, started, &request, &request_len, &slot->claim);
-        if (claimed < 0) {
+        srv_status claimed = srv_store_claim(st, id, started, &request, &request_len, &slot->claim);
+        if (claimed == SRV_ERROR) {
             /* The store could not take the claim (no space, say): the job stays queued
              * there; back to the waiting list, and this worker pauses a second. */
             srv_log("job %s: the store could not start it; it stays queued", id);
@@ -189,7 +202,7 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
             nanosleep(&ts, NULL);
             return 0;
         }
-        if (!claimed) {
+        if (claimed != SRV_OK) {
             srv_log("job %s skipped (no longer queued: cancelled, deleted, or taken by "
                     "another node)",
                     id);
@@ -204,10 +217,12 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
     } else {
         srv_log("job %s queued -> running (study job %lld)", id, slot->study_index);
         /* Cancelled between the claim and the slot: the cancel did not see this slot. */
-        if (srv_store_study_cancelled(st, slot->study_seq)) {
+        int cancelled = 0; /* unknown (a store error): the job runs, its end decides */
+        if (srv_store_study_cancelled(st, slot->study_seq, &cancelled) == SRV_OK && cancelled) {
             char now[32];
             srv_now_rfc3339(now);
-            if (srv_store_end(st, id, slot->claim, "cancelled", "study cancelled", now, 0) == 1)
+            if (srv_store_end(st, id, slot->claim, "cancelled", "study cancelled", now, 0) ==
+                SRV_OK)
                 transition(id, "running", "cancelled", 0, "study cancelled");
             return 1;
         }
@@ -244,16 +259,16 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
             goto out;
         }
         srv_now_rfc3339(now);
-        int ru = srv_store_reuse(st, id, slot->claim, physics, keep, now, src);
-        if (ru == 2) ru = await_twin(st, slot, physics, keep, src); /* twins simulate once */
-        if (ru == 1) {
+        srv_status ru = srv_store_reuse(st, id, slot->claim, physics, keep, now, src);
+        if (ru == SRV_BUSY) /* twins simulate once */
+            ru = await_twin(st, slot, physics, keep, src, &stopped);
+        if (ru == SRV_OK) {
             char why[80];
             snprintf(why, sizeof why, "results of job %s reused", src[0] ? src : "(deleted)");
             transition(id, "running", "succeeded", srv_monotonic() - t0, why);
             srv_metrics_reused();
             goto out;
         }
-        stopped = ru == 3;
     }
     if (!stopped) srv_metrics_simulation();
     double run_start = srv_monotonic(); /* the wall-time limit counts from here */
@@ -267,15 +282,18 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
      * its end (past_cancelling, just before the store's transaction) still wins. Its live
      * progress is 1 (the simulation is over). */
     if (rc == DT_OK) srv_queue_set_progress(q, slot, 1.0);
-    int s = rc == DT_OK ? store_results(st, id, slot->claim, req, res, secs, keep, &ctx) : 0;
-    if (s == RESULTS_STOPPED) rc = DT_ECANCELLED;
+    int held = NOT_STOPPED;
+    srv_status s = rc == DT_OK
+                       ? store_results(st, id, slot->claim, req, res, secs, keep, &ctx, &held)
+                       : SRV_ERROR;
+    if (held == STOPPED_BEFORE) rc = DT_ECANCELLED;
     char now[32];
     srv_now_rfc3339(now);
     if (rc == DT_ECANCELLED) {
         secs = srv_monotonic() - t0;
         int why = atomic_load(&slot->reason);
         if (why == SRV_STOP_SHUTDOWN) {
-            if (srv_store_requeue(st, id, slot->claim) == 1)
+            if (srv_store_requeue(st, id, slot->claim) == SRV_OK)
                 transition(id, "running", "queued", secs, "server shutting down");
             ended = 0;
         } else if (why == SRV_STOP_TIMEOUT) {
@@ -285,7 +303,7 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
                      o->job_timeout);
             fail(st, id, slot->claim, msg, secs);
         } else if (srv_store_end(st, id, slot->claim, "cancelled", "cancelled by request", now,
-                                 secs) == 1) {
+                                 secs) == SRV_OK) {
             transition(id, "running", "cancelled", secs, NULL);
             srv_metrics_job("cancelled", secs);
         }
@@ -295,22 +313,22 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
         fail(st, id, slot->claim, msg, secs);
     } else {
         secs = srv_monotonic() - t0;
-        if (s == 1) {
+        if (s == SRV_OK) {
             transition(id, "running", "succeeded", secs, NULL);
             srv_metrics_job("succeeded", secs);
-        } else if (s == 0) {
+        } else if (s == SRV_LOST) {
             srv_log("job %s finished but was cancelled or deleted meanwhile, or its claim "
                     "lapsed and another node has it: results dropped",
                     id);
             ended = 0;
-        } else if (s == -2) {
+        } else if (held == STOPPED_HELD) {
             if (atomic_load(&slot->reason) == SRV_STOP_SHUTDOWN) {
                 srv_log("job %s: left running for the next start (its results could not "
                         "be stored)",
                         id);
                 ended = 0;
             } else if (srv_store_end(st, id, slot->claim, "cancelled", "cancelled by request", now,
-                                     secs) == 1) {
+                                     secs) == SRV_OK) {
                 transition(id, "running", "cancelled", secs, NULL);
                 srv_metrics_job("cancelled", secs);
             }

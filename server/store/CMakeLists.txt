@@ -22,7 +22,7 @@ foreach(engine sqlite postgresql)
 endforeach()
 
 option(DT_POSTGRESQL "Build the PostgreSQL driver when libpq is found" ON)
-set(DT_STORE_SOURCES store_pool.c store_jobs.c store_results.c store_codec.c store_studies.c store_nodes.c db.c db_sqlite.c)
+set(DT_STORE_SOURCES status.c store_pool.c store_jobs.c store_results.c store_codec.c store_studies.c store_nodes.c db.c db_sqlite.c)
 if(DT_POSTGRESQL AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/db_pg.c)
   pkg_check_modules(LIBPQ IMPORTED_TARGET libpq)
 endif()

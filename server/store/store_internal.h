@@ -63,6 +63,12 @@ long long srv_store_w_exec_small_(srv_store *st, const char *what, const char *s
 /* ... or judged by it (a write of what jobs need room for). */
 long long srv_store_w_exec_full_(srv_store *st, const char *what, const char *sql,
                                  const char *types, ...);
+/* The status of a write statement from its changes (the helpers above): SRV_ERROR when it
+ * failed, `none` when it changed no row (SRV_LOST for a write guarded by a claim,
+ * SRV_NOTFOUND otherwise), else SRV_OK. */
+static inline srv_status srv_store_changed_(long long changes, srv_status none) {
+    return changes < 0 ? SRV_ERROR : changes == 0 ? none : SRV_OK;
+}
 /* What every write about a running job is guarded by: its claim (id, node, claim number). */
 #define SRV_STORE_GUARD "id = ? AND state = 'running' AND node = ? AND attempts = ?"
 
@@ -77,11 +83,11 @@ const char *srv_store_skip_locked_(const srv_store *st);
     "UPDATE jobs SET state = 'running', started_at = ?, progress = 0, "                            \
     "attempts = attempts + 1, node = ?, lease_until = %s, cancel_requested = 0 "
 /* Claims the one queued job `where` picks (SQL after WHERE; with id, one `?` bound to it)
- * and hands back its id, request and claim number. 1, 0 none, -1 store error or out of
- * memory (a claim that went in is given back). what: for the log. */
-int srv_store_claim_one_(srv_store *st, const char *where, const char *id, const char *started_at,
-                         char id_out[40], char **request, size_t *request_len, long long *claim,
-                         const char *what);
+ * and hands back its id, request and claim number. SRV_OK, SRV_NOTFOUND none, SRV_ERROR
+ * store error or out of memory (a claim that went in is given back). what: for the log. */
+srv_status srv_store_claim_one_(srv_store *st, const char *where, const char *id,
+                                const char *started_at, char id_out[40], char **request,
+                                size_t *request_len, long long *claim, const char *what);
 /* The SQL of "lease_until" for a claim now: now_ms + this node's lease (a literal). */
 void srv_store_lease_sql_(srv_store *st, srv_db *db, char *buf, size_t len);
 

@@ -25,6 +25,7 @@ const char *const srv_state_names[SRV_NSTATES] = {"queued", "running", "succeede
 /* changes (int), or -1 */
 #define w_exec(...) ((int)srv_store_w_exec_full_(__VA_ARGS__))
 #define w_exec_small(...) ((int)srv_store_w_exec_small_(__VA_ARGS__))
+#define changed srv_store_changed_
 
 void srv_job_row_clear(srv_job_row *r) {
     free(r->label);
@@ -47,14 +48,15 @@ static void col_copy(srv_stmt *s, int i, char *buf, size_t len) {
 
 /* The summary, n_samples, t0 and fs are the job's result set's (sqlite 0008; NULL until then). */
 #define SET_COL(c) "(SELECT " c " FROM result_sets WHERE result_sets.seq = jobs.result_seq)"
-#define JOB_COLS                                                                                   \
-    "seq, id, state, progress, label, input, error, " SET_COL(                                     \
-        "summary") ", created_at, "                                                                \
-                   "started_at, finished_at, " SET_COL("n_samples") ", " SET_COL(                  \
-                       "t0") ", " SET_COL("fs") ", run_seconds, study_seq, study_index, "          \
-                                                "reused_from, "                                    \
-                                                "(SELECT id FROM studies WHERE studies.seq = "     \
-                                                "jobs.study_seq)"
+// clang-format off
+#define JOB_COLS                                                        \
+    "seq, id, state, progress, label, input, error, "                   \
+    SET_COL("summary") ", "                                             \
+    "created_at, started_at, finished_at, "                             \
+    SET_COL("n_samples") ", " SET_COL("t0") ", " SET_COL("fs") ", "     \
+    "run_seconds, study_seq, study_index, reused_from, "                \
+    "(SELECT id FROM studies WHERE studies.seq = jobs.study_seq)"
+// clang-format on
 
 static void read_row(srv_stmt *s, srv_job_row *r) {
     memset(r, 0, sizeof *r);
@@ -81,12 +83,13 @@ static void read_row(srv_stmt *s, srv_job_row *r) {
     if (!r->input) r->input = strdup("{}");
 }
 
-/* The key lookup of an insert on db: SRV_EXISTS / SRV_CONFLICT / SRV_NOTFOUND, or SRV_DBERR
+/* The key lookup of an insert on db: SRV_EXISTS / SRV_CONFLICT / SRV_NOTFOUND, or SRV_ERROR
  * (not logged). */
-static int key_lookup(srv_db *db, const char *idem_key, const char *input, char existing_id[40]) {
+static srv_status key_lookup(srv_db *db, const char *idem_key, const char *input,
+                             char existing_id[40]) {
     srv_stmt *s = srv_store_q_(db, "SELECT id, input FROM jobs WHERE idem_key = ?", "s", idem_key);
-    if (!s) return SRV_DBERR;
-    int ret = SRV_DBERR;
+    if (!s) return SRV_ERROR;
+    srv_status ret = SRV_ERROR;
     int rc = srv_stmt_step(s);
     if (rc == SRV_DB_ROW) {
         const char *in = srv_stmt_col_text(s, 1);
@@ -99,16 +102,16 @@ static int key_lookup(srv_db *db, const char *idem_key, const char *input, char 
     return ret;
 }
 
-int srv_store_insert(srv_store *st, const srv_job_row *r, const char *idem_key,
-                     char existing_id[40]) {
+srv_status srv_store_insert(srv_store *st, const srv_job_row *r, const char *idem_key,
+                            char existing_id[40]) {
     srv_db *db = w_begin(st, 1);
-    if (!db) return SRV_DBERR;
-    int ret = SRV_DBERR;
+    if (!db) return SRV_ERROR;
+    srv_status ret = SRV_ERROR;
     int keyed = idem_key && *idem_key;
     if (keyed) {
         ret = key_lookup(db, idem_key, r->input, existing_id);
         if (ret != SRV_NOTFOUND) goto done;
-        ret = SRV_DBERR;
+        ret = SRV_ERROR;
     }
     /* Another node may insert the same key between the lookup and here: the insert then
      * does nothing (ON CONFLICT waits for that transaction) and the key answers. */
@@ -124,27 +127,27 @@ int srv_store_insert(srv_store *st, const srv_job_row *r, const char *idem_key,
         ret = SRV_OK;
     else if (ch == 0 && keyed)
         ret = key_lookup(db, idem_key, r->input, existing_id);
-    if (ret == SRV_NOTFOUND) ret = SRV_DBERR;
+    if (ret == SRV_NOTFOUND) ret = SRV_ERROR;
 done:
-    if (ret == SRV_DBERR) log_db(st, db, "insert");
+    if (ret == SRV_ERROR) log_db(st, db, "insert");
     w_end(st, db, 1, ret == SRV_OK);
     return ret;
 }
 
-int srv_store_insert_existing_only(srv_store *st, const char *idem_key, const char *input,
-                                   char existing_id[40]) {
+srv_status srv_store_insert_existing_only(srv_store *st, const char *idem_key, const char *input,
+                                          char existing_id[40]) {
     srv_db *db = r_begin(st);
-    if (!db) return SRV_DBERR;
-    int ret = key_lookup(db, idem_key, input, existing_id);
-    if (ret == SRV_DBERR) log_db(st, db, "insert lookup");
+    if (!db) return SRV_ERROR;
+    srv_status ret = key_lookup(db, idem_key, input, existing_id);
+    if (ret == SRV_ERROR) log_db(st, db, "insert lookup");
     r_end(st, db);
     return ret;
 }
 
-int srv_store_get(srv_store *st, const char *id, int with_request, srv_job_row *out) {
+srv_status srv_store_get(srv_store *st, const char *id, int with_request, srv_job_row *out) {
     srv_db *db = r_begin(st);
-    if (!db) return SRV_DBERR;
-    int ret = SRV_DBERR;
+    if (!db) return SRV_ERROR;
+    srv_status ret = SRV_ERROR;
     srv_stmt *s = srv_store_q_(db, "SELECT " JOB_COLS ", request FROM jobs WHERE id = ?", "s", id);
     if (s) {
         int rc = srv_stmt_step(s);
@@ -165,16 +168,17 @@ int srv_store_get(srv_store *st, const char *id, int with_request, srv_job_row *
             ret = SRV_NOTFOUND;
         }
     }
-    if (ret == SRV_DBERR) log_db(st, db, "get");
+    if (ret == SRV_ERROR) log_db(st, db, "get");
     srv_stmt_free(s);
     r_end(st, db);
     return ret;
 }
 
-int srv_store_list(srv_store *st, const char *state, long long before, int limit,
-                   srv_job_row *rows) {
+srv_status srv_store_list(srv_store *st, const char *state, long long before, int limit,
+                          srv_job_row *rows, int *count) {
+    *count = 0;
     srv_db *db = r_begin(st);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     int n = -1;
     long long b = before > 0 ? before : INT64_MAX;
     srv_stmt *s = state ? srv_store_q_(db,
@@ -199,24 +203,26 @@ int srv_store_list(srv_store *st, const char *state, long long before, int limit
     if (n < 0) log_db(st, db, "list");
     srv_stmt_free(s);
     r_end(st, db);
-    return n;
+    if (n < 0) return SRV_ERROR;
+    *count = n;
+    return SRV_OK;
 }
 
-int srv_store_claim_one_(srv_store *st, const char *where, const char *id, const char *started_at,
-                         char id_out[40], char **request, size_t *request_len, long long *claim,
-                         const char *what) {
+srv_status srv_store_claim_one_(srv_store *st, const char *where, const char *id,
+                                const char *started_at, char id_out[40], char **request,
+                                size_t *request_len, long long *claim, const char *what) {
     *request = NULL;
     *request_len = 0;
     *claim = 0;
     srv_db *db = w_begin(st, 0);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     char lease[160], sql[1200];
     srv_store_lease_sql_(st, db, lease, sizeof lease);
     snprintf(sql, sizeof sql, SRV_CLAIM_SET "WHERE %s RETURNING id, request, attempts", lease,
              where);
     srv_stmt *s = id ? srv_store_q_(db, sql, "sss", started_at, st->node, id)
                      : srv_store_q_(db, sql, "ss", started_at, st->node);
-    int ret = -1;
+    srv_status ret = SRV_ERROR;
     int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
     if (rc == SRV_DB_ROW) {
         const char *t = srv_stmt_col_text(s, 0);
@@ -232,15 +238,15 @@ int srv_store_claim_one_(srv_store *st, const char *where, const char *id, const
         }
         while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
         }
-        ret = rc == SRV_DB_DONE && *request ? 1 : -1;
+        ret = rc == SRV_DB_DONE && *request ? SRV_OK : SRV_ERROR;
     } else if (rc == SRV_DB_DONE) {
-        ret = 0;
+        ret = SRV_NOTFOUND;
     }
     if (rc == SRV_DB_ERR) log_db(st, db, what);
     srv_stmt_free(s);
     srv_store_w_small_(); /* bookkeeping: says nothing of the space results need */
-    w_end(st, db, 0, ret >= 0);
-    if (ret < 0 && *claim > 0) { /* out of memory after the claim went in: give it back */
+    w_end(st, db, 0, ret != SRV_ERROR);
+    if (ret == SRV_ERROR && *claim > 0) { /* out of memory after the claim went in: give it back */
         free(*request);
         *request = NULL;
         *request_len = 0;
@@ -251,8 +257,8 @@ int srv_store_claim_one_(srv_store *st, const char *where, const char *id, const
 
 /* The claim of a queued job by id, with this node's lease; the request comes back from the
  * same statement. */
-int srv_store_claim(srv_store *st, const char *id, const char *started_at, char **request,
-                    size_t *request_len, long long *claim) {
+srv_status srv_store_claim(srv_store *st, const char *id, const char *started_at, char **request,
+                           size_t *request_len, long long *claim) {
     char got[40];
     return srv_store_claim_one_(st, "id = ? AND state = 'queued'", id, started_at, got, request,
                                 request_len, claim, "claim");
@@ -260,63 +266,72 @@ int srv_store_claim(srv_store *st, const char *id, const char *started_at, char 
 
 #define GUARD SRV_STORE_GUARD
 
-int srv_store_progress(srv_store *st, const char *id, long long claim, double progress) {
-    return w_exec_small(st, "progress", "UPDATE jobs SET progress = ? WHERE " GUARD, "dssi",
-                        progress, id, st->node, claim);
+srv_status srv_store_progress(srv_store *st, const char *id, long long claim, double progress) {
+    return changed(w_exec_small(st, "progress", "UPDATE jobs SET progress = ? WHERE " GUARD, "dssi",
+                                progress, id, st->node, claim),
+                   SRV_LOST);
 }
 
-int srv_store_past_cancelling(srv_store *st, const char *id, long long claim) {
-    return w_exec_small(st, "past cancelling",
-                        "UPDATE jobs SET progress = 1 WHERE " GUARD " AND cancel_requested = 0",
-                        "ssi", id, st->node, claim);
+srv_status srv_store_past_cancelling(srv_store *st, const char *id, long long claim) {
+    return changed(w_exec_small(st, "past cancelling",
+                                "UPDATE jobs SET progress = 1 WHERE " GUARD
+                                " AND cancel_requested = 0",
+                                "ssi", id, st->node, claim),
+                   SRV_LOST);
 }
 
-int srv_store_end(srv_store *st, const char *id, long long claim, const char *state,
-                  const char *error, const char *finished_at, double run_seconds) {
-    return w_exec(st, "end",
-                  "UPDATE jobs SET state = ?, error = ?, finished_at = ?, run_seconds = ?, "
-                  "lease_until = NULL WHERE " GUARD,
-                  "sssdssi", state, error, finished_at, run_seconds, id, st->node, claim);
+srv_status srv_store_end(srv_store *st, const char *id, long long claim, const char *state,
+                         const char *error, const char *finished_at, double run_seconds) {
+    return changed(w_exec(st, "end",
+                          "UPDATE jobs SET state = ?, error = ?, finished_at = ?, run_seconds = ?, "
+                          "lease_until = NULL WHERE " GUARD,
+                          "sssdssi", state, error, finished_at, run_seconds, id, st->node, claim),
+                   SRV_LOST);
 }
 
-int srv_store_cancel_queued(srv_store *st, const char *id, const char *finished_at) {
-    return w_exec(st, "cancel",
-                  "UPDATE jobs SET state = 'cancelled', finished_at = ?, "
-                  "error = 'cancelled before it started' WHERE id = ? AND state = 'queued'",
-                  "ss", finished_at, id);
+srv_status srv_store_cancel_queued(srv_store *st, const char *id, const char *finished_at) {
+    return changed(w_exec(st, "cancel",
+                          "UPDATE jobs SET state = 'cancelled', finished_at = ?, "
+                          "error = 'cancelled before it started' WHERE id = ? AND "
+                          "state = 'queued'",
+                          "ss", finished_at, id),
+                   SRV_NOTFOUND);
 }
 
-int srv_store_requeue(srv_store *st, const char *id, long long claim) {
-    return w_exec(st, "requeue",
-                  "UPDATE jobs SET state = 'queued', progress = 0, started_at = NULL, "
-                  "node = NULL, lease_until = NULL WHERE " GUARD,
-                  "ssi", id, st->node, claim);
+srv_status srv_store_requeue(srv_store *st, const char *id, long long claim) {
+    return changed(w_exec(st, "requeue",
+                          "UPDATE jobs SET state = 'queued', progress = 0, started_at = NULL, "
+                          "node = NULL, lease_until = NULL WHERE " GUARD,
+                          "ssi", id, st->node, claim),
+                   SRV_LOST);
 }
 
-int srv_store_delete(srv_store *st, const char *id) {
+srv_status srv_store_delete(srv_store *st, const char *id) {
     srv_db *db = w_begin(st, 1);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     /* A study's jobs go with their study only (srv_store_study_delete). */
     long long ch = srv_store_delete_jobs_(st, db, "id = ?1 AND study_seq IS NULL", id, 0);
-    int ret = ch < 0 ? -1 : ch > 0;
-    if (ret == 0) {
+    srv_status ret = changed(ch, SRV_NOTFOUND);
+    if (ret == SRV_NOTFOUND) {
         srv_stmt *s = srv_store_q_(db, "SELECT study_seq FROM jobs WHERE id = ?", "s", id);
         int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
         if (rc == SRV_DB_ROW)
-            ret = SRV_STORE_STUDY_JOB;
+            ret = SRV_CONFLICT;
         else if (rc != SRV_DB_DONE)
-            ret = -1;
+            ret = SRV_ERROR;
         srv_stmt_free(s);
     }
-    if (ret < 0) log_db(st, db, "delete");
-    w_end(st, db, 1, ret >= 0);
+    if (ret == SRV_ERROR) log_db(st, db, "delete");
+    w_end(st, db, 1, ret != SRV_ERROR);
     return ret;
 }
 
-int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void *ctx) {
+srv_status srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void *ctx,
+                             int *count) {
+    *count = 0;
     if (st->kind == SRV_DB_PG) {
         /* Shared: other nodes' running jobs are theirs; only lapsed leases come back. */
-        return srv_store_rescue(st) < 0 ? -1 : 0;
+        return srv_store_rescue(st, NULL);
     }
     /* One node: whatever ran when it stopped was interrupted. A cancel asked meanwhile (or
      * a study cancelled) wins over running it again. */
@@ -327,12 +342,12 @@ int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void
                "finished_at = ?, node = NULL, lease_until = NULL WHERE state = 'running' AND "
                "cancel_requested <> 0",
                "s", now) < 0)
-        return -1;
+        return SRV_ERROR;
     int back = w_exec(st, "recover",
                       "UPDATE jobs SET state = 'queued', progress = 0, started_at = NULL, "
                       "node = NULL, lease_until = NULL WHERE state = 'running'",
                       "");
-    if (back < 0) return -1;
+    if (back < 0) return SRV_ERROR;
     if (back > 0) srv_log("store: %d interrupted job(s) back to queued", back);
     /* A study cancelled while its job ran: that job ends cancelled, not queued again. */
     if (w_exec(st, "recover",
@@ -340,9 +355,9 @@ int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void
                "state = 'queued' AND study_seq IN (SELECT seq FROM studies WHERE "
                "cancelled <> 0)",
                "") < 0)
-        return -1;
+        return SRV_ERROR;
     srv_db *db = r_begin(st);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     int n = -1;
     /* Study jobs stay in the store: the workers claim them from there (srv_store_claim_next). */
     srv_stmt *s = srv_db_prepare(db, "SELECT id FROM jobs WHERE state = 'queued' AND "
@@ -359,14 +374,16 @@ int srv_store_recover(srv_store *st, void (*fn)(const char *id, void *ctx), void
     if (n < 0) log_db(st, db, "recover");
     srv_stmt_free(s);
     r_end(st, db);
-    return n;
+    if (n < 0) return SRV_ERROR;
+    *count = n;
+    return SRV_OK;
 }
 
-int srv_store_counts(srv_store *st, long long counts[SRV_NSTATES]) {
+srv_status srv_store_counts(srv_store *st, long long counts[SRV_NSTATES]) {
     memset(counts, 0, SRV_NSTATES * sizeof counts[0]);
     srv_db *db = r_begin(st);
-    if (!db) return -1;
-    int ret = -1;
+    if (!db) return SRV_ERROR;
+    srv_status ret = SRV_ERROR;
     srv_stmt *s = srv_db_prepare(db, "SELECT state, count(*) FROM jobs GROUP BY state");
     if (s) {
         int rc;
@@ -375,9 +392,9 @@ int srv_store_counts(srv_store *st, long long counts[SRV_NSTATES]) {
             for (int i = 0; i < SRV_NSTATES; i++)
                 if (name && !strcmp(name, srv_state_names[i])) counts[i] = srv_stmt_col_int(s, 1);
         }
-        if (rc == SRV_DB_DONE) ret = 0;
+        if (rc == SRV_DB_DONE) ret = SRV_OK;
     }
-    if (ret < 0) log_db(st, db, "counts");
+    if (ret != SRV_OK) log_db(st, db, "counts");
     srv_stmt_free(s);
     r_end(st, db);
     return ret;

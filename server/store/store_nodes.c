@@ -52,15 +52,15 @@ static int read_live(srv_db *db, const char *id, srv_node_live *live) {
     return rc == SRV_DB_ROW ? 1 : rc == SRV_DB_DONE ? 0 : -1;
 }
 
-int srv_store_node_register(srv_store *st, const srv_node_info *n, srv_node_live *live) {
-    if (!n->id[0] || n->lease <= 0) return -1;
+srv_status srv_store_node_register(srv_store *st, const srv_node_info *n, srv_node_live *live) {
+    if (!n->id[0] || n->lease <= 0) return SRV_ERROR;
     long long lease_ms = (long long)(n->lease * 1000.0 + 0.5);
     if (lease_ms < 1) lease_ms = 1;
     char now[32], sql[900];
     srv_now_rfc3339(now);
     const char *started = n->started_at[0] ? n->started_at : now;
     srv_db *db = w_begin(st, 1);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     /* One statement takes the id: a new row, or the row of a node that is dead (its heartbeat
      * older than its lease) or left. A live node's row is not touched (0 changes), and two
      * starts racing for one id cannot both take it: SQLite runs one writer at a time, and on
@@ -102,21 +102,21 @@ int srv_store_node_register(srv_store *st, const srv_node_info *n, srv_node_live
     if (ch < 0 || taken < 0) log_db(st, db, "node register");
     srv_store_w_small_();
     w_end(st, db, 1, ch > 0);
-    if (taken > 0) return SRV_NODE_LIVE;
-    if (ch < 0 || taken < 0) return -1;
+    if (taken > 0) return SRV_CONFLICT;
+    if (ch < 0 || taken < 0) return SRV_ERROR;
     snprintf(st->node, sizeof st->node, "%s", n->id);
     snprintf(st->node_host, sizeof st->node_host, "%s", n->host);
     snprintf(st->node_started, sizeof st->node_started, "%s", started);
     st->lease_ms = lease_ms;
     st->registered = 1;
     /* ...before this node's first heartbeat would renew them. */
-    return srv_store_rescue(st) < 0 ? -1 : 0;
+    return srv_store_rescue(st, NULL);
 }
 
-int srv_store_heartbeat(srv_store *st, int busy, long long jobs_done,
-                        void (*cancelled)(const char *id, void *ctx), void *ctx) {
+srv_status srv_store_heartbeat(srv_store *st, int busy, long long jobs_done,
+                               void (*cancelled)(const char *id, void *ctx), void *ctx) {
     srv_db *db = w_begin(st, 1);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     char lease[160], sql[600], now[32];
     srv_store_lease_sql_(st, db, lease, sizeof lease);
     srv_now_rfc3339(now);
@@ -170,12 +170,13 @@ int srv_store_heartbeat(srv_store *st, int busy, long long jobs_done,
         for (size_t i = 0; i < nids; i++)
             cancelled(ids[i], ctx);
     free(ids);
-    return taken ? SRV_NODE_TAKEN : ok ? 0 : -1;
+    return taken ? SRV_LOST : ok ? SRV_OK : SRV_ERROR;
 }
 
-int srv_store_rescue(srv_store *st) {
+srv_status srv_store_rescue(srv_store *st, int *n) {
+    if (n) *n = 0;
     srv_db *db = w_begin(st, 1);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     char now[32], lapsed[200], sql[900], reason[200];
     srv_now_rfc3339(now);
     snprintf(lapsed, sizeof lapsed, "state = 'running' AND lease_until < %s", srv_db_now_ms(db));
@@ -217,25 +218,27 @@ int srv_store_rescue(srv_store *st) {
     if (!ok) log_db(st, db, "rescue");
     srv_store_w_small_(); /* runs every second: no sign of the space results need */
     w_end(st, db, 1, ok);
-    if (!ok) return -1;
+    if (!ok) return SRV_ERROR;
     if (total > 0) srv_log("store: %lld job(s) whose lease lapsed taken back", total);
-    return (int)total;
+    if (n) *n = (int)total;
+    return SRV_OK;
 }
 
-int srv_store_node_leave(srv_store *st) {
-    if (!st->registered) return 0;
+srv_status srv_store_node_leave(srv_store *st) {
+    if (!st->registered) return SRV_OK;
     char now[32];
     srv_now_rfc3339(now);
     long long ch = srv_store_w_exec_(st, "node leave",
                                      "UPDATE nodes SET left_at = ?, busy = 0 WHERE id = ? AND "
                                      "host = ? AND started_at = ?",
                                      "ssss", now, st->node, st->node_host, st->node_started);
-    return ch < 0 ? -1 : 0;
+    return ch < 0 ? SRV_ERROR : SRV_OK;
 }
 
-int srv_store_nodes(srv_store *st, srv_node_row *rows, int cap) {
+srv_status srv_store_nodes(srv_store *st, srv_node_row *rows, int cap, int *count) {
+    *count = 0;
     srv_db *db = r_begin(st);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     char sql[700];
     const char *now = srv_db_now_ms(db);
     snprintf(sql, sizeof sql,
@@ -265,19 +268,21 @@ int srv_store_nodes(srv_store *st, srv_node_row *rows, int cap) {
     if (n < 0) log_db(st, db, "nodes");
     srv_stmt_free(s);
     r_end(st, db);
-    return n;
+    if (n < 0) return SRV_ERROR;
+    *count = n;
+    return SRV_OK;
 }
 
-int srv_store_request_cancel(srv_store *st, const char *id) {
+srv_status srv_store_request_cancel(srv_store *st, const char *id) {
     long long ch = srv_store_w_exec_(st, "request cancel",
                                      "UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND "
                                      "state = 'running' AND progress < 1",
                                      "s", id);
-    return ch < 0 ? -1 : ch > 0;
+    return srv_store_changed_(ch, SRV_NOTFOUND);
 }
 
-int srv_store_claim_queued(srv_store *st, const char *started_at, char id[40], char **request,
-                           size_t *request_len, long long *claim) {
+srv_status srv_store_claim_queued(srv_store *st, const char *started_at, char id[40],
+                                  char **request, size_t *request_len, long long *claim) {
     /* Index jobs_single_queue holds exactly the rows of the pick, oldest first. */
     char where[300];
     snprintf(where, sizeof where,

@@ -11,8 +11,8 @@
  * compared with <> 0, every statement's parameters numbered 1..n and all bound.
  * Every write about a running job is guarded by its claim: WHERE id = ? AND state =
  * 'running' AND node = ? AND attempts = ?, so a node whose lease lapsed loses cleanly.
- * Unreachable database (PostgreSQL): a call on a lost connection fails at once (-1 /
- * SRV_DBERR) and srv_store_unavailable says so; the connection is tried again (reconnect)
+ * Unreachable database (PostgreSQL): a call on a lost connection fails at once
+ * (SRV_ERROR) and srv_store_unavailable says so; the connection is tried again (reconnect)
  * at most once a second; the first call that works clears the flag. */
 #include "api_study_data.h"
 #include "db.h"

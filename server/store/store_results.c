@@ -43,16 +43,17 @@ static const void *le_floats(const float *v, size_t n, float **tmp) {
 #endif
 }
 
-int srv_store_succeed(srv_store *st, const char *id, long long claim, const char *finished_at,
-                      const char *summary, double run_seconds, long long n, double t0, double fs,
-                      int nsig, const float *signals, size_t nbins, const float *spectra,
-                      const srv_tsa_blobs tsa[2]) {
+srv_status srv_store_succeed(srv_store *st, const char *id, long long claim,
+                             const char *finished_at, const char *summary, double run_seconds,
+                             long long n, double t0, double fs, int nsig, const float *signals,
+                             size_t nbins, const float *spectra, const srv_tsa_blobs tsa[2]) {
     return srv_store_succeed_keep(st, id, claim, finished_at, summary, run_seconds, n, t0, fs, nsig,
                                   signals, nbins, spectra, tsa, SRV_KEEP_ALL, NULL, 0);
 }
 
-int srv_store_succeed_products(srv_store *st, const char *id, long long claim,
-                               const char *finished_at, double run_seconds, const job_products *p) {
+srv_status srv_store_succeed_products(srv_store *st, const char *id, long long claim,
+                                      const char *finished_at, double run_seconds,
+                                      const job_products *p) {
     srv_tsa_blobs blobs[2];
     for (int h = 0; h < 2; h++)
         blobs[h] = (srv_tsa_blobs){p->tsa[h].revolutions, p->tsa[h].points, p->tsa[h].data};
@@ -62,14 +63,14 @@ int srv_store_succeed_products(srv_store *st, const char *id, long long claim,
                                   p->ind ? (size_t)API_IND_VECTOR : 0);
 }
 
-int srv_store_succeed_keep(srv_store *st, const char *id, long long claim, const char *finished_at,
-                           const char *summary, double run_seconds, long long n, double t0,
-                           double fs, int nsig, const float *signals, size_t nbins,
-                           const float *spectra, const srv_tsa_blobs tsa[2],
-                           unsigned long long keep, const double *ind, size_t nind) {
+srv_status srv_store_succeed_keep(srv_store *st, const char *id, long long claim,
+                                  const char *finished_at, const char *summary, double run_seconds,
+                                  long long n, double t0, double fs, int nsig, const float *signals,
+                                  size_t nbins, const float *spectra, const srv_tsa_blobs tsa[2],
+                                  unsigned long long keep, const double *ind, size_t nind) {
     srv_db *db = w_begin(st, 1);
-    if (!db) return -1;
-    int ret = -1;
+    if (!db) return SRV_ERROR;
+    srv_status ret = SRV_ERROR;
     long long seq = 0, set = 0;
     srv_stmt *s = srv_db_prepare(db, "UPDATE jobs SET state = 'succeeded', progress = 1, "
                                      "finished_at = ?, run_seconds = ?, error = NULL, keep = ?, "
@@ -92,7 +93,7 @@ int srv_store_succeed_keep(srv_store *st, const char *id, long long claim, const
     }
     if (rc != SRV_DB_DONE) goto done;
     if (seq == 0) {
-        ret = 0; /* cancelled, deleted, or claimed elsewhere meanwhile: drop the results */
+        ret = SRV_LOST; /* cancelled, deleted, or claimed elsewhere meanwhile: drop the results */
         goto done;
     }
     srv_stmt_free(s);
@@ -165,11 +166,11 @@ int srv_store_succeed_keep(srv_store *st, const char *id, long long claim, const
             if (rc != SRV_DB_DONE) goto done;
         }
     }
-    ret = 1;
+    ret = SRV_OK;
 done:
-    if (ret < 0) log_db(st, db, "succeed");
+    if (ret == SRV_ERROR) log_db(st, db, "succeed");
     srv_stmt_free(s);
-    w_end(st, db, 1, ret == 1);
+    w_end(st, db, 1, ret == SRV_OK);
     return ret;
 }
 
@@ -189,13 +190,13 @@ static float *blob_floats(const unsigned char *b, size_t cnt) {
 }
 
 /* One float blob (and an integer beside it) of a query with parameters (seq, a, b). */
-static int read_floats(srv_store *st, const char *what, const char *sql, long long seq, int a,
-                       int b, float **out, size_t *n, long long *extra) {
+static srv_status read_floats(srv_store *st, const char *what, const char *sql, long long seq,
+                              int a, int b, float **out, size_t *n, long long *extra) {
     *out = NULL;
     *n = 0;
     srv_db *db = r_begin(st);
-    if (!db) return SRV_DBERR;
-    int ret = SRV_DBERR;
+    if (!db) return SRV_ERROR;
+    srv_status ret = SRV_ERROR;
     srv_stmt *s = srv_store_q_(db, sql, "iii", seq, (long long)a, (long long)b);
     if (s) {
         int rc = srv_stmt_step(s);
@@ -214,36 +215,38 @@ static int read_floats(srv_store *st, const char *what, const char *sql, long lo
             ret = SRV_NOTFOUND;
         }
     }
-    if (ret == SRV_DBERR) log_db(st, db, what);
+    if (ret == SRV_ERROR) log_db(st, db, what);
     srv_stmt_free(s);
     r_end(st, db);
     return ret;
 }
 
-int srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **out, size_t *n) {
+srv_status srv_store_blob(srv_store *st, long long seq, int signal, int kind, float **out,
+                          size_t *n) {
     return read_floats(st, "blob",
                        "SELECT data FROM results WHERE set_seq = " RESULT_SEQ " AND "
                        "signal = ? AND kind = ?",
                        seq, signal, kind, out, n, NULL);
 }
 
-int srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **out, size_t *n,
-                  long *revolutions) {
+srv_status srv_store_tsa(srv_store *st, long long seq, int signal, int shaft, float **out,
+                         size_t *n, long *revolutions) {
     long long rev = 0;
-    int ret = read_floats(st, "tsa",
-                          "SELECT data, revolutions FROM tsa WHERE set_seq = " RESULT_SEQ
-                          " AND signal = ? AND shaft = ?",
-                          seq, signal, shaft, out, n, &rev);
+    srv_status ret = read_floats(st, "tsa",
+                                 "SELECT data, revolutions FROM tsa WHERE set_seq = " RESULT_SEQ
+                                 " AND signal = ? AND shaft = ?",
+                                 seq, signal, shaft, out, n, &rev);
     *revolutions = (long)rev;
     return ret;
 }
 
-int srv_store_tsa_each(srv_store *st, long long seq,
-                       void (*fn)(int signal, int shaft, long revolutions, const float *v, size_t n,
-                                  void *ctx),
-                       void *ctx) {
+srv_status srv_store_tsa_each(srv_store *st, long long seq,
+                              void (*fn)(int signal, int shaft, long revolutions, const float *v,
+                                         size_t n, void *ctx),
+                              void *ctx, int *count) {
+    *count = 0;
     srv_db *db = r_begin(st);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     int rows = -1;
     srv_stmt *s = srv_store_q_(db,
                                "SELECT signal, shaft, revolutions, data FROM tsa WHERE "
@@ -271,12 +274,15 @@ int srv_store_tsa_each(srv_store *st, long long seq,
     if (rows < 0) log_db(st, db, "tsa_each");
     srv_stmt_free(s);
     r_end(st, db);
-    return rows;
+    if (rows < 0) return SRV_ERROR;
+    *count = rows;
+    return SRV_OK;
 }
 
-long long srv_store_result_bytes(srv_store *st, long long seq) {
+srv_status srv_store_result_bytes(srv_store *st, long long seq, long long *bytes) {
+    *bytes = 0;
     srv_db *db = r_begin(st);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     long long total = -1;
     srv_stmt *s = srv_store_q_(db,
                                "SELECT CAST(sum(length(data)) AS BIGINT) FROM results WHERE "
@@ -286,13 +292,18 @@ long long srv_store_result_bytes(srv_store *st, long long seq) {
     if (total < 0) log_db(st, db, "result bytes");
     srv_stmt_free(s);
     r_end(st, db);
-    return total;
+    if (total < 0) return SRV_ERROR;
+    *bytes = total;
+    return SRV_OK;
 }
 
-long long srv_store_db_bytes(srv_store *st) {
+srv_status srv_store_db_bytes(srv_store *st, long long *bytes) {
+    *bytes = 0;
     srv_db *db = r_begin(st);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     long long b = srv_db_bytes(db);
     r_end(st, db);
-    return b;
+    if (b < 0) return SRV_ERROR;
+    *bytes = b;
+    return SRV_OK;
 }

@@ -12,7 +12,7 @@
  * other nodes are claiming (FOR UPDATE SKIP LOCKED). Reuse: jobs carry a physics key (SHA-256 of
  * the canonical input without the label), and so does the result set a job stores when it succeeds;
  * a job whose key matches a set that kept what it needs refers to that set (jobs.result_seq)
- * instead of running, and a twin of a job still running waits for it (srv_store_reuse returns 2).
+ * instead of running, and a twin of a job still running waits for it (srv_store_reuse: SRV_BUSY).
  * Deleting jobs deletes the sets no job refers to any more (srv_store_delete_jobs_): nothing is
  * handed over. */
 #include "store_internal.h"
@@ -70,12 +70,13 @@ static char *batch_sql(int rows) {
 }
 
 /* The study created with idem_key: SRV_EXISTS (same input) / SRV_CONFLICT with its id, or
- * SRV_NOTFOUND, SRV_DBERR. */
-static int study_key_lookup(srv_db *db, const char *idem_key, const char *input,
-                            char existing_id[40]) {
+ * SRV_NOTFOUND, SRV_ERROR. */
+static srv_status study_key_lookup(srv_db *db, const char *idem_key, const char *input,
+                                   char existing_id[40]) {
     srv_stmt *s = q(db, "SELECT id, input FROM studies WHERE idem_key = ?", "s", idem_key);
-    if (!s) return SRV_DBERR;
-    int ret = SRV_DBERR, rc = srv_stmt_step(s);
+    if (!s) return SRV_ERROR;
+    srv_status ret = SRV_ERROR;
+    int rc = srv_stmt_step(s);
     if (rc == SRV_DB_ROW) {
         const char *in = srv_stmt_col_text(s, 1);
         copy_text(s, 0, existing_id, 40);
@@ -87,23 +88,24 @@ static int study_key_lookup(srv_db *db, const char *idem_key, const char *input,
     return ret;
 }
 
-int srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njobs,
-                           long long nbase) {
+srv_status srv_store_study_insert(srv_store *st, const srv_study_row *r, long long njobs,
+                                  long long nbase) {
     return srv_store_study_insert_keyed(st, r, njobs, nbase, NULL, NULL);
 }
 
-int srv_store_study_insert_keyed(srv_store *st, const srv_study_row *r, long long njobs,
-                                 long long nbase, const char *idem_key, char existing_id[40]) {
+srv_status srv_store_study_insert_keyed(srv_store *st, const srv_study_row *r, long long njobs,
+                                        long long nbase, const char *idem_key,
+                                        char existing_id[40]) {
     srv_db *db = w_begin(st, 0);
-    if (!db) return SRV_DBERR;
+    if (!db) return SRV_ERROR;
     const int keyed = idem_key && *idem_key;
-    int ret = SRV_DBERR;
+    srv_status ret = SRV_ERROR;
     if (keyed && (ret = study_key_lookup(db, idem_key, r->input, existing_id)) != SRV_NOTFOUND) {
-        if (ret == SRV_DBERR) log_db(st, db, "study insert lookup");
+        if (ret == SRV_ERROR) log_db(st, db, "study insert lookup");
         w_end(st, db, 0, 0);
         return ret;
     }
-    ret = SRV_DBERR;
+    ret = SRV_ERROR;
     int sqlite = srv_db_kind(db) == SRV_DB_SQLITE;
     if (sqlite) srv_db_exec(db, BIG_CACHE);
     int ok = 0, began = srv_db_begin(db) == 0, taken = 0;
@@ -173,7 +175,7 @@ done:
     if (ok)
         ret = SRV_OK;
     else if (taken && (ret = study_key_lookup(db, idem_key, r->input, existing_id)) == SRV_NOTFOUND)
-        ret = SRV_DBERR;
+        ret = SRV_ERROR;
     w_end(st, db, 0, ok); /* the transaction is over: only the lock and the connection */
     return ret;
 }
@@ -192,10 +194,10 @@ static void read_study(srv_stmt *s, srv_study_row *r) {
     r->cancelled = srv_stmt_col_int(s, 7) != 0;
 }
 
-int srv_store_study_get(srv_store *st, const char *id, long long seq, srv_study_row *out) {
+srv_status srv_store_study_get(srv_store *st, const char *id, long long seq, srv_study_row *out) {
     srv_db *db = r_begin(st);
-    if (!db) return SRV_DBERR;
-    int ret = SRV_DBERR;
+    if (!db) return SRV_ERROR;
+    srv_status ret = SRV_ERROR;
     srv_stmt *s = id ? q(db, "SELECT " STUDY_COLS " FROM studies WHERE id = ?", "s", id)
                      : q(db, "SELECT " STUDY_COLS " FROM studies WHERE seq = ?", "i", seq);
     if (s) {
@@ -207,15 +209,17 @@ int srv_store_study_get(srv_store *st, const char *id, long long seq, srv_study_
             ret = SRV_NOTFOUND;
         }
     }
-    if (ret == SRV_DBERR) log_db(st, db, "study get");
+    if (ret == SRV_ERROR) log_db(st, db, "study get");
     srv_stmt_free(s);
     r_end(st, db);
     return ret;
 }
 
-int srv_store_study_list(srv_store *st, long long before, int limit, srv_study_row *rows) {
+srv_status srv_store_study_list(srv_store *st, long long before, int limit, srv_study_row *rows,
+                                int *count) {
+    *count = 0;
     srv_db *db = r_begin(st);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     int n = -1;
     srv_stmt *s = q(db,
                     "SELECT " STUDY_COLS " FROM studies WHERE seq < ? ORDER BY seq DESC "
@@ -235,14 +239,16 @@ int srv_store_study_list(srv_store *st, long long before, int limit, srv_study_r
     if (n < 0) log_db(st, db, "study list");
     srv_stmt_free(s);
     r_end(st, db);
-    return n;
+    if (n < 0) return SRV_ERROR;
+    *count = n;
+    return SRV_OK;
 }
 
-int srv_store_study_progress(srv_store *st, long long seq, srv_study_progress *p) {
+srv_status srv_store_study_progress(srv_store *st, long long seq, srv_study_progress *p) {
     memset(p, 0, sizeof *p);
     srv_db *db = r_begin(st);
-    if (!db) return -1;
-    int ret = -1;
+    if (!db) return SRV_ERROR;
+    srv_status ret = SRV_ERROR;
     srv_stmt *s = q(db,
                     "SELECT state, count(*), min(started_at), max(finished_at), "
                     "coalesce(sum(run_seconds), 0) FROM jobs WHERE study_seq = ? GROUP BY "
@@ -264,9 +270,9 @@ int srv_store_study_progress(srv_store *st, long long seq, srv_study_progress *p
             if (b[0] && strcmp(b, p->last_finished) > 0) memcpy(p->last_finished, b, sizeof b);
             if (name && !running) p->run_seconds += srv_stmt_col_double(s, 4);
         }
-        if (rc == SRV_DB_DONE) ret = 0;
+        if (rc == SRV_DB_DONE) ret = SRV_OK;
     }
-    if (ret < 0) log_db(st, db, "study progress");
+    if (ret != SRV_OK) log_db(st, db, "study progress");
     srv_stmt_free(s);
     r_end(st, db);
     return ret;
@@ -280,9 +286,11 @@ static int exec1(srv_store *st, srv_db *db, const char *sql, long long v, const 
     return ret < 0 ? -1 : (int)ret;
 }
 
-int srv_store_study_cancel(srv_store *st, long long seq, const char *finished_at) {
+srv_status srv_store_study_cancel(srv_store *st, long long seq, const char *finished_at,
+                                  int *cancelled) {
+    if (cancelled) *cancelled = 0;
     srv_db *db = w_begin(st, 1);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     /* Only while a job of it is still to finish: a finished study keeps its state. */
     int n = exec1(st, db,
                   "UPDATE studies SET cancelled = 1 WHERE seq = ?1 AND EXISTS (SELECT 1 FROM "
@@ -290,7 +298,7 @@ int srv_store_study_cancel(srv_store *st, long long seq, const char *finished_at
                   seq, NULL);
     if (n == 0) {
         w_end(st, db, 1, 0);
-        return -2;
+        return SRV_CONFLICT;
     }
     /* Its running jobs on other nodes: their owners' heartbeats see it. */
     if (n >= 0)
@@ -305,20 +313,25 @@ int srv_store_study_cancel(srv_store *st, long long seq, const char *finished_at
                   "state = 'queued'",
                   seq, finished_at);
     w_end(st, db, 1, n >= 0);
-    return n;
+    if (n < 0) return SRV_ERROR;
+    if (cancelled) *cancelled = n;
+    return SRV_OK;
 }
 
-int srv_store_study_cancelled(srv_store *st, long long seq) {
+srv_status srv_store_study_cancelled(srv_store *st, long long seq, int *cancelled) {
+    *cancelled = 0; /* unknown: the job runs, its end decides */
     srv_db *db = r_begin(st);
-    if (!db) return 0; /* unknown: the job runs, its end decides */
-    int ret = 1;
+    if (!db) return SRV_ERROR;
+    srv_status ret = SRV_OK;
     srv_stmt *s = q(db, "SELECT cancelled FROM studies WHERE seq = ?", "i", seq);
     int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
     if (rc == SRV_DB_ROW)
-        ret = srv_stmt_col_int(s, 0) != 0;
-    else if (rc == SRV_DB_ERR) {
+        *cancelled = srv_stmt_col_int(s, 0) != 0;
+    else if (rc == SRV_DB_DONE)
+        *cancelled = 1; /* gone */
+    else {
         log_db(st, db, "study cancelled");
-        ret = 0;
+        ret = SRV_ERROR;
     }
     srv_stmt_free(s);
     r_end(st, db);
@@ -375,21 +388,20 @@ long long srv_store_delete_jobs_(srv_store *st, srv_db *db, const char *where, c
     return drop_unreferenced_sets(st, db) == 0 ? ch : -1;
 }
 
-int srv_store_study_delete(srv_store *st, long long seq) {
+srv_status srv_store_study_delete(srv_store *st, long long seq) {
     srv_db *db = w_begin(st, 1);
-    if (!db) return -1;
-    int ret = -1;
+    if (!db) return SRV_ERROR;
+    int ch = -1;
     if (srv_store_delete_jobs_(st, db, "study_seq = ?1", NULL, seq) >= 0)
-        ret = exec1(st, db, "DELETE FROM studies WHERE seq = ?", seq, NULL);
-    if (ret > 1) ret = 1;
-    w_end(st, db, 1, ret >= 0);
-    return ret;
+        ch = exec1(st, db, "DELETE FROM studies WHERE seq = ?", seq, NULL);
+    w_end(st, db, 1, ch >= 0);
+    return srv_store_changed_(ch, SRV_NOTFOUND);
 }
 
-int srv_store_claim_next(srv_store *st, long long after, const char *started_at, char id[40],
-                         long long *study_seq, long long *index, long long *claim) {
+srv_status srv_store_claim_next(srv_store *st, long long after, const char *started_at, char id[40],
+                                long long *study_seq, long long *index, long long *claim) {
     srv_db *db = w_begin(st, 0);
-    if (!db) return -1;
+    if (!db) return SRV_ERROR;
     char lease[160], sql[1024];
     srv_store_lease_sql_(st, db, lease, sizeof lease);
     /* The first queued job of the next study after `after` (pass 0), else of the first
@@ -401,8 +413,8 @@ int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
              "ORDER BY study_seq, seq LIMIT 1%s) AND state = 'queued' "
              "RETURNING id, study_seq, study_index, attempts",
              lease, srv_store_skip_locked_(st));
-    int ret = 0;
-    for (int pass = 0; pass < 2 && ret == 0; pass++) {
+    srv_status ret = SRV_NOTFOUND;
+    for (int pass = 0; pass < 2 && ret == SRV_NOTFOUND; pass++) {
         srv_stmt *s = q(db, sql, "ssi", started_at, st->node, pass == 0 ? after : 0LL);
         int rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
         if (rc == SRV_DB_ROW) {
@@ -412,14 +424,14 @@ int srv_store_claim_next(srv_store *st, long long after, const char *started_at,
             *claim = srv_stmt_col_int(s, 3);
             while ((rc = srv_stmt_step(s)) == SRV_DB_ROW) {
             }
-            ret = 1;
+            ret = SRV_OK;
         }
-        if (rc == SRV_DB_ERR) ret = -1;
+        if (rc == SRV_DB_ERR) ret = SRV_ERROR;
         srv_stmt_free(s);
     }
-    if (ret < 0) log_db(st, db, "claim next");
+    if (ret == SRV_ERROR) log_db(st, db, "claim next");
     srv_store_w_small_(); /* bookkeeping: says nothing of the space results need */
-    w_end(st, db, 0, ret >= 0);
+    w_end(st, db, 0, ret != SRV_ERROR);
     return ret;
 }
 
@@ -519,14 +531,15 @@ static long long physics_lock_key(const char *physics) {
 /* "signals `have` (a keep column: NULL all) cover ?2, the need (-1: all)". */
 #define COVERS(have) "(" have " IS NULL OR (?2 <> -1 AND (" have " & ?2) = ?2))"
 
-/* One try of srv_store_reuse in one transaction: 1, 0, 2 as there, -1 with *retry set when
- * a set it referred to was deleted meanwhile (PostgreSQL: the foreign key failed). */
-static int reuse_once(srv_store *st, const char *id, long long claim, const char *physics,
-                      unsigned long long need, const char *finished_at, char source_id[40],
-                      int *retry) {
+/* One try of srv_store_reuse in one transaction: SRV_OK, SRV_NOTFOUND, SRV_BUSY as there,
+ * SRV_ERROR with *retry set when a set it referred to was deleted meanwhile (PostgreSQL: the
+ * foreign key failed). */
+static srv_status reuse_once(srv_store *st, const char *id, long long claim, const char *physics,
+                             unsigned long long need, const char *finished_at, char source_id[40],
+                             int *retry) {
     srv_db *db = w_begin(st, 1);
-    if (!db) return -1;
-    int ret = -1;
+    if (!db) return SRV_ERROR;
+    srv_status ret = SRV_ERROR;
     long long set = 0, origin = 0;
     srv_stmt *s = NULL;
     if (srv_db_kind(db) == SRV_DB_PG && run(q(db, "SELECT pg_advisory_xact_lock(CAST(? AS BIGINT))",
@@ -558,13 +571,13 @@ static int reuse_once(srv_store *st, const char *id, long long claim, const char
         rc = s ? srv_stmt_step(s) : SRV_DB_ERR;
         if (rc == SRV_DB_ROW) {
             copy_text(s, 0, source_id, 40);
-            ret = 2;
+            ret = SRV_BUSY;
         } else if (rc != SRV_DB_DONE) {
             goto done;
         }
         srv_stmt_free(s);
         s = NULL;
-        if (ret == 2) goto done;
+        if (ret == SRV_BUSY) goto done;
     }
     long long ch;
     if (set)
@@ -584,18 +597,19 @@ static int reuse_once(srv_store *st, const char *id, long long claim, const char
         *retry = set && srv_db_failure(db) == SRV_DB_FAIL_FOREIGN;
         goto done;
     }
-    ret = set && ch == 1 ? 1 : 0;
+    ret = set && ch == 1 ? SRV_OK : SRV_NOTFOUND;
 done:
-    if (ret < 0 && !*retry) log_db(st, db, "reuse");
+    if (ret == SRV_ERROR && !*retry) log_db(st, db, "reuse");
     srv_stmt_free(s);
-    w_end(st, db, 1, ret >= 0);
+    w_end(st, db, 1, ret != SRV_ERROR);
     return ret;
 }
 
-int srv_store_reuse(srv_store *st, const char *id, long long claim, const char *physics,
-                    unsigned long long need, const char *finished_at, char source_id[40]) {
-    int ret = -1, retry = 1;
-    for (int attempt = 0; attempt < 5 && ret < 0 && retry; attempt++) {
+srv_status srv_store_reuse(srv_store *st, const char *id, long long claim, const char *physics,
+                           unsigned long long need, const char *finished_at, char source_id[40]) {
+    srv_status ret = SRV_ERROR;
+    int retry = 1;
+    for (int attempt = 0; attempt < 5 && ret == SRV_ERROR && retry; attempt++) {
         retry = 0;
         source_id[0] = 0;
         ret = reuse_once(st, id, claim, physics, need, finished_at, source_id, &retry);

@@ -35,8 +35,8 @@ static void sleep_s(double s) {
 }
 
 /* Registers st as node id (host "host-ID", started at started): register's answer. */
-static int register_node(srv_store *st, const char *id, const char *started, int workers,
-                         double lease, srv_node_live *live) {
+static srv_status register_node(srv_store *st, const char *id, const char *started, int workers,
+                                double lease, srv_node_live *live) {
     srv_node_info n;
     memset(&n, 0, sizeof n);
     snprintf(n.id, sizeof n.id, "%s", id);
@@ -54,12 +54,12 @@ static srv_store *open_node(const char *where, const char *node, double lease) {
         fprintf(stderr, "[%s] cannot open the store: %s\n", engine, err);
         exit(1);
     }
-    if (node) CHECK(register_node(st, node, T, 2, lease, NULL) == 0);
+    if (node) CHECK(register_node(st, node, T, 2, lease, NULL) == SRV_OK);
     return st;
 }
 
-static int insert(srv_store *st, const char *id, const char *input, const char *key,
-                  char existing[40]) {
+static srv_status insert(srv_store *st, const char *id, const char *input, const char *key,
+                         char existing[40]) {
     srv_job_row r;
     memset(&r, 0, sizeof r);
     snprintf(r.id, sizeof r.id, "%s", id);
@@ -71,6 +71,42 @@ static int insert(srv_store *st, const char *id, const char *input, const char *
     r.request_len = sizeof req - 1; /* with the NUL inside: bytes, not text */
     char dummy[40];
     return srv_store_insert(st, &r, key, existing ? existing : dummy);
+}
+
+/* The store's counts as count-or--1, for compact checks. */
+static int list_n(srv_store *st, const char *state, long long before, int limit,
+                  srv_job_row *rows) {
+    int n = 0;
+    return srv_store_list(st, state, before, limit, rows, &n) == SRV_OK ? n : -1;
+}
+static int rescue_n(srv_store *st) {
+    int n = 0;
+    return srv_store_rescue(st, &n) == SRV_OK ? n : -1;
+}
+static int nodes_n(srv_store *st, srv_node_row *rows, int cap) {
+    int n = 0;
+    return srv_store_nodes(st, rows, cap, &n) == SRV_OK ? n : -1;
+}
+static int study_cancel_n(srv_store *st, long long seq, const char *at) {
+    int n = 0;
+    return srv_store_study_cancel(st, seq, at, &n) == SRV_OK ? n : -1;
+}
+static int study_cancelled(srv_store *st, long long seq) {
+    int c = 0;
+    return srv_store_study_cancelled(st, seq, &c) == SRV_OK ? c : -1;
+}
+static int tsa_each_n(srv_store *st, long long seq,
+                      void (*fn)(int, int, long, const float *, size_t, void *), void *ctx) {
+    int n = 0;
+    return srv_store_tsa_each(st, seq, fn, ctx, &n) == SRV_OK ? n : -1;
+}
+static long long result_bytes(srv_store *st, long long seq) {
+    long long b = 0;
+    return srv_store_result_bytes(st, seq, &b) == SRV_OK ? b : -1;
+}
+static long long db_bytes(srv_store *st) {
+    long long b = 0;
+    return srv_store_db_bytes(st, &b) == SRV_OK ? b : -1;
 }
 
 static char *state_of(srv_store *st, const char *id, char out[16]) {
@@ -92,8 +128,8 @@ static void results_of(float tag, float sig[NS * NN], float spec[NS * NB]) {
         spec[i] = -tag - (float)i;
 }
 static const double IND[3] = {1.5, -2.25, 1e-300};
-static int succeed_ind(srv_store *st, const char *id, long long claim, float tag,
-                       unsigned long long keep, const double *ind, size_t nind) {
+static srv_status succeed_ind(srv_store *st, const char *id, long long claim, float tag,
+                              unsigned long long keep, const double *ind, size_t nind) {
     float sig[NS * NN], spec[NS * NB];
     results_of(tag, sig, spec);
     char summary[64];
@@ -103,8 +139,8 @@ static int succeed_ind(srv_store *st, const char *id, long long claim, float tag
     return srv_store_succeed_keep(st, id, claim, T, summary, 1.5, NN, 0.0, 1000.0, NS, sig, NB,
                                   spec, tsa, keep, ind, nind);
 }
-static int succeed(srv_store *st, const char *id, long long claim, float tag,
-                   unsigned long long keep) {
+static srv_status succeed(srv_store *st, const char *id, long long claim, float tag,
+                          unsigned long long keep) {
     return succeed_ind(st, id, claim, tag, keep, NULL, 0);
 }
 static void tsa_count(int signal, int shaft, long revolutions, const float *v, size_t n,
@@ -163,7 +199,7 @@ static void basics(srv_store *st) {
         snprintf(id, sizeof id, "basic%d", i);
         CHECK(insert(st, id, "{\"i\":1}", NULL, NULL) == SRV_OK);
     }
-    CHECK(insert(st, "basic0", "{}", NULL, NULL) == SRV_DBERR); /* ids are unique */
+    CHECK(insert(st, "basic0", "{}", NULL, NULL) == SRV_ERROR); /* ids are unique */
     srv_job_row r;
     CHECK(srv_store_get(st, "basic2", 1, &r) == SRV_OK);
     CHECK(!strcmp(r.state, "queued") && !strcmp(r.label, "label of this job"));
@@ -174,69 +210,70 @@ static void basics(srv_store *st) {
     CHECK(srv_store_get(st, "nosuch", 0, &r) == SRV_NOTFOUND);
     /* paging, newest first */
     srv_job_row rows[8];
-    int n = srv_store_list(st, NULL, 0, 2, rows);
+    int n = list_n(st, NULL, 0, 2, rows);
     CHECK_EQ_INT(n, 2);
     if (n == 2) {
         CHECK(!strcmp(rows[0].id, "basic4") && !strcmp(rows[1].id, "basic3"));
         long long before = rows[1].seq;
         for (int i = 0; i < n; i++)
             srv_job_row_clear(&rows[i]);
-        n = srv_store_list(st, NULL, before, 2, rows);
+        n = list_n(st, NULL, before, 2, rows);
         CHECK(n == 2 && !strcmp(rows[0].id, "basic2") && !strcmp(rows[1].id, "basic1"));
         before = n == 2 ? rows[1].seq : 0;
         for (int i = 0; i < n; i++)
             srv_job_row_clear(&rows[i]);
-        n = srv_store_list(st, NULL, before, 2, rows);
+        n = list_n(st, NULL, before, 2, rows);
         CHECK(n == 1 && !strcmp(rows[0].id, "basic0"));
         before = n == 1 ? rows[0].seq : 0;
         for (int i = 0; i < n; i++)
             srv_job_row_clear(&rows[i]);
-        CHECK_EQ_INT(srv_store_list(st, NULL, before, 2, rows), 0);
+        CHECK_EQ_INT(list_n(st, NULL, before, 2, rows), 0);
     }
-    CHECK_EQ_INT(srv_store_list(st, "running", 0, 8, rows), 0);
-    n = srv_store_list(st, "queued", 0, 8, rows);
+    CHECK_EQ_INT(list_n(st, "running", 0, 8, rows), 0);
+    n = list_n(st, "queued", 0, 8, rows);
     CHECK_EQ_INT(n, 5);
     for (int i = 0; i < n; i++)
         srv_job_row_clear(&rows[i]);
     long long counts[SRV_NSTATES];
-    CHECK(srv_store_counts(st, counts) == 0 && counts[0] == 5 && counts[1] == 0);
+    CHECK(srv_store_counts(st, counts) == SRV_OK && counts[0] == 5 && counts[1] == 0);
     /* claim, progress, end; a cancelled queued job; delete */
     char *req = NULL;
     size_t len = 0;
     long long claim = 0;
-    CHECK(srv_store_claim(st, "basic0", T, &req, &len, &claim) == 1);
+    CHECK(srv_store_claim(st, "basic0", T, &req, &len, &claim) == SRV_OK);
     CHECK(claim == 1 && len == 15 && req && !memcmp(req, "{\"body\":1}\0tail", 15));
     free(req);
     req = NULL;
-    CHECK(srv_store_claim(st, "basic0", T, &req, &len, &claim) == 0);
-    CHECK(srv_store_progress(st, "basic0", 1, 0.25) == 1);
-    CHECK(srv_store_progress(st, "basic0", 2, 0.5) == 0); /* not this claim */
+    CHECK(srv_store_claim(st, "basic0", T, &req, &len, &claim) == SRV_NOTFOUND);
+    CHECK(srv_store_progress(st, "basic0", 1, 0.25) == SRV_OK);
+    CHECK(srv_store_progress(st, "basic0", 2, 0.5) == SRV_LOST); /* not this claim */
     CHECK(srv_store_get(st, "basic0", 0, &r) == SRV_OK);
     CHECK(!strcmp(r.state, "running") && r.progress == 0.25 && !strcmp(r.started_at, T));
     srv_job_row_clear(&r);
-    CHECK(srv_store_end(st, "basic0", 1, "failed", "it broke", T, 2.0) == 1);
-    CHECK(srv_store_end(st, "basic0", 1, "failed", "again", T, 2.0) == 0);
+    CHECK(srv_store_end(st, "basic0", 1, "failed", "it broke", T, 2.0) == SRV_OK);
+    CHECK(srv_store_end(st, "basic0", 1, "failed", "again", T, 2.0) == SRV_LOST);
     CHECK(srv_store_get(st, "basic0", 0, &r) == SRV_OK);
     CHECK(!strcmp(r.state, "failed") && r.error && !strcmp(r.error, "it broke"));
     srv_job_row_clear(&r);
-    CHECK(srv_store_cancel_queued(st, "basic1", T) == 1);
-    CHECK(srv_store_cancel_queued(st, "basic1", T) == 0);
-    CHECK(srv_store_delete(st, "basic4") == 1);
-    CHECK(srv_store_delete(st, "basic4") == 0);
-    CHECK(srv_store_counts(st, counts) == 0 && counts[0] == 2 && counts[3] == 1 && counts[4] == 1);
-    CHECK(srv_store_db_bytes(st) > 0);
+    CHECK(srv_store_cancel_queued(st, "basic1", T) == SRV_OK);
+    CHECK(srv_store_cancel_queued(st, "basic1", T) == SRV_NOTFOUND);
+    CHECK(srv_store_delete(st, "basic4") == SRV_OK);
+    CHECK(srv_store_delete(st, "basic4") == SRV_NOTFOUND);
+    CHECK(srv_store_counts(st, counts) == SRV_OK && counts[0] == 2 && counts[3] == 1 &&
+          counts[4] == 1);
+    CHECK(db_bytes(st) > 0);
     CHECK(!srv_store_full(st) && !srv_store_unavailable(st));
 }
 
 typedef struct {
     srv_store *st;
     int study; /* 1: a study of 300 jobs (two insert batches), 0: a job */
-    int rc;
+    srv_status rc;
     char existing[40];
     char id[40];
 } key_arg;
-static int study_insert(srv_store *st, const char *id, const char *input, const char *key,
-                        char existing[40]) {
+static srv_status study_insert(srv_store *st, const char *id, const char *input, const char *key,
+                               char existing[40]) {
     srv_study_row r = {0};
     snprintf(r.id, sizeof r.id, "%s", id);
     snprintf(r.created_at, sizeof r.created_at, "%s", T);
@@ -322,7 +359,7 @@ static void study_idempotency(srv_store *a, srv_store *b) {
     for (int i = 0; i < K; i++) {
         if (srv_store_study_get(a, args[i].id, 0, &got) != SRV_OK) continue;
         srv_study_progress pr;
-        CHECK(srv_store_study_progress(a, got.seq, &pr) == 0);
+        CHECK(srv_store_study_progress(a, got.seq, &pr) == SRV_OK);
         for (int k = 0; k < SRV_NSTATES; k++)
             jobs += pr.counts[k];
         srv_study_row_clear(&got);
@@ -331,7 +368,7 @@ static void study_idempotency(srv_store *a, srv_store *b) {
     const char *ids[] = {"sidem1", "sidem4", "sidem5", "sidem6", winner};
     for (size_t i = 0; i < sizeof ids / sizeof ids[0] && ids[i]; i++)
         if (srv_store_study_get(a, ids[i], 0, &got) == SRV_OK) {
-            CHECK(srv_store_study_delete(a, got.seq) >= 0);
+            CHECK(srv_store_study_delete(a, got.seq) != SRV_ERROR);
             srv_study_row_clear(&got);
         }
 }
@@ -356,8 +393,8 @@ static void *race_thread(void *p) {
             snprintf(id, sizeof id, "byid%03d", i);
             int rc = srv_store_claim(a->st, id, T, &req, &len, &claim);
             free(req);
-            if (rc < 0) a->errors++;
-            if (rc == 1) {
+            if (rc == SRV_ERROR) a->errors++;
+            if (rc == SRV_OK) {
                 a->claimed[i]++;
                 if (claim != 1) a->bad_claim++;
             }
@@ -370,12 +407,12 @@ static void *race_thread(void *p) {
         long long claim = 0;
         int rc = srv_store_claim_queued(a->st, T, id, &req, &len, &claim);
         free(req);
-        if (rc < 0) {
+        if (rc == SRV_ERROR) {
             a->errors++;
             if (a->errors > 50) break;
             continue;
         }
-        if (rc == 0) break;
+        if (rc == SRV_NOTFOUND) break;
         int i = atoi(id + 4);
         if (!strncmp(id, "race", 4) && i >= 0 && i < RACE_JOBS)
             a->claimed[i]++;
@@ -390,7 +427,7 @@ static void *race_thread(void *p) {
 
 static void claims_race(srv_store *a, srv_store *b, int by_id) {
     long long before[SRV_NSTATES];
-    CHECK(srv_store_counts(a, before) == 0);
+    CHECK(srv_store_counts(a, before) == SRV_OK);
     for (int i = 0; i < RACE_JOBS; i++) {
         char id[40];
         snprintf(id, sizeof id, by_id ? "byid%03d" : "race%03d", i);
@@ -420,7 +457,8 @@ static void claims_race(srv_store *a, srv_store *b, int by_id) {
         bad += args[t].bad_claim;
         others += args[t].nothers;
         for (int k = 0; k < args[t].nothers; k++) /* ended by their claimer's node */
-            CHECK(srv_store_end(t % 2 ? b : a, args[t].others[k], 1, "cancelled", NULL, T, 0) == 1);
+            CHECK(srv_store_end(t % 2 ? b : a, args[t].others[k], 1, "cancelled", NULL, T, 0) ==
+                  SRV_OK);
     }
     /* the queued jobs of earlier sections were claimed once too (claim_queued) */
     CHECK_MSG(by_id || others == before[0], "[%s] %d other jobs claimed of %lld queued", engine,
@@ -432,7 +470,7 @@ static void claims_race(srv_store *a, srv_store *b, int by_id) {
            by_id ? "by id" : "of the oldest queued", RACE_JOBS, per_node[0], per_node[1]);
     /* all running now, on the node that claimed them */
     long long counts[SRV_NSTATES];
-    CHECK(srv_store_counts(a, counts) == 0 && counts[1] >= RACE_JOBS);
+    CHECK(srv_store_counts(a, counts) == SRV_OK && counts[1] >= RACE_JOBS);
     for (int i = 0; i < RACE_JOBS; i++) {
         char id[40];
         snprintf(id, sizeof id, by_id ? "byid%03d" : "race%03d", i);
@@ -442,8 +480,8 @@ static void claims_race(srv_store *a, srv_store *b, int by_id) {
         if (t == RACE_THREADS) continue;
         /* only the claimer's node can end it */
         srv_store *owner = t % 2 ? b : a, *other = t % 2 ? a : b;
-        CHECK(srv_store_end(other, id, 1, "cancelled", NULL, T, 0) == 0);
-        CHECK(srv_store_end(owner, id, 1, "cancelled", NULL, T, 0) == 1);
+        CHECK(srv_store_end(other, id, 1, "cancelled", NULL, T, 0) == SRV_LOST);
+        CHECK(srv_store_end(owner, id, 1, "cancelled", NULL, T, 0) == SRV_OK);
     }
 }
 
@@ -463,57 +501,57 @@ static void leases(srv_store *a, srv_store *b) {
     long long cb = 0, ca = 0;
     CHECK(insert(a, "lease1", "{}", NULL, NULL) == SRV_OK);
     CHECK(insert(a, "lease2", "{}", NULL, NULL) == SRV_OK);
-    CHECK(srv_store_claim(b, "lease1", T, &req, &len, &cb) == 1 && cb == 1);
+    CHECK(srv_store_claim(b, "lease1", T, &req, &len, &cb) == SRV_OK && cb == 1);
     free(req);
-    CHECK_EQ_INT(srv_store_rescue(a), 0); /* B's lease holds */
-    CHECK(srv_store_claim(a, "lease2", T, &req, &len, &ca) == 1 && ca == 1);
+    CHECK_EQ_INT(rescue_n(a), 0); /* B's lease holds */
+    CHECK(srv_store_claim(a, "lease2", T, &req, &len, &ca) == SRV_OK && ca == 1);
     free(req);
     /* A's heartbeat keeps it past its lease */
     for (int i = 0; i < 4; i++) {
         sleep_s(0.1);
-        CHECK(srv_store_heartbeat(a, 1, 0, NULL, NULL) == 0);
+        CHECK(srv_store_heartbeat(a, 1, 0, NULL, NULL) == SRV_OK);
     }
-    CHECK_EQ_INT(srv_store_rescue(b), 0);
+    CHECK_EQ_INT(rescue_n(b), 0);
     sleep_s(0.6); /* no heartbeat: A's lease lapses */
-    CHECK_EQ_INT(srv_store_rescue(b), 1);
+    CHECK_EQ_INT(rescue_n(b), 1);
     char s[16];
     CHECK(!strcmp(state_of(a, "lease2", s), "queued"));
     long long cb2 = 0;
-    CHECK(srv_store_claim(b, "lease2", T, &req, &len, &cb2) == 1 && cb2 == 2);
+    CHECK(srv_store_claim(b, "lease2", T, &req, &len, &cb2) == SRV_OK && cb2 == 2);
     free(req);
     /* A is late: nothing it writes about lease2 holds */
-    CHECK(srv_store_progress(a, "lease2", ca, 0.9) == 0);
-    CHECK(srv_store_heartbeat(a, 1, 0, NULL, NULL) == 0); /* renews nothing of B's */
-    CHECK(succeed(b, "lease2", cb2, 7.0f, SRV_KEEP_ALL) == 1);
-    CHECK(succeed(a, "lease2", ca, 3.0f, SRV_KEEP_ALL) == 0);
-    CHECK(srv_store_end(a, "lease2", ca, "failed", "late", T, 1) == 0);
-    CHECK(srv_store_requeue(a, "lease2", ca) == 0);
+    CHECK(srv_store_progress(a, "lease2", ca, 0.9) == SRV_LOST);
+    CHECK(srv_store_heartbeat(a, 1, 0, NULL, NULL) == SRV_OK); /* renews nothing of B's */
+    CHECK(succeed(b, "lease2", cb2, 7.0f, SRV_KEEP_ALL) == SRV_OK);
+    CHECK(succeed(a, "lease2", ca, 3.0f, SRV_KEEP_ALL) == SRV_LOST);
+    CHECK(srv_store_end(a, "lease2", ca, "failed", "late", T, 1) == SRV_LOST);
+    CHECK(srv_store_requeue(a, "lease2", ca) == SRV_LOST);
     CHECK(!strcmp(state_of(a, "lease2", s), "succeeded"));
     CHECK_MSG(has_results(a, "lease2", 7.0f), "[%s] the winner's results are not kept", engine);
     /* the other order: the late one tries first while the winner still runs */
     CHECK(insert(a, "lease3", "{}", NULL, NULL) == SRV_OK);
-    CHECK(srv_store_claim(a, "lease3", T, &req, &len, &ca) == 1);
+    CHECK(srv_store_claim(a, "lease3", T, &req, &len, &ca) == SRV_OK);
     free(req);
     sleep_s(0.6);
-    CHECK_EQ_INT(srv_store_rescue(a), 1);
-    CHECK(srv_store_claim(b, "lease3", T, &req, &len, &cb2) == 1 && cb2 == 2);
+    CHECK_EQ_INT(rescue_n(a), 1);
+    CHECK(srv_store_claim(b, "lease3", T, &req, &len, &cb2) == SRV_OK && cb2 == 2);
     free(req);
-    CHECK(succeed(a, "lease3", ca, 3.0f, SRV_KEEP_ALL) == 0);
+    CHECK(succeed(a, "lease3", ca, 3.0f, SRV_KEEP_ALL) == SRV_LOST);
     CHECK(!strcmp(state_of(a, "lease3", s), "running"));
-    CHECK(succeed(b, "lease3", cb2, 8.0f, SRV_KEEP_ALL) == 1);
+    CHECK(succeed(b, "lease3", cb2, 8.0f, SRV_KEEP_ALL) == SRV_OK);
     CHECK(has_results(b, "lease3", 8.0f));
     /* a cancel asked on A for B's running job: B's heartbeat says so, A's does not */
     seen_ids sa = {.n = 0}, sb = {.n = 0};
-    CHECK_EQ_INT(srv_store_request_cancel(a, "lease1"), 1);
-    CHECK_EQ_INT(srv_store_request_cancel(a, "lease2"), 0); /* not running */
-    CHECK(srv_store_heartbeat(a, 0, 0, on_cancel, &sa) == 0);
-    CHECK(srv_store_heartbeat(b, 1, 2, on_cancel, &sb) == 0);
+    CHECK_EQ_INT(srv_store_request_cancel(a, "lease1"), SRV_OK);
+    CHECK_EQ_INT(srv_store_request_cancel(a, "lease2"), SRV_NOTFOUND); /* not running */
+    CHECK(srv_store_heartbeat(a, 0, 0, on_cancel, &sa) == SRV_OK);
+    CHECK(srv_store_heartbeat(b, 1, 2, on_cancel, &sb) == SRV_OK);
     CHECK_EQ_INT(sa.n, 0);
     CHECK(sb.n == 1 && !strcmp(sb.ids[0], "lease1"));
-    CHECK(srv_store_end(b, "lease1", cb, "cancelled", "cancelled by request", T, 0) == 1);
+    CHECK(srv_store_end(b, "lease1", cb, "cancelled", "cancelled by request", T, 0) == SRV_OK);
     /* nodes */
     srv_node_row rows[8];
-    int n = srv_store_nodes(a, rows, 8);
+    int n = nodes_n(a, rows, 8);
     int alive_a = -1, alive_b = -1;
     for (int i = 0; i < n && i < 8; i++) { /* the bound again: gcc -O3 cannot see n <= 8 */
         if (!strcmp(rows[i].id, "nodeA")) alive_a = rows[i].alive;
@@ -525,23 +563,23 @@ static void leases(srv_store *a, srv_store *b) {
     }
     CHECK_MSG(alive_b == 1, "[%s] node B alive %d", engine, alive_b);
     CHECK(alive_a >= 0);
-    CHECK(srv_store_node_leave(b) == 0);
-    n = srv_store_nodes(a, rows, 8);
+    CHECK(srv_store_node_leave(b) == SRV_OK);
+    n = nodes_n(a, rows, 8);
     for (int i = 0; i < n && i < 8; i++)
         if (!strcmp(rows[i].id, "nodeB")) alive_b = rows[i].alive;
     CHECK_EQ_INT(alive_b, 0);
     /* B killed and started again under its id (--node-id): its new heartbeat must not keep
      * the old run's job alive; registering hands that job to the rescue at once. */
     CHECK(insert(a, "lease4", "{}", NULL, NULL) == SRV_OK);
-    CHECK(srv_store_claim(b, "lease4", T, &req, &len, &cb) == 1);
+    CHECK(srv_store_claim(b, "lease4", T, &req, &len, &cb) == SRV_OK);
     free(req);
     srv_store *b2 = open_node(where_of_test, "nodeB", 30);
-    CHECK(srv_store_heartbeat(b2, 0, 0, NULL, NULL) == 0);
+    CHECK(srv_store_heartbeat(b2, 0, 0, NULL, NULL) == SRV_OK);
     CHECK(!strcmp(state_of(a, "lease4", s), "queued"));
-    CHECK(srv_store_claim(a, "lease4", T, &req, &len, &ca) == 1 && ca == 2);
+    CHECK(srv_store_claim(a, "lease4", T, &req, &len, &ca) == SRV_OK && ca == 2);
     free(req);
-    CHECK(srv_store_end(b, "lease4", cb, "failed", "late", T, 1) == 0); /* the old run */
-    CHECK(srv_store_delete(a, "lease4") == 1);
+    CHECK(srv_store_end(b, "lease4", cb, "failed", "late", T, 1) == SRV_LOST); /* the old run */
+    CHECK(srv_store_delete(a, "lease4") == SRV_OK);
     srv_store_close(b2);
 }
 
@@ -552,7 +590,7 @@ static srv_store *open_plain(void) {
 /* The nodes row of id as srv_store_nodes shows it; 0 when it has none. */
 static int node_row(srv_store *st, const char *id, srv_node_row *out) {
     srv_node_row rows[32];
-    int n = srv_store_nodes(st, rows, 32);
+    int n = nodes_n(st, rows, 32);
     for (int i = 0; i < n && i < 32; i++)
         if (!strcmp(rows[i].id, id)) {
             *out = rows[i];
@@ -581,54 +619,54 @@ static void *reg_thread(void *p) {
 static void node_ids(void) {
     const char *T1 = "2026-12-15T10:00:01.000Z", *T2 = "2026-12-15T10:00:02.000Z";
     srv_store *x = open_plain(), *y = open_plain();
-    CHECK_EQ_INT(register_node(x, "dupA", T1, 1, 30, NULL), 0);
+    CHECK_EQ_INT(register_node(x, "dupA", T1, 1, 30, NULL), SRV_OK);
     char *req = NULL, s[16];
     size_t len;
     long long cx = 0;
     CHECK(insert(x, "dup1", "{}", NULL, NULL) == SRV_OK);
-    CHECK(srv_store_claim(x, "dup1", T, &req, &len, &cx) == 1 && cx == 1);
+    CHECK(srv_store_claim(x, "dup1", T, &req, &len, &cx) == SRV_OK && cx == 1);
     free(req);
     srv_node_live live;
     memset(&live, 0, sizeof live);
-    CHECK_EQ_INT(register_node(y, "dupA", T2, 1, 30, &live), SRV_NODE_LIVE);
+    CHECK_EQ_INT(register_node(y, "dupA", T2, 1, 30, &live), SRV_CONFLICT);
     CHECK_MSG(!strcmp(live.host, "host-dupA") && !strcmp(live.started_at, T1),
               "[%s] the live node named as %s started %s", engine, live.host, live.started_at);
     CHECK_MSG(live.dead_in_ms > 0 && live.dead_in_ms <= 30000, "[%s] dead in %lld ms", engine,
               live.dead_in_ms);
     /* nothing changed: the claim holds (no lease reset: nothing to rescue), the row is x's */
-    CHECK_EQ_INT(srv_store_rescue(y), 0);
+    CHECK_EQ_INT(rescue_n(y), 0);
     CHECK(!strcmp(state_of(y, "dup1", s), "running"));
-    CHECK_EQ_INT(srv_store_progress(x, "dup1", cx, 0.5), 1);
-    CHECK_EQ_INT(srv_store_heartbeat(x, 1, 0, NULL, NULL), 0);
+    CHECK_EQ_INT(srv_store_progress(x, "dup1", cx, 0.5), SRV_OK);
+    CHECK_EQ_INT(srv_store_heartbeat(x, 1, 0, NULL, NULL), SRV_OK);
     srv_node_row row;
     CHECK(node_row(y, "dupA", &row) && row.alive && !strcmp(row.started_at, T1));
-    CHECK(srv_store_end(x, "dup1", cx, "failed", "done with", T, 1) == 1);
+    CHECK(srv_store_end(x, "dup1", cx, "failed", "done with", T, 1) == SRV_OK);
     /* a left node's id is taken */
-    CHECK_EQ_INT(srv_store_node_leave(x), 0);
-    CHECK_EQ_INT(register_node(y, "dupA", T2, 1, 30, NULL), 0);
+    CHECK_EQ_INT(srv_store_node_leave(x), SRV_OK);
+    CHECK_EQ_INT(register_node(y, "dupA", T2, 1, 30, NULL), SRV_OK);
     CHECK(node_row(y, "dupA", &row) && row.alive && !strcmp(row.started_at, T2));
-    CHECK_EQ_INT(srv_store_heartbeat(x, 0, 0, NULL, NULL), SRV_NODE_TAKEN);
+    CHECK_EQ_INT(srv_store_heartbeat(x, 0, 0, NULL, NULL), SRV_LOST);
     srv_store_close(x);
     srv_store_close(y);
     /* a dead node's id is taken (lease 0.1 s lapsed) and its running job handed over */
     x = open_plain();
     y = open_plain();
-    CHECK_EQ_INT(register_node(x, "dupB", T1, 1, 0.1, NULL), 0);
+    CHECK_EQ_INT(register_node(x, "dupB", T1, 1, 0.1, NULL), SRV_OK);
     CHECK(insert(x, "dup2", "{}", NULL, NULL) == SRV_OK);
-    CHECK(srv_store_claim(x, "dup2", T, &req, &len, &cx) == 1);
+    CHECK(srv_store_claim(x, "dup2", T, &req, &len, &cx) == SRV_OK);
     free(req);
     sleep_s(0.3);
-    CHECK_EQ_INT(register_node(y, "dupB", T2, 1, 30, NULL), 0);
+    CHECK_EQ_INT(register_node(y, "dupB", T2, 1, 30, NULL), SRV_OK);
     CHECK(!strcmp(state_of(y, "dup2", s), "queued"));
     /* the old holder came back: it renews nothing and its leave leaves y's row alone */
-    CHECK_EQ_INT(srv_store_heartbeat(x, 1, 0, NULL, NULL), SRV_NODE_TAKEN);
-    CHECK_EQ_INT(srv_store_node_leave(x), 0);
+    CHECK_EQ_INT(srv_store_heartbeat(x, 1, 0, NULL, NULL), SRV_LOST);
+    CHECK_EQ_INT(srv_store_node_leave(x), SRV_OK);
     CHECK(node_row(y, "dupB", &row) && row.alive && !strcmp(row.started_at, T2));
     long long cy = 0;
-    CHECK(srv_store_claim(y, "dup2", T, &req, &len, &cy) == 1 && cy == 2);
+    CHECK(srv_store_claim(y, "dup2", T, &req, &len, &cy) == SRV_OK && cy == 2);
     free(req);
-    CHECK_EQ_INT(srv_store_heartbeat(x, 1, 0, NULL, NULL), SRV_NODE_TAKEN);
-    CHECK(srv_store_delete(y, "dup2") == 1);
+    CHECK_EQ_INT(srv_store_heartbeat(x, 1, 0, NULL, NULL), SRV_LOST);
+    CHECK(srv_store_delete(y, "dup2") == SRV_OK);
     srv_store_close(x);
     srv_store_close(y);
     /* starts racing for one new id */
@@ -644,13 +682,13 @@ static void node_ids(void) {
     int won = 0, refused = 0;
     for (int i = 0; i < NR; i++) {
         pthread_join(th[i], NULL);
-        won += rr[i].rc == 0;
-        refused += rr[i].rc == SRV_NODE_LIVE;
+        won += rr[i].rc == SRV_OK;
+        refused += rr[i].rc == SRV_CONFLICT;
     }
     CHECK_MSG(won == 1 && refused == NR - 1, "[%s] %d of %d starts took the id, %d refused", engine,
               won, NR, refused);
     for (int i = 0; i < NR; i++) {
-        if (rr[i].rc == 0)
+        if (rr[i].rc == SRV_OK)
             CHECK(node_row(rr[i].st, "dupR", &row) && !strcmp(row.started_at, rr[i].started));
         srv_store_close(rr[i].st);
     }
@@ -664,10 +702,10 @@ static void attempts_limit(srv_store *c) {
         char *req = NULL;
         size_t len;
         long long claim = 0;
-        CHECK(srv_store_claim(c, "doomed", T, &req, &len, &claim) == 1 && claim == k);
+        CHECK(srv_store_claim(c, "doomed", T, &req, &len, &claim) == SRV_OK && claim == k);
         free(req);
         sleep_s(0.2); /* lease 0.1 s */
-        CHECK_EQ_INT(srv_store_rescue(c), 1);
+        CHECK_EQ_INT(rescue_n(c), 1);
         state_of(c, "doomed", s);
         CHECK_MSG(!strcmp(s, k < SRV_MAX_ATTEMPTS ? "queued" : "failed"), "[%s] after %d: %s",
                   engine, k, s);
@@ -731,8 +769,8 @@ static void big_study(srv_store *a) {
     CHECK_EQ_INT(pages, 602 / 7 + 1); /* 86 full pages, then an empty one */
     srv_study_jobs_free(j, n);
     srv_study_progress p;
-    CHECK(srv_store_study_progress(a, seq, &p) == 0 && p.counts[0] == 602);
-    CHECK_EQ_INT(srv_store_study_delete(a, seq), 1);
+    CHECK(srv_store_study_progress(a, seq, &p) == SRV_OK && p.counts[0] == 602);
+    CHECK_EQ_INT(srv_store_study_delete(a, seq), SRV_OK);
 }
 
 static void studies_and_reuse(srv_store *a, srv_store *b) {
@@ -748,16 +786,16 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
     for (int k = 0; k < 6; k++) {
         long long sseq = 0, index = 0;
         int rc = srv_store_claim_next(k % 2 ? b : a, after, T, ids[k], &sseq, &index, &claims[k]);
-        CHECK_MSG(rc == 1 && sseq == want[k].seq && index == want[k].index,
+        CHECK_MSG(rc == SRV_OK && sseq == want[k].seq && index == want[k].index,
                   "[%s] pick %d: rc %d study %lld index %lld, want %lld %lld", engine, k, rc, sseq,
                   index, want[k].seq, want[k].index);
         after = sseq;
     }
     long long sseq, index, claim;
     char id[40];
-    CHECK(srv_store_claim_next(a, after, T, id, &sseq, &index, &claim) == 0);
+    CHECK(srv_store_claim_next(a, after, T, id, &sseq, &index, &claim) == SRV_NOTFOUND);
     srv_study_progress p;
-    CHECK(srv_store_study_progress(a, s1, &p) == 0 && p.counts[1] == 4 && p.counts[0] == 0);
+    CHECK(srv_store_study_progress(a, s1, &p) == SRV_OK && p.counts[1] == 4 && p.counts[0] == 0);
     size_t nj = 0;
     srv_study_job *jobs = srv_store_study_jobs(a, s1, 0, &nj);
     CHECK(jobs && nj == 4);
@@ -769,23 +807,24 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
     /* reuse: the first job with a physics key runs; the next one shares its results */
     char src[40] = "";
     srv_store *own0 = a, *own1 = b; /* pick 0 by A, pick 1 by B */
-    CHECK(srv_store_reuse(own0, ids[0], claims[0], "phys-1", SRV_KEEP_ALL, T, src) == 0);
-    CHECK(succeed(own0, ids[0], claims[0], 5.0f, SRV_KEEP_ALL) == 1);
-    CHECK(srv_store_reuse(own0, ids[1], claims[1], "phys-1", SRV_KEEP_ALL, T, src) == 0);
-    CHECK(srv_store_reuse(own1, ids[1], claims[1] + 1, "phys-1", SRV_KEEP_ALL, T, src) == 0);
+    CHECK(srv_store_reuse(own0, ids[0], claims[0], "phys-1", SRV_KEEP_ALL, T, src) == SRV_NOTFOUND);
+    CHECK(succeed(own0, ids[0], claims[0], 5.0f, SRV_KEEP_ALL) == SRV_OK);
+    CHECK(srv_store_reuse(own0, ids[1], claims[1], "phys-1", SRV_KEEP_ALL, T, src) == SRV_NOTFOUND);
+    CHECK(srv_store_reuse(own1, ids[1], claims[1] + 1, "phys-1", SRV_KEEP_ALL, T, src) ==
+          SRV_NOTFOUND);
     char st[16];
     CHECK(!strcmp(state_of(a, ids[1], st), "running")); /* wrong claims wrote nothing */
-    CHECK(srv_store_reuse(own1, ids[1], claims[1], "phys-1", SRV_KEEP_ALL, T, src) == 1 &&
+    CHECK(srv_store_reuse(own1, ids[1], claims[1], "phys-1", SRV_KEEP_ALL, T, src) == SRV_OK &&
           !strcmp(src, ids[0]));
     srv_job_row r0, r1;
     CHECK(srv_store_get(a, ids[0], 0, &r0) == SRV_OK && srv_store_get(a, ids[1], 0, &r1) == SRV_OK);
     CHECK(!strcmp(r1.state, "succeeded") && r1.reused_from == r0.seq);
     CHECK(has_results(a, ids[1], 5.0f));
-    CHECK_EQ_INT(srv_store_result_bytes(a, r1.seq), srv_store_result_bytes(a, r0.seq));
-    CHECK(srv_store_result_bytes(a, r0.seq) == (long long)(NS * (NN + NB) * sizeof(float)));
+    CHECK_EQ_INT(result_bytes(a, r1.seq), result_bytes(a, r0.seq));
+    CHECK(result_bytes(a, r0.seq) == (long long)(NS * (NN + NB) * sizeof(float)));
     /* a source that kept signal 0 only serves jobs that need only that */
-    CHECK(srv_store_reuse(own0, ids[2], claims[2], "phys-2", SRV_KEEP_ALL, T, src) == 0);
-    CHECK(succeed_ind(own0, ids[2], claims[2], 6.0f, 1, IND, 3) == 1);
+    CHECK(srv_store_reuse(own0, ids[2], claims[2], "phys-2", SRV_KEEP_ALL, T, src) == SRV_NOTFOUND);
+    CHECK(succeed_ind(own0, ids[2], claims[2], 6.0f, 1, IND, 3) == SRV_OK);
     /* TSA rows (shaft 0 only; signal 1 not kept), the table's inputs per job */
     srv_job_row_clear(&r0);
     CHECK(srv_store_get(a, ids[2], 0, &r0) == SRV_OK);
@@ -802,11 +841,11 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
           tv[0] == -6.0f && tv[2] == -8.0f);
     free(tv);
     int tc = 0;
-    CHECK(srv_store_tsa_each(a, r0.seq, tsa_count, &tc) == 1 && tc == 1);
+    CHECK(tsa_each_n(a, r0.seq, tsa_count, &tc) == 1 && tc == 1);
     srv_job_row_clear(&r0);
     CHECK(srv_store_get(a, ids[0], 0, &r0) == SRV_OK);
     tc = 0;
-    CHECK(srv_store_tsa_each(a, r0.seq, tsa_count, &tc) == NS && tc == NS);
+    CHECK(tsa_each_n(a, r0.seq, tsa_count, &tc) == NS && tc == NS);
     srv_job_row_clear(&r0);
     /* the table's rows: indicators when stored, else the summary */
     size_t nj1 = 0;
@@ -820,25 +859,26 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
     }
     srv_study_jobs_free(sj, nj1);
     srv_study_progress sp;
-    CHECK(srv_store_study_progress(a, s1, &sp) == 0 && sp.counts[2] == 2 && sp.counts[1] == 2 &&
-          sp.run_seconds == 3.0 && !strcmp(sp.last_finished, T) && !strcmp(sp.first_started, T));
-    CHECK(srv_store_reuse(own1, ids[3], claims[3], "phys-2", 3, T, src) == 0);
-    CHECK(srv_store_reuse(own1, ids[3], claims[3], "phys-2", 1, T, src) == 1 &&
+    CHECK(srv_store_study_progress(a, s1, &sp) == SRV_OK && sp.counts[2] == 2 &&
+          sp.counts[1] == 2 && sp.run_seconds == 3.0 && !strcmp(sp.last_finished, T) &&
+          !strcmp(sp.first_started, T));
+    CHECK(srv_store_reuse(own1, ids[3], claims[3], "phys-2", 3, T, src) == SRV_NOTFOUND);
+    CHECK(srv_store_reuse(own1, ids[3], claims[3], "phys-2", 1, T, src) == SRV_OK &&
           !strcmp(src, ids[2]));
     /* a single job reusing study1's job: it keeps the results when the study goes */
     CHECK(insert(a, "heir", "{}", NULL, NULL) == SRV_OK);
     char *req = NULL;
     size_t len;
     long long ch = 0;
-    CHECK(srv_store_claim(b, "heir", T, &req, &len, &ch) == 1);
+    CHECK(srv_store_claim(b, "heir", T, &req, &len, &ch) == SRV_OK);
     free(req);
-    CHECK(srv_store_reuse(b, "heir", ch, "phys-1", SRV_KEEP_ALL, T, src) == 1 &&
+    CHECK(srv_store_reuse(b, "heir", ch, "phys-1", SRV_KEEP_ALL, T, src) == SRV_OK &&
           !strcmp(src, ids[0]));
     /* study cancel: queued ones cancelled, running ones asked (the owner's heartbeat) */
-    CHECK_EQ_INT(srv_store_study_cancel(a, s1, T), 0); /* none queued */
-    CHECK(srv_store_study_cancelled(a, s1) == 1 && srv_store_study_cancelled(a, s2) == 0);
+    CHECK_EQ_INT(study_cancel_n(a, s1, T), 0); /* none queued */
+    CHECK(study_cancelled(a, s1) == 1 && study_cancelled(a, s2) == 0);
     seen_ids sa = {.n = 0};
-    CHECK(srv_store_heartbeat(a, 2, 0, on_cancel, &sa) == 0);
+    CHECK(srv_store_heartbeat(a, 2, 0, on_cancel, &sa) == SRV_OK);
     /* A runs study1's index 1 and 2 (picks 4 and 5 are A's: k % 2 == 0) */
     /* A runs study1's index 1 (pick 4); index 2 (pick 5) is B's */
     CHECK(sa.n == 1 && !strcmp(sa.ids[0], ids[4]));
@@ -849,8 +889,8 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
     CHECK(srv_store_get(a, ids[0], 0, &r0) == SRV_OK);
     long long seq0 = r0.seq;
     srv_job_row_clear(&r0);
-    CHECK_EQ_INT(srv_store_study_delete(a, s1), 1);
-    CHECK_EQ_INT(srv_store_study_delete(a, s1), 0);
+    CHECK_EQ_INT(srv_store_study_delete(a, s1), SRV_OK);
+    CHECK_EQ_INT(srv_store_study_delete(a, s1), SRV_NOTFOUND);
     CHECK(srv_store_get(a, ids[0], 0, &r0) == SRV_NOTFOUND);
     CHECK(srv_store_get(a, ids[1], 0, &r1) == SRV_OK && r1.reused_from == seq0);
     srv_job_row_clear(&r1);
@@ -859,16 +899,16 @@ static void studies_and_reuse(srv_store *a, srv_store *b) {
     CHECK(has_results(a, ids[3], 6.0f)); /* ids[2]'s, still there for its reuser */
     /* a new job reuses them: their first job is gone (source_id ""), the set is not */
     CHECK(insert(a, "heir2", "{}", NULL, NULL) == SRV_OK);
-    CHECK(srv_store_claim(a, "heir2", T, &req, &len, &ch) == 1);
+    CHECK(srv_store_claim(a, "heir2", T, &req, &len, &ch) == SRV_OK);
     free(req);
-    CHECK(srv_store_reuse(a, "heir2", ch, "phys-1", SRV_KEEP_ALL, T, src) == 1 && !src[0]);
-    CHECK_EQ_INT(srv_store_study_delete(a, s2), 1);
+    CHECK(srv_store_reuse(a, "heir2", ch, "phys-1", SRV_KEEP_ALL, T, src) == SRV_OK && !src[0]);
+    CHECK_EQ_INT(srv_store_study_delete(a, s2), SRV_OK);
     CHECK(has_results(a, "heir", 5.0f) && has_results(a, "heir2", 5.0f));
     /* a single job deleted: the other keeps the results; the last one takes the set */
-    CHECK_EQ_INT(srv_store_delete(a, "heir"), 1);
+    CHECK_EQ_INT(srv_store_delete(a, "heir"), SRV_OK);
     CHECK(has_results(a, "heir2", 5.0f));
     CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets WHERE physics = 'phys-1'"), 1);
-    CHECK_EQ_INT(srv_store_delete(a, "heir2"), 1);
+    CHECK_EQ_INT(srv_store_delete(a, "heir2"), SRV_OK);
     CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets WHERE physics = 'phys-1'"), 0);
     no_leak();
 }
@@ -881,10 +921,10 @@ static void ran_job(srv_store *st, const char *id, const char *physics, float ta
     size_t len;
     long long claim = 0;
     CHECK(insert(st, id, "{}", NULL, NULL) == SRV_OK);
-    CHECK(srv_store_claim(st, id, T, &req, &len, &claim) == 1);
+    CHECK(srv_store_claim(st, id, T, &req, &len, &claim) == SRV_OK);
     free(req);
-    CHECK(srv_store_reuse(st, id, claim, physics, SRV_KEEP_ALL, T, src) == 0);
-    CHECK(succeed_ind(st, id, claim, tag, SRV_KEEP_ALL, IND, 3) == 1);
+    CHECK(srv_store_reuse(st, id, claim, physics, SRV_KEEP_ALL, T, src) == SRV_NOTFOUND);
+    CHECK(succeed_ind(st, id, claim, tag, SRV_KEEP_ALL, IND, 3) == SRV_OK);
 }
 
 /* A single job claimed by st (running); its claim. */
@@ -893,7 +933,7 @@ static long long claimed_job(srv_store *st, const char *id) {
     size_t len;
     long long claim = 0;
     CHECK(insert(st, id, "{}", NULL, NULL) == SRV_OK);
-    CHECK(srv_store_claim(st, id, T, &req, &len, &claim) == 1);
+    CHECK(srv_store_claim(st, id, T, &req, &len, &claim) == SRV_OK);
     free(req);
     return claim;
 }
@@ -948,20 +988,20 @@ static void sets_delete_races(srv_store *a, srv_store *b) {
         pthread_create(&tr, NULL, race_reuse, &rb);
         pthread_join(td, NULL);
         pthread_join(tr, NULL);
-        CHECK_EQ_INT(ra.deleted, 1);
+        CHECK_EQ_INT(ra.deleted, SRV_OK);
         for (int i = 0; i < RACE_REUSERS; i++) {
             char st[16];
             state_of(a, r.ids[i], st);
-            if (rb.rc[i] == 1 && !strcmp(st, "succeeded") &&
+            if (rb.rc[i] == SRV_OK && !strcmp(st, "succeeded") &&
                 has_results(a, r.ids[i], (float)(100 + t)))
                 reused++;
-            else if ((rb.rc[i] == 0 || rb.rc[i] == 2) && !strcmp(st, "running"))
-                ran++; /* found no set: runs (0), or waits for the first of them that runs (2) */
+            else if ((rb.rc[i] == SRV_NOTFOUND || rb.rc[i] == SRV_BUSY) && !strcmp(st, "running"))
+                ran++; /* found no set: runs (NOTFOUND), or waits for the first that runs (BUSY) */
             else
                 bad++;
         }
         for (int i = 0; i < RACE_REUSERS; i++)
-            CHECK_EQ_INT(srv_store_delete(a, r.ids[i]), 1);
+            CHECK_EQ_INT(srv_store_delete(a, r.ids[i]), SRV_OK);
     }
     pthread_barrier_destroy(&go);
     CHECK_MSG(bad == 0, "[%s] %d reuses neither readable nor running", engine, bad);
@@ -979,25 +1019,25 @@ static void sets_twins(srv_store *a, srv_store *b) {
     char src[40];
     long long c1 = claimed_job(a, "twin-1"), c2 = claimed_job(b, "twin-2");
     long long c3 = claimed_job(b, "twin-3");
-    CHECK(srv_store_reuse(a, "twin-1", c1, "twin", SRV_KEEP_ALL, T, src) == 0);
-    CHECK(srv_store_reuse(b, "twin-2", c2, "twin", SRV_KEEP_ALL, T, src) == 2 &&
+    CHECK(srv_store_reuse(a, "twin-1", c1, "twin", SRV_KEEP_ALL, T, src) == SRV_NOTFOUND);
+    CHECK(srv_store_reuse(b, "twin-2", c2, "twin", SRV_KEEP_ALL, T, src) == SRV_BUSY &&
           !strcmp(src, "twin-1"));
     /* a twin that will store fewer signals than needed is no twin */
     long long c4 = claimed_job(b, "twin-4");
-    CHECK(srv_store_reuse(b, "twin-4", c4, "twin-part", 1, T, src) == 0);
-    CHECK(srv_store_reuse(b, "twin-3", c3, "twin-part", SRV_KEEP_ALL, T, src) == 0);
-    CHECK(succeed(a, "twin-1", c1, 7.0f, SRV_KEEP_ALL) == 1);
-    CHECK(srv_store_reuse(b, "twin-2", c2, "twin", SRV_KEEP_ALL, T, src) == 1 &&
+    CHECK(srv_store_reuse(b, "twin-4", c4, "twin-part", 1, T, src) == SRV_NOTFOUND);
+    CHECK(srv_store_reuse(b, "twin-3", c3, "twin-part", SRV_KEEP_ALL, T, src) == SRV_NOTFOUND);
+    CHECK(succeed(a, "twin-1", c1, 7.0f, SRV_KEEP_ALL) == SRV_OK);
+    CHECK(srv_store_reuse(b, "twin-2", c2, "twin", SRV_KEEP_ALL, T, src) == SRV_OK &&
           !strcmp(src, "twin-1") && has_results(a, "twin-2", 7.0f));
     /* the first one fails: the waiting one runs */
     long long c5 = claimed_job(a, "twin-5"), c6 = claimed_job(b, "twin-6");
-    CHECK(srv_store_reuse(a, "twin-5", c5, "twin-f", SRV_KEEP_ALL, T, src) == 0);
-    CHECK(srv_store_reuse(b, "twin-6", c6, "twin-f", SRV_KEEP_ALL, T, src) == 2);
-    CHECK(srv_store_end(a, "twin-5", c5, "failed", "boom", T, 0) == 1);
-    CHECK(srv_store_reuse(b, "twin-6", c6, "twin-f", SRV_KEEP_ALL, T, src) == 0);
+    CHECK(srv_store_reuse(a, "twin-5", c5, "twin-f", SRV_KEEP_ALL, T, src) == SRV_NOTFOUND);
+    CHECK(srv_store_reuse(b, "twin-6", c6, "twin-f", SRV_KEEP_ALL, T, src) == SRV_BUSY);
+    CHECK(srv_store_end(a, "twin-5", c5, "failed", "boom", T, 0) == SRV_OK);
+    CHECK(srv_store_reuse(b, "twin-6", c6, "twin-f", SRV_KEEP_ALL, T, src) == SRV_NOTFOUND);
     const char *all[] = {"twin-1", "twin-2", "twin-3", "twin-4", "twin-5", "twin-6"};
     for (size_t i = 0; i < sizeof all / sizeof all[0]; i++)
-        CHECK_EQ_INT(srv_store_delete(a, all[i]), 1);
+        CHECK_EQ_INT(srv_store_delete(a, all[i]), SRV_OK);
     no_leak();
 }
 
@@ -1007,8 +1047,8 @@ static void sets_row_size(srv_store *a, srv_store *b) {
     ran_job(a, "size-src", "size", 9.0f);
     long long seq = study(a, "sizestudy", 1, 0), sseq, index, claim;
     char id[40], src[40];
-    CHECK(srv_store_claim_next(b, 0, T, id, &sseq, &index, &claim) == 1 && sseq == seq);
-    CHECK(srv_store_reuse(b, id, claim, "size", 3, T, src) == 1 && !strcmp(src, "size-src"));
+    CHECK(srv_store_claim_next(b, 0, T, id, &sseq, &index, &claim) == SRV_OK && sseq == seq);
+    CHECK(srv_store_reuse(b, id, claim, "size", 3, T, src) == SRV_OK && !strcmp(src, "size-src"));
     CHECK(has_results(a, id, 9.0f));
     char sql[800];
     snprintf(sql, sizeof sql,
@@ -1026,12 +1066,12 @@ static void sets_row_size(srv_store *a, srv_store *b) {
     long long bytes = count_rows(sql);
     CHECK_MSG(bytes > 0 && bytes < 512, "[%s] a reusing row holds %lld bytes of text", engine,
               bytes);
-    CHECK_EQ_INT(srv_store_delete(a, id), SRV_STORE_STUDY_JOB);
+    CHECK_EQ_INT(srv_store_delete(a, id), SRV_CONFLICT);
     char st[16];
     CHECK(!strcmp(state_of(a, id, st), "succeeded"));
-    CHECK_EQ_INT(srv_store_study_delete(a, seq), 1);
+    CHECK_EQ_INT(srv_store_study_delete(a, seq), SRV_OK);
     CHECK(has_results(a, "size-src", 9.0f));
-    CHECK_EQ_INT(srv_store_delete(a, "size-src"), 1);
+    CHECK_EQ_INT(srv_store_delete(a, "size-src"), SRV_OK);
     no_leak();
 }
 
@@ -1062,12 +1102,12 @@ static void sets_big_delete(srv_store *a) {
     srv_db_close(db);
     char src[40];
     long long claim = claimed_job(a, "huge-keep");
-    CHECK(srv_store_reuse(a, "huge-keep", claim, "huge-0", SRV_KEEP_ALL, T, src) == 1);
+    CHECK(srv_store_reuse(a, "huge-keep", claim, "huge-0", SRV_KEEP_ALL, T, src) == SRV_OK);
     snprintf(sql, sizeof sql, "SELECT count(*) FROM jobs WHERE study_seq = %lld", seq);
     CHECK_EQ_INT(count_rows(sql), BIG_JOBS);
     CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets WHERE physics LIKE 'huge-%'"),
                  BIG_JOBS / 2);
-    CHECK_EQ_INT(srv_store_study_delete(a, seq), 1);
+    CHECK_EQ_INT(srv_store_study_delete(a, seq), SRV_OK);
     CHECK_EQ_INT(count_rows(sql), 0);
     /* the set "huge-keep" refers to stays, nothing else */
     CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets WHERE physics LIKE 'huge-%'"), 1);
@@ -1075,7 +1115,7 @@ static void sets_big_delete(srv_store *a) {
                             "r.set_seq WHERE s.physics = 'huge-0'"),
                  1);
     no_leak();
-    CHECK_EQ_INT(srv_store_delete(a, "huge-keep"), 1);
+    CHECK_EQ_INT(srv_store_delete(a, "huge-keep"), SRV_OK);
     no_leak();
 }
 
@@ -1137,12 +1177,12 @@ static void migration_of_old_rows(const char *where) {
     CHECK(!strcmp(state_of(st, "old-queued", s), "queued"));
     CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets"), 1);
     CHECK_EQ_INT(count_rows("SELECT count(*) FROM jobs WHERE summary IS NOT NULL"), 0);
-    CHECK_EQ_INT(srv_store_delete(st, "old-ran"), 1);
+    CHECK_EQ_INT(srv_store_delete(st, "old-ran"), SRV_OK);
     CHECK(srv_store_get(st, "old-reuser", 0, &r) == SRV_OK);
     CHECK(srv_store_blob(st, r.seq, 0, SRV_KIND_SIGNAL, &v, &nv) == SRV_OK && nv == 2);
     free(v);
     srv_job_row_clear(&r);
-    CHECK_EQ_INT(srv_store_delete(st, "old-reuser"), 1);
+    CHECK_EQ_INT(srv_store_delete(st, "old-reuser"), SRV_OK);
     CHECK_EQ_INT(count_rows("SELECT count(*) FROM result_sets"), 0);
     CHECK_EQ_INT(count_rows("SELECT count(*) FROM results"), 0);
     /* a new set after the migrated ones gets a seq of its own */
@@ -1183,12 +1223,13 @@ static void suite(const char *where) {
     size_t len;
     long long claim;
     CHECK(insert(a, "restart", "{}", NULL, NULL) == SRV_OK);
-    CHECK(srv_store_claim(b, "restart", T, &req, &len, &claim) == 1);
+    CHECK(srv_store_claim(b, "restart", T, &req, &len, &claim) == SRV_OK);
     free(req);
     srv_store_close(a);
     srv_store_close(b);
     a = open_node(where, NULL, 0);
-    int n = 0, rc = srv_store_recover(a, count_recovered, &n);
+    int n = 0, rc = -1;
+    if (srv_store_recover(a, count_recovered, &n, &rc) != SRV_OK) rc = -1;
     char s[16];
     if (!srv_store_shared(a)) {
         /* the only queued single job is "restart" (the others were claimed and ended) */
@@ -1208,7 +1249,7 @@ static void suite(const char *where) {
 static void pg_outage(const char *own, srv_db *admin, const char *dbname) {
     srv_store *st = open_node(own, "nodeP", 30);
     long long before[SRV_NSTATES], after[SRV_NSTATES];
-    CHECK(srv_store_counts(st, before) == 0);
+    CHECK(srv_store_counts(st, before) == SRV_OK);
     char sql[300];
     snprintf(sql, sizeof sql,
              "SELECT count(pg_terminate_backend(pid, 10000)) FROM pg_stat_activity WHERE "
@@ -1220,7 +1261,7 @@ static void pg_outage(const char *own, srv_db *admin, const char *dbname) {
     srv_stmt_free(s);
     int failed = 0, unavailable_seen = 0, back = 0;
     for (int i = 0; i < 100 && !back; i++) { /* up to ~20 s */
-        if (srv_store_counts(st, after) == 0) {
+        if (srv_store_counts(st, after) == SRV_OK) {
             back = 1;
         } else {
             failed++;
@@ -1233,7 +1274,7 @@ static void pg_outage(const char *own, srv_db *admin, const char *dbname) {
     /* every connection of the pool works again (each reconnects on its next use) */
     int ok = 0;
     for (int i = 0; i < 100 && ok < 8; i++) {
-        if (srv_store_counts(st, after) == 0)
+        if (srv_store_counts(st, after) == SRV_OK)
             ok++;
         else
             sleep_s(0.2);
