@@ -734,6 +734,36 @@ static long long study(srv_store *st, const char *id, long long njobs, long long
     return seq;
 }
 
+/* The status type: 0 is OK, every value has a name of its own. */
+static void status_names(void) {
+    CHECK_EQ_INT(SRV_OK, 0);
+    const srv_status all[] = {SRV_OK,   SRV_NOTFOUND, SRV_CONFLICT, SRV_EXISTS,
+                              SRV_LOST, SRV_BUSY,     SRV_FULL,     SRV_ERROR};
+    const size_t n = sizeof all / sizeof all[0];
+    for (size_t i = 0; i < n; i++) {
+        CHECK(strcmp(srv_status_str(all[i]), "unknown status") != 0);
+        for (size_t k = 0; k < i; k++)
+            CHECK(all[i] != all[k] && strcmp(srv_status_str(all[i]), srv_status_str(all[k])));
+    }
+    CHECK(!strcmp(srv_status_str((srv_status)99), "unknown status"));
+}
+
+/* A study's cancel: SRV_OK with every queued job counted, then SRV_CONFLICT once every job is
+ * final (nothing changes); a gone study is refused the same way. */
+static void study_cancel_status(srv_store *a) {
+    long long seq = study(a, "cancel-status", 5, 2);
+    int n = -1;
+    CHECK(srv_store_study_cancel(a, seq, T, &n) == SRV_OK && n == 7);
+    n = -1;
+    CHECK(srv_store_study_cancel(a, seq, T, &n) == SRV_CONFLICT && n == 0);
+    int c = -1;
+    CHECK(srv_store_study_cancelled(a, seq, &c) == SRV_OK && c == 1);
+    CHECK(srv_store_study_delete(a, seq) == SRV_OK);
+    CHECK(srv_store_study_delete(a, seq) == SRV_NOTFOUND);
+    CHECK(srv_store_study_cancel(a, seq, T, NULL) == SRV_CONFLICT);
+    CHECK(srv_store_study_cancelled(a, seq, &c) == SRV_OK && c == 1); /* gone */
+}
+
 /* A study of several insert batches and a partial one: every job there, once, in order. */
 static void big_study(srv_store *a) {
     long long seq = study(a, "bigstudy", 600, 2);
@@ -1208,6 +1238,7 @@ static void suite(const char *where) {
     claims_race(a, b, 1);
     leases(a, b);
     big_study(a);
+    study_cancel_status(a);
     studies_and_reuse(a, b);
     sets_delete_races(a, b);
     sets_twins(a, b);
@@ -1304,6 +1335,7 @@ int main(void) {
         return 1;
     }
     snprintf(path, sizeof path, "%s/sub/store.db", dir);
+    status_names();
     engine = "sqlite";
     suite(path);
     snprintf(path, sizeof path, "%s/old.db", dir);
