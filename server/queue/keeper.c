@@ -39,7 +39,7 @@ struct srv_keeper {
 
 static void on_cancelled(const char *id, void *ctx) {
     srv_queue *q = ctx;
-    if (srv_queue_cancel(q, id) == 2)
+    if (srv_queue_cancel(q, id) == SRV_BUSY)
         srv_log("job %s: cancel asked on another node; stopping it here", id);
 }
 
