@@ -282,11 +282,11 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
      * its end (past_cancelling, just before the store's transaction) still wins. Its live
      * progress is 1 (the simulation is over). */
     if (rc == DT_OK) srv_queue_set_progress(q, slot, 1.0);
-    int held = NOT_STOPPED;
-    srv_status s = rc == DT_OK
-                       ? store_results(st, id, slot->claim, req, res, secs, keep, &ctx, &held)
-                       : SRV_ERROR;
-    if (held == STOPPED_BEFORE) rc = DT_ECANCELLED;
+    int why_stopped = NOT_STOPPED;
+    srv_status s =
+        rc == DT_OK ? store_results(st, id, slot->claim, req, res, secs, keep, &ctx, &why_stopped)
+                    : SRV_ERROR;
+    if (why_stopped == STOPPED_BEFORE) rc = DT_ECANCELLED;
     char now[32];
     srv_now_rfc3339(now);
     if (rc == DT_ECANCELLED) {
@@ -321,7 +321,7 @@ int srv_run_job(srv_queue *q, srv_slot *slot) {
                     "lapsed and another node has it: results dropped",
                     id);
             ended = 0;
-        } else if (held == STOPPED_HELD) {
+        } else if (why_stopped == STOPPED_HELD) {
             if (atomic_load(&slot->reason) == SRV_STOP_SHUTDOWN) {
                 srv_log("job %s: left running for the next start (its results could not "
                         "be stored)",
