@@ -614,7 +614,7 @@ static void *reg_thread(void *p) {
 /* An id is one live node's (issue 20): a second start under a live id is refused and changes
  * nothing (the live node's running job keeps its claim, its row stays); the id of a node
  * that died (lease lapsed) or left is taken, and the old holder's heartbeat then renews
- * nothing (SRV_NODE_TAKEN) and its leave leaves the new row alone; starts racing for a new
+ * nothing (SRV_LOST) and its leave leaves the new row alone; starts racing for a new
  * id: exactly one wins. */
 static void node_ids(void) {
     const char *T1 = "2026-12-15T10:00:01.000Z", *T2 = "2026-12-15T10:00:02.000Z";
