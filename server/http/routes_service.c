@@ -90,7 +90,7 @@ void route_healthz(srv_req *r, srv_resp *resp) {
      * flag is fresh (the node's heartbeat touches the database twice a second); while it is
      * up, one query confirms it, so the first probe after the database is back says ok. */
     long long counts[SRV_NSTATES];
-    if (srv_store_unavailable(st) && srv_store_counts(st, counts) != 0) {
+    if (srv_store_unavailable(st) && srv_store_counts(st, counts) != SRV_OK) {
         srv_resp_problem(resp, 503,
                          "database unavailable: this node reconnects by itself; requests "
                          "that need the store get 503 meanwhile",
@@ -122,7 +122,7 @@ static char *metrics_text(srv_store *st, srv_queue *q, const char *node, size_t 
                    "drivetrain_node_info{node=\"%s\"} 1\n",
                    node ? node : "");
     long long counts[SRV_NSTATES];
-    int ok = srv_store_counts(st, counts) == 0;
+    int ok = srv_store_counts(st, counts) == SRV_OK;
     srv_buf_puts(&b, "# HELP drivetrain_jobs Jobs in the store by state.\n"
                      "# TYPE drivetrain_jobs gauge\n");
     for (int i = 0; i < SRV_NSTATES; i++)
