@@ -566,6 +566,14 @@ static void walk_opts(api_errors *e, const cJSON *obj, const char *prefix, void 
             walk_noise(e, c, &((dt_output_opts *)opts)->noise);
             continue;
         }
+        if (!solver && c->string && !strcmp(c->string, "anti_alias") &&
+            !strcmp(prefix, "output")) {
+            if (cJSON_IsBool(c))
+                ((dt_output_opts *)opts)->anti_alias = cJSON_IsTrue(c) ? 1 : 0;
+            else
+                wrong_type(e, jpath, "a boolean", c);
+            continue;
+        }
         const opt_field *f = NULL;
         for (size_t i = 0; i < nfields && c->string; i++)
             if (!strcmp(fields[i].name, c->string)) f = &fields[i];
@@ -800,6 +808,9 @@ cJSON *api_request_to_json(const api_request *r) {
     add_exact(o, "duration", r->job.output.duration);
     add_exact(o, "discard", r->job.output.discard);
     add_exact(o, "sample_rate", r->job.output.sample_rate);
+    /* always echoed: the physics key (server/queue/worker.c) of a default job must differ from
+     * that of a job from before the measurement chain, whose records were point-sampled */
+    cJSON_AddBoolToObject(o, "anti_alias", r->job.output.anti_alias != 0);
     const dt_noise_opts *nz = &r->job.output.noise;
     if (nz->on) {
         cJSON *no = cJSON_AddObjectToObject(o, "noise");

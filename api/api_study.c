@@ -209,6 +209,14 @@ static void parse_factor(api_errors *e, api_study *s, const cJSON *fo, size_t i,
         api_err_add(e, 400, p, "expected a string, got %s", api_type_name(path));
         return;
     }
+    if (!strcmp(path->valuestring, "output.anti_alias")) {
+        /* a boolean: no range, no spacing, no Latin hypercube; a study compares the chain by
+         * two studies (or a baseline body) with it set in base */
+        api_err_add(e, 422, p,
+                    "output.anti_alias is a boolean, not a numeric factor: set it in base "
+                    "(and baseline) instead");
+        return;
+    }
     if (strlen(path->valuestring) >= sizeof f->path || !known_path(path->valuestring, f)) {
         api_err_add(e, 422, p,
                     "no job parameter at \"%.60s\" (scenario, solver.*, output.*, "

@@ -203,6 +203,49 @@ static void test_aliasing(void) {
     CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 0);
 }
 
+/* output.anti_alias (DIAGNOSTICS.md 8): a boolean, default true, always in the canonical form
+ * (so a default job's physics key differs from a point-sampled one's, and from that of a job
+ * stored before the member existed, whose canonical form had no anti_alias). */
+static void test_anti_alias(void) {
+    CHECK_EQ_INT(parse("{}"), 0);
+    CHECK_EQ_INT(req.job.output.anti_alias, 1);
+    cJSON *j = api_request_to_json(&req);
+    const cJSON *aa = cJSON_GetObjectItem(cJSON_GetObjectItem(j, "output"), "anti_alias");
+    CHECK(cJSON_IsTrue(aa));
+    char *on = cJSON_PrintUnformatted(j);
+    CHECK(strstr(on, "\"sample_rate\":20000,\"anti_alias\":true") != NULL);
+    cJSON_Delete(j);
+    CHECK_EQ_INT(parse("{\"output\": {\"anti_alias\": false}}"), 0);
+    CHECK_EQ_INT(req.job.output.anti_alias, 0);
+    j = api_request_to_json(&req);
+    aa = cJSON_GetObjectItem(cJSON_GetObjectItem(j, "output"), "anti_alias");
+    CHECK(cJSON_IsFalse(aa));
+    char *off = cJSON_PrintUnformatted(j);
+    CHECK(strcmp(on, off) != 0);
+    /* the canonical text without the member (a job from before it) is neither */
+    cJSON_DeleteItemFromObject(cJSON_GetObjectItem(j, "output"), "anti_alias");
+    char *old = cJSON_PrintUnformatted(j);
+    CHECK(strcmp(old, on) && strcmp(old, off));
+    /* and reads back as the default, true */
+    CHECK_EQ_INT(parse(old), 0);
+    CHECK_EQ_INT(req.job.output.anti_alias, 1);
+    free(on), free(off), free(old);
+    cJSON_Delete(j);
+    CHECK_EQ_INT(parse("{\"output\": {\"anti_alias\": true, \"sample_rate\": 600}}"), 0);
+    CHECK_EQ_INT(req.job.output.anti_alias, 1);
+    /* not a boolean: 400 by path, naming what came */
+    EXPECT_ERR("{\"output\": {\"anti_alias\": 1}}", 400, "output.anti_alias");
+    CHECK_MSG(strstr(errs.items[0].message, "expected a boolean, got a number") != NULL, "%s",
+              errs.items[0].message);
+    EXPECT_ERR("{\"output\": {\"anti_alias\": \"false\"}}", 400, "output.anti_alias");
+    CHECK_MSG(strstr(errs.items[0].message, "a string") != NULL, "%s", errs.items[0].message);
+    EXPECT_ERR("{\"output\": {\"anti_alias\": null}}", 400, "output.anti_alias");
+    EXPECT_ERR("{\"output\": {\"anti_alias\": true, \"anti_alias\": false}}", 400,
+               "output.anti_alias");
+    /* solver has no such member */
+    EXPECT_ERR("{\"solver\": {\"anti_alias\": true}}", 400, "solver.anti_alias");
+}
+
 static void test_depth(void) {
     char body[256];
     /* API_MAX_DEPTH + 1 nested arrays inside label */
@@ -452,7 +495,8 @@ static int same_request(const api_request *a, const api_request *b) {
          a->job.solver.max_steps == b->job.solver.max_steps &&
          a->job.output.duration == b->job.output.duration &&
          a->job.output.discard == b->job.output.discard &&
-         a->job.output.sample_rate == b->job.output.sample_rate && !strcmp(a->label, b->label);
+         a->job.output.sample_rate == b->job.output.sample_rate &&
+         a->job.output.anti_alias == b->job.output.anti_alias && !strcmp(a->label, b->label);
     return ok;
 }
 
@@ -482,6 +526,7 @@ static void test_roundtrip(void) {
         a.job.solver.rtol = 1e-6 * (1 + urand());
         a.job.output.duration = 0.1 + urand();
         a.job.output.discard = a.job.output.duration * urand() * 0.5;
+        a.job.output.anti_alias = it % 3 != 0;
         snprintf(a.label, sizeof a.label, "label %d \"q\" \\ \xc3\xa9", it);
         cJSON *j = api_request_to_json(&a);
         char *txt = cJSON_PrintUnformatted(j);
@@ -1168,6 +1213,7 @@ int main(int argc, char **argv) {
     test_strict_json();
     test_parse_opts();
     test_aliasing();
+    test_anti_alias();
     test_depth();
     test_unknown_and_types();
     test_values();

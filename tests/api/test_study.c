@@ -88,6 +88,33 @@ static void test_grid(void) {
     api_study_free(s);
 }
 
+/* output.anti_alias set in the base goes to every job and, by default, to the baseline. */
+static void test_anti_alias_base(void) {
+    api_errors e;
+    api_study *s = parse("{\"base\":{\"scenario\":\"local\",\"output\":{\"anti_alias\":false}},"
+                         "\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"values\":[777,"
+                         "2300]}]}",
+                         1000, &e);
+    CHECK_MSG(s, "status %d: %s", e.status, e.detail);
+    if (!s) return;
+    CHECK_EQ_INT(api_study_jobs(s), 2);
+    for (size_t j = 0; j < 2; j++) {
+        cJSON *b = api_study_job_body(s, j);
+        char *t = cJSON_PrintUnformatted(b);
+        api_request r;
+        CHECK(api_request_parse(t, strlen(t), &r, &e) == 0 && r.job.output.anti_alias == 0);
+        free(t);
+        cJSON_Delete(b);
+    }
+    cJSON *bl = api_study_baseline_body(s, 0);
+    char *t = cJSON_PrintUnformatted(bl);
+    api_request r;
+    CHECK(api_request_parse(t, strlen(t), &r, &e) == 0 && r.job.output.anti_alias == 0);
+    free(t);
+    cJSON_Delete(bl);
+    api_study_free(s);
+}
+
 static void test_log_and_integer(void) {
     api_errors e;
     api_study *s = parse("{\"factors\":[{\"path\":\"solver.rtol\",\"from\":1e-6,\"to\":1e-4,"
@@ -233,6 +260,10 @@ static void test_bad_input(void) {
         {"[1]", 400, "", "object"},
         {"{\"factors\":[{\"path\":\"params.engine.Tp\",\"values\":[1e999]}]}", 422,
          "factors[0].values[0]", "finite"},
+        {"{\"factors\":[{\"path\":\"output.anti_alias\",\"values\":[0,1]}]}", 422,
+         "factors[0].path", "a boolean, not a numeric factor"},
+        {"{\"base\":{\"output\":{\"anti_alias\":0}}}", 400, "base.output.anti_alias",
+         "expected a boolean"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         api_errors e;
@@ -544,6 +575,7 @@ static void test_big_values(void) {
 
 int main(void) {
     test_grid();
+    test_anti_alias_base();
     test_log_and_integer();
     test_lhs();
     test_replicates();
