@@ -240,6 +240,7 @@ cJSON *api_model_json(void) {
         cJSON *o = cJSON_CreateObject();
         cJSON_AddStringToObject(o, "name", sig[i].name);
         cJSON_AddStringToObject(o, "unit", sig[i].unit);
+        cJSON_AddStringToObject(o, "sensor", dt_sensor_name(sig[i].sensor));
         char what[160];
         dt_signal_describe(i, what, sizeof what);
         cJSON_AddStringToObject(o, "description", what);
@@ -261,6 +262,7 @@ cJSON *api_model_json(void) {
     cJSON_AddNumberToObject(od, "duration", def.output.duration);
     cJSON_AddNumberToObject(od, "discard", def.output.discard);
     cJSON_AddNumberToObject(od, "sample_rate", def.output.sample_rate);
+    cJSON_AddBoolToObject(od, "anti_alias", def.output.anti_alias != 0);
     cJSON *w = cJSON_AddArrayToObject(root, "windows");
     for (int i = DT_WIN_HANN; i <= DT_WIN_FLATTOP; i++)
         cJSON_AddItemToArray(w, cJSON_CreateString(dt_window_name((dt_window)i)));

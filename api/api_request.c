@@ -566,8 +566,7 @@ static void walk_opts(api_errors *e, const cJSON *obj, const char *prefix, void 
             walk_noise(e, c, &((dt_output_opts *)opts)->noise);
             continue;
         }
-        if (!solver && c->string && !strcmp(c->string, "anti_alias") &&
-            !strcmp(prefix, "output")) {
+        if (!solver && c->string && !strcmp(c->string, "anti_alias") && !strcmp(prefix, "output")) {
             if (cJSON_IsBool(c))
                 ((dt_output_opts *)opts)->anti_alias = cJSON_IsTrue(c) ? 1 : 0;
             else

@@ -131,16 +131,23 @@ int cli_opt(int argc, char **argv, int *i, const char *prog, const char *name, c
 
 void cli_print_signals(FILE *f) {
     const dt_signal_info *sig = dt_signal_table();
-    size_t col = 0;
-    for (int i = 0; i < DT_NSIGNALS; i++) {
-        size_t l = strlen(sig[i].name);
-        if (col && col + 1 + l > 88) {
-            fputc('\n', f);
-            col = 0;
+    /* one group per sensor class (DIAGNOSTICS.md 7), names wrapped at 88 columns under it */
+    for (int c = 0; c < DT_NSENSORS; c++) {
+        size_t col = (size_t)fprintf(f, "  %-14s", dt_sensor_name((dt_sensor)c));
+        int first = 1;
+        for (int i = 0; i < DT_NSIGNALS; i++) {
+            if (sig[i].sensor != (dt_sensor)c) continue;
+            size_t l = strlen(sig[i].name);
+            if (!first && col + 1 + l > 88) {
+                fputc('\n', f);
+                col = (size_t)fprintf(f, "  %-14s", "");
+                first = 1;
+            }
+            col += (size_t)fprintf(f, "%s%s", first ? "" : " ", sig[i].name);
+            first = 0;
         }
-        col += (size_t)fprintf(f, "%s%s", col ? " " : "  ", sig[i].name);
+        fputc('\n', f);
     }
-    fputc('\n', f);
 }
 
 static const int guard_sigs[3] = {SIGINT, SIGTERM, SIGHUP};

@@ -1,17 +1,35 @@
-/* drivetrain params: the parameter table (core/params.c) as Markdown, for the README
- * (a test checks that the README holds exactly this table). */
+/* drivetrain params: the parameter table (core/params.c) as Markdown, for the README, and with
+ * --signals the signal table (core/job.c) (a test checks that the README holds exactly each). */
 #include "commands.h"
 #include "dt_params.h"
+#include "dt_sim.h"
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
+/* The signal table as Markdown: name, unit, sensor class, description (the README's Signals
+ * section holds exactly this; tests/readme_params.sh checks it). */
+static int print_signals(void) {
+    const dt_signal_info *sig = dt_signal_table();
+    printf("| name | unit | sensor | description |\n");
+    printf("|---|---|---|---|\n");
+    for (int i = 0; i < DT_NSIGNALS; i++) {
+        char what[160];
+        dt_signal_describe(i, what, sizeof what);
+        printf("| `%s` | %s | %s | %s |\n", sig[i].name, sig[i].unit, dt_sensor_name(sig[i].sensor),
+               what);
+    }
+    return 0;
+}
+
 int cmd_params(int argc, char **argv) {
     if (argc > 1 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
-        printf("usage: drivetrain params\nPrints every model parameter (JSON path, unit, "
-               "default, valid range, description) as a Markdown table.\n");
+        printf("usage: drivetrain params [--signals]\nPrints every model parameter (JSON path, "
+               "unit, default, valid range, description) as a Markdown table; with --signals,\n"
+               "every signal (name, unit, sensor class, description) instead.\n");
         return 0;
     }
+    if (argc == 2 && !strcmp(argv[1], "--signals")) return print_signals();
     if (argc > 1) {
         fprintf(stderr, "drivetrain params: unexpected argument '%s'\n", argv[1]);
         return 2;

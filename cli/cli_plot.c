@@ -73,7 +73,7 @@ static void usage(FILE *f) {
                "link, hard-linked file or device is written in place; a folder is refused.\n"
                "Options: -o FILE = --out FILE; --name=VALUE = --name VALUE.\n"
                "Exit status: 0 done, 1 failure, 2 bad usage or input.\n"
-               "Signals:\n");
+               "Signals by sensor class:\n");
     cli_print_signals(f);
 }
 

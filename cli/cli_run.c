@@ -94,7 +94,7 @@ static void usage(FILE *f) {
             "Exit status: 0 done, 1 simulation or I/O failure, 2 bad usage, invalid job or an\n"
             "unusable DIR (every bad field listed by JSON path on standard error; nothing\n"
             "written); killed by SIGINT/SIGTERM/SIGHUP: nothing of the run is left.\n"
-            "Signals (SIGNAL names for drivetrain plot):\n");
+            "Signals by sensor class (SIGNAL names for drivetrain plot):\n");
     cli_print_signals(f);
 }
 

@@ -15,7 +15,7 @@ static const struct {
      "modal [JOB.json] [--json]                     damped natural frequencies"},
     {"serve", cmd_serve, "serve [--listen ADDR:PORT] [--db PATH] ...    the HTTP service"},
     {"params", cmd_params,
-     "params                                        the parameter table (Markdown)"},
+     "params [--signals]                            the parameter (signal) table (Markdown)"},
     {"plot", cmd_plot,
      "plot DIR SIGNAL --out FILE.png|- [...]         render a PNG from a run folder"},
     {"study", cmd_study,

@@ -80,11 +80,29 @@ enum {
     DT_SIG_FTY,
     DT_NSIGNALS
 };
+/* What would measure a signal on a rig (DIAGNOSTICS.md 7): accelerometers on the blocks,
+ * proximity probes at the shafts, encoders on the shafts (angles, speeds, dte); anything else
+ * is internal to the model. */
+typedef enum {
+    DT_SENSOR_ACCELEROMETER = 0,
+    DT_SENSOR_PROXIMITY,
+    DT_SENSOR_ENCODER,
+    DT_SENSOR_INTERNAL,
+    DT_NSENSORS
+} dt_sensor;
+const char *dt_sensor_name(dt_sensor c); /* "accelerometer", "proximity", "encoder", "internal" */
+int dt_sensor_parse(const char *name);   /* -1 when unknown */
+
 typedef struct {
-    const char *name, *unit, *description;
+    const char *name, *unit;
+    dt_sensor sensor;
+    const char *description; /* NULL for a velocity or acceleration: see dt_signal_describe */
 } dt_signal_info;
 /* The signal table (DT_NSIGNALS entries). Borrowed, static. */
 const dt_signal_info *dt_signal_table(void);
+/* 1 when signal s is an input of the model rather than its response (engine_torque,
+ * profile_error, mesh_stiffness: DIAGNOSTICS.md 1), so it has no TSA indicators. */
+int dt_signal_is_input(int s);
 /* Index of a signal name, or -1. */
 int dt_signal_find(const char *name);
 /* One line describing signal s into buf: its table text, or for a velocity or acceleration

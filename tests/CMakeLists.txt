@@ -8,6 +8,9 @@ endforeach()
 add_test(NAME readme_params COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/readme_params.sh
          $<TARGET_FILE:drivetrain> ${PROJECT_SOURCE_DIR}/README.md)
 set_tests_properties(readme_params PROPERTIES LABELS api)
+add_test(NAME readme_signals COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/readme_params.sh
+         $<TARGET_FILE:drivetrain> ${PROJECT_SOURCE_DIR}/README.md --signals)
+set_tests_properties(readme_signals PROPERTIES LABELS api)
 
 # The README's and docs' links resolve, and the README's commands name real subcommands and
 # options (tests/readme_links.py).

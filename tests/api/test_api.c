@@ -1062,6 +1062,40 @@ static void test_objects(void) {
     }
     CHECK(saw_td);
     CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItem(j, "signals")), DT_NSIGNALS);
+    {
+        /* the sensor classes, against DIAGNOSTICS.md 7's lists written out here */
+        static const char *const acc[] = {"x1_ddot", "y1_ddot", "x2_ddot",
+                                          "y2_ddot", "x3_ddot", "y3_ddot"};
+        static const char *const prox[] = {"x1", "y1", "x2", "y2", "x3", "y3"};
+        static const char *const enc[] = {"theta1",      "theta12",    "theta21",
+                                          "thetad",      "theta1_dot", "theta12_dot",
+                                          "theta21_dot", "thetad_dot", "dte"};
+        int counts[4] = {0}, bad = 0;
+        cJSON_ArrayForEach(it, cJSON_GetObjectItem(j, "signals")) {
+            const char *name = cJSON_GetObjectItem(it, "name")->valuestring;
+            const cJSON *sn = cJSON_GetObjectItem(it, "sensor");
+            const char *want = "internal";
+            for (size_t i = 0; i < 9; i++) {
+                if (i < 6 && !strcmp(name, acc[i])) want = "accelerometer";
+                if (i < 6 && !strcmp(name, prox[i])) want = "proximity";
+                if (!strcmp(name, enc[i])) want = "encoder";
+            }
+            if (!cJSON_IsString(sn) || strcmp(sn->valuestring, want)) {
+                fprintf(stderr, "  %s: sensor %s, want %s\n", name,
+                        cJSON_IsString(sn) ? sn->valuestring : "(none)", want);
+                bad++;
+                continue;
+            }
+            int c = dt_sensor_parse(sn->valuestring);
+            if (c >= 0) counts[c]++;
+        }
+        CHECK_EQ_INT(bad, 0);
+        CHECK_EQ_INT(counts[DT_SENSOR_ACCELEROMETER], 6);
+        CHECK_EQ_INT(counts[DT_SENSOR_PROXIMITY], 6);
+        CHECK_EQ_INT(counts[DT_SENSOR_ENCODER], 9);
+        CHECK_EQ_INT(counts[DT_SENSOR_INTERNAL], DT_NSIGNALS - 21);
+        CHECK(cJSON_IsTrue(cJSON_GetObjectItem(cJSON_GetObjectItem(j, "output"), "anti_alias")));
+    }
     CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItem(j, "scenarios")), DT_NSCENARIOS);
     CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItem(j, "windows")), 3);
     cJSON_Delete(j);

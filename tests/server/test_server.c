@@ -326,6 +326,18 @@ static void test_service(void) {
     j = json_of(&r);
     CHECK(j && cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(j, "parameters")) > 50);
     CHECK(r.body && strstr(r.body, "\"dte\""));
+    {
+        /* every signal has its sensor class (DIAGNOSTICS.md 7) */
+        const cJSON *it;
+        int acc = 0, n = 0;
+        cJSON_ArrayForEach(it, cJSON_GetObjectItemCaseSensitive(j, "signals")) {
+            const cJSON *sn = cJSON_GetObjectItemCaseSensitive(it, "sensor");
+            n += cJSON_IsString(sn);
+            acc += cJSON_IsString(sn) && !strcmp(sn->valuestring, "accelerometer");
+        }
+        CHECK(n > 40 && n == cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(j, "signals")));
+        CHECK_EQ_INT(acc, 6);
+    }
     cJSON_Delete(j);
     resp_free(&r);
 
