@@ -170,6 +170,7 @@ int api_compare_kinematics_match(const cJSON *a, const cJSON *b) {
 static double value_of(const cJSON *summary, const double *star, int s, int sh, int i) {
     if (i < API_NRECORD_IND) return indicator_value(summary, s, -1, api_record_indicators[i]);
     const int t = i - API_NRECORD_IND;
+    if (dt_signal_is_input(s)) return NAN; /* no TSA indicators (DIAGNOSTICS.md 1) */
     if (t == API_NTSA_IND - 1) return star ? star[s * DT_NSHAFTS + sh] : NAN;
     return indicator_value(summary, s, sh, api_tsa_indicators[t]);
 }

@@ -102,7 +102,11 @@ void api_indicator_vector(const cJSON *summary, double *v) {
             o[k] = cJSON_IsNumber(x) ? x->valuedouble : NAN;
         }
         for (int h = 0; h < DT_NSHAFTS; h++) {
-            const cJSON *ho = so ? cJSON_GetObjectItemCaseSensitive(so, dt_shaft_name(h)) : NULL;
+            /* an input has no TSA indicators (DIAGNOSTICS.md 1), whatever a summary stored
+             * before that rule holds */
+            const cJSON *ho = so && !dt_signal_is_input(s)
+                                  ? cJSON_GetObjectItemCaseSensitive(so, dt_shaft_name(h))
+                                  : NULL;
             for (int k = 0; k < NTABLE_TSA; k++) {
                 const cJSON *x = ho ? cJSON_GetObjectItemCaseSensitive(ho, table_tsa[k]) : NULL;
                 o[NTABLE_REC + h * NTABLE_TSA + k] = cJSON_IsNumber(x) ? x->valuedouble : NAN;

@@ -100,6 +100,9 @@ static int analyse_dir(const run_dir *rd, dt_tsa_indicators *ind) {
             }
             for (size_t k = 0; k < N; k++)
                 s[k] = (double)rd->tsa[h][(size_t)sg * N + k];
+            o->revolutions = rd->run.revolutions[h];
+            o->points = N;
+            if (dt_tsa_input_absent(sg, o)) continue;
             dt_tsa_analyse(p, s, shaft_teeth(rd, h), fe_order(rd, h), rd->run.revolutions[h], NULL,
                            NULL, NULL, NULL, o);
         }
@@ -226,6 +229,8 @@ int cmd_diagnose(int argc, char **argv) {
                 printf(" %6s\n", "-");
         }
         if (!rd[0].tsa[shaft]) printf("(no TSA: %s)\n", ind[shaft].reason);
+        printf("(engine_torque, profile_error, mesh_stiffness: inputs of the model, not "
+               "responses: no TSA indicators)\n");
         goto out;
     }
     {

@@ -322,6 +322,20 @@ int dt_tsa_residual_sums(dt_diag_plan *p, const double *s, int Z, double fe_orde
     return 0;
 }
 
+int dt_tsa_input_absent(int s, dt_tsa_indicators *o) {
+    if (!dt_signal_is_input(s)) return 0;
+    const long R = o->revolutions;
+    const size_t N = o->points;
+    memset(o, 0, sizeof *o);
+    o->revolutions = R;
+    o->points = N;
+    o->tooth = -1;
+    snprintf(o->reason, sizeof o->reason,
+             "%s is an input of the model, not a response: no TSA indicators",
+             dt_signal_table()[s].name);
+    return 1;
+}
+
 double dt_na4_star(const dt_tsa_indicators *job, const dt_tsa_indicators *base) {
     if (!job->ok || !base->ok || job->points != base->points) return NAN;
     return ratio((double)job->points * job->res_m4, base->res_m2 * base->res_m2);
@@ -421,6 +435,18 @@ int dt_envelope_spectrum(dt_diag_plan *p, const double *x, double fs, double f1,
     for (size_t k = 0; k <= half; k++)
         amp[k] = 2 * cabs2(p->c[k]) / p->hann_sum;
     return 0;
+}
+
+double dt_env_fp(const double *amp, size_t nb, double df, double fp) {
+    if (!(df > 0) || !isfinite(fp) || nb == 0) return NAN;
+    const double lo = floor(fp / df - 1), hi = ceil(fp / df + 1);
+    double a = NAN;
+    for (double kd = lo < 0 ? 0 : lo; kd <= hi && kd < (double)nb; kd++)
+        if (fabs(kd * df - fp) <= df * (1 + 1e-9)) {
+            const double v = amp[(size_t)kd];
+            a = isnan(a) || v > a ? v : a;
+        }
+    return a;
 }
 
 void dt_record_indicators_of(const double *x, size_t n, dt_record_indicators *o) {
@@ -577,15 +603,8 @@ void dt_diag_signal(const dt_result *res, const dt_kinematics *kin, int s, dt_di
     if (p_rec && p_rec->n == res->n) {
         double f1, f2, *amp = malloc((p_rec->m / 2 + 1) * sizeof *amp);
         dt_envelope_band(kin, res->fs, &f1, &f2);
-        if (amp && dt_envelope_spectrum(p_rec, x, res->fs, f1, f2, amp) == 0) {
-            /* the largest amplitude within one bin of fp */
-            const double df = res->fs / (double)p_rec->m, kf = kin->fp / df;
-            const size_t nb = p_rec->m / 2 + 1, k = (size_t)llround(kf);
-            double a = k < nb ? amp[k] : 0;
-            if (k > 0 && k - 1 < nb) a = fmax(a, amp[k - 1]);
-            if (k + 1 < nb) a = fmax(a, amp[k + 1]);
-            out->env_fp = a;
-        }
+        if (amp && dt_envelope_spectrum(p_rec, x, res->fs, f1, f2, amp) == 0)
+            out->env_fp = dt_env_fp(amp, p_rec->m / 2 + 1, res->fs / (double)p_rec->m, kin->fp);
         free(amp);
     }
     for (int h = 0; h < DT_NSHAFTS; h++) {
@@ -600,6 +619,9 @@ void dt_diag_signal(const dt_result *res, const dt_kinematics *kin, int s, dt_di
                      t->reason[0] ? t->reason : "no TSA for this shaft");
             continue;
         }
+        o->revolutions = t->revolutions;
+        o->points = t->points;
+        if (dt_tsa_input_absent(s, o)) continue;
         dt_tsa_analyse(p_tsa[h], dt_result_tsa(res, h, s), t->Z, dt_tsa_fe_order(res, kin, h),
                        t->revolutions, NULL, NULL, NULL, NULL, o);
     }

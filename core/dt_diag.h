@@ -52,6 +52,11 @@ int dt_tsa_analyse(dt_diag_plan *p, const double *s, int Z, double fe_order, lon
  * what na4_star needs, at a third of the cost. */
 int dt_tsa_residual_sums(dt_diag_plan *p, const double *s, int Z, double fe_order, long revolutions,
                          dt_tsa_indicators *out);
+/* When signal s is an input of the model rather than a response (dt_signal_is_input:
+ * engine_torque, profile_error, mesh_stiffness; DIAGNOSTICS.md 1), marks o absent (ok = 0,
+ * every indicator unset, revolutions and points kept) with the reason and returns 1; else 0
+ * and o untouched. Every caller of dt_tsa_analyse that reports indicators applies it. */
+int dt_tsa_input_absent(int s, dt_tsa_indicators *o);
 /* na4_star: na4 with the denominator from a baseline's residual (DIAGNOSTICS.md 4). */
 double dt_na4_star(const dt_tsa_indicators *job, const dt_tsa_indicators *base);
 
@@ -69,6 +74,11 @@ void dt_envelope_band(const dt_kinematics *kin, double fs, double *f1, double *f
  * Returns 0, -1 when the band holds no bin. */
 int dt_envelope_spectrum(dt_diag_plan *p, const double *x, double fs, double f1, double f2,
                          double *amp);
+
+/* env_fp of DIAGNOSTICS.md 5 from an envelope spectrum amp[nb] at bins k*df: the largest
+ * amplitude over the bins with |k*df - fp| <= df (a bin exactly one df away counts; 1e-9 df
+ * of rounding is forgiven). NaN when no bin qualifies. */
+double dt_env_fp(const double *amp, size_t nb, double df, double fp);
 
 /* Record indicators of DIAGNOSTICS.md 4 (no TSA). */
 typedef struct {

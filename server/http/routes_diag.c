@@ -164,6 +164,7 @@ void route_tsa_get(srv_req *r, srv_resp *resp) {
     if (ts && (!e || !d || !f))
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
     else if (ts && analyse(resp, &j, shaft, ts, N, R, e, d, NULL, &ind) == 0) {
+        dt_tsa_input_absent(s, &ind); /* the average is served, its indicators are not */
         for (size_t k = 0; k < N; k++) {
             f[k] = (float)ts[k];
             f[N + k] = (float)e[k];
@@ -401,7 +402,9 @@ typedef struct {
 
 static void star_row(int s, int h, long R, const float *f, size_t N, void *vctx) {
     star_ctx *c = vctx;
-    if (s < 0 || s >= DT_NSIGNALS || h < 0 || h >= DT_NSHAFTS || N < 8) return;
+    /* an input has no TSA indicators, so no na4_star (mine stays absent: NaN) */
+    if (s < 0 || s >= DT_NSIGNALS || h < 0 || h >= DT_NSHAFTS || N < 8 || dt_signal_is_input(s))
+        return;
     if (c->plan[h] && dt_diag_plan_size(c->plan[h]) != N) {
         jp_diag_plan_free(c->plan[h]);
         c->plan[h] = NULL;

@@ -29,7 +29,14 @@ expect "first column" "$(head -1 "$W/l/tsa/pinion.csv" | cut -d, -f1)" angle_deg
 "$DT" diagnose "$W/l" > "$W/out" 2> "$W/err"; expect "diagnose" $? 0
 tooth=$(awk '$1 == "dte" {print $NF}' "$W/out")
 if [ "$tooth" = 7 ] || [ "$tooth" = 8 ]; then ok; else bad "dte tooth '$tooth', want 7 or 8"; fi
-expect "diagnose rows" "$(grep -c . "$W/out")" 53
+# a row per signal, the header lines and the note on the inputs
+expect "diagnose rows" "$(grep -c . "$W/out")" 54
+# inputs are not responses (DIAGNOSTICS.md 1): no TSA indicators (fm0 and tooth '-'), rms kept
+for s in engine_torque profile_error mesh_stiffness; do
+  expect "diagnose $s fm0 and tooth" "$(awk -v s=$s '$1 == s {print $6, $NF}' "$W/out")" "- -"
+done
+expect "diagnose engine_torque rms" "$(awk '$1 == "engine_torque" {print ($2 == "-")}' "$W/out")" 0
+grep -q 'inputs of the model, not responses' "$W/out" && ok || bad "diagnose: no note on the inputs"
 "$DT" diagnose "$W/l" --json > "$W/out.json"; expect "diagnose --json" $? 0
 grep -q '"fm4"' "$W/out.json" && ok || bad "--json has no fm4"
 "$DT" diagnose "$W/l" --compare "$W/h" > "$W/cmp"; expect "diagnose --compare" $? 0

@@ -29,6 +29,102 @@ static void am_record(double *x, size_t n, double fs, double a, double mu, const
     dt_envelope_band(kin, fs, f1, f2);
 }
 
+/* env_fp over the bins |k df - fp| <= df exactly (DIAGNOSTICS.md 5). With fs = n = 1000
+ * (df = 1 Hz) and fp = 10.4 Hz the bins that count are 10 and 11 (0.4 and 0.6 df away); bin 9
+ * (1.4 df away) does not, though the nearest-bin-and-neighbours rule took it. The record: a
+ * carrier at fm = 200 Hz modulated by m1 at 8 Hz and m2 at 11 Hz, so the envelope is
+ * 1 + m1 cos + m2 cos exactly and its Hann amplitude spectrum is m at each line and m/2 at
+ * the bins either side (the periodic Hann window's DFT), zero elsewhere: A[9] = m1/2,
+ * A[10] = m2/2, A[11] = m2. env_fp = m2 (not m1/2 = 2 m2, the old answer). */
+static void test_env_fp(void) {
+    const double am[] = {0, 1, 2, 3, 9};
+    /* the selection alone: bins 1 df away count (both sides), 1.5 df away do not */
+    CHECK_REL(dt_env_fp(am, 5, 1.0, 2.0), 3, 0); /* bins 1, 2, 3 */
+    CHECK_REL(dt_env_fp(am, 5, 1.0, 2.5), 3, 0); /* bins 2, 3 */
+    CHECK_REL(dt_env_fp(am, 5, 0.5, 1.0), 3, 0); /* 0.5 Hz bins 1..3, not 4 (2 Hz) */
+    CHECK_REL(dt_env_fp(am, 5, 1.0, 4.9), 9, 0); /* bin 4 only, 5 absent */
+    CHECK(isnan(dt_env_fp(am, 5, 1.0, 9.0)));    /* no bin in range */
+
+    enum { n = 1000 };
+    const double fs = 1000, m1 = 0.4, m2 = 0.1, f1 = 8, f2 = 11;
+    dt_kinematics kin = {10.4, 10.4 * 0.5, 200, 20.8};
+    dt_result res;
+    memset(&res, 0, sizeof res);
+    res.n = n;
+    res.fs = fs;
+    res.data = calloc((size_t)DT_NSIGNALS * n, sizeof *res.data);
+    double *x = res.data + (size_t)DT_SIG_ACC * n;
+    for (size_t i = 0; i < n; i++) {
+        const double t = (double)i / fs;
+        x[i] = (1 + m1 * cos(2 * M_PI * f1 * t) + m2 * cos(2 * M_PI * f2 * t)) *
+               cos(2 * M_PI * kin.fm * t);
+    }
+    dt_diag_plan *pn = dt_diag_plan_new(n);
+    double *env = malloc((n / 2 + 1) * sizeof *env), b1, b2;
+    dt_envelope_band(&kin, fs, &b1, &b2); /* [132.4, 267.6]: every sideband inside */
+    CHECK(pn && env && dt_envelope_spectrum(pn, x, fs, b1, b2, env) == 0);
+    CHECK_REL(env[8], m1, 1e-9);
+    CHECK_REL(env[9], m1 / 2, 1e-9);
+    CHECK_REL(env[10], m2 / 2, 1e-9);
+    CHECK_REL(env[11], m2, 1e-9);
+    dt_signal_diag sd;
+    dt_diag_signal(&res, &kin, DT_SIG_ACC, pn, NULL, &sd);
+    CHECK_REL(sd.env_fp, m2, 1e-9);
+    dt_diag_plan_free(pn);
+    free(env);
+    free(res.data);
+}
+
+/* Inputs are not responses (DIAGNOSTICS.md 1): engine_torque, profile_error and
+ * mesh_stiffness get no TSA indicators, with the reason; a response on the same TSA does. */
+static void test_inputs_no_tsa(void) {
+    enum { n = 64, NP = 32 };
+    dt_kinematics kin = {10, 5, 300, 20};
+    dt_result res;
+    memset(&res, 0, sizeof res);
+    res.n = n;
+    res.fs = 320;
+    res.data = calloc((size_t)DT_NSIGNALS * n, sizeof *res.data);
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        res.tsa[h].f = h ? 5 : 10;
+        res.tsa[h].Z = h ? 60 : 30;
+        res.tsa[h].points = NP;
+        res.tsa[h].revolutions = 2;
+        res.tsa[h].data = calloc((size_t)DT_NSIGNALS * NP, sizeof(double));
+        for (int sg = 0; sg < DT_NSIGNALS; sg++)
+            for (size_t k = 0; k < NP; k++)
+                res.tsa[h].data[(size_t)sg * NP + k] =
+                    cos(2 * M_PI * 3 * (double)k / NP) + 0.1 * (k == 5);
+    }
+    dt_diag_plan *pt[DT_NSHAFTS] = {dt_diag_plan_new(NP), dt_diag_plan_new(NP)};
+    int inputs = 0;
+    for (int sg = 0; sg < DT_NSIGNALS; sg++) {
+        dt_signal_diag sd;
+        dt_diag_signal(&res, &kin, sg, NULL, pt, &sd);
+        const int in =
+            sg == DT_SIG_ENGINE_TORQUE || sg == DT_SIG_PROFILE_ERROR || sg == DT_SIG_MESH_STIFFNESS;
+        CHECK_EQ_INT(dt_signal_is_input(sg), in);
+        inputs += dt_signal_is_input(sg);
+        for (int h = 0; h < DT_NSHAFTS; h++) {
+            CHECK_MSG(sd.tsa[h].ok == !in, "signal %s shaft %d: ok %d", dt_signal_table()[sg].name,
+                      h, sd.tsa[h].ok);
+            CHECK_EQ_INT(sd.tsa[h].revolutions, 2);
+            CHECK_EQ_INT(sd.tsa[h].points, NP);
+            if (in)
+                CHECK_MSG(strstr(sd.tsa[h].reason, "an input of the model, not a response") &&
+                              strstr(sd.tsa[h].reason, dt_signal_table()[sg].name),
+                          "reason '%s'", sd.tsa[h].reason);
+        }
+        CHECK(isfinite(sd.rec.rms)); /* record indicators stay */
+    }
+    CHECK_EQ_INT(inputs, 3);
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        dt_diag_plan_free(pt[h]);
+        free(res.tsa[h].data);
+    }
+    free(res.data);
+}
+
 int main(void) {
     dt_diag_plan *p = dt_diag_plan_new(N);
     CHECK(p != NULL);
@@ -247,5 +343,7 @@ int main(void) {
         dt_rank_sort(re, 4);
         CHECK(re[0].signal == 2 && re[1].signal == 0 && re[2].signal == 3 && re[3].signal == 1);
     }
+    test_env_fp();
+    test_inputs_no_tsa();
     return test_summary("test_diag");
 }
