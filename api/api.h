@@ -72,10 +72,18 @@ cJSON *api_request_to_json(const api_request *r);
 cJSON *api_summary_json(const api_request *r, const dt_result *res);
 
 /* The aliasing warning of a job: when a kinematic line of interest (fm, 2fm, 3fm, and the
- * sidebands fm +- j*fp, j <= 3) lies at or above the Nyquist frequency sample_rate/2 it folds
- * back into the spectrum. Returns 1 with a one-line text in buf (naming the lines and a
- * sample rate that holds them all), 0 (buf "") otherwise. */
+ * sidebands fm +- j*fp, j <= 3) lies where the record does not hold it: with
+ * output.anti_alias (the default) at or above 0.45 sample_rate, in the anti-alias filter's
+ * transition band or past it (attenuated, or removed); without, at or above the Nyquist
+ * frequency sample_rate/2, where it folds back into the spectrum. Returns 1 with a one-line
+ * text in buf (naming the lines and a sample rate that holds them all), 0 (buf "") otherwise.
+ * The job runs either way. */
 int api_aliasing_warning(const dt_job *job, char *buf, size_t len);
+
+/* The anti-alias filter's transition band (DIAGNOSTICS.md 8) of a job's record at fs:
+ * 1 and band = {0.45 fs, fs/2} with output.anti_alias on, 0 without (a point-sampled record
+ * has none). */
+int api_transition_band(const dt_job *job, double fs, double band[2]);
 
 /* RFC 9457 problem body; errs may be NULL. Returns new memory (free()). */
 char *api_problem_json(int status, const char *title, const char *detail, const api_errors *errs);
@@ -132,6 +140,12 @@ void api_freq_text_free(api_freq_text *f);
 char *api_spectrum_text_freq(const char *name, const char *unit, dt_window w, int db, double fs,
                              size_t n, const float *amp_linear, double fmin, double fmax,
                              const dt_kinematics *kin, const api_freq_text *freq, size_t *len);
+/* api_spectrum_text_freq with "transition_band":[lo,hi] last in the object when band is not
+ * NULL (api_transition_band; freq may be NULL). */
+char *api_spectrum_text_band(const char *name, const char *unit, dt_window w, int db, double fs,
+                             size_t n, const float *amp_linear, double fmin, double fmax,
+                             const dt_kinematics *kin, const api_freq_text *freq,
+                             const double *band, size_t *len);
 
 /* Signal samples [from, to) every step (to clipped to n, step >= 1) as text.
  * CSV: header "t,NAME", rows "t,value"; JSON:

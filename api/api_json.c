@@ -9,27 +9,48 @@
 #include <stdlib.h>
 #include <string.h>
 
+int api_transition_band(const dt_job *job, double fs, double band[2]) {
+    if (!job->output.anti_alias) return 0;
+    band[0] = 0.45 * fs;
+    band[1] = fs / 2;
+    return 1;
+}
+
 int api_aliasing_warning(const dt_job *job, char *buf, size_t len) {
     dt_kinematics k;
     dt_kinematics_of(&job->params, &k);
-    double fs = job->output.sample_rate, ny = fs / 2;
+    const int chain = job->output.anti_alias != 0;
+    double fs = job->output.sample_rate, ny = fs / 2, edge = chain ? 0.45 * fs : ny;
     buf[0] = '\0';
     /* the highest line of interest: 3fm, or fm + 3fp when fp is more than fm (few teeth) */
     double top = fmax(3 * k.fm, k.fm + 3 * k.fp);
-    if (!(top >= ny) || !isfinite(top)) return 0;
+    if (!(top >= edge) || !isfinite(top)) return 0;
     char lines[160] = "";
     size_t o = 0;
     int nl = 0;
     for (int h = 1; h <= 3; h++)
-        if (h * k.fm >= ny && ++nl)
+        if (h * k.fm >= edge && ++nl)
             o += (size_t)snprintf(lines + o, sizeof lines - o, "%s%s = %.6g Hz", o ? ", " : "",
                                   h == 1   ? "fm"
                                   : h == 2 ? "2fm"
                                            : "3fm",
                                   h * k.fm);
-    if (k.fm + 3 * k.fp >= ny && o < sizeof lines && ++nl)
+    if (k.fm + 3 * k.fp >= edge && o < sizeof lines && ++nl)
         snprintf(lines + o, sizeof lines - o, "%sfm + 3fp = %.6g Hz", o ? ", " : "",
                  k.fm + 3 * k.fp);
+    if (chain) {
+        /* a rate whose 0.45 fs is above the top line, rounded up to whole kHz */
+        double need = floor(top / 0.45 / 1000 + 1) * 1000;
+        snprintf(buf, len,
+                 "aliasing: %s %s at or above 0.45 x output.sample_rate = %.6g Hz "
+                 "(output.sample_rate %.6g Hz): the anti-alias filter attenuates %s in its "
+                 "transition band up to the Nyquist frequency %.6g Hz and removes %s above; "
+                 "output.sample_rate %.0f Hz or more holds fm's harmonics up to 3fm and its "
+                 "sidebands up to fm + 3fp",
+                 lines, nl > 1 ? "are" : "is", edge, fs, nl > 1 ? "them" : "it", ny,
+                 nl > 1 ? "them" : "it", need);
+        return 1;
+    }
     /* a rate above twice the top line, rounded up to whole kHz */
     double need = floor(2 * top / 1000 + 1) * 1000;
     snprintf(
@@ -387,11 +408,12 @@ void api_freq_text_free(api_freq_text *f) {
 static char *spectrum_json(const char *name, const char *unit, dt_window w, int db, double df,
                            const float *amp, size_t nbins, double fmin, double fmax,
                            const dt_peak *peaks, size_t npeaks, const api_freq_text *freq,
-                           size_t *len) {
+                           const double *band, size_t *len) {
     size_t k0, k1; /* bins [k0, k1) */
     band_of(df, nbins, fmin, fmax, &k0, &k1);
     size_t cap = 256 + jstr_cap(name) + jstr_cap(unit) + (k1 - k0) * (2 * API_FMT_BUF) +
-                 npeaks * (3 * API_FMT_BUF + sizeof peaks[0].label * 6 + 64);
+                 npeaks * (3 * API_FMT_BUF + sizeof peaks[0].label * 6 + 64) +
+                 (band ? 2 * API_FMT_BUF + 32 : 0);
     char *buf = malloc(cap), *o = buf;
     if (!buf) return NULL;
     o = put_head(o, name, unit);
@@ -428,7 +450,15 @@ static char *spectrum_json(const char *name, const char *unit, dt_window w, int 
             o = put_lit(o, "null");
         *o++ = '}';
     }
-    o = put_lit(o, "]}");
+    *o++ = ']';
+    if (band) {
+        o = put_lit(o, ",\"transition_band\":[");
+        o += api_fmt_double(o, band[0]);
+        *o++ = ',';
+        o += api_fmt_double(o, band[1]);
+        *o++ = ']';
+    }
+    o = put_lit(o, "}");
     *o = '\0';
     if (len) *len = (size_t)(o - buf);
     return buf;
@@ -437,12 +467,21 @@ static char *spectrum_json(const char *name, const char *unit, dt_window w, int 
 char *api_spectrum_json(const char *name, const char *unit, dt_window w, int db, double df,
                         const float *amp, size_t nbins, double fmin, double fmax,
                         const dt_peak *peaks, size_t npeaks, size_t *len) {
-    return spectrum_json(name, unit, w, db, df, amp, nbins, fmin, fmax, peaks, npeaks, NULL, len);
+    return spectrum_json(name, unit, w, db, df, amp, nbins, fmin, fmax, peaks, npeaks, NULL, NULL,
+                         len);
 }
 
 char *api_spectrum_text_freq(const char *name, const char *unit, dt_window w, int db, double fs,
                              size_t n, const float *amp_linear, double fmin, double fmax,
                              const dt_kinematics *kin, const api_freq_text *freq, size_t *len) {
+    return api_spectrum_text_band(name, unit, w, db, fs, n, amp_linear, fmin, fmax, kin, freq, NULL,
+                                  len);
+}
+
+char *api_spectrum_text_band(const char *name, const char *unit, dt_window w, int db, double fs,
+                             size_t n, const float *amp_linear, double fmin, double fmax,
+                             const dt_kinematics *kin, const api_freq_text *freq,
+                             const double *band, size_t *len) {
     size_t nb = dt_spectrum_bins(n);
     double df = fs / (double)dt_fft_len(n);
     double *wide = malloc(nb * sizeof *wide);
@@ -464,7 +503,7 @@ char *api_spectrum_text_freq(const char *name, const char *unit, dt_window w, in
             peaks[i].amplitude = (double)(float)dt_db(peaks[i].amplitude);
     }
     char *txt = spectrum_json(name, unit, w, db, df, db ? scaled : amp_linear, nb, fmin, fmax,
-                              peaks, np, freq, len);
+                              peaks, np, freq, band, len);
     free(wide);
     free(scaled);
     return txt;

@@ -88,8 +88,12 @@ static void usage(FILE *f) {
             "DIR must not exist (its missing parent folders are made), be an empty folder\n"
             "(written in place), or be a previous run: a folder with the marker and nothing but\n"
             "what drivetrain run writes (replaced). Anything else is refused, untouched.\n"
-            "A job whose kinematic lines (fm, 2fm, 3fm, fm +- 3fp) reach the Nyquist frequency\n"
-            "gets a warning on standard error and in its summary.\n"
+            "Records and TSA are of the anti-aliased signal (output.anti_alias, default true:\n"
+            "flat to 0.45 x sample rate, the transition band up to the Nyquist frequency marked\n"
+            "in spectra/NAME.json as transition_band); output.anti_alias false samples the\n"
+            "solution at the points. A job whose kinematic lines (fm, 2fm, 3fm, fm +- 3fp)\n"
+            "reach 0.45 x sample rate (without anti_alias: the Nyquist frequency) gets a\n"
+            "warning on standard error and in its summary, and runs.\n"
             "Options: -o DIR = --out DIR; --name=VALUE = --name VALUE; --threads 1..16 writers.\n"
             "Exit status: 0 done, 1 simulation or I/O failure, 2 bad usage, invalid job or an\n"
             "unusable DIR (every bad field listed by JSON path on standard error; nothing\n"
@@ -907,6 +911,8 @@ typedef struct {
     const dt_result *res;
     const api_request *req;
     dt_kinematics kin;
+    double band[2];     /* the spectra's transition band */
+    int has_band;       /* output.anti_alias: band is marked in spectra/NAME.json */
     const char *tcol;   /* every t value's text, back to back */
     const size_t *toff; /* n+1 offsets into tcol */
     streamer *st;       /* the CSVs made during the simulation, or NULL */
@@ -1007,8 +1013,9 @@ static void *writer_main(void *arg) {
         }
         jp_spectrum_f32(plan, x, nb, amp, ampf);
         size_t len;
-        char *txt = api_spectrum_text_freq(sig[s].name, sig[s].unit, DT_WIN_HANN, 0, res->fs, n,
-                                           ampf, 0, res->fs / 2, &w->kin, w->freq, &len);
+        char *txt = api_spectrum_text_band(sig[s].name, sig[s].unit, DT_WIN_HANN, 0, res->fs, n,
+                                           ampf, 0, res->fs / 2, &w->kin, w->freq,
+                                           w->has_band ? w->band : NULL, &len);
         snprintf(name, sizeof name, "%s.json", sig[s].name);
         int bad = !txt || write_all(w->spec_fd, name, txt, len, err, sizeof err, w->spec_where);
         free(txt);
@@ -1045,6 +1052,7 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
     snprintf(w.spec_where, sizeof w.spec_where, "%s/spectra/", shown);
     w.sig_fd = w.spec_fd = -1;
     dt_kinematics_of(&req->job.params, &w.kin);
+    w.has_band = api_transition_band(&req->job, res->fs, w.band);
     pthread_mutex_init(&w.lock, NULL);
     char *tcol = NULL;
     size_t *toff = NULL;

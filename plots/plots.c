@@ -250,6 +250,7 @@ void srv_plot_job_set(srv_plot_job *pj, const char *id, const api_request *req,
     pj->fs = fs;
     pj->nbins = dt_spectrum_bins(n);
     pj->df = fs / (double)dt_fft_len(n);
+    pj->has_band = api_transition_band(&req->job, fs, pj->band);
 }
 
 int srv_plot_build(srv_plot *p, const srv_plot_opts *o, int signal, const srv_plot_job *jobs,

@@ -8,7 +8,8 @@
  * is a row and a builder.
  *
  *   time      the record against seconds (from, to)                    plots_record.c
- *   spectrum  the Hann amplitude spectrum, kinematic lines (fmin, fmax) plots_record.c
+ *   spectrum  the Hann amplitude spectrum, kinematic lines, the shaded    plots_record.c
+ *             transition band (0.45 fs, fs/2) of an anti-aliased record (fmin, fmax)
  *   tsa       the TSA, residual or difference (view) of a shaft        plots_diag.c
  *   envelope  the envelope spectrum of the record over band            plots_diag.c
  *   order     the TSA order spectrum up to four mesh harmonics         plots_diag.c
@@ -68,6 +69,8 @@ typedef struct {
     const float *amp; /* data spectrum: nbins linear Hann amplitudes at k*df */
     size_t nbins;
     double df;
+    int has_band;     /* output.anti_alias: the spectrum shades its transition band */
+    double band[2];   /* {0.45 fs, fs/2} (api_transition_band) */
     const float *tsa; /* data tsa: points values over one turn of the shaft */
     size_t points;
     long revolutions;

@@ -186,5 +186,12 @@ int srv_plot_build_record(srv_plot *p, const srv_plot_opts *o, int signal, const
         snprintf(p->y_title, sizeof p->y_title, "%s [%s]", info->name, *unit ? unit : "-");
     s->y_title = p->y_title;
     if (spectrum) add_markers(p, &jobs[0].kin, x0, x1, o->width);
+    if (spectrum && jobs[0].has_band) {
+        /* the anti-alias filter's transition band (DIAGNOSTICS.md 8) of the job asked for */
+        s->has_shade = 1;
+        s->shade_from = jobs[0].band[0];
+        s->shade_to = jobs[0].band[1];
+        srv_plot_add_marker(p, jobs[0].band[0], "0.45fs");
+    }
     return 0;
 }

@@ -698,6 +698,13 @@ static void gl_begin(int W, int H) {
 /* (4) The grid at the ticks, then the markers as dashed grey lines (under the curves). */
 static void draw_grid_and_markers(const layout *L, const xform *T, const render_spec *sp, double x0,
                                   double x1) {
+    if (sp->has_shade && finite(sp->shade_from) && finite(sp->shade_to) && sp->shade_from < x1 &&
+        sp->shade_to > x0 && sp->shade_from < sp->shade_to) {
+        const double a = floor(tx(T, fmax(sp->shade_from, x0))),
+                     b = ceil(tx(T, fmin(sp->shade_to, x1)));
+        glColor4f(0.92f, 0.92f, 0.92f, 1.0f);
+        gl_rect(fmax(a, L->left), L->top, fmin(b, L->right), L->bottom);
+    }
     glColor4f(0.88f, 0.88f, 0.88f, 1.0f);
     glBegin(GL_LINES);
     for (int i = 0; i < L->ax.nt; i++) {

@@ -94,6 +94,10 @@ typedef struct {
     double y_min, y_max;
     const render_marker *markers;
     size_t nmarkers; /* 0..RENDER_MAX_MARKERS */
+    /* 1: shade the x interval [shade_from, shade_to] (clipped to the x range) light grey under
+     * the grid and curves, e.g. an anti-alias filter's transition band; 0: none */
+    int has_shade;
+    double shade_from, shade_to;
 } render_spec;
 
 typedef struct {

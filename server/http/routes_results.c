@@ -283,8 +283,10 @@ void route_spectrum_get(srv_req *r, srv_resp *resp) {
         } else {
             dt_kinematics kin;
             dt_kinematics_of(&req->job.params, &kin);
-            text = api_spectrum_text(info->name, info->unit, w, db, row.fs, n, amp, fmin, fmax,
-                                     &kin, &len);
+            double band[2];
+            const int has_band = api_transition_band(&req->job, row.fs, band);
+            text = api_spectrum_text_band(info->name, info->unit, w, db, row.fs, n, amp, fmin, fmax,
+                                          &kin, NULL, has_band ? band : NULL, &len);
         }
     }
     free(req);

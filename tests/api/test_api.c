@@ -189,18 +189,55 @@ static void test_aliasing(void) {
     dt_job_default(&j);
     CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 0); /* 800 rpm: 3fm = 1200 Hz */
     CHECK(w[0] == '\0');
+    /* output.anti_alias false: the point-sampled record folds what is at or above Nyquist
+     * (the text from before the measurement chain, unchanged) */
+    j.output.anti_alias = 0;
     j.params.engine.speed_rpm = 10000; /* fm = 30 * 10000 / 60 = 5000 Hz */
     j.params.gear.Z12 = 30;
     j.output.sample_rate = 20000; /* Nyquist 10 kHz = 2fm */
     CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 1);
-    CHECK_MSG(strstr(w, "2fm = 10000 Hz") && strstr(w, "3fm = 15000 Hz") && !strstr(w, " fm = ") &&
-                  strstr(w, "31000 Hz"),
+    CHECK_MSG(!strcmp(w, "aliasing: 2fm = 10000 Hz, 3fm = 15000 Hz are at or above the Nyquist "
+                         "frequency 10000 Hz (output.sample_rate 20000 Hz) and fold back into the "
+                         "spectrum; output.sample_rate 31000 Hz or more holds fm's harmonics up "
+                         "to 3fm and its sidebands up to fm + 3fp"),
               "%s", w);
     j.output.sample_rate = 30000; /* 3fm = 15 kHz = Nyquist: still folds */
     CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 1);
     CHECK_MSG(!strstr(w, "2fm") && strstr(w, "3fm = 15000 Hz"), "%s", w);
     j.output.sample_rate = 31000; /* the rate the warning names holds them */
     CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 0);
+    /* anti_alias on (the default): what lies at or above 0.45 fs, in the transition band or
+     * past it; 31 kHz (0.45 fs = 13950 Hz) no longer holds 3fm */
+    j.output.anti_alias = 1;
+    CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 1);
+    CHECK_MSG(strstr(w, "aliasing: 3fm = 15000 Hz is at or above 0.45 x output.sample_rate = "
+                        "13950 Hz (output.sample_rate 31000 Hz): the anti-alias filter "
+                        "attenuates it in its transition band up to the Nyquist frequency "
+                        "15500 Hz and removes it above; output.sample_rate 34000 Hz or more") &&
+                  !strstr(w, "2fm"),
+              "%s", w);
+    j.output.sample_rate = 20000; /* 0.45 fs = 9 kHz: 2fm in the band's reach, fm below */
+    CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 1);
+    CHECK_MSG(strstr(w, "2fm = 10000 Hz, 3fm = 15000 Hz are at or above 0.45 x") &&
+                  strstr(w, "attenuates them") && !strstr(w, " fm = "),
+              "%s", w);
+    j.output.sample_rate = 33000; /* 14850 Hz < 3fm */
+    CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 1);
+    j.output.sample_rate = 34000; /* 15300 Hz > 3fm = 15 kHz, > fm + 3fp = 5500 Hz */
+    CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 0);
+    /* a rate so low that fm itself is past 0.45 fs: every line named */
+    dt_job_default(&j);
+    j.output.sample_rate = 600; /* fm = 400 Hz > 270 Hz */
+    CHECK_EQ_INT(api_aliasing_warning(&j, w, sizeof w), 1);
+    CHECK_MSG(strstr(w, "aliasing: fm = 400 Hz, 2fm = 800 Hz, 3fm = 1200 Hz, fm + 3fp = 440 Hz "
+                        "are at or above 0.45 x output.sample_rate = 270 Hz"),
+              "%s", w);
+    /* the transition band */
+    double band[2];
+    CHECK_EQ_INT(api_transition_band(&j, 600, band), 1);
+    CHECK(band[0] == 270 && band[1] == 300);
+    j.output.anti_alias = 0;
+    CHECK_EQ_INT(api_transition_band(&j, 600, band), 0);
 }
 
 /* output.anti_alias (DIAGNOSTICS.md 8): a boolean, default true, always in the canonical form
@@ -861,6 +898,26 @@ static void test_spectrum_json(void) {
         api_freq_text_free(&f);
         api_freq_text_free(&g);
         CHECK(!f.text && !g.text);
+    }
+    { /* with a transition band: the same object with "transition_band":[lo,hi] last */
+        const double band[2] = {0.45 * fs, fs / 2};
+        size_t lb;
+        char *tb = api_spectrum_text_band("dte", "rad", DT_WIN_HANN, 0, fs, n, amp, 0, fs / 2, &kin,
+                                          NULL, band, &lb);
+        const char *tail = ",\"transition_band\":[1800,2000]}";
+        CHECK(tb && lb == strlen(tb) && lb == len + strlen(tail) - 1 && !memcmp(tb, txt, len - 1) &&
+              !strcmp(tb + len - 1, tail));
+        cJSON *jb = tb ? cJSON_ParseWithLength(tb, lb) : NULL;
+        const cJSON *tr = cJSON_GetObjectItem(jb, "transition_band");
+        CHECK(cJSON_GetArraySize(tr) == 2 && cJSON_GetArrayItem(tr, 0)->valuedouble == 1800 &&
+              cJSON_GetArrayItem(tr, 1)->valuedouble == 2000);
+        cJSON_Delete(jb);
+        free(tb);
+        /* no band: byte for byte api_spectrum_text's */
+        tb = api_spectrum_text_band("dte", "rad", DT_WIN_HANN, 0, fs, n, amp, 0, fs / 2, &kin, NULL,
+                                    NULL, &lb);
+        CHECK(tb && lb == len && !memcmp(tb, txt, len));
+        free(tb);
     }
     { /* the freq array (whole-number bins) is api_fmt_double's text of each k*df */
         char *want = malloc(nb * API_FMT_BUF + 16), *o = want;

@@ -466,6 +466,41 @@ static void test_markers(void) {
     free(im.rgb);
 }
 
+/* A shaded x interval (the transition band of a spectrum): light grey pixels fill the plot
+ * height in a column inside it, none in a column outside; clipped to the x range. */
+static int is_shade(const unsigned char *p) {
+    return p[0] > 228 && p[0] < 242 && p[0] == p[1] && p[1] == p[2];
+}
+
+static void test_shade(void) {
+    render_series s = {gx, gsin, NS, NULL, RENDER_BLUE};
+    render_spec spec = {.title = NULL,
+                        .series = &s,
+                        .nseries = 1,
+                        .has_x_range = 1,
+                        .x_from = 0,
+                        .x_to = 1,
+                        .has_y_range = 1,
+                        .y_min = -1.5,
+                        .y_max = 1.5,
+                        .has_shade = 1,
+                        .shade_from = 0.65,
+                        .shade_to = 2.0};
+    image im;
+    if (!render_image(&spec, &im)) return;
+    const int h = im.fb - im.ft - 1, in = col_of(&im, 0.8, 0, 1), out = col_of(&im, 0.3, 0, 1),
+              last = im.fr - 2;
+    const int n_in = count_in(&im, in, im.ft + 1, in, im.fb - 1, is_shade),
+              n_last = count_in(&im, last, im.ft + 1, last, im.fb - 1, is_shade),
+              n_out = count_in(&im, out, im.ft + 1, out, im.fb - 1, is_shade);
+    CHECK_MSG(n_in > h * 3 / 4 && n_last > h * 3 / 4, "shade: %d and %d of %d rows", n_in, n_last,
+              h);
+    CHECK_MSG(n_out == 0, "shade outside the interval: %d rows", n_out);
+    /* nothing right of the frame (the interval runs past x_to: clipped) */
+    CHECK_EQ_INT(count_in(&im, im.fr + 2, im.ft, im.w - 1, im.fb, is_shade), 0);
+    free(im.rgb);
+}
+
 static void test_invalid(void) {
     render_series s = {gx, gsin, NS, NULL, RENDER_BLUE};
     render_spec spec = {.series = &s, .nseries = 1};
@@ -756,6 +791,7 @@ int main(void) {
     test_db_position();
     test_impulses();
     test_markers();
+    test_shade();
     test_invalid();
     test_concurrent();
     test_cache();
