@@ -124,6 +124,41 @@ if [ $rc -eq 0 ]; then
   [ -z "$(ls "$W" | grep '^out\.')" ] && ok || bad "leftover temporary folders: $(ls "$W")"
 fi
 
+# --- the measurement chain (DIAGNOSTICS.md 8) through the job file ---------------------------
+# the short job above is anti-aliased by default: its input says so, its spectra mark the
+# transition band [0.45 fs, fs/2] = [4500, 5000] Hz
+grep -q '"anti_alias":	true' "$W/out/job.json" 2> /dev/null && ok ||
+  bad "job.json input lacks anti_alias true"
+# a sample rate so low that fm = 400 Hz > 0.45 fs = 270 Hz: the job runs, the warning names
+# every line past 0.45 fs, the spectra mark [270, 300]
+echo '{"output":{"duration":0.6,"discard":0.1,"sample_rate":600}}' > "$W/low.json"
+"$DT" run "$W/low.json" --out "$W/low" --quiet 2> "$W/err"
+expect "low sample rate exit" $? 0
+grep -q 'warning: aliasing: fm = 400 Hz, 2fm = 800 Hz, 3fm = 1200 Hz, fm + 3fp = 440 Hz are at or above 0.45 x output.sample_rate = 270 Hz (output.sample_rate 600 Hz): the anti-alias filter attenuates them' "$W/err" &&
+  ok || bad "low rate warning: $(cat "$W/err")"
+grep -q '"transition_band":\[270,300\]}$' "$W/low/spectra/y2_ddot.json" 2> /dev/null && ok ||
+  bad "low rate spectrum: no transition_band [270,300]"
+expect "low rate: summary.warnings" "$(grep -c 'at or above 0.45 x output.sample_rate' "$W/low/job.json")" 1
+# output.anti_alias false: no band, the warning of a point-sampled record (at or above Nyquist)
+echo '{"output":{"duration":0.6,"discard":0.1,"sample_rate":600,"anti_alias":false}}' > "$W/lowp.json"
+"$DT" run "$W/lowp.json" --out "$W/lowp" --quiet 2> "$W/err"
+expect "point-sampled low rate exit" $? 0
+grep -q 'warning: aliasing: fm = 400 Hz, 2fm = 800 Hz, 3fm = 1200 Hz, fm + 3fp = 440 Hz are at or above the Nyquist frequency 300 Hz' "$W/err" &&
+  ok || bad "point-sampled warning: $(cat "$W/err")"
+grep -q 'transition_band' "$W/lowp/spectra/y2_ddot.json" && bad "point-sampled spectrum has a transition band" || ok
+grep -q '"anti_alias":	false' "$W/lowp/job.json" && ok || bad "job.json input lacks anti_alias false"
+# not a boolean: exit 2 naming the path, nothing written
+echo '{"output":{"anti_alias":"yes"}}' > "$W/aa.json"
+"$DT" run "$W/aa.json" --out "$W/aa" --quiet 2> "$W/err"
+expect "anti_alias not a boolean exit" $? 2
+grep -q 'output.anti_alias: expected a boolean, got a string' "$W/err" && ok || bad "anti_alias message: $(cat "$W/err")"
+[ ! -e "$W/aa" ] && ok || bad "an invalid job wrote its folder"
+# a spectrum plot of the anti-aliased run (the band shaded) and of the point-sampled one
+"$DT" plot "$W/low" y2_ddot --kind spectrum --out "$W/low.png" 2> "$W/err"
+expect "plot of the low rate run exit" $? 0
+"$DT" plot "$W/lowp" y2_ddot --kind spectrum --out "$W/lowp.png" 2> "$W/err"
+expect "plot of the point-sampled run exit" $? 0
+
 # --scenario with a file replaces the file's scenario and keeps every number exact
 printf '{"scenario":"healthy","params":{"engine":{"Tp":300.00000000000006}},"output":{"duration":0.15,"discard":0.1}}' > "$W/exact.json"
 "$DT" run "$W/exact.json" --scenario local --out "$W/exact" --quiet 2> "$W/err"

@@ -537,8 +537,10 @@ expect "--threads=1 -o exit" $? 0
 echo '{"params":{"engine":{"Tp":5000}}}' | "$DT" modal - 2> "$T/err" > /dev/null
 expect "clutch exit" $? 2
 grep -q 'Tp = 5000 N\*m is more than the' "$T/err" && ok || bad "clutch message: $(cat "$T/err")"
-# aliasing: 10 000 rpm, 30 teeth: fm = 5 kHz; at 20 kHz 2fm = Nyquist and 3fm folds
-echo '{"params":{"engine":{"speed_rpm":10000,"Tp":300}},"output":{"duration":0.13,"discard":0.1}}' > "$T/fast.json"
+# aliasing: 10 000 rpm, 30 teeth: fm = 5 kHz; at 20 kHz 2fm = Nyquist and 3fm folds (the
+# point-sampled record, output.anti_alias false: the warning of before the measurement chain;
+# test_cli.sh has the anti-aliased one)
+echo '{"params":{"engine":{"speed_rpm":10000,"Tp":300}},"output":{"duration":0.13,"discard":0.1,"anti_alias":false}}' > "$T/fast.json"
 "$DT" run "$T/fast.json" --out "$T/fast" --quiet 2> "$T/err"
 expect "aliasing job exit" $? 0
 grep -q 'warning: aliasing: 2fm = 10000 Hz, 3fm = 15000 Hz are at or above the Nyquist frequency 10000 Hz' "$T/err" &&

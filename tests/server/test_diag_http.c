@@ -9,6 +9,10 @@
  * - /v1/compare: change_db of dte rms is 20 log10 of the two summaries' ratio, the ranking
  *   is sorted, top bounds it;
  * - noise: the same seed gives the same bytes, another seed other bytes;
+ * - inputs (engine_torque, profile_error, mesh_stiffness) have null TSA indicators with the
+ *   reason in the summary, /tsa and compare; amplitude spectra mark the transition band,
+ *   envelope and order spectra do not; a point-sampled job is not reused for an
+ *   anti-aliased one (drivetrain_jobs_reused_total), its twin is;
  * - every bad input of issue 12 by status and path.
  * Each check is against something computed here from other answers, not a stored output. */
 #include "harness.h"
@@ -129,6 +133,18 @@ static int start_daemon(const char *dir) {
     daemon_pid = d.pid;
     snprintf(base, sizeof base, "%s", d.url);
     return 0;
+}
+
+/* drivetrain_jobs_reused_total of /metrics, or -1. */
+static double reused_count(void) {
+    buf b;
+    double v = -1;
+    if (http("GET", "/metrics", NULL, &b) == 200 && b.data) {
+        const char *p = strstr(b.data, "\ndrivetrain_jobs_reused_total ");
+        if (p) v = strtod(p + strlen("\ndrivetrain_jobs_reused_total "), NULL);
+    }
+    free(b.data);
+    return v;
 }
 
 static void check_png(const char *path, int w, int h) {
@@ -267,6 +283,111 @@ int main(void) {
         free(b.data);
         free(x), free(s);
         cJSON_Delete(t), cJSON_Delete(sg), cJSON_Delete(ln), cJSON_Delete(os), cJSON_Delete(es);
+    }
+
+    /* inputs are not responses (DIAGNOSTICS.md 1): null TSA indicators with the reason in the
+     * summary, /tsa (its average still served) and compare; record indicators stay */
+    {
+        static const char *const inputs[] = {"engine_torque", "profile_error", "mesh_stiffness"};
+        for (int i = 0; i < 3; i++) {
+            const cJSON *io = cJSON_GetObjectItem(cJSON_GetObjectItem(sl, "indicators"), inputs[i]);
+            const cJSON *pin = cJSON_GetObjectItem(io, "pinion");
+            const cJSON *why = cJSON_GetObjectItem(pin, "reason");
+            CHECK_MSG(
+                cJSON_IsNull(cJSON_GetObjectItem(pin, "fm0")) &&
+                    cJSON_IsNull(cJSON_GetObjectItem(cJSON_GetObjectItem(io, "wheel"), "fm4")) &&
+                    cJSON_IsNull(cJSON_GetObjectItem(pin, "tooth")) && cJSON_IsString(why) &&
+                    strstr(why->valuestring, "an input of the model, not a response"),
+                "%s: TSA indicators not null", inputs[i]);
+            CHECK(num_at(sl, "indicators", inputs[i], "pinion", "revolutions") == 13);
+            CHECK(cJSON_IsNumber(cJSON_GetObjectItem(io, "rms")));
+        }
+        CHECK(cJSON_IsNumber(cJSON_GetObjectItem(
+            cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(sl, "indicators"), "dte"),
+                                "pinion"),
+            "fm0")));
+        snprintf(path, sizeof path, "/v1/jobs/%s/tsa/engine_torque", local);
+        cJSON *t = get_json(path, 200);
+        const cJSON *ind = cJSON_GetObjectItem(t, "indicators");
+        CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItem(t, "tsa")), 1500);
+        CHECK(cJSON_IsNull(cJSON_GetObjectItem(ind, "fm0")) &&
+              cJSON_IsString(cJSON_GetObjectItem(ind, "reason")));
+        cJSON_Delete(t);
+        snprintf(path, sizeof path, "/v1/compare?base=%s&with=%s&top=100000", healthy, local);
+        cJSON *c = get_json(path, 200);
+        const cJSON *et = cJSON_GetObjectItem(cJSON_GetObjectItem(c, "signals"), "engine_torque");
+        CHECK(
+            cJSON_IsNull(cJSON_GetObjectItem(cJSON_GetObjectItem(et, "pinion.fm0"), "base")) &&
+            cJSON_IsNull(cJSON_GetObjectItem(cJSON_GetObjectItem(et, "pinion.na4_star"), "base")) &&
+            cJSON_IsNumber(cJSON_GetObjectItem(cJSON_GetObjectItem(et, "rms"), "base")));
+        const cJSON *e;
+        int tsa_of_input = 0;
+        cJSON_ArrayForEach(e, cJSON_GetObjectItem(c, "ranking")) {
+            const char *sg = cJSON_GetObjectItem(e, "signal")->valuestring;
+            tsa_of_input += cJSON_IsString(cJSON_GetObjectItem(e, "shaft")) &&
+                            (!strcmp(sg, "engine_torque") || !strcmp(sg, "profile_error") ||
+                             !strcmp(sg, "mesh_stiffness"));
+        }
+        CHECK_EQ_INT(tsa_of_input, 0);
+        cJSON_Delete(c);
+    }
+
+    /* the transition band: amplitude spectra of an anti-aliased job mark [0.45 fs, fs/2];
+     * envelope and order spectra do not */
+    {
+        snprintf(path, sizeof path, "/v1/jobs/%s/spectra/y2_ddot", local);
+        cJSON *sp = get_json(path, 200);
+        const cJSON *tb = cJSON_GetObjectItem(sp, "transition_band");
+        CHECK(cJSON_GetArraySize(tb) == 2 && cJSON_GetArrayItem(tb, 0)->valuedouble == 9000 &&
+              cJSON_GetArrayItem(tb, 1)->valuedouble == 10000);
+        cJSON_Delete(sp);
+        snprintf(path, sizeof path, "/v1/jobs/%s/spectra/y2_ddot?window=rect&scale=db&fmax=500",
+                 local);
+        sp = get_json(path, 200);
+        CHECK(cJSON_GetArraySize(cJSON_GetObjectItem(sp, "transition_band")) == 2);
+        cJSON_Delete(sp);
+        const char *kinds[] = {"envelope", "order"};
+        for (int i = 0; i < 2; i++) {
+            snprintf(path, sizeof path, "/v1/jobs/%s/spectra/y2_ddot?kind=%s", local, kinds[i]);
+            sp = get_json(path, 200);
+            CHECK_MSG(sp && !cJSON_GetObjectItem(sp, "transition_band"), "kind=%s has a band",
+                      kinds[i]);
+            cJSON_Delete(sp);
+        }
+        snprintf(path, sizeof path, "/v1/jobs/%s/plots/y2_ddot.png?kind=spectrum&fmin=8000", local);
+        check_png(path, 1200, 600);
+    }
+
+    /* output.anti_alias: a point-sampled job's results are not reused for an anti-aliased one
+     * of the same physics otherwise (their canonical inputs differ), a twin's are */
+    {
+        char pa[64], pb[64], pc[64];
+        submit("{\"output\":{\"duration\":0.65,\"anti_alias\":false},\"label\":\"pa\"}", pa);
+        cJSON_Delete(wait_job(pa));
+        const double r0 = reused_count();
+        submit("{\"output\":{\"duration\":0.65},\"label\":\"pb\"}", pb);
+        cJSON *jb = wait_job(pb);
+        const double r1 = reused_count();
+        submit("{\"output\":{\"duration\":0.65,\"anti_alias\":false},\"label\":\"pc\"}", pc);
+        cJSON_Delete(wait_job(pc));
+        const double r2 = reused_count();
+        CHECK_MSG(r0 >= 0 && r1 == r0 && r2 == r1 + 1, "reused: %g, %g, %g", r0, r1, r2);
+        CHECK(cJSON_IsTrue(cJSON_GetObjectItem(
+            cJSON_GetObjectItem(cJSON_GetObjectItem(jb, "input"), "output"), "anti_alias")));
+        cJSON_Delete(jb);
+        snprintf(path, sizeof path, "/v1/jobs/%s/spectra/y2_ddot", pa);
+        cJSON *sp = get_json(path, 200);
+        CHECK(sp && !cJSON_GetObjectItem(sp, "transition_band"));
+        cJSON_Delete(sp);
+        snprintf(path, sizeof path, "/v1/jobs/%s/spectra/y2_ddot", pb);
+        sp = get_json(path, 200);
+        CHECK(cJSON_GetArraySize(cJSON_GetObjectItem(sp, "transition_band")) == 2);
+        cJSON_Delete(sp);
+        /* a job body with anti_alias not a boolean: 400 by path */
+        buf b;
+        CHECK(http("POST", "/v1/jobs", "{\"output\":{\"anti_alias\":1}}", &b) == 400 &&
+              has_error_path(b.data, "output.anti_alias"));
+        free(b.data);
     }
 
     /* plots */
