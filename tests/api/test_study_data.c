@@ -154,5 +154,34 @@ int main(void) {
     CHECK(d != NULL);
     api_study_data_free(d);
     api_study_free(s);
+
+    /* Inputs are not responses (DIAGNOSTICS.md 1): a summary that holds TSA indicators of
+     * engine_torque (one stored before the rule, fm0 3.8e7) gives none to the table and the
+     * ranking; its record indicators, and a response's TSA indicators, stay. */
+    {
+        cJSON *sm = cJSON_CreateObject();
+        cJSON *ind = cJSON_AddObjectToObject(sm, "indicators");
+        const char *names[2] = {"engine_torque", "dte"};
+        for (int i = 0; i < 2; i++) {
+            cJSON *o = cJSON_AddObjectToObject(ind, names[i]);
+            cJSON_AddNumberToObject(o, "rms", 2.0);
+            cJSON_AddNumberToObject(cJSON_AddObjectToObject(o, "pinion"), "fm0", 3.8e7);
+        }
+        double *v = malloc(API_IND_VECTOR * sizeof *v);
+        api_indicator_vector(sm, v);
+        const int et = dt_signal_find("engine_torque") * API_IND_PER_SIGNAL,
+                  dte = dt_signal_find("dte") * API_IND_PER_SIGNAL;
+        int tsa_et = 0, tsa_dte = 0, rms_et = 0;
+        for (int k = 0; k < API_IND_PER_SIGNAL; k++) {
+            tsa_et += v[et + k] == 3.8e7;
+            tsa_dte += v[dte + k] == 3.8e7;
+            rms_et += v[et + k] == 2.0;
+        }
+        CHECK_EQ_INT(tsa_et, 0);
+        CHECK_EQ_INT(tsa_dte, 1);
+        CHECK_EQ_INT(rms_et, 1);
+        free(v);
+        cJSON_Delete(sm);
+    }
     return test_summary("test_study_data");
 }
