@@ -88,6 +88,17 @@ static void test_grid(void) {
     api_study_free(s);
 }
 
+/* output.anti_alias of a job body as the job parser reads it (-1: invalid); frees body. */
+static int anti_alias_of(cJSON *body) {
+    char *t = cJSON_PrintUnformatted(body);
+    api_request r;
+    api_errors e;
+    const int aa = t && api_request_parse(t, strlen(t), &r, &e) == 0 ? r.job.output.anti_alias : -1;
+    free(t);
+    cJSON_Delete(body);
+    return aa;
+}
+
 /* output.anti_alias set in the base goes to every job and, by default, to the baseline. */
 static void test_anti_alias_base(void) {
     api_errors e;
@@ -98,20 +109,9 @@ static void test_anti_alias_base(void) {
     CHECK_MSG(s, "status %d: %s", e.status, e.detail);
     if (!s) return;
     CHECK_EQ_INT(api_study_jobs(s), 2);
-    for (size_t j = 0; j < 2; j++) {
-        cJSON *b = api_study_job_body(s, j);
-        char *t = cJSON_PrintUnformatted(b);
-        api_request r;
-        CHECK(api_request_parse(t, strlen(t), &r, &e) == 0 && r.job.output.anti_alias == 0);
-        free(t);
-        cJSON_Delete(b);
-    }
-    cJSON *bl = api_study_baseline_body(s, 0);
-    char *t = cJSON_PrintUnformatted(bl);
-    api_request r;
-    CHECK(api_request_parse(t, strlen(t), &r, &e) == 0 && r.job.output.anti_alias == 0);
-    free(t);
-    cJSON_Delete(bl);
+    CHECK_EQ_INT(anti_alias_of(api_study_job_body(s, 0)), 0);
+    CHECK_EQ_INT(anti_alias_of(api_study_job_body(s, 1)), 0);
+    CHECK_EQ_INT(anti_alias_of(api_study_baseline_body(s, 0)), 0);
     api_study_free(s);
 }
 

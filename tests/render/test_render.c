@@ -171,18 +171,23 @@ static void test_size_and_default(void) {
     free(im.rgb);
 }
 
+/* One series on the fixed ranges x 0..1, y -1.5..1.5 (col_of and row_of apply). */
+static render_spec unit_spec(const render_series *s) {
+    return (render_spec){.series = s,
+                         .nseries = 1,
+                         .has_x_range = 1,
+                         .x_from = 0,
+                         .x_to = 1,
+                         .has_y_range = 1,
+                         .y_min = -1.5,
+                         .y_max = 1.5};
+}
+
 /* A sine: blue pixels where the data says, none far from it in the same column. */
 static void test_sine_position(void) {
     render_series s = {gx, gsin, NS, NULL, RENDER_BLUE};
-    render_spec spec = {.title = "sine",
-                        .series = &s,
-                        .nseries = 1,
-                        .has_x_range = 1,
-                        .x_from = 0,
-                        .x_to = 1,
-                        .has_y_range = 1,
-                        .y_min = -1.5,
-                        .y_max = 1.5};
+    render_spec spec = unit_spec(&s);
+    spec.title = "sine";
     image im;
     if (!render_image(&spec, &im)) return;
     CHECK(im.fl >= 0 && im.ft >= 0);
@@ -433,17 +438,9 @@ static void test_impulses(void) {
 static void test_markers(void) {
     render_series s = {gx, gsin, NS, NULL, RENDER_BLUE};
     render_marker m[] = {{0.5, "fm"}, {0.51, "fm+fp"}, {2.0, "outside"}, {0.25, NULL}};
-    render_spec spec = {.title = NULL,
-                        .series = &s,
-                        .nseries = 1,
-                        .has_x_range = 1,
-                        .x_from = 0,
-                        .x_to = 1,
-                        .has_y_range = 1,
-                        .y_min = -1.5,
-                        .y_max = 1.5,
-                        .markers = m,
-                        .nmarkers = 4};
+    render_spec spec = unit_spec(&s);
+    spec.markers = m;
+    spec.nmarkers = 4;
     image im;
     if (!render_image(&spec, &im)) return;
     int c = col_of(&im, 0.5, 0, 1);
@@ -474,18 +471,10 @@ static int is_shade(const unsigned char *p) {
 
 static void test_shade(void) {
     render_series s = {gx, gsin, NS, NULL, RENDER_BLUE};
-    render_spec spec = {.title = NULL,
-                        .series = &s,
-                        .nseries = 1,
-                        .has_x_range = 1,
-                        .x_from = 0,
-                        .x_to = 1,
-                        .has_y_range = 1,
-                        .y_min = -1.5,
-                        .y_max = 1.5,
-                        .has_shade = 1,
-                        .shade_from = 0.65,
-                        .shade_to = 2.0};
+    render_spec spec = unit_spec(&s);
+    spec.has_shade = 1;
+    spec.shade_from = 0.65;
+    spec.shade_to = 2.0;
     image im;
     if (!render_image(&spec, &im)) return;
     const int h = im.fb - im.ft - 1, in = col_of(&im, 0.8, 0, 1), out = col_of(&im, 0.3, 0, 1),
