@@ -95,11 +95,12 @@ static int set_path(cJSON *root, const char *path, cJSON *value) {
 
 /* Runs body through the job parser; errs receives its errors. Returns its status (0 ok),
  * -1 when out of memory. */
-static int check_job(const cJSON *body, api_errors *errs) {
+static int check_job(const cJSON *body, api_errors *errs, int *anti_alias) {
     char *text = cJSON_PrintUnformatted(body);
     if (!text) return -1;
     api_request *r = malloc(sizeof *r);
     int st = r ? api_request_parse(text, strlen(text), r, errs) : -1;
+    if (st == 0) *anti_alias = r->job.output.anti_alias;
     free(r);
     free(text);
     return st;
@@ -541,6 +542,7 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
     /* base and baseline: job bodies. */
     const cJSON *jobs[2] = {base, baseline};
     const char *names[2] = {"base", "baseline"};
+    int aa[2] = {-1, -1}; /* output.anti_alias of each, when it parsed */
     for (int k = 0; k < 2; k++) {
         if (!jobs[k]) continue;
         if (!cJSON_IsObject(jobs[k])) {
@@ -550,12 +552,18 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
         }
         if (trusted) continue;
         api_errors *je = malloc(sizeof *je);
-        if (!je || check_job(jobs[k], je) < 0)
+        if (!je || check_job(jobs[k], je, &aa[k]) < 0)
             api_err_add(errs, 422, names[k], "out of memory");
         else
             relay(errs, je, names[k]);
         free(je);
     }
+    /* every point is compared with its matched baseline: both through one measurement chain */
+    if (baseline && aa[1] >= 0 && aa[1] != (base ? aa[0] : 1) && (!base || aa[0] >= 0))
+        api_err_add(errs, 422, "baseline.output.anti_alias",
+                    "%s, but base's is %s: a point-sampled and an anti-aliased record are not "
+                    "comparable (DIAGNOSTICS.md 8); set the same in both",
+                    aa[1] ? "true" : "false", aa[1] ? "false" : "true");
     s->base = base && cJSON_IsObject(base) ? cJSON_Duplicate(base, 1) : cJSON_CreateObject();
     if (baseline && cJSON_IsObject(baseline)) {
         s->baseline = cJSON_Duplicate(baseline, 1);

@@ -113,6 +113,12 @@ static void test_anti_alias_base(void) {
     CHECK_EQ_INT(anti_alias_of(api_study_job_body(s, 1)), 0);
     CHECK_EQ_INT(anti_alias_of(api_study_baseline_body(s, 0)), 0);
     api_study_free(s);
+    /* an explicit baseline through the same chain is fine */
+    s = parse("{\"base\":{\"output\":{\"anti_alias\":false}},\"baseline\":{\"output\":"
+              "{\"anti_alias\":false}}}",
+              1000, &e);
+    CHECK_MSG(s, "status %d: %s", e.status, e.detail);
+    api_study_free(s);
 }
 
 static void test_log_and_integer(void) {
@@ -264,6 +270,10 @@ static void test_bad_input(void) {
          "factors[0].path", "a boolean, not a numeric factor"},
         {"{\"base\":{\"output\":{\"anti_alias\":0}}}", 400, "base.output.anti_alias",
          "expected a boolean"},
+        {"{\"base\":{\"output\":{\"anti_alias\":false}},\"baseline\":{}}", 422,
+         "baseline.output.anti_alias", "true, but base's is false"},
+        {"{\"baseline\":{\"output\":{\"anti_alias\":false}}}", 422, "baseline.output.anti_alias",
+         "false, but base's is true"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         api_errors e;
