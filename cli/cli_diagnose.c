@@ -184,6 +184,14 @@ int cmd_diagnose(int argc, char **argv) {
                 prog, dir, base);
         st = 2;
     }
+    if (!st && base && rd[0].run.req.job.output.anti_alias != rd[1].run.req.job.output.anti_alias) {
+        fprintf(stderr,
+                "%s: %s has output.anti_alias %s, %s %s: a point-sampled and an anti-aliased "
+                "record are not comparable\n",
+                prog, dir, rd[0].run.req.job.output.anti_alias ? "true" : "false", base,
+                rd[1].run.req.job.output.anti_alias ? "true" : "false");
+        st = 2;
+    }
     if (!st && (analyse_dir(&rd[0], ind) || (base && analyse_dir(&rd[1], ind + per)))) st = 1;
     if (st) goto out;
     const cJSON *sind = cJSON_GetObjectItemCaseSensitive(rd[0].run.summary, "indicators");

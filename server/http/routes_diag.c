@@ -519,6 +519,16 @@ void route_compare(srv_req *r, srv_resp *resp) {
             srv_resp_problem(resp, 422, d, "with", "other kinematics");
             goto out;
         }
+        if (i > 0 && jobs[i].req.job.output.anti_alias != jobs[0].req.job.output.anti_alias) {
+            char d[300];
+            snprintf(d, sizeof d,
+                     "job %.64s has output.anti_alias %s, the base %.64s %s: a point-sampled and "
+                     "an anti-aliased record are not comparable",
+                     ids[i - 1], jobs[i].req.job.output.anti_alias ? "true" : "false", base,
+                     jobs[0].req.job.output.anti_alias ? "true" : "false");
+            srv_resp_problem(resp, 422, d, "with", "other measurement chain");
+            goto out;
+        }
     }
     const size_t per = DT_NSIGNALS * DT_NSHAFTS;
     for (size_t i = 0; i <= nw; i++)

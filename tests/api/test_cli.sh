@@ -147,6 +147,11 @@ grep -q 'warning: aliasing: fm = 400 Hz, 2fm = 800 Hz, 3fm = 1200 Hz, fm + 3fp =
   ok || bad "point-sampled warning: $(cat "$W/err")"
 grep -q 'transition_band' "$W/lowp/spectra/y2_ddot.json" && bad "point-sampled spectrum has a transition band" || ok
 grep -q '"anti_alias":	false' "$W/lowp/job.json" && ok || bad "job.json input lacks anti_alias false"
+# the two are not compared: exit 2, saying why
+"$DT" diagnose "$W/low" --compare "$W/lowp" > /dev/null 2> "$W/err"
+expect "diagnose across chains exit" $? 2
+grep -q 'a point-sampled and an anti-aliased record are not comparable' "$W/err" && ok ||
+  bad "diagnose across chains: $(cat "$W/err")"
 # not a boolean: exit 2 naming the path, nothing written
 echo '{"output":{"anti_alias":"yes"}}' > "$W/aa.json"
 "$DT" run "$W/aa.json" --out "$W/aa" --quiet 2> "$W/err"

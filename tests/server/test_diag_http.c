@@ -383,6 +383,9 @@ int main(void) {
         sp = get_json(path, 200);
         CHECK(cJSON_GetArraySize(cJSON_GetObjectItem(sp, "transition_band")) == 2);
         cJSON_Delete(sp);
+        /* compared across measurement chains: 422 naming with */
+        snprintf(path, sizeof path, "/v1/compare?base=%s&with=%s", healthy, pa);
+        expect_problem(path, 422, "with");
         /* a job body with anti_alias not a boolean: 400 by path */
         buf b;
         CHECK(http("POST", "/v1/jobs", "{\"output\":{\"anti_alias\":1}}", &b) == 400 &&
