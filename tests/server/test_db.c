@@ -12,6 +12,7 @@
  * and an absent server give the documented message without the password. Timings (a
  * statement's round trip, the blob) are printed, never asserted. */
 #include "db.h"
+#include "migrations.h"
 #include "test.h"
 #include <float.h>
 #include <stdint.h>
@@ -413,6 +414,65 @@ static void test_migrations(const char *where) {
     srv_db_close(db);
 }
 
+/* The real schema's point-sampled migration (sqlite 0009, postgresql 0005; issue 22) on a
+ * fresh database where: finished jobs from before it get output.anti_alias false in their
+ * request and input (other members kept; an output member made where there was none), a
+ * queued one keeps its bytes. */
+static void test_point_sampled(const char *where, const srv_db_migration *m, int n) {
+    srv_db *db = open_or_die(where);
+    char err[512];
+    CHECK_MSG(srv_db_migrate(db, m, n - 1, err, sizeof err) == 0, "[%s] %s", engine, err);
+    static const char *const rows[][3] = {
+        {"a", "succeeded", "{\"scenario\": \"local\", \"output\": {\"duration\": 1}}"},
+        {"b", "failed", "{}"},
+        {"c", "queued", "{\"output\": {\"duration\": 2}}"},
+    };
+    for (int i = 0; i < 3; i++) {
+        srv_stmt *s = srv_db_prepare(db, "INSERT INTO jobs (id, state, label, created_at, "
+                                         "request, input) VALUES (?, ?, '', 'now', ?, ?)");
+        srv_stmt_text(s, 1, rows[i][0]);
+        srv_stmt_text(s, 2, rows[i][1]);
+        srv_stmt_blob(s, 3, rows[i][2], strlen(rows[i][2]));
+        srv_stmt_text(s, 4, rows[i][2]);
+        CHECK_MSG(s && srv_stmt_step(s) == SRV_DB_DONE, "[%s] insert: %s", engine,
+                  srv_db_errmsg(db));
+        srv_stmt_free(s);
+    }
+    CHECK_MSG(srv_db_migrate(db, m, n, err, sizeof err) == 0, "[%s] %s", engine, err);
+    for (int i = 0; i < 3; i++) {
+        srv_stmt *s = srv_db_prepare(db, "SELECT request, input FROM jobs WHERE id = ?");
+        srv_stmt_text(s, 1, rows[i][0]);
+        if (!s || srv_stmt_step(s) != SRV_DB_ROW) {
+            CHECK_MSG(0, "[%s] job %s: %s", engine, rows[i][0], srv_db_errmsg(db));
+            srv_stmt_free(s);
+            continue;
+        }
+        size_t len = 0;
+        const char *b = srv_stmt_col_blob(s, 0, &len);
+        char req[256] = "";
+        snprintf(req, sizeof req, "%.*s", (int)len, b ? b : "");
+        const char *in = srv_stmt_col_text(s, 1);
+        char input[256];
+        snprintf(input, sizeof input, "%s", in ? in : "");
+        srv_stmt_free(s);
+        if (i == 2) {
+            CHECK_MSG(!strcmp(req, rows[i][2]) && !strcmp(input, rows[i][2]),
+                      "[%s] queued job changed: %s | %s", engine, req, input);
+            continue;
+        }
+        for (int k = 0; k < 2; k++) {
+            const char *t = k ? input : req;
+            const char *aa = strstr(t, "\"anti_alias\"");
+            if (aa) aa = strchr(aa, ':');
+            if (aa) aa += 1 + strspn(aa + 1, " ");
+            CHECK_MSG(aa && !strncmp(aa, "false", 5), "[%s] job %s: %s", engine, rows[i][0], t);
+            CHECK_MSG(i || (strstr(t, "\"duration\"") && strstr(t, "local")),
+                      "[%s] job a lost a member: %s", engine, t);
+        }
+    }
+    srv_db_close(db);
+}
+
 static void suite(const char *where) {
     srv_db *db = open_or_die(where);
     test_placeholders(db);
@@ -602,6 +662,8 @@ int main(void) {
     snprintf(path, sizeof path, "%s/sub/test.db", dir);
     engine = "sqlite";
     suite(path);
+    snprintf(path, sizeof path, "%s/schema.db", dir);
+    test_point_sampled(path, srv_migrations_sqlite, srv_migrations_sqlite_n);
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
@@ -625,6 +687,19 @@ int main(void) {
     url_with_db(own, sizeof own, url, name);
     suite(own);
     pg_only(own);
+    {
+        char name2[80], own2[1200];
+        snprintf(name2, sizeof name2, "%s_schema", name);
+        snprintf(sql, sizeof sql, "DROP DATABASE IF EXISTS %s", name2);
+        exec_ok(admin, sql);
+        snprintf(sql, sizeof sql, "CREATE DATABASE %s", name2);
+        if (exec_ok(admin, sql) == 0) {
+            url_with_db(own2, sizeof own2, url, name2);
+            test_point_sampled(own2, srv_migrations_pg, srv_migrations_pg_n);
+            snprintf(sql, sizeof sql, "DROP DATABASE %s WITH (FORCE)", name2);
+            exec_ok(admin, sql);
+        }
+    }
     pg_open_errors(url);
     snprintf(sql, sizeof sql, "DROP DATABASE %s WITH (FORCE)", name);
     exec_ok(admin, sql);
