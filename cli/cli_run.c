@@ -27,20 +27,22 @@
  * and the signal is then let through (status 128 + signal). Whatever could not be removed is
  * named, with exit 1.
  *
- * Files: signals/NAME.csv ("t,NAME", one row per kept sample), spectra/NAME.json (the API
- * spectrum object: Hann, linear, whole band, labelled peaks, via api_spectrum_text on the
- * float32 amplitudes, exactly what the server serves), job.json (the job object of
- * GET /v1/jobs/{id}). Every value is float32 text (api_fmt_float), the project's one output
- * precision; the t column is formatted once and copied into all 51 CSVs.
+ * Files: the run folder's format is products/rundir.h's (signals/NAME.csv, spectra/NAME.json,
+ * tsa/SHAFT.csv, job.json, the marker), made from the job's products (jp_make, products.h:
+ * the summary with its diagnostics, the Hann spectra and the TSA as float32, as the worker
+ * makes them), so the bytes are the service's. This file chooses the folder, streams, writes
+ * in parallel and cleans up.
  *
- * Threads: the writers are T threads (default 2) taking signals from an atomic counter; each
- * owns its FFTW plan (created and freed under one mutex: FFTW's planner is not thread-safe)
- * and its buffers, formats one file into one buffer and writes it with one write(2). */
+ * Threads: jp_make runs on T makers (default 2), the summary beside the spectra, on the FFTW
+ * plans the streamer made during the simulation; then T writers take the files from an
+ * atomic counter, each formatting one file into one buffer and writing it with one write(2)
+ * (the CSVs: already formatted by the streamer, linked in place). */
 #define _GNU_SOURCE /* renameat2, statx */
 #include "cli_common.h"
 #include "commands.h"
 #include "products.h"
 #include "rundir.h"
+#include "spectra.h"
 #include "util.h"
 #include <dirent.h>
 #include <errno.h>
@@ -62,11 +64,6 @@ static const char *PROG = "drivetrain run";
 
 #define MARKER JP_RUNDIR_MARKER
 #define MARKER_LINE JP_RUNDIR_MARKER_LINE
-#define MARKER_TEXT                                                                                \
-    MARKER_LINE                                                                                    \
-    "\n"                                                                                           \
-    "This folder was written by drivetrain run. Another run with --out here replaces it\n"         \
-    "whole, as long as it holds nothing but what drivetrain run writes.\n"
 #define TMP_PREFIX ".drivetrain-run-"
 
 static void usage(FILE *f) {
@@ -146,11 +143,10 @@ static void rm_at(int dfd, const char *name, const char *shown, rm_report *r) {
 /* Removes what run writes from the folder dfd (shown as dir): the marker first, so that a
  * half-removed run is never taken for a whole one. */
 static void rm_run_files(int dfd, const char *dir, rm_report *r) {
-    static const char *const names[] = {MARKER, "job.json", "signals", "spectra", "tsa"};
-    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+    for (const char *const *e = jp_rundir_entries; *e; e++) {
         char shown[PATH_MAX + 20];
-        snprintf(shown, sizeof shown, "%s/%s", dir, names[i]);
-        rm_at(dfd, names[i], shown, r);
+        snprintf(shown, sizeof shown, "%s/%s", dir, *e);
+        rm_at(dfd, *e, shown, r);
     }
 }
 
@@ -240,26 +236,6 @@ static int check_makeable(const char *dir, int err) {
 static int run_entry(int dfd, const char *name, int *marker, char *foreign, size_t cap,
                      size_t *nforeign);
 
-static int is_tsa_file(const char *name) {
-    for (int h = 0; h < DT_NSHAFTS; h++) {
-        char b[64];
-        snprintf(b, sizeof b, "%s.csv", dt_shaft_name(h));
-        if (!strcmp(name, b)) return 1;
-    }
-    return 0;
-}
-
-static int is_signal_file(const char *name, const char *ext) {
-    const char *dot = strrchr(name, '.');
-    if (!dot || strcmp(dot, ext)) return 0;
-    char base[96];
-    size_t l = (size_t)(dot - name);
-    if (l >= sizeof base) return 0;
-    memcpy(base, name, l);
-    base[l] = '\0';
-    return dt_signal_find(base) >= 0;
-}
-
 static void note_foreign(const char *what, char *foreign, size_t cap, size_t *n) {
     if (!(*n)++) snprintf(foreign, cap, "%s", what);
 }
@@ -323,8 +299,7 @@ static int run_entry(int dfd, const char *name, int *marker, char *foreign, size
             if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
             struct stat fs;
             if (fstatat(dirfd(d), e->d_name, &fs, AT_SYMLINK_NOFOLLOW) || !S_ISREG(fs.st_mode) ||
-                !(tsa ? is_tsa_file(e->d_name)
-                      : is_signal_file(e->d_name, sigs ? ".csv" : ".json"))) {
+                !jp_rundir_holds(name, e->d_name)) {
                 char what[NAME_MAX + 16];
                 snprintf(what, sizeof what, "%.8s/%s", name, e->d_name);
                 note_foreign(what, foreign, cap, nforeign);
@@ -493,33 +468,6 @@ static void unmake_parents(const char *path, const size_t *made, size_t nmade, r
     }
 }
 
-/* Creates name in dirfd (never over an existing entry) holding buf. 0, or -1 with a message
- * in err naming where/name. */
-static int write_all(int dirfd, const char *name, const char *buf, size_t len, char *err,
-                     size_t errlen, const char *where) {
-    int fd = openat(dirfd, name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
-    if (fd < 0) {
-        snprintf(err, errlen, "cannot create %s%s: %s", where, name, strerror(errno));
-        return -1;
-    }
-    size_t off = 0;
-    while (off < len) {
-        ssize_t w = write(fd, buf + off, len - off);
-        if (w < 0 && errno == EINTR) continue;
-        if (w <= 0) {
-            snprintf(err, errlen, "cannot write %s%s: %s", where, name, strerror(errno));
-            close(fd);
-            return -1;
-        }
-        off += (size_t)w;
-    }
-    if (close(fd)) {
-        snprintf(err, errlen, "cannot write %s%s: %s", where, name, strerror(errno));
-        return -1;
-    }
-    return 0;
-}
-
 /* ---- the CSVs, formatted while the simulation runs --------------------------------------- */
 
 /* The streamer thread turns the record into the 51 CSV files as dt_simulate_told reports
@@ -567,44 +515,6 @@ typedef struct {
     api_freq_text freq;                      /* the spectra's freq array, the same text in all 51 */
 } streamer;
 
-/* The t column t0 + k/fs, each value's text back to back with offsets. 0 or -1 (memory). */
-static int make_tcol(double t0, double fs, size_t n, char **tcol, size_t **toff) {
-    *tcol = malloc(n * API_FMT_BUF + 1);
-    *toff = malloc((n + 1) * sizeof **toff);
-    if (!*tcol || !*toff) {
-        free(*tcol);
-        free(*toff);
-        *tcol = NULL;
-        *toff = NULL;
-        return -1;
-    }
-    (*toff)[0] = 0;
-    for (size_t k = 0; k < n; k++)
-        (*toff)[k + 1] =
-            (*toff)[k] + (size_t)api_fmt_double(*tcol + (*toff)[k], t0 + (double)k / fs);
-    return 0;
-}
-
-/* Room for one signal's CSV: header, then per row its t text, ',', a value (at most 16
- * bytes) and '\n', and the API_FMT_BUF bytes the formatter may scribble past the end. */
-static size_t csv_cap(const size_t *toff, size_t n) {
-    return 64 + toff[n] + n * 18 + API_FMT_BUF;
-}
-
-/* Appends rows [from, to) of signal s (values x) to out. Returns the new end. */
-static char *csv_rows(char *o, const char *tcol, const size_t *toff, const double *x, size_t from,
-                      size_t to) {
-    for (size_t k = from; k < to; k++) {
-        size_t tl = toff[k + 1] - toff[k];
-        memcpy(o, tcol + toff[k], tl);
-        o += tl;
-        *o++ = ',';
-        o += api_fmt_float(o, (float)x[k]);
-        *o++ = '\n';
-    }
-    return o;
-}
-
 /* Memory for large buffers that are filled once: anonymous, 2 MiB aligned and advised for
  * transparent huge pages. A first touch of a 4 KiB page costs ~14 us on this (virtual)
  * machine, so 21 MB of CSV texts would cost ~75 ms of CPU in page faults; in 2 MiB pages a
@@ -651,22 +561,9 @@ static void prefault(const void *p, size_t len) {
 #endif
 }
 
-/* Writes all of buf to fd. 0 or -1 (errno). */
-static int write_fd(int fd, const char *buf, size_t len) {
-    while (len) {
-        ssize_t w = write(fd, buf, len);
-        if (w < 0 && errno == EINTR) continue;
-        if (w <= 0) return -1;
-        buf += w;
-        len -= (size_t)w;
-    }
-    return 0;
-}
-
 enum { CHUNK_ROWS = 2048 };
 
 static int stream_prepare(streamer *st, const dt_result *res) {
-    const dt_signal_info *sig = dt_signal_table();
     st->n = res->n;
     prefault(res->data, (size_t)DT_NSIGNALS * res->n * sizeof *res->data);
     for (int h = 0; h < DT_NSHAFTS; h++) /* the TSA sums the run is accumulating */
@@ -681,7 +578,7 @@ static int stream_prepare(streamer *st, const dt_result *res) {
         if (dt_tsa_revolutions(st->f_shaft[h], res->t0, res->fs, res->n, &r0) >= 2 && N >= 8)
             st->p_tsa[h] = dt_diag_plan_new(N);
     }
-    if (make_tcol(res->t0, res->fs, res->n, &st->tcol, &st->toff)) return -1;
+    if (jp_rundir_tcol(res->t0, res->fs, res->n, &st->tcol, &st->toff)) return -1;
     if (api_freq_text_make(&st->freq, res->fs, res->n, 0, res->fs / 2)) return -1;
 #ifdef O_TMPFILE
     if (st->tmp_dirfd >= 0) {
@@ -695,8 +592,8 @@ static int stream_prepare(streamer *st, const dt_result *res) {
             if (!(st->keep >> s & 1)) continue;
             st->fd[s] = openat(st->tmp_dirfd, ".", O_TMPFILE | O_RDWR | O_CLOEXEC, 0666);
             if (st->fd[s] < 0) break;
-            const int hl = snprintf(st->chunk, 64, "t,%s\n", sig[s].name);
-            if (write_fd(st->fd[s], st->chunk, (size_t)hl)) return -1;
+            const int hl = jp_rundir_csv_header(st->chunk, s);
+            if (jp_write_all(st->fd[s], st->chunk, (size_t)hl)) return -1;
         }
         if (s == DT_NSIGNALS) return 0;
         for (int i = 0; i < s; i++) { /* not here: keep the texts in memory */
@@ -707,7 +604,7 @@ static int stream_prepare(streamer *st, const dt_result *res) {
         st->chunk = NULL;
     }
 #endif
-    const size_t cap = csv_cap(st->toff, st->n);
+    const size_t cap = jp_rundir_csv_cap(st->toff, st->n);
     size_t nkeep = 0;
     for (int s = 0; s < DT_NSIGNALS; s++)
         nkeep += st->keep >> s & 1;
@@ -717,7 +614,7 @@ static int stream_prepare(streamer *st, const dt_result *res) {
     for (int s = 0, i = 0; s < DT_NSIGNALS; s++) {
         if (!(st->keep >> s & 1)) continue;
         st->csv[s] = st->arena + (size_t)i++ * cap;
-        st->len[s] = (size_t)snprintf(st->csv[s], 64, "t,%s\n", sig[s].name);
+        st->len[s] = (size_t)jp_rundir_csv_header(st->csv[s], s);
     }
     return 0;
 }
@@ -729,13 +626,14 @@ static int stream_rows(streamer *st, const dt_result *res, size_t from, size_t t
         const double *x = dt_result_signal(res, s);
         if (st->arena) {
             char *o = st->csv[s] + st->len[s];
-            st->len[s] = (size_t)(csv_rows(o, st->tcol, st->toff, x, from, to) - st->csv[s]);
+            st->len[s] =
+                (size_t)(jp_rundir_csv_rows(o, st->tcol, st->toff, x, from, to) - st->csv[s]);
             continue;
         }
         for (size_t a = from; a < to; a += CHUNK_ROWS) {
             const size_t b = to - a > CHUNK_ROWS ? a + CHUNK_ROWS : to;
-            char *e = csv_rows(st->chunk, st->tcol, st->toff, x, a, b);
-            if (write_fd(st->fd[s], st->chunk, (size_t)(e - st->chunk))) return -1;
+            char *e = jp_rundir_csv_rows(st->chunk, st->tcol, st->toff, x, a, b);
+            if (jp_write_all(st->fd[s], st->chunk, (size_t)(e - st->chunk))) return -1;
         }
     }
     return 0;
@@ -848,7 +746,7 @@ static int link_tmpfile(int fd, int dirfd, const char *name, char *err, size_t e
     for (;;) {
         ssize_t r = pread(fd, buf, sizeof buf, off);
         if (r < 0 && errno == EINTR) continue;
-        if (r < 0 || (r > 0 && write_fd(out, buf, (size_t)r))) {
+        if (r < 0 || (r > 0 && jp_write_all(out, buf, (size_t)r))) {
             snprintf(err, errlen, "cannot write %s%s: %s", where, name, strerror(errno));
             close(out);
             return -1;
@@ -899,17 +797,18 @@ static void job_text(const api_request *req, job_out *j) {
     j->fin = (size_t)(at - txt);
 }
 
-/* The write phase's tasks, taken from an atomic counter by nthreads writers: first the job's
- * summary with its diagnostics (the largest single task) and job.json's text, then the TSA
- * files, then per signal its CSV and its spectrum (the freq array's text made once, by the
- * streamer). job.json (its finished_at put in then) and the marker are written after them
- * all. The FFTW plans (its planner is not thread-safe) are all made before the threads start
- * and freed after they end. */
-enum { TASK_SUMMARY, TASK_TSA, TASK_SIGNALS };
+/* The write phase: the job's products made first (jp_make, as the worker makes them, on
+ * nthreads makers: the summary with its diagnostics beside the spectra; the spectrum plans
+ * and the diagnostics plans made by the streamer during the simulation), then the files by
+ * nthreads writers taking tasks from an atomic counter: job.json's text, the TSA files, then
+ * per signal its CSV and its spectrum (the freq array's text made once, by the streamer).
+ * job.json (its finished_at put in then) and the marker are written after them all. */
+enum { TASK_JOB, TASK_TSA, TASK_SIGNALS };
 
 typedef struct {
     const dt_result *res;
     const api_request *req;
+    const job_products *p;
     dt_kinematics kin;
     double band[2];     /* the spectra's transition band */
     int has_band;       /* output.anti_alias: band is marked in spectra/NAME.json */
@@ -921,19 +820,13 @@ typedef struct {
     atomic_int next, failed;
     const cli_guard *guard; /* a SIGINT/SIGTERM/SIGHUP that came stops the writers */
     char sig_where[PATH_MAX + 16], spec_where[PATH_MAX + 16]; /* "DIR/signals/", for messages */
-    dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS];                  /* the summary's diagnostics */
     const api_freq_text *freq; /* the spectra's freq array (NULL: each formats its own) */
-    job_out *job;              /* TASK_SUMMARY's result */
+    job_out *job;              /* its summary is the products'; TASK_JOB prints its text */
     uint64_t keep;             /* bit s: signal s is written (--signals) */
     gid_t sig_gid;             /* signals/'s group when it is setgid, else -1 */
     pthread_mutex_t lock;      /* err */
     char err[PATH_MAX + 200];
 } writer;
-
-typedef struct {
-    writer *w;
-    dt_spectrum_plan *plan; /* this writer's */
-} writer_arg;
 
 static void writer_fail(writer *w, const char *msg) {
     pthread_mutex_lock(&w->lock);
@@ -942,32 +835,35 @@ static void writer_fail(writer *w, const char *msg) {
     pthread_mutex_unlock(&w->lock);
 }
 
-/* The summary with its diagnostics (jp_summary, as the worker makes it), and the job's text,
- * into w->job. 0 or -1. */
-static int task_summary(writer *w) {
-    cJSON *sum;
-    if (jp_summary(w->req, w->res, w->p_rec, w->p_tsa, NULL, NULL, &sum) != 0) {
-        writer_fail(w, "out of memory");
-        return -1;
+/* Signal s's CSV into signals/: the streamer's unnamed file linked, its text written, or
+ * formatted here into csv. 0, or -1 with err filled. */
+static int write_csv(writer *w, int s, char *csv, char *err, size_t errlen) {
+    char name[96];
+    snprintf(name, sizeof name, "%s.csv", dt_signal_table()[s].name);
+    if (w->st && w->st->fd[s] >= 0) {
+        /* made outside signals/: take the group a file made in it would have */
+        if (w->sig_gid != (gid_t)-1 && fchown(w->st->fd[s], (uid_t)-1, w->sig_gid)) {
+            /* not ours to give: keep ours */
+        }
+        return link_tmpfile(w->st->fd[s], w->sig_fd, name, err, errlen, w->sig_where);
     }
-    w->job->summary = sum;
-    job_text(w->req, w->job);
-    return 0;
+    if (w->st)
+        return jp_rundir_write_file(w->sig_fd, name, w->st->csv[s], w->st->len[s], 0666,
+                                    w->sig_where, err, errlen);
+    const size_t n = w->res->n;
+    char *o = csv + jp_rundir_csv_header(csv, s);
+    o = jp_rundir_csv_rows(o, w->tcol, w->toff, dt_result_signal(w->res, s), 0, n);
+    return jp_rundir_write_file(w->sig_fd, name, csv, (size_t)(o - csv), 0666, w->sig_where, err,
+                                errlen);
 }
 
 static void *writer_main(void *arg) {
-    writer *w = ((writer_arg *)arg)->w;
-    dt_spectrum_plan *plan = ((writer_arg *)arg)->plan;
-    const dt_result *res = w->res;
-    const size_t n = res->n, nb = dt_spectrum_bins(n);
-    const dt_signal_info *sig = dt_signal_table();
-    char *csv = w->st ? NULL : malloc(csv_cap(w->toff, n));
-    double *amp = malloc(nb * sizeof *amp);
-    float *ampf = malloc(nb * sizeof *ampf);
+    writer *w = arg;
+    char *csv = w->st ? NULL : malloc(jp_rundir_csv_cap(w->toff, w->res->n));
     char err[PATH_MAX + 200];
-    if (!plan || (!csv && !w->st) || !amp || !ampf) {
+    if (!csv && !w->st) {
         writer_fail(w, "out of memory");
-        goto done;
+        return NULL;
     }
     for (;;) {
         const int task = atomic_fetch_add(&w->next, 1);
@@ -976,12 +872,12 @@ static void *writer_main(void *arg) {
             writer_fail(w, "interrupted");
             break;
         }
-        if (task == TASK_SUMMARY) {
-            if (task_summary(w)) break;
+        if (task == TASK_JOB) {
+            job_text(w->req, w->job);
             continue;
         }
         if (task == TASK_TSA) {
-            if (jp_rundir_write_tsa(w->dfd, w->shown, res, err, sizeof err)) {
+            if (jp_rundir_write_tsa(w->dfd, w->shown, w->p, err, sizeof err)) {
                 writer_fail(w, err);
                 break;
             }
@@ -989,51 +885,35 @@ static void *writer_main(void *arg) {
         }
         const int s = task - TASK_SIGNALS;
         if (!(w->keep >> s & 1)) continue;
-        const double *x = dt_result_signal(res, s);
-        char name[96];
-        snprintf(name, sizeof name, "%s.csv", sig[s].name);
-        int werr;
-        if (w->st && w->st->fd[s] >= 0) {
-            /* made outside signals/: take the group a file made in it would have */
-            if (w->sig_gid != (gid_t)-1 && fchown(w->st->fd[s], (uid_t)-1, w->sig_gid)) {
-                /* not ours to give: keep ours */
-            }
-            werr = link_tmpfile(w->st->fd[s], w->sig_fd, name, err, sizeof err, w->sig_where);
-        } else if (w->st) {
-            werr = write_all(w->sig_fd, name, w->st->csv[s], w->st->len[s], err, sizeof err,
-                             w->sig_where);
-        } else {
-            char *o = csv + snprintf(csv, 64, "t,%s\n", sig[s].name);
-            const size_t tlen = (size_t)(csv_rows(o, w->tcol, w->toff, x, 0, n) - csv);
-            werr = write_all(w->sig_fd, name, csv, tlen, err, sizeof err, w->sig_where);
-        }
-        if (werr) {
+        if (write_csv(w, s, csv, err, sizeof err)) {
             writer_fail(w, err);
             break;
         }
-        jp_spectrum_f32(plan, x, nb, amp, ampf);
         size_t len;
-        char *txt = api_spectrum_text_band(sig[s].name, sig[s].unit, DT_WIN_HANN, 0, res->fs, n,
-                                           ampf, 0, res->fs / 2, &w->kin, w->freq,
-                                           w->has_band ? w->band : NULL, &len);
-        snprintf(name, sizeof name, "%s.json", sig[s].name);
-        int bad = !txt || write_all(w->spec_fd, name, txt, len, err, sizeof err, w->spec_where);
+        char *txt = jp_rundir_spectrum_text(w->p, s, &w->kin, w->freq, w->has_band ? w->band : NULL,
+                                            &len),
+             name[96];
+        snprintf(name, sizeof name, "%s.json", dt_signal_table()[s].name);
+        int bad = !txt || jp_rundir_write_file(w->spec_fd, name, txt, len, 0666, w->spec_where, err,
+                                               sizeof err);
         free(txt);
         if (bad) {
             writer_fail(w, txt ? err : "out of memory");
             break;
         }
     }
-done:
     free(csv);
-    free(amp);
-    free(ampf);
     return NULL;
 }
 
-/* Writes signals/, spectra/ and tsa/ into the folder dfd with nthreads writers, and makes the
- * job's summary and text (job->summary, job->text: new; write_job frees them, also on
- * failure). 0 or -1 with a message; stops early (-1) on a pending signal of guard. */
+/* jp_opts.stop: a SIGINT/SIGTERM/SIGHUP is pending. */
+static int stop_on_signal(void *guard) {
+    return cli_interrupted(guard) != 0;
+}
+
+/* Makes the job's products (job->summary: theirs, new; write_job frees it, also on failure)
+ * and writes signals/, spectra/ and tsa/ into the folder dfd with nthreads writers. 0 or -1
+ * with a message; stops early (-1) on a pending signal of guard. */
 static int write_results(int dfd, const char *shown, const api_request *req, const dt_result *res,
                          int nthreads, uint64_t keep, const cli_guard *guard, streamer *st,
                          job_out *job) {
@@ -1056,43 +936,40 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
     pthread_mutex_init(&w.lock, NULL);
     char *tcol = NULL;
     size_t *toff = NULL;
-    writer_arg args[16];
-    int nplans = 0;
     api_freq_text fq = {0, 0, 0, NULL, 0};
+    job_products p;
+    memset(&p, 0, sizeof p);
     if (st && (st->failed || st->done != n || !st->toff)) st = NULL; /* format them here */
     w.st = st;
     if (st) {
         w.tcol = st->tcol;
         w.toff = st->toff;
         w.freq = st->freq.text ? &st->freq : NULL;
-    } else if (make_tcol(res->t0, res->fs, n, &tcol, &toff)) {
+    } else if (jp_rundir_tcol(res->t0, res->fs, n, &tcol, &toff)) {
         fprintf(stderr, "%s: out of memory\n", PROG);
         goto out;
     } else {
         w.tcol = tcol;
         w.toff = toff;
     }
+    jp_opts o = {JP_SPECTRA, keep, stop_on_signal, (void *)guard, nthreads, NULL};
     if (st && st->p_rec && st->nplans == nthreads) { /* the streamer made them meanwhile */
-        w.p_rec = st->p_rec;
+        o.plans = st->plan;
+        jp_diag_plan_free(st->p_rec); /* into the pool jp_make takes its plans from */
         st->p_rec = NULL;
-        for (; nplans < nthreads; nplans++) {
-            args[nplans] = (writer_arg){&w, st->plan[nplans]};
-            st->plan[nplans] = NULL;
-        }
-    } else {
-        w.p_rec = dt_diag_plan_new(n);
-        for (; nplans < nthreads; nplans++)
-            args[nplans] = (writer_arg){&w, dt_spectrum_plan_new(n)};
-    }
-    for (int h = 0; h < DT_NSHAFTS; h++) {
-        if (!res->tsa[h].data) continue;
-        if (st && st->p_tsa[h] && dt_diag_plan_size(st->p_tsa[h]) == res->tsa[h].points) {
-            w.p_tsa[h] = st->p_tsa[h]; /* foreseen right */
+        for (int h = 0; h < DT_NSHAFTS; h++) {
+            jp_diag_plan_free(st->p_tsa[h]);
             st->p_tsa[h] = NULL;
-        } else {
-            w.p_tsa[h] = dt_diag_plan_new(res->tsa[h].points);
         }
     }
+    const int made = jp_make(req, res, &o, &p);
+    job->summary = p.summary; /* write_job's to free */
+    p.summary = NULL;
+    if (made) {
+        if (made != JP_STOPPED) fprintf(stderr, "%s: out of memory\n", PROG);
+        goto out;
+    }
+    w.p = &p;
     if (mkdirat(dfd, "signals", 0777) ||
         (w.sig_fd = openat(dfd, "signals", O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC)) < 0) {
         fprintf(stderr, "%s: cannot create %s/signals: %s\n", PROG, shown, strerror(errno));
@@ -1105,18 +982,14 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
         fprintf(stderr, "%s: cannot create %s/spectra: %s\n", PROG, shown, strerror(errno));
         goto out;
     }
-    if (!w.p_rec) {
-        fprintf(stderr, "%s: out of memory\n", PROG);
-        goto out;
-    }
     if (!w.freq && !api_freq_text_make(&fq, res->fs, n, 0, res->fs / 2)) w.freq = &fq;
     pthread_t th[16];
     int started = 0;
     for (int i = 1; i < nthreads; i++) {
-        if (pthread_create(&th[started], NULL, writer_main, &args[i])) break;
+        if (pthread_create(&th[started], NULL, writer_main, &w)) break;
         started++;
     }
-    writer_main(&args[0]); /* this thread is one of the writers */
+    writer_main(&w); /* this thread is one of the writers */
     for (int i = 0; i < started; i++)
         pthread_join(th[i], NULL);
     if (atomic_load(&w.failed)) {
@@ -1127,11 +1000,7 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
 out:
     if (w.sig_fd >= 0) close(w.sig_fd);
     if (w.spec_fd >= 0) close(w.spec_fd);
-    for (int i = 0; i < nplans; i++)
-        dt_spectrum_plan_free(args[i].plan);
-    dt_diag_plan_free(w.p_rec);
-    for (int h = 0; h < DT_NSHAFTS; h++)
-        dt_diag_plan_free(w.p_tsa[h]);
+    jp_clear(&p);
     api_freq_text_free(&fq);
     pthread_mutex_destroy(&w.lock);
     free(tcol);
@@ -1191,8 +1060,9 @@ static int write_job(int dfd, const char *shown, const api_request *req, job_out
         fprintf(stderr, "%s: out of memory\n", PROG);
     } else {
         jtxt[jl] = '\n'; /* cJSON_Print leaves room only for its NUL: write jl bytes + newline */
-        if (write_all(dfd, "job.json", jtxt, jl + 1, err, sizeof err, where) ||
-            write_all(dfd, MARKER, MARKER_TEXT, strlen(MARKER_TEXT), err, sizeof err, where))
+        if (jp_rundir_write_file(dfd, "job.json", jtxt, jl + 1, 0666, where, err, sizeof err) ||
+            jp_rundir_write_file(dfd, MARKER, JP_RUNDIR_MARKER_TEXT, strlen(JP_RUNDIR_MARKER_TEXT),
+                                 0666, where, err, sizeof err))
             fprintf(stderr, "%s: %s\n", PROG, err);
         else
             rc = 0;

@@ -127,15 +127,15 @@ static void remove_tmp(int jobs_fd, const char *tmp) {
 
 /* DIR/jobs/NAME of job k: job.json and the TSA files, made in .tmp-NAME and renamed. 0, or
  * -1 with a message (nothing of it left). */
-static int write_job_dir(study_run *w, long long k, const api_request *req, const cJSON *sum,
-                         const dt_result *res, const char *started_at) {
+static int write_job_dir(study_run *w, long long k, const api_request *req,
+                         const job_products *prod, const char *started_at) {
     char name[40], tmp[48], shown[4300], err[4500] = "";
     name_of(w, k, name);
     snprintf(tmp, sizeof tmp, ".tmp-%s", name);
     snprintf(shown, sizeof shown, "%s/jobs/%s", w->out, tmp);
     char fin[32];
     srv_now_rfc3339(fin);
-    char *text = jp_rundir_job_text(req, name, sum, w->created_at, started_at, fin);
+    char *text = jp_rundir_job_text(req, name, prod->summary, w->created_at, started_at, fin);
     int dfd = -1, ok = 0;
     if (!text) {
         snprintf(err, sizeof err, "out of memory");
@@ -144,21 +144,11 @@ static int write_job_dir(study_run *w, long long k, const api_request *req, cons
                    0) {
         snprintf(err, sizeof err, "cannot create %s: %s", shown, strerror(errno));
     } else {
-        int fd =
-            openat(dfd, "job.json", O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
-        size_t len = strlen(text), off = 0;
-        while (fd >= 0 && off < len) {
-            ssize_t r = write(fd, text + off, len - off);
-            if (r < 0 && errno == EINTR) continue;
-            if (r <= 0) break;
-            off += (size_t)r;
-        }
-        int e = errno;
-        if (fd < 0 || off < len || close(fd) != 0)
-            snprintf(err, sizeof err, "cannot write %s/job.json: %s", shown,
-                     strerror(fd < 0 || off < len ? e : errno));
-        else if (w->files == FILES_JSON ||
-                 jp_rundir_write_tsa(dfd, shown, res, err, sizeof err) == 0)
+        char where[4400];
+        snprintf(where, sizeof where, "%s/", shown);
+        if (jp_rundir_write_file(dfd, "job.json", text, strlen(text), 0644, where, err,
+                                 sizeof err) == 0 &&
+            (w->files == FILES_JSON || jp_rundir_write_tsa(dfd, shown, prod, err, sizeof err) == 0))
             ok = 1;
     }
     if (dfd >= 0) close(dfd);
@@ -255,9 +245,9 @@ static void run_one(study_run *w, long long k) {
             snprintf(e2, sizeof e2, "%s: %s", dt_strerror(rc), err);
             memcpy(err, e2, sizeof err);
         } else {
-            /* the worker's products without the records: the rows are read from the
-             * text the store would keep */
-            jp_opts o = {JP_SUMMARY, 0, NULL, NULL};
+            /* the worker's products without the records and spectra (the TSA for the job's
+             * folder): the rows are read from the text the store would keep */
+            jp_opts o = {w->files == FILES_TSA ? JP_SPECTRA : JP_SUMMARY, 0, NULL, NULL, 1, NULL};
             if (jp_make(req, res, &o, &prod) != 0 || !prod.ind) {
                 jp_clear(&prod);
                 snprintf(err, sizeof err, "out of memory");
@@ -270,7 +260,7 @@ static void run_one(study_run *w, long long k) {
         char jerr[300];
         int files = sum && w->files != FILES_NONE;
         api_request *rj = j == k ? req : files ? request_of(w, j, jerr, sizeof jerr) : NULL;
-        int ok = !files || (rj && write_job_dir(w, j, rj, sum, res, started) == 0);
+        int ok = !files || (rj && write_job_dir(w, j, rj, &prod, started) == 0);
         if (rj != req) free(rj);
         if (!ok) { /* the disk (or memory): the study stops */
             if (!rj && !atomic_exchange(&w->io_failed, 1))

@@ -2,10 +2,14 @@
  * per kept signal its record and spectrum (stop asked before each), then the summary and its
  * diagnostics (stop asked before each signal), then the text and the indicator vector read
  * back from it (cJSON prints 15 digits when they come within an ulp, so the text is what
- * every reader sees, and a study's table is read from it). */
+ * every reader sees, and a study's table is read from it). With more threads (drivetrain
+ * run's writers) the same tasks are taken from an atomic counter, the summary first: each
+ * task writes only its own part of the products, so the bytes do not depend on the order. */
 #include "products.h"
 #include "api_study_data.h"
 #include "spectra.h"
+#include <pthread.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -31,32 +35,79 @@ int jp_summary(const api_request *req, const dt_result *res, dt_diag_plan *p_rec
     return 0;
 }
 
-/* Per kept signal its float32 record and Hann spectrum into p. 0, JP_STOPPED, -1. */
-static int make_records(const dt_result *res, const jp_opts *o, job_products *p) {
+/* The makers: tasks from an atomic counter, one per signal (its record and spectrum, when
+ * kept) and the summary; the first failure (or stop) ends them all. */
+typedef struct {
+    const api_request *req;
+    const dt_result *res;
+    const jp_opts *o;
+    job_products *p;
+    dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS];
+    int threads, spectra; /* spectra: per kept signal its spectrum is made */
+    atomic_int next, ret; /* ret: 0, or the first JP_STOPPED or -1 */
+} maker;
+
+typedef struct {
+    maker *m;
+    dt_spectrum_plan *plan; /* this maker's (spectra only) */
+} maker_arg;
+
+/* Signal s's float32 record (JP_RECORDS) and Hann spectrum into p. */
+static void make_signal(const maker *m, dt_spectrum_plan *plan, double *amp, int s) {
+    job_products *p = m->p;
     const size_t n = p->n, nb = p->nbins;
-    p->records = malloc((size_t)DT_NSIGNALS * n * sizeof(float));
-    p->spectra = malloc((size_t)DT_NSIGNALS * nb * sizeof(float));
-    double *amp = malloc(nb * sizeof *amp);
-    dt_spectrum_plan *plan = jp_spectrum_plan_new(n); /* one plan for the 51 signals */
-    int ret = -1;
-    if (!p->records || !p->spectra || !amp || !plan) goto done;
-    for (int s = 0; s < DT_NSIGNALS; s++) {
-        if (!(o->keep >> s & 1)) continue; /* not kept: no record, no spectrum */
-        if (o->stop && o->stop(o->ctx)) {
-            ret = JP_STOPPED;
-            goto done;
-        }
-        const double *x = dt_result_signal(res, s);
+    const double *x = dt_result_signal(m->res, s);
+    if (p->records) {
         float *rec = p->records + (size_t)s * n;
         for (size_t i = 0; i < n; i++)
             rec[i] = (float)x[i];
-        jp_spectrum_f32(plan, x, nb, amp, p->spectra + (size_t)s * nb);
     }
-    ret = 0;
-done:
-    if (plan) jp_spectrum_plan_free(plan);
+    jp_spectrum_f32(plan, x, nb, amp, p->spectra + (size_t)s * nb);
+}
+
+static void *maker_main(void *arg) {
+    maker *m = ((maker_arg *)arg)->m;
+    const jp_opts *o = m->o;
+    double *amp = m->spectra ? malloc(m->p->nbins * sizeof *amp) : NULL;
+    if (m->spectra && !amp) atomic_store(&m->ret, -1);
+    for (;;) {
+        const int t = atomic_fetch_add(&m->next, 1);
+        if (t > DT_NSIGNALS || atomic_load(&m->ret)) break;
+        /* alone: the signals, then the summary; with others: the summary (the largest task)
+         * first */
+        const int summary = m->threads > 1 ? t == 0 : t == DT_NSIGNALS;
+        const int s = m->threads > 1 ? t - 1 : t;
+        int r = 0;
+        if (summary) {
+            r = jp_summary(m->req, m->res, m->p_rec, m->p_tsa, o->stop, o->ctx, &m->p->summary);
+        } else if (m->spectra && o->keep >> s & 1) { /* not kept: no record, no spectrum */
+            if (o->stop && o->stop(o->ctx))
+                r = JP_STOPPED;
+            else
+                make_signal(m, ((maker_arg *)arg)->plan, amp, s);
+        }
+        if (r) {
+            int zero = 0;
+            atomic_compare_exchange_strong(&m->ret, &zero, r);
+            break;
+        }
+    }
     free(amp);
-    return ret;
+    return NULL;
+}
+
+/* The TSA copies as float32 into p. 0 or -1. */
+static int make_tsa(const dt_result *res, job_products *p) {
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        const dt_tsa_set *t = &res->tsa[h];
+        if (!t->data) continue;
+        float *f = malloc((size_t)DT_NSIGNALS * t->points * sizeof *f);
+        if (!f) return -1;
+        for (size_t i = 0; i < (size_t)DT_NSIGNALS * t->points; i++)
+            f[i] = (float)t->data[i];
+        p->tsa[h] = (jp_tsa){t->revolutions, t->points, f};
+    }
+    return 0;
 }
 
 int jp_make(const api_request *req, const dt_result *res, const jp_opts *o, job_products *p) {
@@ -65,26 +116,43 @@ int jp_make(const api_request *req, const dt_result *res, const jp_opts *o, job_
     p->nbins = dt_spectrum_bins(res->n);
     p->t0 = res->t0;
     p->fs = res->fs;
-    p->keep = o->what == JP_RECORDS ? o->keep : 0;
-    dt_diag_plan *p_rec = jp_diag_plan_new(res->n), *p_tsa[DT_NSHAFTS] = {NULL, NULL};
-    int ret = p_rec ? 0 : -1;
-    for (int h = 0; h < DT_NSHAFTS && ret == 0; h++) {
-        const dt_tsa_set *t = &res->tsa[h];
-        if (!t->data) continue;
-        p_tsa[h] = jp_diag_plan_new(t->points);
-        if (!p_tsa[h]) ret = -1;
-        if (ret || o->what != JP_RECORDS) continue;
-        float *f = malloc((size_t)DT_NSIGNALS * t->points * sizeof *f);
-        if (!f) {
-            ret = -1;
-            continue;
-        }
-        for (size_t i = 0; i < (size_t)DT_NSIGNALS * t->points; i++)
-            f[i] = (float)t->data[i];
-        p->tsa[h] = (jp_tsa){t->revolutions, t->points, f};
+    p->keep = o->what != JP_SUMMARY ? o->keep : 0;
+    maker m = {.req = req, .res = res, .o = o, .p = p};
+    m.threads = o->threads < 1 ? 1 : o->threads > JP_MAX_THREADS ? JP_MAX_THREADS : o->threads;
+    m.spectra = o->what == JP_RECORDS || (o->what == JP_SPECTRA && o->keep);
+    atomic_init(&m.next, 0);
+    atomic_init(&m.ret, 0);
+    m.p_rec = jp_diag_plan_new(res->n);
+    int ret = m.p_rec ? 0 : -1;
+    for (int h = 0; h < DT_NSHAFTS && ret == 0; h++)
+        if (res->tsa[h].data && !(m.p_tsa[h] = jp_diag_plan_new(res->tsa[h].points))) ret = -1;
+    if (ret == 0 && o->what != JP_SUMMARY) ret = make_tsa(res, p);
+    const size_t n = p->n, nb = p->nbins;
+    if (ret == 0 && o->what == JP_RECORDS &&
+        !(p->records = malloc((size_t)DT_NSIGNALS * n * sizeof(float))))
+        ret = -1;
+    if (ret == 0 && m.spectra && !(p->spectra = malloc((size_t)DT_NSIGNALS * nb * sizeof(float))))
+        ret = -1;
+    maker_arg args[JP_MAX_THREADS];
+    int nargs = 0;
+    for (; ret == 0 && nargs < m.threads; nargs++) {
+        args[nargs] = (maker_arg){&m, NULL};
+        if (!m.spectra) continue;
+        args[nargs].plan = o->plans ? o->plans[nargs] : jp_spectrum_plan_new(n);
+        if (!args[nargs].plan) ret = -1;
     }
-    if (ret == 0 && o->what == JP_RECORDS) ret = make_records(res, o, p);
-    if (ret == 0) ret = jp_summary(req, res, p_rec, p_tsa, o->stop, o->ctx, &p->summary);
+    if (ret == 0) {
+        pthread_t th[JP_MAX_THREADS];
+        int started = 0;
+        for (int i = 1; i < m.threads; i++) /* one that does not start: the others take more */
+            if (!pthread_create(&th[started], NULL, maker_main, &args[i])) started++;
+        maker_main(&args[0]);
+        for (int i = 0; i < started; i++)
+            pthread_join(th[i], NULL);
+        ret = atomic_load(&m.ret);
+    }
+    for (int i = 0; i < nargs; i++)
+        if (!o->plans && args[i].plan) jp_spectrum_plan_free(args[i].plan);
     if (ret == 0 && !(p->summary_text = cJSON_PrintUnformatted(p->summary))) ret = -1;
     if (ret == 0) {
         cJSON *back = api_json_parse(p->summary_text, strlen(p->summary_text), NULL);
@@ -92,9 +160,9 @@ int jp_make(const api_request *req, const dt_result *res, const jp_opts *o, job_
         if (p->ind) api_indicator_vector(back, p->ind);
         cJSON_Delete(back);
     }
-    jp_diag_plan_free(p_rec);
+    jp_diag_plan_free(m.p_rec);
     for (int h = 0; h < DT_NSHAFTS; h++)
-        jp_diag_plan_free(p_tsa[h]);
+        jp_diag_plan_free(m.p_tsa[h]);
     return ret;
 }
 

@@ -28,23 +28,30 @@ typedef struct job_products {
     double t0, fs;
     unsigned long long keep; /* bit s: signal s has its record and spectrum here */
     float *records;          /* DT_NSIGNALS * n (JP_RECORDS; a signal not kept: unset), or NULL */
-    float *spectra;          /* DT_NSIGNALS * nbins, the same way, or NULL */
+    float *spectra;          /* DT_NSIGNALS * nbins (JP_RECORDS, JP_SPECTRA with keep), or NULL */
     jp_tsa tsa[DT_NSHAFTS];
 } job_products;
 
-enum { JP_SUMMARY = 0, JP_RECORDS = 1 }; /* what jp_make makes: the summary, or all of it */
+/* What jp_make makes: the summary only; all of it (the worker); or all but the records (a
+ * caller that writes the records from the core's result itself: drivetrain run, study). */
+enum { JP_SUMMARY = 0, JP_RECORDS = 1, JP_SPECTRA = 2 };
 enum { JP_STOPPED = 1 };
+enum { JP_MAX_THREADS = 16 };
 
 typedef struct {
-    int what;                /* JP_SUMMARY or JP_RECORDS */
-    unsigned long long keep; /* JP_RECORDS: the signals whose record and spectrum are made */
+    int what;                /* JP_SUMMARY, JP_RECORDS or JP_SPECTRA */
+    unsigned long long keep; /* the signals whose record (JP_RECORDS) and spectrum are made */
     int (*stop)(void *ctx);  /* asked before each signal (records, then diagnostics); NULL */
     void *ctx;
+    int threads; /* makers: this thread and threads - 1 more (0 or 1: this one, in the order
+                  * above; more: the summary first, beside the spectra); at most 16 */
+    dt_spectrum_plan *const *plans; /* threads spectrum plans of n points, borrowed; NULL:
+                                     * made (and freed) here */
 } jp_opts;
 
 /* The job's products into *p (zeroed first; jp_clear frees them, also after a failure). 0,
  * JP_STOPPED when o->stop said so, -1 out of memory. Plans come from the shared pool
- * (spectra.h): thread-safe. */
+ * (spectra.h) unless given: thread-safe. The bytes are the same whatever o->threads. */
 int jp_make(const api_request *req, const dt_result *res, const jp_opts *o, job_products *p);
 void jp_clear(job_products *p);
 /* The summary with its diagnostics (p_rec of res->n points, p_tsa[h] of res->tsa[h].points

@@ -6,7 +6,8 @@
  * "angle_deg,x1,y1,...,fty" (every signal, table order), one row per TSA point, values as
  * float32 text (api_fmt_float) like the records; the revolutions averaged are in job.json
  * (summary.indicators.{signal}.{shaft}.revolutions). A shaft whose record held fewer than two
- * turns has no file. drivetrain run and study write them; diagnose and plot read them. */
+ * turns has no file. drivetrain run and study write them; diagnose and plot read them.
+ * The CSVs' t column is formatted once (jp_rundir_tcol) and copied into every signal's file. */
 #include "rundir.h"
 #include <errno.h>
 #include <fcntl.h>
@@ -63,7 +64,104 @@ int jp_write_all(int fd, const void *data, size_t len) {
     return 0;
 }
 
-int jp_rundir_write_tsa(int dfd, const char *shown, const dt_result *res, char *err,
+const char *const jp_rundir_entries[] = {JP_RUNDIR_MARKER, "job.json", "signals",
+                                         "spectra",        "tsa",      NULL};
+
+/* Is name BASE.ext with BASE a signal of the table? */
+static int is_signal_file(const char *name, const char *ext) {
+    const char *dot = strrchr(name, '.');
+    if (!dot || strcmp(dot, ext)) return 0;
+    char base[96];
+    size_t l = (size_t)(dot - name);
+    if (l >= sizeof base) return 0;
+    memcpy(base, name, l);
+    base[l] = '\0';
+    return dt_signal_find(base) >= 0;
+}
+
+int jp_rundir_holds(const char *sub, const char *name) {
+    if (!strcmp(sub, "signals")) return is_signal_file(name, ".csv");
+    if (!strcmp(sub, "spectra")) return is_signal_file(name, ".json");
+    if (strcmp(sub, "tsa")) return 0;
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        char b[64];
+        snprintf(b, sizeof b, "%s.csv", dt_shaft_name(h));
+        if (!strcmp(name, b)) return 1;
+    }
+    return 0;
+}
+
+int jp_rundir_write_file(int dfd, const char *name, const void *buf, size_t len, mode_t mode,
+                         const char *where, char *err, size_t errlen) {
+    int fd = openat(dfd, name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, mode);
+    if (fd < 0) {
+        snprintf(err, errlen, "cannot create %s%s: %s", where, name, strerror(errno));
+        return -1;
+    }
+    if (jp_write_all(fd, buf, len)) {
+        snprintf(err, errlen, "cannot write %s%s: %s", where, name, strerror(errno));
+        close(fd);
+        return -1;
+    }
+    if (close(fd)) {
+        snprintf(err, errlen, "cannot write %s%s: %s", where, name, strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
+/* ---- signals/NAME.csv and spectra/NAME.json, written ------------------------------------ */
+
+int jp_rundir_csv_header(char *out, int signal) {
+    return snprintf(out, 64, "t,%s\n", dt_signal_table()[signal].name);
+}
+
+int jp_rundir_tcol(double t0, double fs, size_t n, char **tcol, size_t **toff) {
+    *tcol = malloc(n * API_FMT_BUF + 1);
+    *toff = malloc((n + 1) * sizeof **toff);
+    if (!*tcol || !*toff) {
+        free(*tcol);
+        free(*toff);
+        *tcol = NULL;
+        *toff = NULL;
+        return -1;
+    }
+    (*toff)[0] = 0;
+    for (size_t k = 0; k < n; k++)
+        (*toff)[k + 1] =
+            (*toff)[k] + (size_t)api_fmt_double(*tcol + (*toff)[k], t0 + (double)k / fs);
+    return 0;
+}
+
+/* The header, then per row its t text, ',', a value (at most 16 bytes) and '\n'. */
+size_t jp_rundir_csv_cap(const size_t *toff, size_t n) {
+    return 64 + toff[n] + n * 18 + API_FMT_BUF;
+}
+
+char *jp_rundir_csv_rows(char *o, const char *tcol, const size_t *toff, const double *x,
+                         size_t from, size_t to) {
+    for (size_t k = from; k < to; k++) {
+        size_t tl = toff[k + 1] - toff[k];
+        memcpy(o, tcol + toff[k], tl);
+        o += tl;
+        *o++ = ',';
+        o += api_fmt_float(o, (float)x[k]);
+        *o++ = '\n';
+    }
+    return o;
+}
+
+char *jp_rundir_spectrum_text(const job_products *p, int s, const dt_kinematics *kin,
+                              const api_freq_text *freq, const double *band, size_t *len) {
+    const dt_signal_info *sig = &dt_signal_table()[s];
+    return api_spectrum_text_band(sig->name, sig->unit, DT_WIN_HANN, 0, p->fs, p->n,
+                                  p->spectra + (size_t)s * p->nbins, 0, p->fs / 2, kin, freq, band,
+                                  len);
+}
+
+/* ---- tsa/SHAFT.csv ------------------------------------------------------------------------ */
+
+int jp_rundir_write_tsa(int dfd, const char *shown, const job_products *p, char *err,
                         size_t errlen) {
     int tfd = -1;
     if (mkdirat(dfd, "tsa", 0777) != 0 ||
@@ -72,7 +170,7 @@ int jp_rundir_write_tsa(int dfd, const char *shown, const dt_result *res, char *
         return -1;
     }
     for (int h = 0; h < DT_NSHAFTS; h++) {
-        const dt_tsa_set *t = &res->tsa[h];
+        const jp_tsa *t = &p->tsa[h];
         if (!t->data) continue;
         const size_t N = t->points;
         /* written a block of rows at a time from one small buffer: a whole file's buffer
@@ -103,7 +201,7 @@ int jp_rundir_write_tsa(int dfd, const char *shown, const dt_result *res, char *
             o += api_fmt_double(o, 360.0 * (double)k / (double)N);
             for (int s = 0; s < DT_NSIGNALS; s++) {
                 *o++ = ',';
-                o += api_fmt_float(o, (float)t->data[(size_t)s * N + k]);
+                o += api_fmt_float(o, t->data[(size_t)s * N + k]);
             }
             *o++ = '\n';
             if ((size_t)(o - buf) > cap - row_cap || k + 1 == N) {

@@ -1,17 +1,35 @@
 /* rundir: the format of a run folder (drivetrain run, and a study's jobs/NAME), shared by its
- * writers and readers: the marker, job.json (written and read), signals/NAME.csv and
- * spectra/NAME.json (read; drivetrain run writes them as it streams), tsa/SHAFT.csv (written
- * and read). Plain files only: a reader opens none that is not regular. The callers read the
- * files and word the messages; here is what the files hold. */
+ * writers and readers: what it holds (the marker, job.json, signals/NAME.csv,
+ * spectra/NAME.json, tsa/SHAFT.csv), each file's text made from a job's products
+ * (products.h) and read back. Files are created new (O_EXCL, O_NOFOLLOW) relative to an open
+ * folder; a reader opens none that is not regular. The callers choose the folder, the order
+ * (drivetrain run streams the CSVs while it simulates) and the cleanup, and word the
+ * messages about reading; here is what the files hold. */
 #ifndef JP_RUNDIR_H
 #define JP_RUNDIR_H
 #include "api.h"
+#include "products.h"
 #include <stddef.h>
 #include <sys/stat.h>
 
-/* The marker of a run folder: its name and the first line of its text. */
+/* The marker of a run folder: its name, the first line of its text, and the whole text. */
 #define JP_RUNDIR_MARKER ".drivetrain-run"
 #define JP_RUNDIR_MARKER_LINE "drivetrain run folder, format 1"
+#define JP_RUNDIR_MARKER_TEXT                                                                      \
+    JP_RUNDIR_MARKER_LINE                                                                          \
+    "\n"                                                                                           \
+    "This folder was written by drivetrain run. Another run with --out here replaces it\n"         \
+    "whole, as long as it holds nothing but what drivetrain run writes.\n"
+/* What a run folder holds at its top, the marker first (removed first, so that a
+ * half-removed run is never taken for a whole one); NULL-terminated. */
+extern const char *const jp_rundir_entries[];
+/* 1 when a run folder holds a file name in its folder sub: "signals" (NAME.csv of a known
+ * signal), "spectra" (NAME.json), "tsa" (pinion.csv, wheel.csv); else 0. */
+int jp_rundir_holds(const char *sub, const char *name);
+/* Creates name in the folder dfd, never over an existing entry, holding len bytes of buf
+ * (file mode mode, less the umask). 0, or -1 with err "cannot create|write WHEREname: why". */
+int jp_rundir_write_file(int dfd, const char *name, const void *buf, size_t len, mode_t mode,
+                         const char *where, char *err, size_t errlen);
 /* Opens path read-only if it is a regular file, never blocking on what is not (O_NONBLOCK
  * open, then fstat): the descriptor (blocking again), -1 with errno, or -2 when it is not
  * a regular file (*what: "a FIFO", "a folder", ...). */
@@ -43,6 +61,24 @@ int jp_rundir_parse_job(const char *text, size_t len, const char *id_fallback, j
                         api_errors *errs);
 void jp_rundir_job_clear(jp_rundir_job *j);
 
+/* signals/NAME.csv, written: the header "t,NAME\n" (at most 64 bytes) into out, its length. */
+int jp_rundir_csv_header(char *out, int signal);
+/* The t column t0 + k/fs, every value's text back to back in *tcol with n+1 offsets in *toff
+ * (new memory, free() both). 0 or -1 (out of memory). */
+int jp_rundir_tcol(double t0, double fs, size_t n, char **tcol, size_t **toff);
+/* Room for a whole CSV of n rows (with the formatter's API_FMT_BUF bytes of slack). */
+size_t jp_rundir_csv_cap(const size_t *toff, size_t n);
+/* Appends rows [from, to) of values x ("t,value\n", the value as float32 text) at o; the new
+ * end. */
+char *jp_rundir_csv_rows(char *o, const char *tcol, const size_t *toff, const double *x,
+                         size_t from, size_t to);
+/* spectra/NAME.json's text for signal s of p (the API spectrum object: Hann, linear, whole
+ * band, labelled peaks by kin; freq: the freq array's text, or NULL; band: the anti-alias
+ * filter's transition band, api_transition_band, or NULL). New memory (free()), *len its
+ * length; NULL when out of memory. */
+char *jp_rundir_spectrum_text(const job_products *p, int s, const dt_kinematics *kin,
+                              const api_freq_text *freq, const double *band, size_t *len);
+
 /* signals/NAME.csv's text (len bytes): header "t,NAME", then "t,value" rows (fields may be
  * quoted or padded; a blank line only at the end). Up to n values into data, *rows how many
  * rows it held, *lineno the last line read. NULL, or what is wrong at line *lineno ("more
@@ -54,9 +90,10 @@ const char *jp_rundir_parse_record(const char *text, size_t len, const char *nam
  * "amplitude" array, up to nb values into data, *got how many it held. 0, or -1 when it is not such
  * an object. */
 int jp_rundir_parse_spectrum(const char *text, size_t len, float *data, size_t nb, size_t *got);
-/* Writes tsa/{pinion,wheel}.csv into the folder dfd from res (a shaft without TSA: no file),
- * new files only (O_EXCL, O_NOFOLLOW). 0, or -1 with err filled (naming shown/tsa/...). */
-int jp_rundir_write_tsa(int dfd, const char *shown, const dt_result *res, char *err, size_t errlen);
+/* Writes tsa/{pinion,wheel}.csv into the folder dfd from p's TSA (a shaft without TSA: no
+ * file), new files only. 0, or -1 with err filled (naming shown/tsa/...). */
+int jp_rundir_write_tsa(int dfd, const char *shown, const job_products *p, char *err,
+                        size_t errlen);
 /* Reads DIR/tsa/SHAFT.csv: *data new memory (free()), DT_NSIGNALS * *points floats,
  * signal-major. 0; 1 when the file is missing; -1 when it is malformed or not a regular
  * file (a FIFO: refused without waiting on it; err says why). */

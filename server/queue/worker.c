@@ -106,7 +106,7 @@ static srv_status store_results(srv_store *st, const char *id, long long claim,
                                 unsigned long long keep, run_ctx *rc, int *stopped) {
     atomic_int *cancel = &rc->slot->cancel;
     job_products p;
-    jp_opts o = {JP_RECORDS, keep, must_stop, rc};
+    jp_opts o = {.what = JP_RECORDS, .keep = keep, .stop = must_stop, .ctx = rc, .threads = 1};
     int made = jp_make(req, res, &o, &p);
     srv_status ret = SRV_ERROR;
     *stopped = NOT_STOPPED;

@@ -2,8 +2,9 @@
  *  - jp_make of a short job: the kept records are the core's samples as float32; the
  *    TSA likewise; the indicator vector's mean and rms of a signal are the mean and the
  *    standard deviation of its record computed here; a signal not kept asks stop nothing;
- *    JP_SUMMARY makes the same summary text with no records; stop ends it (JP_STOPPED) at
- *    the call it is asked to.
+ *    JP_SUMMARY makes the same summary text with no records; three makers (JP_SPECTRA) the
+ *    same text, spectra and TSA as one; stop ends it (JP_STOPPED) at the call it is asked
+ *    to.
  *  - jp_spectrum_f32 of a sinusoid centred on bin k0 (n 7-smooth): A at k0, A/2 beside it
  *    (Hann), nothing three bins away.
  *  - rundir: job.json written and read back (id, record shape, revolutions as the summary
@@ -37,7 +38,7 @@ static void test_make(void) {
     const int a = 0, b = DT_NSIGNALS - 1; /* the signals kept */
     const unsigned long long keep = 1ULL << a | 1ULL << b;
     job_products p, q;
-    jp_opts o = {JP_RECORDS, keep, stop_after, NULL};
+    jp_opts o = {JP_RECORDS, keep, stop_after, NULL, 1, NULL};
     calls = 0, stop_at = 1000000;
     CHECK_EQ_INT(jp_make(req, res, &o, &p), 0);
     /* stop asked before each kept signal, then before each signal's diagnostics */
@@ -78,12 +79,36 @@ static void test_make(void) {
         CHECK_REL(p.ind[b * API_IND_PER_SIGNAL + 1], sqrt(m2 / (double)res->n), 1e-12);
     }
     /* the summary alone: the same text, nothing else made, stop asked per signal only */
-    jp_opts os = {JP_SUMMARY, keep, stop_after, NULL};
+    jp_opts os = {JP_SUMMARY, keep, stop_after, NULL, 1, NULL};
     calls = 0;
     CHECK_EQ_INT(jp_make(req, res, &os, &q), 0);
     CHECK_EQ_INT(calls, DT_NSIGNALS);
     CHECK(q.summary_text && p.summary_text && !strcmp(q.summary_text, p.summary_text));
     CHECK(!q.records && !q.spectra && !q.tsa[0].data && !q.tsa[1].data && q.keep == 0);
+    jp_clear(&q);
+    /* three makers, no records (drivetrain run's): the same summary text, spectra and TSA
+     * as the worker's one maker; stop asked as often (per kept signal, per signal) */
+    jp_opts ot = {JP_SPECTRA, keep, stop_after, NULL, 3, NULL};
+    calls = 0;
+    CHECK_EQ_INT(jp_make(req, res, &ot, &q), 0);
+    CHECK_EQ_INT(calls, 2 + DT_NSIGNALS);
+    CHECK(q.summary_text && p.summary_text && !strcmp(q.summary_text, p.summary_text));
+    CHECK(!q.records && q.spectra && p.spectra && q.keep == keep);
+    for (int s = 0; q.spectra && p.spectra && s < DT_NSIGNALS; s++)
+        if (keep >> s & 1)
+            CHECK_MSG(!memcmp(q.spectra + (size_t)s * q.nbins, p.spectra + (size_t)s * p.nbins,
+                              q.nbins * sizeof(float)),
+                      "signal %d: the spectrum of three makers is the one maker's", s);
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        CHECK(q.tsa[h].points == p.tsa[h].points &&
+              (!q.tsa[h].data || !memcmp(q.tsa[h].data, p.tsa[h].data,
+                                         (size_t)DT_NSIGNALS * q.tsa[h].points * sizeof(float))));
+    jp_clear(&q);
+    /* no signal kept: the TSA (a study's job folder), no spectra */
+    jp_opts o0 = {JP_SPECTRA, 0, NULL, NULL, 2, NULL};
+    CHECK_EQ_INT(jp_make(req, res, &o0, &q), 0);
+    CHECK(!q.spectra && !q.records && !strcmp(q.summary_text, p.summary_text));
+    CHECK((q.tsa[0].data != NULL) == (res->tsa[0].data != NULL));
     jp_clear(&q);
     /* stopped at the 2nd kept signal, and in the diagnostics */
     calls = 0, stop_at = 2;
