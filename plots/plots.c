@@ -85,6 +85,44 @@ int srv_plot_kind_takes(srv_plot_kind kind, const char *name) {
     return 0;
 }
 
+/* A NULL-terminated list of names as a JSON array of strings, "kind" left out. */
+static cJSON *names_json(const char *const *names) {
+    cJSON *a = cJSON_CreateArray();
+    for (const char *const *n = names; a && *n; n++)
+        if (strcmp(*n, "kind") && !cJSON_AddItemToArray(a, cJSON_CreateString(*n))) {
+            cJSON_Delete(a);
+            return NULL;
+        }
+    return a;
+}
+
+cJSON *srv_plot_kinds_json(void) {
+    static const char *const data[] = {"record", "spectrum", "tsa"};
+    cJSON *a = cJSON_CreateArray();
+    for (int k = 0; a && k < SRV_PLOT_NKINDS; k++) {
+        const srv_plot_kind_info *ki = &srv_plot_kinds[k];
+        cJSON *o = cJSON_CreateObject(), *uses = names_json(ki->uses),
+              *accepts = names_json(ki->opts);
+        int ok = o && uses && accepts && cJSON_AddItemToArray(a, o);
+        if (ok) { /* o is a's from here; uses and accepts are o's once added */
+            ok = cJSON_AddStringToObject(o, "name", ki->name) &&
+                 cJSON_AddStringToObject(o, "data", data[ki->data]);
+            if (ok && (ok = cJSON_AddItemToObject(o, "uses", uses))) uses = NULL;
+            if (ok && (ok = cJSON_AddItemToObject(o, "accepts", accepts))) accepts = NULL;
+            ok = ok && cJSON_AddStringToObject(o, "help", ki->help);
+        } else {
+            cJSON_Delete(o);
+        }
+        cJSON_Delete(uses);
+        cJSON_Delete(accepts);
+        if (!ok) {
+            cJSON_Delete(a);
+            return NULL;
+        }
+    }
+    return a;
+}
+
 void srv_plot_opts_default(srv_plot_opts *o) {
     memset(o, 0, sizeof *o);
     o->kind = SRV_PLOT_TIME;

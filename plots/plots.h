@@ -114,6 +114,11 @@ void srv_plot_kind_list(char *buf, size_t len, const char *sep, const char *last
 int srv_plot_kind_takes(srv_plot_kind kind, const char *name);
 /* Every option name of every kind, once each (NULL-terminated). */
 extern const char *const srv_plot_opt_names[];
+/* The table as GET /v1/model's plot_kinds: per kind, in table order, {"name", "data"
+ * ("record", "spectrum" or "tsa"), "uses" (the options it draws by), "accepts" (every option
+ * the plot route takes with it; "kind" left out of both), "help"}. New (cJSON_Delete), or NULL
+ * when out of memory. */
+cJSON *srv_plot_kinds_json(void);
 /* What option name's value is, for usage lines: "S", "HZ", "linear|db", ... ("" unknown). */
 const char *srv_plot_opt_value(const char *name);
 

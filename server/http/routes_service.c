@@ -1,10 +1,11 @@
-/* routes_service: /v1/model, /v1/modal, /v1/openapi.json, /healthz, /metrics, /v1/nodes.
- * /v1/model's text is built once (pthread_once) and copied per answer; POST /v1/modal is an
- * eigenvalue problem of size 26 (LAPACK, about a millisecond), done on the HTTP thread as
- * API.md asks ("synchronously"); it is not a simulation. */
+/* routes_service: /v1/model (with the table of plot kinds), /v1/modal, /v1/openapi.json, /healthz,
+ * /metrics, /v1/nodes. /v1/model's text is built once (pthread_once) and copied per answer; POST
+ * /v1/modal is an eigenvalue problem of size 26 (LAPACK, about a millisecond), done on the HTTP
+ * thread as API.md asks ("synchronously"); it is not a simulation. */
 #include "api.h"
 #include "dt_modal.h"
 #include "metrics.h"
+#include "plots.h"
 #include "render.h"
 #include "routes.h"
 #include <pthread.h>
@@ -17,8 +18,15 @@ extern const unsigned long srv_openapi_json_len;
 static pthread_once_t model_once = PTHREAD_ONCE_INIT;
 static char *model_text;
 
+/* The model (api_model_json) and the table of plot kinds (plots.h), which the web page builds
+ * its plot choices from. */
 static void build_model(void) {
-    cJSON *j = api_model_json();
+    cJSON *j = api_model_json(), *kinds = j ? srv_plot_kinds_json() : NULL;
+    if (!kinds || !cJSON_AddItemToObject(j, "plot_kinds", kinds)) {
+        cJSON_Delete(kinds);
+        cJSON_Delete(j);
+        j = NULL;
+    }
     model_text = j ? cJSON_PrintUnformatted(j) : NULL;
     cJSON_Delete(j);
 }

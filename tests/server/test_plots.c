@@ -285,6 +285,69 @@ static void test_openapi_kinds(void) {
     cJSON_Delete(doc);
 }
 
+/* 1 when the JSON array of strings a holds exactly the names of list (NULL-terminated) in
+ * order, "kind" left out. */
+static int same_names(const cJSON *a, const char *const *list) {
+    int i = 0;
+    for (const char *const *n = list; *n; n++) {
+        if (!strcmp(*n, "kind")) continue;
+        const cJSON *e = cJSON_GetArrayItem(a, i++);
+        if (!cJSON_IsString(e) || strcmp(e->valuestring, *n)) return 0;
+    }
+    return cJSON_GetArraySize(a) == i;
+}
+
+/* GET /v1/model's plot_kinds (srv_plot_kinds_json): a row per kind in table order with its
+ * name, data, uses and accepts as the table has them; and the OpenAPI document's PlotKind
+ * allows exactly those names and option names. */
+static void test_kinds_json(void) {
+    static const char *const data[] = {"record", "spectrum", "tsa"};
+    cJSON *a = srv_plot_kinds_json();
+    CHECK(cJSON_IsArray(a) && cJSON_GetArraySize(a) == SRV_PLOT_NKINDS);
+    for (int k = 0; a && k < SRV_PLOT_NKINDS; k++) {
+        const srv_plot_kind_info *ki = &srv_plot_kinds[k];
+        const cJSON *o = cJSON_GetArrayItem(a, k);
+        const cJSON *name = cJSON_GetObjectItemCaseSensitive(o, "name");
+        const cJSON *d = cJSON_GetObjectItemCaseSensitive(o, "data");
+        const cJSON *help = cJSON_GetObjectItemCaseSensitive(o, "help");
+        CHECK_MSG(cJSON_IsString(name) && !strcmp(name->valuestring, ki->name), "row %d", k);
+        CHECK(cJSON_IsString(d) && !strcmp(d->valuestring, data[ki->data]));
+        CHECK(cJSON_IsString(help) && !strcmp(help->valuestring, ki->help));
+        CHECK_MSG(same_names(cJSON_GetObjectItemCaseSensitive(o, "uses"), ki->uses), "%s: uses",
+                  ki->name);
+        CHECK_MSG(same_names(cJSON_GetObjectItemCaseSensitive(o, "accepts"), ki->opts),
+                  "%s: accepts", ki->name);
+    }
+    cJSON_Delete(a);
+    FILE *f = fopen(DT_OPENAPI_JSON, "rb");
+    char *text = f ? malloc(1 << 20) : NULL;
+    size_t got = text ? fread(text, 1, (1 << 20) - 1, f) : 0;
+    if (f) fclose(f);
+    if (!text) return;
+    text[got] = 0;
+    cJSON *doc = cJSON_Parse(text);
+    free(text);
+    const cJSON *pk = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(doc, "components"),
+                                         "schemas"),
+        "PlotKind");
+    const cJSON *props = cJSON_GetObjectItemCaseSensitive(pk, "properties");
+    const cJSON *names =
+        cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(props, "name"), "enum");
+    CHECK_MSG(cJSON_GetArraySize(names) == SRV_PLOT_NKINDS, "openapi PlotKind.name enum");
+    for (int k = 0; k < SRV_PLOT_NKINDS; k++) {
+        const cJSON *e = cJSON_GetArrayItem(names, k);
+        CHECK(cJSON_IsString(e) && !strcmp(e->valuestring, srv_plot_kinds[k].name));
+    }
+    const cJSON *opt_enum = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(props, "accepts"),
+                                         "items"),
+        "enum");
+    CHECK_MSG(same_names(opt_enum, srv_plot_opt_names),
+              "openapi PlotKind.accepts enum is srv_plot_opt_names without kind");
+    cJSON_Delete(doc);
+}
+
 /* kind tsa through the one builder: a TSA of Z = 4 teeth over N points is closed at 360 deg,
  * a marker per tooth pitch at 360 t / Z labelled t, the x range 0..360. */
 static void test_tsa_build(void) {
@@ -332,6 +395,7 @@ int main(void) {
     test_time_and_compare(x, amp);
     test_kinds_table();
     test_openapi_kinds();
+    test_kinds_json();
     test_tsa_build();
     free(x);
     free(amp);

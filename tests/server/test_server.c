@@ -338,6 +338,16 @@ static void test_service(void) {
         CHECK(n > 40 && n == cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(j, "signals")));
         CHECK_EQ_INT(acc, 6);
     }
+    {
+        /* the table of plot kinds, which the web page builds its choices from: API.md's five */
+        static const char *const kind_names[] = {"time", "spectrum", "tsa", "envelope", "order"};
+        const cJSON *kinds = cJSON_GetObjectItemCaseSensitive(j, "plot_kinds");
+        CHECK_EQ_INT(cJSON_GetArraySize(kinds), 5);
+        for (int k = 0; k < 5; k++) {
+            const cJSON *n = cJSON_GetObjectItemCaseSensitive(cJSON_GetArrayItem(kinds, k), "name");
+            CHECK(cJSON_IsString(n) && !strcmp(n->valuestring, kind_names[k]));
+        }
+    }
     cJSON_Delete(j);
     resp_free(&r);
 
