@@ -7,7 +7,8 @@ own chromedriver, then, as a user would:
   1. opens /, sees the 401 banner (the page is public, the API is not), enters the token;
   2. types a negative engine speed, submits, and finds the server's message by that field;
   3. submits a short `local` job through the form, waits for it to succeed in the job list,
-     selects it and checks the five plot images (naturalWidth/Height > 0);
+     selects it and checks the five plot images (naturalWidth/Height > 0), the kinds each
+     plot offers (GET /v1/model's plot_kinds) and a plot drawn as another kind;
   4. submits a `healthy` job, selects the first job again, picks the healthy one in
      "Compare with", and checks the five images again (and that they asked for compare=);
      downloads a CSV through its link (fetched with the token); finds no console error but
@@ -185,6 +186,23 @@ def check_plots(b, want_compare):
     wait(indicators, 20, "the indicators table of five signals")
 
 
+def check_kinds(b):
+    """Each plot's kind select offers API.md's five kinds (the page has them from GET
+    /v1/model's plot_kinds); choosing order for the first plot asks for kind=order and draws
+    it; spectrum again restores it."""
+    kinds = b.js("return [...document.querySelectorAll('#plots select')]"
+                 ".map(s => [...s.options].map(o => o.value).join(' '));")
+    want = "time spectrum tsa envelope order"
+    assert kinds == [want] * 5, f"plot kind choices {kinds}, expected five of {want!r}"
+    for kind in ("order", "spectrum"):
+        b.select("#p-kind-0", kind)
+        check_plots(b, want_compare=False)
+        urls = b.js("return performance.getEntriesByType('resource').map(e => e.name)"
+                    ".filter(n => n.includes('/plots/dte.png') && !n.includes('kind=tsa')).slice(-1);")
+        assert urls and f"kind={kind}" in urls[0], f"dte plot request {urls}: kind={kind} expected"
+    log("plot kinds ok: " + want)
+
+
 def check_diag(b, want_compare):
     """The diagnostics section: the dte TSA plot loaded (with compare= when a job is chosen),
     the TSA indicators of the five signals, and with a comparison the ranking, sorted."""
@@ -309,6 +327,7 @@ def run(args, tmp, procs):
     b.click(f"#jobs .job[data-id='{first}']")
     check_plots(b, want_compare=False)
     check_diag(b, want_compare=False)
+    check_kinds(b)
 
     # 4. a healthy job, then the local one against it
     submit(b, "healthy", "healthy", fast)

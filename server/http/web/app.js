@@ -25,6 +25,7 @@ const S = {
   shown: null,      /* "id state" of the detail on screen, to rebuild only on change */
   plotGen: 0,       /* bumps on every plot reload; stale fetches are dropped */
   blobs: [],        /* object URLs of the plots on screen, revoked on reload */
+  plotKinds: [],    /* the kind chosen for each of PLOTS (else its first kind) */
   diagGen: 0,       /* the same for the TSA plot and the ranking */
   diagBlob: null,
   full: {},         /* id -> full job object of a succeeded job (results never change) */
@@ -51,14 +52,18 @@ const FIELDS = [
   ]],
 ];
 
-/* The plots of a succeeded job: [signal, kind, caption]. */
+/* The plots of a succeeded job: [signal, first kind, caption]. Each plot's kind is chosen
+ * among GET /v1/model's plot_kinds (the server's table of kinds), and it is sent the options
+ * of the controls below that its kind draws by (the kind's "uses"). */
 const PLOTS = [
-  ['dte', 'spectrum', 'Dynamic transmission error dte, spectrum'],
-  ['y2_dot', 'time', 'Block 2 (pinion) velocity y2_dot, time'],
-  ['theta12_dot', 'time', 'Pinion angular velocity theta12_dot, time'],
-  ['ftx', 'spectrum', 'Tangential clutch force ftx, spectrum'],
-  ['thetad', 'spectrum', 'Brake disc angle thetad, spectrum'],
+  ['dte', 'spectrum', 'Dynamic transmission error dte'],
+  ['y2_dot', 'time', 'Block 2 (pinion) velocity y2_dot'],
+  ['theta12_dot', 'time', 'Pinion angular velocity theta12_dot'],
+  ['ftx', 'spectrum', 'Tangential clutch force ftx'],
+  ['thetad', 'spectrum', 'Brake disc angle thetad'],
 ];
+/* The plot options the controls set: option name -> control id. */
+const PLOT_FIELDS = { scale: 'p-scale', fmin: 'p-fmin', fmax: 'p-fmax', from: 'p-from', to: 'p-to' };
 
 const $ = (id) => document.getElementById(id);
 
@@ -409,7 +414,7 @@ function plotControls(j) {
   return el('div', { class: 'controls' },
     opt('p-compare', 'Compare with', el('select', { id: 'p-compare', onchange: () => loadPlots(j) },
       el('option', { value: '', text: '(none)' }))),
-    opt('p-scale', 'Spectrum scale', el('select', { id: 'p-scale', onchange: () => loadPlots(j) },
+    opt('p-scale', 'Scale', el('select', { id: 'p-scale', onchange: () => loadPlots(j) },
       el('option', { value: 'linear', text: 'linear' }), el('option', { value: 'db', text: 'dB' }))),
     opt('p-fmin', 'f from', num('p-fmin', '0')), opt('p-fmax', 'to', num('p-fmax', 'auto')),
     el('span', { class: 'unit' }, 'Hz'),
@@ -436,15 +441,27 @@ function plotURL(j, name, kind, width, wide) {
   const q = new URLSearchParams({ kind, width, height });
   const v = (id) => ($(id) && $(id).value.trim()) || '';
   if (v('p-compare')) q.set('compare', v('p-compare'));
-  if (kind === 'spectrum') {
-    q.set('scale', v('p-scale') || 'linear');
-    if (v('p-fmin')) q.set('fmin', v('p-fmin'));
-    if (v('p-fmax')) q.set('fmax', v('p-fmax'));
-  } else {
-    if (v('p-from')) q.set('from', v('p-from'));
-    if (v('p-to')) q.set('to', v('p-to'));
-  }
+  const k = (S.model.plot_kinds || []).find((x) => x.name === kind);
+  for (const o of (k && k.uses) || [])
+    if (PLOT_FIELDS[o] && v(PLOT_FIELDS[o])) q.set(o, v(PLOT_FIELDS[o]));
   return '/v1/jobs/' + j.id + '/plots/' + name + '.png?' + q;
+}
+
+/* The kind of plot i: chosen in its select, else PLOTS' first kind. */
+function plotKind(i) {
+  const sel = $('p-kind-' + i);
+  return (sel && sel.value) || S.plotKinds[i] || PLOTS[i][1];
+}
+
+/* A select of the server's plot kinds for plot i (each option titled with what it draws). */
+function kindSelect(j, i) {
+  const kinds = S.model.plot_kinds || [];
+  const cur = plotKind(i);
+  const sel = el('select', { id: 'p-kind-' + i, 'aria-label': PLOTS[i][0] + ' plot kind',
+                             onchange: () => { S.plotKinds[i] = sel.value; loadPlots(j); } },
+    kinds.map((k) => el('option', { value: k.name, text: k.name, title: k.help })));
+  sel.value = kinds.some((k) => k.name === cur) ? cur : (kinds[0] || {}).name || '';
+  return sel;
 }
 
 async function loadPlots(j) {
@@ -453,12 +470,13 @@ async function loadPlots(j) {
   for (const u of S.blobs) URL.revokeObjectURL(u);
   S.blobs = [];
   const box = $('plots');
-  box.replaceChildren(...PLOTS.map(([name, kind, caption], i) =>
+  const kinds = PLOTS.map((p, i) => plotKind(i));
+  box.replaceChildren(...PLOTS.map(([name, , caption], i) =>
     el('figure', { class: 'plot' + (i === 0 ? ' wide' : ''), 'data-state': 'loading' },
-      el('figcaption', { text: caption }),
-      el('div', { class: 'frame' }, el('img', { alt: name + ' ' + kind + ' plot', 'data-name': name })))));
+      el('figcaption', {}, caption + ', ', kindSelect(j, i)),
+      el('div', { class: 'frame' }, el('img', { alt: name + ' ' + kinds[i] + ' plot', 'data-name': name })))));
   await Promise.all([...box.children].map(async (fig, i) => {
-    const [name, kind] = PLOTS[i];
+    const name = PLOTS[i][0], kind = kinds[i];
     const img = fig.querySelector('img');
     const dpr = window.devicePixelRatio || 1;
     const frame = fig.querySelector('.frame');
