@@ -33,10 +33,10 @@
  * makes them), so the bytes are the service's. This file chooses the folder, streams, writes
  * in parallel and cleans up.
  *
- * Threads: jp_make runs on T makers (default 2), the summary beside the spectra, on the FFTW
- * plans the streamer made during the simulation; then T writers take the files from an
- * atomic counter, each formatting one file into one buffer and writing it with one write(2)
- * (the CSVs: already formatted by the streamer, linked in place). */
+ * Threads: jp_make runs on T makers (default 2) on the FFTW plans the streamer made during
+ * the simulation, the summary beside the spectra, and each part is written by the maker that
+ * made it as soon as it is made (jp_opts.made): one file formatted into one buffer and
+ * written with one write(2) (the CSVs: already formatted by the streamer, linked in place). */
 #define _GNU_SOURCE /* renameat2, statx */
 #include "cli_common.h"
 #include "commands.h"
@@ -50,7 +50,6 @@
 #include <limits.h>
 #include <malloc.h>
 #include <pthread.h>
-#include <stdatomic.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -513,6 +512,8 @@ typedef struct {
     dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS]; /* the TSA's: its points per turn, foreseen */
     double f_shaft[DT_NSHAFTS];              /* the shafts' rotation frequencies */
     api_freq_text freq;                      /* the spectra's freq array, the same text in all 51 */
+    char *pbuf;                              /* jp_opts.buf: the products' spectra and TSA */
+    size_t pbuf_len;
 } streamer;
 
 /* Memory for large buffers that are filled once: anonymous, 2 MiB aligned and advised for
@@ -578,6 +579,12 @@ static int stream_prepare(streamer *st, const dt_result *res) {
         if (dt_tsa_revolutions(st->f_shaft[h], res->t0, res->fs, res->n, &r0) >= 2 && N >= 8)
             st->p_tsa[h] = dt_diag_plan_new(N);
     }
+    size_t pts[DT_NSHAFTS]; /* jp_make's spectra and TSA, in huge pages, faulted in now */
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        pts[h] = res->tsa[h].data ? res->tsa[h].points : 0;
+    st->pbuf_len = jp_buf_size(res->n, pts);
+    if (!(st->pbuf = big_alloc(st->pbuf_len))) return -1;
+    prefault(st->pbuf, st->pbuf_len);
     if (jp_rundir_tcol(res->t0, res->fs, res->n, &st->tcol, &st->toff)) return -1;
     if (api_freq_text_make(&st->freq, res->fs, res->n, 0, res->fs / 2)) return -1;
 #ifdef O_TMPFILE
@@ -709,6 +716,8 @@ static void stream_init(streamer *st, int tmp_dirfd, int nplans, uint64_t keep,
 static void stream_free(streamer *st) {
     big_free(st->arena, st->arena_len);
     st->arena = NULL;
+    big_free(st->pbuf, st->pbuf_len);
+    st->pbuf = NULL;
     for (int s = 0; s < DT_NSIGNALS; s++)
         if (st->fd[s] >= 0) close(st->fd[s]);
     if (st->tmp_dirfd >= 0) close(st->tmp_dirfd);
@@ -797,18 +806,17 @@ static void job_text(const api_request *req, job_out *j) {
     j->fin = (size_t)(at - txt);
 }
 
-/* The write phase: the job's products made first (jp_make, as the worker makes them, on
- * nthreads makers: the summary with its diagnostics beside the spectra; the spectrum plans
- * and the diagnostics plans made by the streamer during the simulation), then the files by
- * nthreads writers taking tasks from an atomic counter: job.json's text, the TSA files, then
- * per signal its CSV and its spectrum (the freq array's text made once, by the streamer).
- * job.json (its finished_at put in then) and the marker are written after them all. */
-enum { TASK_JOB, TASK_TSA, TASK_SIGNALS };
+/* The write phase: the job's products made (jp_make, as the worker makes them) on nthreads
+ * makers, each part written as soon as it is made, in the maker's thread (jp_opts.made): the
+ * summary first (the largest task) and then job.json's text, the TSA files, per signal its
+ * spectrum, then its CSV and its spectrum's text (the freq array's text made once, by the
+ * streamer). The FFTW plans are the streamer's, made during the simulation. job.json (its
+ * finished_at put in then) and the marker are written after them all. */
+enum { WRITE_FAILED = 2 }; /* jp_make's return when a file could not be written */
 
 typedef struct {
     const dt_result *res;
     const api_request *req;
-    const job_products *p;
     dt_kinematics kin;
     double band[2];     /* the spectra's transition band */
     int has_band;       /* output.anti_alias: band is marked in spectra/NAME.json */
@@ -816,28 +824,19 @@ typedef struct {
     const size_t *toff; /* n+1 offsets into tcol */
     streamer *st;       /* the CSVs made during the simulation, or NULL */
     int dfd, sig_fd, spec_fd;
-    const char *shown; /* DIR, for messages */
-    atomic_int next, failed;
-    const cli_guard *guard; /* a SIGINT/SIGTERM/SIGHUP that came stops the writers */
+    const char *shown;                                        /* DIR, for messages */
     char sig_where[PATH_MAX + 16], spec_where[PATH_MAX + 16]; /* "DIR/signals/", for messages */
     const api_freq_text *freq; /* the spectra's freq array (NULL: each formats its own) */
-    job_out *job;              /* its summary is the products'; TASK_JOB prints its text */
-    uint64_t keep;             /* bit s: signal s is written (--signals) */
+    job_out *job;              /* the summary (the products') and job.json's text */
     gid_t sig_gid;             /* signals/'s group when it is setgid, else -1 */
     pthread_mutex_t lock;      /* err */
+    int failed;
     char err[PATH_MAX + 200];
 } writer;
 
-static void writer_fail(writer *w, const char *msg) {
-    pthread_mutex_lock(&w->lock);
-    if (!atomic_load(&w->failed)) snprintf(w->err, sizeof w->err, "%s", msg);
-    atomic_store(&w->failed, 1);
-    pthread_mutex_unlock(&w->lock);
-}
-
 /* Signal s's CSV into signals/: the streamer's unnamed file linked, its text written, or
- * formatted here into csv. 0, or -1 with err filled. */
-static int write_csv(writer *w, int s, char *csv, char *err, size_t errlen) {
+ * formatted here. 0, or -1 with err filled. */
+static int write_csv(writer *w, int s, char *err, size_t errlen) {
     char name[96];
     snprintf(name, sizeof name, "%s.csv", dt_signal_table()[s].name);
     if (w->st && w->st->fd[s] >= 0) {
@@ -851,59 +850,45 @@ static int write_csv(writer *w, int s, char *csv, char *err, size_t errlen) {
         return jp_rundir_write_file(w->sig_fd, name, w->st->csv[s], w->st->len[s], 0666,
                                     w->sig_where, err, errlen);
     const size_t n = w->res->n;
+    char *csv = malloc(jp_rundir_csv_cap(w->toff, n)); /* freed memory is reused (mallopt) */
+    if (!csv) {
+        snprintf(err, errlen, "out of memory");
+        return -1;
+    }
     char *o = csv + jp_rundir_csv_header(csv, s);
     o = jp_rundir_csv_rows(o, w->tcol, w->toff, dt_result_signal(w->res, s), 0, n);
-    return jp_rundir_write_file(w->sig_fd, name, csv, (size_t)(o - csv), 0666, w->sig_where, err,
-                                errlen);
+    int rc = jp_rundir_write_file(w->sig_fd, name, csv, (size_t)(o - csv), 0666, w->sig_where, err,
+                                  errlen);
+    free(csv);
+    return rc;
 }
 
-static void *writer_main(void *arg) {
-    writer *w = arg;
-    char *csv = w->st ? NULL : malloc(jp_rundir_csv_cap(w->toff, w->res->n));
+/* jp_opts.made: writes the part of the products just made. */
+static int on_made(void *ctx, int what, const job_products *p) {
+    writer *w = ctx;
     char err[PATH_MAX + 200];
-    if (!csv && !w->st) {
-        writer_fail(w, "out of memory");
-        return NULL;
-    }
-    for (;;) {
-        const int task = atomic_fetch_add(&w->next, 1);
-        if (task >= TASK_SIGNALS + DT_NSIGNALS || atomic_load(&w->failed)) break;
-        if (cli_interrupted(w->guard)) {
-            writer_fail(w, "interrupted");
-            break;
-        }
-        if (task == TASK_JOB) {
-            job_text(w->req, w->job);
-            continue;
-        }
-        if (task == TASK_TSA) {
-            if (jp_rundir_write_tsa(w->dfd, w->shown, w->p, err, sizeof err)) {
-                writer_fail(w, err);
-                break;
-            }
-            continue;
-        }
-        const int s = task - TASK_SIGNALS;
-        if (!(w->keep >> s & 1)) continue;
-        if (write_csv(w, s, csv, err, sizeof err)) {
-            writer_fail(w, err);
-            break;
-        }
+    int bad = 0;
+    if (what == JP_MADE_SUMMARY) {
+        w->job->summary = p->summary; /* write_results hands it over from p */
+        job_text(w->req, w->job);
+    } else if (what == JP_MADE_TSA) {
+        bad = jp_rundir_write_tsa(w->dfd, w->shown, p, err, sizeof err);
+    } else if (!(bad = write_csv(w, what, err, sizeof err))) {
         size_t len;
-        char *txt = jp_rundir_spectrum_text(w->p, s, &w->kin, w->freq, w->has_band ? w->band : NULL,
+        char *txt = jp_rundir_spectrum_text(p, what, &w->kin, w->freq, w->has_band ? w->band : NULL,
                                             &len),
              name[96];
-        snprintf(name, sizeof name, "%s.json", dt_signal_table()[s].name);
-        int bad = !txt || jp_rundir_write_file(w->spec_fd, name, txt, len, 0666, w->spec_where, err,
-                                               sizeof err);
+        snprintf(name, sizeof name, "%s.json", dt_signal_table()[what].name);
+        bad = !txt || jp_rundir_write_file(w->spec_fd, name, txt, len, 0666, w->spec_where, err,
+                                           sizeof err);
+        if (!txt) snprintf(err, sizeof err, "out of memory");
         free(txt);
-        if (bad) {
-            writer_fail(w, txt ? err : "out of memory");
-            break;
-        }
     }
-    free(csv);
-    return NULL;
+    if (!bad) return 0;
+    pthread_mutex_lock(&w->lock);
+    if (!w->failed++) snprintf(w->err, sizeof w->err, "%s", err);
+    pthread_mutex_unlock(&w->lock);
+    return WRITE_FAILED;
 }
 
 /* jp_opts.stop: a SIGINT/SIGTERM/SIGHUP is pending. */
@@ -911,9 +896,9 @@ static int stop_on_signal(void *guard) {
     return cli_interrupted(guard) != 0;
 }
 
-/* Makes the job's products (job->summary: theirs, new; write_job frees it, also on failure)
- * and writes signals/, spectra/ and tsa/ into the folder dfd with nthreads writers. 0 or -1
- * with a message; stops early (-1) on a pending signal of guard. */
+/* Makes the job's products and writes signals/, spectra/ and tsa/ into the folder dfd on
+ * nthreads makers; job->summary and job->text: new, write_job frees them, also on failure.
+ * 0 or -1 with a message; stops early (-1) on a pending signal of guard. */
 static int write_results(int dfd, const char *shown, const api_request *req, const dt_result *res,
                          int nthreads, uint64_t keep, const cli_guard *guard, streamer *st,
                          job_out *job) {
@@ -924,8 +909,6 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
     w.job = job;
     w.res = res;
     w.req = req;
-    w.keep = keep;
-    w.guard = guard;
     w.dfd = dfd;
     w.shown = shown;
     snprintf(w.sig_where, sizeof w.sig_where, "%s/signals/", shown);
@@ -952,24 +935,6 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
         w.tcol = tcol;
         w.toff = toff;
     }
-    jp_opts o = {JP_SPECTRA, keep, stop_on_signal, (void *)guard, nthreads, NULL};
-    if (st && st->p_rec && st->nplans == nthreads) { /* the streamer made them meanwhile */
-        o.plans = st->plan;
-        jp_diag_plan_free(st->p_rec); /* into the pool jp_make takes its plans from */
-        st->p_rec = NULL;
-        for (int h = 0; h < DT_NSHAFTS; h++) {
-            jp_diag_plan_free(st->p_tsa[h]);
-            st->p_tsa[h] = NULL;
-        }
-    }
-    const int made = jp_make(req, res, &o, &p);
-    job->summary = p.summary; /* write_job's to free */
-    p.summary = NULL;
-    if (made) {
-        if (made != JP_STOPPED) fprintf(stderr, "%s: out of memory\n", PROG);
-        goto out;
-    }
-    w.p = &p;
     if (mkdirat(dfd, "signals", 0777) ||
         (w.sig_fd = openat(dfd, "signals", O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC)) < 0) {
         fprintf(stderr, "%s: cannot create %s/signals: %s\n", PROG, shown, strerror(errno));
@@ -983,20 +948,35 @@ static int write_results(int dfd, const char *shown, const api_request *req, con
         goto out;
     }
     if (!w.freq && !api_freq_text_make(&fq, res->fs, n, 0, res->fs / 2)) w.freq = &fq;
-    pthread_t th[16];
-    int started = 0;
-    for (int i = 1; i < nthreads; i++) {
-        if (pthread_create(&th[started], NULL, writer_main, &w)) break;
-        started++;
+    jp_opts o = {.what = JP_SPECTRA,
+                 .keep = keep,
+                 .stop = stop_on_signal,
+                 .ctx = (void *)guard,
+                 .threads = nthreads,
+                 .made = on_made,
+                 .made_ctx = &w};
+    if (st) { /* the streamer faulted it in meanwhile */
+        o.buf = st->pbuf;
+        o.buf_len = st->pbuf_len;
     }
-    writer_main(&w); /* this thread is one of the writers */
-    for (int i = 0; i < started; i++)
-        pthread_join(th[i], NULL);
-    if (atomic_load(&w.failed)) {
-        if (strcmp(w.err, "interrupted")) fprintf(stderr, "%s: %s\n", PROG, w.err);
-        goto out;
+    if (st && st->p_rec && st->nplans == nthreads) { /* the streamer made them meanwhile */
+        o.plans = st->plan;
+        jp_diag_plan_free(st->p_rec); /* into the pool jp_make takes its plans from */
+        st->p_rec = NULL;
+        for (int h = 0; h < DT_NSHAFTS; h++) {
+            jp_diag_plan_free(st->p_tsa[h]);
+            st->p_tsa[h] = NULL;
+        }
     }
-    rc = 0;
+    const int made = jp_make(req, res, &o, &p);
+    job->summary = p.summary; /* write_job's to free */
+    p.summary = NULL;
+    if (made == WRITE_FAILED)
+        fprintf(stderr, "%s: %s\n", PROG, w.err);
+    else if (made && made != JP_STOPPED)
+        fprintf(stderr, "%s: out of memory\n", PROG);
+    else if (!made)
+        rc = 0;
 out:
     if (w.sig_fd >= 0) close(w.sig_fd);
     if (w.spec_fd >= 0) close(w.spec_fd);

@@ -247,7 +247,7 @@ static void run_one(study_run *w, long long k) {
         } else {
             /* the worker's products without the records and spectra (the TSA for the job's
              * folder): the rows are read from the text the store would keep */
-            jp_opts o = {w->files == FILES_TSA ? JP_SPECTRA : JP_SUMMARY, 0, NULL, NULL, 1, NULL};
+            jp_opts o = {.what = w->files == FILES_TSA ? JP_SPECTRA : JP_SUMMARY, .threads = 1};
             if (jp_make(req, res, &o, &prod) != 0 || !prod.ind) {
                 jp_clear(&prod);
                 snprintf(err, sizeof err, "out of memory");

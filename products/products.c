@@ -35,16 +35,39 @@ int jp_summary(const api_request *req, const dt_result *res, dt_diag_plan *p_rec
     return 0;
 }
 
-/* The makers: tasks from an atomic counter, one per signal (its record and spectrum, when
- * kept) and the summary; the first failure (or stop) ends them all. */
+size_t jp_buf_size(size_t n, const size_t tsa_points[DT_NSHAFTS]) {
+    size_t floats = (size_t)DT_NSIGNALS * dt_spectrum_bins(n);
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        floats += (size_t)DT_NSIGNALS * tsa_points[h];
+    return floats * sizeof(float);
+}
+
+/* The TSA copies as float32 into p (into tsa_buf[h] when given). 0 or -1. */
+static int make_tsa(const dt_result *res, float *const tsa_buf[DT_NSHAFTS], job_products *p) {
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        const dt_tsa_set *t = &res->tsa[h];
+        if (!t->data) continue;
+        float *f = tsa_buf[h] ? tsa_buf[h] : malloc((size_t)DT_NSIGNALS * t->points * sizeof *f);
+        if (!f) return -1;
+        for (size_t i = 0; i < (size_t)DT_NSIGNALS * t->points; i++)
+            f[i] = (float)t->data[i];
+        p->tsa[h] = (jp_tsa){t->revolutions, t->points, f};
+    }
+    return 0;
+}
+
+/* The makers: tasks from an atomic counter, the TSA copies, one per signal (its record and
+ * spectrum, when kept) and the summary; the first failure (or stop) ends them all. */
+enum { N_TASKS = DT_NSIGNALS + 2 };
 typedef struct {
     const api_request *req;
     const dt_result *res;
     const jp_opts *o;
     job_products *p;
     dt_diag_plan *p_rec, *p_tsa[DT_NSHAFTS];
-    int threads, spectra; /* spectra: per kept signal its spectrum is made */
-    atomic_int next, ret; /* ret: 0, or the first JP_STOPPED or -1 */
+    float *tsa_buf[DT_NSHAFTS]; /* the TSA's place in o->buf, or NULL */
+    int threads, spectra;       /* spectra: per kept signal its spectrum is made */
+    atomic_int next, ret;       /* ret: 0, or the first nonzero of a task */
 } maker;
 
 typedef struct {
@@ -65,6 +88,13 @@ static void make_signal(const maker *m, dt_spectrum_plan *plan, double *amp, int
     jp_spectrum_f32(plan, x, nb, amp, p->spectra + (size_t)s * nb);
 }
 
+/* Task t: what it makes (a signal, JP_MADE_TSA or JP_MADE_SUMMARY). Alone: the TSA, the
+ * signals, then the summary; with others: the summary (the largest task) first. */
+static int task_of(const maker *m, int t) {
+    if (m->threads == 1) return t == 0 ? JP_MADE_TSA : t == N_TASKS - 1 ? JP_MADE_SUMMARY : t - 1;
+    return t == 0 ? JP_MADE_SUMMARY : t == 1 ? JP_MADE_TSA : t - 2;
+}
+
 static void *maker_main(void *arg) {
     maker *m = ((maker_arg *)arg)->m;
     const jp_opts *o = m->o;
@@ -72,20 +102,21 @@ static void *maker_main(void *arg) {
     if (m->spectra && !amp) atomic_store(&m->ret, -1);
     for (;;) {
         const int t = atomic_fetch_add(&m->next, 1);
-        if (t > DT_NSIGNALS || atomic_load(&m->ret)) break;
-        /* alone: the signals, then the summary; with others: the summary (the largest task)
-         * first */
-        const int summary = m->threads > 1 ? t == 0 : t == DT_NSIGNALS;
-        const int s = m->threads > 1 ? t - 1 : t;
-        int r = 0;
-        if (summary) {
+        if (t >= N_TASKS || atomic_load(&m->ret)) break;
+        const int what = task_of(m, t);
+        int r = 0, made = 1;
+        if (what == JP_MADE_SUMMARY) {
             r = jp_summary(m->req, m->res, m->p_rec, m->p_tsa, o->stop, o->ctx, &m->p->summary);
-        } else if (m->spectra && o->keep >> s & 1) { /* not kept: no record, no spectrum */
+        } else if (what == JP_MADE_TSA) {
+            made = o->what != JP_SUMMARY;
+            if (made) r = make_tsa(m->res, m->tsa_buf, m->p);
+        } else if ((made = m->spectra && o->keep >> what & 1)) { /* else no record, spectrum */
             if (o->stop && o->stop(o->ctx))
                 r = JP_STOPPED;
             else
-                make_signal(m, ((maker_arg *)arg)->plan, amp, s);
+                make_signal(m, ((maker_arg *)arg)->plan, amp, what);
         }
+        if (!r && made && o->made) r = o->made(o->made_ctx, what, m->p);
         if (r) {
             int zero = 0;
             atomic_compare_exchange_strong(&m->ret, &zero, r);
@@ -94,20 +125,6 @@ static void *maker_main(void *arg) {
     }
     free(amp);
     return NULL;
-}
-
-/* The TSA copies as float32 into p. 0 or -1. */
-static int make_tsa(const dt_result *res, job_products *p) {
-    for (int h = 0; h < DT_NSHAFTS; h++) {
-        const dt_tsa_set *t = &res->tsa[h];
-        if (!t->data) continue;
-        float *f = malloc((size_t)DT_NSIGNALS * t->points * sizeof *f);
-        if (!f) return -1;
-        for (size_t i = 0; i < (size_t)DT_NSIGNALS * t->points; i++)
-            f[i] = (float)t->data[i];
-        p->tsa[h] = (jp_tsa){t->revolutions, t->points, f};
-    }
-    return 0;
 }
 
 int jp_make(const api_request *req, const dt_result *res, const jp_opts *o, job_products *p) {
@@ -126,13 +143,26 @@ int jp_make(const api_request *req, const dt_result *res, const jp_opts *o, job_
     int ret = m.p_rec ? 0 : -1;
     for (int h = 0; h < DT_NSHAFTS && ret == 0; h++)
         if (res->tsa[h].data && !(m.p_tsa[h] = jp_diag_plan_new(res->tsa[h].points))) ret = -1;
-    if (ret == 0 && o->what != JP_SUMMARY) ret = make_tsa(res, p);
     const size_t n = p->n, nb = p->nbins;
     if (ret == 0 && o->what == JP_RECORDS &&
         !(p->records = malloc((size_t)DT_NSIGNALS * n * sizeof(float))))
         ret = -1;
-    if (ret == 0 && m.spectra && !(p->spectra = malloc((size_t)DT_NSIGNALS * nb * sizeof(float))))
+    size_t pts[DT_NSHAFTS] = {0, 0};
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        pts[h] = res->tsa[h].data ? res->tsa[h].points : 0;
+    if (ret == 0 && o->buf && o->buf_len >= jp_buf_size(n, pts) && o->what != JP_SUMMARY) {
+        float *f = o->buf; /* the spectra, then each shaft's TSA */
+        p->borrowed = 1;
+        p->spectra = m.spectra ? f : NULL;
+        f += (size_t)DT_NSIGNALS * nb;
+        for (int h = 0; h < DT_NSHAFTS; h++) {
+            m.tsa_buf[h] = pts[h] ? f : NULL;
+            f += (size_t)DT_NSIGNALS * pts[h];
+        }
+    } else if (ret == 0 && m.spectra &&
+               !(p->spectra = malloc((size_t)DT_NSIGNALS * nb * sizeof(float)))) {
         ret = -1;
+    }
     maker_arg args[JP_MAX_THREADS];
     int nargs = 0;
     for (; ret == 0 && nargs < m.threads; nargs++) {
@@ -171,8 +201,10 @@ void jp_clear(job_products *p) {
     free(p->summary_text);
     free(p->ind);
     free(p->records);
-    free(p->spectra);
-    for (int h = 0; h < DT_NSHAFTS; h++)
-        free(p->tsa[h].data);
+    if (!p->borrowed) {
+        free(p->spectra);
+        for (int h = 0; h < DT_NSHAFTS; h++)
+            free(p->tsa[h].data);
+    }
     memset(p, 0, sizeof *p);
 }

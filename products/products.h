@@ -30,6 +30,7 @@ typedef struct job_products {
     float *records;          /* DT_NSIGNALS * n (JP_RECORDS; a signal not kept: unset), or NULL */
     float *spectra;          /* DT_NSIGNALS * nbins (JP_RECORDS, JP_SPECTRA with keep), or NULL */
     jp_tsa tsa[DT_NSHAFTS];
+    int borrowed; /* spectra and tsa[].data lie in jp_opts.buf (not freed by jp_clear) */
 } job_products;
 
 /* What jp_make makes: the summary only; all of it (the worker); or all but the records (a
@@ -37,6 +38,7 @@ typedef struct job_products {
 enum { JP_SUMMARY = 0, JP_RECORDS = 1, JP_SPECTRA = 2 };
 enum { JP_STOPPED = 1 };
 enum { JP_MAX_THREADS = 16 };
+enum { JP_MADE_TSA = -1, JP_MADE_SUMMARY = -2 }; /* jp_opts.made's what, besides a signal */
 
 typedef struct {
     int what;                /* JP_SUMMARY, JP_RECORDS or JP_SPECTRA */
@@ -47,7 +49,23 @@ typedef struct {
                   * above; more: the summary first, beside the spectra); at most 16 */
     dt_spectrum_plan *const *plans; /* threads spectrum plans of n points, borrowed; NULL:
                                      * made (and freed) here */
+    /* Called in the maker's thread as soon as a part is in p (what: a kept signal s, its
+     * record and spectrum; JP_MADE_TSA, the TSA; JP_MADE_SUMMARY, the summary), so a caller
+     * writes it beside the making (drivetrain run's files); it reads that part of p only.
+     * Nonzero ends the makers and is jp_make's return (use other values than 0, 1, -1).
+     * NULL: nothing called. */
+    int (*made)(void *ctx, int what, const job_products *p);
+    void *made_ctx;
+    /* Memory for the spectra and the TSA (JP_RECORDS, JP_SPECTRA; borrowed, so a caller can
+     * fault it in beforehand): used when buf_len is at least jp_buf_size of the result's
+     * shape, else (or NULL) they are allocated. */
+    void *buf;
+    size_t buf_len;
 } jp_opts;
+
+/* The bytes of jp_opts.buf for a record of n samples and TSA of tsa_points[h] points per
+ * shaft (0: none). */
+size_t jp_buf_size(size_t n, const size_t tsa_points[DT_NSHAFTS]);
 
 /* The job's products into *p (zeroed first; jp_clear frees them, also after a failure). 0,
  * JP_STOPPED when o->stop said so, -1 out of memory. Plans come from the shared pool

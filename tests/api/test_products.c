@@ -16,6 +16,7 @@
 #include "spectra.h"
 #include "test.h"
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -23,6 +24,24 @@ static int calls, stop_at;
 static int stop_after(void *ctx) {
     (void)ctx;
     return ++calls >= stop_at;
+}
+
+/* jp_opts.made: what was made, counted (from several makers at once: under a lock). */
+typedef struct {
+    int signal[DT_NSIGNALS], signals, tsa, summary, fail_at_tsa;
+} made_count;
+static pthread_mutex_t made_lock = PTHREAD_MUTEX_INITIALIZER;
+static int on_made(void *ctx, int what, const job_products *p) {
+    made_count *m = ctx;
+    pthread_mutex_lock(&made_lock);
+    if (what == JP_MADE_TSA)
+        m->tsa++;
+    else if (what == JP_MADE_SUMMARY)
+        m->summary += p->summary != NULL;
+    else if (what >= 0 && what < DT_NSIGNALS)
+        m->signal[what]++, m->signals++;
+    pthread_mutex_unlock(&made_lock);
+    return what == JP_MADE_TSA && m->fail_at_tsa ? 7 : 0;
 }
 
 static void test_make(void) {
@@ -38,7 +57,7 @@ static void test_make(void) {
     const int a = 0, b = DT_NSIGNALS - 1; /* the signals kept */
     const unsigned long long keep = 1ULL << a | 1ULL << b;
     job_products p, q;
-    jp_opts o = {JP_RECORDS, keep, stop_after, NULL, 1, NULL};
+    jp_opts o = {.what = JP_RECORDS, .keep = keep, .stop = stop_after};
     calls = 0, stop_at = 1000000;
     CHECK_EQ_INT(jp_make(req, res, &o, &p), 0);
     /* stop asked before each kept signal, then before each signal's diagnostics */
@@ -79,7 +98,7 @@ static void test_make(void) {
         CHECK_REL(p.ind[b * API_IND_PER_SIGNAL + 1], sqrt(m2 / (double)res->n), 1e-12);
     }
     /* the summary alone: the same text, nothing else made, stop asked per signal only */
-    jp_opts os = {JP_SUMMARY, keep, stop_after, NULL, 1, NULL};
+    jp_opts os = {.what = JP_SUMMARY, .keep = keep, .stop = stop_after};
     calls = 0;
     CHECK_EQ_INT(jp_make(req, res, &os, &q), 0);
     CHECK_EQ_INT(calls, DT_NSIGNALS);
@@ -88,10 +107,22 @@ static void test_make(void) {
     jp_clear(&q);
     /* three makers, no records (drivetrain run's): the same summary text, spectra and TSA
      * as the worker's one maker; stop asked as often (per kept signal, per signal) */
-    jp_opts ot = {JP_SPECTRA, keep, stop_after, NULL, 3, NULL};
+    made_count m = {0};
+    jp_opts ot = {.what = JP_SPECTRA,
+                  .keep = keep,
+                  .stop = stop_after,
+                  .threads = 3,
+                  .made = on_made,
+                  .made_ctx = &m};
     calls = 0;
     CHECK_EQ_INT(jp_make(req, res, &ot, &q), 0);
     CHECK_EQ_INT(calls, 2 + DT_NSIGNALS);
+    /* made: once per kept signal (its spectrum there), once the TSA, once the summary */
+    CHECK_EQ_INT(m.signal[a], 1);
+    CHECK_EQ_INT(m.signal[b], 1);
+    CHECK_EQ_INT(m.signals, 2);
+    CHECK_EQ_INT(m.tsa, 1);
+    CHECK_EQ_INT(m.summary, 1);
     CHECK(q.summary_text && p.summary_text && !strcmp(q.summary_text, p.summary_text));
     CHECK(!q.records && q.spectra && p.spectra && q.keep == keep);
     for (int s = 0; q.spectra && p.spectra && s < DT_NSIGNALS; s++)
@@ -104,8 +135,36 @@ static void test_make(void) {
               (!q.tsa[h].data || !memcmp(q.tsa[h].data, p.tsa[h].data,
                                          (size_t)DT_NSIGNALS * q.tsa[h].points * sizeof(float))));
     jp_clear(&q);
+    /* into the caller's memory (jp_opts.buf, jp_buf_size of the shape): the same spectra and
+     * TSA, borrowed (jp_clear leaves it); one float short of the size: allocated instead */
+    size_t pts[DT_NSHAFTS];
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        pts[h] = res->tsa[h].data ? res->tsa[h].points : 0;
+    const size_t blen = jp_buf_size(res->n, pts);
+    CHECK_EQ_INT((long long)blen,
+                 (long long)(sizeof(float) * DT_NSIGNALS * (p.nbins + pts[0] + pts[1])));
+    float *buf = malloc(blen);
+    jp_opts ob = {.what = JP_SPECTRA, .keep = keep, .threads = 2, .buf = buf, .buf_len = blen};
+    CHECK(buf && jp_make(req, res, &ob, &q) == 0 && q.borrowed && q.spectra == buf);
+    for (int s = 0; q.spectra && s < DT_NSIGNALS; s++)
+        if (keep >> s & 1)
+            CHECK(!memcmp(q.spectra + (size_t)s * q.nbins, p.spectra + (size_t)s * p.nbins,
+                          q.nbins * sizeof(float)));
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        CHECK(!q.tsa[h].data ||
+              !memcmp(q.tsa[h].data, p.tsa[h].data, (size_t)DT_NSIGNALS * pts[h] * sizeof(float)));
+    jp_clear(&q);
+    ob.buf_len = blen - sizeof(float);
+    CHECK(jp_make(req, res, &ob, &q) == 0 && !q.borrowed && q.spectra != buf);
+    jp_clear(&q);
+    free(buf);
     /* no signal kept: the TSA (a study's job folder), no spectra */
-    jp_opts o0 = {JP_SPECTRA, 0, NULL, NULL, 2, NULL};
+    made_count m0 = {.fail_at_tsa = 1};
+    jp_opts o0 = {.what = JP_SPECTRA, .threads = 2, .made = on_made, .made_ctx = &m0};
+    CHECK_EQ_INT(jp_make(req, res, &o0, &q), 7); /* made's nonzero is jp_make's */
+    CHECK_EQ_INT(m0.signals, 0);
+    jp_clear(&q);
+    o0.made = NULL;
     CHECK_EQ_INT(jp_make(req, res, &o0, &q), 0);
     CHECK(!q.spectra && !q.records && !strcmp(q.summary_text, p.summary_text));
     CHECK((q.tsa[0].data != NULL) == (res->tsa[0].data != NULL));
