@@ -236,22 +236,30 @@ static void test_kinds_table(void) {
     CHECK(strcmp(ka, kb) != 0);
 }
 
-/* The OpenAPI document's kind enum of the plot route is the table's kinds, in order, and every
- * option the table names is a query parameter there. */
-static void test_openapi_kinds(void) {
+/* server/http/openapi.json parsed (NULL, a check failed, when it cannot be read). */
+static cJSON *openapi_doc(void) {
     FILE *f = fopen(DT_OPENAPI_JSON, "rb");
     CHECK_MSG(f != NULL, "cannot open %s", DT_OPENAPI_JSON);
-    if (!f) return;
+    if (!f) return NULL;
     fseek(f, 0, SEEK_END);
     long len = ftell(f);
     fseek(f, 0, SEEK_SET);
     char *text = malloc((size_t)len + 1);
     size_t got = text ? fread(text, 1, (size_t)len, f) : 0;
     fclose(f);
-    if (!text) return;
+    if (!text) return NULL;
     text[got] = 0;
     cJSON *doc = cJSON_Parse(text);
     free(text);
+    CHECK_MSG(doc != NULL, "%s is not JSON", DT_OPENAPI_JSON);
+    return doc;
+}
+
+/* The OpenAPI document's kind enum of the plot route is the table's kinds, in order, and every
+ * option the table names is a query parameter there. */
+static void test_openapi_kinds(void) {
+    cJSON *doc = openapi_doc();
+    if (!doc) return;
     const cJSON *get = cJSON_GetObjectItemCaseSensitive(
         cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(doc, "paths"),
                                          "/v1/jobs/{id}/plots/{name}"),
@@ -319,14 +327,8 @@ static void test_kinds_json(void) {
                   "%s: accepts", ki->name);
     }
     cJSON_Delete(a);
-    FILE *f = fopen(DT_OPENAPI_JSON, "rb");
-    char *text = f ? malloc(1 << 20) : NULL;
-    size_t got = text ? fread(text, 1, (1 << 20) - 1, f) : 0;
-    if (f) fclose(f);
-    if (!text) return;
-    text[got] = 0;
-    cJSON *doc = cJSON_Parse(text);
-    free(text);
+    cJSON *doc = openapi_doc();
+    if (!doc) return;
     const cJSON *pk = cJSON_GetObjectItemCaseSensitive(
         cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(doc, "components"),
                                          "schemas"),
