@@ -20,9 +20,11 @@ void jp_spectrum_f32(dt_spectrum_plan *plan, const double *x, size_t nbins, doub
         out[k] = (float)amp[k];
 }
 
-int jp_summary(const api_request *req, const dt_result *res, dt_diag_plan *p_rec,
-               dt_diag_plan *const p_tsa[DT_NSHAFTS], int (*stop)(void *ctx), void *ctx,
-               cJSON **out) {
+/* The summary with its diagnostics (p_rec of res->n points, p_tsa[h] of res->tsa[h].points
+ * or NULL), new in *out. 0, JP_STOPPED (stop said so before a signal), -1 out of memory. */
+static int make_summary(const api_request *req, const dt_result *res, dt_diag_plan *p_rec,
+                        dt_diag_plan *const p_tsa[DT_NSHAFTS], int (*stop)(void *ctx), void *ctx,
+                        cJSON **out) {
     *out = NULL;
     cJSON *sum = p_rec ? api_summary_json(req, res) : NULL;
     if (!sum) return -1;
@@ -106,7 +108,7 @@ static void *maker_main(void *arg) {
         const int what = task_of(m, t);
         int r = 0, made = 1;
         if (what == JP_MADE_SUMMARY) {
-            r = jp_summary(m->req, m->res, m->p_rec, m->p_tsa, o->stop, o->ctx, &m->p->summary);
+            r = make_summary(m->req, m->res, m->p_rec, m->p_tsa, o->stop, o->ctx, &m->p->summary);
         } else if (what == JP_MADE_TSA) {
             made = o->what != JP_SUMMARY;
             if (made) r = make_tsa(m->res, m->tsa_buf, m->p);

@@ -72,11 +72,6 @@ size_t jp_buf_size(size_t n, const size_t tsa_points[DT_NSHAFTS]);
  * (spectra.h) unless given: thread-safe. The bytes are the same whatever o->threads. */
 int jp_make(const api_request *req, const dt_result *res, const jp_opts *o, job_products *p);
 void jp_clear(job_products *p);
-/* The summary with its diagnostics (p_rec of res->n points, p_tsa[h] of res->tsa[h].points
- * or NULL), new in *out. 0, JP_STOPPED (stop said so before a signal), -1 out of memory. */
-int jp_summary(const api_request *req, const dt_result *res, dt_diag_plan *p_rec,
-               dt_diag_plan *const p_tsa[DT_NSHAFTS], int (*stop)(void *ctx), void *ctx,
-               cJSON **out);
 /* out (nbins = dt_spectrum_bins(n) floats) = the Hann linear spectrum of x (n samples) through
  * plan (amp: nbins doubles, scratch). The one way a stored or written spectrum is made. */
 void jp_spectrum_f32(dt_spectrum_plan *plan, const double *x, size_t nbins, double *amp,
