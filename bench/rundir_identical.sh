@@ -5,7 +5,7 @@
 # ("id", "created_at", "started_at", "finished_at", "wall_seconds" and the links' id: a run's
 # id is random and its times are the clock's); everything else as it is. OLD is a build of the commit before, NEW the change.
 #   run    the four scenarios; local with --threads 1 (no streamer), 3, and --signals; a
-#          noisy job; an odd speed (777 rpm)
+#          noisy job; an odd speed (777 rpm); a point-sampled one (output.anti_alias false)
 #   study  a small study with noise and replicates: table.csv, table.json, ranking.json,
 #          plots/*.png and every jobs/NAME folder (job.json, tsa/); and --job-files json
 # Prints one line per folder (same / DIFFERENT, with the first files that differ) and exits 1
@@ -52,6 +52,9 @@ J
 cat > "$W/odd.json" <<'J'
 {"scenario": "both", "params": {"engine": {"speed_rpm": 777}}, "label": "777 rpm"}
 J
+cat > "$W/points.json" <<'J'
+{"scenario": "profile", "output": {"anti_alias": false}}
+J
 cat > "$W/study.json" <<'J'
 {"base": {"scenario": "local", "output": {"duration": 0.5, "discard": 0.25, "noise": {"snr_db": 30}}},
  "factors": [{"path": "params.defects.local.depth", "from": 0, "to": 0.5, "count": 3},
@@ -76,6 +79,7 @@ run local-threads3 --scenario local --threads 3
 run local-signals --scenario local --signals dte,ftx,y2_ddot
 run noisy "$W/noisy.json"
 run 777rpm "$W/odd.json"
+run point-sampled "$W/points.json"
 
 for files in tsa json; do
   for b in old new; do
