@@ -349,6 +349,11 @@ int jp_rundir_parse_job(const char *text, size_t len, const char *id_fallback, j
         return -1;
     }
     j->n = (size_t)n;
+    /* The canonical input names output.anti_alias since the measurement chain (issue 22); a
+     * folder written before it holds point-sampled records, whatever the default says now. */
+    const cJSON *out = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(j->job, "input"), "output");
+    if (!cJSON_GetObjectItemCaseSensitive(out, "anti_alias")) j->req.job.output.anti_alias = 0;
     snprintf(j->id, sizeof j->id, "%s", cJSON_IsString(id) ? id->valuestring : id_fallback);
     const cJSON *dte = cJSON_GetObjectItemCaseSensitive(
         cJSON_GetObjectItemCaseSensitive(j->summary, "indicators"), "dte");

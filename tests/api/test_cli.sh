@@ -152,6 +152,15 @@ grep -q '"anti_alias":	false' "$W/lowp/job.json" && ok || bad "job.json input la
 expect "diagnose across chains exit" $? 2
 grep -q 'a point-sampled and an anti-aliased record are not comparable' "$W/err" && ok ||
   bad "diagnose across chains: $(cat "$W/err")"
+# a folder written before the chain (its input names no anti_alias) reads as point-sampled:
+# comparable with lowp, not with low
+cp -r "$W/lowp" "$W/old"
+sed -z 's/,\n[[:space:]]*"anti_alias":[[:space:]]*false//' "$W/lowp/job.json" > "$W/old/job.json"
+grep -q 'anti_alias' "$W/old/job.json" && bad "old job.json still names anti_alias" || ok
+"$DT" diagnose "$W/old" --compare "$W/lowp" > /dev/null 2> "$W/err"
+expect "diagnose old folder against point-sampled exit" $? 0
+"$DT" diagnose "$W/low" --compare "$W/old" > /dev/null 2> "$W/err"
+expect "diagnose old folder against anti-aliased exit" $? 2
 # not a boolean: exit 2 naming the path, nothing written
 echo '{"output":{"anti_alias":"yes"}}' > "$W/aa.json"
 "$DT" run "$W/aa.json" --out "$W/aa" --quiet 2> "$W/err"
