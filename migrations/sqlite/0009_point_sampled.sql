@@ -4,8 +4,9 @@
 -- false is written into the stored request and the canonical input of every finished job
 -- (its results, spectra and plots then read as point-sampled, and it is compared only with
 -- point-sampled jobs). Jobs still queued or running here run again under the new code, with
--- the default their request now means: they keep their bytes. A request that is not an
--- object's JSON to SQLite (none should be) is left as it is.
+-- the default their request now means: they keep their bytes. A request that is not JSON
+-- text of an object (a NUL byte, which a cast to text would cut at, or not JSON) is left as
+-- it is.
 UPDATE jobs SET
     request = CAST(CASE json_type(CAST(request AS TEXT), '$.output')
         WHEN 'object' THEN json_set(CAST(request AS TEXT), '$.output.anti_alias', json('false'))
@@ -15,7 +16,7 @@ UPDATE jobs SET
         WHEN 'object' THEN json_set(input, '$.output.anti_alias', json('false'))
         ELSE json_set(input, '$.output', json('{"anti_alias":false}'))
         END
-WHERE state IN ('succeeded', 'failed', 'cancelled')
+WHERE state IN ('succeeded', 'failed', 'cancelled') AND instr(CAST(request AS BLOB), X'00') = 0
   AND json_valid(CAST(request AS TEXT)) AND json_type(CAST(request AS TEXT)) = 'object'
   AND json_valid(input) AND json_type(input) = 'object'
   AND json_type(CAST(request AS TEXT), '$.output.anti_alias') IS NULL;

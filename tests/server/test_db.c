@@ -438,7 +438,20 @@ static void test_point_sampled(const char *where, const srv_db_migration *m, int
                   srv_db_errmsg(db));
         srv_stmt_free(s);
     }
+    /* bytes no JSON reader takes (a NUL): left alone, and no failure for the others */
+    static const char nul[] = {'{', '}', 0, 'x'};
+    srv_stmt *sn = srv_db_prepare(db, "INSERT INTO jobs (id, state, label, created_at, request, "
+                                      "input) VALUES ('d', 'succeeded', '', 'now', ?, '{}')");
+    srv_stmt_blob(sn, 1, nul, sizeof nul);
+    CHECK_MSG(sn && srv_stmt_step(sn) == SRV_DB_DONE, "[%s] insert: %s", engine, srv_db_errmsg(db));
+    srv_stmt_free(sn);
     CHECK_MSG(srv_db_migrate(db, m, n, err, sizeof err) == 0, "[%s] %s", engine, err);
+    sn = srv_db_prepare(db, "SELECT request FROM jobs WHERE id = 'd'");
+    size_t nl = 0;
+    const void *nb = sn && srv_stmt_step(sn) == SRV_DB_ROW ? srv_stmt_col_blob(sn, 0, &nl) : NULL;
+    CHECK_MSG(nb && nl == sizeof nul && !memcmp(nb, nul, nl), "[%s] the NUL request changed",
+              engine);
+    srv_stmt_free(sn);
     for (int i = 0; i < 3; i++) {
         srv_stmt *s = srv_db_prepare(db, "SELECT request, input FROM jobs WHERE id = ?");
         srv_stmt_text(s, 1, rows[i][0]);
