@@ -41,3 +41,7 @@ target_link_libraries(fft_bench PRIVATE dtcore)
 add_executable(store_bench store_bench.c)
 target_link_libraries(store_bench PRIVATE dtstore Threads::Threads)
 target_compile_definitions(store_bench PRIVATE _DEFAULT_SOURCE)
+
+# GET /v1/compare's computation: detection at 40 dB, K = 32 draws (bench/detect_bench.c).
+add_executable(detect_bench detect_bench.c)
+target_link_libraries(detect_bench PRIVATE dtapi)

@@ -20,6 +20,13 @@ void jp_spectrum_plan_free(dt_spectrum_plan *p) {
     pthread_mutex_unlock(&plan_lock);
 }
 
+void jp_plan_lock(int lock) {
+    if (lock)
+        pthread_mutex_lock(&plan_lock);
+    else
+        pthread_mutex_unlock(&plan_lock);
+}
+
 int jp_spectrum(const double *x, size_t n, dt_window w, double *amp) {
     if (n < 1) return -1;
     pthread_mutex_lock(&plan_lock);

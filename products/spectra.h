@@ -17,4 +17,7 @@ int jp_spectrum(const double *x, size_t n, dt_window w, double *amp);
  * time, between these two calls. */
 dt_diag_plan *jp_diag_plan_new(size_t n);
 void jp_diag_plan_free(dt_diag_plan *p);
+/* Takes (lock 1) or gives back (0) the planner mutex, for a caller that makes FFTW plans of
+ * its own (api_detect_opts.plan_lock). */
+void jp_plan_lock(int lock);
 #endif

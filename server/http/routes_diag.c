@@ -3,13 +3,14 @@
  *   GET /v1/jobs/{id}/tsa/{name}?shaft=&format=   the TSA with its residual and difference
  *   GET /v1/jobs/{id}/lines/{name}                the line table (pinion TSA orders)
  *   GET /v1/jobs/{id}/spectra/{name}?kind=envelope|order   (amplitude: routes_results.c)
- *   GET /v1/compare?base=&with=&top=              indicators against a baseline, ranked
+ *   GET /v1/compare?base=&with=&top=&snr_db=&channels=   detection at an SNR (api_detect.h)
  *
  * Order in each: every query parameter is checked first (400 naming it), then the ids
  * (404/409 naming base/with for compare), then the blobs are read. The TSA is stored; the
  * residual, difference, order spectrum and line table are computed from it on request (a few
  * FFTs of N points), the envelope spectrum from the stored record (three FFTs of n). */
 #include "api.h"
+#include "api_detect.h"
 #include "plots.h"
 #include "routes.h"
 #include "spectra.h"
@@ -390,55 +391,78 @@ void route_spectrum_diag(srv_req *r, srv_resp *resp, const char *kind) {
 
 /* ---- compare ---- */
 
-/* na4_star of every signal and shaft of job j against base (NaN where a TSA is missing):
- * star[s * 2 + h]. With base NULL it is the job's na4 over itself (the base's own value).
- * The TSA rows come in one query; only the residual is computed (dt_tsa_residual_sums). */
+/* What a compared job brings to api_detect: its TSAs (one query), its records and summary rms
+ * (the record of a signal only when asked; a study job keeps few), its own noise. */
 typedef struct {
-    const djob *j;
-    dt_diag_plan *plan[DT_NSHAFTS];
-    dt_tsa_indicators *mine;
+    float *tsa[DT_NSHAFTS];
+    float *rec[DT_NSIGNALS];
     int oom;
-} star_ctx;
+} cdata;
 
-static void star_row(int s, int h, long R, const float *f, size_t N, void *vctx) {
-    star_ctx *c = vctx;
-    /* an input has no TSA indicators, so no na4_star (mine stays absent: NaN) */
-    if (s < 0 || s >= DT_NSIGNALS || h < 0 || h >= DT_NSHAFTS || N < 8 || dt_signal_is_input(s))
-        return;
-    if (c->plan[h] && dt_diag_plan_size(c->plan[h]) != N) {
-        jp_diag_plan_free(c->plan[h]);
-        c->plan[h] = NULL;
+typedef struct {
+    cdata *d;
+    api_detect_job *j;
+} cdata_ctx;
+
+static void cdata_row(int s, int h, long R, const float *f, size_t N, void *vctx) {
+    cdata_ctx *c = vctx;
+    if (s < 0 || s >= DT_NSIGNALS || h < 0 || h >= DT_NSHAFTS || N < 8) return;
+    if (!c->d->tsa[h]) {
+        c->d->tsa[h] = malloc((size_t)DT_NSIGNALS * N * sizeof *c->d->tsa[h]);
+        c->j->N[h] = N;
+        c->j->R[h] = R;
+        if (!c->d->tsa[h]) c->d->oom = 1;
     }
-    if (!c->plan[h]) c->plan[h] = jp_diag_plan_new(N);
-    double *d = malloc(N * sizeof *d);
-    if (!c->plan[h] || !d) {
-        free(d);
-        c->oom = 1;
-        return;
-    }
-    for (size_t k = 0; k < N; k++)
-        d[k] = (double)f[k];
-    dt_tsa_residual_sums(c->plan[h], d, shaft_teeth(c->j, h), fe_order(c->j, h), R,
-                         &c->mine[s * DT_NSHAFTS + h]);
-    free(d);
+    if (!c->d->tsa[h] || c->j->N[h] != N || c->j->R[h] != R) return;
+    memcpy(c->d->tsa[h] + (size_t)s * N, f, N * sizeof *f);
+    c->j->tsa_have[h] |= (uint64_t)1 << s;
 }
 
-static int na4_stars(srv_req *r, srv_resp *resp, const djob *j, const dt_tsa_indicators *base,
-                     dt_tsa_indicators *mine, double *star) {
-    memset(mine, 0, DT_NSIGNALS * DT_NSHAFTS * sizeof *mine);
-    star_ctx c = {j, {NULL, NULL}, mine, 0};
-    int rows = 0;
-    srv_status rc = srv_store_tsa_each(r->ctx->store, j->row.seq, star_row, &c, &rows);
+static void cdata_clear(cdata *d) {
     for (int h = 0; h < DT_NSHAFTS; h++)
-        if (c.plan[h]) jp_diag_plan_free(c.plan[h]);
-    if (rc != SRV_OK || c.oom) {
-        srv_resp_problem(resp, c.oom ? 503 : 500, c.oom ? "out of memory" : "stored TSA unreadable",
+        free(d->tsa[h]);
+    for (int s = 0; s < DT_NSIGNALS; s++)
+        free(d->rec[s]);
+    memset(d, 0, sizeof *d);
+}
+
+/* Fills j from the store for the signals asked (bit s of want). 0, or -1 (answer in resp). */
+static int cdata_load(srv_req *r, srv_resp *resp, const djob *dj, uint64_t want, cdata *d,
+                      api_detect_job *j) {
+    memset(d, 0, sizeof *d);
+    memset(j, 0, sizeof *j);
+    j->id = dj->row.id;
+    j->own_noise = api_detect_own_noise(&dj->req.job);
+    cdata_ctx c = {d, j};
+    int rows = 0;
+    if (srv_store_tsa_each(r->ctx->store, dj->row.seq, cdata_row, &c, &rows) != SRV_OK || d->oom) {
+        srv_resp_problem(resp, d->oom ? 503 : 500, d->oom ? "out of memory" : "stored TSA unreadable",
                          NULL, NULL);
         return -1;
     }
-    for (int k = 0; k < DT_NSIGNALS * DT_NSHAFTS; k++)
-        star[k] = dt_na4_star(&mine[k], base ? &base[k] : &mine[k]);
+    for (int h = 0; h < DT_NSHAFTS; h++)
+        j->tsa[h] = d->tsa[h];
+    j->n = (size_t)dj->row.n_samples;
+    const cJSON *ind = cJSON_GetObjectItemCaseSensitive(dj->summary, "indicators");
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        const cJSON *v = cJSON_GetObjectItemCaseSensitive(
+            cJSON_GetObjectItemCaseSensitive(ind, dt_signal_table()[s].name), "rms");
+        j->rms[s] = cJSON_IsNumber(v) ? v->valuedouble : NAN;
+        if (!(want >> s & 1)) continue;
+        size_t n = 0;
+        if (srv_store_blob(r->ctx->store, dj->row.seq, s, SRV_KIND_SIGNAL, &d->rec[s], &n) !=
+                SRV_OK ||
+            n != j->n) {
+            free(d->rec[s]);
+            d->rec[s] = NULL;
+        }
+        j->rec[s] = d->rec[s];
+    }
     return 0;
+}
+
+static void plan_lock(int lock) {
+    jp_plan_lock(lock);
 }
 
 void route_compare(srv_req *r, srv_resp *resp) {
@@ -454,7 +478,7 @@ void route_compare(srv_req *r, srv_resp *resp) {
                          "missing");
         return;
     }
-    size_t top = 20;
+    api_detect_opts opt = {40, 0, 20, plan_lock};
     if (tops) {
         long v;
         if (srv_parse_whole(tops, 1, MAX_TOP, &v)) {
@@ -462,7 +486,17 @@ void route_compare(srv_req *r, srv_resp *resp) {
                              "not a positive integer");
             return;
         }
-        top = (size_t)v;
+        opt.top = (size_t)v;
+    }
+    char err[200];
+    const char *snr = srv_query(r, "snr_db"), *chan = srv_query(r, "channels");
+    if (snr && api_detect_parse_snr(snr, &opt.snr_db, err, sizeof err)) {
+        srv_resp_problem(resp, 400, err, "snr_db", "not a number from -20 to 200");
+        return;
+    }
+    if (chan && api_detect_parse_channels(chan, &opt.all, err, sizeof err)) {
+        srv_resp_problem(resp, 400, err, "channels", "unknown channels");
+        return;
     }
     char ids[MAX_COMPARE][128];
     size_t nw = 0;
@@ -485,10 +519,10 @@ void route_compare(srv_req *r, srv_resp *resp) {
         }
     }
     djob *jobs = calloc(nw + 1, sizeof *jobs);
-    double *stars = malloc((nw + 1) * DT_NSIGNALS * DT_NSHAFTS * sizeof *stars);
-    dt_tsa_indicators *inds = malloc((nw + 1) * DT_NSIGNALS * DT_NSHAFTS * sizeof *inds);
+    cdata *data = calloc(nw + 1, sizeof *data);
+    api_detect_job *dj = calloc(nw + 1, sizeof *dj);
     size_t loaded = 0;
-    if (!jobs || !stars || !inds) {
+    if (!jobs || !data || !dj) {
         srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
         goto out;
     }
@@ -530,27 +564,24 @@ void route_compare(srv_req *r, srv_resp *resp) {
             goto out;
         }
     }
-    const size_t per = DT_NSIGNALS * DT_NSHAFTS;
+    uint64_t want = 0;
+    for (int s = 0; s < DT_NSIGNALS; s++)
+        if (opt.all || api_signal_measured(s)) want |= (uint64_t)1 << s;
     for (size_t i = 0; i <= nw; i++)
-        if (na4_stars(r, resp, &jobs[i], i ? inds : NULL, inds + i * per, stars + i * per))
-            goto out;
+        if (cdata_load(r, resp, &jobs[i], want, &data[i], &dj[i])) goto out;
     {
-        const char *idp[MAX_COMPARE];
-        const cJSON *sums[MAX_COMPARE];
-        const double *sp[MAX_COMPARE];
-        for (size_t i = 0; i < nw; i++) {
-            idp[i] = jobs[i + 1].row.id;
-            sums[i] = jobs[i + 1].summary;
-            sp[i] = stars + (i + 1) * per;
-        }
-        cJSON *o = api_compare_json(jobs[0].row.id, jobs[0].summary, stars, idp, sums, sp, nw, top);
+        api_detect_kin kin;
+        api_detect_kin_of(&jobs[0].req.job.params, jobs[0].row.fs, &kin);
+        cJSON *o = api_detect_compare(&opt, &kin, &dj[0], dj + 1, nw);
         if (o)
             srv_resp_json(resp, 200, o);
         else
             srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
     }
 out:
-    for (size_t i = 0; i < loaded; i++)
+    for (size_t i = 0; i < loaded; i++) {
         djob_clear(&jobs[i]);
-    free(jobs), free(stars), free(inds);
+        if (data) cdata_clear(&data[i]);
+    }
+    free(jobs), free(data), free(dj);
 }

@@ -1,0 +1,538 @@
+/* api_detect: the draws of DIAGNOSTICS.md 7. Noise is additive, and every filter of the
+ * indicators (regular, residual, difference, the nb4 band, the envelope band) is linear, so
+ * a noisy TSA s + a*u splits into the clean signal's components plus a times the noise's:
+ * the noise's components are made once per draw (a bank, with FFTs), the clean signal's once
+ * per signal, and each draw of an indicator is then one pass over N points (the moments,
+ * maxima and the envelope's magnitude are what is not linear). The record indicators take
+ * the same way: y = (x - xbar) + sigma*(u - ubar), and env_fp's three bins of the Hann
+ * spectrum of |z_x + sigma*z_u| are direct sums.
+ *
+ * Banks: the base's draws use one bank, every compared job's another (each job is compared
+ * with the base only). A draw k is the same unit noise for every signal of a job, scaled by
+ * that signal's sigma: each indicator sees independent draws of its own distribution, and
+ * the cost of the Gaussian deviates and FFTs is paid once per draw, not once per signal. The
+ * seeds are fixed by the role (base or job), the record's length or shaft and k: the same
+ * request gives the same bytes, and so does the same pair of data under other ids. */
+#include "api_detect.h"
+#include <fftw3.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+static const uint64_t SEED = 0x6465746563740000u; /* "detect" */
+enum { K = API_DETECT_DRAWS, PER = API_DETECT_PER_SIGNAL, NR = API_NRECORD_IND };
+
+const char *api_signal_sensor(int s) {
+    if (s >= DT_SIG_ACC && s < DT_SIG_ACC + 6) return "accelerometer";
+    if (s >= DT_SIG_DOF && s < DT_SIG_DOF + 6) return "proximity";
+    /* theta1, theta12, theta21, thetad (DOF 6, 10, 11, 12) and their velocities; dte */
+    for (int base = DT_SIG_DOF; base <= DT_SIG_VEL; base += DT_SIG_VEL - DT_SIG_DOF)
+        if (s == base + 6 || s == base + 10 || s == base + 11 || s == base + 12) return "encoder";
+    if (s == DT_SIG_DTE) return "encoder";
+    return "internal";
+}
+
+int api_signal_measured(int s) {
+    return strcmp(api_signal_sensor(s), "internal") != 0;
+}
+
+/* ---- FFT plans of one length (made under the caller's lock) ---- */
+
+typedef struct {
+    size_t n;
+    double *r;        /* real, n */
+    fftw_complex *c;  /* half spectrum, n/2 + 1 */
+    fftw_complex *a, *b; /* complex in/out, n */
+    fftw_plan r2c, c2r, bwd;
+} plan;
+
+static void plan_free(plan *p, void (*lock)(int)) {
+    if (lock) lock(1);
+    if (p->r2c) fftw_destroy_plan(p->r2c);
+    if (p->c2r) fftw_destroy_plan(p->c2r);
+    if (p->bwd) fftw_destroy_plan(p->bwd);
+    if (lock) lock(0);
+    fftw_free(p->r), fftw_free(p->c), fftw_free(p->a), fftw_free(p->b);
+    memset(p, 0, sizeof *p);
+}
+
+static int plan_make(plan *p, size_t n, void (*lock)(int)) {
+    memset(p, 0, sizeof *p);
+    p->n = n;
+    p->r = fftw_malloc(n * sizeof *p->r);
+    p->c = fftw_malloc((n / 2 + 1) * sizeof *p->c);
+    p->a = fftw_malloc(n * sizeof *p->a);
+    p->b = fftw_malloc(n * sizeof *p->b);
+    if (!p->r || !p->c || !p->a || !p->b) return -1;
+    if (lock) lock(1);
+    p->r2c = fftw_plan_dft_r2c_1d((int)n, p->r, p->c, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
+    p->c2r = fftw_plan_dft_c2r_1d((int)n, p->c, p->r, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
+    p->bwd = fftw_plan_dft_1d((int)n, p->a, p->b, FFTW_BACKWARD, FFTW_ESTIMATE);
+    if (lock) lock(0);
+    return p->r2c && p->c2r && p->bwd ? 0 : -1;
+}
+
+/* ---- TSA: masks of DIAGNOSTICS.md 3 (as dt_tsa_analyse) and the components ---- */
+
+typedef struct {
+    size_t N, half, H, lo, hi; /* H mesh harmonics; nb4 band lo..hi */
+    int Z;
+    unsigned char *reg, *res, *dif; /* half + 1 each */
+} masks;
+
+static int masks_make(masks *m, size_t N, int Z, double fe_order) {
+    memset(m, 0, sizeof *m);
+    if (N < 8 || Z < 1) return -1;
+    m->N = N, m->half = N / 2, m->Z = Z;
+    m->H = (m->half - 1) / (size_t)Z;
+    m->reg = calloc(3 * (m->half + 1), 1);
+    if (!m->reg) return -1;
+    m->res = m->reg + m->half + 1, m->dif = m->res + m->half + 1;
+    for (size_t h = 1; h <= m->H; h++)
+        m->reg[h * (size_t)Z] = 1;
+    const double fo = round(fe_order);
+    if (isfinite(fe_order) && fo >= 1 && fabs(fe_order - fo) < 1e-9 * fmax(1, fo) &&
+        fo <= (double)m->half - 1 && (size_t)fo % (size_t)Z != 0)
+        m->reg[(size_t)fo] = 1;
+    for (size_t k = 1; k <= m->half; k++)
+        m->dif[k] = m->res[k] = !m->reg[k];
+    for (size_t h = 1; h <= m->H; h++) {
+        const size_t c = h * (size_t)Z;
+        if (c - 1 >= 1 && c - 1 <= m->half - 1) m->dif[c - 1] = 0;
+        if (c + 1 <= m->half - 1) m->dif[c + 1] = 0;
+    }
+    m->lo = Z > 7 ? (size_t)Z - 6 : 1;
+    m->hi = (size_t)Z + 6 > m->half ? m->half : (size_t)Z + 6;
+    return 0;
+}
+
+/* One TSA's parts: s, g, e, d (N each), z (2N: the nb4 envelope's complex signal), S (the
+ * half spectrum, 2(N/2+1)). */
+typedef struct {
+    double *s, *g, *e, *d, *z, *S;
+} comp;
+
+static size_t comp_size(size_t N) {
+    return 6 * N + 2 * (N / 2 + 1);
+}
+
+static void comp_at(comp *c, double *mem, size_t N) {
+    c->s = mem, c->g = mem + N, c->e = mem + 2 * N, c->d = mem + 3 * N, c->z = mem + 4 * N;
+    c->S = mem + 6 * N;
+}
+
+static void filtered(plan *p, const double *S, const unsigned char *keep, double *out) {
+    const size_t N = p->n;
+    for (size_t m = 0; m <= N / 2; m++) {
+        p->c[m][0] = keep[m] ? S[2 * m] : 0;
+        p->c[m][1] = keep[m] ? S[2 * m + 1] : 0;
+    }
+    fftw_execute(p->c2r);
+    for (size_t i = 0; i < N; i++)
+        out[i] = p->r[i] / (double)N;
+}
+
+/* c's parts of x (c->s already holds x). */
+static void decompose(plan *p, const masks *m, comp *c) {
+    const size_t N = m->N;
+    memcpy(p->r, c->s, N * sizeof *p->r);
+    fftw_execute(p->r2c);
+    memcpy(c->S, p->c, (N / 2 + 1) * sizeof *p->c);
+    filtered(p, c->S, m->reg, c->g);
+    filtered(p, c->S, m->res, c->e);
+    filtered(p, c->S, m->dif, c->d);
+    memset(p->a, 0, N * sizeof *p->a);
+    for (size_t k = m->lo; k <= m->hi; k++)
+        p->a[k][0] = 2 * c->S[2 * k], p->a[k][1] = 2 * c->S[2 * k + 1];
+    fftw_execute(p->bwd);
+    for (size_t i = 0; i < N; i++)
+        c->z[2 * i] = p->b[i][0] / (double)N, c->z[2 * i + 1] = p->b[i][1] / (double)N;
+}
+
+static double ratio(double num, double den) {
+    return den > 0 && isfinite(num) ? num / den : NAN;
+}
+
+static double amp_at(const comp *c, const comp *u, double a, size_t k, size_t N) {
+    return 2 * hypot(c->S[2 * k] + a * u->S[2 * k], c->S[2 * k + 1] + a * u->S[2 * k + 1]) /
+           (double)N;
+}
+
+/* The TSA indicators of one draw, c + a*u, into out (api_tsa_indicators order; na4_star is
+ * left for the caller) and the residual's sums of squares and fourth powers. env: N. */
+static void tsa_draw(const masks *m, const comp *c, const comp *u, double a, double *env,
+                     double out[API_NTSA_IND], double res[2]) {
+    const size_t N = m->N;
+    double smax = -INFINITY, smin = INFINITY, g2 = 0, e2 = 0, e4 = 0, d2 = 0, d4 = 0, d6 = 0,
+           d8 = 0, zs = 0;
+    for (size_t k = 0; k < N; k++) {
+        const double s = c->s[k] + a * u->s[k], g = c->g[k] + a * u->g[k];
+        const double e = c->e[k] + a * u->e[k], d = c->d[k] + a * u->d[k];
+        const double zr = c->z[2 * k] + a * u->z[2 * k], zi = c->z[2 * k + 1] + a * u->z[2 * k + 1];
+        smax = s > smax ? s : smax;
+        smin = s < smin ? s : smin;
+        g2 += g * g;
+        const double ee = e * e, dd = d * d, d4k = dd * dd;
+        e2 += ee, e4 += ee * ee;
+        d2 += dd, d4 += d4k, d6 += d4k * dd, d8 += d4k * d4k;
+        env[k] = sqrt(zr * zr + zi * zi);
+        zs += env[k];
+    }
+    const double zm = zs / (double)N;
+    double z2 = 0, z4 = 0;
+    for (size_t k = 0; k < N; k++) {
+        const double v = (env[k] - zm) * (env[k] - zm);
+        z2 += v, z4 += v * v;
+    }
+    double mesh = 0;
+    for (size_t h = 1; h <= m->H; h++)
+        mesh += amp_at(c, u, a, h * (size_t)m->Z, N);
+    const double Nd = (double)N;
+    out[0] = ratio(smax - smin, mesh);
+    out[1] = ratio(Nd * d4, d2 * d2);
+    out[2] = ratio(Nd * Nd * d6, d2 * d2 * d2);
+    out[3] = ratio(Nd * Nd * Nd * d8, d2 * d2 * d2 * d2);
+    out[4] = ratio(Nd * e4, e2 * e2);
+    out[5] = ratio(Nd * z4, z2 * z2);
+    out[6] = ratio(sqrt(d2 / Nd), sqrt(g2 / Nd));
+    out[7] = NAN;
+    if ((size_t)m->Z <= m->half) {
+        double side = 0;
+        for (int j = 1; j <= 6; j++) {
+            if ((size_t)(m->Z + j) <= m->half) side += amp_at(c, u, a, (size_t)(m->Z + j), N);
+            if (m->Z - j >= 1) side += amp_at(c, u, a, (size_t)(m->Z - j), N);
+        }
+        out[7] = ratio(side, amp_at(c, u, a, (size_t)m->Z, N));
+    }
+    out[8] = NAN;
+    res[0] = e2, res[1] = e4;
+}
+
+/* ---- records: env_fp's bins, as dt_envelope_spectrum and dt_diag_signal ---- */
+
+typedef struct {
+    size_t n, m, k1, k2; /* samples, transform length, envelope band bins */
+    int nbins;           /* bins near fp (<= 3) */
+    double *wc, *ws;     /* w_i cos, -w_i sin of each bin: nbins * n */
+    double Wc[3], Ws[3], wsum;
+    int ok; /* 0: the band holds no bin (env_fp NaN) */
+} envtab;
+
+static int envtab_make(envtab *t, const api_detect_kin *kin, size_t n) {
+    memset(t, 0, sizeof *t);
+    t->n = n, t->m = dt_fft_len(n);
+    const size_t m = t->m, half = m / 2;
+    const double fs = kin->fs, df = fs / (double)m, f1 = kin->band[0], f2 = kin->band[1];
+    size_t k1 = (size_t)ceil(fmax(f1, 0) / df), k2 = (size_t)floor(f2 / df);
+    if (k1 < 1) k1 = 1;
+    while (k1 <= k2 && (double)k1 * df < f1)
+        k1++;
+    while (k2 >= k1 && (double)k2 * df > f2)
+        k2--;
+    if (k2 > half) k2 = half;
+    while (k2 >= k1 && !((double)k2 * df < fs / 2))
+        k2--;
+    t->k1 = k1, t->k2 = k2;
+    t->ok = n >= 4 && k2 >= k1;
+    const size_t nb = half + 1, k = (size_t)llround(kin->fp / df);
+    size_t bins[3];
+    if (k > 0 && k - 1 < nb) bins[t->nbins++] = k - 1;
+    if (k < nb) bins[t->nbins++] = k;
+    if (k + 1 < nb) bins[t->nbins++] = k + 1;
+    t->wc = malloc((size_t)(t->nbins ? t->nbins : 1) * 2 * n * sizeof *t->wc);
+    if (!t->wc) return -1;
+    t->ws = t->wc + (size_t)t->nbins * n;
+    for (size_t i = 0; i < n; i++)
+        t->wsum += 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)n);
+    for (int b = 0; b < t->nbins; b++) {
+        t->Wc[b] = t->Ws[b] = 0;
+        for (size_t i = 0; i < n; i++) {
+            const double w = 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)n);
+            const double ph = 2 * M_PI * (double)((bins[b] * i) % m) / (double)m;
+            t->wc[(size_t)b * n + i] = w * cos(ph);
+            t->ws[(size_t)b * n + i] = -w * sin(ph);
+            t->Wc[b] += t->wc[(size_t)b * n + i];
+            t->Ws[b] += t->ws[(size_t)b * n + i];
+        }
+    }
+    return 0;
+}
+
+/* z = IDFT(2 X over the band)/m of x (n, zero-padded to m) into z (2n), x - mean into xc. */
+static void rec_parts(plan *p, const envtab *t, const double *x, double *xc, float *xcf,
+                      double *z, float *zf) {
+    const size_t n = t->n, m = t->m;
+    double mean = 0;
+    for (size_t i = 0; i < n; i++)
+        mean += x[i];
+    mean /= (double)n;
+    for (size_t i = 0; i < n; i++) {
+        if (xc) xc[i] = x[i] - mean;
+        if (xcf) xcf[i] = (float)(x[i] - mean);
+    }
+    if (!t->ok) return;
+    memcpy(p->r, x, n * sizeof *x);
+    if (m > n) memset(p->r + n, 0, (m - n) * sizeof *p->r);
+    fftw_execute(p->r2c);
+    memset(p->a, 0, m * sizeof *p->a);
+    for (size_t k = t->k1; k <= t->k2; k++)
+        p->a[k][0] = 2 * p->c[k][0], p->a[k][1] = 2 * p->c[k][1];
+    fftw_execute(p->bwd);
+    for (size_t i = 0; i < n; i++) {
+        const double re = p->b[i][0] / (double)m, im = p->b[i][1] / (double)m;
+        if (z) z[2 * i] = re, z[2 * i + 1] = im;
+        if (zf) zf[2 * i] = (float)re, zf[2 * i + 1] = (float)im;
+    }
+}
+
+/* Record indicators of one draw y = xc + sig*u (rms, peak, p2p, crest, kurtosis, env_fp). */
+static void rec_draw(const envtab *t, const double *xc, const double *z, const float *u,
+                     const float *zu, double sig, double out[NR]) {
+    const size_t n = t->n;
+    double m2 = 0, m4 = 0, mx = -INFINITY, mn = INFINITY, es = 0;
+    double cr[3] = {0, 0, 0}, ci[3] = {0, 0, 0};
+    for (size_t i = 0; i < n; i++) {
+        const double y = xc[i] + sig * (double)u[i], y2 = y * y;
+        m2 += y2, m4 += y2 * y2;
+        mx = y > mx ? y : mx;
+        mn = y < mn ? y : mn;
+    }
+    if (t->ok) {
+        for (size_t i = 0; i < n; i++) {
+            const double zr = z[2 * i] + sig * (double)zu[2 * i];
+            const double zi = z[2 * i + 1] + sig * (double)zu[2 * i + 1];
+            const double e = sqrt(zr * zr + zi * zi);
+            es += e;
+            for (int b = 0; b < t->nbins; b++) {
+                cr[b] += t->wc[(size_t)b * n + i] * e;
+                ci[b] += t->ws[(size_t)b * n + i] * e;
+            }
+        }
+    }
+    const double ms = m2 / (double)n, rms = sqrt(ms), peak = fmax(mx, -mn);
+    out[0] = rms;
+    out[1] = peak;
+    out[2] = mx - mn;
+    out[3] = rms > 0 ? peak / rms : NAN;
+    out[4] = ms > 0 ? (m4 / (double)n) / (ms * ms) : NAN;
+    out[5] = NAN;
+    if (t->ok) {
+        const double eb = es / (double)n;
+        double best = 0;
+        for (int b = 0; b < t->nbins; b++)
+            best = fmax(best, 2 * hypot(cr[b] - eb * t->Wc[b], ci[b] - eb * t->Ws[b]) / t->wsum);
+        out[5] = best;
+    }
+}
+
+/* ---- banks and the evaluation ---- */
+
+typedef struct {
+    void (*lock)(int);
+    const api_detect_kin *kin;
+    plan tp[DT_NSHAFTS], rp;
+    masks mk[DT_NSHAFTS];
+    envtab et;
+    size_t N[DT_NSHAFTS], n;
+    double *tbank[DT_NSHAFTS]; /* K comps of the unit noise of each shaft */
+    float *rbank;              /* K * 3n: u - ubar (n), z_u (2n), of role rrole */
+    int rrole;
+    double *work;              /* a comp of the clean TSA, then the envelope buffer */
+    double *xc, *z;            /* a record's parts (n, 2n) */
+    double *rec;               /* a record as doubles */
+} ctx;
+
+static void tsa_bank_fill(ctx *c, int role) {
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        const size_t N = c->N[h];
+        for (int k = 0; c->tbank[h] && k < K; k++) {
+            comp u;
+            comp_at(&u, c->tbank[h] + (size_t)k * comp_size(N), N);
+            dt_rng r;
+            dt_rng_seed(&r, SEED ^ (uint64_t)role, (uint64_t)h * 1000 + (uint64_t)k);
+            for (size_t i = 0; i < N; i++)
+                u.s[i] = dt_rng_gauss(&r);
+            decompose(&c->tp[h], &c->mk[h], &u);
+        }
+    }
+}
+
+static void rec_free(ctx *c) {
+    plan_free(&c->rp, c->lock);
+    free(c->et.wc);
+    free(c->rbank), free(c->xc), free(c->z), free(c->rec);
+    c->et.wc = NULL, c->rbank = NULL, c->xc = c->z = c->rec = NULL;
+    c->n = 0;
+}
+
+/* The record bank of a role at n samples (made again when n or the role changes). 0 or -1. */
+static int rec_bank(ctx *c, size_t n, int role) {
+    if (n == c->n && role == c->rrole && c->rbank) return 0;
+    rec_free(c);
+    if (n < 4) return 0;
+    c->n = n, c->rrole = role;
+    if (envtab_make(&c->et, c->kin, n) || plan_make(&c->rp, c->et.m, c->lock)) return -1;
+    c->rbank = malloc((size_t)K * 3 * n * sizeof *c->rbank);
+    c->xc = malloc(n * sizeof *c->xc);
+    c->z = malloc(2 * n * sizeof *c->z);
+    c->rec = malloc(n * sizeof *c->rec);
+    if (!c->rbank || !c->xc || !c->z || !c->rec) return -1;
+    for (int k = 0; k < K; k++) {
+        dt_rng r;
+        dt_rng_seed(&r, SEED ^ (uint64_t)role, 2000 + (uint64_t)k);
+        for (size_t i = 0; i < n; i++)
+            c->rec[i] = dt_rng_gauss(&r);
+        float *b = c->rbank + (size_t)k * 3 * n;
+        rec_parts(&c->rp, &c->et, c->rec, NULL, b, NULL, b + n);
+    }
+    return 0;
+}
+
+/* The draws of job j: out[(s * PER + i) * K + k]; nd draws for signal s (1: as it is).
+ * base_res: the base's residual sums of squares per draw [(s * 2 + h) * K + k] (read for a
+ * compared job, written for the base). sigma[s]: the record's noise. */
+static int eval_job(ctx *c, const api_detect_job *j, const double *sigma, const int *nd,
+                    const uint64_t want, double *out, double *base_res, int is_base) {
+    int any_rec = 0;
+    for (int s = 0; s < DT_NSIGNALS; s++)
+        any_rec |= j->rec[s] != NULL && (want >> s & 1);
+    if (any_rec && rec_bank(c, j->n, !is_base)) return -1;
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        double *o = out + (size_t)s * PER * K;
+        for (size_t i = 0; i < (size_t)PER * K; i++)
+            o[i] = NAN;
+        if (!(want >> s & 1)) continue;
+        const int draws = nd[s];
+        const double sig = draws == 1 ? 0 : sigma[s];
+        if (j->rec[s] && c->rbank && isfinite(sig)) {
+            for (size_t i = 0; i < c->n; i++)
+                c->rec[i] = (double)j->rec[s][i];
+            rec_parts(&c->rp, &c->et, c->rec, c->xc, NULL, c->z, NULL);
+            for (int k = 0; k < draws; k++) {
+                const float *b = c->rbank + (size_t)k * 3 * c->n;
+                double v[NR];
+                rec_draw(&c->et, c->xc, c->z, b, b + c->n, sig, v);
+                for (int i = 0; i < NR; i++)
+                    o[(size_t)i * K + (size_t)k] = v[i];
+            }
+        }
+        for (int h = 0; h < DT_NSHAFTS; h++) {
+            const size_t N = c->N[h];
+            double *rs = base_res + ((size_t)s * DT_NSHAFTS + (size_t)h) * K;
+            if (is_base)
+                for (int k = 0; k < K; k++)
+                    rs[k] = NAN;
+            if (!j->tsa[h] || !(j->tsa_have[h] >> s & 1) || j->N[h] != N || !c->tbank[h] ||
+                j->R[h] < 1 || !isfinite(sig))
+                continue;
+            comp cc;
+            comp_at(&cc, c->work, N);
+            for (size_t i = 0; i < N; i++)
+                cc.s[i] = (double)j->tsa[h][(size_t)s * N + i];
+            decompose(&c->tp[h], &c->mk[h], &cc);
+            const double a = sig / sqrt((double)j->R[h]);
+            double *env = c->work + comp_size(N);
+            for (int k = 0; k < draws; k++) {
+                comp u;
+                comp_at(&u, c->tbank[h] + (size_t)k * comp_size(N), N);
+                double v[API_NTSA_IND], res[2];
+                tsa_draw(&c->mk[h], &cc, &u, a, env, v, res);
+                /* na4_star: the job's fourth-power sum over the base's sum of squares, draw by
+                 * draw (the base's own: its na4) */
+                if (is_base) rs[k] = res[0];
+                v[8] = ratio((double)N * res[1], rs[k] * rs[k]);
+                for (int i = 0; i < API_NTSA_IND; i++)
+                    o[(size_t)(NR + h * API_NTSA_IND + i) * K + (size_t)k] = v[i];
+            }
+        }
+    }
+    return 0;
+}
+
+static void ctx_free(ctx *c) {
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        plan_free(&c->tp[h], c->lock);
+        free(c->mk[h].reg);
+        free(c->tbank[h]);
+    }
+    rec_free(c);
+    free(c->work);
+}
+
+int api_detect_eval(const api_detect_opts *o, const api_detect_kin *kin,
+                    const api_detect_job *base, const api_detect_job *jobs, size_t njobs,
+                    double *const *out, int *nd, uint64_t *own) {
+    ctx c;
+    memset(&c, 0, sizeof c);
+    c.lock = o->plan_lock, c.kin = kin;
+    uint64_t want = 0;
+    *own = base->own_noise;
+    for (size_t j = 0; j < njobs; j++)
+        *own |= jobs[j].own_noise;
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        if (o->all || api_signal_measured(s)) want |= (uint64_t)1 << s;
+        nd[s] = *own >> s & 1 ? 1 : K;
+    }
+    *own &= want;
+    int bad = 0;
+    size_t maxN = 8;
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        c.N[h] = base->tsa[h] ? base->N[h] : 0;
+        if (c.N[h] < 8) continue;
+        maxN = c.N[h] > maxN ? c.N[h] : maxN;
+        bad |= plan_make(&c.tp[h], c.N[h], c.lock) ||
+               masks_make(&c.mk[h], c.N[h], kin->Z[h], kin->fe_order[h]);
+        c.tbank[h] = bad ? NULL : malloc(K * comp_size(c.N[h]) * sizeof *c.tbank[h]);
+        bad |= !c.tbank[h];
+    }
+    c.work = malloc((comp_size(maxN) + maxN) * sizeof *c.work);
+    bad |= !c.work;
+    double sigma[DT_NSIGNALS];
+    for (int s = 0; s < DT_NSIGNALS; s++)
+        sigma[s] = base->rms[s] * pow(10, -o->snr_db / 20);
+    double *base_res = malloc((size_t)DT_NSIGNALS * DT_NSHAFTS * K * sizeof *base_res);
+    bad |= !base_res;
+    if (!bad) {
+        tsa_bank_fill(&c, 0);
+        bad |= eval_job(&c, base, sigma, nd, want, out[0], base_res, 1);
+        tsa_bank_fill(&c, 1);
+        for (size_t j = 0; j < njobs && !bad; j++)
+            bad |= eval_job(&c, &jobs[j], sigma, nd, want, out[j + 1], base_res, 0);
+    }
+    free(base_res);
+    ctx_free(&c);
+    return bad ? -1 : 0;
+}
+
+/* ---- statistics ---- */
+
+static int by_value(const void *a, const void *b) {
+    const double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+double api_detect_median(double *v, int n) {
+    int m = 0;
+    for (int i = 0; i < n; i++)
+        if (isfinite(v[i])) v[m++] = v[i];
+    if (m == 0) return NAN;
+    qsort(v, (size_t)m, sizeof *v, by_value);
+    return m % 2 ? v[m / 2] : 0.5 * (v[m / 2 - 1] + v[m / 2]);
+}
+
+double api_detect_auc(const double *j, int nj, const double *b, int nb) {
+    double u = 0;
+    long pairs = 0;
+    for (int x = 0; x < nj; x++) {
+        if (!isfinite(j[x])) continue;
+        for (int y = 0; y < nb; y++) {
+            if (!isfinite(b[y])) continue;
+            u += j[x] > b[y] ? 1 : j[x] == b[y] ? 0.5 : 0;
+            pairs++;
+        }
+    }
+    return pairs ? u / (double)pairs : NAN;
+}
