@@ -14,7 +14,11 @@
  * seeds are fixed by the role (base or job), the record's length or shaft and k: the same
  * request gives the same bytes, and so does the same pair of data under other ids. */
 #include "api_detect.h"
+#include "dt_vector.h"
 #include <fftw3.h>
+#if defined(__SSE__)
+#include <immintrin.h>
+#endif
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -37,6 +41,44 @@ const char *api_signal_sensor(int s) {
 
 int api_signal_measured(int s) {
     return strcmp(api_signal_sensor(s), "internal") != 0;
+}
+
+/* The loops over the points of a draw run over whole vectors of W lanes (the arrays padded),
+ * their sums kept per lane and added in a fixed order, so the vector clones (dt_vector.h)
+ * give the same bits. */
+enum { W = 4 };
+typedef double v4d __attribute__((vector_size(4 * sizeof(double))));
+typedef float v4f __attribute__((vector_size(4 * sizeof(float))));
+typedef long long v4l __attribute__((vector_size(4 * sizeof(long long))));
+
+/* lane-wise a where m, else b (m: a comparison's all-ones or zero lanes) */
+static inline __attribute__((always_inline)) v4d select4(v4l m, v4d a, v4d b) {
+    return (v4d)(((v4l)a & m) | ((v4l)b & ~m));
+}
+
+static inline __attribute__((always_inline)) v4d load4(const float *p) {
+    v4f f;
+    memcpy(&f, p, sizeof f);
+    return __builtin_convertvector(f, v4d);
+}
+
+static inline __attribute__((always_inline)) v4d loadd4(const double *p) {
+    v4d d;
+    memcpy(&d, p, sizeof d);
+    return d;
+}
+
+/* lane-wise single-precision square root (SSE's sqrtps where there is SSE) */
+static inline __attribute__((always_inline)) v4f sqrt4f(v4f q) {
+#if defined(__SSE__)
+    return (v4f)_mm_sqrt_ps((__m128)q);
+#else
+    return (v4f){sqrtf(q[0]), sqrtf(q[1]), sqrtf(q[2]), sqrtf(q[3])};
+#endif
+}
+
+static inline __attribute__((always_inline)) double lanes_sum(v4d v) {
+    return (v[0] + v[1]) + (v[2] + v[3]);
 }
 
 /* ---- FFT plans of one length (made under the caller's lock) ---- */
@@ -67,6 +109,7 @@ static int plan_make(plan *p, size_t n, void (*lock)(int)) {
     p->a = fftw_malloc(n * sizeof *p->a);
     p->b = fftw_malloc(n * sizeof *p->b);
     if (!p->r || !p->c || !p->a || !p->b) return -1;
+    memset(p->a, 0, n * sizeof *p->a);
     if (lock) lock(1);
     p->r2c = fftw_plan_dft_r2c_1d((int)n, p->r, p->c, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
     p->c2r = fftw_plan_dft_c2r_1d((int)n, p->c, p->r, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
@@ -109,19 +152,25 @@ static int masks_make(masks *m, size_t N, int Z, double fe_order) {
     return 0;
 }
 
-/* One TSA's parts: s, g, e, d (N each), z (2N: the nb4 envelope's complex signal), S (the
- * half spectrum, 2(N/2+1)). */
+/* One TSA's parts, padded to Np = N rounded up to W: s (the padding repeats s[0]), g, e, d,
+ * zr, zi (the nb4 envelope's complex signal; padding zero), S (the half spectrum,
+ * 2(N/2+1)). */
 typedef struct {
-    double *s, *g, *e, *d, *z, *S;
+    double *s, *g, *e, *d, *zr, *zi, *S;
 } comp;
 
+static size_t padded(size_t N) {
+    return (N + W - 1) / W * W;
+}
+
 static size_t comp_size(size_t N) {
-    return 6 * N + 2 * (N / 2 + 1);
+    return 6 * padded(N) + 2 * (N / 2 + 1);
 }
 
 static void comp_at(comp *c, double *mem, size_t N) {
-    c->s = mem, c->g = mem + N, c->e = mem + 2 * N, c->d = mem + 3 * N, c->z = mem + 4 * N;
-    c->S = mem + 6 * N;
+    const size_t P = padded(N);
+    c->s = mem, c->g = mem + P, c->e = mem + 2 * P, c->d = mem + 3 * P, c->zr = mem + 4 * P;
+    c->zi = mem + 5 * P, c->S = mem + 6 * P;
 }
 
 static void filtered(plan *p, const double *S, const unsigned char *keep, double *out) {
@@ -133,23 +182,61 @@ static void filtered(plan *p, const double *S, const unsigned char *keep, double
     fftw_execute(p->c2r);
     for (size_t i = 0; i < N; i++)
         out[i] = p->r[i] / (double)N;
+    for (size_t i = N; i < padded(N); i++)
+        out[i] = 0;
 }
 
-/* c's parts of x (c->s already holds x). */
+/* c's parts of x (c->s already holds x, N values). */
 static void decompose(plan *p, const masks *m, comp *c) {
     const size_t N = m->N;
+    for (size_t i = N; i < padded(N); i++)
+        c->s[i] = c->s[0];
     memcpy(p->r, c->s, N * sizeof *p->r);
     fftw_execute(p->r2c);
     memcpy(c->S, p->c, (N / 2 + 1) * sizeof *p->c);
     filtered(p, c->S, m->reg, c->g);
     filtered(p, c->S, m->res, c->e);
     filtered(p, c->S, m->dif, c->d);
-    memset(p->a, 0, N * sizeof *p->a);
+    /* p->a is zero outside the nb4 band (plan_make; the backward transform keeps its input) */
     for (size_t k = m->lo; k <= m->hi; k++)
         p->a[k][0] = 2 * c->S[2 * k], p->a[k][1] = 2 * c->S[2 * k + 1];
     fftw_execute(p->bwd);
-    for (size_t i = 0; i < N; i++)
-        c->z[2 * i] = p->b[i][0] / (double)N, c->z[2 * i + 1] = p->b[i][1] / (double)N;
+    for (size_t i = 0; i < padded(N); i++) {
+        c->zr[i] = i < N ? p->b[i][0] / (double)N : 0;
+        c->zi[i] = i < N ? p->b[i][1] / (double)N : 0;
+    }
+}
+
+/* The sums of one draw c + a*u over the padded points: max and min of s, sum of g^2, of
+ * e^2 and e^4, of d^2, d^4, d^6, d^8; env = |z| (the padding 0) and its sum. */
+DT_VECTOR_CLONES
+static void tsa_sums(size_t P, const comp *c, const comp *u, double a, double *env,
+                     double out[10]) {
+    const v4d av = {a, a, a, a}, z0 = {0, 0, 0, 0};
+    v4d smax = loadd4(c->s) + av * loadd4(u->s), smin = smax, g2 = z0, e2 = z0, e4 = z0,
+        d2 = z0, d4 = z0, d6 = z0, d8 = z0, zs = z0;
+    for (size_t k = 0; k < P; k += W) {
+        const v4d s = loadd4(c->s + k) + av * loadd4(u->s + k);
+        const v4d g = loadd4(c->g + k) + av * loadd4(u->g + k);
+        const v4d e = loadd4(c->e + k) + av * loadd4(u->e + k);
+        const v4d d = loadd4(c->d + k) + av * loadd4(u->d + k);
+        const v4d zr = loadd4(c->zr + k) + av * loadd4(u->zr + k);
+        const v4d zi = loadd4(c->zi + k) + av * loadd4(u->zi + k);
+        smax = select4(s > smax, s, smax);
+        smin = select4(s < smin, s, smin);
+        g2 += g * g;
+        const v4d ee = e * e, dd = d * d, dq = dd * dd, q = zr * zr + zi * zi;
+        e2 += ee, e4 += ee * ee;
+        d2 += dd, d4 += dq, d6 += dq * dd, d8 += dq * dq;
+        const v4d z = {sqrt(q[0]), sqrt(q[1]), sqrt(q[2]), sqrt(q[3])};
+        memcpy(env + k, &z, sizeof z);
+        zs += z;
+    }
+    out[0] = fmax(fmax(smax[0], smax[1]), fmax(smax[2], smax[3]));
+    out[1] = fmin(fmin(smin[0], smin[1]), fmin(smin[2], smin[3]));
+    const v4d *v[8] = {&g2, &e2, &e4, &d2, &d4, &d6, &d8, &zs};
+    for (int i = 0; i < 8; i++)
+        out[2 + i] = lanes_sum(*v[i]);
 }
 
 static double ratio(double num, double den) {
@@ -166,22 +253,11 @@ static double amp_at(const comp *c, const comp *u, double a, size_t k, size_t N)
 static void tsa_draw(const masks *m, const comp *c, const comp *u, double a, double *env,
                      double out[API_NTSA_IND], double res[2]) {
     const size_t N = m->N;
-    double smax = -INFINITY, smin = INFINITY, g2 = 0, e2 = 0, e4 = 0, d2 = 0, d4 = 0, d6 = 0,
-           d8 = 0, zs = 0;
-    for (size_t k = 0; k < N; k++) {
-        const double s = c->s[k] + a * u->s[k], g = c->g[k] + a * u->g[k];
-        const double e = c->e[k] + a * u->e[k], d = c->d[k] + a * u->d[k];
-        const double zr = c->z[2 * k] + a * u->z[2 * k], zi = c->z[2 * k + 1] + a * u->z[2 * k + 1];
-        smax = s > smax ? s : smax;
-        smin = s < smin ? s : smin;
-        g2 += g * g;
-        const double ee = e * e, dd = d * d, d4k = dd * dd;
-        e2 += ee, e4 += ee * ee;
-        d2 += dd, d4 += d4k, d6 += d4k * dd, d8 += d4k * d4k;
-        env[k] = sqrt(zr * zr + zi * zi);
-        zs += env[k];
-    }
-    const double zm = zs / (double)N;
+    double sm[10];
+    tsa_sums(padded(N), c, u, a, env, sm);
+    const double smax = sm[0], smin = sm[1], g2 = sm[2], e2 = sm[3], e4 = sm[4], d2 = sm[5],
+                 d4 = sm[6], d6 = sm[7], d8 = sm[8];
+    const double zm = sm[9] / (double)N;
     double z2 = 0, z4 = 0;
     for (size_t k = 0; k < N; k++) {
         const double v = (env[k] - zm) * (env[k] - zm);
@@ -213,17 +289,20 @@ static void tsa_draw(const masks *m, const comp *c, const comp *u, double a, dou
 
 /* ---- records: env_fp's bins, as dt_envelope_spectrum and dt_diag_signal ---- */
 
+/* The record loops run over np = n rounded up to W, the padding zero: a zero-mean y pads with
+ * zeros without moving its maximum (>= 0), minimum (<= 0) or sums, and the padded envelope
+ * meets zero weights. Sums are kept per lane (W of them) and added in a fixed order, so the
+ * vector clones give the same bits. */
 typedef struct {
-    size_t n, m, k1, k2; /* samples, transform length, envelope band bins */
-    int nbins;           /* bins near fp (<= 3) */
-    double *wc, *ws;     /* w_i cos, -w_i sin of each bin: nbins * n */
+    size_t n, np, m, k1, k2; /* samples, padded, transform length, envelope band bins */
+    float *tab;              /* per block of W samples: w cos, -w sin of the 3 bins near fp */
     double Wc[3], Ws[3], wsum;
     int ok; /* 0: the band holds no bin (env_fp NaN) */
 } envtab;
 
 static int envtab_make(envtab *t, const api_detect_kin *kin, size_t n) {
     memset(t, 0, sizeof *t);
-    t->n = n, t->m = dt_fft_len(n);
+    t->n = n, t->np = (n + W - 1) / W * W, t->m = dt_fft_len(n);
     const size_t m = t->m, half = m / 2;
     const double fs = kin->fs, df = fs / (double)m, f1 = kin->band[0], f2 = kin->band[1];
     size_t k1 = (size_t)ceil(fmax(f1, 0) / df), k2 = (size_t)floor(f2 / df);
@@ -237,94 +316,131 @@ static int envtab_make(envtab *t, const api_detect_kin *kin, size_t n) {
         k2--;
     t->k1 = k1, t->k2 = k2;
     t->ok = n >= 4 && k2 >= k1;
+    /* the bins of dt_diag_signal: round(fp/df) and its neighbours inside the spectrum */
     const size_t nb = half + 1, k = (size_t)llround(kin->fp / df);
-    size_t bins[3];
-    if (k > 0 && k - 1 < nb) bins[t->nbins++] = k - 1;
-    if (k < nb) bins[t->nbins++] = k;
-    if (k + 1 < nb) bins[t->nbins++] = k + 1;
-    t->wc = malloc((size_t)(t->nbins ? t->nbins : 1) * 2 * n * sizeof *t->wc);
-    if (!t->wc) return -1;
-    t->ws = t->wc + (size_t)t->nbins * n;
+    long bins[3] = {k > 0 && k - 1 < nb ? (long)k - 1 : -1, k < nb ? (long)k : -1,
+                    k + 1 < nb ? (long)k + 1 : -1};
+    t->tab = calloc(6 * t->np, sizeof *t->tab);
+    if (!t->tab) return -1;
     for (size_t i = 0; i < n; i++)
         t->wsum += 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)n);
-    for (int b = 0; b < t->nbins; b++) {
+    for (int b = 0; b < 3; b++) {
         t->Wc[b] = t->Ws[b] = 0;
-        for (size_t i = 0; i < n; i++) {
+        for (size_t i = 0; i < n && bins[b] >= 0; i++) {
             const double w = 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)n);
-            const double ph = 2 * M_PI * (double)((bins[b] * i) % m) / (double)m;
-            t->wc[(size_t)b * n + i] = w * cos(ph);
-            t->ws[(size_t)b * n + i] = -w * sin(ph);
-            t->Wc[b] += t->wc[(size_t)b * n + i];
-            t->Ws[b] += t->ws[(size_t)b * n + i];
+            const double ph = 2 * M_PI * (double)(((size_t)bins[b] * i) % m) / (double)m;
+            float *o = t->tab + i / W * 6 * W + i % W;
+            o[2 * b * W] = (float)(w * cos(ph));
+            o[(2 * b + 1) * W] = (float)(-w * sin(ph));
+            t->Wc[b] += (double)o[2 * b * W];
+            t->Ws[b] += (double)o[(2 * b + 1) * W];
         }
     }
     return 0;
 }
 
-/* z = IDFT(2 X over the band)/m of x (n, zero-padded to m) into z (2n), x - mean into xc. */
-static void rec_parts(plan *p, const envtab *t, const double *x, double *xc, float *xcf,
-                      double *z, float *zf) {
+/* Of x (n, zero-padded to m for the DFT): x - mean into xc and z = IDFT(2 X over the
+ * band)/m into zr, zi (np each, the padding zero). */
+static void rec_parts(plan *p, const envtab *t, const double *x, float *xc, float *zr,
+                      float *zi) {
     const size_t n = t->n, m = t->m;
     double mean = 0;
     for (size_t i = 0; i < n; i++)
         mean += x[i];
     mean /= (double)n;
-    for (size_t i = 0; i < n; i++) {
-        if (xc) xc[i] = x[i] - mean;
-        if (xcf) xcf[i] = (float)(x[i] - mean);
-    }
+    for (size_t i = n; i < t->np; i++)
+        xc[i] = zr[i] = zi[i] = 0;
+    for (size_t i = 0; i < n; i++)
+        xc[i] = (float)(x[i] - mean);
     if (!t->ok) return;
     memcpy(p->r, x, n * sizeof *x);
     if (m > n) memset(p->r + n, 0, (m - n) * sizeof *p->r);
     fftw_execute(p->r2c);
-    memset(p->a, 0, m * sizeof *p->a);
+    /* p->a is zero outside the band (plan_make; the backward transform keeps its input) */
     for (size_t k = t->k1; k <= t->k2; k++)
         p->a[k][0] = 2 * p->c[k][0], p->a[k][1] = 2 * p->c[k][1];
     fftw_execute(p->bwd);
-    for (size_t i = 0; i < n; i++) {
-        const double re = p->b[i][0] / (double)m, im = p->b[i][1] / (double)m;
-        if (z) z[2 * i] = re, z[2 * i + 1] = im;
-        if (zf) zf[2 * i] = (float)re, zf[2 * i + 1] = (float)im;
+    for (size_t i = 0; i < n; i++)
+        zr[i] = (float)(p->b[i][0] / (double)m), zi[i] = (float)(p->b[i][1] / (double)m);
+}
+
+/* Two draws in one pass (the signal's parts and the table read once for both). u[d]: draw
+ * d's bank (u - ubar, zu re, zu im; np each). Per draw: sums of y^2, y^4, the maximum and
+ * minimum of y = xc + sig*u, then with env the sum of E = |z + sig*zu| and the 6 sums of E
+ * times the table. E's square root is taken in single precision (the record is float32; a
+ * relative 6e-8 on each E moves env_fp by far less than a draw does), four lanes at a time. */
+DT_VECTOR_CLONES
+static void rec_sums2(size_t np, const float *xc, const float *const u[2], double sig,
+                      double out[2][4]) {
+    const v4d z0 = {0, 0, 0, 0}, sg = {sig, sig, sig, sig};
+    v4d m2[2] = {z0, z0}, m4[2] = {z0, z0}, mx[2] = {z0, z0}, mn[2] = {z0, z0};
+    for (size_t i = 0; i < np; i += W) {
+        const v4d x = load4(xc + i);
+        for (int d = 0; d < 2; d++) {
+            const v4d y = x + sg * load4(u[d] + i), y2 = y * y;
+            m2[d] += y2;
+            m4[d] += y2 * y2;
+            mx[d] = select4(y > mx[d], y, mx[d]);
+            mn[d] = select4(y < mn[d], y, mn[d]);
+        }
+    }
+    for (int d = 0; d < 2; d++) {
+        out[d][0] = lanes_sum(m2[d]);
+        out[d][1] = lanes_sum(m4[d]);
+        out[d][2] = fmax(fmax(mx[d][0], mx[d][1]), fmax(mx[d][2], mx[d][3]));
+        out[d][3] = fmin(fmin(mn[d][0], mn[d][1]), fmin(mn[d][2], mn[d][3]));
     }
 }
 
-/* Record indicators of one draw y = xc + sig*u (rms, peak, p2p, crest, kurtosis, env_fp). */
-static void rec_draw(const envtab *t, const double *xc, const double *z, const float *u,
-                     const float *zu, double sig, double out[NR]) {
-    const size_t n = t->n;
-    double m2 = 0, m4 = 0, mx = -INFINITY, mn = INFINITY, es = 0;
-    double cr[3] = {0, 0, 0}, ci[3] = {0, 0, 0};
-    for (size_t i = 0; i < n; i++) {
-        const double y = xc[i] + sig * (double)u[i], y2 = y * y;
-        m2 += y2, m4 += y2 * y2;
-        mx = y > mx ? y : mx;
-        mn = y < mn ? y : mn;
-    }
-    if (t->ok) {
-        for (size_t i = 0; i < n; i++) {
-            const double zr = z[2 * i] + sig * (double)zu[2 * i];
-            const double zi = z[2 * i + 1] + sig * (double)zu[2 * i + 1];
-            const double e = sqrt(zr * zr + zi * zi);
-            es += e;
-            for (int b = 0; b < t->nbins; b++) {
-                cr[b] += t->wc[(size_t)b * n + i] * e;
-                ci[b] += t->ws[(size_t)b * n + i] * e;
-            }
+DT_VECTOR_CLONES
+static void env_sums2(size_t np, const float *zr, const float *zi, const float *const u[2],
+                      double sig, const float *tab, double out[2][7]) {
+    const v4d z0 = {0, 0, 0, 0}, sg = {sig, sig, sig, sig};
+    v4d es[2] = {z0, z0}, a[2][6] = {{z0, z0, z0, z0, z0, z0}, {z0, z0, z0, z0, z0, z0}};
+    for (size_t i = 0; i < np; i += W) {
+        const float *tb = tab + i * 6;
+        const v4d xr = load4(zr + i), xi = load4(zi + i);
+        for (int d = 0; d < 2; d++) {
+            const v4d r = xr + sg * load4(u[d] + np + i);
+            const v4d im = xi + sg * load4(u[d] + 2 * np + i);
+            const v4d e = __builtin_convertvector(sqrt4f(__builtin_convertvector(r * r + im * im, v4f)), v4d);
+            es[d] += e;
+            for (int j = 0; j < 6; j++)
+                a[d][j] += load4(tb + j * W) * e;
         }
     }
-    const double ms = m2 / (double)n, rms = sqrt(ms), peak = fmax(mx, -mn);
-    out[0] = rms;
-    out[1] = peak;
-    out[2] = mx - mn;
-    out[3] = rms > 0 ? peak / rms : NAN;
-    out[4] = ms > 0 ? (m4 / (double)n) / (ms * ms) : NAN;
-    out[5] = NAN;
-    if (t->ok) {
-        const double eb = es / (double)n;
+    for (int d = 0; d < 2; d++) {
+        out[d][0] = lanes_sum(es[d]);
+        for (int j = 0; j < 6; j++)
+            out[d][1 + j] = lanes_sum(a[d][j]);
+    }
+}
+
+/* Record indicators (rms, peak, p2p, crest, kurtosis, env_fp) of two draws, the signal's
+ * parts xc, zr, zi and the banks u[2], scaled by sig. */
+static void rec_draw2(const envtab *t, const float *xc, const float *zr, const float *zi,
+                      const float *const u[2], double sig, double out[2][NR]) {
+    const size_t n = t->n;
+    double s[2][4], e[2][7];
+    rec_sums2(t->np, xc, u, sig, s);
+    if (t->ok) env_sums2(t->np, zr, zi, u, sig, t->tab, e);
+    for (int d = 0; d < 2; d++) {
+        const double ms = s[d][0] / (double)n, rms = sqrt(ms), peak = fmax(s[d][2], -s[d][3]);
+        out[d][0] = rms;
+        out[d][1] = peak;
+        out[d][2] = s[d][2] - s[d][3];
+        out[d][3] = rms > 0 ? peak / rms : NAN;
+        out[d][4] = ms > 0 ? (s[d][1] / (double)n) / (ms * ms) : NAN;
+        out[d][5] = NAN;
+        if (!t->ok) continue;
+        const double eb = e[d][0] / (double)n;
         double best = 0;
-        for (int b = 0; b < t->nbins; b++)
-            best = fmax(best, 2 * hypot(cr[b] - eb * t->Wc[b], ci[b] - eb * t->Ws[b]) / t->wsum);
-        out[5] = best;
+        for (int b = 0; b < 3; b++)
+            best = fmax(best, 2 *
+                                  hypot(e[d][1 + 2 * b] - eb * t->Wc[b],
+                                        e[d][2 + 2 * b] - eb * t->Ws[b]) /
+                                  t->wsum);
+        out[d][5] = best;
     }
 }
 
@@ -338,10 +454,10 @@ typedef struct {
     envtab et;
     size_t N[DT_NSHAFTS], n;
     double *tbank[DT_NSHAFTS]; /* K comps of the unit noise of each shaft */
-    float *rbank;              /* K * 3n: u - ubar (n), z_u (2n), of role rrole */
+    float *rbank;              /* K * 3np: u - ubar, z_u (re, im), of role rrole */
     int rrole;
     double *work;              /* a comp of the clean TSA, then the envelope buffer */
-    double *xc, *z;            /* a record's parts (n, 2n) */
+    float *xc;                 /* a record's parts: x - xbar, z (re, im): 3np */
     double *rec;               /* a record as doubles */
 } ctx;
 
@@ -362,31 +478,34 @@ static void tsa_bank_fill(ctx *c, int role) {
 
 static void rec_free(ctx *c) {
     plan_free(&c->rp, c->lock);
-    free(c->et.wc);
-    free(c->rbank), free(c->xc), free(c->z), free(c->rec);
-    c->et.wc = NULL, c->rbank = NULL, c->xc = c->z = c->rec = NULL;
+    free(c->et.tab);
+    free(c->rbank), free(c->xc), free(c->rec);
+    c->et.tab = NULL, c->rbank = NULL, c->xc = NULL, c->rec = NULL;
     c->n = 0;
 }
 
 /* The record bank of a role at n samples (made again when n or the role changes). 0 or -1. */
 static int rec_bank(ctx *c, size_t n, int role) {
     if (n == c->n && role == c->rrole && c->rbank) return 0;
-    rec_free(c);
-    if (n < 4) return 0;
-    c->n = n, c->rrole = role;
-    if (envtab_make(&c->et, c->kin, n) || plan_make(&c->rp, c->et.m, c->lock)) return -1;
-    c->rbank = malloc((size_t)K * 3 * n * sizeof *c->rbank);
-    c->xc = malloc(n * sizeof *c->xc);
-    c->z = malloc(2 * n * sizeof *c->z);
-    c->rec = malloc(n * sizeof *c->rec);
-    if (!c->rbank || !c->xc || !c->z || !c->rec) return -1;
+    if (n != c->n) {
+        rec_free(c);
+        if (n < 4) return 0;
+        c->n = n;
+        if (envtab_make(&c->et, c->kin, n) || plan_make(&c->rp, c->et.m, c->lock)) return -1;
+        c->rbank = malloc((size_t)K * 3 * c->et.np * sizeof *c->rbank);
+        c->xc = malloc(3 * c->et.np * sizeof *c->xc);
+        c->rec = malloc(n * sizeof *c->rec);
+        if (!c->rbank || !c->xc || !c->rec) return -1;
+    }
+    c->rrole = role;
+    const size_t np = c->et.np;
     for (int k = 0; k < K; k++) {
         dt_rng r;
         dt_rng_seed(&r, SEED ^ (uint64_t)role, 2000 + (uint64_t)k);
         for (size_t i = 0; i < n; i++)
             c->rec[i] = dt_rng_gauss(&r);
-        float *b = c->rbank + (size_t)k * 3 * n;
-        rec_parts(&c->rp, &c->et, c->rec, NULL, b, NULL, b + n);
+        float *b = c->rbank + (size_t)k * 3 * np;
+        rec_parts(&c->rp, &c->et, c->rec, b, b + np, b + 2 * np);
     }
     return 0;
 }
@@ -410,13 +529,19 @@ static int eval_job(ctx *c, const api_detect_job *j, const double *sigma, const 
         if (j->rec[s] && c->rbank && isfinite(sig)) {
             for (size_t i = 0; i < c->n; i++)
                 c->rec[i] = (double)j->rec[s][i];
-            rec_parts(&c->rp, &c->et, c->rec, c->xc, NULL, c->z, NULL);
-            for (int k = 0; k < draws; k++) {
-                const float *b = c->rbank + (size_t)k * 3 * c->n;
-                double v[NR];
-                rec_draw(&c->et, c->xc, c->z, b, b + c->n, sig, v);
-                for (int i = 0; i < NR; i++)
-                    o[(size_t)i * K + (size_t)k] = v[i];
+            const size_t np = c->et.np;
+            float *xc = c->xc;
+            rec_parts(&c->rp, &c->et, c->rec, xc, xc + np, xc + 2 * np);
+            for (int k = 0; k < draws; k += 2) {
+                const int k2 = k + 1 < draws ? k + 1 : k;
+                const float *b[2] = {c->rbank + (size_t)k * 3 * np,
+                                     c->rbank + (size_t)k2 * 3 * np};
+                double v[2][NR];
+                rec_draw2(&c->et, xc, xc + np, xc + 2 * np, b, sig, v);
+                for (int i = 0; i < NR; i++) {
+                    o[(size_t)i * K + (size_t)k] = v[0][i];
+                    o[(size_t)i * K + (size_t)k2] = v[1][i];
+                }
             }
         }
         for (int h = 0; h < DT_NSHAFTS; h++) {
@@ -488,7 +613,7 @@ int api_detect_eval(const api_detect_opts *o, const api_detect_kin *kin,
         c.tbank[h] = bad ? NULL : malloc(K * comp_size(c.N[h]) * sizeof *c.tbank[h]);
         bad |= !c.tbank[h];
     }
-    c.work = malloc((comp_size(maxN) + maxN) * sizeof *c.work);
+    c.work = malloc((comp_size(maxN) + padded(maxN)) * sizeof *c.work);
     bad |= !c.work;
     double sigma[DT_NSIGNALS];
     for (int s = 0; s < DT_NSIGNALS; s++)
