@@ -1,11 +1,14 @@
-/* drivetrain diagnose DIR [--compare BASE_DIR] [--shaft pinion|wheel] [--json]
+/* drivetrain diagnose DIR [--compare BASE_DIR [--snr-db DB] [--channels measured|all]]
+ *                        [--shaft pinion|wheel] [--json]
  *
  * Reads `drivetrain run` folders: job.json (request, record shape, summary with the record
- * indicators) and tsa/SHAFT.csv (the TSA of every signal, float32 text, what the server
- * stores). diagnose recomputes the TSA indicators from the TSA files (with a baseline also
- * na4_star, whose denominator is the baseline's residual) and prints the indicator table, or
- * with --compare the ranking of DIAGNOSTICS.md 7 (the object of GET /v1/compare with --json).
+ * indicators), tsa/SHAFT.csv (the TSA of every signal, float32 text, what the server
+ * stores) and, for a comparison, signals/NAME.csv (the records; a signal without its file
+ * has no record indicators). diagnose recomputes the TSA indicators from the TSA files and
+ * prints the indicator table, or with --compare the detection at an SNR of DIAGNOSTICS.md 7
+ * (api_detect.h: the object of GET /v1/compare with --json).
  * The plots of these files (drivetrain plot --kind tsa|envelope|order) are cli_plot.c's. */
+#include "api_detect.h"
 #include "cli_common.h"
 #include "commands.h"
 #include "rundir.h"
@@ -112,17 +115,99 @@ static int analyse_dir(const run_dir *rd, dt_tsa_indicators *ind) {
     return 0;
 }
 
+static void print_value(double v, int width);
+
 static void diag_usage(FILE *f) {
     fprintf(f,
-            "usage: drivetrain diagnose DIR [--compare BASE_DIR] [--shaft pinion|wheel] [--json]\n"
+            "usage: drivetrain diagnose DIR [--compare BASE_DIR [--snr-db DB]\n"
+            "                          [--channels measured|all]] [--shaft pinion|wheel] [--json]\n"
             "\n"
             "Condition indicators of a drivetrain run folder (DIAGNOSTICS.md): per signal the\n"
             "record's rms, kurtosis, crest factor and env_fp, and from its time-synchronous\n"
-            "average on the shaft (default pinion) fm0, fm4, m6a, na4, nb4, er, ser and the\n"
-            "tooth pitch holding the peak. With --compare BASE_DIR (a healthy run), the\n"
-            "ranking of every (signal, indicator) by its change against the baseline in dB,\n"
-            "highest first. --json prints the objects of the API (GET /v1/compare with a\n"
-            "baseline). Exit status: 0 done, 1 failure, 2 bad usage or input.\n");
+            "average on the shaft (default pinion) fm0, fm4, m6a, m8a, na4, nb4, er, ser and\n"
+            "the tooth pitch holding the peak. With --compare BASE_DIR (a healthy run), what a\n"
+            "sensor would show at --snr-db (default 40, -20 to 200): %d noise draws of every\n"
+            "indicator for each run, the median, the change in dB, the probability (auc) that\n"
+            "a draw of DIR exceeds one of the baseline, and whether the change is detected;\n"
+            "ranked by auc then change. --channels all ranks internal signals too (default:\n"
+            "the measurable ones). --json prints the objects of the API (GET /v1/compare with\n"
+            "a baseline). Exit status: 0 done, 1 failure, 2 bad usage or input.\n",
+            API_DETECT_DRAWS);
+}
+
+/* The records of the signals asked (bit s of want) that the folder holds (a missing
+ * signals/NAME.csv: none, NULL). 0, or 2 (1 out of memory) with a message. */
+static int load_records(const char *prog, const char *dir, const run_dir *rd, uint64_t want,
+                        float **rec) {
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        rec[s] = NULL;
+        if (!(want >> s & 1)) continue;
+        char path[4200];
+        snprintf(path, sizeof path, "%s/signals/%s.csv", dir, dt_signal_table()[s].name);
+        if (access(path, F_OK) != 0) continue;
+        int st = 0;
+        rec[s] = cli_read_record(prog, dir, dt_signal_table()[s].name, rd->run.n, &st);
+        if (st) return st;
+    }
+    return 0;
+}
+
+/* api_detect's view of a run folder (rec: its records, borrowed). */
+static void detect_job(const run_dir *rd, float *const *rec, api_detect_job *j) {
+    memset(j, 0, sizeof *j);
+    j->id = rd->run.id;
+    j->n = rd->run.n;
+    j->own_noise = api_detect_own_noise(&rd->run.req.job);
+    const cJSON *ind = cJSON_GetObjectItemCaseSensitive(rd->run.summary, "indicators");
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        j->rms[s] = num(cJSON_GetObjectItemCaseSensitive(ind, dt_signal_table()[s].name), "rms");
+        j->rec[s] = rec[s];
+    }
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        if (!rd->tsa[h]) continue;
+        j->tsa[h] = rd->tsa[h];
+        j->tsa_have[h] = DT_NSIGNALS >= 64 ? ~0ull : (1ull << DT_NSIGNALS) - 1;
+        j->N[h] = rd->points[h];
+        j->R[h] = rd->run.revolutions[h];
+    }
+}
+
+/* The comparison's text: the ranking's first 20 entries. */
+static void print_ranking(const cJSON *c, const char *id, const char *base) {
+    printf("%s against the baseline %s at %g dB SNR (%d draws, %s channels): the first 20\n", id,
+           base, num(c, "snr_db"), (int)num(c, "draws"),
+           cJSON_GetObjectItemCaseSensitive(c, "channels")->valuestring);
+    printf("%4s  %-16s %-13s %-7s %-10s %12s %12s %10s %6s %s\n", "rank", "signal", "sensor",
+           "shaft", "indicator", "base", "value", "change dB", "auc", "detected");
+    int r = 0;
+    const cJSON *e;
+    cJSON_ArrayForEach(e, cJSON_GetObjectItemCaseSensitive(c, "ranking")) {
+        if (r == 20) break;
+        const char *sg = cJSON_GetObjectItemCaseSensitive(e, "signal")->valuestring;
+        const cJSON *shj = cJSON_GetObjectItemCaseSensitive(e, "shaft");
+        const char *in = cJSON_GetObjectItemCaseSensitive(e, "indicator")->valuestring;
+        char key[48];
+        if (cJSON_IsString(shj))
+            snprintf(key, sizeof key, "%s.%s", shj->valuestring, in);
+        else
+            snprintf(key, sizeof key, "%s", in);
+        const cJSON *io = cJSON_GetObjectItemCaseSensitive(
+            cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(c, "signals"), sg),
+            key);
+        const cJSON *v0 = cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(io, "values"), 0);
+        printf("%4d  %-16s %-13s %-7s %-10s", ++r, sg,
+               cJSON_GetObjectItemCaseSensitive(e, "sensor")->valuestring,
+               cJSON_IsString(shj) ? shj->valuestring : "-", in);
+        print_value(num(io, "base"), 12);
+        print_value(cJSON_IsNumber(v0) ? v0->valuedouble : NAN, 12);
+        const double db = num(e, "change_db");
+        if (isfinite(db))
+            printf(" %+10.2f", db);
+        else
+            printf(" %10s", "-");
+        printf(" %6.3f %s\n", num(e, "auc"),
+               cJSON_IsTrue(cJSON_GetObjectItemCaseSensitive(e, "detected")) ? "yes" : "no");
+    }
 }
 
 static void print_value(double v, int width) {
@@ -136,6 +221,7 @@ int cmd_diagnose(int argc, char **argv) {
     const char *prog = "drivetrain diagnose";
     const char *dir = NULL, *base = NULL;
     int shaft = DT_SHAFT_PINION, json = 0;
+    api_detect_opts opt = {40, 0, 100000, NULL};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
@@ -143,15 +229,27 @@ int cmd_diagnose(int argc, char **argv) {
             return 0;
         } else if (!strcmp(a, "--json")) {
             json = 1;
-        } else if (!strcmp(a, "--compare") || !strcmp(a, "--shaft")) {
+        } else if (!strcmp(a, "--compare") || !strcmp(a, "--shaft") || !strcmp(a, "--snr-db") ||
+                   !strcmp(a, "--channels")) {
             if (i + 1 >= argc) {
                 fprintf(stderr, "%s: %s needs a value\n", prog, a);
                 return 2;
             }
             const char *v = argv[++i];
-            if (a[2] == 'c')
+            char err[160];
+            if (!strcmp(a, "--compare")) {
                 base = v;
-            else if ((shaft = dt_shaft_parse(v)) < 0) {
+            } else if (!strcmp(a, "--snr-db")) {
+                if (api_detect_parse_snr(v, &opt.snr_db, err, sizeof err)) {
+                    fprintf(stderr, "%s: --%s\n", prog, err);
+                    return 2;
+                }
+            } else if (!strcmp(a, "--channels")) {
+                if (api_detect_parse_channels(v, &opt.all, err, sizeof err)) {
+                    fprintf(stderr, "%s: --%s\n", prog, err);
+                    return 2;
+                }
+            } else if ((shaft = dt_shaft_parse(v)) < 0) {
                 fprintf(stderr, "%s: --shaft must be pinion or wheel, not '%s'\n", prog, v);
                 return 2;
             }
@@ -171,12 +269,11 @@ int cmd_diagnose(int argc, char **argv) {
         return 2;
     }
     run_dir *rd = calloc(2, sizeof *rd);
-    dt_tsa_indicators *ind = malloc(2 * DT_NSIGNALS * DT_NSHAFTS * sizeof *ind);
+    dt_tsa_indicators *ind = malloc(DT_NSIGNALS * DT_NSHAFTS * sizeof *ind);
     if (!rd || !ind) {
         free(rd), free(ind);
         return 1;
     }
-    const size_t per = DT_NSIGNALS * DT_NSHAFTS;
     int st = load_dir(prog, dir, &rd[0], 1);
     if (!st && base) st = load_dir(prog, base, &rd[1], 1);
     if (!st && base && !api_compare_kinematics_match(rd[0].run.summary, rd[1].run.summary)) {
@@ -192,7 +289,7 @@ int cmd_diagnose(int argc, char **argv) {
                 rd[1].run.req.job.output.anti_alias ? "true" : "false");
         st = 2;
     }
-    if (!st && (analyse_dir(&rd[0], ind) || (base && analyse_dir(&rd[1], ind + per)))) st = 1;
+    if (!st && !base && analyse_dir(&rd[0], ind)) st = 1;
     if (st) goto out;
     const cJSON *sind = cJSON_GetObjectItemCaseSensitive(rd[0].run.summary, "indicators");
     if (!base) {
@@ -217,8 +314,9 @@ int cmd_diagnose(int argc, char **argv) {
         }
         printf("%s: %s TSA over %ld turns, %zu points per turn\n", rd[0].run.id,
                dt_shaft_name(shaft), rd[0].run.revolutions[shaft], rd[0].points[shaft]);
-        printf("%-16s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s %6s\n", "signal", "rms",
-               "kurtosis", "crest", "env_fp", "fm0", "fm4", "m6a", "na4", "nb4", "er", "tooth");
+        printf("%-16s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s %6s\n",
+               "signal", "rms", "kurtosis", "crest", "env_fp", "fm0", "fm4", "m6a", "m8a", "na4",
+               "nb4", "er", "ser", "tooth");
         for (int s = 0; s < DT_NSIGNALS; s++) {
             const char *nm = dt_signal_table()[s].name;
             const cJSON *o = cJSON_GetObjectItemCaseSensitive(sind, nm);
@@ -228,8 +326,8 @@ int cmd_diagnose(int argc, char **argv) {
             print_value(num(o, "kurtosis"), 10);
             print_value(num(o, "crest"), 10);
             print_value(num(o, "env_fp"), 10);
-            const double v[] = {t->fm0, t->fm4, t->m6a, t->na4, t->nb4, t->er};
-            for (int k = 0; k < 6; k++)
+            const double v[] = {t->fm0, t->fm4, t->m6a, t->m8a, t->na4, t->nb4, t->er, t->ser};
+            for (int k = 0; k < 8; k++)
                 print_value(t->ok ? v[k] : NAN, 10);
             if (t->ok)
                 printf(" %6d\n", t->tooth);
@@ -242,59 +340,32 @@ int cmd_diagnose(int argc, char **argv) {
         goto out;
     }
     {
-        double *stars = malloc(2 * per * sizeof *stars);
-        if (!stars) {
-            st = 1;
-            goto out;
+        uint64_t want = 0;
+        for (int s = 0; s < DT_NSIGNALS; s++)
+            if (opt.all || api_signal_measured(s)) want |= (uint64_t)1 << s;
+        float *rec[2][DT_NSIGNALS];
+        memset(rec, 0, sizeof rec);
+        st = load_records(prog, dir, &rd[0], want, rec[0]);
+        if (!st) st = load_records(prog, base, &rd[1], want, rec[1]);
+        cJSON *c = NULL;
+        if (!st) {
+            api_detect_job j[2];
+            detect_job(&rd[1], rec[1], &j[0]);
+            detect_job(&rd[0], rec[0], &j[1]);
+            api_detect_kin kin;
+            api_detect_kin_of(&rd[1].run.req.job.params, rd[1].run.fs, &kin);
+            c = api_detect_compare(&opt, &kin, &j[0], &j[1], 1);
+            if (!c) st = 1;
         }
-        for (size_t k = 0; k < per; k++) {
-            stars[k] = dt_na4_star(&ind[k], &ind[per + k]);             /* job over base */
-            stars[per + k] = dt_na4_star(&ind[per + k], &ind[per + k]); /* base over itself */
-        }
-        const char *ids[1] = {rd[0].run.id};
-        const cJSON *sums[1] = {rd[0].run.summary};
-        const double *sp[1] = {stars};
-        cJSON *c = api_compare_json(rd[1].run.id, rd[1].run.summary, stars + per, ids, sums, sp, 1,
-                                    json ? 100000 : 20);
-        free(stars);
-        if (!c) {
-            st = 1;
-            goto out;
-        }
-        if (json) {
+        for (int k = 0; k < 2; k++)
+            for (int s = 0; s < DT_NSIGNALS; s++)
+                free(rec[k][s]);
+        if (c && json) {
             char *t = cJSON_Print(c);
             if (t) puts(t);
             free(t);
-        } else {
-            printf("%s against the baseline %s: the 20 largest changes\n", rd[0].run.id,
-                   rd[1].run.id);
-            printf("%4s  %-16s %-7s %-10s %12s %12s %10s\n", "rank", "signal", "shaft", "indicator",
-                   "base", "value", "change dB");
-            int r = 0;
-            const cJSON *e;
-            cJSON_ArrayForEach(e, cJSON_GetObjectItemCaseSensitive(c, "ranking")) {
-                const char *sg = cJSON_GetObjectItemCaseSensitive(e, "signal")->valuestring;
-                const cJSON *shj = cJSON_GetObjectItemCaseSensitive(e, "shaft");
-                const char *in = cJSON_GetObjectItemCaseSensitive(e, "indicator")->valuestring;
-                char key[48];
-                if (cJSON_IsString(shj))
-                    snprintf(key, sizeof key, "%s.%s", shj->valuestring, in);
-                else
-                    snprintf(key, sizeof key, "%s", in);
-                const cJSON *io = cJSON_GetObjectItemCaseSensitive(
-                    cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(c, "signals"),
-                                                     sg),
-                    key);
-                const cJSON *vals = cJSON_GetObjectItemCaseSensitive(io, "values");
-                printf("%4d  %-16s %-7s %-10s", ++r, sg,
-                       cJSON_IsString(shj) ? shj->valuestring : "-", in);
-                print_value(num(io, "base"), 12);
-                print_value(cJSON_IsNumber(cJSON_GetArrayItem(vals, 0))
-                                ? cJSON_GetArrayItem(vals, 0)->valuedouble
-                                : NAN,
-                            12);
-                printf(" %+10.2f\n", num(e, "change_db"));
-            }
+        } else if (c) {
+            print_ranking(c, rd[0].run.id, rd[1].run.id);
         }
         cJSON_Delete(c);
     }
