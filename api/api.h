@@ -201,11 +201,4 @@ char *api_tsa_text(const char *name, const char *unit, int shaft, long revolutio
 cJSON *api_lines_json(const char *name, const char *unit, const dt_line *lines, size_t n);
 /* 1 when two summaries have the same kinematics (fp, fw, fm, fe) and sample rate. */
 int api_compare_kinematics_match(const cJSON *a, const cJSON *b);
-/* GET /v1/compare's object from the summaries of the base and of njobs jobs; *_star: the
- * na4_star values [signal * DT_NSHAFTS + shaft] (NaN when absent; the arrays may be NULL).
- * The ranking holds the top highest changes. Returns new memory (cJSON_Delete). */
-cJSON *api_compare_json(const char *base_id, const cJSON *base, const double *base_star,
-                        const char *const *ids, const cJSON *const *jobs,
-                        const double *const *stars, size_t njobs, size_t top);
-
 #endif

@@ -1,5 +1,5 @@
 /* The JSON of the diagnostics (API.md, section Diagnostics): the TSA indicators added to
- * summary.indicators, the /tsa and /lines objects, and the comparison with its ranking.
+ * summary.indicators, the /tsa and /lines objects (the comparison: api_detect_json.c).
  * Arrays of numbers are written with api_fmt_float / api_fmt_double into raw cJSON members
  * (cJSON's own printing is slow and does not round-trip floats by its shortest text). */
 #include "api.h"
@@ -141,15 +141,6 @@ cJSON *api_lines_json(const char *name, const char *unit, const dt_line *lines, 
     return root;
 }
 
-/* summary.indicators.{signal}[.shaft].{indicator} as a number, NaN when absent or null. */
-static double indicator_value(const cJSON *summary, int s, int shaft, const char *key) {
-    const cJSON *o = cJSON_GetObjectItemCaseSensitive(
-        cJSON_GetObjectItemCaseSensitive(summary, "indicators"), dt_signal_table()[s].name);
-    if (shaft >= 0) o = cJSON_GetObjectItemCaseSensitive(o, dt_shaft_name(shaft));
-    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
-    return cJSON_IsNumber(v) ? v->valuedouble : NAN;
-}
-
 int api_compare_kinematics_match(const cJSON *a, const cJSON *b) {
     const char *k[] = {"fp", "fw", "fm", "fe"};
     const cJSON *ka = cJSON_GetObjectItemCaseSensitive(a, "kinematics");
@@ -163,88 +154,6 @@ int api_compare_kinematics_match(const cJSON *a, const cJSON *b) {
     const cJSON *fa = cJSON_GetObjectItemCaseSensitive(a, "sample_rate");
     const cJSON *fb = cJSON_GetObjectItemCaseSensitive(b, "sample_rate");
     return cJSON_IsNumber(fa) && cJSON_IsNumber(fb) && fa->valuedouble == fb->valuedouble;
-}
-
-/* value of (signal s, indicator i) of a summary; i < API_NRECORD_IND: record indicator,
- * else TSA indicator (i - API_NRECORD_IND) of shaft sh. na4_star from the array given. */
-static double value_of(const cJSON *summary, const double *star, int s, int sh, int i) {
-    if (i < API_NRECORD_IND) return indicator_value(summary, s, -1, api_record_indicators[i]);
-    const int t = i - API_NRECORD_IND;
-    if (dt_signal_is_input(s)) return NAN; /* no TSA indicators (DIAGNOSTICS.md 1) */
-    if (t == API_NTSA_IND - 1) return star ? star[s * DT_NSHAFTS + sh] : NAN;
-    return indicator_value(summary, s, sh, api_tsa_indicators[t]);
-}
-
-cJSON *api_compare_json(const char *base_id, const cJSON *base, const double *base_star,
-                        const char *const *ids, const cJSON *const *jobs,
-                        const double *const *stars, size_t njobs, size_t top) {
-    cJSON *root = cJSON_CreateObject();
-    if (!root) return NULL;
-    cJSON_AddStringToObject(root, "base", base_id);
-    cJSON *w = cJSON_AddArrayToObject(root, "with");
-    for (size_t j = 0; j < njobs; j++)
-        cJSON_AddItemToArray(w, cJSON_CreateString(ids[j]));
-    cJSON *sigs = cJSON_AddObjectToObject(root, "signals");
-    const size_t per_sig = API_NRECORD_IND + DT_NSHAFTS * API_NTSA_IND;
-    const size_t cap = (size_t)DT_NSIGNALS * per_sig * (njobs ? njobs : 1);
-    dt_rank_entry *rank = malloc(cap * sizeof *rank);
-    double *vals = malloc((njobs ? njobs : 1) * sizeof *vals);
-    double *dbs = malloc((njobs ? njobs : 1) * sizeof *dbs);
-    if (!rank || !vals || !dbs) {
-        free(rank), free(vals), free(dbs);
-        cJSON_Delete(root);
-        return NULL;
-    }
-    size_t nr = 0;
-    for (int s = 0; s < DT_NSIGNALS; s++) {
-        cJSON *so = cJSON_AddObjectToObject(sigs, dt_signal_table()[s].name);
-        for (int i = 0; i < API_NRECORD_IND + API_NTSA_IND; i++) {
-            const int tsa = i >= API_NRECORD_IND;
-            for (int sh = tsa ? 0 : -1; sh < (tsa ? DT_NSHAFTS : 0); sh++) {
-                char key[40];
-                if (tsa)
-                    snprintf(key, sizeof key, "%s.%s", dt_shaft_name(sh),
-                             api_tsa_indicators[i - API_NRECORD_IND]);
-                else
-                    snprintf(key, sizeof key, "%s", api_record_indicators[i]);
-                const double vb = value_of(base, base_star, s, sh, i);
-                for (size_t j = 0; j < njobs; j++) {
-                    vals[j] = value_of(jobs[j], stars ? stars[j] : NULL, s, sh, i);
-                    dbs[j] = dt_change_db(vals[j], vb);
-                    if (isfinite(dbs[j])) rank[nr++] = (dt_rank_entry){s, sh, i, (int)j, dbs[j]};
-                }
-                cJSON *io = cJSON_AddObjectToObject(so, key);
-                add_num(io, "base", vb);
-                cJSON *va = cJSON_AddArrayToObject(io, "values");
-                cJSON *da = cJSON_AddArrayToObject(io, "change_db");
-                for (size_t j = 0; j < njobs; j++) {
-                    cJSON_AddItemToArray(va, isfinite(vals[j]) ? cJSON_CreateNumber(vals[j])
-                                                               : cJSON_CreateNull());
-                    cJSON_AddItemToArray(da, isfinite(dbs[j]) ? cJSON_CreateNumber(dbs[j])
-                                                              : cJSON_CreateNull());
-                }
-            }
-        }
-    }
-    dt_rank_sort(rank, nr);
-    cJSON *ra = cJSON_AddArrayToObject(root, "ranking");
-    for (size_t r = 0; r < nr && r < top; r++) {
-        cJSON *e = cJSON_CreateObject();
-        cJSON_AddStringToObject(e, "signal", dt_signal_table()[rank[r].signal].name);
-        if (rank[r].shaft >= 0)
-            cJSON_AddStringToObject(e, "shaft", dt_shaft_name(rank[r].shaft));
-        else
-            cJSON_AddNullToObject(e, "shaft");
-        cJSON_AddStringToObject(e, "indicator",
-                                rank[r].indicator < API_NRECORD_IND
-                                    ? api_record_indicators[rank[r].indicator]
-                                    : api_tsa_indicators[rank[r].indicator - API_NRECORD_IND]);
-        cJSON_AddStringToObject(e, "job", ids[rank[r].job]);
-        cJSON_AddNumberToObject(e, "change_db", rank[r].change_db);
-        cJSON_AddItemToArray(ra, e);
-    }
-    free(rank), free(vals), free(dbs);
-    return root;
 }
 
 int api_summary_diagnose_until(cJSON *summary, const api_request *r, const dt_result *res,

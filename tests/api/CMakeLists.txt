@@ -10,12 +10,19 @@ add_test(NAME test_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARG
   $<TARGET_FILE:test_api>)
 set_tests_properties(test_cli PROPERTIES LABELS api TIMEOUT 300)
 
-# test_api_diag: output.noise parsing, the comparison and ranking JSON.
+# test_api_diag: output.noise parsing, the comparison's kinematics check.
 add_executable(test_api_diag test_api_diag.c)
 target_include_directories(test_api_diag PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(test_api_diag PRIVATE dtapi)
 add_test(NAME test_api_diag COMMAND test_api_diag)
 set_tests_properties(test_api_diag PROPERTIES LABELS api)
+
+# test_api_detect: detection at an SNR (api_detect.h) on synthetic records and TSAs.
+add_executable(test_api_detect test_api_detect.c)
+target_include_directories(test_api_detect PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(test_api_detect PRIVATE dtapi)
+add_test(NAME test_api_detect COMMAND test_api_detect)
+set_tests_properties(test_api_detect PROPERTIES LABELS api)
 
 # test_study: study bodies -> designs (api_study.c).
 add_executable(test_study test_study.c)

@@ -1,7 +1,7 @@
 /* api of the diagnostics: output.noise parsing (422 by JSON path for a non-finite snr_db, a
  * negative seed, an unknown signal; 400 for a wrong type or unknown member), its canonical
- * form round-tripping, and the comparison's change_db and ranking on summaries with known
- * values (20 log10 of the ratio, highest first, nulls out of the ranking). */
+ * form round-tripping, and the comparison's kinematics check (the detection of DIAGNOSTICS.md
+ * 7: test_api_detect.c). */
 #include "api.h"
 #include "test.h"
 #include <math.h>
@@ -85,48 +85,14 @@ int main(void) {
     CHECK_EQ_INT(parse("{\"output\":{\"noise\":[1]}}"), 400);
     CHECK(has_path("output.noise"));
 
-    /* comparison: change_db = 20 log10(v/base), ranking highest first */
+    /* comparison: the kinematics must match (the detection itself: test_api_detect.c) */
     {
-        cJSON *b = summary_with(1.0, 4.0, 0.1), *j1 = summary_with(10.0, 8.0, 0.2),
-              *j2 = summary_with(0.5, 40.0, -1);
-        CHECK(api_compare_kinematics_match(b, j1));
-        const char *ids[2] = {"j1", "j2"};
-        const cJSON *jobs[2] = {j1, j2};
-        cJSON *c = api_compare_json("b", b, NULL, ids, jobs, NULL, 2, 20);
-        const cJSON *rms = cJSON_GetObjectItem(
-            cJSON_GetObjectItem(cJSON_GetObjectItem(c, "signals"), "dte"), "rms");
-        CHECK_REL(cJSON_GetArrayItem(cJSON_GetObjectItem(rms, "change_db"), 0)->valuedouble, 20,
-                  1e-12);
-        CHECK_REL(cJSON_GetArrayItem(cJSON_GetObjectItem(rms, "change_db"), 1)->valuedouble,
-                  20 * log10(0.5), 1e-12);
-        const cJSON *er = cJSON_GetObjectItem(
-            cJSON_GetObjectItem(cJSON_GetObjectItem(c, "signals"), "y2_ddot"), "pinion.er");
-        CHECK(cJSON_IsNull(cJSON_GetArrayItem(cJSON_GetObjectItem(er, "change_db"), 1)));
-        const cJSON *rk = cJSON_GetObjectItem(c, "ranking");
-        CHECK_EQ_INT(cJSON_GetArraySize(rk), 5); /* dte rms x2, dte pinion.fm4 x2, y2 er x1 */
-        const cJSON *r0 = cJSON_GetArrayItem(rk, 0);
-        CHECK(!strcmp(cJSON_GetObjectItem(r0, "job")->valuestring, "j1") &&
-              !strcmp(cJSON_GetObjectItem(r0, "indicator")->valuestring, "rms") &&
-              cJSON_IsNull(cJSON_GetObjectItem(r0, "shaft")));
-        const cJSON *r1 = cJSON_GetArrayItem(rk, 1);
-        CHECK(!strcmp(cJSON_GetObjectItem(r1, "job")->valuestring, "j2") &&
-              !strcmp(cJSON_GetObjectItem(r1, "indicator")->valuestring, "fm4") &&
-              !strcmp(cJSON_GetObjectItem(r1, "shaft")->valuestring, "pinion"));
-        CHECK_REL(cJSON_GetObjectItem(r1, "change_db")->valuedouble, 20, 1e-12);
-        double prev = INFINITY;
-        for (int i = 0; i < cJSON_GetArraySize(rk); i++) {
-            double v = cJSON_GetObjectItem(cJSON_GetArrayItem(rk, i), "change_db")->valuedouble;
-            CHECK(v <= prev);
-            prev = v;
-        }
-        cJSON_Delete(c);
-        c = api_compare_json("b", b, NULL, ids, jobs, NULL, 2, 2);
-        CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItem(c, "ranking")), 2);
-        cJSON_Delete(c);
+        cJSON *b = summary_with(1.0, 4.0, 0.1), *j2 = summary_with(0.5, 40.0, -1);
+        CHECK(api_compare_kinematics_match(b, j2));
         cJSON *k = cJSON_GetObjectItem(j2, "kinematics");
         cJSON_ReplaceItemInObject(k, "fm", cJSON_CreateNumber(410));
         CHECK(!api_compare_kinematics_match(b, j2));
-        cJSON_Delete(b), cJSON_Delete(j1), cJSON_Delete(j2);
+        cJSON_Delete(b), cJSON_Delete(j2);
     }
     return test_summary("test_api_diag");
 }
