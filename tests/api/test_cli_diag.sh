@@ -43,6 +43,20 @@ grep -q '"fm4"' "$W/out.json" && ok || bad "--json has no fm4"
 expect "ranking rows" "$(grep -c '^ *[0-9][0-9]*  ' "$W/cmp")" 20
 "$DT" diagnose "$W/l" --compare "$W/h" --json > "$W/cmp.json"; expect "compare --json" $? 0
 grep -q '"ranking"' "$W/cmp.json" && ok || bad "compare --json has no ranking"
+grep -q '"snr_db":[[:space:]]*40' "$W/cmp.json" && ok || bad "compare --json has no snr_db 40"
+head -3 "$W/out" | grep -q ' m8a .* ser ' && ok || bad "the table leaves out m8a or ser"
+grep -q 'at 40 dB SNR' "$W/cmp" && ok || bad "compare text does not say its SNR"
+if awk 'NR > 2 && $3 == "internal"' "$W/cmp" | grep -q .; then bad "internal signal ranked by default"; else ok; fi
+"$DT" diagnose "$W/l" --compare "$W/h" --snr-db 20 --channels all --json > "$W/all.json"
+expect "compare --channels all" $? 0
+grep -q '"channels":[[:space:]]*"all"' "$W/all.json" && ok || bad "--channels all not in the answer"
+grep -q '"snr_db":[[:space:]]*20' "$W/all.json" && ok || bad "--snr-db 20 not in the answer"
+grep -q '"sensor":[[:space:]]*"internal"' "$W/all.json" && ok || bad "--channels all ranks no internal signal"
+"$DT" diagnose "$W/l" --compare "$W/h" --snr-db abc 2> "$W/err"; expect "bad snr" $? 2
+grep -q 'snr_db' "$W/err" && ok || bad "bad snr not named"
+"$DT" diagnose "$W/l" --compare "$W/h" --snr-db 250 2> "$W/err"; expect "snr out of range" $? 2
+"$DT" diagnose "$W/l" --compare "$W/h" --channels some 2> "$W/err"; expect "bad channels" $? 2
+grep -q 'channels' "$W/err" && ok || bad "bad channels not named"
 "$DT" diagnose "$W/l" --shaft wheel > /dev/null; expect "diagnose wheel" $? 0
 
 "$DT" diagnose "$W/l" --shaft axle 2> "$W/err"; expect "bad shaft" $? 2

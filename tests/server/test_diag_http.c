@@ -6,8 +6,11 @@
  *   angles are 360 k/N; /lines' fm line equals 2|DFT|/N of the served TSA at order Z;
  *   spectra?kind=order agrees with it; kind=envelope answers over the default band;
  * - plots kind=tsa|envelope|order are PNGs of the asked size;
- * - /v1/compare: change_db of dte rms is 20 log10 of the two summaries' ratio, the ranking
- *   is sorted, top bounds it;
+ * - /v1/compare at 40 dB: change_db of dte rms against rms^2 + sigma^2 from the summaries; the
+ *   ranking by auc then change_db, measurable channels only, its top a pinion TSA indicator of
+ *   y2_ddot, x2_ddot, y1_ddot or dte with auc 1; dte fm4, na4, er detected; the same bytes
+ *   twice; channels=all ranks internal signals; healthy against healthy (another job, and two
+ *   jobs with their own noise) detects nothing;
  * - noise: the same seed gives the same bytes, another seed other bytes;
  * - inputs (engine_torque, profile_error, mesh_stiffness) have null TSA indicators with the
  *   reason in the summary, /tsa and compare; amplitude spectra mark the transition band,
@@ -165,8 +168,9 @@ int main(void) {
         return 1;
     }
     curl_global_init(CURL_GLOBAL_DEFAULT);
-    char healthy[64], local[64], shortj[64], n1[64], n2[64], n3[64];
+    char healthy[64], healthy2[64], local[64], shortj[64], n1[64], n2[64], n3[64];
     submit("{\"scenario\":\"healthy\"}", healthy);
+    submit("{\"scenario\":\"healthy\",\"label\":\"again\"}", healthy2);
     submit("{\"scenario\":\"local\",\"params\":{\"defects\":{\"local\":{\"tooth\":7}}}}", local);
     submit("{\"scenario\":\"local\",\"output\":{\"duration\":0.6}}", shortj);
     const char *noisy = "{\"output\":{\"duration\":0.7,\"noise\":{\"snr_db\":10,\"seed\":4,"
@@ -177,6 +181,7 @@ int main(void) {
            "}}}",
            n3);
     cJSON *jh = wait_job(healthy), *jl = wait_job(local), *js = wait_job(shortj);
+    cJSON_Delete(wait_job(healthy2));
     cJSON_Delete(wait_job(n1)), cJSON_Delete(wait_job(n2)), cJSON_Delete(wait_job(n3));
     if (!jh || !jl || !js) goto end;
     const cJSON *sh = cJSON_GetObjectItem(jh, "summary"), *sl = cJSON_GetObjectItem(jl, "summary");
@@ -406,30 +411,105 @@ int main(void) {
              healthy);
     check_png(path, 1200, 600);
 
-    /* compare */
+    /* compare at 40 dB (DIAGNOSTICS.md 7) */
     {
         snprintf(path, sizeof path, "/v1/compare?base=%s&with=%s&top=30", healthy, local);
         cJSON *c = get_json(path, 200);
-        const double want = 20 * log10(num_at(sl, "indicators", "dte", "rms", NULL) /
-                                       num_at(sh, "indicators", "dte", "rms", NULL));
+        /* rms under noise: sqrt(rms^2 + sigma^2), sigma = rms_b 10^(-40/20), both jobs */
+        const double rb = num_at(sh, "indicators", "dte", "rms", NULL),
+                     rj = num_at(sl, "indicators", "dte", "rms", NULL), s2 = rb * rb * 1e-4;
+        const double want = 10 * log10((rj * rj + s2) / (rb * rb + s2));
         const cJSON *db = cJSON_GetObjectItem(
             cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(c, "signals"), "dte"),
                                 "rms"),
             "change_db");
-        CHECK_REL(cJSON_GetArrayItem(db, 0)->valuedouble, want, 1e-9);
+        CHECK_MSG(fabs(cJSON_GetArrayItem(db, 0)->valuedouble - want) < 0.01, "dte rms %g, want %g",
+                  cJSON_GetArrayItem(db, 0)->valuedouble, want);
+        CHECK(num_at(c, "snr_db", NULL, NULL, NULL) == 40 && num_at(c, "draws", NULL, NULL, NULL) == 32);
+        CHECK(!strcmp(cJSON_GetObjectItem(c, "channels")->valuestring, "measured"));
+        CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItem(c, "signals")), 21);
         const cJSON *rk = cJSON_GetObjectItem(c, "ranking");
         CHECK_EQ_INT(cJSON_GetArraySize(rk), 30);
-        double prev = INFINITY;
-        int sorted = 1;
+        double pa = INFINITY, pc = INFINITY;
+        int sorted = 1, internal = 0;
         const cJSON *e;
         cJSON_ArrayForEach(e, rk) {
-            double v = num_at(e, "change_db", NULL, NULL, NULL);
-            sorted &= v <= prev;
-            prev = v;
+            const double a = num_at(e, "auc", NULL, NULL, NULL), v = num_at(e, "change_db", NULL, NULL, NULL);
+            sorted &= a < pa || (a == pa && v <= pc);
+            pa = a, pc = v;
+            internal |= !strcmp(cJSON_GetObjectItem(e, "sensor")->valuestring, "internal");
         }
-        CHECK(sorted);
-        CHECK(!strcmp(cJSON_GetObjectItem(cJSON_GetArrayItem(rk, 0), "job")->valuestring, local));
+        CHECK(sorted && !internal);
+        /* the top: a measurable channel's TSA indicator of the pinion's fault, always seen */
+        const cJSON *r0 = cJSON_GetArrayItem(rk, 0);
+        const char *sg0 = cJSON_GetObjectItem(r0, "signal")->valuestring;
+        const char *in0 = cJSON_GetObjectItem(r0, "indicator")->valuestring;
+        CHECK_MSG((!strcmp(sg0, "y2_ddot") || !strcmp(sg0, "x2_ddot") || !strcmp(sg0, "y1_ddot") ||
+                   !strcmp(sg0, "dte")) &&
+                      cJSON_IsString(cJSON_GetObjectItem(r0, "shaft")) &&
+                      !strcmp(cJSON_GetObjectItem(r0, "shaft")->valuestring, "pinion") &&
+                      (!strncmp(in0, "na4", 3) || !strcmp(in0, "fm4") || !strcmp(in0, "er") ||
+                       !strcmp(in0, "m6a") || !strcmp(in0, "m8a")),
+                  "top of the ranking: %s %s", sg0, in0);
+        CHECK(num_at(r0, "auc", NULL, NULL, NULL) == 1 && cJSON_IsTrue(cJSON_GetObjectItem(r0, "detected")));
+        CHECK(!strcmp(cJSON_GetObjectItem(r0, "job")->valuestring, local));
+        const char *seen[] = {"pinion.fm4", "pinion.na4", "pinion.er"};
+        for (int i = 0; i < 3; i++) {
+            const cJSON *io = cJSON_GetObjectItem(
+                cJSON_GetObjectItem(cJSON_GetObjectItem(c, "signals"), "dte"), seen[i]);
+            CHECK_MSG(cJSON_GetArrayItem(cJSON_GetObjectItem(io, "auc"), 0)->valuedouble == 1 &&
+                          cJSON_IsTrue(cJSON_GetArrayItem(cJSON_GetObjectItem(io, "detected"), 0)),
+                      "dte %s not detected", seen[i]);
+        }
+        /* the same request, the same bytes */
+        buf b1, b2;
+        http("GET", path, NULL, &b1);
+        http("GET", path, NULL, &b2);
+        CHECK(b1.len > 1000 && b1.len == b2.len && !memcmp(b1.data, b2.data, b1.len));
+        free(b1.data), free(b2.data);
         cJSON_Delete(c);
+        /* every channel: internal ones ranked too */
+        snprintf(path, sizeof path, "/v1/compare?base=%s&with=%s&top=100000&channels=all", healthy,
+                 local);
+        c = get_json(path, 200);
+        CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItem(c, "signals")), 51);
+        internal = 0;
+        cJSON_ArrayForEach(e, cJSON_GetObjectItem(c, "ranking"))
+            internal |= !strcmp(cJSON_GetObjectItem(e, "sensor")->valuestring, "internal");
+        CHECK(internal);
+        cJSON_Delete(c);
+    }
+    /* healthy against healthy (another job of the same input; and two jobs with their own noise,
+     * seeds 4 and 5, on dte): nothing detected */
+    {
+        const char *pairs[2][2] = {{healthy, healthy2}, {n1, n3}};
+        for (int p = 0; p < 2; p++) {
+            snprintf(path, sizeof path, "/v1/compare?base=%s&with=%s&top=100000&snr_db=40",
+                     pairs[p][0], pairs[p][1]);
+            cJSON *c = get_json(path, 200);
+            int detected = 0, n = 0;
+            const cJSON *e;
+            cJSON_ArrayForEach(e, cJSON_GetObjectItem(c, "ranking")) {
+                n++;
+                if (cJSON_IsTrue(cJSON_GetObjectItem(e, "detected"))) {
+                    detected++;
+                    fprintf(stderr, "detected: %s %s %s auc %g %g dB\n",
+                            cJSON_GetObjectItem(e, "signal")->valuestring,
+                            cJSON_IsString(cJSON_GetObjectItem(e, "shaft"))
+                                ? cJSON_GetObjectItem(e, "shaft")->valuestring
+                                : "-",
+                            cJSON_GetObjectItem(e, "indicator")->valuestring,
+                            num_at(e, "auc", NULL, NULL, NULL),
+                            num_at(e, "change_db", NULL, NULL, NULL));
+                }
+            }
+            CHECK_MSG(n > 100 && detected == 0, "pair %d: %d of %d detected", p, detected, n);
+            const cJSON *own = cJSON_GetObjectItem(c, "own_noise");
+            CHECK(p == 0 ? cJSON_GetArraySize(own) == 0
+                         : cJSON_GetArraySize(own) == 1 &&
+                               !strcmp(cJSON_GetArrayItem(own, 0)->valuestring, "dte"));
+            cJSON_Delete(c);
+        }
     }
 
     /* noise: same seed, same bytes */
@@ -478,6 +558,10 @@ int main(void) {
         BAD(404, "base", "/v1/compare?base=nosuchjob&with=%s", local);
         BAD(404, "with", "/v1/compare?base=%s&with=%s,nosuchjob", healthy, local);
         BAD(400, "top", "/v1/compare?base=%s&with=%s&top=0", healthy, local);
+        const char *snrs[] = {"abc", "1e999", "nan", "-21", "201", ""};
+        for (int i = 0; i < 6; i++)
+            BAD(400, "snr_db", "/v1/compare?base=%s&with=%s&snr_db=%s", healthy, local, snrs[i]);
+        BAD(400, "channels", "/v1/compare?base=%s&with=%s&channels=some", healthy, local);
         /* a job not yet succeeded: 409 naming with */
         char slow[64];
         submit("{\"output\":{\"duration\":20}}", slow);
