@@ -224,12 +224,14 @@ def check_diag(b, want_compare):
     wait(rows, 20, "the TSA indicators of five signals")
     if want_compare:
         def ranking():
+            # [auc, change dB] of each row, as served (no change: last)
             r = b.js("return [...document.querySelectorAll('table.ranking tbody tr')]"
-                     ".map(r => parseFloat(r.lastElementChild.textContent));")
-            return len(r) > 0 and r
+                     ".map(r => [parseFloat(r.dataset.auc), parseFloat(r.dataset.change)]);")
+            return len(r) > 0 and [(a, c if c == c else float('-inf')) for a, c in r]
         ranked = wait(ranking, 30, "the ranking table")
-        assert ranked == sorted(ranked, reverse=True), f"ranking not sorted: {ranked}"
-        log(f"diagnostics ok: ranking of {len(ranked)}, top change {ranked[0]:+.1f} dB")
+        assert ranked == sorted(ranked, reverse=True), f"ranking not by auc then change: {ranked}"
+        log(f"diagnostics ok: ranking of {len(ranked)}, top auc {ranked[0][0]:.2f}, "
+            f"change {ranked[0][1]:+.1f} dB")
     else:
         log("diagnostics ok: TSA plot and indicators")
 

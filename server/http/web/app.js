@@ -565,13 +565,16 @@ async function loadDiag(j) {
   if (gen !== S.diagGen) return;
   if (!r.ok) { box.replaceChildren(el('p', { class: 'err', text: 'ranking unavailable: ' + await problemText(r) })); return; }
   const c = await body(r);
+  const db = (x) => x == null ? '\u2013' : (x >= 0 ? '+' : '') + x.toFixed(1);
   box.replaceChildren(el('table', { class: 'ranking' },
-    el('thead', {}, el('tr', {}, ['#', 'signal', 'shaft', 'indicator', 'change dB'].map((h) => el('th', { text: h })))),
-    el('tbody', {}, (c.ranking || []).map((e, i) => el('tr', {},
+    el('thead', {}, el('tr', {}, ['#', 'signal', 'shaft', 'indicator', 'change dB', 'auc'].map((h) => el('th', { text: h })))),
+    el('tbody', {}, (c.ranking || []).map((e, i) => el('tr', { 'data-auc': e.auc, 'data-change': e.change_db == null ? '' : e.change_db },
       el('td', { class: 'num', text: String(i + 1) }), el('td', {}, el('code', { text: e.signal })),
       el('td', { text: e.shaft || '\u2013' }), el('td', { text: e.indicator }),
-      el('td', { class: 'num', text: (e.change_db >= 0 ? '+' : '') + e.change_db.toFixed(1) }))))),
-    el('p', { class: 'muted', text: 'Against ' + cmp.slice(0, 6) + ' as the baseline: 20 log10 of the ratio.' }));
+      el('td', { class: 'num', text: db(e.change_db) }),
+      el('td', { class: 'num', text: e.auc.toFixed(3) }))))),
+    el('p', { class: 'muted', text: 'Against ' + cmp.slice(0, 6) + ' as the baseline at ' + c.snr_db +
+      ' dB SNR (' + c.draws + ' noise draws each, measurable channels): auc, how often a draw of this job exceeds one of the baseline; change, 20 log10 of the medians.' }));
 }
 
 /* Links to the data. Clicking fetches with the token and saves the answer under a file name. */
