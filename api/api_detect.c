@@ -364,19 +364,23 @@ static void rec_parts(plan *p, const envtab *t, const double *x, float *xc, floa
         zr[i] = (float)(p->b[i][0] / (double)m), zi[i] = (float)(p->b[i][1] / (double)m);
 }
 
-/* Two draws in one pass (the signal's parts and the table read once for both). u[d]: draw
+enum { DP = 4 }; /* draws per pass over a record */
+
+/* DP draws in one pass (the signal's parts and the table read once for them). u[d]: draw
  * d's bank (u - ubar, zu re, zu im; np each). Per draw: sums of y^2, y^4, the maximum and
  * minimum of y = xc + sig*u, then with env the sum of E = |z + sig*zu| and the 6 sums of E
  * times the table. E's square root is taken in single precision (the record is float32; a
  * relative 6e-8 on each E moves env_fp by far less than a draw does), four lanes at a time. */
 DT_VECTOR_CLONES
-static void rec_sums2(size_t np, const float *xc, const float *const u[2], double sig,
-                      double out[2][4]) {
+static void rec_sums_n(size_t np, const float *xc, const float *const u[DP], double sig,
+                      double out[DP][4]) {
     const v4d z0 = {0, 0, 0, 0}, sg = {sig, sig, sig, sig};
-    v4d m2[2] = {z0, z0}, m4[2] = {z0, z0}, mx[2] = {z0, z0}, mn[2] = {z0, z0};
+    v4d m2[DP], m4[DP], mx[DP], mn[DP];
+    for (int d = 0; d < DP; d++)
+        m2[d] = m4[d] = mx[d] = mn[d] = z0;
     for (size_t i = 0; i < np; i += W) {
         const v4d x = load4(xc + i);
-        for (int d = 0; d < 2; d++) {
+        for (int d = 0; d < DP; d++) {
             const v4d y = x + sg * load4(u[d] + i), y2 = y * y;
             m2[d] += y2;
             m4[d] += y2 * y2;
@@ -384,7 +388,7 @@ static void rec_sums2(size_t np, const float *xc, const float *const u[2], doubl
             mn[d] = select4(y < mn[d], y, mn[d]);
         }
     }
-    for (int d = 0; d < 2; d++) {
+    for (int d = 0; d < DP; d++) {
         out[d][0] = lanes_sum(m2[d]);
         out[d][1] = lanes_sum(m4[d]);
         out[d][2] = fmax(fmax(mx[d][0], mx[d][1]), fmax(mx[d][2], mx[d][3]));
@@ -393,14 +397,19 @@ static void rec_sums2(size_t np, const float *xc, const float *const u[2], doubl
 }
 
 DT_VECTOR_CLONES
-static void env_sums2(size_t np, const float *zr, const float *zi, const float *const u[2],
-                      double sig, const float *tab, double out[2][7]) {
+static void env_sums_n(size_t np, const float *zr, const float *zi, const float *const u[DP],
+                      double sig, const float *tab, double out[DP][7]) {
     const v4d z0 = {0, 0, 0, 0}, sg = {sig, sig, sig, sig};
-    v4d es[2] = {z0, z0}, a[2][6] = {{z0, z0, z0, z0, z0, z0}, {z0, z0, z0, z0, z0, z0}};
+    v4d es[DP], a[DP][6];
+    for (int d = 0; d < DP; d++) {
+        es[d] = z0;
+        for (int j = 0; j < 6; j++)
+            a[d][j] = z0;
+    }
     for (size_t i = 0; i < np; i += W) {
         const float *tb = tab + i * 6;
         const v4d xr = load4(zr + i), xi = load4(zi + i);
-        for (int d = 0; d < 2; d++) {
+        for (int d = 0; d < DP; d++) {
             const v4d r = xr + sg * load4(u[d] + np + i);
             const v4d im = xi + sg * load4(u[d] + 2 * np + i);
             const v4d e = __builtin_convertvector(sqrt4f(__builtin_convertvector(r * r + im * im, v4f)), v4d);
@@ -409,22 +418,22 @@ static void env_sums2(size_t np, const float *zr, const float *zi, const float *
                 a[d][j] += load4(tb + j * W) * e;
         }
     }
-    for (int d = 0; d < 2; d++) {
+    for (int d = 0; d < DP; d++) {
         out[d][0] = lanes_sum(es[d]);
         for (int j = 0; j < 6; j++)
             out[d][1 + j] = lanes_sum(a[d][j]);
     }
 }
 
-/* Record indicators (rms, peak, p2p, crest, kurtosis, env_fp) of two draws, the signal's
- * parts xc, zr, zi and the banks u[2], scaled by sig. */
-static void rec_draw2(const envtab *t, const float *xc, const float *zr, const float *zi,
-                      const float *const u[2], double sig, double out[2][NR]) {
+/* Record indicators (rms, peak, p2p, crest, kurtosis, env_fp) of DP draws, the signal's
+ * parts xc, zr, zi and the banks u[DP], scaled by sig. */
+static void rec_draw_n(const envtab *t, const float *xc, const float *zr, const float *zi,
+                      const float *const u[DP], double sig, double out[DP][NR]) {
     const size_t n = t->n;
-    double s[2][4], e[2][7];
-    rec_sums2(t->np, xc, u, sig, s);
-    if (t->ok) env_sums2(t->np, zr, zi, u, sig, t->tab, e);
-    for (int d = 0; d < 2; d++) {
+    double s[DP][4], e[DP][7];
+    rec_sums_n(t->np, xc, u, sig, s);
+    if (t->ok) env_sums_n(t->np, zr, zi, u, sig, t->tab, e);
+    for (int d = 0; d < DP; d++) {
         const double ms = s[d][0] / (double)n, rms = sqrt(ms), peak = fmax(s[d][2], -s[d][3]);
         out[d][0] = rms;
         out[d][1] = peak;
@@ -532,16 +541,18 @@ static int eval_job(ctx *c, const api_detect_job *j, const double *sigma, const 
             const size_t np = c->et.np;
             float *xc = c->xc;
             rec_parts(&c->rp, &c->et, c->rec, xc, xc + np, xc + 2 * np);
-            for (int k = 0; k < draws; k += 2) {
-                const int k2 = k + 1 < draws ? k + 1 : k;
-                const float *b[2] = {c->rbank + (size_t)k * 3 * np,
-                                     c->rbank + (size_t)k2 * 3 * np};
-                double v[2][NR];
-                rec_draw2(&c->et, xc, xc + np, xc + 2 * np, b, sig, v);
-                for (int i = 0; i < NR; i++) {
-                    o[(size_t)i * K + (size_t)k] = v[0][i];
-                    o[(size_t)i * K + (size_t)k2] = v[1][i];
+            for (int k = 0; k < draws; k += DP) {
+                int kd[DP];
+                const float *b[DP];
+                for (int d = 0; d < DP; d++) {
+                    kd[d] = k + d < draws ? k + d : k;
+                    b[d] = c->rbank + (size_t)kd[d] * 3 * np;
                 }
+                double v[DP][NR];
+                rec_draw_n(&c->et, xc, xc + np, xc + 2 * np, b, sig, v);
+                for (int d = 0; d < DP; d++)
+                    for (int i = 0; i < NR; i++)
+                        o[(size_t)i * K + (size_t)kd[d]] = v[d][i];
             }
         }
         for (int h = 0; h < DT_NSHAFTS; h++) {
