@@ -30,17 +30,11 @@ static const uint64_t SEED = 0x6465746563740000u; /* "detect" */
 enum { K = API_DETECT_DRAWS, PER = API_DETECT_PER_SIGNAL, NR = API_NRECORD_IND };
 
 const char *api_signal_sensor(int s) {
-    if (s >= DT_SIG_ACC && s < DT_SIG_ACC + 6) return "accelerometer";
-    if (s >= DT_SIG_DOF && s < DT_SIG_DOF + 6) return "proximity";
-    /* theta1, theta12, theta21, thetad (DOF 6, 10, 11, 12) and their velocities; dte */
-    for (int base = DT_SIG_DOF; base <= DT_SIG_VEL; base += DT_SIG_VEL - DT_SIG_DOF)
-        if (s == base + 6 || s == base + 10 || s == base + 11 || s == base + 12) return "encoder";
-    if (s == DT_SIG_DTE) return "encoder";
-    return "internal";
+    return dt_sensor_name(dt_signal_table()[s].sensor);
 }
 
 int api_signal_measured(int s) {
-    return strcmp(api_signal_sensor(s), "internal") != 0;
+    return dt_signal_table()[s].sensor != DT_SENSOR_INTERNAL;
 }
 
 /* The loops over the points of a draw run over whole vectors of W lanes (the arrays padded),
@@ -297,7 +291,8 @@ typedef struct {
     size_t n, np, m, k1, k2; /* samples, padded, transform length, envelope band bins */
     float *tab;              /* per block of W samples: w cos, -w sin of the 3 bins near fp */
     double Wc[3], Ws[3], wsum;
-    int ok; /* 0: the band holds no bin (env_fp NaN) */
+    int nbins; /* bins within df of fp */
+    int ok;    /* 0: the band holds no bin, or no bin is near fp (env_fp NaN) */
 } envtab;
 
 static int envtab_make(envtab *t, const api_detect_kin *kin, size_t n) {
@@ -316,10 +311,13 @@ static int envtab_make(envtab *t, const api_detect_kin *kin, size_t n) {
         k2--;
     t->k1 = k1, t->k2 = k2;
     t->ok = n >= 4 && k2 >= k1;
-    /* the bins of dt_diag_signal: round(fp/df) and its neighbours inside the spectrum */
-    const size_t nb = half + 1, k = (size_t)llround(kin->fp / df);
-    long bins[3] = {k > 0 && k - 1 < nb ? (long)k - 1 : -1, k < nb ? (long)k : -1,
-                    k + 1 < nb ? (long)k + 1 : -1};
+    /* the bins of dt_env_fp: |k df - fp| <= df (at most three) inside the spectrum */
+    const size_t nb = half + 1;
+    long bins[3] = {-1, -1, -1};
+    const double lo = floor(kin->fp / df - 1), hi = ceil(kin->fp / df + 1);
+    for (double kd = lo < 0 ? 0 : lo; kd <= hi && kd < (double)nb && t->nbins < 3; kd++)
+        if (fabs(kd * df - kin->fp) <= df * (1 + 1e-9)) bins[t->nbins++] = (long)kd;
+    t->ok &= t->nbins > 0;
     t->tab = calloc(6 * t->np, sizeof *t->tab);
     if (!t->tab) return -1;
     for (size_t i = 0; i < n; i++)
@@ -562,7 +560,7 @@ static int eval_job(ctx *c, const api_detect_job *j, const double *sigma, const 
                 for (int k = 0; k < K; k++)
                     rs[k] = NAN;
             if (!j->tsa[h] || !(j->tsa_have[h] >> s & 1) || j->N[h] != N || !c->tbank[h] ||
-                j->R[h] < 1 || !isfinite(sig))
+                j->R[h] < 1 || !isfinite(sig) || dt_signal_is_input(s))
                 continue;
             comp cc;
             comp_at(&cc, c->work, N);

@@ -13,7 +13,7 @@ enum { API_DETECT_DRAWS = 32 };
 enum { API_DETECT_PER_SIGNAL = API_NRECORD_IND + DT_NSHAFTS * API_NTSA_IND };
 
 /* The sensor class of signal s (DIAGNOSTICS.md 7): "accelerometer", "proximity", "encoder"
- * or "internal". The one place the classes are listed. */
+ * or "internal", from core's signal table (dt_signal_info.sensor). */
 const char *api_signal_sensor(int s);
 /* 1 when a rig can measure signal s (its class is not internal). */
 int api_signal_measured(int s);

@@ -318,7 +318,9 @@ int main(void) {
         CHECK(cJSON_IsNull(cJSON_GetObjectItem(ind, "fm0")) &&
               cJSON_IsString(cJSON_GetObjectItem(ind, "reason")));
         cJSON_Delete(t);
-        snprintf(path, sizeof path, "/v1/compare?base=%s&with=%s&top=100000", healthy, local);
+        /* inputs are internal signals: ranked with channels=all only */
+        snprintf(path, sizeof path, "/v1/compare?base=%s&with=%s&top=100000&channels=all", healthy,
+                 local);
         cJSON *c = get_json(path, 200);
         const cJSON *et = cJSON_GetObjectItem(cJSON_GetObjectItem(c, "signals"), "engine_torque");
         CHECK(
