@@ -394,9 +394,12 @@ static void rec_sums_n(size_t np, const float *xc, const float *const u[DP], dou
     }
 }
 
-DT_VECTOR_CLONES
-static void env_sums_n(size_t np, const float *zr, const float *zi, const float *const u[DP],
-                      double sig, const float *tab, double out[DP][7]) {
+/* nc of the table's 6 columns (2 per bin near fp; the rest zero), a constant once inlined */
+static inline __attribute__((always_inline)) void env_body(size_t np, const float *zr,
+                                                           const float *zi,
+                                                           const float *const u[DP], double sig,
+                                                           const float *tab, double out[DP][7],
+                                                           const int nc) {
     const v4d z0 = {0, 0, 0, 0}, sg = {sig, sig, sig, sig};
     v4d es[DP], a[DP][6];
     for (int d = 0; d < DP; d++) {
@@ -410,9 +413,10 @@ static void env_sums_n(size_t np, const float *zr, const float *zi, const float 
         for (int d = 0; d < DP; d++) {
             const v4d r = xr + sg * load4(u[d] + np + i);
             const v4d im = xi + sg * load4(u[d] + 2 * np + i);
-            const v4d e = __builtin_convertvector(sqrt4f(__builtin_convertvector(r * r + im * im, v4f)), v4d);
+            const v4d e =
+                __builtin_convertvector(sqrt4f(__builtin_convertvector(r * r + im * im, v4f)), v4d);
             es[d] += e;
-            for (int j = 0; j < 6; j++)
+            for (int j = 0; j < nc; j++)
                 a[d][j] += load4(tb + j * W) * e;
         }
     }
@@ -423,6 +427,17 @@ static void env_sums_n(size_t np, const float *zr, const float *zi, const float 
     }
 }
 
+DT_VECTOR_CLONES
+static void env_sums_n(size_t np, const float *zr, const float *zi, const float *const u[DP],
+                       double sig, const float *tab, int nbins, double out[DP][7]) {
+    if (nbins == 1)
+        env_body(np, zr, zi, u, sig, tab, out, 2);
+    else if (nbins == 2)
+        env_body(np, zr, zi, u, sig, tab, out, 4);
+    else
+        env_body(np, zr, zi, u, sig, tab, out, 6);
+}
+
 /* Record indicators (rms, peak, p2p, crest, kurtosis, env_fp) of DP draws, the signal's
  * parts xc, zr, zi and the banks u[DP], scaled by sig. */
 static void rec_draw_n(const envtab *t, const float *xc, const float *zr, const float *zi,
@@ -430,7 +445,7 @@ static void rec_draw_n(const envtab *t, const float *xc, const float *zr, const 
     const size_t n = t->n;
     double s[DP][4], e[DP][7];
     rec_sums_n(t->np, xc, u, sig, s);
-    if (t->ok) env_sums_n(t->np, zr, zi, u, sig, t->tab, e);
+    if (t->ok) env_sums_n(t->np, zr, zi, u, sig, t->tab, t->nbins, e);
     for (int d = 0; d < DP; d++) {
         const double ms = s[d][0] / (double)n, rms = sqrt(ms), peak = fmax(s[d][2], -s[d][3]);
         out[d][0] = rms;

@@ -1,6 +1,7 @@
 #!/bin/sh
-# Diagnostics over HTTP: GET /v1/compare of two stored default jobs (51 signals, both shafts,
-# na4_star from the stored TSA) and the TSA plot (kind=tsa, 1200x600): curl's total time on
+# Diagnostics over HTTP: GET /v1/compare of two stored default jobs at 40 dB (K = 32 noise
+# draws of every indicator from the stored TSA and records; the measurable channels, the
+# default, and all 51 signals) and the TSA plot (kind=tsa, 1200x600): curl's total time on
 # loopback, median of 7; the plot cold (a new width each time, not in the cache) and cached.
 # Usage: bench/diag_http.sh
 set -eu
@@ -16,6 +17,8 @@ echo "== diagnostics of stored default jobs, ms, median of 7 ($(nproc) cores)"
 printf '%-44s %8s\n' request ms
 printf '%-44s %8s\n' "/v1/compare (base healthy, with local)" \
   "$(for i in 1 2 3 4 5 6 7; do t "/v1/compare?base=$hea&with=$loc"; done | ms_median)"
+printf '%-44s %8s\n' "/v1/compare channels=all" \
+  "$(for i in 1 2 3 4 5 6 7; do t "/v1/compare?base=$hea&with=$loc&channels=all"; done | ms_median)"
 printf '%-44s %8s\n' "/tsa/dte (json, 1500 points)" \
   "$(for i in 1 2 3 4 5 6 7; do t "/v1/jobs/$loc/tsa/dte"; done | ms_median)"
 printf '%-44s %8s\n' "/lines/dte" \
