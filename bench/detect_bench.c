@@ -17,11 +17,6 @@ static double now(void) {
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static int cmp_d(const void *a, const void *b) {
-    const double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 typedef struct {
     dt_job job;
     dt_result *res;
@@ -100,9 +95,8 @@ int main(int argc, char **argv) {
                          cJSON_GetObjectItem(e, "change_db")->valuedouble);
             cJSON_Delete(c);
         }
-        qsort(t, (size_t)runs, sizeof *t, cmp_d);
-        printf("channels=%-9s %8.1f ms   (top: %s)\n", all ? "all" : "measured", t[runs / 2],
-               top);
+        printf("channels=%-9s %8.1f ms   (top: %s)\n", all ? "all" : "measured",
+               api_detect_median(t, runs), top);
     }
     for (int i = 0; i < 2; i++) {
         dt_result_free(s[i].res);
