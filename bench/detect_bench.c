@@ -1,6 +1,7 @@
 /* Detection benchmark: api_detect_compare (what GET /v1/compare computes once the stored data
  * are read) of two default jobs, local damage on tooth 7 against healthy, at 40 dB with K = 32
- * draws: every signal (channels=all) and the measurable ones (the default). The jobs are
+ * draws: every signal (channels=all), the measurable ones (the default), and every signal
+ * from the TSAs alone (no records stored, as for a study job). The jobs are
  * simulated once here and handed over as the server stores them (float32 TSA and records,
  * the summary's rms). CPU time of this single-threaded process, median of 7.
  * Usage: detect_bench [--quick] (quick: 3 runs each). */
@@ -75,7 +76,13 @@ int main(int argc, char **argv) {
     printf("== api_detect_compare, local (tooth 7) against healthy, 40 dB, K = %d, CPU ms,"
            " median of %d\n",
            API_DETECT_DRAWS, runs);
-    for (int all = 1; all >= 0; all--) {
+    /* every signal, the measurable ones, then every signal without the records (a study job
+     * keeps none: TSA indicators only) */
+    for (int pass = 0; pass < 3; pass++) {
+        const int all = pass != 1;
+        if (pass == 2)
+            for (int i = 0; i < 2; i++)
+                memset(s[i].dj.rec, 0, sizeof s[i].dj.rec);
         double t[16];
         char top[160] = "";
         for (int r = 0; r < runs; r++) {
@@ -95,8 +102,8 @@ int main(int argc, char **argv) {
                          cJSON_GetObjectItem(e, "change_db")->valuedouble);
             cJSON_Delete(c);
         }
-        printf("channels=%-9s %8.1f ms   (top: %s)\n", all ? "all" : "measured",
-               api_detect_median(t, runs), top);
+        const char *what[] = {"channels=all", "channels=measured", "channels=all, no records"};
+        printf("%-26s %8.1f ms   (top: %s)\n", what[pass], api_detect_median(t, runs), top);
     }
     for (int i = 0; i < 2; i++) {
         dt_result_free(s[i].res);
