@@ -51,11 +51,13 @@ uint64_t api_detect_own_noise(const dt_job *job) {
 
 typedef struct {
     int signal, shaft, indicator, job; /* indicator: index in the signal's PER */
+    int single;                        /* one draw each (own noise): ranked after the drawn */
     double auc, change_db;
 } entry;
 
 static int by_rank(const void *pa, const void *pb) {
     const entry *a = pa, *b = pb;
+    if (a->single != b->single) return a->single - b->single;
     if (a->auc != b->auc) return a->auc < b->auc ? 1 : -1;
     const int na = isnan(a->change_db), nb = isnan(b->change_db);
     if (na != nb) return na - nb;
@@ -142,7 +144,7 @@ cJSON *api_detect_compare(const api_detect_opts *o, const api_detect_kin *kin,
                 cJSON_AddItemToArray(da, num_or_null(db));
                 cJSON_AddItemToArray(aa, num_or_null(auc));
                 cJSON_AddItemToArray(de, cJSON_CreateBool(is_detected(auc, db, nd[s])));
-                if (isfinite(auc)) rank[nr++] = (entry){s, sh, i, (int)j, auc, db};
+                if (isfinite(auc)) rank[nr++] = (entry){s, sh, i, (int)j, nd[s] == 1, auc, db};
             }
         }
     }

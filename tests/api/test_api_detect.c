@@ -9,7 +9,8 @@
  *   D st^2)/(sum g_c^2 + G st^2)) (d_c, g_c by a naive DFT here; D, G the degrees of freedom
  *   of the difference and regular bins; st = sigma/sqrt(R)), auc 1 and detected; the
  *   baseline's fm4 and na4 of pure noise near the Gaussian 3, m6a near 15;
- * - same input, same bytes; a signal carrying its own noise: one draw, never detected;
+ * - same input, same bytes; a signal carrying its own noise: one draw, never detected, ranked
+ *   after the signals with draws;
  *   channels measured / all. */
 #include "api_detect.h"
 #include "test.h"
@@ -182,7 +183,7 @@ static void test_tsa(void) {
     }
     b.rms[S] = 1; /* sigma = 0.1 at 20 dB */
     const api_detect_kin k = kin();
-    api_detect_opts o = {20, 0, 20, NULL};
+    api_detect_opts o = {20, 0, 100, NULL};
     cJSON *c = api_detect_compare(&o, &k, &b, &j, 1);
     /* the masks of DIAGNOSTICS.md 3: H = 14 mesh orders, the firing order 2 */
     unsigned char reg[N / 2 + 1] = {0}, dif[N / 2 + 1] = {0};
@@ -250,9 +251,24 @@ static void test_tsa(void) {
     cJSON_Delete(c2);
     cJSON_Delete(c);
 
-    /* the job carries its own noise on the signal: as it is, one draw, never detected */
+    /* the job carries its own noise on the signal: as it is, one draw, never detected, and
+     * ranked after the signals with draws (here y2_ddot, the same TSAs, drawn) */
+    const int Y = dt_signal_find("y2_ddot");
+    memcpy(tb + Y * N, tb + S * N, N * sizeof *tb);
+    memcpy(tj + Y * N, tj + S * N, N * sizeof *tj);
+    b.tsa_have[0] |= 1ull << Y, j.tsa_have[0] |= 1ull << Y;
+    b.rms[Y] = 1;
     j.own_noise = 1ull << S;
     c = api_detect_compare(&o, &k, &b, &j, 1);
+    int seen_single = 0, order_ok = 1, ny = 0;
+    cJSON_ArrayForEach(e, cJSON_GetObjectItem(c, "ranking")) {
+        const int single = !strcmp(cJSON_GetObjectItem(e, "signal")->valuestring, "dte");
+        order_ok &= single || !seen_single;
+        seen_single |= single;
+        ny += !single;
+        CHECK(!single || cJSON_IsFalse(cJSON_GetObjectItem(e, "detected")));
+    }
+    CHECK(order_ok && seen_single && ny > 0);
     const cJSON *own = cJSON_GetObjectItem(c, "own_noise");
     CHECK(cJSON_GetArraySize(own) == 1 &&
           !strcmp(cJSON_GetArrayItem(own, 0)->valuestring, dt_signal_table()[S].name));
