@@ -4,8 +4,13 @@
  * the noise's components are made once per draw (a bank, with FFTs), the clean signal's once
  * per signal, and each draw of an indicator is then one pass over N points (the moments,
  * maxima and the envelope's magnitude are what is not linear). The record indicators take
- * the same way: y = (x - xbar) + sigma*(u - ubar), and env_fp's three bins of the Hann
- * spectrum of |z_x + sigma*z_u| are direct sums.
+ * the same way (api_detect_rec.c).
+ *
+ * Noise: sigma = rms * 10^(-snr_db/20) with rms the baseline's summary value, which is
+ * rms(x_b - mean x_b) of its record as the job computed it (so it holds where the record is
+ * not stored, as for a study job); a TSA point of a job carries sigma/sqrt(R), R that job's
+ * revolutions. A signal that either job records with its own noise (output.noise) is taken
+ * as it is: one draw each, no noise added.
  *
  * Banks: the base's draws use one bank, every compared job's another (each job is compared
  * with the base only). A draw k is the same unit noise for every signal of a job, scaled by
@@ -13,19 +18,12 @@
  * the cost of the Gaussian deviates and FFTs is paid once per draw, not once per signal. The
  * seeds are fixed by the role (base or job), the record's length or shaft and k: the same
  * request gives the same bytes, and so does the same pair of data under other ids. */
-#include "api_detect.h"
+#include "api_detect_internal.h"
 #include "dt_vector.h"
-#include <fftw3.h>
-#if defined(__SSE__)
-#include <immintrin.h>
-#endif
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#ifndef M_PI
-#define M_PI 3.14159265358979323846
-#endif
 static const uint64_t SEED = 0x6465746563740000u; /* "detect" */
 enum { K = API_DETECT_DRAWS, PER = API_DETECT_PER_SIGNAL, NR = API_NRECORD_IND };
 
@@ -35,81 +33,6 @@ const char *api_signal_sensor(int s) {
 
 int api_signal_measured(int s) {
     return dt_signal_table()[s].sensor != DT_SENSOR_INTERNAL;
-}
-
-/* The loops over the points of a draw run over whole vectors of W lanes (the arrays padded),
- * their sums kept per lane and added in a fixed order, so the vector clones (dt_vector.h)
- * give the same bits. */
-enum { W = 4 };
-typedef double v4d __attribute__((vector_size(4 * sizeof(double))));
-typedef float v4f __attribute__((vector_size(4 * sizeof(float))));
-typedef long long v4l __attribute__((vector_size(4 * sizeof(long long))));
-
-/* lane-wise a where m, else b (m: a comparison's all-ones or zero lanes) */
-static inline __attribute__((always_inline)) v4d select4(v4l m, v4d a, v4d b) {
-    return (v4d)(((v4l)a & m) | ((v4l)b & ~m));
-}
-
-static inline __attribute__((always_inline)) v4d load4(const float *p) {
-    v4f f;
-    memcpy(&f, p, sizeof f);
-    return __builtin_convertvector(f, v4d);
-}
-
-static inline __attribute__((always_inline)) v4d loadd4(const double *p) {
-    v4d d;
-    memcpy(&d, p, sizeof d);
-    return d;
-}
-
-/* lane-wise single-precision square root (SSE's sqrtps where there is SSE) */
-static inline __attribute__((always_inline)) v4f sqrt4f(v4f q) {
-#if defined(__SSE__)
-    return (v4f)_mm_sqrt_ps((__m128)q);
-#else
-    return (v4f){sqrtf(q[0]), sqrtf(q[1]), sqrtf(q[2]), sqrtf(q[3])};
-#endif
-}
-
-static inline __attribute__((always_inline)) double lanes_sum(v4d v) {
-    return (v[0] + v[1]) + (v[2] + v[3]);
-}
-
-/* ---- FFT plans of one length (made under the caller's lock) ---- */
-
-typedef struct {
-    size_t n;
-    double *r;        /* real, n */
-    fftw_complex *c;  /* half spectrum, n/2 + 1 */
-    fftw_complex *a, *b; /* complex in/out, n */
-    fftw_plan r2c, c2r, bwd;
-} plan;
-
-static void plan_free(plan *p, void (*lock)(int)) {
-    if (lock) lock(1);
-    if (p->r2c) fftw_destroy_plan(p->r2c);
-    if (p->c2r) fftw_destroy_plan(p->c2r);
-    if (p->bwd) fftw_destroy_plan(p->bwd);
-    if (lock) lock(0);
-    fftw_free(p->r), fftw_free(p->c), fftw_free(p->a), fftw_free(p->b);
-    memset(p, 0, sizeof *p);
-}
-
-static int plan_make(plan *p, size_t n, void (*lock)(int)) {
-    memset(p, 0, sizeof *p);
-    p->n = n;
-    p->r = fftw_malloc(n * sizeof *p->r);
-    p->c = fftw_malloc((n / 2 + 1) * sizeof *p->c);
-    p->a = fftw_malloc(n * sizeof *p->a);
-    p->b = fftw_malloc(n * sizeof *p->b);
-    if (!p->r || !p->c || !p->a || !p->b) return -1;
-    memset(p->a, 0, n * sizeof *p->a);
-    if (lock) lock(1);
-    p->r2c = fftw_plan_dft_r2c_1d((int)n, p->r, p->c, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
-    p->c2r = fftw_plan_dft_c2r_1d((int)n, p->c, p->r, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
-    p->bwd = fftw_plan_dft_1d((int)n, p->a, p->b, FFTW_BACKWARD, FFTW_ESTIMATE);
-    if (lock) lock(0);
-    return p->r2c && p->c2r && p->bwd ? 0 : -1;
 }
 
 /* ---- TSA: masks of DIAGNOSTICS.md 3 (as dt_tsa_analyse) and the components ---- */
@@ -167,7 +90,7 @@ static void comp_at(comp *c, double *mem, size_t N) {
     c->zi = mem + 5 * P, c->S = mem + 6 * P;
 }
 
-static void filtered(plan *p, const double *S, const unsigned char *keep, double *out) {
+static void filtered(api_detect_plan *p, const double *S, const unsigned char *keep, double *out) {
     const size_t N = p->n;
     for (size_t m = 0; m <= N / 2; m++) {
         p->c[m][0] = keep[m] ? S[2 * m] : 0;
@@ -181,7 +104,7 @@ static void filtered(plan *p, const double *S, const unsigned char *keep, double
 }
 
 /* c's parts of x (c->s already holds x, N values). */
-static void decompose(plan *p, const masks *m, comp *c) {
+static void decompose(api_detect_plan *p, const masks *m, comp *c) {
     const size_t N = m->N;
     for (size_t i = N; i < padded(N); i++)
         c->s[i] = c->s[0];
@@ -207,8 +130,8 @@ DT_VECTOR_CLONES
 static void tsa_sums(size_t P, const comp *c, const comp *u, double a, double *env,
                      double out[10]) {
     const v4d av = {a, a, a, a}, z0 = {0, 0, 0, 0};
-    v4d smax = loadd4(c->s) + av * loadd4(u->s), smin = smax, g2 = z0, e2 = z0, e4 = z0,
-        d2 = z0, d4 = z0, d6 = z0, d8 = z0, zs = z0;
+    v4d smax = loadd4(c->s) + av * loadd4(u->s), smin = smax, g2 = z0, e2 = z0, e4 = z0, d2 = z0,
+        d4 = z0, d6 = z0, d8 = z0, zs = z0;
     for (size_t k = 0; k < P; k += W) {
         const v4d s = loadd4(c->s + k) + av * loadd4(u->s + k);
         const v4d g = loadd4(c->g + k) + av * loadd4(u->g + k);
@@ -281,206 +204,21 @@ static void tsa_draw(const masks *m, const comp *c, const comp *u, double a, dou
     res[0] = e2, res[1] = e4;
 }
 
-/* ---- records: env_fp's bins, as dt_envelope_spectrum and dt_diag_signal ---- */
-
-/* The record loops run over np = n rounded up to W, the padding zero: a zero-mean y pads with
- * zeros without moving its maximum (>= 0), minimum (<= 0) or sums, and the padded envelope
- * meets zero weights. Sums are kept per lane (W of them) and added in a fixed order, so the
- * vector clones give the same bits. */
-typedef struct {
-    size_t n, np, m, k1, k2; /* samples, padded, transform length, envelope band bins */
-    float *tab;              /* per block of W samples: w cos, -w sin of the 3 bins near fp */
-    double Wc[3], Ws[3], wsum;
-    int nbins; /* bins within df of fp */
-    int ok;    /* 0: the band holds no bin, or no bin is near fp (env_fp NaN) */
-} envtab;
-
-static int envtab_make(envtab *t, const api_detect_kin *kin, size_t n) {
-    memset(t, 0, sizeof *t);
-    t->n = n, t->np = (n + W - 1) / W * W, t->m = dt_fft_len(n);
-    const size_t m = t->m, half = m / 2;
-    const double fs = kin->fs, df = fs / (double)m, f1 = kin->band[0], f2 = kin->band[1];
-    size_t k1 = (size_t)ceil(fmax(f1, 0) / df), k2 = (size_t)floor(f2 / df);
-    if (k1 < 1) k1 = 1;
-    while (k1 <= k2 && (double)k1 * df < f1)
-        k1++;
-    while (k2 >= k1 && (double)k2 * df > f2)
-        k2--;
-    if (k2 > half) k2 = half;
-    while (k2 >= k1 && !((double)k2 * df < fs / 2))
-        k2--;
-    t->k1 = k1, t->k2 = k2;
-    t->ok = n >= 4 && k2 >= k1;
-    /* the bins of dt_env_fp: |k df - fp| <= df (at most three) inside the spectrum */
-    const size_t nb = half + 1;
-    long bins[3] = {-1, -1, -1};
-    const double lo = floor(kin->fp / df - 1), hi = ceil(kin->fp / df + 1);
-    for (double kd = lo < 0 ? 0 : lo; kd <= hi && kd < (double)nb && t->nbins < 3; kd++)
-        if (fabs(kd * df - kin->fp) <= df * (1 + 1e-9)) bins[t->nbins++] = (long)kd;
-    t->ok &= t->nbins > 0;
-    t->tab = calloc(6 * t->np, sizeof *t->tab);
-    if (!t->tab) return -1;
-    for (size_t i = 0; i < n; i++)
-        t->wsum += 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)n);
-    for (int b = 0; b < 3; b++) {
-        t->Wc[b] = t->Ws[b] = 0;
-        for (size_t i = 0; i < n && bins[b] >= 0; i++) {
-            const double w = 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)n);
-            const double ph = 2 * M_PI * (double)(((size_t)bins[b] * i) % m) / (double)m;
-            float *o = t->tab + i / W * 6 * W + i % W;
-            o[2 * b * W] = (float)(w * cos(ph));
-            o[(2 * b + 1) * W] = (float)(-w * sin(ph));
-            t->Wc[b] += (double)o[2 * b * W];
-            t->Ws[b] += (double)o[(2 * b + 1) * W];
-        }
-    }
-    return 0;
-}
-
-/* Of x (n, zero-padded to m for the DFT): x - mean into xc and z = IDFT(2 X over the
- * band)/m into zr, zi (np each, the padding zero). */
-static void rec_parts(plan *p, const envtab *t, const double *x, float *xc, float *zr,
-                      float *zi) {
-    const size_t n = t->n, m = t->m;
-    double mean = 0;
-    for (size_t i = 0; i < n; i++)
-        mean += x[i];
-    mean /= (double)n;
-    for (size_t i = n; i < t->np; i++)
-        xc[i] = zr[i] = zi[i] = 0;
-    for (size_t i = 0; i < n; i++)
-        xc[i] = (float)(x[i] - mean);
-    if (!t->ok) return;
-    memcpy(p->r, x, n * sizeof *x);
-    if (m > n) memset(p->r + n, 0, (m - n) * sizeof *p->r);
-    fftw_execute(p->r2c);
-    /* p->a is zero outside the band (plan_make; the backward transform keeps its input) */
-    for (size_t k = t->k1; k <= t->k2; k++)
-        p->a[k][0] = 2 * p->c[k][0], p->a[k][1] = 2 * p->c[k][1];
-    fftw_execute(p->bwd);
-    for (size_t i = 0; i < n; i++)
-        zr[i] = (float)(p->b[i][0] / (double)m), zi[i] = (float)(p->b[i][1] / (double)m);
-}
-
-enum { DP = 4 }; /* draws per pass over a record */
-
-/* DP draws in one pass (the signal's parts and the table read once for them). u[d]: draw
- * d's bank (u - ubar, zu re, zu im; np each). Per draw: sums of y^2, y^4, the maximum and
- * minimum of y = xc + sig*u, then with env the sum of E = |z + sig*zu| and the 6 sums of E
- * times the table. E's square root is taken in single precision (the record is float32; a
- * relative 6e-8 on each E moves env_fp by far less than a draw does), four lanes at a time. */
-DT_VECTOR_CLONES
-static void rec_sums_n(size_t np, const float *xc, const float *const u[DP], double sig,
-                      double out[DP][4]) {
-    const v4d z0 = {0, 0, 0, 0}, sg = {sig, sig, sig, sig};
-    v4d m2[DP], m4[DP], mx[DP], mn[DP];
-    for (int d = 0; d < DP; d++)
-        m2[d] = m4[d] = mx[d] = mn[d] = z0;
-    for (size_t i = 0; i < np; i += W) {
-        const v4d x = load4(xc + i);
-        for (int d = 0; d < DP; d++) {
-            const v4d y = x + sg * load4(u[d] + i), y2 = y * y;
-            m2[d] += y2;
-            m4[d] += y2 * y2;
-            mx[d] = select4(y > mx[d], y, mx[d]);
-            mn[d] = select4(y < mn[d], y, mn[d]);
-        }
-    }
-    for (int d = 0; d < DP; d++) {
-        out[d][0] = lanes_sum(m2[d]);
-        out[d][1] = lanes_sum(m4[d]);
-        out[d][2] = fmax(fmax(mx[d][0], mx[d][1]), fmax(mx[d][2], mx[d][3]));
-        out[d][3] = fmin(fmin(mn[d][0], mn[d][1]), fmin(mn[d][2], mn[d][3]));
-    }
-}
-
-/* nc of the table's 6 columns (2 per bin near fp; the rest zero), a constant once inlined */
-static inline __attribute__((always_inline)) void env_body(size_t np, const float *zr,
-                                                           const float *zi,
-                                                           const float *const u[DP], double sig,
-                                                           const float *tab, double out[DP][7],
-                                                           const int nc) {
-    const v4d z0 = {0, 0, 0, 0}, sg = {sig, sig, sig, sig};
-    v4d es[DP], a[DP][6];
-    for (int d = 0; d < DP; d++) {
-        es[d] = z0;
-        for (int j = 0; j < 6; j++)
-            a[d][j] = z0;
-    }
-    for (size_t i = 0; i < np; i += W) {
-        const float *tb = tab + i * 6;
-        const v4d xr = load4(zr + i), xi = load4(zi + i);
-        for (int d = 0; d < DP; d++) {
-            const v4d r = xr + sg * load4(u[d] + np + i);
-            const v4d im = xi + sg * load4(u[d] + 2 * np + i);
-            const v4d e =
-                __builtin_convertvector(sqrt4f(__builtin_convertvector(r * r + im * im, v4f)), v4d);
-            es[d] += e;
-            for (int j = 0; j < nc; j++)
-                a[d][j] += load4(tb + j * W) * e;
-        }
-    }
-    for (int d = 0; d < DP; d++) {
-        out[d][0] = lanes_sum(es[d]);
-        for (int j = 0; j < 6; j++)
-            out[d][1 + j] = lanes_sum(a[d][j]);
-    }
-}
-
-DT_VECTOR_CLONES
-static void env_sums_n(size_t np, const float *zr, const float *zi, const float *const u[DP],
-                       double sig, const float *tab, int nbins, double out[DP][7]) {
-    if (nbins == 1)
-        env_body(np, zr, zi, u, sig, tab, out, 2);
-    else if (nbins == 2)
-        env_body(np, zr, zi, u, sig, tab, out, 4);
-    else
-        env_body(np, zr, zi, u, sig, tab, out, 6);
-}
-
-/* Record indicators (rms, peak, p2p, crest, kurtosis, env_fp) of DP draws, the signal's
- * parts xc, zr, zi and the banks u[DP], scaled by sig. */
-static void rec_draw_n(const envtab *t, const float *xc, const float *zr, const float *zi,
-                      const float *const u[DP], double sig, double out[DP][NR]) {
-    const size_t n = t->n;
-    double s[DP][4], e[DP][7];
-    rec_sums_n(t->np, xc, u, sig, s);
-    if (t->ok) env_sums_n(t->np, zr, zi, u, sig, t->tab, t->nbins, e);
-    for (int d = 0; d < DP; d++) {
-        const double ms = s[d][0] / (double)n, rms = sqrt(ms), peak = fmax(s[d][2], -s[d][3]);
-        out[d][0] = rms;
-        out[d][1] = peak;
-        out[d][2] = s[d][2] - s[d][3];
-        out[d][3] = rms > 0 ? peak / rms : NAN;
-        out[d][4] = ms > 0 ? (s[d][1] / (double)n) / (ms * ms) : NAN;
-        out[d][5] = NAN;
-        if (!t->ok) continue;
-        const double eb = e[d][0] / (double)n;
-        double best = 0;
-        for (int b = 0; b < 3; b++)
-            best = fmax(best, 2 *
-                                  hypot(e[d][1 + 2 * b] - eb * t->Wc[b],
-                                        e[d][2 + 2 * b] - eb * t->Ws[b]) /
-                                  t->wsum);
-        out[d][5] = best;
-    }
-}
-
 /* ---- banks and the evaluation ---- */
 
 typedef struct {
     void (*lock)(int);
     const api_detect_kin *kin;
-    plan tp[DT_NSHAFTS], rp;
+    api_detect_plan tp[DT_NSHAFTS], rp;
     masks mk[DT_NSHAFTS];
     envtab et;
     size_t N[DT_NSHAFTS], n;
     double *tbank[DT_NSHAFTS]; /* K comps of the unit noise of each shaft */
     float *rbank;              /* K * 3np: u - ubar, z_u (re, im), of role rrole */
     int rrole;
-    double *work;              /* a comp of the clean TSA, then the envelope buffer */
-    float *xc;                 /* a record's parts: x - xbar, z (re, im): 3np */
-    double *rec;               /* a record as doubles */
+    double *work; /* a comp of the clean TSA, then the envelope buffer */
+    float *xc;    /* a record's parts: x - xbar, z (re, im): 3np */
+    double *rec;  /* a record as doubles */
 } ctx;
 
 static void tsa_bank_fill(ctx *c, int role) {
@@ -499,7 +237,7 @@ static void tsa_bank_fill(ctx *c, int role) {
 }
 
 static void rec_free(ctx *c) {
-    plan_free(&c->rp, c->lock);
+    api_detect_plan_free(&c->rp, c->lock);
     free(c->et.tab);
     free(c->rbank), free(c->xc), free(c->rec);
     c->et.tab = NULL, c->rbank = NULL, c->xc = NULL, c->rec = NULL;
@@ -513,7 +251,9 @@ static int rec_bank(ctx *c, size_t n, int role) {
         rec_free(c);
         if (n < 4) return 0;
         c->n = n;
-        if (envtab_make(&c->et, c->kin, n) || plan_make(&c->rp, c->et.m, c->lock)) return -1;
+        if (api_detect_envtab_make(&c->et, c->kin, n) ||
+            api_detect_plan_make(&c->rp, c->et.m, c->lock))
+            return -1;
         c->rbank = malloc((size_t)K * 3 * c->et.np * sizeof *c->rbank);
         c->xc = malloc(3 * c->et.np * sizeof *c->xc);
         c->rec = malloc(n * sizeof *c->rec);
@@ -527,7 +267,7 @@ static int rec_bank(ctx *c, size_t n, int role) {
         for (size_t i = 0; i < n; i++)
             c->rec[i] = dt_rng_gauss(&r);
         float *b = c->rbank + (size_t)k * 3 * np;
-        rec_parts(&c->rp, &c->et, c->rec, b, b + np, b + 2 * np);
+        api_detect_rec_parts(&c->rp, &c->et, c->rec, b, b + np, b + 2 * np);
     }
     return 0;
 }
@@ -553,7 +293,7 @@ static int eval_job(ctx *c, const api_detect_job *j, const double *sigma, const 
                 c->rec[i] = (double)j->rec[s][i];
             const size_t np = c->et.np;
             float *xc = c->xc;
-            rec_parts(&c->rp, &c->et, c->rec, xc, xc + np, xc + 2 * np);
+            api_detect_rec_parts(&c->rp, &c->et, c->rec, xc, xc + np, xc + 2 * np);
             for (int k = 0; k < draws; k += DP) {
                 int kd[DP];
                 const float *b[DP];
@@ -562,7 +302,7 @@ static int eval_job(ctx *c, const api_detect_job *j, const double *sigma, const 
                     b[d] = c->rbank + (size_t)kd[d] * 3 * np;
                 }
                 double v[DP][NR];
-                rec_draw_n(&c->et, xc, xc + np, xc + 2 * np, b, sig, v);
+                api_detect_rec_draws(&c->et, xc, xc + np, xc + 2 * np, b, sig, v);
                 for (int d = 0; d < DP; d++)
                     for (int i = 0; i < NR; i++)
                         o[(size_t)i * K + (size_t)kd[d]] = v[d][i];
@@ -603,7 +343,7 @@ static int eval_job(ctx *c, const api_detect_job *j, const double *sigma, const 
 
 static void ctx_free(ctx *c) {
     for (int h = 0; h < DT_NSHAFTS; h++) {
-        plan_free(&c->tp[h], c->lock);
+        api_detect_plan_free(&c->tp[h], c->lock);
         free(c->mk[h].reg);
         free(c->tbank[h]);
     }
@@ -611,9 +351,9 @@ static void ctx_free(ctx *c) {
     free(c->work);
 }
 
-int api_detect_eval(const api_detect_opts *o, const api_detect_kin *kin,
-                    const api_detect_job *base, const api_detect_job *jobs, size_t njobs,
-                    double *const *out, int *nd, uint64_t *own) {
+int api_detect_eval(const api_detect_opts *o, const api_detect_kin *kin, const api_detect_job *base,
+                    const api_detect_job *jobs, size_t njobs, double *const *out, int *nd,
+                    uint64_t *own) {
     ctx c;
     memset(&c, 0, sizeof c);
     c.lock = o->plan_lock, c.kin = kin;
@@ -632,7 +372,7 @@ int api_detect_eval(const api_detect_opts *o, const api_detect_kin *kin,
         c.N[h] = base->tsa[h] ? base->N[h] : 0;
         if (c.N[h] < 8) continue;
         maxN = c.N[h] > maxN ? c.N[h] : maxN;
-        bad |= plan_make(&c.tp[h], c.N[h], c.lock) ||
+        bad |= api_detect_plan_make(&c.tp[h], c.N[h], c.lock) ||
                masks_make(&c.mk[h], c.N[h], kin->Z[h], kin->fe_order[h]);
         c.tbank[h] = bad ? NULL : malloc(K * comp_size(c.N[h]) * sizeof *c.tbank[h]);
         bad |= !c.tbank[h];

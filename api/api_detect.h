@@ -21,21 +21,21 @@ int api_signal_measured(int s);
 /* What one compared job holds, borrowed. */
 typedef struct {
     const char *id;
-    const float *tsa[DT_NSHAFTS];    /* DT_NSIGNALS * N[h] floats, signal-major; NULL: none */
-    uint64_t tsa_have[DT_NSHAFTS];   /* bit s: signal s has a stored TSA on shaft h */
-    size_t N[DT_NSHAFTS];            /* points per revolution */
-    long R[DT_NSHAFTS];              /* revolutions averaged */
-    const float *rec[DT_NSIGNALS];   /* the records (n samples each); NULL: not stored */
-    size_t n;                        /* samples per record */
-    double rms[DT_NSIGNALS];         /* summary.indicators.{s}.rms (NaN: absent) */
-    uint64_t own_noise;              /* bit s: the job's records carry its own output.noise */
+    const float *tsa[DT_NSHAFTS];  /* DT_NSIGNALS * N[h] floats, signal-major; NULL: none */
+    uint64_t tsa_have[DT_NSHAFTS]; /* bit s: signal s has a stored TSA on shaft h */
+    size_t N[DT_NSHAFTS];          /* points per revolution */
+    long R[DT_NSHAFTS];            /* revolutions averaged */
+    const float *rec[DT_NSIGNALS]; /* the records (n samples each); NULL: not stored */
+    size_t n;                      /* samples per record */
+    double rms[DT_NSIGNALS];       /* summary.indicators.{s}.rms (NaN: absent) */
+    uint64_t own_noise;            /* bit s: the job's records carry its own output.noise */
 } api_detect_job;
 
 /* The kinematics every compared job shares (api_compare_kinematics_match holds). */
 typedef struct {
-    int Z[DT_NSHAFTS];             /* teeth: Z12, Z21 */
-    double fe_order[DT_NSHAFTS];   /* fe / f of each shaft */
-    double fs, fp, band[2];        /* sample rate, pinion frequency, envelope band (Hz) */
+    int Z[DT_NSHAFTS];           /* teeth: Z12, Z21 */
+    double fe_order[DT_NSHAFTS]; /* fe / f of each shaft */
+    double fs, fp, band[2];      /* sample rate, pinion frequency, envelope band (Hz) */
 } api_detect_kin;
 /* From a job's parameters and sample rate. */
 void api_detect_kin_of(const dt_params *p, double fs, api_detect_kin *k);
@@ -43,9 +43,9 @@ void api_detect_kin_of(const dt_params *p, double fs, api_detect_kin *k);
 uint64_t api_detect_own_noise(const dt_job *job);
 
 typedef struct {
-    double snr_db;  /* -20 .. 200 */
-    int all;        /* 0: measurable channels only, 1: every signal */
-    size_t top;     /* ranking entries kept */
+    double snr_db; /* -20 .. 200 */
+    int all;       /* 0: measurable channels only, 1: every signal */
+    size_t top;    /* ranking entries kept */
     /* FFTW's planner is not thread-safe: called with 1 before and 0 after each plan is made
      * or destroyed (NULL: single-threaded caller). */
     void (*plan_lock)(int lock);
@@ -60,9 +60,9 @@ int api_detect_parse_channels(const char *text, int *all, char *err, size_t errl
  * 1 + j jobs[j]) receives DT_NSIGNALS * API_DETECT_PER_SIGNAL * API_DETECT_DRAWS values,
  * [(s * PER + i) * DRAWS + k] (NaN where absent or not asked), the first nd[s] of them
  * drawn (1: signal s compared as it is, bit s of *own). 0, or -1 out of memory. */
-int api_detect_eval(const api_detect_opts *o, const api_detect_kin *kin,
-                    const api_detect_job *base, const api_detect_job *jobs, size_t njobs,
-                    double *const *out, int *nd, uint64_t *own);
+int api_detect_eval(const api_detect_opts *o, const api_detect_kin *kin, const api_detect_job *base,
+                    const api_detect_job *jobs, size_t njobs, double *const *out, int *nd,
+                    uint64_t *own);
 
 /* The comparison object of API.md (GET /v1/compare) of jobs[0..njobs) against base, or NULL
  * out of memory. Returns new memory (cJSON_Delete). */

@@ -314,9 +314,9 @@ int cmd_diagnose(int argc, char **argv) {
         }
         printf("%s: %s TSA over %ld turns, %zu points per turn\n", rd[0].run.id,
                dt_shaft_name(shaft), rd[0].run.revolutions[shaft], rd[0].points[shaft]);
-        printf("%-16s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s %6s\n",
-               "signal", "rms", "kurtosis", "crest", "env_fp", "fm0", "fm4", "m6a", "m8a", "na4",
-               "nb4", "er", "ser", "tooth");
+        printf("%-16s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s %10s %6s\n", "signal",
+               "rms", "kurtosis", "crest", "env_fp", "fm0", "fm4", "m6a", "m8a", "na4", "nb4", "er",
+               "ser", "tooth");
         for (int s = 0; s < DT_NSIGNALS; s++) {
             const char *nm = dt_signal_table()[s].name;
             const cJSON *o = cJSON_GetObjectItemCaseSensitive(sind, nm);

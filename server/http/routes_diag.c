@@ -436,8 +436,8 @@ static int cdata_load(srv_req *r, srv_resp *resp, const djob *dj, uint64_t want,
     cdata_ctx c = {d, j};
     int rows = 0;
     if (srv_store_tsa_each(r->ctx->store, dj->row.seq, cdata_row, &c, &rows) != SRV_OK || d->oom) {
-        srv_resp_problem(resp, d->oom ? 503 : 500, d->oom ? "out of memory" : "stored TSA unreadable",
-                         NULL, NULL);
+        srv_resp_problem(resp, d->oom ? 503 : 500,
+                         d->oom ? "out of memory" : "stored TSA unreadable", NULL, NULL);
         return -1;
     }
     for (int h = 0; h < DT_NSHAFTS; h++)

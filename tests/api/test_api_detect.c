@@ -67,7 +67,7 @@ static void test_classes(void) {
     CHECK_EQ_INT(prox, 6);
     CHECK_EQ_INT(enc, 9);
     CHECK_EQ_INT(internal, DT_NSIGNALS - 21);
-    const char *want_enc[] = {"theta1", "theta12", "theta21", "thetad", "theta1_dot",
+    const char *want_enc[] = {"theta1",      "theta12",     "theta21",    "thetad", "theta1_dot",
                               "theta12_dot", "theta21_dot", "thetad_dot", "dte"};
     for (int i = 0; i < 9; i++)
         CHECK_MSG(!strcmp(api_signal_sensor(dt_signal_find(want_enc[i])), "encoder"), "%s",
@@ -294,8 +294,7 @@ static void test_parse(void) {
     CHECK(api_detect_parse_snr("-20", &v, err, sizeof err) == 0 && v == -20);
     const char *bad[] = {"", "abc", "nan", "inf", "1e999", "-20.5", "201", "40dB"};
     for (int i = 0; i < 8; i++)
-        CHECK_MSG(api_detect_parse_snr(bad[i], &v, err, sizeof err) == -1 &&
-                      strstr(err, "snr_db"),
+        CHECK_MSG(api_detect_parse_snr(bad[i], &v, err, sizeof err) == -1 && strstr(err, "snr_db"),
                   "'%s'", bad[i]);
     CHECK(api_detect_parse_channels("all", &all, err, sizeof err) == 0 && all == 1);
     CHECK(api_detect_parse_channels("measured", &all, err, sizeof err) == 0 && all == 0);

@@ -427,7 +427,8 @@ int main(void) {
             "change_db");
         CHECK_MSG(fabs(cJSON_GetArrayItem(db, 0)->valuedouble - want) < 0.01, "dte rms %g, want %g",
                   cJSON_GetArrayItem(db, 0)->valuedouble, want);
-        CHECK(num_at(c, "snr_db", NULL, NULL, NULL) == 40 && num_at(c, "draws", NULL, NULL, NULL) == 32);
+        CHECK(num_at(c, "snr_db", NULL, NULL, NULL) == 40 &&
+              num_at(c, "draws", NULL, NULL, NULL) == 32);
         CHECK(!strcmp(cJSON_GetObjectItem(c, "channels")->valuestring, "measured"));
         CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItem(c, "signals")), 21);
         const cJSON *rk = cJSON_GetObjectItem(c, "ranking");
@@ -436,7 +437,8 @@ int main(void) {
         int sorted = 1, internal = 0;
         const cJSON *e;
         cJSON_ArrayForEach(e, rk) {
-            const double a = num_at(e, "auc", NULL, NULL, NULL), v = num_at(e, "change_db", NULL, NULL, NULL);
+            const double a = num_at(e, "auc", NULL, NULL, NULL),
+                         v = num_at(e, "change_db", NULL, NULL, NULL);
             sorted &= a < pa || (a == pa && v <= pc);
             pa = a, pc = v;
             internal |= !strcmp(cJSON_GetObjectItem(e, "sensor")->valuestring, "internal");
@@ -453,7 +455,8 @@ int main(void) {
                       (!strncmp(in0, "na4", 3) || !strcmp(in0, "fm4") || !strcmp(in0, "er") ||
                        !strcmp(in0, "m6a") || !strcmp(in0, "m8a")),
                   "top of the ranking: %s %s", sg0, in0);
-        CHECK(num_at(r0, "auc", NULL, NULL, NULL) == 1 && cJSON_IsTrue(cJSON_GetObjectItem(r0, "detected")));
+        CHECK(num_at(r0, "auc", NULL, NULL, NULL) == 1 &&
+              cJSON_IsTrue(cJSON_GetObjectItem(r0, "detected")));
         CHECK(!strcmp(cJSON_GetObjectItem(r0, "job")->valuestring, local));
         const char *seen[] = {"pinion.fm4", "pinion.na4", "pinion.er"};
         for (int i = 0; i < 3; i++) {
@@ -476,8 +479,8 @@ int main(void) {
         c = get_json(path, 200);
         CHECK_EQ_INT(cJSON_GetArraySize(cJSON_GetObjectItem(c, "signals")), 51);
         internal = 0;
-        cJSON_ArrayForEach(e, cJSON_GetObjectItem(c, "ranking"))
-            internal |= !strcmp(cJSON_GetObjectItem(e, "sensor")->valuestring, "internal");
+        cJSON_ArrayForEach(e, cJSON_GetObjectItem(c, "ranking")) internal |=
+            !strcmp(cJSON_GetObjectItem(e, "sensor")->valuestring, "internal");
         CHECK(internal);
         cJSON_Delete(c);
     }
