@@ -6,5 +6,5 @@ target_link_libraries(dtapi PUBLIC dtcore PkgConfig::CJSON PkgConfig::FFTW3 Thre
 # api_detect's draws (api_detect.c, api_detect_rec.c): one pass over the points per draw.
 # As in the core: no errno from libm (sqrt inlines and vectorises), no fused multiply-add
 # behind our back (the vector clones of dt_vector.h give the same bits).
-set_source_files_properties(api_detect.c api_detect_rec.c PROPERTIES COMPILE_OPTIONS
+set_source_files_properties(api_detect.c api_detect_rec.c api_detect_bank.c PROPERTIES COMPILE_OPTIONS
   "-fno-math-errno;-ffp-contract=off;$<$<C_COMPILER_ID:GNU>:-fvect-cost-model=dynamic;-Wno-psabi>")

@@ -24,7 +24,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-static const uint64_t SEED = 0x6465746563740000u; /* "detect" */
 enum { K = API_DETECT_DRAWS, PER = API_DETECT_PER_SIGNAL, NR = API_NRECORD_IND };
 
 const char *api_signal_sensor(int s) {
@@ -214,7 +213,8 @@ typedef struct {
     envtab et;
     size_t N[DT_NSHAFTS], n;
     double *tbank[DT_NSHAFTS]; /* K comps of the unit noise of each shaft */
-    float *rbank;              /* K * 3np: u - ubar, z_u (re, im), of role rrole */
+    const float *rbank;        /* K * 3np: u - ubar, z_u (re, im), of role rrole */
+    api_detect_rbank *rb;      /* its handle */
     int rrole;
     double *work; /* a comp of the clean TSA, then the envelope buffer */
     float *xc;    /* a record's parts: x - xbar, z (re, im): 3np */
@@ -228,7 +228,7 @@ static void tsa_bank_fill(ctx *c, int role) {
             comp u;
             comp_at(&u, c->tbank[h] + (size_t)k * comp_size(N), N);
             dt_rng r;
-            dt_rng_seed(&r, SEED ^ (uint64_t)role, (uint64_t)h * 1000 + (uint64_t)k);
+            dt_rng_seed(&r, API_DETECT_SEED ^ (uint64_t)role, (uint64_t)h * 1000 + (uint64_t)k);
             for (size_t i = 0; i < N; i++)
                 u.s[i] = dt_rng_gauss(&r);
             decompose(&c->tp[h], &c->mk[h], &u);
@@ -239,12 +239,13 @@ static void tsa_bank_fill(ctx *c, int role) {
 static void rec_free(ctx *c) {
     api_detect_plan_free(&c->rp, c->lock);
     free(c->et.tab);
-    free(c->rbank), free(c->xc), free(c->rec);
-    c->et.tab = NULL, c->rbank = NULL, c->xc = NULL, c->rec = NULL;
+    api_detect_rbank_put(c->rb);
+    free(c->xc), free(c->rec);
+    c->et.tab = NULL, c->rbank = NULL, c->rb = NULL, c->xc = NULL, c->rec = NULL;
     c->n = 0;
 }
 
-/* The record bank of a role at n samples (made again when n or the role changes). 0 or -1. */
+/* The record bank of a role at n samples (taken again when n or the role changes). 0 or -1. */
 static int rec_bank(ctx *c, size_t n, int role) {
     if (n == c->n && role == c->rrole && c->rbank) return 0;
     if (n != c->n) {
@@ -254,22 +255,15 @@ static int rec_bank(ctx *c, size_t n, int role) {
         if (api_detect_envtab_make(&c->et, c->kin, n) ||
             api_detect_plan_make(&c->rp, c->et.m, c->lock))
             return -1;
-        c->rbank = malloc((size_t)K * 3 * c->et.np * sizeof *c->rbank);
         c->xc = malloc(3 * c->et.np * sizeof *c->xc);
         c->rec = malloc(n * sizeof *c->rec);
-        if (!c->rbank || !c->xc || !c->rec) return -1;
+        if (!c->xc || !c->rec) return -1;
     }
+    api_detect_rbank_put(c->rb);
+    c->rb = NULL;
     c->rrole = role;
-    const size_t np = c->et.np;
-    for (int k = 0; k < K; k++) {
-        dt_rng r;
-        dt_rng_seed(&r, SEED ^ (uint64_t)role, 2000 + (uint64_t)k);
-        for (size_t i = 0; i < n; i++)
-            c->rec[i] = dt_rng_gauss(&r);
-        float *b = c->rbank + (size_t)k * 3 * np;
-        api_detect_rec_parts(&c->rp, &c->et, c->rec, b, b + np, b + 2 * np);
-    }
-    return 0;
+    c->rbank = api_detect_rbank_get(role, &c->et, &c->rp, &c->rb);
+    return c->rbank ? 0 : -1;
 }
 
 /* The draws of job j: out[(s * PER + i) * K + k]; nd draws for signal s (1: as it is).
