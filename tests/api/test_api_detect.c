@@ -10,11 +10,13 @@
  *   of the difference and regular bins; st = sigma/sqrt(R)), auc 1 and detected; the
  *   baseline's fm4 and na4 of pure noise near the Gaussian 3, m6a near 15;
  * - same input, same bytes; a signal carrying its own noise: one draw, never detected, ranked
- *   after the signals with draws;
- *   channels measured / all. */
+ *   after the signals with draws; channels measured / all;
+ * - four threads comparing records of two lengths at once (the cached noise banks replaced
+ *   under each other) give each the bytes of the same comparison made alone. */
 #include "api_detect.h"
 #include "test.h"
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -286,6 +288,68 @@ static void test_tsa(void) {
     free(tb), free(tj);
 }
 
+/* ---- threads: comparisons at two record lengths at once replace each other's cached banks;
+ * each answer stays the bytes of the same comparison made alone ---- */
+
+static pthread_mutex_t planner = PTHREAD_MUTEX_INITIALIZER;
+static void plan_lock(int on) {
+    if (on)
+        pthread_mutex_lock(&planner);
+    else
+        pthread_mutex_unlock(&planner);
+}
+
+typedef struct {
+    const float *xb, *xj;
+    size_t n;
+    const char *want; /* the answer made alone */
+    int same;
+} run_arg;
+
+static char *compare_text(const float *xb, const float *xj, size_t n) {
+    api_detect_job b, j;
+    job_init(&b, "b"), job_init(&j, "j");
+    b.n = j.n = n;
+    b.rec[S] = xb, j.rec[S] = xj;
+    b.rms[S] = rms_of(xb, n), j.rms[S] = rms_of(xj, n);
+    const api_detect_kin k = kin();
+    api_detect_opts o = {30, 0, 10, plan_lock};
+    cJSON *c = api_detect_compare(&o, &k, &b, &j, 1);
+    char *t = c ? cJSON_PrintUnformatted(c) : NULL;
+    cJSON_Delete(c);
+    return t;
+}
+
+static void *runner(void *v) {
+    run_arg *a = v;
+    a->same = 1;
+    for (int i = 0; i < 3; i++) {
+        char *t = compare_text(a->xb, a->xj, a->n);
+        a->same &= t && !strcmp(t, a->want);
+        free(t);
+    }
+    return NULL;
+}
+
+static void test_threads(void) {
+    float *xb = malloc(L * sizeof *xb), *xj = malloc(L * sizeof *xj);
+    tone(xb, 1), tone(xj, 1.5);
+    const size_t n2 = 12000;
+    char *w1 = compare_text(xb, xj, L), *w2 = compare_text(xb, xj, n2);
+    CHECK(w1 && w2 && strcmp(w1, w2));
+    run_arg a[4];
+    pthread_t th[4];
+    for (int i = 0; i < 4; i++) {
+        a[i] = (run_arg){xb, xj, i % 2 ? n2 : L, i % 2 ? w2 : w1, 0};
+        CHECK(pthread_create(&th[i], NULL, runner, &a[i]) == 0);
+    }
+    for (int i = 0; i < 4; i++) {
+        pthread_join(th[i], NULL);
+        CHECK_MSG(a[i].same, "thread %d: another answer than alone", i);
+    }
+    free(w1), free(w2), free(xb), free(xj);
+}
+
 static void test_parse(void) {
     double v = 0;
     int all = -1;
@@ -308,5 +372,6 @@ int main(void) {
     test_parse();
     test_rms();
     test_tsa();
+    test_threads();
     return test_summary("test_api_detect");
 }
