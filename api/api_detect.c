@@ -212,40 +212,90 @@ typedef struct {
     masks mk[DT_NSHAFTS];
     envtab et;
     size_t N[DT_NSHAFTS], n;
-    double *tbank[DT_NSHAFTS]; /* K comps of the unit noise of each shaft */
-    const float *rbank;        /* K * 3np: u - ubar, z_u (re, im), of role rrole */
-    api_detect_rbank *rb;      /* its handle */
+    const double *tbank[DT_NSHAFTS]; /* K comps of the unit noise of each shaft */
+    api_detect_bank *tb[DT_NSHAFTS]; /* their handles */
+    const float *rbank;              /* K * 3np: u - ubar, z_u (re, im), of role rrole */
+    api_detect_bank *rb;             /* its handle */
     int rrole;
     double *work; /* a comp of the clean TSA, then the envelope buffer */
     float *xc;    /* a record's parts: x - xbar, z (re, im): 3np */
     double *rec;  /* a record as doubles */
 } ctx;
 
-static void tsa_bank_fill(ctx *c, int role) {
-    for (int h = 0; h < DT_NSHAFTS; h++) {
-        const size_t N = c->N[h];
-        for (int k = 0; c->tbank[h] && k < K; k++) {
-            comp u;
-            comp_at(&u, c->tbank[h] + (size_t)k * comp_size(N), N);
-            dt_rng r;
-            dt_rng_seed(&r, API_DETECT_SEED ^ (uint64_t)role, (uint64_t)h * 1000 + (uint64_t)k);
-            for (size_t i = 0; i < N; i++)
-                u.s[i] = dt_rng_gauss(&r);
-            decompose(&c->tp[h], &c->mk[h], &u);
-        }
+typedef struct {
+    ctx *c;
+    int role, h;
+} bank_job;
+
+static void *make_tsa_bank(void *v) {
+    const bank_job *b = v;
+    ctx *c = b->c;
+    const int h = b->h;
+    const size_t N = c->N[h];
+    double *mem = malloc(K * comp_size(N) * sizeof *mem);
+    for (int k = 0; mem && k < K; k++) {
+        comp u;
+        comp_at(&u, mem + (size_t)k * comp_size(N), N);
+        dt_rng r;
+        dt_rng_seed(&r, API_DETECT_SEED ^ (uint64_t)b->role, (uint64_t)h * 1000 + (uint64_t)k);
+        for (size_t i = 0; i < N; i++)
+            u.s[i] = dt_rng_gauss(&r);
+        decompose(&c->tp[h], &c->mk[h], &u);
     }
+    return mem;
+}
+
+/* The TSA banks of a role (from the cache when made for the same masks). 0 or -1. */
+static int tsa_banks(ctx *c, int role) {
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        api_detect_bank_put(c->tb[h]);
+        c->tb[h] = NULL, c->tbank[h] = NULL;
+        if (c->N[h] < 8) continue;
+        api_detect_bank_key key = {{0}};
+        const masks *m = &c->mk[h];
+        key.v[0] = (uint64_t)role, key.v[1] = m->N, key.v[2] = (uint64_t)m->Z;
+        /* the masks follow from N, Z and the regular order beyond the mesh (a whole firing
+         * order), if any */
+        for (size_t k = 1; k <= m->half; k++)
+            if (m->reg[k] && k % (size_t)m->Z) key.v[3] = k;
+        bank_job b = {c, role, h};
+        c->tbank[h] =
+            api_detect_bank_get(2 + role * DT_NSHAFTS + h, &key, make_tsa_bank, &b, &c->tb[h]);
+        if (!c->tbank[h]) return -1;
+    }
+    return 0;
 }
 
 static void rec_free(ctx *c) {
     api_detect_plan_free(&c->rp, c->lock);
     free(c->et.tab);
-    api_detect_rbank_put(c->rb);
+    api_detect_bank_put(c->rb);
     free(c->xc), free(c->rec);
     c->et.tab = NULL, c->rbank = NULL, c->rb = NULL, c->xc = NULL, c->rec = NULL;
     c->n = 0;
 }
 
-/* The record bank of a role at n samples (taken again when n or the role changes). 0 or -1. */
+static void *make_rec_bank(void *v) {
+    const bank_job *b = v;
+    const envtab *t = &b->c->et;
+    const size_t np = t->np;
+    float *mem = malloc((size_t)K * 3 * np * sizeof *mem);
+    double *x = malloc(t->n * sizeof *x);
+    for (int k = 0; mem && x && k < K; k++) {
+        dt_rng r;
+        dt_rng_seed(&r, API_DETECT_SEED ^ (uint64_t)b->role, 2000 + (uint64_t)k);
+        for (size_t i = 0; i < t->n; i++)
+            x[i] = dt_rng_gauss(&r);
+        float *o = mem + (size_t)k * 3 * np;
+        api_detect_rec_parts(&b->c->rp, t, x, o, o + np, o + 2 * np);
+    }
+    if (!x) free(mem), mem = NULL;
+    free(x);
+    return mem;
+}
+
+/* The record bank of a role at n samples (taken again when n or the role changes; from the
+ * cache when made for the same length and band). 0 or -1. */
 static int rec_bank(ctx *c, size_t n, int role) {
     if (n == c->n && role == c->rrole && c->rbank) return 0;
     if (n != c->n) {
@@ -259,10 +309,15 @@ static int rec_bank(ctx *c, size_t n, int role) {
         c->rec = malloc(n * sizeof *c->rec);
         if (!c->xc || !c->rec) return -1;
     }
-    api_detect_rbank_put(c->rb);
+    api_detect_bank_put(c->rb);
     c->rb = NULL;
     c->rrole = role;
-    c->rbank = api_detect_rbank_get(role, &c->et, &c->rp, &c->rb);
+    const envtab *t = &c->et;
+    api_detect_bank_key key = {{0}};
+    key.v[0] = (uint64_t)role, key.v[1] = t->n, key.v[2] = t->m, key.v[3] = t->k1;
+    key.v[4] = t->k2, key.v[5] = (uint64_t)t->ok;
+    bank_job b = {c, role, 0};
+    c->rbank = api_detect_bank_get(role, &key, make_rec_bank, &b, &c->rb);
     return c->rbank ? 0 : -1;
 }
 
@@ -319,8 +374,8 @@ static int eval_job(ctx *c, const api_detect_job *j, const double *sigma, const 
             const double a = sig / sqrt((double)j->R[h]);
             double *env = c->work + comp_size(N);
             for (int k = 0; k < draws; k++) {
-                comp u;
-                comp_at(&u, c->tbank[h] + (size_t)k * comp_size(N), N);
+                comp u; /* read only (tsa_draw takes it const): the shared bank */
+                comp_at(&u, (double *)(uintptr_t)(c->tbank[h] + (size_t)k * comp_size(N)), N);
                 double v[API_NTSA_IND], res[2];
                 tsa_draw(&c->mk[h], &cc, &u, a, env, v, res);
                 /* na4_star: the job's fourth-power sum over the base's sum of squares, draw by
@@ -339,7 +394,7 @@ static void ctx_free(ctx *c) {
     for (int h = 0; h < DT_NSHAFTS; h++) {
         api_detect_plan_free(&c->tp[h], c->lock);
         free(c->mk[h].reg);
-        free(c->tbank[h]);
+        api_detect_bank_put(c->tb[h]);
     }
     rec_free(c);
     free(c->work);
@@ -368,8 +423,6 @@ int api_detect_eval(const api_detect_opts *o, const api_detect_kin *kin, const a
         maxN = c.N[h] > maxN ? c.N[h] : maxN;
         bad |= api_detect_plan_make(&c.tp[h], c.N[h], c.lock) ||
                masks_make(&c.mk[h], c.N[h], kin->Z[h], kin->fe_order[h]);
-        c.tbank[h] = bad ? NULL : malloc(K * comp_size(c.N[h]) * sizeof *c.tbank[h]);
-        bad |= !c.tbank[h];
     }
     c.work = malloc((comp_size(maxN) + padded(maxN)) * sizeof *c.work);
     bad |= !c.work;
@@ -379,9 +432,8 @@ int api_detect_eval(const api_detect_opts *o, const api_detect_kin *kin, const a
     double *base_res = malloc((size_t)DT_NSIGNALS * DT_NSHAFTS * K * sizeof *base_res);
     bad |= !base_res;
     if (!bad) {
-        tsa_bank_fill(&c, 0);
-        bad |= eval_job(&c, base, sigma, nd, want, out[0], base_res, 1);
-        tsa_bank_fill(&c, 1);
+        bad |= tsa_banks(&c, 0) || eval_job(&c, base, sigma, nd, want, out[0], base_res, 1);
+        bad |= tsa_banks(&c, 1);
         for (size_t j = 0; j < njobs && !bad; j++)
             bad |= eval_job(&c, &jobs[j], sigma, nd, want, out[j + 1], base_res, 0);
     }

@@ -1,74 +1,54 @@
-/* api_detect_bank: the records' noise banks, kept between comparisons. A bank (K unit-noise
- * records: u - ubar and the band's analytic signal z_u, float32, 3 np each) depends only on
- * the role (base or job), the record's length and the envelope band's bins, and costs half
- * of a default comparison to make (1.3 million Gaussian deviates, 64 FFTs of 20 000 points);
- * the last bank of each role is kept. Banks are immutable once made; a reference count lets
- * a comparison keep using a bank that a newer one replaced meanwhile. The one mutex guards
- * the two slots and the counts only: making a bank runs outside it. */
+/* api_detect_bank: the noise banks of api_detect, kept between comparisons. A bank (K draws
+ * of unit noise: for a record u - ubar and the band's analytic signal z_u, float32; for a
+ * shaft's TSA the noise's parts, api_detect.c's comps) depends only on what its key holds
+ * (the role, base or job, the lengths, the band's bins or the TSA's masks), and making them
+ * was half of a default comparison (1.3 million Gaussian deviates, 64 FFTs of 20 000 points
+ * for the records). The last bank of each slot (a role and a kind, a shaft) is kept. Banks
+ * are immutable once made; a reference count lets a comparison keep using a bank that a
+ * newer one replaced meanwhile. The one mutex guards the slots and the counts only: making
+ * a bank runs outside it. */
 #include "api_detect_internal.h"
 #include <pthread.h>
 #include <stdlib.h>
 
-struct api_detect_rbank {
-    int refs, role;
-    size_t n, m, np, k1, k2;
-    float *data;
+struct api_detect_bank {
+    int refs;
+    api_detect_bank_key key;
+    void *data; /* malloc'd by the maker, free()d here */
 };
 
 static pthread_mutex_t bank_lock = PTHREAD_MUTEX_INITIALIZER;
-static api_detect_rbank *slot[2];
+static api_detect_bank *slots[API_DETECT_BANK_SLOTS];
 
-static void bank_free(api_detect_rbank *b) {
+static void bank_free(api_detect_bank *b) {
     if (!b) return;
     free(b->data);
     free(b);
 }
 
-static int same(const api_detect_rbank *b, int role, const envtab *t) {
-    return b && b->role == role && b->n == t->n && b->m == t->m && b->np == t->np &&
-           b->k1 == t->k1 && b->k2 == t->k2;
-}
-
-static api_detect_rbank *bank_make(int role, const envtab *t, api_detect_plan *p) {
-    api_detect_rbank *b = calloc(1, sizeof *b);
-    double *x = malloc(t->n * sizeof *x);
-    if (b) b->data = malloc((size_t)API_DETECT_DRAWS * 3 * t->np * sizeof *b->data);
-    if (!b || !x || !b->data) {
-        free(x);
-        bank_free(b);
-        return NULL;
-    }
-    b->role = role, b->n = t->n, b->m = t->m, b->np = t->np, b->k1 = t->k1, b->k2 = t->k2;
-    const size_t np = t->np;
-    for (int k = 0; k < API_DETECT_DRAWS; k++) {
-        dt_rng r;
-        dt_rng_seed(&r, API_DETECT_SEED ^ (uint64_t)role, 2000 + (uint64_t)k);
-        for (size_t i = 0; i < t->n; i++)
-            x[i] = dt_rng_gauss(&r);
-        float *o = b->data + (size_t)k * 3 * np;
-        api_detect_rec_parts(p, t, x, o, o + np, o + 2 * np);
-    }
-    free(x);
-    return b;
-}
-
-const float *api_detect_rbank_get(int role, const envtab *t, api_detect_plan *p,
-                                  api_detect_rbank **handle) {
-    role = role ? 1 : 0;
+const void *api_detect_bank_get(int slot, const api_detect_bank_key *key, void *(*make)(void *ctx),
+                                void *ctx, api_detect_bank **handle) {
+    *handle = NULL;
+    if (slot < 0 || slot >= API_DETECT_BANK_SLOTS) return NULL;
     pthread_mutex_lock(&bank_lock);
-    api_detect_rbank *b = slot[role];
-    if (same(b, role, t))
+    api_detect_bank *b = slots[slot];
+    if (b && !memcmp(&b->key, key, sizeof *key))
         b->refs++;
     else
         b = NULL;
     pthread_mutex_unlock(&bank_lock);
     if (!b) {
-        b = bank_make(role, t, p);
-        if (!b) return NULL;
+        b = calloc(1, sizeof *b);
+        if (b) b->data = make(ctx);
+        if (!b || !b->data) {
+            free(b);
+            return NULL;
+        }
+        b->key = *key;
         b->refs = 2; /* the caller's and the slot's */
         pthread_mutex_lock(&bank_lock);
-        api_detect_rbank *old = slot[role];
-        slot[role] = b;
+        api_detect_bank *old = slots[slot];
+        slots[slot] = b;
         const int drop = old && --old->refs == 0;
         pthread_mutex_unlock(&bank_lock);
         if (drop) bank_free(old);
@@ -77,7 +57,7 @@ const float *api_detect_rbank_get(int role, const envtab *t, api_detect_plan *p,
     return b->data;
 }
 
-void api_detect_rbank_put(api_detect_rbank *b) {
+void api_detect_bank_put(api_detect_bank *b) {
     if (!b) return;
     pthread_mutex_lock(&bank_lock);
     const int drop = --b->refs == 0;

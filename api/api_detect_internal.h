@@ -86,13 +86,19 @@ enum { DP = 4 }; /* draws per pass over a record */
 /* The seeds of the noise: stream k of API_DETECT_SEED ^ role (0 base, 1 job): TSA draws
  * h * 1000 + k (shaft h), record draws 2000 + k. */
 #define API_DETECT_SEED ((uint64_t)0x6465746563740000u) /* "detect" */
-/* The records' bank of a role for the table t (api_detect_bank.c): K draws of 3 np floats
- * (u - ubar, z_u re, z_u im), borrowed until api_detect_rbank_put(*handle); from the cache, or
- * made with p (a plan of t->m). NULL out of memory. */
-typedef struct api_detect_rbank api_detect_rbank;
-const float *api_detect_rbank_get(int role, const envtab *t, api_detect_plan *p,
-                                  api_detect_rbank **handle);
-void api_detect_rbank_put(api_detect_rbank *b);
+/* The noise banks kept between comparisons (api_detect_bank.c). A slot holds the last bank
+ * of one kind: records of the base, of a job, then a TSA per role and shaft. The key (zeroed,
+ * then filled) says what the bank was made for. api_detect_bank_get returns the slot's bank
+ * when its key is equal, else make(ctx)'s (new memory, free()d with the bank), borrowed until
+ * api_detect_bank_put(*handle); NULL out of memory. */
+enum { API_DETECT_BANK_SLOTS = 2 + 2 * DT_NSHAFTS };
+typedef struct {
+    uint64_t v[8];
+} api_detect_bank_key;
+typedef struct api_detect_bank api_detect_bank;
+const void *api_detect_bank_get(int slot, const api_detect_bank_key *key, void *(*make)(void *ctx),
+                                void *ctx, api_detect_bank **handle);
+void api_detect_bank_put(api_detect_bank *b);
 /* Record indicators (rms, peak, p2p, crest, kurtosis, env_fp) of DP draws: the signal's
  * parts xc, zr, zi and the banks u[d] (u - ubar, zu re, zu im; np each), scaled by sig. */
 void api_detect_rec_draws(const envtab *t, const float *xc, const float *zr, const float *zi,
