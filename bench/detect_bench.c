@@ -4,7 +4,7 @@
  * from the TSAs alone (no records stored, as for a study job). The jobs are
  * simulated once here and handed over as the server stores them (float32 TSA and records,
  * the summary's rms). CPU time of this single-threaded process, median of 7; the first call
- * also makes the records' noise banks (api_detect_bank.c keeps them for the next calls).
+ * also makes the noise banks (api_detect_bank.c keeps them for the next calls).
  * Usage: detect_bench [--quick] (quick: 3 runs each). */
 #include "api_detect.h"
 #include <math.h>
@@ -104,7 +104,7 @@ int main(int argc, char **argv) {
             cJSON_Delete(c);
         }
         const char *what[] = {"channels=all", "channels=measured", "channels=all, no records"};
-        if (pass == 0) printf("%-26s %8.1f ms   (the records' banks made)\n", "first call", t[0]);
+        if (pass == 0) printf("%-26s %8.1f ms   (the noise banks made)\n", "first call", t[0]);
         printf("%-26s %8.1f ms   (top: %s)\n", what[pass], api_detect_median(t, runs), top);
     }
     for (int i = 0; i < 2; i++) {
