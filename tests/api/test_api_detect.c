@@ -100,19 +100,25 @@ static void tone(float *x, double a) {
         x[i] = (float)(a * sin(2 * M_PI * 37.0 * i / 20000.0 + 0.3));
 }
 
+/* The comparison of two records of signal S (n samples) at snr_db. */
+static cJSON *compare_records(const float *xb, const float *xj, size_t n, double snr_db,
+                              void (*lock)(int)) {
+    api_detect_job b, j;
+    job_init(&b, "b"), job_init(&j, "j");
+    b.n = j.n = n;
+    b.rec[S] = xb, j.rec[S] = xj;
+    b.rms[S] = rms_of(xb, n), j.rms[S] = rms_of(xj, n);
+    const api_detect_kin k = kin();
+    api_detect_opts o = {snr_db, 0, 10, lock};
+    return api_detect_compare(&o, &k, &b, &j, 1);
+}
+
 static void test_rms(void) {
     float *xb = malloc(L * sizeof *xb), *xj = malloc(L * sizeof *xj);
     tone(xb, 1), tone(xj, 2);
-    api_detect_job b, j;
-    job_init(&b, "b"), job_init(&j, "j");
-    b.n = j.n = L;
-    b.rec[S] = xb, j.rec[S] = xj;
-    b.rms[S] = rms_of(xb, L), j.rms[S] = rms_of(xj, L);
-    const api_detect_kin k = kin();
-    api_detect_opts o = {0, 0, 20, NULL};
-    cJSON *c = api_detect_compare(&o, &k, &b, &j, 1);
-    const double s2 = b.rms[S] * b.rms[S] * (L - 1) / L;
-    const double rb = b.rms[S], rj = j.rms[S];
+    cJSON *c = compare_records(xb, xj, L, 0, NULL);
+    const double rb = rms_of(xb, L), rj = rms_of(xj, L);
+    const double s2 = rb * rb * (L - 1) / L;
     const double want = 10 * log10((rj * rj + s2) / (rb * rb + s2));
     /* the median of 32 draws: sd 0.1 % on each rms (sd of one: sqrt(6/L)/4 = 0.43 %) */
     CHECK_MSG(fabs(get(c, "rms", "change_db", 0) - want) < 0.06, "rms change %.4f dB, want %.4f",
@@ -125,8 +131,7 @@ static void test_rms(void) {
     cJSON_Delete(c);
 
     /* 200 dB: the noise-free ratio */
-    o.snr_db = 200;
-    c = api_detect_compare(&o, &k, &b, &j, 1);
+    c = compare_records(xb, xj, L, 200, NULL);
     CHECK_MSG(fabs(get(c, "rms", "change_db", 0) - 20 * log10(rj / rb)) < 1e-6, "%.9f",
               get(c, "rms", "change_db", 0));
     CHECK_REL(cJSON_GetObjectItem(c, "snr_db")->valuedouble, 200, 1e-15);
@@ -135,10 +140,9 @@ static void test_rms(void) {
     /* normal theory at 0 dB: rms_j = rms_b (1 + delta), z = (mu_j - mu_b)/sqrt(v_j + v_b) */
     const double delta = 0.7 / sqrt(L / 3.0);
     tone(xj, 1 + delta);
-    j.rms[S] = rms_of(xj, L);
-    o.snr_db = 0;
-    c = api_detect_compare(&o, &k, &b, &j, 1);
-    const double sg2 = rb * rb, Eb = L * rb * rb, Ej = L * j.rms[S] * j.rms[S];
+    c = compare_records(xb, xj, L, 0, NULL);
+    const double rj2 = rms_of(xj, L);
+    const double sg2 = rb * rb, Eb = L * rb * rb, Ej = L * rj2 * rj2;
     const double vb = 4 * sg2 * Eb + 2 * (L - 1) * sg2 * sg2,
                  vj = 4 * sg2 * Ej + 2 * (L - 1) * sg2 * sg2;
     const double p = 0.5 * erfc(-(Ej - Eb) / sqrt(vb + vj) / sqrt(2));
@@ -307,14 +311,7 @@ typedef struct {
 } run_arg;
 
 static char *compare_text(const float *xb, const float *xj, size_t n) {
-    api_detect_job b, j;
-    job_init(&b, "b"), job_init(&j, "j");
-    b.n = j.n = n;
-    b.rec[S] = xb, j.rec[S] = xj;
-    b.rms[S] = rms_of(xb, n), j.rms[S] = rms_of(xj, n);
-    const api_detect_kin k = kin();
-    api_detect_opts o = {30, 0, 10, plan_lock};
-    cJSON *c = api_detect_compare(&o, &k, &b, &j, 1);
+    cJSON *c = compare_records(xb, xj, n, 30, plan_lock);
     char *t = c ? cJSON_PrintUnformatted(c) : NULL;
     cJSON_Delete(c);
     return t;
