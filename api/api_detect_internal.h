@@ -64,7 +64,7 @@ void api_detect_plan_free(api_detect_plan *p, void (*lock)(int));
 
 /* ---- records ---- */
 
-/* The record loops run over np = n rounded up to W, the padding zero: a zero-mean y pads with
+/* The record loops run over np = n rounded up to 8 (W8), the padding zero: a zero-mean y pads with
  * zeros without moving its maximum (>= 0), minimum (<= 0) or sums, and the padded envelope
  * meets zero weights. Sums are kept per lane (W of them) and added in a fixed order, so the
  * vector clones give the same bits. */

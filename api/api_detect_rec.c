@@ -10,7 +10,7 @@
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
-enum { NR = API_NRECORD_IND };
+enum { NR = API_NRECORD_IND, W8 = 8, FLUSH = 512 }; /* W8, FLUSH: env_body */
 
 void api_detect_plan_free(api_detect_plan *p, void (*lock)(int)) {
     if (lock) lock(1);
@@ -41,7 +41,7 @@ int api_detect_plan_make(api_detect_plan *p, size_t n, void (*lock)(int)) {
 
 int api_detect_envtab_make(envtab *t, const api_detect_kin *kin, size_t n) {
     memset(t, 0, sizeof *t);
-    t->n = n, t->np = (n + W - 1) / W * W, t->m = dt_fft_len(n);
+    t->n = n, t->np = (n + W8 - 1) / W8 * W8, t->m = dt_fft_len(n);
     const size_t m = t->m, half = m / 2;
     const double fs = kin->fs, df = fs / (double)m, f1 = kin->band[0], f2 = kin->band[1];
     size_t k1 = (size_t)ceil(fmax(f1, 0) / df), k2 = (size_t)floor(f2 / df);
@@ -71,11 +71,11 @@ int api_detect_envtab_make(envtab *t, const api_detect_kin *kin, size_t n) {
         for (size_t i = 0; i < n && bins[b] >= 0; i++) {
             const double w = 0.5 - 0.5 * cos(2 * M_PI * (double)i / (double)n);
             const double ph = 2 * M_PI * (double)(((size_t)bins[b] * i) % m) / (double)m;
-            float *o = t->tab + i / W * 6 * W + i % W;
-            o[2 * b * W] = (float)(w * cos(ph));
-            o[(2 * b + 1) * W] = (float)(-w * sin(ph));
-            t->Wc[b] += (double)o[2 * b * W];
-            t->Ws[b] += (double)o[(2 * b + 1) * W];
+            float *o = t->tab + i / W8 * 6 * W8 + i % W8;
+            o[2 * b * W8] = (float)(w * cos(ph));
+            o[(2 * b + 1) * W8] = (float)(-w * sin(ph));
+            t->Wc[b] += (double)o[2 * b * W8];
+            t->Ws[b] += (double)o[(2 * b + 1) * W8];
         }
     }
     return 0;
@@ -134,50 +134,87 @@ static void rec_sums_n(size_t np, const float *xc, const float *const u[DP], dou
     }
 }
 
-/* nc of the table's 6 columns (2 per bin near fp; the rest zero), a constant once inlined */
+typedef float v8f __attribute__((vector_size(8 * sizeof(float))));
+
+static inline __attribute__((always_inline)) v8f load8(const float *p) {
+    v8f f;
+    memcpy(&f, p, sizeof f);
+    return f;
+}
+
+static inline __attribute__((always_inline)) v8f sqrt8f(v8f q) {
+    v4f h[2];
+    memcpy(h, &q, sizeof q);
+    h[0] = sqrt4f(h[0]), h[1] = sqrt4f(h[1]);
+    memcpy(&q, h, sizeof q);
+    return q;
+}
+
+/* adds the float lanes of v into the double lanes of acc (two vectors of W) */
+static inline __attribute__((always_inline)) void flush8(v8f v, v4d acc[2]) {
+    v4f h[2];
+    memcpy(h, &v, sizeof v);
+    acc[0] += __builtin_convertvector(h[0], v4d);
+    acc[1] += __builtin_convertvector(h[1], v4d);
+}
+
+/* E and its products with the table in single precision, W8 lanes, summed in float over
+ * FLUSH points at most and then in double: E = |z| (the record is float32) and each block
+ * sum are good to a relative 1e-6, env_fp (a sum over the record) far better than a draw
+ * moves it. nc of the table's 6 columns (2 per bin near fp), a constant once inlined; two
+ * draws at a time (their 14 sums fit the vector registers). */
 static inline __attribute__((always_inline)) void
-env_body(size_t np, const float *zr, const float *zi, const float *const u[DP], double sig,
-         const float *tab, double out[DP][7], const int nc) {
-    const v4d z0 = {0, 0, 0, 0}, sg = {sig, sig, sig, sig};
-    v4d es[DP], a[DP][6];
-    for (int d = 0; d < DP; d++) {
-        es[d] = z0;
+env_body(size_t np, const float *zr, const float *zi, const float *u0, const float *u1, double sig,
+         const float *tab, double out[2][7], const int nc) {
+    const v4d z0 = {0, 0, 0, 0};
+    const float sf = (float)sig;
+    const v8f sg = {sf, sf, sf, sf, sf, sf, sf, sf}, f0 = sg - sg;
+    v4d es[2][2] = {{z0, z0}, {z0, z0}}, a[2][6][2];
+    for (int d = 0; d < 2; d++)
         for (int j = 0; j < 6; j++)
-            a[d][j] = z0;
-    }
-    for (size_t i = 0; i < np; i += W) {
-        const float *tb = tab + i * 6;
-        const v4d xr = load4(zr + i), xi = load4(zi + i);
-        for (int d = 0; d < DP; d++) {
-            const v4d r = xr + sg * load4(u[d] + np + i);
-            const v4d im = xi + sg * load4(u[d] + 2 * np + i);
-            const v4d e =
-                __builtin_convertvector(sqrt4f(__builtin_convertvector(r * r + im * im, v4f)), v4d);
-            es[d] += e;
+            a[d][j][0] = a[d][j][1] = z0;
+    const float *u[2] = {u0, u1};
+    for (size_t i0 = 0; i0 < np; i0 += FLUSH) {
+        const size_t i1 = i0 + FLUSH < np ? i0 + FLUSH : np;
+        v8f fe[2] = {f0, f0}, fa[2][6] = {{f0, f0, f0, f0, f0, f0}, {f0, f0, f0, f0, f0, f0}};
+        for (size_t i = i0; i < i1; i += W8) {
+            const float *tb = tab + i * 6;
+            const v8f xr = load8(zr + i), xi = load8(zi + i);
+            for (int d = 0; d < 2; d++) {
+                const v8f r = xr + sg * load8(u[d] + np + i);
+                const v8f im = xi + sg * load8(u[d] + 2 * np + i);
+                const v8f e = sqrt8f(r * r + im * im);
+                fe[d] += e;
+                for (int j = 0; j < nc; j++)
+                    fa[d][j] += load8(tb + j * W8) * e;
+            }
+        }
+        for (int d = 0; d < 2; d++) {
+            flush8(fe[d], es[d]);
             for (int j = 0; j < nc; j++)
-                a[d][j] += load4(tb + j * W) * e;
+                flush8(fa[d][j], a[d][j]);
         }
     }
-    for (int d = 0; d < DP; d++) {
-        out[d][0] = lanes_sum(es[d]);
+    for (int d = 0; d < 2; d++) {
+        out[d][0] = lanes_sum(es[d][0]) + lanes_sum(es[d][1]);
         for (int j = 0; j < 6; j++)
-            out[d][1 + j] = lanes_sum(a[d][j]);
+            out[d][1 + j] = lanes_sum(a[d][j][0]) + lanes_sum(a[d][j][1]);
     }
 }
 
 DT_VECTOR_CLONES
 static void env_sums_n(size_t np, const float *zr, const float *zi, const float *const u[DP],
                        double sig, const float *tab, int nbins, double out[DP][7]) {
-    if (nbins == 1)
-        env_body(np, zr, zi, u, sig, tab, out, 2);
-    else if (nbins == 2)
-        env_body(np, zr, zi, u, sig, tab, out, 4);
-    else
-        env_body(np, zr, zi, u, sig, tab, out, 6);
+    for (int d = 0; d < DP; d += 2) {
+        if (nbins == 1)
+            env_body(np, zr, zi, u[d], u[d + 1], sig, tab, out + d, 2);
+        else if (nbins == 2)
+            env_body(np, zr, zi, u[d], u[d + 1], sig, tab, out + d, 4);
+        else
+            env_body(np, zr, zi, u[d], u[d + 1], sig, tab, out + d, 6);
+    }
 }
 
-/* Record indicators (rms, peak, p2p, crest, kurtosis, env_fp) of DP draws, the signal's
- * parts xc, zr, zi and the banks u[DP], scaled by sig. */
 void api_detect_rec_draws(const envtab *t, const float *xc, const float *zr, const float *zi,
                           const float *const u[DP], double sig, double out[DP][NR]) {
     const size_t n = t->n;
