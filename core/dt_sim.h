@@ -39,6 +39,9 @@ typedef struct {
     int anti_alias; /* output.anti_alias (DIAGNOSTICS.md 8), default 1: band-limited records and
                      * TSA; 0: the solution sampled at the points */
     int skip_tsa;   /* 1: no TSA (res->tsa absent). Not in the API: bench/diag_bench.c */
+    int chain_cells; /* anti_alias 1: cells of the chain's grid per record sample and per TSA
+                      * point (the accuracy knob of dt_chain.h: 2, 4, 8 or 16); 0: the default
+                      * (4). Not in the API: tests and bench/ */
 } dt_output_opts;
 
 typedef struct {

@@ -5,8 +5,17 @@
  * friction slopes), the 26x26 system reduces to the 13x13 symmetric positive definite
  * S = M + g Ct + g^2 Kt, factored once per step in the model's structure (dt_stage_lu: a
  * tree elimination onto the mesh coordinates and Sherman-Morrison for the mesh's rank-one
- * term). The recorder interpolates each accepted step (cubic Hermite) onto the sample grid
- * and evaluates every signal there, the accelerations as the interpolant's derivative. */
+ * term). With output.anti_alias 0 the recorder interpolates each accepted step (cubic Hermite)
+ * onto the sample grid and evaluates every signal there, the accelerations as the
+ * interpolant's derivative. With anti_alias 1 (the default, DIAGNOSTICS.md 8) each step goes
+ * to the measurement chain (chain.c) as 34 Hermite channels (the 26 states with their slopes,
+ * and 8 signals that are not linear in the state, with their time derivatives at both ends)
+ * and 13 derivative channels (the accelerations, as derivatives of the velocities); the
+ * chain's frames become the 51 signals by linearity (dte, mesh_deflection and the slips are
+ * linear in the states). The run goes on past output.duration by the chain's half length;
+ * before t = 0 (discard 0) the chain sees the static state held, every signal at its t = 0
+ * value. */
+#include "dt_chain.h"
 #include "dt_internal.h"
 #include "dt_modal.h"
 #include "dt_model.h"
@@ -155,7 +164,27 @@ typedef struct {
     void *sctx;
     unsigned char acc_interp[DT_NDOF]; /* acceleration from the interpolant's derivative */
     dt_model_clock *clock;             /* the recorder's own (its times are not the solver's) */
+    dt_chain_rec *chain;               /* anti_alias 1: the record's chain, else NULL */
+    double chain_t0, chain_t1;         /* the steps the chain (record and TSA) needs */
+    double cv[2][DT_CHAIN_MAX_CH], cs[2][DT_CHAIN_MAX_CH]; /* channels at a step's ends */
+    double prev_t1, prev_k;                                /* the last chained step's end */
 } recorder;
+
+/* The chain's channels (dt_chain.h): Hermite 0..25 the states, then the signals below; the
+ * derivative channels after them are the accelerations (of channels DT_NDOF..). */
+enum {
+    CH_STIFFNESS = DT_NSTATE,
+    CH_FORCE,
+    CH_PROFILE,
+    CH_ENGINE,
+    CH_CLUTCH2,
+    CH_CLUTCH3,
+    CH_FTX,
+    CH_FTY,
+    CH_NH
+};
+static const int chain_dsrc[DT_NDOF] = {13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25};
+static const dt_chain_layout chain_layout = {CH_NH, DT_NDOF, chain_dsrc};
 
 /* The accepted step being observed. Inside it, the acceleration of a coordinate under a
  * steep friction law (acc_interp) is the derivative of its velocity's Hermite interpolant:
@@ -209,6 +238,104 @@ static void signals_at(double t, const double *y, double *out, void *vctx) {
     out[DT_SIG_FTY] = F[DT_Y1];
 }
 
+/* The Hermite channels past the states at (t, y) with slope f (the state's, right or left
+ * limit as the step end needs) on a piece of stiffness k: values v and time derivatives d. */
+static void chain_extras(const recorder *rec, double t, const double *y, const double *f,
+                         double k, double *v, double *d) {
+    const dt_model *m = rec->m;
+    const dt_params *p = &m->p;
+    double te, e, te_rate, e_rate;
+    dt_time_terms(m, rec->clock, t, &te, &e, &te_rate, &e_rate);
+    const double *q = y, *w = y + DT_NDOF, *a = f + DT_NDOF;
+    const double lq = dt_dot_L(m, q), lv = dt_dot_L(m, w);
+    v[CH_STIFFNESS] = k, d[CH_STIFFNESS] = 0;
+    v[CH_FORCE] = k * (lq - e), d[CH_FORCE] = k * (lv - e_rate);
+    v[CH_PROFILE] = e, d[CH_PROFILE] = e_rate;
+    v[CH_ENGINE] = te, d[CH_ENGINE] = te_rate;
+    const double s2 = w[DT_TH2] - w[DT_TH3], s3 = w[DT_TH1] - w[DT_TH3];
+    v[CH_CLUTCH2] = dt_model_friction(m, s2);
+    d[CH_CLUTCH2] = dt_model_friction_slope(m, s2) * (a[DT_TH2] - a[DT_TH3]);
+    v[CH_CLUTCH3] = dt_model_friction(m, s3);
+    d[CH_CLUTCH3] = dt_model_friction_slope(m, s3) * (a[DT_TH1] - a[DT_TH3]);
+    const double vl = p->clutch.v_lat;
+    const double tx = tanh((w[DT_X1] - w[DT_X2]) / vl), ty = tanh((w[DT_Y1] - w[DT_Y2]) / vl);
+    v[CH_FTX] = -m->lat_force * tx;
+    d[CH_FTX] = -m->lat_force * (1 - tx * tx) * (a[DT_X1] - a[DT_X2]) / vl;
+    v[CH_FTY] = -m->lat_force * ty;
+    d[CH_FTY] = -m->lat_force * (1 - ty * ty) * (a[DT_Y1] - a[DT_Y2]) / vl;
+}
+
+/* A chain frame into the 51 signals (dt_frame_fn; ctx is the model). */
+static void chain_frame_signals(const double *w, double *sig, void *vctx) {
+    const dt_model *m = vctx;
+    for (int j = 0; j < DT_NSTATE; j++)
+        sig[j] = w[j];
+    for (int j = 0; j < DT_NDOF; j++)
+        sig[DT_SIG_ACC + j] = w[CH_NH + j];
+    const double *v = w + DT_NDOF;
+    sig[DT_SIG_DTE] = w[DT_TH12] + m->p.gear.Z21 / m->p.gear.Z12 * w[DT_TH21];
+    sig[DT_SIG_MESH_DEFLECTION] = dt_dot_L(m, w) - w[CH_PROFILE];
+    sig[DT_SIG_MESH_STIFFNESS] = w[CH_STIFFNESS];
+    sig[DT_SIG_MESH_FORCE] = w[CH_FORCE];
+    sig[DT_SIG_PROFILE_ERROR] = w[CH_PROFILE];
+    sig[DT_SIG_ENGINE_TORQUE] = w[CH_ENGINE];
+    sig[DT_SIG_CLUTCH_TORQUE2] = w[CH_CLUTCH2];
+    sig[DT_SIG_CLUTCH_TORQUE3] = w[CH_CLUTCH3];
+    sig[DT_SIG_SLIP2] = v[DT_TH2] - v[DT_TH3];
+    sig[DT_SIG_SLIP3] = v[DT_TH1] - v[DT_TH3];
+    sig[DT_SIG_FTX] = w[CH_FTX];
+    sig[DT_SIG_FTY] = w[CH_FTY];
+}
+
+/* Sample i of the record from the chain (dt_chain_emit_fn). */
+static void chain_emit(size_t i, const double *frame, void *vctx) {
+    recorder *rec = vctx;
+    double sig[DT_NSIGNALS];
+    chain_frame_signals(frame, sig, (void *)rec->m);
+    const size_t n = rec->res->n;
+    double *d = rec->res->data;
+    for (int j = 0; j < DT_NSIGNALS; j++)
+        d[(size_t)j * n + i] = sig[j];
+    rec->next = i + 1;
+}
+
+/* One accepted step into the chain: the record's and the TSA's. The channels at t0 are those
+ * at the previous step's end unless k jumped there (or the steps do not join). */
+static void chain_observe(recorder *rec, double t0, const double *y0, const double *f0, double t1,
+                          const double *y1, const double *f1) {
+    if (t1 <= rec->chain_t0 || t0 >= rec->chain_t1) return;
+    const double k = dt_model_mesh_stiffness(rec->m, 0.5 * (t0 + t1));
+    double *v0 = rec->cv[0], *d0 = rec->cs[0], *v1 = rec->cv[1], *d1 = rec->cs[1];
+    if (t0 == rec->prev_t1 && k == rec->prev_k) {
+        memcpy(v0 + DT_NSTATE, v1 + DT_NSTATE, (CH_NH - DT_NSTATE) * sizeof *v0);
+        memcpy(d0 + DT_NSTATE, d1 + DT_NSTATE, (CH_NH - DT_NSTATE) * sizeof *d0);
+    } else {
+        chain_extras(rec, t0, y0, f0, k, v0, d0);
+    }
+    memcpy(v0, y0, DT_NSTATE * sizeof *v0);
+    memcpy(d0, f0, DT_NSTATE * sizeof *d0);
+    memcpy(v1, y1, DT_NSTATE * sizeof *v1);
+    memcpy(d1, f1, DT_NSTATE * sizeof *d1);
+    chain_extras(rec, t1, y1, f1, k, v1, d1);
+    const dt_chain_step st = {t0, t1, v0, d0, v1, d1};
+    dt_chain_rec_add(rec->chain, &st);
+    if (rec->tsa) dt_tsa_acc_chain_step(rec->tsa, &st);
+    rec->prev_t1 = t1, rec->prev_k = k;
+}
+
+/* Before t = 0 (discard 0): the static state y held, every channel at its t = 0 value. */
+static void chain_lead_in(recorder *rec, const double *y) {
+    if (!(rec->chain_t0 < 0)) return;
+    double f[DT_NSTATE] = {0};
+    const double k = dt_model_mesh_stiffness(rec->m, 0);
+    double *v = rec->cv[0], *d = rec->cs[0];
+    chain_extras(rec, 0, y, f, k, v, d);
+    memcpy(v, y, DT_NSTATE * sizeof *v);
+    memset(d, 0, sizeof rec->cs[0]);
+    const dt_chain_step st = {rec->chain_t0 - 1, 0, v, d, v, d};
+    dt_chain_rec_add(rec->chain, &st);
+}
+
 static void record_sample(recorder *rec, size_t i, double t, const double *y) {
     const size_t n = rec->res->n;
     double *d = rec->res->data, sig[DT_NSIGNALS];
@@ -224,6 +351,14 @@ static double sample_time(const recorder *rec, size_t i) {
 static int observe(double t0, const double *y0, const double *f0, double t1, const double *y1,
                    const double *f1, void *vctx) {
     recorder *rec = vctx;
+    if (rec->chain) {
+        chain_observe(rec, t0, y0, f0, t1, y1, f1);
+        if (rec->tell && rec->next >= rec->told + DT_SAMPLES_BATCH) {
+            rec->told = rec->next;
+            rec->samples(rec->res, rec->told, rec->sctx);
+        }
+        return 0;
+    }
     const step_ends st = {t0, t1, y0, f0, y1, f1};
     rec->step = &st;
     double ys[DT_NSTATE];
@@ -347,7 +482,14 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
                     samples,
                     sctx,
                     {0},
-                    NULL};
+                    NULL,
+                    NULL,
+                    0,
+                    0,
+                    {{0}},
+                    {{0}},
+                    NAN,
+                    0};
     dt_model_clock rec_clock;
     dt_model_clock_init(&c->m, &rec_clock);
     rec.clock = &rec_clock;
@@ -365,13 +507,36 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
         for (int j = 0; j < 7; j++)
             rec.acc_interp[(int)rate[j][0]] = rate[j][1] > 2 * M_PI * job->output.sample_rate;
     }
-    rec.tsa = dt_tsa_acc_new(&job->params, res->t0, res->fs, n, !job->output.skip_tsa);
+    const int aa = job->output.anti_alias;
+    const int cells = job->output.chain_cells ? job->output.chain_cells : DT_CHAIN_CELLS;
+    if (aa && (cells < 2 || cells > 16 || (cells & (cells - 1)))) {
+        free(c);
+        dt_result_free(res);
+        return dt_seterr(err, errlen, DT_EINVAL,
+                         "output.chain_cells must be 2, 4, 8 or 16, not %d", cells);
+    }
+    double t_end = job->output.duration;
+    if (aa) {
+        rec.chain = dt_chain_rec_new(&chain_layout, res->t0, res->fs, n, cells, chain_emit, &rec);
+        rec.tsa = dt_tsa_acc_new_chain(&job->params, res->t0, res->fs, n, !job->output.skip_tsa,
+                                       &chain_layout, cells, chain_frame_signals, &c->m);
+        if (rec.chain) {
+            rec.chain_t0 = dt_chain_rec_t_start(rec.chain);
+            rec.chain_t1 = dt_chain_rec_t_stop(rec.chain);
+            t_end = fmax(t_end, rec.chain_t1);
+        }
+    } else {
+        rec.tsa = dt_tsa_acc_new(&job->params, res->t0, res->fs, n, !job->output.skip_tsa);
+    }
     if (tell) {
         dt_tsa_acc_expose(rec.tsa, res);
         samples(res, 0, sctx);
     }
-    if (!rec.tsa) {
+    if (!rec.tsa || (aa && !rec.chain)) {
         if (tell) samples(NULL, 0, sctx);
+        memset(res->tsa, 0, sizeof res->tsa); /* exposed sums: the accumulator's */
+        dt_tsa_acc_free(rec.tsa);
+        dt_chain_rec_free(rec.chain);
         free(c);
         dt_result_free(res);
         return dt_seterr(err, errlen, DT_ENOMEM, "out of memory for the TSA");
@@ -393,6 +558,7 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
             if (tell) samples(NULL, 0, sctx);
             memset(res->tsa, 0, sizeof res->tsa); /* exposed sums: the accumulator's */
             dt_tsa_acc_free(rec.tsa);
+            dt_chain_rec_free(rec.chain);
             free(c);
             dt_result_free(res);
             return dt_seterr(err, errlen, DT_ESOLVER,
@@ -402,9 +568,12 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
     } else {
         opt.hmax = 1.0 / job->output.sample_rate;
     }
-    if (rec.t_first == 0) record_sample(&rec, rec.next++, 0, y);
+    if (rec.chain)
+        chain_lead_in(&rec, y);
+    else if (rec.t_first == 0)
+        record_sample(&rec, rec.next++, 0, y);
     dt_ode_stats st;
-    int rc = dt_ode_solve(&sys, 0, job->output.duration, y, &opt, observe, &rec, &st, err, errlen);
+    int rc = dt_ode_solve(&sys, 0, t_end, y, &opt, observe, &rec, &st, err, errlen);
     if (rc == DT_OK && rec.next < n)
         rc = dt_seterr(err, errlen, DT_ESOLVER, "only %zu of %zu samples recorded", rec.next, n);
     if (rc == DT_ESOLVER) explain_failure(&c->m, err, errlen);
@@ -414,11 +583,12 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
     res->stats.jac_evals = st.jac_evals;
     res->stats.method = job->solver.method;
     res->stats.step_used =
-        opt.method == 1 ? opt.h : job->output.duration / (double)(st.steps ? st.steps : 1);
+        opt.method == 1 ? opt.h : t_end / (double)(st.steps ? st.steps : 1);
     memset(res->tsa, 0, sizeof res->tsa); /* exposed sums: the accumulator's until finished */
     if (rc == DT_OK && dt_tsa_acc_finish(rec.tsa, res, &job->output.noise) != 0)
         rc = dt_seterr(err, errlen, DT_ESOLVER, "the run missed TSA points");
     dt_tsa_acc_free(rec.tsa);
+    dt_chain_rec_free(rec.chain);
     res->stats.wall_seconds = dt_wall_seconds() - t_start;
     free(c);
     if (tell) samples(rc == DT_OK ? res : NULL, rc == DT_OK ? n : 0, sctx);

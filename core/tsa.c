@@ -1,12 +1,19 @@
-/* TSA accumulation during a run, and measurement noise (DIAGNOSTICS.md 2 and 6).
+/* TSA accumulation during a run, and measurement noise (DIAGNOSTICS.md 2, 6 and 8).
  *
- * Per shaft a cursor walks the TSA points t_{r,k} = (r + k/N)/f of the whole revolutions in
- * the record, in time order. The integrator's observer hands each accepted step [t0, t1] with
- * its end states and slopes; every point inside is evaluated from the cubic Hermite dense
- * output (the same interpolant that fills the record) and added to the sums. A point that is
- * a record sample (the case where fs/f is whole) is not evaluated twice: the finish step adds
- * the record's own value, after the record's noise is in, so such a point carries that
- * sample's noise exactly. Other points get noise of their own from a separate stream.
+ * Point sampling (output.anti_alias 0): per shaft a cursor walks the TSA points
+ * t_{r,k} = (r + k/N)/f of the whole revolutions in the record, in time order. The
+ * integrator's observer hands each accepted step [t0, t1] with its end states and slopes;
+ * every point inside is evaluated from the cubic Hermite dense output (the same interpolant
+ * that fills the record) and added to the sums. A point that is a record sample (the case
+ * where fs/f is whole) is not evaluated twice: the finish step adds the record's own value,
+ * after the record's noise is in, so such a point carries that sample's noise exactly. Other
+ * points get noise of their own from a separate stream.
+ * Band-limited (anti_alias 1, chain.c): per shaft a folded grid of M = P*N cells per
+ * revolution takes every step's exact triangle integrals; the finish band-limits them
+ * (orders m < N/2 of the continuous average). The noise rules stay: a point that is a record
+ * sample gets that sample's noise (the noise, not the filtered value: the TSA of a noisy
+ * record is the band-limited TSA plus the average of the noise at those samples), any other
+ * point noise of its own.
  * Streams: record noise of signal s is stream s; own noise of signal s on shaft h is stream
  * 64 + 64 h + s; each is drawn in time order, so a seed gives the same bytes every run. */
 #include "dt_diag.h"
@@ -25,13 +32,18 @@ typedef struct {
     size_t p, total; /* next point, R*N */
     double *sum;     /* DT_NSIGNALS * N */
     double min_duration;
-    int skipped; /* the caller asked for no TSA */
+    int skipped;         /* the caller asked for no TSA */
+    dt_chain_fold *fold; /* band-limited: the node sums */
 } shaft_acc;
 
 struct dt_tsa_acc {
     double t0, fs;
     size_t n;
     shaft_acc sh[2];
+    int chained; /* band-limited (dt_tsa_acc_new_chain) */
+    dt_frame_fn frame_fn;
+    void *frame_ctx;
+    int nch; /* chain channels */
 };
 
 /* The time of the point at angle k of revolution r. */
@@ -89,11 +101,44 @@ dt_tsa_acc *dt_tsa_acc_new(const dt_params *p, double t0, double fs, size_t n, i
     return acc;
 }
 
+dt_tsa_acc *dt_tsa_acc_new_chain(const dt_params *p, double t0, double fs, size_t n, int tsa,
+                                 const dt_chain_layout *L, int P, dt_frame_fn fn, void *ctx) {
+    dt_tsa_acc *acc = dt_tsa_acc_new(p, t0, fs, n, tsa);
+    if (!acc) return NULL;
+    acc->chained = 1;
+    acc->frame_fn = fn;
+    acc->frame_ctx = ctx;
+    acc->nch = L->nh + L->nd;
+    for (int h = 0; h < 2; h++) {
+        shaft_acc *a = &acc->sh[h];
+        if (!a->sum) continue;
+        const size_t M = (size_t)P * a->N;
+        a->fold = dt_chain_fold_new(L, (double)a->r0 / a->f, 1 / (a->f * (double)M), M, a->R);
+        if (!a->fold) {
+            dt_tsa_acc_free(acc);
+            return NULL;
+        }
+    }
+    return acc;
+}
+
 void dt_tsa_acc_free(dt_tsa_acc *acc) {
     if (!acc) return;
-    for (int h = 0; h < 2; h++)
+    for (int h = 0; h < 2; h++) {
         free(acc->sh[h].sum);
+        dt_chain_fold_free(acc->sh[h].fold);
+    }
     free(acc);
+}
+
+void dt_tsa_acc_chain_step(dt_tsa_acc *acc, const dt_chain_step *st) {
+    for (int h = 0; h < 2; h++) {
+        shaft_acc *a = &acc->sh[h];
+        if (!a->fold) continue;
+        dt_chain_fold_add(a->fold, st);
+        const double end = (double)(a->r0 + a->R) / a->f;
+        if (st->t1 >= end - 1e-12 * fmax(1.0, end)) a->p = a->total; /* every cell reached */
+    }
 }
 
 void dt_tsa_acc_observe(dt_tsa_acc *acc, double t0, const double *y0, const double *f0, double t1,
@@ -130,11 +175,159 @@ void dt_tsa_acc_expose(const dt_tsa_acc *acc, dt_result *res) {
     }
 }
 
-int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) {
+typedef struct {
+    uint32_t k, i;
+} point_pair;
+
+/* res->tsa[h]'s header from the accumulator; 1 when the shaft has sums to finish, 0 when
+ * absent (the reason written). */
+static int shaft_header(const shaft_acc *a, int h, dt_tsa_set *out) {
+    memset(out, 0, sizeof *out);
+    out->f = a->f;
+    out->Z = a->Z;
+    out->points = a->N;
+    out->revolutions = a->R;
+    out->min_duration = a->min_duration;
+    if (!a->sum && a->skipped) {
+        snprintf(out->reason, sizeof out->reason, "not computed (skip_tsa)");
+        return 0;
+    }
+    if (!a->sum) {
+        snprintf(out->reason, sizeof out->reason,
+                 "the record holds %ld whole %s revolution%s, at least 2 are needed: "
+                 "output.duration must be at least %.6g s at this discard",
+                 a->R, dt_shaft_name(h), a->R == 1 ? "" : "s", a->min_duration);
+        return 0;
+    }
+    return 1;
+}
+
+/* The points that are record samples, in point order: their angle k and sample i into pairs,
+ * and bit p of on set for each (on zeroed, a->total/8 + 1 bytes). Returns their count. */
+static size_t record_pairs(const dt_tsa_acc *acc, const shaft_acc *a, point_pair *pairs,
+                           unsigned char *on) {
+    const size_t N = a->N;
+    size_t m = 0;
+    long r = a->r0; /* point_time(a, p), without a division per point */
+    for (size_t p = 0, k = 0; p < a->total; p++) {
+        const long i = record_index(acc, point_time_rk(a, r, k));
+        if (i >= 0) {
+            pairs[m].k = (uint32_t)k, pairs[m++].i = (uint32_t)i;
+            on[p / 8] |= (unsigned char)(1u << (p % 8));
+        }
+        if (++k == N) k = 0, r++;
+    }
+    return m;
+}
+
+/* Own noise of every noisy signal at the points that are not record samples (stream
+ * 64 + 64 h + s, in point order). */
+static void own_noise(const shaft_acc *a, int h, const unsigned char *on, const double *sigma,
+                      const dt_noise_opts *nz, uint64_t seed) {
+    const size_t N = a->N;
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        if (!noisy(nz, s)) continue;
+        dt_rng rng;
+        dt_rng_seed(&rng, seed, 64 + 64 * (uint64_t)h + (uint64_t)s);
+        for (size_t p = 0, k = 0; p < a->total; p++, k = k + 1 == N ? 0 : k + 1)
+            if (!(on[p / 8] >> (p % 8) & 1))
+                a->sum[(size_t)s * N + k] += sigma[s] * dt_rng_gauss(&rng);
+    }
+}
+
+static void scale_sums(shaft_acc *a) {
+    const double inv = 1.0 / (double)a->R;
+    for (size_t j = 0; j < (size_t)DT_NSIGNALS * a->N; j++)
+        a->sum[j] *= inv;
+}
+
+/* The band-limited average of the node sums, added to a->sum (the noise averages). */
+static int add_bandlimited(const dt_tsa_acc *acc, shaft_acc *a) {
+    const size_t N = a->N;
+    const int nch = acc->nch;
+    size_t M, stride;
+    const double *w = dt_chain_fold_nodes(a->fold, &M, &stride);
+    double *tmp = malloc((size_t)nch * N * sizeof *tmp);
+    if (!tmp || dt_chain_bandlimit(w, stride, nch, M, a->R, N, tmp)) {
+        free(tmp);
+        return -1;
+    }
+    double frame[DT_CHAIN_MAX_CH], sig[DT_NSIGNALS];
+    for (size_t k = 0; k < N; k++) {
+        for (int c = 0; c < nch; c++)
+            frame[c] = tmp[(size_t)c * N + k];
+        acc->frame_fn(frame, sig, acc->frame_ctx);
+        for (int s = 0; s < DT_NSIGNALS; s++)
+            a->sum[(size_t)s * N + k] += sig[s];
+    }
+    free(tmp);
+    return 0;
+}
+
+/* dt_tsa_acc_finish of a chain accumulator. */
+static int finish_chain(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) {
     const size_t n = res->n;
-    struct {
-        uint32_t k, i;
-    } *pairs = NULL;
+    point_pair *pairs[2] = {NULL, NULL};
+    unsigned char *on[2] = {NULL, NULL};
+    size_t np[2] = {0, 0};
+    double sigma[DT_NSIGNALS] = {0};
+    const int any = nz && nz->on;
+    const uint64_t seed = any ? (uint64_t)nz->seed : 0;
+    int rc = 0, live[2];
+    for (int h = 0; h < 2; h++) {
+        shaft_acc *a = &acc->sh[h];
+        live[h] = shaft_header(a, h, &res->tsa[h]);
+        if (!live[h]) continue;
+        if (a->p != a->total) rc = -1; /* the run did not reach every cell */
+        if (!any || rc) continue;
+        pairs[h] = malloc(a->total * sizeof *pairs[h]);
+        on[h] = calloc(a->total / 8 + 1, 1);
+        if (!pairs[h] || !on[h]) rc = -1;
+        else np[h] = record_pairs(acc, a, pairs[h], on[h]);
+    }
+    double *z = any && !rc ? malloc(n * sizeof *z) : NULL;
+    if (any && !z) rc = -1;
+    for (int s = 0; !rc && s < DT_NSIGNALS; s++) {
+        if (!noisy(nz, s)) continue;
+        double *x = res->data + (size_t)s * n;
+        sigma[s] = dt_noise_sigma(x, n, nz->snr_db);
+        dt_rng rng;
+        dt_rng_seed(&rng, seed, (uint64_t)s);
+        for (size_t i = 0; i < n; i++) {
+            z[i] = sigma[s] * dt_rng_gauss(&rng);
+            x[i] += z[i];
+        }
+        for (int h = 0; h < 2; h++) {
+            if (!live[h]) continue;
+            double *sum = acc->sh[h].sum + (size_t)s * acc->sh[h].N;
+            for (size_t j = 0; j < np[h]; j++)
+                sum[pairs[h][j].k] += z[pairs[h][j].i];
+        }
+    }
+    for (int h = 0; !rc && h < 2; h++) {
+        shaft_acc *a = &acc->sh[h];
+        if (!live[h]) continue;
+        if (any) own_noise(a, h, on[h], sigma, nz, seed);
+        scale_sums(a);
+        if (add_bandlimited(acc, a)) rc = -1;
+    }
+    for (int h = 0; !rc && h < 2; h++)
+        if (live[h]) {
+            res->tsa[h].data = acc->sh[h].sum;
+            acc->sh[h].sum = NULL;
+        }
+    free(z);
+    for (int h = 0; h < 2; h++) {
+        free(pairs[h]);
+        free(on[h]);
+    }
+    return rc;
+}
+
+int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) {
+    if (acc->chained) return finish_chain(acc, res, nz);
+    const size_t n = res->n;
+    point_pair *pairs = NULL;
     unsigned char *on = NULL; /* bit p: point p is a record sample (for the noise below) */
     size_t pairs_cap = 0;
     double sigma[DT_NSIGNALS] = {0};
@@ -150,24 +343,8 @@ int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) 
     }
     for (int h = 0; h < 2; h++) {
         shaft_acc *a = &acc->sh[h];
+        if (!shaft_header(a, h, &res->tsa[h])) continue;
         dt_tsa_set *out = &res->tsa[h];
-        memset(out, 0, sizeof *out);
-        out->f = a->f;
-        out->Z = a->Z;
-        out->points = a->N;
-        out->revolutions = a->R;
-        out->min_duration = a->min_duration;
-        if (!a->sum && a->skipped) {
-            snprintf(out->reason, sizeof out->reason, "not computed (skip_tsa)");
-            continue;
-        }
-        if (!a->sum) {
-            snprintf(out->reason, sizeof out->reason,
-                     "the record holds %ld whole %s revolution%s, at least 2 are needed: "
-                     "output.duration must be at least %.6g s at this discard",
-                     a->R, dt_shaft_name(h), a->R == 1 ? "" : "s", a->min_duration);
-            continue;
-        }
         if (a->p != a->total) { /* the run did not reach every point */
             free(pairs);
             free(on);
@@ -191,33 +368,15 @@ int dt_tsa_acc_finish(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz) 
             }
         }
         memset(on, 0, a->total / 8 + 1);
-        size_t m = 0;
-        long r = a->r0; /* point_time(a, p), without a division per point */
-        for (size_t p = 0, k = 0; p < a->total; p++) {
-            const long i = record_index(acc, point_time_rk(a, r, k));
-            if (i >= 0) {
-                pairs[m].k = (uint32_t)k, pairs[m++].i = (uint32_t)i;
-                on[p / 8] |= (unsigned char)(1u << (p % 8));
-            }
-            if (++k == N) k = 0, r++;
-        }
+        const size_t m = record_pairs(acc, a, pairs, on);
         for (int s = 0; s < DT_NSIGNALS; s++) { /* signal by signal: both arrays in order */
             const double *x = res->data + (size_t)s * n;
             double *sum = a->sum + (size_t)s * N;
             for (size_t j = 0; j < m; j++)
                 sum[pairs[j].k] += x[pairs[j].i];
         }
-        for (int s = 0; s < DT_NSIGNALS; s++) {
-            if (!noisy(nz, s)) continue;
-            dt_rng rng;
-            dt_rng_seed(&rng, seed, 64 + 64 * (uint64_t)h + (uint64_t)s);
-            for (size_t p = 0, k = 0; p < a->total; p++, k = k + 1 == N ? 0 : k + 1)
-                if (!(on[p / 8] >> (p % 8) & 1))
-                    a->sum[(size_t)s * N + k] += sigma[s] * dt_rng_gauss(&rng);
-        }
-        const double inv = 1.0 / (double)a->R;
-        for (size_t j = 0; j < (size_t)DT_NSIGNALS * N; j++)
-            a->sum[j] *= inv;
+        own_noise(a, h, on, sigma, nz, seed);
+        scale_sums(a);
         out->data = a->sum;
         a->sum = NULL;
     }

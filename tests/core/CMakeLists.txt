@@ -25,7 +25,7 @@ target_include_directories(dtcore_novec PUBLIC ${PROJECT_SOURCE_DIR}/core
 target_compile_definitions(dtcore_novec PRIVATE DT_NO_VECTOR_CLONES)
 target_compile_options(dtcore_novec PRIVATE -fno-math-errno -ffp-contract=off
                        $<$<C_COMPILER_ID:GNU>:-fvect-cost-model=dynamic> ${LAPACKE_CFLAGS_OTHER})
-target_link_libraries(dtcore_novec PUBLIC m PkgConfig::FFTW3 Threads::Threads ${CMAKE_DL_LIBS})
+target_link_libraries(dtcore_novec PUBLIC m ${FFTW3_THREADS_LIB} PkgConfig::FFTW3 Threads::Threads ${CMAKE_DL_LIBS})
 add_executable(test_record_bits test_record_bits.c)
 target_link_libraries(test_record_bits PRIVATE dtcore)
 add_executable(test_record_bits_novec test_record_bits.c)

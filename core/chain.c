@@ -1,0 +1,441 @@
+/* The measurement chain of DIAGNOSTICS.md 8 (see dt_chain.h for the scheme).
+ *
+ * Cell integrals: inside an accepted step every channel is its cubic Hermite polynomial in
+ * s = (t - t0)/h, so its integral against the triangle of a node is exact: per step and cell
+ * overlap [sa, sb] four basis integrals and four first moments (scalars), then 8 products per
+ * channel. Steps end on every jump of k(t) (the integrator's breakpoints), so nothing jumps
+ * inside one; a jump between steps is integrated exactly on both sides.
+ * Record: the node of cell j is final once a step has passed the end of cell j; it goes through
+ * the cascade at once (a ring of frames per stage), so memory is a few hundred frames whatever
+ * the record's length, and sample n is out as soon as the steps reach t_n + half / (P fs).
+ * Halfband stage taps: the ideal half-band sinc times a Kaiser window (beta for 105 dB); the
+ * last stage (2 fs -> fs) has its transition in (0.45, 0.55) fs, the earlier ones pass to
+ * 0.55 fs and stop from their rate/2 - 0.55 fs, so that the single-rate equivalent of the
+ * cascade is >= 100 dB down everywhere from 0.55 fs to P fs/2. The compensation at fs is the
+ * least-squares fit of 1 / (triangle x cascade) on [0, 0.45] fs.
+ * TSA: FFTW for the transforms (plans made with FFTW_ESTIMATE under FFTW's own planner lock,
+ * fftw_make_planner_thread_safe: dt_simulate runs in several threads, beside callers that plan
+ * too). */
+#include "dt_chain.h"
+#include "dt_internal.h"
+#include <fftw3.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Halfband half lengths (odd): the last stage (transition 0.1 fs at 2 fs) and the others
+ * (transition >= 0.9 fs at 4 fs or more); tests/core/test_chain.c measures the response. */
+enum { K_LAST = 67, K_EARLY = 15, K_COMP = 5 };
+#define KAISER_BETA 10.61 /* 0.1102 (A - 8.7), A = 105 dB */
+
+size_t dt_chain_stride(const dt_chain_layout *L) {
+    return ((size_t)(L->nh + L->nd) + 3) / 4 * 4;
+}
+
+/* ---- FIR design ---- */
+
+static double bessel_i0(double x) {
+    double sum = 1, term = 1;
+    for (int j = 1; j < 200 && term > 1e-17 * sum; j++) {
+        term *= (x / (2 * j)) * (x / (2 * j));
+        sum += term;
+    }
+    return sum;
+}
+
+static double sinc(double x) {
+    return x == 0 ? 1 : sin(M_PI * x) / (M_PI * x);
+}
+
+/* Halfband amplitude at nu (cycles per sample of its input rate). */
+static double halfband_at(const double *h, int K, double nu) {
+    double a = 0.5;
+    for (int i = 0; 2 * i + 1 <= K; i++)
+        a += 2 * h[i] * cos(2 * M_PI * nu * (2 * i + 1));
+    return a;
+}
+
+static double comp_at(const dt_chain_fir *fir, double f_over_fs) {
+    double a = fir->c[0];
+    for (int k = 1; k <= fir->Kc; k++)
+        a += 2 * fir->c[k] * cos(2 * M_PI * k * f_over_fs);
+    return a;
+}
+
+static double cascade_at(const dt_chain_fir *fir, int P, double f_over_fs) {
+    double a = 1, rate = P; /* stage s's input rate in units of fs */
+    for (int s = 0; s < fir->stages; s++, rate /= 2)
+        a *= halfband_at(fir->h[s], fir->K[s], f_over_fs / rate);
+    return a;
+}
+
+double dt_chain_fir_response_digital(const dt_chain_fir *fir, int P, double f_over_fs) {
+    return cascade_at(fir, P, f_over_fs) * comp_at(fir, f_over_fs);
+}
+
+double dt_chain_fir_response(const dt_chain_fir *fir, int P, double f_over_fs) {
+    const double tri = sinc(f_over_fs / P);
+    return tri * tri * dt_chain_fir_response_digital(fir, P, f_over_fs);
+}
+
+/* Gaussian elimination with partial pivoting of the small system a x = b (n <= 16). */
+static void solve_small(int n, double a[16][16], double *b) {
+    for (int i = 0; i < n; i++) {
+        int p = i;
+        for (int r = i + 1; r < n; r++)
+            if (fabs(a[r][i]) > fabs(a[p][i])) p = r;
+        for (int c = 0; c < n; c++) {
+            const double t = a[i][c];
+            a[i][c] = a[p][c], a[p][c] = t;
+        }
+        const double t = b[i];
+        b[i] = b[p], b[p] = t;
+        for (int r = i + 1; r < n; r++) {
+            const double q = a[r][i] / a[i][i];
+            for (int c = i; c < n; c++)
+                a[r][c] -= q * a[i][c];
+            b[r] -= q * b[i];
+        }
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        for (int c = i + 1; c < n; c++)
+            b[i] -= a[i][c] * b[c];
+        b[i] /= a[i][i];
+    }
+}
+
+void dt_chain_fir_design(int P, dt_chain_fir *fir) {
+    memset(fir, 0, sizeof *fir);
+    int S = 0;
+    while ((1 << S) < P)
+        S++;
+    fir->stages = S;
+    const double i0b = bessel_i0(KAISER_BETA);
+    for (int s = 0; s < S; s++) {
+        const int K = s == S - 1 ? K_LAST : K_EARLY;
+        fir->K[s] = K;
+        for (int i = 0; 2 * i + 1 <= K; i++) {
+            const int k = 2 * i + 1;
+            const double r = (double)k / (K + 1);
+            const double w = bessel_i0(KAISER_BETA * sqrt(1 - r * r)) / i0b;
+            fir->h[s][i] = sin(M_PI * k / 2) / (M_PI * k) * w;
+        }
+    }
+    /* compensation: least squares of c . phi(f) * D(f) = 1 on [0, 0.45] fs, D = triangle x
+     * cascade, phi_0 = 1, phi_k = 2 cos(2 pi k f) */
+    const int n = K_COMP + 1;
+    double a[16][16] = {{0}}, b[16] = {0};
+    const int G = 400;
+    for (int g = 0; g <= G; g++) {
+        const double f = 0.45 * g / G, tri = sinc(f / P);
+        const double d = tri * tri * cascade_at(fir, P, f);
+        double phi[16];
+        phi[0] = d;
+        for (int k = 1; k < n; k++)
+            phi[k] = 2 * cos(2 * M_PI * k * f) * d;
+        for (int i = 0; i < n; i++) {
+            for (int j = 0; j < n; j++)
+                a[i][j] += phi[i] * phi[j];
+            b[i] += phi[i];
+        }
+    }
+    solve_small(n, a, b);
+    fir->Kc = K_COMP;
+    for (int k = 0; k < n; k++)
+        fir->c[k] = b[k];
+    long first = -K_COMP; /* the first input each level needs for output 0 */
+    for (int s = S - 1; s >= 0; s--)
+        first = 2 * first - fir->K[s];
+    fir->half = (int)-first;
+}
+
+/* ---- cell integrals ---- */
+
+/* Antiderivatives of the Hermite basis (H00, H10, H01, H11) and of s times each. */
+static void basis_int(double s, double A[4], double B[4]) {
+    const double s2 = s * s, s3 = s2 * s, s4 = s3 * s, s5 = s4 * s;
+    A[0] = 0.5 * s4 - s3 + s;
+    A[1] = 0.25 * s4 - (2.0 / 3) * s3 + 0.5 * s2;
+    A[2] = -0.5 * s4 + s3;
+    A[3] = 0.25 * s4 - s3 / 3;
+    B[0] = 0.4 * s5 - 0.75 * s4 + 0.5 * s2;
+    B[1] = 0.2 * s5 - 0.5 * s4 + s3 / 3;
+    B[2] = -0.4 * s5 + 0.75 * s4;
+    B[3] = 0.2 * s5 - 0.25 * s4;
+}
+
+/* Adds the part of step st inside cell [cl, cl + dx) to the nodes at its ends (nl at cl, nr at
+ * cl + dx). Nothing when the overlap is empty. */
+static void add_cell(const dt_chain_layout *L, const dt_chain_step *st, double cl, double dx,
+                     double *nl, double *nr) {
+    const double h = st->t1 - st->t0;
+    const double a = st->t0 > cl ? st->t0 : cl, b = st->t1 < cl + dx ? st->t1 : cl + dx;
+    if (!(b > a) || !(h > 0)) return;
+    const double sa = (a - st->t0) / h, sb = (b - st->t0) / h;
+    double Aa[4], Ba[4], Ab[4], Bb[4];
+    basis_int(sa, Aa, Ba);
+    basis_int(sb, Ab, Bb);
+    const double g = h / dx, al = (st->t0 - cl) / dx, be = h / dx;
+    const double scale[4] = {1, h, 1, h}; /* the slopes enter as h f */
+    double wl[4], wr[4], wa[4];
+    for (int i = 0; i < 4; i++) {
+        const double dA = Ab[i] - Aa[i], dB = Bb[i] - Ba[i];
+        wr[i] = g * (al * dA + be * dB) * scale[i];
+        wa[i] = g * dA * scale[i];
+        wl[i] = wa[i] - wr[i];
+    }
+    const double *y0 = st->y0, *f0 = st->f0, *y1 = st->y1, *f1 = st->f1;
+    const int nh = L->nh;
+    for (int c = 0; c < nh; c++) {
+        nl[c] += wl[0] * y0[c] + wl[1] * f0[c] + wl[2] * y1[c] + wl[3] * f1[c];
+        nr[c] += wr[0] * y0[c] + wr[1] * f0[c] + wr[2] * y1[c] + wr[3] * f1[c];
+    }
+    const double idx = 1 / dx;
+    for (int d = 0; d < L->nd; d++) {
+        const int c = L->dsrc[d];
+        const double v = (wa[0] * y0[c] + wa[1] * f0[c] + wa[2] * y1[c] + wa[3] * f1[c]) * idx;
+        nl[nh + d] += v;
+        nr[nh + d] -= v;
+    }
+}
+
+/* ---- the record ---- */
+
+typedef struct {
+    double *ring; /* size frames of stride doubles */
+    long size;    /* a power of two */
+    long first;   /* first input index used */
+} level;
+
+struct dt_chain_rec {
+    dt_chain_layout L;
+    int dsrc[DT_CHAIN_MAX_CH];
+    size_t stride;
+    double t0, fs, dx;
+    size_t n, done;
+    int P;
+    dt_chain_fir fir;
+    long j_first, j_last; /* nodes pushed into the cascade */
+    long next_node;       /* nodes below are complete */
+    double *acc;          /* 4 frames: node j at (j & 3) */
+    level lv[5];          /* lv[s]: input of stage s; lv[stages]: the compensation's */
+    dt_chain_emit_fn emit;
+    void *ctx;
+};
+
+static double *frame(const level *v, long i, size_t stride) {
+    return v->ring + (size_t)(i & (v->size - 1)) * stride;
+}
+
+static void push(dt_chain_rec *r, int s, long i, const double *x) {
+    level *v = &r->lv[s];
+    const size_t st = r->stride;
+    memcpy(frame(v, i, st), x, st * sizeof *x);
+    double out[DT_CHAIN_MAX_CH];
+    if (s == r->fir.stages) { /* the compensation: output n = i - Kc */
+        const int K = r->fir.Kc;
+        const long o = i - K;
+        if (o - K < v->first || o < 0 || o >= (long)r->n) return;
+        const double *c = r->fir.c, *x0 = frame(v, o, st);
+        for (size_t k = 0; k < st; k++)
+            out[k] = c[0] * x0[k];
+        for (int j = 1; j <= K; j++) {
+            const double *xa = frame(v, o - j, st), *xb = frame(v, o + j, st);
+            for (size_t k = 0; k < st; k++)
+                out[k] += c[j] * (xa[k] + xb[k]);
+        }
+        r->emit((size_t)o, out, r->ctx);
+        r->done = (size_t)o + 1;
+        return;
+    }
+    const int K = r->fir.K[s];
+    if ((i - K) & 1) return;
+    const long o = (i - K) / 2; /* output o is at input 2o */
+    if (2 * o - K < v->first) return;
+    const double *h = r->fir.h[s], *x0 = frame(v, 2 * o, st);
+    for (size_t k = 0; k < st; k++)
+        out[k] = 0.5 * x0[k];
+    for (int j = 0; 2 * j + 1 <= K; j++) {
+        const double *xa = frame(v, 2 * o - 2 * j - 1, st), *xb = frame(v, 2 * o + 2 * j + 1, st);
+        for (size_t k = 0; k < st; k++)
+            out[k] += h[j] * (xa[k] + xb[k]);
+    }
+    push(r, s + 1, o, out);
+}
+
+dt_chain_rec *dt_chain_rec_new(const dt_chain_layout *L, double t0, double fs, size_t n, int P,
+                               dt_chain_emit_fn emit, void *ctx) {
+    if (L->nh + L->nd > DT_CHAIN_MAX_CH || P < 2 || P > 16 || (P & (P - 1))) return NULL;
+    dt_chain_rec *r = calloc(1, sizeof *r);
+    if (!r) return NULL;
+    r->L = *L;
+    memcpy(r->dsrc, L->dsrc, (size_t)L->nd * sizeof *L->dsrc);
+    r->L.dsrc = r->dsrc;
+    r->stride = dt_chain_stride(L);
+    r->t0 = t0, r->fs = fs, r->n = n, r->P = P;
+    r->dx = 1 / (fs * P);
+    r->emit = emit, r->ctx = ctx;
+    dt_chain_fir_design(P, &r->fir);
+    const int S = r->fir.stages;
+    long first = -r->fir.Kc, last = (long)n - 1 + r->fir.Kc;
+    r->lv[S].first = first;
+    for (int s = S; s >= 0; s--) {
+        const int K = s == S ? r->fir.Kc : r->fir.K[s];
+        long size = 8;
+        while (size < 2 * K + 4)
+            size *= 2;
+        r->lv[s].size = size;
+        r->lv[s].ring = calloc((size_t)size * r->stride, sizeof(double));
+        if (!r->lv[s].ring) {
+            dt_chain_rec_free(r);
+            return NULL;
+        }
+        if (s < S) {
+            first = 2 * first - K, last = 2 * last + K;
+            r->lv[s].first = first;
+        }
+    }
+    r->j_first = first, r->j_last = last;
+    r->next_node = first - 1;
+    r->acc = calloc(4 * r->stride, sizeof(double));
+    if (!r->acc) {
+        dt_chain_rec_free(r);
+        return NULL;
+    }
+    return r;
+}
+
+void dt_chain_rec_free(dt_chain_rec *r) {
+    if (!r) return;
+    for (int s = 0; s < 5; s++)
+        free(r->lv[s].ring);
+    free(r->acc);
+    free(r);
+}
+
+double dt_chain_rec_t_start(const dt_chain_rec *r) {
+    return r->t0 + (double)(r->j_first - 1) * r->dx;
+}
+
+double dt_chain_rec_t_stop(const dt_chain_rec *r) {
+    return r->t0 + (double)(r->j_last + 1) * r->dx;
+}
+
+size_t dt_chain_rec_done(const dt_chain_rec *r) {
+    return r->done;
+}
+
+void dt_chain_rec_add(dt_chain_rec *r, const dt_chain_step *st) {
+    const size_t sd = r->stride;
+    long j = (long)floor((st->t0 - r->t0) / r->dx);
+    if (j < r->next_node) j = r->next_node; /* cells below are complete */
+    for (; j <= r->j_last; j++) {
+        const double cl = r->t0 + (double)j * r->dx;
+        if (cl >= st->t1) break;
+        double *nl = r->acc + (size_t)(j & 3) * sd, *nr = r->acc + (size_t)((j + 1) & 3) * sd;
+        add_cell(&r->L, st, cl, r->dx, nl, nr);
+        if (r->t0 + (double)(j + 1) * r->dx > st->t1) break; /* cell j goes on */
+        if (j >= r->j_first) push(r, 0, j, nl); /* node j has both its cells */
+        memset(nl, 0, sd * sizeof *nl);
+        r->next_node = j + 1;
+    }
+}
+
+/* ---- the TSA ---- */
+
+struct dt_chain_fold {
+    dt_chain_layout L;
+    int dsrc[DT_CHAIN_MAX_CH];
+    size_t stride, M;
+    long cells; /* R * M */
+    double origin, dx;
+    double *node;
+};
+
+dt_chain_fold *dt_chain_fold_new(const dt_chain_layout *L, double origin, double dx, size_t M,
+                                 long R) {
+    if (L->nh + L->nd > DT_CHAIN_MAX_CH || M < 2 || R < 1) return NULL;
+    dt_chain_fold *g = calloc(1, sizeof *g);
+    if (!g) return NULL;
+    g->L = *L;
+    memcpy(g->dsrc, L->dsrc, (size_t)L->nd * sizeof *L->dsrc);
+    g->L.dsrc = g->dsrc;
+    g->stride = dt_chain_stride(L);
+    g->M = M, g->cells = R * (long)M;
+    g->origin = origin, g->dx = dx;
+    g->node = calloc(M * g->stride, sizeof(double));
+    if (!g->node) {
+        free(g);
+        return NULL;
+    }
+    return g;
+}
+
+void dt_chain_fold_free(dt_chain_fold *g) {
+    if (!g) return;
+    free(g->node);
+    free(g);
+}
+
+const double *dt_chain_fold_nodes(const dt_chain_fold *g, size_t *M, size_t *stride) {
+    *M = g->M;
+    *stride = g->stride;
+    return g->node;
+}
+
+void dt_chain_fold_add(dt_chain_fold *g, const dt_chain_step *st) {
+    if (st->t1 <= g->origin) return;
+    long j = (long)floor((st->t0 - g->origin) / g->dx);
+    if (j < 0) j = 0;
+    const size_t sd = g->stride, M = g->M;
+    size_t k = (size_t)(j % (long)M);
+    for (; j < g->cells; j++) {
+        const double cl = g->origin + (double)j * g->dx;
+        if (cl >= st->t1) break;
+        const size_t k1 = k + 1 == M ? 0 : k + 1;
+        add_cell(&g->L, st, cl, g->dx, g->node + k * sd, g->node + k1 * sd);
+        k = k1;
+    }
+}
+
+static pthread_once_t planner_once = PTHREAD_ONCE_INIT;
+static void planner_safe(void) {
+    fftw_make_planner_thread_safe();
+}
+
+int dt_chain_bandlimit(const double *w, size_t stride, int nseq, size_t M, long R, size_t N,
+                       double *s) {
+    pthread_once(&planner_once, planner_safe);
+    double *in = fftw_malloc(M * sizeof *in), *out = fftw_malloc(N * sizeof *out);
+    fftw_complex *X = fftw_malloc((M / 2 + 1) * sizeof *X);
+    fftw_complex *C = fftw_malloc((N / 2 + 1) * sizeof *C);
+    fftw_plan fwd = NULL, bwd = NULL;
+    if (in && out && X && C) {
+        fwd = fftw_plan_dft_r2c_1d((int)M, in, X, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
+        bwd = fftw_plan_dft_c2r_1d((int)N, C, out, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
+    }
+    const int ok = fwd && bwd;
+    const size_t mk = (N + 1) / 2; /* orders m < N/2 */
+    for (int q = 0; ok && q < nseq; q++) {
+        const double inv = 1.0 / (double)R;
+        for (size_t j = 0; j < M; j++)
+            in[j] = w[j * stride + (size_t)q] * inv;
+        fftw_execute(fwd);
+        memset(C, 0, (N / 2 + 1) * sizeof *C);
+        for (size_t m = 0; m < mk; m++) {
+            const double tr = sinc((double)m / (double)M), g = 1 / ((double)M * tr * tr);
+            C[m][0] = X[m][0] * g;
+            C[m][1] = m ? X[m][1] * g : 0;
+        }
+        fftw_execute(bwd);
+        memcpy(s + (size_t)q * N, out, N * sizeof *out);
+    }
+    if (fwd) fftw_destroy_plan(fwd);
+    if (bwd) fftw_destroy_plan(bwd);
+    fftw_free(in);
+    fftw_free(out);
+    fftw_free(X);
+    fftw_free(C);
+    return ok ? 0 : -1;
+}
