@@ -18,6 +18,7 @@
  * too). */
 #include "dt_chain.h"
 #include "dt_internal.h"
+#include "dt_vector.h"
 #include <fftw3.h>
 #include <math.h>
 #include <pthread.h>
@@ -167,6 +168,7 @@ static void basis_int(double s, double A[4], double B[4]) {
 
 /* Adds the part of step st inside cell [cl, cl + dx) to the nodes at its ends (nl at cl, nr at
  * cl + dx). Nothing when the overlap is empty. */
+DT_VECTOR_CLONES
 static void add_cell(const dt_chain_layout *L, const dt_chain_step *st, double cl, double dx,
                      double *nl, double *nr) {
     const double h = st->t1 - st->t0;
@@ -202,6 +204,16 @@ static void add_cell(const dt_chain_layout *L, const dt_chain_step *st, double c
 
 /* ---- the record ---- */
 
+struct dt_chain_fold {
+    dt_chain_layout L;
+    int dsrc[DT_CHAIN_MAX_CH];
+    size_t stride, M;
+    long cells; /* R * M, from origin */
+    double origin, dx;
+    double *node;
+};
+
+
 typedef struct {
     double *ring; /* size frames of stride doubles */
     long size;    /* a power of two */
@@ -222,12 +234,16 @@ struct dt_chain_rec {
     level lv[5];          /* lv[s]: input of stage s; lv[stages]: the compensation's */
     dt_chain_emit_fn emit;
     void *ctx;
+    dt_chain_fold *fold[2]; /* folds on the record's grid, fed its nodes */
+    long fold_off[2];       /* fold node = record node - fold_off */
+    int nfold;
 };
 
 static double *frame(const level *v, long i, size_t stride) {
     return v->ring + (size_t)(i & (v->size - 1)) * stride;
 }
 
+DT_VECTOR_CLONES
 static void push(dt_chain_rec *r, int s, long i, const double *x) {
     level *v = &r->lv[s];
     const size_t st = r->stride;
@@ -328,30 +344,35 @@ size_t dt_chain_rec_done(const dt_chain_rec *r) {
 
 void dt_chain_rec_add(dt_chain_rec *r, const dt_chain_step *st) {
     const size_t sd = r->stride;
-    long j = (long)floor((st->t0 - r->t0) / r->dx);
-    if (j < r->next_node) j = r->next_node; /* cells below are complete */
+    /* from the first cell not complete: a step that ends within rounding of a cell's end may
+     * leave it open; the next one closes it (its overlap there is empty or a sliver) */
+    long j = r->next_node;
     for (; j <= r->j_last; j++) {
         const double cl = r->t0 + (double)j * r->dx;
         if (cl >= st->t1) break;
         double *nl = r->acc + (size_t)(j & 3) * sd, *nr = r->acc + (size_t)((j + 1) & 3) * sd;
         add_cell(&r->L, st, cl, r->dx, nl, nr);
+        for (int f = 0; f < r->nfold; f++) {
+            /* a fold wraps: its node 0 takes the right half of its last cell, not of the
+             * cell before it (which the record's node has) */
+            const long c = j - r->fold_off[f];
+            if (c != -1 && c != r->fold[f]->cells - 1) continue;
+            double half[2][DT_CHAIN_MAX_CH] = {{0}};
+            add_cell(&r->L, st, cl, r->dx, half[0], half[1]);
+            double *w0 = r->fold[f]->node;
+            for (size_t k = 0; k < sd; k++)
+                w0[k] += c < 0 ? -half[1][k] : half[1][k];
+        }
         if (r->t0 + (double)(j + 1) * r->dx > st->t1) break; /* cell j goes on */
         if (j >= r->j_first) push(r, 0, j, nl); /* node j has both its cells */
+        for (int f = 0; f < r->nfold; f++)
+            dt_chain_fold_add_node(r->fold[f], j - r->fold_off[f], nl);
         memset(nl, 0, sd * sizeof *nl);
         r->next_node = j + 1;
     }
 }
 
 /* ---- the TSA ---- */
-
-struct dt_chain_fold {
-    dt_chain_layout L;
-    int dsrc[DT_CHAIN_MAX_CH];
-    size_t stride, M;
-    long cells; /* R * M */
-    double origin, dx;
-    double *node;
-};
 
 dt_chain_fold *dt_chain_fold_new(const dt_chain_layout *L, double origin, double dx, size_t M,
                                  long R) {
@@ -397,6 +418,22 @@ void dt_chain_fold_add(dt_chain_fold *g, const dt_chain_step *st) {
         add_cell(&g->L, st, cl, g->dx, g->node + k * sd, g->node + k1 * sd);
         k = k1;
     }
+}
+
+void dt_chain_fold_add_node(dt_chain_fold *g, long j, const double *frame) {
+    if (j < 0 || j >= g->cells) return;
+    double *w = g->node + (size_t)(j % (long)g->M) * g->stride;
+    for (size_t c = 0; c < g->stride; c++)
+        w[c] += frame[c];
+}
+
+int dt_chain_rec_attach(dt_chain_rec *r, dt_chain_fold *g) {
+    const double u = (g->origin - r->t0) / r->dx, off = floor(u + 0.5);
+    if (r->nfold == 2 || fabs(g->dx - r->dx) > 1e-12 * r->dx || fabs(u - off) > 1e-6) return 0;
+    if (off - 1 < (double)r->j_first || off + (double)g->cells > (double)r->j_last) return 0;
+    r->fold[r->nfold] = g;
+    r->fold_off[r->nfold++] = (long)off;
+    return 1;
 }
 
 static pthread_once_t planner_once = PTHREAD_ONCE_INIT;

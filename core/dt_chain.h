@@ -14,7 +14,8 @@
  *   decimators (Kaiser-windowed sinc) and a short compensation FIR at fs (least squares,
  *   undoing the triangle's droop): flat to 0.45*fs within 0.01 dB, >= 100 dB from 0.55*fs,
  *   linear phase with its delay removed (centred), delivered sample by sample.
- * - TSA (dt_chain_fold): M = P*N nodes per revolution, summed over the revolutions; then
+ * - TSA (dt_chain_fold): M = P*N nodes per revolution, summed over the revolutions (from the
+ *   record's own nodes when the grids coincide, as where fs/f is whole); then
  *   dt_chain_bandlimit: M-point DFT, divided by the triangle's transfer function, orders
  *   m < N/2 kept, N-point inverse. */
 #ifndef DT_CHAIN_H
@@ -77,7 +78,15 @@ typedef struct dt_chain_fold dt_chain_fold;
 dt_chain_fold *dt_chain_fold_new(const dt_chain_layout *L, double origin, double dx, size_t M,
                                  long R);
 void dt_chain_fold_free(dt_chain_fold *g);
+/* One step, in time order. The R revolutions wrap: node 0 takes the last cell's right half
+ * (the synchronous average is the continuous average over the R revolutions made periodic, so
+ * its orders are exact up to the grid's fold). */
 void dt_chain_fold_add(dt_chain_fold *g, const dt_chain_step *st);
+/* Adds node j's frame (complete: both cells) to the sums; nothing for j outside. */
+void dt_chain_fold_add_node(dt_chain_fold *g, long j, const double *frame);
+/* When g's nodes are nodes of r's grid: r feeds them (dt_chain_fold_add_node, as they are
+ * final), returns 1, and the caller must not add steps to g. Else 0. At most two. */
+int dt_chain_rec_attach(dt_chain_rec *r, dt_chain_fold *g);
 /* The summed node frames, M * stride doubles (node j at j * stride); *M and *stride told. */
 const double *dt_chain_fold_nodes(const dt_chain_fold *g, size_t *M, size_t *stride);
 /* The band-limited average of nseq sequences: sequence q's node sums w[j*stride + q] (j < M,

@@ -21,6 +21,9 @@ dt_tsa_acc *dt_tsa_acc_new(const dt_params *p, double t0, double fs, size_t n, i
 dt_tsa_acc *dt_tsa_acc_new_chain(const dt_params *p, double t0, double fs, size_t n, int tsa,
                                  const dt_chain_layout *L, int P, dt_frame_fn fn, void *ctx);
 void dt_tsa_acc_free(dt_tsa_acc *acc);
+/* The shafts whose TSA grid is the record chain's own take their nodes from r
+ * (dt_chain_rec_attach); call before the first step. */
+void dt_tsa_acc_attach(dt_tsa_acc *acc, dt_chain_rec *r);
 /* One accepted step of a chain accumulator, in time order. */
 void dt_tsa_acc_chain_step(dt_tsa_acc *acc, const dt_chain_step *st);
 /* One accepted step [t0, t1] (states and slopes at both ends): adds the TSA points inside

@@ -520,6 +520,7 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
         rec.chain = dt_chain_rec_new(&chain_layout, res->t0, res->fs, n, cells, chain_emit, &rec);
         rec.tsa = dt_tsa_acc_new_chain(&job->params, res->t0, res->fs, n, !job->output.skip_tsa,
                                        &chain_layout, cells, chain_frame_signals, &c->m);
+        if (rec.chain && rec.tsa) dt_tsa_acc_attach(rec.tsa, rec.chain);
         if (rec.chain) {
             rec.chain_t0 = dt_chain_rec_t_start(rec.chain);
             rec.chain_t1 = dt_chain_rec_t_stop(rec.chain);

@@ -34,6 +34,7 @@ typedef struct {
     double min_duration;
     int skipped;         /* the caller asked for no TSA */
     dt_chain_fold *fold; /* band-limited: the node sums */
+    int fed;             /* fold fed by the record's chain (its grid), not by the steps */
 } shaft_acc;
 
 struct dt_tsa_acc {
@@ -131,11 +132,16 @@ void dt_tsa_acc_free(dt_tsa_acc *acc) {
     free(acc);
 }
 
+void dt_tsa_acc_attach(dt_tsa_acc *acc, dt_chain_rec *r) {
+    for (int h = 0; h < 2; h++)
+        if (acc->sh[h].fold) acc->sh[h].fed = dt_chain_rec_attach(r, acc->sh[h].fold);
+}
+
 void dt_tsa_acc_chain_step(dt_tsa_acc *acc, const dt_chain_step *st) {
     for (int h = 0; h < 2; h++) {
         shaft_acc *a = &acc->sh[h];
         if (!a->fold) continue;
-        dt_chain_fold_add(a->fold, st);
+        if (!a->fed) dt_chain_fold_add(a->fold, st);
         const double end = (double)(a->r0 + a->R) / a->f;
         if (st->t1 >= end - 1e-12 * fmax(1.0, end)) a->p = a->total; /* every cell reached */
     }
