@@ -27,7 +27,7 @@
 
 /* Halfband half lengths (odd): the last stage (transition 0.1 fs at 2 fs) and the others
  * (transition >= 0.9 fs at 4 fs or more); tests/core/test_chain.c measures the response. */
-enum { K_LAST = 67, K_EARLY = 15, K_COMP = 5 };
+enum { K_LAST = 67, K_EARLY = 13, K_COMP = 5 };
 #define KAISER_BETA 10.61 /* 0.1102 (A - 8.7), A = 105 dB */
 
 size_t dt_chain_stride(const dt_chain_layout *L) {
@@ -420,6 +420,7 @@ void dt_chain_fold_add(dt_chain_fold *g, const dt_chain_step *st) {
     }
 }
 
+DT_VECTOR_CLONES
 void dt_chain_fold_add_node(dt_chain_fold *g, long j, const double *frame) {
     if (j < 0 || j >= g->cells) return;
     double *w = g->node + (size_t)(j % (long)g->M) * g->stride;

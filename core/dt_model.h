@@ -63,6 +63,9 @@ double dt_model_profile_error_rate(const dt_model *m, double t); /* e'(t) */
 double dt_model_engine_torque(const dt_model *m, double t);      /* Te(t) */
 double dt_model_friction(const dt_model *m, double v);           /* Tf(v) */
 double dt_model_friction_slope(const dt_model *m, double v);     /* dTf/dv */
+/* The lateral friction force on block 1 at slip dv = x1' - x2' (or y1' - y2'), as the model's
+ * forces have it, and its slope d/d(dv) into *slope (may be NULL). */
+double dt_model_lateral(const dt_model *m, double dv, double *slope);
 /* The time terms Te(t), e(t) and their rates through cached phasors: cos and sin of the firing
  * and mesh angles are taken from libm at a base time and rotated from there by the small angle
  * to t (a Taylor series, exact to rounding for |angle| <= 0.05 rad); a farther t becomes the new

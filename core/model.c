@@ -176,6 +176,12 @@ double dt_model_friction(const dt_model *m, double v) {
     return friction(m, v);
 }
 
+double dt_model_lateral(const dt_model *m, double dv, double *slope) {
+    const double vl = m->p.clutch.v_lat, th = tanh_fast(dv / vl);
+    if (slope) *slope = -m->lat_force * (1 - th * th) / vl;
+    return -m->lat_force * th;
+}
+
 double dt_model_friction_slope(const dt_model *m, double v) {
     const dt_params *p = &m->p;
     const double ex = dt_exp_nonpos(-p->clutch.epsilon * fabs(v));

@@ -149,6 +149,8 @@ static void sys_segment(double ta, double tb, void *vctx) {
 
 /* ---- recording ---- */
 
+enum { CHAIN_BLOCK = 32 };
+
 typedef struct {
     const dt_model *m;
     dt_result *res;
@@ -168,6 +170,7 @@ typedef struct {
     double chain_t0, chain_t1;         /* the steps the chain (record and TSA) needs */
     double cv[2][DT_CHAIN_MAX_CH], cs[2][DT_CHAIN_MAX_CH]; /* channels at a step's ends */
     double prev_t1, prev_k;                                /* the last chained step's end */
+    double (*block)[CHAIN_BLOCK];                          /* chain_emit's samples */
 } recorder;
 
 /* The chain's channels (dt_chain.h): Hermite 0..25 the states, then the signals below; the
@@ -243,7 +246,6 @@ static void signals_at(double t, const double *y, double *out, void *vctx) {
 static void chain_extras(const recorder *rec, double t, const double *y, const double *f,
                          double k, double *v, double *d) {
     const dt_model *m = rec->m;
-    const dt_params *p = &m->p;
     double te, e, te_rate, e_rate;
     dt_time_terms(m, rec->clock, t, &te, &e, &te_rate, &e_rate);
     const double *q = y, *w = y + DT_NDOF, *a = f + DT_NDOF;
@@ -257,12 +259,11 @@ static void chain_extras(const recorder *rec, double t, const double *y, const d
     d[CH_CLUTCH2] = dt_model_friction_slope(m, s2) * (a[DT_TH2] - a[DT_TH3]);
     v[CH_CLUTCH3] = dt_model_friction(m, s3);
     d[CH_CLUTCH3] = dt_model_friction_slope(m, s3) * (a[DT_TH1] - a[DT_TH3]);
-    const double vl = p->clutch.v_lat;
-    const double tx = tanh((w[DT_X1] - w[DT_X2]) / vl), ty = tanh((w[DT_Y1] - w[DT_Y2]) / vl);
-    v[CH_FTX] = -m->lat_force * tx;
-    d[CH_FTX] = -m->lat_force * (1 - tx * tx) * (a[DT_X1] - a[DT_X2]) / vl;
-    v[CH_FTY] = -m->lat_force * ty;
-    d[CH_FTY] = -m->lat_force * (1 - ty * ty) * (a[DT_Y1] - a[DT_Y2]) / vl;
+    double gx, gy;
+    v[CH_FTX] = dt_model_lateral(m, w[DT_X1] - w[DT_X2], &gx);
+    d[CH_FTX] = gx * (a[DT_X1] - a[DT_X2]);
+    v[CH_FTY] = dt_model_lateral(m, w[DT_Y1] - w[DT_Y2], &gy);
+    d[CH_FTY] = gy * (a[DT_Y1] - a[DT_Y2]);
 }
 
 /* A chain frame into the 51 signals (dt_frame_fn; ctx is the model). */
@@ -287,16 +288,82 @@ static void chain_frame_signals(const double *w, double *sig, void *vctx) {
     sig[DT_SIG_FTY] = w[CH_FTY];
 }
 
-/* Sample i of the record from the chain (dt_chain_emit_fn). */
+/* Sample i of the record from the chain (dt_chain_emit_fn), in order: CHAIN_BLOCK samples of
+ * every signal gathered, then copied out signal by signal (whole cache lines; one store per
+ * signal and sample would land on 51 lines every sample). */
 static void chain_emit(size_t i, const double *frame, void *vctx) {
     recorder *rec = vctx;
     double sig[DT_NSIGNALS];
     chain_frame_signals(frame, sig, (void *)rec->m);
-    const size_t n = rec->res->n;
+    const size_t n = rec->res->n, b = i % CHAIN_BLOCK;
+    for (int j = 0; j < DT_NSIGNALS; j++)
+        rec->block[j][b] = sig[j];
+    if (b + 1 < CHAIN_BLOCK && i + 1 < n) return;
     double *d = rec->res->data;
     for (int j = 0; j < DT_NSIGNALS; j++)
-        d[(size_t)j * n + i] = sig[j];
+        memcpy(d + (size_t)j * n + (i - b), rec->block[j], (b + 1) * sizeof(double));
     rec->next = i + 1;
+}
+
+/* The friction channels (clutch torques, lateral forces) are steep functions of a slip, and the
+ * lateral slips cross zero inside a step (the error norm does not refine there): where the
+ * step's Hermite polynomial of one of them misses its value at the step's middle by more than
+ * CHAIN_FRICTION_TOL of its scale, the step goes to the chain in halves (down to 1/16). */
+#define CHAIN_FRICTION_TOL 1e-4
+enum { CHAIN_SPLIT_DEPTH = 4 };
+
+/* The friction channels' values at the middle of [ta, tb] inside the step st: their slips
+ * from the velocities' Hermite polynomial there. */
+static void chain_frictions(const recorder *rec, const step_ends *st, double tm, double *v) {
+    const dt_model *m = rec->m;
+    const double h = st->t1 - st->t0, s = (tm - st->t0) / h, s2 = s * s, s3 = s2 * s;
+    const double h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * h;
+    const double h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * h;
+    const int pairs[4][2] = {{DT_TH2, DT_TH3}, {DT_TH1, DT_TH3}, {DT_X1, DT_X2}, {DT_Y1, DT_Y2}};
+    double dv[4];
+    for (int c = 0; c < 4; c++) {
+        const int a = DT_NDOF + pairs[c][0], b = DT_NDOF + pairs[c][1];
+        dv[c] = h00 * (st->y0[a] - st->y0[b]) + h10 * (st->f0[a] - st->f0[b]) +
+                h01 * (st->y1[a] - st->y1[b]) + h11 * (st->f1[a] - st->f1[b]);
+    }
+    v[0] = dt_model_friction(m, dv[0]);
+    v[1] = dt_model_friction(m, dv[1]);
+    v[2] = dt_model_lateral(m, dv[2], NULL);
+    v[3] = dt_model_lateral(m, dv[3], NULL);
+}
+
+/* The part [ta, tb] of the accepted step [st->t0, st->t1] into the chain, channels at its ends
+ * in (va, da) and (vb, db); halved while a friction channel is not cubic enough on it. */
+static void chain_part(recorder *rec, const step_ends *st, double k, double ta, const double *va,
+                       const double *da, double tb, const double *vb, const double *db,
+                       int depth) {
+    const double h = tb - ta, tm = 0.5 * (ta + tb);
+    double fr[4];
+    if (depth < CHAIN_SPLIT_DEPTH && h > 0) {
+        chain_frictions(rec, st, tm, fr);
+        const double scale[4] = {rec->m->PAR * rec->m->p.clutch.mu_s,
+                                 rec->m->PAR * rec->m->p.clutch.mu_s, rec->m->lat_force,
+                                 rec->m->lat_force};
+        int split = 0;
+        for (int c = 0; c < 4 && !split; c++) {
+            const int j = CH_CLUTCH2 + c;
+            const double mid = 0.5 * (va[j] + vb[j]) + 0.125 * h * (da[j] - db[j]);
+            split = fabs(mid - fr[c]) > CHAIN_FRICTION_TOL * scale[c];
+        }
+        if (split) {
+            double ym[DT_NSTATE], vm[DT_CHAIN_MAX_CH], dm[DT_CHAIN_MAX_CH];
+            dt_hermite(DT_NSTATE, st->t0, st->y0, st->f0, st->t1, st->y1, st->f1, tm, ym);
+            dt_hermite_deriv(DT_NSTATE, st->t0, st->y0, st->f0, st->t1, st->y1, st->f1, tm, dm);
+            chain_extras(rec, tm, ym, dm, k, vm, dm);
+            memcpy(vm, ym, sizeof ym);
+            chain_part(rec, st, k, ta, va, da, tm, vm, dm, depth + 1);
+            chain_part(rec, st, k, tm, vm, dm, tb, vb, db, depth + 1);
+            return;
+        }
+    }
+    const dt_chain_step cs = {ta, tb, va, da, vb, db};
+    dt_chain_rec_add(rec->chain, &cs);
+    if (rec->tsa) dt_tsa_acc_chain_step(rec->tsa, &cs);
 }
 
 /* One accepted step into the chain: the record's and the TSA's. The channels at t0 are those
@@ -317,9 +384,8 @@ static void chain_observe(recorder *rec, double t0, const double *y0, const doub
     memcpy(v1, y1, DT_NSTATE * sizeof *v1);
     memcpy(d1, f1, DT_NSTATE * sizeof *d1);
     chain_extras(rec, t1, y1, f1, k, v1, d1);
-    const dt_chain_step st = {t0, t1, v0, d0, v1, d1};
-    dt_chain_rec_add(rec->chain, &st);
-    if (rec->tsa) dt_tsa_acc_chain_step(rec->tsa, &st);
+    const step_ends st = {t0, t1, y0, f0, y1, f1};
+    chain_part(rec, &st, k, t0, v0, d0, t1, v1, d1, 0);
     rec->prev_t1 = t1, rec->prev_k = k;
 }
 
@@ -489,7 +555,10 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
                     {{0}},
                     {{0}},
                     NAN,
-                    0};
+                    0,
+                    NULL};
+    double block[DT_NSIGNALS][CHAIN_BLOCK];
+    rec.block = block;
     dt_model_clock rec_clock;
     dt_model_clock_init(&c->m, &rec_clock);
     rec.clock = &rec_clock;
