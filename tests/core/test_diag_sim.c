@@ -1,13 +1,15 @@
 /* The TSA of dt_simulate (sampled from the dense output during the run) and the physics of
  * the indicators:
- * - default job (fs/f whole for both shafts): the TSA equals the record's block average;
+ * - default job with output.anti_alias 0 (fs/f whole for both shafts): the TSA equals the
+ *   record's block average (point sampling: the TSA points are record samples; the
+ *   band-limited TSA of anti_alias 1 is tested in test_chain.c);
  * - 777 rpm (fs/f not whole): it agrees with a linearly interpolated record's TSA on the low
  *   orders (where interpolation error is negligible);
  * - local damage on tooth j: the dte peak falls on pitch j or j+1; fm4, na4, er and ser of dte
  *   and y2_ddot rise several dB over healthy; a profile error raises the mesh line of dte but
  *   not fm4 much;
- * - noise at 20 dB: sigma within 2 % of rms * 0.1, the same seed gives the same bytes, another
- *   seed other bytes, and signals not named stay noise-free. */
+ * - noise at 20 dB (anti_alias 0): sigma within 2 % of rms * 0.1, the same seed gives the same
+ *   bytes, another seed other bytes, and signals not named stay noise-free. */
 #include "dt_diag.h"
 #include "dt_internal.h"
 #include "dt_sim.h"
@@ -55,19 +57,26 @@ static double order_line(const dt_result *r, int sig, int m) {
 }
 
 int main(void) {
-    /* default job: block average of the record */
-    dt_result *h = run_scenario(DT_HEALTHY, -1);
+    /* default job, point-sampled: block average of the record */
+    dt_result *h = run_scenario(DT_HEALTHY, -1), *h0 = NULL;
     if (!h) return test_summary("test_diag_sim");
-    const size_t n = h->n;
+    {
+        dt_job job;
+        dt_job_default(&job);
+        job.output.anti_alias = 0;
+        h0 = run(&job);
+        if (!h0) return test_summary("test_diag_sim");
+    }
+    const size_t n = h0->n;
     for (int sh = 0; sh < 2; sh++) {
-        const dt_tsa_set *t = &h->tsa[sh];
+        const dt_tsa_set *t = &h0->tsa[sh];
         CHECK(t->data != NULL);
         CHECK_EQ_INT(t->points, sh ? 2250 : 1500);
         CHECK_EQ_INT(t->revolutions, sh ? 8 : 13);
         const long r0 = sh ? 5 : 7;
         double worst = 0;
         for (int s = 0; s < DT_NSIGNALS; s++) {
-            const double *x = dt_result_signal(h, s), *ts = dt_result_tsa(h, sh, s);
+            const double *x = dt_result_signal(h0, s), *ts = dt_result_tsa(h0, sh, s);
             double scale = 0, err = 0;
             for (size_t i = 0; i < n; i++)
                 scale = fmax(scale, fabs(x[i]));
@@ -178,6 +187,7 @@ int main(void) {
     {
         dt_job job;
         dt_job_default(&job);
+        job.output.anti_alias = 0;
         job.output.noise.on = 1;
         job.output.noise.snr_db = 20;
         job.output.noise.seed = 5;
@@ -194,7 +204,7 @@ int main(void) {
             CHECK(memcmp(n1->data + (size_t)a * n, n3->data + (size_t)a * n, n * sizeof(double)));
             const int sigs[2] = {a, b};
             for (int q = 0; q < 2; q++) {
-                const double *x = dt_result_signal(h, sigs[q]), *y = dt_result_signal(n1, sigs[q]);
+                const double *x = dt_result_signal(h0, sigs[q]), *y = dt_result_signal(n1, sigs[q]);
                 double m2 = 0, d2 = 0, mean = 0;
                 for (size_t i = 0; i < n; i++)
                     mean += x[i];
@@ -213,7 +223,7 @@ int main(void) {
                 CHECK_MSG(worst <= 1e-12 * sqrt(m2 / (double)n) * 10, "noisy TSA off by %.3g",
                           worst);
             }
-            CHECK(!memcmp(dt_result_signal(h, DT_SIG_FTX), dt_result_signal(n1, DT_SIG_FTX),
+            CHECK(!memcmp(dt_result_signal(h0, DT_SIG_FTX), dt_result_signal(n1, DT_SIG_FTX),
                           n * sizeof(double)));
         }
         dt_result_free(n1), dt_result_free(n2), dt_result_free(n3);
@@ -232,5 +242,6 @@ int main(void) {
         }
     }
     dt_result_free(h);
+    dt_result_free(h0);
     return test_summary("test_diag_sim");
 }

@@ -8,7 +8,8 @@
  * O((w dt)^2/12) relative: 2.4e-4 for the fastest mode (8.5 kHz), which holds almost none
  * of the energy, and ~2e-6 for the 400-1200 Hz content that carries it; with the solver at
  * 1e-8 the balance must close to 1e-4 of the gross energy flow (measured: ~1e-6). Every
- * term, the jumps included, must weigh over 100x the residual, so none can be dropped. */
+ * term, the jumps included, must weigh over 100x the residual, so none can be dropped.
+ * The record is point-sampled (output.anti_alias 0): the balance holds for the states. */
 #include "dt_internal.h"
 #include "dt_model.h"
 #include "dt_sim.h"
@@ -56,6 +57,7 @@ static void balance(dt_scenario sc) {
     job.output.duration = 0.03;
     job.output.discard = 0;
     job.output.sample_rate = 1e6;
+    job.output.anti_alias = 0; /* the states themselves, sampled (not band-limited) */
     job.solver.rtol = job.solver.atol = 1e-8;
     dt_result *r;
     char err[256];
