@@ -1,7 +1,7 @@
 # Core tests: each checks the code against answers known independently (closed forms,
 # conservation of energy, the paper's findings, a converged RK4 reference).
 foreach(t test_ode test_model test_spectrum test_physics test_energy test_diag test_diag_sim
-          test_stats test_stiff test_told)
+          test_stats test_stiff test_told test_chain)
   add_executable(${t} ${t}.c)
   target_link_libraries(${t} PRIVATE dtcore)
   target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
@@ -34,6 +34,10 @@ add_test(NAME core_test_vector_bits
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_vector_bits.sh
                  $<TARGET_FILE:test_record_bits> $<TARGET_FILE:test_record_bits_novec>)
 set_tests_properties(core_test_vector_bits PROPERTIES LABELS core)
+add_test(NAME core_test_golden_bits
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_golden_bits.sh
+                 $<TARGET_FILE:test_record_bits> ${CMAKE_CURRENT_SOURCE_DIR}/record_bits_aa0.txt)
+set_tests_properties(core_test_golden_bits PROPERTIES LABELS core)
 
 # core's object graph (nm): no cycle, params.o a leaf, validation without the modal analysis
 # or the LAPACKE loader.
