@@ -22,7 +22,9 @@
 #define DT_CHAIN_H
 #include <stddef.h>
 
-/* The accuracy knob: cells per record sample and per TSA point (a power of two, 2..16). */
+/* The accuracy knob: cells per record sample and per TSA point (4, 8 or 16; 2 would leave the
+ * droop compensation 0.026 dB of ripple). 4: the TSA's rms change to 8 is ~1.5e-4 of the
+ * signal's on healthy accelerations at 800 rpm and ~4e-4 on local at 777 (tests/core/test_chain). */
 enum { DT_CHAIN_CELLS = 4, DT_CHAIN_MAX_CH = 64 };
 
 typedef struct {

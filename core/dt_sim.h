@@ -40,7 +40,7 @@ typedef struct {
                      * TSA; 0: the solution sampled at the points */
     int skip_tsa;   /* 1: no TSA (res->tsa absent). Not in the API: bench/diag_bench.c */
     int chain_cells; /* anti_alias 1: cells of the chain's grid per record sample and per TSA
-                      * point (the accuracy knob of dt_chain.h: 2, 4, 8 or 16); 0: the default
+                      * point (the accuracy knob of dt_chain.h: 4, 8 or 16); 0: the default
                       * (4). Not in the API: tests and bench/ */
 } dt_output_opts;
 
@@ -161,7 +161,11 @@ typedef int (*dt_progress_fn)(double fraction, void *ctx);
  * yet; res->tsa[h].data, where not NULL, are then the TSA sums of points x DT_NSIGNALS
  * doubles being accumulated, which the caller may prefault without writing, e.g. with
  * MADV_POPULATE_WRITE, and must not read); then growing ready every DT_SAMPLES_BATCH samples
- * or so; ready = n at the end of a run that succeeds (before dt_simulate returns it). With
+ * or so (with output.anti_alias 1 sample i is final once the integrator has passed t_i plus
+ * the chain's half span, dt_chain.h: ~2.1 ms of simulated time at the defaults, so ready lags
+ * the integrator by that; the run goes on past output.duration by as much, so that the last
+ * sample is final too); ready = n at the end of a run that succeeds (before dt_simulate
+ * returns it). With
  * output.noise on, the record's noise is added at the end, so the only call with ready > 0 is
  * that last one. On a failure the
  * last call has res = NULL, just before the record is freed: it must return only once

@@ -578,11 +578,11 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
     }
     const int aa = job->output.anti_alias;
     const int cells = job->output.chain_cells ? job->output.chain_cells : DT_CHAIN_CELLS;
-    if (aa && (cells < 2 || cells > 16 || (cells & (cells - 1)))) {
+    if (aa && cells != 4 && cells != 8 && cells != 16) {
         free(c);
         dt_result_free(res);
         return dt_seterr(err, errlen, DT_EINVAL,
-                         "output.chain_cells must be 2, 4, 8 or 16, not %d", cells);
+                         "output.chain_cells must be 4, 8 or 16, not %d", cells);
     }
     double t_end = job->output.duration;
     if (aa) {
