@@ -247,7 +247,11 @@ int main(void) {
             scale = fmax(scale, fabs(avg));
             if (k == 1) CHECK_REL(cJSON_GetArrayItem(ang, k)->valuedouble, 0.24, 1e-12);
         }
-        CHECK_MSG(worst <= 1e-6 * scale, "TSA off the block average by %.3g (scale %.3g)", worst,
+        /* the job is anti-aliased (DIAGNOSTICS.md 8): the record went through the chain's FIR
+         * (flat to 0.45 fs within 0.01 dB, 1.2e-3, a transition band to 0.55 fs), the TSA is
+         * the ideal band limit below N/2, so they differ by that ripple and the dte content in
+         * the transition band (measured 1.7e-4 of the scale; point-sampled, 1e-6 held) */
+        CHECK_MSG(worst <= 2e-3 * scale, "TSA off the block average by %.3g (scale %.3g)", worst,
                   scale);
         /* order Z = 30: 2 |sum s e^{-2 pi i 30 k / N}| / N */
         double re = 0, im = 0;
