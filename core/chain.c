@@ -202,6 +202,14 @@ static void add_cell(const dt_chain_layout *L, const dt_chain_step *st, double c
     }
 }
 
+/* A layout kept with its own copy of dsrc (DT_CHAIN_MAX_CH ints); returns its stride. */
+static size_t layout_copy(const dt_chain_layout *L, dt_chain_layout *to, int *dsrc) {
+    *to = *L;
+    memcpy(dsrc, L->dsrc, (size_t)L->nd * sizeof *L->dsrc);
+    to->dsrc = dsrc;
+    return dt_chain_stride(L);
+}
+
 /* ---- the record ---- */
 
 struct dt_chain_fold {
@@ -285,10 +293,7 @@ dt_chain_rec *dt_chain_rec_new(const dt_chain_layout *L, double t0, double fs, s
     if (L->nh + L->nd > DT_CHAIN_MAX_CH || P < 2 || P > 16 || (P & (P - 1))) return NULL;
     dt_chain_rec *r = calloc(1, sizeof *r);
     if (!r) return NULL;
-    r->L = *L;
-    memcpy(r->dsrc, L->dsrc, (size_t)L->nd * sizeof *L->dsrc);
-    r->L.dsrc = r->dsrc;
-    r->stride = dt_chain_stride(L);
+    r->stride = layout_copy(L, &r->L, r->dsrc);
     r->t0 = t0, r->fs = fs, r->n = n, r->P = P;
     r->dx = 1 / (fs * P);
     r->emit = emit, r->ctx = ctx;
@@ -379,10 +384,7 @@ dt_chain_fold *dt_chain_fold_new(const dt_chain_layout *L, double origin, double
     if (L->nh + L->nd > DT_CHAIN_MAX_CH || M < 2 || R < 1) return NULL;
     dt_chain_fold *g = calloc(1, sizeof *g);
     if (!g) return NULL;
-    g->L = *L;
-    memcpy(g->dsrc, L->dsrc, (size_t)L->nd * sizeof *L->dsrc);
-    g->L.dsrc = g->dsrc;
-    g->stride = dt_chain_stride(L);
+    g->stride = layout_copy(L, &g->L, g->dsrc);
     g->M = M, g->cells = R * (long)M;
     g->origin = origin, g->dx = dx;
     g->node = calloc(M * g->stride, sizeof(double));
