@@ -219,6 +219,8 @@ struct dt_chain_fold {
     long cells; /* R * M, from origin */
     double origin, dx;
     double *node;
+    long next_j;   /* dt_chain_fold_add_node: the node expected next, */
+    size_t next_k; /* and its place */
 };
 
 
@@ -387,6 +389,7 @@ dt_chain_fold *dt_chain_fold_new(const dt_chain_layout *L, double origin, double
     g->stride = layout_copy(L, &g->L, g->dsrc);
     g->M = M, g->cells = R * (long)M;
     g->origin = origin, g->dx = dx;
+    g->next_j = -1;
     g->node = calloc(M * g->stride, sizeof(double));
     if (!g->node) {
         free(g);
@@ -425,9 +428,13 @@ void dt_chain_fold_add(dt_chain_fold *g, const dt_chain_step *st) {
 DT_VECTOR_CLONES
 void dt_chain_fold_add_node(dt_chain_fold *g, long j, const double *frame) {
     if (j < 0 || j >= g->cells) return;
-    double *w = g->node + (size_t)(j % (long)g->M) * g->stride;
+    /* j mod M without a division where the nodes come in order (the record's) */
+    if (j != g->next_j) g->next_k = (size_t)(j % (long)g->M);
+    double *w = g->node + g->next_k * g->stride;
     for (size_t c = 0; c < g->stride; c++)
         w[c] += frame[c];
+    g->next_j = j + 1;
+    g->next_k = g->next_k + 1 == g->M ? 0 : g->next_k + 1;
 }
 
 int dt_chain_rec_attach(dt_chain_rec *r, dt_chain_fold *g) {
