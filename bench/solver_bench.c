@@ -442,6 +442,9 @@ int main(int argc, char **argv) {
         dt_params_scenario(&job.params, (dt_scenario)sc);
         job.output.duration = duration;
         job.output.discard = discard;
+        /* point-sampled, as the CVODE peer records: the solvers' accuracy on the same record
+         * (the measurement chain of DIAGNOSTICS.md 8 is the whole runs' default below) */
+        job.output.anti_alias = 0;
         const double def_tol = job.solver.rtol;
         outcome ref = {0}, ref9, o;
         dt_job rj = job;
