@@ -404,7 +404,7 @@ void dt_chain_fold_free(dt_chain_fold *g) {
     free(g);
 }
 
-const double *dt_chain_fold_nodes(const dt_chain_fold *g, size_t *M, size_t *stride) {
+double *dt_chain_fold_nodes(dt_chain_fold *g, size_t *M, size_t *stride) {
     *M = g->M;
     *stride = g->stride;
     return g->node;
@@ -451,8 +451,7 @@ static void planner_safe(void) {
     fftw_make_planner_thread_safe();
 }
 
-int dt_chain_bandlimit(const double *w, size_t stride, int nseq, size_t M, long R, size_t N,
-                       double *s) {
+int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, size_t N) {
     pthread_once(&planner_once, planner_safe);
     double *in = fftw_malloc(M * sizeof *in), *out = fftw_malloc(N * sizeof *out);
     fftw_complex *X = fftw_malloc((M / 2 + 1) * sizeof *X);
@@ -476,7 +475,8 @@ int dt_chain_bandlimit(const double *w, size_t stride, int nseq, size_t M, long 
             C[m][1] = m ? X[m][1] * g : 0;
         }
         fftw_execute(bwd);
-        memcpy(s + (size_t)q * N, out, N * sizeof *out);
+        for (size_t k = 0; k < N; k++) /* sequence q is read: its place takes the result */
+            w[k * stride + (size_t)q] = out[k];
     }
     if (fwd) fftw_destroy_plan(fwd);
     if (bwd) fftw_destroy_plan(bwd);

@@ -90,12 +90,11 @@ void dt_chain_fold_add_node(dt_chain_fold *g, long j, const double *frame);
  * final), returns 1, and the caller must not add steps to g. Else 0. At most two. */
 int dt_chain_rec_attach(dt_chain_rec *r, dt_chain_fold *g);
 /* The summed node frames, M * stride doubles (node j at j * stride); *M and *stride told. */
-const double *dt_chain_fold_nodes(const dt_chain_fold *g, size_t *M, size_t *stride);
-/* The band-limited average of nseq sequences: sequence q's node sums w[j*stride + q] (j < M,
- * summed over R revolutions) into s[q*N + k], k < N: s[k] = sum over |m| < N/2 of
- * c_m e^(2 pi i k m / N), c_m the M-point DFT of w/R divided by M sinc^2(m/M). M >= N.
+double *dt_chain_fold_nodes(dt_chain_fold *g, size_t *M, size_t *stride);
+/* The band-limited average of nseq sequences, in place: sequence q's node sums w[j*stride + q]
+ * (j < M, summed over R revolutions) into w[k*stride + q], k < N: s[k] = sum over |m| < N/2
+ * of c_m e^(2 pi i k m / N), c_m the M-point DFT of w/R divided by M sinc^2(m/M). M >= N.
  * 0, or -1 out of memory. */
-int dt_chain_bandlimit(const double *w, size_t stride, int nseq, size_t M, long R, size_t N,
-                       double *s);
+int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, size_t N);
 
 #endif

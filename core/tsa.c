@@ -252,21 +252,14 @@ static int add_bandlimited(const dt_tsa_acc *acc, shaft_acc *a) {
     const size_t N = a->N;
     const int nch = acc->nch;
     size_t M, stride;
-    const double *w = dt_chain_fold_nodes(a->fold, &M, &stride);
-    double *tmp = malloc((size_t)nch * N * sizeof *tmp);
-    if (!tmp || dt_chain_bandlimit(w, stride, nch, M, a->R, N, tmp)) {
-        free(tmp);
-        return -1;
-    }
-    double frame[DT_CHAIN_MAX_CH], sig[DT_NSIGNALS];
+    double *w = dt_chain_fold_nodes(a->fold, &M, &stride);
+    if (dt_chain_bandlimit(w, stride, nch, M, a->R, N)) return -1;
+    double sig[DT_NSIGNALS];
     for (size_t k = 0; k < N; k++) {
-        for (int c = 0; c < nch; c++)
-            frame[c] = tmp[(size_t)c * N + k];
-        acc->frame_fn(frame, sig, acc->frame_ctx);
+        acc->frame_fn(w + k * stride, sig, acc->frame_ctx);
         for (int s = 0; s < DT_NSIGNALS; s++)
             a->sum[(size_t)s * N + k] += sig[s];
     }
-    free(tmp);
     return 0;
 }
 

@@ -95,15 +95,14 @@ static void synth_tsa(int P, double hmax, double *err_saw, double *err_sq) {
     dt_chain_fold *g = dt_chain_fold_new(&synth_layout, 3 / f, 1 / (f * (double)M), M, R);
     synth_run(f, hmax, 0, (3.0 + (double)R) / f + 0.01, to_fold, g);
     size_t m, stride;
-    const double *w = dt_chain_fold_nodes(g, &m, &stride);
-    double s[3 * 200];
-    CHECK(dt_chain_bandlimit(w, stride, 3, M, R, N, s) == 0);
+    double *w = dt_chain_fold_nodes(g, &m, &stride);
+    CHECK(dt_chain_bandlimit(w, stride, 3, M, R, N) == 0);
     *err_saw = 0, *err_sq = 0;
     for (size_t k = 0; k < N; k++) {
         double saw, sq;
         series((double)k / (double)N, (int)(N - 1) / 2, &saw, &sq);
-        *err_saw = fmax(*err_saw, fabs(s[k] - saw));
-        *err_sq = fmax(*err_sq, fabs(s[2 * N + k] - sq));
+        *err_saw = fmax(*err_saw, fabs(w[k * stride] - saw));
+        *err_sq = fmax(*err_sq, fabs(w[k * stride + 2] - sq));
     }
     dt_chain_fold_free(g);
 }
