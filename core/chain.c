@@ -240,7 +240,6 @@ struct dt_chain_rec {
     dt_chain_fir fir;
     long j_first, j_last; /* nodes pushed into the cascade */
     long next_node;       /* nodes below are complete */
-    double *acc;          /* 4 frames: node j at (j & 3) */
     level lv[5];          /* lv[s]: input of stage s; lv[stages]: the compensation's */
     dt_chain_emit_fn emit;
     void *ctx;
@@ -254,10 +253,11 @@ static double *frame(const level *v, long i, size_t stride) {
 }
 
 DT_VECTOR_CLONES
+/* Input i of level s is x (NULL: already in its place, the first stage's nodes). */
 static void push(dt_chain_rec *r, int s, long i, const double *x) {
     level *v = &r->lv[s];
     const size_t st = r->stride;
-    memcpy(frame(v, i, st), x, st * sizeof *x);
+    if (x) memcpy(frame(v, i, st), x, st * sizeof *x);
     double out[DT_CHAIN_MAX_CH];
     if (s == r->fir.stages) { /* the compensation: output n = i - Kc */
         const int K = r->fir.Kc;
@@ -321,11 +321,6 @@ dt_chain_rec *dt_chain_rec_new(const dt_chain_layout *L, double t0, double fs, s
     }
     r->j_first = first, r->j_last = last;
     r->next_node = first - 1;
-    r->acc = calloc(4 * r->stride, sizeof(double));
-    if (!r->acc) {
-        dt_chain_rec_free(r);
-        return NULL;
-    }
     return r;
 }
 
@@ -333,7 +328,6 @@ void dt_chain_rec_free(dt_chain_rec *r) {
     if (!r) return;
     for (int s = 0; s < 5; s++)
         free(r->lv[s].ring);
-    free(r->acc);
     free(r);
 }
 
@@ -357,7 +351,8 @@ void dt_chain_rec_add(dt_chain_rec *r, const dt_chain_step *st) {
     for (; j <= r->j_last; j++) {
         const double cl = r->t0 + (double)j * r->dx;
         if (cl >= st->t1) break;
-        double *nl = r->acc + (size_t)(j & 3) * sd, *nr = r->acc + (size_t)((j + 1) & 3) * sd;
+        /* nodes are summed in place in the first stage's ring (node j at its input j) */
+        double *nl = frame(&r->lv[0], j, sd), *nr = frame(&r->lv[0], j + 1, sd);
         add_cell(&r->L, st, cl, r->dx, nl, nr);
         for (int f = 0; f < r->nfold; f++) {
             /* a fold wraps: its node 0 takes the right half of its last cell, not of the
@@ -371,10 +366,11 @@ void dt_chain_rec_add(dt_chain_rec *r, const dt_chain_step *st) {
                 w0[k] += c < 0 ? -half[1][k] : half[1][k];
         }
         if (r->t0 + (double)(j + 1) * r->dx > st->t1) break; /* cell j goes on */
-        if (j >= r->j_first) push(r, 0, j, nl); /* node j has both its cells */
+        if (j >= r->j_first) push(r, 0, j, NULL); /* node j has both its cells */
         for (int f = 0; f < r->nfold; f++)
             dt_chain_fold_add_node(r->fold[f], j - r->fold_off[f], nl);
-        memset(nl, 0, sd * sizeof *nl);
+        /* node j + 2 is summed next (its slot held node j + 2 - size, long used) */
+        memset(frame(&r->lv[0], j + 2, sd), 0, sd * sizeof *nl);
         r->next_node = j + 1;
     }
 }
