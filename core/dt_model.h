@@ -63,6 +63,8 @@ double dt_model_profile_error_rate(const dt_model *m, double t); /* e'(t) */
 double dt_model_engine_torque(const dt_model *m, double t);      /* Te(t) */
 double dt_model_friction(const dt_model *m, double v);           /* Tf(v) */
 double dt_model_friction_slope(const dt_model *m, double v);     /* dTf/dv */
+/* Tf(v) (as dt_model_friction, to rounding) and dTf/dv into *slope, in one evaluation. */
+double dt_model_friction_and_slope(const dt_model *m, double v, double *slope);
 /* The lateral friction force on block 1 at slip dv = x1' - x2' (or y1' - y2'), as the model's
  * forces have it, and its slope d/d(dv) into *slope (may be NULL). */
 double dt_model_lateral(const dt_model *m, double dv, double *slope);

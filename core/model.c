@@ -182,14 +182,21 @@ double dt_model_lateral(const dt_model *m, double dv, double *slope) {
     return -m->lat_force * th;
 }
 
-double dt_model_friction_slope(const dt_model *m, double v) {
+double dt_model_friction_and_slope(const dt_model *m, double v, double *slope) {
     const dt_params *p = &m->p;
     const double ex = dt_exp_nonpos(-p->clutch.epsilon * fabs(v));
     const double th = tanh_fast(p->clutch.sigma * v);
     const double g = p->clutch.mu_d + (p->clutch.mu_s - p->clutch.mu_d) * ex;
     const double dg =
         -(p->clutch.mu_s - p->clutch.mu_d) * p->clutch.epsilon * ex * (v >= 0 ? 1.0 : -1.0);
-    return m->PAR * (dg * th + g * p->clutch.sigma * (1 - th * th));
+    *slope = m->PAR * (dg * th + g * p->clutch.sigma * (1 - th * th));
+    return m->PAR * g * th;
+}
+
+double dt_model_friction_slope(const dt_model *m, double v) {
+    double slope;
+    dt_model_friction_and_slope(m, v, &slope);
+    return slope;
 }
 
 /* F with the engine torque te given. The six exponentials of the friction laws (two tanh and

@@ -255,10 +255,11 @@ static void chain_extras(const recorder *rec, double t, const double *y, const d
     v[CH_PROFILE] = e, d[CH_PROFILE] = e_rate;
     v[CH_ENGINE] = te, d[CH_ENGINE] = te_rate;
     const double s2 = w[DT_TH2] - w[DT_TH3], s3 = w[DT_TH1] - w[DT_TH3];
-    v[CH_CLUTCH2] = dt_model_friction(m, s2);
-    d[CH_CLUTCH2] = dt_model_friction_slope(m, s2) * (a[DT_TH2] - a[DT_TH3]);
-    v[CH_CLUTCH3] = dt_model_friction(m, s3);
-    d[CH_CLUTCH3] = dt_model_friction_slope(m, s3) * (a[DT_TH1] - a[DT_TH3]);
+    double g2, g3;
+    v[CH_CLUTCH2] = dt_model_friction_and_slope(m, s2, &g2);
+    d[CH_CLUTCH2] = g2 * (a[DT_TH2] - a[DT_TH3]);
+    v[CH_CLUTCH3] = dt_model_friction_and_slope(m, s3, &g3);
+    d[CH_CLUTCH3] = g3 * (a[DT_TH1] - a[DT_TH3]);
     double gx, gy;
     v[CH_FTX] = dt_model_lateral(m, w[DT_X1] - w[DT_X2], &gx);
     d[CH_FTX] = gx * (a[DT_X1] - a[DT_X2]);
