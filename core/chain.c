@@ -362,7 +362,7 @@ void dt_chain_rec_add(dt_chain_rec *r, const dt_chain_step *st) {
             double half[2][DT_CHAIN_MAX_CH] = {{0}};
             add_cell(&r->L, st, cl, r->dx, half[0], half[1]);
             double *w0 = r->fold[f]->node;
-            for (size_t k = 0; k < sd; k++)
+            for (size_t k = 0; k < r->fold[f]->stride; k++)
                 w0[k] += c < 0 ? -half[1][k] : half[1][k];
         }
         if (r->t0 + (double)(j + 1) * r->dx > st->t1) break; /* cell j goes on */
@@ -447,28 +447,50 @@ static void planner_safe(void) {
     fftw_make_planner_thread_safe();
 }
 
-int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, size_t N) {
+int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, size_t N,
+                       const dt_chain_deriv *dv) {
     pthread_once(&planner_once, planner_safe);
+    const size_t nc = N / 2 + 1;
     double *in = fftw_malloc(M * sizeof *in), *out = fftw_malloc(N * sizeof *out);
     fftw_complex *X = fftw_malloc((M / 2 + 1) * sizeof *X);
-    fftw_complex *C = fftw_malloc((N / 2 + 1) * sizeof *C);
+    fftw_complex *C = fftw_malloc(nc * sizeof *C), *D = fftw_malloc(nc * sizeof *D);
     fftw_plan fwd = NULL, bwd = NULL;
-    if (in && out && X && C) {
+    if (in && out && X && C && D) {
         fwd = fftw_plan_dft_r2c_1d((int)M, in, X, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
         bwd = fftw_plan_dft_c2r_1d((int)N, C, out, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
     }
     const int ok = fwd && bwd;
     const size_t mk = (N + 1) / 2; /* orders m < N/2 */
+    const double inv = 1.0 / (double)R;
     for (int q = 0; ok && q < nseq; q++) {
-        const double inv = 1.0 / (double)R;
         for (size_t j = 0; j < M; j++)
             in[j] = w[j * stride + (size_t)q] * inv;
         fftw_execute(fwd);
-        memset(C, 0, (N / 2 + 1) * sizeof *C);
+        memset(C, 0, nc * sizeof *C);
         for (size_t m = 0; m < mk; m++) {
             const double tr = sinc((double)m / (double)M), g = 1 / ((double)M * tr * tr);
             C[m][0] = X[m][0] * g;
             C[m][1] = m ? X[m][1] * g : 0;
+        }
+        for (int d = 0; dv && d < dv->nd; d++) {
+            if (dv->src[d] != q) continue;
+            /* the folded source jumps by jump/R at the wrap; its derivative's orders come from
+             * it less the ramp of that slope (continuous there: its nodes fold as fast as the
+             * source's own smooth part) and the ramp's derivative, the mean f jump / R */
+            const double J = dv->jump[d] * inv;
+            for (size_t j = 0; j < M; j++)
+                in[j] = w[j * stride + (size_t)q] * inv - J * (j ? (double)j / (double)M : 0.5);
+            fftw_execute(fwd);
+            memset(D, 0, nc * sizeof *D);
+            D[0][0] = dv->f * J;
+            for (size_t m = 1; m < mk; m++) {
+                const double tr = sinc((double)m / (double)M), g = 1 / ((double)M * tr * tr);
+                const double om = 2 * M_PI * (double)m * dv->f;
+                D[m][0] = -om * X[m][1] * g;
+                D[m][1] = om * X[m][0] * g;
+            }
+            fftw_execute_dft_c2r(bwd, D, out); /* arrays of the plan's alignment */
+            memcpy(dv->out + (size_t)d * N, out, N * sizeof *out);
         }
         fftw_execute(bwd);
         for (size_t k = 0; k < N; k++) /* sequence q is read: its place takes the result */
@@ -480,5 +502,6 @@ int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, siz
     fftw_free(out);
     fftw_free(X);
     fftw_free(C);
+    fftw_free(D);
     return ok ? 0 : -1;
 }

@@ -17,7 +17,8 @@
  * - TSA (dt_chain_fold): M = P*N nodes per revolution, summed over the revolutions (from the
  *   record's own nodes when the grids coincide, as where fs/f is whole); then
  *   dt_chain_bandlimit: M-point DFT, divided by the triangle's transfer function, orders
- *   m < N/2 kept, N-point inverse. */
+ *   m < N/2 kept, N-point inverse. The TSA folds hold the Hermite channels only: the
+ *   accelerations' orders come from the velocities' (dt_chain_deriv). */
 #ifndef DT_CHAIN_H
 #define DT_CHAIN_H
 #include <stddef.h>
@@ -91,10 +92,24 @@ void dt_chain_fold_add_node(dt_chain_fold *g, long j, const double *frame);
 int dt_chain_rec_attach(dt_chain_rec *r, dt_chain_fold *g);
 /* The summed node frames, M * stride doubles (node j at j * stride); *M and *stride told. */
 double *dt_chain_fold_nodes(dt_chain_fold *g, size_t *M, size_t *stride);
+/* Derivatives for dt_chain_bandlimit: output d (d < nd) is the derivative of sequence src[d],
+ * whose signal ends the R revolutions jump[d] above where it began. The average of the
+ * derivative has c_m = i 2 pi m f c_m(x) + (f/R) jump (integration by parts over the
+ * revolutions, exact); c_m(x) taken from x less the ramp of slope jump/(R/f), which folds
+ * continuous, so the derivative's orders fold as x's smooth part does (less than the
+ * derivative's own nodes would, and without the wrap's jump). Into out[d*N + k]. */
+typedef struct {
+    int nd;
+    const int *src;
+    const double *jump;
+    double f; /* the shaft's frequency, Hz */
+    double *out;
+} dt_chain_deriv;
 /* The band-limited average of nseq sequences, in place: sequence q's node sums w[j*stride + q]
  * (j < M, summed over R revolutions) into w[k*stride + q], k < N: s[k] = sum over |m| < N/2
  * of c_m e^(2 pi i k m / N), c_m the M-point DFT of w/R divided by M sinc^2(m/M). M >= N.
- * 0, or -1 out of memory. */
-int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, size_t N);
+ * dv (may be NULL): derivatives of some of them too. 0, or -1 out of memory. */
+int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, size_t N,
+                       const dt_chain_deriv *dv);
 
 #endif

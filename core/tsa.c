@@ -33,8 +33,10 @@ typedef struct {
     double *sum;     /* DT_NSIGNALS * N */
     double min_duration;
     int skipped;         /* the caller asked for no TSA */
-    dt_chain_fold *fold; /* band-limited: the node sums */
+    dt_chain_fold *fold; /* band-limited: the node sums (the Hermite channels) */
     int fed;             /* fold fed by the record's chain (its grid), not by the steps */
+    double v_start[DT_CHAIN_MAX_CH], v_end[DT_CHAIN_MAX_CH]; /* derivative sources at the */
+    int got_start, got_end;                                  /* revolutions' two ends */
 } shaft_acc;
 
 struct dt_tsa_acc {
@@ -44,7 +46,8 @@ struct dt_tsa_acc {
     int chained; /* band-limited (dt_tsa_acc_new_chain) */
     dt_frame_fn frame_fn;
     void *frame_ctx;
-    int nch; /* chain channels */
+    int nh, nd; /* chain channels: Hermite, derivative */
+    int dsrc[DT_CHAIN_MAX_CH];
 };
 
 /* The time of the point at angle k of revolution r. */
@@ -109,12 +112,15 @@ dt_tsa_acc *dt_tsa_acc_new_chain(const dt_params *p, double t0, double fs, size_
     acc->chained = 1;
     acc->frame_fn = fn;
     acc->frame_ctx = ctx;
-    acc->nch = L->nh + L->nd;
+    acc->nh = L->nh, acc->nd = L->nd;
+    memcpy(acc->dsrc, L->dsrc, (size_t)L->nd * sizeof *L->dsrc);
+    const dt_chain_layout hermite = {L->nh, 0, NULL}; /* the derivatives come at the finish */
     for (int h = 0; h < 2; h++) {
         shaft_acc *a = &acc->sh[h];
         if (!a->sum) continue;
         const size_t M = (size_t)P * a->N;
-        a->fold = dt_chain_fold_new(L, (double)a->r0 / a->f, 1 / (a->f * (double)M), M, a->R);
+        a->fold =
+            dt_chain_fold_new(&hermite, (double)a->r0 / a->f, 1 / (a->f * (double)M), M, a->R);
         if (!a->fold) {
             dt_tsa_acc_free(acc);
             return NULL;
@@ -137,13 +143,29 @@ void dt_tsa_acc_attach(dt_tsa_acc *acc, dt_chain_rec *r) {
         if (acc->sh[h].fold) acc->sh[h].fed = dt_chain_rec_attach(r, acc->sh[h].fold);
 }
 
+/* The derivative sources of the step st at t (inside it) into v. */
+static void sources_at(const dt_tsa_acc *acc, const dt_chain_step *st, double t, double *v) {
+    const double h = st->t1 - st->t0, s = h > 0 ? (t - st->t0) / h : 0, s2 = s * s, s3 = s2 * s;
+    const double h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * h;
+    const double h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * h;
+    for (int d = 0; d < acc->nd; d++) {
+        const int c = acc->dsrc[d];
+        v[d] = h00 * st->y0[c] + h10 * st->f0[c] + h01 * st->y1[c] + h11 * st->f1[c];
+    }
+}
+
 void dt_tsa_acc_chain_step(dt_tsa_acc *acc, const dt_chain_step *st) {
     for (int h = 0; h < 2; h++) {
         shaft_acc *a = &acc->sh[h];
         if (!a->fold) continue;
         if (!a->fed) dt_chain_fold_add(a->fold, st);
+        const double ts = (double)a->r0 / a->f, te = (double)(a->r0 + a->R) / a->f;
+        if (!a->got_start && st->t0 <= ts && ts <= st->t1)
+            sources_at(acc, st, ts, a->v_start), a->got_start = 1;
+        if (!a->got_end && st->t0 <= te && te <= st->t1)
+            sources_at(acc, st, te, a->v_end), a->got_end = 1;
         const double end = (double)(a->r0 + a->R) / a->f;
-        if (st->t1 >= end - 1e-12 * fmax(1.0, end)) a->p = a->total; /* every cell reached */
+        if (st->t1 >= end - 1e-12 * fmax(1.0, end) && a->got_end) a->p = a->total; /* all in */
     }
 }
 
@@ -247,19 +269,31 @@ static void scale_sums(shaft_acc *a) {
         a->sum[j] *= inv;
 }
 
-/* The band-limited average of the node sums, added to a->sum (the noise averages). */
+/* The band-limited average of the node sums, added to a->sum (the noise averages); the
+ * derivative channels' from their sources' orders. */
 static int add_bandlimited(const dt_tsa_acc *acc, shaft_acc *a) {
     const size_t N = a->N;
-    const int nch = acc->nch;
     size_t M, stride;
     double *w = dt_chain_fold_nodes(a->fold, &M, &stride);
-    if (dt_chain_bandlimit(w, stride, nch, M, a->R, N)) return -1;
-    double sig[DT_NSIGNALS];
+    double jump[DT_CHAIN_MAX_CH];
+    for (int d = 0; d < acc->nd; d++)
+        jump[d] = a->v_end[d] - a->v_start[d];
+    double *der = malloc((size_t)(acc->nd ? acc->nd : 1) * N * sizeof *der);
+    const dt_chain_deriv dv = {acc->nd, acc->dsrc, jump, a->f, der};
+    if (!der || dt_chain_bandlimit(w, stride, acc->nh, M, a->R, N, &dv)) {
+        free(der);
+        return -1;
+    }
+    double frame[DT_CHAIN_MAX_CH], sig[DT_NSIGNALS];
     for (size_t k = 0; k < N; k++) {
-        acc->frame_fn(w + k * stride, sig, acc->frame_ctx);
+        memcpy(frame, w + k * stride, (size_t)acc->nh * sizeof *frame);
+        for (int d = 0; d < acc->nd; d++)
+            frame[acc->nh + d] = der[(size_t)d * N + k];
+        acc->frame_fn(frame, sig, acc->frame_ctx);
         for (int s = 0; s < DT_NSIGNALS; s++)
             a->sum[(size_t)s * N + k] += sig[s];
     }
+    free(der);
     return 0;
 }
 

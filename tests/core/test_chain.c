@@ -41,8 +41,11 @@ static void fir_response(void) {
 
 /* The synthetic dense output: Hermite channel 0 the sawtooth frac(f t) - 1/2 (slope f, a jump
  * of -1 at every whole f t), channel 1 a triangle wave of slope +1 on the first half of each
- * period and -1 on the second (continuous), derivative channel 0 its derivative: the square
- * wave +1 / -1. Steps of at most hmax, ending on every jump and kink (multiples of 1/(2f)). */
+ * period and -1 on the second (continuous) plus a drift DRIFT t, derivative channel 0 its
+ * derivative: the square wave +1 / -1 plus DRIFT (a velocity that does not come back to
+ * where it began, as a disc's that speeds up). Steps of at most hmax, ending on every jump and
+ * kink (multiples of 1/(2f)). */
+#define DRIFT 0.3
 typedef void (*step_fn)(const dt_chain_step *st, void *ctx);
 
 static void synth_run(double f, double hmax, double t0, double t1, step_fn fn, void *ctx) {
@@ -56,8 +59,8 @@ static void synth_run(double f, double hmax, double t0, double t1, step_fn fn, v
         const int rising = fmod(hp, 2) == 0;
         const double tri_a = rising ? (ua - 0.25) / f : (0.75 - ua) / f;
         const double tri_b = rising ? (ub - 0.25) / f : (0.75 - ub) / f;
-        const double y0[2] = {ua - 0.5, tri_a}, y1[2] = {ub - 0.5, tri_b};
-        const double f0[2] = {f, rising ? 1 : -1}, f1[2] = {f, rising ? 1 : -1};
+        const double y0[2] = {ua - 0.5, tri_a + DRIFT * t}, y1[2] = {ub - 0.5, tri_b + DRIFT * te};
+        const double f0[2] = {f, (rising ? 1 : -1) + DRIFT}, f1[2] = {f, (rising ? 1 : -1) + DRIFT};
         const dt_chain_step st = {t, te, y0, f0, y1, f1};
         fn(&st, ctx);
         t = te;
@@ -87,22 +90,29 @@ static const int synth_dsrc[1] = {1};
 static const dt_chain_layout synth_layout = {2, 1, synth_dsrc};
 
 /* Band-limited TSA of the synthetic signals with P cells per point: the worst error of the
- * sawtooth and the square wave against their series truncated below N/2. */
+ * sawtooth and of the square wave plus drift (the derivative of channel 1, from its orders:
+ * dt_chain_deriv, the velocity ending the revolutions DRIFT R/f above where it began) against
+ * their series truncated below N/2. */
 static void synth_tsa(int P, double hmax, double *err_saw, double *err_sq) {
     const double f = 7.0;
     const size_t N = 200, M = (size_t)P * N;
     const long R = 5;
-    dt_chain_fold *g = dt_chain_fold_new(&synth_layout, 3 / f, 1 / (f * (double)M), M, R);
+    const dt_chain_layout hermite = {2, 0, NULL};
+    dt_chain_fold *g = dt_chain_fold_new(&hermite, 3 / f, 1 / (f * (double)M), M, R);
     synth_run(f, hmax, 0, (3.0 + (double)R) / f + 0.01, to_fold, g);
     size_t m, stride;
     double *w = dt_chain_fold_nodes(g, &m, &stride);
-    CHECK(dt_chain_bandlimit(w, stride, 3, M, R, N) == 0);
+    const int src[1] = {1};
+    const double jump[1] = {DRIFT * (double)R / f};
+    double der[200];
+    const dt_chain_deriv dv = {1, src, jump, f, der};
+    CHECK(dt_chain_bandlimit(w, stride, 2, M, R, N, &dv) == 0);
     *err_saw = 0, *err_sq = 0;
     for (size_t k = 0; k < N; k++) {
         double saw, sq;
         series((double)k / (double)N, (int)(N - 1) / 2, &saw, &sq);
         *err_saw = fmax(*err_saw, fabs(w[k * stride] - saw));
-        *err_sq = fmax(*err_sq, fabs(w[k * stride + 2] - sq));
+        *err_sq = fmax(*err_sq, fabs(der[k] - (sq + DRIFT)));
     }
     dt_chain_fold_free(g);
 }
@@ -114,7 +124,8 @@ static void synth_tsa_checks(void) {
         printf("synthetic TSA, P %2d: sawtooth off by %.3g, square wave by %.3g\n", 4 << i, es[i],
                eq[i]);
     }
-    /* the grid's fold: ~N^3/(24 pi M^3) = 1/(24 pi P^3) for the sawtooth, 4x for the square */
+    /* the grid's fold: ~N^3/(24 pi M^3) = 1/(24 pi P^3) for the sawtooth; the square wave from
+     * its triangle's orders folds less (its tail falls as 1/m^2) */
     CHECK_MSG(es[0] < 1e-3 && eq[0] < 4e-3, "P 4: %.3g, %.3g", es[0], eq[0]);
     for (int i = 0; i < 2; i++) {
         CHECK_MSG(es[i + 1] < es[i] / 5, "sawtooth: P doubled, error %.3g -> %.3g", es[i],
@@ -155,7 +166,7 @@ static void synth_record(void) {
             const double u = f * (t0 + (double)i / fs);
             series(u - floor(u), 4, &saw, &sq);
             es = fmax(es, fabs(o.saw[i] - saw));
-            eq = fmax(eq, fabs(o.sq[i] - sq));
+            eq = fmax(eq, fabs(o.sq[i] - (sq + DRIFT)));
         }
         printf("synthetic record, P %2d: sawtooth off by %.3g, square wave by %.3g\n", P, es, eq);
         /* ripple 0.01 dB (1.2e-3) of the lines' sum (0.66 and 1.70), and the fold */
