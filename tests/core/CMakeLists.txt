@@ -44,3 +44,14 @@ set_tests_properties(core_test_golden_bits PROPERTIES LABELS core)
 add_test(NAME core_layers COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_layers.sh
          $<TARGET_FILE:dtcore>)
 set_tests_properties(core_layers PROPERTIES LABELS core)
+
+# Issue 22's band-limited reference (chain_ref.c: a 40x point-sampled run, its velocity TSA
+# differentiated in the order domain) and the measurement chain judged by it. Label
+# `reference`, not core: about a minute of 40x runs, kept out of the sanitizer runs.
+add_executable(test_chain_ref test_chain_ref.c chain_ref.c)
+target_link_libraries(test_chain_ref PRIVATE dtcore)
+target_include_directories(test_chain_ref PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+foreach(m closed self chain)
+  add_test(NAME reference_chain_${m} COMMAND test_chain_ref ${m})
+  set_tests_properties(reference_chain_${m} PROPERTIES LABELS reference)
+endforeach()
