@@ -302,7 +302,8 @@ static void compare_lines(const char *label, const dt_job *job, const dt_result 
         for (size_t k = 0; k < nb; k++) /* the reference, for the peaks' places */
             r[k] = acc ? 2 * M_PI * (double)k * df * v[k] : v[k];
         const size_t np =
-            dt_spectrum_peaks(r, nb, df, df, 0.45 * rec->fs, &kin, LINE_REL, pk, LINE_PEAKS);
+            dt_spectrum_peaks(r, nb, df, df, 0.45 * job->output.sample_rate, &kin, LINE_REL, pk,
+                              LINE_PEAKS);
         for (size_t i = 0; i < np; i++) {
             if (!pk[i].label[0]) continue;
             const size_t k = (size_t)llround(pk[i].freq / df);
