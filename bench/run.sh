@@ -2,8 +2,9 @@
 # Benchmarks in Release: the core solvers side by side (bench/core_bench.c), the default
 # solver against CVODE judged by a converged reference (bench/solver_bench.c, when SUNDIALS
 # is installed: WITH_BENCH=1 install-deps), a whole `drivetrain run --scenario local`
-# writing all its files (best and median of 7), the write phase (bench/write_bench.c), then
-# the plot benchmark (bench/plots.sh).
+# writing all its files (best and median of 7), the write phase (bench/write_bench.c), the
+# diagnostics' and the measurement chain's cost (bench/diag_bench.c, bench/chain_bench.c),
+# then the plot benchmark (bench/plots.sh).
 # Usage: bench/run.sh [--quick]
 set -eu
 cd "$(dirname "$0")/.."
@@ -34,6 +35,8 @@ echo "== the write phase: api_fmt_float beside the formatter it replaced, whole 
 build/release/bench/write_bench "$@"
 echo "== diagnostics: a job with and without them (CPU seconds)"
 build/release/bench/diag_bench "$@"
+echo "== the measurement chain: output.anti_alias 1 against 0 (CPU seconds, commit $(git rev-parse --short HEAD 2>/dev/null || echo '?'))"
+build/release/bench/chain_bench "$@"
 echo "== plots of stored jobs over HTTP"
 ./bench/plots.sh
 echo "== diagnostics over HTTP"

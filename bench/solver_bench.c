@@ -20,6 +20,12 @@
  * spectrum object's peaks: the 20 highest local maxima at least 1e-3 of the highest, Hann
  * window, whole band) that carries a kinematic label (fm, 2fm, fe, fm-3fp, ...).
  *
+ * The solvers are compared on records sampled at the points (output.anti_alias = 0, as the
+ * CVODE peer records them): the reference and the default row. The default job itself
+ * (anti_alias = 1: the band-limited record and TSA of DIAGNOSTICS.md 8) has its own row,
+ * default-aa1, judged by the reference run the same way (anti_alias = 1), and its own columns
+ * in the last table (aa1: its simulation's CPU and CVODE's over it).
+ *
  * Then, per scenario, the whole `drivetrain run --scenario NAME` (a fresh process writing
  * all its files into a new folder: start, simulation, CSVs, spectra, TSA, job.json), timed
  * --reps times (wall, and the process's CPU: user + system of all its threads), and a last
@@ -379,7 +385,7 @@ static line_err compare(const dt_job *job, const dt_result *ref, const dt_result
 static double row(dt_scenario sc, const dt_job *job, const char *solver, double tol,
                   const outcome *o, const dt_result *ref) {
     line_err le = compare(job, ref, o->r);
-    printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld %10.4f %%  %s @ %.1f Hz\n", dt_scenario_name(sc),
+    printf("%-8s %-11s %8.0e %8.3f %8.3f %10ld %10.4f %%  %s @ %.1f Hz\n", dt_scenario_name(sc),
            solver, tol, o->cpu, o->wall, o->steps, 100 * le.worst,
            le.signal >= 0 ? dt_signal_table()[le.signal].name : "-", le.freq);
     fflush(stdout);
@@ -390,7 +396,22 @@ static double row(dt_scenario sc, const dt_job *job, const char *solver, double 
 typedef struct {
     int have;
     double ours_cpu, ours_err, cv_tol, cv_cpu, cv_err, run_wall, run_cpu, run_wall_min;
+    double aa1_cpu, aa1_err; /* the default job (anti_alias 1) */
 } summary_row;
+
+/* The median CPU of reps runs of job, the first given (c0). 0 or -1. */
+static int median_cpu(const dt_job *job, int reps, double c0, double *out) {
+    double c[64];
+    c[0] = c0;
+    for (int i = 1; i < reps; i++) {
+        outcome oi;
+        if (run_ours(job, &oi)) return -1;
+        c[i] = oi.cpu;
+        dt_result_free(oi.r);
+    }
+    *out = median(c, reps);
+    return 0;
+}
 
 int main(int argc, char **argv) {
     double duration = 1.5, discard = 0.5;
@@ -433,7 +454,7 @@ int main(int argc, char **argv) {
     }
     if (ncv == 0) cvtols[ncv++] = 1e-7, cvtols[ncv++] = 1e-8, cvtols[ncv++] = 1e-9;
     if (cvtols[0] == 0) ncv = 0; /* --cvode-tol 0: no CVODE runs */
-    printf("%-8s %-10s %8s %8s %8s %10s %12s  %s\n", "scenario", "solver", "tol", "cpu s", "wall s",
+    printf("%-8s %-11s %8s %8s %8s %10s %12s  %s\n", "scenario", "solver", "tol", "cpu s", "wall s",
            "steps", "worst line", "where");
     for (int sc = 0; sc < DT_NSCENARIOS; sc++) {
         if (only >= 0 && sc != only) continue;
@@ -447,16 +468,25 @@ int main(int argc, char **argv) {
         job.output.anti_alias = 0;
         const double def_tol = job.solver.rtol;
         outcome ref = {0}, ref9, o;
+        /* job: sampled at the points, as CVODE records (the solvers' comparison); job1: the
+         * default, band-limited */
+        dt_job job1 = job;
+        job1.output.anti_alias = 1;
+        job.output.anti_alias = 0;
         dt_job rj = job;
         rj.solver.rtol = rj.solver.atol = 1e-10;
         if (time_only) { /* no reference, no comparison: for instruction counts */
             if (run_ours(&job, &o)) return 1;
-            printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld\n", dt_scenario_name(sc), "default", def_tol,
+            printf("%-8s %-11s %8.0e %8.3f %8.3f %10ld\n", dt_scenario_name(sc), "default", def_tol,
                    o.cpu, o.wall, o.steps);
+            dt_result_free(o.r);
+            if (run_ours(&job1, &o)) return 1;
+            printf("%-8s %-11s %8.0e %8.3f %8.3f %10ld\n", dt_scenario_name(sc), "default-aa1",
+                   def_tol, o.cpu, o.wall, o.steps);
             dt_result_free(o.r);
             for (int i = 0; i < ncv; i++) {
                 if (run_cvode(&job, cvtols[i], cvtols[i], &o)) return 1;
-                printf("%-8s %-10s %8.0e %8.3f %8.3f %10ld\n", dt_scenario_name(sc), "cvode-bdf",
+                printf("%-8s %-11s %8.0e %8.3f %8.3f %10ld\n", dt_scenario_name(sc), "cvode-bdf",
                        cvtols[i], o.cpu, o.wall, o.steps);
                 dt_result_free(o.r);
             }
@@ -474,16 +504,16 @@ int main(int argc, char **argv) {
         summary_row *sr = &sum[sc];
         sr->ours_err = row((dt_scenario)sc, &job, "default", def_tol, &o, ref.r);
         dt_result_free(o.r);
-        { /* the median of reps simulations */
-            double c[64];
-            c[0] = o.cpu;
-            for (int i = 1; i < reps; i++) {
-                outcome oi;
-                if (run_ours(&job, &oi)) return 1;
-                c[i] = oi.cpu;
-                dt_result_free(oi.r);
-            }
-            sr->ours_cpu = median(c, reps);
+        if (median_cpu(&job, reps, o.cpu, &sr->ours_cpu)) return 1;
+        { /* the default job, band-limited, judged by the reference run the same way */
+            outcome ref1;
+            dt_job rj1 = job1;
+            rj1.solver.rtol = rj1.solver.atol = 1e-10;
+            if (run_ours(&rj1, &ref1) || run_ours(&job1, &o)) return 1;
+            sr->aa1_err = row((dt_scenario)sc, &job, "default-aa1", def_tol, &o, ref1.r);
+            dt_result_free(ref1.r);
+            dt_result_free(o.r);
+            if (median_cpu(&job1, reps, o.cpu, &sr->aa1_cpu)) return 1;
         }
         for (int i = 0; i < ntol; i++) {
             dt_job tj = job;
@@ -505,8 +535,10 @@ int main(int argc, char **argv) {
                     c[k] = ok.cpu;
                     dt_result_free(ok.r);
                 }
-                *sr = (summary_row){
-                    1, sr->ours_cpu, sr->ours_err, cvtols[i], median(c, reps), e, 0, 0, 0};
+                sr->have = 1;
+                sr->cv_tol = cvtols[i];
+                sr->cv_cpu = median(c, reps);
+                sr->cv_err = e;
             }
         }
         dt_result_free(ref.r);
@@ -519,8 +551,9 @@ int main(int argc, char **argv) {
         printf("\nAt equal accuracy (CVODE at its loosest tolerance above with every line within "
                "0.1 %%), medians of %d:\n",
                reps);
-        printf("%-8s %9s %9s %9s %8s %8s %9s %9s %9s %9s %9s\n", "scenario", "cvode tol", "cvode s",
-               "ours s", "sim x", "worst %", "run wall", "run cpu", "x wall", "x cpu", "x wallmin");
+        printf("%-8s %9s %9s %9s %8s %8s %9s %8s %8s %9s %9s %9s %9s %9s\n", "scenario",
+               "cvode tol", "cvode s", "ours s", "sim x", "worst %", "aa1 s", "aa1 x", "aa1 %",
+               "run wall", "run cpu", "x wall", "x cpu", "x wallmin");
         for (int sc = 0; sc < DT_NSCENARIOS; sc++) {
             const summary_row *r = &sum[sc];
             if (only >= 0 && sc != only) continue;
@@ -529,8 +562,10 @@ int main(int argc, char **argv) {
                        dt_scenario_name((dt_scenario)sc));
                 continue;
             }
-            printf("%-8s %9.0e %9.3f %9.3f %7.1fx %8.4f", dt_scenario_name((dt_scenario)sc),
-                   r->cv_tol, r->cv_cpu, r->ours_cpu, r->cv_cpu / r->ours_cpu, 100 * r->ours_err);
+            printf("%-8s %9.0e %9.3f %9.3f %7.1fx %8.4f %9.3f %7.1fx %8.4f",
+                   dt_scenario_name((dt_scenario)sc), r->cv_tol, r->cv_cpu, r->ours_cpu,
+                   r->cv_cpu / r->ours_cpu, 100 * r->ours_err, r->aa1_cpu, r->cv_cpu / r->aa1_cpu,
+                   100 * r->aa1_err);
             if (r->run_wall > 0)
                 printf(" %9.3f %9.3f %8.1fx %8.1fx %8.1fx\n", r->run_wall, r->run_cpu,
                        r->cv_cpu / r->run_wall, r->cv_cpu / r->run_cpu,
@@ -538,10 +573,13 @@ int main(int argc, char **argv) {
             else
                 printf("  (no whole run)\n");
         }
-        printf("cvode s, ours s: CPU seconds of the simulation alone; run wall / run cpu: the "
-               "whole drivetrain run\n(a new process writing all its files), wall and CPU "
-               "(all threads); x: CVODE's simulation over each;\nx wallmin: over the least "
-               "wall time of the runs (the least disturbed on a shared machine).\n");
+        printf("cvode s, ours s: CPU seconds of the simulation alone (records sampled at the "
+               "points, anti_alias 0, as CVODE's);\naa1 s, aa1 x, aa1 %%: the default job "
+               "(anti_alias 1, band-limited): its simulation's CPU, CVODE's over it, its worst "
+               "line\nagainst the reference run with anti_alias 1; run wall / run cpu: the "
+               "whole drivetrain run (default job,\na new process writing all its files), wall "
+               "and CPU (all threads); x: CVODE's simulation over each;\nx wallmin: over the "
+               "least wall time of the runs (the least disturbed on a shared machine).\n");
     }
     return 0;
 }

@@ -79,8 +79,8 @@ int chain_ref_make(const dt_job *job, int mult, int keep_hi, chain_ref *ref, cha
         const dt_tsa_set *t = &hi->tsa[h];
         chain_ref_tsa *o = &ref->tsa[h];
         long first = 0, hfirst = 0;
-        const long R = dt_tsa_revolutions(t->f, job->output.discard, job->output.sample_rate, n,
-                                          &first);
+        const long R =
+            dt_tsa_revolutions(t->f, job->output.discard, job->output.sample_rate, n, &first);
         dt_tsa_revolutions(t->f, hi->t0, hi->fs, hi->n, &hfirst);
         o->f = t->f;
         o->Z = t->Z;
@@ -88,8 +88,8 @@ int chain_ref_make(const dt_job *job, int mult, int keep_hi, chain_ref *ref, cha
         o->revolutions = R;
         if (R < 2) continue; /* the job has no TSA on this shaft either */
         if (!t->data || t->revolutions != R || hfirst != first) {
-            rc = fail(err, errlen, "the high-rate run does not average the job's revolutions",
-                      NULL);
+            rc =
+                fail(err, errlen, "the high-rate run does not average the job's revolutions", NULL);
             break;
         }
         const size_t N = o->points, Np = t->points;

@@ -26,10 +26,10 @@
 #include <string.h>
 
 /* Tolerances (see the report of issue 22's checks for the convergence figures behind them). */
-#define TOL_IND 0.03   /* TSA indicators: "within a few percent" */
-#define TOL_LINE 0.01  /* record lines below 0.45 fs */
-#define REL_DEF 1e-4   /* a denominator below this fraction of the TSA's rms: ~0/0, not checked */
-#define LINE_REL 1e-3  /* lines at least this fraction of the signal's highest */
+#define TOL_IND 0.03  /* TSA indicators: "within a few percent" */
+#define TOL_LINE 0.01 /* record lines below 0.45 fs */
+#define REL_DEF 1e-4  /* a denominator below this fraction of the TSA's rms: ~0/0, not checked */
+#define LINE_REL 1e-3 /* lines at least this fraction of the signal's highest */
 #define LINE_PEAKS 20
 
 typedef struct {
@@ -38,8 +38,8 @@ typedef struct {
     double rpm;
 } case_t;
 static const case_t cases[] = {
-    {"healthy 800", DT_HEALTHY, 800}, {"local 800", DT_LOCAL, 800},
-    {"healthy 777", DT_HEALTHY, 777}, {"local 777", DT_LOCAL, 777},
+    {"healthy 800", DT_HEALTHY, 800},   {"local 800", DT_LOCAL, 800},
+    {"healthy 777", DT_HEALTHY, 777},   {"local 777", DT_LOCAL, 777},
     {"healthy 2300", DT_HEALTHY, 2300}, {"local 2300", DT_LOCAL, 2300},
 };
 enum { NCASES = sizeof cases / sizeof cases[0], LOCAL_TOOTH = 7 };
@@ -172,9 +172,14 @@ static void analyse(const double *s, size_t N, int Z, double fe, long R, analyse
     for (int j = 1; j <= 6; j++)
         side += amp[(size_t)Z + (size_t)j] + (Z - j >= 1 ? amp[(size_t)(Z - j)] : 0);
     const double rd = rms_of(d, N), re = rms_of(e, N), rg = rms_of(g, N), aZ = amp[Z];
-    const int ok[NIND] = {mesh > floor_,          rd > floor_, re > floor_,
-                          aZ > floor_ && side > floor_, rd > floor_, rd > floor_,
-                          rd > floor_ && rg > floor_,   aZ > floor_ && side > floor_};
+    const int ok[NIND] = {mesh > floor_,
+                          rd > floor_,
+                          re > floor_,
+                          aZ > floor_ && side > floor_,
+                          rd > floor_,
+                          rd > floor_,
+                          rd > floor_ && rg > floor_,
+                          aZ > floor_ && side > floor_};
     for (int i = 0; i < NIND; i++)
         o->defined[i] = (unsigned char)(x->ok && rs > 0 && isfinite(v[i]) && ok[i]);
     free(g), free(e), free(d), free(amp);
@@ -204,8 +209,7 @@ static void compare_indicators(const char *label, const dt_job *job, const chain
     dt_kinematics_of(&job->params, &kin);
     for (int h = 0; h < DT_NSHAFTS; h++) {
         const chain_ref_tsa *g = &got[h], *w = &want[h];
-        CHECK_MSG(g->data && w->data && g->points == w->points &&
-                      g->revolutions == w->revolutions,
+        CHECK_MSG(g->data && w->data && g->points == w->points && g->revolutions == w->revolutions,
                   "%s %s: TSA present and of the same points and revolutions", label,
                   dt_shaft_name(h));
         if (!g->data || !w->data || g->points != w->points) continue;
@@ -219,8 +223,8 @@ static void compare_indicators(const char *label, const dt_job *job, const chain
                 if (!aw.defined[i]) continue;
                 const double err = fabs(ag.v[i] - aw.v[i]) / fabs(aw.v[i]);
                 char what[80];
-                snprintf(what, sizeof what, "%s %s %s", dt_signal_table()[s].name,
-                         dt_shaft_name(h), ind_name[i]);
+                snprintf(what, sizeof what, "%s %s %s", dt_signal_table()[s].name, dt_shaft_name(h),
+                         ind_name[i]);
                 note(t, err, what, TOL_IND, ag.v[i], aw.v[i]);
                 if (!(err <= TOL_IND) && verbose)
                     fprintf(stderr, "  %s: %s %.6g, reference %.6g (%.2f %%)\n", label, what,
@@ -263,8 +267,8 @@ static void check_tooth(const char *label, const case_t *c, const dt_job *job,
 /* A result's TSA sets as chain_ref_tsa (borrowed data). */
 static void tsa_view(const dt_result *r, chain_ref_tsa out[DT_NSHAFTS]) {
     for (int h = 0; h < DT_NSHAFTS; h++)
-        out[h] = (chain_ref_tsa){r->tsa[h].f, r->tsa[h].Z, r->tsa[h].points,
-                                 r->tsa[h].revolutions, r->tsa[h].data};
+        out[h] = (chain_ref_tsa){r->tsa[h].f, r->tsa[h].Z, r->tsa[h].points, r->tsa[h].revolutions,
+                                 r->tsa[h].data};
 }
 
 /* ---- record lines ---- */
@@ -301,9 +305,8 @@ static void compare_lines(const char *label, const dt_job *job, const dt_result 
         dt_spectrum_exec(ph, dt_result_signal(hi, acc ? s - 13 : s), DT_WIN_HANN, v);
         for (size_t k = 0; k < nb; k++) /* the reference, for the peaks' places */
             r[k] = acc ? 2 * M_PI * (double)k * df * v[k] : v[k];
-        const size_t np =
-            dt_spectrum_peaks(r, nb, df, df, 0.45 * job->output.sample_rate, &kin, LINE_REL, pk,
-                              LINE_PEAKS);
+        const size_t np = dt_spectrum_peaks(r, nb, df, df, 0.45 * job->output.sample_rate, &kin,
+                                            LINE_REL, pk, LINE_PEAKS);
         for (size_t i = 0; i < np; i++) {
             if (!pk[i].label[0]) continue;
             const size_t k = (size_t)llround(pk[i].freq / df);
@@ -316,8 +319,8 @@ static void compare_lines(const char *label, const dt_job *job, const dt_result 
                      pk[i].label, fl);
             note(t, err, what, TOL_LINE, got, want);
             if (!(err <= TOL_LINE) && verbose)
-                fprintf(stderr, "  %s: %s %.6g, reference %.6g (%.2f %%)\n", label, what, got,
-                        want, 100 * err);
+                fprintf(stderr, "  %s: %s %.6g, reference %.6g (%.2f %%)\n", label, what, got, want,
+                        100 * err);
         }
     }
     free(a), free(v), free(r);
@@ -414,8 +417,8 @@ static void print_table(const case_t *c) {
            "(%s) | worst aa1 %8.1f %% (%s)\n",
            c->name, fm4_of(&job, p0, y2), c->sc == DT_LOCAL ? tooth_of(&job, p0, y2) : -1,
            fm4_of(&job, pr, y2), c->sc == DT_LOCAL ? tooth_of(&job, pr, y2) : -1,
-           fm4_of(&job, p1, y2), c->sc == DT_LOCAL ? tooth_of(&job, p1, y2) : -1,
-           100 * w0.worst, w0.where, 100 * w1.worst, w1.where);
+           fm4_of(&job, p1, y2), c->sc == DT_LOCAL ? tooth_of(&job, p1, y2) : -1, 100 * w0.worst,
+           w0.where, 100 * w1.worst, w1.where);
     fflush(stdout);
     dt_result_free(r0);
     dt_result_free(r1);
