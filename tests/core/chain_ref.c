@@ -58,6 +58,16 @@ static int fail(char *err, size_t len, const char *msg, const char *detail) {
     return -1;
 }
 
+typedef struct {
+    char *buf;
+    size_t len;
+} first_issue;
+
+static void on_issue(const char *path, const char *message, void *ctx) {
+    first_issue *f = ctx;
+    if (f->buf[0] == 0) snprintf(f->buf, f->len, "%s: %s", path, message);
+}
+
 int chain_ref_make(const dt_job *job, int mult, int keep_hi, chain_ref *ref, char *err,
                    size_t errlen) {
     memset(ref, 0, sizeof *ref);
@@ -68,6 +78,9 @@ int chain_ref_make(const dt_job *job, int mult, int keep_hi, chain_ref *ref, cha
     hj.output.noise.on = 0;
     hj.output.skip_tsa = 0;
     char e[256] = "";
+    first_issue fi = {e, sizeof e};
+    if (dt_job_check(&hj, on_issue, &fi))
+        return fail(err, errlen, "the high-rate job is invalid: ", e);
     if (dt_simulate(&hj, NULL, &ref->hi, e, sizeof e) != DT_OK)
         return fail(err, errlen, "the high-rate run failed: ", e);
     const dt_result *hi = ref->hi;

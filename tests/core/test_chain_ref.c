@@ -343,26 +343,29 @@ static dt_result *run(const dt_job *job) {
     return r;
 }
 
-/* self: the 40x reference against the 20x one, and the 20x record's lines. */
-static void test_self(const case_t *c, int verbose) {
+/* self: the reference at hi x (40) against lo x (20), and the lo x record's lines. */
+static void test_self(const case_t *c, int lo, int hi, int verbose) {
     dt_job job;
     case_job(c, &job);
     chain_ref r40, r20;
     char err[256];
-    const int a = chain_ref_make(&job, 40, 1, &r40, err, sizeof err);
+    const int a = chain_ref_make(&job, hi, 1, &r40, err, sizeof err);
     CHECK_MSG(a == 0, "%s", err);
-    const int b = chain_ref_make(&job, 20, 1, &r20, err, sizeof err);
+    const int b = chain_ref_make(&job, lo, 1, &r20, err, sizeof err);
     CHECK_MSG(b == 0, "%s", err);
     if (a == 0 && b == 0) {
         tally ti = {0, "", 0, 0}, tl = {0, "", 0, 0};
         compare_indicators(c->name, &job, r20.tsa, r40.tsa, &ti, verbose);
-        report(c->name, "TSA indicators 20x vs 40x", &ti, TOL_IND);
-        check_tooth("reference 40x", c, &job, &r40.tsa[DT_SHAFT_PINION]);
-        check_tooth("reference 20x", c, &job, &r20.tsa[DT_SHAFT_PINION]);
+        char what[64];
+        snprintf(what, sizeof what, "TSA indicators %dx vs %dx", lo, hi);
+        report(c->name, what, &ti, TOL_IND);
+        check_tooth("reference hi", c, &job, &r40.tsa[DT_SHAFT_PINION]);
+        check_tooth("reference lo", c, &job, &r20.tsa[DT_SHAFT_PINION]);
         /* the reference's own answer for the lines: 2 pi f times the point-sampled velocity's
          * line (its fold ~(f/fs')^2), at 20x against 40x */
         compare_lines(c->name, &job, r20.hi, 1, r40.hi, &tl, verbose);
-        report(c->name, "record lines 20x vs 40x", &tl, TOL_LINE);
+        snprintf(what, sizeof what, "record lines %dx vs %dx", lo, hi);
+        report(c->name, what, &tl, TOL_LINE);
     }
     chain_ref_free(&r40);
     chain_ref_free(&r20);
@@ -433,12 +436,15 @@ int main(int argc, char **argv) {
     } else if (!strcmp(mode, "self") || !strcmp(mode, "chain") || !strcmp(mode, "table")) {
         for (int i = 0; i < NCASES; i++) {
             if (argc > 2 && !strstr(cases[i].name, argv[2])) continue; /* e.g. "777" */
-            if (mode[0] == 's') test_self(&cases[i], verbose);
+            if (mode[0] == 's') /* self [CASE [LO HI]]: 20x against 40x by default */
+                test_self(&cases[i], argc > 4 ? atoi(argv[3]) : 20, argc > 4 ? atoi(argv[4]) : 40,
+                          verbose);
             if (mode[0] == 'c') test_chain(&cases[i], verbose);
             if (mode[0] == 't') print_table(&cases[i]);
         }
     } else {
-        fprintf(stderr, "usage: test_chain_ref closed | self | chain | table [CASE]\n");
+        fprintf(stderr, "usage: test_chain_ref closed | self [CASE [LO HI]] | chain [CASE] | "
+                        "table [CASE]\n");
         return 2;
     }
     return test_summary("test_chain_ref");
