@@ -10,9 +10,10 @@
  * N'-point DFT gives c_m(W) with an alias error ~ (m/N')^2 of the acceleration's line. Then
  *   c_m(V) = c_m(W) + D * i/(2 pi m)          (m >= 1; c_0(V) = c_0(W) + D/2)
  *   c_m(A) = f * [D + 2 pi i m c_m(V)] = 2 pi i m f c_m(W)   (m >= 1; c_0(A) = f*D)
- * (A = f dV/dphi, integrated by parts over [0, 1]). V(1) is the TSA's last point carried one
- * point on by its derivative's TSA (the acceleration's, or for dte the velocities'): exact
- * where the derivative is constant over that last 1/N' of a turn. Orders m < N/2 of the
+ * (A = f dV/dphi, integrated by parts over [0, 1]). V(1) is the TSA carried one point past
+ * its last by the cubic Hermite of its last two points and their derivative's TSA (the
+ * acceleration's, or for dte the velocities'): exact where V is a cubic over the last 2/N' of
+ * a turn. Without D (V taken as periodic) thetad_ddot's m8a is off 690x at 777 rpm. Orders m < N/2 of the
  * target N = round(fs/f) are kept, the rest zeroed, and the N-point inverse is the reference
  * TSA: the accelerations by differentiation, the velocities and dte band-limited the same
  * way without it. */
