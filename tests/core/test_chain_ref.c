@@ -234,21 +234,13 @@ static void compare_indicators(const char *label, const dt_job *job, const chain
     }
 }
 
-/* The tooth of signal s on the pinion's TSA. */
-static int tooth_of(const dt_job *job, const chain_ref_tsa *t, int s) {
+/* The indicators of signal s on the TSA set t. */
+static dt_tsa_indicators ind_of(const dt_job *job, const chain_ref_tsa *t, int s) {
     dt_kinematics kin;
     dt_kinematics_of(&job->params, &kin);
     analysed a;
     analyse(t->data + (size_t)s * t->points, t->points, t->Z, kin.fe / t->f, t->revolutions, &a);
-    return a.ind.tooth;
-}
-
-static double fm4_of(const dt_job *job, const chain_ref_tsa *t, int s) {
-    dt_kinematics kin;
-    dt_kinematics_of(&job->params, &kin);
-    analysed a;
-    analyse(t->data + (size_t)s * t->points, t->points, t->Z, kin.fe / t->f, t->revolutions, &a);
-    return a.ind.fm4;
+    return a.ind;
 }
 
 static void check_tooth(const char *label, const case_t *c, const dt_job *job,
@@ -256,7 +248,7 @@ static void check_tooth(const char *label, const case_t *c, const dt_job *job,
     if (c->sc != DT_LOCAL) return;
     const int sig[2] = {dt_signal_find("y2_ddot"), DT_SIG_DTE};
     for (int i = 0; i < 2; i++) {
-        const int k = tooth_of(job, pinion, sig[i]);
+        const int k = ind_of(job, pinion, sig[i]).tooth;
         CHECK_MSG(k == LOCAL_TOOTH || k == LOCAL_TOOTH + 1,
                   "%s %s: %s finds tooth %d, the damage is on tooth %d (pitch %d or %d)", label,
                   c->name, dt_signal_table()[sig[i]].name, k, LOCAL_TOOTH, LOCAL_TOOTH,
@@ -418,10 +410,10 @@ static void print_table(const case_t *c) {
     const chain_ref_tsa *p0 = &t0[0], *pr = &ref.tsa[0], *p1 = &t1[0];
     printf("%-13s | aa0 %6.2f . %2d | ref %6.2f . %2d | aa1 %6.2f . %2d | worst aa0 %8.1f %% "
            "(%s) | worst aa1 %8.1f %% (%s)\n",
-           c->name, fm4_of(&job, p0, y2), c->sc == DT_LOCAL ? tooth_of(&job, p0, y2) : -1,
-           fm4_of(&job, pr, y2), c->sc == DT_LOCAL ? tooth_of(&job, pr, y2) : -1,
-           fm4_of(&job, p1, y2), c->sc == DT_LOCAL ? tooth_of(&job, p1, y2) : -1, 100 * w0.worst,
-           w0.where, 100 * w1.worst, w1.where);
+           c->name, ind_of(&job, p0, y2).fm4, c->sc == DT_LOCAL ? ind_of(&job, p0, y2).tooth : -1,
+           ind_of(&job, pr, y2).fm4, c->sc == DT_LOCAL ? ind_of(&job, pr, y2).tooth : -1,
+           ind_of(&job, p1, y2).fm4, c->sc == DT_LOCAL ? ind_of(&job, p1, y2).tooth : -1,
+           100 * w0.worst, w0.where, 100 * w1.worst, w1.where);
     fflush(stdout);
     dt_result_free(r0);
     dt_result_free(r1);
