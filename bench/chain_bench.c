@@ -71,7 +71,8 @@ int main(int argc, char **argv) {
     } cases[] = {
         {"healthy 800", "{\"scenario\": \"healthy\"}"},
         {"local 800", "{\"scenario\": \"local\"}"},
-        {"healthy 777", "{\"scenario\": \"healthy\", \"params\": {\"engine\": {\"speed_rpm\": 777}}}"},
+        {"healthy 777",
+         "{\"scenario\": \"healthy\", \"params\": {\"engine\": {\"speed_rpm\": 777}}}"},
         {"local 777", "{\"scenario\": \"local\", \"params\": {\"engine\": {\"speed_rpm\": 777}}}"},
     };
     double load[3] = {0};
@@ -79,8 +80,8 @@ int main(int argc, char **argv) {
     printf("load average at start %.2f %.2f %.2f; CPU s (this thread), least of %d runs each, "
            "anti_alias 0 and 1 alternating\n",
            load[0], load[1], load[2], reps);
-    printf("%-12s | %8s %8s %6s | %8s %8s %6s | %8s %8s %6s\n", "case", "sim aa0", "sim aa1",
-           "x", "job aa0", "job aa1", "x", "study0", "study1", "x");
+    printf("%-12s | %8s %8s %6s | %8s %8s %6s | %8s %8s %6s\n", "case", "sim aa0", "sim aa1", "x",
+           "job aa0", "job aa1", "x", "study0", "study1", "x");
     api_request *req = malloc(sizeof *req);
     api_errors *errs = malloc(sizeof *errs);
     if (!req || !errs) return 1;

@@ -13,8 +13,8 @@
  * (A = f dV/dphi, integrated by parts over [0, 1]). V(1) is the TSA carried one point past
  * its last by the cubic Hermite of its last two points and their derivative's TSA (the
  * acceleration's, or for dte the velocities'): exact where V is a cubic over the last 2/N' of
- * a turn. Without D (V taken as periodic) thetad_ddot's m8a is off 690x at 777 rpm. Orders m < N/2 of the
- * target N = round(fs/f) are kept, the rest zeroed, and the N-point inverse is the reference
+ * a turn. Without D (V taken as periodic) thetad_ddot's m8a is off 690x at 777 rpm. Orders m < N/2
+ * of the target N = round(fs/f) are kept, the rest zeroed, and the N-point inverse is the reference
  * TSA: the accelerations by differentiation, the velocities and dte band-limited the same
  * way without it. */
 #ifndef CHAIN_REF_H
