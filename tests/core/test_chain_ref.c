@@ -335,6 +335,32 @@ static dt_result *run(const dt_job *job) {
     return r;
 }
 
+/* The mean of each acceleration's reference TSA is c_0(A) = f (V(1) - V(0)) (the drift of
+ * the velocity over a turn): the mean of the point-sampled acceleration TSA of the same run
+ * answers it independently (a rectangle rule over the jumps: ~1e-4 of the rms at 40x). */
+static void check_means(const char *label, const chain_ref *r) {
+    double worst = 0;
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        const chain_ref_tsa *t = &r->tsa[h];
+        const dt_tsa_set *p = &r->hi->tsa[h];
+        if (!t->data || !p->data) continue;
+        for (int j = 0; j < 13; j++) {
+            const double *a = t->data + (size_t)(DT_SIG_ACC + j) * t->points;
+            const double *b = dt_result_tsa(r->hi, h, DT_SIG_ACC + j);
+            double ma = 0, mb = 0;
+            for (size_t k = 0; k < t->points; k++)
+                ma += a[k] / (double)t->points;
+            for (size_t k = 0; k < p->points; k++)
+                mb += b[k] / (double)p->points;
+            const double rel = fabs(ma - mb) / rms_of(a, t->points);
+            worst = fmax(worst, rel);
+            CHECK_MSG(rel <= 1e-3, "%s %s %s: mean %.6g, point-sampled %.6g (%.2g of the rms)",
+                      label, dt_signal_table()[DT_SIG_ACC + j].name, dt_shaft_name(h), ma, mb, rel);
+        }
+    }
+    printf("%-13s %-28s worst %.2g of the rms\n", label, "acceleration means (drift)", worst);
+}
+
 /* self: the reference at hi x (40) against lo x (20), and the lo x record's lines. */
 static void test_self(const case_t *c, int lo, int hi, int verbose) {
     dt_job job;
@@ -351,6 +377,7 @@ static void test_self(const case_t *c, int lo, int hi, int verbose) {
         char what[64];
         snprintf(what, sizeof what, "TSA indicators %dx vs %dx", lo, hi);
         report(c->name, what, &ti, TOL_IND);
+        check_means(c->name, &r40);
         check_tooth("reference hi", c, &job, &r40.tsa[DT_SHAFT_PINION]);
         check_tooth("reference lo", c, &job, &r20.tsa[DT_SHAFT_PINION]);
         /* the reference's own answer for the lines: 2 pi f times the point-sampled velocity's
