@@ -335,27 +335,43 @@ static dt_result *run(const dt_job *job) {
     return r;
 }
 
-/* The mean of each acceleration's reference TSA is c_0(A) = f (V(1) - V(0)) (the drift of
- * the velocity over a turn): the mean of the point-sampled acceleration TSA of the same run
- * answers it independently (a rectangle rule over the jumps: ~1e-4 of the rms at 40x). */
-static void check_means(const char *label, const chain_ref *r) {
+/* v of the high-rate record at time t: the cubic Hermite of the samples around it and their
+ * derivatives (the acceleration record sa), exact on a sample. */
+static double record_at(const dt_result *hi, int sv, int sa, double t) {
+    const double u = (t - hi->t0) * hi->fs, tau = 1 / hi->fs;
+    size_t i = (size_t)fmax(0, floor(u));
+    if (i + 1 >= hi->n) i = hi->n - 2;
+    const double x = u - (double)i, x2 = x * x, x3 = x2 * x;
+    const double *v = dt_result_signal(hi, sv), *a = dt_result_signal(hi, sa);
+    return (2 * x3 - 3 * x2 + 1) * v[i] + (x3 - 2 * x2 + x) * tau * a[i] +
+           (-2 * x3 + 3 * x2) * v[i + 1] + (x3 - x2) * tau * a[i + 1];
+}
+
+/* The mean of each acceleration's band-limited TSA (tsa: the reference's or a run's) is
+ * c_0(A) = f (V(1) - V(0)): the velocity's drift over the R turns, f (v(t_end) -
+ * v(t_start)) / R, read from the high-rate record hi at the first turn's start and the last
+ * one's end, answers it independently. */
+static void check_means(const char *label, const chain_ref_tsa tsa[DT_NSHAFTS],
+                        const dt_result *hi) {
     double worst = 0;
     for (int h = 0; h < DT_NSHAFTS; h++) {
-        const chain_ref_tsa *t = &r->tsa[h];
-        const dt_tsa_set *p = &r->hi->tsa[h];
-        if (!t->data || !p->data) continue;
+        const chain_ref_tsa *t = &tsa[h];
+        long first = 0;
+        const long R = dt_tsa_revolutions(t->f, hi->t0, hi->fs, hi->n, &first);
+        if (!t->data || R != t->revolutions) continue;
+        const double ts = (double)first / t->f, te = (double)(first + R) / t->f;
         for (int j = 0; j < 13; j++) {
-            const double *a = t->data + (size_t)(DT_SIG_ACC + j) * t->points;
-            const double *b = dt_result_tsa(r->hi, h, DT_SIG_ACC + j);
-            double ma = 0, mb = 0;
+            const int sv = DT_SIG_VEL + j, sa = DT_SIG_ACC + j;
+            const double *a = t->data + (size_t)sa * t->points;
+            double ma = 0;
             for (size_t k = 0; k < t->points; k++)
                 ma += a[k] / (double)t->points;
-            for (size_t k = 0; k < p->points; k++)
-                mb += b[k] / (double)p->points;
-            const double rel = fabs(ma - mb) / rms_of(a, t->points);
+            const double want =
+                t->f * (record_at(hi, sv, sa, te) - record_at(hi, sv, sa, ts)) / (double)R;
+            const double rel = fabs(ma - want) / rms_of(a, t->points);
             worst = fmax(worst, rel);
-            CHECK_MSG(rel <= 1e-3, "%s %s %s: mean %.6g, point-sampled %.6g (%.2g of the rms)",
-                      label, dt_signal_table()[DT_SIG_ACC + j].name, dt_shaft_name(h), ma, mb, rel);
+            CHECK_MSG(rel <= 1e-4, "%s %s %s: mean %.6g, from the record %.6g (%.2g of the rms)",
+                      label, dt_signal_table()[sa].name, dt_shaft_name(h), ma, want, rel);
         }
     }
     printf("%-13s %-28s worst %.2g of the rms\n", label, "acceleration means (drift)", worst);
@@ -377,7 +393,7 @@ static void test_self(const case_t *c, int lo, int hi, int verbose) {
         char what[64];
         snprintf(what, sizeof what, "TSA indicators %dx vs %dx", lo, hi);
         report(c->name, what, &ti, TOL_IND);
-        check_means(c->name, &r40);
+        check_means(c->name, r40.tsa, r40.hi);
         check_tooth("reference hi", c, &job, &r40.tsa[DT_SHAFT_PINION]);
         check_tooth("reference lo", c, &job, &r20.tsa[DT_SHAFT_PINION]);
         /* the reference's own answer for the lines: 2 pi f times the point-sampled velocity's
@@ -406,6 +422,7 @@ static void test_chain(const case_t *c, int verbose) {
         compare_indicators(c->name, &job, got, ref.tsa, &ti, verbose);
         report(c->name, "TSA indicators vs reference", &ti, TOL_IND);
         check_tooth("default run", c, &job, &got[DT_SHAFT_PINION]);
+        check_means(c->name, got, ref.hi);
         compare_lines(c->name, &job, res, 0, ref.hi, &tl, verbose);
         report(c->name, "record lines vs 40x", &tl, TOL_LINE);
     }
