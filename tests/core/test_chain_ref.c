@@ -7,10 +7,13 @@
  *           at N' points that are no multiple of N: the band-limited TSA of A and of V;
  *   self    the reference converges: at 40x against 20x, every TSA indicator (fm0 fm4 na4 nb4
  *           m6a m8a er ser) of the 13 accelerations, 13 velocities and dte, both shafts, within
- *           TOL_IND, the damaged tooth found by y2_ddot and dte, and the record's lines below
- *           0.45 fs of the 20x point-sampled run within TOL_LINE of the 40x one;
- *   chain   the default run (anti_alias 1) against the 40x reference, the same checks: fails
- *           until the chain is in the core (today's run is the point-sampled one);
+ *           TOL_IND, the damaged tooth found by y2_ddot and dte, each acceleration's mean
+ *           (c_0 = f*(V(1)-V(0)), the drift) against the 40x record's velocity at the first
+ *           turn's start and the last one's end, and the record's lines below 0.45 fs (the
+ *           accelerations' as 2 pi f times the velocity's line) at 20x within TOL_LINE of 40x;
+ *   chain   the default run (anti_alias 1) against the 40x reference, the same checks, the
+ *           record's own lines against the 40x record's: fails until the chain is in the core
+ *           (today's run is the point-sampled one: at 777 rpm y2_ddot finds tooth 17);
  *   table   (no checks) the issue's table: y2_ddot fm4 and tooth today (anti_alias 0) and
  *           band-limited, and the worst indicator error of the default run.
  * An indicator is checked where the reference defines it: no NaN, and its denominator not
@@ -25,7 +28,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Tolerances (see the report of issue 22's checks for the convergence figures behind them). */
+/* Tolerances. The reference's own convergence (self, 6 cases, 2592 indicators each way):
+ * 20x vs 40x worst 0.56 % (x3_dot ser, 2300 rpm; 0.26 % at most for an acceleration), 25x vs
+ * 50x worst 0.29 %; lines 20x vs 40x worst 0.09 % (22fm at 800 rpm, the velocity's fold
+ * ~(f/fs')^2). So the 40x reference is good to ~0.3 % and ~0.05 %: a tenth of each bound. */
 #define TOL_IND 0.03  /* TSA indicators: "within a few percent" */
 #define TOL_LINE 0.01 /* record lines below 0.45 fs */
 #define REL_DEF 1e-4  /* a denominator below this fraction of the TSA's rms: ~0/0, not checked */
