@@ -280,27 +280,54 @@ static double hann_line_freq(const double *amp, size_t nb, size_t k, double df) 
     return ((double)k + (r >= l ? d : -d)) * df;
 }
 
-/* The record's lines below 0.45 fs (rec: the job's record) against the point-sampled high-rate
- * record hi: velocities and dte line for line, accelerations against 2 pi f times their
- * velocity's line. The lines: the reference spectrum's labelled peaks, at least LINE_REL of
- * its highest. */
-static void compare_lines(const char *label, const dt_job *job, const dt_result *rec,
-                          int rec_acc_from_vel, const dt_result *hi, tally *t, int verbose) {
+/* A record's Hann spectra on the job's bins (nb, df): DT_NSIGNALS rows, those of the covered
+ * signals set (vel_only: the velocities and dte alone, what a point-sampled high-rate record
+ * answers for). So the checks keep these, not a 40x record of 300 MB. */
+typedef struct {
+    size_t nb;
+    double df;
+    double *amp;
+} line_spectra;
+
+static int line_spectra_of(const dt_result *rec, const dt_job *job, int vel_only, line_spectra *o) {
+    const size_t nj = dt_job_nsamples(job), nr = dt_spectrum_bins(rec->n);
+    o->nb = dt_spectrum_bins(nj);
+    o->df = job->output.sample_rate / (double)dt_fft_len(nj);
+    o->amp = calloc((size_t)DT_NSIGNALS * o->nb, sizeof *o->amp);
+    const double dfr = rec->fs / (double)dt_fft_len(rec->n);
+    CHECK_MSG(fabs(dfr - o->df) <= 1e-9 * o->df && nr >= o->nb, "the same bins (%g Hz, %g Hz)", dfr,
+              o->df);
+    double *a = malloc(nr * sizeof *a);
+    dt_spectrum_plan *p = dt_spectrum_plan_new(rec->n);
+    for (int s = 0; s < DT_NSIGNALS; s++) {
+        const int acc = s >= DT_SIG_ACC && s < DT_SIG_ACC + 13;
+        if (!chain_ref_covers(s) || (vel_only && acc)) continue;
+        dt_spectrum_exec(p, dt_result_signal(rec, s), DT_WIN_HANN, a);
+        memcpy(o->amp + (size_t)s * o->nb, a, o->nb * sizeof *a);
+    }
+    dt_spectrum_plan_free(p);
+    free(a);
+    return fabs(dfr - o->df) <= 1e-9 * o->df && nr >= o->nb ? 0 : -1;
+}
+
+/* The lines below 0.45 fs of got against the high-rate velocity spectra want: velocities and
+ * dte line for line, accelerations against 2 pi f times their velocity's line (got's own
+ * acceleration spectra, or with acc_from_vel 2 pi f times got's velocity's line too). The
+ * lines: the reference spectrum's labelled peaks, at least LINE_REL of its highest. */
+static void compare_lines(const char *label, const dt_job *job, const line_spectra *got,
+                          int acc_from_vel, const line_spectra *want, tally *t, int verbose) {
     dt_kinematics kin;
     dt_kinematics_of(&job->params, &kin);
-    const size_t n = rec->n, nb = dt_spectrum_bins(n), nh = hi->n, nbh = dt_spectrum_bins(nh);
-    const double df = rec->fs / (double)dt_fft_len(n), dfh = hi->fs / (double)dt_fft_len(nh);
-    CHECK_MSG(fabs(df - dfh) <= 1e-9 * df, "%s: the same bins (%g Hz, %g Hz)", label, df, dfh);
-    if (fabs(df - dfh) > 1e-9 * df) return;
-    dt_spectrum_plan *p = dt_spectrum_plan_new(n), *ph = dt_spectrum_plan_new(nh);
-    double *a = malloc(nb * sizeof *a), *v = malloc(nbh * sizeof *v), *r = malloc(nb * sizeof *r);
+    const size_t nb = want->nb;
+    const double df = want->df;
+    double *r = malloc(nb * sizeof *r);
     dt_peak pk[LINE_PEAKS];
     for (int s = 0; s < DT_NSIGNALS; s++) {
         if (!chain_ref_covers(s)) continue;
         const int acc = s >= DT_SIG_ACC && s < DT_SIG_ACC + 13;
-        const int from_vel = acc && rec_acc_from_vel;
-        dt_spectrum_exec(p, dt_result_signal(rec, from_vel ? s - 13 : s), DT_WIN_HANN, a);
-        dt_spectrum_exec(ph, dt_result_signal(hi, acc ? s - 13 : s), DT_WIN_HANN, v);
+        const int from_vel = acc && acc_from_vel;
+        const double *a = got->amp + (size_t)(from_vel ? s - 13 : s) * nb;
+        const double *v = want->amp + (size_t)(acc ? s - 13 : s) * nb;
         for (size_t k = 0; k < nb; k++) /* the reference, for the peaks' places */
             r[k] = acc ? 2 * M_PI * (double)k * df * v[k] : v[k];
         const size_t np = dt_spectrum_peaks(r, nb, df, df, 0.45 * job->output.sample_rate, &kin,
@@ -309,21 +336,19 @@ static void compare_lines(const char *label, const dt_job *job, const dt_result 
             if (!pk[i].label[0]) continue;
             const size_t k = (size_t)llround(pk[i].freq / df);
             const double fl = hann_line_freq(v, nb, k, df);
-            const double want = acc ? 2 * M_PI * fl * v[k] : v[k];
-            const double got = from_vel ? 2 * M_PI * fl * a[k] : a[k];
-            const double err = fabs(got - want) / want;
+            const double w = acc ? 2 * M_PI * fl * v[k] : v[k];
+            const double g = from_vel ? 2 * M_PI * fl * a[k] : a[k];
+            const double err = fabs(g - w) / w;
             char what[80];
             snprintf(what, sizeof what, "%s line %s %.2f Hz", dt_signal_table()[s].name,
                      pk[i].label, fl);
-            note(t, err, what, TOL_LINE, got, want);
+            note(t, err, what, TOL_LINE, g, w);
             if (!(err <= TOL_LINE) && verbose)
-                fprintf(stderr, "  %s: %s %.6g, reference %.6g (%.2f %%)\n", label, what, got, want,
+                fprintf(stderr, "  %s: %s %.6g, reference %.6g (%.2f %%)\n", label, what, g, w,
                         100 * err);
         }
     }
-    free(a), free(v), free(r);
-    dt_spectrum_plan_free(p);
-    dt_spectrum_plan_free(ph);
+    free(r);
 }
 
 static void report(const char *label, const char *what, const tally *t, double tol) {
@@ -353,63 +378,92 @@ static double record_at(const dt_result *hi, int sv, int sa, double t) {
            (-2 * x3 + 3 * x2) * v[i + 1] + (x3 - x2) * tau * a[i + 1];
 }
 
-/* The mean of each acceleration's band-limited TSA (tsa: the reference's or a run's) is
- * c_0(A) = f (V(1) - V(0)): the velocity's drift over the R turns, f (v(t_end) -
- * v(t_start)) / R, read from the high-rate record hi at the first turn's start and the last
- * one's end, answers it independently. */
-static void check_means(const char *label, const chain_ref_tsa tsa[DT_NSHAFTS],
-                        const dt_result *hi) {
-    double worst = 0;
+/* c_0(A) of each acceleration's synchronous average over the reference's turns, per shaft:
+ * f (V(1) - V(0)) = f (v(t_end) - v(t_start)) / R, the velocity's drift read from the
+ * high-rate record at the first turn's start and the last one's end (NaN: no TSA). */
+typedef struct {
+    double c0[DT_NSHAFTS][13];
+} drifts;
+
+static void drifts_of(const chain_ref *r, drifts *o) {
+    const dt_result *hi = r->hi;
     for (int h = 0; h < DT_NSHAFTS; h++) {
-        const chain_ref_tsa *t = &tsa[h];
+        const chain_ref_tsa *t = &r->tsa[h];
         long first = 0;
         const long R = dt_tsa_revolutions(t->f, hi->t0, hi->fs, hi->n, &first);
-        if (!t->data || R != t->revolutions) continue;
         const double ts = (double)first / t->f, te = (double)(first + R) / t->f;
         for (int j = 0; j < 13; j++) {
             const int sv = DT_SIG_VEL + j, sa = DT_SIG_ACC + j;
+            o->c0[h][j] =
+                t->data && R == t->revolutions
+                    ? t->f * (record_at(hi, sv, sa, te) - record_at(hi, sv, sa, ts)) / (double)R
+                    : NAN;
+        }
+    }
+}
+
+/* The mean of each acceleration's band-limited TSA (tsa: the reference's or a run's) against
+ * the drift: an independent answer for the order the integration by parts adds. */
+static void check_means(const char *label, const chain_ref_tsa tsa[DT_NSHAFTS], const drifts *d) {
+    double worst = 0;
+    for (int h = 0; h < DT_NSHAFTS; h++) {
+        const chain_ref_tsa *t = &tsa[h];
+        if (!t->data || isnan(d->c0[h][0])) continue;
+        for (int j = 0; j < 13; j++) {
+            const int sa = DT_SIG_ACC + j;
             const double *a = t->data + (size_t)sa * t->points;
             double ma = 0;
             for (size_t k = 0; k < t->points; k++)
                 ma += a[k] / (double)t->points;
-            const double want =
-                t->f * (record_at(hi, sv, sa, te) - record_at(hi, sv, sa, ts)) / (double)R;
-            const double rel = fabs(ma - want) / rms_of(a, t->points);
+            const double rel = fabs(ma - d->c0[h][j]) / rms_of(a, t->points);
             worst = fmax(worst, rel);
             CHECK_MSG(rel <= 1e-4, "%s %s %s: mean %.6g, from the record %.6g (%.2g of the rms)",
-                      label, dt_signal_table()[sa].name, dt_shaft_name(h), ma, want, rel);
+                      label, dt_signal_table()[sa].name, dt_shaft_name(h), ma, d->c0[h][j], rel);
         }
     }
     printf("%-13s %-28s worst %.2g of the rms\n", label, "acceleration means (drift)", worst);
+}
+
+/* The reference at mult x, its record's velocity spectra and drifts kept, the record freed. */
+static int reference(const dt_job *job, int mult, chain_ref *r, line_spectra *ls, drifts *d) {
+    char err[256];
+    const int rc = chain_ref_make(job, mult, 1, r, err, sizeof err);
+    CHECK_MSG(rc == 0, "%s", err);
+    ls->amp = NULL;
+    if (rc) return -1;
+    drifts_of(r, d);
+    const int ok = line_spectra_of(r->hi, job, 1, ls);
+    dt_result_free(r->hi);
+    r->hi = NULL;
+    return ok;
 }
 
 /* self: the reference at hi x (40) against lo x (20), and the lo x record's lines. */
 static void test_self(const case_t *c, int lo, int hi, int verbose) {
     dt_job job;
     case_job(c, &job);
-    chain_ref r40, r20;
-    char err[256];
-    const int a = chain_ref_make(&job, hi, 1, &r40, err, sizeof err);
-    CHECK_MSG(a == 0, "%s", err);
-    const int b = chain_ref_make(&job, lo, 1, &r20, err, sizeof err);
-    CHECK_MSG(b == 0, "%s", err);
+    chain_ref rh, rl;
+    line_spectra sh, sl;
+    drifts dh, dl;
+    const int a = reference(&job, hi, &rh, &sh, &dh), b = reference(&job, lo, &rl, &sl, &dl);
     if (a == 0 && b == 0) {
         tally ti = {0, "", 0, 0}, tl = {0, "", 0, 0};
-        compare_indicators(c->name, &job, r20.tsa, r40.tsa, &ti, verbose);
+        compare_indicators(c->name, &job, rl.tsa, rh.tsa, &ti, verbose);
         char what[64];
         snprintf(what, sizeof what, "TSA indicators %dx vs %dx", lo, hi);
         report(c->name, what, &ti, TOL_IND);
-        check_means(c->name, r40.tsa, r40.hi);
-        check_tooth("reference hi", c, &job, &r40.tsa[DT_SHAFT_PINION]);
-        check_tooth("reference lo", c, &job, &r20.tsa[DT_SHAFT_PINION]);
+        check_means(c->name, rh.tsa, &dh);
+        check_tooth("reference hi", c, &job, &rh.tsa[DT_SHAFT_PINION]);
+        check_tooth("reference lo", c, &job, &rl.tsa[DT_SHAFT_PINION]);
         /* the reference's own answer for the lines: 2 pi f times the point-sampled velocity's
-         * line (its fold ~(f/fs')^2), at 20x against 40x */
-        compare_lines(c->name, &job, r20.hi, 1, r40.hi, &tl, verbose);
+         * line (its fold ~(f/fs')^2), at lo x against hi x */
+        compare_lines(c->name, &job, &sl, 1, &sh, &tl, verbose);
         snprintf(what, sizeof what, "record lines %dx vs %dx", lo, hi);
         report(c->name, what, &tl, TOL_LINE);
     }
-    chain_ref_free(&r40);
-    chain_ref_free(&r20);
+    free(sh.amp), free(sl.amp);
+    chain_ref_free(&rh);
+    chain_ref_free(&rl);
 }
 
 /* chain: the default run against the 40x reference. */
@@ -417,21 +471,22 @@ static void test_chain(const case_t *c, int verbose) {
     dt_job job;
     case_job(c, &job);
     chain_ref ref;
-    char err[256];
-    const int a = chain_ref_make(&job, 40, 1, &ref, err, sizeof err);
-    CHECK_MSG(a == 0, "%s", err);
-    dt_result *res = run(&job);
-    if (a == 0 && res) {
+    line_spectra sr, sj = {0, 0, NULL};
+    drifts dr;
+    const int a = reference(&job, 40, &ref, &sr, &dr);
+    dt_result *res = a == 0 ? run(&job) : NULL;
+    if (res && line_spectra_of(res, &job, 0, &sj) == 0) {
         chain_ref_tsa got[DT_NSHAFTS];
         tsa_view(res, got);
         tally ti = {0, "", 0, 0}, tl = {0, "", 0, 0};
         compare_indicators(c->name, &job, got, ref.tsa, &ti, verbose);
         report(c->name, "TSA indicators vs reference", &ti, TOL_IND);
         check_tooth("default run", c, &job, &got[DT_SHAFT_PINION]);
-        check_means(c->name, got, ref.hi);
-        compare_lines(c->name, &job, res, 0, ref.hi, &tl, verbose);
+        check_means(c->name, got, &dr);
+        compare_lines(c->name, &job, &sj, 0, &sr, &tl, verbose);
         report(c->name, "record lines vs 40x", &tl, TOL_LINE);
     }
+    free(sr.amp), free(sj.amp);
     dt_result_free(res);
     chain_ref_free(&ref);
 }
