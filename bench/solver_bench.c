@@ -468,13 +468,11 @@ int main(int argc, char **argv) {
         job.output.anti_alias = 0;
         const double def_tol = job.solver.rtol;
         outcome ref = {0}, ref9, o;
-        /* job: sampled at the points, as CVODE records (the solvers' comparison); job1: the
-         * default, band-limited */
-        dt_job job1 = job;
-        job1.output.anti_alias = 1;
-        job.output.anti_alias = 0;
         dt_job rj = job;
         rj.solver.rtol = rj.solver.atol = 1e-10;
+        /* the default job, band-limited: its own row and columns, judged the same way */
+        dt_job job1 = job;
+        job1.output.anti_alias = 1;
         if (time_only) { /* no reference, no comparison: for instruction counts */
             if (run_ours(&job, &o)) return 1;
             printf("%-8s %-11s %8.0e %8.3f %8.3f %10ld\n", dt_scenario_name(sc), "default", def_tol,
