@@ -3,6 +3,10 @@ add_executable(core_bench core_bench.c)
 target_link_libraries(core_bench PRIVATE dtcore)
 add_executable(diag_bench diag_bench.c)
 target_link_libraries(diag_bench PRIVATE dtcore)
+# The measurement chain's cost (issue 22): output.anti_alias 1 against 0 in one run, the
+# simulation alone and with what a service job or a study point makes after it (jp_make).
+add_executable(chain_bench chain_bench.c)
+target_link_libraries(chain_bench PRIVATE dtproducts)
 
 # The CVODE peer (bench/solver_bench.c) needs SUNDIALS (Debian: libsundials-dev); without it
 # the benchmark is skipped and everything else builds.
