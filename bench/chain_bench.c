@@ -20,6 +20,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <time.h>
 
 static double cpu(void) {
@@ -32,8 +33,16 @@ enum { SIM, JOB, STUDY, NWHAT };
 
 /* One run of req's job with anti_alias aa: the CPU of dt_simulate (sim) and of the whole job
  * with jp_make of what (JP_RECORDS or JP_SUMMARY). 0, or -1 when it fails. */
+static long faults(void) {
+    struct rusage ru;
+    return getrusage(RUSAGE_THREAD, &ru) == 0 ? ru.ru_minflt : 0;
+}
+
+static long sim_faults[2]; /* minor page faults of the last dt_simulate, per setting */
+
 static int one(api_request *req, int aa, int what, double *sim, double *all) {
     req->job.output.anti_alias = aa;
+    const long f0 = faults();
     const double c0 = cpu();
     dt_result *res = NULL;
     char err[256];
@@ -42,6 +51,7 @@ static int one(api_request *req, int aa, int what, double *sim, double *all) {
         return -1;
     }
     const double c1 = cpu();
+    sim_faults[aa] = faults() - f0;
     job_products p;
     jp_opts o = {what, what == JP_RECORDS ? ~0ULL >> (64 - DT_NSIGNALS) : 0, NULL, NULL};
     const int rc = jp_make(req, res, &o, &p);
@@ -80,8 +90,8 @@ int main(int argc, char **argv) {
     printf("load average at start %.2f %.2f %.2f; CPU s (this thread), least of %d runs each, "
            "anti_alias 0 and 1 alternating\n",
            load[0], load[1], load[2], reps);
-    printf("%-12s | %8s %8s %6s | %8s %8s %6s | %8s %8s %6s\n", "case", "sim aa0", "sim aa1", "x",
-           "job aa0", "job aa1", "x", "study0", "study1", "x");
+    printf("%-12s | %8s %8s %6s | %8s %8s %6s | %8s %8s %6s | %7s %7s\n", "case", "sim aa0",
+           "sim aa1", "x", "job aa0", "job aa1", "x", "study0", "study1", "x", "flt0", "flt1");
     api_request *req = malloc(sizeof *req);
     api_errors *errs = malloc(sizeof *errs);
     if (!req || !errs) return 1;
@@ -109,14 +119,15 @@ int main(int argc, char **argv) {
         printf("%-12s", cases[c].name);
         for (int w = 0; w < NWHAT; w++)
             printf(" | %8.4f %8.4f %5.2fx", best[0][w], best[1][w], best[1][w] / best[0][w]);
-        printf("\n");
+        printf(" | %7ld %7ld\n", sim_faults[0], sim_faults[1]);
         fflush(stdout);
     }
     if (getloadavg(load, 3) < 0) load[0] = load[1] = load[2] = -1;
     printf("load average at end %.2f %.2f %.2f\n", load[0], load[1], load[2]);
     printf("x: anti_alias 1 over 0. sim: dt_simulate; job: + jp_make of every signal (a service "
            "job's products);\nstudy: + jp_make of the summary alone (a study point keeping no "
-           "signal).\n");
+           "signal);\nflt0, flt1: minor page faults of the last dt_simulate (fresh pages, ~12 us "
+           "each on this kind of virtual machine).\n");
     free(req);
     free(errs);
     return 0;
