@@ -53,7 +53,9 @@ static int one(api_request *req, int aa, int what, double *sim, double *all) {
     const double c1 = cpu();
     sim_faults[aa] = faults() - f0;
     job_products p;
-    jp_opts o = {what, what == JP_RECORDS ? ~0ULL >> (64 - DT_NSIGNALS) : 0, NULL, NULL};
+    /* as the worker makes them: every signal kept, in this one thread */
+    jp_opts o = {
+        .what = what, .keep = what == JP_RECORDS ? ~0ULL >> (64 - DT_NSIGNALS) : 0, .threads = 1};
     const int rc = jp_make(req, res, &o, &p);
     jp_clear(&p);
     dt_result_free(res);
