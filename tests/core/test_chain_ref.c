@@ -30,8 +30,9 @@
 
 /* Tolerances. The reference's own convergence (self, 6 cases, 2592 indicators each way):
  * 20x vs 40x worst 0.56 % (x3_dot ser, 2300 rpm; 0.26 % at most for an acceleration), 25x vs
- * 50x worst 0.29 %; lines 20x vs 40x worst 0.09 % (22fm at 800 rpm, the velocity's fold
- * ~(f/fs')^2). So the 40x reference is good to ~0.3 % and ~0.05 %: a tenth of each bound. */
+ * 50x worst 0.08 % (healthy 800, 777, 2300); lines 20x vs 40x worst 0.09 % (22fm at 800 rpm,
+ * the velocity's fold ~(f/fs')^2). So the 40x reference is good to ~0.3 % and ~0.05 %: a
+ * tenth of each bound or less. */
 #define TOL_IND 0.03  /* TSA indicators: "within a few percent" */
 #define TOL_LINE 0.01 /* record lines below 0.45 fs */
 #define REL_DEF 1e-4  /* a denominator below this fraction of the TSA's rms: ~0/0, not checked */
