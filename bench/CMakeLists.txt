@@ -49,10 +49,3 @@ target_compile_definitions(store_bench PRIVATE _DEFAULT_SOURCE)
 # GET /v1/compare's computation: detection at 40 dB, K = 32 draws (bench/detect_bench.c).
 add_executable(detect_bench detect_bench.c)
 target_link_libraries(detect_bench PRIVATE dtapi)
-# The measurement chain's cost in dt_simulate, anti_alias 0 and 1 side by side (DIAGNOSTICS.md 8).
-add_executable(chain_cost chain_cost.c)
-target_link_libraries(chain_cost PRIVATE dtcore)
-# The measurement chain's cost (issue 22): output.anti_alias 1 against 0 in one run, the
-# simulation alone and with what a service job or a study point makes after it (jp_make).
-add_executable(chain_bench chain_bench.c)
-target_link_libraries(chain_bench PRIVATE dtproducts)
