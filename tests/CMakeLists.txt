@@ -6,10 +6,10 @@ foreach(sub core api render server cluster fuzz browser)
 endforeach()
 
 add_test(NAME readme_params COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/readme_params.sh
-         $<TARGET_FILE:drivetrain> ${PROJECT_SOURCE_DIR}/README.md)
+         $<TARGET_FILE:drivetrain> ${PROJECT_SOURCE_DIR}/docs/reference.md)
 set_tests_properties(readme_params PROPERTIES LABELS api)
 add_test(NAME readme_signals COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/readme_params.sh
-         $<TARGET_FILE:drivetrain> ${PROJECT_SOURCE_DIR}/README.md --signals)
+         $<TARGET_FILE:drivetrain> ${PROJECT_SOURCE_DIR}/docs/reference.md --signals)
 set_tests_properties(readme_signals PROPERTIES LABELS api)
 
 # The README's and docs' links resolve, and the README's commands name real subcommands and

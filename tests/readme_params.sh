@@ -1,8 +1,8 @@
 #!/bin/sh
-# The README's parameter table is the output of `drivetrain params` (one source: core/params.c);
+# docs/reference.md's parameter table is the output of `drivetrain params` (one source: core/params.c);
 # with a third argument (readme_signals: --signals) its signal table that of
 # `drivetrain params --signals` (core/job.c). Every line of the output must be a line of the
-# README, in the section the test name says.
+# reference file, in the section the test name says.
 set -eu
 bin=$1 readme=$2
 shift 2
