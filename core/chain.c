@@ -223,7 +223,6 @@ struct dt_chain_fold {
     size_t next_k; /* and its place */
 };
 
-
 typedef struct {
     double *ring; /* size frames of stride doubles */
     long size;    /* a power of two */
@@ -366,7 +365,7 @@ void dt_chain_rec_add(dt_chain_rec *r, const dt_chain_step *st) {
                 w0[k] += c < 0 ? -half[1][k] : half[1][k];
         }
         if (r->t0 + (double)(j + 1) * r->dx > st->t1) break; /* cell j goes on */
-        if (j >= r->j_first) push(r, 0, j, NULL); /* node j has both its cells */
+        if (j >= r->j_first) push(r, 0, j, NULL);            /* node j has both its cells */
         for (int f = 0; f < r->nfold; f++)
             dt_chain_fold_add_node(r->fold[f], j - r->fold_off[f], nl);
         /* node j + 2 is summed next (its slot held node j + 2 - size, long used) */

@@ -25,12 +25,13 @@
 
 /* The accuracy knob: cells per record sample and per TSA point (4, 8 or 16; 2 would leave the
  * droop compensation 0.026 dB of ripple). 4: the TSA's rms change to 8 is ~1.5e-4 of the
- * signal's on healthy accelerations at 800 rpm and ~4e-4 on local at 777 (tests/core/test_chain). */
+ * signal's on healthy accelerations at 800 rpm and ~4e-4 on local at 777 (tests/core/test_chain).
+ */
 enum { DT_CHAIN_CELLS = 4, DT_CHAIN_MAX_CH = 64 };
 
 typedef struct {
-    int nh, nd;       /* Hermite channels, derivative channels; nh + nd <= DT_CHAIN_MAX_CH */
-    const int *dsrc;  /* derivative channel d is the derivative of Hermite channel dsrc[d] */
+    int nh, nd;      /* Hermite channels, derivative channels; nh + nd <= DT_CHAIN_MAX_CH */
+    const int *dsrc; /* derivative channel d is the derivative of Hermite channel dsrc[d] */
 } dt_chain_layout;
 /* Doubles per node frame: nh + nd rounded up to a multiple of 4 (channel c of a frame at c, the
  * derivative channels after the Hermite ones). */
@@ -43,12 +44,12 @@ typedef struct {
 
 /* ---- the FIR of the record ---- */
 typedef struct {
-    int stages;          /* halfband decimators by 2: log2(P) */
-    int K[4];            /* stage s: taps h[k], |k| <= K[s], odd k only besides h[0] = 1/2 */
-    double h[4][128];    /* h[s][i] = tap k = 2i+1 */
-    int Kc;              /* compensation at fs: c[0] + sum c[k] (x[n-k] + x[n+k]) */
+    int stages;       /* halfband decimators by 2: log2(P) */
+    int K[4];         /* stage s: taps h[k], |k| <= K[s], odd k only besides h[0] = 1/2 */
+    double h[4][128]; /* h[s][i] = tap k = 2i+1 */
+    int Kc;           /* compensation at fs: c[0] + sum c[k] (x[n-k] + x[n+k]) */
     double c[16];
-    int half;            /* half span of the whole cascade in nodes (at P*fs) */
+    int half; /* half span of the whole cascade in nodes (at P*fs) */
 } dt_chain_fir;
 /* Designs the cascade for P cells per sample (a power of two, 2..16). */
 void dt_chain_fir_design(int P, dt_chain_fir *fir);

@@ -36,9 +36,9 @@ typedef struct {
     double discard;     /* s dropped at the start, default 0.5 */
     double sample_rate; /* Hz kept, default 20000 */
     dt_noise_opts noise;
-    int anti_alias; /* output.anti_alias (DIAGNOSTICS.md 8), default 1: band-limited records and
-                     * TSA; 0: the solution sampled at the points */
-    int skip_tsa;   /* 1: no TSA (res->tsa absent). Not in the API: bench/diag_bench.c */
+    int anti_alias;  /* output.anti_alias (DIAGNOSTICS.md 8), default 1: band-limited records and
+                      * TSA; 0: the solution sampled at the points */
+    int skip_tsa;    /* 1: no TSA (res->tsa absent). Not in the API: bench/diag_bench.c */
     int chain_cells; /* anti_alias 1: cells of the chain's grid per record sample and per TSA
                       * point (the accuracy knob of dt_chain.h: 4, 8 or 16); 0: the default
                       * (4). Not in the API: tests and bench/ */

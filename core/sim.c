@@ -243,8 +243,8 @@ static void signals_at(double t, const double *y, double *out, void *vctx) {
 
 /* The Hermite channels past the states at (t, y) with slope f (the state's, right or left
  * limit as the step end needs) on a piece of stiffness k: values v and time derivatives d. */
-static void chain_extras(const recorder *rec, double t, const double *y, const double *f,
-                         double k, double *v, double *d) {
+static void chain_extras(const recorder *rec, double t, const double *y, const double *f, double k,
+                         double *v, double *d) {
     const dt_model *m = rec->m;
     double te, e, te_rate, e_rate;
     dt_time_terms(m, rec->clock, t, &te, &e, &te_rate, &e_rate);
@@ -336,8 +336,7 @@ static void chain_frictions(const recorder *rec, const step_ends *st, double tm,
 /* The part [ta, tb] of the accepted step [st->t0, st->t1] into the chain, channels at its ends
  * in (va, da) and (vb, db); halved while a friction channel is not cubic enough on it. */
 static void chain_part(recorder *rec, const step_ends *st, double k, double ta, const double *va,
-                       const double *da, double tb, const double *vb, const double *db,
-                       int depth) {
+                       const double *da, double tb, const double *vb, const double *db, int depth) {
     const double h = tb - ta, tm = 0.5 * (ta + tb);
     double fr[4];
     if (depth < CHAIN_SPLIT_DEPTH && h > 0) {
@@ -582,8 +581,8 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
     if (aa && cells != 4 && cells != 8 && cells != 16) {
         free(c);
         dt_result_free(res);
-        return dt_seterr(err, errlen, DT_EINVAL,
-                         "output.chain_cells must be 4, 8 or 16, not %d", cells);
+        return dt_seterr(err, errlen, DT_EINVAL, "output.chain_cells must be 4, 8 or 16, not %d",
+                         cells);
     }
     double t_end = job->output.duration;
     if (aa) {
@@ -653,8 +652,7 @@ int dt_simulate_told(const dt_job *job, const dt_run_hooks *hooks, dt_samples_fn
     res->stats.rhs_evals = st.rhs_evals;
     res->stats.jac_evals = st.jac_evals;
     res->stats.method = job->solver.method;
-    res->stats.step_used =
-        opt.method == 1 ? opt.h : t_end / (double)(st.steps ? st.steps : 1);
+    res->stats.step_used = opt.method == 1 ? opt.h : t_end / (double)(st.steps ? st.steps : 1);
     memset(res->tsa, 0, sizeof res->tsa); /* exposed sums: the accumulator's until finished */
     if (rc == DT_OK && dt_tsa_acc_finish(rec.tsa, res, &job->output.noise) != 0)
         rc = dt_seterr(err, errlen, DT_ESOLVER, "the run missed TSA points");

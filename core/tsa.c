@@ -315,8 +315,10 @@ static int finish_chain(dt_tsa_acc *acc, dt_result *res, const dt_noise_opts *nz
         if (!any || rc) continue;
         pairs[h] = malloc(a->total * sizeof *pairs[h]);
         on[h] = calloc(a->total / 8 + 1, 1);
-        if (!pairs[h] || !on[h]) rc = -1;
-        else np[h] = record_pairs(acc, a, pairs[h], on[h]);
+        if (!pairs[h] || !on[h])
+            rc = -1;
+        else
+            np[h] = record_pairs(acc, a, pairs[h], on[h]);
     }
     double *z = any && !rc ? malloc(n * sizeof *z) : NULL;
     if (any && !z) rc = -1;

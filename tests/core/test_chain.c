@@ -55,7 +55,8 @@ static void synth_run(double f, double hmax, double t0, double t1, step_fn fn, v
         const double end = (hp + 1) / (2 * f);
         const double te = fmin(t + hmax, end);
         const double base = floor(hp / 2); /* whole periods before */
-        const double ua = fmax(0, f * t - base), ub = te == end ? (hp + 1) / 2 - base : f * te - base;
+        const double ua = fmax(0, f * t - base),
+                     ub = te == end ? (hp + 1) / 2 - base : f * te - base;
         const int rising = fmod(hp, 2) == 0;
         const double tri_a = rising ? (ua - 0.25) / f : (0.75 - ua) / f;
         const double tri_b = rising ? (ub - 0.25) / f : (0.75 - ub) / f;
@@ -130,8 +131,7 @@ static void synth_tsa_checks(void) {
     for (int i = 0; i < 2; i++) {
         CHECK_MSG(es[i + 1] < es[i] / 5, "sawtooth: P doubled, error %.3g -> %.3g", es[i],
                   es[i + 1]);
-        CHECK_MSG(eq[i + 1] < eq[i] / 5, "square: P doubled, error %.3g -> %.3g", eq[i],
-                  eq[i + 1]);
+        CHECK_MSG(eq[i + 1] < eq[i] / 5, "square: P doubled, error %.3g -> %.3g", eq[i], eq[i + 1]);
     }
 }
 
@@ -199,7 +199,8 @@ static void model_convergence(dt_scenario sc, double rpm) {
     for (int sh = 0; sh < 2; sh++) {
         const size_t N = r[0]->tsa[sh].points;
         for (size_t q = 0; q < sizeof sigs / sizeof *sigs; q++) {
-            const double *a = dt_result_tsa(r[0], sh, sigs[q]), *b = dt_result_tsa(r[1], sh, sigs[q]),
+            const double *a = dt_result_tsa(r[0], sh, sigs[q]),
+                         *b = dt_result_tsa(r[1], sh, sigs[q]),
                          *c = dt_result_tsa(r[2], sh, sigs[q]);
             double mean = 0, var = 0, d1 = 0, d2 = 0;
             for (size_t k = 0; k < N; k++)
@@ -212,8 +213,7 @@ static void model_convergence(dt_scenario sc, double rpm) {
             }
             const double c1 = sqrt(d1 / var), c2 = sqrt(d2 / var);
             printf("%s %4.0f rpm shaft %d %-13s change 4->8 %.2e, 8->16 %.2e (ratio %.1f)\n",
-                   dt_scenario_name(sc), rpm, sh, dt_signal_table()[sigs[q]].name, c1, c2,
-                   c1 / c2);
+                   dt_scenario_name(sc), rpm, sh, dt_signal_table()[sigs[q]].name, c1, c2, c1 / c2);
             CHECK_MSG(c1 < 2e-3, "%s %g rpm shaft %d signal %d: change 4 -> 8 %.3g",
                       dt_scenario_name(sc), rpm, sh, sigs[q], c1);
             CHECK_MSG(c1 > 8 * c2, "%s %g rpm shaft %d signal %d: changes %.3g, %.3g",
