@@ -205,7 +205,7 @@ static void add_cell(const dt_chain_layout *L, const dt_chain_step *st, double c
 /* A layout kept with its own copy of dsrc (DT_CHAIN_MAX_CH ints); returns its stride. */
 static size_t layout_copy(const dt_chain_layout *L, dt_chain_layout *to, int *dsrc) {
     *to = *L;
-    memcpy(dsrc, L->dsrc, (size_t)L->nd * sizeof *L->dsrc);
+    if (L->nd) memcpy(dsrc, L->dsrc, (size_t)L->nd * sizeof *L->dsrc); /* dsrc may be NULL */
     to->dsrc = dsrc;
     return dt_chain_stride(L);
 }
