@@ -226,6 +226,7 @@ static void parse_factor(api_errors *e, api_study *s, const cJSON *fo, size_t i,
         return;
     }
     snprintf(f->path, sizeof f->path, "%s", path->valuestring);
+    f->defect = !strncmp(f->path, "params.defects.", 15);
     for (size_t j = 0; j < i; j++)
         if (!strcmp(s->f[j].path, f->path)) {
             api_err_add(e, 422, p, "factors[%zu] already varies %s", j, f->path);
@@ -399,11 +400,14 @@ double api_study_value_number(const api_study *s, size_t p, size_t i) {
     return s->f[i].x || s->f[i].range ? api_study_raw(s, p, i) : NAN;
 }
 
-/* The base with the values of point p (replicate seed when seed > 0). */
-static cJSON *point_body(const api_study *s, const cJSON *base, size_t p, size_t seed) {
+/* The base with the values of point p (replicate seed when seed > 0); matched: only those of
+ * the factors outside params.defects. (a matched baseline). */
+static cJSON *point_body(const api_study *s, const cJSON *base, size_t p, size_t seed,
+                         int matched) {
     cJSON *b = cJSON_Duplicate(base, 1);
     if (!b) return NULL;
-    for (size_t i = 0; i < s->nf && p != (size_t)-1; i++) {
+    for (size_t i = 0; i < s->nf; i++) {
+        if (matched && s->f[i].defect) continue;
         cJSON *v = api_study_value(s, p, i);
         if (!v || set_path(b, s->f[i].path, v)) goto oom;
     }
@@ -679,15 +683,34 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
         s->f[i].stride = stride;
         stride *= s->f[i].levels;
     }
+    /* The matched baselines: a grid's full factorial of its non-defect factors (strides as
+     * the design's), a random design's points when one factor is not a defect. */
+    size_t ncomb = 1;
+    int matched = 0;
+    for (size_t i = s->nf; points != SIZE_MAX && i-- > 0;) {
+        if (s->f[i].defect) continue;
+        matched = 1;
+        s->f[i].cstride = ncomb;
+        if (!s->random) ncomb *= s->f[i].levels; /* <= points: no overflow */
+    }
+    if (s->random && matched) ncomb = points;
     const size_t nrep = s->replicates;
-    if (points > max_jobs || points > SIZE_MAX / (nrep + 1) || (points + 1) * nrep > max_jobs) {
-        api_err_add(errs, 422, s->random ? "design.samples" : "factors",
-                    "the study expands into more than %zu jobs (points x replicates + baseline), "
-                    "the limit of this server",
-                    max_jobs);
+    if (points > max_jobs || ncomb > max_jobs || points > SIZE_MAX / (2 * nrep) ||
+        (points + ncomb) * nrep > max_jobs) {
+        if (points == SIZE_MAX || points > SIZE_MAX / (2 * nrep))
+            api_err_add(errs, 422, s->random ? "design.samples" : "factors",
+                        "the study expands into more than %zu jobs ((points + matched "
+                        "baselines) x replicates), the limit of this server",
+                        max_jobs);
+        else
+            api_err_add(errs, 422, s->random ? "design.samples" : "factors",
+                        "the study would need %zu jobs ((%zu points + %zu matched baselines) x "
+                        "%zu replicates), over this server's limit of %zu",
+                        (points + ncomb) * nrep, points, ncomb, nrep, max_jobs);
         goto fail;
     }
     s->npoints = points;
+    s->ncomb = ncomb;
     if (s->random && (points > UINT32_MAX || make_lhs(s))) {
         api_err_add(errs, 422, "design", "out of memory");
         goto fail;
@@ -763,13 +786,42 @@ const char *api_study_label(const api_study *s) {
     return s->label;
 }
 
-cJSON *api_study_job_body(const api_study *s, size_t j) {
-    size_t p = j / s->replicates, r = j % s->replicates;
-    return point_body(s, s->base, p, s->replicates > 1 ? r + 1 : 0);
+size_t api_study_combinations(const api_study *s) {
+    return s->ncomb;
+}
+size_t api_study_baselines(const api_study *s) {
+    return s->ncomb * s->replicates;
+}
+int api_study_factor_defect(const api_study *s, size_t i) {
+    return s->f[i].defect;
 }
 
-cJSON *api_study_baseline_body(const api_study *s, size_t r) {
-    return point_body(s, s->baseline, (size_t)-1, s->replicates > 1 ? r + 1 : 0);
+size_t api_study_matched(const api_study *s, size_t p) {
+    if (s->ncomb <= 1) return 0;
+    if (s->random) return p;
+    size_t c = 0;
+    for (size_t i = 0; i < s->nf; i++)
+        if (!s->f[i].defect) c += api_study_level(s, p, i) * s->f[i].cstride;
+    return c;
+}
+
+size_t api_study_combination_point(const api_study *s, size_t c) {
+    if (s->random) return s->ncomb <= 1 ? 0 : c;
+    size_t p = 0;
+    for (size_t i = 0; i < s->nf; i++)
+        if (!s->f[i].defect) p += (c / s->f[i].cstride) % s->f[i].levels * s->f[i].stride;
+    return p;
+}
+
+cJSON *api_study_job_body(const api_study *s, size_t j) {
+    size_t p = j / s->replicates, r = j % s->replicates;
+    return point_body(s, s->base, p, s->replicates > 1 ? r + 1 : 0, 0);
+}
+
+cJSON *api_study_baseline_body(const api_study *s, size_t b) {
+    size_t c = b / s->replicates, r = b % s->replicates;
+    return point_body(s, s->baseline, api_study_combination_point(s, c),
+                      s->replicates > 1 ? r + 1 : 0, 1);
 }
 
 cJSON *api_study_to_json(const api_study *s) {

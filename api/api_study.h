@@ -6,7 +6,12 @@
  * range), a design (grid: the full factorial, first factor slowest; random: a Latin hypercube
  * of n samples, each factor's range cut into n strata with one sample in each, log-uniform for
  * "log" spacing), replicates (every point repeated with output.noise.seed = 1..k) and a
- * baseline (default: the base with both defects off) run once per replicate seed.
+ * baseline (default: the base with both defects off) run once per combination of the values
+ * of the factors outside params.defects. and per replicate seed: every point is compared
+ * with its matched baseline (DIAGNOSTICS.md 7). A grid's combinations are the full factorial
+ * of its non-defect factors (first slowest); a random design's are its points (each has its
+ * own values), or one when every factor is a defect path; identical jobs are one simulation
+ * (the store's reuse), so a baseline equal to a point costs nothing.
  * Every job a study makes passes api_request_parse, the one validation path of jobs. Parsing
  * checks each factor value alone (its range, by factors[i].values[j], factors[i].from, ...),
  * then every point of the design as a job (the model's cross-field rules, tooth < Z12, discard
@@ -29,12 +34,12 @@ typedef struct api_study api_study;
 /* Parses and validates a study body. Returns 0 with *out (free with api_study_free), or 400
  * (malformed JSON, unknown member, wrong type) / 422 (bad value: unknown path, out of range,
  * too many jobs, ...) with every error by JSON path in errs (also errs->status). max_jobs
- * bounds points x replicates + baseline jobs. */
+ * bounds (points + matched baselines) x replicates. */
 int api_study_parse(const char *body, size_t len, size_t max_jobs, api_study **out,
                     api_errors *errs);
 /* The limits a study's jobs are checked against (0: none / the default). */
 typedef struct {
-    size_t max_jobs;     /* points x replicates + baseline jobs; 0: API_STUDY_DEFAULT_MAX_JOBS */
+    size_t max_jobs;     /* (points + baselines) x replicates; 0: API_STUDY_DEFAULT_MAX_JOBS */
     double max_duration; /* simulated seconds per job (serve --max-duration) */
     size_t max_samples;  /* samples per signal per job (serve --max-samples) */
 } api_study_opts;
@@ -51,6 +56,18 @@ void api_study_free(api_study *s);
 size_t api_study_points(const api_study *s);
 size_t api_study_replicates(const api_study *s);
 size_t api_study_jobs(const api_study *s);
+/* Matched baselines per replicate (>= 1), and baseline jobs (that x replicates). */
+size_t api_study_combinations(const api_study *s);
+size_t api_study_baselines(const api_study *s);
+/* The matched baseline of point p (0 <= p < points): its combination c; the baseline jobs
+ * of c are c x replicates + r. */
+size_t api_study_matched(const api_study *s, size_t p);
+/* The design point whose values outside params.defects. are those of matched baseline c
+ * (0 <= c < combinations): a grid's point with every defect factor at its first level, a
+ * random design's point c. */
+size_t api_study_combination_point(const api_study *s, size_t c);
+/* 1 when factor i's path is under params.defects. (the matched baselines ignore it). */
+int api_study_factor_defect(const api_study *s, size_t i);
 size_t api_study_nfactors(const api_study *s);
 /* The job path of factor i ("params.defects.local.depth"). Borrowed. */
 const char *api_study_factor_path(const api_study *s, size_t i);
@@ -66,8 +83,10 @@ double api_study_value_number(const api_study *s, size_t p, size_t i);
  * (noise seed replicate + 1 when there are replicates). Returns new memory (cJSON_Delete),
  * NULL when out of memory. It passes api_request_parse (checked by api_study_parse). */
 cJSON *api_study_job_body(const api_study *s, size_t j);
-/* The baseline body for replicate r (0 <= r < replicates). Returns new memory. */
-cJSON *api_study_baseline_body(const api_study *s, size_t r);
+/* The body of baseline job b (0 <= b < api_study_baselines): combination b / replicates, its
+ * values of the factors outside params.defects. set in the baseline body, replicate
+ * b % replicates (noise seed as for jobs). Returns new memory. */
+cJSON *api_study_baseline_body(const api_study *s, size_t b);
 
 /* keep.signals: the signals whose whole records a study job stores, as a bit set over the
  * signal table (0: none). */

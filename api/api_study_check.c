@@ -172,14 +172,38 @@ void api_study_check_points(api_errors *e, const api_study *s, const api_study_o
     char at[160], vals[400];
     int reported = 0;
     const double seed = s->replicates > 1 ? 1 : -1;
-    /* The baseline: its own job, the limits only (it passed as a job). */
-    if (job_of(s->baseline, NULL, &job)) {
-        api_err_add(e, 422, "baseline", "out of memory while checking the baseline");
-        return;
-    }
-    if (over_limits(&job, o, &fi)) {
-        snprintf(at, sizeof at, "baseline.%s", fi.path);
-        api_err_add(e, 422, at, "%s", fi.message);
+    /* The matched baselines: the baseline with each combination's values outside
+     * params.defects. (it passed as a job alone), the model's rules and the limits. */
+    dt_job bl[DT_NSCENARIOS];
+    int have_bl[DT_NSCENARIOS] = {0};
+    for (size_t c = 0; c < s->ncomb && reported < MAX_REPORTED; c++) {
+        const size_t p = api_study_combination_point(s, c);
+        int b = scen != SIZE_MAX ? (int)api_study_raw(s, p, scen) : 0;
+        if (!have_bl[b]) {
+            if (job_of(s->baseline, scen != SIZE_MAX ? dt_scenario_name((dt_scenario)b) : NULL,
+                       &bl[b])) {
+                api_err_add(e, 422, "baseline", "out of memory while checking the baseline");
+                return;
+            }
+            have_bl[b] = 1;
+        }
+        job = bl[b];
+        for (size_t i = 0; i < s->nf; i++)
+            if (i != scen && !s->f[i].defect) set_value(&job, &s->f[i], api_study_raw(s, p, i));
+        if (seed > 0) job.output.noise.seed = seed;
+        fi.n = 0;
+        if (!dt_job_check_memo(&job, &memo, keep_first, &fi) && !over_limits(&job, o, &fi))
+            continue;
+        reported++;
+        if (s->ncomb == 1) {
+            snprintf(at, sizeof at, "baseline.%s", fi.path);
+            api_err_add(e, 422, at, "%s", fi.message);
+            continue;
+        }
+        describe(s, p, vals, sizeof vals);
+        snprintf(at, sizeof at, "baseline (matched baseline %zu)", c);
+        api_err_add(e, 422, at, "%s: %s; the values outside params.defects. of the point: %s",
+                    fi.path, fi.message, vals);
     }
     if (scen == SIZE_MAX) {
         if (job_of(s->base, NULL, &base[0])) goto oom;

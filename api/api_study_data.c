@@ -373,13 +373,16 @@ static void put_str(buf *b, const char *s, int json) {
     put(b, "\"", 1);
 }
 
-/* Factor i's value at a design job's row (index): number or string into the buffer. */
+/* Factor i's value at a row (index): number or string into the buffer; a baseline's row has
+ * its combination's values outside params.defects. and none under it. */
 static void put_factor(buf *b, const api_study_data *d, long long index, size_t i, int json) {
-    if (index < 0) {
+    const size_t reps = api_study_replicates(d->s);
+    if (index < 0 && api_study_factor_defect(d->s, i)) {
         if (json) puts_(b, "null");
         return;
     }
-    size_t p = (size_t)index / api_study_replicates(d->s);
+    size_t p = index < 0 ? api_study_combination_point(d->s, (size_t)(-1 - index) / reps)
+                         : (size_t)index / reps;
     if (api_study_factor_numeric(d->s, i)) {
         put_num(b, api_study_value_number(d->s, p, i), json);
         return;
@@ -392,8 +395,9 @@ static void put_factor(buf *b, const api_study_data *d, long long index, size_t 
 void api_study_table_head(const api_study_data *d, int json, api_text *b) {
     const size_t nf = api_study_nfactors(d->s);
     char name[160];
-    puts_(b, json ? "{\"columns\":[\"job\",\"state\",\"baseline\",\"replicate\""
-                  : "job,state,baseline,replicate");
+    puts_(b, json
+                 ? "{\"columns\":[\"job\",\"state\",\"baseline\",\"replicate\",\"matched_baseline\""
+                 : "job,state,baseline,replicate,matched_baseline");
     for (size_t i = 0; i < nf; i++) {
         put(b, ",", 1);
         put_str(b, api_study_factor_path(d->s, i), json);
@@ -426,11 +430,16 @@ void api_study_table_row(const api_study_data *d, int json, size_t r, const char
     put(b, ",", 1);
     put_str(b, state, json);
     puts_(b, index < 0 ? ",1," : ",0,");
-    long long rep = index < 0 ? -1 - index : index % (long long)reps;
+    long long rep = index < 0 ? (-1 - index) % (long long)reps : index % (long long)reps;
     if (reps > 1)
         put_num(b, (double)(rep + 1), json);
     else if (json)
         puts_(b, "null");
+    /* the matched baseline: the row's combination (a baseline's own) */
+    size_t comb =
+        index < 0 ? (size_t)(-1 - index) / reps : api_study_matched(d->s, (size_t)index / reps);
+    put(b, ",", 1);
+    put_num(b, (double)comb, json);
     for (size_t i = 0; i < nf; i++) {
         put(b, ",", 1);
         put_factor(b, d, index, i, json);

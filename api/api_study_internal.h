@@ -25,9 +25,11 @@ typedef struct {
     unsigned char *code;        /* values of FK_SCENARIO, FK_METHOD */
     size_t nvalues;
     double from, to;
-    size_t count;  /* grid levels of a range */
-    size_t levels; /* grid levels: nvalues or count */
-    size_t stride; /* grid: points between two levels of this factor */
+    size_t count;   /* grid levels of a range */
+    size_t levels;  /* grid levels: nvalues or count */
+    size_t stride;  /* grid: points between two levels of this factor */
+    int defect;     /* the path is under params.defects.: the matched baseline ignores it */
+    size_t cstride; /* grid, not a defect: matched baselines between two of its levels */
 } api_factor;
 
 struct api_study {
@@ -41,6 +43,7 @@ struct api_study {
     uint64_t keep;
     char label[256];
     size_t npoints;
+    size_t ncomb;      /* matched baselines per replicate (combinations outside defects) */
     uint32_t *stratum; /* random design: npoints x nf strata of the Latin hypercube */
 };
 

@@ -585,7 +585,7 @@ int cmd_study(int argc, char **argv) {
     cli_guard g;
     cli_guard_begin(&g);
     study_run w = {.s = s,
-                   .nbase = (long long)api_study_replicates(s),
+                   .nbase = (long long)api_study_baselines(s),
                    .njobs = (long long)api_study_jobs(s),
                    .quiet = quiet || !isatty(2),
                    .out = out,

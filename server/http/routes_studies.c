@@ -137,7 +137,7 @@ void route_studies_create(srv_req *r, srv_resp *resp) {
         problem_from_errors(resp, errs);
         goto out;
     }
-    const size_t nj = api_study_jobs(s), nb = api_study_replicates(s);
+    const size_t nj = api_study_jobs(s), nb = api_study_baselines(s);
     cJSON *canon = api_study_to_json(s);
     input = canon ? cJSON_PrintUnformatted(canon) : NULL;
     cJSON_Delete(canon);

@@ -1,13 +1,13 @@
 #!/bin/sh
 # test_cli_study: drivetrain study streams its jobs to DIR/jobs as they finish (issue 20).
-#   - a small study (2 factors x 3 and 2 levels, 2 noisy replicates: 14 jobs): one run folder
-#     per job (baseline-R, job-J), nothing temporary left; a folder is what `drivetrain run`
+#   - a small study (2 factors x 3 and 2 levels, 2 noisy replicates: 12 jobs and a matched
+#     baseline per speed and replicate, 4: 16 jobs): one run folder per job (baseline-B, job-J), nothing temporary left; a folder is what `drivetrain run`
 #     writes for the same body (its job.json's input): tsa/ byte for byte, job.json equal
 #     but for the id, the times, the links and the solver's wall seconds; diagnose prints the
 #     same for both; the table's cells are the run's summary values (relative 1e-12);
 #   - --job-files json (job.json only) and none (no folders): the same table, ranking, plots;
 #   - identical jobs run once: the baseline equal to a design point gives two folders with
-#     the same TSA files;
+#     the same TSA files (a healthy speed study: 2 points, 2 matched baselines, 2 computed);
 #   - SIGTERM in the middle of a 201-job study: status 143, "stopped (SIGTERM) after K of
 #     201 jobs; the finished ones are in DIR/jobs", K whole folders (each diagnoses, one equal
 #     to its run), STOPPED and table.partial.csv (K rows) say so, no table.csv, nothing
@@ -67,8 +67,16 @@ cat > "$W/small.json" <<'J'
 J
 "$DT" study "$W/small.json" --out "$W/s" --quiet; expect "small study exit" $? 0
 expect "small study: folders" "$(ls "$W/s/jobs" | sort | tr '\n' ' ')" \
-  "baseline-0 baseline-1 job-0 job-1 job-10 job-11 job-2 job-3 job-4 job-5 job-6 job-7 job-8 job-9 "
-expect "small study: table rows" "$(wc -l < "$W/s/table.csv" | tr -d ' ')" 15
+  "baseline-0 baseline-1 baseline-2 baseline-3 job-0 job-1 job-10 job-11 job-2 job-3 job-4 job-5 job-6 job-7 job-8 job-9 "
+expect "small study: table rows" "$(wc -l < "$W/s/table.csv" | tr -d ' ')" 17
+# matched baselines: baseline-B is speed B / 2 (800, 1200), replicate B % 2 + 1; a point's
+# matched_baseline is its speed's
+expect "small study: baseline-2 speed" "$(jq -r .input.params.engine.speed_rpm "$W/s/jobs/baseline-2/job.json")" 1200
+expect "small study: baseline-1 seed" "$(jq -r .input.output.noise.seed "$W/s/jobs/baseline-1/job.json")" 2
+expect "small study: baseline-3 depth" "$(jq -r .input.params.defects.local "$W/s/jobs/baseline-3/job.json")" null
+expect "small study: job-2 matched" "$(cell "$W/s/table.csv" job-2 matched_baseline)" 1
+expect "small study: job-9 matched" "$(cell "$W/s/table.csv" job-9 matched_baseline)" 0
+expect "small study: baseline-3 matched" "$(cell "$W/s/table.csv" baseline-3 matched_baseline)" 1
 expect "small study: leftovers" "$(leftovers "$W/s")" ""
 [ ! -e "$W/s/STOPPED" ] && ok || bad "small study: STOPPED written by a finished study"
 for j in job-5 baseline-1 job-11; do
@@ -96,9 +104,11 @@ has "--job-files all: message" "$W/err" "--job-files wants tsa, json or none, no
 echo "== identical jobs"
 echo '{"base":{"output":{"duration":0.3,"discard":0.1}},"factors":[{"path":"params.engine.speed_rpm","values":[800,1000]}]}' > "$W/dup.json"
 "$DT" study "$W/dup.json" --out "$W/d" 2> "$W/dup.err"; expect "dup study exit" $? 0
-has "dup study: computed once" "$W/dup.err" "3 jobs (1 computed once for identical ones)"
+has "dup study: computed once" "$W/dup.err" "4 jobs (2 computed once for identical ones)"
 cmp -s "$W/d/jobs/baseline-0/tsa/pinion.csv" "$W/d/jobs/job-0/tsa/pinion.csv" && ok ||
   bad "dup study: baseline-0 and job-0 (the same physics) differ"
+cmp -s "$W/d/jobs/baseline-1/tsa/pinion.csv" "$W/d/jobs/job-1/tsa/pinion.csv" && ok ||
+  bad "dup study: baseline-1 and job-1 (1000 rpm both) differ"
 expect "dup study: ids" "$(jq -r .id "$W/d/jobs/baseline-0/job.json") $(jq -r .id "$W/d/jobs/job-0/job.json")" "baseline-0 job-0"
 same_as_run "dup job-0" "$W/d/jobs/job-0"
 

@@ -388,7 +388,9 @@ static void test_limits_per_point(void) {
                   30, 600000, &e);
     CHECK(!s && e.status == 422);
     CHECK(has_error(&e, "factors (point 1)", "29500000 samples"));
-    CHECK_EQ_INT(e.n, 1);
+    /* and its matched baseline (same duration and rate: neither is a defect path) */
+    CHECK(has_error(&e, "baseline (matched baseline 1)", "29500000 samples"));
+    CHECK_EQ_INT(e.n, 2);
     api_study_free(s);
     /* the same design without the bad pair passes */
     s = parse_lim("{\"factors\":[{\"path\":\"output.duration\",\"values\":[30,1]},"
@@ -405,6 +407,13 @@ static void test_limits_per_point(void) {
     api_study_free(s);
     s = parse_lim("{\"base\":{\"output\":{\"duration\":50}},"
                   "\"factors\":[{\"path\":\"output.duration\",\"values\":[1,2]}]}",
+                  30, 600000, &e);
+    CHECK_MSG(s, "%s", e.detail); /* the matched baselines take the durations 1 and 2 */
+    api_study_free(s);
+    /* a defect factor leaves the baseline's own duration to the one baseline */
+    s = parse_lim("{\"base\":{\"output\":{\"duration\":1}},\"baseline\":{\"output\":"
+                  "{\"duration\":50}},"
+                  "\"factors\":[{\"path\":\"params.defects.local.depth\",\"values\":[0.1]}]}",
                   30, 600000, &e);
     CHECK(!s && has_error(&e, "baseline.output.duration", "max_duration"));
     api_study_free(s);
@@ -583,6 +592,86 @@ static void test_big_values(void) {
     free(b);
 }
 
+/* Matched baselines (API.md Studies): one per combination of the non-defect factors' values
+ * and replicate, each with those values and the defects off; every point maps to the one of
+ * its own values. Counted by hand: depth (3) x speed (2) -> 2 baselines per replicate. */
+static void test_matched(void) {
+    api_errors e;
+    api_study *s =
+        parse("{\"base\":{\"scenario\":\"local\",\"output\":{\"duration\":0.3,\"discard\":0.1,"
+              "\"noise\":{\"snr_db\":30}}},\"replicates\":2,"
+              "\"factors\":[{\"path\":\"params.defects.local.depth\",\"values\":[0,0.1,0.2]},"
+              "{\"path\":\"params.engine.speed_rpm\",\"values\":[800,1200]}]}",
+              1000, &e);
+    CHECK_MSG(s, "status %d: %s", e.status, e.detail);
+    if (!s) return;
+    CHECK_EQ_INT(api_study_combinations(s), 2);
+    CHECK_EQ_INT(api_study_baselines(s), 4);
+    CHECK(api_study_factor_defect(s, 0) && !api_study_factor_defect(s, 1));
+    for (size_t p = 0; p < 6; p++) {
+        size_t c = api_study_matched(s, p);
+        CHECK_EQ_INT(c, p % 2); /* speed is the fastest factor: 800, 1200, 800, ... */
+        cJSON *pb = api_study_job_body(s, 2 * p);
+        for (size_t r = 0; r < 2; r++) {
+            cJSON *bl = api_study_baseline_body(s, c * 2 + r);
+            CHECK(num_at(bl, "params", "engine", "speed_rpm", NULL) ==
+                  num_at(pb, "params", "engine", "speed_rpm", NULL));
+            CHECK(num_at(bl, "output", "noise", "seed", NULL) == (double)(r + 1));
+            const cJSON *d = cJSON_GetObjectItemCaseSensitive(
+                cJSON_GetObjectItemCaseSensitive(bl, "params"), "defects");
+            CHECK(cJSON_IsNull(cJSON_GetObjectItemCaseSensitive(d, "local")));
+            CHECK(job_valid(bl));
+            cJSON_Delete(bl);
+        }
+        cJSON_Delete(pb);
+    }
+    api_study_free(s);
+    /* speed first: points 0..2 at 800, 3..5 at 1200 */
+    s = parse("{\"base\":{\"scenario\":\"local\"},\"factors\":[{\"path\":"
+              "\"params.engine.speed_rpm\",\"values\":[800,1200]},{\"path\":"
+              "\"params.defects.local.depth\",\"values\":[0,0.1,0.2]}]}",
+              1000, &e);
+    CHECK_MSG(s, "status %d: %s", e.status, e.detail);
+    for (size_t p = 0; s && p < 6; p++)
+        CHECK_EQ_INT(api_study_matched(s, p), p / 3);
+    api_study_free(s);
+    /* every factor a defect path: one baseline, the baseline body as given */
+    s = parse("{\"base\":{\"scenario\":\"local\"},\"factors\":[{\"path\":"
+              "\"params.defects.local.depth\",\"values\":[0,0.1]}],\"baseline\":{\"params\":"
+              "{\"engine\":{\"speed_rpm\":900}}}}",
+              1000, &e);
+    CHECK_MSG(s, "status %d: %s", e.status, e.detail);
+    if (s) {
+        CHECK_EQ_INT(api_study_baselines(s), 1);
+        cJSON *bl = api_study_baseline_body(s, 0);
+        CHECK(num_at(bl, "params", "engine", "speed_rpm", NULL) == 900);
+        cJSON_Delete(bl);
+    }
+    api_study_free(s);
+    /* a random design with a speed range: each point its own baseline */
+    s = parse("{\"design\":{\"kind\":\"random\",\"samples\":5},\"factors\":[{\"path\":"
+              "\"params.engine.speed_rpm\",\"from\":700,\"to\":1300}]}",
+              1000, &e);
+    CHECK_MSG(s, "status %d: %s", e.status, e.detail);
+    for (size_t p = 0; s && p < 5; p++) {
+        CHECK_EQ_INT(api_study_matched(s, p), p);
+        cJSON *bl = api_study_baseline_body(s, p);
+        CHECK(num_at(bl, "params", "engine", "speed_rpm", NULL) == api_study_value_number(s, p, 0));
+        cJSON_Delete(bl);
+    }
+    api_study_free(s);
+    /* the job limit counts the baselines: 6 points + 2 baselines = 8 > 7 */
+    const char *b7 = "{\"factors\":[{\"path\":\"params.defects.local.depth\",\"values\":"
+                     "[0,0.1,0.2]},{\"path\":\"params.engine.speed_rpm\",\"values\":"
+                     "[800,1200]}]}";
+    s = parse(b7, 7, &e);
+    CHECK(!s && e.status == 422 && has_error(&e, "factors", "would need 8 jobs"));
+    api_study_free(s);
+    s = parse(b7, 8, &e);
+    CHECK_MSG(s, "status %d: %s", e.status, e.detail);
+    api_study_free(s);
+}
+
 int main(void) {
     test_grid();
     test_anti_alias_base();
@@ -598,5 +687,6 @@ int main(void) {
     test_random_samples();
     test_lhs_reference();
     test_big_values();
+    test_matched();
     return test_summary("test_study");
 }

@@ -129,16 +129,18 @@ int main(void) {
     api_study_data_add(d, "b0", "queued", -1, NULL);
     size_t len;
     char *csv = api_study_data_csv(d, &len);
-    CHECK(csv && !strncmp(csv,
-                          "job,state,baseline,replicate,params.defects.local.depth,dte.rms\r\n"
-                          "b0,queued,1,1,,\r\njob0,succeeded,0,1,0,1\r\njob1,succeeded,0,2,0,1\r\n"
-                          "job2,succeeded,0,1,0.1,1.1\r\n",
-                          150));
+    CHECK(csv &&
+          !strncmp(csv,
+                   "job,state,baseline,replicate,matched_baseline,params.defects.local.depth,"
+                   "dte.rms\r\n"
+                   "b0,queued,1,1,0,,\r\njob0,succeeded,0,1,0,0,1\r\n"
+                   "job1,succeeded,0,2,0,0,1\r\njob2,succeeded,0,1,0,0.1,1.1\r\n",
+                   175));
     if (csv && strncmp(csv, "job,state", 9)) fprintf(stderr, "%s\n", csv);
     free(csv);
     char *js = api_study_data_json(d, &len);
     cJSON *j = js ? cJSON_Parse(js) : NULL;
-    CHECK(j && cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(j, "columns")) == 6);
+    CHECK(j && cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(j, "columns")) == 7);
     CHECK(j && cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(j, "index")) == 9);
     CHECK(j && cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(j, "data")) == 9);
     cJSON_Delete(j);

@@ -8,7 +8,7 @@
  * is an ordinary job (the same input alone gives the same indicators); the second identical
  * study runs no simulation (drivetrain_simulations_total); after kill -9 every job of a study
  * is in the store exactly once and succeeded (attempts counted, read with SQLite); a table
- * of 20 001 rows streamed whole (rows and index counted, every job id once), heavy requests
+ * of 20 200 rows streamed whole (rows and index counted, every job id once), heavy requests
  * past --max-heavy answered 503 while two slow readers hold theirs, /healthz and a job
  * answering meanwhile.
  * Run one step: test_studies NAME. */
@@ -168,7 +168,8 @@ static const cJSON *rank_entry(const cJSON *rk, const char *sig, const char *sha
 /* ---- steps ---- */
 
 static void test_expansion(void) {
-    /* 3 x 4 grid, 2 replicates: 24 jobs + 2 baseline replicates. Cancelled at once. */
+    /* 3 x 4 grid, 2 replicates: 24 jobs + a matched baseline per speed (4) and replicate (2):
+     * 32. Cancelled at once. */
     const char *body =
         "{\"base\": {\"scenario\": \"local\", " TINY_NOISE "},"
         " \"factors\": [{\"path\": \"params.defects.local.depth\", \"values\": [0.1, 0.2, 0.3]},"
@@ -180,7 +181,7 @@ static void test_expansion(void) {
         return;
     }
     cJSON *s = study(id);
-    CHECK_EQ_INT(jobs_count(s, "total"), 26);
+    CHECK_EQ_INT(jobs_count(s, "total"), 32);
     CHECK(!strcmp(jstr(s, "label"), "grid"));
     cJSON_Delete(s);
     char p[200];
@@ -198,8 +199,8 @@ static void test_expansion(void) {
     snprintf(p, sizeof p, "/v1/studies/%s/table?format=json&signals=dte&indicators=rms", id);
     cJSON *t = get_json(p, NULL);
     cJSON *data = cJSON_GetObjectItemCaseSensitive(t, "data");
-    CHECK_EQ_INT(cJSON_GetArraySize(data), 26);
-    const cJSON *row = cJSON_GetArrayItem(data, 5);
+    CHECK_EQ_INT(cJSON_GetArraySize(data), 32);
+    const cJSON *row = cJSON_GetArrayItem(data, 11);
     char job[64] = "";
     if (cJSON_IsArray(row))
         snprintf(job, sizeof job, "%s", cJSON_GetArrayItem(row, 0)->valuestring);
@@ -208,7 +209,7 @@ static void test_expansion(void) {
     cJSON *j = get_json(p, NULL);
     const cJSON *m = cJSON_GetObjectItemCaseSensitive(j, "study");
     CHECK(!strcmp(jstr(m, "id"), id));
-    CHECK_EQ_INT(jnum(m, "index"), 3); /* rows: 2 baseline, then jobs 0.. */
+    CHECK_EQ_INT(jnum(m, "index"), 3); /* rows: 8 baselines, then jobs 0.. */
     /* job 3 = point 1 (depth 0.1, 800 rpm), replicate 1 -> seed 2 */
     const cJSON *in = cJSON_GetObjectItemCaseSensitive(j, "input");
     const cJSON *par = cJSON_GetObjectItemCaseSensitive(in, "params");
@@ -238,7 +239,7 @@ static void test_expansion(void) {
         CHECK_EQ_INT(gone, 200);
     }
     s = study(id);
-    CHECK_EQ_INT(jobs_count(s, "total"), 26);
+    CHECK_EQ_INT(jobs_count(s, "total"), 32);
     cJSON_Delete(s);
     /* Delete: the study and its jobs are gone. */
     snprintf(p, sizeof p, "/v1/studies/%s", id);
@@ -368,7 +369,7 @@ static void test_depth(void) {
                   cJSON_IsNumber(a) ? a->valuedouble : NAN,
                   cJSON_IsNumber(b) ? b->valuedouble : NAN);
         /* and the table holds the same number (written with 15 significant digits) */
-        const cJSON *cell = cJSON_GetArrayItem(row, 5 + i);
+        const cJSON *cell = cJSON_GetArrayItem(row, 6 + i);
         CHECK(cJSON_IsNumber(cell) && cJSON_IsNumber(a));
         if (cJSON_IsNumber(cell) && cJSON_IsNumber(a))
             CHECK_REL(cell->valuedouble, a->valuedouble, 1e-14);
@@ -456,9 +457,9 @@ static void test_depth(void) {
     resp c;
     CHECK_EQ_INT(http("GET", p, NULL, &c), 200);
     CHECK(c.body && !strncmp(c.body,
-                             "job,state,baseline,replicate,params.defects.local.depth,"
-                             "dte.pinion.fm4\r\n",
-                             72));
+                             "job,state,baseline,replicate,matched_baseline,"
+                             "params.defects.local.depth,dte.pinion.fm4\r\n",
+                             89));
     int lines = 0;
     for (const char *q = c.body; q && (q = strchr(q, '\n')); q++)
         lines++;
@@ -484,9 +485,9 @@ static void test_speed(void) {
     const cJSON *row;
     int k = 0;
     cJSON_ArrayForEach(row, cJSON_GetObjectItemCaseSensitive(t, "data")) {
-        if (k++ == 0) continue; /* the baseline */
+        if (k++ < 3) continue; /* the matched baselines, one per speed */
         const char *job = cJSON_GetArrayItem(row, 0)->valuestring;
-        double rpm = cJSON_GetArrayItem(row, 4)->valuedouble;
+        double rpm = cJSON_GetArrayItem(row, 5)->valuedouble;
         snprintf(p, sizeof p, "/v1/jobs/%s/spectra/dte", job);
         long st;
         cJSON *sp = get_json(p, &st);
@@ -517,7 +518,7 @@ static void test_speed(void) {
                   dte);
         cJSON_Delete(list);
     }
-    CHECK_EQ_INT(k, 4);
+    CHECK_EQ_INT(k, 6); /* 3 matched baselines + 3 points */
     cJSON_Delete(t);
 }
 
@@ -826,7 +827,7 @@ static size_t crlf_lines(const char *t, size_t len) {
 }
 
 /* Speeds of the heavy study (x 100 depths). Under ThreadSanitizer, ~10x slower, a tenth of it:
- * what is tested is the paging (64 jobs a page) and the bound, which 2 001 jobs cross as well. */
+ * what is tested is the paging (64 jobs a page) and the bound, which 2 020 jobs cross as well. */
 #if defined(__SANITIZE_THREAD__)
 enum { HEAVY_SPEEDS = 20 };
 #else
@@ -834,7 +835,8 @@ enum { HEAVY_SPEEDS = 200 };
 #endif
 
 static void test_heavy(void) {
-    /* a study of 200 x 100 points (20 001 jobs with the baseline), cancelled at once: its rows
+    /* a study of 200 x 100 points (20 200 jobs with a matched baseline per speed), cancelled
+     * at once: its rows
      * are there, queued ones cancelled, so its table is large without running it */
     stop_daemon();
     daemon_pid = start_daemon("30000");
@@ -856,7 +858,7 @@ static void test_heavy(void) {
     free(r.body);
     cJSON *st = wait_study(id, 120);
     const double total = jobs_count(st, "total");
-    CHECK_EQ_INT(total, HEAVY_SPEEDS * 100 + 1);
+    CHECK_EQ_INT(total, HEAVY_SPEEDS * 100 + HEAVY_SPEEDS);
     cJSON_Delete(st);
     /* CSV: a header and one row per job, baseline first, every job id once */
     snprintf(p, sizeof p, "/v1/studies/%s/table", id);
