@@ -69,6 +69,9 @@ int api_detect_eval(const api_detect_opts *o, const api_detect_kin *kin, const a
 cJSON *api_detect_compare(const api_detect_opts *o, const api_detect_kin *kin,
                           const api_detect_job *base, const api_detect_job *jobs, size_t njobs);
 
+/* detected (DIAGNOSTICS.md 7): auc >= 0.95 and |change_db| >= 1, from draws (draws >= 2; a
+ * single pair says nothing of how often the change is seen: never detected). */
+int api_detect_detected(double auc, double change_db, int draws);
 /* Mann-Whitney probability that a draw of j exceeds a draw of b (ties count 1/2) over the
  * finite values; NaN when either has none. */
 double api_detect_auc(const double *j, int nj, const double *b, int nb);

@@ -79,9 +79,7 @@ static cJSON *num_or_null(double v) {
     return isfinite(v) ? cJSON_CreateNumber(v) : cJSON_CreateNull();
 }
 
-/* auc >= 0.95 and |change_db| >= 1, from draws (a single pair, as the jobs are, says nothing
- * of how often the change is seen: never detected) */
-static int is_detected(double auc, double db, int draws) {
+int api_detect_detected(double auc, double db, int draws) {
     return draws > 1 && isfinite(auc) && isfinite(db) && auc >= 0.95 && fabs(db) >= 1;
 }
 
@@ -143,7 +141,7 @@ cJSON *api_detect_compare(const api_detect_opts *o, const api_detect_kin *kin,
                 cJSON_AddItemToArray(va, num_or_null(vj));
                 cJSON_AddItemToArray(da, num_or_null(db));
                 cJSON_AddItemToArray(aa, num_or_null(auc));
-                cJSON_AddItemToArray(de, cJSON_CreateBool(is_detected(auc, db, nd[s])));
+                cJSON_AddItemToArray(de, cJSON_CreateBool(api_detect_detected(auc, db, nd[s])));
                 if (isfinite(auc)) rank[nr++] = (entry){s, sh, i, (int)j, nd[s] == 1, auc, db};
             }
         }
@@ -163,7 +161,8 @@ cJSON *api_detect_compare(const api_detect_opts *o, const api_detect_kin *kin,
         cJSON_AddStringToObject(x, "job", jobs[e->job].id);
         cJSON_AddNumberToObject(x, "auc", e->auc);
         cJSON_AddItemToObject(x, "change_db", num_or_null(e->change_db));
-        cJSON_AddBoolToObject(x, "detected", is_detected(e->auc, e->change_db, nd[e->signal]));
+        cJSON_AddBoolToObject(x, "detected",
+                              api_detect_detected(e->auc, e->change_db, nd[e->signal]));
         cJSON_AddItemToArray(ra, x);
     }
     free(draws), free(mem), free(rank);

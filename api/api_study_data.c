@@ -1,5 +1,6 @@
 /* Study table and ranking (design in api_study_data.h). */
 #include "api_study_data.h"
+#include "api_detect.h"
 #include "api_study_rank.h"
 #include "dt_stats.h"
 #include <math.h>
@@ -33,6 +34,7 @@ struct api_study_data {
     double *v; /* nrows x ncol */
     size_t nrows, cap;
     int sorted;
+    int channels; /* the ranking's default signals: API_STUDY_RANK_MEASURED or _ALL (0: table) */
 };
 
 /* ---- column selection ---- */
@@ -135,8 +137,9 @@ api_study_data *api_study_data_new(const api_study *s, const char *signals, cons
             if (*p == ',') p++;
         }
     } else {
+        /* a ranking covers the channels a rig can measure unless asked for all */
         for (int i = 0; i < DT_NSIGNALS; i++)
-            sig[nsig++] = i;
+            if (ranking != API_STUDY_RANK_MEASURED || api_signal_measured(i)) sig[nsig++] = i;
     }
     enum { MAXW = 2 * (NTABLE_REC + 2 * NTABLE_TSA) };
     int wshaft[MAXW], nw = 0;
@@ -173,6 +176,7 @@ api_study_data *api_study_data_new(const api_study *s, const char *signals, cons
         return NULL;
     }
     d->s = s;
+    d->channels = ranking;
     for (int i = 0; i < nsig; i++)
         for (int k = 0; k < nw; k++) {
             int dup = 0;
@@ -203,6 +207,10 @@ void api_study_data_column(const api_study_data *d, size_t c, int *signal, int *
     *signal = d->col[c].signal;
     *shaft = d->col[c].shaft;
     *name = d->col[c].name;
+}
+
+const char *api_study_data_channels(const api_study_data *d) {
+    return d->channels == API_STUDY_RANK_ALL ? "all" : "measured";
 }
 
 const api_study *api_study_data_study(const api_study_data *d) {

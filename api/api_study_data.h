@@ -9,23 +9,30 @@
  * indicator (summary.indicators.SIGNAL.NAME, column "SIGNAL.NAME"), 0/1 a TSA one
  * (summary.indicators.SIGNAL.pinion.NAME, column "SIGNAL.pinion.NAME").
  *
- * Ranking, per column: the baseline value vb (mean over its replicates), per design point
- * the mean over its replicates vp and change_db = 20 log10(vp / vb); Spearman's rho of the
- * jobs' values with each numeric factor; the ROC AUC separating the baseline's replicates
- * from the design's jobs (only with replicates >= 2); detects_from = the smallest value of
- * the first factor at a point with change_db >= 3 dB; max_change_db. Sorted by the best
- * detector: AUC (highest first; absent last), then detects_from (smallest first; absent
- * last), then max_change_db (highest first), then signal, shaft, indicator. */
+ * Ranking, per column (DIAGNOSTICS.md 7, Studies): every design point against its matched
+ * baseline (api_study_matched): the baseline's value per combination vb (the median over its
+ * replicates), per point the median over its replicates vp, change_db = 20 log10(vp / vb);
+ * with replicates >= 2 the replicates are the draws: point_auc = the Mann-Whitney AUC of the
+ * point's replicates over its baseline's, detected = auc >= 0.95 and |change_db| >= 1
+ * (api_detect_detected); without replicates a study job stores no draws (only its summary
+ * and indicators), so detected falls back to the noise-free change_db >= 3 dB and auc is
+ * absent. auc = the best point_auc, detects_from = the smallest value of the first factor at a
+ * detected point, max_change_db; Spearman's rho of the jobs' values with each numeric factor.
+ * Sorted by the best detector: auc (highest first; absent last), then detects_from (smallest
+ * first; absent last), then max_change_db (highest first), then signal, shaft, indicator. */
 #ifndef API_STUDY_DATA_H
 #define API_STUDY_DATA_H
 #include "api_study.h"
 
 typedef struct api_study_data api_study_data;
+enum { API_STUDY_RANK_MEASURED = 1, API_STUDY_RANK_ALL = 2 };
 
 /* Column sets: signals and indicators as comma-separated names (NULL or "": the default:
- * every signal; every record and TSA indicator for a table, the positive ones of
- * DIAGNOSTICS.md 7 for a ranking). An indicator name "fm4" means both shafts,
- * "pinion.fm4" one. ranking: 1 restricts to the indicators a ranking compares.
+ * every signal for a table, the measurable ones (DIAGNOSTICS.md 7: not internal) for a
+ * ranking of API_STUDY_RANK_MEASURED, every one for API_STUDY_RANK_ALL; every record and TSA
+ * indicator for a table, the positive ones of DIAGNOSTICS.md 7 for a ranking). An indicator
+ * name "fm4" means both shafts, "pinion.fm4" one. ranking: 0 a table, else a ranking,
+ * restricted to the indicators a ranking compares.
  * Returns new memory (api_study_data_free) or NULL with err naming the bad name ("signals:
  * unknown signal 'x'"); *oom set when out of memory. */
 api_study_data *api_study_data_new(const api_study *s, const char *signals, const char *indicators,
@@ -36,6 +43,8 @@ size_t api_study_data_columns(const api_study_data *d);
 /* Column c: its signal, shaft (-1 a record indicator) and indicator name (static). */
 void api_study_data_column(const api_study_data *d, size_t c, int *signal, int *shaft,
                            const char **name);
+/* "measured" or "all": the ranking's default channels (static). */
+const char *api_study_data_channels(const api_study_data *d);
 /* The study d was made for (borrowed). */
 const api_study *api_study_data_study(const api_study_data *d);
 /* Every indicator of a summary in one fixed layout (the store keeps it as a blob): for signal
@@ -55,9 +64,10 @@ int api_study_data_add_values(api_study_data *d, const char *id, const char *sta
  * (borrowed, may be NULL: no values) its summary object. 0, or -1 out of memory. */
 int api_study_data_add(api_study_data *d, const char *id, const char *state, long long index,
                        const cJSON *summary);
-/* The table, one row per job (baseline first, then by index): columns job, state,
- * baseline (1/0), replicate (noise seed, or empty), each factor path, each indicator
- * column. CSV (RFC 4180; empty cell = no value) or pandas' "split" JSON ({"columns",
+/* The table, one row per job (baselines first, then by index): columns job, state,
+ * baseline (1/0), replicate (noise seed, or empty), matched_baseline (the row's matched
+ * baseline: api_study_matched of a point, a baseline's own), each factor path (a baseline's
+ * row: its values outside params.defects., none under it), each indicator column. CSV (RFC 4180; empty cell = no value) or pandas' "split" JSON ({"columns",
  * "index", "data"}: pandas.read_json(url, orient="split")). Returns new memory (free()),
  * *len its length; NULL when out of memory. */
 char *api_study_data_csv(const api_study_data *d, size_t *len);

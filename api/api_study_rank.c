@@ -1,5 +1,6 @@
 /* Study ranking in two passes over the jobs (design in api_study_rank.h). */
 #include "api_study_rank.h"
+#include "api_detect.h"
 #include "dt_stats.h"
 #include <math.h>
 #include <stdint.h>
@@ -14,16 +15,17 @@ typedef struct {
 struct api_study_rank {
     const api_study_data *d;
     const api_study *s;
-    size_t nc, np, reps, nf;
+    size_t nc, np, reps, nf, ncomb;
     /* pass 1 */
-    double *base; /* baseline values, nbase x nc, in replicate order */
-    size_t nbase, capbase;
-    int closed;       /* the baseline is complete: vb, neg made */
-    double *vb, *neg; /* per column: baseline mean; sorted finite values (nc x nbase) */
-    size_t *nneg;
-    long long cur; /* the point being summed, -1 none */
-    double *psum, *mx, *det, *u;
-    size_t *pcnt, *mp;
+    double *base;  /* matched baselines' values, [(c * nc + col) * reps + r], NaN where none;
+                    * once closed, each (c, col)'s finite values sorted at its front */
+    size_t *nneg;  /* finite values per (c, col) */
+    double *vb;    /* per (c, col): the median over the replicates */
+    int closed;    /* the baselines are complete: sorted, medians made */
+    long long cur; /* the point being gathered, -1 none */
+    double *pv;    /* its values, [col * reps + r], NaN where none */
+    double *tmp;   /* reps scratch values */
+    double *mx, *det, *amax;
     rank_entry *e;
     size_t shown;
     /* pass 2 */
@@ -40,15 +42,6 @@ static double first_value(const api_study_rank *k, size_t p) {
     return k->nf && api_study_factor_numeric(k->s, 0) ? api_study_value_number(k->s, p, 0) : NAN;
 }
 
-/* The mean of the finite values among v[n] (stride apart), NaN when none. */
-static double mean_finite(const double *v, size_t n, size_t stride) {
-    double s = 0;
-    size_t m = 0;
-    for (size_t i = 0; i < n; i++)
-        if (isfinite(v[i * stride])) s += v[i * stride], m++;
-    return m ? s / (double)m : NAN;
-}
-
 api_study_rank *api_study_rank_new(const api_study_data *d) {
     api_study_rank *k = calloc(1, sizeof *k);
     if (!k) return NULL;
@@ -58,94 +51,114 @@ api_study_rank *api_study_rank_new(const api_study_data *d) {
     k->np = api_study_points(k->s);
     k->reps = api_study_replicates(k->s);
     k->nf = api_study_nfactors(k->s);
+    k->ncomb = api_study_combinations(k->s);
     k->cur = -1;
-    const size_t n = k->nc + 1;
-    k->vb = malloc(n * sizeof *k->vb), k->nneg = calloc(n, sizeof *k->nneg);
-    k->psum = calloc(n, sizeof *k->psum), k->pcnt = calloc(n, sizeof *k->pcnt);
+    const size_t n = k->nc + 1, nb = k->ncomb * k->nc * k->reps + 1;
+    k->base = malloc(nb * sizeof *k->base);
+    k->nneg = calloc(k->ncomb * k->nc + 1, sizeof *k->nneg);
+    k->vb = malloc((k->ncomb * k->nc + 1) * sizeof *k->vb);
+    k->pv = malloc((k->nc * k->reps + 1) * sizeof *k->pv);
+    k->tmp = malloc((k->reps + 1) * sizeof *k->tmp);
     k->mx = malloc(n * sizeof *k->mx), k->det = malloc(n * sizeof *k->det);
-    k->u = calloc(n, sizeof *k->u), k->mp = calloc(n, sizeof *k->mp);
+    k->amax = malloc(n * sizeof *k->amax);
     k->e = malloc(n * sizeof *k->e);
-    if (!k->vb || !k->nneg || !k->psum || !k->pcnt || !k->mx || !k->det || !k->u || !k->mp ||
+    if (!k->base || !k->nneg || !k->vb || !k->pv || !k->tmp || !k->mx || !k->det || !k->amax ||
         !k->e) {
         api_study_rank_free(k);
         return NULL;
     }
+    for (size_t i = 0; i < nb; i++)
+        k->base[i] = NAN;
+    for (size_t i = 0; i < k->nc * k->reps; i++)
+        k->pv[i] = NAN;
     for (size_t c = 0; c < k->nc; c++)
-        k->mx[c] = NAN, k->det[c] = NAN;
+        k->mx[c] = NAN, k->det[c] = NAN, k->amax[c] = NAN;
     return k;
 }
 
 void api_study_rank_free(api_study_rank *k) {
     if (!k) return;
-    free(k->base), free(k->vb), free(k->neg), free(k->nneg), free(k->psum), free(k->pcnt);
-    free(k->mx), free(k->det), free(k->u), free(k->mp), free(k->e), free(k->y);
+    free(k->base), free(k->nneg), free(k->vb), free(k->pv), free(k->tmp);
+    free(k->mx), free(k->det), free(k->amax), free(k->e), free(k->y);
     free(k);
 }
 
-/* The baseline is complete: its mean and sorted finite values per column. */
-static int close_baseline(api_study_rank *k) {
+/* The baselines are complete: per (combination, column) the finite values sorted and their
+ * median. */
+static void close_baseline(api_study_rank *k) {
     k->closed = 1;
-    k->neg = malloc((k->nc * k->nbase + 1) * sizeof *k->neg);
-    if (!k->neg) return -1;
-    for (size_t c = 0; c < k->nc; c++) {
-        double vb = 0, *neg = k->neg + c * k->nbase;
-        size_t kb = 0;
-        for (size_t i = 0; i < k->nbase; i++) {
-            double v = k->base[i * k->nc + c];
-            if (isfinite(v)) vb += v, neg[kb++] = v;
-        }
-        k->vb[c] = kb ? vb / (double)kb : NAN;
-        dt_sort_doubles(neg, kb);
-        k->nneg[c] = kb;
+    for (size_t cc = 0; cc < k->ncomb * k->nc; cc++) {
+        double *v = k->base + cc * k->reps;
+        size_t n = 0;
+        for (size_t r = 0; r < k->reps; r++)
+            if (isfinite(v[r])) v[n++] = v[r];
+        dt_sort_doubles(v, n);
+        k->nneg[cc] = n;
+        memcpy(k->tmp, v, n * sizeof *v);
+        k->vb[cc] = api_detect_median(k->tmp, (int)n);
     }
-    return 0;
 }
 
-/* Point cur is complete: its change per column into max_change_db and detects_from. */
+/* One point's replicates v[reps] of column col against its matched baseline:
+ * the median (*med), change_db, and with replicates >= 2 the Mann-Whitney AUC of its
+ * replicates over the baseline's (ties 1/2, as api_detect_auc; NaN otherwise). Returns
+ * whether the point is detected (DIAGNOSTICS.md 7: auc >= 0.95 and |change_db| >= 1; without
+ * replicates, no draws: the noise-free change_db >= 3 dB). */
+static int point_stats(const api_study_rank *k, size_t p, size_t col, const double *v, double *db,
+                       double *auc) {
+    const size_t cc = api_study_matched(k->s, p) * k->nc + col, nb = k->nneg[cc];
+    const double *neg = k->base + cc * k->reps;
+    size_t n = 0;
+    double u = 0;
+    for (size_t r = 0; r < k->reps; r++) {
+        const double x = v[r];
+        if (!isfinite(x)) continue;
+        k->tmp[n++] = x;
+        u += dt_roc_u_share(neg, nb, x);
+    }
+    *auc = k->reps >= 2 && n && nb ? u / ((double)n * (double)nb) : NAN;
+    *db = dt_change_db(api_detect_median(k->tmp, (int)n), k->vb[cc]);
+    if (k->reps < 2) return *db >= 3.0;
+    return api_detect_detected(*auc, *db, (int)n);
+}
+
+/* Point cur is complete: its change and AUC per column into max_change_db, the best AUC and
+ * detects_from. */
 static void close_point(api_study_rank *k) {
     if (k->cur < 0) return;
-    const double first = first_value(k, (size_t)k->cur);
+    const size_t p = (size_t)k->cur;
+    const double first = first_value(k, p);
     for (size_t c = 0; c < k->nc; c++) {
-        double db = dt_change_db(k->pcnt[c] ? k->psum[c] / (double)k->pcnt[c] : NAN, k->vb[c]);
+        double db, auc;
+        const int det = point_stats(k, p, c, k->pv + c * k->reps, &db, &auc);
         if (isfinite(db) && !(db <= k->mx[c])) k->mx[c] = db;
-        if (db >= 3.0 && !isnan(first) && (isnan(k->det[c]) || first < k->det[c]))
-            k->det[c] = first;
-        k->psum[c] = 0;
-        k->pcnt[c] = 0;
+        if (isfinite(auc) && !(auc <= k->amax[c])) k->amax[c] = auc;
+        if (det && !isnan(first) && (isnan(k->det[c]) || first < k->det[c])) k->det[c] = first;
+        for (size_t r = 0; r < k->reps; r++)
+            k->pv[c * k->reps + r] = NAN;
     }
     k->cur = -1;
 }
 
 int api_study_rank_add(api_study_rank *k, long long index, const double *vals) {
     if (index < 0) {
-        if (k->closed) return 0; /* not in table order: left out */
-        if (k->nbase == k->capbase) {
-            size_t cap = k->capbase ? 2 * k->capbase : 8;
-            double *nb = realloc(k->base, cap * (k->nc + 1) * sizeof *nb);
-            if (!nb) return -1;
-            k->base = nb;
-            k->capbase = cap;
-        }
-        double *b = k->base + k->nbase++ * k->nc;
-        for (size_t c = 0; c < k->nc; c++)
-            b[c] = vals ? vals[c] : NAN;
+        const size_t b = (size_t)(-1 - index);
+        if (k->closed || b >= k->ncomb * k->reps) return 0; /* not in table order: left out */
+        const size_t c = b / k->reps, r = b % k->reps;
+        for (size_t col = 0; col < k->nc; col++)
+            k->base[(c * k->nc + col) * k->reps + r] = vals ? vals[col] : NAN;
         return 0;
     }
-    if (!k->closed && close_baseline(k)) return -1;
+    if (!k->closed) close_baseline(k);
     if ((size_t)index >= k->np * k->reps) return 0;
     const long long p = index / (long long)k->reps;
     if (p != k->cur) {
         close_point(k);
         k->cur = p;
     }
-    for (size_t c = 0; c < k->nc; c++) {
-        const double v = vals ? vals[c] : NAN;
-        if (!isfinite(v)) continue;
-        k->psum[c] += v;
-        k->pcnt[c]++;
-        k->mp[c]++;
-        k->u[c] += dt_roc_u_share(k->neg + c * k->nbase, k->nneg[c], v);
-    }
+    const size_t r = (size_t)index % k->reps;
+    for (size_t c = 0; c < k->nc; c++)
+        k->pv[c * k->reps + r] = vals ? vals[c] : NAN;
     return 0;
 }
 
@@ -171,14 +184,10 @@ static int rank_cmp(const void *pa, const void *pb) {
 }
 
 size_t api_study_rank_finish(api_study_rank *k, size_t top) {
-    if (!k->closed && close_baseline(k)) return SIZE_MAX;
+    if (!k->closed) close_baseline(k);
     close_point(k);
-    for (size_t c = 0; c < k->nc; c++) {
-        /* U / (positives x negatives), as dt_roc_auc; none when either side is empty */
-        const size_t kb = k->nneg[c], mp = k->mp[c];
-        const double auc = k->reps >= 2 && kb && mp ? k->u[c] / ((double)mp * (double)kb) : NAN;
-        k->e[c] = (rank_entry){c, auc, k->det[c], k->mx[c]};
-    }
+    for (size_t c = 0; c < k->nc; c++)
+        k->e[c] = (rank_entry){c, k->amax[c], k->det[c], k->mx[c]};
     qsort(k->e, k->nc, sizeof *k->e, rank_cmp);
     k->shown = top && top < k->nc ? top : k->nc;
     return k->shown;
@@ -225,11 +234,19 @@ cJSON *api_study_rank_entry(const api_study_rank *k, size_t e) {
     else
         cJSON_AddNullToObject(o, "shaft");
     cJSON_AddStringToObject(o, "indicator", name);
-    cJSON_AddItemToObject(o, "baseline", num_or_null(k->vb[c]));
+    cJSON *ba = cJSON_AddArrayToObject(o, "baseline");
+    for (size_t b = 0; b < k->ncomb && ba; b++)
+        cJSON_AddItemToArray(ba, num_or_null(k->vb[b * k->nc + c]));
     cJSON *da = cJSON_AddArrayToObject(o, "change_db");
-    for (size_t p = 0; p < k->np && da; p++)
-        cJSON_AddItemToArray(
-            da, num_or_null(dt_change_db(mean_finite(y + p * k->reps, k->reps, 1), k->vb[c])));
+    cJSON *aa = cJSON_AddArrayToObject(o, "point_auc");
+    cJSON *dd = cJSON_AddArrayToObject(o, "detected");
+    for (size_t p = 0; p < k->np && da && aa && dd; p++) {
+        double db, auc;
+        const int det = point_stats(k, p, c, y + p * k->reps, &db, &auc);
+        cJSON_AddItemToArray(da, num_or_null(db));
+        cJSON_AddItemToArray(aa, num_or_null(auc));
+        cJSON_AddItemToArray(dd, cJSON_CreateBool(det));
+    }
     cJSON *sp = cJSON_AddObjectToObject(o, "spearman");
     for (size_t i = 0; i < k->nf && sp; i++) {
         if (!api_study_factor_numeric(k->s, i)) continue;
@@ -258,6 +275,9 @@ cJSON *api_study_rank_head(const api_study_rank *k, const char *study_id) {
     cJSON_AddStringToObject(root, "study", study_id ? study_id : "");
     cJSON_AddNumberToObject(root, "points", (double)k->np);
     cJSON_AddNumberToObject(root, "replicates", (double)k->reps);
+    cJSON_AddNumberToObject(root, "matched_baselines", (double)k->ncomb);
+    cJSON_AddStringToObject(root, "channels", api_study_data_channels(k->d));
+    cJSON_AddStringToObject(root, "draws", k->reps >= 2 ? "replicates" : "none");
     cJSON *fa = cJSON_AddArrayToObject(root, "factors");
     for (size_t i = 0; i < k->nf && fa; i++)
         cJSON_AddItemToArray(fa, cJSON_CreateString(api_study_factor_path(k->s, i)));

@@ -3,11 +3,13 @@
  * does not grow with the study's jobs, so a server can rank a study of any size by reading
  * its jobs in pages.
  *
- * Pass 1 (api_study_rank_add, every job once): the sort keys of every column. Per column the
- * baseline's values (a few replicates), then one running sum per design point (its replicates
- * are consecutive), the running max_change_db and detects_from, and the AUC's U one score at
- * a time against the sorted baseline (dt_roc_u_share): exactly the numbers of the whole-matrix
- * computation. api_study_rank_finish sorts the columns.
+ * Pass 1 (api_study_rank_add, every job once): the sort keys of every column. The matched
+ * baselines' values first (matched baselines x replicates x columns: the one part that grows,
+ * with the combinations of the factors outside params.defects.), each (baseline, column)
+ * then sorted with its median; then each design point's replicates (consecutive) gathered and
+ * compared with its matched baseline: the median's change_db, the Mann-Whitney AUC one score
+ * at a time against the sorted baseline (dt_roc_u_share), detected (api_detect_detected), into
+ * the running max_change_db, best AUC and detects_from. api_study_rank_finish sorts.
  * Pass 2, per group of shown columns (api_study_rank_group, then every job again through
  * api_study_rank_group_add): those columns' values per design job, for their change_db
  * arrays and Spearman's rho (an order statistic: it needs them all); a group holds at most

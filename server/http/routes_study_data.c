@@ -14,6 +14,7 @@
  * Plots read their one column into an api_study_data (the cell bound below caps it).
  * http.c counts these routes against --max-heavy. */
 #include "api.h"
+#include "api_detect.h"
 #include "api_study_data.h"
 #include "api_study_rank.h"
 #include "routes.h"
@@ -381,10 +382,18 @@ void route_study_ranking(srv_req *r, srv_resp *resp) {
         }
         top = (size_t)v;
     }
+    const char *chan = srv_query(r, "channels");
+    int all = 0;
+    char err[160];
+    if (chan && api_detect_parse_channels(chan, &all, err, sizeof err)) {
+        srv_resp_problem(resp, 400, err, "channels", "unknown channels");
+        return;
+    }
     rank_stream *t = (rank_stream *)stream_new(r, resp, sizeof *t, rank_next, rank_free);
     if (!t) return;
     study_stream *b = &t->b;
-    b->d = columns(resp, b->s, srv_query(r, "signals"), srv_query(r, "indicators"), 1);
+    b->d = columns(resp, b->s, srv_query(r, "signals"), srv_query(r, "indicators"),
+                   all ? API_STUDY_RANK_ALL : API_STUDY_RANK_MEASURED);
     if (b->d) {
         t->k = api_study_rank_new(b->d);
         int rc = t->k ? each_job(r->ctx, b->row.seq, b->d, rank_add, t->k) : -2;

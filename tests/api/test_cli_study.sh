@@ -88,6 +88,27 @@ for j in job-5 baseline-1 job-11; do
   done
 done
 
+# The ranking against matched baselines (issue 23): 2 of them; the depth-0 points (0 and 1,
+# one per speed) read |change_db| < 1 on every ranked indicator; dte pinion er detects from the
+# smallest depth at which, from the table alone, both replicates of a point lie above both of
+# its matched baseline's (auc 1) and the medians differ by 1 dB or more.
+expect "small ranking: matched baselines" "$(jq .matched_baselines "$W/s/ranking.json")" 2
+expect "small ranking: channels" "$(jq -r .channels "$W/s/ranking.json")" measured
+expect "small ranking: depth-0 changes of 1 dB or more" \
+  "$(jq '[.ranking[] | .change_db[0:2][] | select(. != null and (. >= 1 or . <= -1))] | length' "$W/s/ranking.json")" 0
+expect "small ranking: no internal channel" \
+  "$(jq '[.ranking[] | select(.signal == "engine_torque" or .signal == "mesh_stiffness")] | length' "$W/s/ranking.json")" 0
+want_from=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) { if ($i == "dte.pinion.er") k = i;
+                                  if ($i == "params.defects.local.depth") dc = i }; next }
+  $3 == 1 { b = $5; if (!(b in bmax) || bmax[b] < $k) bmax[b] = $k; bs[b] += $k; next }
+  { split($1, a, "-"); p = int(a[2] / 2); # job-J: point J / 2 (2 replicates)
+    if (!(p in pmin) || pmin[p] > $k) pmin[p] = $k; ps[p] += $k; m[p] = $5; d[p] = $dc }
+  END { best = ""; for (p in ps) { b = m[p]; db = 20 * log(ps[p] / bs[b]) / log(10);
+          if (pmin[p] > bmax[b] && (db >= 1 || db <= -1) && (best == "" || d[p] < best)) best = d[p] }
+        print best }' "$W/s/table.csv")
+expect "small ranking: dte pinion er detects_from" \
+  "$(jq '.ranking[] | select(.signal == "dte" and .shaft == "pinion" and .indicator == "er") | .detects_from' "$W/s/ranking.json")" "$want_from"
+
 echo "== --job-files json and none: the same table, ranking and plots"
 for m in json none; do
   "$DT" study "$W/small.json" --out "$W/s-$m" --quiet --job-files $m; expect "--job-files $m exit" $? 0

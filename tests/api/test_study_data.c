@@ -1,8 +1,12 @@
 /* Study table and ranking (api_study_data.c) on summaries made up here, whose answers are
  * worked by hand: rms = 1 + depth (+-0.01 for the two noise replicates), the baseline 1 +-
- * 0.01; so change_db = 20 log10(1 + depth), Spearman's rho = the rank correlation of the
- * made-up values, the ROC AUC by counting pairs, detects_from the first depth with
- * 20 log10(1 + d) >= 3 dB (d >= 0.4125). */
+ * 0.01; so change_db = 20 log10(1 + depth) (medians), Spearman's rho = the rank correlation
+ * of the made-up values, each point's AUC against its matched baseline by counting pairs,
+ * detected where that AUC >= 0.95 and the change >= 1 dB (20 log10(1.1) = 0.83 dB is not,
+ * 20 log10(1.3) = 2.28 dB is). A depth x speed study whose baseline doubles with the speed:
+ * against its matched baseline every depth-0 point reads 0 dB at both speeds (against one
+ * baseline at 800 rpm the 1200 rpm points would read +6 dB). */
+#include "api_detect.h"
 #include "api_study_data.h"
 #include "test.h"
 #include <math.h>
@@ -76,16 +80,25 @@ int main(void) {
         for (int p = 0; p < 4; p++)
             CHECK_REL(cJSON_GetArrayItem(db, p)->valuedouble + 1e-300,
                       20 * log10(1 + depth[p]) + 1e-300, 1e-12);
-        CHECK_REL(num(rms, "baseline"), 1.0, 1e-12);
+        const cJSON *bl = cJSON_GetObjectItemCaseSensitive(rms, "baseline");
+        CHECK(cJSON_GetArraySize(bl) == 1 && cJSON_GetArrayItem(bl, 0)->valuedouble == 1.0);
+        /* per point: pos {d + 0.99, d + 1.01} against neg {0.99, 1.01}: at depth 0 two ties
+         * and one pair each way, (1 + 1) / 4; above, every pair */
+        const double pauc[4] = {0.5, 1, 1, 1};
+        const int det[4] = {0, 0, 1, 1};
+        const cJSON *pa = cJSON_GetObjectItemCaseSensitive(rms, "point_auc");
+        const cJSON *de = cJSON_GetObjectItemCaseSensitive(rms, "detected");
+        for (int p = 0; p < 4; p++) {
+            CHECK_REL(cJSON_GetArrayItem(pa, p)->valuedouble, pauc[p], 1e-12);
+            CHECK_EQ_INT(cJSON_IsTrue(cJSON_GetArrayItem(de, p)), det[p]);
+        }
         /* depth ranks 1.5,1.5,3.5,..,7.5 (ties), values ranks 1..8: sum dx*dy = 40,
          * sum dx^2 = 40, sum dy^2 = 42, rho = 40 / sqrt(40 * 42) */
         CHECK_REL(
             num(cJSON_GetObjectItemCaseSensitive(rms, "spearman"), "params.defects.local.depth"),
             40 / sqrt(1680.0), 1e-12);
-        /* AUC: neg {0.99, 1.01}; pos {0.99, 1.01, 1.09, 1.11, 1.29, ...}: of 16 pairs 13 are
-         * pos > neg, 2 ties (0.99=0.99, 1.01=1.01), 1 pos < neg (0.99 vs 1.01): (13+1)/16 */
-        CHECK_REL(num(rms, "auc"), 14.0 / 16.0, 1e-12);
-        CHECK_REL(num(rms, "detects_from"), 0.5, 0);
+        CHECK_REL(num(rms, "auc"), 1.0, 1e-12); /* the best point's */
+        CHECK_REL(num(rms, "detects_from"), 0.3, 0);
         CHECK_REL(num(rms, "max_change_db"), 20 * log10(1.5), 1e-12);
     }
     const cJSON *fm4 = entry(rk, "pinion", "fm4");
@@ -96,7 +109,7 @@ int main(void) {
             num(cJSON_GetObjectItemCaseSensitive(fm4, "spearman"), "params.defects.local.depth")));
         CHECK_REL(num(fm4, "auc"), 0.5, 1e-12);
     }
-    /* sorted by the best detector: rms (auc 0.875) before fm4 (0.5) */
+    /* sorted by the best detector: rms (auc 1) before fm4 (0.5) */
     const cJSON *first = cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(rk, "ranking"), 0);
     CHECK(first == rms);
     cJSON_Delete(rk);
@@ -156,6 +169,77 @@ int main(void) {
     CHECK(d != NULL);
     api_study_data_free(d);
     api_study_free(s);
+
+    /* Matched baselines: depth (0, 0.5) x speed (800, 1200), 2 replicates; the baseline's rms
+     * is 1 at 800 and 2 at 1200 (+-1 %), a point's that times (1 + depth). */
+    {
+        const char *mb =
+            "{\"base\": {\"scenario\": \"local\", \"output\": {\"noise\": {\"snr_db\": 40}}},"
+            " \"factors\": [{\"path\": \"params.defects.local.depth\", \"values\": [0, 0.5]},"
+            " {\"path\": \"params.engine.speed_rpm\", \"values\": [800, 1200]}],"
+            " \"replicates\": 2}";
+        CHECK(api_study_parse(mb, strlen(mb), 1000, &s, &e) == 0);
+        d = s ? api_study_data_new(s, "dte", "rms", 1, err, sizeof err, &oom) : NULL;
+        CHECK(d && s && api_study_baselines(s) == 4);
+        for (int b = 0; d && b < 4; b++) { /* baseline job b: speed b / 2, replicate b % 2 */
+            cJSON *sm = summary((b / 2 ? 2 : 1) * (b % 2 ? 1.01 : 0.99), 3.0);
+            CHECK(api_study_data_add(d, "b", "succeeded", -1 - b, sm) == 0);
+            cJSON_Delete(sm);
+        }
+        for (int q = 0; d && q < 8; q++) { /* point q / 2: depth p / 2, speed p % 2 */
+            const int p = q / 2;
+            cJSON *sm = summary((p % 2 ? 2 : 1) * (1 + 0.5 * (p / 2)) * (q % 2 ? 1.01 : 0.99), 3);
+            CHECK(api_study_data_add(d, "j", "succeeded", q, sm) == 0);
+            cJSON_Delete(sm);
+        }
+        cJSON *mr = d ? api_study_data_ranking(d, "M", 0) : NULL;
+        const cJSON *me = entry(mr, NULL, "rms");
+        const cJSON *db = cJSON_GetObjectItemCaseSensitive(me, "change_db");
+        const cJSON *bl = cJSON_GetObjectItemCaseSensitive(me, "baseline");
+        CHECK_EQ_INT(num(mr, "matched_baselines"), 2);
+        CHECK(cJSON_GetArraySize(bl) == 2);
+        CHECK_REL(cJSON_GetArrayItem(bl, 1)->valuedouble, 2.0, 1e-12);
+        CHECK_EQ_INT(cJSON_GetArraySize(db), 4);
+        for (int p = 0; p < 4 && cJSON_GetArraySize(db) == 4; p++) {
+            const double want = p / 2 ? 20 * log10(1.5) : 0;
+            CHECK(fabs(cJSON_GetArrayItem(db, p)->valuedouble - want) < 1e-12);
+        }
+        CHECK_REL(num(me, "detects_from"), 0.5, 0);
+        cJSON_Delete(mr);
+        api_study_data_free(d);
+        api_study_free(s);
+    }
+    /* A ranking covers the measurable channels (dte, not engine_torque) unless asked all. */
+    {
+        const char *one = "{\"factors\": [{\"path\": \"params.defects.local.depth\", "
+                          "\"values\": [0.1]}]}";
+        CHECK(api_study_parse(one, strlen(one), 1000, &s, &e) == 0);
+        int n_meas = 0, n_all = 0, et_meas = 0, et_all = 0;
+        for (int all = 0; s && all < 2; all++) {
+            d = api_study_data_new(s, NULL, "rms",
+                                   all ? API_STUDY_RANK_ALL : API_STUDY_RANK_MEASURED, err,
+                                   sizeof err, &oom);
+            for (size_t c = 0; d && c < api_study_data_columns(d); c++) {
+                int sg, sh;
+                const char *nm;
+                api_study_data_column(d, c, &sg, &sh, &nm);
+                const int et = sg == dt_signal_find("engine_torque");
+                if (all)
+                    n_all++, et_all += et;
+                else
+                    n_meas++, et_meas += et;
+            }
+            api_study_data_free(d);
+        }
+        int measured = 0;
+        for (int k = 0; k < DT_NSIGNALS; k++)
+            measured += api_signal_measured(k);
+        CHECK_EQ_INT(n_meas, measured);
+        CHECK_EQ_INT(n_all, DT_NSIGNALS);
+        CHECK_EQ_INT(et_meas, 0);
+        CHECK_EQ_INT(et_all, 1);
+        api_study_free(s);
+    }
 
     /* Inputs are not responses (DIAGNOSTICS.md 1): a summary that holds TSA indicators of
      * engine_torque (one stored before the rule, fm0 3.8e7) gives none to the table and the
