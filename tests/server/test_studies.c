@@ -398,6 +398,31 @@ static void test_depth(void) {
     } else {
         CHECK(0);
     }
+    /* channels: measured by default (no internal signal), all adds them, else 400 naming it */
+    {
+        int n[2] = {0, 0}, internal[2] = {0, 0};
+        for (int all = 0; all < 2; all++) {
+            snprintf(p, sizeof p, "/v1/studies/%s/ranking?top=100000%s", id,
+                     all ? "&channels=all" : "");
+            cJSON *ch = get_json(p, NULL);
+            CHECK(!strcmp(jstr(ch, "channels"), all ? "all" : "measured"));
+            const cJSON *e;
+            cJSON_ArrayForEach(e, cJSON_GetObjectItemCaseSensitive(ch, "ranking")) {
+                n[all]++;
+                internal[all] += !strcmp(jstr(e, "signal"), "engine_torque");
+            }
+            cJSON_Delete(ch);
+        }
+        CHECK(n[1] > n[0] && n[0] > 0);
+        CHECK_EQ_INT(internal[0], 0);
+        CHECK(internal[1] > 0);
+        snprintf(p, sizeof p, "/v1/studies/%s/ranking?channels=some", id);
+        resp bad;
+        CHECK_EQ_INT(http("GET", p, NULL, &bad), 400);
+        CHECK_MSG(bad.body && strstr(bad.body, "\"path\":\"channels\""), "%s",
+                  bad.body ? bad.body : "");
+        free(bad.body);
+    }
     /* drivetrain study: the same ranking without the daemon */
     {
         char f[700], cmd[2000], outdir[300];
