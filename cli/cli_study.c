@@ -2,7 +2,7 @@
  * daemon.
  *
  * Validation is the service's (api_study_parse, the same job limit), every job's body is
- * made by index the same way (baseline replicates first, then the design), each job is
+ * made by index the same way (matched baselines first, then the design), each job is
  * simulated and its products made as a worker makes them (jp_make, products.h: the summary
  * with its diagnostics and the indicator vector read from the JSON text the store keeps); the
  * table, the ranking and the plots come from api_study_data and study_plot.c like the routes'. So
@@ -11,9 +11,9 @@
  * Streaming (issue 20): a job's results go to disk as soon as it finishes, and what stays in
  * memory per job is its row of the table and of the ranking (api_study_data: a double per
  * column), a digest of its physics and a pointer for a failure's message: no summary is kept.
- * DIR/jobs/job-J (design job J) and DIR/jobs/baseline-R (replicate R of the baseline) are
- * run folders for drivetrain diagnose and plot: job.json (the job object, id job-J or
- * baseline-R) and tsa/SHAFT.csv, the files of `drivetrain run` for the same body (made in
+ * DIR/jobs/job-J (design job J) and DIR/jobs/baseline-B (baseline job B: matched baseline
+ * B / replicates, replicate B % replicates) are run folders for drivetrain diagnose and plot:
+ * job.json (the job object, id job-J or baseline-B) and tsa/SHAFT.csv, the files of `drivetrain run` for the same body (made in
  * .tmp-NAME and renamed, so a folder there is whole). A failed job has none.
  * Threads: N workers take job indices from an atomic counter. Identical jobs inside the study
  * (same canonical input, compared by SHA-256) run once: the first in index order computes
@@ -24,6 +24,7 @@
  * simulations are cancelled, the folders being written are finished; then DIR/STOPPED says
  * so, DIR/table.partial.csv is the table of the finished jobs, a message says how many, and
  * the signal ends the process (status 128 + signal). */
+#include "api_detect.h"
 #include "api_study_data.h"
 #include "cli_common.h"
 #include "commands.h"
@@ -65,7 +66,8 @@ typedef struct {
     const char *out;
     char created_at[32];
     int quiet;
-    int files; /* --job-files: FILES_TSA, FILES_JSON, FILES_NONE */
+    int files;    /* --job-files: FILES_TSA, FILES_JSON, FILES_NONE */
+    int channels; /* --channels: API_STUDY_RANK_MEASURED or _ALL */
 } study_run;
 
 enum { FILES_TSA, FILES_JSON, FILES_NONE };
@@ -394,14 +396,16 @@ static int make_dirs(const char *path) {
 
 static void usage(FILE *f) {
     fprintf(f, "usage: drivetrain study STUDY.json --out DIR [--threads N] [--quiet]\n"
-               "                        [--job-files tsa|json|none]\n\n"
+               "                        [--job-files tsa|json|none] [--channels measured|all]\n\n"
                "Runs a study (the body of POST /v1/studies) without the daemon and writes into\n"
-               "DIR: jobs/job-J and jobs/baseline-R, a run folder per job as it finishes (for\n"
+               "DIR: jobs/job-J and jobs/baseline-B, a run folder per job as it finishes (for\n"
                "drivetrain diagnose and plot: job.json and tsa/; --job-files json: job.json\n"
                "only; none: no folders); at the end table.csv and table.json (one row per\n"
-               "job: every factor and indicator), ranking.json (change against the baseline\n"
-               "in dB, Spearman, ROC AUC, detects_from), and plots/SIGNAL.INDICATOR.png for\n"
-               "the five best detectors.\n"
+               "job: every factor and indicator), ranking.json (each point against its matched\n"
+               "baseline, the baseline at the same values outside params.defects.: change in\n"
+               "dB, Spearman, AUC over the replicates, detects_from; the measurable channels,\n"
+               "every signal with --channels all), and plots/SIGNAL.INDICATOR.png for the\n"
+               "five best detectors.\n"
                "N threads simulate (default 2). Exit 0 when every job succeeded, 1 when some\n"
                "failed (the files are written all the same), 2 for bad usage or a bad study.\n"
                "SIGINT/SIGTERM/SIGHUP stop it: the finished jobs stay in DIR/jobs, their table\n"
@@ -428,7 +432,7 @@ static int write_results(const study_run *w, const char *out, int quiet) {
     const api_study *s = w->s;
     char err[200];
     size_t n;
-    api_study_data *rk = data_of(w, 1);
+    api_study_data *rk = data_of(w, w->channels);
     cJSON *ranking = rk ? api_study_data_ranking(rk, NULL, 0) : NULL;
     int have_rk = rk != NULL;
     api_study_data_free(rk);
@@ -512,7 +516,7 @@ static int write_stopped(const study_run *w, const char *out, const char *why, l
 
 int cmd_study(int argc, char **argv) {
     const char *file = NULL, *out = NULL;
-    int nthreads = 2, quiet = 0, files = FILES_TSA;
+    int nthreads = 2, quiet = 0, files = FILES_TSA, channels = API_STUDY_RANK_MEASURED;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
@@ -540,6 +544,14 @@ int cmd_study(int argc, char **argv) {
                 fprintf(stderr, "%s: --job-files wants tsa, json or none, not '%s'\n", PROG, v);
                 return 2;
             }
+        } else if (!strcmp(a, "--channels") && i + 1 < argc) {
+            int all;
+            char err[160];
+            if (api_detect_parse_channels(argv[++i], &all, err, sizeof err)) {
+                fprintf(stderr, "%s: --channels: %s\n", PROG, err);
+                return 2;
+            }
+            channels = all ? API_STUDY_RANK_ALL : API_STUDY_RANK_MEASURED;
         } else if (a[0] == '-' && a[1]) {
             fprintf(stderr, "%s: unknown option %s\n", PROG, a);
             usage(stderr);
@@ -589,7 +601,8 @@ int cmd_study(int argc, char **argv) {
                    .njobs = (long long)api_study_jobs(s),
                    .quiet = quiet || !isatty(2),
                    .out = out,
-                   .files = files};
+                   .files = files,
+                   .channels = channels};
     const long long total = w.nbase + w.njobs;
     atomic_init(&w.next, 0);
     atomic_init(&w.finished, 0);

@@ -109,6 +109,14 @@ want_from=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) { if ($i == "dte.pinion
 expect "small ranking: dte pinion er detects_from" \
   "$(jq '.ranking[] | select(.signal == "dte" and .shaft == "pinion" and .indicator == "er") | .detects_from' "$W/s/ranking.json")" "$want_from"
 
+"$DT" study "$W/small.json" --out "$W/s-all" --quiet --job-files none --channels all
+expect "--channels all exit" $? 0
+expect "--channels all: channels" "$(jq -r .channels "$W/s-all/ranking.json")" all
+[ "$(jq '.ranking | length' "$W/s-all/ranking.json")" -gt "$(jq '.ranking | length' "$W/s/ranking.json")" ] &&
+  ok || bad "--channels all ranks no more entries than the measured channels"
+"$DT" study "$W/small.json" --out "$W/s-bad" --channels some 2> "$W/err"; expect "--channels some" $? 2
+has "--channels some: message" "$W/err" "--channels"
+
 echo "== --job-files json and none: the same table, ranking and plots"
 for m in json none; do
   "$DT" study "$W/small.json" --out "$W/s-$m" --quiet --job-files $m; expect "--job-files $m exit" $? 0
