@@ -406,7 +406,7 @@ static cJSON *point_body(const api_study *s, const cJSON *base, size_t p, size_t
                          int matched) {
     cJSON *b = cJSON_Duplicate(base, 1);
     if (!b) return NULL;
-    for (size_t i = 0; i < s->nf; i++) {
+    for (size_t i = 0; i < s->nf && !(matched && s->single); i++) {
         if (matched && s->f[i].defect) continue;
         cJSON *v = api_study_value(s, p, i);
         if (!v || set_path(b, s->f[i].path, v)) goto oom;
@@ -519,7 +519,7 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
         goto fail;
     }
     const cJSON *base = NULL, *factors = NULL, *design = NULL, *reps = NULL, *baseline = NULL,
-                *keep = NULL, *label = NULL;
+                *keep = NULL, *label = NULL, *baselines = NULL;
     for (const cJSON *c = root->child; c; c = c->next) {
         const char *k = c->string ? c->string : "";
         if (dup_member(root, c))
@@ -538,11 +538,24 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
             keep = c;
         else if (!strcmp(k, "label"))
             label = c;
+        else if (!strcmp(k, "baselines"))
+            baselines = c;
         else
-            api_err_add(
-                errs, 400, k,
-                "unknown member (base, factors, design, replicates, baseline, keep, label)");
+            api_err_add(errs, 400, k,
+                        "unknown member (base, factors, design, replicates, baseline, baselines, "
+                        "keep, label)");
     }
+    /* "matched" (the default) or "single"; a stored input without it was stored before
+     * matched baselines: one baseline, as its jobs were made */
+    if (baselines && !cJSON_IsString(baselines))
+        api_err_add(errs, 400, "baselines", "expected a string, got %s", api_type_name(baselines));
+    else if (baselines && !strcmp(baselines->valuestring, "single"))
+        s->single = 1;
+    else if (baselines && strcmp(baselines->valuestring, "matched"))
+        api_err_add(errs, 422, "baselines", "unknown baselines \"%.40s\" (matched or single)",
+                    baselines->valuestring);
+    else if (!baselines && trusted)
+        s->single = 1;
     /* base and baseline: job bodies. */
     const cJSON *jobs[2] = {base, baseline};
     const char *names[2] = {"base", "baseline"};
@@ -687,7 +700,7 @@ static int parse(const char *body, size_t len, const api_study_opts *o, int trus
      * the design's), a random design's points when one factor is not a defect. */
     size_t ncomb = 1;
     int matched = 0;
-    for (size_t i = s->nf; points != SIZE_MAX && i-- > 0;) {
+    for (size_t i = s->nf; points != SIZE_MAX && !s->single && i-- > 0;) {
         if (s->f[i].defect) continue;
         matched = 1;
         s->f[i].cstride = ncomb;
@@ -793,7 +806,7 @@ size_t api_study_baselines(const api_study *s) {
     return s->ncomb * s->replicates;
 }
 int api_study_factor_defect(const api_study *s, size_t i) {
-    return s->f[i].defect;
+    return s->f[i].defect || s->single;
 }
 
 size_t api_study_matched(const api_study *s, size_t p) {
@@ -806,7 +819,8 @@ size_t api_study_matched(const api_study *s, size_t p) {
 }
 
 size_t api_study_combination_point(const api_study *s, size_t c) {
-    if (s->random) return s->ncomb <= 1 ? 0 : c;
+    if (s->ncomb <= 1) return 0;
+    if (s->random) return c;
     size_t p = 0;
     for (size_t i = 0; i < s->nf; i++)
         if (!s->f[i].defect) p += (c / s->f[i].cstride) % s->f[i].levels * s->f[i].stride;
@@ -865,6 +879,7 @@ cJSON *api_study_to_json(const api_study *s) {
     const dt_signal_info *tab = dt_signal_table();
     for (int k = 0; k < DT_NSIGNALS; k++)
         if (s->keep >> k & 1) cJSON_AddItemToArray(names, cJSON_CreateString(tab[k].name));
+    cJSON_AddStringToObject(o, "baselines", s->single ? "single" : "matched");
     cJSON_AddStringToObject(o, "label", s->label);
     return o;
 oom:

@@ -11,7 +11,9 @@
  * with its matched baseline (DIAGNOSTICS.md 7). A grid's combinations are the full factorial
  * of its non-defect factors (first slowest); a random design's are its points (each has its
  * own values), or one when every factor is a defect path; identical jobs are one simulation
- * (the store's reuse), so a baseline equal to a point costs nothing.
+ * (the store's reuse), so a baseline equal to a point costs nothing. "baselines": "single"
+ * keeps one baseline (per replicate) with no factor applied: what a stored input without the
+ * member (written before matched baselines) means, so its jobs keep their bodies.
  * Every job a study makes passes api_request_parse, the one validation path of jobs. Parsing
  * checks each factor value alone (its range, by factors[i].values[j], factors[i].from, ...),
  * then every point of the design as a job (the model's cross-field rules, tooth < Z12, discard
@@ -66,7 +68,8 @@ size_t api_study_matched(const api_study *s, size_t p);
  * (0 <= c < combinations): a grid's point with every defect factor at its first level, a
  * random design's point c. */
 size_t api_study_combination_point(const api_study *s, size_t c);
-/* 1 when factor i's path is under params.defects. (the matched baselines ignore it). */
+/* 1 when the baselines ignore factor i: its path is under params.defects., or the study has
+ * "baselines": "single". */
 int api_study_factor_defect(const api_study *s, size_t i);
 size_t api_study_nfactors(const api_study *s);
 /* The job path of factor i ("params.defects.local.depth"). Borrowed. */

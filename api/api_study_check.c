@@ -178,9 +178,10 @@ void api_study_check_points(api_errors *e, const api_study *s, const api_study_o
     int have_bl[DT_NSCENARIOS] = {0};
     for (size_t c = 0; c < s->ncomb && reported < MAX_REPORTED; c++) {
         const size_t p = api_study_combination_point(s, c);
-        int b = scen != SIZE_MAX ? (int)api_study_raw(s, p, scen) : 0;
+        int b = scen != SIZE_MAX && !s->single ? (int)api_study_raw(s, p, scen) : 0;
         if (!have_bl[b]) {
-            if (job_of(s->baseline, scen != SIZE_MAX ? dt_scenario_name((dt_scenario)b) : NULL,
+            if (job_of(s->baseline,
+                       scen != SIZE_MAX && !s->single ? dt_scenario_name((dt_scenario)b) : NULL,
                        &bl[b])) {
                 api_err_add(e, 422, "baseline", "out of memory while checking the baseline");
                 return;
@@ -189,7 +190,8 @@ void api_study_check_points(api_errors *e, const api_study *s, const api_study_o
         }
         job = bl[b];
         for (size_t i = 0; i < s->nf; i++)
-            if (i != scen && !s->f[i].defect) set_value(&job, &s->f[i], api_study_raw(s, p, i));
+            if (i != scen && !api_study_factor_defect(s, i))
+                set_value(&job, &s->f[i], api_study_raw(s, p, i));
         if (seed > 0) job.output.noise.seed = seed;
         fi.n = 0;
         if (!dt_job_check_memo(&job, &memo, keep_first, &fi) && !over_limits(&job, o, &fi))

@@ -44,6 +44,7 @@ struct api_study {
     char label[256];
     size_t npoints;
     size_t ncomb;      /* matched baselines per replicate (combinations outside defects) */
+    int single;        /* "baselines": "single": one baseline, no factor applied to it */
     uint32_t *stratum; /* random design: npoints x nf strata of the Latin hypercube */
 };
 

@@ -669,7 +669,36 @@ static void test_matched(void) {
     api_study_free(s);
     s = parse(b7, 8, &e);
     CHECK_MSG(s, "status %d: %s", e.status, e.detail);
+    cJSON *canon = s ? api_study_to_json(s) : NULL;
+    const cJSON *mode = cJSON_GetObjectItemCaseSensitive(canon, "baselines");
+    CHECK(cJSON_IsString(mode) && !strcmp(mode->valuestring, "matched"));
+    cJSON_Delete(canon);
     api_study_free(s);
+    /* "baselines": "single": one baseline at the base's values, 6 + 1 jobs */
+    const char *single = "{\"baselines\":\"single\",\"factors\":[{\"path\":"
+                         "\"params.defects.local.depth\",\"values\":[0,0.1,0.2]},{\"path\":"
+                         "\"params.engine.speed_rpm\",\"values\":[800,1200]}]}";
+    s = parse(single, 7, &e);
+    CHECK_MSG(s, "status %d: %s", e.status, e.detail);
+    if (s) {
+        CHECK_EQ_INT(api_study_baselines(s), 1);
+        CHECK_EQ_INT(api_study_matched(s, 5), 0);
+        cJSON *bl = api_study_baseline_body(s, 0);
+        CHECK(isnan(num_at(bl, "params", "engine", "speed_rpm", NULL)));
+        cJSON_Delete(bl);
+    }
+    api_study_free(s);
+    /* a stored input without the member (written before matched baselines): single */
+    const char *old = "{\"factors\":[{\"path\":\"params.engine.speed_rpm\",\"values\":"
+                      "[800,1200]}]}";
+    api_errors le;
+    CHECK(api_study_load(old, strlen(old), &s, &le) == 0);
+    if (s) CHECK_EQ_INT(api_study_baselines(s), 1);
+    api_study_free(s);
+    s = parse("{\"baselines\":\"some\"}", 10, &e);
+    CHECK(!s && e.status == 422 && has_error(&e, "baselines", "matched or single"));
+    s = parse("{\"baselines\":1}", 10, &e);
+    CHECK(!s && e.status == 400 && has_error(&e, "baselines", "expected a string"));
 }
 
 int main(void) {
