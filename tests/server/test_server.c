@@ -1552,7 +1552,7 @@ static void study_big_body(void) {
         const cJSON *in = cJSON_GetObjectItemCaseSensitive(job, "input");
         const cJSON *params = cJSON_GetObjectItemCaseSensitive(in, "params");
         for (int i = 0; i < 8; i++) {
-            double want = cJSON_GetArrayItem(row, 4 + i)->valuedouble;
+            double want = cJSON_GetArrayItem(row, 5 + i)->valuedouble;
             const cJSON *g = cJSON_GetObjectItemCaseSensitive(params, group[i]);
             double got = jnum(g, name[i]);
             CHECK_MSG(got == want, "%s factor %d: %.17g, table %.17g", p, i, got, want);
