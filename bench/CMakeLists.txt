@@ -36,6 +36,10 @@ add_dependencies(write_bench drivetrain)
 add_executable(study_check_bench study_check_bench.c)
 target_link_libraries(study_check_bench PRIVATE dtapi)
 
+# A study's ranking against matched baselines (issue 23): bench/rank_bench.c.
+add_executable(rank_bench rank_bench.c)
+target_link_libraries(rank_bench PRIVATE dtapi)
+
 # FFT lengths: prime and 7-smooth records through the core's padding, beside FFTW at n.
 add_executable(fft_bench fft_bench.c)
 target_link_libraries(fft_bench PRIVATE dtcore)
