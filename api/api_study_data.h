@@ -67,9 +67,10 @@ int api_study_data_add(api_study_data *d, const char *id, const char *state, lon
 /* The table, one row per job (baselines first, then by index): columns job, state,
  * baseline (1/0), replicate (noise seed, or empty), matched_baseline (the row's matched
  * baseline: api_study_matched of a point, a baseline's own), each factor path (a baseline's
- * row: its values outside params.defects., none under it), each indicator column. CSV (RFC 4180; empty cell = no value) or pandas' "split" JSON ({"columns",
- * "index", "data"}: pandas.read_json(url, orient="split")). Returns new memory (free()),
- * *len its length; NULL when out of memory. */
+ * row: its values outside params.defects., none under it), each indicator column. CSV (RFC 4180;
+ * empty cell = no value) or pandas' "split" JSON ({"columns", "index", "data"}:
+ * pandas.read_json(url, orient="split")). Returns new memory (free()), *len its length; NULL when
+ * out of memory. */
 char *api_study_data_csv(const api_study_data *d, size_t *len);
 char *api_study_data_json(const api_study_data *d, size_t *len);
 /* A growing text: p NUL-terminated (NULL before the first write), len bytes; oom set when a

@@ -13,15 +13,14 @@
  * column), a digest of its physics and a pointer for a failure's message: no summary is kept.
  * DIR/jobs/job-J (design job J) and DIR/jobs/baseline-B (baseline job B: matched baseline
  * B / replicates, replicate B % replicates) are run folders for drivetrain diagnose and plot:
- * job.json (the job object, id job-J or baseline-B) and tsa/SHAFT.csv, the files of `drivetrain run` for the same body (made in
- * .tmp-NAME and renamed, so a folder there is whole). A failed job has none.
- * Threads: N workers take job indices from an atomic counter. Identical jobs inside the study
- * (same canonical input, compared by SHA-256) run once: the first in index order computes
- * and writes every one of them.
- * At the end: DIR/table.csv, table.json, ranking.json and plots/SIGNAL.INDICATOR.png for the
- * five best detectors (against the first factor, grouped by the second).
- * SIGINT, SIGTERM, SIGHUP (at their default action) stop the study: no job is taken, running
- * simulations are cancelled, the folders being written are finished; then DIR/STOPPED says
+ * job.json (the job object, id job-J or baseline-B) and tsa/SHAFT.csv, the files of `drivetrain
+ * run` for the same body (made in .tmp-NAME and renamed, so a folder there is whole). A failed job
+ * has none. Threads: N workers take job indices from an atomic counter. Identical jobs inside the
+ * study (same canonical input, compared by SHA-256) run once: the first in index order computes and
+ * writes every one of them. At the end: DIR/table.csv, table.json, ranking.json and
+ * plots/SIGNAL.INDICATOR.png for the five best detectors (against the first factor, grouped by the
+ * second). SIGINT, SIGTERM, SIGHUP (at their default action) stop the study: no job is taken,
+ * running simulations are cancelled, the folders being written are finished; then DIR/STOPPED says
  * so, DIR/table.partial.csv is the table of the finished jobs, a message says how many, and
  * the signal ends the process (status 128 + signal). */
 #include "api_detect.h"
