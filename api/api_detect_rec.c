@@ -43,18 +43,11 @@ int api_detect_envtab_make(envtab *t, const api_detect_kin *kin, size_t n) {
     memset(t, 0, sizeof *t);
     t->n = n, t->np = (n + W8 - 1) / W8 * W8, t->m = dt_fft_len(n);
     const size_t m = t->m, half = m / 2;
-    const double fs = kin->fs, df = fs / (double)m, f1 = kin->band[0], f2 = kin->band[1];
-    size_t k1 = (size_t)ceil(fmax(f1, 0) / df), k2 = (size_t)floor(f2 / df);
-    if (k1 < 1) k1 = 1;
-    while (k1 <= k2 && (double)k1 * df < f1)
-        k1++;
-    while (k2 >= k1 && (double)k2 * df > f2)
-        k2--;
-    if (k2 > half) k2 = half;
-    while (k2 >= k1 && !((double)k2 * df < fs / 2))
-        k2--;
+    const double fs = kin->fs, df = fs / (double)m;
+    size_t k1, k2;
+    const int none = dt_envelope_bins(fs, m, kin->band[0], kin->band[1], &k1, &k2);
     t->k1 = k1, t->k2 = k2;
-    t->ok = n >= 4 && k2 >= k1;
+    t->ok = n >= 4 && !none;
     /* the bins of dt_env_fp: |k df - fp| <= df (at most three) inside the spectrum */
     const size_t nb = half + 1;
     long bins[3] = {-1, -1, -1};

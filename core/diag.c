@@ -391,10 +391,24 @@ static int envelope_padded(dt_diag_plan *p, double *amp) {
     return 0;
 }
 
+int dt_envelope_bins(double fs, size_t m, double f1, double f2, size_t *k1, size_t *k2) {
+    const double df = fs / (double)m;
+    size_t a = (size_t)ceil(fmax(f1, 0) / df), b = (size_t)floor(f2 / df);
+    if (a < 1) a = 1;
+    while (a <= b && (double)a * df < f1)
+        a++;
+    while (b >= a && (double)b * df > f2)
+        b--;
+    if (b > m / 2) b = m / 2;
+    while (b >= a && !((double)b * df < fs / 2))
+        b--;
+    *k1 = a, *k2 = b;
+    return b < a ? -1 : 0;
+}
+
 int dt_envelope_spectrum(dt_diag_plan *p, const double *x, double fs, double f1, double f2,
                          double *amp) {
     const size_t n = p->n, m = p->m, half = m / 2;
-    const double df = fs / (double)m;
     const double *w = hann(p);
     if (!w || n < 4) return -1;
     /* X = DFT(x) (zero-padded to m): the mean only moves bin 0, which no band holds, so it
@@ -403,16 +417,8 @@ int dt_envelope_spectrum(dt_diag_plan *p, const double *x, double fs, double f1,
     if (m > n) memset(p->r + n, 0, (m - n) * sizeof *p->r);
     fftw_execute(m > n ? p->r2c_m : p->r2c);
     /* the analytic signal of the band: positive-frequency bins inside it, doubled */
-    size_t k1 = (size_t)ceil(fmax(f1, 0) / df), k2 = (size_t)floor(f2 / df);
-    if (k1 < 1) k1 = 1;
-    while (k1 <= k2 && (double)k1 * df < f1)
-        k1++;
-    while (k2 >= k1 && (double)k2 * df > f2)
-        k2--;
-    if (k2 > half) k2 = half;
-    while (k2 >= k1 && !((double)k2 * df < fs / 2))
-        k2--;
-    if (k2 < k1) return -1;
+    size_t k1, k2;
+    if (dt_envelope_bins(fs, m, f1, f2, &k1, &k2)) return -1;
     memset(p->a, 0, m * sizeof *p->a);
     for (size_t k = k1; k <= k2; k++) {
         p->a[k][0] = 2 * p->c[k][0];

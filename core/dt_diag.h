@@ -67,6 +67,9 @@ long dt_tsa_of_record(const double *x, size_t n, double t0, double fs, double f,
 
 /* Default envelope band fm +- 6.5 fp clipped to (0, fs/2). */
 void dt_envelope_band(const dt_kinematics *kin, double fs, double *f1, double *f2);
+/* The bins k1..k2 of a spectrum of m points at fs that lie in the band [f1, f2] (k >= 1,
+ * below fs/2): what the envelope keeps. 0, or -1 when none does (k2 < k1). */
+int dt_envelope_bins(double fs, size_t m, double f1, double f2, size_t *k1, size_t *k2);
 /* Envelope spectrum of a record x[n] (n = plan size): band-pass [f1, f2] analytic signal,
  * E = |z|, Hann amplitude spectrum of E - mean(E) into amp (dt_spectrum_bins(n) bins at
  * k*fs/dt_fft_len(n): a record of a length that is not 7-smooth is zero-padded there, as
