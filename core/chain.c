@@ -251,25 +251,63 @@ static double *frame(const level *v, long i, size_t stride) {
     return v->ring + (size_t)(i & (v->size - 1)) * stride;
 }
 
+/* out[k] = c0 x0[k] + sum over j < n of h[j] (a[j][k] + b[j][k]), k < st (a multiple of 4),
+ * the terms in this order for every k (the bits do not depend on the vector width): 16
+ * channels at a time, their sums held in registers across the taps (GCC's vectors: left to
+ * itself it kept them in memory, stored and loaded again at every tap). */
+#if defined(__GNUC__)
+typedef double v4d __attribute__((vector_size(32), aligned(8))); /* frames align to 8 only */
+#define v4_at(p) (*(const v4d *)(p))
 DT_VECTOR_CLONES
+static void fir_sym(double *out, size_t st, double c0, const double *x0, const double *h, int n,
+                    const double *const *a, const double *const *b) {
+    size_t k0 = 0;
+    for (; k0 + 16 <= st; k0 += 16) {
+        v4d s0 = c0 * v4_at(x0 + k0), s1 = c0 * v4_at(x0 + k0 + 4);
+        v4d s2 = c0 * v4_at(x0 + k0 + 8), s3 = c0 * v4_at(x0 + k0 + 12);
+        for (int j = 0; j < n; j++) {
+            const double *pa = a[j] + k0, *pb = b[j] + k0, hj = h[j];
+            s0 += hj * (v4_at(pa) + v4_at(pb));
+            s1 += hj * (v4_at(pa + 4) + v4_at(pb + 4));
+            s2 += hj * (v4_at(pa + 8) + v4_at(pb + 8));
+            s3 += hj * (v4_at(pa + 12) + v4_at(pb + 12));
+        }
+        *(v4d *)(out + k0) = s0, *(v4d *)(out + k0 + 4) = s1;
+        *(v4d *)(out + k0 + 8) = s2, *(v4d *)(out + k0 + 12) = s3;
+    }
+    for (; k0 < st; k0 += 4) {
+        v4d s0 = c0 * v4_at(x0 + k0);
+        for (int j = 0; j < n; j++)
+            s0 += h[j] * (v4_at(a[j] + k0) + v4_at(b[j] + k0));
+        *(v4d *)(out + k0) = s0;
+    }
+}
+#else
+static void fir_sym(double *out, size_t st, double c0, const double *x0, const double *h, int n,
+                    const double *const *a, const double *const *b) {
+    for (size_t k = 0; k < st; k++) {
+        double s = c0 * x0[k];
+        for (int j = 0; j < n; j++)
+            s += h[j] * (a[j][k] + b[j][k]);
+        out[k] = s;
+    }
+}
+#endif
+
 /* Input i of level s is x (NULL: already in its place, the first stage's nodes). */
 static void push(dt_chain_rec *r, int s, long i, const double *x) {
     level *v = &r->lv[s];
     const size_t st = r->stride;
     if (x) memcpy(frame(v, i, st), x, st * sizeof *x);
     double out[DT_CHAIN_MAX_CH];
+    const double *a[128], *b[128]; /* the taps' frames: K <= 255 (dt_chain_fir's h) */
     if (s == r->fir.stages) { /* the compensation: output n = i - Kc */
         const int K = r->fir.Kc;
         const long o = i - K;
         if (o - K < v->first || o < 0 || o >= (long)r->n) return;
-        const double *c = r->fir.c, *x0 = frame(v, o, st);
-        for (size_t k = 0; k < st; k++)
-            out[k] = c[0] * x0[k];
-        for (int j = 1; j <= K; j++) {
-            const double *xa = frame(v, o - j, st), *xb = frame(v, o + j, st);
-            for (size_t k = 0; k < st; k++)
-                out[k] += c[j] * (xa[k] + xb[k]);
-        }
+        for (int j = 1; j <= K; j++)
+            a[j - 1] = frame(v, o - j, st), b[j - 1] = frame(v, o + j, st);
+        fir_sym(out, st, r->fir.c[0], frame(v, o, st), r->fir.c + 1, K, a, b);
         r->emit((size_t)o, out, r->ctx);
         r->done = (size_t)o + 1;
         return;
@@ -278,14 +316,10 @@ static void push(dt_chain_rec *r, int s, long i, const double *x) {
     if ((i - K) & 1) return;
     const long o = (i - K) / 2; /* output o is at input 2o */
     if (2 * o - K < v->first) return;
-    const double *h = r->fir.h[s], *x0 = frame(v, 2 * o, st);
-    for (size_t k = 0; k < st; k++)
-        out[k] = 0.5 * x0[k];
-    for (int j = 0; 2 * j + 1 <= K; j++) {
-        const double *xa = frame(v, 2 * o - 2 * j - 1, st), *xb = frame(v, 2 * o + 2 * j + 1, st);
-        for (size_t k = 0; k < st; k++)
-            out[k] += h[j] * (xa[k] + xb[k]);
-    }
+    int n = 0;
+    for (; 2 * n + 1 <= K; n++)
+        a[n] = frame(v, 2 * o - 2 * n - 1, st), b[n] = frame(v, 2 * o + 2 * n + 1, st);
+    fir_sym(out, st, 0.5, frame(v, 2 * o, st), r->fir.h[s], n, a, b);
     push(r, s + 1, o, out);
 }
 
