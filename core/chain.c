@@ -167,10 +167,11 @@ static void basis_int(double s, double A[4], double B[4]) {
 }
 
 /* Adds the part of step st inside cell [cl, cl + dx) to the nodes at its ends (nl at cl, nr at
- * cl + dx). Nothing when the overlap is empty. */
+ * cl + dx). Nothing when the overlap is empty. d0: the derivative channels' sources are the
+ * Hermite channels d0, d0 + 1, ... (vectorised), or -1 (L->dsrc, one by one). */
 DT_VECTOR_CLONES
-static void add_cell(const dt_chain_layout *L, const dt_chain_step *st, double cl, double dx,
-                     double *nl, double *nr) {
+static void add_cell(const dt_chain_layout *L, int d0, const dt_chain_step *st, double cl,
+                     double dx, double *restrict nl, double *restrict nr) {
     const double h = st->t1 - st->t0;
     const double a = st->t0 > cl ? st->t0 : cl, b = st->t1 < cl + dx ? st->t1 : cl + dx;
     if (!(b > a) || !(h > 0)) return;
@@ -194,19 +195,33 @@ static void add_cell(const dt_chain_layout *L, const dt_chain_step *st, double c
         nr[c] += wr[0] * y0[c] + wr[1] * f0[c] + wr[2] * y1[c] + wr[3] * f1[c];
     }
     const double idx = 1 / dx;
+    double *restrict dl = nl + nh, *restrict dr = nr + nh;
+    if (d0 >= 0) {
+        const double *ya = y0 + d0, *fa = f0 + d0, *yb = y1 + d0, *fb = f1 + d0;
+        for (int d = 0; d < L->nd; d++) {
+            const double v = (wa[0] * ya[d] + wa[1] * fa[d] + wa[2] * yb[d] + wa[3] * fb[d]) * idx;
+            dl[d] += v;
+            dr[d] -= v;
+        }
+        return;
+    }
     for (int d = 0; d < L->nd; d++) {
         const int c = L->dsrc[d];
         const double v = (wa[0] * y0[c] + wa[1] * f0[c] + wa[2] * y1[c] + wa[3] * f1[c]) * idx;
-        nl[nh + d] += v;
-        nr[nh + d] -= v;
+        dl[d] += v;
+        dr[d] -= v;
     }
 }
 
-/* A layout kept with its own copy of dsrc (DT_CHAIN_MAX_CH ints); returns its stride. */
-static size_t layout_copy(const dt_chain_layout *L, dt_chain_layout *to, int *dsrc) {
+/* A layout kept with its own copy of dsrc (DT_CHAIN_MAX_CH ints); returns its stride, and in
+ * *d0 add_cell's d0 (dsrc[0] when dsrc runs on by ones, else -1). */
+static size_t layout_copy(const dt_chain_layout *L, dt_chain_layout *to, int *dsrc, int *d0) {
     *to = *L;
     if (L->nd) memcpy(dsrc, L->dsrc, (size_t)L->nd * sizeof *L->dsrc); /* dsrc may be NULL */
     to->dsrc = dsrc;
+    *d0 = L->nd ? dsrc[0] : 0;
+    for (int d = 1; d < L->nd; d++)
+        if (dsrc[d] != dsrc[0] + d) *d0 = -1;
     return dt_chain_stride(L);
 }
 
@@ -214,7 +229,7 @@ static size_t layout_copy(const dt_chain_layout *L, dt_chain_layout *to, int *ds
 
 struct dt_chain_fold {
     dt_chain_layout L;
-    int dsrc[DT_CHAIN_MAX_CH];
+    int dsrc[DT_CHAIN_MAX_CH], d0;
     size_t stride, M;
     long cells; /* R * M, from origin */
     double origin, dx;
@@ -231,7 +246,7 @@ typedef struct {
 
 struct dt_chain_rec {
     dt_chain_layout L;
-    int dsrc[DT_CHAIN_MAX_CH];
+    int dsrc[DT_CHAIN_MAX_CH], d0;
     size_t stride;
     double t0, fs, dx;
     size_t n, done;
@@ -328,7 +343,7 @@ dt_chain_rec *dt_chain_rec_new(const dt_chain_layout *L, double t0, double fs, s
     if (L->nh + L->nd > DT_CHAIN_MAX_CH || P < 2 || P > 16 || (P & (P - 1))) return NULL;
     dt_chain_rec *r = calloc(1, sizeof *r);
     if (!r) return NULL;
-    r->stride = layout_copy(L, &r->L, r->dsrc);
+    r->stride = layout_copy(L, &r->L, r->dsrc, &r->d0);
     r->t0 = t0, r->fs = fs, r->n = n, r->P = P;
     r->dx = 1 / (fs * P);
     r->emit = emit, r->ctx = ctx;
@@ -386,14 +401,14 @@ void dt_chain_rec_add(dt_chain_rec *r, const dt_chain_step *st) {
         if (cl >= st->t1) break;
         /* nodes are summed in place in the first stage's ring (node j at its input j) */
         double *nl = frame(&r->lv[0], j, sd), *nr = frame(&r->lv[0], j + 1, sd);
-        add_cell(&r->L, st, cl, r->dx, nl, nr);
+        add_cell(&r->L, r->d0, st, cl, r->dx, nl, nr);
         for (int f = 0; f < r->nfold; f++) {
             /* a fold wraps: its node 0 takes the right half of its last cell, not of the
              * cell before it (which the record's node has) */
             const long c = j - r->fold_off[f];
             if (c != -1 && c != r->fold[f]->cells - 1) continue;
             double half[2][DT_CHAIN_MAX_CH] = {{0}};
-            add_cell(&r->L, st, cl, r->dx, half[0], half[1]);
+            add_cell(&r->L, r->d0, st, cl, r->dx, half[0], half[1]);
             double *w0 = r->fold[f]->node;
             for (size_t k = 0; k < r->fold[f]->stride; k++)
                 w0[k] += c < 0 ? -half[1][k] : half[1][k];
@@ -415,7 +430,7 @@ dt_chain_fold *dt_chain_fold_new(const dt_chain_layout *L, double origin, double
     if (L->nh + L->nd > DT_CHAIN_MAX_CH || M < 2 || R < 1) return NULL;
     dt_chain_fold *g = calloc(1, sizeof *g);
     if (!g) return NULL;
-    g->stride = layout_copy(L, &g->L, g->dsrc);
+    g->stride = layout_copy(L, &g->L, g->dsrc, &g->d0);
     g->M = M, g->cells = R * (long)M;
     g->origin = origin, g->dx = dx;
     g->next_j = -1;
@@ -449,7 +464,7 @@ void dt_chain_fold_add(dt_chain_fold *g, const dt_chain_step *st) {
         const double cl = g->origin + (double)j * g->dx;
         if (cl >= st->t1) break;
         const size_t k1 = k + 1 == M ? 0 : k + 1;
-        add_cell(&g->L, st, cl, g->dx, g->node + k * sd, g->node + k1 * sd);
+        add_cell(&g->L, g->d0, st, cl, g->dx, g->node + k * sd, g->node + k1 * sd);
         k = k1;
     }
 }
