@@ -166,12 +166,15 @@ static void basis_int(double s, double A[4], double B[4]) {
     B[3] = 0.2 * s5 - 0.25 * s4;
 }
 
-/* Adds the part of step st inside cell [cl, cl + dx) to the nodes at its ends (nl at cl, nr at
- * cl + dx). Nothing when the overlap is empty. d0: the derivative channels' sources are the
- * Hermite channels d0, d0 + 1, ... (vectorised), or -1 (L->dsrc, one by one). */
-DT_VECTOR_CLONES
-static void add_cell(const dt_chain_layout *L, int d0, const dt_chain_step *st, double cl,
-                     double dx, double *restrict nl, double *restrict nr) {
+/* A node's weights from one step: channel c gets w[0] y0[c] + w[1] f0[c] + w[2] y1[c] +
+ * w[3] f1[c], derivative channel d the same with d[] of its source. */
+typedef struct {
+    double w[4], d[4];
+} node_w;
+
+/* Adds the part of step st inside cell [cl, cl + dx) to the weights of the nodes at its ends
+ * (l at cl, r at cl + dx). Nothing when the overlap is empty. */
+static void cell_weights(const dt_chain_step *st, double cl, double dx, node_w *l, node_w *r) {
     const double h = st->t1 - st->t0;
     const double a = st->t0 > cl ? st->t0 : cl, b = st->t1 < cl + dx ? st->t1 : cl + dx;
     if (!(b > a) || !(h > 0)) return;
@@ -179,42 +182,44 @@ static void add_cell(const dt_chain_layout *L, int d0, const dt_chain_step *st, 
     double Aa[4], Ba[4], Ab[4], Bb[4];
     basis_int(sa, Aa, Ba);
     basis_int(sb, Ab, Bb);
-    const double g = h / dx, al = (st->t0 - cl) / dx, be = h / dx;
+    const double g = h / dx, al = (st->t0 - cl) / dx, be = h / dx, idx = 1 / dx;
     const double scale[4] = {1, h, 1, h}; /* the slopes enter as h f */
-    double wl[4], wr[4], wa[4];
     for (int i = 0; i < 4; i++) {
         const double dA = Ab[i] - Aa[i], dB = Bb[i] - Ba[i];
-        wr[i] = g * (al * dA + be * dB) * scale[i];
-        wa[i] = g * dA * scale[i];
-        wl[i] = wa[i] - wr[i];
+        const double wr = g * (al * dA + be * dB) * scale[i], wa = g * dA * scale[i];
+        l->w[i] += wa - wr;
+        r->w[i] += wr;
+        l->d[i] += wa * idx; /* a derivative's cell integral: its source's difference */
+        r->d[i] -= wa * idx;
     }
+}
+
+/* Adds step st's part with weights w to node frame n. d0: the derivative channels' sources
+ * are the Hermite channels d0, d0 + 1, ... (vectorised), or -1 (L->dsrc, one by one). */
+DT_VECTOR_CLONES
+static void add_node(const dt_chain_layout *L, int d0, const dt_chain_step *st, const node_w *w,
+                     double *restrict n) {
     const double *y0 = st->y0, *f0 = st->f0, *y1 = st->y1, *f1 = st->f1;
+    const double w0 = w->w[0], w1 = w->w[1], w2 = w->w[2], w3 = w->w[3];
     const int nh = L->nh;
-    for (int c = 0; c < nh; c++) {
-        nl[c] += wl[0] * y0[c] + wl[1] * f0[c] + wl[2] * y1[c] + wl[3] * f1[c];
-        nr[c] += wr[0] * y0[c] + wr[1] * f0[c] + wr[2] * y1[c] + wr[3] * f1[c];
-    }
-    const double idx = 1 / dx;
-    double *restrict dl = nl + nh, *restrict dr = nr + nh;
+    for (int c = 0; c < nh; c++)
+        n[c] += w0 * y0[c] + w1 * f0[c] + w2 * y1[c] + w3 * f1[c];
+    const double e0 = w->d[0], e1 = w->d[1], e2 = w->d[2], e3 = w->d[3];
+    double *restrict nd = n + nh;
     if (d0 >= 0) {
         const double *ya = y0 + d0, *fa = f0 + d0, *yb = y1 + d0, *fb = f1 + d0;
-        for (int d = 0; d < L->nd; d++) {
-            const double v = (wa[0] * ya[d] + wa[1] * fa[d] + wa[2] * yb[d] + wa[3] * fb[d]) * idx;
-            dl[d] += v;
-            dr[d] -= v;
-        }
+        for (int d = 0; d < L->nd; d++)
+            nd[d] += e0 * ya[d] + e1 * fa[d] + e2 * yb[d] + e3 * fb[d];
         return;
     }
     for (int d = 0; d < L->nd; d++) {
         const int c = L->dsrc[d];
-        const double v = (wa[0] * y0[c] + wa[1] * f0[c] + wa[2] * y1[c] + wa[3] * f1[c]) * idx;
-        dl[d] += v;
-        dr[d] -= v;
+        nd[d] += e0 * y0[c] + e1 * f0[c] + e2 * y1[c] + e3 * f1[c];
     }
 }
 
 /* A layout kept with its own copy of dsrc (DT_CHAIN_MAX_CH ints); returns its stride, and in
- * *d0 add_cell's d0 (dsrc[0] when dsrc runs on by ones, else -1). */
+ * *d0 add_node's d0 (dsrc[0] when dsrc runs on by ones, else -1). */
 static size_t layout_copy(const dt_chain_layout *L, dt_chain_layout *to, int *dsrc, int *d0) {
     *to = *L;
     if (L->nd) memcpy(dsrc, L->dsrc, (size_t)L->nd * sizeof *L->dsrc); /* dsrc may be NULL */
@@ -394,27 +399,41 @@ size_t dt_chain_rec_done(const dt_chain_rec *r) {
 void dt_chain_rec_add(dt_chain_rec *r, const dt_chain_step *st) {
     const size_t sd = r->stride;
     /* from the first cell not complete: a step that ends within rounding of a cell's end may
-     * leave it open; the next one closes it (its overlap there is empty or a sliver) */
-    long j = r->next_node;
+     * leave it open; the next one closes it (its overlap there is empty or a sliver). Node j
+     * takes this step's parts of cells j - 1 and j at once (wj). */
+    const long j0 = r->next_node;
+    long j = j0;
+    node_w wj = {{0}, {0}};
     for (; j <= r->j_last; j++) {
         const double cl = r->t0 + (double)j * r->dx;
-        if (cl >= st->t1) break;
         /* nodes are summed in place in the first stage's ring (node j at its input j) */
-        double *nl = frame(&r->lv[0], j, sd), *nr = frame(&r->lv[0], j + 1, sd);
-        add_cell(&r->L, r->d0, st, cl, r->dx, nl, nr);
+        double *nl = frame(&r->lv[0], j, sd);
+        if (cl >= st->t1) { /* the step ended on cell j - 1's end */
+            if (j > j0) add_node(&r->L, r->d0, st, &wj, nl);
+            break;
+        }
+        node_w wn = {{0}, {0}};
+        cell_weights(st, cl, r->dx, &wj, &wn);
+        add_node(&r->L, r->d0, st, &wj, nl);
         for (int f = 0; f < r->nfold; f++) {
             /* a fold wraps: its node 0 takes the right half of its last cell, not of the
              * cell before it (which the record's node has) */
             const long c = j - r->fold_off[f];
             if (c != -1 && c != r->fold[f]->cells - 1) continue;
-            double half[2][DT_CHAIN_MAX_CH] = {{0}};
-            add_cell(&r->L, r->d0, st, cl, r->dx, half[0], half[1]);
+            double half[DT_CHAIN_MAX_CH] = {0};
+            node_w wl = {{0}, {0}}, wr = {{0}, {0}};
+            cell_weights(st, cl, r->dx, &wl, &wr);
+            add_node(&r->L, r->d0, st, &wr, half);
             double *w0 = r->fold[f]->node;
             for (size_t k = 0; k < r->fold[f]->stride; k++)
-                w0[k] += c < 0 ? -half[1][k] : half[1][k];
+                w0[k] += c < 0 ? -half[k] : half[k];
         }
-        if (r->t0 + (double)(j + 1) * r->dx > st->t1) break; /* cell j goes on */
-        if (j >= r->j_first) push(r, 0, j, NULL);            /* node j has both its cells */
+        wj = wn;
+        if (r->t0 + (double)(j + 1) * r->dx > st->t1) { /* cell j goes on */
+            add_node(&r->L, r->d0, st, &wj, frame(&r->lv[0], j + 1, sd));
+            break;
+        }
+        if (j >= r->j_first) push(r, 0, j, NULL); /* node j has both its cells */
         for (int f = 0; f < r->nfold; f++)
             dt_chain_fold_add_node(r->fold[f], j - r->fold_off[f], nl);
         /* node j + 2 is summed next (its slot held node j + 2 - size, long used) */
@@ -460,13 +479,17 @@ void dt_chain_fold_add(dt_chain_fold *g, const dt_chain_step *st) {
     if (j < 0) j = 0;
     const size_t sd = g->stride, M = g->M;
     size_t k = (size_t)(j % (long)M);
+    node_w wk = {{0}, {0}}; /* node k's from this step: cells j - 1 and j at once */
     for (; j < g->cells; j++) {
         const double cl = g->origin + (double)j * g->dx;
         if (cl >= st->t1) break;
         const size_t k1 = k + 1 == M ? 0 : k + 1;
-        add_cell(&g->L, g->d0, st, cl, g->dx, g->node + k * sd, g->node + k1 * sd);
-        k = k1;
+        node_w wn = {{0}, {0}};
+        cell_weights(st, cl, g->dx, &wk, &wn);
+        add_node(&g->L, g->d0, st, &wk, g->node + k * sd);
+        wk = wn, k = k1;
     }
+    add_node(&g->L, g->d0, st, &wk, g->node + k * sd); /* the last cell's right node */
 }
 
 DT_VECTOR_CLONES
