@@ -321,7 +321,7 @@ static void push(dt_chain_rec *r, int s, long i, const double *x) {
     if (x) memcpy(frame(v, i, st), x, st * sizeof *x);
     double out[DT_CHAIN_MAX_CH];
     const double *a[128], *b[128]; /* the taps' frames: K <= 255 (dt_chain_fir's h) */
-    if (s == r->fir.stages) { /* the compensation: output n = i - Kc */
+    if (s == r->fir.stages) {      /* the compensation: output n = i - Kc */
         const int K = r->fir.Kc;
         const long o = i - K;
         if (o - K < v->first || o < 0 || o >= (long)r->n) return;
