@@ -241,6 +241,13 @@ struct dt_chain_fold {
     double *node;
     long next_j;   /* dt_chain_fold_add_node: the node expected next, */
     size_t next_k; /* and its place */
+    /* fed the record's first halfband outputs (fold_half): M and cells halved, K its half
+     * length, hb its taps; edge the raw record nodes c in [-K, K] and [C - K, C + K] (C the
+     * record cells of the R revolutions), wrap the wrap's correction of node 0 (see there) */
+    int half, K, fixed;
+    long C;
+    double hb[128];
+    double *edge, *wrap;
 };
 
 typedef struct {
@@ -340,6 +347,8 @@ static void push(dt_chain_rec *r, int s, long i, const double *x) {
     for (; 2 * n + 1 <= K; n++)
         a[n] = frame(v, 2 * o - 2 * n - 1, st), b[n] = frame(v, 2 * o + 2 * n + 1, st);
     fir_sym(out, st, 0.5, frame(v, 2 * o, st), r->fir.h[s], n, a, b);
+    for (int f = 0; s == 0 && f < r->nfold; f++) /* folds of the first stage's outputs */
+        if (r->fold[f]->half) dt_chain_fold_add_node(r->fold[f], o - r->fold_off[f] / 2, out);
     push(r, s + 1, o, out);
 }
 
@@ -396,6 +405,20 @@ size_t dt_chain_rec_done(const dt_chain_rec *r) {
     return r->done;
 }
 
+/* Record node c (from the fold's origin) of a fold on the record's grid: into its sums, or
+ * (half) kept where the first stage's outputs reach past the revolutions (fold_fix). */
+static void fold_take(dt_chain_fold *g, long c, const double *x) {
+    if (!g->half) {
+        dt_chain_fold_add_node(g, c, x);
+        return;
+    }
+    const long K = g->K;
+    long e = -1;
+    if (c >= -K && c <= K) e = c + K;
+    if (c >= g->C - K && c <= g->C + K) e = c - g->C + 3 * K + 1;
+    if (e >= 0) memcpy(g->edge + (size_t)e * g->stride, x, g->stride * sizeof *x);
+}
+
 void dt_chain_rec_add(dt_chain_rec *r, const dt_chain_step *st) {
     const size_t sd = r->stride;
     /* from the first cell not complete: a step that ends within rounding of a cell's end may
@@ -419,12 +442,12 @@ void dt_chain_rec_add(dt_chain_rec *r, const dt_chain_step *st) {
             /* a fold wraps: its node 0 takes the right half of its last cell, not of the
              * cell before it (which the record's node has) */
             const long c = j - r->fold_off[f];
-            if (c != -1 && c != r->fold[f]->cells - 1) continue;
+            if (c != -1 && c != r->fold[f]->C - 1) continue;
             double half[DT_CHAIN_MAX_CH] = {0};
             node_w wl = {{0}, {0}}, wr = {{0}, {0}};
             cell_weights(st, cl, r->dx, &wl, &wr);
             add_node(&r->L, r->d0, st, &wr, half);
-            double *w0 = r->fold[f]->node;
+            double *w0 = r->fold[f]->half ? r->fold[f]->wrap : r->fold[f]->node;
             for (size_t k = 0; k < r->fold[f]->stride; k++)
                 w0[k] += c < 0 ? -half[k] : half[k];
         }
@@ -435,7 +458,7 @@ void dt_chain_rec_add(dt_chain_rec *r, const dt_chain_step *st) {
         }
         if (j >= r->j_first) push(r, 0, j, NULL); /* node j has both its cells */
         for (int f = 0; f < r->nfold; f++)
-            dt_chain_fold_add_node(r->fold[f], j - r->fold_off[f], nl);
+            fold_take(r->fold[f], j - r->fold_off[f], nl);
         /* node j + 2 is summed next (its slot held node j + 2 - size, long used) */
         memset(frame(&r->lv[0], j + 2, sd), 0, sd * sizeof *nl);
         r->next_node = j + 1;
@@ -450,7 +473,7 @@ dt_chain_fold *dt_chain_fold_new(const dt_chain_layout *L, double origin, double
     dt_chain_fold *g = calloc(1, sizeof *g);
     if (!g) return NULL;
     g->stride = layout_copy(L, &g->L, g->dsrc, &g->d0);
-    g->M = M, g->cells = R * (long)M;
+    g->M = M, g->cells = R * (long)M, g->C = g->cells;
     g->origin = origin, g->dx = dx;
     g->next_j = -1;
     g->node = calloc(M * g->stride, sizeof(double));
@@ -464,10 +487,47 @@ dt_chain_fold *dt_chain_fold_new(const dt_chain_layout *L, double origin, double
 void dt_chain_fold_free(dt_chain_fold *g) {
     if (!g) return;
     free(g->node);
+    free(g->edge);
     free(g);
 }
 
+/* Raw record node c of a half fold (c in its edge windows). */
+static const double *edge_at(const dt_chain_fold *g, long c) {
+    const long e = c <= g->K ? c + g->K : c - g->C + 3 * g->K + 1;
+    return g->edge + (size_t)e * g->stride;
+}
+
+/* A half fold's sums are of the first stage's outputs y_p = sum_d t_d x_(2p + d) (t_0 = 1/2,
+ * t_d = h[(|d| - 1)/2] for odd d) over the record's nodes x; the synchronous average wants
+ * them over the revolutions made periodic (period C, node 0 with its wrap). They differ only
+ * where a window reaches c <= 0 or c >= C: there the difference, sum_d t_d (xp - x) at
+ * c = 2p + d, is added (xp_c = x_(c + C) for c < 0, x_0 + wrap at 0 and C, x_(c - C) past C).
+ * Then the sums are the circular halfband of the node sums, decimated by 2: exact. Once. */
+static void fold_fix(dt_chain_fold *g) {
+    if (!g->half || g->fixed) return;
+    g->fixed = 1;
+    const long K = g->K, C = g->C, P = C / 2;
+    const size_t sd = g->stride;
+    for (long p = 0; p < P; p++) {
+        if (p > K / 2 && 2 * p + K < C) p = (C - K) / 2; /* the interior needs nothing */
+        double *w = g->node + (size_t)(p % (long)g->M) * sd;
+        for (long d = -K; d <= K; d++) {
+            const long c = 2 * p + d;
+            if ((d != 0 && !(d & 1)) || (c > 0 && c < C)) continue;
+            const double t = d ? g->hb[(labs(d) - 1) / 2] : 0.5;
+            const double *xa = c < 0   ? edge_at(g, c + C)
+                               : c > C ? edge_at(g, c - C)
+                                       : edge_at(g, 0);
+            const double *x = edge_at(g, c);
+            const int wr = c == 0 || c == C;
+            for (size_t k = 0; k < sd; k++)
+                w[k] += t * ((c == 0 ? 0 : xa[k] - x[k]) + (wr ? g->wrap[k] : 0));
+        }
+    }
+}
+
 double *dt_chain_fold_nodes(dt_chain_fold *g, size_t *M, size_t *stride) {
+    fold_fix(g);
     *M = g->M;
     *stride = g->stride;
     return g->node;
@@ -508,8 +568,20 @@ int dt_chain_rec_attach(dt_chain_rec *r, dt_chain_fold *g) {
     const double u = (g->origin - r->t0) / r->dx, off = floor(u + 0.5);
     if (r->nfold == 2 || fabs(g->dx - r->dx) > 1e-12 * r->dx || fabs(u - off) > 1e-6) return 0;
     if (off - 1 < (double)r->j_first || off + (double)g->cells > (double)r->j_last) return 0;
+    /* the first stage's outputs when it is not the last (it passes the TSA's orders, to
+     * 0.55 fs, and stops what would fold onto them): half the nodes and sums */
+    const long K = r->fir.K[0], o = (long)off;
+    if (r->fir.stages >= 2 && g->M % 2 == 0 && o % 2 == 0 && g->C > 2 * K + 2 &&
+        o - K >= r->j_first && o + g->C + K <= r->j_last && !g->half) {
+        g->edge = calloc((size_t)(4 * K + 3) * g->stride, sizeof(double));
+        if (g->edge) {
+            g->half = 1, g->K = (int)K, g->wrap = g->edge + (size_t)(4 * K + 2) * g->stride;
+            memcpy(g->hb, r->fir.h[0], sizeof g->hb);
+            g->M /= 2, g->cells = g->C / 2, g->next_j = -1;
+        }
+    }
     r->fold[r->nfold] = g;
-    r->fold_off[r->nfold++] = (long)off;
+    r->fold_off[r->nfold++] = o;
     return 1;
 }
 
@@ -518,8 +590,10 @@ static void planner_safe(void) {
     fftw_make_planner_thread_safe();
 }
 
-int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, size_t N,
-                       const dt_chain_deriv *dv) {
+/* dt_chain_bandlimit; hg: a half fold's halfband (its nodes are M of 2M cells, their
+ * transfer the triangle's at 2M times the halfband's), or NULL. */
+static int bandlimit(double *w, size_t stride, int nseq, size_t M, long R, size_t N,
+                     const dt_chain_deriv *dv, const dt_chain_fold *hg) {
     pthread_once(&planner_once, planner_safe);
     const size_t nc = N / 2 + 1;
     double *in = fftw_malloc(M * sizeof *in), *out = fftw_malloc(N * sizeof *out);
@@ -530,8 +604,29 @@ int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, siz
         fwd = fftw_plan_dft_r2c_1d((int)M, in, X, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
         bwd = fftw_plan_dft_c2r_1d((int)N, C, out, FFTW_ESTIMATE | FFTW_DESTROY_INPUT);
     }
-    const int ok = fwd && bwd;
     const size_t mk = (N + 1) / 2; /* orders m < N/2 */
+    /* the grid's transfer undone, and the sawtooth of the derivatives' ramps (node 0: the
+     * mean of its two sides) as the grid has it */
+    double *gain = malloc(mk * sizeof *gain), *saw = malloc(M * sizeof *saw);
+    const size_t Mc = hg ? 2 * M : M; /* cells per revolution */
+    for (size_t m = 0; gain && m < mk; m++) {
+        const double nu = (double)m / (double)Mc, tr = sinc(nu);
+        gain[m] = 1 / ((double)M * tr * tr * (hg ? halfband_at(hg->hb, hg->K, nu) : 1));
+    }
+    for (size_t j = 0; saw && j < M; j++) {
+        if (!hg) {
+            saw[j] = j ? (double)j / (double)M : 0.5;
+            continue;
+        }
+        double a = 0;
+        for (long d = -hg->K; d <= hg->K; d++) {
+            if (d != 0 && !(d & 1)) continue;
+            const long c = ((long)(2 * j) + d + (long)Mc) % (long)Mc;
+            a += (d ? hg->hb[(labs(d) - 1) / 2] : 0.5) * (c ? (double)c / (double)Mc : 0.5);
+        }
+        saw[j] = a;
+    }
+    const int ok = fwd && bwd && gain && saw;
     const double inv = 1.0 / (double)R;
     for (int q = 0; ok && q < nseq; q++) {
         for (size_t j = 0; j < M; j++)
@@ -539,7 +634,7 @@ int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, siz
         fftw_execute(fwd);
         memset(C, 0, nc * sizeof *C);
         for (size_t m = 0; m < mk; m++) {
-            const double tr = sinc((double)m / (double)M), g = 1 / ((double)M * tr * tr);
+            const double g = gain[m];
             C[m][0] = X[m][0] * g;
             C[m][1] = m ? X[m][1] * g : 0;
         }
@@ -550,12 +645,12 @@ int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, siz
              * source's own smooth part) and the ramp's derivative, the mean f jump / R */
             const double J = dv->jump[d] * inv;
             for (size_t j = 0; j < M; j++)
-                in[j] = w[j * stride + (size_t)q] * inv - J * (j ? (double)j / (double)M : 0.5);
+                in[j] = w[j * stride + (size_t)q] * inv - J * saw[j];
             fftw_execute(fwd);
             memset(D, 0, nc * sizeof *D);
             D[0][0] = dv->f * J;
             for (size_t m = 1; m < mk; m++) {
-                const double tr = sinc((double)m / (double)M), g = 1 / ((double)M * tr * tr);
+                const double g = gain[m];
                 const double om = 2 * M_PI * (double)m * dv->f;
                 D[m][0] = -om * X[m][1] * g;
                 D[m][1] = om * X[m][0] * g;
@@ -574,5 +669,18 @@ int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, siz
     fftw_free(X);
     fftw_free(C);
     fftw_free(D);
+    free(gain);
+    free(saw);
     return ok ? 0 : -1;
+}
+
+int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, size_t N,
+                       const dt_chain_deriv *dv) {
+    return bandlimit(w, stride, nseq, M, R, N, dv, NULL);
+}
+
+int dt_chain_fold_bandlimit(dt_chain_fold *g, int nseq, size_t N, const dt_chain_deriv *dv) {
+    fold_fix(g);
+    return bandlimit(g->node, g->stride, nseq, g->M, g->cells / (long)g->M, N, dv,
+                     g->half ? g : NULL);
 }

@@ -88,8 +88,10 @@ void dt_chain_fold_free(dt_chain_fold *g);
 void dt_chain_fold_add(dt_chain_fold *g, const dt_chain_step *st);
 /* Adds node j's frame (complete: both cells) to the sums; nothing for j outside. */
 void dt_chain_fold_add_node(dt_chain_fold *g, long j, const double *frame);
-/* When g's nodes are nodes of r's grid: r feeds them (dt_chain_fold_add_node, as they are
- * final), returns 1, and the caller must not add steps to g. Else 0. At most two. */
+/* When g's nodes are nodes of r's grid: r feeds them (as they are final), returns 1, and the
+ * caller must not add steps to g. Else 0. At most two. Where r's first halfband stage is not
+ * its last and the grids' phases allow, g takes that stage's outputs (half the nodes; the
+ * wrap made exact at the finish): dt_chain_fold_nodes then tells M/2. */
 int dt_chain_rec_attach(dt_chain_rec *r, dt_chain_fold *g);
 /* The summed node frames, M * stride doubles (node j at j * stride); *M and *stride told. */
 double *dt_chain_fold_nodes(dt_chain_fold *g, size_t *M, size_t *stride);
@@ -112,5 +114,10 @@ typedef struct {
  * dv (may be NULL): derivatives of some of them too. 0, or -1 out of memory. */
 int dt_chain_bandlimit(double *w, size_t stride, int nseq, size_t M, long R, size_t N,
                        const dt_chain_deriv *dv);
+/* dt_chain_bandlimit of g's summed nodes (sequence q is channel q, nseq <= its stride), over
+ * its R revolutions, whatever its grid (a fold attached to a record may hold the first
+ * halfband stage's outputs, M/2 a revolution: dt_chain_rec_attach); the results as there, in
+ * dt_chain_fold_nodes' array. */
+int dt_chain_fold_bandlimit(dt_chain_fold *g, int nseq, size_t N, const dt_chain_deriv *dv);
 
 #endif

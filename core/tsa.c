@@ -280,7 +280,7 @@ static int add_bandlimited(const dt_tsa_acc *acc, shaft_acc *a) {
         jump[d] = a->v_end[d] - a->v_start[d];
     double *der = malloc((size_t)(acc->nd ? acc->nd : 1) * N * sizeof *der);
     const dt_chain_deriv dv = {acc->nd, acc->dsrc, jump, a->f, der};
-    if (!der || dt_chain_bandlimit(w, stride, acc->nh, M, a->R, N, &dv)) {
+    if (!der || dt_chain_fold_bandlimit(a->fold, acc->nh, N, &dv)) {
         free(der);
         return -1;
     }

@@ -135,6 +135,65 @@ static void synth_tsa_checks(void) {
     }
 }
 
+static void rec_drop(size_t n, const double *frame, void *ctx) {
+    (void)n, (void)frame, (void)ctx;
+}
+
+/* synth_tsa's fold (P 4) on a record's grid (fs = N f = 1400: the grids coincide), attached:
+ * the record feeds it its first halfband stage's outputs (M/2 nodes a revolution, the wrap
+ * made exact at the finish). The same series within synth_tsa's bounds, and the fold fed by
+ * the steps within the halfband's stopband (1e-5) of the signals' size. */
+static void synth_tsa_half(void) {
+    const double f = 7.0, fs = 1400, t0 = 0.2;
+    const size_t N = 200, M = 4 * N;
+    const long R = 5;
+    const dt_chain_layout hermite = {2, 0, NULL};
+    dt_chain_fold *g = dt_chain_fold_new(&hermite, 3 / f, 1 / (f * (double)M), M, R);
+    dt_chain_rec *r = dt_chain_rec_new(&synth_layout, t0, fs, 1400, 4, rec_drop, NULL);
+    CHECK(g && r);
+    if (!g || !r) return;
+    CHECK_EQ_INT(dt_chain_rec_attach(r, g), 1);
+    synth_run(f, 1.1e-4, dt_chain_rec_t_start(r) - 0.001, dt_chain_rec_t_stop(r) + 0.001, to_rec,
+              r);
+    size_t m, stride;
+    double *w = dt_chain_fold_nodes(g, &m, &stride);
+    CHECK_EQ_INT(m, M / 2);
+    const int src[1] = {1};
+    const double jump[1] = {DRIFT * (double)R / f};
+    double der[200];
+    const dt_chain_deriv dv = {1, src, jump, f, der};
+    CHECK(dt_chain_fold_bandlimit(g, 2, N, &dv) == 0);
+    double es = 0, eq = 0;
+    for (size_t k = 0; k < N; k++) {
+        double saw, sq;
+        series((double)k / (double)N, (int)(N - 1) / 2, &saw, &sq);
+        es = fmax(es, fabs(w[k * stride] - saw));
+        eq = fmax(eq, fabs(der[k] - (sq + DRIFT)));
+    }
+    /* the same by the steps */
+    dt_chain_fold *gs = dt_chain_fold_new(&hermite, 3 / f, 1 / (f * (double)M), M, R);
+    CHECK(gs != NULL);
+    if (!gs) return;
+    synth_run(f, 1.1e-4, 0, (3.0 + (double)R) / f + 0.01, to_fold, gs);
+    double ders[200], ds = 0, dq = 0;
+    const dt_chain_deriv dvs = {1, src, jump, f, ders};
+    CHECK(dt_chain_fold_bandlimit(gs, 2, N, &dvs) == 0);
+    double *ws = dt_chain_fold_nodes(gs, &m, &stride);
+    CHECK_EQ_INT(m, M);
+    for (size_t k = 0; k < N; k++) {
+        ds = fmax(ds, fabs(w[k * stride] - ws[k * stride]));
+        dq = fmax(dq, fabs(der[k] - ders[k]));
+    }
+    printf("synthetic TSA, P  4, first halfband's outputs folded: sawtooth off by %.3g, square "
+           "wave by %.3g; from the steps' fold by %.3g, %.3g\n",
+           es, eq, ds, dq);
+    CHECK_MSG(es < 1e-3 && eq < 4e-3, "half fold: %.3g, %.3g", es, eq);
+    CHECK_MSG(ds < 1e-5 && dq < 1e-5, "half fold against the steps' fold: %.3g, %.3g", ds, dq);
+    dt_chain_fold_free(gs);
+    dt_chain_fold_free(g);
+    dt_chain_rec_free(r);
+}
+
 /* The filtered record of the synthetic signals: fs = 1000, f = 110 Hz, so harmonics 1..4 lie
  * below 0.45 fs and the rest at or above 0.55 fs: the record is the series to m = 4 at t_n. */
 typedef struct {
@@ -269,6 +328,7 @@ static void noise_rule(void) {
 int main(void) {
     fir_response();
     synth_tsa_checks();
+    synth_tsa_half();
     synth_record();
     model_convergence(DT_HEALTHY, 800);
     model_convergence(DT_LOCAL, 777);
