@@ -241,7 +241,7 @@ struct dt_chain_fold {
     double *node;
     long next_j;   /* dt_chain_fold_add_node: the node expected next, */
     size_t next_k; /* and its place */
-    /* fed the record's first halfband outputs (fold_half): M and cells halved, K its half
+    /* fed the record's first halfband outputs (dt_chain_rec_attach): M and cells halved, K its half
      * length, hb its taps; edge the raw record nodes c in [-K, K] and [C - K, C + K] (C the
      * record cells of the R revolutions), wrap the wrap's correction of node 0 (see there) */
     int half, K, fixed;
