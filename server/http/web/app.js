@@ -523,7 +523,7 @@ function diagSection(j) {
     el('figure', { class: 'plot wide', id: 'tsa-plot', 'data-state': 'loading' },
       el('figcaption', { text: 'dte, pinion TSA against the angle; a marker per tooth pitch' }),
       el('div', { class: 'frame' }, el('img', { alt: 'dte TSA plot' }))),
-    el('div', { class: 'summary' },
+    el('div', { class: 'diag-tables' },
       el('table', { class: 'tsaind' },
         el('thead', {}, el('tr', {}, ['signal', ...TSA_IND].map((h) => el('th', { text: h })))), tbody),
       el('div', { id: 'ranking' })));
