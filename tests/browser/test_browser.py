@@ -232,6 +232,23 @@ def check_diag(b, want_compare):
         assert ranked == sorted(ranked, reverse=True), f"ranking not by auc then change: {ranked}"
         log(f"diagnostics ok: ranking of {len(ranked)}, top auc {ranked[0][0]:.2f}, "
             f"change {ranked[0][1]:+.1f} dB")
+        # the SNR field and the channel filter ask /v1/compare again: the note says the SNR,
+        # and every channel brings internal ones into the ranking
+        def sensors():
+            return b.js("return [...document.querySelectorAll('table.ranking tbody tr')]"
+                        ".map(r => r.children[2].textContent);")
+        assert "internal" not in sensors(), f"internal channel ranked by default: {sensors()}"
+        b.js("const s = document.getElementById('d-snr'); s.value = '20';"
+             "s.dispatchEvent(new Event('change'));")
+        wait(lambda: "at 20 dB SNR" in (b.js("const n = document.getElementById('ranking-note');"
+                                             "return n ? n.textContent : '';") or ""),
+             30, "the ranking at 20 dB")
+        b.js("const c = document.getElementById('d-channels'); c.value = 'all';"
+             "c.dispatchEvent(new Event('change'));")
+        wait(lambda: "every channel" in (b.js("const n = document.getElementById('ranking-note');"
+                                               "return n ? n.textContent : '';") or ""),
+             30, "the ranking of every channel")
+        log(f"ranking at 20 dB, every channel: sensors {sorted(set(sensors()))}")
     else:
         log("diagnostics ok: TSA plot and indicators")
 

@@ -519,7 +519,11 @@ function diagSection(j) {
     el('h3', {}, 'Diagnostics ', el('span', { class: 'muted', text: '(time-synchronous average of the pinion)' })),
     el('div', { class: 'controls' },
       el('label', { for: 'd-view' }, 'TSA view', el('select', { id: 'd-view', onchange: () => loadDiag(j) },
-        ['difference', 'residual', 'tsa'].map((v) => el('option', { value: v, text: v }))))),
+        ['difference', 'residual', 'tsa'].map((v) => el('option', { value: v, text: v })))),
+      el('label', { for: 'd-snr' }, 'Ranking at SNR', el('input', { id: 'd-snr', type: 'number', value: '40',
+        min: '-20', max: '200', step: '1', onchange: () => loadDiag(j) }), 'dB'),
+      el('label', { for: 'd-channels' }, 'Channels', el('select', { id: 'd-channels', onchange: () => loadDiag(j) },
+        [['measured', 'measurable'], ['all', 'all, internal too']].map(([v, t]) => el('option', { value: v, text: t }))))),
     el('figure', { class: 'plot wide', id: 'tsa-plot', 'data-state': 'loading' },
       el('figcaption', { text: 'dte, pinion TSA against the angle; a marker per tooth pitch' }),
       el('div', { class: 'frame' }, el('img', { alt: 'dte TSA plot' }))),
@@ -561,20 +565,24 @@ async function loadDiag(j) {
     box.replaceChildren(el('p', { class: 'muted', text: 'Choose a job to compare with (a healthy one) to rank the indicators by their change.' }));
     return;
   }
-  const r = await api('/v1/compare?' + new URLSearchParams({ base: cmp, with: j.id, top: 12 }));
+  const snr = (($('d-snr') && $('d-snr').value) || '40').trim();
+  const channels = ($('d-channels') && $('d-channels').value) || 'measured';
+  const r = await api('/v1/compare?' + new URLSearchParams({ base: cmp, with: j.id, top: 12, snr_db: snr, channels }));
   if (gen !== S.diagGen) return;
   if (!r.ok) { box.replaceChildren(el('p', { class: 'err', text: 'ranking unavailable: ' + await problemText(r) })); return; }
   const c = await body(r);
   const db = (x) => x == null ? '\u2013' : (x >= 0 ? '+' : '') + x.toFixed(1);
   box.replaceChildren(el('table', { class: 'ranking' },
-    el('thead', {}, el('tr', {}, ['#', 'signal', 'shaft', 'indicator', 'change dB', 'auc'].map((h) => el('th', { text: h })))),
+    el('thead', {}, el('tr', {}, ['#', 'signal', 'sensor', 'shaft', 'indicator', 'change dB', 'auc'].map((h) => el('th', { text: h })))),
     el('tbody', {}, (c.ranking || []).map((e, i) => el('tr', { 'data-auc': e.auc, 'data-change': e.change_db == null ? '' : e.change_db },
       el('td', { class: 'num', text: String(i + 1) }), el('td', {}, el('code', { text: e.signal })),
+      el('td', { text: e.sensor || '\u2013' }),
       el('td', { text: e.shaft || '\u2013' }), el('td', { text: e.indicator }),
       el('td', { class: 'num', text: db(e.change_db) }),
       el('td', { class: 'num', text: e.auc.toFixed(3) }))))),
-    el('p', { class: 'muted', text: 'Against ' + cmp.slice(0, 6) + ' as the baseline at ' + c.snr_db +
-      ' dB SNR (' + c.draws + ' noise draws each, measurable channels): auc, how often a draw of this job exceeds one of the baseline; change, 20 log10 of the medians.' }));
+    el('p', { class: 'muted', id: 'ranking-note', text: 'Against ' + cmp.slice(0, 6) + ' as the baseline at ' + c.snr_db +
+      ' dB SNR (' + c.draws + ' noise draws each, ' + (c.channels === 'all' ? 'every channel' : 'measurable channels') +
+      '): auc, how often a draw of this job exceeds one of the baseline; change, 20 log10 of the medians.' }));
 }
 
 /* Links to the data. Clicking fetches with the token and saves the answer under a file name. */
