@@ -272,7 +272,8 @@ void route_spectrum_get(srv_req *r, srv_resp *resp) {
     int ok = amp != NULL;
     api_request *req = ok ? malloc(sizeof *req) : NULL;
     api_errors *errs = ok ? malloc(sizeof *errs) : NULL;
-    ok = ok && req && errs && api_request_parse(row.request, row.request_len, req, errs) == 0;
+    const int mem = ok && req && errs;
+    ok = mem && api_request_parse(row.request, row.request_len, req, errs) == 0;
     char *text = NULL;
     size_t len = 0;
     if (ok) {
@@ -293,6 +294,8 @@ void route_spectrum_get(srv_req *r, srv_resp *resp) {
     free(errs);
     if (!amp)
         route_results_missing(r, resp, &row, s, "spectrum");
+    else if (!mem)
+        srv_resp_problem(resp, 503, "out of memory", NULL, NULL);
     else if (!ok)
         srv_resp_problem(resp, 500, "stored request unreadable", NULL, NULL);
     free(amp);
