@@ -210,15 +210,9 @@ static void test_sine_position(void) {
 static void test_comparison(void) {
     render_series s[2] = {{gx, gsin, NS, "healthy", RENDER_BLUE},
                           {gx, gcos, NS, "local damage", RENDER_RED}};
-    render_spec spec = {.title = "comparison",
-                        .series = s,
-                        .nseries = 2,
-                        .has_x_range = 1,
-                        .x_from = 0,
-                        .x_to = 1,
-                        .has_y_range = 1,
-                        .y_min = -1.5,
-                        .y_max = 1.5};
+    render_spec spec = unit_spec(s);
+    spec.nseries = 2;
+    spec.title = "comparison";
     image im;
     if (!render_image(&spec, &im)) return;
     /* x = 0.0625: sin = cos (crossing); pick points where they are well apart */
